@@ -1,0 +1,62 @@
+"""What every diagnosis engine offers, and the result it returns.
+
+An engine is built once per compiled theory (a supervisor or the DXC harness
+compiles a system once) and then diagnoses many observation sets.  Engines are
+registered by name in :mod:`mbd.search.diagnose` (``hs-dag``, ``maxsat``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Protocol
+
+from mbd.logic.theory import Theory
+
+__all__ = ["Observations", "EngineResult", "Engine"]
+
+#: Observations by atom name: booleans for propositional atoms, numbers for value ports.
+Observations = dict[str, "bool | Fraction"]
+
+
+@dataclass
+class EngineResult:
+    """Diagnoses and conflicts as sets of component indices of the theory.
+
+    ``diagnoses`` hold minimal diagnoses (Definition 8), ``conflicts`` the
+    minimal conflicts (Definition 9) the search found or used.  ``complete`` is
+    False when a limit (time, cardinality, node count) stopped the search before
+    it could prove it found every diagnosis it was asked for.
+    """
+
+    diagnoses: list[frozenset[int]]
+    conflicts: list[frozenset[int]] = field(default_factory=list)
+    complete: bool = True
+    engine: str = ""
+    stats: dict[str, float | int] = field(default_factory=dict)
+
+
+class Engine(Protocol):
+    """A diagnosis engine bound to one compiled theory."""
+
+    name: str
+
+    def __init__(self, theory: Theory) -> None: ...
+
+    def diagnose(
+        self,
+        observations: Observations,
+        *,
+        all_minimal: bool = False,
+        max_card: int | None = None,
+        deadline: float | None = None,
+    ) -> EngineResult:
+        """Diagnose one observation set.
+
+        Default: every minimum-cardinality diagnosis.  ``all_minimal``: every
+        subset-minimal diagnosis (up to ``max_card`` components if given).
+        ``deadline`` is a ``time.perf_counter()`` value after which the engine
+        returns what it has with ``complete=False``.  Observation names are
+        already validated against the theory.
+        """
+        ...

@@ -1,0 +1,102 @@
+"""Zenoh session helpers shared by observers, the robot stack and tests.
+
+Only loopback and never multicast: every session is a peer with multicast
+scouting and gossip off, listening and/or connecting on explicit
+``tcp/127.0.0.1:PORT`` endpoints.  The robot stack's default endpoint is
+:data:`DEFAULT_ENDPOINT`.
+
+Zenoh callbacks run on Zenoh's own threads and must not block or call Zenoh:
+:class:`EventQueue` is the one thing a callback should touch; the owner drains it
+in its own loop.
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import socket
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import zenoh
+
+__all__ = [
+    "DEFAULT_ENDPOINT",
+    "make_config",
+    "open_session",
+    "free_endpoint",
+    "EventQueue",
+    "Event",
+]
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+
+def _check_loopback(endpoint: str) -> None:
+    if not endpoint.startswith("tcp/"):
+        raise ValueError(f"endpoint {endpoint!r} is not a tcp/ endpoint")
+    host = endpoint[4:].rsplit(":", 1)[0].strip("[]")
+    if not (host.startswith("127.") or host in ("localhost", "::1")):
+        raise ValueError(f"endpoint {endpoint!r} is not on loopback")
+
+
+def make_config(listen: Sequence[str] = (), connect: Sequence[str] = ()) -> zenoh.Config:
+    """A peer configuration on the given loopback endpoints, multicast scouting off."""
+    for endpoint in (*listen, *connect):
+        _check_loopback(endpoint)
+    config = zenoh.Config()
+    config.insert_json5("mode", '"peer"')
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("scouting/gossip/enabled", "false")
+    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    return config
+
+
+def open_session(listen: Sequence[str] = (), connect: Sequence[str] = ()) -> zenoh.Session:
+    """Open a Zenoh peer session on loopback endpoints (see :func:`make_config`)."""
+    return zenoh.open(make_config(listen, connect))
+
+
+def free_endpoint() -> str:
+    """A ``tcp/127.0.0.1:PORT`` endpoint on a port that is free right now (for tests)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    return f"tcp/127.0.0.1:{port}"
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something a Zenoh callback saw: ``kind`` (sample, delete, query, ...), key, payload."""
+
+    kind: str
+    key: str
+    payload: bytes = b""
+    extra: Any = None
+
+
+class EventQueue:
+    """A thread-safe queue that Zenoh callbacks put into and the owner drains."""
+
+    def __init__(self) -> None:
+        self._queue: queue.SimpleQueue[Event] = queue.SimpleQueue()
+
+    def put(self, event: Event) -> None:
+        self._queue.put(event)
+
+    def drain(self) -> list[Event]:
+        """Everything queued so far, oldest first, without blocking."""
+        events: list[Event] = []
+        while True:
+            try:
+                events.append(self._queue.get_nowait())
+            except queue.Empty:
+                return events
+
+    def get(self, timeout: float | None = None) -> Event | None:
+        """One event, waiting at most ``timeout`` seconds; None when none came."""
+        try:
+            return self._queue.get(timeout=timeout)
+        except queue.Empty:
+            return None
