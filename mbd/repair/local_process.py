@@ -1,0 +1,333 @@
+"""Components as local child processes: the local implementation of :class:`ProcessControl`.
+
+Each component runs from its :class:`~mbd.repair.launch.LaunchSpec` as a child
+process that leads its own process group (``start_new_session=True``), so that
+the whole group, with everything it forked, is signalled at once.  Stopping
+follows systemd's ``KillMode=control-group`` and ``TimeoutStopSec``: SIGTERM to
+the group, SIGCONT right after (a SIGSTOPped process cannot act on a SIGTERM
+until it runs again), wait the stop timeout, then SIGKILL.  Descendants that
+left the group (``setsid``) are found through psutil's process tree, and
+remembered whenever the controller looks, so that they are signalled too even
+after their parent died.  The child itself is always reaped (no zombies of
+ours are left); grandchildren are reaped by their own parents or by init.
+
+``status`` counts the live (not zombie) processes of the component: the
+members of its group plus remembered descendants.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable, Sequence
+
+import psutil
+
+from mbd.errors import UsageError
+from mbd.repair.launch import LaunchSpec
+from mbd.repair.process_control import ComponentStatus
+
+__all__ = ["LocalProcessControl"]
+
+_POLL = 0.02
+
+
+def _alive(proc: psutil.Process) -> bool:
+    try:
+        return proc.is_running() and proc.status() != psutil.STATUS_ZOMBIE
+    except (psutil.NoSuchProcess, psutil.AccessDenied):
+        return False
+
+
+def _signal(proc: psutil.Process, sig: int) -> None:
+    try:
+        proc.send_signal(sig)
+    except (psutil.NoSuchProcess, psutil.AccessDenied, ProcessLookupError):
+        pass
+
+
+@dataclass
+class _Run:
+    """One start of a component: its child process and what it forked."""
+
+    popen: subprocess.Popen[bytes]
+    pgid: int
+    started_at: float
+    ready: bool = False
+    stopped: bool = False
+    failed: str = ""
+    detail: str = ""
+    known: dict[int, psutil.Process] = field(default_factory=dict)
+
+
+class LocalProcessControl:
+    """Run, watch and stop components as local child processes (:class:`ProcessControl`).
+
+    ``clock`` is the monotonic clock that times readiness and stop timeouts
+    and stamps ``started_at`` (it must advance with real time).  ``log_dir``,
+    if given, receives ``COMPONENT.log`` with each component's stdout and
+    stderr; otherwise their output is discarded.  Use it as a context manager,
+    or call :meth:`close`, to stop everything it started.
+    """
+
+    def __init__(
+        self,
+        specs: Sequence[LaunchSpec],
+        clock: Callable[[], float] = time.monotonic,
+        log_dir: str | os.PathLike[str] | None = None,
+    ) -> None:
+        self._specs: dict[str, LaunchSpec] = {}
+        for spec in specs:
+            if spec.component in self._specs:
+                raise UsageError(f"two launch descriptions for component {spec.component}")
+            self._specs[spec.component] = spec
+        self._clock = clock
+        self._log_dir = Path(log_dir) if log_dir is not None else None
+        self._runs: dict[str, _Run] = {}
+        self._locks = {name: threading.RLock() for name in self._specs}
+
+    # -- ProcessControl ------------------------------------------------------
+
+    def components(self) -> Sequence[str]:
+        return tuple(self._specs)
+
+    def spec(self, component: str) -> LaunchSpec:
+        """The launch description of a component."""
+        try:
+            return self._specs[component]
+        except KeyError:
+            raise UsageError(f"no launch description for component {component!r}") from None
+
+    def status(self, component: str) -> ComponentStatus:
+        spec = self.spec(component)
+        with self._locks[component]:
+            run = self._runs.get(component)
+            if run is None:
+                return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
+            members = self._members(run)
+            pids = tuple(sorted(p.pid for p in members))
+            code = run.popen.poll()
+            if run.failed:
+                state, detail = "failed", run.failed
+            elif run.stopped:
+                state, detail = "stopped", run.detail
+            elif code is not None:
+                state, detail = "exited", f"exited with status {code}"
+            else:
+                state = "running" if run.ready else "starting"
+                detail = "suspended (SIGSTOP)" if self._suspended(members) else ""
+            return ComponentStatus(component, state, pids, spec.processes, code, detail, run.started_at)
+
+    def start(self, component: str) -> ComponentStatus:
+        spec = self.spec(component)
+        with self._locks[component]:
+            run = self._runs.get(component)
+            if run is not None and not run.stopped and run.popen.poll() is None:
+                return self.status(component)
+            if run is not None and not run.stopped:
+                self.stop(component)  # it exited; do not leave what it forked behind
+            stdout: int | object = subprocess.DEVNULL
+            handle = None
+            if self._log_dir is not None:
+                self._log_dir.mkdir(parents=True, exist_ok=True)
+                handle = open(self._log_dir / f"{component}.log", "ab")
+                stdout = handle
+            try:
+                popen = subprocess.Popen(
+                    list(spec.argv),
+                    cwd=spec.cwd,
+                    env=spec.environment(),
+                    stdin=subprocess.DEVNULL,
+                    stdout=stdout,  # type: ignore[arg-type]
+                    stderr=subprocess.STDOUT if handle is not None else subprocess.DEVNULL,
+                    start_new_session=True,
+                    close_fds=True,
+                )
+            except OSError as error:
+                self._runs.pop(component, None)
+                where = f" ({spec.location.source}:{spec.location.line})" if spec.location else ""
+                return ComponentStatus(
+                    component, "failed", (), spec.processes, None, f"cannot start {spec.argv[0]}: {error}{where}"
+                )
+            finally:
+                if handle is not None:
+                    handle.close()
+            self._runs[component] = _Run(popen, popen.pid, self._clock())
+            return self.status(component)
+
+    def wait_ready(self, component: str, timeout: float) -> bool:
+        spec = self.spec(component)
+        deadline = self._clock() + timeout
+        while True:
+            with self._locks[component]:
+                run = self._runs.get(component)
+                if run is None or run.stopped or run.failed:
+                    return False
+                if run.popen.poll() is not None:
+                    return False
+                members = self._members(run)
+                if len(members) >= spec.processes and self._rule_holds(spec, run, deadline):
+                    run.ready = True
+                    return True
+            now = self._clock()
+            if now >= deadline:
+                return False
+            time.sleep(max(0.0, min(spec.ready.interval, _POLL * 5, deadline - now)))
+
+    def stop(self, component: str, timeout: float | None = None) -> ComponentStatus:
+        spec = self.spec(component)
+        timeout = spec.stop_timeout if timeout is None else timeout
+        with self._locks[component]:
+            run = self._runs.get(component)
+            if run is None:
+                return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
+            if run.stopped and not self._members(run):
+                return self.status(component)
+            targets = self._members(run)
+            if not targets and run.popen.poll() is not None:
+                run.stopped, run.detail = True, f"had exited with status {run.popen.returncode}"
+                return self.status(component)
+            self._signal_all(run, targets, signal.SIGTERM)
+            self._signal_all(run, targets, signal.SIGCONT)
+            deadline = self._clock() + timeout
+            left = self._wait_gone(run, targets, deadline)
+            if left:
+                self._signal_all(run, left, signal.SIGKILL)
+                left = self._wait_gone(run, left, self._clock() + 5.0)
+                detail = f"killed after {timeout:g} s"
+            else:
+                detail = "terminated"
+            try:
+                run.popen.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL cannot be ignored
+                detail += "; main process did not die"
+            if left:  # pragma: no cover
+                detail += f"; {len(left)} process(es) would not die"
+            run.stopped, run.ready, run.detail = True, False, detail
+            return self.status(component)
+
+    # -- beyond the interface ------------------------------------------------
+
+    def mark_failed(self, component: str, detail: str) -> None:
+        """Record that the component was given up on (state ``failed`` until started again)."""
+        with self._locks[component]:
+            run = self._runs.get(component)
+            if run is not None:
+                run.failed = detail or "failed"
+
+    def close(self) -> None:
+        """Stop every component this controller started, last started first."""
+        for name in sorted(self._runs, key=lambda n: self._runs[n].started_at, reverse=True):
+            self.stop(name)
+
+    def __enter__(self) -> "LocalProcessControl":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- helpers -------------------------------------------------------------
+
+    def _members(self, run: _Run) -> list[psutil.Process]:
+        """Live processes of the run: the child, its descendants, its group, and remembered ones."""
+        found: dict[int, psutil.Process] = {}
+        if run.popen.poll() is None:
+            try:
+                main = psutil.Process(run.popen.pid)
+                found[main.pid] = main
+                for child in main.children(recursive=True):
+                    found[child.pid] = child
+            except psutil.NoSuchProcess:
+                pass
+        for pid in psutil.pids():
+            if pid in found:
+                continue
+            try:
+                if os.getpgid(pid) == run.pgid:
+                    found[pid] = psutil.Process(pid)
+            except (ProcessLookupError, PermissionError, psutil.NoSuchProcess):
+                continue
+        for pid, proc in list(run.known.items()):
+            if pid not in found:
+                found[pid] = proc  # psutil checks the creation time, so a reused pid is not ours
+        for proc in list(found.values()):
+            try:
+                for child in proc.children(recursive=True):
+                    found.setdefault(child.pid, child)
+            except psutil.NoSuchProcess:
+                pass
+        live = [p for p in found.values() if _alive(p)]
+        run.known = {p.pid: p for p in live}
+        return live
+
+    @staticmethod
+    def _suspended(members: Iterable[psutil.Process]) -> bool:
+        for proc in members:
+            try:
+                if proc.status() == psutil.STATUS_STOPPED:
+                    return True
+            except psutil.NoSuchProcess:
+                continue
+        return False
+
+    def _rule_holds(self, spec: LaunchSpec, run: _Run, deadline: float) -> bool:
+        ready = spec.ready
+        if ready.kind == "alive":
+            return self._clock() - run.started_at >= ready.seconds
+        if ready.kind == "probe":
+            assert ready.probe is not None
+            try:
+                return bool(ready.probe())
+            except Exception:  # a probe that raises says "not yet"
+                return False
+        remaining = max(0.05, deadline - self._clock())
+        try:
+            done = subprocess.run(
+                list(ready.command),
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                timeout=min(remaining, 5.0),
+                cwd=spec.cwd,
+                env=spec.environment(),
+            )
+        except (OSError, subprocess.TimeoutExpired):
+            return False
+        return done.returncode == 0
+
+    def _signal_all(self, run: _Run, targets: Iterable[psutil.Process], sig: int) -> None:
+        group_alive = any(self._in_group(p, run.pgid) for p in targets) or run.popen.poll() is None
+        if group_alive:
+            try:
+                os.killpg(run.pgid, sig)
+            except (ProcessLookupError, PermissionError):
+                pass
+        for proc in targets:
+            if not self._in_group(proc, run.pgid):
+                _signal(proc, sig)
+
+    @staticmethod
+    def _in_group(proc: psutil.Process, pgid: int) -> bool:
+        try:
+            return os.getpgid(proc.pid) == pgid
+        except (ProcessLookupError, PermissionError):
+            return False
+
+    def _wait_gone(self, run: _Run, targets: list[psutil.Process], deadline: float) -> list[psutil.Process]:
+        """Wait until every target is dead (reaping the child); the ones still alive at the deadline."""
+        left = list(targets)
+        while True:
+            run.popen.poll()
+            # processes forked while shutting down belong to the group too
+            for proc in self._members(run):
+                if all(proc.pid != p.pid for p in left):
+                    left.append(proc)
+            left = [p for p in left if _alive(p)]
+            if not left or self._clock() >= deadline:
+                return left
+            time.sleep(_POLL)

@@ -1,0 +1,228 @@
+"""The repair policy a model file declares: restart budgets, stop and start timeouts, safe action.
+
+The seed's repair (Section 6.4) restarts without limit; supervisors people
+trust bound it.  Erlang/OTP gives a supervisor a restart *intensity* and
+*period* (at most MaxR restarts in MaxT seconds, else it gives up and
+escalates); systemd has ``StartLimitBurst``/``StartLimitIntervalSec`` and
+``TimeoutStopSec``.  The ``<repair>`` element says the same::
+
+    <repair>
+      <budget restarts="3" within-s="60"/>                 <!-- the whole stack -->
+      <budget component="MO" restarts="2" within-s="30"/>  <!-- one component -->
+      <stop component="MO" timeout-s="2"/>                 <!-- SIGTERM, 2 s, SIGKILL -->
+      <stop timeout-s="1"/>                                <!-- every other component -->
+      <start component="LASER" ready-timeout-s="20"/>
+      <safe-action kind="stop" components="BE MO"/>        <!-- when a budget is spent -->
+    </repair>
+
+A stack budget counts repairs (one per plan carried out); a component budget
+counts restarts of that component, including the retries of a start that did
+not become ready.  A repair that would go over a budget is not carried out:
+the executor escalates instead, once, by taking every ``<safe-action>`` in
+file order and reporting the component(s) whose budget is spent as failed.
+Safe actions: ``kind="stop"`` stops the listed ``components`` in the order
+written; ``kind="stop-restart-set"`` stops the components of the repair being
+carried out, dependents first.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping
+
+from mbd.errors import RepairError
+from mbd.models.model import Declaration, Location, Model
+
+__all__ = ["Budget", "SafeAction", "RepairPolicy", "parse_policy", "SAFE_ACTION_KINDS"]
+
+SAFE_ACTION_KINDS = frozenset({"stop", "stop-restart-set"})
+
+
+@dataclass(frozen=True)
+class Budget:
+    """At most ``restarts`` restarts within any ``within`` seconds (OTP's intensity and period).
+
+    ``component`` None is the whole stack's budget (counting repairs).
+    """
+
+    restarts: int
+    within: float
+    component: str | None = None
+    location: Location | None = None
+
+    def __post_init__(self) -> None:
+        if self.restarts < 0 or not (self.within > 0):
+            raise ValueError("a budget needs restarts >= 0 and a positive window")
+
+
+@dataclass(frozen=True)
+class SafeAction:
+    """What to do when a budget is spent: ``stop`` the ``components`` or the restart set."""
+
+    kind: str
+    components: tuple[str, ...] = ()
+    location: Location | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in SAFE_ACTION_KINDS:
+            raise ValueError(f"unknown safe action {self.kind!r}")
+
+
+@dataclass(frozen=True)
+class RepairPolicy:
+    """Budgets, timeouts and the safe action; the empty policy has no budgets and no safe action.
+
+    ``stop_timeouts`` and ``ready_timeouts`` are per component; the ``None``
+    key holds the default for the others.  A component with neither uses its
+    launch description's own timeouts.
+    """
+
+    stack_budget: Budget | None = None
+    budgets: Mapping[str, Budget] = field(default_factory=dict)
+    stop_timeouts: Mapping[str | None, float] = field(default_factory=dict)
+    ready_timeouts: Mapping[str | None, float] = field(default_factory=dict)
+    safe_actions: tuple[SafeAction, ...] = ()
+    location: Location | None = None
+
+    def stop_timeout(self, component: str) -> float | None:
+        """The stop timeout for this component, None for the launch description's own."""
+        return self.stop_timeouts.get(component, self.stop_timeouts.get(None))
+
+    def ready_timeout(self, component: str, default: float) -> float:
+        """The time a start of this component may take to become ready."""
+        return self.ready_timeouts.get(component, self.ready_timeouts.get(None, default))
+
+
+def _error(message: str, location: Location | None, model: Model) -> RepairError:
+    if location is not None:
+        return RepairError(message, location.source, location.line)
+    return RepairError(message, model.source)
+
+
+def _check_attributes(decl: Declaration, allowed: set[str], model: Model) -> None:
+    unknown = sorted(set(decl.attributes) - allowed)
+    if unknown:
+        raise _error(
+            f"<{decl.tag}> has unknown attribute {unknown[0]!r} (known: {', '.join(sorted(allowed))})",
+            decl.location,
+            model,
+        )
+
+
+def _seconds(decl: Declaration, name: str, model: Model, allow_zero: bool = False) -> float:
+    text = decl.attributes.get(name)
+    if text is None:
+        raise _error(f"<{decl.tag}> needs a {name} attribute", decl.location, model)
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        raise _error(f"<{decl.tag}> {name} must be a positive number of seconds, not {text!r}", decl.location, model)
+    return value
+
+
+def _component(decl: Declaration, model: Model, required: bool = False) -> str | None:
+    name = decl.attributes.get("component")
+    if name is None:
+        if required:
+            raise _error(f"<{decl.tag}> needs a component attribute", decl.location, model)
+        return None
+    if name not in model.components:
+        raise _error(f"<{decl.tag}> names component {name!r}, which the model does not declare", decl.location, model)
+    return name
+
+
+def _duplicate(what: str, key: str | None, decl: Declaration, model: Model) -> RepairError:
+    target = f"component {key}" if key is not None else "the whole stack"
+    return _error(f"a second <{decl.tag}> for {target}; {what} may be given once", decl.location, model)
+
+
+def parse_policy(model: Model) -> RepairPolicy:
+    """Read and check the model's ``<repair>`` element (and its ``<launch>`` elements).
+
+    No ``<repair>`` gives the empty policy.  Errors are :class:`RepairError`
+    with the file and line of the offending element.  The ``<launch>``
+    elements are checked too (:func:`mbd.repair.launch.parse_launch_specs`),
+    so that ``mbd validate`` reports a bad one.
+    """
+    from mbd.repair.launch import parse_launch_specs
+
+    parse_launch_specs(model)
+    repairs = model.declarations_named("repair")
+    if not repairs:
+        return RepairPolicy()
+    if len(repairs) > 1:
+        raise _error("a model may have one <repair> element; merge them", repairs[1].location, model)
+    root = repairs[0]
+    if root.attributes:
+        raise _error(f"<repair> takes no attributes, not {sorted(root.attributes)[0]!r}", root.location, model)
+    stack: Budget | None = None
+    budgets: dict[str, Budget] = {}
+    stops: dict[str | None, float] = {}
+    readies: dict[str | None, float] = {}
+    actions: list[SafeAction] = []
+    for child in root.children:
+        if child.location is None:
+            child = Declaration(child.tag, child.attributes, child.children, child.text, root.location)
+        if child.children:
+            raise _error(f"<{child.tag}> inside <repair> takes no child elements", child.location, model)
+        if child.tag == "budget":
+            _check_attributes(child, {"component", "restarts", "within-s"}, model)
+            name = _component(child, model)
+            text = child.attributes.get("restarts")
+            if text is None or not text.isdigit():
+                raise _error(
+                    f"<budget> restarts must be a whole number (0 or more), not {text!r}", child.location, model
+                )
+            budget = Budget(int(text), _seconds(child, "within-s", model), name, child.location)
+            if name is None:
+                if stack is not None:
+                    raise _duplicate("a budget", None, child, model)
+                stack = budget
+            else:
+                if name in budgets:
+                    raise _duplicate("a budget", name, child, model)
+                budgets[name] = budget
+        elif child.tag == "stop":
+            _check_attributes(child, {"component", "timeout-s"}, model)
+            name = _component(child, model)
+            if name in stops:
+                raise _duplicate("a stop timeout", name, child, model)
+            stops[name] = _seconds(child, "timeout-s", model, allow_zero=True)
+        elif child.tag == "start":
+            _check_attributes(child, {"component", "ready-timeout-s"}, model)
+            name = _component(child, model)
+            if name in readies:
+                raise _duplicate("a ready timeout", name, child, model)
+            readies[name] = _seconds(child, "ready-timeout-s", model)
+        elif child.tag == "safe-action":
+            _check_attributes(child, {"kind", "components"}, model)
+            kind = child.attributes.get("kind", "")
+            if kind not in SAFE_ACTION_KINDS:
+                raise _error(
+                    f"<safe-action> kind must be one of {', '.join(sorted(SAFE_ACTION_KINDS))}, not {kind!r}",
+                    child.location,
+                    model,
+                )
+            names = tuple(child.attributes.get("components", "").split())
+            if kind == "stop" and not names:
+                raise _error('<safe-action kind="stop"> needs components="..."', child.location, model)
+            if kind != "stop" and names:
+                raise _error(f'<safe-action kind="{kind}"> takes no components', child.location, model)
+            for name in names:
+                if name not in model.components:
+                    raise _error(
+                        f"<safe-action> names component {name!r}, which the model does not declare",
+                        child.location,
+                        model,
+                    )
+            actions.append(SafeAction(kind, names, child.location))
+        else:
+            raise _error(
+                f"<repair> may hold <budget>, <stop>, <start> and <safe-action>, not <{child.tag}>",
+                child.location,
+                model,
+            )
+    return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location)

@@ -1,0 +1,140 @@
+"""The repair planner on the seed's Figure 6.4 robot and on small hand-made models."""
+
+from __future__ import annotations
+
+import pytest
+
+from mbd.errors import ModelError, UsageError
+from mbd.repair import RepairHistory, plan_repair
+
+from .helpers import make_model
+
+
+def test_deadlocked_mo_stops_be_then_mo_and_starts_mo_then_be(robot):
+    plan = plan_repair(robot, [["MO"]])
+    assert plan.candidates == (("BE", "MO"),)
+    assert plan.chosen == ("BE", "MO")
+    assert plan.stop_order == ("BE", "MO")
+    assert plan.start_order == ("MO", "BE")
+
+
+def test_dead_laser_restarts_be_gl_and_laser(robot):
+    plan = plan_repair(robot, [["LASER"]])
+    assert plan.chosen == ("BE", "GL", "LASER")
+    assert plan.start_order == ("LASER", "GL", "BE")
+    assert plan.stop_order == ("BE", "GL", "LASER")
+
+
+def test_dead_wm_restarts_only_wm(robot):
+    plan = plan_repair(robot, [["WM"]])
+    assert plan.chosen == ("WM",)
+    assert plan.start_order == plan.stop_order == ("WM",)
+
+
+def test_deadlocked_can_restarts_can_and_everything_strongly_depending_on_it(robot):
+    plan = plan_repair(robot, [["CAN"]])
+    assert plan.chosen == ("BE", "CAN", "KI", "MO", "OT", "SO")
+    order = plan.start_order
+    assert order[0] == "CAN"
+    for dependent, on in [("MO", "CAN"), ("SO", "CAN"), ("KI", "CAN"), ("BE", "MO"), ("BE", "KI"), ("OT", "SO")]:
+        assert order.index(on) < order.index(dependent)
+    assert order == ("CAN", "KI", "MO", "BE", "SO", "OT")
+    assert plan.stop_order == tuple(reversed(order))
+
+
+def test_nothing_wrong_gives_an_empty_plan(robot):
+    plan = plan_repair(robot, [[]])
+    assert plan.candidates == ((),)
+    assert plan.chosen == () and plan.start_order == () and plan.stop_order == ()
+
+
+def test_subsets_are_removed_and_candidates_listed_largest_first(robot):
+    # R(MO) = {BE, MO} is a subset of R(CAN); R(WM) = {WM} is not.
+    plan = plan_repair(robot, [["MO"], ["CAN"], ["WM"]])
+    assert plan.candidates == (("BE", "CAN", "KI", "MO", "OT", "SO"), ("WM",))
+    assert plan.chosen == ("BE", "CAN", "KI", "MO", "OT", "SO")
+
+
+def test_ties_in_size_are_broken_by_names(robot):
+    plan = plan_repair(robot, [["PL"], ["WM"], ["BE"]])
+    assert plan.candidates == (("BE",), ("PL",), ("WM",))
+
+
+def test_history_passes_over_a_tried_candidate(robot, tmp_path):
+    history = RepairHistory(tmp_path / "history.json")
+    history.record(["BE", "MO"], 1.0, "repaired")
+    plan = plan_repair(robot, [["MO"], ["WM"]], history)
+    assert plan.candidates == (("BE", "MO"), ("WM",))
+    assert plan.chosen == ("WM",)
+    assert not plan.all_tried
+
+
+def test_history_with_every_candidate_tried_chooses_their_union(robot, tmp_path):
+    history = RepairHistory(tmp_path / "history.json")
+    history.record(["BE", "MO"], 1.0, "failed")
+    history.record(["WM"], 2.0, "failed")
+    plan = plan_repair(robot, [["MO"], ["WM"]], RepairHistory(tmp_path / "history.json"))
+    assert plan.all_tried
+    assert plan.chosen == ("BE", "MO", "WM")
+    # BE depends weakly on WM and strongly on MO: it starts after both.
+    assert plan.start_order == ("MO", "WM", "BE")
+
+
+def test_recovery_closes_the_episode_so_the_same_repair_is_chosen_again(robot, tmp_path):
+    history = RepairHistory(tmp_path / "history.json")
+    history.record(["BE", "MO"], 1.0, "repaired")
+    history.mark_recovered(5.0)
+    assert plan_repair(robot, [["MO"]], history).chosen == ("BE", "MO")
+
+
+def test_weak_dependencies_order_starts_but_force_no_restart():
+    model = make_model(["A", "B", "C"], [("B", "A", "weak"), ("C", "B", "strong")])
+    assert plan_repair(model, [["A"]]).chosen == ("A",)
+    plan = plan_repair(model, [["A"], ["B"]], None)
+    assert plan.candidates == (("B", "C"), ("A",))
+    history = RepairHistory()
+    history.record(["B", "C"], 0.0, "failed")
+    history.record(["A"], 0.0, "failed")
+    plan = plan_repair(model, [["A"], ["B"]], history)
+    assert plan.chosen == ("A", "B", "C") and plan.start_order == ("A", "B", "C")
+
+
+def test_lexicographic_order_puts_the_smallest_ready_name_first():
+    model = make_model(["Z", "Y", "X"], [("X", "Z", "strong")])
+    plan = plan_repair(model, [["Z"], ["Y"]])
+    history = RepairHistory()
+    for candidate in plan.candidates:
+        history.record(candidate, 0.0, "failed")
+    plan = plan_repair(model, [["Z"], ["Y"]], history)
+    assert plan.start_order == ("Y", "Z", "X")
+
+
+def test_a_dependency_cycle_is_a_model_error_naming_it():
+    model = make_model(["A", "B", "C"], [("A", "B", "strong"), ("B", "C", "weak"), ("C", "A", "strong")])
+    with pytest.raises(ModelError) as caught:
+        plan_repair(model, [["A"]])
+    message = str(caught.value)
+    assert message.startswith("test.xml:10")
+    assert "cycle" in message and "A" in message and "B" in message and "C" in message
+
+
+def test_a_strong_cycle_does_not_loop():
+    model = make_model(["A", "B"], [("A", "B", "strong"), ("B", "A", "strong")])
+    with pytest.raises(ModelError, match="cycle"):
+        plan_repair(model, [["A"]])
+
+
+def test_a_diagnosis_naming_an_unknown_component_is_a_usage_error(robot):
+    with pytest.raises(UsageError, match="NOPE"):
+        plan_repair(robot, [["NOPE"]])
+
+
+def test_plan_json_has_the_contract_keys(robot):
+    data = plan_repair(robot, [["MO"]]).to_json()
+    assert data == {
+        "diagnoses": [["MO"]],
+        "candidates": [["BE", "MO"]],
+        "chosen": ["BE", "MO"],
+        "stop_order": ["BE", "MO"],
+        "start_order": ["MO", "BE"],
+    }
