@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import queue
 import socket
+import time
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -27,6 +28,9 @@ __all__ = [
     "free_endpoint",
     "EventQueue",
     "Event",
+    "TRACE_CHUNK",
+    "trace_key",
+    "announce_call",
 ]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -100,3 +104,23 @@ class EventQueue:
             return self._queue.get(timeout=timeout)
         except queue.Empty:
             return None
+
+
+#: The last chunk of a call's trace key (a Zenoh verbatim chunk: ``robot/**`` does
+#: not match it, so traces reach only the observers that ask for them).
+TRACE_CHUNK = "@trace"
+
+
+def trace_key(key: str) -> str:
+    """The key on which a service announces each call of the queryable ``key``."""
+    return f"{key.rstrip('/')}/{TRACE_CHUNK}"
+
+
+def announce_call(session: zenoh.Session, key: str, caller: str = "") -> None:
+    """Announce one handled call of the queryable ``key`` (for ``calls`` observers).
+
+    Call it from the service's own loop right after answering the query (never
+    from inside a Zenoh callback); the payload is
+    ``{"caller": ..., "at": <wall clock seconds>}``.
+    """
+    session.put(trace_key(key), json.dumps({"caller": caller, "at": time.time()}))

@@ -1,0 +1,122 @@
+"""``mbd observe``: run a model's observers against a live system, print each change.
+
+Registered as an ``mbd.commands`` entry point (``observe = "observers.cli:register"``),
+so the ``mbd`` command finds it without importing this package.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+from typing import Any, TextIO
+
+from mbd.errors import MbdError, UsageError
+
+from observers.monitor import DEFAULT_TICK, Change, Monitor
+from observers.session import DEFAULT_ENDPOINT
+
+__all__ = ["register", "run", "format_change"]
+
+
+def register(subparsers: Any) -> None:
+    """Add ``observe`` to the ``mbd`` command's subparsers."""
+    parser = subparsers.add_parser(
+        "observe",
+        help="run the model's observers against a live system and print each change",
+        description=(
+            "Run the <observer> elements of MODEL against a live system over Zenoh"
+            " (loopback, multicast scouting off) and print each change of an observation."
+        ),
+    )
+    parser.add_argument("model", metavar="MODEL", help="the model file")
+    parser.add_argument(
+        "--connect",
+        metavar="ENDPOINT",
+        action="append",
+        help=f"Zenoh endpoint to connect to (repeatable; default {DEFAULT_ENDPOINT})",
+    )
+    parser.add_argument(
+        "--duration", metavar="S", type=float, default=None, help="stop after S seconds"
+    )
+    parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument(
+        "--tick-ms",
+        metavar="MS",
+        type=float,
+        default=DEFAULT_TICK * 1000,
+        help=f"evaluate the observers every MS milliseconds (default {DEFAULT_TICK * 1000:g})",
+    )
+    parser.set_defaults(handler=run)
+
+
+def format_change(change: Change, form: str) -> str:
+    """One output line for a change."""
+    if form == "json":
+        return json.dumps(change.as_json())
+    value = {True: "true", False: "false", None: "unknown"}[change.value]
+    return f"{change.at:8.3f}  {change.atom}  {value}"
+
+
+def _load_model(path: str) -> Any:
+    try:
+        from mbd.models.reader import load_model
+    except ImportError:  # the engine's reader not installed: nothing to observe with
+        raise UsageError("this mbd has no model reader (mbd.models.reader)", source=path) from None
+    return load_model(path)
+
+
+def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None = None) -> int:
+    """Run ``mbd observe``: 0 when nothing is false at the end, 1 when something is."""
+    out = out if out is not None else sys.stdout
+    err = err if err is not None else sys.stderr
+    if args.duration is not None and args.duration < 0:
+        raise UsageError(f"--duration {args.duration:g} is negative")
+    if args.tick_ms <= 0:
+        raise UsageError(f"--tick-ms {args.tick_ms:g} must be greater than 0")
+    endpoints = args.connect or [DEFAULT_ENDPOINT]
+    from observers.session import make_config
+
+    try:
+        make_config(connect=endpoints)
+    except ValueError as problem:
+        raise UsageError(f"--connect: {problem}") from None
+    model = _load_model(args.model)
+    monitor = Monitor(model, tick=args.tick_ms / 1000.0)
+
+    def on_change(change: Change) -> None:
+        print(format_change(change, args.format), file=out, flush=True)
+
+    def on_problem(problem: str) -> None:
+        print(f"mbd observe: {problem}", file=err, flush=True)
+
+    for problem in monitor.new_problems():
+        on_problem(problem)
+    if not monitor.observers:
+        on_problem(f"{args.model}: the model declares no observers")
+    import zenoh
+
+    from observers.session import open_session
+
+    session: zenoh.Session | None = None
+    stop = threading.Event()
+    try:
+        session = open_session(connect=endpoints)
+        monitor.setup(session)
+        try:
+            monitor.run(args.duration, on_change, on_problem, stop)
+        except KeyboardInterrupt:
+            stop.set()
+    except MbdError:
+        raise
+    finally:
+        monitor.shutdown()
+        if session is not None:
+            try:
+                session.close()
+            except Exception:
+                pass
+    for problem in monitor.new_problems():
+        on_problem(problem)
+    return 1 if any(value is False for value in monitor.values.values()) else 0

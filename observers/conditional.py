@@ -1,0 +1,78 @@
+"""The conditional event observer: e1 is produced within n ms after each e2.
+
+Seed Section 6.3, rule "produces e1 every n ms after e2" (the *Conditional event
+production* observer of Section 6.5).  Yields ``correct(e1)``.
+
+Each trigger e2 waits for the next e1.  The reading is false while a trigger has
+waited more than n ms, and after an e1 that answered a trigger too late; it is
+true after a trigger was answered in time; unknown before any trigger was
+decided.  Several triggers before one e1 are all answered by it (the oldest
+decides whether it was in time).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any, ClassVar, Mapping
+
+from mbd.models.model import Declaration, Model
+
+from observers.observer import Clock, Observer
+
+__all__ = ["ConditionalObserver"]
+
+
+class ConditionalObserver(Observer):
+    """``<observer kind="conditional" connection="e1" after="e2" within-ms="n"/>``."""
+
+    kind: ClassVar[str] = "conditional"
+    attributes: ClassVar[frozenset[str]] = frozenset(
+        {"connection", "after", "key", "after-key", "within-ms"}
+    )
+
+    def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
+        super().__init__(declaration, model)
+        self.connection = self.connection_name()
+        self.trigger = self.connection_name("after")
+        self.key = self.connection_key(self.connection)
+        self.trigger_key = self.connection_key(self.trigger, "after-key")
+        self.within = self.number("within-ms", positive=True) / 1000.0
+        self.atoms = self.single_atom(f"correct({self.connection})")
+        self.pending: deque[float] = deque()
+        self.verdict: bool | None = None
+        self._subscribers: list[Any] = []
+
+    def setup(self, session: Any, clock: Clock) -> None:
+        super().setup(session, clock)
+        if session is not None:
+            inbox = self._inbox
+            self._subscribers = [
+                session.declare_subscriber(
+                    self.trigger_key, lambda sample: inbox.append((clock(), "trigger", None))
+                ),
+                session.declare_subscriber(
+                    self.key, lambda sample: inbox.append((clock(), "response", None))
+                ),
+            ]
+
+    def on_event(self, at: float, kind: str, payload: Any) -> None:
+        if kind == "trigger":
+            self.pending.append(at)
+        elif kind == "response" and self.pending:
+            oldest = self.pending[0]
+            self.verdict = at - oldest <= self.within
+            self.pending.clear()
+
+    def read(self, now: float) -> Mapping[str, bool | None]:
+        verdict = self.verdict
+        if self.pending and now - self.pending[0] > self.within:
+            verdict = False
+        return {atom: verdict for atom in self.atoms}
+
+    def shutdown(self) -> None:
+        subscribers, self._subscribers = self._subscribers, []
+        for subscriber in subscribers:
+            try:
+                subscriber.undeclare()
+            except Exception:
+                pass

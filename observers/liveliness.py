@@ -1,0 +1,87 @@
+"""The liveliness observer: a Zenoh liveliness token is present.
+
+Beyond the seed: Zenoh's liveliness tokens vanish when the declaring session
+undeclares them or dies, which tells process presence without the process
+table (and across machines).  Yields ``correct_processes(x)`` for a component,
+or ``correct(e)`` for a connection.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Mapping
+
+import zenoh
+
+from mbd.models.model import Declaration, Model
+
+from observers.observer import Clock, Observer
+
+__all__ = ["LivelinessObserver", "HISTORY_WAIT"]
+
+#: Seconds to wait for the history of present tokens before "no token" is false.
+HISTORY_WAIT = 0.5
+
+
+class LivelinessObserver(Observer):
+    """``<observer kind="liveliness" component="x" token="robot/alive/x"/>``."""
+
+    kind: ClassVar[str] = "liveliness"
+    attributes: ClassVar[frozenset[str]] = frozenset({"token", "component", "connection"})
+
+    def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
+        super().__init__(declaration, model)
+        self.token = self.text("token")
+        has_component = self.optional("component") is not None
+        has_connection = self.optional("connection") is not None
+        if has_component == has_connection:
+            raise self.error(
+                "<observer kind='liveliness'> needs exactly one of component or connection"
+            )
+        if has_component:
+            self.atoms = self.single_atom(f"correct_processes({self.component_name()})")
+        else:
+            self.atoms = self.single_atom(f"correct({self.connection_name()})")
+        self.alive: set[str] = set()
+        self.answered = False
+        self._subscriber: Any = None
+
+    def setup(self, session: Any, clock: Clock) -> None:
+        super().setup(session, clock)
+        if session is not None:
+            inbox = self._inbox
+            put = zenoh.SampleKind.PUT
+
+            def on_sample(sample: Any) -> None:
+                kind = "alive" if sample.kind == put else "gone"
+                inbox.append((clock(), kind, str(sample.key_expr)))
+
+            self._subscriber = session.liveliness().declare_subscriber(
+                self.token, on_sample, history=True
+            )
+
+    def on_event(self, at: float, kind: str, payload: Any) -> None:
+        self.answered = True
+        if kind == "alive":
+            self.alive.add(str(payload))
+        elif kind == "gone":
+            self.alive.discard(str(payload))
+
+    def read(self, now: float) -> Mapping[str, bool | None]:
+        verdict: bool | None
+        if self.alive:
+            verdict = True
+        elif self.answered:
+            verdict = False
+        else:
+            # No token seen yet: unknown while the history query may still answer.
+            start = self.started_at if self.started_at is not None else now
+            verdict = False if now - start >= HISTORY_WAIT else None
+        return {atom: verdict for atom in self.atoms}
+
+    def shutdown(self) -> None:
+        subscriber, self._subscriber = self._subscriber, None
+        if subscriber is not None:
+            try:
+                subscriber.undeclare()
+            except Exception:
+                pass

@@ -1,0 +1,245 @@
+"""The monitor: the observers of a model, evaluated together at a tick.
+
+The seed's monitoring algorithm (Section 6.3): check every observer on a
+regular basis and collect the observations ``OBS``.  Here the monitor owns the
+observers built from a model's ``<observer>`` elements, sets them up on one Zenoh
+session, and at every tick drains what their callbacks enqueued, evaluates them
+and emits each change of an observation.  When several observers yield one atom
+the observation is their conjunction (false if any is false, else unknown if
+any is unknown).  An observer that raises while being set up or evaluated is
+disabled and reported; its atoms become unknown unless another observer still
+yields them.  The monitor never diagnoses: the supervisor does, from
+:attr:`Monitor.values`.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable
+
+from mbd.errors import ModelError
+from mbd.models.model import Declaration, Model
+
+from observers.observer import Clock, Observer
+from observers.registry import Registry, load_registry
+
+__all__ = ["Change", "Monitor", "build_observers", "conjunction", "DEFAULT_TICK"]
+
+#: Seconds between two evaluations when the caller does not choose.
+DEFAULT_TICK = 0.01
+
+
+@dataclass(frozen=True)
+class Change:
+    """An observation changed: ``at`` seconds after the monitor was set up."""
+
+    at: float
+    atom: str
+    value: bool | None
+
+    def as_json(self) -> dict[str, Any]:
+        return {"at": round(self.at, 3), "atom": self.atom, "value": self.value}
+
+
+def conjunction(a: bool | None, b: bool | None) -> bool | None:
+    """Three-valued and: false wins, then unknown, then true."""
+    if a is False or b is False:
+        return False
+    if a is None or b is None:
+        return None
+    return True
+
+
+def _where(declaration: Declaration) -> str:
+    location = declaration.location
+    if location is None:
+        return "<model>"
+    return f"{location.source}:{location.line}" if location.line else location.source
+
+
+def build_observers(
+    model: Model, registry: Registry | None = None
+) -> tuple[list[Observer], list[str]]:
+    """The observers a model declares, and the problems of the ones left out.
+
+    A declaration without ``kind`` or with a kind nobody registered is a
+    :class:`ModelError`, as is a bad declaration of a known kind; a kind whose
+    plugin failed to load, or a plugin that fails to construct with anything but
+    a ``ModelError``, is left out and reported.
+    """
+    registry = registry if registry is not None else load_registry()
+    observers: list[Observer] = []
+    problems = list(registry.problems)
+    for declaration in model.observers:
+        kind = (declaration.attributes.get("kind") or "").strip()
+        location = declaration.location
+        source = location.source if location else model.source
+        line = location.line if location else None
+        if not kind:
+            raise ModelError("<observer> needs the attribute 'kind'", source=source, line=line)
+        cls = registry.get(kind)
+        if cls is None:
+            if kind in registry.broken:
+                problems.append(f"{_where(declaration)}: observer of kind {kind!r} left out")
+                continue
+            raise ModelError(
+                f"no observer kind {kind!r} (known kinds: {', '.join(sorted(registry.kinds))})",
+                source=source,
+                line=line,
+            )
+        try:
+            observers.append(cls(declaration, model))
+        except ModelError:
+            raise
+        except Exception as problem:
+            problems.append(
+                f"{_where(declaration)}: observer of kind {kind!r} failed to configure:"
+                f" {type(problem).__name__}: {problem}: disabled"
+            )
+    return observers, problems
+
+
+class Monitor:
+    """The observers of one model, evaluated together.
+
+    ``with Monitor(model) as monitor: monitor.setup(session); monitor.run(5.0, print)``.
+    ``clock`` is a monotonic clock (``time.monotonic``; tests pass a fake one and
+    call :meth:`step` themselves).
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        registry: Registry | None = None,
+        clock: Clock = time.monotonic,
+        tick: float = DEFAULT_TICK,
+        observers: Iterable[Observer] | None = None,
+    ) -> None:
+        self.model = model
+        self.clock = clock
+        self.tick = tick
+        if observers is None:
+            built, problems = build_observers(model, registry)
+        else:
+            built, problems = list(observers), []
+        self.observers: list[Observer] = built
+        self.active: list[Observer] = []
+        self.disabled: dict[str, str] = {}
+        self.problems: list[str] = problems
+        self._reported = 0
+        self.values: dict[str, bool | None] = {
+            atom: None for observer in built for atom in observer.atoms
+        }
+        self.started_at: float | None = None
+
+    @property
+    def atoms(self) -> list[str]:
+        """Every atom some observer yields, in declaration order."""
+        return list(self.values)
+
+    def known(self) -> dict[str, bool]:
+        """The observations that are not unknown (what a diagnosis can use)."""
+        return {atom: value for atom, value in self.values.items() if value is not None}
+
+    def _disable(self, observer: Observer, stage: str, problem: BaseException) -> None:
+        reason = f"{type(problem).__name__}: {problem}"
+        self.disabled[observer.name] = reason
+        self.problems.append(
+            f"{_where(observer.declaration)}: observer {observer.name} raised during {stage}:"
+            f" {reason}: disabled"
+        )
+        if observer in self.active:
+            self.active.remove(observer)
+        try:
+            observer.shutdown()
+        except Exception:
+            pass
+
+    def setup(self, session: Any = None) -> None:
+        """Set every observer up on ``session`` (None: observers that need none)."""
+        self.started_at = self.clock()
+        for observer in self.observers:
+            try:
+                observer.setup(session, self.clock)
+            except Exception as problem:
+                self._disable(observer, "setup", problem)
+            else:
+                self.active.append(observer)
+
+    def step(self, now: float | None = None) -> list[Change]:
+        """Evaluate every active observer at ``now`` and return the changes."""
+        if now is None:
+            now = self.clock()
+        if self.started_at is None:
+            self.started_at = now
+        merged: dict[str, bool | None] = {}
+        for observer in list(self.active):
+            try:
+                values = observer.evaluate(now)
+            except Exception as problem:
+                self._disable(observer, "evaluate", problem)
+                continue
+            for atom, value in values.items():
+                merged[atom] = conjunction(merged[atom], value) if atom in merged else value
+        changes: list[Change] = []
+        current = self.values
+        at = now - self.started_at
+        for atom, previous in current.items():
+            value = merged.get(atom)
+            if value is not previous:
+                current[atom] = value
+                changes.append(Change(at, atom, value))
+        return changes
+
+    def new_problems(self) -> list[str]:
+        """The problems not returned by an earlier call."""
+        fresh = self.problems[self._reported :]
+        self._reported = len(self.problems)
+        return fresh
+
+    def run(
+        self,
+        duration: float | None = None,
+        on_change: Callable[[Change], None] | None = None,
+        on_problem: Callable[[str], None] | None = None,
+        stop: threading.Event | None = None,
+    ) -> None:
+        """Evaluate at every tick until ``duration`` seconds passed or ``stop`` is set."""
+        stop = stop if stop is not None else threading.Event()
+        if self.started_at is None:
+            self.started_at = self.clock()
+        start = self.clock()
+        next_tick = start
+        while not stop.is_set():
+            now = self.clock()
+            if duration is not None and now - start >= duration:
+                break
+            for change in self.step(now):
+                if on_change is not None:
+                    on_change(change)
+            if on_problem is not None:
+                for problem in self.new_problems():
+                    on_problem(problem)
+            next_tick += self.tick
+            delay = next_tick - self.clock()
+            if delay > 0:
+                stop.wait(delay)
+            else:
+                next_tick = self.clock()
+
+    def shutdown(self) -> None:
+        """Shut every observer down (each once; errors are ignored)."""
+        for observer in self.observers:
+            try:
+                observer.shutdown()
+            except Exception:
+                pass
+        self.active = []
+
+    def __enter__(self) -> "Monitor":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.shutdown()

@@ -1,0 +1,327 @@
+"""The observer base class: configure, set up, evaluate at a given time, shut down.
+
+An observer is the seed's Definition 13 (Section 6.3): a tuple ``(S, Omega)`` of a
+specification ``S`` (the declaration's attributes) and the observation predicates
+``Omega`` it yields (:attr:`Observer.atoms`).  Beyond the seed, every observation
+is three-valued (true, false, unknown) and filtered by a start-up grace and a
+debounce of ``k`` consecutive readings, because observers that fire during
+start-up or flap are what users of ROS diagnostics and tug_observers complain
+about most.
+
+Lifecycle (the py_trees habit): ``__init__(declaration, model)`` only configures
+and raises :class:`mbd.errors.ModelError` for a bad declaration;
+``setup(session, clock)`` subscribes; ``evaluate(now)`` drains what the callbacks
+enqueued (:meth:`Observer.notify`) and returns the current value of every atom;
+``shutdown()`` releases.  Callbacks never evaluate: evaluation happens in the
+owner's loop.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import deque
+from typing import Any, Callable, ClassVar, Mapping
+
+from mbd.errors import ModelError
+from mbd.models.model import Declaration, Model
+
+__all__ = [
+    "Clock",
+    "Observer",
+    "ValueFilter",
+    "DEFAULT_GRACE_MS",
+]
+
+#: A monotonic clock: seconds as a float (``time.monotonic`` by default).
+Clock = Callable[[], float]
+#: Start-up grace when the declaration gives none.
+DEFAULT_GRACE_MS = 1000.0
+
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*$")
+
+
+class ValueFilter:
+    """Start-up grace and debounce of one atom's raw readings.
+
+    ``update(raw, now)`` takes one reading and returns the reported value:
+    a ``False`` reading before ``grace_until`` is no verdict (the reported value
+    stays as it is); an unknown reading makes the reported value unknown at once;
+    otherwise the reported value changes to ``raw`` after ``debounce``
+    consecutive readings of ``raw``.
+    """
+
+    __slots__ = ("debounce", "grace_until", "reported", "_candidate", "_streak")
+
+    def __init__(self, debounce: int = 1, grace_until: float = float("-inf")) -> None:
+        self.debounce = debounce
+        self.grace_until = grace_until
+        self.reported: bool | None = None
+        self._candidate: bool | None = None
+        self._streak = 0
+
+    def update(self, raw: bool | None, now: float) -> bool | None:
+        if raw is None:
+            self.reported = None
+            self._candidate = None
+            self._streak = 0
+            return None
+        if raw is False and now < self.grace_until:
+            return self.reported
+        if raw is self.reported:
+            self._candidate = None
+            self._streak = 0
+            return raw
+        if raw is self._candidate:
+            self._streak += 1
+        else:
+            self._candidate = raw
+            self._streak = 1
+        if self._streak >= self.debounce:
+            self.reported = raw
+            self._candidate = None
+            self._streak = 0
+        return self.reported
+
+
+class Observer:
+    """Base of every observer kind.
+
+    Subclasses set :attr:`kind`, list their own attributes in :attr:`attributes`
+    (the common ones, :attr:`COMMON_ATTRIBUTES`, are always allowed), configure
+    themselves in ``__init__`` (calling ``super().__init__`` first), subscribe in
+    :meth:`setup`, turn queued events into state in :meth:`on_event` and give the
+    raw reading of every atom in :meth:`read`.
+    """
+
+    kind: ClassVar[str] = ""
+    #: Attributes this kind accepts beyond :attr:`COMMON_ATTRIBUTES`.
+    attributes: ClassVar[frozenset[str]] = frozenset()
+    COMMON_ATTRIBUTES: ClassVar[frozenset[str]] = frozenset(
+        {"kind", "name", "atom", "grace-ms", "debounce"}
+    )
+
+    def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
+        self.declaration = declaration
+        self.model = model
+        allowed = self.COMMON_ATTRIBUTES | self.attributes
+        for attribute in declaration.attributes:
+            if attribute not in allowed:
+                raise self.error(
+                    f"<observer kind={self.kind!r}> has no attribute {attribute!r}"
+                    f" (it accepts {', '.join(sorted(allowed))})"
+                )
+        self.grace_ms = self.number("grace-ms", DEFAULT_GRACE_MS, minimum=0.0)
+        self.debounce = self.integer("debounce", 1, minimum=1)
+        self.atoms: tuple[str, ...] = ()
+        self.problems: list[str] = []
+        self._inbox: deque[tuple[float, str, Any]] = deque()
+        self._clock: Clock | None = None
+        self._filters: dict[str, ValueFilter] = {}
+        self.started_at: float | None = None
+
+    # -- configuration helpers -------------------------------------------------
+
+    @property
+    def name(self) -> str:
+        """The declared ``name``, else ``kind:atom``."""
+        given = self.declaration.attributes.get("name")
+        if given:
+            return given
+        return f"{self.kind}:{','.join(self.atoms)}" if self.atoms else self.kind
+
+    def error(self, message: str) -> ModelError:
+        """A :class:`ModelError` at this declaration's file and line."""
+        location = self.declaration.location
+        return ModelError(
+            message,
+            source=location.source if location else None,
+            line=location.line if location else None,
+        )
+
+    def text(self, attribute: str, default: str | None = None) -> str:
+        """An attribute's value; a missing attribute without default is an error."""
+        value = self.declaration.attributes.get(attribute)
+        if value is None or value.strip() == "":
+            if default is None:
+                raise self.error(
+                    f"<observer kind={self.kind!r}> needs the attribute {attribute!r}"
+                )
+            return default
+        return value.strip()
+
+    def optional(self, attribute: str) -> str | None:
+        """An attribute's stripped value, or None when absent or empty."""
+        value = self.declaration.attributes.get(attribute)
+        if value is None or value.strip() == "":
+            return None
+        return value.strip()
+
+    def number(
+        self,
+        attribute: str,
+        default: float | None = None,
+        minimum: float | None = None,
+        positive: bool = False,
+    ) -> float:
+        """A numeric attribute (``None`` default: required)."""
+        raw = self.optional(attribute)
+        if raw is None:
+            if default is None:
+                raise self.error(
+                    f"<observer kind={self.kind!r}> needs the attribute {attribute!r}"
+                )
+            return default
+        try:
+            value = float(raw)
+        except ValueError:
+            raise self.error(f"{attribute}={raw!r} is not a number") from None
+        if value != value or value in (float("inf"), float("-inf")):
+            raise self.error(f"{attribute}={raw!r} is not a finite number")
+        if positive and value <= 0:
+            raise self.error(f"{attribute}={raw!r} must be greater than 0")
+        if minimum is not None and value < minimum:
+            raise self.error(f"{attribute}={raw!r} must be at least {minimum:g}")
+        return value
+
+    def optional_number(self, attribute: str, positive: bool = False) -> float | None:
+        """A numeric attribute that may be absent."""
+        if self.optional(attribute) is None:
+            return None
+        return self.number(attribute, positive=positive)
+
+    def integer(self, attribute: str, default: int | None = None, minimum: int | None = None) -> int:
+        """An integer attribute (``None`` default: required)."""
+        raw = self.optional(attribute)
+        if raw is None:
+            if default is None:
+                raise self.error(
+                    f"<observer kind={self.kind!r}> needs the attribute {attribute!r}"
+                )
+            return default
+        try:
+            value = int(raw, 0)
+        except ValueError:
+            raise self.error(f"{attribute}={raw!r} is not an integer") from None
+        if minimum is not None and value < minimum:
+            raise self.error(f"{attribute}={raw!r} must be at least {minimum}")
+        return value
+
+    def boolean(self, attribute: str, default: bool = False) -> bool:
+        """A ``true``/``false`` attribute."""
+        raw = self.optional(attribute)
+        if raw is None:
+            return default
+        if raw.lower() in ("true", "yes", "1"):
+            return True
+        if raw.lower() in ("false", "no", "0"):
+            return False
+        raise self.error(f"{attribute}={raw!r} is not true or false")
+
+    def choice(self, attribute: str, choices: tuple[str, ...]) -> str:
+        """An attribute that takes one of ``choices`` (the first is the default)."""
+        value = self.text(attribute, choices[0])
+        if value not in choices:
+            raise self.error(f"{attribute}={value!r} is not one of {', '.join(choices)}")
+        return value
+
+    def connection_name(self, attribute: str = "connection") -> str:
+        """A connection name the model declares (any name when there is no model)."""
+        name = self.text(attribute)
+        if not _NAME.match(name):
+            raise self.error(f"{attribute}={name!r} is not a valid name")
+        if self.model is not None and self.model.connections and name not in self.model.connections:
+            if not self._model_mentions_connection(name):
+                raise self.error(f"{attribute}={name!r} names no connection of the model")
+        return name
+
+    def _model_mentions_connection(self, name: str) -> bool:
+        assert self.model is not None
+        for component in self.model.components.values():
+            for output in component.outputs:
+                if output.connection == name or name in output.inputs:
+                    return True
+        return False
+
+    def component_name(self, attribute: str = "component") -> str:
+        """A component name the model declares (any name when there is no model)."""
+        name = self.text(attribute)
+        if not _NAME.match(name):
+            raise self.error(f"{attribute}={name!r} is not a valid name")
+        if self.model is not None and self.model.components and name not in self.model.components:
+            raise self.error(f"{attribute}={name!r} names no component of the model")
+        return name
+
+    def connection_key(self, connection: str, attribute: str = "key") -> str:
+        """The Zenoh key to watch: the ``key`` attribute, else the connection's key."""
+        explicit = self.optional(attribute)
+        if explicit is not None:
+            return explicit
+        if self.model is not None:
+            declared = self.model.connections.get(connection)
+            if declared is not None and declared.key:
+                return declared.key
+        raise self.error(
+            f"connection {connection!r} has no Zenoh key: declare"
+            f" <connection name={connection!r} key=\"...\"/> or give {attribute}=\"...\""
+        )
+
+    def single_atom(self, default: str) -> tuple[str, ...]:
+        """The ``atom`` attribute if given, else ``default``."""
+        return (self.text("atom", default),)
+
+    # -- lifecycle ---------------------------------------------------------------
+
+    def setup(self, session: Any, clock: Clock) -> None:
+        """Connect to the running system.  Subclasses call ``super().setup`` first."""
+        self._clock = clock
+        self.started_at = clock()
+        grace_until = self.started_at + self.grace_ms / 1000.0
+        self._filters = {atom: ValueFilter(self.debounce, grace_until) for atom in self.atoms}
+
+    def notify(self, kind: str, payload: Any = None, at: float | None = None) -> None:
+        """Enqueue an event (safe from any thread: this is all a callback does)."""
+        if at is None:
+            clock = self._clock
+            at = clock() if clock is not None else 0.0
+        self._inbox.append((at, kind, payload))
+
+    def on_event(self, at: float, kind: str, payload: Any) -> None:
+        """Take one queued event into the observer's state (owner's loop only)."""
+
+    def reading(self, atom: str, value: bool | None, at: float) -> None:
+        """Take one reading of ``atom`` now, from :meth:`on_event` (for kinds whose
+        readings are events, such as ``value``: the debounce then counts samples)."""
+        self._filters[atom].update(value, at)
+
+    def read(self, now: float) -> Mapping[str, bool | None]:
+        """The raw reading of every atom at ``now``, before grace and debounce.
+
+        An atom left out of the mapping had no new reading (a kind that samples
+        less often than it is evaluated, such as ``processes``): its reported
+        value stays and its debounce count does not move.
+        """
+        raise NotImplementedError
+
+    def evaluate(self, now: float) -> dict[str, bool | None]:
+        """Drain the inbox, take one reading and return every atom's reported value."""
+        filters = self._filters
+        if not filters:  # evaluated without setup (pure tests): no grace
+            self._filters = filters = {atom: ValueFilter(self.debounce) for atom in self.atoms}
+        inbox = self._inbox
+        while inbox:
+            at, kind, payload = inbox.popleft()
+            self.on_event(at, kind, payload)
+        raw = self.read(now)
+        result: dict[str, bool | None] = {}
+        for atom, value_filter in filters.items():
+            if atom in raw:
+                result[atom] = value_filter.update(raw[atom], now)
+            else:
+                result[atom] = value_filter.reported
+        return result
+
+    def shutdown(self) -> None:
+        """Release what :meth:`setup` acquired.  Safe to call more than once."""
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name}>"

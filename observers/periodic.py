@@ -1,0 +1,79 @@
+"""The periodic event observer: connection e is produced at least every n ms.
+
+Seed Section 6.3, rule "produces e every n ms" (the *Periodic event production*
+observer of Section 6.5, which watched the CORBA event channel; here the Zenoh
+key of the connection).  Yields ``correct(e)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Mapping
+
+from mbd.models.model import Declaration, Model
+
+from observers.observer import Clock, Observer
+
+__all__ = ["PeriodicObserver", "EveryPeriod"]
+
+
+class EveryPeriod(Observer):
+    """Something happens at least every ``period-ms``: the timing rule shared by
+    the ``periodic``, ``calls`` and ``can`` kinds.
+
+    Unknown until the first event or until a period passed without one; true while
+    the last event is at most one period old; false as soon as it is older.
+    """
+
+    attributes: ClassVar[frozenset[str]] = frozenset({"period-ms"})
+
+    def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
+        super().__init__(declaration, model)
+        self.period = self.number("period-ms", positive=True) / 1000.0
+        self.last_at: float | None = None
+        self.count = 0
+
+    def on_event(self, at: float, kind: str, payload: Any) -> None:
+        self.count += 1
+        if self.last_at is None or at > self.last_at:
+            self.last_at = at
+
+    def read(self, now: float) -> Mapping[str, bool | None]:
+        last = self.last_at
+        if last is None:
+            start = self.started_at
+            if start is None:
+                self.started_at = start = now
+            verdict: bool | None = False if now - start > self.period else None
+        else:
+            verdict = now - last <= self.period
+        return {atom: verdict for atom in self.atoms}
+
+
+class PeriodicObserver(EveryPeriod):
+    """``<observer kind="periodic" connection="e" period-ms="n" [key=".."]/>``."""
+
+    kind: ClassVar[str] = "periodic"
+    attributes: ClassVar[frozenset[str]] = frozenset({"period-ms", "connection", "key"})
+
+    def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
+        super().__init__(declaration, model)
+        self.connection = self.connection_name()
+        self.key = self.connection_key(self.connection)
+        self.atoms = self.single_atom(f"correct({self.connection})")
+        self._subscriber: Any = None
+
+    def setup(self, session: Any, clock: Clock) -> None:
+        super().setup(session, clock)
+        if session is not None:
+            inbox = self._inbox
+            self._subscriber = session.declare_subscriber(
+                self.key, lambda sample: inbox.append((clock(), "sample", None))
+            )
+
+    def shutdown(self) -> None:
+        subscriber, self._subscriber = self._subscriber, None
+        if subscriber is not None:
+            try:
+                subscriber.undeclare()
+            except Exception:  # the session may already be closed
+                pass
