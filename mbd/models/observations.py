@@ -1,0 +1,118 @@
+"""Observation files (CONTRACTS.md section 2) and their validation against a theory.
+
+``{"observations": {"correct(MotionDelta)": false, "a": 3}}``: booleans for
+propositional atoms, numbers for value ports.  An atom the model lacks is an
+error (it is almost always a typo).  A DXC scenario file (``.scn``) is an
+observation file too: its last ``sensors`` line.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Mapping
+
+from mbd.errors import ObservationError
+from mbd.logic.rules import canonical_atom
+from mbd.logic.theory import Theory
+
+__all__ = ["load_observations", "validate_observations", "Observations"]
+
+Observations = dict[str, "bool | Fraction"]
+
+
+def _line_of(text: str, key: str) -> int | None:
+    """The line of the first occurrence of ``"key"`` in a JSON text."""
+    needle = json.dumps(key)
+    at = text.find(needle)
+    if at < 0:
+        at = text.find(key)
+    return None if at < 0 else text.count("\n", 0, at) + 1
+
+
+def _number(value: Any) -> Fraction:
+    if isinstance(value, int):
+        return Fraction(value)
+    return Fraction(str(value))  # exact decimal reading of a JSON float
+
+
+def validate_observations(
+    raw: Mapping[str, Any], theory: Theory, source: str | None = None, text: str | None = None
+) -> Observations:
+    """Canonical observations; ObservationError for unknown atoms or wrong value kinds."""
+    out: Observations = {}
+    abs_ = theory.ab_atoms()
+    for key, value in raw.items():
+        line = _line_of(text, key) if text is not None else None
+        if not isinstance(key, str):
+            raise ObservationError(f"observation name {key!r} is not a string", source, line)
+        name = canonical_atom(key)
+        if name in theory.value_ports:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ObservationError(f"value port {key!r} needs a number, not {json.dumps(value)}", source, line)
+            if isinstance(value, float) and (value != value or value in (float("inf"), float("-inf"))):
+                raise ObservationError(f"value port {key!r} has no finite value", source, line)
+            out[name] = _number(value)
+            continue
+        atom = theory.index.get(name)
+        if atom is None or name.startswith("_"):
+            raise ObservationError(f"unknown atom {key!r}: the model {theory.name!r} has no such atom", source, line)
+        if atom in abs_:
+            raise ObservationError(f"{key!r} is a diagnosis atom, not an observation", source, line)
+        if not isinstance(value, bool):
+            raise ObservationError(f"observation {key!r} needs true or false, not {json.dumps(value)}", source, line)
+        if name in out and out[name] != value:
+            raise ObservationError(f"observation {key!r} is given twice with different values", source, line)
+        out[name] = value
+    return out
+
+
+def load_observations(path: str | os.PathLike[str], theory: Theory) -> Observations:
+    """Read and validate an observation file (JSON, or a DXC ``.scn``)."""
+    source = str(path)
+    if source.lower().endswith(".scn"):
+        from mbd.formats.dxc import read_scenario
+
+        return validate_observations(read_scenario(source), theory, source)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ObservationError("file not found", source) from None
+    except IsADirectoryError:
+        raise ObservationError("is a folder, not an observation file", source) from None
+    except UnicodeDecodeError:
+        raise ObservationError("not a UTF-8 text file", source) from None
+    except OSError as exc:
+        raise ObservationError(f"cannot read file: {exc.strerror}", source) from None
+    try:
+        data = json.loads(text, object_pairs_hook=_no_duplicates)
+    except _DuplicateKey as exc:
+        raise ObservationError(f"observation {exc.key!r} is given twice", source, _line_of(text, exc.key)) from None
+    except json.JSONDecodeError as exc:
+        raise ObservationError(f"not valid JSON: {exc.msg}", source, exc.lineno, exc.colno) from None
+    if not isinstance(data, dict) or "observations" not in data:
+        raise ObservationError('expected a JSON object {"observations": {...}}', source, 1)
+    unknown = [k for k in data if k != "observations"]
+    if unknown:
+        raise ObservationError(f"unknown top-level key {unknown[0]!r}", source, _line_of(text, unknown[0]))
+    raw = data["observations"]
+    if not isinstance(raw, dict):
+        raise ObservationError('"observations" must be an object of atom names', source, _line_of(text, "observations"))
+    return validate_observations(raw, theory, source, text)
+
+
+class _DuplicateKey(Exception):
+    def __init__(self, key: str) -> None:
+        super().__init__(key)
+        self.key = key
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(key)
+        out[key] = value
+    return out

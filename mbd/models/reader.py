@@ -1,0 +1,421 @@
+"""The model file reader (CONTRACTS.md section 1), on lxml.
+
+Security: a model with a DOCTYPE is rejected (no DTD, no entities: that closes
+entity expansion and external-entity attacks), the parser never touches the
+network, and includes resolve relative to the including file and may not leave
+its folder.  The type libraries that ship with the package are included by
+name: ``<include library="hardware"/>``.
+
+Everything is checked here, so that what reaches the compiler is a valid
+:class:`~mbd.models.model.Model`: names, duplicate and unknown components,
+types, port bindings, dependency cycles.  Errors are
+:class:`~mbd.errors.ModelError` naming the file and line.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+from typing import Iterable
+
+import networkx as nx
+from lxml import etree
+
+from mbd.errors import ModelError
+from mbd.logic.formula import Formula, substitute
+from mbd.logic.rules import NAME_PATTERN, parse_rule
+from mbd.models.model import (
+    GATE_TYPES,
+    VALUE_TYPES,
+    Component,
+    Connection,
+    Declaration,
+    Dependency,
+    Location,
+    Model,
+    Output,
+    Rule,
+    TypeDef,
+)
+
+__all__ = ["load_model", "read_model_xml", "parse_xml", "LIBRARY_DIR", "check_name", "instantiate"]
+
+LIBRARY_DIR = Path(__file__).resolve().parent.parent / "library"
+_NAME = re.compile(rf"^(?:{NAME_PATTERN})$")
+_KEPT = {"observer": "observers", "repair": "declarations", "launch": "declarations"}
+_COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", "output", "description"}
+
+
+def check_name(name: str | None, what: str, loc: Location) -> str:
+    """``name`` if it is a valid name, else a ModelError at ``loc``."""
+    if name is None or name == "":
+        raise ModelError(f"{what} has no name", loc.source, loc.line)
+    if not _NAME.match(name):
+        raise ModelError(f"{what} name {name!r} is not a valid name", loc.source, loc.line)
+    return name
+
+
+def parse_xml(path: str | os.PathLike[str]) -> etree._ElementTree:
+    """Parse an XML file safely: no DTD, no entities, no network; errors name file and line."""
+    source = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise ModelError("file not found", source) from None
+    except IsADirectoryError:
+        raise ModelError("is a folder, not a model file", source) from None
+    except OSError as exc:
+        raise ModelError(f"cannot read file: {exc.strerror}", source) from None
+    doctype = re.search(rb"<!DOCTYPE", data)
+    if doctype is not None:
+        line = data[: doctype.start()].count(b"\n") + 1
+        raise ModelError("a DOCTYPE is not allowed in a model file (no DTDs or entities)", source, line)
+    parser = etree.XMLParser(
+        resolve_entities=False, no_network=True, load_dtd=False, dtd_validation=False,
+        huge_tree=False, remove_comments=True, remove_pis=True,
+    )
+    try:
+        tree = etree.ElementTree(etree.fromstring(data, parser, base_url=source))
+    except etree.XMLSyntaxError as exc:
+        line = exc.lineno if exc.lineno else None
+        message = exc.msg.split(", line ")[0] if exc.msg else "malformed XML"
+        raise ModelError(f"malformed XML: {message}", source, line) from None
+    if tree.docinfo.doctype:
+        raise ModelError("a DOCTYPE is not allowed in a model file (no DTDs or entities)", source, 1)
+    return tree
+
+
+def _local(tag: object) -> str:
+    if not isinstance(tag, str):
+        return ""
+    return tag.rsplit("}", 1)[-1]
+
+
+def _loc(element: etree._Element, source: str) -> Location:
+    return Location(source, element.sourceline)
+
+
+def _declaration(element: etree._Element, source: str) -> Declaration:
+    children = tuple(_declaration(child, source) for child in element if isinstance(child.tag, str))
+    return Declaration(
+        tag=_local(element.tag),
+        attributes=dict(element.attrib),
+        children=children,
+        text=(element.text or "").strip(),
+        location=_loc(element, source),
+    )
+
+
+def instantiate(formula: Formula, component: str) -> Formula:
+    """A type rule for one component: ``self`` replaced by the component's name."""
+
+    def rename(atom: str) -> str:
+        if atom == "self":
+            return component
+        if "(" in atom:
+            head, args = atom[:-1].split("(", 1)
+            return f"{head}({','.join(component if a == 'self' else a for a in args.split(','))})"
+        return atom
+
+    return substitute(formula, rename)
+
+
+class _Reader:
+    def __init__(self) -> None:
+        self.model: Model | None = None
+        self.stack: list[Path] = []
+        self.type_uses: list[tuple[str, Location]] = []
+        self.guards: list[tuple[str, Location]] = []
+        self.deferred_rules: list[tuple[str, str, Location]] = []  # (component, type, loc)
+        self.referenced: dict[str, Location] = {}
+
+    # -- files -----------------------------------------------------------------------
+    def read(self, path: Path, include_loc: Location | None = None) -> None:
+        resolved = path.resolve()
+        if resolved in self.stack:
+            loc = include_loc or Location(str(path))
+            raise ModelError(f"include cycle: {path} includes itself", loc.source, loc.line)
+        source = str(path)
+        tree = parse_xml(path)
+        root = tree.getroot()
+        if _local(root.tag) != "model":
+            raise ModelError(f"wrong root element <{_local(root.tag)}>: a model file has root <model>",
+                             source, root.sourceline)
+        fmt = root.get("format")
+        if fmt is not None and fmt != "1":
+            raise ModelError(f"unsupported model format {fmt!r} (this version reads format 1)", source, root.sourceline)
+        if self.model is None:
+            name = root.get("name") or path.stem
+            self.model = Model(name=name, source=source)
+        self.stack.append(resolved)
+        try:
+            for element in root:
+                if not isinstance(element.tag, str):
+                    continue
+                self.element(element, path)
+        finally:
+            self.stack.pop()
+
+    def include(self, element: etree._Element, path: Path) -> None:
+        loc = _loc(element, str(path))
+        href = element.get("href")
+        library = element.get("library")
+        if (href is None) == (library is None):
+            raise ModelError("<include> needs exactly one of href= or library=", loc.source, loc.line)
+        if library is not None:
+            if not _NAME.match(library):
+                raise ModelError(f"library name {library!r} is not a valid name", loc.source, loc.line)
+            target = LIBRARY_DIR / f"{library}.xml"
+            if not target.is_file():
+                known = ", ".join(sorted(p.stem for p in LIBRARY_DIR.glob("*.xml")))
+                raise ModelError(f"unknown library {library!r} (known: {known})", loc.source, loc.line)
+            self.read(target, loc)
+            return
+        assert href is not None
+        if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", href) or href.startswith("//"):
+            raise ModelError(f"include {href!r} is a URL; only relative paths are allowed", loc.source, loc.line)
+        if os.path.isabs(href):
+            raise ModelError(f"include {href!r} is an absolute path; only relative paths are allowed",
+                             loc.source, loc.line)
+        folder = path.resolve().parent
+        target = (folder / href).resolve()
+        try:
+            target.relative_to(folder)
+        except ValueError:
+            raise ModelError(f"include {href!r} leaves the folder of the including file", loc.source, loc.line) from None
+        if not target.is_file():
+            raise ModelError(f"included file {href!r} not found", loc.source, loc.line)
+        self.read(target, loc)
+
+    # -- elements -----------------------------------------------------------------------
+    def element(self, element: etree._Element, path: Path) -> None:
+        assert self.model is not None
+        tag = _local(element.tag)
+        source = str(path)
+        loc = _loc(element, source)
+        if tag == "include":
+            self.include(element, path)
+        elif tag == "component":
+            self.component(element, loc)
+        elif tag == "connection":
+            self.connection(element, loc)
+        elif tag == "dependency":
+            self.dependency(element, loc)
+        elif tag == "type":
+            self.typedef(element, loc)
+        elif tag == "rule":
+            self.rule(element, loc)
+        elif tag in _KEPT:
+            getattr(self.model, _KEPT[tag]).append(_declaration(element, source))
+        else:
+            raise ModelError(f"unknown element <{tag}>", source, loc.line)
+
+    def _attrs(self, element: etree._Element, allowed: Iterable[str], loc: Location) -> None:
+        allowed_set = set(allowed)
+        for key in element.attrib:
+            if key not in allowed_set:
+                raise ModelError(f"unknown attribute {key!r} on <{_local(element.tag)}>", loc.source, loc.line)
+
+    def component(self, element: etree._Element, loc: Location) -> None:
+        assert self.model is not None
+        self._attrs(element, _COMPONENT_ATTRS, loc)
+        name = check_name(element.get("name"), "component", loc)
+        if name in self.model.components:
+            first = self.model.components[name].location
+            where = f" (first declared at line {first.line})" if first and first.line else ""
+            raise ModelError(f"component {name!r} is declared twice{where}", loc.source, loc.line)
+        processes: int | None = None
+        if element.get("processes") is not None:
+            text = element.get("processes", "")
+            if not text.isdigit():
+                raise ModelError(f"processes={text!r} of component {name!r} is not a whole number",
+                                 loc.source, loc.line)
+            processes = int(text)
+        ctype = element.get("type")
+        outputs: list[Output] = []
+        for child in element:
+            if not isinstance(child.tag, str):
+                continue
+            cloc = _loc(child, loc.source)
+            if _local(child.tag) != "output":
+                raise ModelError(f"unknown element <{_local(child.tag)}> in component {name!r}",
+                                 cloc.source, cloc.line)
+            self._attrs(child, {"connection"}, cloc)
+            out = check_name(child.get("connection"), "output connection", cloc)
+            inputs: list[str] = []
+            for grand in child:
+                if not isinstance(grand.tag, str):
+                    continue
+                gloc = _loc(grand, loc.source)
+                if _local(grand.tag) != "input":
+                    raise ModelError(f"unknown element <{_local(grand.tag)}> in output {out!r}",
+                                     gloc.source, gloc.line)
+                self._attrs(grand, {"connection"}, gloc)
+                inputs.append(check_name(grand.get("connection"), "input connection", gloc))
+                self.referenced.setdefault(inputs[-1], gloc)
+            if any(o.connection == out for o in outputs):
+                raise ModelError(f"component {name!r} declares output {out!r} twice", cloc.source, cloc.line)
+            outputs.append(Output(out, tuple(dict.fromkeys(inputs))))
+            self.referenced.setdefault(out, cloc)
+        ports = {k: element.get(k, "") for k in ("in1", "in2", "out", "inputs", "output") if element.get(k) is not None}
+        if ctype is not None:
+            if outputs:
+                raise ModelError(f"component {name!r} has a type and SAM outputs; give it one or the other",
+                                 loc.source, loc.line)
+            if ctype in VALUE_TYPES:
+                for port in ("in1", "in2", "out"):
+                    check_name(ports.get(port), f"port {port} of {ctype} {name!r}", loc)
+                if "inputs" in ports or "output" in ports:
+                    raise ModelError(f"{ctype} {name!r} takes ports in1, in2 and out", loc.source, loc.line)
+            elif ctype in GATE_TYPES:
+                nets = ports.get("inputs", "").split()
+                if not nets:
+                    raise ModelError(f"gate {name!r} has no inputs= attribute", loc.source, loc.line)
+                for net in nets:
+                    check_name(net, f"input net of gate {name!r}", loc)
+                check_name(ports.get("output"), f"output net of gate {name!r}", loc)
+                if ctype in ("not", "buf") and len(nets) != 1:
+                    raise ModelError(f"{ctype} gate {name!r} takes exactly one input", loc.source, loc.line)
+                if {"in1", "in2", "out"} & set(ports):
+                    raise ModelError(f"gate {name!r} takes ports inputs and output", loc.source, loc.line)
+            else:
+                check_name(ctype, "type", loc)
+                if ports:
+                    raise ModelError(f"component {name!r} of type {ctype!r} takes no port attributes",
+                                     loc.source, loc.line)
+                self.type_uses.append((ctype, loc))
+                self.deferred_rules.append((name, ctype, loc))
+        elif ports:
+            raise ModelError(f"component {name!r} binds ports but has no type", loc.source, loc.line)
+        self.model.components[name] = Component(
+            name=name, type=ctype, processes=processes, outputs=tuple(outputs), ports=ports,
+            attributes=dict(element.attrib), location=loc,
+        )
+
+    def connection(self, element: etree._Element, loc: Location) -> None:
+        assert self.model is not None
+        name = check_name(element.get("name"), "connection", loc)
+        if name in self.model.connections:
+            raise ModelError(f"connection {name!r} is declared twice", loc.source, loc.line)
+        kind = element.get("kind", "event")
+        self.model.connections[name] = Connection(
+            name=name, kind=kind, key=element.get("key"), attributes=dict(element.attrib), location=loc
+        )
+
+    def dependency(self, element: etree._Element, loc: Location) -> None:
+        assert self.model is not None
+        self._attrs(element, {"component", "on", "strength"}, loc)
+        component = check_name(element.get("component"), "dependency component", loc)
+        on = check_name(element.get("on"), "dependency target", loc)
+        strength = element.get("strength", "strong")
+        if strength not in ("strong", "weak"):
+            raise ModelError(f"dependency strength {strength!r} is neither 'strong' nor 'weak'", loc.source, loc.line)
+        if component == on:
+            raise ModelError(f"dependency cycle: {component} depends on itself", loc.source, loc.line)
+        self.model.dependencies.append(Dependency(component, on, strength, loc))
+
+    def typedef(self, element: etree._Element, loc: Location) -> None:
+        assert self.model is not None
+        self._attrs(element, {"name", "description"}, loc)
+        name = check_name(element.get("name"), "type", loc)
+        if name in VALUE_TYPES or name in GATE_TYPES:
+            raise ModelError(f"type {name!r} is built in and cannot be redefined", loc.source, loc.line)
+        if name in self.model.types:
+            raise ModelError(f"type {name!r} is declared twice", loc.source, loc.line)
+        rules: list[tuple[str, Location | None]] = []
+        for child in element:
+            if not isinstance(child.tag, str):
+                continue
+            cloc = _loc(child, loc.source)
+            if _local(child.tag) != "rule":
+                raise ModelError(f"unknown element <{_local(child.tag)}> in type {name!r}", cloc.source, cloc.line)
+            self._attrs(child, set(), cloc)
+            text = child.text or ""
+            parse_rule(text, cloc.source, cloc.line)  # syntax errors point at the type
+            rules.append((text, cloc))
+        self.model.types[name] = TypeDef(name, tuple(rules), loc)
+
+    def rule(self, element: etree._Element, loc: Location) -> None:
+        assert self.model is not None
+        self._attrs(element, {"component"}, loc)
+        text = element.text or ""
+        formula = parse_rule(text, loc.source, loc.line)
+        guard = element.get("component")
+        if guard is not None:
+            check_name(guard, "rule component", loc)
+            self.guards.append((guard, loc))
+        self.model.rules.append(Rule(text=" ".join(text.split()), formula=formula, guard=guard, location=loc))
+
+    # -- whole-model checks -------------------------------------------------------------
+    def finish(self) -> Model:
+        model = self.model
+        assert model is not None
+        for ctype, loc in self.type_uses:
+            if ctype not in model.types:
+                raise ModelError(f"unknown component type {ctype!r}", loc.source, loc.line)
+        for guard, loc in self.guards:
+            if guard not in model.components:
+                raise ModelError(f"rule names unknown component {guard!r}", loc.source, loc.line)
+        for name, ctype, _loc_ in self.deferred_rules:
+            for text, rloc in model.types[ctype].rules:
+                formula = instantiate(parse_rule(text, rloc.source if rloc else None, rloc.line if rloc else None), name)
+                model.rules.append(Rule(" ".join(text.split()), formula, guard=name, location=rloc))
+        for dep in model.dependencies:
+            for end in (dep.component, dep.on):
+                if end not in model.components:
+                    loc = dep.location or Location(model.source)
+                    raise ModelError(f"dependency names unknown component {end!r}", loc.source, loc.line)
+        check_dependency_cycles(model)
+        for name, loc in self.referenced.items():
+            if name not in model.connections:
+                model.connections[name] = Connection(name=name, location=loc)
+        return model
+
+
+def check_dependency_cycles(model: Model) -> None:
+    """Raise a ModelError naming a cycle of dependencies (strong or weak), if any."""
+    graph = nx.DiGraph()
+    for dep in model.dependencies:
+        graph.add_edge(dep.component, dep.on, dependency=dep)
+    try:
+        cycle = nx.find_cycle(graph)
+    except nx.NetworkXNoCycle:
+        return
+    names = [edge[0] for edge in cycle] + [cycle[0][0]]
+    dep = graph.edges[cycle[0][0], cycle[0][1]]["dependency"]
+    loc = dep.location or Location(model.source)
+    raise ModelError(f"dependency cycle: {' -> '.join(names)}", loc.source, loc.line)
+
+
+def read_model_xml(path: str | os.PathLike[str]) -> Model:
+    """Read a model XML file (and its includes) into a checked :class:`Model`."""
+    reader = _Reader()
+    reader.read(Path(path))
+    return reader.finish()
+
+
+def load_model(path: str | os.PathLike[str]) -> Model:
+    """Read any model file: model XML, ISCAS ``.bench`` netlist or DXC system catalog."""
+    text_path = str(path)
+    if text_path.lower().endswith(".bench"):
+        from mbd.formats.bench import read_bench
+
+        return read_bench(text_path)
+    tree_root = _peek_root(Path(path))
+    if tree_root == "systemCatalog":
+        from mbd.formats.dxc import read_system
+
+        return read_system(text_path)
+    return read_model_xml(path)
+
+
+def _peek_root(path: Path) -> str:
+    """The local name of the root element, or "" when it cannot be seen cheaply."""
+    try:
+        with path.open("rb") as handle:
+            head = handle.read(8192)
+    except OSError:
+        return ""
+    match = re.search(rb"<(?![?!])(?:[A-Za-z_][\w.-]*:)?([A-Za-z_][\w.-]*)", head)
+    return match.group(1).decode() if match else ""
