@@ -2,15 +2,29 @@
 
 Each gate ``g`` with inputs ``i1..ik`` and output ``o`` contributes the clauses of
 ``not AB(g) implies (o iff f(i1, ..., ik))``.  Any number of inputs.
+
+Wide gates are encoded in linear size: an AND/OR/NAND/NOR of k inputs is the
+k + 1 clauses of its Tseitin definition guarded by ``AB(g)`` (no auxiliary
+atoms); an XOR/XNOR of k inputs is a chain of k - 2 unguarded two-input XOR
+definitions through fresh atoms and one guarded two-input XOR at the end (4
+clauses per link, where the flat CNF would need 2^(k-1) clauses).
+
+:func:`encode_gate` also records the gate's structure (kind, input and output
+atoms) on the theory; :func:`gate_structure` returns it.  Circuit engines
+(:mod:`mbd.search.maxsat`) use it for simulation and cone-of-influence
+reductions; a theory that holds clauses other than gates' gets no structure
+(:func:`gate_structure` returns None) and is handled by SAT alone.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 from mbd.errors import ModelError
 from mbd.logic.theory import Theory
 from mbd.models.model import Component
 
-__all__ = ["encode_gate", "evaluate_gate", "GATE_FUNCTIONS"]
+__all__ = ["encode_gate", "evaluate_gate", "gate_structure", "GateInfo", "GATE_FUNCTIONS"]
 
 GATE_FUNCTIONS = ("and", "or", "nand", "nor", "xor", "xnor", "not", "buf")
 
@@ -30,8 +44,50 @@ def evaluate_gate(kind: str, values: list[bool]) -> bool:
     return (not out) if kind in ("nand", "nor", "xnor", "not") else out
 
 
+@dataclass(frozen=True)
+class GateInfo:
+    """A gate as the theory sees it: component index, kind, input atoms, output atom."""
+
+    component: int
+    kind: str
+    inputs: tuple[int, ...]
+    output: int
+
+
+_STRUCTURE = "_mbd_gate_structure"
+
+
+def gate_structure(theory: Theory) -> list[GateInfo] | None:
+    """The gates :func:`encode_gate` added, if the theory consists of gates only.
+
+    None when some component or clause did not come from :func:`encode_gate`
+    (a mixed theory), so that callers fall back to reasoning on clauses.
+    """
+    record = theory.__dict__.get(_STRUCTURE)
+    if record is None:
+        return None
+    gates, clause_count = record
+    if clause_count != len(theory.clauses) or len(gates) != len(theory.components):
+        return None
+    return list(gates.values())
+
+
 def encode_gate(theory: Theory, component: Component) -> None:
     """Add the clauses of one gate component to the theory."""
+    before = len(theory.clauses)
+    _encode(theory, component)
+    gates, clause_count = theory.__dict__.get(_STRUCTURE, ({}, 0))
+    index = theory.component_index[component.name]
+    if clause_count == before and index not in gates:
+        gates[index] = GateInfo(index, component.type or "",
+                                tuple(theory.index[n] for n in component.gate_inputs),
+                                theory.index[component.gate_output])
+        theory.__dict__[_STRUCTURE] = (gates, len(theory.clauses))
+    else:  # something else added clauses in between: structure no longer describes the theory
+        theory.__dict__[_STRUCTURE] = ({}, -1)
+
+
+def _encode(theory: Theory, component: Component) -> None:
     kind = component.type or ""
     inputs = [theory.atom(net) for net in component.gate_inputs]
     output = theory.atom(component.gate_output)
@@ -74,4 +130,6 @@ def encode_gate(theory: Theory, component: Component) -> None:
                 (ab, o, -acc, last), (ab, o, acc, -last),
             ])
     else:
-        raise ModelError(f"unknown gate type {kind!r}")
+        raise ModelError(f"unknown gate type {kind!r} of gate {component.name!r}",
+                         component.location.source if component.location else None,
+                         component.location.line if component.location else None)

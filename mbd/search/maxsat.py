@@ -1,0 +1,328 @@
+"""MaxSAT-style minimum-cardinality diagnosis for circuits (weak fault model).
+
+Two engines behind the :class:`mbd.search.engine.Engine` protocol:
+
+* :class:`PlainRc2Engine` (``rc2-plain``), the peer baseline: per scenario a fresh
+  RC2 (Ignatiev, Morgado, Marques-Silva 2018, "RC2: an efficient MaxSAT
+  solver") over the hard clauses SD + OBS and one soft clause ``not AB(c)`` per
+  component, enumerating the minimum-cost models and blocking each found
+  diagnosis by the clause ``not AB(d1) or ... or not AB(dk)``.
+* :class:`MaxSatEngine` (``maxsat``), the fast one, in the spirit of the
+  SAT-based diagnosers of Metodi, Stern, Kalech and Codish (JAIR 2014, "A novel
+  SAT-based approach to model based diagnosis") and of the DXC entries:
+
+  1. one incremental SAT solver per system, built once; observations are
+     assumptions, so nothing of a scenario stays in the solver (its blocking
+     clauses carry a per-scenario activation literal that is retired after);
+  2. an incremental totalizer (Bailleux and Boufkhad 2003; Martins et al.
+     2014) over the AB atoms: ``sum AB <= k`` is one assumption literal, so the
+     search for the minimum cardinality and the enumeration of the whole
+     ambiguity group at that cardinality run on the same solver, one SAT call
+     per diagnosis plus one per cardinality level;
+  3. on a gates-only theory with every primary input observed, bit-parallel
+     simulation settles the two commonest cases without SAT: "no fault" (the
+     prediction matches) and the complete group of single-gate diagnoses
+     (parallel-fault simulation of every gate in the intersection of the fan-in
+     cones of the wrong outputs);
+  4. cone of influence: a gate from which no observed net can be reached is
+     assumed normal (argued at :meth:`MaxSatEngine._relevant`).
+
+Every reduction keeps the answer exact; each is argued where it is applied.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Iterable
+
+from pysat.card import ITotalizer
+from pysat.examples.rc2 import RC2
+from pysat.formula import WCNF
+from pysat.solvers import Solver
+
+from mbd.circuits.netlist import Circuit, circuit_of
+from mbd.logic.theory import Theory
+from mbd.search.engine import EngineResult, Observations
+
+__all__ = ["MaxSatEngine", "PlainRc2Engine", "DEFAULT_SOLVER"]
+
+#: The incremental SAT solver (python-sat name).  Glucose 4 measured fastest on the DXC set.
+DEFAULT_SOLVER = "glucose4"
+
+
+def _sorted(diagnoses: Iterable[frozenset[int]]) -> list[frozenset[int]]:
+    return sorted(set(diagnoses), key=lambda d: (len(d), sorted(d)))
+
+
+class _Deadline:
+    """Interrupts a solver at a ``time.perf_counter()`` deadline (one timer per diagnosis)."""
+
+    def __init__(self, solver: Solver, deadline: float | None) -> None:
+        self.solver = solver
+        self.deadline = deadline
+        self.timer: threading.Timer | None = None
+
+    def __enter__(self) -> "_Deadline":
+        if self.deadline is not None:
+            delay = max(0.0, self.deadline - time.perf_counter())
+            self.timer = threading.Timer(delay, self.solver.interrupt)
+            self.timer.daemon = True
+            self.timer.start()
+        return self
+
+    def expired(self) -> bool:
+        return self.deadline is not None and time.perf_counter() >= self.deadline
+
+    def __exit__(self, *exc: object) -> None:
+        if self.timer is not None:
+            self.timer.cancel()
+            self.timer.join()
+            self.solver.clear_interrupt()
+
+
+class MaxSatEngine:
+    """Minimum-cardinality (or all minimal) diagnoses with one reusable SAT solver per theory."""
+
+    name = "maxsat"
+
+    def __init__(self, theory: Theory, *, solver: str = DEFAULT_SOLVER, simulate: bool = True) -> None:
+        if theory.values:
+            raise ValueError("the maxsat engine handles propositional theories only")
+        self.theory = theory
+        self.circuit: Circuit | None = circuit_of(theory) if simulate else None
+        self.solver = Solver(name=solver, bootstrap_with=theory.clauses)
+        self.top = theory.num_atoms
+        self.ab = list(theory.ab)
+        self.component_of = {atom: index for index, atom in enumerate(self.ab)}
+        # Prefer "normal": the solver's first guess for every AB atom is false.
+        self.solver.set_phases([-a for a in self.ab])
+        self.totalizer: ITotalizer | None = None
+        self._relevant_cache: dict[frozenset[int], frozenset[int]] = {}
+        self.sat_calls = 0
+
+    # -- cardinality ---------------------------------------------------------------------
+    def _at_most(self, k: int) -> int | None:
+        """An assumption literal meaning ``sum AB <= k`` (None when k >= all components)."""
+        n = len(self.ab)
+        if k >= n:
+            return None
+        if self.totalizer is None:
+            self.totalizer = ITotalizer(lits=self.ab, ubound=max(k + 1, 3), top_id=self.top)
+            self.solver.append_formula(self.totalizer.cnf.clauses)
+            self.top = self.totalizer.top_id
+        elif self.totalizer.ubound < k + 1:
+            self.totalizer.increase(ubound=min(n, max(k + 1, 2 * self.totalizer.ubound)), top_id=self.top)
+            if self.totalizer.nof_new:
+                self.solver.append_formula(self.totalizer.cnf.clauses[-self.totalizer.nof_new:])
+            self.top = max(self.top, self.totalizer.top_id)
+        return -self.totalizer.rhs[k]
+
+    def _solve(self, assumptions: list[int], guard: _Deadline) -> bool | None:
+        if guard.expired():
+            return None
+        self.sat_calls += 1
+        if guard.deadline is None:
+            return self.solver.solve(assumptions=assumptions)
+        return self.solver.solve_limited(assumptions=assumptions, expect_interrupt=True)
+
+    # -- reductions ------------------------------------------------------------------------
+    def _relevant(self, observed: frozenset[int]) -> frozenset[int]:
+        """Components that can be in a minimal diagnosis given which atoms are observed.
+
+        Cone of influence (weak fault model).  Claim: a gate g from which no
+        observed net is reachable is in no subset-minimal diagnosis.  Proof: let
+        D contain g and let M be a model of SD + OBS + AB(D) + not AB(rest).
+        Recompute, in topological order, g's output by g's function and every
+        net downstream of g by its gate's function if that gate is normal, and
+        keep its value in M if it is abnormal (weak model: anything goes).  No
+        net outside g's fan-out cone changes, and no net inside it is observed,
+        so the result is a model of SD + OBS + AB(D - g) + not AB(rest + g):
+        D - g is a diagnosis and D was not minimal.  Hence assuming not AB(g)
+        loses no minimal (and so no minimum-cardinality) diagnosis.
+
+        Without circuit structure every component is relevant.
+        """
+        if self.circuit is None:
+            return frozenset(range(len(self.ab)))
+        cached = self._relevant_cache.get(observed)
+        if cached is None:
+            cached = frozenset(self.circuit.fanin_cone(observed))
+            if len(self._relevant_cache) < 64:
+                self._relevant_cache[observed] = cached
+        return cached
+
+    def _by_simulation(self, observations: Observations, stats: dict[str, float | int]
+                       ) -> tuple[list[frozenset[int]], int]:
+        """Settle "no fault" and "single faults" by bit-parallel simulation, if possible.
+
+        Applies to a gates-only, acyclic theory whose primary inputs are all
+        observed.  Then the all-normal prediction is unique, so D = {} is a
+        diagnosis iff every observed net matches it.  Otherwise a single gate g
+        is a diagnosis iff some output value of g makes every observed net match;
+        its function's value gives the (failing) prediction, so g is a
+        diagnosis iff flipping g's output reproduces every observation.  Only
+        gates in the fan-in cone of every wrong net can do so (a wrong net that
+        g cannot reach keeps its predicted value), so only those are simulated,
+        one per lane.  Returns ``([{}], 0)`` when nothing is wrong,
+        ``(singles, 1)`` with the complete single-fault group, ``([], 2)`` when
+        the minimum cardinality is at least 2, and ``([], 0)`` when simulation
+        does not apply.
+        """
+        circuit = self.circuit
+        if circuit is None:
+            return [], 0
+        index = self.theory.index
+        inputs: dict[int, int] = {}
+        for atom in circuit.primary_inputs:
+            value = observations.get(self.theory.atoms[atom])
+            if not isinstance(value, bool):
+                return [], 0
+            inputs[atom] = int(value)
+        checks = [(index[name], bool(value)) for name, value in observations.items()
+                  if index[name] in circuit.driver]
+        stats["simulations"] = int(stats.get("simulations", 0)) + 1
+        predicted = circuit.simulate(inputs)
+        wrong = [atom for atom, value in checks if predicted[atom] != int(value)]
+        if not wrong:
+            return [frozenset()], 0
+        candidates: set[int] | None = None
+        for atom in wrong:
+            cone = circuit.fanin_cone([atom])
+            candidates = cone if candidates is None else candidates & cone
+            if not candidates:
+                break
+        lanes = sorted(candidates or ())
+        stats["single_candidates"] = len(lanes)
+        if not lanes:
+            return [], 2
+        width = len(lanes)
+        full = (1 << width) - 1
+        words = {atom: (full if v else 0) for atom, v in inputs.items()}
+        flips = {component: 1 << lane for lane, component in enumerate(lanes)}
+        stats["simulations"] = int(stats["simulations"]) + 1
+        values = circuit.simulate(words, width, flips=flips)
+        ok = full
+        for atom, value in checks:
+            ok &= values[atom] if value else ~values[atom] & full
+            if not ok:
+                break
+        found = [frozenset({component}) for lane, component in enumerate(lanes) if ok >> lane & 1]
+        return found, 1 if found else 2
+
+    # -- the search ------------------------------------------------------------------------
+    def diagnose(self, observations: Observations, *, all_minimal: bool = False,
+                 max_card: int | None = None, deadline: float | None = None) -> EngineResult:
+        """Every minimum-cardinality diagnosis (or every minimal one with ``all_minimal``)."""
+        start = time.perf_counter()
+        calls_before = self.sat_calls
+        stats: dict[str, float | int] = {}
+        theory = self.theory
+        obs_lits = [theory.index[name] if value else -theory.index[name]
+                    for name, value in observations.items()]
+        limit = len(self.ab) if max_card is None else max_card
+        found: list[frozenset[int]] = []
+        complete = True
+        quick, lower = self._by_simulation(observations, stats)
+        if quick == [frozenset()] or (quick and not all_minimal) or (quick and limit <= 1):
+            return self._result(quick, True, start, calls_before, stats, lower)
+        observed = frozenset(theory.index[name] for name in observations)
+        relevant = self._relevant(observed)
+        stats["relevant"] = len(relevant)
+        fixed = [-self.ab[c] for c in range(len(self.ab)) if c not in relevant]
+        self.top += 1
+        act = self.top  # activation literal of this scenario's blocking clauses
+        for diagnosis in quick:  # single faults found by simulation (all_minimal only)
+            found.append(diagnosis)
+            self.solver.add_clause([-act] + [-self.ab[c] for c in diagnosis])
+        level = 2 if quick else lower
+        with _Deadline(self.solver, deadline) as guard:
+            while level <= limit:
+                bound = self._at_most(level)
+                base = obs_lits + fixed + [act]
+                assumptions = base + ([bound] if bound is not None else [])
+                answer = self._solve(assumptions, guard)
+                if answer is None:
+                    complete = False
+                    break
+                if not answer:
+                    if found and not all_minimal:
+                        break
+                    if all_minimal:
+                        # every minimal diagnosis is blocked once no model is left at any cardinality
+                        rest = self._solve(base, guard)
+                        if rest is None:
+                            complete = False
+                            break
+                        if not rest:
+                            break
+                    level += 1
+                    continue
+                model = self.solver.get_model()
+                diagnosis = frozenset(c for c in relevant if model[self.ab[c] - 1] > 0)
+                # With sum AB <= level and no diagnosis below `level` left unblocked, the
+                # true AB atoms are a diagnosis (weak fault model: these gates abnormal, the
+                # rest normal is exactly this model) of cardinality `level`, and minimal.
+                found.append(diagnosis)
+                self.solver.add_clause([-act] + [-self.ab[c] for c in diagnosis])
+            else:
+                if level > limit and not all_minimal and not found:
+                    complete = False
+        self.solver.add_clause([-act])  # retire this scenario's blocking clauses
+        return self._result(found, complete, start, calls_before, stats, level)
+
+    def _result(self, diagnoses: list[frozenset[int]], complete: bool, start: float,
+                calls_before: int, stats: dict[str, float | int], level: int) -> EngineResult:
+        stats["sat_calls"] = self.sat_calls - calls_before
+        stats["cardinality"] = min((len(d) for d in diagnoses), default=level)
+        stats["seconds"] = time.perf_counter() - start
+        return EngineResult(diagnoses=_sorted(diagnoses), complete=complete, engine=self.name,
+                            stats=stats)
+
+
+class PlainRc2Engine:
+    """The peer baseline: a fresh RC2 per scenario, straightforward encoding, no reductions."""
+
+    name = "rc2-plain"
+
+    def __init__(self, theory: Theory) -> None:
+        self.theory = theory
+
+    def diagnose(self, observations: Observations, *, all_minimal: bool = False,
+                 max_card: int | None = None, deadline: float | None = None) -> EngineResult:
+        start = time.perf_counter()
+        theory = self.theory
+        wcnf = WCNF()
+        for clause in theory.clauses:
+            wcnf.append(list(clause))
+        for name, value in observations.items():
+            wcnf.append([theory.index[name] if value else -theory.index[name]])
+        for atom in theory.ab:
+            wcnf.append([-atom], weight=1)
+        found: list[frozenset[int]] = []
+        complete = True
+        calls = 0
+        best: int | None = None
+        with RC2(wcnf) as rc2:
+            while True:
+                if deadline is not None and time.perf_counter() >= deadline:
+                    complete = False
+                    break
+                model = rc2.compute()
+                calls += 1
+                if model is None:
+                    break
+                cost = rc2.cost
+                if max_card is not None and cost > max_card:
+                    break
+                if best is None:
+                    best = cost
+                if cost > best and not all_minimal:
+                    break
+                diagnosis = frozenset(c for c, atom in enumerate(theory.ab) if model[atom - 1] > 0)
+                found.append(diagnosis)
+                rc2.add_clause([-theory.ab[c] for c in diagnosis])
+                if not diagnosis:
+                    break
+        return EngineResult(diagnoses=_sorted(found), complete=complete, engine=self.name,
+                            stats={"seconds": time.perf_counter() - start, "maxsat_calls": calls})
