@@ -1,0 +1,7 @@
+"""``python -m mbd`` runs the ``mbd`` command."""
+
+import sys
+
+from mbd.cli.main import main
+
+sys.exit(main())

@@ -1,0 +1,73 @@
+"""``mbd diagnose MODEL OBS``: the diagnoses of one observation set."""
+
+from __future__ import annotations
+
+import argparse
+
+from rich.markup import escape
+
+from mbd.cli.common import console, non_negative_int, positive_float, print_json
+from mbd.models.observations import load_observations
+from mbd.models.reader import load_model
+from mbd.search.diagnose import ENGINES, Diagnoser, DiagnosisResult
+
+__all__ = ["register", "run", "render_text"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    parser = subparsers.add_parser(
+        "diagnose", help="find the faulty components",
+        description="Diagnose a model (XML, .bench, DXC catalog) against observations (JSON or .scn).",
+    )
+    parser.add_argument("model", metavar="MODEL")
+    parser.add_argument("observations", metavar="OBS")
+    parser.add_argument("--all", action="store_true", dest="all_minimal",
+                        help="every subset-minimal diagnosis (default: all minimum-cardinality ones)")
+    parser.add_argument("--max-card", type=non_negative_int, default=None, metavar="K",
+                        help="largest diagnosis size to search")
+    parser.add_argument("--engine", choices=ENGINES, default="auto")
+    parser.add_argument("--timeout", type=positive_float, default=None, metavar="S",
+                        help="seconds; past it the best answer so far is reported with complete false")
+    parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    model = load_model(args.model)
+    diagnoser = Diagnoser(model, engine=args.engine)
+    observations = load_observations(args.observations, diagnoser.theory)
+    result = diagnoser.diagnose(
+        observations, all_minimal=args.all_minimal, max_card=args.max_card, timeout=args.timeout, validated=True
+    )
+    if args.format == "json":
+        print_json(result.to_json())
+    else:
+        render_text(result, args.all_minimal)
+    return result.exit_status
+
+
+def _set(names: list[str]) -> str:
+    return "{" + ", ".join(names) + "}"
+
+
+def render_text(result: DiagnosisResult, all_minimal: bool = False) -> None:
+    out = console()
+    kind = "minimal" if all_minimal else "minimum-cardinality"
+    if result.consistent:
+        out.print(f"[bold green]{escape(result.model)}: no fault[/] - the observations agree with the model.")
+    elif result.diagnoses:
+        n = len(result.diagnoses)
+        out.print(f"[bold red]{escape(result.model)}: fault diagnosed[/] - {n} {kind} diagnos{'is' if n == 1 else 'es'}:")
+        for diagnosis in result.diagnoses:
+            out.print(f"  {escape(_set(diagnosis))}")
+    else:
+        out.print(f"[bold yellow]{escape(result.model)}: no diagnosis found[/] within the limits.")
+    if result.conflicts:
+        out.print("conflicts: " + escape(", ".join(_set(c) for c in result.conflicts)))
+    if not result.complete:
+        out.print("[yellow]incomplete[/]: a limit stopped the search; more diagnoses may exist.")
+    stats = result.stats
+    out.print(
+        f"engine {result.engine}, {stats.get('checks', 0)} checks, "
+        f"{float(stats.get('seconds', 0)) * 1000:.3f} ms (compile {float(stats.get('compile_seconds', 0)) * 1000:.3f} ms)"
+    )

@@ -1,0 +1,57 @@
+"""``mbd validate MODEL``: check a model file without diagnosing.
+
+Reads and compiles the model, checks its repair policy and launch elements, and
+runs every validator registered in the entry-point group ``mbd.validators``
+(observer declarations are checked that way by the observers package).
+"""
+
+from __future__ import annotations
+
+import argparse
+from importlib.metadata import entry_points
+
+from mbd.cli.common import console
+from mbd.errors import MbdError
+from mbd.models.compiler import compile_model
+from mbd.models.reader import load_model
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    parser = subparsers.add_parser("validate", help="check a model file")
+    parser.add_argument("model", metavar="MODEL")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    model = load_model(args.model)
+    theory = compile_model(model)
+    try:
+        from mbd.repair.policy import parse_policy
+    except ImportError:
+        parse_policy = None  # type: ignore[assignment]
+    if parse_policy is not None:
+        parse_policy(model)
+    try:
+        from mbd.repair.launch import parse_launch_specs as parse_launch
+    except ImportError:
+        parse_launch = None
+    if parse_launch is not None:
+        parse_launch(model)
+    for entry in entry_points(group="mbd.validators"):
+        try:
+            validator = entry.load()
+        except Exception:
+            continue  # a broken plugin is not the model's fault
+        try:
+            validator(model)
+        except MbdError:
+            raise
+    console().print(
+        f"{args.model}: valid - {len(model.components)} components, {len(model.connections)} connections, "
+        f"{len(model.dependencies)} dependencies, {len(model.observers)} observers; "
+        f"{len(theory.clauses)} clauses, {'Horn' if theory.is_horn() else 'not Horn'}",
+        markup=False,
+    )
+    return 0
