@@ -60,12 +60,12 @@ class ConditionalObserver(Observer):
             self.pending.append(at)
         elif kind == "response" and self.pending:
             oldest = self.pending[0]
-            self.verdict = at - oldest <= self.within
+            self.verdict = at <= oldest + self.within
             self.pending.clear()
 
     def read(self, now: float) -> Mapping[str, bool | None]:
         verdict = self.verdict
-        if self.pending and now - self.pending[0] > self.within:
+        if self.pending and now > self.pending[0] + self.within:
             verdict = False
         return {atom: verdict for atom in self.atoms}
 

@@ -75,7 +75,7 @@ class LivelinessObserver(Observer):
         else:
             # No token seen yet: unknown while the history query may still answer.
             start = self.started_at if self.started_at is not None else now
-            verdict = False if now - start >= HISTORY_WAIT else None
+            verdict = False if now >= start + HISTORY_WAIT else None
         return {atom: verdict for atom in self.atoms}
 
     def shutdown(self) -> None:

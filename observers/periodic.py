@@ -43,9 +43,9 @@ class EveryPeriod(Observer):
             start = self.started_at
             if start is None:
                 self.started_at = start = now
-            verdict: bool | None = False if now - start > self.period else None
+            verdict: bool | None = False if now > start + self.period else None
         else:
-            verdict = now - last <= self.period
+            verdict = now <= last + self.period
         return {atom: verdict for atom in self.atoms}
 
 

@@ -133,7 +133,7 @@ class ProcessObserver(Observer):
         return self.matcher.pids()
 
     def read(self, now: float) -> Mapping[str, bool | None]:
-        if self.last_scan is not None and now - self.last_scan < self.period:
+        if self.last_scan is not None and now < self.last_scan + self.period:
             return {}
         self.last_scan = now
         self.running = self.scan()

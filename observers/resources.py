@@ -85,7 +85,7 @@ class ResourcesObserver(Observer):
         return ResourceSample(cpu_percent, memory / 2**20, len(cpu_seconds))
 
     def read(self, now: float) -> Mapping[str, bool | None]:
-        if self.last_sample_at is not None and now - self.last_sample_at < self.period:
+        if self.last_sample_at is not None and now < self.last_sample_at + self.period:
             return {}
         self.last_sample_at = now
         sample = self.last = self.measure(now)

@@ -120,7 +120,7 @@ class ValueObserver(Observer):
         # Each sample is one reading (taken in on_event); only staleness is read here.
         if self.last_at is None:
             return {self.atoms[0]: None}
-        if self.stale is not None and now - self.last_at > self.stale:
+        if self.stale is not None and now > self.last_at + self.stale:
             return {self.atoms[0]: None}
         return {}
 

@@ -1,0 +1,52 @@
+"""Shared helpers of the observer tests: a fake clock, declarations, a small model."""
+
+from __future__ import annotations
+
+from mbd.models.model import Component, Connection, Declaration, Location, Model, Output
+
+__all__ = ["FakeClock", "declaration", "robot_model", "MODEL_FILE"]
+
+MODEL_FILE = "sam_models/test.xml"
+
+
+class FakeClock:
+    """A monotonic clock that moves only when told to."""
+
+    def __init__(self, start: float = 100.0) -> None:
+        self.now = start
+
+    def __call__(self) -> float:
+        return self.now
+
+    def advance(self, seconds: float) -> float:
+        self.now += seconds
+        return self.now
+
+
+def declaration(kind: str, line: int = 7, **attributes: str) -> Declaration:
+    """An ``<observer kind=...>`` declaration; ``period_ms`` is written ``period-ms``."""
+    attrs = {"kind": kind}
+    attrs.update({name.replace("_", "-"): value for name, value in attributes.items()})
+    return Declaration("observer", attrs, location=Location(MODEL_FILE, line))
+
+
+def robot_model(*observers: Declaration) -> Model:
+    """A two-component SAM with keys on its connections, declaring ``observers``."""
+    return Model(
+        name="test",
+        source=MODEL_FILE,
+        components={
+            "CAN": Component("CAN", processes=1, outputs=(Output("CAN_1"),)),
+            "MO": Component(
+                "MO", processes=1, outputs=(Output("MotionDelta", ("CAN_1",)), Output("Odometry"))
+            ),
+            "BE": Component("BE", processes=2, outputs=(Output("SetVelocity"),)),
+        },
+        connections={
+            "CAN_1": Connection("CAN_1"),
+            "MotionDelta": Connection("MotionDelta", key="test/motion/delta"),
+            "Odometry": Connection("Odometry", key="test/motion/odometry"),
+            "SetVelocity": Connection("SetVelocity", kind="call", key="test/motion/set_velocity"),
+        },
+        observers=list(observers),
+    )

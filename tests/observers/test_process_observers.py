@@ -1,0 +1,148 @@
+"""Process, resources and liveliness observers on a fake clock."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from mbd.errors import ModelError
+from observers.liveliness import HISTORY_WAIT, LivelinessObserver
+from observers.processes import ProcessObserver, default_pattern
+from observers.resources import ResourceSample, ResourcesObserver
+
+from observer_helpers import FakeClock, declaration, robot_model
+
+
+class ScriptedProcesses(ProcessObserver):
+    """A process observer whose scans return what the test says (pure logic only)."""
+
+    script: list[list[int]] = []
+
+    def scan(self) -> list[int]:
+        self.scans = getattr(self, "scans", 0) + 1
+        return self.script.pop(0)
+
+
+def test_default_pattern_matches_a_robot_service_command_line() -> None:
+    pattern = re.compile(default_pattern("MO"))
+    assert pattern.search("/usr/bin/python3 -m robot.services.mo --connect tcp/127.0.0.1:7447")
+    assert pattern.search("python -m robot.services.mo")
+    assert not pattern.search("python -m robot.services.motion")
+    assert not pattern.search("python -m robot.services.be")
+
+
+def test_processes_observer_reports_incorrect_when_a_process_is_missing() -> None:
+    clock = FakeClock()
+    observer = ScriptedProcesses(
+        declaration("processes", component="BE", period_ms="500", grace_ms="0"), robot_model()
+    )
+    assert observer.count == 2  # from the component's processes attribute
+    assert observer.atoms == ("correct_processes(BE)",)
+    observer.script = [[10, 11], [10], [10, 12]]
+    observer.setup(None, clock)
+    assert observer.evaluate(clock.now) == {"correct_processes(BE)": True}
+    assert observer.evaluate(clock.advance(0.499)) == {"correct_processes(BE)": True}  # no scan
+    assert observer.scans == 1
+    assert observer.evaluate(clock.advance(0.001)) == {"correct_processes(BE)": False}
+    assert observer.evaluate(clock.advance(0.5)) == {"correct_processes(BE)": True}
+
+
+def test_processes_observer_debounce_counts_scans_not_evaluations() -> None:
+    clock = FakeClock()
+    observer = ScriptedProcesses(
+        declaration("processes", component="MO", count="1", period_ms="125", debounce="2", grace_ms="0"),
+        robot_model(),
+    )
+    observer.script = [[1], [1], [], [1], [], []]
+    observer.setup(None, clock)
+    atom = "correct_processes(MO)"
+    assert observer.evaluate(clock.now) == {atom: None}
+    for _ in range(3):  # evaluations between scans do not count
+        assert observer.evaluate(clock.advance(1 / 32)) == {atom: None}
+    assert observer.evaluate(clock.advance(1 / 32)) == {atom: True}  # second scan
+    assert observer.evaluate(clock.advance(0.125)) == {atom: True}  # one miss
+    assert observer.evaluate(clock.advance(0.125)) == {atom: True}
+    assert observer.evaluate(clock.advance(0.125)) == {atom: True}
+    assert observer.evaluate(clock.advance(0.125)) == {atom: False}  # two misses in a row
+
+
+def test_processes_observer_rejects_a_bad_pattern_and_unknown_component() -> None:
+    with pytest.raises(ModelError, match="not a regular expression"):
+        ProcessObserver(declaration("processes", component="MO", pattern="(("), robot_model())
+    with pytest.raises(ModelError, match="names no component"):
+        ProcessObserver(declaration("processes", component="XX"), robot_model())
+
+
+class ScriptedResources(ResourcesObserver):
+    samples: list[ResourceSample] = []
+
+    def measure(self, now: float) -> ResourceSample:
+        return self.samples.pop(0)
+
+
+def test_resources_observer_reports_incorrect_when_a_bound_is_exceeded() -> None:
+    clock = FakeClock()
+    observer = ScriptedResources(
+        declaration("resources", component="MO", cpu_percent="50", memory_mb="100", grace_ms="0"),
+        robot_model(),
+    )
+    observer.samples = [
+        ResourceSample(None, 40.0, 1),  # first sample: no CPU interval yet
+        ResourceSample(20.0, 40.0, 1),
+        ResourceSample(90.0, 40.0, 1),
+        ResourceSample(20.0, 140.0, 1),
+        ResourceSample(None, 0.0, 0),  # no process: that is the processes observer's call
+    ]
+    observer.setup(None, clock)
+    atom = "correct_processes(MO)"
+    assert observer.evaluate(clock.now) == {atom: None}
+    assert observer.evaluate(clock.advance(1.0)) == {atom: True}
+    assert observer.evaluate(clock.advance(1.0)) == {atom: False}
+    assert observer.evaluate(clock.advance(1.0)) == {atom: False}
+    assert observer.evaluate(clock.advance(1.0)) == {atom: None}
+
+
+def test_resources_observer_needs_a_bound() -> None:
+    with pytest.raises(ModelError, match="cpu-percent or memory-mb"):
+        ResourcesObserver(declaration("resources", component="MO"), robot_model())
+
+
+def test_liveliness_observer_follows_tokens() -> None:
+    clock = FakeClock()
+    observer = LivelinessObserver(
+        declaration("liveliness", component="MO", token="test/alive/*", grace_ms="0"), robot_model()
+    )
+    observer.setup(None, clock)
+    atom = "correct_processes(MO)"
+    assert observer.evaluate(clock.now) == {atom: None}
+    observer.notify("alive", "test/alive/MO")
+    observer.notify("alive", "test/alive/MO2")
+    assert observer.evaluate(clock.advance(0.01)) == {atom: True}
+    observer.notify("gone", "test/alive/MO")
+    assert observer.evaluate(clock.advance(0.01)) == {atom: True}  # one token is left
+    observer.notify("gone", "test/alive/MO2")
+    assert observer.evaluate(clock.advance(0.01)) == {atom: False}
+
+
+def test_liveliness_observer_without_any_token_turns_false_after_the_history_wait() -> None:
+    clock = FakeClock()
+    observer = LivelinessObserver(
+        declaration("liveliness", connection="MotionDelta", token="test/alive/MO", grace_ms="0"),
+        robot_model(),
+    )
+    observer.setup(None, clock)
+    start = clock.now
+    assert observer.atoms == ("correct(MotionDelta)",)
+    assert observer.evaluate(start + HISTORY_WAIT / 2) == {"correct(MotionDelta)": None}
+    assert observer.evaluate(start + HISTORY_WAIT) == {"correct(MotionDelta)": False}
+
+
+def test_liveliness_observer_needs_exactly_one_of_component_and_connection() -> None:
+    with pytest.raises(ModelError, match="exactly one"):
+        LivelinessObserver(declaration("liveliness", token="a/b"), robot_model())
+    with pytest.raises(ModelError, match="exactly one"):
+        LivelinessObserver(
+            declaration("liveliness", token="a/b", component="MO", connection="MotionDelta"),
+            robot_model(),
+        )
