@@ -20,11 +20,13 @@ reports that whole level: all minimum-cardinality diagnoses.  With
 ``all_minimal`` the search continues to every subset-minimal diagnosis, up to
 ``max_card``.
 
-Definition 8 asserts AB(c) for the members of a diagnosis.  For Horn theories
-every minimal hitting set of the conflicts satisfies it; where a hitting set H
-is consistent with not AB(rest) but not with AB(H) (possible only in non-Horn
-theories), H is no diagnosis but a superset may be, so such a *blocked* node is
-expanded by every component outside H.
+Definition 8 asserts AB(c) for the members of a diagnosis, Reiter's theorem
+only not AB(c) for the others; the two agree on minimal sets for any theory.
+If H is a minimal hitting set, each H - {h} misses a conflict, so SD + OBS +
+not AB(rest) entails AB(h) for every h in H, hence is consistent with AB(H).
+The search still checks Definition 8 at every candidate; a node failing it (a
+*blocked* node, which the argument above rules out for minimal sets) would be
+expanded by every component outside its path, keeping the search exact.
 """
 
 from __future__ import annotations
