@@ -100,7 +100,10 @@ class RepairExecutor:
 
     ``clock`` is a monotonic clock (seconds); budgets and event times use it,
     so tests drive the budgets with a fake clock.  ``history`` (optional)
-    records every attempt.  ``on_event`` receives every :class:`RepairEvent`
+    records every attempt; when its current episode ends with an escalation,
+    the executor starts escalated (a restarted supervisor does not undo the
+    safe action), until :meth:`reset` or the history's ``mark_recovered``.
+    ``on_event`` receives every :class:`RepairEvent`
     as it happens; an ``on_event`` that raises is not the repair's problem:
     the error is kept in :attr:`event_errors` and the repair goes on.
     """
@@ -123,6 +126,11 @@ class RepairExecutor:
         self._windows = {name: RestartWindow(b) for name, b in self.policy.budgets.items()}
         self.escalated = False
         self.failed: list[str] = []
+        if history is not None:  # an escalation outlives a supervisor restart
+            attempts = history.attempts()
+            if attempts and attempts[-1].outcome == "escalated":
+                self.escalated = True
+                self.failed = [n for n in attempts[-1].detail.split(", ") if n]
 
     # -- public --------------------------------------------------------------
 
@@ -151,7 +159,7 @@ class RepairExecutor:
         elif report.outcome == "failed":
             self._emit(report, "repair-failed", None, ", ".join(report.failed))
         report.done_at = self.clock()
-        if self.history is not None:
+        if self.history is not None:  # a refused repair did nothing and is not an attempt
             self.history.record(plan.chosen, report.started_at, report.outcome, ", ".join(report.failed))
         return report
 

@@ -44,7 +44,7 @@ from mbd.errors import RepairError
 __all__ = ["HistoryEntry", "RepairHistory", "atomic_write_text"]
 
 FORMAT = 1
-OUTCOMES = frozenset({"repaired", "failed", "escalated", "refused"})
+OUTCOMES = frozenset({"repaired", "failed", "escalated"})
 #: Temporary files older than this are left-overs of a crash and are removed.
 STALE_SECONDS = 60.0
 

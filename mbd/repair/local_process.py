@@ -220,10 +220,13 @@ class LocalProcessControl:
             if run is not None:
                 run.failed = detail or "failed"
 
-    def close(self) -> None:
-        """Stop every component this controller started, last started first."""
+    def close(self, timeout: float | None = None) -> None:
+        """Stop every component this controller started, last started first.
+
+        ``timeout`` overrides every component's stop timeout (None: their own).
+        """
         for name in sorted(self._runs, key=lambda n: self._runs[n].started_at, reverse=True):
-            self.stop(name)
+            self.stop(name, timeout)
 
     def __enter__(self) -> "LocalProcessControl":
         return self

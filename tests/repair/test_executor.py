@@ -1,0 +1,196 @@
+"""The repair executor with real child processes: order, readiness, budgets, escalation, history."""
+
+from __future__ import annotations
+
+import psutil
+import pytest
+
+from mbd.repair import (
+    Budget,
+    LaunchSpec,
+    LocalProcessControl,
+    Readiness,
+    RepairExecutor,
+    RepairHistory,
+    RepairPolicy,
+    SafeAction,
+    plan_repair,
+)
+
+from . import children
+from .helpers import FIGURE_6_4, figure_6_4, make_model, script
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+@pytest.fixture
+def controls():
+    made = []
+    yield made
+    for control in made:
+        control.close(timeout=0.3)
+
+
+def launch(tmp_path, controls, bodies, **kw):
+    specs = [
+        LaunchSpec(name, script(tmp_path, name, body) + tuple(args), stop_timeout=kw.get("stop_timeout", 0.3),
+                   ready=Readiness.alive(kw.get("alive", 0.1)), ready_timeout=kw.get("ready_timeout", 3.0))
+        for name, (body, *args) in bodies.items()
+    ]
+    control = LocalProcessControl(specs)
+    controls.append(control)
+    return control
+
+
+def kinds(events, kind):
+    return [e.component for e in events if e.kind == kind]
+
+
+def test_start_order_is_respected_checked_by_start_times(tmp_path, controls):
+    starts = tmp_path / "starts.txt"
+    model = make_model(["A", "B", "C", "D"], [("B", "A", "strong"), ("C", "B", "strong"), ("D", "A", "weak")])
+    control = launch(tmp_path, controls, {n: (children.RECORDS_START, str(starts), n) for n in "ABCD"}, alive=0.15)
+    for name in "ABCD":
+        control.start(name)
+        assert control.wait_ready(name, 5)
+    starts.write_text("")
+    history = RepairHistory()
+    for candidate in plan_repair(model, [["A"], ["D"]]).candidates:
+        history.record(candidate, 0, "failed")
+    plan = plan_repair(model, [["A"], ["D"]], history)
+    assert plan.start_order == ("A", "B", "C", "D")
+    events = []
+    report = RepairExecutor(control, on_event=events.append).execute(plan)
+    assert report.outcome == "repaired"
+    assert report.stopped == ["D", "C", "B", "A"] and report.started == ["A", "B", "C", "D"]
+    times = {}
+    for line in starts.read_text().split("\n"):
+        if line:
+            name, at = line.split()
+            times[name] = float(at)
+    assert sorted(times, key=times.get) == ["A", "B", "C", "D"]
+    # each started only once the one before it was ready (alive 0.15 s)
+    for first, second in [("A", "B"), ("B", "C"), ("C", "D")]:
+        assert times[second] - times[first] >= 0.1
+    assert kinds(events, "stop") == ["D", "C", "B", "A"] and kinds(events, "ready") == ["A", "B", "C", "D"]
+
+
+def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once(tmp_path, controls):
+    model = make_model(["X", "Y", "DRIVE"], [("Y", "X", "strong")])
+    control = launch(
+        tmp_path, controls,
+        {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,), "DRIVE": (children.SLEEPER,)},
+        alive=0.2,
+    )
+    drive_pid = control.start("DRIVE").pids[0]
+    policy = RepairPolicy(
+        budgets={"X": Budget(2, 60.0, "X")},
+        safe_actions=(SafeAction("stop", ("DRIVE",)),),
+    )
+    clock = FakeClock()
+    events = []
+    history = RepairHistory(tmp_path / "history.json")
+    executor = RepairExecutor(control, policy, history, clock, events.append)
+    plan = plan_repair(model, [["X"]])
+    report = executor.execute(plan)
+    assert report.outcome == "escalated" and report.failed == ["X"]
+    assert kinds(events, "start") == ["X", "X"]  # first start, one retry: 2 restarts, the third is refused
+    assert kinds(events, "retry") == ["X"]
+    assert kinds(events, "skipped") == []
+    assert "Y" not in report.started  # Y depends on X: not started
+    for _ in range(3):  # the supervisor tries again: nothing more happens
+        clock.now += 1000.0
+        again = executor.execute(plan)
+        assert again.outcome == "refused"
+    assert kinds(events, "escalate") == ["X"]  # exactly once
+    assert kinds(events, "safe-stop") == ["DRIVE"]
+    assert kinds(events, "budget-spent") == ["X"]
+    assert control.status("X").state == "failed"
+    assert control.status("DRIVE").state == "stopped" and not psutil.pid_exists(drive_pid)
+    # refused repairs did nothing, so they are not attempts
+    assert [e.outcome for e in RepairHistory(tmp_path / "history.json").attempts()] == ["escalated"]
+    restarted = RepairExecutor(control, policy, RepairHistory(tmp_path / "history.json"), clock)
+    assert restarted.escalated and restarted.failed == ["X"]  # a supervisor restart does not undo it
+    assert restarted.execute(plan).outcome == "refused"
+    executor.reset()
+    assert executor.execute(plan).outcome == "escalated"  # budgets start afresh; it still exits at once
+
+
+def test_stack_budget_counts_repairs_over_a_sliding_window(tmp_path, controls):
+    model = make_model(["A"], [])
+    control = launch(tmp_path, controls, {"A": (children.SLEEPER,)}, alive=0.05)
+    clock = FakeClock()
+    events = []
+    executor = RepairExecutor(control, RepairPolicy(stack_budget=Budget(2, 10.0)), None, clock, events.append)
+    plan = plan_repair(model, [["A"]])
+    assert executor.execute(plan).outcome == "repaired"
+    clock.now += 6
+    assert executor.execute(plan).outcome == "repaired"
+    clock.now += 5  # the first repair left the window: one more fits
+    assert executor.execute(plan).outcome == "repaired"
+    clock.now += 1  # two repairs within the last 10 s: the next escalates
+    report = executor.execute(plan)
+    assert report.outcome == "escalated" and report.failed == ["A"]
+    assert kinds(events, "escalate") == [None]
+    assert "restart budget of the stack spent: 2 restarts within 10 s" in [e.detail for e in events]
+
+
+def test_a_start_that_never_becomes_ready_without_a_budget_fails_once_and_skips_dependents(tmp_path, controls):
+    model = make_model(["X", "Y"], [("Y", "X", "weak")])
+    control = launch(tmp_path, controls, {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,)})
+    history = RepairHistory()
+    history.record(["X"], 0, "failed")
+    history.record(["Y"], 0, "failed")
+    report = RepairExecutor(control, history=None).execute(plan_repair(model, [["X"], ["Y"]], history))
+    assert report.outcome == "failed" and report.failed == ["X"]
+    assert [e.component for e in report.events if e.kind == "skipped"] == ["Y"]
+
+
+def test_an_event_handler_that_raises_does_not_stop_the_repair(tmp_path, controls):
+    control = launch(tmp_path, controls, {"A": (children.SLEEPER,)}, alive=0.05)
+
+    def broken(event):
+        raise RuntimeError("log full")
+
+    executor = RepairExecutor(control, on_event=broken)
+    assert executor.execute(plan_repair(make_model(["A"], []), [["A"]])).outcome == "repaired"
+    assert executor.event_errors and isinstance(executor.event_errors[0], RuntimeError)
+
+
+def test_policy_stop_timeout_is_passed_to_the_process_control(tmp_path, controls):
+    control = launch(tmp_path, controls, {"A": (children.IGNORES_SIGTERM,)}, stop_timeout=30, alive=0.05)
+    control.start("A")
+    assert control.wait_ready("A", 5)
+    policy = RepairPolicy(stop_timeouts={"A": 0.2})
+    report = RepairExecutor(control, policy).execute(plan_repair(make_model(["A"], []), [["A"]]))
+    assert ("stopped", "A", "killed after 0.2 s") in [(e.kind, e.component, e.detail) for e in report.events]
+
+
+@pytest.mark.parametrize(
+    "diagnosis, stopped, started",
+    [
+        (["MO"], ["BE", "MO"], ["MO", "BE"]),
+        (["LASER"], ["BE", "GL", "LASER"], ["LASER", "GL", "BE"]),
+        (["WM"], ["WM"], ["WM"]),
+        (["CAN"], ["OT", "SO", "BE", "MO", "KI", "CAN"], ["CAN", "KI", "MO", "BE", "SO", "OT"]),
+    ],
+)
+def test_seed_repair_examples_on_the_figure_6_4_robot_with_real_processes(tmp_path, controls, diagnosis, stopped, started):
+    model = figure_6_4()
+    control = launch(tmp_path, controls, {n: (children.SLEEPER,) for n in FIGURE_6_4}, alive=0.05)
+    pids = {}
+    for name in FIGURE_6_4:
+        pids[name] = control.start(name).pids[0]
+    report = RepairExecutor(control).execute(plan_repair(model, [diagnosis]))
+    assert report.outcome == "repaired"
+    assert report.stopped == stopped and report.started == started
+    for name in FIGURE_6_4:
+        status = control.status(name)
+        assert status.state in ("running", "starting")
+        assert (status.pids[0] != pids[name]) == (name in started)  # only the restart set was restarted

@@ -1,0 +1,209 @@
+"""LocalProcessControl with real child processes: groups, readiness, graceful and forced stop."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+from mbd.repair import LaunchSpec, LocalProcessControl, ProcessControl, Readiness
+
+from . import children
+from .helpers import script
+
+
+def _dead(pid: int) -> bool:
+    try:
+        return psutil.Process(pid).status() == psutil.STATUS_ZOMBIE and psutil.Process(pid).ppid() != os.getpid()
+    except psutil.NoSuchProcess:
+        return True
+
+
+@pytest.fixture
+def control_factory():
+    made = []
+
+    def make(*specs):
+        control = LocalProcessControl(list(specs))
+        made.append(control)
+        return control
+
+    yield make
+    for control in made:
+        control.close()
+
+
+def spec(tmp_path, name, body, *args, **kw):
+    return LaunchSpec(name, script(tmp_path, name, body) + tuple(args), **kw)
+
+
+def test_local_process_control_implements_the_process_control_interface(tmp_path, control_factory):
+    control = control_factory(spec(tmp_path, "A", children.SLEEPER))
+    assert isinstance(control, ProcessControl)
+    assert control.components() == ("A",)
+    assert control.status("A").state == "stopped"
+
+
+def test_started_component_leads_its_own_process_group_and_becomes_ready(tmp_path, control_factory):
+    control = control_factory(spec(tmp_path, "A", children.SLEEPER, ready=Readiness.alive(0.2)))
+    status = control.start("A")
+    assert status.state == "starting" and len(status.pids) == 1
+    pid = status.pids[0]
+    assert os.getpgid(pid) == pid != os.getpgid(0)
+    t0 = time.monotonic()
+    assert control.wait_ready("A", 5.0)
+    assert time.monotonic() - t0 >= 0.1
+    assert control.status("A").state == "running"
+    assert control.start("A").pids == (pid,)  # starting a running component is a no-op
+
+
+def test_well_behaved_process_stops_on_sigterm_and_is_reaped(tmp_path, control_factory):
+    control = control_factory(spec(tmp_path, "A", children.SLEEPER, stop_timeout=0.5))
+    pid = control.start("A").pids[0]
+    assert control.wait_ready("A", 5.0)
+    status = control.stop("A")
+    assert status.state == "stopped" and status.detail == "terminated"
+    assert status.exit_code == -signal.SIGTERM
+    assert not psutil.pid_exists(pid)  # reaped: no zombie of ours
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)
+
+
+def test_process_ignoring_sigterm_is_killed_after_its_stop_timeout(tmp_path, control_factory):
+    control = control_factory(spec(tmp_path, "A", children.IGNORES_SIGTERM, stop_timeout=0.3))
+    pid = control.start("A").pids[0]
+    assert control.wait_ready("A", 5.0)
+    t0 = time.monotonic()
+    status = control.stop("A")
+    elapsed = time.monotonic() - t0
+    assert status.detail == "killed after 0.3 s"
+    assert status.exit_code == -signal.SIGKILL
+    assert elapsed >= 0.3
+    assert not psutil.pid_exists(pid)
+
+
+def test_stop_timeout_argument_overrides_the_launch_description(tmp_path, control_factory):
+    control = control_factory(spec(tmp_path, "A", children.IGNORES_SIGTERM, stop_timeout=30))
+    control.start("A")
+    assert control.wait_ready("A", 5.0)
+    t0 = time.monotonic()
+    assert control.stop("A", timeout=0.2).detail == "killed after 0.2 s"
+    assert time.monotonic() - t0 < 5
+
+
+def test_sigstopped_process_is_continued_stopped_and_restarted(tmp_path, control_factory):
+    control = control_factory(spec(tmp_path, "A", children.SLEEPER, stop_timeout=0.5))
+    pid = control.start("A").pids[0]
+    assert control.wait_ready("A", 5.0)
+    os.killpg(pid, signal.SIGSTOP)
+    deadline = time.monotonic() + 5
+    while psutil.Process(pid).status() != psutil.STATUS_STOPPED and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert "SIGSTOP" in control.status("A").detail
+    status = control.stop("A")
+    assert status.detail == "terminated"  # SIGCONT let it act on the SIGTERM; no SIGKILL was needed
+    assert not psutil.pid_exists(pid)
+    again = control.start("A")
+    assert again.pids and again.pids[0] != pid
+    assert control.wait_ready("A", 5.0)
+    assert control.status("A").state == "running"
+
+
+def test_process_with_children_of_its_own_leaves_none_behind(tmp_path, control_factory):
+    pidfile = tmp_path / "kids"
+    control = control_factory(
+        spec(tmp_path, "A", children.WITH_CHILDREN, str(pidfile), processes=3, stop_timeout=0.3,
+             ready=Readiness.by_probe(pidfile.exists))
+    )
+    main = control.start("A").pids[0]
+    assert control.wait_ready("A", 10.0)
+    kids = [int(p) for p in pidfile.read_text().split()]
+    status = control.status("A")
+    assert set(status.pids) == {main, *kids} and status.expected == 3
+    assert os.getpgid(kids[1]) != main  # one child left the group
+    stopped = control.stop("A")
+    assert stopped.pids == ()
+    for pid in [main, *kids]:
+        assert _dead(pid), f"process {pid} was left behind"
+
+
+def test_descendant_that_left_the_group_is_stopped_even_after_its_parent_died(tmp_path, control_factory):
+    pidfile = tmp_path / "kids"
+    control = control_factory(
+        spec(tmp_path, "A", children.WITH_CHILDREN, str(pidfile), processes=3, stop_timeout=0.3,
+             ready=Readiness.by_probe(pidfile.exists))
+    )
+    main = control.start("A").pids[0]
+    assert control.wait_ready("A", 10.0)
+    kids = [int(p) for p in pidfile.read_text().split()]
+    control.status("A")  # the controller looks (a supervisor does so all the time)
+    os.kill(main, signal.SIGKILL)  # the parent dies; its setsid child is orphaned
+    deadline = time.monotonic() + 5
+    while control.status("A").state != "exited" and time.monotonic() < deadline:
+        time.sleep(0.02)
+    status = control.status("A")
+    assert status.state == "exited" and set(status.pids) == set(kids)
+    control.stop("A")
+    for pid in kids:
+        assert _dead(pid)
+
+
+def test_process_that_exits_at_once_is_never_ready(tmp_path, control_factory):
+    control = control_factory(spec(tmp_path, "A", children.EXITS_AT_ONCE, ready=Readiness.alive(0.3)))
+    control.start("A")
+    t0 = time.monotonic()
+    assert not control.wait_ready("A", 5.0)
+    assert time.monotonic() - t0 < 3
+    status = control.status("A")
+    assert status.state == "exited" and status.exit_code == 3 and status.pids == ()
+
+
+def test_readiness_by_command_waits_for_the_probe_to_succeed(tmp_path, control_factory):
+    flag = tmp_path / "up"
+    control = control_factory(
+        spec(tmp_path, "A", children.READY_LATER, str(flag), "0.3",
+             ready=Readiness.by_command([sys.executable, "-c", f"import os,sys; sys.exit(0 if os.path.exists({str(flag)!r}) else 1)"]))
+    )
+    control.start("A")
+    assert control.wait_ready("A", 10.0)
+    assert flag.exists()
+
+
+def test_readiness_times_out_when_the_probe_never_holds(tmp_path, control_factory):
+    control = control_factory(spec(tmp_path, "A", children.SLEEPER, ready=Readiness.by_probe(lambda: False)))
+    control.start("A")
+    t0 = time.monotonic()
+    assert not control.wait_ready("A", 0.3)
+    assert 0.3 <= time.monotonic() - t0 < 3
+    assert control.status("A").state == "starting"
+
+
+def test_a_command_that_cannot_run_is_reported_failed(tmp_path, control_factory):
+    control = control_factory(LaunchSpec("A", (str(tmp_path / "no-such-program"),)))
+    status = control.start("A")
+    assert status.state == "failed" and "cannot start" in status.detail
+    assert not control.wait_ready("A", 0.2)
+
+
+def test_environment_and_working_folder_come_from_the_launch_description(tmp_path, control_factory):
+    out = tmp_path / "env.txt"
+    body = "import os, pathlib, time\npathlib.Path('env.txt').write_text(os.environ['MBD_TEST_VALUE'])\ntime.sleep(600)\n"
+    control = control_factory(
+        spec(tmp_path, "A", body, env={"MBD_TEST_VALUE": "hello"}, cwd=str(tmp_path),
+             ready=Readiness.by_probe(out.exists))
+    )
+    control.start("A")
+    assert control.wait_ready("A", 10.0)
+    assert out.read_text() == "hello"
+
+
+def test_close_stops_everything_started(tmp_path):
+    with LocalProcessControl([spec(tmp_path, "A", children.SLEEPER), spec(tmp_path, "B", children.SLEEPER)]) as control:
+        pids = [control.start("A").pids[0], control.start("B").pids[0]]
+    for pid in pids:
+        assert not psutil.pid_exists(pid)
