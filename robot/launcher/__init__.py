@@ -1,0 +1,11 @@
+"""The robot stack's launcher (seed Section 6.5: "stops ... and restarts all stopped modules
+according to their modeled dependencies").
+
+:mod:`robot.launcher.stack` starts the hub, the simulator and every service of a
+model's ``<launch>`` elements through :class:`mbd.repair.local_process.LocalProcessControl`;
+:mod:`robot.launcher.server` serves that process control as Zenoh queryables;
+:mod:`robot.launcher.remote` is the client that implements
+:class:`mbd.repair.process_control.ProcessControl` over them.
+"""
+
+__all__: list[str] = []

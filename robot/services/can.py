@@ -1,0 +1,70 @@
+"""CAN: the bridge between the robot's CAN bus and the Zenoh stack (seed Figure 6.4, ``CAN_1``).
+
+It opens the bus with python-can: ``interface="socketcand"`` against the
+simulator (``$MBD_ROBOT_CAN_PORT`` on 127.0.0.1), ``socketcan`` on a real robot
+(``$MBD_ROBOT_CAN_INTERFACE=socketcan``), with no other change.  Every cycle it
+publishes the frames that arrived as one ``CAN_1`` event and sends the frames
+that ``MotorSpeeds`` (and kick) calls ask for.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Any
+
+import can
+import zenoh
+
+from robot.keys import CAN_CHANNEL, CAN_PORT_ENV, DEFAULT_CAN_PORT
+from robot.services.base import Service, run_service
+
+__all__ = ["CanService", "open_bus", "main"]
+
+
+def open_bus() -> can.BusABC:
+    """The robot's CAN bus, as the environment says (socketcand on loopback by default)."""
+    interface = os.environ.get("MBD_ROBOT_CAN_INTERFACE", "socketcand")
+    if interface == "socketcand":
+        port = int(os.environ.get(CAN_PORT_ENV, DEFAULT_CAN_PORT))
+        return can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel=CAN_CHANNEL)
+    return can.Bus(interface=interface, channel=os.environ.get("MBD_ROBOT_CAN_CHANNEL", "can0"))
+
+
+class CanService(Service):
+    component = "CAN"
+    module = "robot.services.can"
+    rate_hz = 20.0
+
+    def __init__(self, session: zenoh.Session) -> None:
+        super().__init__(session)
+        self.bus = open_bus()
+        self.serve("MotorSpeeds", self._send)
+
+    def _send(self, request: dict[str, Any]) -> dict[str, Any]:
+        sent = 0
+        for can_id, data in request.get("frames", []):
+            self.bus.send(can.Message(arbitration_id=int(can_id), data=bytes.fromhex(data), is_extended_id=False))
+            sent += 1
+        return {"ok": True, "sent": sent}
+
+    def step(self) -> None:
+        frames = []
+        while len(frames) < 500:
+            message = self.bus.recv(timeout=0)
+            if message is None:
+                break
+            frames.append([message.arbitration_id, bytes(message.data).hex()])
+        if frames:
+            self.publish("CAN_1", {"frames": frames})
+
+    def close(self) -> None:
+        self.bus.shutdown()
+
+
+def main() -> int:
+    return run_service(CanService)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

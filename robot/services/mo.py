@@ -1,0 +1,99 @@
+"""MO, the motion service: drive commands to motor speeds over CAN, odometry from the encoders.
+
+Seed Figure 6.4 and Section 7.2: ``in(MO, MotionDelta) = {CAN_1}``.  Each cycle,
+while the drive controller's encoder frames come in (``CAN_1`` fresh), MO
+publishes ``MotionDelta`` (the odometry step, the measured wheel speeds and the
+commanded ones) and sends the wheel speeds of the last ``DriveCommand`` to the
+drive controller (``MotorSpeeds``, a call of CAN).  Without a drive command for
+half a second it commands zero.  ``ResetEncoders`` resets the encoder circuit
+over CAN (the seed's repair of a hung encoder).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import sys
+import time
+from typing import Any
+
+import zenoh
+
+from robot.keys import CAN_DRIVE_COMMAND, CAN_ENCODER_RESET, CAN_ENCODERS
+from robot.kinematics import TICKS_PER_METRE, body_velocity, wheel_speeds
+from robot.services.base import Service, run_service
+
+__all__ = ["MotionService", "main"]
+
+COMMAND_TIMEOUT = 0.5
+MAX_WHEEL = 1.5  # m/s
+
+
+class MotionService(Service):
+    component = "MO"
+    module = "robot.services.mo"
+    rate_hz = 10.0
+
+    def __init__(self, session: zenoh.Session) -> None:
+        super().__init__(session)
+        self.subscribe("CAN_1", every=True)
+        self.serve("DriveCommand", self._drive)
+        self.serve("ResetEncoders", self._reset)
+        self.command = (0.0, 0.0, 0.0)
+        self.command_at = -math.inf
+        self.last_encoder_at = -math.inf
+        self.last_step_at = time.monotonic()
+        self.reset_pending = False
+
+    def _drive(self, request: dict[str, Any]) -> dict[str, Any]:
+        self.command = (float(request.get("vx", 0.0)), float(request.get("vy", 0.0)), float(request.get("omega", 0.0)))
+        self.command_at = time.monotonic()
+        return {"ok": True}
+
+    def _reset(self, request: dict[str, Any]) -> dict[str, Any]:
+        self.reset_pending = True
+        return {"ok": True}
+
+    def step(self) -> None:
+        now = time.monotonic()
+        elapsed = max(1e-3, now - self.last_step_at)
+        self.last_step_at = now
+        ticks = [0, 0, 0, 0]
+        encoder_frames = 0
+        for batch in self.inbox.drain("CAN_1"):
+            for can_id, data in batch.get("frames", []):
+                if can_id == CAN_ENCODERS:
+                    for i, value in enumerate(struct.unpack("<4h", bytes.fromhex(data))):
+                        ticks[i] += value
+                    encoder_frames += 1
+        if encoder_frames:
+            self.last_encoder_at = now
+        if now - self.last_encoder_at > 0.35:
+            return  # no drive controller data: no odometry, and no commands to a controller we cannot hear
+        distances = [t / TICKS_PER_METRE for t in ticks]
+        measured = [d / elapsed for d in distances]
+        dx, dy, dtheta = body_velocity(distances)
+        commanded = self.command if now - self.command_at <= COMMAND_TIMEOUT else (0.0, 0.0, 0.0)
+        wheels = [max(-MAX_WHEEL, min(MAX_WHEEL, w)) for w in wheel_speeds(*commanded)]
+        self.publish(
+            "MotionDelta",
+            {
+                "delta": [round(dx, 5), round(dy, 5), round(dtheta, 5)],
+                "dt": round(elapsed, 4),
+                "wheels": [round(w, 4) for w in measured],
+                "command": [round(w, 4) for w in wheels],
+            },
+        )
+        frames = [[CAN_DRIVE_COMMAND, struct.pack("<4h", *(int(round(w * 1000)) for w in wheels)).hex()]]
+        if self.reset_pending:
+            frames.append([CAN_ENCODER_RESET, ""])
+            self.reset_pending = False
+        self.call("MotorSpeeds", {"frames": frames})
+
+
+def main() -> int:
+    return run_service(MotionService)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,50 @@
+"""SO, the sonar service: the ring of 24 sonars from the sonar controller's CAN frames.
+
+``in(SO, SonarScan) = {CAN_1}``: a scan is published while all six sonar frames
+keep arriving.
+"""
+
+from __future__ import annotations
+
+import struct
+import sys
+import time
+
+import zenoh
+
+from robot.keys import CAN_SONAR_BASE, CAN_SONAR_FRAMES
+from robot.services.base import FRESH, Service, run_service
+
+__all__ = ["SonarService", "main"]
+
+
+class SonarService(Service):
+    component = "SO"
+    module = "robot.services.so"
+    rate_hz = 10.0
+
+    def __init__(self, session: zenoh.Session) -> None:
+        super().__init__(session)
+        self.subscribe("CAN_1", every=True)
+        self.ranges = [0.0] * (4 * CAN_SONAR_FRAMES)
+        self.frame_at = [-1e9] * CAN_SONAR_FRAMES
+
+    def step(self) -> None:
+        now = time.monotonic()
+        for batch in self.inbox.drain("CAN_1"):
+            for can_id, data in batch.get("frames", []):
+                k = can_id - CAN_SONAR_BASE
+                if 0 <= k < CAN_SONAR_FRAMES:
+                    values = struct.unpack("<4H", bytes.fromhex(data))
+                    self.ranges[4 * k : 4 * k + 4] = [v / 1000.0 for v in values]
+                    self.frame_at[k] = now
+        if all(now - at <= FRESH for at in self.frame_at):
+            self.publish("SonarScan", {"ranges": self.ranges, "min": min(self.ranges)})
+
+
+def main() -> int:
+    return run_service(SonarService)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

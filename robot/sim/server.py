@@ -1,0 +1,171 @@
+"""The simulator process: world, sensors and CAN controllers in one fixed-step loop.
+
+Run as ``python -m robot.sim``.  It serves the CAN bus in the socketcand
+protocol on ``127.0.0.1:$MBD_ROBOT_CAN_PORT``, publishes the camera's and the
+laser's raw data on the hardware links :data:`~robot.keys.SIM_CAMERA` and
+:data:`~robot.keys.SIM_LASER` (and the ground truth on ``sim/truth``, for tests),
+and takes hardware and environment faults on ``robot/sim/@fault``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import queue
+import random
+import signal
+import threading
+import time
+from typing import Any
+
+import zenoh
+
+from robot.keys import CAN_CHANNEL, CAN_PORT_ENV, DEFAULT_CAN_PORT, SIM_CAMERA, SIM_LASER, fault_key
+from robot.sim.controllers import DriveController, Frame, KickerController, SonarController
+from robot.sim.sensors import Camera, Laser, SonarRing
+from robot.sim.socketcand import SocketcandServer
+from robot.sim.world import World
+from robot.transport import open_client
+
+__all__ = ["HARDWARE_FAULTS", "Simulator", "apply_fault", "main"]
+
+RATE_HZ = 20.0
+SENSOR_DIVIDER = 2  # camera, laser, sonar and kicker at 10 Hz
+
+#: Hardware and environment fault kinds, with the model component they belong to.
+HARDWARE_FAULTS = {
+    "encoder-hang": "w",
+    "dead-motor": "m",
+    "blocked": "env",
+    "carried": "env",
+}
+
+
+def _wheels(target: str, letter: str) -> set[int]:
+    """``w`` means every wheel, ``w0``..``w3`` one of them."""
+    if target in ("", letter):
+        return {0, 1, 2, 3}
+    if len(target) == 2 and target[0] == letter and target[1] in "0123":
+        return {int(target[1])}
+    raise ValueError(f"target {target!r} is not {letter} or {letter}0..{letter}3")
+
+
+def apply_fault(world: World, kind: str, target: str, on: bool) -> dict[str, object]:
+    """Switch one fault of the world on or off; returns the faults now active."""
+    if kind == "encoder-hang":
+        wheels = _wheels(target, "w")
+        world.faults.encoder_hang = world.faults.encoder_hang | wheels if on else world.faults.encoder_hang - wheels
+    elif kind == "dead-motor":
+        wheels = _wheels(target, "m")
+        world.faults.dead_motor = world.faults.dead_motor | wheels if on else world.faults.dead_motor - wheels
+    elif kind == "blocked":
+        world.set_blocked(on)
+    elif kind == "carried":
+        world.faults.carried = on
+    elif kind == "clear":
+        world.faults.encoder_hang.clear()
+        world.faults.dead_motor.clear()
+        world.set_blocked(False)
+        world.faults.carried = False
+    else:
+        raise ValueError(f"unknown hardware fault {kind!r} (known: {', '.join(sorted(HARDWARE_FAULTS))}, clear)")
+    return world.faults.describe()
+
+
+class Simulator:
+    """The world, its sensors and controllers, and the CAN server, stepped at :data:`RATE_HZ`."""
+
+    def __init__(self, session: zenoh.Session, can_port: int, seed: int = 7) -> None:
+        rng = random.Random(seed)
+        self.world = World()
+        self.camera = Camera(rng)
+        self.laser = Laser(rng)
+        self.drive = DriveController(self.world)
+        self.sonar = SonarController(self.world, SonarRing(rng))
+        self.kicker = KickerController()
+        self.session = session
+        self._inbox: queue.SimpleQueue[Frame] = queue.SimpleQueue()
+        self._faults: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self.can = SocketcandServer(can_port, CAN_CHANNEL, self._inbox.put)
+        self._camera_pub = session.declare_publisher(SIM_CAMERA)
+        self._laser_pub = session.declare_publisher(SIM_LASER)
+        self._truth_pub = session.declare_publisher("sim/truth")
+        self._fault_queryable = session.declare_queryable(fault_key("sim"), self._faults.put)
+        self.stopping = threading.Event()
+
+    def run(self) -> None:
+        self.can.start()
+        dt = 1.0 / RATE_HZ
+        tick = 0
+        next_at = time.monotonic()
+        while not self.stopping.is_set():
+            self._serve_faults()
+            while True:
+                try:
+                    frame = self._inbox.get_nowait()
+                except queue.Empty:
+                    break
+                self.drive.receive(frame)
+                self.kicker.receive(frame)
+            self.world.step(dt)
+            self.kicker.step(dt)
+            frames = self.drive.frames(dt)
+            if tick % SENSOR_DIVIDER == 0:
+                frames += self.sonar.frames() + self.kicker.frames()
+                self._camera_pub.put(json.dumps(self.camera.frame(self.world)))
+                self._laser_pub.put(json.dumps(self.laser.scan(self.world)))
+                self._truth_pub.put(json.dumps(self._truth()))
+            self.can.broadcast(frames)
+            tick += 1
+            next_at += dt
+            delay = next_at - time.monotonic()
+            if delay > 0:
+                self.stopping.wait(delay)
+            else:
+                next_at = time.monotonic()
+        self.can.close()
+
+    def _truth(self) -> dict[str, object]:
+        pose = self.world.pose
+        return {
+            "t": round(self.world.time, 3),
+            "pose": [round(pose.x, 3), round(pose.y, 3), round(pose.theta, 3)],
+            "wheels": [round(w, 3) for w in self.world.wheel_speeds],
+            "motion": [round(m, 3) for m in self.world.motion],
+            "faults": self.world.faults.describe(),
+            "kicks": self.kicker.kicks,
+        }
+
+    def _serve_faults(self) -> None:
+        while True:
+            try:
+                query = self._faults.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                request = json.loads(query.payload.to_bytes() if query.payload else b"{}")
+                state = apply_fault(
+                    self.world, str(request.get("kind", "")), str(request.get("target", "")), bool(request.get("on", True))
+                )
+                query.reply(query.key_expr, json.dumps({"ok": True, "faults": state}))
+            except (ValueError, TypeError, AttributeError) as error:
+                query.reply(query.key_expr, json.dumps({"ok": False, "error": str(error)}))
+            finally:
+                query.drop()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m robot.sim", description=__doc__.splitlines()[0])
+    parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack's hub")
+    parser.add_argument("--can-port", type=int, default=int(os.environ.get(CAN_PORT_ENV, DEFAULT_CAN_PORT)))
+    args = parser.parse_args(argv)
+    session = open_client(args.endpoint)
+    sim = Simulator(session, args.can_port)
+    signal.signal(signal.SIGTERM, lambda *_: sim.stopping.set())
+    signal.signal(signal.SIGINT, lambda *_: sim.stopping.set())
+    try:
+        sim.run()
+    finally:
+        session.close()
+    return 0
