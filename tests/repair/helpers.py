@@ -10,18 +10,21 @@ from mbd.models.model import Component, Dependency, Location, Model
 
 FIGURE_6_4 = ("LASER", "CAN", "OT", "GL", "MO", "SO", "KI", "WM", "BE", "PL")
 #: (component, on, strength): restarting ``on`` restarts ``component`` when strong.
-FIGURE_6_4_DEPENDENCIES = (
-    ("BE", "MO", "strong"),
-    ("GL", "LASER", "strong"),
-    ("BE", "GL", "strong"),
+FIGURE_6_4_DEPENDENCIES = (  # as sam_models/robot.xml declares them
     ("MO", "CAN", "strong"),
     ("SO", "CAN", "strong"),
     ("KI", "CAN", "strong"),
+    ("BE", "MO", "strong"),
     ("BE", "KI", "strong"),
-    ("OT", "SO", "strong"),
+    ("GL", "LASER", "strong"),
+    ("BE", "GL", "strong"),
     ("WM", "OT", "weak"),
-    ("PL", "WM", "weak"),
+    ("WM", "GL", "weak"),
+    ("WM", "MO", "weak"),
+    ("WM", "SO", "weak"),
     ("BE", "WM", "weak"),
+    ("PL", "WM", "weak"),
+    ("PL", "BE", "weak"),
 )
 
 
@@ -45,3 +48,23 @@ def script(tmp_path: Path, name: str, body: str) -> tuple[str, ...]:
     path = tmp_path / f"{name}.py"
     path.write_text(textwrap.dedent(body))
     return (sys.executable, str(path))
+
+
+def gone(pid: int, within: float = 2.0) -> bool:
+    """Whether the process is dead: no longer there, or a zombie that init (not we) will reap."""
+    import os
+    import time
+
+    import psutil
+
+    deadline = time.monotonic() + within
+    while True:
+        try:
+            proc = psutil.Process(pid)
+            if proc.status() == psutil.STATUS_ZOMBIE and proc.ppid() != os.getpid():
+                return True
+        except psutil.NoSuchProcess:
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.02)

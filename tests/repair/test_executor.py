@@ -178,7 +178,7 @@ def test_policy_stop_timeout_is_passed_to_the_process_control(tmp_path, controls
         (["MO"], ["BE", "MO"], ["MO", "BE"]),
         (["LASER"], ["BE", "GL", "LASER"], ["LASER", "GL", "BE"]),
         (["WM"], ["WM"], ["WM"]),
-        (["CAN"], ["OT", "SO", "BE", "MO", "KI", "CAN"], ["CAN", "KI", "MO", "BE", "SO", "OT"]),
+        (["CAN"], ["SO", "BE", "MO", "KI", "CAN"], ["CAN", "KI", "MO", "BE", "SO"]),
     ],
 )
 def test_seed_repair_examples_on_the_figure_6_4_robot_with_real_processes(tmp_path, controls, diagnosis, stopped, started):

@@ -14,14 +14,11 @@ import pytest
 from mbd.repair import LaunchSpec, LocalProcessControl, ProcessControl, Readiness
 
 from . import children
-from .helpers import script
+from .helpers import gone, script
 
 
 def _dead(pid: int) -> bool:
-    try:
-        return psutil.Process(pid).status() == psutil.STATUS_ZOMBIE and psutil.Process(pid).ppid() != os.getpid()
-    except psutil.NoSuchProcess:
-        return True
+    return gone(pid)
 
 
 @pytest.fixture

@@ -33,12 +33,12 @@ def test_dead_wm_restarts_only_wm(robot):
 
 def test_deadlocked_can_restarts_can_and_everything_strongly_depending_on_it(robot):
     plan = plan_repair(robot, [["CAN"]])
-    assert plan.chosen == ("BE", "CAN", "KI", "MO", "OT", "SO")
+    assert plan.chosen == ("BE", "CAN", "KI", "MO", "SO")
     order = plan.start_order
     assert order[0] == "CAN"
-    for dependent, on in [("MO", "CAN"), ("SO", "CAN"), ("KI", "CAN"), ("BE", "MO"), ("BE", "KI"), ("OT", "SO")]:
+    for dependent, on in [("MO", "CAN"), ("SO", "CAN"), ("KI", "CAN"), ("BE", "MO"), ("BE", "KI")]:
         assert order.index(on) < order.index(dependent)
-    assert order == ("CAN", "KI", "MO", "BE", "SO", "OT")
+    assert order == ("CAN", "KI", "MO", "BE", "SO")
     assert plan.stop_order == tuple(reversed(order))
 
 
@@ -51,8 +51,8 @@ def test_nothing_wrong_gives_an_empty_plan(robot):
 def test_subsets_are_removed_and_candidates_listed_largest_first(robot):
     # R(MO) = {BE, MO} is a subset of R(CAN); R(WM) = {WM} is not.
     plan = plan_repair(robot, [["MO"], ["CAN"], ["WM"]])
-    assert plan.candidates == (("BE", "CAN", "KI", "MO", "OT", "SO"), ("WM",))
-    assert plan.chosen == ("BE", "CAN", "KI", "MO", "OT", "SO")
+    assert plan.candidates == (("BE", "CAN", "KI", "MO", "SO"), ("WM",))
+    assert plan.chosen == ("BE", "CAN", "KI", "MO", "SO")
 
 
 def test_ties_in_size_are_broken_by_names(robot):
@@ -76,7 +76,7 @@ def test_history_with_every_candidate_tried_chooses_their_union(robot, tmp_path)
     plan = plan_repair(robot, [["MO"], ["WM"]], RepairHistory(tmp_path / "history.json"))
     assert plan.all_tried
     assert plan.chosen == ("BE", "MO", "WM")
-    # BE depends weakly on WM and strongly on MO: it starts after both.
+    # BE depends weakly on WM and strongly on MO, WM weakly on MO.
     assert plan.start_order == ("MO", "WM", "BE")
 
 
