@@ -324,8 +324,13 @@ class LocalProcessControl:
     def _wait_gone(self, run: _Run, targets: list[psutil.Process], deadline: float) -> list[psutil.Process]:
         """Wait until every target is dead (reaping the child); the ones still alive at the deadline."""
         left = list(targets)
+        pause = 0.001
         while True:
-            run.popen.poll()
+            if run.popen.poll() is None:
+                try:  # block on the child itself: it usually goes first and fastest
+                    run.popen.wait(timeout=max(0.0, min(pause, deadline - self._clock())))
+                except subprocess.TimeoutExpired:
+                    pass
             # processes forked while shutting down belong to the group too
             for proc in self._members(run):
                 if all(proc.pid != p.pid for p in left):
@@ -333,4 +338,6 @@ class LocalProcessControl:
             left = [p for p in left if _alive(p)]
             if not left or self._clock() >= deadline:
                 return left
-            time.sleep(_POLL)
+            if run.popen.poll() is not None:
+                time.sleep(max(0.0, min(pause, deadline - self._clock())))
+            pause = min(pause * 2, _POLL)

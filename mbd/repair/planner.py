@@ -95,14 +95,15 @@ def dependency_graph(model: Model, strength: str | None = None) -> "nx.DiGraph[s
     which a restart spreads and the order in which components start.
     ``strength`` keeps only ``"strong"`` or ``"weak"`` edges; None keeps both.
     Every component of the model is a node.  Edge attribute ``dependency``
-    holds the declaring :class:`Dependency` (the first, if declared twice).
+    holds the declaring :class:`Dependency` (the first strong one, if declared twice).
     """
     graph: nx.DiGraph[str] = nx.DiGraph()
     graph.add_nodes_from(model.components)
     for dep in model.dependencies:
         if strength is not None and dep.strength != strength:
             continue
-        if not graph.has_edge(dep.on, dep.component):
+        known = graph.get_edge_data(dep.on, dep.component)
+        if known is None or (dep.strength == "strong" and known["dependency"].strength != "strong"):
             graph.add_edge(dep.on, dep.component, dependency=dep)
     return graph
 
@@ -114,6 +115,8 @@ def check_acyclic(model: Model, graph: "nx.DiGraph[str] | None" = None) -> None:
     ``A depends on B depends on ... depends on A``.
     """
     graph = dependency_graph(model) if graph is None else graph
+    if nx.is_directed_acyclic_graph(graph):
+        return
     try:
         cycle = nx.find_cycle(graph)
     except nx.NetworkXNoCycle:
@@ -149,9 +152,11 @@ def _size_then_names(names: RestartSet) -> tuple[int, RestartSet]:
     return (-len(names), names)
 
 
-def restart_candidates(model: Model, diagnoses: Sequence[Sequence[str]]) -> tuple[RestartSet, ...]:
+def restart_candidates(
+    model: Model, diagnoses: Sequence[Sequence[str]], strong: "nx.DiGraph[str] | None" = None
+) -> tuple[RestartSet, ...]:
     """The restart sets of the diagnoses, proper subsets removed, largest first, ties by names."""
-    strong = dependency_graph(model, "strong")
+    strong = dependency_graph(model, "strong") if strong is None else strong
     sets = {restart_set(strong, d) for d in diagnoses}
     frozen = {s: frozenset(s) for s in sets}
     kept = [s for s in sets if not any(frozen[s] < frozen[t] for t in sets)]
@@ -165,7 +170,10 @@ def start_order(model: Model, chosen: Iterable[str], graph: "nx.DiGraph[str] | N
     component outside the set keeps running and is not waited for.
     """
     graph = dependency_graph(model) if graph is None else graph
-    sub = graph.subgraph(chosen)
+    members = set(chosen)
+    sub: nx.DiGraph[str] = nx.DiGraph()
+    sub.add_nodes_from(members)
+    sub.add_edges_from((u, v) for u, v in graph.edges(members) if v in members)
     return tuple(nx.lexicographical_topological_sort(sub, key=str))
 
 
@@ -186,7 +194,10 @@ def plan_repair(
     check_acyclic(model, graph)
     for d in diagnoses:
         _check_names(model, d, "a diagnosis")
-    candidates = restart_candidates(model, diagnoses)
+    strong = nx.DiGraph()
+    strong.add_nodes_from(graph)
+    strong.add_edges_from((u, v) for u, v, dep in graph.edges(data="dependency") if dep.strength == "strong")
+    candidates = restart_candidates(model, diagnoses, strong)
     tried = history.tried_sets() if history is not None else frozenset()
     untried = [c for c in candidates if frozenset(c) not in tried]
     all_tried = bool(candidates) and not untried

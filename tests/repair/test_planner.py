@@ -138,3 +138,8 @@ def test_plan_json_has_the_contract_keys(robot):
         "stop_order": ["BE", "MO"],
         "start_order": ["MO", "BE"],
     }
+
+
+def test_a_pair_declared_weak_and_strong_counts_as_strong():
+    model = make_model(["A", "B"], [("B", "A", "weak"), ("B", "A", "strong")])
+    assert plan_repair(model, [["A"]]).chosen == ("A", "B")
