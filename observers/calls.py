@@ -37,7 +37,7 @@ class CallsObserver(EveryPeriod):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self._inbox
+            inbox = self.inbox
             self._subscriber = session.declare_subscriber(
                 self.trace, lambda sample: inbox.append((clock(), "call", None))
             )

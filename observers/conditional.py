@@ -17,7 +17,7 @@ from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
 
-from observers.observer import Clock, Observer
+from observers.observer import Clock, Observer, after
 
 __all__ = ["ConditionalObserver"]
 
@@ -45,7 +45,7 @@ class ConditionalObserver(Observer):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self._inbox
+            inbox = self.inbox
             self._subscribers = [
                 session.declare_subscriber(
                     self.trigger_key, lambda sample: inbox.append((clock(), "trigger", None))
@@ -68,6 +68,12 @@ class ConditionalObserver(Observer):
         if self.pending and now > self.pending[0] + self.within:
             verdict = False
         return {atom: verdict for atom in self.atoms}
+
+    def next_change(self, now: float) -> float:
+        if not self.pending:
+            return float("inf")
+        deadline = self.pending[0] + self.within
+        return after(deadline) if now <= deadline else float("inf")
 
     def shutdown(self) -> None:
         subscribers, self._subscribers = self._subscribers, []

@@ -48,7 +48,7 @@ class LivelinessObserver(Observer):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self._inbox
+            inbox = self.inbox
             put = zenoh.SampleKind.PUT
 
             def on_sample(sample: Any) -> None:
@@ -77,6 +77,14 @@ class LivelinessObserver(Observer):
             start = self.started_at if self.started_at is not None else now
             verdict = False if now >= start + HISTORY_WAIT else None
         return {atom: verdict for atom in self.atoms}
+
+    def next_change(self, now: float) -> float:
+        if self.started_at is None:
+            return float("-inf")
+        if self.alive or self.answered:
+            return float("inf")  # only an event changes it
+        deadline = self.started_at + HISTORY_WAIT
+        return deadline if now < deadline else float("inf")
 
     def shutdown(self) -> None:
         subscriber, self._subscriber = self._subscriber, None

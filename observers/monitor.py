@@ -116,8 +116,12 @@ class Monitor:
         clock: Clock = time.monotonic,
         tick: float = DEFAULT_TICK,
         observers: Iterable[Observer] | None = None,
+        lazy: bool = True,
     ) -> None:
         self.model = model
+        #: Skip observers with no events before their ``wake_at`` (the same
+        #: observations, less work); False evaluates every observer at every step.
+        self.lazy = lazy
         self.clock = clock
         self.tick = tick
         if observers is None:
@@ -133,6 +137,12 @@ class Monitor:
             atom: None for observer in built for atom in observer.atoms
         }
         self.started_at: float | None = None
+        self._yielders: dict[str, list[Observer]] = {}
+        for observer in built:
+            for atom in observer.atoms:
+                self._yielders.setdefault(atom, []).append(observer)
+        self.disabled_set: set[Observer] = set()
+        self._failed: list[tuple[Observer, BaseException]] = []
 
     @property
     def atoms(self) -> list[str]:
@@ -146,6 +156,7 @@ class Monitor:
     def _disable(self, observer: Observer, stage: str, problem: BaseException) -> None:
         reason = f"{type(problem).__name__}: {problem}"
         self.disabled[observer.name] = reason
+        self.disabled_set.add(observer)
         self.problems.append(
             f"{_where(observer.declaration)}: observer {observer.name} raised during {stage}:"
             f" {reason}: disabled"
@@ -169,26 +180,52 @@ class Monitor:
                 self.active.append(observer)
 
     def step(self, now: float | None = None) -> list[Change]:
-        """Evaluate every active observer at ``now`` and return the changes."""
+        """Evaluate the active observers at ``now`` and return the changes.
+
+        With :attr:`lazy`, an observer with an empty inbox is evaluated only once
+        the clock reaches its ``wake_at`` (what it reported cannot have changed
+        before), and only the atoms of observers whose values changed are merged
+        again.
+        """
         if now is None:
             now = self.clock()
         if self.started_at is None:
             self.started_at = now
-        merged: dict[str, bool | None] = {}
-        for observer in list(self.active):
+        lazy = self.lazy
+        dirty: set[str] = set()
+        for observer in self.active:
+            if lazy and not observer.inbox and now < observer.wake_at:
+                continue  # nothing can have changed since its last evaluation
+            before = observer.values
             try:
                 values = observer.evaluate(now)
             except Exception as problem:
-                self._disable(observer, "evaluate", problem)
+                self._failed.append((observer, problem))
                 continue
-            for atom, value in values.items():
-                merged[atom] = conjunction(merged[atom], value) if atom in merged else value
+            if values != before:
+                dirty.update(atom for atom, value in values.items() if before.get(atom, None) is not value)
+        if self._failed:
+            for observer, problem in self._failed:
+                self._disable(observer, "evaluate", problem)
+                dirty.update(observer.atoms)
+            self._failed.clear()
         changes: list[Change] = []
+        if not dirty:
+            return changes
         current = self.values
         at = now - self.started_at
-        for atom, previous in current.items():
-            value = merged.get(atom)
-            if value is not previous:
+        for atom in current:  # declaration order
+            if atom not in dirty:
+                continue
+            value: bool | None = None
+            first = True
+            for observer in self._yielders[atom]:
+                if observer in self.disabled_set:
+                    continue
+                mine = observer.values.get(atom)
+                value = mine if first else conjunction(value, mine)
+                first = False
+            if value is not current[atom]:
                 current[atom] = value
                 changes.append(Change(at, atom, value))
         return changes

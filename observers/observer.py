@@ -18,6 +18,7 @@ owner's loop.
 
 from __future__ import annotations
 
+import math
 import re
 from collections import deque
 from typing import Any, Callable, ClassVar, Mapping
@@ -27,6 +28,7 @@ from mbd.models.model import Declaration, Model
 
 __all__ = [
     "Clock",
+    "after",
     "Observer",
     "ValueFilter",
     "DEFAULT_GRACE_MS",
@@ -38,6 +40,12 @@ Clock = Callable[[], float]
 DEFAULT_GRACE_MS = 1000.0
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*$")
+
+
+def after(t: float) -> float:
+    """The first float greater than ``t``: an observer that turns at ``now > t``
+    wakes at ``after(t)``."""
+    return math.nextafter(t, math.inf)
 
 
 class ValueFilter:
@@ -58,6 +66,11 @@ class ValueFilter:
         self.reported: bool | None = None
         self._candidate: bool | None = None
         self._streak = 0
+
+    @property
+    def settling(self) -> bool:
+        """A new value has been read but not yet ``debounce`` times in a row."""
+        return self._streak > 0
 
     def update(self, raw: bool | None, now: float) -> bool | None:
         if raw is None:
@@ -114,10 +127,14 @@ class Observer:
         self.debounce = self.integer("debounce", 1, minimum=1)
         self.atoms: tuple[str, ...] = ()
         self.problems: list[str] = []
-        self._inbox: deque[tuple[float, str, Any]] = deque()
+        self.inbox: deque[tuple[float, str, Any]] = deque()
         self._clock: Clock | None = None
         self._filters: dict[str, ValueFilter] = {}
         self.started_at: float | None = None
+        #: Evaluate again when the inbox holds events or the clock reaches this.
+        self.wake_at = float("-inf")
+        #: What the last :meth:`evaluate` returned.
+        self.values: dict[str, bool | None] = {}
 
     # -- configuration helpers -------------------------------------------------
 
@@ -283,7 +300,7 @@ class Observer:
         if at is None:
             clock = self._clock
             at = clock() if clock is not None else 0.0
-        self._inbox.append((at, kind, payload))
+        self.inbox.append((at, kind, payload))
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         """Take one queued event into the observer's state (owner's loop only)."""
@@ -307,18 +324,35 @@ class Observer:
         filters = self._filters
         if not filters:  # evaluated without setup (pure tests): no grace
             self._filters = filters = {atom: ValueFilter(self.debounce) for atom in self.atoms}
-        inbox = self._inbox
+        inbox = self.inbox
         while inbox:
             at, kind, payload = inbox.popleft()
             self.on_event(at, kind, payload)
         raw = self.read(now)
         result: dict[str, bool | None] = {}
+        wake = self.next_change(now)
         for atom, value_filter in filters.items():
             if atom in raw:
                 result[atom] = value_filter.update(raw[atom], now)
             else:
                 result[atom] = value_filter.reported
+            if value_filter.settling:
+                wake = now  # the next reading counts: evaluate at the next tick
+            elif now < value_filter.grace_until < wake:
+                wake = value_filter.grace_until
+        self.wake_at = wake
+        self.values = result
         return result
+
+    def next_change(self, now: float) -> float:
+        """The earliest time after ``now`` at which :meth:`read` could read differently
+        without a new event (``inf``: only an event can change it).
+
+        The monitor evaluates an observer only when its inbox holds events or
+        ``now >= wake_at``, so this must never be late; the default, ``-inf``,
+        asks to be evaluated at every tick.
+        """
+        return float("-inf")
 
     def shutdown(self) -> None:
         """Release what :meth:`setup` acquired.  Safe to call more than once."""

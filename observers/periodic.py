@@ -11,7 +11,7 @@ from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
 
-from observers.observer import Clock, Observer
+from observers.observer import Clock, Observer, after
 
 __all__ = ["PeriodicObserver", "EveryPeriod"]
 
@@ -48,6 +48,13 @@ class EveryPeriod(Observer):
             verdict = now <= last + self.period
         return {atom: verdict for atom in self.atoms}
 
+    def next_change(self, now: float) -> float:
+        base = self.last_at if self.last_at is not None else self.started_at
+        if base is None:
+            return float("-inf")
+        deadline = base + self.period
+        return after(deadline) if now <= deadline else float("inf")
+
 
 class PeriodicObserver(EveryPeriod):
     """``<observer kind="periodic" connection="e" period-ms="n" [key=".."]/>``."""
@@ -65,7 +72,7 @@ class PeriodicObserver(EveryPeriod):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self._inbox
+            inbox = self.inbox
             self._subscriber = session.declare_subscriber(
                 self.key, lambda sample: inbox.append((clock(), "sample", None))
             )

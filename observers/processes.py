@@ -139,3 +139,6 @@ class ProcessObserver(Observer):
         self.running = self.scan()
         verdict = len(self.running) == self.count
         return {atom: verdict for atom in self.atoms}
+
+    def next_change(self, now: float) -> float:
+        return self.last_scan + self.period if self.last_scan is not None else float("-inf")

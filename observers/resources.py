@@ -102,3 +102,8 @@ class ResourcesObserver(Observer):
         else:
             verdict = True
         return {atom: verdict for atom in self.atoms}
+
+    def next_change(self, now: float) -> float:
+        if self.last_sample_at is None:
+            return float("-inf")
+        return self.last_sample_at + self.period

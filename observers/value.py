@@ -15,7 +15,7 @@ from typing import Any, ClassVar, Mapping
 from mbd.models.model import Declaration, Model
 
 from observers.hysteresis import Hysteresis
-from observers.observer import Clock, Observer
+from observers.observer import Clock, Observer, after
 
 __all__ = ["ValueObserver", "extract_number"]
 
@@ -99,7 +99,7 @@ class ValueObserver(Observer):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self._inbox
+            inbox = self.inbox
             self._subscriber = session.declare_subscriber(
                 self.key,
                 lambda sample: inbox.append((clock(), "sample", sample.payload.to_bytes())),
@@ -123,6 +123,12 @@ class ValueObserver(Observer):
         if self.stale is not None and now > self.last_at + self.stale:
             return {self.atoms[0]: None}
         return {}
+
+    def next_change(self, now: float) -> float:
+        if self.last_at is None or self.stale is None:
+            return float("inf")
+        deadline = self.last_at + self.stale
+        return after(deadline) if now <= deadline else float("inf")
 
     def shutdown(self) -> None:
         subscriber, self._subscriber = self._subscriber, None

@@ -3,6 +3,7 @@
     python observer_children.py publish ENDPOINT KEY HZ [listen]
     python observer_children.py token ENDPOINT KEY        (stdin: undeclare / declare)
     python observer_children.py service ENDPOINT KEY      (a queryable that traces calls)
+    python observer_children.py flood ENDPOINT PREFIX N RATE  (RATE samples/s over PREFIX/0..N-1)
 
 Each prints ``ready`` on stdout once its Zenoh session is up, then runs until killed
 (or until its stdin closes).
@@ -58,6 +59,23 @@ def service(endpoint: str, key: str) -> None:
         announce_call(session, key, caller="test")
 
 
+def flood(endpoint: str, prefix: str, keys: int, rate: float) -> None:
+    session = open_session(connect=[endpoint])
+    publishers = [session.declare_publisher(f"{prefix}/{i}") for i in range(keys)]
+    print("ready", flush=True)
+    burst = max(1, int(rate / 100))  # a burst every 10 ms
+    next_at = time.monotonic()
+    sent = 0
+    while True:
+        for _ in range(burst):
+            publishers[sent % keys].put(b'{"speed": 0.5}')
+            sent += 1
+        next_at += burst / rate
+        delay = next_at - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+
+
 if __name__ == "__main__":
     mode, endpoint, key = sys.argv[1:4]
     if mode == "publish":
@@ -66,5 +84,7 @@ if __name__ == "__main__":
         token(endpoint, key)
     elif mode == "service":
         service(endpoint, key)
+    elif mode == "flood":
+        flood(endpoint, key, int(sys.argv[4]), float(sys.argv[5]))
     else:
         raise SystemExit(f"unknown mode {mode!r}")

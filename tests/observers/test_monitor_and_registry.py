@@ -179,3 +179,54 @@ def test_bad_observer_declarations_are_model_errors_at_their_line(
     with pytest.raises(ModelError, match=fragment) as caught:
         build_observers(model)
     assert str(caught.value).startswith(f"{MODEL_FILE}:21: ")
+
+
+def _mixed_model() -> "object":
+    return robot_model(
+        declaration("periodic", line=1, connection="MotionDelta", period_ms="40", grace_ms="100"),
+        declaration("periodic", line=2, connection="Odometry", period_ms="30", debounce="3", grace_ms="0"),
+        declaration("calls", line=3, connection="SetVelocity", period_ms="50", grace_ms="70"),
+        declaration("conditional", line=4, connection="MotionDelta", after="Odometry", within_ms="25",
+                    debounce="2", grace_ms="0", atom="correct(cond)"),
+        declaration("value", line=5, connection="Odometry", atom="obs_move(v)", field="speed",
+                    threshold="0.5", hysteresis="0.1", stale_ms="60", debounce="2", grace_ms="0"),
+        declaration("liveliness", line=6, component="MO", token="t/alive/MO", grace_ms="0"),
+    )
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_lazy_monitor_reports_exactly_what_evaluating_everything_reports(seed: int) -> None:
+    import random
+
+    rng = random.Random(seed)
+    clocks = FakeClock(), FakeClock()
+    monitors = [
+        Monitor(_mixed_model(), clock=clocks[0], lazy=True),
+        Monitor(_mixed_model(), clock=clocks[1], lazy=False),
+    ]
+    for monitor in monitors:
+        monitor.setup(None)
+    kinds = {
+        "periodic": ["sample"],
+        "calls": ["call"],
+        "conditional": ["trigger", "response"],
+        "value": ["sample"],
+        "liveliness": ["alive", "gone"],
+    }
+    logs: list[list[tuple[float, str, bool | None]]] = [[], []]
+    for _tick in range(300):
+        step = rng.choice([0.005, 0.01, 0.01, 0.02])
+        events = []
+        for index, observer in enumerate(monitors[0].observers):
+            if rng.random() < 0.15:
+                kind = rng.choice(kinds[observer.kind])
+                payload = b'{"speed": %.2f}' % rng.uniform(0.3, 0.7) if observer.kind == "value" else "t/alive/MO"
+                events.append((index, kind, payload, rng.uniform(0, step)))
+        for monitor, clock, log in zip(monitors, clocks, logs):
+            start = clock.now
+            for index, kind, payload, offset in events:
+                monitor.observers[index].notify(kind, payload, at=start + offset)
+            clock.now = start + step
+            log.extend((c.at, c.atom, c.value) for c in monitor.step(clock.now))
+    assert logs[0] == logs[1]
+    assert len(logs[0]) > 5
