@@ -274,7 +274,7 @@ class Service:
             for _ in range(max(0, extra)):
                 self._helpers.append(
                     subprocess.Popen(
-                        [sys.executable, "-m", self.module, "--helper"],
+                        [sys.executable, "-m", self.module, *sys.argv[1:], "--helper"],
                         stdin=subprocess.DEVNULL,
                         stdout=subprocess.DEVNULL,
                         stderr=subprocess.DEVNULL,

@@ -1,0 +1,91 @@
+"""Inject faults into a running stack, from tests (:func:`inject`) and from ``mbd inject``.
+
+Software faults (seed Section 6.5, and the issue's list):
+
+* ``kill``: SIGKILL to the component's processes (a crash);
+* ``sigstop`` / ``sigcont``: suspend / resume them;
+* ``deadlock``: the service takes its own work lock and never gives it back
+  (the process lives, its work stops; ``robot/<component>/@fault``);
+* ``spawn``: the component runs ``count`` processes instead of one.
+
+Hardware and environment faults (seed Section 7.3), switched in the simulator
+(``robot/sim/@fault``): ``encoder-hang`` (target ``w``, or one wheel ``w0``..``w3``),
+``dead-motor`` (``m`` or ``m0``..``m3``), ``blocked`` and ``carried`` (``env``),
+and ``clear`` for all of them; ``on=False`` switches one off.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+from typing import Any
+
+import zenoh
+
+from mbd.errors import UsageError
+from robot.keys import fault_key
+from robot.launcher.remote import RemoteProcessControl
+from robot.sim.server import HARDWARE_FAULTS
+from robot.transport import open_client
+
+__all__ = ["SOFTWARE_FAULTS", "HARDWARE_FAULTS", "FAULT_KINDS", "inject"]
+
+SOFTWARE_FAULTS = ("kill", "sigstop", "sigcont", "deadlock", "spawn")
+FAULT_KINDS = SOFTWARE_FAULTS + tuple(HARDWARE_FAULTS) + ("clear",)
+_SIGNALS = {"kill": signal.SIGKILL, "sigstop": signal.SIGSTOP, "sigcont": signal.SIGCONT}
+
+
+def _ask(session: zenoh.Session, key: str, request: dict[str, Any], timeout: float) -> dict[str, Any]:
+    for reply in session.get(key, payload=json.dumps(request), timeout=timeout):
+        if reply.ok is not None:
+            return dict(json.loads(reply.ok.payload.to_bytes()))
+    raise UsageError(f"nothing answered on {key} within {timeout:g} s (is the stack running?)")
+
+
+def inject(
+    kind: str,
+    target: str = "",
+    *,
+    session: zenoh.Session | None = None,
+    endpoint: str | None = None,
+    count: int = 2,
+    on: bool = True,
+    timeout: float = 5.0,
+) -> dict[str, Any]:
+    """Inject one fault; returns what the target answered.  Raises UsageError for a bad request."""
+    if kind not in FAULT_KINDS:
+        raise UsageError(f"unknown fault kind {kind!r} (known: {', '.join(FAULT_KINDS)})")
+    own = session is None
+    session = session or open_client(endpoint)
+    try:
+        if kind in HARDWARE_FAULTS or kind == "clear":
+            answer = _ask(session, fault_key("sim"), {"kind": kind, "target": target, "on": on}, timeout)
+            if not answer.get("ok"):
+                raise UsageError(str(answer.get("error", "the simulator refused the fault")))
+            return answer
+        if not target:
+            raise UsageError(f"fault {kind} needs a target component")
+        known = RemoteProcessControl(session, timeout=timeout).components()
+        if target not in known:
+            raise UsageError(f"{target!r} is not a component of the running stack (known: {', '.join(known)})")
+        if kind in _SIGNALS:
+            status = RemoteProcessControl(session, timeout=timeout).status(target)
+            if not status.pids:
+                raise UsageError(f"{target} runs no process ({status.state})")
+            for pid in status.pids:
+                try:
+                    os.kill(pid, _SIGNALS[kind])
+                except ProcessLookupError:
+                    pass
+            return {"ok": True, "component": target, "fault": kind, "pids": list(status.pids)}
+        request: dict[str, Any] = {"kind": kind}
+        if kind == "spawn":
+            request["count"] = count
+        answer = _ask(session, fault_key(target), request, timeout)
+        if not answer.get("ok"):
+            raise UsageError(str(answer.get("error", f"{target} refused the fault")))
+        return answer
+    finally:
+        if own:
+            session.close()

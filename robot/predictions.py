@@ -1,0 +1,63 @@
+"""What the model predicts a software fault does to the observations, and per-stack observers.
+
+Seed Section 6.2: ``not AB(x) and ok(e'1) and ... implies ok(e)`` for e in out(x),
+e' in in(x, e).  A stopped (killed or deadlocked) component x stops every e in
+out(x); every output whose ``in`` set holds a stopped connection stops too, and
+so on downstream, because a service of this stack produces an output only while
+those inputs are fresh.  :func:`predicted_observations` returns that closure as
+the ``correct(e)`` and ``correct_processes(x)`` observations;
+:func:`observers_for_stack` narrows the model's ``processes`` observers to the
+processes of one stack (its endpoint is on their command lines), so stacks can
+run side by side.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+from mbd.models.model import Model
+
+__all__ = ["stopped_connections", "predicted_observations", "observers_for_stack"]
+
+
+def stopped_connections(model: Model, component: str) -> set[str]:
+    """The connections that stop when ``component`` stops producing."""
+    stopped = {out.connection for out in model.components[component].outputs}
+    changed = True
+    while changed:
+        changed = False
+        for comp in model.components.values():
+            for out in comp.outputs:
+                if out.connection not in stopped and stopped.intersection(out.inputs):
+                    stopped.add(out.connection)
+                    changed = True
+    return stopped
+
+
+def predicted_observations(model: Model, kind: str, component: str) -> dict[str, bool]:
+    """The SAM observations (``correct(e)``, ``correct_processes(x)``) after a software fault.
+
+    ``kind`` is ``kill``, ``deadlock``, ``sigstop`` or ``spawn``.
+    """
+    sam = [c for c in model.components.values() if c.type is None]
+    observations = {f"correct({e})": True for e in model.connections}
+    observations.update({f"correct_processes({c.name})": True for c in sam})
+    if kind in ("kill", "deadlock", "sigstop"):
+        for connection in stopped_connections(model, component):
+            observations[f"correct({connection})"] = False
+    if kind in ("kill", "spawn"):
+        observations[f"correct_processes({component})"] = False
+    return observations
+
+
+def observers_for_stack(model: Model, endpoint: str) -> Model:
+    """A copy of ``model`` whose ``processes`` observers count only the processes of this stack."""
+    declarations = []
+    for declaration in model.observers:
+        if declaration.attributes.get("kind") == "processes" and "pattern" not in declaration.attributes:
+            module = declaration.attributes["component"].lower()
+            pattern = rf"-m robot\.services\.{re.escape(module)} --endpoint {re.escape(endpoint)}( |$)"
+            declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "pattern": pattern})
+        declarations.append(declaration)
+    return dataclasses.replace(model, observers=declarations)

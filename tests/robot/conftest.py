@@ -1,0 +1,29 @@
+"""Fixtures for the robot stack's integration tests: a real stack on a free loopback endpoint."""
+
+from __future__ import annotations
+
+from typing import Iterator
+
+import pytest
+
+from mbd.models.reader import load_model
+from observers.session import free_endpoint
+from robot.launcher.stack import DEFAULT_MODEL, Stack
+
+from robot_watch import Watch
+
+
+@pytest.fixture
+def stack(tmp_path) -> Iterator[Stack]:  # type: ignore[no-untyped-def]
+    running = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=tmp_path / "logs")
+    running.start()
+    try:
+        yield running
+    finally:
+        running.stop()
+
+
+@pytest.fixture
+def watch(stack: Stack) -> Iterator[Watch]:
+    with Watch(load_model(DEFAULT_MODEL), stack.endpoint) as watching:
+        yield watching

@@ -1,0 +1,173 @@
+"""Integration tests on the real stack: child processes, Zenoh on loopback, python-can over socketcand."""
+
+from __future__ import annotations
+
+import collections
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import psutil
+import pytest
+
+import mbd
+from mbd.models.reader import load_model
+from observers.session import free_endpoint, open_session
+from robot.faults import inject
+from robot.keys import CALL_KEYS, EVENT_KEYS
+from robot.launcher.remote import RemoteProcessControl
+from robot.launcher.stack import DEFAULT_MODEL, Stack
+from robot.predictions import predicted_observations
+from robot.services.base import trace_key
+
+from robot_watch import Watch
+
+MODEL = load_model(DEFAULT_MODEL)
+SAM_ATOMS = set(predicted_observations(MODEL, "none", "MO"))
+HARDWARE_ATOMS = ("drive_command(m)", "obs_wheels(w)", "obs_move(v)", "obs_obstacle(l)")
+#: Declared rates (Hz) of every connection, and how the stack produces them.
+RATES = {name: 10.0 for name in list(EVENT_KEYS) + ["MotorSpeeds", "DriveCommand", "Action"]}
+RATES["CAN_1"] = 20.0
+
+
+def sam(values: dict[str, bool | None]) -> dict[str, bool | None]:
+    return {atom: values.get(atom) for atom in SAM_ATOMS}
+
+
+def test_stack_comes_up_healthy_and_every_connection_runs_at_its_declared_rate(stack: Stack) -> None:
+    assert stack.healthy()
+    session = open_session(connect=[stack.endpoint])
+    counts: collections.Counter[str] = collections.Counter()
+    keys = {**EVENT_KEYS, **{name: trace_key(CALL_KEYS[name]) for name in ("MotorSpeeds", "DriveCommand", "Action")}}
+    subscribers = [
+        session.declare_subscriber(key, lambda sample, name=name: counts.update([name])) for name, key in keys.items()
+    ]
+    try:
+        time.sleep(1.0)
+        counts.clear()
+        time.sleep(4.0)
+    finally:
+        for subscriber in subscribers:
+            subscriber.undeclare()
+        session.close()
+    for name, rate in RATES.items():
+        assert counts[name] / 4.0 >= 0.7 * rate, (name, counts[name])
+
+
+def test_healthy_stack_shows_every_observation_correct_and_no_diagnosis(watch: Watch) -> None:
+    values = watch.wait_for(lambda v: all(v.get(a) is True for a in SAM_ATOMS), timeout=8.0)
+    assert sam(values) == {atom: True for atom in SAM_ATOMS}
+    result = mbd.Diagnoser(MODEL).diagnose({a: v for a, v in sam(values).items() if v is not None})
+    assert result.consistent and result.diagnoses == [[]]
+
+
+@pytest.mark.parametrize(
+    ("kind", "target"),
+    [("deadlock", "MO"), ("deadlock", "CAN"), ("kill", "LASER"), ("kill", "WM"), ("spawn", "WM"), ("sigstop", "OT")],
+)
+def test_software_fault_turns_exactly_the_predicted_observations(stack: Stack, watch: Watch, kind: str, target: str) -> None:
+    watch.wait_for(lambda v: all(v.get(a) is True for a in SAM_ATOMS), timeout=8.0)
+    inject(kind, target, endpoint=stack.endpoint, count=3)
+    predicted = predicted_observations(MODEL, kind, target)
+    values = watch.wait_for(lambda v: sam(v) == predicted, timeout=8.0)
+    assert sam(values) == predicted
+    result = mbd.Diagnoser(MODEL).diagnose({a: v for a, v in sam(values).items() if v is not None})
+    if kind == "spawn":
+        # CONTRACTS.md section 1, rules 4 and 5: all outputs correct imply not AB(WM), which
+        # implies the right process count; observing the wrong count contradicts the theory
+        # under every diagnosis, so none exists (mbd diagnose exits 3).
+        assert result.diagnoses == []
+    else:
+        assert result.diagnoses == [[target]]
+    if kind == "sigstop":
+        inject("sigcont", target, endpoint=stack.endpoint)
+
+
+def _hardware(values: dict[str, bool | None]) -> dict[str, bool | None]:
+    return {atom: values.get(atom) for atom in HARDWARE_ATOMS}
+
+
+@pytest.mark.parametrize(
+    ("kind", "target", "expected", "diagnoses"),
+    [
+        # seed Section 7.3: drive command given, wheels turning, no motion seen, obstacle seen
+        ("blocked", "env", {"drive_command(m)": True, "obs_wheels(w)": True, "obs_move(v)": False,
+                            "obs_obstacle(l)": True}, [["env"]]),
+        # seed Section 7.2: the encoder reports no motion while the robot moves
+        ("encoder-hang", "w", {"drive_command(m)": True, "obs_wheels(w)": False, "obs_move(v)": True,
+                               "obs_obstacle(l)": False}, [["w"]]),
+        ("dead-motor", "m", {"drive_command(m)": True, "obs_wheels(w)": False, "obs_move(v)": False,
+                             "obs_obstacle(l)": False}, [["m"]]),
+        # carried while the robot waits: motion seen without drive command or turning wheels
+        ("carried", "env", {"drive_command(m)": False, "obs_wheels(w)": False, "obs_move(v)": True,
+                            "obs_obstacle(l)": False}, [["env"], ["v"], ["w"]]),
+    ],
+)
+def test_hardware_fault_produces_the_seeds_observations(
+    stack: Stack, watch: Watch, kind: str, target: str, expected: dict[str, bool], diagnoses: list[list[str]]
+) -> None:
+    # wait until the robot drives (the faults show while it is told to move)
+    watch.wait_for(lambda v: v.get("drive_command(m)") is True and v.get("obs_move(v)") is True, timeout=12.0)
+    inject(kind, target, endpoint=stack.endpoint)
+    values = watch.wait_for(lambda v: _hardware(v) == expected, timeout=12.0)
+    assert _hardware(values) == expected
+    assert sam(values) == {atom: True for atom in SAM_ATOMS}  # the software is fine
+    observed = {a: v for a, v in values.items() if v is not None and a in SAM_ATOMS | set(HARDWARE_ATOMS)}
+    assert mbd.Diagnoser(MODEL).diagnose(observed).diagnoses == diagnoses
+
+
+def test_remote_process_control_restarts_motion_and_behaviour_in_order(stack: Stack, watch: Watch) -> None:
+    inject("deadlock", "MO", endpoint=stack.endpoint)
+    watch.wait_for(lambda v: v.get("correct(MotionDelta)") is False, timeout=5.0)
+    session = open_session(connect=[stack.endpoint])
+    try:
+        remote = RemoteProcessControl(session)
+        assert set(remote.components()) == {c for c in stack.order}
+        before = remote.status("MO").pids
+        statuses = remote.restart(stop=["BE", "MO"], start=["MO", "BE"])
+        assert [s.state for s in statuses] == ["running", "running"]
+        assert remote.status("MO").pids != before
+    finally:
+        session.close()
+    values = watch.wait_for(lambda v: all(v.get(a) is True for a in SAM_ATOMS), timeout=10.0)
+    assert sam(values) == {atom: True for atom in SAM_ATOMS}
+
+
+def _stack_processes(root: psutil.Process) -> list[psutil.Process]:
+    try:
+        return root.children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+@pytest.mark.parametrize("how", ["duration", "sigint", "sigterm"])
+def test_no_process_survives_the_stacks_exit(tmp_path, how: str) -> None:  # type: ignore[no-untyped-def]
+    endpoint = free_endpoint()
+    duration = "8" if how == "duration" else "60"
+    command = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())", "robot", "--endpoint", endpoint, "--duration", duration]
+    launcher = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    seen: dict[int, psutil.Process] = {}
+    try:
+        assert launcher.stdout is not None
+        line = launcher.stdout.readline()
+        assert "robot stack up" in line, line
+        for proc in _stack_processes(psutil.Process(launcher.pid)):
+            seen[proc.pid] = proc
+        assert len(seen) >= 12  # the simulator and eleven services
+        inject("spawn", "PL", endpoint=endpoint, count=3)  # helpers must not be left behind either
+        for proc in _stack_processes(psutil.Process(launcher.pid)):
+            seen[proc.pid] = proc
+        if how == "sigint":
+            launcher.send_signal(signal.SIGINT)
+        elif how == "sigterm":
+            launcher.send_signal(signal.SIGTERM)
+        assert launcher.wait(timeout=30) == 0
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+            launcher.wait()
+    time.sleep(0.3)
+    survivors = [p.pid for p in seen.values() if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+    assert survivors == []
