@@ -12,10 +12,10 @@ import sys
 import threading
 from typing import Any, TextIO
 
-from mbd.errors import MbdError, UsageError
+from mbd.errors import UsageError
 
 from observers.monitor import DEFAULT_TICK, Change, Monitor
-from observers.session import DEFAULT_ENDPOINT
+from observers.session import DEFAULT_ENDPOINT, make_config, open_session
 
 __all__ = ["register", "run", "format_change"]
 
@@ -76,12 +76,10 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     if args.tick_ms <= 0:
         raise UsageError(f"--tick-ms {args.tick_ms:g} must be greater than 0")
     endpoints = args.connect or [DEFAULT_ENDPOINT]
-    from observers.session import make_config
-
     try:
         make_config(connect=endpoints)
-    except ValueError as problem:
-        raise UsageError(f"--connect: {problem}") from None
+    except ValueError as bad_endpoint:
+        raise UsageError(f"--connect: {bad_endpoint}") from None
     model = _load_model(args.model)
     monitor = Monitor(model, tick=args.tick_ms / 1000.0)
 
@@ -91,15 +89,11 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     def on_problem(problem: str) -> None:
         print(f"mbd observe: {problem}", file=err, flush=True)
 
-    for problem in monitor.new_problems():
-        on_problem(problem)
+    for message in monitor.new_problems():
+        on_problem(message)
     if not monitor.observers:
         on_problem(f"{args.model}: the model declares no observers")
-    import zenoh
-
-    from observers.session import open_session
-
-    session: zenoh.Session | None = None
+    session: Any = None
     stop = threading.Event()
     try:
         session = open_session(connect=endpoints)
@@ -108,8 +102,6 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
             monitor.run(args.duration, on_change, on_problem, stop)
         except KeyboardInterrupt:
             stop.set()
-    except MbdError:
-        raise
     finally:
         monitor.shutdown()
         if session is not None:
@@ -117,6 +109,6 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
                 session.close()
             except Exception:
                 pass
-    for problem in monitor.new_problems():
-        on_problem(problem)
+    for message in monitor.new_problems():
+        on_problem(message)
     return 1 if any(value is False for value in monitor.values.values()) else 0

@@ -205,9 +205,9 @@ class Monitor:
             if values != before:
                 dirty.update(atom for atom, value in values.items() if before.get(atom, None) is not value)
         if self._failed:
-            for observer, problem in self._failed:
-                self._disable(observer, "evaluate", problem)
-                dirty.update(observer.atoms)
+            for failed, failure in self._failed:
+                self._disable(failed, "evaluate", failure)
+                dirty.update(failed.atoms)
             self._failed.clear()
         changes: list[Change] = []
         if not dirty:

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from mbd.errors import ModelError
+from mbd.models.model import Model
 from observers.monitor import Change, Monitor, build_observers, conjunction
 from observers.registry import STOCK_KINDS, load_registry
 
@@ -181,7 +182,7 @@ def test_bad_observer_declarations_are_model_errors_at_their_line(
     assert str(caught.value).startswith(f"{MODEL_FILE}:21: ")
 
 
-def _mixed_model() -> "object":
+def _mixed_model() -> Model:
     return robot_model(
         declaration("periodic", line=1, connection="MotionDelta", period_ms="40", grace_ms="100"),
         declaration("periodic", line=2, connection="Odometry", period_ms="30", debounce="3", grace_ms="0"),
