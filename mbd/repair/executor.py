@@ -21,7 +21,8 @@ supervisors have (Erlang/OTP, systemd):
   supervisor's log, live view and report are built from these).
 
 Event kinds, in the order they can happen: ``repair`` (a plan is taken up;
-detail lists the set), ``stop`` / ``stopped`` (detail: ``terminated`` or
+detail lists the set), ``unmanaged`` (a component of the set the process
+control does not run, such as a hardware component: left alone), ``stop`` / ``stopped`` (detail: ``terminated`` or
 ``killed after T s``), ``start`` / ``ready`` / ``not-ready``, ``retry``, ``skipped`` (not started because
 an earlier component of the order did not come up),
 ``budget-spent`` (detail names the budget), ``escalate``, ``safe-stop`` /
@@ -143,11 +144,18 @@ class RepairExecutor:
             report.done_at = self.clock()
             return report
         self._emit(report, "repair", None, " ".join(plan.chosen))
+        managed = set(self.control.components())
+        for name in plan.start_order:
+            if name not in managed:  # e.g. a hardware component of a Chapter 7 model
+                self._emit(report, "unmanaged", name, "no process to restart: the process control does not run it")
         try:
             self._charge_repair(plan)
             for name in plan.stop_order:
-                self._stop(report, name)
+                if name in managed:
+                    self._stop(report, name)
             for name in plan.start_order:
+                if name not in managed:
+                    continue
                 if report.outcome == "failed":
                     self._emit(report, "skipped", name, "not started: " + ", ".join(report.failed) + " did not come up")
                     continue

@@ -75,9 +75,10 @@ def test_start_order_is_respected_checked_by_start_times(tmp_path, controls):
             name, at = line.split()
             times[name] = float(at)
     assert sorted(times, key=times.get) == ["A", "B", "C", "D"]
-    # each started only once the one before it was ready (alive 0.15 s)
+    # each started only once the one before it was ready (events and children share CLOCK_MONOTONIC)
+    ready_at = {e.component: e.at for e in events if e.kind == "ready"}
     for first, second in [("A", "B"), ("B", "C"), ("C", "D")]:
-        assert times[second] - times[first] >= 0.1
+        assert times[second] > ready_at[first]
     assert kinds(events, "stop") == ["D", "C", "B", "A"] and kinds(events, "ready") == ["A", "B", "C", "D"]
 
 
@@ -86,7 +87,7 @@ def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once
     control = launch(
         tmp_path, controls,
         {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,), "DRIVE": (children.SLEEPER,)},
-        alive=0.2,
+        alive=1.0,  # longer than an interpreter start on a loaded machine: X exits before
     )
     drive_pid = control.start("DRIVE").pids[0]
     policy = RepairPolicy(
@@ -143,7 +144,7 @@ def test_stack_budget_counts_repairs_over_a_sliding_window(tmp_path, controls):
 
 def test_a_start_that_never_becomes_ready_without_a_budget_fails_once_and_skips_dependents(tmp_path, controls):
     model = make_model(["X", "Y"], [("Y", "X", "weak")])
-    control = launch(tmp_path, controls, {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,)})
+    control = launch(tmp_path, controls, {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,)}, alive=1.0)
     history = RepairHistory()
     history.record(["X"], 0, "failed")
     history.record(["Y"], 0, "failed")
@@ -194,3 +195,11 @@ def test_seed_repair_examples_on_the_figure_6_4_robot_with_real_processes(tmp_pa
         status = control.status(name)
         assert status.state in ("running", "starting")
         assert (status.pids[0] != pids[name]) == (name in started)  # only the restart set was restarted
+
+
+def test_a_component_the_process_control_does_not_run_is_reported_and_left_alone(tmp_path, controls):
+    model = make_model(["A", "motor"], [("A", "motor", "strong")])
+    control = launch(tmp_path, controls, {"A": (children.SLEEPER,)}, alive=0.05)
+    report = RepairExecutor(control).execute(plan_repair(model, [["motor"]]))
+    assert report.outcome == "repaired" and report.stopped == ["A"] and report.started == ["A"]
+    assert [(e.kind, e.component) for e in report.events if e.kind == "unmanaged"] == [("unmanaged", "motor")]
