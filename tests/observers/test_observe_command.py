@@ -45,7 +45,7 @@ def test_observe_with_a_bad_observer_prints_one_line_and_exits_2(
     assert result.returncode == 2
     assert result.stdout == ""
     lines = result.stderr.splitlines()
-    assert lines == [f"{model}{fragment}" + lines[0][len(f"{model}{fragment}"):]]
+    assert len(lines) == 1
     assert lines[0].startswith(f"{model}{fragment}")
 
 
