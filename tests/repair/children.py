@@ -10,9 +10,11 @@ import sys
 sys.exit(3)
 """
 
+# Ignores SIGTERM; creates the file argv[1] once it does (its readiness).
 IGNORES_SIGTERM = """
-import signal, time
+import pathlib, signal, sys, time
 signal.signal(signal.SIGTERM, signal.SIG_IGN)
+pathlib.Path(sys.argv[1]).write_text("ignoring")
 time.sleep(600)
 """
 

@@ -40,7 +40,7 @@ def controls():
 def launch(tmp_path, controls, bodies, **kw):
     specs = [
         LaunchSpec(name, script(tmp_path, name, body) + tuple(args), stop_timeout=kw.get("stop_timeout", 0.3),
-                   ready=Readiness.alive(kw.get("alive", 0.1)), ready_timeout=kw.get("ready_timeout", 3.0))
+                   ready=kw.get("ready", Readiness.alive(kw.get("alive", 0.1))), ready_timeout=kw.get("ready_timeout", 3.0))
         for name, (body, *args) in bodies.items()
     ]
     control = LocalProcessControl(specs)
@@ -165,9 +165,12 @@ def test_an_event_handler_that_raises_does_not_stop_the_repair(tmp_path, control
 
 
 def test_policy_stop_timeout_is_passed_to_the_process_control(tmp_path, controls):
-    control = launch(tmp_path, controls, {"A": (children.IGNORES_SIGTERM,)}, stop_timeout=30, alive=0.05)
+    flag = tmp_path / "flag"
+    control = launch(tmp_path, controls, {"A": (children.IGNORES_SIGTERM, str(flag))}, stop_timeout=30,
+                     ready=Readiness.by_probe(flag.exists))
     control.start("A")
     assert control.wait_ready("A", 5)
+    flag.unlink()  # the restart becomes ready once the new process ignores SIGTERM too
     policy = RepairPolicy(stop_timeouts={"A": 0.2})
     report = RepairExecutor(control, policy).execute(plan_repair(make_model(["A"], []), [["A"]]))
     assert ("stopped", "A", "killed after 0.2 s") in [(e.kind, e.component, e.detail) for e in report.events]

@@ -72,7 +72,8 @@ def test_well_behaved_process_stops_on_sigterm_and_is_reaped(tmp_path, control_f
 
 
 def test_process_ignoring_sigterm_is_killed_after_its_stop_timeout(tmp_path, control_factory):
-    control = control_factory(spec(tmp_path, "A", children.IGNORES_SIGTERM, stop_timeout=0.3))
+    control = control_factory(spec(tmp_path, "A", children.IGNORES_SIGTERM, str(tmp_path / "flag"), stop_timeout=0.3,
+                                    ready=Readiness.by_probe((tmp_path / "flag").exists)))
     pid = control.start("A").pids[0]
     assert control.wait_ready("A", 5.0)
     t0 = time.monotonic()
@@ -85,7 +86,8 @@ def test_process_ignoring_sigterm_is_killed_after_its_stop_timeout(tmp_path, con
 
 
 def test_stop_timeout_argument_overrides_the_launch_description(tmp_path, control_factory):
-    control = control_factory(spec(tmp_path, "A", children.IGNORES_SIGTERM, stop_timeout=30))
+    control = control_factory(spec(tmp_path, "A", children.IGNORES_SIGTERM, str(tmp_path / "flag"), stop_timeout=30,
+                                    ready=Readiness.by_probe((tmp_path / "flag").exists)))
     control.start("A")
     assert control.wait_ready("A", 5.0)
     t0 = time.monotonic()
