@@ -88,4 +88,4 @@ def inject(
         return answer
     finally:
         if own:
-            session.close()
+            session.close()  # type: ignore[no-untyped-call]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import queue
 import threading
-from typing import Any
+from typing import Any, Callable
 
 import zenoh
 
@@ -27,16 +27,19 @@ class ProcessControlServer:
     def __init__(self, session: zenoh.Session, control: ProcessControl, prefix: str = PREFIX) -> None:
         self.control = control
         self._requests: queue.SimpleQueue[tuple[str, zenoh.Query] | None] = queue.SimpleQueue()
-        self._queryables = [
-            session.declare_queryable(f"{prefix}/{op}", lambda q, op=op: self._requests.put((op, q)))
-            for op in OPERATIONS
-        ]
+        self._queryables = [session.declare_queryable(f"{prefix}/{op}", self._enqueue(op)) for op in OPERATIONS]
         self._worker = threading.Thread(target=self._work, name="launcher-server", daemon=True)
         self._worker.start()
 
+    def _enqueue(self, op: str) -> Callable[[zenoh.Query], None]:
+        def on_query(query: zenoh.Query) -> None:
+            self._requests.put((op, query))
+
+        return on_query
+
     def close(self) -> None:
         for queryable in self._queryables:
-            queryable.undeclare()
+            queryable.undeclare()  # type: ignore[no-untyped-call]
         self._requests.put(None)
         self._worker.join(timeout=5)
 
@@ -54,7 +57,7 @@ class ProcessControlServer:
             try:
                 query.reply(query.key_expr, json.dumps(answer))
             finally:
-                query.drop()
+                query.drop()  # type: ignore[no-untyped-call]
 
     def handle(self, op: str, request: dict[str, Any]) -> dict[str, Any]:
         control = self.control

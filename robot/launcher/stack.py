@@ -108,7 +108,11 @@ class Stack:
     def _adapt(self, spec: LaunchSpec) -> LaunchSpec:
         env = {**spec.env, ENDPOINT_ENV: self.endpoint, CAN_PORT_ENV: str(self.can_port)}
         token = f"robot/alive/{spec.component}"
-        ready = Readiness.by_probe(lambda token=token: self._tokens is not None and self._tokens.present(token))
+
+        def token_present() -> bool:
+            return self._tokens is not None and self._tokens.present(token)
+
+        ready = Readiness.by_probe(token_present)
         return dataclasses.replace(spec, argv=spec.argv + ("--endpoint", self.endpoint), env=env, ready=ready)
 
     # -- life cycle --------------------------------------------------------
@@ -177,7 +181,7 @@ class Stack:
                 self.sim.wait()
             self.sim = None
         if self.session is not None:
-            self.session.close()
+            self.session.close()  # type: ignore[no-untyped-call]
             self.session = None
 
     def pids(self) -> list[int]:

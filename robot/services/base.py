@@ -240,7 +240,7 @@ class Service:
             except (ValueError, TypeError, KeyError) as error:
                 query.reply_err(json.dumps({"error": str(error)}))
             finally:
-                query.drop()
+                query.drop()  # type: ignore[no-untyped-call]
 
     # -- faults ------------------------------------------------------------
     def _fault_loop(self) -> None:
@@ -257,7 +257,7 @@ class Service:
             except (ValueError, TypeError) as error:
                 query.reply(query.key_expr, json.dumps({"ok": False, "error": str(error)}))
             finally:
-                query.drop()
+                query.drop()  # type: ignore[no-untyped-call]
             if request.get("kind") == "exit":
                 os._exit(int(request.get("code", 1)))
 
@@ -321,5 +321,5 @@ def run_service(factory: Callable[[zenoh.Session], Service], argv: list[str] | N
         signal.signal(signal.SIGINT, stop)
         service.run()
     finally:
-        session.close()
+        session.close()  # type: ignore[no-untyped-call]
     return 0

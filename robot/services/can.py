@@ -49,7 +49,7 @@ class CanService(Service):
         return {"ok": True, "sent": sent}
 
     def step(self) -> None:
-        frames = []
+        frames: list[list[object]] = []
         while len(frames) < 500:
             message = self.bus.recv(timeout=0)
             if message is None:

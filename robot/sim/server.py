@@ -167,5 +167,5 @@ def main(argv: list[str] | None = None) -> int:
     try:
         sim.run()
     finally:
-        session.close()
+        session.close()  # type: ignore[no-untyped-call]
     return 0

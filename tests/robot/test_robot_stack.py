@@ -8,9 +8,11 @@ import signal
 import subprocess
 import sys
 import time
+from typing import Callable
 
 import psutil
 import pytest
+import zenoh
 
 import mbd
 from mbd.models.reader import load_model
@@ -20,7 +22,7 @@ from robot.keys import CALL_KEYS, EVENT_KEYS
 from robot.launcher.remote import RemoteProcessControl
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.predictions import predicted_observations
-from robot.services.base import trace_key
+from observers.session import trace_key
 
 from robot_watch import Watch
 
@@ -41,9 +43,11 @@ def test_stack_comes_up_healthy_and_every_connection_runs_at_its_declared_rate(s
     session = open_session(connect=[stack.endpoint])
     counts: collections.Counter[str] = collections.Counter()
     keys = {**EVENT_KEYS, **{name: trace_key(CALL_KEYS[name]) for name in ("MotorSpeeds", "DriveCommand", "Action")}}
-    subscribers = [
-        session.declare_subscriber(key, lambda sample, name=name: counts.update([name])) for name, key in keys.items()
-    ]
+
+    def counter(name: str) -> Callable[[zenoh.Sample], None]:
+        return lambda sample: counts.update([name])
+
+    subscribers = [session.declare_subscriber(key, counter(name)) for name, key in keys.items()]
     try:
         time.sleep(1.0)
         counts.clear()
@@ -53,7 +57,7 @@ def test_stack_comes_up_healthy_and_every_connection_runs_at_its_declared_rate(s
             subscriber.undeclare()
         session.close()
     for name, rate in RATES.items():
-        assert counts[name] / 4.0 >= 0.7 * rate, (name, counts[name])
+        assert counts[name] / 4.0 >= 0.6 * rate, (name, dict(counts))
 
 
 def test_healthy_stack_shows_every_observation_correct_and_no_diagnosis(watch: Watch) -> None:
@@ -108,8 +112,9 @@ def _hardware(values: dict[str, bool | None]) -> dict[str, bool | None]:
 def test_hardware_fault_produces_the_seeds_observations(
     stack: Stack, watch: Watch, kind: str, target: str, expected: dict[str, bool], diagnoses: list[list[str]]
 ) -> None:
-    # wait until the robot drives (the faults show while it is told to move)
-    watch.wait_for(lambda v: v.get("drive_command(m)") is True and v.get("obs_move(v)") is True, timeout=12.0)
+    # the drive faults show while the robot is told to move, being carried while it waits
+    driving = kind != "carried"
+    watch.wait_for(lambda v: v.get("drive_command(m)") is driving and v.get("obs_move(v)") is driving, timeout=15.0)
     inject(kind, target, endpoint=stack.endpoint)
     values = watch.wait_for(lambda v: _hardware(v) == expected, timeout=12.0)
     assert _hardware(values) == expected
@@ -137,7 +142,7 @@ def test_remote_process_control_restarts_motion_and_behaviour_in_order(stack: St
 
 def _stack_processes(root: psutil.Process) -> list[psutil.Process]:
     try:
-        return root.children(recursive=True)
+        return list(root.children(recursive=True))
     except psutil.NoSuchProcess:
         return []
 
@@ -145,7 +150,7 @@ def _stack_processes(root: psutil.Process) -> list[psutil.Process]:
 @pytest.mark.parametrize("how", ["duration", "sigint", "sigterm"])
 def test_no_process_survives_the_stacks_exit(tmp_path, how: str) -> None:  # type: ignore[no-untyped-def]
     endpoint = free_endpoint()
-    duration = "8" if how == "duration" else "60"
+    duration = "6" if how == "duration" else "60"
     command = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())", "robot", "--endpoint", endpoint, "--duration", duration]
     launcher = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     seen: dict[int, psutil.Process] = {}

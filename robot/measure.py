@@ -1,0 +1,92 @@
+"""Resource figures of the idle robot stack: CPU and memory of every process, measured with psutil.
+
+``python -m robot.measure [--seconds S] [--warmup S] [--format text|json]`` starts
+the stack on a free loopback endpoint, lets it run ``warmup`` seconds, then
+measures each process's CPU time over ``seconds`` seconds (percent of one
+core) and its resident memory (RSS, and USS where the platform has it) at the
+end, and stops the stack.  "Idle" means running as usual (the robot patrols)
+with nobody watching it; the launcher process (the hub) is counted too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from typing import Any
+
+import psutil
+
+from observers.session import free_endpoint
+from robot.launcher.stack import DEFAULT_MODEL, Stack
+
+__all__ = ["measure", "main"]
+
+
+def _cpu_seconds(proc: psutil.Process) -> float:
+    times = proc.cpu_times()
+    return float(times.user + times.system)
+
+
+def measure(seconds: float = 10.0, warmup: float = 3.0, model: str = str(DEFAULT_MODEL)) -> dict[str, Any]:
+    """Run the stack and return per-process and total CPU percent and memory (MiB)."""
+    stack = Stack(model, endpoint=free_endpoint())
+    stack.start()
+    try:
+        time.sleep(warmup)
+        procs: dict[str, psutil.Process] = {"launcher": psutil.Process(os.getpid())}
+        if stack.sim is not None:
+            procs["sim"] = psutil.Process(stack.sim.pid)
+        assert stack.control is not None
+        for component in stack.order:
+            for pid in stack.control.status(component).pids:
+                procs[component] = psutil.Process(pid)
+        start = {name: _cpu_seconds(p) for name, p in procs.items()}
+        began = time.monotonic()
+        time.sleep(seconds)
+        elapsed = time.monotonic() - began
+        rows: dict[str, dict[str, float]] = {}
+        for name, proc in procs.items():
+            cpu = 100.0 * (_cpu_seconds(proc) - start[name]) / elapsed
+            info = proc.memory_full_info()
+            rows[name] = {
+                "cpu_percent": round(cpu, 2),
+                "rss_mb": round(info.rss / 2**20, 1),
+                "uss_mb": round(getattr(info, "uss", info.rss) / 2**20, 1),
+            }
+        total = {
+            key: round(sum(r[key] for r in rows.values()), 1 if key != "cpu_percent" else 2)
+            for key in ("cpu_percent", "rss_mb", "uss_mb")
+        }
+        return {
+            "seconds": round(elapsed, 2),
+            "processes": rows,
+            "total": total,
+            "cores": psutil.cpu_count(),
+            "python": sys.version.split()[0],
+        }
+    finally:
+        stack.stop()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m robot.measure", description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--warmup", type=float, default=3.0)
+    parser.add_argument("--format", choices=("text", "json"), default="text")
+    args = parser.parse_args(argv)
+    figures = measure(args.seconds, args.warmup)
+    if args.format == "json":
+        print(json.dumps(figures, indent=2))
+        return 0
+    print(f"idle stack over {figures['seconds']} s ({figures['cores']} cores, Python {figures['python']})")
+    print(f"{'process':10} {'CPU %':>7} {'RSS MiB':>8} {'USS MiB':>8}")
+    for name, row in {**figures["processes"], "total": figures["total"]}.items():
+        print(f"{name:10} {row['cpu_percent']:7.2f} {row['rss_mb']:8.1f} {row['uss_mb']:8.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
