@@ -179,8 +179,13 @@ def parse_atom(text: str, source: str | None = None, line: int | None = None) ->
     return formula.name
 
 
+_SIMPLE_ATOM = re.compile(rf"^(?:{NAME_PATTERN})(?:\((?:{NAME_PATTERN})(?:,(?:{NAME_PATTERN}))*\))?$")
+
+
 def canonical_atom(text: str) -> str:
     """Canonical spelling of an atom name; the text itself when it does not parse."""
+    if _SIMPLE_ATOM.match(text) and text.split("(", 1)[0] not in KEYWORDS:
+        return text  # already canonical: no spaces, well formed
     try:
         return parse_atom(text)
     except RuleSyntaxError:

@@ -46,6 +46,7 @@ class Theory:
     component_index: dict[str, int] = field(default_factory=dict)
     values: list[ValueConstraint] = field(default_factory=list)
     value_ports: set[str] = field(default_factory=set)
+    _ab_set: frozenset[int] = field(default=frozenset(), repr=False)
 
     # -- atoms -------------------------------------------------------------------
     def atom(self, name: str) -> int:
@@ -81,6 +82,7 @@ class Theory:
         self.components.append(name)
         self.component_index[name] = index
         self.ab.append(self.atom(f"AB({name})"))
+        self._ab_set = frozenset(self.ab)
         return index
 
     def normal(self, component: int) -> int:
@@ -103,7 +105,10 @@ class Theory:
 
     # -- properties -------------------------------------------------------------------
     def ab_atoms(self) -> frozenset[int]:
-        return frozenset(self.ab)
+        """The AB atoms of all components."""
+        if len(self._ab_set) != len(self.ab):
+            self._ab_set = frozenset(self.ab)
+        return self._ab_set
 
     def is_horn_clause(self, clause: Clause, ab_atoms: frozenset[int] | None = None) -> bool:
         """At most one positive literal once AB atoms are read as their negation."""

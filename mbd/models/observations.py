@@ -44,7 +44,17 @@ def validate_observations(
     """Canonical observations; ObservationError for unknown atoms or wrong value kinds."""
     out: Observations = {}
     abs_ = theory.ab_atoms()
+    index = theory.index
+    ports = theory.value_ports
     for key, value in raw.items():
+        if value is True or value is False:  # the common case, checked fast
+            atom = index.get(key) if isinstance(key, str) else None
+            if atom is not None and atom not in abs_ and key[0] != "_" and key not in ports:
+                if out.get(key, value) != value:
+                    raise ObservationError(f"observation {key!r} is given twice with different values", source,
+                                           _line_of(text, key) if text is not None else None)
+                out[key] = value
+                continue
         line = _line_of(text, key) if text is not None else None
         if not isinstance(key, str):
             raise ObservationError(f"observation name {key!r} is not a string", source, line)

@@ -15,10 +15,18 @@ whose reason chain rests on it, then re-derives those that have another support
 (the counting approach to truth maintenance).  Work is proportional to the part
 of the theory the change touches, not to the theory.
 
+New observations do not start from scratch either: the least model with every
+component normal and nothing observed is computed once per theory (the
+*template*); an observation set copies it, roots the atoms the observations
+entail as facts, and cuts propagation at every *refuted* atom (one that the
+observations and SD alone make false, see :meth:`LturProver.refuted_atoms`).
+A contradiction never spreads past its first witness, which keeps both the
+reset and later changes local.
+
 The conflict behind a contradiction is read off the reasons: the normal
 assumptions in the derivation of falsum.  :class:`LturProver` also answers
-:meth:`conflict_of` for conflict minimisation from a base state holding only
-the observations, pushing and undoing a few assumptions on a trail.
+:meth:`~LturProver.conflict_of` for conflict minimisation from a base state
+holding only the observations, pushing and undoing a few assumptions on a trail.
 """
 
 from __future__ import annotations
@@ -74,58 +82,84 @@ class HornProgram:
             if head:
                 self.by_head[head].append(index)
         self.initial_count = [len(b) for b in self.body]
+        self.empty_goals = [c for c, b in enumerate(self.body) if not b and self.head[c] == 0]
+        self.goal_clauses = [c for c, h in enumerate(self.head) if h == 0]
 
 
 class LturState:
-    """A propagation state: the least model of the program plus facts and assumptions."""
+    """A propagation state: the least model of the program plus facts and assumptions.
+
+    Atoms flagged ``forbidden`` (observed false, or refuted) are contradictions
+    when they hold, and nothing is propagated through them: such an atom holds,
+    is listed in ``bad_atoms``, and the clauses it appears in never count it.
+    """
 
     __slots__ = (
         "program", "true", "reason", "count", "violated", "forbidden", "bad_atoms", "assumed",
         "_mark", "_stamp",
     )
 
-    def __init__(self, program: HornProgram, facts: Sequence[int], forbidden: Sequence[int]) -> None:
+    def __init__(
+        self,
+        program: HornProgram,
+        facts: Sequence[int] = (),
+        forbidden: Sequence[int] = (),
+        trail: list[int] | None = None,
+    ) -> None:
         self.program = program
         n = program.num_atoms
         self.true = bytearray(n + 1)
         self.reason = [0] * (n + 1)
         self.count = list(program.initial_count)
-        self.violated: set[int] = set()  # goal clauses whose body holds
-        self.forbidden = bytearray(n + 1)  # atoms observed false
+        self.violated: set[int] = set(program.empty_goals)  # goal clauses whose body holds
+        self.forbidden = bytearray(n + 1)
         self.bad_atoms: set[int] = set()  # forbidden atoms that hold
         self.assumed = bytearray(n + 1)
         self._mark = [0] * (n + 1)
         self._stamp = 0
         for atom in forbidden:
             self.forbidden[atom] = 1
-        for clause, body in enumerate(program.body):
-            if not body and program.head[clause] == 0:
-                self.violated.add(clause)  # an empty goal clause: the theory is inconsistent
-        for atom in program.facts:
-            self.derive(atom, FACT)
-        for atom in facts:
-            self.derive(atom, FACT)
+        self.derive_all(program.facts, FACT, trail)
+        self.derive_all(facts, FACT, trail)
+
+    def copy_from(self, other: "LturState") -> None:
+        """Become a copy of ``other`` (same program)."""
+        self.true = bytearray(other.true)
+        self.reason = list(other.reason)
+        self.count = list(other.count)
+        self.violated = set(other.violated)
+        self.forbidden = bytearray(other.forbidden)
+        self.bad_atoms = set(other.bad_atoms)
+        self.assumed = bytearray(other.assumed)
 
     # -- forward chaining ---------------------------------------------------------------
     def derive(self, atom: int, reason: int, trail: list[int] | None = None) -> None:
         """Make ``atom`` true with ``reason`` and propagate (Minoux's counting)."""
+        if not self.true[atom]:
+            self.derive_all((atom,), reason, trail)
+
+    def derive_all(self, atoms: Sequence[int], reason: int, trail: list[int] | None = None) -> None:
+        """Make every atom of ``atoms`` true with ``reason``, then propagate once."""
         true = self.true
-        if true[atom]:
-            return
         program = self.program
         occurs = program.occurs
         head = program.head
         count = self.count
         rsn = self.reason
-        true[atom] = 1
-        rsn[atom] = reason
+        forbidden = self.forbidden
+        stack: list[int] = []
+        for atom in atoms:
+            if not true[atom]:
+                true[atom] = 1
+                rsn[atom] = reason
+                stack.append(atom)
         if trail is not None:
-            trail.append(atom)
-        stack = [atom]
+            trail.extend(stack)
         while stack:
             a = stack.pop()
-            if self.forbidden[a]:
+            if forbidden[a]:
                 self.bad_atoms.add(a)
+                continue  # a contradiction is not propagated further
             for clause in occurs[a]:
                 left = count[clause] - 1
                 count[clause] = left
@@ -146,10 +180,12 @@ class LturState:
         occurs = self.program.occurs
         head = self.program.head
         count = self.count
+        forbidden = self.forbidden
         for atom in reversed(trail):
             true[atom] = 0
-            if self.forbidden[atom]:
+            if forbidden[atom]:
                 self.bad_atoms.discard(atom)
+                continue
             for clause in occurs[atom]:
                 if count[clause] == 0 and head[clause] == 0:
                     self.violated.discard(clause)
@@ -166,22 +202,53 @@ class LturState:
         self.assumed[atom] = 0
         if not self.true[atom] or self.reason[atom] != ASSUMED:
             return
+        self._remove([atom])
+
+    def cut(self, atom: int) -> None:
+        """Flag ``atom`` forbidden; if it holds, withdraw what was derived through it."""
+        if self.forbidden[atom]:
+            return
+        self.forbidden[atom] = 1
+        if not self.true[atom]:
+            return
+        self.bad_atoms.add(atom)
+        program = self.program
+        head = program.head
+        count = self.count
+        rsn = self.reason
+        true = self.true
+        dependents: list[int] = []
+        for clause in program.occurs[atom]:
+            if count[clause] == 0:
+                h = head[clause]
+                if h == 0:
+                    self.violated.discard(clause)
+                elif true[h] and rsn[h] == clause:
+                    dependents.append(h)
+            count[clause] += 1
+        if dependents:
+            self._remove(dependents)
+
+    def _remove(self, start: list[int]) -> None:
+        """Make ``start`` and every atom whose reason rests on them false, then re-support."""
         true = self.true
         program = self.program
         occurs = program.occurs
         head = program.head
         count = self.count
         rsn = self.reason
+        forbidden = self.forbidden
         removed: list[int] = []
-        stack = [atom]
+        stack = start
         while stack:
             a = stack.pop()
             if not true[a]:
                 continue
             true[a] = 0
             removed.append(a)
-            if self.forbidden[a]:
+            if forbidden[a]:
                 self.bad_atoms.discard(a)
+                continue  # it was never counted in its clauses
             for clause in occurs[a]:
                 if count[clause] == 0:
                     h = head[clause]
@@ -242,9 +309,14 @@ class LturProver:
     def __init__(self, theory: Theory, program: HornProgram | None = None) -> None:
         self.theory = theory
         self.program = program or HornProgram(theory)
+        self.template = LturState(self.program)
+        for atom in self.program.normal_atom:
+            self.template.assumed[atom] = 1
+        self.template.derive_all(self.program.normal_atom, ASSUMED)
+        self.state = LturState(self.program)
+        self.base = LturState(self.program)
         self.excluded: frozenset[int] = frozenset()
-        self.state: LturState | None = None
-        self.base: LturState | None = None
+        self.ready = False
         self.checks = 0
 
     def reset(self, observations: Observations) -> None:
@@ -256,15 +328,71 @@ class LturProver:
             if atom is None or not isinstance(value, bool):
                 continue  # value ports are the value prover's
             (facts if value else forbidden).append(atom)
-        self.base = LturState(self.program, facts, forbidden)
-        self.state = LturState(self.program, facts, forbidden)
-        for atom in self.program.normal_atom:
-            self.state.assume(atom)
+        program = self.program
+        # what the observations alone entail; also the base state of conflict_of()
+        known: list[int] = []
+        base = LturState(program, facts, forbidden, known)
+        refuted = self.refuted_atoms(base.true, forbidden)
+        for atom in refuted:
+            base.cut(atom)
+        state = self.state
+        state.copy_from(self.template)
+        for atom in refuted:
+            state.cut(atom)
+        reason = state.reason
+        true = state.true
+        fresh = [atom for atom in known if base.true[atom] and not true[atom]]
+        for atom in known:
+            if true[atom] and base.true[atom]:
+                reason[atom] = FACT  # entailed by the observations: it rests on no assumption
+        state.derive_all(fresh, FACT)
+        self.base = base
         self.excluded = frozenset()
+        self.ready = True
+
+    def refuted_atoms(self, known: bytearray, forbidden: Sequence[int]) -> list[int]:
+        """The atoms observed false, and every atom that implies one of them alone.
+
+        ``known`` flags the atoms SD and the observations entail without any
+        assumption.  An atom p is refuted when a clause "p and known atoms
+        implies q" has a refuted head q, or a goal clause "p and known atoms
+        implies false" exists: SD and OBS then entail not p, so deriving p is a
+        contradiction whose support is p's own.  (For a SAM, ``ok(e)`` is refuted
+        when ``correct(e)`` is observed false, and so is ``not AB(x)`` when x
+        computes e from inputs observed correct.)
+
+        Propagating nothing through refuted atoms keeps the answer: the least
+        model contains a refuted atom or satisfies a goal clause's body exactly
+        when the full least model does (take the first such atom in a
+        derivation: it was derived without any refuted atom).
+        """
+        program = self.program
+        refuted = bytearray(program.num_atoms + 1)
+        stack = list(forbidden)
+        body = program.body
+        for clause in program.goal_clauses:
+            open_atoms = [a for a in body[clause] if not known[a]]
+            if len(open_atoms) == 1:
+                stack.append(open_atoms[0])
+        out: list[int] = []
+        by_head = program.by_head
+        while stack:
+            atom = stack.pop()
+            if refuted[atom]:
+                continue
+            refuted[atom] = 1
+            out.append(atom)
+            if known[atom]:
+                continue  # SD and OBS are inconsistent; nothing to refine
+            for clause in by_head[atom]:
+                open_atoms = [a for a in body[clause] if not known[a]]
+                if len(open_atoms) == 1:
+                    stack.append(open_atoms[0])
+        return out
 
     def _move_to(self, excluded: frozenset[int]) -> LturState:
         state = self.state
-        assert state is not None, "reset() first"
+        assert self.ready, "reset() first"
         normal = self.program.normal_atom
         old = self.excluded
         if excluded is not old:
@@ -292,12 +420,11 @@ class LturProver:
 
     def conflict_of(self, normals: frozenset[int]) -> frozenset[int] | None:
         self.checks += 1
+        assert self.ready, "reset() first"
         base = self.base
-        assert base is not None, "reset() first"
         normal = self.program.normal_atom
         trail: list[int] = []
-        for c in normals:
-            base.derive(normal[c], ASSUMED, trail)
+        base.derive_all([normal[c] for c in normals], ASSUMED, trail)
         try:
             if not base.inconsistent():
                 return None

@@ -19,7 +19,7 @@ from mbd.models.model import Component, Connection, Location, Model, Output, Rul
 
 from .bruteforce import BruteForce
 
-SETTINGS = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def random_sam(rng: random.Random) -> tuple[Model, dict[str, bool]]:
