@@ -123,6 +123,15 @@
   <observer kind="value" atom="obs_obstacle(l)" connection="LaserScan" field="min_front"
             when="below" threshold="0.5" hysteresis="0.05" stale-ms="1000" debounce="3"/>
 
+  <!-- ============ repair policy (docs/repair.md) ============ -->
+  <repair>
+    <budget restarts="5" within-s="600"/>
+    <budget component="CAN" restarts="3" within-s="120"/>
+    <stop timeout-s="2"/>
+    <start ready-timeout-s="15"/>
+    <safe-action kind="stop" components="PL BE MO"/>
+  </repair>
+
   <!-- ============ how the launcher runs each service (mbd/repair/launch.py) ============ -->
   <launch component="CAN" command="python -m robot.services.can" stop-timeout-s="2" ready-timeout-s="15"/>
   <launch component="MO" command="python -m robot.services.mo" stop-timeout-s="2" ready-timeout-s="15"/>

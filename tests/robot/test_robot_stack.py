@@ -176,3 +176,42 @@ def test_no_process_survives_the_stacks_exit(tmp_path, how: str) -> None:  # typ
     time.sleep(0.3)
     survivors = [p.pid for p in seen.values() if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
     assert survivors == []
+
+
+@pytest.mark.parametrize(("kind", "target", "restarted"), [("deadlock", "MO", ["MO", "BE"]), ("kill", "WM", ["WM"])])
+def test_supervised_repair_through_the_launchers_zenoh_process_control_recovers_the_stack(
+    stack: Stack, watch: Watch, kind: str, target: str, restarted: list[str]
+) -> None:
+    from mbd.repair import RepairExecutor, parse_policy, plan_repair
+
+    watch.wait_for(lambda v: all(v.get(a) is True for a in SAM_ATOMS), timeout=8.0)
+    inject(kind, target, endpoint=stack.endpoint)
+    predicted = predicted_observations(MODEL, kind, target)
+    values = watch.wait_for(lambda v: sam(v) == predicted, timeout=8.0)
+    result = mbd.Diagnoser(MODEL).diagnose({a: v for a, v in sam(values).items() if v is not None})
+    assert result.diagnoses == [[target]]
+    plan = plan_repair(MODEL, result.diagnoses)
+    assert list(plan.start_order) == restarted
+    session = open_session(connect=[stack.endpoint])
+    try:
+        report = RepairExecutor(RemoteProcessControl(session), parse_policy(MODEL)).execute(plan)
+    finally:
+        session.close()
+    assert report.outcome == "repaired"
+    values = watch.wait_for(lambda v: all(v.get(a) is True for a in SAM_ATOMS), timeout=10.0)
+    assert sam(values) == {atom: True for atom in SAM_ATOMS}
+
+
+def test_resetting_the_encoder_circuit_over_can_repairs_a_hung_encoder(stack: Stack, watch: Watch) -> None:
+    watch.wait_for(lambda v: v.get("drive_command(m)") is True and v.get("obs_move(v)") is True, timeout=15.0)
+    inject("encoder-hang", "w", endpoint=stack.endpoint)
+    values = watch.wait_for(lambda v: v.get("obs_wheels(w)") is False and v.get("obs_move(v)") is True, timeout=8.0)
+    assert values.get("obs_wheels(w)") is False
+    session = open_session(connect=[stack.endpoint])
+    try:
+        replies = list(session.get(CALL_KEYS["ResetEncoders"], payload=b"{}", timeout=3.0))
+        assert replies and replies[0].ok is not None
+    finally:
+        session.close()  # type: ignore[no-untyped-call]
+    values = watch.wait_for(lambda v: v.get("obs_wheels(w)") is True or v.get("drive_command(m)") is False, timeout=8.0)
+    assert values.get("obs_wheels(w)") is True or values.get("drive_command(m)") is False
