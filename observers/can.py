@@ -11,6 +11,8 @@ timing rule of the periodic observer (:class:`observers.periodic.EveryPeriod`).
 
 from __future__ import annotations
 
+import logging
+import socket
 import threading
 from typing import Any, ClassVar
 
@@ -26,6 +28,17 @@ __all__ = ["CanObserver", "SharedBus", "BUSES"]
 BusKey = tuple[str, str, str | None, int | None, int | None]
 
 
+def _probe_socketcand(host: str | None, port: int | None, timeout: float = 2.0) -> None:
+    """Fail at once when no socketcand server listens (python-can retries for 10 s)."""
+    if host is None or port is None:
+        raise ValueError("interface 'socketcand' needs host and port")
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as problem:
+        raise ConnectionError(f"no socketcand server at {host}:{port}: {problem}") from None
+
+
 class SharedBus:
     """One python-can bus and the thread that reads it for every observer on it."""
 
@@ -39,7 +52,15 @@ class SharedBus:
         if bitrate is not None:
             options["bitrate"] = bitrate
         self.key = key
-        self.bus = can.Bus(**options)
+        if interface == "socketcand":
+            _probe_socketcand(host, port)
+        quiet = logging.getLogger("can.interfaces.socketcand.socketcand")
+        level = quiet.level
+        quiet.setLevel(logging.ERROR)  # python-can logs every retry of its connect loop
+        try:
+            self.bus = can.Bus(**options)
+        finally:
+            quiet.setLevel(level)
         self.listeners: dict[int, list["CanObserver"]] = {}
         self.users = 0
         self.error: str | None = None
@@ -145,7 +166,7 @@ class CanObserver(EveryPeriod):
         try:
             self._bus = BUSES.attach(key, self)
         except Exception as problem:
-            raise self.error(
+            raise RuntimeError(
                 f"cannot open CAN bus interface={self.interface!r} channel={self.channel!r}: {problem}"
             ) from problem
 

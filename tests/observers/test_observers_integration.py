@@ -310,3 +310,26 @@ def test_mbd_observe_prints_json_changes_of_a_live_publisher(
     assert lines and lines[0]["atom"] == "correct(tick)" and lines[0]["value"] is True
     assert set(lines[0]) == {"at", "atom", "value"}
     assert result.returncode in (0, 1)
+
+
+def test_can_observer_on_an_unreachable_socketcand_server_is_disabled_and_reported() -> None:
+    port = int(free_endpoint().rsplit(":", 1)[1])  # nobody listens there
+    model = robot_model(
+        declaration(
+            "can", line=9, connection="CAN_1", interface="socketcand", host="127.0.0.1",
+            port=str(port), channel="vcan0", can_id="0x180", period_ms="100", grace_ms="0",
+        ),
+        declaration("periodic", line=10, connection="MotionDelta", period_ms="100", grace_ms="0"),
+    )
+    started = time.monotonic()
+    with Monitor(model) as monitor:
+        monitor.setup(None)
+        assert time.monotonic() - started < 5  # not python-can's 10 s of retries
+        assert list(monitor.disabled) == ["can:correct(CAN_1)"]
+        problems = monitor.new_problems()
+        assert len(problems) == 1
+        assert problems[0].startswith("sam_models/test.xml:9: observer can:correct(CAN_1) raised during setup")
+        assert f"no socketcand server at 127.0.0.1:{port}" in problems[0]
+        monitor.step()
+        assert monitor.values["correct(CAN_1)"] is None
+        assert len(monitor.active) == 1  # the other observer goes on
