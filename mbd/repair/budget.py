@@ -36,6 +36,10 @@ class RestartWindow:
         return self.count(now) < self.budget.restarts
 
     def charge(self, now: float) -> None:
-        """Count one restart at ``now``."""
+        """Count one restart at ``now`` (times may come out of order: they are kept sorted)."""
         self._forget(now)
-        self._times.append(now)
+        if self._times and now < self._times[-1]:
+            self._times.append(now)
+            self._times = deque(sorted(self._times))
+        else:
+            self._times.append(now)

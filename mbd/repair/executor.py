@@ -103,7 +103,10 @@ class RepairExecutor:
     so tests drive the budgets with a fake clock.  ``history`` (optional)
     records every attempt; when its current episode ends with an escalation,
     the executor starts escalated (a restarted supervisor does not undo the
-    safe action), until :meth:`reset` or the history's ``mark_recovered``.
+    safe action), until :meth:`reset` or the history's ``mark_recovered``.  The
+    repairs it shows within the budgets' windows count against the budgets
+    (one restart per repair: retries are not recorded), when they were stamped
+    by the same clock.
     ``on_event`` receives every :class:`RepairEvent`
     as it happens; an ``on_event`` that raises is not the repair's problem:
     the error is kept in :attr:`event_errors` and the repair goes on.
@@ -132,12 +135,31 @@ class RepairExecutor:
             if attempts and attempts[-1].outcome == "escalated":
                 self.escalated = True
                 self.failed = [n for n in attempts[-1].detail.split(", ") if n]
+            self._charge_from_history(history)
+
+    def _charge_from_history(self, history: RepairHistory) -> None:
+        """Count the repairs the history shows within the budgets' windows (a crash-looping
+        supervisor must not get fresh budgets).  An entry counts only when its clock and wall
+        times agree with ours, i.e. it was stamped by the same monotonic clock (same boot)."""
+        now, wall = self.clock(), time.time()
+        for entry in history.entries:
+            if entry.kind != "attempt" or entry.wall is None:
+                continue
+            age = now - entry.at
+            if age < -1.0 or abs((wall - entry.wall) - age) > 2.0:
+                continue  # another clock (a reboot, or a fake clock): cannot place it in time
+            if self._stack is not None:
+                self._stack.charge(entry.at)
+            for name in entry.restart_set:
+                if name in self._windows:
+                    self._windows[name].charge(entry.at)
 
     # -- public --------------------------------------------------------------
 
     def execute(self, plan: RepairPlan) -> RepairReport:
         """Stop ``plan.stop_order``, start ``plan.start_order`` waiting for each; report what happened."""
         report = RepairReport(tuple(plan.chosen), "repaired", self.clock(), self.clock())
+        wall = time.time()
         if self.escalated:
             self._emit(report, "refused", None, "escalated earlier: " + ", ".join(self.failed))
             report.outcome = "refused"
@@ -168,7 +190,7 @@ class RepairExecutor:
             self._emit(report, "repair-failed", None, ", ".join(report.failed))
         report.done_at = self.clock()
         if self.history is not None:  # a refused repair did nothing and is not an attempt
-            self.history.record(plan.chosen, report.started_at, report.outcome, ", ".join(report.failed))
+            self.history.record(plan.chosen, report.started_at, report.outcome, ", ".join(report.failed), wall)
         return report
 
     def reset(self) -> None:

@@ -194,12 +194,13 @@ class RepairHistory:
     # -- writing -------------------------------------------------------------
 
     def record(
-        self, restart_set: Iterable[str], at: float, outcome: str, detail: str = ""
+        self, restart_set: Iterable[str], at: float, outcome: str, detail: str = "", wall: float | None = None
     ) -> HistoryEntry:
-        """Append a repair attempt and save."""
+        """Append a repair attempt and save.  ``wall`` is the wall time of ``at`` (default: now)."""
         if outcome not in OUTCOMES:
             raise ValueError(f"unknown outcome {outcome!r}")
-        entry = HistoryEntry("attempt", float(at), tuple(sorted(set(restart_set))), outcome, detail, time.time())
+        stamp = time.time() if wall is None else float(wall)
+        entry = HistoryEntry("attempt", float(at), tuple(sorted(set(restart_set))), outcome, detail, stamp)
         self._append(entry)
         return entry
 
