@@ -51,7 +51,7 @@ def inject(
     endpoint: str | None = None,
     count: int = 2,
     on: bool = True,
-    timeout: float = 5.0,
+    timeout: float = 3.0,
 ) -> dict[str, Any]:
     """Inject one fault; returns what the target answered.  Raises UsageError for a bad request."""
     if kind not in FAULT_KINDS:

@@ -10,10 +10,12 @@ connect as peers or clients alike.  Multicast scouting stays off everywhere.
 
 from __future__ import annotations
 
+import json
 import os
 
 import zenoh
 
+from mbd.errors import UsageError
 from observers.session import DEFAULT_ENDPOINT, make_config
 from robot.keys import ENDPOINT_ENV
 
@@ -25,15 +27,29 @@ def stack_endpoint(explicit: str | None = None) -> str:
     return explicit or os.environ.get(ENDPOINT_ENV) or DEFAULT_ENDPOINT
 
 
+def _config(endpoint: str, mode: str, listen: bool) -> zenoh.Config:
+    try:
+        config = make_config(listen=[endpoint]) if listen else make_config(connect=[endpoint])
+    except ValueError as error:
+        raise UsageError(f"{error}: the robot stack runs on tcp/127.0.0.1:PORT endpoints") from None
+    config.insert_json5("mode", json.dumps(mode))
+    return config
+
+
 def open_client(endpoint: str | None = None) -> zenoh.Session:
-    """A client session connected to the stack's hub."""
-    config = make_config(connect=[stack_endpoint(endpoint)])
-    config.insert_json5("mode", '"client"')
-    return zenoh.open(config)
+    """A client session connected to the stack's hub; UsageError when nothing listens there."""
+    where = stack_endpoint(endpoint)
+    try:
+        return zenoh.open(_config(where, "client", listen=False))
+    except zenoh.ZError:
+        raise UsageError(f"no robot stack answers on {where} (start one with `mbd robot`)") from None
 
 
 def open_router(endpoint: str | None = None) -> zenoh.Session:
-    """The hub: a router session listening on the stack's endpoint."""
-    config = make_config(listen=[stack_endpoint(endpoint)])
-    config.insert_json5("mode", '"router"')
-    return zenoh.open(config)
+    """The hub: a router session listening on the stack's endpoint; UsageError when it cannot."""
+    where = stack_endpoint(endpoint)
+    try:
+        return zenoh.open(_config(where, "router", listen=True))
+    except zenoh.ZError as error:
+        reason = "the address is in use" if "in use" in str(error) else str(error).split(" at ")[0]
+        raise UsageError(f"cannot listen on {where}: {reason}") from None

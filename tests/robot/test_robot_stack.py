@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import json
 import os
 import signal
 import subprocess
@@ -213,5 +214,22 @@ def test_resetting_the_encoder_circuit_over_can_repairs_a_hung_encoder(stack: St
         assert replies and replies[0].ok is not None
     finally:
         session.close()  # type: ignore[no-untyped-call]
-    values = watch.wait_for(lambda v: v.get("obs_wheels(w)") is True or v.get("drive_command(m)") is False, timeout=8.0)
-    assert values.get("obs_wheels(w)") is True or values.get("drive_command(m)") is False
+    # with odometry hung the world model never sees the robot arrive, so it is still driving
+    values = watch.wait_for(lambda v: v.get("obs_wheels(w)") is True, timeout=8.0)
+    assert values.get("obs_wheels(w)") is True and values.get("drive_command(m)") is True
+
+
+def test_a_kick_call_reaches_the_kicker_controller_over_can(stack: Stack) -> None:
+    session = open_session(connect=[stack.endpoint])
+    kicks: list[int] = []
+    subscriber = session.declare_subscriber("sim/truth", lambda s: kicks.append(json.loads(s.payload.to_bytes())["kicks"]))
+    try:
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not (kicks and kicks[-1] >= 1):
+            replies = list(session.get(CALL_KEYS["Kick"], payload=json.dumps({"power": 200}), timeout=2.0))
+            assert replies and replies[0].ok is not None
+            time.sleep(0.5)
+        assert kicks and kicks[-1] >= 1
+    finally:
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
+        session.close()  # type: ignore[no-untyped-call]

@@ -1,0 +1,42 @@
+"""The robot's commands on bad input: one line on stderr and exit 2, never a traceback."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from mbd.repair.process_control import ProcessControl
+from observers.session import free_endpoint, open_session
+from robot.launcher.remote import RemoteProcessControl
+
+MBD = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())"]
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(MBD + list(args), capture_output=True, text=True, timeout=30)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["inject", "kill", "MO", "--endpoint", "{free}"], "no robot stack answers on"),
+        (["robot", "--endpoint", "udp/127.0.0.1:7447", "--duration", "1"], "is not a tcp/ endpoint"),
+        (["robot", "--duration", "0"], "--duration must be positive"),
+        (["robot", "--model", "/no/such/model.xml"], "/no/such/model.xml"),
+    ],
+)
+def test_robot_commands_report_bad_input_in_one_line_and_exit_2(args: list[str], message: str) -> None:
+    done = run(*[a.replace("{free}", free_endpoint()) for a in args])
+    assert done.returncode == 2
+    assert message in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+
+
+def test_remote_process_control_is_a_process_control() -> None:
+    session = open_session()
+    try:
+        assert isinstance(RemoteProcessControl(session), ProcessControl)
+    finally:
+        session.close()  # type: ignore[no-untyped-call]
