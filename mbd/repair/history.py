@@ -13,6 +13,9 @@ The file is JSON::
        {"kind": "recovered", "at": 20.0, "wall": 1765584007.6}
      ]}
 
+A person may also write the short form, a list of restart sets tried:
+``[["BE", "MO"], ["WM"]]`` (each an attempt that failed).
+
 ``kind="attempt"`` records one repair (``outcome``: ``repaired`` when every
 component came back up, ``failed`` when one did not, ``escalated`` when a budget
 was spent and the safe action taken).  ``kind="recovered"`` is written by the
@@ -158,8 +161,10 @@ class RepairHistory:
             data = json.loads(text)
         except json.JSONDecodeError as error:
             raise RepairError(f"history is not JSON: {error.msg}", source, error.lineno, error.colno) from None
+        if isinstance(data, list):  # the short form a person writes: restart sets tried
+            data = {"entries": [{"restart_set": item} if isinstance(item, list) else item for item in data]}
         if not isinstance(data, dict) or not isinstance(data.get("entries"), list):
-            raise RepairError("history must be an object with a list 'entries'", source)
+            raise RepairError("history must be an object with a list 'entries' (or a list of restart sets)", source)
         if data.get("format", FORMAT) != FORMAT:
             raise RepairError(f"history format {data.get('format')!r} is not supported (expected {FORMAT})", source)
         return [_entry_from_json(raw, source, i) for i, raw in enumerate(data["entries"])]

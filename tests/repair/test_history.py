@@ -35,6 +35,14 @@ def test_recovered_entry_closes_the_episode(tmp_path):
     assert len(RepairHistory(tmp_path / "h.json").entries) == 3
 
 
+def test_short_form_lists_the_restart_sets_tried(tmp_path):
+    path = tmp_path / "h.json"
+    path.write_text('[["MO", "BE"], ["WM"]]')
+    history = RepairHistory(path)
+    assert history.tried_sets() == frozenset({frozenset({"BE", "MO"}), frozenset({"WM"})})
+    assert [e.outcome for e in history.attempts()] == ["failed", "failed"]
+
+
 def test_missing_file_is_an_empty_history(tmp_path):
     assert RepairHistory(tmp_path / "none.json").entries == ()
 
