@@ -10,6 +10,12 @@ repair that did not help is followed, after the next stable window, by the
 next candidate the repair history has not tried (Section 6.4's remark on
 storing former actions).
 
+A fault is detected when the observations contradict the model (the empty
+set is no diagnosis), not merely when an atom is false: hardware predicates
+such as ``obs_obstacle(l)`` are false in normal operation.  A diagnosis whose
+restart set names nothing the process control runs (a blocked robot, an
+environment finding) is reported as a finding, not restarted.
+
 The supervisor is driven from outside: :meth:`Supervisor.update` takes the
 current observations (true or false per atom; unknown ones left out) and the
 time from a monotonic clock, so it is tested with a fake clock.  It owns the
@@ -35,10 +41,13 @@ MONITORING, REPAIRING, SETTLING = "monitoring", "repairing", "settling"
 class SupervisorEvent:
     """One thing the supervisor saw, concluded or did.
 
-    ``kind`` is ``detection`` (the failing observations changed; ``data["observations"]``),
-    ``diagnosis`` (``diagnoses``, ``seconds``), ``no-diagnosis``, ``plan`` (the repair
-    plan), ``repair-step`` (an executor event), ``repair`` (``stopped``, ``started``,
-    ``outcome``, ``done_at``), ``recovered`` (every observation correct again after a repair).
+    ``kind`` is ``detection`` (the observations turned inconsistent with the model, or
+    changed while inconsistent; ``data["observations"]`` holds the false observer atoms
+    and the atoms that changed since the last consistent picture), ``diagnosis``
+    (``diagnoses``, ``seconds``), ``no-diagnosis``, ``plan`` (the repair plan),
+    ``finding`` (a diagnosis with nothing to restart), ``repair`` (``stopped``,
+    ``started``, ``outcome``, ``done_at``), ``recovered`` (consistent again after a
+    repair).
     """
 
     kind: str
@@ -74,7 +83,9 @@ class Supervisor:
         self.phase = MONITORING
         self.events: list[SupervisorEvent] = []
         self._snapshot: dict[str, bool] = {}
-        self._failing: frozenset[str] = frozenset()
+        self._last_good: dict[str, bool] = {}
+        self._inconsistent = False
+        self._failing: frozenset[tuple[str, bool]] = frozenset()
         self._changed_at: float | None = None
         self._diagnosed = False
         self._repaired_since_healthy = False
@@ -109,16 +120,23 @@ class Supervisor:
             self.phase = MONITORING
             self._snapshot = {}
             self._changed_at = None
-        failing = frozenset(a for a, v in snapshot.items() if v is False)
         if snapshot != self._snapshot or self._changed_at is None:
             self._snapshot = snapshot
             self._changed_at = now
             self._diagnosed = False
-            if failing != self._failing:
-                self._failing = failing
-                if failing:
-                    self._emit("detection", now, observations={a: False for a in sorted(failing)})
-        if not failing:
+            self._inconsistent = not self.diagnoser.consistent(snapshot, validated=True)
+            if not self._inconsistent:
+                self._last_good = snapshot
+                self._failing = frozenset()
+            else:
+                failing = frozenset(
+                    (a, v) for a, v in snapshot.items()
+                    if (v is False and a.startswith("correct")) or (a in self._last_good and self._last_good[a] != v)
+                )
+                if failing != self._failing:
+                    self._failing = failing
+                    self._emit("detection", now, observations=dict(sorted(failing)))
+        if not self._inconsistent:
             if self._repaired_since_healthy and snapshot:
                 self._repaired_since_healthy = False
                 self._emit("recovered", now)
@@ -142,6 +160,11 @@ class Supervisor:
         from mbd.repair.planner import plan_repair
 
         plan = plan_repair(self.model, result.diagnoses, self.history)
+        control = getattr(self.executor, "control", None)
+        managed = set(control.components()) if control is not None else None
+        if managed is not None and not managed & set(plan.chosen):
+            self._emit("finding", now, diagnoses=result.diagnoses, detail="nothing to restart")
+            return
         self._emit("plan", now, chosen=list(plan.chosen), stop_order=list(plan.stop_order),
                    start_order=list(plan.start_order))
         self.phase = REPAIRING

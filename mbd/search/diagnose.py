@@ -120,6 +120,10 @@ class Diagnoser:
         """Canonical, checked observations (ObservationError names the bad atom)."""
         return validate_observations(observations, self.theory, source)
 
+    def consistent(self, observations: Mapping[str, Any], validated: bool = False) -> bool:
+        """True when the observations agree with the model (the empty diagnosis)."""
+        return self.diagnose(observations, max_card=0, validated=validated).consistent
+
     def diagnose(
         self,
         observations: Mapping[str, Any],
