@@ -206,3 +206,24 @@ def test_a_component_the_process_control_does_not_run_is_reported_and_left_alone
     report = RepairExecutor(control).execute(plan_repair(model, [["motor"]]))
     assert report.outcome == "repaired" and report.stopped == ["A"] and report.started == ["A"]
     assert [(e.kind, e.component) for e in report.events if e.kind == "unmanaged"] == [("unmanaged", "motor")]
+
+
+def test_a_sigstopped_component_is_stopped_and_restarted_by_the_repair(tmp_path, controls):
+    import os
+    import signal
+    import time
+
+    control = launch(tmp_path, controls, {"A": (children.SLEEPER,)}, alive=0.05, stop_timeout=0.5)
+    old = control.start("A").pids[0]
+    assert control.wait_ready("A", 5)
+    os.killpg(old, signal.SIGSTOP)  # a "deadlock" the crude way: the process lives but does nothing
+    deadline = time.monotonic() + 5
+    while psutil.Process(old).status() != psutil.STATUS_STOPPED and time.monotonic() < deadline:
+        time.sleep(0.01)
+    report = RepairExecutor(control).execute(plan_repair(make_model(["A"], []), [["A"]]))
+    assert report.outcome == "repaired"
+    assert ("stopped", "A", "terminated") in [(e.kind, e.component, e.detail) for e in report.events]
+    assert not psutil.pid_exists(old)
+    status = control.status("A")
+    assert status.state == "running" and status.pids and status.pids[0] != old
+    assert psutil.Process(status.pids[0]).status() != psutil.STATUS_STOPPED
