@@ -27,6 +27,7 @@ from typing import Iterable
 from lxml import etree
 
 from mbd.errors import ModelError, ObservationError
+from mbd.formats.bench import declare_unread_ports
 from mbd.models.model import Component, Location, Model
 
 __all__ = [
@@ -217,8 +218,10 @@ def read_system(path: str) -> Model:
             outputs.append(port)
         else:
             inputs_.append(port)
-    return Model(name=name, source=path, components=model_components, inputs=tuple(inputs_),
-                 outputs=tuple(outputs), format="dxc")
+    model = Model(name=name, source=path, components=model_components, inputs=tuple(inputs_),
+                  outputs=tuple(outputs), format="dxc")
+    declare_unread_ports(model)
+    return model
 
 
 # -- scenarios ------------------------------------------------------------------------------

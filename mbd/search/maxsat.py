@@ -19,11 +19,11 @@ Two engines behind the :class:`mbd.search.engine.Engine` protocol:
      search for the minimum cardinality and the enumeration of the whole
      ambiguity group at that cardinality run on the same solver, one SAT call
      per diagnosis plus one per cardinality level;
-  3. on a gates-only theory with every primary input observed, bit-parallel
-     simulation settles the two commonest cases without SAT: "no fault" (the
-     prediction matches) and the complete group of single-gate diagnoses
-     (parallel-fault simulation of every gate in the intersection of the fan-in
-     cones of the wrong outputs);
+  3. on a gates-only theory with every primary input observed, parallel-fault
+     simulation (:mod:`mbd.circuits.parallel`) settles the commonest cases
+     without SAT: "no fault", the complete group of single-gate diagnoses, and
+     the complete group of two-gate diagnoses, each in one or a few wide
+     bit-parallel passes; SAT starts at cardinality 3;
   4. cone of influence: a gate from which no observed net can be reached is
      assumed normal (argued at :meth:`MaxSatEngine._relevant`).
 
@@ -42,6 +42,7 @@ from pysat.formula import WCNF
 from pysat.solvers import Solver
 
 from mbd.circuits.netlist import Circuit, circuit_of
+from mbd.circuits.parallel import FaultSimulator
 from mbd.logic.theory import Theory
 from mbd.search.engine import EngineResult, Observations
 
@@ -91,6 +92,7 @@ class MaxSatEngine:
             raise ValueError("the maxsat engine handles propositional theories only")
         self.theory = theory
         self.circuit: Circuit | None = circuit_of(theory) if simulate else None
+        self.simulator = FaultSimulator(self.circuit) if self.circuit is not None else None
         self.solver = Solver(name=solver, bootstrap_with=theory.clauses)
         self.top = theory.num_atoms
         self.ab = list(theory.ab)
@@ -152,63 +154,43 @@ class MaxSatEngine:
                 self._relevant_cache[observed] = cached
         return cached
 
-    def _by_simulation(self, observations: Observations, stats: dict[str, float | int]
-                       ) -> tuple[list[frozenset[int]], int]:
-        """Settle "no fault" and "single faults" by bit-parallel simulation, if possible.
+    def _by_simulation(self, observations: Observations, stats: dict[str, float | int],
+                       pairs: bool) -> tuple[list[frozenset[int]], int]:
+        """Settle cardinalities 0, 1 (and 2) by parallel-fault simulation, if it applies.
 
         Applies to a gates-only, acyclic theory whose primary inputs are all
-        observed.  Then the all-normal prediction is unique, so D = {} is a
-        diagnosis iff every observed net matches it.  Otherwise a single gate g
-        is a diagnosis iff some output value of g makes every observed net match;
-        its function's value gives the (failing) prediction, so g is a
-        diagnosis iff flipping g's output reproduces every observation.  Only
-        gates in the fan-in cone of every wrong net can do so (a wrong net that
-        g cannot reach keeps its predicted value), so only those are simulated,
-        one per lane.  Returns ``([{}], 0)`` when nothing is wrong,
-        ``(singles, 1)`` with the complete single-fault group, ``([], 2)`` when
-        the minimum cardinality is at least 2, and ``([], 0)`` when simulation
-        does not apply.
+        observed (:mod:`mbd.circuits.parallel` argues exactness).  Returns
+        ``([{}], 0)`` when nothing is wrong, the complete group and its
+        cardinality when one was found, ``([], lower)`` with a proven lower
+        bound otherwise, and ``([], 0)`` when simulation does not apply.
         """
+        simulator = self.simulator
         circuit = self.circuit
-        if circuit is None:
+        if simulator is None or circuit is None:
             return [], 0
         index = self.theory.index
-        inputs: dict[int, int] = {}
+        inputs: dict[int, bool] = {}
         for atom in circuit.primary_inputs:
             value = observations.get(self.theory.atoms[atom])
             if not isinstance(value, bool):
                 return [], 0
-            inputs[atom] = int(value)
+            inputs[atom] = value
         checks = [(index[name], bool(value)) for name, value in observations.items()
                   if index[name] in circuit.driver]
-        stats["simulations"] = int(stats.get("simulations", 0)) + 1
-        predicted = circuit.simulate(inputs)
-        wrong = [atom for atom, value in checks if predicted[atom] != int(value)]
-        if not wrong:
-            return [frozenset()], 0
-        candidates: set[int] | None = None
-        for atom in wrong:
-            cone = circuit.fanin_cone([atom])
-            candidates = cone if candidates is None else candidates & cone
-            if not candidates:
-                break
-        lanes = sorted(candidates or ())
-        stats["single_candidates"] = len(lanes)
-        if not lanes:
-            return [], 2
-        width = len(lanes)
-        full = (1 << width) - 1
-        words = {atom: (full if v else 0) for atom, v in inputs.items()}
-        flips = {component: 1 << lane for lane, component in enumerate(lanes)}
-        stats["simulations"] = int(stats["simulations"]) + 1
-        values = circuit.simulate(words, width, flips=flips)
-        ok = full
-        for atom, value in checks:
-            ok &= values[atom] if value else ~values[atom] & full
-            if not ok:
-                break
-        found = [frozenset({component}) for lane, component in enumerate(lanes) if ok >> lane & 1]
-        return found, 1 if found else 2
+        before = simulator.simulations
+        try:
+            ctx = simulator.prepare(inputs, checks)
+            if ctx is None:
+                return [frozenset()], 0
+            singles = simulator.singles(ctx)
+            if singles:
+                return [frozenset({c}) for c in singles], 1
+            if not pairs:
+                return [], 2
+            found = simulator.pairs(ctx)
+            return (found, 2) if found else ([], 3)
+        finally:
+            stats["simulations"] = simulator.simulations - before
 
     # -- the search ------------------------------------------------------------------------
     def diagnose(self, observations: Observations, *, all_minimal: bool = False,
@@ -223,9 +205,11 @@ class MaxSatEngine:
         limit = len(self.ab) if max_card is None else max_card
         found: list[frozenset[int]] = []
         complete = True
-        quick, lower = self._by_simulation(observations, stats)
+        quick, lower = self._by_simulation(observations, stats, pairs=not all_minimal and limit >= 2)
         if quick == [frozenset()] or (quick and not all_minimal) or (quick and limit <= 1):
             return self._result(quick, True, start, calls_before, stats, lower)
+        if not all_minimal and lower > limit:
+            return self._result([], False, start, calls_before, stats, lower)
         observed = frozenset(theory.index[name] for name in observations)
         relevant = self._relevant(observed)
         stats["relevant"] = len(relevant)
