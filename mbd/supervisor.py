@@ -141,7 +141,7 @@ class Supervisor:
                 self._repaired_since_healthy = False
                 self._emit("recovered", now)
                 if self.history is not None and hasattr(self.history, "mark_recovered"):
-                    self.history.mark_recovered()
+                    self.history.mark_recovered(now)
             return
         if self._diagnosed or now - self._changed_at < self.stable_for:
             return

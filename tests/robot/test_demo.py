@@ -1,0 +1,55 @@
+"""``mbd demo`` end to end: the real stack, observers, supervisor and repair (CONTRACTS.md section 5)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import psutil
+import pytest
+
+from observers.session import free_endpoint
+
+
+def run_demo(*args: str, timeout: float = 150) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "mbd", "demo", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.timeout(200)
+def test_demo_repairs_a_deadlocked_motion_service_and_reports_it(tmp_path: Path) -> None:
+    report = tmp_path / "report.json"
+    endpoint = free_endpoint()
+    done = run_demo("--fault", "deadlock:MO", "--report", str(report), "--endpoint", endpoint, "--duration", "120")
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    data = json.loads(report.read_text())
+    assert data["fault"]["kind"] == "deadlock" and data["fault"]["target"] == "MO"
+    fault_at = data["fault"]["at"]
+    first = data["detections"][0]
+    assert first["at"] >= fault_at
+    assert first["observations"].get("correct(MotionDelta)") is False or any(
+        d["observations"].get("correct(MotionDelta)") is False for d in data["detections"]
+    )
+    assert data["diagnoses"][0]["diagnoses"] == [["MO"]]
+    assert data["diagnoses"][0]["at"] - first["at"] >= 4.9  # the stable window of the seed
+    repair = data["repairs"][0]
+    assert repair["stopped"] == ["BE", "MO"] and repair["started"] == ["MO", "BE"]
+    assert repair["done_at"] >= repair["at"]
+    assert data["recovered_at"] is not None and data["recovered_at"] >= repair["done_at"]
+    assert data["healthy"] is True
+    assert data["supervisor"]["rss_mb"] > 0 and data["supervisor"]["cpu_percent"] >= 0
+    leftovers = [p for p in psutil.process_iter(["cmdline"]) if endpoint in " ".join(p.info["cmdline"] or [])]
+    assert leftovers == []
+
+
+def test_demo_rejects_an_unknown_fault_kind_with_one_line() -> None:
+    done = run_demo("--fault", "explode:MO", timeout=60)
+    assert done.returncode == 2 and done.stdout == ""
+    assert len(done.stderr.strip().splitlines()) == 1 and "explode" in done.stderr
+
+
+def test_demo_rejects_an_unknown_target_with_one_line() -> None:
+    done = run_demo("--fault", "kill:NOPE", "--endpoint", free_endpoint(), timeout=60)
+    assert done.returncode == 2 and done.stdout == ""
+    assert len(done.stderr.strip().splitlines()) == 1 and "NOPE" in done.stderr
