@@ -1,0 +1,50 @@
+"""The package boundaries of ARCHITECTURE.md and the public API."""
+
+from __future__ import annotations
+
+import ast
+from collections import Counter
+from pathlib import Path
+
+import mbd
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def imported_top_levels(package: str) -> dict[str, set[str]]:
+    found: dict[str, set[str]] = {}
+    for path in (ROOT / package).rglob("*.py"):
+        tree = ast.parse(path.read_text(), str(path))
+        names: set[str] = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                names.update(alias.name.split(".")[0] for alias in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names.add(node.module.split(".")[0])
+        found[str(path.relative_to(ROOT))] = names
+    return found
+
+
+def test_the_engine_imports_neither_observers_nor_robot() -> None:
+    offenders = {f: n & {"observers", "robot"} for f, n in imported_top_levels("mbd").items() if n & {"observers", "robot"}}
+    assert offenders == {}
+
+
+def test_observers_never_import_the_robot() -> None:
+    offenders = {f: n for f, n in imported_top_levels("observers").items() if "robot" in n}
+    assert offenders == {}
+
+
+def test_every_public_name_is_exported_once_and_exists() -> None:
+    counts = Counter(mbd.__all__)
+    assert [name for name, n in counts.items() if n > 1] == []
+    for name in mbd.__all__:
+        assert getattr(mbd, name) is not None
+
+
+def test_every_engine_module_declares_all() -> None:
+    missing = [
+        str(p.relative_to(ROOT)) for p in (ROOT / "mbd").rglob("*.py")
+        if p.name not in ("__init__.py", "__main__.py") and "__all__" not in p.read_text()
+    ]
+    assert missing == []
