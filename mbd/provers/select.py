@@ -1,9 +1,15 @@
 """Choosing the prover for a theory, and combining the Boolean and value parts.
 
 Horn theories go to LTUR (:mod:`mbd.provers.ltur`), the rest to SAT
-(:mod:`mbd.provers.sat`).  The incremental LTUR beats a python-sat call on Horn
-theories of every size measured (``bench/test_prover_bench.py``; figures in the
-README), so the choice depends on the theory's form only.  Value components
+(:mod:`mbd.provers.sat`), with one exception measured in
+``bench/test_diagnosis_bench.py``: an incremental LTUR node check beats a
+python-sat call at every size (20 times at 1,000 components), but a whole
+diagnosis also pays LTUR's per-observation set-up in Python, and on tiny
+theories, where the search makes a handful of checks, python-sat's C is
+faster.  Measured whole diagnoses of generated SAMs cross over between 30 and
+50 components (SAT 80 us against LTUR 150 us at 30; LTUR 200 against SAT 290 at
+50; LTUR 0.6 of SAT at 100), so Horn theories with fewer than
+:data:`LTUR_MIN_COMPONENTS` components go to SAT.  Value components
 add the value-propagation prover; the two parts share no atoms, so the union is
 consistent exactly when both parts are.
 """
@@ -18,9 +24,11 @@ from mbd.provers.prover import Prover
 from mbd.provers.sat import SatProver
 from mbd.provers.values import ValueProver
 
-__all__ = ["make_prover", "CompositeProver", "PROVERS"]
+__all__ = ["make_prover", "CompositeProver", "PROVERS", "LTUR_MIN_COMPONENTS"]
 
 PROVERS = ("auto", "ltur", "sat")
+#: Horn theories with at least this many components use LTUR under ``auto``.
+LTUR_MIN_COMPONENTS = 40
 
 
 class CompositeProver:
@@ -58,7 +66,7 @@ class CompositeProver:
 
 
 def make_prover(theory: Theory, prover: str = "auto") -> Prover:
-    """The prover for ``theory``: ``auto`` (LTUR if Horn, else SAT), ``ltur`` or ``sat``."""
+    """The prover for ``theory``: ``auto`` (LTUR if Horn and not tiny, else SAT), ``ltur`` or ``sat``."""
     if prover not in PROVERS:
         raise UsageError(f"unknown prover {prover!r} (choose from {', '.join(PROVERS)})")
     parts: list[Prover] = []
@@ -66,7 +74,8 @@ def make_prover(theory: Theory, prover: str = "auto") -> Prover:
         horn = theory.is_horn()
         if prover == "ltur" and not horn:
             raise UsageError("the LTUR prover needs a Horn theory; this model is not Horn")
-        if prover == "sat" or (prover == "auto" and not horn):
+        small = len(theory.components) < LTUR_MIN_COMPONENTS
+        if prover == "sat" or (prover == "auto" and (not horn or small)):
             parts.append(SatProver(theory))
         else:
             parts.append(LturProver(theory))

@@ -87,9 +87,14 @@ def random_typed(rng: random.Random, horn_only: bool) -> tuple[Model, dict[str, 
 
 
 def check(model: Model, observations: dict[str, bool], engine: str = "hs-dag") -> None:
-    diagnoser = mbd.Diagnoser(model, engine=engine)
-    known = {k: v for k, v in observations.items() if k in diagnoser.theory.index}
+    theory = mbd.compile_model(model)
+    known = {k: v for k, v in observations.items() if k in theory.index}
     brute = BruteForce(model, known)
+    for prover in ("ltur", "sat") if theory.is_horn() else ("sat",):
+        check_with(mbd.Diagnoser(model, engine=engine, prover=prover), brute, known)
+
+
+def check_with(diagnoser: mbd.Diagnoser, brute: BruteForce, known: dict[str, bool]) -> None:
     minimum = diagnoser.diagnose(known)
     assert minimum.diagnoses == brute.minimum_diagnoses(), (model, known)
     assert minimum.complete

@@ -12,9 +12,10 @@ import mbd
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
 
 
-def run(model: str, obs: str, **options: object) -> mbd.DiagnosisResult:
+def run(model: str, obs: str, prover: str = "auto", **options: object) -> mbd.DiagnosisResult:
     observations = json.loads((MODELS / "obs" / f"{obs}.json").read_text())["observations"]
-    return mbd.Diagnoser(mbd.load_model(MODELS / f"{model}.xml")).diagnose(observations, **options)
+    diagnoser = mbd.Diagnoser(mbd.load_model(MODELS / f"{model}.xml"), prover=prover)
+    return diagnoser.diagnose(observations, **options)
 
 
 def test_polybox_minimum_cardinality_diagnoses_are_a1_and_m1() -> None:
@@ -45,8 +46,9 @@ def test_blocked_drive_with_laser_blames_the_environment_alone() -> None:
     assert run("drive_laser", "blocked_laser").diagnoses == [["env"]]
 
 
-def test_blocked_drive_with_laser_all_minimal() -> None:
-    result = run("drive_laser", "blocked_laser", all_minimal=True)
+@pytest.mark.parametrize("prover", ["ltur", "sat"])
+def test_blocked_drive_with_laser_all_minimal(prover: str) -> None:
+    result = run("drive_laser", "blocked_laser", prover, all_minimal=True)
     assert result.diagnoses == [["env"], ["l", "v"], ["m", "w"]]
     # The seed also lists {l, env, v} as a conflict.  Under Definition 9 it is not one:
     # with l, env and v normal but m and w free, the wheels may stand still and the
@@ -67,11 +69,12 @@ def test_blocked_drive_with_laser_all_minimal() -> None:
         ("motion_only", [["CAN"], ["MO"]]),
     ],
 )
-def test_robot_architecture_model_of_figure_6_4(obs: str, expected: list[list[str]]) -> None:
-    result = run("robot", obs)
+@pytest.mark.parametrize("prover", ["ltur", "sat", "auto"])
+def test_robot_architecture_model_of_figure_6_4(obs: str, expected: list[list[str]], prover: str) -> None:
+    result = run("robot", obs, prover)
     assert result.diagnoses == expected
     assert result.consistent == (expected == [[]])
-    assert result.engine == "hs-dag+ltur"
+    assert result.engine == {"ltur": "hs-dag+ltur", "sat": "hs-dag+sat", "auto": "hs-dag+sat"}[prover]
 
 
 def test_contract_json_shape_for_the_unobserved_can_case() -> None:
