@@ -11,9 +11,9 @@ import argparse
 from importlib.metadata import entry_points
 
 from mbd.cli.common import console
-from mbd.errors import MbdError
 from mbd.models.compiler import compile_model
 from mbd.models.reader import load_model
+from mbd.repair.policy import parse_policy
 
 __all__ = ["register", "run"]
 
@@ -27,27 +27,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 def run(args: argparse.Namespace) -> int:
     model = load_model(args.model)
     theory = compile_model(model)
-    try:
-        from mbd.repair.policy import parse_policy
-    except ImportError:
-        parse_policy = None  # type: ignore[assignment]
-    if parse_policy is not None:
-        parse_policy(model)
-    try:
-        from mbd.repair.launch import parse_launch_specs as parse_launch
-    except ImportError:
-        parse_launch = None
-    if parse_launch is not None:
-        parse_launch(model)
+    parse_policy(model)  # the <repair> policy and the <launch> descriptions
     for entry in entry_points(group="mbd.validators"):
         try:
             validator = entry.load()
         except Exception:
             continue  # a broken plugin is not the model's fault
-        try:
-            validator(model)
-        except MbdError:
-            raise
+        validator(model)  # an MbdError names the file and line
     console().print(
         f"{args.model}: valid - {len(model.components)} components, {len(model.connections)} connections, "
         f"{len(model.dependencies)} dependencies, {len(model.observers)} observers; "

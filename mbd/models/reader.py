@@ -78,9 +78,9 @@ def parse_xml(path: str | os.PathLike[str]) -> etree._ElementTree:
     try:
         tree = etree.ElementTree(etree.fromstring(data, parser, base_url=source))
     except etree.XMLSyntaxError as exc:
-        line = exc.lineno if exc.lineno else None
+        where: int | None = exc.lineno if exc.lineno else None
         message = exc.msg.split(", line ")[0] if exc.msg else "malformed XML"
-        raise ModelError(f"malformed XML: {message}", source, line) from None
+        raise ModelError(f"malformed XML: {message}", source, where) from None
     if tree.docinfo.doctype:
         raise ModelError("a DOCTYPE is not allowed in a model file (no DTDs or entities)", source, 1)
     return tree

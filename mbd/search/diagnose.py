@@ -114,7 +114,7 @@ class Diagnoser:
             from mbd.search.maxsat import MaxSatEngine
         except ImportError as exc:  # pragma: no cover - shipped with the package
             raise UsageError(f"the maxsat engine is not available: {exc}") from None
-        return MaxSatEngine(self.theory)  # type: ignore[return-value]
+        return MaxSatEngine(self.theory)
 
     def validate(self, observations: Mapping[str, Any], source: str | None = None) -> Observations:
         """Canonical, checked observations (ObservationError names the bad atom)."""
