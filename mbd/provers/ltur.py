@@ -212,13 +212,18 @@ class LturState:
         if not self.true[atom]:
             return
         self.bad_atoms.add(atom)
-        program = self.program
-        head = program.head
+        dependents: list[int] = []
+        self._withdraw(atom, dependents)
+        if dependents:
+            self._remove(dependents)
+
+    def _withdraw(self, atom: int, dependents: list[int]) -> None:
+        """Uncount ``atom`` in its clauses; collect the heads whose reason they were."""
+        head = self.program.head
         count = self.count
         rsn = self.reason
         true = self.true
-        dependents: list[int] = []
-        for clause in program.occurs[atom]:
+        for clause in self.program.occurs[atom]:
             if count[clause] == 0:
                 h = head[clause]
                 if h == 0:
@@ -226,18 +231,14 @@ class LturState:
                 elif true[h] and rsn[h] == clause:
                     dependents.append(h)
             count[clause] += 1
-        if dependents:
-            self._remove(dependents)
 
     def _remove(self, start: list[int]) -> None:
         """Make ``start`` and every atom whose reason rests on them false, then re-support."""
         true = self.true
         program = self.program
-        occurs = program.occurs
-        head = program.head
         count = self.count
-        rsn = self.reason
         forbidden = self.forbidden
+        withdraw = self._withdraw
         removed: list[int] = []
         stack = start
         while stack:
@@ -249,14 +250,7 @@ class LturState:
             if forbidden[a]:
                 self.bad_atoms.discard(a)
                 continue  # it was never counted in its clauses
-            for clause in occurs[a]:
-                if count[clause] == 0:
-                    h = head[clause]
-                    if h == 0:
-                        self.violated.discard(clause)
-                    elif true[h] and rsn[h] == clause:
-                        stack.append(h)
-                count[clause] += 1
+            withdraw(a, stack)
         # re-derive what has another support
         by_head = program.by_head
         for a in removed:
