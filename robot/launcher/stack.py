@@ -6,7 +6,8 @@ stack's endpoint and CAN port and a readiness rule (its liveliness token
 ``robot/alive/<component>`` is present), and runs them with
 :class:`~mbd.repair.local_process.LocalProcessControl`, starting each component
 after everything it depends on (strong or weak; seed Section 6.5) in the
-lexicographically smallest such order.  The simulator is hardware, not a SAM
+lexicographically smallest such order; components with nothing between them
+start together (:func:`start_waves`).  The simulator is hardware, not a SAM
 component: the stack starts it first and stops it last.  The process control is
 served over Zenoh (:mod:`robot.launcher.server`) for supervisors elsewhere.
 """
@@ -36,7 +37,7 @@ from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV
 from robot.launcher.server import ProcessControlServer
 from robot.transport import open_router, stack_endpoint
 
-__all__ = ["DEFAULT_MODEL", "Stack", "start_order", "free_port"]
+__all__ = ["DEFAULT_MODEL", "Stack", "start_order", "start_waves", "free_port"]
 
 DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "sam_models" / "msl.xml"
 
@@ -56,6 +57,22 @@ def start_order(model: Model, components: Sequence[str]) -> list[str]:
         if dep.component in graph and dep.on in graph:
             graph.add_edge(dep.on, dep.component)
     return list(nx.lexicographical_topological_sort(graph))
+
+
+def start_waves(model: Model, order: Sequence[str]) -> list[list[str]]:
+    """``order`` cut into waves: each component in the first wave after everything it depends on.
+
+    The components of one wave are started together and waited for together, so a
+    wave starts only once every component it depends on is ready (seed Section 6.5).
+    """
+    wave_of: dict[str, int] = {}
+    for component in order:
+        before = [wave_of[d.on] for d in model.dependencies if d.component == component and d.on in wave_of]
+        wave_of[component] = 1 + max(before, default=-1)
+    waves: list[list[str]] = [[] for _ in range(1 + max(wave_of.values(), default=-1))]
+    for component in order:
+        waves[wave_of[component]].append(component)
+    return waves
 
 
 class _Tokens:
@@ -124,12 +141,14 @@ class Stack:
             self._tokens = _Tokens(self.session)
             self._start_sim(deadline)
             self.control = LocalProcessControl(self.specs, log_dir=self.log_dir)
-            for component in self.order:
-                self.control.start(component)
-                left = max(0.5, deadline - time.monotonic())
-                if not self.control.wait_ready(component, min(left, self.control.spec(component).ready_timeout)):
-                    status = self.control.status(component)
-                    raise RepairError(f"{component} did not become ready ({status.state} {status.detail})".strip())
+            for wave in start_waves(self.model, self.order):
+                for component in wave:
+                    self.control.start(component)
+                for component in wave:
+                    left = max(0.5, deadline - time.monotonic())
+                    if not self.control.wait_ready(component, min(left, self.control.spec(component).ready_timeout)):
+                        status = self.control.status(component)
+                        raise RepairError(f"{component} did not become ready ({status.state} {status.detail})".strip())
             self.server = ProcessControlServer(self.session, self.control)
         except BaseException:
             self.stop()

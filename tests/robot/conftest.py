@@ -23,6 +23,23 @@ def stack(tmp_path) -> Iterator[Stack]:  # type: ignore[no-untyped-def]
         running.stop()
 
 
+@pytest.fixture(scope="module")
+def shared_stack(tmp_path_factory) -> Iterator[Stack]:  # type: ignore[no-untyped-def]
+    """One stack for the tests that inject no fault."""
+    running = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=tmp_path_factory.mktemp("logs"))
+    running.start()
+    try:
+        yield running
+    finally:
+        running.stop()
+
+
+@pytest.fixture
+def shared_watch(shared_stack: Stack) -> Iterator[Watch]:
+    with Watch(load_model(DEFAULT_MODEL), shared_stack.endpoint) as watching:
+        yield watching
+
+
 @pytest.fixture
 def watch(stack: Stack) -> Iterator[Watch]:
     with Watch(load_model(DEFAULT_MODEL), stack.endpoint) as watching:

@@ -39,9 +39,9 @@ def sam(values: dict[str, bool | None]) -> dict[str, bool | None]:
     return {atom: values.get(atom) for atom in SAM_ATOMS}
 
 
-def test_stack_comes_up_healthy_and_every_connection_runs_at_its_declared_rate(stack: Stack) -> None:
-    assert stack.healthy()
-    session = open_session(connect=[stack.endpoint])
+def test_stack_comes_up_healthy_and_every_connection_runs_at_its_declared_rate(shared_stack: Stack) -> None:
+    assert shared_stack.healthy()
+    session = open_session(connect=[shared_stack.endpoint])
     counts: collections.Counter[str] = collections.Counter()
     keys = {**EVENT_KEYS, **{name: trace_key(CALL_KEYS[name]) for name in ("MotorSpeeds", "DriveCommand", "Action")}}
 
@@ -61,11 +61,27 @@ def test_stack_comes_up_healthy_and_every_connection_runs_at_its_declared_rate(s
         assert counts[name] / 4.0 >= 0.6 * rate, (name, dict(counts))
 
 
-def test_healthy_stack_shows_every_observation_correct_and_no_diagnosis(watch: Watch) -> None:
-    values = watch.wait_for(lambda v: all(v.get(a) is True for a in SAM_ATOMS), timeout=8.0)
+def test_healthy_stack_shows_every_observation_correct_and_no_diagnosis(shared_watch: Watch) -> None:
+    values = shared_watch.wait_for(lambda v: all(v.get(a) is True for a in SAM_ATOMS), timeout=8.0)
     assert sam(values) == {atom: True for atom in SAM_ATOMS}
     result = mbd.Diagnoser(MODEL).diagnose({a: v for a, v in sam(values).items() if v is not None})
     assert result.consistent and result.diagnoses == [[]]
+
+
+def test_a_kick_call_reaches_the_kicker_controller_over_can(shared_stack: Stack) -> None:
+    session = open_session(connect=[shared_stack.endpoint])
+    kicks: list[int] = []
+    subscriber = session.declare_subscriber("sim/truth", lambda s: kicks.append(json.loads(s.payload.to_bytes())["kicks"]))
+    try:
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not (kicks and kicks[-1] >= 1):
+            replies = list(session.get(CALL_KEYS["Kick"], payload=json.dumps({"power": 200}), timeout=2.0))
+            assert replies and replies[0].ok is not None
+            time.sleep(0.5)
+        assert kicks and kicks[-1] >= 1
+    finally:
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
+        session.close()  # type: ignore[no-untyped-call]
 
 
 @pytest.mark.parametrize(
@@ -218,18 +234,3 @@ def test_resetting_the_encoder_circuit_over_can_repairs_a_hung_encoder(stack: St
     values = watch.wait_for(lambda v: v.get("obs_wheels(w)") is True, timeout=8.0)
     assert values.get("obs_wheels(w)") is True and values.get("drive_command(m)") is True
 
-
-def test_a_kick_call_reaches_the_kicker_controller_over_can(stack: Stack) -> None:
-    session = open_session(connect=[stack.endpoint])
-    kicks: list[int] = []
-    subscriber = session.declare_subscriber("sim/truth", lambda s: kicks.append(json.loads(s.payload.to_bytes())["kicks"]))
-    try:
-        deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline and not (kicks and kicks[-1] >= 1):
-            replies = list(session.get(CALL_KEYS["Kick"], payload=json.dumps({"power": 200}), timeout=2.0))
-            assert replies and replies[0].ok is not None
-            time.sleep(0.5)
-        assert kicks and kicks[-1] >= 1
-    finally:
-        subscriber.undeclare()  # type: ignore[no-untyped-call]
-        session.close()  # type: ignore[no-untyped-call]

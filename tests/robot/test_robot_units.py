@@ -79,3 +79,16 @@ def test_start_order_starts_each_service_after_what_it_depends_on() -> None:
     order = start_order(model, list(c.name for c in model.components.values() if c.type is None))
     for dep in model.dependencies:
         assert order.index(dep.on) < order.index(dep.component)
+
+
+def test_start_waves_start_a_component_only_after_the_waves_it_depends_on() -> None:
+    from robot.launcher.stack import start_waves
+
+    model = load_model(DEFAULT_MODEL)
+    order = start_order(model, [c.name for c in model.components.values() if c.type is None])
+    waves = start_waves(model, order)
+    assert sorted(c for wave in waves for c in wave) == sorted(order)
+    wave_of = {c: i for i, wave in enumerate(waves) for c in wave}
+    for dep in model.dependencies:
+        assert wave_of[dep.on] < wave_of[dep.component]
+    assert waves[0] == ["CAN", "LASER", "ME", "OT"]
