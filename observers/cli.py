@@ -68,7 +68,12 @@ def _load_model(path: str) -> Any:
 
 
 def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None = None) -> int:
-    """Run ``mbd observe``: 0 when nothing is false at the end, 1 when something is."""
+    """Run ``mbd observe``: 0 when the observations agree with the model at the end, 1 when not.
+
+    A false hardware predicate (``obs_obstacle(l)`` with nothing in front) is no fault;
+    what counts is a false ``correct(...)``/``correct_processes(...)`` observation or
+    observations that contradict the model.
+    """
     out = out if out is not None else sys.stdout
     err = err if err is not None else sys.stderr
     if args.duration is not None and args.duration < 0:
@@ -111,4 +116,15 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
                 pass
     for message in monitor.new_problems():
         on_problem(message)
-    return 1 if any(value is False for value in monitor.values.values()) else 0
+    return 0 if _agrees(model, monitor.known()) else 1
+
+
+def _agrees(model: Any, observations: dict[str, bool]) -> bool:
+    """No software observation is false and the observations are consistent with the model."""
+    if any(value is False and atom.startswith("correct") for atom, value in observations.items()):
+        return False
+    from mbd.search.diagnose import Diagnoser
+
+    diagnoser = Diagnoser(model)
+    known = {atom: value for atom, value in observations.items() if atom in diagnoser.theory.index}
+    return diagnoser.consistent(known, validated=True)
