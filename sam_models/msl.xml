@@ -45,18 +45,20 @@
     <output connection="Action"><input connection="WorldState"/></output>
   </component>
 
-  <connection name="CAN_1" kind="event" key="robot/can/rx"/>
-  <connection name="MotionDelta" kind="event" key="robot/motion/delta"/>
-  <connection name="MotorSpeeds" kind="call" key="robot/can/send"/>
-  <connection name="SonarScan" kind="event" key="robot/sonar/scan"/>
-  <connection name="KickerStatus" kind="event" key="robot/kicker/status"/>
-  <connection name="LaserScan" kind="event" key="robot/laser/scan"/>
-  <connection name="ObjectMeasurement" kind="event" key="robot/vision/objects"/>
-  <connection name="VisualMotion" kind="event" key="robot/vision/motion"/>
-  <connection name="GoalMeasurement" kind="event" key="robot/goals"/>
-  <connection name="WorldState" kind="event" key="robot/world/state"/>
-  <connection name="DriveCommand" kind="call" key="robot/motion/drive"/>
-  <connection name="Action" kind="call" key="robot/behaviour/execute"/>
+  <!-- rate-hz: the rate the service produces the connection at (read by tests/robot; the
+       engine ignores it); the observers' periods leave room for a loaded machine. -->
+  <connection name="CAN_1" kind="event" key="robot/can/rx" rate-hz="20"/>
+  <connection name="MotionDelta" kind="event" key="robot/motion/delta" rate-hz="10"/>
+  <connection name="MotorSpeeds" kind="call" key="robot/can/send" rate-hz="10"/>
+  <connection name="SonarScan" kind="event" key="robot/sonar/scan" rate-hz="10"/>
+  <connection name="KickerStatus" kind="event" key="robot/kicker/status" rate-hz="10"/>
+  <connection name="LaserScan" kind="event" key="robot/laser/scan" rate-hz="10"/>
+  <connection name="ObjectMeasurement" kind="event" key="robot/vision/objects" rate-hz="10"/>
+  <connection name="VisualMotion" kind="event" key="robot/vision/motion" rate-hz="10"/>
+  <connection name="GoalMeasurement" kind="event" key="robot/goals" rate-hz="10"/>
+  <connection name="WorldState" kind="event" key="robot/world/state" rate-hz="10"/>
+  <connection name="DriveCommand" kind="call" key="robot/motion/drive" rate-hz="10"/>
+  <connection name="Action" kind="call" key="robot/behaviour/execute" rate-hz="10"/>
 
   <!-- Restart sets (seed Section 6.5): MO needs BE; LASER needs GL and BE; WM nothing
        else; CAN needs MO, SO, KI and what depends on them (BE). -->

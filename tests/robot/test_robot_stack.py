@@ -30,9 +30,8 @@ from robot_watch import Watch
 MODEL = load_model(DEFAULT_MODEL)
 SAM_ATOMS = set(predicted_observations(MODEL, "none", "MO"))
 HARDWARE_ATOMS = ("drive_command(m)", "obs_wheels(w)", "obs_move(v)", "obs_obstacle(l)")
-#: Declared rates (Hz) of every connection, and how the stack produces them.
-RATES = {name: 10.0 for name in list(EVENT_KEYS) + ["MotorSpeeds", "DriveCommand", "Action"]}
-RATES["CAN_1"] = 20.0
+#: The declared rate (Hz) of every connection: its ``rate-hz`` in msl.xml.
+RATES = {name: float(c.attributes["rate-hz"]) for name, c in MODEL.connections.items()}
 
 
 def sam(values: dict[str, bool | None]) -> dict[str, bool | None]:
@@ -43,7 +42,12 @@ def test_stack_comes_up_healthy_and_every_connection_runs_at_its_declared_rate(s
     assert shared_stack.healthy()
     session = open_session(connect=[shared_stack.endpoint])
     counts: collections.Counter[str] = collections.Counter()
-    keys = {**EVENT_KEYS, **{name: trace_key(CALL_KEYS[name]) for name in ("MotorSpeeds", "DriveCommand", "Action")}}
+    keys = {
+        name: c.key if c.kind == "event" else trace_key(str(c.key))
+        for name, c in MODEL.connections.items()
+        if c.key is not None
+    }
+    assert set(keys) == set(RATES) == set(EVENT_KEYS) | {"MotorSpeeds", "DriveCommand", "Action"}
 
     def counter(name: str) -> Callable[[zenoh.Sample], None]:
         return lambda sample: counts.update([name])

@@ -92,3 +92,12 @@ def test_start_waves_start_a_component_only_after_the_waves_it_depends_on() -> N
     for dep in model.dependencies:
         assert wave_of[dep.on] < wave_of[dep.component]
     assert waves[0] == ["CAN", "LASER", "ME", "OT"]
+
+
+def test_the_models_connection_keys_are_the_keys_the_services_use() -> None:
+    from robot.keys import CALL_KEYS, EVENT_KEYS
+
+    model = load_model(DEFAULT_MODEL)
+    for name, connection in model.connections.items():
+        keys = EVENT_KEYS if connection.kind == "event" else CALL_KEYS
+        assert keys[name] == connection.key, name
