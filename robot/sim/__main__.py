@@ -4,4 +4,6 @@ import sys
 
 from robot.sim.server import main
 
+__all__: list[str] = []
+
 sys.exit(main())

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import math
-import threading
 import time
 
 import can
-import pytest
 
 from mbd.models.reader import load_model
 from robot.kinematics import body_velocity, wheel_speeds
