@@ -9,14 +9,16 @@ differs from the prediction.
   observation (its function's value gives the prediction, which fails).  Only
   gates whose fan-out reaches every net of W can (a wrong net that g cannot
   reach keeps its predicted value); one simulation lane per such gate.
-* Double faults, when no single fault exists: {a, b} is a diagnosis iff some
-  output value v of a and the inverted function at b reproduce every
-  observation (b at its function's value would make {a} a diagnosis alone,
-  which there is none).  Every wrong net is reached by a or b, so one of them,
-  call it a, lies in the fan-in cone of w*, the wrong net with the smallest
-  cone; and b must reach every wrong net that a does not.  One lane per
-  (a, v, b) that passes these tests, in as few wide simulations as the lane
-  limit allows.
+* Double faults, when no single fault exists: {a, b} is a diagnosis iff
+  inverting both outputs reproduces every observation (either gate at its
+  function's value would leave a single-fault diagnosis, and there is none;
+  in general, at minimum cardinality every faulty gate outputs the negation
+  of its function, so a minimum-cardinality diagnosis has exactly one model,
+  its flip simulation).  Every wrong net is reached by a or b, so one of
+  them, call it a, lies in the fan-in cone of w*, the wrong net with the
+  smallest cone; and b must reach every wrong net that a does not.  One lane
+  per unordered pair that passes these tests, in as few wide simulations as
+  the lane limit allows.
 
 This is the classic parallel-fault simulation of test generation (Seshu 1965;
 Abramovici, Breuer and Friedman, "Digital Systems Testing and Testable Design",
@@ -27,17 +29,39 @@ whatever the number of lanes.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 from mbd.circuits.netlist import Circuit
 
-__all__ = ["FaultSimulator", "Checks"]
+__all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET"]
 
 #: The observed driven nets and their values: (atom, value) pairs.
 Checks = Sequence[tuple[int, bool]]
 
-_LANE_LIMIT = 1 << 20
+_LANE_LIMIT = 1 << 16
+#: Above this many lanes in all, two-gate diagnosis is left to SAT (measured crossover).
+PAIR_LANE_BUDGET = 1 << 17
+
+
+def _mask(lanes: list[int], width: int) -> int:
+    """The integer with exactly these bits set, in time linear in ``width``."""
+    bitmap = bytearray((width + 8) // 8)
+    for lane in lanes:
+        bitmap[lane >> 3] |= 1 << (lane & 7)
+    return int.from_bytes(bitmap, "little")
+
+
+def _lanes_set(word: int) -> set[int]:
+    """The positions of the set bits of ``word``, in time linear in its length."""
+    text = bin(word)[:1:-1]
+    out: set[int] = set()
+    position = text.find("1")
+    while position >= 0:
+        out.add(position)
+        position = text.find("1", position + 1)
+    return out
 
 
 @dataclass
@@ -54,6 +78,7 @@ class FaultSimulator:
     def __init__(self, circuit: Circuit) -> None:
         self.circuit = circuit
         self._reach_cache: dict[tuple[int, ...], dict[int, int]] = {}
+        self._region_cache: dict[tuple[object, ...], dict[int, int]] = {}
         self.simulations = 0
         self.lanes = 0
 
@@ -113,54 +138,143 @@ class FaultSimulator:
         ok = self._run(ctx, len(lanes), {c: 1 << i for i, c in enumerate(lanes)}, {})
         return sorted(c for i, c in enumerate(lanes) if ok >> i & 1)
 
-    def pairs(self, ctx: _Context) -> list[frozenset[int]]:
-        """Every two-gate diagnosis, given that there is no single-gate one."""
+    def pairs(self, ctx: _Context, lane_budget: int = PAIR_LANE_BUDGET,
+              candidates: set[int] | None = None) -> list[frozenset[int]] | None:
+        """Every two-gate diagnosis, given that there is no single-gate one.
+
+        None (undecided) when it would take more than ``lane_budget`` lanes.
+        """
         wrong, reach = ctx.wrong, ctx.reach
-        relevant = [c for c, mask in reach.items() if mask]
+        relevant = [c for c, mask in reach.items() if mask and (candidates is None or c in candidates)]
         bits = [i for i in range(len(ctx.checks)) if wrong >> i & 1]
         star = min(bits, key=lambda i: sum(1 for c in relevant if reach[c] >> i & 1))
         firsts = [c for c in relevant if reach[c] >> star & 1]
         by_need: dict[int, list[int]] = {}
         found: set[frozenset[int]] = set()
-        batch: list[tuple[int, int, list[int]]] = []  # (a, v, partners)
+        batch: list[tuple[int, list[int]]] = []  # (a, partners)
         width = 0
 
         def flush() -> None:
             nonlocal batch, width
             if not batch:
                 return
-            flips: dict[int, int] = {}
-            forced: dict[int, tuple[int, int]] = {}
+            flip_lanes: dict[int, list[int]] = {}
             lane = 0
-            for a, v, partners in batch:
-                block = ((1 << len(partners)) - 1) << lane
-                mask, value = forced.get(a, (0, 0))
-                forced[a] = (mask | block, value | (block if v else 0))
+            for a, partners in batch:
+                first = lane
                 for b in partners:
-                    flips[b] = flips.get(b, 0) | (1 << lane)
+                    flip_lanes.setdefault(b, []).append(lane)
                     lane += 1
-            ok = self._run(ctx, lane, flips, forced)
+                flip_lanes.setdefault(a, []).extend(range(first, lane))
+            flips = {c: _mask(lanes, lane) for c, lanes in flip_lanes.items()}
+            ok = _lanes_set(self._run(ctx, lane, flips, {}))
             lane = 0
-            for a, _v, partners in batch:
+            for a, partners in batch:
                 for b in partners:
-                    if ok >> lane & 1:
+                    if lane in ok:
                         found.add(frozenset((a, b)))
                     lane += 1
             batch, width = [], 0
 
+        if not firsts:
+            return []
+        plan: list[tuple[int, list[int]]] = []
+        total = 0
+        first_set = set(firsts)
         for a in firsts:
             need = wrong & ~reach[a]
             partners = by_need.get(need)
             if partners is None:
                 partners = [c for c in relevant if reach[c] & need == need]
                 by_need[need] = partners
-            partners = [b for b in partners if b != a]
-            if not partners:
-                continue
-            for v in (0, 1):
-                if width + len(partners) > _LANE_LIMIT:
-                    flush()
-                batch.append((a, v, partners))
-                width += len(partners)
+            # each unordered pair once: skip b < a when b is a first as well
+            partners = [b for b in partners if b != a and not (b < a and b in first_set)]
+            if partners:
+                plan.append((a, partners))
+                total += len(partners)
+                if total > lane_budget:
+                    return None
+        for a, partners in plan:
+            if width + len(partners) > _LANE_LIMIT:
+                flush()
+            batch.append((a, partners))
+            width += len(partners)
         flush()
         return sorted(found, key=sorted)
+
+    # -- fanout-free regions -----------------------------------------------------------
+    def regions(self, observed: tuple[int, ...]) -> dict[int, int]:
+        """Component -> the root of its fanout-free region.
+
+        A gate whose output is read by exactly one gate and is not observed
+        belongs to the region of that reader; every other gate is a root.
+        The nets inside a region are unobserved and read only inside it, so
+        the region touches the rest of the circuit through its root's output
+        alone.
+        """
+        key = ("regions",) + observed
+        cached = self._region_cache.get(key)
+        if cached is not None:
+            return cached
+        seen = set(observed)
+        circuit = self.circuit
+        root: dict[int, int] = {}
+        for component in reversed(circuit.order):
+            out = circuit.gates[component].output
+            readers = circuit.readers.get(out, ())
+            if len(readers) == 1 and out not in seen:
+                root[component] = root[readers[0]]
+            else:
+                root[component] = component
+        if len(self._region_cache) < 16:
+            self._region_cache[key] = root
+        return root
+
+    def expand(self, ctx: _Context, tops: list[frozenset[int]], root: dict[int, int]
+               ) -> list[frozenset[int]]:
+        """Every minimum-cardinality diagnosis, from the ones made of region roots.
+
+        Given that the minimum cardinality is k = |T| for every T in ``tops``,
+        and that ``tops`` holds every minimum-cardinality diagnosis made of
+        roots only.  At minimum cardinality every gate of a diagnosis D must
+        output the negation of its function (else D minus that gate is a
+        smaller diagnosis), so D's model is its flip simulation.  D has at
+        most one gate per region (two gates in one region can be replaced by
+        the root alone: a smaller diagnosis), and a gate a inside region R(r)
+        flips r's output in D's model (else D - a is a diagnosis), so
+        D - a + r is a diagnosis of roots with the same values outside R(r).
+        Conversely, for a root diagnosis T and r in T, T - r + a is a diagnosis
+        iff flipping a (with T - r flipped) reproduces every observation, and
+        substitutions in different regions leave each other's region inputs
+        unchanged, so the group is the union over T of the products of the
+        per-root substitutes.  One lane per (T, r, a).
+        """
+        members: dict[int, list[int]] = {}
+        for component, r in root.items():
+            if component != r and ctx.reach.get(component):
+                members.setdefault(r, []).append(component)
+        lanes: list[tuple[int, int, int]] = []  # (top index, root, substitute)
+        for t, top in enumerate(tops):
+            for r in top:
+                for a in members.get(r, ()):
+                    lanes.append((t, r, a))
+        substitutes: dict[tuple[int, int], list[int]] = {}
+        for start in range(0, len(lanes), _LANE_LIMIT):
+            chunk = lanes[start:start + _LANE_LIMIT]
+            flip_lanes: dict[int, list[int]] = {}
+            for lane, (t, r, a) in enumerate(chunk):
+                flip_lanes.setdefault(a, []).append(lane)
+                for other in tops[t]:
+                    if other != r:
+                        flip_lanes.setdefault(other, []).append(lane)
+            flips = {c: _mask(ls, len(chunk)) for c, ls in flip_lanes.items()}
+            ok = _lanes_set(self._run(ctx, len(chunk), flips, {}))
+            for lane, (t, r, a) in enumerate(chunk):
+                if lane in ok:
+                    substitutes.setdefault((t, r), []).append(a)
+        out: set[frozenset[int]] = set()
+        for t, top in enumerate(tops):
+            choices = [[r, *substitutes.get((t, r), ())] for r in sorted(top)]
+            for combo in itertools.product(*choices):
+                out.add(frozenset(combo))
+        return sorted(out, key=lambda d: (len(d), sorted(d)))

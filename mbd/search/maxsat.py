@@ -100,6 +100,7 @@ class MaxSatEngine:
         # Prefer "normal": the solver's first guess for every AB atom is false.
         self.solver.set_phases([-a for a in self.ab])
         self.totalizer: ITotalizer | None = None
+        self._expansion: tuple[object, dict[int, int]] | None = None
         self._relevant_cache: dict[frozenset[int], frozenset[int]] = {}
         self.sat_calls = 0
 
@@ -164,6 +165,7 @@ class MaxSatEngine:
         cardinality when one was found, ``([], lower)`` with a proven lower
         bound otherwise, and ``([], 0)`` when simulation does not apply.
         """
+        self._expansion = None
         simulator = self.simulator
         circuit = self.circuit
         if simulator is None or circuit is None:
@@ -185,10 +187,17 @@ class MaxSatEngine:
             singles = simulator.singles(ctx)
             if singles:
                 return [frozenset({c}) for c in singles], 1
+            root = simulator.regions(tuple(sorted(atom for atom, _ in checks)))
+            self._expansion = (ctx, root)
             if not pairs:
                 return [], 2
-            found = simulator.pairs(ctx)
-            return (found, 2) if found else ([], 3)
+            roots = {c for c, r in root.items() if c == r}
+            tops = simulator.pairs(ctx, candidates=roots)
+            if tops is None:  # too many candidate pairs: SAT over the roots from cardinality 2
+                return [], 2
+            if not tops:  # no two roots explain it, so no two gates do (see expand)
+                return [], 3
+            return simulator.expand(ctx, tops, root), 2
         finally:
             stats["simulations"] = simulator.simulations - before
 
@@ -206,13 +215,21 @@ class MaxSatEngine:
         found: list[frozenset[int]] = []
         complete = True
         quick, lower = self._by_simulation(observations, stats, pairs=not all_minimal and limit >= 2)
-        if quick == [frozenset()] or (quick and not all_minimal) or (quick and limit <= 1):
+        if quick == [frozenset()]:
             return self._result(quick, True, start, calls_before, stats, lower)
-        if not all_minimal and lower > limit:
+        if not all_minimal and lower > limit:  # the minimum cardinality exceeds the limit
             return self._result([], False, start, calls_before, stats, lower)
+        if quick and (not all_minimal or limit <= 1):
+            return self._result(quick if lower <= limit else [], True, start, calls_before, stats, lower)
         observed = frozenset(theory.index[name] for name in observations)
         relevant = self._relevant(observed)
         stats["relevant"] = len(relevant)
+        expansion = self._expansion if not all_minimal else None
+        if expansion is not None:
+            # Minimum cardinality only: search diagnoses made of fanout-free-region roots
+            # and expand them afterwards (argued at FaultSimulator.expand).
+            root = expansion[1]
+            relevant = frozenset(c for c in relevant if root.get(c, c) == c)
         fixed = [-self.ab[c] for c in range(len(self.ab)) if c not in relevant]
         self.top += 1
         act = self.top  # activation literal of this scenario's blocking clauses
@@ -253,6 +270,10 @@ class MaxSatEngine:
                 if level > limit and not all_minimal and not found:
                     complete = False
         self.solver.add_clause([-act])  # retire this scenario's blocking clauses
+        if expansion is not None and found and self.simulator is not None:
+            tops = [d for d in found if len(d) == min(len(x) for x in found)]
+            found = self.simulator.expand(expansion[0], tops, expansion[1])  # type: ignore[arg-type]
+            stats["top_level"] = len(tops)
         return self._result(found, complete, start, calls_before, stats, level)
 
     def _result(self, diagnoses: list[frozenset[int]], complete: bool, start: float,
