@@ -10,7 +10,7 @@ faults at once (the classic parallel-fault simulation of logic testing).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterable, Mapping, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 from mbd.logic.theory import Theory
 from mbd.models.gates import GateInfo, gate_structure
@@ -93,13 +93,16 @@ class Circuit:
     # -- simulation ------------------------------------------------------------------------
     def simulate(self, inputs: Mapping[int, int], width: int = 1,
                  flips: Mapping[int, int] | None = None,
-                 forced: Mapping[int, tuple[int, int]] | None = None) -> dict[int, int]:
+                 forced: Mapping[int, tuple[int, int]] | None = None,
+                 flip_of: "Callable[[int], int] | None" = None) -> dict[int, int]:
         """Bit-parallel simulation over ``width`` lanes.
 
         ``inputs`` maps primary input atoms to lane words (missing ones are 0).
         ``flips[c]`` is a lane mask in which component ``c``'s output is the
         negation of its function; ``forced[c] = (mask, value)`` sets its output
-        to ``value`` in the lanes of ``mask``.  Returns atom -> lane word.
+        to ``value`` in the lanes of ``mask``.  ``flip_of(c)``, if given, computes
+        component ``c``'s flip mask on the fly (for lane layouts whose masks are
+        too many to hold at once).  Returns atom -> lane word.
         """
         full = (1 << width) - 1
         values: dict[int, int] = {a: inputs.get(a, 0) & full for a in self.primary_inputs}
@@ -126,6 +129,10 @@ class Circuit:
             flip = flips.get(step.component)
             if flip:
                 v ^= flip
+            if flip_of is not None:
+                flip = flip_of(step.component)
+                if flip:
+                    v ^= flip
             force = forced.get(step.component)
             if force is not None:
                 v = (v & ~force[0]) | (force[1] & force[0])

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 from mbd.circuits.netlist import Circuit
 
@@ -40,9 +40,9 @@ __all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET"]
 #: The observed driven nets and their values: (atom, value) pairs.
 Checks = Sequence[tuple[int, bool]]
 
-_LANE_LIMIT = 1 << 16
+_LANE_LIMIT = 1 << 18
 #: Above this many lanes in all, two-gate diagnosis is left to SAT (measured crossover).
-PAIR_LANE_BUDGET = 1 << 17
+PAIR_LANE_BUDGET = 1 << 22
 
 
 def _mask(lanes: list[int], width: int) -> int:
@@ -115,13 +115,13 @@ class FaultSimulator:
         return _Context(checks, ins, reach, wrong)
 
     def _run(self, ctx: _Context, width: int, flips: dict[int, int],
-             forced: dict[int, tuple[int, int]]) -> int:
+             forced: dict[int, tuple[int, int]], flip_of: "Callable[[int], int] | None" = None) -> int:
         """Lanes (bit mask) in which every observation is reproduced."""
         full = (1 << width) - 1
         words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
         self.simulations += 1
         self.lanes += width
-        values = self.circuit.simulate(words, width, flips=flips, forced=forced)
+        values = self.circuit.simulate(words, width, flips=flips, forced=forced, flip_of=flip_of)
         ok = full
         for atom, value in ctx.checks:
             ok &= values[atom] if value else ~values[atom] & full
@@ -142,64 +142,47 @@ class FaultSimulator:
               candidates: set[int] | None = None) -> list[frozenset[int]] | None:
         """Every two-gate diagnosis, given that there is no single-gate one.
 
-        None (undecided) when it would take more than ``lane_budget`` lanes.
+        Lanes form a grid: row i flips a = firsts[i] (a gate of the cone of
+        w*), column j flips b = columns[j]; lane i * R + j flips both.  A lane
+        that reproduces every observation is a diagnosis; lanes whose pair does
+        not cover the wrong nets simply fail.  None (undecided) when the grid
+        would exceed ``lane_budget`` lanes.
         """
         wrong, reach = ctx.wrong, ctx.reach
-        relevant = [c for c, mask in reach.items() if mask and (candidates is None or c in candidates)]
+        columns = sorted(c for c, mask in reach.items() if mask and (candidates is None or c in candidates))
         bits = [i for i in range(len(ctx.checks)) if wrong >> i & 1]
-        star = min(bits, key=lambda i: sum(1 for c in relevant if reach[c] >> i & 1))
-        firsts = [c for c in relevant if reach[c] >> star & 1]
-        by_need: dict[int, list[int]] = {}
-        found: set[frozenset[int]] = set()
-        batch: list[tuple[int, list[int]]] = []  # (a, partners)
-        width = 0
-
-        def flush() -> None:
-            nonlocal batch, width
-            if not batch:
-                return
-            flip_lanes: dict[int, list[int]] = {}
-            lane = 0
-            for a, partners in batch:
-                first = lane
-                for b in partners:
-                    flip_lanes.setdefault(b, []).append(lane)
-                    lane += 1
-                flip_lanes.setdefault(a, []).extend(range(first, lane))
-            flips = {c: _mask(lanes, lane) for c, lanes in flip_lanes.items()}
-            ok = _lanes_set(self._run(ctx, lane, flips, {}))
-            lane = 0
-            for a, partners in batch:
-                for b in partners:
-                    if lane in ok:
-                        found.add(frozenset((a, b)))
-                    lane += 1
-            batch, width = [], 0
-
-        if not firsts:
+        star = min(bits, key=lambda i: sum(1 for c in columns if reach[c] >> i & 1))
+        firsts = [c for c in columns if reach[c] >> star & 1]
+        width_row = len(columns)
+        if not firsts or not width_row:
             return []
-        plan: list[tuple[int, list[int]]] = []
-        total = 0
-        first_set = set(firsts)
-        for a in firsts:
-            need = wrong & ~reach[a]
-            partners = by_need.get(need)
-            if partners is None:
-                partners = [c for c in relevant if reach[c] & need == need]
-                by_need[need] = partners
-            # each unordered pair once: skip b < a when b is a first as well
-            partners = [b for b in partners if b != a and not (b < a and b in first_set)]
-            if partners:
-                plan.append((a, partners))
-                total += len(partners)
-                if total > lane_budget:
-                    return None
-        for a, partners in plan:
-            if width + len(partners) > _LANE_LIMIT:
-                flush()
-            batch.append((a, partners))
-            width += len(partners)
-        flush()
+        if len(firsts) * width_row > lane_budget:
+            return None
+        column_of = {c: j for j, c in enumerate(columns)}
+        found: set[frozenset[int]] = set()
+        rows_per_chunk = max(1, _LANE_LIMIT // width_row)
+        for start in range(0, len(firsts), rows_per_chunk):
+            rows = firsts[start:start + rows_per_chunk]
+            width = len(rows) * width_row
+            period = _mask(list(range(0, width, width_row)), width)
+            row_block = (1 << width_row) - 1
+            row_of = {a: i for i, a in enumerate(rows)}
+
+            def flip_of(component: int) -> int:
+                mask = 0
+                j = column_of.get(component)
+                if j is not None:
+                    mask = period << j
+                i = row_of.get(component)
+                if i is not None:
+                    mask |= row_block << (i * width_row)
+                return mask
+
+            ok = self._run(ctx, width, {}, {}, flip_of)
+            for lane in _lanes_set(ok):
+                a, b = rows[lane // width_row], columns[lane % width_row]
+                if a != b:
+                    found.add(frozenset((a, b)))
         return sorted(found, key=sorted)
 
     # -- fanout-free regions -----------------------------------------------------------
