@@ -6,6 +6,11 @@ measures each process's CPU time over ``seconds`` seconds (percent of one
 core) and its resident memory (RSS, and USS where the platform has it) at the
 end, and stops the stack.  "Idle" means running as usual (the robot patrols)
 with nobody watching it; the launcher process (the hub) is counted too.
+
+``python -m robot.measure --soak --seconds 40`` instead watches a healthy stack
+with the model's own observers and diagnoses every 0.1 s: no software
+observation should ever be false, and the observations should be inconsistent
+only in short runs while the robot starts or stops moving.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ import psutil
 from observers.session import free_endpoint
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
-__all__ = ["measure", "main"]
+__all__ = ["measure", "soak", "main"]
 
 
 def _cpu_seconds(proc: psutil.Process) -> float:
@@ -71,12 +76,68 @@ def measure(seconds: float = 10.0, warmup: float = 3.0, model: str = str(DEFAULT
         stack.stop()
 
 
+def soak(seconds: float = 40.0, model: str = str(DEFAULT_MODEL)) -> dict[str, Any]:
+    """Watch a healthy stack with the model's observers; diagnose every 0.1 s.
+
+    Returns how often each ``correct(...)``/``correct_processes(...)`` atom was false
+    and the lengths (in samples) of the runs where the observations were inconsistent.
+    """
+    import threading
+
+    import mbd
+    from mbd.models.reader import load_model
+    from observers.monitor import Monitor
+    from observers.session import open_session
+    from robot.predictions import observers_for_stack
+
+    loaded = load_model(model)
+    diagnoser = mbd.Diagnoser(loaded)
+    with Stack(model, endpoint=free_endpoint()) as stack:
+        session = open_session(connect=[stack.endpoint])
+        monitor = Monitor(observers_for_stack(loaded, stack.endpoint), tick=0.02)
+        monitor.setup(session)
+        stop = threading.Event()
+        thread = threading.Thread(target=monitor.run, kwargs={"stop": stop}, daemon=True)
+        thread.start()
+        false_counts: dict[str, int] = {}
+        runs: list[int] = []
+        current = samples = 0
+        try:
+            time.sleep(2.0)
+            deadline = time.monotonic() + seconds
+            while time.monotonic() < deadline:
+                values = dict(monitor.values)
+                for atom, value in values.items():
+                    if value is False and atom.startswith("correct"):
+                        false_counts[atom] = false_counts.get(atom, 0) + 1
+                result = diagnoser.diagnose({a: v for a, v in values.items() if v is not None})
+                samples += 1
+                if not result.consistent:
+                    current += 1
+                elif current:
+                    runs.append(current)
+                    current = 0
+                time.sleep(0.1)
+        finally:
+            stop.set()
+            thread.join(timeout=5)
+            monitor.shutdown()
+            session.close()  # type: ignore[no-untyped-call]
+    if current:
+        runs.append(current)
+    return {"samples": samples, "false_software_atoms": false_counts, "inconsistent_runs": runs}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m robot.measure", description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--warmup", type=float, default=3.0)
     parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument("--soak", action="store_true", help="watch a healthy stack for --seconds instead")
     args = parser.parse_args(argv)
+    if args.soak:
+        print(json.dumps(soak(args.seconds)))
+        return 0
     figures = measure(args.seconds, args.warmup)
     if args.format == "json":
         print(json.dumps(figures, indent=2))
