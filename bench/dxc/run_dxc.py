@@ -67,6 +67,7 @@ def run_circuit(circuit: str, timeout: float, baseline: bool = True) -> dict[str
         scenario = read_scenario_file(str(path))
         observations = scenario.observations
         row: dict[str, object] = {"scenario": path.name}
+        answers: dict[str, set[frozenset[str]]] = {}
         for label, engine in (("maxsat", ours), ("rc2", base)):
             if engine is None:
                 continue
@@ -74,6 +75,7 @@ def run_circuit(circuit: str, timeout: float, baseline: bool = True) -> dict[str
             result = engine.diagnose(observations, deadline=t0 + timeout)
             seconds = time.perf_counter() - t0
             names = [sorted(theory.components[c] for c in d) for d in result.diagnoses]
+            answers[label] = {frozenset(n) for n in names}
             row[f"{label}_seconds"] = seconds
             row[f"{label}_complete"] = result.complete and seconds <= timeout
             row[f"{label}_size"] = len(names)
@@ -82,6 +84,8 @@ def run_circuit(circuit: str, timeout: float, baseline: bool = True) -> dict[str
                 answer = names if seconds <= timeout else []
                 row[f"{label}_score"] = normalised_m_utl(answer, list(truth.diagnoses), gates)
                 row[f"{label}_exact"] = {frozenset(n) for n in answer} == set(truth.diagnoses)
+        if row.get("maxsat_complete") and row.get("rc2_complete"):
+            row["agrees_with_rc2"] = answers["maxsat"] == answers["rc2"]
         rows.append(row)
 
     def mean(key: str) -> float | None:
@@ -96,6 +100,8 @@ def run_circuit(circuit: str, timeout: float, baseline: bool = True) -> dict[str
         "scored": len(scored), "compile_seconds": compile_seconds,
         "maxsat_m_utl": mean("maxsat_score"), "rc2_m_utl": mean("rc2_score"),
         "maxsat_exact": sum(1 for r in scored if r["maxsat_exact"]),
+        "agrees_with_rc2": sum(1 for r in rows if r.get("agrees_with_rc2")),
+        "both_complete": sum(1 for r in rows if "agrees_with_rc2" in r),
         "maxsat_mean_seconds": mean("maxsat_seconds"),
         "maxsat_max_seconds": max((float(r["maxsat_seconds"]) for r in rows), default=0.0),  # type: ignore[arg-type]
         "maxsat_over_time": sum(1 for r in rows if not r["maxsat_complete"]),
@@ -124,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     table = []
     header = (f"{'circuit':8} {'gates':>5} {'from':9} {'scn':>4} {'scored':>6} {'m_utl':>7} "
               f"{'exact':>5} {'mean s':>8} {'max s':>7} {'late':>4} {'rc2 m_utl':>9} {'rc2 s':>8} "
-              f"{'rc2 late':>8} {'ours/rc2':>8}")
+              f"{'rc2 late':>8} {'ours/rc2':>8} {'=rc2':>7}")
     print(header)
     for circuit in args.circuits:
         row = run_circuit(circuit, args.timeout, baseline=not args.no_baseline)
@@ -133,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{_fmt(row['maxsat_m_utl']):>7} {row['maxsat_exact']:>5} "
               f"{_fmt(row['maxsat_mean_seconds']):>8} {_fmt(row['maxsat_max_seconds'], 3):>7} "
               f"{row['maxsat_over_time']:>4} {_fmt(row['rc2_m_utl']):>9} {_fmt(row['rc2_mean_seconds']):>8} "
-              f"{row['rc2_over_time']:>8} {_fmt(row['time_ratio'], 3):>8}", flush=True)
+              f"{row['rc2_over_time']:>8} {_fmt(row['time_ratio'], 3):>8} "
+              f"{row['agrees_with_rc2']:>3}/{row['both_complete']:<3}", flush=True)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     payload = {"timeout": args.timeout, "circuits": table}

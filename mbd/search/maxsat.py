@@ -25,7 +25,12 @@ Two engines behind the :class:`mbd.search.engine.Engine` protocol:
      the complete group of two-gate diagnoses, each in one or a few wide
      bit-parallel passes; SAT starts at cardinality 3;
   4. cone of influence: a gate from which no observed net can be reached is
-     assumed normal (argued at :meth:`MaxSatEngine._relevant`).
+     assumed normal (argued at :meth:`MaxSatEngine._relevant`);
+  5. fanout-free regions (the dominator idea of Metodi et al. and of Siddiqi
+     and Huang, IJCAI 2007): for minimum cardinality, SAT searches diagnoses
+     made of region roots only, and each is expanded to the whole group by one
+     wide simulation (argued at
+     :meth:`mbd.circuits.parallel.FaultSimulator.expand`).
 
 Every reduction keeps the answer exact; each is argued where it is applied.
 """
@@ -230,6 +235,7 @@ class MaxSatEngine:
             # and expand them afterwards (argued at FaultSimulator.expand).
             root = expansion[1]
             relevant = frozenset(c for c in relevant if root.get(c, c) == c)
+            stats["roots"] = len(relevant)
         fixed = [-self.ab[c] for c in range(len(self.ab)) if c not in relevant]
         self.top += 1
         act = self.top  # activation literal of this scenario's blocking clauses
