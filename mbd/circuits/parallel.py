@@ -29,6 +29,7 @@ whatever the number of lanes.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
@@ -142,48 +143,116 @@ class FaultSimulator:
               candidates: set[int] | None = None) -> list[frozenset[int]] | None:
         """Every two-gate diagnosis, given that there is no single-gate one.
 
-        Lanes form a grid: row i flips a = firsts[i] (a gate of the cone of
-        w*), column j flips b = columns[j]; lane i * R + j flips both.  A lane
-        that reproduces every observation is a diagnosis; lanes whose pair does
-        not cover the wrong nets simply fail.  None (undecided) when the grid
-        would exceed ``lane_budget`` lanes.
+        Lanes form grids: a row inverts a gate a of the cone of w*, a column a
+        partner b that passes the filter below, a lane both.  A lane that
+        reproduces every observation is a diagnosis.  Small grids are packed
+        side by side into simulations of up to 2^18 lanes.  None (undecided)
+        when the grids would exceed ``lane_budget`` lanes.
         """
         wrong, reach = ctx.wrong, ctx.reach
         columns = sorted(c for c, mask in reach.items() if mask and (candidates is None or c in candidates))
         bits = [i for i in range(len(ctx.checks)) if wrong >> i & 1]
         star = min(bits, key=lambda i: sum(1 for c in columns if reach[c] >> i & 1))
         firsts = [c for c in columns if reach[c] >> star & 1]
-        width_row = len(columns)
-        if not firsts or not width_row:
+        if not firsts or not columns:
             return []
-        if len(firsts) * width_row > lane_budget:
+        # Filter: if b cannot reach an observed net o, b changes nothing in o's fan-in
+        # cone (a path from b into it would reach o), so o takes the value it has with
+        # a alone inverted.  Hence the nets a alone gets wrong must all be reachable
+        # from b, and vice versa.  One single-inversion pass gives every gate's wrong nets.
+        bad = self._wrong_alone(ctx, columns)
+        groups: dict[tuple[int, int], list[int]] = {}
+        for a in firsts:
+            groups.setdefault((bad[a], reach[a]), []).append(a)
+        grids = []
+        total = 0
+        for (bad_a, reach_a), rows in groups.items():
+            cols = [c for c in columns if reach[c] & bad_a == bad_a and bad[c] & ~reach_a == 0]
+            if cols:
+                grids.append((rows, cols))
+                total += len(rows) * len(cols)
+        if total > lane_budget:
             return None
-        column_of = {c: j for j, c in enumerate(columns)}
+        # Cut grids into blocks of at most _LANE_LIMIT lanes and pack blocks side by side.
+        blocks: list[tuple[list[int], list[int]]] = []
+        for rows_all, cols in grids:
+            rows_per_chunk = max(1, _LANE_LIMIT // len(cols))
+            for start in range(0, len(rows_all), rows_per_chunk):
+                blocks.append((rows_all[start:start + rows_per_chunk], cols))
         found: set[frozenset[int]] = set()
-        rows_per_chunk = max(1, _LANE_LIMIT // width_row)
-        for start in range(0, len(firsts), rows_per_chunk):
-            rows = firsts[start:start + rows_per_chunk]
-            width = len(rows) * width_row
-            period = _mask(list(range(0, width, width_row)), width)
-            row_block = (1 << width_row) - 1
-            row_of = {a: i for i, a in enumerate(rows)}
+        batch: list[tuple[list[int], list[int]]] = []
+        width = 0
+        for rows, cols in blocks:
+            if batch and width + len(rows) * len(cols) > _LANE_LIMIT:
+                found.update(self._grids(ctx, batch))
+                batch, width = [], 0
+            batch.append((rows, cols))
+            width += len(rows) * len(cols)
+        if batch:
+            found.update(self._grids(ctx, batch))
+        return list(found)
 
-            def flip_of(component: int) -> int:
-                mask = 0
-                j = column_of.get(component)
-                if j is not None:
-                    mask = period << j
-                i = row_of.get(component)
-                if i is not None:
-                    mask |= row_block << (i * width_row)
-                return mask
+    def _wrong_alone(self, ctx: _Context, gates: list[int]) -> dict[int, int]:
+        """Gate -> mask of the observed nets that are wrong with that gate alone inverted."""
+        width = len(gates)
+        full = (1 << width) - 1
+        words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
+        self.simulations += 1
+        self.lanes += width
+        values = self.circuit.simulate(words, width, flips={c: 1 << i for i, c in enumerate(gates)})
+        bad = dict.fromkeys(gates, 0)
+        for position, (atom, value) in enumerate(ctx.checks):
+            mismatch = values[atom] ^ (full if value else 0)
+            if mismatch:
+                for lane in _lanes_set(mismatch):
+                    bad[gates[lane]] |= 1 << position
+        return bad
 
-            ok = self._run(ctx, width, {}, {}, flip_of)
-            for lane in _lanes_set(ok):
-                a, b = rows[lane // width_row], columns[lane % width_row]
-                if a != b:
-                    found.add(frozenset((a, b)))
-        return sorted(found, key=sorted)
+    def _grids(self, ctx: _Context, blocks: list[tuple[list[int], list[int]]]) -> list[frozenset[int]]:
+        """One simulation of grid blocks side by side.
+
+        In a block of rows x cols at lane offset o, lane o + i * len(cols) + j
+        inverts rows[i] and cols[j].
+        """
+        layout = []  # (offset, rows, cols)
+        width = 0
+        for rows, cols in blocks:
+            layout.append((width, rows, cols))
+            width += len(rows) * len(cols)
+        parts: dict[int, list[tuple[int, int]]] = {}  # component -> (offset, column) or (offset, -1 - row)
+        periods = []
+        for index, (offset, rows, cols) in enumerate(layout):
+            size = len(rows) * len(cols)
+            periods.append(_mask(list(range(0, size, len(cols))), size) << offset)
+            for j, c in enumerate(cols):
+                parts.setdefault(c, []).append((index, j))
+            for i, a in enumerate(rows):
+                parts.setdefault(a, []).append((index, -1 - i))
+
+        def flip_of(component: int) -> int:
+            entries = parts.get(component)
+            if entries is None:
+                return 0
+            mask = 0
+            for index, where in entries:
+                offset, rows, cols = layout[index]
+                if where >= 0:
+                    mask |= periods[index] << where
+                else:
+                    mask |= ((1 << len(cols)) - 1) << (offset + (-1 - where) * len(cols))
+            return mask
+
+        ok = self._run(ctx, width, {}, {}, flip_of)
+        out = []
+        bounds = [offset for offset, _, _ in layout]
+        for lane in _lanes_set(ok):
+            index = bisect.bisect_right(bounds, lane) - 1
+            offset, rows, cols = layout[index]
+            i, j = divmod(lane - offset, len(cols))
+            a, b = rows[i], cols[j]
+            if a != b:
+                out.append(frozenset((a, b)))
+        return out
 
     # -- fanout-free regions -----------------------------------------------------------
     def regions(self, observed: tuple[int, ...]) -> dict[int, int]:
@@ -260,4 +329,4 @@ class FaultSimulator:
             choices = [[r, *substitutes.get((t, r), ())] for r in sorted(top)]
             for combo in itertools.product(*choices):
                 out.add(frozenset(combo))
-        return sorted(out, key=lambda d: (len(d), sorted(d)))
+        return list(out)  # the engine sorts once
