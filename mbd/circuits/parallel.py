@@ -71,6 +71,7 @@ class _Context:
     inputs: dict[int, int]
     reach: dict[int, int]  # component -> mask over the positions of checks
     wrong: int  # mask over the positions of checks
+    base: frozenset[int] = frozenset()  # components inverted in every lane
 
 
 class FaultSimulator:
@@ -115,6 +116,22 @@ class FaultSimulator:
         reach = self._reach(tuple(atom for atom, _ in checks))
         return _Context(checks, ins, reach, wrong)
 
+    def with_base(self, ctx: _Context, extra: frozenset[int]) -> _Context:
+        """The context in which ``extra`` (and ctx's base) are inverted in every lane.
+
+        Its wrong nets are those that differ from the observation with the base
+        inverted.  ``pairs`` on it finds the diagnoses base + {a, b}, valid when
+        the minimum cardinality is |base| + 2 (every faulty gate then inverts).
+        """
+        base = ctx.base | extra
+        self.simulations += 1
+        values = self.circuit.simulate(ctx.inputs, flips={c: 1 for c in base})
+        wrong = 0
+        for i, (atom, value) in enumerate(ctx.checks):
+            if values[atom] != int(value):
+                wrong |= 1 << i
+        return _Context(ctx.checks, ctx.inputs, ctx.reach, wrong, base)
+
     def _run(self, ctx: _Context, width: int, flips: dict[int, int],
              forced: dict[int, tuple[int, int]], flip_of: "Callable[[int], int] | None" = None) -> int:
         """Lanes (bit mask) in which every observation is reproduced."""
@@ -122,6 +139,10 @@ class FaultSimulator:
         words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
         self.simulations += 1
         self.lanes += width
+        if ctx.base:
+            flips = dict(flips)
+            for c in ctx.base:
+                flips[c] = flips.get(c, 0) ^ full
         values = self.circuit.simulate(words, width, flips=flips, forced=forced, flip_of=flip_of)
         ok = full
         for atom, value in ctx.checks:
@@ -150,8 +171,11 @@ class FaultSimulator:
         when the grids would exceed ``lane_budget`` lanes.
         """
         wrong, reach = ctx.wrong, ctx.reach
-        columns = sorted(c for c, mask in reach.items() if mask and (candidates is None or c in candidates))
+        columns = sorted(c for c, mask in reach.items() if mask and (candidates is None or c in candidates)
+                         and c not in ctx.base)
         bits = [i for i in range(len(ctx.checks)) if wrong >> i & 1]
+        if not bits:
+            return []
         star = min(bits, key=lambda i: sum(1 for c in columns if reach[c] >> i & 1))
         firsts = [c for c in columns if reach[c] >> star & 1]
         if not firsts or not columns:
@@ -199,7 +223,10 @@ class FaultSimulator:
         words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
         self.simulations += 1
         self.lanes += width
-        values = self.circuit.simulate(words, width, flips={c: 1 << i for i, c in enumerate(gates)})
+        flips = {c: 1 << i for i, c in enumerate(gates)}
+        for c in ctx.base:
+            flips[c] = flips.get(c, 0) ^ full
+        values = self.circuit.simulate(words, width, flips=flips)
         bad = dict.fromkeys(gates, 0)
         for position, (atom, value) in enumerate(ctx.checks):
             mismatch = values[atom] ^ (full if value else 0)

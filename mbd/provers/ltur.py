@@ -84,6 +84,9 @@ class HornProgram:
         self.initial_count = [len(b) for b in self.body]
         self.empty_goals = [c for c, b in enumerate(self.body) if not b and self.head[c] == 0]
         self.goal_clauses = [c for c, h in enumerate(self.head) if h == 0]
+        self.static_fact = bytearray(n + 1)
+        for atom in self.facts:
+            self.static_fact[atom] = 1
 
 
 class LturState:
@@ -95,7 +98,7 @@ class LturState:
     """
 
     __slots__ = (
-        "program", "true", "reason", "count", "violated", "forbidden", "bad_atoms", "assumed",
+        "program", "true", "reason", "count", "violated", "forbidden", "bad_atoms", "assumed", "fact",
         "_mark", "_stamp",
     )
 
@@ -115,10 +118,15 @@ class LturState:
         self.forbidden = bytearray(n + 1)
         self.bad_atoms: set[int] = set()  # forbidden atoms that hold
         self.assumed = bytearray(n + 1)
+        self.fact = bytearray(n + 1)
         self._mark = [0] * (n + 1)
         self._stamp = 0
         for atom in forbidden:
             self.forbidden[atom] = 1
+        for atom in program.facts:
+            self.fact[atom] = 1
+        for atom in facts:
+            self.fact[atom] = 1
         self.derive_all(program.facts, FACT, trail)
         self.derive_all(facts, FACT, trail)
 
@@ -131,6 +139,7 @@ class LturState:
         self.forbidden = bytearray(other.forbidden)
         self.bad_atoms = set(other.bad_atoms)
         self.assumed = bytearray(other.assumed)
+        self.fact = bytearray(other.fact)
 
     # -- forward chaining ---------------------------------------------------------------
     def derive(self, atom: int, reason: int, trail: list[int] | None = None) -> None:
@@ -141,12 +150,7 @@ class LturState:
     def derive_all(self, atoms: Sequence[int], reason: int, trail: list[int] | None = None) -> None:
         """Make every atom of ``atoms`` true with ``reason``, then propagate once."""
         true = self.true
-        program = self.program
-        occurs = program.occurs
-        head = program.head
-        count = self.count
         rsn = self.reason
-        forbidden = self.forbidden
         stack: list[int] = []
         for atom in atoms:
             if not true[atom]:
@@ -155,6 +159,17 @@ class LturState:
                 stack.append(atom)
         if trail is not None:
             trail.extend(stack)
+        self._propagate(stack, trail)
+
+    def _propagate(self, stack: list[int], trail: list[int] | None) -> None:
+        """Count the atoms on ``stack`` (true, not yet counted) in their clauses; fire what holds."""
+        true = self.true
+        program = self.program
+        occurs = program.occurs
+        head = program.head
+        count = self.count
+        rsn = self.reason
+        forbidden = self.forbidden
         while stack:
             a = stack.pop()
             if forbidden[a]:
@@ -173,6 +188,41 @@ class LturState:
                         if trail is not None:
                             trail.append(h)
                         stack.append(h)
+
+    def release(self, atom: int, trail: list[int] | None = None) -> None:
+        """Undo :meth:`cut`: ``atom`` is no longer forbidden; propagate through it if it holds."""
+        if not self.forbidden[atom]:
+            return
+        self.forbidden[atom] = 0
+        if self.true[atom]:
+            self.bad_atoms.discard(atom)
+            self._propagate([atom], trail)
+
+    def add_facts(self, atoms: Sequence[int], trail: list[int] | None = None) -> None:
+        """New facts: rooted as facts if they hold already, derived otherwise."""
+        reason = self.reason
+        fresh = []
+        for atom in atoms:
+            self.fact[atom] = 1
+            if self.true[atom]:
+                reason[atom] = FACT
+            else:
+                fresh.append(atom)
+        self.derive_all(fresh, FACT, trail)
+
+    def remove_facts(self, atoms: Sequence[int], also: Sequence[int] = ()) -> list[int]:
+        """Facts withdrawn (and ``also`` atoms unrooted); returns the atoms that no longer hold."""
+        start: list[int] = []
+        static = self.program.static_fact
+        for atom in atoms:
+            if static[atom]:
+                continue  # a fact of the theory itself stays
+            self.fact[atom] = 0
+            if self.true[atom] and self.reason[atom] == FACT:
+                start.append(atom)
+        start.extend(a for a in also if self.true[a] and self.reason[a] == FACT and not self.fact[a])
+        removed = self._remove(start)
+        return [a for a in removed if not self.true[a]]
 
     def undo(self, trail: list[int]) -> None:
         """Undo derivations recorded on ``trail`` (newest first), for push/pop use."""
@@ -204,18 +254,22 @@ class LturState:
             return
         self._remove([atom])
 
-    def cut(self, atom: int) -> None:
-        """Flag ``atom`` forbidden; if it holds, withdraw what was derived through it."""
+    def cut(self, atom: int) -> list[int]:
+        """Flag ``atom`` forbidden; if it holds, withdraw what was derived through it.
+
+        Returns the atoms that no longer hold.
+        """
         if self.forbidden[atom]:
-            return
+            return []
         self.forbidden[atom] = 1
         if not self.true[atom]:
-            return
+            return []
         self.bad_atoms.add(atom)
         dependents: list[int] = []
         self._withdraw(atom, dependents)
-        if dependents:
-            self._remove(dependents)
+        if not dependents:
+            return []
+        return [a for a in self._remove(dependents) if not self.true[a]]
 
     def _withdraw(self, atom: int, dependents: list[int]) -> None:
         """Uncount ``atom`` in its clauses; collect the heads whose reason they were."""
@@ -232,7 +286,7 @@ class LturState:
                     dependents.append(h)
             count[clause] += 1
 
-    def _remove(self, start: list[int]) -> None:
+    def _remove(self, start: list[int]) -> list[int]:
         """Make ``start`` and every atom whose reason rests on them false, then re-support."""
         true = self.true
         program = self.program
@@ -256,6 +310,9 @@ class LturState:
         for a in removed:
             if true[a]:
                 continue
+            if self.fact[a]:
+                self.derive(a, FACT)
+                continue
             if self.assumed[a]:
                 self.derive(a, ASSUMED)
                 continue
@@ -263,6 +320,7 @@ class LturState:
                 if count[clause] == 0:
                     self.derive(a, clause)
                     break
+        return removed
 
     # -- answers -------------------------------------------------------------------------
     def inconsistent(self) -> bool:
@@ -311,6 +369,9 @@ class LturProver:
         self.base = LturState(self.program)
         self.excluded: frozenset[int] = frozenset()
         self.ready = False
+        self.facts: set[int] = set()
+        self.forbidden_set: set[int] = set()
+        self.refuted: set[int] = set()
         self.checks = 0
 
     def reset(self, observations: Observations) -> None:
@@ -322,6 +383,11 @@ class LturProver:
             if atom is None or not isinstance(value, bool):
                 continue  # value ports are the value prover's
             (facts if value else forbidden).append(atom)
+        if self.ready:
+            changes = len(self.facts.symmetric_difference(facts)) + len(self.forbidden_set.symmetric_difference(forbidden))
+            if changes <= (len(facts) + len(forbidden)) // 2:
+                self._update(set(facts), set(forbidden))
+                return
         program = self.program
         # what the observations alone entail; also the base state of conflict_of()
         known: list[int] = []
@@ -333,16 +399,69 @@ class LturProver:
         state.copy_from(self.template)
         for atom in refuted:
             state.cut(atom)
-        reason = state.reason
-        true = state.true
-        fresh = [atom for atom in known if base.true[atom] and not true[atom]]
-        for atom in known:
-            if true[atom] and base.true[atom]:
-                reason[atom] = FACT  # entailed by the observations: it rests on no assumption
-        state.derive_all(fresh, FACT)
+        for atom in facts:
+            state.fact[atom] = 1
+        self._root(known, base)
         self.base = base
+        self.facts, self.forbidden_set, self.refuted = set(facts), set(forbidden), set(refuted)
         self.excluded = frozenset()
         self.ready = True
+
+    def _root(self, atoms: Sequence[int], base: LturState) -> None:
+        """Root in the main state the atoms the observations alone entail (true in ``base``)."""
+        state = self.state
+        reason = state.reason
+        true = state.true
+        fresh: list[int] = []
+        for atom in atoms:
+            if base.true[atom]:
+                if true[atom]:
+                    reason[atom] = FACT  # entailed by the observations: it rests on no assumption
+                else:
+                    fresh.append(atom)
+        state.derive_all(fresh, FACT)
+
+    def _update(self, facts: set[int], forbidden: set[int]) -> None:
+        """Move both states to a new observation set by its differences (truth maintenance).
+
+        A supervisor diagnoses snapshot after snapshot of one system; they differ in a
+        few observations, so the work is that of the difference, not of the theory.
+        Withdrawn facts are removed with what rested on them, new ones propagated, and
+        the refuted atoms recomputed and cut or released; both states stay the least
+        models a fresh :meth:`reset` would build.
+        """
+        base, state = self.base, self.state
+        gone = [f for f in self.facts if f not in facts]
+        new = [f for f in facts if f not in self.facts]
+        if gone:
+            lost = base.remove_facts(gone)
+            state.remove_facts(gone, lost)
+        if new:
+            added: list[int] = []
+            base.add_facts(new, added)
+            for atom in new:
+                state.fact[atom] = 1
+            self._root(new + added, base)
+        # Atoms refuted before may hold now and then entail more: release them until the
+        # refuted set, computed from what the observations entail, stops shrinking.
+        kept = set(self.refuted)
+        while True:
+            refuted = set(self.refuted_atoms(base.true, sorted(forbidden)))
+            released = kept - refuted
+            if not released:
+                break
+            for atom in released:
+                trail: list[int] = []
+                base.release(atom, trail)
+                state.release(atom)
+                self._root(trail, base)
+            kept -= released
+        for atom in refuted - kept:
+            lost = base.cut(atom)
+            state.cut(atom)
+            if lost:
+                state.remove_facts((), lost)
+        self.facts, self.forbidden_set, self.refuted = facts, forbidden, refuted
 
     def refuted_atoms(self, known: bytearray, forbidden: Sequence[int]) -> list[int]:
         """The atoms observed false, and every atom that implies one of them alone.

@@ -256,6 +256,8 @@ class MaxSatEngine:
             found.append(diagnosis)
             self.solver.add_clause([-act] + [-self.ab[c] for c in diagnosis])
         level = 2 if quick else lower
+        seen: set[frozenset[int]] = set(found)
+        expanded: set[int] = set()
         with _Deadline(self.solver, deadline) as guard:
             while level <= limit:
                 bound = self._at_most(level)
@@ -283,17 +285,49 @@ class MaxSatEngine:
                 # With sum AB <= level and no diagnosis below `level` left unblocked, the
                 # true AB atoms are a diagnosis (weak fault model: these gates abnormal, the
                 # rest normal is exactly this model) of cardinality `level`, and minimal.
-                found.append(diagnosis)
-                self.solver.add_clause([-act] + [-self.ab[c] for c in diagnosis])
+                batch = [diagnosis]
+                if expansion is not None and level == 3 and not all_minimal:
+                    batch += self._triples_through(diagnosis, expansion, relevant, expanded, stats)
+                for item in batch:
+                    if item not in seen:
+                        seen.add(item)
+                        found.append(item)
+                        self.solver.add_clause([-act] + [-self.ab[c] for c in item])
             else:
                 if level > limit and not all_minimal and not found:
                     complete = False
         self.solver.add_clause([-act])  # retire this scenario's blocking clauses
         if expansion is not None and found and self.simulator is not None:
-            tops = [d for d in found if len(d) == min(len(x) for x in found)]
+            smallest = min(len(x) for x in found)
+            tops = [d for d in found if len(d) == smallest]
             found = self.simulator.expand(expansion[0], tops, expansion[1])  # type: ignore[arg-type]
             stats["top_level"] = len(tops)
         return self._result(found, complete, start, calls_before, stats, level)
+
+    def _triples_through(self, diagnosis: frozenset[int], expansion: tuple[object, dict[int, int]],
+                         relevant: frozenset[int], expanded: set[int],
+                         stats: dict[str, float | int]) -> list[frozenset[int]]:
+        """Every three-root diagnosis through a member of ``diagnosis``, by simulation.
+
+        At minimum cardinality 3 every faulty gate inverts its output, so the
+        diagnoses {x, a, b} are the double faults of the circuit with x
+        inverted (:meth:`FaultSimulator.with_base` and ``pairs``); one call per
+        member finds all of them at once, where SAT would need one call each.
+        """
+        simulator = self.simulator
+        if simulator is None:
+            return []
+        ctx = expansion[0]
+        out: list[frozenset[int]] = []
+        for x in sorted(diagnosis - expanded):
+            expanded.add(x)
+            pairs = simulator.pairs(simulator.with_base(ctx, frozenset({x})),  # type: ignore[arg-type]
+                                    candidates=set(relevant))
+            if pairs is None:
+                continue
+            stats["expanded"] = int(stats.get("expanded", 0)) + 1
+            out.extend(frozenset({x}) | pair for pair in pairs)
+        return out
 
     def _result(self, diagnoses: list[frozenset[int]], complete: bool, start: float,
                 calls_before: int, stats: dict[str, float | int], level: int) -> EngineResult:
