@@ -75,3 +75,45 @@ def test_incremental_ltur_agrees_with_sat_on_random_walks(seed: int) -> None:
         if found is not None:
             assert found <= subset
             assert not sat(theory, obs + [-theory.ab[c] for c in found])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_ltur_follows_changing_observations_exactly_like_a_fresh_reset(seed: int) -> None:
+    """Observation sets that change a little at a time (a supervisor's snapshots): the
+    incrementally updated states must be the least models a fresh reset builds."""
+    rng = random.Random(seed)
+    theory, observations = random_horn(rng)
+    plain = [theory.atoms[a] for a in range(1, theory.num_atoms + 1) if theory.atoms[a].startswith("p")]
+    n = len(theory.components)
+    prover = LturProver(theory)
+    prover.reset(observations)
+    for _ in range(8):
+        for _ in range(rng.randint(1, 2)):
+            name = rng.choice(plain)
+            if name in observations and rng.random() < 0.4:
+                del observations[name]
+            else:
+                observations[name] = rng.random() < 0.5
+        prover.reset(observations)
+        fresh = LturProver(theory)
+        fresh.reset(observations)
+        # equal least models; where SD and OBS are inconsistent by themselves, which
+        # atoms hold past the contradiction depends on where propagation was cut
+        exact = not fresh.base.inconsistent()
+        if exact:
+            assert bytes(prover.base.true) == bytes(fresh.base.true)
+        obs = [theory.index[k] if v else -theory.index[k] for k, v in observations.items()]
+        for _ in range(3):
+            excluded = frozenset(c for c in range(n) if rng.random() < 0.3)
+            conflict = prover.conflict(excluded)
+            fresh.conflict(excluded)
+            if exact:
+                assert bytes(prover.state.true) == bytes(fresh.state.true)
+            normal = [-theory.ab[c] for c in range(n) if c not in excluded]
+            assert (conflict is None) == sat(theory, obs + normal)
+            if conflict is not None:
+                assert not sat(theory, obs + [-theory.ab[c] for c in conflict])
+            subset = frozenset(c for c in range(n) if rng.random() < 0.5)
+            found = prover.conflict_of(subset)
+            assert (found is None) == sat(theory, obs + [-theory.ab[c] for c in subset])
