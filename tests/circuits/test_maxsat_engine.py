@@ -122,3 +122,34 @@ def test_a_passed_deadline_returns_incomplete_without_error() -> None:
     assert not result.complete
     again = engine.diagnose(obs)  # the interrupt is cleared for the next scenario
     assert again.complete and again.diagnoses
+
+
+def test_triple_fault_groups_in_c880_equal_the_plain_rc2_groups() -> None:
+    """Cardinality 3 on a real circuit: SAT over region roots, member expansion, region expansion."""
+    from pathlib import Path
+
+    from mbd.formats.dxc import read_system
+
+    system = Path(__file__).resolve().parents[2] / ".." / "shared" / "benchmarks" / "dxc" / "systems" / "c880.xml"
+    if not system.is_file():
+        pytest.skip("../shared/benchmarks is not present")
+    model = read_system(str(system))
+    theory = compile_circuit(model)
+    circuit = circuit_of(theory)
+    assert circuit is not None
+    engine = MaxSatEngine(theory)
+    rng = random.Random(5)
+    outputs = [theory.index[o] for o in model.outputs]
+    checked = 0
+    while checked < 2:
+        inputs = {theory.index[p]: rng.getrandbits(1) for p in model.inputs}
+        flips = {c: 1 for c in rng.sample(range(len(theory.components)), 3)}
+        values = circuit.simulate(inputs, flips=flips)
+        obs = {p: bool(inputs[theory.index[p]]) for p in model.inputs}
+        obs.update({theory.atoms[a]: bool(values[a]) for a in outputs})
+        result = engine.diagnose(obs)
+        if result.stats["cardinality"] != 3:
+            continue
+        assert result.complete
+        assert result.diagnoses == PlainRc2Engine(theory).diagnose(obs).diagnoses
+        checked += 1
