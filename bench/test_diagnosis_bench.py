@@ -27,12 +27,20 @@ from mbd.models.generate import layered_sam, simulate_faults
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("prover, role", [("auto", "ours"), ("sat", "baseline")])
-@pytest.mark.parametrize("case", ["mo_deadlock", "can_deadlock", "laser_dead"])
+@pytest.mark.parametrize("prover, role", [("ltur", "ours"), ("sat", "baseline")])
+@pytest.mark.parametrize("case", ["mo_deadlock", "can_deadlock", "laser_dead", "cycle"])
 def test_figure_6_4_robot_model(benchmark, record_result, case: str, prover: str, role: str) -> None:  # type: ignore[no-untyped-def]
+    """One fault case again and again, or ``cycle``: the three cases in turn."""
     diagnoser = mbd.Diagnoser(mbd.load_model(ROOT / "sam_models" / "robot.xml"), prover=prover)
-    observations = json.loads((ROOT / "sam_models" / "obs" / f"{case}.json").read_text())["observations"]
-    result = benchmark(diagnoser.diagnose, observations)
+    names = ["mo_deadlock", "can_deadlock", "laser_dead"] if case == "cycle" else [case]
+    cases = [json.loads((ROOT / "sam_models" / "obs" / f"{name}.json").read_text())["observations"] for name in names]
+    turn = [0]
+
+    def diagnose() -> mbd.DiagnosisResult:
+        turn[0] = (turn[0] + 1) % len(cases)
+        return diagnoser.diagnose(cases[turn[0]])
+
+    result = benchmark(diagnose)
     assert len(result.diagnoses) == 1
     record_result(f"Figure 6.4 model, {case}", role, benchmark)
 

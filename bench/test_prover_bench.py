@@ -73,6 +73,7 @@ def test_node_check_plain_ltur_from_scratch(benchmark, record_result, n: int) ->
     prover = LturProver(theory)  # type: ignore[arg-type]
 
     def check() -> object:
+        prover.ready = False  # a full reset: nothing carried over from the last observations
         prover.reset(observations)
         return prover.conflict(frozenset({a}))
 

@@ -3,15 +3,13 @@
 Horn theories go to LTUR (:mod:`mbd.provers.ltur`), the rest to SAT
 (:mod:`mbd.provers.sat`), with one exception measured in
 ``bench/test_diagnosis_bench.py``: an incremental LTUR node check beats a
-python-sat call at every size (20 times at 1,000 components), but a whole
-diagnosis also pays LTUR's per-observation set-up in Python, and on tiny
-theories, where the search makes a handful of checks, python-sat's C is
-faster.  Measured whole diagnoses of generated SAMs cross over between 30 and
-50 components (SAT 80 us against LTUR 150 us at 30; LTUR 200 against SAT 290 at
-50; LTUR 0.6 of SAT at 100), so Horn theories with fewer than
-:data:`LTUR_MIN_COMPONENTS` components go to SAT.  Value components
-add the value-propagation prover; the two parts share no atoms, so the union is
-consistent exactly when both parts are.
+python-sat call at every size (20 times at 1,000 components), and LTUR follows
+a supervisor's changing snapshots by their differences (0.2 to 0.7 of SAT's
+time at 100 and 1,000 components), but on tiny theories, where the search
+makes a handful of checks, python-sat's C is as fast or faster (Figure 6.4
+model: 28 to 65 us against 39 to 53 us; generated SAMs cross over between 30
+and 50 components).  Horn theories with fewer than :data:`LTUR_MIN_COMPONENTS`
+components go to SAT.
 """
 
 from __future__ import annotations
