@@ -287,7 +287,7 @@ class MaxSatEngine:
                 # rest normal is exactly this model) of cardinality `level`, and minimal.
                 batch = [diagnosis]
                 if expansion is not None and level == 3 and not all_minimal:
-                    batch += self._triples_through(diagnosis, expansion, relevant, expanded, stats)
+                    batch += self._triples_through(diagnosis, expansion, relevant, expanded, stats, guard)
                 for item in batch:
                     if item not in seen:
                         seen.add(item)
@@ -306,7 +306,7 @@ class MaxSatEngine:
 
     def _triples_through(self, diagnosis: frozenset[int], expansion: tuple[object, dict[int, int]],
                          relevant: frozenset[int], expanded: set[int],
-                         stats: dict[str, float | int]) -> list[frozenset[int]]:
+                         stats: dict[str, float | int], guard: _Deadline) -> list[frozenset[int]]:
         """Every three-root diagnosis through a member of ``diagnosis``, by simulation.
 
         At minimum cardinality 3 every faulty gate inverts its output, so the
@@ -320,6 +320,8 @@ class MaxSatEngine:
         ctx = expansion[0]
         out: list[frozenset[int]] = []
         for x in sorted(diagnosis - expanded):
+            if guard.expired():  # SAT alone goes on; it sees the deadline too
+                break
             expanded.add(x)
             pairs = simulator.pairs(simulator.with_base(ctx, frozenset({x})),  # type: ignore[arg-type]
                                     candidates=set(relevant))
