@@ -134,18 +134,19 @@ class MaxSatEngine:
             if self.totalizer.nof_new:
                 self.solver.append_formula(self.totalizer.cnf.clauses[-self.totalizer.nof_new:])
             self.top = max(self.top, self.totalizer.top_id)
-        return -self.totalizer.rhs[k]
+        return -int(self.totalizer.rhs[k])
 
     def _solve(self, assumptions: list[int], guard: _Deadline) -> bool | None:
         if guard.expired():
             return None
         self.sat_calls += 1
         if guard.deadline is None:
-            return self.solver.solve(assumptions=assumptions)
+            return bool(self.solver.solve(assumptions=assumptions))
         try:
-            return self.solver.solve_limited(assumptions=assumptions, expect_interrupt=True)
+            answer = self.solver.solve_limited(assumptions=assumptions, expect_interrupt=True)
         except NotImplementedError:
-            return self.solver.solve(assumptions=assumptions)
+            answer = self.solver.solve(assumptions=assumptions)
+        return None if answer is None else bool(answer)
 
     # -- reductions ------------------------------------------------------------------------
     def _relevant(self, observed: frozenset[int]) -> frozenset[int]:
