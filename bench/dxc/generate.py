@@ -4,6 +4,8 @@ Usage (from the repository root)::
 
     python bench/dxc/generate.py                 # every circuit below, into bench/dxc/scenarios/
     python bench/dxc/generate.py --circuits c880 --count 20 --seed 26
+    python bench/dxc/generate.py --circuits c499 c880 c1355 --count 5 --cards 3 --min-card 3 \
+        --seed 27 --first 20 --budget 3e8         # the triple-fault series
 
 Each scenario injects k faults (k cycles through ``--cards``; output inverted)
 at random gates under random inputs, is kept only when some output shows the
@@ -53,14 +55,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--count", type=int, default=20)
     parser.add_argument("--seed", type=int, default=26)
     parser.add_argument("--budget", type=float, default=2e7, help="gate evaluations per ground truth")
+    parser.add_argument("--cards", type=int, nargs="*", help="injected fault counts (default per circuit)")
+    parser.add_argument("--min-card", type=int, default=0, help="keep only this minimum cardinality or more")
+    parser.add_argument("--first", type=int, default=0, help="number of the first file written")
     args = parser.parse_args(argv)
     for circuit in args.circuits:
         started = time.perf_counter()
         model = read_system(str(SYSTEMS / f"{circuit}.xml"))
-        cards = GENERATED_CIRCUITS.get(circuit, (1, 2))
+        cards = tuple(args.cards) if args.cards else GENERATED_CIRCUITS.get(circuit, (1, 2))
         scenarios = generate_scenarios(model, args.count, seed=args.seed, cards=cards,
-                                       budget=int(args.budget))
-        for number, scenario in enumerate(scenarios):
+                                       budget=int(args.budget), min_card=args.min_card)
+        for number, scenario in enumerate(scenarios, start=args.first):
             _write(OUT / circuit / f"{circuit}.{number:03d}.scn", scenario_text(scenario))
         sizes = [s.min_card for s in scenarios]
         print(f"{circuit}: {len(scenarios)} scenarios, min cardinalities {sizes}, "

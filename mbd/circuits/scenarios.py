@@ -167,7 +167,8 @@ def _port_order(model: Model) -> list[str]:
 
 
 def generate_scenarios(model: Model, count: int, seed: int, cards: Iterable[int] = (1, 2),
-                       budget: int = 20_000_000, attempts: int = 2000) -> list[GeneratedScenario]:
+                       budget: int = 20_000_000, attempts: int = 2000,
+                       min_card: int = 0) -> list[GeneratedScenario]:
     """``count`` scenarios with 1, 2, ... injected faults (cycling through ``cards``).
 
     Deterministic for a given seed: a draw whose fault does not show at the
@@ -201,6 +202,8 @@ def generate_scenarios(model: Model, count: int, seed: int, cards: Iterable[int]
         except BudgetExceeded:
             continue
         assert group is not None, "the injected faults are a diagnosis"
+        if group[1] < min_card:
+            continue
 
         def reading(values: dict[int, int], port: str) -> bool:
             atom = theory.index[port]
