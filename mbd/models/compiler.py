@@ -35,6 +35,8 @@ def compile_model(model: Model) -> Theory:
     theory = Theory(name=model.name)
     for name in model.components:
         theory.add_component(name)
+    for net in (*model.inputs, *model.outputs):
+        theory.atom(net)  # a circuit's ports are atoms even where no gate reads them
     sam = [c for c in model.components.values() if c.type is None]
     for component in sam:
         ab = theory.ab[theory.component_index[component.name]]

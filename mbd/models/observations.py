@@ -83,9 +83,11 @@ def load_observations(path: str | os.PathLike[str], theory: Theory) -> Observati
     """Read and validate an observation file (JSON, or a DXC ``.scn``)."""
     source = str(path)
     if source.lower().endswith(".scn"):
-        from mbd.formats.dxc import read_scenario
+        from mbd.formats.dxc import check_sensors, read_scenario_file
 
-        return validate_observations(read_scenario(source), theory, source)
+        scenario = read_scenario_file(source)
+        check_sensors(scenario, theory.index)  # an unknown sensor is named with its line
+        return validate_observations(scenario.observations, theory, source)
     try:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
