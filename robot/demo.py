@@ -42,6 +42,7 @@ from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
 from robot.launcher.remote import RemoteProcessControl
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.predictions import observers_for_stack
+from robot.timeline import Timeline, draw_timeline
 from robot.transport import open_client
 
 __all__ = ["register", "run", "Demo", "DEFAULT_SCRIPT", "parse_fault"]
@@ -123,6 +124,7 @@ class Demo:
         self._stop = threading.Event()
         self._loop_cpu = 0.0  # CPU seconds of the supervisor's own loop (observers + diagnosis)
         self._loop_since = time.monotonic()
+        self.changes: list[tuple[float, str, bool | None]] = []  # for the timing diagram
 
     # -- time and output -------------------------------------------------------------
     def now(self) -> float:
@@ -222,8 +224,11 @@ class Demo:
         end = time.monotonic() + seconds
         while time.monotonic() < end and not self._stop.is_set():
             cpu = time.thread_time()
-            self.monitor.step()
+            changes = self.monitor.step()
             self.supervisor.update(self.monitor.known())
+            if changes:
+                at = self.now()
+                self.changes.extend((at, change.atom, change.value) for change in changes)
             self._loop_cpu += time.thread_time() - cpu
             for problem in self.monitor.new_problems():
                 self.say(f"observer problem: {problem}", "red")
@@ -288,6 +293,13 @@ class Demo:
 
         return self.pump(left, recovered)
 
+    def timeline(self) -> Timeline:
+        """What the run saw and did, for :func:`robot.timeline.draw_timeline`."""
+        return Timeline(
+            changes=list(self.changes), faults=list(self.record.faults), diagnoses=list(self.record.diagnoses),
+            repairs=list(self.record.repairs), findings=list(self.record.findings), end=self.now(),
+        )
+
     def finish(self) -> None:
         self.record.healthy = self.healthy()
         wall = max(1e-9, time.monotonic() - self._loop_since)
@@ -312,6 +324,8 @@ def register(subparsers: Any) -> None:
                         help="inject this one fault once the stack is healthy, wait for recovery, end")
     parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds at most")
     parser.add_argument("--report", default=None, metavar="FILE", help="write the run's report as JSON")
+    parser.add_argument("--timeline", default=None, metavar="FILE",
+                        help="draw the timing diagram of the run (.png, .svg or .pdf; needs matplotlib)")
     parser.add_argument("--model", default=str(DEFAULT_MODEL), help=argparse.SUPPRESS)
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack (default tcp/127.0.0.1:7447)")
     parser.add_argument("--stable", type=float, default=5.0, metavar="S",
@@ -324,10 +338,11 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--duration must be positive, not {args.duration:g}")
     if args.stable < 0:
         raise UsageError("--stable must be 0 or more")
-    if args.report is not None:
-        report_dir = Path(args.report).resolve().parent
-        if not report_dir.is_dir():
-            raise UsageError(f"cannot write the report: folder {report_dir} does not exist")
+    for option, value in (("report", args.report), ("timeline", args.timeline)):
+        if value is not None and not Path(value).resolve().parent.is_dir():
+            raise UsageError(f"cannot write the {option}: folder {Path(value).resolve().parent} does not exist")
+    if args.timeline is not None and Path(args.timeline).suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise UsageError(f"--timeline {args.timeline!r}: the file name must end in .png, .svg or .pdf")
     script = [args.fault] if args.fault else list(DEFAULT_SCRIPT)
     duration = args.duration if args.duration is not None else 60.0 + 45.0 * len(script)
     started = time.monotonic()
@@ -354,6 +369,9 @@ def run(args: argparse.Namespace) -> int:
             demo.finish()
             if args.report is not None:
                 atomic_write_text(Path(args.report), json.dumps(demo.record.to_json(), indent=2) + "\n")
+            if args.timeline is not None:
+                draw_timeline(demo.timeline(), args.timeline, "mbd demo: " + ", ".join(f"{k} {t}" for k, t in script))
+                demo.say(f"timing diagram written to {args.timeline}")
             ok = demo.record.healthy
     finally:
         for sig, handler in previous.items():

@@ -20,8 +20,10 @@ def run_demo(*args: str, timeout: float = 150) -> subprocess.CompletedProcess[st
 @pytest.mark.timeout(200)
 def test_demo_repairs_a_deadlocked_motion_service_and_reports_it(tmp_path: Path) -> None:
     report = tmp_path / "report.json"
+    diagram = tmp_path / "timeline.png"
     endpoint = free_endpoint()
-    done = run_demo("--fault", "deadlock:MO", "--report", str(report), "--endpoint", endpoint, "--duration", "120")
+    done = run_demo("--fault", "deadlock:MO", "--report", str(report), "--timeline", str(diagram),
+                    "--endpoint", endpoint, "--duration", "120")
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     data = json.loads(report.read_text())
     assert data["fault"]["kind"] == "deadlock" and data["fault"]["target"] == "MO"
@@ -39,6 +41,7 @@ def test_demo_repairs_a_deadlocked_motion_service_and_reports_it(tmp_path: Path)
     assert data["recovered_at"] is not None and data["recovered_at"] >= repair["done_at"]
     assert data["healthy"] is True
     assert data["supervisor"]["rss_mb"] > 0 and data["supervisor"]["cpu_percent"] >= 0
+    assert diagram.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     leftovers = [p for p in psutil.process_iter(["cmdline"]) if endpoint in " ".join(p.info["cmdline"] or [])]
     assert leftovers == []
 
@@ -53,3 +56,26 @@ def test_demo_rejects_an_unknown_target_with_one_line() -> None:
     done = run_demo("--fault", "kill:NOPE", "--endpoint", free_endpoint(), timeout=60)
     assert done.returncode == 2 and done.stdout == ""
     assert len(done.stderr.strip().splitlines()) == 1 and "NOPE" in done.stderr
+
+
+def test_timeline_of_a_run_is_drawn_from_what_it_recorded(tmp_path: Path) -> None:
+    from robot.timeline import Timeline, draw_timeline
+
+    timeline = Timeline(
+        changes=[(0.5, "correct(MotionDelta)", True), (8.3, "correct(MotionDelta)", False),
+                 (14.9, "correct(MotionDelta)", True), (0.5, "obs_move(v)", None), (1.0, "obs_move(v)", True)],
+        faults=[{"kind": "deadlock", "target": "MO", "at": 8.0}],
+        diagnoses=[{"at": 13.3, "diagnoses": [["MO"]], "seconds": 0.0003}],
+        repairs=[{"at": 13.3, "done_at": 14.9, "stopped": ["BE", "MO"], "started": ["MO", "BE"]}],
+        end=20.0,
+    )
+    svg = tmp_path / "run.svg"
+    draw_timeline(timeline, svg, "deadlocked MO")
+    text = svg.read_text()
+    assert text.startswith("<?xml") and "deadlocked MO" in text and "correct(MotionDelta)" in text
+    assert not list(tmp_path.glob(".*tmp*"))  # written atomically, nothing left behind
+
+
+def test_demo_rejects_a_timeline_file_of_unknown_kind() -> None:
+    done = run_demo("--fault", "kill:MO", "--timeline", "run.gif", timeout=60)
+    assert done.returncode == 2 and done.stdout == "" and "png" in done.stderr
