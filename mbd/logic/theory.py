@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Sequence
 
 __all__ = ["Theory", "ValueConstraint", "Clause"]
 
@@ -47,6 +47,9 @@ class Theory:
     values: list[ValueConstraint] = field(default_factory=list)
     value_ports: set[str] = field(default_factory=set)
     _ab_set: frozenset[int] = field(default=frozenset(), repr=False)
+    #: The gates :func:`mbd.models.gates.encode_gate` added (component index -> gate) and
+    #: the clause count they account for; circuit engines read it through ``gate_structure``.
+    gate_record: tuple[dict[int, Any], int] | None = field(default=None, repr=False)
 
     # -- atoms -------------------------------------------------------------------
     def atom(self, name: str) -> int:

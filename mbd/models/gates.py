@@ -54,16 +54,13 @@ class GateInfo:
     output: int
 
 
-_STRUCTURE = "_mbd_gate_structure"
-
-
 def gate_structure(theory: Theory) -> list[GateInfo] | None:
     """The gates :func:`encode_gate` added, if the theory consists of gates only.
 
     None when some component or clause did not come from :func:`encode_gate`
     (a mixed theory), so that callers fall back to reasoning on clauses.
     """
-    record = theory.__dict__.get(_STRUCTURE)
+    record = theory.gate_record
     if record is None:
         return None
     gates, clause_count = record
@@ -76,15 +73,15 @@ def encode_gate(theory: Theory, component: Component) -> None:
     """Add the clauses of one gate component to the theory."""
     before = len(theory.clauses)
     _encode(theory, component)
-    gates, clause_count = theory.__dict__.get(_STRUCTURE, ({}, 0))
+    gates, clause_count = theory.gate_record or ({}, 0)
     index = theory.component_index[component.name]
     if clause_count == before and index not in gates:
         gates[index] = GateInfo(index, component.type or "",
                                 tuple(theory.index[n] for n in component.gate_inputs),
                                 theory.index[component.gate_output])
-        theory.__dict__[_STRUCTURE] = (gates, len(theory.clauses))
+        theory.gate_record = (gates, len(theory.clauses))
     else:  # something else added clauses in between: structure no longer describes the theory
-        theory.__dict__[_STRUCTURE] = ({}, -1)
+        theory.gate_record = ({}, -1)
 
 
 def _encode(theory: Theory, component: Component) -> None:
