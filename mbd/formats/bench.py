@@ -13,10 +13,9 @@ import re
 from pathlib import Path
 
 from mbd.errors import ModelError
-from mbd.logic.formula import Atom, Not, Or
-from mbd.models.model import GATE_TYPES, Component, Location, Model, Rule
+from mbd.models.model import GATE_TYPES, Component, Location, Model
 
-__all__ = ["read_bench", "parse_bench", "declare_unread_ports", "BENCH_GATE_TYPES"]
+__all__ = ["read_bench", "parse_bench", "BENCH_GATE_TYPES"]
 
 #: ``.bench`` keyword (lower case) -> gate type of :data:`mbd.models.model.GATE_TYPES`.
 BENCH_GATE_TYPES: dict[str, str] = {
@@ -107,24 +106,7 @@ def parse_bench(text: str, source: str = "<input>") -> Model:
     name = Path(source).stem if source != "<input>" else "netlist"
     model = Model(name=name, source=source, components=components, inputs=tuple(inputs),
                   outputs=tuple(unique_outputs), format="bench")
-    declare_unread_ports(model)
     return model
-
-
-def declare_unread_ports(model: Model) -> None:
-    """Make every primary input and output an atom, even one that no gate reads or drives.
-
-    A port that no gate touches (an input that only feeds an output, an output
-    port a DXC catalog leaves unconnected) still has a sensor reading, which
-    must be accepted and constrains nothing.  The compiler interns atoms only
-    through clauses and rules, so each such port gets the tautology
-    ``p or not p``: it interns the atom and adds no clause.
-    """
-    touched = {n for c in model.components.values() for n in (*c.gate_inputs, c.gate_output)}
-    for net in dict.fromkeys((*model.inputs, *model.outputs)):
-        if net not in touched:
-            model.rules.append(Rule(text=f"{net} or not {net}", formula=Or((Atom(net), Not(Atom(net)))),
-                                    location=Location(model.source)))
 
 
 def _line(component: Component) -> int | None:

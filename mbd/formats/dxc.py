@@ -27,7 +27,6 @@ from typing import Iterable
 from lxml import etree
 
 from mbd.errors import ModelError, ObservationError
-from mbd.formats.bench import declare_unread_ports
 from mbd.models.model import Component, Location, Model
 
 __all__ = [
@@ -220,7 +219,6 @@ def read_system(path: str) -> Model:
             inputs_.append(port)
     model = Model(name=name, source=path, components=model_components, inputs=tuple(inputs_),
                   outputs=tuple(outputs), format="dxc")
-    declare_unread_ports(model)
     return model
 
 

@@ -7,7 +7,7 @@ the robot stack's launcher serves the same interface over Zenoh queryables.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol, Sequence, runtime_checkable
 
 __all__ = ["ComponentStatus", "ProcessControl"]

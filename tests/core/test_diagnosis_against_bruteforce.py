@@ -91,10 +91,10 @@ def check(model: Model, observations: dict[str, bool], engine: str = "hs-dag") -
     known = {k: v for k, v in observations.items() if k in theory.index}
     brute = BruteForce(model, known)
     for prover in ("ltur", "sat") if theory.is_horn() else ("sat",):
-        check_with(mbd.Diagnoser(model, engine=engine, prover=prover), brute, known)
+        check_with(mbd.Diagnoser(model, engine=engine, prover=prover), brute, known, model)
 
 
-def check_with(diagnoser: mbd.Diagnoser, brute: BruteForce, known: dict[str, bool]) -> None:
+def check_with(diagnoser: mbd.Diagnoser, brute: BruteForce, known: dict[str, bool], model: Model) -> None:
     minimum = diagnoser.diagnose(known)
     assert minimum.diagnoses == brute.minimum_diagnoses(), (model, known)
     assert minimum.complete

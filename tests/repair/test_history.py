@@ -108,7 +108,7 @@ def test_history_file_is_never_half_written_when_the_writer_is_killed_mid_write(
             writer.send_signal(signal.SIGKILL)
             writer.wait()
         text = path.read_text()
-        data = json.loads(text)  # parses: never half-written
+        json.loads(text)  # parses: never half-written
         assert text.endswith("\n")
         counts.append(len(RepairHistory(path).entries))
         leftovers += len(list(tmp_path.glob(".history.json.*.tmp")))
