@@ -32,20 +32,11 @@ class CallsObserver(EveryPeriod):
         self.key = self.connection_key(self.connection)
         self.trace = trace_key(self.key)
         self.atoms = self.single_atom(f"correct({self.connection})")
-        self._subscriber: Any = None
 
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
             inbox = self.inbox
-            self._subscriber = session.declare_subscriber(
+            self.own(session.declare_subscriber(
                 self.trace, lambda sample: inbox.append((clock(), "call", None))
-            )
-
-    def shutdown(self) -> None:
-        subscriber, self._subscriber = self._subscriber, None
-        if subscriber is not None:
-            try:
-                subscriber.undeclare()
-            except Exception:
-                pass
+            ))

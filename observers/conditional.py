@@ -40,20 +40,17 @@ class ConditionalObserver(Observer):
         self.atoms = self.single_atom(f"correct({self.connection})")
         self.pending: deque[float] = deque()
         self.verdict: bool | None = None
-        self._subscribers: list[Any] = []
 
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
             inbox = self.inbox
-            self._subscribers = [
-                session.declare_subscriber(
-                    self.trigger_key, lambda sample: inbox.append((clock(), "trigger", None))
-                ),
-                session.declare_subscriber(
-                    self.key, lambda sample: inbox.append((clock(), "response", None))
-                ),
-            ]
+            self.own(session.declare_subscriber(
+                self.trigger_key, lambda sample: inbox.append((clock(), "trigger", None))
+            ))
+            self.own(session.declare_subscriber(
+                self.key, lambda sample: inbox.append((clock(), "response", None))
+            ))
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         if kind == "trigger":
@@ -74,11 +71,3 @@ class ConditionalObserver(Observer):
             return float("inf")
         deadline = self.pending[0] + self.within
         return after(deadline) if now <= deadline else float("inf")
-
-    def shutdown(self) -> None:
-        subscribers, self._subscribers = self._subscribers, []
-        for subscriber in subscribers:
-            try:
-                subscriber.undeclare()
-            except Exception:
-                pass

@@ -43,7 +43,6 @@ class LivelinessObserver(Observer):
             self.atoms = self.single_atom(f"correct({self.connection_name()})")
         self.alive: set[str] = set()
         self.answered = False
-        self._subscriber: Any = None
 
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
@@ -55,9 +54,9 @@ class LivelinessObserver(Observer):
                 kind = "alive" if sample.kind == put else "gone"
                 inbox.append((clock(), kind, str(sample.key_expr)))
 
-            self._subscriber = session.liveliness().declare_subscriber(
+            self.own(session.liveliness().declare_subscriber(
                 self.token, on_sample, history=True
-            )
+            ))
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         self.answered = True
@@ -85,11 +84,3 @@ class LivelinessObserver(Observer):
             return float("inf")  # only an event changes it
         deadline = self.started_at + HISTORY_WAIT
         return deadline if now < deadline else float("inf")
-
-    def shutdown(self) -> None:
-        subscriber, self._subscriber = self._subscriber, None
-        if subscriber is not None:
-            try:
-                subscriber.undeclare()
-            except Exception:
-                pass

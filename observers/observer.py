@@ -354,8 +354,23 @@ class Observer:
         """
         return float("-inf")
 
+    def own(self, declaration: Any) -> Any:
+        """Keep a Zenoh declaration (subscriber, token, ...) for :meth:`shutdown` to undeclare."""
+        self.__dict__.setdefault("_declarations", []).append(declaration)
+        return declaration
+
     def shutdown(self) -> None:
-        """Release what :meth:`setup` acquired.  Safe to call more than once."""
+        """Release what :meth:`setup` acquired.  Safe to call more than once.
+
+        The base undeclares every declaration kept with :meth:`own`; a kind that
+        acquires more calls ``super().shutdown()``.
+        """
+        declarations, self.__dict__["_declarations"] = self.__dict__.get("_declarations", []), []
+        for declaration in declarations:
+            try:
+                declaration.undeclare()
+            except Exception:  # the session may already be closed
+                pass
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name}>"

@@ -67,20 +67,11 @@ class PeriodicObserver(EveryPeriod):
         self.connection = self.connection_name()
         self.key = self.connection_key(self.connection)
         self.atoms = self.single_atom(f"correct({self.connection})")
-        self._subscriber: Any = None
 
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
             inbox = self.inbox
-            self._subscriber = session.declare_subscriber(
+            self.own(session.declare_subscriber(
                 self.key, lambda sample: inbox.append((clock(), "sample", None))
-            )
-
-    def shutdown(self) -> None:
-        subscriber, self._subscriber = self._subscriber, None
-        if subscriber is not None:
-            try:
-                subscriber.undeclare()
-            except Exception:  # the session may already be closed
-                pass
+            ))

@@ -94,16 +94,15 @@ class ValueObserver(Observer):
         self.stale = stale / 1000.0 if stale is not None else None
         self.last_at: float | None = None
         self.last_value: float | None = None
-        self._subscriber: Any = None
 
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
             inbox = self.inbox
-            self._subscriber = session.declare_subscriber(
+            self.own(session.declare_subscriber(
                 self.key,
                 lambda sample: inbox.append((clock(), "sample", sample.payload.to_bytes())),
-            )
+            ))
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         try:
@@ -129,11 +128,3 @@ class ValueObserver(Observer):
             return float("inf")
         deadline = self.last_at + self.stale
         return after(deadline) if now <= deadline else float("inf")
-
-    def shutdown(self) -> None:
-        subscriber, self._subscriber = self._subscriber, None
-        if subscriber is not None:
-            try:
-                subscriber.undeclare()
-            except Exception:
-                pass
