@@ -48,7 +48,7 @@ def make_config(listen: Sequence[str] = (), connect: Sequence[str] = ()) -> zeno
     """A peer configuration on the given loopback endpoints, multicast scouting off."""
     for endpoint in (*listen, *connect):
         _check_loopback(endpoint)
-    config = zenoh.Config()
+    config: zenoh.Config = zenoh.Config()
     config.insert_json5("mode", '"peer"')
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("scouting/gossip/enabled", "false")

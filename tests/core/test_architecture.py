@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from collections import Counter
 from pathlib import Path
+
+import pytest
 
 import mbd
 
@@ -48,3 +52,13 @@ def test_every_engine_module_declares_all() -> None:
         if p.name not in ("__init__.py", "__main__.py") and "__all__" not in p.read_text()
     ]
     assert missing == []
+
+
+@pytest.mark.timeout(600)
+def test_the_three_packages_type_check_strictly() -> None:
+    pytest.importorskip("mypy")
+    done = subprocess.run(
+        [sys.executable, "-m", "mypy", "--no-incremental", "mbd", "observers", "robot"],
+        cwd=ROOT, capture_output=True, text=True, timeout=580,
+    )
+    assert done.returncode == 0, done.stdout[-4000:]
