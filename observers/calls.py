@@ -9,34 +9,25 @@ and this observer subscribes to it.  Yields ``correct(m)``.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
-from mbd.models.model import Declaration, Model
-
-from observers.observer import Clock
-from observers.periodic import EveryPeriod
+from observers.periodic import PeriodicObserver
 from observers.session import trace_key
 
 __all__ = ["CallsObserver"]
 
 
-class CallsObserver(EveryPeriod):
-    """``<observer kind="calls" connection="m" period-ms="n" [key=".."]/>``."""
+class CallsObserver(PeriodicObserver):
+    """``<observer kind="calls" connection="m" period-ms="n" [key=".."]/>``.
+
+    The periodic rule over the call trace key instead of the connection's own key.
+    """
 
     kind: ClassVar[str] = "calls"
-    attributes: ClassVar[frozenset[str]] = frozenset({"period-ms", "connection", "key"})
 
-    def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
-        super().__init__(declaration, model)
-        self.connection = self.connection_name()
-        self.key = self.connection_key(self.connection)
-        self.trace = trace_key(self.key)
-        self.atoms = self.single_atom(f"correct({self.connection})")
+    def watched_key(self) -> str:
+        return trace_key(self.key)
 
-    def setup(self, session: Any, clock: Clock) -> None:
-        super().setup(session, clock)
-        if session is not None:
-            inbox = self.inbox
-            self.own(session.declare_subscriber(
-                self.trace, lambda sample: inbox.append((clock(), "call", None))
-            ))
+    @property
+    def trace(self) -> str:
+        return trace_key(self.key)

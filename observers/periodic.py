@@ -68,10 +68,14 @@ class PeriodicObserver(EveryPeriod):
         self.key = self.connection_key(self.connection)
         self.atoms = self.single_atom(f"correct({self.connection})")
 
+    def watched_key(self) -> str:
+        """The Zenoh key whose samples count as the connection being produced."""
+        return self.key
+
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
             inbox = self.inbox
             self.own(session.declare_subscriber(
-                self.key, lambda sample: inbox.append((clock(), "sample", None))
+                self.watched_key(), lambda sample: inbox.append((clock(), "sample", None))
             ))
