@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import re
 from collections import deque
-from typing import Any, Callable, ClassVar, Mapping
+from typing import Any, Callable, ClassVar, Mapping, TypeVar
 
 from mbd.errors import ModelError
 from mbd.models.model import Declaration, Model
@@ -47,6 +47,8 @@ def after(t: float) -> float:
     wakes at ``after(t)``."""
     return math.nextafter(t, math.inf)
 
+
+_N = TypeVar("_N", int, float)
 
 class ValueFilter:
     """Start-up grace and debounce of one atom's raw readings.
@@ -173,6 +175,12 @@ class Observer:
             return None
         return value.strip()
 
+    def _default(self, attribute: str, default: _N | None) -> _N:
+        """The default of an absent attribute; a model error when it is required."""
+        if default is None:
+            raise self.error(f"<observer kind={self.kind!r}> needs the attribute {attribute!r}")
+        return default
+
     def number(
         self,
         attribute: str,
@@ -183,11 +191,7 @@ class Observer:
         """A numeric attribute (``None`` default: required)."""
         raw = self.optional(attribute)
         if raw is None:
-            if default is None:
-                raise self.error(
-                    f"<observer kind={self.kind!r}> needs the attribute {attribute!r}"
-                )
-            return default
+            return self._default(attribute, default)
         try:
             value = float(raw)
         except ValueError:
@@ -210,11 +214,7 @@ class Observer:
         """An integer attribute (``None`` default: required)."""
         raw = self.optional(attribute)
         if raw is None:
-            if default is None:
-                raise self.error(
-                    f"<observer kind={self.kind!r}> needs the attribute {attribute!r}"
-                )
-            return default
+            return self._default(attribute, default)
         try:
             value = int(raw, 0)
         except ValueError:
