@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 import re
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Iterator
 
 import networkx as nx
 from lxml import etree
@@ -217,6 +217,19 @@ class _Reader:
             if key not in allowed_set:
                 raise ModelError(f"unknown attribute {key!r} on <{_local(element.tag)}>", loc.source, loc.line)
 
+    def _children(
+        self, element: etree._Element, tag: str, allowed: Iterable[str], where: str, source: str
+    ) -> Iterator[tuple[etree._Element, Location]]:
+        """The child elements, each checked to be a ``<tag>`` with only ``allowed`` attributes."""
+        for child in element:
+            if not isinstance(child.tag, str):
+                continue
+            cloc = _loc(child, source)
+            if _local(child.tag) != tag:
+                raise ModelError(f"unknown element <{_local(child.tag)}> in {where}", cloc.source, cloc.line)
+            self._attrs(child, allowed, cloc)
+            yield child, cloc
+
     def component(self, element: etree._Element, loc: Location) -> None:
         assert self.model is not None
         self._attrs(element, _COMPONENT_ATTRS, loc)
@@ -234,24 +247,10 @@ class _Reader:
             processes = int(text)
         ctype = element.get("type")
         outputs: list[Output] = []
-        for child in element:
-            if not isinstance(child.tag, str):
-                continue
-            cloc = _loc(child, loc.source)
-            if _local(child.tag) != "output":
-                raise ModelError(f"unknown element <{_local(child.tag)}> in component {name!r}",
-                                 cloc.source, cloc.line)
-            self._attrs(child, {"connection"}, cloc)
+        for child, cloc in self._children(element, "output", {"connection"}, f"component {name!r}", loc.source):
             out = check_name(child.get("connection"), "output connection", cloc)
             inputs: list[str] = []
-            for grand in child:
-                if not isinstance(grand.tag, str):
-                    continue
-                gloc = _loc(grand, loc.source)
-                if _local(grand.tag) != "input":
-                    raise ModelError(f"unknown element <{_local(grand.tag)}> in output {out!r}",
-                                     gloc.source, gloc.line)
-                self._attrs(grand, {"connection"}, gloc)
+            for grand, gloc in self._children(child, "input", {"connection"}, f"output {out!r}", loc.source):
                 inputs.append(check_name(grand.get("connection"), "input connection", gloc))
                 self.referenced.setdefault(inputs[-1], gloc)
             if any(o.connection == out for o in outputs):
@@ -324,13 +323,7 @@ class _Reader:
         if name in self.model.types:
             raise ModelError(f"type {name!r} is declared twice", loc.source, loc.line)
         rules: list[tuple[str, Location | None]] = []
-        for child in element:
-            if not isinstance(child.tag, str):
-                continue
-            cloc = _loc(child, loc.source)
-            if _local(child.tag) != "rule":
-                raise ModelError(f"unknown element <{_local(child.tag)}> in type {name!r}", cloc.source, cloc.line)
-            self._attrs(child, set(), cloc)
+        for child, cloc in self._children(element, "rule", set(), f"type {name!r}", loc.source):
             text = child.text or ""
             parse_rule(text, cloc.source, cloc.line)  # syntax errors point at the type
             rules.append((text, cloc))
