@@ -16,7 +16,6 @@ and ``clear`` for all of them; ``on=False`` switches one off.
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 from typing import Any
@@ -26,6 +25,7 @@ import zenoh
 from mbd.errors import UsageError
 from robot.keys import fault_key
 from robot.launcher.remote import RemoteProcessControl
+from robot.rpc import BadRequest, RequestError, call
 from robot.sim.server import HARDWARE_FAULTS
 from robot.transport import open_client
 
@@ -37,10 +37,14 @@ _SIGNALS = {"kill": signal.SIGKILL, "sigstop": signal.SIGSTOP, "sigcont": signal
 
 
 def _ask(session: zenoh.Session, key: str, request: dict[str, Any], timeout: float) -> dict[str, Any]:
-    for reply in session.get(key, payload=json.dumps(request), timeout=timeout):
-        if reply.ok is not None:
-            return dict(json.loads(reply.ok.payload.to_bytes()))
-    raise UsageError(f"nothing answered on {key} within {timeout:g} s (is the stack running?)")
+    try:
+        return call(session, key, request, timeout)
+    except RequestError as error:
+        if not error.answered:
+            raise UsageError(f"nothing answered on {key} within {timeout:g} s (is the stack running in simulation?)") from None
+        raise UsageError(f"{key}: {error.message}") from None
+    except BadRequest as error:
+        raise UsageError(str(error)) from None
 
 
 def inject(
@@ -60,10 +64,7 @@ def inject(
     session = session or open_client(endpoint)
     try:
         if kind in HARDWARE_FAULTS or kind == "clear":
-            answer = _ask(session, fault_key("sim"), {"kind": kind, "target": target, "on": on}, timeout)
-            if not answer.get("ok"):
-                raise UsageError(str(answer.get("error", "the simulator refused the fault")))
-            return answer
+            return _ask(session, fault_key("sim"), {"kind": kind, "target": target, "on": on}, timeout)
         if not target:
             raise UsageError(f"fault {kind} needs a target component")
         known = RemoteProcessControl(session, timeout=timeout).components()
@@ -82,10 +83,7 @@ def inject(
         request: dict[str, Any] = {"kind": kind}
         if kind == "spawn":
             request["count"] = count
-        answer = _ask(session, fault_key(target), request, timeout)
-        if not answer.get("ok"):
-            raise UsageError(str(answer.get("error", f"{target} refused the fault")))
-        return answer
+        return _ask(session, fault_key(target), request, timeout)
     finally:
         if own:
             session.close()  # type: ignore[no-untyped-call]

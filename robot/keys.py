@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "ENDPOINT_ENV",
     "CAN_PORT_ENV",
+    "SIMULATION_ENV",
     "CAN_CHANNEL",
     "DEFAULT_CAN_PORT",
     "EVENT_KEYS",
@@ -29,6 +30,9 @@ __all__ = [
 
 #: Environment variable naming the Zenoh endpoint every process of the stack uses.
 ENDPOINT_ENV = "MBD_ROBOT_ENDPOINT"
+#: Environment variable that is ``1`` when the stack runs in simulation: only then do the
+#: services and the simulator serve their fault hooks (``robot/<target>/@fault``).
+SIMULATION_ENV = "MBD_ROBOT_SIMULATION"
 #: Environment variable naming the TCP port of the simulator's socketcand server.
 CAN_PORT_ENV = "MBD_ROBOT_CAN_PORT"
 CAN_CHANNEL = "vcan0"

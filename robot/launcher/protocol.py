@@ -8,7 +8,9 @@ Queryables under ``robot/launcher/`` (payload and answer JSON):
 * ``restart``: ``{"stop": [..], "start": [..]}``: stops in the order given, then starts
   in the order given, each start waited for until ready -> ``{"statuses": [...]}``
 
-Errors answer ``{"error": "..."}``.
+Requests and answers travel through :mod:`robot.rpc`: an error is Zenoh's error
+reply with ``{"error": "..."}``.  ``components`` and ``status`` are read-only
+(:data:`READ_OPERATIONS`) and are served apart from the others.
 """
 
 from __future__ import annotations
@@ -18,10 +20,11 @@ from typing import Any
 
 from mbd.repair.process_control import ComponentStatus
 
-__all__ = ["PREFIX", "OPERATIONS", "status_to_json", "status_from_json"]
+__all__ = ["PREFIX", "OPERATIONS", "READ_OPERATIONS", "status_to_json", "status_from_json"]
 
 PREFIX = "robot/launcher"
 OPERATIONS = ("components", "status", "start", "stop", "wait_ready", "restart")
+READ_OPERATIONS = ("components", "status")
 
 
 def status_to_json(status: ComponentStatus) -> dict[str, Any]:

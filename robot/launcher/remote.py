@@ -7,7 +7,6 @@ the call's time raises :class:`mbd.errors.RepairError`.
 
 from __future__ import annotations
 
-import json
 from typing import Any, Sequence
 
 import zenoh
@@ -15,6 +14,7 @@ import zenoh
 from mbd.errors import RepairError
 from mbd.repair.process_control import ComponentStatus
 from robot.launcher.protocol import PREFIX, status_from_json
+from robot.rpc import BadRequest, RequestError, call, check_timeout
 
 __all__ = ["RemoteProcessControl"]
 
@@ -25,18 +25,21 @@ class RemoteProcessControl:
     def __init__(self, session: zenoh.Session, prefix: str = PREFIX, timeout: float = 15.0) -> None:
         self.session = session
         self.prefix = prefix
-        self.timeout = timeout
+        try:
+            self.timeout = check_timeout(timeout)
+        except BadRequest as error:
+            raise RepairError(str(error)) from None
 
     def _ask(self, op: str, request: dict[str, Any], timeout: float | None = None) -> dict[str, Any]:
         wait = self.timeout if timeout is None else timeout
-        for reply in self.session.get(f"{self.prefix}/{op}", payload=json.dumps(request), timeout=wait):
-            if reply.ok is None:
-                continue
-            answer = json.loads(reply.ok.payload.to_bytes())
-            if "error" in answer:
-                raise RepairError(f"launcher: {answer['error']}")
-            return dict(answer)
-        raise RepairError(f"the launcher at {self.prefix} did not answer {op} within {wait:g} s")
+        try:
+            return call(self.session, f"{self.prefix}/{op}", request, wait)
+        except RequestError as error:
+            if not error.answered:
+                raise RepairError(f"the launcher at {self.prefix} did not answer {op} within {wait:g} s") from None
+            raise RepairError(f"launcher: {error.message}") from None
+        except BadRequest as error:
+            raise RepairError(f"launcher {op}: {error}") from None
 
     def components(self) -> Sequence[str]:
         return tuple(self._ask("components", {})["components"])

@@ -33,7 +33,7 @@ from mbd.models.model import Model
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl
-from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV
+from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV, SIMULATION_ENV
 from robot.launcher.server import ProcessControlServer
 from robot.transport import open_router, stack_endpoint
 
@@ -123,7 +123,7 @@ class Stack:
         self.order = start_order(self.model, [s.component for s in self.specs])
 
     def _adapt(self, spec: LaunchSpec) -> LaunchSpec:
-        env = {**spec.env, ENDPOINT_ENV: self.endpoint, CAN_PORT_ENV: str(self.can_port)}
+        env = {**spec.env, ENDPOINT_ENV: self.endpoint, CAN_PORT_ENV: str(self.can_port), SIMULATION_ENV: "1"}
         token = f"robot/alive/{spec.component}"
 
         def token_present() -> bool:
@@ -155,7 +155,7 @@ class Stack:
             raise
 
     def _start_sim(self, deadline: float) -> None:
-        env = {**os.environ, ENDPOINT_ENV: self.endpoint, CAN_PORT_ENV: str(self.can_port)}
+        env = {**os.environ, ENDPOINT_ENV: self.endpoint, CAN_PORT_ENV: str(self.can_port), SIMULATION_ENV: "1"}
         log = subprocess.DEVNULL
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)

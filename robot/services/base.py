@@ -9,15 +9,23 @@ n ms" checks the caller, and in the SAM a call connection is an output of the
 caller).  Zenoh callbacks only store or enqueue; all work happens in the main loop
 at the service's rate, holding the service's work lock.
 
-Fault injection (``robot/<component>/@fault``, JSON ``{"kind": ...}``), served by a
-thread of its own so that it answers while the work is stuck:
+Method calls and fault requests go through :mod:`robot.rpc`: a call is queued in a
+bounded queue (:data:`CALL_QUEUE`; a full queue refuses, so a deadlocked service does
+not gather calls without end) and answered from the loop; a malformed request is
+answered with an error and the service goes on.  Subscribed samples are parsed with
+the same limits, and a cycle that raises is reported on stderr and the loop goes on.
+
+Fault injection (``robot/<component>/@fault``, JSON ``{"kind": ...}``) exists only
+when the stack runs in simulation (``MBD_ROBOT_SIMULATION=1``, which the simulated
+stack sets); it is served by a thread of its own (queue of :data:`FAULT_QUEUE`) so
+that it answers while the work is stuck:
 
 * ``deadlock``: a thread takes the work lock and never gives it back; the process
   lives, its liveliness token stays, its work stops (seed Section 6.5);
-* ``spawn`` with ``count``: run ``count`` processes in all, by forking helper
+* ``spawn`` with ``count`` (1 to :data:`MAX_SPAWN`): run ``count`` processes in all, by forking helper
   processes with the service's own command line (plus ``--helper``), so the
   ``processes`` observer sees a wrong number;
-* ``exit`` with ``code``: the process ends at once (a crash).
+* ``exit`` with ``code`` (0 to 255): the process ends once the answer is sent (a crash).
 
 SIGTERM or SIGINT end the loop and the process cleanly, deadlocked or not.
 """
@@ -28,18 +36,18 @@ import argparse
 import ctypes
 import json
 import os
-import queue
 import signal
 import subprocess
 import sys
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import zenoh
 
-from robot.keys import CALL_KEYS, EVENT_KEYS, alive_key, fault_key
+from robot.keys import CALL_KEYS, EVENT_KEYS, SIMULATION_ENV, alive_key, fault_key
+from robot.rpc import MAX_REPLY_BYTES, Answer, BadRequest, RequestServer, call_nowait, get_int, parse_request
 from robot.transport import open_client
 
 try:  # the observers package defines the trace convention
@@ -50,10 +58,20 @@ except ImportError:  # pragma: no cover - only before the observers package land
         return f"{key.rstrip('/')}/@trace"
 
 
-__all__ = ["Service", "Inbox", "Received", "run_service", "FRESH"]
+__all__ = ["Service", "Inbox", "Received", "run_service", "FRESH", "CALL_QUEUE", "FAULT_QUEUE", "MAX_SPAWN", "INBOX_QUEUE"]
 
 #: An input is fresh when its last sample is at most this old (seconds).
 FRESH = 0.35
+#: Method calls a service queues for its loop before it refuses new ones.
+CALL_QUEUE = 32
+#: Fault requests queued for the fault thread before new ones are refused.
+FAULT_QUEUE = 8
+#: Most processes a ``spawn`` fault may run for one component.
+MAX_SPAWN = 8
+#: Samples of one key an inbox keeps for :meth:`Inbox.drain` (older ones are dropped).
+INBOX_QUEUE = 200
+#: Failed cycles reported on stderr before the service stops reporting them.
+MAX_REPORTED_FAILURES = 20
 
 
 @dataclass
@@ -80,7 +98,7 @@ class Inbox:
             if name in self._queues:
                 pending = self._queues[name]
                 pending.append(value)
-                del pending[:-200]  # bounded: a stuck loop does not grow it forever
+                del pending[:-INBOX_QUEUE]  # bounded: a stuck loop does not grow it forever
 
     def keep_all(self, name: str) -> None:
         """Also queue every sample of ``name`` for :meth:`drain`."""
@@ -131,15 +149,17 @@ class Service:
         self.inbox = Inbox()
         self.stopping = threading.Event()
         self._work = threading.Lock()
-        self._calls: queue.SimpleQueue[tuple[Callable[[Any], Any], zenoh.Query]] = queue.SimpleQueue()
-        self._faults: queue.SimpleQueue[zenoh.Query] = queue.SimpleQueue()
+        self._calls = RequestServer(session, f"{self.component}-calls", capacity=CALL_QUEUE, threaded=False)
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._keep: list[object] = []
         self._helpers: list[subprocess.Popen[bytes]] = []
+        self._failures = 0
         self.cycles = 0
-        self._keep.append(session.declare_queryable(fault_key(self.component), self._faults.put))
+        self._faults: RequestServer | None = None
+        if os.environ.get(SIMULATION_ENV) == "1":
+            self._faults = RequestServer(session, f"{self.component}-faults", capacity=FAULT_QUEUE)
+            self._faults.route(fault_key(self.component), self._fault)
         self._token = session.liveliness().declare_token(alive_key(self.component))
-        threading.Thread(target=self._fault_loop, name=f"{self.component}-faults", daemon=True).start()
 
     # -- connections -------------------------------------------------------
     def subscribe(self, name: str, key: str | None = None, every: bool = False) -> None:
@@ -153,9 +173,9 @@ class Service:
 
         def on_sample(sample: zenoh.Sample) -> None:
             try:
-                self.inbox.store(name, json.loads(sample.payload.to_bytes()))
-            except ValueError:
-                pass
+                self.inbox.store(name, parse_request(sample.payload.to_bytes(), MAX_REPLY_BYTES))
+            except BadRequest:
+                pass  # not an event of this stack: dropped
 
         self._keep.append(self.session.declare_subscriber(expression, on_sample))
 
@@ -177,15 +197,7 @@ class Service:
     ) -> None:
         """Call a method (a call connection by SAM name) without waiting; announce the call."""
         key = CALL_KEYS[name]
-
-        def handler(reply: zenoh.Reply) -> None:
-            if on_reply is not None and reply.ok is not None:
-                try:
-                    on_reply(json.loads(reply.ok.payload.to_bytes()))
-                except ValueError:
-                    pass
-
-        self.session.get(key, handler=handler, payload=json.dumps(request), timeout=0.5)
+        call_nowait(self.session, key, request, 0.5, on_reply)
         if announce:
             trace = {"caller": self.component, "at": time.time(), **request}
             self.session.put(trace_key(key), json.dumps(trace))
@@ -193,10 +205,7 @@ class Service:
     def serve(self, name: str, handler: Callable[[Any], Any]) -> None:
         """Answer a method (call connection by SAM name) from the loop: ``handler(request) -> reply``."""
 
-        def on_query(query: zenoh.Query) -> None:
-            self._calls.put((handler, query))
-
-        self._keep.append(self.session.declare_queryable(CALL_KEYS[name], on_query))
+        self._calls.route(CALL_KEYS[name], handler)
 
     # -- the loop ----------------------------------------------------------
     def step(self) -> None:
@@ -212,9 +221,11 @@ class Service:
             if not self._work.acquire(timeout=0.1):
                 continue  # deadlocked: the process lives, the work does not
             try:
-                self._answer_calls()
+                self._calls.poll()
                 self.step()
                 self.cycles += 1
+            except Exception as error:  # noqa: BLE001 - one bad cycle (a malformed sample) must not end the service
+                self._report_failure(error)
             finally:
                 self._work.release()
             next_at += period
@@ -223,43 +234,29 @@ class Service:
                 self.stopping.wait(delay)
             else:
                 next_at = time.monotonic()
+        self._calls.close()
+        if self._faults is not None:
+            self._faults.close()
         self.close()
         for helper in self._helpers:
             helper.kill()
             helper.wait()
 
-    def _answer_calls(self) -> None:
-        while True:
-            try:
-                handler, query = self._calls.get_nowait()
-            except queue.Empty:
-                return
-            try:
-                request = json.loads(query.payload.to_bytes()) if query.payload else {}
-                query.reply(query.key_expr, json.dumps(handler(request)))
-            except (ValueError, TypeError, KeyError) as error:
-                query.reply_err(json.dumps({"error": str(error)}))
-            finally:
-                query.drop()  # type: ignore[no-untyped-call]
+    def _report_failure(self, error: Exception) -> None:
+        self._failures += 1
+        if self._failures <= MAX_REPORTED_FAILURES:
+            print(f"{self.component}: cycle {self.cycles} failed: {type(error).__name__}: {error}", file=sys.stderr, flush=True)
 
     # -- faults ------------------------------------------------------------
-    def _fault_loop(self) -> None:
-        while not self.stopping.is_set():
-            try:
-                query = self._faults.get(timeout=0.2)
-            except queue.Empty:
-                continue
-            request: dict[str, Any] = {}
-            try:
-                request = json.loads(query.payload.to_bytes()) if query.payload else {}
-                answer = self.inject(str(request.get("kind", "")), request)
-                query.reply(query.key_expr, json.dumps(answer))
-            except (ValueError, TypeError) as error:
-                query.reply(query.key_expr, json.dumps({"ok": False, "error": str(error)}))
-            finally:
-                query.drop()  # type: ignore[no-untyped-call]
-            if request.get("kind") == "exit":
-                os._exit(int(request.get("code", 1)))
+    def _fault(self, request: dict[str, Any]) -> Mapping[str, Any] | Answer:
+        kind = request.get("kind", "")
+        if not isinstance(kind, str):
+            raise BadRequest("field 'kind' must be a string")
+        answer = self.inject(kind, request)
+        if kind == "exit":
+            code = get_int(request, "code", 1, 0, 255)
+            return Answer(answer, then=lambda: os._exit(code))
+        return answer
 
     def inject(self, kind: str, request: dict[str, Any]) -> dict[str, Any]:
         """Carry out one software fault; returns the answer to the injector."""
@@ -267,9 +264,7 @@ class Service:
             threading.Thread(target=self._deadlock, name=f"{self.component}-deadlock", daemon=True).start()
             return {"ok": True, "component": self.component, "fault": "deadlock"}
         if kind == "spawn":
-            count = int(request.get("count", 2))
-            if count < 1:
-                raise ValueError("spawn needs a count of at least 1")
+            count = get_int(request, "count", 2, 1, MAX_SPAWN)
             extra = count - 1 - len(self._helpers)
             for _ in range(max(0, extra)):
                 self._helpers.append(
@@ -287,6 +282,7 @@ class Service:
                 helper.wait()
             return {"ok": True, "component": self.component, "fault": "spawn", "processes": 1 + len(self._helpers)}
         if kind == "exit":
+            get_int(request, "code", 1, 0, 255)
             return {"ok": True, "component": self.component, "fault": "exit"}
         raise ValueError(f"unknown software fault {kind!r} (known: deadlock, spawn, exit)")
 

@@ -4,7 +4,11 @@ Run as ``python -m robot.sim``.  It serves the CAN bus in the socketcand
 protocol on ``127.0.0.1:$MBD_ROBOT_CAN_PORT``, publishes the camera's and the
 laser's raw data on the hardware links :data:`~robot.keys.SIM_CAMERA` and
 :data:`~robot.keys.SIM_LASER` (and the ground truth on ``sim/truth``, for tests),
-and takes hardware and environment faults on ``robot/sim/@fault``.
+and takes hardware and environment faults on ``robot/sim/@fault`` (through
+:mod:`robot.rpc`, answered from the loop; at most :data:`FAULT_QUEUE` queued).
+CAN frames from the bus wait for the loop in a queue of :data:`FRAME_QUEUE`; when a
+stuck loop lets it fill, new frames are dropped, as a CAN controller drops frames
+its receive buffer has no room for.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from typing import Any
 
 import zenoh
 
+from robot.rpc import BadRequest, RequestServer, get_bool, get_str
 from robot.keys import CAN_CHANNEL, CAN_PORT_ENV, DEFAULT_CAN_PORT, SIM_CAMERA, SIM_LASER, fault_key
 from robot.sim.controllers import DriveController, Frame, KickerController, SonarController
 from robot.sim.sensors import Camera, Laser, SonarRing
@@ -28,9 +33,13 @@ from robot.sim.socketcand import SocketcandServer
 from robot.sim.world import World
 from robot.transport import open_client
 
-__all__ = ["HARDWARE_FAULTS", "Simulator", "apply_fault", "main"]
+__all__ = ["HARDWARE_FAULTS", "FAULT_QUEUE", "FRAME_QUEUE", "Simulator", "apply_fault", "main"]
 
 RATE_HZ = 20.0
+#: Fault requests queued for the simulator's loop before new ones are refused.
+FAULT_QUEUE = 8
+#: CAN frames queued for the simulator's loop before new ones are dropped.
+FRAME_QUEUE = 2000
 SENSOR_DIVIDER = 2  # camera, laser, sonar and kicker at 10 Hz
 
 #: Hardware and environment fault kinds, with the model component they belong to.
@@ -85,14 +94,21 @@ class Simulator:
         self.sonar = SonarController(self.world, SonarRing(rng))
         self.kicker = KickerController()
         self.session = session
-        self._inbox: queue.SimpleQueue[Frame] = queue.SimpleQueue()
-        self._faults: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        self.can = SocketcandServer(can_port, CAN_CHANNEL, self._inbox.put)
+        self._inbox: queue.Queue[Frame] = queue.Queue(maxsize=FRAME_QUEUE)
+        self.dropped_frames = 0
+        self.can = SocketcandServer(can_port, CAN_CHANNEL, self._receive)
         self._camera_pub = session.declare_publisher(SIM_CAMERA)
         self._laser_pub = session.declare_publisher(SIM_LASER)
         self._truth_pub = session.declare_publisher("sim/truth")
-        self._fault_queryable = session.declare_queryable(fault_key("sim"), self._faults.put)
+        self._faults = RequestServer(session, "sim-faults", capacity=FAULT_QUEUE, threaded=False)
+        self._faults.route(fault_key("sim"), self._fault)
         self.stopping = threading.Event()
+
+    def _receive(self, frame: Frame) -> None:
+        try:
+            self._inbox.put_nowait(frame)
+        except queue.Full:
+            self.dropped_frames += 1
 
     def run(self) -> None:
         self.can.start()
@@ -100,7 +116,7 @@ class Simulator:
         tick = 0
         next_at = time.monotonic()
         while not self.stopping.is_set():
-            self._serve_faults()
+            self._faults.poll()
             while True:
                 try:
                     frame = self._inbox.get_nowait()
@@ -124,6 +140,7 @@ class Simulator:
                 self.stopping.wait(delay)
             else:
                 next_at = time.monotonic()
+        self._faults.close()
         self.can.close()
 
     def _truth(self) -> dict[str, object]:
@@ -137,22 +154,15 @@ class Simulator:
             "kicks": self.kicker.kicks,
         }
 
-    def _serve_faults(self) -> None:
-        while True:
-            try:
-                query = self._faults.get_nowait()
-            except queue.Empty:
-                return
-            try:
-                request = json.loads(query.payload.to_bytes() if query.payload else b"{}")
-                state = apply_fault(
-                    self.world, str(request.get("kind", "")), str(request.get("target", "")), bool(request.get("on", True))
-                )
-                query.reply(query.key_expr, json.dumps({"ok": True, "faults": state}))
-            except (ValueError, TypeError, AttributeError) as error:
-                query.reply(query.key_expr, json.dumps({"ok": False, "error": str(error)}))
-            finally:
-                query.drop()
+    def _fault(self, request: dict[str, Any]) -> dict[str, Any]:
+        kind = get_str(request, "kind", "")
+        target = get_str(request, "target", "")
+        on = get_bool(request, "on", True)
+        try:
+            state = apply_fault(self.world, kind, target, on)
+        except ValueError as error:
+            raise BadRequest(str(error)) from None
+        return {"ok": True, "faults": state}
 
 
 def main(argv: list[str] | None = None) -> int:
