@@ -21,12 +21,14 @@ import zenoh
 
 from robot.keys import CAN_DRIVE_COMMAND, CAN_ENCODER_RESET, CAN_ENCODERS
 from robot.kinematics import TICKS_PER_METRE, body_velocity, wheel_speeds
+from robot.rpc import get_float
 from robot.services.base import Service, run_service
 
 __all__ = ["MotionService", "main"]
 
 COMMAND_TIMEOUT = 0.5
 MAX_WHEEL = 1.5  # m/s
+MAX_COMMAND = 100.0  # largest |vx|, |vy| (m/s) or |omega| (rad/s) a drive command may ask; wheels are clamped anyway
 
 
 class MotionService(Service):
@@ -46,7 +48,8 @@ class MotionService(Service):
         self.reset_pending = False
 
     def _drive(self, request: dict[str, Any]) -> dict[str, Any]:
-        self.command = (float(request.get("vx", 0.0)), float(request.get("vy", 0.0)), float(request.get("omega", 0.0)))
+        vx, vy, omega = (get_float(request, name, 0.0, -MAX_COMMAND, MAX_COMMAND) for name in ("vx", "vy", "omega"))
+        self.command = (vx, vy, omega)
         self.command_at = time.monotonic()
         return {"ok": True}
 
