@@ -54,7 +54,8 @@ class ConditionalObserver(Observer):
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         if kind == "trigger":
-            self.pending.append(at)
+            if not self.pending:  # only the oldest unanswered trigger counts: one is kept
+                self.pending.append(at)
         elif kind == "response" and self.pending:
             oldest = self.pending[0]
             self.verdict = at <= oldest + self.within

@@ -81,13 +81,21 @@ class Event:
 
 
 class EventQueue:
-    """A thread-safe queue that Zenoh callbacks put into and the owner drains."""
+    """A thread-safe queue that Zenoh callbacks put into and the owner drains.
 
-    def __init__(self) -> None:
-        self._queue: queue.SimpleQueue[Event] = queue.SimpleQueue()
+    It holds at most ``capacity`` events; when full, new events are dropped and
+    counted in :attr:`dropped` (a callback must never block).
+    """
+
+    def __init__(self, capacity: int = 10_000) -> None:
+        self._queue: queue.Queue[Event] = queue.Queue(maxsize=capacity)
+        self.dropped = 0
 
     def put(self, event: Event) -> None:
-        self._queue.put(event)
+        try:
+            self._queue.put_nowait(event)
+        except queue.Full:
+            self.dropped += 1
 
     def drain(self) -> list[Event]:
         """Everything queued so far, oldest first, without blocking."""

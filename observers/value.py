@@ -17,9 +17,11 @@ from mbd.models.model import Declaration, Model
 from observers.hysteresis import Hysteresis
 from observers.observer import Clock, Observer, after
 
-__all__ = ["ValueObserver", "extract_number"]
+__all__ = ["ValueObserver", "extract_number", "MAX_SAMPLE_BYTES"]
 
 _MAX_PROBLEMS = 20
+#: Largest sample a value observer parses (bytes); larger ones are skipped as problems.
+MAX_SAMPLE_BYTES = 1024 * 1024
 
 
 def extract_number(payload: bytes, path: tuple[str, ...], magnitude: bool) -> float:
@@ -28,6 +30,8 @@ def extract_number(payload: bytes, path: tuple[str, ...], magnitude: bool) -> fl
     A list of numbers is a vector: its Euclidean norm when ``magnitude``, else
     an error.  Raises ``ValueError`` when there is no such number.
     """
+    if len(payload) > MAX_SAMPLE_BYTES:
+        raise ValueError(f"a sample of {len(payload)} bytes is over the limit of {MAX_SAMPLE_BYTES}")
     value: Any = json.loads(payload)
     for part in path:
         if isinstance(value, dict) and part in value:
@@ -48,6 +52,13 @@ def extract_number(payload: bytes, path: tuple[str, ...], magnitude: bool) -> fl
             raise ValueError("the field is a vector: declare magnitude=\"true\" to use its norm")
         return math.sqrt(sum(float(v) * float(v) for v in value))
     raise ValueError(f"field {'.'.join(path) or 'payload'!r} is not a number")
+
+
+def _sample_bytes(payload: Any) -> bytes:
+    """The sample's bytes, or an empty payload (skipped as a problem) when it is over the limit."""
+    if len(payload) > MAX_SAMPLE_BYTES:
+        return b"<over the sample limit>"
+    return bytes(payload.to_bytes())
 
 
 class ValueObserver(Observer):
@@ -101,13 +112,13 @@ class ValueObserver(Observer):
             inbox = self.inbox
             self.own(session.declare_subscriber(
                 self.key,
-                lambda sample: inbox.append((clock(), "sample", sample.payload.to_bytes())),
+                lambda sample: inbox.append((clock(), "sample", _sample_bytes(sample.payload))),
             ))
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         try:
             number = extract_number(payload, self.path, self.magnitude)
-        except (ValueError, TypeError) as problem:  # JSONDecodeError is a ValueError
+        except (ValueError, TypeError, RecursionError) as problem:  # JSONDecodeError is a ValueError
             if len(self.problems) < _MAX_PROBLEMS:
                 self.problems.append(f"sample on {self.key!r} skipped: {problem}")
             return
