@@ -14,7 +14,24 @@ __all__ = [
     "UsageError",
     "RepairError",
     "format_location",
+    "quoted",
+    "MAX_MESSAGE_CHARS",
 ]
+
+#: Longest message an error prints (characters); longer ones are cut in the middle.
+MAX_MESSAGE_CHARS = 1000
+
+
+def quoted(value: object, limit: int = 60) -> str:
+    """``repr`` of a value from the input, shortened to about ``limit`` characters.
+
+    Error messages echo what the user wrote; a 2 MB atom name must not come back whole.
+    """
+    text = repr(value if not isinstance(value, str) else " ".join(value.split()))
+    if len(text) <= limit:
+        return text
+    half = max(8, (limit - 5) // 2)
+    return f"{text[:half]}...{text[-half:]} ({len(text)} characters)"
 
 
 def format_location(source: str | None, line: int | None = None, column: int | None = None) -> str:
@@ -49,6 +66,9 @@ class MbdError(Exception):
 
     def __str__(self) -> str:
         text = " ".join(self.message.split())  # always one line
+        if len(text) > MAX_MESSAGE_CHARS:
+            half = MAX_MESSAGE_CHARS // 2 - 10
+            text = f"{text[:half]} [...] {text[-half:]}"
         if self.source is None and self.line is None:
             return text
         return f"{format_location(self.source, self.line, self.column)}: {text}"

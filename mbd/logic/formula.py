@@ -7,12 +7,21 @@ CNF by negation normal form and distribution, which keeps a Horn rule such as
 (more than :data:`DISTRIBUTION_LIMIT` clauses) the larger disjunct is named by
 a fresh atom with a one-directional definition (Plaisted and Greenbaum 1986),
 which preserves satisfiability, all that consistency-based diagnosis asks.
+
+``iff`` is the connective that distribution cannot tame: expanded in both
+polarities, each side is converted twice, and a chain of n ``iff`` grows as 2^n.
+A side of an ``iff`` that holds another ``iff`` is therefore named by a fresh atom
+with a two-directional definition (Tseitin 1968), once per distinct subformula,
+so the clauses grow linearly with the chain.  A conversion that would still
+exceed :data:`MAX_CLAUSES` clauses stops with :class:`~mbd.errors.ModelError`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Callable, Iterator, Union
+
+from mbd.errors import ModelError
 
 __all__ = [
     "Formula",
@@ -26,7 +35,9 @@ __all__ = [
     "atoms_of",
     "substitute",
     "to_clauses",
+    "depth_of",
     "DISTRIBUTION_LIMIT",
+    "MAX_CLAUSES",
 ]
 
 
@@ -70,6 +81,25 @@ class Iff:
 Formula = Union[Atom, Const, Not, And, Or, Implies, Iff]
 
 DISTRIBUTION_LIMIT = 64
+#: Most clauses one formula may convert to.
+MAX_CLAUSES = 100_000
+
+
+def depth_of(formula: Formula) -> int:
+    """How deep operators nest in ``formula`` (an atom is 0), without recursion."""
+    deepest = 0
+    stack: list[tuple[Formula, int]] = [(formula, 0)]
+    while stack:
+        f, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if isinstance(f, Not):
+            stack.append((f.arg, depth + 1))
+        elif isinstance(f, (And, Or)):
+            stack.extend((a, depth + 1) for a in f.args)
+        elif isinstance(f, (Implies, Iff)):
+            stack.append((f.left, depth + 1))
+            stack.append((f.right, depth + 1))
+    return deepest
 
 
 def atoms_of(formula: Formula) -> Iterator[str]:
@@ -109,6 +139,92 @@ _TRUE: _Clauses = []
 _FALSE: _Clauses = [frozenset()]
 
 
+class _Conversion:
+    """One formula's conversion: the atom interning, the Tseitin names made, the clause count."""
+
+    def __init__(self, atom: Callable[[str], int], fresh: Callable[[], int]) -> None:
+        self.atom = atom
+        self.fresh = fresh
+        self.names: dict[Formula, int] = {}
+        self.definitions: _Clauses = []
+        self.count = 0
+
+    def check(self, clauses: _Clauses) -> _Clauses:
+        if len(clauses) + len(self.definitions) > MAX_CLAUSES:
+            raise ModelError(f"the rule converts to more than {MAX_CLAUSES} clauses")
+        return clauses
+
+    def literal(self, f: Formula) -> int:
+        """A literal equivalent to ``f``: the atom itself, or a Tseitin name defined once."""
+        if isinstance(f, Atom):
+            return self.atom(f.name)
+        if isinstance(f, Not) and isinstance(f.arg, Atom):
+            return -self.atom(f.arg.name)
+        found = self.names.get(f)
+        if found is not None:
+            return found
+        t = self.fresh()
+        self.names[f] = t
+        # t -> f and f -> t
+        self.definitions += [c | {-t} for c in self.cnf(f, True)]
+        self.definitions += [c | {t} for c in self.cnf(f, False)]
+        self.check([])
+        return t
+
+    def cnf(self, f: Formula, positive: bool) -> _Clauses:
+        """CNF of ``f`` (``positive``) or of ``not f``, pushing negations inward."""
+        while isinstance(f, Not):
+            f, positive = f.arg, not positive
+        if isinstance(f, Atom):
+            lit = self.atom(f.name)
+            return [frozenset((lit if positive else -lit,))]
+        if isinstance(f, Const):
+            return list(_TRUE) if f.value == positive else list(_FALSE)
+        fresh = self.fresh
+        if isinstance(f, And):
+            if positive:
+                return self.check(_conj([self.cnf(a, True) for a in f.args]))
+            return self.check(_disj([self.cnf(a, False) for a in f.args], fresh))
+        if isinstance(f, Or):
+            if positive:
+                return self.check(_disj([self.cnf(a, True) for a in f.args], fresh))
+            return self.check(_conj([self.cnf(a, False) for a in f.args]))
+        if isinstance(f, Implies):
+            if positive:
+                return self.check(_disj([self.cnf(f.left, False), self.cnf(f.right, True)], fresh))
+            return self.check(_conj([self.cnf(f.left, True), self.cnf(f.right, False)]))
+        assert isinstance(f, Iff)
+        if _holds_iff(f.left) or _holds_iff(f.right):
+            left, right = self.literal(f.left), self.literal(f.right)
+            if positive:
+                return [frozenset((-left, right)), frozenset((left, -right))]
+            return [frozenset((left, right)), frozenset((-left, -right))]
+        if positive:
+            return self.check(_conj([
+                _disj([self.cnf(f.left, False), self.cnf(f.right, True)], fresh),
+                _disj([self.cnf(f.left, True), self.cnf(f.right, False)], fresh),
+            ]))
+        return self.check(_conj([
+            _disj([self.cnf(f.left, True), self.cnf(f.right, True)], fresh),
+            _disj([self.cnf(f.left, False), self.cnf(f.right, False)], fresh),
+        ]))
+
+
+def _holds_iff(formula: Formula) -> bool:
+    stack = [formula]
+    while stack:
+        f = stack.pop()
+        if isinstance(f, Iff):
+            return True
+        if isinstance(f, Not):
+            stack.append(f.arg)
+        elif isinstance(f, (And, Or)):
+            stack.extend(f.args)
+        elif isinstance(f, Implies):
+            stack += [f.left, f.right]
+    return False
+
+
 def to_clauses(
     formula: Formula,
     atom: Callable[[str], int],
@@ -116,9 +232,11 @@ def to_clauses(
 ) -> list[tuple[int, ...]]:
     """CNF clauses (DIMACS literals) equivalent (or equisatisfiable) to ``formula``.
 
-    ``atom`` interns an atom name, ``fresh`` makes an auxiliary atom.
+    ``atom`` interns an atom name, ``fresh`` makes an auxiliary atom.  Raises
+    :class:`~mbd.errors.ModelError` past :data:`MAX_CLAUSES` clauses.
     """
-    clauses = _cnf(formula, True, atom, fresh)
+    conversion = _Conversion(atom, fresh)
+    clauses = conversion.cnf(formula, True) + conversion.definitions
     out: list[tuple[int, ...]] = []
     seen: set[frozenset[int]] = set()
     for clause in clauses:
@@ -128,39 +246,6 @@ def to_clauses(
             seen.add(clause)
             out.append(tuple(sorted(clause, key=lambda lit: (abs(lit), lit))))
     return out
-
-
-def _cnf(f: Formula, positive: bool, atom: Callable[[str], int], fresh: Callable[[], int]) -> _Clauses:
-    """CNF of ``f`` (``positive``) or of ``not f``, pushing negations inward."""
-    if isinstance(f, Atom):
-        lit = atom(f.name)
-        return [frozenset((lit if positive else -lit,))]
-    if isinstance(f, Const):
-        return list(_TRUE) if f.value == positive else list(_FALSE)
-    if isinstance(f, Not):
-        return _cnf(f.arg, not positive, atom, fresh)
-    if isinstance(f, And):
-        if positive:
-            return _conj([_cnf(a, True, atom, fresh) for a in f.args])
-        return _disj([_cnf(a, False, atom, fresh) for a in f.args], fresh)
-    if isinstance(f, Or):
-        if positive:
-            return _disj([_cnf(a, True, atom, fresh) for a in f.args], fresh)
-        return _conj([_cnf(a, False, atom, fresh) for a in f.args])
-    if isinstance(f, Implies):
-        if positive:
-            return _disj([_cnf(f.left, False, atom, fresh), _cnf(f.right, True, atom, fresh)], fresh)
-        return _conj([_cnf(f.left, True, atom, fresh), _cnf(f.right, False, atom, fresh)])
-    # Iff
-    if positive:
-        return _conj([
-            _disj([_cnf(f.left, False, atom, fresh), _cnf(f.right, True, atom, fresh)], fresh),
-            _disj([_cnf(f.left, True, atom, fresh), _cnf(f.right, False, atom, fresh)], fresh),
-        ])
-    return _conj([
-        _disj([_cnf(f.left, True, atom, fresh), _cnf(f.right, True, atom, fresh)], fresh),
-        _disj([_cnf(f.left, False, atom, fresh), _cnf(f.right, False, atom, fresh)], fresh),
-    ])
 
 
 def _conj(parts: list[_Clauses]) -> _Clauses:

@@ -8,6 +8,13 @@ not symbols, because ``<`` must be escaped in XML.
 
 Atom names are canonical: ``f(a,b)`` whatever the spacing, so that an
 observation file may write ``correct( e )`` or ``correct(e)``.
+
+The parser recurses only into parentheses, at most :data:`MAX_PARENTHESES` deep;
+chains of ``not`` and of binary operators are read in loops (a run of ``not`` is
+folded by parity), and a formula nested deeper than :data:`MAX_FORMULA_DEPTH`
+operators is refused, so that no rule, however written, exhausts the stack of
+the parser or of the clause conversion.  Rules are at most :data:`MAX_RULE_CHARS`
+characters long.
 """
 
 from __future__ import annotations
@@ -15,10 +22,26 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from mbd.errors import RuleSyntaxError
-from mbd.logic.formula import And, Atom, Const, Formula, Iff, Implies, Not, Or
+from mbd.errors import RuleSyntaxError, quoted
+from mbd.logic.formula import And, Atom, Const, Formula, Iff, Implies, Not, Or, depth_of
 
-__all__ = ["parse_rule", "parse_atom", "canonical_atom", "NAME_PATTERN", "KEYWORDS"]
+__all__ = [
+    "parse_rule",
+    "parse_atom",
+    "canonical_atom",
+    "NAME_PATTERN",
+    "KEYWORDS",
+    "MAX_PARENTHESES",
+    "MAX_FORMULA_DEPTH",
+    "MAX_RULE_CHARS",
+]
+
+#: Deepest nesting of parentheses in a rule.
+MAX_PARENTHESES = 64
+#: Deepest nesting of operators in a parsed rule.
+MAX_FORMULA_DEPTH = 256
+#: Longest rule text (characters).
+MAX_RULE_CHARS = 100_000
 
 NAME_PATTERN = r"[A-Za-z_][A-Za-z0-9_.\-]*|[0-9]+"
 _NAME = re.compile(NAME_PATTERN)
@@ -53,7 +76,7 @@ def _tokenize(text: str, source: str | None, line: int | None) -> list[_Token]:
         match = _TOKEN.match(text, pos)
         if match is None or match.end() == pos:
             ln, col = _position(text, pos, line)
-            raise RuleSyntaxError(f"unexpected character {text[pos]!r} in rule {text.strip()!r}", source, ln, col)
+            raise RuleSyntaxError(f"unexpected character {text[pos]!r} in rule {quoted(text)}", source, ln, col)
         kind = "name" if match.group("name") else "punct"
         start = match.start(kind)
         tokens.append(_Token(kind, match.group(kind), start))
@@ -65,12 +88,15 @@ class _Parser:
         self.text = text
         self.source = source
         self.line = line
+        if len(text) > MAX_RULE_CHARS:
+            raise RuleSyntaxError(f"a rule of {len(text)} characters is over the limit of {MAX_RULE_CHARS}", source, line)
         self.tokens = _tokenize(text, source, line)
         self.pos = 0
+        self.parentheses = 0
 
     def error(self, message: str, token: _Token) -> RuleSyntaxError:
         ln, col = _position(self.text, token.offset, self.line)
-        return RuleSyntaxError(f"{message} in rule {' '.join(self.text.split())!r}", self.source, ln, col)
+        return RuleSyntaxError(f"{message} in rule {quoted(self.text)}", self.source, ln, col)
 
     def peek(self) -> _Token:
         return self.tokens[self.pos]
@@ -90,14 +116,17 @@ class _Parser:
     def expect_punct(self, punct: str) -> None:
         token = self.take()
         if token.kind != "punct" or token.text != punct:
-            found = "end of rule" if token.kind == "end" else repr(token.text)
+            found = "end of rule" if token.kind == "end" else quoted(token.text)
             raise self.error(f"expected {punct!r}, found {found}", token)
 
     def parse(self) -> Formula:
         formula = self.iff()
         token = self.peek()
         if token.kind != "end":
-            raise self.error(f"unexpected {token.text!r}", token)
+            raise self.error(f"unexpected {quoted(token.text)}", token)
+        depth = depth_of(formula)
+        if depth > MAX_FORMULA_DEPTH:
+            raise self.error(f"the rule nests {depth} operators deep, over the limit of {MAX_FORMULA_DEPTH}", self.tokens[0])
         return formula
 
     def iff(self) -> Formula:
@@ -107,10 +136,13 @@ class _Parser:
         return left
 
     def implies(self) -> Formula:
-        left = self.disjunction()
-        if self.accept_word("implies"):
-            return Implies(left, self.implies())
-        return left
+        operands = [self.disjunction()]
+        while self.accept_word("implies"):
+            operands.append(self.disjunction())
+        formula = operands.pop()
+        while operands:  # right-associative
+            formula = Implies(operands.pop(), formula)
+        return formula
 
     def disjunction(self) -> Formula:
         args = [self.conjunction()]
@@ -125,26 +157,32 @@ class _Parser:
         return args[0] if len(args) == 1 else And(tuple(args))
 
     def negation(self) -> Formula:
-        if self.accept_word("not"):
-            return Not(self.negation())
-        return self.primary()
+        count = 0
+        while self.accept_word("not"):
+            count += 1
+        inner = self.primary()
+        return Not(inner) if count % 2 else inner
 
     def primary(self) -> Formula:
         token = self.take()
         if token.kind == "punct" and token.text == "(":
+            self.parentheses += 1
+            if self.parentheses > MAX_PARENTHESES:
+                raise self.error(f"parentheses nested over {MAX_PARENTHESES} deep", token)
             inner = self.iff()
             self.expect_punct(")")
+            self.parentheses -= 1
             return inner
         if token.kind == "end":
             raise self.error("unexpected end of rule", token)
         if token.kind != "name":
-            raise self.error(f"unexpected {token.text!r}", token)
+            raise self.error(f"unexpected {quoted(token.text)}", token)
         if token.text == "true":
             return Const(True)
         if token.text == "false":
             return Const(False)
         if token.text in KEYWORDS:
-            raise self.error(f"unexpected {token.text!r}", token)
+            raise self.error(f"unexpected {quoted(token.text)}", token)
         name = token.text
         nxt = self.peek()
         if nxt.kind == "punct" and nxt.text == "(":
@@ -153,14 +191,14 @@ class _Parser:
             while True:
                 arg = self.take()
                 if arg.kind != "name" or arg.text in KEYWORDS:
-                    found = "end of rule" if arg.kind == "end" else repr(arg.text)
+                    found = "end of rule" if arg.kind == "end" else quoted(arg.text)
                     raise self.error(f"expected an argument name, found {found}", arg)
                 args.append(arg.text)
                 sep = self.take()
                 if sep.kind == "punct" and sep.text == ")":
                     break
                 if not (sep.kind == "punct" and sep.text == ","):
-                    found = "end of rule" if sep.kind == "end" else repr(sep.text)
+                    found = "end of rule" if sep.kind == "end" else quoted(sep.text)
                     raise self.error(f"expected ',' or ')', found {found}", sep)
             name = f"{name}({','.join(args)})"
         return Atom(name)
@@ -175,7 +213,7 @@ def parse_atom(text: str, source: str | None = None, line: int | None = None) ->
     """The canonical name of a single atom such as ``correct( MotionDelta )``."""
     formula = _Parser(text, source, line).parse()
     if not isinstance(formula, Atom):
-        raise RuleSyntaxError(f"{text!r} is not a single atom", source, line)
+        raise RuleSyntaxError(f"{quoted(text)} is not a single atom", source, line)
     return formula.name
 
 

@@ -22,6 +22,7 @@ weak-fault-model clauses (:mod:`mbd.models.gates`); value components a
 
 from __future__ import annotations
 
+from mbd.errors import ModelError, quoted
 from mbd.logic.formula import to_clauses
 from mbd.logic.theory import Theory, ValueConstraint
 from mbd.models.gates import encode_gate
@@ -63,7 +64,13 @@ def compile_model(model: Model) -> Theory:
         theory.add_clause((-cp, okp))
         theory.add_clause((cp, -okp))
     for rule in model.rules:
-        clauses = to_clauses(rule.formula, theory.atom, lambda: theory.fresh("_r"))  # type: ignore[arg-type]
+        try:
+            clauses = to_clauses(rule.formula, theory.atom, lambda: theory.fresh("_r"))  # type: ignore[arg-type]
+        except ModelError as error:
+            where = rule.location
+            raise ModelError(
+                f"{error.message}: {quoted(rule.text)}", where.source if where else None, where.line if where else None
+            ) from None
         if rule.guard is not None:
             ab = theory.ab[theory.component_index[rule.guard]]
             clauses = [(ab, *c) for c in clauses]
