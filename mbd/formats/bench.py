@@ -13,6 +13,7 @@ import re
 from pathlib import Path
 
 from mbd.errors import ModelError
+from mbd.formats.input_file import read_input_text
 from mbd.models.model import GATE_TYPES, Component, Location, Model
 
 __all__ = ["read_bench", "parse_bench", "BENCH_GATE_TYPES"]
@@ -31,11 +32,7 @@ _NET_ONLY = re.compile(rf"^{_NET}$")
 
 def read_bench(path: str) -> Model:
     """Read a ``.bench`` file; raises :class:`ModelError` naming file and line."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"cannot read netlist: {exc}", path) from exc
-    return parse_bench(text, path)
+    return parse_bench(read_input_text(path, "a netlist", ModelError), path)
 
 
 def parse_bench(text: str, source: str = "<input>") -> Model:

@@ -27,6 +27,7 @@ from typing import Iterable
 from lxml import etree
 
 from mbd.errors import ModelError, ObservationError
+from mbd.formats.input_file import read_input, read_input_text
 from mbd.models.model import Component, Location, Model
 
 __all__ = [
@@ -66,15 +67,19 @@ def gate_type(dxc_type: str) -> tuple[str, int] | None:
 
 
 def _parse_xml(path: str) -> etree._ElementTree:
+    data = read_input(path, "a system catalog", ModelError)
+    doctype = re.search(rb"<!DOCTYPE", data)
+    if doctype is not None:
+        line = data.count(b"\n", 0, doctype.start()) + 1
+        raise ModelError("a system catalog may not have a DOCTYPE (no DTD or entities)", path, line)
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False,
                              huge_tree=True, remove_comments=True)
     try:
-        tree = etree.parse(path, parser)
-    except OSError as exc:
-        raise ModelError(f"cannot read system catalog: {exc}", path) from exc
+        tree = etree.ElementTree(etree.fromstring(data, parser, base_url=path))
     except etree.XMLSyntaxError as exc:
-        line = exc.position[0] if exc.position else None
-        raise ModelError(f"not well-formed XML: {exc.msg}", path, line) from exc
+        where: int | None = exc.lineno or (exc.position[0] if exc.position else None)
+        message = re.sub(r",? line \d+, column \d+", "", exc.msg or "malformed XML").strip()
+        raise ModelError(f"not well-formed XML: {message}", path, where or None) from None
     if tree.docinfo.doctype:
         raise ModelError("a system catalog may not have a DOCTYPE (no DTD or entities)", path, 1)
     return tree
@@ -310,10 +315,7 @@ def _parse_group(body: str, source: str, line: int) -> AmbiguityGroup:
 
 def read_scenario_file(path: str) -> Scenario:
     """Parse every statement of a ``.scn`` file; raises :class:`ObservationError` naming the line."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ObservationError(f"cannot read scenario: {exc}", path) from exc
+    text = read_input_text(path, "a scenario", ObservationError)
     scenario = Scenario(source=path)
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()

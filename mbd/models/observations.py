@@ -11,10 +11,11 @@ from __future__ import annotations
 import json
 import os
 from fractions import Fraction
-from pathlib import Path
 from typing import Any, Mapping
 
-from mbd.errors import ObservationError
+from mbd.errors import ObservationError, quoted
+from mbd.formats import strict_json
+from mbd.formats.input_file import read_input_text
 from mbd.logic.rules import canonical_atom
 from mbd.logic.theory import Theory
 
@@ -30,6 +31,12 @@ def _line_of(text: str, key: str) -> int | None:
     if at < 0:
         at = text.find(key)
     return None if at < 0 else text.count("\n", 0, at) + 1
+
+
+def _first_line(text: str) -> int:
+    """The line of the first character that is not white space (where the top-level value starts)."""
+    stripped = len(text) - len(text.lstrip())
+    return text.count("\n", 0, stripped) + 1
 
 
 def _number(value: Any) -> Fraction:
@@ -51,30 +58,30 @@ def validate_observations(
             atom = index.get(key) if isinstance(key, str) else None
             if atom is not None and atom not in abs_ and key[0] != "_" and key not in ports:
                 if out.get(key, value) != value:
-                    raise ObservationError(f"observation {key!r} is given twice with different values", source,
+                    raise ObservationError(f"observation {quoted(key)} is given twice with different values", source,
                                            _line_of(text, key) if text is not None else None)
                 out[key] = value
                 continue
         line = _line_of(text, key) if text is not None else None
         if not isinstance(key, str):
-            raise ObservationError(f"observation name {key!r} is not a string", source, line)
+            raise ObservationError(f"observation name {quoted(key)} is not a string", source, line)
         name = canonical_atom(key)
         if name in theory.value_ports:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ObservationError(f"value port {key!r} needs a number, not {json.dumps(value)}", source, line)
+                raise ObservationError(f"value port {quoted(key)} needs a number, not {quoted(json.dumps(value))}", source, line)
             if isinstance(value, float) and (value != value or value in (float("inf"), float("-inf"))):
-                raise ObservationError(f"value port {key!r} has no finite value", source, line)
+                raise ObservationError(f"value port {quoted(key)} has no finite value", source, line)
             out[name] = _number(value)
             continue
         atom = theory.index.get(name)
         if atom is None or name.startswith("_"):
-            raise ObservationError(f"unknown atom {key!r}: the model {theory.name!r} has no such atom", source, line)
+            raise ObservationError(f"unknown atom {quoted(key)}: the model {quoted(theory.name)} has no such atom", source, line)
         if atom in abs_:
-            raise ObservationError(f"{key!r} is a diagnosis atom, not an observation", source, line)
+            raise ObservationError(f"{quoted(key)} is a diagnosis atom, not an observation", source, line)
         if not isinstance(value, bool):
-            raise ObservationError(f"observation {key!r} needs true or false, not {json.dumps(value)}", source, line)
+            raise ObservationError(f"observation {quoted(key)} needs true or false, not {quoted(json.dumps(value))}", source, line)
         if name in out and out[name] != value:
-            raise ObservationError(f"observation {key!r} is given twice with different values", source, line)
+            raise ObservationError(f"observation {quoted(key)} is given twice with different values", source, line)
         out[name] = value
     return out
 
@@ -88,27 +95,16 @@ def load_observations(path: str | os.PathLike[str], theory: Theory) -> Observati
         scenario = read_scenario_file(source)
         check_sensors(scenario, theory.index)  # an unknown sensor is named with its line
         return validate_observations(scenario.observations, theory, source)
+    text = read_input_text(path, "an observation file", ObservationError)
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ObservationError("file not found", source) from None
-    except IsADirectoryError:
-        raise ObservationError("is a folder, not an observation file", source) from None
-    except UnicodeDecodeError:
-        raise ObservationError("not a UTF-8 text file", source) from None
-    except OSError as exc:
-        raise ObservationError(f"cannot read file: {exc.strerror}", source) from None
-    try:
-        data = json.loads(text, object_pairs_hook=_no_duplicates)
+        data = strict_json.loads(text, source, ObservationError, object_pairs_hook=_no_duplicates)
     except _DuplicateKey as exc:
-        raise ObservationError(f"observation {exc.key!r} is given twice", source, _line_of(text, exc.key)) from None
-    except json.JSONDecodeError as exc:
-        raise ObservationError(f"not valid JSON: {exc.msg}", source, exc.lineno, exc.colno) from None
+        raise ObservationError(f"observation {quoted(exc.key)} is given twice", source, _line_of(text, exc.key)) from None
     if not isinstance(data, dict) or "observations" not in data:
-        raise ObservationError('expected a JSON object {"observations": {...}}', source, 1)
+        raise ObservationError('expected a JSON object {"observations": {...}}', source, _first_line(text))
     unknown = [k for k in data if k != "observations"]
     if unknown:
-        raise ObservationError(f"unknown top-level key {unknown[0]!r}", source, _line_of(text, unknown[0]))
+        raise ObservationError(f"unknown top-level key {quoted(unknown[0])}", source, _line_of(text, unknown[0]))
     raw = data["observations"]
     if not isinstance(raw, dict):
         raise ObservationError('"observations" must be an object of atom names', source, _line_of(text, "observations"))

@@ -22,7 +22,8 @@ from typing import Iterable, Iterator
 import networkx as nx
 from lxml import etree
 
-from mbd.errors import ModelError
+from mbd.errors import ModelError, quoted
+from mbd.formats.input_file import is_regular_file, read_input
 from mbd.logic.formula import Formula, substitute
 from mbd.logic.rules import NAME_PATTERN, parse_rule
 from mbd.models.model import (
@@ -59,14 +60,7 @@ def check_name(name: str | None, what: str, loc: Location) -> str:
 def parse_xml(path: str | os.PathLike[str]) -> etree._ElementTree:
     """Parse an XML file safely: no DTD, no entities, no network; errors name file and line."""
     source = str(path)
-    try:
-        data = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise ModelError("file not found", source) from None
-    except IsADirectoryError:
-        raise ModelError("is a folder, not a model file", source) from None
-    except OSError as exc:
-        raise ModelError(f"cannot read file: {exc.strerror}", source) from None
+    data = read_input(path, "a model file", ModelError)
     doctype = re.search(rb"<!DOCTYPE", data)
     if doctype is not None:
         line = data[: doctype.start()].count(b"\n") + 1
@@ -132,7 +126,10 @@ class _Reader:
 
     # -- files -----------------------------------------------------------------------
     def read(self, path: Path, include_loc: Location | None = None) -> None:
-        resolved = path.resolve()
+        try:
+            resolved = path.resolve()
+        except (OSError, RuntimeError) as exc:
+            raise ModelError(f"cannot resolve the path: {exc}", str(path)) from None
         if resolved in self.stack:
             loc = include_loc or Location(str(path))
             raise ModelError(f"include cycle: {path} includes itself", loc.source, loc.line)
@@ -167,7 +164,7 @@ class _Reader:
             if not _NAME.match(library):
                 raise ModelError(f"library name {library!r} is not a valid name", loc.source, loc.line)
             target = LIBRARY_DIR / f"{library}.xml"
-            if not target.is_file():
+            if not is_regular_file(target):
                 known = ", ".join(sorted(p.stem for p in LIBRARY_DIR.glob("*.xml")))
                 raise ModelError(f"unknown library {library!r} (known: {known})", loc.source, loc.line)
             self.read(target, loc)
@@ -178,14 +175,17 @@ class _Reader:
         if os.path.isabs(href):
             raise ModelError(f"include {href!r} is an absolute path; only relative paths are allowed",
                              loc.source, loc.line)
-        folder = path.resolve().parent
-        target = (folder / href).resolve()
+        try:
+            folder = path.resolve().parent
+            target = (folder / href).resolve()
+        except (OSError, RuntimeError) as exc:  # a symlink loop, a name too long
+            raise ModelError(f"include {quoted(href)} cannot be resolved: {exc}", loc.source, loc.line) from None
         try:
             target.relative_to(folder)
         except ValueError:
-            raise ModelError(f"include {href!r} leaves the folder of the including file", loc.source, loc.line) from None
-        if not target.is_file():
-            raise ModelError(f"included file {href!r} not found", loc.source, loc.line)
+            raise ModelError(f"include {quoted(href)} leaves the folder of the including file", loc.source, loc.line) from None
+        if not is_regular_file(target):
+            raise ModelError(f"included file {quoted(href)} not found or not a regular file", loc.source, loc.line)
         self.read(target, loc)
 
     # -- elements -----------------------------------------------------------------------
@@ -405,6 +405,8 @@ def load_model(path: str | os.PathLike[str]) -> Model:
 
 def _peek_root(path: Path) -> str:
     """The local name of the root element, or "" when it cannot be seen cheaply."""
+    if not is_regular_file(path):
+        return ""  # the reader that follows says what is wrong with it
     try:
         with path.open("rb") as handle:
             head = handle.read(8192)
