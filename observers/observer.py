@@ -23,7 +23,8 @@ import re
 from collections import deque
 from typing import Any, Callable, ClassVar, Mapping, TypeVar
 
-from mbd.errors import ModelError
+from mbd.errors import ModelError, quoted
+from mbd.formats.numbers import decimal_number, integer
 from mbd.models.model import Declaration, Model
 
 __all__ = [
@@ -196,12 +197,10 @@ class Observer:
         raw = self.optional(attribute)
         if raw is None:
             return self._default(attribute, default)
-        try:
-            value = float(raw)
-        except ValueError:
-            raise self.error(f"{attribute}={raw!r} is not a number") from None
-        if value != value or value in (float("inf"), float("-inf")):
-            raise self.error(f"{attribute}={raw!r} is not a finite number")
+        found = decimal_number(raw)
+        if found is None:
+            raise self.error(f"{attribute}={quoted(raw)} is not a number (a finite decimal)")
+        value = found
         if positive and value <= 0:
             raise self.error(f"{attribute}={raw!r} must be greater than 0")
         if minimum is not None and value < minimum:
@@ -219,10 +218,10 @@ class Observer:
         raw = self.optional(attribute)
         if raw is None:
             return self._default(attribute, default)
-        try:
-            value = int(raw, 0)
-        except ValueError:
-            raise self.error(f"{attribute}={raw!r} is not an integer") from None
+        found = integer(raw)
+        if found is None:
+            raise self.error(f"{attribute}={quoted(raw)} is not an integer")
+        value = found
         if minimum is not None and value < minimum:
             raise self.error(f"{attribute}={raw!r} must be at least {minimum}")
         return value

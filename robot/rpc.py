@@ -41,7 +41,6 @@ from __future__ import annotations
 import json
 import math
 import queue
-import re
 import threading
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
@@ -49,6 +48,7 @@ from typing import Any, Callable, Mapping
 import zenoh
 
 from mbd.errors import MbdError
+from mbd.formats import strict_json
 
 __all__ = [
     "MAX_REQUEST_BYTES",
@@ -81,7 +81,7 @@ MAX_REPLY_BYTES = 1024 * 1024
 #: Deepest nesting of arrays and objects accepted in a request or an answer.
 MAX_DEPTH = 16
 #: Longest integer literal accepted in a request (digits).
-MAX_INT_DIGITS = 100
+MAX_INT_DIGITS = strict_json.MAX_INT_DIGITS
 #: Longest a caller may wait for one answer (seconds).
 MAX_TIMEOUT = 600.0
 #: Requests a server queues before it refuses new ones.
@@ -114,46 +114,14 @@ class Answer:
 #: A request handler: the parsed request object in, the answer object out; raising answers with an error.
 Handler = Callable[[dict[str, Any]], "Mapping[str, Any] | Answer"]
 
-_STRINGS = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
-_BRACKETS = re.compile(rb"[\[\]{}]")
-
-
 def _one_line(text: str, limit: int = MAX_ERROR_CHARS) -> str:
     text = " ".join(text.split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def json_depth(data: bytes) -> int:
-    """The deepest nesting of arrays and objects in ``data``, measured without parsing it.
-
-    Brackets inside strings do not count; unbalanced brackets count as opened, so the
-    figure is an upper bound on what a parser would recurse into.
-    """
-    depth = deepest = 0
-    for match in _BRACKETS.finditer(_STRINGS.sub(b'""', data)):
-        if match.group() in (b"[", b"{"):
-            depth += 1
-            deepest = max(deepest, depth)
-        else:
-            depth = max(0, depth - 1)
-    return deepest
-
-
-def _refuse_constant(name: str) -> Any:
-    raise BadRequest(f"{name} is not a number JSON allows")
-
-
-def _strict_int(text: str) -> int:
-    if len(text.lstrip("-")) > MAX_INT_DIGITS:
-        raise BadRequest(f"an integer of {len(text)} digits is too long (at most {MAX_INT_DIGITS})")
-    return int(text)
-
-
-def _strict_float(text: str) -> float:
-    value = float(text)
-    if not math.isfinite(value):
-        raise BadRequest(f"the number {text[:20]} is out of range")
-    return value
+    """The deepest nesting of arrays and objects in ``data``, measured without parsing it."""
+    return strict_json.json_depth(data)[0]
 
 
 def parse_request(data: bytes, max_bytes: int = MAX_REQUEST_BYTES, max_depth: int = MAX_DEPTH) -> dict[str, Any]:
@@ -165,18 +133,15 @@ def parse_request(data: bytes, max_bytes: int = MAX_REQUEST_BYTES, max_depth: in
         raise BadRequest(f"the request is {len(data)} bytes, over the limit of {max_bytes}")
     if not data.strip():
         return {}
-    depth = json_depth(data)
+    depth, _ = strict_json.json_depth(data, max_depth)
     if depth > max_depth:
-        raise BadRequest(f"the request nests {depth} deep, over the limit of {max_depth}")
+        raise BadRequest(f"the request nests deeper than the limit of {max_depth}")
     try:
-        text = data.decode("utf-8")
-        value = json.loads(
-            text, parse_constant=_refuse_constant, parse_int=_strict_int, parse_float=_strict_float
-        )
+        value = strict_json.parse(data.decode("utf-8"), max_depth)
     except UnicodeDecodeError:
         raise BadRequest("the request is not UTF-8") from None
-    except json.JSONDecodeError as error:
-        raise BadRequest(f"the request is not JSON: {error.msg} at character {error.pos}") from None
+    except strict_json.JsonInputError as error:
+        raise BadRequest(f"the request is refused: {error.message} (character {error.offset})") from None
     if not isinstance(value, dict):
         raise BadRequest(f"the request must be a JSON object, not {type(value).__name__}")
     return value

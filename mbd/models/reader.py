@@ -24,6 +24,7 @@ from lxml import etree
 
 from mbd.errors import ModelError, quoted
 from mbd.formats.input_file import is_regular_file, read_input
+from mbd.formats.numbers import whole_number
 from mbd.logic.formula import Formula, substitute
 from mbd.logic.rules import NAME_PATTERN, parse_rule
 from mbd.models.model import (
@@ -241,10 +242,10 @@ class _Reader:
         processes: int | None = None
         if element.get("processes") is not None:
             text = element.get("processes", "")
-            if not text.isdigit():
-                raise ModelError(f"processes={text!r} of component {name!r} is not a whole number",
+            processes = whole_number(text)
+            if processes is None:
+                raise ModelError(f"processes={quoted(text)} of component {name!r} is not a whole number",
                                  loc.source, loc.line)
-            processes = int(text)
         ctype = element.get("type")
         outputs: list[Output] = []
         for child, cloc in self._children(element, "output", {"connection"}, f"component {name!r}", loc.source):

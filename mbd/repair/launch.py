@@ -33,7 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from mbd.errors import RepairError
+from mbd.errors import RepairError, quoted
+from mbd.formats.numbers import decimal_number, whole_number
 from mbd.models.model import Declaration, Location, Model
 
 __all__ = ["Readiness", "LaunchSpec", "parse_launch_specs", "parse_readiness", "resolve_command"]
@@ -127,10 +128,9 @@ def _error(message: str, location: Location | None, model: Model) -> RepairError
 
 
 def _seconds(text: str, what: str, location: Location | None, model: Model, allow_zero: bool = False) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise _error(f"{what} must be a number of seconds, not {text!r}", location, model) from None
+    value = decimal_number(text)
+    if value is None:
+        raise _error(f"{what} must be a number of seconds, not {quoted(text)}", location, model)
     if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         raise _error(f"{what} must be a positive number of seconds, not {text!r}", location, model)
     return value
@@ -197,10 +197,7 @@ def _parse_one(decl: Declaration, model: Model) -> LaunchSpec:
         declared = model.components.get(component)
         processes = declared.processes if declared is not None and declared.processes else 1
     else:
-        try:
-            processes = int(processes_text)
-        except ValueError:
-            processes = 0
+        processes = whole_number(processes_text) or 0
         if processes < 1:
             raise _error(f"processes must be a whole number of at least 1, not {processes_text!r}", loc, model)
     stop_timeout = _seconds(attrs.get("stop-timeout-s", "2"), "stop-timeout-s", loc, model, allow_zero=True)

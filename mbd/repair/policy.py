@@ -31,7 +31,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
-from mbd.errors import RepairError
+from mbd.errors import RepairError, quoted
+from mbd.formats.numbers import decimal_number, whole_number
 from mbd.models.model import Declaration, Location, Model
 
 __all__ = ["Budget", "SafeAction", "RepairPolicy", "parse_policy", "SAFE_ACTION_KINDS"]
@@ -114,10 +115,8 @@ def _seconds(decl: Declaration, name: str, model: Model, allow_zero: bool = Fals
     text = decl.attributes.get(name)
     if text is None:
         raise _error(f"<{decl.tag}> needs a {name} attribute", decl.location, model)
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
+    found = decimal_number(text)
+    value = math.nan if found is None else found
     if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         raise _error(f"<{decl.tag}> {name} must be a positive number of seconds, not {text!r}", decl.location, model)
     return value
@@ -172,11 +171,12 @@ def parse_policy(model: Model) -> RepairPolicy:
             _check_attributes(child, {"component", "restarts", "within-s"}, model)
             name = _component(child, model)
             text = child.attributes.get("restarts")
-            if text is None or not text.isdigit():
+            restarts = whole_number(text)
+            if restarts is None:
                 raise _error(
-                    f"<budget> restarts must be a whole number (0 or more), not {text!r}", child.location, model
+                    f"<budget> restarts must be a whole number (0 or more), not {quoted(text)}", child.location, model
                 )
-            budget = Budget(int(text), _seconds(child, "within-s", model), name, child.location)
+            budget = Budget(restarts, _seconds(child, "within-s", model), name, child.location)
             if name is None:
                 if stack is not None:
                     raise _duplicate("a budget", None, child, model)
