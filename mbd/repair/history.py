@@ -43,6 +43,8 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from mbd.errors import RepairError
+from mbd.formats import strict_json
+from mbd.formats.input_file import read_input_text
 
 __all__ = ["HistoryEntry", "RepairHistory", "atomic_write_text"]
 
@@ -145,22 +147,16 @@ class RepairHistory:
         self.path = Path(path) if path is not None else None
         self._lock = threading.Lock()
         self._entries: list[HistoryEntry] = []
-        if self.path is not None and self.path.exists():
+        if self.path is not None and os.path.lexists(self.path):
             self._entries = self._read(self.path)
 
     @staticmethod
     def _read(path: Path) -> list[HistoryEntry]:
         source = str(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as error:
-            raise RepairError(f"cannot read history: {error.strerror}", source) from None
+        text = read_input_text(path, "a repair history", RepairError)
         if not text.strip():
             return []
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise RepairError(f"history is not JSON: {error.msg}", source, error.lineno, error.colno) from None
+        data = strict_json.loads(text, source, RepairError)
         if isinstance(data, list):  # the short form a person writes: restart sets tried
             data = {"entries": [{"restart_set": item} if isinstance(item, list) else item for item in data]}
         if not isinstance(data, dict) or not isinstance(data.get("entries"), list):
