@@ -28,6 +28,7 @@ from lxml import etree
 
 from mbd.errors import ModelError, ObservationError
 from mbd.formats.input_file import read_input, read_input_text
+from mbd.formats.numbers import decimal_number
 from mbd.models.model import Component, Location, Model
 
 __all__ = [
@@ -50,7 +51,7 @@ _NS = "{" + DXC_NAMESPACE + "}"
 _NET_TYPES = frozenset({"port", "probe", "wire"})
 #: Fixed-name DXC gate types; ``and2``, ``nand9``, ``xor2`` ... are parsed by :func:`gate_type`.
 DXC_GATE_TYPES: dict[str, str] = {"inverter": "not", "buffer": "buf", "not": "not", "buf": "buf"}
-_WIDE = re.compile(r"^(and|or|nand|nor|xor|xnor)(\d+)$")
+_WIDE = re.compile(r"^(and|or|nand|nor|xor|xnor)([0-9]{1,6})$")
 
 
 def gate_type(dxc_type: str) -> tuple[str, int] | None:
@@ -292,7 +293,7 @@ def _parse_group(body: str, source: str, line: int) -> AmbiguityGroup:
     head, sep, tail = body.partition("diagnoses")
     if not sep:
         raise ObservationError("malformed ambiguityGroup: no 'diagnoses = { ... }'", source, line)
-    mc = re.search(r"minCardinality\s*=\s*(-?\d+)", head)
+    mc = re.search(r"minCardinality\s*=\s*(-?[0-9]{1,9})\b", head)
     min_card = int(mc.group(1)) if mc else None
     tail = tail.strip()
     if not tail.startswith("="):
@@ -340,9 +341,10 @@ def read_scenario_file(path: str) -> Scenario:
             scenario.truth = _parse_group(body, path, number)
         elif keyword == "normalizationFactor":
             value = re.search(r"=\s*([0-9.eE+-]+)", body)
-            if not value:
+            factor = decimal_number(value.group(1)) if value else None
+            if factor is None:
                 raise ObservationError("malformed normalizationFactor", path, number)
-            scenario.normalization = float(value.group(1))
+            scenario.normalization = factor
     if not scenario.sensors:
         raise ObservationError("scenario has no sensors statement", path)
     return scenario

@@ -38,10 +38,11 @@ ErrorClass = Callable[..., MbdError]
 class JsonInputError(ValueError):
     """A JSON text refused by :func:`parse`: ``message`` and the character ``offset`` it is at."""
 
-    def __init__(self, message: str, offset: int) -> None:
+    def __init__(self, message: str, offset: int, literal: str = "") -> None:
         super().__init__(message)
         self.message = message
         self.offset = offset
+        self.literal = literal
 
 
 def json_depth(data: str | bytes, limit: int | None = None) -> tuple[int, int]:
@@ -68,31 +69,29 @@ def json_depth(data: str | bytes, limit: int | None = None) -> tuple[int, int]:
 
 
 def _refuse_constant(name: str) -> Any:
-    raise JsonInputError(f"{name} is not a number JSON allows", -1)
+    raise JsonInputError(f"{name} is not a number JSON allows", -1, name)
 
 
 def _strict_int(text: str) -> int:
     if len(text.lstrip("-")) > MAX_INT_DIGITS:
-        raise JsonInputError(f"an integer of {len(text.lstrip('-'))} digits is too long (at most {MAX_INT_DIGITS})", -1)
+        raise JsonInputError(
+            f"an integer of {len(text.lstrip('-'))} digits is too long (at most {MAX_INT_DIGITS})", -1, text
+        )
     return int(text)
 
 
 def _strict_float(text: str) -> float:
     value = float(text)
     if not math.isfinite(value):
-        raise JsonInputError(f"the number {quoted(text)} is out of range", -1)
+        raise JsonInputError(f"the number {quoted(text)} is out of range", -1, text)
     return value
 
 
 def _locate(text: str, error: JsonInputError) -> int:
-    """Where the refused literal is: the first over-long integer, overflowing number or constant."""
-    if "digits" in error.message:
-        found = re.search(rf"-?\d{{{MAX_INT_DIGITS + 1},}}", text)
-    elif "out of range" in error.message:
-        found = re.search(r"-?\d+(?:\.\d+)?[eE][+-]?\d+", _STRINGS.sub(lambda m: " " * len(m.group()), text))
-    else:
-        found = re.search(r"-?\b(?:NaN|Infinity)\b", _STRINGS.sub(lambda m: " " * len(m.group()), text))
-    return found.start() if found else 0
+    """Where the refused literal first occurs outside a string (0 when it cannot be told)."""
+    blanked = _STRINGS.sub(lambda m: " " * len(m.group()), text)
+    found = blanked.find(error.literal) if error.literal else -1
+    return max(0, found)
 
 
 def parse(text: str, max_depth: int = MAX_DEPTH, **options: Any) -> Any:
