@@ -1,14 +1,19 @@
 """Compile a :class:`~mbd.models.model.Model` into a :class:`~mbd.logic.theory.Theory`.
 
 SAM components follow the seed's computeModel and computeOBSModel (Section 6.2)
-as CONTRACTS.md fixes them, steps 1-5:
+as docs/contracts.md section 1 fixes them, steps 1-5:
 
 1. ``not AB(x) implies ok_num_processes(x)`` for every component x;
 2. ``not AB(x) and ok(e'1) and ... implies ok(e)`` for every e in out(x), over in(x, e);
 3. ``correct(e) implies ok(e)`` and ``not correct(e) implies not ok(e)`` for every connection;
 4. ``correct(e1) and ... and correct(ek) implies not AB(x)`` over out(x), only for an x
-   with at least one output.  The seed adds it for every x; for an x without outputs the
-   empty conjunction would assert ``not AB(x)`` outright and x could never be diagnosed;
+   with at least one output; where x declares ``processes``, the antecedent also holds
+   ``correct_processes(x)``: a component is exonerated only when everything observed
+   of it is correct.  The seed adds the clause for every x; for an x without outputs
+   the empty conjunction would assert ``not AB(x)`` outright and x could never be
+   diagnosed.  Without ``correct_processes(x)`` a process too many while the outputs
+   stay correct (the seed's spawned-process fault, Section 6.5) would contradict the
+   model whatever is assumed faulty;
 5. ``correct_processes(x) implies ok_num_processes(x)`` and
    ``not correct_processes(x) implies not ok_num_processes(x)``.  The seed's step 4 gives
    only the first direction; with only that a process observer could never raise a
@@ -56,7 +61,10 @@ def compile_model(model: Model) -> Theory:
         ab = theory.ab[theory.component_index[component.name]]
         # step 4
         if component.outputs:
-            theory.add_clause((*(-theory.atom(f"correct({o.connection})") for o in component.outputs), -ab))
+            observed = [-theory.atom(f"correct({o.connection})") for o in component.outputs]
+            if component.processes is not None:
+                observed.append(-theory.atom(f"correct_processes({component.name})"))
+            theory.add_clause((*observed, -ab))
         # step 5
         okp = theory.atom(f"ok_num_processes({component.name})")
         cp = theory.atom(f"correct_processes({component.name})")

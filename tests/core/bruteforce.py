@@ -1,7 +1,7 @@
 """An independent brute-force reading of Definition 8, for the property tests.
 
 It shares nothing with the engine but the Model dataclasses: every rule and
-every SAM step (CONTRACTS.md section 1) is turned into clauses by truth table
+every SAM step (docs/contracts.md section 1) is turned into clauses by truth table
 (one blocking clause per falsifying assignment of the formula's atoms, obviously
 correct), and each candidate set D is decided by a plain SAT call with AB(D) and
 not AB(rest) as unit clauses.  Every subset of the components is tried.
@@ -75,7 +75,10 @@ class BruteForce:
             out.append(Iff(Atom(f"correct({e})"), Atom(f"ok({e})")))
         for c in sam:
             if c.outputs:
-                out.append(Implies(And(tuple(Atom(f"correct({o.connection})") for o in c.outputs)), Not(ab(c.name))))
+                seen: list[Formula] = [Atom(f"correct({o.connection})") for o in c.outputs]
+                if c.processes is not None:
+                    seen.append(Atom(f"correct_processes({c.name})"))
+                out.append(Implies(And(tuple(seen)), Not(ab(c.name))))
             out.append(Iff(Atom(f"correct_processes({c.name})"), Atom(f"ok_num_processes({c.name})")))
         for rule in model.rules:
             f: Formula = rule.formula  # type: ignore[assignment]
