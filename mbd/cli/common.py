@@ -8,7 +8,7 @@ from typing import Any
 
 from rich.console import Console
 
-__all__ = ["console", "print_json", "positive_float", "non_negative_int"]
+__all__ = ["console", "print_json", "positive_float", "non_negative_int", "positive_int"]
 
 
 def console() -> Console:
@@ -37,4 +37,12 @@ def non_negative_int(text: str) -> int:
 
     if not text.isdigit():
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number >= 0")
+    return int(text)
+
+
+def positive_int(text: str) -> int:
+    import argparse
+
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number >= 1")
     return int(text)

@@ -6,9 +6,10 @@ import argparse
 
 from rich.markup import escape
 
-from mbd.cli.common import console, non_negative_int, positive_float, print_json
+from mbd.cli.common import console, non_negative_int, positive_float, positive_int, print_json
 from mbd.models.observations import load_observations
 from mbd.models.reader import load_model
+from mbd.provers.select import PROVERS
 from mbd.search.diagnose import ENGINES, Diagnoser, DiagnosisResult
 
 __all__ = ["register", "run", "render_text"]
@@ -26,6 +27,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.add_argument("--max-card", type=non_negative_int, default=None, metavar="K",
                         help="largest diagnosis size to search")
     parser.add_argument("--engine", choices=ENGINES, default="auto")
+    parser.add_argument("--prover", choices=PROVERS, default="auto",
+                        help="consistency checks of hs-dag: LTUR (Horn theories), SAT, or chosen per theory")
+    parser.add_argument("--max-nodes", type=positive_int, default=None, metavar="N",
+                        help="largest number of hitting-set DAG nodes to label (hs-dag)")
     parser.add_argument("--timeout", type=positive_float, default=None, metavar="S",
                         help="seconds; past it the best answer so far is reported with complete false")
     parser.add_argument("--format", choices=("text", "json"), default="text")
@@ -34,10 +39,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 def run(args: argparse.Namespace) -> int:
     model = load_model(args.model)
-    diagnoser = Diagnoser(model, engine=args.engine)
+    diagnoser = Diagnoser(model, engine=args.engine, prover=args.prover)
     observations = load_observations(args.observations, diagnoser.theory)
     result = diagnoser.diagnose(
-        observations, all_minimal=args.all_minimal, max_card=args.max_card, timeout=args.timeout, validated=True
+        observations, all_minimal=args.all_minimal, max_card=args.max_card, timeout=args.timeout,
+        max_nodes=args.max_nodes, validated=True,
     )
     if args.format == "json":
         print_json(result.to_json())
@@ -61,7 +67,7 @@ def render_text(result: DiagnosisResult, all_minimal: bool = False) -> None:
         for diagnosis in result.diagnoses:
             out.print(f"  {escape(_set(diagnosis))}")
     else:
-        out.print(f"[bold yellow]{escape(result.model)}: no diagnosis found[/] within the limits.")
+        out.print(f"[bold yellow]{escape(result.model)}: no diagnosis[/] - {result.why_none}.")
     if result.conflicts:
         out.print("conflicts: " + escape(", ".join(_set(c) for c in result.conflicts)))
     if not result.complete:

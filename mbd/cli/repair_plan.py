@@ -64,7 +64,7 @@ def render_text(result: DiagnosisResult, plan: RepairPlan) -> None:
         out.print(f"[bold green]{escape(result.model)}: no fault[/] - nothing to restart.")
         return
     if not result.diagnoses:
-        out.print(f"[bold yellow]{escape(result.model)}: no diagnosis found[/] within the limits; no repair planned.")
+        out.print(f"[bold yellow]{escape(result.model)}: no diagnosis[/] - {result.why_none}; no repair planned.")
         return
     out.print(
         f"[bold red]{escape(result.model)}: fault diagnosed[/] - diagnoses "

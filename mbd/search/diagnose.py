@@ -34,7 +34,7 @@ MAXSAT_MIN_COMPONENTS = 40
 
 @dataclass
 class DiagnosisResult:
-    """The answer of one diagnosis, in component names (CONTRACTS.md section 4)."""
+    """The answer of one diagnosis, in component names (docs/contracts.md section 4)."""
 
     model: str
     consistent: bool
@@ -45,16 +45,25 @@ class DiagnosisResult:
     stats: dict[str, float | int] = field(default_factory=dict)
 
     @property
-    def found(self) -> bool:
-        """True when at least one diagnosis was found."""
-        return bool(self.diagnoses)
-
-    @property
     def exit_status(self) -> int:
         """0 no fault, 1 fault diagnosed, 3 no diagnosis within the limits."""
         if self.consistent:
             return 0
         return 1 if self.diagnoses else 3
+
+    @property
+    def why_none(self) -> str | None:
+        """Why there is no diagnosis (exit status 3), None when there is one.
+
+        A search that ran to the end and found none proves that the observations
+        contradict the model whatever is assumed faulty; one that a limit stopped
+        proves nothing.
+        """
+        if self.consistent or self.diagnoses:
+            return None
+        if self.complete:
+            return "the observations contradict the model whatever is assumed faulty"
+        return "a limit (cardinality, time or nodes) stopped the search before it found one"
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -131,18 +140,29 @@ class Diagnoser:
         all_minimal: bool = False,
         max_card: int | None = None,
         timeout: float | None = None,
+        max_nodes: int | None = None,
         validated: bool = False,
     ) -> DiagnosisResult:
-        """Diagnose one observation set (names checked unless ``validated``)."""
+        """Diagnose one observation set (names checked unless ``validated``).
+
+        ``max_nodes`` bounds the nodes of the hitting-set DAG (``hs-dag`` only).
+        """
         if max_card is not None and max_card < 0:
             raise UsageError("max-card must be 0 or more")
         if timeout is not None and timeout <= 0:
             raise UsageError("timeout must be positive")
+        limits: dict[str, int] = {}
+        if max_nodes is not None:
+            if max_nodes < 1:
+                raise UsageError("max-nodes must be 1 or more")
+            if not isinstance(self.engine, HsDagEngine):
+                raise UsageError(f"max-nodes bounds the hs-dag engine, not {self.engine_name}")
+            limits["max_nodes"] = max_nodes
         started = time.perf_counter()
         obs: Observations = dict(observations) if validated else self.validate(observations)
         deadline = None if timeout is None else started + timeout
         result: EngineResult = self.engine.diagnose(
-            obs, all_minimal=all_minimal, max_card=max_card, deadline=deadline
+            obs, all_minimal=all_minimal, max_card=max_card, deadline=deadline, **limits
         )
         seconds = time.perf_counter() - started
         diagnoses = _names(self.theory, result.diagnoses)
