@@ -14,6 +14,7 @@ yields them.  The monitor never diagnoses: the supervisor does, from
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from dataclasses import dataclass
@@ -25,7 +26,9 @@ from mbd.models.model import Declaration, Model
 from observers.observer import Clock, Observer
 from observers.registry import Registry, load_registry
 
-__all__ = ["Change", "Monitor", "build_observers", "conjunction", "DEFAULT_TICK"]
+__all__ = ["Change", "Monitor", "build_observers", "validate_observers", "conjunction", "DEFAULT_TICK"]
+
+_log = logging.getLogger(__name__)
 
 #: Seconds between two evaluations when the caller does not choose.
 DEFAULT_TICK = 0.01
@@ -99,6 +102,18 @@ def build_observers(
                 f" {type(problem).__name__}: {problem}: disabled"
             )
     return observers, problems
+
+
+def validate_observers(model: Model) -> None:
+    """Check every ``<observer>`` declaration of ``model`` (the ``mbd validate`` hook).
+
+    Registered in the entry-point group ``mbd.validators``.  Each observer is
+    configured, never set up: a bad declaration raises :class:`ModelError` at its
+    file and line; a kind whose plugin is broken is logged as a warning.
+    """
+    _observers, problems = build_observers(model)
+    for problem in problems:
+        _log.warning("%s", problem)
 
 
 class Monitor:
