@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import re
+from importlib.resources import files
 from pathlib import Path
 from typing import Iterable, Iterator
 
@@ -41,7 +42,8 @@ from mbd.models.model import (
 
 __all__ = ["load_model", "read_model_xml", "parse_xml", "LIBRARY_DIR", "check_name", "instantiate"]
 
-LIBRARY_DIR = Path(__file__).resolve().parent.parent / "library"
+#: The type libraries that ship with the package (``<include library="NAME"/>``).
+LIBRARY_DIR = Path(str(files("mbd").joinpath("library")))
 _NAME = re.compile(rf"^(?:{NAME_PATTERN})$")
 _KEPT = {"observer": "observers", "repair": "declarations", "launch": "declarations"}
 _COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", "output", "description"}

@@ -36,10 +36,12 @@ from mbd.repair.local_process import LocalProcessControl
 from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV
 from robot.launcher.server import ProcessControlServer
 from robot.transport import open_router, stack_endpoint
+from sam_models import model_path
 
 __all__ = ["DEFAULT_MODEL", "Stack", "start_order", "start_waves", "free_port"]
 
-DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "sam_models" / "msl.xml"
+#: The live robot stack's model, shipped as package data.
+DEFAULT_MODEL = model_path("msl.xml")
 
 
 def free_port() -> int:
