@@ -20,15 +20,13 @@ from mbd.formats.dxc import read_scenario_file, read_system
 from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine
 
 ROOT = Path(__file__).resolve().parents[1]
-DXC = ROOT / ".." / "shared" / "benchmarks" / "dxc"
+DXC = ROOT / "benchmarks" / "dxc"  # vendored: benchmarks/README.md
 GENERATED = ROOT / "bench" / "dxc" / "scenarios"
 CIRCUITS = ["74182", "74181", "c432", "c880", "c1908"]
 
-pytestmark = pytest.mark.skipif(not (DXC / "systems").is_dir(), reason="../shared/benchmarks is absent")
-
 
 def load(circuit: str) -> tuple[object, list[dict[str, bool]]]:
-    theory = compile_circuit(read_system(str(DXC / "systems" / f"{circuit}.xml")))
+    theory = compile_circuit(read_system(str(DXC / "systems" / f"{circuit}.xml.xz")))
     folder = DXC / "scenarios" / circuit
     if not folder.is_dir():
         folder = GENERATED / circuit

@@ -32,7 +32,7 @@ from mbd.formats.dxc import read_system  # noqa: E402
 
 __all__ = ["GENERATED_CIRCUITS", "main"]
 
-SYSTEMS = ROOT / ".." / "shared" / "benchmarks" / "dxc" / "systems"
+SYSTEMS = ROOT / "benchmarks" / "dxc" / "systems"
 OUT = ROOT / "bench" / "dxc" / "scenarios"
 #: circuit -> injected cardinalities to cycle through
 GENERATED_CIRCUITS: dict[str, tuple[int, ...]] = {
@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     for circuit in args.circuits:
         started = time.perf_counter()
-        model = read_system(str(SYSTEMS / f"{circuit}.xml"))
+        model = read_system(str(SYSTEMS / f"{circuit}.xml.xz"))
         cards = tuple(args.cards) if args.cards else GENERATED_CIRCUITS.get(circuit, (1, 2))
         scenarios = generate_scenarios(model, args.count, seed=args.seed, cards=cards,
                                        budget=int(args.budget), min_card=args.min_card)

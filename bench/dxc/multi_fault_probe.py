@@ -29,7 +29,7 @@ from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine  # noqa: E402
 
 __all__ = ["main"]
 
-SYSTEMS = ROOT / ".." / "shared" / "benchmarks" / "dxc" / "systems"
+SYSTEMS = ROOT / "benchmarks" / "dxc" / "systems"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=5)
     parser.add_argument("--baseline-seconds", type=float, default=60.0)
     args = parser.parse_args(argv)
-    model = read_system(str(SYSTEMS / f"{args.circuit}.xml"))
+    model = read_system(str(SYSTEMS / f"{args.circuit}.xml.xz"))
     theory = compile_circuit(model)
     circuit = circuit_of(theory)
     assert circuit is not None

@@ -12,7 +12,7 @@ For each circuit the system is compiled once and both engines are built once
 ``--timeout`` seconds; the answer found by then is scored against the
 scenario's ambiguity group with the normalised m_utl
 (:mod:`mbd.circuits.scoring`).  Scenarios whose ground truth is TIMEOUT are run
-but not scored.  Scenarios come from ``../shared/benchmarks/dxc/scenarios`` where
+but not scored.  Scenarios come from ``benchmarks/dxc/scenarios`` (the published ones) where
 they exist and from ``bench/dxc/scenarios`` (generated, seed fixed, exhaustive
 ground truth) for the other circuits.  The process should run on one core
 (``taskset -c 0``); the engines are single-threaded.
@@ -38,7 +38,7 @@ from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine  # noqa: E402
 
 __all__ = ["CIRCUITS", "scenario_files", "run_circuit", "main"]
 
-SHARED = ROOT / ".." / "shared" / "benchmarks" / "dxc"
+VENDORED = ROOT / "benchmarks" / "dxc"
 GENERATED = ROOT / "bench" / "dxc" / "scenarios"
 CIRCUITS = ("74182", "74L85", "74283", "74181", "c432", "c499", "c880", "c1355", "c1908",
             "c2670", "c3540", "c5315", "c6288", "c7552")
@@ -46,7 +46,7 @@ CIRCUITS = ("74182", "74L85", "74283", "74181", "c432", "c499", "c880", "c1355",
 
 def scenario_files(circuit: str) -> tuple[str, list[Path]]:
     """Where the circuit's scenarios come from ("shared" or "generated") and the files."""
-    shared = sorted((SHARED / "scenarios" / circuit).glob("*.scn"))
+    shared = sorted((VENDORED / "scenarios" / circuit).glob("*.scn"))
     if shared:
         return "shared", shared
     return "generated", sorted((GENERATED / circuit).glob("*.scn"))
@@ -55,7 +55,7 @@ def scenario_files(circuit: str) -> tuple[str, list[Path]]:
 def run_circuit(circuit: str, timeout: float, baseline: bool = True) -> dict[str, object]:
     """Run both engines on every scenario of one circuit; the per-circuit row."""
     started = time.perf_counter()
-    model = read_system(str(SHARED / "systems" / f"{circuit}.xml"))
+    model = read_system(str(VENDORED / "systems" / f"{circuit}.xml.xz"))
     theory = compile_circuit(model)
     ours = MaxSatEngine(theory)
     compile_seconds = time.perf_counter() - started

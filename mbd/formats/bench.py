@@ -1,7 +1,7 @@
 """Reader for ISCAS-85 netlists in ``.bench`` form (Brglez and Fujiwara, 1985).
 
 ``INPUT(1)``, ``OUTPUT(22)``, ``10 = NAND(1, 3)``; keywords in any case,
-``BUFF`` or ``buf``, ``NOT``, ``#`` comments (CONTRACTS.md section 1).  One gate
+``BUFF`` or ``buf``, ``NOT``, ``#`` comments (docs/contracts.md section 1).  One gate
 :class:`~mbd.models.model.Component` per gate line, named after the net it
 drives; the nets are the atoms.  Gates follow the weak fault model
 (:mod:`mbd.models.gates`).
@@ -13,6 +13,7 @@ import re
 from pathlib import Path
 
 from mbd.errors import ModelError
+from mbd.formats.files import plain_name, read_text
 from mbd.models.model import GATE_TYPES, Component, Location, Model
 
 __all__ = ["read_bench", "parse_bench", "BENCH_GATE_TYPES"]
@@ -30,12 +31,8 @@ _NET_ONLY = re.compile(rf"^{_NET}$")
 
 
 def read_bench(path: str) -> Model:
-    """Read a ``.bench`` file; raises :class:`ModelError` naming file and line."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"cannot read netlist: {exc}", path) from exc
-    return parse_bench(text, path)
+    """Read a ``.bench`` file (plain, ``.gz`` or ``.xz``); raises :class:`ModelError` naming file and line."""
+    return parse_bench(read_text(path, "netlist"), path)
 
 
 def parse_bench(text: str, source: str = "<input>") -> Model:
@@ -103,7 +100,7 @@ def parse_bench(text: str, source: str = "<input>") -> Model:
         if net not in seen:
             seen.add(net)
             unique_outputs.append(net)
-    name = Path(source).stem if source != "<input>" else "netlist"
+    name = Path(plain_name(source)).stem if source != "<input>" else "netlist"
     model = Model(name=name, source=source, components=components, inputs=tuple(inputs),
                   outputs=tuple(unique_outputs), format="bench")
     return model

@@ -14,19 +14,21 @@ A scenario (``.scn``) is a list of statements, one per line:
 ``sensors @T { i1 = true, ... };``, ``faultInjection @T ... fault = { g = faulty } ...;``,
 ``ambiguityGroup @T size = N, minCardinality = M, diagnoses = { { g1, g2 }, ... };``
 (or ``{ TIMEOUT }``) and ``normalizationFactor = X;``.  The observation is the
-last ``sensors`` statement (CONTRACTS.md section 2).
+last ``sensors`` statement (docs/contracts.md section 2).  Both kinds of file
+may be compressed (``.gz``, ``.xz``).
 """
 
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
 from lxml import etree
 
 from mbd.errors import ModelError, ObservationError
+from mbd.formats.files import read_text
+from mbd.formats.safe_xml import parse_xml
 from mbd.models.model import Component, Location, Model
 
 __all__ = [
@@ -65,21 +67,6 @@ def gate_type(dxc_type: str) -> tuple[str, int] | None:
 # -- system catalogs ------------------------------------------------------------------------
 
 
-def _parse_xml(path: str) -> etree._ElementTree:
-    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False,
-                             huge_tree=True, remove_comments=True)
-    try:
-        tree = etree.parse(path, parser)
-    except OSError as exc:
-        raise ModelError(f"cannot read system catalog: {exc}", path) from exc
-    except etree.XMLSyntaxError as exc:
-        line = exc.position[0] if exc.position else None
-        raise ModelError(f"not well-formed XML: {exc.msg}", path, line) from exc
-    if tree.docinfo.doctype:
-        raise ModelError("a system catalog may not have a DOCTYPE (no DTD or entities)", path, 1)
-    return tree
-
-
 def _text(element: etree._Element, tag: str, path: str) -> str:
     child = element.find(_NS + tag)
     if child is None or not (child.text or "").strip():
@@ -110,10 +97,19 @@ class _Nets:
             self.parent[rb] = ra
 
 
+@dataclass
+class _Catalog:
+    """What a catalog's ``<components>`` declare: nets (port, probe, wire) and gates."""
+
+    path: str
+    kinds: dict[str, str] = field(default_factory=dict)  # net node name -> port/probe/wire
+    lines: dict[str, int | None] = field(default_factory=dict)  # every name -> its line
+    gates: list[tuple[str, str, int, str, int | None]] = field(default_factory=list)  # name, kind, width, type, line
+
+
 def read_system(path: str) -> Model:
-    """Read a DXC system catalog into a gate-level :class:`Model` (``format="dxc"``)."""
-    tree = _parse_xml(path)
-    root = tree.getroot()
+    """Read a DXC system catalog (plain, ``.gz`` or ``.xz``) into a gate-level :class:`Model` (``format="dxc"``)."""
+    root = parse_xml(path, "system catalog", huge_tree=True).getroot()
     if etree.QName(root).localname != "systemCatalog" or etree.QName(root).namespace != DXC_NAMESPACE:
         raise ModelError(f"root element must be <systemCatalog> in namespace {DXC_NAMESPACE}",
                          path, root.sourceline)
@@ -121,44 +117,52 @@ def read_system(path: str) -> Model:
     if system is None:
         raise ModelError("system catalog declares no <system>", path, root.sourceline)
     name = _text(system, "systemName", path)
+    catalog = _read_components(system, path)
+    net_of = _read_nets(system, catalog)
+    components, driver = _gates(catalog, net_of)
+    inputs, outputs = _ports(catalog, net_of, components, driver)
+    return Model(name=name, source=path, components=components, inputs=inputs, outputs=outputs, format="dxc")
 
-    kinds: dict[str, str] = {}  # node name -> port/probe/wire
-    lines: dict[str, int | None] = {}
-    gates: list[tuple[str, str, int, str, int | None]] = []  # name, kind, width, dxc type, line
-    components = system.find(_NS + "components")
-    for element in components if components is not None else ():
-        if not isinstance(element.tag, str) or element.tag != _NS + "component":
-            continue
+
+def _children(parent: etree._Element | None, tag: str) -> Iterable[etree._Element]:
+    """The ``<tag>`` children (in the DXC namespace) of ``parent``, if there is one."""
+    for element in parent if parent is not None else ():
+        if isinstance(element.tag, str) and element.tag == _NS + tag:
+            yield element
+
+
+def _read_components(system: etree._Element, path: str) -> _Catalog:
+    catalog = _Catalog(path)
+    for element in _children(system.find(_NS + "components"), "component"):
         cname = _text(element, "name", path)
         ctype = _text(element, "componentType", path)
-        if cname in kinds or cname in lines:
-            raise ModelError(f"component {cname!r} declared twice (first on line {lines[cname]})",
+        if cname in catalog.lines:
+            raise ModelError(f"component {cname!r} declared twice (first on line {catalog.lines[cname]})",
                              path, element.sourceline)
-        lines[cname] = element.sourceline
+        catalog.lines[cname] = element.sourceline
         if ctype in _NET_TYPES:
-            kinds[cname] = ctype
+            catalog.kinds[cname] = ctype
             continue
         gate = gate_type(ctype)
         if gate is None:
-            raise ModelError(f"unknown gate type {ctype!r} of component {cname!r}", path,
-                             element.sourceline)
-        gates.append((cname, gate[0], gate[1], ctype, element.sourceline))
+            raise ModelError(f"unknown gate type {ctype!r} of component {cname!r}", path, element.sourceline)
+        catalog.gates.append((cname, gate[0], gate[1], ctype, element.sourceline))
+    return catalog
 
+
+def _read_nets(system: etree._Element, catalog: _Catalog) -> Callable[[str], str]:
+    """Join connected nodes into nets; the name of the net of a node (its port, else probe, else first wire)."""
+    path, kinds = catalog.path, catalog.kinds
     nets = _Nets()
     for node in kinds:
         nets.add(node)
-    connections = system.find(_NS + "connections")
-    for element in connections if connections is not None else ():
-        if not isinstance(element.tag, str) or element.tag != _NS + "connection":
-            continue
+    for element in _children(system.find(_NS + "connections"), "connection"):
         a, b = _text(element, "c1", path), _text(element, "c2", path)
         for end in (a, b):
             if end not in kinds:
-                what = "a gate (connect its wires instead)" if end in lines else "nothing in the system"
+                what = "a gate (connect its wires instead)" if end in catalog.lines else "nothing in the system"
                 raise ModelError(f"connection end {end!r} names {what}", path, element.sourceline)
         nets.union(a, b)
-
-    # Name each net: its port, else its probe, else its first wire.
     members: dict[str, list[str]] = {}
     for node in kinds:
         members.setdefault(nets.find(node), []).append(node)
@@ -167,23 +171,24 @@ def read_system(path: str) -> Model:
         ports = [n for n in nodes if kinds[n] == "port"]
         if len(ports) > 1:
             raise ModelError(f"ports {ports[0]!r} and {ports[1]!r} are connected to each other",
-                             path, lines[ports[1]])
+                             path, catalog.lines[ports[1]])
         probes = [n for n in nodes if kinds[n] == "probe"]
         net_name[root_name] = (ports or probes or nodes)[0]
+    return lambda node: net_name[nets.find(node)]
 
-    def net_of(node: str) -> str:
-        return net_name[nets.find(node)]
 
+def _gates(catalog: _Catalog, net_of: Callable[[str], str]) -> tuple[dict[str, Component], dict[str, str]]:
+    """The gate components over the nets, and the gate driving each net."""
+    path, kinds = catalog.path, catalog.kinds
     driver: dict[str, str] = {}
-    model_components: dict[str, Component] = {}
-    for gname, kind, width, ctype, line in gates:
+    components: dict[str, Component] = {}
+    for gname, kind, width, ctype, line in catalog.gates:
         out_wire = f"{gname}.o"
         if kinds.get(out_wire) != "wire":
             raise ModelError(f"gate {gname!r} has no output wire {out_wire!r}", path, line)
         out = net_of(out_wire)
         if out in driver:
-            raise ModelError(f"net {out!r} is driven by two gates ({driver[out]!r} and {gname!r})",
-                             path, line)
+            raise ModelError(f"net {out!r} is driven by two gates ({driver[out]!r} and {gname!r})", path, line)
         driver[out] = gname
         inputs = []
         for k in range(1, width + 1):
@@ -194,32 +199,37 @@ def read_system(path: str) -> Model:
         extra = f"{gname}.i{width + 1}"
         if extra in kinds:
             raise ModelError(f"gate {gname!r} of type {ctype} has more than {width} input wires",
-                             path, lines[extra])
-        model_components[gname] = Component(
+                             path, catalog.lines[extra])
+        components[gname] = Component(
             name=gname, type=kind, ports={"inputs": " ".join(inputs), "output": out},
             attributes={"dxc_type": ctype}, location=Location(path, line),
         )
-    port_nets = {n: net_of(n) for n, k in kinds.items() if k == "port"}
-    for component in model_components.values():
+    for component in components.values():
         for net in component.gate_inputs:
             if net not in driver and kinds[net] != "port":
                 raise ModelError(f"input {net!r} of gate {component.name!r} is driven by nothing",
                                  path, component.location.line if component.location else None)
-    read_nets = {net for c in model_components.values() for net in c.gate_inputs}
-    inputs_: list[str] = []
+    return components, driver
+
+
+def _ports(
+    catalog: _Catalog, net_of: Callable[[str], str], components: dict[str, Component], driver: dict[str, str]
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The input and output ports; an unconnected ``o`` port is an output that constrains nothing."""
+    read_nets = {net for c in components.values() for net in c.gate_inputs}
+    inputs: list[str] = []
     outputs: list[str] = []
-    for port, net in port_nets.items():
+    for port in (n for n, k in catalog.kinds.items() if k == "port"):
+        net = net_of(port)
         if net in driver:
             outputs.append(port)
         elif net in read_nets:
-            inputs_.append(port)
-        elif port.startswith("o"):  # unconnected output port: constrains nothing
+            inputs.append(port)
+        elif port.startswith("o"):
             outputs.append(port)
         else:
-            inputs_.append(port)
-    model = Model(name=name, source=path, components=model_components, inputs=tuple(inputs_),
-                  outputs=tuple(outputs), format="dxc")
-    return model
+            inputs.append(port)
+    return tuple(inputs), tuple(outputs)
 
 
 # -- scenarios ------------------------------------------------------------------------------
@@ -309,11 +319,8 @@ def _parse_group(body: str, source: str, line: int) -> AmbiguityGroup:
 
 
 def read_scenario_file(path: str) -> Scenario:
-    """Parse every statement of a ``.scn`` file; raises :class:`ObservationError` naming the line."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ObservationError(f"cannot read scenario: {exc}", path) from exc
+    """Parse every statement of a ``.scn`` file (plain, ``.gz`` or ``.xz``); raises :class:`ObservationError` naming the line."""
+    text = read_text(path, "scenario", ObservationError)
     scenario = Scenario(source=path)
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from mbd.errors import ObservationError
+from mbd.formats.files import plain_name
 from mbd.logic.rules import canonical_atom
 from mbd.logic.theory import Theory
 
@@ -82,7 +83,7 @@ def validate_observations(
 def load_observations(path: str | os.PathLike[str], theory: Theory) -> Observations:
     """Read and validate an observation file (JSON, or a DXC ``.scn``)."""
     source = str(path)
-    if source.lower().endswith(".scn"):
+    if plain_name(source).lower().endswith(".scn"):
         from mbd.formats.dxc import check_sensors, read_scenario_file
 
         scenario = read_scenario_file(source)

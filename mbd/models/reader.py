@@ -1,9 +1,8 @@
-"""The model file reader (CONTRACTS.md section 1), on lxml.
+"""The model file reader (docs/contracts.md section 1), on lxml.
 
-Security: a model with a DOCTYPE is rejected (no DTD, no entities: that closes
-entity expansion and external-entity attacks), the parser never touches the
-network, and includes resolve relative to the including file and may not leave
-its folder.  The type libraries that ship with the package are included by
+Security: files are parsed by :func:`mbd.formats.safe_xml.parse_xml` (no
+DOCTYPE, no DTD, no entities, no network), and includes resolve relative to the
+including file and may not leave its folder.  The type libraries that ship with the package are included by
 name: ``<include library="hardware"/>``.
 
 Everything is checked here, so that what reaches the compiler is a valid
@@ -24,6 +23,9 @@ import networkx as nx
 from lxml import etree
 
 from mbd.errors import ModelError
+from mbd.formats.files import plain_name, read_head
+from mbd.formats.safe_xml import local_name as _local
+from mbd.formats.safe_xml import parse_xml
 from mbd.logic.formula import Formula, substitute
 from mbd.logic.rules import NAME_PATTERN, parse_rule
 from mbd.models.model import (
@@ -40,7 +42,7 @@ from mbd.models.model import (
     TypeDef,
 )
 
-__all__ = ["load_model", "read_model_xml", "parse_xml", "LIBRARY_DIR", "check_name", "instantiate"]
+__all__ = ["load_model", "read_model_xml", "LIBRARY_DIR", "check_name", "instantiate"]
 
 #: The type libraries that ship with the package (``<include library="NAME"/>``).
 LIBRARY_DIR = Path(str(files("mbd").joinpath("library")))
@@ -56,42 +58,6 @@ def check_name(name: str | None, what: str, loc: Location) -> str:
     if not _NAME.match(name):
         raise ModelError(f"{what} name {name!r} is not a valid name", loc.source, loc.line)
     return name
-
-
-def parse_xml(path: str | os.PathLike[str]) -> etree._ElementTree:
-    """Parse an XML file safely: no DTD, no entities, no network; errors name file and line."""
-    source = str(path)
-    try:
-        data = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise ModelError("file not found", source) from None
-    except IsADirectoryError:
-        raise ModelError("is a folder, not a model file", source) from None
-    except OSError as exc:
-        raise ModelError(f"cannot read file: {exc.strerror}", source) from None
-    doctype = re.search(rb"<!DOCTYPE", data)
-    if doctype is not None:
-        line = data[: doctype.start()].count(b"\n") + 1
-        raise ModelError("a DOCTYPE is not allowed in a model file (no DTDs or entities)", source, line)
-    parser = etree.XMLParser(
-        resolve_entities=False, no_network=True, load_dtd=False, dtd_validation=False,
-        huge_tree=False, remove_comments=True, remove_pis=True,
-    )
-    try:
-        tree = etree.ElementTree(etree.fromstring(data, parser, base_url=source))
-    except etree.XMLSyntaxError as exc:
-        where: int | None = exc.lineno if exc.lineno else None
-        message = exc.msg.split(", line ")[0] if exc.msg else "malformed XML"
-        raise ModelError(f"malformed XML: {message}", source, where) from None
-    if tree.docinfo.doctype:
-        raise ModelError("a DOCTYPE is not allowed in a model file (no DTDs or entities)", source, 1)
-    return tree
-
-
-def _local(tag: object) -> str:
-    if not isinstance(tag, str):
-        return ""
-    return tag.rsplit("}", 1)[-1]
 
 
 def _loc(element: etree._Element, source: str) -> Location:
@@ -393,7 +359,7 @@ def read_model_xml(path: str | os.PathLike[str]) -> Model:
 def load_model(path: str | os.PathLike[str]) -> Model:
     """Read any model file: model XML, ISCAS ``.bench`` netlist or DXC system catalog."""
     text_path = str(path)
-    if text_path.lower().endswith(".bench"):
+    if plain_name(path).lower().endswith(".bench"):
         from mbd.formats.bench import read_bench
 
         return read_bench(text_path)
@@ -407,10 +373,6 @@ def load_model(path: str | os.PathLike[str]) -> Model:
 
 def _peek_root(path: Path) -> str:
     """The local name of the root element, or "" when it cannot be seen cheaply."""
-    try:
-        with path.open("rb") as handle:
-            head = handle.read(8192)
-    except OSError:
-        return ""
+    head = read_head(path)
     match = re.search(rb"<(?![?!])(?:[A-Za-z_][\w.-]*:)?([A-Za-z_][\w.-]*)", head)
     return match.group(1).decode() if match else ""

@@ -6,21 +6,27 @@ import itertools
 from pathlib import Path
 from typing import Iterable
 
-import pytest
-
 from mbd.circuits.netlist import Circuit
 from mbd.logic.theory import Theory
 
-__all__ = ["SHARED", "DXC", "ISCAS", "GENERATED", "needs_shared", "consistent_by_simulation"]
+__all__ = ["BENCHMARKS", "DXC", "ISCAS", "GENERATED", "system_file", "netlist_file", "consistent_by_simulation"]
 
 REPO = Path(__file__).resolve().parents[2]
-SHARED = REPO / ".." / "shared" / "benchmarks"
-DXC = SHARED / "dxc"
-ISCAS = SHARED / "iscas85"
+#: The benchmark data that ships with the repository (benchmarks/README.md).
+BENCHMARKS = REPO / "benchmarks"
+DXC = BENCHMARKS / "dxc"
+ISCAS = BENCHMARKS / "iscas85"
 GENERATED = REPO / "bench" / "dxc" / "scenarios"
 
-needs_shared = pytest.mark.skipif(not (DXC / "systems").is_dir() or not ISCAS.is_dir(),
-                                  reason="../shared/benchmarks is not present")
+
+def system_file(circuit: str) -> Path:
+    """The DXC system catalog of ``circuit`` (stored xz-compressed)."""
+    return DXC / "systems" / f"{circuit}.xml.xz"
+
+
+def netlist_file(circuit: str) -> Path:
+    """The ISCAS-85 ``.bench`` netlist of ``circuit`` (stored xz-compressed)."""
+    return ISCAS / f"{circuit}.bench.xz"
 
 
 def consistent_by_simulation(theory: Theory, circuit: Circuit, observations: dict[str, bool],

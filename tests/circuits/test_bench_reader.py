@@ -11,7 +11,7 @@ import pytest
 from mbd.errors import ModelError
 from mbd.formats.bench import parse_bench, read_bench
 
-from .helpers import ISCAS, needs_shared
+from .helpers import netlist_file
 
 C17 = """# c17
 INPUT(G1gat)
@@ -90,10 +90,9 @@ def test_mbd_diagnose_exits_2_with_one_line_on_a_bad_bench_file(tmp_path: Path) 
     assert done.stdout == ""
 
 
-@needs_shared
 def test_every_iscas_netlist_reads_with_its_gate_count() -> None:
     counts = {"c17": 6, "c432": 160, "c499": 202, "c880": 383, "c1355": 546, "c1908": 880,
               "c2670": 1193, "c3540": 1669, "c5315": 2307, "c6288": 2416, "c7552": 3512}
     for name, gates in counts.items():
-        model = read_bench(str(ISCAS / f"{name}.bench"))
+        model = read_bench(str(netlist_file(name)))
         assert len(model.components) == gates, name

@@ -13,17 +13,16 @@ import pytest
 import mbd
 from mbd.formats.dxc import read_scenario_file
 
-from .helpers import DXC, ISCAS, needs_shared
+from .helpers import DXC, netlist_file, system_file
 
 
 def run_mbd(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "mbd", *args], capture_output=True, text=True, timeout=120)
 
 
-@needs_shared
 def test_mbd_diagnose_a_dxc_catalog_and_scenario_prints_the_ambiguity_group() -> None:
     scn = DXC / "scenarios" / "c432" / "c432.010.scn"
-    done = run_mbd("diagnose", str(DXC / "systems" / "c432.xml"), str(scn), "--engine", "maxsat",
+    done = run_mbd("diagnose", str(system_file("c432")), str(scn), "--engine", "maxsat",
                    "--format", "json")
     assert done.returncode == 1, done.stderr
     answer = json.loads(done.stdout)
@@ -34,9 +33,8 @@ def test_mbd_diagnose_a_dxc_catalog_and_scenario_prints_the_ambiguity_group() ->
     assert answer["diagnoses"] == sorted(answer["diagnoses"], key=lambda d: (len(d), d))
 
 
-@needs_shared
 def test_mbd_diagnose_a_bench_netlist_with_json_observations(tmp_path: Path) -> None:
-    model = mbd.load_model(str(ISCAS / "c432.bench"))
+    model = mbd.load_model(str(netlist_file("c432")))
     assert model.format == "bench"
     theory = mbd.compile_model(model)
     from mbd.circuits.netlist import circuit_of
@@ -53,17 +51,16 @@ def test_mbd_diagnose_a_bench_netlist_with_json_observations(tmp_path: Path) -> 
     obs.update({o: bool(values[theory.index[o]]) for o in model.outputs})
     path = tmp_path / "obs.json"
     path.write_text(json.dumps({"observations": obs}))
-    done = run_mbd("diagnose", str(ISCAS / "c432.bench"), str(path), "--format", "json")
+    done = run_mbd("diagnose", str(netlist_file("c432")), str(path), "--format", "json")
     assert done.returncode == 1, done.stderr
     answer = json.loads(done.stdout)
     assert ["G223gat"] in answer["diagnoses"] and answer["complete"]
     assert all(len(d) == 1 for d in answer["diagnoses"])
 
 
-@needs_shared
 def test_mbd_diagnose_accepts_readings_of_unconnected_ports(tmp_path: Path) -> None:
     """c2670 o1..o76 are unconnected in the catalog: their readings constrain nothing."""
-    model = mbd.load_model(str(DXC / "systems" / "c2670.xml"))
+    model = mbd.load_model(str(system_file("c2670")))
     theory = mbd.compile_model(model)
     assert "o1" in theory.index
     from mbd.circuits.netlist import circuit_of
@@ -78,10 +75,9 @@ def test_mbd_diagnose_accepts_readings_of_unconnected_ports(tmp_path: Path) -> N
     assert result.consistent and result.diagnoses == [[]]
 
 
-@needs_shared
 @pytest.mark.parametrize("circuit", ["74182", "74L85", "74283"])
 def test_hs_dag_with_the_sat_prover_agrees_with_the_maxsat_engine(circuit: str) -> None:
-    model = mbd.load_model(str(DXC / "systems" / f"{circuit}.xml"))
+    model = mbd.load_model(str(system_file(circuit)))
     hs_dag = mbd.Diagnoser(model, engine="hs-dag")
     maxsat = mbd.Diagnoser(model, engine="maxsat")
     files = sorted((DXC / "scenarios" / circuit).glob("*.scn"))

@@ -12,7 +12,7 @@ from mbd.errors import ModelError, ObservationError
 from mbd.formats.bench import read_bench
 from mbd.formats.dxc import check_sensors, read_ground_truth, read_scenario, read_scenario_file, read_system
 
-from .helpers import DXC, ISCAS, needs_shared
+from .helpers import DXC, netlist_file, system_file
 
 HEADER = ('<?xml version="1.0"?>\n<systemCatalog xmlns="urn:org:dx-competition:system">\n'
           "<systems><system><systemName>t</systemName><components>\n")
@@ -147,13 +147,12 @@ def test_mbd_diagnose_exits_2_on_a_sensor_that_names_nothing(tmp_path: Path) -> 
     assert len(lines) == 1 and scn in lines[0] and "o9" in lines[0]
 
 
-@needs_shared
 def test_every_dxc_catalog_matches_its_iscas_netlist_gate_for_gate() -> None:
     """DXC gate gateX drives net GX/GXgat; sensor iK/oK is the K-th INPUT/OUTPUT line."""
     for name in ("c17", "c432", "c499", "c880", "c1355", "c1908", "c2670", "c3540", "c5315",
                  "c6288", "c7552"):
-        dxc = read_system(str(DXC / "systems" / f"{name}.xml"))
-        bench = read_bench(str(ISCAS / f"{name}.bench"))
+        dxc = read_system(str(system_file(name)))
+        bench = read_bench(str(netlist_file(name)))
         assert len(dxc.components) == len(bench.components), name
 
         def bench_gate(gate: str) -> str:

@@ -25,7 +25,7 @@ from mbd.circuits.scoring import m_utl
 from mbd.formats.dxc import read_scenario_file, read_system
 from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine
 
-from .helpers import DXC, GENERATED, consistent_by_simulation, needs_shared
+from .helpers import DXC, GENERATED, consistent_by_simulation, system_file
 
 SHARED_CIRCUITS = ("74182", "74283", "74L85", "74181", "c432")
 
@@ -45,10 +45,9 @@ def _names(theory, diagnoses):  # type: ignore[no-untyped-def]
     return {frozenset(theory.components[c] for c in d) for d in diagnoses}
 
 
-@needs_shared
 @pytest.mark.parametrize("circuit", SHARED_CIRCUITS)
 def test_shared_scenarios_get_the_exact_minimum_cardinality_group(circuit: str) -> None:
-    model = read_system(str(DXC / "systems" / f"{circuit}.xml"))
+    model = read_system(str(system_file(circuit)))
     theory = compile_circuit(model)
     circuit_net = circuit_of(theory)
     assert circuit_net is not None
@@ -82,10 +81,9 @@ def test_shared_scenarios_get_the_exact_minimum_cardinality_group(circuit: str) 
     assert checked >= 28
 
 
-@needs_shared
 def test_the_scenario_normalization_factor_is_the_truth_scored_against_itself() -> None:
     for circuit in SHARED_CIRCUITS:
-        gates = len(read_system(str(DXC / "systems" / f"{circuit}.xml")).components)
+        gates = len(read_system(str(system_file(circuit))).components)
         for path in sorted((DXC / "scenarios" / circuit).glob("*.scn"))[::5]:
             scenario = read_scenario_file(str(path))
             if scenario.truth is None or scenario.truth.timeout:
@@ -97,10 +95,9 @@ def test_the_scenario_normalization_factor_is_the_truth_scored_against_itself() 
 GENERATED_CIRCUITS = sorted(p.name for p in GENERATED.glob("*") if p.is_dir()) if GENERATED.is_dir() else []
 
 
-@needs_shared
 @pytest.mark.parametrize("circuit", GENERATED_CIRCUITS)
 def test_generated_scenarios_get_their_exhaustive_ground_truth(circuit: str) -> None:
-    model = read_system(str(DXC / "systems" / f"{circuit}.xml"))
+    model = read_system(str(system_file(circuit)))
     theory = compile_circuit(model)
     engine = MaxSatEngine(theory)
     files = sorted((GENERATED / circuit).glob("*.scn"))
