@@ -1,15 +1,16 @@
 """Cost of observing: 100 observers fed 1,000 events per second in total.
 
-The issue's budget is 2 % of one core.  One "second" is simulated on a fake clock:
+The budget is 2 % of one core.  One "second" is simulated on a fake clock:
 100 ticks of 10 ms (the monitor's default tick); at every tick 10 events are
 enqueued (what the Zenoh callbacks do) round-robin into the observers, then the
 monitor drains and evaluates all 100 observers and collects the changes.  The CPU
 time of that second (``time.process_time``) is the figure; the benchmark's own
 timing is wall time of the same work.
 
-Baseline in the same run: the same 1,000 events only moved through the shared
-:class:`observers.session.EventQueue` (put, then drain at every tick), with no
-observer evaluated: the floor cost of getting events to the owner's loop.
+Baseline in the same run: the same 1,000 events only moved through a queue like
+an observer's inbox (a deque of ``(at, kind, payload)``: append, then drain at
+every tick), with no observer evaluated: the floor cost of getting events to the
+owner's loop.
 
 Live, in the same run: a child process publishes 1,000 samples/s over 100 keys on
 loopback Zenoh; the CPU of this whole process (Zenoh's threads included) per
@@ -25,6 +26,7 @@ import subprocess
 import sys
 import time
 import uuid
+from collections import deque
 from pathlib import Path
 from typing import Any, Callable
 
@@ -33,7 +35,7 @@ import pytest
 from mbd.models.model import Connection, Declaration, Location, Model
 from observers.monitor import Monitor
 from observers.observer import Observer
-from observers.session import Event, EventQueue, free_endpoint, open_session
+from observers.session import free_endpoint, open_session
 
 __all__: list[str] = []
 
@@ -127,15 +129,17 @@ def observe_one_second(
 
 
 def move_events_one_second() -> float:
-    """The baseline: the same events through the shared EventQueue, nothing evaluated."""
-    events = EventQueue()
+    """The baseline: the same events through an inbox-like deque, nothing evaluated."""
+    events: deque[tuple[float, str, Any]] = deque()
     per_tick = EVENTS_PER_SECOND // TICKS_PER_SECOND
     drained = 0
     start = time.process_time()
     for tick in range(TICKS_PER_SECOND):
         for n in range(per_tick):
-            events.put(Event("sample", "bench/e", b""))
-        drained += len(events.drain())
+            events.append((0.0, "sample", b""))
+        while events:
+            events.popleft()
+            drained += 1
     used = time.process_time() - start
     assert drained == EVENTS_PER_SECOND
     return used
@@ -166,7 +170,7 @@ def test_bench_monitor_evaluating_100_observers(benchmark: Any, record_result: A
 
 @pytest.mark.benchmark(group="observers: 100 observers, 1000 events/s")
 def test_bench_baseline_moving_the_events_only(benchmark: Any, record_result: Any) -> None:
-    _report(benchmark, "baseline, EventQueue only", move_events_one_second)
+    _report(benchmark, "baseline, inbox queue only", move_events_one_second)
     record_result(GROUP, "baseline", benchmark)
 
 

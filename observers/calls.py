@@ -3,8 +3,7 @@
 Seed Section 6.3, rule "calls m every n ms".  The seed intercepted CORBA calls;
 a Zenoh query is seen only by its queryable, so a service announces each call it
 handles with a ``put`` on the trace key ``<key>/@trace``
-(:func:`observers.session.trace_key`, :func:`observers.session.announce_call`),
-and this observer subscribes to it.  Yields ``correct(m)``.
+(:func:`observers.session.trace_key`), and this observer subscribes to it.  Yields ``correct(m)``.
 """
 
 from __future__ import annotations

@@ -5,19 +5,16 @@ scouting and gossip off, listening and/or connecting on explicit
 ``tcp/127.0.0.1:PORT`` endpoints.  The robot stack's default endpoint is
 :data:`DEFAULT_ENDPOINT`.
 
-Zenoh callbacks run on Zenoh's own threads and must not block or call Zenoh:
-:class:`EventQueue` is the one thing a callback should touch; the owner drains it
-in its own loop.
+Zenoh callbacks run on Zenoh's own threads and must not block or call Zenoh: an
+observer's callback only enqueues (:meth:`observers.observer.Observer.notify`)
+and the owner drains the queue in its own loop.
 """
 
 from __future__ import annotations
 
 import json
-import queue
 import socket
-import time
-from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Sequence
 
 import zenoh
 
@@ -26,11 +23,9 @@ __all__ = [
     "make_config",
     "open_session",
     "free_endpoint",
-    "EventQueue",
-    "Event",
+    "free_port",
     "TRACE_CHUNK",
     "trace_key",
-    "announce_call",
 ]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -62,48 +57,16 @@ def open_session(listen: Sequence[str] = (), connect: Sequence[str] = ()) -> zen
     return zenoh.open(make_config(listen, connect))
 
 
-def free_endpoint() -> str:
-    """A ``tcp/127.0.0.1:PORT`` endpoint on a port that is free right now (for tests)."""
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free right now."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    return f"tcp/127.0.0.1:{port}"
+        return int(probe.getsockname()[1])
 
 
-@dataclass(frozen=True)
-class Event:
-    """Something a Zenoh callback saw: ``kind`` (sample, delete, query, ...), key, payload."""
-
-    kind: str
-    key: str
-    payload: bytes = b""
-    extra: Any = None
-
-
-class EventQueue:
-    """A thread-safe queue that Zenoh callbacks put into and the owner drains."""
-
-    def __init__(self) -> None:
-        self._queue: queue.SimpleQueue[Event] = queue.SimpleQueue()
-
-    def put(self, event: Event) -> None:
-        self._queue.put(event)
-
-    def drain(self) -> list[Event]:
-        """Everything queued so far, oldest first, without blocking."""
-        events: list[Event] = []
-        while True:
-            try:
-                events.append(self._queue.get_nowait())
-            except queue.Empty:
-                return events
-
-    def get(self, timeout: float | None = None) -> Event | None:
-        """One event, waiting at most ``timeout`` seconds; None when none came."""
-        try:
-            return self._queue.get(timeout=timeout)
-        except queue.Empty:
-            return None
+def free_endpoint() -> str:
+    """A ``tcp/127.0.0.1:PORT`` endpoint on a port that is free right now."""
+    return f"tcp/127.0.0.1:{free_port()}"
 
 
 #: The last chunk of a call's trace key (a Zenoh verbatim chunk: ``robot/**`` does
@@ -114,13 +77,3 @@ TRACE_CHUNK = "@trace"
 def trace_key(key: str) -> str:
     """The key on which a service announces each call of the queryable ``key``."""
     return f"{key.rstrip('/')}/{TRACE_CHUNK}"
-
-
-def announce_call(session: zenoh.Session, key: str, caller: str = "") -> None:
-    """Announce one handled call of the queryable ``key`` (for ``calls`` observers).
-
-    Call it from the service's own loop right after answering the query (never
-    from inside a Zenoh callback); the payload is
-    ``{"caller": ..., "at": <wall clock seconds>}``.
-    """
-    session.put(trace_key(key), json.dumps({"caller": caller, "at": time.time()}))

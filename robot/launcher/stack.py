@@ -33,22 +33,16 @@ from mbd.models.model import Model
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl
+from observers.session import free_port
 from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV
 from robot.launcher.server import ProcessControlServer
 from robot.transport import open_router, stack_endpoint
 from sam_models import model_path
 
-__all__ = ["DEFAULT_MODEL", "Stack", "start_order", "start_waves", "free_port"]
+__all__ = ["DEFAULT_MODEL", "Stack", "start_order", "start_waves"]
 
 #: The live robot stack's model, shipped as package data.
 DEFAULT_MODEL = model_path("msl.xml")
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that is free right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
 
 
 def start_order(model: Model, components: Sequence[str]) -> list[str]:

@@ -11,11 +11,12 @@ Each prints ``ready`` on stdout once its Zenoh session is up, then runs until ki
 
 from __future__ import annotations
 
+import json
 import sys
 import threading
 import time
 
-from observers.session import announce_call, open_session
+from observers.session import open_session, trace_key
 
 
 def publish(endpoint: str, key: str, hz: float, listen: bool) -> None:
@@ -56,7 +57,7 @@ def service(endpoint: str, key: str) -> None:
     threading.Thread(target=lambda: (sys.stdin.read(), session.close()), daemon=True).start()
     for query in queryable:
         query.reply(key, b"ok")
-        announce_call(session, key, caller="test")
+        session.put(trace_key(key), json.dumps({"caller": "test", "at": time.time()}))
 
 
 def flood(endpoint: str, prefix: str, keys: int, rate: float) -> None:
