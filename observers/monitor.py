@@ -172,10 +172,9 @@ class Monitor:
         reason = f"{type(problem).__name__}: {problem}"
         self.disabled[observer.name] = reason
         self.disabled_set.add(observer)
-        self.problems.append(
-            f"{_where(observer.declaration)}: observer {observer.name} raised during {stage}:"
-            f" {reason}: disabled"
-        )
+        message = f"{_where(observer.declaration)}: observer {observer.name} raised during {stage}: {reason}: disabled"
+        self.problems.append(message)
+        _log.info("%s", message)
         if observer in self.active:
             self.active.remove(observer)
         try:

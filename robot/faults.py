@@ -23,7 +23,7 @@ from typing import Any
 
 import zenoh
 
-from mbd.errors import UsageError
+from mbd.errors import StackUnavailableError, UsageError
 from robot.keys import fault_key
 from robot.launcher.remote import RemoteProcessControl
 from robot.sim.server import HARDWARE_FAULTS
@@ -40,7 +40,7 @@ def _ask(session: zenoh.Session, key: str, request: dict[str, Any], timeout: flo
     for reply in session.get(key, payload=json.dumps(request), timeout=timeout):
         if reply.ok is not None:
             return dict(json.loads(reply.ok.payload.to_bytes()))
-    raise UsageError(f"nothing answered on {key} within {timeout:g} s (is the stack running?)")
+    raise StackUnavailableError(f"nothing answered on {key} within {timeout:g} s (is the stack running?)")
 
 
 def inject(

@@ -15,7 +15,7 @@ import os
 
 import zenoh
 
-from mbd.errors import UsageError
+from mbd.errors import StackUnavailableError, UsageError
 from observers.session import DEFAULT_ENDPOINT, make_config
 from robot.keys import ENDPOINT_ENV
 
@@ -37,19 +37,19 @@ def _config(endpoint: str, mode: str, listen: bool) -> zenoh.Config:
 
 
 def open_client(endpoint: str | None = None) -> zenoh.Session:
-    """A client session connected to the stack's hub; UsageError when nothing listens there."""
+    """A client session connected to the stack's hub; StackUnavailableError when nothing listens there."""
     where = stack_endpoint(endpoint)
     try:
         return zenoh.open(_config(where, "client", listen=False))
     except zenoh.ZError:
-        raise UsageError(f"no robot stack answers on {where} (start one with `mbd robot`)") from None
+        raise StackUnavailableError(f"no robot stack answers on {where} (start one with `mbd robot`)") from None
 
 
 def open_router(endpoint: str | None = None) -> zenoh.Session:
-    """The hub: a router session listening on the stack's endpoint; UsageError when it cannot."""
+    """The hub: a router session listening on the stack's endpoint; StackUnavailableError when it cannot."""
     where = stack_endpoint(endpoint)
     try:
         return zenoh.open(_config(where, "router", listen=True))
     except zenoh.ZError as error:
         reason = "the address is in use" if "in use" in str(error) else str(error).split(" at ")[0]
-        raise UsageError(f"cannot listen on {where}: {reason}") from None
+        raise StackUnavailableError(f"cannot listen on {where}: {reason}") from None

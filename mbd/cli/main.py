@@ -1,18 +1,22 @@
-"""The ``mbd`` command (CONTRACTS.md section 4).
+"""The ``mbd`` command (docs/contracts.md section 4).
 
 Built-in commands: ``diagnose``, ``compile``, ``validate`` and ``repair-plan``.
 Other packages add commands through the entry-point group ``mbd.commands``: an
 entry point names ``register(subparsers)``, which adds a parser and sets
 ``handler=run`` with ``run(args) -> int``.  A command whose entry point fails to
-load is skipped with a warning, never fatal (the networkx backend habit).
+load is skipped with a warning logged on ``mbd.cli``, never fatal (the networkx
+backend habit).
 
 Exit status: 0 no fault or success, 1 fault diagnosed, 2 bad usage or bad input
-(one line on stderr, nothing else printed), 3 no diagnosis within the limits.
+(one line on stderr, nothing else printed), 3 no diagnosis, 4 the running system
+does not answer (:class:`mbd.errors.StackUnavailableError`, one line on stderr).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import logging
 import os
 import sys
 from importlib.metadata import entry_points
@@ -21,6 +25,8 @@ from typing import Callable, NoReturn, Sequence
 from mbd.errors import MbdError
 
 __all__ = ["main", "build_parser", "CommandParser"]
+
+_log = logging.getLogger("mbd.cli")
 
 BUILTIN = ("mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan")
 
@@ -41,14 +47,15 @@ class CommandParser(argparse.ArgumentParser):
 
 
 def _load_commands(subparsers: argparse._SubParsersAction) -> list[str]:  # type: ignore[type-arg]
+    """Register every command; the commands left out are logged and returned."""
     warnings: list[str] = []
-    import importlib
 
     for module_name in BUILTIN:
         try:
             module = importlib.import_module(module_name)
         except ImportError as exc:
             warnings.append(f"mbd: command module {module_name} unavailable: {exc}")
+            _log.warning("%s", warnings[-1])
             continue
         module.register(subparsers)
     try:
@@ -61,6 +68,7 @@ def _load_commands(subparsers: argparse._SubParsersAction) -> list[str]:  # type
             register(subparsers)
         except Exception as exc:  # a broken plugin never breaks the command
             warnings.append(f"mbd: command plugin {entry.name!r} skipped: {exc}")
+            _log.warning("%s", warnings[-1])
     return warnings
 
 
@@ -94,14 +102,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if handler is None:
         parser.print_help(sys.stderr)
         return 2
-    if os.environ.get("MBD_DEBUG"):
-        for warning in warnings:
-            print(warning, file=sys.stderr)
     try:
         return int(handler(args))
     except MbdError as exc:
         print(str(exc), file=sys.stderr)
-        return 2
+        return exc.exit_status
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:

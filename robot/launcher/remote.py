@@ -2,7 +2,8 @@
 
 A supervisor on another host (or process) restarts the robot's components with
 it exactly as with a local controller.  A launcher that does not answer within
-the call's time raises :class:`mbd.errors.RepairError`.
+the call's time raises :class:`mbd.errors.StackUnavailableError`; one that
+answers with an error raises :class:`mbd.errors.RepairError`.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import Any, Sequence
 
 import zenoh
 
-from mbd.errors import RepairError
+from mbd.errors import RepairError, StackUnavailableError
 from mbd.repair.process_control import ComponentStatus
 from robot.launcher.protocol import PREFIX, status_from_json
 
@@ -36,7 +37,7 @@ class RemoteProcessControl:
             if "error" in answer:
                 raise RepairError(f"launcher: {answer['error']}")
             return dict(answer)
-        raise RepairError(f"the launcher at {self.prefix} did not answer {op} within {wait:g} s")
+        raise StackUnavailableError(f"the launcher at {self.prefix} did not answer {op} within {wait:g} s")
 
     def components(self) -> Sequence[str]:
         return tuple(self._ask("components", {})["components"])

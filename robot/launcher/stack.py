@@ -28,7 +28,7 @@ from typing import Sequence
 import networkx as nx
 import zenoh
 
-from mbd.errors import RepairError
+from mbd.errors import RepairError, StackUnavailableError
 from mbd.models.model import Model
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
@@ -130,7 +130,10 @@ class Stack:
 
     # -- life cycle --------------------------------------------------------
     def start(self, timeout: float = 40.0) -> None:
-        """Start the hub, the simulator and every component in order; raise RepairError on failure."""
+        """Start the hub, the simulator and every component in order.
+
+        Raises :class:`StackUnavailableError` when a part does not come up in time.
+        """
         deadline = time.monotonic() + timeout
         try:
             self.session = open_router(self.endpoint)
@@ -144,7 +147,7 @@ class Stack:
                     left = max(0.5, deadline - time.monotonic())
                     if not self.control.wait_ready(component, min(left, self.control.spec(component).ready_timeout)):
                         status = self.control.status(component)
-                        raise RepairError(f"{component} did not become ready ({status.state} {status.detail})".strip())
+                        raise StackUnavailableError(f"{component} did not become ready ({status.state} {status.detail})".strip())
             self.server = ProcessControlServer(self.session, self.control)
         except BaseException:
             self.stop()
@@ -166,13 +169,13 @@ class Stack:
         )
         while time.monotonic() < deadline:
             if self.sim.poll() is not None:
-                raise RepairError(f"the simulator exited with status {self.sim.returncode}")
+                raise StackUnavailableError(f"the simulator exited with status {self.sim.returncode}")
             try:
                 with socket.create_connection(("127.0.0.1", self.can_port), timeout=0.5):
                     return
             except OSError:
                 time.sleep(0.05)
-        raise RepairError(f"the simulator's CAN server did not listen on port {self.can_port}")
+        raise StackUnavailableError(f"the simulator's CAN server did not listen on port {self.can_port}")
 
     def stop(self) -> None:
         """Stop every component (reverse start order), then the simulator and the hub."""

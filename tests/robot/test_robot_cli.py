@@ -21,7 +21,6 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["inject", "kill", "MO", "--endpoint", "{free}"], "no robot stack answers on"),
         (["robot", "--endpoint", "udp/127.0.0.1:7447", "--duration", "1"], "is not a tcp/ endpoint"),
         (["robot", "--duration", "0"], "--duration must be positive"),
         (["robot", "--model", "/no/such/model.xml"], "/no/such/model.xml"),
@@ -31,6 +30,13 @@ def test_robot_commands_report_bad_input_in_one_line_and_exit_2(args: list[str],
     done = run(*[a.replace("{free}", free_endpoint()) for a in args])
     assert done.returncode == 2
     assert message in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+
+
+def test_inject_with_no_stack_listening_is_one_line_and_exit_4() -> None:
+    done = run("inject", "kill", "MO", "--endpoint", free_endpoint())
+    assert done.returncode == 4 and done.stdout == ""
+    assert "no robot stack answers on" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
 
 
