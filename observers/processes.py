@@ -3,8 +3,9 @@
 Seed Section 6.3, rule "spawns n processes id" (the *Spawn processes* observer of
 Section 6.5, which read the ``/proc`` file system; here psutil).  A component's
 processes are found by a regular expression searched in each process's command
-line (arguments joined by single spaces) or in its name.  Yields
-``correct_processes(x)``.
+line (arguments joined by single spaces) or in its name: the ``pattern``
+attribute, else the pattern of the component's ``<launch>`` command
+(:func:`mbd.repair.launch.command_pattern`).  Yields ``correct_processes(x)``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ from typing import Any, ClassVar, Mapping
 
 import psutil
 
+from mbd.errors import MbdError, ModelError
 from mbd.models.model import Declaration, Model
+from mbd.repair.launch import command_pattern, parse_launch_specs
 
 from observers.observer import Clock, Observer
 
@@ -27,14 +30,23 @@ __all__ = [
     "ProcessInfo",
     "ProcessTable",
     "PROCESS_TABLE",
-    "default_pattern",
+    "launch_pattern",
     "MatchingProcesses",
 ]
 
 
-def default_pattern(component: str) -> str:
-    """The pattern for a service run as ``python -m robot.services.<x lower case>``."""
-    return rf"(^| )-m robot\.services\.{re.escape(component.lower())}( |$)"
+def launch_pattern(model: Model | None, component: str) -> str | None:
+    """The pattern of the command the model's ``<launch>`` gives ``component``; None without one."""
+    if model is None:
+        return None
+    try:
+        specs = parse_launch_specs(model)
+    except MbdError as problem:
+        raise ModelError(problem.message, problem.source, problem.line) from None
+    for spec in specs:
+        if spec.component == component:
+            return command_pattern(spec.argv)
+    return None
 
 
 @dataclass(frozen=True)
@@ -89,7 +101,11 @@ class MatchingProcesses:
     """Which processes belong to a component: ``pattern`` and ``match`` attributes."""
 
     def __init__(self, observer: Observer, component: str) -> None:
-        source = observer.text("pattern", default_pattern(component))
+        source = observer.optional("pattern") or launch_pattern(observer.model, component)
+        if source is None:
+            raise observer.error(
+                f"<observer kind={observer.kind!r}> needs pattern=\"...\": the model has no <launch> for {component}"
+            )
         try:
             self.pattern = re.compile(source)
         except re.error as problem:

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shlex
 import sys
 from dataclasses import dataclass, field
@@ -36,7 +37,7 @@ from typing import Callable, Mapping, Sequence
 from mbd.errors import RepairError
 from mbd.models.model import Declaration, Location, Model
 
-__all__ = ["Readiness", "LaunchSpec", "parse_launch_specs", "parse_readiness", "resolve_command"]
+__all__ = ["Readiness", "LaunchSpec", "parse_launch_specs", "parse_readiness", "resolve_command", "command_pattern"]
 
 
 @dataclass(frozen=True)
@@ -118,6 +119,20 @@ def resolve_command(words: Sequence[str]) -> tuple[str, ...]:
     if words and words[0] in ("python", "python3"):
         return (sys.executable,) + words[1:]
     return words
+
+
+def command_pattern(argv: Sequence[str]) -> str:
+    """A regular expression finding the processes of ``argv`` by their command line.
+
+    It searches the words after the program, as written and between spaces
+    (``(^| )-m robot\\.services\\.mo( |$)`` for ``python -m robot.services.mo``), so
+    any interpreter or path to the program matches; a command of one word is
+    found by the program's file name.
+    """
+    words = tuple(argv)
+    if len(words) > 1:
+        return rf"(^| ){re.escape(' '.join(words[1:]))}( |$)"
+    return rf"(^|/){re.escape(os.path.basename(words[0]))}( |$)"
 
 
 def _error(message: str, location: Location | None, model: Model) -> RepairError:

@@ -49,4 +49,8 @@ def robot_model(*observers: Declaration) -> Model:
             "SetVelocity": Connection("SetVelocity", kind="call", key="test/motion/set_velocity"),
         },
         observers=list(observers),
+        declarations=[
+            Declaration("launch", {"component": "MO", "command": "python -m robot.services.mo"}),
+            Declaration("launch", {"component": "BE", "command": "python -m robot.services.be", "processes": "2"}),
+        ],
     )

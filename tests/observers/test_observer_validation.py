@@ -19,6 +19,7 @@ def _model(tmp_path: Path, observer: str) -> Path:
         '  <component name="WM" processes="1"><output connection="WorldState"/></component>\n'
         '  <connection name="WorldState" key="robot/wm/state"/>\n'
         f"  {observer}\n"
+        '  <launch component="WM" command="python -m world.model"/>\n'
         "</model>\n"
     )
     return path
@@ -38,6 +39,7 @@ def _validate(capsys: pytest.CaptureFixture[str], path: Path) -> tuple[int, str,
         ('<observer kind="proceses" component="WM"/>', "no observer kind 'proceses'"),
         ('<observer component="WM"/>', "needs the attribute 'kind'"),
         ('<observer kind="processes" component="BE"/>', "names no component"),
+        ('<observer kind="processes" component="WM" pattern="(unclosed"/>', "is not a regular expression"),
     ],
 )
 def test_a_bad_observer_declaration_is_one_line_naming_file_and_line(
@@ -60,3 +62,14 @@ def test_good_observer_declarations_validate(capsys: pytest.CaptureFixture[str],
 def test_the_shipped_robot_stack_validates(capsys: pytest.CaptureFixture[str]) -> None:
     status, out, err = _validate(capsys, MODELS / "msl.xml")
     assert (status, err) == (0, "") and "27 observers" in out
+
+
+def test_a_processes_observer_without_pattern_or_launch_says_what_it_needs(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    path = tmp_path / "m.xml"
+    path.write_text('<model name="m">\n  <component name="A" processes="1"/>\n'
+                    '  <observer kind="processes" component="A"/>\n</model>\n')
+    status, out, err = _validate(capsys, path)
+    assert status == 2 and out == "" and err.startswith(f"{path}:3: ")
+    assert "needs pattern=" in err and "no <launch> for A" in err

@@ -8,7 +8,8 @@ import pytest
 
 from mbd.errors import ModelError
 from observers.liveliness import HISTORY_WAIT, LivelinessObserver
-from observers.processes import ProcessObserver, default_pattern
+from mbd.repair.launch import command_pattern
+from observers.processes import ProcessObserver, launch_pattern
 from observers.resources import ResourceSample, ResourcesObserver
 
 from observer_helpers import FakeClock, declaration, robot_model
@@ -24,8 +25,13 @@ class ScriptedProcesses(ProcessObserver):
         return self.script.pop(0)
 
 
-def test_default_pattern_matches_a_robot_service_command_line() -> None:
-    pattern = re.compile(default_pattern("MO"))
+def test_the_launch_command_gives_the_pattern_of_a_components_processes() -> None:
+    assert launch_pattern(robot_model(), "MO") == command_pattern(("python", "-m", "robot.services.mo"))
+    assert launch_pattern(robot_model(), "CAN") is None
+    assert re.search(command_pattern(("/bin/sleep", "30")), "sleep 30")
+    assert not re.search(command_pattern(("/bin/sleep", "30")), "sleep 300")
+    assert re.search(command_pattern(("/opt/bin/worker",)), "/usr/local/bin/worker --fast")
+    pattern = re.compile(command_pattern(("python", "-m", "robot.services.mo")))
     assert pattern.search("/usr/bin/python3 -m robot.services.mo --connect tcp/127.0.0.1:7447")
     assert pattern.search("python -m robot.services.mo")
     assert not pattern.search("python -m robot.services.motion")
