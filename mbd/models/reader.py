@@ -19,11 +19,11 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Iterable, Iterator
 
-import networkx as nx
 from lxml import etree
 
 from mbd.errors import ModelError
 from mbd.formats.files import plain_name, read_head
+from mbd.models.dependencies import check_acyclic
 from mbd.formats.safe_xml import local_name as _local
 from mbd.formats.safe_xml import parse_xml
 from mbd.logic.formula import Formula, substitute
@@ -327,26 +327,11 @@ class _Reader:
                 if end not in model.components:
                     loc = dep.location or Location(model.source)
                     raise ModelError(f"dependency names unknown component {end!r}", loc.source, loc.line)
-        check_dependency_cycles(model)
+        check_acyclic(model)
         for name, loc in self.referenced.items():
             if name not in model.connections:
                 model.connections[name] = Connection(name=name, location=loc)
         return model
-
-
-def check_dependency_cycles(model: Model) -> None:
-    """Raise a ModelError naming a cycle of dependencies (strong or weak), if any."""
-    graph = nx.DiGraph()
-    for dep in model.dependencies:
-        graph.add_edge(dep.component, dep.on, dependency=dep)
-    try:
-        cycle = nx.find_cycle(graph)
-    except nx.NetworkXNoCycle:
-        return
-    names = [edge[0] for edge in cycle] + [cycle[0][0]]
-    dep = graph.edges[cycle[0][0], cycle[0][1]]["dependency"]
-    loc = dep.location or Location(model.source)
-    raise ModelError(f"dependency cycle: {' -> '.join(names)}", loc.source, loc.line)
 
 
 def read_model_xml(path: str | os.PathLike[str]) -> Model:

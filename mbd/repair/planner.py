@@ -1,7 +1,7 @@
 """Repair planning: from diagnoses to a restart set and the orders to stop and start it.
 
 This is the seed's ``repair`` algorithm (Section 6.4) with the choices of
-CONTRACTS.md section 4 made explicit:
+docs/contracts.md section 4 made explicit:
 
 1. For every diagnosis D, the restart set R(D) is D plus every component that
    strongly depends, directly or transitively (Corollary 5), on a member of D.
@@ -20,8 +20,9 @@ CONTRACTS.md section 4 made explicit:
    and all modules which are strongly coupled ... then restarts ... start that
    modules first other modules depending on").
 
-A dependency cycle makes every order impossible; it is a
-:class:`~mbd.errors.ModelError` that names the cycle.
+The graph, the start order and the cycle check are
+:mod:`mbd.models.dependencies`; a dependency cycle makes every order impossible
+and is a :class:`~mbd.errors.ModelError` that names the cycle.
 """
 
 from __future__ import annotations
@@ -31,8 +32,9 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 
 import networkx as nx
 
-from mbd.errors import ModelError, UsageError
-from mbd.models.model import Dependency, Model
+from mbd.errors import UsageError
+from mbd.models.dependencies import check_acyclic, dependency_graph, start_order
+from mbd.models.model import Model
 
 if TYPE_CHECKING:  # pragma: no cover
     from mbd.repair.history import RepairHistory
@@ -40,11 +42,8 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "RestartSet",
     "RepairPlan",
-    "dependency_graph",
-    "check_acyclic",
     "restart_set",
     "restart_candidates",
-    "start_order",
     "plan_repair",
 ]
 
@@ -54,7 +53,7 @@ RestartSet = tuple[str, ...]
 
 @dataclass(frozen=True)
 class RepairPlan:
-    """What to restart and in which order (CONTRACTS.md section 4).
+    """What to restart and in which order (docs/contracts.md section 4).
 
     ``diagnoses`` are the diagnoses the plan was made from (sorted lists),
     ``candidates`` the restart sets (largest first, ties by names), ``chosen``
@@ -80,57 +79,6 @@ class RepairPlan:
             "stop_order": list(self.stop_order),
             "start_order": list(self.start_order),
         }
-
-
-def _where(dep: Dependency | None, model: Model) -> tuple[str, int | None]:
-    if dep is not None and dep.location is not None:
-        return dep.location.source, dep.location.line
-    return model.source, None
-
-
-def dependency_graph(model: Model, strength: str | None = None) -> "nx.DiGraph[str]":
-    """The dependency graph: an edge ``on -> component`` for every dependency.
-
-    Edges point from what is depended on to the dependent, the direction in
-    which a restart spreads and the order in which components start.
-    ``strength`` keeps only ``"strong"`` or ``"weak"`` edges; None keeps both.
-    Every component of the model is a node.  Edge attribute ``dependency``
-    holds the declaring :class:`Dependency` (the first strong one, if declared twice).
-    """
-    graph: nx.DiGraph[str] = nx.DiGraph()
-    graph.add_nodes_from(model.components)
-    for dep in model.dependencies:
-        if strength is not None and dep.strength != strength:
-            continue
-        known = graph.get_edge_data(dep.on, dep.component)
-        if known is None or (dep.strength == "strong" and known["dependency"].strength != "strong"):
-            graph.add_edge(dep.on, dep.component, dependency=dep)
-    return graph
-
-
-def check_acyclic(model: Model, graph: "nx.DiGraph[str] | None" = None) -> None:
-    """Raise :class:`ModelError` naming a dependency cycle, if the model has one.
-
-    The cycle is named in the direction of the declarations:
-    ``A depends on B depends on ... depends on A``.
-    """
-    graph = dependency_graph(model) if graph is None else graph
-    if nx.is_directed_acyclic_graph(graph):
-        return
-    try:
-        cycle = nx.find_cycle(graph)
-    except nx.NetworkXNoCycle:
-        return
-    # edges run on -> component; read them backwards to say "x depends on y".
-    names = [cycle[0][0]] + [edge[1] for edge in cycle]
-    names.reverse()
-    first = graph.edges[cycle[-1][0], cycle[-1][1]].get("dependency")
-    source, line = _where(first, model)
-    raise ModelError(
-        "dependency cycle: " + " depends on ".join(names) + "; dependencies must not form a cycle",
-        source,
-        line,
-    )
 
 
 def _check_names(model: Model, names: Iterable[str], what: str) -> None:
@@ -163,26 +111,12 @@ def restart_candidates(
     return tuple(sorted(kept, key=_size_then_names))
 
 
-def start_order(model: Model, chosen: Iterable[str], graph: "nx.DiGraph[str] | None" = None) -> tuple[str, ...]:
-    """The lexicographically smallest order starting each chosen component after those it depends on.
-
-    Only dependencies between two chosen components constrain the order; a
-    component outside the set keeps running and is not waited for.
-    """
-    graph = dependency_graph(model) if graph is None else graph
-    members = set(chosen)
-    sub: nx.DiGraph[str] = nx.DiGraph()
-    sub.add_nodes_from(members)
-    sub.add_edges_from((u, v) for u, v in graph.edges(members) if v in members)
-    return tuple(nx.lexicographical_topological_sort(sub, key=str))
-
-
 def plan_repair(
     model: Model,
     diagnoses: Sequence[Sequence[str]],
     history: "RepairHistory | None" = None,
 ) -> RepairPlan:
-    """Plan the repair of ``diagnoses`` (the seed's ``repair``, Section 6.4; CONTRACTS.md section 4).
+    """Plan the repair of ``diagnoses`` (the seed's ``repair``, Section 6.4; docs/contracts.md section 4).
 
     ``diagnoses`` are lists of component names (as ``Diagnoser.diagnose``
     returns them); ``[[]]`` (nothing wrong) gives an empty plan.  With a

@@ -7,7 +7,7 @@ stack's endpoint and CAN port and a readiness rule (its liveliness token
 :class:`~mbd.repair.local_process.LocalProcessControl`, starting each component
 after everything it depends on (strong or weak; seed Section 6.5) in the
 lexicographically smallest such order; components with nothing between them
-start together (:func:`start_waves`).  The simulator is hardware, not a SAM
+start together (:func:`mbd.models.dependencies.start_waves`).  The simulator is hardware, not a SAM
 component: the stack starts it first and stops it last.  The process control is
 served over Zenoh (:mod:`robot.launcher.server`) for supervisors elsewhere.
 """
@@ -25,11 +25,10 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-import networkx as nx
 import zenoh
 
 from mbd.errors import RepairError, StackUnavailableError
-from mbd.models.model import Model
+from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl
@@ -39,36 +38,10 @@ from robot.launcher.server import ProcessControlServer
 from robot.transport import open_router, stack_endpoint
 from sam_models import model_path
 
-__all__ = ["DEFAULT_MODEL", "Stack", "start_order", "start_waves"]
+__all__ = ["DEFAULT_MODEL", "Stack"]
 
 #: The live robot stack's model, shipped as package data.
 DEFAULT_MODEL = model_path("msl.xml")
-
-
-def start_order(model: Model, components: Sequence[str]) -> list[str]:
-    """``components`` ordered so each starts after those it depends on; lexicographically smallest."""
-    graph: nx.DiGraph = nx.DiGraph()
-    graph.add_nodes_from(components)
-    for dep in model.dependencies:
-        if dep.component in graph and dep.on in graph:
-            graph.add_edge(dep.on, dep.component)
-    return list(nx.lexicographical_topological_sort(graph))
-
-
-def start_waves(model: Model, order: Sequence[str]) -> list[list[str]]:
-    """``order`` cut into waves: each component in the first wave after everything it depends on.
-
-    The components of one wave are started together and waited for together, so a
-    wave starts only once every component it depends on is ready (seed Section 6.5).
-    """
-    wave_of: dict[str, int] = {}
-    for component in order:
-        before = [wave_of[d.on] for d in model.dependencies if d.component == component and d.on in wave_of]
-        wave_of[component] = 1 + max(before, default=-1)
-    waves: list[list[str]] = [[] for _ in range(1 + max(wave_of.values(), default=-1))]
-    for component in order:
-        waves[wave_of[component]].append(component)
-    return waves
 
 
 class _Tokens:
@@ -116,7 +89,8 @@ class Stack:
         if not specs:
             raise RepairError("the model has no <launch> elements", str(self.model_path))
         self.specs = [self._adapt(spec) for spec in specs]
-        self.order = start_order(self.model, [s.component for s in self.specs])
+        check_acyclic(self.model)
+        self.order = list(start_order(self.model, [s.component for s in self.specs]))
 
     def _adapt(self, spec: LaunchSpec) -> LaunchSpec:
         env = {**spec.env, ENDPOINT_ENV: self.endpoint, CAN_PORT_ENV: str(self.can_port)}

@@ -7,9 +7,10 @@ import time
 
 import can
 
+from mbd.models.dependencies import start_order, start_waves
 from mbd.models.reader import load_model
 from robot.kinematics import body_velocity, wheel_speeds
-from robot.launcher.stack import DEFAULT_MODEL, start_order
+from robot.launcher.stack import DEFAULT_MODEL
 from robot.predictions import predicted_observations, stopped_connections
 from robot.sim.socketcand import SocketcandServer, format_frame, parse_send
 from robot.sim.world import World
@@ -80,8 +81,6 @@ def test_start_order_starts_each_service_after_what_it_depends_on() -> None:
 
 
 def test_start_waves_start_a_component_only_after_the_waves_it_depends_on() -> None:
-    from robot.launcher.stack import start_waves
-
     model = load_model(DEFAULT_MODEL)
     order = start_order(model, [c.name for c in model.components.values() if c.type is None])
     waves = start_waves(model, order)
