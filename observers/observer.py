@@ -21,9 +21,10 @@ from __future__ import annotations
 import math
 import re
 from collections import deque
-from typing import Any, Callable, ClassVar, Mapping, TypeVar
+from typing import Any, Callable, ClassVar, Mapping
 
-from mbd.errors import ModelError
+from mbd.errors import MbdError
+from mbd.models.attributes import Attributes
 from mbd.models.model import Declaration, Model
 
 __all__ = [
@@ -47,8 +48,6 @@ def after(t: float) -> float:
     wakes at ``after(t)``."""
     return math.nextafter(t, math.inf)
 
-
-_N = TypeVar("_N", int, float)
 
 class ValueFilter:
     """Start-up grace and debounce of one atom's raw readings.
@@ -118,13 +117,11 @@ class Observer:
     def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
         self.declaration = declaration
         self.model = model
-        allowed = self.COMMON_ATTRIBUTES | self.attributes
-        for attribute in declaration.attributes:
-            if attribute not in allowed:
-                raise self.error(
-                    f"<observer kind={self.kind!r}> has no attribute {attribute!r}"
-                    f" (it accepts {', '.join(sorted(allowed))})"
-                )
+        #: The declaration's attributes, read by the rules of :mod:`mbd.models.attributes`.
+        self.settings = Attributes(
+            "observer", declaration.attributes, declaration.location, what=f"<observer kind={self.kind!r}>"
+        )
+        self.settings.check_known(self.COMMON_ATTRIBUTES | self.attributes)
         self.grace_ms = self.number("grace-ms", DEFAULT_GRACE_MS, minimum=0.0)
         self.debounce = self.integer("debounce", 1, minimum=1)
         self.atoms: tuple[str, ...] = ()
@@ -148,38 +145,17 @@ class Observer:
             return given
         return f"{self.kind}:{','.join(self.atoms)}" if self.atoms else self.kind
 
-    def error(self, message: str) -> ModelError:
+    def error(self, message: str) -> MbdError:
         """A :class:`ModelError` at this declaration's file and line."""
-        location = self.declaration.location
-        return ModelError(
-            message,
-            source=location.source if location else None,
-            line=location.line if location else None,
-        )
+        return self.settings.error(message)
 
     def text(self, attribute: str, default: str | None = None) -> str:
         """An attribute's value; a missing attribute without default is an error."""
-        value = self.declaration.attributes.get(attribute)
-        if value is None or value.strip() == "":
-            if default is None:
-                raise self.error(
-                    f"<observer kind={self.kind!r}> needs the attribute {attribute!r}"
-                )
-            return default
-        return value.strip()
+        return self.settings.text(attribute, default)
 
     def optional(self, attribute: str) -> str | None:
         """An attribute's stripped value, or None when absent or empty."""
-        value = self.declaration.attributes.get(attribute)
-        if value is None or value.strip() == "":
-            return None
-        return value.strip()
-
-    def _default(self, attribute: str, default: _N | None) -> _N:
-        """The default of an absent attribute; a model error when it is required."""
-        if default is None:
-            raise self.error(f"<observer kind={self.kind!r}> needs the attribute {attribute!r}")
-        return default
+        return self.settings.optional(attribute)
 
     def number(
         self,
@@ -189,20 +165,7 @@ class Observer:
         positive: bool = False,
     ) -> float:
         """A numeric attribute (``None`` default: required)."""
-        raw = self.optional(attribute)
-        if raw is None:
-            return self._default(attribute, default)
-        try:
-            value = float(raw)
-        except ValueError:
-            raise self.error(f"{attribute}={raw!r} is not a number") from None
-        if value != value or value in (float("inf"), float("-inf")):
-            raise self.error(f"{attribute}={raw!r} is not a finite number")
-        if positive and value <= 0:
-            raise self.error(f"{attribute}={raw!r} must be greater than 0")
-        if minimum is not None and value < minimum:
-            raise self.error(f"{attribute}={raw!r} must be at least {minimum:g}")
-        return value
+        return self.settings.number(attribute, default, minimum, positive)
 
     def optional_number(self, attribute: str, positive: bool = False) -> float | None:
         """A numeric attribute that may be absent."""
@@ -211,35 +174,16 @@ class Observer:
         return self.number(attribute, positive=positive)
 
     def integer(self, attribute: str, default: int | None = None, minimum: int | None = None) -> int:
-        """An integer attribute (``None`` default: required)."""
-        raw = self.optional(attribute)
-        if raw is None:
-            return self._default(attribute, default)
-        try:
-            value = int(raw, 0)
-        except ValueError:
-            raise self.error(f"{attribute}={raw!r} is not an integer") from None
-        if minimum is not None and value < minimum:
-            raise self.error(f"{attribute}={raw!r} must be at least {minimum}")
-        return value
+        """A whole-number attribute (``None`` default: required)."""
+        return self.settings.integer(attribute, default, minimum)
 
     def boolean(self, attribute: str, default: bool = False) -> bool:
         """A ``true``/``false`` attribute."""
-        raw = self.optional(attribute)
-        if raw is None:
-            return default
-        if raw.lower() in ("true", "yes", "1"):
-            return True
-        if raw.lower() in ("false", "no", "0"):
-            return False
-        raise self.error(f"{attribute}={raw!r} is not true or false")
+        return self.settings.boolean(attribute, default)
 
     def choice(self, attribute: str, choices: tuple[str, ...]) -> str:
         """An attribute that takes one of ``choices`` (the first is the default)."""
-        value = self.text(attribute, choices[0])
-        if value not in choices:
-            raise self.error(f"{attribute}={value!r} is not one of {', '.join(choices)}")
-        return value
+        return self.settings.choice(attribute, choices)
 
     def connection_name(self, attribute: str = "connection") -> str:
         """A connection name the model declares (any name when there is no model)."""

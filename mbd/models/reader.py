@@ -22,6 +22,7 @@ from typing import Iterable, Iterator
 from lxml import etree
 
 from mbd.errors import ModelError
+from mbd.models.attributes import Attributes
 from mbd.formats.files import plain_name, read_head
 from mbd.models.dependencies import check_acyclic
 from mbd.formats.safe_xml import local_name as _local
@@ -54,9 +55,9 @@ _COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", 
 def check_name(name: str | None, what: str, loc: Location) -> str:
     """``name`` if it is a valid name, else a ModelError at ``loc``."""
     if name is None or name == "":
-        raise ModelError(f"{what} has no name", loc.source, loc.line)
+        raise ModelError.at(f"{what} has no name", loc)
     if not _NAME.match(name):
-        raise ModelError(f"{what} name {name!r} is not a valid name", loc.source, loc.line)
+        raise ModelError.at(f"{what} name {name!r} is not a valid name", loc)
     return name
 
 
@@ -103,7 +104,7 @@ class _Reader:
         resolved = path.resolve()
         if resolved in self.stack:
             loc = include_loc or Location(str(path))
-            raise ModelError(f"include cycle: {path} includes itself", loc.source, loc.line)
+            raise ModelError.at(f"include cycle: {path} includes itself", loc)
         source = str(path)
         tree = parse_xml(path)
         root = tree.getroot()
@@ -130,30 +131,29 @@ class _Reader:
         href = element.get("href")
         library = element.get("library")
         if (href is None) == (library is None):
-            raise ModelError("<include> needs exactly one of href= or library=", loc.source, loc.line)
+            raise ModelError.at("<include> needs exactly one of href= or library=", loc)
         if library is not None:
             if not _NAME.match(library):
-                raise ModelError(f"library name {library!r} is not a valid name", loc.source, loc.line)
+                raise ModelError.at(f"library name {library!r} is not a valid name", loc)
             target = LIBRARY_DIR / f"{library}.xml"
             if not target.is_file():
                 known = ", ".join(sorted(p.stem for p in LIBRARY_DIR.glob("*.xml")))
-                raise ModelError(f"unknown library {library!r} (known: {known})", loc.source, loc.line)
+                raise ModelError.at(f"unknown library {library!r} (known: {known})", loc)
             self.read(target, loc)
             return
         assert href is not None
         if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", href) or href.startswith("//"):
-            raise ModelError(f"include {href!r} is a URL; only relative paths are allowed", loc.source, loc.line)
+            raise ModelError.at(f"include {href!r} is a URL; only relative paths are allowed", loc)
         if os.path.isabs(href):
-            raise ModelError(f"include {href!r} is an absolute path; only relative paths are allowed",
-                             loc.source, loc.line)
+            raise ModelError.at(f"include {href!r} is an absolute path; only relative paths are allowed", loc)
         folder = path.resolve().parent
         target = (folder / href).resolve()
         try:
             target.relative_to(folder)
         except ValueError:
-            raise ModelError(f"include {href!r} leaves the folder of the including file", loc.source, loc.line) from None
+            raise ModelError.at(f"include {href!r} leaves the folder of the including file", loc) from None
         if not target.is_file():
-            raise ModelError(f"included file {href!r} not found", loc.source, loc.line)
+            raise ModelError.at(f"included file {href!r} not found", loc)
         self.read(target, loc)
 
     # -- elements -----------------------------------------------------------------------
@@ -177,13 +177,12 @@ class _Reader:
         elif tag in _KEPT:
             getattr(self.model, _KEPT[tag]).append(_declaration(element, source))
         else:
-            raise ModelError(f"unknown element <{tag}>", source, loc.line)
+            raise ModelError.at(f"unknown element <{tag}>", loc)
 
-    def _attrs(self, element: etree._Element, allowed: Iterable[str], loc: Location) -> None:
-        allowed_set = set(allowed)
-        for key in element.attrib:
-            if key not in allowed_set:
-                raise ModelError(f"unknown attribute {key!r} on <{_local(element.tag)}>", loc.source, loc.line)
+    def _attrs(self, element: etree._Element, allowed: Iterable[str], loc: Location) -> Attributes:
+        attributes = Attributes(_local(element.tag), dict(element.attrib), loc)
+        attributes.check_known(allowed)
+        return attributes
 
     def _children(
         self, element: etree._Element, tag: str, allowed: Iterable[str], where: str, source: str
@@ -194,24 +193,23 @@ class _Reader:
                 continue
             cloc = _loc(child, source)
             if _local(child.tag) != tag:
-                raise ModelError(f"unknown element <{_local(child.tag)}> in {where}", cloc.source, cloc.line)
+                raise ModelError.at(f"unknown element <{_local(child.tag)}> in {where}", cloc)
             self._attrs(child, allowed, cloc)
             yield child, cloc
 
     def component(self, element: etree._Element, loc: Location) -> None:
         assert self.model is not None
-        self._attrs(element, _COMPONENT_ATTRS, loc)
+        attributes = self._attrs(element, _COMPONENT_ATTRS, loc)
         name = check_name(element.get("name"), "component", loc)
         if name in self.model.components:
             first = self.model.components[name].location
             where = f" (first declared at line {first.line})" if first and first.line else ""
-            raise ModelError(f"component {name!r} is declared twice{where}", loc.source, loc.line)
+            raise ModelError.at(f"component {name!r} is declared twice{where}", loc)
         processes: int | None = None
         if element.get("processes") is not None:
             text = element.get("processes", "")
             if not text.isdigit():
-                raise ModelError(f"processes={text!r} of component {name!r} is not a whole number",
-                                 loc.source, loc.line)
+                raise ModelError.at(f"processes={text!r} of component {name!r} is not a whole number", loc)
             processes = int(text)
         ctype = element.get("type")
         outputs: list[Output] = []
@@ -222,39 +220,37 @@ class _Reader:
                 inputs.append(check_name(grand.get("connection"), "input connection", gloc))
                 self.referenced.setdefault(inputs[-1], gloc)
             if any(o.connection == out for o in outputs):
-                raise ModelError(f"component {name!r} declares output {out!r} twice", cloc.source, cloc.line)
+                raise ModelError.at(f"component {name!r} declares output {out!r} twice", cloc)
             outputs.append(Output(out, tuple(dict.fromkeys(inputs))))
             self.referenced.setdefault(out, cloc)
         ports = {k: element.get(k, "") for k in ("in1", "in2", "out", "inputs", "output") if element.get(k) is not None}
         if ctype is not None:
             if outputs:
-                raise ModelError(f"component {name!r} has a type and SAM outputs; give it one or the other",
-                                 loc.source, loc.line)
+                raise ModelError.at(f"component {name!r} has a type and SAM outputs; give it one or the other", loc)
             if ctype in VALUE_TYPES:
                 for port in ("in1", "in2", "out"):
                     check_name(ports.get(port), f"port {port} of {ctype} {name!r}", loc)
                 if "inputs" in ports or "output" in ports:
-                    raise ModelError(f"{ctype} {name!r} takes ports in1, in2 and out", loc.source, loc.line)
+                    raise ModelError.at(f"{ctype} {name!r} takes ports in1, in2 and out", loc)
             elif ctype in GATE_TYPES:
                 nets = ports.get("inputs", "").split()
                 if not nets:
-                    raise ModelError(f"gate {name!r} has no inputs= attribute", loc.source, loc.line)
+                    raise ModelError.at(f"gate {name!r} has no inputs= attribute", loc)
                 for net in nets:
                     check_name(net, f"input net of gate {name!r}", loc)
                 check_name(ports.get("output"), f"output net of gate {name!r}", loc)
                 if ctype in ("not", "buf") and len(nets) != 1:
-                    raise ModelError(f"{ctype} gate {name!r} takes exactly one input", loc.source, loc.line)
+                    raise ModelError.at(f"{ctype} gate {name!r} takes exactly one input", loc)
                 if {"in1", "in2", "out"} & set(ports):
-                    raise ModelError(f"gate {name!r} takes ports inputs and output", loc.source, loc.line)
+                    raise ModelError.at(f"gate {name!r} takes ports inputs and output", loc)
             else:
                 check_name(ctype, "type", loc)
                 if ports:
-                    raise ModelError(f"component {name!r} of type {ctype!r} takes no port attributes",
-                                     loc.source, loc.line)
+                    raise ModelError.at(f"component {name!r} of type {ctype!r} takes no port attributes", loc)
                 self.type_uses.append((ctype, loc))
                 self.deferred_rules.append((name, ctype, loc))
         elif ports:
-            raise ModelError(f"component {name!r} binds ports but has no type", loc.source, loc.line)
+            raise ModelError.at(f"component {name!r} binds ports but has no type", loc)
         self.model.components[name] = Component(
             name=name, type=ctype, processes=processes, outputs=tuple(outputs), ports=ports,
             attributes=dict(element.attrib), location=loc,
@@ -264,7 +260,7 @@ class _Reader:
         assert self.model is not None
         name = check_name(element.get("name"), "connection", loc)
         if name in self.model.connections:
-            raise ModelError(f"connection {name!r} is declared twice", loc.source, loc.line)
+            raise ModelError.at(f"connection {name!r} is declared twice", loc)
         kind = element.get("kind", "event")
         self.model.connections[name] = Connection(
             name=name, kind=kind, key=element.get("key"), attributes=dict(element.attrib), location=loc
@@ -277,9 +273,9 @@ class _Reader:
         on = check_name(element.get("on"), "dependency target", loc)
         strength = element.get("strength", "strong")
         if strength not in ("strong", "weak"):
-            raise ModelError(f"dependency strength {strength!r} is neither 'strong' nor 'weak'", loc.source, loc.line)
+            raise ModelError.at(f"dependency strength {strength!r} is neither 'strong' nor 'weak'", loc)
         if component == on:
-            raise ModelError(f"dependency cycle: {component} depends on itself", loc.source, loc.line)
+            raise ModelError.at(f"dependency cycle: {component} depends on itself", loc)
         self.model.dependencies.append(Dependency(component, on, strength, loc))
 
     def typedef(self, element: etree._Element, loc: Location) -> None:
@@ -287,9 +283,9 @@ class _Reader:
         self._attrs(element, {"name", "description"}, loc)
         name = check_name(element.get("name"), "type", loc)
         if name in VALUE_TYPES or name in GATE_TYPES:
-            raise ModelError(f"type {name!r} is built in and cannot be redefined", loc.source, loc.line)
+            raise ModelError.at(f"type {name!r} is built in and cannot be redefined", loc)
         if name in self.model.types:
-            raise ModelError(f"type {name!r} is declared twice", loc.source, loc.line)
+            raise ModelError.at(f"type {name!r} is declared twice", loc)
         rules: list[tuple[str, Location | None]] = []
         for child, cloc in self._children(element, "rule", set(), f"type {name!r}", loc.source):
             text = child.text or ""
@@ -314,10 +310,10 @@ class _Reader:
         assert model is not None
         for ctype, loc in self.type_uses:
             if ctype not in model.types:
-                raise ModelError(f"unknown component type {ctype!r}", loc.source, loc.line)
+                raise ModelError.at(f"unknown component type {ctype!r}", loc)
         for guard, loc in self.guards:
             if guard not in model.components:
-                raise ModelError(f"rule names unknown component {guard!r}", loc.source, loc.line)
+                raise ModelError.at(f"rule names unknown component {guard!r}", loc)
         for name, ctype, _loc_ in self.deferred_rules:
             for text, rloc in model.types[ctype].rules:
                 formula = instantiate(parse_rule(text, rloc.source if rloc else None, rloc.line if rloc else None), name)
@@ -326,7 +322,7 @@ class _Reader:
             for end in (dep.component, dep.on):
                 if end not in model.components:
                     loc = dep.location or Location(model.source)
-                    raise ModelError(f"dependency names unknown component {end!r}", loc.source, loc.line)
+                    raise ModelError.at(f"dependency names unknown component {end!r}", loc)
         check_acyclic(model)
         for name, loc in self.referenced.items():
             if name not in model.connections:

@@ -25,7 +25,6 @@ a :class:`Readiness` with any callable ``probe``.
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import shlex
@@ -35,6 +34,7 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 from mbd.errors import RepairError
+from mbd.models.attributes import Attributes
 from mbd.models.model import Declaration, Location, Model
 
 __all__ = ["Readiness", "LaunchSpec", "parse_launch_specs", "parse_readiness", "resolve_command", "command_pattern"]
@@ -136,19 +136,13 @@ def command_pattern(argv: Sequence[str]) -> str:
 
 
 def _error(message: str, location: Location | None, model: Model) -> RepairError:
-    if location is not None:
-        return RepairError(message, location.source, location.line)
-    return RepairError(message, model.source)
+    return RepairError.at(message, location, model.source)
 
 
 def _seconds(text: str, what: str, location: Location | None, model: Model, allow_zero: bool = False) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise _error(f"{what} must be a number of seconds, not {text!r}", location, model) from None
-    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        raise _error(f"{what} must be a positive number of seconds, not {text!r}", location, model)
-    return value
+    return Attributes("ready", {what: text}, location, source=model.source, error=RepairError).seconds(
+        what, allow_zero=allow_zero
+    )
 
 
 def parse_readiness(text: str, location: Location | None, model: Model) -> Readiness:
@@ -175,27 +169,38 @@ _LAUNCH_ATTRIBUTES = frozenset(
 
 def _parse_one(decl: Declaration, model: Model) -> LaunchSpec:
     loc = decl.location
-    attrs = dict(decl.attributes)
-    unknown = sorted(set(attrs) - _LAUNCH_ATTRIBUTES)
-    if unknown:
-        raise _error(
-            f"<launch> has unknown attribute {unknown[0]!r} (known: {', '.join(sorted(_LAUNCH_ATTRIBUTES))})",
-            loc,
-            model,
-        )
-    component = attrs.get("component", "")
-    if not component:
-        raise _error("<launch> needs a component attribute", loc, model)
+    attributes = Attributes("launch", decl.attributes, loc, source=model.source, error=RepairError)
+    attributes.check_known(_LAUNCH_ATTRIBUTES)
+    component = attributes.required("component")
     if model.components and component not in model.components:
-        raise _error(f"<launch> names component {component!r}, which the model does not declare", loc, model)
-    command = attrs.get("command", "")
+        raise attributes.error(f"<launch> names component {component!r}, which the model does not declare")
     try:
-        words = shlex.split(command)
+        words = shlex.split(attributes.optional("command") or "")
     except ValueError as error:
-        raise _error(f"<launch> command of {component} does not parse: {error}", loc, model) from None
+        raise attributes.error(f"<launch> command of {component} does not parse: {error}") from None
+    env = _arguments_and_environment(decl, words, model)
+    if not words:
+        raise attributes.error(f"<launch> of {component} needs a command")
+    declared = model.components.get(component)
+    return LaunchSpec(
+        component=component,
+        argv=resolve_command(words),
+        env=env,
+        cwd=_folder(attributes.optional("cwd"), model),
+        processes=attributes.integer("processes", (declared.processes if declared else None) or 1, minimum=1),
+        stop_timeout=attributes.seconds("stop-timeout-s", 2.0, allow_zero=True),
+        ready=parse_readiness(attributes.text("ready", "alive:0.2"), loc, model),
+        ready_timeout=attributes.seconds("ready-timeout-s", 10.0),
+        inherit_env=attributes.boolean("inherit-env", True),
+        location=loc,
+    )
+
+
+def _arguments_and_environment(decl: Declaration, words: list[str], model: Model) -> dict[str, str]:
+    """Append the ``<arg>`` children to ``words``; the ``<env>`` children as a mapping."""
     env: dict[str, str] = {}
     for child in decl.children:
-        cloc = child.location or loc
+        cloc = child.location or decl.location
         if child.tag == "arg":
             words.append(child.attributes.get("value", child.text))
         elif child.tag == "env":
@@ -205,40 +210,14 @@ def _parse_one(decl: Declaration, model: Model) -> LaunchSpec:
             env[name] = child.attributes.get("value", child.text)
         else:
             raise _error(f"<launch> may hold <arg> and <env>, not <{child.tag}>", cloc, model)
-    if not words:
-        raise _error(f"<launch> of {component} needs a command", loc, model)
-    processes_text = attrs.get("processes")
-    if processes_text is None:
-        declared = model.components.get(component)
-        processes = declared.processes if declared is not None and declared.processes else 1
-    else:
-        try:
-            processes = int(processes_text)
-        except ValueError:
-            processes = 0
-        if processes < 1:
-            raise _error(f"processes must be a whole number of at least 1, not {processes_text!r}", loc, model)
-    stop_timeout = _seconds(attrs.get("stop-timeout-s", "2"), "stop-timeout-s", loc, model, allow_zero=True)
-    ready_timeout = _seconds(attrs.get("ready-timeout-s", "10"), "ready-timeout-s", loc, model)
-    ready = parse_readiness(attrs.get("ready", "alive:0.2"), loc, model)
-    cwd = attrs.get("cwd")
-    if cwd is not None and not os.path.isabs(cwd):
-        cwd = str(Path(model.source).resolve().parent / cwd) if model.source else cwd
-    inherit = attrs.get("inherit-env", "true")
-    if inherit not in ("true", "false"):
-        raise _error(f"inherit-env must be true or false, not {inherit!r}", loc, model)
-    return LaunchSpec(
-        component=component,
-        argv=resolve_command(words),
-        env=env,
-        cwd=cwd,
-        processes=processes,
-        stop_timeout=stop_timeout,
-        ready=ready,
-        ready_timeout=ready_timeout,
-        inherit_env=inherit == "true",
-        location=loc,
-    )
+    return env
+
+
+def _folder(cwd: str | None, model: Model) -> str | None:
+    """``cwd`` relative to the model file's folder."""
+    if cwd is None or os.path.isabs(cwd) or not model.source:
+        return cwd
+    return str(Path(model.source).resolve().parent / cwd)
 
 
 def parse_launch_specs(model: Model) -> list[LaunchSpec]:

@@ -27,11 +27,11 @@ carried out, dependents first.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
-from mbd.errors import RepairError
+from mbd.errors import MbdError, RepairError
+from mbd.models.attributes import Attributes
 from mbd.models.model import Declaration, Location, Model
 
 __all__ = ["Budget", "SafeAction", "RepairPolicy", "parse_policy", "SAFE_ACTION_KINDS"]
@@ -94,49 +94,23 @@ class RepairPolicy:
         return self.ready_timeouts.get(component, self.ready_timeouts.get(None, default))
 
 
-def _error(message: str, location: Location | None, model: Model) -> RepairError:
-    if location is not None:
-        return RepairError(message, location.source, location.line)
-    return RepairError(message, model.source)
+def _attributes(decl: Declaration, model: Model, allowed: set[str]) -> Attributes:
+    """The declaration's attributes, checked against ``allowed``; errors are RepairErrors at it."""
+    attributes = Attributes(decl.tag, decl.attributes, decl.location, source=model.source, error=RepairError)
+    attributes.check_known(allowed)
+    return attributes
 
 
-def _check_attributes(decl: Declaration, allowed: set[str], model: Model) -> None:
-    unknown = sorted(set(decl.attributes) - allowed)
-    if unknown:
-        raise _error(
-            f"<{decl.tag}> has unknown attribute {unknown[0]!r} (known: {', '.join(sorted(allowed))})",
-            decl.location,
-            model,
-        )
-
-
-def _seconds(decl: Declaration, name: str, model: Model, allow_zero: bool = False) -> float:
-    text = decl.attributes.get(name)
-    if text is None:
-        raise _error(f"<{decl.tag}> needs a {name} attribute", decl.location, model)
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        raise _error(f"<{decl.tag}> {name} must be a positive number of seconds, not {text!r}", decl.location, model)
-    return value
-
-
-def _component(decl: Declaration, model: Model, required: bool = False) -> str | None:
-    name = decl.attributes.get("component")
-    if name is None:
-        if required:
-            raise _error(f"<{decl.tag}> needs a component attribute", decl.location, model)
-        return None
-    if name not in model.components:
-        raise _error(f"<{decl.tag}> names component {name!r}, which the model does not declare", decl.location, model)
+def _component(attributes: Attributes, model: Model) -> str | None:
+    name = attributes.optional("component")
+    if name is not None and name not in model.components:
+        raise attributes.error(f"{attributes.what} names component {name!r}, which the model does not declare")
     return name
 
 
-def _duplicate(what: str, key: str | None, decl: Declaration, model: Model) -> RepairError:
+def _duplicate(what: str, key: str | None, attributes: Attributes) -> MbdError:
     target = f"component {key}" if key is not None else "the whole stack"
-    return _error(f"a second <{decl.tag}> for {target}; {what} may be given once", decl.location, model)
+    return attributes.error(f"a second {attributes.what} for {target}; {what} may be given once")
 
 
 def parse_policy(model: Model) -> RepairPolicy:
@@ -154,10 +128,9 @@ def parse_policy(model: Model) -> RepairPolicy:
     if not repairs:
         return RepairPolicy()
     if len(repairs) > 1:
-        raise _error("a model may have one <repair> element; merge them", repairs[1].location, model)
+        raise RepairError.at("a model may have one <repair> element; merge them", repairs[1].location, model.source)
     root = repairs[0]
-    if root.attributes:
-        raise _error(f"<repair> takes no attributes, not {sorted(root.attributes)[0]!r}", root.location, model)
+    _attributes(root, model, set())
     stack: Budget | None = None
     budgets: dict[str, Budget] = {}
     stops: dict[str | None, float] = {}
@@ -167,62 +140,52 @@ def parse_policy(model: Model) -> RepairPolicy:
         if child.location is None:
             child = Declaration(child.tag, child.attributes, child.children, child.text, root.location)
         if child.children:
-            raise _error(f"<{child.tag}> inside <repair> takes no child elements", child.location, model)
+            raise RepairError.at(f"<{child.tag}> inside <repair> takes no child elements", child.location, model.source)
         if child.tag == "budget":
-            _check_attributes(child, {"component", "restarts", "within-s"}, model)
-            name = _component(child, model)
-            text = child.attributes.get("restarts")
-            if text is None or not text.isdigit():
-                raise _error(
-                    f"<budget> restarts must be a whole number (0 or more), not {text!r}", child.location, model
-                )
-            budget = Budget(int(text), _seconds(child, "within-s", model), name, child.location)
+            attributes = _attributes(child, model, {"component", "restarts", "within-s"})
+            name = _component(attributes, model)
+            budget = Budget(attributes.integer("restarts", minimum=0), attributes.seconds("within-s"), name,
+                            child.location)
             if name is None:
                 if stack is not None:
-                    raise _duplicate("a budget", None, child, model)
+                    raise _duplicate("a budget", None, attributes)
                 stack = budget
             else:
                 if name in budgets:
-                    raise _duplicate("a budget", name, child, model)
+                    raise _duplicate("a budget", name, attributes)
                 budgets[name] = budget
         elif child.tag == "stop":
-            _check_attributes(child, {"component", "timeout-s"}, model)
-            name = _component(child, model)
+            attributes = _attributes(child, model, {"component", "timeout-s"})
+            name = _component(attributes, model)
             if name in stops:
-                raise _duplicate("a stop timeout", name, child, model)
-            stops[name] = _seconds(child, "timeout-s", model, allow_zero=True)
+                raise _duplicate("a stop timeout", name, attributes)
+            stops[name] = attributes.seconds("timeout-s", allow_zero=True)
         elif child.tag == "start":
-            _check_attributes(child, {"component", "ready-timeout-s"}, model)
-            name = _component(child, model)
+            attributes = _attributes(child, model, {"component", "ready-timeout-s"})
+            name = _component(attributes, model)
             if name in readies:
-                raise _duplicate("a ready timeout", name, child, model)
-            readies[name] = _seconds(child, "ready-timeout-s", model)
+                raise _duplicate("a ready timeout", name, attributes)
+            readies[name] = attributes.seconds("ready-timeout-s")
         elif child.tag == "safe-action":
-            _check_attributes(child, {"kind", "components"}, model)
-            kind = child.attributes.get("kind", "")
-            if kind not in SAFE_ACTION_KINDS:
-                raise _error(
-                    f"<safe-action> kind must be one of {', '.join(sorted(SAFE_ACTION_KINDS))}, not {kind!r}",
-                    child.location,
-                    model,
-                )
-            names = tuple(child.attributes.get("components", "").split())
-            if kind == "stop" and not names:
-                raise _error('<safe-action kind="stop"> needs components="..."', child.location, model)
-            if kind != "stop" and names:
-                raise _error(f'<safe-action kind="{kind}"> takes no components', child.location, model)
-            for name in names:
-                if name not in model.components:
-                    raise _error(
-                        f"<safe-action> names component {name!r}, which the model does not declare",
-                        child.location,
-                        model,
-                    )
-            actions.append(SafeAction(kind, names, child.location))
+            actions.append(_safe_action(_attributes(child, model, {"kind", "components"}), model))
         else:
-            raise _error(
+            raise RepairError.at(
                 f"<repair> may hold <budget>, <stop>, <start> and <safe-action>, not <{child.tag}>",
-                child.location,
-                model,
+                child.location, model.source,
             )
     return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location)
+
+
+def _safe_action(attributes: Attributes, model: Model) -> SafeAction:
+    kind = attributes.optional("kind") or ""
+    if kind not in SAFE_ACTION_KINDS:
+        raise attributes.error(f"<safe-action> kind must be one of {', '.join(sorted(SAFE_ACTION_KINDS))}, not {kind!r}")
+    names = tuple((attributes.optional("components") or "").split())
+    if kind == "stop" and not names:
+        raise attributes.error('<safe-action kind="stop"> needs components="..."')
+    if kind != "stop" and names:
+        raise attributes.error(f'<safe-action kind="{kind}"> takes no components')
+    for name in names:
+        if name not in model.components:
+            raise attributes.error(f"<safe-action> names component {name!r}, which the model does not declare")
+    return SafeAction(kind, names, attributes.where if isinstance(attributes.where, Location) else None)

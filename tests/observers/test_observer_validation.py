@@ -34,7 +34,7 @@ def _validate(capsys: pytest.CaptureFixture[str], path: Path) -> tuple[int, str,
 @pytest.mark.parametrize(
     ("observer", "said"),
     [
-        ('<observer kind="processes" componnet="WM"/>', "no attribute 'componnet'"),
+        ('<observer kind="processes" componnet="WM"/>', "unknown attribute 'componnet'"),
         ('<observer kind="periodic" connection="WorldState" period-ms="fast"/>', "period-ms='fast' is not a number"),
         ('<observer kind="proceses" component="WM"/>', "no observer kind 'proceses'"),
         ('<observer component="WM"/>', "needs the attribute 'kind'"),

@@ -115,7 +115,7 @@ def test_periodic_observer_without_period_is_a_model_error_naming_file_and_line(
         ({"connection": "MotionDelta", "period_ms": "0"}, "greater than 0"),
         ({"connection": "Nowhere", "period_ms": "100"}, "names no connection"),
         ({"connection": "CAN_1", "period_ms": "100"}, "has no Zenoh key"),
-        ({"connection": "MotionDelta", "period_ms": "100", "perod_ms": "1"}, "no attribute 'perod-ms'"),
+        ({"connection": "MotionDelta", "period_ms": "100", "perod_ms": "1"}, "unknown attribute 'perod-ms'"),
         ({"connection": "MotionDelta", "period_ms": "100", "debounce": "0"}, "at least 1"),
     ],
 )

@@ -57,10 +57,10 @@ def test_full_repair_element_is_read():
         (decl("budget", 51, restarts="-1", within_s="60"), "restarts must be a whole number"),
         (decl("budget", 51, restarts="two", within_s="60"), "restarts must be a whole number"),
         (decl("budget", 51, restarts="2", within_s="0"), "within-s must be a positive number"),
-        (decl("budget", 51, restarts="2"), "needs a within-s"),
+        (decl("budget", 51, restarts="2"), "needs the attribute 'within-s'"),
         (decl("budget", 51, component="XX", restarts="2", within_s="3"), "'XX'"),
         (decl("budget", 51, restarts="2", within_s="3", period="4"), "unknown attribute 'period'"),
-        (decl("stop", 51, component="MO", timeout_s="soon"), "timeout-s must be a positive number"),
+        (decl("stop", 51, component="MO", timeout_s="soon"), "timeout-s must be a number of seconds, 0 or more"),
         (decl("start", 51, ready_timeout_s="0"), "ready-timeout-s must be a positive"),
         (decl("safe-action", 51, kind="explode"), "kind must be one of"),
         (decl("safe-action", 51, kind="stop"), "needs components"),
@@ -115,7 +115,7 @@ def test_launch_readiness_by_command():
 @pytest.mark.parametrize(
     "attributes, message",
     [
-        ({"command": "sleep 9"}, "needs a component"),
+        ({"command": "sleep 9"}, "needs the attribute 'component'"),
         ({"component": "NOPE", "command": "sleep 9"}, "'NOPE'"),
         ({"component": "MO"}, "needs a command"),
         ({"component": "MO", "command": "sleep 'unclosed"}, "does not parse"),
