@@ -120,11 +120,8 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
 
 
 def _agrees(model: Any, observations: dict[str, bool]) -> bool:
-    """No software observation is false and the observations are consistent with the model."""
-    if any(value is False and atom.startswith("correct") for atom, value in observations.items()):
-        return False
+    """The system is healthy (:func:`mbd.health.healthy`)."""
+    from mbd.health import healthy
     from mbd.search.diagnose import Diagnoser
 
-    diagnoser = Diagnoser(model)
-    known = {atom: value for atom, value in observations.items() if atom in diagnoser.theory.index}
-    return diagnoser.consistent(known, validated=True)
+    return healthy(Diagnoser(model), observations)

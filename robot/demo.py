@@ -32,6 +32,8 @@ import psutil
 from rich.console import Console
 
 from mbd.errors import UsageError
+from mbd.health import software_observations
+from mbd.models.compiler import compile_model
 from mbd.models.reader import load_model
 from mbd.repair.executor import RepairEvent, RepairExecutor
 from mbd.repair.history import RepairHistory, atomic_write_text
@@ -298,6 +300,7 @@ class Demo:
         return Timeline(
             changes=list(self.changes), faults=list(self.record.faults), diagnoses=list(self.record.diagnoses),
             repairs=list(self.record.repairs), findings=list(self.record.findings), end=self.now(),
+            software=software_observations(compile_model(self.model)),
         )
 
     def finish(self) -> None:

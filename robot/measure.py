@@ -24,6 +24,7 @@ from typing import Any
 
 import psutil
 
+from mbd.health import failed_software_observations
 from observers.session import free_endpoint
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
@@ -107,9 +108,8 @@ def soak(seconds: float = 40.0, model: str = str(DEFAULT_MODEL)) -> dict[str, An
             deadline = time.monotonic() + seconds
             while time.monotonic() < deadline:
                 values = dict(monitor.values)
-                for atom, value in values.items():
-                    if value is False and atom.startswith("correct"):
-                        false_counts[atom] = false_counts.get(atom, 0) + 1
+                for atom in failed_software_observations(diagnoser.theory, values):
+                    false_counts[atom] = false_counts.get(atom, 0) + 1
                 result = diagnoser.diagnose({a: v for a, v in values.items() if v is not None})
                 samples += 1
                 if not result.consistent:

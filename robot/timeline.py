@@ -32,6 +32,9 @@ class Timeline:
     repairs: list[dict[str, Any]] = field(default_factory=list)
     findings: list[dict[str, Any]] = field(default_factory=list)
     end: float = 0.0
+    #: The software observations (:func:`mbd.health.software_observations`); every other
+    #: atom is drawn as a hardware predicate.
+    software: frozenset[str] = frozenset()
 
 
 def _segments(changes: Sequence[tuple[float, bool | None]], end: float) -> list[tuple[float, float, bool | None]]:
@@ -57,8 +60,8 @@ def draw_timeline(timeline: Timeline, path: str | os.PathLike[str], title: str =
     by_atom: dict[str, list[tuple[float, bool | None]]] = {}
     for at, atom, value in sorted(timeline.changes, key=lambda c: c[0]):
         by_atom.setdefault(atom, []).append((at, value))
-    software = sorted(a for a in by_atom if a.startswith("correct"))
-    hardware = sorted(a for a in by_atom if not a.startswith("correct"))
+    software = sorted(a for a in by_atom if a in timeline.software)
+    hardware = sorted(a for a in by_atom if a not in timeline.software)
     rows = software + hardware
     height = max(3.0, 0.28 * len(rows) + 1.6)
     figure, axes = plt.subplots(figsize=(12, height))

@@ -50,6 +50,10 @@ class Theory:
     #: The gates :func:`mbd.models.gates.encode_gate` added (component index -> gate) and
     #: the clause count they account for; circuit engines read it through ``gate_structure``.
     gate_record: tuple[dict[int, Any], int] | None = field(default=None, repr=False)
+    #: Atom name -> kind of the software observations the compiler declared:
+    #: ``"connection"`` for ``correct(e)``, ``"processes"`` for ``correct_processes(x)``
+    #: (read through :mod:`mbd.health`).
+    observation_kinds: dict[str, str] = field(default_factory=dict)
 
     # -- atoms -------------------------------------------------------------------
     def atom(self, name: str) -> int:

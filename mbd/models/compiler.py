@@ -32,7 +32,11 @@ from mbd.logic.theory import Theory, ValueConstraint
 from mbd.models.gates import encode_gate
 from mbd.models.model import GATE_TYPES, VALUE_TYPES, Model
 
-__all__ = ["compile_model", "sam_clauses_text"]
+__all__ = ["compile_model", "sam_clauses_text", "CONNECTION", "PROCESSES"]
+
+#: Kinds of software observation (:attr:`mbd.logic.theory.Theory.observation_kinds`).
+CONNECTION = "connection"
+PROCESSES = "processes"
 
 
 def compile_model(model: Model) -> Theory:
@@ -55,6 +59,7 @@ def compile_model(model: Model) -> Theory:
     for connection in model.connections:
         ok = theory.atom(f"ok({connection})")
         correct = theory.atom(f"correct({connection})")
+        theory.observation_kinds[f"correct({connection})"] = CONNECTION
         theory.add_clause((-correct, ok))
         theory.add_clause((correct, -ok))
     for component in sam:
@@ -68,6 +73,7 @@ def compile_model(model: Model) -> Theory:
         # step 5
         okp = theory.atom(f"ok_num_processes({component.name})")
         cp = theory.atom(f"correct_processes({component.name})")
+        theory.observation_kinds[f"correct_processes({component.name})"] = PROCESSES
         theory.add_clause((-cp, okp))
         theory.add_clause((cp, -okp))
     for rule in model.rules:

@@ -68,6 +68,7 @@ def test_timeline_of_a_run_is_drawn_from_what_it_recorded(tmp_path: Path) -> Non
         diagnoses=[{"at": 13.3, "diagnoses": [["MO"]], "seconds": 0.0003}],
         repairs=[{"at": 13.3, "done_at": 14.9, "stopped": ["BE", "MO"], "started": ["MO", "BE"]}],
         end=20.0,
+        software=frozenset({"correct(MotionDelta)"}),
     )
     svg = tmp_path / "run.svg"
     draw_timeline(timeline, svg, "deadlocked MO")
