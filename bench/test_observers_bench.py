@@ -33,6 +33,7 @@ from typing import Any, Callable
 import pytest
 
 from mbd.models.model import Connection, Declaration, Location, Model
+from mbd.testing import MockClock
 from observers.monitor import Monitor
 from observers.observer import Observer
 from observers.session import free_endpoint, open_session
@@ -45,13 +46,6 @@ TICKS_PER_SECOND = 100
 EVENTS_PER_SECOND = 1000
 OBSERVERS = 100
 
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.now = 0.0
-
-    def __call__(self) -> float:
-        return self.now
 
 
 def _model() -> Model:
@@ -100,9 +94,9 @@ def _feeders(observers: list[Observer]) -> list[Callable[[float, int], None]]:
     return feeders
 
 
-def prepared_monitor() -> tuple[tuple[Monitor, FakeClock, list[Callable[[float, int], None]]], dict[str, object]]:
+def prepared_monitor() -> tuple[tuple[Monitor, MockClock, list[Callable[[float, int], None]]], dict[str, object]]:
     """A set-up monitor of the 100 observers, its fake clock and its event sources."""
-    clock = FakeClock()
+    clock = MockClock(0.0)
     monitor = Monitor(_model(), clock=clock)
     assert len(monitor.observers) == OBSERVERS
     monitor.setup(None)
@@ -110,7 +104,7 @@ def prepared_monitor() -> tuple[tuple[Monitor, FakeClock, list[Callable[[float, 
 
 
 def observe_one_second(
-    monitor: Monitor, clock: FakeClock, feeders: list[Callable[[float, int], None]]
+    monitor: Monitor, clock: MockClock, feeders: list[Callable[[float, int], None]]
 ) -> float:
     """CPU seconds to enqueue 1,000 events and evaluate 100 observers at 100 ticks."""
     per_tick = EVENTS_PER_SECOND // TICKS_PER_SECOND

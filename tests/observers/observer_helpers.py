@@ -1,26 +1,12 @@
-"""Shared helpers of the observer tests: a fake clock, declarations, a small model."""
+"""Shared helpers of the observer tests: declarations and a small model."""
 
 from __future__ import annotations
 
 from mbd.models.model import Component, Connection, Declaration, Location, Model, Output
 
-__all__ = ["FakeClock", "declaration", "robot_model", "MODEL_FILE"]
+__all__ = ["declaration", "robot_model", "MODEL_FILE"]
 
 MODEL_FILE = "sam_models/test.xml"
-
-
-class FakeClock:
-    """A monotonic clock that moves only when told to."""
-
-    def __init__(self, start: float = 100.0) -> None:
-        self.now = start
-
-    def __call__(self) -> float:
-        return self.now
-
-    def advance(self, seconds: float) -> float:
-        self.now += seconds
-        return self.now
 
 
 def declaration(kind: str, line: int = 7, **attributes: str) -> Declaration:

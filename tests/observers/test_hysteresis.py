@@ -8,10 +8,11 @@ import statistics
 import pytest
 
 from mbd.errors import ModelError
+from mbd.testing import MockClock
 from observers.hysteresis import Hysteresis, count_changes
 from observers.value import ValueObserver, extract_number
 
-from observer_helpers import FakeClock, declaration, robot_model
+from observer_helpers import declaration, robot_model
 
 
 def static_series() -> list[float]:
@@ -63,7 +64,7 @@ def test_hysteresis_rejects_both_sizes_and_negative_sizes() -> None:
         Hysteresis(1.0, size=-0.1)
 
 
-def value_observer(clock: FakeClock, **attributes: str) -> ValueObserver:
+def value_observer(clock: MockClock, **attributes: str) -> ValueObserver:
     attributes.setdefault("grace_ms", "0")
     observer = ValueObserver(
         declaration("value", connection="Odometry", atom="obs_move(v)", **attributes), robot_model()
@@ -73,7 +74,7 @@ def value_observer(clock: FakeClock, **attributes: str) -> ValueObserver:
 
 
 def test_value_observer_grounds_obs_move_with_absolute_hysteresis() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = value_observer(clock, field="speed", threshold="0.05", hysteresis="0.02")
     assert observer.evaluate(clock.now) == {"obs_move(v)": None}  # no sample yet
     observer.notify("sample", b'{"speed": 0.06}')
@@ -87,7 +88,7 @@ def test_value_observer_grounds_obs_move_with_absolute_hysteresis() -> None:
 
 
 def test_value_observer_debounce_counts_samples() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = value_observer(clock, field="w.rpm", threshold="10", debounce="2")
     observer.notify("sample", b'{"w": {"rpm": 50}}')
     assert observer.evaluate(clock.now) == {"obs_move(v)": None}
@@ -98,7 +99,7 @@ def test_value_observer_debounce_counts_samples() -> None:
 
 
 def test_value_observer_below_with_relative_size_and_vector_magnitude() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = value_observer(
         clock, field="range", threshold="1.0", when="below", hysteresis_rel="0.1", magnitude="true"
     )
@@ -109,7 +110,7 @@ def test_value_observer_below_with_relative_size_and_vector_magnitude() -> None:
 
 
 def test_value_observer_goes_unknown_when_samples_go_stale() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = value_observer(clock, threshold="1", stale_ms="200")
     observer.notify("sample", b"3.5")
     assert observer.evaluate(clock.now) == {"obs_move(v)": True}
@@ -120,7 +121,7 @@ def test_value_observer_goes_unknown_when_samples_go_stale() -> None:
 
 
 def test_value_observer_skips_bad_samples_and_records_why() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = value_observer(clock, field="speed", threshold="1")
     for payload in (b"not json", b'{"speed": "fast"}', b'{"other": 1}', b'{"speed": true}'):
         observer.notify("sample", payload)

@@ -9,10 +9,11 @@ import pytest
 
 from mbd.errors import ModelError
 from mbd.models.model import Model
+from mbd.testing import MockClock
 from observers.monitor import Change, Monitor, build_observers, conjunction
 from observers.registry import STOCK_KINDS, load_registry
 
-from observer_helpers import MODEL_FILE, FakeClock, declaration, robot_model
+from observer_helpers import MODEL_FILE, declaration, robot_model
 
 PLUGIN_SOURCE = '''
 from observers.observer import Observer
@@ -99,7 +100,7 @@ def test_monitor_leaves_out_observers_of_a_broken_plugin_and_reports_them(plugin
         declaration("missing", line=4),
         declaration("exploding", line=5),
     )
-    monitor = Monitor(model, clock=FakeClock())
+    monitor = Monitor(model, clock=MockClock(100.0))
     assert [o.kind for o in monitor.observers] == ["heartbeat"]
     problems = monitor.new_problems()
     assert any(f"{MODEL_FILE}:4: observer of kind 'missing' left out" in p for p in problems)
@@ -107,7 +108,7 @@ def test_monitor_leaves_out_observers_of_a_broken_plugin_and_reports_them(plugin
 
 
 def test_monitor_disables_an_observer_that_raises_and_goes_on(plugins: Path) -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     model = robot_model(
         declaration("flaky", line=3),
         declaration("heartbeat", line=4),
@@ -125,7 +126,7 @@ def test_monitor_disables_an_observer_that_raises_and_goes_on(plugins: Path) -> 
 
 
 def test_monitor_reports_the_conjunction_when_two_observers_yield_one_atom() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     model = robot_model(
         declaration("liveliness", component="MO", token="test/alive/MO", grace_ms="0"),
         declaration("processes", component="MO", pattern="no-such-process-anywhere", grace_ms="0"),
@@ -147,7 +148,7 @@ def test_conjunction_is_three_valued_and() -> None:
 
 
 def test_monitor_emits_each_change_once_with_time_since_setup() -> None:
-    clock = FakeClock(start=50.0)
+    clock = MockClock(start=50.0)
     model = robot_model(declaration("periodic", connection="MotionDelta", period_ms="100", grace_ms="0"))
     monitor = Monitor(model, clock=clock)
     monitor.setup(None)
@@ -200,7 +201,7 @@ def test_lazy_monitor_reports_exactly_what_evaluating_everything_reports(seed: i
     import random
 
     rng = random.Random(seed)
-    clocks = FakeClock(), FakeClock()
+    clocks = MockClock(100.0), MockClock(100.0)
     monitors = [
         Monitor(_mixed_model(), clock=clocks[0], lazy=True),
         Monitor(_mixed_model(), clock=clocks[1], lazy=False),

@@ -5,17 +5,18 @@ from __future__ import annotations
 import pytest
 
 from mbd.errors import ModelError
+from mbd.testing import MockClock
 from observers.calls import CallsObserver
 from observers.conditional import ConditionalObserver
 from observers.periodic import PeriodicObserver
 from observers.session import trace_key
 
-from observer_helpers import MODEL_FILE, FakeClock, declaration, robot_model
+from observer_helpers import MODEL_FILE, declaration, robot_model
 
 ATOM = "correct(MotionDelta)"
 
 
-def periodic(clock: FakeClock, **attributes: str) -> PeriodicObserver:
+def periodic(clock: MockClock, **attributes: str) -> PeriodicObserver:
     attributes.setdefault("grace_ms", "0")
     observer = PeriodicObserver(
         declaration("periodic", connection="MotionDelta", period_ms="100", **attributes),
@@ -26,7 +27,7 @@ def periodic(clock: FakeClock, **attributes: str) -> PeriodicObserver:
 
 
 def test_periodic_observer_is_unknown_until_the_first_sample() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = periodic(clock)
     assert observer.atoms == (ATOM,)
     assert observer.key == "test/motion/delta"
@@ -36,7 +37,7 @@ def test_periodic_observer_is_unknown_until_the_first_sample() -> None:
 
 
 def test_periodic_observer_reports_incorrect_after_missed_period() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = periodic(clock)
     observer.notify("sample")
     last = clock.now
@@ -49,7 +50,7 @@ def test_periodic_observer_reports_incorrect_after_missed_period() -> None:
 
 
 def test_periodic_observer_without_any_sample_turns_false_after_one_period() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = periodic(clock)
     start = clock.now
     assert observer.evaluate(start + 0.1) == {ATOM: None}
@@ -57,7 +58,7 @@ def test_periodic_observer_without_any_sample_turns_false_after_one_period() -> 
 
 
 def test_periodic_observer_stays_silent_during_start_up_grace() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = periodic(clock, grace_ms="1000")
     start = clock.now
     assert observer.evaluate(start + 0.5) == {ATOM: None}
@@ -66,7 +67,7 @@ def test_periodic_observer_stays_silent_during_start_up_grace() -> None:
 
 
 def test_periodic_observer_reports_true_during_grace_and_keeps_it() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = periodic(clock, grace_ms="1000")
     observer.notify("sample", at=clock.now + 0.01)
     assert observer.evaluate(clock.advance(0.02)) == {ATOM: True}
@@ -76,7 +77,7 @@ def test_periodic_observer_reports_true_during_grace_and_keeps_it() -> None:
 
 
 def test_periodic_observer_debounce_needs_k_consecutive_readings() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = periodic(clock, debounce="3")
     observer.notify("sample")
     assert observer.evaluate(clock.now) == {ATOM: None}  # one true reading: not enough
@@ -94,7 +95,7 @@ def test_periodic_observer_debounce_needs_k_consecutive_readings() -> None:
 
 
 def test_periodic_observer_uses_arrival_time_not_evaluation_time() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = periodic(clock)
     observer.notify("sample", at=clock.now)
     # Evaluated late: the sample arrived 150 ms ago, so the period is already missed.
@@ -134,7 +135,7 @@ def test_periodic_observer_key_attribute_overrides_the_connection_key() -> None:
 
 
 def test_calls_observer_watches_the_trace_key_of_the_queryable() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = CallsObserver(
         declaration("calls", connection="SetVelocity", period_ms="500", grace_ms="0"), robot_model()
     )
@@ -148,7 +149,7 @@ def test_calls_observer_watches_the_trace_key_of_the_queryable() -> None:
     assert observer.evaluate(clock.now) == {"correct(SetVelocity)": True}
 
 
-def conditional(clock: FakeClock) -> ConditionalObserver:
+def conditional(clock: MockClock) -> ConditionalObserver:
     observer = ConditionalObserver(
         declaration(
             "conditional", connection="MotionDelta", after="Odometry", within_ms="200", grace_ms="0"
@@ -160,7 +161,7 @@ def conditional(clock: FakeClock) -> ConditionalObserver:
 
 
 def test_conditional_observer_is_unknown_before_any_trigger() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = conditional(clock)
     assert (observer.key, observer.trigger_key) == ("test/motion/delta", "test/motion/odometry")
     observer.notify("response")  # a response without a trigger decides nothing
@@ -168,7 +169,7 @@ def test_conditional_observer_is_unknown_before_any_trigger() -> None:
 
 
 def test_conditional_observer_reports_incorrect_when_no_response_within_n_ms() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = conditional(clock)
     trigger = clock.now
     observer.notify("trigger")
@@ -184,7 +185,7 @@ def test_conditional_observer_reports_incorrect_when_no_response_within_n_ms() -
 
 
 def test_conditional_observer_oldest_pending_trigger_decides() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = conditional(clock)
     start = clock.now
     observer.notify("trigger", at=start)

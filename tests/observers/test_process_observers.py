@@ -7,12 +7,13 @@ import re
 import pytest
 
 from mbd.errors import ModelError
-from observers.liveliness import HISTORY_WAIT, LivelinessObserver
 from mbd.repair.launch import command_pattern
+from observers.liveliness import HISTORY_WAIT, LivelinessObserver
+from mbd.testing import MockClock
 from observers.processes import ProcessObserver, launch_pattern
 from observers.resources import ResourceSample, ResourcesObserver
 
-from observer_helpers import FakeClock, declaration, robot_model
+from observer_helpers import declaration, robot_model
 
 
 class ScriptedProcesses(ProcessObserver):
@@ -39,7 +40,7 @@ def test_the_launch_command_gives_the_pattern_of_a_components_processes() -> Non
 
 
 def test_processes_observer_reports_incorrect_when_a_process_is_missing() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = ScriptedProcesses(
         declaration("processes", component="BE", period_ms="500", grace_ms="0"), robot_model()
     )
@@ -55,7 +56,7 @@ def test_processes_observer_reports_incorrect_when_a_process_is_missing() -> Non
 
 
 def test_processes_observer_debounce_counts_scans_not_evaluations() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = ScriptedProcesses(
         declaration("processes", component="MO", count="1", period_ms="125", debounce="2", grace_ms="0"),
         robot_model(),
@@ -88,7 +89,7 @@ class ScriptedResources(ResourcesObserver):
 
 
 def test_resources_observer_reports_incorrect_when_a_bound_is_exceeded() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = ScriptedResources(
         declaration("resources", component="MO", cpu_percent="50", memory_mb="100", grace_ms="0"),
         robot_model(),
@@ -115,7 +116,7 @@ def test_resources_observer_needs_a_bound() -> None:
 
 
 def test_liveliness_observer_follows_tokens() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = LivelinessObserver(
         declaration("liveliness", component="MO", token="test/alive/*", grace_ms="0"), robot_model()
     )
@@ -132,7 +133,7 @@ def test_liveliness_observer_follows_tokens() -> None:
 
 
 def test_liveliness_observer_without_any_token_turns_false_after_the_history_wait() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = LivelinessObserver(
         declaration("liveliness", connection="MotionDelta", token="test/alive/MO", grace_ms="0"),
         robot_model(),

@@ -16,17 +16,11 @@ from mbd.repair import (
     SafeAction,
     plan_repair,
 )
+from mbd.testing import MockClock
 
 from . import children
 from .helpers import FIGURE_6_4, figure_6_4, make_model, script
 
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.now = 100.0
-
-    def __call__(self) -> float:
-        return self.now
 
 
 @pytest.fixture
@@ -94,7 +88,7 @@ def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once
         budgets={"X": Budget(2, 60.0, "X")},
         safe_actions=(SafeAction("stop", ("DRIVE",)),),
     )
-    clock = FakeClock()
+    clock = MockClock(100.0)
     events = []
     history = RepairHistory(tmp_path / "history.json")
     executor = RepairExecutor(control, policy, history, clock, events.append)
@@ -126,7 +120,7 @@ def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once
 def test_stack_budget_counts_repairs_over_a_sliding_window(tmp_path, controls):
     model = make_model(["A"], [])
     control = launch(tmp_path, controls, {"A": (children.SLEEPER,)}, alive=0.05)
-    clock = FakeClock()
+    clock = MockClock(100.0)
     events = []
     executor = RepairExecutor(control, RepairPolicy(stack_budget=Budget(2, 10.0)), None, clock, events.append)
     plan = plan_repair(model, [["A"]])

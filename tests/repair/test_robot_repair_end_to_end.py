@@ -7,18 +7,12 @@ from pathlib import Path
 
 import mbd
 from mbd.repair import LocalProcessControl, RepairExecutor, RepairHistory, parse_launch_specs, parse_policy, plan_repair
+from mbd.testing import MockClock
 
 from .helpers import gone
 
 SAM = Path(__file__).resolve().parents[2] / "sam_models"
 
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.now = 0.0
-
-    def __call__(self) -> float:
-        return self.now
 
 
 def test_deadlocked_mo_is_repaired_end_to_end_and_the_history_remembers_it(tmp_path):
@@ -60,7 +54,7 @@ def test_the_model_files_budget_for_mo_escalates_once_and_stops_the_drive_side(t
     model = mbd.load_model(str(SAM / "robot_repair.xml"))
     policy = parse_policy(model)  # MO: 3 restarts within 60 s; safe action stops BE and MO
     specs = [s for s in parse_launch_specs(model) if s.component in ("MO", "BE", "CAN")]
-    clock = FakeClock()
+    clock = MockClock(0.0)
     events = []
     plan = plan_repair(model, [["MO"]])
     with LocalProcessControl(specs) as control:
