@@ -1,4 +1,4 @@
-"""The simulated robot stack the supervisor attaches to (issue 6; docs/robot.md).
+"""The simulated robot stack the supervisor attaches to (docs/robot.md).
 
 :mod:`robot.sim` the simulated hardware and world, :mod:`robot.services` one
 process per SAM component, :mod:`robot.launcher` starts and serves them,

@@ -1,6 +1,6 @@
 """``mbd demo``: the simulated robot, the supervisor and a scripted run of faults, live.
 
-CONTRACTS.md section 5.  The run starts the whole stack (every service its own
+docs/contracts.md section 5.  The run starts the whole stack (every service its own
 process, Zenoh on loopback, the CAN bus over socketcand), the model's observers
 on a Zenoh session of their own, and the supervisor (:mod:`mbd.supervisor`)
 whose repair executor stops and starts components through the launcher's Zenoh
@@ -65,7 +65,7 @@ def parse_fault(text: str) -> tuple[str, str]:
 
 @dataclass
 class Record:
-    """What the report holds (CONTRACTS.md section 5)."""
+    """What the report holds (docs/contracts.md section 5)."""
 
     fault: dict[str, Any] | None = None
     faults: list[dict[str, Any]] = field(default_factory=list)

@@ -1,6 +1,6 @@
 """Inject faults into a running stack, from tests (:func:`inject`) and from ``mbd inject``.
 
-Software faults (seed Section 6.5, and the issue's list):
+Software faults (seed Section 6.5, and the stopped and spawned processes beyond it):
 
 * ``kill``: SIGKILL to the component's processes (a crash);
 * ``sigstop`` / ``sigcont``: suspend / resume them;

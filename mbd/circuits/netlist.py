@@ -154,7 +154,7 @@ def circuit_of(theory: Theory) -> Circuit | None:
 def compile_circuit(model: "object") -> Theory:
     """A theory of a gate-level model (``.bench`` or DXC): gates, plus every port as an atom.
 
-    The lead's :func:`mbd.compile_model` does the same for gate models; this one
+    :func:`mbd.compile_model` does the same for gate models; this one
     serves the circuit tools and tests without the rest of the compiler.
     """
     from mbd.models.gates import encode_gate

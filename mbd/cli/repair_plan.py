@@ -2,7 +2,7 @@
 
 Diagnoses the observations (minimum-cardinality diagnoses, as ``mbd
 diagnose`` reports by default), then plans the repair with
-:func:`mbd.repair.planner.plan_repair` (the seed's Section 6.4; CONTRACTS.md
+:func:`mbd.repair.planner.plan_repair` (the seed's Section 6.4; docs/contracts.md
 section 4).  ``--history`` names the JSON history of repairs already tried
 (:mod:`mbd.repair.history`); a missing file is an empty history.
 

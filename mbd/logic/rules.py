@@ -1,4 +1,4 @@
-"""The rule language of model files (CONTRACTS.md section 1).
+"""The rule language of model files (docs/contracts.md section 1).
 
 Atoms are ``name`` or ``name(arg, ...)``; ``true`` and ``false``; operators from
 tightest to loosest ``not``, ``and``, ``or``, ``implies``, ``iff``; parentheses.

@@ -1,4 +1,4 @@
-"""Observation files (CONTRACTS.md section 2) and their validation against a theory.
+"""Observation files (docs/contracts.md section 2) and their validation against a theory.
 
 ``{"observations": {"correct(MotionDelta)": false, "a": 3}}``: booleans for
 propositional atoms, numbers for value ports.  An atom the model lacks is an

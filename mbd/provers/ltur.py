@@ -1,7 +1,7 @@
 """LTUR: linear-time unit resolution for Horn clauses (Minoux 1988), incremental.
 
 The theory's clauses are read with every AB atom renamed to its negation (the
-*normal* atom ``not AB(x)``), which makes the SAM rules Horn (CONTRACTS.md,
+*normal* atom ``not AB(x)``), which makes the SAM rules Horn (docs/contracts.md,
 section 1).  A Horn clause is a body of atoms and a head atom or falsum.
 Forward chaining with a counter of not-yet-true body atoms per clause derives
 the least model in time linear in the size of the theory (Dowling and Gallier

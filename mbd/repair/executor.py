@@ -78,7 +78,7 @@ class RepairReport:
     events: list[RepairEvent] = field(default_factory=list)
 
     def to_json(self) -> dict[str, object]:
-        """The repair as the demo report writes it (CONTRACTS.md section 5)."""
+        """The repair as the demo report writes it (docs/contracts.md section 5)."""
         return {
             "at": self.started_at,
             "stopped": list(self.stopped),

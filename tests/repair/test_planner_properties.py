@@ -1,4 +1,4 @@
-"""The planner against a brute-force reading of CONTRACTS.md section 4 on random dependency graphs."""
+"""The planner against a brute-force reading of docs/contracts.md section 4 on random dependency graphs."""
 
 from __future__ import annotations
 

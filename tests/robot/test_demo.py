@@ -1,4 +1,4 @@
-"""``mbd demo`` end to end: the real stack, observers, supervisor and repair (CONTRACTS.md section 5)."""
+"""``mbd demo`` end to end: the real stack, observers, supervisor and repair (docs/contracts.md section 5)."""
 
 from __future__ import annotations
 

@@ -41,13 +41,9 @@ def test_software_fault_turns_exactly_the_predicted_observations(stack: Stack, w
     values = watch.wait_for(lambda v: sam(v) == predicted, timeout=8.0)
     assert sam(values) == predicted
     result = mbd.Diagnoser(MODEL).diagnose({a: v for a, v in sam(values).items() if v is not None})
-    if kind == "spawn":
-        # CONTRACTS.md section 1, rules 4 and 5: all outputs correct imply not AB(WM), which
-        # implies the right process count; observing the wrong count contradicts the theory
-        # under every diagnosis, so none exists (mbd diagnose exits 3).
-        assert result.diagnoses == []
-    else:
-        assert result.diagnoses == [[target]]
+    # A spawned process leaves the outputs correct; the failed process observation alone
+    # points at the component (docs/contracts.md section 1, step 4).
+    assert result.diagnoses == [[target]]
     if kind == "sigstop":
         inject("sigcont", target, endpoint=stack.endpoint)
 
