@@ -9,7 +9,15 @@ The library in four calls::
     result.diagnoses                                       # [['MO']]
 """
 
-from mbd.errors import MbdError, ModelError, ObservationError, RepairError, RuleSyntaxError, UsageError
+from mbd.errors import (
+    MbdError,
+    ModelError,
+    ObservationError,
+    RepairError,
+    RuleSyntaxError,
+    StackUnavailableError,
+    UsageError,
+)
 from mbd.logic.theory import Theory
 from mbd.models.compiler import compile_model
 from mbd.models.model import Component, Connection, Dependency, Model
@@ -23,6 +31,7 @@ __all__ = [
     "ObservationError",
     "RepairError",
     "RuleSyntaxError",
+    "StackUnavailableError",
     "UsageError",
     "Theory",
     "Model",
