@@ -64,28 +64,15 @@ def parse_bench(text: str, source: str = "<input>") -> Model:
         if not gate:
             raise ModelError(f"malformed line {line!r}: expected INPUT(net), OUTPUT(net) or "
                              "net = GATE(net, ...)", source, number)
-        out, keyword, args = gate.group(1), gate.group(2).lower(), gate.group(3)
-        kind = BENCH_GATE_TYPES.get(keyword)
-        if kind is None:
-            raise ModelError(f"unknown gate type {gate.group(2)!r} (known: "
-                             f"{', '.join(sorted(set(BENCH_GATE_TYPES)))})", source, number)
-        nets = [a.strip() for a in args.split(",")] if args.strip() else []
-        if not nets or any(not _NET_ONLY.match(n) for n in nets):
-            raise ModelError(f"malformed gate inputs {args!r} on gate {out!r}", source, number)
-        if kind in ("not", "buf") and len(nets) != 1:
-            raise ModelError(f"gate {out!r} of type {keyword} needs exactly one input, has {len(nets)}",
-                             source, number)
+        component = _gate(gate, source, number)
+        out = component.name
         if out in components:
             raise ModelError(f"net {out!r} is driven by two gates (lines {_line(components[out])} "
                              f"and {number})", source, number)
         if out in input_lines:
             raise ModelError(f"net {out!r} is driven by two gates: a primary input (line "
                              f"{input_lines[out]}) and this gate", source, number)
-        assert kind in GATE_TYPES
-        components[out] = Component(
-            name=out, type=kind, ports={"inputs": " ".join(nets), "output": out},
-            location=Location(source, number),
-        )
+        components[out] = component
     driven = set(input_lines) | set(components)
     for component in components.values():
         for net in component.gate_inputs:
@@ -104,6 +91,24 @@ def parse_bench(text: str, source: str = "<input>") -> Model:
     model = Model(name=name, source=source, components=components, inputs=tuple(inputs),
                   outputs=tuple(unique_outputs), format="bench")
     return model
+
+
+def _gate(gate: re.Match[str], source: str, number: int) -> Component:
+    """The gate component of one ``net = GATE(net, ...)`` line."""
+    out, keyword, args = gate.group(1), gate.group(2).lower(), gate.group(3)
+    kind = BENCH_GATE_TYPES.get(keyword)
+    if kind is None:
+        raise ModelError(f"unknown gate type {gate.group(2)!r} (known: "
+                         f"{', '.join(sorted(set(BENCH_GATE_TYPES)))})", source, number)
+    nets = [a.strip() for a in args.split(",")] if args.strip() else []
+    if not nets or any(not _NET_ONLY.match(n) for n in nets):
+        raise ModelError(f"malformed gate inputs {args!r} on gate {out!r}", source, number)
+    if kind in ("not", "buf") and len(nets) != 1:
+        raise ModelError(f"gate {out!r} of type {keyword} needs exactly one input, has {len(nets)}",
+                         source, number)
+    assert kind in GATE_TYPES
+    return Component(name=out, type=kind, ports={"inputs": " ".join(nets), "output": out},
+                     location=Location(source, number))
 
 
 def _line(component: Component) -> int | None:

@@ -108,9 +108,9 @@ def _component(attributes: Attributes, model: Model) -> str | None:
     return name
 
 
-def _duplicate(what: str, key: str | None, attributes: Attributes) -> MbdError:
+def _duplicate(what: str, key: str | None, decl: Declaration, model: Model) -> MbdError:
     target = f"component {key}" if key is not None else "the whole stack"
-    return attributes.error(f"a second {attributes.what} for {target}; {what} may be given once")
+    return RepairError.at(f"a second <{decl.tag}> for {target}; {what} may be given once", decl.location, model.source)
 
 
 def parse_policy(model: Model) -> RepairPolicy:
@@ -142,29 +142,24 @@ def parse_policy(model: Model) -> RepairPolicy:
         if child.children:
             raise RepairError.at(f"<{child.tag}> inside <repair> takes no child elements", child.location, model.source)
         if child.tag == "budget":
-            attributes = _attributes(child, model, {"component", "restarts", "within-s"})
-            name = _component(attributes, model)
-            budget = Budget(attributes.integer("restarts", minimum=0), attributes.seconds("within-s"), name,
-                            child.location)
-            if name is None:
-                if stack is not None:
-                    raise _duplicate("a budget", None, attributes)
+            budget = _budget(_attributes(child, model, {"component", "restarts", "within-s"}), model)
+            if budget.component in budgets or (budget.component is None and stack is not None):
+                raise _duplicate("a budget", budget.component, child, model)
+            if budget.component is None:
                 stack = budget
             else:
-                if name in budgets:
-                    raise _duplicate("a budget", name, attributes)
-                budgets[name] = budget
+                budgets[budget.component] = budget
         elif child.tag == "stop":
             attributes = _attributes(child, model, {"component", "timeout-s"})
             name = _component(attributes, model)
             if name in stops:
-                raise _duplicate("a stop timeout", name, attributes)
+                raise _duplicate("a stop timeout", name, child, model)
             stops[name] = attributes.seconds("timeout-s", allow_zero=True)
         elif child.tag == "start":
             attributes = _attributes(child, model, {"component", "ready-timeout-s"})
             name = _component(attributes, model)
             if name in readies:
-                raise _duplicate("a ready timeout", name, attributes)
+                raise _duplicate("a ready timeout", name, child, model)
             readies[name] = attributes.seconds("ready-timeout-s")
         elif child.tag == "safe-action":
             actions.append(_safe_action(_attributes(child, model, {"kind", "components"}), model))
@@ -174,6 +169,12 @@ def parse_policy(model: Model) -> RepairPolicy:
                 child.location, model.source,
             )
     return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location)
+
+
+def _budget(attributes: Attributes, model: Model) -> Budget:
+    where = attributes.where if isinstance(attributes.where, Location) else None
+    return Budget(attributes.integer("restarts", minimum=0), attributes.seconds("within-s"),
+                  _component(attributes, model), where)
 
 
 def _safe_action(attributes: Attributes, model: Model) -> SafeAction:
