@@ -162,18 +162,12 @@ class _Reader:
         tag = _local(element.tag)
         source = str(path)
         loc = _loc(element, source)
+        readers = {"component": self.component, "connection": self.connection, "dependency": self.dependency,
+                   "type": self.typedef, "rule": self.rule}
         if tag == "include":
             self.include(element, path)
-        elif tag == "component":
-            self.component(element, loc)
-        elif tag == "connection":
-            self.connection(element, loc)
-        elif tag == "dependency":
-            self.dependency(element, loc)
-        elif tag == "type":
-            self.typedef(element, loc)
-        elif tag == "rule":
-            self.rule(element, loc)
+        elif tag in readers:
+            readers[tag](element, loc)
         elif tag in _KEPT:
             getattr(self.model, _KEPT[tag]).append(_declaration(element, source))
         else:
