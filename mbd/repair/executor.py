@@ -4,53 +4,80 @@ The seed's repair module (Section 6.5) "first stops the malfunctioning modules
 and all modules which are strongly coupled to stopped modules.  After that it
 restarts all stopped modules according to their modeled dependencies."  The
 :class:`RepairExecutor` does that through a
-:class:`~mbd.repair.process_control.ProcessControl`, and adds what trusted
+:class:`~mbd.repair.process_control.ProcessControl`, carries out the hardware
+actions of the plan (Section 7.2: a hung encoder is reset) through an
+:class:`~mbd.repair.process_control.ActionControl`, and adds what trusted
 supervisors have (Erlang/OTP, systemd):
 
 - it waits until each started component is really up (its readiness rule)
-  before starting the next, with a timeout;
-- a start that does not become ready is retried, as long as the component's
-  restart budget allows;
+  before starting the next, with a timeout; a start that does not become
+  ready is retried while the component's restart budget allows;
 - restart budgets over a sliding window of the clock passed in
   (:mod:`mbd.repair.budget`); a repair or retry that would go over one is not
-  made: the executor *escalates* instead, exactly once, by taking the
-  policy's safe actions and reporting the components as failed, and refuses
-  further repairs until :meth:`RepairExecutor.reset`;
-- every attempt is recorded in the :class:`~mbd.repair.history.RepairHistory`;
-- every step is a :class:`RepairEvent` passed to ``on_event`` (the
-  supervisor's log, live view and report are built from these).
-
-Event kinds, in the order they can happen: ``repair`` (a plan is taken up;
-detail lists the set), ``unmanaged`` (a component of the set the process
-control does not run, such as a hardware component: left alone), ``stop`` / ``stopped`` (detail: ``terminated`` or
-``killed after T s``), ``start`` / ``ready`` / ``not-ready``, ``retry``, ``skipped`` (not started because
-an earlier component of the order did not come up),
-``budget-spent`` (detail names the budget), ``escalate``, ``safe-stop`` /
-``safe-stopped``, ``failed`` (a component reported failed), ``repaired`` or
-``repair-failed`` (end of the plan), ``refused`` (escalated earlier).
+  made: the executor *escalates* instead, exactly once per component, by
+  taking the policy's safe actions and giving the component up (marked
+  failed; it is no longer :meth:`~RepairExecutor.managed`, so the planner
+  reports it as a finding instead of planning its restart again), while the
+  rest of the system is still repaired;
+- it is the only owner of the :class:`~mbd.repair.history.RepairHistory`: an
+  attempt is recorded *before* its first stop, and its end when it ends, so a
+  supervisor killed half-way leaves an interrupted attempt that
+  :meth:`~RepairExecutor.resume` of the next executor completes (it starts what
+  is not running, never stops anything, never repeats a finished repair);
+- a repair has a deadline of its own: every control call runs on a worker
+  thread and is waited for only until the deadline, so a hung call ends the
+  repair with outcome ``timeout``; an exception from the control ends it with
+  ``error``; either way every component the repair stopped is started again
+  (within :attr:`~RepairExecutor.recovery_timeout`), and the attempt is recorded;
+- what happens is told as :mod:`mbd.supervision.events` events to ``on_event``:
+  :class:`~mbd.supervision.events.RepairStarted`,
+  :class:`~mbd.supervision.events.Action`,
+  :class:`~mbd.supervision.events.Escalation` and
+  :class:`~mbd.supervision.events.Repair`; the finer steps are kept in the
+  report (:attr:`RepairReport.steps`).
 """
 
 from __future__ import annotations
 
+import threading
 import time
+import uuid
+from collections import deque
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Callable, Iterable, Sequence, TypeVar
 
 from mbd.repair.budget import RestartWindow
-from mbd.repair.history import RepairHistory
-from mbd.repair.planner import RepairPlan
-from mbd.repair.policy import Budget, RepairPolicy
-from mbd.repair.process_control import ProcessControl
+from mbd.repair.history import HistoryEntry, RepairHistory
+from mbd.repair.planner import RepairAction, RepairPlan, RestartSet
+from mbd.repair.policy import DEFAULT_POLICY, Budget, RepairPolicy
+from mbd.repair.process_control import ActionControl, ProcessControl
+from mbd.supervision.events import Action, Escalation, Event, Repair, RepairStarted
 
-__all__ = ["RepairEvent", "RepairReport", "RepairExecutor", "DEFAULT_READY_TIMEOUT"]
+__all__ = [
+    "DEFAULT_READY_TIMEOUT",
+    "OUTCOMES",
+    "RepairEvent",
+    "RepairExecutor",
+    "RepairReport",
+    "RepairStep",
+]
 
-#: Ready timeout for a component when neither the policy nor its launch description gives one.
+#: Ready timeout for a component when neither the policy nor the control gives one.
 DEFAULT_READY_TIMEOUT = 10.0
+#: Stop timeout assumed for the default deadline when the policy gives none.
+_STOP_GUESS = 10.0
+#: How a repair can end.
+OUTCOMES = ("repaired", "failed", "timeout", "error", "escalated", "completed", "refused")
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
-class RepairEvent:
-    """One step of a repair: what (``kind``), to which ``component`` (None: the repair), when (``at``)."""
+class RepairStep:
+    """One step of a repair, kept in its report: ``kind`` (``stop``, ``stopped``, ``start``,
+    ``ready``, ``not-ready``, ``retry``, ``skipped``, ``action``, ``budget-spent``,
+    ``safe-stop``, ``safe-stopped``, ``failed``, ``timeout``, ``error``, ``recover``), to
+    which ``component`` (None: the repair), when (``at``, the executor's clock)."""
 
     kind: str
     component: str | None
@@ -58,14 +85,21 @@ class RepairEvent:
     detail: str = ""
 
 
+#: The former name of :class:`RepairStep`.
+RepairEvent = RepairStep
+
+
 @dataclass
 class RepairReport:
     """What a repair did.
 
-    ``outcome`` is ``repaired`` (every component of the set is up),
-    ``failed`` (one did not come up and no budget was spent: its start was
-    not retried), ``escalated`` (a budget was spent and the safe action
-    taken) or ``refused`` (the executor had escalated before).
+    ``outcome``: ``repaired`` (every component of the set is up, every action
+    done), ``failed`` (one did not come up, or an action failed), ``timeout``
+    (the deadline passed), ``error`` (the process control raised),
+    ``escalated`` (a budget was spent and the safe action taken), ``completed``
+    (an interrupted repair finished by :meth:`RepairExecutor.resume`) or
+    ``refused`` (nothing done: the components were given up on, or nothing to do).
+    Times are the executor's clock.
     """
 
     restart_set: tuple[str, ...]
@@ -75,7 +109,15 @@ class RepairReport:
     stopped: list[str] = field(default_factory=list)
     started: list[str] = field(default_factory=list)
     failed: list[str] = field(default_factory=list)
-    events: list[RepairEvent] = field(default_factory=list)
+    steps: list[RepairStep] = field(default_factory=list)
+    attempt: str = ""
+    detail: str = ""
+    actions: list[tuple[str, str, str]] = field(default_factory=list)  # (component, action, outcome)
+
+    @property
+    def events(self) -> list[RepairStep]:
+        """The former name of :attr:`steps`."""
+        return self.steps
 
     def to_json(self) -> dict[str, object]:
         """The repair as the demo report writes it (CONTRACTS.md section 5)."""
@@ -96,20 +138,31 @@ class _Escalation(Exception):
         self.component = component
 
 
+class _Timeout(Exception):
+    pass
+
+
+class _ControlError(Exception):
+    def __init__(self, what: str, error: BaseException) -> None:
+        super().__init__(f"{what}: {type(error).__name__}: {error}")
+        self.error = error
+
+
 class RepairExecutor:
     """Carry out repair plans on a :class:`ProcessControl` under a :class:`RepairPolicy`.
 
-    ``clock`` is a monotonic clock (seconds); budgets and event times use it,
-    so tests drive the budgets with a fake clock.  ``history`` (optional)
-    records every attempt; when its current episode ends with an escalation,
-    the executor starts escalated (a restarted supervisor does not undo the
-    safe action), until :meth:`reset` or the history's ``mark_recovered``.  The
-    repairs it shows within the budgets' windows count against the budgets
-    (one restart per repair: retries are not recorded), when they were stamped
-    by the same clock.
-    ``on_event`` receives every :class:`RepairEvent`
-    as it happens; an ``on_event`` that raises is not the repair's problem:
-    the error is kept in :attr:`event_errors` and the repair goes on.
+    ``policy`` None is :data:`~mbd.repair.policy.DEFAULT_POLICY` (a restart
+    budget for every component); ``RepairPolicy()`` has no budgets at all.
+    ``clock`` is a monotonic clock (seconds): budgets, deadlines and the
+    report's times use it, so tests drive them with a fake clock; ``wall`` gives
+    the events' Unix times.  ``history`` (optional) is owned by the executor
+    from now on: it records every attempt, and what it shows counts (an
+    escalation or the restarts within a budget's window survive a supervisor
+    restart, when stamped by the same clock).  ``actions`` carries out hardware
+    actions (default: the control, when it is an
+    :class:`~mbd.repair.process_control.ActionControl`).  ``on_event`` receives
+    every event as it happens; one that raises is not the repair's problem: the
+    error is kept in :attr:`event_errors` (the newest 100).
     """
 
     def __init__(
@@ -118,116 +171,282 @@ class RepairExecutor:
         policy: RepairPolicy | None = None,
         history: RepairHistory | None = None,
         clock: Callable[[], float] = time.monotonic,
-        on_event: Callable[[RepairEvent], None] | None = None,
+        on_event: Callable[[Event], None] | None = None,
+        *,
+        actions: ActionControl | None = None,
+        wall: Callable[[], float] = time.time,
+        recovery_timeout: float = 30.0,
+        poll: float = 0.01,
     ) -> None:
         self.control = control
-        self.policy = policy if policy is not None else RepairPolicy()
+        self.policy = policy if policy is not None else DEFAULT_POLICY
         self.history = history
         self.clock = clock
+        self.wall = wall
         self.on_event = on_event
-        self.event_errors: list[BaseException] = []
-        self._stack = RestartWindow(self.policy.stack_budget) if self.policy.stack_budget else None
-        self._windows = {name: RestartWindow(b) for name, b in self.policy.budgets.items()}
-        self.escalated = False
-        self.failed: list[str] = []
-        if history is not None:  # an escalation outlives a supervisor restart
-            attempts = history.attempts()
-            if attempts and attempts[-1].outcome == "escalated":
-                self.escalated = True
-                self.failed = [n for n in attempts[-1].detail.split(", ") if n]
-            self._charge_from_history(history)
+        self.actions = actions if actions is not None else (control if isinstance(control, ActionControl) else None)
+        self.recovery_timeout = recovery_timeout
+        self.poll = poll
+        self.event_errors: deque[BaseException] = deque(maxlen=100)
+        self.escalated = False  # the stack's budget was spent: every repair is refused
+        self.failed: list[str] = []  # components given up on (their budget was spent)
+        self.held: list[str] = []  # components a safe action stopped: left stopped until reset()
+        self._stack: RestartWindow | None = None
+        self._windows: dict[str, RestartWindow] = {}
+        self._lock = threading.Lock()  # one repair at a time
+        self._fresh_budgets()
+        if history is not None:
+            self._restore(history)
 
-    def _charge_from_history(self, history: RepairHistory) -> None:
-        """Count the repairs the history shows within the budgets' windows (a crash-looping
-        supervisor must not get fresh budgets).  An entry counts only when its clock and wall
-        times agree with ours, i.e. it was stamped by the same monotonic clock (same boot)."""
-        now, wall = self.clock(), time.time()
+    # -- state from the history ----------------------------------------------
+
+    def _fresh_budgets(self) -> None:
+        self._stack = RestartWindow(self.policy.stack_budget) if self.policy.stack_budget else None
+        self._windows = {}
+
+    def _window(self, name: str) -> RestartWindow | None:
+        window = self._windows.get(name)
+        if window is None:
+            budget = self.policy.budget(name)
+            if budget is None:
+                return None
+            window = self._windows[name] = RestartWindow(budget)
+        return window
+
+    def _restore(self, history: RepairHistory) -> None:
+        """An escalation outlives a supervisor restart, and so do the restarts within the budgets'
+        windows (a crash-looping supervisor must not get fresh budgets).  An entry counts only when
+        its clock and wall times agree with ours, i.e. it was stamped by the same monotonic clock."""
+        for entry in history.attempts():
+            if entry.outcome == "escalated":
+                names = list(entry.failed) or [n for n in entry.detail.split(", ") if n]
+                if "of the stack" in entry.detail:
+                    self.escalated = True
+                for name in names:
+                    if name not in self.failed:
+                        self.failed.append(name)
+        now, wall = self.clock(), self.wall()
+        ended = {e.attempt for e in history.entries if e.kind == "attempt" and e.attempt}
         for entry in history.entries:
-            if entry.kind != "attempt" or entry.wall is None:
+            if entry.wall is None or entry.kind == "recovered":
                 continue
+            if entry.kind == "begin" and entry.attempt in ended:
+                continue  # counted by its end
             age = now - entry.at
             if age < -1.0 or abs((wall - entry.wall) - age) > 2.0:
                 continue  # another clock (a reboot, or a fake clock): cannot place it in time
             if self._stack is not None:
                 self._stack.charge(entry.at)
             for name in entry.restart_set:
-                if name in self._windows:
-                    self._windows[name].charge(entry.at)
+                window = self._window(name)
+                if window is not None:
+                    window.charge(entry.at)
 
     # -- public --------------------------------------------------------------
 
-    def execute(self, plan: RepairPlan) -> RepairReport:
-        """Stop ``plan.stop_order``, start ``plan.start_order`` waiting for each; report what happened."""
-        report = RepairReport(tuple(plan.chosen), "repaired", self.clock(), self.clock())
-        wall = time.time()
-        if self.escalated:
-            self._emit(report, "refused", None, "escalated earlier: " + ", ".join(self.failed))
-            report.outcome = "refused"
-            report.done_at = self.clock()
-            return report
-        self._emit(report, "repair", None, " ".join(plan.chosen))
-        managed = set(self.control.components())
-        for name in plan.start_order:
-            if name not in managed:  # e.g. a hardware component of a Chapter 7 model
-                self._emit(report, "unmanaged", name, "no process to restart: the process control does not run it")
-        try:
-            self._charge_repair(plan)
-            for name in plan.stop_order:
-                if name in managed:
-                    self._stop(report, name)
-            for name in plan.start_order:
-                if name not in managed:
-                    continue
-                if report.outcome == "failed":
-                    self._emit(report, "skipped", name, "not started: " + ", ".join(report.failed) + " did not come up")
-                    continue
-                self._start_until_ready(report, name, plan)
-        except _Escalation as spent:
-            self._escalate(report, plan, spent)
-        if report.outcome == "repaired":
-            self._emit(report, "repaired", None, " ".join(plan.chosen))
-        elif report.outcome == "failed":
-            self._emit(report, "repair-failed", None, ", ".join(report.failed))
-        report.done_at = self.clock()
-        if self.history is not None:  # a refused repair did nothing and is not an attempt
-            self.history.record(plan.chosen, report.started_at, report.outcome, ", ".join(report.failed), wall)
-        return report
+    def managed(self) -> frozenset[str]:
+        """The components the executor may restart: the control's, less those given up on or held
+        stopped by a safe action (the planner makes a finding of those)."""
+        return frozenset(self.control.components()) - set(self.failed) - set(self.held)
+
+    def untried(self, candidates: Iterable[RestartSet]) -> tuple[RestartSet, ...]:
+        """The candidates the history does not show as tried in the current episode, in order."""
+        tried = self.history.tried_sets() if self.history is not None else frozenset()
+        return tuple(c for c in candidates if frozenset(c) not in tried)
+
+    def mark_recovered(self, at: float) -> None:
+        """The system is healthy again: close the history's episode."""
+        if self.history is not None:
+            self.history.mark_recovered(at)
 
     def reset(self) -> None:
-        """Leave the escalated state (an operator acknowledged it); budgets start afresh."""
-        self.escalated = False
-        self.failed = []
-        self._stack = RestartWindow(self.policy.stack_budget) if self.policy.stack_budget else None
-        self._windows = {name: RestartWindow(b) for name, b in self.policy.budgets.items()}
+        """Leave the escalated state (an operator acknowledged it): budgets start afresh, and the
+        components held stopped by a safe action are started again."""
+        with self._lock:
+            self.escalated = False
+            self.failed = []
+            held, self.held = self.held, []
+            self._fresh_budgets()
+            for name in held:
+                try:
+                    self.control.start(name)
+                except Exception as error:  # reported through the next repair's status
+                    self.event_errors.append(error)
+
+    def default_deadline(self, plan: RepairPlan) -> float:
+        """How long a plan may take when the caller gives no deadline: the stop timeouts, the ready
+        timeouts times the starts the budgets allow, and the actions' timeouts, plus 10 s."""
+        total = 10.0
+        for name in plan.stop_order:
+            stop = self.policy.stop_timeout(name)
+            total += (_STOP_GUESS if stop is None else stop) + 5.0
+        for name in plan.start_order:
+            budget = self.policy.budget(name)
+            tries = 1 + (budget.restarts if budget is not None else 0)
+            total += tries * (self._ready_timeout(name) + 5.0)
+        total += sum(a.timeout + 1.0 for a in plan.actions)
+        return total
+
+    def execute(self, plan: RepairPlan, *, deadline: float | None = None) -> RepairReport:
+        """Carry ``plan`` out: stop ``stop_order``, start ``start_order`` waiting for each, then the
+        hardware ``actions``.  ``deadline`` is a time on the executor's clock (default: now plus
+        :meth:`default_deadline`)."""
+        with self._lock:
+            return self._execute(plan, deadline)
+
+    def resume(self) -> RepairReport | None:
+        """Complete the attempt the history shows interrupted (begun, never ended), if any.
+
+        Every component of its start order that is not running is started, in
+        that order, and waited for; nothing is stopped.  The attempt is then
+        recorded as ``completed`` (or ``failed``, ``timeout``, ``error``), so it
+        is never taken up again.  None when nothing was interrupted."""
+        if self.history is None:
+            return None
+        with self._lock:
+            entry = self.history.interrupted()
+            if entry is None:
+                return None
+            return self._resume(entry)
+
+    # -- carrying a plan out ---------------------------------------------------
+
+    def _execute(self, plan: RepairPlan, deadline: float | None) -> RepairReport:
+        now = self.clock()
+        report = RepairReport(tuple(plan.chosen), "repaired", now, now, attempt=uuid.uuid4().hex[:12])
+        managed = set(self.control.components())
+        given_up = sorted((set(plan.chosen) & set(self.failed)) | (set(plan.chosen) & set(self.held)))
+        if self.escalated or given_up or plan.empty:
+            report.outcome = "refused"
+            report.detail = ("the stack's restart budget was spent" if self.escalated else
+                             "given up on: " + ", ".join(given_up) if given_up else "nothing to repair")
+            self._step(report, "refused", None, report.detail)
+            return report
+        limit = now + self.default_deadline(plan) if deadline is None else deadline
+        stop_order = [n for n in plan.stop_order if n in managed]
+        start_order = [n for n in plan.start_order if n in managed]
+        wall_start = self.wall()
+        if self.history is not None:  # before the first stop: a kill from now on leaves it interrupted
+            self.history.begin(report.attempt, plan.chosen, stop_order, start_order, now, wall_start)
+        self._emit(RepairStarted(wall_start, report.attempt, tuple(stop_order), tuple(start_order)))
+        try:
+            self._charge_repair(plan)
+            for name in stop_order:
+                self._stop(report, name, limit)
+            for name in start_order:
+                if report.outcome == "failed":
+                    self._step(report, "skipped", name, "not started: " + ", ".join(report.failed) + " did not come up")
+                    continue
+                self._start_until_ready(report, name, limit)
+            for action in plan.actions:
+                self._act(report, action, plan, limit)
+        except _Escalation as spent:
+            self._escalate(report, plan, spent, limit)
+        except _Timeout as late:
+            report.outcome, report.detail = "timeout", str(late)
+            self._step(report, "timeout", None, report.detail)
+            self._recover(report)
+        except _ControlError as broken:
+            report.outcome, report.detail = "error", str(broken)
+            self._step(report, "error", None, report.detail)
+            self._recover(report)
+        return self._finish(report, wall_start)
+
+    def _resume(self, entry: HistoryEntry) -> RepairReport:
+        now = self.clock()
+        report = RepairReport(entry.restart_set, "completed", now, now, attempt=entry.attempt,
+                              detail="an interrupted repair completed")
+        wall_start = self.wall()
+        limit = now + sum(self._ready_timeout(n) + 5.0 for n in entry.start_order) + 10.0
+        managed = set(self.control.components())
+        self._emit(RepairStarted(wall_start, entry.attempt, (), entry.start_order))
+        try:
+            for name in entry.start_order:
+                if name not in managed or name in self.failed or name in self.held:
+                    continue
+                status = self._call(f"status {name}", limit, self.control.status, name)
+                if status.state == "running":
+                    continue
+                if report.failed:
+                    self._step(report, "skipped", name, "not started: " + ", ".join(report.failed) + " did not come up")
+                    continue
+                if not self._start_once(report, name, limit):
+                    report.outcome = "failed"
+                    report.failed.append(name)
+        except _Timeout as late:
+            report.outcome, report.detail = "timeout", str(late)
+            self._step(report, "timeout", None, report.detail)
+        except _ControlError as broken:
+            report.outcome, report.detail = "error", str(broken)
+            self._step(report, "error", None, report.detail)
+        return self._finish(report, wall_start)
+
+    def _finish(self, report: RepairReport, wall_start: float) -> RepairReport:
+        report.done_at = self.clock()
+        if not report.detail and report.failed:
+            report.detail = "did not come up: " + ", ".join(report.failed)
+        if self.history is not None:
+            self.history.record(report.restart_set, report.started_at, report.outcome, report.detail, wall_start,
+                                attempt=report.attempt, stopped=report.stopped, started=report.started,
+                                failed=report.failed)
+        self._emit(Repair(self.wall(), report.attempt, report.outcome, tuple(report.stopped), tuple(report.started),
+                          tuple(report.failed), wall_start, self.wall(), report.detail))
+        return report
+
+    # -- control calls, bounded by the deadline ----------------------------------
+
+    def _call(self, what: str, limit: float, fn: Callable[..., T], *args: object) -> T:
+        """``fn(*args)`` on a worker thread, waited for until ``limit`` on the executor's clock."""
+        box: list[T] = []
+        errors: list[BaseException] = []
+        done = threading.Event()
+
+        def run() -> None:
+            try:
+                box.append(fn(*args))
+            except BaseException as error:  # handed to the repair
+                errors.append(error)
+            finally:
+                done.set()
+
+        threading.Thread(target=run, name=f"mbd-repair-{what}", daemon=True).start()
+        while not done.wait(self.poll):
+            if self.clock() >= limit:
+                raise _Timeout(f"{what} did not return before the repair's deadline")
+        if errors:
+            raise _ControlError(what, errors[0])
+        return box[0]
 
     # -- steps ---------------------------------------------------------------
 
-    def _emit(self, report: RepairReport, kind: str, component: str | None, detail: str = "") -> None:
-        event = RepairEvent(kind, component, self.clock(), detail)
-        report.events.append(event)
+    def _emit(self, event: Event) -> None:
         if self.on_event is not None:
             try:
                 self.on_event(event)
             except Exception as error:  # the log's problem, not the repair's
                 self.event_errors.append(error)
 
+    def _step(self, report: RepairReport, kind: str, component: str | None, detail: str = "") -> None:
+        report.steps.append(RepairStep(kind, component, self.clock(), detail))
+
     def _charge_repair(self, plan: RepairPlan) -> None:
         now = self.clock()
         if self._stack is not None and not self._stack.allows(now):
             raise _Escalation(self._stack.budget, None)
-        for name in plan.chosen:
-            window = self._windows.get(name)
+        for name in plan.start_order:
+            window = self._window(name)
             if window is not None and not window.allows(now):
                 raise _Escalation(window.budget, name)
         if self._stack is not None:
             self._stack.charge(now)
-        for name in plan.chosen:
-            if name in self._windows:
-                self._windows[name].charge(now)
+        for name in plan.start_order:
+            window = self._window(name)
+            if window is not None:
+                window.charge(now)
 
     def _charge_retry(self, name: str) -> bool:
         """Count a retry of ``name``; False when the component has no budget (no retries then)."""
-        window = self._windows.get(name)
+        window = self._window(name)
         if window is None:
             return False
         now = self.clock()
@@ -236,73 +455,134 @@ class RepairExecutor:
         window.charge(now)
         return True
 
-    def _stop(self, report: RepairReport, name: str, kind: str = "stop", record: bool = True) -> None:
-        self._emit(report, kind, name)
-        status = self.control.stop(name, self.policy.stop_timeout(name))
-        self._emit(report, kind + "ped", name, status.detail)
-        if kind == "stop" and record and name not in report.stopped:
+    def _stop(self, report: RepairReport, name: str, limit: float, kind: str = "stop", record: bool = True) -> None:
+        self._step(report, kind, name)
+        status = self._call(f"stop {name}", limit, self.control.stop, name, self.policy.stop_timeout(name))
+        self._step(report, kind + "ped", name, status.detail)
+        if record and name not in report.stopped:
             report.stopped.append(name)
 
     def _ready_timeout(self, name: str) -> float:
-        spec = getattr(self.control, "spec", None)
         default = DEFAULT_READY_TIMEOUT
-        if callable(spec):
+        own = getattr(self.control, "ready_timeout", None)
+        if callable(own):
             try:
-                default = float(spec(name).ready_timeout)
+                default = float(own(name))
             except Exception:
                 default = DEFAULT_READY_TIMEOUT
         return self.policy.ready_timeout(name, default)
 
-    def _start_until_ready(self, report: RepairReport, name: str, plan: RepairPlan) -> None:
+    def _start_once(self, report: RepairReport, name: str, limit: float) -> bool:
         timeout = self._ready_timeout(name)
+        self._step(report, "start", name)
+        status = self._call(f"start {name}", limit, self.control.start, name)
+        if status.state == "failed":
+            self._step(report, "not-ready", name, status.detail)
+            return False
+        wait = max(0.0, min(timeout, limit - self.clock()))
+        if self._call(f"wait_ready {name}", limit + 1.0, self.control.wait_ready, name, wait):
+            self._step(report, "ready", name)
+            if name not in report.started:
+                report.started.append(name)
+            return True
+        if self.clock() >= limit:
+            raise _Timeout(f"{name} was not ready before the repair's deadline")
+        now_status = self._call(f"status {name}", limit, self.control.status, name)
+        self._step(report, "not-ready", name, now_status.detail or f"not ready within {timeout:g} s")
+        return False
+
+    def _start_until_ready(self, report: RepairReport, name: str, limit: float) -> None:
         while True:
-            self._emit(report, "start", name)
-            status = self.control.start(name)
-            if status.state == "failed":
-                self._emit(report, "not-ready", name, status.detail)
-                ready = False
-            else:
-                ready = self.control.wait_ready(name, timeout)
-                if ready:
-                    self._emit(report, "ready", name)
-                else:
-                    now_status = self.control.status(name)
-                    self._emit(report, "not-ready", name, now_status.detail or f"not ready within {timeout:g} s")
-            if ready:
-                if name not in report.started:
-                    report.started.append(name)
+            if self._start_once(report, name, limit):
                 return
             if not self._charge_retry(name):
                 report.outcome = "failed"
                 report.failed.append(name)
-                self._emit(report, "failed", name, "did not become ready; no restart budget to retry it")
+                self._step(report, "failed", name, "did not become ready; no restart budget to retry it")
                 return
-            self._emit(report, "retry", name)
-            self._stop(report, name, record=False)
+            self._step(report, "retry", name)
+            self._stop(report, name, limit, record=False)
 
-    def _escalate(self, report: RepairReport, plan: RepairPlan, spent: _Escalation) -> None:
+    def _act(self, report: RepairReport, action: RepairAction, plan: RepairPlan, limit: float) -> None:
+        self._step(report, "action", action.component, action.action)
+        if action.kind == "safe-stop":
+            acted = self._safe_stop(report, plan, limit)
+            outcome, detail = "done", "stopped " + " ".join(acted) if acted else "nothing to stop"
+        elif self.actions is None:
+            outcome, detail = "failed", "no action control to carry it out"
+        else:
+            try:
+                detail = self._call(f"{action.action} {action.component}", min(limit, self.clock() + action.timeout),
+                                    self.actions.act, action, action.timeout)
+                outcome = "done"
+            except _Timeout:
+                outcome, detail = "failed", f"no answer within {action.timeout:g} s"
+            except _ControlError as broken:
+                outcome, detail = "failed", str(broken.error)
+        report.actions.append((action.component, action.action, outcome))
+        if outcome != "done":
+            report.outcome = "failed"
+            report.failed.append(action.component)
+        self._emit(Action(self.wall(), action.component, action.action, outcome, detail))
+
+    def _safe_stop(self, report: RepairReport, plan: RepairPlan, limit: float) -> list[str]:
+        """Take every safe action of the policy; the components stopped (held stopped until reset)."""
+        managed = set(self.control.components())
+        acted: list[str] = []
+        for safe in self.policy.safe_actions:
+            names: Sequence[str] = safe.components if safe.kind == "stop" else plan.stop_order
+            for name in names:
+                if name in managed and name not in acted:
+                    try:
+                        self._stop(report, name, max(limit, self.clock() + self.recovery_timeout), "safe-stop",
+                                   record=False)
+                    except (_Timeout, _ControlError) as error:
+                        self._step(report, "error", name, str(error))
+                        continue
+                    acted.append(name)
+                    if name not in self.held and name not in self.failed:
+                        self.held.append(name)
+        return acted
+
+    def _escalate(self, report: RepairReport, plan: RepairPlan, spent: _Escalation, limit: float) -> None:
         budget = spent.budget
         what = f"component {spent.component}" if spent.component else "the stack"
-        self._emit(
-            report,
-            "budget-spent",
-            spent.component,
-            f"restart budget of {what} spent: {budget.restarts} restarts within {budget.within:g} s",
-        )
-        self.escalated = True
+        detail = f"restart budget of {what} spent: {budget.restarts} restarts within {budget.within:g} s"
+        self._step(report, "budget-spent", spent.component, detail)
         report.outcome = "escalated"
-        self._emit(report, "escalate", spent.component, ", ".join(a.kind for a in self.policy.safe_actions) or "report")
-        for action in self.policy.safe_actions:
-            names: Sequence[str] = action.components if action.kind == "stop" else plan.stop_order
-            for name in names:
-                if name in self.control.components():
-                    self._stop(report, name, "safe-stop")
-        failed = [spent.component] if spent.component else list(plan.chosen)
+        if spent.component is None:
+            self.escalated = True
+        failed = [spent.component] if spent.component else list(plan.start_order)
         for name in failed:
             if name not in self.failed:
                 self.failed.append(name)
+            if name in self.held:
+                self.held.remove(name)
             report.failed.append(name)
-            mark = getattr(self.control, "mark_failed", None)
-            if callable(mark):
-                mark(name, f"restart budget spent ({budget.restarts} within {budget.within:g} s)")
-            self._emit(report, "failed", name, f"restart budget of {what} spent")
+        acted = self._safe_stop(report, plan, limit)
+        for name in failed:
+            try:
+                self._call(f"mark_failed {name}", self.clock() + self.recovery_timeout, self.control.mark_failed,
+                           name, f"restart budget spent ({budget.restarts} within {budget.within:g} s)")
+            except (_Timeout, _ControlError) as error:
+                self._step(report, "error", name, str(error))
+            self._step(report, "failed", name, f"restart budget of {what} spent")
+        report.detail = detail
+        kinds = ", ".join(a.kind for a in self.policy.safe_actions) or "none"
+        self._emit(Escalation(self.wall(), spent.component or "", kinds, tuple(acted), detail))
+
+    def _recover(self, report: RepairReport) -> None:
+        """After a timeout or an error: start again every component this repair stopped and did not
+        start, in the order they were stopped reversed, each waited for, within the recovery timeout."""
+        limit = self.clock() + self.recovery_timeout
+        for name in reversed(report.stopped):
+            if name in report.started:
+                continue
+            self._step(report, "recover", name)
+            try:
+                if self._start_once(report, name, limit):
+                    continue
+            except (_Timeout, _ControlError) as error:
+                self._step(report, "error", name, str(error))
+            if name not in report.failed:
+                report.failed.append(name)

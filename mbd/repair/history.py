@@ -4,35 +4,49 @@ The seed (end of Section 6.4) notes that ``repair`` may keep trying the same
 correcting action without success, and that "storing informations about former
 actions ... avoids to take the same actions twice".  This module stores them.
 
-The file is JSON::
+The file is JSON lines, one entry a line, appended and never rewritten in place::
 
-    {"format": 1,
-     "entries": [
-       {"kind": "attempt", "restart_set": ["BE", "MO"], "at": 12.5,
-        "wall": 1765584000.1, "outcome": "repaired", "detail": ""},
-       {"kind": "recovered", "at": 20.0, "wall": 1765584007.6}
-     ]}
+    {"kind": "begin", "attempt": "3f2a...", "restart_set": ["BE", "MO"], "stop_order": ["BE", "MO"],
+     "start_order": ["MO", "BE"], "at": 12.5, "wall": 1765584000.1}
+    {"kind": "attempt", "attempt": "3f2a...", "restart_set": ["BE", "MO"], "at": 12.5,
+     "wall": 1765584000.1, "outcome": "repaired", "detail": "", "stopped": ["BE", "MO"],
+     "started": ["MO", "BE"], "failed": []}
+    {"kind": "recovered", "at": 20.0, "wall": 1765584007.6}
 
-A person may also write the short form, a list of restart sets tried:
-``[["BE", "MO"], ["WM"]]`` (each an attempt that failed).
+``begin`` is written before the first component of a repair is stopped;
+``attempt`` when the repair ended (``outcome``: ``repaired``, ``failed``,
+``escalated``, ``timeout``, ``error``, or ``completed`` for an interrupted
+repair finished by a later executor).  A ``begin`` with no ``attempt`` of the
+same id is an *interrupted* repair (:meth:`RepairHistory.interrupted`): the
+supervisor died in the middle of it.  ``recovered`` is written once the
+monitoring confirms the system is healthy again: it closes the episode, and
+attempts before it no longer count as tried, so the same fault next week is
+repaired the same way again.  ``at`` is the caller's clock, ``wall`` the wall
+clock.
 
-``kind="attempt"`` records one repair (``outcome``: ``repaired`` when every
-component came back up, ``failed`` when one did not, ``escalated`` when a budget
-was spent and the safe action taken).  ``kind="recovered"`` is written by the
-supervisor once the monitoring confirms the system is healthy again: it closes
-the episode, and attempts before it no longer count as tried, so the same fault
-next week is repaired the same way again.  ``at`` is the caller's clock,
-``wall`` the wall clock (for people reading the file).
+Older files are read too: the JSON object ``{"format": 1, "entries": [...]}``
+and the short form a person writes, a list of restart sets tried
+(``[["BE", "MO"], ["WM"]]``, each an attempt that failed).  The first append
+converts such a file to JSON lines.
 
-Every change rewrites the file atomically (a temporary file in the same folder,
-flushed and fsynced, then renamed over the old one, then the folder fsynced), so
-a crash leaves either the old or the new history, never half of one.  Temporary
-files a crash left behind are ignored, and removed by a later write once
-they are a minute old.
+Safety, in the manner of a write-ahead log:
+
+- every append takes an exclusive ``fcntl.flock`` on the file, first reads
+  what other writers appended since (so two executors sharing one file see
+  each other's entries and neither loses one), then writes one line with
+  ``O_APPEND`` and fsyncs it;
+- a line torn by a SIGKILL mid-write is the file's last line and has no
+  newline: readers skip it, and the next append starts a fresh line;
+- bounded: once the file passes ``max_bytes`` (:data:`DEFAULT_MAX_BYTES`,
+  1 MiB) it is compacted under the lock: the newest entries are kept, at most
+  :data:`KEEP_ENTRIES` and half of ``max_bytes`` (and an unended ``begin``),
+  written to a temporary file, fsynced and renamed over the old one.  Other
+  writers notice the new file (its inode changed) and read it again.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import tempfile
@@ -44,10 +58,25 @@ from typing import Any, Iterable
 
 from mbd.errors import RepairError
 
-__all__ = ["HistoryEntry", "RepairHistory", "atomic_write_text"]
+__all__ = [
+    "DEFAULT_MAX_BYTES",
+    "HistoryEntry",
+    "KEEP_ENTRIES",
+    "OUTCOMES",
+    "RepairHistory",
+    "atomic_write_text",
+]
 
 FORMAT = 1
-OUTCOMES = frozenset({"repaired", "failed", "escalated"})
+#: How an attempt can end.
+OUTCOMES = frozenset({"repaired", "failed", "escalated", "timeout", "error", "completed"})
+KINDS = frozenset({"begin", "attempt", "recovered"})
+#: The history file is compacted once it grows past this many bytes.
+DEFAULT_MAX_BYTES = 1024 * 1024
+#: How many entries a compaction keeps (the newest).
+KEEP_ENTRIES = 1000
+#: A line longer than this is not a history entry (a reader refuses it).
+MAX_LINE = 64 * 1024
 #: Temporary files older than this are left-overs of a crash and are removed.
 STALE_SECONDS = 60.0
 
@@ -68,6 +97,10 @@ def atomic_write_text(path: Path, text: str) -> None:
         except FileNotFoundError:
             pass
         raise
+    _fsync_folder(folder)
+
+
+def _fsync_folder(folder: Path) -> None:
     try:
         dir_fd = os.open(folder, os.O_RDONLY)
     except OSError:  # pragma: no cover - platforms without folder fds
@@ -82,92 +115,234 @@ def atomic_write_text(path: Path, text: str) -> None:
 
 @dataclass(frozen=True)
 class HistoryEntry:
-    """One line of the history: a repair attempt or the end of an episode."""
+    """One line of the history: the begin or the end of a repair attempt, or the end of an episode."""
 
-    kind: str  # "attempt" or "recovered"
+    kind: str  # "begin", "attempt" or "recovered"
     at: float
     restart_set: tuple[str, ...] = ()
     outcome: str = ""
     detail: str = ""
     wall: float | None = None
+    attempt: str = ""
+    stop_order: tuple[str, ...] = ()
+    start_order: tuple[str, ...] = ()
+    stopped: tuple[str, ...] = ()
+    started: tuple[str, ...] = ()
+    failed: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         data: dict[str, Any] = {"kind": self.kind, "at": self.at, "wall": self.wall}
-        if self.kind == "attempt":
-            data.update(restart_set=list(self.restart_set), outcome=self.outcome, detail=self.detail)
+        if self.kind == "begin":
+            data.update(attempt=self.attempt, restart_set=list(self.restart_set),
+                        stop_order=list(self.stop_order), start_order=list(self.start_order))
+        elif self.kind == "attempt":
+            data.update(attempt=self.attempt, restart_set=list(self.restart_set), outcome=self.outcome,
+                        detail=self.detail, stopped=list(self.stopped), started=list(self.started),
+                        failed=list(self.failed))
         return data
 
 
-def _entry_from_json(raw: Any, source: str, index: int) -> HistoryEntry:
-    where = f"entry {index + 1}"
+def _names(raw: dict[str, Any], key: str, where: str, source: str) -> tuple[str, ...]:
+    value = raw.get(key, [])
+    if not isinstance(value, list) or not all(isinstance(n, str) for n in value):
+        raise RepairError(f"history {where}: {key!r} must be a list of component names", source)
+    return tuple(value)
+
+
+def _number(raw: dict[str, Any], key: str, where: str, source: str, default: float | None) -> float | None:
+    value = raw.get(key, default)
+    if value is None:
+        return None
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise RepairError(f"history {where}: {key!r} must be a number, not {str(value)[:40]!r}", source)
+    return float(value)
+
+
+def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
     if not isinstance(raw, dict):
         raise RepairError(f"history {where} is not an object", source)
     kind = raw.get("kind", "attempt")
-    at = raw.get("at", 0.0)
-    if not isinstance(at, (int, float)) or isinstance(at, bool):
-        raise RepairError(f"history {where}: 'at' must be a number, not {at!r}", source)
-    wall = raw.get("wall")
-    if wall is not None and (not isinstance(wall, (int, float)) or isinstance(wall, bool)):
-        raise RepairError(f"history {where}: 'wall' must be a number, not {wall!r}", source)
+    if kind not in KINDS:
+        raise RepairError(f"history {where}: unknown kind {str(kind)[:40]!r} (begin, attempt or recovered)", source)
+    at = _number(raw, "at", where, source, 0.0)
+    assert at is not None
+    wall = _number(raw, "wall", where, source, None)
     if kind == "recovered":
-        return HistoryEntry("recovered", float(at), wall=None if wall is None else float(wall))
-    if kind != "attempt":
-        raise RepairError(f"history {where}: unknown kind {kind!r} (attempt or recovered)", source)
-    names = raw.get("restart_set")
-    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        return HistoryEntry("recovered", at, wall=wall)
+    if "restart_set" not in raw:
         raise RepairError(f"history {where}: 'restart_set' must be a list of component names", source)
+    names = tuple(sorted(set(_names(raw, "restart_set", where, source))))
+    attempt = raw.get("attempt", "")
+    if not isinstance(attempt, str):
+        raise RepairError(f"history {where}: 'attempt' must be a string", source)
+    if kind == "begin":
+        return HistoryEntry("begin", at, names, wall=wall, attempt=attempt,
+                            stop_order=_names(raw, "stop_order", where, source),
+                            start_order=_names(raw, "start_order", where, source))
     outcome = raw.get("outcome", "failed")
     if outcome not in OUTCOMES:
         raise RepairError(
-            f"history {where}: unknown outcome {outcome!r} (one of {', '.join(sorted(OUTCOMES))})", source
+            f"history {where}: unknown outcome {str(outcome)[:40]!r} (one of {', '.join(sorted(OUTCOMES))})", source
         )
-    detail = raw.get("detail", "")
     return HistoryEntry(
-        "attempt",
-        float(at),
-        tuple(sorted(set(names))),
-        outcome,
-        str(detail),
-        None if wall is None else float(wall),
+        "attempt", at, names, outcome, str(raw.get("detail", "")), wall, attempt,
+        stopped=_names(raw, "stopped", where, source), started=_names(raw, "started", where, source),
+        failed=_names(raw, "failed", where, source),
     )
 
 
+def _parse_legacy(text: str, source: str) -> list[HistoryEntry] | None:
+    """The whole-file forms (format 1 object, short list); None when ``text`` is JSON lines."""
+    stripped = text.lstrip()
+    if not stripped.startswith("["):
+        if not stripped.startswith("{"):
+            return None
+        try:
+            data = json.loads(text)
+        except (ValueError, RecursionError):
+            return None  # JSON lines (or a broken legacy file: reported line by line)
+        if not isinstance(data, dict) or "kind" in data:
+            return None
+    else:
+        try:
+            data = json.loads(text)
+        except RecursionError:
+            raise RepairError("history is nested too deeply", source) from None
+        except json.JSONDecodeError as error:
+            raise RepairError(f"history is not JSON: {error.msg}", source, error.lineno, error.colno) from None
+        data = {"entries": [{"restart_set": item} if isinstance(item, list) else item for item in data]}
+    if not isinstance(data.get("entries"), list):
+        raise RepairError("history must be JSON lines, an object with a list 'entries', or a list of restart sets",
+                          source)
+    if data.get("format", FORMAT) != FORMAT:
+        raise RepairError(f"history format {repr(data.get('format'))[:20]} is not supported (expected {FORMAT})",
+                          source)
+    return [_entry_from_json(raw, source, f"entry {i + 1}") for i, raw in enumerate(data["entries"])]
+
+
+_LINE_START = b'{"kind":'
+
+
+def _parse_lines(data: bytes, source: str, first_line: int = 1) -> tuple[list[HistoryEntry], int]:
+    """Entries of complete lines in ``data``; returns them and the bytes consumed (a torn last line is left)."""
+    entries: list[HistoryEntry] = []
+    consumed = 0
+    lineno = first_line
+    while consumed < len(data):
+        end = data.find(b"\n", consumed)
+        if end < 0:
+            tail = data[consumed:].strip()
+            if not tail or tail.startswith(_LINE_START) or _LINE_START.startswith(tail):
+                break  # a line torn by a crash mid-write (every line starts so): not (yet) an entry
+            end = len(data)  # not a torn entry: a line that must parse
+        raw = data[consumed:end]
+        consumed = min(len(data), end + 1)
+        if raw.strip():
+            if len(raw) > MAX_LINE:
+                raise RepairError(f"history line is longer than {MAX_LINE} bytes", source, lineno)
+            try:
+                parsed = json.loads(raw.decode("utf-8"))
+            except UnicodeDecodeError:
+                raise RepairError("history is not UTF-8", source, lineno) from None
+            except RecursionError:
+                raise RepairError("history line is nested too deeply", source, lineno) from None
+            except json.JSONDecodeError as error:
+                if raw.startswith(_LINE_START):  # torn by a crash; the next writer started a new line
+                    lineno += 1
+                    continue
+                raise RepairError(f"history is not JSON: {error.msg}", source, lineno, error.colno) from None
+            entries.append(_entry_from_json(parsed, source, f"line {lineno}"))
+        lineno += 1
+    return entries, consumed
+
+
 class RepairHistory:
-    """The repairs tried, kept in memory and (with a ``path``) in a JSON file.
+    """The repairs tried, kept in memory and (with a ``path``) in a JSON-lines file.
 
     ``RepairHistory(path)`` reads the file if it exists (a missing file is an
     empty history).  A file that is not a history raises :class:`RepairError`
-    naming it.  Thread-safe: the executor may record from one thread while the
-    supervisor reads from another.
+    naming it (and the line).  Thread-safe, and safe for several processes
+    sharing one file (see the module docstring).  ``fsync=False`` skips the
+    fsync of each append (for tests and benchmarks; a crash of the machine,
+    not of the process, may then lose the newest entries).
     """
 
-    def __init__(self, path: str | os.PathLike[str] | None = None) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike[str] | None = None,
+        *,
+        max_bytes: int = DEFAULT_MAX_BYTES,
+        keep: int = KEEP_ENTRIES,
+        fsync: bool = True,
+    ) -> None:
+        if keep < 1 or max_bytes < 1:
+            raise ValueError("keep and max_bytes must be positive")
         self.path = Path(path) if path is not None else None
+        self.max_bytes = max_bytes
+        self.keep = keep
+        self.fsync = fsync
         self._lock = threading.Lock()
         self._entries: list[HistoryEntry] = []
-        if self.path is not None and self.path.exists():
-            self._entries = self._read(self.path)
+        self._offset = 0  # bytes of the file read so far
+        self._lines = 0
+        self._inode: tuple[int, int] | None = None
+        self._legacy = False
+        if self.path is not None:
+            if self.path.exists() and not self.path.is_file():
+                raise RepairError("history is not a regular file", str(self.path))
+            with self._lock:
+                self._refresh_locked()
 
-    @staticmethod
-    def _read(path: Path) -> list[HistoryEntry]:
-        source = str(path)
+    # -- reading the file --------------------------------------------------------
+
+    def _refresh_locked(self) -> None:
+        """Read what was appended to the file since we last looked (all of it if it was replaced)."""
+        assert self.path is not None
+        source = str(self.path)
         try:
-            text = path.read_text(encoding="utf-8")
+            fd = os.open(self.path, os.O_RDONLY)
+        except FileNotFoundError:
+            self._entries, self._offset, self._lines, self._inode = [], 0, 0, None
+            return
         except OSError as error:
             raise RepairError(f"cannot read history: {error.strerror}", source) from None
-        if not text.strip():
-            return []
         try:
-            data = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise RepairError(f"history is not JSON: {error.msg}", source, error.lineno, error.colno) from None
-        if isinstance(data, list):  # the short form a person writes: restart sets tried
-            data = {"entries": [{"restart_set": item} if isinstance(item, list) else item for item in data]}
-        if not isinstance(data, dict) or not isinstance(data.get("entries"), list):
-            raise RepairError("history must be an object with a list 'entries' (or a list of restart sets)", source)
-        if data.get("format", FORMAT) != FORMAT:
-            raise RepairError(f"history format {data.get('format')!r} is not supported (expected {FORMAT})", source)
-        return [_entry_from_json(raw, source, i) for i, raw in enumerate(data["entries"])]
+            info = os.fstat(fd)
+            inode = (info.st_dev, info.st_ino)
+            if inode != self._inode or info.st_size < self._offset:
+                self._entries, self._offset, self._lines, self._legacy = [], 0, 0, False
+                self._inode = inode
+            if info.st_size == self._offset:
+                return
+            os.lseek(fd, self._offset, os.SEEK_SET)
+            chunks = []
+            while True:
+                chunk = os.read(fd, 1 << 20)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+            data = b"".join(chunks)
+        finally:
+            os.close(fd)
+        if self._offset == 0:
+            try:
+                text = data.decode("utf-8")
+            except UnicodeDecodeError:
+                text = ""
+            legacy = _parse_legacy(text, source) if text else None
+            if legacy is not None:
+                self._entries, self._offset, self._legacy = legacy, len(data), True
+                return
+        entries, consumed = _parse_lines(data, source, self._lines + 1)
+        self._entries.extend(entries)
+        self._offset += consumed
+        self._lines += data[:consumed].count(b"\n")
+
+    def reload(self) -> None:
+        """Read what other writers appended to the file since."""
+        if self.path is not None:
+            with self._lock:
+                self._refresh_locked()
 
     # -- reading -------------------------------------------------------------
 
@@ -177,19 +352,34 @@ class RepairHistory:
         with self._lock:
             return tuple(self._entries)
 
+    def _episode_locked(self) -> list[HistoryEntry]:
+        current: list[HistoryEntry] = []
+        for entry in self._entries:
+            if entry.kind == "recovered":
+                current = []
+            else:
+                current.append(entry)
+        return current
+
     def attempts(self) -> tuple[HistoryEntry, ...]:
-        """The repair attempts of the current episode (since the last ``recovered`` entry)."""
+        """The repair attempts of the current episode (since the last ``recovered``), oldest first:
+        every ended attempt, and every begun one that never ended (as outcome ``""``)."""
         with self._lock:
-            current: list[HistoryEntry] = []
-            for entry in self._entries:
-                if entry.kind == "recovered":
-                    current = []
-                else:
-                    current.append(entry)
-            return tuple(current)
+            episode = self._episode_locked()
+        ended = {e.attempt for e in episode if e.kind == "attempt" and e.attempt}
+        return tuple(e for e in episode if e.kind == "attempt" or (e.kind == "begin" and e.attempt not in ended))
+
+    def interrupted(self) -> HistoryEntry | None:
+        """The newest ``begin`` whose attempt never ended (the supervisor died during it), if any."""
+        with self._lock:
+            ended = {e.attempt for e in self._entries if e.kind == "attempt" and e.attempt}
+            for entry in reversed(self._entries):
+                if entry.kind == "begin":
+                    return None if entry.attempt in ended else entry
+        return None
 
     def tried_sets(self) -> frozenset[frozenset[str]]:
-        """The restart sets tried in the current episode."""
+        """The restart sets tried in the current episode (begun or ended)."""
         return frozenset(frozenset(e.restart_set) for e in self.attempts())
 
     def was_tried(self, restart_set: Iterable[str]) -> bool:
@@ -198,14 +388,41 @@ class RepairHistory:
 
     # -- writing -------------------------------------------------------------
 
-    def record(
-        self, restart_set: Iterable[str], at: float, outcome: str, detail: str = "", wall: float | None = None
+    def begin(
+        self,
+        attempt: str,
+        restart_set: Iterable[str],
+        stop_order: Iterable[str],
+        start_order: Iterable[str],
+        at: float,
+        wall: float | None = None,
     ) -> HistoryEntry:
-        """Append a repair attempt and save.  ``wall`` is the wall time of ``at`` (default: now)."""
+        """Record that a repair begins (before its first stop)."""
+        entry = HistoryEntry("begin", float(at), tuple(sorted(set(restart_set))),
+                             wall=time.time() if wall is None else float(wall), attempt=attempt,
+                             stop_order=tuple(stop_order), start_order=tuple(start_order))
+        self._append(entry)
+        return entry
+
+    def record(
+        self,
+        restart_set: Iterable[str],
+        at: float,
+        outcome: str,
+        detail: str = "",
+        wall: float | None = None,
+        *,
+        attempt: str = "",
+        stopped: Iterable[str] = (),
+        started: Iterable[str] = (),
+        failed: Iterable[str] = (),
+    ) -> HistoryEntry:
+        """Record how a repair attempt ended.  ``wall`` is the wall time of ``at`` (default: now)."""
         if outcome not in OUTCOMES:
             raise ValueError(f"unknown outcome {outcome!r}")
         stamp = time.time() if wall is None else float(wall)
-        entry = HistoryEntry("attempt", float(at), tuple(sorted(set(restart_set))), outcome, detail, stamp)
+        entry = HistoryEntry("attempt", float(at), tuple(sorted(set(restart_set))), outcome, detail, stamp,
+                             attempt, stopped=tuple(stopped), started=tuple(started), failed=tuple(failed))
         self._append(entry)
         return entry
 
@@ -216,16 +433,88 @@ class RepairHistory:
         return entry
 
     def _append(self, entry: HistoryEntry) -> None:
+        line = (json.dumps(entry.to_json(), separators=(",", ":"), allow_nan=False) + "\n").encode("utf-8")
         with self._lock:
-            self._entries.append(entry)
-            if self.path is not None:
-                self._save_locked(self.path)
+            if self.path is None:
+                self._entries.append(entry)
+                return
+            fd = self._open_locked_file()
+            try:
+                self._refresh_locked()
+                if self._legacy:
+                    self._convert_locked()
+                    os.close(fd)
+                    fd = self._open_locked_file()
+                    self._refresh_locked()
+                size = os.fstat(fd).st_size
+                if size > self._offset:  # a torn line at the end (a crash mid-write): start afresh
+                    line = b"\n" + line
+                    self._lines += 1
+                os.write(fd, line)
+                if self.fsync:
+                    os.fsync(fd)
+                self._entries.append(entry)
+                self._offset = size + len(line)
+                self._lines += 1
+                if self._offset > self.max_bytes:
+                    self._compact_locked()
+            finally:
+                os.close(fd)  # closing releases the lock
+            self._remove_stale_locked()
 
-    def _save_locked(self, path: Path) -> None:
-        data = {"format": FORMAT, "entries": [e.to_json() for e in self._entries]}
-        atomic_write_text(path, json.dumps(data, indent=1) + "\n")
+    def _open_locked_file(self) -> int:
+        """Open the file for appending and lock it; the file that is at ``path`` once locked."""
+        assert self.path is not None
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            info = os.fstat(fd)
+            if (info.st_dev, info.st_ino) == self._inode_of_path():
+                return fd
+            os.close(fd)  # replaced by another writer's compaction between our open and our lock
+
+    def _inode_of_path(self) -> tuple[int, int] | None:
+        assert self.path is not None
+        try:
+            info = os.stat(self.path)
+        except FileNotFoundError:
+            return None
+        return (info.st_dev, info.st_ino)
+
+    def _write_all_locked(self, entries: list[HistoryEntry]) -> None:
+        assert self.path is not None
+        text = "".join(json.dumps(e.to_json(), separators=(",", ":"), allow_nan=False) + "\n" for e in entries)
+        atomic_write_text(self.path, text)
+        info = os.stat(self.path)
+        self._entries, self._offset, self._inode = list(entries), info.st_size, (info.st_dev, info.st_ino)
+        self._lines, self._legacy = len(entries), False
+
+    def _convert_locked(self) -> None:
+        self._write_all_locked(self._entries)
+
+    def _compact_locked(self) -> None:
+        """Keep the newest entries, at most ``keep`` and half of ``max_bytes``, and the unended begin
+        if it is older (held under the file lock)."""
+        ended = {e.attempt for e in self._entries if e.kind == "attempt"}
+        kept: list[HistoryEntry] = []
+        size = 0
+        for entry in reversed(self._entries):
+            size += len(json.dumps(entry.to_json(), separators=(",", ":"))) + 1
+            if len(kept) >= self.keep or (kept and size > self.max_bytes // 2):
+                break
+            kept.append(entry)
+        kept.reverse()
+        if not any(e.kind == "begin" and e.attempt not in ended for e in kept):
+            for entry in reversed(self._entries[: len(self._entries) - len(kept)]):
+                if entry.kind == "begin" and entry.attempt not in ended:
+                    kept.insert(0, entry)
+                    break
+        self._write_all_locked(kept)
+
+    def _remove_stale_locked(self) -> None:
+        assert self.path is not None
         now = time.time()
-        for stale in path.parent.glob(f".{path.name}.*.tmp"):
+        for stale in self.path.parent.glob(f".{self.path.name}.*.tmp"):
             try:  # another writer's file may be in flight: only remove old ones
                 if now - stale.stat().st_mtime > STALE_SECONDS:
                     stale.unlink()
@@ -233,7 +522,4 @@ class RepairHistory:
                 pass
 
     def save(self) -> None:
-        """Write the file now (every change already does)."""
-        with self._lock:
-            if self.path is not None:
-                self._save_locked(self.path)
+        """Nothing to do: every change is appended to the file when it is made."""

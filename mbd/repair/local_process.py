@@ -123,6 +123,12 @@ class LocalProcessControl:
                 detail = "suspended (SIGSTOP)" if self._suspended(members) else ""
             return ComponentStatus(component, state, pids, spec.processes, code, detail, run.started_at)
 
+    def statuses(self) -> Sequence[ComponentStatus]:
+        return [self.status(name) for name in self._specs]
+
+    def ready_timeout(self, component: str) -> float:
+        return float(self.spec(component).ready_timeout)
+
     def start(self, component: str) -> ComponentStatus:
         spec = self.spec(component)
         with self._locks[component]:

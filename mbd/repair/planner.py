@@ -20,26 +20,42 @@ CONTRACTS.md section 4 made explicit:
    and all modules which are strongly coupled ... then restarts ... start that
    modules first other modules depending on").
 
+5. "Is this managed, or a finding?" is decided here and only here.  A
+   component is *managed* when the process control runs it (``managed``; by
+   default the components the model has a ``<launch>`` for, or, with no
+   ``<launch>`` at all, every component without a hardware ``type``).  A
+   component with an ``<action>`` in the model's ``<repair>`` (seed Section 7.2:
+   a hung encoder is reset) is repaired by that action.  Restart sets keep only
+   these two kinds; ``stop_order`` and ``start_order`` name only managed
+   components, ``actions`` the hardware actions of the chosen set.  A
+   diagnosis that names a component which is neither (the environment, a
+   hardware component with no action: seed Section 7.4, the robot is blocked)
+   is a *finding*, reported and not repaired; when such a diagnosis has a
+   repairable part too, that part is still a candidate.
+
 A dependency cycle makes every order impossible; it is a
 :class:`~mbd.errors.ModelError` that names the cycle.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Iterable, Sequence
 
 import networkx as nx
 
 from mbd.errors import ModelError, UsageError
 from mbd.models.model import Dependency, Model
+from mbd.repair.policy import RepairPolicy, parse_policy
 
 if TYPE_CHECKING:  # pragma: no cover
     from mbd.repair.history import RepairHistory
 
 __all__ = [
     "RestartSet",
+    "RepairAction",
     "RepairPlan",
+    "default_managed",
     "dependency_graph",
     "check_acyclic",
     "restart_set",
@@ -53,14 +69,40 @@ RestartSet = tuple[str, ...]
 
 
 @dataclass(frozen=True)
+class RepairAction:
+    """A hardware repair action of the plan: ``action`` (its name) on ``component``.
+
+    ``kind`` ``query``: ask the Zenoh queryable ``key`` with ``payload`` (JSON
+    text), answered ``{"ok": true}`` within ``timeout`` s; ``safe-stop``: take
+    the policy's safe actions (the robot is brought to a safe stop).
+    """
+
+    component: str
+    action: str
+    kind: str
+    key: str = ""
+    payload: str = "{}"
+    timeout: float = 5.0
+
+    def to_json(self) -> dict[str, str]:
+        data = {"component": self.component, "action": self.action, "kind": self.kind}
+        if self.key:
+            data["key"] = self.key
+        return data
+
+
+@dataclass(frozen=True)
 class RepairPlan:
-    """What to restart and in which order (CONTRACTS.md section 4).
+    """What to repair and how (CONTRACTS.md section 4).
 
     ``diagnoses`` are the diagnoses the plan was made from (sorted lists),
-    ``candidates`` the restart sets (largest first, ties by names), ``chosen``
-    the set to restart (sorted), ``start_order`` the order to start it in and
-    ``stop_order`` its reverse.  ``tried`` tells whether every candidate had
-    already been tried, so that ``chosen`` is their union.
+    ``candidates`` the restart sets (largest first, ties by names; managed and
+    actionable components only), ``chosen`` the set to repair (sorted),
+    ``start_order`` the order to start its managed components in and
+    ``stop_order`` its reverse, ``actions`` the hardware actions of its other
+    components, ``findings`` the diagnoses that name something neither managed
+    nor actionable.  ``all_tried`` tells whether every candidate had already
+    been tried, so that ``chosen`` is their union.
     """
 
     diagnoses: tuple[tuple[str, ...], ...]
@@ -69,9 +111,15 @@ class RepairPlan:
     start_order: tuple[str, ...]
     stop_order: tuple[str, ...]
     all_tried: bool = False
-    notes: tuple[str, ...] = field(default=())
+    actions: tuple[RepairAction, ...] = ()
+    findings: tuple[tuple[str, ...], ...] = ()
 
-    def to_json(self) -> dict[str, list[list[str]] | list[str]]:
+    @property
+    def empty(self) -> bool:
+        """Nothing to stop, start or act on (no fault, or only findings)."""
+        return not self.start_order and not self.actions
+
+    def to_json(self) -> dict[str, object]:
         """The object ``mbd repair-plan --format json`` prints."""
         return {
             "diagnoses": [list(d) for d in self.diagnoses],
@@ -79,6 +127,8 @@ class RepairPlan:
             "chosen": list(self.chosen),
             "stop_order": list(self.stop_order),
             "start_order": list(self.start_order),
+            "actions": [a.to_json() for a in self.actions],
+            "findings": [{"diagnosis": list(f)} for f in self.findings],
         }
 
 
@@ -177,16 +227,34 @@ def start_order(model: Model, chosen: Iterable[str], graph: "nx.DiGraph[str] | N
     return tuple(nx.lexicographical_topological_sort(sub, key=str))
 
 
+def default_managed(model: Model) -> frozenset[str]:
+    """The components a launcher runs by default: those with a ``<launch>``; with none at all,
+    every component without a ``type`` (the SAM's software components)."""
+    launched = frozenset(
+        d.attributes["component"] for d in model.declarations_named("launch")
+        if d.attributes.get("component") in model.components
+    )
+    if launched:
+        return launched
+    return frozenset(name for name, c in model.components.items() if c.type is None)
+
+
 def plan_repair(
     model: Model,
     diagnoses: Sequence[Sequence[str]],
     history: "RepairHistory | None" = None,
+    *,
+    managed: Iterable[str] | None = None,
+    policy: RepairPolicy | None = None,
 ) -> RepairPlan:
     """Plan the repair of ``diagnoses`` (the seed's ``repair``, Section 6.4; CONTRACTS.md section 4).
 
     ``diagnoses`` are lists of component names (as ``Diagnoser.diagnose``
     returns them); ``[[]]`` (nothing wrong) gives an empty plan.  With a
-    ``history``, restart sets it shows as tried are passed over.
+    ``history``, restart sets it shows as tried are passed over.  ``managed``
+    are the components the process control runs (default
+    :func:`default_managed`); ``policy`` the model's (default: parsed from it),
+    whose ``<action>`` elements repair hardware components.
     Raises :class:`ModelError` on a dependency cycle and
     :class:`UsageError` when a diagnosis names an unknown component.
     """
@@ -194,10 +262,21 @@ def plan_repair(
     check_acyclic(model, graph)
     for d in diagnoses:
         _check_names(model, d, "a diagnosis")
+    policy = parse_policy(model) if policy is None else policy
+    runs = default_managed(model) if managed is None else frozenset(managed)
+    specs = {
+        name: spec for name, c in model.components.items() if name not in runs
+        for spec in [policy.action_for(name, c.type)] if spec is not None
+    }
+    repairable = runs | frozenset(specs)
     strong = nx.DiGraph()
     strong.add_nodes_from(graph)
     strong.add_edges_from((u, v) for u, v, dep in graph.edges(data="dependency") if dep.strength == "strong")
-    candidates = restart_candidates(model, diagnoses, strong)
+    findings = tuple(tuple(sorted(d)) for d in diagnoses if not set(d) <= repairable)
+    parts = [[n for n in restart_set(strong, d) if n in repairable] for d in diagnoses]
+    candidates = restart_candidates(model, [p for p in parts if p], strong) if any(parts) else ()
+    if not any(parts) and all(not d for d in diagnoses):
+        candidates = restart_candidates(model, diagnoses, strong)  # nothing wrong: the empty set
     tried = history.tried_sets() if history is not None else frozenset()
     untried = [c for c in candidates if frozenset(c) not in tried]
     all_tried = bool(candidates) and not untried
@@ -205,7 +284,12 @@ def plan_repair(
         chosen: RestartSet = untried[0]
     else:
         chosen = tuple(sorted({name for c in candidates for name in c}))
-    order = start_order(model, chosen, graph)
+    order = start_order(model, [n for n in chosen if n in runs], graph)
+    actions = tuple(
+        RepairAction(name, specs[name].name, specs[name].kind, specs[name].key, specs[name].payload,
+                     specs[name].timeout)
+        for name in chosen if name in specs
+    )
     return RepairPlan(
         diagnoses=tuple(tuple(sorted(d)) for d in diagnoses),
         candidates=candidates,
@@ -213,4 +297,6 @@ def plan_repair(
         start_order=order,
         stop_order=tuple(reversed(order)),
         all_tried=all_tried,
+        actions=actions,
+        findings=findings,
     )

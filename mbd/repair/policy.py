@@ -13,6 +13,8 @@ escalates); systemd has ``StartLimitBurst``/``StartLimitIntervalSec`` and
       <stop timeout-s="1"/>                                <!-- every other component -->
       <start component="LASER" ready-timeout-s="20"/>
       <safe-action kind="stop" components="BE MO"/>        <!-- when a budget is spent -->
+      <action type="encoder" name="reset-encoders" kind="query" key="robot/motion/reset_encoders"/>
+      <action type="motor" name="safe-stop" kind="safe-stop"/>
     </repair>
 
 A stack budget counts repairs (one per plan carried out); a component budget
@@ -23,20 +25,50 @@ file order and reporting the component(s) whose budget is spent as failed.
 Safe actions: ``kind="stop"`` stops the listed ``components`` in the order
 written; ``kind="stop-restart-set"`` stops the components of the repair being
 carried out, dependents first.
+
+``<action>`` is the repair of a hardware component, which has no process to
+restart (seed Section 7.2: "the encoder circuit is reset"): for every component
+of a ``type`` (or one ``component``), ``kind="query"`` sends a Zenoh query to
+``key`` with the JSON ``payload`` and succeeds when the answer is
+``{"ok": true}``; ``kind="safe-stop"`` takes the safe actions (a dead motor
+brings the robot to a safe stop).
+
+A model without ``<repair>`` gets :data:`DEFAULT_POLICY`: every component has
+the budget :data:`DEFAULT_BUDGET` (3 restarts within 300 s), and a spent budget
+stops the restart set, so a component that crashes at start every time is
+given up after three restarts instead of being restarted forever.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Mapping
 
 from mbd.errors import RepairError
 from mbd.models.model import Declaration, Location, Model
 
-__all__ = ["Budget", "SafeAction", "RepairPolicy", "parse_policy", "SAFE_ACTION_KINDS"]
+__all__ = [
+    "ACTION_KINDS",
+    "ActionSpec",
+    "Budget",
+    "DEFAULT_BUDGET",
+    "DEFAULT_POLICY",
+    "SafeAction",
+    "RepairPolicy",
+    "parse_policy",
+    "SAFE_ACTION_KINDS",
+]
 
 SAFE_ACTION_KINDS = frozenset({"stop", "stop-restart-set"})
+#: What an ``<action>`` does: ask a Zenoh queryable, or take the safe actions.
+ACTION_KINDS = frozenset({"query", "safe-stop"})
+#: Wait for an action's answer when ``timeout-s`` is not given.
+DEFAULT_ACTION_TIMEOUT = 5.0
+_KEY = re.compile(r"[A-Za-z0-9_@.\-]+(/[A-Za-z0-9_@.\-]+)*")
+_WHOLE = re.compile(r"[0-9]{1,9}")
 
 
 @dataclass(frozen=True)
@@ -70,6 +102,34 @@ class SafeAction:
 
 
 @dataclass(frozen=True)
+class ActionSpec:
+    """A hardware repair action: for the components of ``type`` (or the one ``component``).
+
+    ``kind`` ``query``: a Zenoh query to ``key`` with ``payload`` (JSON text),
+    answered ``{"ok": true}`` within ``timeout`` seconds; ``safe-stop``: the
+    policy's safe actions.  ``name`` is what the plan and the events call it.
+    """
+
+    name: str
+    kind: str
+    type: str | None = None
+    component: str | None = None
+    key: str = ""
+    payload: str = "{}"
+    timeout: float = DEFAULT_ACTION_TIMEOUT
+    location: Location | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in ACTION_KINDS:
+            raise ValueError(f"unknown action kind {self.kind!r}")
+        if (self.type is None) == (self.component is None):
+            raise ValueError("an action is for a type or for a component")
+
+    def applies_to(self, component: str, type_: str | None) -> bool:
+        return self.component == component or (self.type is not None and self.type == type_)
+
+
+@dataclass(frozen=True)
 class RepairPolicy:
     """Budgets, timeouts and the safe action; the empty policy has no budgets and no safe action.
 
@@ -84,6 +144,27 @@ class RepairPolicy:
     ready_timeouts: Mapping[str | None, float] = field(default_factory=dict)
     safe_actions: tuple[SafeAction, ...] = ()
     location: Location | None = None
+    actions: tuple[ActionSpec, ...] = ()
+    default_budget: Budget | None = None
+
+    def budget(self, component: str) -> Budget | None:
+        """The component's restart budget: its own, else the default (None: no budget)."""
+        own = self.budgets.get(component)
+        if own is not None:
+            return own
+        if self.default_budget is None:
+            return None
+        return Budget(self.default_budget.restarts, self.default_budget.within, component)
+
+    def action_for(self, component: str, type_: str | None) -> ActionSpec | None:
+        """The hardware action for this component (by name first, then by type), if the policy has one."""
+        for spec in self.actions:
+            if spec.component == component:
+                return spec
+        for spec in self.actions:
+            if spec.type is not None and spec.type == type_:
+                return spec
+        return None
 
     def stop_timeout(self, component: str) -> float | None:
         """The stop timeout for this component, None for the launch description's own."""
@@ -92,6 +173,12 @@ class RepairPolicy:
     def ready_timeout(self, component: str, default: float) -> float:
         """The time a start of this component may take to become ready."""
         return self.ready_timeouts.get(component, self.ready_timeouts.get(None, default))
+
+
+#: The budget of every component of a model without ``<repair>``.
+DEFAULT_BUDGET = Budget(3, 300.0)
+#: The policy of a model without ``<repair>``.
+DEFAULT_POLICY = RepairPolicy(default_budget=DEFAULT_BUDGET, safe_actions=(SafeAction("stop-restart-set"),))
 
 
 def _error(message: str, location: Location | None, model: Model) -> RepairError:
@@ -152,7 +239,7 @@ def parse_policy(model: Model) -> RepairPolicy:
     parse_launch_specs(model)
     repairs = model.declarations_named("repair")
     if not repairs:
-        return RepairPolicy()
+        return DEFAULT_POLICY
     if len(repairs) > 1:
         raise _error("a model may have one <repair> element; merge them", repairs[1].location, model)
     root = repairs[0]
@@ -163,6 +250,7 @@ def parse_policy(model: Model) -> RepairPolicy:
     stops: dict[str | None, float] = {}
     readies: dict[str | None, float] = {}
     actions: list[SafeAction] = []
+    hardware: list[ActionSpec] = []
     for child in root.children:
         if child.location is None:
             child = Declaration(child.tag, child.attributes, child.children, child.text, root.location)
@@ -172,7 +260,7 @@ def parse_policy(model: Model) -> RepairPolicy:
             _check_attributes(child, {"component", "restarts", "within-s"}, model)
             name = _component(child, model)
             text = child.attributes.get("restarts")
-            if text is None or not text.isdigit():
+            if text is None or not _WHOLE.fullmatch(text):
                 raise _error(
                     f"<budget> restarts must be a whole number (0 or more), not {text!r}", child.location, model
                 )
@@ -219,10 +307,52 @@ def parse_policy(model: Model) -> RepairPolicy:
                         model,
                     )
             actions.append(SafeAction(kind, names, child.location))
+        elif child.tag == "action":
+            hardware.append(_action(child, model, hardware))
         else:
             raise _error(
-                f"<repair> may hold <budget>, <stop>, <start> and <safe-action>, not <{child.tag}>",
+                f"<repair> may hold <budget>, <stop>, <start>, <safe-action> and <action>, not <{child.tag}>",
                 child.location,
                 model,
             )
-    return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location)
+    for spec in hardware:
+        if spec.kind == "safe-stop" and not actions:
+            raise _error('<action kind="safe-stop"> needs a <safe-action> in <repair>', spec.location, model)
+    return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location, tuple(hardware))
+
+
+def _action(decl: Declaration, model: Model, known: list[ActionSpec]) -> ActionSpec:
+    _check_attributes(decl, {"component", "type", "name", "kind", "key", "payload", "timeout-s"}, model)
+    component = _component(decl, model)
+    type_ = decl.attributes.get("type")
+    if (component is None) == (type_ is None):
+        raise _error("<action> needs a component or a type attribute (one of them)", decl.location, model)
+    if type_ is not None and not any(c.type == type_ for c in model.components.values()):
+        raise _error(f"<action> names type {type_[:80]!r}, which no component of the model has", decl.location, model)
+    kind = decl.attributes.get("kind", "")
+    if kind not in ACTION_KINDS:
+        raise _error(f"<action> kind must be one of {', '.join(sorted(ACTION_KINDS))}, not {kind[:80]!r}",
+                     decl.location, model)
+    key = decl.attributes.get("key", "")
+    payload = decl.attributes.get("payload", "{}")
+    if kind == "query":
+        if not _KEY.fullmatch(key) or len(key) > 200:
+            raise _error(f'<action kind="query"> needs a Zenoh key (key="a/b"), not {key[:80]!r}', decl.location,
+                         model)
+        try:
+            parsed = json.loads(payload)
+        except (ValueError, RecursionError):
+            parsed = None
+        if not isinstance(parsed, dict) or len(payload) > 4096:
+            raise _error(f"<action> payload must be a JSON object, not {payload[:80]!r}", decl.location, model)
+    elif "key" in decl.attributes or "payload" in decl.attributes:
+        raise _error(f'<action kind="{kind}"> takes no key or payload', decl.location, model)
+    timeout = _seconds(decl, "timeout-s", model) if "timeout-s" in decl.attributes else DEFAULT_ACTION_TIMEOUT
+    name = decl.attributes.get("name", kind)
+    if not name.strip() or len(name) > 80:
+        raise _error(f"<action> name must be a short word, not {name[:80]!r}", decl.location, model)
+    for other in known:
+        if (other.component, other.type) == (component, type_):
+            target = f"component {component}" if component else f"type {type_}"
+            raise _error(f"a second <action> for {target}; an action may be given once", decl.location, model)
+    return ActionSpec(name, kind, type_, component, key, payload, timeout, decl.location)

@@ -2,25 +2,43 @@
 
 A :class:`ProcessControl` runs and stops the processes of components.  The local
 implementation (:mod:`mbd.repair.local_process`) runs them as child processes;
-the robot stack's launcher serves the same interface over Zenoh queryables.
+a launcher serves the same interface over Zenoh queryables
+(:mod:`mbd.repair.zenoh_server`) and :mod:`mbd.repair.zenoh_control` drives it
+from elsewhere, so a local and a remote repair behave the same.
+
+The components a control runs are *managed*: :meth:`ProcessControl.components`.
+A component of the model the control does not run (a hardware component, the
+environment) is never stopped or started; the planner
+(:func:`mbd.repair.planner.plan_repair`) turns it into a hardware action or a
+finding.
+
+Hardware repair actions (seed Section 7.2: resetting a hung encoder) are carried
+out by an :class:`ActionControl`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, Sequence, runtime_checkable
 
-__all__ = ["ComponentStatus", "ProcessControl"]
+if TYPE_CHECKING:  # pragma: no cover
+    from mbd.repair.planner import RepairAction
+
+__all__ = ["ActionControl", "ComponentStatus", "ProcessControl", "STATES"]
+
+#: The states of a component's processes.
+STATES = frozenset({"running", "stopped", "starting", "exited", "failed"})
 
 
 @dataclass(frozen=True)
 class ComponentStatus:
     """What is known of one component's processes right now.
 
-    ``state`` is one of ``"running"``, ``"stopped"`` (not started or stopped),
-    ``"starting"`` (started, not yet ready), ``"exited"`` (died by itself) and
-    ``"failed"`` (given up on).  ``pids`` are the live processes of its group,
-    ``expected`` the number it should run.
+    ``state`` is one of ``"running"`` (ready), ``"stopped"`` (not started or
+    stopped), ``"starting"`` (started, not yet ready), ``"exited"`` (died by
+    itself) and ``"failed"`` (given up on: :meth:`ProcessControl.mark_failed`).
+    ``pids`` are the live processes of its group, ``expected`` the number it
+    should run (its process count).
     """
 
     component: str
@@ -31,27 +49,55 @@ class ComponentStatus:
     detail: str = ""
     started_at: float | None = None
 
+    @property
+    def healthy(self) -> bool:
+        """Running and with exactly its expected number of processes."""
+        return self.state == "running" and len(self.pids) == self.expected
+
 
 @runtime_checkable
 class ProcessControl(Protocol):
     """Start, stop and inspect the components of a running system."""
 
     def components(self) -> Sequence[str]:
-        """The components this controller can run."""
+        """The components this control runs (the managed components)."""
         ...
 
     def status(self, component: str) -> ComponentStatus:
         """The component's current status."""
         ...
 
+    def statuses(self) -> Sequence[ComponentStatus]:
+        """Every managed component's status, in :meth:`components` order (process counts included)."""
+        ...
+
     def start(self, component: str) -> ComponentStatus:
-        """Start the component (no-op if it runs); returns at once, readiness is waited for apart."""
+        """Start the component (no-op if it runs); returns at once, readiness is waited for apart.
+
+        A component marked failed is started all the same (the mark is cleared)."""
         ...
 
     def wait_ready(self, component: str, timeout: float) -> bool:
         """Wait until the component is ready (its readiness rule holds); False on timeout or exit."""
         ...
 
+    def ready_timeout(self, component: str) -> float:
+        """How long a start of this component may take to become ready (its launch description's)."""
+        ...
+
     def stop(self, component: str, timeout: float | None = None) -> ComponentStatus:
         """Stop it: SIGTERM to its group, wait ``timeout`` (its own stop timeout if None), SIGKILL."""
+        ...
+
+    def mark_failed(self, component: str, detail: str) -> None:
+        """Record that the component was given up on: state ``failed`` until it is started again."""
+        ...
+
+
+@runtime_checkable
+class ActionControl(Protocol):
+    """Carries out hardware repair actions (``<action kind="query">`` of the model's ``<repair>``)."""
+
+    def act(self, action: "RepairAction", timeout: float) -> str:
+        """Carry the action out; returns what was done.  Raises :class:`~mbd.errors.RepairError` on failure."""
         ...

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import time
+
 import psutil
 import pytest
 
+from mbd.supervision.events import Escalation, Repair
 from mbd.repair import (
     Budget,
     LaunchSpec,
@@ -48,8 +51,12 @@ def launch(tmp_path, controls, bodies, **kw):
     return control
 
 
-def kinds(events, kind):
-    return [e.component for e in events if e.kind == kind]
+def kinds(steps, kind):
+    return [e.component for e in steps if e.kind == kind]
+
+
+def steps_of(reports):
+    return [step for report in reports for step in report.steps]
 
 
 def test_start_order_is_respected_checked_by_start_times(tmp_path, controls):
@@ -59,16 +66,22 @@ def test_start_order_is_respected_checked_by_start_times(tmp_path, controls):
     for name in "ABCD":
         control.start(name)
         assert control.wait_ready(name, 5)
+    deadline = time.monotonic() + 10
+    while len(starts.read_text().splitlines()) < 4 and time.monotonic() < deadline:
+        time.sleep(0.02)  # every first start has written its line
     starts.write_text("")
     history = RepairHistory()
     for candidate in plan_repair(model, [["A"], ["D"]]).candidates:
         history.record(candidate, 0, "failed")
     plan = plan_repair(model, [["A"], ["D"]], history)
     assert plan.start_order == ("A", "B", "C", "D")
-    events = []
-    report = RepairExecutor(control, on_event=events.append).execute(plan)
+    report = RepairExecutor(control).execute(plan)
+    events = report.steps
     assert report.outcome == "repaired"
     assert report.stopped == ["D", "C", "B", "A"] and report.started == ["A", "B", "C", "D"]
+    deadline = time.monotonic() + 10
+    while len(starts.read_text().splitlines()) < 4 and time.monotonic() < deadline:
+        time.sleep(0.02)
     times = {}
     for line in starts.read_text().split("\n"):
         if line:
@@ -101,23 +114,28 @@ def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once
     plan = plan_repair(model, [["X"]])
     report = executor.execute(plan)
     assert report.outcome == "escalated" and report.failed == ["X"]
-    assert kinds(events, "start") == ["X", "X"]  # first start, one retry: 2 restarts, the third is refused
-    assert kinds(events, "retry") == ["X"]
-    assert kinds(events, "skipped") == []
+    assert kinds(report.steps, "start") == ["X", "X"]  # first start, one retry: 2 restarts, the third is refused
+    assert kinds(report.steps, "retry") == ["X"]
+    assert kinds(report.steps, "skipped") == []
     assert "Y" not in report.started  # Y depends on X: not started
+    assert "X" not in executor.managed() and "Y" in executor.managed()
+    reports = [report]
     for _ in range(3):  # the supervisor tries again: nothing more happens
         clock.now += 1000.0
         again = executor.execute(plan)
         assert again.outcome == "refused"
-    assert kinds(events, "escalate") == ["X"]  # exactly once
-    assert kinds(events, "safe-stop") == ["DRIVE"]
-    assert kinds(events, "budget-spent") == ["X"]
+        reports.append(again)
+    escalations = [e for e in events if isinstance(e, Escalation)]
+    assert [(e.component, tuple(e.components_acted)) for e in escalations] == [("X", ("DRIVE",))]  # exactly once
+    assert kinds(steps_of(reports), "safe-stop") == ["DRIVE"]
+    assert kinds(steps_of(reports), "budget-spent") == ["X"]
+    assert [e.outcome for e in events if isinstance(e, Repair)] == ["escalated"]
     assert control.status("X").state == "failed"
     assert control.status("DRIVE").state == "stopped" and not psutil.pid_exists(drive_pid)
     # refused repairs did nothing, so they are not attempts
     assert [e.outcome for e in RepairHistory(tmp_path / "history.json").attempts()] == ["escalated"]
     restarted = RepairExecutor(control, policy, RepairHistory(tmp_path / "history.json"), clock)
-    assert restarted.escalated and restarted.failed == ["X"]  # a supervisor restart does not undo it
+    assert restarted.failed == ["X"] and "X" not in restarted.managed()  # a supervisor restart does not undo it
     assert restarted.execute(plan).outcome == "refused"
     executor.reset()
     assert executor.execute(plan).outcome == "escalated"  # budgets start afresh; it still exits at once
@@ -138,8 +156,9 @@ def test_stack_budget_counts_repairs_over_a_sliding_window(tmp_path, controls):
     clock.now += 1  # two repairs within the last 10 s: the next escalates
     report = executor.execute(plan)
     assert report.outcome == "escalated" and report.failed == ["A"]
-    assert kinds(events, "escalate") == [None]
-    assert "restart budget of the stack spent: 2 restarts within 10 s" in [e.detail for e in events]
+    assert [e.component for e in events if isinstance(e, Escalation)] == [""]
+    assert "restart budget of the stack spent: 2 restarts within 10 s" in [e.detail for e in report.steps]
+    assert executor.escalated and executor.execute(plan).outcome == "refused"
 
 
 def test_a_start_that_never_becomes_ready_without_a_budget_fails_once_and_skips_dependents(tmp_path, controls):
@@ -148,9 +167,9 @@ def test_a_start_that_never_becomes_ready_without_a_budget_fails_once_and_skips_
     history = RepairHistory()
     history.record(["X"], 0, "failed")
     history.record(["Y"], 0, "failed")
-    report = RepairExecutor(control, history=None).execute(plan_repair(model, [["X"], ["Y"]], history))
+    report = RepairExecutor(control, RepairPolicy()).execute(plan_repair(model, [["X"], ["Y"]], history))
     assert report.outcome == "failed" and report.failed == ["X"]
-    assert [e.component for e in report.events if e.kind == "skipped"] == ["Y"]
+    assert [e.component for e in report.steps if e.kind == "skipped"] == ["Y"]
 
 
 def test_an_event_handler_that_raises_does_not_stop_the_repair(tmp_path, controls):
@@ -173,7 +192,7 @@ def test_policy_stop_timeout_is_passed_to_the_process_control(tmp_path, controls
     flag.unlink()  # the restart becomes ready once the new process ignores SIGTERM too
     policy = RepairPolicy(stop_timeouts={"A": 0.2})
     report = RepairExecutor(control, policy).execute(plan_repair(make_model(["A"], []), [["A"]]))
-    assert ("stopped", "A", "killed after 0.2 s") in [(e.kind, e.component, e.detail) for e in report.events]
+    assert ("stopped", "A", "killed after 0.2 s") in [(e.kind, e.component, e.detail) for e in report.steps]
 
 
 @pytest.mark.parametrize(
@@ -200,12 +219,15 @@ def test_seed_repair_examples_on_the_figure_6_4_robot_with_real_processes(tmp_pa
         assert (status.pids[0] != pids[name]) == (name in started)  # only the restart set was restarted
 
 
-def test_a_component_the_process_control_does_not_run_is_reported_and_left_alone(tmp_path, controls):
+def test_a_component_the_process_control_does_not_run_is_left_alone(tmp_path, controls):
     model = make_model(["A", "motor"], [("A", "motor", "strong")])
     control = launch(tmp_path, controls, {"A": (children.SLEEPER,)}, alive=0.05)
-    report = RepairExecutor(control).execute(plan_repair(model, [["motor"]]))
+    executor = RepairExecutor(control)
+    plan = plan_repair(model, [["motor"]], managed=executor.managed())
+    assert plan.findings == (("motor",),) and plan.start_order == ("A",)  # A strongly depends on the motor
+    report = executor.execute(plan)
     assert report.outcome == "repaired" and report.stopped == ["A"] and report.started == ["A"]
-    assert [(e.kind, e.component) for e in report.events if e.kind == "unmanaged"] == [("unmanaged", "motor")]
+    assert kinds(report.steps, "stop") == ["A"]
 
 
 def test_a_sigstopped_component_is_stopped_and_restarted_by_the_repair(tmp_path, controls):
@@ -222,7 +244,7 @@ def test_a_sigstopped_component_is_stopped_and_restarted_by_the_repair(tmp_path,
         time.sleep(0.01)
     report = RepairExecutor(control).execute(plan_repair(make_model(["A"], []), [["A"]]))
     assert report.outcome == "repaired"
-    assert ("stopped", "A", "terminated") in [(e.kind, e.component, e.detail) for e in report.events]
+    assert ("stopped", "A", "terminated") in [(e.kind, e.component, e.detail) for e in report.steps]
     assert not psutil.pid_exists(old)
     status = control.status("A")
     assert status.state == "running" and status.pids and status.pids[0] != old

@@ -70,21 +70,106 @@ def test_a_partial_temp_file_left_by_a_crash_is_ignored(tmp_path):
     path = tmp_path / "history.json"
     RepairHistory(path).record(["MO"], 1.0, "repaired")
     stale = tmp_path / ".history.json.abc123.tmp"
-    stale.write_text('{"format": 1, "entries": [{"kind": "att')  # what a crash mid-write leaves
+    stale.write_text('{"kind": "att')  # what a crash in the middle of a compaction leaves
     old = time.time() - 3600
     os.utime(stale, (old, old))
     history = RepairHistory(path)
     assert [e.restart_set for e in history.attempts()] == [("MO",)]
     history.record(["WM"], 2.0, "repaired")
     assert not stale.exists()  # cleaned up by the next write
-    assert len(json.loads(path.read_text())["entries"]) == 2
+    assert len(path.read_text().splitlines()) == 2
+
+
+def test_an_older_whole_file_history_is_read_and_converted_to_lines_on_the_next_append(tmp_path):
+    path = tmp_path / "history.json"
+    path.write_text(json.dumps({"format": 1, "entries": [
+        {"kind": "attempt", "restart_set": ["MO"], "at": 1.0, "outcome": "failed"}]}, indent=1))
+    history = RepairHistory(path)
+    assert history.was_tried(["MO"])
+    history.record(["WM"], 2.0, "repaired")
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    assert [line["restart_set"] for line in lines] == [["MO"], ["WM"]]
+    assert RepairHistory(path).tried_sets() == {frozenset({"MO"}), frozenset({"WM"})}
+
+
+def test_a_line_torn_by_a_crash_is_skipped_and_the_next_append_starts_a_new_line(tmp_path):
+    path = tmp_path / "history.json"
+    RepairHistory(path).record(["MO"], 1.0, "repaired")
+    with open(path, "a") as handle:
+        handle.write('{"kind":"attempt","restart_se')  # SIGKILL in the middle of a write
+    history = RepairHistory(path)
+    assert [e.restart_set for e in history.entries] == [("MO",)]
+    history.record(["WM"], 2.0, "failed")
+    assert [e.restart_set for e in RepairHistory(path).entries] == [("MO",), ("WM",)]
+
+
+def test_a_begun_attempt_without_an_end_is_interrupted_and_counts_as_tried(tmp_path):
+    path = tmp_path / "history.json"
+    history = RepairHistory(path)
+    history.begin("a1", ["BE", "MO"], ["BE", "MO"], ["MO", "BE"], 5.0)
+    again = RepairHistory(path)
+    entry = again.interrupted()
+    assert entry is not None and entry.attempt == "a1" and entry.start_order == ("MO", "BE")
+    assert again.was_tried(["BE", "MO"])
+    again.record(["BE", "MO"], 6.0, "completed", attempt="a1", started=["MO", "BE"])
+    assert RepairHistory(path).interrupted() is None
+    assert [e.outcome for e in RepairHistory(path).attempts()] == ["completed"]
+
+
+def test_the_file_is_compacted_past_its_size_bound_keeping_the_newest_entries(tmp_path):
+    path = tmp_path / "history.json"
+    history = RepairHistory(path, max_bytes=20_000, keep=50, fsync=False)
+    history.begin("open", ["CAN"], ["CAN"], ["CAN"], 0.0)  # interrupted: survives every compaction
+    for i in range(2000):
+        history.record([f"C{i % 7}"], float(i), "failed", attempt=f"a{i}")
+        assert path.stat().st_size <= 20_000 + 300
+    reread = RepairHistory(path)
+    assert [e.at for e in reread.entries[-50:]] == [float(i) for i in range(1950, 2000)]
+    assert len(reread.entries) < 300  # the bound, not the 2,001 entries written
+    interrupted = reread.interrupted()
+    assert interrupted is not None and interrupted.attempt == "open"
+
+
+APPENDER = textwrap.dedent(
+    """
+    import sys
+    from mbd.repair import RepairHistory
+    history = RepairHistory(sys.argv[1], max_bytes=int(sys.argv[4]), keep=100000)
+    for i in range(int(sys.argv[3])):
+        history.record([sys.argv[2]], float(i), "failed", attempt=sys.argv[2] + str(i))
+    """
+)
+
+
+def test_two_writers_of_one_history_never_lose_an_entry(tmp_path):
+    path = tmp_path / "history.json"
+    writers = [
+        subprocess.Popen([sys.executable, "-c", APPENDER, str(path), name, "150", str(10**9)]) for name in ("A", "B")
+    ]
+    for writer in writers:
+        assert writer.wait(timeout=60) == 0
+    ids = [e.attempt for e in RepairHistory(path).entries]
+    assert sorted(ids) == sorted([f"A{i}" for i in range(150)] + [f"B{i}" for i in range(150)])
+
+
+def test_two_writers_that_compact_never_lose_an_entry_the_bound_keeps(tmp_path):
+    path = tmp_path / "history.json"
+    writers = [
+        subprocess.Popen([sys.executable, "-c", APPENDER, str(path), name, "150", "8000"]) for name in ("A", "B")
+    ]
+    for writer in writers:
+        assert writer.wait(timeout=60) == 0
+    history = RepairHistory(path)
+    assert [e.attempt for e in history.entries if e.attempt.startswith("A")][-1] == "A149"
+    assert [e.attempt for e in history.entries if e.attempt.startswith("B")][-1] == "B149"
+    assert path.stat().st_size <= 8000 + 200
 
 
 WRITER = textwrap.dedent(
     """
     import sys
     from mbd.repair import RepairHistory
-    history = RepairHistory(sys.argv[1])
+    history = RepairHistory(sys.argv[1], max_bytes=300_000)
     names = ["C%03d" % i for i in range(200)]  # large entries make each write take a while
     i = 0
     print("go", flush=True)
@@ -95,10 +180,9 @@ WRITER = textwrap.dedent(
 )
 
 
-def test_history_file_is_never_half_written_when_the_writer_is_killed_mid_write(tmp_path):
+def test_history_file_parses_after_the_writer_is_killed_mid_write(tmp_path):
     path = tmp_path / "history.json"
     counts = []
-    leftovers = 0
     for round_ in range(6):
         writer = subprocess.Popen([sys.executable, "-c", WRITER, str(path)], stdout=subprocess.PIPE)
         try:
@@ -107,10 +191,8 @@ def test_history_file_is_never_half_written_when_the_writer_is_killed_mid_write(
         finally:
             writer.send_signal(signal.SIGKILL)
             writer.wait()
-        text = path.read_text()
-        json.loads(text)  # parses: never half-written
-        assert text.endswith("\n")
-        counts.append(len(RepairHistory(path).entries))
-        leftovers += len(list(tmp_path.glob(".history.json.*.tmp")))
-    print(f"entries after each kill: {counts}; temp files left by a kill mid-write: {leftovers}")
-    assert counts == sorted(counts) and counts[-1] > counts[0]  # every round kept what the last one wrote
+        history = RepairHistory(path)  # parses: a torn last line is skipped
+        counts.append(len(history.entries))
+        assert all(e.kind == "attempt" and len(e.restart_set) == 200 for e in history.entries)
+    print(f"entries after each kill: {counts}")
+    assert all(c > 0 for c in counts) and path.stat().st_size < 300_000 + 10_000

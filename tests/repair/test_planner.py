@@ -137,7 +137,57 @@ def test_plan_json_has_the_contract_keys(robot):
         "chosen": ["BE", "MO"],
         "stop_order": ["BE", "MO"],
         "start_order": ["MO", "BE"],
+        "actions": [],
+        "findings": [],
     }
+
+
+def _hardware_model():
+    from mbd.models.model import Component, Declaration, Location
+
+    model = make_model(["CAN", "MO", "BE"], [("MO", "CAN", "strong"), ("BE", "MO", "strong")])
+    for name, type_ in [("w", "encoder"), ("m", "motor"), ("env", "environment"), ("l", "laser")]:
+        model.components[name] = Component(name=name, type=type_)
+    where = Location("test.xml", 50)
+    actions = (
+        Declaration("action", {"type": "encoder", "name": "reset-encoders", "kind": "query",
+                               "key": "robot/motion/reset_encoders"}, (), "", where),
+        Declaration("action", {"type": "motor", "name": "safe-stop", "kind": "safe-stop"}, (), "", where),
+        Declaration("safe-action", {"kind": "stop", "components": "BE MO"}, (), "", where),
+    )
+    model.declarations.append(Declaration("repair", {}, actions, "", where))
+    return model
+
+
+def test_a_hung_encoder_is_an_action_not_a_restart():
+    plan = plan_repair(_hardware_model(), [["w"]])
+    assert plan.stop_order == () and plan.start_order == () and plan.findings == ()
+    assert plan.to_json()["actions"] == [
+        {"component": "w", "action": "reset-encoders", "kind": "query", "key": "robot/motion/reset_encoders"}
+    ]
+
+
+def test_a_dead_motor_is_a_safe_stop_action():
+    plan = plan_repair(_hardware_model(), [["m"]])
+    assert [(a.component, a.action, a.kind) for a in plan.actions] == [("m", "safe-stop", "safe-stop")]
+    assert plan.start_order == ()
+
+
+def test_a_diagnosis_naming_the_environment_is_a_finding_and_restarts_nothing():
+    plan = plan_repair(_hardware_model(), [["env"], ["l"]])
+    assert plan.empty and plan.chosen == () and plan.stop_order == () and plan.actions == ()
+    assert plan.to_json()["findings"] == [{"diagnosis": ["env"]}, {"diagnosis": ["l"]}]
+
+
+def test_the_repairable_alternative_of_a_finding_is_still_planned():
+    plan = plan_repair(_hardware_model(), [["env"], ["MO"]])
+    assert plan.findings == (("env",),) and plan.start_order == ("MO", "BE")
+
+
+def test_only_managed_components_are_stopped_and_started():
+    plan = plan_repair(_hardware_model(), [["CAN"]], managed={"MO", "BE"})
+    assert plan.start_order == ("MO", "BE") and plan.chosen == ("BE", "MO")
+    assert plan_repair(_hardware_model(), [["CAN"]], managed={"MO", "BE"}).findings == (("CAN",),)
 
 
 def test_a_pair_declared_weak_and_strong_counts_as_strong():

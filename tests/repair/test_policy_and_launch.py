@@ -24,9 +24,13 @@ def with_declarations(*decls):
     return model
 
 
-def test_model_without_repair_element_has_the_empty_policy():
+def test_model_without_repair_element_has_the_default_restart_budget():
+    from mbd.repair import DEFAULT_BUDGET, DEFAULT_POLICY
+
     policy = parse_policy(figure_6_4())
-    assert policy == RepairPolicy()
+    assert policy == DEFAULT_POLICY and policy != RepairPolicy()
+    assert policy.budget("MO") == Budget(DEFAULT_BUDGET.restarts, DEFAULT_BUDGET.within, "MO")
+    assert RepairPolicy().budget("MO") is None
     assert policy.stop_timeout("MO") is None and policy.ready_timeout("MO", 7.0) == 7.0
 
 

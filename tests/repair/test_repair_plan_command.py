@@ -42,6 +42,8 @@ def test_seed_repair_examples_from_the_command_line(capsys, observations, diagno
         "chosen": chosen,
         "stop_order": stop_order,
         "start_order": start_order,
+        "actions": [],
+        "findings": [],
     }
 
 

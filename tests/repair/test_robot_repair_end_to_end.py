@@ -38,7 +38,8 @@ def test_deadlocked_mo_is_repaired_end_to_end_and_the_history_remembers_it(tmp_p
         assert len(before["OT"]) == 2  # a component with two processes
         report = RepairExecutor(control, policy, history, on_event=events.append).execute(plan)
         assert report.outcome == "repaired"
-        steps = [(e.kind, e.component) for e in events if e.component is not None]
+        assert [e.kind.value for e in events] == ["repair-started", "repair"]
+        steps = [(e.kind, e.component) for e in report.steps if e.component is not None]
         assert steps == [
             ("stop", "BE"), ("stopped", "BE"), ("stop", "MO"), ("stopped", "MO"),
             ("start", "MO"), ("ready", "MO"), ("start", "BE"), ("ready", "BE"),
@@ -70,6 +71,7 @@ def test_the_model_files_budget_for_mo_escalates_once_and_stops_the_drive_side(t
             outcomes.append(executor.execute(plan).outcome)
             clock.now += 5.0
         assert outcomes == ["repaired", "repaired", "repaired", "escalated", "refused"]
-        assert [e.component for e in events if e.kind == "escalate"] == ["MO"]
-        assert [e.component for e in events if e.kind == "safe-stop"] == ["BE", "MO", "BE", "MO"]
+        assert [e.component for e in events if e.kind.value == "escalation"] == ["MO"]
+        (escalation,) = [e for e in events if e.kind.value == "escalation"]
+        assert list(escalation.components_acted) == ["BE", "MO"]
         assert control.status("MO").state == "failed" and control.status("BE").state == "stopped"
