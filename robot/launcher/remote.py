@@ -1,67 +1,8 @@
-"""A :class:`~mbd.repair.process_control.ProcessControl` that drives a launcher over Zenoh.
+"""The launcher's client: :class:`mbd.repair.zenoh_control.ZenohProcessControl`, under its robot name."""
 
-A supervisor on another host (or process) restarts the robot's components with
-it exactly as with a local controller.  A launcher that does not answer within
-the call's time raises :class:`mbd.errors.RepairError`.
-"""
-
-from __future__ import annotations
-
-import json
-from typing import Any, Sequence
-
-import zenoh
-
-from mbd.errors import RepairError
-from mbd.repair.process_control import ComponentStatus
-from robot.launcher.protocol import PREFIX, status_from_json
+from mbd.repair.zenoh_control import ZenohProcessControl
 
 __all__ = ["RemoteProcessControl"]
 
-
-class RemoteProcessControl:
-    """Process control over the launcher's queryables (``robot/launcher/*``)."""
-
-    def __init__(self, session: zenoh.Session, prefix: str = PREFIX, timeout: float = 15.0) -> None:
-        self.session = session
-        self.prefix = prefix
-        self.timeout = timeout
-
-    def _ask(self, op: str, request: dict[str, Any], timeout: float | None = None) -> dict[str, Any]:
-        wait = self.timeout if timeout is None else timeout
-        for reply in self.session.get(f"{self.prefix}/{op}", payload=json.dumps(request), timeout=wait):
-            if reply.ok is None:
-                continue
-            answer = json.loads(reply.ok.payload.to_bytes())
-            if "error" in answer:
-                raise RepairError(f"launcher: {answer['error']}")
-            return dict(answer)
-        raise RepairError(f"the launcher at {self.prefix} did not answer {op} within {wait:g} s")
-
-    def components(self) -> Sequence[str]:
-        return tuple(self._ask("components", {})["components"])
-
-    def status(self, component: str) -> ComponentStatus:
-        return status_from_json(self._ask("status", {"component": component}))
-
-    def statuses(self) -> list[ComponentStatus]:
-        return [status_from_json(s) for s in self._ask("status", {})["statuses"]]
-
-    def start(self, component: str) -> ComponentStatus:
-        return status_from_json(self._ask("start", {"component": component}))
-
-    def wait_ready(self, component: str, timeout: float) -> bool:
-        return bool(self._ask("wait_ready", {"component": component, "timeout": timeout}, timeout + 5.0)["ready"])
-
-    def stop(self, component: str, timeout: float | None = None) -> ComponentStatus:
-        request: dict[str, Any] = {"component": component}
-        if timeout is not None:
-            request["timeout"] = timeout
-        return status_from_json(self._ask("stop", request, (timeout or 10.0) + 10.0))
-
-    def restart(self, stop: Sequence[str], start: Sequence[str], timeout: float = 10.0) -> list[ComponentStatus]:
-        """Stop ``stop`` in that order, then start ``start`` in that order, each waited for."""
-        answer = self._ask(
-            "restart", {"stop": list(stop), "start": list(start), "timeout": timeout}, timeout * (len(start) + 1) + 20
-        )
-        return [status_from_json(s) for s in answer["statuses"]]
+#: The process control over the launcher's queryables (``robot/launcher/*``).
+RemoteProcessControl = ZenohProcessControl

@@ -94,8 +94,12 @@ def test_remote_process_control_restarts_motion_and_behaviour_in_order(stack: St
         remote = RemoteProcessControl(session)
         assert set(remote.components()) == {c for c in stack.order}
         before = remote.status("MO").pids
-        statuses = remote.restart(stop=["BE", "MO"], start=["MO", "BE"])
-        assert [s.state for s in statuses] == ["running", "running"]
+        for name in ("BE", "MO"):
+            assert remote.stop(name).state == "stopped"
+        for name in ("MO", "BE"):
+            remote.start(name)
+            assert remote.wait_ready(name, remote.ready_timeout(name))
+        assert [s.state for s in remote.statuses() if s.component in ("MO", "BE")] == ["running", "running"]
         assert remote.status("MO").pids != before
     finally:
         session.close()

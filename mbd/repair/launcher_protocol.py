@@ -1,0 +1,147 @@
+"""The launcher's Zenoh protocol: a :class:`~mbd.repair.process_control.ProcessControl` as queryables.
+
+Queryables under a prefix (``robot/launcher`` by default); every request and
+answer is one JSON object (docs/repair.md, "The launcher protocol"):
+
+============== ======================================= ==========================================
+operation      request                                 answer
+============== ======================================= ==========================================
+``components`` ``{}``                                  ``{"components": [...]}``
+``status``     ``{"component": X}`` or ``{}``          a status, or ``{"statuses": [...]}``
+``ready_timeout`` ``{"component": X}``                 ``{"ready_timeout": S}``
+``start``      ``{"component": X}``                    a status
+``stop``       ``{"component": X, "timeout": S?}``     a status (``timeout`` absent: its own)
+``wait_ready`` ``{"component": X, "timeout": S}``      ``{"ready": true|false}``
+``mark_failed`` ``{"component": X, "detail": "..."}``  ``{"ok": true}``
+============== ======================================= ==========================================
+
+A status is ``{"component", "state", "pids", "expected", "exit_code",
+"detail", "started_at"}`` (:class:`~mbd.repair.process_control.ComponentStatus`).
+A request that is not one of these (too big, too deep, not an object, an
+unknown component, a timeout that is not a finite number in
+``[0, MAX_TIMEOUT]``) is answered ``{"error": "..."}``, and so is one the
+launcher is too busy to queue.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict
+from typing import Any, Mapping
+
+from mbd.errors import RepairError
+from mbd.repair.process_control import STATES, ComponentStatus
+
+__all__ = [
+    "MAX_REQUEST_BYTES",
+    "MAX_TIMEOUT",
+    "OPERATIONS",
+    "PREFIX",
+    "WORKER_OPERATIONS",
+    "check_timeout",
+    "parse_request",
+    "status_from_json",
+    "status_to_json",
+]
+
+PREFIX = "robot/launcher"
+#: Every operation, one queryable each.
+OPERATIONS = ("components", "status", "ready_timeout", "start", "stop", "wait_ready", "mark_failed")
+#: The operations that change or wait for processes: carried out one at a time, in order.
+WORKER_OPERATIONS = frozenset({"start", "stop", "wait_ready", "mark_failed"})
+#: A request bigger than this is refused unread.
+MAX_REQUEST_BYTES = 4096
+#: A request nested deeper than this is refused unread.
+MAX_DEPTH = 4
+#: The longest timeout a request may ask for (seconds).
+MAX_TIMEOUT = 600.0
+_MAX_DETAIL = 1000
+
+
+def status_to_json(status: ComponentStatus) -> dict[str, Any]:
+    data = asdict(status)
+    data["pids"] = list(status.pids)
+    return data
+
+
+def _int(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise RepairError(f"launcher answer: {what} is not a whole number")
+    return value
+
+
+def status_from_json(data: Mapping[str, Any]) -> ComponentStatus:
+    """A status from its JSON object; :class:`RepairError` when it is not one."""
+    try:
+        state = data["state"]
+        if state not in STATES:
+            raise RepairError(f"launcher answer: unknown state {str(state)[:40]!r}")
+        started = data.get("started_at")
+        if started is not None and (isinstance(started, bool) or not isinstance(started, (int, float))):
+            raise RepairError("launcher answer: started_at is not a number")
+        code = data.get("exit_code")
+        return ComponentStatus(
+            component=str(data["component"]),
+            state=str(state),
+            pids=tuple(_int(p, "a pid") for p in data.get("pids", ())),
+            expected=_int(data.get("expected", 1), "expected"),
+            exit_code=None if code is None else _int(code, "exit_code"),
+            detail=str(data.get("detail", ""))[:_MAX_DETAIL],
+            started_at=None if started is None else float(started),
+        )
+    except (KeyError, TypeError) as error:
+        raise RepairError(f"launcher answer is not a status: {error}") from None
+
+
+def _depth(text: str) -> int:
+    depth = deepest = 0
+    in_string = escaped = False
+    for char in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif char == "\\":
+                escaped = True
+            elif char == '"':
+                in_string = False
+        elif char == '"':
+            in_string = True
+        elif char in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif char in "]}":
+            depth -= 1
+    return deepest
+
+
+def parse_request(payload: bytes) -> dict[str, Any]:
+    """The request object; :class:`RepairError` when too big, too deep, not JSON or not an object.
+
+    Checked for size and depth before it is parsed."""
+    if len(payload) > MAX_REQUEST_BYTES:
+        raise RepairError(f"request of {len(payload)} bytes is bigger than {MAX_REQUEST_BYTES}")
+    if not payload.strip():
+        return {}
+    try:
+        text = payload.decode("utf-8")
+    except UnicodeDecodeError:
+        raise RepairError("request is not UTF-8") from None
+    if _depth(text) > MAX_DEPTH:
+        raise RepairError(f"request is nested deeper than {MAX_DEPTH}")
+    try:
+        data = json.loads(text)
+    except ValueError as error:
+        raise RepairError(f"request is not JSON: {str(error)[:80]}") from None
+    if not isinstance(data, dict):
+        raise RepairError("request must be a JSON object")
+    return data
+
+
+def check_timeout(value: Any, what: str = "timeout") -> float:
+    """A finite number of seconds in ``[0, MAX_TIMEOUT]``; :class:`RepairError` otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise RepairError(f"{what} must be a finite number of seconds, not {str(value)[:40]!r}")
+    if not 0 <= value <= MAX_TIMEOUT:
+        raise RepairError(f"{what} must be between 0 and {MAX_TIMEOUT:g} s, not {value:g}")
+    return float(value)

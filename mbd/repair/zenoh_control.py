@@ -1,0 +1,133 @@
+"""A :class:`~mbd.repair.process_control.ProcessControl` that drives a launcher over Zenoh.
+
+A supervisor in another process (or on another host) restarts the components
+with it exactly as with a :class:`~mbd.repair.local_process.LocalProcessControl`:
+the launcher serves the same protocol (:mod:`mbd.repair.launcher_protocol`,
+:class:`~mbd.repair.zenoh_server.ProcessControlServer`).  It is also an
+:class:`~mbd.repair.process_control.ActionControl`: a hardware action of kind
+``query`` is a Zenoh query to the action's key over the same session.
+
+A launcher that does not answer within the call's time, or answers an error,
+raises :class:`mbd.errors.RepairError`.  Every wait is finite and capped
+(:data:`~mbd.repair.launcher_protocol.MAX_TIMEOUT`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any, Sequence
+
+import zenoh
+
+from mbd.errors import RepairError
+from mbd.repair.launcher_protocol import MAX_TIMEOUT, PREFIX, check_timeout, status_from_json
+from mbd.repair.planner import RepairAction
+from mbd.repair.process_control import ComponentStatus
+
+__all__ = ["ZenohProcessControl", "ask"]
+
+#: Added to a wait the launcher does itself (stop, wait_ready): the round trip.
+_MARGIN = 5.0
+#: An answer bigger than this is not read.
+_MAX_ANSWER = 1 << 20
+
+
+def ask(session: zenoh.Session, key: str, request: dict[str, Any], timeout: float) -> dict[str, Any]:
+    """Send one JSON query to ``key`` and return the first JSON-object answer.
+
+    Raises :class:`RepairError` when nobody answers within ``timeout`` seconds
+    (finite, capped), when the answer is not a JSON object or is ``{"error": ...}``."""
+    if not math.isfinite(timeout) or timeout <= 0:
+        raise RepairError(f"a query timeout must be a positive finite number, not {timeout!r}")
+    wait = min(timeout, MAX_TIMEOUT + _MARGIN)
+    for reply in session.get(key, payload=json.dumps(request, allow_nan=False), timeout=wait):
+        if reply.ok is None:
+            error = reply.err.payload.to_string() if reply.err is not None else "error reply"
+            raise RepairError(f"{key}: {error[:200]}")
+        payload = reply.ok.payload.to_bytes()
+        if len(payload) > _MAX_ANSWER:
+            raise RepairError(f"{key}: answer of {len(payload)} bytes is too big")
+        try:
+            answer = json.loads(payload)
+        except (ValueError, RecursionError):
+            raise RepairError(f"{key}: the answer is not JSON") from None
+        if not isinstance(answer, dict):
+            raise RepairError(f"{key}: the answer is not a JSON object")
+        if "error" in answer:
+            raise RepairError(f"{key}: {str(answer['error'])[:300]}")
+        return answer
+    raise RepairError(f"nobody answered {key} within {wait:g} s")
+
+
+class ZenohProcessControl:
+    """Process control over a launcher's queryables (``<prefix>/<operation>``).
+
+    ``timeout`` bounds every call that does not wait itself (components,
+    status, start, mark_failed); stop and wait_ready are given their own wait
+    plus a margin.
+    """
+
+    def __init__(self, session: zenoh.Session, prefix: str = PREFIX, timeout: float = 15.0) -> None:
+        self.session = session
+        self.prefix = prefix
+        self.timeout = check_timeout(timeout)
+
+    def _ask(self, op: str, request: dict[str, Any], timeout: float | None = None) -> dict[str, Any]:
+        return ask(self.session, f"{self.prefix}/{op}", request, self.timeout if timeout is None else timeout)
+
+    # -- ProcessControl --------------------------------------------------------
+
+    def components(self) -> Sequence[str]:
+        names = self._ask("components", {}).get("components")
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise RepairError(f"{self.prefix}/components: the answer has no list of component names")
+        return tuple(names)
+
+    def status(self, component: str) -> ComponentStatus:
+        return status_from_json(self._ask("status", {"component": component}))
+
+    def statuses(self) -> Sequence[ComponentStatus]:
+        found = self._ask("status", {}).get("statuses")
+        if not isinstance(found, list):
+            raise RepairError(f"{self.prefix}/status: the answer has no list of statuses")
+        return [status_from_json(s) for s in found if isinstance(s, dict)]
+
+    def ready_timeout(self, component: str) -> float:
+        return check_timeout(self._ask("ready_timeout", {"component": component}).get("ready_timeout"),
+                             "ready_timeout")
+
+    def start(self, component: str) -> ComponentStatus:
+        return status_from_json(self._ask("start", {"component": component}))
+
+    def wait_ready(self, component: str, timeout: float) -> bool:
+        wait = check_timeout(timeout)
+        return self._ask("wait_ready", {"component": component, "timeout": wait}, wait + _MARGIN).get("ready") is True
+
+    def stop(self, component: str, timeout: float | None = None) -> ComponentStatus:
+        request: dict[str, Any] = {"component": component}
+        if timeout is not None:
+            request["timeout"] = check_timeout(timeout)
+        # a stop may wait its timeout, then for SIGKILL to take (up to 5 s)
+        wait = (self.timeout if timeout is None else timeout) + 5.0 + _MARGIN
+        return status_from_json(self._ask("stop", request, wait))
+
+    def mark_failed(self, component: str, detail: str) -> None:
+        self._ask("mark_failed", {"component": component, "detail": detail[:1000]})
+
+    # -- ActionControl ---------------------------------------------------------
+
+    def act(self, action: RepairAction, timeout: float) -> str:
+        """Carry out a ``query`` action: ask its key with its payload; done when answered ``ok``."""
+        if action.kind != "query":
+            raise RepairError(f"action {action.action} of kind {action.kind} is not a query")
+        try:
+            request = json.loads(action.payload)
+        except ValueError:
+            raise RepairError(f"action {action.action}: its payload is not JSON") from None
+        if not isinstance(request, dict):
+            raise RepairError(f"action {action.action}: its payload is not a JSON object")
+        answer = ask(self.session, action.key, request, timeout)
+        if answer.get("ok") is not True:
+            raise RepairError(f"{action.key} answered {json.dumps(answer)[:200]}, not ok")
+        return f"{action.key} answered ok"
