@@ -13,13 +13,29 @@ ours are left); grandchildren are reaped by their own parents or by init.
 
 ``status`` counts the live (not zombie) processes of the component: the
 members of its group plus remembered descendants.
+
+The processes die with the controller (a launcher that is SIGKILLed must not
+leave its stack running, nor let the next launcher run every component twice):
+
+- each child asks the kernel for ``PR_SET_PDEATHSIG`` (``prctl(2)``, SIGKILL)
+  before it runs the component's program.  The kernel sends it when the
+  *thread* that forked the child ends, so every child is forked by one
+  long-lived spawner thread, never by a short-lived caller's thread;
+- with a ``state_dir``, a pid file per component (``COMPONENT.pid``: its process
+  group and the start time of its leader) is written at start and removed at
+  stop; a new controller on the same folder ends the groups a dead one left
+  (what forked out of the child's reach, e.g. a grandchild, goes with its group).
 """
 
 from __future__ import annotations
 
+import ctypes
+import json
 import os
+import queue
 import signal
 import subprocess
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -32,9 +48,80 @@ from mbd.errors import UsageError
 from mbd.repair.launch import LaunchSpec
 from mbd.repair.process_control import ComponentStatus
 
-__all__ = ["LocalProcessControl"]
+__all__ = ["LocalProcessControl", "popen_dying_with_parent"]
 
 _POLL = 0.02
+_PR_SET_PDEATHSIG = 1
+
+
+def _load_prctl() -> "ctypes._NamedFuncPointer | None":
+    if not sys.platform.startswith("linux"):
+        return None  # pragma: no cover
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):  # pragma: no cover
+        return None
+
+
+_PRCTL = _load_prctl()
+
+
+def _die_with_parent(parent: int) -> None:
+    """In the child, before exec: SIGKILL when the forking thread ends (and if it already has)."""
+    if _PRCTL is not None:
+        _PRCTL(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:  # the parent died between fork and prctl
+        os._exit(1)
+
+
+class _Spawner:
+    """One long-lived thread that forks every child, so PR_SET_PDEATHSIG fires only when the
+    process ends (it fires when the forking thread ends)."""
+
+    def __init__(self) -> None:
+        self._jobs: "queue.SimpleQueue[tuple[Callable[[], subprocess.Popen[bytes]], list[object], threading.Event]]"
+        self._jobs = queue.SimpleQueue()
+        threading.Thread(target=self._run, name="mbd-spawner", daemon=True).start()
+
+    def _run(self) -> None:
+        while True:
+            make, box, done = self._jobs.get()
+            try:
+                box.append(make())
+            except BaseException as error:
+                box.append(error)
+            done.set()
+
+    def spawn(self, make: "Callable[[], subprocess.Popen[bytes]]") -> "subprocess.Popen[bytes]":
+        box: list[object] = []
+        done = threading.Event()
+        self._jobs.put((make, box, done))
+        done.wait()
+        if isinstance(box[0], BaseException):
+            raise box[0]
+        return box[0]  # type: ignore[return-value]
+
+
+def popen_dying_with_parent(argv: Sequence[str], **options: object) -> "subprocess.Popen[bytes]":
+    """``subprocess.Popen(argv, **options)`` for a child that is SIGKILLed when this process ends."""
+    parent = os.getpid()
+
+    def make() -> "subprocess.Popen[bytes]":
+        return subprocess.Popen(list(argv), preexec_fn=lambda: _die_with_parent(parent), **options)  # type: ignore[call-overload, no-any-return]
+
+    return _spawner().spawn(make)
+
+
+_SPAWNER: _Spawner | None = None
+_SPAWNER_LOCK = threading.Lock()
+
+
+def _spawner() -> _Spawner:
+    global _SPAWNER
+    with _SPAWNER_LOCK:
+        if _SPAWNER is None:
+            _SPAWNER = _Spawner()
+        return _SPAWNER
 
 
 def _alive(proc: psutil.Process) -> bool:
@@ -72,7 +159,9 @@ class LocalProcessControl:
     and stamps ``started_at`` (it must advance with real time).  ``log_dir``,
     if given, receives ``COMPONENT.log`` with each component's stdout and
     stderr; otherwise their output is discarded.  Use it as a context manager,
-    or call :meth:`close`, to stop everything it started.
+    or call :meth:`close`, to stop everything it started.  ``die_with_parent``
+    (default) makes every child die with this process; ``state_dir`` keeps a pid
+    file per component there and ends what a dead controller left behind.
     """
 
     def __init__(
@@ -80,6 +169,9 @@ class LocalProcessControl:
         specs: Sequence[LaunchSpec],
         clock: Callable[[], float] = time.monotonic,
         log_dir: str | os.PathLike[str] | None = None,
+        *,
+        die_with_parent: bool = True,
+        state_dir: str | os.PathLike[str] | None = None,
     ) -> None:
         self._specs: dict[str, LaunchSpec] = {}
         for spec in specs:
@@ -90,6 +182,12 @@ class LocalProcessControl:
         self._log_dir = Path(log_dir) if log_dir is not None else None
         self._runs: dict[str, _Run] = {}
         self._locks = {name: threading.RLock() for name in self._specs}
+        self._die_with_parent = die_with_parent
+        self._state_dir = Path(state_dir) if state_dir is not None else None
+        self.ended_leftovers: list[int] = []  # pids a dead controller left, ended at construction
+        if self._state_dir is not None:
+            self._state_dir.mkdir(parents=True, exist_ok=True)
+            self._end_leftovers()
 
     # -- ProcessControl ------------------------------------------------------
 
@@ -144,16 +242,22 @@ class LocalProcessControl:
                 handle = open(self._log_dir / f"{component}.log", "ab")
                 stdout = handle
             try:
-                popen = subprocess.Popen(
-                    list(spec.argv),
-                    cwd=spec.cwd,
-                    env=spec.environment(),
-                    stdin=subprocess.DEVNULL,
-                    stdout=stdout,  # type: ignore[arg-type]
-                    stderr=subprocess.STDOUT if handle is not None else subprocess.DEVNULL,
-                    start_new_session=True,
-                    close_fds=True,
-                )
+                parent = os.getpid()
+
+                def make() -> "subprocess.Popen[bytes]":
+                    return subprocess.Popen(
+                        list(spec.argv),
+                        cwd=spec.cwd,
+                        env=spec.environment(),
+                        stdin=subprocess.DEVNULL,
+                        stdout=stdout,  # type: ignore[arg-type]
+                        stderr=subprocess.STDOUT if handle is not None else subprocess.DEVNULL,
+                        start_new_session=True,
+                        close_fds=True,
+                        preexec_fn=(lambda: _die_with_parent(parent)) if self._die_with_parent else None,
+                    )
+
+                popen = _spawner().spawn(make) if self._die_with_parent else make()
             except OSError as error:
                 self._runs.pop(component, None)
                 where = f" ({spec.location.source}:{spec.location.line})" if spec.location else ""
@@ -164,6 +268,7 @@ class LocalProcessControl:
                 if handle is not None:
                     handle.close()
             self._runs[component] = _Run(popen, popen.pid, self._clock())
+            self._write_pid_file(component, popen.pid)
             return self.status(component)
 
     def wait_ready(self, component: str, timeout: float) -> bool:
@@ -215,6 +320,7 @@ class LocalProcessControl:
             if left:  # pragma: no cover
                 detail += f"; {len(left)} process(es) would not die"
             run.stopped, run.ready, run.detail = True, False, detail
+            self._remove_pid_file(component)
             return self.status(component)
 
     # -- beyond the interface ------------------------------------------------
@@ -239,6 +345,55 @@ class LocalProcessControl:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    # -- pid files -----------------------------------------------------------
+
+    def _pid_file(self, component: str) -> Path | None:
+        return None if self._state_dir is None else self._state_dir / f"{component}.pid"
+
+    def _write_pid_file(self, component: str, pid: int) -> None:
+        path = self._pid_file(component)
+        if path is None:
+            return
+        try:
+            created = psutil.Process(pid).create_time()
+        except psutil.NoSuchProcess:
+            return
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps({"pgid": pid, "created": created}))
+        os.replace(tmp, path)
+
+    def _remove_pid_file(self, component: str) -> None:
+        path = self._pid_file(component)
+        if path is not None:
+            try:
+                path.unlink()
+            except FileNotFoundError:
+                pass
+
+    def _end_leftovers(self) -> None:
+        """SIGKILL the process groups the pid files of a dead controller name (started no earlier
+        than the leader they recorded, so a reused pid is not mistaken for them)."""
+        assert self._state_dir is not None
+        for path in self._state_dir.glob("*.pid"):
+            try:
+                data = json.loads(path.read_text())
+                pgid, created = int(data["pgid"]), float(data["created"])
+            except (OSError, ValueError, KeyError, TypeError):
+                path.unlink(missing_ok=True)
+                continue
+            members = []
+            for proc in psutil.process_iter(["pid", "create_time"]):
+                try:
+                    if os.getpgid(proc.pid) == pgid and proc.info["create_time"] >= created - 0.01:
+                        members.append(proc)
+                except (ProcessLookupError, PermissionError, psutil.NoSuchProcess):
+                    continue
+            for proc in members:
+                _signal(proc, signal.SIGKILL)
+                self.ended_leftovers.append(proc.pid)
+            psutil.wait_procs(members, timeout=5.0)
+            path.unlink(missing_ok=True)
 
     # -- helpers -------------------------------------------------------------
 

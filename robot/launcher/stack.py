@@ -32,7 +32,7 @@ from mbd.errors import RepairError
 from mbd.models.model import Model
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
-from mbd.repair.local_process import LocalProcessControl
+from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent
 from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV
 from robot.launcher.server import ProcessControlServer
 from robot.transport import open_router, stack_endpoint
@@ -160,7 +160,7 @@ class Stack:
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             log = open(self.log_dir / "sim.log", "ab")  # type: ignore[assignment]
-        self.sim = subprocess.Popen(
+        self.sim = popen_dying_with_parent(  # the simulator dies with the launcher, as every service does
             [sys.executable, "-m", "robot.sim", "--endpoint", self.endpoint, "--can-port", str(self.can_port)],
             env=env,
             stdin=subprocess.DEVNULL,

@@ -205,3 +205,55 @@ def test_close_stops_everything_started(tmp_path):
         pids = [control.start("A").pids[0], control.start("B").pids[0]]
     for pid in pids:
         assert not psutil.pid_exists(pid)
+
+
+LAUNCHER = """
+import sys, time
+from mbd.repair import LaunchSpec, LocalProcessControl, Readiness
+die = sys.argv[2] == "die"
+spec = LaunchSpec("A", (sys.executable, "-c", "import time; time.sleep(600)"), ready=Readiness.alive(0.05))
+control = LocalProcessControl([spec], die_with_parent=die, state_dir=sys.argv[1])
+import threading
+box = []
+worker = threading.Thread(target=lambda: box.append(control.start("A")))  # forked from a short-lived thread
+worker.start(); worker.join()
+time.sleep(0.3)  # the short-lived thread has ended: the child must live on
+print(" ".join(str(p) for p in control.status("A").pids), flush=True)
+time.sleep(600)
+"""
+
+
+def _launch_and_kill(tmp_path, mode):
+    import subprocess
+    import signal
+    import sys
+
+    launcher = subprocess.Popen([sys.executable, "-c", LAUNCHER, str(tmp_path / "state"), mode],
+                                stdout=subprocess.PIPE, text=True)
+    try:
+        assert launcher.stdout is not None
+        pids = [int(p) for p in launcher.stdout.readline().split()]
+        assert pids and all(psutil.pid_exists(p) for p in pids)
+    finally:
+        launcher.send_signal(signal.SIGKILL)
+        launcher.wait()
+    return pids
+
+
+def test_a_launchers_children_die_with_it_when_it_is_sigkilled(tmp_path):
+    pids = _launch_and_kill(tmp_path, "die")
+    assert all(gone(p, within=5.0) for p in pids)
+
+
+def test_the_next_launcher_ends_the_processes_a_dead_one_left_from_its_pid_files(tmp_path):
+    pids = _launch_and_kill(tmp_path, "stay")  # no PR_SET_PDEATHSIG: they outlive it
+    time.sleep(0.3)
+    assert all(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in pids)
+    spec = LaunchSpec("A", (sys.executable, "-c", "import time; time.sleep(600)"), ready=Readiness.alive(0.05))
+    control = LocalProcessControl([spec], state_dir=tmp_path / "state")
+    try:
+        assert sorted(control.ended_leftovers) == sorted(pids)
+        assert all(gone(p, within=5.0) for p in pids)
+        assert not list((tmp_path / "state").glob("*.pid"))
+    finally:
+        control.close()
