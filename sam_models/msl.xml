@@ -132,6 +132,10 @@
     <stop timeout-s="2"/>
     <start ready-timeout-s="15"/>
     <safe-action kind="stop" components="PL BE MO"/>
+    <!-- hardware repair (seed Section 7.2): a hung encoder circuit is reset through MO;
+         a dead motor cannot be repaired here: the robot is brought to a safe stop -->
+    <action type="encoder" name="reset-encoders" kind="query" key="robot/motion/reset_encoders" timeout-s="3"/>
+    <action type="motor" name="safe-stop" kind="safe-stop"/>
   </repair>
 
   <!-- ============ how the launcher runs each service (mbd/repair/launch.py) ============ -->

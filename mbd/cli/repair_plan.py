@@ -6,6 +6,11 @@ diagnose`` reports by default), then plans the repair with
 section 4).  ``--history`` names the JSON history of repairs already tried
 (:mod:`mbd.repair.history`); a missing file is an empty history.
 
+Only components whose processes the launcher runs (those with a ``<launch>``)
+are stopped and started; a hardware component with an ``<action>`` in the
+model's ``<repair>`` is repaired by that action (a hung encoder: reset the
+encoders); a diagnosis naming anything else (the environment) is a finding.
+
 Exit status: 0 no fault, 1 fault diagnosed (a plan is printed), 2 bad input,
 3 no diagnosis within the limits.
 """
@@ -70,8 +75,17 @@ def render_text(result: DiagnosisResult, plan: RepairPlan) -> None:
         f"[bold red]{escape(result.model)}: fault diagnosed[/] - diagnoses "
         + escape(", ".join(_set(d) for d in result.diagnoses))
     )
-    out.print("restart candidates: " + escape(", ".join(_set(c) for c in plan.candidates)))
-    note = " (every candidate was tried before: restarting their union)" if plan.all_tried else ""
+    for finding in plan.findings:
+        out.print(f"finding: {escape(_set(finding))} - nothing to restart or act on; reported")
+    if plan.empty:
+        out.print("no repair planned.")
+        return
+    out.print("repair candidates: " + escape(", ".join(_set(c) for c in plan.candidates)))
+    note = " (every candidate was tried before: repairing their union)" if plan.all_tried else ""
     out.print(f"chosen: {escape(_set(plan.chosen))}{note}")
-    out.print("stop order:  " + escape(" ".join(plan.stop_order)))
-    out.print("start order: " + escape(" ".join(plan.start_order)))
+    if plan.start_order:
+        out.print("stop order:  " + escape(" ".join(plan.stop_order)))
+        out.print("start order: " + escape(" ".join(plan.start_order)))
+    for action in plan.actions:
+        how = f" (query {action.key})" if action.key else ""
+        out.print(f"action: {escape(action.action)} {escape(action.component)}{escape(how)}")

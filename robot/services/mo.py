@@ -5,8 +5,12 @@ while the drive controller's encoder frames come in (``CAN_1`` fresh), MO
 publishes ``MotionDelta`` (the odometry step, the measured wheel speeds and the
 commanded ones) and sends the wheel speeds of the last ``DriveCommand`` to the
 drive controller (``MotorSpeeds``, a call of CAN).  Without a drive command for
-half a second it commands zero.  ``ResetEncoders`` resets the encoder circuit
-over CAN (the seed's repair of a hung encoder).
+half a second it commands zero.  ``ResetEncoders`` (the query
+``robot/motion/reset_encoders``, the model's ``<action type="encoder">``) resets
+the encoder circuit over CAN, the seed's repair of a hung encoder (Section 7.2):
+the reset frame is sent to the drive controller at once, and the answer is
+``{"ok": true, "sent": 1}`` once it has been; any request object is accepted,
+anything else is answered ``{"ok": false, ...}``.
 """
 
 from __future__ import annotations
@@ -43,16 +47,19 @@ class MotionService(Service):
         self.command_at = -math.inf
         self.last_encoder_at = -math.inf
         self.last_step_at = time.monotonic()
-        self.reset_pending = False
+        self.resets = 0
 
     def _drive(self, request: dict[str, Any]) -> dict[str, Any]:
         self.command = (float(request.get("vx", 0.0)), float(request.get("vy", 0.0)), float(request.get("omega", 0.0)))
         self.command_at = time.monotonic()
         return {"ok": True}
 
-    def _reset(self, request: dict[str, Any]) -> dict[str, Any]:
-        self.reset_pending = True
-        return {"ok": True}
+    def _reset(self, request: Any) -> dict[str, Any]:
+        if not isinstance(request, dict):
+            return {"ok": False, "error": "a ResetEncoders request is a JSON object"}
+        self.call("MotorSpeeds", {"frames": [[CAN_ENCODER_RESET, ""]]}, announce=False)
+        self.resets += 1
+        return {"ok": True, "sent": 1}
 
     def step(self) -> None:
         now = time.monotonic()
@@ -85,9 +92,6 @@ class MotionService(Service):
             },
         )
         frames = [[CAN_DRIVE_COMMAND, struct.pack("<4h", *(int(round(w * 1000)) for w in wheels)).hex()]]
-        if self.reset_pending:
-            frames.append([CAN_ENCODER_RESET, ""])
-            self.reset_pending = False
         self.call("MotorSpeeds", {"frames": frames})
 
 

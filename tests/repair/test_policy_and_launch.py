@@ -70,6 +70,15 @@ def test_full_repair_element_is_read():
         (decl("safe-action", 51, kind="stop"), "needs components"),
         (decl("safe-action", 51, kind="stop", components="MO NOPE"), "'NOPE'"),
         (decl("restart", 51), "may hold <budget>"),
+        (decl("budget", 51, restarts="\u00b2", within_s="60"), "restarts must be a whole number"),
+        (decl("action", 51, kind="query", key="a/b"), "needs a component or a type"),
+        (decl("action", 51, type="warp-drive", kind="query", key="a/b"), "no component of the model has"),
+        (decl("action", 51, component="MO", kind="reboot"), "kind must be one of"),
+        (decl("action", 51, component="MO", kind="query"), "needs a Zenoh key"),
+        (decl("action", 51, component="MO", kind="query", key="a b"), "needs a Zenoh key"),
+        (decl("action", 51, component="MO", kind="query", key="a/b", payload="[1]"), "payload must be a JSON"),
+        (decl("action", 51, component="MO", kind="safe-stop", key="a/b"), "takes no key"),
+        (decl("action", 51, component="MO", kind="safe-stop"), "needs a <safe-action>"),
     ],
 )
 def test_bad_repair_children_are_errors_naming_file_and_line(child, message):

@@ -102,3 +102,42 @@ def test_a_dependency_cycle_is_exit_2_naming_it(tmp_path, capsys):
 
 def test_example_model_with_repair_policy_and_launch_descriptions_is_valid(capsys):
     assert main(["validate", str(SAM / "robot_repair.xml")]) == 0
+
+
+MSL = SAM / "msl.xml"
+
+
+@pytest.mark.parametrize(
+    "observations, actions, findings",
+    [
+        ("encoder_hang.json", [{"component": "w", "action": "reset-encoders", "kind": "query",
+                                "key": "robot/motion/reset_encoders"}], []),
+        ("motor_dead.json", [{"component": "m", "action": "safe-stop", "kind": "safe-stop"}], []),
+        ("blocked_laser.json", [], [{"diagnosis": ["env"]}]),
+    ],
+)
+def test_hardware_faults_plan_an_action_or_a_finding_never_a_restart(capsys, observations, actions, findings):
+    status = main(["repair-plan", str(MSL), str(OBS / observations), "--format", "json"])
+    data = json.loads(capsys.readouterr().out)
+    assert status == 1
+    assert data["actions"] == actions and data["findings"] == findings
+    assert data["stop_order"] == [] and data["start_order"] == []
+    main(["repair-plan", str(MSL), str(OBS / observations)])
+    text = capsys.readouterr().out
+    assert "restart w" not in text and "restart env" not in text and "start order" not in text
+    assert ("finding: {env}" in text) == bool(findings)
+    for action in actions:
+        assert f"action: {action['action']} {action['component']}" in text
+
+
+def test_stop_and_start_orders_name_only_launched_components(capsys, tmp_path):
+    observations = tmp_path / "can.json"
+    observations.write_text('{"observations": {"correct(CAN_1)": false}}')
+    assert main(["repair-plan", str(MSL), str(observations), "--format", "json"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert data["start_order"] == ["CAN", "KI", "MO", "BE", "SO"]
+    from mbd import load_model
+    from mbd.repair import parse_launch_specs
+
+    launched = {s.component for s in parse_launch_specs(load_model(str(MSL)))}
+    assert set(data["start_order"]) <= launched and set(data["stop_order"]) <= launched
