@@ -6,8 +6,13 @@ same run (``pytest bench/test_repair_bench.py --benchmark-group-by=group``):
 - ``plan-robot`` / ``plan-large``: :func:`mbd.repair.plan_repair` against a
   direct fixpoint-and-sort reading of the rules (no networkx), on the seed's
   Figure 6.4 robot and on a random 400-component dependency graph.
-- ``history-write``: the atomic history write (temp file, fsync, rename)
-  against a plain ``write_text`` of the same JSON.
+- ``history-append-1000``: 1,000 appends to the JSON-lines history (flock,
+  one line, fsync; and without fsync) against the former history that
+  rewrote the whole file atomically on every append; ``bytes_written`` in
+  the extra info.
+- ``restart-remote-vs-local``: one stop and start-until-ready through
+  :class:`~mbd.repair.zenoh_control.ZenohProcessControl` and a launcher
+  server on loopback, against the same restart on the local control.
 - ``restart``: stop and start-until-ready of one real child process through
   :class:`~mbd.repair.LocalProcessControl` (process group, psutil scans),
   against bare ``subprocess.Popen`` / ``terminate`` / ``wait``.
@@ -106,22 +111,104 @@ def test_plan_large_graph_baseline(benchmark, large):
     benchmark.pedantic(naive_plan, args=(model, diagnoses), rounds=3, iterations=1)
 
 
-@pytest.mark.benchmark(group="history-write")
-def test_history_atomic_write(benchmark, tmp_path):
-    history = RepairHistory(tmp_path / "history.json")
-    for i in range(50):
-        history.record(["BE", "MO"], float(i), "repaired")
-    benchmark(history.save)
+def _rewrite_whole_baseline(path: Path, appends: int) -> int:
+    """The former history: every append rewrote the whole JSON file atomically; bytes written."""
+    from mbd.repair.history import HistoryEntry, atomic_write_text
+
+    entries: list[dict[str, object]] = []
+    written = 0
+    for i in range(appends):
+        entries.append(HistoryEntry("attempt", float(i), ("BE", "MO"), "repaired", "", 0.0).to_json())
+        text = json.dumps({"format": 1, "entries": entries}, indent=1) + "\n"
+        atomic_write_text(path, text)
+        written += len(text)
+    return written
 
 
-@pytest.mark.benchmark(group="history-write")
-def test_history_plain_write_baseline(benchmark, tmp_path):
-    history = RepairHistory()
-    for i in range(50):
+def _append(path: Path, appends: int, fsync: bool) -> int:
+    history = RepairHistory(path, fsync=fsync)
+    for i in range(appends):
         history.record(["BE", "MO"], float(i), "repaired")
-    path = tmp_path / "plain.json"
-    text = json.dumps({"format": 1, "entries": [e.to_json() for e in history.entries]}, indent=1) + "\n"
-    benchmark(path.write_text, text)
+    return path.stat().st_size
+
+
+@pytest.mark.benchmark(group="history-append-1000")
+def test_history_append_1000_locked_fsynced(benchmark, tmp_path):
+    paths = iter(tmp_path / f"h{i}.jsonl" for i in range(1000))
+    size = benchmark.pedantic(lambda: _append(next(paths), 1000, True), rounds=3, iterations=1)
+    benchmark.extra_info["bytes_written"] = size
+
+
+@pytest.mark.benchmark(group="history-append-1000")
+def test_history_append_1000_locked_no_fsync(benchmark, tmp_path):
+    paths = iter(tmp_path / f"h{i}.jsonl" for i in range(1000))
+    size = benchmark.pedantic(lambda: _append(next(paths), 1000, False), rounds=3, iterations=1)
+    benchmark.extra_info["bytes_written"] = size
+
+
+@pytest.mark.timeout(900)
+@pytest.mark.benchmark(group="history-append-1000")
+def test_history_append_1000_rewrite_whole_file_before(benchmark, tmp_path):
+    paths = iter(tmp_path / f"r{i}.json" for i in range(1000))
+    written = benchmark.pedantic(lambda: _rewrite_whole_baseline(next(paths), 1000), rounds=1, iterations=1)
+    benchmark.extra_info["bytes_written"] = written
+
+
+@pytest.fixture
+def zenoh_launcher():  # type: ignore[no-untyped-def]
+    from mbd.repair.zenoh_control import ZenohProcessControl
+    from mbd.repair.zenoh_server import ProcessControlServer
+    from observers.session import free_endpoint, open_session
+
+    endpoint = free_endpoint()
+    router = open_session(listen=[endpoint])
+    control = LocalProcessControl([LaunchSpec("A", SLEEPER, stop_timeout=2.0, ready=Readiness.alive(0.0))])
+    server = ProcessControlServer(router, control, prefix="bench/launcher")
+    client = open_session(connect=[endpoint])
+    try:
+        yield ZenohProcessControl(client, prefix="bench/launcher", timeout=10.0)
+    finally:
+        client.close()
+        server.close()
+        control.close()
+        router.close()
+
+
+@pytest.mark.benchmark(group="restart-remote-vs-local")
+def test_restart_one_process_through_the_zenoh_control(benchmark, zenoh_launcher):
+    import time
+
+    remote = zenoh_launcher
+    deadline = time.monotonic() + 10
+    while True:  # the queryables are discovered
+        try:
+            remote.components()
+            break
+        except Exception:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
+    remote.start("A")
+
+    def restart() -> None:
+        remote.stop("A")
+        remote.start("A")
+        assert remote.wait_ready("A", 10)
+
+    benchmark.pedantic(restart, rounds=10, iterations=1)
+
+
+@pytest.mark.benchmark(group="restart-remote-vs-local")
+def test_restart_one_process_local_in_the_same_run(benchmark):
+    with LocalProcessControl([LaunchSpec("A", SLEEPER, stop_timeout=2.0, ready=Readiness.alive(0.0))]) as control:
+        control.start("A")
+
+        def restart() -> None:
+            control.stop("A")
+            control.start("A")
+            assert control.wait_ready("A", 10)
+
+        benchmark.pedantic(restart, rounds=10, iterations=1)
 
 
 @pytest.mark.benchmark(group="restart")
