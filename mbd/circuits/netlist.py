@@ -15,7 +15,7 @@ from typing import Callable, Iterable, Mapping, Sequence
 from mbd.logic.theory import Theory
 from mbd.models.gates import GateInfo, gate_structure
 
-__all__ = ["Circuit", "circuit_of", "compile_circuit"]
+__all__ = ["Circuit", "Step", "circuit_of", "compile_circuit"]
 
 _AND, _OR, _XOR, _BUF = 0, 1, 2, 3
 _CODES = {"and": (_AND, False), "nand": (_AND, True), "or": (_OR, False), "nor": (_OR, True),
@@ -23,7 +23,9 @@ _CODES = {"and": (_AND, False), "nand": (_AND, True), "or": (_OR, False), "nor":
 
 
 @dataclass(frozen=True)
-class _Step:
+class Step:
+    """One gate in simulation form: its function code, negation, input and output atoms."""
+
     component: int
     code: int
     negate: bool
@@ -69,7 +71,7 @@ class Circuit:
                     order.append(comp)
         self.order = order
         self.steps = [
-            _Step(c, *_CODES[self.gates[c].kind], self.gates[c].inputs, self.gates[c].output)
+            Step(c, *_CODES[self.gates[c].kind], self.gates[c].inputs, self.gates[c].output)
             for c in order
         ]
         self._fanout_cache: dict[int, frozenset[int]] = {}
@@ -138,6 +140,39 @@ class Circuit:
                 v = (v & ~force[0]) | (force[1] & force[0])
             values[step.output] = v
         return values
+
+    @staticmethod
+    def evaluate(steps: Sequence[Step], values: Mapping[int, int], full: int, flipped: int) -> int:
+        """The output of the last of ``steps``, recomputed from ``values`` with ``flipped`` inverted.
+
+        ``steps`` are a part of the circuit in topological order (a fanout-free
+        region, root last); their own nets are recomputed over the lanes of
+        ``full``, every other net is read from ``values``.
+        """
+        local: dict[int, int] = {}
+        v = 0
+        for step in steps:
+            ins = [local[a] if a in local else values[a] for a in step.inputs]
+            if step.code == _AND:
+                v = full
+                for x in ins:
+                    v &= x
+            elif step.code == _OR:
+                v = 0
+                for x in ins:
+                    v |= x
+            elif step.code == _XOR:
+                v = 0
+                for x in ins:
+                    v ^= x
+            else:
+                v = ins[0]
+            if step.negate:
+                v ^= full
+            if step.component == flipped:
+                v ^= full
+            local[step.output] = v
+        return v
 
 
 def circuit_of(theory: Theory) -> Circuit | None:

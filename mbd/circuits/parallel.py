@@ -30,11 +30,11 @@ whatever the number of lanes.
 from __future__ import annotations
 
 import bisect
-import itertools
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
-from mbd.circuits.netlist import Circuit
+from mbd.circuits.netlist import Circuit, Step
+from mbd.search.groups import Product
 
 __all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET"]
 
@@ -161,14 +161,16 @@ class FaultSimulator:
         return sorted(c for i, c in enumerate(lanes) if ok >> i & 1)
 
     def pairs(self, ctx: _Context, lane_budget: int = PAIR_LANE_BUDGET,
-              candidates: set[int] | None = None) -> list[frozenset[int]] | None:
+              candidates: set[int] | None = None,
+              expired: Callable[[], bool] | None = None) -> list[frozenset[int]] | None:
         """Every two-gate diagnosis, given that there is no single-gate one.
 
         Lanes form grids: a row inverts a gate a of the cone of w*, a column a
         partner b that passes the filter below, a lane both.  A lane that
         reproduces every observation is a diagnosis.  Small grids are packed
         side by side into simulations of up to 2^18 lanes.  None (undecided)
-        when the grids would exceed ``lane_budget`` lanes.
+        when the grids would exceed ``lane_budget`` lanes, or when
+        ``expired()`` turns true between two simulations.
         """
         wrong, reach = ctx.wrong, ctx.reach
         columns = sorted(c for c, mask in reach.items() if mask and (candidates is None or c in candidates)
@@ -208,11 +210,15 @@ class FaultSimulator:
         width = 0
         for rows, cols in blocks:
             if batch and width + len(rows) * len(cols) > _LANE_LIMIT:
+                if expired is not None and expired():
+                    return None
                 found.update(self._grids(ctx, batch))
                 batch, width = [], 0
             batch.append((rows, cols))
             width += len(rows) * len(cols)
         if batch:
+            if expired is not None and expired():
+                return None
             found.update(self._grids(ctx, batch))
         return list(found)
 
@@ -309,9 +315,9 @@ class FaultSimulator:
             self._region_cache[key] = root
         return root
 
-    def expand(self, ctx: _Context, tops: list[frozenset[int]], root: dict[int, int]
-               ) -> list[frozenset[int]]:
-        """Every minimum-cardinality diagnosis, from the ones made of region roots.
+    def expand(self, ctx: _Context, tops: list[frozenset[int]], root: dict[int, int],
+               expired: Callable[[], bool] | None = None) -> tuple[list[Product], bool]:
+        """Every minimum-cardinality diagnosis, from the ones made of region roots, as products.
 
         Given that the minimum cardinality is k = |T| for every T in ``tops``,
         and that ``tops`` holds every minimum-cardinality diagnosis made of
@@ -323,37 +329,60 @@ class FaultSimulator:
         flips r's output in D's model (else D - a is a diagnosis), so
         D - a + r is a diagnosis of roots with the same values outside R(r).
         Conversely, for a root diagnosis T and r in T, T - r + a is a diagnosis
-        iff flipping a (with T - r flipped) reproduces every observation, and
-        substitutions in different regions leave each other's region inputs
-        unchanged, so the group is the union over T of the products of the
-        per-root substitutes.  One lane per (T, r, a).
+        iff flipping a, with the region's inputs as in T's flip simulation,
+        flips r's output: everything outside R(r) is then exactly as in T's
+        model.  The region's inputs come from outside it and upstream of it,
+        and substitutions in other regions leave every value outside their
+        own region unchanged, so the group is the union over T of the products
+        of the per-root substitutes; the products are disjoint, since a
+        diagnosis determines its roots.  One lane per top in one simulation,
+        then each region alone, once per member, over all tops at once.
+
+        Returns the products (one per top) and whether every substitute was
+        examined: when ``expired()`` turns true, the remaining roots keep no
+        substitute (each top is still a diagnosis), and the flag is False.
         """
+        assert not ctx.base, "expansion starts from the prediction"
         members: dict[int, list[int]] = {}
         for component, r in root.items():
             if component != r and ctx.reach.get(component):
                 members.setdefault(r, []).append(component)
-        lanes: list[tuple[int, int, int]] = []  # (top index, root, substitute)
-        for t, top in enumerate(tops):
-            for r in top:
-                for a in members.get(r, ()):
-                    lanes.append((t, r, a))
+        region_steps: dict[int, list[Step]] = {}
+        for step in self.circuit.steps:
+            r = root.get(step.component, step.component)
+            if r in members:
+                region_steps.setdefault(r, []).append(step)
         substitutes: dict[tuple[int, int], list[int]] = {}
-        for start in range(0, len(lanes), _LANE_LIMIT):
-            chunk = lanes[start:start + _LANE_LIMIT]
-            flip_lanes: dict[int, list[int]] = {}
-            for lane, (t, r, a) in enumerate(chunk):
-                flip_lanes.setdefault(a, []).append(lane)
-                for other in tops[t]:
-                    if other != r:
-                        flip_lanes.setdefault(other, []).append(lane)
-            flips = {c: _mask(ls, len(chunk)) for c, ls in flip_lanes.items()}
-            ok = _lanes_set(self._run(ctx, len(chunk), flips, {}))
-            for lane, (t, r, a) in enumerate(chunk):
-                if lane in ok:
-                    substitutes.setdefault((t, r), []).append(a)
-        out: set[frozenset[int]] = set()
-        for t, top in enumerate(tops):
-            choices = [[r, *substitutes.get((t, r), ())] for r in sorted(top)]
-            for combo in itertools.product(*choices):
-                out.add(frozenset(combo))
-        return list(out)  # the engine sorts once
+        complete = True
+        for start in range(0, len(tops), _LANE_LIMIT):
+            if not complete:
+                break
+            chunk = tops[start:start + _LANE_LIMIT]
+            width = len(chunk)
+            full = (1 << width) - 1
+            in_top: dict[int, list[int]] = {}
+            for lane, top in enumerate(chunk):
+                for r in top:
+                    in_top.setdefault(r, []).append(lane)
+            flips = {c: _mask(lanes, width) for c, lanes in in_top.items()}
+            words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
+            self.simulations += 1
+            self.lanes += width
+            values = self.circuit.simulate(words, width, flips=flips)
+            for r, lanes_r in flips.items():
+                if r not in members:
+                    continue
+                if expired is not None and expired():
+                    complete = False
+                    break
+                steps = region_steps[r]
+                out = steps[-1].output
+                normal = values[out] ^ lanes_r  # r's own function in the lanes where r is flipped
+                for a in members[r]:
+                    changed = (Circuit.evaluate(steps, values, full, a) ^ normal) & lanes_r
+                    for lane in _lanes_set(changed):
+                        substitutes.setdefault((start + lane, r), []).append(a)
+        products = [Product.canonical([(r, *substitutes.get((t, r), ())) for r in top])
+                    for t, top in enumerate(tops)]
+        return products, complete
+

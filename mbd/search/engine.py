@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Protocol
+from typing import Iterable, Protocol
 
 from mbd.logic.theory import Theory
+from mbd.search.groups import Group
 
 __all__ = ["Observations", "EngineResult", "Engine"]
 
@@ -23,17 +24,32 @@ Observations = dict[str, "bool | Fraction"]
 class EngineResult:
     """Diagnoses and conflicts as sets of component indices of the theory.
 
-    ``diagnoses`` hold minimal diagnoses (Definition 8), ``conflicts`` the
-    minimal conflicts (Definition 9) the search found or used.  ``complete`` is
-    False when a limit (time, cardinality, node count) stopped the search before
-    it could prove it found every diagnosis it was asked for.
+    ``group`` holds the minimal diagnoses (Definition 8) in compact form
+    (:class:`mbd.search.groups.Group`), ``conflicts`` the minimal conflicts
+    (Definition 9) the search found or used.  ``complete`` is False when a
+    limit (time, cardinality, node count) stopped the search before it could
+    prove it found every diagnosis it was asked for.  ``diagnoses`` expands the
+    group on first use, sorted by size and then by component index.
     """
 
-    diagnoses: list[frozenset[int]]
+    group: Group
     conflicts: list[frozenset[int]] = field(default_factory=list)
     complete: bool = True
     engine: str = ""
     stats: dict[str, float | int] = field(default_factory=dict)
+    _expanded: list[frozenset[int]] | None = field(default=None, init=False, repr=False, compare=False)
+
+    @staticmethod
+    def of(diagnoses: Iterable[Iterable[int]], **fields: object) -> "EngineResult":
+        """A result from explicit diagnoses (put in compact form)."""
+        return EngineResult(Group.of(diagnoses), **fields)  # type: ignore[arg-type]
+
+    @property
+    def diagnoses(self) -> list[frozenset[int]]:
+        """Every diagnosis, sorted by size and then by component index (expanded once)."""
+        if self._expanded is None:
+            self._expanded = self.group.sorted_sets()
+        return self._expanded
 
 
 class Engine(Protocol):

@@ -199,7 +199,7 @@ class HsDagEngine:
         diagnoses, complete = search.run(all_minimal, max_card, deadline, max_nodes)
         stats: dict[str, float | int] = dict(search.stats)
         stats["checks"] = getattr(self.prover, "checks", 0) - before
-        return EngineResult(
-            diagnoses=diagnoses, conflicts=list(search.conflicts), complete=complete,
+        return EngineResult.of(
+            diagnoses, conflicts=list(search.conflicts), complete=complete,
             engine=self.name, stats=stats,
         )

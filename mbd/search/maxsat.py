@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Iterable
+from typing import Callable
 
 from pysat.card import ITotalizer
 from pysat.examples.rc2 import RC2
@@ -50,16 +50,13 @@ from mbd.circuits.netlist import Circuit, circuit_of
 from mbd.circuits.parallel import FaultSimulator
 from mbd.logic.theory import Theory
 from mbd.search.engine import EngineResult, Observations
+from mbd.search.groups import Group, Product
 
 __all__ = ["MaxSatEngine", "PlainRc2Engine", "DEFAULT_SOLVER"]
 
 #: The incremental SAT solver (python-sat name).  Glucose 4, MiniSat 2.2, CaDiCaL 1.5.3 and
 #: MapleChrono measured within 30% of each other on the shared DXC scenarios (0.18-0.28 s).
 DEFAULT_SOLVER = "glucose4"
-
-
-def _sorted(diagnoses: Iterable[frozenset[int]]) -> list[frozenset[int]]:
-    return sorted(set(diagnoses), key=lambda d: (len(d), sorted(d)))
 
 
 class _Deadline:
@@ -175,26 +172,29 @@ class MaxSatEngine:
         return cached
 
     def _by_simulation(self, observations: Observations, stats: dict[str, float | int],
-                       pairs: bool) -> tuple[list[frozenset[int]], int]:
+                       pairs: bool, expired: Callable[[], bool]) -> tuple[Group | None, int, bool]:
         """Settle cardinalities 0, 1 (and 2) by parallel-fault simulation, if it applies.
 
         Applies to a gates-only, acyclic theory whose primary inputs are all
         observed (:mod:`mbd.circuits.parallel` argues exactness).  Returns
-        ``([{}], 0)`` when nothing is wrong, the complete group and its
-        cardinality when one was found, ``([], lower)`` with a proven lower
-        bound otherwise, and ``([], 0)`` when simulation does not apply.
+        the group ``{{}}`` and 0 when nothing is wrong, the complete group and
+        its cardinality when one was found, ``(None, lower)`` with a proven
+        lower bound otherwise, and ``(None, 0)`` when simulation does not
+        apply; the third value is False when the deadline cut the expansion
+        of the group short (or stopped the pair search, which then reports
+        ``(None, 2)`` and leaves the rest to the SAT loop's own deadline).
         """
         self._expansion = None
         simulator = self.simulator
         circuit = self.circuit
         if simulator is None or circuit is None:
-            return [], 0
+            return None, 0, True
         index = self.theory.index
         inputs: dict[int, bool] = {}
         for atom in circuit.primary_inputs:
             value = observations.get(self.theory.atoms[atom])
             if not isinstance(value, bool):
-                return [], 0
+                return None, 0, True
             inputs[atom] = value
         checks = [(index[name], bool(value)) for name, value in observations.items()
                   if index[name] in circuit.driver]
@@ -202,44 +202,56 @@ class MaxSatEngine:
         try:
             ctx = simulator.prepare(inputs, checks)
             if ctx is None:
-                return [frozenset()], 0
+                return Group.of([()]), 0, True
             singles = simulator.singles(ctx)
             if singles:
-                return [frozenset({c}) for c in singles], 1
+                return Group((Product((tuple(singles),)),)), 1, True
             root = simulator.regions(tuple(sorted(atom for atom, _ in checks)))
             self._expansion = (ctx, root)
             if not pairs:
-                return [], 2
+                return None, 2, True
             roots = {c for c, r in root.items() if c == r}
-            tops = simulator.pairs(ctx, candidates=roots)
-            if tops is None:  # too many candidate pairs: SAT over the roots from cardinality 2
-                return [], 2
+            tops = simulator.pairs(ctx, candidates=roots, expired=expired)
+            if tops is None:  # too many candidate pairs (or no time): SAT over the roots from 2
+                return None, 2, True
             if not tops:  # no two roots explain it, so no two gates do (see expand)
-                return [], 3
-            return simulator.expand(ctx, tops, root), 2
+                return None, 3, True
+            products, done = simulator.expand(ctx, tops, root, expired)
+            return Group.merged(products), 2, done
         finally:
             stats["simulations"] = simulator.simulations - before
 
     # -- the search ------------------------------------------------------------------------
     def diagnose(self, observations: Observations, *, all_minimal: bool = False,
                  max_card: int | None = None, deadline: float | None = None) -> EngineResult:
-        """Every minimum-cardinality diagnosis (or every minimal one with ``all_minimal``)."""
+        """Every minimum-cardinality diagnosis (or every minimal one with ``all_minimal``).
+
+        Every step checks ``deadline``: simulation between two wide passes, SAT
+        by an interrupt, the expansion between two regions; past it the
+        diagnoses found so far are returned with ``complete=False``.
+        """
         start = time.perf_counter()
         calls_before = self.sat_calls
         stats: dict[str, float | int] = {}
+
+        def expired() -> bool:
+            return deadline is not None and time.perf_counter() >= deadline
+
         theory = self.theory
         obs_lits = [theory.index[name] if value else -theory.index[name]
                     for name, value in observations.items()]
         limit = len(self.ab) if max_card is None else max_card
-        found: list[frozenset[int]] = []
-        complete = True
-        quick, lower = self._by_simulation(observations, stats, pairs=not all_minimal and limit >= 2)
-        if quick == [frozenset()]:
+        quick, lower, settled = self._by_simulation(
+            observations, stats, pairs=not all_minimal and limit >= 2, expired=expired)
+        if quick is not None and lower == 0:  # nothing is wrong
             return self._result(quick, True, start, calls_before, stats, lower)
         if not all_minimal and lower > limit:  # the minimum cardinality exceeds the limit
-            return self._result([], False, start, calls_before, stats, lower)
-        if quick and (not all_minimal or limit <= 1):
-            return self._result(quick if lower <= limit else [], True, start, calls_before, stats, lower)
+            return self._result(Group(), False, start, calls_before, stats, lower)
+        if quick is not None and (not all_minimal or limit <= 1):
+            return self._result(quick if lower <= limit else Group(), settled, start, calls_before,
+                                stats, lower)
+        found: list[frozenset[int]] = []
+        complete = True
         observed = frozenset(theory.index[name] for name in observations)
         relevant = self._relevant(observed)
         stats["relevant"] = len(relevant)
@@ -253,10 +265,10 @@ class MaxSatEngine:
         fixed = [-self.ab[c] for c in range(len(self.ab)) if c not in relevant]
         self.top += 1
         act = self.top  # activation literal of this scenario's blocking clauses
-        for diagnosis in quick:  # single faults found by simulation (all_minimal only)
+        for diagnosis in (quick.sets() if quick is not None else ()):  # single faults (all_minimal)
             found.append(diagnosis)
             self.solver.add_clause([-act] + [-self.ab[c] for c in diagnosis])
-        level = 2 if quick else lower
+        level = 2 if quick is not None else lower
         seen: set[frozenset[int]] = set(found)
         expanded: set[int] = set()
         with _Deadline(self.solver, deadline) as guard:
@@ -301,9 +313,13 @@ class MaxSatEngine:
         if expansion is not None and found and self.simulator is not None:
             smallest = min(len(x) for x in found)
             tops = [d for d in found if len(d) == smallest]
-            found = self.simulator.expand(expansion[0], tops, expansion[1])  # type: ignore[arg-type]
+            products, done = self.simulator.expand(expansion[0], tops, expansion[1], expired)  # type: ignore[arg-type]
+            group = Group.merged(products)
+            complete = complete and done
             stats["top_level"] = len(tops)
-        return self._result(found, complete, start, calls_before, stats, level)
+        else:
+            group = Group.of(found)
+        return self._result(group, complete, start, calls_before, stats, level)
 
     def _triples_through(self, diagnosis: frozenset[int], expansion: tuple[object, dict[int, int]],
                          relevant: frozenset[int], expanded: set[int],
@@ -325,20 +341,20 @@ class MaxSatEngine:
                 break
             expanded.add(x)
             pairs = simulator.pairs(simulator.with_base(ctx, frozenset({x})),  # type: ignore[arg-type]
-                                    candidates=set(relevant))
+                                    candidates=set(relevant), expired=guard.expired)
             if pairs is None:
                 continue
             stats["expanded"] = int(stats.get("expanded", 0)) + 1
             out.extend(frozenset({x}) | pair for pair in pairs)
         return out
 
-    def _result(self, diagnoses: list[frozenset[int]], complete: bool, start: float,
+    def _result(self, group: Group, complete: bool, start: float,
                 calls_before: int, stats: dict[str, float | int], level: int) -> EngineResult:
         stats["sat_calls"] = self.sat_calls - calls_before
-        stats["cardinality"] = min((len(d) for d in diagnoses), default=level)
+        stats["cardinality"] = min((p.cardinality for p in group.products), default=level)
+        stats["size"] = group.size
         stats["seconds"] = time.perf_counter() - start
-        return EngineResult(diagnoses=_sorted(diagnoses), complete=complete, engine=self.name,
-                            stats=stats)
+        return EngineResult(group, complete=complete, engine=self.name, stats=stats)
 
 
 class PlainRc2Engine:
@@ -385,5 +401,5 @@ class PlainRc2Engine:
                 rc2.add_clause([-theory.ab[c] for c in diagnosis])
                 if not diagnosis:
                     break
-        return EngineResult(diagnoses=_sorted(found), complete=complete, engine=self.name,
+        return EngineResult.of(found, complete=complete, engine=self.name,
                             stats={"seconds": time.perf_counter() - start, "maxsat_calls": calls})

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import os
 from pathlib import Path
 from typing import Iterable
 
@@ -14,7 +15,7 @@ from mbd.logic.theory import Theory
 __all__ = ["SHARED", "DXC", "ISCAS", "GENERATED", "needs_shared", "consistent_by_simulation"]
 
 REPO = Path(__file__).resolve().parents[2]
-SHARED = REPO / ".." / "shared" / "benchmarks"
+SHARED = Path(os.environ.get("MBD_BENCHMARKS", REPO / ".." / "shared" / "benchmarks"))
 DXC = SHARED / "dxc"
 ISCAS = SHARED / "iscas85"
 GENERATED = REPO / "bench" / "dxc" / "scenarios"

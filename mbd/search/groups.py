@@ -1,0 +1,154 @@
+"""Ambiguity groups in compact form: a disjoint union of products of alternatives.
+
+A large ambiguity group is mostly made of interchangeable alternatives: in a
+circuit, any gate of a fanout-free region that flips the region's root can
+stand in for the root (see :meth:`mbd.circuits.parallel.FaultSimulator.expand`),
+and faults with the same effect on every observation (equivalent faults, as
+in fault collapsing: Abramovici, Breuer and Friedman, "Digital Systems Testing
+and Testable Design", ch. 4) can stand in for each other.  A :class:`Product`
+holds such a set of diagnoses as one choice per position: the diagnoses are
+the sets made of one component from each choice.  A :class:`Group` is a list
+of products that share no diagnosis, so its size is the sum of the products'
+sizes, exact, and it is expanded only on demand.
+
+Invariants, kept by every constructor here: the choices of a product are
+pairwise disjoint and non-empty (so every pick is a set of ``len(choices)``
+distinct components, and distinct picks are distinct sets), and no two
+products of a group share a diagnosis.
+
+:meth:`Group.of` builds the compact form of any list of diagnoses by merging
+products that differ in one position only: if P and Q agree on every choice
+but the i-th, their i-th choices are disjoint (else P and Q would share a
+diagnosis) and P ∪ Q is the product with the union at position i, which again
+satisfies the invariants.  Merging is repeated until no two products of the
+same length agree on all positions but one.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Iterable, Iterator, Sequence
+
+__all__ = ["Product", "Group"]
+
+
+@dataclass(frozen=True)
+class Product:
+    """The diagnoses made of one component from each choice (choices pairwise disjoint)."""
+
+    choices: tuple[tuple[int, ...], ...]
+
+    @property
+    def size(self) -> int:
+        """How many diagnoses the product holds."""
+        return math.prod(len(choice) for choice in self.choices)
+
+    @property
+    def cardinality(self) -> int:
+        """The size of each of its diagnoses."""
+        return len(self.choices)
+
+    def __iter__(self) -> Iterator[tuple[int, ...]]:
+        """Its diagnoses, as tuples of components in choice order (not sorted)."""
+        return itertools.product(*self.choices)
+
+    @staticmethod
+    def canonical(choices: Iterable[Iterable[int]]) -> "Product":
+        """The product with each choice sorted and the choices in order of their members."""
+        return Product(tuple(sorted(tuple(sorted(set(c))) for c in choices)))
+
+
+@dataclass(frozen=True)
+class Group:
+    """An ambiguity group: products that share no diagnosis."""
+
+    products: tuple[Product, ...] = ()
+
+    @property
+    def size(self) -> int:
+        """The exact number of diagnoses."""
+        return sum(p.size for p in self.products)
+
+    def __len__(self) -> int:
+        return self.size
+
+    def __bool__(self) -> bool:
+        return bool(self.products)
+
+    def __iter__(self) -> Iterator[tuple[int, ...]]:
+        """Every diagnosis once, product by product (no order between them)."""
+        for product in self.products:
+            yield from product
+
+    def sets(self) -> list[frozenset[int]]:
+        """Every diagnosis as a set, unsorted."""
+        return [frozenset(d) for d in self]
+
+    def sorted_sets(self) -> list[frozenset[int]]:
+        """Every diagnosis, sorted by size and then by component index (one sort)."""
+        rows = [tuple(sorted(d)) for d in self]
+        rows.sort(key=lambda r: (len(r), r))
+        return [frozenset(r) for r in rows]
+
+    @staticmethod
+    def of(diagnoses: Iterable[Iterable[int]]) -> "Group":
+        """The compact form of explicit diagnoses (duplicates dropped)."""
+        unique = {frozenset(d) for d in diagnoses}
+        return Group.merged(Product(tuple((c,) for c in sorted(d))) for d in unique)
+
+    @staticmethod
+    def merged(products: Iterable[Product]) -> "Group":
+        """Merge products that agree on every choice but one (they must share no diagnosis).
+
+        Each product is put in canonical form first; then, per length and per
+        position, products whose other choices are equal become one product.
+        """
+        by_length: dict[int, list[Product]] = {}
+        for product in products:
+            canonical = Product.canonical(product.choices)
+            by_length.setdefault(canonical.cardinality, []).append(canonical)
+        out: list[Product] = []
+        for length in sorted(by_length):
+            out.extend(_merge_same_length(by_length[length], length))
+        return Group(tuple(out))
+
+    def restricted(self, limit: int) -> "Group":
+        """At most ``limit`` diagnoses of this group, as a group (whole products first)."""
+        kept: list[Product] = []
+        left = limit
+        for product in self.products:
+            if left <= 0:
+                break
+            if product.size <= left:
+                kept.append(product)
+                left -= product.size
+                continue
+            for pick in itertools.islice(iter(product), left):
+                kept.append(Product(tuple((c,) for c in pick)))
+            left = 0
+        return Group(tuple(kept))
+
+
+def _merge_same_length(products: Sequence[Product], length: int) -> list[Product]:
+    current = list(products)
+    changed = True
+    while changed and len(current) > 1:
+        changed = False
+        for position in range(length):
+            buckets: dict[tuple[tuple[int, ...], ...], list[Product]] = {}
+            for product in current:
+                key = product.choices[:position] + product.choices[position + 1:]
+                buckets.setdefault(key, []).append(product)
+            if len(buckets) == len(current):
+                continue
+            changed = True
+            current = []
+            for key, members in buckets.items():
+                if len(members) == 1:
+                    current.append(members[0])
+                    continue
+                union = tuple(sorted(itertools.chain.from_iterable(m.choices[position] for m in members)))
+                current.append(Product.canonical((*key, union)))
+    return current
