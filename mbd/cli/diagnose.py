@@ -28,6 +28,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.add_argument("--engine", choices=ENGINES, default="auto")
     parser.add_argument("--timeout", type=positive_float, default=None, metavar="S",
                         help="seconds; past it the best answer so far is reported with complete false")
+    parser.add_argument("--max-diagnoses", type=non_negative_int, default=None, metavar="N",
+                        help="list at most N diagnoses (the size and groups still cover all)")
     parser.add_argument("--format", choices=("text", "json"), default="text")
     parser.set_defaults(handler=run)
 
@@ -40,9 +42,9 @@ def run(args: argparse.Namespace) -> int:
         observations, all_minimal=args.all_minimal, max_card=args.max_card, timeout=args.timeout, validated=True
     )
     if args.format == "json":
-        print_json(result.to_json())
+        print_json(result.to_json(args.max_diagnoses))
     else:
-        render_text(result, args.all_minimal)
+        render_text(result, args.all_minimal, args.max_diagnoses)
     return result.exit_status
 
 
@@ -50,16 +52,22 @@ def _set(names: list[str]) -> str:
     return "{" + ", ".join(names) + "}"
 
 
-def render_text(result: DiagnosisResult, all_minimal: bool = False) -> None:
+def render_text(result: DiagnosisResult, all_minimal: bool = False, max_diagnoses: int | None = None) -> None:
     out = console()
     kind = "minimal" if all_minimal else "minimum-cardinality"
     if result.consistent:
         out.print(f"[bold green]{escape(result.model)}: no fault[/] - the observations agree with the model.")
-    elif result.diagnoses:
-        n = len(result.diagnoses)
+    elif result.found:
+        n = result.size
         out.print(f"[bold red]{escape(result.model)}: fault diagnosed[/] - {n} {kind} diagnos{'is' if n == 1 else 'es'}:")
-        for diagnosis in result.diagnoses:
+        shown = result.expand(max_diagnoses)
+        for diagnosis in shown:
             out.print(f"  {escape(_set(diagnosis))}")
+        if len(shown) < n:
+            out.print(f"  ... {n - len(shown)} more, in {len(result.groups)} groups "
+                      "(one name from each choice):")
+            for choices in result.groups:
+                out.print("  " + escape(" x ".join("{" + " | ".join(c) + "}" for c in choices)))
     else:
         out.print(f"[bold yellow]{escape(result.model)}: no diagnosis found[/] within the limits.")
     if result.conflicts:

@@ -14,9 +14,9 @@ Engines by name (the default is chosen per model, in the spirit of networkx's
 
 from __future__ import annotations
 
+import itertools
 import time
-from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Iterator, Mapping, Sequence
 
 from mbd.errors import UsageError
 from mbd.logic.theory import Theory
@@ -24,6 +24,7 @@ from mbd.models.compiler import compile_model
 from mbd.models.model import Model
 from mbd.models.observations import Observations, validate_observations
 from mbd.search.engine import Engine, EngineResult
+from mbd.search.groups import Group
 from mbd.search.hs_dag import HsDagEngine
 
 __all__ = ["Diagnoser", "DiagnosisResult", "diagnose", "ENGINES", "MAXSAT_MIN_COMPONENTS"]
@@ -32,35 +33,108 @@ ENGINES = ("auto", "hs-dag", "maxsat")
 MAXSAT_MIN_COMPONENTS = 40
 
 
-@dataclass
 class DiagnosisResult:
-    """The answer of one diagnosis, in component names (CONTRACTS.md section 4)."""
+    """The answer of one diagnosis, in component names (CONTRACTS.md section 4).
 
-    model: str
-    consistent: bool
-    diagnoses: list[list[str]]
-    conflicts: list[list[str]]
-    complete: bool
-    engine: str
-    stats: dict[str, float | int] = field(default_factory=dict)
+    The diagnoses are held as a compact group (:class:`mbd.search.groups.Group`:
+    a disjoint union of products of interchangeable components) and expanded
+    only on demand:
+
+    - ``size``: the exact number of diagnoses;
+    - ``groups``: the products, each a list of choices (sorted lists of names);
+      its diagnoses are the sets made of one name from each choice;
+    - ``diagnoses``: every diagnosis, sorted by size and then by names (the
+      contract's order), expanded and sorted once, on first use;
+    - ``iter_diagnoses()``: every diagnosis in the groups' order, without
+      sorting, for paging through a large group;
+    - ``expand(limit)``: at most ``limit`` diagnoses, in the contract's order
+      when they are all of them, else the first ``limit`` in the groups' order.
+    """
+
+    def __init__(self, model: str, consistent: bool, group: Group, names: Sequence[str],
+                 rank: Sequence[int], conflicts: list[list[str]], complete: bool, engine: str,
+                 stats: dict[str, float | int]) -> None:
+        self.model = model
+        self.consistent = consistent
+        self.conflicts = conflicts
+        self.complete = complete
+        self.engine = engine
+        self.stats = stats
+        self._group = group
+        self._names = names
+        self._rank = rank
+        self._expanded: list[list[str]] | None = None
+
+    @property
+    def size(self) -> int:
+        """The exact number of diagnoses."""
+        return self._group.size
+
+    @property
+    def groups(self) -> list[list[list[str]]]:
+        """The diagnoses as products: each a list of choices, each a sorted list of names."""
+        names, rank = self._names, self._rank
+        return [[[names[c] for c in sorted(choice, key=rank.__getitem__)] for choice in product.choices]
+                for product in self._group.products]
+
+    @property
+    def diagnoses(self) -> list[list[str]]:
+        """Every diagnosis, sorted by size and then by names (expanded on first use)."""
+        if self._expanded is None:
+            self._expanded = self._sorted(self._group)
+        return self._expanded
+
+    def _sorted(self, group: Group) -> list[list[str]]:
+        # One sort of rank tuples: a rank is a name's position in name order, so comparing
+        # rank tuples compares the sorted name lists; names are looked up, never compared.
+        rank = self._rank
+        by_name = sorted(range(len(self._names)), key=rank.__getitem__)
+        ordered = [self._names[c] for c in by_name]
+        rows: list[tuple[int, ...]] = []
+        for product in group.products:
+            choices = [[rank[c] for c in choice] for choice in product.choices]
+            rows.extend(tuple(sorted(pick)) for pick in itertools.product(*choices))
+        rows.sort(key=lambda r: (len(r), r))
+        return [[ordered[r] for r in row] for row in rows]
+
+    def iter_diagnoses(self) -> Iterator[list[str]]:
+        """Every diagnosis once, in the groups' order (each one's names unsorted)."""
+        names = self._names
+        for pick in self._group:
+            yield [names[c] for c in pick]
+
+    def expand(self, limit: int | None = None) -> list[list[str]]:
+        """At most ``limit`` diagnoses (all when None), sorted as ``diagnoses`` is."""
+        if limit is None or self.size <= limit:
+            return self.diagnoses
+        return self._sorted(self._group.restricted(limit))
 
     @property
     def found(self) -> bool:
         """True when at least one diagnosis was found."""
-        return bool(self.diagnoses)
+        return bool(self._group)
 
     @property
     def exit_status(self) -> int:
         """0 no fault, 1 fault diagnosed, 3 no diagnosis within the limits."""
         if self.consistent:
             return 0
-        return 1 if self.diagnoses else 3
+        return 1 if self._group else 3
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self, max_diagnoses: int | None = None) -> dict[str, Any]:
+        """The contract's object, with ``size`` and ``groups`` beside ``diagnoses``.
+
+        ``diagnoses`` holds every diagnosis, or with ``max_diagnoses`` at most
+        that many (see :meth:`expand`); ``size`` and ``groups`` always describe
+        the whole group.
+        """
         return {
             "model": self.model,
             "consistent": self.consistent,
-            "diagnoses": self.diagnoses,
+            "diagnoses": self.expand(max_diagnoses),
+            "size": self.size,
+            "groups": [{"size": product.size, "choices": choices}
+                       for product, choices in zip(self._group.products, self.groups)],
             "conflicts": self.conflicts,
             "complete": self.complete,
             "engine": self.engine,
@@ -91,6 +165,8 @@ class Diagnoser:
         self.model_name = self.theory.name
         self.engine_name = self._choose(engine)
         self.engine: Engine = self._build(self.engine_name, prover)
+        self._ranks: list[int] | None = None
+        self._rank()
         self.compile_seconds = time.perf_counter() - started
 
     def _choose(self, engine: str) -> str:
@@ -144,23 +220,36 @@ class Diagnoser:
         result: EngineResult = self.engine.diagnose(
             obs, all_minimal=all_minimal, max_card=max_card, deadline=deadline
         )
-        seconds = time.perf_counter() - started
-        diagnoses = _names(self.theory, result.diagnoses)
-        consistent = diagnoses == [[]]
+        group = result.group
+        consistent = group.size == 1 and group.products[0].cardinality == 0
         stats: dict[str, float | int] = {"checks": int(result.stats.get("checks", 0))}
         stats.update({k: v for k, v in result.stats.items() if k not in ("checks", "seconds")})
-        stats["seconds"] = round(seconds, 6)
+        stats["size"] = group.size
         stats["compile_seconds"] = round(self.compile_seconds, 6)
-        return DiagnosisResult(
+        answer = DiagnosisResult(
             model=self.model_name,
             consistent=consistent,
-            diagnoses=diagnoses,
+            group=group,
+            names=self.theory.components,
+            rank=self._rank(),
             conflicts=_names(self.theory, result.conflicts),
             complete=result.complete,
             engine=result.engine or self.engine_name,
             stats=stats,
         )
+        stats["seconds"] = round(time.perf_counter() - started, 6)  # the whole call
+        return answer
 
+    def _rank(self) -> list[int]:
+        """Each component's position in name order (computed once per theory)."""
+        if self._ranks is None:
+            names = self.theory.components
+            order = sorted(range(len(names)), key=names.__getitem__)
+            ranks = [0] * len(names)
+            for position, component in enumerate(order):
+                ranks[component] = position
+            self._ranks = ranks
+        return self._ranks
 
 def diagnose(model: Model | Theory, observations: Mapping[str, Any], **options: Any) -> DiagnosisResult:
     """Compile and diagnose in one call (use :class:`Diagnoser` to diagnose many times)."""

@@ -126,11 +126,11 @@ def test_a_passed_deadline_returns_incomplete_without_error() -> None:
 
 def test_triple_fault_groups_in_c880_equal_the_plain_rc2_groups() -> None:
     """Cardinality 3 on a real circuit: SAT over region roots, member expansion, region expansion."""
-    from pathlib import Path
-
     from mbd.formats.dxc import read_system
 
-    system = Path(__file__).resolve().parents[2] / ".." / "shared" / "benchmarks" / "dxc" / "systems" / "c880.xml"
+    from .helpers import DXC
+
+    system = DXC / "systems" / "c880.xml"
     if not system.is_file():
         pytest.skip("../shared/benchmarks is not present")
     model = read_system(str(system))
