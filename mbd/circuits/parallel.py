@@ -36,7 +36,7 @@ from typing import Callable, Mapping, Sequence
 from mbd.circuits.netlist import Circuit, Step
 from mbd.search.groups import Product
 
-__all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET"]
+__all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET", "SWAP_LANE_BATCH"]
 
 #: The observed driven nets and their values: (atom, value) pairs.
 Checks = Sequence[tuple[int, bool]]
@@ -44,6 +44,8 @@ Checks = Sequence[tuple[int, bool]]
 _LANE_LIMIT = 1 << 18
 #: Above this many lanes in all, two-gate diagnosis is left to SAT (measured crossover).
 PAIR_LANE_BUDGET = 1 << 22
+#: Lanes per simulation when trying swaps.
+SWAP_LANE_BATCH = 1 << 16
 
 
 def _mask(lanes: list[int], width: int) -> int:
@@ -285,6 +287,55 @@ class FaultSimulator:
             a, b = rows[i], cols[j]
             if a != b:
                 out.append(frozenset((a, b)))
+        return out
+
+    # -- swaps at minimum cardinality ---------------------------------------------------
+    def swaps(self, ctx: _Context, tops: Sequence[frozenset[int]], candidates: Sequence[int],
+              lane_batch: int = SWAP_LANE_BATCH) -> list[frozenset[int]]:
+        """Every diagnosis T - {r} + {c} for T in ``tops``, r in T, c in ``candidates``.
+
+        Valid when every T is a minimum-cardinality diagnosis (cardinality k):
+        a set of k gates whose flip simulation reproduces every observation is
+        a diagnosis (that simulation is a model of it), of cardinality k, so
+        minimum; and every minimum-cardinality diagnosis is found by its flip
+        simulation (see the module docstring).  One lane per (T, r, c), tops
+        packed side by side in simulations of at most ``lane_batch`` lanes.
+        """
+        cands = list(candidates)
+        m = len(cands)
+        out: list[frozenset[int]] = []
+        if not tops or not m:
+            return out
+        k = len(tops[0])
+        block = k * m
+        per_batch = max(1, lane_batch // block)
+        column = _mask([i * m for i in range(k)], block)  # lanes (i, 0) for every row i
+        for start in range(0, len(tops), per_batch):
+            chunk = [sorted(t) for t in tops[start:start + per_batch]]
+            width = block * len(chunk)
+            # Candidate j is flipped in the lanes (t, i, j) of every top t (one shift of the
+            # column replicated over the tops: the bit patterns do not overlap), except in
+            # the tops that hold it; a member r of top t is flipped in t's block but its row.
+            columns = column * _mask([t * block for t in range(len(chunk))], width)
+            flips = {c: columns << j for j, c in enumerate(cands)}
+            position = {c: j for j, c in enumerate(cands)}
+            for t, members in enumerate(chunk):
+                base = t * block
+                whole = ((1 << block) - 1) << base
+                for i, r in enumerate(members):
+                    j = position.get(r)
+                    mask = flips.get(r, 0)
+                    if j is not None:
+                        mask ^= column << (base + j)
+                    row = ((1 << m) - 1) << (base + i * m)
+                    flips[r] = mask | (whole & ~row)
+            ok = self._run(ctx, width, flips, {})
+            rests = [[(*members[:i], *members[i + 1:]) for i in range(k)] for members in chunk]
+            for lane in _lanes_set(ok):
+                t, where = divmod(lane, block)
+                i, j = divmod(where, m)
+                # A lane whose c is a member of t simulates k - 1 flips: never a diagnosis.
+                out.append(frozenset((*rests[t][i], cands[j])))
         return out
 
     # -- fanout-free regions -----------------------------------------------------------

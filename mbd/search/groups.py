@@ -29,7 +29,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Iterable, Iterator, Sequence
+from typing import Callable, Iterable, Iterator, Sequence
 
 __all__ = ["Product", "Group"]
 
@@ -57,7 +57,7 @@ class Product:
     @staticmethod
     def canonical(choices: Iterable[Iterable[int]]) -> "Product":
         """The product with each choice sorted and the choices in order of their members."""
-        return Product(tuple(sorted(tuple(sorted(set(c))) for c in choices)))
+        return Product(tuple(sorted([tuple(sorted(c)) for c in choices])))
 
 
 @dataclass(frozen=True)
@@ -99,11 +99,13 @@ class Group:
         return Group.merged(Product(tuple((c,) for c in sorted(d))) for d in unique)
 
     @staticmethod
-    def merged(products: Iterable[Product]) -> "Group":
+    def merged(products: Iterable[Product], expired: Callable[[], bool] | None = None) -> "Group":
         """Merge products that agree on every choice but one (they must share no diagnosis).
 
         Each product is put in canonical form first; then, per length and per
         position, products whose other choices are equal become one product.
+        Every step keeps the group exact, so when ``expired()`` turns true the
+        merging stops where it is.
         """
         by_length: dict[int, list[Product]] = {}
         for product in products:
@@ -111,7 +113,7 @@ class Group:
             by_length.setdefault(canonical.cardinality, []).append(canonical)
         out: list[Product] = []
         for length in sorted(by_length):
-            out.extend(_merge_same_length(by_length[length], length))
+            out.extend(_merge_same_length(by_length[length], length, expired))
         return Group(tuple(out))
 
     def restricted(self, limit: int) -> "Group":
@@ -131,12 +133,15 @@ class Group:
         return Group(tuple(kept))
 
 
-def _merge_same_length(products: Sequence[Product], length: int) -> list[Product]:
+def _merge_same_length(products: Sequence[Product], length: int,
+                       expired: Callable[[], bool] | None) -> list[Product]:
     current = list(products)
     changed = True
     while changed and len(current) > 1:
         changed = False
         for position in range(length):
+            if expired is not None and expired():
+                return current
             buckets: dict[tuple[tuple[int, ...], ...], list[Product]] = {}
             for product in current:
                 key = product.choices[:position] + product.choices[position + 1:]

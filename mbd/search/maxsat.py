@@ -217,7 +217,7 @@ class MaxSatEngine:
             if not tops:  # no two roots explain it, so no two gates do (see expand)
                 return None, 3, True
             products, done = simulator.expand(ctx, tops, root, expired)
-            return Group.merged(products), 2, done
+            return Group.merged(products, expired), 2, done
         finally:
             stats["simulations"] = simulator.simulations - before
 
@@ -301,11 +301,9 @@ class MaxSatEngine:
                 batch = [diagnosis]
                 if expansion is not None and level == 3 and not all_minimal:
                     batch += self._triples_through(diagnosis, expansion, relevant, expanded, stats, guard)
-                for item in batch:
-                    if item not in seen:
-                        seen.add(item)
-                        found.append(item)
-                        self.solver.add_clause([-act] + [-self.ab[c] for c in item])
+                fresh = self._record(batch, seen, found, act)
+                if expansion is not None and not all_minimal:
+                    self._swap_closure(fresh, expansion, relevant, seen, found, act, stats, guard)
             else:
                 if level > limit and not all_minimal and not found:
                     complete = False
@@ -314,12 +312,49 @@ class MaxSatEngine:
             smallest = min(len(x) for x in found)
             tops = [d for d in found if len(d) == smallest]
             products, done = self.simulator.expand(expansion[0], tops, expansion[1], expired)  # type: ignore[arg-type]
-            group = Group.merged(products)
+            group = Group.merged(products, expired)
             complete = complete and done
             stats["top_level"] = len(tops)
         else:
             group = Group.of(found)
         return self._result(group, complete, start, calls_before, stats, level)
+
+    def _record(self, batch: list[frozenset[int]], seen: set[frozenset[int]],
+                found: list[frozenset[int]], act: int) -> list[frozenset[int]]:
+        """Add the new diagnoses of ``batch`` and block them; the new ones."""
+        fresh = []
+        for item in batch:
+            if item not in seen:
+                seen.add(item)
+                found.append(item)
+                fresh.append(item)
+                self.solver.add_clause([-act] + [-self.ab[c] for c in item])
+        return fresh
+
+    def _swap_closure(self, fresh: list[frozenset[int]], expansion: tuple[object, dict[int, int]],
+                      relevant: frozenset[int], seen: set[frozenset[int]], found: list[frozenset[int]],
+                      act: int, stats: dict[str, float | int], guard: _Deadline) -> None:
+        """Every root diagnosis reachable from ``fresh`` by swapping one root at a time.
+
+        Each swap is checked by simulation (:meth:`FaultSimulator.swaps`, exact
+        at minimum cardinality); what it finds is blocked in the solver, so SAT
+        is left to find a diagnosis no swap reaches and to prove none is left.
+        Large ambiguity groups are mostly such swap classes (equivalent faults
+        in different places), found here in one wide simulation per few
+        hundred diagnoses instead of one SAT call each.
+        """
+        simulator = self.simulator
+        if simulator is None:
+            return
+        candidates = sorted(relevant)
+        frontier = fresh
+        while frontier and not guard.expired():
+            step = frontier[:1024]
+            frontier = frontier[1024:]
+            new = self._record(simulator.swaps(expansion[0], step, candidates),  # type: ignore[arg-type]
+                               seen, found, act)
+            stats["swapped"] = int(stats.get("swapped", 0)) + len(new)
+            frontier.extend(new)
 
     def _triples_through(self, diagnosis: frozenset[int], expansion: tuple[object, dict[int, int]],
                          relevant: frozenset[int], expanded: set[int],
