@@ -7,8 +7,9 @@ the launcher serves the same protocol (:mod:`mbd.repair.launcher_protocol`,
 :class:`~mbd.repair.process_control.ActionControl`: a hardware action of kind
 ``query`` is a Zenoh query to the action's key over the same session.
 
-A launcher that does not answer within the call's time, or answers an error,
-raises :class:`mbd.errors.RepairError`.  Every wait is finite and capped
+A launcher that does not answer within the call's time raises
+:class:`mbd.errors.StackUnavailableError`; one that answers an error raises
+:class:`mbd.errors.RepairError`.  Every wait is finite and capped
 (:data:`~mbd.repair.launcher_protocol.MAX_TIMEOUT`).
 """
 
@@ -20,7 +21,7 @@ from typing import Any, Sequence
 
 import zenoh
 
-from mbd.errors import RepairError
+from mbd.errors import RepairError, StackUnavailableError
 from mbd.repair.launcher_protocol import MAX_TIMEOUT, PREFIX, check_timeout, status_from_json
 from mbd.repair.planner import RepairAction
 from mbd.repair.process_control import ComponentStatus
@@ -57,7 +58,7 @@ def ask(session: zenoh.Session, key: str, request: dict[str, Any], timeout: floa
         if "error" in answer:
             raise RepairError(f"{key}: {str(answer['error'])[:300]}")
         return answer
-    raise RepairError(f"nobody answered {key} within {wait:g} s")
+    raise StackUnavailableError(f"nobody answered {key} within {wait:g} s")
 
 
 class ZenohProcessControl:

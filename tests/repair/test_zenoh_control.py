@@ -11,7 +11,7 @@ from typing import Iterator
 import pytest
 import zenoh
 
-from mbd.errors import RepairError
+from mbd.errors import RepairError, StackUnavailableError
 from mbd.repair import (
     LaunchSpec,
     LocalProcessControl,
@@ -134,7 +134,7 @@ def test_status_is_answered_while_the_worker_waits_and_a_full_queue_is_refused(l
 def test_a_launcher_that_does_not_answer_is_a_repair_error_within_the_call_time(client):
     remote = ZenohProcessControl(client, prefix="nobody/here", timeout=0.5)
     started = time.monotonic()
-    with pytest.raises(RepairError, match="nobody answered"):
+    with pytest.raises(StackUnavailableError, match="nobody answered"):
         remote.components()
     assert time.monotonic() - started < 3.0
     with pytest.raises(RepairError):
