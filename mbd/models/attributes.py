@@ -126,7 +126,7 @@ class Attributes:
                 return default
             raise self.error(f"{self.what} needs the attribute {name!r}")
         body = raw[1:] if raw[:1] in "+-" else raw
-        value = int(raw) if body.isascii() and body.isdigit() else None
+        value = int(raw) if body.isascii() and body.isdigit() and len(body) <= 18 else None
         if value is None or (minimum is not None and value < minimum):
             least = f" of at least {minimum}" if minimum is not None else ""
             raise self.error(f"{name} must be a whole number{least}, not {raw!r}")
