@@ -4,10 +4,12 @@ Every method call, launcher operation and fault hook of the stack is a Zenoh que
 whose payload is a JSON object and whose answer is a JSON object.  This module is
 the only place that speaks that protocol.
 
-The error shape.  A request that fails is answered with Zenoh's *error* reply
-(``query.reply_err``) whose payload is ``{"error": "<one-line message>"}``; a request
-that succeeds with an ordinary reply holding the handler's object.  The calling
-side turns an error reply into :class:`RequestError` and nothing else.
+The error shape, the launcher's (:mod:`mbd.repair.zenoh_server`) everywhere: a
+request that fails is answered ``{"error": "<one-line message>"}``, a request that
+succeeds with the handler's object.  The calling side is
+:func:`mbd.repair.zenoh_control.ask` (the supervisor's launcher client), which
+:func:`call` wraps: an error answer (or Zenoh's error reply) becomes
+:class:`RequestError` and nothing else.
 
 The serving side, :class:`RequestServer`, guards the owner against any one request
 (the habit of Erlang/OTP's ``gen_server``: a bad request is the caller's problem, the
@@ -47,8 +49,9 @@ from typing import Any, Callable, Mapping
 
 import zenoh
 
-from mbd.errors import MbdError
+from mbd.errors import MbdError, StackUnavailableError
 from mbd.formats import strict_json
+from mbd.repair.zenoh_control import ask
 
 __all__ = [
     "MAX_REQUEST_BYTES",
@@ -224,7 +227,7 @@ class RequestServer:
     def _refuse(self, query: zenoh.Query, message: str) -> None:
         self.refused += 1
         try:
-            query.reply_err(json.dumps({"error": _one_line(message)}))
+            query.reply(query.key_expr, json.dumps({"error": _one_line(message)}))
         except zenoh.ZError:
             pass
         finally:
@@ -280,7 +283,7 @@ class RequestServer:
 
     def _reply_error(self, query: zenoh.Query, message: str) -> None:
         self.failed += 1
-        query.reply_err(json.dumps({"error": _one_line(message)}))
+        query.reply(query.key_expr, json.dumps({"error": _one_line(message)}))
 
     def close(self) -> None:
         """Undeclare every key, refuse what is queued, stop the worker."""
@@ -330,16 +333,6 @@ def _decode_answer(key: str, payload: zenoh.ZBytes | None) -> dict[str, Any]:
         raise RequestError(f"{key} answered with something that is not an answer: {error}", key) from None
 
 
-def _error_message(key: str, payload: zenoh.ZBytes | None) -> str:
-    data = _payload_bytes(payload)[:MAX_REPLY_BYTES]
-    try:
-        value = parse_request(data, MAX_REPLY_BYTES, MAX_DEPTH)
-        message = str(value.get("error", value))
-    except BadRequest:
-        message = data.decode("utf-8", "replace")
-    return _one_line(message)
-
-
 def call(session: zenoh.Session, key: str, request: Mapping[str, Any], timeout: float) -> dict[str, Any]:
     """Send ``request`` to ``key`` and wait at most ``timeout`` seconds for the answer.
 
@@ -348,16 +341,13 @@ def call(session: zenoh.Session, key: str, request: Mapping[str, Any], timeout: 
     timeout or request this side refuses to send.
     """
     wait = check_timeout(timeout)
-    payload = _encode(key, request)
-    error: RequestError | None = None
-    for reply in session.get(key, payload=payload, timeout=wait):
-        if reply.ok is not None:
-            return _decode_answer(key, reply.ok.payload)
-        if reply.err is not None and error is None:
-            error = RequestError(_error_message(key, reply.err.payload), key)
-    if error is not None:
-        raise error
-    raise RequestError(f"nothing answered {key} within {wait:g} s", key, answered=False)
+    _encode(key, request)
+    try:
+        return ask(session, key, dict(request), wait)
+    except StackUnavailableError as error:
+        raise RequestError(error.message, key, answered=False) from None
+    except MbdError as error:
+        raise RequestError(error.message.removeprefix(f"{key}: "), key) from None
 
 
 def call_nowait(
@@ -382,7 +372,8 @@ def call_nowait(
             answer = _decode_answer(key, reply.ok.payload)
         except RequestError:
             return
-        on_answer(answer)
+        if "error" not in answer:
+            on_answer(answer)
 
     session.get(key, handler=handler, payload=payload, timeout=wait)
 

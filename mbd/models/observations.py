@@ -1,4 +1,4 @@
-"""Observation files (CONTRACTS.md section 2) and their validation against a theory.
+"""Observation files (docs/contracts.md section 2) and their validation against a theory.
 
 ``{"observations": {"correct(MotionDelta)": false, "a": 3}}``: booleans for
 propositional atoms, numbers for value ports.  An atom the model lacks is an
@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 from mbd.errors import ObservationError, quoted
 from mbd.formats import strict_json
-from mbd.formats.input_file import read_input_text
+from mbd.formats.files import plain_name, read_text
 from mbd.logic.rules import canonical_atom
 from mbd.logic.theory import Theory
 
@@ -89,13 +89,13 @@ def validate_observations(
 def load_observations(path: str | os.PathLike[str], theory: Theory) -> Observations:
     """Read and validate an observation file (JSON, or a DXC ``.scn``)."""
     source = str(path)
-    if source.lower().endswith(".scn"):
+    if plain_name(source).lower().endswith(".scn"):
         from mbd.formats.dxc import check_sensors, read_scenario_file
 
         scenario = read_scenario_file(source)
         check_sensors(scenario, theory.index)  # an unknown sensor is named with its line
         return validate_observations(scenario.observations, theory, source)
-    text = read_input_text(path, "an observation file", ObservationError)
+    text = read_text(path, "observation file", ObservationError)
     try:
         data = strict_json.loads(text, source, ObservationError, object_pairs_hook=_no_duplicates)
     except _DuplicateKey as exc:

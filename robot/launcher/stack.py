@@ -7,7 +7,7 @@ stack's endpoint and CAN port and a readiness rule (its liveliness token
 :class:`~mbd.repair.local_process.LocalProcessControl`, starting each component
 after everything it depends on (strong or weak; seed Section 6.5) in the
 lexicographically smallest such order; components with nothing between them
-start together (:func:`start_waves`).  The simulator is hardware, not a SAM
+start together (:func:`mbd.models.dependencies.start_waves`).  The simulator is hardware, not a SAM
 component: the stack starts it first and stops it last.  The process control is
 served over Zenoh (:mod:`robot.launcher.server`) for supervisors elsewhere.
 """
@@ -25,54 +25,23 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-import networkx as nx
 import zenoh
 
-from mbd.errors import RepairError
-from mbd.models.model import Model
+from mbd.errors import RepairError, StackUnavailableError
+from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
-from mbd.repair.local_process import LocalProcessControl
+from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent
+from observers.session import free_port
 from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV, SIMULATION_ENV
 from robot.launcher.server import ProcessControlServer
 from robot.transport import open_router, stack_endpoint
+from sam_models import model_path
 
-__all__ = ["DEFAULT_MODEL", "Stack", "start_order", "start_waves", "free_port"]
+__all__ = ["DEFAULT_MODEL", "Stack"]
 
-DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "sam_models" / "msl.xml"
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that is free right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
-
-
-def start_order(model: Model, components: Sequence[str]) -> list[str]:
-    """``components`` ordered so each starts after those it depends on; lexicographically smallest."""
-    graph: nx.DiGraph = nx.DiGraph()
-    graph.add_nodes_from(components)
-    for dep in model.dependencies:
-        if dep.component in graph and dep.on in graph:
-            graph.add_edge(dep.on, dep.component)
-    return list(nx.lexicographical_topological_sort(graph))
-
-
-def start_waves(model: Model, order: Sequence[str]) -> list[list[str]]:
-    """``order`` cut into waves: each component in the first wave after everything it depends on.
-
-    The components of one wave are started together and waited for together, so a
-    wave starts only once every component it depends on is ready (seed Section 6.5).
-    """
-    wave_of: dict[str, int] = {}
-    for component in order:
-        before = [wave_of[d.on] for d in model.dependencies if d.component == component and d.on in wave_of]
-        wave_of[component] = 1 + max(before, default=-1)
-    waves: list[list[str]] = [[] for _ in range(1 + max(wave_of.values(), default=-1))]
-    for component in order:
-        waves[wave_of[component]].append(component)
-    return waves
+#: The live robot stack's model, shipped as package data.
+DEFAULT_MODEL = model_path("msl.xml")
 
 
 class _Tokens:
@@ -120,7 +89,8 @@ class Stack:
         if not specs:
             raise RepairError("the model has no <launch> elements", str(self.model_path))
         self.specs = [self._adapt(spec) for spec in specs]
-        self.order = start_order(self.model, [s.component for s in self.specs])
+        check_acyclic(self.model)
+        self.order = list(start_order(self.model, [s.component for s in self.specs]))
 
     def _adapt(self, spec: LaunchSpec) -> LaunchSpec:
         env = {**spec.env, ENDPOINT_ENV: self.endpoint, CAN_PORT_ENV: str(self.can_port), SIMULATION_ENV: "1"}
@@ -134,7 +104,10 @@ class Stack:
 
     # -- life cycle --------------------------------------------------------
     def start(self, timeout: float = 40.0) -> None:
-        """Start the hub, the simulator and every component in order; raise RepairError on failure."""
+        """Start the hub, the simulator and every component in order.
+
+        Raises :class:`StackUnavailableError` when a part does not come up in time.
+        """
         deadline = time.monotonic() + timeout
         try:
             self.session = open_router(self.endpoint)
@@ -148,7 +121,7 @@ class Stack:
                     left = max(0.5, deadline - time.monotonic())
                     if not self.control.wait_ready(component, min(left, self.control.spec(component).ready_timeout)):
                         status = self.control.status(component)
-                        raise RepairError(f"{component} did not become ready ({status.state} {status.detail})".strip())
+                        raise StackUnavailableError(f"{component} did not become ready ({status.state} {status.detail})".strip())
             self.server = ProcessControlServer(self.session, self.control)
         except BaseException:
             self.stop()
@@ -160,7 +133,7 @@ class Stack:
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             log = open(self.log_dir / "sim.log", "ab")  # type: ignore[assignment]
-        self.sim = subprocess.Popen(
+        self.sim = popen_dying_with_parent(  # the simulator dies with the launcher, as every service does
             [sys.executable, "-m", "robot.sim", "--endpoint", self.endpoint, "--can-port", str(self.can_port)],
             env=env,
             stdin=subprocess.DEVNULL,
@@ -170,13 +143,13 @@ class Stack:
         )
         while time.monotonic() < deadline:
             if self.sim.poll() is not None:
-                raise RepairError(f"the simulator exited with status {self.sim.returncode}")
+                raise StackUnavailableError(f"the simulator exited with status {self.sim.returncode}")
             try:
                 with socket.create_connection(("127.0.0.1", self.can_port), timeout=0.5):
                     return
             except OSError:
                 time.sleep(0.05)
-        raise RepairError(f"the simulator's CAN server did not listen on port {self.can_port}")
+        raise StackUnavailableError(f"the simulator's CAN server did not listen on port {self.can_port}")
 
     def stop(self) -> None:
         """Stop every component (reverse start order), then the simulator and the hub."""

@@ -117,7 +117,7 @@ def _shipped(pattern: str) -> list[tuple[str, bytes]]:
 CORPUS: dict[str, list[tuple[str, bytes]]] = {
     "model": _shipped("*.xml") + [("hardware.xml", (REPO / "mbd" / "library" / "hardware.xml").read_bytes())],
     "include": [("parts.xml", (REPO / "mbd" / "library" / "hardware.xml").read_bytes())],
-    "observations": _shipped("obs/polybox.json") + _shipped("obs/can_deadlock.json") + _shipped("obs/blocked_vision.json"),
+    "observations": [f for n in ("can_deadlock", "healthy", "laser_dead", "mo_deadlock") for f in _shipped(f"obs/{n}.json")],
     "bench": [("c17.bench", C17_BENCH.encode())],
     "dxc-catalog": [("t.xml", DXC_CATALOG.encode())],
     "dxc-scenario": [("t.scn", DXC_SCENARIO.encode())],

@@ -24,9 +24,13 @@ def with_declarations(*decls):
     return model
 
 
-def test_model_without_repair_element_has_the_empty_policy():
+def test_model_without_repair_element_has_the_default_restart_budget():
+    from mbd.repair import DEFAULT_BUDGET, DEFAULT_POLICY
+
     policy = parse_policy(figure_6_4())
-    assert policy == RepairPolicy()
+    assert policy == DEFAULT_POLICY and policy != RepairPolicy()
+    assert policy.budget("MO") == Budget(DEFAULT_BUDGET.restarts, DEFAULT_BUDGET.within, "MO")
+    assert RepairPolicy().budget("MO") is None
     assert policy.stop_timeout("MO") is None and policy.ready_timeout("MO", 7.0) == 7.0
 
 
@@ -57,15 +61,24 @@ def test_full_repair_element_is_read():
         (decl("budget", 51, restarts="-1", within_s="60"), "restarts must be a whole number"),
         (decl("budget", 51, restarts="two", within_s="60"), "restarts must be a whole number"),
         (decl("budget", 51, restarts="2", within_s="0"), "within-s must be a positive number"),
-        (decl("budget", 51, restarts="2"), "needs a within-s"),
+        (decl("budget", 51, restarts="2"), "needs the attribute 'within-s'"),
         (decl("budget", 51, component="XX", restarts="2", within_s="3"), "'XX'"),
         (decl("budget", 51, restarts="2", within_s="3", period="4"), "unknown attribute 'period'"),
-        (decl("stop", 51, component="MO", timeout_s="soon"), "timeout-s must be a positive number"),
+        (decl("stop", 51, component="MO", timeout_s="soon"), "timeout-s must be a number of seconds, 0 or more"),
         (decl("start", 51, ready_timeout_s="0"), "ready-timeout-s must be a positive"),
         (decl("safe-action", 51, kind="explode"), "kind must be one of"),
         (decl("safe-action", 51, kind="stop"), "needs components"),
         (decl("safe-action", 51, kind="stop", components="MO NOPE"), "'NOPE'"),
         (decl("restart", 51), "may hold <budget>"),
+        (decl("budget", 51, restarts="\u00b2", within_s="60"), "restarts must be a whole number"),
+        (decl("action", 51, kind="query", key="a/b"), "needs a component or a type"),
+        (decl("action", 51, type="warp-drive", kind="query", key="a/b"), "no component of the model has"),
+        (decl("action", 51, component="MO", kind="reboot"), "kind must be one of"),
+        (decl("action", 51, component="MO", kind="query"), "needs a Zenoh key"),
+        (decl("action", 51, component="MO", kind="query", key="a b"), "needs a Zenoh key"),
+        (decl("action", 51, component="MO", kind="query", key="a/b", payload="[1]"), "payload must be a JSON"),
+        (decl("action", 51, component="MO", kind="safe-stop", key="a/b"), "takes no key"),
+        (decl("action", 51, component="MO", kind="safe-stop"), "needs a <safe-action>"),
     ],
 )
 def test_bad_repair_children_are_errors_naming_file_and_line(child, message):
@@ -115,7 +128,7 @@ def test_launch_readiness_by_command():
 @pytest.mark.parametrize(
     "attributes, message",
     [
-        ({"command": "sleep 9"}, "needs a component"),
+        ({"command": "sleep 9"}, "needs the attribute 'component'"),
         ({"component": "NOPE", "command": "sleep 9"}, "'NOPE'"),
         ({"component": "MO"}, "needs a command"),
         ({"component": "MO", "command": "sleep 'unclosed"}, "does not parse"),
