@@ -1,7 +1,9 @@
 """The exception hierarchy of mbd.
 
 Every error a user can cause is an :class:`MbdError`.  The command line turns one
-into a single line on stderr (``file:line: message``) and exit status 2.
+into a single line on stderr (``file:line: message``) and its ``exit_status``: 2
+for bad input, 4 for :class:`StackUnavailableError` (the system to supervise does
+not answer, which is not bad input).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ __all__ = [
     "ObservationError",
     "UsageError",
     "RepairError",
+    "StackUnavailableError",
     "format_location",
 ]
 
@@ -47,6 +50,9 @@ class MbdError(Exception):
         self.line = line
         self.column = column
 
+    #: The command line's exit status for this error.
+    exit_status: int = 2
+
     def __str__(self) -> str:
         text = " ".join(self.message.split())  # always one line
         if self.source is None and self.line is None:
@@ -72,3 +78,10 @@ class UsageError(MbdError):
 
 class RepairError(MbdError):
     """A repair policy or launch description is invalid."""
+
+
+class StackUnavailableError(MbdError):
+    """The stack to supervise does not answer (no router on the endpoint, no launcher):
+    exit status 4."""
+
+    exit_status = 4

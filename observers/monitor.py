@@ -153,6 +153,27 @@ class Monitor:
         """The observations that are not unknown (what a diagnosis can use)."""
         return {atom: value for atom, value in self.values.items() if value is not None}
 
+    def settle_times(self) -> dict[str, float]:
+        """Per atom, the longest time its observers take to report a change in what they
+        watch: latency, then ``debounce`` evaluations a tick apart, then one tick of the
+        monitor's own loop.  The supervisor's adaptive stable window
+        (:mod:`mbd.supervision.window`) waits for the slowest atom that could still change."""
+        times: dict[str, float] = {}
+        for observer in self.observers:
+            if observer in self.disabled_set:
+                continue
+            need = observer.latency() + (observer.debounce + 1) * self.tick
+            for atom in observer.atoms:
+                times[atom] = max(times.get(atom, 0.0), need)
+        return times
+
+    def grace_until(self) -> float:
+        """When the last observer's start-up grace ends (observations before it are no verdicts)."""
+        if self.started_at is None:
+            return float("inf")
+        grace = max((o.grace_ms for o in self.active), default=0.0)
+        return self.started_at + grace / 1000.0
+
     def _disable(self, observer: Observer, stage: str, problem: BaseException) -> None:
         reason = f"{type(problem).__name__}: {problem}"
         self.disabled[observer.name] = reason

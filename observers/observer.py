@@ -354,6 +354,12 @@ class Observer:
         """
         return float("-inf")
 
+    def latency(self) -> float:
+        """Seconds from a change in what the observer watches to the first raw reading
+        that shows it, before debounce (the supervisor's adaptive stable window is built
+        from these).  The base: read at every evaluation, so no latency of its own."""
+        return 0.0
+
     def own(self, declaration: Any) -> Any:
         """Keep a Zenoh declaration (subscriber, token, ...) for :meth:`shutdown` to undeclare."""
         self.__dict__.setdefault("_declarations", []).append(declaration)

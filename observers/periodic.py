@@ -48,6 +48,10 @@ class EveryPeriod(Observer):
             verdict = now <= last + self.period
         return {atom: verdict for atom in self.atoms}
 
+    def latency(self) -> float:
+        """A stop shows once a whole period passed without an event."""
+        return self.period
+
     def next_change(self, now: float) -> float:
         base = self.last_at if self.last_at is not None else self.started_at
         if base is None:

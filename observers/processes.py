@@ -49,16 +49,24 @@ class ProcessInfo:
 class ProcessTable:
     """A snapshot of the live processes, shared by every observer in a process.
 
-    Scanning the process table costs milliseconds; observers that scan within
-    ``max_age`` seconds of each other share one scan.  Zombies (killed but not yet
-    reaped) and the calling process itself are left out.
+    Observers that scan within ``max_age`` seconds of each other share one scan.
+    A scan lists the pids (cheap) and reads the name and command line only of
+    processes it has not seen before, or saw while they were younger than
+    ``young`` seconds (a child between ``fork`` and ``exec`` still shows its
+    parent's command line); reading every command line every time cost tens of
+    milliseconds per scan on a machine with a hundred processes.  Zombies (killed
+    but not yet reaped) are left out by the observers that match a process
+    (:meth:`alive`), so the status of only those is read; the calling process
+    itself is left out.
     """
 
-    def __init__(self, max_age: float = 0.1) -> None:
+    def __init__(self, max_age: float = 0.1, young: float = 2.0) -> None:
         self.max_age = max_age
+        self.young = young
         self._lock = threading.Lock()
         self._taken = float("-inf")
         self._processes: tuple[ProcessInfo, ...] = ()
+        self._known: dict[int, tuple[float, ProcessInfo]] = {}  # pid -> (created, info) read when old enough
 
     def snapshot(self) -> tuple[ProcessInfo, ...]:
         with self._lock:
@@ -68,17 +76,41 @@ class ProcessTable:
                 self._taken = time.monotonic()
             return self._processes
 
-    @staticmethod
-    def _scan() -> list[ProcessInfo]:
+    def _scan(self) -> list[ProcessInfo]:
         me = os.getpid()
+        known = self._known
         found: list[ProcessInfo] = []
-        for process in psutil.process_iter(["pid", "name", "cmdline", "status"]):
-            info = process.info
-            if info["pid"] == me or info.get("status") == psutil.STATUS_ZOMBIE:
+        pids = psutil.pids()
+        alive = set(pids)
+        for pid in [p for p in known if p not in alive]:
+            del known[pid]
+        wall = time.time()
+        for pid in pids:
+            if pid == me:
                 continue
-            cmdline = info.get("cmdline") or []
-            found.append(ProcessInfo(info["pid"], info.get("name") or "", " ".join(cmdline)))
+            cached = known.get(pid)
+            if cached is not None:
+                found.append(cached[1])
+                continue
+            try:
+                process = psutil.Process(pid)
+                with process.oneshot():
+                    created = process.create_time()
+                    info = ProcessInfo(pid, process.name() or "", " ".join(process.cmdline() or []))
+            except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess):
+                continue
+            if wall - created >= self.young:
+                known[pid] = (created, info)
+            found.append(info)
         return found
+
+    @staticmethod
+    def alive(pid: int) -> bool:
+        """The process exists and is not a zombie."""
+        try:
+            return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+        except (psutil.NoSuchProcess, psutil.AccessDenied):
+            return False
 
 
 #: The table every process and resources observer shares.
@@ -99,8 +131,10 @@ class MatchingProcesses:
     def pids(self, table: ProcessTable = PROCESS_TABLE) -> list[int]:
         search = self.pattern.search
         if self.match == "name":
-            return [p.pid for p in table.snapshot() if search(p.name)]
-        return [p.pid for p in table.snapshot() if search(p.cmdline)]
+            found = [p.pid for p in table.snapshot() if search(p.name)]
+        else:
+            found = [p.pid for p in table.snapshot() if search(p.cmdline)]
+        return [pid for pid in found if table.alive(pid)]
 
 
 class ProcessObserver(Observer):
@@ -139,6 +173,10 @@ class ProcessObserver(Observer):
         self.running = self.scan()
         verdict = len(self.running) == self.count
         return {atom: verdict for atom in self.atoms}
+
+    def latency(self) -> float:
+        """The process table is read once a period."""
+        return self.period
 
     def next_change(self, now: float) -> float:
         return self.last_scan + self.period if self.last_scan is not None else float("-inf")

@@ -103,6 +103,10 @@ class ResourcesObserver(Observer):
             verdict = True
         return {atom: verdict for atom in self.atoms}
 
+    def latency(self) -> float:
+        """Sampled once a period."""
+        return self.period
+
     def next_change(self, now: float) -> float:
         if self.last_sample_at is None:
             return float("-inf")

@@ -123,6 +123,21 @@ class ValueObserver(Observer):
             return {self.atoms[0]: None}
         return {}
 
+    def latency(self) -> float:
+        """Each sample is a reading: ``debounce`` samples at the connection's declared
+        ``rate-hz``, else the staleness limit (1 s when none is given)."""
+        rate = None
+        if self.model is not None and self.connection is not None:
+            declared = self.model.connections.get(self.connection)
+            raw = declared.attributes.get("rate-hz") if declared is not None else None
+            try:
+                rate = float(raw) if raw else None
+            except ValueError:
+                rate = None
+        if rate is not None and rate > 0:
+            return self.debounce / rate
+        return self.stale if self.stale is not None else 1.0
+
     def next_change(self, now: float) -> float:
         if self.last_at is None or self.stale is None:
             return float("inf")

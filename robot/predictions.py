@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import dataclasses
 import re
+from typing import Any
 
 from mbd.models.model import Model
 
-__all__ = ["stopped_connections", "predicted_observations", "observers_for_stack"]
+__all__ = ["stopped_connections", "predicted_observations", "observers_for_stack", "open_stack_monitor"]
 
 
 def stopped_connections(model: Model, component: str) -> set[str]:
@@ -61,3 +62,14 @@ def observers_for_stack(model: Model, endpoint: str) -> Model:
             declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "pattern": pattern})
         declarations.append(declaration)
     return dataclasses.replace(model, observers=declarations)
+
+
+def open_stack_monitor(model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05) -> Any:
+    """The model's observers narrowed to the stack on ``endpoint`` (the entry point
+    ``robot-stack`` of ``mbd.observation_sources``), set up on ``session``."""
+    from observers.monitor import Monitor
+    from robot.transport import stack_endpoint
+
+    monitor = Monitor(observers_for_stack(model, stack_endpoint(endpoint)), tick=tick)
+    monitor.setup(session)
+    return monitor

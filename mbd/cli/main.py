@@ -7,7 +7,8 @@ entry point names ``register(subparsers)``, which adds a parser and sets
 load is skipped with a warning, never fatal (the networkx backend habit).
 
 Exit status: 0 no fault or success, 1 fault diagnosed, 2 bad usage or bad input
-(one line on stderr, nothing else printed), 3 no diagnosis within the limits.
+(one line on stderr, nothing else printed), 3 no diagnosis within the limits, 4 the
+stack to supervise does not answer (:class:`mbd.errors.StackUnavailableError`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from mbd.errors import MbdError
 
 __all__ = ["main", "build_parser", "CommandParser"]
 
-BUILTIN = ("mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan")
+BUILTIN = ("mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan", "mbd.cli.supervise")
 
 
 class UsageExit(Exception):
@@ -101,7 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(handler(args))
     except MbdError as exc:
         print(str(exc), file=sys.stderr)
-        return 2
+        return int(getattr(exc, "exit_status", 2))
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:

@@ -1,0 +1,188 @@
+"""``mbd supervise MODEL``: the supervisor daemon (seed Sections 6.3-6.5 and 7.4).
+
+A long-running process with its own Zenoh session to the stack (``--connect``,
+default ``$MBD_ROBOT_ENDPOINT`` or ``tcp/127.0.0.1:7447``): it runs the model's
+observers (found through the entry-point group ``mbd.observation_sources``),
+diagnoses once observations are stable, repairs through the launcher's
+queryables, publishes findings, and keeps going until SIGTERM/SIGINT or
+``--duration``.  With ``--launch`` it starts the model's ``<launch>`` processes
+itself and supervises them.  Exit status: 0 after a stop, 2 bad options or an
+unreadable model (one line on stderr), 4 the stack does not answer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+from mbd.errors import UsageError
+from mbd.supervision.events import Event, EventKind, event_to_json
+
+__all__ = ["register", "run", "default_history", "parse_stable", "describe"]
+
+_TEXT_SKIP = {EventKind.OBSERVATION}
+
+
+def default_history(model_name: str) -> Path:
+    """``$XDG_STATE_HOME/mbd/<model>-history.json`` (``~/.local/state`` when unset)."""
+    base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.path.expanduser("~"), ".local", "state")
+    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in model_name) or "model"
+    return Path(base) / "mbd" / f"{safe}-history.json"
+
+
+def parse_stable(text: str) -> float | None:
+    """``auto`` (None) or a non-negative number of seconds."""
+    if text == "auto":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--stable takes seconds or 'auto', not {text!r}") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"--stable must be 0 or more seconds, not {text!r}")
+    return value
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, not {text!r}")
+    return value
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "supervise", help="supervise a running stack: diagnose, repair, report findings",
+        description="The supervisor daemon: observe a stack, diagnose stable inconsistencies, repair them.",
+    )
+    parser.add_argument("model", help="model file (its observers, dependencies, <repair> and <launch>)")
+    parser.add_argument("--connect", default=None, metavar="ENDPOINT",
+                        help="Zenoh endpoint of the stack's router (default $MBD_ROBOT_ENDPOINT or tcp/127.0.0.1:7447)")
+    parser.add_argument("--history", default=None, metavar="FILE",
+                        help="repair history (default $XDG_STATE_HOME/mbd/<model>-history.json)")
+    parser.add_argument("--events", default=None, metavar="FILE", help="append every event as a JSON line")
+    parser.add_argument("--stable", type=parse_stable, default=None, metavar="S|auto",
+                        help="seconds the observations must be stable before a diagnosis, or auto (default)")
+    parser.add_argument("--dry-run", action="store_true", help="diagnose and plan, never act")
+    parser.add_argument("--duration", type=_positive, default=None, metavar="S", help="stop after S seconds")
+    parser.add_argument("--format", choices=("text", "json"), default="text", help="what is printed")
+    parser.add_argument("--launch", action="store_true",
+                        help="start the model's <launch> processes and supervise them")
+    parser.add_argument("--observers", default="monitor", metavar="NAME",
+                        help="observation source (entry point of mbd.observation_sources; default monitor)")
+    parser.add_argument("--tick", type=_positive, default=0.05, metavar="S", help="seconds between observer checks")
+    parser.add_argument("--prefix", default="robot/supervisor", metavar="KEY",
+                        help="Zenoh prefix of events, findings and health (default robot/supervisor)")
+    parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
+                        help="Zenoh prefix of the stack's launcher (default robot/launcher)")
+    parser.set_defaults(handler=run)
+
+
+def describe(event: Event) -> str:
+    """One line of text for an event."""
+    data: dict[str, Any] = {k: v for k, v in event.__dict__.items() if k != "at"}
+    kind = event.KIND
+    if kind is EventKind.DETECTION:
+        body = ", ".join(f"{a}={str(v).lower()}" for a, v in dict(data["observations"]).items())
+        return f"detected: {body or 'observations contradict the model'}"
+    if kind in (EventKind.DIAGNOSIS, EventKind.FINDING):
+        shown = " or ".join("{" + ", ".join(d) + "}" for d in data["diagnoses"])
+        return ("diagnosis: " if kind is EventKind.DIAGNOSIS else "finding: ") + shown
+    if kind is EventKind.PLAN:
+        parts = [f"stop {' '.join(data['stop_order'])}", f"start {' '.join(data['start_order'])}"]
+        parts += [f"{a['action']} {a['component']}" for a in data["actions"]]
+        return "plan" + (" (dry run)" if data["dry_run"] else "") + ": " + ", ".join(parts)
+    if kind is EventKind.REPAIR:
+        return f"repair {data['outcome']}: stopped {' '.join(data['stopped'])}, started {' '.join(data['started'])}"
+    shown = " ".join(f"{k}={v}" for k, v in data.items() if v not in ("", (), [], {}, None))
+    return f"{kind.value}: {shown}".rstrip(": ")
+
+
+def _printer(out: TextIO, form: str) -> Any:
+    def show(event: Event) -> None:
+        if form == "json":
+            out.write(event_to_json(event) + "\n")
+        elif event.KIND not in _TEXT_SKIP:
+            stamp = time.strftime("%H:%M:%S", time.localtime(event.at)) + f".{int(event.at * 1000) % 1000:03d}"
+            out.write(f"{stamp} {describe(event)}\n")
+        out.flush()
+
+    return show
+
+
+def _writable(path: str, option: str) -> Path:
+    target = Path(path)
+    folder = target.resolve().parent
+    if not folder.is_dir():
+        raise UsageError(f"{option} {path}: folder {folder} does not exist")
+    if target.is_dir():
+        raise UsageError(f"{option} {path}: is a folder")
+    return target
+
+
+def run(args: argparse.Namespace) -> int:
+    from mbd.models.reader import load_model
+    from mbd.repair.history import RepairHistory
+    from mbd.repair.launch import parse_launch_specs
+    from mbd.repair.planner import start_order
+    from mbd.supervision.events import EventLog
+    from mbd.supervision.loop import run_supervisor
+    from mbd.supervision.remote import DEFAULT_ENDPOINT, LauncherControl, open_stack_session
+    from mbd.supervision.source import load_source_factory
+
+    model = load_model(args.model)
+    history_path = _writable(args.history, "--history") if args.history else default_history(model.name)
+    events_path = _writable(args.events, "--events") if args.events else None
+    factory = load_source_factory(args.observers)
+    specs = parse_launch_specs(model) if args.launch else []
+    if args.launch and not specs:
+        raise UsageError("--launch: the model has no <launch> elements", args.model)
+    history = RepairHistory(history_path)
+    endpoint = args.connect
+    if endpoint is None and not args.launch:
+        endpoint = os.environ.get("MBD_ROBOT_ENDPOINT") or DEFAULT_ENDPOINT
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    session = None
+    local = None
+    try:
+        session = open_stack_session(endpoint) if endpoint is not None else None
+        if args.launch:
+            from mbd.repair.local_process import LocalProcessControl
+
+            local = LocalProcessControl(specs)
+            control: Any = local
+            for name in start_order(model, [s.component for s in specs]):
+                local.start(name)
+                local.wait_ready(name, local.spec(name).ready_timeout)
+        else:
+            remote = LauncherControl(session, prefix=args.launcher)
+            remote.check()
+            control = remote
+        source = factory(model, session, endpoint=endpoint, tick=args.tick)
+        log = EventLog(events_path)
+        log.subscribe(_printer(sys.stdout, args.format))
+        try:
+            run_supervisor(model, source, control, events=log,
+                           history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
+                           session=session, tick=args.tick, stop=stop, model_name=str(args.model))
+        finally:
+            source.shutdown()
+            log.close()
+    finally:
+        if local is not None:
+            local.close()
+        if session is not None:
+            session.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0

@@ -1,0 +1,64 @@
+"""Is the supervised system healthy?  Decided here and only here.
+
+Healthy means: every observation known, no ``correct(..)`` observation false, the
+observations consistent with the model (the empty diagnosis), the supervisor not
+in the middle of a repair, and every component the process control runs running
+its expected number of processes.  ``mbd demo`` ends healthy only on this verdict,
+which the supervisor serves on ``<prefix>/health``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any, Iterable, Mapping
+
+from mbd.repair.process_control import ComponentStatus
+
+__all__ = ["Health", "assess"]
+
+
+@dataclass(frozen=True)
+class Health:
+    """The verdict with its reasons (each empty when healthy)."""
+
+    healthy: bool
+    phase: str = "monitoring"
+    unknown: tuple[str, ...] = ()
+    false: tuple[str, ...] = ()
+    inconsistent: bool = False
+    components: tuple[str, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        data = asdict(self)
+        for key in ("unknown", "false", "components"):
+            data[key] = list(data[key])
+        return data
+
+    def reason(self) -> str:
+        """One line saying why not (empty when healthy)."""
+        parts = []
+        if self.phase != "monitoring":
+            parts.append(f"supervisor {self.phase}")
+        if self.unknown:
+            parts.append("unknown: " + ", ".join(self.unknown))
+        if self.false:
+            parts.append("false: " + ", ".join(self.false))
+        if self.inconsistent:
+            parts.append("observations contradict the model")
+        if self.components:
+            parts.append("not running: " + ", ".join(self.components))
+        return "; ".join(parts)
+
+
+def assess(
+    values: Mapping[str, bool | None],
+    consistent: bool,
+    statuses: Iterable[ComponentStatus] = (),
+    phase: str = "monitoring",
+) -> Health:
+    """The health of a system from its observations, their consistency and its components."""
+    unknown = tuple(sorted(a for a, v in values.items() if v is None))
+    false = tuple(sorted(a for a, v in values.items() if v is False and a.startswith("correct")))
+    down = tuple(sorted(s.component for s in statuses if s.state != "running" or len(s.pids) != s.expected))
+    ok = bool(values) and not unknown and not false and consistent and not down and phase == "monitoring"
+    return Health(ok, phase, unknown, false, not consistent, down)

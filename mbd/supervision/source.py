@@ -1,0 +1,73 @@
+"""Where the supervisor's observations come from: the :class:`ObservationSource` protocol.
+
+The seed's monitoring loop (Section 6.3) checks every observer on a regular basis.
+An observation source is that set of observers: ``step(now)`` evaluates them
+(returning what changed, anything with ``atom`` and ``value``), ``known()`` the
+observations that are not unknown, ``settle_times()`` how long each atom's
+observers take at most to report a change (period, debounce, tick; the adaptive
+stable window of :mod:`mbd.supervision.window` is built from them).
+:class:`observers.monitor.Monitor` satisfies the protocol; ``mbd supervise`` finds
+the factory of one through the entry-point group ``mbd.observation_sources``
+(:func:`load_source_factory`), so mbd imports no observer.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import entry_points
+from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
+
+from mbd.errors import UsageError
+from mbd.models.model import Model
+
+__all__ = ["ObservationSource", "SourceFactory", "SOURCE_GROUP", "source_names", "load_source_factory", "open_source"]
+
+#: The entry-point group of observation-source factories.
+SOURCE_GROUP = "mbd.observation_sources"
+
+
+@runtime_checkable
+class ObservationSource(Protocol):
+    """A set of observers evaluated together (seed Section 6.3)."""
+
+    def step(self, now: float | None = None) -> Sequence[Any]:
+        """Evaluate the observers at ``now``; the changes (each with ``atom`` and ``value``)."""
+        ...
+
+    def known(self) -> Mapping[str, bool]:
+        """The current observations that are not unknown."""
+        ...
+
+    def settle_times(self) -> Mapping[str, float]:
+        """Per atom, the seconds its observers take at most to report a change."""
+        ...
+
+    def shutdown(self) -> None:
+        """Release what the observers hold."""
+        ...
+
+
+#: ``factory(model, session, *, endpoint=None, tick=...) -> ObservationSource``.
+SourceFactory = Callable[..., ObservationSource]
+
+
+def source_names() -> list[str]:
+    """The names of the installed observation-source factories."""
+    return sorted({e.name for e in entry_points(group=SOURCE_GROUP)})
+
+
+def load_source_factory(name: str) -> SourceFactory:
+    """The factory registered as ``name``; UsageError naming the installed ones otherwise."""
+    found = [e for e in entry_points(group=SOURCE_GROUP) if e.name == name]
+    if not found:
+        known = ", ".join(source_names()) or "none installed"
+        raise UsageError(f"no observation source {name!r} (known: {known})")
+    try:
+        factory: SourceFactory = found[0].load()
+    except Exception as problem:
+        raise UsageError(f"observation source {name!r} failed to load: {type(problem).__name__}: {problem}") from None
+    return factory
+
+
+def open_source(name: str, model: Model, session: Any, *, endpoint: str | None, tick: float) -> ObservationSource:
+    """Build and set up the source ``name`` for ``model`` on ``session``."""
+    return load_source_factory(name)(model, session, endpoint=endpoint, tick=tick)

@@ -1,0 +1,313 @@
+"""The supervisor: a state machine from observations to diagnoses, repair plans and findings.
+
+The seed's monitoring algorithm (Section 6.3) with the repair of Section 6.4, as
+its experiments run it (Section 6.5): a diagnosis is computed only once the
+observations are stable (:mod:`mbd.supervision.window`), because observers need
+time to see a fault; during a repair no diagnosis is made, since stopping and
+starting services violates observers for a time; after a repair the observers
+are given time to report before monitoring resumes.  A repair that did not help
+is followed, after the next stable window, by the next candidate the repair
+history has not tried (Section 6.4's remark on storing former actions).
+
+A fault is detected when the observations contradict the model (the empty set is
+no diagnosis), not merely when an atom is false: hardware predicates such as
+``obs_obstacle(l)`` are false in normal operation.  A diagnosis whose plan names
+nothing the process control runs (a blocked robot: seed Section 7.4) is a
+:class:`~mbd.supervision.events.Finding`.
+
+The state machine is pure: no threads, no I/O, the time passed in.
+:meth:`Supervisor.update` takes the observations and returns the plan to carry
+out, if any; whoever runs the repair (:mod:`mbd.supervision.loop`) reports its
+end with :meth:`Supervisor.repair_done`.  Everything is an event handed to
+``emit``; events carry ``epoch + now`` as their Unix time.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Any, Callable, Mapping, Sequence
+
+from mbd.models.model import Model
+from mbd.repair.planner import RepairPlan, plan_repair
+from mbd.search.diagnose import Diagnoser
+from mbd.supervision.events import (
+    Detection,
+    Diagnosis,
+    Event,
+    Finding,
+    NoDiagnosis,
+    Observation,
+    Plan,
+    Recovered,
+    Repair,
+)
+from mbd.supervision.window import StableWindow
+
+__all__ = ["Phase", "Supervisor", "SEED_SETTLE"]
+
+#: Seconds the seed's fixed-window mode waits after a repair before monitoring again.
+SEED_SETTLE = 3.0
+
+
+class Phase(enum.Enum):
+    """What the supervisor is doing."""
+
+    MONITORING = "monitoring"  # watching; diagnosing stable inconsistent pictures
+    REPAIRING = "repairing"  # a plan is being carried out; no diagnosis
+    SETTLING = "settling"  # after a repair: waiting for the restarted components' observers
+    STOPPED = "stopped"
+
+
+Planner = Callable[..., RepairPlan]
+
+
+class Supervisor:
+    """Diagnosis and repair over a stream of observation pictures (pure state machine).
+
+    ``managed`` are the components the process control runs (None: every
+    component); ``stable`` the seed's fixed window in seconds, None for the
+    adaptive one over ``settle_times``; ``dry_run`` plans but hands out no plan.
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        *,
+        emit: Callable[[Event], Any] | None = None,
+        diagnoser: Diagnoser | None = None,
+        history: Any = None,
+        managed: frozenset[str] | None = None,
+        stable: float | None = None,
+        settle_times: Mapping[str, float] | None = None,
+        settle_for: float | None = None,
+        dry_run: bool = False,
+        planner: Planner = plan_repair,
+        epoch: float = 0.0,
+    ) -> None:
+        self.model = model
+        self.diagnoser = diagnoser or Diagnoser(model)
+        self.history = history
+        self.managed = managed
+        self.window = StableWindow(stable, settle_times)
+        self.settle_for = settle_for if settle_for is not None else (SEED_SETTLE if stable is not None else None)
+        self.dry_run = dry_run
+        self.planner = planner
+        self.epoch = epoch
+        self._emit_to = emit
+        self.events: list[Event] = [] if emit is None else []
+        self.phase = Phase.MONITORING
+        self._atoms = frozenset(self.diagnoser.theory.index)
+        self._values: dict[str, bool | None] = {}
+        self._changed_at: dict[str, float] = {}
+        self._snapshot: dict[str, bool] = {}
+        self._picture_at: float | None = None
+        self._last_good: dict[str, bool] = {}
+        self._inconsistent = False
+        self._inconsistent_since: float | None = None
+        self._failing: frozenset[tuple[str, bool]] = frozenset()
+        self._diagnosed = False  # this picture was diagnosed
+        self._episode_diagnosed = False  # this inconsistency was diagnosed (settled or whole)
+        self._acted = False  # a repair or finding since the last consistent picture
+        self._settle_until = 0.0
+        self._settle_need: frozenset[str] = frozenset()
+        self.plan: RepairPlan | None = None
+        self.started_at: float | None = None
+
+    # -- events ------------------------------------------------------------------
+    def emit(self, event: Event) -> Event:
+        if self._emit_to is None:
+            self.events.append(event)
+        else:
+            self._emit_to(event)
+        return event
+
+    def _at(self, now: float) -> float:
+        return round(self.epoch + now, 6)
+
+    # -- observations ------------------------------------------------------------
+    def observe(self, observations: Mapping[str, bool | None], now: float) -> bool:
+        """Take the observations in; True when the diagnosable picture changed."""
+        if self.started_at is None:
+            self.started_at = now
+        values = self._values
+        changed = False
+        for atom, value in observations.items():
+            if values.get(atom, None) is not value or atom not in values:
+                if atom in values or value is not None:
+                    self.emit(Observation(self._at(now), atom=atom, value=value))
+                values[atom] = value
+                self._changed_at[atom] = now
+                if atom in self._atoms:
+                    changed = True
+        return changed
+
+    @property
+    def values(self) -> Mapping[str, bool | None]:
+        """Every observation as last taken (None: unknown)."""
+        return self._values
+
+    def snapshot(self) -> dict[str, bool]:
+        """The known observations the model has atoms for."""
+        return {a: v for a, v in self._values.items() if v is not None and a in self._atoms}
+
+    def next_wakeup(self) -> float | None:
+        """The monotonic time at which :meth:`update` must be called even without a change."""
+        if self.phase is Phase.SETTLING:
+            return self._settle_until
+        if self.phase is Phase.MONITORING and self._inconsistent and not self._diagnosed:
+            base = self._picture_at if self._picture_at is not None else 0.0
+            return base + self.window.window(self._snapshot)
+        return None
+
+    # -- the state machine ---------------------------------------------------------
+    def update(self, observations: Mapping[str, bool | None], now: float) -> RepairPlan | None:
+        """Take the observations at ``now``; the plan to carry out when a repair is due."""
+        picture_changed = self.observe(observations, now)
+        if self.phase is Phase.REPAIRING or self.phase is Phase.STOPPED:
+            return None
+        snapshot = self.snapshot()
+        if self.phase is Phase.SETTLING:
+            if self._acted and snapshot and self.diagnoser.consistent(snapshot, validated=True):
+                self._resume(now)  # recovered before the settle time ran out
+            elif now < self._settle_until:
+                return None
+            else:
+                self._resume(now)
+            picture_changed = True
+        if picture_changed or self._picture_at is None:
+            self._new_picture(snapshot, now)
+        if not self._inconsistent:
+            return None
+        return self._maybe_diagnose(now)
+
+    def _resume(self, now: float) -> None:
+        self.phase = Phase.MONITORING
+        self._snapshot = {}
+        self._picture_at = None
+        self._failing = frozenset()
+
+    def _new_picture(self, snapshot: dict[str, bool], now: float) -> None:
+        self._snapshot = snapshot
+        self._picture_at = now
+        self._diagnosed = False
+        consistent = self.diagnoser.consistent(snapshot, validated=True)
+        self._inconsistent = not consistent
+        if consistent:
+            self._last_good = snapshot
+            self._failing = frozenset()
+            self._inconsistent_since = None
+            self._episode_diagnosed = False
+            if self._acted and snapshot:
+                self._acted = False
+                self.emit(Recovered(self._at(now)))
+            return
+        if self._inconsistent_since is None:
+            self._inconsistent_since = now
+        failing = frozenset(
+            (a, v) for a, v in snapshot.items()
+            if (v is False and a.startswith("correct")) or (a in self._last_good and self._last_good[a] != v)
+        )
+        if failing != self._failing:
+            self._failing = failing
+            self.emit(Detection(self._at(now), observations=dict(sorted(failing))))
+
+    def _maybe_diagnose(self, now: float) -> RepairPlan | None:
+        if self._diagnosed or self._picture_at is None:
+            return None
+        window = self.window.window(self._snapshot)
+        if self.started_at is not None and now - self.started_at < window:
+            return None  # the observers have not all had time to report since start-up
+        if now - self._picture_at >= window:
+            self._diagnosed = True
+            self._episode_diagnosed = True
+            return self._diagnose(self._snapshot, now)
+        if not self.window.adaptive or self._episode_diagnosed or self._inconsistent_since is None:
+            return None
+        if now - self._inconsistent_since < window:
+            return None
+        # a persistent inconsistency whose picture keeps changing: diagnose what has settled
+        settled = self.window.settled(self._snapshot, self._changed_at, now)
+        if not settled or self.diagnoser.consistent(settled, validated=True):
+            return None
+        self._episode_diagnosed = True
+        return self._diagnose(settled, now)
+
+    def _diagnose(self, picture: dict[str, bool], now: float) -> RepairPlan | None:
+        result = self.diagnoser.diagnose(picture, validated=True)
+        at = self._at(now)
+        observations = dict(sorted(picture.items()))
+        if result.consistent or not result.diagnoses:
+            reason = "consistent" if result.consistent else ("limit" if not result.complete else "contradiction")
+            self.emit(NoDiagnosis(at, reason=reason, observations=observations))
+            return None
+        diagnoses = [list(d) for d in result.diagnoses]
+        self.emit(Diagnosis(at, diagnoses=diagnoses, conflicts=[list(c) for c in result.conflicts],
+                            observations=observations, seconds=float(result.stats.get("seconds", 0.0))))
+        plan = self._plan(diagnoses)
+        managed = self.managed
+        actions = [{"component": a.component, "action": a.action} for a in getattr(plan, "actions", ())]
+        restart = [c for c in plan.start_order if managed is None or c in managed]
+        findings = getattr(plan, "findings", ())
+        if not restart and not actions:
+            self._acted = True
+            self.emit(Finding(at, diagnoses=diagnoses, observations=observations,
+                              detail="nothing to restart: a finding for the planner"))
+            return None
+        if findings:
+            self.emit(Finding(at, diagnoses=[list(f) for f in findings], observations=observations,
+                              detail="a diagnosis naming nothing repairable"))
+        self.emit(Plan(at, diagnoses=diagnoses, chosen=list(plan.chosen),
+                       stop_order=[c for c in plan.stop_order if managed is None or c in managed],
+                       start_order=restart, actions=actions, dry_run=self.dry_run))
+        if self.dry_run:
+            self._acted = True
+            return None
+        self.phase = Phase.REPAIRING
+        self.plan = plan
+        return plan
+
+    def _plan(self, diagnoses: Sequence[Sequence[str]]) -> RepairPlan:
+        history = self.history
+        try:
+            return self.planner(self.model, diagnoses, history, managed=self.managed)
+        except TypeError:  # a planner without the managed keyword
+            return self.planner(self.model, diagnoses, history)
+
+    def repair_done(self, now: float, report: Any = None, error: BaseException | None = None) -> None:
+        """The repair handed out by :meth:`update` ended (``report`` or ``error``); settle."""
+        if self.phase is not Phase.REPAIRING:
+            return
+        restarted: Sequence[str] = ()
+        if error is not None or report is None:
+            self.emit(Repair(self._at(now), outcome="error", detail=str(error or "no report"), done_at=self._at(now)))
+        elif getattr(report, "emitted", False) is False:
+            restarted = tuple(report.started)
+            self.emit(Repair(
+                self._at(now), attempt=str(getattr(report, "attempt", "")), outcome=str(report.outcome),
+                stopped=list(report.stopped), started=list(report.started), failed=list(report.failed),
+                started_at=self._at(float(report.started_at)), done_at=self._at(float(report.done_at)),
+            ))
+        else:
+            restarted = tuple(report.started)
+        self.plan = None
+        self._acted = True
+        self.phase = Phase.SETTLING
+        if self.settle_for is not None:
+            self._settle_until = now + self.settle_for
+        else:  # adaptive: long enough for every observer of a restarted component to report
+            need = [self.window.settle(a) for a in self._atoms_of(restarted)]
+            self._settle_until = now + max(need, default=self.window.longest())
+
+    def _atoms_of(self, components: Sequence[str]) -> list[str]:
+        """The observed atoms about ``components``: their processes and their outputs."""
+        atoms: list[str] = []
+        for name in components:
+            component = self.model.components.get(name)
+            if component is None:
+                continue
+            names = {f"correct_processes({name})"} | {f"correct({o.connection})" for o in component.outputs}
+            atoms += [a for a in self._values if a in names]
+        return atoms
+
+    def stop(self) -> None:
+        self.phase = Phase.STOPPED

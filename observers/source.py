@@ -1,0 +1,33 @@
+"""The observers of a model as the supervisor's observation source.
+
+``mbd supervise`` finds its observations through the entry-point group
+``mbd.observation_sources`` (mbd imports nothing from this package): the entry
+``monitor`` names :func:`open_monitor`, which builds a
+:class:`~observers.monitor.Monitor` from the model's ``<observer>`` elements and
+sets it up on the supervisor's Zenoh session.  A monitor satisfies
+:class:`mbd.supervision.source.ObservationSource`: ``step(now)`` evaluates,
+``known()`` gives the known observations, ``settle_times()`` each atom's
+reporting time (seed Section 6.3's observers with the grace and debounce of
+docs/observers.md).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from mbd.models.model import Model
+
+from observers.monitor import DEFAULT_TICK, Monitor
+
+__all__ = ["open_monitor"]
+
+
+def open_monitor(model: Model, session: Any, *, endpoint: str | None = None, tick: float = DEFAULT_TICK) -> Monitor:
+    """A monitor of ``model``'s observers, set up on ``session`` (None: observers that need none).
+
+    ``endpoint`` is the stack's Zenoh endpoint (unused here; sources that narrow their
+    observers to one stack read it).
+    """
+    monitor = Monitor(model, tick=tick)
+    monitor.setup(session)
+    return monitor
