@@ -14,9 +14,10 @@ from __future__ import annotations
 import logging
 import socket
 import threading
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
-import can
+if TYPE_CHECKING:  # imported when a bus is opened: python-can costs memory a stack without CAN observers need not pay
+    import can
 
 from mbd.models.model import Declaration, Model
 
@@ -57,6 +58,8 @@ class SharedBus:
         quiet = logging.getLogger("can.interfaces.socketcand.socketcand")
         level = quiet.level
         quiet.setLevel(logging.ERROR)  # python-can logs every retry of its connect loop
+        import can
+
         try:
             self.bus = can.Bus(**options)
         finally:

@@ -203,9 +203,10 @@ class Monitor:
     def step(self, now: float | None = None) -> list[Change]:
         """Evaluate the active observers at ``now`` and return the changes.
 
-        With :attr:`lazy`, an observer with an empty inbox is evaluated only once
-        the clock reaches its ``wake_at`` (what it reported cannot have changed
-        before), and only the atoms of observers whose values changed are merged
+        With :attr:`lazy`, an observer with an empty inbox, or whose queued events
+        cannot change what it reports (:meth:`~observers.observer.Observer.events_matter`),
+        is evaluated only once the clock reaches its ``wake_at`` (what it reported
+        cannot have changed before), and only the atoms of observers whose values changed are merged
         again.
         """
         if now is None:
@@ -215,7 +216,7 @@ class Monitor:
         lazy = self.lazy
         dirty: set[str] = set()
         for observer in self.active:
-            if lazy and not observer.inbox and now < observer.wake_at:
+            if lazy and now < observer.wake_at and (not observer.inbox or not observer.events_matter()):
                 continue  # nothing can have changed since its last evaluation
             before = observer.values
             try:

@@ -354,6 +354,12 @@ class Observer:
         """
         return float("-inf")
 
+    def events_matter(self) -> bool:
+        """Whether a queued event could change what :meth:`evaluate` reports before
+        ``wake_at``; when not, the monitor leaves the events queued until then (the
+        base: every event matters)."""
+        return True
+
     def latency(self) -> float:
         """Seconds from a change in what the observer watches to the first raw reading
         that shows it, before debounce (the supervisor's adaptive stable window is built

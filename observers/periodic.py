@@ -48,6 +48,12 @@ class EveryPeriod(Observer):
             verdict = now <= last + self.period
         return {atom: verdict for atom in self.atoms}
 
+    def events_matter(self) -> bool:
+        """While every atom is true, another event keeps it true: it can wait until the
+        period's deadline (``wake_at``), when the queue is drained with its timestamps."""
+        values = self.values
+        return not values or not all(v is True for v in values.values())
+
     def latency(self) -> float:
         """A stop shows once a whole period passed without an event."""
         return self.period

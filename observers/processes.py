@@ -106,11 +106,19 @@ class ProcessTable:
 
     @staticmethod
     def alive(pid: int) -> bool:
-        """The process exists and is not a zombie."""
+        """The process exists and is not a zombie (``/proc/PID/stat`` where there is one)."""
         try:
-            return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
-        except (psutil.NoSuchProcess, psutil.AccessDenied):
+            with open(f"/proc/{pid}/stat", "rb") as handle:
+                stat = handle.read()
+        except FileNotFoundError:
             return False
+        except OSError:
+            try:
+                return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+            except (psutil.NoSuchProcess, psutil.AccessDenied):
+                return False
+        close = stat.rfind(b")")
+        return stat[close + 2 : close + 3] not in (b"Z", b"X", b"")
 
 
 #: The table every process and resources observer shares.
@@ -127,13 +135,22 @@ class MatchingProcesses:
         except re.error as problem:
             raise observer.error(f"pattern={source!r} is not a regular expression: {problem}") from None
         self.match = observer.choice("match", ("cmdline", "name"))
+        self._matched: dict[ProcessInfo, bool] = {}  # a process's name and command line do not change
 
     def pids(self, table: ProcessTable = PROCESS_TABLE) -> list[int]:
         search = self.pattern.search
-        if self.match == "name":
-            found = [p.pid for p in table.snapshot() if search(p.name)]
-        else:
-            found = [p.pid for p in table.snapshot() if search(p.cmdline)]
+        by_name = self.match == "name"
+        matched = self._matched
+        snapshot = table.snapshot()
+        if len(matched) > 4 * len(snapshot) + 64:
+            matched.clear()
+        found = []
+        for info in snapshot:
+            hit = matched.get(info)
+            if hit is None:
+                hit = matched[info] = search(info.name if by_name else info.cmdline) is not None
+            if hit:
+                found.append(info.pid)
         return [pid for pid in found if table.alive(pid)]
 
 
