@@ -135,21 +135,26 @@ class MatchingProcesses:
         except re.error as problem:
             raise observer.error(f"pattern={source!r} is not a regular expression: {problem}") from None
         self.match = observer.choice("match", ("cmdline", "name"))
-        self._matched: dict[ProcessInfo, bool] = {}  # a process's name and command line do not change
+        # pid -> (the command line or name matched, whether it matched): a process's
+        # command line does not change once read, so each is matched once
+        self._matched: dict[int, tuple[str, bool]] = {}
 
     def pids(self, table: ProcessTable = PROCESS_TABLE) -> list[int]:
         search = self.pattern.search
         by_name = self.match == "name"
         matched = self._matched
         snapshot = table.snapshot()
-        if len(matched) > 4 * len(snapshot) + 64:
-            matched.clear()
+        if len(matched) > 2 * len(snapshot) + 64:
+            live = {info.pid for info in snapshot}
+            for pid in [p for p in matched if p not in live]:
+                del matched[pid]
         found = []
         for info in snapshot:
-            hit = matched.get(info)
-            if hit is None:
-                hit = matched[info] = search(info.name if by_name else info.cmdline) is not None
-            if hit:
+            text = info.name if by_name else info.cmdline
+            cached = matched.get(info.pid)
+            if cached is None or cached[0] is not text:
+                cached = matched[info.pid] = (text, search(text) is not None)
+            if cached[1]:
                 found.append(info.pid)
         return [pid for pid in found if table.alive(pid)]
 

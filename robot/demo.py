@@ -1,18 +1,26 @@
-"""``mbd demo``: the simulated robot, the supervisor and a scripted run of faults, live.
+"""``mbd demo``: the simulated robot, a separate supervisor process and a scripted run of faults.
 
-CONTRACTS.md section 5.  The run starts the whole stack (every service its own
-process, Zenoh on loopback, the CAN bus over socketcand), the model's observers
-on a Zenoh session of their own, and the supervisor (:mod:`mbd.supervisor`)
-whose repair executor stops and starts components through the launcher's Zenoh
-queryables, as a supervisor on another host would.  Once the stack is healthy
-it injects faults, one at a time, and waits for each to be detected,
-diagnosed and repaired.  What the supervisor sees, concludes and does is
-printed as it happens and, with ``--report FILE``, written as JSON.
+CONTRACTS.md section 5.  The run is three things, as on a robot: the stack
+(``mbd robot``: the launcher holds the Zenoh router, the simulator, the CAN bus over
+socketcand and every service as its own process), the supervisor daemon
+(``mbd supervise``, in its own process, a client of the stack's router: killing
+it leaves the stack running), and this script, which injects faults once the
+supervisor calls the stack healthy and waits for each to be diagnosed and
+repaired, or reported as a finding.  What the supervisor sees, concludes and does
+is printed as it publishes it (``robot/supervisor/events``); the report
+(``--report``) and the timing diagram (``--timeline``) are built from the
+supervisor's event log file.
+
+The script switches off only what a person would: an obstacle taken away, a dead
+motor replaced, a carried robot put down; a fault the supervisor is meant to repair
+is left to it.  The run is healthy only when every injected fault was diagnosed and
+repaired or reported as a finding and the supervisor then calls the stack healthy
+for as long as its slowest observer needs to report (seed Section 6.5's stable
+window), so a laser that still sees a removed obstacle is waited for.
 
 Without ``--fault`` the script is the seed's experiments (Section 6.5): a
-deadlocked MO, a killed LASER, a killed WM, a deadlocked CAN; then a hardware
-case of Section 7.3 (the robot blocked by an obstacle), which is a finding for
-the planner, not a restart.
+deadlocked MO, a killed LASER, a killed WM, a deadlocked CAN; then a hardware case
+of Section 7.3 (the robot blocked by an obstacle), a finding for the planner.
 """
 
 from __future__ import annotations
@@ -20,35 +28,47 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import queue
 import signal
+import subprocess
+import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
 import psutil
 from rich.console import Console
 
-from mbd.errors import UsageError
+from mbd.errors import StackUnavailableError, UsageError
 from mbd.models.reader import load_model
-from mbd.repair.executor import RepairEvent, RepairExecutor
-from mbd.repair.history import RepairHistory, atomic_write_text
-from mbd.repair.policy import parse_policy
-from mbd.supervisor import MONITORING, Supervisor, SupervisorEvent
-from observers.monitor import Monitor
+from mbd.repair.history import atomic_write_text
+from mbd.supervision.events import (
+    Event,
+    EventKind,
+    Finding,
+    Observation,
+    Recovered,
+    Repair,
+    event_from_json,
+    read_events,
+)
+from mbd.supervision.report import build_report, handled
 from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
-from robot.launcher.remote import RemoteProcessControl
-from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.predictions import observers_for_stack
-from robot.timeline import Timeline, draw_timeline
+from robot.launcher.stack import DEFAULT_MODEL, free_port
 from robot.transport import open_client
 
-__all__ = ["register", "run", "Demo", "DEFAULT_SCRIPT", "parse_fault"]
+__all__ = ["register", "run", "Demo", "DEFAULT_SCRIPT", "parse_fault", "PERSON_CLEARS"]
 
 #: The scripted run without --fault: the seed's experiments, then a hardware case.
 DEFAULT_SCRIPT = (("deadlock", "MO"), ("kill", "LASER"), ("kill", "WM"), ("deadlock", "CAN"), ("blocked", "env"))
+
+#: Faults a person ends once the supervisor reported them (the obstacle taken away,
+#: the motor replaced, the robot put down); every other fault is the supervisor's to repair.
+PERSON_CLEARS = frozenset({"blocked", "dead-motor", "carried"})
+
+SUPERVISOR_PREFIX = "robot/supervisor"
 
 
 def parse_fault(text: str) -> tuple[str, str]:
@@ -61,70 +81,44 @@ def parse_fault(text: str) -> tuple[str, str]:
     return kind, target
 
 
-@dataclass
-class Record:
-    """What the report holds (CONTRACTS.md section 5)."""
-
-    fault: dict[str, Any] | None = None
-    faults: list[dict[str, Any]] = field(default_factory=list)
-    detections: list[dict[str, Any]] = field(default_factory=list)
-    diagnoses: list[dict[str, Any]] = field(default_factory=list)
-    repairs: list[dict[str, Any]] = field(default_factory=list)
-    findings: list[dict[str, Any]] = field(default_factory=list)
-    recovered_at: float | None = None
-    healthy: bool = False
-    supervisor: dict[str, float] = field(default_factory=dict)
-
-    def to_json(self) -> dict[str, Any]:
-        data: dict[str, Any] = {
-            "fault": self.fault,
-            "detections": self.detections,
-            "diagnoses": self.diagnoses,
-            "repairs": self.repairs,
-            "recovered_at": self.recovered_at,
-            "healthy": self.healthy,
-            "supervisor": self.supervisor,
-        }
-        if len(self.faults) > 1 or self.findings:
-            data["faults"] = self.faults
-            data["findings"] = self.findings
-        return data
+def _mbd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "mbd", *args]
 
 
 class Demo:
-    """One run: stack, observers, supervisor, faults.  Owns everything it starts."""
+    """One run: the stack process, the supervisor process, the faults.  Owns what it starts."""
 
     def __init__(
         self,
         model_path: str | os.PathLike[str] = DEFAULT_MODEL,
         endpoint: str | None = None,
-        stable_for: float = 5.0,
-        settle_for: float = 3.0,
-        tick: float = 0.05,
+        stable: float | None = None,
         console: Console | None = None,
-        history_path: str | os.PathLike[str] | None = None,
+        workdir: str | os.PathLike[str] | None = None,
     ) -> None:
         self.model_path = Path(model_path)
         self.model = load_model(self.model_path)
-        self.policy = parse_policy(self.model)
-        self.endpoint = endpoint
-        self.stable_for = stable_for
-        self.settle_for = settle_for
-        self.tick = tick
+        self.endpoint = endpoint or f"tcp/127.0.0.1:{free_port()}"
+        self.stable = stable
         self.console = console or Console(highlight=False)
         self._tmp = tempfile.TemporaryDirectory(prefix="mbd-demo-")
-        self.history = RepairHistory(history_path or Path(self._tmp.name) / "history.json")
-        self.record = Record()
+        self.dir = Path(workdir) if workdir is not None else Path(self._tmp.name)
+        self.events_path = self.dir / "events.jsonl"
+        self.history_path = self.dir / "history.json"
+        self.start_wall = time.time()
         self.t0 = time.monotonic()
-        self.stack: Stack | None = None
+        self.stack: subprocess.Popen[str] | None = None
+        self.supervisor: subprocess.Popen[bytes] | None = None
         self.session: Any = None
-        self.monitor: Monitor | None = None
-        self.supervisor: Supervisor | None = None
-        self.process = psutil.Process()
+        self.faults: list[dict[str, Any]] = []
+        self.outcomes: list[bool] = []
+        self.healthy = False
+        self.cost: dict[str, float] = {}
+        self._live: queue.SimpleQueue[Event] = queue.SimpleQueue()
+        self._seen: list[Event] = []
+        self._subscriber: Any = None
         self._stop = threading.Event()
-        self._loop_cpu = 0.0  # CPU seconds of the supervisor's own loop (observers + diagnosis)
-        self._loop_since = time.monotonic()
-        self.changes: list[tuple[float, str, bool | None]] = []  # for the timing diagram
+        self._stack_lines: queue.SimpleQueue[str] = queue.SimpleQueue()
 
     # -- time and output -------------------------------------------------------------
     def now(self) -> float:
@@ -135,37 +129,68 @@ class Demo:
         self.console.print(stamp + (f"[{style}]{text}[/]" if style else text))
 
     # -- life cycle ------------------------------------------------------------------
-    def start(self) -> None:
-        self.say(f"starting the robot stack from {self.model_path.name}")
-        self.stack = Stack(self.model_path, endpoint=self.endpoint)
-        self.stack.start()
-        self.say(f"stack up on {self.stack.endpoint}: {', '.join(self.stack.order)}", "green")
-        self.session = open_client(self.stack.endpoint)
-        # process observers match this stack's command lines only (its endpoint is in them)
-        self.monitor = Monitor(observers_for_stack(self.model, self.stack.endpoint), tick=self.tick)
-        self.monitor.setup(self.session)
-        control = RemoteProcessControl(self.session)
-        executor = RepairExecutor(control, self.policy, self.history, on_event=self._on_repair_event)
-        self.supervisor = Supervisor(
-            self.model, executor, history=self.history, stable_for=self.stable_for,
-            settle_for=self.settle_for, on_event=self._on_event,
+    def start(self, timeout: float = 90.0) -> None:
+        """Start the stack, wait until it is up, then start the supervisor and wait for it."""
+        self.say(f"starting the robot stack from {self.model_path.name} on {self.endpoint}")
+        self.stack = subprocess.Popen(
+            _mbd("robot", "--endpoint", self.endpoint, "--model", str(self.model_path)),
+            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            start_new_session=True,
         )
-        self.process.cpu_percent(None)  # start the process's CPU window
-        self._loop_cpu = 0.0
-        self._loop_since = time.monotonic()
+        threading.Thread(target=self._read_stack, daemon=True).start()
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                line = self._stack_lines.get(timeout=max(0.1, deadline - time.monotonic()))
+            except queue.Empty:
+                raise StackUnavailableError(f"the robot stack did not come up within {timeout:g} s") from None
+            if line is None:  # type: ignore[comparison-overlap]
+                raise StackUnavailableError("the robot stack exited while starting") from None
+            if "stack up" in line:
+                self.say(line.strip(), "green")
+                break
+            self.say(f"stack: {line.strip()}", "red")
+        self.session = open_client(self.endpoint)
+        self._subscriber = self.session.declare_subscriber(f"{SUPERVISOR_PREFIX}/events", self._on_sample)
+        command = ["supervise", str(self.model_path), "--connect", self.endpoint, "--observers", "robot-stack",
+                   "--events", str(self.events_path), "--history", str(self.history_path), "--format", "json",
+                   "--stable", "auto" if self.stable is None else f"{self.stable:g}"]
+        self.say("starting the supervisor: mbd " + " ".join(command[:2]) + " ...")
+        self.supervisor = subprocess.Popen(_mbd(*command), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                           stderr=subprocess.PIPE, start_new_session=True)
+        if not self.pump(min(30.0, max(1.0, deadline - time.monotonic())), lambda: self._kinds(EventKind.STARTED)):
+            detail = ""
+            if self.supervisor.poll() is not None and self.supervisor.stderr is not None:
+                detail = ": " + self.supervisor.stderr.read().decode(errors="replace").strip()[-300:]
+            raise StackUnavailableError("the supervisor did not start" + detail)
+        self.say(f"supervisor up (pid {self.supervisor.pid}), a client of the stack's router", "green")
+
+    def _read_stack(self) -> None:
+        assert self.stack is not None and self.stack.stdout is not None
+        for line in self.stack.stdout:
+            self._stack_lines.put(line)
+        self._stack_lines.put(None)  # type: ignore[arg-type]
 
     def close(self) -> None:
-        if self.supervisor is not None:
-            self.supervisor.close()
-        if self.monitor is not None:
-            self.monitor.shutdown()
+        if self._subscriber is not None:
+            try:
+                self._subscriber.undeclare()
+            except Exception:
+                pass
+            self._subscriber = None
+        for name, process in (("supervisor", self.supervisor), ("robot stack", self.stack)):
+            if process is None or process.poll() is not None:
+                continue
+            self.say(f"stopping the {name}")
+            process.send_signal(signal.SIGTERM)
+            try:
+                process.wait(timeout=40)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
         if self.session is not None:
             self.session.close()
             self.session = None
-        if self.stack is not None:
-            self.say("stopping the robot stack")
-            self.stack.stop()
-            self.stack = None
         self._tmp.cleanup()
 
     def __enter__(self) -> "Demo":
@@ -182,143 +207,165 @@ class Demo:
     def request_stop(self) -> None:
         self._stop.set()
 
-    # -- events ----------------------------------------------------------------------
-    def _on_repair_event(self, event: RepairEvent) -> None:
-        what = f"{event.kind} {event.component}" if event.component else event.kind
-        self.say(f"    repair: {what} {event.detail}".rstrip(), "cyan")
+    # -- the supervisor's events -------------------------------------------------------
+    def _on_sample(self, sample: Any) -> None:
+        try:
+            self._live.put(event_from_json(sample.payload.to_bytes().decode()))
+        except Exception:  # not an event: not ours to judge
+            pass
 
-    def _on_event(self, event: SupervisorEvent) -> None:
-        at = self.now()
-        data = event.data
-        if event.kind == "detection":
-            self.record.detections.append({"at": at, "observations": data["observations"]})
-            shown = ", ".join(f"{k}={str(v).lower()}" for k, v in data["observations"].items())
-            self.say(f"detected: {shown or 'observations contradict the model'}", "yellow")
-        elif event.kind == "diagnosis":
-            self.record.diagnoses.append({"at": at, "diagnoses": data["diagnoses"], "seconds": data["seconds"]})
-            shown = " or ".join("{" + ", ".join(d) + "}" for d in data["diagnoses"])
-            self.say(f"diagnosis: {shown}  ({float(data['seconds']) * 1000:.2f} ms)", "bold red")
-        elif event.kind == "plan":
-            self.say(f"repair plan: stop {' '.join(data['stop_order'])}, start {' '.join(data['start_order'])}")
-            self._repair_started = at
-        elif event.kind == "repair":
-            entry = {"at": getattr(self, "_repair_started", at), "stopped": data.get("stopped", []),
-                     "started": data.get("started", []), "done_at": at, "outcome": data.get("outcome")}
-            self.record.repairs.append(entry)
-            self.say(f"repair {data.get('outcome')}: stopped {' '.join(entry['stopped'])}, "
-                     f"started {' '.join(entry['started'])}", "cyan")
-        elif event.kind == "finding":
-            self.record.findings.append({"at": at, "diagnoses": data["diagnoses"]})
-            self.say("finding for the planner: nothing to restart (" +
-                     " or ".join("{" + ", ".join(d) + "}" for d in data["diagnoses"]) + ")", "magenta")
-        elif event.kind == "recovered":
-            self.record.recovered_at = at
-            self.say("recovered: the observations agree with the model again", "bold green")
-        elif event.kind == "no-diagnosis":
-            self.say("no diagnosis explains the observations", "red")
+    def _kinds(self, *kinds: EventKind) -> list[Event]:
+        return [e for e in self._seen if e.KIND in kinds]
 
-    # -- the loop --------------------------------------------------------------------
+    def _show(self, event: Event) -> None:
+        from mbd.cli.supervise import describe
+
+        kind = event.KIND
+        if kind is EventKind.OBSERVATION:
+            return
+        style = {EventKind.DETECTION: "yellow", EventKind.DIAGNOSIS: "bold red", EventKind.REPAIR: "cyan",
+                 EventKind.FINDING: "magenta", EventKind.RECOVERED: "bold green"}.get(kind, "")
+        text = describe(event)
+        if kind is EventKind.RECOVERED:
+            text = "recovered: the observations agree with the model again"
+        self.say(text, style)
+
     def pump(self, seconds: float, until: Callable[[], bool] | None = None) -> bool:
-        """Run observers and supervisor for up to ``seconds``; True if ``until`` became true."""
-        assert self.monitor is not None and self.supervisor is not None
+        """Show the supervisor's events for up to ``seconds``; True once ``until`` holds."""
         end = time.monotonic() + seconds
-        while time.monotonic() < end and not self._stop.is_set():
-            cpu = time.thread_time()
-            changes = self.monitor.step()
-            self.supervisor.update(self.monitor.known())
-            if changes:
-                at = self.now()
-                self.changes.extend((at, change.atom, change.value) for change in changes)
-            self._loop_cpu += time.thread_time() - cpu
-            for problem in self.monitor.new_problems():
-                self.say(f"observer problem: {problem}", "red")
+        while not self._stop.is_set():
+            try:
+                while True:
+                    event = self._live.get_nowait()
+                    self._seen.append(event)
+                    self._show(event)
+            except queue.Empty:
+                pass
             if until is not None and until():
                 return True
-            time.sleep(self.tick)
+            if time.monotonic() >= end:
+                return False
+            if self.supervisor is not None and self.supervisor.poll() is not None:
+                self.say(f"the supervisor exited with status {self.supervisor.returncode}", "red")
+                return False
+            time.sleep(0.1)
         return False
 
-    def observations_correct(self) -> bool:
-        """Every observer atom known, the software ones true, and no contradiction with the model."""
-        assert self.monitor is not None and self.supervisor is not None
-        values = self.monitor.values
-        if any(v is None for v in values.values()):
-            return False
-        if any(v is False for a, v in values.items() if a.startswith("correct")):
-            return False
-        return self.supervisor.diagnoser.consistent(self.monitor.known(), validated=True)
-
-    def healthy(self) -> bool:
-        """Observations correct and every component running its expected processes."""
-        assert self.stack is not None
-        return self.observations_correct() and self.stack.healthy()
-
-    def wait_healthy(self, seconds: float) -> bool:
-        return self.pump(seconds, self.healthy)
-
-    def inject(self, kind: str, target: str) -> None:
+    # -- health ----------------------------------------------------------------------
+    def health(self) -> dict[str, Any]:
+        """The supervisor's verdict (:mod:`mbd.supervision.health`); unhealthy when it does not answer."""
         assert self.session is not None
-        at = self.now()
-        inject(kind, target, session=self.session)
-        entry = {"kind": kind, "target": target, "at": at}
-        self.record.faults.append(entry)
-        if self.record.fault is None:
-            self.record.fault = entry
-        self.say(f"injected fault: {kind} {target}", "bold yellow")
+        try:
+            for reply in self.session.get(f"{SUPERVISOR_PREFIX}/health", timeout=5.0):
+                if reply.ok is not None:
+                    return dict(json.loads(reply.ok.payload.to_bytes()))
+        except Exception as error:
+            return {"healthy": False, "reason": str(error)}
+        return {"healthy": False, "reason": "the supervisor does not answer"}
 
-    def clear_hardware(self) -> None:
+    def wait_healthy(self, seconds: float, hold: float | None = None) -> bool:
+        """Wait until the stack is healthy and stays so for ``hold`` seconds (default:
+        the slowest observer's settle time: what it saw before may still arrive)."""
+        hold = self.settle_hold() if hold is None else hold
+        since: list[float] = []
+
+        def steady() -> bool:
+            if not self.health().get("healthy"):
+                since.clear()
+                return False
+            if not since:
+                since.append(time.monotonic())
+            return time.monotonic() - since[0] >= hold
+
+        return self.pump(seconds, steady)
+
+    def settle_hold(self) -> float:
+        return 1.0 if self.stable is None else min(self.stable, 5.0)
+
+    # -- faults ----------------------------------------------------------------------
+    def inject(self, kind: str, target: str, on: bool = True) -> None:
         assert self.session is not None
-        inject("clear", "", session=self.session)
-        self.say("hardware and environment faults cleared")
+        inject(kind, target, session=self.session, on=on)
+        if on:
+            self.faults.append({"kind": kind, "target": target, "at": time.time()})
+            self.say(f"injected fault: {kind} {target}", "bold yellow")
+        else:
+            self.say(f"{kind} {target} switched off (as a person would)")
 
     def run_fault(self, kind: str, target: str, deadline: float) -> bool:
-        """Inject one fault and wait for its repair (or finding) and a healthy stack again."""
-        assert self.supervisor is not None
-        repairs, findings = len(self.record.repairs), len(self.record.findings)
-        self.record.recovered_at = None
+        """Inject one fault, wait until it is handled and the stack is healthy again."""
         self.inject(kind, target)
-        left = deadline - time.monotonic()
-        if kind in HARDWARE_FAULTS:
-            self.pump(left, lambda: len(self.record.findings) > findings or len(self.record.repairs) > repairs)
-            self.clear_hardware()
-            return self.pump(max(0.0, deadline - time.monotonic()), self.healthy)
+        since = self.faults[-1]["at"]
 
-        def recovered() -> bool:
-            return (
-                len(self.record.repairs) > repairs
-                and self.record.recovered_at is not None
-                and self.supervisor is not None
-                and self.supervisor.phase == MONITORING
-                and self.healthy()
-            )
+        def done() -> bool:
+            return handled(self._seen, since)
 
-        return self.pump(left, recovered)
+        if not self.pump(max(0.0, deadline - time.monotonic()), done):
+            self.outcomes.append(False)
+            return False
+        if kind in PERSON_CLEARS:
+            self.inject(kind, target, on=False)
+        else:  # a repair: wait for the supervisor to see the observations agree again
+            self.pump(max(0.0, deadline - time.monotonic()),
+                      lambda: any(isinstance(e, Recovered) and e.at >= since for e in self._seen))
+        ok = self.wait_healthy(max(0.0, deadline - time.monotonic()))
+        self.outcomes.append(ok)
+        return ok
 
-    def timeline(self) -> Timeline:
-        """What the run saw and did, for :func:`robot.timeline.draw_timeline`."""
-        return Timeline(
-            changes=list(self.changes), faults=list(self.record.faults), diagnoses=list(self.record.diagnoses),
-            repairs=list(self.record.repairs), findings=list(self.record.findings), end=self.now(),
-        )
+    def measure_supervisor(self) -> None:
+        """The supervisor process's CPU share since it started and its resident memory."""
+        if self.supervisor is None or self.supervisor.poll() is not None:
+            return
+        try:
+            process = psutil.Process(self.supervisor.pid)
+            times = process.cpu_times()
+            wall = max(1e-9, time.time() - process.create_time())
+            self.cost = {"cpu_percent": round(100.0 * (times.user + times.system) / wall, 2),
+                         "rss_mb": round(process.memory_info().rss / 2**20, 1)}
+        except psutil.Error:
+            pass
 
-    def finish(self) -> None:
-        self.record.healthy = self.healthy()
-        wall = max(1e-9, time.monotonic() - self._loop_since)
-        self.record.supervisor = {
-            # the supervisor's loop: evaluating observers, checking, diagnosing, planning
-            "cpu_percent": round(100.0 * self._loop_cpu / wall, 2),
-            "rss_mb": round(self.process.memory_info().rss / 2**20, 1),
-            # the whole process, with Zenoh's threads and the stack's hub that routes every sample
-            "process_cpu_percent": round(self.process.cpu_percent(None), 2),
-        }
-        state = "healthy" if self.record.healthy else "NOT healthy"
-        self.say(f"end of run: {state}; supervisor {self.record.supervisor['cpu_percent']} % CPU, "
-                 f"{self.record.supervisor['rss_mb']} MB", "bold green" if self.record.healthy else "bold red")
+    def finish(self) -> bool:
+        """The end-of-run verdict: every fault handled, and the stack healthy now."""
+        self.measure_supervisor()
+        verdict = self.health()
+        self.healthy = bool(verdict.get("healthy")) and all(self.outcomes) and len(self.outcomes) == len(self.faults)
+        state = "healthy" if self.healthy else "NOT healthy"
+        why = ""
+        if not self.healthy:
+            reasons = [k for k in ("unknown", "false", "components") if verdict.get(k)]
+            why = " (" + "; ".join(f"{k}: {', '.join(verdict[k])}" for k in reasons) + ")" if reasons else ""
+        self.say(f"end of run: {state}{why}; supervisor {self.cost.get('cpu_percent', '?')} % CPU, "
+                 f"{self.cost.get('rss_mb', '?')} MB", "bold green" if self.healthy else "bold red")
+        return self.healthy
+
+    def events(self) -> list[Event]:
+        """The supervisor's event log file."""
+        if not self.events_path.exists():
+            return []
+        return read_events(self.events_path)
+
+    def report(self) -> dict[str, Any]:
+        return build_report(self.events(), self.start_wall, self.faults, healthy=self.healthy, supervisor=self.cost)
+
+    def timeline(self) -> Any:
+        """The run's timing diagram data, read from the event log."""
+        from robot.timeline import Timeline
+
+        events = self.events()
+        start = self.start_wall
+        data = self.report()
+        changes = [(round(e.at - start, 3), e.atom, e.value) for e in events if isinstance(e, Observation)]
+        end = max([e.at - start for e in events], default=self.now())
+        return Timeline(changes=changes, faults=data.get("faults") or ([data["fault"]] if data["fault"] else []),
+                        diagnoses=data["diagnoses"], repairs=data["repairs"], findings=data.get("findings", []),
+                        end=end)
 
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        "demo", help="run the simulated robot with the supervisor and a scripted run of faults",
-        description="Start the robot stack, its observers and the supervisor, inject faults and watch them repaired.",
+        "demo", help="run the simulated robot, the supervisor daemon and a scripted run of faults",
+        description="Start the robot stack and a separate supervisor, inject faults and watch them repaired.",
     )
     parser.add_argument("--fault", type=parse_fault, default=None, metavar="KIND:TARGET",
                         help="inject this one fault once the stack is healthy, wait for recovery, end")
@@ -326,53 +373,60 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--report", default=None, metavar="FILE", help="write the run's report as JSON")
     parser.add_argument("--timeline", default=None, metavar="FILE",
                         help="draw the timing diagram of the run (.png, .svg or .pdf; needs matplotlib)")
+    parser.add_argument("--events", default=None, metavar="FILE", help="keep the supervisor's event log here")
     parser.add_argument("--model", default=str(DEFAULT_MODEL), help=argparse.SUPPRESS)
-    parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack (default tcp/127.0.0.1:7447)")
-    parser.add_argument("--stable", type=float, default=5.0, metavar="S",
-                        help="seconds the observations must be stable before a diagnosis (seed: 5)")
+    parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack (default: a free port)")
+    parser.add_argument("--stable", default="auto", metavar="S|auto",
+                        help="the supervisor's stable window: seconds, or auto (default; the seed used 5)")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from mbd.cli.supervise import parse_stable
+
     if args.duration is not None and args.duration <= 0:
         raise UsageError(f"--duration must be positive, not {args.duration:g}")
-    if args.stable < 0:
-        raise UsageError("--stable must be 0 or more")
-    for option, value in (("report", args.report), ("timeline", args.timeline)):
+    try:
+        stable = parse_stable(args.stable)
+    except argparse.ArgumentTypeError as error:
+        raise UsageError(str(error)) from None
+    for option, value in (("report", args.report), ("timeline", args.timeline), ("events", args.events)):
         if value is not None and not Path(value).resolve().parent.is_dir():
             raise UsageError(f"cannot write the {option}: folder {Path(value).resolve().parent} does not exist")
     if args.timeline is not None and Path(args.timeline).suffix.lower() not in (".png", ".svg", ".pdf"):
         raise UsageError(f"--timeline {args.timeline!r}: the file name must end in .png, .svg or .pdf")
     script = [args.fault] if args.fault else list(DEFAULT_SCRIPT)
-    duration = args.duration if args.duration is not None else 60.0 + 45.0 * len(script)
-    started = time.monotonic()
-    deadline = started + duration
-    demo = Demo(args.model, endpoint=args.endpoint, stable_for=args.stable)
+    duration = args.duration if args.duration is not None else 90.0 + 45.0 * len(script)
+    deadline = time.monotonic() + duration
+    demo = Demo(args.model, endpoint=args.endpoint, stable=stable)
+    known = set(demo.model.components)
+    for kind, target in script:
+        if kind not in HARDWARE_FAULTS and target not in known:
+            raise UsageError(f"fault target {target!r} is not a component of the model")
     previous = {sig: signal.signal(sig, lambda *_: demo.request_stop()) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        known = set(demo.model.components)
-        for kind, target in script:
-            if kind not in HARDWARE_FAULTS and target not in known:
-                raise UsageError(f"fault target {target!r} is not a component of the model")
         with demo:
-            if not demo.wait_healthy(max(1.0, min(40.0, deadline - time.monotonic()))):
-                demo.say("the stack did not become healthy in time", "red")
+            if not demo.wait_healthy(max(1.0, min(60.0, deadline - time.monotonic()))):
+                demo.say("the stack did not become healthy in time: " + json.dumps(demo.health()), "red")
             else:
-                demo.say("stack healthy: every observation correct", "green")
+                demo.say("stack healthy: every observation correct, every component running", "green")
                 for kind, target in script:
                     if time.monotonic() >= deadline or demo._stop.is_set():
                         break
                     if not demo.run_fault(kind, target, deadline):
                         demo.say(f"no recovery from {kind} {target} within the run", "red")
                         break
-                    demo.pump(1.0)
-            demo.finish()
+            ok = demo.finish()
+            demo.pump(0.5)
+            if args.events is not None and demo.events_path.exists():
+                atomic_write_text(Path(args.events), demo.events_path.read_text(encoding="utf-8"))
             if args.report is not None:
-                atomic_write_text(Path(args.report), json.dumps(demo.record.to_json(), indent=2) + "\n")
+                atomic_write_text(Path(args.report), json.dumps(demo.report(), indent=2) + "\n")
             if args.timeline is not None:
+                from robot.timeline import draw_timeline
+
                 draw_timeline(demo.timeline(), args.timeline, "mbd demo: " + ", ".join(f"{k} {t}" for k, t in script))
                 demo.say(f"timing diagram written to {args.timeline}")
-            ok = demo.record.healthy
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

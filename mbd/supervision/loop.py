@@ -152,6 +152,8 @@ class SupervisorLoop:
         snapshot = sup.snapshot()
         consistent = sup.diagnoser.consistent(snapshot, validated=True) if snapshot else False
         statuses: list[Any] = []
+        if sup.phase is not Phase.MONITORING:  # the control is busy repairing: not healthy yet
+            return assess(values, consistent, (), sup.phase.value)
         if self.control is not None:
             try:
                 listing = getattr(self.control, "statuses", None)
