@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     from mbd.repair.planner import start_order
     from mbd.supervision.events import EventLog
     from mbd.supervision.loop import run_supervisor
-    from mbd.supervision.remote import DEFAULT_ENDPOINT, LauncherControl, open_stack_session
+    from mbd.supervision.remote import DEFAULT_ENDPOINT, connect_launcher, open_stack_session
     from mbd.supervision.source import load_source_factory
 
     model = load_model(args.model)
@@ -165,9 +165,7 @@ def run(args: argparse.Namespace) -> int:
                 local.start(name)
                 local.wait_ready(name, local.spec(name).ready_timeout)
         else:
-            remote = LauncherControl(session, prefix=args.launcher)
-            remote.check()
-            control = remote
+            control = connect_launcher(session, prefix=args.launcher)
         source = factory(model, session, endpoint=endpoint, tick=args.tick)
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))

@@ -59,6 +59,6 @@ def assess(
     """The health of a system from its observations, their consistency and its components."""
     unknown = tuple(sorted(a for a, v in values.items() if v is None))
     false = tuple(sorted(a for a, v in values.items() if v is False and a.startswith("correct")))
-    down = tuple(sorted(s.component for s in statuses if s.state != "running" or len(s.pids) != s.expected))
+    down = tuple(sorted(s.component for s in statuses if not s.healthy))
     ok = bool(values) and not unknown and not false and consistent and not down and phase == "monitoring"
     return Health(ok, phase, unknown, false, not consistent, down)

@@ -31,11 +31,9 @@ from typing import Any, Callable, Mapping
 from mbd.models.model import Model
 from mbd.repair.planner import RepairPlan
 from mbd.supervision.events import (
-    Escalation,
     Event,
     EventKind,
     EventLog,
-    RepairStarted,
     Started,
     Stopped,
     event_to_json,
@@ -49,21 +47,6 @@ __all__ = ["SupervisorLoop", "run_supervisor", "DEFAULT_PREFIX", "DEFAULT_TICK"]
 DEFAULT_PREFIX = "robot/supervisor"
 #: Seconds between two evaluations of the observers.
 DEFAULT_TICK = 0.05
-
-
-def _executor_adapter(log: EventLog, epoch: float) -> Callable[[Any], None]:
-    """Turn a repair executor's step events into supervisor events (typed ones pass through)."""
-
-    def on_event(step: Any) -> None:
-        if isinstance(step, Event):
-            log.append(step)
-            return
-        kind = getattr(step, "kind", "")
-        at = round(epoch + float(getattr(step, "at", time.monotonic())), 6)
-        if kind == "escalate":
-            log.append(Escalation(at, component=str(step.component or ""), safe_action=str(step.detail)))
-
-    return on_event
 
 
 class SupervisorLoop:
@@ -82,7 +65,7 @@ class SupervisorLoop:
         tick: float = DEFAULT_TICK,
         clock: Callable[[], float] = time.monotonic,
         finish_timeout: float = 30.0,
-        repair_deadline: float | None = 120.0,
+        repair_deadline: float | None = None,
     ) -> None:
         self.supervisor = supervisor
         self.source = source
@@ -178,14 +161,7 @@ class SupervisorLoop:
                 self.supervisor.repair_done(self.clock(), report)
 
     def _start_repair(self, plan: RepairPlan) -> None:
-        now = self.clock()
-        deadline = None if self.repair_deadline is None else now + self.repair_deadline
-        managed = self.supervisor.managed
-        self.log.append(RepairStarted(
-            round(self.supervisor.epoch + now, 6),
-            stop_order=tuple(c for c in plan.stop_order if managed is None or c in managed),
-            start_order=tuple(c for c in plan.start_order if managed is None or c in managed),
-        ))
+        deadline = None if self.repair_deadline is None else self.clock() + self.repair_deadline
 
         def work() -> None:
             try:
@@ -290,11 +266,10 @@ def run_supervisor(
     if history is not None and not isinstance(history, RepairHistory):
         history = RepairHistory(history)
     executor = None
-    managed: frozenset[str] | None = None
+    managed: Callable[[], frozenset[str]] | None = None
     if control is not None:
-        executor = RepairExecutor(control, parse_policy(model), history, clock=clock,
-                                  on_event=_executor_adapter(log, epoch))
-        managed = frozenset(control.components())
+        executor = RepairExecutor(control, parse_policy(model), history, clock=clock, on_event=log.append)
+        managed = executor.managed
     supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
                             settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch)
     loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
@@ -304,8 +279,10 @@ def run_supervisor(
     if history is not None:  # a recovery closes the history's episode
         def on_recovered(event: Event) -> None:
             if event.KIND is EventKind.RECOVERED:
-                mark = getattr(executor, "mark_recovered", None) or history.mark_recovered
-                mark(clock())
+                if executor is not None:
+                    executor.mark_recovered(clock())
+                else:
+                    history.mark_recovered(clock())
 
         log.subscribe(on_recovered)
     watcher = None

@@ -17,8 +17,9 @@ nothing the process control runs (a blocked robot: seed Section 7.4) is a
 
 The state machine is pure: no threads, no I/O, the time passed in.
 :meth:`Supervisor.update` takes the observations and returns the plan to carry
-out, if any; whoever runs the repair (:mod:`mbd.supervision.loop`) reports its
-end with :meth:`Supervisor.repair_done`.  Everything is an event handed to
+out, if any; whoever runs the repair (:mod:`mbd.supervision.loop`, with the
+:class:`~mbd.repair.executor.RepairExecutor`, which emits the repair's own events)
+reports its end with :meth:`Supervisor.repair_done`.  Everything is an event handed to
 ``emit``; events carry ``epoch + now`` as their Unix time.
 """
 
@@ -64,8 +65,9 @@ Planner = Callable[..., RepairPlan]
 class Supervisor:
     """Diagnosis and repair over a stream of observation pictures (pure state machine).
 
-    ``managed`` are the components the process control runs (None: every
-    component); ``stable`` the seed's fixed window in seconds, None for the
+    ``managed`` are the components the process control runs and may restart
+    (a set, or a call that gives it, such as ``RepairExecutor.managed``; None: the
+    planner's default); ``stable`` the seed's fixed window in seconds, None for the
     adaptive one over ``settle_times``; ``dry_run`` plans but hands out no plan.
     """
 
@@ -76,7 +78,7 @@ class Supervisor:
         emit: Callable[[Event], Any] | None = None,
         diagnoser: Diagnoser | None = None,
         history: Any = None,
-        managed: frozenset[str] | None = None,
+        managed: frozenset[str] | Callable[[], frozenset[str]] | None = None,
         stable: float | None = None,
         settle_times: Mapping[str, float] | None = None,
         settle_for: float | None = None,
@@ -244,21 +246,17 @@ class Supervisor:
         self.emit(Diagnosis(at, diagnoses=diagnoses, conflicts=[list(c) for c in result.conflicts],
                             observations=observations, seconds=float(result.stats.get("seconds", 0.0))))
         plan = self._plan(diagnoses)
-        managed = self.managed
-        actions = [{"component": a.component, "action": a.action} for a in getattr(plan, "actions", ())]
-        restart = [c for c in plan.start_order if managed is None or c in managed]
-        findings = getattr(plan, "findings", ())
-        if not restart and not actions:
+        actions = [{"component": a.component, "action": a.action} for a in plan.actions]
+        if plan.empty:  # the planner found nothing to restart or act on: a finding
             self._acted = True
-            self.emit(Finding(at, diagnoses=diagnoses, observations=observations,
-                              detail="nothing to restart: a finding for the planner"))
+            self.emit(Finding(at, diagnoses=[list(f) for f in plan.findings] or diagnoses,
+                              observations=observations, detail="nothing to repair: a finding for the planner"))
             return None
-        if findings:
-            self.emit(Finding(at, diagnoses=[list(f) for f in findings], observations=observations,
-                              detail="a diagnosis naming nothing repairable"))
-        self.emit(Plan(at, diagnoses=diagnoses, chosen=list(plan.chosen),
-                       stop_order=[c for c in plan.stop_order if managed is None or c in managed],
-                       start_order=restart, actions=actions, dry_run=self.dry_run))
+        if plan.findings:
+            self.emit(Finding(at, diagnoses=[list(f) for f in plan.findings], observations=observations,
+                              detail="diagnoses naming nothing repairable, beside the repair"))
+        self.emit(Plan(at, diagnoses=diagnoses, chosen=list(plan.chosen), stop_order=list(plan.stop_order),
+                       start_order=list(plan.start_order), actions=actions, dry_run=self.dry_run))
         if self.dry_run:
             self._acted = True
             return None
@@ -267,26 +265,16 @@ class Supervisor:
         return plan
 
     def _plan(self, diagnoses: Sequence[Sequence[str]]) -> RepairPlan:
-        history = self.history
-        try:
-            return self.planner(self.model, diagnoses, history, managed=self.managed)
-        except TypeError:  # a planner without the managed keyword
-            return self.planner(self.model, diagnoses, history)
+        managed = self.managed() if callable(self.managed) else self.managed
+        return self.planner(self.model, diagnoses, self.history, managed=managed)
 
     def repair_done(self, now: float, report: Any = None, error: BaseException | None = None) -> None:
         """The repair handed out by :meth:`update` ended (``report`` or ``error``); settle."""
         if self.phase is not Phase.REPAIRING:
             return
         restarted: Sequence[str] = ()
-        if error is not None or report is None:
+        if error is not None or report is None:  # the executor reports its own ends; this one it could not
             self.emit(Repair(self._at(now), outcome="error", detail=str(error or "no report"), done_at=self._at(now)))
-        elif getattr(report, "emitted", False) is False:
-            restarted = tuple(report.started)
-            self.emit(Repair(
-                self._at(now), attempt=str(getattr(report, "attempt", "")), outcome=str(report.outcome),
-                stopped=list(report.stopped), started=list(report.started), failed=list(report.failed),
-                started_at=self._at(float(report.started_at)), done_at=self._at(float(report.done_at)),
-            ))
         else:
             restarted = tuple(report.started)
         self.plan = None
