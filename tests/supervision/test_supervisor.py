@@ -147,7 +147,7 @@ def test_dry_run_plans_but_hands_out_nothing() -> None:
     sup.update(healthy() | {"correct(LaserScan)": False, "correct(GoalPosition)": False}, 0.0)
     assert sup.update({}, 5.0) is None
     plan = next(e for e in sup.events if e.KIND is EventKind.PLAN)
-    assert plan.dry_run and list(plan.start_order) == ["LASER", "BE", "GL"]  # type: ignore[attr-defined]
+    assert plan.dry_run and list(plan.start_order) == ["LASER", "GL", "BE"]  # type: ignore[attr-defined]
     assert sup.phase is Phase.MONITORING
 
 
