@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import mbd
-from mbd.supervision import EventKind, EventLog, read_events
+from mbd.supervision import EventKind, EventLog, event_to_json, read_events
 from mbd.supervision.supervisor import Phase, Supervisor
 from mbd.supervision.window import StableWindow
 
@@ -165,7 +165,7 @@ def test_events_go_to_the_log_and_read_back_the_same(tmp_path: Path) -> None:
         sup.update(healthy() | {"correct(MotionDelta)": False}, 0.0)
         sup.update({}, 5.0)
         kept = log.events()
-    assert read_events(path) == kept
+    assert [event_to_json(e) for e in read_events(path)] == [event_to_json(e) for e in kept]
     assert [e.KIND for e in kept if e.KIND is not EventKind.OBSERVATION] == [
         EventKind.DETECTION, EventKind.DIAGNOSIS, EventKind.PLAN]
     assert all(e.at >= 1_700_000_000.0 for e in kept)
