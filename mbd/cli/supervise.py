@@ -146,6 +146,11 @@ def run(args: argparse.Namespace) -> int:
     specs = parse_launch_specs(model) if args.launch else []
     if args.launch and not specs:
         raise UsageError("--launch: the model has no <launch> elements", args.model)
+    if not args.history:
+        try:
+            history_path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise UsageError(f"cannot create {history_path.parent}: {error.strerror}") from None
     history = RepairHistory(history_path)
     endpoint = args.connect
     if endpoint is None and not args.launch:
