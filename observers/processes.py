@@ -114,7 +114,7 @@ class ProcessTable:
             return False
         except OSError:
             try:
-                return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+                return bool(psutil.Process(pid).status() != psutil.STATUS_ZOMBIE)
             except (psutil.NoSuchProcess, psutil.AccessDenied):
                 return False
         close = stat.rfind(b")")

@@ -124,8 +124,9 @@ class ValueObserver(Observer):
         return {}
 
     def latency(self) -> float:
-        """Each sample is a reading: ``debounce`` samples at the connection's declared
-        ``rate-hz``, else the staleness limit (1 s when none is given)."""
+        """The slower of its two ways to change: ``debounce`` samples at the connection's
+        declared ``rate-hz`` (a new value), or the staleness limit (samples that stopped
+        make it unknown); 1 s for either when the model does not say."""
         rate = None
         if self.model is not None and self.connection is not None:
             declared = self.model.connections.get(self.connection)
@@ -134,9 +135,8 @@ class ValueObserver(Observer):
                 rate = float(raw) if raw else None
             except ValueError:
                 rate = None
-        if rate is not None and rate > 0:
-            return self.debounce / rate
-        return self.stale if self.stale is not None else 1.0
+        by_samples = self.debounce / rate if rate is not None and rate > 0 else 1.0
+        return max(by_samples, self.stale if self.stale is not None else 0.0)
 
     def next_change(self, now: float) -> float:
         if self.last_at is None or self.stale is None:

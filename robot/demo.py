@@ -118,7 +118,7 @@ class Demo:
         self._seen: list[Event] = []
         self._subscriber: Any = None
         self._stop = threading.Event()
-        self._stack_lines: queue.SimpleQueue[str] = queue.SimpleQueue()
+        self._stack_lines: queue.SimpleQueue[str | None] = queue.SimpleQueue()
 
     # -- time and output -------------------------------------------------------------
     def now(self) -> float:
@@ -144,7 +144,7 @@ class Demo:
                 line = self._stack_lines.get(timeout=max(0.1, deadline - time.monotonic()))
             except queue.Empty:
                 raise StackUnavailableError(f"the robot stack did not come up within {timeout:g} s") from None
-            if line is None:  # type: ignore[comparison-overlap]
+            if line is None:
                 raise StackUnavailableError("the robot stack exited while starting") from None
             if "stack up" in line:
                 self.say(line.strip(), "green")
@@ -158,7 +158,7 @@ class Demo:
         self.say("starting the supervisor: mbd " + " ".join(command[:2]) + " ...")
         self.supervisor = subprocess.Popen(_mbd(*command), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                            stderr=subprocess.PIPE, start_new_session=True)
-        if not self.pump(min(30.0, max(1.0, deadline - time.monotonic())), lambda: self._kinds(EventKind.STARTED)):
+        if not self.pump(min(30.0, max(1.0, deadline - time.monotonic())), lambda: bool(self._kinds(EventKind.STARTED))):
             detail = ""
             if self.supervisor.poll() is not None and self.supervisor.stderr is not None:
                 detail = ": " + self.supervisor.stderr.read().decode(errors="replace").strip()[-300:]
@@ -169,7 +169,7 @@ class Demo:
         assert self.stack is not None and self.stack.stdout is not None
         for line in self.stack.stdout:
             self._stack_lines.put(line)
-        self._stack_lines.put(None)  # type: ignore[arg-type]
+        self._stack_lines.put(None)
 
     def close(self) -> None:
         if self._subscriber is not None:

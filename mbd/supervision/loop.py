@@ -268,7 +268,10 @@ def run_supervisor(
     executor = None
     managed: Callable[[], frozenset[str]] | None = None
     if control is not None:
-        executor = RepairExecutor(control, parse_policy(model), history, clock=clock, on_event=log.append)
+        def to_log(event: Event) -> None:
+            log.append(event)
+
+        executor = RepairExecutor(control, parse_policy(model), history, clock=clock, on_event=to_log)
         managed = executor.managed
     supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
                             settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch)
@@ -287,7 +290,11 @@ def run_supervisor(
         log.subscribe(on_recovered)
     watcher = None
     if stop is not None:
-        watcher = threading.Thread(target=lambda: (stop.wait(), loop.request_stop("stop requested")), daemon=True)
+        def watch(event: threading.Event) -> None:
+            event.wait()
+            loop.request_stop("stop requested")
+
+        watcher = threading.Thread(target=watch, args=(stop,), daemon=True)
         watcher.start()
     try:
         loop.resume()
