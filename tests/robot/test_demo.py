@@ -34,7 +34,7 @@ def test_demo_repairs_a_deadlocked_motion_service_and_reports_it(tmp_path: Path)
         d["observations"].get("correct(MotionDelta)") is False for d in data["detections"]
     )
     assert data["diagnoses"][0]["diagnoses"] == [["MO"]]
-    assert data["diagnoses"][0]["at"] - first["at"] >= 4.9  # the stable window of the seed
+    assert data["diagnoses"][0]["at"] >= first["at"]  # the adaptive window: after the detection
     repair = data["repairs"][0]
     assert repair["stopped"] == ["BE", "MO"] and repair["started"] == ["MO", "BE"]
     assert repair["done_at"] >= repair["at"]
@@ -79,3 +79,37 @@ def test_timeline_of_a_run_is_drawn_from_what_it_recorded(tmp_path: Path) -> Non
 def test_demo_rejects_a_timeline_file_of_unknown_kind() -> None:
     done = run_demo("--fault", "kill:MO", "--timeline", "run.gif", timeout=60)
     assert done.returncode == 2 and done.stdout == "" and "png" in done.stderr
+
+
+def finished_demo(monkeypatch: pytest.MonkeyPatch, verdict: dict[str, object], faults: int, outcomes: list[bool]) -> bool:
+    from robot.demo import Demo
+
+    demo = Demo()
+    monkeypatch.setattr(demo, "health", lambda: verdict)
+    demo.faults = [{"kind": "kill", "target": "MO", "at": 0.0}] * faults
+    demo.outcomes = outcomes
+    try:
+        return demo.finish()
+    finally:
+        demo.close()
+
+
+def test_the_end_of_run_check_needs_every_fault_handled_and_the_stack_healthy(monkeypatch: pytest.MonkeyPatch) -> None:
+    healthy = {"healthy": True}
+    sick = {"healthy": False, "false": ["obs_obstacle(l)"], "unknown": [], "components": []}
+    assert finished_demo(monkeypatch, healthy, 2, [True, True]) is True
+    assert finished_demo(monkeypatch, healthy, 2, [True]) is False  # the second fault never handled
+    assert finished_demo(monkeypatch, healthy, 1, [False]) is False
+    assert finished_demo(monkeypatch, sick, 1, [True]) is False  # the laser still sees the obstacle
+
+
+def test_a_fault_counts_as_handled_only_when_diagnosed_then_repaired_or_found() -> None:
+    from mbd.supervision import Diagnosis, Finding, Repair
+    from mbd.supervision.report import handled
+
+    diagnosis = Diagnosis(10.0, diagnoses=(("MO",),))
+    assert not handled([diagnosis], 9.0)
+    assert not handled([diagnosis, Repair(11.0, outcome="failed")], 9.0)
+    assert handled([diagnosis, Repair(11.0, outcome="repaired")], 9.0)
+    assert handled([Diagnosis(10.0, diagnoses=(("env",),)), Finding(10.0, diagnoses=(("env",),))], 9.0)
+    assert not handled([diagnosis, Repair(11.0, outcome="repaired")], 12.0)  # before the fault: not this one
