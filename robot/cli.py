@@ -29,6 +29,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7447)")
     parser.add_argument("--model", default=str(DEFAULT_MODEL), help="model file with <launch> elements")
     parser.add_argument("--log-dir", default=None, help="write each process's output to DIR/COMPONENT.log")
+    parser.add_argument("--start-timeout", type=float, default=40.0, metavar="S",
+                        help="seconds the whole stack may take to come up (default 40)")
     parser.set_defaults(handler=run_robot)
 
 
@@ -46,12 +48,14 @@ def register_inject(subparsers: Any) -> None:
 def run_robot(args: argparse.Namespace) -> int:
     if args.duration is not None and args.duration <= 0:
         raise UsageError(f"--duration must be positive, not {args.duration}")
+    if not args.start_timeout > 0:
+        raise UsageError(f"--start-timeout must be positive, not {args.start_timeout}")
     done = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: done.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     stack = Stack(args.model, endpoint=args.endpoint, log_dir=args.log_dir)
     try:
         started = time.monotonic()
-        stack.start()
+        stack.start(timeout=args.start_timeout)
         print(
             f"robot stack up in {time.monotonic() - started:.1f} s on {stack.endpoint} "
             f"(CAN socketcand port {stack.can_port}): {', '.join(stack.order)}",

@@ -129,11 +129,12 @@ class Demo:
         self.console.print(stamp + (f"[{style}]{text}[/]" if style else text))
 
     # -- life cycle ------------------------------------------------------------------
-    def start(self, timeout: float = 90.0) -> None:
+    def start(self, timeout: float = 150.0) -> None:
         """Start the stack, wait until it is up, then start the supervisor and wait for it."""
         self.say(f"starting the robot stack from {self.model_path.name} on {self.endpoint}")
         self.stack = subprocess.Popen(
-            _mbd("robot", "--endpoint", self.endpoint, "--model", str(self.model_path)),
+            _mbd("robot", "--endpoint", self.endpoint, "--model", str(self.model_path),
+                 "--start-timeout", f"{max(10.0, timeout - 5.0):g}"),
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             start_new_session=True,
         )
