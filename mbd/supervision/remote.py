@@ -1,0 +1,64 @@
+"""The supervisor's Zenoh side: its session to the stack and the launcher's process control.
+
+The supervisor is a client of the stack's router (the launcher holds it), never
+the router itself, so killing the supervisor leaves the stack running (seed
+Chapter 6: a failure of the diagnosis system must not hurt the control system).
+Sessions are loopback only, multicast scouting off.  The launcher is driven with
+:class:`~mbd.repair.zenoh_control.ZenohProcessControl` (docs/repair.md); one that
+does not answer is a :class:`~mbd.errors.StackUnavailableError` when first asked,
+a :class:`~mbd.errors.RepairError` during a repair.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Sequence
+
+from mbd.errors import RepairError, StackUnavailableError, UsageError
+
+__all__ = ["DEFAULT_ENDPOINT", "LAUNCHER_PREFIX", "open_stack_session", "connect_launcher"]
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+LAUNCHER_PREFIX = "robot/launcher"
+
+
+def _check_loopback(endpoint: str) -> None:
+    if not endpoint.startswith("tcp/"):
+        raise UsageError(f"--connect {endpoint!r} is not a tcp/HOST:PORT endpoint")
+    host = endpoint[4:].rsplit(":", 1)[0].strip("[]")
+    if not (host.startswith("127.") or host in ("localhost", "::1")):
+        raise UsageError(f"--connect {endpoint!r} is not on loopback")
+
+
+def open_stack_session(endpoint: str | None) -> Any:
+    """A Zenoh client session to the stack's router on ``endpoint`` (None: an isolated peer)."""
+    import zenoh
+
+    config = zenoh.Config()
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("scouting/gossip/enabled", "false")
+    if endpoint is None:
+        config.insert_json5("mode", '"peer"')
+        config.insert_json5("listen/endpoints", "[]")
+    else:
+        _check_loopback(endpoint)
+        config.insert_json5("mode", '"client"')
+        config.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    try:
+        return zenoh.open(config)
+    except zenoh.ZError:
+        raise StackUnavailableError(f"no stack answers on {endpoint}: nothing listens there") from None
+
+
+def connect_launcher(session: Any, prefix: str = LAUNCHER_PREFIX, timeout: float = 5.0) -> Any:
+    """The launcher's :class:`~mbd.repair.zenoh_control.ZenohProcessControl` once it answers;
+    StackUnavailableError when it does not."""
+    from mbd.repair.zenoh_control import ZenohProcessControl
+
+    control = ZenohProcessControl(session, prefix=prefix)
+    probe = ZenohProcessControl(session, prefix=prefix, timeout=timeout)
+    try:
+        probe.components()
+    except RepairError as error:
+        raise StackUnavailableError(f"the stack's launcher does not answer: {error.message}") from None
+    return control
