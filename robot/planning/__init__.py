@@ -1,0 +1,56 @@
+"""The planner of the seed's Chapters 4 and 5: PDDL in, plans, kernels, plan invariants, execution.
+
+* :mod:`robot.planning.reader`: PDDL domains and problems (the ``pddl`` package), checked and grounded;
+* :mod:`robot.planning.strips`: ground literals, actions and states;
+* :mod:`robot.planning.search`: breadth-first plan search;
+* :mod:`robot.planning.kernels`: computeKernel (Section 4.4);
+* :mod:`robot.planning.plans`: Definitions 1, 3, 4 and 5 as checks;
+* :mod:`robot.planning.conditions`: invariants and preconditions in the rule language, decided by mbd's SAT prover;
+* :mod:`robot.planning.executor`: the extended-plan executor and the loop of the knowledge base Π;
+* :mod:`robot.planning.grounding`: predicates over measured quantities with hysteresis (Section 5.2).
+"""
+
+from __future__ import annotations
+
+from robot.planning.conditions import Condition
+from robot.planning.errors import NoPlanError, PddlError
+from robot.planning.executor import (
+    ActionKind,
+    ActionSpec,
+    Agent,
+    Outcome,
+    PlanExecution,
+    PlanningProblem,
+    PlanRecord,
+    update_belief,
+)
+from robot.planning.kernels import compute_kernels
+from robot.planning.plans import ExtendedPlan, ExtendedProblem, is_feasible, is_feasible_extended
+from robot.planning.reader import load_task
+from robot.planning.search import find_plan, plan_or_none
+from robot.planning.strips import GroundAction, Literal, Task
+
+__all__ = [
+    "ActionKind",
+    "ActionSpec",
+    "Agent",
+    "Condition",
+    "ExtendedPlan",
+    "ExtendedProblem",
+    "GroundAction",
+    "Literal",
+    "NoPlanError",
+    "Outcome",
+    "PddlError",
+    "PlanExecution",
+    "PlanRecord",
+    "PlanningProblem",
+    "Task",
+    "compute_kernels",
+    "find_plan",
+    "is_feasible",
+    "is_feasible_extended",
+    "load_task",
+    "plan_or_none",
+    "update_belief",
+]
