@@ -17,6 +17,9 @@ are passed in, so it is tested with a fake clock and no robot):
   once started it lasts its fixed duration, after which its effect joins the
   belief (``exec``: ``eff(a) ∪ {x ∈ S | ¬x ∉ eff(a)}``), unless the actuator
   reports that it could not be executed (**fail**);
+* the plan ends as soon as its goal is observed once its first action has
+  started (the invariant must hold "until the execution of the plan is
+  finished, either by returning the goal state or fail");
 * a *durative* action (eqs. 4.4, 4.5) has its precondition checked once, at the
   start, and runs, one loop per tick, until its effect holds in the belief.
 
@@ -162,6 +165,10 @@ class PlanExecution:
         if self.outcome is not Outcome.RUNNING:
             return self.outcome
         self.belief = update_belief(self.belief, observation)
+        if self.index > 0 and _holds(self.goal, self.belief):
+            # "the plan invariant has to be fulfilled until the execution of the plan is
+            # finished (either by returning the goal state or fail)": the goal is observed
+            return self._end(Outcome.SUCCEEDED, "the goal holds", now)
         if self.invariant is not None and not self.invariant.consistent(self.belief):
             return self._end(Outcome.ABORTED, f"invariant {self.invariant} violated", now)
         while True:
