@@ -1,0 +1,5 @@
+(define (problem keep-goal)
+  (:domain goalkeeper)
+  (:objects ball - thing)
+  (:init)
+  (:goal (has_ball)))
