@@ -16,6 +16,9 @@ __all__ = [
     "CALL_KEYS",
     "SIM_CAMERA",
     "SIM_LASER",
+    "SUPERVISOR_FINDINGS",
+    "SUPERVISOR_EVENTS",
+    "PLANNER_PLANS",
     "alive_key",
     "fault_key",
     "CAN_DRIVE_COMMAND",
@@ -58,6 +61,13 @@ CALL_KEYS = {
 #: Raw hardware links of the simulator (the camera's Firewire, the laser's serial line).
 SIM_CAMERA = "sim/camera"
 SIM_LASER = "sim/laser"
+
+#: The supervisor's findings (seed Section 7.4) and all its events: each sample is one
+#: JSON line of :func:`mbd.supervision.events.event_to_json`.
+SUPERVISOR_FINDINGS = "robot/supervisor/findings"
+SUPERVISOR_EVENTS = "robot/supervisor/events"
+#: The planner's plans as they start and end (JSON: problem, plan, outcome, reason, ...).
+PLANNER_PLANS = "robot/planner/plans"
 
 
 def alive_key(component: str) -> str:

@@ -165,7 +165,7 @@ class PlanExecution:
         if self.outcome is not Outcome.RUNNING:
             return self.outcome
         self.belief = update_belief(self.belief, observation)
-        if self.index > 0 and _holds(self.goal, self.belief):
+        if self.executed and _holds(self.goal, self.belief):
             # "the plan invariant has to be fulfilled until the execution of the plan is
             # finished (either by returning the goal state or fail)": the goal is observed
             return self._end(Outcome.SUCCEEDED, "the goal holds", now)

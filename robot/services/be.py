@@ -1,10 +1,18 @@
 """BE, the behaviour engine: executes the planner's current action (seed Chapters 2 and 4).
 
-Actions come as ``Action`` calls: ``{"action": "goto", "x": .., "y": ..}`` or
-``{"action": "wait"}``; the answer tells whether the action is done.  Each
-cycle, while the world state is fresh (``in(BE, DriveCommand) = {WorldState}``),
-BE computes the drive command (turn towards the target, then drive, slowing to
-0.2 m/s near it) and calls MO's ``DriveCommand``.
+Actions come as ``Action`` calls; the answer tells whether the action is done:
+
+* ``{"action": "goto", "x": .., "y": ..}``: turn towards the target, then drive,
+  slowing to 0.2 m/s near it;
+* ``{"action": "move", "x": .., "y": .., ["heading": ..]}``: drive there sideways
+  as well (the robot's four omni-wheels, seed Section 7.2), turning to
+  ``heading`` on the way; slows down to stop on the spot;
+* ``{"action": "kick", "power": .., "serial": ..}``: stand still and fire the
+  kicker once per ``serial`` (KI's ``Kick`` call, over CAN);
+* ``{"action": "wait"}`` or ``{"action": "stop"}``: stand still.
+
+Each cycle, while the world state is fresh (``in(BE, DriveCommand) = {WorldState}``),
+BE computes the drive command and calls MO's ``DriveCommand``.
 """
 
 from __future__ import annotations
@@ -17,7 +25,7 @@ import zenoh
 
 from robot.services.base import Service, run_service
 
-__all__ = ["BehaviourEngine", "drive_towards", "main"]
+__all__ = ["BehaviourEngine", "drive_towards", "move_to", "main"]
 
 ARRIVED = 0.15
 MAX_SPEED = 0.5
@@ -40,6 +48,27 @@ def drive_towards(pose: list[float], x: float, y: float) -> tuple[float, float, 
     return max(MIN_SPEED, min(MAX_SPEED, distance)), 0.0, omega, False
 
 
+MOVE_ARRIVED = 0.04  # m
+MOVE_HEADING = 0.04  # rad
+MOVE_GAIN = 1.2
+MOVE_MAX = 0.6  # m/s
+
+
+def move_to(pose: list[float], x: float, y: float, heading: float | None) -> tuple[float, float, float, bool]:
+    """(vx, vy, omega, arrived) in the robot frame: omnidirectional, towards (x, y) and ``heading``."""
+    px, py, theta = pose
+    dx, dy = x - px, y - py
+    distance = math.hypot(dx, dy)
+    turn = 0.0 if heading is None else math.atan2(math.sin(heading - theta), math.cos(heading - theta))
+    if distance < MOVE_ARRIVED and abs(turn) < MOVE_HEADING:
+        return 0.0, 0.0, 0.0, True
+    speed = min(MOVE_MAX, MOVE_GAIN * distance)
+    wx, wy = (dx / distance * speed, dy / distance * speed) if distance > 1e-9 else (0.0, 0.0)
+    c, s = math.cos(theta), math.sin(theta)
+    omega = max(-MAX_TURN, min(MAX_TURN, TURN_GAIN * turn))
+    return c * wx + s * wy, -s * wx + c * wy, omega, False
+
+
 class BehaviourEngine(Service):
     component = "BE"
     module = "robot.services.be"
@@ -51,6 +80,7 @@ class BehaviourEngine(Service):
         self.serve("Action", self._execute)
         self.action: dict[str, Any] = {"action": "wait"}
         self.done = False
+        self.kicked_serial: Any = None
 
     def _execute(self, request: dict[str, Any]) -> dict[str, Any]:
         if request != self.action:
@@ -68,6 +98,19 @@ class BehaviourEngine(Service):
             self.done = self.done or arrived
             if self.done:
                 vx = vy = omega = 0.0
+        elif self.action.get("action") == "move":
+            heading = self.action.get("heading")
+            vx, vy, omega, arrived = move_to(
+                state["pose"], float(self.action["x"]), float(self.action["y"]),
+                None if heading is None else float(heading),
+            )
+            self.done = arrived
+        elif self.action.get("action") == "kick":
+            serial = self.action.get("serial")
+            if serial != self.kicked_serial:
+                self.kicked_serial = serial
+                self.call("Kick", {"power": int(self.action.get("power", 255))})
+            self.done = True
         self.call("DriveCommand", {"vx": round(vx, 4), "vy": round(vy, 4), "omega": round(omega, 4)})
 
 

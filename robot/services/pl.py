@@ -1,28 +1,64 @@
-"""PL, a simple planner: patrols between two points, waiting at each (the full planner of Chapters 4 and 5 comes later).
+"""PL, the planner: runs the soccer robot's knowledge base Π (seed Chapters 4 and 5, Section 7.4).
 
-While the world state is fresh (``in(PL, Action) = {WorldState}``) it calls BE's
-``Action`` every cycle with the current step of its plan; a ``goto`` step ends
-when BE answers that it is done, a ``wait`` step after two seconds.
+Every cycle, while the world state is fresh (``in(PL, Action) = {WorldState}``),
+PL grounds its predicates from WM's ``WorldState`` (with hysteresis,
+:mod:`robot.planning.msl`), ticks the do-forever loop of Π
+(:class:`robot.planning.executor.Agent`: select a problem whose precondition
+holds, plan, execute with the invariant checked in parallel and the kernels
+before each action) and calls BE's ``Action`` with the behaviour of the running
+action.
+
+The supervisor's side (seed Section 7.4): PL subscribes to
+:data:`~robot.keys.SUPERVISOR_FINDINGS` and :data:`~robot.keys.SUPERVISOR_EVENTS`
+(JSON lines of :mod:`mbd.supervision.events`).  A finding that names the
+environment makes ``blocked(env)`` true, which breaks the running plan's
+invariant: the plan is aborted and the loop replans.  Between a
+``repair-started`` event and the next ``repair`` event a component is being
+restarted: PL aborts its plan and holds the robot still (BE's ``stop``) instead
+of acting on stale data, for at most :data:`HOLD_LIMIT` seconds.
+
+Each plan PL starts or ends is published on :data:`~robot.keys.PLANNER_PLANS`.
 """
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from typing import Any
 
 import zenoh
 
+from mbd.errors import ObservationError
+from mbd.supervision.events import Finding, Repair, RepairStarted, event_from_json
+from robot.keys import PLANNER_PLANS, SUPERVISOR_EVENTS, SUPERVISOR_FINDINGS
+from robot.planning.executor import Agent, PlanRecord
+from robot.planning.msl import SPECS, MslGrounding, behaviour_for, knowledge_base, msl_task
+from robot.planning.strips import GroundAction
 from robot.services.base import Service, run_service
 
-__all__ = ["Planner", "PATROL", "main"]
+__all__ = ["Planner", "BehaviourActuator", "HOLD_LIMIT", "main"]
 
-PATROL: tuple[dict[str, Any], ...] = (
-    {"action": "goto", "x": 2.0, "y": 0.0},
-    {"action": "wait", "seconds": 2.0},
-    {"action": "goto", "x": -2.0, "y": 0.0},
-    {"action": "wait", "seconds": 2.0},
-)
+#: Longest hold for a repair whose end event never comes (seconds).
+HOLD_LIMIT = 60.0
+
+
+class BehaviourActuator:
+    """The executor's actuator: remembers the running action; PL sends its behaviour to BE."""
+
+    def __init__(self) -> None:
+        self.action: GroundAction | None = None
+        self.serial = 0
+
+    def start(self, action: GroundAction, now: float) -> None:
+        self.action = action
+        self.serial += 1
+
+    def step(self, action: GroundAction, now: float) -> bool:
+        return True
+
+    def halt(self, now: float) -> None:
+        self.action = None
 
 
 class Planner(Service):
@@ -33,27 +69,58 @@ class Planner(Service):
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)
         self.subscribe("WorldState")
-        self.index = 0
-        self.step_started = time.monotonic()
-        self.step_done = False
+        self.subscribe("Findings", key=SUPERVISOR_FINDINGS, every=True)
+        self.subscribe("SupervisorEvents", key=SUPERVISOR_EVENTS, every=True)
+        self._plans = session.declare_publisher(PLANNER_PLANS)
+        self.grounding = MslGrounding()
+        self.actuator = BehaviourActuator()
+        self.agent = Agent(msl_task(), knowledge_base(), SPECS, self.actuator, self.grounding,
+                           clock=time.monotonic, on_record=self._announce)
+        self.holding_since: float | None = None
 
-    def _answer(self, reply: Any) -> None:
-        # runs on a Zenoh thread: only record
-        if isinstance(reply, dict) and reply.get("done") and reply.get("step") == self.index:
-            self.step_done = True
+    def _announce(self, record: PlanRecord) -> None:
+        data = {
+            "problem": record.problem, "plan": list(record.plan), "outcome": record.outcome.value,
+            "reason": record.reason, "skipped": list(record.skipped), "at": round(time.time(), 3),
+            "started": round(record.started, 3), "ended": None if record.ended is None else round(record.ended, 3),
+        }
+        print(f"PL: {data['problem']} {data['outcome']} {' '.join(record.plan)} {record.reason}".rstrip(), flush=True)
+        self._plans.put(json.dumps(data))
+
+    def _supervisor(self, now: float) -> None:
+        lines = self.inbox.drain("Findings") + self.inbox.drain("SupervisorEvents")
+        for payload in lines:
+            try:
+                event = event_from_json(json.dumps(payload))
+            except ObservationError:
+                continue  # not an event: ignored
+            if isinstance(event, Finding):
+                if self.grounding.note_finding(event.diagnoses, now):
+                    print(f"PL: finding {[list(d) for d in event.diagnoses]}: blocked(env)", flush=True)
+            elif isinstance(event, RepairStarted):
+                if self.holding_since is None:
+                    print(f"PL: repair of {' '.join(event.start_order)} started: holding still", flush=True)
+                self.holding_since = now
+                self.agent.interrupt("a repair is in progress")
+            elif isinstance(event, Repair) and self.holding_since is not None:
+                print(f"PL: repair {event.outcome}: planning again", flush=True)
+                self.holding_since = None
 
     def step(self) -> None:
-        if self.inbox.fresh("WorldState") is None:
-            return
-        current = PATROL[self.index]
         now = time.monotonic()
-        finished = self.step_done if current["action"] == "goto" else now - self.step_started >= current["seconds"]
-        if finished:
-            self.index = (self.index + 1) % len(PATROL)
-            current = PATROL[self.index]
-            self.step_started = now
-            self.step_done = False
-        self.call("Action", {"step": self.index, **current}, on_reply=self._answer)
+        self._supervisor(now)
+        state = self.inbox.fresh("WorldState")
+        if state is None:
+            return
+        self.grounding.note_state(state, now)
+        if self.holding_since is not None and now - self.holding_since > HOLD_LIMIT:
+            self.holding_since = None
+        if self.holding_since is not None:
+            request: dict[str, Any] = {"action": "stop"}
+        else:
+            self.agent.tick()
+            request = behaviour_for(self.actuator.action, state, self.actuator.serial)
+        self.call("Action", request)
 
 
 def main() -> int:

@@ -75,19 +75,23 @@ class SonarController:
 
 
 class KickerController:
-    """The kicker: charges in two seconds, fires when told."""
+    """The kicker: charges in two seconds, fires when told (and shoots the ball if it lies in front)."""
 
     CHARGE_TIME = 2.0
 
-    def __init__(self) -> None:
+    def __init__(self, world: World | None = None) -> None:
+        self.world = world
         self.charge = 0.0  # 0..1
         self.kicks = 0
+        self.hits = 0  # kicks that hit the ball
 
     def receive(self, frame: Frame) -> None:
         can_id, data = frame
         if can_id == CAN_KICK and self.charge >= 1.0:
             self.charge = 0.0
             self.kicks += 1
+            if self.world is not None and self.world.kick(data[0] if data else 255):
+                self.hits += 1
 
     def step(self, dt: float) -> None:
         self.charge = min(1.0, self.charge + dt / self.CHARGE_TIME)

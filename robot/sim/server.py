@@ -83,7 +83,7 @@ class Simulator:
         self.laser = Laser(rng)
         self.drive = DriveController(self.world)
         self.sonar = SonarController(self.world, SonarRing(rng))
-        self.kicker = KickerController()
+        self.kicker = KickerController(self.world)
         self.session = session
         self._inbox: queue.SimpleQueue[Frame] = queue.SimpleQueue()
         self._faults: queue.SimpleQueue[Any] = queue.SimpleQueue()
@@ -135,6 +135,10 @@ class Simulator:
             "motion": [round(m, 3) for m in self.world.motion],
             "faults": self.world.faults.describe(),
             "kicks": self.kicker.kicks,
+            "kick_hits": self.kicker.hits,
+            "ball": [round(self.world.ball.x, 3), round(self.world.ball.y, 3)],
+            "ball_velocity": [round(v, 3) for v in self.world.ball_velocity],
+            "goals": self.world.goals,
         }
 
     def _serve_faults(self) -> None:

@@ -13,7 +13,10 @@ from dataclasses import dataclass, field
 
 from robot.kinematics import body_velocity
 
-__all__ = ["Circle", "Pose", "Faults", "World", "FIELD_HALF_LENGTH", "FIELD_HALF_WIDTH", "ROBOT_RADIUS"]
+__all__ = [
+    "Circle", "Pose", "Faults", "World", "FIELD_HALF_LENGTH", "FIELD_HALF_WIDTH", "ROBOT_RADIUS",
+    "GOAL_HALF_WIDTH", "BALL_START", "KICK_REACH", "KICK_ANGLE", "KICK_SPEED",
+]
 
 FIELD_HALF_LENGTH = 6.0
 FIELD_HALF_WIDTH = 4.0
@@ -23,6 +26,12 @@ GOAL_HALF_WIDTH = 1.0
 MOTOR_TIME_CONSTANT = 0.1  # seconds, first-order lag of a wheel's speed
 COMMAND_WATCHDOG = 0.5  # seconds without a drive command until the controller stops the motors
 CARRY_SPEED = 0.4  # m/s, the speed at which a person carries the robot
+BALL_START = (0.0, 2.5)
+BALL_DECELERATION = 0.8  # m/s^2, rolling friction
+BALL_BOUNCE = 0.5  # the share of its speed a ball keeps off a wall
+KICK_REACH = 0.65  # m, robot centre to ball centre, for the kicker to hit the ball
+KICK_ANGLE = 0.45  # rad, largest bearing of the ball the kicker hits
+KICK_SPEED = 3.0  # m/s at full power
 
 
 @dataclass
@@ -62,7 +71,7 @@ class Faults:
 
 
 def _field_objects() -> list[Circle]:
-    objects = [Circle(0.0, 2.5, 0.11, "ball")]
+    objects = [Circle(BALL_START[0], BALL_START[1], 0.11, "ball")]
     for side in (-1.0, 1.0):
         for post in (-1.0, 1.0):
             objects.append(Circle(side * FIELD_HALF_LENGTH, post * GOAL_HALF_WIDTH, 0.06, "post"))
@@ -87,6 +96,48 @@ class World:
         self.motion = (0.0, 0.0, 0.0)  # true motion over ground in the robot frame (vx, vy, omega)
         self.time = 0.0
         self.carry_direction = 1.0
+        self.ball_velocity = (0.0, 0.0)  # m/s, world frame
+        self.goals = 0  # balls that crossed the opponent's goal line (x = +FIELD_HALF_LENGTH)
+
+    @property
+    def ball(self) -> Circle:
+        return next(obj for obj in self.objects if obj.kind == "ball")
+
+    def kick(self, power: int) -> bool:
+        """The kicker fires: the ball, if it lies in front of the robot within reach, is shot forward."""
+        ball = self.ball
+        dx, dy = ball.x - self.pose.x, ball.y - self.pose.y
+        bearing = math.atan2(math.sin(math.atan2(dy, dx) - self.pose.theta), math.cos(math.atan2(dy, dx) - self.pose.theta))
+        if math.hypot(dx, dy) > KICK_REACH or abs(bearing) > KICK_ANGLE:
+            return False
+        speed = KICK_SPEED * max(0, min(255, power)) / 255.0
+        self.ball_velocity = (speed * math.cos(self.pose.theta), speed * math.sin(self.pose.theta))
+        return True
+
+    def _roll_ball(self, dt: float) -> None:
+        vx, vy = self.ball_velocity
+        speed = math.hypot(vx, vy)
+        if speed <= 0.0:
+            return
+        ball = self.ball
+        ball.x += vx * dt
+        ball.y += vy * dt
+        if ball.x > FIELD_HALF_LENGTH and abs(ball.y) < GOAL_HALF_WIDTH:  # a goal: the ball back to its spot
+            self.goals += 1
+            ball.x, ball.y = BALL_START
+            self.ball_velocity = (0.0, 0.0)
+            return
+        limit_x = FIELD_HALF_LENGTH + WALL_MARGIN - ball.radius
+        limit_y = FIELD_HALF_WIDTH + WALL_MARGIN - ball.radius
+        if abs(ball.x) > limit_x:
+            ball.x = math.copysign(limit_x, ball.x)
+            vx = -vx * BALL_BOUNCE
+        if abs(ball.y) > limit_y:
+            ball.y = math.copysign(limit_y, ball.y)
+            vy = -vy * BALL_BOUNCE
+        speed = math.hypot(vx, vy)
+        slower = max(0.0, speed - BALL_DECELERATION * dt)
+        self.ball_velocity = (vx * slower / speed, vy * slower / speed) if speed > 0 else (0.0, 0.0)
 
     # -- actuation ---------------------------------------------------------
     def command_wheels(self, speeds: list[float]) -> None:
@@ -115,6 +166,7 @@ class World:
     # -- physics -----------------------------------------------------------
     def step(self, dt: float) -> None:
         self.time += dt
+        self._roll_ball(dt)
         watchdog = self.time - self.last_command_at > COMMAND_WATCHDOG
         gain = min(1.0, dt / MOTOR_TIME_CONSTANT)
         for i in range(4):

@@ -1,0 +1,181 @@
+"""The soccer robot's knowledge base Π, its predicates grounded from WM's world state, its behaviours.
+
+The planner service (:mod:`robot.services.pl`) runs :class:`~robot.planning.executor.Agent`
+with what this module defines, so that all of it is tested without a robot:
+
+* the task: ``examples/msl-domain.pddl`` and ``examples/msl-problem.pddl``;
+* Π (eq. 4.8), in order of preference (the heuristic ``select``):
+
+  ====== ================================================ ============================ =====================================
+  name   precondition C_i                                  goal G_i                     invariant inv_i
+  ====== ================================================ ============================ =====================================
+  kick   visible, in_reach, aligned, not blocked(env)      kicked(ball)                 not blocked(env)
+  get    visible(ball), not blocked(env)                   in_reach(ball), aligned(ball) visible(ball), not blocked(env)
+  find   not visible(ball), not blocked(env)               visible(ball)                not blocked(env)
+  patrol true (the fallback)                               at(east), then at(west)      blocked(env) or not visible(ball)
+  ====== ================================================ ============================ =====================================
+
+  A finding of the supervisor that names the environment (seed Section 7.4: the
+  robot is blocked) makes ``blocked(env)`` true for :data:`BLOCKED_HOLD` seconds:
+  it breaks the invariant of the running plan, which is aborted, and the loop
+  backs off to the fallback patrol until the finding has passed.
+* the grounding (Section 5.2, with the shared hysteresis): ``in_reach(ball)``
+  from the distance to the ball, ``aligned(ball)`` from how far the robot is
+  from its kicking spot, ``kicked(ball)`` from the ball's speed, ``at(p)`` from
+  the distance to a place; ``visible(ball)`` is whether WM has the ball;
+* the behaviours: each ground action as a request to BE's ``Action`` call.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from importlib.resources import files
+from typing import Any, Mapping
+
+from robot.planning.executor import ActionKind, ActionSpec, PlanningProblem
+from robot.planning.grounding import GroundedPredicate, Grounding
+from robot.planning.reader import load_task
+from robot.planning.strips import GroundAction, Task
+
+__all__ = [
+    "msl_task",
+    "knowledge_base",
+    "SPECS",
+    "PLACES",
+    "OPPONENT_GOAL",
+    "BLOCKED_HOLD",
+    "KICK_DISTANCE",
+    "kick_spot",
+    "alignment_error",
+    "MslGrounding",
+    "behaviour_for",
+]
+
+EXAMPLES = files("robot.planning") / "examples"
+OPPONENT_GOAL = (6.0, 0.0)
+PLACES = {"west": (-3.0, -1.0), "east": (3.0, -1.0)}
+FIELD_CENTRE = (0.0, 0.0)
+KICK_DISTANCE = 0.40  # m, robot centre to ball centre when lined up
+BLOCKED_HOLD = 8.0  # s, how long a finding of a blocked robot is believed
+BALL_SPEED_WINDOW = 0.5  # s, the ball's speed is its displacement over this window
+
+SPECS: dict[str, ActionSpec] = {
+    "search": ActionSpec(ActionKind.DURATIVE),
+    "approach": ActionSpec(ActionKind.DURATIVE),
+    "line_up": ActionSpec(ActionKind.DURATIVE),
+    "kick": ActionSpec(ActionKind.DISCRETE, 1.0),
+    "goto": ActionSpec(ActionKind.DURATIVE),
+}
+
+
+def msl_task() -> Task:
+    return load_task(str(EXAMPLES / "msl-domain.pddl"), str(EXAMPLES / "msl-problem.pddl"))
+
+
+def knowledge_base() -> list[PlanningProblem]:
+    """Π of the soccer robot, most preferred first."""
+    free = "not blocked(env)"
+    return [
+        PlanningProblem("kick", goal="kicked(ball)",
+                        precondition=f"visible(ball) and in_reach(ball) and aligned(ball) and {free}",
+                        invariant=free),
+        PlanningProblem("get", goal="in_reach(ball) and aligned(ball)",
+                        precondition=f"visible(ball) and {free}", invariant=f"visible(ball) and {free}"),
+        PlanningProblem("find", goal="visible(ball)", precondition=f"not visible(ball) and {free}", invariant=free),
+        PlanningProblem("patrol-east", goal="at(east)", invariant="blocked(env) or not visible(ball)"),
+        PlanningProblem("patrol-west", goal="at(west)", invariant="blocked(env) or not visible(ball)"),
+    ]
+
+
+def _wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def kick_spot(ball: tuple[float, float], goal: tuple[float, float] = OPPONENT_GOAL) -> tuple[float, float, float]:
+    """(x, y, heading): behind the ball on the line from the goal through it, facing the goal."""
+    heading = math.atan2(goal[1] - ball[1], goal[0] - ball[0])
+    return ball[0] - KICK_DISTANCE * math.cos(heading), ball[1] - KICK_DISTANCE * math.sin(heading), heading
+
+
+def alignment_error(pose: tuple[float, float, float], ball: tuple[float, float]) -> float:
+    """How far the robot is from kicking: 1.0 at 15 cm off the spot, or 0.15 rad off the heading,
+    or the ball 0.3 rad off the robot's axis (the largest of the three)."""
+    x, y, heading = kick_spot(ball)
+    bearing = _wrap(math.atan2(ball[1] - pose[1], ball[0] - pose[0]) - pose[2])
+    return max(math.hypot(x - pose[0], y - pose[1]) / 0.15, abs(_wrap(heading - pose[2])) / 0.15,
+               abs(bearing) / 0.3)
+
+
+class MslGrounding:
+    """``obs(t)`` for the soccer robot from WM's ``WorldState`` and the supervisor's findings."""
+
+    def __init__(self, reach: float = 1.0, reach_hysteresis: float = 0.2) -> None:
+        self.grounding = Grounding([
+            GroundedPredicate("in_reach(ball)", reach, reach_hysteresis),
+            GroundedPredicate("aligned(ball)", 1.0, 0.4),
+            GroundedPredicate("kicked(ball)", 0.6, 0.2, when="above"),
+            *(GroundedPredicate(f"at({name})", 0.4, 0.15) for name in PLACES),
+        ])
+        self.state: Mapping[str, Any] | None = None
+        self.blocked_until = -math.inf
+        self._ball_track: deque[tuple[float, float, float]] = deque(maxlen=64)
+
+    def note_finding(self, diagnoses: Any, now: float) -> bool:
+        """A supervisor finding; True (and ``blocked(env)`` for a while) when it names the environment."""
+        if any("env" in diagnosis for diagnosis in diagnoses or ()):
+            self.blocked_until = now + BLOCKED_HOLD
+            return True
+        return False
+
+    def note_state(self, state: Mapping[str, Any], now: float) -> None:
+        self.state = state
+        ball = state.get("ball")
+        if ball:
+            self._ball_track.append((now, float(ball[0]), float(ball[1])))
+        else:
+            self._ball_track.clear()
+
+    def _ball_speed(self, now: float) -> float | None:
+        track = [t for t in self._ball_track if now - t[0] <= BALL_SPEED_WINDOW + 0.2]
+        if len(track) < 2 or track[-1][0] - track[0][0] < BALL_SPEED_WINDOW / 2:
+            return None
+        (t0, x0, y0), (t1, x1, y1) = track[0], track[-1]
+        return math.hypot(x1 - x0, y1 - y0) / (t1 - t0)
+
+    def observe(self, now: float) -> dict[str, bool]:
+        state = self.state or {}
+        pose = state.get("pose")
+        ball = state.get("ball")
+        measurements: dict[str, float | None] = {}
+        if pose is not None and ball:
+            measurements["in_reach(ball)"] = math.hypot(ball[0] - pose[0], ball[1] - pose[1])
+            measurements["aligned(ball)"] = alignment_error((pose[0], pose[1], pose[2]), (ball[0], ball[1]))
+            measurements["kicked(ball)"] = self._ball_speed(now)
+        if pose is not None:
+            for name, (px, py) in PLACES.items():
+                measurements[f"at({name})"] = math.hypot(px - pose[0], py - pose[1])
+        obs = self.grounding.ground(measurements)
+        obs["visible(ball)"] = bool(ball)
+        obs["blocked(env)"] = now < self.blocked_until
+        return obs
+
+
+def behaviour_for(action: GroundAction | None, state: Mapping[str, Any] | None, serial: int = 0) -> dict[str, Any]:
+    """The request to BE's ``Action`` call that carries out ``action`` now (``stop`` for none)."""
+    if action is None or state is None:
+        return {"action": "stop"}
+    ball = state.get("ball")
+    if action.schema == "search":
+        return {"action": "move", "x": FIELD_CENTRE[0], "y": FIELD_CENTRE[1]}
+    if action.schema in ("approach", "line_up"):
+        if not ball:
+            return {"action": "stop"}
+        x, y, heading = kick_spot((float(ball[0]), float(ball[1])))
+        return {"action": "move", "x": round(x, 3), "y": round(y, 3), "heading": round(heading, 3)}
+    if action.schema == "kick":
+        return {"action": "kick", "power": 255, "serial": serial}
+    if action.schema == "goto":
+        x, y = PLACES[action.args[0]]
+        return {"action": "move", "x": x, "y": y}
+    return {"action": "stop"}
