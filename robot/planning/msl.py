@@ -10,6 +10,7 @@ with what this module defines, so that all of it is tested without a robot:
   name   precondition C_i                                  goal G_i                     invariant inv_i
   ====== ================================================ ============================ =====================================
   kick   visible, in_reach, aligned, not blocked(env)      kicked(ball)                 not blocked(env)
+  watch  kicked(ball), not blocked(env)                    not kicked(ball)             not blocked(env)
   get    visible(ball), not blocked(env)                   in_reach(ball), aligned(ball) visible(ball), not blocked(env)
   find   not visible(ball), not blocked(env)               visible(ball)                not blocked(env)
   patrol true (the fallback)                               at(east), then at(west)      blocked(env) or not visible(ball)
@@ -23,7 +24,8 @@ with what this module defines, so that all of it is tested without a robot:
   from the distance to the ball, ``aligned(ball)`` from how far the robot is
   from its kicking spot, ``kicked(ball)`` from the ball's speed, ``at(p)`` from
   the distance to a place; ``visible(ball)`` is whether WM has the ball;
-* the behaviours: each ground action as a request to BE's ``Action`` call.
+* the behaviours: each ground action as a request to BE's ``Action`` call
+  (``watch`` stands still while the kicked ball rolls).
 """
 
 from __future__ import annotations
@@ -66,6 +68,7 @@ SPECS: dict[str, ActionSpec] = {
     "line_up": ActionSpec(ActionKind.DURATIVE),
     "kick": ActionSpec(ActionKind.DISCRETE, 1.0),
     "goto": ActionSpec(ActionKind.DURATIVE),
+    "watch": ActionSpec(ActionKind.DURATIVE),
 }
 
 
@@ -80,6 +83,7 @@ def knowledge_base() -> list[PlanningProblem]:
         PlanningProblem("kick", goal="kicked(ball)",
                         precondition=f"visible(ball) and in_reach(ball) and aligned(ball) and {free}",
                         invariant=free),
+        PlanningProblem("watch", goal="not kicked(ball)", precondition=f"kicked(ball) and {free}", invariant=free),
         PlanningProblem("get", goal="in_reach(ball) and aligned(ball)",
                         precondition=f"visible(ball) and {free}", invariant=f"visible(ball) and {free}"),
         PlanningProblem("find", goal="visible(ball)", precondition=f"not visible(ball) and {free}", invariant=free),

@@ -1,6 +1,6 @@
 ; The soccer robot of the simulated Middle-Size-League stack (seed Chapters 4
 ; and 5): find the ball, get it (in reach, lined up behind it towards the
-; opponent's goal), kick it; patrol between two places.  Actions are carried out
+; opponent's goal), kick it, watch it roll; patrol between two places.  Actions are carried out
 ; by the behaviour engine BE; the kick by the kicker KI over CAN.
 (define (domain msl)
   (:requirements :strips :typing :negative-preconditions)
@@ -36,6 +36,12 @@
     :parameters (?o - thing)
     :precondition (and (in_reach ?o) (aligned ?o))
     :effect (kicked ?o))
+
+  ; durative: stand and watch the ball roll until it stops
+  (:action watch
+    :parameters (?o - thing)
+    :precondition (kicked ?o)
+    :effect (not (kicked ?o)))
 
   ; durative: drive to a place
   (:action goto
