@@ -18,6 +18,7 @@ name is taken as false.
 
 from __future__ import annotations
 
+from fractions import Fraction
 from typing import AbstractSet, Mapping
 
 from mbd.logic.formula import Formula, Not, atoms_of, to_clauses
@@ -48,7 +49,7 @@ class _Check:
         self.prover = SatProver(self.theory)
 
     def satisfiable(self, belief: Belief) -> bool:
-        observations = {atom: bool(belief.get(atom, False)) for atom in self.atoms}
+        observations: dict[str, bool | Fraction] = {atom: bool(belief.get(atom, False)) for atom in self.atoms}
         self.prover.reset(observations)
         return self.prover.consistent_with_faults(frozenset())
 

@@ -25,7 +25,9 @@ with what this module defines, so that all of it is tested without a robot:
   from its kicking spot, ``kicked(ball)`` from the ball's speed, ``at(p)`` from
   the distance to a place; ``visible(ball)`` is whether WM has the ball;
 * the behaviours: each ground action as a request to BE's ``Action`` call
-  (``watch`` stands still while the kicked ball rolls).
+  (``watch`` stands still while the kicked ball rolls), driving round the field's
+  known obstacles (:mod:`robot.field`) with a clearance the laser's obstacle
+  predicate never sees while the robot moves.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from collections import deque
 from importlib.resources import files
 from typing import Any, Mapping
 
+from robot.field import FIELD_HALF_LENGTH, FIELD_HALF_WIDTH, GOAL_POSTS, OBSTACLES
 from robot.planning.executor import ActionKind, ActionSpec, PlanningProblem
 from robot.planning.grounding import GroundedPredicate, Grounding
 from robot.planning.reader import load_task
@@ -52,6 +55,7 @@ __all__ = [
     "alignment_error",
     "MslGrounding",
     "behaviour_for",
+    "safe_waypoint",
 ]
 
 EXAMPLES = files("robot.planning") / "examples"
@@ -165,21 +169,73 @@ class MslGrounding:
         return obs
 
 
+#: Clearance kept from the centre of a known obstacle and of a goal post (m): the laser's
+#: obstacle predicate (0.5 m ahead) never sees them while the robot moves.
+OBSTACLE_CLEARANCE = 1.0
+POST_CLEARANCE = 0.9
+#: Move targets stay inside these bounds (the robot's radius inside the walls).
+X_LIMIT = FIELD_HALF_LENGTH + 0.2
+Y_LIMIT = FIELD_HALF_WIDTH + 0.2
+
+
+def safe_waypoint(position: tuple[float, float], target: tuple[float, float]) -> tuple[float, float]:
+    """Where to drive now to reach ``target`` around the field's known obstacles.
+
+    The first obstacle (from the robot on) whose clearance the straight path would
+    break gives a via point beside it, on the side the path passes; a robot already
+    inside a clearance first backs out of it.
+    """
+    tx = max(-X_LIMIT, min(X_LIMIT, target[0]))
+    ty = max(-Y_LIMIT, min(Y_LIMIT, target[1]))
+    px, py = position
+    dx, dy = tx - px, ty - py
+    length2 = dx * dx + dy * dy
+    nearest: tuple[float, float, float, float, float] | None = None  # t, ox, oy, cx, cy
+    for (ox, oy), clearance in [(o, OBSTACLE_CLEARANCE) for o in OBSTACLES] + [(p, POST_CLEARANCE) for p in GOAL_POSTS]:
+        if math.hypot(px - ox, py - oy) < clearance - 0.05:
+            away = math.atan2(py - oy, px - ox)
+            return ox + (clearance + 0.1) * math.cos(away), oy + (clearance + 0.1) * math.sin(away)
+        if length2 < 1e-9:
+            continue
+        t = max(0.0, min(1.0, ((ox - px) * dx + (oy - py) * dy) / length2))
+        cx, cy = px + t * dx, py + t * dy
+        if math.hypot(cx - ox, cy - oy) < clearance and (nearest is None or t < nearest[0]):
+            nearest = (t, ox, oy, cx, cy)
+    if nearest is None:
+        return tx, ty
+    _, ox, oy, cx, cy = nearest
+    side = math.atan2(cy - oy, cx - ox) if math.hypot(cx - ox, cy - oy) > 1e-6 else math.atan2(dx, -dy)
+    clearance = OBSTACLE_CLEARANCE + 0.2
+    return ox + clearance * math.cos(side), oy + clearance * math.sin(side)
+
+
+def _move(state: Mapping[str, Any], x: float, y: float, heading: float | None = None) -> dict[str, Any]:
+    pose = state.get("pose")
+    if pose is not None:
+        wx, wy = safe_waypoint((float(pose[0]), float(pose[1])), (x, y))
+        if math.hypot(wx - x, wy - y) > 1e-6:
+            heading = None  # on the way round an obstacle: the final heading later
+        x, y = wx, wy
+    request: dict[str, Any] = {"action": "move", "x": round(x, 3), "y": round(y, 3)}
+    if heading is not None:
+        request["heading"] = round(heading, 3)
+    return request
+
+
 def behaviour_for(action: GroundAction | None, state: Mapping[str, Any] | None, serial: int = 0) -> dict[str, Any]:
     """The request to BE's ``Action`` call that carries out ``action`` now (``stop`` for none)."""
     if action is None or state is None:
         return {"action": "stop"}
     ball = state.get("ball")
     if action.schema == "search":
-        return {"action": "move", "x": FIELD_CENTRE[0], "y": FIELD_CENTRE[1]}
+        return _move(state, *FIELD_CENTRE)
     if action.schema in ("approach", "line_up"):
         if not ball:
             return {"action": "stop"}
         x, y, heading = kick_spot((float(ball[0]), float(ball[1])))
-        return {"action": "move", "x": round(x, 3), "y": round(y, 3), "heading": round(heading, 3)}
+        return _move(state, x, y, heading)
     if action.schema == "kick":
         return {"action": "kick", "power": 255, "serial": serial}
     if action.schema == "goto":
-        x, y = PLACES[action.args[0]]
-        return {"action": "move", "x": x, "y": y}
+        return _move(state, *PLACES[action.args[0]])
     return {"action": "stop"}

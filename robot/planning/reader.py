@@ -21,6 +21,7 @@ which such "static" facts do change (a door closes).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import os
 import re
@@ -91,11 +92,30 @@ def _parse(parser: Any, text: str, source: str, what: str) -> Any:
         original = exc.orig_exc
         meta = getattr(exc.obj, "meta", None)
         line = getattr(meta, "line", None) if meta is not None and not getattr(meta, "empty", True) else None
-        raise PddlError(f"bad {what}: {original}", source, line) from None
+        raise PddlError(f"bad {what}: {original}", source, line or _guess_line(text, str(original))) from None
     except (PDDLError, ValueError, TypeError, KeyError, AssertionError) as exc:
-        raise PddlError(f"bad {what}: {exc}", source, _line_of(text, _first_name(str(exc)))) from None
+        raise PddlError(f"bad {what}: {exc}", source, _guess_line(text, str(exc))) from None
     except RecursionError:
         raise PddlError(f"{what} is nested too deeply", source) from None
+
+
+#: The construct a missing requirement is about: the parser names the requirement only.
+_REQUIREMENT_CONSTRUCTS = {
+    ":disjunctive-preconditions": "or",
+    ":existential-preconditions": "exists",
+    ":universal-preconditions": "forall",
+    ":negative-preconditions": "not",
+    ":conditional-effects": "when",
+    ":equality": "=",
+}
+
+
+def _guess_line(text: str, message: str) -> int | None:
+    """The line a parser message without a position is about."""
+    for requirement, construct in _REQUIREMENT_CONSTRUCTS.items():
+        if requirement in message:
+            return _line_of(text, construct, call=True)
+    return _line_of(text, _first_name(message))
 
 
 def _first_name(message: str) -> str | None:
@@ -119,10 +139,24 @@ def _line_of(text: str, name: str | None, section: str | None = None, call: bool
     return text.count("\n", 0, match.start()) + 1 if match is not None else None
 
 
+@functools.lru_cache(maxsize=None)
+def _domain_parser() -> DomainParser:
+    return DomainParser()  # builds the lark grammar: once per process
+
+
+@functools.lru_cache(maxsize=None)
+def _problem_parser() -> ProblemParser:
+    return ProblemParser()
+
+
 def read_domain(path: str | os.PathLike[str]) -> DomainFile:
     """Parse a PDDL domain file and check it."""
     source, text = _read(path)
-    domain = _parse(DomainParser(), text, source, "PDDL domain")
+    try:
+        domain = _parse(_domain_parser(), text, source, "PDDL domain")
+    except PddlError:
+        _domain_parser.cache_clear()  # a parser that failed is left in a broken state
+        raise
     if not isinstance(domain, Domain):
         raise PddlError("not a PDDL domain (a problem?)", source, 1)
     result = DomainFile(domain, source, text)
@@ -133,7 +167,11 @@ def read_domain(path: str | os.PathLike[str]) -> DomainFile:
 def read_problem(path: str | os.PathLike[str]) -> ProblemFile:
     """Parse a PDDL problem file (checked against its domain by :func:`ground`)."""
     source, text = _read(path)
-    problem = _parse(ProblemParser(), text, source, "PDDL problem")
+    try:
+        problem = _parse(_problem_parser(), text, source, "PDDL problem")
+    except PddlError:
+        _problem_parser.cache_clear()
+        raise
     if not isinstance(problem, Problem):
         raise PddlError("not a PDDL problem (a domain?)", source, 1)
     return ProblemFile(problem, source, text)

@@ -67,6 +67,8 @@ class Planner(Service):
     rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
+        # read the domain before the liveliness token goes up: once alive, PL calls Action
+        task, problems = msl_task(), knowledge_base()
         super().__init__(session)
         self.subscribe("WorldState")
         self.subscribe("Findings", key=SUPERVISOR_FINDINGS, every=True)
@@ -74,7 +76,7 @@ class Planner(Service):
         self._plans = session.declare_publisher(PLANNER_PLANS)
         self.grounding = MslGrounding()
         self.actuator = BehaviourActuator()
-        self.agent = Agent(msl_task(), knowledge_base(), SPECS, self.actuator, self.grounding,
+        self.agent = Agent(task, problems, SPECS, self.actuator, self.grounding,
                            clock=time.monotonic, on_record=self._announce)
         self.holding_since: float | None = None
 

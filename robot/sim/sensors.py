@@ -61,7 +61,7 @@ class Camera:
 
 
 class Laser:
-    """A 180 degree laser range finder facing forward, 0.5 degree steps."""
+    """A 180 degree laser range finder facing forward, 0.5 degree steps, mounted above the ball."""
 
     def __init__(self, rng: random.Random) -> None:
         self.rng = rng
@@ -70,7 +70,7 @@ class Laser:
         start = world.pose.theta - math.pi / 2
         ranges = []
         for i in range(LASER_BEAMS):
-            distance = world.raycast(start + i * LASER_STEP, LASER_MAX)
+            distance = world.raycast(start + i * LASER_STEP, LASER_MAX, ball=False)
             if distance < LASER_MAX:
                 distance = max(0.0, distance + self.rng.gauss(0.0, 0.01))
             ranges.append(round(distance, 3))

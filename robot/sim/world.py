@@ -11,6 +11,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from robot.field import (
+    BALL_START,
+    FIELD_HALF_LENGTH,
+    FIELD_HALF_WIDTH,
+    GOAL_HALF_WIDTH,
+    GOAL_POSTS,
+    OBSTACLE_RADIUS,
+    OBSTACLES,
+    POST_RADIUS,
+    WALL_MARGIN,
+)
 from robot.kinematics import body_velocity
 
 __all__ = [
@@ -18,17 +29,11 @@ __all__ = [
     "GOAL_HALF_WIDTH", "BALL_START", "KICK_REACH", "KICK_ANGLE", "KICK_SPEED",
 ]
 
-FIELD_HALF_LENGTH = 6.0
-FIELD_HALF_WIDTH = 4.0
-WALL_MARGIN = 0.5  # walls stand this far outside the field lines
 ROBOT_RADIUS = 0.25
-GOAL_HALF_WIDTH = 1.0
 MOTOR_TIME_CONSTANT = 0.1  # seconds, first-order lag of a wheel's speed
 COMMAND_WATCHDOG = 0.5  # seconds without a drive command until the controller stops the motors
 CARRY_SPEED = 0.4  # m/s, the speed at which a person carries the robot
-BALL_START = (0.0, 2.5)
 BALL_DECELERATION = 0.8  # m/s^2, rolling friction
-BALL_BOUNCE = 0.5  # the share of its speed a ball keeps off a wall
 KICK_REACH = 0.65  # m, robot centre to ball centre, for the kicker to hit the ball
 KICK_ANGLE = 0.45  # rad, largest bearing of the ball the kicker hits
 KICK_SPEED = 3.0  # m/s at full power
@@ -72,14 +77,8 @@ class Faults:
 
 def _field_objects() -> list[Circle]:
     objects = [Circle(BALL_START[0], BALL_START[1], 0.11, "ball")]
-    for side in (-1.0, 1.0):
-        for post in (-1.0, 1.0):
-            objects.append(Circle(side * FIELD_HALF_LENGTH, post * GOAL_HALF_WIDTH, 0.06, "post"))
-    objects += [
-        Circle(0.0, -2.5, 0.25, "obstacle"),
-        Circle(-4.0, 2.5, 0.25, "obstacle"),
-        Circle(4.0, -2.5, 0.25, "obstacle"),
-    ]
+    objects += [Circle(x, y, POST_RADIUS, "post") for x, y in GOAL_POSTS]
+    objects += [Circle(x, y, OBSTACLE_RADIUS, "obstacle") for x, y in OBSTACLES]
     return objects
 
 
@@ -122,20 +121,13 @@ class World:
         ball = self.ball
         ball.x += vx * dt
         ball.y += vy * dt
-        if ball.x > FIELD_HALF_LENGTH and abs(ball.y) < GOAL_HALF_WIDTH:  # a goal: the ball back to its spot
-            self.goals += 1
+        if abs(ball.x) > FIELD_HALF_LENGTH or abs(ball.y) > FIELD_HALF_WIDTH:
+            # out of play (or a goal, at x = +FIELD_HALF_LENGTH between the posts): the ball back to its spot
+            if ball.x > FIELD_HALF_LENGTH and abs(ball.y) < GOAL_HALF_WIDTH:
+                self.goals += 1
             ball.x, ball.y = BALL_START
             self.ball_velocity = (0.0, 0.0)
             return
-        limit_x = FIELD_HALF_LENGTH + WALL_MARGIN - ball.radius
-        limit_y = FIELD_HALF_WIDTH + WALL_MARGIN - ball.radius
-        if abs(ball.x) > limit_x:
-            ball.x = math.copysign(limit_x, ball.x)
-            vx = -vx * BALL_BOUNCE
-        if abs(ball.y) > limit_y:
-            ball.y = math.copysign(limit_y, ball.y)
-            vy = -vy * BALL_BOUNCE
-        speed = math.hypot(vx, vy)
         slower = max(0.0, speed - BALL_DECELERATION * dt)
         self.ball_velocity = (vx * slower / speed, vy * slower / speed) if speed > 0 else (0.0, 0.0)
 
@@ -214,8 +206,9 @@ class World:
                 return False
         return True
 
-    def raycast(self, angle: float, max_range: float) -> float:
-        """Distance from the robot's centre along world angle ``angle`` to the nearest surface."""
+    def raycast(self, angle: float, max_range: float, ball: bool = True) -> float:
+        """Distance from the robot's centre along world angle ``angle`` to the nearest surface
+        (``ball=False``: a sensor mounted above the ball does not see it)."""
         ox, oy = self.pose.x, self.pose.y
         dx, dy = math.cos(angle), math.sin(angle)
         best = max_range
@@ -230,6 +223,8 @@ class World:
         elif dy < -1e-9:
             best = min(best, (-hy - oy) / dy)
         for obj in self.circles():
+            if not ball and obj.kind == "ball":
+                continue
             fx, fy = obj.x - ox, obj.y - oy
             along = fx * dx + fy * dy
             if along <= 0:

@@ -112,3 +112,35 @@ def test_a_finding_that_does_not_name_the_environment_changes_nothing() -> None:
     assert grounding.observe(0.0)["blocked(env)"] is False
     assert grounding.note_finding([["env"], ["m"]], 0.0) is True
     assert grounding.observe(1.0)["blocked(env)"] is True
+
+
+def _min_front(world: World) -> float:
+    angles = [world.pose.theta + math.radians(a) for a in range(-30, 31, 2)]
+    return min(world.raycast(a, 8.0, ball=False) for a in angles)
+
+
+def test_the_robot_never_moves_with_an_obstacle_in_the_lasers_reach() -> None:
+    # "movement implies not obstacle" (seed Section 7.3) must hold while the robot plays,
+    # or the supervisor would find the environment abnormal.
+    for start in ((-2.0, 0.0, 0.0), (4.5, -1.0, 3.0), (-5.0, 3.0, -0.5)):
+        loop = Loop(start=start)
+        closest = math.inf
+        for _ in range(300):  # 60 s
+            loop.run(0.2)
+            moving = math.hypot(*loop.world.motion[:2]) > 0.05
+            if moving:
+                closest = min(closest, _min_front(loop.world))
+        assert closest > 0.5, (start, closest)
+        assert loop.kicker.hits >= 1, start
+
+
+def test_a_path_through_an_obstacle_goes_round_it() -> None:
+    from robot.field import OBSTACLES
+    from robot.planning.msl import OBSTACLE_CLEARANCE, safe_waypoint
+
+    ox, oy = OBSTACLES[0]
+    via = safe_waypoint((ox - 3.0, oy), (ox + 3.0, oy))
+    assert math.hypot(via[0] - ox, via[1] - oy) > OBSTACLE_CLEARANCE
+    assert safe_waypoint((ox - 3.0, oy + 2.0), (ox + 3.0, oy + 2.0)) == (ox + 3.0, oy + 2.0)
+    out = safe_waypoint((ox + 0.5, oy), (ox - 3.0, oy))
+    assert math.hypot(out[0] - ox, out[1] - oy) > OBSTACLE_CLEARANCE and out[0] > ox
