@@ -55,6 +55,10 @@ class Hysteresis:
         self._low = threshold - size
         self._high = threshold + size
 
+    def reset(self, state: bool = False) -> None:
+        """Forget the history: the predicate is ``state`` (false, as at the start)."""
+        self.state = state
+
     def update(self, x: float) -> bool:
         """Take one measurement and return the predicate's truth value."""
         if self.when == "below":

@@ -44,7 +44,7 @@ class GroundedPredicate:
     def update(self, measurement: float | None) -> bool:
         """Take one measurement (None: not measured, the predicate falls back to false)."""
         if measurement is None:
-            self._hysteresis.state = False
+            self._hysteresis.reset()
             return False
         return self._hysteresis.update(measurement)
 
