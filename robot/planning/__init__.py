@@ -1,6 +1,8 @@
 """The planner of the seed's Chapters 4 and 5: PDDL in, plans, kernels, plan invariants, execution.
 
-* :mod:`robot.planning.reader`: PDDL domains and problems (the ``pddl`` package), checked and grounded;
+* :mod:`robot.planning.reader`: PDDL domains and problems (the ``pddl`` package), checked and grounded
+  (``robot.planning.reader.load_task``; not imported here, so that what only executes plans
+  does not load the parser);
 * :mod:`robot.planning.strips`: ground literals, actions and states;
 * :mod:`robot.planning.search`: breadth-first plan search;
 * :mod:`robot.planning.kernels`: computeKernel (Section 4.4);
@@ -26,7 +28,6 @@ from robot.planning.executor import (
 )
 from robot.planning.kernels import compute_kernels
 from robot.planning.plans import ExtendedPlan, ExtendedProblem, is_feasible, is_feasible_extended
-from robot.planning.reader import load_task
 from robot.planning.search import find_plan, plan_or_none
 from robot.planning.strips import GroundAction, Literal, Task
 
@@ -50,7 +51,6 @@ __all__ = [
     "find_plan",
     "is_feasible",
     "is_feasible_extended",
-    "load_task",
     "plan_or_none",
     "update_belief",
 ]

@@ -40,7 +40,6 @@ from typing import Any, Mapping
 from robot.field import FIELD_HALF_LENGTH, FIELD_HALF_WIDTH, GOAL_POSTS, OBSTACLES
 from robot.planning.executor import ActionKind, ActionSpec, PlanningProblem
 from robot.planning.grounding import GroundedPredicate, Grounding
-from robot.planning.reader import load_task
 from robot.planning.strips import GroundAction, Task
 
 __all__ = [
@@ -77,6 +76,9 @@ SPECS: dict[str, ActionSpec] = {
 
 
 def msl_task() -> Task:
+    """The soccer robot's ground task (the PDDL parser is imported here, on first use)."""
+    from robot.planning.reader import load_task
+
     return load_task(str(EXAMPLES / "msl-domain.pddl"), str(EXAMPLES / "msl-problem.pddl"))
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import sys
+import threading
 import time
 from typing import Any
 
@@ -67,8 +68,6 @@ class Planner(Service):
     rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
-        # read the domain before the liveliness token goes up: once alive, PL calls Action
-        task, problems = msl_task(), knowledge_base()
         super().__init__(session)
         self.subscribe("WorldState")
         self.subscribe("Findings", key=SUPERVISOR_FINDINGS, every=True)
@@ -76,9 +75,17 @@ class Planner(Service):
         self._plans = session.declare_publisher(PLANNER_PLANS)
         self.grounding = MslGrounding()
         self.actuator = BehaviourActuator()
-        self.agent = Agent(task, problems, SPECS, self.actuator, self.grounding,
-                           clock=time.monotonic, on_record=self._announce)
+        self.agent: Agent | None = None
         self.holding_since: float | None = None
+        # Reading the domain takes a while on a loaded machine: PL is alive (and holds the
+        # robot still) meanwhile, so its Action calls start with its liveliness token.
+        self._loader = threading.Thread(target=self._load, name="PL-domain", daemon=True)
+        self._loader.start()
+
+    def _load(self) -> None:
+        agent = Agent(msl_task(), knowledge_base(), SPECS, self.actuator, self.grounding,
+                      clock=time.monotonic, on_record=self._announce)
+        self.agent = agent  # one assignment: the loop sees None or the whole agent
 
     def _announce(self, record: PlanRecord) -> None:
         data = {
@@ -103,7 +110,8 @@ class Planner(Service):
                 if self.holding_since is None:
                     print(f"PL: repair of {' '.join(event.start_order)} started: holding still", flush=True)
                 self.holding_since = now
-                self.agent.interrupt("a repair is in progress")
+                if self.agent is not None:
+                    self.agent.interrupt("a repair is in progress")
             elif isinstance(event, Repair) and self.holding_since is not None:
                 print(f"PL: repair {event.outcome}: planning again", flush=True)
                 self.holding_since = None
@@ -117,7 +125,7 @@ class Planner(Service):
         self.grounding.note_state(state, now)
         if self.holding_since is not None and now - self.holding_since > HOLD_LIMIT:
             self.holding_since = None
-        if self.holding_since is not None:
+        if self.holding_since is not None or self.agent is None:
             request: dict[str, Any] = {"action": "stop"}
         else:
             self.agent.tick()
