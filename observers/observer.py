@@ -28,6 +28,7 @@ from mbd.models.attributes import Attributes
 from mbd.models.model import Declaration, Model
 
 __all__ = [
+    "INBOX_LIMIT",
     "Clock",
     "after",
     "Observer",
@@ -39,6 +40,9 @@ __all__ = [
 Clock = Callable[[], float]
 #: Start-up grace when the declaration gives none.
 DEFAULT_GRACE_MS = 1000.0
+#: Events an observer's inbox holds; when the owner's loop falls this far behind, the
+#: oldest are dropped (an observer reads the latest behaviour, not the whole past).
+INBOX_LIMIT = 10_000
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*$")
 
@@ -126,7 +130,7 @@ class Observer:
         self.debounce = self.integer("debounce", 1, minimum=1)
         self.atoms: tuple[str, ...] = ()
         self.problems: list[str] = []
-        self.inbox: deque[tuple[float, str, Any]] = deque()
+        self.inbox: deque[tuple[float, str, Any]] = deque(maxlen=INBOX_LIMIT)
         self._clock: Clock | None = None
         self._filters: dict[str, ValueFilter] = {}
         self.started_at: float | None = None
