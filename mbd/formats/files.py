@@ -56,7 +56,7 @@ def read_bytes(path: str | os.PathLike[str], what: str = "file", error: ErrorCla
     limit.  A missing, unreadable or corrupt file raises ``error(message, source)``.
     """
     source = str(path)
-    data = read_input(path, f"a {what}", error)
+    data = read_input(path, f"{'an' if what[:1] in 'aeiou' else 'a'} {what}", error)
     compression = _compression(path)
     if compression is None:
         return data

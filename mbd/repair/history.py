@@ -56,6 +56,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
+from mbd.formats.input_file import is_regular_file
 from mbd.errors import RepairError
 
 __all__ = [
@@ -288,7 +289,11 @@ class RepairHistory:
         self._inode: tuple[int, int] | None = None
         self._legacy = False
         if self.path is not None:
-            if self.path.exists() and not self.path.is_file():
+            if os.path.lexists(self.path) and not is_regular_file(self.path):
+                try:
+                    os.stat(self.path)
+                except OSError as error:
+                    raise RepairError(f"cannot read history: {error.strerror}", str(self.path)) from None
                 raise RepairError("history is not a regular file", str(self.path))
             with self._lock:
                 self._refresh_locked()
