@@ -1,6 +1,6 @@
 """``mbd demo``: the simulated robot, a separate supervisor process and a scripted run of faults.
 
-CONTRACTS.md section 5.  The run is three things, as on a robot: the stack
+docs/contracts.md section 5.  The run is three things, as on a robot: the stack
 (``mbd robot``: the launcher holds the Zenoh router, the simulator, the CAN bus over
 socketcand and every service as its own process), the supervisor daemon
 (``mbd supervise``, in its own process, a client of the stack's router: killing
