@@ -56,6 +56,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
+from mbd.formats import strict_json
 from mbd.formats.input_file import is_regular_file
 from mbd.errors import RepairError
 
@@ -199,18 +200,13 @@ def _parse_legacy(text: str, source: str) -> list[HistoryEntry] | None:
         if not stripped.startswith("{"):
             return None
         try:
-            data = json.loads(text)
-        except (ValueError, RecursionError):
+            data = strict_json.parse(text)
+        except strict_json.JsonInputError:
             return None  # JSON lines (or a broken legacy file: reported line by line)
         if not isinstance(data, dict) or "kind" in data:
             return None
     else:
-        try:
-            data = json.loads(text)
-        except RecursionError:
-            raise RepairError("history is nested too deeply", source) from None
-        except json.JSONDecodeError as error:
-            raise RepairError(f"history is not JSON: {error.msg}", source, error.lineno, error.colno) from None
+        data = strict_json.loads(text, source, RepairError)
         data = {"entries": [{"restart_set": item} if isinstance(item, list) else item for item in data]}
     if not isinstance(data.get("entries"), list):
         raise RepairError("history must be JSON lines, an object with a list 'entries', or a list of restart sets",
@@ -242,7 +238,12 @@ def _parse_lines(data: bytes, source: str, first_line: int = 1) -> tuple[list[Hi
             if len(raw) > MAX_LINE:
                 raise RepairError(f"history line is longer than {MAX_LINE} bytes", source, lineno)
             try:
-                parsed = json.loads(raw.decode("utf-8"))
+                parsed = strict_json.parse(raw.decode("utf-8"))
+            except strict_json.JsonInputError as error:
+                if raw.startswith(_LINE_START) and error.message.startswith("not valid JSON"):
+                    lineno += 1  # torn by a crash; the next writer started a new line
+                    continue
+                raise RepairError(f"history is not JSON: {error.message}", source, lineno) from None
             except UnicodeDecodeError:
                 raise RepairError("history is not UTF-8", source, lineno) from None
             except RecursionError:
