@@ -14,13 +14,19 @@ class MockClock:
     """A monotonic clock that moves only when told to.
 
     ``clock()`` is the current time, ``clock.advance(s)`` moves it forward and
-    returns the new time; ``clock.now`` may also be set directly.
+    returns the new time; ``clock.now`` may also be set directly.  With ``step``,
+    every reading first moves the clock ``step`` seconds forward (time passes
+    whenever the code under test looks at it).
     """
 
-    def __init__(self, start: float = 0.0) -> None:
+    def __init__(self, start: float = 0.0, step: float = 0.0) -> None:
+        if step < 0:
+            raise ValueError("a monotonic clock does not go back")
         self.now = start
+        self.step = step
 
     def __call__(self) -> float:
+        self.now += self.step
         return self.now
 
     def advance(self, seconds: float) -> float:

@@ -53,3 +53,4 @@ def test_a_consistent_hardware_observation_set_is_healthy_and_a_contradiction_is
     blocked = _observations("blocked_laser")
     assert not healthy(diagnoser, blocked)
     assert healthy(diagnoser, {})
+

@@ -22,20 +22,10 @@ from mbd.repair import (
     plan_repair,
 )
 from mbd.supervision.events import Escalation, Repair, RepairStarted
+from mbd.testing import MockClock
 
 from . import children
 from .helpers import make_model, script
-
-
-class TickingClock:
-    """A fake clock that moves one second every time it is read."""
-
-    def __init__(self) -> None:
-        self.now = 0.0
-
-    def __call__(self) -> float:
-        self.now += 1.0
-        return self.now
 
 
 class ScriptedControl:
@@ -89,7 +79,7 @@ MODEL = make_model(["A", "B", "C"], [("B", "A", "strong"), ("C", "B", "strong")]
 
 def test_a_hung_control_call_ends_the_repair_at_its_deadline_and_the_stopped_are_started_again(tmp_path):
     control = ScriptedControl("ABC", hang_stop={"A"})
-    clock = TickingClock()
+    clock = MockClock(step=1.0)  # one second passes at every reading
     history = RepairHistory(tmp_path / "history.jsonl")
     events = []
     executor = RepairExecutor(control, RepairPolicy(), history, clock, events.append, recovery_timeout=20)
