@@ -4,7 +4,7 @@
 the stack on a free loopback endpoint, lets it run ``warmup`` seconds, then
 measures each process's CPU time over ``seconds`` seconds (percent of one
 core) and its resident memory (RSS, and USS where the platform has it) at the
-end, and stops the stack.  "Idle" means running as usual (the robot patrols)
+end, and stops the stack.  "Idle" means running as usual (the robot plays: its planner goes for the ball)
 with nobody watching it; the launcher process (the hub) is counted too.
 
 ``python -m robot.measure --soak --seconds 40`` instead watches a healthy stack
