@@ -15,7 +15,8 @@ environment makes ``blocked(env)`` true, which breaks the running plan's
 invariant: the plan is aborted and the loop replans.  Between a
 ``repair-started`` event and the next ``repair`` event a component is being
 restarted: PL aborts its plan and holds the robot still (BE's ``stop``) instead
-of acting on stale data, for at most :data:`HOLD_LIMIT` seconds.
+of acting on stale data, for at most :data:`HOLD_LIMIT` seconds.  At the start
+PL stands still until the world state has been fresh for :data:`SETTLE` seconds.
 
 Each plan PL starts or ends is published on :data:`~robot.keys.PLANNER_PLANS`.
 """
@@ -38,10 +39,13 @@ from robot.planning.msl import SPECS, MslGrounding, behaviour_for, knowledge_bas
 from robot.planning.strips import GroundAction
 from robot.services.base import Service, run_service
 
-__all__ = ["Planner", "BehaviourActuator", "HOLD_LIMIT", "main"]
+__all__ = ["Planner", "BehaviourActuator", "HOLD_LIMIT", "SETTLE", "main"]
 
 #: Longest hold for a repair whose end event never comes (seconds).
 HOLD_LIMIT = 60.0
+#: The world state must have been fresh this long before the first plan (seconds): the
+#: ball's track and the grounded predicates settle while the robot stands.
+SETTLE = 4.0
 
 
 class BehaviourActuator:
@@ -77,6 +81,7 @@ class Planner(Service):
         self.actuator = BehaviourActuator()
         self.agent: Agent | None = None
         self.holding_since: float | None = None
+        self.fresh_since: float | None = None
         # Reading the domain takes a while on a loaded machine: PL is alive (and holds the
         # robot still) meanwhile, so its Action calls start with its liveliness token.
         self._loader = threading.Thread(target=self._load, name="PL-domain", daemon=True)
@@ -121,11 +126,14 @@ class Planner(Service):
         self._supervisor(now)
         state = self.inbox.fresh("WorldState")
         if state is None:
+            self.fresh_since = None
             return
+        if self.fresh_since is None:
+            self.fresh_since = now
         self.grounding.note_state(state, now)
         if self.holding_since is not None and now - self.holding_since > HOLD_LIMIT:
             self.holding_since = None
-        if self.holding_since is not None or self.agent is None:
+        if self.holding_since is not None or self.agent is None or now - self.fresh_since < SETTLE:
             request: dict[str, Any] = {"action": "stop"}
         else:
             self.agent.tick()
