@@ -120,7 +120,7 @@ class RepairReport:
         return self.steps
 
     def to_json(self) -> dict[str, object]:
-        """The repair as the demo report writes it (CONTRACTS.md section 5)."""
+        """The repair as the demo report writes it (docs/contracts.md section 5)."""
         return {
             "at": self.started_at,
             "stopped": list(self.stopped),
