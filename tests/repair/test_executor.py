@@ -100,7 +100,7 @@ def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once
     control = launch(
         tmp_path, controls,
         {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,), "DRIVE": (children.SLEEPER,)},
-        alive=1.0,  # longer than an interpreter start on a loaded machine: X exits before
+        ready=Readiness.by_probe(lambda: False),  # never ready: X exits at once, every time
     )
     drive_pid = control.start("DRIVE").pids[0]
     policy = RepairPolicy(
@@ -163,7 +163,7 @@ def test_stack_budget_counts_repairs_over_a_sliding_window(tmp_path, controls):
 
 def test_a_start_that_never_becomes_ready_without_a_budget_fails_once_and_skips_dependents(tmp_path, controls):
     model = make_model(["X", "Y"], [("Y", "X", "weak")])
-    control = launch(tmp_path, controls, {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,)}, alive=1.0)
+    control = launch(tmp_path, controls, {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,)}, ready=Readiness.by_probe(lambda: False))
     history = RepairHistory()
     history.record(["X"], 0, "failed")
     history.record(["Y"], 0, "failed")

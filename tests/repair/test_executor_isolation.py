@@ -173,7 +173,7 @@ def test_a_restart_storm_is_bounded_by_the_default_budget_and_escalated_once_whi
     assert policy.budget("X").restarts == DEFAULT_BUDGET.restarts
     specs = [
         LaunchSpec("X", script(tmp_path, "X", children.EXITS_AT_ONCE), stop_timeout=0.3,
-                   ready=Readiness.alive(1.0), ready_timeout=3.0),  # crashes at start, every time
+                   ready=Readiness.by_probe(lambda: False), ready_timeout=1.0),  # crashes at start, every time
         *[LaunchSpec(n, script(tmp_path, n, children.SLEEPER), stop_timeout=0.3, ready=Readiness.alive(0.05),
                      ready_timeout=3.0) for n in "YZ"],
     ]
@@ -206,7 +206,7 @@ def test_a_restart_storm_is_bounded_by_the_default_budget_and_escalated_once_whi
 def test_the_storms_restarts_stay_within_the_budget(tmp_path):
     model = make_model(["X"], [])
     specs = [LaunchSpec("X", script(tmp_path, "X", children.EXITS_AT_ONCE), stop_timeout=0.3,
-                        ready=Readiness.alive(1.0), ready_timeout=3.0)]
+                        ready=Readiness.by_probe(lambda: False), ready_timeout=1.0)]
     with LocalProcessControl(specs) as control:
         pids: set[int] = set()
         original = control.start

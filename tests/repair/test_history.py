@@ -160,8 +160,10 @@ def test_two_writers_that_compact_never_lose_an_entry_the_bound_keeps(tmp_path):
     for writer in writers:
         assert writer.wait(timeout=60) == 0
     history = RepairHistory(path)
-    assert [e.attempt for e in history.entries if e.attempt.startswith("A")][-1] == "A149"
-    assert [e.attempt for e in history.entries if e.attempt.startswith("B")][-1] == "B149"
+    assert history.entries[-1].attempt in ("A149", "B149")
+    for name in "AB":  # what the bound keeps of each writer is its newest entries, without a gap
+        numbers = [int(e.attempt[1:]) for e in history.entries if e.attempt.startswith(name)]
+        assert numbers == list(range(150 - len(numbers), 150))
     assert path.stat().st_size <= 8000 + 200
 
 

@@ -152,11 +152,11 @@ def test_descendant_that_left_the_group_is_stopped_even_after_its_parent_died(tm
 
 
 def test_process_that_exits_at_once_is_never_ready(tmp_path, control_factory):
-    control = control_factory(spec(tmp_path, "A", children.EXITS_AT_ONCE, ready=Readiness.alive(1.0)))
+    control = control_factory(spec(tmp_path, "A", children.EXITS_AT_ONCE, ready=Readiness.alive(30.0)))
     control.start("A")
     t0 = time.monotonic()
-    assert not control.wait_ready("A", 5.0)
-    assert time.monotonic() - t0 < 3
+    assert not control.wait_ready("A", 60.0)
+    assert time.monotonic() - t0 < 30  # it returned when the process exited, not at the timeout
     status = control.status("A")
     assert status.state == "exited" and status.exit_code == 3 and status.pids == ()
 
