@@ -292,6 +292,8 @@ class RepairHistory:
                 raise RepairError("history is not a regular file", str(self.path))
             with self._lock:
                 self._refresh_locked()
+                if self.path.parent.is_dir():
+                    self._remove_stale_locked()  # temporary files of a compaction a crash interrupted
 
     # -- reading the file --------------------------------------------------------
 
@@ -440,7 +442,9 @@ class RepairHistory:
                 return
             fd = self._open_locked_file()
             try:
-                self._refresh_locked()
+                info = os.fstat(fd)
+                if (info.st_dev, info.st_ino) != self._inode or info.st_size != self._offset:
+                    self._refresh_locked()  # another writer appended or compacted since
                 if self._legacy:
                     self._convert_locked()
                     os.close(fd)
@@ -460,7 +464,6 @@ class RepairHistory:
                     self._compact_locked()
             finally:
                 os.close(fd)  # closing releases the lock
-            self._remove_stale_locked()
 
     def _open_locked_file(self) -> int:
         """Open the file for appending and lock it; the file that is at ``path`` once locked."""
@@ -510,6 +513,7 @@ class RepairHistory:
                     kept.insert(0, entry)
                     break
         self._write_all_locked(kept)
+        self._remove_stale_locked()
 
     def _remove_stale_locked(self) -> None:
         assert self.path is not None

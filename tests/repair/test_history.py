@@ -76,7 +76,7 @@ def test_a_partial_temp_file_left_by_a_crash_is_ignored(tmp_path):
     history = RepairHistory(path)
     assert [e.restart_set for e in history.attempts()] == [("MO",)]
     history.record(["WM"], 2.0, "repaired")
-    assert not stale.exists()  # cleaned up by the next write
+    assert not stale.exists()  # cleaned up by the next reader or compaction
     assert len(path.read_text().splitlines()) == 2
 
 
