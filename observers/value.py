@@ -123,6 +123,21 @@ class ValueObserver(Observer):
             return {self.atoms[0]: None}
         return {}
 
+    def latency(self) -> float:
+        """The slower of its two ways to change: ``debounce`` samples at the connection's
+        declared ``rate-hz`` (a new value), or the staleness limit (samples that stopped
+        make it unknown); 1 s for either when the model does not say."""
+        rate = None
+        if self.model is not None and self.connection is not None:
+            declared = self.model.connections.get(self.connection)
+            raw = declared.attributes.get("rate-hz") if declared is not None else None
+            try:
+                rate = float(raw) if raw else None
+            except ValueError:
+                rate = None
+        by_samples = self.debounce / rate if rate is not None and rate > 0 else 1.0
+        return max(by_samples, self.stale if self.stale is not None else 0.0)
+
     def next_change(self, now: float) -> float:
         if self.last_at is None or self.stale is None:
             return float("inf")

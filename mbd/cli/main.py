@@ -28,7 +28,7 @@ __all__ = ["main", "build_parser", "CommandParser"]
 
 _log = logging.getLogger("mbd.cli")
 
-BUILTIN = ("mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan")
+BUILTIN = ("mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan", "mbd.cli.supervise")
 
 
 class UsageExit(Exception):
