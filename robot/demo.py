@@ -326,9 +326,12 @@ class Demo:
         except psutil.Error:
             pass
 
-    def finish(self) -> bool:
-        """The end-of-run verdict: every fault handled, and the stack healthy now."""
+    def finish(self, settle: float = 0.0) -> bool:
+        """The end-of-run verdict: every fault handled, and the stack healthy, steadily, within
+        ``settle`` seconds (a picture still settling after the last fault is waited for)."""
         self.measure_supervisor()
+        if settle > 0:
+            self.wait_healthy(settle)
         verdict = self.health()
         self.healthy = bool(verdict.get("healthy")) and all(self.outcomes) and len(self.outcomes) == len(self.faults)
         state = "healthy" if self.healthy else "NOT healthy"
@@ -417,7 +420,7 @@ def run(args: argparse.Namespace) -> int:
                     if not demo.run_fault(kind, target, deadline):
                         demo.say(f"no recovery from {kind} {target} within the run", "red")
                         break
-            ok = demo.finish()
+            ok = demo.finish(settle=max(5.0, min(30.0, deadline - time.monotonic())))
             demo.pump(0.5)
             if args.events is not None and demo.events_path.exists():
                 atomic_write_text(Path(args.events), demo.events_path.read_text(encoding="utf-8"))

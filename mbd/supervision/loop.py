@@ -94,6 +94,8 @@ class SupervisorLoop:
             self._publishers[name] = session.declare_publisher(f"{self.prefix}/{name}")
         self._declared.append(session.declare_queryable(f"{self.prefix}/health", self._queries.put))
         self.log.subscribe(self._publish)
+        # asking the process control can take seconds: never on the loop's thread
+        threading.Thread(target=self._answer_queries, name="mbd-health", daemon=True).start()
 
     def _publish(self, event: Event) -> None:
         line = event_to_json(event)
@@ -105,9 +107,8 @@ class SupervisorLoop:
 
     def _answer_queries(self) -> None:
         while True:
-            try:
-                query = self._queries.get_nowait()
-            except queue.Empty:
+            query = self._queries.get()
+            if query is None:
                 return
             try:
                 query.reply(query.key_expr, json.dumps(self.health().to_json()))
@@ -120,6 +121,7 @@ class SupervisorLoop:
                     pass
 
     def close(self) -> None:
+        self._queries.put(None)
         for declared in [*self._declared, *self._publishers.values()]:
             try:
                 declared.undeclare()
@@ -132,8 +134,7 @@ class SupervisorLoop:
         """The system's health now (:func:`mbd.supervision.health.assess`)."""
         sup = self.supervisor
         values = dict(sup.values)
-        snapshot = sup.snapshot()
-        consistent = sup.diagnoser.consistent(snapshot, validated=True) if snapshot else False
+        consistent = sup.consistent  # kept by the loop's thread; the diagnoser is not shared
         statuses: list[Any] = []
         if sup.phase is not Phase.MONITORING:  # the control is busy repairing: not healthy yet
             return assess(values, consistent, (), sup.phase.value)
@@ -201,7 +202,6 @@ class SupervisorLoop:
                     sup.repair_done(now, error=RuntimeError("no repair executor"))
                 else:
                     self._start_repair(plan)
-        self._answer_queries()
 
     def run(self, duration: float | None = None) -> str:
         """Run until stopped or ``duration`` seconds passed; returns why it ended."""

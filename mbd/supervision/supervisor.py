@@ -148,6 +148,12 @@ class Supervisor:
         """Every observation as last taken (None: unknown)."""
         return self._values
 
+    @property
+    def consistent(self) -> bool:
+        """Whether the current picture agrees with the model (as of the last change seen
+        while monitoring)."""
+        return bool(self._snapshot) and not self._inconsistent
+
     def snapshot(self) -> dict[str, bool]:
         """The known observations the model has atoms for."""
         return {a: v for a, v in self._values.items() if v is not None and a in self._atoms}
