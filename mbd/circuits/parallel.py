@@ -30,13 +30,13 @@ whatever the number of lanes.
 from __future__ import annotations
 
 import bisect
-import itertools
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
-from mbd.circuits.netlist import Circuit
+from mbd.circuits.netlist import Circuit, Step
+from mbd.search.groups import Product
 
-__all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET"]
+__all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET", "SWAP_LANE_BATCH"]
 
 #: The observed driven nets and their values: (atom, value) pairs.
 Checks = Sequence[tuple[int, bool]]
@@ -44,6 +44,8 @@ Checks = Sequence[tuple[int, bool]]
 _LANE_LIMIT = 1 << 18
 #: Above this many lanes in all, two-gate diagnosis is left to SAT (measured crossover).
 PAIR_LANE_BUDGET = 1 << 22
+#: Lanes per simulation when trying swaps.
+SWAP_LANE_BATCH = 1 << 16
 
 
 def _mask(lanes: list[int], width: int) -> int:
@@ -161,14 +163,16 @@ class FaultSimulator:
         return sorted(c for i, c in enumerate(lanes) if ok >> i & 1)
 
     def pairs(self, ctx: _Context, lane_budget: int = PAIR_LANE_BUDGET,
-              candidates: set[int] | None = None) -> list[frozenset[int]] | None:
+              candidates: set[int] | None = None,
+              expired: Callable[[], bool] | None = None) -> list[frozenset[int]] | None:
         """Every two-gate diagnosis, given that there is no single-gate one.
 
         Lanes form grids: a row inverts a gate a of the cone of w*, a column a
         partner b that passes the filter below, a lane both.  A lane that
         reproduces every observation is a diagnosis.  Small grids are packed
         side by side into simulations of up to 2^18 lanes.  None (undecided)
-        when the grids would exceed ``lane_budget`` lanes.
+        when the grids would exceed ``lane_budget`` lanes, or when
+        ``expired()`` turns true between two simulations.
         """
         wrong, reach = ctx.wrong, ctx.reach
         columns = sorted(c for c, mask in reach.items() if mask and (candidates is None or c in candidates)
@@ -208,11 +212,15 @@ class FaultSimulator:
         width = 0
         for rows, cols in blocks:
             if batch and width + len(rows) * len(cols) > _LANE_LIMIT:
+                if expired is not None and expired():
+                    return None
                 found.update(self._grids(ctx, batch))
                 batch, width = [], 0
             batch.append((rows, cols))
             width += len(rows) * len(cols)
         if batch:
+            if expired is not None and expired():
+                return None
             found.update(self._grids(ctx, batch))
         return list(found)
 
@@ -281,6 +289,55 @@ class FaultSimulator:
                 out.append(frozenset((a, b)))
         return out
 
+    # -- swaps at minimum cardinality ---------------------------------------------------
+    def swaps(self, ctx: _Context, tops: Sequence[frozenset[int]], candidates: Sequence[int],
+              lane_batch: int = SWAP_LANE_BATCH) -> list[frozenset[int]]:
+        """Every diagnosis T - {r} + {c} for T in ``tops``, r in T, c in ``candidates``.
+
+        Valid when every T is a minimum-cardinality diagnosis (cardinality k):
+        a set of k gates whose flip simulation reproduces every observation is
+        a diagnosis (that simulation is a model of it), of cardinality k, so
+        minimum; and every minimum-cardinality diagnosis is found by its flip
+        simulation (see the module docstring).  One lane per (T, r, c), tops
+        packed side by side in simulations of at most ``lane_batch`` lanes.
+        """
+        cands = list(candidates)
+        m = len(cands)
+        out: list[frozenset[int]] = []
+        if not tops or not m:
+            return out
+        k = len(tops[0])
+        block = k * m
+        per_batch = max(1, lane_batch // block)
+        column = _mask([i * m for i in range(k)], block)  # lanes (i, 0) for every row i
+        for start in range(0, len(tops), per_batch):
+            chunk = [sorted(t) for t in tops[start:start + per_batch]]
+            width = block * len(chunk)
+            # Candidate j is flipped in the lanes (t, i, j) of every top t (one shift of the
+            # column replicated over the tops: the bit patterns do not overlap), except in
+            # the tops that hold it; a member r of top t is flipped in t's block but its row.
+            columns = column * _mask([t * block for t in range(len(chunk))], width)
+            flips = {c: columns << j for j, c in enumerate(cands)}
+            position = {c: j for j, c in enumerate(cands)}
+            for t, members in enumerate(chunk):
+                base = t * block
+                whole = ((1 << block) - 1) << base
+                for i, r in enumerate(members):
+                    j = position.get(r)
+                    mask = flips.get(r, 0)
+                    if j is not None:
+                        mask ^= column << (base + j)
+                    row = ((1 << m) - 1) << (base + i * m)
+                    flips[r] = mask | (whole & ~row)
+            ok = self._run(ctx, width, flips, {})
+            rests = [[(*members[:i], *members[i + 1:]) for i in range(k)] for members in chunk]
+            for lane in _lanes_set(ok):
+                t, where = divmod(lane, block)
+                i, j = divmod(where, m)
+                # A lane whose c is a member of t simulates k - 1 flips: never a diagnosis.
+                out.append(frozenset((*rests[t][i], cands[j])))
+        return out
+
     # -- fanout-free regions -----------------------------------------------------------
     def regions(self, observed: tuple[int, ...]) -> dict[int, int]:
         """Component -> the root of its fanout-free region.
@@ -309,9 +366,9 @@ class FaultSimulator:
             self._region_cache[key] = root
         return root
 
-    def expand(self, ctx: _Context, tops: list[frozenset[int]], root: dict[int, int]
-               ) -> list[frozenset[int]]:
-        """Every minimum-cardinality diagnosis, from the ones made of region roots.
+    def expand(self, ctx: _Context, tops: list[frozenset[int]], root: dict[int, int],
+               expired: Callable[[], bool] | None = None) -> tuple[list[Product], bool]:
+        """Every minimum-cardinality diagnosis, from the ones made of region roots, as products.
 
         Given that the minimum cardinality is k = |T| for every T in ``tops``,
         and that ``tops`` holds every minimum-cardinality diagnosis made of
@@ -323,37 +380,60 @@ class FaultSimulator:
         flips r's output in D's model (else D - a is a diagnosis), so
         D - a + r is a diagnosis of roots with the same values outside R(r).
         Conversely, for a root diagnosis T and r in T, T - r + a is a diagnosis
-        iff flipping a (with T - r flipped) reproduces every observation, and
-        substitutions in different regions leave each other's region inputs
-        unchanged, so the group is the union over T of the products of the
-        per-root substitutes.  One lane per (T, r, a).
+        iff flipping a, with the region's inputs as in T's flip simulation,
+        flips r's output: everything outside R(r) is then exactly as in T's
+        model.  The region's inputs come from outside it and upstream of it,
+        and substitutions in other regions leave every value outside their
+        own region unchanged, so the group is the union over T of the products
+        of the per-root substitutes; the products are disjoint, since a
+        diagnosis determines its roots.  One lane per top in one simulation,
+        then each region alone, once per member, over all tops at once.
+
+        Returns the products (one per top) and whether every substitute was
+        examined: when ``expired()`` turns true, the remaining roots keep no
+        substitute (each top is still a diagnosis), and the flag is False.
         """
+        assert not ctx.base, "expansion starts from the prediction"
         members: dict[int, list[int]] = {}
         for component, r in root.items():
             if component != r and ctx.reach.get(component):
                 members.setdefault(r, []).append(component)
-        lanes: list[tuple[int, int, int]] = []  # (top index, root, substitute)
-        for t, top in enumerate(tops):
-            for r in top:
-                for a in members.get(r, ()):
-                    lanes.append((t, r, a))
+        region_steps: dict[int, list[Step]] = {}
+        for step in self.circuit.steps:
+            r = root.get(step.component, step.component)
+            if r in members:
+                region_steps.setdefault(r, []).append(step)
         substitutes: dict[tuple[int, int], list[int]] = {}
-        for start in range(0, len(lanes), _LANE_LIMIT):
-            chunk = lanes[start:start + _LANE_LIMIT]
-            flip_lanes: dict[int, list[int]] = {}
-            for lane, (t, r, a) in enumerate(chunk):
-                flip_lanes.setdefault(a, []).append(lane)
-                for other in tops[t]:
-                    if other != r:
-                        flip_lanes.setdefault(other, []).append(lane)
-            flips = {c: _mask(ls, len(chunk)) for c, ls in flip_lanes.items()}
-            ok = _lanes_set(self._run(ctx, len(chunk), flips, {}))
-            for lane, (t, r, a) in enumerate(chunk):
-                if lane in ok:
-                    substitutes.setdefault((t, r), []).append(a)
-        out: set[frozenset[int]] = set()
-        for t, top in enumerate(tops):
-            choices = [[r, *substitutes.get((t, r), ())] for r in sorted(top)]
-            for combo in itertools.product(*choices):
-                out.add(frozenset(combo))
-        return list(out)  # the engine sorts once
+        complete = True
+        for start in range(0, len(tops), _LANE_LIMIT):
+            if not complete:
+                break
+            chunk = tops[start:start + _LANE_LIMIT]
+            width = len(chunk)
+            full = (1 << width) - 1
+            in_top: dict[int, list[int]] = {}
+            for lane, top in enumerate(chunk):
+                for r in top:
+                    in_top.setdefault(r, []).append(lane)
+            flips = {c: _mask(lanes, width) for c, lanes in in_top.items()}
+            words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
+            self.simulations += 1
+            self.lanes += width
+            values = self.circuit.simulate(words, width, flips=flips)
+            for r, lanes_r in flips.items():
+                if r not in members:
+                    continue
+                if expired is not None and expired():
+                    complete = False
+                    break
+                steps = region_steps[r]
+                out = steps[-1].output
+                normal = values[out] ^ lanes_r  # r's own function in the lanes where r is flipped
+                for a in members[r]:
+                    changed = (Circuit.evaluate(steps, values, full, a) ^ normal) & lanes_r
+                    for lane in _lanes_set(changed):
+                        substitutes.setdefault((start + lane, r), []).append(a)
+        products = [Product.canonical([(r, *substitutes.get((t, r), ())) for r in top])
+                    for t, top in enumerate(tops)]
+        return products, complete
+

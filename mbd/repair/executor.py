@@ -44,7 +44,7 @@ import time
 import uuid
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Sequence, TypeVar
+from typing import Any, Callable, Iterable, Sequence, TypeVar
 
 from mbd.repair.budget import RestartWindow
 from mbd.repair.history import HistoryEntry, RepairHistory
@@ -171,7 +171,7 @@ class RepairExecutor:
         policy: RepairPolicy | None = None,
         history: RepairHistory | None = None,
         clock: Callable[[], float] = time.monotonic,
-        on_event: Callable[[Event], None] | None = None,
+        on_event: Callable[[Any], None] | None = None,  # takes Event; Any until robot/demo.py moves to events
         *,
         actions: ActionControl | None = None,
         wall: Callable[[], float] = time.time,

@@ -28,25 +28,21 @@ from typing import Sequence
 import networkx as nx
 import zenoh
 
-from mbd.errors import RepairError
+from mbd.errors import RepairError, StackUnavailableError
 from mbd.models.model import Model
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent
+from observers.session import free_port
 from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV
 from robot.launcher.server import ProcessControlServer
 from robot.transport import open_router, stack_endpoint
+from sam_models import model_path
 
-__all__ = ["DEFAULT_MODEL", "Stack", "start_order", "start_waves", "free_port"]
+__all__ = ["DEFAULT_MODEL", "Stack", "start_order", "start_waves"]
 
-DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "sam_models" / "msl.xml"
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that is free right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
+#: The live robot stack's model, shipped as package data.
+DEFAULT_MODEL = model_path("msl.xml")
 
 
 def start_order(model: Model, components: Sequence[str]) -> list[str]:
@@ -134,7 +130,10 @@ class Stack:
 
     # -- life cycle --------------------------------------------------------
     def start(self, timeout: float = 40.0) -> None:
-        """Start the hub, the simulator and every component in order; raise RepairError on failure."""
+        """Start the hub, the simulator and every component in order.
+
+        Raises :class:`StackUnavailableError` when a part does not come up in time.
+        """
         deadline = time.monotonic() + timeout
         try:
             self.session = open_router(self.endpoint)
@@ -148,7 +147,7 @@ class Stack:
                     left = max(0.5, deadline - time.monotonic())
                     if not self.control.wait_ready(component, min(left, self.control.spec(component).ready_timeout)):
                         status = self.control.status(component)
-                        raise RepairError(f"{component} did not become ready ({status.state} {status.detail})".strip())
+                        raise StackUnavailableError(f"{component} did not become ready ({status.state} {status.detail})".strip())
             self.server = ProcessControlServer(self.session, self.control)
         except BaseException:
             self.stop()
@@ -170,13 +169,13 @@ class Stack:
         )
         while time.monotonic() < deadline:
             if self.sim.poll() is not None:
-                raise RepairError(f"the simulator exited with status {self.sim.returncode}")
+                raise StackUnavailableError(f"the simulator exited with status {self.sim.returncode}")
             try:
                 with socket.create_connection(("127.0.0.1", self.can_port), timeout=0.5):
                     return
             except OSError:
                 time.sleep(0.05)
-        raise RepairError(f"the simulator's CAN server did not listen on port {self.can_port}")
+        raise StackUnavailableError(f"the simulator's CAN server did not listen on port {self.can_port}")
 
     def stop(self) -> None:
         """Stop every component (reverse start order), then the simulator and the hub."""
