@@ -56,7 +56,8 @@ from mbd.supervision.events import (
 )
 from mbd.supervision.report import build_report, handled
 from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
-from robot.launcher.stack import DEFAULT_MODEL, free_port
+from observers.session import free_port
+from robot.launcher.stack import DEFAULT_MODEL
 from robot.transport import open_client
 
 __all__ = ["register", "run", "Demo", "DEFAULT_SCRIPT", "parse_fault", "PERSON_CLEARS"]
