@@ -126,11 +126,14 @@
             when="below" threshold="0.5" hysteresis="0.05" stale-ms="1000" debounce="3"/>
 
   <!-- ============ repair policy (docs/repair.md) ============ -->
+  <!-- Ten repairs of the stack within ten minutes: the scripted run of mbd demo makes four, and
+       a start that is slow on a loaded machine and retried counts too; thirty seconds to
+       become ready for the same reason. -->
   <repair>
-    <budget restarts="5" within-s="600"/>
+    <budget restarts="10" within-s="600"/>
     <budget component="CAN" restarts="3" within-s="120"/>
     <stop timeout-s="2"/>
-    <start ready-timeout-s="15"/>
+    <start ready-timeout-s="30"/>
     <safe-action kind="stop" components="PL BE MO"/>
     <!-- hardware repair (seed Section 7.2): a hung encoder circuit is reset through MO;
          a dead motor cannot be repaired here: the robot is brought to a safe stop -->
@@ -139,15 +142,15 @@
   </repair>
 
   <!-- ============ how the launcher runs each service (mbd/repair/launch.py) ============ -->
-  <launch component="CAN" command="python -m robot.services.can" stop-timeout-s="2" ready-timeout-s="15"/>
-  <launch component="MO" command="python -m robot.services.mo" stop-timeout-s="2" ready-timeout-s="15"/>
-  <launch component="SO" command="python -m robot.services.so" stop-timeout-s="2" ready-timeout-s="15"/>
-  <launch component="KI" command="python -m robot.services.ki" stop-timeout-s="2" ready-timeout-s="15"/>
-  <launch component="LASER" command="python -m robot.services.laser" stop-timeout-s="2" ready-timeout-s="15"/>
-  <launch component="OT" command="python -m robot.services.ot" stop-timeout-s="2" ready-timeout-s="15"/>
-  <launch component="ME" command="python -m robot.services.me" stop-timeout-s="2" ready-timeout-s="15"/>
-  <launch component="GL" command="python -m robot.services.gl" stop-timeout-s="2" ready-timeout-s="15"/>
-  <launch component="WM" command="python -m robot.services.wm" stop-timeout-s="2" ready-timeout-s="15"/>
-  <launch component="BE" command="python -m robot.services.be" stop-timeout-s="2" ready-timeout-s="15"/>
-  <launch component="PL" command="python -m robot.services.pl" stop-timeout-s="2" ready-timeout-s="15"/>
+  <launch component="CAN" command="python -m robot.services.can" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="MO" command="python -m robot.services.mo" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="SO" command="python -m robot.services.so" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="KI" command="python -m robot.services.ki" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="LASER" command="python -m robot.services.laser" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="OT" command="python -m robot.services.ot" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="ME" command="python -m robot.services.me" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="GL" command="python -m robot.services.gl" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="WM" command="python -m robot.services.wm" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="BE" command="python -m robot.services.be" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="PL" command="python -m robot.services.pl" stop-timeout-s="2" ready-timeout-s="30"/>
 </model>

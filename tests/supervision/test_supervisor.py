@@ -172,10 +172,11 @@ def test_events_go_to_the_log_and_read_back_the_same(tmp_path: Path) -> None:
 
 
 def test_stable_window_against_a_brute_force_reading_of_its_rule() -> None:
-    from hypothesis import given, strategies as st
+    from hypothesis import given, settings, strategies as st
 
     atoms = ["a", "b", "c", "d"]
 
+    @settings(deadline=None, max_examples=200)
     @given(st.dictionaries(st.sampled_from(atoms), st.floats(0.0, 10.0), min_size=1),
            st.dictionaries(st.sampled_from(atoms), st.sampled_from([True, False, None]), min_size=1))
     def check(times: dict[str, float], picture: dict[str, bool | None]) -> None:
