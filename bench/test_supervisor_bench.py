@@ -151,8 +151,15 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
     deadline = time.monotonic() + BUDGET
     results: dict[str, dict[str, list[dict[str, Any]]]] = {w: {} for w in WINDOWS}
     cost: dict[str, tuple[float, float]] = {}
-    stack = Stack(model, endpoint=free_endpoint(), log_dir=tmp_path / "logs")
-    stack.start(timeout=150)
+    for attempt in range(3):  # a loaded machine may fail a start: a service that exits while starting
+        stack = Stack(model, endpoint=free_endpoint(), log_dir=tmp_path / f"logs{attempt}")
+        try:
+            stack.start(timeout=150)
+            break
+        except Exception:
+            stack.stop()
+            if attempt == 2:
+                raise
     session = open_client(stack.endpoint)
     try:
         def measure() -> None:
