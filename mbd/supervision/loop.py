@@ -137,14 +137,14 @@ class SupervisorLoop:
         consistent = sup.consistent  # kept by the loop's thread; the diagnoser is not shared
         statuses: list[Any] = []
         if sup.phase is not Phase.MONITORING:  # the control is busy repairing: not healthy yet
-            return assess(values, consistent, (), sup.phase.value)
+            return assess(values, consistent, (), sup.phase.value, sup.diagnoser.theory)
         if self.control is not None:
             try:
                 listing = getattr(self.control, "statuses", None)
                 statuses = list(listing()) if callable(listing) else [self.control.status(c) for c in self.control.components()]
             except Exception as error:
                 return Health(False, sup.phase.value, components=(f"process control: {error}",))
-        return assess(values, consistent, statuses, sup.phase.value)
+        return assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
 
     # -- the loop ----------------------------------------------------------------
     def request_stop(self, reason: str = "stop requested") -> None:
