@@ -130,16 +130,33 @@ class Demo:
         self.console.print(stamp + (f"[{style}]{text}[/]" if style else text))
 
     # -- life cycle ------------------------------------------------------------------
-    def start(self, timeout: float = 150.0) -> None:
-        """Start the stack, wait until it is up, then start the supervisor and wait for it."""
+    def start(self, timeout: float = 150.0, attempts: int = 3) -> None:
+        """Start the stack, wait until it is up, then start the supervisor and wait for it.
+
+        A stack whose service exits while starting (a loaded machine) is started again,
+        up to ``attempts`` times in all."""
+        deadline = time.monotonic() + timeout
+        for attempt in range(1, attempts + 1):
+            try:
+                self._start_stack(max(10.0, deadline - time.monotonic()))
+                break
+            except StackUnavailableError as error:
+                self._stop_process("robot stack", self.stack)
+                if attempt == attempts or time.monotonic() >= deadline:
+                    raise
+                self.say(f"{error.message}: starting the stack again", "red")
+        self._start_supervisor(deadline)
+
+    def _start_stack(self, timeout: float) -> None:
         self.say(f"starting the robot stack from {self.model_path.name} on {self.endpoint}")
+        self._stack_lines = queue.SimpleQueue()
         self.stack = subprocess.Popen(
             _mbd("robot", "--endpoint", self.endpoint, "--model", str(self.model_path),
                  "--start-timeout", f"{max(10.0, timeout - 5.0):g}"),
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             start_new_session=True,
         )
-        threading.Thread(target=self._read_stack, daemon=True).start()
+        threading.Thread(target=self._read_stack, args=(self.stack, self._stack_lines), daemon=True).start()
         deadline = time.monotonic() + timeout
         while True:
             try:
@@ -150,8 +167,10 @@ class Demo:
                 raise StackUnavailableError("the robot stack exited while starting") from None
             if "stack up" in line:
                 self.say(line.strip(), "green")
-                break
+                return
             self.say(f"stack: {line.strip()}", "red")
+
+    def _start_supervisor(self, deadline: float) -> None:
         self.session = open_client(self.endpoint)
         self._subscriber = self.session.declare_subscriber(f"{SUPERVISOR_PREFIX}/events", self._on_sample)
         command = ["supervise", str(self.model_path), "--connect", self.endpoint, "--observers", "robot-stack",
@@ -167,11 +186,23 @@ class Demo:
             raise StackUnavailableError("the supervisor did not start" + detail)
         self.say(f"supervisor up (pid {self.supervisor.pid}), a client of the stack's router", "green")
 
-    def _read_stack(self) -> None:
-        assert self.stack is not None and self.stack.stdout is not None
-        for line in self.stack.stdout:
-            self._stack_lines.put(line)
-        self._stack_lines.put(None)
+    @staticmethod
+    def _read_stack(process: "subprocess.Popen[str]", lines: "queue.SimpleQueue[str | None]") -> None:
+        assert process.stdout is not None
+        for line in process.stdout:
+            lines.put(line)
+        lines.put(None)
+
+    def _stop_process(self, name: str, process: subprocess.Popen[Any] | None) -> None:
+        if process is None or process.poll() is not None:
+            return
+        self.say(f"stopping the {name}")
+        process.send_signal(signal.SIGTERM)
+        try:
+            process.wait(timeout=40)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
 
     def close(self) -> None:
         if self._subscriber is not None:
@@ -181,15 +212,7 @@ class Demo:
                 pass
             self._subscriber = None
         for name, process in (("supervisor", self.supervisor), ("robot stack", self.stack)):
-            if process is None or process.poll() is not None:
-                continue
-            self.say(f"stopping the {name}")
-            process.send_signal(signal.SIGTERM)
-            try:
-                process.wait(timeout=40)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait()
+            self._stop_process(name, process)
         if self.session is not None:
             self.session.close()
             self.session = None
