@@ -46,10 +46,14 @@ def build_report(
     healthy: bool = False,
     supervisor: Mapping[str, float] | None = None,
 ) -> dict[str, Any]:
-    """The report: ``faults`` carry ``kind``, ``target`` and ``at`` (Unix seconds)."""
+    """The report: ``faults`` carry ``kind``, ``target`` and ``at`` (Unix seconds); detections
+    are those from the first fault on, every other kind is the whole run's."""
     kept = [e for e in events if e.at >= start]
+    first_fault = min((float(f["at"]) for f in faults), default=start)
+    # the detections of the faults: passing inconsistencies before the first (a drive command
+    # ahead of its wheels) led to no diagnosis and are not the run's
     detections = [{"at": _rel(e.at, start), "observations": dict(e.observations)}
-                  for e in kept if isinstance(e, Detection)]
+                  for e in kept if isinstance(e, Detection) and e.at >= first_fault]
     diagnoses = [{"at": _rel(e.at, start), "diagnoses": [list(d) for d in e.diagnoses], "seconds": e.seconds}
                  for e in kept if isinstance(e, Diagnosis)]
     repairs: list[dict[str, Any]] = []

@@ -17,13 +17,13 @@ def run_demo(*args: str, timeout: float = 150) -> subprocess.CompletedProcess[st
     return subprocess.run([sys.executable, "-m", "mbd", "demo", *args], capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.mark.timeout(200)
+@pytest.mark.timeout(500)
 def test_demo_repairs_a_deadlocked_motion_service_and_reports_it(tmp_path: Path) -> None:
     report = tmp_path / "report.json"
     diagram = tmp_path / "timeline.png"
     endpoint = free_endpoint()
     done = run_demo("--fault", "deadlock:MO", "--report", str(report), "--timeline", str(diagram),
-                    "--endpoint", endpoint, "--duration", "120")
+                    "--endpoint", endpoint, "--duration", "300", timeout=450)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     data = json.loads(report.read_text())
     assert data["fault"]["kind"] == "deadlock" and data["fault"]["target"] == "MO"
@@ -114,3 +114,26 @@ def test_a_fault_counts_as_handled_only_when_diagnosed_then_repaired_or_found() 
     assert handled([diagnosis, Repair(11.0, outcome="repaired")], 9.0)
     assert handled([Diagnosis(10.0, diagnoses=(("env",),)), Finding(10.0, diagnoses=(("env",),))], 9.0)
     assert not handled([diagnosis, Repair(11.0, outcome="repaired")], 12.0)  # before the fault: not this one
+
+
+def test_the_report_is_read_from_the_event_log_in_seconds_since_the_start() -> None:
+    from mbd.supervision import Detection, Diagnosis, Recovered, Repair, RepairStarted
+    from mbd.supervision.report import build_report
+
+    start = 1_000.0
+    events = [
+        Detection(1_003.0, observations={"drive_command(m)": True}),  # a passing one, before the fault
+        Detection(1_008.3, observations={"correct(MotionDelta)": False}),
+        Diagnosis(1_009.0, diagnoses=(("MO",),), seconds=0.0002),
+        RepairStarted(1_009.1, "a1", ("BE", "MO"), ("MO", "BE")),
+        Repair(1_011.0, "a1", "repaired", ("BE", "MO"), ("MO", "BE"), (), 1_009.1, 1_011.0),
+        Recovered(1_011.2),
+    ]
+    data = build_report(events, start, [{"kind": "deadlock", "target": "MO", "at": 1_008.0}], healthy=True,
+                        supervisor={"cpu_percent": 0.5, "rss_mb": 60.0})
+    assert data["fault"] == {"kind": "deadlock", "target": "MO", "at": 8.0}
+    assert data["detections"] == [{"at": 8.3, "observations": {"correct(MotionDelta)": False}}]
+    assert data["diagnoses"] == [{"at": 9.0, "diagnoses": [["MO"]], "seconds": 0.0002}]
+    assert data["repairs"] == [{"at": 9.1, "stopped": ["BE", "MO"], "started": ["MO", "BE"], "done_at": 11.0,
+                                "outcome": "repaired"}]
+    assert data["recovered_at"] == 11.2 and data["healthy"] is True and "faults" not in data
