@@ -55,8 +55,8 @@ from mbd.supervision.events import (
     read_events,
 )
 from mbd.supervision.report import build_report, handled
-from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
 from observers.session import free_port
+from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
 from robot.launcher.stack import DEFAULT_MODEL
 from robot.transport import open_client
 
