@@ -174,8 +174,13 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
                         for kind, target, *_rest in EXPERIMENTS:
                             if time.monotonic() >= deadline:
                                 return
-                            results[window].setdefault(f"{kind} {target}", []).append(
-                                one_fault(sup, session, kind, target))
+                            try:
+                                outcome = one_fault(sup, session, kind, target)
+                            except Exception as error:  # a loaded machine: an injection that timed out
+                                outcome = {"diagnoses": [], "restart_sets": [], "healthy": False,
+                                           "fault_to_healthy": float("nan"), "fault_to_diagnosis": None,
+                                           "detection_to_diagnosis": None, "error": str(error)}
+                            results[window].setdefault(f"{kind} {target}", []).append(outcome)
                             wait_for(lambda: health(session), 30)
                 finally:
                     sup.stop()

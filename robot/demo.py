@@ -424,7 +424,8 @@ def run(args: argparse.Namespace) -> int:
     if args.timeline is not None and Path(args.timeline).suffix.lower() not in (".png", ".svg", ".pdf"):
         raise UsageError(f"--timeline {args.timeline!r}: the file name must end in .png, .svg or .pdf")
     script = [args.fault] if args.fault else list(DEFAULT_SCRIPT)
-    duration = args.duration if args.duration is not None else 90.0 + 45.0 * len(script)
+    # a loaded machine: a stack start of a minute, restarts of half a minute per service
+    duration = args.duration if args.duration is not None else 150.0 + 90.0 * len(script)
     deadline = time.monotonic() + duration
     demo = Demo(args.model, endpoint=args.endpoint, stable=stable)
     known = set(demo.model.components)
