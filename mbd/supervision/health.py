@@ -12,6 +12,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any, Iterable, Mapping
 
+from mbd.health import failed_software_observations
+from mbd.logic.theory import Theory
 from mbd.repair.process_control import ComponentStatus
 
 __all__ = ["Health", "assess"]
@@ -55,10 +57,15 @@ def assess(
     consistent: bool,
     statuses: Iterable[ComponentStatus] = (),
     phase: str = "monitoring",
+    theory: Theory | None = None,
 ) -> Health:
-    """The health of a system from its observations, their consistency and its components."""
+    """The health of a system from its observations, their consistency and its components
+    (``theory`` tells the software observations; without it, the ``correct`` atoms)."""
     unknown = tuple(sorted(a for a, v in values.items() if v is None))
-    false = tuple(sorted(a for a, v in values.items() if v is False and a.startswith("correct")))
+    if theory is not None:
+        false = tuple(failed_software_observations(theory, values))
+    else:
+        false = tuple(sorted(a for a, v in values.items() if v is False and a.startswith("correct")))
     down = tuple(sorted(s.component for s in statuses if not s.healthy))
     ok = bool(values) and not unknown and not false and consistent and not down and phase == "monitoring"
     return Health(ok, phase, unknown, false, not consistent, down)
