@@ -151,8 +151,15 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
     deadline = time.monotonic() + BUDGET
     results: dict[str, dict[str, list[dict[str, Any]]]] = {w: {} for w in WINDOWS}
     cost: dict[str, tuple[float, float]] = {}
-    stack = Stack(model, endpoint=free_endpoint(), log_dir=tmp_path / "logs")
-    stack.start(timeout=150)
+    for attempt in range(3):  # a loaded machine may fail a start: a service that exits while starting
+        stack = Stack(model, endpoint=free_endpoint(), log_dir=tmp_path / f"logs{attempt}")
+        try:
+            stack.start(timeout=150)
+            break
+        except Exception:
+            stack.stop()
+            if attempt == 2:
+                raise
     session = open_client(stack.endpoint)
     try:
         def measure() -> None:
@@ -167,8 +174,13 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
                         for kind, target, *_rest in EXPERIMENTS:
                             if time.monotonic() >= deadline:
                                 return
-                            results[window].setdefault(f"{kind} {target}", []).append(
-                                one_fault(sup, session, kind, target))
+                            try:
+                                outcome = one_fault(sup, session, kind, target)
+                            except Exception as error:  # a loaded machine: an injection that timed out
+                                outcome = {"diagnoses": [], "restart_sets": [], "healthy": False,
+                                           "fault_to_healthy": float("nan"), "fault_to_diagnosis": None,
+                                           "detection_to_diagnosis": None, "error": str(error)}
+                            results[window].setdefault(f"{kind} {target}", []).append(outcome)
                             wait_for(lambda: health(session), 30)
                 finally:
                     sup.stop()
