@@ -164,7 +164,7 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
     if not isinstance(raw, dict):
         raise RepairError(f"history {where} is not an object", source)
     kind = raw.get("kind", "attempt")
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:
         raise RepairError(f"history {where}: unknown kind {str(kind)[:40]!r} (begin, attempt or recovered)", source)
     at = _number(raw, "at", where, source, 0.0)
     assert at is not None
@@ -182,7 +182,7 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
                             stop_order=_names(raw, "stop_order", where, source),
                             start_order=_names(raw, "start_order", where, source))
     outcome = raw.get("outcome", "failed")
-    if outcome not in OUTCOMES:
+    if not isinstance(outcome, str) or outcome not in OUTCOMES:
         raise RepairError(
             f"history {where}: unknown outcome {str(outcome)[:40]!r} (one of {', '.join(sorted(OUTCOMES))})", source
         )
