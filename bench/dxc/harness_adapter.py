@@ -1,0 +1,110 @@
+"""Diagnosers for the DXC'26 organisers' harness: mbd through its public API, and plain RC2.
+
+The harness (``RunDiagnoser.py``, run unchanged from a scratch copy by
+``bench/dxc/run_harness.py``) builds one diagnoser, gives it each system with
+``newModelFile(path)`` and then each scenario's sensor readings with
+``Input(sample, timeout, start_time)``, where ``start_time`` is ``time.time()``
+at the start of the scenario and ``timeout`` the soft limit (1 s; a SIGALRM
+ends the scenario at 1.1 s and scores it 0).  It reads ``gates`` (the base
+class parses the catalog) for the metric's component count.
+
+- :class:`MbdDiagnoser`: ``mbd.Diagnoser(mbd.load_model(catalog))`` once per
+  system, then ``diagnose(sample, timeout=time_left)``; the answer is handed
+  over as the harness's set of frozensets, built from
+  ``DiagnosisResult.iter_diagnoses()`` up to the deadline.
+- :class:`PlainRc2Diagnoser`: the peer baseline, a fresh RC2 per scenario over
+  the same compiled theory, enumerating the minimum-cost models and blocking
+  each diagnosis (:class:`mbd.search.maxsat.PlainRc2Engine`).
+
+Every call's wall time and deadline go to the JSON-lines file named by the
+environment variable ``MBD_HARNESS_LOG`` (if set), so a run shows how far any
+call overshoots its deadline.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from typing import Any
+
+import mbd
+from mbd.circuits.netlist import compile_circuit
+from mbd.formats.dxc import read_system
+from mbd.search.maxsat import PlainRc2Engine
+
+from DiagnosisSystemClass import DiagnosisSystemClass  # type: ignore[import-not-found]  # the harness's
+
+__all__ = ["MbdDiagnoser", "PlainRc2Diagnoser", "DIAGNOSERS"]
+
+#: Seconds kept back from the soft limit for handing the answer over.
+HANDOVER = 0.02
+
+
+def _log(entry: dict[str, Any]) -> None:
+    path = os.environ.get("MBD_HARNESS_LOG")
+    if path:
+        with open(path, "a", encoding="utf-8") as stream:
+            stream.write(json.dumps(entry) + "\n")
+
+
+class MbdDiagnoser(DiagnosisSystemClass):  # type: ignore[misc]
+    """mbd's public API in the harness: one Diagnoser per system."""
+
+    label = "mbd"
+
+    def newModelFile(self, modelFile: str) -> None:  # noqa: N802 - the harness's name
+        super().newModelFile(modelFile)
+        self.system = os.path.basename(modelFile)
+        self.diagnoser = mbd.Diagnoser(mbd.load_model(modelFile))
+
+    def Input(self, sample: dict[str, bool], timeout: float | None = None,  # noqa: N802
+              start_time: float | None = None) -> tuple[bool, set[frozenset[str]]]:
+        started = time.perf_counter()
+        limit = 1.0 if timeout is None else timeout
+        spent = 0.0 if start_time is None else time.time() - start_time
+        left = max(0.001, limit - spent - HANDOVER)
+        deadline = started + left
+        result = self.diagnoser.diagnose(sample, timeout=left)
+        isolation: set[frozenset[str]] = set()
+        handed_all = True
+        for count, diagnosis in enumerate(result.iter_diagnoses()):
+            if count & 1023 == 1023 and time.perf_counter() >= deadline + HANDOVER / 2:
+                handed_all = False
+                break
+            isolation.add(frozenset(diagnosis))
+        seconds = time.perf_counter() - started
+        _log({"diagnoser": self.label, "system": self.system, "seconds": seconds, "budget": left,
+              "cardinality": result.stats.get("cardinality"),
+              "call_seconds": result.stats["seconds"], "size": result.size,
+              "complete": result.complete and handed_all})
+        return (not result.consistent, isolation)
+
+
+class PlainRc2Diagnoser(DiagnosisSystemClass):  # type: ignore[misc]
+    """The peer baseline: plain RC2 enumeration over the same theory."""
+
+    label = "plain RC2"
+
+    def newModelFile(self, modelFile: str) -> None:  # noqa: N802
+        super().newModelFile(modelFile)
+        self.system = os.path.basename(modelFile)
+        self.theory = compile_circuit(read_system(modelFile))
+        self.engine = PlainRc2Engine(self.theory)
+
+    def Input(self, sample: dict[str, bool], timeout: float | None = None,  # noqa: N802
+              start_time: float | None = None) -> tuple[bool, set[frozenset[str]]]:
+        started = time.perf_counter()
+        limit = 1.0 if timeout is None else timeout
+        spent = 0.0 if start_time is None else time.time() - start_time
+        left = max(0.001, limit - spent - HANDOVER)
+        result = self.engine.diagnose(sample, deadline=started + left)
+        names = self.theory.components
+        isolation = {frozenset(names[c] for c in d) for d in result.group}
+        consistent = result.group.size == 1 and not next(iter(result.group))
+        _log({"diagnoser": self.label, "system": self.system, "seconds": time.perf_counter() - started,
+              "budget": left, "size": result.group.size, "complete": result.complete})
+        return (not consistent, isolation)
+
+
+DIAGNOSERS = [("mbd", MbdDiagnoser), ("plain RC2", PlainRc2Diagnoser)]
