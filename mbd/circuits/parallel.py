@@ -291,7 +291,8 @@ class FaultSimulator:
 
     # -- swaps at minimum cardinality ---------------------------------------------------
     def swaps(self, ctx: _Context, tops: Sequence[frozenset[int]], candidates: Sequence[int],
-              lane_batch: int = SWAP_LANE_BATCH) -> list[frozenset[int]]:
+              lane_batch: int = SWAP_LANE_BATCH,
+              expired: Callable[[], bool] | None = None) -> list[frozenset[int]]:
         """Every diagnosis T - {r} + {c} for T in ``tops``, r in T, c in ``candidates``.
 
         Valid when every T is a minimum-cardinality diagnosis (cardinality k):
@@ -299,7 +300,9 @@ class FaultSimulator:
         a diagnosis (that simulation is a model of it), of cardinality k, so
         minimum; and every minimum-cardinality diagnosis is found by its flip
         simulation (see the module docstring).  One lane per (T, r, c), tops
-        packed side by side in simulations of at most ``lane_batch`` lanes.
+        packed side by side in simulations of at most ``lane_batch`` lanes;
+        when ``expired()`` turns true between two of them, the swaps found so
+        far are returned.
         """
         cands = list(candidates)
         m = len(cands)
@@ -311,6 +314,8 @@ class FaultSimulator:
         per_batch = max(1, lane_batch // block)
         column = _mask([i * m for i in range(k)], block)  # lanes (i, 0) for every row i
         for start in range(0, len(tops), per_batch):
+            if expired is not None and expired():
+                break
             chunk = [sorted(t) for t in tops[start:start + per_batch]]
             width = block * len(chunk)
             # Candidate j is flipped in the lanes (t, i, j) of every top t (one shift of the
@@ -404,7 +409,7 @@ class FaultSimulator:
             if r in members:
                 region_steps.setdefault(r, []).append(step)
         substitutes: dict[tuple[int, int], list[int]] = {}
-        complete = True
+        complete = not (expired is not None and expired())
         for start in range(0, len(tops), _LANE_LIMIT):
             if not complete:
                 break

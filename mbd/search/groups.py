@@ -21,7 +21,8 @@ products that differ in one position only: if P and Q agree on every choice
 but the i-th, their i-th choices are disjoint (else P and Q would share a
 diagnosis) and P ∪ Q is the product with the union at position i, which again
 satisfies the invariants.  Merging is repeated until no two products of the
-same length agree on all positions but one.
+same length agree on all choices but one, the largest sets of alternatives
+first (greedy: the result is compact, not necessarily the fewest products).
 """
 
 from __future__ import annotations
@@ -138,22 +139,24 @@ def _merge_same_length(products: Sequence[Product], length: int,
     current = list(products)
     changed = True
     while changed and len(current) > 1:
+        if expired is not None and expired():
+            return current
         changed = False
-        for position in range(length):
-            if expired is not None and expired():
-                return current
-            buckets: dict[tuple[tuple[int, ...], ...], list[Product]] = {}
-            for product in current:
-                key = product.choices[:position] + product.choices[position + 1:]
-                buckets.setdefault(key, []).append(product)
-            if len(buckets) == len(current):
+        # Products whose choices but one are the same (as choices, at any position) share a key.
+        buckets: dict[tuple[tuple[int, ...], ...], list[tuple[int, int]]] = {}
+        for index, product in enumerate(current):
+            for i in range(length):
+                buckets.setdefault(product.choices[:i] + product.choices[i + 1:], []).append((index, i))
+        used: set[int] = set()
+        merged: list[Product] = []
+        for key, members in sorted(buckets.items(), key=lambda item: -len(item[1])):  # largest first
+            free = [(index, i) for index, i in members if index not in used]
+            if len(free) < 2:
                 continue
+            union = itertools.chain.from_iterable(current[index].choices[i] for index, i in free)
+            merged.append(Product.canonical((*key, union)))
+            used.update(index for index, _ in free)
             changed = True
-            current = []
-            for key, members in buckets.items():
-                if len(members) == 1:
-                    current.append(members[0])
-                    continue
-                union = tuple(sorted(itertools.chain.from_iterable(m.choices[position] for m in members)))
-                current.append(Product.canonical((*key, union)))
+        merged.extend(p for index, p in enumerate(current) if index not in used)
+        current = merged
     return current

@@ -351,8 +351,9 @@ class MaxSatEngine:
         while frontier and not guard.expired():
             step = frontier[:1024]
             frontier = frontier[1024:]
-            new = self._record(simulator.swaps(expansion[0], step, candidates),  # type: ignore[arg-type]
-                               seen, found, act)
+            swapped = simulator.swaps(expansion[0], step, candidates,  # type: ignore[arg-type]
+                                      expired=guard.expired)
+            new = self._record(swapped, seen, found, act)
             stats["swapped"] = int(stats.get("swapped", 0)) + len(new)
             frontier.extend(new)
 

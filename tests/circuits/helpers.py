@@ -12,16 +12,30 @@ import pytest
 from mbd.circuits.netlist import Circuit
 from mbd.logic.theory import Theory
 
-__all__ = ["SHARED", "DXC", "ISCAS", "GENERATED", "needs_shared", "consistent_by_simulation"]
+__all__ = ["SHARED", "DXC", "ISCAS", "GENERATED", "HIGH", "needs_shared", "consistent_by_simulation",
+           "dxc_system", "high_scenario"]
 
 REPO = Path(__file__).resolve().parents[2]
 SHARED = Path(os.environ.get("MBD_BENCHMARKS", REPO / ".." / "shared" / "benchmarks"))
 DXC = SHARED / "dxc"
 ISCAS = SHARED / "iscas85"
 GENERATED = REPO / "bench" / "dxc" / "scenarios"
+HIGH = REPO / "bench" / "dxc" / "high"
 
 needs_shared = pytest.mark.skipif(not (DXC / "systems").is_dir() or not ISCAS.is_dir(),
                                   reason="../shared/benchmarks is not present")
+
+
+def dxc_system(circuit: str) -> Path:
+    """The DXC system catalog of a circuit (the one place that says where catalogs live)."""
+    return DXC / "systems" / f"{circuit}.xml"
+
+
+def high_scenario(name: str) -> tuple[Path, Path]:
+    """A generated high-cardinality scenario: its ``.scn`` and its ``.group.json``."""
+    circuit = name.split(".")[0]
+    scn = HIGH / circuit / f"{name}.scn"
+    return scn, scn.with_suffix(".group.json")
 
 
 def consistent_by_simulation(theory: Theory, circuit: Circuit, observations: dict[str, bool],

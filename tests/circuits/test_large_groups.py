@@ -1,0 +1,97 @@
+"""Huge ambiguity groups: compact answers, deadlines that hold, and agreement with plain RC2.
+
+The scenarios are the generated high-cardinality ones (``bench/dxc/high``: 8-17
+injected faults, minimum cardinality 5 or more); their catalogs are found
+through ``helpers.dxc_system``.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+import pytest
+
+import mbd
+from mbd.circuits.netlist import circuit_of, compile_circuit
+from mbd.formats.dxc import read_scenario_file, read_system
+from mbd.search.maxsat import PlainRc2Engine
+
+from .helpers import consistent_by_simulation, dxc_system, high_scenario, needs_shared
+
+
+def _scenario(name: str) -> tuple[mbd.Diagnoser, dict[str, bool], dict[str, object]]:
+    scn, group = high_scenario(name)
+    diagnoser = mbd.Diagnoser(mbd.load_model(str(dxc_system(name.split(".")[0]))))
+    return diagnoser, read_scenario_file(str(scn)).observations, json.loads(group.read_text())
+
+
+@needs_shared
+def test_a_million_diagnosis_group_is_answered_at_once_in_compact_form() -> None:
+    diagnoser, obs, truth = _scenario("c880.005")
+    result = diagnoser.diagnose(obs, timeout=60)
+    assert result.complete and result.size == truth["size"] > 1_000_000
+    assert result.groups == truth["groups"]
+    assert len(result.groups) < 100  # the shape, at once
+    first = list(next(iter([result.iter_diagnoses()])) for _ in range(1))[0]
+    page = [d for _, d in zip(range(50), first)]
+    theory = diagnoser.theory
+    circuit = circuit_of(theory)
+    assert circuit is not None
+    for diagnosis in page[:10]:
+        assert len(diagnosis) == truth["min_cardinality"]
+        assert consistent_by_simulation(theory, circuit, obs, diagnosis)
+    assert len(result.expand(20)) == 20
+
+
+@needs_shared
+def test_a_timed_out_call_on_a_large_group_returns_what_it_has_marked_incomplete() -> None:
+    diagnoser, obs, truth = _scenario("c880.002")  # about 8 s to complete
+    started = time.perf_counter()
+    result = diagnoser.diagnose(obs, timeout=0.2)
+    wall = time.perf_counter() - started
+    # The deadline bounds the whole call; the figure that must hold (50 ms) is measured in
+    # bench/ on one idle core; here a loaded machine gets a wide margin.
+    assert wall < 0.2 + 0.25, wall
+    assert abs(float(result.stats["seconds"]) - wall) < 0.01
+    assert not result.complete
+    theory = diagnoser.theory
+    circuit = circuit_of(theory)
+    assert circuit is not None
+    for diagnosis in [d for _, d in zip(range(20), result.iter_diagnoses())]:
+        assert len(diagnosis) == truth["min_cardinality"]
+        assert consistent_by_simulation(theory, circuit, obs, diagnosis)
+
+
+@needs_shared
+@pytest.mark.parametrize("name", ["c499.001", "c499.009"])
+def test_high_cardinality_groups_equal_the_plain_rc2_groups(name: str) -> None:
+    scn, _ = high_scenario(name)
+    theory = compile_circuit(read_system(str(dxc_system("c499"))))
+    obs = read_scenario_file(str(scn)).observations
+    diagnoser = mbd.Diagnoser(theory)
+    ours = diagnoser.diagnose(obs)
+    theirs = PlainRc2Engine(theory).diagnose(obs)
+    assert ours.complete and theirs.complete
+    names = theory.components
+    assert {frozenset(d) for d in ours.diagnoses} == {frozenset(names[c] for c in d) for d in theirs.diagnoses}
+
+
+@needs_shared
+def test_mbd_diagnose_json_carries_size_and_groups_and_max_diagnoses_caps_the_list() -> None:
+    scn, group = high_scenario("c880.009")
+    truth = json.loads(group.read_text())
+    done = subprocess.run([sys.executable, "-m", "mbd", "diagnose", str(dxc_system("c880")), str(scn),
+                           "--format", "json", "--max-diagnoses", "5"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1, done.stderr
+    answer = json.loads(done.stdout)
+    assert answer["size"] == truth["size"] and len(answer["diagnoses"]) == 5
+    assert [g["choices"] for g in answer["groups"]] == truth["groups"]
+    assert sum(g["size"] for g in answer["groups"]) == answer["size"]
+    text = subprocess.run([sys.executable, "-m", "mbd", "diagnose", str(dxc_system("c880")), str(scn),
+                           "--max-diagnoses", "3"], capture_output=True, text=True, timeout=120)
+    assert text.returncode == 1 and f"{truth['size']} minimum-cardinality diagnoses" in text.stdout
+    assert f"{truth['size'] - 3} more" in text.stdout
