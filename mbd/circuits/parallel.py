@@ -45,7 +45,7 @@ _LANE_LIMIT = 1 << 18
 #: Above this many lanes in all, two-gate diagnosis is left to SAT (measured crossover).
 PAIR_LANE_BUDGET = 1 << 22
 #: Lanes per simulation when trying swaps.
-SWAP_LANE_BATCH = 1 << 16
+SWAP_LANE_BATCH = 1 << 14
 
 
 def _mask(lanes: list[int], width: int) -> int:

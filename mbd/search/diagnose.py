@@ -8,8 +8,9 @@ Engines by name (the default is chosen per model, in the spirit of networkx's
 - ``maxsat``: minimum-cardinality search by MaxSAT (:mod:`mbd.search.maxsat`) for large
   circuits that are not Horn;
 - ``auto``: ``hs-dag`` for Horn theories, theories with value components and small
-  theories; ``maxsat`` for non-Horn theories with more than
-  :data:`MAXSAT_MIN_COMPONENTS` components.
+  theories; ``maxsat`` for gate-level circuits of any size (its fault simulation
+  settles most circuit scenarios without search) and for other non-Horn theories
+  with more than :data:`MAXSAT_MIN_COMPONENTS` components.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import itertools
 import time
 from typing import Any, Iterator, Mapping, Sequence
 
+from mbd.circuits.netlist import circuit_of
 from mbd.errors import UsageError
 from mbd.logic.theory import Theory
 from mbd.models.compiler import compile_model
@@ -173,11 +175,9 @@ class Diagnoser:
         if engine != "auto":
             return engine
         theory = self.theory
-        if theory.values or theory.is_horn() or len(theory.components) <= MAXSAT_MIN_COMPONENTS:
+        if theory.values or theory.is_horn():
             return "hs-dag"
-        try:
-            import mbd.search.maxsat  # noqa: F401
-        except ImportError:
+        if len(theory.components) <= MAXSAT_MIN_COMPONENTS and circuit_of(theory) is None:
             return "hs-dag"
         return "maxsat"
 
