@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import time
 from typing import Any
 
@@ -37,8 +38,27 @@ from DiagnosisSystemClass import DiagnosisSystemClass  # type: ignore[import-not
 
 __all__ = ["MbdDiagnoser", "PlainRc2Diagnoser", "DIAGNOSERS"]
 
-#: Seconds kept back from the soft limit for handing the answer over.
-HANDOVER = 0.02
+#: Seconds kept back from the soft limit for handing the answer over (a shared machine's
+#: scheduler can hold a process back for tens of milliseconds at any moment).
+HANDOVER = 0.1
+
+
+class _AlarmHeld:
+    """Hold the harness's SIGALRM while a diagnoser works in C code (python-sat).
+
+    The harness ends a late scenario by raising from a SIGALRM handler; raised
+    inside a python-sat call, that leaves the solver half torn down (a later
+    segmentation fault).  Held here, a due alarm is delivered when the block
+    ends, before ``Input`` returns, so the harness still scores the scenario as
+    over the limit, and the process survives.
+    """
+
+    def __enter__(self) -> "_AlarmHeld":
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGALRM})
 
 
 def _log(entry: dict[str, Any]) -> None:
@@ -65,19 +85,20 @@ class MbdDiagnoser(DiagnosisSystemClass):  # type: ignore[misc]
         spent = 0.0 if start_time is None else time.time() - start_time
         left = max(0.001, limit - spent - HANDOVER)
         deadline = started + left
-        result = self.diagnoser.diagnose(sample, timeout=left)
-        isolation: set[frozenset[str]] = set()
-        handed_all = True
-        for count, diagnosis in enumerate(result.iter_diagnoses()):
-            if count & 1023 == 1023 and time.perf_counter() >= deadline + HANDOVER / 2:
-                handed_all = False
-                break
-            isolation.add(frozenset(diagnosis))
-        seconds = time.perf_counter() - started
-        _log({"diagnoser": self.label, "system": self.system, "seconds": seconds, "budget": left,
-              "cardinality": result.stats.get("cardinality"),
-              "call_seconds": result.stats["seconds"], "size": result.size,
-              "complete": result.complete and handed_all})
+        with _AlarmHeld():
+            result = self.diagnoser.diagnose(sample, timeout=left)
+            isolation: set[frozenset[str]] = set()
+            handed_all = True
+            for count, diagnosis in enumerate(result.iter_diagnoses()):
+                if count & 1023 == 1023 and time.perf_counter() >= deadline + HANDOVER / 2:
+                    handed_all = False
+                    break
+                isolation.add(frozenset(diagnosis))
+            seconds = time.perf_counter() - started
+            _log({"diagnoser": self.label, "system": self.system, "seconds": seconds, "budget": left,
+                  "cardinality": result.stats.get("cardinality"),
+                  "call_seconds": result.stats["seconds"], "size": result.size,
+                  "complete": result.complete and handed_all})
         return (not result.consistent, isolation)
 
 
@@ -98,12 +119,13 @@ class PlainRc2Diagnoser(DiagnosisSystemClass):  # type: ignore[misc]
         limit = 1.0 if timeout is None else timeout
         spent = 0.0 if start_time is None else time.time() - start_time
         left = max(0.001, limit - spent - HANDOVER)
-        result = self.engine.diagnose(sample, deadline=started + left)
-        names = self.theory.components
-        isolation = {frozenset(names[c] for c in d) for d in result.group}
-        consistent = result.group.size == 1 and not next(iter(result.group))
-        _log({"diagnoser": self.label, "system": self.system, "seconds": time.perf_counter() - started,
-              "budget": left, "size": result.group.size, "complete": result.complete})
+        with _AlarmHeld():
+            result = self.engine.diagnose(sample, deadline=started + left)
+            names = self.theory.components
+            isolation = {frozenset(names[c] for c in d) for d in result.group}
+            consistent = result.group.size == 1 and not next(iter(result.group))
+            _log({"diagnoser": self.label, "system": self.system, "seconds": time.perf_counter() - started,
+                  "budget": left, "size": result.group.size, "complete": result.complete})
         return (not consistent, isolation)
 
 

@@ -41,7 +41,9 @@ __all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET", "SWAP_LANE_BATCH"]
 #: The observed driven nets and their values: (atom, value) pairs.
 Checks = Sequence[tuple[int, bool]]
 
-_LANE_LIMIT = 1 << 18
+#: Lanes per wide simulation: small enough that one pass stays well under the 50 ms a
+#: deadline may be overshot, even on the largest ISCAS circuit.
+_LANE_LIMIT = 1 << 16
 #: Above this many lanes in all, two-gate diagnosis is left to SAT (measured crossover).
 PAIR_LANE_BUDGET = 1 << 22
 #: Lanes per simulation when trying swaps.
@@ -170,7 +172,7 @@ class FaultSimulator:
         Lanes form grids: a row inverts a gate a of the cone of w*, a column a
         partner b that passes the filter below, a lane both.  A lane that
         reproduces every observation is a diagnosis.  Small grids are packed
-        side by side into simulations of up to 2^18 lanes.  None (undecided)
+        side by side into simulations of up to 2^16 lanes.  None (undecided)
         when the grids would exceed ``lane_budget`` lanes, or when
         ``expired()`` turns true between two simulations.
         """
@@ -438,6 +440,8 @@ class FaultSimulator:
                     changed = (Circuit.evaluate(steps, values, full, a) ^ normal) & lanes_r
                     for lane in _lanes_set(changed):
                         substitutes.setdefault((start + lane, r), []).append(a)
+        if not complete and not substitutes:  # out of time: each top alone, already canonical
+            return [Product(tuple((r,) for r in sorted(top))) for top in tops], False
         products = [Product.canonical([(r, *substitutes.get((t, r), ())) for r in top])
                     for t, top in enumerate(tops)]
         return products, complete

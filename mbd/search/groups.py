@@ -106,8 +106,10 @@ class Group:
         Each product is put in canonical form first; then, per length and per
         position, products whose other choices are equal become one product.
         Every step keeps the group exact, so when ``expired()`` turns true the
-        merging stops where it is.
+        merging stops where it is (before it starts: the products as given).
         """
+        if expired is not None and expired():
+            return Group(tuple(products))
         by_length: dict[int, list[Product]] = {}
         for product in products:
             canonical = Product.canonical(product.choices)
