@@ -59,14 +59,15 @@ def _scenario_folder(circuit: str, which: str) -> Path | None:
     return folder if folder.is_dir() else None
 
 
-def _start_script() -> str:
+def _start_script(only: str | None) -> str:
     bench = str(Path(__file__).resolve().parent)
+    pick = "DIAGNOSERS" if only is None else f"[d for d in DIAGNOSERS if d[0] == {only!r}]"
     return (
         "import sys\n"
         f"sys.path.insert(0, {bench!r})\n"
         "from RunDiagnoser import run_main\n"
         "from harness_adapter import DIAGNOSERS\n"
-        "run_main(DIAGNOSERS)\n"
+        f"run_main({pick})\n"
     )
 
 
@@ -110,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--circuits", nargs="*")
     parser.add_argument("--out", default=None, help="JSON results (default bench/dxc/harness_<set>.json)")
     parser.add_argument("--calls", default=None, help="keep every call's record (JSON lines) here")
+    parser.add_argument("--only", choices=("mbd", "plain RC2"), default=None, help="run one diagnoser")
     args = parser.parse_args(argv)
     harness = shared_dir() / "dxc-harness"
     systems = shared_dir() / "dxc" / "systems"
@@ -130,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             os.symlink(systems / f"{circuit}.xml", scratch / "data" / "weak" / f"{circuit}.xml")
             os.symlink(folder, scratch / "scenarios" / circuit)
-        (scratch / "start.py").write_text(_start_script(), encoding="utf-8")
+        (scratch / "start.py").write_text(_start_script(args.only), encoding="utf-8")
         log = scratch / "calls.jsonl"
         results = scratch / "results.csv"
         env = dict(os.environ, MBD_HARNESS_LOG=str(log))

@@ -196,13 +196,15 @@ class FaultSimulator:
             groups.setdefault((bad[a], reach[a]), []).append(a)
         grids = []
         total = 0
-        for (bad_a, reach_a), rows in groups.items():
+        for number, ((bad_a, reach_a), rows) in enumerate(groups.items()):
+            if number & 63 == 63 and expired is not None and expired():
+                return None
             cols = [c for c in columns if reach[c] & bad_a == bad_a and bad[c] & ~reach_a == 0]
             if cols:
                 grids.append((rows, cols))
                 total += len(rows) * len(cols)
-        if total > lane_budget:
-            return None
+                if total > lane_budget:
+                    return None
         # Cut grids into blocks of at most _LANE_LIMIT lanes and pack blocks side by side.
         blocks: list[tuple[list[int], list[int]]] = []
         for rows_all, cols in grids:

@@ -52,11 +52,14 @@ from mbd.logic.theory import Theory
 from mbd.search.engine import EngineResult, Observations
 from mbd.search.groups import Group, Product
 
-__all__ = ["MaxSatEngine", "PlainRc2Engine", "DEFAULT_SOLVER"]
+__all__ = ["MaxSatEngine", "PlainRc2Engine", "DEFAULT_SOLVER", "PREBUILT_BOUND"]
 
 #: The incremental SAT solver (python-sat name).  Glucose 4, MiniSat 2.2, CaDiCaL 1.5.3 and
 #: MapleChrono measured within 30% of each other on the shared DXC scenarios (0.18-0.28 s).
 DEFAULT_SOLVER = "glucose4"
+#: The cardinality bound the totalizer covers from the start (raising it later is one step
+#: that no deadline can interrupt; DXC scenarios rarely go past it).
+PREBUILT_BOUND = 7
 
 
 class _Deadline:
@@ -112,6 +115,7 @@ class MaxSatEngine:
         # Prefer "normal": the solver's first guess for every AB atom is false.
         self.solver.set_phases([-a for a in self.ab])
         self.totalizer: ITotalizer | None = None
+        self._at_most(PREBUILT_BOUND)  # built with the system: scenarios need bounds up to here
         self._expansion: tuple[object, dict[int, int]] | None = None
         self._relevant_cache: dict[frozenset[int], frozenset[int]] = {}
         self.sat_calls = 0
