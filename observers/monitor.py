@@ -14,6 +14,7 @@ yields them.  The monitor never diagnoses: the supervisor does, from
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from dataclasses import dataclass
@@ -25,7 +26,9 @@ from mbd.models.model import Declaration, Model
 from observers.observer import Clock, Observer
 from observers.registry import Registry, load_registry
 
-__all__ = ["Change", "Monitor", "build_observers", "conjunction", "DEFAULT_TICK"]
+__all__ = ["Change", "Monitor", "build_observers", "validate_observers", "conjunction", "DEFAULT_TICK"]
+
+_log = logging.getLogger(__name__)
 
 #: Seconds between two evaluations when the caller does not choose.
 DEFAULT_TICK = 0.01
@@ -101,6 +104,18 @@ def build_observers(
     return observers, problems
 
 
+def validate_observers(model: Model) -> None:
+    """Check every ``<observer>`` declaration of ``model`` (the ``mbd validate`` hook).
+
+    Registered in the entry-point group ``mbd.validators``.  Each observer is
+    configured, never set up: a bad declaration raises :class:`ModelError` at its
+    file and line; a kind whose plugin is broken is logged as a warning.
+    """
+    _observers, problems = build_observers(model)
+    for problem in problems:
+        _log.warning("%s", problem)
+
+
 class Monitor:
     """The observers of one model, evaluated together.
 
@@ -153,14 +168,34 @@ class Monitor:
         """The observations that are not unknown (what a diagnosis can use)."""
         return {atom: value for atom, value in self.values.items() if value is not None}
 
+    def settle_times(self) -> dict[str, float]:
+        """Per atom, the longest time its observers take to report a change in what they
+        watch: latency, then ``debounce`` evaluations a tick apart, then one tick of the
+        monitor's own loop.  The supervisor's adaptive stable window
+        (:mod:`mbd.supervision.window`) waits for the slowest atom that could still change."""
+        times: dict[str, float] = {}
+        for observer in self.observers:
+            if observer in self.disabled_set:
+                continue
+            need = observer.latency() + (observer.debounce + 1) * self.tick
+            for atom in observer.atoms:
+                times[atom] = max(times.get(atom, 0.0), need)
+        return times
+
+    def grace_until(self) -> float:
+        """When the last observer's start-up grace ends (observations before it are no verdicts)."""
+        if self.started_at is None:
+            return float("inf")
+        grace = max((o.grace_ms for o in self.active), default=0.0)
+        return self.started_at + grace / 1000.0
+
     def _disable(self, observer: Observer, stage: str, problem: BaseException) -> None:
         reason = f"{type(problem).__name__}: {problem}"
         self.disabled[observer.name] = reason
         self.disabled_set.add(observer)
-        self.problems.append(
-            f"{_where(observer.declaration)}: observer {observer.name} raised during {stage}:"
-            f" {reason}: disabled"
-        )
+        message = f"{_where(observer.declaration)}: observer {observer.name} raised during {stage}: {reason}: disabled"
+        self.problems.append(message)
+        _log.info("%s", message)
         if observer in self.active:
             self.active.remove(observer)
         try:
@@ -182,9 +217,10 @@ class Monitor:
     def step(self, now: float | None = None) -> list[Change]:
         """Evaluate the active observers at ``now`` and return the changes.
 
-        With :attr:`lazy`, an observer with an empty inbox is evaluated only once
-        the clock reaches its ``wake_at`` (what it reported cannot have changed
-        before), and only the atoms of observers whose values changed are merged
+        With :attr:`lazy`, an observer with an empty inbox, or whose queued events
+        cannot change what it reports (:meth:`~observers.observer.Observer.events_matter`),
+        is evaluated only once the clock reaches its ``wake_at`` (what it reported
+        cannot have changed before), and only the atoms of observers whose values changed are merged
         again.
         """
         if now is None:
@@ -194,7 +230,7 @@ class Monitor:
         lazy = self.lazy
         dirty: set[str] = set()
         for observer in self.active:
-            if lazy and not observer.inbox and now < observer.wake_at:
+            if lazy and now < observer.wake_at and (not observer.inbox or not observer.events_matter()):
                 continue  # nothing can have changed since its last evaluation
             before = observer.values
             try:

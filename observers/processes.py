@@ -49,16 +49,24 @@ class ProcessInfo:
 class ProcessTable:
     """A snapshot of the live processes, shared by every observer in a process.
 
-    Scanning the process table costs milliseconds; observers that scan within
-    ``max_age`` seconds of each other share one scan.  Zombies (killed but not yet
-    reaped) and the calling process itself are left out.
+    Observers that scan within ``max_age`` seconds of each other share one scan.
+    A scan lists the pids (cheap) and reads the name and command line only of
+    processes it has not seen before, or saw while they were younger than
+    ``young`` seconds (a child between ``fork`` and ``exec`` still shows its
+    parent's command line); reading every command line every time cost tens of
+    milliseconds per scan on a machine with a hundred processes.  Zombies (killed
+    but not yet reaped) are left out by the observers that match a process
+    (:meth:`alive`), so the status of only those is read; the calling process
+    itself is left out.
     """
 
-    def __init__(self, max_age: float = 0.1) -> None:
+    def __init__(self, max_age: float = 0.1, young: float = 2.0) -> None:
         self.max_age = max_age
+        self.young = young
         self._lock = threading.Lock()
         self._taken = float("-inf")
         self._processes: tuple[ProcessInfo, ...] = ()
+        self._known: dict[int, tuple[float, ProcessInfo]] = {}  # pid -> (created, info) read when old enough
 
     def snapshot(self) -> tuple[ProcessInfo, ...]:
         with self._lock:
@@ -68,17 +76,49 @@ class ProcessTable:
                 self._taken = time.monotonic()
             return self._processes
 
-    @staticmethod
-    def _scan() -> list[ProcessInfo]:
+    def _scan(self) -> list[ProcessInfo]:
         me = os.getpid()
+        known = self._known
         found: list[ProcessInfo] = []
-        for process in psutil.process_iter(["pid", "name", "cmdline", "status"]):
-            info = process.info
-            if info["pid"] == me or info.get("status") == psutil.STATUS_ZOMBIE:
+        pids = psutil.pids()
+        alive = set(pids)
+        for pid in [p for p in known if p not in alive]:
+            del known[pid]
+        wall = time.time()
+        for pid in pids:
+            if pid == me:
                 continue
-            cmdline = info.get("cmdline") or []
-            found.append(ProcessInfo(info["pid"], info.get("name") or "", " ".join(cmdline)))
+            cached = known.get(pid)
+            if cached is not None:
+                found.append(cached[1])
+                continue
+            try:
+                process = psutil.Process(pid)
+                with process.oneshot():
+                    created = process.create_time()
+                    info = ProcessInfo(pid, process.name() or "", " ".join(process.cmdline() or []))
+            except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess):
+                continue
+            if wall - created >= self.young:
+                known[pid] = (created, info)
+            found.append(info)
         return found
+
+    @staticmethod
+    def alive(pid: int) -> bool:
+        """The process exists and is not a zombie (``/proc/PID/stat`` where there is one)."""
+        try:
+            with open(f"/proc/{pid}/stat", "rb") as handle:
+                stat = handle.read()
+        except FileNotFoundError:
+            return False
+        except OSError:
+            try:
+                return bool(psutil.Process(pid).status() != psutil.STATUS_ZOMBIE)
+            except (psutil.NoSuchProcess, psutil.AccessDenied):
+                return False
+        close = stat.rfind(b")")
+        return stat[close + 2 : close + 3] not in (b"Z", b"X", b"")
 
 
 #: The table every process and resources observer shares.
@@ -95,12 +135,28 @@ class MatchingProcesses:
         except re.error as problem:
             raise observer.error(f"pattern={source!r} is not a regular expression: {problem}") from None
         self.match = observer.choice("match", ("cmdline", "name"))
+        # pid -> (the command line or name matched, whether it matched): a process's
+        # command line does not change once read, so each is matched once
+        self._matched: dict[int, tuple[str, bool]] = {}
 
     def pids(self, table: ProcessTable = PROCESS_TABLE) -> list[int]:
         search = self.pattern.search
-        if self.match == "name":
-            return [p.pid for p in table.snapshot() if search(p.name)]
-        return [p.pid for p in table.snapshot() if search(p.cmdline)]
+        by_name = self.match == "name"
+        matched = self._matched
+        snapshot = table.snapshot()
+        if len(matched) > 2 * len(snapshot) + 64:
+            live = {info.pid for info in snapshot}
+            for pid in [p for p in matched if p not in live]:
+                del matched[pid]
+        found = []
+        for info in snapshot:
+            text = info.name if by_name else info.cmdline
+            cached = matched.get(info.pid)
+            if cached is None or cached[0] is not text:
+                cached = matched[info.pid] = (text, search(text) is not None)
+            if cached[1]:
+                found.append(info.pid)
+        return [pid for pid in found if table.alive(pid)]
 
 
 class ProcessObserver(Observer):
@@ -139,6 +195,10 @@ class ProcessObserver(Observer):
         self.running = self.scan()
         verdict = len(self.running) == self.count
         return {atom: verdict for atom in self.atoms}
+
+    def latency(self) -> float:
+        """The process table is read once a period."""
+        return self.period
 
     def next_change(self, now: float) -> float:
         return self.last_scan + self.period if self.last_scan is not None else float("-inf")

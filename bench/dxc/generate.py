@@ -49,7 +49,7 @@ from mbd.formats.dxc import read_system  # noqa: E402
 
 __all__ = ["GENERATED_CIRCUITS", "HIGH_CIRCUITS", "main"]
 
-SYSTEMS = Path(os.environ.get("MBD_BENCHMARKS", ROOT / ".." / "shared" / "benchmarks")) / "dxc" / "systems"
+SYSTEMS = ROOT / "benchmarks" / "dxc" / "systems"
 OUT = ROOT / "bench" / "dxc" / "scenarios"
 HIGH_OUT = ROOT / "bench" / "dxc" / "high"
 HIGH_CIRCUITS = ("c499", "c880", "c1355", "c1908")
@@ -79,7 +79,7 @@ def _port_order(ports: list[str]) -> list[str]:
 def generate_high(circuit: str, count: int, seed: int, truth_seconds: float, explicit: int,
                   min_card: int) -> None:
     """``count`` scenarios with 8-17 injected faults, mbd's group as truth (see the module doc)."""
-    path = str(SYSTEMS / f"{circuit}.xml")
+    path = str(SYSTEMS / f"{circuit}.xml.xz")
     model = read_system(path)
     diagnoser = mbd.Diagnoser(mbd.load_model(path))
     theory = diagnoser.theory
@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     args.seed = 26 if args.seed is None else args.seed
     for circuit in args.circuits:
         started = time.perf_counter()
-        model = read_system(str(SYSTEMS / f"{circuit}.xml"))
+        model = read_system(str(SYSTEMS / f"{circuit}.xml.xz"))
         cards = tuple(args.cards) if args.cards else GENERATED_CIRCUITS.get(circuit, (1, 2))
         scenarios = generate_scenarios(model, args.count, seed=args.seed, cards=cards,
                                        budget=int(args.budget), min_card=args.min_card)

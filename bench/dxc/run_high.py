@@ -38,12 +38,12 @@ from mbd.formats.dxc import read_scenario_file, read_system  # noqa: E402
 
 __all__ = ["main"]
 
-SHARED = Path(os.environ.get("MBD_BENCHMARKS", ROOT / ".." / "shared" / "benchmarks"))
+SYSTEMS = ROOT / "benchmarks" / "dxc" / "systems"
 HIGH = ROOT / "bench" / "dxc" / "high"
 
 
 def _c6288_triples(count: int, seed: int) -> list[tuple[str, dict[str, bool]]]:
-    path = str(SHARED / "dxc" / "systems" / "c6288.xml")
+    path = str(SYSTEMS / "c6288.xml.xz")
     model = read_system(path)
     diagnoser = mbd.Diagnoser(mbd.load_model(path))
     theory = diagnoser.theory
@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for circuit, name, obs, truth in work:
         if circuit not in diagnosers:
-            diagnosers[circuit] = mbd.Diagnoser(mbd.load_model(str(SHARED / "dxc" / "systems" / f"{circuit}.xml")))
+            diagnosers[circuit] = mbd.Diagnoser(mbd.load_model(str(SYSTEMS / f"{circuit}.xml.xz")))
         started = time.perf_counter()
         result = diagnosers[circuit].diagnose(obs, timeout=args.deadline)
         wall = time.perf_counter() - started

@@ -36,7 +36,7 @@ MAXSAT_MIN_COMPONENTS = 40
 
 
 class DiagnosisResult:
-    """The answer of one diagnosis, in component names (CONTRACTS.md section 4).
+    """The answer of one diagnosis, in component names (docs/contracts.md section 4).
 
     The diagnoses are held as a compact group (:class:`mbd.search.groups.Group`:
     a disjoint union of products of interchangeable components) and expanded
@@ -112,16 +112,25 @@ class DiagnosisResult:
         return self._sorted(self._group.restricted(limit))
 
     @property
-    def found(self) -> bool:
-        """True when at least one diagnosis was found."""
-        return bool(self._group)
-
-    @property
     def exit_status(self) -> int:
         """0 no fault, 1 fault diagnosed, 3 no diagnosis within the limits."""
         if self.consistent:
             return 0
         return 1 if self._group else 3
+
+    @property
+    def why_none(self) -> str | None:
+        """Why there is no diagnosis (exit status 3), None when there is one.
+
+        A search that ran to the end and found none proves that the observations
+        contradict the model whatever is assumed faulty; one that a limit stopped
+        proves nothing.
+        """
+        if self.consistent or self._group:
+            return None
+        if self.complete:
+            return "the observations contradict the model whatever is assumed faulty"
+        return "a limit (cardinality, time or nodes) stopped the search before it found one"
 
     def to_json(self, max_diagnoses: int | None = None) -> dict[str, Any]:
         """The contract's object, with ``size`` and ``groups`` beside ``diagnoses``.
@@ -207,18 +216,29 @@ class Diagnoser:
         all_minimal: bool = False,
         max_card: int | None = None,
         timeout: float | None = None,
+        max_nodes: int | None = None,
         validated: bool = False,
     ) -> DiagnosisResult:
-        """Diagnose one observation set (names checked unless ``validated``)."""
+        """Diagnose one observation set (names checked unless ``validated``).
+
+        ``max_nodes`` bounds the nodes of the hitting-set DAG (``hs-dag`` only).
+        """
         if max_card is not None and max_card < 0:
             raise UsageError("max-card must be 0 or more")
         if timeout is not None and timeout <= 0:
             raise UsageError("timeout must be positive")
+        limits: dict[str, int] = {}
+        if max_nodes is not None:
+            if max_nodes < 1:
+                raise UsageError("max-nodes must be 1 or more")
+            if not isinstance(self.engine, HsDagEngine):
+                raise UsageError(f"max-nodes bounds the hs-dag engine, not {self.engine_name}")
+            limits["max_nodes"] = max_nodes
         started = time.perf_counter()
         obs: Observations = dict(observations) if validated else self.validate(observations)
         deadline = None if timeout is None else started + timeout
         result: EngineResult = self.engine.diagnose(
-            obs, all_minimal=all_minimal, max_card=max_card, deadline=deadline
+            obs, all_minimal=all_minimal, max_card=max_card, deadline=deadline, **limits
         )
         group = result.group
         consistent = group.size == 1 and group.products[0].cardinality == 0
@@ -250,6 +270,7 @@ class Diagnoser:
                 ranks[component] = position
             self._ranks = ranks
         return self._ranks
+
 
 def diagnose(model: Model | Theory, observations: Mapping[str, Any], **options: Any) -> DiagnosisResult:
     """Compile and diagnose in one call (use :class:`Diagnoser` to diagnose many times)."""

@@ -3,32 +3,32 @@
 from __future__ import annotations
 
 import itertools
-import os
 from pathlib import Path
 from typing import Iterable
-
-import pytest
 
 from mbd.circuits.netlist import Circuit
 from mbd.logic.theory import Theory
 
-__all__ = ["SHARED", "DXC", "ISCAS", "GENERATED", "HIGH", "needs_shared", "consistent_by_simulation",
-           "dxc_system", "high_scenario"]
+__all__ = ["BENCHMARKS", "DXC", "ISCAS", "GENERATED", "HIGH", "system_file", "netlist_file", "high_scenario",
+           "consistent_by_simulation"]
 
 REPO = Path(__file__).resolve().parents[2]
-SHARED = Path(os.environ.get("MBD_BENCHMARKS", REPO / ".." / "shared" / "benchmarks"))
-DXC = SHARED / "dxc"
-ISCAS = SHARED / "iscas85"
+#: The benchmark data that ships with the repository (benchmarks/README.md).
+BENCHMARKS = REPO / "benchmarks"
+DXC = BENCHMARKS / "dxc"
+ISCAS = BENCHMARKS / "iscas85"
 GENERATED = REPO / "bench" / "dxc" / "scenarios"
 HIGH = REPO / "bench" / "dxc" / "high"
 
-needs_shared = pytest.mark.skipif(not (DXC / "systems").is_dir() or not ISCAS.is_dir(),
-                                  reason="../shared/benchmarks is not present")
+
+def system_file(circuit: str) -> Path:
+    """The DXC system catalog of ``circuit`` (stored xz-compressed)."""
+    return DXC / "systems" / f"{circuit}.xml.xz"
 
 
-def dxc_system(circuit: str) -> Path:
-    """The DXC system catalog of a circuit (the one place that says where catalogs live)."""
-    return DXC / "systems" / f"{circuit}.xml"
+def netlist_file(circuit: str) -> Path:
+    """The ISCAS-85 ``.bench`` netlist of ``circuit`` (stored xz-compressed)."""
+    return ISCAS / f"{circuit}.bench.xz"
 
 
 def high_scenario(name: str) -> tuple[Path, Path]:

@@ -2,7 +2,7 @@
 
 The scenarios are the generated high-cardinality ones (``bench/dxc/high``: 8-17
 injected faults, minimum cardinality 5 or more); their catalogs are found
-through ``helpers.dxc_system``.
+through ``helpers.system_file``.
 """
 
 from __future__ import annotations
@@ -19,16 +19,15 @@ from mbd.circuits.netlist import circuit_of, compile_circuit
 from mbd.formats.dxc import read_scenario_file, read_system
 from mbd.search.maxsat import PlainRc2Engine
 
-from .helpers import consistent_by_simulation, dxc_system, high_scenario, needs_shared
+from .helpers import consistent_by_simulation, high_scenario, system_file
 
 
 def _scenario(name: str) -> tuple[mbd.Diagnoser, dict[str, bool], dict[str, object]]:
     scn, group = high_scenario(name)
-    diagnoser = mbd.Diagnoser(mbd.load_model(str(dxc_system(name.split(".")[0]))))
+    diagnoser = mbd.Diagnoser(mbd.load_model(str(system_file(name.split(".")[0]))))
     return diagnoser, read_scenario_file(str(scn)).observations, json.loads(group.read_text())
 
 
-@needs_shared
 def test_a_million_diagnosis_group_is_answered_at_once_in_compact_form() -> None:
     diagnoser, obs, truth = _scenario("c880.005")
     result = diagnoser.diagnose(obs, timeout=60)
@@ -49,7 +48,6 @@ def test_a_million_diagnosis_group_is_answered_at_once_in_compact_form() -> None
     assert len(result.expand(20)) == 20
 
 
-@needs_shared
 def test_a_timed_out_call_on_a_large_group_returns_what_it_has_marked_incomplete() -> None:
     diagnoser, obs, truth = _scenario("c880.002")  # about 8 s to complete
     started = time.perf_counter()
@@ -68,11 +66,10 @@ def test_a_timed_out_call_on_a_large_group_returns_what_it_has_marked_incomplete
         assert consistent_by_simulation(theory, circuit, obs, diagnosis)
 
 
-@needs_shared
 @pytest.mark.parametrize("name", ["c499.001", "c499.009"])
 def test_high_cardinality_groups_equal_the_plain_rc2_groups(name: str) -> None:
     scn, _ = high_scenario(name)
-    theory = compile_circuit(read_system(str(dxc_system("c499"))))
+    theory = compile_circuit(read_system(str(system_file("c499"))))
     obs = read_scenario_file(str(scn)).observations
     diagnoser = mbd.Diagnoser(theory)
     ours = diagnoser.diagnose(obs)
@@ -82,11 +79,10 @@ def test_high_cardinality_groups_equal_the_plain_rc2_groups(name: str) -> None:
     assert {frozenset(d) for d in ours.diagnoses} == {frozenset(names[c] for c in d) for d in theirs.diagnoses}
 
 
-@needs_shared
 def test_mbd_diagnose_json_carries_size_and_groups_and_max_diagnoses_caps_the_list() -> None:
     scn, group = high_scenario("c880.009")
     truth = json.loads(group.read_text())
-    done = subprocess.run([sys.executable, "-m", "mbd", "diagnose", str(dxc_system("c880")), str(scn),
+    done = subprocess.run([sys.executable, "-m", "mbd", "diagnose", str(system_file("c880")), str(scn),
                            "--format", "json", "--max-diagnoses", "5"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 1, done.stderr
@@ -95,7 +91,7 @@ def test_mbd_diagnose_json_carries_size_and_groups_and_max_diagnoses_caps_the_li
     assert {n for g in answer["groups"] for c in g["choices"] for n in c} == \
         {n for p in truth["groups"] for c in p for n in c}
     assert sum(g["size"] for g in answer["groups"]) == answer["size"]
-    text = subprocess.run([sys.executable, "-m", "mbd", "diagnose", str(dxc_system("c880")), str(scn),
+    text = subprocess.run([sys.executable, "-m", "mbd", "diagnose", str(system_file("c880")), str(scn),
                            "--max-diagnoses", "3"], capture_output=True, text=True, timeout=120)
     assert text.returncode == 1 and f"{truth['size']} minimum-cardinality diagnoses" in text.stdout
     assert f"{truth['size'] - 3} more" in text.stdout

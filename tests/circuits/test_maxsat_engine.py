@@ -128,12 +128,9 @@ def test_triple_fault_groups_in_c880_equal_the_plain_rc2_groups() -> None:
     """Cardinality 3 on a real circuit: SAT over region roots, member expansion, region expansion."""
     from mbd.formats.dxc import read_system
 
-    from .helpers import DXC
+    from .helpers import system_file
 
-    system = DXC / "systems" / "c880.xml"
-    if not system.is_file():
-        pytest.skip("../shared/benchmarks is not present")
-    model = read_system(str(system))
+    model = read_system(str(system_file("c880")))
     theory = compile_circuit(model)
     circuit = circuit_of(theory)
     assert circuit is not None
