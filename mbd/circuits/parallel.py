@@ -44,6 +44,8 @@ Checks = Sequence[tuple[int, bool]]
 #: Lanes per wide simulation: small enough that one pass stays well under the 50 ms a
 #: deadline may be overshot, even on the largest ISCAS circuit.
 _LANE_LIMIT = 1 << 16
+#: Grid blocks per pass: a gate that is a column of many blocks costs a shift per block.
+_BLOCKS_PER_PASS = 32
 #: Above this many lanes in all, two-gate diagnosis is left to SAT (measured crossover).
 PAIR_LANE_BUDGET = 1 << 22
 #: Lanes per simulation when trying swaps.
@@ -215,7 +217,7 @@ class FaultSimulator:
         batch: list[tuple[list[int], list[int]]] = []
         width = 0
         for rows, cols in blocks:
-            if batch and width + len(rows) * len(cols) > _LANE_LIMIT:
+            if batch and (width + len(rows) * len(cols) > _LANE_LIMIT or len(batch) >= _BLOCKS_PER_PASS):
                 if expired is not None and expired():
                     return None
                 found.update(self._grids(ctx, batch))
