@@ -4,7 +4,7 @@
 the stack on a free loopback endpoint, lets it run ``warmup`` seconds, then
 measures each process's CPU time over ``seconds`` seconds (percent of one
 core) and its resident memory (RSS, and USS where the platform has it) at the
-end, and stops the stack.  "Idle" means running as usual (the robot patrols)
+end, and stops the stack.  "Idle" means running as usual (the robot plays: its planner goes for the ball)
 with nobody watching it; the launcher process (the hub) is counted too.
 
 ``python -m robot.measure --soak --seconds 40`` instead watches a healthy stack
@@ -24,6 +24,7 @@ from typing import Any
 
 import psutil
 
+from mbd.health import failed_software_observations
 from observers.session import free_endpoint
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
@@ -107,9 +108,8 @@ def soak(seconds: float = 40.0, model: str = str(DEFAULT_MODEL)) -> dict[str, An
             deadline = time.monotonic() + seconds
             while time.monotonic() < deadline:
                 values = dict(monitor.values)
-                for atom, value in values.items():
-                    if value is False and atom.startswith("correct"):
-                        false_counts[atom] = false_counts.get(atom, 0) + 1
+                for atom in failed_software_observations(diagnoser.theory, values):
+                    false_counts[atom] = false_counts.get(atom, 0) + 1
                 result = diagnoser.diagnose({a: v for a, v in values.items() if v is not None})
                 samples += 1
                 if not result.consistent:

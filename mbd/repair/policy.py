@@ -42,12 +42,12 @@ given up after three restarts instead of being restarted forever.
 from __future__ import annotations
 
 import json
-import math
 import re
 from dataclasses import dataclass, field
 from typing import Mapping
 
 from mbd.errors import RepairError
+from mbd.models.attributes import Attributes
 from mbd.models.model import Declaration, Location, Model
 
 __all__ = [
@@ -68,7 +68,6 @@ ACTION_KINDS = frozenset({"query", "safe-stop"})
 #: Wait for an action's answer when ``timeout-s`` is not given.
 DEFAULT_ACTION_TIMEOUT = 5.0
 _KEY = re.compile(r"[A-Za-z0-9_@.\-]+(/[A-Za-z0-9_@.\-]+)*")
-_WHOLE = re.compile(r"[0-9]{1,9}")
 
 
 @dataclass(frozen=True)
@@ -182,41 +181,25 @@ DEFAULT_POLICY = RepairPolicy(default_budget=DEFAULT_BUDGET, safe_actions=(SafeA
 
 
 def _error(message: str, location: Location | None, model: Model) -> RepairError:
-    if location is not None:
-        return RepairError(message, location.source, location.line)
-    return RepairError(message, model.source)
+    return RepairError.at(message, location, model.source)
+
+
+def _attributes(decl: Declaration, model: Model) -> Attributes:
+    """The declaration's attributes, read by :mod:`mbd.models.attributes`; errors are RepairErrors at it."""
+    return Attributes(decl.tag, decl.attributes, decl.location, source=model.source, error=RepairError)
 
 
 def _check_attributes(decl: Declaration, allowed: set[str], model: Model) -> None:
-    unknown = sorted(set(decl.attributes) - allowed)
-    if unknown:
-        raise _error(
-            f"<{decl.tag}> has unknown attribute {unknown[0]!r} (known: {', '.join(sorted(allowed))})",
-            decl.location,
-            model,
-        )
+    _attributes(decl, model).check_known(allowed)
 
 
 def _seconds(decl: Declaration, name: str, model: Model, allow_zero: bool = False) -> float:
-    text = decl.attributes.get(name)
-    if text is None:
-        raise _error(f"<{decl.tag}> needs a {name} attribute", decl.location, model)
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        raise _error(f"<{decl.tag}> {name} must be a positive number of seconds, not {text!r}", decl.location, model)
-    return value
+    return _attributes(decl, model).seconds(name, allow_zero=allow_zero)
 
 
-def _component(decl: Declaration, model: Model, required: bool = False) -> str | None:
-    name = decl.attributes.get("component")
-    if name is None:
-        if required:
-            raise _error(f"<{decl.tag}> needs a component attribute", decl.location, model)
-        return None
-    if name not in model.components:
+def _component(decl: Declaration, model: Model) -> str | None:
+    name = _attributes(decl, model).optional("component")
+    if name is not None and name not in model.components:
         raise _error(f"<{decl.tag}> names component {name!r}, which the model does not declare", decl.location, model)
     return name
 
@@ -243,8 +226,7 @@ def parse_policy(model: Model) -> RepairPolicy:
     if len(repairs) > 1:
         raise _error("a model may have one <repair> element; merge them", repairs[1].location, model)
     root = repairs[0]
-    if root.attributes:
-        raise _error(f"<repair> takes no attributes, not {sorted(root.attributes)[0]!r}", root.location, model)
+    _check_attributes(root, set(), model)
     stack: Budget | None = None
     budgets: dict[str, Budget] = {}
     stops: dict[str | None, float] = {}
@@ -259,12 +241,8 @@ def parse_policy(model: Model) -> RepairPolicy:
         if child.tag == "budget":
             _check_attributes(child, {"component", "restarts", "within-s"}, model)
             name = _component(child, model)
-            text = child.attributes.get("restarts")
-            if text is None or not _WHOLE.fullmatch(text):
-                raise _error(
-                    f"<budget> restarts must be a whole number (0 or more), not {text!r}", child.location, model
-                )
-            budget = Budget(int(text), _seconds(child, "within-s", model), name, child.location)
+            restarts = _attributes(child, model).integer("restarts", minimum=0)
+            budget = Budget(restarts, _seconds(child, "within-s", model), name, child.location)
             if name is None:
                 if stack is not None:
                     raise _duplicate("a budget", None, child, model)

@@ -28,6 +28,7 @@ from __future__ import annotations
 import enum
 from typing import Any, Callable, Mapping, Sequence
 
+from mbd.health import software_observations
 from mbd.models.model import Model
 from mbd.repair.planner import RepairPlan, plan_repair
 from mbd.search.diagnose import Diagnoser
@@ -99,6 +100,7 @@ class Supervisor:
         self.events: list[Event] = [] if emit is None else []
         self.phase = Phase.MONITORING
         self._atoms = frozenset(self.diagnoser.theory.index)
+        self._software = software_observations(self.diagnoser.theory)
         self._values: dict[str, bool | None] = {}
         self._changed_at: dict[str, float] = {}
         self._snapshot: dict[str, bool] = {}
@@ -147,6 +149,12 @@ class Supervisor:
     def values(self) -> Mapping[str, bool | None]:
         """Every observation as last taken (None: unknown)."""
         return self._values
+
+    @property
+    def consistent(self) -> bool:
+        """Whether the current picture agrees with the model (as of the last change seen
+        while monitoring)."""
+        return bool(self._snapshot) and not self._inconsistent
 
     def snapshot(self) -> dict[str, bool]:
         """The known observations the model has atoms for."""
@@ -207,7 +215,7 @@ class Supervisor:
             self._inconsistent_since = now
         failing = frozenset(
             (a, v) for a, v in snapshot.items()
-            if (v is False and a.startswith("correct")) or (a in self._last_good and self._last_good[a] != v)
+            if (v is False and a in self._software) or (a in self._last_good and self._last_good[a] != v)
         )
         if failing != self._failing:
             self._failing = failing

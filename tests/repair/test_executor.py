@@ -19,17 +19,11 @@ from mbd.repair import (
     SafeAction,
     plan_repair,
 )
+from mbd.testing import MockClock
 
 from . import children
 from .helpers import FIGURE_6_4, figure_6_4, make_model, script
 
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.now = 100.0
-
-    def __call__(self) -> float:
-        return self.now
 
 
 @pytest.fixture
@@ -100,14 +94,14 @@ def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once
     control = launch(
         tmp_path, controls,
         {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,), "DRIVE": (children.SLEEPER,)},
-        alive=1.0,  # longer than an interpreter start on a loaded machine: X exits before
+        ready=Readiness.by_probe(lambda: False),  # never ready: X exits at once, every time
     )
     drive_pid = control.start("DRIVE").pids[0]
     policy = RepairPolicy(
         budgets={"X": Budget(2, 60.0, "X")},
         safe_actions=(SafeAction("stop", ("DRIVE",)),),
     )
-    clock = FakeClock()
+    clock = MockClock(100.0)
     events = []
     history = RepairHistory(tmp_path / "history.json")
     executor = RepairExecutor(control, policy, history, clock, events.append)
@@ -144,7 +138,7 @@ def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once
 def test_stack_budget_counts_repairs_over_a_sliding_window(tmp_path, controls):
     model = make_model(["A"], [])
     control = launch(tmp_path, controls, {"A": (children.SLEEPER,)}, alive=0.05)
-    clock = FakeClock()
+    clock = MockClock(100.0)
     events = []
     executor = RepairExecutor(control, RepairPolicy(stack_budget=Budget(2, 10.0)), None, clock, events.append)
     plan = plan_repair(model, [["A"]])
@@ -163,7 +157,7 @@ def test_stack_budget_counts_repairs_over_a_sliding_window(tmp_path, controls):
 
 def test_a_start_that_never_becomes_ready_without_a_budget_fails_once_and_skips_dependents(tmp_path, controls):
     model = make_model(["X", "Y"], [("Y", "X", "weak")])
-    control = launch(tmp_path, controls, {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,)}, alive=1.0)
+    control = launch(tmp_path, controls, {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,)}, ready=Readiness.by_probe(lambda: False))
     history = RepairHistory()
     history.record(["X"], 0, "failed")
     history.record(["Y"], 0, "failed")
