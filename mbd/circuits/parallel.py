@@ -41,11 +41,15 @@ __all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET", "SWAP_LANE_BATCH"]
 #: The observed driven nets and their values: (atom, value) pairs.
 Checks = Sequence[tuple[int, bool]]
 
-_LANE_LIMIT = 1 << 18
+#: Lanes per wide simulation: small enough that one pass stays well under the 50 ms a
+#: deadline may be overshot, even on the largest ISCAS circuit.
+_LANE_LIMIT = 1 << 16
+#: Grid blocks per pass: a gate that is a column of many blocks costs a shift per block.
+_BLOCKS_PER_PASS = 32
 #: Above this many lanes in all, two-gate diagnosis is left to SAT (measured crossover).
 PAIR_LANE_BUDGET = 1 << 22
 #: Lanes per simulation when trying swaps.
-SWAP_LANE_BATCH = 1 << 16
+SWAP_LANE_BATCH = 1 << 14
 
 
 def _mask(lanes: list[int], width: int) -> int:
@@ -170,7 +174,7 @@ class FaultSimulator:
         Lanes form grids: a row inverts a gate a of the cone of w*, a column a
         partner b that passes the filter below, a lane both.  A lane that
         reproduces every observation is a diagnosis.  Small grids are packed
-        side by side into simulations of up to 2^18 lanes.  None (undecided)
+        side by side into simulations of up to 2^16 lanes.  None (undecided)
         when the grids would exceed ``lane_budget`` lanes, or when
         ``expired()`` turns true between two simulations.
         """
@@ -194,13 +198,15 @@ class FaultSimulator:
             groups.setdefault((bad[a], reach[a]), []).append(a)
         grids = []
         total = 0
-        for (bad_a, reach_a), rows in groups.items():
+        for number, ((bad_a, reach_a), rows) in enumerate(groups.items()):
+            if number & 63 == 63 and expired is not None and expired():
+                return None
             cols = [c for c in columns if reach[c] & bad_a == bad_a and bad[c] & ~reach_a == 0]
             if cols:
                 grids.append((rows, cols))
                 total += len(rows) * len(cols)
-        if total > lane_budget:
-            return None
+                if total > lane_budget:
+                    return None
         # Cut grids into blocks of at most _LANE_LIMIT lanes and pack blocks side by side.
         blocks: list[tuple[list[int], list[int]]] = []
         for rows_all, cols in grids:
@@ -211,7 +217,7 @@ class FaultSimulator:
         batch: list[tuple[list[int], list[int]]] = []
         width = 0
         for rows, cols in blocks:
-            if batch and width + len(rows) * len(cols) > _LANE_LIMIT:
+            if batch and (width + len(rows) * len(cols) > _LANE_LIMIT or len(batch) >= _BLOCKS_PER_PASS):
                 if expired is not None and expired():
                     return None
                 found.update(self._grids(ctx, batch))
@@ -291,7 +297,8 @@ class FaultSimulator:
 
     # -- swaps at minimum cardinality ---------------------------------------------------
     def swaps(self, ctx: _Context, tops: Sequence[frozenset[int]], candidates: Sequence[int],
-              lane_batch: int = SWAP_LANE_BATCH) -> list[frozenset[int]]:
+              lane_batch: int = SWAP_LANE_BATCH,
+              expired: Callable[[], bool] | None = None) -> list[frozenset[int]]:
         """Every diagnosis T - {r} + {c} for T in ``tops``, r in T, c in ``candidates``.
 
         Valid when every T is a minimum-cardinality diagnosis (cardinality k):
@@ -299,7 +306,9 @@ class FaultSimulator:
         a diagnosis (that simulation is a model of it), of cardinality k, so
         minimum; and every minimum-cardinality diagnosis is found by its flip
         simulation (see the module docstring).  One lane per (T, r, c), tops
-        packed side by side in simulations of at most ``lane_batch`` lanes.
+        packed side by side in simulations of at most ``lane_batch`` lanes;
+        when ``expired()`` turns true between two of them, the swaps found so
+        far are returned.
         """
         cands = list(candidates)
         m = len(cands)
@@ -311,6 +320,8 @@ class FaultSimulator:
         per_batch = max(1, lane_batch // block)
         column = _mask([i * m for i in range(k)], block)  # lanes (i, 0) for every row i
         for start in range(0, len(tops), per_batch):
+            if expired is not None and expired():
+                break
             chunk = [sorted(t) for t in tops[start:start + per_batch]]
             width = block * len(chunk)
             # Candidate j is flipped in the lanes (t, i, j) of every top t (one shift of the
@@ -404,7 +415,7 @@ class FaultSimulator:
             if r in members:
                 region_steps.setdefault(r, []).append(step)
         substitutes: dict[tuple[int, int], list[int]] = {}
-        complete = True
+        complete = not (expired is not None and expired())
         for start in range(0, len(tops), _LANE_LIMIT):
             if not complete:
                 break
@@ -433,6 +444,8 @@ class FaultSimulator:
                     changed = (Circuit.evaluate(steps, values, full, a) ^ normal) & lanes_r
                     for lane in _lanes_set(changed):
                         substitutes.setdefault((start + lane, r), []).append(a)
+        if not complete and not substitutes:  # out of time: each top alone, already canonical
+            return [Product(tuple((r,) for r in sorted(top))) for top in tops], False
         products = [Product.canonical([(r, *substitutes.get((t, r), ())) for r in top])
                     for t, top in enumerate(tops)]
         return products, complete

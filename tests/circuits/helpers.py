@@ -9,7 +9,8 @@ from typing import Iterable
 from mbd.circuits.netlist import Circuit
 from mbd.logic.theory import Theory
 
-__all__ = ["BENCHMARKS", "DXC", "ISCAS", "GENERATED", "system_file", "netlist_file", "consistent_by_simulation"]
+__all__ = ["BENCHMARKS", "DXC", "ISCAS", "GENERATED", "HIGH", "system_file", "netlist_file", "high_scenario",
+           "consistent_by_simulation"]
 
 REPO = Path(__file__).resolve().parents[2]
 #: The benchmark data that ships with the repository (benchmarks/README.md).
@@ -17,6 +18,7 @@ BENCHMARKS = REPO / "benchmarks"
 DXC = BENCHMARKS / "dxc"
 ISCAS = BENCHMARKS / "iscas85"
 GENERATED = REPO / "bench" / "dxc" / "scenarios"
+HIGH = REPO / "bench" / "dxc" / "high"
 
 
 def system_file(circuit: str) -> Path:
@@ -27,6 +29,13 @@ def system_file(circuit: str) -> Path:
 def netlist_file(circuit: str) -> Path:
     """The ISCAS-85 ``.bench`` netlist of ``circuit`` (stored xz-compressed)."""
     return ISCAS / f"{circuit}.bench.xz"
+
+
+def high_scenario(name: str) -> tuple[Path, Path]:
+    """A generated high-cardinality scenario: its ``.scn`` and its ``.group.json``."""
+    circuit = name.split(".")[0]
+    scn = HIGH / circuit / f"{name}.scn"
+    return scn, scn.with_suffix(".group.json")
 
 
 def consistent_by_simulation(theory: Theory, circuit: Circuit, observations: dict[str, bool],
