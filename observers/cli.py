@@ -13,6 +13,7 @@ import threading
 from typing import Any, TextIO
 
 from mbd.errors import UsageError
+from mbd.security import use_security_file
 
 from observers.monitor import DEFAULT_TICK, Change, Monitor
 from observers.session import DEFAULT_ENDPOINT, make_config, open_session
@@ -41,6 +42,10 @@ def register(subparsers: Any) -> None:
         "--duration", metavar="S", type=float, default=None, help="stop after S seconds"
     )
     parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument(
+        "--security", metavar="FILE", default=None,
+        help="security file (default $MBD_SECURITY, else the stack's own credentials)",
+    )
     parser.add_argument(
         "--tick-ms",
         metavar="MS",
@@ -81,10 +86,11 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     if args.tick_ms <= 0:
         raise UsageError(f"--tick-ms {args.tick_ms:g} must be greater than 0")
     endpoints = args.connect or [DEFAULT_ENDPOINT]
+    use_security_file(args.security)
     try:
         make_config(connect=endpoints)
-    except ValueError as bad_endpoint:
-        raise UsageError(f"--connect: {bad_endpoint}") from None
+    except UsageError as refused:
+        raise UsageError(f"--connect: {refused}") from None
     model = _load_model(args.model)
     monitor = Monitor(model, tick=args.tick_ms / 1000.0)
 

@@ -1,9 +1,12 @@
 """Zenoh session helpers shared by observers, the robot stack and tests.
 
-Only loopback and never multicast: every session is a peer with multicast
-scouting and gossip off, listening and/or connecting on explicit
-``tcp/127.0.0.1:PORT`` endpoints.  The robot stack's default endpoint is
-:data:`DEFAULT_ENDPOINT`.
+Never multicast: every session is a peer with multicast scouting and gossip
+off, listening and/or connecting on explicit endpoints.  The endpoints and the
+credentials follow the security in force (:mod:`mbd.security`: the security
+file, else the stack's own credentials): plain ``tcp/`` on loopback only,
+``tls/`` or ``quic/`` with authentication anywhere else.  A session presents
+the identity of its ``role`` (``observer`` unless told).  The robot stack's
+default endpoint is :data:`DEFAULT_ENDPOINT`.
 
 Zenoh callbacks run on Zenoh's own threads and must not block or call Zenoh:
 :class:`EventQueue` is the one thing a callback should touch; the owner drains it
@@ -21,6 +24,9 @@ from typing import Any, Sequence
 
 import zenoh
 
+from mbd.security import Security, apply_session_security, resolve_security
+from mbd.security.settings import OBSERVER
+
 __all__ = [
     "DEFAULT_ENDPOINT",
     "make_config",
@@ -36,30 +42,38 @@ __all__ = [
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 
-def _check_loopback(endpoint: str) -> None:
-    if not endpoint.startswith("tcp/"):
-        raise ValueError(f"endpoint {endpoint!r} is not a tcp/ endpoint")
-    host = endpoint[4:].rsplit(":", 1)[0].strip("[]")
-    if not (host.startswith("127.") or host in ("localhost", "::1")):
-        raise ValueError(f"endpoint {endpoint!r} is not on loopback")
+def make_config(
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+    *,
+    security: Security | None = None,
+    role: str = OBSERVER,
+) -> zenoh.Config:
+    """A peer configuration on the given endpoints, multicast scouting off, secured.
 
-
-def make_config(listen: Sequence[str] = (), connect: Sequence[str] = ()) -> zenoh.Config:
-    """A peer configuration on the given loopback endpoints, multicast scouting off."""
-    for endpoint in (*listen, *connect):
-        _check_loopback(endpoint)
+    ``security`` defaults to :func:`mbd.security.resolve_security`; an endpoint the
+    policy refuses raises :class:`mbd.errors.UsageError` (one line saying what is
+    missing).
+    """
     config: zenoh.Config = zenoh.Config()
     config.insert_json5("mode", '"peer"')
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("scouting/gossip/enabled", "false")
     config.insert_json5("listen/endpoints", json.dumps(list(listen)))
     config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    apply_session_security(config, security or resolve_security(), role, listen=listen, connect=connect)
     return config
 
 
-def open_session(listen: Sequence[str] = (), connect: Sequence[str] = ()) -> zenoh.Session:
-    """Open a Zenoh peer session on loopback endpoints (see :func:`make_config`)."""
-    return zenoh.open(make_config(listen, connect))
+def open_session(
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+    *,
+    security: Security | None = None,
+    role: str = OBSERVER,
+) -> zenoh.Session:
+    """Open a Zenoh peer session (see :func:`make_config`)."""
+    return zenoh.open(make_config(listen, connect, security=security, role=role))
 
 
 def free_endpoint() -> str:

@@ -57,7 +57,7 @@ def inject(
     if kind not in FAULT_KINDS:
         raise UsageError(f"unknown fault kind {kind!r} (known: {', '.join(FAULT_KINDS)})")
     own = session is None
-    session = session or open_client(endpoint)
+    session = session or open_client(endpoint, role="operator")
     try:
         if kind in HARDWARE_FAULTS or kind == "clear":
             answer = _ask(session, fault_key("sim"), {"kind": kind, "target": target, "on": on}, timeout)

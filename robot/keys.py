@@ -7,7 +7,13 @@ callee's queryable key, announced on ``<key>/@trace`` for the ``calls`` observer
 
 from __future__ import annotations
 
+from mbd.security import AccessKeys
+
 __all__ = [
+    "ACCESS",
+    "SIMULATION_ENV",
+    "CAN_HOST_ENV",
+    "PROCESSES_KEY",
     "ENDPOINT_ENV",
     "CAN_PORT_ENV",
     "CAN_CHANNEL",
@@ -31,6 +37,10 @@ __all__ = [
 ENDPOINT_ENV = "MBD_ROBOT_ENDPOINT"
 #: Environment variable naming the TCP port of the simulator's socketcand server.
 CAN_PORT_ENV = "MBD_ROBOT_CAN_PORT"
+#: Environment variable naming the host of the socketcand server (default 127.0.0.1).
+CAN_HOST_ENV = "MBD_ROBOT_CAN_HOST"
+#: Set to 1 by the stack when it runs in simulation: only then do the fault queryables exist.
+SIMULATION_ENV = "MBD_ROBOT_SIMULATION"
 CAN_CHANNEL = "vcan0"
 DEFAULT_CAN_PORT = 29536  # socketcand's own default port
 
@@ -58,6 +68,22 @@ CALL_KEYS = {
 #: Raw hardware links of the simulator (the camera's Firewire, the laser's serial line).
 SIM_CAMERA = "sim/camera"
 SIM_LASER = "sim/laser"
+
+
+#: The launcher publishes every component's process count here (for observers on other hosts).
+PROCESSES_KEY = "robot/launcher/processes"
+
+#: Who may do what on the stack's hub (Zenoh access control, :mod:`mbd.security.zenoh_config`):
+#: the stack's processes everything they use; every identity reads the data, the
+#: liveliness tokens and the launcher's read-only queryables; only the control
+#: identities may query the launcher's operations and the fault queryables.
+ACCESS = AccessKeys(
+    stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
+    data=("robot/**", "sim/**", "robot/**/@trace"),
+    liveliness=("robot/alive/**",),
+    read_queries=("robot/launcher/components", "robot/launcher/status"),
+    control=("robot/launcher/*", "robot/*/@fault"),
+)
 
 
 def alive_key(component: str) -> str:

@@ -94,7 +94,7 @@ def soak(seconds: float = 40.0, model: str = str(DEFAULT_MODEL)) -> dict[str, An
     diagnoser = mbd.Diagnoser(loaded)
     with Stack(model, endpoint=free_endpoint()) as stack:
         session = open_session(connect=[stack.endpoint])
-        monitor = Monitor(observers_for_stack(loaded, stack.endpoint), tick=0.02)
+        monitor = Monitor(observers_for_stack(loaded, stack.local_endpoint), tick=0.02)
         monitor.setup(session)
         stop = threading.Event()
         thread = threading.Thread(target=monitor.run, kwargs={"stop": stop}, daemon=True)

@@ -1,11 +1,16 @@
-"""Zenoh sessions of the robot stack, built on :mod:`observers.session`.
+"""Zenoh sessions of the robot stack, built on :mod:`observers.session` and :mod:`mbd.security`.
 
-The launcher holds the hub: a Zenoh *router* listening on the stack's endpoint
-(default ``tcp/127.0.0.1:7447``).  Every service opens a *client* session that
-connects to it.  Peers that only connect to a common hub do not see each other
-while gossip scouting is off (as :func:`observers.session.make_config` sets it),
-so the services are clients and the hub routes; observers and supervisors may
-connect as peers or clients alike.  Multicast scouting stays off everywhere.
+The stack's hub is a Zenoh *router* (:mod:`robot.launcher.router`) listening on
+the stack's endpoint (default ``tcp/127.0.0.1:7447``).  Every service opens a
+*client* session that connects to it.  Peers that only connect to a common hub
+do not see each other while gossip scouting is off (as
+:func:`observers.session.make_config` sets it), so the services are clients and
+the hub routes; observers and supervisors may connect as peers or clients
+alike.  Multicast scouting stays off everywhere.
+
+Every session presents an identity of the security in force (``role``:
+``stack`` for the stack's own processes, ``supervisor``, ``operator``,
+``observer``); the hub enforces who may do what (:data:`robot.keys.ACCESS`).
 """
 
 from __future__ import annotations
@@ -16,10 +21,12 @@ import os
 import zenoh
 
 from mbd.errors import UsageError
+from mbd.security import Security, resolve_security, router_security
+from mbd.security.settings import OBSERVER
 from observers.session import DEFAULT_ENDPOINT, make_config
-from robot.keys import ENDPOINT_ENV
+from robot.keys import ACCESS, ENDPOINT_ENV
 
-__all__ = ["stack_endpoint", "open_client", "open_router"]
+__all__ = ["stack_endpoint", "open_client", "open_router", "router_config"]
 
 
 def stack_endpoint(explicit: str | None = None) -> str:
@@ -27,29 +34,33 @@ def stack_endpoint(explicit: str | None = None) -> str:
     return explicit or os.environ.get(ENDPOINT_ENV) or DEFAULT_ENDPOINT
 
 
-def _config(endpoint: str, mode: str, listen: bool) -> zenoh.Config:
+def open_client(endpoint: str | None = None, role: str = OBSERVER, security: Security | None = None) -> zenoh.Session:
+    """A client session connected to the stack's hub as ``role``; UsageError when it cannot connect."""
+    where = stack_endpoint(endpoint)
+    config = make_config(connect=[where], security=security, role=role)
+    config.insert_json5("mode", json.dumps("client"))
     try:
-        config = make_config(listen=[endpoint]) if listen else make_config(connect=[endpoint])
-    except ValueError as error:
-        raise UsageError(f"{error}: the robot stack runs on tcp/127.0.0.1:PORT endpoints") from None
-    config.insert_json5("mode", json.dumps(mode))
+        return zenoh.open(config)
+    except zenoh.ZError:
+        raise UsageError(
+            f"no robot stack answers on {where}, or it refused our credentials (start one with `mbd robot`)"
+        ) from None
+
+
+def router_config(listen: list[str], security: Security | None = None) -> zenoh.Config:
+    """The hub's configuration: a router on ``listen``, secured with the stack's access rules."""
+    security = security or resolve_security()
+    config = make_config(listen=listen, security=security, role="stack")
+    config.insert_json5("mode", json.dumps("router"))
+    router_security(config, security, ACCESS, listen)
     return config
 
 
-def open_client(endpoint: str | None = None) -> zenoh.Session:
-    """A client session connected to the stack's hub; UsageError when nothing listens there."""
+def open_router(endpoint: str | None = None, security: Security | None = None) -> zenoh.Session:
+    """The hub in this process: a router session listening on the stack's endpoint."""
     where = stack_endpoint(endpoint)
     try:
-        return zenoh.open(_config(where, "client", listen=False))
-    except zenoh.ZError:
-        raise UsageError(f"no robot stack answers on {where} (start one with `mbd robot`)") from None
-
-
-def open_router(endpoint: str | None = None) -> zenoh.Session:
-    """The hub: a router session listening on the stack's endpoint; UsageError when it cannot."""
-    where = stack_endpoint(endpoint)
-    try:
-        return zenoh.open(_config(where, "router", listen=True))
+        return zenoh.open(router_config([where], security))
     except zenoh.ZError as error:
         reason = "the address is in use" if "in use" in str(error) else str(error).split(" at ")[0]
         raise UsageError(f"cannot listen on {where}: {reason}") from None

@@ -9,12 +9,23 @@ after everything it depends on (strong or weak; seed Section 6.5) in the
 lexicographically smallest such order; components with nothing between them
 start together (:func:`start_waves`).  The simulator is hardware, not a SAM
 component: the stack starts it first and stops it last.  The process control is
-served over Zenoh (:mod:`robot.launcher.server`) for supervisors elsewhere.
+served over Zenoh (:mod:`robot.launcher.server`) for supervisors elsewhere, and
+every component's process count is published on :data:`~robot.keys.PROCESSES_KEY`
+for process observers on other hosts.
+
+The hub (:mod:`robot.launcher.router`) listens on the stack's endpoint; when that
+is not on loopback it also listens on a loopback endpoint of its own
+(:attr:`Stack.local_endpoint`) that the stack's processes use.  Every process
+of the stack reads the same security (``$MBD_SECURITY``: the file given, or the
+credentials made on first start) and presents the ``stack`` identity.  With
+``simulation`` (the default: the simulator is the hardware) the services offer
+their fault-injection queryables; without it they do not.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import signal
 import socket
@@ -28,14 +39,17 @@ from typing import Sequence
 import networkx as nx
 import zenoh
 
-from mbd.errors import RepairError
+from mbd.errors import RepairError, UsageError
 from mbd.models.model import Model
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl
-from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV
+from mbd.security import SECURITY_ENV, is_loopback, parse_endpoint, resolve_security
+from observers.session import free_endpoint
+from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV, PROCESSES_KEY, SIMULATION_ENV
+from robot.launcher.router import RouterProcess
 from robot.launcher.server import ProcessControlServer
-from robot.transport import open_router, stack_endpoint
+from robot.transport import open_client, stack_endpoint
 
 __all__ = ["DEFAULT_MODEL", "Stack", "start_order", "start_waves", "free_port"]
 
@@ -104,10 +118,18 @@ class Stack:
         endpoint: str | None = None,
         can_port: int | None = None,
         log_dir: str | os.PathLike[str] | None = None,
+        security: str | os.PathLike[str] | None = None,
+        simulation: bool = True,
     ) -> None:
         self.model_path = Path(model_path)
         self.model = load_model(self.model_path)
         self.endpoint = stack_endpoint(endpoint)
+        self.security = resolve_security(security)
+        self.simulation = simulation
+        self.local_endpoint = self.endpoint if is_loopback(parse_endpoint(self.endpoint).host) else free_endpoint()
+        self.router: RouterProcess | None = None
+        self._publisher: threading.Thread | None = None
+        self._publishing = threading.Event()
         self.can_port = can_port or free_port()
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self.session: zenoh.Session | None = None
@@ -122,22 +144,32 @@ class Stack:
         self.specs = [self._adapt(spec) for spec in specs]
         self.order = start_order(self.model, [s.component for s in self.specs])
 
+    def _env(self) -> dict[str, str]:
+        """What every process of the stack finds in its environment."""
+        env = {ENDPOINT_ENV: self.local_endpoint, CAN_PORT_ENV: str(self.can_port), SECURITY_ENV: str(self.security.source)}
+        if self.simulation:
+            env[SIMULATION_ENV] = "1"
+        return env
+
     def _adapt(self, spec: LaunchSpec) -> LaunchSpec:
-        env = {**spec.env, ENDPOINT_ENV: self.endpoint, CAN_PORT_ENV: str(self.can_port)}
+        env = {**spec.env, **self._env()}
+        if not self.simulation:
+            env.pop(SIMULATION_ENV, None)
         token = f"robot/alive/{spec.component}"
 
         def token_present() -> bool:
             return self._tokens is not None and self._tokens.present(token)
 
         ready = Readiness.by_probe(token_present)
-        return dataclasses.replace(spec, argv=spec.argv + ("--endpoint", self.endpoint), env=env, ready=ready)
+        return dataclasses.replace(spec, argv=spec.argv + ("--endpoint", self.local_endpoint), env=env, ready=ready)
 
     # -- life cycle --------------------------------------------------------
     def start(self, timeout: float = 40.0) -> None:
         """Start the hub, the simulator and every component in order; raise RepairError on failure."""
         deadline = time.monotonic() + timeout
         try:
-            self.session = open_router(self.endpoint)
+            self._start_router(deadline)
+            self.session = open_client(self.local_endpoint, role="stack", security=self.security)
             self._tokens = _Tokens(self.session)
             self._start_sim(deadline)
             self.control = LocalProcessControl(self.specs, log_dir=self.log_dir)
@@ -150,18 +182,50 @@ class Stack:
                         status = self.control.status(component)
                         raise RepairError(f"{component} did not become ready ({status.state} {status.detail})".strip())
             self.server = ProcessControlServer(self.session, self.control)
+            self._publishing.clear()
+            self._publisher = threading.Thread(target=self._publish_processes, name="launcher-processes", daemon=True)
+            self._publisher.start()
         except BaseException:
             self.stop()
             raise
 
+    def _start_router(self, deadline: float) -> None:
+        listen = [self.endpoint] if self.local_endpoint == self.endpoint else [self.endpoint, self.local_endpoint]
+        env = {**os.environ, **self._env()}
+        self.router = RouterProcess(listen, env, self.log_dir)
+        try:
+            self.router.start(timeout=max(1.0, deadline - time.monotonic()))
+        except RuntimeError as error:
+            raise UsageError(str(error)) from None
+
+    def refusals(self) -> list[str]:
+        """What the hub refused so far (sessions, links, messages), one line each."""
+        return self.router.refused() if self.router is not None else []
+
+    def _publish_processes(self, period: float = 0.5) -> None:
+        """Publish every component's process count, for process observers on other hosts."""
+        session, control = self.session, self.control
+        if session is None or control is None:
+            return
+        publisher = session.declare_publisher(PROCESSES_KEY)
+        try:
+            while not self._publishing.wait(period):
+                counts = {}
+                for component in control.components():
+                    status = control.status(component)
+                    counts[component] = {"state": status.state, "processes": len(status.pids), "expected": status.expected}
+                publisher.put(json.dumps({"at": time.time(), "components": counts}))
+        finally:
+            publisher.undeclare()  # type: ignore[no-untyped-call]
+
     def _start_sim(self, deadline: float) -> None:
-        env = {**os.environ, ENDPOINT_ENV: self.endpoint, CAN_PORT_ENV: str(self.can_port)}
+        env = {**os.environ, **self._env()}
         log = subprocess.DEVNULL
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             log = open(self.log_dir / "sim.log", "ab")  # type: ignore[assignment]
         self.sim = subprocess.Popen(
-            [sys.executable, "-m", "robot.sim", "--endpoint", self.endpoint, "--can-port", str(self.can_port)],
+            [sys.executable, "-m", "robot.sim", "--endpoint", self.local_endpoint, "--can-port", str(self.can_port)],
             env=env,
             stdin=subprocess.DEVNULL,
             stdout=log,
@@ -180,6 +244,10 @@ class Stack:
 
     def stop(self) -> None:
         """Stop every component (reverse start order), then the simulator and the hub."""
+        self._publishing.set()
+        if self._publisher is not None:
+            self._publisher.join(timeout=5)
+            self._publisher = None
         if self.server is not None:
             self.server.close()
             self.server = None
@@ -202,10 +270,15 @@ class Stack:
         if self.session is not None:
             self.session.close()  # type: ignore[no-untyped-call]
             self.session = None
+        if self.router is not None:
+            self.router.stop()
+            self.router = None
 
     def pids(self) -> list[int]:
         """Every live process of the stack (the simulator's and every component's)."""
         found: list[int] = []
+        if self.router is not None and self.router.process is not None and self.router.process.poll() is None:
+            found.append(self.router.process.pid)
         if self.sim is not None and self.sim.poll() is None:
             found.append(self.sim.pid)
         if self.control is not None:

@@ -10,7 +10,9 @@ caller).  Zenoh callbacks only store or enqueue; all work happens in the main lo
 at the service's rate, holding the service's work lock.
 
 Fault injection (``robot/<component>/@fault``, JSON ``{"kind": ...}``), served by a
-thread of its own so that it answers while the work is stuck:
+thread of its own so that it answers while the work is stuck; the queryable exists
+only when the stack runs in simulation (``$MBD_ROBOT_SIMULATION``), and only the
+control identities may query it (:data:`robot.keys.ACCESS`):
 
 * ``deadlock``: a thread takes the work lock and never gives it back; the process
   lives, its liveliness token stays, its work stops (seed Section 6.5);
@@ -39,7 +41,7 @@ from typing import Any, Callable
 
 import zenoh
 
-from robot.keys import CALL_KEYS, EVENT_KEYS, alive_key, fault_key
+from robot.keys import CALL_KEYS, EVENT_KEYS, SIMULATION_ENV, alive_key, fault_key
 from robot.transport import open_client
 
 try:  # the observers package defines the trace convention
@@ -137,9 +139,12 @@ class Service:
         self._keep: list[object] = []
         self._helpers: list[subprocess.Popen[bytes]] = []
         self.cycles = 0
-        self._keep.append(session.declare_queryable(fault_key(self.component), self._faults.put))
+        self.simulation = os.environ.get(SIMULATION_ENV) == "1"
+        if self.simulation:
+            self._keep.append(session.declare_queryable(fault_key(self.component), self._faults.put))
         self._token = session.liveliness().declare_token(alive_key(self.component))
-        threading.Thread(target=self._fault_loop, name=f"{self.component}-faults", daemon=True).start()
+        if self.simulation:
+            threading.Thread(target=self._fault_loop, name=f"{self.component}-faults", daemon=True).start()
 
     # -- connections -------------------------------------------------------
     def subscribe(self, name: str, key: str | None = None, every: bool = False) -> None:
@@ -313,7 +318,7 @@ def run_service(factory: Callable[[zenoh.Session], Service], argv: list[str] | N
     parser = argparse.ArgumentParser()
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack's hub")
     args, _ = parser.parse_known_args(args_in)
-    session = open_client(args.endpoint)
+    session = open_client(args.endpoint, role="stack")
     try:
         service = factory(session)
         stop = lambda *_: service.stopping.set()  # noqa: E731

@@ -16,7 +16,7 @@ from typing import Any
 import can
 import zenoh
 
-from robot.keys import CAN_CHANNEL, CAN_PORT_ENV, DEFAULT_CAN_PORT
+from robot.keys import CAN_CHANNEL, CAN_HOST_ENV, CAN_PORT_ENV, DEFAULT_CAN_PORT
 from robot.services.base import Service, run_service
 
 __all__ = ["CanService", "open_bus", "main"]
@@ -27,7 +27,8 @@ def open_bus() -> can.BusABC:
     interface = os.environ.get("MBD_ROBOT_CAN_INTERFACE", "socketcand")
     if interface == "socketcand":
         port = int(os.environ.get(CAN_PORT_ENV, DEFAULT_CAN_PORT))
-        return can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel=CAN_CHANNEL)
+        host = os.environ.get(CAN_HOST_ENV, "127.0.0.1")
+        return can.Bus(interface="socketcand", host=host, port=port, channel=CAN_CHANNEL)
     return can.Bus(interface=interface, channel=os.environ.get("MBD_ROBOT_CAN_CHANNEL", "can0"))
 
 

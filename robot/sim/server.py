@@ -1,7 +1,8 @@
 """The simulator process: world, sensors and CAN controllers in one fixed-step loop.
 
 Run as ``python -m robot.sim``.  It serves the CAN bus in the socketcand
-protocol on ``127.0.0.1:$MBD_ROBOT_CAN_PORT``, publishes the camera's and the
+protocol on ``$MBD_ROBOT_CAN_HOST:$MBD_ROBOT_CAN_PORT`` (a loopback address:
+socketcand has no authentication), publishes the camera's and the
 laser's raw data on the hardware links :data:`~robot.keys.SIM_CAMERA` and
 :data:`~robot.keys.SIM_LASER` (and the ground truth on ``sim/truth``, for tests),
 and takes hardware and environment faults on ``robot/sim/@fault``.
@@ -15,13 +16,16 @@ import os
 import queue
 import random
 import signal
+import sys
 import threading
 import time
 from typing import Any
 
 import zenoh
 
-from robot.keys import CAN_CHANNEL, CAN_PORT_ENV, DEFAULT_CAN_PORT, SIM_CAMERA, SIM_LASER, fault_key
+from mbd.errors import UsageError
+from mbd.security import is_loopback
+from robot.keys import CAN_CHANNEL, CAN_HOST_ENV, CAN_PORT_ENV, DEFAULT_CAN_PORT, SIM_CAMERA, SIM_LASER, fault_key
 from robot.sim.controllers import DriveController, Frame, KickerController, SonarController
 from robot.sim.sensors import Camera, Laser, SonarRing
 from robot.sim.socketcand import SocketcandServer
@@ -76,7 +80,9 @@ def apply_fault(world: World, kind: str, target: str, on: bool) -> dict[str, obj
 class Simulator:
     """The world, its sensors and controllers, and the CAN server, stepped at :data:`RATE_HZ`."""
 
-    def __init__(self, session: zenoh.Session, can_port: int, seed: int = 7) -> None:
+    def __init__(self, session: zenoh.Session, can_port: int, seed: int = 7, can_host: str = "127.0.0.1") -> None:
+        if not is_loopback(can_host):
+            raise UsageError(f"--can-host {can_host}: socketcand has no authentication, so it is served on loopback only")
         rng = random.Random(seed)
         self.world = World()
         self.camera = Camera(rng)
@@ -87,7 +93,7 @@ class Simulator:
         self.session = session
         self._inbox: queue.SimpleQueue[Frame] = queue.SimpleQueue()
         self._faults: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        self.can = SocketcandServer(can_port, CAN_CHANNEL, self._inbox.put)
+        self.can = SocketcandServer(can_port, CAN_CHANNEL, self._inbox.put, host=can_host)
         self._camera_pub = session.declare_publisher(SIM_CAMERA)
         self._laser_pub = session.declare_publisher(SIM_LASER)
         self._truth_pub = session.declare_publisher("sim/truth")
@@ -159,9 +165,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m robot.sim", description=__doc__.splitlines()[0])
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack's hub")
     parser.add_argument("--can-port", type=int, default=int(os.environ.get(CAN_PORT_ENV, DEFAULT_CAN_PORT)))
+    parser.add_argument("--can-host", default=os.environ.get(CAN_HOST_ENV, "127.0.0.1"), help="loopback address to serve socketcand on")
     args = parser.parse_args(argv)
-    session = open_client(args.endpoint)
-    sim = Simulator(session, args.can_port)
+    session = open_client(args.endpoint, role="stack")
+    try:
+        sim = Simulator(session, args.can_port, can_host=args.can_host)
+    except UsageError as error:
+        session.close()  # type: ignore[no-untyped-call]
+        print(f"python -m robot.sim: {error}", file=sys.stderr)
+        return 2
     signal.signal(signal.SIGTERM, lambda *_: sim.stopping.set())
     signal.signal(signal.SIGINT, lambda *_: sim.stopping.set())
     try:

@@ -74,14 +74,14 @@ class _Client:
 
 
 class SocketcandServer:
-    """Serves one CAN bus (``channel``) to any number of socketcand clients on 127.0.0.1."""
+    """Serves one CAN bus (``channel``) to any number of socketcand clients on ``host`` (loopback)."""
 
-    def __init__(self, port: int, channel: str, on_frame: Callable[[Frame], None]) -> None:
+    def __init__(self, port: int, channel: str, on_frame: Callable[[Frame], None], host: str = "127.0.0.1") -> None:
         self.channel = channel
         self.on_frame = on_frame
         self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self._listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self._listener.bind(("127.0.0.1", port))
+        self._listener.bind((host, port))
         self._listener.listen(8)
         self.port = self._listener.getsockname()[1]
         self._clients: list[_Client] = []

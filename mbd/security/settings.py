@@ -1,0 +1,296 @@
+"""The security file: certificates, identities with their passwords, who may control the stack.
+
+One file describes the security of a whole deployment, and every part reads it
+(the stack's router and services, observers, the supervisor, ``mbd inject``).
+It is a TOML fragment whose parts map onto Zenoh's own configuration
+(:mod:`mbd.security.zenoh_config`)::
+
+    # paths are relative to this file
+    [tls]                       # transport/link/tls
+    root_ca = "ca.pem"          #   root_ca_certificate: the CA every certificate is signed by
+    mutual = true               #   enable_mtls: the stack asks every peer for a certificate
+
+    [identity.stack]            # transport/auth/usrpwd (user, password; the router's dictionary)
+    password = "..."            #   and, with TLS, the identity's certificate and key
+    certificate = "stack.pem"   #   (listen_certificate / connect_certificate)
+    key = "stack-key.pem"       #   (listen_private_key / connect_private_key)
+
+    [identity.supervisor]
+    password = "..."
+    certificate = "supervisor.pem"
+    key = "supervisor-key.pem"
+
+    [access]                    # access_control (default_permission "deny")
+    control = ["supervisor", "operator"]   # may call the launcher's and the fault queryables
+
+    [zenoh]                     # optional: any other Zenoh setting, by its config path
+    "transport/link/tls/verify_name_on_connect" = true
+
+The stack's router trusts every identity the file lists with a password; a host
+that only runs a supervisor needs only its own identity in its copy.  Identities
+named in ``access.control`` may call the control queryables; ``stack`` is the
+stack's own processes; every other identity may read the data keys and nothing
+else.  Without a file (and without ``$MBD_SECURITY``) the stack and the
+project's commands share credentials made on first use in
+``$XDG_STATE_HOME/mbd/credentials.toml`` (mode 0600), as Jupyter keeps its token.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import secrets
+import stat
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from mbd.errors import UsageError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "SECURITY_ENV",
+    "IDENTITY_ENV",
+    "STACK",
+    "SUPERVISOR",
+    "OPERATOR",
+    "OBSERVER",
+    "CONTROL_ROLES",
+    "TlsFiles",
+    "Identity",
+    "Security",
+    "load_security",
+    "credentials_path",
+    "default_credentials",
+    "resolve_security",
+    "use_security_file",
+    "write_security",
+]
+
+#: Environment variable naming the security file every process of a deployment reads.
+SECURITY_ENV = "MBD_SECURITY"
+#: Environment variable naming the identity a process presents (overrides its role's).
+IDENTITY_ENV = "MBD_IDENTITY"
+
+STACK = "stack"
+SUPERVISOR = "supervisor"
+OPERATOR = "operator"
+OBSERVER = "observer"
+#: The identities that may control the stack unless the file says otherwise.
+CONTROL_ROLES = (SUPERVISOR, OPERATOR)
+
+_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+_SECTIONS = {"tls", "identity", "access", "zenoh"}
+
+
+@dataclass(frozen=True)
+class TlsFiles:
+    """The CA certificate every link is checked against, and whether the stack asks peers for theirs."""
+
+    root_ca: Path
+    mutual: bool = True
+
+
+@dataclass(frozen=True)
+class Identity:
+    """Who a session says it is: a user name with its password, and its certificate where TLS is on."""
+
+    name: str
+    password: str | None = None
+    certificate: Path | None = None
+    key: Path | None = None
+
+
+@dataclass(frozen=True)
+class Security:
+    """A deployment's security: from a file, or the credentials made on first start."""
+
+    source: Path
+    identities: Mapping[str, Identity]
+    tls: TlsFiles | None = None
+    control: tuple[str, ...] = CONTROL_ROLES
+    zenoh: Mapping[str, Any] = field(default_factory=dict)
+    generated: bool = False
+
+    def identity_for(self, role: str) -> Identity | None:
+        """The identity a process in ``role`` presents: ``$MBD_IDENTITY``, else the role's own.
+
+        ``operator`` falls back to ``supervisor`` (both may control); ``observer``
+        falls back to any identity that may not control (least privilege first).
+        """
+        wanted = os.environ.get(IDENTITY_ENV) or role
+        if wanted in self.identities:
+            return self.identities[wanted]
+        if wanted == OPERATOR and SUPERVISOR in self.identities:
+            return self.identities[SUPERVISOR]
+        if wanted == OBSERVER:
+            for name, identity in sorted(self.identities.items()):
+                if name not in self.control and name != STACK:
+                    return identity
+        return None
+
+
+def _fail(source: Path, message: str) -> UsageError:
+    return UsageError(message, source=str(source))
+
+
+def _path(source: Path, value: Any, what: str) -> Path:
+    if not isinstance(value, str) or not value:
+        raise _fail(source, f"{what} must be a file name")
+    path = Path(value)
+    path = path if path.is_absolute() else source.parent / path
+    if not path.is_file():
+        raise _fail(source, f"{what} {value!r}: no such file")
+    return path
+
+
+def _identities(source: Path, table: Any) -> dict[str, Identity]:
+    if not isinstance(table, dict):
+        raise _fail(source, "[identity] must hold one table per identity ([identity.NAME])")
+    found: dict[str, Identity] = {}
+    for name, entry in table.items():
+        if not _NAME.match(name):
+            raise _fail(source, f"identity name {name!r} may hold only letters, digits and _ . -")
+        if not isinstance(entry, dict):
+            raise _fail(source, f"[identity.{name}] must be a table")
+        unknown = set(entry) - {"password", "certificate", "key"}
+        if unknown:
+            raise _fail(source, f"[identity.{name}] has unknown keys: {', '.join(sorted(unknown))}")
+        password = entry.get("password")
+        if password is not None and (not isinstance(password, str) or not password or ":" in password or "\n" in password):
+            raise _fail(source, f"[identity.{name}] password must be a non-empty string without ':' or newlines")
+        certificate = _path(source, entry["certificate"], f"[identity.{name}] certificate") if "certificate" in entry else None
+        key = _path(source, entry["key"], f"[identity.{name}] key") if "key" in entry else None
+        if (certificate is None) != (key is None):
+            raise _fail(source, f"[identity.{name}] needs both certificate and key, or neither")
+        found[name] = Identity(name, password, certificate, key)
+    return found
+
+
+def load_security(path: str | os.PathLike[str], generated: bool = False) -> Security:
+    """Read and check a security file; UsageError naming the file (and line) when it is wrong."""
+    source = Path(path)
+    try:
+        data = tomllib.loads(source.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise _fail(source, f"cannot read the security file: {error.strerror or error}") from None
+    except tomllib.TOMLDecodeError as error:
+        line = getattr(error, "lineno", None)
+        raise UsageError(f"not a TOML security file: {str(error).split(' (at ')[0]}", str(source), line) from None
+    unknown = set(data) - _SECTIONS
+    if unknown:
+        raise _fail(source, f"unknown sections: {', '.join(sorted(unknown))} (known: {', '.join(sorted(_SECTIONS))})")
+    tls = None
+    if "tls" in data:
+        entry = data["tls"]
+        if not isinstance(entry, dict) or "root_ca" not in entry:
+            raise _fail(source, "[tls] needs root_ca, the CA certificate")
+        mutual = entry.get("mutual", True)
+        if not isinstance(mutual, bool):
+            raise _fail(source, "[tls] mutual must be true or false")
+        tls = TlsFiles(_path(source, entry["root_ca"], "[tls] root_ca"), mutual)
+    identities = _identities(source, data.get("identity", {}))
+    control = data.get("access", {}).get("control", list(CONTROL_ROLES))
+    if not isinstance(control, list) or not all(isinstance(c, str) for c in control):
+        raise _fail(source, "[access] control must be a list of identity names")
+    if STACK in control:
+        raise _fail(source, f"[access] control must not name {STACK!r}, the stack's own identity")
+    zenoh_settings = data.get("zenoh", {})
+    if not isinstance(zenoh_settings, dict):
+        raise _fail(source, "[zenoh] must be a table of Zenoh config paths and values")
+    return Security(source, identities, tls, tuple(control), dict(zenoh_settings), generated)
+
+
+def credentials_path() -> Path:
+    """``$XDG_STATE_HOME/mbd/credentials.toml`` (``~/.local/state`` when unset)."""
+    state = os.environ.get("XDG_STATE_HOME") or os.path.join(os.path.expanduser("~"), ".local", "state")
+    return Path(state) / "mbd" / "credentials.toml"
+
+
+def write_security(path: Path, identities: Mapping[str, Identity], tls: TlsFiles | None = None,
+                   control: tuple[str, ...] = CONTROL_ROLES, header: str = "") -> None:
+    """Write a security file atomically, mode 0600, with paths relative to its folder."""
+
+    def rel(p: Path) -> str:
+        try:
+            return str(p.relative_to(path.parent))
+        except ValueError:
+            return str(p)
+
+    lines = [f"# {line}".rstrip() for line in header.splitlines()]
+    if tls is not None:
+        lines += ["", "[tls]", f'root_ca = "{rel(tls.root_ca)}"', f"mutual = {str(tls.mutual).lower()}"]
+    for name, identity in identities.items():
+        lines += ["", f"[identity.{name}]"]
+        if identity.password is not None:
+            lines.append(f'password = "{identity.password}"')
+        if identity.certificate is not None and identity.key is not None:
+            lines += [f'certificate = "{rel(identity.certificate)}"', f'key = "{rel(identity.key)}"']
+    lines += ["", "[access]", "control = [" + ", ".join(f'"{c}"' for c in control) + "]", ""]
+    _write_private(path, "\n".join(lines))
+
+
+def _write_private(path: Path, text: str, exclusive: bool = False) -> None:
+    """Write ``text`` to ``path`` with mode 0600 through a temporary file; ``exclusive``: never replace."""
+    path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")  # mode 0600
+    try:
+        with os.fdopen(handle, "w", encoding="utf-8") as out:
+            out.write(text)
+            out.flush()
+            os.fsync(out.fileno())
+        if exclusive:
+            os.link(temporary, path)  # FileExistsError when another process made it first
+        else:
+            os.replace(temporary, path)
+    finally:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+
+
+def default_credentials(path: Path | None = None) -> Security:
+    """The credentials made on first start: read them, or make them (0600) when there are none.
+
+    Four identities with random passwords (``secrets.token_urlsafe``): ``stack``,
+    ``supervisor``, ``operator`` and ``observer``.  Two processes making them at
+    once agree: the first file linked in place wins and both read it.  A file that
+    others than its owner may read is refused.
+    """
+    where = path or credentials_path()
+    if not where.exists():
+        identities = {name: Identity(name, secrets.token_urlsafe(24)) for name in (STACK, SUPERVISOR, OPERATOR, OBSERVER)}
+        header = ("Credentials of the mbd robot stack on this machine, made on first start.\n"
+                  "Keep this file private (mode 0600); delete it to make new ones.")
+        lines = [f"# {line}" for line in header.splitlines()]
+        for name, identity in identities.items():
+            lines += ["", f"[identity.{name}]", f'password = "{identity.password}"']
+        lines += ["", "[access]", "control = [" + ", ".join(f'"{c}"' for c in CONTROL_ROLES) + "]", ""]
+        try:
+            _write_private(where, "\n".join(lines), exclusive=True)
+        except FileExistsError:
+            pass
+    mode = where.stat().st_mode
+    if mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise UsageError(f"others may read the credentials (mode {stat.S_IMODE(mode):o}): chmod 600 it", str(where))
+    return load_security(where, generated=True)
+
+
+def use_security_file(path: str | os.PathLike[str] | None) -> None:
+    """Make ``path`` the security of this process and its children (``$MBD_SECURITY``), once checked."""
+    if path:
+        load_security(path)
+        os.environ[SECURITY_ENV] = str(Path(path).resolve())
+
+
+def resolve_security(explicit: str | os.PathLike[str] | None = None) -> Security:
+    """The security in force: the file given, else ``$MBD_SECURITY``, else the default credentials."""
+    named = explicit or os.environ.get(SECURITY_ENV)
+    if named:
+        return load_security(named)
+    return default_credentials()

@@ -1,0 +1,186 @@
+"""Zenoh configuration from a :class:`~mbd.security.settings.Security`: TLS, user/password, access control.
+
+Everything maps onto Zenoh's own configuration (see Zenoh's ``DEFAULT_CONFIG.json5``);
+nothing here is a protocol of its own:
+
+* ``transport/link/tls``: ``root_ca_certificate``; the identity's certificate and key
+  as ``listen_certificate``/``listen_private_key`` and
+  ``connect_certificate``/``connect_private_key``; ``enable_mtls`` on both sides when
+  the file asks for mutual TLS (a connecting side sends its certificate only then);
+* ``transport/auth/usrpwd``: ``user`` and ``password`` of the identity; the hub also
+  gets a ``dictionary_file`` of every identity's password, so a session without
+  them, or with a wrong one, is refused before it can send anything;
+* ``access_control`` on the hub: ``default_permission: deny``, and rules per message
+  kind and key expression for three kinds of subject (Zenoh ``usernames``): the
+  stack's own processes, the identities that may control (query the launcher's
+  and the fault queryables), and everyone else, who may subscribe to the data keys
+  and query the read-only keys, and nothing else.  Zenoh matches a query against a
+  rule only when the rule's key expression includes the query's, so a wildcard
+  query (``robot/**``) reaches no control queryable, and verbatim chunks (``@fault``)
+  are matched by no wildcard at all.
+"""
+
+from __future__ import annotations
+
+import atexit
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import zenoh
+
+from mbd.errors import UsageError
+from mbd.security.endpoints import check_endpoint
+from mbd.security.settings import STACK, Security
+
+__all__ = ["AccessKeys", "acl_config", "apply_session_security", "router_security", "user_dictionary"]
+
+_ALL_MESSAGES = [
+    "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
+    "liveliness_token", "declare_liveliness_subscriber", "liveliness_query",
+]
+
+
+@dataclass(frozen=True)
+class AccessKeys:
+    """The key expressions the access rules speak of (the application names them).
+
+    ``stack``: everything the stack's own processes use; ``data``: what any
+    identity may subscribe to; ``liveliness``: the tokens any identity may watch;
+    ``read_queries``: the queryables any identity may query; ``control``: the
+    queryables only the control identities may query.
+    """
+
+    stack: tuple[str, ...]
+    data: tuple[str, ...]
+    liveliness: tuple[str, ...]
+    read_queries: tuple[str, ...]
+    control: tuple[str, ...]
+
+
+def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
+    """Zenoh's ``access_control`` section for the hub (default deny)."""
+    names = sorted(security.identities)
+    controllers = [n for n in names if n in security.control]
+    readers = [n for n in names if n not in security.control and n != STACK]
+    rules: list[dict[str, Any]] = [
+        {"id": "stack", "messages": _ALL_MESSAGES, "flows": ["ingress", "egress"], "permission": "allow",
+         "key_exprs": list(access.stack)},
+        {"id": "read-in", "messages": ["declare_subscriber"], "flows": ["ingress"], "permission": "allow",
+         "key_exprs": list(access.data)},
+        {"id": "read-out", "messages": ["put", "delete"], "flows": ["egress"], "permission": "allow",
+         "key_exprs": list(access.data)},
+        {"id": "alive-in", "messages": ["declare_liveliness_subscriber", "liveliness_query"], "flows": ["ingress"],
+         "permission": "allow", "key_exprs": list(access.liveliness)},
+        {"id": "alive-out", "messages": ["liveliness_token", "reply"], "flows": ["egress"], "permission": "allow",
+         "key_exprs": list(access.liveliness)},
+        {"id": "ask-in", "messages": ["query"], "flows": ["ingress"], "permission": "allow",
+         "key_exprs": list(access.read_queries)},
+        {"id": "ask-out", "messages": ["reply"], "flows": ["egress"], "permission": "allow",
+         "key_exprs": list(access.read_queries)},
+        {"id": "control-in", "messages": ["query"], "flows": ["ingress"], "permission": "allow",
+         "key_exprs": list(access.control)},
+        {"id": "control-out", "messages": ["reply"], "flows": ["egress"], "permission": "allow",
+         "key_exprs": list(access.control)},
+    ]
+    reading = ["read-in", "read-out", "alive-in", "alive-out", "ask-in", "ask-out"]
+    subjects: list[dict[str, Any]] = []
+    policies: list[dict[str, Any]] = []
+    for subject, members, allowed in (
+        ("stack", [STACK] if STACK in names else [], ["stack"]),
+        ("control", controllers, reading + ["control-in", "control-out"]),
+        ("read", readers, reading),
+    ):
+        if members:
+            subjects.append({"id": subject, "usernames": members})
+            policies.append({"id": subject, "rules": allowed, "subjects": [subject]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+
+
+def _insert(config: zenoh.Config, path: str, value: Any) -> None:
+    try:
+        config.insert_json5(path, json.dumps(value))
+    except Exception as error:  # zenoh raises its own ZError for a bad value
+        raise UsageError(f"Zenoh refuses {path} = {json.dumps(value)}: {str(error).split(' at ')[0]}") from None
+
+
+def _tls(config: zenoh.Config, security: Security, role: str, listening: bool) -> None:
+    if security.tls is None:
+        return
+    tls: dict[str, Any] = {"root_ca_certificate": str(security.tls.root_ca), "enable_mtls": security.tls.mutual}
+    identity = security.identity_for(role)
+    if identity is not None and identity.certificate is not None and identity.key is not None:
+        tls.update({"connect_certificate": str(identity.certificate), "connect_private_key": str(identity.key)})
+        if listening:
+            tls.update({"listen_certificate": str(identity.certificate), "listen_private_key": str(identity.key)})
+    _insert(config, "transport/link/tls", tls)
+
+
+def apply_session_security(
+    config: zenoh.Config,
+    security: Security,
+    role: str,
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+) -> None:
+    """Check the endpoints against the policy and add the identity's credentials and TLS files.
+
+    A session that listens also gets the dictionary of every identity's password,
+    so it accepts only sessions that present one of them.
+    """
+    identity = security.identity_for(role)
+    name = identity.name if identity is not None else role
+    for endpoint in listen:
+        check_endpoint(endpoint, security, name, listening=True)
+    for endpoint in connect:
+        check_endpoint(endpoint, security, name)
+    if identity is not None and identity.password:
+        _insert(config, "transport/auth/usrpwd/user", identity.name)
+        _insert(config, "transport/auth/usrpwd/password", identity.password)
+    if listen:  # whoever listens checks who connects (Zenoh refuses peers it cannot check)
+        _insert(config, "transport/auth/usrpwd/dictionary_file", str(user_dictionary(security)))
+    _tls(config, security, role, listening=bool(listen))
+    for path, value in security.zenoh.items():
+        _insert(config, path, value)
+
+
+_DICTIONARIES: dict[tuple[tuple[str, str], ...], Path] = {}
+
+
+def _remove_dictionaries() -> None:
+    for path in _DICTIONARIES.values():
+        path.unlink(missing_ok=True)
+        try:
+            path.parent.rmdir()
+        except OSError:
+            pass
+    _DICTIONARIES.clear()
+
+
+def user_dictionary(security: Security) -> Path:
+    """Every identity's ``user:password`` in a private file (Zenoh's ``dictionary_file``).
+
+    One file per set of passwords and process, in a private temporary folder,
+    removed when the process exits.
+    """
+    entries = tuple(sorted((i.name, i.password) for i in security.identities.values() if i.password))
+    path = _DICTIONARIES.get(entries)
+    if path is None or not path.exists():
+        if not _DICTIONARIES:
+            atexit.register(_remove_dictionaries)
+        folder = Path(tempfile.mkdtemp(prefix="mbd-users-"))  # mode 0700
+        path = folder / "users.txt"
+        descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(descriptor, "w", encoding="utf-8") as out:
+            out.writelines(f"{name}:{password}\n" for name, password in entries)
+        _DICTIONARIES[entries] = path
+    return path
+
+
+def router_security(config: zenoh.Config, security: Security, access: AccessKeys, listen: Sequence[str]) -> None:
+    """Make ``config`` the secured hub: endpoints checked, TLS, the user dictionary, access control."""
+    apply_session_security(config, security, STACK, listen=listen)
+    _insert(config, "access_control", acl_config(security, access))

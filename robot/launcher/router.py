@@ -1,0 +1,243 @@
+"""The stack's hub as a process of its own, and the refusals it logs.
+
+``python -m robot.launcher.router --listen E [--listen E2]`` opens the Zenoh
+router of :func:`robot.transport.router_config` (TLS, user/password and access
+control from the security in force) and prints ``ready`` once it listens.
+Zenoh itself enforces the security and logs what it refuses: a session without
+credentials or with a wrong password (its user/password extension), a TLS link
+whose certificate is missing or signed by another CA (its TLS link), a message
+the access rules forbid (its access-control interceptor).  :class:`RouterProcess`
+starts the hub, reads that log and keeps each refusal as one line
+(:attr:`RouterProcess.refusals`, bounded to :data:`REFUSALS_KEPT`), written to
+the stack's log and to ``refusals.log`` in its log folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import logging
+import os
+import re
+import select
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import IO, Sequence
+
+__all__ = ["RouterProcess", "RefusalFilter", "refusal", "REFUSALS_KEPT", "LOG_FILTER", "main"]
+
+#: How many refusals a stack keeps in memory (the log file keeps them all).
+REFUSALS_KEPT = 200
+#: Zenoh's log filter in the hub: warnings, plus the decisions of authentication and access control.
+LOG_FILTER = (
+    "warn,zenoh::net::routing::interceptor::access_control=trace,"
+    "zenoh_transport::unicast::establishment::accept=debug"
+)
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+_WHO = re.compile(r"Username\((?P<user>[^)]*)\)")
+_DENIED = re.compile(r"is unauthorized to (?P<what>\w+) \((?P<flow>\w+)\) on (?P<key>\S+)")
+log = logging.getLogger("robot.launcher.router")
+
+
+def refusal(line: str) -> tuple[str, str] | None:
+    """One line of the hub's Zenoh log as ``(group, refusal)``, or None when it is not one.
+
+    ``group`` is who and on which key (access control only): Zenoh evaluates every
+    message kind at once when a session declares something on a new key, so a
+    run of lines of one group naming several kinds is an evaluation, not a request
+    (:class:`RefusalFilter`).  Egress lines are the hub withholding data, not a
+    request refused, and are left out.
+    """
+    text = _ANSI.sub("", line)
+    if "is unauthorized to" in text:
+        denied = _DENIED.search(text)
+        if denied is None or denied.group("flow") != "ingress":
+            return None
+        who = _WHO.search(text)
+        user = who.group("user") if who else "an unauthenticated session"
+        key = denied.group("key").rstrip(".,")
+        zid = text.split("access_control: ", 1)[-1].split(" ", 1)[0]
+        return f"{zid} {key}", f"access control refused {user}: {denied.group('what').lower()} on {key}"
+    if "UsrPwd extension" in text and "Expected extension" in text:
+        return "", "authentication refused a session that presented no credentials"
+    if "UsrPwd extension" in text and "nvalid" in text:
+        return "", "authentication refused a session with a wrong user or password"
+    if ("zenoh_link_tls" in text or "quic" in text) and ("certificate" in text or "alert" in text or "acceptor failed" in text):
+        reason = text.split(": ", 1)[-1].split(" Hint:")[0].split(" at /")[0].strip()
+        return "", f"TLS refused a link: {reason}"
+    return None
+
+
+class RefusalFilter:
+    """Turns the hub's log lines into refusals: one request refused, not a declaration evaluated.
+
+    Access-control lines of one group (session and key) within :attr:`WINDOW` of
+    each other are held together; a group of one line is a refused request, a
+    longer one is Zenoh evaluating a declaration and is dropped.
+    """
+
+    #: A group is complete when this many seconds passed since its first line.
+    WINDOW = 0.05
+
+    def __init__(self) -> None:
+        self._group = ""
+        self._held: list[str] = []
+        self._since = 0.0
+
+    def feed(self, line: str, now: float) -> list[str]:
+        """The refusals this line (read at ``now``, monotonic seconds) completes, possibly none."""
+        found = refusal(line)
+        if found is None:
+            return self.flush() if self._held and now - self._since > self.WINDOW else []
+        group, text = found
+        if group and group == self._group and now - self._since <= self.WINDOW:
+            self._held.append(text)
+            return []
+        done = self.flush()
+        if group:
+            self._group, self._held, self._since = group, [text], now
+            return done
+        return done + [text]
+
+    def flush(self) -> list[str]:
+        """The refusal held, if its group is complete (call when the log is quiet)."""
+        held, self._held, self._group = self._held, [], ""
+        return held if len(held) == 1 else []
+
+
+class RouterProcess:
+    """The hub process of a stack; :meth:`start`, :meth:`stop`; refusals as they come."""
+
+    def __init__(self, listen: Sequence[str], env: dict[str, str], log_dir: Path | None = None) -> None:
+        self.listen = list(listen)
+        self.env = env
+        self.log_dir = log_dir
+        self.refusals: collections.deque[str] = collections.deque(maxlen=REFUSALS_KEPT)
+        self.process: subprocess.Popen[bytes] | None = None
+        self._ready = threading.Event()
+        self._failure = ""
+        self._reader: threading.Thread | None = None
+        self._lock = threading.Lock()
+
+    def start(self, timeout: float = 20.0) -> None:
+        """Start the hub and wait until it listens; RuntimeError with Zenoh's reason when it cannot."""
+        argv = [sys.executable, "-m", "robot.launcher.router"]
+        for endpoint in self.listen:
+            argv += ["--listen", endpoint]
+        env = {k: v for k, v in self.env.items() if k != "RUST_LOG"}
+        self.process = subprocess.Popen(
+            argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        self._reader = threading.Thread(target=self._read, args=(self.process.stdout,), name="router-log", daemon=True)
+        self._reader.start()
+        deadline = time.monotonic() + timeout
+        while not self._ready.wait(0.05):
+            if self.process.poll() is not None or time.monotonic() > deadline:
+                self._reader.join(timeout=1)
+                self.stop()
+                raise RuntimeError(self._failure or "the stack's Zenoh router did not start")
+
+    def _read(self, stream: IO[bytes] | None) -> None:
+        if stream is None:
+            return
+        out = None
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            out = open(self.log_dir / "refusals.log", "a", encoding="utf-8")
+        filtering = RefusalFilter()
+        pending = b""
+        descriptor = stream.fileno()
+        try:
+            while True:
+                readable, _, _ = select.select([descriptor], [], [], 0.2)
+                if not readable:
+                    self._record(filtering.flush(), out)
+                    continue
+                chunk = os.read(descriptor, 65536)
+                if not chunk:
+                    self._record(filtering.flush(), out)
+                    return
+                *lines, pending = (pending + chunk).split(b"\n")
+                for raw in lines:
+                    line = raw.decode("utf-8", "replace")
+                    if not self._ready.is_set():
+                        if line.strip() == "ready":
+                            self._ready.set()
+                            continue
+                        if line.startswith("error:"):
+                            self._failure = line[len("error:"):].strip()
+                            continue
+                    self._record(filtering.feed(line, time.monotonic()), out)
+        finally:
+            if out is not None:
+                out.close()
+
+    def _record(self, refusals: list[str], out: IO[str] | None) -> None:
+        for found in refusals:
+            with self._lock:
+                self.refusals.append(found)
+            log.warning("%s", found)
+            if out is not None:
+                out.write(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} {found}\n")
+                out.flush()
+
+    def refused(self) -> list[str]:
+        """The refusals logged so far (the last :data:`REFUSALS_KEPT`)."""
+        with self._lock:
+            return list(self.refusals)
+
+    def stop(self) -> None:
+        if self.process is None:
+            return
+        if self.process.poll() is None:
+            try:
+                os.killpg(self.process.pid, signal.SIGTERM)
+                self.process.wait(timeout=5)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                try:
+                    os.killpg(self.process.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                self.process.wait()
+        if self._reader is not None:
+            self._reader.join(timeout=2)
+        self.process = None
+
+
+def main(argv: list[str] | None = None) -> int:
+    import zenoh
+
+    from mbd.errors import MbdError
+    from robot.transport import router_config
+
+    parser = argparse.ArgumentParser(prog="python -m robot.launcher.router", description=__doc__.splitlines()[0])
+    parser.add_argument("--listen", action="append", required=True, help="endpoint to listen on (repeatable)")
+    args = parser.parse_args(argv)
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+    signal.signal(signal.SIGINT, lambda *_: done.set())
+    zenoh.init_log_from_env_or(LOG_FILTER)
+    try:
+        session = zenoh.open(router_config(args.listen))
+    except MbdError as error:
+        print(f"error: {error}", flush=True)
+        return 2
+    except zenoh.ZError as error:
+        reason = "the address is in use" if "in use" in str(error) else str(error).split(" at ")[0]
+        print(f"error: cannot listen on {', '.join(args.listen)}: {reason}", flush=True)
+        return 2
+    print("ready", flush=True)
+    try:
+        done.wait()
+    finally:
+        session.close()  # type: ignore[no-untyped-call]
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
