@@ -2,8 +2,13 @@
 
 Registered in the ``mbd.commands`` entry-point group::
 
-    mbd robot [--duration S] [--endpoint E] [--model FILE] [--log-dir DIR]
-    mbd inject KIND [TARGET] [--count N] [--off] [--endpoint E]
+    mbd robot [--duration S] [--endpoint E] [--model FILE] [--log-dir DIR] [--security FILE]
+    mbd inject KIND [TARGET] [--count N] [--off] [--endpoint E] [--security FILE]
+
+``--listen`` is another name of ``mbd robot --endpoint``.  ``--security FILE``
+(else ``$MBD_SECURITY``, else the stack's own credentials) is the security of
+:mod:`mbd.security`; ``mbd inject`` presents the ``operator`` identity (the
+``supervisor``'s where there is no operator).
 """
 
 from __future__ import annotations
@@ -16,19 +21,26 @@ import time
 from typing import Any
 
 from mbd.errors import UsageError
+from mbd.security import use_security_file
 from robot.faults import FAULT_KINDS, inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
-__all__ = ["register", "register_inject", "run_robot", "run_inject"]
+__all__ = ["register", "register_inject", "run_robot", "run_inject", "SECURITY_HELP"]
+
+SECURITY_HELP = "security file (default $MBD_SECURITY, else the stack's own credentials)"
 
 
 def register(subparsers: Any) -> None:
     """Add ``mbd robot``."""
     parser = subparsers.add_parser("robot", help="run the simulated robot stack in the foreground")
     parser.add_argument("--duration", type=float, default=None, help="stop after S seconds (default: until Ctrl-C)")
-    parser.add_argument("--endpoint", default=None, help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7447)")
+    parser.add_argument("--endpoint", "--listen", dest="endpoint", default=None,
+                        help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7447; off loopback tls/ only)")
     parser.add_argument("--model", default=str(DEFAULT_MODEL), help="model file with <launch> elements")
     parser.add_argument("--log-dir", default=None, help="write each process's output to DIR/COMPONENT.log")
+    parser.add_argument("--security", metavar="FILE", default=None, help=SECURITY_HELP)
+    parser.add_argument("--no-simulation", dest="simulation", action="store_false",
+                        help="run without the fault-injection queryables")
     parser.set_defaults(handler=run_robot)
 
 
@@ -40,6 +52,7 @@ def register_inject(subparsers: Any) -> None:
     parser.add_argument("--count", type=int, default=2, help="for spawn: the number of processes to run")
     parser.add_argument("--off", action="store_true", help="switch a hardware fault off again")
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack")
+    parser.add_argument("--security", metavar="FILE", default=None, help=SECURITY_HELP)
     parser.set_defaults(handler=run_inject)
 
 
@@ -48,7 +61,8 @@ def run_robot(args: argparse.Namespace) -> int:
         raise UsageError(f"--duration must be positive, not {args.duration}")
     done = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: done.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    stack = Stack(args.model, endpoint=args.endpoint, log_dir=args.log_dir)
+    use_security_file(args.security)
+    stack = Stack(args.model, endpoint=args.endpoint, log_dir=args.log_dir, simulation=args.simulation)
     try:
         started = time.monotonic()
         stack.start()
@@ -67,6 +81,7 @@ def run_robot(args: argparse.Namespace) -> int:
 
 
 def run_inject(args: argparse.Namespace) -> int:
+    use_security_file(args.security)
     answer = inject(args.kind, args.target, endpoint=args.endpoint, count=args.count, on=not args.off)
     print(" ".join(f"{k}={v}" for k, v in answer.items()), file=sys.stdout)
     return 0

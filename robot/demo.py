@@ -32,6 +32,7 @@ import psutil
 from rich.console import Console
 
 from mbd.errors import UsageError
+from mbd.security import check_endpoint, resolve_security, use_security_file
 from mbd.models.reader import load_model
 from mbd.repair.executor import RepairEvent, RepairExecutor
 from mbd.repair.history import RepairHistory, atomic_write_text
@@ -43,7 +44,7 @@ from robot.launcher.remote import RemoteProcessControl
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.predictions import observers_for_stack
 from robot.timeline import Timeline, draw_timeline
-from robot.transport import open_client
+from robot.transport import open_client, stack_endpoint
 
 __all__ = ["register", "run", "Demo", "DEFAULT_SCRIPT", "parse_fault"]
 
@@ -104,6 +105,7 @@ class Demo:
         console: Console | None = None,
         history_path: str | os.PathLike[str] | None = None,
     ) -> None:
+        check_endpoint(stack_endpoint(endpoint), resolve_security(), "stack", listening=True)
         self.model_path = Path(model_path)
         self.model = load_model(self.model_path)
         self.policy = parse_policy(self.model)
@@ -328,6 +330,8 @@ def register(subparsers: Any) -> None:
                         help="draw the timing diagram of the run (.png, .svg or .pdf; needs matplotlib)")
     parser.add_argument("--model", default=str(DEFAULT_MODEL), help=argparse.SUPPRESS)
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack (default tcp/127.0.0.1:7447)")
+    parser.add_argument("--security", metavar="FILE", default=None,
+                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
     parser.add_argument("--stable", type=float, default=5.0, metavar="S",
                         help="seconds the observations must be stable before a diagnosis (seed: 5)")
     parser.set_defaults(handler=run)
@@ -347,6 +351,7 @@ def run(args: argparse.Namespace) -> int:
     duration = args.duration if args.duration is not None else 60.0 + 45.0 * len(script)
     started = time.monotonic()
     deadline = started + duration
+    use_security_file(args.security)
     demo = Demo(args.model, endpoint=args.endpoint, stable_for=args.stable)
     previous = {sig: signal.signal(sig, lambda *_: demo.request_stop()) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:

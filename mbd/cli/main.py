@@ -22,7 +22,7 @@ from mbd.errors import MbdError
 
 __all__ = ["main", "build_parser", "CommandParser"]
 
-BUILTIN = ("mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan")
+BUILTIN = ("mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan", "mbd.cli.security")
 
 
 class UsageExit(Exception):

@@ -44,7 +44,7 @@ from mbd.models.model import Model
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl
-from mbd.security import SECURITY_ENV, is_loopback, parse_endpoint, resolve_security
+from mbd.security import SECURITY_ENV, check_endpoint, is_loopback, parse_endpoint, resolve_security
 from observers.session import free_endpoint
 from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV, PROCESSES_KEY, SIMULATION_ENV
 from robot.launcher.router import RouterProcess
@@ -125,6 +125,7 @@ class Stack:
         self.model = load_model(self.model_path)
         self.endpoint = stack_endpoint(endpoint)
         self.security = resolve_security(security)
+        check_endpoint(self.endpoint, self.security, "stack", listening=True)
         self.simulation = simulation
         self.local_endpoint = self.endpoint if is_loopback(parse_endpoint(self.endpoint).host) else free_endpoint()
         self.router: RouterProcess | None = None

@@ -1,0 +1,33 @@
+"""``mbd security init DIR [--host H ...]``: a CA, certificates and the matching security file.
+
+See :mod:`mbd.security.pki`; the file it writes is the one ``--security FILE``
+(or ``$MBD_SECURITY``) takes everywhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from mbd.security.pki import IDENTITIES, init_security
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    parser = subparsers.add_parser("security", help="set up the security of the Zenoh links",
+                                   description="Make a CA, certificates for every identity and a matching security file.")
+    actions = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
+    init = actions.add_parser("init", help="make a CA, certificates and security.toml in DIR")
+    init.add_argument("folder", metavar="DIR")
+    init.add_argument("--host", action="append", default=[], metavar="H",
+                      help="a name or address the stack is reached at (repeatable; localhost is always in)")
+    init.add_argument("--days", type=int, default=825, help="validity of the certificates (default 825)")
+    init.add_argument("--force", action="store_true", help="replace an existing security.toml")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    path = init_security(args.folder, args.host, args.days, args.force)
+    print(f"wrote {path} with a CA and certificates for {', '.join(IDENTITIES)}")
+    print(f"use it everywhere: --security {path}  (or MBD_SECURITY={path})")
+    return 0
