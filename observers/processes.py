@@ -5,10 +5,17 @@ Section 6.5, which read the ``/proc`` file system; here psutil).  A component's
 processes are found by a regular expression searched in each process's command
 line (arguments joined by single spaces) or in its name.  Yields
 ``correct_processes(x)``.
+
+A supervisor on another host cannot see the robot's process table: with
+``status-key`` the observer reads the counts the robot's launcher publishes
+there instead (JSON ``{"components": {"x": {"processes": n, ...}}}``), and the
+reading is unknown while no status newer than :data:`STALE_PERIODS` periods
+(at least 2 s) has come.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import threading
@@ -29,7 +36,11 @@ __all__ = [
     "PROCESS_TABLE",
     "default_pattern",
     "MatchingProcesses",
+    "STALE_PERIODS",
 ]
+
+#: A published status older than this many observer periods (and 2 s) is no reading.
+STALE_PERIODS = 4
 
 
 def default_pattern(component: str) -> str:
@@ -104,11 +115,11 @@ class MatchingProcesses:
 
 
 class ProcessObserver(Observer):
-    """``<observer kind="processes" component="x" [pattern=".."] [count="n"]/>``."""
+    """``<observer kind="processes" component="x" [pattern=".."] [count="n"] [status-key="k"]/>``."""
 
     kind: ClassVar[str] = "processes"
     attributes: ClassVar[frozenset[str]] = frozenset(
-        {"component", "pattern", "match", "count", "period-ms"}
+        {"component", "pattern", "match", "count", "period-ms", "status-key"}
     )
 
     def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
@@ -123,10 +134,25 @@ class ProcessObserver(Observer):
         self.atoms = self.single_atom(f"correct_processes({self.component})")
         self.last_scan: float | None = None
         self.running: list[int] = []
+        self.status_key = self.optional("status-key")
+        self.reported: tuple[float, int] | None = None  # (received at, processes)
 
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         self.last_scan = None
+        self.reported = None
+        if self.status_key is not None and session is not None:
+            notify = self.notify
+            self.own(session.declare_subscriber(self.status_key, lambda sample: notify("status", sample.payload.to_bytes())))
+
+    def on_event(self, at: float, kind: str, payload: Any) -> None:
+        if kind != "status":
+            return
+        try:
+            entry = json.loads(payload)["components"][self.component]
+            self.reported = (at, int(entry["processes"]))
+        except (ValueError, KeyError, TypeError):
+            pass  # a malformed status, or one without this component: no reading
 
     def scan(self) -> list[int]:
         """The pids of the component's processes now (one reading)."""
@@ -136,6 +162,11 @@ class ProcessObserver(Observer):
         if self.last_scan is not None and now < self.last_scan + self.period:
             return {}
         self.last_scan = now
+        verdict: bool | None
+        if self.status_key is not None:
+            fresh = self.reported is not None and now - self.reported[0] <= max(2.0, STALE_PERIODS * self.period)
+            verdict = self.reported[1] == self.count if fresh and self.reported is not None else None
+            return {atom: verdict for atom in self.atoms}
         self.running = self.scan()
         verdict = len(self.running) == self.count
         return {atom: verdict for atom in self.atoms}

@@ -17,6 +17,7 @@ import dataclasses
 import re
 
 from mbd.models.model import Model
+from robot.keys import PROCESSES_KEY
 
 __all__ = ["stopped_connections", "predicted_observations", "observers_for_stack"]
 
@@ -51,11 +52,17 @@ def predicted_observations(model: Model, kind: str, component: str) -> dict[str,
     return observations
 
 
-def observers_for_stack(model: Model, endpoint: str) -> Model:
-    """A copy of ``model`` whose ``processes`` observers count only the processes of this stack."""
+def observers_for_stack(model: Model, endpoint: str, remote: bool = False) -> Model:
+    """A copy of ``model`` whose ``processes`` observers count only the processes of this stack.
+
+    With ``remote`` (the stack runs on another host) they read the counts the
+    stack's launcher publishes on :data:`robot.keys.PROCESSES_KEY` instead.
+    """
     declarations = []
     for declaration in model.observers:
-        if declaration.attributes.get("kind") == "processes" and "pattern" not in declaration.attributes:
+        if remote and declaration.attributes.get("kind") == "processes":
+            declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "status-key": PROCESSES_KEY})
+        elif declaration.attributes.get("kind") == "processes" and "pattern" not in declaration.attributes:
             module = declaration.attributes["component"].lower()
             pattern = rf"-m robot\.services\.{re.escape(module)} --endpoint {re.escape(endpoint)}( |$)"
             declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "pattern": pattern})
