@@ -11,11 +11,11 @@ from mbd.security import AccessKeys
 
 __all__ = [
     "ACCESS",
-    "SIMULATION_ENV",
     "CAN_HOST_ENV",
     "PROCESSES_KEY",
     "ENDPOINT_ENV",
     "CAN_PORT_ENV",
+    "SIMULATION_ENV",
     "CAN_CHANNEL",
     "DEFAULT_CAN_PORT",
     "EVENT_KEYS",
@@ -35,12 +35,13 @@ __all__ = [
 
 #: Environment variable naming the Zenoh endpoint every process of the stack uses.
 ENDPOINT_ENV = "MBD_ROBOT_ENDPOINT"
+#: Environment variable that is ``1`` when the stack runs in simulation: only then do the
+#: services and the simulator serve their fault hooks (``robot/<target>/@fault``).
+SIMULATION_ENV = "MBD_ROBOT_SIMULATION"
 #: Environment variable naming the TCP port of the simulator's socketcand server.
 CAN_PORT_ENV = "MBD_ROBOT_CAN_PORT"
 #: Environment variable naming the host of the socketcand server (default 127.0.0.1).
 CAN_HOST_ENV = "MBD_ROBOT_CAN_HOST"
-#: Set to 1 by the stack when it runs in simulation: only then do the fault queryables exist.
-SIMULATION_ENV = "MBD_ROBOT_SIMULATION"
 CAN_CHANNEL = "vcan0"
 DEFAULT_CAN_PORT = 29536  # socketcand's own default port
 
