@@ -32,7 +32,7 @@ from robot.transport import open_router
 
 @pytest.fixture
 def session(shared_stack: Stack) -> Iterator[zenoh.Session]:
-    opened = open_session(connect=[shared_stack.endpoint])
+    opened = open_session(connect=[shared_stack.endpoint], role="supervisor")
     try:
         yield opened
     finally:

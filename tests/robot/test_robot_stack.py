@@ -89,7 +89,7 @@ def test_hardware_fault_produces_the_seeds_observations(
 def test_remote_process_control_restarts_motion_and_behaviour_in_order(stack: Stack, watch: Watch) -> None:
     inject("deadlock", "MO", endpoint=stack.endpoint)
     watch.wait_for(lambda v: v.get("correct(MotionDelta)") is False, timeout=5.0)
-    session = open_session(connect=[stack.endpoint])
+    session = open_session(connect=[stack.endpoint], role="supervisor")
     try:
         remote = RemoteProcessControl(session)
         assert set(remote.components()) == {c for c in stack.order}
@@ -155,7 +155,7 @@ def test_supervised_repair_through_the_launchers_zenoh_process_control_recovers_
     assert result.diagnoses == [[target]]
     plan = plan_repair(MODEL, result.diagnoses)
     assert list(plan.start_order) == restarted
-    session = open_session(connect=[stack.endpoint])
+    session = open_session(connect=[stack.endpoint], role="supervisor")
     try:
         report = RepairExecutor(RemoteProcessControl(session), parse_policy(MODEL)).execute(plan)
     finally:
