@@ -119,7 +119,7 @@ class ProcessTable:
     def alive(pid: int) -> bool:
         """The process exists and is not a zombie."""
         try:
-            return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+            return bool(psutil.Process(pid).status() != psutil.STATUS_ZOMBIE)
         except (psutil.NoSuchProcess, psutil.AccessDenied):
             return False
 

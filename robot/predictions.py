@@ -74,9 +74,12 @@ def observers_for_stack(model: Model, endpoint: str, remote: bool = False) -> Mo
 def open_stack_monitor(model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05) -> Any:
     """The model's observers narrowed to the stack on ``endpoint`` (the entry point
     ``robot-stack`` of ``mbd.observation_sources``), set up on ``session``."""
+    from mbd.security import is_loopback, parse_endpoint
     from observers.monitor import Monitor
     from robot.transport import stack_endpoint
 
-    monitor = Monitor(observers_for_stack(model, stack_endpoint(endpoint)), tick=tick)
+    where = stack_endpoint(endpoint)
+    remote = not is_loopback(parse_endpoint(where).host)  # another host: the launcher's counts
+    monitor = Monitor(observers_for_stack(model, where, remote=remote), tick=tick)
     monitor.setup(session)
     return monitor

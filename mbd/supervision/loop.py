@@ -308,7 +308,11 @@ def run_supervisor(
         log.subscribe(on_recovered)
     watcher = None
     if stop is not None:
-        watcher = threading.Thread(target=lambda: (stop.wait(), loop.request_stop("stop requested")), daemon=True)
+        def watch() -> None:
+            stop.wait()
+            loop.request_stop("stop requested")
+
+        watcher = threading.Thread(target=watch, daemon=True)
         watcher.start()
     try:
         loop.resume()

@@ -3,7 +3,9 @@
 The supervisor is a client of the stack's router (the launcher holds it), never
 the router itself, so killing the supervisor leaves the stack running (seed
 Chapter 6: a failure of the diagnosis system must not hurt the control system).
-Sessions are loopback only, multicast scouting off.  :class:`LauncherControl`
+Sessions follow the security in force (:mod:`mbd.security`: plain TCP on
+loopback only, TLS with authentication elsewhere) and present the
+``supervisor`` identity; multicast scouting off.  :class:`LauncherControl`
 implements :class:`~mbd.repair.process_control.ProcessControl` over the
 launcher's queryables (docs/repair.md: ``<prefix>/components``, ``status``,
 ``start``, ``stop``, ``wait_ready``); a launcher that does not answer is a
@@ -18,19 +20,13 @@ from typing import Any, Sequence
 
 from mbd.errors import RepairError, StackUnavailableError, UsageError
 from mbd.repair.process_control import ComponentStatus
+from mbd.security import apply_session_security, resolve_security
+from mbd.security.settings import SUPERVISOR
 
 __all__ = ["DEFAULT_ENDPOINT", "LAUNCHER_PREFIX", "open_stack_session", "LauncherControl", "status_from_json"]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 LAUNCHER_PREFIX = "robot/launcher"
-
-
-def _check_loopback(endpoint: str) -> None:
-    if not endpoint.startswith("tcp/"):
-        raise UsageError(f"--connect {endpoint!r} is not a tcp/HOST:PORT endpoint")
-    host = endpoint[4:].rsplit(":", 1)[0].strip("[]")
-    if not (host.startswith("127.") or host in ("localhost", "::1")):
-        raise UsageError(f"--connect {endpoint!r} is not on loopback")
 
 
 def open_stack_session(endpoint: str | None) -> Any:
@@ -44,13 +40,18 @@ def open_stack_session(endpoint: str | None) -> Any:
         config.insert_json5("mode", '"peer"')
         config.insert_json5("listen/endpoints", "[]")
     else:
-        _check_loopback(endpoint)
         config.insert_json5("mode", '"client"')
         config.insert_json5("connect/endpoints", json.dumps([endpoint]))
+        try:
+            apply_session_security(config, resolve_security(), SUPERVISOR, connect=[endpoint])
+        except UsageError as refused:
+            raise UsageError(f"--connect: {refused}") from None
     try:
         return zenoh.open(config)
     except zenoh.ZError:
-        raise StackUnavailableError(f"no stack answers on {endpoint}: nothing listens there") from None
+        raise StackUnavailableError(
+            f"no stack answers on {endpoint}: nothing listens there, or it refused our credentials"
+        ) from None
 
 
 def status_from_json(data: dict[str, Any]) -> ComponentStatus:
