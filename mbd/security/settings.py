@@ -181,8 +181,9 @@ def load_security(path: str | os.PathLike[str], generated: bool = False) -> Secu
     except OSError as error:
         raise _fail(source, f"cannot read the security file: {error.strerror or error}") from None
     except tomllib.TOMLDecodeError as error:
-        line = getattr(error, "lineno", None)
-        raise UsageError(f"not a TOML security file: {str(error).split(' (at ')[0]}", str(source), line) from None
+        where = re.search(r"\(at line (\d+), column (\d+)\)", str(error))
+        line, column = (int(where.group(1)), int(where.group(2))) if where else (None, None)
+        raise UsageError(f"not a TOML security file: {str(error).split(' (at ')[0]}", str(source), line, column) from None
     unknown = set(data) - _SECTIONS
     if unknown:
         raise _fail(source, f"unknown sections: {', '.join(sorted(unknown))} (known: {', '.join(sorted(_SECTIONS))})")
