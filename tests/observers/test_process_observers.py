@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 
 import pytest
@@ -146,3 +147,29 @@ def test_liveliness_observer_needs_exactly_one_of_component_and_connection() -> 
             declaration("liveliness", token="a/b", component="MO", connection="MotionDelta"),
             robot_model(),
         )
+
+
+def test_processes_observer_of_a_remote_stack_reads_the_launchers_published_counts() -> None:
+    clock = FakeClock()
+    observer = ProcessObserver(
+        declaration("processes", component="BE", period_ms="500", grace_ms="0", status_key="robot/launcher/processes"),
+        robot_model(),
+    )
+    atom = "correct_processes(BE)"
+
+    def status(processes: int) -> bytes:
+        return json.dumps({"at": 0, "components": {"BE": {"state": "running", "processes": processes}}}).encode()
+
+    observer.setup(None, clock)
+    assert observer.evaluate(clock.now) == {atom: None}  # nothing published yet: unknown
+    observer.notify("status", status(2))
+    assert observer.evaluate(clock.advance(0.5)) == {atom: True}
+    observer.notify("status", status(1))
+    assert observer.evaluate(clock.advance(0.5)) == {atom: False}
+    observer.notify("status", b"{not json")  # a malformed status is no reading
+    observer.notify("status", json.dumps({"components": {}}).encode())
+    assert observer.evaluate(clock.advance(0.5)) == {atom: False}
+    observer.notify("status", status(2))
+    assert observer.evaluate(clock.advance(0.5)) == {atom: True}
+    assert observer.evaluate(clock.advance(2.5)) == {atom: None}  # the launcher went quiet: stale
+    assert observer.running == []  # the local process table was never read
