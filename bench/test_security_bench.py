@@ -24,7 +24,6 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "security"))
 

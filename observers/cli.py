@@ -43,6 +43,11 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--format", choices=("text", "json"), default="text")
     parser.add_argument(
+        "--process-status", metavar="KEY", default=None,
+        help="read process counts from the status published on KEY (a stack on another host:"
+        " robot/launcher/processes) instead of this host's process table",
+    )
+    parser.add_argument(
         "--security", metavar="FILE", default=None,
         help="security file (default $MBD_SECURITY, else the stack's own credentials)",
     )
@@ -92,6 +97,8 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     except UsageError as refused:
         raise UsageError(f"--connect: {refused}") from None
     model = _load_model(args.model)
+    if args.process_status:
+        model = _with_process_status(model, args.process_status)
     monitor = Monitor(model, tick=args.tick_ms / 1000.0)
 
     def on_change(change: Change) -> None:
@@ -123,6 +130,18 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     for message in monitor.new_problems():
         on_problem(message)
     return 0 if _agrees(model, monitor.known()) else 1
+
+
+def _with_process_status(model: Any, key: str) -> Any:
+    """``model`` whose ``processes`` observers read the counts published on ``key``."""
+    import dataclasses
+
+    observers = [
+        dataclasses.replace(d, attributes={**d.attributes, "status-key": key})
+        if d.attributes.get("kind") == "processes" else d
+        for d in model.observers
+    ]
+    return dataclasses.replace(model, observers=observers)
 
 
 def _agrees(model: Any, observations: dict[str, bool]) -> bool:

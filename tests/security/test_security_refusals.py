@@ -206,3 +206,14 @@ def test_a_plain_tcp_endpoint_off_loopback_is_refused_by_every_command(command: 
     assert done.stderr.count("\n") == 1, done.stderr
     assert "not on loopback" in done.stderr and "tls/" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_mbd_observe_reads_process_counts_from_the_launcher_with_the_observer_identity(default_stack: Stack) -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "mbd", "observe", str(DEFAULT_MODEL), "--connect", default_stack.endpoint,
+         "--process-status", "robot/launcher/processes", "--duration", "6", "--format", "json"],
+        capture_output=True, text=True, timeout=120,
+    )
+    changes = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+    processes = {c["atom"]: c["value"] for c in changes if c["atom"].startswith("correct_processes(")}
+    assert processes and all(processes.values()), done.stdout[-2000:] + done.stderr[-2000:]
