@@ -101,29 +101,41 @@ def _stop(process: subprocess.Popen[Any], grace: float = 30.0) -> None:
 
 
 class Robot:
-    """``mbd robot --listen ENDPOINT`` on a host; up once it says so."""
+    """``mbd robot --listen ENDPOINT`` on a host; up once it says so.
+
+    On a loaded machine a component may miss the stack's start deadline; the stack
+    then stops everything and exits, and :meth:`wait_up` starts it once more.
+    """
 
     def __init__(self, prefix: Sequence[str], endpoint: str, env: dict[str, str], log_dir: Path,
                  security: Path | None = None) -> None:
-        argv = [*prefix, *mbd("robot", "--listen", endpoint, "--log-dir", str(log_dir))]
+        self.argv = [*prefix, *mbd("robot", "--listen", endpoint, "--log-dir", str(log_dir))]
         if security is not None:
-            argv += ["--security", str(security)]
+            self.argv += ["--security", str(security)]
         self.endpoint = endpoint
+        self.env = env
         self.log_dir = log_dir
-        self.process = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                        stderr=subprocess.STDOUT, text=True, start_new_session=True)
         self.output: list[str] = []
+        self.process = self._launch()
 
-    def wait_up(self, timeout: float = 180.0) -> None:
-        assert self.process.stdout is not None
-        deadline = time.monotonic() + timeout
-        for line in self.process.stdout:
-            self.output.append(line)
-            if "robot stack up" in line:
-                threading.Thread(target=self._drain, daemon=True).start()
-                return
-            if time.monotonic() > deadline:
-                break
+    def _launch(self) -> subprocess.Popen[str]:
+        return subprocess.Popen(self.argv, env=self.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+    def wait_up(self, timeout: float = 180.0, attempts: int = 2) -> None:
+        for attempt in range(attempts):
+            if attempt:
+                _stop(self.process)
+                self.process = self._launch()
+            assert self.process.stdout is not None
+            deadline = time.monotonic() + timeout
+            for line in self.process.stdout:
+                self.output.append(line)
+                if "robot stack up" in line:
+                    threading.Thread(target=self._drain, daemon=True).start()
+                    return
+                if time.monotonic() > deadline:
+                    break
         raise RuntimeError(f"the stack did not come up: {''.join(self.output)[-2000:]}")
 
     def _drain(self) -> None:
