@@ -109,7 +109,7 @@ class Robot:
 
     def __init__(self, prefix: Sequence[str], endpoint: str, env: dict[str, str], log_dir: Path,
                  security: Path | None = None) -> None:
-        self.argv = [*prefix, *mbd("robot", "--listen", endpoint, "--log-dir", str(log_dir))]
+        self.argv = [*prefix, *mbd("robot", "--listen", endpoint, "--log-dir", str(log_dir), "--start-timeout", "150")]
         if security is not None:
             self.argv += ["--security", str(security)]
         self.endpoint = endpoint
