@@ -22,7 +22,7 @@ from typing import Any
 
 import zenoh
 
-from mbd.errors import UsageError
+from mbd.errors import StackUnavailableError, UsageError
 from robot.keys import fault_key
 from robot.launcher.remote import RemoteProcessControl
 from robot.rpc import BadRequest, RequestError, call
@@ -41,7 +41,9 @@ def _ask(session: zenoh.Session, key: str, request: dict[str, Any], timeout: flo
         return call(session, key, request, timeout)
     except RequestError as error:
         if not error.answered:
-            raise UsageError(f"nothing answered on {key} within {timeout:g} s (is the stack running in simulation?)") from None
+            raise StackUnavailableError(
+                f"nothing answered on {key} within {timeout:g} s (is the stack running in simulation?)"
+            ) from None
         raise UsageError(f"{key}: {error.message}") from None
     except BadRequest as error:
         raise UsageError(str(error)) from None

@@ -77,13 +77,14 @@ PROCESSES_KEY = "robot/launcher/processes"
 #: Who may do what on the stack's hub (Zenoh access control, :mod:`mbd.security.zenoh_config`):
 #: the stack's processes everything they use; every identity reads the data, the
 #: liveliness tokens and the launcher's read-only queryables; only the control
-#: identities may query the launcher's operations and the fault queryables.
+#: identities may query the launcher's operations, the fault queryables and the
+#: repair action of the model (``<action kind="query">``: MO's encoder reset).
 ACCESS = AccessKeys(
     stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
     data=("robot/**", "sim/**", "robot/**/@trace"),
     liveliness=("robot/alive/**",),
     read_queries=("robot/launcher/components", "robot/launcher/status"),
-    control=("robot/launcher/*", "robot/*/@fault"),
+    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders"),  # and the repair action
 )
 
 

@@ -20,7 +20,7 @@ import os
 
 import zenoh
 
-from mbd.errors import UsageError
+from mbd.errors import StackUnavailableError
 from mbd.security import Security, resolve_security, router_security
 from mbd.security.settings import OBSERVER
 from observers.session import DEFAULT_ENDPOINT, make_config
@@ -35,14 +35,14 @@ def stack_endpoint(explicit: str | None = None) -> str:
 
 
 def open_client(endpoint: str | None = None, role: str = OBSERVER, security: Security | None = None) -> zenoh.Session:
-    """A client session connected to the stack's hub as ``role``; UsageError when it cannot connect."""
+    """A client session connected to the stack's hub as ``role``; StackUnavailableError when it cannot."""
     where = stack_endpoint(endpoint)
     config = make_config(connect=[where], security=security, role=role)
     config.insert_json5("mode", json.dumps("client"))
     try:
         return zenoh.open(config)
     except zenoh.ZError:
-        raise UsageError(
+        raise StackUnavailableError(
             f"no robot stack answers on {where}, or it refused our credentials (start one with `mbd robot`)"
         ) from None
 
@@ -63,4 +63,4 @@ def open_router(endpoint: str | None = None, security: Security | None = None) -
         return zenoh.open(router_config([where], security))
     except zenoh.ZError as error:
         reason = "the address is in use" if "in use" in str(error) else str(error).split(" at ")[0]
-        raise UsageError(f"cannot listen on {where}: {reason}") from None
+        raise StackUnavailableError(f"cannot listen on {where}: {reason}") from None
