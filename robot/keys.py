@@ -78,13 +78,15 @@ PROCESSES_KEY = "robot/launcher/processes"
 #: the stack's processes everything they use; every identity reads the data, the
 #: liveliness tokens and the launcher's read-only queryables; only the control
 #: identities may query the launcher's operations, the fault queryables and the
-#: repair action of the model (``<action kind="query">``: MO's encoder reset).
+#: repair action of the model (``<action kind="query">``: MO's encoder reset), and
+#: publish and serve under ``robot/supervisor/`` (events, findings, health).
 ACCESS = AccessKeys(
     stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
     data=("robot/**", "sim/**", "robot/**/@trace"),
     liveliness=("robot/alive/**",),
-    read_queries=("robot/launcher/components", "robot/launcher/status"),
+    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/supervisor/health"),
     control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders"),  # and the repair action
+    supervisor=("robot/supervisor/**",),
 )
 
 

@@ -51,7 +51,9 @@ class AccessKeys:
     ``stack``: everything the stack's own processes use; ``data``: what any
     identity may subscribe to; ``liveliness``: the tokens any identity may watch;
     ``read_queries``: the queryables any identity may query; ``control``: the
-    queryables only the control identities may query.
+    queryables only the control identities may query; ``supervisor``: where the
+    control identities may publish and serve (the supervisor's events, findings
+    and health).
     """
 
     stack: tuple[str, ...]
@@ -59,6 +61,7 @@ class AccessKeys:
     liveliness: tuple[str, ...]
     read_queries: tuple[str, ...]
     control: tuple[str, ...]
+    supervisor: tuple[str, ...] = ()
 
 
 def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
@@ -86,12 +89,20 @@ def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
         {"id": "control-out", "messages": ["reply"], "flows": ["egress"], "permission": "allow",
          "key_exprs": list(access.control)},
     ]
+    if access.supervisor:
+        rules += [
+            {"id": "serve-in", "messages": ["put", "delete", "declare_queryable", "reply"], "flows": ["ingress"],
+             "permission": "allow", "key_exprs": list(access.supervisor)},
+            {"id": "serve-out", "messages": ["query"], "flows": ["egress"], "permission": "allow",
+             "key_exprs": list(access.supervisor)},
+        ]
+    serving = ["serve-in", "serve-out"] if access.supervisor else []
     reading = ["read-in", "read-out", "alive-in", "alive-out", "ask-in", "ask-out"]
     subjects: list[dict[str, Any]] = []
     policies: list[dict[str, Any]] = []
     for subject, members, allowed in (
         ("stack", [STACK] if STACK in names else [], ["stack"]),
-        ("control", controllers, reading + ["control-in", "control-out"]),
+        ("control", controllers, reading + ["control-in", "control-out"] + serving),
         ("read", readers, reading),
     ):
         if members:

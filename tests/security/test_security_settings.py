@@ -155,9 +155,12 @@ def test_only_the_control_identities_may_query_the_control_keys(made: Path) -> N
         else:
             assert not queried & set(ACCESS.control)
             assert members[subject] == {"observer"}
-        published = {r for r in policy["rules"] if {"put", "declare_queryable"} & set(rules[r]["messages"])
-                     and "ingress" in rules[r]["flows"]}
-        assert not published or members[subject] == {"stack"}  # only the stack publishes or serves
+        published = {k for r in policy["rules"] if {"put", "declare_queryable"} & set(rules[r]["messages"])
+                     and "ingress" in rules[r]["flows"] for k in rules[r]["key_exprs"]}
+        if members[subject] & {"supervisor", "operator"}:
+            assert published == set(ACCESS.supervisor)  # the supervisor's events, findings and health only
+        elif members[subject] != {"stack"}:
+            assert not published  # readers never publish nor serve
 
 
 def test_the_access_rules_follow_the_file(tmp_path: Path) -> None:
