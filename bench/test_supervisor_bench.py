@@ -153,7 +153,7 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
     cost: dict[str, tuple[float, float]] = {}
     stack = Stack(model, endpoint=free_endpoint(), log_dir=tmp_path / "logs")
     stack.start(timeout=150)
-    session = open_client(stack.endpoint)
+    session = open_client(stack.endpoint, role="operator")
     try:
         def measure() -> None:
             for window in WINDOWS:

@@ -28,7 +28,7 @@ def test_a_hung_encoder_is_diagnosed_planned_as_an_encoder_reset_and_healthy_aft
     observed = {a: values[a] for a in HARDWARE if values.get(a) is not None}
     result = mbd.Diagnoser(MODEL).diagnose(observed)
     assert result.diagnoses == [["w"]]
-    session = open_session(connect=[stack.endpoint])
+    session = open_session(connect=[stack.endpoint], role="supervisor")
     try:
         control = ZenohProcessControl(session)
         events = []

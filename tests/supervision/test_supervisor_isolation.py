@@ -64,7 +64,7 @@ def health(session: Any) -> dict[str, Any]:
 @pytest.mark.timeout(300)
 def test_sigkill_mid_repair_then_a_new_supervisor_completes_it_once(stack: Stack, tmp_path: Path) -> None:
     events = tmp_path / "events.jsonl"
-    session = open_client(stack.endpoint)
+    session = open_client(stack.endpoint, role="operator")
     control = ZenohProcessControl(session)
     first = start_supervisor(stack, tmp_path)
     second = None
