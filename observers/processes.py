@@ -10,7 +10,7 @@ A supervisor on another host cannot see the robot's process table: with
 ``status-key`` the observer reads the counts the robot's launcher publishes
 there instead (JSON ``{"components": {"x": {"processes": n, ...}}}``), and the
 reading is unknown while no status newer than :data:`STALE_PERIODS` periods
-(at least 2 s) has come.
+(and at least :data:`STALE_SECONDS`) has come.
 """
 
 from __future__ import annotations
@@ -37,10 +37,13 @@ __all__ = [
     "default_pattern",
     "MatchingProcesses",
     "STALE_PERIODS",
+    "STALE_SECONDS",
 ]
 
-#: A published status older than this many observer periods (and 2 s) is no reading.
+#: A published status older than this many observer periods is no reading ...
 STALE_PERIODS = 4
+#: ... nor one older than this many seconds (a launcher on a loaded machine publishes late).
+STALE_SECONDS = 6.0
 
 
 def default_pattern(component: str) -> str:
@@ -220,7 +223,7 @@ class ProcessObserver(Observer):
         self.last_scan = now
         verdict: bool | None
         if self.status_key is not None:
-            fresh = self.reported is not None and now - self.reported[0] <= max(2.0, STALE_PERIODS * self.period)
+            fresh = self.reported is not None and now - self.reported[0] <= max(STALE_SECONDS, STALE_PERIODS * self.period)
             verdict = self.reported[1] == self.count if fresh and self.reported is not None else None
             return {atom: verdict for atom in self.atoms}
         self.running = self.scan()

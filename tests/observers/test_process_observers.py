@@ -171,5 +171,6 @@ def test_processes_observer_of_a_remote_stack_reads_the_launchers_published_coun
     assert observer.evaluate(clock.advance(0.5)) == {atom: False}
     observer.notify("status", status(2))
     assert observer.evaluate(clock.advance(0.5)) == {atom: True}
-    assert observer.evaluate(clock.advance(2.5)) == {atom: None}  # the launcher went quiet: stale
+    assert observer.evaluate(clock.advance(5.0)) == {atom: True}  # a late status is still a reading
+    assert observer.evaluate(clock.advance(1.5)) == {atom: None}  # the launcher went quiet: stale
     assert observer.running == []  # the local process table was never read

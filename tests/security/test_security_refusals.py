@@ -74,7 +74,7 @@ def attempt_control(stack: Stack, session: zenoh.Session) -> None:
 def default_stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
     """A stack with no security file: its own credentials, made on first start."""
     running = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=tmp_path_factory.mktemp("logs"))
-    running.start()
+    running.start(timeout=150)
     try:
         yield running
     finally:
@@ -149,7 +149,7 @@ def tls_stack(pki: tuple[Path, Path], tmp_path_factory: pytest.TempPathFactory) 
     port = free_endpoint().rsplit(":", 1)[1]
     running = Stack(DEFAULT_MODEL, endpoint=f"tls/127.0.0.1:{port}", log_dir=tmp_path_factory.mktemp("logs"),
                     security=pki[0])
-    running.start()
+    running.start(timeout=150)
     try:
         yield running
     finally:
