@@ -24,6 +24,8 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+import pytest
+
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "security"))
 
@@ -31,7 +33,7 @@ from deploy import Cycle, Hosts, Robot, Supervisor, deadlock_mo, state_env, supe
 
 from mbd.security.pki import init_security  # noqa: E402
 
-IDLE = 20.0
+IDLE = 15.0
 CYCLES = 2
 
 
@@ -61,6 +63,7 @@ def run_case(stack_on: Sequence[str], supervisor_on: Sequence[str], endpoint: st
     }
 
 
+@pytest.mark.timeout(3000)
 def test_security_cost_side_by_side(benchmark: Any, tmp_path: Path) -> None:
     reason = Hosts.cannot()
     results: dict[str, dict[str, Any]] = {}

@@ -39,7 +39,7 @@ from typing import Sequence
 import networkx as nx
 import zenoh
 
-from mbd.errors import RepairError, StackUnavailableError, UsageError
+from mbd.errors import RepairError, StackUnavailableError
 from mbd.models.model import Model
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
@@ -211,7 +211,11 @@ class Stack:
             while not self._publishing.wait(period):
                 counts = {}
                 for component in control.components():
-                    status = control.status(component)
+                    try:
+                        status = control.status(component)
+                    except Exception as error:  # one component's status never stops the others'
+                        counts[component] = {"state": "unknown", "detail": str(error)[:200]}
+                        continue
                     counts[component] = {"state": status.state, "processes": len(status.pids), "expected": status.expected}
                 publisher.put(json.dumps({"at": time.time(), "components": counts}))
         finally:

@@ -26,6 +26,7 @@ def hosts() -> Iterator[Hosts]:
         yield made
 
 
+@pytest.mark.timeout(900)
 def test_mo_deadlocked_on_host_a_is_diagnosed_and_repaired_by_the_supervisor_on_host_b(
     hosts: Hosts, tmp_path: Path
 ) -> None:
