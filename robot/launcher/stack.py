@@ -209,7 +209,7 @@ class Stack:
         publisher = session.declare_publisher(PROCESSES_KEY)
         try:
             while not self._publishing.wait(period):
-                counts = {}
+                counts: dict[str, dict[str, object]] = {}
                 for component in control.components():
                     try:
                         status = control.status(component)
