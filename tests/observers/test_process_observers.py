@@ -8,11 +8,13 @@ import re
 import pytest
 
 from mbd.errors import ModelError
+from mbd.repair.launch import command_pattern
 from observers.liveliness import HISTORY_WAIT, LivelinessObserver
-from observers.processes import ProcessObserver, default_pattern
+from mbd.testing import MockClock
+from observers.processes import ProcessObserver, launch_pattern
 from observers.resources import ResourceSample, ResourcesObserver
 
-from observer_helpers import FakeClock, declaration, robot_model
+from observer_helpers import declaration, robot_model
 
 
 class ScriptedProcesses(ProcessObserver):
@@ -25,8 +27,13 @@ class ScriptedProcesses(ProcessObserver):
         return self.script.pop(0)
 
 
-def test_default_pattern_matches_a_robot_service_command_line() -> None:
-    pattern = re.compile(default_pattern("MO"))
+def test_the_launch_command_gives_the_pattern_of_a_components_processes() -> None:
+    assert launch_pattern(robot_model(), "MO") == command_pattern(("python", "-m", "robot.services.mo"))
+    assert launch_pattern(robot_model(), "CAN") is None
+    assert re.search(command_pattern(("/bin/sleep", "30")), "sleep 30")
+    assert not re.search(command_pattern(("/bin/sleep", "30")), "sleep 300")
+    assert re.search(command_pattern(("/opt/bin/worker",)), "/usr/local/bin/worker --fast")
+    pattern = re.compile(command_pattern(("python", "-m", "robot.services.mo")))
     assert pattern.search("/usr/bin/python3 -m robot.services.mo --connect tcp/127.0.0.1:7447")
     assert pattern.search("python -m robot.services.mo")
     assert not pattern.search("python -m robot.services.motion")
@@ -34,7 +41,7 @@ def test_default_pattern_matches_a_robot_service_command_line() -> None:
 
 
 def test_processes_observer_reports_incorrect_when_a_process_is_missing() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = ScriptedProcesses(
         declaration("processes", component="BE", period_ms="500", grace_ms="0"), robot_model()
     )
@@ -50,7 +57,7 @@ def test_processes_observer_reports_incorrect_when_a_process_is_missing() -> Non
 
 
 def test_processes_observer_debounce_counts_scans_not_evaluations() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = ScriptedProcesses(
         declaration("processes", component="MO", count="1", period_ms="125", debounce="2", grace_ms="0"),
         robot_model(),
@@ -83,7 +90,7 @@ class ScriptedResources(ResourcesObserver):
 
 
 def test_resources_observer_reports_incorrect_when_a_bound_is_exceeded() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = ScriptedResources(
         declaration("resources", component="MO", cpu_percent="50", memory_mb="100", grace_ms="0"),
         robot_model(),
@@ -110,7 +117,7 @@ def test_resources_observer_needs_a_bound() -> None:
 
 
 def test_liveliness_observer_follows_tokens() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = LivelinessObserver(
         declaration("liveliness", component="MO", token="test/alive/*", grace_ms="0"), robot_model()
     )
@@ -127,7 +134,7 @@ def test_liveliness_observer_follows_tokens() -> None:
 
 
 def test_liveliness_observer_without_any_token_turns_false_after_the_history_wait() -> None:
-    clock = FakeClock()
+    clock = MockClock(100.0)
     observer = LivelinessObserver(
         declaration("liveliness", connection="MotionDelta", token="test/alive/MO", grace_ms="0"),
         robot_model(),

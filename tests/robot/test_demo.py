@@ -1,4 +1,4 @@
-"""``mbd demo`` end to end: the real stack, observers, supervisor and repair (CONTRACTS.md section 5)."""
+"""``mbd demo`` end to end: the real stack, observers, supervisor and repair (docs/contracts.md section 5)."""
 
 from __future__ import annotations
 
@@ -68,6 +68,7 @@ def test_timeline_of_a_run_is_drawn_from_what_it_recorded(tmp_path: Path) -> Non
         diagnoses=[{"at": 13.3, "diagnoses": [["MO"]], "seconds": 0.0003}],
         repairs=[{"at": 13.3, "done_at": 14.9, "stopped": ["BE", "MO"], "started": ["MO", "BE"]}],
         end=20.0,
+        software=frozenset({"correct(MotionDelta)"}),
     )
     svg = tmp_path / "run.svg"
     draw_timeline(timeline, svg, "deadlocked MO")
