@@ -91,7 +91,7 @@ def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
     ]
     if access.supervisor:
         rules += [
-            {"id": "serve-in", "messages": ["put", "delete", "declare_queryable", "reply"], "flows": ["ingress"],
+            {"id": "serve-in", "messages": ["put", "delete", "declare_queryable", "reply", "query"], "flows": ["ingress"],
              "permission": "allow", "key_exprs": list(access.supervisor)},
             {"id": "serve-out", "messages": ["query"], "flows": ["egress"], "permission": "allow",
              "key_exprs": list(access.supervisor)},
