@@ -28,6 +28,8 @@ import time
 from pathlib import Path
 from typing import IO, Sequence
 
+from mbd.repair.local_process import popen_dying_with_parent
+
 __all__ = ["RouterProcess", "RefusalFilter", "refusal", "REFUSALS_KEPT", "LOG_FILTER", "main"]
 
 #: How many refusals a stack keeps in memory (the log file keeps them all).
@@ -129,7 +131,7 @@ class RouterProcess:
         for endpoint in self.listen:
             argv += ["--listen", endpoint]
         env = {k: v for k, v in self.env.items() if k != "RUST_LOG"}
-        self.process = subprocess.Popen(
+        self.process = popen_dying_with_parent(  # the hub dies with its launcher, as every service does
             argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
             start_new_session=True,
         )
