@@ -160,7 +160,7 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
             stack.stop()
             if attempt == 2:
                 raise
-    session = open_client(stack.endpoint)
+    session = open_client(stack.endpoint, role="operator")
     try:
         def measure() -> None:
             for window in WINDOWS:

@@ -13,6 +13,7 @@ import threading
 from typing import Any, TextIO
 
 from mbd.errors import UsageError
+from mbd.security import use_security_file
 
 from observers.monitor import DEFAULT_TICK, Change, Monitor
 from observers.session import DEFAULT_ENDPOINT, make_config, open_session
@@ -41,6 +42,15 @@ def register(subparsers: Any) -> None:
         "--duration", metavar="S", type=float, default=None, help="stop after S seconds"
     )
     parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument(
+        "--process-status", metavar="KEY", default=None,
+        help="read process counts from the status published on KEY (a stack on another host:"
+        " robot/launcher/processes) instead of this host's process table",
+    )
+    parser.add_argument(
+        "--security", metavar="FILE", default=None,
+        help="security file (default $MBD_SECURITY, else the stack's own credentials)",
+    )
     parser.add_argument(
         "--tick-ms",
         metavar="MS",
@@ -81,11 +91,14 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     if args.tick_ms <= 0:
         raise UsageError(f"--tick-ms {args.tick_ms:g} must be greater than 0")
     endpoints = args.connect or [DEFAULT_ENDPOINT]
+    use_security_file(args.security)
     try:
         make_config(connect=endpoints)
-    except ValueError as bad_endpoint:
-        raise UsageError(f"--connect: {bad_endpoint}") from None
+    except UsageError as refused:
+        raise UsageError(f"--connect: {refused}") from None
     model = _load_model(args.model)
+    if args.process_status:
+        model = _with_process_status(model, args.process_status)
     monitor = Monitor(model, tick=args.tick_ms / 1000.0)
 
     def on_change(change: Change) -> None:
@@ -117,6 +130,18 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     for message in monitor.new_problems():
         on_problem(message)
     return 0 if _agrees(model, monitor.known()) else 1
+
+
+def _with_process_status(model: Any, key: str) -> Any:
+    """``model`` whose ``processes`` observers read the counts published on ``key``."""
+    import dataclasses
+
+    observers = [
+        dataclasses.replace(d, attributes={**d.attributes, "status-key": key})
+        if d.attributes.get("kind") == "processes" else d
+        for d in model.observers
+    ]
+    return dataclasses.replace(model, observers=observers)
 
 
 def _agrees(model: Any, observations: dict[str, bool]) -> bool:

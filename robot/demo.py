@@ -56,6 +56,7 @@ from mbd.supervision.events import (
     event_from_json,
     read_events,
 )
+from mbd.security import check_endpoint, resolve_security, use_security_file
 from mbd.supervision.report import build_report, handled
 from observers.session import free_port
 from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
@@ -102,6 +103,7 @@ class Demo:
         self.model_path = Path(model_path)
         self.model = load_model(self.model_path)
         self.endpoint = endpoint or f"tcp/127.0.0.1:{free_port()}"
+        check_endpoint(self.endpoint, resolve_security(), "stack", listening=True)
         self.stable = stable
         self.console = console or Console(highlight=False)
         self._tmp = tempfile.TemporaryDirectory(prefix="mbd-demo-")
@@ -173,7 +175,7 @@ class Demo:
             self.say(f"stack: {line.strip()}", "red")
 
     def _start_supervisor(self, deadline: float) -> None:
-        self.session = open_client(self.endpoint)
+        self.session = open_client(self.endpoint, role="operator")  # it injects the faults
         self._subscriber = self.session.declare_subscriber(f"{SUPERVISOR_PREFIX}/events", self._on_sample)
         command = ["supervise", str(self.model_path), "--connect", self.endpoint, "--observers", "robot-stack",
                    "--events", str(self.events_path), "--history", str(self.history_path), "--format", "json",
@@ -406,6 +408,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--events", default=None, metavar="FILE", help="keep the supervisor's event log here")
     parser.add_argument("--model", default=str(DEFAULT_MODEL), help=argparse.SUPPRESS)
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack (default: a free port)")
+    parser.add_argument("--security", metavar="FILE", default=None,
+                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
     parser.add_argument("--stable", default="auto", metavar="S|auto",
                         help="the supervisor's stable window: seconds, or auto (default; the seed used 5)")
     parser.set_defaults(handler=run)
@@ -429,6 +433,7 @@ def run(args: argparse.Namespace) -> int:
     # a loaded machine: a stack start of a minute, restarts of half a minute per service
     duration = args.duration if args.duration is not None else 150.0 + 90.0 * len(script)
     deadline = time.monotonic() + duration
+    use_security_file(args.security)
     demo = Demo(args.model, endpoint=args.endpoint, stable=stable)
     known = set(demo.model.components)
     for kind, target in script:

@@ -7,7 +7,12 @@ callee's queryable key, announced on ``<key>/@trace`` for the ``calls`` observer
 
 from __future__ import annotations
 
+from mbd.security import AccessKeys
+
 __all__ = [
+    "ACCESS",
+    "CAN_HOST_ENV",
+    "PROCESSES_KEY",
     "ENDPOINT_ENV",
     "CAN_PORT_ENV",
     "SIMULATION_ENV",
@@ -38,6 +43,8 @@ ENDPOINT_ENV = "MBD_ROBOT_ENDPOINT"
 SIMULATION_ENV = "MBD_ROBOT_SIMULATION"
 #: Environment variable naming the TCP port of the simulator's socketcand server.
 CAN_PORT_ENV = "MBD_ROBOT_CAN_PORT"
+#: Environment variable naming the host of the socketcand server (default 127.0.0.1).
+CAN_HOST_ENV = "MBD_ROBOT_CAN_HOST"
 CAN_CHANNEL = "vcan0"
 DEFAULT_CAN_PORT = 29536  # socketcand's own default port
 
@@ -72,6 +79,25 @@ SUPERVISOR_FINDINGS = "robot/supervisor/findings"
 SUPERVISOR_EVENTS = "robot/supervisor/events"
 #: The planner's plans as they start and end (JSON: problem, plan, outcome, reason, ...).
 PLANNER_PLANS = "robot/planner/plans"
+
+
+#: The launcher publishes every component's process count here (for observers on other hosts).
+PROCESSES_KEY = "robot/launcher/processes"
+
+#: Who may do what on the stack's hub (Zenoh access control, :mod:`mbd.security.zenoh_config`):
+#: the stack's processes everything they use; every identity reads the data, the
+#: liveliness tokens and the launcher's read-only queryables; only the control
+#: identities may query the launcher's operations, the fault queryables and the
+#: repair action of the model (``<action kind="query">``: MO's encoder reset), and
+#: publish and serve under ``robot/supervisor/`` (events, findings, health).
+ACCESS = AccessKeys(
+    stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
+    data=("robot/**", "sim/**", "robot/**/@trace"),
+    liveliness=("robot/alive/**",),
+    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/supervisor/health"),
+    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders"),  # and the repair action
+    supervisor=("robot/supervisor/**",),
+)
 
 
 def alive_key(component: str) -> str:

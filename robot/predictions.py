@@ -18,6 +18,7 @@ import re
 from typing import Any
 
 from mbd.models.model import Model
+from robot.keys import PROCESSES_KEY
 
 __all__ = ["stopped_connections", "predicted_observations", "observers_for_stack", "open_stack_monitor"]
 
@@ -52,11 +53,17 @@ def predicted_observations(model: Model, kind: str, component: str) -> dict[str,
     return observations
 
 
-def observers_for_stack(model: Model, endpoint: str) -> Model:
-    """A copy of ``model`` whose ``processes`` observers count only the processes of this stack."""
+def observers_for_stack(model: Model, endpoint: str, remote: bool = False) -> Model:
+    """A copy of ``model`` whose ``processes`` observers count only the processes of this stack.
+
+    With ``remote`` (the stack runs on another host) they read the counts the
+    stack's launcher publishes on :data:`robot.keys.PROCESSES_KEY` instead.
+    """
     declarations = []
     for declaration in model.observers:
-        if declaration.attributes.get("kind") == "processes" and "pattern" not in declaration.attributes:
+        if remote and declaration.attributes.get("kind") == "processes":
+            declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "status-key": PROCESSES_KEY})
+        elif declaration.attributes.get("kind") == "processes" and "pattern" not in declaration.attributes:
             module = declaration.attributes["component"].lower()
             pattern = rf"-m robot\.services\.{re.escape(module)} --endpoint {re.escape(endpoint)}( |$)"
             declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "pattern": pattern})
@@ -67,9 +74,12 @@ def observers_for_stack(model: Model, endpoint: str) -> Model:
 def open_stack_monitor(model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05) -> Any:
     """The model's observers narrowed to the stack on ``endpoint`` (the entry point
     ``robot-stack`` of ``mbd.observation_sources``), set up on ``session``."""
+    from mbd.security import is_loopback, parse_endpoint
     from observers.monitor import Monitor
     from robot.transport import stack_endpoint
 
-    monitor = Monitor(observers_for_stack(model, stack_endpoint(endpoint)), tick=tick)
+    where = stack_endpoint(endpoint)
+    remote = not is_loopback(parse_endpoint(where).host)  # another host: the launcher's counts
+    monitor = Monitor(observers_for_stack(model, where, remote=remote), tick=tick)
     monitor.setup(session)
     return monitor

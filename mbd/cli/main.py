@@ -28,7 +28,10 @@ __all__ = ["main", "build_parser", "CommandParser"]
 
 _log = logging.getLogger("mbd.cli")
 
-BUILTIN = ("mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan", "mbd.cli.supervise")
+BUILTIN = (
+    "mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan", "mbd.cli.security",
+    "mbd.cli.supervise",
+)
 
 
 class UsageExit(Exception):

@@ -17,8 +17,9 @@ the same limits, and a cycle that raises is reported on stderr and the loop goes
 
 Fault injection (``robot/<component>/@fault``, JSON ``{"kind": ...}``) exists only
 when the stack runs in simulation (``MBD_ROBOT_SIMULATION=1``, which the simulated
-stack sets); it is served by a thread of its own (queue of :data:`FAULT_QUEUE`) so
-that it answers while the work is stuck:
+stack sets), and only the control identities may query it (Zenoh access control,
+:data:`robot.keys.ACCESS`); it is served by a thread of its own (queue of
+:data:`FAULT_QUEUE`) so that it answers while the work is stuck:
 
 * ``deadlock``: a thread takes the work lock and never gives it back; the process
   lives, its liveliness token stays, its work stops (seed Section 6.5);
@@ -309,7 +310,7 @@ def run_service(factory: Callable[[zenoh.Session], Service], argv: list[str] | N
     parser = argparse.ArgumentParser()
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack's hub")
     args, _ = parser.parse_known_args(args_in)
-    session = open_client(args.endpoint)
+    session = open_client(args.endpoint, role="stack")
     try:
         service = factory(session)
         stop = lambda *_: service.stopping.set()  # noqa: E731

@@ -43,7 +43,7 @@ def shared_stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
 
 @pytest.fixture
 def session(shared_stack: Stack) -> Iterator[zenoh.Session]:
-    opened = open_session(connect=[shared_stack.endpoint])
+    opened = open_session(connect=[shared_stack.endpoint], role="supervisor")
     try:
         yield opened
     finally:
