@@ -1,25 +1,21 @@
-"""The timing diagram of a supervised run, in the manner of the seed's Figures 6.5 and 6.6.
+"""The demo's timing diagram: a shim over :mod:`mbd.supervision.timeline`.
 
-One row per observation, coloured by its value over time (software observations
-green when correct and red when not, hardware predicates blue when true, grey
-while unknown), with the injected faults, the diagnoses and the repairs marked
-on the time axis.  Drawn with matplotlib (the ``plot`` extra) from what
-:class:`robot.demo.Demo` recorded.
+:class:`Timeline` is what :class:`robot.demo.Demo` records (seconds since the run
+started); :func:`draw_timeline` turns it into supervisor events and draws them
+with :func:`mbd.supervision.timeline.draw_timeline`, so the demo's diagram and
+``mbd timeline`` of any event log are one drawing.
 """
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
-from mbd.errors import UsageError
+from mbd.supervision import timeline as _timeline
+from mbd.supervision.events import Diagnosis, Event, Finding, Observation, Repair, RepairStarted
 
-__all__ = ["Timeline", "draw_timeline"]
-
-_TRUE, _FALSE, _UNKNOWN = "#3a9a4a", "#d0342c", "#c8c8c8"
-_HW_TRUE, _HW_FALSE = "#3b6fb6", "#e8eef7"
+__all__ = ["Timeline", "draw_timeline", "timeline_events"]
 
 
 @dataclass
@@ -34,69 +30,22 @@ class Timeline:
     end: float = 0.0
 
 
-def _segments(changes: Sequence[tuple[float, bool | None]], end: float) -> list[tuple[float, float, bool | None]]:
-    out: list[tuple[float, float, bool | None]] = []
-    for (at, value), nxt in zip(changes, list(changes[1:]) + [(end, None)]):
-        if nxt[0] > at:
-            out.append((at, nxt[0] - at, value))
-    return out
+def timeline_events(timeline: Timeline) -> list[Event]:
+    """The record as supervisor events (``at``: seconds since the run started)."""
+    events: list[Event] = [Observation(at, atom=atom, value=value) for at, atom, value in timeline.changes]
+    events += [Diagnosis(d["at"], diagnoses=d["diagnoses"], seconds=d.get("seconds", 0.0)) for d in timeline.diagnoses]
+    for n, r in enumerate(timeline.repairs):
+        attempt = f"demo-{n}"
+        events.append(RepairStarted(r["at"], attempt=attempt, stop_order=tuple(r.get("stopped", ())),
+                                    start_order=tuple(r.get("started", ()))))
+        events.append(Repair(r["done_at"], attempt=attempt, outcome=str(r.get("outcome") or "repaired"),
+                             stopped=tuple(r.get("stopped", ())), started=tuple(r.get("started", ()))))
+    events += [Finding(f["at"], diagnoses=f["diagnoses"]) for f in timeline.findings]
+    return sorted(events, key=lambda e: e.at)
 
 
 def draw_timeline(timeline: Timeline, path: str | os.PathLike[str], title: str = "") -> None:
-    """Write the diagram to ``path`` (PNG, SVG or PDF by its suffix), atomically."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise UsageError("drawing a timeline needs matplotlib: pip install 'mbd[plot]'") from None
-    target = Path(path)
-    if target.suffix.lower() not in (".png", ".svg", ".pdf"):
-        raise UsageError(f"timeline {str(target)!r}: the file name must end in .png, .svg or .pdf")
-    by_atom: dict[str, list[tuple[float, bool | None]]] = {}
-    for at, atom, value in sorted(timeline.changes, key=lambda c: c[0]):
-        by_atom.setdefault(atom, []).append((at, value))
-    software = sorted(a for a in by_atom if a.startswith("correct"))
-    hardware = sorted(a for a in by_atom if not a.startswith("correct"))
-    rows = software + hardware
-    height = max(3.0, 0.28 * len(rows) + 1.6)
-    figure, axes = plt.subplots(figsize=(12, height))
-    for index, atom in enumerate(rows):
-        y = len(rows) - 1 - index
-        hw = atom in hardware
-        for start, width, value in _segments(by_atom[atom], timeline.end):
-            if value is None:
-                colour = _UNKNOWN
-            elif hw:
-                colour = _HW_TRUE if value else _HW_FALSE
-            else:
-                colour = _TRUE if value else _FALSE
-            axes.broken_barh([(start, width)], (y - 0.35, 0.7), facecolors=colour, linewidth=0)
-    axes.set_yticks(range(len(rows)))
-    axes.set_yticklabels(list(reversed(rows)), fontsize=7)
-    axes.set_xlim(0, max(timeline.end, 1.0))
-    axes.set_xlabel("seconds since the run started")
-    top = len(rows) - 0.4
-    for fault in timeline.faults:
-        axes.axvline(fault["at"], color="black", linestyle="--", linewidth=1)
-        axes.text(fault["at"], top, f" {fault['kind']} {fault['target']}", fontsize=7, va="bottom", rotation=0)
-    for diagnosis in timeline.diagnoses:
-        label = " ".join("{" + ",".join(d) + "}" for d in diagnosis["diagnoses"])
-        axes.axvline(diagnosis["at"], color="#7a3fb0", linewidth=1.2)
-        axes.text(diagnosis["at"], -0.9, f" AB: {label}", fontsize=7, color="#7a3fb0", va="top")
-    for finding in timeline.findings:
-        axes.axvline(finding["at"], color="#b07a3f", linewidth=1.2)
-    for repair in timeline.repairs:
-        axes.axvspan(repair["at"], repair["done_at"], color="#f2c94c", alpha=0.35, linewidth=0)
-    axes.set_ylim(-1.6, len(rows) + 0.6)
-    axes.set_title(title or "diagnosis and repair", fontsize=10)
-    figure.tight_layout()
-    temporary = target.with_name(f".{target.name}.tmp{target.suffix}")
-    try:
-        figure.savefig(temporary, dpi=110)
-        os.replace(temporary, target)
-    finally:
-        plt.close(figure)
-        if temporary.exists():
-            temporary.unlink()
+    """Write the diagram to ``path`` (PNG, SVG, PDF or HTML by its suffix), atomically."""
+    faults = [(float(f["at"]), f"{f['kind']} {f['target']}") for f in timeline.faults]
+    _timeline.draw_timeline(timeline_events(timeline), path, faults=faults, start=0.0,
+                            end=max(timeline.end, 1.0), title=title)

@@ -1,6 +1,7 @@
 """The ``mbd`` command (CONTRACTS.md section 4).
 
-Built-in commands: ``diagnose``, ``compile``, ``validate`` and ``repair-plan``.
+Built-in commands: ``diagnose``, ``compile``, ``validate``, ``repair-plan`` and
+``timeline``.
 Other packages add commands through the entry-point group ``mbd.commands``: an
 entry point names ``register(subparsers)``, which adds a parser and sets
 ``handler=run`` with ``run(args) -> int``.  A command whose entry point fails to
@@ -22,7 +23,8 @@ from mbd.errors import MbdError
 
 __all__ = ["main", "build_parser", "CommandParser"]
 
-BUILTIN = ("mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan")
+BUILTIN = ("mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan",
+           "mbd.cli.timeline")
 
 
 class UsageExit(Exception):
