@@ -29,6 +29,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.add_argument("--timeout", type=positive_float, default=None, metavar="S",
                         help="seconds; past it the best answer so far is reported with complete false")
     parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument("--explain", action="store_true",
+                        help="say why each component is suspected: its conflicts and what makes each one")
     parser.set_defaults(handler=run)
 
 
@@ -39,7 +41,16 @@ def run(args: argparse.Namespace) -> int:
     result = diagnoser.diagnose(
         observations, all_minimal=args.all_minimal, max_card=args.max_card, timeout=args.timeout, validated=True
     )
-    if args.format == "json":
+    if args.explain:
+        from mbd.explain import explain, render_explanation
+
+        explanation = explain(model, observations, diagnoser=diagnoser, result=result, validated=True)
+        if args.format == "json":
+            print_json(explanation.to_json())
+        else:
+            render_text(result, args.all_minimal)
+            console().print("\n".join(render_explanation(explanation)), markup=False)
+    elif args.format == "json":
         print_json(result.to_json())
     else:
         render_text(result, args.all_minimal)

@@ -13,9 +13,10 @@ Value components (adder, multiplier) are not clauses; they are kept in
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Iterator, Sequence
 
 __all__ = ["Theory", "ValueConstraint", "Clause"]
 
@@ -50,6 +51,10 @@ class Theory:
     #: The gates :func:`mbd.models.gates.encode_gate` added (component index -> gate) and
     #: the clause count they account for; circuit engines read it through ``gate_structure``.
     gate_record: tuple[dict[int, Any], int] | None = field(default=None, repr=False)
+    #: Where each clause comes from, parallel to ``clauses`` (the compiler's labels, such as
+    #: ``("output", "MO", "MotionDelta")``; ``()`` where unknown), for explanations.
+    origins: list[tuple[str, ...]] = field(default_factory=list, repr=False)
+    _origin: tuple[str, ...] = field(default=(), repr=False)
 
     # -- atoms -------------------------------------------------------------------
     def atom(self, name: str) -> int:
@@ -93,6 +98,19 @@ class Theory:
         return -self.ab[component]
 
     # -- clauses ---------------------------------------------------------------------
+    @contextmanager
+    def origin(self, *label: str) -> Iterator[None]:
+        """Label the clauses added inside the block with where they come from."""
+        previous, self._origin = self._origin, tuple(label)
+        try:
+            yield
+        finally:
+            self._origin = previous
+
+    def origin_of(self, index: int) -> tuple[str, ...]:
+        """The label of clause ``index`` (``()`` where unknown)."""
+        return self.origins[index] if len(self.origins) == len(self.clauses) else ()
+
     def add_clause(self, literals: Iterable[int]) -> None:
         """Add a clause; tautologies are dropped and duplicate literals merged."""
         seen: dict[int, None] = {}
@@ -100,6 +118,8 @@ class Theory:
             if -literal in seen:
                 return
             seen[literal] = None
+        if len(self.origins) == len(self.clauses):
+            self.origins.append(self._origin)
         self.clauses.append(tuple(seen))
 
     def add_clauses(self, clauses: Iterable[Sequence[int]]) -> None:

@@ -41,36 +41,43 @@ def compile_model(model: Model) -> Theory:
     for component in sam:
         ab = theory.ab[theory.component_index[component.name]]
         # step 1
-        theory.add_clause((ab, theory.atom(f"ok_num_processes({component.name})")))
+        with theory.origin("processes", component.name):
+            theory.add_clause((ab, theory.atom(f"ok_num_processes({component.name})")))
         # step 2
         for output in component.outputs:
             body = [-theory.atom(f"ok({e})") for e in output.inputs]
-            theory.add_clause((ab, *body, theory.atom(f"ok({output.connection})")))
+            with theory.origin("output", component.name, output.connection):
+                theory.add_clause((ab, *body, theory.atom(f"ok({output.connection})")))
     # step 3
     for connection in model.connections:
         ok = theory.atom(f"ok({connection})")
         correct = theory.atom(f"correct({connection})")
-        theory.add_clause((-correct, ok))
-        theory.add_clause((correct, -ok))
+        with theory.origin("observer", connection):
+            theory.add_clause((-correct, ok))
+            theory.add_clause((correct, -ok))
     for component in sam:
         ab = theory.ab[theory.component_index[component.name]]
         # step 4
         if component.outputs:
-            theory.add_clause((*(-theory.atom(f"correct({o.connection})") for o in component.outputs), -ab))
+            with theory.origin("exonerate", component.name):
+                theory.add_clause((*(-theory.atom(f"correct({o.connection})") for o in component.outputs), -ab))
         # step 5
         okp = theory.atom(f"ok_num_processes({component.name})")
         cp = theory.atom(f"correct_processes({component.name})")
-        theory.add_clause((-cp, okp))
-        theory.add_clause((cp, -okp))
-    for rule in model.rules:
+        with theory.origin("process-observer", component.name):
+            theory.add_clause((-cp, okp))
+            theory.add_clause((cp, -okp))
+    for number, rule in enumerate(model.rules):
         clauses = to_clauses(rule.formula, theory.atom, lambda: theory.fresh("_r"))  # type: ignore[arg-type]
         if rule.guard is not None:
             ab = theory.ab[theory.component_index[rule.guard]]
             clauses = [(ab, *c) for c in clauses]
-        theory.add_clauses(clauses)
+        with theory.origin("rule", str(number)):
+            theory.add_clauses(clauses)
     for component in model.components.values():
         if component.type in GATE_TYPES:
-            encode_gate(theory, component)
+            with theory.origin("gate", component.name):
+                encode_gate(theory, component)
         elif component.type in VALUE_TYPES:
             ports = component.ports
             theory.values.append(ValueConstraint(
