@@ -124,8 +124,9 @@
       line.appendChild(el("title", {}, m.kind + " at " + m.at.toFixed(2) + " s: " + m.label));
       svg.appendChild(line);
       if (m.kind !== "detection" && m.kind !== "recovered") {
-        svg.appendChild(el("text", {x: x(m.at) + 2, y: 11 + (lane++ % 2) * 12, fill: stroke, "class": "mark-label"},
-                           m.label));
+        var near = x(m.at) > label + plot * 0.7;
+        svg.appendChild(el("text", {x: x(m.at) + (near ? -2 : 2), y: 11 + (lane++ % 2) * 12, fill: stroke,
+                                    "text-anchor": near ? "end" : "start", "class": "mark-label"}, m.label));
       }
     });
     container.textContent = "";
