@@ -1,7 +1,7 @@
 """The ``mbd`` command (CONTRACTS.md section 4).
 
-Built-in commands: ``diagnose``, ``compile``, ``validate``, ``repair-plan`` and
-``timeline``.
+Built-in commands: ``diagnose``, ``compile``, ``validate``, ``repair-plan``,
+``supervise`` and ``timeline``.
 Other packages add commands through the entry-point group ``mbd.commands``: an
 entry point names ``register(subparsers)``, which adds a parser and sets
 ``handler=run`` with ``run(args) -> int``.  A command whose entry point fails to

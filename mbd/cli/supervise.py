@@ -84,6 +84,8 @@ def register(subparsers: Any) -> None:
                         help="Zenoh prefix of events, findings and health (default robot/supervisor)")
     parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
                         help="Zenoh prefix of the stack's launcher (default robot/launcher)")
+    parser.add_argument("--http", default=None, metavar="HOST:PORT",
+                        help="serve the live view (read-only page) on HOST:PORT; loopback only, e.g. 127.0.0.1:8080")
     parser.set_defaults(handler=run)
 
 
@@ -139,6 +141,11 @@ def run(args: argparse.Namespace) -> int:
     from mbd.supervision.remote import DEFAULT_ENDPOINT, LauncherControl, open_stack_session
     from mbd.supervision.source import load_source_factory
 
+    http = None
+    if args.http is not None:
+        from mbd.web.server import parse_http_address
+
+        http = parse_http_address(args.http)  # refused before anything starts
     model = load_model(args.model)
     history_path = _writable(args.history, "--history") if args.history else default_history(model.name)
     events_path = _writable(args.events, "--events") if args.events else None
@@ -171,11 +178,20 @@ def run(args: argparse.Namespace) -> int:
         source = factory(model, session, endpoint=endpoint, tick=args.tick)
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
+        view = None
         try:
+            if http is not None:
+                from mbd.web.server import LiveView
+
+                view = LiveView(model, log, *http)
+                view.start()
+                print(f"live view on {view.url}", file=sys.stderr, flush=True)
             run_supervisor(model, source, control, events=log,
                            history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
                            session=session, tick=args.tick, stop=stop, model_name=str(args.model))
         finally:
+            if view is not None:
+                view.close()
             source.shutdown()
             log.close()
     finally:
