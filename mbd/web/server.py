@@ -13,6 +13,8 @@ Routes, every one ``GET`` (the page only reads; any other method is refused):
   ``/static/`` (package data: no CDN, no build step);
 - ``/graph.svg``: the component graph (:mod:`mbd.web.graph`);
 - ``/api/state``: the whole state once, as JSON (:meth:`ViewState.snapshot`);
+  ``/api/state?at=T`` the state as it was at Unix time T, rebuilt from the events
+  the log holds (the page's ``/?at=T`` shows that moment, not live);
 - ``/events``: ``text/event-stream``: first a ``snapshot`` message, then one
   ``update`` message per supervisor event (the event, the components whose
   state it changed), and a comment every :data:`KEEPALIVE` seconds.
@@ -234,8 +236,25 @@ class LiveView:
         return web.Response(body=self._svg, content_type="image/svg+xml", headers=_HEADERS)
 
     async def _api_state(self, request: web.Request) -> web.Response:
-        return web.Response(text=json.dumps(self.state.snapshot(), allow_nan=False),
+        at = request.query.get("at")
+        if at is None:
+            snapshot = self.state.snapshot()
+        else:
+            try:
+                moment = float(at)
+            except ValueError:
+                raise web.HTTPBadRequest(text="at must be Unix seconds") from None
+            if moment != moment:
+                raise web.HTTPBadRequest(text="at must be Unix seconds")
+            snapshot = self.state_at(moment).snapshot()
+        return web.Response(text=json.dumps(snapshot, allow_nan=False),
                             content_type="application/json", headers=_HEADERS)
+
+    def state_at(self, moment: float) -> ViewState:
+        """The view as it was at ``moment``, rebuilt from the events the log still holds."""
+        past = ViewState(self.model, event_limit=self._event_limit)
+        past.extend(e for e in self.log.events() if e.at <= moment)
+        return past
 
     async def _events(self, request: web.Request) -> web.StreamResponse:
         if len(self._clients) >= MAX_CLIENTS:

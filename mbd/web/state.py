@@ -5,7 +5,8 @@ time (pure: no threads, no I/O) and keeps
 
 - each component's :class:`ComponentState` and since when: *suspected* once a
   detection puts it in a minimal conflict of the current observations (the
-  seed's Section 6.1: a component outside every conflict is not suspected),
+  seed's Section 6.1: a component outside every conflict is not suspected), and
+  running again if the observations agree with the model before a diagnosis,
   *diagnosed* when it is in a diagnosis, *restarting* while a repair stops and
   starts it (Section 6.4), *running* again once repaired or recovered,
   *stopped* when a repair could not start it or a safe action stopped it, and
@@ -149,6 +150,9 @@ class ViewState:
             self.observations[event.atom] = (event.value, at)
             strip = self.history.setdefault(event.atom, deque(maxlen=self.history_limit))
             strip.append((at, event.value))
+            suspects = self._in(S.SUSPECTED)
+            if suspects and self._consistent():  # the inconsistency passed without a diagnosis
+                self._set(suspects, S.RUNNING, at, changed)
         elif isinstance(event, Detection):
             suspects = self._suspects()
             self._set([n for n in suspects if self.components[n][0] is S.RUNNING], S.SUSPECTED, at, changed)
@@ -180,6 +184,12 @@ class ViewState:
     def _picture(self) -> dict[str, bool]:
         index = self.diagnoser.theory.index
         return {a: v for a, (v, _) in self.observations.items() if v is not None and a in index}
+
+    def _consistent(self) -> bool:
+        try:
+            return self.diagnoser.consistent(self._picture(), validated=True)
+        except Exception:
+            return False
 
     def _suspects(self) -> set[str]:
         """The components in some minimal conflict of the current observations."""

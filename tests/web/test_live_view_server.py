@@ -140,3 +140,20 @@ def test_mbd_supervise_refuses_a_non_loopback_address_with_one_line() -> None:
                            "--connect", "tcp/127.0.0.1:1"], capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and done.stdout == ""
     assert len(done.stderr.strip().splitlines()) == 1 and "loopback" in done.stderr
+
+
+def test_the_state_of_a_past_moment_is_rebuilt_from_the_log(view: LiveView) -> None:
+    at = time.time()
+    view.log.append(Observation(at, atom="correct(MotionDelta)", value=False))
+    view.log.append(Detection(at, observations={"correct(MotionDelta)": False}))
+    view.log.append(Diagnosis(at + 0.5, diagnoses=(("MO",),), conflicts=(("MO",),)))
+    wait = time.monotonic() + 5
+    while view.state.seq < 5 and time.monotonic() < wait:
+        time.sleep(0.02)
+    states = {}
+    for moment in (at - 1, at + 0.1, at + 1):
+        status, _, body = get(view, f"/api/state?at={moment}")
+        assert status == 200
+        states[moment] = json.loads(body)["components"]["MO"]["state"]
+    assert list(states.values()) == ["running", "suspected", "diagnosed"]
+    assert get(view, "/api/state?at=soon")[0] == 400

@@ -91,3 +91,12 @@ def test_events_name_the_components_they_are_about_for_the_filter() -> None:
     assert message["event"]["components_named"] == ["BE", "MO"]
     message = view.apply(RepairStarted(T0 + 2, attempt="a", stop_order=("BE", "MO"), start_order=("MO", "BE")))
     assert message["event"]["components_named"] == ["BE", "MO"]
+
+
+def test_a_passing_inconsistency_clears_the_suspects_without_a_diagnosis() -> None:
+    view = robot_view()
+    view.apply(Observation(T0 + 1, atom="correct(MotionDelta)", value=False))
+    view.apply(Detection(T0 + 1, observations={"correct(MotionDelta)": False}))
+    assert view.state_of("MO") is ComponentState.SUSPECTED
+    message = view.apply(Observation(T0 + 1.5, atom="correct(MotionDelta)", value=True))
+    assert message["components"] == {"MO": {"state": "running", "since": T0 + 1.5}}

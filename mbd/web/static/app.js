@@ -5,6 +5,7 @@
 (function () {
   "use strict";
   var WINDOW = 300;  // seconds of history in the strips and the timing diagram
+  var asOf = parseFloat(new URLSearchParams(window.location.search).get("at"));  // ?at=UNIX: a past moment
   var state = {components: {}, observations: {}, events: [], limits: {events: 500, history: 120}};
   var filter = document.getElementById("filter");
   var showObservations = document.getElementById("show-observations");
@@ -12,7 +13,7 @@
   window.mbdStateLog = [];
   window.mbdEventsSeen = [];
 
-  function now() { return Date.now() / 1000; }
+  function now() { return isFinite(asOf) ? asOf : Date.now() / 1000; }
 
   function clock(at) {
     var d = new Date(at * 1000);
@@ -225,5 +226,12 @@
     renderObservations();
     renderTimeline();
   }, 1000);
-  loadGraph().then(connect);
+  function lookBack() {  // the view as it was at asOf, from the supervisor's log; no stream
+    var status = document.getElementById("status");
+    status.textContent = "as of " + clock(asOf) + " (not live)";
+    status.className = "status past";
+    return fetch("/api/state?at=" + encodeURIComponent(asOf)).then(function (r) { return r.json(); })
+      .then(function (snap) { onSnapshot({data: JSON.stringify(snap)}); });
+  }
+  loadGraph().then(isFinite(asOf) ? lookBack : connect);
 })();
