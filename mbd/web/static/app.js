@@ -173,6 +173,7 @@
     state.observations = snap.observations;
     state.events = snap.events;
     state.limits = snap.limits;
+    window.mbdSeq = snap.seq;
     document.getElementById("model").textContent = snap.model;
     paintComponents(Object.keys(state.components));
     renderObservations();
@@ -183,6 +184,7 @@
 
   function onUpdate(message) {
     var update = JSON.parse(message.data), e = update.event;
+    window.mbdSeq = e.seq;
     window.mbdEventsSeen.push({kind: e.kind, at: e.at, seen: now(), seq: e.seq});
     if (window.mbdEventsSeen.length > state.limits.events) { window.mbdEventsSeen.shift(); }
     state.events.push(e);
