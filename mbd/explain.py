@@ -90,13 +90,14 @@ class Explanation:
     conflicts: tuple[ConflictExplanation, ...]
     suspects: Mapping[str, tuple[int, ...]] = field(default_factory=dict)
 
-    def to_json(self) -> dict[str, Any]:
-        data = self.result.to_json()
+    def to_json(self, max_diagnoses: int | None = None) -> dict[str, Any]:
+        """The contract's object (``max_diagnoses`` as there) with ``explanation`` added."""
+        data = self.result.to_json(max_diagnoses)
+        listed = data["diagnoses"]
         data["explanation"] = {
             "conflicts": [c.to_json() for c in self.conflicts],
             "components": {
-                name: {"conflicts": list(indices),
-                       "diagnoses": [d for d in self.result.diagnoses if name in d]}
+                name: {"conflicts": list(indices), "diagnoses": [d for d in listed if name in d]}
                 for name, indices in self.suspects.items()
             },
         }
@@ -430,7 +431,8 @@ def explain(
         result = diagnoser.diagnose(obs, validated=True, **options)
     conflicts = tuple(explain_conflict(diagnoser, c, obs, model) for c in result.conflicts)
     suspects: dict[str, tuple[int, ...]] = {}
-    for name in sorted({c for d in result.diagnoses for c in d}):
+    members = {name for group in result.groups for choice in group for name in choice}
+    for name in sorted(members):
         suspects[name] = tuple(i for i, c in enumerate(conflicts) if name in c.components)
     return Explanation(result, conflicts, suspects)
 

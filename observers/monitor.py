@@ -14,6 +14,7 @@ yields them.  The monitor never diagnoses: the supervisor does, from
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from dataclasses import dataclass
@@ -25,7 +26,9 @@ from mbd.models.model import Declaration, Model
 from observers.observer import Clock, Observer
 from observers.registry import Registry, load_registry
 
-__all__ = ["Change", "Monitor", "build_observers", "conjunction", "DEFAULT_TICK"]
+__all__ = ["Change", "Monitor", "build_observers", "validate_observers", "conjunction", "DEFAULT_TICK"]
+
+_log = logging.getLogger(__name__)
 
 #: Seconds between two evaluations when the caller does not choose.
 DEFAULT_TICK = 0.01
@@ -99,6 +102,18 @@ def build_observers(
                 f" {type(problem).__name__}: {problem}: disabled"
             )
     return observers, problems
+
+
+def validate_observers(model: Model) -> None:
+    """Check every ``<observer>`` declaration of ``model`` (the ``mbd validate`` hook).
+
+    Registered in the entry-point group ``mbd.validators``.  Each observer is
+    configured, never set up: a bad declaration raises :class:`ModelError` at its
+    file and line; a kind whose plugin is broken is logged as a warning.
+    """
+    _observers, problems = build_observers(model)
+    for problem in problems:
+        _log.warning("%s", problem)
 
 
 class Monitor:
@@ -178,10 +193,9 @@ class Monitor:
         reason = f"{type(problem).__name__}: {problem}"
         self.disabled[observer.name] = reason
         self.disabled_set.add(observer)
-        self.problems.append(
-            f"{_where(observer.declaration)}: observer {observer.name} raised during {stage}:"
-            f" {reason}: disabled"
-        )
+        message = f"{_where(observer.declaration)}: observer {observer.name} raised during {stage}: {reason}: disabled"
+        self.problems.append(message)
+        _log.info("%s", message)
         if observer in self.active:
             self.active.remove(observer)
         try:
@@ -203,9 +217,10 @@ class Monitor:
     def step(self, now: float | None = None) -> list[Change]:
         """Evaluate the active observers at ``now`` and return the changes.
 
-        With :attr:`lazy`, an observer with an empty inbox is evaluated only once
-        the clock reaches its ``wake_at`` (what it reported cannot have changed
-        before), and only the atoms of observers whose values changed are merged
+        With :attr:`lazy`, an observer with an empty inbox, or whose queued events
+        cannot change what it reports (:meth:`~observers.observer.Observer.events_matter`),
+        is evaluated only once the clock reaches its ``wake_at`` (what it reported
+        cannot have changed before), and only the atoms of observers whose values changed are merged
         again.
         """
         if now is None:
@@ -215,7 +230,7 @@ class Monitor:
         lazy = self.lazy
         dirty: set[str] = set()
         for observer in self.active:
-            if lazy and not observer.inbox and now < observer.wake_at:
+            if lazy and now < observer.wake_at and (not observer.inbox or not observer.events_matter()):
                 continue  # nothing can have changed since its last evaluation
             before = observer.values
             try:

@@ -106,11 +106,19 @@ class ProcessTable:
 
     @staticmethod
     def alive(pid: int) -> bool:
-        """The process exists and is not a zombie."""
+        """The process exists and is not a zombie (``/proc/PID/stat`` where there is one)."""
         try:
-            return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
-        except (psutil.NoSuchProcess, psutil.AccessDenied):
+            with open(f"/proc/{pid}/stat", "rb") as handle:
+                stat = handle.read()
+        except FileNotFoundError:
             return False
+        except OSError:
+            try:
+                return bool(psutil.Process(pid).status() != psutil.STATUS_ZOMBIE)
+            except (psutil.NoSuchProcess, psutil.AccessDenied):
+                return False
+        close = stat.rfind(b")")
+        return stat[close + 2 : close + 3] not in (b"Z", b"X", b"")
 
 
 #: The table every process and resources observer shares.
@@ -127,13 +135,27 @@ class MatchingProcesses:
         except re.error as problem:
             raise observer.error(f"pattern={source!r} is not a regular expression: {problem}") from None
         self.match = observer.choice("match", ("cmdline", "name"))
+        # pid -> (the command line or name matched, whether it matched): a process's
+        # command line does not change once read, so each is matched once
+        self._matched: dict[int, tuple[str, bool]] = {}
 
     def pids(self, table: ProcessTable = PROCESS_TABLE) -> list[int]:
         search = self.pattern.search
-        if self.match == "name":
-            found = [p.pid for p in table.snapshot() if search(p.name)]
-        else:
-            found = [p.pid for p in table.snapshot() if search(p.cmdline)]
+        by_name = self.match == "name"
+        matched = self._matched
+        snapshot = table.snapshot()
+        if len(matched) > 2 * len(snapshot) + 64:
+            live = {info.pid for info in snapshot}
+            for pid in [p for p in matched if p not in live]:
+                del matched[pid]
+        found = []
+        for info in snapshot:
+            text = info.name if by_name else info.cmdline
+            cached = matched.get(info.pid)
+            if cached is None or cached[0] is not text:
+                cached = matched[info.pid] = (text, search(text) is not None)
+            if cached[1]:
+                found.append(info.pid)
         return [pid for pid in found if table.alive(pid)]
 
 

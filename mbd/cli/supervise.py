@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
     from mbd.repair.planner import start_order
     from mbd.supervision.events import EventLog
     from mbd.supervision.loop import run_supervisor
-    from mbd.supervision.remote import DEFAULT_ENDPOINT, LauncherControl, open_stack_session
+    from mbd.supervision.remote import DEFAULT_ENDPOINT, connect_launcher, open_stack_session
     from mbd.supervision.source import load_source_factory
 
     http = None
@@ -153,6 +153,11 @@ def run(args: argparse.Namespace) -> int:
     specs = parse_launch_specs(model) if args.launch else []
     if args.launch and not specs:
         raise UsageError("--launch: the model has no <launch> elements", args.model)
+    if not args.history:
+        try:
+            history_path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise UsageError(f"cannot create {history_path.parent}: {error.strerror}") from None
     history = RepairHistory(history_path)
     endpoint = args.connect
     if endpoint is None and not args.launch:
@@ -172,9 +177,7 @@ def run(args: argparse.Namespace) -> int:
                 local.start(name)
                 local.wait_ready(name, local.spec(name).ready_timeout)
         else:
-            remote = LauncherControl(session, prefix=args.launcher)
-            remote.check()
-            control = remote
+            control = connect_launcher(session, prefix=args.launcher)
         source = factory(model, session, endpoint=endpoint, tick=args.tick)
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
