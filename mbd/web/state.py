@@ -154,8 +154,8 @@ class ViewState:
             if suspects and self._consistent():  # the inconsistency passed without a diagnosis
                 self._set(suspects, S.RUNNING, at, changed)
         elif isinstance(event, Detection):
-            suspects = self._suspects()
-            self._set([n for n in suspects if self.components[n][0] is S.RUNNING], S.SUSPECTED, at, changed)
+            conflicted = self._suspects()
+            self._set([n for n in conflicted if self.components[n][0] is S.RUNNING], S.SUSPECTED, at, changed)
         elif isinstance(event, Diagnosis):
             members = {c for d in event.diagnoses for c in d}
             self._set([n for n in self._in(S.SUSPECTED) if n not in members], S.RUNNING, at, changed)
