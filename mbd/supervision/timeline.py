@@ -42,7 +42,8 @@ from mbd.supervision.events import (
     RepairStarted,
 )
 
-__all__ = ["Segment", "Row", "Mark", "Span", "TimelineData", "timeline_data", "draw_timeline", "SUFFIXES"]
+__all__ = ["Segment", "Row", "Mark", "Span", "TimelineData", "timeline_data", "draw_timeline", "timeline_html",
+           "static_text", "SUFFIXES", "MARK_COLOURS"]
 
 #: The kinds of file :func:`draw_timeline` writes, by suffix.
 SUFFIXES = (".png", ".svg", ".pdf", ".html")
