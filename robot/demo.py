@@ -1,6 +1,6 @@
 """``mbd demo``: the simulated robot, a separate supervisor process and a scripted run of faults.
 
-CONTRACTS.md section 5.  The run is three things, as on a robot: the stack
+docs/contracts.md section 5.  The run is three things, as on a robot: the stack
 (``mbd robot``: the launcher holds the Zenoh router, the simulator, the CAN bus over
 socketcand and every service as its own process), the supervisor daemon
 (``mbd supervise``, in its own process, a client of the stack's router: killing
@@ -42,6 +42,8 @@ import psutil
 from rich.console import Console
 
 from mbd.errors import StackUnavailableError, UsageError
+from mbd.health import software_observations
+from mbd.models.compiler import compile_model
 from mbd.models.reader import load_model
 from mbd.repair.history import atomic_write_text
 from mbd.supervision.events import (
@@ -361,7 +363,7 @@ class Demo:
         end = max([e.at - start for e in events], default=self.now())
         return Timeline(changes=changes, faults=data.get("faults") or ([data["fault"]] if data["fault"] else []),
                         diagnoses=data["diagnoses"], repairs=data["repairs"], findings=data.get("findings", []),
-                        end=end)
+                        end=end, software=software_observations(compile_model(self.model)))
 
 
 def register(subparsers: Any) -> None:

@@ -28,6 +28,9 @@ class Timeline:
     repairs: list[dict[str, Any]] = field(default_factory=list)
     findings: list[dict[str, Any]] = field(default_factory=list)
     end: float = 0.0
+    #: The software observations (:func:`mbd.health.software_observations`); every other
+    #: atom is drawn as a hardware predicate.
+    software: frozenset[str] = frozenset()
 
 
 def timeline_events(timeline: Timeline) -> list[Event]:
@@ -48,4 +51,4 @@ def draw_timeline(timeline: Timeline, path: str | os.PathLike[str], title: str =
     """Write the diagram to ``path`` (PNG, SVG, PDF or HTML by its suffix), atomically."""
     faults = [(float(f["at"]), f"{f['kind']} {f['target']}") for f in timeline.faults]
     _timeline.draw_timeline(timeline_events(timeline), path, faults=faults, start=0.0,
-                            end=max(timeline.end, 1.0), title=title)
+                            end=max(timeline.end, 1.0), title=title, software=timeline.software or None)

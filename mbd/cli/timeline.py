@@ -40,6 +40,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                         help="the diagram: .png, .svg, .pdf (matplotlib) or .html (self-contained)")
     parser.add_argument("--fault", action="append", type=parse_mark, default=[], metavar="SECONDS:LABEL",
                         help="mark an injected fault, in seconds since the first event (repeatable)")
+    parser.add_argument("--model", default=None, metavar="MODEL",
+                        help="the run's model: its software observations are drawn as such (default: correct(...) atoms)")
     parser.add_argument("--title", default="", help="the diagram's title (default: the event file's name)")
     parser.set_defaults(handler=run)
 
@@ -55,5 +57,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("no events to draw", args.events)
     start = min(e.at for e in events)
     faults = [(start + seconds, label) for seconds, label in args.fault]
-    draw_timeline(events, output, faults=faults, start=start, title=args.title or Path(args.events).name)
+    software = None
+    if args.model is not None:
+        from mbd.health import software_observations
+        from mbd.models.compiler import compile_model
+        from mbd.models.reader import load_model
+
+        software = software_observations(compile_model(load_model(args.model)))
+    draw_timeline(events, output, faults=faults, start=start, title=args.title or Path(args.events).name,
+                  software=software)
     return 0

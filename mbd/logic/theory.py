@@ -55,6 +55,10 @@ class Theory:
     #: ``("output", "MO", "MotionDelta")``; ``()`` where unknown), for explanations.
     origins: list[tuple[str, ...]] = field(default_factory=list, repr=False)
     _origin: tuple[str, ...] = field(default=(), repr=False)
+    #: Atom name -> kind of the software observations the compiler declared:
+    #: ``"connection"`` for ``correct(e)``, ``"processes"`` for ``correct_processes(x)``
+    #: (read through :mod:`mbd.health`).
+    observation_kinds: dict[str, str] = field(default_factory=dict)
 
     # -- atoms -------------------------------------------------------------------
     def atom(self, name: str) -> int:

@@ -25,7 +25,7 @@ import os
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Collection, Sequence
 
 from mbd.errors import UsageError
 from mbd.supervision.events import (
@@ -134,12 +134,14 @@ def timeline_data(
     start: float | None = None,
     end: float | None = None,
     title: str = "",
+    software: Collection[str] | None = None,
 ) -> TimelineData:
     """Rows, marks and spans of the events and faults (times as the events', Unix seconds).
 
     ``start`` is time zero (default: the earliest event or fault); ``end`` the right
     edge (default: the latest).  Events before ``start`` still set the value an
-    atom has at ``start``.
+    atom has at ``start``.  ``software`` names the software observations (from
+    :func:`mbd.health.software_observations`); without it, the ``correct...`` atoms.
     """
     times = [e.at for e in events] + [at for at, _ in faults]
     if not times:
@@ -190,10 +192,11 @@ def timeline_data(
     width = rel(right)
     for first, label in list(open_repairs.values()) + ([planned] if planned is not None else []):
         spans.append(Span(first, max(width, first), label, ""))
-    software = sorted(a for a in by_atom if a.startswith("correct"))
-    hardware = sorted(a for a in by_atom if not a.startswith("correct"))
+    is_software = (lambda a: a in software) if software is not None else (lambda a: a.startswith("correct"))
+    software_rows = sorted(a for a in by_atom if is_software(a))
+    hardware = sorted(a for a in by_atom if not is_software(a))
     rows = []
-    for atom in software + hardware:
+    for atom in software_rows + hardware:
         changes = sorted(by_atom[atom], key=lambda c: c[0])
         rows.append(Row(atom, atom in hardware, _segments(changes, width)))
     marks.sort(key=lambda m: m.at)
@@ -208,18 +211,20 @@ def draw_timeline(
     start: float | None = None,
     end: float | None = None,
     title: str = "",
+    software: Collection[str] | None = None,
 ) -> None:
     """Write the diagram of ``events`` to ``path``, atomically.
 
     The kind is the suffix: ``.png``, ``.svg``, ``.pdf`` (matplotlib) or ``.html``
     (a self-contained page).  ``faults`` are ``(Unix seconds, label)`` pairs,
-    ``start`` is time zero (default: the first event), ``end`` the right edge.
+    ``start`` is time zero (default: the first event), ``end`` the right edge,
+    ``software`` the software observations (default: the ``correct...`` atoms).
     """
     target = Path(path)
     suffix = target.suffix.lower()
     if suffix not in SUFFIXES:
         raise UsageError(f"timeline {str(target)!r}: the file name must end in {', '.join(SUFFIXES)}")
-    data = timeline_data(events, faults=faults, start=start, end=end, title=title)
+    data = timeline_data(events, faults=faults, start=start, end=end, title=title, software=software)
     temporary = target.with_name(f".{target.name}.tmp{target.suffix}")
     try:
         if suffix == ".html":
