@@ -36,6 +36,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.add_argument("--max-diagnoses", type=non_negative_int, default=None, metavar="N",
                         help="list at most N diagnoses (the size and groups still cover all)")
     parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument("--explain", action="store_true",
+                        help="say why each component is suspected: its conflicts and what makes each one")
     parser.set_defaults(handler=run)
 
 
@@ -47,7 +49,16 @@ def run(args: argparse.Namespace) -> int:
         observations, all_minimal=args.all_minimal, max_card=args.max_card, timeout=args.timeout,
         max_nodes=args.max_nodes, validated=True,
     )
-    if args.format == "json":
+    if args.explain:
+        from mbd.explain import explain, render_explanation
+
+        explanation = explain(model, observations, diagnoser=diagnoser, result=result, validated=True)
+        if args.format == "json":
+            print_json(explanation.to_json(args.max_diagnoses))
+        else:
+            render_text(result, args.all_minimal, args.max_diagnoses)
+            console().print("\n".join(render_explanation(explanation)), markup=False)
+    elif args.format == "json":
         print_json(result.to_json(args.max_diagnoses))
     else:
         render_text(result, args.all_minimal, args.max_diagnoses)

@@ -1,6 +1,7 @@
 """The ``mbd`` command (docs/contracts.md section 4).
 
-Built-in commands: ``diagnose``, ``compile``, ``validate`` and ``repair-plan``.
+Built-in commands: ``diagnose``, ``compile``, ``validate``, ``repair-plan``,
+``supervise`` and ``timeline``.
 Other packages add commands through the entry-point group ``mbd.commands``: an
 entry point names ``register(subparsers)``, which adds a parser and sets
 ``handler=run`` with ``run(args) -> int``.  A command whose entry point fails to
@@ -30,7 +31,7 @@ _log = logging.getLogger("mbd.cli")
 
 BUILTIN = (
     "mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan", "mbd.cli.security",
-    "mbd.cli.supervise",
+    "mbd.cli.supervise", "mbd.cli.timeline",
 )
 
 
