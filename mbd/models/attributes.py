@@ -116,14 +116,19 @@ class Attributes:
         return value
 
     def integer(self, name: str, default: int | None = None, minimum: int | None = None) -> int:
-        """A whole number in decimal, else ``default``; required when ``default`` is None."""
+        """A whole number in decimal (or hexadecimal with ``0x``, as CAN identifiers are
+        written), else ``default``; required when ``default`` is None."""
         raw = self.optional(name)
         if raw is None:
             if default is not None:
                 return default
             raise self.error(f"{self.what} needs the attribute {name!r}")
         body = raw[1:] if raw[:1] in "+-" else raw
-        value = int(raw) if body.isascii() and body.isdigit() and len(body) <= 18 else None
+        value: int | None = None
+        if body.isascii() and body.isdigit() and len(body) <= 18:
+            value = int(raw)
+        elif body[:2].lower() == "0x" and 0 < len(body) - 2 <= 16 and all(c in "0123456789abcdefABCDEF" for c in body[2:]):
+            value = int(raw, 16)
         if value is None or (minimum is not None and value < minimum):
             least = f" of at least {minimum}" if minimum is not None else ""
             raise self.error(f"{name} must be a whole number{least}, not {quoted(raw)}")

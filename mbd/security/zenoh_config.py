@@ -93,7 +93,9 @@ def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
         rules += [
             {"id": "serve-in", "messages": ["put", "delete", "declare_queryable", "reply", "query"], "flows": ["ingress"],
              "permission": "allow", "key_exprs": list(access.supervisor)},
-            {"id": "serve-out", "messages": ["query"], "flows": ["egress"], "permission": "allow",
+            # the subscribers' declarations reach the publisher: a declared Zenoh publisher
+            # sends only where it knows of a matching subscriber
+            {"id": "serve-out", "messages": ["query", "declare_subscriber"], "flows": ["egress"], "permission": "allow",
              "key_exprs": list(access.supervisor)},
         ]
     serving = ["serve-in", "serve-out"] if access.supervisor else []

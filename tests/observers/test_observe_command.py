@@ -56,7 +56,10 @@ def test_observe_a_missing_model_or_a_non_loopback_endpoint_exits_2(tmp_path: Pa
     model.write_text(MODEL.format(observers=""))
     remote = mbd("observe", str(model), "--connect", "tcp/10.0.0.1:7447", "--duration", "0")
     assert remote.returncode == 2
-    assert remote.stderr.strip() == "--connect: endpoint 'tcp/10.0.0.1:7447' is not on loopback"
+    assert remote.stderr.strip() == (
+        "--connect: endpoint tcp/10.0.0.1:7447 is not on loopback and plain tcp/ is refused there: "
+        "use tls/ with a security file (mbd security init DIR)"
+    )
 
 
 def test_observe_text_lines_name_time_atom_and_value() -> None:

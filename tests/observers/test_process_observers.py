@@ -157,7 +157,7 @@ def test_liveliness_observer_needs_exactly_one_of_component_and_connection() -> 
 
 
 def test_processes_observer_of_a_remote_stack_reads_the_launchers_published_counts() -> None:
-    clock = FakeClock()
+    clock = MockClock()
     observer = ProcessObserver(
         declaration("processes", component="BE", period_ms="500", grace_ms="0", status_key="robot/launcher/processes"),
         robot_model(),

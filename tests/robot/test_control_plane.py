@@ -42,6 +42,16 @@ def shared_stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
 
 
 @pytest.fixture
+def stack_session(shared_stack: Stack) -> Iterator[zenoh.Session]:
+    """The stack's own identity: the one that may call the services' methods."""
+    opened = open_session(connect=[shared_stack.endpoint], role="stack")
+    try:
+        yield opened
+    finally:
+        opened.close()  # type: ignore[no-untyped-call]
+
+
+@pytest.fixture
 def session(shared_stack: Stack) -> Iterator[zenoh.Session]:
     opened = open_session(connect=[shared_stack.endpoint], role="supervisor")
     try:
@@ -90,7 +100,10 @@ def test_a_hundred_thousand_brackets_to_launcher_status_are_refused_and_the_laun
     assert remote.wait_ready("MO", 1.0) is True
 
 
-def test_an_empty_list_to_motion_drive_is_refused_and_mo_keeps_running(shared_stack: Stack, session: zenoh.Session) -> None:
+def test_an_empty_list_to_motion_drive_is_refused_and_mo_keeps_running(
+    shared_stack: Stack, stack_session: zenoh.Session
+) -> None:
+    session = stack_session
     before = pids(shared_stack, "MO")
     assert_refused(raw(session, CALL_KEYS["DriveCommand"], b"[]"), "JSON object")
     assert_refused(raw(session, CALL_KEYS["DriveCommand"], b'{"vx": "fast"}'), "must be a number")
@@ -130,10 +143,12 @@ def test_an_empty_list_to_ki_fault_hook_is_refused_and_the_fault_thread_answers_
         inject("spawn", "KI", session=session, count=10_000)
 
 
-def test_oversized_payloads_are_refused_on_every_side(shared_stack: Stack, session: zenoh.Session) -> None:
+def test_oversized_payloads_are_refused_on_every_side(
+    shared_stack: Stack, session: zenoh.Session, stack_session: zenoh.Session
+) -> None:
     big = b'{"component": "' + b"x" * (MAX_REQUEST_BYTES + 1) + b'"}'
     assert_refused(raw(session, "robot/launcher/status", big), "bytes")
-    assert_refused(raw(session, CALL_KEYS["Kick"], big), "over the limit")
+    assert_refused(raw(stack_session, CALL_KEYS["Kick"], big), "over the limit")
     with pytest.raises(BadRequest, match="over the limit"):
         call(session, "robot/launcher/status", {"component": "x" * MAX_REQUEST_BYTES}, 3.0)
 

@@ -26,7 +26,7 @@ class Listener:
     """The simulator's ground truth and the planner's plans, as they come."""
 
     def __init__(self, endpoint: str) -> None:
-        self.session = open_session(connect=[endpoint])
+        self.session = open_session(connect=[endpoint], role="supervisor")
         self.lock = threading.Lock()
         self.truth: list[tuple[float, dict[str, Any]]] = []
         self.plans: list[tuple[float, dict[str, Any]]] = []

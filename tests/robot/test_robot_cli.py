@@ -21,7 +21,7 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["robot", "--endpoint", "udp/127.0.0.1:7447", "--duration", "1"], "is not a tcp/ endpoint"),
+        (["robot", "--endpoint", "udp/127.0.0.1:7447", "--duration", "1"], "is not one of tcp/HOST:PORT"),
         (["robot", "--duration", "0"], "--duration must be positive"),
         (["robot", "--model", "/no/such/model.xml"], "/no/such/model.xml"),
     ],

@@ -170,7 +170,7 @@ def test_resetting_the_encoder_circuit_over_can_repairs_a_hung_encoder(stack: St
     inject("encoder-hang", "w", endpoint=stack.endpoint)
     values = watch.wait_for(lambda v: v.get("obs_wheels(w)") is False and v.get("obs_move(v)") is True, timeout=8.0)
     assert values.get("obs_wheels(w)") is False
-    session = open_session(connect=[stack.endpoint])
+    session = open_session(connect=[stack.endpoint], role="supervisor")
     try:
         replies = list(session.get(CALL_KEYS["ResetEncoders"], payload=b"{}", timeout=3.0))
         assert replies and replies[0].ok is not None
