@@ -45,7 +45,7 @@ def wait_for(check: Callable[[], Any], seconds: float, what: str) -> Any:
 
 
 def start_supervisor(stack: Stack, tmp_path: Path) -> subprocess.Popen[str]:
-    env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state")}
+    env = dict(os.environ)  # the same state folder as the stack: its credentials
     return subprocess.Popen(
         [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,
          "--observers", "robot-stack", "--events", str(tmp_path / "events.jsonl"),
