@@ -36,7 +36,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 import psutil
 from rich.console import Console
@@ -46,6 +46,7 @@ from mbd.health import software_observations
 from mbd.models.compiler import compile_model
 from mbd.models.reader import load_model
 from mbd.repair.history import atomic_write_text
+from mbd.repair.local_process import popen_dying_with_parent
 from mbd.supervision.events import (
     Event,
     EventKind,
@@ -154,12 +155,13 @@ class Demo:
     def _start_stack(self, timeout: float) -> None:
         self.say(f"starting the robot stack from {self.model_path.name} on {self.endpoint}")
         self._stack_lines = queue.SimpleQueue()
-        self.stack = subprocess.Popen(
+        # the demo owns the stack and the supervisor: they die with it, even when it is SIGKILLed
+        self.stack = cast("subprocess.Popen[str]", popen_dying_with_parent(
             _mbd("robot", "--endpoint", self.endpoint, "--model", str(self.model_path),
                  "--start-timeout", f"{max(10.0, timeout - 5.0):g}"),
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             start_new_session=True,
-        )
+        ))
         threading.Thread(target=self._read_stack, args=(self.stack, self._stack_lines), daemon=True).start()
         deadline = time.monotonic() + timeout
         while True:
@@ -181,8 +183,8 @@ class Demo:
                    "--events", str(self.events_path), "--history", str(self.history_path), "--format", "json",
                    "--stable", "auto" if self.stable is None else f"{self.stable:g}"]
         self.say("starting the supervisor: mbd " + " ".join(command[:2]) + " ...")
-        self.supervisor = subprocess.Popen(_mbd(*command), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                           stderr=subprocess.PIPE, start_new_session=True)
+        self.supervisor = popen_dying_with_parent(_mbd(*command), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                                  stderr=subprocess.PIPE, start_new_session=True)
         if not self.pump(min(30.0, max(1.0, deadline - time.monotonic())), lambda: bool(self._kinds(EventKind.STARTED))):
             detail = ""
             if self.supervisor.poll() is not None and self.supervisor.stderr is not None:
