@@ -373,7 +373,7 @@ class LocalProcessControl:
 
     def _end_leftovers(self) -> None:
         """SIGKILL the process groups the pid files of a dead controller name (started no earlier
-        than the leader they recorded, so a reused pid is not mistaken for them)."""
+        than the group leader they recorded, so a reused pid is not mistaken for them)."""
         assert self._state_dir is not None
         for path in self._state_dir.glob("*.pid"):
             try:
