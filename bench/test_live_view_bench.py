@@ -45,7 +45,7 @@ def daemon(tmp_path_factory: Any) -> Iterator[tuple[psutil.Process, str]]:
     stack = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=folder / "logs")
     stack.start(timeout=120)
     port = _port()
-    env = {**os.environ, "XDG_STATE_HOME": str(folder / "state")}
+    env = dict(os.environ)  # the same state folder as the stack: its credentials
     process = subprocess.Popen(
         [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--observers", "robot-stack",
          "--connect", stack.endpoint, "--events", str(folder / "events.jsonl"), "--http", f"127.0.0.1:{port}"],

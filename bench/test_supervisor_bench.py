@@ -89,7 +89,7 @@ class Supervisor:
 
     def __init__(self, model: Path, stack: Stack, folder: Path, stable: str) -> None:
         self.events = folder / f"events-{stable}.jsonl"
-        env = {**os.environ, "XDG_STATE_HOME": str(folder / "state")}
+        env = dict(os.environ)  # the same state folder as the stack: its credentials
         self.process = subprocess.Popen(
             [sys.executable, "-m", "mbd", "supervise", str(model), "--connect", stack.endpoint,
              "--observers", "robot-stack", "--events", str(self.events), "--history",

@@ -60,7 +60,7 @@ class Daemon:
     def __init__(self, model: str | Path, endpoint: str, folder: Path, port: int, *extra: str) -> None:
         self.events = folder / "events.jsonl"
         self.port = port
-        env = {**os.environ, "XDG_STATE_HOME": str(folder / "state"), "PYTHONUNBUFFERED": "1"}
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}  # the same state folder as the stack: its credentials
         command = [sys.executable, "-m", "mbd", "supervise", str(model), "--observers", "robot-stack",
                    "--connect", endpoint, "--events", str(self.events), "--history", str(folder / "history.json"),
                    "--http", f"127.0.0.1:{port}", *extra]
