@@ -189,39 +189,30 @@ def test_restart_one_process_through_the_zenoh_control(benchmark, zenoh_launcher
                 raise
             time.sleep(0.1)
     remote.start("A")
+    benchmark.pedantic(_restart, args=(remote,), rounds=10, iterations=1)
 
-    def restart() -> None:
-        remote.stop("A")
-        remote.start("A")
-        assert remote.wait_ready("A", 10)
 
-    benchmark.pedantic(restart, rounds=10, iterations=1)
+def _bench_local_restart(benchmark) -> None:
+    """Stop, start and wait for one process through LocalProcessControl, ten rounds."""
+    with LocalProcessControl([LaunchSpec("A", SLEEPER, stop_timeout=2.0, ready=Readiness.alive(0.0))]) as control:
+        control.start("A")
+        benchmark.pedantic(_restart, args=(control,), rounds=10, iterations=1)
+
+
+def _restart(control) -> None:
+    control.stop("A")
+    control.start("A")
+    assert control.wait_ready("A", 10)
 
 
 @pytest.mark.benchmark(group="restart-remote-vs-local")
 def test_restart_one_process_local_in_the_same_run(benchmark):
-    with LocalProcessControl([LaunchSpec("A", SLEEPER, stop_timeout=2.0, ready=Readiness.alive(0.0))]) as control:
-        control.start("A")
-
-        def restart() -> None:
-            control.stop("A")
-            control.start("A")
-            assert control.wait_ready("A", 10)
-
-        benchmark.pedantic(restart, rounds=10, iterations=1)
+    _bench_local_restart(benchmark)
 
 
 @pytest.mark.benchmark(group="restart")
 def test_restart_one_process_with_local_process_control(benchmark):
-    with LocalProcessControl([LaunchSpec("A", SLEEPER, stop_timeout=2.0, ready=Readiness.alive(0.0))]) as control:
-        control.start("A")
-
-        def restart() -> None:
-            control.stop("A")
-            control.start("A")
-            assert control.wait_ready("A", 10)
-
-        benchmark.pedantic(restart, rounds=10, iterations=1)
+    _bench_local_restart(benchmark)
 
 
 @pytest.mark.benchmark(group="restart")
