@@ -22,9 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -35,6 +33,7 @@ from mbd.circuits.netlist import compile_circuit  # noqa: E402
 from mbd.circuits.scoring import normalised_m_utl  # noqa: E402
 from mbd.formats.dxc import read_scenario_file, read_system  # noqa: E402
 from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine  # noqa: E402
+from mbd.repair.history import atomic_write_text  # noqa: E402
 
 __all__ = ["CIRCUITS", "scenario_files", "run_circuit", "main"]
 
@@ -144,10 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     payload = {"timeout": args.timeout, "circuits": table}
-    handle, temp = tempfile.mkstemp(dir=out.parent, prefix=out.name, suffix=".tmp")
-    with os.fdopen(handle, "w", encoding="utf-8") as stream:
-        json.dump(payload, stream, indent=1)
-    os.replace(temp, out)
+    atomic_write_text(out, json.dumps(payload, indent=1))
     print(f"wrote {out}")
     return 0
 

@@ -35,6 +35,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from mbd.repair.history import atomic_write_text
+
 ROOT = Path(__file__).resolve().parents[2]
 
 __all__ = ["CIRCUITS", "shared_dir", "main"]
@@ -176,10 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out) if args.out else ROOT / "bench" / "dxc" / f"harness_{args.set}.json"
     payload = {"set": args.set, "circuits": table, "weighted": finals}
     out.parent.mkdir(parents=True, exist_ok=True)
-    handle, temp = tempfile.mkstemp(dir=out.parent, prefix=out.name, suffix=".tmp")
-    with os.fdopen(handle, "w", encoding="utf-8") as stream:
-        json.dump(payload, stream, indent=1)
-    os.replace(temp, out)
+    atomic_write_text(out, json.dumps(payload, indent=1))
     print(f"wrote {out}")
     return 0
 
