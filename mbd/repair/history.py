@@ -167,7 +167,8 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
     if not isinstance(kind, str) or kind not in KINDS:
         raise RepairError(f"history {where}: unknown kind {str(kind)[:40]!r} (begin, attempt or recovered)", source)
     at = _number(raw, "at", where, source, 0.0)
-    assert at is not None
+    if at is None:  # "at": null
+        raise RepairError(f"history {where}: 'at' must be a number, not null", source)
     wall = _number(raw, "wall", where, source, None)
     if kind == "recovered":
         return HistoryEntry("recovered", at, wall=wall)
