@@ -61,7 +61,7 @@ def _c6288_triples(count: int, seed: int) -> list[tuple[str, dict[str, bool]]]:
             continue
         obs = {p: bool(inputs[theory.index[p]]) for p in model.inputs}
         obs.update({o: bool(values.get(theory.index[o], 0)) for o in model.outputs})
-        if diagnoser.diagnose(obs, max_card=2).found:  # keep minimum cardinality 3
+        if diagnoser.diagnose(obs, max_card=2).size:  # keep minimum cardinality 3
             continue
         out.append((f"c6288.triple{len(out)}", obs))
     return out

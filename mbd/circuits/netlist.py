@@ -145,7 +145,7 @@ class Circuit:
     def evaluate(steps: Sequence[Step], values: Mapping[int, int], full: int, flipped: int) -> int:
         """The output of the last of ``steps``, recomputed from ``values`` with ``flipped`` inverted.
 
-        ``steps`` are a part of the circuit in topological order (a fanout-free
+        ``steps`` are a part of the circuit in topological order (a dominator
         region, root last); their own nets are recomputed over the lanes of
         ``full``, every other net is read from ``values``.
         """

@@ -349,15 +349,29 @@ class FaultSimulator:
                 out.append(frozenset((*rests[t][i], cands[j])))
         return out
 
-    # -- fanout-free regions -----------------------------------------------------------
+    # -- dominator regions ---------------------------------------------------------------
     def regions(self, observed: tuple[int, ...]) -> dict[int, int]:
-        """Component -> the root of its fanout-free region.
+        """Component -> the root of its region: the outermost gate that dominates it.
 
-        A gate whose output is read by exactly one gate and is not observed
-        belongs to the region of that reader; every other gate is a root.
-        The nets inside a region are unobserved and read only inside it, so
-        the region touches the rest of the circuit through its root's output
-        alone.
+        Gate d dominates gate g (g != d) when every path from g's output to an
+        observed net passes through d, and g's own output is not observed (the
+        post-dominators of flow graphs: Lengauer and Tarjan 1979; for circuits,
+        the dominator-based diagnosis of Siddiqi and Huang, IJCAI 2007).  A gate
+        dominated by no gate is a root, and every other gate belongs to the
+        region of the root that dominates it (dominators of a gate form a chain,
+        so that root is unique; regions are disjoint).  A fanout-free region is
+        one special case: a gate read by exactly one gate is dominated by it.
+
+        What makes a region a unit: a net inside the region is unobserved and is
+        read only by gates of the region and its root (a reader outside it would
+        lie on a path around the root).  So the region touches the rest of the
+        circuit through its root's output alone, which is what
+        :meth:`expand` and the search over roots rely on.
+
+        Computed in reverse topological order, each gate's immediate dominator
+        is the nearest common ancestor of its readers in the dominator tree
+        (Cooper, Harvey and Kennedy 2001, "A simple, fast dominance algorithm";
+        one pass suffices in an acyclic graph).
         """
         key = ("regions",) + observed
         cached = self._region_cache.get(key)
@@ -365,14 +379,32 @@ class FaultSimulator:
             return cached
         seen = set(observed)
         circuit = self.circuit
-        root: dict[int, int] = {}
+        sink = -1
+        idom: dict[int, int] = {}
+        depth: dict[int, int] = {sink: 0}
         for component in reversed(circuit.order):
             out = circuit.gates[component].output
             readers = circuit.readers.get(out, ())
-            if len(readers) == 1 and out not in seen:
-                root[component] = root[readers[0]]
+            if out in seen or not readers:
+                d = sink
             else:
-                root[component] = component
+                d = readers[0]
+                for other in readers[1:]:
+                    a, b = d, other
+                    while a != b:
+                        if depth[a] >= depth[b]:
+                            a = idom[a]
+                        else:
+                            b = idom[b]
+                    d = a
+                    if d == sink:
+                        break
+            idom[component] = d
+            depth[component] = depth[d] + 1
+        root: dict[int, int] = {}
+        for component in reversed(circuit.order):
+            d = idom[component]
+            root[component] = component if d == sink else root[d]
         if len(self._region_cache) < 16:
             self._region_cache[key] = root
         return root

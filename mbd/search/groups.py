@@ -1,7 +1,7 @@
 """Ambiguity groups in compact form: a disjoint union of products of alternatives.
 
 A large ambiguity group is mostly made of interchangeable alternatives: in a
-circuit, any gate of a fanout-free region that flips the region's root can
+circuit, any gate of a dominator region that flips the region's root can
 stand in for the root (see :meth:`mbd.circuits.parallel.FaultSimulator.expand`),
 and faults with the same effect on every observation (equivalent faults, as
 in fault collapsing: Abramovici, Breuer and Friedman, "Digital Systems Testing

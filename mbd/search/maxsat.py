@@ -26,9 +26,9 @@ Two engines behind the :class:`mbd.search.engine.Engine` protocol:
      bit-parallel passes; SAT starts at cardinality 3;
   4. cone of influence: a gate from which no observed net can be reached is
      assumed normal (argued at :meth:`MaxSatEngine._relevant`);
-  5. fanout-free regions (the dominator idea of Metodi et al. and of Siddiqi
-     and Huang, IJCAI 2007): for minimum cardinality, SAT searches diagnoses
-     made of region roots only, and each is expanded to the whole group by one
+  5. dominator regions (the dominator idea of Metodi et al. and of Siddiqi
+     and Huang, IJCAI 2007; fanout-free regions are a special case): for
+     minimum cardinality, SAT searches diagnoses made of region roots only, and each is expanded to the whole group by one
      wide simulation (argued at
      :meth:`mbd.circuits.parallel.FaultSimulator.expand`).
 
@@ -261,7 +261,7 @@ class MaxSatEngine:
         stats["relevant"] = len(relevant)
         expansion = self._expansion if not all_minimal else None
         if expansion is not None:
-            # Minimum cardinality only: search diagnoses made of fanout-free-region roots
+            # Minimum cardinality only: search diagnoses made of dominator-region roots
             # and expand them afterwards (argued at FaultSimulator.expand).
             root = expansion[1]
             relevant = frozenset(c for c in relevant if root.get(c, c) == c)

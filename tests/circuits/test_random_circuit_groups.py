@@ -1,0 +1,116 @@
+"""Random reconvergent circuits: the engine's minimum-cardinality groups against brute force.
+
+The search over dominator-region roots, the region expansion and the
+simulation-only search at cardinalities 1-3 are exact only if every argument
+about regions and flips holds; these circuits (random gate kinds, fan-out and
+reconvergence, some internal nets observed) test that against an independent
+brute force over every gate set, and the dominator regions against their
+definition by path enumeration.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mbd.circuits.netlist import Circuit, circuit_of, compile_circuit
+from mbd.circuits.parallel import FaultSimulator
+from mbd.formats.bench import parse_bench
+from mbd.logic.theory import Theory
+from mbd.search.maxsat import MaxSatEngine
+
+from .helpers import consistent_by_simulation
+
+KINDS = ("AND", "NAND", "OR", "NOR", "XOR", "XNOR", "NOT", "BUFF")
+
+
+@st.composite
+def circuits(draw: st.DrawFn) -> tuple[str, list[str], list[str]]:
+    """A random acyclic netlist in .bench form, its inputs and its outputs."""
+    inputs = [f"i{k}" for k in range(draw(st.integers(2, 5)))]
+    nets = list(inputs)
+    lines = []
+    gates = []
+    for number in range(draw(st.integers(3, 13))):
+        kind = draw(st.sampled_from(KINDS))
+        arity = 1 if kind in ("NOT", "BUFF") else draw(st.integers(2, 3))
+        ins = draw(st.lists(st.sampled_from(nets), min_size=arity, max_size=arity, unique=True)
+                   if len(nets) >= arity else st.just(nets[:1] * arity))
+        name = f"g{number}"
+        lines.append(f"{name} = {kind}({', '.join(ins)})")
+        nets.append(name)
+        gates.append(name)
+    read = {a for line in lines for a in line.split("(", 1)[1].rstrip(")").split(", ")}
+    outputs = [g for g in gates if g not in read]
+    outputs += [g for g in gates if g not in outputs and draw(st.booleans()) and draw(st.booleans())]
+    text = "".join(f"INPUT({i})\n" for i in inputs) + "".join(f"OUTPUT({o})\n" for o in outputs)
+    return text + "\n".join(lines) + "\n", inputs, outputs
+
+
+def minimum_group(theory: Theory, circuit: Circuit, obs: dict[str, bool]) -> list[frozenset[int]]:
+    names = theory.components
+    for size in range(len(names) + 1):
+        found = [frozenset(s) for s in itertools.combinations(range(len(names)), size)
+                 if consistent_by_simulation(theory, circuit, obs, [names[i] for i in s])]
+        if found:
+            return sorted(found, key=lambda d: (len(d), sorted(d)))
+    raise AssertionError("every gate abnormal explains anything")
+
+
+def dominators_by_paths(circuit: Circuit, observed: set[int]) -> dict[int, set[int]]:
+    """Gate -> the gates on every path from it to an observed net (its own output unobserved)."""
+    paths: dict[int, list[frozenset[int]]] = {}
+    for component in reversed(circuit.order):
+        out = circuit.gates[component].output
+        mine: list[frozenset[int]] = [frozenset()] if out in observed else []
+        for reader in circuit.readers.get(out, ()):
+            mine += [p | {reader} for p in paths[reader]]
+        paths[component] = mine
+    out_of: dict[int, set[int]] = {}
+    for component, mine in paths.items():
+        if not mine or circuit.gates[component].output in observed:
+            out_of[component] = set()
+        else:
+            out_of[component] = set(frozenset.intersection(*mine))
+    return out_of
+
+
+@given(circuits(), st.randoms(use_true_random=False), st.integers(1, 4))
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_minimum_cardinality_groups_of_random_circuits_equal_brute_force(
+        drawn: tuple[str, list[str], list[str]], rng: object, faults: int) -> None:
+    text, inputs, outputs = drawn
+    theory = compile_circuit(parse_bench(text, "r.bench"))
+    circuit = circuit_of(theory)
+    assert circuit is not None
+    values_in = {theory.index[p]: rng.getrandbits(1) for p in inputs}  # type: ignore[attr-defined]
+    chosen = rng.sample(range(len(theory.components)), min(faults, len(theory.components)))  # type: ignore[attr-defined]
+    values = circuit.simulate(values_in, flips={c: 1 for c in chosen})
+    obs = {p: bool(values_in[theory.index[p]]) for p in inputs}
+    obs.update({p: bool(values[theory.index[p]]) for p in outputs})
+    expected = minimum_group(theory, circuit, obs)
+    result = MaxSatEngine(theory).diagnose(obs)
+    assert result.complete
+    assert result.diagnoses == expected
+    assert result.group.size == len(expected)
+
+
+@given(circuits())
+@settings(max_examples=120, deadline=None)
+def test_dominator_regions_match_their_definition_by_paths(drawn: tuple[str, list[str], list[str]]) -> None:
+    text, _, outputs = drawn
+    theory = compile_circuit(parse_bench(text, "r.bench"))
+    circuit = circuit_of(theory)
+    assert circuit is not None
+    observed = {theory.index[o] for o in outputs}
+    root = FaultSimulator(circuit).regions(tuple(sorted(observed)))
+    dominators = dominators_by_paths(circuit, observed)
+    for component, doms in dominators.items():
+        if not doms:
+            assert root[component] == component
+            continue
+        # The root is the dominator that no other gate dominates: the last on every path.
+        outermost = [d for d in doms if not dominators[d] & doms]
+        assert root[component] == outermost[0] and len(outermost) == 1
