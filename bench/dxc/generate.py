@@ -77,7 +77,7 @@ def _port_order(ports: list[str]) -> list[str]:
 
 
 def generate_high(circuit: str, count: int, seed: int, truth_seconds: float, explicit: int,
-                  min_card: int) -> None:
+                  min_card: int, max_draws: int = 2000) -> None:
     """``count`` scenarios with 8-17 injected faults, mbd's group as truth (see the module doc)."""
     path = str(SYSTEMS / f"{circuit}.xml.xz")
     model = read_system(path)
@@ -89,14 +89,21 @@ def generate_high(circuit: str, count: int, seed: int, truth_seconds: float, exp
     ports = _port_order([*model.inputs, *model.outputs])
     gates = list(model.components)
     driven = [theory.index[p] for p in model.outputs if theory.index.get(p) in circuit_net.driver]
-    made = 0
+    made = draws = 0
+    low = masked = 0
     while made < count:
+        draws += 1
+        if draws > max_draws:
+            print(f"{circuit}: stopped after {max_draws} draws, {made} kept ({masked} masked, {low} with "
+                  f"a minimum cardinality below {min_card})", flush=True)
+            return
         k = HIGH_FAULTS[made % len(HIGH_FAULTS)]
         inputs = {theory.index[p]: rng.getrandbits(1) for p in model.inputs}
         faults = sorted(rng.sample(gates, k), key=lambda g: (len(g), g))
         nominal = circuit_net.simulate(inputs)
         faulty = circuit_net.simulate(inputs, flips={theory.component_index[g]: 1 for g in faults})
         if all(nominal[a] == faulty[a] for a in driven):
+            masked += 1
             continue
 
         def reading(values: dict[int, int], port: str) -> bool:
@@ -104,12 +111,16 @@ def generate_high(circuit: str, count: int, seed: int, truth_seconds: float, exp
             return bool(values.get(atom, inputs.get(atom, 0)))
 
         observed = {p: reading(faulty, p) for p in ports}
+        if diagnoser.diagnose(observed, max_card=min_card - 1, timeout=truth_seconds).size:
+            low += 1  # a smaller diagnosis exists: not a high-cardinality scenario
+            continue
         started = time.perf_counter()
         result = diagnoser.diagnose(observed, timeout=truth_seconds)
         seconds = time.perf_counter() - started
         name = f"{circuit}.{made:03d}"
         card = int(result.stats["cardinality"])
         if card < min_card:
+            low += 1
             continue
         listed = result.complete and result.size <= explicit
         truth = [frozenset(d) for d in result.diagnoses] if listed else []

@@ -28,9 +28,14 @@ Two engines behind the :class:`mbd.search.engine.Engine` protocol:
      assumed normal (argued at :meth:`MaxSatEngine._relevant`);
   5. dominator regions (the dominator idea of Metodi et al. and of Siddiqi
      and Huang, IJCAI 2007; fanout-free regions are a special case): for
-     minimum cardinality, SAT searches diagnoses made of region roots only, and each is expanded to the whole group by one
-     wide simulation (argued at
-     :meth:`mbd.circuits.parallel.FaultSimulator.expand`).
+     minimum cardinality, SAT searches diagnoses made of region roots only,
+     and each is expanded to the whole group by one wide simulation (argued
+     at :meth:`mbd.circuits.parallel.FaultSimulator.expand`);
+  6. at minimum cardinality 3, each root of a diagnosis SAT finds is
+     expanded by simulation into every three-root diagnosis through it, and
+     is then assumed normal: one assumption blocks all of them, and SAT
+     calls are as many as the gates it takes to cover the group
+     (:meth:`MaxSatEngine._triples_through`).
 
 Every reduction keeps the answer exact; each is argued where it is applied.
 """
@@ -274,11 +279,14 @@ class MaxSatEngine:
             self.solver.add_clause([-act] + [-self.ab[c] for c in diagnosis])
         level = 2 if quick is not None else lower
         seen: set[frozenset[int]] = set(found)
-        expanded: set[int] = set()
+        expanded: set[int] = set()  # roots every three-root diagnosis through which is found
+        by_member = expansion is not None and not all_minimal
         with _Deadline(self.solver, deadline) as guard:
             while level <= limit:
                 bound = self._at_most(level)
                 base = obs_lits + fixed + [act]
+                if by_member and level == 3:
+                    base += [-self.ab[c] for c in sorted(expanded)]
                 assumptions = base + ([bound] if bound is not None else [])
                 answer = self._solve(assumptions, guard)
                 if answer is None:
@@ -303,11 +311,16 @@ class MaxSatEngine:
                 # true AB atoms are a diagnosis (weak fault model: these gates abnormal, the
                 # rest normal is exactly this model) of cardinality `level`, and minimal.
                 batch = [diagnosis]
-                if expansion is not None and level == 3 and not all_minimal:
-                    batch += self._triples_through(diagnosis, expansion, relevant, expanded, stats, guard)
+                if by_member and level == 3:
+                    batch += self._triples_through(diagnosis, expansion, relevant, expanded, stats, guard)  # type: ignore[arg-type]
+                    # Every diagnosis through an expanded root is found: the assumption
+                    # "not AB(root)" blocks them all, so no clause per diagnosis is added,
+                    # except for this one when none of its roots could be expanded.
+                    self._record(batch, seen, found, act, block=not diagnosis & expanded)
+                    continue
                 fresh = self._record(batch, seen, found, act)
-                if expansion is not None and not all_minimal:
-                    self._swap_closure(fresh, expansion, relevant, seen, found, act, stats, guard)
+                if by_member:
+                    self._swap_closure(fresh, expansion, relevant, seen, found, act, stats, guard)  # type: ignore[arg-type]
             else:
                 if level > limit and not all_minimal and not found:
                     complete = False
@@ -324,15 +337,16 @@ class MaxSatEngine:
         return self._result(group, complete, start, calls_before, stats, level)
 
     def _record(self, batch: list[frozenset[int]], seen: set[frozenset[int]],
-                found: list[frozenset[int]], act: int) -> list[frozenset[int]]:
-        """Add the new diagnoses of ``batch`` and block them; the new ones."""
+                found: list[frozenset[int]], act: int, block: bool = True) -> list[frozenset[int]]:
+        """Add the new diagnoses of ``batch`` (and block them in the solver); the new ones."""
         fresh = []
         for item in batch:
             if item not in seen:
                 seen.add(item)
                 found.append(item)
                 fresh.append(item)
-                self.solver.add_clause([-act] + [-self.ab[c] for c in item])
+                if block:
+                    self.solver.add_clause([-act] + [-self.ab[c] for c in item])
         return fresh
 
     def _swap_closure(self, fresh: list[frozenset[int]], expansion: tuple[object, dict[int, int]],
@@ -370,6 +384,10 @@ class MaxSatEngine:
         diagnoses {x, a, b} are the double faults of the circuit with x
         inverted (:meth:`FaultSimulator.with_base` and ``pairs``); one call per
         member finds all of them at once, where SAT would need one call each.
+        A member joins ``expanded`` only when its call ran to the end, so
+        every three-root diagnosis through a member of ``expanded`` is found:
+        through an earlier one, or by this call, whose candidates are the
+        roots not yet expanded.
         """
         simulator = self.simulator
         if simulator is None:
@@ -379,11 +397,11 @@ class MaxSatEngine:
         for x in sorted(diagnosis - expanded):
             if guard.expired():  # SAT alone goes on; it sees the deadline too
                 break
-            expanded.add(x)
             pairs = simulator.pairs(simulator.with_base(ctx, frozenset({x})),  # type: ignore[arg-type]
-                                    candidates=set(relevant), expired=guard.expired)
+                                    candidates=set(relevant - expanded - {x}), expired=guard.expired)
             if pairs is None:
                 continue
+            expanded.add(x)
             stats["expanded"] = int(stats.get("expanded", 0)) + 1
             out.extend(frozenset({x}) | pair for pair in pairs)
         return out

@@ -8,6 +8,7 @@ through ``helpers.system_file``.
 from __future__ import annotations
 
 import json
+import random
 import subprocess
 import sys
 import time
@@ -48,8 +49,36 @@ def test_a_million_diagnosis_group_is_answered_at_once_in_compact_form() -> None
     assert len(result.expand(20)) == 20
 
 
+def _c6288_triple() -> tuple[mbd.Diagnoser, dict[str, bool]]:
+    """Three inverted gates of c6288 (the 16x16 multiplier) with no smaller diagnosis.
+
+    Their groups hold tens of thousands of three-gate diagnoses and take
+    seconds to complete: a large group that a 0.2 s deadline cuts short.
+    """
+    path = str(system_file("c6288"))
+    model = read_system(path)
+    diagnoser = mbd.Diagnoser(mbd.load_model(path))
+    theory = diagnoser.theory
+    circuit = circuit_of(theory)
+    assert circuit is not None
+    rng = random.Random(5)
+    driven = [theory.index[o] for o in model.outputs if theory.index[o] in circuit.driver]
+    while True:
+        inputs = {theory.index[p]: rng.getrandbits(1) for p in model.inputs}
+        faults = rng.sample(range(len(theory.components)), 3)
+        values = circuit.simulate(inputs, flips={c: 1 for c in faults})
+        nominal = circuit.simulate(inputs)
+        if all(values[a] == nominal[a] for a in driven):
+            continue
+        obs = {p: bool(inputs[theory.index[p]]) for p in model.inputs}
+        obs.update({o: bool(values.get(theory.index[o], 0)) for o in model.outputs})
+        if not diagnoser.diagnose(obs, max_card=2).size:
+            return diagnoser, obs
+
+
 def test_a_timed_out_call_on_a_large_group_returns_what_it_has_marked_incomplete() -> None:
-    diagnoser, obs, truth = _scenario("c880.002")  # about 8 s to complete
+    diagnoser, obs = _c6288_triple()
+    truth = {"min_cardinality": 3}
     started = time.perf_counter()
     result = diagnoser.diagnose(obs, timeout=0.2)
     wall = time.perf_counter() - started
