@@ -38,9 +38,11 @@ from DiagnosisSystemClass import DiagnosisSystemClass  # type: ignore[import-not
 
 __all__ = ["MbdDiagnoser", "PlainRc2Diagnoser", "DIAGNOSERS"]
 
-#: Seconds kept back from the soft limit for handing the answer over (a shared machine's
-#: scheduler can hold a process back for tens of milliseconds at any moment).
-HANDOVER = 0.1
+#: Seconds kept back from the soft limit for handing the answer over, the same for both
+#: diagnosers.  A shared machine's scheduler holds a process back: at a load average of
+#: 6-8 on two cores, 20 ms of CPU work took 200-300 ms of wall time (measured), and a
+#: call past the 1.1 s alarm scores 0 where a cut answer still scores.
+HANDOVER = 0.25
 
 
 class _AlarmHeld:
