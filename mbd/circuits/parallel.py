@@ -410,7 +410,8 @@ class FaultSimulator:
         return root
 
     def expand(self, ctx: _Context, tops: list[frozenset[int]], root: dict[int, int],
-               expired: Callable[[], bool] | None = None) -> tuple[list[Product], bool]:
+               expired: Callable[[], bool] | None = None,
+               plain: list[Product] | None = None) -> tuple[list[Product], bool]:
         """Every minimum-cardinality diagnosis, from the ones made of region roots, as products.
 
         Given that the minimum cardinality is k = |T| for every T in ``tops``,
@@ -433,8 +434,10 @@ class FaultSimulator:
         then each region alone, once per member, over all tops at once.
 
         Returns the products (one per top) and whether every substitute was
-        examined: when ``expired()`` turns true, the remaining roots keep no
-        substitute (each top is still a diagnosis), and the flag is False.
+        examined.  When ``expired()`` turns true, the tops are returned alone
+        (each is still a diagnosis), as ``plain`` when given (the same tops as
+        products of singletons, built beforehand so that nothing past the
+        deadline grows with their number), and the flag is False.
         """
         assert not ctx.base, "expansion starts from the prediction"
         members: dict[int, list[int]] = {}
@@ -476,7 +479,9 @@ class FaultSimulator:
                     changed = (Circuit.evaluate(steps, values, full, a) ^ normal) & lanes_r
                     for lane in _lanes_set(changed):
                         substitutes.setdefault((start + lane, r), []).append(a)
-        if not complete and not substitutes:  # out of time: each top alone, already canonical
+        if not complete:  # out of time: each top alone, already canonical
+            if plain is not None:
+                return plain, False
             return [Product(tuple((r,) for r in sorted(top))) for top in tops], False
         products = [Product.canonical([(r, *substitutes.get((t, r), ())) for r in top])
                     for t, top in enumerate(tops)]

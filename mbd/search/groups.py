@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Iterable, Iterator, Sequence
 
 __all__ = ["Product", "Group"]
@@ -66,11 +66,16 @@ class Group:
     """An ambiguity group: products that share no diagnosis."""
 
     products: tuple[Product, ...] = ()
+    #: The exact size when the maker knows it (else computed on first use and kept).
+    known_size: int | None = field(default=None, compare=False, repr=False)
 
     @property
     def size(self) -> int:
-        """The exact number of diagnoses."""
-        return sum(p.size for p in self.products)
+        """The exact number of diagnoses (computed once)."""
+        if self.known_size is None:
+            object.__setattr__(self, "known_size", sum(p.size for p in self.products))
+        assert self.known_size is not None
+        return self.known_size
 
     def __len__(self) -> int:
         return self.size
@@ -94,10 +99,10 @@ class Group:
         return [frozenset(r) for r in rows]
 
     @staticmethod
-    def of(diagnoses: Iterable[Iterable[int]]) -> "Group":
-        """The compact form of explicit diagnoses (duplicates dropped)."""
+    def of(diagnoses: Iterable[Iterable[int]], expired: Callable[[], bool] | None = None) -> "Group":
+        """The compact form of explicit diagnoses (duplicates dropped; see :meth:`merged`)."""
         unique = {frozenset(d) for d in diagnoses}
-        return Group.merged(Product(tuple((c,) for c in sorted(d))) for d in unique)
+        return Group.merged([Product(tuple((c,) for c in sorted(d))) for d in unique], expired)
 
     @staticmethod
     def merged(products: Iterable[Product], expired: Callable[[], bool] | None = None) -> "Group":

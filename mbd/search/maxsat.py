@@ -57,11 +57,15 @@ from mbd.logic.theory import Theory
 from mbd.search.engine import EngineResult, Observations
 from mbd.search.groups import Group, Product
 
-__all__ = ["MaxSatEngine", "PlainRc2Engine", "DEFAULT_SOLVER", "PREBUILT_BOUND"]
+__all__ = ["MaxSatEngine", "PlainRc2Engine", "DEFAULT_SOLVER", "PREBUILT_BOUND", "FRONTIER"]
 
 #: The incremental SAT solver (python-sat name).  Glucose 4, MiniSat 2.2, CaDiCaL 1.5.3 and
 #: MapleChrono measured within 30% of each other on the shared DXC scenarios (0.18-0.28 s).
 DEFAULT_SOLVER = "glucose4"
+#: At minimum cardinality 3, a frontier of at most this many roots is covered by simulation
+#: (one pair search each, tens of milliseconds on the largest ISCAS circuit) rather than
+#: left to SAT (whose last call, proving that no other diagnosis is left, takes seconds there).
+FRONTIER = 48
 #: The cardinality bound the totalizer covers from the start (raising it later is one step
 #: that no deadline can interrupt; DXC scenarios rarely go past it).
 PREBUILT_BOUND = 7
@@ -260,6 +264,7 @@ class MaxSatEngine:
             return self._result(quick if lower <= limit else Group(), settled, start, calls_before,
                                 stats, lower)
         found: list[frozenset[int]] = []
+        self._plain: list[Product] = []  # found, each as a product of singletons
         complete = True
         observed = frozenset(theory.index[name] for name in observations)
         relevant = self._relevant(observed)
@@ -276,6 +281,7 @@ class MaxSatEngine:
         act = self.top  # activation literal of this scenario's blocking clauses
         for diagnosis in (quick.sets() if quick is not None else ()):  # single faults (all_minimal)
             found.append(diagnosis)
+            self._plain.append(Product(tuple((c,) for c in sorted(diagnosis))))
             self.solver.add_clause([-act] + [-self.ab[c] for c in diagnosis])
         level = 2 if quick is not None else lower
         seen: set[frozenset[int]] = set(found)
@@ -286,6 +292,20 @@ class MaxSatEngine:
                 bound = self._at_most(level)
                 base = obs_lits + fixed + [act]
                 if by_member and level == 3:
+                    frontier = self._frontier(expansion[0], relevant, expanded)  # type: ignore[index]
+                    if len(frontier) <= FRONTIER:
+                        # Covering the frontier settles level 3 without another SAT call.
+                        batch = self._triples_through(frontier, expansion, relevant, expanded,  # type: ignore[arg-type]
+                                                      stats, guard)
+                        self._record(batch, seen, found, act, block=False)
+                        if not frontier <= expanded:
+                            complete = False
+                            break
+                        stats["covered"] = len(frontier)
+                        if found:
+                            break
+                        level += 1
+                        continue
                     base += [-self.ab[c] for c in sorted(expanded)]
                 assumptions = base + ([bound] if bound is not None else [])
                 answer = self._solve(assumptions, guard)
@@ -325,15 +345,25 @@ class MaxSatEngine:
                 if level > limit and not all_minimal and not found:
                     complete = False
         self.solver.add_clause([-act])  # retire this scenario's blocking clauses
-        if expansion is not None and found and self.simulator is not None:
+        if expired():
+            # Out of time: hand over the diagnoses as found, each already a product (built
+            # by _record while there was time), so nothing here grows with their number.
+            group = Group(tuple(self._plain), len(self._plain))
+            complete = False
+            if found:
+                level = min(map(len, found))
+        elif expansion is not None and found and self.simulator is not None:
             smallest = min(len(x) for x in found)
             tops = [d for d in found if len(d) == smallest]
-            products, done = self.simulator.expand(expansion[0], tops, expansion[1], expired)  # type: ignore[arg-type]
+            products, done = self.simulator.expand(expansion[0], tops, expansion[1], expired,  # type: ignore[arg-type]
+                                                   plain=[p for p in self._plain if p.cardinality == smallest])
             group = Group.merged(products, expired)
             complete = complete and done
             stats["top_level"] = len(tops)
         else:
-            group = Group.of(found)
+            group = Group.of(found, expired)
+            complete = complete and not expired()
+        self._plain = []
         return self._result(group, complete, start, calls_before, stats, level)
 
     def _record(self, batch: list[frozenset[int]], seen: set[frozenset[int]],
@@ -345,6 +375,7 @@ class MaxSatEngine:
                 seen.add(item)
                 found.append(item)
                 fresh.append(item)
+                self._plain.append(Product(tuple((c,) for c in sorted(item))))
                 if block:
                     self.solver.add_clause([-act] + [-self.ab[c] for c in item])
         return fresh
@@ -374,6 +405,29 @@ class MaxSatEngine:
             new = self._record(swapped, seen, found, act)
             stats["swapped"] = int(stats.get("swapped", 0)) + len(new)
             frontier.extend(new)
+
+    def _frontier(self, ctx: object, relevant: frozenset[int], expanded: set[int]) -> frozenset[int]:
+        """The fewest roots not yet expanded that every remaining three-root diagnosis must touch.
+
+        Every diagnosis holds an abnormal gate in the cone of each observed net
+        that differs from the prediction (with that cone normal, the net takes
+        its predicted value); at roots only, a root of that cone.  A diagnosis
+        through an expanded root is already found, so every other one holds a
+        root of ``cone(w) - expanded`` for each wrong net w: the smallest such
+        set is returned.  Once each of its roots is expanded, every three-root
+        diagnosis is found.
+        """
+        reach: dict[int, int] = ctx.reach  # type: ignore[attr-defined]
+        wrong: int = ctx.wrong  # type: ignore[attr-defined]
+        best: frozenset[int] | None = None
+        position = 0
+        while wrong >> position:
+            if wrong >> position & 1:
+                cone = frozenset(c for c in relevant if c not in expanded and reach.get(c, 0) >> position & 1)
+                if best is None or len(cone) < len(best):
+                    best = cone
+            position += 1
+        return best if best is not None else frozenset()
 
     def _triples_through(self, diagnosis: frozenset[int], expansion: tuple[object, dict[int, int]],
                          relevant: frozenset[int], expanded: set[int],
@@ -409,7 +463,10 @@ class MaxSatEngine:
     def _result(self, group: Group, complete: bool, start: float,
                 calls_before: int, stats: dict[str, float | int], level: int) -> EngineResult:
         stats["sat_calls"] = self.sat_calls - calls_before
-        stats["cardinality"] = min((p.cardinality for p in group.products), default=level)
+        if complete or len(group.products) < 1024:
+            stats["cardinality"] = min((p.cardinality for p in group.products), default=level)
+        else:  # cut short: `level` is the smallest cardinality found (no scan past the deadline)
+            stats["cardinality"] = level
         stats["size"] = group.size
         stats["seconds"] = time.perf_counter() - start
         return EngineResult(group, complete=complete, engine=self.name, stats=stats)

@@ -19,6 +19,7 @@ from mbd.circuits.netlist import Circuit, circuit_of, compile_circuit
 from mbd.circuits.parallel import FaultSimulator
 from mbd.formats.bench import parse_bench
 from mbd.logic.theory import Theory
+from mbd.search import maxsat
 from mbd.search.maxsat import MaxSatEngine
 
 from .helpers import consistent_by_simulation
@@ -91,10 +92,20 @@ def test_minimum_cardinality_groups_of_random_circuits_equal_brute_force(
     obs = {p: bool(values_in[theory.index[p]]) for p in inputs}
     obs.update({p: bool(values[theory.index[p]]) for p in outputs})
     expected = minimum_group(theory, circuit, obs)
-    result = MaxSatEngine(theory).diagnose(obs)
+    engine = MaxSatEngine(theory)
+    result = engine.diagnose(obs)
     assert result.complete
     assert result.diagnoses == expected
     assert result.group.size == len(expected)
+    # At cardinality 3 the frontier is covered by simulation when small; without that
+    # shortcut, SAT finds the roots to expand and proves that none is left.
+    saved = maxsat.FRONTIER
+    try:
+        maxsat.FRONTIER = 0
+        by_sat = engine.diagnose(obs)
+    finally:
+        maxsat.FRONTIER = saved
+    assert by_sat.complete and by_sat.diagnoses == expected
 
 
 @given(circuits())
