@@ -9,6 +9,8 @@ The library in four calls::
     result.diagnoses                                       # [['MO']]
 """
 
+from typing import TYPE_CHECKING
+
 from mbd.errors import (
     MbdError,
     ModelError,
@@ -18,12 +20,32 @@ from mbd.errors import (
     StackUnavailableError,
     UsageError,
 )
-from mbd.logic.theory import Theory
-from mbd.models.compiler import compile_model
-from mbd.models.model import Component, Connection, Dependency, Model
-from mbd.models.observations import load_observations
-from mbd.models.reader import load_model
-from mbd.search.diagnose import Diagnoser, DiagnosisResult, diagnose
+from mbd.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from mbd.logic.theory import Theory
+    from mbd.models.compiler import compile_model
+    from mbd.models.model import Component, Connection, Dependency, Model
+    from mbd.models.observations import load_observations
+    from mbd.models.reader import load_model
+    from mbd.search.diagnose import Diagnoser, DiagnosisResult, diagnose
+
+# The engine is imported on first use (mbd.lazy): a process that needs one corner of mbd
+# (a robot service reading its security settings) does not pay for the reader, the
+# provers and the search.
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "Theory": "mbd.logic.theory",
+    "compile_model": "mbd.models.compiler",
+    "Component": "mbd.models.model",
+    "Connection": "mbd.models.model",
+    "Dependency": "mbd.models.model",
+    "Model": "mbd.models.model",
+    "load_observations": "mbd.models.observations",
+    "load_model": "mbd.models.reader",
+    "Diagnoser": "mbd.search.diagnose",
+    "DiagnosisResult": "mbd.search.diagnose",
+    "diagnose": "mbd.search.diagnose",
+})
 
 __all__ = [
     "MbdError",

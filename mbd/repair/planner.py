@@ -14,8 +14,8 @@ docs/contracts.md section 4 made explicit:
    when every candidate was tried, their union is.
 4. Components are started after every chosen component they depend on (strong
    or weak, as declared: weak dependencies are not transitive), in the
-   lexicographically smallest such order (networkx's
-   ``lexicographical_topological_sort``); they are stopped in the reverse
+   lexicographically smallest such order
+   (:func:`mbd.models.dependencies.start_order`); they are stopped in the reverse
    order, dependents first (Section 6.5: "first stops the malfunctioning modules
    and all modules which are strongly coupled ... then restarts ... start that
    modules first other modules depending on").
@@ -43,10 +43,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Iterable, Sequence
 
-import networkx as nx
-
 from mbd.errors import UsageError
-from mbd.models.dependencies import check_acyclic, dependency_graph, start_order
+from mbd.models.dependencies import DependencyGraph, check_acyclic, dependency_graph, start_order
 from mbd.models.model import Model
 from mbd.repair.policy import RepairPolicy, parse_policy
 
@@ -138,12 +136,12 @@ def _check_names(model: Model, names: Iterable[str], what: str) -> None:
             raise UsageError(f"{what} names {name!r}, which is not a component of model {model.name!r}")
 
 
-def restart_set(strong: "nx.DiGraph[str]", diagnosis: Iterable[str]) -> RestartSet:
+def restart_set(strong: DependencyGraph, diagnosis: Iterable[str]) -> RestartSet:
     """R(D): the diagnosis plus everything that strongly depends on it, transitively."""
     members = set(diagnosis)
     for name in list(members):
         if name in strong:
-            members.update(nx.descendants(strong, name))
+            members.update(strong.descendants(name))
     return tuple(sorted(members))
 
 
@@ -152,7 +150,7 @@ def _size_then_names(names: RestartSet) -> tuple[int, RestartSet]:
 
 
 def restart_candidates(
-    model: Model, diagnoses: Sequence[Sequence[str]], strong: "nx.DiGraph[str] | None" = None
+    model: Model, diagnoses: Sequence[Sequence[str]], strong: DependencyGraph | None = None
 ) -> tuple[RestartSet, ...]:
     """The restart sets of the diagnoses, proper subsets removed, largest first, ties by names."""
     strong = dependency_graph(model, "strong") if strong is None else strong
@@ -204,9 +202,7 @@ def plan_repair(
         for spec in [policy.action_for(name, c.type)] if spec is not None
     }
     repairable = runs | frozenset(specs)
-    strong = nx.DiGraph()
-    strong.add_nodes_from(graph)
-    strong.add_edges_from((u, v) for u, v, dep in graph.edges(data="dependency") if dep.strength == "strong")
+    strong = graph.only("strong")
     findings = tuple(tuple(sorted(d)) for d in diagnoses if not set(d) <= repairable)
     parts = [[n for n in restart_set(strong, d) if n in repairable] for d in diagnoses]
     candidates = restart_candidates(model, [p for p in parts if p], strong) if any(parts) else ()

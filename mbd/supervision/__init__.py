@@ -9,33 +9,69 @@ the :class:`~mbd.supervision.source.ObservationSource` protocol, the adaptive
 (:func:`~mbd.supervision.health.assess`).  docs/supervisor.md has an example.
 """
 
-from mbd.supervision.events import (
-    EVENT_TYPES,
-    Action,
-    Detection,
-    Diagnosis,
-    Escalation,
-    Event,
-    EventKind,
-    EventLog,
-    Finding,
-    NoDiagnosis,
-    Observation,
-    Plan,
-    Recovered,
-    Repair,
-    RepairStarted,
-    Started,
-    Stopped,
-    event_from_json,
-    event_to_json,
-    read_events,
-)
-from mbd.supervision.health import Health, assess
-from mbd.supervision.loop import SupervisorLoop, run_supervisor
-from mbd.supervision.source import ObservationSource
-from mbd.supervision.supervisor import Phase, Supervisor
-from mbd.supervision.window import StableWindow
+from typing import TYPE_CHECKING
+
+from mbd.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from mbd.supervision.events import (
+        EVENT_TYPES,
+        Action,
+        Detection,
+        Diagnosis,
+        Escalation,
+        Event,
+        EventKind,
+        EventLog,
+        Finding,
+        NoDiagnosis,
+        Observation,
+        Plan,
+        Recovered,
+        Repair,
+        RepairStarted,
+        Started,
+        Stopped,
+        event_from_json,
+        event_to_json,
+        read_events,
+    )
+    from mbd.supervision.health import Health, assess
+    from mbd.supervision.loop import SupervisorLoop, run_supervisor
+    from mbd.supervision.source import ObservationSource
+    from mbd.supervision.supervisor import Phase, Supervisor
+    from mbd.supervision.window import StableWindow
+
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "EVENT_TYPES": "mbd.supervision.events",
+    "Action": "mbd.supervision.events",
+    "Detection": "mbd.supervision.events",
+    "Diagnosis": "mbd.supervision.events",
+    "Escalation": "mbd.supervision.events",
+    "Event": "mbd.supervision.events",
+    "EventKind": "mbd.supervision.events",
+    "EventLog": "mbd.supervision.events",
+    "Finding": "mbd.supervision.events",
+    "NoDiagnosis": "mbd.supervision.events",
+    "Observation": "mbd.supervision.events",
+    "Plan": "mbd.supervision.events",
+    "Recovered": "mbd.supervision.events",
+    "Repair": "mbd.supervision.events",
+    "RepairStarted": "mbd.supervision.events",
+    "Started": "mbd.supervision.events",
+    "Stopped": "mbd.supervision.events",
+    "event_from_json": "mbd.supervision.events",
+    "event_to_json": "mbd.supervision.events",
+    "read_events": "mbd.supervision.events",
+    "Health": "mbd.supervision.health",
+    "assess": "mbd.supervision.health",
+    "SupervisorLoop": "mbd.supervision.loop",
+    "run_supervisor": "mbd.supervision.loop",
+    "ObservationSource": "mbd.supervision.source",
+    "Phase": "mbd.supervision.supervisor",
+    "Supervisor": "mbd.supervision.supervisor",
+    "StableWindow": "mbd.supervision.window",
+})
 
 __all__ = [
     "Health", "ObservationSource", "Phase", "StableWindow", "Supervisor", "SupervisorLoop", "assess",
