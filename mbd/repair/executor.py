@@ -333,11 +333,12 @@ class RepairExecutor:
             self._charge_repair(plan)
             for name in stop_order:
                 self._stop(report, name, limit)
-            for name in start_order:
+            for wave in self._waves(plan, start_order):
                 if report.outcome == "failed":
-                    self._step(report, "skipped", name, "not started: " + ", ".join(report.failed) + " did not come up")
+                    for name in wave:
+                        self._step(report, "skipped", name, "not started: " + ", ".join(report.failed) + " did not come up")
                     continue
-                self._start_until_ready(report, name, limit)
+                self._start_wave(report, wave, limit)
             for action in plan.actions:
                 self._act(report, action, plan, limit)
         except _Escalation as spent:
@@ -473,12 +474,20 @@ class RepairExecutor:
         return self.policy.ready_timeout(name, default)
 
     def _start_once(self, report: RepairReport, name: str, limit: float) -> bool:
-        timeout = self._ready_timeout(name)
+        return self._begin_start(report, name, limit) and self._await_ready(report, name, limit)
+
+    def _begin_start(self, report: RepairReport, name: str, limit: float) -> bool:
+        """Ask the control to start ``name``; False when it could not even be started."""
         self._step(report, "start", name)
         status = self._call(f"start {name}", limit, self.control.start, name)
         if status.state == "failed":
             self._step(report, "not-ready", name, status.detail)
             return False
+        return True
+
+    def _await_ready(self, report: RepairReport, name: str, limit: float) -> bool:
+        """Wait for a started ``name`` to be ready (its ready timeout, within the deadline)."""
+        timeout = self._ready_timeout(name)
         wait = max(0.0, min(timeout, limit - self.clock()))
         if self._call(f"wait_ready {name}", limit + 1.0, self.control.wait_ready, name, wait):
             self._step(report, "ready", name)
@@ -491,10 +500,36 @@ class RepairExecutor:
         self._step(report, "not-ready", name, now_status.detail or f"not ready within {timeout:g} s")
         return False
 
-    def _start_until_ready(self, report: RepairReport, name: str, limit: float) -> None:
-        while True:
-            if self._start_once(report, name, limit):
-                return
+    @staticmethod
+    def _waves(plan: RepairPlan, start_order: Sequence[str]) -> list[list[str]]:
+        """The plan's start waves, managed components only (one a wave when the plan has none)."""
+        if not plan.start_waves:
+            return [[name] for name in start_order]
+        wanted = set(start_order)
+        waves = [[name for name in wave if name in wanted] for wave in plan.start_waves]
+        return [wave for wave in waves if wave]
+
+    def _start_wave(self, report: RepairReport, wave: Sequence[str], limit: float) -> None:
+        """Start every component of ``wave``, then wait for each (seed Section 6.5, in waves).
+
+        The components of a wave depend on none of each other: they are all started
+        before the first is waited for, so they come up together and the wave costs
+        the slowest start, not the sum.  One that does not become ready is retried
+        alone, within its budget, as :meth:`_start_until_ready` does.
+        """
+        if len(wave) == 1:
+            self._start_until_ready(report, wave[0], limit)
+            return
+        begun = [name for name in wave if self._begin_start(report, name, limit)]
+        for name in wave:
+            if name in begun and self._await_ready(report, name, limit):
+                continue
+            self._start_until_ready(report, name, limit, tried=True)
+
+    def _start_until_ready(self, report: RepairReport, name: str, limit: float, tried: bool = False) -> None:
+        """Start ``name`` until it is ready or its budget is spent (``tried``: a start failed already)."""
+        while tried or not self._start_once(report, name, limit):
+            tried = False
             if not self._charge_retry(name):
                 report.outcome = "failed"
                 report.failed.append(name)

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Iterable, Sequence
 
 from mbd.errors import UsageError
-from mbd.models.dependencies import DependencyGraph, check_acyclic, dependency_graph, start_order
+from mbd.models.dependencies import DependencyGraph, check_acyclic, dependency_graph, start_order, start_waves
 from mbd.models.model import Model
 from mbd.repair.policy import RepairPolicy, parse_policy
 
@@ -97,7 +97,8 @@ class RepairPlan:
     ``candidates`` the restart sets (largest first, ties by names; managed and
     actionable components only), ``chosen`` the set to repair (sorted),
     ``start_order`` the order to start its managed components in and
-    ``stop_order`` its reverse, ``actions`` the hardware actions of its other
+    ``stop_order`` its reverse, ``start_waves`` the start order cut into waves that
+    start together, ``actions`` the hardware actions of its other
     components, ``findings`` the diagnoses that name something neither managed
     nor actionable.  ``all_tried`` tells whether every candidate had already
     been tried, so that ``chosen`` is their union.
@@ -111,6 +112,10 @@ class RepairPlan:
     all_tried: bool = False
     actions: tuple[RepairAction, ...] = ()
     findings: tuple[tuple[str, ...], ...] = ()
+    #: ``start_order`` cut into waves (:func:`mbd.models.dependencies.start_waves`): the
+    #: components of one wave depend on none of each other and start together once the
+    #: waves before them are ready.  Empty: one component a wave, in ``start_order``.
+    start_waves: tuple[tuple[str, ...], ...] = ()
 
     @property
     def empty(self) -> bool:
@@ -227,6 +232,7 @@ def plan_repair(
         chosen=chosen,
         start_order=order,
         stop_order=tuple(reversed(order)),
+        start_waves=tuple(tuple(w) for w in start_waves(model, order)),
         all_tried=all_tried,
         actions=actions,
         findings=findings,

@@ -69,10 +69,11 @@ def test_start_order_is_respected_checked_by_start_times(tmp_path, controls):
         history.record(candidate, 0, "failed")
     plan = plan_repair(model, [["A"], ["D"]], history)
     assert plan.start_order == ("A", "B", "C", "D")
+    assert plan.start_waves == (("A",), ("B", "D"), ("C",))  # B and D start together, after A
     report = RepairExecutor(control).execute(plan)
     events = report.steps
     assert report.outcome == "repaired"
-    assert report.stopped == ["D", "C", "B", "A"] and report.started == ["A", "B", "C", "D"]
+    assert report.stopped == ["D", "C", "B", "A"] and report.started == ["A", "B", "D", "C"]
     deadline = time.monotonic() + 10
     while len(starts.read_text().splitlines()) < 4 and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -81,12 +82,15 @@ def test_start_order_is_respected_checked_by_start_times(tmp_path, controls):
         if line:
             name, at = line.split()
             times[name] = float(at)
-    assert sorted(times, key=times.get) == ["A", "B", "C", "D"]
-    # each started only once the one before it was ready (events and children share CLOCK_MONOTONIC)
+    assert min(times, key=times.get) == "A" and max(times, key=times.get) == "C"
+    # each started only once what it depends on was ready (events and children share
+    # CLOCK_MONOTONIC), and D, which depends on A only, with B, not after C
     ready_at = {e.component: e.at for e in events if e.kind == "ready"}
-    for first, second in [("A", "B"), ("B", "C"), ("C", "D")]:
+    for first, second in [("A", "B"), ("A", "D"), ("B", "C")]:
         assert times[second] > ready_at[first]
-    assert kinds(events, "stop") == ["D", "C", "B", "A"] and kinds(events, "ready") == ["A", "B", "C", "D"]
+    started_at = {e.component: e.at for e in events if e.kind == "start"}
+    assert started_at["D"] < ready_at["B"]  # B and D came up together
+    assert kinds(events, "stop") == ["D", "C", "B", "A"] and kinds(events, "ready") == ["A", "B", "D", "C"]
 
 
 def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once(tmp_path, controls):
@@ -195,7 +199,9 @@ def test_policy_stop_timeout_is_passed_to_the_process_control(tmp_path, controls
         (["MO"], ["BE", "MO"], ["MO", "BE"]),
         (["LASER"], ["BE", "GL", "LASER"], ["LASER", "GL", "BE"]),
         (["WM"], ["WM"], ["WM"]),
-        (["CAN"], ["SO", "BE", "MO", "KI", "CAN"], ["CAN", "KI", "MO", "BE", "SO"]),
+        # the seed's order is CAN, KI, MO, BE, SO; KI, MO and SO depend only on CAN and
+        # start together, then BE, which depends on MO and KI
+        (["CAN"], ["SO", "BE", "MO", "KI", "CAN"], ["CAN", "KI", "MO", "SO", "BE"]),
     ],
 )
 def test_seed_repair_examples_on_the_figure_6_4_robot_with_real_processes(tmp_path, controls, diagnosis, stopped, started):
