@@ -50,11 +50,23 @@ class CommandParser(argparse.ArgumentParser):
         raise UsageExit(f"{self.prog}: {message}")
 
 
-def _load_commands(subparsers: argparse._SubParsersAction) -> list[str]:  # type: ignore[type-arg]
-    """Register every command; the commands left out are logged and returned."""
+def _command_of(module_name: str) -> str:
+    return module_name.rsplit(".", 1)[-1].replace("_", "-")
+
+
+def _load_commands(subparsers: argparse._SubParsersAction, only: str | None = None) -> list[str]:  # type: ignore[type-arg]
+    """Register every command (or only the command ``only``); those left out are logged and returned.
+
+    ``mbd supervise`` runs for days: it should not hold the modules of every other
+    command (the planner's PDDL parser, the certificate tools) in memory, nor wait
+    for them at start.  So when the command line names a command, only that one is
+    imported; ``mbd --help`` and an unknown name import them all.
+    """
     warnings: list[str] = []
 
     for module_name in BUILTIN:
+        if only is not None and _command_of(module_name) != only:
+            continue
         try:
             module = importlib.import_module(module_name)
         except ImportError as exc:
@@ -67,6 +79,8 @@ def _load_commands(subparsers: argparse._SubParsersAction) -> list[str]:  # type
     except Exception:  # pragma: no cover - broken metadata
         found = ()  # type: ignore[assignment]
     for entry in sorted(found, key=lambda e: e.name):
+        if only is not None and entry.name != only:
+            continue
         try:
             register: Callable[[object], None] = entry.load()
             register(subparsers)
@@ -76,15 +90,29 @@ def _load_commands(subparsers: argparse._SubParsersAction) -> list[str]:  # type
     return warnings
 
 
-def build_parser() -> tuple[CommandParser, list[str]]:
-    """The top-level parser with every command registered, and load warnings."""
+def _named_command(argv: Sequence[str]) -> str | None:
+    """The command ``argv`` names, when it names a known one first (else None: load all)."""
+    if not argv or argv[0].startswith("-"):
+        return None
+    name = argv[0]
+    if name in {_command_of(m) for m in BUILTIN}:
+        return name
+    try:
+        plugins = {entry.name for entry in entry_points(group="mbd.commands")}
+    except Exception:  # pragma: no cover - broken metadata
+        return None
+    return name if name in plugins else None
+
+
+def build_parser(argv: Sequence[str] | None = None) -> tuple[CommandParser, list[str]]:
+    """The top-level parser and load warnings: with ``argv``, only the command it names."""
     parser = CommandParser(
         prog="mbd",
         description="Model-based diagnosis and repair: find the faulty components, plan their restart.",
     )
     parser.add_argument("--version", action="version", version=_version())
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=CommandParser)
-    warnings = _load_commands(subparsers)
+    warnings = _load_commands(subparsers, None if argv is None else _named_command(argv))
     return parser, warnings
 
 
@@ -96,7 +124,8 @@ def _version() -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (also used by ``python -m mbd``)."""
-    parser, warnings = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser, warnings = build_parser(argv)
     try:
         args = parser.parse_args(argv)
     except UsageExit as exc:

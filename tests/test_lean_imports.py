@@ -1,0 +1,45 @@
+"""What a long-running process imports: a supervisor or a robot service holds only what it uses.
+
+Memory and start-up time of ``mbd supervise`` and of every restarted service depend on
+it (a restart waits for the service's imports).  Each check runs in a fresh interpreter.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+
+def modules_after(code: str) -> set[str]:
+    probe = f"{code}\nimport sys\nprint(' '.join(sorted({{m.split('.')[0] for m in sys.modules}})))"
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
+    return set(done.stdout.split())
+
+
+def test_importing_mbd_does_not_load_the_engine():
+    loaded = modules_after("import mbd")
+    assert not loaded & {"networkx", "pysat", "lxml"}
+
+
+def test_the_engine_names_still_resolve_on_first_use():
+    loaded = modules_after("import mbd\nassert mbd.Diagnoser.__name__ == 'Diagnoser' and callable(mbd.load_model)")
+    assert "pysat" in loaded
+
+
+@pytest.mark.parametrize(
+    "command, never",
+    [
+        ("supervise", {"cryptography", "pddl", "lark", "rich", "networkx"}),
+        ("diagnose", {"cryptography", "pddl", "lark", "networkx"}),  # it prints with rich
+    ],
+)
+def test_a_command_loads_only_its_own_module(command, never):
+    loaded = modules_after(f"from mbd.cli.main import build_parser\nbuild_parser([{command!r}, '--help'])")
+    assert not loaded & never
+
+
+def test_a_robot_service_does_not_load_the_diagnosis_engine():
+    loaded = modules_after("import robot.services.base, robot.services.mo")
+    assert not loaded & {"networkx", "pysat", "lxml", "cryptography"}
