@@ -25,6 +25,7 @@ from mbd.models.model import Declaration, Model
 
 from observers.observer import Clock, Observer
 from observers.registry import Registry, load_registry
+from observers.shared import SharedSubscriptions
 
 __all__ = ["Change", "Monitor", "build_observers", "validate_observers", "conjunction", "DEFAULT_TICK"]
 
@@ -204,8 +205,13 @@ class Monitor:
             pass
 
     def setup(self, session: Any = None) -> None:
-        """Set every observer up on ``session`` (None: observers that need none)."""
+        """Set every observer up on ``session`` (None: observers that need none).
+
+        Observers of one key share one Zenoh subscriber (:class:`~observers.session.SharedSubscriptions`).
+        """
         self.started_at = self.clock()
+        if session is not None and not isinstance(session, SharedSubscriptions):
+            session = SharedSubscriptions(session)
         for observer in self.observers:
             try:
                 observer.setup(session, self.clock)

@@ -1,0 +1,84 @@
+"""One Zenoh subscriber per key expression, shared by the observers that watch it.
+
+Several observers often watch one key (``MotionDelta`` is watched for its period and
+for two values).  Each Zenoh subscriber with a Python callback costs a sample object
+and a hand-over to a Python thread per sample, so the monitor
+(:meth:`observers.monitor.Monitor.setup`) gives its observers a
+:class:`SharedSubscriptions` session: one subscriber a key, each sample handed to
+every observer of it.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any, Callable
+
+__all__ = ["SharedSubscriptions"]
+
+
+class _Share:
+    """One Zenoh subscriber and the callbacks that share it."""
+
+    def __init__(self) -> None:
+        self.callbacks: tuple[Callable[[Any], None], ...] = ()
+        self.subscriber: Any = None
+
+    def __call__(self, sample: Any) -> None:
+        for callback in self.callbacks:  # a tuple: replaced whole, read without a lock
+            callback(sample)
+
+
+class _ShareHandle:
+    """What :meth:`SharedSubscriptions.declare_subscriber` returns: ``undeclare()`` leaves the share."""
+
+    def __init__(self, owner: "SharedSubscriptions", key: str, callback: Callable[[Any], None]) -> None:
+        self._owner, self._key, self._callback = owner, key, callback
+
+    def undeclare(self) -> None:
+        self._owner._leave(self._key, self._callback)
+
+
+class SharedSubscriptions:
+    """A session whose subscribers on one key expression share one Zenoh subscriber.
+
+    Everything else (``liveliness()``, ``get``, ...) is the wrapped session's.
+    """
+
+    def __init__(self, session: Any) -> None:
+        self._session = session
+        self._shares: dict[str, _Share] = {}
+        self._lock = threading.Lock()
+
+    def declare_subscriber(self, key: str, callback: Callable[[Any], None]) -> _ShareHandle:
+        with self._lock:
+            share = self._shares.get(key)
+            if share is None:
+                share = _Share()
+                share.callbacks = (callback,)
+                share.subscriber = self._session.declare_subscriber(key, share)
+                self._shares[key] = share
+            else:
+                share.callbacks = (*share.callbacks, callback)
+        return _ShareHandle(self, key, callback)
+
+    def _leave(self, key: str, callback: Callable[[Any], None]) -> None:
+        with self._lock:
+            share = self._shares.get(key)
+            if share is None or callback not in share.callbacks:
+                return
+            share.callbacks = tuple(c for c in share.callbacks if c is not callback)
+            if share.callbacks:
+                return
+            del self._shares[key]
+        try:
+            share.subscriber.undeclare()
+        except Exception:  # the session may be closed already
+            pass
+
+    @property
+    def subscribed(self) -> list[str]:
+        """The key expressions with a Zenoh subscriber now."""
+        return list(self._shares)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._session, name)
