@@ -15,10 +15,12 @@ call, the compact presentation (``size``, ``groups``) included.  The overshoot
 of a call is its wall time minus ``t``; a call that finishes before ``t`` has a
 negative overshoot.  The table gives, per circuit, the number of calls, how
 many were cut by the deadline, and the worst overshoot in milliseconds; the
-target is at most 50 ms everywhere.  Beside it, the worst CPU overshoot: the
-process's CPU time over the call minus ``t``.  A call whose wall time is past
-the deadline while its CPU time is not was held back by the scheduler (a
-loaded machine), not by a step that ignores the deadline.  Writes ``bench/dxc/deadlines.json``.
+target is at most 50 ms everywhere.  Beside it, the worst CPU time past the
+deadline: the process's CPU time from the moment a timer thread sees the
+deadline pass to the end of the call (0 for a call that ends before).  A call
+whose wall time is far past the deadline while its CPU time past it is small
+was held back by the scheduler (a loaded machine), not by a step that ignores
+the deadline.  Writes ``bench/dxc/deadlines.json``.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import argparse
 import json
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -60,14 +63,20 @@ def scenario_files(circuits: list[str] | None = None) -> dict[str, list[Path]]:
 
 def measure(diagnoser: mbd.Diagnoser, observations: dict[str, bool], timeout: float) -> dict[str, object]:
     """One timed public call: wall seconds, overshoot, completeness, size."""
-    cpu = time.process_time()
+    at_deadline: list[float] = []
+    watch = threading.Timer(timeout, lambda: at_deadline.append(time.process_time()))
+    watch.daemon = True
     started = time.perf_counter()
+    watch.start()
     result = diagnoser.diagnose(observations, timeout=timeout)
     size = result.size
     products = len(result.groups)
     wall = time.perf_counter() - started
-    cpu = time.process_time() - cpu
-    return {"seconds": wall, "over_ms": 1000 * (wall - timeout), "cpu_over_ms": 1000 * (cpu - timeout),
+    cpu_end = time.process_time()
+    watch.cancel()
+    watch.join()
+    past = cpu_end - at_deadline[0] if at_deadline else 0.0
+    return {"seconds": wall, "over_ms": 1000 * (wall - timeout), "cpu_over_ms": 1000 * past,
             "complete": result.complete, "size": size, "products": products}
 
 
@@ -99,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
                  "cut": cut, "worst_over_ms": round(worst, 1), "worst_cpu_over_ms": round(worst_cpu, 1)}
         table.append(entry)
         print(f"{circuit:6} {entry['calls']:5} calls, {cut:4} cut by the deadline, "
-              f"worst overshoot {worst:8.1f} ms (CPU {worst_cpu:8.1f} ms)", flush=True)
+              f"worst overshoot {worst:8.1f} ms (CPU past it {worst_cpu:6.1f} ms)", flush=True)
     rows.sort(key=lambda r: -float(r["over_ms"]))  # type: ignore[arg-type]
     print("\n| circuit | scenarios | calls | cut by the deadline | worst overshoot ms | worst CPU overshoot ms |")
     print("|---|---:|---:|---:|---:|---:|")
@@ -108,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
               f"| {entry['worst_over_ms']} | {entry['worst_cpu_over_ms']} |")
     for row in rows[:args.worst]:
         print(f"worst: {row['scenario']} at {row['timeout']} s: {float(row['seconds']):.3f} s "  # type: ignore[arg-type]
-              f"({float(row['over_ms']):+.1f} ms, CPU {float(row['cpu_over_ms']):+.1f} ms), complete={row['complete']}")  # type: ignore[arg-type]
+              f"({float(row['over_ms']):+.1f} ms, CPU past it {float(row['cpu_over_ms']):.1f} ms), complete={row['complete']}")  # type: ignore[arg-type]
     load = os.getloadavg()
     print(f"load average at end: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     over = [e for e in table if float(e["worst_over_ms"]) > TARGET_MS]  # type: ignore[arg-type]

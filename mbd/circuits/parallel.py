@@ -41,11 +41,15 @@ __all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET", "SWAP_LANE_BATCH"]
 #: The observed driven nets and their values: (atom, value) pairs.
 Checks = Sequence[tuple[int, bool]]
 
-#: Lanes per wide simulation: small enough that one pass stays well under the 50 ms a
-#: deadline may be overshot, even on the largest ISCAS circuit.
+#: Lanes per wide simulation, at most: small enough that one pass stays well under the
+#: 50 ms a deadline may be overshot.
 _LANE_LIMIT = 1 << 16
+#: Lane-gate evaluations per pass, at most (about 10 ms of CPU time): the largest ISCAS
+#: circuits get fewer lanes per pass (c6288: 27,776), a pass being one step no deadline
+#: can interrupt.
+_PASS_BUDGET = 1 << 26
 #: Grid blocks per pass: a gate that is a column of many blocks costs a shift per block.
-_BLOCKS_PER_PASS = 32
+_BLOCKS_PER_PASS = 16
 #: Above this many lanes in all, two-gate diagnosis is left to SAT (measured crossover).
 PAIR_LANE_BUDGET = 1 << 22
 #: Lanes per simulation when trying swaps.
@@ -89,6 +93,8 @@ class FaultSimulator:
         self._region_cache: dict[tuple[object, ...], dict[int, int]] = {}
         self.simulations = 0
         self.lanes = 0
+        #: Lanes per wide pass for this circuit (see _PASS_BUDGET).
+        self.lane_limit = max(1 << 12, min(_LANE_LIMIT, _PASS_BUDGET // max(1, len(circuit.order))))
 
     def _reach(self, atoms: tuple[int, ...]) -> dict[int, int]:
         cached = self._reach_cache.get(atoms)
@@ -174,7 +180,7 @@ class FaultSimulator:
         Lanes form grids: a row inverts a gate a of the cone of w*, a column a
         partner b that passes the filter below, a lane both.  A lane that
         reproduces every observation is a diagnosis.  Small grids are packed
-        side by side into simulations of up to 2^16 lanes.  None (undecided)
+        side by side into simulations of up to ``lane_limit`` lanes.  None (undecided)
         when the grids would exceed ``lane_budget`` lanes, or when
         ``expired()`` turns true between two simulations.
         """
@@ -207,17 +213,17 @@ class FaultSimulator:
                 total += len(rows) * len(cols)
                 if total > lane_budget:
                     return None
-        # Cut grids into blocks of at most _LANE_LIMIT lanes and pack blocks side by side.
+        # Cut grids into blocks of at most lane_limit lanes and pack blocks side by side.
         blocks: list[tuple[list[int], list[int]]] = []
         for rows_all, cols in grids:
-            rows_per_chunk = max(1, _LANE_LIMIT // len(cols))
+            rows_per_chunk = max(1, self.lane_limit // len(cols))
             for start in range(0, len(rows_all), rows_per_chunk):
                 blocks.append((rows_all[start:start + rows_per_chunk], cols))
         found: set[frozenset[int]] = set()
         batch: list[tuple[list[int], list[int]]] = []
         width = 0
         for rows, cols in blocks:
-            if batch and (width + len(rows) * len(cols) > _LANE_LIMIT or len(batch) >= _BLOCKS_PER_PASS):
+            if batch and (width + len(rows) * len(cols) > self.lane_limit or len(batch) >= _BLOCKS_PER_PASS):
                 if expired is not None and expired():
                     return None
                 found.update(self._grids(ctx, batch))
@@ -451,10 +457,10 @@ class FaultSimulator:
                 region_steps.setdefault(r, []).append(step)
         substitutes: dict[tuple[int, int], list[int]] = {}
         complete = not (expired is not None and expired())
-        for start in range(0, len(tops), _LANE_LIMIT):
+        for start in range(0, len(tops), self.lane_limit):
             if not complete:
                 break
-            chunk = tops[start:start + _LANE_LIMIT]
+            chunk = tops[start:start + self.lane_limit]
             width = len(chunk)
             full = (1 << width) - 1
             in_top: dict[int, list[int]] = {}
