@@ -481,10 +481,18 @@ class FaultSimulator:
                 steps = region_steps[r]
                 out = steps[-1].output
                 normal = values[out] ^ lanes_r  # r's own function in the lanes where r is flipped
-                for a in members[r]:
-                    changed = (Circuit.evaluate(steps, values, full, a) ^ normal) & lanes_r
+                # A member's flip changes nothing before its own step (topological order),
+                # and ``values`` holds the region's normal nets, so evaluation starts there.
+                at = {step.component: i for i, step in enumerate(steps)}
+                for count, a in enumerate(members[r]):
+                    if count & 7 == 7 and expired is not None and expired():
+                        complete = False
+                        break
+                    changed = (Circuit.evaluate(steps[at[a]:], values, full, a) ^ normal) & lanes_r
                     for lane in _lanes_set(changed):
                         substitutes.setdefault((start + lane, r), []).append(a)
+                if not complete:
+                    break
         if not complete:  # out of time: each top alone, already canonical
             if plain is not None:
                 return plain, False
