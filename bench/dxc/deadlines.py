@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{circuit:6} {entry['calls']:5} calls, {cut:4} cut by the deadline, "
               f"worst overshoot {worst:8.1f} ms (CPU past it {worst_cpu:6.1f} ms)", flush=True)
     rows.sort(key=lambda r: -float(r["over_ms"]))  # type: ignore[arg-type]
-    print("\n| circuit | scenarios | calls | cut by the deadline | worst overshoot ms | worst CPU overshoot ms |")
+    print("\n| circuit | scenarios | calls | cut by the deadline | worst overshoot ms | worst CPU ms past the deadline |")
     print("|---|---:|---:|---:|---:|---:|")
     for entry in table:
         print(f"| {entry['circuit']} | {entry['scenarios']} | {entry['calls']} | {entry['cut']} "

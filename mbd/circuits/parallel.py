@@ -443,7 +443,9 @@ class FaultSimulator:
         examined.  When ``expired()`` turns true, the tops are returned alone
         (each is still a diagnosis), as ``plain`` when given (the same tops as
         products of singletons, built beforehand so that nothing past the
-        deadline grows with their number), and the flag is False.
+        deadline grows with their number), and the flag is False; past the
+        deadline, products are built for at most 512 more tops, so an answer
+        cut short may hold only some of the tops.
         """
         assert not ctx.base, "expansion starts from the prediction"
         members: dict[int, list[int]] = {}
@@ -496,8 +498,21 @@ class FaultSimulator:
         if not complete:  # out of time: each top alone, already canonical
             if plain is not None:
                 return plain, False
-            return [Product(tuple((r,) for r in sorted(top))) for top in tops], False
-        products = [Product.canonical([(r, *substitutes.get((t, r), ())) for r in top])
-                    for t, top in enumerate(tops)]
+            return self._alone(tops, expired), False
+        products = []
+        for t, top in enumerate(tops):
+            if t & 511 == 511 and expired is not None and expired():
+                return products, False  # the products built so far: diagnoses, not all of them
+            products.append(Product.canonical([(r, *substitutes.get((t, r), ())) for r in top]))
         return products, complete
+
+    @staticmethod
+    def _alone(tops: list[frozenset[int]], expired: Callable[[], bool] | None) -> list[Product]:
+        """Each top as a product of singletons, as many as there is time for past ``expired``."""
+        out = []
+        for t, top in enumerate(tops):
+            if t & 511 == 511 and expired is not None and expired():
+                break
+            out.append(Product(tuple((r,) for r in sorted(top))))
+        return out
 
