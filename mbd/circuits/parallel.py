@@ -499,7 +499,7 @@ class FaultSimulator:
             if plain is not None:
                 return plain, False
             return self._alone(tops, expired), False
-        products = []
+        products: list[Product] = []
         for t, top in enumerate(tops):
             if t & 511 == 511 and expired is not None and expired():
                 return products, False  # the products built so far: diagnoses, not all of them
@@ -509,7 +509,7 @@ class FaultSimulator:
     @staticmethod
     def _alone(tops: list[frozenset[int]], expired: Callable[[], bool] | None) -> list[Product]:
         """Each top as a product of singletons, as many as there is time for past ``expired``."""
-        out = []
+        out: list[Product] = []
         for t, top in enumerate(tops):
             if t & 511 == 511 and expired is not None and expired():
                 break
