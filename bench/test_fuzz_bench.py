@@ -22,9 +22,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))
 
-from fuzz.inputs import CORPUS, HOSTILE_PATHS, READERS, hostile_path, mutate, run_reader, write_case  # noqa: E402
+from tests.fuzz.inputs import CORPUS, HOSTILE_PATHS, READERS, hostile_path, mutate, run_reader, write_case  # noqa: E402
 
 from robot.rpc import BadRequest, parse_request  # noqa: E402
 

@@ -27,9 +27,9 @@ from typing import Any, Sequence
 import pytest
 
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "security"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from deploy import Cycle, Hosts, Robot, Supervisor, deadlock_mo, state_env, supervisor_usage, wait_healthy  # noqa: E402
+from tests.security.deploy import Cycle, Hosts, Robot, Supervisor, deadlock_mo, state_env, supervisor_usage, wait_healthy  # noqa: E402
 
 from mbd.security.pki import init_security  # noqa: E402
 

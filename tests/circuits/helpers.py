@@ -1,4 +1,4 @@
-"""Shared paths and an independent consistency check for the circuit tests."""
+"""Paths to the vendored circuit benchmarks and an independent consistency check (circuit, reader and search tests)."""
 
 from __future__ import annotations
 

@@ -12,7 +12,7 @@ from mbd.testing import MockClock
 from observers.hysteresis import Hysteresis, count_changes
 from observers.value import ValueObserver, extract_number
 
-from observer_helpers import declaration, robot_model
+from .observer_helpers import declaration, robot_model
 
 
 def static_series() -> list[float]:

@@ -13,7 +13,7 @@ from mbd.testing import MockClock
 from observers.monitor import Change, Monitor, build_observers, conjunction
 from observers.registry import STOCK_KINDS, load_registry
 
-from observer_helpers import MODEL_FILE, declaration, robot_model
+from .observer_helpers import MODEL_FILE, declaration, robot_model
 
 PLUGIN_SOURCE = '''
 from observers.observer import Observer

@@ -17,7 +17,7 @@ import pytest
 from observers.monitor import Monitor
 from observers.session import free_endpoint, open_session
 
-from observer_helpers import declaration, robot_model
+from .observer_helpers import declaration, robot_model
 
 CHILDREN = str(Path(__file__).with_name("observer_children.py"))
 

@@ -11,7 +11,7 @@ from observers.conditional import ConditionalObserver
 from observers.periodic import PeriodicObserver
 from observers.session import trace_key
 
-from observer_helpers import MODEL_FILE, declaration, robot_model
+from .observer_helpers import MODEL_FILE, declaration, robot_model
 
 ATOM = "correct(MotionDelta)"
 

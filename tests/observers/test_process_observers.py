@@ -14,7 +14,7 @@ from mbd.testing import MockClock
 from observers.processes import ProcessObserver, launch_pattern
 from observers.resources import ResourceSample, ResourcesObserver
 
-from observer_helpers import declaration, robot_model
+from .observer_helpers import declaration, robot_model
 
 
 class ScriptedProcesses(ProcessObserver):

@@ -6,7 +6,7 @@ from robot.planning.conditions import Condition
 from robot.planning.executor import Agent, Outcome, PlanExecution, PlanningProblem
 from robot.planning.search import find_plan
 
-from tests.planning.delivery_world import INVARIANT, SPECS, Clock, DeliveryWorld, delivery_task
+from .delivery_world import INVARIANT, SPECS, Clock, DeliveryWorld, delivery_task
 
 
 def _execution(world: DeliveryWorld, kernels: bool = True) -> PlanExecution:

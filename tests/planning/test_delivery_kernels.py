@@ -14,7 +14,7 @@ from robot.planning.plans import (
 from robot.planning.search import find_plan
 from robot.planning.strips import Literal
 
-from tests.planning.delivery_world import INVARIANT, delivery_task
+from .delivery_world import INVARIANT, delivery_task
 
 # Table 4.1 as the seed prints it (Room_D -> room_d, L/letter -> letter), with the
 # quantifier "for all x: object(x), not hold(x)" expanded over the objects (the letter).

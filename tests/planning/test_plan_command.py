@@ -11,7 +11,7 @@ import pytest
 
 from mbd.cli.main import main
 
-from tests.planning.delivery_world import DOMAIN, PROBLEM
+from .delivery_world import DOMAIN, PROBLEM
 
 DOMAIN_TEXT = Path(DOMAIN).read_text()
 PROBLEM_TEXT = Path(PROBLEM).read_text()

@@ -10,7 +10,7 @@ from mbd.models.reader import load_model
 from observers.session import free_endpoint
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
-from robot_watch import Watch
+from .robot_watch import Watch
 
 
 @pytest.fixture

@@ -16,7 +16,7 @@ from robot.keys import CALL_KEYS, EVENT_KEYS
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.predictions import predicted_observations
 
-from robot_watch import Watch
+from .robot_watch import Watch
 
 MODEL = load_model(DEFAULT_MODEL)
 SAM_ATOMS = set(predicted_observations(MODEL, "none", "MO"))

@@ -13,7 +13,7 @@ from observers.session import open_session
 from robot.faults import inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
-from robot_watch import Watch
+from .robot_watch import Watch
 
 MODEL = load_model(DEFAULT_MODEL)
 HARDWARE = ("drive_command(m)", "obs_wheels(w)", "obs_move(v)")

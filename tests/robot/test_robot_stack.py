@@ -19,7 +19,7 @@ from robot.launcher.remote import RemoteProcessControl
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.predictions import predicted_observations
 
-from robot_watch import Watch
+from .robot_watch import Watch
 
 MODEL = load_model(DEFAULT_MODEL)
 SAM_ATOMS = set(predicted_observations(MODEL, "none", "MO"))

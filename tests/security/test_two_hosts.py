@@ -14,7 +14,7 @@ import pytest
 
 from mbd.security.pki import init_security
 
-from deploy import Hosts, Robot, Supervisor, deadlock_mo, state_env, wait_healthy
+from .deploy import Hosts, Robot, Supervisor, deadlock_mo, state_env, wait_healthy
 
 REASON = Hosts.cannot()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")

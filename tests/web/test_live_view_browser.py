@@ -20,7 +20,7 @@ import pytest
 from observers.session import free_endpoint
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
-from web_browser import Daemon, chromium, free_port, needs_browser, wait_for
+from .web_browser import Daemon, chromium, free_port, needs_browser, wait_for
 
 pytestmark = needs_browser
 

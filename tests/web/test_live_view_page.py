@@ -12,7 +12,7 @@ import mbd
 from mbd.supervision.events import Detection, EventLog, Observation, Repair, RepairStarted, Started
 from mbd.web.server import LiveView
 
-from web_browser import chromium, needs_browser, wait_for
+from .web_browser import chromium, needs_browser, wait_for
 
 pytestmark = needs_browser
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"

@@ -12,7 +12,7 @@ import pytest
 
 import mbd
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def imported_top_levels(package: str) -> dict[str, set[str]]:

@@ -15,7 +15,7 @@ import pytest
 import mbd
 from mbd.models.compiler import sam_clauses_text
 
-from .bruteforce import BruteForce
+from ..search.bruteforce import BruteForce
 
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
 

@@ -19,10 +19,10 @@ from hypothesis import strategies as st
 import mbd
 from mbd.explain import explain
 
-from .bruteforce import BruteForce
-from .test_diagnosis_against_bruteforce import random_sam, random_typed
+from .search.bruteforce import BruteForce
+from .search.test_diagnosis_against_bruteforce import random_sam, random_typed
 
-MODELS = Path(__file__).resolve().parents[2] / "sam_models"
+MODELS = Path(__file__).resolve().parents[1] / "sam_models"
 
 
 def run(model: str, obs: str, **options: object) -> mbd.explain.Explanation:

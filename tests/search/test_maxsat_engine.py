@@ -15,7 +15,7 @@ from mbd.models.gates import encode_gate
 from mbd.models.model import Component
 from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine
 
-from .helpers import consistent_by_simulation
+from ..circuits.helpers import consistent_by_simulation
 
 C17 = """INPUT(1)\nINPUT(2)\nINPUT(3)\nINPUT(6)\nINPUT(7)\nOUTPUT(22)\nOUTPUT(23)
 10 = NAND(1, 3)\n11 = NAND(3, 6)\n16 = NAND(2, 11)\n19 = NAND(11, 7)\n22 = NAND(10, 16)\n23 = NAND(16, 19)
@@ -128,7 +128,7 @@ def test_triple_fault_groups_in_c880_equal_the_plain_rc2_groups() -> None:
     """Cardinality 3 on a real circuit: SAT over region roots, member expansion, region expansion."""
     from mbd.formats.dxc import read_system
 
-    from .helpers import system_file
+    from ..circuits.helpers import system_file
 
     model = read_system(str(system_file("c880")))
     theory = compile_circuit(model)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 FOLDERS = ("mbd", "observers", "robot", "sam_models", "tests", "bench")
 FORBIDDEN = {
     "a design brief's file name (say docs/contracts.md)": re.compile("CONTRACTS" + r"\.md"),

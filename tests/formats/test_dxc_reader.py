@@ -12,7 +12,7 @@ from mbd.errors import ModelError, ObservationError
 from mbd.formats.bench import read_bench
 from mbd.formats.dxc import check_sensors, read_ground_truth, read_scenario, read_scenario_file, read_system
 
-from .helpers import DXC, netlist_file, system_file
+from ..circuits.helpers import DXC, netlist_file, system_file
 
 HEADER = ('<?xml version="1.0"?>\n<systemCatalog xmlns="urn:org:dx-competition:system">\n'
           "<systems><system><systemName>t</systemName><components>\n")

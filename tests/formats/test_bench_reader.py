@@ -11,7 +11,7 @@ import pytest
 from mbd.errors import ModelError
 from mbd.formats.bench import parse_bench, read_bench
 
-from .helpers import netlist_file
+from ..circuits.helpers import netlist_file
 
 C17 = """# c17
 INPUT(G1gat)

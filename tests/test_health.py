@@ -8,7 +8,7 @@ from pathlib import Path
 import mbd
 from mbd.health import failed_software_observations, healthy, is_software_observation, software_observations
 
-MODELS = Path(__file__).resolve().parents[2] / "sam_models"
+MODELS = Path(__file__).resolve().parents[1] / "sam_models"
 
 
 def _observations(name: str) -> dict[str, bool]:
