@@ -6,7 +6,7 @@ Every reader of mbd gets ``MBD_FUZZ_CASES`` (default 500) mutated inputs (seeded
 reproducible: ``MBD_FUZZ_SEED``) and every hostile path; a crash is anything but a
 read or one MbdError naming the file.  A sample also goes through the command line
 (``MBD_FUZZ_CLI``, default 20 per reader).  Zenoh requests are fuzzed through
-:func:`robot.rpc.parse_request`, the check every request passes before any handler.
+:func:`mbd.rpc.parse_request`, the check every request passes before any handler.
 The table printed at the end is what docs/reliability.md quotes.
 """
 
@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from tests.fuzz.inputs import CORPUS, HOSTILE_PATHS, READERS, hostile_path, mutate, run_reader, write_case  # noqa: E402
 
-from robot.rpc import BadRequest, parse_request  # noqa: E402
+from mbd.rpc import BadRequest, parse_request  # noqa: E402
 
 CASES = int(os.environ.get("MBD_FUZZ_CASES", "500"))
 CLI_CASES = int(os.environ.get("MBD_FUZZ_CLI", "20"))

@@ -23,9 +23,9 @@ from typing import Any
 import zenoh
 
 from mbd.errors import StackUnavailableError, UsageError
+from mbd.rpc import BadRequest, RequestError, call
 from robot.keys import fault_key
 from robot.launcher.remote import RemoteProcessControl
-from robot.rpc import BadRequest, RequestError, call
 from robot.sim.server import HARDWARE_FAULTS
 from robot.transport import open_client
 

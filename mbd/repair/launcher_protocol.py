@@ -17,15 +17,15 @@ operation      request                                 answer
 
 A status is ``{"component", "state", "pids", "expected", "exit_code",
 "detail", "started_at"}`` (:class:`~mbd.repair.process_control.ComponentStatus`).
-A request that is not one of these (too big, too deep, not an object, an
-unknown component, a timeout that is not a finite number in
-``[0, MAX_TIMEOUT]``) is answered ``{"error": "..."}``, and so is one the
-launcher is too busy to queue.
+A request that is not one of these (over :data:`MAX_REQUEST_BYTES`, nested deeper
+than :data:`MAX_DEPTH`, not an object, an unknown component, a timeout that is not
+a finite number in ``[0, MAX_TIMEOUT]``) is answered ``{"error": "..."}``, and so
+is one the launcher is too busy to queue; the checks before a request is parsed
+are :func:`mbd.rpc.parse_request`'s.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict
 from typing import Any, Mapping
@@ -34,13 +34,13 @@ from mbd.errors import RepairError
 from mbd.repair.process_control import STATES, ComponentStatus
 
 __all__ = [
+    "MAX_DEPTH",
     "MAX_REQUEST_BYTES",
     "MAX_TIMEOUT",
     "OPERATIONS",
     "PREFIX",
     "WORKER_OPERATIONS",
     "check_timeout",
-    "parse_request",
     "status_from_json",
     "status_to_json",
 ]
@@ -92,50 +92,6 @@ def status_from_json(data: Mapping[str, Any]) -> ComponentStatus:
         )
     except (KeyError, TypeError) as error:
         raise RepairError(f"launcher answer is not a status: {error}") from None
-
-
-def _depth(text: str) -> int:
-    depth = deepest = 0
-    in_string = escaped = False
-    for char in text:
-        if in_string:
-            if escaped:
-                escaped = False
-            elif char == "\\":
-                escaped = True
-            elif char == '"':
-                in_string = False
-        elif char == '"':
-            in_string = True
-        elif char in "[{":
-            depth += 1
-            deepest = max(deepest, depth)
-        elif char in "]}":
-            depth -= 1
-    return deepest
-
-
-def parse_request(payload: bytes) -> dict[str, Any]:
-    """The request object; :class:`RepairError` when too big, too deep, not JSON or not an object.
-
-    Checked for size and depth before it is parsed."""
-    if len(payload) > MAX_REQUEST_BYTES:
-        raise RepairError(f"request of {len(payload)} bytes is bigger than {MAX_REQUEST_BYTES}")
-    if not payload.strip():
-        return {}
-    try:
-        text = payload.decode("utf-8")
-    except UnicodeDecodeError:
-        raise RepairError("request is not UTF-8") from None
-    if _depth(text) > MAX_DEPTH:
-        raise RepairError(f"request is nested deeper than {MAX_DEPTH}")
-    try:
-        data = json.loads(text)
-    except ValueError as error:
-        raise RepairError(f"request is not JSON: {str(error)[:80]}") from None
-    if not isinstance(data, dict):
-        raise RepairError("request must be a JSON object")
-    return data
 
 
 def check_timeout(value: Any, what: str = "timeout") -> float:

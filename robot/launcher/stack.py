@@ -9,7 +9,7 @@ after everything it depends on (strong or weak; seed Section 6.5) in the
 lexicographically smallest such order; components with nothing between them
 start together (:func:`mbd.models.dependencies.start_waves`).  The simulator is hardware, not a SAM
 component: the stack starts it first and stops it last.  The process control is
-served over Zenoh (:mod:`robot.launcher.server`) for supervisors elsewhere, and
+served over Zenoh (:mod:`mbd.repair.zenoh_server`) for supervisors elsewhere, and
 every component's process count is published on :data:`~robot.keys.PROCESSES_KEY`
 for process observers on other hosts.
 
@@ -43,11 +43,11 @@ from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent
+from mbd.repair.zenoh_server import ProcessControlServer
 from mbd.security import SECURITY_ENV, check_endpoint, is_loopback, parse_endpoint, resolve_security
 from observers.session import free_endpoint, free_port
 from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV, PROCESSES_KEY, SIMULATION_ENV
 from robot.launcher.router import RouterProcess
-from robot.launcher.server import ProcessControlServer
 from robot.transport import open_client, stack_endpoint
 from sam_models import model_path
 

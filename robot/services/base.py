@@ -9,7 +9,7 @@ n ms" checks the caller, and in the SAM a call connection is an output of the
 caller).  Zenoh callbacks only store or enqueue; all work happens in the main loop
 at the service's rate, holding the service's work lock.
 
-Method calls and fault requests go through :mod:`robot.rpc`: a call is queued in a
+Method calls and fault requests go through :mod:`mbd.rpc`: a call is queued in a
 bounded queue (:data:`CALL_QUEUE`; a full queue refuses, so a deadlocked service does
 not gather calls without end) and answered from the loop; a malformed request is
 answered with an error and the service goes on.  Subscribed samples are parsed with
@@ -47,8 +47,8 @@ from typing import Any, Callable, Mapping
 
 import zenoh
 
+from mbd.rpc import MAX_REPLY_BYTES, Answer, BadRequest, RequestServer, call_nowait, get_int, parse_request
 from robot.keys import CALL_KEYS, EVENT_KEYS, SIMULATION_ENV, alive_key, fault_key
-from robot.rpc import MAX_REPLY_BYTES, Answer, BadRequest, RequestServer, call_nowait, get_int, parse_request
 from robot.transport import open_client
 
 try:  # the observers package defines the trace convention

@@ -6,7 +6,7 @@ socketcand has no authentication), publishes the camera's and the
 laser's raw data on the hardware links :data:`~robot.keys.SIM_CAMERA` and
 :data:`~robot.keys.SIM_LASER` (and the ground truth on ``sim/truth``, for tests),
 and takes hardware and environment faults on ``robot/sim/@fault`` (through
-:mod:`robot.rpc`, answered from the loop; at most :data:`FAULT_QUEUE` queued).
+:mod:`mbd.rpc`, answered from the loop; at most :data:`FAULT_QUEUE` queued).
 CAN frames from the bus wait for the loop in a queue of :data:`FRAME_QUEUE`; when a
 stuck loop lets it fill, new frames are dropped, as a CAN controller drops frames
 its receive buffer has no room for.
@@ -28,9 +28,9 @@ from typing import Any
 import zenoh
 
 from mbd.errors import UsageError
+from mbd.rpc import BadRequest, RequestServer, get_bool, get_str
 from mbd.security import is_loopback
 from robot.keys import CAN_CHANNEL, CAN_HOST_ENV, CAN_PORT_ENV, DEFAULT_CAN_PORT, SIM_CAMERA, SIM_LASER, fault_key
-from robot.rpc import BadRequest, RequestServer, get_bool, get_str
 from robot.sim.controllers import DriveController, Frame, KickerController, SonarController
 from robot.sim.sensors import Camera, Laser, SonarRing
 from robot.sim.socketcand import SocketcandServer

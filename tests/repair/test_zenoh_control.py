@@ -91,12 +91,12 @@ def test_a_repair_through_the_zenoh_control_does_what_the_local_one_does(launche
 @pytest.mark.parametrize(
     "payload, message",
     [
-        (b"[" * 100_000, "bigger than"),
-        (b"[" * 1000, "nested deeper"),
+        (b"[" * 100_000, "over the limit of"),
+        (b"[" * 1000, "nests deeper"),
         (b"[]", "JSON object"),
         (b"\xff\xfe", "not UTF-8"),
         (b'{"component": "NOPE"}', "unknown component"),
-        (b'{"component": "MO", "timeout": NaN}', "finite number"),
+        (b'{"component": "MO", "timeout": NaN}', "NaN"),
         (b'{"component": "MO", "timeout": 1e9}', "between 0 and"),
         (b'{"component": ["MO"]}', "unknown component"),
     ],
@@ -108,7 +108,7 @@ def test_a_bad_request_is_answered_with_an_error_and_the_launcher_keeps_working(
         assert reply.ok is not None
         answers.append(json.loads(reply.ok.payload.to_bytes()))
     assert len(answers) == 1 and message in answers[0]["error"]
-    assert len(payload) <= MAX_REQUEST_BYTES or "bigger" in answers[0]["error"]
+    assert len(payload) <= MAX_REQUEST_BYTES or "over the limit" in answers[0]["error"]
     remote = ZenohProcessControl(client, prefix="test/launcher", timeout=5.0)
     assert remote.status("MO").state == "running"  # still answering
     assert remote.wait_ready("MO", 1.0)

@@ -20,12 +20,12 @@ import pytest
 import zenoh
 
 from mbd.errors import RepairError, UsageError
+from mbd.rpc import MAX_REQUEST_BYTES, BadRequest, RequestError, RequestServer, call
 from observers.session import free_endpoint, open_session
 from robot.faults import inject
 from robot.keys import CALL_KEYS, SIMULATION_ENV, alive_key, fault_key
 from robot.launcher.remote import RemoteProcessControl
 from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.rpc import MAX_REQUEST_BYTES, BadRequest, RequestError, RequestServer, call
 from robot.services.base import MAX_SPAWN
 from robot.transport import open_router
 
@@ -88,7 +88,7 @@ def test_a_hundred_thousand_brackets_to_launcher_status_are_refused_and_the_laun
     shared_stack: Stack, session: zenoh.Session
 ) -> None:
     assert_refused(raw(session, "robot/launcher/status", b"[" * 100_000), "bytes")
-    assert_refused(raw(session, "robot/launcher/status", b"[" * 4000), "nested")
+    assert_refused(raw(session, "robot/launcher/status", b"[" * 4000), "nests deeper")
     assert_refused(raw(session, "robot/launcher/status", b"[]"), "JSON object")
     assert_refused(raw(session, "robot/launcher/status", b'{"component": 5}'), "unknown component")
     assert_refused(raw(session, "robot/launcher/status", b'{"component": "NOPE"}'), "NOPE")

@@ -1,33 +1,35 @@
 """Request and reply over Zenoh queryables: one serving side, one calling side, one error shape.
 
-Every method call, launcher operation and fault hook of the stack is a Zenoh query
-whose payload is a JSON object and whose answer is a JSON object.  This module is
-the only place that speaks that protocol.
+Every method call, launcher operation and fault hook of a supervised stack is a Zenoh
+query whose payload is a JSON object and whose answer is a JSON object.  This module
+is the only place that speaks that protocol: the launcher
+(:class:`mbd.repair.zenoh_server.ProcessControlServer`), the robot's services and its
+simulator serve with :class:`RequestServer`; every caller goes through
+:func:`mbd.repair.zenoh_control.ask`, which :func:`call` wraps.
 
-The error shape, the launcher's (:mod:`mbd.repair.zenoh_server`) everywhere: a
-request that fails is answered ``{"error": "<one-line message>"}``, a request that
-succeeds with the handler's object.  The calling side is
-:func:`mbd.repair.zenoh_control.ask` (the supervisor's launcher client), which
-:func:`call` wraps: an error answer (or Zenoh's error reply) becomes
-:class:`RequestError` and nothing else.
+The error shape: a request that fails is answered ``{"error": "<one-line message>"}``,
+a request that succeeds with the handler's object.  On the calling side an error
+answer (or Zenoh's error reply) becomes :class:`RequestError` and nothing else.
 
-The serving side, :class:`RequestServer`, guards the owner against any one request
+The serving side, :class:`RequestServer`, guards its owner against any one request
 (the habit of Erlang/OTP's ``gen_server``: a bad request is the caller's problem, the
 server goes on):
 
-* the Zenoh callback only checks the payload's size (:data:`MAX_REQUEST_BYTES`) and
-  puts the query into a *bounded* queue (``capacity``, default
-  :data:`DEFAULT_CAPACITY`); when the queue is full the query is refused at once
-  with an error reply, so a flood neither grows memory nor delays what is queued;
+* the Zenoh callback only checks the payload's size (``max_bytes``, default
+  :data:`MAX_REQUEST_BYTES`) and puts the query into a *bounded* queue (``capacity``,
+  default :data:`DEFAULT_CAPACITY`); when the queue is full the query is refused at
+  once with an error reply (``"<name> is busy: ..."``), so a flood neither grows
+  memory nor delays what is queued;
 * the payload's nesting depth is measured on the raw bytes (:func:`json_depth`) and
-  refused above :data:`MAX_DEPTH` *before* it is parsed; the parse refuses
-  ``NaN``/``Infinity``, integers of more than :data:`MAX_INT_DIGITS` digits and any
-  top level but an object;
+  refused above ``max_depth`` (default :data:`MAX_DEPTH`) *before* it is parsed; the
+  parse refuses ``NaN``/``Infinity``, integers of more than :data:`MAX_INT_DIGITS`
+  digits and any top level but an object;
 * each request runs in its own ``try``: whatever the handler raises becomes an error
   reply, and the worker takes the next request;
 * requests are answered either by a thread of the server's own (``threaded=True``)
   or from the owner's loop (:meth:`RequestServer.poll`), as a service answers its
-  method calls holding its work lock.
+  method calls holding its work lock.  An owner that needs two lanes (the launcher:
+  process changes in order on one, status reads on the other) makes two servers.
 
 The calling side, :func:`call` (waits for the answer) and :func:`call_nowait`
 (answers go to a callback), refuses a timeout that is not a finite number in
@@ -197,6 +199,12 @@ class RequestServer:
         if threaded:
             self._worker = threading.Thread(target=self._work, name=name, daemon=True)
             self._worker.start()
+
+    def __enter__(self) -> "RequestServer":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     # -- declaring ---------------------------------------------------------
     def route(self, key: str, handler: Handler) -> None:
