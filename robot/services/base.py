@@ -139,10 +139,9 @@ def _die_with_parent() -> None:
 
 
 class Service:
-    """Base of every service: subclasses set ``component`` and ``rate_hz`` and write :meth:`step`."""
+    """Base of every service: subclasses set ``component`` (and ``rate_hz`` if not 10 Hz) and write :meth:`step`."""
 
     component = "?"
-    module = "?"
     rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
@@ -161,6 +160,13 @@ class Service:
             self._faults = RequestServer(session, f"{self.component}-faults", capacity=FAULT_QUEUE)
             self._faults.route(fault_key(self.component), self._fault)
         self._token = session.liveliness().declare_token(alive_key(self.component))
+
+    @property
+    def module(self) -> str:
+        """The module this service runs as (``python -m MODULE``), also under ``-m`` where it is ``__main__``."""
+        name = type(self).__module__
+        spec = getattr(sys.modules.get(name), "__spec__", None)
+        return spec.name if spec is not None else name
 
     # -- connections -------------------------------------------------------
     def subscribe(self, name: str, key: str | None = None, every: bool = False) -> None:

@@ -71,8 +71,6 @@ def move_to(pose: list[float], x: float, y: float, heading: float | None) -> tup
 
 class BehaviourEngine(Service):
     component = "BE"
-    module = "robot.services.be"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

@@ -34,7 +34,6 @@ def open_bus() -> can.BusABC:
 
 class CanService(Service):
     component = "CAN"
-    module = "robot.services.can"
     rate_hz = 20.0
 
     def __init__(self, session: zenoh.Session) -> None:

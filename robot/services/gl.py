@@ -51,8 +51,6 @@ def clusters(ranges: list[float], angle_min: float, step: float, max_range: floa
 
 class GoalLocator(Service):
     component = "GL"
-    module = "robot.services.gl"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

@@ -20,8 +20,6 @@ __all__ = ["KickerService", "main"]
 
 class KickerService(Service):
     component = "KI"
-    module = "robot.services.ki"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

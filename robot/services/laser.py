@@ -21,8 +21,6 @@ FRONT_HALF_ANGLE = 30.0  # degrees
 
 class LaserService(Service):
     component = "LASER"
-    module = "robot.services.laser"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

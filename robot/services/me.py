@@ -25,8 +25,6 @@ ROTATION_LEVER = 0.3  # metres: how much rotation moves the image compared with 
 
 class MovementEstimator(Service):
     component = "ME"
-    module = "robot.services.me"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

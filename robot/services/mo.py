@@ -37,8 +37,6 @@ MAX_COMMAND = 100.0  # largest |vx|, |vy| (m/s) or |omega| (rad/s) a drive comma
 
 class MotionService(Service):
     component = "MO"
-    module = "robot.services.mo"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

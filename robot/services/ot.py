@@ -23,8 +23,6 @@ SMOOTHING = 0.5
 
 class ObjectTracker(Service):
     component = "OT"
-    module = "robot.services.ot"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

@@ -68,8 +68,6 @@ class BehaviourActuator:
 
 class Planner(Service):
     component = "PL"
-    module = "robot.services.pl"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

@@ -20,8 +20,6 @@ __all__ = ["SonarService", "main"]
 
 class SonarService(Service):
     component = "SO"
-    module = "robot.services.so"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

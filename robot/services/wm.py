@@ -23,8 +23,6 @@ START_POSE = (-2.0, 0.0, 0.0)
 
 class WorldModel(Service):
     component = "WM"
-    module = "robot.services.wm"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

@@ -98,3 +98,20 @@ def test_the_models_connection_keys_are_the_keys_the_services_use() -> None:
     for name, connection in model.connections.items():
         keys = EVENT_KEYS if connection.kind == "event" else CALL_KEYS
         assert keys[name] == connection.key, name
+
+
+def test_a_service_run_with_python_m_spawns_helpers_of_its_own_module(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import importlib.util
+    import sys
+    import types
+
+    from robot.services.ki import KickerService
+
+    imported = object.__new__(KickerService)
+    assert imported.module == "robot.services.ki"
+    # under ``python -m robot.services.ki`` the class lives in ``__main__``, whose spec names the module
+    main = types.ModuleType("__main__")
+    main.__spec__ = importlib.util.find_spec("robot.services.ki")
+    monkeypatch.setitem(sys.modules, "__main__", main)
+    as_main = type("KickerService", (KickerService,), {"__module__": "__main__"})
+    assert object.__new__(as_main).module == "robot.services.ki"
