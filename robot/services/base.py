@@ -49,6 +49,7 @@ import zenoh
 
 from mbd.rpc import MAX_REPLY_BYTES, Answer, BadRequest, RequestServer, call_nowait, get_int, parse_request
 from robot.keys import CALL_KEYS, EVENT_KEYS, SIMULATION_ENV, alive_key, fault_key
+from robot.pacing import Pacer
 from robot.transport import open_client
 
 try:  # the observers package defines the trace convention
@@ -222,8 +223,7 @@ class Service:
         """Release what the subclass holds (called once, after the loop)."""
 
     def run(self) -> None:
-        period = 1.0 / self.rate_hz
-        next_at = time.monotonic()
+        pacer = Pacer(self.rate_hz, self.stopping)
         while not self.stopping.is_set():
             if not self._work.acquire(timeout=0.1):
                 continue  # deadlocked: the process lives, the work does not
@@ -235,12 +235,7 @@ class Service:
                 self._report_failure(error)
             finally:
                 self._work.release()
-            next_at += period
-            delay = next_at - time.monotonic()
-            if delay > 0:
-                self.stopping.wait(delay)
-            else:
-                next_at = time.monotonic()
+            pacer.wait()
         self._calls.close()
         if self._faults is not None:
             self._faults.close()

@@ -22,7 +22,6 @@ import random
 import signal
 import sys
 import threading
-import time
 from typing import Any
 
 import zenoh
@@ -31,6 +30,7 @@ from mbd.errors import UsageError
 from mbd.rpc import BadRequest, RequestServer, get_bool, get_str
 from mbd.security import is_loopback
 from robot.keys import CAN_CHANNEL, CAN_HOST_ENV, CAN_PORT_ENV, DEFAULT_CAN_PORT, SIM_CAMERA, SIM_LASER, fault_key
+from robot.pacing import Pacer
 from robot.sim.controllers import DriveController, Frame, KickerController, SonarController
 from robot.sim.sensors import Camera, Laser, SonarRing
 from robot.sim.socketcand import SocketcandServer
@@ -120,7 +120,7 @@ class Simulator:
         self.can.start()
         dt = 1.0 / RATE_HZ
         tick = 0
-        next_at = time.monotonic()
+        pacer = Pacer(RATE_HZ, self.stopping)
         while not self.stopping.is_set():
             self._faults.poll()
             while True:
@@ -140,12 +140,7 @@ class Simulator:
                 self._truth_pub.put(json.dumps(self._truth()))
             self.can.broadcast(frames)
             tick += 1
-            next_at += dt
-            delay = next_at - time.monotonic()
-            if delay > 0:
-                self.stopping.wait(delay)
-            else:
-                next_at = time.monotonic()
+            pacer.wait()
         self._faults.close()
         self.can.close()
 
