@@ -40,7 +40,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import psutil
 
@@ -48,7 +48,7 @@ from mbd.errors import UsageError
 from mbd.repair.launch import LaunchSpec
 from mbd.repair.process_control import ComponentStatus
 
-__all__ = ["LocalProcessControl", "popen_dying_with_parent"]
+__all__ = ["LocalProcessControl", "popen_dying_with_parent", "stop_process_group"]
 
 _POLL = 0.02
 _PR_SET_PDEATHSIG = 1
@@ -110,6 +110,23 @@ def popen_dying_with_parent(argv: Sequence[str], **options: object) -> "subproce
         return subprocess.Popen(list(argv), preexec_fn=lambda: _die_with_parent(parent), **options)  # type: ignore[call-overload, no-any-return]
 
     return _spawner().spawn(make)
+
+
+def stop_process_group(process: "subprocess.Popen[Any]", timeout: float) -> None:
+    """End the process group that ``process`` leads (started with ``start_new_session``) and reap it.
+
+    SIGTERM to the group, then SIGKILL to what is left after ``timeout`` seconds, as
+    :meth:`LocalProcessControl.stop` does for a component; a group already gone is no error.
+    """
+    try:
+        os.killpg(process.pid, signal.SIGTERM)
+        process.wait(timeout=timeout)
+    except (ProcessLookupError, subprocess.TimeoutExpired):
+        try:
+            os.killpg(process.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        process.wait()
 
 
 _SPAWNER: _Spawner | None = None

@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 from typing import IO, Sequence
 
-from mbd.repair.local_process import popen_dying_with_parent
+from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
 __all__ = ["RouterProcess", "RefusalFilter", "refusal", "REFUSALS_KEPT", "LOG_FILTER", "main"]
 
@@ -197,15 +197,7 @@ class RouterProcess:
         if self.process is None:
             return
         if self.process.poll() is None:
-            try:
-                os.killpg(self.process.pid, signal.SIGTERM)
-                self.process.wait(timeout=5)
-            except (ProcessLookupError, subprocess.TimeoutExpired):
-                try:
-                    os.killpg(self.process.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-                self.process.wait()
+            stop_process_group(self.process, 5)
         if self._reader is not None:
             self._reader.join(timeout=2)
         self.process = None

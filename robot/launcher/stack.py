@@ -27,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -42,7 +41,7 @@ from mbd.errors import RepairError, StackUnavailableError
 from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
-from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent
+from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent, stop_process_group
 from mbd.repair.zenoh_server import ProcessControlServer
 from mbd.security import SECURITY_ENV, check_endpoint, is_loopback, parse_endpoint, resolve_security
 from observers.session import free_endpoint, free_port
@@ -234,15 +233,7 @@ class Stack:
             self.control.close()
             self.control = None
         if self.sim is not None:
-            try:
-                os.killpg(self.sim.pid, signal.SIGTERM)
-                self.sim.wait(timeout=3)
-            except (ProcessLookupError, subprocess.TimeoutExpired):
-                try:
-                    os.killpg(self.sim.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-                self.sim.wait()
+            stop_process_group(self.sim, 3)
             self.sim = None
         if self.session is not None:
             self.session.close()  # type: ignore[no-untyped-call]

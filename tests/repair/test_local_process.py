@@ -257,3 +257,27 @@ def test_the_next_launcher_ends_the_processes_a_dead_one_left_from_its_pid_files
         assert not list((tmp_path / "state").glob("*.pid"))
     finally:
         control.close()
+
+
+def test_stopping_a_process_group_ends_a_leader_that_ignores_sigterm_and_its_children() -> None:
+    import subprocess
+
+    from mbd.repair.local_process import stop_process_group
+
+    body = ("import signal, subprocess, sys, time\n"
+            "signal.signal(signal.SIGTERM, signal.SIG_IGN)\n"
+            "child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])\n"
+            "print(child.pid, flush=True)\n"
+            "time.sleep(60)\n")
+    leader = subprocess.Popen([sys.executable, "-c", body], stdout=subprocess.PIPE, text=True, start_new_session=True)
+    assert leader.stdout is not None
+    child = int(leader.stdout.readline())
+    started = time.monotonic()
+    stop_process_group(leader, 0.5)
+    assert leader.returncode == -signal.SIGKILL
+    assert time.monotonic() - started >= 0.5
+    deadline = time.monotonic() + 5
+    while not _dead(child) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _dead(child)
+    stop_process_group(leader, 0.5)  # a group already gone is no error
