@@ -360,10 +360,12 @@ class Demo:
         """The end-of-run verdict: every fault handled, and the stack healthy, steadily, within
         ``settle`` seconds (a picture still settling after the last fault is waited for)."""
         self.measure_supervisor()
-        if settle > 0:
-            self.wait_healthy(settle)
-        verdict = self.health()
-        self.healthy = bool(verdict.get("healthy")) and all(self.outcomes) and len(self.outcomes) == len(self.faults)
+        # the verdict is the steady picture (healthy for a settle time in a row), not one
+        # instant after it: a passing detection on a loaded machine (the drive command seen
+        # before the wheels turn) is not a fault unless it lasts to a diagnosis
+        steady = self.wait_healthy(settle) if settle > 0 else bool(self.health().get("healthy"))
+        verdict: dict[str, Any] = {"healthy": True} if steady else self.health()
+        self.healthy = steady and all(self.outcomes) and len(self.outcomes) == len(self.faults)
         state = "healthy" if self.healthy else "NOT healthy"
         why = ""
         if not self.healthy:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import psutil
@@ -102,6 +103,29 @@ def test_the_end_of_run_check_needs_every_fault_handled_and_the_stack_healthy(mo
     assert finished_demo(monkeypatch, healthy, 2, [True]) is False  # the second fault never handled
     assert finished_demo(monkeypatch, healthy, 1, [False]) is False
     assert finished_demo(monkeypatch, sick, 1, [True]) is False  # the laser still sees the obstacle
+
+
+def test_the_end_of_run_verdict_is_the_steady_picture_not_the_instant_after_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    from robot.demo import Demo
+
+    calls: list[int] = []
+
+    def healthy_then_a_passing_detection() -> dict[str, object]:
+        calls.append(1)
+        steady = time.monotonic() - started < 1.6  # healthy for longer than the 1 s hold, then not
+        return {"healthy": True} if steady else {"healthy": False, "false": ["obs_wheels(w)"]}
+
+    demo = Demo()
+    monkeypatch.setattr(demo, "health", healthy_then_a_passing_detection)
+    demo.faults, demo.outcomes = [{"kind": "kill", "target": "MO", "at": 0.0}], [True]
+    started = time.monotonic()
+    try:
+        assert demo.finish(settle=5.0) is True
+        flapping = iter([{"healthy": True}, {"healthy": False}] * 1000)
+        monkeypatch.setattr(demo, "health", lambda: next(flapping))
+        assert demo.finish(settle=1.5) is False  # never healthy for a whole second
+    finally:
+        demo.close()
 
 
 def test_a_fault_counts_as_handled_only_when_diagnosed_then_repaired_or_found() -> None:
