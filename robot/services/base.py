@@ -9,7 +9,7 @@ n ms" checks the caller, and in the SAM a call connection is an output of the
 caller).  Zenoh callbacks only store or enqueue; all work happens in the main loop
 at the service's rate, holding the service's work lock.
 
-Method calls and fault requests go through :mod:`robot.rpc`: a call is queued in a
+Method calls and fault requests go through :mod:`mbd.rpc`: a call is queued in a
 bounded queue (:data:`CALL_QUEUE`; a full queue refuses, so a deadlocked service does
 not gather calls without end) and answered from the loop; a malformed request is
 answered with an error and the service goes on.  Subscribed samples are parsed with
@@ -47,8 +47,9 @@ from typing import Any, Callable, Mapping
 
 import zenoh
 
+from mbd.rpc import MAX_REPLY_BYTES, Answer, BadRequest, RequestServer, call_nowait, get_int, parse_request
 from robot.keys import CALL_KEYS, EVENT_KEYS, SIMULATION_ENV, alive_key, fault_key
-from robot.rpc import MAX_REPLY_BYTES, Answer, BadRequest, RequestServer, call_nowait, get_int, parse_request
+from robot.pacing import Pacer
 from robot.transport import open_client
 
 try:  # the observers package defines the trace convention
@@ -139,10 +140,9 @@ def _die_with_parent() -> None:
 
 
 class Service:
-    """Base of every service: subclasses set ``component`` and ``rate_hz`` and write :meth:`step`."""
+    """Base of every service: subclasses set ``component`` (and ``rate_hz`` if not 10 Hz) and write :meth:`step`."""
 
     component = "?"
-    module = "?"
     rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
@@ -161,6 +161,13 @@ class Service:
             self._faults = RequestServer(session, f"{self.component}-faults", capacity=FAULT_QUEUE)
             self._faults.route(fault_key(self.component), self._fault)
         self._token = session.liveliness().declare_token(alive_key(self.component))
+
+    @property
+    def module(self) -> str:
+        """The module this service runs as (``python -m MODULE``), also under ``-m`` where it is ``__main__``."""
+        name = type(self).__module__
+        spec = getattr(sys.modules.get(name), "__spec__", None)
+        return spec.name if spec is not None else name
 
     # -- connections -------------------------------------------------------
     def subscribe(self, name: str, key: str | None = None, every: bool = False) -> None:
@@ -216,8 +223,7 @@ class Service:
         """Release what the subclass holds (called once, after the loop)."""
 
     def run(self) -> None:
-        period = 1.0 / self.rate_hz
-        next_at = time.monotonic()
+        pacer = Pacer(self.rate_hz, self.stopping)
         while not self.stopping.is_set():
             if not self._work.acquire(timeout=0.1):
                 continue  # deadlocked: the process lives, the work does not
@@ -229,12 +235,7 @@ class Service:
                 self._report_failure(error)
             finally:
                 self._work.release()
-            next_at += period
-            delay = next_at - time.monotonic()
-            if delay > 0:
-                self.stopping.wait(delay)
-            else:
-                next_at = time.monotonic()
+            pacer.wait()
         self._calls.close()
         if self._faults is not None:
             self._faults.close()

@@ -23,9 +23,9 @@ from typing import Any
 
 import zenoh
 
+from mbd.rpc import get_float
 from robot.keys import CAN_DRIVE_COMMAND, CAN_ENCODER_RESET, CAN_ENCODERS
 from robot.kinematics import TICKS_PER_METRE, body_velocity, wheel_speeds
-from robot.rpc import get_float
 from robot.services.base import Service, run_service
 
 __all__ = ["MotionService", "main"]
@@ -37,8 +37,6 @@ MAX_COMMAND = 100.0  # largest |vx|, |vy| (m/s) or |omega| (rad/s) a drive comma
 
 class MotionService(Service):
     component = "MO"
-    module = "robot.services.mo"
-    rate_hz = 10.0
 
     def __init__(self, session: zenoh.Session) -> None:
         super().__init__(session)

@@ -6,7 +6,7 @@ socketcand has no authentication), publishes the camera's and the
 laser's raw data on the hardware links :data:`~robot.keys.SIM_CAMERA` and
 :data:`~robot.keys.SIM_LASER` (and the ground truth on ``sim/truth``, for tests),
 and takes hardware and environment faults on ``robot/sim/@fault`` (through
-:mod:`robot.rpc`, answered from the loop; at most :data:`FAULT_QUEUE` queued).
+:mod:`mbd.rpc`, answered from the loop; at most :data:`FAULT_QUEUE` queued).
 CAN frames from the bus wait for the loop in a queue of :data:`FRAME_QUEUE`; when a
 stuck loop lets it fill, new frames are dropped, as a CAN controller drops frames
 its receive buffer has no room for.
@@ -22,15 +22,15 @@ import random
 import signal
 import sys
 import threading
-import time
 from typing import Any
 
 import zenoh
 
 from mbd.errors import UsageError
+from mbd.rpc import BadRequest, RequestServer, get_bool, get_str
 from mbd.security import is_loopback
 from robot.keys import CAN_CHANNEL, CAN_HOST_ENV, CAN_PORT_ENV, DEFAULT_CAN_PORT, SIM_CAMERA, SIM_LASER, fault_key
-from robot.rpc import BadRequest, RequestServer, get_bool, get_str
+from robot.pacing import Pacer
 from robot.sim.controllers import DriveController, Frame, KickerController, SonarController
 from robot.sim.sensors import Camera, Laser, SonarRing
 from robot.sim.socketcand import SocketcandServer
@@ -120,7 +120,7 @@ class Simulator:
         self.can.start()
         dt = 1.0 / RATE_HZ
         tick = 0
-        next_at = time.monotonic()
+        pacer = Pacer(RATE_HZ, self.stopping)
         while not self.stopping.is_set():
             self._faults.poll()
             while True:
@@ -140,12 +140,7 @@ class Simulator:
                 self._truth_pub.put(json.dumps(self._truth()))
             self.can.broadcast(frames)
             tick += 1
-            next_at += dt
-            delay = next_at - time.monotonic()
-            if delay > 0:
-                self.stopping.wait(delay)
-            else:
-                next_at = time.monotonic()
+            pacer.wait()
         self._faults.close()
         self.can.close()
 
