@@ -169,13 +169,17 @@ def test_a_flood_of_queued_status_requests_does_not_starve_a_supervisors_call(
     shared_stack: Stack, session: zenoh.Session
 ) -> None:
     answers = {"ok": 0, "busy": 0, "other": 0}
+    others: list[object] = []
     lock = threading.Lock()
     done = threading.Event()
 
     def on_reply(reply: zenoh.Reply) -> None:
         with lock:
             body = json.loads(reply.ok.payload.to_bytes()) if reply.ok is not None else {"error": "error reply"}
-            answers["busy" if "busy" in str(body.get("error", "")) else "ok" if "statuses" in body else "other"] += 1
+            verdict = "busy" if "busy" in str(body.get("error", "")) else "ok" if "statuses" in body else "other"
+            answers[verdict] += 1
+            if verdict == "other":
+                others.append(body)
             if sum(answers.values()) == 250:
                 done.set()
 
@@ -193,8 +197,9 @@ def test_a_flood_of_queued_status_requests_does_not_starve_a_supervisors_call(
     assert pids(shared_stack, "SO") != before
     assert done.wait(60.0)
     # every request is answered (done): with the statuses, or at once with "busy" when the read
-    # lane's queue was full, or with an error (a process gone while it was scanned)
+    # lane's queue was full; never with an error
     assert answers["ok"] > 0, answers
+    assert answers["other"] == 0, (answers, others[:5])
     assert remote.status("MO").state == "running"
 
 
