@@ -1,0 +1,9 @@
+"""``mbd campaign``: many faults, alone, two at once, during a repair and the supervisor's own death,
+injected into a live stack and judged from the supervisor's event log, its history and the process
+table (docs/reliability.md, "The fault campaign")."""
+
+from robot.campaign.draw import Episode, Fault, draw_schedule
+from robot.campaign.checks import overlapping_repairs, lost_history, strong_closure, wrong_restarts
+
+__all__ = ["Episode", "Fault", "draw_schedule", "overlapping_repairs", "lost_history", "strong_closure",
+           "wrong_restarts"]
