@@ -14,8 +14,8 @@ between two episodes.  Each episode is one of:
   history (seed Section 6.4's "storing informations about former actions").
 
 The number of faults counts every injection, the supervisor's SIGKILL included.  The
-mix is fixed by quotas (about one in eight faults a supervisor SIGKILL, half of them
-mid-repair, a quarter in pairs, a fifth during a repair, the rest alone) so a small
+mix is fixed by quotas (about one in eight faults a supervisor SIGKILL, the first and
+every second one mid-repair, a quarter in pairs, a fifth during a repair, the rest alone) so a small
 campaign still holds a supervisor SIGKILL; the generator draws the order, the kinds
 and the targets.  Hardware faults (``encoder-hang``, ``blocked``) come alone: two
 faults that a hardware finding could explain together are not one repair.
@@ -104,7 +104,7 @@ def draw_schedule(
     if SUPERVISOR in kinds:
         kills = max(1, faults // 8) if faults >= 2 or not (software or hard) else 0
         for n in range(kills):
-            mid = bool(software) and n % 2 == 1 and left >= 2
+            mid = bool(software) and n % 2 == 0 and left >= 2
             modes.append("supervisor-mid-repair" if mid else "supervisor")
             left -= 2 if mid else 1
     if len(targets) >= 2 and software:
