@@ -334,9 +334,9 @@ class Campaign:
         log = open(self.dir / f"supervisor-{len(self._restarted) + 1}.log", "ab")
         try:
             if self.connect is None:  # the campaign's own supervisor dies with it
-                popen = cast("subprocess.Popen[bytes]", popen_dying_with_parent(
+                popen = popen_dying_with_parent(
                     argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log,
-                    start_new_session=True))
+                    start_new_session=True)
                 self.demo.supervisor = popen
             else:  # the user's supervisor, replaced: it keeps running after the campaign
                 popen = subprocess.Popen(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
