@@ -27,8 +27,6 @@ import statistics
 from dataclasses import dataclass
 from typing import Iterable, Mapping, Sequence
 
-import networkx as nx
-
 from mbd.models.dependencies import dependency_graph
 from mbd.models.model import Model
 from mbd.repair.history import HistoryEntry
@@ -51,7 +49,7 @@ __all__ = [
 def strong_closure(model: Model) -> dict[str, frozenset[str]]:
     """Each component with everything that strongly depends on it, through any chain."""
     graph = dependency_graph(model, strength="strong")
-    return {c: frozenset(nx.descendants(graph, c)) | {c} for c in graph.nodes}
+    return {c: frozenset(graph.descendants(c)) | {c} for c in graph}
 
 
 def allowed_restarts(faulty: Iterable[str], closure: Mapping[str, frozenset[str]]) -> frozenset[str]:
