@@ -124,6 +124,50 @@ def _spawner() -> _Spawner:
         return _SPAWNER
 
 
+#: One pass over the process table: each pid's children, and each pid's process group.
+_Table = tuple[dict[int, list[int]], dict[int, int]]
+
+
+def _process_table() -> _Table:
+    """Every process's parent and process group, read in one pass over ``/proc``
+    (``/proc/PID/stat``: fields 4 and 5, after the parenthesised command name)."""
+    children: dict[int, list[int]] = {}
+    groups: dict[int, int] = {}
+    try:
+        names = os.listdir("/proc")
+    except OSError:  # pragma: no cover - no /proc: ask psutil, one process at a time
+        return _process_table_psutil()
+    for name in names:
+        if not name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{name}/stat", "rb") as handle:
+                data = handle.read()
+        except OSError:  # gone meanwhile
+            continue
+        fields = data[data.rfind(b")") + 2:].split()
+        if len(fields) < 3:
+            continue
+        pid = int(name)
+        children.setdefault(int(fields[1]), []).append(pid)
+        groups[pid] = int(fields[2])
+    return children, groups
+
+
+def _process_table_psutil() -> _Table:  # pragma: no cover - platforms without /proc
+    children: dict[int, list[int]] = {}
+    groups: dict[int, int] = {}
+    for proc in psutil.process_iter(["ppid"]):
+        ppid = proc.info.get("ppid")
+        if ppid is not None:
+            children.setdefault(int(ppid), []).append(proc.pid)
+        try:
+            groups[proc.pid] = os.getpgid(proc.pid)
+        except (ProcessLookupError, PermissionError):
+            continue
+    return children, groups
+
+
 def _alive(proc: psutil.Process) -> bool:
     try:
         return bool(proc.is_running()) and bool(proc.status() != psutil.STATUS_ZOMBIE)
@@ -202,12 +246,15 @@ class LocalProcessControl:
             raise UsageError(f"no launch description for component {component!r}") from None
 
     def status(self, component: str) -> ComponentStatus:
+        return self._status(component, None)
+
+    def _status(self, component: str, table: "_Table | None") -> ComponentStatus:
         spec = self.spec(component)
         with self._locks[component]:
             run = self._runs.get(component)
             if run is None:
                 return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
-            members = self._members(run)
+            members = self._members(run, table)
             pids = tuple(sorted(p.pid for p in members))
             code = run.popen.poll()
             if run.failed:
@@ -222,7 +269,8 @@ class LocalProcessControl:
             return ComponentStatus(component, state, pids, spec.processes, code, detail, run.started_at)
 
     def statuses(self) -> Sequence[ComponentStatus]:
-        return [self.status(name) for name in self._specs]
+        table = _process_table()
+        return [self._status(name, table) for name in self._specs]
 
     def ready_timeout(self, component: str) -> float:
         return float(self.spec(component).ready_timeout)
@@ -397,34 +445,38 @@ class LocalProcessControl:
 
     # -- helpers -------------------------------------------------------------
 
-    def _members(self, run: _Run) -> list[psutil.Process]:
-        """Live processes of the run: the child, its descendants, its group, and remembered ones."""
+    def _members(self, run: _Run, table: "_Table | None" = None) -> list[psutil.Process]:
+        """Live processes of the run: the child, its group, remembered ones, and their descendants.
+
+        ``table`` is one pass over the process table (:func:`_process_table`); without it
+        one is made.  One pass serves every component of :meth:`statuses`: a status no
+        longer reads the whole process table twice per component."""
+        children, groups = table if table is not None else _process_table()
         found: dict[int, psutil.Process] = {}
         if run.popen.poll() is None:
             try:
-                main = psutil.Process(run.popen.pid)
-                found[main.pid] = main
-                for child in main.children(recursive=True):
-                    found[child.pid] = child
+                found[run.popen.pid] = psutil.Process(run.popen.pid)
             except psutil.NoSuchProcess:
                 pass
-        for pid in psutil.pids():
-            if pid in found:
-                continue
-            try:
-                if os.getpgid(pid) == run.pgid:
+        for pid, group in groups.items():
+            if group == run.pgid and pid not in found:
+                try:
                     found[pid] = psutil.Process(pid)
-            except (ProcessLookupError, PermissionError, psutil.NoSuchProcess):
-                continue
+                except psutil.NoSuchProcess:
+                    continue
         for pid, proc in list(run.known.items()):
             if pid not in found:
                 found[pid] = proc  # psutil checks the creation time, so a reused pid is not ours
-        for proc in list(found.values()):
-            try:
-                for child in proc.children(recursive=True):
-                    found.setdefault(child.pid, child)
-            except psutil.NoSuchProcess:
-                pass
+        todo = [p.pid for p in found.values() if _alive(p)]
+        while todo:  # the descendants of the live ones
+            for child in children.get(todo.pop(), ()):
+                if child in found:
+                    continue
+                try:
+                    found[child] = psutil.Process(child)
+                except psutil.NoSuchProcess:
+                    continue
+                todo.append(child)
         live = [p for p in found.values() if _alive(p)]
         run.known = {p.pid: p for p in live}
         return live
