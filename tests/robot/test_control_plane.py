@@ -197,7 +197,8 @@ def test_a_flood_of_queued_status_requests_does_not_starve_a_supervisors_call(
     assert pids(shared_stack, "SO") != before
     assert done.wait(60.0)
     # every request is answered (done): with the statuses, or at once with "busy" when the read
-    # lane's queue was full; never with an error
+    # lane's queue was full; never with an error (Zenoh answers "Timeout" for a request the read
+    # lane did not reach within the caller's timeout: a status must cost one pass over /proc)
     assert answers["ok"] > 0, answers
     assert answers["other"] == 0, (answers, others[:5])
     assert remote.status("MO").state == "running"
