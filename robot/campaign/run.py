@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import tempfile
@@ -135,8 +136,6 @@ def handled_by(injection: Injection, events: Sequence[Event]) -> Event | None:
 
 def lift_budgets(model_path: Path, folder: Path) -> Path:
     """A copy of the model whose restart budgets are lifted (100,000 restarts), in ``folder``."""
-    import re
-
     text = model_path.read_text(encoding="utf-8")
     lifted = re.sub(r'(<budget\b[^>]*\brestarts=")\d+(")', r"\g<1>100000\2", text)
     target = folder / model_path.name
