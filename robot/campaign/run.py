@@ -35,17 +35,39 @@ from mbd.models.model import Model
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, parse_launch_specs
 from mbd.repair.local_process import popen_dying_with_parent
-from mbd.supervision.events import Action, Event, Finding, Recovered, Repair, RepairStarted, Started, event_from_json
+from mbd.supervision.events import (
+    Action,
+    Event,
+    Finding,
+    Observation,
+    Recovered,
+    Repair,
+    RepairStarted,
+    Started,
+    event_from_json,
+)
 from robot.campaign.draw import HARDWARE_KINDS, SUPERVISOR, Episode, Fault
 from robot.campaign.table import ProcessTable, Snapshot
 from robot.faults import inject
 from robot.launcher.remote import RemoteProcessControl
 from robot.transport import open_client
 
-__all__ = ["Campaign", "EpisodeRecord", "EventTail", "Injection", "PERSON_CLEARS", "handled_by"]
+__all__ = ["Campaign", "EpisodeRecord", "EventTail", "Injection", "MOTION_WAIT", "PERSON_CLEARS", "handled_by",
+           "motion_atoms"]
 
 #: Faults a person ends once the supervisor reported them (the obstacle taken away).
 PERSON_CLEARS = frozenset({"blocked", "dead-motor", "carried"})
+#: How long a hardware fault waits for the robot to drive (seconds).
+MOTION_WAIT = 60.0
+
+
+def motion_atoms(model: Model) -> list[str]:
+    """The observed atoms of the model's motors (``drive_command(m)``): a hung encoder or an
+    obstacle shows only while the motors are commanded (seed Section 7.3), so a hardware
+    fault is injected once these are true."""
+    motors = {c.name for c in model.components.values() if c.type == "motor"}
+    atoms = [str(d.attributes.get("atom", "")) for d in model.observers if d.attributes.get("kind") == "value"]
+    return [a for a in atoms if any(a.endswith(f"({m})") for m in motors)]
 
 
 class EventTail:
@@ -167,6 +189,7 @@ class Campaign:
         self.model_path = model_path
         self.model: Model = load_model(model_path)
         self.specs: list[LaunchSpec] = parse_launch_specs(self.model)
+        self.motion = motion_atoms(self.model)
         self.connect = connect
         self.fault_timeout = fault_timeout
         self.hold = hold
@@ -294,14 +317,37 @@ class Campaign:
     def _inject(self, fault: Fault) -> Injection:
         if fault.kind == SUPERVISOR:
             return self._kill_supervisor()
+        waited = self._wait_for_motion() if fault.kind in HARDWARE_KINDS else None
         at = time.time()
         injection = Injection(fault, at)
+        if waited is False:
+            injection.notes.append(f"the robot did not drive within {MOTION_WAIT:g} s before the injection "
+                                   f"({', '.join(self.motion)} not true): the fault cannot show")
         try:
             inject(fault.kind, fault.target, session=self.session)
         except (UsageError, StackUnavailableError) as error:
             injection.notes.append(f"injection failed: {error}")
         self.say(f"injected {fault.kind} {fault.target}", "bold yellow")
         return injection
+
+    def _driving(self) -> bool:
+        latest: dict[str, bool | None] = {}
+        for event in self.tail.events:
+            if isinstance(event, Observation) and event.atom in self.motion:
+                latest[event.atom] = event.value
+        return all(latest.get(a) is True for a in self.motion)
+
+    def _wait_for_motion(self) -> bool | None:
+        """Wait until the robot drives (None: the model observes no motor)."""
+        if not self.motion:
+            return None
+        deadline = time.monotonic() + MOTION_WAIT
+        while time.monotonic() < deadline:
+            self.tail.poll()
+            if self._driving():
+                return True
+            time.sleep(0.1)
+        return False
 
     def _kill_supervisor(self) -> Injection:
         old = self.supervisor_pid
