@@ -27,7 +27,7 @@ from rich.console import Console
 from rich.table import Table
 
 from mbd.repair.history import HistoryEntry
-from mbd.supervision.events import Diagnosis, Escalation, Event, Recovered, Started
+from mbd.supervision.events import Diagnosis, Escalation, Event, Started
 from robot.campaign.checks import (
     lost_history,
     overlapping_repairs,
@@ -37,7 +37,7 @@ from robot.campaign.checks import (
     wrong_restarts,
 )
 from robot.campaign.draw import SOFTWARE_KINDS, SUPERVISOR
-from robot.campaign.run import EpisodeRecord, Injection, handled_by
+from robot.campaign.run import EpisodeRecord, Injection, handled_by, recovery_after
 from robot.campaign.table import ProcessTable, changed
 
 __all__ = ["build_report", "print_summary"]
@@ -51,17 +51,12 @@ def _diagnosis(injection: Injection, events: Sequence[Event], until: float) -> l
 
 
 def _recovered_at(record: EpisodeRecord, events: Sequence[Event]) -> float | None:
-    """The ``recovered`` event (or a new supervisor's ``started``) after the episode's last act."""
-    acts = [handled_by(i, events) for i in record.injections if i.fault.kind != SUPERVISOR]
-    if any(a is None for a in acts):
-        return None
-    last = max([a.at for a in acts if a is not None] + [i.cleared_at or 0.0 for i in record.injections], default=0.0)
-    if not acts:
-        return last
-    for event in events:
-        if event.at >= last and event.at <= record.ended_at + 1.0 and isinstance(event, (Recovered, Started)):
-            return event.at
-    return None
+    """When the episode recovered: its ``recovered`` event (:func:`robot.campaign.run.recovery_after`);
+    an episode of supervisor deaths alone needs none (its rows are timed by the new ``started``)."""
+    if all(i.fault.kind == SUPERVISOR for i in record.injections):
+        return record.injections[-1].at
+    event = recovery_after(record.injections, events)
+    return None if event is None or event.at > record.ended_at + 1.0 else event.at
 
 
 def build_report(

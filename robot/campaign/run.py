@@ -53,7 +53,7 @@ from robot.launcher.remote import RemoteProcessControl
 from robot.transport import open_client
 
 __all__ = ["Campaign", "EpisodeRecord", "EventTail", "Injection", "MOTION_WAIT", "PERSON_CLEARS", "handled_by",
-           "motion_atoms"]
+           "motion_atoms", "recovery_after"]
 
 #: Faults a person ends once the supervisor reported them (the obstacle taken away).
 PERSON_CLEARS = frozenset({"blocked", "dead-motor", "carried"})
@@ -152,6 +152,24 @@ def handled_by(injection: Injection, events: Sequence[Event]) -> Event | None:
             if isinstance(event, Finding) and any(fault.target in d for d in event.diagnoses):
                 return event
         elif isinstance(event, Repair) and event.outcome in ("repaired", "completed") and fault.target in event.started:
+            return event
+    return None
+
+
+def recovery_after(injections: Sequence[Injection], events: Sequence[Event]) -> Event | None:
+    """The ``recovered`` event (or a new supervisor's ``started``) that follows, in the log, the
+    last event handling one of ``injections``, and any clearing of them (None: not yet).
+
+    The log's order counts, not the stamps: a ``recovered`` event is stamped with the
+    time of the picture that agreed with the model again, which can be a little before
+    the end of the repair whose ``repair`` event precedes it."""
+    acts = [handled_by(i, events) for i in injections if i.fault.kind != SUPERVISOR]
+    if not acts or any(a is None for a in acts):
+        return None
+    position = max(next(n for n, e in enumerate(events) if e is a) for a in acts)
+    cleared = max((i.cleared_at or 0.0 for i in injections), default=0.0)
+    for event in events[position + 1:]:
+        if isinstance(event, (Recovered, Started)) and event.at >= cleared:
             return event
     return None
 
@@ -452,12 +470,9 @@ class Campaign:
                     self.say(f"{injection.fault.kind} {injection.fault.target} cleared (as a person would)")
             if not done:
                 return False
-            acts = [handled_by(i, events) for i in injections if i.fault.kind != SUPERVISOR]
-            last = max([e.at for e in acts if e is not None] + [i.cleared_at or 0.0 for i in injections], default=0.0)
-            if not acts:
+            if all(i.fault.kind == SUPERVISOR for i in injections):
                 return True
-            births = [e for e in events if isinstance(e, Started) and e.at >= last]
-            return any(isinstance(e, Recovered) and e.at >= last for e in events) or bool(births)
+            return recovery_after(injections, events) is not None
 
         healthy_at = self.wait_healthy(deadline, handled)
         timed_out = healthy_at is None

@@ -31,3 +31,18 @@ def test_the_supervisors_death_is_handled_by_a_new_supervisors_start() -> None:
     death = Injection(Fault("supervisor", "supervisor"), 10.0, old_pid=100)
     assert handled_by(death, [Started(9.0, pid=100), Started(10.5, pid=100)]) is None
     assert handled_by(death, [Started(11.0, pid=101)]) is not None
+
+
+def test_a_recovered_event_counts_by_its_place_in_the_log_not_by_its_stamp() -> None:
+    from mbd.supervision.events import Recovered
+    from robot.campaign.run import recovery_after
+
+    killed = [Injection(Fault("kill", "CAN"), 10.0)]
+    repair = Repair(20.0, "a", "repaired", ("CAN",), ("CAN",), (), 11.0, 20.0)
+    early = Recovered(18.5)  # the picture that agreed came while the last start was awaited
+    assert recovery_after(killed, [repair, early]) is early
+    assert recovery_after(killed, [early, repair]) is None  # a recovery before the repair is another's
+    blocked = [Injection(Fault("blocked", "env"), 10.0, cleared_at=15.0)]
+    finding = Finding(12.0, (("env",),))
+    assert recovery_after(blocked, [finding, Recovered(14.0)]) is None  # before the obstacle was taken away
+    assert recovery_after(blocked, [finding, Recovered(14.0), Recovered(16.0)]).at == 16.0  # type: ignore[union-attr]
