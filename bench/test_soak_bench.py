@@ -40,8 +40,7 @@ import pytest
 
 from mbd.repair.local_process import popen_dying_with_parent
 from mbd.supervision import EventKind, read_events
-from observers.session import free_endpoint
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from robot.launcher.stack import DEFAULT_MODEL, start_stack
 from robot.transport import open_client
 
 QUICK = os.environ.get("MBD_BENCH_QUICK") == "1"
@@ -103,15 +102,7 @@ class Sampler:
 @pytest.mark.timeout(SECONDS + 900)
 def test_bench_soak_idle_stack_and_supervisor(tmp_path: Path, benchmark: Any, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "state"))  # the stack's credentials, shared by the supervisor
-    for attempt in range(3):  # a loaded machine may fail a start: a service that exits while starting
-        stack = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=tmp_path / f"logs{attempt}")
-        try:
-            stack.start(timeout=150)
-            break
-        except Exception:
-            stack.stop()
-            if attempt == 2:
-                raise
+    stack = start_stack(DEFAULT_MODEL, log_dir=tmp_path)  # started again if a service exits while starting
     events, history = tmp_path / "events.jsonl", tmp_path / "history.jsonl"
     supervisor = popen_dying_with_parent(
         [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,

@@ -36,9 +36,8 @@ import pytest
 
 from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.supervision import Diagnosis, EventKind, Recovered, Repair, RepairStarted, read_events
-from observers.session import free_endpoint
 from robot.faults import inject
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
 from robot.transport import open_client
 
 QUICK = os.environ.get("MBD_BENCH_QUICK") == "1"
@@ -151,15 +150,7 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
     deadline = time.monotonic() + BUDGET
     results: dict[str, dict[str, list[dict[str, Any]]]] = {w: {} for w in WINDOWS}
     cost: dict[str, tuple[float, float]] = {}
-    for attempt in range(3):  # a loaded machine may fail a start: a service that exits while starting
-        stack = Stack(model, endpoint=free_endpoint(), log_dir=tmp_path / f"logs{attempt}")
-        try:
-            stack.start(timeout=150)
-            break
-        except Exception:
-            stack.stop()
-            if attempt == 2:
-                raise
+    stack = start_stack(model, log_dir=tmp_path)  # started again if a service exits while starting
     session = open_client(stack.endpoint, role="operator")
     try:
         def measure() -> None:

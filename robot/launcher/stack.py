@@ -50,7 +50,7 @@ from robot.launcher.router import RouterProcess
 from robot.transport import open_client, stack_endpoint
 from sam_models import model_path
 
-__all__ = ["DEFAULT_MODEL", "Stack"]
+__all__ = ["DEFAULT_MODEL", "Stack", "start_stack"]
 
 #: The live robot stack's model, shipped as package data.
 DEFAULT_MODEL = model_path("msl.xml")
@@ -270,3 +270,27 @@ class Stack:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
+
+
+def start_stack(
+    model_path: str | os.PathLike[str] = DEFAULT_MODEL,
+    *,
+    log_dir: str | os.PathLike[str],
+    timeout: float = 150.0,
+    attempts: int = 3,
+) -> Stack:
+    """A started :class:`Stack` on a free loopback endpoint, started again up to ``attempts``
+    times in all when a service exits while starting (a loaded machine); the last error is raised.
+
+    Attempt ``n`` writes its processes' output under ``log_dir/logs<n>``.
+    """
+    for attempt in range(attempts):
+        stack = Stack(model_path, endpoint=free_endpoint(), log_dir=Path(log_dir) / f"logs{attempt}")
+        try:
+            stack.start(timeout=timeout)
+            return stack
+        except Exception:
+            stack.stop()
+            if attempt == attempts - 1:
+                raise
+    raise ValueError("attempts must be at least 1")
