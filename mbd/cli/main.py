@@ -3,8 +3,9 @@
 Built-in commands: ``diagnose``, ``compile``, ``validate``, ``repair-plan``,
 ``supervise`` and ``timeline``.
 Other packages add commands through the entry-point group ``mbd.commands``: an
-entry point names ``register(subparsers)``, which adds a parser and sets
-``handler=run`` with ``run(args) -> int``.  A command whose entry point fails to
+entry point, named after the command it adds, names ``register(subparsers)``, which
+adds a parser and sets ``handler=run`` with ``run(args) -> int``.  Only the command
+the command line names is imported (see :func:`_load_commands`).  A command whose entry point fails to
 load is skipped with a warning logged on ``mbd.cli``, never fatal (the networkx
 backend habit).
 
