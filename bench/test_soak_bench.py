@@ -40,6 +40,7 @@ import pytest
 
 from mbd.repair.local_process import popen_dying_with_parent
 from mbd.supervision import EventKind, read_events
+from mbd.supervision.remote import supervisor_healthy
 from robot.launcher.stack import DEFAULT_MODEL, start_stack
 from robot.transport import open_client
 
@@ -53,14 +54,7 @@ EVENT_LOG_BOUND = 64 * 1024 * 1024
 HISTORY_BOUND = 1024 * 1024
 
 
-def healthy(session: Any) -> bool:
-    try:
-        for reply in session.get("robot/supervisor/health", timeout=3.0):
-            if reply.ok is not None:
-                return bool(json.loads(reply.ok.payload.to_bytes()).get("healthy"))
-    except Exception:
-        return False
-    return False
+healthy = supervisor_healthy  # the supervisor's own verdict on robot/supervisor/health
 
 
 def size(path: Path) -> int:

@@ -37,6 +37,7 @@ import pytest
 from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.supervision import Diagnosis, EventKind, Recovered, Repair, RepairStarted, read_events
 from robot.faults import inject
+from mbd.supervision.remote import supervisor_healthy
 from robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
 from robot.transport import open_client
 
@@ -73,14 +74,7 @@ def wait_for(check: Callable[[], Any], seconds: float) -> Any:
     return None
 
 
-def health(session: Any) -> bool:
-    try:
-        for reply in session.get("robot/supervisor/health", timeout=3.0):
-            if reply.ok is not None:
-                return bool(json.loads(reply.ok.payload.to_bytes()).get("healthy"))
-    except Exception:
-        return False
-    return False
+health = supervisor_healthy  # the supervisor's own verdict on robot/supervisor/health
 
 
 class Supervisor:

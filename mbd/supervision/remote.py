@@ -20,7 +20,7 @@ from mbd.errors import RepairError, StackUnavailableError, UsageError
 from mbd.security import apply_session_security, resolve_security
 from mbd.security.settings import SUPERVISOR
 
-__all__ = ["DEFAULT_ENDPOINT", "LAUNCHER_PREFIX", "open_stack_session", "connect_launcher"]
+__all__ = ["DEFAULT_ENDPOINT", "LAUNCHER_PREFIX", "open_stack_session", "connect_launcher", "supervisor_healthy"]
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 LAUNCHER_PREFIX = "robot/launcher"
@@ -63,3 +63,14 @@ def connect_launcher(session: Any, prefix: str = LAUNCHER_PREFIX, timeout: float
     except RepairError as error:
         raise StackUnavailableError(f"the stack's launcher does not answer: {error.message}") from None
     return control
+
+
+def supervisor_healthy(session: Any, prefix: str = "robot/supervisor", timeout: float = 3.0) -> bool:
+    """The verdict a running supervisor answers on ``<prefix>/health``; False when none answers."""
+    try:
+        for reply in session.get(f"{prefix}/health", timeout=timeout):
+            if reply.ok is not None:
+                return bool(json.loads(reply.ok.payload.to_bytes()).get("healthy"))
+    except Exception:  # no supervisor, a closed session, a garbled answer: not healthy
+        return False
+    return False

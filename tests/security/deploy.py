@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import threading
@@ -18,6 +17,8 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import psutil
+
+from mbd.repair.local_process import stop_process_group
 
 MODEL = Path(__file__).resolve().parents[2] / "sam_models" / "msl.xml"
 
@@ -89,15 +90,7 @@ def mbd(*args: str) -> list[str]:
 
 def _stop(process: subprocess.Popen[Any], grace: float = 30.0) -> None:
     if process.poll() is None:
-        try:
-            os.killpg(process.pid, signal.SIGTERM)
-            process.wait(timeout=grace)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            try:
-                os.killpg(process.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            process.wait()
+        stop_process_group(process, grace)
 
 
 class Robot:
