@@ -24,6 +24,7 @@ from mbd.errors import ModelError
 from mbd.models.model import Declaration, Model
 
 from observers.observer import Clock, Observer
+from observers.processes import MatchingProcesses, StackScope
 from observers.registry import Registry, load_registry
 from observers.shared import SharedSubscriptions
 
@@ -110,11 +111,19 @@ def validate_observers(model: Model) -> None:
 
     Registered in the entry-point group ``mbd.validators``.  Each observer is
     configured, never set up: a bad declaration raises :class:`ModelError` at its
-    file and line; a kind whose plugin is broken is logged as a warning.
+    file and line; a kind whose plugin is broken is logged as a warning, and so is a
+    process count that is ambiguous now (a component no ``<launch>`` starts whose
+    pattern matches processes of several stacks or sessions on this host).
     """
-    _observers, problems = build_observers(model)
+    observers, problems = build_observers(model)
     for problem in problems:
         _log.warning("%s", problem)
+    for observer in observers:  # a component no launcher starts is matched on the whole host: say when two could
+        matcher = getattr(observer, "matcher", None)
+        if isinstance(matcher, MatchingProcesses) and not matcher.launched:
+            matcher.pids()
+            if matcher.ambiguous is not None:
+                _log.warning("%s: %s", _where(observer.declaration), matcher.ambiguous)
 
 
 class Monitor:
@@ -122,7 +131,8 @@ class Monitor:
 
     ``with Monitor(model) as monitor: monitor.setup(session); monitor.run(5.0, print)``.
     ``clock`` is a monotonic clock (``time.monotonic``; tests pass a fake one and
-    call :meth:`step` themselves).
+    call :meth:`step` themselves).  ``scope`` is the stack watched: process observers
+    count its processes only (:class:`~observers.processes.StackScope`).
     """
 
     def __init__(
@@ -133,6 +143,7 @@ class Monitor:
         tick: float = DEFAULT_TICK,
         observers: Iterable[Observer] | None = None,
         lazy: bool = True,
+        scope: StackScope | None = None,
     ) -> None:
         self.model = model
         #: Skip observers with no events before their ``wake_at`` (the same
@@ -145,6 +156,13 @@ class Monitor:
         else:
             built, problems = list(observers), []
         self.observers: list[Observer] = built
+        #: The stack whose processes the process observers count (None: every process on the host).
+        self.scope = scope
+        if scope is not None:
+            for observer in built:
+                use_stack = getattr(observer, "use_stack", None)
+                if callable(use_stack):
+                    use_stack(scope)
         self.active: list[Observer] = []
         self.disabled: dict[str, str] = {}
         self.problems: list[str] = problems

@@ -7,6 +7,17 @@ line (arguments joined by single spaces) or in its name: the ``pattern``
 attribute, else the pattern of the component's ``<launch>`` command
 (:func:`mbd.repair.launch.command_pattern`).  Yields ``correct_processes(x)``.
 
+Several stacks may run on one host (two robots, a demo beside a test).  A monitor
+given the stack it watches (:class:`StackScope`: the stack id its launcher puts in
+the environment of every process it starts, :data:`mbd.repair.stack.STACK_ID_ENV`,
+and the launcher's pid) counts, for a component the model launches, only the
+matching processes of that stack: those whose environment carries the stack id,
+and the descendants of the launcher.  A component the model names but does not
+launch is matched by command line alone, leaving out processes another stack's
+launcher started; when the matches belong to more than one stack or session the
+count is ambiguous and the observer says so once (a warning on stderr, and in
+``mbd validate``).
+
 A supervisor on another host cannot see the robot's process table: with
 ``status-key`` the observer reads the counts the robot's launcher publishes
 there instead (JSON ``{"components": {"x": {"processes": n, ...}}}``), and the
@@ -17,18 +28,20 @@ reading is unknown while no status newer than :data:`STALE_PERIODS` periods
 from __future__ import annotations
 
 import json
+import logging
 import os
 import re
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any, ClassVar, Mapping
+from typing import Any, ClassVar, Mapping, Sequence
 
 import psutil
 
 from mbd.errors import MbdError, ModelError
 from mbd.models.model import Declaration, Model
 from mbd.repair.launch import command_pattern, parse_launch_specs
+from mbd.repair.stack import STACK_ID_ENV, StackIdentity
 
 from observers.observer import Clock, Observer
 
@@ -36,12 +49,15 @@ __all__ = [
     "ProcessObserver",
     "ProcessInfo",
     "ProcessTable",
+    "StackScope",
     "PROCESS_TABLE",
     "launch_pattern",
     "MatchingProcesses",
     "STALE_PERIODS",
     "STALE_SECONDS",
 ]
+
+_log = logging.getLogger(__name__)
 
 #: A published status older than this many observer periods is no reading ...
 STALE_PERIODS = 4
@@ -65,11 +81,52 @@ def launch_pattern(model: Model | None, component: str) -> str | None:
 
 @dataclass(frozen=True)
 class ProcessInfo:
-    """One live process as the table saw it."""
+    """One live process as the table saw it: its parent, its session and the stack id in
+    its environment (None: none, or not readable)."""
 
     pid: int
     name: str
     cmdline: str
+    ppid: int = 0
+    session: int = 0
+    stack: str | None = None
+
+
+@dataclass(frozen=True)
+class StackScope:
+    """The processes of one stack on this host: the environment of each carries
+    ``stack_id``, or it carries no stack id and descends from one of ``roots`` (the launcher's pid)."""
+
+    stack_id: str | None = None
+    roots: frozenset[int] = frozenset()
+    #: The stack runs on another host: process counts come from its launcher's table on this key.
+    status_key: str | None = None
+
+    @classmethod
+    def of(cls, identity: StackIdentity, launcher: str = "robot/launcher") -> "StackScope":
+        """The scope of the stack ``identity`` names; on another host, its launcher's
+        published process table (``<launcher>/processes``)."""
+        if not identity.on_this_host():
+            return cls(identity.stack_id, status_key=f"{launcher}/processes")
+        return cls(identity.stack_id, frozenset({identity.pid}) if identity.pid > 0 else frozenset())
+
+    def owns(self, info: ProcessInfo, parents: Mapping[int, int]) -> bool:
+        """``info`` is one of the stack's processes (``parents``: pid -> parent pid of the table).
+
+        A process marked with another stack's id is never ours, even under our launcher
+        (several stacks started by one process)."""
+        if info.stack is not None:
+            return info.stack == self.stack_id
+        if not self.roots:
+            return False
+        pid = info.ppid
+        for _ in range(64):  # a process tree is never that deep; a cycle of stale entries ends here
+            if pid in self.roots:
+                return True
+            if pid <= 1:
+                return False
+            pid = parents.get(pid, 0)
+        return False
 
 
 class ProcessTable:
@@ -122,13 +179,20 @@ class ProcessTable:
                 process = psutil.Process(pid)
                 with process.oneshot():
                     created = process.create_time()
-                    info = ProcessInfo(pid, process.name() or "", " ".join(process.cmdline() or []))
-            except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess):
+                    name, cmdline, ppid = process.name() or "", " ".join(process.cmdline() or []), process.ppid()
+                stack = _stack_of(process)
+                session = os.getsid(pid)
+                info = ProcessInfo(pid, name, cmdline, ppid, session, stack)
+            except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess, ProcessLookupError, PermissionError):
                 continue
             if wall - created >= self.young:
                 known[pid] = (created, info)
             found.append(info)
         return found
+
+    def parents(self, snapshot: Sequence[ProcessInfo]) -> dict[int, int]:
+        """pid -> parent pid of a snapshot."""
+        return {info.pid: info.ppid for info in snapshot}
 
     @staticmethod
     def alive(pid: int) -> bool:
@@ -147,15 +211,25 @@ class ProcessTable:
         return stat[close + 2 : close + 3] not in (b"Z", b"X", b"")
 
 
+def _stack_of(process: psutil.Process) -> str | None:
+    """The stack id in a process's environment; None without one or when it cannot be read."""
+    try:
+        return process.environ().get(STACK_ID_ENV) or None
+    except (psutil.AccessDenied, psutil.ZombieProcess, OSError):
+        return None
+
+
 #: The table every process and resources observer shares.
 PROCESS_TABLE = ProcessTable()
 
 
 class MatchingProcesses:
-    """Which processes belong to a component: ``pattern`` and ``match`` attributes."""
+    """Which processes belong to a component: ``pattern`` and ``match`` attributes, and the
+    stack watched (:meth:`use_stack`)."""
 
     def __init__(self, observer: Observer, component: str) -> None:
-        source = observer.optional("pattern") or launch_pattern(observer.model, component)
+        launched = launch_pattern(observer.model, component)
+        source = observer.optional("pattern") or launched
         if source is None:
             raise observer.error(
                 f"<observer kind={observer.kind!r}> needs pattern=\"...\": the model has no <launch> for {component}"
@@ -165,9 +239,19 @@ class MatchingProcesses:
         except re.error as problem:
             raise observer.error(f"pattern={source!r} is not a regular expression: {problem}") from None
         self.match = observer.choice("match", ("cmdline", "name"))
+        self.component = component
+        #: The model launches the component: within a stack scope, only the stack's processes count.
+        self.launched = launched is not None
+        self.scope: StackScope | None = None
+        #: Why the last count was ambiguous (the matches belong to several stacks or sessions), or None.
+        self.ambiguous: str | None = None
         # pid -> (the command line or name matched, whether it matched): a process's
         # command line does not change once read, so each is matched once
         self._matched: dict[int, tuple[str, bool]] = {}
+
+    def use_stack(self, scope: StackScope | None) -> None:
+        """Count the processes of this stack only (None: every matching process on the host)."""
+        self.scope = scope
 
     def pids(self, table: ProcessTable = PROCESS_TABLE) -> list[int]:
         search = self.pattern.search
@@ -178,15 +262,31 @@ class MatchingProcesses:
             live = {info.pid for info in snapshot}
             for pid in [p for p in matched if p not in live]:
                 del matched[pid]
-        found = []
+        found: list[ProcessInfo] = []
         for info in snapshot:
             text = info.name if by_name else info.cmdline
             cached = matched.get(info.pid)
             if cached is None or cached[0] is not text:
                 cached = matched[info.pid] = (text, search(text) is not None)
             if cached[1]:
-                found.append(info.pid)
-        return [pid for pid in found if table.alive(pid)]
+                found.append(info)
+        scope = self.scope
+        if scope is not None and self.launched:
+            parents = table.parents(snapshot)
+            found = [info for info in found if scope.owns(info, parents)]
+            self.ambiguous = None
+        else:
+            if scope is not None:  # another stack's launcher started these: never ours
+                found = [info for info in found if info.stack is None or info.stack == scope.stack_id]
+            self.ambiguous = self._ambiguity(found)
+        return [info.pid for info in found if table.alive(info.pid)]
+
+    def _ambiguity(self, found: Sequence[ProcessInfo]) -> str | None:
+        groups = {f"stack {info.stack}" if info.stack else f"session {info.session}" for info in found}
+        if len(groups) < 2:
+            return None
+        return (f"processes of {len(groups)} stacks or sessions match the pattern of {self.component}"
+                f" ({', '.join(sorted(groups))}): the count of its processes is ambiguous")
 
 
 class ProcessObserver(Observer):
@@ -211,6 +311,7 @@ class ProcessObserver(Observer):
         self.running: list[int] = []
         self.status_key = self.optional("status-key")
         self.reported: tuple[float, int] | None = None  # (received at, processes)
+        self._said: str | None = None  # the ambiguity last said
 
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
@@ -229,9 +330,20 @@ class ProcessObserver(Observer):
         except (ValueError, KeyError, TypeError):
             pass  # a malformed status, or one without this component: no reading
 
+    def use_stack(self, scope: StackScope | None) -> None:
+        """Count the processes of this stack only (before :meth:`setup`)."""
+        self.matcher.use_stack(scope)
+        if scope is not None and scope.status_key is not None and self.optional("status-key") is None:
+            self.status_key = scope.status_key
+
     def scan(self) -> list[int]:
-        """The pids of the component's processes now (one reading)."""
-        return self.matcher.pids()
+        """The pids of the component's processes now (one reading); says once when the count is ambiguous."""
+        pids = self.matcher.pids()
+        ambiguous = self.matcher.ambiguous
+        if ambiguous is not None and ambiguous != self._said:
+            _log.warning("%s", ambiguous)
+        self._said = ambiguous
+        return pids
 
     def read(self, now: float) -> Mapping[str, bool | None]:
         if self.last_scan is not None and now < self.last_scan + self.period:

@@ -16,7 +16,7 @@ import psutil
 from mbd.models.model import Declaration, Model
 
 from observers.observer import Clock, Observer
-from observers.processes import MatchingProcesses
+from observers.processes import MatchingProcesses, StackScope
 
 __all__ = ["ResourcesObserver", "ResourceSample"]
 
@@ -55,6 +55,10 @@ class ResourcesObserver(Observer):
         self.last: ResourceSample | None = None
         self._cpu_seconds: dict[int, float] = {}
         self._cpu_at: float | None = None
+
+    def use_stack(self, scope: StackScope | None) -> None:
+        """Measure the processes of this stack only."""
+        self.matcher.use_stack(scope)
 
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)

@@ -16,18 +16,26 @@ from __future__ import annotations
 from typing import Any
 
 from mbd.models.model import Model
+from mbd.repair.stack import StackIdentity
 
 from observers.monitor import DEFAULT_TICK, Monitor
+from observers.processes import StackScope
 
 __all__ = ["open_monitor"]
 
 
-def open_monitor(model: Model, session: Any, *, endpoint: str | None = None, tick: float = DEFAULT_TICK) -> Monitor:
+def open_monitor(
+    model: Model, session: Any, *, endpoint: str | None = None, tick: float = DEFAULT_TICK,
+    stack: StackIdentity | None = None, launcher: str = "robot/launcher",
+) -> Monitor:
     """A monitor of ``model``'s observers, set up on ``session`` (None: observers that need none).
 
     ``endpoint`` is the stack's Zenoh endpoint (unused here; sources that narrow their
-    observers to one stack read it).
+    observers to one stack read it).  ``stack`` is the identity of the stack watched:
+    its process observers count that stack's processes only (on another host, the
+    table its launcher publishes under ``launcher``).
     """
-    monitor = Monitor(model, tick=tick)
+    scope = StackScope.of(stack, launcher) if stack is not None else None
+    monitor = Monitor(model, tick=tick, scope=scope)
     monitor.setup(session)
     return monitor

@@ -72,7 +72,7 @@ def run_robot(args: argparse.Namespace) -> int:
         stack.start(timeout=args.start_timeout)
         print(
             f"robot stack up in {time.monotonic() - started:.1f} s on {stack.endpoint} "
-            f"(CAN socketcand port {stack.can_port}): {', '.join(stack.order)}",
+            f"(CAN socketcand port {stack.can_port}, stack {stack.identity.stack_id}): {', '.join(stack.order)}",
             flush=True,
         )
         done.wait(args.duration)

@@ -94,8 +94,10 @@ ACCESS = AccessKeys(
     stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
     data=("robot/**", "sim/**", "robot/**/@trace"),
     liveliness=("robot/alive/**",),
-    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/supervisor/health"),
-    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders"),  # and the repair action
+    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/launcher/identity",
+                  "robot/supervisor/health", "robot/supervisor/history/show"),
+    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders",  # and the repair action
+             "robot/supervisor/history/reset"),
     supervisor=("robot/supervisor/**",),
 )
 

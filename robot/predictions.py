@@ -18,6 +18,7 @@ import re
 from typing import Any
 
 from mbd.models.model import Model
+from mbd.repair.stack import StackIdentity
 from robot.keys import PROCESSES_KEY
 
 __all__ = ["stopped_connections", "predicted_observations", "observers_for_stack", "open_stack_monitor"]
@@ -71,15 +72,21 @@ def observers_for_stack(model: Model, endpoint: str, remote: bool = False) -> Mo
     return dataclasses.replace(model, observers=declarations)
 
 
-def open_stack_monitor(model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05) -> Any:
+def open_stack_monitor(
+    model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05,
+    stack: StackIdentity | None = None, launcher: str = "robot/launcher",
+) -> Any:
     """The model's observers narrowed to the stack on ``endpoint`` (the entry point
-    ``robot-stack`` of ``mbd.observation_sources``), set up on ``session``."""
+    ``robot-stack`` of ``mbd.observation_sources``), set up on ``session``; with the
+    stack's ``stack`` identity, to that stack's processes too."""
     from mbd.security import is_loopback, parse_endpoint
     from observers.monitor import Monitor
+    from observers.processes import StackScope
     from robot.transport import stack_endpoint
 
     where = stack_endpoint(endpoint)
     remote = not is_loopback(parse_endpoint(where).host)  # another host: the launcher's counts
-    monitor = Monitor(observers_for_stack(model, where, remote=remote), tick=tick)
+    scope = StackScope.of(stack, launcher) if stack is not None else None
+    monitor = Monitor(observers_for_stack(model, where, remote=remote), tick=tick, scope=scope)
     monitor.setup(session)
     return monitor

@@ -142,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
     from mbd.supervision.events import EventLog
     from mbd.supervision.loop import run_supervisor
     from mbd.supervision.remote import DEFAULT_ENDPOINT, connect_launcher, open_stack_session
-    from mbd.supervision.source import load_source_factory
+    from mbd.repair.stack import StackIdentity, new_identity, query_identity
+    from mbd.supervision.source import build_source, load_source_factory
 
     use_security_file(args.security)
     http = None
@@ -170,11 +171,16 @@ def run(args: argparse.Namespace) -> int:
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     session = None
     local = None
+    identity: StackIdentity | None = None
     try:
         session = open_stack_session(endpoint) if endpoint is not None else None
         if args.launch:
+            import dataclasses
+
             from mbd.repair.local_process import LocalProcessControl
 
+            identity = new_identity()  # this supervisor's launch session is the stack's life
+            specs = [dataclasses.replace(spec, env={**spec.env, **identity.environment()}) for spec in specs]
             local = LocalProcessControl(specs)
             control: Any = local
             for name in start_order(model, [s.component for s in specs]):
@@ -182,7 +188,9 @@ def run(args: argparse.Namespace) -> int:
                 local.wait_ready(name, local.spec(name).ready_timeout)
         else:
             control = connect_launcher(session, prefix=args.launcher)
-        source = factory(model, session, endpoint=endpoint, tick=args.tick)
+            identity = query_identity(session, args.launcher)  # None: a launcher that does not say
+        source = build_source(factory, model, session, endpoint=endpoint, tick=args.tick,
+                              stack=identity, launcher=args.launcher)
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
         view = None
@@ -195,7 +203,8 @@ def run(args: argparse.Namespace) -> int:
                 print(f"live view on {view.url}", file=sys.stderr, flush=True)
             run_supervisor(model, source, control, events=log,
                            history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
-                           session=session, tick=args.tick, stop=stop, model_name=str(args.model))
+                           session=session, tick=args.tick, stop=stop, model_name=str(args.model),
+                           stack=identity)
         finally:
             if view is not None:
                 view.close()

@@ -10,6 +10,8 @@ parsed, one ``try`` per request, one error shape), in two lanes:
   must not interleave);
 - read-only operations (``components``, ``status``, ``ready_timeout``) go to a
   *reader* lane of their own, so a status is answered while a stop waits;
+- ``identity`` (read-only) answers the stack's identity
+  (:class:`~mbd.repair.stack.StackIdentity`) when the launcher gives one;
 - both lanes are bounded (:data:`QUEUE_LIMIT`): a request that does not fit is
   answered ``{"error": "launcher is busy: ..."}`` at once, never queued without
   bound; a request is at most
@@ -35,6 +37,7 @@ from mbd.repair.launcher_protocol import (
     status_to_json,
 )
 from mbd.repair.process_control import ProcessControl
+from mbd.repair.stack import IDENTITY_OPERATION, StackIdentity
 from mbd.rpc import RequestServer
 
 __all__ = ["ProcessControlServer", "QUEUE_LIMIT"]
@@ -46,9 +49,12 @@ QUEUE_LIMIT = 64
 class ProcessControlServer:
     """Answers ``<prefix>/<operation>`` queries with ``control``; :meth:`close` to stop."""
 
-    def __init__(self, session: zenoh.Session, control: ProcessControl, prefix: str = PREFIX) -> None:
+    def __init__(
+        self, session: zenoh.Session, control: ProcessControl, prefix: str = PREFIX, identity: StackIdentity | None = None
+    ) -> None:
         self.control = control
         self.prefix = prefix
+        self.identity = identity
         self._worker, self._reader = (
             RequestServer(session, name, capacity=QUEUE_LIMIT, max_bytes=MAX_REQUEST_BYTES, max_depth=MAX_DEPTH)
             for name in ("launcher", "launcher-reader")
@@ -56,6 +62,9 @@ class ProcessControlServer:
         for op in OPERATIONS:
             lane = self._worker if op in WORKER_OPERATIONS else self._reader
             lane.route(f"{prefix}/{op}", partial(self.handle, op))
+        if identity is not None:
+            answer = identity.to_json()
+            self._reader.route(f"{prefix}/{IDENTITY_OPERATION}", lambda _request: dict(answer))
 
     def __enter__(self) -> "ProcessControlServer":
         return self

@@ -90,13 +90,15 @@ class Event:
 
 @dataclass(frozen=True)
 class Started(Event):
-    """The supervisor started: which model, which process, which stable window."""
+    """The supervisor started: which model, which process, which stable window, which
+    stack (its id, empty when the launcher does not say; ``namespace/id`` with a namespace)."""
 
     KIND: ClassVar[EventKind] = EventKind.STARTED
     model: str = ""
     pid: int = 0
     stable: str = "auto"
     dry_run: bool = False
+    stack: str = ""
 
 
 @dataclass(frozen=True)

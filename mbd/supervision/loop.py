@@ -248,14 +248,16 @@ def run_supervisor(
     clock: Callable[[], float] = time.monotonic,
     stop: threading.Event | None = None,
     model_name: str = "",
+    stack: Any = None,
 ) -> EventLog:
     """Supervise ``model``'s system: observations from ``source``, repairs through ``control``.
 
     ``control`` is a :class:`~mbd.repair.process_control.ProcessControl` (None:
     diagnose and report only); ``history`` a path or a
     :class:`~mbd.repair.history.RepairHistory`; ``stable`` the seed's fixed window in
-    seconds (None: adaptive).  Runs until ``duration`` passed or ``stop`` is set;
-    returns the event log.
+    seconds (None: adaptive); ``stack`` the :class:`~mbd.repair.stack.StackIdentity`
+    supervised (None: the launcher does not say).  Runs until ``duration`` passed or
+    ``stop`` is set; returns the event log.
     """
     from mbd.repair.executor import RepairExecutor
     from mbd.repair.history import RepairHistory
@@ -278,7 +280,8 @@ def run_supervisor(
     loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
                           tick=tick, clock=clock)
     log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),
-                       stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run))
+                       stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run,
+                       stack=stack.key() if stack is not None else ""))
     if history is not None:  # a recovery closes the history's episode
         def on_recovered(event: Event) -> None:
             if event.KIND is EventKind.RECOVERED:

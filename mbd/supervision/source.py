@@ -13,13 +13,16 @@ the factory of one through the entry-point group ``mbd.observation_sources``
 
 from __future__ import annotations
 
+import inspect
 from importlib.metadata import entry_points
 from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
 
 from mbd.errors import UsageError
 from mbd.models.model import Model
 
-__all__ = ["ObservationSource", "SourceFactory", "SOURCE_GROUP", "source_names", "load_source_factory", "open_source"]
+__all__ = [
+    "ObservationSource", "SourceFactory", "SOURCE_GROUP", "source_names", "load_source_factory", "open_source", "build_source",
+]
 
 #: The entry-point group of observation-source factories.
 SOURCE_GROUP = "mbd.observation_sources"
@@ -46,7 +49,9 @@ class ObservationSource(Protocol):
         ...
 
 
-#: ``factory(model, session, *, endpoint=None, tick=...) -> ObservationSource``.
+#: ``factory(model, session, *, endpoint=None, tick=..., [stack=None, launcher=...]) -> ObservationSource``
+#: (``stack``: the :class:`~mbd.repair.stack.StackIdentity` watched, ``launcher``: its launcher's prefix;
+#: a factory that does not take them is called without).
 SourceFactory = Callable[..., ObservationSource]
 
 
@@ -68,6 +73,26 @@ def load_source_factory(name: str) -> SourceFactory:
     return factory
 
 
-def open_source(name: str, model: Model, session: Any, *, endpoint: str | None, tick: float) -> ObservationSource:
-    """Build and set up the source ``name`` for ``model`` on ``session``."""
-    return load_source_factory(name)(model, session, endpoint=endpoint, tick=tick)
+def build_source(
+    factory: SourceFactory, model: Model, session: Any, *, endpoint: str | None, tick: float,
+    stack: Any = None, launcher: str = "robot/launcher",
+) -> ObservationSource:
+    """``factory``'s source, told the stack watched when it takes ``stack`` and ``launcher``."""
+    extra: dict[str, Any] = {}
+    try:
+        parameters = inspect.signature(factory).parameters
+    except (TypeError, ValueError):
+        parameters = {}  # type: ignore[assignment]
+    takes_all = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
+    if stack is not None and (takes_all or "stack" in parameters):
+        extra["stack"] = stack
+        if takes_all or "launcher" in parameters:
+            extra["launcher"] = launcher
+    return factory(model, session, endpoint=endpoint, tick=tick, **extra)
+
+
+def open_source(
+    name: str, model: Model, session: Any, *, endpoint: str | None, tick: float, stack: Any = None
+) -> ObservationSource:
+    """Build and set up the source ``name`` for ``model`` on ``session`` (watching ``stack``)."""
+    return build_source(load_source_factory(name), model, session, endpoint=endpoint, tick=tick, stack=stack)

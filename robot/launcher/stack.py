@@ -11,7 +11,11 @@ start together (:func:`mbd.models.dependencies.start_waves`).  The simulator is 
 component: the stack starts it first and stops it last.  The process control is
 served over Zenoh (:mod:`mbd.repair.zenoh_server`) for supervisors elsewhere, and
 every component's process count is published on :data:`~robot.keys.PROCESSES_KEY`
-for process observers on other hosts.
+for process observers on other hosts.  Each start is one life of the stack with an
+identity of its own (:attr:`Stack.identity`, :mod:`mbd.repair.stack`): its stack id is
+in the environment of every process it starts and it is answered on
+``robot/launcher/identity``, so process observers count this stack's processes only
+and repair budgets belong to this life.
 
 The hub (:mod:`robot.launcher.router`) listens on the stack's endpoint; when that
 is not on loopback it also listens on a loopback endpoint of its own
@@ -42,6 +46,7 @@ from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent, stop_process_group
+from mbd.repair.stack import StackIdentity, new_identity
 from mbd.repair.zenoh_server import ProcessControlServer
 from mbd.security import SECURITY_ENV, check_endpoint, is_loopback, parse_endpoint, resolve_security
 from observers.session import free_endpoint, free_port
@@ -94,6 +99,8 @@ class Stack:
         self.security = resolve_security(security)
         check_endpoint(self.endpoint, self.security, "stack", listening=True)
         self.simulation = simulation
+        #: This life of the stack (a new one at every :meth:`start`); its id is in every process's environment.
+        self.identity: StackIdentity = new_identity()
         self.local_endpoint = self.endpoint if is_loopback(parse_endpoint(self.endpoint).host) else free_endpoint()
         self.router: RouterProcess | None = None
         self._publisher: threading.Thread | None = None
@@ -115,7 +122,8 @@ class Stack:
 
     def _env(self) -> dict[str, str]:
         """What every process of the stack finds in its environment."""
-        env = {ENDPOINT_ENV: self.local_endpoint, CAN_PORT_ENV: str(self.can_port), SECURITY_ENV: str(self.security.source)}
+        env = {ENDPOINT_ENV: self.local_endpoint, CAN_PORT_ENV: str(self.can_port), SECURITY_ENV: str(self.security.source),
+               **self.identity.environment()}
         if self.simulation:
             env[SIMULATION_ENV] = "1"
         return env
@@ -139,6 +147,8 @@ class Stack:
         Raises :class:`StackUnavailableError` when a part does not come up in time.
         """
         deadline = time.monotonic() + timeout
+        self.identity = new_identity(self.identity.namespace)
+        self.specs = [dataclasses.replace(s, env={**s.env, **self.identity.environment()}) for s in self.specs]
         try:
             self._start_router(deadline)
             self.session = open_client(self.local_endpoint, role="stack", security=self.security)
@@ -153,7 +163,7 @@ class Stack:
                     if not self.control.wait_ready(component, min(left, self.control.spec(component).ready_timeout)):
                         status = self.control.status(component)
                         raise StackUnavailableError(f"{component} did not become ready ({status.state} {status.detail})".strip())
-            self.server = ProcessControlServer(self.session, self.control)
+            self.server = ProcessControlServer(self.session, self.control, identity=self.identity)
             self._publishing.clear()
             self._publisher = threading.Thread(target=self._publish_processes, name="launcher-processes", daemon=True)
             self._publisher.start()
@@ -190,7 +200,7 @@ class Stack:
                         counts[component] = {"state": "unknown", "detail": str(error)[:200]}
                         continue
                     counts[component] = {"state": status.state, "processes": len(status.pids), "expected": status.expected}
-                publisher.put(json.dumps({"at": time.time(), "components": counts}))
+                publisher.put(json.dumps({"at": time.time(), "stack": self.identity.to_json(), "components": counts}))
         finally:
             publisher.undeclare()  # type: ignore[no-untyped-call]
 
