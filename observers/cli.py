@@ -13,7 +13,7 @@ import threading
 from typing import Any, TextIO
 
 from mbd.errors import UsageError
-from mbd.security import use_security_file
+from mbd.security import add_security_options, use_security_file
 
 from observers.monitor import DEFAULT_TICK, Change, Monitor
 from observers.session import DEFAULT_ENDPOINT, make_config, open_session
@@ -47,10 +47,7 @@ def register(subparsers: Any) -> None:
         help="read process counts from the status published on KEY (a stack on another host:"
         " robot/launcher/processes) instead of this host's process table",
     )
-    parser.add_argument(
-        "--security", metavar="FILE", default=None,
-        help="security file (default $MBD_SECURITY, else the stack's own credentials)",
-    )
+    add_security_options(parser)
     parser.add_argument(
         "--tick-ms",
         metavar="MS",
@@ -91,7 +88,7 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     if args.tick_ms <= 0:
         raise UsageError(f"--tick-ms {args.tick_ms:g} must be greater than 0")
     endpoints = args.connect or [DEFAULT_ENDPOINT]
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
     try:
         make_config(connect=endpoints)
     except UsageError as refused:

@@ -15,13 +15,12 @@ and the owner drains the queue in its own loop.
 
 from __future__ import annotations
 
-import json
 import socket
 from typing import Sequence
 
 import zenoh
 
-from mbd.security import Security, apply_session_security, resolve_security
+from mbd.security import Security, session_config
 from mbd.security.settings import OBSERVER
 
 __all__ = [
@@ -50,14 +49,7 @@ def make_config(
     policy refuses raises :class:`mbd.errors.UsageError` (one line saying what is
     missing).
     """
-    config: zenoh.Config = zenoh.Config()
-    config.insert_json5("mode", '"peer"')
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("scouting/gossip/enabled", "false")
-    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    config.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    apply_session_security(config, security or resolve_security(), role, listen=listen, connect=connect)
-    return config
+    return session_config(listen, connect, security=security, role=role)
 
 
 def open_session(

@@ -21,7 +21,7 @@ import time
 from typing import Any
 
 from mbd.errors import UsageError
-from mbd.security import use_security_file
+from mbd.security import add_security_options, use_security_file
 from robot.faults import FAULT_KINDS, inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
@@ -40,7 +40,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--log-dir", default=None, help="write each process's output to DIR/COMPONENT.log")
     parser.add_argument("--start-timeout", type=float, default=40.0, metavar="S",
                         help="seconds the whole stack may take to come up (default 40)")
-    parser.add_argument("--security", metavar="FILE", default=None, help=SECURITY_HELP)
+    add_security_options(parser)
     parser.add_argument("--no-simulation", dest="simulation", action="store_false",
                         help="run without the fault-injection queryables")
     parser.set_defaults(handler=run_robot)
@@ -54,7 +54,7 @@ def register_inject(subparsers: Any) -> None:
     parser.add_argument("--count", type=int, default=2, help="for spawn: the number of processes to run")
     parser.add_argument("--off", action="store_true", help="switch a hardware fault off again")
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack")
-    parser.add_argument("--security", metavar="FILE", default=None, help=SECURITY_HELP)
+    add_security_options(parser)
     parser.set_defaults(handler=run_inject)
 
 
@@ -65,7 +65,7 @@ def run_robot(args: argparse.Namespace) -> int:
         raise UsageError(f"--start-timeout must be positive, not {args.start_timeout}")
     done = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: done.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
     stack = Stack(args.model, endpoint=args.endpoint, log_dir=args.log_dir, simulation=args.simulation)
     try:
         started = time.monotonic()
@@ -85,7 +85,7 @@ def run_robot(args: argparse.Namespace) -> int:
 
 
 def run_inject(args: argparse.Namespace) -> int:
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
     answer = inject(args.kind, args.target, endpoint=args.endpoint, count=args.count, on=not args.off)
     print(" ".join(f"{k}={v}" for k, v in answer.items()), file=sys.stdout)
     return 0

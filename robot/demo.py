@@ -57,7 +57,7 @@ from mbd.supervision.events import (
     event_from_json,
     read_events,
 )
-from mbd.security import check_endpoint, resolve_security, use_security_file
+from mbd.security import add_security_options, check_endpoint, resolve_security, use_security_file
 from mbd.supervision.report import build_report, handled
 from observers.session import free_port
 from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
@@ -412,8 +412,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--events", default=None, metavar="FILE", help="keep the supervisor's event log here")
     parser.add_argument("--model", default=str(DEFAULT_MODEL), help=argparse.SUPPRESS)
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack (default: a free port)")
-    parser.add_argument("--security", metavar="FILE", default=None,
-                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
+    add_security_options(parser)
     parser.add_argument("--stable", default="auto", metavar="S|auto",
                         help="the supervisor's stable window: seconds, or auto (default; the seed used 5)")
     parser.set_defaults(handler=run)
@@ -437,7 +436,7 @@ def run(args: argparse.Namespace) -> int:
     # a loaded machine: a stack start of a minute, restarts of half a minute per service
     duration = args.duration if args.duration is not None else 150.0 + 90.0 * len(script)
     deadline = time.monotonic() + duration
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
     demo = Demo(args.model, endpoint=args.endpoint, stable=stable)
     known = set(demo.model.components)
     for kind, target in script:

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from mbd.errors import UsageError
-from mbd.security import use_security_file
+from mbd.security import add_security_options, use_security_file
 from mbd.supervision.events import Event, EventKind, event_to_json
 
 __all__ = ["register", "run", "default_history", "parse_stable", "describe"]
@@ -83,8 +83,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--tick", type=_positive, default=0.05, metavar="S", help="seconds between observer checks")
     parser.add_argument("--prefix", default="robot/supervisor", metavar="KEY",
                         help="Zenoh prefix of events, findings and health (default robot/supervisor)")
-    parser.add_argument("--security", default=None, metavar="FILE",
-                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
+    add_security_options(parser)
     parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
                         help="Zenoh prefix of the stack's launcher (default robot/launcher)")
     parser.add_argument("--http", default=None, metavar="HOST:PORT",
@@ -144,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     from mbd.supervision.remote import DEFAULT_ENDPOINT, connect_launcher, open_stack_session
     from mbd.supervision.source import load_source_factory
 
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
     http = None
     if args.http is not None:
         from mbd.web.server import parse_http_address

@@ -8,11 +8,17 @@ any other address, where the network reaches it, only ``tls/`` or ``quic/`` is
 allowed, and only when the security in force holds TLS certificates and a
 password for the identity in use; anything else is refused with one line that
 says what is missing.
+
+Under ``--security none`` (:func:`mbd.security.settings.no_security`) only plain
+``tcp/`` is spoken: on loopback always, across hosts only when the user allowed
+it explicitly (``--allow-plain-remote``), and then with one warning line on
+stderr per endpoint.
 """
 
 from __future__ import annotations
 
 import ipaddress
+import sys
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -21,7 +27,7 @@ from mbd.errors import UsageError
 if TYPE_CHECKING:  # pragma: no cover
     from mbd.security.settings import Security
 
-__all__ = ["Endpoint", "parse_endpoint", "is_loopback", "check_endpoint", "PROTOCOLS", "ENCRYPTED"]
+__all__ = ["Endpoint", "parse_endpoint", "is_loopback", "check_endpoint", "PROTOCOLS", "ENCRYPTED", "PLAIN_WARNING"]
 
 #: The link protocols the project speaks.
 PROTOCOLS = ("tcp", "tls", "quic")
@@ -65,6 +71,29 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+#: The warning printed once per endpoint reached without security across hosts.
+PLAIN_WARNING = ("mbd: warning: {endpoint} is reached with --security none across hosts:"
+                 " no authentication, no encryption; anyone on the network can read and send")
+
+_WARNED: set[str] = set()
+
+
+def _check_without_security(text: str, endpoint: Endpoint, security: "Security") -> Endpoint:
+    if endpoint.protocol != "tcp":
+        raise UsageError(f"endpoint {text}: --security none speaks plain tcp/ only (TLS needs a security file)")
+    if is_loopback(endpoint.host):
+        return endpoint
+    if not security.allow_plain_remote:
+        raise UsageError(
+            f"endpoint {text} is not on loopback: --security none across hosts needs --allow-plain-remote"
+            " (unauthenticated and unencrypted)"
+        )
+    if str(endpoint) not in _WARNED:
+        _WARNED.add(str(endpoint))
+        print(PLAIN_WARNING.format(endpoint=endpoint), file=sys.stderr, flush=True)
+    return endpoint
+
+
 def check_endpoint(text: str, security: "Security | None", identity: str, listening: bool = False) -> Endpoint:
     """The endpoint, if the policy allows it for ``identity`` under ``security``; UsageError if not.
 
@@ -72,6 +101,8 @@ def check_endpoint(text: str, security: "Security | None", identity: str, listen
     certificate and key; a connecting session needs the CA that signed the stack's.
     """
     endpoint = parse_endpoint(text)
+    if security is not None and security.none:
+        return _check_without_security(text, endpoint, security)
     if is_loopback(endpoint.host):
         if endpoint.protocol in ENCRYPTED and (security is None or security.tls is None):
             raise UsageError(f"endpoint {text} needs TLS certificates: give a security file with [tls] (mbd security init DIR)")

@@ -26,6 +26,14 @@ It is a TOML fragment whose parts map onto Zenoh's own configuration
     [zenoh]                     # optional: any other Zenoh setting, by its config path
     "transport/link/tls/verify_name_on_connect" = true
 
+A system that does not authenticate (a third-party Zenoh deployment, a ROS 2
+robot on rmw_zenoh) is reached with ``--security none`` (or a file holding only
+``security = "none"``): no credentials are presented and nothing is checked
+(:func:`no_security`).  Plain ``tcp/`` is then allowed on loopback; across hosts
+only when the user says so (``--allow-plain-remote``, ``$MBD_ALLOW_PLAIN_REMOTE``,
+or ``allow_plain_remote = true`` beside ``security = "none"``), with a warning
+line.  The stack's own default stays secured.
+
 The stack's router trusts every identity the file lists with a password; a host
 that only runs a supervisor needs only its own identity in its copy.  Identities
 named in ``access.control`` may call the control queryables; ``stack`` is the
@@ -57,6 +65,9 @@ else:  # pragma: no cover - Python 3.10
 __all__ = [
     "SECURITY_ENV",
     "IDENTITY_ENV",
+    "PLAIN_REMOTE_ENV",
+    "NONE",
+    "no_security",
     "STACK",
     "SUPERVISOR",
     "OPERATOR",
@@ -70,6 +81,7 @@ __all__ = [
     "default_credentials",
     "resolve_security",
     "use_security_file",
+    "add_security_options",
     "write_security",
 ]
 
@@ -77,6 +89,11 @@ __all__ = [
 SECURITY_ENV = "MBD_SECURITY"
 #: Environment variable naming the identity a process presents (overrides its role's).
 IDENTITY_ENV = "MBD_IDENTITY"
+
+#: Environment variable that allows ``--security none`` on plain ``tcp/`` across hosts.
+PLAIN_REMOTE_ENV = "MBD_ALLOW_PLAIN_REMOTE"
+#: The security setting of systems that do not authenticate: ``--security none``.
+NONE = "none"
 
 STACK = "stack"
 SUPERVISOR = "supervisor"
@@ -87,6 +104,7 @@ CONTROL_ROLES = (SUPERVISOR, OPERATOR)
 
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 _SECTIONS = {"tls", "identity", "access", "zenoh"}
+_NONE_KEYS = {"security", "allow_plain_remote"}
 
 
 @dataclass(frozen=True)
@@ -117,6 +135,10 @@ class Security:
     control: tuple[str, ...] = CONTROL_ROLES
     zenoh: Mapping[str, Any] = field(default_factory=dict)
     generated: bool = False
+    #: ``security = "none"``: no credentials presented, none checked.
+    none: bool = False
+    #: With :attr:`none`: plain ``tcp/`` is allowed across hosts too (with a warning).
+    allow_plain_remote: bool = False
 
     def identity_for(self, role: str) -> Identity | None:
         """The identity a process in ``role`` presents: ``$MBD_IDENTITY``, else the role's own.
@@ -173,8 +195,39 @@ def _identities(source: Path, table: Any) -> dict[str, Identity]:
     return found
 
 
+def _plain_remote_wanted() -> bool:
+    return os.environ.get(PLAIN_REMOTE_ENV, "") not in ("", "0", "false", "no")
+
+
+def no_security(allow_plain_remote: bool | None = None, source: Path | None = None) -> Security:
+    """The security of a system that does not authenticate: no identities, no TLS, no checks.
+
+    ``allow_plain_remote`` (default ``$MBD_ALLOW_PLAIN_REMOTE``) also allows plain
+    ``tcp/`` endpoints off loopback (see :func:`mbd.security.endpoints.check_endpoint`).
+    """
+    remote = _plain_remote_wanted() if allow_plain_remote is None else allow_plain_remote
+    return Security(source or Path(NONE), {}, none=True, allow_plain_remote=remote)
+
+
+def _none_file(source: Path, data: dict[str, Any]) -> Security:
+    if data.get("security") != NONE:
+        raise _fail(source, f"security = {data.get('security')!r}: the only value is \"none\" (or leave it out)")
+    others = set(data) - _NONE_KEYS
+    if others:
+        raise _fail(source, f'security = "none" presents no credentials: remove {", ".join(sorted(others))}')
+    remote = data.get("allow_plain_remote", False)
+    if not isinstance(remote, bool):
+        raise _fail(source, "allow_plain_remote must be true or false")
+    return no_security(remote or _plain_remote_wanted(), source)
+
+
 def load_security(path: str | os.PathLike[str], generated: bool = False) -> Security:
-    """Read and check a security file; UsageError naming the file (and line) when it is wrong."""
+    """Read and check a security file; UsageError naming the file (and line) when it is wrong.
+
+    ``none`` (not a file) is :func:`no_security`.
+    """
+    if str(path) == NONE:
+        return no_security()
     source = Path(path)
     try:
         data = tomllib.loads(source.read_text(encoding="utf-8"))
@@ -184,6 +237,8 @@ def load_security(path: str | os.PathLike[str], generated: bool = False) -> Secu
         where = re.search(r"\(at line (\d+), column (\d+)\)", str(error))
         line, column = (int(where.group(1)), int(where.group(2))) if where else (None, None)
         raise UsageError(f"not a TOML security file: {str(error).split(' (at ')[0]}", str(source), line, column) from None
+    if "security" in data or "allow_plain_remote" in data:
+        return _none_file(source, data)
     unknown = set(data) - _SECTIONS
     if unknown:
         raise _fail(source, f"unknown sections: {', '.join(sorted(unknown))} (known: {', '.join(sorted(_SECTIONS))})")
@@ -282,11 +337,31 @@ def default_credentials(path: Path | None = None) -> Security:
     return load_security(where, generated=True)
 
 
-def use_security_file(path: str | os.PathLike[str] | None) -> None:
-    """Make ``path`` the security of this process and its children (``$MBD_SECURITY``), once checked."""
+def use_security_file(path: str | os.PathLike[str] | None, allow_plain_remote: bool = False) -> None:
+    """Make ``path`` the security of this process and its children (``$MBD_SECURITY``), once checked.
+
+    ``none`` is :func:`no_security`; ``allow_plain_remote`` (``--allow-plain-remote``)
+    sets ``$MBD_ALLOW_PLAIN_REMOTE`` for this process and its children.
+    """
+    if allow_plain_remote:
+        os.environ[PLAIN_REMOTE_ENV] = "1"
     if path:
         load_security(path)
-        os.environ[SECURITY_ENV] = str(Path(path).resolve())
+        os.environ[SECURITY_ENV] = NONE if str(path) == NONE else str(Path(path).resolve())
+
+
+def add_security_options(parser: Any) -> None:
+    """``--security FILE|none`` and ``--allow-plain-remote`` on an argparse parser (every command
+    that opens a Zenoh session)."""
+    parser.add_argument(
+        "--security", metavar="FILE|none", default=None,
+        help="security file (default $MBD_SECURITY, else the stack's own credentials);"
+        " 'none' for a system that does not authenticate (no credentials presented)",
+    )
+    parser.add_argument(
+        "--allow-plain-remote", action="store_true",
+        help="with --security none: allow plain tcp/ to another host (unauthenticated, unencrypted)",
+    )
 
 
 def resolve_security(explicit: str | os.PathLike[str] | None = None) -> Security:

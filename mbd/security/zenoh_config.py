@@ -18,6 +18,12 @@ nothing here is a protocol of its own:
   rule only when the rule's key expression includes the query's, so a wildcard
   query (``robot/**``) reaches no control queryable, and verbatim chunks (``@fault``)
   are matched by no wildcard at all.
+
+Under ``security = "none"`` nothing of this is added: no credentials, no
+dictionary, no TLS, no access control.  :func:`session_config` is the one place
+that builds a session's whole configuration (peer or client, multicast scouting
+and gossip off, endpoints, security); ``session_config(connect=[e],
+security=no_security())`` is the session of a system that does not authenticate.
 """
 
 from __future__ import annotations
@@ -34,9 +40,10 @@ import zenoh
 
 from mbd.errors import UsageError
 from mbd.security.endpoints import check_endpoint
-from mbd.security.settings import STACK, Security
+from mbd.security.settings import OBSERVER, STACK, Security, no_security, resolve_security
 
-__all__ = ["AccessKeys", "acl_config", "apply_session_security", "router_security", "user_dictionary"]
+__all__ = ["AccessKeys", "acl_config", "apply_session_security", "router_security", "user_dictionary",
+           "session_config", "unauthenticated_config"]
 
 _ALL_MESSAGES = [
     "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
@@ -144,6 +151,10 @@ def apply_session_security(
     A session that listens also gets the dictionary of every identity's password,
     so it accepts only sessions that present one of them.
     """
+    if security.none:
+        for endpoint in [*listen, *connect]:
+            check_endpoint(endpoint, security, role, listening=endpoint in listen)
+        return
     identity = security.identity_for(role)
     name = identity.name if identity is not None else role
     for endpoint in listen:
@@ -196,4 +207,36 @@ def user_dictionary(security: Security) -> Path:
 def router_security(config: zenoh.Config, security: Security, access: AccessKeys, listen: Sequence[str]) -> None:
     """Make ``config`` the secured hub: endpoints checked, TLS, the user dictionary, access control."""
     apply_session_security(config, security, STACK, listen=listen)
-    _insert(config, "access_control", acl_config(security, access))
+    if not security.none:
+        _insert(config, "access_control", acl_config(security, access))
+
+
+def session_config(
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+    *,
+    security: Security | None = None,
+    role: str = OBSERVER,
+    mode: str = "peer",
+) -> zenoh.Config:
+    """A whole session configuration: ``mode`` (peer, client, router), multicast scouting and
+    gossip off, the endpoints, and the security in force (default :func:`resolve_security`).
+
+    An endpoint the policy refuses raises :class:`~mbd.errors.UsageError`.
+    """
+    config: zenoh.Config = zenoh.Config()
+    config.insert_json5("mode", json.dumps(mode))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("scouting/gossip/enabled", "false")
+    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    apply_session_security(config, security or resolve_security(), role, listen=listen, connect=connect)
+    return config
+
+
+def unauthenticated_config(
+    connect: Sequence[str] = (), listen: Sequence[str] = (), *, mode: str = "peer", allow_plain_remote: bool = False
+) -> zenoh.Config:
+    """The session of a system that does not authenticate (``--security none``): plain ``tcp/``,
+    no credentials; an endpoint off loopback only with ``allow_plain_remote``."""
+    return session_config(listen, connect, security=no_security(allow_plain_remote), mode=mode)

@@ -17,7 +17,7 @@ import json
 from typing import Any, Sequence
 
 from mbd.errors import RepairError, StackUnavailableError, UsageError
-from mbd.security import apply_session_security, resolve_security
+from mbd.security import session_config
 from mbd.security.settings import SUPERVISOR
 
 __all__ = ["DEFAULT_ENDPOINT", "LAUNCHER_PREFIX", "open_stack_session", "connect_launcher", "supervisor_healthy"]
@@ -30,17 +30,11 @@ def open_stack_session(endpoint: str | None) -> Any:
     """A Zenoh client session to the stack's router on ``endpoint`` (None: an isolated peer)."""
     import zenoh
 
-    config = zenoh.Config()
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("scouting/gossip/enabled", "false")
     if endpoint is None:
-        config.insert_json5("mode", '"peer"')
-        config.insert_json5("listen/endpoints", "[]")
+        config = session_config(role=SUPERVISOR)
     else:
-        config.insert_json5("mode", '"client"')
-        config.insert_json5("connect/endpoints", json.dumps([endpoint]))
         try:
-            apply_session_security(config, resolve_security(), SUPERVISOR, connect=[endpoint])
+            config = session_config(connect=[endpoint], role=SUPERVISOR, mode="client")
         except UsageError as refused:
             raise UsageError(f"--connect: {refused}") from None
     try:

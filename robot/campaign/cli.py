@@ -18,7 +18,7 @@ from rich.console import Console
 
 from mbd.errors import UsageError
 from mbd.repair.history import RepairHistory, atomic_write_text
-from mbd.security import use_security_file
+from mbd.security import add_security_options, use_security_file
 from robot.campaign.checks import strong_closure
 from robot.campaign.draw import ALL_KINDS, HARDWARE_KINDS, SOFTWARE_KINDS, draw_schedule, fault_count, parse_kinds
 from robot.campaign.report import build_report, print_summary
@@ -66,8 +66,7 @@ def register(subparsers: Any) -> None:
                         help="seconds each fault may take to be handled and healthy again (120)")
     parser.add_argument("--budgets", choices=("lift", "keep"), default="lift",
                         help="lift the model's restart budgets in a copy (default) or keep them")
-    parser.add_argument("--security", default=None, metavar="FILE",
-                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
+    add_security_options(parser)
     parser.set_defaults(handler=run)
 
 
@@ -99,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
 
     model_path, kinds = _check(args)
     model = load_model(model_path)
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
     hardware = hardware_targets(model)
     wanted = [k for k in kinds if k in HARDWARE_KINDS and k not in hardware]
     if wanted and args.kinds != ",".join(ALL_KINDS):
