@@ -10,10 +10,12 @@ import argparse
 import json
 import sys
 import threading
+import time
 from typing import Any, TextIO
 
-from mbd.errors import UsageError
-from mbd.security import add_security_options, use_security_file
+from mbd.errors import StackUnavailableError, UsageError
+from mbd.security import add_security_options, resolve_security, use_security_file
+from mbd.security.reach import check_linked
 
 from observers.monitor import DEFAULT_TICK, Change, Monitor
 from observers.session import DEFAULT_ENDPOINT, make_config, open_session
@@ -79,7 +81,9 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
 
     A false hardware predicate (``obs_obstacle(l)`` with nothing in front) is no fault;
     what counts is a false ``correct(...)``/``correct_processes(...)`` observation or
-    observations that contradict the model.
+    observations that contradict the model.  When the session links to no endpoint,
+    or nothing arrives on any observed key within the slowest observer's period plus
+    its grace, :class:`StackUnavailableError` (exit 4) says why in one line.
     """
     out = out if out is not None else sys.stdout
     err = err if err is not None else sys.stderr
@@ -112,9 +116,23 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     stop = threading.Event()
     try:
         session = open_session(connect=endpoints)
+        if monitor.observers:
+            check_linked(session, endpoints, resolve_security())
         monitor.setup(session)
+        started = time.monotonic()
         try:
-            monitor.run(args.duration, on_change, on_problem, stop)
+            deadline = monitor.arrival_deadline()
+            if deadline is not None:
+                first = max(0.0, deadline - monitor.clock())
+                if args.duration is not None:
+                    first = min(first, args.duration)
+                monitor.run(first, on_change, on_problem, stop)
+                silent = monitor.silence()
+                if silent is not None and not stop.is_set():
+                    raise StackUnavailableError(f"{', '.join(endpoints)}: {silent}")
+            left = None if args.duration is None else max(0.0, args.duration - (time.monotonic() - started))
+            if left is None or left > 0:
+                monitor.run(left, on_change, on_problem, stop)
         except KeyboardInterrupt:
             stop.set()
     finally:

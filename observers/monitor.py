@@ -159,6 +159,10 @@ class Monitor:
                 self._yielders.setdefault(atom, []).append(observer)
         self.disabled_set: set[Observer] = set()
         self._failed: list[tuple[Observer, BaseException]] = []
+        #: The session the observers were set up on (None: none) and the observers that
+        #: subscribed through it (what :meth:`silence` speaks of).
+        self.shared: SharedSubscriptions | None = None
+        self.subscribing: list[Observer] = []
 
     @property
     def atoms(self) -> list[str]:
@@ -212,13 +216,46 @@ class Monitor:
         self.started_at = self.clock()
         if session is not None and not isinstance(session, SharedSubscriptions):
             session = SharedSubscriptions(session)
+        self.shared = session
         for observer in self.observers:
+            before = len(session.tried) if session is not None else 0
             try:
                 observer.setup(session, self.clock)
             except Exception as problem:
                 self._disable(observer, "setup", problem)
             else:
                 self.active.append(observer)
+                if session is not None and len(session.tried) > before:
+                    self.subscribing.append(observer)
+
+    def arrival_deadline(self) -> float | None:
+        """When the slowest subscribing observer's period plus its grace has passed since
+        :meth:`setup` (None: no observer subscribes to anything)."""
+        if self.started_at is None or not self.subscribing:
+            return None
+        return self.started_at + max(o.latency() + o.grace_ms / 1000.0 for o in self.subscribing)
+
+    def silence(self) -> str | None:
+        """``connected but no key matched ...`` while nothing at all arrived on the keys the
+        observers subscribed to; None once anything arrived (or nothing is subscribed)."""
+        shared = self.shared
+        if shared is None or not self.subscribing or shared.arrivals > 0:
+            return None
+        return f"connected but no key matched: no sample arrived on {', '.join(shared.tried)}"
+
+    def wait_for_arrival(self, stop: threading.Event | None = None) -> str | None:
+        """Wait until something arrives or :meth:`arrival_deadline` passes (without evaluating);
+        :meth:`silence` then.  Returns at once when nothing is subscribed."""
+        deadline = self.arrival_deadline()
+        if deadline is None:
+            return None
+        stop = stop if stop is not None else threading.Event()
+        while self.silence() is not None and not stop.is_set():
+            left = deadline - self.clock()
+            if left <= 0:
+                break
+            stop.wait(min(left, 0.01))
+        return self.silence()
 
     def step(self, now: float | None = None) -> list[Change]:
         """Evaluate the active observers at ``now`` and return the changes.

@@ -7,7 +7,10 @@ diagnoses once observations are stable, repairs through the launcher's
 queryables, publishes findings, and keeps going until SIGTERM/SIGINT or
 ``--duration``.  With ``--launch`` it starts the model's ``<launch>`` processes
 itself and supervises them.  Exit status: 0 after a stop, 2 bad options or an
-unreadable model (one line on stderr), 4 the stack does not answer.
+unreadable model (one line on stderr), 4 the stack does not answer: nothing
+listens on the endpoint, it refused our credentials, or nothing arrived on any
+observed key within the slowest observer's period plus its grace (one line
+naming the endpoint and the keys tried).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-from mbd.errors import UsageError
+from mbd.errors import StackUnavailableError, UsageError
 from mbd.security import add_security_options, use_security_file
 from mbd.supervision.events import Event, EventKind, event_to_json
 
@@ -182,6 +185,12 @@ def run(args: argparse.Namespace) -> int:
         else:
             control = connect_launcher(session, prefix=args.launcher)
         source = factory(model, session, endpoint=endpoint, tick=args.tick)
+        waiting = getattr(source, "wait_for_arrival", None)
+        if endpoint is not None and callable(waiting):
+            silent = waiting(stop)
+            if silent is not None and not stop.is_set():
+                source.shutdown()
+                raise StackUnavailableError(f"{endpoint}: {silent}")
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
         view = None

@@ -40,9 +40,10 @@ def open_stack_session(endpoint: str | None) -> Any:
     try:
         return zenoh.open(config)
     except zenoh.ZError:
-        raise StackUnavailableError(
-            f"no stack answers on {endpoint}: nothing listens there, or it refused our credentials"
-        ) from None
+        from mbd.security import resolve_security
+        from mbd.security.reach import why_unlinked
+
+        raise StackUnavailableError(f"no stack answers on {why_unlinked(str(endpoint), resolve_security())}") from None
 
 
 def connect_launcher(session: Any, prefix: str = LAUNCHER_PREFIX, timeout: float = 5.0) -> Any:
