@@ -7,7 +7,10 @@ diagnoses once observations are stable, repairs through the launcher's
 queryables, publishes findings, and keeps going until SIGTERM/SIGINT or
 ``--duration``.  With ``--launch`` it starts the model's ``<launch>`` processes
 itself and supervises them.  Exit status: 0 after a stop, 2 bad options or an
-unreadable model (one line on stderr), 4 the stack does not answer.
+unreadable model (one line on stderr), 4 the stack does not answer: nothing
+listens on the endpoint, it refused our credentials, or nothing arrived on any
+observed key within the slowest observer's period plus its grace (one line
+naming the endpoint and the keys tried).
 """
 
 from __future__ import annotations
@@ -21,8 +24,8 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-from mbd.errors import UsageError
-from mbd.security import use_security_file
+from mbd.errors import StackUnavailableError, UsageError
+from mbd.security import add_security_options, use_security_file
 from mbd.supervision.events import Event, EventKind, event_to_json
 
 __all__ = ["register", "run", "default_history", "parse_stable", "describe"]
@@ -83,8 +86,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--tick", type=_positive, default=0.05, metavar="S", help="seconds between observer checks")
     parser.add_argument("--prefix", default="robot/supervisor", metavar="KEY",
                         help="Zenoh prefix of events, findings and health (default robot/supervisor)")
-    parser.add_argument("--security", default=None, metavar="FILE",
-                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
+    add_security_options(parser)
     parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
                         help="Zenoh prefix of the stack's launcher (default robot/launcher)")
     parser.add_argument("--http", default=None, metavar="HOST:PORT",
@@ -145,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     from mbd.repair.stack import StackIdentity, new_identity, query_identity
     from mbd.supervision.source import build_source, load_source_factory
 
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
     http = None
     if args.http is not None:
         from mbd.web.server import parse_http_address
@@ -191,6 +193,12 @@ def run(args: argparse.Namespace) -> int:
             identity = query_identity(session, args.launcher)  # None: a launcher that does not say
         source = build_source(factory, model, session, endpoint=endpoint, tick=args.tick,
                               stack=identity, launcher=args.launcher)
+        waiting = getattr(source, "wait_for_arrival", None)
+        if endpoint is not None and callable(waiting):
+            silent = waiting(stop)
+            if silent is not None and not stop.is_set():
+                source.shutdown()
+                raise StackUnavailableError(f"{endpoint}: {silent}")
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
         view = None
