@@ -22,6 +22,7 @@ from typing import Any
 
 from mbd.errors import UsageError
 from mbd.security import use_security_file
+from mbd.systemd.notify import Notifier
 from robot.faults import FAULT_KINDS, inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
@@ -65,23 +66,44 @@ def run_robot(args: argparse.Namespace) -> int:
         raise UsageError(f"--start-timeout must be positive, not {args.start_timeout}")
     done = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: done.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    # read (and removed from the environment) before any service starts: no service speaks for the stack
+    notifier = Notifier.from_environment()
     use_security_file(args.security)
     stack = Stack(args.model, endpoint=args.endpoint, log_dir=args.log_dir, simulation=args.simulation)
     try:
         started = time.monotonic()
+        notifier.status("starting the robot stack")
         stack.start(timeout=args.start_timeout)
         print(
             f"robot stack up in {time.monotonic() - started:.1f} s on {stack.endpoint} "
             f"(CAN socketcand port {stack.can_port}): {', '.join(stack.order)}",
             flush=True,
         )
-        done.wait(args.duration)
+        notifier.ready(f"running {len(stack.order)} services on {stack.endpoint}")
+        _wait(stack, done, args.duration, notifier)
         print("stopping the robot stack", flush=True)
+        notifier.stopping("stopping the robot stack")
     finally:
         stack.stop()
+        notifier.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return 0
+
+
+def _wait(stack: Stack, done: threading.Event, duration: float | None, notifier: Notifier) -> None:
+    """Wait for the stop or the duration; ping systemd's watchdog while the stack's hub lives."""
+    end = None if duration is None else time.monotonic() + duration
+    interval = notifier.watchdog_interval
+    turn = 1.0 if interval is None else max(0.05, min(1.0, interval / 4))
+    while not done.is_set():
+        now = time.monotonic()
+        if end is not None and now >= end:
+            return
+        router = stack.router
+        if router is not None and router.process is not None and router.process.poll() is None:
+            notifier.keepalive(now)  # a dead hub stops the pings: systemd restarts the stack
+        done.wait(turn if end is None else max(0.0, min(turn, end - now)))
 
 
 def run_inject(args: argparse.Namespace) -> int:

@@ -144,6 +144,11 @@ def run(args: argparse.Namespace) -> int:
     from mbd.supervision.remote import DEFAULT_ENDPOINT, connect_launcher, open_stack_session
     from mbd.supervision.source import load_source_factory
 
+    from mbd.systemd.notify import Notifier
+
+    # read (and removed from the environment) before any child is started: the
+    # processes the supervisor launches never speak to systemd for it
+    notifier = Notifier.from_environment()
     use_security_file(args.security)
     http = None
     if args.http is not None:
@@ -171,6 +176,7 @@ def run(args: argparse.Namespace) -> int:
     session = None
     local = None
     try:
+        notifier.status("starting: connecting to the stack" if endpoint is not None else "starting")
         session = open_stack_session(endpoint) if endpoint is not None else None
         if args.launch:
             from mbd.repair.local_process import LocalProcessControl
@@ -195,7 +201,8 @@ def run(args: argparse.Namespace) -> int:
                 print(f"live view on {view.url}", file=sys.stderr, flush=True)
             run_supervisor(model, source, control, events=log,
                            history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
-                           session=session, tick=args.tick, stop=stop, model_name=str(args.model))
+                           session=session, tick=args.tick, stop=stop, model_name=str(args.model),
+                           notifier=notifier)
         finally:
             if view is not None:
                 view.close()
@@ -208,4 +215,5 @@ def run(args: argparse.Namespace) -> int:
             session.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        notifier.close()
     return 0

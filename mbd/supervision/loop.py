@@ -41,6 +41,7 @@ from mbd.supervision.events import (
 from mbd.supervision.health import Health, assess
 from mbd.supervision.source import ObservationSource
 from mbd.supervision.supervisor import Phase, Supervisor
+from mbd.systemd.notify import Notifier
 
 __all__ = ["SupervisorLoop", "run_supervisor", "DEFAULT_PREFIX", "DEFAULT_TICK"]
 
@@ -66,6 +67,7 @@ class SupervisorLoop:
         clock: Callable[[], float] = time.monotonic,
         finish_timeout: float = 30.0,
         repair_deadline: float | None = None,
+        notifier: Notifier | None = None,
     ) -> None:
         self.supervisor = supervisor
         self.source = source
@@ -85,6 +87,10 @@ class SupervisorLoop:
         self._queries: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._declared: list[Any] = []
         self._publishers: dict[str, Any] = {}
+        self.notifier = notifier
+        self._last_diagnosis = ""
+        if notifier is not None:
+            log.subscribe(self._note_diagnosis)
         if session is not None:
             self._declare(session)
 
@@ -128,6 +134,33 @@ class SupervisorLoop:
             except Exception:
                 pass
         self._declared, self._publishers = [], {}
+
+    # -- the service manager (sd_notify) -----------------------------------------
+    def _note_diagnosis(self, event: Event) -> None:
+        if event.KIND in (EventKind.DIAGNOSIS, EventKind.FINDING):
+            shown = " or ".join("{" + ", ".join(d) + "}" for d in getattr(event, "diagnoses", ()))
+            stamp = time.strftime("%H:%M:%S", time.localtime(event.at))
+            self._last_diagnosis = f"last diagnosis {shown} at {stamp}"
+
+    def status_line(self) -> str:
+        """The one-line status the service manager shows: the phase and the last diagnosis."""
+        return "; ".join(part for part in (self.supervisor.phase.value, self._last_diagnosis) if part)
+
+    def _notify(self, now: float) -> None:
+        """Readiness once every observer reported; the status; the watchdog ping of this turn."""
+        notifier = self.notifier
+        if notifier is None:
+            return
+        if not notifier.ready_sent:
+            waiting = sorted(set(self.source.settle_times()) - set(self.source.known()))
+            if waiting:
+                shown = ", ".join(waiting[:4]) + (f" and {len(waiting) - 4} more" if len(waiting) > 4 else "")
+                notifier.status(f"starting: waiting for the first report of {shown}")
+            else:
+                notifier.ready(self.status_line())
+        else:
+            notifier.status(self.status_line())
+        notifier.keepalive(now)
 
     # -- health ------------------------------------------------------------------
     def health(self) -> Health:
@@ -214,6 +247,7 @@ class SupervisorLoop:
                     self._reason = self._reason or "duration reached"
                     break
                 self.step(now)
+                self._notify(now)
                 next_tick += self.tick
                 delay = next_tick - self.clock()
                 if delay < 0:
@@ -221,6 +255,8 @@ class SupervisorLoop:
                     delay = 0.0
                 self._stop.wait(delay)
         finally:
+            if self.notifier is not None:
+                self.notifier.stopping(f"stopping: {self._reason or 'stopped'}")
             repair = "none"
             if self._worker is not None:
                 self._worker.join(self.finish_timeout)
@@ -248,6 +284,7 @@ def run_supervisor(
     clock: Callable[[], float] = time.monotonic,
     stop: threading.Event | None = None,
     model_name: str = "",
+    notifier: Notifier | None = None,
 ) -> EventLog:
     """Supervise ``model``'s system: observations from ``source``, repairs through ``control``.
 
@@ -255,7 +292,9 @@ def run_supervisor(
     diagnose and report only); ``history`` a path or a
     :class:`~mbd.repair.history.RepairHistory`; ``stable`` the seed's fixed window in
     seconds (None: adaptive).  Runs until ``duration`` passed or ``stop`` is set;
-    returns the event log.
+    returns the event log.  ``notifier`` speaks sd_notify to systemd
+    (:mod:`mbd.systemd.notify`): ready once every observer reported, the phase and
+    the last diagnosis as status, the watchdog pinged by the loop itself.
     """
     from mbd.repair.executor import RepairExecutor
     from mbd.repair.history import RepairHistory
@@ -276,7 +315,7 @@ def run_supervisor(
     supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
                             settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch)
     loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
-                          tick=tick, clock=clock)
+                          tick=tick, clock=clock, notifier=notifier)
     log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),
                        stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run))
     if history is not None:  # a recovery closes the history's episode
