@@ -68,4 +68,4 @@ __all__ = [
     "diagnose",
 ]
 
-__version__ = "0.1.0"
+__version__ = "0.3.0"

@@ -238,13 +238,11 @@ def draw_timeline(
 
 
 def _draw_matplotlib(data: TimelineData, path: Path) -> None:
-    try:
-        import matplotlib
+    from mbd.extras import require
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise UsageError("drawing a timeline as an image needs matplotlib: pip install 'mbd[plot]' (or write .html)") from None
+    matplotlib = require("matplotlib", "plot", "drawing a timeline as an image (or write .html)")
+    matplotlib.use("Agg")
+    plt = require("matplotlib.pyplot", "plot", "drawing a timeline as an image (or write .html)")
     rows = data.rows
     height = max(3.0, 0.28 * len(rows) + 1.6)
     figure, axes = plt.subplots(figsize=(12, height))
