@@ -41,7 +41,8 @@ REFERENCE = (
 
 
 def _for_the_site(text: str) -> str:
-    return re.sub(r"\]\(docs/", "](", text)
+    text = re.sub(r"\]\(docs/", "](", text)
+    return text.replace("](CHANGELOG.md)", "](changelog.md)")
 
 
 def _defining_module(package: ModuleType, name: str) -> str:

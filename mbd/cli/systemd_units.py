@@ -62,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     where = "~/.config/systemd/user" if args.user else "/etc/systemd/system"
     ctl = "systemctl --user" if args.user else "systemctl"
     instance = f"mbd-supervise@{name}.service" if name else "mbd-supervise@<model>.service"
-    print(f"install: cp -r {folder}/* {where}/ && {ctl} daemon-reload", file=sys.stdout)
+    same = folder.resolve() == Path(os.path.expanduser(where)).resolve()
+    print(f"install: {'' if same else f'cp -r {folder}/* {where}/ && '}{ctl} daemon-reload", file=sys.stdout)
     print(f"enable:  {ctl} enable --now mbd-robot.service {instance}", file=sys.stdout)
     return 0
