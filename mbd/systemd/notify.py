@@ -99,7 +99,7 @@ class Notifier:
             try:
                 if self._socket is None:
                     self._socket = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM | socket.SOCK_CLOEXEC)
-                self._socket.sendto(data, socket.MSG_DONTWAIT, self._address)  # type: ignore[arg-type]
+                self._socket.sendto(data, socket.MSG_DONTWAIT, self._address)
                 return True
             except OSError:
                 self.dropped += 1
