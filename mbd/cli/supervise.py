@@ -147,9 +147,21 @@ def run(args: argparse.Namespace) -> int:
     from mbd.repair.stack import StackIdentity, new_identity, query_identity
     from mbd.supervision.source import build_source, load_source_factory
 
+<<<<<<< HEAD
     use_security_file(args.security, args.allow_plain_remote)
+=======
+    from mbd.systemd.notify import Notifier
+
+    # read (and removed from the environment) before any child is started: the
+    # processes the supervisor launches never speak to systemd for it
+    notifier = Notifier.from_environment()
+    use_security_file(args.security)
+>>>>>>> i25
     http = None
     if args.http is not None:
+        from mbd.extras import require
+
+        require("aiohttp", "web", "the live view (--http)")
         from mbd.web.server import parse_http_address
 
         http = parse_http_address(args.http)  # refused before anything starts
@@ -175,6 +187,7 @@ def run(args: argparse.Namespace) -> int:
     local = None
     identity: StackIdentity | None = None
     try:
+        notifier.status("starting: connecting to the stack" if endpoint is not None else "starting")
         session = open_stack_session(endpoint) if endpoint is not None else None
         if args.launch:
             import dataclasses
@@ -212,7 +225,11 @@ def run(args: argparse.Namespace) -> int:
             run_supervisor(model, source, control, events=log,
                            history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
                            session=session, tick=args.tick, stop=stop, model_name=str(args.model),
+<<<<<<< HEAD
                            stack=identity)
+=======
+                           notifier=notifier)
+>>>>>>> i25
         finally:
             if view is not None:
                 view.close()
@@ -225,4 +242,5 @@ def run(args: argparse.Namespace) -> int:
             session.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        notifier.close()
     return 0
