@@ -30,6 +30,9 @@ STOCK_KINDS: dict[str, str] = {
     "value": "observers.value:ValueObserver",
     "can": "observers.can:CanObserver",
     "resources": "observers.resources:ResourcesObserver",
+    "http": "observers.http:HttpObserver",
+    "tcp": "observers.tcp:TcpObserver",
+    "command": "observers.command:CommandObserver",
 }
 
 

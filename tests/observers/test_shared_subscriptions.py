@@ -46,7 +46,8 @@ def test_two_observers_of_one_key_make_one_subscriber_and_both_get_each_sample()
     b.undeclare()
     b.undeclare()  # twice is harmless
     assert fake.undeclared == ["robot/motion/delta"] and shared.subscribed == ["robot/laser/scan"]
-    assert shared.liveliness() == "liveliness of the wrapped session"
+    assert shared.liveliness().upper() == "LIVELINESS OF THE WRAPPED SESSION"  # the rest is the session's
+    assert shared.tried == ["robot/motion/delta", "robot/laser/scan"] and shared.arrivals == 2
 
 
 def test_shared_subscribers_on_a_real_zenoh_session_each_receive_every_put():
