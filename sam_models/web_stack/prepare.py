@@ -64,11 +64,13 @@ def prepare(folder: Path) -> Path:
     values = {
         "folder": str(folder), "nginx_port": nginx_port, "backend_port": backend_port, "redis_port": redis_port,
         "nginx": find_program("nginx"), "redis_server": find_program("redis-server"),
-        "backend": str(HERE / "backend.py"),
+        "backend": str(HERE / "backend.py"), "answers": str(HERE / "answers.py"), "python": sys.executable,
     }
     for name in ("nginx.conf", "redis.conf", "web_stack.xml"):
         template = (HERE / f"{name}.template").read_text(encoding="utf-8")
         _write(folder / name, template.format(**values))
+    print(f"site: http://127.0.0.1:{nginx_port}/api/visits  backend: 127.0.0.1:{backend_port}"
+          f"  redis: 127.0.0.1:{redis_port}", file=sys.stderr)
     return folder / "web_stack.xml"
 
 

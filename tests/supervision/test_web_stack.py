@@ -109,3 +109,39 @@ def test_supervise_launch_with_only_probe_observers_opens_no_zenoh_session(tmp_p
     assert done.returncode == 0, done.stderr
     assert "a Zenoh session was opened" not in done.stderr
     assert "started: model=" in done.stdout
+
+
+@pytest.mark.timeout(300)
+def test_the_readme_commands_run_the_web_stack(tmp_path: Path) -> None:
+    require_programs()
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    section = text.split("## Supervise a stack of ordinary programs", 1)[1].split("\n## ", 1)[0]
+    block = section.split("```sh\n", 1)[1].split("```", 1)[0]
+    commands = [line.replace("/tmp/web-stack", str(tmp_path / "web-stack")) for line in block.splitlines() if line]
+    assert [c.split()[:2] for c in commands] == [["python", "sam_models/web_stack/prepare.py"], ["mbd", "supervise"]]
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state")}
+    prepared = subprocess.run([sys.executable, *commands[0].split()[1:]], cwd=root, capture_output=True, text=True,
+                              timeout=60, env=env)
+    assert prepared.returncode == 0, prepared.stderr
+    assert prepared.stdout.strip() == str(tmp_path / "web-stack" / "web_stack.xml")
+    site = prepared.stderr.split("site: ", 1)[1].split()[0]
+    supervisor = subprocess.Popen([sys.executable, "-m", "mbd", *commands[1].split()[1:], "--duration", "60"],
+                                  cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                                  start_new_session=True)
+    try:
+        wait_for(lambda: (lambda p: p if len(p) == 3 else None)(programs(supervisor.pid)), 90, "the programs")
+
+        def visits() -> bool:
+            try:
+                with urllib.request.urlopen(site, timeout=2) as answer:
+                    return b'"visits"' in answer.read()
+            except OSError:
+                return False
+
+        wait_for(visits, 60, "the site")
+    finally:
+        supervisor.send_signal(signal.SIGTERM)
+        out, err = supervisor.communicate(timeout=60)
+    assert supervisor.returncode == 0, err
+    assert "started: model=" in out and "diagnosis" not in out

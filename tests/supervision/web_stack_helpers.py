@@ -95,9 +95,12 @@ def thread_names(pid: int) -> list[str]:
 class SupervisedStack:
     """``mbd supervise FOLDER/web_stack.xml --launch``, with its events in FOLDER/events.jsonl."""
 
-    def __init__(self, folder: Path, duration: float = 600.0) -> None:
+    def __init__(self, folder: Path, duration: float = 600.0, budget: int | None = None) -> None:
         self.folder = folder
         self.model = prepare(folder)
+        if budget is not None:  # benchmarks inject more faults than the example's budget allows
+            text = self.model.read_text(encoding="utf-8")
+            self.model.write_text(text.replace('<budget restarts="10"', f'<budget restarts="{budget}"'), encoding="utf-8")
         self.events = folder / "events.jsonl"
         env = {**os.environ, "XDG_STATE_HOME": str(folder / "state")}
         self.process = subprocess.Popen(
