@@ -163,6 +163,9 @@ class CanObserver(EveryPeriod):
         """Why the shared bus stopped reading, if it did."""
         return self._bus.error if self._bus is not None else None
 
+    def needs_session(self) -> bool:
+        return False
+
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         key: BusKey = (self.interface, self.channel, self.host, self.port, self.bitrate)

@@ -115,8 +115,8 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     session: Any = None
     stop = threading.Event()
     try:
-        session = open_session(connect=endpoints)
-        if monitor.observers:
+        if any(o.needs_session() for o in monitor.observers):  # probes of HTTP, TCP, commands need none
+            session = open_session(connect=endpoints)
             check_linked(session, endpoints, resolve_security())
         monitor.setup(session)
         started = time.monotonic()

@@ -314,6 +314,11 @@ class Observer:
         from these).  The base: read at every evaluation, so no latency of its own."""
         return 0.0
 
+    def needs_session(self) -> bool:
+        """Whether :meth:`setup` uses the Zenoh session (the base: yes).  A command whose
+        observers need none opens none (``mbd observe`` of a stack that speaks no Zenoh)."""
+        return True
+
     def own(self, declaration: Any) -> Any:
         """Keep a Zenoh declaration (subscriber, token, ...) for :meth:`shutdown` to undeclare."""
         self.__dict__.setdefault("_declarations", []).append(declaration)

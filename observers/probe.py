@@ -105,6 +105,9 @@ class ProbeObserver(Observer):
         self.reason = ""
         self.probes = 0
 
+    def needs_session(self) -> bool:
+        return False
+
     def probe(self) -> Outcome:
         """One probe: (answered as expected, why not).  Runs on the worker thread."""
         raise NotImplementedError

@@ -212,6 +212,10 @@ class ProcessObserver(Observer):
         self.status_key = self.optional("status-key")
         self.reported: tuple[float, int] | None = None  # (received at, processes)
 
+    def needs_session(self) -> bool:
+        """Only to read the counts a launcher publishes (``status-key``)."""
+        return self.status_key is not None
+
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         self.last_scan = None

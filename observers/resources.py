@@ -56,6 +56,9 @@ class ResourcesObserver(Observer):
         self._cpu_seconds: dict[int, float] = {}
         self._cpu_at: float | None = None
 
+    def needs_session(self) -> bool:
+        return False
+
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         self.last_sample_at = None

@@ -159,3 +159,24 @@ def test_supervise_at_start_says_nothing_arrived_on_the_keys_it_watches(tmp_path
     assert result.stderr.splitlines() == [
         f"no stack answers on {nothing}: nothing listening (no Zenoh router or peer accepts connections there)"
     ]
+
+
+def test_observe_of_probe_observers_only_needs_no_zenoh_endpoint(tmp_path: Path, private_state: dict[str, str]) -> None:
+    import socket
+
+    listener = socket.create_server(("127.0.0.1", 0))
+    try:
+        model = tmp_path / "probe.xml"
+        model.write_text(
+            '<model name="probe" format="1">\n'
+            '  <component name="store"><output connection="db"/></component>\n'
+            '  <connection name="db"/>\n'
+            f'  <observer kind="tcp" connection="db" address="127.0.0.1:{listener.getsockname()[1]}" period-ms="100"/>\n'
+            "</model>\n"
+        )
+        nothing = f"tcp/127.0.0.1:{free_port()}"  # no Zenoh anywhere: nothing is asked of it
+        result = mbd("observe", str(model), "--connect", nothing, "--duration", "2", env=private_state)
+    finally:
+        listener.close()
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split()[1:] == ["correct(db)", "true"]
