@@ -313,6 +313,10 @@ class ProcessObserver(Observer):
         self.reported: tuple[float, int] | None = None  # (received at, processes)
         self._said: str | None = None  # the ambiguity last said
 
+    def needs_session(self) -> bool:
+        """Only to read the counts a launcher publishes (``status-key``)."""
+        return self.status_key is not None
+
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         self.last_scan = None

@@ -56,6 +56,9 @@ class ResourcesObserver(Observer):
         self._cpu_seconds: dict[int, float] = {}
         self._cpu_at: float | None = None
 
+    def needs_session(self) -> bool:
+        return False
+
     def use_stack(self, scope: StackScope | None) -> None:
         """Measure the processes of this stack only."""
         self.matcher.use_stack(scope)
