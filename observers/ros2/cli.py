@@ -1,0 +1,103 @@
+"""``mbd ros2``: the ROS 2 graph of a robot on rmw_zenoh, read without ROS installed.
+
+Registered as the ``mbd.commands`` entry point ``ros2``; ``mbd ros2 graph --connect E``
+joins the robot's Zenoh router as one more peer and prints its nodes with their
+publishers, subscriptions, services and clients.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any, TextIO
+
+from mbd.errors import StackUnavailableError
+
+__all__ = ["register", "run_graph", "format_graph"]
+
+DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
+
+
+def register(subparsers: Any) -> None:
+    """Add ``ros2`` to the ``mbd`` command's subparsers."""
+    parser = subparsers.add_parser(
+        "ros2", help="look at a ROS 2 robot (rmw_zenoh) without ROS installed",
+        description="Look at a ROS 2 robot that runs rmw_zenoh, as one more peer of its Zenoh router.",
+    )
+    commands = parser.add_subparsers(dest="ros2_command", metavar="COMMAND")
+    graph = commands.add_parser(
+        "graph", help="print the nodes, topics and services of the ROS 2 graph",
+        description="Read the ROS 2 graph from the @ros2_lv liveliness tokens and print it.",
+    )
+    add_connection_options(graph)
+    graph.add_argument("--format", choices=("text", "json"), default="text")
+    graph.add_argument(
+        "--timeout", metavar="S", type=float, default=1.0,
+        help="seconds to wait for the tokens to answer (default 1)",
+    )
+    graph.set_defaults(handler=run_graph)
+    parser.set_defaults(handler=lambda args: _usage(parser))
+
+
+def add_connection_options(parser: argparse.ArgumentParser) -> None:
+    """``--connect``, ``--domain`` and ``--security`` as every ROS 2 command takes them."""
+    parser.add_argument(
+        "--connect", metavar="ENDPOINT", action="append",
+        help=f"the robot's Zenoh router (repeatable; default {DEFAULT_ROUTER}, rmw_zenoh's)",
+    )
+    parser.add_argument(
+        "--domain", metavar="N", type=int, default=None, help="ROS domain (default $ROS_DOMAIN_ID, else 0)"
+    )
+    parser.add_argument(
+        "--security", metavar="none|FILE", default="none",
+        help="none (default: ROS 2 robots run no Zenoh authentication) or a security file",
+    )
+
+
+def _usage(parser: argparse.ArgumentParser) -> int:
+    parser.print_help(sys.stderr)
+    return 2
+
+
+def format_graph(graph: Any) -> str:
+    """The graph as text: one block per node, its entities indented."""
+    lines: list[str] = []
+    for node in graph.nodes:
+        lines.append(node.name)
+        for title, endpoints in (
+            ("publishes", node.publishers), ("subscribes", node.subscriptions),
+            ("serves", node.services), ("calls", node.clients),
+        ):
+            for endpoint in endpoints:
+                lines.append(f"  {title:<10} {endpoint.name}  [{endpoint.type}]")
+    return "\n".join(lines)
+
+
+def run_graph(args: argparse.Namespace, out: TextIO | None = None) -> int:
+    """``mbd ros2 graph``: 0 with the graph printed; 4 when nothing answers."""
+    from observers.ros2.graph import read_graph
+    from observers.ros2.session import domain_in_force, open_ros2_session
+
+    out = out if out is not None else sys.stdout
+    if args.timeout <= 0:
+        from mbd.errors import UsageError
+
+        raise UsageError(f"--timeout {args.timeout:g} must be greater than 0")
+    domain = domain_in_force(args.domain)
+    endpoints = args.connect or [DEFAULT_ROUTER]
+    session = open_ros2_session(endpoints, security=args.security)
+    try:
+        graph = read_graph(session, domain, timeout=args.timeout)
+    finally:
+        session.close()
+    if not graph.nodes:
+        raise StackUnavailableError(
+            f"connected to {', '.join(endpoints)} but no ROS 2 node answered on @ros2_lv/{domain}/**"
+            " (another ROS_DOMAIN_ID? is the robot on rmw_zenoh?)"
+        )
+    if args.format == "json":
+        print(json.dumps(graph.as_json(), indent=2), file=out)
+    else:
+        print(format_graph(graph), file=out)
+    return 0
