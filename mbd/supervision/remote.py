@@ -17,7 +17,7 @@ import json
 from typing import Any, Sequence
 
 from mbd.errors import RepairError, StackUnavailableError, UsageError
-from mbd.security import apply_session_security, resolve_security
+from mbd.security import session_config
 from mbd.security.settings import SUPERVISOR
 
 __all__ = ["DEFAULT_ENDPOINT", "LAUNCHER_PREFIX", "open_stack_session", "connect_launcher", "supervisor_healthy"]
@@ -30,25 +30,20 @@ def open_stack_session(endpoint: str | None) -> Any:
     """A Zenoh client session to the stack's router on ``endpoint`` (None: an isolated peer)."""
     import zenoh
 
-    config = zenoh.Config()
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("scouting/gossip/enabled", "false")
     if endpoint is None:
-        config.insert_json5("mode", '"peer"')
-        config.insert_json5("listen/endpoints", "[]")
+        config = session_config(role=SUPERVISOR)
     else:
-        config.insert_json5("mode", '"client"')
-        config.insert_json5("connect/endpoints", json.dumps([endpoint]))
         try:
-            apply_session_security(config, resolve_security(), SUPERVISOR, connect=[endpoint])
+            config = session_config(connect=[endpoint], role=SUPERVISOR, mode="client")
         except UsageError as refused:
             raise UsageError(f"--connect: {refused}") from None
     try:
         return zenoh.open(config)
     except zenoh.ZError:
-        raise StackUnavailableError(
-            f"no stack answers on {endpoint}: nothing listens there, or it refused our credentials"
-        ) from None
+        from mbd.security import resolve_security
+        from mbd.security.reach import why_unlinked
+
+        raise StackUnavailableError(f"no stack answers on {why_unlinked(str(endpoint), resolve_security())}") from None
 
 
 def connect_launcher(session: Any, prefix: str = LAUNCHER_PREFIX, timeout: float = 5.0) -> Any:
