@@ -227,10 +227,13 @@ def session_config(
     config: zenoh.Config = zenoh.Config()
     config.insert_json5("mode", json.dumps(mode))
     config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("scouting/gossip/enabled", "false")
+    security = security or resolve_security()
+    # A system that does not authenticate runs Zenoh's default gossip (rmw_zenoh's peers do):
+    # a peer linked only to its router hears the other peers through it, no multicast involved.
+    config.insert_json5("scouting/gossip/enabled", "true" if security.none else "false")
     config.insert_json5("listen/endpoints", json.dumps(list(listen)))
     config.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    apply_session_security(config, security or resolve_security(), role, listen=listen, connect=connect)
+    apply_session_security(config, security, role, listen=listen, connect=connect)
     return config
 
 

@@ -53,6 +53,10 @@ def add_connection_options(parser: argparse.ArgumentParser) -> None:
         "--security", metavar="none|FILE", default="none",
         help="none (default: ROS 2 robots run no Zenoh authentication) or a security file",
     )
+    parser.add_argument(
+        "--allow-plain-remote", action="store_true",
+        help="with --security none: allow plain tcp/ to another host (unauthenticated, unencrypted)",
+    )
 
 
 def _usage(parser: argparse.ArgumentParser) -> int:
@@ -84,8 +88,11 @@ def run_graph(args: argparse.Namespace, out: TextIO | None = None) -> int:
         from mbd.errors import UsageError
 
         raise UsageError(f"--timeout {args.timeout:g} must be greater than 0")
+    from mbd.security import use_security_file
+
     domain = domain_in_force(args.domain)
     endpoints = args.connect or [DEFAULT_ROUTER]
+    use_security_file(args.security, args.allow_plain_remote)
     session = open_ros2_session(endpoints, security=args.security)
     try:
         graph = read_graph(session, domain, timeout=args.timeout)

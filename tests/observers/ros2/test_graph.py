@@ -84,7 +84,7 @@ def test_mbd_ros2_graph_exits_4_with_one_line_when_nothing_answers(robot: Robot)
 
     nobody = _mbd("ros2", "graph", "--connect", free_endpoint())
     assert nobody.returncode == 4 and nobody.stdout == ""
-    assert len(nobody.stderr.strip().splitlines()) == 1 and "nothing answers on tcp/127.0.0.1:" in nobody.stderr
+    assert len(nobody.stderr.strip().splitlines()) == 1 and "nothing listening" in nobody.stderr
     empty = _mbd("ros2", "graph", "--connect", robot.endpoint, "--domain", "7")
     assert empty.returncode == 4 and len(empty.stderr.strip().splitlines()) == 1
     assert "no ROS 2 node answered on @ros2_lv/7/**" in empty.stderr
