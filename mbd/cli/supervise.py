@@ -91,7 +91,24 @@ def register(subparsers: Any) -> None:
                         help="Zenoh prefix of the stack's launcher (default robot/launcher)")
     parser.add_argument("--http", default=None, metavar="HOST:PORT",
                         help="serve the live view (read-only page) on HOST:PORT; loopback only, e.g. 127.0.0.1:8080")
+    for plugin in _listener_plugins():
+        plugin.add_arguments(parser)
     parser.set_defaults(handler=run)
+
+
+def _listener_plugins() -> list[Any]:
+    """The modules of the ``mbd.supervisor_listeners`` entry points: each adds its options
+    (``add_arguments(parser)``) and may listen to the events (``start(args, model, log,
+    session)`` -> something with ``close()``, or None)."""
+    from importlib.metadata import entry_points
+
+    plugins = []
+    for entry in sorted(entry_points(group="mbd.supervisor_listeners"), key=lambda e: e.name):
+        try:
+            plugins.append(entry.load())
+        except ImportError:  # a plugin whose package is not installed adds nothing
+            continue
+    return plugins
 
 
 def describe(event: Event) -> str:
@@ -194,7 +211,12 @@ def run(args: argparse.Namespace) -> int:
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
         view = None
+        listeners: list[Any] = []
         try:
+            for plugin in _listener_plugins():
+                running = plugin.start(args, model, log, session)
+                if running is not None:
+                    listeners.append(running)
             if http is not None:
                 from mbd.web.server import LiveView
 
@@ -205,6 +227,8 @@ def run(args: argparse.Namespace) -> int:
                            history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
                            session=session, tick=args.tick, stop=stop, model_name=str(args.model))
         finally:
+            for running in listeners:
+                running.close()
             if view is not None:
                 view.close()
             source.shutdown()

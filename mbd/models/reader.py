@@ -51,7 +51,7 @@ __all__ = ["load_model", "read_model_xml", "LIBRARY_DIR", "check_name", "instant
 LIBRARY_DIR = Path(str(files("mbd").joinpath("library")))
 _NAME = re.compile(rf"^(?:{NAME_PATTERN})$")
 _KEPT = {"observer": "observers", "repair": "declarations", "launch": "declarations"}
-_COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", "output", "description"}
+_COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", "output", "description", "ros-node"}
 
 
 def check_name(name: str | None, what: str, loc: Location) -> str:

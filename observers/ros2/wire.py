@@ -144,16 +144,16 @@ def type_hash(name: str) -> str:
     return str(store.hash_rihs01(name))
 
 
-def message(name: str, **fields: Any) -> Any:
-    """A message of type ``name``; missing fields take their zero value."""
-    ensure_type(name)
+def message(type_name: str, /, **fields: Any) -> Any:
+    """A message of type ``type_name``; missing fields take their zero value."""
+    ensure_type(type_name)
     store = typestore()
-    cls = store.types[name]
+    cls = store.types[type_name]
     values: dict[str, Any] = {}
-    for field_name, _desc in store.fielddefs[name][1]:
-        values[field_name] = fields.pop(field_name) if field_name in fields else _zero(store, _desc)
+    for field_name, desc in store.fielddefs[type_name][1]:
+        values[field_name] = fields.pop(field_name) if field_name in fields else _zero(store, desc)
     if fields:
-        raise ValueError(f"{name} has no field {sorted(fields)[0]!r}")
+        raise ValueError(f"{type_name} has no field {sorted(fields)[0]!r}")
     return cls(**values)
 
 

@@ -168,7 +168,8 @@ def bench(args: argparse.Namespace, session: Any) -> list[Participant]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("role", choices=ROLES)
-    parser.add_argument("--router", default="tcp/127.0.0.1:7447")
+    parser.add_argument("--router", default=os.environ.get("MBD_ROS2_ROUTER", "tcp/127.0.0.1:7447"),
+                        help="the Zenoh router (default $MBD_ROS2_ROUTER, else tcp/127.0.0.1:7447)")
     parser.add_argument("--name", default=None, help="fully qualified node name (default /ROLE)")
     parser.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0))
     parser.add_argument("--rate", type=float, default=10.0, help="messages per second (default 10)")
