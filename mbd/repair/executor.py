@@ -543,6 +543,8 @@ class RepairExecutor:
         if action.kind == "safe-stop":
             acted = self._safe_stop(report, plan, limit)
             outcome, detail = "done", "stopped " + " ".join(acted) if acted else "nothing to stop"
+        elif action.kind == "command":
+            outcome, detail = run_action_command(action.command, max(0.0, min(limit - self.clock(), action.timeout)))
         elif self.actions is None:
             outcome, detail = "failed", "no action control to carry it out"
         else:
@@ -621,3 +623,22 @@ class RepairExecutor:
                 self._step(report, "error", name, str(error))
             if name not in report.failed:
                 report.failed.append(name)
+
+
+def run_action_command(command: str, timeout: float) -> tuple[str, str]:
+    """Run an ``<action kind="command">``: (``done``, its last output line) when it exits 0
+    within ``timeout`` seconds, else (``failed``, why); no shell, output bounded."""
+    import shlex
+    import subprocess
+
+    try:
+        finished = subprocess.run(shlex.split(command), capture_output=True, timeout=timeout, check=False)
+    except subprocess.TimeoutExpired:
+        return "failed", f"no end within {timeout:g} s"
+    except OSError as error:
+        return "failed", f"cannot run {command[:80]!r}: {error.strerror}"
+    text = (finished.stdout or finished.stderr or b"").decode(errors="replace")[-4000:].strip()
+    last = text.splitlines()[-1][:200] if text else ""
+    if finished.returncode != 0:
+        return "failed", f"exit {finished.returncode}" + (f": {last}" if last else "")
+    return "done", last or "exit 0"

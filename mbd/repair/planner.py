@@ -81,6 +81,7 @@ class RepairAction:
     key: str = ""
     payload: str = "{}"
     timeout: float = 5.0
+    command: str = ""
 
     def to_json(self) -> dict[str, str]:
         data = {"component": self.component, "action": self.action, "kind": self.kind}
@@ -221,10 +222,10 @@ def plan_repair(
     else:
         chosen = tuple(sorted({name for c in candidates for name in c}))
     order = start_order(model, [n for n in chosen if n in runs], graph)
-    actions = tuple(
+    actions = tuple(  # in dependency order: what others depend on is repaired first
         RepairAction(name, specs[name].name, specs[name].kind, specs[name].key, specs[name].payload,
-                     specs[name].timeout)
-        for name in chosen if name in specs
+                     specs[name].timeout, specs[name].command)
+        for name in start_order(model, [n for n in chosen if n in specs], graph)
     )
     return RepairPlan(
         diagnoses=tuple(tuple(sorted(d)) for d in diagnoses),

@@ -63,8 +63,8 @@ __all__ = [
 ]
 
 SAFE_ACTION_KINDS = frozenset({"stop", "stop-restart-set"})
-#: What an ``<action>`` does: ask a Zenoh queryable, or take the safe actions.
-ACTION_KINDS = frozenset({"query", "safe-stop"})
+#: What an ``<action>`` does: ask a Zenoh queryable, run a command, or take the safe actions.
+ACTION_KINDS = frozenset({"query", "command", "safe-stop"})
 #: Wait for an action's answer when ``timeout-s`` is not given.
 DEFAULT_ACTION_TIMEOUT = 5.0
 _KEY = re.compile(r"[A-Za-z0-9_@.\-]+(/[A-Za-z0-9_@.\-]+)*")
@@ -105,8 +105,10 @@ class ActionSpec:
     """A hardware repair action: for the components of ``type`` (or the one ``component``).
 
     ``kind`` ``query``: a Zenoh query to ``key`` with ``payload`` (JSON text),
-    answered ``{"ok": true}`` within ``timeout`` seconds; ``safe-stop``: the
-    policy's safe actions.  ``name`` is what the plan and the events call it.
+    answered ``{"ok": true}`` within ``timeout`` seconds; ``command``: run
+    ``command`` (split like a shell line, no shell), done when it exits 0 within
+    ``timeout``; ``safe-stop``: the policy's safe actions.  ``name`` is what the plan
+    and the events call it.
     """
 
     name: str
@@ -117,6 +119,7 @@ class ActionSpec:
     payload: str = "{}"
     timeout: float = DEFAULT_ACTION_TIMEOUT
     location: Location | None = None
+    command: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in ACTION_KINDS:
@@ -300,7 +303,7 @@ def parse_policy(model: Model) -> RepairPolicy:
 
 
 def _action(decl: Declaration, model: Model, known: list[ActionSpec]) -> ActionSpec:
-    _check_attributes(decl, {"component", "type", "name", "kind", "key", "payload", "timeout-s"}, model)
+    _check_attributes(decl, {"component", "type", "name", "kind", "key", "payload", "timeout-s", "command"}, model)
     component = _component(decl, model)
     type_ = decl.attributes.get("type")
     if (component is None) == (type_ is None):
@@ -325,6 +328,18 @@ def _action(decl: Declaration, model: Model, known: list[ActionSpec]) -> ActionS
             raise _error(f"<action> payload must be a JSON object, not {payload[:80]!r}", decl.location, model)
     elif "key" in decl.attributes or "payload" in decl.attributes:
         raise _error(f'<action kind="{kind}"> takes no key or payload', decl.location, model)
+    command = decl.attributes.get("command", "")
+    if kind == "command":
+        import shlex
+
+        try:
+            words = shlex.split(command)
+        except ValueError as bad:
+            raise _error(f"<action> command cannot be split: {bad}", decl.location, model) from None
+        if not words or len(command) > 4096:
+            raise _error('<action kind="command"> needs command="program arguments..."', decl.location, model)
+    elif command:
+        raise _error(f'<action kind="{kind}"> takes no command', decl.location, model)
     timeout = _seconds(decl, "timeout-s", model) if "timeout-s" in decl.attributes else DEFAULT_ACTION_TIMEOUT
     name = decl.attributes.get("name", kind)
     if not name.strip() or len(name) > 80:
@@ -333,4 +348,4 @@ def _action(decl: Declaration, model: Model, known: list[ActionSpec]) -> ActionS
         if (other.component, other.type) == (component, type_):
             target = f"component {component}" if component else f"type {type_}"
             raise _error(f"a second <action> for {target}; an action may be given once", decl.location, model)
-    return ActionSpec(name, kind, type_, component, key, payload, timeout, decl.location)
+    return ActionSpec(name, kind, type_, component, key, payload, timeout, decl.location, command)

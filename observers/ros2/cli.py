@@ -9,14 +9,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from typing import Any, TextIO
 
 from mbd.errors import StackUnavailableError
 
-__all__ = ["register", "run_graph", "format_graph"]
+__all__ = ["register", "run_graph", "run_lifecycle", "format_graph"]
 
-DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
+#: The router when --connect is not given: ``$MBD_ROS2_ROUTER``, else rmw_zenoh's default.
+ROUTER_ENV = "MBD_ROS2_ROUTER"
+DEFAULT_ROUTER = os.environ.get(ROUTER_ENV) or "tcp/127.0.0.1:7447"
 
 
 def register(subparsers: Any) -> None:
@@ -37,6 +40,17 @@ def register(subparsers: Any) -> None:
         help="seconds to wait for the tokens to answer (default 1)",
     )
     graph.set_defaults(handler=run_graph)
+    lifecycle = commands.add_parser(
+        "lifecycle", help="read or restart a managed (lifecycle) node",
+        description="Read a managed node's state, or bring it back to active: deactivate, cleanup,"
+        " configure, activate (from whatever state it is in); a repair action of kind command.",
+    )
+    lifecycle.add_argument("node", metavar="NODE", help="the node's fully qualified name (/ns/name)")
+    lifecycle.add_argument("action", choices=("state", "restart"), nargs="?", default="restart")
+    add_connection_options(lifecycle)
+    lifecycle.add_argument("--timeout", metavar="S", type=float, default=2.0,
+                           help="seconds each service call may take (default 2)")
+    lifecycle.set_defaults(handler=run_lifecycle)
     parser.set_defaults(handler=lambda args: _usage(parser))
 
 
@@ -44,7 +58,7 @@ def add_connection_options(parser: argparse.ArgumentParser) -> None:
     """``--connect``, ``--domain`` and ``--security`` as every ROS 2 command takes them."""
     parser.add_argument(
         "--connect", metavar="ENDPOINT", action="append",
-        help=f"the robot's Zenoh router (repeatable; default {DEFAULT_ROUTER}, rmw_zenoh's)",
+        help=f"the robot's Zenoh router (repeatable; default ${ROUTER_ENV}, else tcp/127.0.0.1:7447, rmw_zenoh's)",
     )
     parser.add_argument(
         "--domain", metavar="N", type=int, default=None, help="ROS domain (default $ROS_DOMAIN_ID, else 0)"
@@ -107,4 +121,39 @@ def run_graph(args: argparse.Namespace, out: TextIO | None = None) -> int:
         print(json.dumps(graph.as_json(), indent=2), file=out)
     else:
         print(format_graph(graph), file=out)
+    return 0
+
+def run_lifecycle(args: argparse.Namespace, out: TextIO | None = None) -> int:
+    """``mbd ros2 lifecycle NODE [state|restart]``: 0 done, 1 refused, 4 nothing answers."""
+    from mbd.errors import UsageError
+    from mbd.security import use_security_file
+    from observers.ros2.lifecycle import LifecycleError, get_state, restart_managed
+    from observers.ros2.names import check_ros_name
+    from observers.ros2.participant import Participant
+    from observers.ros2.session import domain_in_force, open_ros2_session
+
+    out = out if out is not None else sys.stdout
+    try:
+        check_ros_name(args.node, "node")
+    except ValueError as bad:
+        raise UsageError(str(bad)) from None
+    if args.timeout <= 0:
+        raise UsageError(f"--timeout {args.timeout:g} must be greater than 0")
+    domain = domain_in_force(args.domain)
+    endpoints = args.connect or [DEFAULT_ROUTER]
+    use_security_file(args.security, args.allow_plain_remote)
+    session = open_ros2_session(endpoints, security=args.security)
+    participant = Participant(session, "/mbd_lifecycle", domain=domain)
+    try:
+        if args.action == "state":
+            print(get_state(participant, args.node, args.timeout), file=out)
+        else:
+            steps = restart_managed(participant, args.node, args.timeout)
+            print(f"{args.node} active again: {', '.join(steps)}", file=out)
+    except LifecycleError as error:
+        print(f"mbd ros2 lifecycle: {error}", file=sys.stderr)
+        return 1
+    finally:
+        participant.close()
+        session.close()
     return 0
