@@ -164,16 +164,12 @@ def run(args: argparse.Namespace) -> int:
     from mbd.repair.stack import StackIdentity, new_identity, query_identity
     from mbd.supervision.source import build_source, load_source_factory
 
-<<<<<<< HEAD
-    use_security_file(args.security, args.allow_plain_remote)
-=======
     from mbd.systemd.notify import Notifier
 
     # read (and removed from the environment) before any child is started: the
     # processes the supervisor launches never speak to systemd for it
     notifier = Notifier.from_environment()
-    use_security_file(args.security)
->>>>>>> i25
+    use_security_file(args.security, args.allow_plain_remote)
     http = None
     if args.http is not None:
         from mbd.extras import require
@@ -247,11 +243,7 @@ def run(args: argparse.Namespace) -> int:
             run_supervisor(model, source, control, events=log,
                            history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
                            session=session, tick=args.tick, stop=stop, model_name=str(args.model),
-<<<<<<< HEAD
-                           stack=identity)
-=======
-                           notifier=notifier)
->>>>>>> i25
+                           stack=identity, notifier=notifier)
         finally:
             for running in listeners:
                 running.close()

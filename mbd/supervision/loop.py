@@ -284,27 +284,19 @@ def run_supervisor(
     clock: Callable[[], float] = time.monotonic,
     stop: threading.Event | None = None,
     model_name: str = "",
-<<<<<<< HEAD
     stack: Any = None,
-=======
     notifier: Notifier | None = None,
->>>>>>> i25
 ) -> EventLog:
     """Supervise ``model``'s system: observations from ``source``, repairs through ``control``.
 
     ``control`` is a :class:`~mbd.repair.process_control.ProcessControl` (None:
     diagnose and report only); ``history`` a path or a
     :class:`~mbd.repair.history.RepairHistory`; ``stable`` the seed's fixed window in
-<<<<<<< HEAD
     seconds (None: adaptive); ``stack`` the :class:`~mbd.repair.stack.StackIdentity`
     supervised (None: the launcher does not say).  Runs until ``duration`` passed or
-    ``stop`` is set; returns the event log.
-=======
-    seconds (None: adaptive).  Runs until ``duration`` passed or ``stop`` is set;
-    returns the event log.  ``notifier`` speaks sd_notify to systemd
+    ``stop`` is set; returns the event log.  ``notifier`` speaks sd_notify to systemd
     (:mod:`mbd.systemd.notify`): ready once every observer reported, the phase and
     the last diagnosis as status, the watchdog pinged by the loop itself.
->>>>>>> i25
     """
     from mbd.repair.executor import RepairExecutor
     from mbd.repair.history import RepairHistory
