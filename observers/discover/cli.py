@@ -1,0 +1,163 @@
+"""``mbd discover``: watch a live system and write a model of it.
+
+Registered as an ``mbd.commands`` entry point (``discover =
+"observers.discover.cli:register"``); the ``mbd`` command imports nothing of it.
+Exit status: 0 a model was written; 2 bad usage (a bad endpoint, an unwritable
+``-o``), one line; 4 nothing answers (nothing listens on the endpoint, our credentials
+are refused, or the watch saw nothing), one line naming the endpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+from mbd.errors import StackUnavailableError, UsageError
+from mbd.security import use_security_file
+
+from observers.session import DEFAULT_ENDPOINT, make_config
+
+__all__ = ["register", "run", "DEFAULT_DURATION"]
+
+#: Seconds a discovery watches when ``--duration`` is not given.
+DEFAULT_DURATION = 10.0
+
+
+def register(subparsers: Any) -> None:
+    """Add ``discover`` to the ``mbd`` command's subparsers."""
+    parser = subparsers.add_parser(
+        "discover",
+        help="watch a live Zenoh or ROS 2 system and write a model of it",
+        description=(
+            "Watch a live system over Zenoh for a while and write a model file of what ran:"
+            " components, connections with their measured rates, observers, guessed dependencies."
+        ),
+    )
+    parser.add_argument("--connect", metavar="ENDPOINT", default=DEFAULT_ENDPOINT,
+                        help=f"Zenoh endpoint of the system's router or a peer (default {DEFAULT_ENDPOINT})")
+    parser.add_argument("--ros2", action="store_true", help="the system is ROS 2 over rmw_zenoh: components are its nodes")
+    parser.add_argument("--domain", metavar="N", type=int, default=None,
+                        help="ROS 2 domain id (with --ros2; default $ROS_DOMAIN_ID, else 0)")
+    parser.add_argument("--security", metavar="FILE", default=None,
+                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
+    parser.add_argument("--duration", metavar="S", type=float, default=DEFAULT_DURATION,
+                        help=f"seconds to watch (default {DEFAULT_DURATION:g})")
+    parser.add_argument("-o", "--output", metavar="FILE", default=None,
+                        help="write the model to FILE (atomically; default: standard output)")
+    parser.add_argument("--name", metavar="NAME", default=None,
+                        help="the model's name (default: the output file's name, else 'discovered')")
+    parser.set_defaults(handler=run)
+
+
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*$")
+
+
+def _output(path: str | None) -> Path | None:
+    if path is None:
+        return None
+    target = Path(path)
+    if target.is_dir():
+        raise UsageError(f"-o {path}: is a folder")
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise UsageError(f"-o {path}: no folder {folder}")
+    if not os.access(folder, os.W_OK | os.X_OK) or (target.exists() and not os.access(target, os.W_OK)):
+        raise UsageError(f"-o {path}: not writable")
+    return target
+
+
+def _model_name(args: argparse.Namespace, output: Path | None) -> str:
+    if args.name is not None:
+        if not _NAME.match(args.name):
+            raise UsageError(f"--name {args.name!r} is not a model name ([A-Za-z_][A-Za-z0-9_.-]*)")
+        return str(args.name)
+    if output is not None and _NAME.match(output.stem):
+        return output.stem
+    return "discovered"
+
+
+def open_watch_session(endpoint: str) -> Any:
+    """A Zenoh client session to ``endpoint`` with the security in force; exit 4 when
+    nothing answers there."""
+    import zenoh
+
+    try:
+        config = make_config(connect=[endpoint])
+    except UsageError as refused:
+        raise UsageError(f"--connect: {refused}") from None
+    config.insert_json5("mode", '"client"')
+    try:
+        return zenoh.open(config)
+    except zenoh.ZError:
+        raise StackUnavailableError(
+            f"mbd discover: nothing answers on {endpoint}: nothing listens there, or it refused our credentials"
+        ) from None
+    except Exception as error:  # a malformed endpoint is refused when the session opens
+        raise UsageError(f"--connect {endpoint}: {error}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``mbd discover``."""
+    from observers.discover.hosts import host_processes
+    from observers.discover.infer import infer
+    from observers.discover.writer import model_text
+    from mbd.repair.history import atomic_write_text
+
+    if not args.duration > 0 or args.duration != args.duration:
+        raise UsageError(f"--duration {args.duration:g} must be greater than 0")
+    if args.domain is not None and not args.ros2:
+        raise UsageError("--domain is for ROS 2 systems: give --ros2 too")
+    domain = args.domain
+    if args.ros2 and domain is None:
+        text = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
+        try:
+            domain = int(text)
+        except ValueError:
+            raise UsageError(f"ROS_DOMAIN_ID={text!r} is not a domain id") from None
+    if domain is not None and not 0 <= domain <= 232:
+        raise UsageError(f"--domain {domain}: ROS 2 domain ids are 0 to 232")
+    output = _output(args.output)
+    name = _model_name(args, output)
+    use_security_file(args.security)
+
+    endpoint = str(args.connect)
+    session = open_watch_session(endpoint)
+    try:
+        if args.ros2:
+            from observers.discover.ros import watch_ros2
+
+            seen, naming = watch_ros2(session, endpoint, float(args.duration), int(domain or 0))
+        else:
+            from observers.discover.plain import seen_of
+            from observers.discover.watch import watch
+
+            seen, naming = seen_of(watch(session, float(args.duration)), endpoint, float(args.duration))
+    finally:
+        try:
+            session.close()
+        except Exception:
+            pass
+    if not seen.participants:
+        what = f"no ROS 2 node in domain {domain}" if args.ros2 else "no key and no liveliness token"
+        raise StackUnavailableError(
+            f"mbd discover: connected to {endpoint} but saw {what} in {args.duration:g} s"
+        )
+    found = infer(seen, name=name, naming=naming, processes=host_processes())
+    text = model_text(found)
+    if output is None:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        try:
+            atomic_write_text(output, text)
+        except OSError as error:
+            raise UsageError(f"-o {output}: {error.strerror}") from None
+    observed = sum(1 for c in found.connections if c.rate is not None)
+    print(f"mbd discover: {len(found.components)} components, {len(found.connections)} connections"
+          f" ({observed} with a measured rate), {len(found.dependencies)} guessed dependencies"
+          + (f" -> {output}" if output is not None else ""), file=sys.stderr)
+    return 0
