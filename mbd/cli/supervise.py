@@ -86,7 +86,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--security", default=None, metavar="FILE",
                         help="security file (default $MBD_SECURITY, else the stack's own credentials)")
     parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
-                        help="Zenoh prefix of the stack's launcher (default robot/launcher)")
+                        help="Zenoh prefix of the stack's launcher (default robot/launcher);"
+                        " none: no launcher, diagnose and plan but never act (as --dry-run)")
     parser.add_argument("--http", default=None, metavar="HOST:PORT",
                         help="serve the live view (read-only page) on HOST:PORT; loopback only, e.g. 127.0.0.1:8080")
     parser.set_defaults(handler=run)
@@ -180,6 +181,8 @@ def run(args: argparse.Namespace) -> int:
             for name in start_order(model, [s.component for s in specs]):
                 local.start(name)
                 local.wait_ready(name, local.spec(name).ready_timeout)
+        elif args.launcher == "none":
+            control = None  # a system nobody here runs (a discovered one): diagnose and report only
         else:
             control = connect_launcher(session, prefix=args.launcher)
         source = factory(model, session, endpoint=endpoint, tick=args.tick)
@@ -194,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
                 view.start()
                 print(f"live view on {view.url}", file=sys.stderr, flush=True)
             run_supervisor(model, source, control, events=log,
-                           history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
+                           history=history, stable=args.stable, dry_run=args.dry_run or control is None, duration=args.duration,
                            session=session, tick=args.tick, stop=stop, model_name=str(args.model))
         finally:
             if view is not None:
