@@ -85,7 +85,10 @@ def open_watch_session(endpoint: str) -> Any:
     nothing answers there."""
     import zenoh
 
+    from mbd.security.endpoints import parse_endpoint
+
     try:
+        parse_endpoint(endpoint)
         config = make_config(connect=[endpoint])
     except UsageError as refused:
         raise UsageError(f"--connect: {refused}") from None

@@ -9,8 +9,10 @@ The rules, on each live process's arguments (psutil; zombies and this process le
   token's key, or its name (``--name sensor``, ``--name=sensor``), or a program or
   script file named after it (``sensor``, ``./sensor.py``, ``/opt/bin/sensor``).
 
-A component is identified only when exactly one process fits; two or more are reported
-as ambiguous and get no ``processes`` observer.  An identified process gives the
+A component is identified only when exactly one process fits, or when of several that
+fit exactly one names the watched endpoint's address (``127.0.0.1:7447``) in its
+arguments (two copies of one program on two systems of this host); otherwise they are
+reported as ambiguous and get no ``processes`` observer.  An identified process gives the
 observer's pattern (:func:`mbd.repair.launch.command_pattern` of its whole command
 line, the pattern a ``<launch>`` of that command would give) and a ``<launch>``
 suggestion with its command line and working folder.
@@ -108,11 +110,18 @@ def _plain_fits(name: str, token: str | None, argv: Sequence[str]) -> bool:
     return False
 
 
-def identify(participant: Participant, name: str, processes: Sequence[HostProcess]) -> Identified:
-    """The process of ``participant`` (model name ``name``) among ``processes``."""
+def identify(participant: Participant, name: str, processes: Sequence[HostProcess],
+             endpoint: str | None = None) -> Identified:
+    """The process of ``participant`` (model name ``name``) among ``processes``; of
+    several that fit, the one that names ``endpoint``'s address."""
     if participant.ros_node is not None:
         node = participant.ros_node
         fits = [p for p in processes if _ros_fits(node, p.argv)]
     else:
         fits = [p for p in processes if _plain_fits(name, participant.token, p.argv)]
+    if len(fits) > 1 and endpoint is not None:
+        address = endpoint.split("/", 1)[-1].split("#", 1)[0]
+        naming = [p for p in fits if any(address in arg for arg in p.argv)]
+        if len(naming) == 1:
+            return Identified(naming[0], 1)
     return Identified(fits[0] if len(fits) == 1 else None, len(fits))

@@ -129,7 +129,7 @@ def infer(
             if t in connection_names and cname not in publishers.get(t, ())
         ))
         outputs = tuple((connection_names[t], inputs) for t in sorted(set(p.publishes)) if t in connection_names)
-        found.components.append(Component(cname, p, outputs, identify(p, cname, processes)))
+        found.components.append(Component(cname, p, outputs, identify(p, cname, processes, seen.endpoint)))
 
     graph: nx.DiGraph = nx.DiGraph()
     graph.add_nodes_from(component_names.values())

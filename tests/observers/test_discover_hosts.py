@@ -46,3 +46,11 @@ def test_this_host_lists_live_processes_but_not_this_one() -> None:
     listed = host_processes()
     assert listed and all(p.pid != os.getpid() for p in listed)
     assert os.getppid() in {p.pid for p in listed}
+
+
+def test_of_two_copies_the_one_that_names_the_watched_endpoint_is_identified() -> None:
+    here = HostProcess(30, ("python3", "node.py", "--connect", "tcp/127.0.0.1:7001", "--name", "sensor"))
+    there = HostProcess(31, ("python3", "node.py", "--connect", "tcp/127.0.0.1:7002", "--name", "sensor"))
+    found = identify(Participant("sensor"), "sensor", [here, there], "tcp/127.0.0.1:7002")
+    assert found.process == there
+    assert identify(Participant("sensor"), "sensor", [here, there], "tcp/127.0.0.1:7003").process is None
