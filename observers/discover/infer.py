@@ -119,8 +119,9 @@ def infer(
         cname = book.give(model_name(path))
         connection_names[topic_id] = cname
         found.connections.append(Connection(cname, topic, measure_rate(topic.arrivals), pubs, subs))
-    for topic_id, subs in ((t, s) for t, s in sorted(subscribers.items()) if t not in seen.topics and not publishers.get(t)):
-        found.unpublished.append((topic_id, tuple(sorted(set(subs)))))
+    for topic_id, readers in sorted(subscribers.items()):
+        if topic_id not in seen.topics and not publishers.get(topic_id):
+            found.unpublished.append((topic_id, tuple(sorted(set(readers)))))
 
     for p in participants:
         cname = component_names[id(p)]

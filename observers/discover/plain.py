@@ -75,8 +75,7 @@ def plain_participants(
     for topic_id, path in sorted(key_paths.items()):
         owner = next((single[c] for c in path if c in single), None)
         if owner is None:
-            below = path[len(prefix):] or path[-1:]
-            owner = below[0]
+            owner = (path[len(prefix):] or path[-1:])[0]
             owned.setdefault(owner, [])
         owned[owner].append(topic_id)
 
@@ -84,8 +83,8 @@ def plain_participants(
         Participant(label=label, token=by_name.get(label), publishes=tuple(ids))
         for label, ids in sorted(owned.items())
     ]
-    below = {topic_id: path[len(prefix):] or path[-1:] for topic_id, path in key_paths.items()}
-    return participants, below
+    naming = {topic_id: path[len(prefix):] or path[-1:] for topic_id, path in key_paths.items()}
+    return participants, naming
 
 
 def seen_of(watched: "Watched", endpoint: str, duration: float) -> tuple[Seen, dict[str, tuple[str, ...]]]:
