@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from mbd.errors import StackUnavailableError, UsageError
-from mbd.security import use_security_file
+from mbd.security import add_security_options, use_security_file
 
 from observers.session import DEFAULT_ENDPOINT, make_config
 
@@ -42,8 +42,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--ros2", action="store_true", help="the system is ROS 2 over rmw_zenoh: components are its nodes")
     parser.add_argument("--domain", metavar="N", type=int, default=None,
                         help="ROS 2 domain id (with --ros2; default $ROS_DOMAIN_ID, else 0)")
-    parser.add_argument("--security", metavar="FILE", default=None,
-                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
+    add_security_options(parser)
     parser.add_argument("--duration", metavar="S", type=float, default=DEFAULT_DURATION,
                         help=f"seconds to watch (default {DEFAULT_DURATION:g})")
     parser.add_argument("-o", "--output", metavar="FILE", default=None,
@@ -96,8 +95,11 @@ def open_watch_session(endpoint: str) -> Any:
     try:
         return zenoh.open(config)
     except zenoh.ZError:
+        from mbd.security import resolve_security
+
+        hint = "" if resolve_security().none else " (a system without authentication: --security none)"
         raise StackUnavailableError(
-            f"mbd discover: nothing answers on {endpoint}: nothing listens there, or it refused our credentials"
+            f"mbd discover: nothing answers on {endpoint}: nothing listens there, or it refused our credentials{hint}"
         ) from None
     except Exception as error:  # a malformed endpoint is refused when the session opens
         raise UsageError(f"--connect {endpoint}: {error}") from None
@@ -125,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--domain {domain}: ROS 2 domain ids are 0 to 232")
     output = _output(args.output)
     name = _model_name(args, output)
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
 
     endpoint = str(args.connect)
     session = open_watch_session(endpoint)

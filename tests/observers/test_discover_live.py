@@ -32,8 +32,7 @@ class System:
     def __init__(self, folder: Path) -> None:
         self.endpoint = free_endpoint()
         self.folder = folder
-        self.security = folder / "no-credentials.toml"  # an empty security file: present none
-        self.security.write_text("", encoding="utf-8")
+        self.security = "none"  # third-party programs: no credentials
         self.processes: dict[str, subprocess.Popen[bytes]] = {}
 
     def start(self, name: str, *args: str) -> None:
@@ -81,7 +80,7 @@ def system(tmp_path: Path) -> Iterator[System]:
 
 
 def discover(system: System, *extra: str, duration: float = 4.0) -> subprocess.CompletedProcess[str]:
-    return mbd("discover", "--connect", system.endpoint, "--security", str(system.security),
+    return mbd("discover", "--connect", system.endpoint, "--security", system.security,
                "--duration", f"{duration:g}", *extra)
 
 
@@ -112,7 +111,7 @@ def test_discovered_model_validates_with_the_measured_rates_and_supervision_name
     events = tmp_path / "supervise.out"
     with events.open("w") as out:
         supervisor = popen_dying_with_parent(
-            [*MBD, "supervise", str(model), "--connect", system.endpoint, "--security", str(system.security),
+            [*MBD, "supervise", str(model), "--connect", system.endpoint, "--security", system.security,
              "--launcher", "none", "--history", str(tmp_path / "history.json"), "--duration", "40"],
             stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
     try:
@@ -149,9 +148,7 @@ def test_a_system_that_shows_nothing_is_one_line_and_exit_4(system: System) -> N
 
 def test_nothing_listening_is_one_line_and_exit_4(tmp_path: Path) -> None:
     endpoint = free_endpoint()
-    empty = tmp_path / "none.toml"
-    empty.write_text("")
-    found = mbd("discover", "--connect", endpoint, "--security", str(empty), "--duration", "1")
+    found = mbd("discover", "--connect", endpoint, "--security", "none", "--duration", "1")
     assert found.returncode == 4, found
     assert len(found.stderr.splitlines()) == 1 and endpoint in found.stderr
 
@@ -165,9 +162,7 @@ def test_nothing_listening_is_one_line_and_exit_4(tmp_path: Path) -> None:
     (["--name", "1 bad"], "is not a model name"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, args: list[str], fragment: str) -> None:
-    empty = tmp_path / "none.toml"
-    empty.write_text("")
-    found = mbd("discover", "--security", str(empty), *args)
+    found = mbd("discover", "--security", "none", *args)
     assert found.returncode == 2, found
     assert found.stdout == "" and len(found.stderr.splitlines()) == 1
     assert fragment in found.stderr and "Traceback" not in found.stderr
