@@ -13,6 +13,8 @@ import argparse
 import os
 import re
 import sys
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -105,9 +107,57 @@ def open_watch_session(endpoint: str) -> Any:
         raise UsageError(f"--connect {endpoint}: {error}") from None
 
 
+#: Seconds kept, at the end of ``--duration``, for making and writing the model.
+FINISH_RESERVE = 0.2
+
+
+def watch_time(duration: float, now: float | None = None) -> float:
+    """How long to watch so that the whole command, from its process's start, takes
+    ``duration`` seconds: what start-up (interpreter, imports, session) has left of it
+    less :data:`FINISH_RESERVE`, and never less than half of ``duration``."""
+    import psutil
+
+    started = psutil.Process().create_time()
+    spent = (time.time() if now is None else now) - started
+    return max(duration / 2.0, duration - max(0.0, spent) - FINISH_RESERVE)
+
+
+class _HostScan(threading.Thread):
+    """This host's process table, read in the background (:func:`host_processes`)."""
+
+    def __init__(self) -> None:
+        super().__init__(name="mbd-discover-hosts", daemon=True)
+        self._found: list[Any] = []
+
+    def run(self) -> None:
+        from observers.discover.hosts import host_processes
+
+        try:
+            self._found = list(host_processes())
+        except Exception:  # no process table to read: nothing is identified
+            self._found = []
+
+    def result(self) -> list[Any]:
+        self.join()
+        return self._found
+
+
+def _close_soon(session: Any) -> None:
+    """Close the session without waiting for it beyond a moment (a close can wait for
+    the peer; the watch's results are already taken)."""
+    def close() -> None:
+        try:
+            session.close()
+        except Exception:
+            pass
+
+    closer = threading.Thread(target=close, name="mbd-discover-close", daemon=True)
+    closer.start()
+    closer.join(FINISH_RESERVE / 2)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``mbd discover``."""
-    from observers.discover.hosts import host_processes
     from observers.discover.infer import infer
     from observers.discover.writer import model_text
     from mbd.repair.history import atomic_write_text
@@ -131,27 +181,27 @@ def run(args: argparse.Namespace) -> int:
 
     endpoint = str(args.connect)
     session = open_watch_session(endpoint)
+    scan = _HostScan()
+    scan.start()  # the process table is read while the watch runs
+    watched = watch_time(float(args.duration))
     try:
         if args.ros2:
             from observers.discover.ros import watch_ros2
 
-            seen, naming = watch_ros2(session, endpoint, float(args.duration), int(domain or 0))
+            seen, naming = watch_ros2(session, endpoint, watched, int(domain or 0))
         else:
             from observers.discover.plain import seen_of
             from observers.discover.watch import watch
 
-            seen, naming = seen_of(watch(session, float(args.duration)), endpoint, float(args.duration))
+            seen, naming = seen_of(watch(session, watched), endpoint, watched)
     finally:
-        try:
-            session.close()
-        except Exception:
-            pass
+        _close_soon(session)
     if not seen.participants:
         what = f"no ROS 2 node in domain {domain}" if args.ros2 else "no key and no liveliness token"
         raise StackUnavailableError(
-            f"mbd discover: connected to {endpoint} but saw {what} in {args.duration:g} s"
+            f"mbd discover: connected to {endpoint} but saw {what} in {watched:.1f} s"
         )
-    found = infer(seen, name=name, naming=naming, processes=host_processes())
+    found = infer(seen, name=name, naming=naming, processes=scan.result())
     text = model_text(found)
     if output is None:
         sys.stdout.write(text)

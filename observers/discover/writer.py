@@ -78,6 +78,8 @@ def model_text(found: Discovered, *, now: float | None = None) -> str:
         "least 1 s.  Review the whole file: what ran during the watch is all it knows.", indent=""),
         f"<model {_attrs(name=found.name, format='1')}>"]
 
+    for note in seen.notes:
+        out.append(_comment(note))
     out.append("")
     out.append(_comment("components: " + (
         "one per ROS 2 node" if seen.ros_domain is not None else "one per liveliness token and key prefix")))

@@ -90,7 +90,7 @@ def test_discovered_model_validates_with_the_measured_rates_and_supervision_name
     system.start_nodes()
     time.sleep(2.0)  # the programs connect and start publishing
     model = tmp_path / "demo.xml"
-    found = discover(system, "-o", str(model))
+    found = discover(system, "-o", str(model), duration=6.0)
     assert found.returncode == 0, found.stderr
     assert found.stdout == "" and "3 components" in found.stderr
     text = model.read_text(encoding="utf-8")
