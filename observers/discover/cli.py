@@ -193,7 +193,11 @@ def run(args: argparse.Namespace) -> int:
             from observers.discover.plain import seen_of
             from observers.discover.watch import watch
 
-            seen, naming = seen_of(watch(session, watched), endpoint, watched)
+            recorded = watch(session, watched)
+            if recorded.ros2_tokens:
+                print(f"mbd discover: {endpoint} carries a ROS 2 graph ({recorded.ros2_tokens} rmw_zenoh tokens):"
+                      " give --ros2 for a model of its nodes and topics", file=sys.stderr)
+            seen, naming = seen_of(recorded, endpoint, watched)
     finally:
         _close_soon(session)
     if not seen.participants:

@@ -5,7 +5,8 @@ One session, three declarations: a subscriber on ``**`` (every key outside the
 verbatim ``@`` chunks: the admin space, ROS 2's ``@ros2_lv`` tokens and the call
 traces are not data), a subscriber on ``**/@trace`` (the calls announced by their
 callers, docs/observers.md), and a liveliness subscriber on ``**`` with its history
-(the tokens alive when the watch starts, then each appearance and disappearance).
+(the tokens alive when the watch starts, then each appearance and disappearance); one on
+``@ros2_lv/**`` only counts ROS 2 graph tokens, to tell the user to give ``--ros2``.
 Callbacks only record the arrival time (the Zenoh rule: no work in a callback); the
 watch keeps at most :data:`MAX_KEYS` keys and :data:`MAX_ARRIVALS` arrivals of each.
 """
@@ -40,6 +41,8 @@ class Watched:
     alive: set[str] = field(default_factory=set)
     vanished: set[str] = field(default_factory=set)
     dropped_keys: int = 0
+    #: ROS 2 graph tokens (``@ros2_lv/**``) seen: the system is ROS 2 (``--ros2``).
+    ros2_tokens: int = 0
 
     @property
     def empty(self) -> bool:
@@ -81,7 +84,12 @@ def watch(session: Any, duration: float, *, clock: Callable[[], float] = time.mo
                 seen.alive.discard(key)
                 seen.vanished.add(key)
 
+    def on_ros2(sample: Any) -> None:
+        with lock:
+            seen.ros2_tokens += 1
+
     declared = [
+        session.liveliness().declare_subscriber("@ros2_lv/**", on_ros2, history=True),
         session.declare_subscriber("**", on_data),
         session.declare_subscriber(f"**{suffix}", on_trace),
         session.liveliness().declare_subscriber("**", on_token, history=True),
@@ -97,4 +105,4 @@ def watch(session: Any, duration: float, *, clock: Callable[[], float] = time.mo
     with lock:
         seen.vanished -= seen.alive
         return Watched({k: deque(v) for k, v in seen.arrivals.items()}, {k: deque(v) for k, v in seen.calls.items()},
-                       set(seen.alive), set(seen.vanished), seen.dropped_keys)
+                       set(seen.alive), set(seen.vanished), seen.dropped_keys, seen.ros2_tokens)
