@@ -4,7 +4,9 @@ The rules, on each live process's arguments (psutil; zombies and this process le
 
 - a ROS 2 node ``/ns/name`` is the process with the argument ``__node:=name`` (the
   remapping ``ros2 run`` and launch files write) and, outside the root namespace,
-  ``__ns:=/ns``;
+  ``__ns:=/ns``; without a remapping, a program named ``name`` (a node binary in the
+  root namespace, as ``ros2 run pkg name`` runs it) or an option whose value is the
+  node's full name (``--name /ns/name``);
 - a plain Zenoh component is the process one of whose arguments is its liveliness
   token's key, or its name (``--name sensor``, ``--name=sensor``), or a program or
   script file named after it (``sensor``, ``./sensor.py``, ``/opt/bin/sensor``).
@@ -83,11 +85,20 @@ def host_processes() -> list[HostProcess]:
 
 def _ros_fits(node: str, argv: Sequence[str]) -> bool:
     namespace, _, name = node.rpartition("/")
-    if f"__node:={name}" not in argv:
-        return False
-    if namespace in ("", "/"):
-        return not any(a.startswith("__ns:=") and a not in ("__ns:=/", "__ns:=") for a in argv)
-    return f"__ns:={namespace}" in argv
+    if f"__node:={name}" in argv:
+        if namespace in ("", "/"):
+            return not any(a.startswith("__ns:=") and a not in ("__ns:=/", "__ns:=") for a in argv)
+        return f"__ns:={namespace}" in argv
+    if any(a.startswith("__node:=") for a in argv):
+        return False  # remapped to another name
+    if namespace in ("", "/") and argv and PurePosixPath(argv[0]).name == name:
+        return True  # a node binary run without remapping (ros2 run pkg talker)
+    for i, arg in enumerate(argv[1:], start=1):
+        if arg == node and argv[i - 1].startswith("-"):
+            return True  # --name /ns/talker
+        if arg.startswith("-") and "=" in arg and arg.split("=", 1)[1] == node:
+            return True
+    return False
 
 
 def _plain_fits(name: str, token: str | None, argv: Sequence[str]) -> bool:

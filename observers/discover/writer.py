@@ -43,19 +43,18 @@ def _rate_note(c: Connection) -> str:
 
 def _connection(c: Connection) -> str:
     t = c.topic
-    if t.ros_topic is not None:
-        attrs = _attrs(name=c.name, kind=t.kind, ros_topic=t.ros_topic, ros_type=t.ros_type)
-    else:
-        attrs = _attrs(name=c.name, kind=t.kind, key=t.key)
-    return f"  <connection {attrs}/>  <!-- {_rate_note(c)} -->"
+    attrs = _attrs(name=c.name, kind=t.kind, key=t.key)
+    ros = f"ROS 2 topic {t.ros_topic} ({t.ros_type}); " if t.ros_topic is not None else ""
+    return f"  <connection {attrs}/>  <!-- {ros}{_rate_note(c)} -->"
 
 
 def _component(c: Component) -> list[str]:
     p = c.participant
-    attrs = _attrs(name=c.name, ros_node=p.ros_node, processes="1" if c.host.process is not None else None)
+    attrs = _attrs(name=c.name, processes="1" if c.host.process is not None else None)
+    ros = f"  <!-- ROS 2 node {p.ros_node} -->" if p.ros_node is not None else ""
     if not c.outputs:
-        return [f"  <component {attrs}/>"]
-    lines = [f"  <component {attrs}>"]
+        return [f"  <component {attrs}/>{ros}"]
+    lines = [f"  <component {attrs}>{ros}"]
     for output, inputs in c.outputs:
         if inputs:
             lines.append(f"    <output {_attrs(connection=output)}>")

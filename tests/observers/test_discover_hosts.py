@@ -54,3 +54,13 @@ def test_of_two_copies_the_one_that_names_the_watched_endpoint_is_identified() -
     found = identify(Participant("sensor"), "sensor", [here, there], "tcp/127.0.0.1:7002")
     assert found.process == there
     assert identify(Participant("sensor"), "sensor", [here, there], "tcp/127.0.0.1:7003").process is None
+
+
+def test_a_ros_node_without_remapping_is_its_binary_or_its_full_name_as_an_option_value() -> None:
+    binary = HostProcess(40, ("/opt/ros/jazzy/lib/demo_nodes_cpp/listener",))
+    wrapper = HostProcess(41, ("/usr/bin/python3", "/opt/ros/jazzy/bin/ros2", "run", "demo_nodes_cpp", "listener"))
+    named = HostProcess(42, ("python3", "ros2_node.py", "laser", "--name", "/r1/laser"))
+    remapped = HostProcess(43, ("/opt/ros/jazzy/lib/demo_nodes_cpp/listener", "--ros-args", "-r", "__node:=other"))
+    assert identify(Participant("/listener", ros_node="/listener"), "listener", [binary, wrapper, remapped]).process == binary
+    assert identify(Participant("/r1/laser", ros_node="/r1/laser"), "r1.laser", [named, binary]).process == named
+    assert identify(Participant("/laser", ros_node="/laser"), "laser", [named]).process is None

@@ -24,7 +24,7 @@ def ros_seen(nodes: dict[str, tuple[list[str], list[str]]], quiet: tuple[str, ..
     names = {t for pubs, subs in nodes.values() for t in [*pubs, *subs]}
     published = {t for pubs, _ in nodes.values() for t in pubs}
     topics = {t: Topic(id=t, ros_topic=t if ros else None, ros_type="std_msgs/msg/String" if ros else None,
-                       key=None if ros else t.strip("/"),
+                       key=f"0{t}/std_msgs::msg::dds_::String_/RIHS01_00" if ros else t.strip("/"),
                        arrivals=() if t in quiet else TICKS) for t in names if t in published}
     participants = tuple(
         Participant(label=n, token=f"@ros2_lv/0/*/*/*/NN/%/%/{n.strip('/')}" if ros else f"alive{n}",
@@ -39,7 +39,7 @@ PIPELINE = {"/laser": (["/scan"], []), "/filter": (["/scan_filtered"], ["/scan"]
 
 
 def test_a_subscriber_depends_weakly_on_the_publishers_and_its_outputs_take_the_topic_as_input() -> None:
-    found = infer(ros_seen(PIPELINE))
+    found = infer(ros_seen(PIPELINE, ros=True))
     text = model_text(found)
     model = load_text(text)
     assert sorted((d.component, d.on, d.strength) for d in found.dependencies) == [
@@ -77,7 +77,8 @@ def test_a_topic_with_too_few_samples_is_a_connection_without_an_observer() -> N
 
 
 def test_nodes_of_one_name_in_two_namespaces_get_two_components() -> None:
-    found = infer(ros_seen({"/r1/laser": (["/r1/scan"], []), "/r2/laser": (["/r2/scan"], [])}))
+    found = infer(ros_seen({"/r1/laser": (["/r1/scan"], []), "/r2/laser": (["/r2/scan"], [])}, ros=True))
+    load_text(model_text(found))
     assert sorted(c.name for c in found.components) == ["r1.laser", "r2.laser"]
 
 

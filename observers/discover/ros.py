@@ -1,0 +1,87 @@
+"""ROS 2 over rmw_zenoh: components from the graph's nodes, connections from its topics.
+
+The graph comes from :class:`observers.ros2.graph.Ros2Graph` (rmw_zenoh's liveliness
+tokens, read once with a liveliness get and then followed for the whole watch); the rates
+from a subscriber on the domain's data keys ``<domain>/**``.  Each node is a participant
+named by its fully qualified name, present while a node token of that name exists
+(``@ros2_lv/<domain>/*/*/*/NN/*/<namespace>/<name>``: any session, so a restarted node
+counts); it publishes and subscribes its topics by their ROS 2 names, each topic observed on
+the data key of its publishers (the topic's name, DDS type and type hash,
+:func:`observers.ros2.names.data_key`).  Services are not connections: rmw_zenoh does not
+announce calls, so there is nothing to measure.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from typing import Any, Callable
+
+from observers.ros2.graph import Graph, Ros2Graph
+from observers.ros2.names import LIVELINESS_PREFIX, NODE, mangle
+
+from observers.discover.system import Participant, Seen, Topic
+from observers.discover.watch import MAX_ARRIVALS, MAX_KEYS
+
+__all__ = ["node_token", "seen_of_graph", "watch_ros2"]
+
+
+def node_token(domain: int, namespace: str, node: str) -> str:
+    """The key expression of the node token of ``namespace``/``node`` in any session."""
+    ns = mangle("" if namespace in ("", "/") else namespace)
+    return f"{LIVELINESS_PREFIX}/{domain}/*/*/*/{NODE}/*/{ns}/{node}"
+
+
+def seen_of_graph(graph: Graph, arrivals: dict[str, deque[float]], endpoint: str, duration: float) -> Seen:
+    """What a ROS 2 watch saw: the graph's nodes and topics with the arrivals on their keys."""
+    topics: dict[str, Topic] = {}
+    participants = []
+    for node in graph.nodes:
+        for publisher in node.publishers:
+            if publisher.name not in topics:
+                times = tuple(sorted(arrivals.get(publisher.key, ())))
+                topics[publisher.name] = Topic(id=publisher.name, kind="event", key=publisher.key,
+                                               ros_topic=publisher.name, ros_type=publisher.type, arrivals=times)
+        participants.append(Participant(
+            label=node.name, token=node_token(graph.domain, node.namespace, node.node), ros_node=node.name,
+            publishes=tuple(sorted({p.name for p in node.publishers})),
+            subscribes=tuple(sorted({s.name for s in node.subscriptions})),
+        ))
+    notes = tuple(f"not a ROS 2 token: {m}" for m in graph.malformed)
+    return Seen(tuple(participants), topics, endpoint, duration, graph.domain, notes)
+
+
+def watch_ros2(session: Any, endpoint: str, duration: float, domain: int, *,
+               clock: Callable[[], float] = time.monotonic,
+               stop: threading.Event | None = None) -> tuple[Seen, None]:
+    """Watch domain ``domain`` for ``duration`` seconds: its graph and its data keys' rates."""
+    started = clock()
+    arrivals: dict[str, deque[float]] = {}
+    lock = threading.Lock()
+
+    def on_data(sample: Any) -> None:
+        key, at = str(sample.key_expr), clock()
+        with lock:
+            times = arrivals.get(key)
+            if times is None:
+                if len(arrivals) >= MAX_KEYS:
+                    return
+                times = arrivals[key] = deque(maxlen=MAX_ARRIVALS)
+            times.append(at)
+
+    subscriber = session.declare_subscriber(f"{domain}/**", on_data)
+    graph = Ros2Graph(session, domain)
+    try:
+        graph.start(timeout=min(1.0, duration / 2))
+        (stop or threading.Event()).wait(max(0.0, duration - (clock() - started)))
+        snapshot = graph.snapshot()
+    finally:
+        graph.close()
+        try:
+            subscriber.undeclare()
+        except Exception:
+            pass
+    with lock:
+        copied = {k: deque(v) for k, v in arrivals.items()}
+    return seen_of_graph(snapshot, copied, endpoint, duration), None
