@@ -5,7 +5,8 @@ with liveliness tokens, no credentials) on a fresh loopback port.  Each round ru
 whole command as a user does (interpreter start, imports, session, watch, process scan,
 write); the baseline is a process that only sleeps the same duration, so the ratio is
 the command's overhead over the watch itself.  A second figure is the model-making step
-alone (inference and XML) on a generated graph of 50 nodes and 200 topics.  Run:
+alone (inference and XML) on a generated graph of 50 nodes and 200 topics, and the
+whole ``--ros2`` command on the ROS-2-shaped pipeline of examples/ros2/nodes.  Run:
 ``pytest bench/test_discover_bench.py --benchmark-group-by=group -s`` (the load average
 is printed beside each figure).
 """
@@ -89,12 +90,56 @@ def test_discover_of_the_example_whole_command(benchmark: Any, endpoint: str, tm
     record_result("discover-wall-3s", "ours", benchmark)
 
 
+@pytest.fixture(scope="module")
+def ros2_endpoint() -> Iterator[str]:
+    """The ROS-2-shaped pipeline of examples/ros2/nodes: a router, talker, listener, laser, follower."""
+    where = free_endpoint()
+    nodes = ROOT / "examples" / "ros2" / "nodes"
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    started = []
+
+    def start(*argv: str) -> None:
+        process = popen_dying_with_parent([sys.executable, *argv], start_new_session=True, env=env,
+                                          stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+        assert process.stdout is not None and process.stdout.readline().startswith(b"ready")
+        started.append(process)
+
+    start(str(nodes / "router.py"), "--listen", where)
+    for role in ("talker", "listener", "laser", "follower"):
+        start(str(nodes / "ros2_node.py"), role, "--router", where, "--name", f"/{role}")
+    time.sleep(1.0)
+    try:
+        yield where
+    finally:
+        for process in started:
+            stop_process_group(process, timeout=1)
+
+
+@pytest.mark.benchmark(group="discover-ros2-wall-3s")
+def test_discover_of_the_ros2_example_whole_command(benchmark: Any, ros2_endpoint: str, tmp_path: Path,
+                                                    record_result: Any) -> None:
+    out = tmp_path / "robot.xml"
+
+    def run() -> None:
+        done = subprocess.run([*MBD, "discover", "--ros2", "--connect", ros2_endpoint, "--security", "none",
+                               "--duration", f"{DURATION:g}", "-o", str(out)], capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+
+    benchmark.pedantic(run, rounds=3, iterations=1)
+    assert "4 components" in subprocess.run([*MBD, "validate", str(out)], capture_output=True, text=True).stdout
+    median = benchmark.stats.stats.median
+    print(f"\nmbd discover --ros2 --duration {DURATION:g}: wall {median:.2f} s median of 3,"
+          f" {median - DURATION:+.2f} s beyond --duration; {_load()}")
+    record_result("discover-ros2-wall-3s", "ours", benchmark)
+
+
 @pytest.mark.benchmark(group="discover-wall-3s")
 def test_discover_of_the_example_sleep_baseline(benchmark: Any, record_result: Any) -> None:
     benchmark.pedantic(subprocess.run, args=([sys.executable, "-c", f"import time; time.sleep({DURATION})"],),
                        rounds=3, iterations=1)
     print(f"\nbaseline: a process sleeping {DURATION:g} s: {benchmark.stats.stats.median:.2f} s; {_load()}")
     record_result("discover-wall-3s", "baseline", benchmark)
+    record_result("discover-ros2-wall-3s", "baseline", benchmark)
 
 
 def _graph(nodes: int = 50, topics: int = 200) -> Seen:

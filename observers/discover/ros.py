@@ -1,7 +1,8 @@
 """ROS 2 over rmw_zenoh: components from the graph's nodes, connections from its topics.
 
 The graph comes from :class:`observers.ros2.graph.Ros2Graph` (rmw_zenoh's liveliness
-tokens, read once with a liveliness get and then followed for the whole watch); the rates
+tokens, read with a liveliness get that may take the whole watch, beside it, and followed
+by a liveliness subscriber); the rates
 from a subscriber on the domain's data keys ``<domain>/**``.  Each node is a participant
 named by its fully qualified name, present while a node token of that name exists
 (``@ros2_lv/<domain>/*/*/*/NN/*/<namespace>/<name>``: any session, so a restarted node
@@ -72,8 +73,16 @@ def watch_ros2(session: Any, endpoint: str, duration: float, domain: int, *,
 
     subscriber = session.declare_subscriber(f"{domain}/**", on_data)
     graph = Ros2Graph(session, domain)
+
+    def read() -> None:  # the get may take the whole watch on a loaded machine; it runs beside it
+        try:
+            graph.start(timeout=max(0.5, duration - 0.1))
+        except Exception:  # the session closed under it: what was heard stays
+            pass
+
+    reader = threading.Thread(target=read, name="mbd-discover-graph", daemon=True)
+    reader.start()
     try:
-        graph.start(timeout=min(1.0, duration / 2))
         (stop or threading.Event()).wait(max(0.0, duration - (clock() - started)))
         snapshot = graph.snapshot()
     finally:
