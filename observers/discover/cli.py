@@ -177,10 +177,18 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--domain {domain}: ROS 2 domain ids are 0 to 232")
     output = _output(args.output)
     name = _model_name(args, output)
-    use_security_file(args.security, args.allow_plain_remote)
+    security = args.security
+    if security is None and args.ros2 and not os.environ.get("MBD_SECURITY"):
+        security = "none"  # ROS 2 robots run no Zenoh authentication (as the ros2 commands)
+    use_security_file(security, args.allow_plain_remote)
 
     endpoint = str(args.connect)
-    session = open_watch_session(endpoint)
+    if args.ros2:
+        from observers.ros2.session import open_ros2_session
+
+        session = open_ros2_session([endpoint], security=security)  # a peer, as rmw_zenoh's
+    else:
+        session = open_watch_session(endpoint)
     scan = _HostScan()
     scan.start()  # the process table is read while the watch runs
     watched = watch_time(float(args.duration))

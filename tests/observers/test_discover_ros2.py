@@ -37,7 +37,7 @@ def test_discover_then_supervise_the_ros2_pipeline_and_a_killed_node_is_diagnose
     robot, nodes = pipeline
     model_path = tmp_path / "robot.xml"
     time.sleep(1.0)
-    found = subprocess.run([*MBD, "discover", "--ros2", "--connect", robot.endpoint, "--security", "none",
+    found = subprocess.run([*MBD, "discover", "--ros2", "--connect", robot.endpoint,  # --security none by default
                             "--duration", "6", "-o", str(model_path)], capture_output=True, text=True, timeout=60)
     assert found.returncode == 0, found.stderr
     checked = subprocess.run([*MBD, "validate", str(model_path)], capture_output=True, text=True, timeout=60)
@@ -94,3 +94,13 @@ def test_a_plain_watch_of_a_ros2_system_says_to_give_ros2(
     found = subprocess.run([*MBD, "discover", "--connect", robot.endpoint, "--security", "none", "--duration", "3"],
                            capture_output=True, text=True, timeout=60)
     assert "give --ros2" in found.stderr
+
+
+def test_nothing_listening_for_ros2_is_one_line_and_exit_4() -> None:
+    from observers.session import free_endpoint
+
+    endpoint = free_endpoint()
+    found = subprocess.run([*MBD, "discover", "--ros2", "--connect", endpoint, "--duration", "1"],
+                           capture_output=True, text=True, timeout=60)
+    assert found.returncode == 4, found
+    assert len(found.stderr.splitlines()) == 1 and endpoint in found.stderr
