@@ -50,7 +50,11 @@ def _connection(c: Connection) -> str:
 
 def _component(c: Component) -> list[str]:
     p = c.participant
-    attrs = _attrs(name=c.name, processes="1" if c.host.process is not None else None)
+    # processes="1" wherever presence is observed, so that the SAM's exoneration rule holds
+    # correct_processes(x) too (docs/contracts.md, step 4): correct outputs alone (a topic
+    # another publisher keeps alive) must not clear a component whose process is gone
+    present = c.host.process is not None or c.participant.token is not None
+    attrs = _attrs(name=c.name, processes="1" if present else None)
     ros = f"  <!-- ROS 2 node {p.ros_node} -->" if p.ros_node is not None else ""
     if not c.outputs:
         return [f"  <component {attrs}/>{ros}"]

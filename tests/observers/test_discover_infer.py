@@ -98,3 +98,30 @@ def test_any_graph_gives_a_valid_acyclic_model_with_every_wanted_dependency_kept
               if s != p and set(subs) & set(pubs)}
     got = {(d.component, d.on) for d in [*found.dependencies, *found.cyclic]}
     assert got == wanted
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.dictionaries(st.sampled_from(["/n1", "/n2", "/n3", "/n4", "/n5"]), node, min_size=1, max_size=5),
+       st.data())
+def test_a_killed_node_of_any_graph_is_the_one_diagnosis_when_what_it_feeds_stops(
+    nodes: dict[str, tuple[list[str], list[str]]], data: st.DataObject
+) -> None:
+    found = infer(ros_seen(nodes))
+    model = load_text(model_text(found))
+    killed = data.draw(st.sampled_from(sorted(c.name for c in found.components)))
+    # simulate the fault: a publisher stops producing a topic when it is the killed node or when
+    # an input of that output stopped; a topic stops when every publisher of it stopped producing it
+    produced = {(c.name, output): set(inputs) for c in found.components for output, inputs in c.outputs}
+    stopped: set[str] = set()
+    changed = True
+    while changed:
+        changed = False
+        for conn in found.connections:
+            if conn.name not in stopped and all(
+                p == killed or produced[(p, conn.name)] & stopped for p in conn.publishers
+            ):
+                stopped.add(conn.name)
+                changed = True
+    observations = {f"correct({c.name})": c.name not in stopped for c in found.connections}
+    observations.update({f"correct_processes({c.name})": c.name != killed for c in found.components})
+    assert Diagnoser(model).diagnose(observations).diagnoses == [[killed]]
