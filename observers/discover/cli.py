@@ -46,7 +46,7 @@ def register(subparsers: Any) -> None:
                         help="ROS 2 domain id (with --ros2; default $ROS_DOMAIN_ID, else 0)")
     add_security_options(parser)
     parser.add_argument("--duration", metavar="S", type=float, default=DEFAULT_DURATION,
-                        help=f"seconds to watch (default {DEFAULT_DURATION:g})")
+                        help=f"seconds the whole command takes, the watch included (default {DEFAULT_DURATION:g})")
     parser.add_argument("-o", "--output", metavar="FILE", default=None,
                         help="write the model to FILE (atomically; default: standard output)")
     parser.add_argument("--name", metavar="NAME", default=None,
@@ -166,15 +166,11 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--duration {args.duration:g} must be greater than 0")
     if args.domain is not None and not args.ros2:
         raise UsageError("--domain is for ROS 2 systems: give --ros2 too")
-    domain = args.domain
-    if args.ros2 and domain is None:
-        text = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
-        try:
-            domain = int(text)
-        except ValueError:
-            raise UsageError(f"ROS_DOMAIN_ID={text!r} is not a domain id") from None
-    if domain is not None and not 0 <= domain <= 232:
-        raise UsageError(f"--domain {domain}: ROS 2 domain ids are 0 to 232")
+    domain: int | None = None
+    if args.ros2:
+        from observers.ros2.session import domain_in_force
+
+        domain = domain_in_force(args.domain)
     output = _output(args.output)
     name = _model_name(args, output)
     security = args.security

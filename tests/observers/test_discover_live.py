@@ -158,7 +158,7 @@ def test_nothing_listening_is_one_line_and_exit_4(tmp_path: Path) -> None:
     (["--connect", "tcp/127.0.0.1:7447", "-o", "/nonexistent-folder/m.xml"], "-o /nonexistent-folder/m.xml: no folder"),
     (["--duration", "0"], "--duration 0 must be greater than 0"),
     (["--domain", "3"], "--domain is for ROS 2 systems"),
-    (["--ros2", "--domain", "999"], "ROS 2 domain ids are 0 to 232"),
+    (["--ros2", "--domain", "999"], "--domain 999 is not a ROS 2 domain (0 to 232)"),
     (["--name", "1 bad"], "is not a model name"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, args: list[str], fragment: str) -> None:
