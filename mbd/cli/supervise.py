@@ -88,7 +88,8 @@ def register(subparsers: Any) -> None:
                         help="Zenoh prefix of events, findings and health (default robot/supervisor)")
     add_security_options(parser)
     parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
-                        help="Zenoh prefix of the stack's launcher (default robot/launcher)")
+                        help="Zenoh prefix of the stack's launcher (default robot/launcher);"
+                        " none: no launcher, diagnose and plan but never act (as --dry-run)")
     parser.add_argument("--http", default=None, metavar="HOST:PORT",
                         help="serve the live view (read-only page) on HOST:PORT; loopback only, e.g. 127.0.0.1:8080")
     for plugin in _listener_plugins():
@@ -214,6 +215,8 @@ def run(args: argparse.Namespace) -> int:
             for name in start_order(model, [s.component for s in specs]):
                 local.start(name)
                 local.wait_ready(name, local.spec(name).ready_timeout)
+        elif args.launcher == "none":
+            control = None  # a system nobody here runs (a discovered one): diagnose and report only
         else:
             control = connect_launcher(session, prefix=args.launcher)
             identity = query_identity(session, args.launcher)  # None: a launcher that does not say
@@ -241,9 +244,9 @@ def run(args: argparse.Namespace) -> int:
                 view.start()
                 print(f"live view on {view.url}", file=sys.stderr, flush=True)
             run_supervisor(model, source, control, events=log,
-                           history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
-                           session=session, tick=args.tick, stop=stop, model_name=str(args.model),
-                           stack=identity, notifier=notifier)
+                           history=history, stable=args.stable, dry_run=args.dry_run or control is None,
+                           duration=args.duration, session=session, tick=args.tick, stop=stop,
+                           model_name=str(args.model), stack=identity, notifier=notifier)
         finally:
             for running in listeners:
                 running.close()
