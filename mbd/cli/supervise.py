@@ -108,6 +108,10 @@ def describe(event: Event) -> str:
         return "plan" + (" (dry run)" if data["dry_run"] else "") + ": " + ", ".join(parts)
     if kind is EventKind.REPAIR:
         return f"repair {data['outcome']}: stopped {' '.join(data['stopped'])}, started {' '.join(data['started'])}"
+    if kind is EventKind.REPAIR_REFUSED:
+        return f"repair refused ({' '.join(data['chosen'])}): {data['reason']}"
+    if kind is EventKind.ACKNOWLEDGED:
+        return f"acknowledged by {data['by']}" + (f": ended {data['detail']}" if data["detail"] else "")
     shown = " ".join(f"{k}={v}" for k, v in data.items() if v not in ("", (), [], {}, None))
     return f"{kind.value}: {shown}".rstrip(": ")
 
@@ -122,6 +126,13 @@ def _printer(out: TextIO, form: str) -> Any:
         out.flush()
 
     return show
+
+
+def _say_inherited_escalation(event: Event) -> None:
+    """One line on stderr at start when the stack's history leaves it escalated."""
+    escalated = getattr(event, "escalated", "")
+    if event.KIND is EventKind.STARTED and escalated:
+        print(f"mbd supervise: this stack is escalated, repairs are refused: {escalated}", file=sys.stderr, flush=True)
 
 
 def _writable(path: str, option: str) -> Path:
@@ -193,6 +204,7 @@ def run(args: argparse.Namespace) -> int:
                               stack=identity, launcher=args.launcher)
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
+        log.subscribe(_say_inherited_escalation)
         view = None
         try:
             if http is not None:

@@ -29,6 +29,14 @@ supervisors have (Erlang/OTP, systemd):
   repair with outcome ``timeout``; an exception from the control ends it with
   ``error``; either way every component the repair stopped is started again
   (within :attr:`~RepairExecutor.recovery_timeout`), and the attempt is recorded;
+- budgets belong to one stack's life: the history read for the stack in force
+  (:attr:`~mbd.repair.history.RepairHistory.stack`) shows only its attempts, so a
+  new stack starts with fresh budgets while a supervisor restarted on the same stack
+  stays escalated; an escalation lasts until the operator acknowledges it
+  (:meth:`~RepairExecutor.acknowledge`, ``mbd history reset``, also noticed when
+  another process writes it: :meth:`~RepairExecutor.check_acknowledged`); while it
+  lasts, each plan it refuses is told as a
+  :class:`~mbd.supervision.events.RepairRefused` with the reason;
 - what happens is told as :mod:`mbd.supervision.events` events to ``on_event``:
   :class:`~mbd.supervision.events.RepairStarted`,
   :class:`~mbd.supervision.events.Action`,
@@ -51,7 +59,7 @@ from mbd.repair.history import HistoryEntry, RepairHistory
 from mbd.repair.planner import RepairAction, RepairPlan, RestartSet
 from mbd.repair.policy import DEFAULT_POLICY, Budget, RepairPolicy
 from mbd.repair.process_control import ActionControl, ProcessControl
-from mbd.supervision.events import Action, Escalation, Event, Repair, RepairStarted
+from mbd.supervision.events import Acknowledged, Action, Escalation, Event, Repair, RepairRefused, RepairStarted
 
 __all__ = [
     "DEFAULT_READY_TIMEOUT",
@@ -191,11 +199,20 @@ class RepairExecutor:
         self.escalated = False  # the stack's budget was spent: every repair is refused
         self.failed: list[str] = []  # components given up on (their budget was spent)
         self.held: list[str] = []  # components a safe action stopped: left stopped until reset()
+        #: Why repairs are refused: the stack's budget (None: not spent) and each component's,
+        #: as (what was spent, since when in Unix seconds).
+        self.stack_spent: tuple[str, float] | None = None
+        self.spent: dict[str, tuple[str, float]] = {}
+        #: How an operator ends an escalation (said with every refusal).
+        self.acknowledge_hint = (f"mbd history reset --history {history.path}"
+                                 if history is not None and history.path is not None else "RepairExecutor.acknowledge()")
         self._stack: RestartWindow | None = None
         self._windows: dict[str, RestartWindow] = {}
         self._lock = threading.Lock()  # one repair at a time
+        self._acknowledged = 0
         self._fresh_budgets()
         if history is not None:
+            self._acknowledged = len(history.acknowledgements())
             self._restore(history)
 
     # -- state from the history ----------------------------------------------
@@ -215,20 +232,25 @@ class RepairExecutor:
 
     def _restore(self, history: RepairHistory) -> None:
         """An escalation outlives a supervisor restart, and so do the restarts within the budgets'
-        windows (a crash-looping supervisor must not get fresh budgets).  An entry counts only when
+        windows (a crash-looping supervisor must not get fresh budgets).  Only the entries of the
+        stack in force since its last acknowledgement count.  An entry counts only when
         its clock and wall times agree with ours, i.e. it was stamped by the same monotonic clock."""
-        for entry in history.attempts():
-            if entry.outcome == "escalated":
+        entries = history.since_acknowledged()
+        for entry in entries:
+            if entry.kind == "attempt" and entry.outcome == "escalated":
                 names = list(entry.failed) or [n for n in entry.detail.split(", ") if n]
+                since = entry.wall if entry.wall is not None else self.wall()
                 if "of the stack" in entry.detail:
                     self.escalated = True
+                    self.stack_spent = (entry.detail, since)
                 for name in names:
                     if name not in self.failed:
                         self.failed.append(name)
+                    self.spent.setdefault(name, (entry.detail, since))
         now, wall = self.clock(), self.wall()
-        ended = {e.attempt for e in history.entries if e.kind == "attempt" and e.attempt}
-        for entry in history.entries:
-            if entry.wall is None or entry.kind == "recovered":
+        ended = {e.attempt for e in entries if e.kind == "attempt" and e.attempt}
+        for entry in entries:
+            if entry.wall is None or entry.kind in ("recovered", "acknowledged"):
                 continue
             if entry.kind == "begin" and entry.attempt in ended:
                 continue  # counted by its end
@@ -261,17 +283,80 @@ class RepairExecutor:
 
     def reset(self) -> None:
         """Leave the escalated state (an operator acknowledged it): budgets start afresh, and the
-        components held stopped by a safe action are started again."""
+        components held stopped by a safe action are started again.  The history is not told
+        (:meth:`acknowledge` records it)."""
         with self._lock:
-            self.escalated = False
-            self.failed = []
-            held, self.held = self.held, []
-            self._fresh_budgets()
-            for name in held:
-                try:
-                    self.control.start(name)
-                except Exception as error:  # reported through the next repair's status
-                    self.event_errors.append(error)
+            self._reset_locked()
+
+    def _reset_locked(self) -> None:
+        self.escalated = False
+        self.failed = []
+        self.stack_spent = None
+        self.spent = {}
+        held, self.held = self.held, []
+        self._fresh_budgets()
+        for name in held:
+            try:
+                self.control.start(name)
+            except Exception as error:  # reported through the next repair's status
+                self.event_errors.append(error)
+
+    def escalation_reason(self) -> str:
+        """Why repairs are refused, in one line (which budget, spent since when, how to
+        acknowledge); empty when nothing is refused."""
+        if self.stack_spent is not None:
+            what, since = self.stack_spent
+        elif self.spent:
+            name = sorted(self.spent)[0]
+            what, since = self.spent[name]
+            if len(self.spent) > 1:
+                what += f" (and {len(self.spent) - 1} more given up: {', '.join(sorted(self.spent)[1:])})"
+        elif self.escalated or self.failed:
+            what, since = "restart budget spent: " + (", ".join(self.failed) or "the stack"), self.wall()
+        else:
+            return ""
+        stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(since))
+        return f"{what}, since {stamp}; acknowledge with: {self.acknowledge_hint}"
+
+    def acknowledge(self, by: str = "operator", at: float | None = None) -> str:
+        """The operator's acknowledgement: recorded in the history (never deleted), then budgets
+        start afresh and the next fault is repaired; returns the escalation it ended (may be empty)."""
+        with self._lock:
+            detail = self.escalation_reason()
+            if self.history is not None:
+                self.history.acknowledge(self.clock() if at is None else at, by, detail)
+                self._acknowledged = len(self.history.acknowledgements())
+            self._reset_locked()
+        self._emit(Acknowledged(self.wall(), by, detail))
+        return detail
+
+    def check_acknowledged(self) -> bool:
+        """Take up an acknowledgement another process recorded in the history since (``mbd history
+        reset`` beside a running supervisor); True when one was.  Never waits for a repair."""
+        if self.history is None or not self._lock.acquire(blocking=False):
+            return False
+        try:
+            found = self._take_acknowledgement_locked()
+        finally:
+            self._lock.release()
+        if found is not None:
+            self._emit(Acknowledged(self.wall(), found.by, found.detail))
+        return found is not None
+
+    def _take_acknowledgement_locked(self) -> HistoryEntry | None:
+        if self.history is None:
+            return None
+        try:
+            self.history.reload()
+        except Exception as error:  # a history that cannot be read now is read at the next look
+            self.event_errors.append(error)
+            return None
+        acknowledgements = self.history.acknowledgements()
+        if len(acknowledgements) <= self._acknowledged:
+            return None
+        self._acknowledged = len(acknowledgements)
+        self._reset_locked()
+        return acknowledgements[-1]
 
     def default_deadline(self, plan: RepairPlan) -> float:
         """How long a plan may take when the caller gives no deadline: the stop timeouts, the ready
@@ -312,6 +397,9 @@ class RepairExecutor:
     # -- carrying a plan out ---------------------------------------------------
 
     def _execute(self, plan: RepairPlan, deadline: float | None) -> RepairReport:
+        acknowledged = self._take_acknowledgement_locked()
+        if acknowledged is not None:
+            self._emit(Acknowledged(self.wall(), acknowledged.by, acknowledged.detail))
         now = self.clock()
         report = RepairReport(tuple(plan.chosen), "repaired", now, now, attempt=uuid.uuid4().hex[:12])
         managed = set(self.control.components())
@@ -321,6 +409,8 @@ class RepairExecutor:
             report.detail = ("the stack's restart budget was spent" if self.escalated else
                              "given up on: " + ", ".join(given_up) if given_up else "nothing to repair")
             self._step(report, "refused", None, report.detail)
+            if self.escalated or given_up:
+                self._refused(plan, given_up)
             return report
         limit = now + self.default_deadline(plan) if deadline is None else deadline
         stop_order = [n for n in plan.stop_order if n in managed]
@@ -352,6 +442,18 @@ class RepairExecutor:
             self._step(report, "error", None, report.detail)
             self._recover(report)
         return self._finish(report, wall_start)
+
+    def _refused(self, plan: RepairPlan, given_up: Sequence[str]) -> None:
+        if self.stack_spent is not None or (self.escalated and not given_up):
+            budget = "the stack"
+            what, since = self.stack_spent or ("the stack's restart budget was spent", self.wall())
+        else:
+            name = given_up[0]
+            budget = f"component {name}"
+            what, since = self.spent.get(name, (f"{name} was given up on (a safe action stopped it)", self.wall()))
+        stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(since))
+        reason = f"{what}, since {stamp}; acknowledge with: {self.acknowledge_hint}"
+        self._emit(RepairRefused(self.wall(), tuple(plan.chosen), reason, budget, since, self.acknowledge_hint))
 
     def _resume(self, entry: HistoryEntry) -> RepairReport:
         now = self.clock()
@@ -585,12 +687,15 @@ class RepairExecutor:
         detail = f"restart budget of {what} spent: {budget.restarts} restarts within {budget.within:g} s"
         self._step(report, "budget-spent", spent.component, detail)
         report.outcome = "escalated"
+        since = self.wall()
         if spent.component is None:
             self.escalated = True
+            self.stack_spent = (detail, since)
         failed = [spent.component] if spent.component else list(plan.start_order)
         for name in failed:
             if name not in self.failed:
                 self.failed.append(name)
+            self.spent.setdefault(name, (detail, since))
             if name in self.held:
                 self.held.remove(name)
             report.failed.append(name)

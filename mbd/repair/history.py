@@ -12,6 +12,20 @@ The file is JSON lines, one entry a line, appended and never rewritten in place:
      "wall": 1765584000.1, "outcome": "repaired", "detail": "", "stopped": ["BE", "MO"],
      "started": ["MO", "BE"], "failed": []}
     {"kind": "recovered", "at": 20.0, "wall": 1765584007.6}
+    {"kind": "acknowledged", "at": 30.0, "wall": 1765584017.6, "stack": "7a883cc557e46b86",
+     "by": "mbd history reset", "detail": "restart budget of the stack spent: ..."}
+
+Every entry written for a known stack carries ``stack``: the
+:meth:`~mbd.repair.stack.StackIdentity.key` of the stack's life it was for
+(``namespace/id``, or the id alone).  A history read for a stack
+(``RepairHistory(path, stack=KEY)``) sees only that stack's entries: its
+episodes, tried sets, interrupted repair and the attempts that count against the
+budgets; a new stack starts with a fresh history, a supervisor restarted on the
+same stack finds its own.  Entries without ``stack`` (older files, or a stack
+that does not say who it is) are seen by a history read without a stack only.
+``acknowledged`` is the operator's acknowledgement (``mbd history reset``): it
+closes the stack's episode as ``recovered`` does, and the attempts before it no
+longer count against any budget nor keep the stack escalated; nothing is deleted.
 
 ``begin`` is written before the first component of a repair is stopped;
 ``attempt`` when the repair ended (``outcome``: ``repaired``, ``failed``,
@@ -72,7 +86,7 @@ __all__ = [
 FORMAT = 1
 #: How an attempt can end.
 OUTCOMES = frozenset({"repaired", "failed", "escalated", "timeout", "error", "completed"})
-KINDS = frozenset({"begin", "attempt", "recovered"})
+KINDS = frozenset({"begin", "attempt", "recovered", "acknowledged"})
 #: The history file is compacted once it grows past this many bytes.
 DEFAULT_MAX_BYTES = 1024 * 1024
 #: How many entries a compaction keeps (the newest).
@@ -119,7 +133,7 @@ def _fsync_folder(folder: Path) -> None:
 class HistoryEntry:
     """One line of the history: the begin or the end of a repair attempt, or the end of an episode."""
 
-    kind: str  # "begin", "attempt" or "recovered"
+    kind: str  # "begin", "attempt", "recovered" or "acknowledged"
     at: float
     restart_set: tuple[str, ...] = ()
     outcome: str = ""
@@ -131,9 +145,15 @@ class HistoryEntry:
     stopped: tuple[str, ...] = ()
     started: tuple[str, ...] = ()
     failed: tuple[str, ...] = ()
+    stack: str = ""  # the stack's life it was for; "" unknown (an older file)
+    by: str = ""  # who acknowledged (kind "acknowledged")
 
     def to_json(self) -> dict[str, Any]:
         data: dict[str, Any] = {"kind": self.kind, "at": self.at, "wall": self.wall}
+        if self.stack:
+            data["stack"] = self.stack
+        if self.kind == "acknowledged":
+            data.update(by=self.by, detail=self.detail)
         if self.kind == "begin":
             data.update(attempt=self.attempt, restart_set=list(self.restart_set),
                         stop_order=list(self.stop_order), start_order=list(self.start_order))
@@ -165,13 +185,22 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
         raise RepairError(f"history {where} is not an object", source)
     kind = raw.get("kind", "attempt")
     if not isinstance(kind, str) or kind not in KINDS:
-        raise RepairError(f"history {where}: unknown kind {str(kind)[:40]!r} (begin, attempt or recovered)", source)
+        raise RepairError(
+            f"history {where}: unknown kind {str(kind)[:40]!r} (begin, attempt, recovered or acknowledged)", source)
     at = _number(raw, "at", where, source, 0.0)
     if at is None:  # "at": null
         raise RepairError(f"history {where}: 'at' must be a number, not null", source)
     wall = _number(raw, "wall", where, source, None)
+    stack = raw.get("stack", "")
+    if not isinstance(stack, str) or len(stack) > 200:
+        raise RepairError(f"history {where}: 'stack' must be a stack id (text)", source)
     if kind == "recovered":
-        return HistoryEntry("recovered", at, wall=wall)
+        return HistoryEntry("recovered", at, wall=wall, stack=stack)
+    if kind == "acknowledged":
+        by, detail = raw.get("by", ""), raw.get("detail", "")
+        if not isinstance(by, str) or not isinstance(detail, str):
+            raise RepairError(f"history {where}: 'by' and 'detail' must be text", source)
+        return HistoryEntry("acknowledged", at, detail=detail, wall=wall, stack=stack, by=by)
     if "restart_set" not in raw:
         raise RepairError(f"history {where}: 'restart_set' must be a list of component names", source)
     names = tuple(sorted(set(_names(raw, "restart_set", where, source))))
@@ -181,7 +210,7 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
     if kind == "begin":
         return HistoryEntry("begin", at, names, wall=wall, attempt=attempt,
                             stop_order=_names(raw, "stop_order", where, source),
-                            start_order=_names(raw, "start_order", where, source))
+                            start_order=_names(raw, "start_order", where, source), stack=stack)
     outcome = raw.get("outcome", "failed")
     if not isinstance(outcome, str) or outcome not in OUTCOMES:
         raise RepairError(
@@ -190,7 +219,7 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
     return HistoryEntry(
         "attempt", at, names, outcome, str(raw.get("detail", "")), wall, attempt,
         stopped=_names(raw, "stopped", where, source), started=_names(raw, "started", where, source),
-        failed=_names(raw, "failed", where, source),
+        failed=_names(raw, "failed", where, source), stack=stack,
     )
 
 
@@ -265,7 +294,8 @@ class RepairHistory:
     ``RepairHistory(path)`` reads the file if it exists (a missing file is an
     empty history).  A file that is not a history raises :class:`RepairError`
     naming it (and the line).  Thread-safe, and safe for several processes
-    sharing one file (see the module docstring).  ``fsync=False`` skips the
+    sharing one file (see the module docstring).  ``stack`` is the stack in force
+    (:attr:`stack`).  ``fsync=False`` skips the
     fsync of each append (for tests and benchmarks; a crash of the machine,
     not of the process, may then lose the newest entries).
     """
@@ -277,10 +307,14 @@ class RepairHistory:
         max_bytes: int = DEFAULT_MAX_BYTES,
         keep: int = KEEP_ENTRIES,
         fsync: bool = True,
+        stack: str | None = None,
     ) -> None:
         if keep < 1 or max_bytes < 1:
             raise ValueError("keep and max_bytes must be positive")
         self.path = Path(path) if path is not None else None
+        #: The stack in force (its identity's key): what is read is its entries, what is written is
+        #: stamped with it.  None: every entry, written without a stack.
+        self.stack = stack
         self.max_bytes = max_bytes
         self.keep = keep
         self.fsync = fsync
@@ -361,10 +395,46 @@ class RepairHistory:
         with self._lock:
             return tuple(self._entries)
 
+    def use_stack(self, stack: str | None) -> None:
+        """Read and write for the stack ``stack`` from now on (None: every entry)."""
+        with self._lock:
+            self.stack = stack
+
+    def _mine_locked(self) -> list[HistoryEntry]:
+        stack = self.stack
+        return self._entries if stack is None else [e for e in self._entries if e.stack == stack]
+
+    def own_entries(self) -> tuple[HistoryEntry, ...]:
+        """The entries of the stack in force (every entry without one), oldest first."""
+        with self._lock:
+            return tuple(self._mine_locked())
+
+    def since_acknowledged(self) -> tuple[HistoryEntry, ...]:
+        """The stack's entries after its newest acknowledgement (all of them without one)."""
+        with self._lock:
+            mine = self._mine_locked()
+        for index in range(len(mine) - 1, -1, -1):
+            if mine[index].kind == "acknowledged":
+                return tuple(mine[index + 1:])
+        return tuple(mine)
+
+    def acknowledgements(self) -> tuple[HistoryEntry, ...]:
+        """The stack's acknowledgements, oldest first."""
+        with self._lock:
+            return tuple(e for e in self._mine_locked() if e.kind == "acknowledged")
+
+    def stack_in_force(self) -> str | None:
+        """The stack of the newest entry that names one (for a reader that does not know it)."""
+        with self._lock:
+            for entry in reversed(self._entries):
+                if entry.stack:
+                    return entry.stack
+        return None
+
     def _episode_locked(self) -> list[HistoryEntry]:
         current: list[HistoryEntry] = []
-        for entry in self._entries:
-            if entry.kind == "recovered":
+        for entry in self._mine_locked():
+            if entry.kind in ("recovered", "acknowledged"):
                 current = []
             else:
                 current.append(entry)
@@ -381,8 +451,9 @@ class RepairHistory:
     def interrupted(self) -> HistoryEntry | None:
         """The newest ``begin`` whose attempt never ended (the supervisor died during it), if any."""
         with self._lock:
-            ended = {e.attempt for e in self._entries if e.kind == "attempt" and e.attempt}
-            for entry in reversed(self._entries):
+            mine = self._mine_locked()
+            ended = {e.attempt for e in mine if e.kind == "attempt" and e.attempt}
+            for entry in reversed(mine):
                 if entry.kind == "begin":
                     return None if entry.attempt in ended else entry
         return None
@@ -409,7 +480,7 @@ class RepairHistory:
         """Record that a repair begins (before its first stop)."""
         entry = HistoryEntry("begin", float(at), tuple(sorted(set(restart_set))),
                              wall=time.time() if wall is None else float(wall), attempt=attempt,
-                             stop_order=tuple(stop_order), start_order=tuple(start_order))
+                             stop_order=tuple(stop_order), start_order=tuple(start_order), stack=self.stack or "")
         self._append(entry)
         return entry
 
@@ -431,13 +502,22 @@ class RepairHistory:
             raise ValueError(f"unknown outcome {outcome!r}")
         stamp = time.time() if wall is None else float(wall)
         entry = HistoryEntry("attempt", float(at), tuple(sorted(set(restart_set))), outcome, detail, stamp,
-                             attempt, stopped=tuple(stopped), started=tuple(started), failed=tuple(failed))
+                             attempt, stopped=tuple(stopped), started=tuple(started), failed=tuple(failed),
+                             stack=self.stack or "")
         self._append(entry)
         return entry
 
     def mark_recovered(self, at: float) -> HistoryEntry:
         """Close the episode: the system is healthy again; earlier attempts stop counting as tried."""
-        entry = HistoryEntry("recovered", float(at), wall=time.time())
+        entry = HistoryEntry("recovered", float(at), wall=time.time(), stack=self.stack or "")
+        self._append(entry)
+        return entry
+
+    def acknowledge(self, at: float, by: str = "", detail: str = "", wall: float | None = None) -> HistoryEntry:
+        """Record the operator's acknowledgement for the stack in force: its escalation ends, its
+        budgets start afresh, its episode closes (nothing is deleted)."""
+        entry = HistoryEntry("acknowledged", float(at), detail=detail[:1000], wall=time.time() if wall is None else wall,
+                             stack=self.stack or "", by=by[:200])
         self._append(entry)
         return entry
 

@@ -45,6 +45,8 @@ __all__ = [
     "Action",
     "Finding",
     "Escalation",
+    "RepairRefused",
+    "Acknowledged",
     "Recovered",
     "EVENT_TYPES",
     "event_to_json",
@@ -69,6 +71,8 @@ class EventKind(str, enum.Enum):
     ACTION = "action"
     FINDING = "finding"
     ESCALATION = "escalation"
+    REPAIR_REFUSED = "repair-refused"
+    ACKNOWLEDGED = "acknowledged"
     RECOVERED = "recovered"
 
 
@@ -99,6 +103,7 @@ class Started(Event):
     stable: str = "auto"
     dry_run: bool = False
     stack: str = ""
+    escalated: str = ""  # the escalation it inherits from the history (the reason), "" none
 
 
 @dataclass(frozen=True)
@@ -245,6 +250,33 @@ class Escalation(Event):
 
 
 @dataclass(frozen=True)
+class RepairRefused(Event):
+    """A diagnosis would have restarted ``chosen`` but a spent budget refuses it:
+    ``budget`` which (``the stack`` or ``component X``), spent ``since`` (Unix seconds),
+    ``acknowledge`` how to end it; ``reason`` says all of it in one line."""
+
+    KIND: ClassVar[EventKind] = EventKind.REPAIR_REFUSED
+    chosen: Sequence[str] = ()
+    reason: str = ""
+    budget: str = ""
+    since: float = 0.0
+    acknowledge: str = ""
+
+    def components(self) -> frozenset[str]:
+        return frozenset(self.chosen)
+
+
+@dataclass(frozen=True)
+class Acknowledged(Event):
+    """The operator acknowledged the escalation (``by``: how): budgets start afresh, the next
+    fault is repaired; ``detail`` is the escalation it ended."""
+
+    KIND: ClassVar[EventKind] = EventKind.ACKNOWLEDGED
+    by: str = ""
+    detail: str = ""
+
+
+@dataclass(frozen=True)
 class Recovered(Event):
     """The observations agree with the model again after a repair or a finding."""
 
@@ -254,7 +286,7 @@ class Recovered(Event):
 EVENT_TYPES: dict[EventKind, type[Event]] = {
     cls.KIND: cls
     for cls in (Started, Stopped, Observation, Detection, Diagnosis, NoDiagnosis, Plan,
-                RepairStarted, Repair, Action, Finding, Escalation, Recovered)
+                RepairStarted, Repair, Action, Finding, Escalation, RepairRefused, Acknowledged, Recovered)
 }
 
 

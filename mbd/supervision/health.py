@@ -3,7 +3,8 @@
 Healthy means: every observation known, no ``correct(..)`` observation false, the
 observations consistent with the model (the empty diagnosis), the supervisor not
 in the middle of a repair, and every component the process control runs running
-its expected number of processes.  ``mbd demo`` ends healthy only on this verdict,
+its expected number of processes.  The verdict also carries ``escalated``: why
+repairs are refused (a spent restart budget), which a healthy system may be too.  ``mbd demo`` ends healthy only on this verdict,
 which the supervisor serves on ``<prefix>/health``.
 """
 
@@ -29,6 +30,8 @@ class Health:
     false: tuple[str, ...] = ()
     inconsistent: bool = False
     components: tuple[str, ...] = ()
+    #: Repairs are refused (a restart budget is spent): why, since when, how to acknowledge; "" none.
+    escalated: str = ""
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
@@ -49,6 +52,8 @@ class Health:
             parts.append("observations contradict the model")
         if self.components:
             parts.append("not running: " + ", ".join(self.components))
+        if self.escalated:
+            parts.append("escalated: " + self.escalated)
         return "; ".join(parts)
 
 

@@ -8,7 +8,10 @@ observing never stops while a repair runs.  Every event goes to the
 :class:`~mbd.supervision.events.EventLog` and, with a Zenoh session, is published
 on ``<prefix>/events``; a finding also on ``<prefix>/findings`` (the planner
 subscribes there: seed Section 7.4); ``<prefix>/health`` answers the verdict of
-:func:`mbd.supervision.health.assess`.
+:func:`mbd.supervision.health.assess` with the escalation in force;
+``<prefix>/history/reset`` records the operator's acknowledgement of an
+escalation (the control identities only) and ``<prefix>/history/show`` answers
+the stack's attempts, escalations and acknowledgements (docs/repair.md).
 
 Cost on an idle system: the supervisor is asked only when an observation changed
 or its own deadline came; the source's observers are evaluated lazily.
@@ -21,6 +24,7 @@ the loop: a running repair is given ``finish_timeout`` seconds to finish, and th
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import queue
@@ -47,6 +51,8 @@ __all__ = ["SupervisorLoop", "run_supervisor", "DEFAULT_PREFIX", "DEFAULT_TICK"]
 DEFAULT_PREFIX = "robot/supervisor"
 #: Seconds between two evaluations of the observers.
 DEFAULT_TICK = 0.05
+#: Seconds between two looks at the history for an operator's acknowledgement.
+ACKNOWLEDGE_PERIOD = 1.0
 
 
 class SupervisorLoop:
@@ -66,8 +72,11 @@ class SupervisorLoop:
         clock: Callable[[], float] = time.monotonic,
         finish_timeout: float = 30.0,
         repair_deadline: float | None = None,
+        history: Any = None,
     ) -> None:
         self.supervisor = supervisor
+        self.history = history if history is not None else getattr(executor, "history", None)
+        self._looked = float("-inf")
         self.source = source
         self.log = log
         self.executor = executor
@@ -93,6 +102,11 @@ class SupervisorLoop:
         for name in ("events", "findings"):
             self._publishers[name] = session.declare_publisher(f"{self.prefix}/{name}")
         self._declared.append(session.declare_queryable(f"{self.prefix}/health", self._queries.put))
+        for operation in ("reset", "show"):
+            self._declared.append(session.declare_queryable(
+                f"{self.prefix}/history/{operation}", lambda query, op=operation: self._queries.put((op, query))))
+        if self.executor is not None and hasattr(self.executor, "acknowledge_hint"):
+            self.executor.acknowledge_hint += f" (or a query on {self.prefix}/history/reset)"
         self.log.subscribe(self._publish)
         # asking the process control can take seconds: never on the loop's thread
         threading.Thread(target=self._answer_queries, name="mbd-health", daemon=True).start()
@@ -110,8 +124,17 @@ class SupervisorLoop:
             query = self._queries.get()
             if query is None:
                 return
+            operation = "health"
+            if isinstance(query, tuple):
+                operation, query = query
             try:
-                query.reply(query.key_expr, json.dumps(self.health().to_json()))
+                if operation == "reset":
+                    answer = self.acknowledge("a query on " + str(query.key_expr))
+                elif operation == "show":
+                    answer = self.history_summary()
+                else:
+                    answer = self.health().to_json()
+                query.reply(query.key_expr, json.dumps(answer))
             except Exception:  # a query that went away is not the supervisor's problem
                 pass
             finally:
@@ -130,21 +153,51 @@ class SupervisorLoop:
         self._declared, self._publishers = [], {}
 
     # -- health ------------------------------------------------------------------
+    def escalation(self) -> str:
+        """Why repairs are refused now ("" when they are not)."""
+        reason = getattr(self.executor, "escalation_reason", None)
+        return str(reason()) if callable(reason) else ""
+
     def health(self) -> Health:
-        """The system's health now (:func:`mbd.supervision.health.assess`)."""
+        """The system's health now (:func:`mbd.supervision.health.assess`), with the escalation."""
         sup = self.supervisor
         values = dict(sup.values)
         consistent = sup.consistent  # kept by the loop's thread; the diagnoser is not shared
         statuses: list[Any] = []
+        escalated = self.escalation()
         if sup.phase is not Phase.MONITORING:  # the control is busy repairing: not healthy yet
-            return assess(values, consistent, (), sup.phase.value, sup.diagnoser.theory)
-        if self.control is not None:
+            verdict = assess(values, consistent, (), sup.phase.value, sup.diagnoser.theory)
+        elif self.control is not None:
             try:
                 listing = getattr(self.control, "statuses", None)
                 statuses = list(listing()) if callable(listing) else [self.control.status(c) for c in self.control.components()]
             except Exception as error:
-                return Health(False, sup.phase.value, components=(f"process control: {error}",))
-        return assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
+                return Health(False, sup.phase.value, components=(f"process control: {error}",), escalated=escalated)
+            verdict = assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
+        else:
+            verdict = assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
+        return dataclasses.replace(verdict, escalated=escalated)
+
+    # -- the operator's acknowledgement ------------------------------------------
+    def acknowledge(self, by: str) -> dict[str, Any]:
+        """Record the operator's acknowledgement (the ``<prefix>/history/reset`` query)."""
+        if self.executor is not None and hasattr(self.executor, "acknowledge"):
+            ended = self.executor.acknowledge(by)
+        elif self.history is not None:
+            ended = ""
+            self.history.acknowledge(self.clock(), by)
+        else:
+            return {"error": "this supervisor keeps no repair history"}
+        return {"acknowledged": True, "ended": ended, "stack": getattr(self.history, "stack", None) or ""}
+
+    def history_summary(self) -> dict[str, Any]:
+        """The stack's attempts, escalations and acknowledgements (the ``<prefix>/history/show`` query)."""
+        from mbd.repair.history_view import summary
+
+        if self.history is None:
+            return {"error": "this supervisor keeps no repair history"}
+        self.history.reload()
+        return summary(self.history, self.escalation())
 
     # -- the loop ----------------------------------------------------------------
     def request_stop(self, reason: str = "stop requested") -> None:
@@ -193,6 +246,11 @@ class SupervisorLoop:
         sup = self.supervisor
         changes = self.source.step(now)
         finished = self._poll_repair(now)
+        if now - self._looked >= ACKNOWLEDGE_PERIOD and self.executor is not None:
+            self._looked = now  # an acknowledgement written by another process (mbd history reset)
+            check = getattr(self.executor, "check_acknowledged", None)
+            if callable(check):
+                check()
         due = sup.next_wakeup()
         if changes or finished or (due is not None and now >= due):
             observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}
@@ -267,6 +325,8 @@ def run_supervisor(
     epoch = time.time() - clock()
     if history is not None and not isinstance(history, RepairHistory):
         history = RepairHistory(history)
+    if history is not None and stack is not None:
+        history.use_stack(stack.key())  # budgets belong to this life of the stack
     executor = None
     managed: Callable[[], frozenset[str]] | None = None
     if control is not None:
@@ -278,10 +338,10 @@ def run_supervisor(
     supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
                             settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch)
     loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
-                          tick=tick, clock=clock)
+                          tick=tick, clock=clock, history=history)
     log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),
                        stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run,
-                       stack=stack.key() if stack is not None else ""))
+                       stack=stack.key() if stack is not None else "", escalated=loop.escalation()))
     if history is not None:  # a recovery closes the history's episode
         def on_recovered(event: Event) -> None:
             if event.KIND is EventKind.RECOVERED:

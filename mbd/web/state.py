@@ -11,6 +11,10 @@ time (pure: no threads, no I/O) and keeps
   starts it (Section 6.4), *running* again once repaired or recovered,
   *stopped* when a repair could not start it or a safe action stopped it, and
   *escalated* when its restart budget is spent;
+- whether repairs are refused (:attr:`ViewState.escalated`: the reason, which
+  budget, since when and how to acknowledge, from the supervisor's ``started``
+  and ``repair-refused`` events and a stack's escalation; cleared by an
+  ``acknowledged`` event);
 - each observation's value, since when, and its last :data:`HISTORY_LIMIT` changes;
 - the last :data:`EVENT_LIMIT` events, as JSON objects with the components they
   name (for the page's filter) and, for a diagnosis, the explanation of each
@@ -31,6 +35,7 @@ from mbd.models.model import Model
 from mbd.models.observations import Observations
 from mbd.search.diagnose import Diagnoser
 from mbd.supervision.events import (
+    Acknowledged,
     Action,
     Detection,
     Diagnosis,
@@ -39,6 +44,7 @@ from mbd.supervision.events import (
     Observation,
     Recovered,
     Repair,
+    RepairRefused,
     RepairStarted,
     Started,
     event_to_json,
@@ -96,6 +102,8 @@ class ViewState:
         self.events: deque[dict[str, Any]] = deque(maxlen=event_limit)
         self.history_limit = history_limit
         self.seq = 0
+        #: Why repairs are refused ("" when they are not).
+        self.escalated = ""
         self._about = atom_components(model)
 
     # -- feeding -----------------------------------------------------------------------
@@ -109,7 +117,7 @@ class ViewState:
         if isinstance(event, Diagnosis):
             data["explanation"] = self._explain(event)
         self.events.append(data)
-        return {"event": data, "components": {n: self._component_json(n) for n in changed}}
+        return {"event": data, "components": {n: self._component_json(n) for n in changed}, "escalated": self.escalated}
 
     def extend(self, events: Iterable[Event]) -> None:
         for event in events:
@@ -145,7 +153,12 @@ class ViewState:
         at = event.at
         S = ComponentState
         if isinstance(event, Started):
+            self.escalated = event.escalated
             self._set(self.components, S.RUNNING, at, changed)
+        elif isinstance(event, RepairRefused):
+            self.escalated = event.reason
+        elif isinstance(event, Acknowledged):
+            self.escalated = ""
         elif isinstance(event, Observation):
             self.observations[event.atom] = (event.value, at)
             strip = self.history.setdefault(event.atom, deque(maxlen=self.history_limit))
@@ -175,6 +188,8 @@ class ViewState:
         elif isinstance(event, Action):
             self._set([event.component], S.RUNNING if event.outcome else S.RESTARTING, at, changed)
         elif isinstance(event, Escalation):
+            if not event.component:  # the stack's budget: every repair is refused from now on
+                self.escalated = self.escalated or event.detail
             self._set([event.component], S.ESCALATED, at, changed)
             self._set([n for n in event.components_acted if n != event.component], S.STOPPED, at, changed)
         elif isinstance(event, Recovered):
@@ -229,6 +244,7 @@ class ViewState:
                 for a, (v, since) in sorted(self.observations.items())
             },
             "events": list(self.events),
+            "escalated": self.escalated,
             "limits": {"events": self.events.maxlen, "history": self.history_limit},
         }
 

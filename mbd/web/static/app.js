@@ -119,6 +119,8 @@
       case "action": return e.action + " " + e.component + (e.outcome ? ": " + e.outcome : "");
       case "finding": return sets(e.diagnoses) + (e.detail ? " - " + e.detail : "");
       case "escalation": return e.component + ": " + e.safe_action + (e.detail ? " - " + e.detail : "");
+      case "repair-refused": return "refused " + e.chosen.join(" ") + ": " + e.reason;
+      case "acknowledged": return "acknowledged by " + e.by + (e.detail ? " - ended " + e.detail : "");
       case "recovered": return "the observations agree with the model again";
     }
     return "";
@@ -175,6 +177,7 @@
     state.limits = snap.limits;
     window.mbdSeq = snap.seq;
     document.getElementById("model").textContent = snap.model;
+    showEscalated(snap.escalated || "");
     paintComponents(Object.keys(state.components));
     renderObservations();
     renderTimeline();
@@ -182,8 +185,15 @@
     schedule();
   }
 
+  function showEscalated(reason) {
+    var banner = document.getElementById("escalated");
+    banner.textContent = reason ? "escalated: " + reason : "";
+    banner.hidden = !reason;
+  }
+
   function onUpdate(message) {
     var update = JSON.parse(message.data), e = update.event;
+    if (update.escalated !== undefined) { showEscalated(update.escalated); }
     window.mbdSeq = e.seq;
     window.mbdEventsSeen.push({kind: e.kind, at: e.at, seen: now(), seq: e.seq});
     if (window.mbdEventsSeen.length > state.limits.events) { window.mbdEventsSeen.shift(); }
