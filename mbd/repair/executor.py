@@ -443,7 +443,18 @@ class RepairExecutor:
             self._recover(report)
         return self._finish(report, wall_start)
 
+    def refusal(self, components: Sequence[str]) -> RepairRefused | None:
+        """The ``repair-refused`` event for a diagnosis naming ``components`` when a spent budget
+        refuses their repair (the stack's, or theirs: given up on); None when nothing refuses it."""
+        given_up = sorted(set(components) & (set(self.failed) | set(self.held)))
+        if not self.escalated and not given_up:
+            return None
+        return self._refusal(tuple(components), given_up)
+
     def _refused(self, plan: RepairPlan, given_up: Sequence[str]) -> None:
+        self._emit(self._refusal(tuple(plan.chosen), given_up))
+
+    def _refusal(self, chosen: tuple[str, ...], given_up: Sequence[str]) -> RepairRefused:
         if self.stack_spent is not None or (self.escalated and not given_up):
             budget = "the stack"
             what, since = self.stack_spent or ("the stack's restart budget was spent", self.wall())
@@ -453,7 +464,7 @@ class RepairExecutor:
             what, since = self.spent.get(name, (f"{name} was given up on (a safe action stopped it)", self.wall()))
         stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(since))
         reason = f"{what}, since {stamp}; acknowledge with: {self.acknowledge_hint}"
-        self._emit(RepairRefused(self.wall(), tuple(plan.chosen), reason, budget, since, self.acknowledge_hint))
+        return RepairRefused(self.wall(), chosen, reason, budget, since, self.acknowledge_hint)
 
     def _resume(self, entry: HistoryEntry) -> RepairReport:
         now = self.clock()

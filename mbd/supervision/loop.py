@@ -77,6 +77,7 @@ class SupervisorLoop:
         self.supervisor = supervisor
         self.history = history if history is not None else getattr(executor, "history", None)
         self._looked = float("-inf")
+        self._reconsider = threading.Event()  # an acknowledgement came: diagnose the standing picture again
         self.source = source
         self.log = log
         self.executor = executor
@@ -183,6 +184,7 @@ class SupervisorLoop:
         """Record the operator's acknowledgement (the ``<prefix>/history/reset`` query)."""
         if self.executor is not None and hasattr(self.executor, "acknowledge"):
             ended = self.executor.acknowledge(by)
+            self._reconsider.set()
         elif self.history is not None:
             ended = ""
             self.history.acknowledge(self.clock(), by)
@@ -249,8 +251,11 @@ class SupervisorLoop:
         if now - self._looked >= ACKNOWLEDGE_PERIOD and self.executor is not None:
             self._looked = now  # an acknowledgement written by another process (mbd history reset)
             check = getattr(self.executor, "check_acknowledged", None)
-            if callable(check):
-                check()
+            if callable(check) and check():
+                self._reconsider.set()
+        if self._reconsider.is_set():
+            self._reconsider.clear()
+            sup.reconsider(now)
         due = sup.next_wakeup()
         if changes or finished or (due is not None and now >= due):
             observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}
@@ -336,7 +341,8 @@ def run_supervisor(
         executor = RepairExecutor(control, parse_policy(model), history, clock=clock, on_event=to_log)
         managed = executor.managed
     supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
-                            settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch)
+                            settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch,
+                            refusal=executor.refusal if executor is not None else None)
     loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
                           tick=tick, clock=clock, history=history)
     log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),

@@ -69,7 +69,8 @@ class Supervisor:
     ``managed`` are the components the process control runs and may restart
     (a set, or a call that gives it, such as ``RepairExecutor.managed``; None: the
     planner's default); ``stable`` the seed's fixed window in seconds, None for the
-    adaptive one over ``settle_times``; ``dry_run`` plans but hands out no plan.
+    adaptive one over ``settle_times``; ``dry_run`` plans but hands out no plan;
+    ``refusal`` says when a diagnosis names components given up on (a spent budget).
     """
 
     def __init__(
@@ -86,8 +87,12 @@ class Supervisor:
         dry_run: bool = False,
         planner: Planner = plan_repair,
         epoch: float = 0.0,
+        refusal: Callable[[Sequence[str]], Event | None] | None = None,
     ) -> None:
         self.model = model
+        #: Asked with the components of a diagnosis that names nothing the planner may restart:
+        #: the ``repair-refused`` event when a spent budget is why (``RepairExecutor.refusal``).
+        self.refusal = refusal
         self.diagnoser = diagnoser or Diagnoser(model)
         self.history = history
         self.managed = managed
@@ -257,6 +262,9 @@ class Supervisor:
         actions = [{"component": a.component, "action": a.action} for a in plan.actions]
         if plan.empty:  # the planner found nothing to restart or act on: a finding
             self._acted = True
+            refused = self.refusal(sorted({c for d in diagnoses for c in d})) if self.refusal is not None else None
+            if refused is not None:  # it would have repaired, but a spent budget gave the components up
+                self.emit(refused)
             self.emit(Finding(at, diagnoses=[list(f) for f in plan.findings] or diagnoses,
                               observations=observations, detail="nothing to repair: a finding for the planner"))
             return None
@@ -275,6 +283,14 @@ class Supervisor:
     def _plan(self, diagnoses: Sequence[Sequence[str]]) -> RepairPlan:
         managed = self.managed() if callable(self.managed) else self.managed
         return self.planner(self.model, diagnoses, self.history, managed=managed)
+
+    def reconsider(self, now: float) -> None:
+        """Diagnose the standing picture again (an operator acknowledged an escalation: what was
+        refused or given up on may be repaired now), once its stable window passed from ``now``."""
+        if self.phase is Phase.MONITORING and self._inconsistent:
+            self._diagnosed = False
+            self._episode_diagnosed = False
+            self._picture_at = now
 
     def repair_done(self, now: float, report: Any = None, error: BaseException | None = None) -> None:
         """The repair handed out by :meth:`update` ended (``report`` or ``error``); settle."""
