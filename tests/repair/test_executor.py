@@ -249,3 +249,49 @@ def test_a_sigstopped_component_is_stopped_and_restarted_by_the_repair(tmp_path,
     status = control.status("A")
     assert status.state == "running" and status.pids and status.pids[0] != old
     assert psutil.Process(status.pids[0]).status() != psutil.STATUS_STOPPED
+
+
+def test_budgets_belong_to_one_stacks_life_and_an_acknowledgement_ends_an_escalation(tmp_path, controls):
+    from mbd.supervision.events import Acknowledged, RepairRefused
+
+    model = make_model(["A"], [])
+    control = launch(tmp_path, controls, {"A": (children.SLEEPER,)})
+    control.start("A")
+    assert control.wait_ready("A", 5)
+    policy = RepairPolicy(stack_budget=Budget(1, 600.0))
+    clock = MockClock(100.0)
+    path = tmp_path / "history.json"
+
+    def executor(stack, events):
+        history = RepairHistory(path, stack=stack)
+        return RepairExecutor(control, policy, history, clock, events.append, wall=lambda: 5000.0 + clock.now)
+
+    plan = plan_repair(model, [["A"]])
+    events = []
+    first = executor("stack-one", events)
+    assert first.execute(plan).outcome == "repaired"
+    clock.now += 1.0
+    assert first.execute(plan).outcome == "escalated"
+    clock.now += 1.0
+    assert first.execute(plan).outcome == "refused"
+    (refused,) = [e for e in events if isinstance(e, RepairRefused)]
+    assert refused.budget == "the stack" and list(refused.chosen) == ["A"]
+    assert "restart budget of the stack spent: 1 restarts within 600 s" in refused.reason
+    assert f"mbd history reset --history {path}" in refused.reason and refused.since == 5000.0 + 101.0
+    # a supervisor restarted on the same stack stays escalated and refuses with the reason
+    again_events = []
+    again = executor("stack-one", again_events)
+    assert again.escalated and "restart budget of the stack spent" in again.escalation_reason()
+    assert again.execute(plan).outcome == "refused"
+    assert [type(e) for e in again_events] == [RepairRefused]
+    # a new stack on the same history file has fresh budgets
+    other = executor("stack-two", [])
+    assert not other.escalated and other.escalation_reason() == ""
+    assert other.execute(plan).outcome == "repaired"
+    # the operator's acknowledgement (written by another process) ends the first stack's escalation
+    RepairHistory(path, stack="stack-one").acknowledge(clock.now, "mbd history reset", "spent")
+    clock.now += 1.0
+    assert again.execute(plan).outcome == "repaired"
+    assert [type(e).__name__ for e in again_events][-3:] == ["Acknowledged", "RepairStarted", "Repair"]
+    assert isinstance(again_events[1], Acknowledged) and again_events[1].by == "mbd history reset"
+    assert again.escalation_reason() == ""

@@ -198,3 +198,30 @@ def test_history_file_parses_after_the_writer_is_killed_mid_write(tmp_path):
         assert all(e.kind == "attempt" and len(e.restart_set) == 200 for e in history.entries)
     print(f"entries after each kill: {counts}")
     assert all(c > 0 for c in counts) and path.stat().st_size < 300_000 + 10_000
+
+
+def test_a_history_read_for_one_stack_sees_its_entries_only_and_an_acknowledgement_closes_its_episode(tmp_path):
+    path = tmp_path / "history.json"
+    path.write_text(json.dumps({"kind": "attempt", "restart_set": ["OLD"], "at": 1.0, "wall": 1.0,
+                                "outcome": "failed"}) + "\n")  # an entry of an older file: no stack
+    first, second = RepairHistory(path, stack="aaaa"), RepairHistory(path, stack="ns/bbbb")
+    first.record(["MO"], at=2.0, outcome="failed")
+    second.begin("x1", ["WM"], ["WM"], ["WM"], at=3.0)
+    for history in (first, second):
+        history.reload()
+    assert first.tried_sets() == {frozenset({"MO"})} and first.interrupted() is None
+    assert second.tried_sets() == {frozenset({"WM"})} and second.interrupted().attempt == "x1"
+    everything = RepairHistory(path)
+    assert everything.tried_sets() == {frozenset({"OLD"}), frozenset({"MO"}), frozenset({"WM"})}
+    assert everything.stack_in_force() == "ns/bbbb"
+    first.acknowledge(at=4.0, by="operator", detail="budget spent")
+    first.record(["BE"], at=5.0, outcome="failed")
+    again = RepairHistory(path, stack="aaaa")
+    assert again.tried_sets() == {frozenset({"BE"})}
+    assert [e.restart_set for e in again.since_acknowledged()] == [("BE",)]
+    (ack,) = again.acknowledgements()
+    assert (ack.by, ack.detail, ack.stack) == ("operator", "budget spent", "aaaa")
+    assert len(RepairHistory(path).entries) == 5  # nothing deleted
+    line = json.loads(path.read_text().splitlines()[-2])
+    assert line == {"kind": "acknowledged", "at": 4.0, "wall": line["wall"], "stack": "aaaa", "by": "operator",
+                    "detail": "budget spent"}
