@@ -100,3 +100,21 @@ def test_a_passing_inconsistency_clears_the_suspects_without_a_diagnosis() -> No
     assert view.state_of("MO") is ComponentState.SUSPECTED
     message = view.apply(Observation(T0 + 1.5, atom="correct(MotionDelta)", value=True))
     assert message["components"] == {"MO": {"state": "running", "since": T0 + 1.5}}
+
+
+def test_the_view_says_escalated_with_the_reason_until_the_operator_acknowledges() -> None:
+    from mbd.supervision.events import Acknowledged, RepairRefused
+
+    view = ViewState(mbd.load_model(str(MODELS / "robot.xml")))
+    view.apply(Started(T0, model="robot", escalated="restart budget of the stack spent: 10 restarts within 600 s"))
+    assert view.snapshot()["escalated"].startswith("restart budget of the stack spent")
+    view.apply(Acknowledged(T0 + 1, by="mbd history reset"))
+    assert view.snapshot()["escalated"] == ""
+    reason = "restart budget of the stack spent: 3 restarts within 60 s, since ...; acknowledge with: mbd history reset"
+    message = view.apply(RepairRefused(T0 + 2, chosen=("CAN",), reason=reason, budget="the stack"))
+    assert message["escalated"] == reason and view.snapshot()["escalated"] == reason
+    assert message["event"]["components_named"] == ["CAN"]
+    view.apply(Acknowledged(T0 + 3, by="a query", detail=reason))
+    assert view.snapshot()["escalated"] == ""
+    view.apply(Escalation(T0 + 4, component="", safe_action="stop", detail="restart budget of the stack spent"))
+    assert view.snapshot()["escalated"] == "restart budget of the stack spent"
