@@ -167,3 +167,14 @@ def test_validate_says_the_count_of_a_component_no_launcher_starts_is_ambiguous_
     assert two.returncode == 0, two.stderr
     (line,) = [l for l in two.stderr.splitlines() if "ambiguous" in l]
     assert f"{model}:3" in line and "w" in line
+
+
+def test_a_stack_on_another_host_is_counted_from_its_launchers_published_table() -> None:
+    model = robot_model(declaration("processes", component="MO"))
+    observer = ProcessObserver(model.observers[0], model)
+    elsewhere = StackIdentity("abc123", pid=4711, host="another-host-" + uuid.uuid4().hex)
+    observer.use_stack(StackScope.of(elsewhere, "robot/launcher"))
+    assert observer.status_key == "robot/launcher/processes"
+    pinned = ProcessObserver(declaration("processes", component="MO", status_key="mine/processes"), model)
+    pinned.use_stack(StackScope.of(elsewhere))
+    assert pinned.status_key == "mine/processes"  # the model's own key wins

@@ -207,6 +207,29 @@ def test_a_spent_stack_budget_is_refused_visibly_survives_a_supervisor_restart_a
     assert shown["stack"] == fresh.identity.stack_id and shown["acknowledgements"] == []
     assert all(a["stack"] == fresh.identity.stack_id for a in shown["attempts"])
 
+    # flaky spends the new stack's budget too; the acknowledgement as a query: the control
+    # identities may ask it, a reading identity may not
+    third.wait(lambda: bool(third.kinds("escalation")), 300)
+    assert _query(fresh.endpoint, "observer", "robot/supervisor/history/reset") is None
+    assert not third.kinds("acknowledged")
+    shown_by_query = _query(fresh.endpoint, "observer", "robot/supervisor/history/show")
+    assert shown_by_query is not None and shown_by_query["stack"] == fresh.identity.stack_id
+    answer = _query(fresh.endpoint, "operator", "robot/supervisor/history/reset")
+    assert answer is not None and answer["acknowledged"] is True and "restart budget" in answer["ended"]
+    third.wait(lambda: bool(third.kinds("acknowledged")), 30)
+    assert "robot/supervisor/history/reset" in third.kinds("acknowledged")[0]["by"]
+
+
+def _query(endpoint: str, role: str, key: str) -> dict[str, Any] | None:
+    session = open_client(endpoint, role=role)
+    try:
+        for reply in session.get(key, timeout=5.0):
+            if reply.ok is not None:
+                return dict(json.loads(reply.ok.payload.to_bytes()))
+    finally:
+        session.close()  # type: ignore[no-untyped-call]
+    return None
+
 
 def test_history_show_and_reset_of_an_older_file_without_stacks(tmp_path: Path) -> None:
     history = tmp_path / "old.json"
