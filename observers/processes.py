@@ -274,12 +274,11 @@ class MatchingProcesses:
         if scope is not None and self.launched:
             parents = table.parents(snapshot)
             found = [info for info in found if scope.owns(info, parents)]
-            self.ambiguous = None
-        else:
-            if scope is not None:  # another stack's launcher started these: never ours
-                found = [info for info in found if info.stack is None or info.stack == scope.stack_id]
-            self.ambiguous = self._ambiguity(found)
-        return [info.pid for info in found if table.alive(info.pid)]
+        elif scope is not None:  # another stack's launcher started these: never ours
+            found = [info for info in found if info.stack is None or info.stack == scope.stack_id]
+        found = [info for info in found if table.alive(info.pid)]
+        self.ambiguous = None if scope is not None and self.launched else self._ambiguity(found)
+        return [info.pid for info in found]
 
     def _ambiguity(self, found: Sequence[ProcessInfo]) -> str | None:
         groups = {f"stack {info.stack}" if info.stack else f"session {info.session}" for info in found}
