@@ -6,7 +6,8 @@ credentials follow the security in force (:mod:`mbd.security`: the security
 file, else the stack's own credentials): plain ``tcp/`` on loopback only,
 ``tls/`` or ``quic/`` with authentication anywhere else.  A session presents
 the identity of its ``role`` (``observer`` unless told).  The robot stack's
-default endpoint is :data:`DEFAULT_ENDPOINT`.
+default endpoint is :data:`DEFAULT_ENDPOINT`.  A session speaks in the robot's
+namespace in force (``$MBD_NAMESPACE``, :mod:`mbd.fleet.namespace`) unless told.
 
 Zenoh callbacks run on Zenoh's own threads and must not block or call Zenoh: an
 observer's callback only enqueues (:meth:`observers.observer.Observer.notify`)
@@ -21,6 +22,7 @@ from typing import Sequence
 
 import zenoh
 
+from mbd.fleet.namespace import apply_namespace, current_namespace
 from mbd.security import Security, apply_session_security, resolve_security
 from mbd.security.settings import OBSERVER
 
@@ -43,8 +45,12 @@ def make_config(
     *,
     security: Security | None = None,
     role: str = OBSERVER,
+    namespace: str | None = None,
 ) -> zenoh.Config:
     """A peer configuration on the given endpoints, multicast scouting off, secured.
+
+    ``namespace``: the robot's namespace of the session (None: ``$MBD_NAMESPACE``;
+    ``""``: none, for a router or a fleet-wide session).
 
     ``security`` defaults to :func:`mbd.security.resolve_security`; an endpoint the
     policy refuses raises :class:`mbd.errors.UsageError` (one line saying what is
@@ -57,6 +63,7 @@ def make_config(
     config.insert_json5("listen/endpoints", json.dumps(list(listen)))
     config.insert_json5("connect/endpoints", json.dumps(list(connect)))
     apply_session_security(config, security or resolve_security(), role, listen=listen, connect=connect)
+    apply_namespace(config, current_namespace() if namespace is None else namespace)
     return config
 
 
@@ -66,9 +73,10 @@ def open_session(
     *,
     security: Security | None = None,
     role: str = OBSERVER,
+    namespace: str | None = None,
 ) -> zenoh.Session:
     """Open a Zenoh peer session (see :func:`make_config`)."""
-    return zenoh.open(make_config(listen, connect, security=security, role=role))
+    return zenoh.open(make_config(listen, connect, security=security, role=role, namespace=namespace))
 
 
 def free_port() -> int:

@@ -3,7 +3,13 @@
 Registered in the ``mbd.commands`` entry-point group::
 
     mbd robot [--duration S] [--endpoint E] [--model FILE] [--log-dir DIR] [--security FILE]
-    mbd inject KIND [TARGET] [--count N] [--off] [--endpoint E] [--security FILE]
+              [--namespace NAME] [--link E2 ...]
+    mbd inject KIND [TARGET] [--count N] [--off] [--endpoint E] [--security FILE] [--namespace NAME]
+    mbd router --listen E [--link E2 ...] [--duration S] [--security FILE]
+
+``--namespace NAME`` puts every key of the stack under ``NAME/`` (docs/fleet.md), and
+``--link`` connects the stack's router to other routers (robots, a base station);
+``mbd router`` is a base station's router: it routes every robot's keys and runs nothing.
 
 ``--listen`` is another name of ``mbd robot --endpoint``.  ``--security FILE``
 (else ``$MBD_SECURITY``, else the stack's own credentials) is the security of
@@ -14,6 +20,7 @@ Registered in the ``mbd.commands`` entry-point group::
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -21,11 +28,12 @@ import time
 from typing import Any
 
 from mbd.errors import UsageError
+from mbd.fleet.namespace import NAMESPACE_ENV, use_namespace
 from mbd.security import use_security_file
 from robot.faults import FAULT_KINDS, inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
-__all__ = ["register", "register_inject", "run_robot", "run_inject", "SECURITY_HELP"]
+__all__ = ["register", "register_inject", "register_router", "run_robot", "run_inject", "run_router", "SECURITY_HELP"]
 
 SECURITY_HELP = "security file (default $MBD_SECURITY, else the stack's own credentials)"
 
@@ -43,7 +51,21 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--security", metavar="FILE", default=None, help=SECURITY_HELP)
     parser.add_argument("--no-simulation", dest="simulation", action="store_false",
                         help="run without the fault-injection queryables")
+    parser.add_argument("--namespace", default=None, metavar="NAME", help="the robot's name: every key under NAME/")
+    parser.add_argument("--link", action="append", default=[], metavar="E2",
+                        help="another router to connect this stack's router to (repeatable; off loopback tls/)")
     parser.set_defaults(handler=run_robot)
+
+
+def register_router(subparsers: Any) -> None:
+    """Add ``mbd router`` (a base station's router)."""
+    parser = subparsers.add_parser("router", help="run a base station's Zenoh router linking robots' routers")
+    parser.add_argument("--listen", action="append", required=True, metavar="E", help="endpoint to listen on (repeatable)")
+    parser.add_argument("--link", action="append", default=[], metavar="E2", help="another router to connect to (repeatable)")
+    parser.add_argument("--duration", type=float, default=None, help="stop after S seconds (default: until Ctrl-C)")
+    parser.add_argument("--log-dir", default=None, help="write the refusals to DIR/refusals.log")
+    parser.add_argument("--security", metavar="FILE", default=None, help=SECURITY_HELP)
+    parser.set_defaults(handler=run_router)
 
 
 def register_inject(subparsers: Any) -> None:
@@ -55,6 +77,7 @@ def register_inject(subparsers: Any) -> None:
     parser.add_argument("--off", action="store_true", help="switch a hardware fault off again")
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack")
     parser.add_argument("--security", metavar="FILE", default=None, help=SECURITY_HELP)
+    parser.add_argument("--namespace", default=None, metavar="NAME", help="the robot to inject into (its namespace)")
     parser.set_defaults(handler=run_inject)
 
 
@@ -66,12 +89,14 @@ def run_robot(args: argparse.Namespace) -> int:
     done = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: done.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     use_security_file(args.security)
-    stack = Stack(args.model, endpoint=args.endpoint, log_dir=args.log_dir, simulation=args.simulation)
+    stack = Stack(args.model, endpoint=args.endpoint, log_dir=args.log_dir, simulation=args.simulation,
+                  namespace=args.namespace, link=args.link)
     try:
         started = time.monotonic()
         stack.start(timeout=args.start_timeout)
         print(
-            f"robot stack up in {time.monotonic() - started:.1f} s on {stack.endpoint} "
+            f"robot stack{' ' + stack.namespace if stack.namespace else ''} up in {time.monotonic() - started:.1f} s"
+            f" on {stack.endpoint}{''.join(' linked to ' + e for e in stack.link)} "
             f"(CAN socketcand port {stack.can_port}): {', '.join(stack.order)}",
             flush=True,
         )
@@ -84,8 +109,44 @@ def run_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_router(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from mbd.security import check_endpoint, resolve_security
+    from robot.launcher.router import RouterProcess
+
+    if args.duration is not None and args.duration <= 0:
+        raise UsageError(f"--duration must be positive, not {args.duration}")
+    use_security_file(args.security)
+    security = resolve_security()
+    for endpoint in args.listen:
+        check_endpoint(endpoint, security, "stack", listening=True)
+    if args.link and security.tls is None:
+        raise UsageError("--link needs TLS (a security file with [tls], see mbd security init): the router "
+                         "this router connects to is known by its certificate")
+    for endpoint in args.link:
+        check_endpoint(endpoint, security, "stack")
+    done = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: done.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    env = {k: v for k, v in os.environ.items() if k != NAMESPACE_ENV}
+    router = RouterProcess(args.listen, env, Path(args.log_dir) if args.log_dir else None, link=args.link, base_station=True)
+    try:
+        try:
+            router.start()
+        except RuntimeError as error:
+            raise UsageError(str(error)) from None
+        print(f"router on {', '.join(args.listen)}{''.join(' linked to ' + e for e in args.link)}", flush=True)
+        done.wait(args.duration)
+    finally:
+        router.stop()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0
+
+
 def run_inject(args: argparse.Namespace) -> int:
     use_security_file(args.security)
+    use_namespace(args.namespace)
     answer = inject(args.kind, args.target, endpoint=args.endpoint, count=args.count, on=not args.off)
     print(" ".join(f"{k}={v}" for k, v in answer.items()), file=sys.stdout)
     return 0

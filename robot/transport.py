@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+from typing import Sequence
 
 import zenoh
 
@@ -34,10 +35,14 @@ def stack_endpoint(explicit: str | None = None) -> str:
     return explicit or os.environ.get(ENDPOINT_ENV) or DEFAULT_ENDPOINT
 
 
-def open_client(endpoint: str | None = None, role: str = OBSERVER, security: Security | None = None) -> zenoh.Session:
-    """A client session connected to the stack's hub as ``role``; StackUnavailableError when it cannot."""
+def open_client(endpoint: str | None = None, role: str = OBSERVER, security: Security | None = None,
+                namespace: str | None = None) -> zenoh.Session:
+    """A client session connected to the stack's hub as ``role``; StackUnavailableError when it cannot.
+
+    ``namespace``: the robot's (None: ``$MBD_NAMESPACE``; ``""``: none, fleet-wide).
+    """
     where = stack_endpoint(endpoint)
-    config = make_config(connect=[where], security=security, role=role)
+    config = make_config(connect=[where], security=security, role=role, namespace=namespace)
     config.insert_json5("mode", json.dumps("client"))
     try:
         return zenoh.open(config)
@@ -47,12 +52,22 @@ def open_client(endpoint: str | None = None, role: str = OBSERVER, security: Sec
         ) from None
 
 
-def router_config(listen: list[str], security: Security | None = None) -> zenoh.Config:
-    """The hub's configuration: a router on ``listen``, secured with the stack's access rules."""
+def router_config(listen: list[str], security: Security | None = None, namespace: str | None = None,
+                  link: Sequence[str] = ()) -> zenoh.Config:
+    """The hub's configuration: a router on ``listen``, secured with the stack's access rules.
+
+    ``namespace``: the robot whose hub this is (its access rules name its keys under
+    ``NAME/``), ``"*"`` for a base station's router; ``link``: other routers to connect
+    to (robots and base stations route to each other, Zenoh's own routing).
+    """
     security = security or resolve_security()
-    config = make_config(listen=listen, security=security, role="stack")
+    config = make_config(listen=listen, connect=list(link), security=security, role="stack", namespace="")
     config.insert_json5("mode", json.dumps("router"))
-    router_security(config, security, ACCESS, listen)
+    if link:  # a linked router that goes away is connected to again, within a second of its return
+        config.insert_json5("connect/exit_on_failure", "false")
+        config.insert_json5("connect/retry", json.dumps({"period_init_ms": 250, "period_max_ms": 1000,
+                                                         "period_increase_factor": 2}))
+    router_security(config, security, ACCESS, listen, namespace=namespace, link=link)
     return config
 
 

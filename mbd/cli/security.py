@@ -22,12 +22,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     init.add_argument("--host", action="append", default=[], metavar="H",
                       help="a name or address the stack is reached at (repeatable; localhost is always in)")
     init.add_argument("--days", type=int, default=825, help="validity of the certificates (default 825)")
+    init.add_argument("--robot", action="append", default=[], metavar="NAME",
+                      help="a robot (namespace) of the fleet: its own identity supervisor-NAME controls it only (repeatable)")
     init.add_argument("--force", action="store_true", help="replace an existing security.toml")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    path = init_security(args.folder, args.host, args.days, args.force)
-    print(f"wrote {path} with a CA and certificates for {', '.join(IDENTITIES)}")
+    path = init_security(args.folder, args.host, args.days, args.force, args.robot)
+    names = [*IDENTITIES, *(f"supervisor-{robot}" for robot in dict.fromkeys(args.robot))]
+    print(f"wrote {path} with a CA and certificates for {', '.join(names)}")
     print(f"use it everywhere: --security {path}  (or MBD_SECURITY={path})")
     return 0

@@ -87,6 +87,8 @@ def register(subparsers: Any) -> None:
                         help="security file (default $MBD_SECURITY, else the stack's own credentials)")
     parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
                         help="Zenoh prefix of the stack's launcher (default robot/launcher)")
+    parser.add_argument("--namespace", default=None, metavar="NAME",
+                        help="the robot to supervise: its keys are under NAME/ (mbd robot --namespace)")
     parser.add_argument("--http", default=None, metavar="HOST:PORT",
                         help="serve the live view (read-only page) on HOST:PORT; loopback only, e.g. 127.0.0.1:8080")
     parser.set_defaults(handler=run)
@@ -144,7 +146,10 @@ def run(args: argparse.Namespace) -> int:
     from mbd.supervision.remote import DEFAULT_ENDPOINT, connect_launcher, open_stack_session
     from mbd.supervision.source import load_source_factory
 
+    from mbd.fleet.namespace import use_namespace
+
     use_security_file(args.security)
+    use_namespace(args.namespace)  # the observers' sessions, and the supervisor's, speak in it
     http = None
     if args.http is not None:
         from mbd.web.server import parse_http_address
@@ -195,7 +200,8 @@ def run(args: argparse.Namespace) -> int:
                 print(f"live view on {view.url}", file=sys.stderr, flush=True)
             run_supervisor(model, source, control, events=log,
                            history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
-                           session=session, tick=args.tick, stop=stop, model_name=str(args.model))
+                           session=session, tick=args.tick, stop=stop, model_name=str(args.model),
+                           live_view=view.url if view is not None else "")
         finally:
             if view is not None:
                 view.close()

@@ -57,8 +57,17 @@ def _names(hosts: Sequence[str]) -> list[x509.GeneralName]:
     return names
 
 
-def init_security(folder: str | os.PathLike[str], hosts: Sequence[str] = (), days: int = 825, force: bool = False) -> Path:
-    """Make the CA, the identities' certificates and passwords, and ``security.toml``; its path."""
+def init_security(folder: str | os.PathLike[str], hosts: Sequence[str] = (), days: int = 825, force: bool = False,
+                  robots: Sequence[str] = ()) -> Path:
+    """Make the CA, the identities' certificates and passwords, and ``security.toml``; its path.
+
+    Each robot of ``robots`` (a namespace) gets an identity ``supervisor-<robot>`` of its
+    own that may control that robot and no other (``[access.robots]``).
+    """
+    from mbd.fleet.namespace import check_namespace
+
+    for robot in robots:
+        check_namespace(robot)
     where = Path(folder)
     target = where / SECURITY_FILE
     if target.exists() and not force:
@@ -84,7 +93,7 @@ def init_security(folder: str | os.PathLike[str], hosts: Sequence[str] = (), day
     _write(where / "ca.pem", ca.public_bytes(serialization.Encoding.PEM), private=False)
     _write(where / "ca-key.pem", _key_pem(ca_key), private=True)
     identities: dict[str, Identity] = {}
-    for name in IDENTITIES:
+    for name in (*IDENTITIES, *(f"supervisor-{robot}" for robot in dict.fromkeys(robots))):
         key = ec.generate_private_key(ec.SECP256R1())
         alt = _names([*_LOCAL, *hosts] if name == STACK else [*_LOCAL, name])
         certificate = (
@@ -107,5 +116,6 @@ def init_security(folder: str | os.PathLike[str], hosts: Sequence[str] = (), day
         "A host that runs only a supervisor needs ca.pem, its own identity and this file with the\n"
         "other identities removed; keep ca-key.pem off the robot."
     )
-    write_security(target, identities, TlsFiles(where / "ca.pem", mutual=True), CONTROL_ROLES, header)
+    write_security(target, identities, TlsFiles(where / "ca.pem", mutual=True), CONTROL_ROLES, header,
+                   {robot: [f"supervisor-{robot}", OPERATOR] for robot in robots})
     return target

@@ -23,6 +23,9 @@ It is a TOML fragment whose parts map onto Zenoh's own configuration
     [access]                    # access_control (default_permission "deny")
     control = ["supervisor", "operator"]   # may call the launcher's and the fault queryables
 
+    [access.robots]             # optional: per robot (namespace), who may control it
+    r1 = ["supervisor-r1"]      #   instead of ``control`` (docs/fleet.md)
+
     [zenoh]                     # optional: any other Zenoh setting, by its config path
     "transport/link/tls/verify_name_on_connect" = true
 
@@ -45,7 +48,7 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 from mbd.errors import UsageError
 
@@ -117,14 +120,31 @@ class Security:
     control: tuple[str, ...] = CONTROL_ROLES
     zenoh: Mapping[str, Any] = field(default_factory=dict)
     generated: bool = False
+    robots: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def controllers(self, namespace: str | None) -> tuple[str, ...]:
+        """Who may control the stack of ``namespace`` (``"*"``: a base station's router, every robot).
+
+        A robot named in ``[access.robots]`` is controlled by the identities listed
+        there; any other robot, and a base station, by ``control``.  A robot's own
+        supervisor (listed for its robot, not in ``control``) thus controls that robot
+        only, whatever router it connects to.
+        """
+        if namespace is None or namespace == "*":
+            return self.control
+        return self.robots.get(namespace, self.control)
 
     def identity_for(self, role: str) -> Identity | None:
         """The identity a process in ``role`` presents: ``$MBD_IDENTITY``, else the role's own.
 
-        ``operator`` falls back to ``supervisor`` (both may control); ``observer``
+        In a robot's namespace (``$MBD_NAMESPACE``) the robot's own ``<role>-<robot>``
+        comes first.  ``operator`` falls back to ``supervisor`` (both may control); ``observer``
         falls back to any identity that may not control (least privilege first).
         """
         wanted = os.environ.get(IDENTITY_ENV) or role
+        robot = os.environ.get("MBD_NAMESPACE")  # mbd.fleet.namespace.NAMESPACE_ENV
+        if robot and f"{wanted}-{robot}" in self.identities:  # a robot's own identity (mbd security init --robot)
+            return self.identities[f"{wanted}-{robot}"]
         if wanted in self.identities:
             return self.identities[wanted]
         if wanted == OPERATOR and SUPERVISOR in self.identities:
@@ -202,10 +222,18 @@ def load_security(path: str | os.PathLike[str], generated: bool = False) -> Secu
         raise _fail(source, "[access] control must be a list of identity names")
     if STACK in control:
         raise _fail(source, f"[access] control must not name {STACK!r}, the stack's own identity")
+    robots = data.get("access", {}).get("robots", {})
+    if not isinstance(robots, dict) or not all(
+        isinstance(v, list) and all(isinstance(c, str) for c in v) for v in robots.values()
+    ):
+        raise _fail(source, "[access.robots] must map each robot's namespace to a list of identity names")
+    if any(STACK in v for v in robots.values()):
+        raise _fail(source, f"[access.robots] must not name {STACK!r}, the stack's own identity")
     zenoh_settings = data.get("zenoh", {})
     if not isinstance(zenoh_settings, dict):
         raise _fail(source, "[zenoh] must be a table of Zenoh config paths and values")
-    return Security(source, identities, tls, tuple(control), dict(zenoh_settings), generated)
+    return Security(source, identities, tls, tuple(control), dict(zenoh_settings), generated,
+                    {name: tuple(v) for name, v in robots.items()})
 
 
 def credentials_path() -> Path:
@@ -215,7 +243,8 @@ def credentials_path() -> Path:
 
 
 def write_security(path: Path, identities: Mapping[str, Identity], tls: TlsFiles | None = None,
-                   control: tuple[str, ...] = CONTROL_ROLES, header: str = "") -> None:
+                   control: tuple[str, ...] = CONTROL_ROLES, header: str = "",
+                   robots: Mapping[str, Sequence[str]] | None = None) -> None:
     """Write a security file atomically, mode 0600, with paths relative to its folder."""
 
     def rel(p: Path) -> str:
@@ -234,6 +263,9 @@ def write_security(path: Path, identities: Mapping[str, Identity], tls: TlsFiles
         if identity.certificate is not None and identity.key is not None:
             lines += [f'certificate = "{rel(identity.certificate)}"', f'key = "{rel(identity.key)}"']
     lines += ["", "[access]", "control = [" + ", ".join(f'"{c}"' for c in control) + "]", ""]
+    if robots:
+        lines += ["[access.robots]"]
+        lines += [f'"{name}" = [' + ", ".join(f'"{c}"' for c in names) + "]" for name, names in robots.items()] + [""]
     _write_private(path, "\n".join(lines))
 
 

@@ -64,11 +64,39 @@ class AccessKeys:
     supervisor: tuple[str, ...] = ()
 
 
-def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
-    """Zenoh's ``access_control`` section for the hub (default deny)."""
+def _under(prefix: str | None, keys: Sequence[str]) -> list[str]:
+    return [f"{prefix}/{key}" for key in keys] if prefix else list(keys)
+
+
+def acl_config(security: Security, access: AccessKeys, namespace: str | None = None) -> dict[str, Any]:
+    """Zenoh's ``access_control`` section for the hub (default deny).
+
+    ``namespace``: the hub of a namespaced robot (its keys under ``NAME/``,
+    :mod:`mbd.fleet.namespace`), or ``"*"`` for a base station's router.  Linked
+    routers carry every robot's keys, so the stack identity may use any key; any
+    identity may read every robot's data; only the robot's own control identities
+    (:meth:`~mbd.security.settings.Security.controllers`) may control it or serve
+    its supervisor's keys (on a base station: those that no robot's list names).
+    """
     names = sorted(security.identities)
-    controllers = [n for n in names if n in security.control]
-    readers = [n for n in names if n not in security.control and n != STACK]
+    allowed = security.controllers(namespace)
+    controllers = [n for n in names if n in allowed]
+    readers = [n for n in names if n not in allowed and n != STACK]
+    own = namespace
+    every = "*" if namespace else None
+    # a subscriber anywhere in the fleet (``*/robot/supervisor/**``) must be known to the
+    # supervisor's publishers, a wider key than the robot's own
+    watched = sorted({*_under(every, access.supervisor), *_under(own, access.supervisor)})
+    access = AccessKeys(
+        # ``**`` matches no verbatim chunk (``@trace``, ``@fault``): those keys are named
+        stack=("**", *_under("*", [k for k in access.stack if "@" in k])) if namespace else access.stack,
+        data=tuple(_under(every, access.data)),
+        liveliness=tuple(_under(every, access.liveliness)),
+        read_queries=tuple(_under(every, access.read_queries)),
+        control=tuple(_under(own, access.control)),
+        supervisor=tuple(_under(own, access.supervisor)),
+    )
+
     rules: list[dict[str, Any]] = [
         {"id": "stack", "messages": _ALL_MESSAGES, "flows": ["ingress", "egress"], "permission": "allow",
          "key_exprs": list(access.stack)},
@@ -91,12 +119,13 @@ def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
     ]
     if access.supervisor:
         rules += [
-            {"id": "serve-in", "messages": ["put", "delete", "declare_queryable", "reply", "query"], "flows": ["ingress"],
+            {"id": "serve-in", "messages": ["put", "delete", "declare_queryable", "reply", "query", "liveliness_token"],
+             "flows": ["ingress"],
              "permission": "allow", "key_exprs": list(access.supervisor)},
             # the subscribers' declarations reach the publisher: a declared Zenoh publisher
             # sends only where it knows of a matching subscriber
             {"id": "serve-out", "messages": ["query", "declare_subscriber"], "flows": ["egress"], "permission": "allow",
-             "key_exprs": list(access.supervisor)},
+             "key_exprs": watched},
         ]
     serving = ["serve-in", "serve-out"] if access.supervisor else []
     reading = ["read-in", "read-out", "alive-in", "alive-out", "ask-in", "ask-out"]
@@ -110,6 +139,11 @@ def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
         if members:
             subjects.append({"id": subject, "usernames": members})
             policies.append({"id": subject, "rules": allowed, "subjects": [subject]})
+    if namespace and security.tls is not None and STACK in names:
+        # a router this one links to (connects to) presents no user name on that link, only
+        # its certificate: the routers of the fleet are known by their certificate's name
+        subjects.append({"id": "routers", "cert_common_names": [STACK]})
+        policies.append({"id": "routers", "rules": ["stack"], "subjects": ["routers"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
 
 
@@ -193,7 +227,12 @@ def user_dictionary(security: Security) -> Path:
     return path
 
 
-def router_security(config: zenoh.Config, security: Security, access: AccessKeys, listen: Sequence[str]) -> None:
-    """Make ``config`` the secured hub: endpoints checked, TLS, the user dictionary, access control."""
-    apply_session_security(config, security, STACK, listen=listen)
-    _insert(config, "access_control", acl_config(security, access))
+def router_security(config: zenoh.Config, security: Security, access: AccessKeys, listen: Sequence[str],
+                    namespace: str | None = None, link: Sequence[str] = ()) -> None:
+    """Make ``config`` the secured hub: endpoints checked, TLS, the user dictionary, access control.
+
+    ``link``: other routers this one connects to (checked against the policy as any
+    connecting session); ``namespace`` as in :func:`acl_config`.
+    """
+    apply_session_security(config, security, STACK, listen=listen, connect=link)
+    _insert(config, "access_control", acl_config(security, access, namespace))

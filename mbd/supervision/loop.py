@@ -8,7 +8,11 @@ observing never stops while a repair runs.  Every event goes to the
 :class:`~mbd.supervision.events.EventLog` and, with a Zenoh session, is published
 on ``<prefix>/events``; a finding also on ``<prefix>/findings`` (the planner
 subscribes there: seed Section 7.4); ``<prefix>/health`` answers the verdict of
-:func:`mbd.supervision.health.assess`.
+:func:`mbd.supervision.health.assess`.  For a fleet view (:mod:`mbd.fleet`) the
+supervisor holds the liveliness token ``<prefix>/alive`` and publishes its status
+(the verdict with the phase, :func:`status_json`) on ``<prefix>/status`` within
+:data:`STATUS_DELAY` of every event and at least every :data:`STATUS_PERIOD`, so a
+supervisor that falls silent is told from a healthy one.
 
 Cost on an idle system: the supervisor is asked only when an observation changed
 or its own deadline came; the source's observers are evaluated lazily.
@@ -42,11 +46,23 @@ from mbd.supervision.health import Health, assess
 from mbd.supervision.source import ObservationSource
 from mbd.supervision.supervisor import Phase, Supervisor
 
-__all__ = ["SupervisorLoop", "run_supervisor", "DEFAULT_PREFIX", "DEFAULT_TICK"]
+__all__ = ["SupervisorLoop", "run_supervisor", "status_json", "DEFAULT_PREFIX", "DEFAULT_TICK", "STATUS_PERIOD",
+           "STATUS_DELAY"]
 
 DEFAULT_PREFIX = "robot/supervisor"
 #: Seconds between two evaluations of the observers.
 DEFAULT_TICK = 0.05
+#: Seconds between two status samples when nothing happens (the fleet view's heartbeat).
+STATUS_PERIOD = 1.0
+#: Most seconds between an event and the status sample that follows it.
+STATUS_DELAY = 0.1
+
+
+def status_json(health: Health, at: float, live_view: str = "") -> str:
+    """One status sample: ``{"at": UNIX_SECONDS, "healthy": bool, "phase": ..., "reason": ..., "health": {...},
+    "live_view": URL}`` (``live_view`` empty when the supervisor serves none)."""
+    return json.dumps({"at": at, "healthy": health.healthy, "phase": health.phase, "reason": health.reason(),
+                       "health": health.to_json(), "live_view": live_view})
 
 
 class SupervisorLoop:
@@ -66,8 +82,10 @@ class SupervisorLoop:
         clock: Callable[[], float] = time.monotonic,
         finish_timeout: float = 30.0,
         repair_deadline: float | None = None,
+        live_view: str = "",
     ) -> None:
         self.supervisor = supervisor
+        self.live_view = live_view
         self.source = source
         self.log = log
         self.executor = executor
@@ -85,6 +103,8 @@ class SupervisorLoop:
         self._queries: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._declared: list[Any] = []
         self._publishers: dict[str, Any] = {}
+        self._changed = threading.Event()
+        self._closed = threading.Event()
         if session is not None:
             self._declare(session)
 
@@ -92,10 +112,13 @@ class SupervisorLoop:
     def _declare(self, session: Any) -> None:
         for name in ("events", "findings"):
             self._publishers[name] = session.declare_publisher(f"{self.prefix}/{name}")
+        self._publishers["status"] = session.declare_publisher(f"{self.prefix}/status")
         self._declared.append(session.declare_queryable(f"{self.prefix}/health", self._queries.put))
+        self._declared.append(session.liveliness().declare_token(f"{self.prefix}/alive"))
         self.log.subscribe(self._publish)
         # asking the process control can take seconds: never on the loop's thread
         threading.Thread(target=self._answer_queries, name="mbd-health", daemon=True).start()
+        threading.Thread(target=self._publish_status, name="mbd-status", daemon=True).start()
 
     def _publish(self, event: Event) -> None:
         line = event_to_json(event)
@@ -104,6 +127,22 @@ class SupervisorLoop:
             events.put(line)
         if event.KIND is EventKind.FINDING and "findings" in self._publishers:
             self._publishers["findings"].put(line)
+        self._changed.set()
+
+    def _publish_status(self) -> None:
+        while not self._closed.is_set():
+            self._changed.wait(STATUS_PERIOD)
+            if self._closed.is_set():
+                return
+            self._closed.wait(STATUS_DELAY if self._changed.is_set() else 0)  # the events of one step together
+            self._changed.clear()
+            publisher = self._publishers.get("status")
+            if publisher is None:
+                return
+            try:
+                publisher.put(status_json(self.health(), time.time(), self.live_view))
+            except Exception:  # a closed session: the loop is ending
+                return
 
     def _answer_queries(self) -> None:
         while True:
@@ -121,6 +160,8 @@ class SupervisorLoop:
                     pass
 
     def close(self) -> None:
+        self._closed.set()
+        self._changed.set()
         self._queries.put(None)
         for declared in [*self._declared, *self._publishers.values()]:
             try:
@@ -248,6 +289,7 @@ def run_supervisor(
     clock: Callable[[], float] = time.monotonic,
     stop: threading.Event | None = None,
     model_name: str = "",
+    live_view: str = "",
 ) -> EventLog:
     """Supervise ``model``'s system: observations from ``source``, repairs through ``control``.
 
@@ -276,7 +318,7 @@ def run_supervisor(
     supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
                             settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch)
     loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
-                          tick=tick, clock=clock)
+                          tick=tick, clock=clock, live_view=live_view)
     log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),
                        stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run))
     if history is not None:  # a recovery closes the history's episode

@@ -5,7 +5,8 @@ the router itself, so killing the supervisor leaves the stack running (seed
 Chapter 6: a failure of the diagnosis system must not hurt the control system).
 Sessions follow the security in force (:mod:`mbd.security`: plain TCP on
 loopback only, TLS with authentication elsewhere) and present the
-``supervisor`` identity; multicast scouting off.  The launcher is driven with
+``supervisor`` identity (a robot's own ``supervisor-<robot>`` where the security
+file has one), in the robot's namespace (``$MBD_NAMESPACE``); multicast scouting off.  The launcher is driven with
 :class:`~mbd.repair.zenoh_control.ZenohProcessControl` (docs/repair.md); one that
 does not answer is a :class:`~mbd.errors.StackUnavailableError` when first asked,
 a :class:`~mbd.errors.RepairError` during a repair.
@@ -30,7 +31,10 @@ def open_stack_session(endpoint: str | None) -> Any:
     """A Zenoh client session to the stack's router on ``endpoint`` (None: an isolated peer)."""
     import zenoh
 
+    from mbd.fleet.namespace import apply_namespace, current_namespace
+
     config = zenoh.Config()
+    apply_namespace(config, current_namespace())  # a robot's supervisor speaks in its namespace
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("scouting/gossip/enabled", "false")
     if endpoint is None:

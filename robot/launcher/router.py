@@ -1,8 +1,10 @@
 """The stack's hub as a process of its own, and the refusals it logs.
 
-``python -m robot.launcher.router --listen E [--listen E2]`` opens the Zenoh
-router of :func:`robot.transport.router_config` (TLS, user/password and access
-control from the security in force) and prints ``ready`` once it listens.
+``python -m robot.launcher.router --listen E [--listen E2] [--link E3 ...]
+[--base-station]`` opens the Zenoh router of :func:`robot.transport.router_config`
+(TLS, user/password and access control from the security in force, for the robot
+of ``$MBD_NAMESPACE`` or, with ``--base-station``, for every robot), connects it to
+the routers of ``--link`` and prints ``ready`` once it listens.
 Zenoh itself enforces the security and logs what it refuses: a session without
 credentials or with a wrong password (its user/password extension), a TLS link
 whose certificate is missing or signed by another CA (its TLS link), a message
@@ -114,8 +116,11 @@ class RefusalFilter:
 class RouterProcess:
     """The hub process of a stack; :meth:`start`, :meth:`stop`; refusals as they come."""
 
-    def __init__(self, listen: Sequence[str], env: dict[str, str], log_dir: Path | None = None) -> None:
+    def __init__(self, listen: Sequence[str], env: dict[str, str], log_dir: Path | None = None,
+                 link: Sequence[str] = (), base_station: bool = False) -> None:
         self.listen = list(listen)
+        self.link = list(link)
+        self.base_station = base_station
         self.env = env
         self.log_dir = log_dir
         self.refusals: collections.deque[str] = collections.deque(maxlen=REFUSALS_KEPT)
@@ -130,6 +135,10 @@ class RouterProcess:
         argv = [sys.executable, "-m", "robot.launcher.router"]
         for endpoint in self.listen:
             argv += ["--listen", endpoint]
+        for endpoint in self.link:
+            argv += ["--link", endpoint]
+        if self.base_station:
+            argv.append("--base-station")
         env = {k: v for k, v in self.env.items() if k != "RUST_LOG"}
         self.process = popen_dying_with_parent(  # the hub dies with its launcher, as every service does
             argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -207,17 +216,21 @@ def main(argv: list[str] | None = None) -> int:
     import zenoh
 
     from mbd.errors import MbdError
+    from mbd.fleet.namespace import current_namespace
     from robot.transport import router_config
 
     parser = argparse.ArgumentParser(prog="python -m robot.launcher.router", description=__doc__.splitlines()[0])
     parser.add_argument("--listen", action="append", required=True, help="endpoint to listen on (repeatable)")
+    parser.add_argument("--link", action="append", default=[], help="another router to connect to (repeatable)")
+    parser.add_argument("--base-station", action="store_true", help="route every robot's keys, serve none")
     args = parser.parse_args(argv)
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
     signal.signal(signal.SIGINT, lambda *_: done.set())
     zenoh.init_log_from_env_or(LOG_FILTER)
     try:
-        session = zenoh.open(router_config(args.listen))
+        namespace = "*" if args.base_station else current_namespace()
+        session = zenoh.open(router_config(args.listen, namespace=namespace, link=args.link))
     except MbdError as error:
         print(f"error: {error}", flush=True)
         return 2

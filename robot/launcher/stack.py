@@ -37,7 +37,8 @@ from typing import Sequence
 
 import zenoh
 
-from mbd.errors import RepairError, StackUnavailableError
+from mbd.errors import RepairError, StackUnavailableError, UsageError
+from mbd.fleet.namespace import NAMESPACE_ENV, check_namespace
 from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
@@ -87,12 +88,24 @@ class Stack:
         log_dir: str | os.PathLike[str] | None = None,
         security: str | os.PathLike[str] | None = None,
         simulation: bool = True,
+        namespace: str | None = None,
+        link: Sequence[str] = (),
     ) -> None:
         self.model_path = Path(model_path)
+        self.namespace = check_namespace(namespace) if namespace else None
+        self.link = list(link)
         self.model = load_model(self.model_path)
         self.endpoint = stack_endpoint(endpoint)
         self.security = resolve_security(security)
         check_endpoint(self.endpoint, self.security, "stack", listening=True)
+        if self.link and self.security.tls is None:
+            raise UsageError("--link needs TLS (a security file with [tls], see mbd security init): the router "
+                             "this stack's router connects to is known by its certificate")
+        for endpoint in self.link:
+            try:
+                check_endpoint(endpoint, self.security, "stack")
+            except UsageError as refused:
+                raise UsageError(f"--link: {refused}") from None
         self.simulation = simulation
         self.local_endpoint = self.endpoint if is_loopback(parse_endpoint(self.endpoint).host) else free_endpoint()
         self.router: RouterProcess | None = None
@@ -118,6 +131,7 @@ class Stack:
         env = {ENDPOINT_ENV: self.local_endpoint, CAN_PORT_ENV: str(self.can_port), SECURITY_ENV: str(self.security.source)}
         if self.simulation:
             env[SIMULATION_ENV] = "1"
+        env[NAMESPACE_ENV] = self.namespace or ""
         return env
 
     def _adapt(self, spec: LaunchSpec) -> LaunchSpec:
@@ -141,7 +155,8 @@ class Stack:
         deadline = time.monotonic() + timeout
         try:
             self._start_router(deadline)
-            self.session = open_client(self.local_endpoint, role="stack", security=self.security)
+            self.session = open_client(self.local_endpoint, role="stack", security=self.security,
+                                       namespace=self.namespace or "")
             self._tokens = _Tokens(self.session)
             self._start_sim(deadline)
             self.control = LocalProcessControl(self.specs, log_dir=self.log_dir)
@@ -164,7 +179,7 @@ class Stack:
     def _start_router(self, deadline: float) -> None:
         listen = [self.endpoint] if self.local_endpoint == self.endpoint else [self.endpoint, self.local_endpoint]
         env = {**os.environ, **self._env()}
-        self.router = RouterProcess(listen, env, self.log_dir)
+        self.router = RouterProcess(listen, env, self.log_dir, link=self.link)
         try:
             self.router.start(timeout=max(1.0, deadline - time.monotonic()))
         except RuntimeError as error:
