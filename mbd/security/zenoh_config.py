@@ -79,9 +79,9 @@ def acl_config(security: Security, access: AccessKeys, namespace: str | None = N
     its supervisor's keys (on a base station: those that no robot's list names).
     """
     names = sorted(security.identities)
-    allowed = security.controllers(namespace)
-    controllers = [n for n in names if n in allowed]
-    readers = [n for n in names if n not in allowed and n != STACK]
+    may_control = security.controllers(namespace)
+    controllers = [n for n in names if n in may_control]
+    readers = [n for n in names if n not in may_control and n != STACK]
     own = namespace
     every = "*" if namespace else None
     # a subscriber anywhere in the fleet (``*/robot/supervisor/**``) must be known to the
