@@ -24,6 +24,7 @@ __all__ = [
     "SIM_LASER",
     "SUPERVISOR_FINDINGS",
     "SUPERVISOR_EVENTS",
+    "FLEET_FINDINGS",
     "PLANNER_PLANS",
     "alive_key",
     "fault_key",
@@ -77,6 +78,9 @@ SIM_LASER = "sim/laser"
 #: JSON line of :func:`mbd.supervision.events.event_to_json`.
 SUPERVISOR_FINDINGS = "robot/supervisor/findings"
 SUPERVISOR_EVENTS = "robot/supervisor/events"
+#: Every robot's findings on a fleet's network, seen from a session without a namespace
+#: (``NAME/robot/supervisor/findings``: ``NAME`` is the robot that found it, docs/fleet.md).
+FLEET_FINDINGS = "*/robot/supervisor/findings"
 #: The planner's plans as they start and end (JSON: problem, plan, outcome, reason, ...).
 PLANNER_PLANS = "robot/planner/plans"
 

@@ -129,7 +129,23 @@ class MslGrounding:
         ])
         self.state: Mapping[str, Any] | None = None
         self.blocked_until = -math.inf
+        self.peer_blocked_until: dict[str, float] = {}
         self._ball_track: deque[tuple[float, float, float]] = deque(maxlen=64)
+
+    def note_peer_finding(self, robot: str, diagnoses: Any, now: float) -> bool:
+        """Another robot's finding: information about the world, never a fault of this robot.
+
+        Kept for :data:`BLOCKED_HOLD` seconds (:meth:`peers_blocked`); ``blocked(env)``
+        stays this robot's own.  True when the finding names the environment.
+        """
+        if any("env" in diagnosis for diagnosis in diagnoses or ()):
+            self.peer_blocked_until[robot] = now + BLOCKED_HOLD
+            return True
+        return False
+
+    def peers_blocked(self, now: float) -> list[str]:
+        """The other robots whose recent findings say their environment blocks them, by name."""
+        return sorted(robot for robot, until in self.peer_blocked_until.items() if now < until)
 
     def note_finding(self, diagnoses: Any, now: float) -> bool:
         """A supervisor finding; True (and ``blocked(env)`` for a while) when it names the environment."""

@@ -19,11 +19,18 @@ of acting on stale data, for at most :data:`HOLD_LIMIT` seconds.  At the start
 PL stands still until the world state has been fresh for :data:`SETTLE` seconds.
 
 Each plan PL starts or ends is published on :data:`~robot.keys.PLANNER_PLANS`.
+
+In a fleet (the stack in a namespace, docs/fleet.md) PL also reads the other robots'
+findings (:data:`~robot.keys.FLEET_FINDINGS`, through a session of its own without
+a namespace) as information: a robot blocked where it stands is noted
+(:meth:`~robot.planning.msl.MslGrounding.note_peer_finding`), never taken as
+``blocked(env)`` of this robot.
 """
 
 from __future__ import annotations
 
 import json
+import queue
 import sys
 import threading
 import time
@@ -33,11 +40,13 @@ import zenoh
 
 from mbd.errors import ObservationError
 from mbd.supervision.events import Finding, Repair, RepairStarted, event_from_json
-from robot.keys import PLANNER_PLANS, SUPERVISOR_EVENTS, SUPERVISOR_FINDINGS
+from mbd.fleet.namespace import current_namespace
+from robot.keys import FLEET_FINDINGS, PLANNER_PLANS, SUPERVISOR_EVENTS, SUPERVISOR_FINDINGS
 from robot.planning.executor import Agent, PlanRecord
 from robot.planning.msl import SPECS, MslGrounding, behaviour_for, knowledge_base, msl_task
 from robot.planning.strips import GroundAction
 from robot.services.base import Service, run_service
+from robot.transport import open_client, stack_endpoint
 
 __all__ = ["Planner", "BehaviourActuator", "HOLD_LIMIT", "SETTLE", "main"]
 
@@ -75,6 +84,12 @@ class Planner(Service):
         self.subscribe("Findings", key=SUPERVISOR_FINDINGS, every=True)
         self.subscribe("SupervisorEvents", key=SUPERVISOR_EVENTS, every=True)
         self._plans = session.declare_publisher(PLANNER_PLANS)
+        self.namespace = current_namespace()
+        self._peers: queue.SimpleQueue[tuple[str, bytes]] = queue.SimpleQueue()
+        self._fleet: zenoh.Session | None = None
+        if self.namespace is not None:  # a session without a namespace sees every robot's findings
+            self._fleet = open_client(stack_endpoint(), role="stack", namespace="")
+            self._fleet.declare_subscriber(FLEET_FINDINGS, self._on_peer_finding)
         self.grounding = MslGrounding()
         self.actuator = BehaviourActuator()
         self.agent: Agent | None = None
@@ -99,7 +114,28 @@ class Planner(Service):
         print(f"PL: {data['problem']} {data['outcome']} {' '.join(record.plan)} {record.reason}".rstrip(), flush=True)
         self._plans.put(json.dumps(data))
 
+    def _on_peer_finding(self, sample: zenoh.Sample) -> None:  # Zenoh's thread: only enqueue
+        robot = str(sample.key_expr).split("/", 1)[0]
+        if robot != self.namespace:
+            self._peers.put((robot, sample.payload.to_bytes()))
+
+    def _peer_findings(self, now: float) -> None:
+        while not self._peers.empty():
+            robot, payload = self._peers.get_nowait()
+            try:
+                event = event_from_json(payload.decode("utf-8", "replace"))
+            except ObservationError:
+                continue
+            if isinstance(event, Finding) and self.grounding.note_peer_finding(robot, event.diagnoses, now):
+                print(f"PL: {robot} reports {[list(d) for d in event.diagnoses]}: noted, not a fault of ours", flush=True)
+
+    def close(self) -> None:
+        if self._fleet is not None:
+            self._fleet.close()  # type: ignore[no-untyped-call]
+            self._fleet = None
+
     def _supervisor(self, now: float) -> None:
+        self._peer_findings(now)
         lines = self.inbox.drain("Findings") + self.inbox.drain("SupervisorEvents")
         for payload in lines:
             try:
