@@ -13,6 +13,7 @@ import threading
 from typing import Any, TextIO
 
 from mbd.errors import UsageError
+from mbd.fleet.namespace import use_namespace
 from mbd.security import use_security_file
 
 from observers.monitor import DEFAULT_TICK, Change, Monitor
@@ -42,6 +43,8 @@ def register(subparsers: Any) -> None:
         "--duration", metavar="S", type=float, default=None, help="stop after S seconds"
     )
     parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument("--namespace", default=None, metavar="NAME",
+                        help="the robot to observe: its keys are under NAME/ (mbd robot --namespace)")
     parser.add_argument(
         "--process-status", metavar="KEY", default=None,
         help="read process counts from the status published on KEY (a stack on another host:"
@@ -92,6 +95,7 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
         raise UsageError(f"--tick-ms {args.tick_ms:g} must be greater than 0")
     endpoints = args.connect or [DEFAULT_ENDPOINT]
     use_security_file(args.security)
+    use_namespace(args.namespace)
     try:
         make_config(connect=endpoints)
     except UsageError as refused:

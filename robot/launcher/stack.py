@@ -20,6 +20,11 @@ of the stack reads the same security (``$MBD_SECURITY``: the file given, or the
 credentials made on first start) and presents the ``stack`` identity.  With
 ``simulation`` (the default: the simulator is the hardware) the services offer
 their fault-injection queryables; without it they do not.
+
+With ``namespace`` every process of the stack finds it in ``$MBD_NAMESPACE`` and
+every key of the stack is under ``NAME/`` on the wire (:mod:`mbd.fleet.namespace`);
+the hub's access rules are those of that robot, and ``link`` connects the hub to
+other routers (a base station's, other robots'): docs/fleet.md.
 """
 
 from __future__ import annotations
