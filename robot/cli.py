@@ -29,7 +29,7 @@ from typing import Any
 
 from mbd.errors import UsageError
 from mbd.fleet.namespace import NAMESPACE_ENV, use_namespace
-from mbd.security import use_security_file
+from mbd.security import add_security_options, use_security_file
 from robot.faults import FAULT_KINDS, inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
@@ -48,7 +48,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--log-dir", default=None, help="write each process's output to DIR/COMPONENT.log")
     parser.add_argument("--start-timeout", type=float, default=40.0, metavar="S",
                         help="seconds the whole stack may take to come up (default 40)")
-    parser.add_argument("--security", metavar="FILE", default=None, help=SECURITY_HELP)
+    add_security_options(parser)
     parser.add_argument("--no-simulation", dest="simulation", action="store_false",
                         help="run without the fault-injection queryables")
     parser.add_argument("--namespace", default=None, metavar="NAME", help="the robot's name: every key under NAME/")
@@ -76,7 +76,7 @@ def register_inject(subparsers: Any) -> None:
     parser.add_argument("--count", type=int, default=2, help="for spawn: the number of processes to run")
     parser.add_argument("--off", action="store_true", help="switch a hardware fault off again")
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack")
-    parser.add_argument("--security", metavar="FILE", default=None, help=SECURITY_HELP)
+    add_security_options(parser)
     parser.add_argument("--namespace", default=None, metavar="NAME", help="the robot to inject into (its namespace)")
     parser.set_defaults(handler=run_inject)
 
@@ -88,7 +88,7 @@ def run_robot(args: argparse.Namespace) -> int:
         raise UsageError(f"--start-timeout must be positive, not {args.start_timeout}")
     done = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: done.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
     stack = Stack(args.model, endpoint=args.endpoint, log_dir=args.log_dir, simulation=args.simulation,
                   namespace=args.namespace, link=args.link)
     try:
@@ -97,7 +97,7 @@ def run_robot(args: argparse.Namespace) -> int:
         print(
             f"robot stack{' ' + stack.namespace if stack.namespace else ''} up in {time.monotonic() - started:.1f} s"
             f" on {stack.endpoint}{''.join(' linked to ' + e for e in stack.link)} "
-            f"(CAN socketcand port {stack.can_port}): {', '.join(stack.order)}",
+            f"(CAN socketcand port {stack.can_port}, stack {stack.identity.stack_id}): {', '.join(stack.order)}",
             flush=True,
         )
         done.wait(args.duration)
@@ -145,7 +145,7 @@ def run_router(args: argparse.Namespace) -> int:
 
 
 def run_inject(args: argparse.Namespace) -> int:
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
     use_namespace(args.namespace)
     answer = inject(args.kind, args.target, endpoint=args.endpoint, count=args.count, on=not args.off)
     print(" ".join(f"{k}={v}" for k, v in answer.items()), file=sys.stdout)
