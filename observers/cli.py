@@ -14,6 +14,7 @@ import time
 from typing import Any, TextIO
 
 from mbd.errors import StackUnavailableError, UsageError
+from mbd.fleet.namespace import use_namespace
 from mbd.security import add_security_options, resolve_security, use_security_file
 from mbd.security.reach import check_linked
 
@@ -44,6 +45,8 @@ def register(subparsers: Any) -> None:
         "--duration", metavar="S", type=float, default=None, help="stop after S seconds"
     )
     parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument("--namespace", default=None, metavar="NAME",
+                        help="the robot to observe: its keys are under NAME/ (mbd robot --namespace)")
     parser.add_argument(
         "--process-status", metavar="KEY", default=None,
         help="read process counts from the status published on KEY (a stack on another host:"
@@ -93,6 +96,7 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
         raise UsageError(f"--tick-ms {args.tick_ms:g} must be greater than 0")
     endpoints = args.connect or [DEFAULT_ENDPOINT]
     use_security_file(args.security, args.allow_plain_remote)
+    use_namespace(args.namespace)
     try:
         make_config(connect=endpoints)
     except UsageError as refused:

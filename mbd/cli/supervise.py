@@ -90,6 +90,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
                         help="Zenoh prefix of the stack's launcher (default robot/launcher);"
                         " none: no launcher, diagnose and plan but never act (as --dry-run)")
+    parser.add_argument("--namespace", default=None, metavar="NAME",
+                        help="the robot to supervise: its keys are under NAME/ (mbd robot --namespace)")
     parser.add_argument("--http", default=None, metavar="HOST:PORT",
                         help="serve the live view (read-only page) on HOST:PORT; loopback only, e.g. 127.0.0.1:8080")
     for plugin in _listener_plugins():
@@ -181,7 +183,10 @@ def run(args: argparse.Namespace) -> int:
     # read (and removed from the environment) before any child is started: the
     # processes the supervisor launches never speak to systemd for it
     notifier = Notifier.from_environment()
+    from mbd.fleet.namespace import use_namespace
+
     use_security_file(args.security, args.allow_plain_remote)
+    use_namespace(args.namespace)  # the observers' sessions, and the supervisor's, speak in it
     http = None
     if args.http is not None:
         from mbd.extras import require
@@ -258,7 +263,8 @@ def run(args: argparse.Namespace) -> int:
             run_supervisor(model, source, control, events=log,
                            history=history, stable=args.stable, dry_run=args.dry_run or control is None,
                            duration=args.duration, session=session, tick=args.tick, stop=stop,
-                           model_name=str(args.model), stack=identity, notifier=notifier)
+                           model_name=str(args.model), stack=identity, notifier=notifier,
+                           live_view=view.url if view is not None else "")
         finally:
             for running in listeners:
                 running.close()

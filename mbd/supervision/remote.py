@@ -5,7 +5,8 @@ the router itself, so killing the supervisor leaves the stack running (seed
 Chapter 6: a failure of the diagnosis system must not hurt the control system).
 Sessions follow the security in force (:mod:`mbd.security`: plain TCP on
 loopback only, TLS with authentication elsewhere) and present the
-``supervisor`` identity; multicast scouting off.  The launcher is driven with
+``supervisor`` identity (a robot's own ``supervisor-<robot>`` where the security
+file has one), in the robot's namespace (``$MBD_NAMESPACE``); multicast scouting off.  The launcher is driven with
 :class:`~mbd.repair.zenoh_control.ZenohProcessControl` (docs/repair.md); one that
 does not answer is a :class:`~mbd.errors.StackUnavailableError` when first asked,
 a :class:`~mbd.errors.RepairError` during a repair.
