@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from rich.markup import escape
 
@@ -36,6 +37,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.add_argument("--max-diagnoses", type=non_negative_int, default=None, metavar="N",
                         help="list at most N diagnoses (the size and groups still cover all)")
     parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument("--rank", action="store_true",
+                        help="order the diagnoses most probable first, with their posteriors (priors: docs/ambiguity.md)")
+    parser.add_argument("--next", action="store_true", dest="next_observation",
+                        help="rank the unobserved observable atoms by expected entropy (implies --rank)")
     parser.add_argument("--explain", action="store_true",
                         help="say why each component is suspected: its conflicts and what makes each one")
     parser.set_defaults(handler=run)
@@ -49,6 +54,11 @@ def run(args: argparse.Namespace) -> int:
         observations, all_minimal=args.all_minimal, max_card=args.max_card, timeout=args.timeout,
         max_nodes=args.max_nodes, validated=True,
     )
+    upcoming = None
+    if args.rank or args.next_observation:
+        diagnoser.rank(result, observations)
+    if args.next_observation:
+        upcoming = diagnoser.next_observations(result, observations)
     if args.explain:
         from mbd.explain import explain, render_explanation
 
@@ -59,10 +69,30 @@ def run(args: argparse.Namespace) -> int:
             render_text(result, args.all_minimal, args.max_diagnoses)
             console().print("\n".join(render_explanation(explanation)), markup=False)
     elif args.format == "json":
-        print_json(result.to_json(args.max_diagnoses))
+        document = result.to_json(args.max_diagnoses)
+        if upcoming is not None:
+            document["next"] = [{"atom": c.atom, "expected_entropy": round(c.expected_entropy, 6),
+                                 "p_true": round(c.p_true, 6)} for c in upcoming]
+        print_json(document)
     else:
         render_text(result, args.all_minimal, args.max_diagnoses)
+        if upcoming is not None:
+            render_next(upcoming)
     return result.exit_status
+
+
+def render_next(upcoming: list[Any], shown: int = 10) -> None:
+    """The best observations to take next, with their expected entropies."""
+    out = console()
+    if not upcoming:
+        out.print("next: no unobserved observable atom.")
+        return
+    out.print("next observation (expected entropy in bits, lowest first):")
+    for candidate in upcoming[:shown]:
+        out.print(f"  {escape(candidate.atom)}  {candidate.expected_entropy:.4f}  "
+                  f"(true with probability {candidate.p_true:.3f})")
+    if len(upcoming) > shown:
+        out.print(f"  ... {len(upcoming) - shown} more")
 
 
 def _set(names: list[str]) -> str:
@@ -78,8 +108,14 @@ def render_text(result: DiagnosisResult, all_minimal: bool = False, max_diagnose
         n = result.size
         out.print(f"[bold red]{escape(result.model)}: fault diagnosed[/] - {n} {kind} diagnos{'is' if n == 1 else 'es'}:")
         shown = result.expand(max_diagnoses)
-        for diagnosis in shown:
-            out.print(f"  {escape(_set(diagnosis))}")
+        probabilities = result.probabilities
+        for i, diagnosis in enumerate(shown):
+            posterior = f"  p = {probabilities[i]:.4g}" if probabilities is not None else ""
+            out.print(f"  {escape(_set(diagnosis))}{posterior}")
+        if probabilities is not None and result.ranking is not None:
+            ranking = result.ranking
+            out.print(f"  these cover {ranking.coverage:.4g} of the posterior mass"
+                      + ("" if ranking.exact else f" (upper bounds, relative error up to {ranking.error:.2g})"))
         if len(shown) < n:
             out.print(f"  ... {n - len(shown)} more, in {len(result.groups)} groups "
                       "(one name from each choice):")

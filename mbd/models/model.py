@@ -122,11 +122,15 @@ class Rule:
 
 @dataclass(frozen=True)
 class TypeDef:
-    """A user component type: rules over ``self`` that hold while the component is normal."""
+    """A user component type: rules over ``self`` that hold while the component is normal.
+
+    ``prior`` is the fault probability of its components (``prior="P"``), None when not declared.
+    """
 
     name: str
     rules: tuple[tuple[str, Location | None], ...] = ()
     location: Location | None = None
+    prior: float | None = None
 
 
 @dataclass(frozen=True)

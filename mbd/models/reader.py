@@ -25,7 +25,7 @@ from mbd.errors import ModelError, quoted
 from mbd.models.attributes import Attributes
 from mbd.formats.files import plain_name, read_head
 from mbd.formats.input_file import is_regular_file
-from mbd.formats.numbers import whole_number
+from mbd.formats.numbers import decimal_number, whole_number
 from mbd.models.dependencies import check_acyclic
 from mbd.formats.safe_xml import local_name as _local
 from mbd.formats.safe_xml import parse_xml
@@ -51,7 +51,17 @@ __all__ = ["load_model", "read_model_xml", "LIBRARY_DIR", "check_name", "instant
 LIBRARY_DIR = Path(str(files("mbd").joinpath("library")))
 _NAME = re.compile(rf"^(?:{NAME_PATTERN})$")
 _KEPT = {"observer": "observers", "repair": "declarations", "launch": "declarations"}
-_COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", "output", "description"}
+_COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", "output", "description", "prior"}
+
+
+def check_prior(text: str | None, what: str, loc: Location) -> float | None:
+    """The ``prior="P"`` fault probability of a component or type (0 < P < 1), None when absent."""
+    if text is None:
+        return None
+    value = decimal_number(text)
+    if value is None or not 0.0 < value < 1.0:
+        raise ModelError.at(f"prior={quoted(text)} of {what} is not a probability strictly between 0 and 1", loc)
+    return value
 
 
 def check_name(name: str | None, what: str, loc: Location) -> str:
@@ -213,6 +223,7 @@ class _Reader:
             processes = whole_number(text)
             if processes is None:
                 raise ModelError.at(f"processes={quoted(text)} of component {name!r} is not a whole number", loc)
+        check_prior(element.get("prior"), f"component {name!r}", loc)
         ctype = element.get("type")
         outputs: list[Output] = []
         for child, cloc in self._children(element, "output", {"connection"}, f"component {name!r}", loc.source):
@@ -282,8 +293,9 @@ class _Reader:
 
     def typedef(self, element: etree._Element, loc: Location) -> None:
         assert self.model is not None
-        self._attrs(element, {"name", "description"}, loc)
+        self._attrs(element, {"name", "description", "prior"}, loc)
         name = check_name(element.get("name"), "type", loc)
+        prior = check_prior(element.get("prior"), f"type {name!r}", loc)
         if name in VALUE_TYPES or name in GATE_TYPES:
             raise ModelError.at(f"type {name!r} is built in and cannot be redefined", loc)
         if name in self.model.types:
@@ -293,7 +305,7 @@ class _Reader:
             text = child.text or ""
             parse_rule(text, cloc.source, cloc.line)  # syntax errors point at the type
             rules.append((text, cloc))
-        self.model.types[name] = TypeDef(name, tuple(rules), loc)
+        self.model.types[name] = TypeDef(name, tuple(rules), loc, prior)
 
     def rule(self, element: etree._Element, loc: Location) -> None:
         assert self.model is not None

@@ -28,6 +28,7 @@ from mbd.models.observations import Observations, validate_observations
 from mbd.search.engine import Engine, EngineResult
 from mbd.search.groups import Group
 from mbd.search.hs_dag import HsDagEngine
+from mbd.ranking.priors import SOFTWARE_PRIOR, priors_of
 
 __all__ = ["Diagnoser", "DiagnosisResult", "diagnose", "ENGINES", "MAXSAT_MIN_COMPONENTS"]
 
@@ -66,6 +67,16 @@ class DiagnosisResult:
         self._names = names
         self._rank = rank
         self._expanded: list[list[str]] | None = None
+        #: Posteriors aligned with ``diagnoses`` once ranked (:meth:`Diagnoser.rank`), else None.
+        self.probabilities: list[float] | None = None
+        #: The ranking's coverage (the posterior mass the diagnoses cover), once ranked.
+        self.ranking: Any = None
+
+    def set_ranked(self, diagnoses: list[list[str]], probabilities: list[float], ranking: Any) -> None:
+        """Hold the diagnoses most probable first, with their posteriors (:mod:`mbd.ranking`)."""
+        self._expanded = diagnoses
+        self.probabilities = probabilities
+        self.ranking = ranking
 
     @property
     def size(self) -> int:
@@ -109,6 +120,8 @@ class DiagnosisResult:
         """At most ``limit`` diagnoses (all when None), sorted as ``diagnoses`` is."""
         if limit is None or self.size <= limit:
             return self.diagnoses
+        if self.probabilities is not None:
+            return self.diagnoses[:limit]
         return self._sorted(self._group.restricted(limit))
 
     @property
@@ -139,10 +152,17 @@ class DiagnosisResult:
         that many (see :meth:`expand`); ``size`` and ``groups`` always describe
         the whole group.
         """
+        shown = self.expand(max_diagnoses)
+        ranked: dict[str, Any] = {}
+        if self.probabilities is not None:
+            ranked["probabilities"] = [float(f"{p:.6g}") for p in self.probabilities[:len(shown)]]
+            if self.ranking is not None:
+                ranked["coverage"] = self.ranking.to_json()
         return {
             "model": self.model,
             "consistent": self.consistent,
-            "diagnoses": self.expand(max_diagnoses),
+            "diagnoses": shown,
+            **ranked,
             "size": self.size,
             "groups": [{"size": product.size, "choices": choices}
                        for product, choices in zip(self._group.products, self.groups)],
@@ -172,7 +192,12 @@ class Diagnoser:
         if engine not in ENGINES:
             raise UsageError(f"unknown engine {engine!r} (choose from {', '.join(ENGINES)})")
         started = time.perf_counter()
+        self.model: Model | None = None if isinstance(model, Theory) else model
         self.theory = model if isinstance(model, Theory) else compile_model(model)
+        #: Each component's prior fault probability by name (:mod:`mbd.ranking.priors`); a
+        #: supervisor may replace it (priors learnt from the repair history).
+        self.priors: dict[str, float] = priors_of(self.model) if self.model is not None else {
+            name: SOFTWARE_PRIOR for name in self.theory.components}
         self.model_name = self.theory.name
         self.engine_name = self._choose(engine)
         self.engine: Engine = self._build(self.engine_name, prover)
@@ -259,6 +284,21 @@ class Diagnoser:
         )
         stats["seconds"] = round(time.perf_counter() - started, 6)  # the whole call
         return answer
+
+    def rank(self, result: DiagnosisResult, observations: Mapping[str, Any]) -> DiagnosisResult:
+        """Order ``result``'s diagnoses most probable first and give their posteriors
+        (GDE's Bayes rule, :mod:`mbd.ranking.posterior`); ``observations`` validated."""
+        from mbd.ranking.ranked import rank_result
+
+        return rank_result(self, result, observations)
+
+    def next_observations(self, result: DiagnosisResult, observations: Mapping[str, Any],
+                          atoms: Sequence[str] | None = None) -> list[Any]:
+        """The unobserved observable atoms by expected entropy, best first
+        (:mod:`mbd.ranking.entropy`); ranks ``result`` first if it is not ranked."""
+        from mbd.ranking.ranked import next_for_result
+
+        return next_for_result(self, result, observations, atoms)
 
     def _rank(self) -> list[int]:
         """Each component's position in name order (computed once per theory)."""
