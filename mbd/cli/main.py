@@ -33,6 +33,7 @@ _log = logging.getLogger("mbd.cli")
 BUILTIN = (
     "mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan", "mbd.cli.security",
     "mbd.cli.supervise", "mbd.cli.timeline",
+    "mbd.cli.analyze",
 )
 
 
