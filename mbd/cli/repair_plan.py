@@ -25,7 +25,9 @@ from mbd.cli.common import console, print_json
 from mbd.models.observations import load_observations
 from mbd.models.reader import load_model
 from mbd.repair.history import RepairHistory
+from mbd.ranking.learning import learnt_priors
 from mbd.repair.planner import RepairPlan, plan_repair
+from mbd.repair.policy import parse_policy
 from mbd.search.diagnose import Diagnoser, DiagnosisResult
 
 __all__ = ["register", "run", "render_text"]
@@ -51,7 +53,14 @@ def run(args: argparse.Namespace) -> int:
     diagnoser = Diagnoser(model)
     observations = load_observations(args.observations, diagnoser.theory)
     result = diagnoser.diagnose(observations, validated=True)
-    plan = plan_repair(model, result.diagnoses, history)
+    probabilities = None
+    if parse_policy(model).choose == "probability" and not result.consistent:
+        # <choose by="probability"/>: posteriors under the priors the history teaches
+        if history is not None:
+            diagnoser.priors = learnt_priors(diagnoser.priors, history.entries)
+        diagnoser.rank(result, observations)
+        probabilities = result.probabilities
+    plan = plan_repair(model, result.diagnoses, history, probabilities=probabilities)
     if args.format == "json":
         print_json(plan.to_json())
     else:

@@ -33,6 +33,12 @@ docs/contracts.md section 4 made explicit:
    is a *finding*, reported and not repaired; when such a diagnosis has a
    repairable part too, that part is still a candidate.
 
+6. With ``<choose by="probability"/>`` in the model's ``<repair>`` and the diagnoses'
+   posteriors given (:mod:`mbd.ranking`), step 3 picks, among the untried
+   candidates, the one most likely to repair the fault: the one whose diagnoses
+   (those whose restart set it contains) carry the most posterior mass; ties keep
+   the seed's order.  Without posteriors, or by default, the seed's choice stands.
+
 The graph, the start order and the cycle check are
 :mod:`mbd.models.dependencies`; a dependency cycle makes every order impossible
 and is a :class:`~mbd.errors.ModelError` that names the cycle.
@@ -184,6 +190,7 @@ def plan_repair(
     *,
     managed: Iterable[str] | None = None,
     policy: RepairPolicy | None = None,
+    probabilities: Sequence[float] | None = None,
 ) -> RepairPlan:
     """Plan the repair of ``diagnoses`` (the seed's ``repair``, Section 6.4; docs/contracts.md section 4).
 
@@ -192,7 +199,9 @@ def plan_repair(
     ``history``, restart sets it shows as tried are passed over.  ``managed``
     are the components the process control runs (default
     :func:`default_managed`); ``policy`` the model's (default: parsed from it),
-    whose ``<action>`` elements repair hardware components.
+    whose ``<action>`` elements repair hardware components.  ``probabilities``
+    are the diagnoses' posteriors (aligned with ``diagnoses``), used when the policy
+    chooses by probability (step 6 of the module docstring).
     Raises :class:`ModelError` on a dependency cycle and
     :class:`UsageError` when a diagnosis names an unknown component.
     """
@@ -216,8 +225,14 @@ def plan_repair(
     tried = history.tried_sets() if history is not None else frozenset()
     untried = [c for c in candidates if frozenset(c) not in tried]
     all_tried = bool(candidates) and not untried
-    if untried:
-        chosen: RestartSet = untried[0]
+    if untried and probabilities is not None and policy.choose == "probability":
+        if len(probabilities) != len(diagnoses):
+            raise UsageError("probabilities must be aligned with the diagnoses")
+        mass = [sum(p for part, p in zip(parts, probabilities) if part and set(part) <= set(c)) for c in untried]
+        best = max(range(len(untried)), key=lambda i: (mass[i], -i))
+        chosen: RestartSet = untried[best]
+    elif untried:
+        chosen = untried[0]
     else:
         chosen = tuple(sorted({name for c in candidates for name in c}))
     order = start_order(model, [n for n in chosen if n in runs], graph)

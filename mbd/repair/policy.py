@@ -15,6 +15,7 @@ escalates); systemd has ``StartLimitBurst``/``StartLimitIntervalSec`` and
       <safe-action kind="stop" components="BE MO"/>        <!-- when a budget is spent -->
       <action type="encoder" name="reset-encoders" kind="query" key="robot/motion/reset_encoders"/>
       <action type="motor" name="safe-stop" kind="safe-stop"/>
+      <choose by="probability"/>                           <!-- or by="seed", the default -->
     </repair>
 
 A stack budget counts repairs (one per plan carried out); a component budget
@@ -32,6 +33,11 @@ of a ``type`` (or one ``component``), ``kind="query"`` sends a Zenoh query to
 ``key`` with the JSON ``payload`` and succeeds when the answer is
 ``{"ok": true}``; ``kind="safe-stop"`` takes the safe actions (a dead motor
 brings the robot to a safe stop).
+
+``<choose by="probability"/>`` makes the planner prefer the restart set most likely to
+repair the fault, from the diagnoses' posteriors (:mod:`mbd.ranking`; see
+:func:`mbd.repair.planner.plan_repair`); ``by="seed"`` (the default) keeps the seed's
+choice, the largest untried restart set.
 
 A model without ``<repair>`` gets :data:`DEFAULT_POLICY`: every component has
 the budget :data:`DEFAULT_BUDGET` (3 restarts within 300 s), and a spent budget
@@ -60,9 +66,12 @@ __all__ = [
     "RepairPolicy",
     "parse_policy",
     "SAFE_ACTION_KINDS",
+    "CHOOSE_BY",
 ]
 
 SAFE_ACTION_KINDS = frozenset({"stop", "stop-restart-set"})
+#: How the planner chooses among restart sets: the seed's order, or by probability.
+CHOOSE_BY = ("seed", "probability")
 #: What an ``<action>`` does: ask a Zenoh queryable, or take the safe actions.
 ACTION_KINDS = frozenset({"query", "safe-stop"})
 #: Wait for an action's answer when ``timeout-s`` is not given.
@@ -145,6 +154,8 @@ class RepairPolicy:
     location: Location | None = None
     actions: tuple[ActionSpec, ...] = ()
     default_budget: Budget | None = None
+    #: ``<choose by="...">``: ``seed`` (the largest untried restart set) or ``probability``.
+    choose: str = "seed"
 
     def budget(self, component: str) -> Budget | None:
         """The component's restart budget: its own, else the default (None: no budget)."""
@@ -233,6 +244,7 @@ def parse_policy(model: Model) -> RepairPolicy:
     readies: dict[str | None, float] = {}
     actions: list[SafeAction] = []
     hardware: list[ActionSpec] = []
+    choose: str | None = None
     for child in root.children:
         if child.location is None:
             child = Declaration(child.tag, child.attributes, child.children, child.text, root.location)
@@ -287,16 +299,26 @@ def parse_policy(model: Model) -> RepairPolicy:
             actions.append(SafeAction(kind, names, child.location))
         elif child.tag == "action":
             hardware.append(_action(child, model, hardware))
+        elif child.tag == "choose":
+            _check_attributes(child, {"by"}, model)
+            if choose is not None:
+                raise _error("a second <choose>; the choice may be given once", child.location, model)
+            choose = _attributes(child, model).required("by")
+            if choose not in CHOOSE_BY:
+                raise _error(f"<choose> by must be one of {', '.join(CHOOSE_BY)}, not {choose[:80]!r}",
+                             child.location, model)
         else:
             raise _error(
-                f"<repair> may hold <budget>, <stop>, <start>, <safe-action> and <action>, not <{child.tag}>",
+                f"<repair> may hold <budget>, <stop>, <start>, <safe-action>, <action> and <choose>,"
+                f" not <{child.tag}>",
                 child.location,
                 model,
             )
     for spec in hardware:
         if spec.kind == "safe-stop" and not actions:
             raise _error('<action kind="safe-stop"> needs a <safe-action> in <repair>', spec.location, model)
-    return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location, tuple(hardware))
+    return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location, tuple(hardware),
+                        choose=choose or "seed")
 
 
 def _action(decl: Declaration, model: Model, known: list[ActionSpec]) -> ActionSpec:

@@ -130,13 +130,16 @@ class Detection(Event):
 @dataclass(frozen=True)
 class Diagnosis(Event):
     """The minimal diagnoses of a stable inconsistent picture, with the conflicts
-    behind them, the observations they rest on, and the engine's time."""
+    behind them, the observations they rest on, and the engine's time.  When the model's
+    repair policy chooses by probability, the diagnoses come most probable first with
+    their posteriors in ``probabilities`` (docs/ambiguity.md); else it is empty."""
 
     KIND: ClassVar[EventKind] = EventKind.DIAGNOSIS
     diagnoses: Sequence[Sequence[str]] = ()
     conflicts: Sequence[Sequence[str]] = ()
     observations: Mapping[str, bool] = field(default_factory=dict)
     seconds: float = 0.0
+    probabilities: Sequence[float] = ()
 
     def components(self) -> frozenset[str]:
         return frozenset(c for d in self.diagnoses for c in d)

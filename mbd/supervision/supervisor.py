@@ -63,6 +63,17 @@ class Phase(enum.Enum):
 Planner = Callable[..., RepairPlan]
 
 
+def _choose_by(model: Model) -> str:
+    """The repair policy's ``<choose by>`` (``seed`` when the model has no valid one)."""
+    from mbd.errors import MbdError
+    from mbd.repair.policy import parse_policy
+
+    try:
+        return parse_policy(model).choose
+    except MbdError:  # a bad policy is reported by the executor and by mbd validate
+        return "seed"
+
+
 class Supervisor:
     """Diagnosis and repair over a stream of observation pictures (pure state machine).
 
@@ -90,6 +101,8 @@ class Supervisor:
         self.model = model
         self.diagnoser = diagnoser or Diagnoser(model)
         self.history = history
+        self._choose_by = _choose_by(model)
+        self._base_priors: dict[str, float] | None = None
         self.managed = managed
         self.window = StableWindow(stable, settle_times)
         self.settle_for = settle_for if settle_for is not None else (SEED_SETTLE if stable is not None else None)
@@ -250,10 +263,12 @@ class Supervisor:
             reason = "consistent" if result.consistent else ("limit" if not result.complete else "contradiction")
             self.emit(NoDiagnosis(at, reason=reason, observations=observations))
             return None
+        probabilities = self._rank(result, picture)
         diagnoses = [list(d) for d in result.diagnoses]
         self.emit(Diagnosis(at, diagnoses=diagnoses, conflicts=[list(c) for c in result.conflicts],
-                            observations=observations, seconds=float(result.stats.get("seconds", 0.0))))
-        plan = self._plan(diagnoses)
+                            observations=observations, seconds=float(result.stats.get("seconds", 0.0)),
+                            probabilities=probabilities or ()))
+        plan = self._plan(diagnoses, probabilities)
         actions = [{"component": a.component, "action": a.action} for a in plan.actions]
         if plan.empty:  # the planner found nothing to restart or act on: a finding
             self._acted = True
@@ -272,8 +287,25 @@ class Supervisor:
         self.plan = plan
         return plan
 
-    def _plan(self, diagnoses: Sequence[Sequence[str]]) -> RepairPlan:
+    def _rank(self, result: Any, picture: Mapping[str, bool]) -> list[float] | None:
+        """With ``<choose by="probability"/>``: rank ``result`` under the priors learnt from
+        the repair history (:mod:`mbd.ranking.learning`) and return the posteriors."""
+        if self._choose_by != "probability":
+            return None
+        from mbd.ranking.learning import learnt_priors
+
+        if self._base_priors is None:
+            self._base_priors = dict(self.diagnoser.priors)
+        entries = self.history.entries if self.history is not None and hasattr(self.history, "entries") else ()
+        self.diagnoser.priors = learnt_priors(self._base_priors, entries)
+        self.diagnoser.rank(result, picture)
+        probabilities: list[float] | None = result.probabilities
+        return [round(p, 6) for p in probabilities] if probabilities is not None else None
+
+    def _plan(self, diagnoses: Sequence[Sequence[str]], probabilities: Sequence[float] | None = None) -> RepairPlan:
         managed = self.managed() if callable(self.managed) else self.managed
+        if probabilities is not None:
+            return self.planner(self.model, diagnoses, self.history, managed=managed, probabilities=probabilities)
         return self.planner(self.model, diagnoses, self.history, managed=managed)
 
     def repair_done(self, now: float, report: Any = None, error: BaseException | None = None) -> None:
