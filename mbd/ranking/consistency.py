@@ -83,15 +83,19 @@ class Checker:
         assumptions = self._base + self._ab(faulty)
         if not solver.solve(assumptions=assumptions):
             return [0] * len(atoms)
-        model = solver.get_model() or []
         index = self.theory.index
-        out: list[int] = []
-        for name in atoms:
-            atom = index[name]
-            value = atom <= len(model) and model[atom - 1] > 0
-            seen = TRUE if value else FALSE
+        columns = [index[name] for name in atoms]
+        seen = [0] * len(atoms)
+
+        def take(model: list[int]) -> None:
+            for j, atom in enumerate(columns):
+                seen[j] |= TRUE if atom <= len(model) and model[atom - 1] > 0 else FALSE
+
+        take(solver.get_model() or [])
+        for j, atom in enumerate(columns):
+            if seen[j] == BOTH:
+                continue  # an earlier model already showed both values
             self.checks += 1
-            if solver.solve(assumptions=assumptions + [-atom if value else atom]):
-                seen = BOTH
-            out.append(seen)
-        return out
+            if solver.solve(assumptions=assumptions + [-atom if seen[j] == TRUE else atom]):
+                take(solver.get_model() or [])
+        return seen

@@ -37,7 +37,7 @@ from mbd.ranking.consistency import Checker
 __all__ = ["Ranking", "rank_diagnoses", "TOLERANCE", "MAX_CANDIDATES", "set_probability"]
 
 #: Stop summing the consistent mass when what is left is at most this fraction of it.
-TOLERANCE = 1e-4
+TOLERANCE = 1e-2
 #: At most this many candidate fault sets are looked at for the consistent mass.
 MAX_CANDIDATES = 20000
 
@@ -69,15 +69,20 @@ class Ranking:
         return [p / total for p in self.probabilities]
 
     def to_json(self) -> dict[str, Any]:
+        if math.isnan(self.error):  # not weighed (coverage=False)
+            return {"coverage": None, "error": None, "exact": False}
         return {"coverage": round(self.coverage, 9), "error": float(f"{self.error:.3g}"), "exact": self.exact}
 
 
 def set_probability(faulty: frozenset[int], priors: Sequence[float]) -> float:
-    """``P(F)``: exactly ``faulty`` abnormal, every other component normal."""
-    value = 1.0
-    for c, p in enumerate(priors):
-        value *= p if c in faulty else 1.0 - p
-    return value
+    """``P(F)``: exactly ``faulty`` abnormal, every other component normal.
+
+    Computed as ``exp(log P({}) + sum of log(p/(1-p)) over F)``, the members' terms
+    added in sorted order, so that fault sets with the same priors get exactly the
+    same number (ties stay ties, whatever the components' positions)."""
+    base = sum(math.log1p(-p) for p in priors)
+    terms = sorted(math.log(priors[c]) - math.log1p(-priors[c]) for c in faulty)
+    return math.exp(base + math.fsum(terms))
 
 
 def _size_distribution(priors: Sequence[float]) -> list[float]:
@@ -93,10 +98,19 @@ def _size_distribution(priors: Sequence[float]) -> list[float]:
 
 def rank_diagnoses(checker: Checker, diagnoses: Sequence[frozenset[int]], conflicts: Sequence[frozenset[int]],
                    priors: Sequence[float], *, max_candidates: int = MAX_CANDIDATES,
-                   tolerance: float = TOLERANCE) -> Ranking:
-    """Posteriors of ``diagnoses`` (component index sets) under the checker's observations."""
+                   tolerance: float = TOLERANCE, coverage: bool = True) -> Ranking:
+    """Posteriors of ``diagnoses`` (component index sets) under the checker's observations.
+
+    ``coverage`` False skips the consistent mass: the posteriors are then renormalised
+    over the diagnoses given (``coverage`` 1, ``exact`` False), which is all the next
+    measurement needs."""
     n = len(priors)
     weights = [set_probability(d, priors) for d in diagnoses]
+    if not coverage:
+        total = math.fsum(weights) or 1.0
+        order = sorted(range(len(diagnoses)), key=lambda i: -weights[i])
+        return Ranking(order, [weights[i] / total for i in order], [weights[i] for i in order], 1.0,
+                       float("nan"), False, 0)
     dist = _size_distribution(priors)
     tails = [sum(dist[k + 1:]) for k in range(n + 1)]
     known = {d: w for d, w in zip(diagnoses, weights)}

@@ -37,8 +37,11 @@ def _sets(diagnoser: "Diagnoser", lists: Sequence[Sequence[str]]) -> list[frozen
 
 
 def rank_result(diagnoser: "Diagnoser", result: "DiagnosisResult",
-                observations: Mapping[str, Any]) -> "DiagnosisResult":
-    """Rank ``result`` in place (and return it); a result without diagnoses is left as it is."""
+                observations: Mapping[str, Any], coverage: bool = True) -> "DiagnosisResult":
+    """Rank ``result`` in place (and return it); a result without diagnoses is left as it is.
+
+    ``coverage`` False: posteriors renormalised over the reported diagnoses, without
+    weighing the other consistent fault sets (:func:`rank_diagnoses`)."""
     if result.probabilities is not None or result.size == 0 or result.size > MAX_RANKED:
         return result
     diagnoses = result.diagnoses
@@ -46,15 +49,18 @@ def rank_result(diagnoser: "Diagnoser", result: "DiagnosisResult",
     priors = [diagnoser.priors.get(name, 0.01) for name in theory.components]
     checker = _checker(diagnoser, observations)
     conflicts = _sets(diagnoser, result.conflicts)
-    ranking = rank_diagnoses(checker, _sets(diagnoser, diagnoses), conflicts, priors)
+    ranking = rank_diagnoses(checker, _sets(diagnoser, diagnoses), conflicts, priors, coverage=coverage)
     result.set_ranked([diagnoses[i] for i in ranking.order], ranking.probabilities, ranking)
     return result
 
 
 def next_for_result(diagnoser: "Diagnoser", result: "DiagnosisResult", observations: Mapping[str, Any],
                     atoms: Sequence[str] | None = None) -> list[Candidate]:
-    """The unobserved atoms (of ``atoms``, else the model's observable ones) by expected entropy."""
-    rank_result(diagnoser, result, observations)
+    """The unobserved atoms (of ``atoms``, else the model's observable ones) by expected entropy.
+
+    An unranked ``result`` is ranked first, without its coverage (the entropy needs
+    only the posteriors renormalised over the reported diagnoses)."""
+    rank_result(diagnoser, result, observations, coverage=False)
     if result.probabilities is None or result.ranking is None:
         return []
     if atoms is None:

@@ -285,12 +285,14 @@ class Diagnoser:
         stats["seconds"] = round(time.perf_counter() - started, 6)  # the whole call
         return answer
 
-    def rank(self, result: DiagnosisResult, observations: Mapping[str, Any]) -> DiagnosisResult:
+    def rank(self, result: DiagnosisResult, observations: Mapping[str, Any],
+             coverage: bool = True) -> DiagnosisResult:
         """Order ``result``'s diagnoses most probable first and give their posteriors
-        (GDE's Bayes rule, :mod:`mbd.ranking.posterior`); ``observations`` validated."""
+        (GDE's Bayes rule, :mod:`mbd.ranking.posterior`); ``observations`` validated.
+        ``coverage`` False renormalises over the reported diagnoses only (faster)."""
         from mbd.ranking.ranked import rank_result
 
-        return rank_result(self, result, observations)
+        return rank_result(self, result, observations, coverage)
 
     def next_observations(self, result: DiagnosisResult, observations: Mapping[str, Any],
                           atoms: Sequence[str] | None = None) -> list[Any]:

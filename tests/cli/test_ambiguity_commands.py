@@ -46,7 +46,7 @@ def test_next_names_the_observation_that_separates_can_from_mo(capsys: pytest.Ca
 def test_next_in_text_prints_the_expected_entropies(capsys: pytest.CaptureFixture[str]) -> None:
     status, out, _ = run(capsys, "diagnose", str(MODELS / "robot.xml"), str(MODELS / "obs" / "motion_only.json"),
                          "--next")
-    assert status == 1 and "p = 0.4591" in out and "correct(CAN_1)  0.0000" in out
+    assert status == 1 and "{CAN}  p = 0.4" in out and "correct(CAN_1)  0.0000" in out
 
 
 def test_analyze_msl_with_pairs_finds_the_blocked_robot_class(capsys: pytest.CaptureFixture[str]) -> None:

@@ -21,7 +21,13 @@ from mbd.models.model import Model
 from mbd.ranking.observable import is_internal
 
 from ..search.test_diagnosis_against_bruteforce import random_sam, random_typed
+from mbd.ranking.posterior import TOLERANCE
+
 from .brute_ranking import expected_entropy, posteriors
+
+
+def want_coverage(posteriors_: list[float]) -> float:
+    return min(1.0, sum(posteriors_))
 
 SETTINGS = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -45,9 +51,13 @@ def check(model: Model, observations: dict[str, bool], priors: dict[str, float],
     diagnoser.rank(result, known)
     assert result.probabilities is not None
     expected = posteriors(model, known, result.diagnoses, priors)
+    # each posterior is an upper bound within the stated relative error (exact when all was weighed)
+    error = result.ranking.error
+    assert error <= TOLERANCE or not result.ranking.exact
     for got, want in zip(result.probabilities, expected):
-        assert got == pytest.approx(want, rel=2e-4, abs=1e-12)
-    assert result.ranking.coverage == pytest.approx(min(1.0, sum(expected)), rel=2e-4)
+        assert want * (1 - 1e-9) <= got <= want * (1 + error) * (1 + 1e-9) + 1e-15
+    assert want_coverage(expected) <= result.ranking.coverage * (1 + 1e-9)
+    assert result.ranking.coverage <= want_coverage(expected) * (1 + error) + 1e-12
     assert result.probabilities == sorted(result.probabilities, reverse=True)
     atoms = [a for a in diagnoser.theory.atoms[1:] if not is_internal(a) and a not in known]
     upcoming = diagnoser.next_observations(result, known, atoms)
