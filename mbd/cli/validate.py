@@ -40,6 +40,9 @@ def run(args: argparse.Namespace) -> int:
     model = load_model(args.model)
     theory = compile_model(model)
     parse_policy(model)  # the <repair> policy and the <launch> descriptions
+    from mbd.supervision.active_tests import parse_tests
+
+    parse_tests(model, theory.index)  # the <test> declarations
     for entry in entry_points(group=VALIDATORS):
         try:
             validator = entry.load()

@@ -50,7 +50,7 @@ __all__ = ["load_model", "read_model_xml", "LIBRARY_DIR", "check_name", "instant
 #: The type libraries that ship with the package (``<include library="NAME"/>``).
 LIBRARY_DIR = Path(str(files("mbd").joinpath("library")))
 _NAME = re.compile(rf"^(?:{NAME_PATTERN})$")
-_KEPT = {"observer": "observers", "repair": "declarations", "launch": "declarations"}
+_KEPT = {"observer": "observers", "repair": "declarations", "launch": "declarations", "test": "declarations"}
 _COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", "output", "description", "prior"}
 
 

@@ -46,6 +46,8 @@ __all__ = [
     "Finding",
     "Escalation",
     "Recovered",
+    "TestStarted",
+    "TestDone",
     "EVENT_TYPES",
     "event_to_json",
     "event_from_json",
@@ -70,6 +72,8 @@ class EventKind(str, enum.Enum):
     FINDING = "finding"
     ESCALATION = "escalation"
     RECOVERED = "recovered"
+    TEST_STARTED = "test-started"
+    TEST = "test"
 
 
 @dataclass(frozen=True)
@@ -252,10 +256,47 @@ class Recovered(Event):
     KIND: ClassVar[EventKind] = EventKind.RECOVERED
 
 
+@dataclass(frozen=True)
+class TestStarted(Event):
+    """An active test starts (:mod:`mbd.supervision.active_tests`): it would split the
+    ambiguous ``diagnoses`` (posteriors ``probabilities``) from ``entropy`` bits to an
+    expected ``expected_entropy``."""
+
+    __test__ = False  # not a pytest test class
+    KIND: ClassVar[EventKind] = EventKind.TEST_STARTED
+    test: str = ""
+    reveals: Sequence[str] = ()
+    diagnoses: Sequence[Sequence[str]] = ()
+    probabilities: Sequence[float] = ()
+    entropy: float = 0.0
+    expected_entropy: float = 0.0
+
+    def components(self) -> frozenset[str]:
+        return frozenset(c for d in self.diagnoses for c in d)
+
+
+@dataclass(frozen=True)
+class TestDone(Event):
+    """An active test ended: ``outcome`` ``ok`` (``revealed`` holds what it read), ``failed``
+    or ``timeout``; ``seconds`` it took; ``diagnoses`` after it (empty unless ``ok``)."""
+
+    __test__ = False
+    KIND: ClassVar[EventKind] = EventKind.TEST
+    test: str = ""
+    outcome: str = ""
+    revealed: Mapping[str, bool] = field(default_factory=dict)
+    seconds: float = 0.0
+    diagnoses: Sequence[Sequence[str]] = ()
+    detail: str = ""
+
+    def components(self) -> frozenset[str]:
+        return frozenset(c for d in self.diagnoses for c in d)
+
+
 EVENT_TYPES: dict[EventKind, type[Event]] = {
     cls.KIND: cls
     for cls in (Started, Stopped, Observation, Detection, Diagnosis, NoDiagnosis, Plan,
-                RepairStarted, Repair, Action, Finding, Escalation, Recovered)
+                RepairStarted, Repair, Action, Finding, Escalation, Recovered, TestStarted, TestDone)
 }
 
 

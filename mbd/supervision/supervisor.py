@@ -97,9 +97,19 @@ class Supervisor:
         dry_run: bool = False,
         planner: Planner = plan_repair,
         epoch: float = 0.0,
+        tester: Callable[[Any], Mapping[str, bool] | None] | None = None,
+        robot_phase: Callable[[], str] | None = None,
     ) -> None:
         self.model = model
         self.diagnoser = diagnoser or Diagnoser(model)
+        #: Runs a declared active test (:mod:`mbd.supervision.active_tests`) and returns
+        #: what it revealed, None when it failed; raises TimeoutError past its max-s.
+        self.tester = tester
+        self.robot_phase = robot_phase or (lambda: "idle")
+        from mbd.supervision.active_tests import parse_tests
+
+        self._tests = parse_tests(model, self.diagnoser.theory.index) if tester is not None else ()
+        self._test_runs: dict[str, int] = {}
         self.history = history
         self._choose_by = _choose_by(model)
         self._base_priors: dict[str, float] | None = None
@@ -220,6 +230,7 @@ class Supervisor:
             self._failing = frozenset()
             self._inconsistent_since = None
             self._episode_diagnosed = False
+            self._test_runs = {}
             if self._acted and snapshot:
                 self._acted = False
                 self.emit(Recovered(self._at(now)))
@@ -257,6 +268,8 @@ class Supervisor:
 
     def _diagnose(self, picture: dict[str, bool], now: float) -> RepairPlan | None:
         result = self.diagnoser.diagnose(picture, validated=True)
+        if self._tests and result.size > 1 and not result.consistent:
+            picture, result = self._maybe_test(picture, result, now)
         at = self._at(now)
         observations = dict(sorted(picture.items()))
         if result.consistent or not result.diagnoses:
@@ -286,6 +299,56 @@ class Supervisor:
         self.phase = Phase.REPAIRING
         self.plan = plan
         return plan
+
+    def _maybe_test(self, picture: dict[str, bool], result: Any, now: float) -> tuple[dict[str, bool], Any]:
+        """Run the declared test that would split the ambiguous ``result`` most, if one is
+        allowed in the robot's phase and has runs left in this episode; diagnose again."""
+        import time
+
+        from mbd.ranking.ranked import _checker, _sets
+        from mbd.supervision.active_tests import choose_test, test_observations
+        from mbd.supervision.events import TestDone, TestStarted
+
+        self.diagnoser.rank(result, picture, coverage=False)
+        probabilities = result.ranking.normalized()
+        checker = _checker(self.diagnoser, picture)
+        diagnoses = _sets(self.diagnoser, result.diagnoses)
+        chosen = choose_test(checker, diagnoses, probabilities, picture, self._tests, self.robot_phase(),
+                             self._test_runs)
+        if chosen is None or self.tester is None:
+            return picture, result
+        spec, expected = chosen
+        from mbd.ranking.entropy import entropy
+
+        self._test_runs[spec.name] = self._test_runs.get(spec.name, 0) + 1
+        self.emit(TestStarted(self._at(now), test=spec.name, reveals=list(spec.reveals),
+                              diagnoses=[list(d) for d in result.diagnoses],
+                              probabilities=[round(p, 6) for p in probabilities],
+                              entropy=round(entropy(probabilities), 6), expected_entropy=round(expected, 6)))
+        started = time.perf_counter()
+        revealed: Mapping[str, bool] | None = None
+        outcome, detail = "ok", ""
+        try:
+            revealed = self.tester(spec)
+            if revealed is None:
+                outcome = "failed"
+        except TimeoutError as problem:
+            outcome, detail = "timeout", str(problem)
+        except Exception as problem:  # a broken test must not stop the repair
+            outcome, detail = "failed", f"{type(problem).__name__}: {problem}"
+        seconds = time.perf_counter() - started
+        if outcome != "ok" or revealed is None:
+            self.emit(TestDone(self._at(now), test=spec.name, outcome=outcome, seconds=round(seconds, 6),
+                               detail=detail))
+            return picture, result
+        known = {k: bool(v) for k, v in revealed.items() if k in spec.reveals and isinstance(v, bool)}
+        after = test_observations(picture, spec, known)
+        new_result = self.diagnoser.diagnose(after, validated=True)
+        self.emit(TestDone(self._at(now), test=spec.name, outcome="ok", revealed=known, seconds=round(seconds, 6),
+                           diagnoses=[list(d) for d in new_result.diagnoses]))
+        if new_result.consistent or not new_result.diagnoses:
+            return picture, result  # the test explains nothing: keep the diagnosis it was to split
+        return after, new_result
 
     def _rank(self, result: Any, picture: Mapping[str, bool]) -> list[float] | None:
         """With ``<choose by="probability"/>``: rank ``result`` under the priors learnt from
