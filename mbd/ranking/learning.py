@@ -28,9 +28,16 @@ _CURING = frozenset({"repaired", "completed"})
 
 
 class _Entry(Protocol):
-    kind: str
-    outcome: str
-    restart_set: tuple[str, ...]
+    """What is read of a history entry (:class:`mbd.repair.history.HistoryEntry`)."""
+
+    @property
+    def kind(self) -> str: ...
+
+    @property
+    def outcome(self) -> str: ...
+
+    @property
+    def restart_set(self) -> tuple[str, ...]: ...
 
 
 def cure_credits(entries: Iterable[_Entry]) -> dict[str, float]:
