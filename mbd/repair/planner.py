@@ -34,10 +34,12 @@ docs/contracts.md section 4 made explicit:
    repairable part too, that part is still a candidate.
 
 6. With ``<choose by="probability"/>`` in the model's ``<repair>`` and the diagnoses'
-   posteriors given (:mod:`mbd.ranking`), step 3 picks, among the untried
-   candidates, the one most likely to repair the fault: the one whose diagnoses
-   (those whose restart set it contains) carry the most posterior mass; ties keep
-   the seed's order.  Without posteriors, or by default, the seed's choice stands.
+   posteriors given (:mod:`mbd.ranking`), the candidates are the restart sets of the
+   diagnoses themselves (no set is dropped for being inside another), in the order of
+   their diagnoses' posteriors, most probable first (ties: largest first, then names);
+   step 3 then picks the most probable diagnosis' untried restart set instead of the
+   largest one, and the union once every one was tried.  Without posteriors, or by
+   default, the seed's choice stands.
 
 The graph, the start order and the cycle check are
 :mod:`mbd.models.dependencies`; a dependency cycle makes every order impossible
@@ -225,14 +227,23 @@ def plan_repair(
     tried = history.tried_sets() if history is not None else frozenset()
     untried = [c for c in candidates if frozenset(c) not in tried]
     all_tried = bool(candidates) and not untried
-    if untried and probabilities is not None and policy.choose == "probability":
+    by_probability = probabilities is not None and policy.choose == "probability" and any(parts)
+    if by_probability:
+        assert probabilities is not None
         if len(probabilities) != len(diagnoses):
             raise UsageError("probabilities must be aligned with the diagnoses")
-        mass = [sum(p for part, p in zip(parts, probabilities) if part and set(part) <= set(c)) for c in untried]
-        best = max(range(len(untried)), key=lambda i: (mass[i], -i))
-        chosen: RestartSet = untried[best]
-    elif untried:
-        chosen = untried[0]
+        # the restart set of each diagnosis, most probable diagnosis first (ties: the seed's order)
+        ranked = sorted(range(len(parts)), key=lambda i: (-probabilities[i], _size_then_names(tuple(parts[i]))))
+        seen: list[RestartSet] = []
+        for i in ranked:
+            own = tuple(sorted(parts[i]))
+            if own and own not in seen:
+                seen.append(own)
+        candidates = tuple(seen)
+        untried = [c for c in candidates if frozenset(c) not in tried]
+        all_tried = bool(candidates) and not untried
+    if untried:
+        chosen: RestartSet = untried[0]
     else:
         chosen = tuple(sorted({name for c in candidates for name in c}))
     order = start_order(model, [n for n in chosen if n in runs], graph)
