@@ -43,7 +43,7 @@ from mbd.ranking.consistency import Checker
 from mbd.ranking.entropy import entropy
 
 __all__ = ["TestSpec", "parse_tests", "test_observations", "expected_entropy_of_test", "choose_test",
-           "MAX_REVEALED"]
+           "MAX_REVEALED", "ZenohTester"]
 
 #: A test may reveal and set at most this many atoms (its outcomes are enumerated).
 MAX_REVEALED = 8
@@ -162,3 +162,30 @@ def choose_test(checker: Checker, diagnoses: Sequence[frozenset[int]], probabili
         if value < now - 1e-9 and (best is None or value < best[1] - 1e-12):
             best = (spec, value)
     return best
+
+
+class ZenohTester:
+    """Runs a ``kind="query"`` test over a Zenoh session: one query to its ``key`` with its
+    ``payload``, answered ``{"ok": true, "observations": {"obs_move(v)": true, ...}}`` within
+    ``max-s`` seconds.  The supervisor waits for the answer (a test takes seconds at most);
+    no answer in time raises TimeoutError, any other answer is a failed test (None)."""
+
+    __test__ = False
+
+    def __init__(self, session: Any) -> None:
+        self.session = session
+
+    def __call__(self, spec: TestSpec) -> dict[str, bool] | None:
+        from mbd.errors import RepairError, StackUnavailableError
+        from mbd.repair.zenoh_control import ask
+
+        try:
+            answer = ask(self.session, spec.key, json.loads(spec.payload), spec.max_s)
+        except StackUnavailableError as problem:
+            raise TimeoutError(str(problem)) from None
+        except RepairError:
+            return None
+        found = answer.get("observations")
+        if answer.get("ok") is not True or not isinstance(found, dict):
+            return None
+        return {str(k): v for k, v in found.items() if isinstance(v, bool)}

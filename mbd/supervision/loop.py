@@ -273,8 +273,13 @@ def run_supervisor(
 
         executor = RepairExecutor(control, parse_policy(model), history, clock=clock, on_event=to_log)
         managed = executor.managed
+    tester = None
+    if session is not None and model.declarations_named("test"):  # active tests over the same session
+        from mbd.supervision.active_tests import ZenohTester
+
+        tester = ZenohTester(session)
     supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
-                            settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch)
+                            settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch, tester=tester)
     loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
                           tick=tick, clock=clock)
     log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),

@@ -160,3 +160,37 @@ def test_a_test_revealing_one_atom_is_worth_what_next_says(seed: int) -> None:
         spec = TestSpec(candidate.atom, "query", "a/b", (candidate.atom,), 1.0, ("always",))
         value = expected_entropy_of_test(checker, sets, probabilities, known, spec)
         assert value == pytest.approx(candidate.expected_entropy, abs=1e-9)
+
+
+def test_a_query_test_over_real_zenoh_on_loopback() -> None:
+    """The Zenoh tester asks the test's key and reads the observations of the answer."""
+    import json as _json
+    import time
+
+    from mbd.supervision.active_tests import ZenohTester
+    from observers.session import free_endpoint, open_session
+
+    endpoint = free_endpoint()
+    robot = open_session(listen=[endpoint])
+    asked: list[dict[str, object]] = []
+
+    def answer(query: Any) -> None:
+        asked.append(_json.loads(query.payload.to_string()))
+        query.reply(query.key_expr, _json.dumps({"ok": True, "observations": {"obs_obstacle(l)": True, "x": 3}}))
+
+    queryable = robot.declare_queryable("robot/laser/sweep", answer)
+    supervisor_side = open_session(connect=[endpoint])
+    try:
+        time.sleep(0.3)
+        tester = ZenohTester(supervisor_side)
+        spec = TestSpec("look", "query", "robot/laser/sweep", ("obs_obstacle(l)",), 2.0, ("always",),
+                        payload='{"sweep": 1}')
+        assert tester(spec) == {"obs_obstacle(l)": True}
+        assert asked == [{"sweep": 1}]
+        silent = TestSpec("quiet", "query", "robot/nobody/here", ("obs_obstacle(l)",), 0.5, ("always",))
+        with pytest.raises(TimeoutError):
+            tester(silent)
+    finally:
+        queryable.undeclare()
+        supervisor_side.close()
+        robot.close()
