@@ -2,7 +2,8 @@
 which cannot be told apart, and which further observations would tell them apart.
 
 The observation patterns a fault set ``F`` can produce are the assignments of the
-observable atoms ``O`` (:mod:`mbd.ranking.observable`) that some model of
+observable atoms ``O`` (:mod:`mbd.ranking.observable`; a circuit's primary inputs and
+outputs, its sensors) that some model of
 ``SD + {AB(c) | c in F} + {not AB(c) | c not in F}`` gives them: the projection of
 those models on ``O``.  Then (the usual reading of diagnosability, for example
 Sampath et al. 1995 for discrete-event systems and Struss's 'discriminability' of
@@ -134,9 +135,13 @@ def analyze(model: Model, theory: Theory, faults: int = 1, observable: Sequence[
     if faults not in (1, 2):
         raise UsageError("--faults takes 1 or 2")
     if theory.values:
-        raise UsageError("analyze handles Boolean models; this one has value components (adders, multipliers)")
-    observed = [a for a in (observable if observable is not None else observable_atoms(model, theory))
-                if a in theory.index]
+        raise UsageError(f"{model.source}: analyze handles Boolean models; this one has value components"
+                         " (adders, multipliers)")
+    if observable is None:
+        # a circuit is observed at its ports (the DXC sensors); probes are for --next
+        ports = [*model.inputs, *model.outputs] if model.format in ("bench", "dxc") else []
+        observable = ports or observable_atoms(model, theory)
+    observed = [a for a in observable if a in theory.index]
     blocks = _Blocks(theory)
     index = theory.index
     ab = theory.ab
