@@ -100,3 +100,17 @@ def test_a_prior_outside_zero_and_one_is_a_model_error(
     status, out, err = run(capsys, "validate", str(model))
     assert status == 2 and out == ""
     assert len(err.splitlines()) == 1 and "prior" in err and "bad.xml" in err and ":2" in err
+
+
+def test_analyze_a_circuit_at_its_ports(capsys: pytest.CaptureFixture[str]) -> None:
+    c17 = Path(__file__).resolve().parents[2] / "benchmarks" / "iscas85" / "c17.bench.xz"
+    status, out, _ = run(capsys, "analyze", str(c17), "--faults", "2", "--format", "json")
+    data = json.loads(out)
+    assert status == 0 and len(data["observable"]) == 7  # five inputs, two outputs
+    by_fault = {tuple(f["fault"]): f for f in data["faults"]}
+    assert by_fault[("G22gat",)]["indistinguishable_from"] == [["G10gat", "G22gat"]]
+
+
+def test_analyze_refuses_value_components_naming_the_file(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, err = run(capsys, "analyze", str(MODELS / "polybox.xml"))
+    assert status == 2 and out == "" and "polybox.xml" in err and len(err.splitlines()) == 1
