@@ -67,6 +67,7 @@ CALL_KEYS = {
     "Action": "robot/behaviour/execute",
     "Kick": "robot/kicker/kick",
     "ResetEncoders": "robot/motion/reset_encoders",
+    "LaserSweep": "robot/laser/sweep",
 }
 
 #: Raw hardware links of the simulator (the camera's Firewire, the laser's serial line).
@@ -88,14 +89,16 @@ PROCESSES_KEY = "robot/launcher/processes"
 #: the stack's processes everything they use; every identity reads the data, the
 #: liveliness tokens and the launcher's read-only queryables; only the control
 #: identities may query the launcher's operations, the fault queryables and the
-#: repair action of the model (``<action kind="query">``: MO's encoder reset), and
+#: repair action of the model (``<action kind="query">``: MO's encoder reset), the
+#: active test of the model (``<test kind="query">``: LASER's sweep), and
 #: publish and serve under ``robot/supervisor/`` (events, findings, health).
 ACCESS = AccessKeys(
     stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
     data=("robot/**", "sim/**", "robot/**/@trace"),
     liveliness=("robot/alive/**",),
     read_queries=("robot/launcher/components", "robot/launcher/status", "robot/supervisor/health"),
-    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders"),  # and the repair action
+    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders",  # and the repair action
+             "robot/laser/sweep"),  # and the active test
     supervisor=("robot/supervisor/**",),
 )
 
