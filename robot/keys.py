@@ -96,9 +96,10 @@ ACCESS = AccessKeys(
     stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
     data=("robot/**", "sim/**", "robot/**/@trace"),
     liveliness=("robot/alive/**",),
-    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/supervisor/health"),
+    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/launcher/identity",
+                  "robot/supervisor/health", "robot/supervisor/history/show"),
     control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders",  # and the repair action
-             "robot/laser/sweep"),  # and the active test
+             "robot/supervisor/history/reset", "robot/laser/sweep"),  # and the active test
     supervisor=("robot/supervisor/**",),
 )
 

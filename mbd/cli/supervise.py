@@ -7,7 +7,10 @@ diagnoses once observations are stable, repairs through the launcher's
 queryables, publishes findings, and keeps going until SIGTERM/SIGINT or
 ``--duration``.  With ``--launch`` it starts the model's ``<launch>`` processes
 itself and supervises them.  Exit status: 0 after a stop, 2 bad options or an
-unreadable model (one line on stderr), 4 the stack does not answer.
+unreadable model (one line on stderr), 4 the stack does not answer: nothing
+listens on the endpoint, it refused our credentials, or nothing arrived on any
+observed key within the slowest observer's period plus its grace (one line
+naming the endpoint and the keys tried).
 """
 
 from __future__ import annotations
@@ -21,8 +24,8 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-from mbd.errors import UsageError
-from mbd.security import use_security_file
+from mbd.errors import StackUnavailableError, UsageError
+from mbd.security import add_security_options, use_security_file
 from mbd.supervision.events import Event, EventKind, event_to_json
 
 __all__ = ["register", "run", "default_history", "parse_stable", "describe"]
@@ -83,8 +86,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--tick", type=_positive, default=0.05, metavar="S", help="seconds between observer checks")
     parser.add_argument("--prefix", default="robot/supervisor", metavar="KEY",
                         help="Zenoh prefix of events, findings and health (default robot/supervisor)")
-    parser.add_argument("--security", default=None, metavar="FILE",
-                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
+    add_security_options(parser)
     parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
                         help="Zenoh prefix of the stack's launcher (default robot/launcher)")
     parser.add_argument("--http", default=None, metavar="HOST:PORT",
@@ -142,9 +144,10 @@ def run(args: argparse.Namespace) -> int:
     from mbd.supervision.events import EventLog
     from mbd.supervision.loop import run_supervisor
     from mbd.supervision.remote import DEFAULT_ENDPOINT, connect_launcher, open_stack_session
-    from mbd.supervision.source import load_source_factory
+    from mbd.repair.stack import StackIdentity, new_identity, query_identity
+    from mbd.supervision.source import build_source, load_source_factory
 
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
     http = None
     if args.http is not None:
         from mbd.web.server import parse_http_address
@@ -170,11 +173,16 @@ def run(args: argparse.Namespace) -> int:
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     session = None
     local = None
+    identity: StackIdentity | None = None
     try:
         session = open_stack_session(endpoint) if endpoint is not None else None
         if args.launch:
+            import dataclasses
+
             from mbd.repair.local_process import LocalProcessControl
 
+            identity = new_identity()  # this supervisor's launch session is the stack's life
+            specs = [dataclasses.replace(spec, env={**spec.env, **identity.environment()}) for spec in specs]
             local = LocalProcessControl(specs)
             control: Any = local
             for name in start_order(model, [s.component for s in specs]):
@@ -182,7 +190,15 @@ def run(args: argparse.Namespace) -> int:
                 local.wait_ready(name, local.spec(name).ready_timeout)
         else:
             control = connect_launcher(session, prefix=args.launcher)
-        source = factory(model, session, endpoint=endpoint, tick=args.tick)
+            identity = query_identity(session, args.launcher)  # None: a launcher that does not say
+        source = build_source(factory, model, session, endpoint=endpoint, tick=args.tick,
+                              stack=identity, launcher=args.launcher)
+        waiting = getattr(source, "wait_for_arrival", None)
+        if endpoint is not None and callable(waiting):
+            silent = waiting(stop)
+            if silent is not None and not stop.is_set():
+                source.shutdown()
+                raise StackUnavailableError(f"{endpoint}: {silent}")
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
         view = None
@@ -195,7 +211,8 @@ def run(args: argparse.Namespace) -> int:
                 print(f"live view on {view.url}", file=sys.stderr, flush=True)
             run_supervisor(model, source, control, events=log,
                            history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
-                           session=session, tick=args.tick, stop=stop, model_name=str(args.model))
+                           session=session, tick=args.tick, stop=stop, model_name=str(args.model),
+                           stack=identity)
         finally:
             if view is not None:
                 view.close()
