@@ -68,6 +68,7 @@ CALL_KEYS = {
     "Action": "robot/behaviour/execute",
     "Kick": "robot/kicker/kick",
     "ResetEncoders": "robot/motion/reset_encoders",
+    "LaserSweep": "robot/laser/sweep",
 }
 
 #: Raw hardware links of the simulator (the camera's Firewire, the laser's serial line).
@@ -92,7 +93,8 @@ PROCESSES_KEY = "robot/launcher/processes"
 #: the stack's processes everything they use; every identity reads the data, the
 #: liveliness tokens and the launcher's read-only queryables; only the control
 #: identities may query the launcher's operations, the fault queryables and the
-#: repair action of the model (``<action kind="query">``: MO's encoder reset), and
+#: repair action of the model (``<action kind="query">``: MO's encoder reset), the
+#: active test of the model (``<test kind="query">``: LASER's sweep), and
 #: publish and serve under ``robot/supervisor/`` (events, findings, health).
 ACCESS = AccessKeys(
     stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
@@ -101,7 +103,7 @@ ACCESS = AccessKeys(
     read_queries=("robot/launcher/components", "robot/launcher/status", "robot/launcher/identity",
                   "robot/supervisor/health", "robot/supervisor/history/show"),
     control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders",  # and the repair action
-             "robot/supervisor/history/reset"),
+             "robot/supervisor/history/reset", "robot/laser/sweep"),  # and the active test
     supervisor=("robot/supervisor/**",),
 )
 

@@ -48,6 +48,8 @@ __all__ = [
     "RepairRefused",
     "Acknowledged",
     "Recovered",
+    "TestStarted",
+    "TestDone",
     "EVENT_TYPES",
     "event_to_json",
     "event_from_json",
@@ -74,6 +76,8 @@ class EventKind(str, enum.Enum):
     REPAIR_REFUSED = "repair-refused"
     ACKNOWLEDGED = "acknowledged"
     RECOVERED = "recovered"
+    TEST_STARTED = "test-started"
+    TEST = "test"
 
 
 @dataclass(frozen=True)
@@ -137,13 +141,16 @@ class Detection(Event):
 @dataclass(frozen=True)
 class Diagnosis(Event):
     """The minimal diagnoses of a stable inconsistent picture, with the conflicts
-    behind them, the observations they rest on, and the engine's time."""
+    behind them, the observations they rest on, and the engine's time.  When the model's
+    repair policy chooses by probability, the diagnoses come most probable first with
+    their posteriors in ``probabilities`` (docs/ambiguity.md); else it is empty."""
 
     KIND: ClassVar[EventKind] = EventKind.DIAGNOSIS
     diagnoses: Sequence[Sequence[str]] = ()
     conflicts: Sequence[Sequence[str]] = ()
     observations: Mapping[str, bool] = field(default_factory=dict)
     seconds: float = 0.0
+    probabilities: Sequence[float] = ()
 
     def components(self) -> frozenset[str]:
         return frozenset(c for d in self.diagnoses for c in d)
@@ -283,10 +290,48 @@ class Recovered(Event):
     KIND: ClassVar[EventKind] = EventKind.RECOVERED
 
 
+@dataclass(frozen=True)
+class TestStarted(Event):
+    """An active test starts (:mod:`mbd.supervision.active_tests`): it would split the
+    ambiguous ``diagnoses`` (posteriors ``probabilities``) from ``entropy`` bits to an
+    expected ``expected_entropy``."""
+
+    __test__ = False  # not a pytest test class
+    KIND: ClassVar[EventKind] = EventKind.TEST_STARTED
+    test: str = ""
+    reveals: Sequence[str] = ()
+    diagnoses: Sequence[Sequence[str]] = ()
+    probabilities: Sequence[float] = ()
+    entropy: float = 0.0
+    expected_entropy: float = 0.0
+
+    def components(self) -> frozenset[str]:
+        return frozenset(c for d in self.diagnoses for c in d)
+
+
+@dataclass(frozen=True)
+class TestDone(Event):
+    """An active test ended: ``outcome`` ``ok`` (``revealed`` holds what it read), ``failed``
+    or ``timeout``; ``seconds`` it took; ``diagnoses`` after it (empty unless ``ok``)."""
+
+    __test__ = False
+    KIND: ClassVar[EventKind] = EventKind.TEST
+    test: str = ""
+    outcome: str = ""
+    revealed: Mapping[str, bool] = field(default_factory=dict)
+    seconds: float = 0.0
+    diagnoses: Sequence[Sequence[str]] = ()
+    detail: str = ""
+
+    def components(self) -> frozenset[str]:
+        return frozenset(c for d in self.diagnoses for c in d)
+
+
 EVENT_TYPES: dict[EventKind, type[Event]] = {
     cls.KIND: cls
     for cls in (Started, Stopped, Observation, Detection, Diagnosis, NoDiagnosis, Plan,
-                RepairStarted, Repair, Action, Finding, Escalation, RepairRefused, Acknowledged, Recovered)
+                RepairStarted, Repair, Action, Finding, Escalation, RepairRefused, Acknowledged, Recovered,
+                TestStarted, TestDone)
 }
 
 
