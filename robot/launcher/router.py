@@ -6,7 +6,9 @@ control from the security in force) and prints ``ready`` once it listens.
 Zenoh itself enforces the security and logs what it refuses: a session without
 credentials or with a wrong password (its user/password extension), a TLS link
 whose certificate is missing or signed by another CA (its TLS link), a message
-the access rules forbid (its access-control interceptor).  :class:`RouterProcess`
+the access rules forbid (its access-control interceptor).  The hub keeps only the
+refusal lines of that log and writes them without ever blocking (:class:`LogSink`), so
+that a launcher that stops reading never stops the bus.  :class:`RouterProcess`
 starts the hub, reads that log and keeps each refusal as one line
 (:attr:`RouterProcess.refusals`, bounded to :data:`REFUSALS_KEPT`), written to
 the stack's log and to ``refusals.log`` in its log folder.
@@ -30,7 +32,7 @@ from typing import IO, Sequence
 
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
-__all__ = ["RouterProcess", "RefusalFilter", "refusal", "REFUSALS_KEPT", "LOG_FILTER", "main"]
+__all__ = ["RouterProcess", "RefusalFilter", "LogSink", "refusal", "REFUSALS_KEPT", "LOG_FILTER", "main"]
 
 #: How many refusals a stack keeps in memory (the log file keeps them all).
 REFUSALS_KEPT = 200
@@ -174,6 +176,9 @@ class RouterProcess:
                         if line.startswith("error:"):
                             self._failure = line[len("error:"):].strip()
                             continue
+                    if line.startswith("dropped ") and line.endswith(" log lines"):
+                        self._record([f"the hub {line} (its log had no room)"], out)
+                        continue
                     self._record(filtering.feed(line, time.monotonic()), out)
         finally:
             if out is not None:
@@ -203,6 +208,84 @@ class RouterProcess:
         self.process = None
 
 
+class LogSink:
+    """Zenoh's log, filtered inside the hub, to a stream that drops rather than blocks.
+
+    Zenoh writes its log synchronously to file descriptor 1; a reader that stops
+    draining it (a launcher under SIGSTOP) would block the hub in a write.  The sink
+    points descriptor 1 at a private pipe (its write end non-blocking, so Zenoh drops
+    a line rather than waiting) read by a thread of the hub itself, which keeps only
+    the lines :func:`refusal` recognises and writes them to ``out`` (the launcher),
+    non-blocking as well: a line the launcher has no room for is dropped and counted
+    (:attr:`dropped`), said on the next line that fits.  Descriptor 2 goes to
+    ``/dev/null`` so that a failed log write has nowhere to block either.
+    """
+
+    #: The private pipe's capacity (bytes): about a second of trace log at its busiest.
+    PIPE_SIZE = 1 << 20
+
+    def __init__(self, out: int) -> None:
+        import fcntl
+
+        self.out = os.dup(out)
+        self.dropped = 0
+        self._pending = ""
+        read, write = os.pipe()
+        try:
+            fcntl.fcntl(write, fcntl.F_SETPIPE_SZ, self.PIPE_SIZE)  # type: ignore[attr-defined]
+        except OSError:  # a lower system limit: the default size still drops rather than blocks
+            pass
+        for descriptor in (write, self.out):
+            fcntl.fcntl(descriptor, fcntl.F_SETFL, fcntl.fcntl(descriptor, fcntl.F_GETFL) | os.O_NONBLOCK)
+        sys.stdout.flush()
+        os.dup2(write, 1)
+        os.close(write)
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 2)
+        os.close(null)
+        self._read_end = read
+        self._thread = threading.Thread(target=self._pump, name="router-log-sink", daemon=True)
+        self._thread.start()
+
+    def say(self, line: str) -> bool:
+        """Write one line to ``out`` without blocking; False (and counted) when it was dropped."""
+        if self.dropped:
+            line = f"dropped {self.dropped} log lines\n{line}"
+        data = (line.rstrip("\n") + "\n").encode("utf-8", "replace")
+        try:
+            written = os.write(self.out, data)
+        except BlockingIOError:
+            self.dropped += 1
+            return False
+        except OSError:  # the launcher is gone: nothing to say it to
+            self.dropped += 1
+            return False
+        if written < len(data):  # the rest of a line never blocks either; end it so the next one parses
+            try:
+                os.write(self.out, b"\n")
+            except OSError:
+                pass
+        self.dropped = 0
+        return True
+
+    def _pump(self) -> None:
+        pending = b""
+        while True:
+            try:
+                chunk = os.read(self._read_end, 65536)
+            except OSError:
+                return
+            if not chunk:
+                return
+            *lines, pending = (pending + chunk).split(b"\n")
+            if len(pending) > 65536:  # a line that never ends is no refusal
+                pending = b""
+            for raw in lines:
+                line = raw.decode("utf-8", "replace")
+                if refusal(line) is not None:
+                    self.say(_ANSI.sub("", line))
+
+
 def main(argv: list[str] | None = None) -> int:
     import zenoh
 
@@ -215,22 +298,30 @@ def main(argv: list[str] | None = None) -> int:
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
     signal.signal(signal.SIGINT, lambda *_: done.set())
+    sink = LogSink(1)
     zenoh.init_log_from_env_or(LOG_FILTER)
     try:
         session = zenoh.open(router_config(args.listen))
     except MbdError as error:
-        print(f"error: {error}", flush=True)
+        _say_blocking(sink, f"error: {error}")
         return 2
     except zenoh.ZError as error:
         reason = "the address is in use" if "in use" in str(error) else str(error).split(" at ")[0]
-        print(f"error: cannot listen on {', '.join(args.listen)}: {reason}", flush=True)
+        _say_blocking(sink, f"error: cannot listen on {', '.join(args.listen)}: {reason}")
         return 2
-    print("ready", flush=True)
+    _say_blocking(sink, "ready")
     try:
         done.wait()
     finally:
         session.close()  # type: ignore[no-untyped-call]
     return 0
+
+
+def _say_blocking(sink: LogSink, line: str, timeout: float = 10.0) -> None:
+    """Say a line the launcher must read (``ready``, ``error:``): retried for ``timeout`` s, then dropped."""
+    deadline = time.monotonic() + timeout
+    while not sink.say(line) and time.monotonic() < deadline:
+        time.sleep(0.01)
 
 
 if __name__ == "__main__":
