@@ -75,7 +75,13 @@ def run_robot(args: argparse.Namespace) -> int:
             f"(CAN socketcand port {stack.can_port}): {', '.join(stack.order)}",
             flush=True,
         )
-        done.wait(args.duration)
+        end = None if args.duration is None else time.monotonic() + args.duration
+        while not done.wait(0.2) and not stack.failed.is_set():
+            if end is not None and time.monotonic() >= end:
+                break
+        if stack.failed.is_set():
+            print(f"mbd robot: {stack.failure}", file=sys.stderr, flush=True)
+            return 4
         print("stopping the robot stack", flush=True)
     finally:
         stack.stop()

@@ -25,6 +25,8 @@ from __future__ import annotations
 import atexit
 import json
 import os
+import shutil
+import stat
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +38,7 @@ from mbd.errors import UsageError
 from mbd.security.endpoints import check_endpoint
 from mbd.security.settings import STACK, Security
 
-__all__ = ["AccessKeys", "acl_config", "apply_session_security", "router_security", "user_dictionary"]
+__all__ = ["AccessKeys", "acl_config", "apply_session_security", "remove_user_dictionaries", "router_security", "user_dictionary"]
 
 _ALL_MESSAGES = [
     "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
@@ -163,7 +165,8 @@ def apply_session_security(
 _DICTIONARIES: dict[tuple[tuple[str, str], ...], Path] = {}
 
 
-def _remove_dictionaries() -> None:
+def remove_user_dictionaries() -> None:
+    """Remove the password files :func:`user_dictionary` wrote (a hub calls it once Zenoh read them)."""
     for path in _DICTIONARIES.values():
         path.unlink(missing_ok=True)
         try:
@@ -173,18 +176,44 @@ def _remove_dictionaries() -> None:
     _DICTIONARIES.clear()
 
 
+def _remove_orphan_dictionaries() -> None:
+    """Remove this user's password folders whose process is gone (``mbd-users-<pid>-*``)."""
+    for folder in Path(tempfile.gettempdir()).glob("mbd-users-*-*"):
+        try:
+            pid = int(folder.name.split("-")[2])
+            info = folder.lstat()
+        except (ValueError, IndexError, OSError):
+            continue
+        if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid() or pid == os.getpid() or _alive(pid):
+            continue
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process: alive
+        return True
+    return True
+
+
 def user_dictionary(security: Security) -> Path:
     """Every identity's ``user:password`` in a private file (Zenoh's ``dictionary_file``).
 
-    One file per set of passwords and process, in a private temporary folder,
-    removed when the process exits.
+    One file per set of passwords and process, in a private temporary folder
+    named after the process, removed when the process exits; the folders of
+    processes that died without removing theirs (SIGKILL) are removed by the next
+    process that writes one.
     """
     entries = tuple(sorted((i.name, i.password) for i in security.identities.values() if i.password))
     path = _DICTIONARIES.get(entries)
     if path is None or not path.exists():
         if not _DICTIONARIES:
-            atexit.register(_remove_dictionaries)
-        folder = Path(tempfile.mkdtemp(prefix="mbd-users-"))  # mode 0700
+            atexit.register(remove_user_dictionaries)
+        _remove_orphan_dictionaries()
+        folder = Path(tempfile.mkdtemp(prefix=f"mbd-users-{os.getpid()}-"))  # mode 0700
         path = folder / "users.txt"
         descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
         with os.fdopen(descriptor, "w", encoding="utf-8") as out:

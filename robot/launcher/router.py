@@ -232,7 +232,7 @@ class LogSink:
         self._pending = ""
         read, write = os.pipe()
         try:
-            fcntl.fcntl(write, fcntl.F_SETPIPE_SZ, self.PIPE_SIZE)  # type: ignore[attr-defined]
+            fcntl.fcntl(write, fcntl.F_SETPIPE_SZ, self.PIPE_SIZE)
         except OSError:  # a lower system limit: the default size still drops rather than blocks
             pass
         for descriptor in (write, self.out):
@@ -290,6 +290,7 @@ def main(argv: list[str] | None = None) -> int:
     import zenoh
 
     from mbd.errors import MbdError
+    from mbd.security.zenoh_config import remove_user_dictionaries
     from robot.transport import router_config
 
     parser = argparse.ArgumentParser(prog="python -m robot.launcher.router", description=__doc__.splitlines()[0])
@@ -309,6 +310,7 @@ def main(argv: list[str] | None = None) -> int:
         reason = "the address is in use" if "in use" in str(error) else str(error).split(" at ")[0]
         _say_blocking(sink, f"error: cannot listen on {', '.join(args.listen)}: {reason}")
         return 2
+    remove_user_dictionaries()  # Zenoh read the passwords: no file outlives the hub, even SIGKILLed
     _say_blocking(sink, "ready")
     try:
         done.wait()

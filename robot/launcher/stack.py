@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import os
 import socket
 import subprocess
@@ -54,6 +55,13 @@ __all__ = ["DEFAULT_MODEL", "Stack", "start_stack"]
 
 #: The live robot stack's model, shipped as package data.
 DEFAULT_MODEL = model_path("msl.xml")
+#: A dead hub is started again at most this many times within :data:`HUB_RESTART_WINDOW`
+#: seconds (as systemd's start limit); one more death stops the stack.
+HUB_RESTARTS = 3
+HUB_RESTART_WINDOW = 60.0
+#: Seconds between two looks at the hub process.
+HUB_WATCH_PERIOD = 0.2
+log = logging.getLogger("robot.launcher.stack")
 
 
 class _Tokens:
@@ -106,6 +114,14 @@ class Stack:
         self.server: ProcessControlServer | None = None
         self.order: list[str] = []
         self._tokens: _Tokens | None = None
+        self._watcher: threading.Thread | None = None
+        self._stopping = threading.Event()
+        self._stop_lock = threading.Lock()
+        #: Set when the stack stopped by itself (its hub died too often); :attr:`failure` says why.
+        self.failed = threading.Event()
+        self.failure = ""
+        #: Monotonic times at which a dead hub was started again.
+        self.hub_restarts: list[float] = []
         specs = parse_launch_specs(self.model)
         if not specs:
             raise RepairError("the model has no <launch> elements", str(self.model_path))
@@ -157,6 +173,9 @@ class Stack:
             self._publishing.clear()
             self._publisher = threading.Thread(target=self._publish_processes, name="launcher-processes", daemon=True)
             self._publisher.start()
+            self._stopping.clear()
+            self._watcher = threading.Thread(target=self._watch_router, name="launcher-hub", daemon=True)
+            self._watcher.start()
         except BaseException:
             self.stop()
             raise
@@ -169,6 +188,41 @@ class Stack:
             self.router.start(timeout=max(1.0, deadline - time.monotonic()))
         except RuntimeError as error:
             raise StackUnavailableError(str(error)) from None
+
+    def _watch_router(self) -> None:
+        """Notice a dead hub within :data:`HUB_WATCH_PERIOD` s and start it again on the same endpoints.
+
+        The services, the simulator and the launcher's own session are Zenoh clients
+        of the hub and reconnect to the new one by themselves.  Past
+        :data:`HUB_RESTARTS` restarts in :data:`HUB_RESTART_WINDOW` s the stack is
+        stopped (:attr:`failed`), as a supervisor gives up on a child that keeps dying.
+        """
+        while not self._stopping.wait(HUB_WATCH_PERIOD):
+            router = self.router
+            process = router.process if router is not None else None
+            if process is not None and process.poll() is None:
+                continue
+            now = time.monotonic()
+            recent = [t for t in self.hub_restarts if now - t < HUB_RESTART_WINDOW]
+            what = f"pid {process.pid}, status {process.returncode}" if process is not None else "it did not start"
+            if len(recent) >= HUB_RESTARTS:
+                self.failure = (f"the stack's hub died again ({what}) after {len(recent)} restarts "
+                                f"in {HUB_RESTART_WINDOW:g} s: stopping the stack")
+                log.error("%s", self.failure)
+                self.failed.set()
+                threading.Thread(target=self.stop, name="launcher-stop", daemon=True).start()
+                return
+            log.warning("the stack's hub died (%s): starting it again", what)
+            if router is not None:
+                router.stop()
+            self.hub_restarts.append(now)
+            try:
+                self._start_router(time.monotonic() + 20.0)
+            except StackUnavailableError as error:
+                log.warning("the stack's hub did not start again: %s", error)
+                continue
+            if self.router is not None and self.router.process is not None:
+                log.warning("the stack's hub runs again (pid %d)", self.router.process.pid)
 
     def refusals(self) -> list[str]:
         """What the hub refused so far (sessions, links, messages), one line each."""
@@ -220,6 +274,14 @@ class Stack:
 
     def stop(self) -> None:
         """Stop every component (reverse start order), then the simulator and the hub."""
+        self._stopping.set()
+        with self._stop_lock:
+            self._stop()
+
+    def _stop(self) -> None:
+        if self._watcher is not None and self._watcher is not threading.current_thread():
+            self._watcher.join(timeout=30)
+        self._watcher = None
         self._publishing.set()
         if self._publisher is not None:
             self._publisher.join(timeout=5)
