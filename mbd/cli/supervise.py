@@ -6,8 +6,10 @@ observers (found through the entry-point group ``mbd.observation_sources``),
 diagnoses once observations are stable, repairs through the launcher's
 queryables, publishes findings, and keeps going until SIGTERM/SIGINT or
 ``--duration``.  With ``--launch`` it starts the model's ``<launch>`` processes
-itself and supervises them.  Exit status: 0 after a stop, 2 bad options or an
-unreadable model (one line on stderr), 4 the stack does not answer.
+itself and supervises them.  A stack that stops answering once supervised (a stalled
+or dead hub or launcher) is waited for, not given up on
+(:mod:`mbd.supervision.reachability`).  Exit status: 0 after a stop, 2 bad options or
+an unreadable model (one line on stderr), 4 the stack does not answer at start.
 """
 
 from __future__ import annotations
@@ -134,6 +136,13 @@ def _writable(path: str, option: str) -> Path:
     return target
 
 
+def _launcher_probe(session: Any, prefix: str) -> Any:
+    """The question that tells the stack answers: the launcher's component list, within 1 s."""
+    from mbd.repair.zenoh_control import ZenohProcessControl
+
+    return ZenohProcessControl(session, prefix=prefix, timeout=1.0).components
+
+
 def run(args: argparse.Namespace) -> int:
     from mbd.models.reader import load_model
     from mbd.repair.history import RepairHistory
@@ -180,8 +189,10 @@ def run(args: argparse.Namespace) -> int:
             for name in start_order(model, [s.component for s in specs]):
                 local.start(name)
                 local.wait_ready(name, local.spec(name).ready_timeout)
+            probe = None
         else:
             control = connect_launcher(session, prefix=args.launcher)
+            probe = _launcher_probe(session, args.launcher)
         source = factory(model, session, endpoint=endpoint, tick=args.tick)
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
@@ -195,7 +206,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"live view on {view.url}", file=sys.stderr, flush=True)
             run_supervisor(model, source, control, events=log,
                            history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
-                           session=session, tick=args.tick, stop=stop, model_name=str(args.model))
+                           session=session, tick=args.tick, stop=stop, model_name=str(args.model), probe=probe)
         finally:
             if view is not None:
                 view.close()

@@ -45,6 +45,8 @@ def ask(session: zenoh.Session, key: str, request: dict[str, Any], timeout: floa
     for reply in session.get(key, payload=json.dumps(request, allow_nan=False), timeout=wait):
         if reply.ok is None:
             error = reply.err.payload.to_string() if reply.err is not None else "error reply"
+            if error == "Timeout":  # Zenoh's own reply when the time ran out: nobody answered
+                break
             raise RepairError(f"{key}: {error[:200]}")
         payload = reply.ok.payload.to_bytes()
         if len(payload) > _MAX_ANSWER:

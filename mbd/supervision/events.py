@@ -46,6 +46,8 @@ __all__ = [
     "Finding",
     "Escalation",
     "Recovered",
+    "StackUnavailable",
+    "StackBack",
     "EVENT_TYPES",
     "event_to_json",
     "event_from_json",
@@ -70,6 +72,8 @@ class EventKind(str, enum.Enum):
     FINDING = "finding"
     ESCALATION = "escalation"
     RECOVERED = "recovered"
+    STACK_UNAVAILABLE = "stack-unavailable"
+    STACK_BACK = "stack-back"
 
 
 @dataclass(frozen=True)
@@ -249,10 +253,27 @@ class Recovered(Event):
     KIND: ClassVar[EventKind] = EventKind.RECOVERED
 
 
+@dataclass(frozen=True)
+class StackUnavailable(Event):
+    """The stack stopped answering (``detail``: what did not answer); until :class:`StackBack`
+    the supervisor diagnoses nothing and its health is unknown."""
+
+    KIND: ClassVar[EventKind] = EventKind.STACK_UNAVAILABLE
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class StackBack(Event):
+    """The stack answers again after ``seconds`` without answering; supervision resumes."""
+
+    KIND: ClassVar[EventKind] = EventKind.STACK_BACK
+    seconds: float = 0.0
+
+
 EVENT_TYPES: dict[EventKind, type[Event]] = {
     cls.KIND: cls
     for cls in (Started, Stopped, Observation, Detection, Diagnosis, NoDiagnosis, Plan,
-                RepairStarted, Repair, Action, Finding, Escalation, Recovered)
+                RepairStarted, Repair, Action, Finding, Escalation, Recovered, StackUnavailable, StackBack)
 }
 
 

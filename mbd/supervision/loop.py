@@ -28,6 +28,7 @@ import threading
 import time
 from typing import Any, Callable, Mapping
 
+from mbd.errors import StackUnavailableError
 from mbd.models.model import Model
 from mbd.repair.planner import RepairPlan
 from mbd.supervision.events import (
@@ -66,8 +67,11 @@ class SupervisorLoop:
         clock: Callable[[], float] = time.monotonic,
         finish_timeout: float = 30.0,
         repair_deadline: float | None = None,
+        probe: Any = None,
     ) -> None:
         self.supervisor = supervisor
+        self.probe = probe
+        self._held = False
         self.source = source
         self.log = log
         self.executor = executor
@@ -136,6 +140,8 @@ class SupervisorLoop:
         values = dict(sup.values)
         consistent = sup.consistent  # kept by the loop's thread; the diagnoser is not shared
         statuses: list[Any] = []
+        if self.probe is not None and not self.probe.answering():  # nothing known while the stack is silent
+            return Health(False, "stack-unavailable", unknown=tuple(sorted(values)))
         if sup.phase is not Phase.MONITORING:  # the control is busy repairing: not healthy yet
             return assess(values, consistent, (), sup.phase.value, sup.diagnoser.theory)
         if self.control is not None:
@@ -193,10 +199,22 @@ class SupervisorLoop:
         sup = self.supervisor
         changes = self.source.step(now)
         finished = self._poll_repair(now)
+        observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}
+        if self.probe is not None and not self.probe.fresh(now):
+            sup.observe(observed, now)  # kept, never judged: stale pictures are the stack's silence
+            self._held = True
+            return
+        if self._held:
+            self._held = False
+            sup.hold(now)
+            return
         due = sup.next_wakeup()
         if changes or finished or (due is not None and now >= due):
-            observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}
-            plan = sup.update(observed, now)
+            try:
+                plan = sup.update(observed, now)
+            except StackUnavailableError:  # the stack fell silent while a plan was made
+                self._held = True
+                return
             if plan is not None:
                 if self.executor is None:
                     sup.repair_done(now, error=RuntimeError("no repair executor"))
@@ -248,14 +266,18 @@ def run_supervisor(
     clock: Callable[[], float] = time.monotonic,
     stop: threading.Event | None = None,
     model_name: str = "",
+    probe: Callable[[], Any] | None = None,
 ) -> EventLog:
     """Supervise ``model``'s system: observations from ``source``, repairs through ``control``.
 
     ``control`` is a :class:`~mbd.repair.process_control.ProcessControl` (None:
     diagnose and report only); ``history`` a path or a
     :class:`~mbd.repair.history.RepairHistory`; ``stable`` the seed's fixed window in
-    seconds (None: adaptive).  Runs until ``duration`` passed or ``stop`` is set;
-    returns the event log.
+    seconds (None: adaptive); ``probe`` a cheap question to the stack that raises
+    :class:`~mbd.errors.StackUnavailableError` when nobody answers (None: the stack is
+    always there), asked by a :class:`~mbd.supervision.reachability.StackProbe`: while
+    it goes unanswered nothing is diagnosed.  Runs until ``duration`` passed or ``stop``
+    is set; returns the event log.
     """
     from mbd.repair.executor import RepairExecutor
     from mbd.repair.history import RepairHistory
@@ -275,8 +297,18 @@ def run_supervisor(
         managed = executor.managed
     supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
                             settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch)
+    stack_probe = None
+    if probe is not None:
+        from mbd.supervision.events import StackBack, StackUnavailable
+        from mbd.supervision.reachability import StackProbe
+
+        def said(answering: bool, detail: str, silent: float) -> None:
+            at = round(epoch + clock(), 6)
+            log.append(StackBack(at, seconds=round(silent, 3)) if answering else StackUnavailable(at, detail=detail))
+
+        stack_probe = StackProbe(probe, clock=clock, on_change=said)
     loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
-                          tick=tick, clock=clock)
+                          tick=tick, clock=clock, probe=stack_probe)
     log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),
                        stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run))
     if history is not None:  # a recovery closes the history's episode
@@ -297,8 +329,12 @@ def run_supervisor(
         watcher = threading.Thread(target=watch, args=(stop,), daemon=True)
         watcher.start()
     try:
+        if stack_probe is not None:
+            stack_probe.start()
         loop.resume()
         loop.run(duration)
     finally:
+        if stack_probe is not None:
+            stack_probe.close()
         loop.close()
     return log

@@ -294,6 +294,13 @@ class Supervisor:
             need = [self.window.settle(a) for a in self._atoms_of(restarted)]
             self._settle_until = now + max(need, default=self.window.longest())
 
+    def hold(self, now: float) -> None:
+        """The observations were not to be trusted until ``now`` (the stack was silent): judge
+        nothing until every observer had time to report again (the longest settle time)."""
+        if self.phase in (Phase.MONITORING, Phase.SETTLING):
+            self.phase = Phase.SETTLING
+            self._settle_until = max(self._settle_until, now + self.window.longest())
+
     def _atoms_of(self, components: Sequence[str]) -> list[str]:
         """The observed atoms about ``components``: their processes and their outputs."""
         atoms: list[str] = []

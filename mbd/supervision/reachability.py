@@ -1,0 +1,113 @@
+"""Does the supervised stack answer?  A probe the supervisor's loop asks before it diagnoses.
+
+A supervisor that diagnoses while its stack's hub or launcher is stalled or dead
+sees every observation go stale at once and blames the components (a wrong
+diagnosis of everything that publishes), then fails to repair.  What the most
+trusted supervisors do instead (Erlang/OTP's links, systemd's watchdog) is tell
+"the child misbehaves" from "the channel is gone": here :class:`StackProbe` asks
+the stack a cheap read-only question every :attr:`StackProbe.period` seconds on a
+thread of its own; when no answer came for :attr:`StackProbe.grace` seconds the
+stack is *unavailable*: the loop diagnoses nothing, its health is unknown, and it
+says so once (:class:`~mbd.supervision.events.StackUnavailable`), then once more
+when the stack answers again (:class:`~mbd.supervision.events.StackBack`).
+
+An answer that is an error (a launcher that says it is busy) is an answer: the
+stack is there.  Only silence (:class:`mbd.errors.StackUnavailableError`, or any
+other failure to get an answer) counts.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any, Callable
+
+from mbd.errors import RepairError, StackUnavailableError
+
+__all__ = ["StackProbe", "PROBE_PERIOD", "PROBE_GRACE"]
+
+#: Seconds between two questions to the stack.
+PROBE_PERIOD = 0.25
+#: Seconds without an answer after which the stack is unavailable.
+PROBE_GRACE = 1.0
+
+
+class StackProbe:
+    """Asks ``ask()`` (raises when nobody answers) every ``period`` s; :meth:`answering` says
+    whether an answer came within the last ``grace`` s.  ``on_change(answering, detail, silent)``
+    is called on the probe's thread each time that changes (``silent``: seconds without answer)."""
+
+    def __init__(
+        self,
+        ask: Callable[[], Any],
+        *,
+        period: float = PROBE_PERIOD,
+        grace: float = PROBE_GRACE,
+        clock: Callable[[], float] = time.monotonic,
+        on_change: Callable[[bool, str, float], None] | None = None,
+    ) -> None:
+        self.ask = ask
+        self.period = period
+        self.grace = grace
+        self.clock = clock
+        self.on_change = on_change
+        self._last_answer = clock()
+        self._answering = True
+        self._silent_since: float | None = None
+        self._detail = ""
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> "StackProbe":
+        self._thread = threading.Thread(target=self._run, name="mbd-stack-probe", daemon=True)
+        self._thread.start()
+        return self
+
+    def close(self) -> None:
+        self._stop.set()
+
+    def answering(self) -> bool:
+        """True while the stack answered within the last ``grace`` seconds (as last judged)."""
+        with self._lock:
+            return self._answering
+
+    def fresh(self, now: float | None = None) -> bool:
+        """True when the last answer is at most ``grace`` seconds old: observations may be trusted."""
+        now = self.clock() if now is None else now
+        with self._lock:
+            return self._answering and now - self._last_answer <= self.grace
+
+    def check(self) -> None:
+        """Ask once and update the verdict (what the thread does every period)."""
+        try:
+            self.ask()
+            answered, detail = True, ""
+        except StackUnavailableError as error:  # silence
+            answered, detail = False, error.message
+        except RepairError:  # an answer, even an error one ("busy"): the stack is there
+            answered, detail = True, ""
+        except Exception as error:  # a closed session, anything else: no answer
+            answered, detail = False, f"{type(error).__name__}: {error}"
+        now = self.clock()
+        changed: tuple[bool, str, float] | None = None
+        with self._lock:
+            if answered:
+                self._last_answer = now
+                if not self._answering:
+                    silent = now - (self._silent_since or now)
+                    self._answering, self._silent_since = True, None
+                    changed = (True, "", silent)
+            else:
+                self._detail = detail
+                if self._answering and now - self._last_answer > self.grace:
+                    self._answering, self._silent_since = False, self._last_answer
+                    changed = (False, detail, now - self._last_answer)
+        if changed is not None and self.on_change is not None:
+            self.on_change(*changed)
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            started = self.clock()
+            self.check()
+            self._stop.wait(max(0.0, self.period - (self.clock() - started)))
