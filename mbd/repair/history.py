@@ -41,11 +41,19 @@ Safety, in the manner of a write-ahead log:
   1 MiB) it is compacted under the lock: the newest entries are kept, at most
   :data:`KEEP_ENTRIES` and half of ``max_bytes`` (and an unended ``begin``),
   written to a temporary file, fsynced and renamed over the old one.  Other
-  writers notice the new file (its inode changed) and read it again.
+  writers notice the new file (its inode changed) and read it again;
+- private: created mode 0600, never through a symbolic link (``O_NOFOLLOW``; a
+  history path that is a link is refused);
+- a write that fails (a full disk, ``ulimit -f``) is cut off again (no torn line)
+  and the entry is kept in memory only: repairs go on without a durable history
+  rather than never, and :attr:`RepairHistory.failure` and ``on_failure`` say so
+  (the supervisor logs a ``history-failed`` event naming the risk: a successor
+  started after a crash may not know of a repair begun meanwhile).
 """
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import json
 import os
@@ -54,7 +62,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 from mbd.formats import strict_json
 from mbd.formats.input_file import is_regular_file
@@ -290,7 +298,14 @@ class RepairHistory:
         self._lines = 0
         self._inode: tuple[int, int] | None = None
         self._legacy = False
+        #: Why the newest entries are in memory only (empty while the file takes them).
+        self.failure = ""
+        #: Called with :attr:`failure` when writing starts failing, and with "" when it works again.
+        self.on_failure: Callable[[str], None] | None = None
         if self.path is not None:
+            if os.path.islink(self.path):
+                raise RepairError("history is a symbolic link: refused (the file is written, never a link's target)",
+                                  str(self.path))
             if os.path.lexists(self.path) and not is_regular_file(self.path):
                 try:
                     os.stat(self.path)
@@ -447,7 +462,11 @@ class RepairHistory:
             if self.path is None:
                 self._entries.append(entry)
                 return
-            fd = self._open_locked_file()
+            try:
+                fd = self._open_locked_file()
+            except OSError as error:
+                self._unwritten(entry, error)
+                return
             try:
                 info = os.fstat(fd)
                 if (info.st_dev, info.st_ino) != self._inode or info.st_size != self._offset:
@@ -461,22 +480,47 @@ class RepairHistory:
                 if size > self._offset:  # a torn line at the end (a crash mid-write): start afresh
                     line = b"\n" + line
                     self._lines += 1
-                os.write(fd, line)
-                if self.fsync:
-                    os.fsync(fd)
+                try:
+                    written = os.write(fd, line)
+                    if written != len(line):
+                        raise OSError(errno.ENOSPC, f"only {written} of {len(line)} bytes written")
+                    if self.fsync:
+                        os.fsync(fd)
+                except OSError as error:
+                    try:
+                        os.ftruncate(fd, size)  # no torn line left behind
+                    except OSError:
+                        pass
+                    self._unwritten(entry, error)
+                    return
+                if self.failure:
+                    self.failure = ""
+                    if self.on_failure is not None:
+                        self.on_failure("")
                 self._entries.append(entry)
                 self._offset = size + len(line)
                 self._lines += 1
                 if self._offset > self.max_bytes:
-                    self._compact_locked()
+                    try:
+                        self._compact_locked()
+                    except OSError:  # no room to compact: the line is written; compacted at a later append
+                        pass
             finally:
                 os.close(fd)  # closing releases the lock
+
+    def _unwritten(self, entry: HistoryEntry, error: OSError) -> None:
+        """An entry the file could not take: kept in memory only, and said once (:attr:`failure`)."""
+        self._entries.append(entry)
+        if not self.failure:
+            self.failure = f"{self.path}: {error.strerror or error}"
+            if self.on_failure is not None:
+                self.on_failure(self.failure)
 
     def _open_locked_file(self) -> int:
         """Open the file for appending and lock it; the file that is at ``path`` once locked."""
         assert self.path is not None
         while True:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
             fcntl.flock(fd, fcntl.LOCK_EX)
             info = os.fstat(fd)
             if (info.st_dev, info.st_ino) == self._inode_of_path():

@@ -197,6 +197,10 @@ def load_security(path: str | os.PathLike[str], generated: bool = False) -> Secu
             raise _fail(source, "[tls] mutual must be true or false")
         tls = TlsFiles(_path(source, entry["root_ca"], "[tls] root_ca"), mutual)
     identities = _identities(source, data.get("identity", {}))
+    if any(i.password for i in identities.values()):
+        mode = source.stat().st_mode
+        if mode & (stat.S_IRWXG | stat.S_IRWXO):
+            raise _fail(source, f"others may read the passwords in it (mode {stat.S_IMODE(mode):o}): chmod 600 it")
     control = data.get("access", {}).get("control", list(CONTROL_ROLES))
     if not isinstance(control, list) or not all(isinstance(c, str) for c in control):
         raise _fail(source, "[access] control must be a list of identity names")

@@ -15,6 +15,12 @@ On disk the log is JSON lines, one event per line, each an object with ``kind`` 
 Bounds: the in-memory log keeps the newest ``capacity`` events (10,000 by
 default); the file is rotated once it passes ``max_bytes`` (64 MiB by default),
 keeping one previous file (``<name>.1``).
+
+The file is created mode 0600 and never through a symbolic link (``O_NOFOLLOW``).
+Writing it is best effort: a write that fails (a full disk, ``ulimit -f``) leaves
+the file as it was before that line (no torn line), and the log goes on in memory and
+to its listeners; the failure is said once (:attr:`EventLog.dropping`, a line on
+standard error) and the file is tried again every :data:`RETRY_SECONDS` seconds.
 """
 
 from __future__ import annotations
@@ -22,13 +28,15 @@ from __future__ import annotations
 import enum
 import json
 import os
+import sys
 import threading
+import time
 from collections import deque
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any, Callable, ClassVar, Iterable, Iterator, Mapping, Sequence, TextIO
+from typing import Any, Callable, ClassVar, Iterable, Iterator, Mapping, Sequence
 
-from mbd.errors import ObservationError
+from mbd.errors import ObservationError, UsageError
 
 __all__ = [
     "EventKind",
@@ -48,6 +56,7 @@ __all__ = [
     "Recovered",
     "StackUnavailable",
     "StackBack",
+    "HistoryFailed",
     "EVENT_TYPES",
     "event_to_json",
     "event_from_json",
@@ -74,6 +83,7 @@ class EventKind(str, enum.Enum):
     RECOVERED = "recovered"
     STACK_UNAVAILABLE = "stack-unavailable"
     STACK_BACK = "stack-back"
+    HISTORY_FAILED = "history-failed"
 
 
 @dataclass(frozen=True)
@@ -270,10 +280,21 @@ class StackBack(Event):
     seconds: float = 0.0
 
 
+@dataclass(frozen=True)
+class HistoryFailed(Event):
+    """The repair history cannot be written (``detail``): repairs go on with it in memory only,
+    at the risk ``risk`` says; ``detail`` empty: it is written again."""
+
+    KIND: ClassVar[EventKind] = EventKind.HISTORY_FAILED
+    detail: str = ""
+    risk: str = ""
+
+
 EVENT_TYPES: dict[EventKind, type[Event]] = {
     cls.KIND: cls
     for cls in (Started, Stopped, Observation, Detection, Diagnosis, NoDiagnosis, Plan,
-                RepairStarted, Repair, Action, Finding, Escalation, Recovered, StackUnavailable, StackBack)
+                RepairStarted, Repair, Action, Finding, Escalation, Recovered, StackUnavailable, StackBack,
+                HistoryFailed)
 }
 
 
@@ -338,6 +359,19 @@ def read_events(path: str | os.PathLike[str]) -> list[Event]:
 
 
 Listener = Callable[[Event], None]
+#: Seconds between two tries of an event file whose writes fail.
+RETRY_SECONDS = 5.0
+
+
+def open_private_append(path: Path) -> int:
+    """``path`` opened for appending, created 0600, never through a symbolic link; UsageError when it is one."""
+    try:
+        return os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
+    except OSError as error:
+        if os.path.islink(path):
+            raise UsageError("is a symbolic link: refused (the file is written, never its link's target)",
+                             str(path)) from None
+        raise
 
 
 class EventLog:
@@ -364,10 +398,18 @@ class EventLog:
         self._events: deque[Event] = deque(maxlen=capacity)
         self._listeners: list[Listener] = []
         self._lock = threading.Lock()
-        self._handle: TextIO | None = None
+        self._fd: int | None = None
+        self._size = 0
+        #: Why events are not being written to the file (empty while they are).
+        self.dropping = ""
+        self.dropped = 0
+        self._retry_at = 0.0
         if self.path is not None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._handle = open(self.path, "a", encoding="utf-8")
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self._open()
+            except OSError as error:
+                self._failed(error)
 
     def __enter__(self) -> "EventLog":
         return self
@@ -377,9 +419,59 @@ class EventLog:
 
     def close(self) -> None:
         with self._lock:
-            if self._handle is not None:
-                self._handle.close()
-                self._handle = None
+            if self._fd is not None:
+                os.close(self._fd)
+                self._fd = None
+
+    def _open(self) -> None:
+        assert self.path is not None
+        fd = open_private_append(self.path)
+        self._fd, self._size = fd, os.fstat(fd).st_size
+
+    def _failed(self, error: Exception) -> None:
+        """Say once that events are dropped from the file; keep going without it."""
+        self._retry_at = time.monotonic() + RETRY_SECONDS
+        self.dropped += 1
+        if not self.dropping:
+            reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
+            self.dropping = f"{self.path}: {reason}"
+            print(f"mbd: events are not written to {self.dropping} (kept in memory and published; "
+                  f"tried again every {RETRY_SECONDS:g} s)", file=sys.stderr, flush=True)
+
+    def _write(self, data: bytes) -> None:
+        """Append ``data`` whole or not at all (a failed write is cut off again)."""
+        if self._fd is None:
+            if time.monotonic() < self._retry_at:
+                self.dropped += 1
+                return
+            try:
+                self._open()
+            except (OSError, UsageError) as error:
+                self._failed(error)
+                return
+        assert self._fd is not None
+        try:
+            written = os.write(self._fd, data)
+            if written != len(data):
+                raise OSError(28, f"only {written} of {len(data)} bytes written")
+        except OSError as error:
+            try:
+                os.ftruncate(self._fd, self._size)  # no torn line left behind
+            except OSError:
+                pass
+            os.close(self._fd)
+            self._fd = None
+            self._failed(error)
+            return
+        self._size += len(data)
+        if self.dropping:
+            print(f"mbd: events are written to {self.path} again ({self.dropped} dropped)", file=sys.stderr, flush=True)
+            self.dropping, self.dropped = "", 0
+        if self._size > self.max_bytes:
+            try:
+                self._rotate()
+            except OSError as error:
+                self._failed(error)
 
     def subscribe(self, listener: Listener) -> Callable[[], None]:
         """Call ``listener`` with every later event; returns the unsubscribe call."""
@@ -397,11 +489,8 @@ class EventLog:
         line = event_to_json(event)
         with self._lock:
             self._events.append(event)
-            if self._handle is not None:
-                self._handle.write(line + "\n")
-                self._handle.flush()
-                if self._handle.tell() > self.max_bytes:
-                    self._rotate()
+            if self.path is not None:
+                self._write((line + "\n").encode("utf-8"))
             listeners = list(self._listeners)
         for listener in listeners:
             try:
@@ -411,10 +500,11 @@ class EventLog:
         return event
 
     def _rotate(self) -> None:
-        assert self.path is not None and self._handle is not None
-        self._handle.close()
+        assert self.path is not None and self._fd is not None
+        os.close(self._fd)
+        self._fd = None
         os.replace(self.path, self.path.with_name(self.path.name + ".1"))
-        self._handle = open(self.path, "a", encoding="utf-8")
+        self._open()
 
     def extend(self, events: Iterable[Event]) -> None:
         for event in events:

@@ -29,6 +29,8 @@ class Health:
     false: tuple[str, ...] = ()
     inconsistent: bool = False
     components: tuple[str, ...] = ()
+    #: Why the supervisor's events are not being written to its event file (empty while they are).
+    events_dropped: str = ""
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)

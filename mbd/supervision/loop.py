@@ -21,6 +21,7 @@ the loop: a running repair is given ``finish_timeout`` seconds to finish, and th
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import queue
@@ -135,7 +136,12 @@ class SupervisorLoop:
 
     # -- health ------------------------------------------------------------------
     def health(self) -> Health:
-        """The system's health now (:func:`mbd.supervision.health.assess`)."""
+        """The system's health now (:func:`mbd.supervision.health.assess`), saying when events are dropped."""
+        verdict = self._health()
+        dropping = getattr(self.log, "dropping", "")
+        return dataclasses.replace(verdict, events_dropped=dropping) if dropping else verdict
+
+    def _health(self) -> Health:
         sup = self.supervisor
         values = dict(sup.values)
         consistent = sup.consistent  # kept by the loop's thread; the diagnoser is not shared
@@ -287,6 +293,15 @@ def run_supervisor(
     epoch = time.time() - clock()
     if history is not None and not isinstance(history, RepairHistory):
         history = RepairHistory(history)
+    if isinstance(history, RepairHistory) and history.on_failure is None:
+        from mbd.supervision.events import HistoryFailed
+
+        def history_failed(detail: str) -> None:
+            risk = ("repairs go on with the history in memory only: a supervisor started after this one dies "
+                    "may not know of a repair begun meanwhile, nor of the budgets spent") if detail else ""
+            log.append(HistoryFailed(round(epoch + clock(), 6), detail=detail, risk=risk))
+
+        history.on_failure = history_failed
     executor = None
     managed: Callable[[], frozenset[str]] | None = None
     if control is not None:

@@ -169,6 +169,7 @@ def test_a_certificate_from_another_ca_is_refused_even_with_the_right_password(
         f'[tls]\nroot_ca = "ca.pem"\n[identity.supervisor]\npassword = "{password}"\n'
         'certificate = "supervisor.pem"\nkey = "supervisor-key.pem"\n'
     )
+    forged.chmod(0o600)
     config = plain_config(tls_stack.endpoint)
     apply_session_security(config, load_security(forged), "supervisor", connect=[tls_stack.endpoint])
     session = zenoh.open(config)

@@ -44,6 +44,20 @@ def test_processes_making_the_credentials_at_once_agree(tmp_path: Path) -> None:
     assert [p.name for p in where.parent.iterdir()] == ["credentials.toml"]  # no temporary left
 
 
+def test_a_security_file_with_passwords_others_may_read_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "security.toml"
+    path.write_text("[identity.ops]\npassword = 'p1'\n")
+    for mode in (0o644, 0o640, 0o604):
+        path.chmod(mode)
+        with pytest.raises(UsageError, match="others may read the passwords"):
+            load_security(path)
+    path.chmod(0o600)
+    assert load_security(path).identities["ops"].password == "p1"
+    path.write_text("[access]\ncontrol = ['ops']\n")  # no password in it: any mode
+    path.chmod(0o644)
+    load_security(path)
+
+
 def test_credentials_others_may_read_are_refused(tmp_path: Path) -> None:
     where = tmp_path / "credentials.toml"
     default_credentials(where)
@@ -166,6 +180,7 @@ def test_only_the_control_identities_may_query_the_control_keys(made: Path) -> N
 def test_the_access_rules_follow_the_file(tmp_path: Path) -> None:
     path = tmp_path / "security.toml"
     path.write_text("[identity.ops]\npassword = 'p1'\n[identity.viewer]\npassword = 'p2'\n[access]\ncontrol = ['ops']\n")
+    path.chmod(0o600)
     keys = AccessKeys(stack=("a/**",), data=("a/**",), liveliness=("a/alive/**",), read_queries=("a/status",),
                       control=("a/stop",))
     acl = acl_config(load_security(path), keys)
