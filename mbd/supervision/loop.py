@@ -73,6 +73,11 @@ class SupervisorLoop:
         self.supervisor = supervisor
         self.probe = probe
         self._held = False
+        self._began: float | None = None  # the first tick: what was seen before is not yet seen
+        try:
+            self._expected = tuple(source.settle_times())
+        except Exception:  # a source that cannot say what it observes: what it reports is all
+            self._expected = ()
         self.source = source
         self.log = log
         self.executor = executor
@@ -144,6 +149,10 @@ class SupervisorLoop:
     def _health(self) -> Health:
         sup = self.supervisor
         values = dict(sup.values)
+        now, began = self.clock(), self._began
+        for atom in self._expected:  # never seen, or not yet for as long as its observer needs: unknown
+            if atom not in values or began is None or now - began < sup.window.settle(atom):
+                values[atom] = None
         consistent = sup.consistent  # kept by the loop's thread; the diagnoser is not shared
         statuses: list[Any] = []
         if self.probe is not None and not self.probe.answering():  # nothing known while the stack is silent
@@ -203,6 +212,8 @@ class SupervisorLoop:
     def step(self, now: float) -> None:
         """One tick: evaluate the observers, then ask the supervisor if anything is due."""
         sup = self.supervisor
+        if self._began is None:
+            self._began = now
         changes = self.source.step(now)
         finished = self._poll_repair(now)
         observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}

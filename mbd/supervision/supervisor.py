@@ -114,6 +114,8 @@ class Supervisor:
         self._acted = False  # a repair or finding since the last consistent picture
         self._settle_until = 0.0
         self._settle_need: frozenset[str] = frozenset()
+        self._must_see: frozenset[str] = frozenset()  # to be seen correct before a repair counts as recovered
+        self._observed = frozenset(settle_times or ())  # what the observation source observes
         self.plan: RepairPlan | None = None
         self.started_at: float | None = None
 
@@ -177,7 +179,7 @@ class Supervisor:
             return None
         snapshot = self.snapshot()
         if self.phase is Phase.SETTLING:
-            if self._acted and snapshot and self.diagnoser.consistent(snapshot, validated=True):
+            if self._acted and snapshot and self._seen_repaired(snapshot) and self.diagnoser.consistent(snapshot, validated=True):
                 self._resume(now)  # recovered before the settle time ran out
             elif now < self._settle_until:
                 return None
@@ -207,8 +209,9 @@ class Supervisor:
             self._failing = frozenset()
             self._inconsistent_since = None
             self._episode_diagnosed = False
-            if self._acted and snapshot:
+            if self._acted and snapshot and self._seen_repaired(snapshot):
                 self._acted = False
+                self._must_see = frozenset()
                 self.emit(Recovered(self._at(now)))
             return
         if self._inconsistent_since is None:
@@ -285,6 +288,8 @@ class Supervisor:
             self.emit(Repair(self._at(now), outcome="error", detail=str(error or "no report"), done_at=self._at(now)))
         else:
             restarted = tuple(report.started)
+            repaired = set(restarted) | set(getattr(report, "restart_set", ()))
+            self._must_see = frozenset(self._affected_atoms(repaired))
         self.plan = None
         self._acted = True
         self.phase = Phase.SETTLING
@@ -300,6 +305,23 @@ class Supervisor:
         if self.phase in (Phase.MONITORING, Phase.SETTLING):
             self.phase = Phase.SETTLING
             self._settle_until = max(self._settle_until, now + self.window.longest())
+
+    def _affected_atoms(self, components: set[str]) -> list[str]:
+        """The software observations of the model about ``components``, seen yet or not: their
+        processes and their outputs."""
+        atoms: list[str] = []
+        for name in sorted(components):
+            component = self.model.components.get(name)
+            if component is None:
+                continue
+            names = {f"correct_processes({name})"} | {f"correct({o.connection})" for o in component.outputs}
+            atoms += sorted(a for a in names if a in self._software and (a in self._observed or a in self._values))
+        return atoms
+
+    def _seen_repaired(self, snapshot: Mapping[str, bool]) -> bool:
+        """Every observation the last repair affects was seen, and seen correct: an observation not
+        yet seen (a new supervisor's first moments, an observer still waiting) is no recovery."""
+        return all(snapshot.get(atom) is True for atom in self._must_see)
 
     def _atoms_of(self, components: Sequence[str]) -> list[str]:
         """The observed atoms about ``components``: their processes and their outputs."""
