@@ -274,15 +274,19 @@ class LocalProcessControl:
             members = self._members(run, table)
             pids = tuple(sorted(p.pid for p in members))
             code = run.popen.poll()
-            if run.failed:
+            if run.failed and (run.stopped or code is not None or len(members) < spec.processes):
                 state, detail = "failed", run.failed
             elif run.stopped:
                 state, detail = "stopped", run.detail
             elif code is not None:
                 state, detail = "exited", f"exited with status {code}"
-            else:
+            else:  # the state follows the processes: a component marked failed whose processes run, runs
+                if not run.ready and len(members) >= spec.processes and spec.ready.kind in ("alive", "probe"):
+                    run.ready = self._rule_holds(spec, run, self._clock())  # started without wait_ready
                 state = "running" if run.ready else "starting"
                 detail = "suspended (SIGSTOP)" if self._suspended(members) else ""
+                if run.failed:
+                    detail = "; ".join(d for d in (detail, f"marked failed ({run.failed}) but its processes run") if d)
             return ComponentStatus(component, state, pids, spec.processes, code, detail, run.started_at)
 
     def statuses(self) -> Sequence[ComponentStatus]:

@@ -8,8 +8,11 @@ parsed, one ``try`` per request, one error shape), in two lanes:
   ``wait_ready``, ``mark_failed``) go to the *worker* lane, whose thread carries
   them out one at a time in the order they came (a repair's stops and starts
   must not interleave);
-- read-only operations (``components``, ``status``, ``ready_timeout``) go to a
-  *reader* lane of their own, so a status is answered while a stop waits;
+- read-only operations (``status``, ``ready_timeout``) go to a *reader* lane of
+  their own, so a status is answered while a stop waits;
+- ``components`` (a constant list: a supervisor asks it to know the launcher is
+  there, :mod:`mbd.supervision.reachability`) has a lane of its own, so that a flood
+  of status queries, each reading the process table, never delays it;
 - both lanes are bounded (:data:`QUEUE_LIMIT`): a request that does not fit is
   answered ``{"error": "launcher is busy: ..."}`` at once, never queued without
   bound; a request is at most
@@ -49,12 +52,12 @@ class ProcessControlServer:
     def __init__(self, session: zenoh.Session, control: ProcessControl, prefix: str = PREFIX) -> None:
         self.control = control
         self.prefix = prefix
-        self._worker, self._reader = (
+        self._worker, self._reader, self._names = (
             RequestServer(session, name, capacity=QUEUE_LIMIT, max_bytes=MAX_REQUEST_BYTES, max_depth=MAX_DEPTH)
-            for name in ("launcher", "launcher-reader")
+            for name in ("launcher", "launcher-reader", "launcher-components")
         )
         for op in OPERATIONS:
-            lane = self._worker if op in WORKER_OPERATIONS else self._reader
+            lane = self._worker if op in WORKER_OPERATIONS else self._names if op == "components" else self._reader
             lane.route(f"{prefix}/{op}", partial(self.handle, op))
 
     def __enter__(self) -> "ProcessControlServer":
@@ -65,6 +68,7 @@ class ProcessControlServer:
 
     def close(self) -> None:
         """Stop answering; what waits is refused, each lane ends after the request it carries out."""
+        self._names.close()
         self._reader.close()
         self._worker.close()
 

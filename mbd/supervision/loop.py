@@ -29,7 +29,7 @@ import threading
 import time
 from typing import Any, Callable, Mapping
 
-from mbd.errors import StackUnavailableError
+from mbd.errors import RepairError, StackUnavailableError
 from mbd.models.model import Model
 from mbd.repair.planner import RepairPlan
 from mbd.supervision.events import (
@@ -49,6 +49,12 @@ __all__ = ["SupervisorLoop", "run_supervisor", "DEFAULT_PREFIX", "DEFAULT_TICK"]
 DEFAULT_PREFIX = "robot/supervisor"
 #: Seconds between two evaluations of the observers.
 DEFAULT_TICK = 0.05
+#: Health queries waiting to be answered; one more is answered "busy" at once.
+HEALTH_QUEUE = 64
+#: Seconds one health verdict is reused for the next queries.
+HEALTH_REUSE = 0.1
+#: Seconds the last component listing stands in for one the process control cannot give now.
+STATUS_STALE = 5.0
 
 
 class SupervisorLoop:
@@ -73,6 +79,7 @@ class SupervisorLoop:
         self.supervisor = supervisor
         self.probe = probe
         self._held = False
+        self._silences = 0
         self._began: float | None = None  # the first tick: what was seen before is not yet seen
         try:
             self._expected = tuple(source.settle_times())
@@ -92,7 +99,10 @@ class SupervisorLoop:
         self._reason = ""
         self._worker: threading.Thread | None = None
         self._outcome: tuple[Any, BaseException | None] | None = None
-        self._queries: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._queries: queue.Queue[Any] = queue.Queue(maxsize=HEALTH_QUEUE)
+        self._closing = threading.Event()
+        self._verdict: tuple[float, Health] | None = None
+        self._statuses: tuple[float, list[Any]] | None = None  # the last listing the control gave
         self._declared: list[Any] = []
         self._publishers: dict[str, Any] = {}
         if session is not None:
@@ -102,7 +112,7 @@ class SupervisorLoop:
     def _declare(self, session: Any) -> None:
         for name in ("events", "findings"):
             self._publishers[name] = session.declare_publisher(f"{self.prefix}/{name}")
-        self._declared.append(session.declare_queryable(f"{self.prefix}/health", self._queries.put))
+        self._declared.append(session.declare_queryable(f"{self.prefix}/health", self._enqueue_query))
         self.log.subscribe(self._publish)
         # asking the process control can take seconds: never on the loop's thread
         threading.Thread(target=self._answer_queries, name="mbd-health", daemon=True).start()
@@ -115,13 +125,34 @@ class SupervisorLoop:
         if event.KIND is EventKind.FINDING and "findings" in self._publishers:
             self._publishers["findings"].put(line)
 
+    def _enqueue_query(self, query: Any) -> None:
+        """Queue a health query, or answer "busy" at once when :data:`HEALTH_QUEUE` wait already."""
+        try:
+            self._queries.put_nowait(query)
+            return
+        except queue.Full:
+            pass
+        try:
+            query.reply(query.key_expr, json.dumps({"error": f"the supervisor is busy: {HEALTH_QUEUE} health "
+                                                             "queries are queued; try again"}))
+        except Exception:
+            pass
+        finally:
+            try:
+                query.drop()
+            except Exception:
+                pass
+
     def _answer_queries(self) -> None:
-        while True:
-            query = self._queries.get()
+        while not self._closing.is_set():
+            try:
+                query = self._queries.get(timeout=0.5)
+            except queue.Empty:
+                continue
             if query is None:
                 return
             try:
-                query.reply(query.key_expr, json.dumps(self.health().to_json()))
+                query.reply(query.key_expr, json.dumps(self._answered_health().to_json()))
             except Exception:  # a query that went away is not the supervisor's problem
                 pass
             finally:
@@ -131,7 +162,11 @@ class SupervisorLoop:
                     pass
 
     def close(self) -> None:
-        self._queries.put(None)
+        self._closing.set()
+        try:
+            self._queries.put_nowait(None)
+        except queue.Full:
+            pass
         for declared in [*self._declared, *self._publishers.values()]:
             try:
                 declared.undeclare()
@@ -140,6 +175,17 @@ class SupervisorLoop:
         self._declared, self._publishers = [], {}
 
     # -- health ------------------------------------------------------------------
+    def _answered_health(self) -> Health:
+        """The verdict for a health query: one is reused for :data:`HEALTH_REUSE` seconds, so a
+        flood of queries costs the process control at most one listing per period."""
+        now = time.monotonic()
+        cached = self._verdict
+        if cached is not None and 0 <= now - cached[0] < HEALTH_REUSE:
+            return cached[1]
+        verdict = self.health()
+        self._verdict = (now, verdict)
+        return verdict
+
     def health(self) -> Health:
         """The system's health now (:func:`mbd.supervision.health.assess`), saying when events are dropped."""
         verdict = self._health()
@@ -163,8 +209,15 @@ class SupervisorLoop:
             try:
                 listing = getattr(self.control, "statuses", None)
                 statuses = list(listing()) if callable(listing) else [self.control.status(c) for c in self.control.components()]
+                self._statuses = (self.clock(), statuses)
             except Exception as error:
-                return Health(False, sup.phase.value, components=(f"process control: {error}",))
+                # a launcher too busy to answer (a flood of status queries) does not change the
+                # verdict: the last listing stands for STATUS_STALE seconds
+                last = self._statuses
+                busy = "busy" in str(error)  # it is there, only flooded: its processes are published all the same
+                if last is None or (not busy and self.clock() - last[0] > STATUS_STALE):
+                    return Health(False, sup.phase.value, components=(f"process control: {error}",))
+                statuses = last[1]
         return assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
 
     # -- the loop ----------------------------------------------------------------
@@ -219,18 +272,20 @@ class SupervisorLoop:
         observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}
         if self.probe is not None and not self.probe.fresh(now):
             sup.observe(observed, now)  # kept, never judged: stale pictures are the stack's silence
-            self._held = True
+            if not self._held:
+                self._held, self._silences = True, self.probe.silences
             return
         if self._held:
             self._held = False
-            sup.hold(now)
-            return
+            if self.probe is not None and self.probe.silences != self._silences:
+                sup.hold(now)  # the stack was silent: every observer must report again first
+                return
         due = sup.next_wakeup()
         if changes or finished or (due is not None and now >= due):
             try:
                 plan = sup.update(observed, now)
-            except StackUnavailableError:  # the stack fell silent while a plan was made
-                self._held = True
+            except (StackUnavailableError, RepairError):  # the stack fell silent or busy while a plan was made
+                self._held, self._silences = True, -1  # judged again once its observers reported again
                 return
             if plan is not None:
                 if self.executor is None:

@@ -55,6 +55,8 @@ class StackProbe:
         self._answering = True
         self._silent_since: float | None = None
         self._detail = ""
+        #: How many times the stack was found silent (each said once through ``on_change``).
+        self.silences = 0
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -102,6 +104,7 @@ class StackProbe:
                 self._detail = detail
                 if self._answering and now - self._last_answer > self.grace:
                     self._answering, self._silent_since = False, self._last_answer
+                    self.silences += 1
                     changed = (False, detail, now - self._last_answer)
         if changed is not None and self.on_change is not None:
             self.on_change(*changed)

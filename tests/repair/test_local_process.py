@@ -281,3 +281,25 @@ def test_stopping_a_process_group_ends_a_leader_that_ignores_sigterm_and_its_chi
         time.sleep(0.05)
     assert _dead(child)
     stop_process_group(leader, 0.5)  # a group already gone is no error
+
+
+def test_states_follow_the_processes_a_start_without_wait_ready_becomes_running(tmp_path, control_factory):
+    control = control_factory(spec(tmp_path, "A", children.SLEEPER, ready=Readiness.alive(0.2)))
+    assert control.start("A").state == "starting"
+    deadline = time.monotonic() + 10
+    while control.status("A").state == "starting" and time.monotonic() < deadline:
+        time.sleep(0.05)  # nobody calls wait_ready: the status itself sees the rule hold
+    assert control.status("A").state == "running"
+
+
+def test_a_running_component_marked_failed_runs_and_one_whose_processes_are_gone_is_failed(tmp_path, control_factory):
+    control = control_factory(spec(tmp_path, "A", children.SLEEPER, ready=Readiness.alive(0.1)))
+    control.start("A")
+    assert control.wait_ready("A", 5.0)
+    control.mark_failed("A", "budget spent")
+    marked = control.status("A")
+    assert marked.state == "running" and "marked failed (budget spent)" in marked.detail
+    control.stop("A")
+    assert control.status("A").state == "failed"
+    control.start("A")  # started again: the mark is gone
+    assert control.wait_ready("A", 5.0) and control.status("A").state == "running"

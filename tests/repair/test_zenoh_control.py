@@ -85,7 +85,10 @@ def test_a_repair_through_the_zenoh_control_does_what_the_local_one_does(launche
     assert [(s.kind, s.component) for s in remote_report.steps] == [(s.kind, s.component) for s in local_report.steps]
     assert {n for n in NAMES if after[n] != before[n]} == {"MO", "BE"}
     remote.mark_failed("WM", "given up")
-    assert remote.status("WM").state == "failed"
+    marked = remote.status("WM")  # its processes run: the state follows them, the mark is said
+    assert marked.state == "running" and "marked failed (given up)" in marked.detail
+    remote.stop("WM")
+    assert remote.status("WM").state == "failed"  # given up on and not running
 
 
 @pytest.mark.parametrize(
