@@ -19,6 +19,9 @@ Routes, every one ``GET`` (the page only reads; any other method is refused):
   ``update`` message per supervisor event (the event, the components whose
   state it changed), and a comment every :data:`KEEPALIVE` seconds.
 
+Requests whose ``Host`` header is not the view's address or ``localhost`` on its port
+are refused (421), so that a DNS-rebinding page in the user's browser cannot read the state.
+
 Bounds: the state holds :data:`~mbd.web.state.EVENT_LIMIT` events; each page's
 queue holds as many messages, and a page that falls that far behind is
 disconnected (its browser reconnects and gets a fresh snapshot); at most
@@ -171,7 +174,7 @@ class LiveView:
 
     async def _main(self) -> None:
         self._stopping = asyncio.Event()
-        app = web.Application(middlewares=[_read_only])
+        app = web.Application(middlewares=[self._only_our_host, _read_only])
         app.router.add_get("/", self._index)
         app.router.add_get("/graph.svg", self._graph)
         app.router.add_get("/api/state", self._api_state)
@@ -202,6 +205,20 @@ class LiveView:
         for queue in list(self._clients):
             _offer(queue, None)
         await self._runner.cleanup()
+
+    def allowed_hosts(self) -> frozenset[str]:
+        """The ``Host`` headers the view answers: its address, or ``localhost``, on its port."""
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return frozenset({f"{host}:{self.port}".lower(), f"localhost:{self.port}"})
+
+    @web.middleware
+    async def _only_our_host(self, request: web.Request, handler: Any) -> web.StreamResponse:
+        """Refuse a request whose ``Host`` is another name (DNS rebinding: a page of another site
+        whose name was pointed at this address must not read the state)."""
+        if (request.headers.get("Host") or "").lower() not in self.allowed_hosts():
+            raise web.HTTPMisdirectedRequest(text="this view answers only its own address or localhost on its port\n")
+        response: web.StreamResponse = await handler(request)
+        return response
 
     # -- events --------------------------------------------------------------------------
     def _dispatch(self, event: Event) -> None:

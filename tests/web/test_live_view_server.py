@@ -157,3 +157,28 @@ def test_the_state_of_a_past_moment_is_rebuilt_from_the_log(view: LiveView) -> N
         states[moment] = json.loads(body)["components"]["MO"]["state"]
     assert list(states.values()) == ["running", "suspected", "diagnosed"]
     assert get(view, "/api/state?at=soon")[0] == 400
+
+
+def ask_with_host(view: LiveView, host: str | None) -> int:
+    connection = http.client.HTTPConnection(view.host, view.port, timeout=10)
+    try:
+        if host is None:  # no Host header at all
+            connection.putrequest("GET", "/api/state", skip_host=True)
+        else:
+            connection.putrequest("GET", "/api/state", skip_host=True)
+            connection.putheader("Host", host)
+        connection.endheaders()
+        return connection.getresponse().status
+    finally:
+        connection.close()
+
+
+def test_a_request_for_another_host_name_is_refused_as_a_dns_rebinding_page_would_send(view: LiveView) -> None:
+    assert ask_with_host(view, f"{view.host}:{view.port}") == 200
+    assert ask_with_host(view, f"localhost:{view.port}") == 200
+    assert ask_with_host(view, f"LOCALHOST:{view.port}") == 200
+    for host in (f"attacker.example:{view.port}", "attacker.example", f"localhost:{view.port + 1}",
+                 f"{view.host}", f"{view.host}.nip.io:{view.port}"):
+        assert ask_with_host(view, host) == 421, host
+    for host in ("", None):  # none, or empty: refused too (aiohttp itself answers 400 to a missing one)
+        assert ask_with_host(view, host) in (400, 421), host
