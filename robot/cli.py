@@ -106,6 +106,10 @@ def run_robot(args: argparse.Namespace) -> int:
         )
         notifier.ready(f"running {len(stack.order)} services on {stack.endpoint}")
         _wait(stack, done, args.duration, notifier)
+        if stack.failed.is_set():
+            print(f"mbd robot: {stack.failure}", file=sys.stderr, flush=True)
+            notifier.stopping(f"stopping: {stack.failure}")
+            return 4
         print("stopping the robot stack", flush=True)
         notifier.stopping("stopping the robot stack")
     finally:
@@ -121,7 +125,7 @@ def _wait(stack: Stack, done: threading.Event, duration: float | None, notifier:
     end = None if duration is None else time.monotonic() + duration
     interval = notifier.watchdog_interval
     turn = 1.0 if interval is None else max(0.05, min(1.0, interval / 4))
-    while not done.is_set():
+    while not done.is_set() and not stack.failed.is_set():
         now = time.monotonic()
         if end is not None and now >= end:
             return

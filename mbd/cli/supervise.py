@@ -6,8 +6,10 @@ observers (found through the entry-point group ``mbd.observation_sources``),
 diagnoses once observations are stable, repairs through the launcher's
 queryables, publishes findings, and keeps going until SIGTERM/SIGINT or
 ``--duration``.  With ``--launch`` it starts the model's ``<launch>`` processes
-itself and supervises them.  Exit status: 0 after a stop, 2 bad options or an
-unreadable model (one line on stderr), 4 the stack does not answer: nothing
+itself and supervises them.  A stack that stops answering once supervised (a stalled
+or dead hub or launcher) is waited for, not given up on
+(:mod:`mbd.supervision.reachability`).  Exit status: 0 after a stop, 2 bad options or
+an unreadable model (one line on stderr), 4 the stack does not answer at start: nothing
 listens on the endpoint, it refused our credentials, or nothing arrived on any
 observed key within the slowest observer's period plus its grace (one line
 naming the endpoint and the keys tried).
@@ -167,6 +169,13 @@ def _writable(path: str, option: str) -> Path:
     return target
 
 
+def _launcher_probe(session: Any, prefix: str) -> Any:
+    """The question that tells the stack answers: the launcher's component list, within 1 s."""
+    from mbd.repair.zenoh_control import ZenohProcessControl
+
+    return ZenohProcessControl(session, prefix=prefix, timeout=1.0).components
+
+
 def run(args: argparse.Namespace) -> int:
     from mbd.models.reader import load_model
     from mbd.repair.history import RepairHistory
@@ -231,11 +240,14 @@ def run(args: argparse.Namespace) -> int:
             for name in start_order(model, [s.component for s in specs]):
                 local.start(name)
                 local.wait_ready(name, local.spec(name).ready_timeout)
+            probe = None
         elif args.launcher == "none":
             control = None  # a system nobody here runs (a discovered one): diagnose and report only
+            probe = None
         else:
             control = connect_launcher(session, prefix=args.launcher)
             identity = query_identity(session, args.launcher)  # None: a launcher that does not say
+            probe = _launcher_probe(session, args.launcher)
         source = build_source(factory, model, session, endpoint=endpoint, tick=args.tick,
                               stack=identity, launcher=args.launcher)
         waiting = getattr(source, "wait_for_arrival", None)
@@ -264,7 +276,7 @@ def run(args: argparse.Namespace) -> int:
                            history=history, stable=args.stable, dry_run=args.dry_run or control is None,
                            duration=args.duration, session=session, tick=args.tick, stop=stop,
                            model_name=str(args.model), stack=identity, notifier=notifier,
-                           live_view=view.url if view is not None else "")
+                           live_view=view.url if view is not None else "", probe=probe)
         finally:
             for running in listeners:
                 running.close()

@@ -8,8 +8,11 @@ parsed, one ``try`` per request, one error shape), in two lanes:
   ``wait_ready``, ``mark_failed``) go to the *worker* lane, whose thread carries
   them out one at a time in the order they came (a repair's stops and starts
   must not interleave);
-- read-only operations (``components``, ``status``, ``ready_timeout``) go to a
-  *reader* lane of their own, so a status is answered while a stop waits;
+- read-only operations (``status``, ``ready_timeout``) go to a *reader* lane of
+  their own, so a status is answered while a stop waits;
+- ``components`` (a constant list: a supervisor asks it to know the launcher is
+  there, :mod:`mbd.supervision.reachability`) has a lane of its own, so that a flood
+  of status queries, each reading the process table, never delays it;
 - ``identity`` (read-only) answers the stack's identity
   (:class:`~mbd.repair.stack.StackIdentity`) when the launcher gives one;
 - both lanes are bounded (:data:`QUEUE_LIMIT`): a request that does not fit is
@@ -55,12 +58,12 @@ class ProcessControlServer:
         self.control = control
         self.prefix = prefix
         self.identity = identity
-        self._worker, self._reader = (
+        self._worker, self._reader, self._names = (
             RequestServer(session, name, capacity=QUEUE_LIMIT, max_bytes=MAX_REQUEST_BYTES, max_depth=MAX_DEPTH)
-            for name in ("launcher", "launcher-reader")
+            for name in ("launcher", "launcher-reader", "launcher-components")
         )
         for op in OPERATIONS:
-            lane = self._worker if op in WORKER_OPERATIONS else self._reader
+            lane = self._worker if op in WORKER_OPERATIONS else self._names if op == "components" else self._reader
             lane.route(f"{prefix}/{op}", partial(self.handle, op))
         if identity is not None:
             answer = identity.to_json()
@@ -74,6 +77,7 @@ class ProcessControlServer:
 
     def close(self) -> None:
         """Stop answering; what waits is refused, each lane ends after the request it carries out."""
+        self._names.close()
         self._reader.close()
         self._worker.close()
 

@@ -32,6 +32,8 @@ class Health:
     components: tuple[str, ...] = ()
     #: Repairs are refused (a restart budget is spent): why, since when, how to acknowledge; "" none.
     escalated: str = ""
+    #: Why the supervisor's events are not being written to its event file (empty while they are).
+    events_dropped: str = ""
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)

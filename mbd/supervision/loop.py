@@ -37,6 +37,7 @@ import threading
 import time
 from typing import Any, Callable, Mapping
 
+from mbd.errors import RepairError, StackUnavailableError
 from mbd.models.model import Model
 from mbd.repair.planner import RepairPlan
 from mbd.supervision.events import (
@@ -71,6 +72,12 @@ def status_json(health: Health, at: float, live_view: str = "") -> str:
     "live_view": URL}`` (``live_view`` empty when the supervisor serves none)."""
     return json.dumps({"at": at, "healthy": health.healthy, "phase": health.phase, "reason": health.reason(),
                        "health": health.to_json(), "live_view": live_view})
+#: Health queries waiting to be answered; one more is answered "busy" at once.
+HEALTH_QUEUE = 64
+#: Seconds one health verdict is reused for the next queries.
+HEALTH_REUSE = 0.1
+#: Seconds the last component listing stands in for one the process control cannot give now.
+STATUS_STALE = 5.0
 
 
 class SupervisorLoop:
@@ -93,12 +100,21 @@ class SupervisorLoop:
         notifier: Notifier | None = None,
         history: Any = None,
         live_view: str = "",
+        probe: Any = None,
     ) -> None:
         self.supervisor = supervisor
         self.live_view = live_view
         self.history = history if history is not None else getattr(executor, "history", None)
         self._looked = float("-inf")
         self._reconsider = threading.Event()  # an acknowledgement came: diagnose the standing picture again
+        self.probe = probe
+        self._held = False
+        self._silences = 0
+        self._began: float | None = None  # the first tick: what was seen before is not yet seen
+        try:
+            self._expected = tuple(source.settle_times())
+        except Exception:  # a source that cannot say what it observes: what it reports is all
+            self._expected = ()
         self.source = source
         self.log = log
         self.executor = executor
@@ -113,7 +129,10 @@ class SupervisorLoop:
         self._reason = ""
         self._worker: threading.Thread | None = None
         self._outcome: tuple[Any, BaseException | None] | None = None
-        self._queries: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._queries: queue.Queue[Any] = queue.Queue(maxsize=HEALTH_QUEUE)
+        self._closing = threading.Event()
+        self._verdict: tuple[float, Health] | None = None
+        self._statuses: tuple[float, list[Any]] | None = None  # the last listing the control gave
         self._declared: list[Any] = []
         self._publishers: dict[str, Any] = {}
         self.notifier = notifier
@@ -130,10 +149,10 @@ class SupervisorLoop:
         for name in ("events", "findings"):
             self._publishers[name] = session.declare_publisher(f"{self.prefix}/{name}")
         self._publishers["status"] = session.declare_publisher(f"{self.prefix}/status")
-        self._declared.append(session.declare_queryable(f"{self.prefix}/health", self._queries.put))
+        self._declared.append(session.declare_queryable(f"{self.prefix}/health", self._enqueue_query))
         for operation in ("reset", "show"):
             self._declared.append(session.declare_queryable(
-                f"{self.prefix}/history/{operation}", lambda query, op=operation: self._queries.put((op, query))))
+                f"{self.prefix}/history/{operation}", lambda query, op=operation: self._enqueue_query((op, query))))
         if self.executor is not None and hasattr(self.executor, "acknowledge_hint"):
             self.executor.acknowledge_hint += f" (or a query on {self.prefix}/history/reset)"
         self._declared.append(session.liveliness().declare_token(f"{self.prefix}/alive"))
@@ -166,9 +185,31 @@ class SupervisorLoop:
             except Exception:  # a closed session: the loop is ending
                 return
 
+    def _enqueue_query(self, query: Any) -> None:
+        """Queue a health query, or answer "busy" at once when :data:`HEALTH_QUEUE` wait already."""
+        try:
+            self._queries.put_nowait(query)
+            return
+        except queue.Full:
+            pass
+        target = query[1] if isinstance(query, tuple) else query  # (operation, query) for the history ones
+        try:
+            target.reply(target.key_expr, json.dumps({"error": f"the supervisor is busy: {HEALTH_QUEUE} "
+                                                               "queries are queued; try again"}))
+        except Exception:
+            pass
+        finally:
+            try:
+                target.drop()
+            except Exception:
+                pass
+
     def _answer_queries(self) -> None:
-        while True:
-            query = self._queries.get()
+        while not self._closing.is_set():
+            try:
+                query = self._queries.get(timeout=0.5)
+            except queue.Empty:
+                continue
             if query is None:
                 return
             operation = "health"
@@ -180,7 +221,7 @@ class SupervisorLoop:
                 elif operation == "show":
                     answer = self.history_summary()
                 else:
-                    answer = self.health().to_json()
+                    answer = self._answered_health().to_json()
                 query.reply(query.key_expr, json.dumps(answer))
             except Exception:  # a query that went away is not the supervisor's problem
                 pass
@@ -193,7 +234,11 @@ class SupervisorLoop:
     def close(self) -> None:
         self._closed.set()
         self._changed.set()
-        self._queries.put(None)
+        self._closing.set()
+        try:
+            self._queries.put_nowait(None)
+        except queue.Full:
+            pass
         for declared in [*self._declared, *self._publishers.values()]:
             try:
                 declared.undeclare()
@@ -234,21 +279,52 @@ class SupervisorLoop:
         reason = getattr(self.executor, "escalation_reason", None)
         return str(reason()) if callable(reason) else ""
 
+    def _answered_health(self) -> Health:
+        """The verdict for a health query: one is reused for :data:`HEALTH_REUSE` seconds, so a
+        flood of queries costs the process control at most one listing per period."""
+        now = time.monotonic()
+        cached = self._verdict
+        if cached is not None and 0 <= now - cached[0] < HEALTH_REUSE:
+            return cached[1]
+        verdict = self.health()
+        self._verdict = (now, verdict)
+        return verdict
+
     def health(self) -> Health:
-        """The system's health now (:func:`mbd.supervision.health.assess`), with the escalation."""
+        """The system's health now (:func:`mbd.supervision.health.assess`), saying when events are dropped."""
+        verdict = self._health()
+        dropping = getattr(self.log, "dropping", "")
+        return dataclasses.replace(verdict, events_dropped=dropping) if dropping else verdict
+
+    def _health(self) -> Health:
+        """The verdict of :func:`~mbd.supervision.health.assess`, with the escalation in force."""
         sup = self.supervisor
         values = dict(sup.values)
+        now, began = self.clock(), self._began
+        for atom in self._expected:  # never seen, or not yet for as long as its observer needs: unknown
+            if atom not in values or began is None or now - began < sup.window.settle(atom):
+                values[atom] = None
         consistent = sup.consistent  # kept by the loop's thread; the diagnoser is not shared
         statuses: list[Any] = []
         escalated = self.escalation()
+        if self.probe is not None and not self.probe.answering():  # nothing known while the stack is silent
+            return Health(False, "stack-unavailable", unknown=tuple(sorted(values)), escalated=escalated)
         if sup.phase is not Phase.MONITORING:  # the control is busy repairing: not healthy yet
             verdict = assess(values, consistent, (), sup.phase.value, sup.diagnoser.theory)
         elif self.control is not None:
             try:
                 listing = getattr(self.control, "statuses", None)
                 statuses = list(listing()) if callable(listing) else [self.control.status(c) for c in self.control.components()]
+                self._statuses = (self.clock(), statuses)
             except Exception as error:
-                return Health(False, sup.phase.value, components=(f"process control: {error}",), escalated=escalated)
+                # a launcher too busy to answer (a flood of status queries) does not change the
+                # verdict: the last listing stands for STATUS_STALE seconds
+                last = self._statuses
+                busy = "busy" in str(error)  # it is there, only flooded: its processes are published all the same
+                if last is None or (not busy and self.clock() - last[0] > STATUS_STALE):
+                    return Health(False, sup.phase.value, components=(f"process control: {error}",),
+                                  escalated=escalated)
+                statuses = last[1]
             verdict = assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
         else:
             verdict = assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
@@ -321,6 +397,8 @@ class SupervisorLoop:
     def step(self, now: float) -> None:
         """One tick: evaluate the observers, then ask the supervisor if anything is due."""
         sup = self.supervisor
+        if self._began is None:
+            self._began = now
         changes = self.source.step(now)
         finished = self._poll_repair(now)
         if now - self._looked >= ACKNOWLEDGE_PERIOD and self.executor is not None:
@@ -331,10 +409,24 @@ class SupervisorLoop:
         if self._reconsider.is_set():
             self._reconsider.clear()
             sup.reconsider(now)
+        observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}
+        if self.probe is not None and not self.probe.fresh(now):
+            sup.observe(observed, now)  # kept, never judged: stale pictures are the stack's silence
+            if not self._held:
+                self._held, self._silences = True, self.probe.silences
+            return
+        if self._held:
+            self._held = False
+            if self.probe is not None and self.probe.silences != self._silences:
+                sup.hold(now)  # the stack was silent: every observer must report again first
+                return
         due = sup.next_wakeup()
         if changes or finished or (due is not None and now >= due):
-            observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}
-            plan = sup.update(observed, now)
+            try:
+                plan = sup.update(observed, now)
+            except (StackUnavailableError, RepairError):  # the stack fell silent or busy while a plan was made
+                self._held, self._silences = True, -1  # judged again once its observers reported again
+                return
             if plan is not None:
                 if self.executor is None:
                     sup.repair_done(now, error=RuntimeError("no repair executor"))
@@ -392,6 +484,7 @@ def run_supervisor(
     stack: Any = None,
     notifier: Notifier | None = None,
     live_view: str = "",
+    probe: Callable[[], Any] | None = None,
 ) -> EventLog:
     """Supervise ``model``'s system: observations from ``source``, repairs through ``control``.
 
@@ -399,8 +492,11 @@ def run_supervisor(
     diagnose and report only); ``history`` a path or a
     :class:`~mbd.repair.history.RepairHistory`; ``stable`` the seed's fixed window in
     seconds (None: adaptive); ``stack`` the :class:`~mbd.repair.stack.StackIdentity`
-    supervised (None: the launcher does not say).  Runs until ``duration`` passed or
-    ``stop`` is set; returns the event log.  ``notifier`` speaks sd_notify to systemd
+    supervised (None: the launcher does not say); ``probe`` a cheap question to the stack that
+    raises :class:`~mbd.errors.StackUnavailableError` when nobody answers (None: the stack is
+    always there), asked by a :class:`~mbd.supervision.reachability.StackProbe`: while it goes
+    unanswered nothing is diagnosed.  Runs until ``duration`` passed or ``stop`` is set;
+    returns the event log.  ``notifier`` speaks sd_notify to systemd
     (:mod:`mbd.systemd.notify`): ready once every observer reported, the phase and
     the last diagnosis as status, the watchdog pinged by the loop itself.
     """
@@ -414,6 +510,15 @@ def run_supervisor(
         history = RepairHistory(history)
     if history is not None and stack is not None:
         history.use_stack(stack.key())  # budgets belong to this life of the stack
+    if isinstance(history, RepairHistory) and history.on_failure is None:
+        from mbd.supervision.events import HistoryFailed
+
+        def history_failed(detail: str) -> None:
+            risk = ("repairs go on with the history in memory only: a supervisor started after this one dies "
+                    "may not know of a repair begun meanwhile, nor of the budgets spent") if detail else ""
+            log.append(HistoryFailed(round(epoch + clock(), 6), detail=detail, risk=risk))
+
+        history.on_failure = history_failed
     executor = None
     managed: Callable[[], frozenset[str]] | None = None
     if control is not None:
@@ -430,8 +535,19 @@ def run_supervisor(
     supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
                             settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch,
                             refusal=executor.refusal if executor is not None else None, tester=tester)
+    stack_probe = None
+    if probe is not None:
+        from mbd.supervision.events import StackBack, StackUnavailable
+        from mbd.supervision.reachability import StackProbe
+
+        def said(answering: bool, detail: str, silent: float) -> None:
+            at = round(epoch + clock(), 6)
+            log.append(StackBack(at, seconds=round(silent, 3)) if answering else StackUnavailable(at, detail=detail))
+
+        stack_probe = StackProbe(probe, clock=clock, on_change=said)
     loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
-                          tick=tick, clock=clock, history=history, notifier=notifier, live_view=live_view)
+                          tick=tick, clock=clock, history=history, notifier=notifier, live_view=live_view,
+                          probe=stack_probe)
     log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),
                        stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run,
                        stack=stack.key() if stack is not None else "", escalated=loop.escalation()))
@@ -453,8 +569,12 @@ def run_supervisor(
         watcher = threading.Thread(target=watch, args=(stop,), daemon=True)
         watcher.start()
     try:
+        if stack_probe is not None:
+            stack_probe.start()
         loop.resume()
         loop.run(duration)
     finally:
+        if stack_probe is not None:
+            stack_probe.close()
         loop.close()
     return log
