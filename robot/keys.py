@@ -25,6 +25,7 @@ __all__ = [
     "SUPERVISOR_FINDINGS",
     "SUPERVISOR_EVENTS",
     "PLANNER_PLANS",
+    "OBSERVERS_PREFIX",
     "alive_key",
     "fault_key",
     "CAN_DRIVE_COMMAND",
@@ -90,11 +91,15 @@ PROCESSES_KEY = "robot/launcher/processes"
 #: identities may query the launcher's operations, the fault queryables and the
 #: repair action of the model (``<action kind="query">``: MO's encoder reset), and
 #: publish and serve under ``robot/supervisor/`` (events, findings, health).
+#: Where the hub's observer agent answers (``/state``) and publishes (``/changes``): observers/agent.py.
+OBSERVERS_PREFIX = "robot/observers"
+
 ACCESS = AccessKeys(
     stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
     data=("robot/**", "sim/**", "robot/**/@trace"),
     liveliness=("robot/alive/**",),
-    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/supervisor/health"),
+    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/supervisor/health",
+                  "robot/observers/state"),
     control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders"),  # and the repair action
     supervisor=("robot/supervisor/**",),
 )

@@ -20,7 +20,13 @@ from typing import Any
 from mbd.models.model import Model
 from robot.keys import PROCESSES_KEY
 
-__all__ = ["stopped_connections", "predicted_observations", "observers_for_stack", "open_stack_monitor"]
+__all__ = [
+    "stopped_connections",
+    "predicted_observations",
+    "observers_for_stack",
+    "open_stack_monitor",
+    "open_stack_monitor_here",
+]
 
 
 def stopped_connections(model: Model, component: str) -> set[str]:
@@ -72,8 +78,26 @@ def observers_for_stack(model: Model, endpoint: str, remote: bool = False) -> Mo
 
 
 def open_stack_monitor(model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05) -> Any:
-    """The model's observers narrowed to the stack on ``endpoint`` (the entry point
-    ``robot-stack`` of ``mbd.observation_sources``), set up on ``session``."""
+    """The model's observers on the stack on ``endpoint`` (the entry point ``robot-stack``
+    of ``mbd.observation_sources``).
+
+    When the stack's hub hosts an observer agent of the same observers
+    (robot/launcher/observing.py), its changes (:class:`observers.agent_source.AgentSource`);
+    otherwise, or when it observes other observers, the observers run here
+    (:func:`open_stack_monitor_here`).
+    """
+    from observers.agent_source import attach_agent
+    from robot.keys import OBSERVERS_PREFIX
+
+    agent = attach_agent(model, session, prefix=OBSERVERS_PREFIX, tick=tick)
+    if agent is not None:
+        return agent
+    return open_stack_monitor_here(model, session, endpoint=endpoint, tick=tick)
+
+
+def open_stack_monitor_here(model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05) -> Any:
+    """The model's observers narrowed to the stack on ``endpoint``, set up on ``session`` in
+    this process (the entry point ``robot-stack-here``)."""
     from mbd.security import is_loopback, parse_endpoint
     from observers.monitor import Monitor
     from robot.transport import stack_endpoint

@@ -11,7 +11,10 @@ subscribes there: seed Section 7.4); ``<prefix>/health`` answers the verdict of
 :func:`mbd.supervision.health.assess`.
 
 Cost on an idle system: the supervisor is asked only when an observation changed
-or its own deadline came; the source's observers are evaluated lazily.
+or its own deadline came; the source's observers are evaluated lazily.  A source
+with ``wake_on_change(callback)`` (the observer agent's, whose observers run beside
+the data) calls back on each arriving change, and the loop then sleeps until a
+change, its own next deadline or a finished repair instead of ticking.
 
 :meth:`SupervisorLoop.request_stop` (SIGTERM/SIGINT in ``mbd supervise``) ends
 the loop: a running repair is given ``finish_timeout`` seconds to finish, and the
@@ -47,6 +50,8 @@ __all__ = ["SupervisorLoop", "run_supervisor", "DEFAULT_PREFIX", "DEFAULT_TICK"]
 DEFAULT_PREFIX = "robot/supervisor"
 #: Seconds between two evaluations of the observers.
 DEFAULT_TICK = 0.05
+#: With a source that wakes the loop on each change, the longest sleep without one.
+IDLE_WAIT = 1.0
 
 
 class SupervisorLoop:
@@ -79,6 +84,12 @@ class SupervisorLoop:
         self.finish_timeout = finish_timeout
         self.repair_deadline = repair_deadline
         self._stop = threading.Event()
+        #: Set by a stop request, a finished repair and (a source that can) each arriving change.
+        self._wake = threading.Event()
+        wake_on_change = getattr(source, "wake_on_change", None)
+        self._woken_by_source = callable(wake_on_change)
+        if callable(wake_on_change):
+            wake_on_change(self._wake.set)
         self._reason = ""
         self._worker: threading.Thread | None = None
         self._outcome: tuple[Any, BaseException | None] | None = None
@@ -151,6 +162,7 @@ class SupervisorLoop:
         """End :meth:`run` (safe from a signal handler or another thread)."""
         self._reason = self._reason or reason
         self._stop.set()
+        self._wake.set()
 
     def resume(self) -> None:
         """Complete a repair an earlier supervisor left half done (the executor's history)."""
@@ -173,6 +185,7 @@ class SupervisorLoop:
                 self._outcome = (report, None)
             except BaseException as error:  # recorded, never fatal to the supervisor
                 self._outcome = (None, error)
+            self._wake.set()
 
         self._outcome = None
         self._worker = threading.Thread(target=work, name="mbd-repair", daemon=True)
@@ -214,12 +227,18 @@ class SupervisorLoop:
                     self._reason = self._reason or "duration reached"
                     break
                 self.step(now)
-                next_tick += self.tick
-                delay = next_tick - self.clock()
-                if delay < 0:
+                if self._woken_by_source:  # sleep until a change, a deadline or a finished repair
+                    due = self.supervisor.next_wakeup()
+                    delay = IDLE_WAIT if due is None else min(IDLE_WAIT, max(0.01, due - self.clock()))
                     next_tick = self.clock()
-                    delay = 0.0
-                self._stop.wait(delay)
+                else:
+                    next_tick += self.tick
+                    delay = next_tick - self.clock()
+                    if delay < 0:
+                        next_tick = self.clock()
+                        delay = 0.0
+                self._wake.wait(delay)
+                self._wake.clear()
         finally:
             repair = "none"
             if self._worker is not None:

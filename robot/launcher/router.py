@@ -114,8 +114,11 @@ class RefusalFilter:
 class RouterProcess:
     """The hub process of a stack; :meth:`start`, :meth:`stop`; refusals as they come."""
 
-    def __init__(self, listen: Sequence[str], env: dict[str, str], log_dir: Path | None = None) -> None:
+    def __init__(self, listen: Sequence[str], env: dict[str, str], log_dir: Path | None = None,
+                 observe: tuple[Path, str] | None = None) -> None:
         self.listen = list(listen)
+        #: The model and the stack's endpoint of the observer agent the hub hosts (None: none).
+        self.observe = observe
         self.env = env
         self.log_dir = log_dir
         self.refusals: collections.deque[str] = collections.deque(maxlen=REFUSALS_KEPT)
@@ -130,6 +133,8 @@ class RouterProcess:
         argv = [sys.executable, "-m", "robot.launcher.router"]
         for endpoint in self.listen:
             argv += ["--listen", endpoint]
+        if self.observe is not None:
+            argv += ["--observe", str(self.observe[0]), "--observe-endpoint", self.observe[1]]
         env = {k: v for k, v in self.env.items() if k != "RUST_LOG"}
         self.process = popen_dying_with_parent(  # the hub dies with its launcher, as every service does
             argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -211,6 +216,8 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m robot.launcher.router", description=__doc__.splitlines()[0])
     parser.add_argument("--listen", action="append", required=True, help="endpoint to listen on (repeatable)")
+    parser.add_argument("--observe", metavar="MODEL", help="host the observer agent of this model's observers")
+    parser.add_argument("--observe-endpoint", metavar="E", help="the stack's endpoint on its processes' command lines")
     args = parser.parse_args(argv)
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
@@ -225,10 +232,17 @@ def main(argv: list[str] | None = None) -> int:
         reason = "the address is in use" if "in use" in str(error) else str(error).split(" at ")[0]
         print(f"error: cannot listen on {', '.join(args.listen)}: {reason}", flush=True)
         return 2
+    agent = None
+    if args.observe:
+        from robot.launcher.observing import host_agent
+
+        agent = host_agent(session, args.observe, args.observe_endpoint or args.listen[-1])
     print("ready", flush=True)
     try:
         done.wait()
     finally:
+        if agent is not None:
+            agent.stop()
         session.close()  # type: ignore[no-untyped-call]
     return 0
 

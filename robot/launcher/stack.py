@@ -87,8 +87,11 @@ class Stack:
         log_dir: str | os.PathLike[str] | None = None,
         security: str | os.PathLike[str] | None = None,
         simulation: bool = True,
+        observer_agent: bool = True,
     ) -> None:
         self.model_path = Path(model_path)
+        #: The hub hosts the model's observers for supervisors (robot/launcher/observing.py).
+        self.observer_agent = observer_agent
         self.model = load_model(self.model_path)
         self.endpoint = stack_endpoint(endpoint)
         self.security = resolve_security(security)
@@ -164,7 +167,8 @@ class Stack:
     def _start_router(self, deadline: float) -> None:
         listen = [self.endpoint] if self.local_endpoint == self.endpoint else [self.endpoint, self.local_endpoint]
         env = {**os.environ, **self._env()}
-        self.router = RouterProcess(listen, env, self.log_dir)
+        observe = (self.model_path, self.local_endpoint) if self.observer_agent else None
+        self.router = RouterProcess(listen, env, self.log_dir, observe=observe)
         try:
             self.router.start(timeout=max(1.0, deadline - time.monotonic()))
         except RuntimeError as error:
