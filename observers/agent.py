@@ -30,7 +30,6 @@ shut down, and the agent costs nothing until the next attach.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import os
@@ -77,14 +76,15 @@ def changes_key(prefix: str) -> str:
 
 
 def observers_fingerprint(model: Model) -> str:
-    """A digest of a model's ``<observer>`` declarations (their attributes, in order).
+    """A model's ``<observer>`` declarations (their attributes, in order) as canonical JSON.
 
     The agent and a supervisor compare it: equal fingerprints mean the same observers
     configured the same way, so the same atoms with the same semantics.  Locations
-    (file and line) do not count.
+    (file and line) do not count.  The whole text rather than a digest: it is sent once
+    per attach, and a digest would load hashlib's OpenSSL into the supervisor (4 MB).
     """
     declared = [sorted(d.attributes.items()) for d in model.observers]
-    return hashlib.sha256(json.dumps(declared, separators=(",", ":")).encode()).hexdigest()[:32]
+    return json.dumps(declared, separators=(",", ":"), ensure_ascii=True)
 
 
 class AgentCore:
@@ -226,7 +226,11 @@ class ObserverAgent:
         return self._core
 
     def start(self) -> None:
-        """Serve ``<prefix>/state`` and publish on ``<prefix>/changes`` from a thread of its own."""
+        """Serve ``<prefix>/state`` and publish on ``<prefix>/changes`` from a thread of its own.
+
+        The thread first reads the model and imports the observers (so that an attach is
+        answered at once), then waits for one; nothing is subscribed before it.
+        """
         self._publisher = self.session.declare_publisher(changes_key(self.prefix))
         self._queryable = self.session.declare_queryable(state_key(self.prefix), self._queries.put)
         self._thread = threading.Thread(target=self._run, name="mbd-observer-agent", daemon=True)
@@ -234,7 +238,7 @@ class ObserverAgent:
 
     def _answer(self, query: Any, now: float) -> None:
         try:
-            state = self.core.attach(now)
+            state = self.core.attach()
             self._unmatched_since = None
             query.reply(query.key_expr, json.dumps(state))
         except Exception as problem:  # a query that went away, or a monitor that failed to set up
@@ -253,6 +257,10 @@ class ObserverAgent:
             return True
 
     def _run(self) -> None:
+        try:
+            self.core  # read the model and import the observers now, not while a supervisor waits
+        except Exception as problem:
+            _log.warning("observer agent: %s: %s", type(problem).__name__, problem)
         next_tick = self.clock()
         next_check = next_tick
         while not self._stop.is_set():

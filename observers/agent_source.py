@@ -112,7 +112,7 @@ class AgentSource:
         prefix: str,
         tick: float,
         clock: Clock = time.monotonic,
-        timeout: float = 2.0,
+        timeout: float = 5.0,
         silence: float = 3.0,
     ) -> None:
         self.model = model
@@ -255,7 +255,7 @@ class AgentSource:
                 pass
 
 
-def attach_agent(model: Model, session: Any, *, prefix: str, tick: float, timeout: float = 2.0) -> AgentSource | None:
+def attach_agent(model: Model, session: Any, *, prefix: str, tick: float, timeout: float = 5.0) -> AgentSource | None:
     """An :class:`AgentSource` when an agent of ``model``'s observers answers under ``prefix``, else None."""
     if session is None:
         return None

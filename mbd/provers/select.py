@@ -19,7 +19,6 @@ from mbd.logic.theory import Theory
 from mbd.models.observations import Observations
 from mbd.provers.ltur import LturProver
 from mbd.provers.prover import Prover
-from mbd.provers.sat import SatProver
 from mbd.provers.values import ValueProver
 
 __all__ = ["make_prover", "CompositeProver", "PROVERS", "LTUR_MIN_COMPONENTS"]
@@ -74,6 +73,8 @@ def make_prover(theory: Theory, prover: str = "auto") -> Prover:
             raise UsageError("the LTUR prover needs a Horn theory; this model is not Horn")
         small = len(theory.components) < LTUR_MIN_COMPONENTS
         if prover == "sat" or (prover == "auto" and (not horn or small)):
+            from mbd.provers.sat import SatProver  # python-sat's C solvers only when used (7 MB)
+
             parts.append(SatProver(theory))
         else:
             parts.append(LturProver(theory))

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import os
 import re
-import secrets
 import stat
 import sys
 import tempfile
@@ -265,6 +264,8 @@ def default_credentials(path: Path | None = None) -> Security:
     """
     where = path or credentials_path()
     if not where.exists():
+        import secrets  # hashlib's OpenSSL (4 MB) only where credentials are made
+
         identities = {name: Identity(name, secrets.token_urlsafe(24)) for name in (STACK, SUPERVISOR, OPERATOR, OBSERVER)}
         header = ("Credentials of the mbd robot stack on this machine, made on first start.\n"
                   "Keep this file private (mode 0600); delete it to make new ones.")

@@ -51,6 +51,19 @@ __all__ = ["Phase", "Supervisor", "SEED_SETTLE"]
 SEED_SETTLE = 3.0
 
 
+def supervising_diagnoser(model: Model) -> Diagnoser:
+    """The diagnoser of a long-lived supervisor: LTUR for a Horn theory, else the default choice.
+
+    LTUR (:mod:`mbd.provers.ltur`) follows a supervisor's changing snapshots by their
+    differences and is as fast as python-sat on small theories (the measurements in
+    :mod:`mbd.provers.select`), and it keeps python-sat's C solvers (7 MB) out of the process.
+    """
+    from mbd.models.compiler import compile_model
+
+    theory = compile_model(model)
+    return Diagnoser(theory, prover="ltur" if theory.is_horn() else "auto")
+
+
 class Phase(enum.Enum):
     """What the supervisor is doing."""
 
@@ -88,7 +101,7 @@ class Supervisor:
         epoch: float = 0.0,
     ) -> None:
         self.model = model
-        self.diagnoser = diagnoser or Diagnoser(model)
+        self.diagnoser = diagnoser or supervising_diagnoser(model)
         self.history = history
         self.managed = managed
         self.window = StableWindow(stable, settle_times)

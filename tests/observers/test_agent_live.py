@@ -1,0 +1,149 @@
+"""The observer agent on real Zenoh sessions: a hub-side agent, a supervisor-side source, a real publisher.
+
+The agent runs on the session that listens (as in the stack's hub), the source on a
+client session connected to it, the publisher in a child process that is killed.
+"""
+
+from __future__ import annotations
+
+import time
+import uuid
+from typing import Any, Callable, Iterator
+
+import pytest
+
+from observers.agent import ObserverAgent
+from observers.agent_source import AgentSource, attach_agent
+from observers.session import free_endpoint, open_session
+
+from .observer_helpers import declaration, robot_model
+from .test_observers_integration import CHILDREN, Child, children  # noqa: F401 (fixture)
+
+PERIOD = 0.1
+
+
+@pytest.fixture
+def hub() -> Iterator[tuple[str, Any, Any]]:
+    endpoint = free_endpoint()
+    listening = open_session(listen=[endpoint])
+    client = open_session(connect=[endpoint])
+    try:
+        yield endpoint, listening, client
+    finally:
+        client.close()
+        listening.close()
+
+
+def model_of(key: str, token: str) -> Any:
+    return robot_model(
+        declaration("periodic", connection="MotionDelta", key=key, period_ms=f"{PERIOD * 1000:g}", grace_ms="300"),
+        declaration("liveliness", component="MO", token=token, line=8),
+    )
+
+
+def wait_value(source: AgentSource, atom: str, value: bool | None, timeout: float) -> list[tuple[float, Any]]:
+    seen: list[tuple[float, Any]] = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for change in source.step(time.monotonic()):
+            seen.append((time.monotonic(), change))
+        if source.values.get(atom) is value:
+            return seen
+        time.sleep(0.002)
+    raise AssertionError(f"{atom} did not become {value} within {timeout} s: {source.values}")
+
+
+def test_a_supervisor_attached_to_an_agent_sees_a_stopped_publisher_within_one_and_a_half_periods(
+    hub: tuple[str, Any, Any], children: Callable[..., Child]
+) -> None:
+    endpoint, listening, client = hub
+    key, token = f"test/{uuid.uuid4().hex}/tick", f"test/{uuid.uuid4().hex}/alive"
+    model = model_of(key, token)
+    agent = ObserverAgent(model, listening, prefix=f"test/{uuid.uuid4().hex}/observers", tick=0.02)
+    agent.start()
+    try:
+        source = AgentSource(model, client, prefix=agent.prefix, tick=0.02)
+        woken: list[float] = []
+        source.wake_on_change(lambda: woken.append(time.monotonic()))
+        try:
+            assert source.values == {"correct(MotionDelta)": None, "correct_processes(MO)": None}
+            publisher = children(CHILDREN, "publish", endpoint, key, "20")
+            wait_value(source, "correct(MotionDelta)", True, timeout=15)
+            wait_value(source, "correct_processes(MO)", False, timeout=5)  # no token: false after the history wait
+            settle = source.settle_times()
+            assert settle["correct(MotionDelta)"] >= PERIOD
+            time.sleep(0.5)
+            source.step()
+            publisher.kill()
+            killed = time.monotonic()
+            seen = wait_value(source, "correct(MotionDelta)", False, timeout=5)
+            reported = seen[-1][0]
+            # the last sample came at most 50 ms (20 Hz) before the kill; reported within 1.5 periods of it
+            assert reported - killed <= 1.5 * PERIOD + 0.5, f"reported {reported - killed:.3f} s after the kill"
+            assert woken, "the source woke its owner on arriving changes"
+        finally:
+            source.shutdown()
+    finally:
+        agent.stop()
+
+
+def test_a_supervisor_gets_the_current_picture_when_it_attaches_later(hub: tuple[str, Any, Any],
+                                                                      children: Callable[..., Child]) -> None:
+    endpoint, listening, client = hub
+    key, token = f"test/{uuid.uuid4().hex}/tick", f"test/{uuid.uuid4().hex}/alive"
+    model = model_of(key, token)
+    agent = ObserverAgent(model, listening, prefix=f"test/{uuid.uuid4().hex}/observers", tick=0.02)
+    agent.start()
+    try:
+        children(CHILDREN, "publish", endpoint, key, "20")
+        first = AgentSource(model, client, prefix=agent.prefix, tick=0.02)
+        wait_value(first, "correct(MotionDelta)", True, timeout=15)
+        second = AgentSource(model, client, prefix=agent.prefix, tick=0.02)
+        changes = second.step()
+        assert ("correct(MotionDelta)", True) in [(c.atom, c.value) for c in changes]
+        first.shutdown()
+        second.shutdown()
+    finally:
+        agent.stop()
+
+
+def test_no_agent_or_an_agent_of_other_observers_is_no_source(hub: tuple[str, Any, Any]) -> None:
+    _endpoint, listening, client = hub
+    model = model_of(f"test/{uuid.uuid4().hex}/tick", f"test/{uuid.uuid4().hex}/alive")
+    assert attach_agent(model, client, prefix=f"test/{uuid.uuid4().hex}/observers", tick=0.05, timeout=0.5) is None
+    other = robot_model(*model.observers[:1])
+    agent = ObserverAgent(other, listening, prefix=f"test/{uuid.uuid4().hex}/observers")
+    agent.start()
+    try:
+        assert attach_agent(model, client, prefix=agent.prefix, tick=0.05) is None
+        attached = attach_agent(other, client, prefix=agent.prefix, tick=0.05)
+        assert attached is not None
+        attached.shutdown()
+    finally:
+        agent.stop()
+
+
+def test_an_agent_that_stops_leaves_the_observations_unknown_and_a_new_one_is_attached(
+    hub: tuple[str, Any, Any], children: Callable[..., Child]
+) -> None:
+    endpoint, listening, client = hub
+    key, token = f"test/{uuid.uuid4().hex}/tick", f"test/{uuid.uuid4().hex}/alive"
+    model = model_of(key, token)
+    prefix = f"test/{uuid.uuid4().hex}/observers"
+    agent = ObserverAgent(model, listening, prefix=prefix, tick=0.02, heartbeat=0.2)
+    agent.start()
+    children(CHILDREN, "publish", endpoint, key, "20")
+    source = AgentSource(model, client, prefix=prefix, tick=0.02, silence=1.0)
+    try:
+        wait_value(source, "correct(MotionDelta)", True, timeout=15)
+        agent.stop()
+        wait_value(source, "correct(MotionDelta)", None, timeout=10)
+        assert any("silent" in p for p in source.new_problems())
+        again = ObserverAgent(model, listening, prefix=prefix, tick=0.02, heartbeat=0.2)
+        again.start()
+        try:
+            wait_value(source, "correct(MotionDelta)", True, timeout=15)  # the new agent's state, then changes
+        finally:
+            again.stop()
+    finally:
+        source.shutdown()
