@@ -24,8 +24,9 @@ def test_importing_mbd_does_not_load_the_engine():
 
 
 def test_the_engine_names_still_resolve_on_first_use():
-    loaded = modules_after("import mbd\nassert mbd.Diagnoser.__name__ == 'Diagnoser' and callable(mbd.load_model)")
-    assert "pysat" in loaded
+    loaded = modules_after("import mbd\nassert mbd.Diagnoser.__name__ == 'Diagnoser' and callable(mbd.load_model)\n"
+                           "mbd.Diagnoser(mbd.load_model('sam_models/msl.xml')).diagnose({})")
+    assert "pysat" in loaded  # a small Horn model goes to python-sat by default
 
 
 @pytest.mark.parametrize(
@@ -43,3 +44,15 @@ def test_a_command_loads_only_its_own_module(command, never):
 def test_a_robot_service_does_not_load_the_diagnosis_engine():
     loaded = modules_after("import robot.services.base, robot.services.mo")
     assert not loaded & {"networkx", "pysat", "lxml", "cryptography"}
+
+
+def test_a_supervisor_of_a_horn_model_with_an_observer_agent_loads_no_c_solver_and_no_openssl():
+    loaded = modules_after(
+        "from mbd.cli.main import build_parser\nbuild_parser(['supervise', '--help'])\n"
+        "import mbd.supervision.loop, mbd.repair.executor, mbd.repair.zenoh_control, observers.agent_source\n"
+        "from mbd.models.reader import load_model\nfrom mbd.supervision.supervisor import Supervisor\n"
+        "sup = Supervisor(load_model('sam_models/msl.xml'), emit=lambda e: None)\n"
+        "assert sup.diagnoser.diagnose({'correct(MotionDelta)': False}).diagnoses"
+    )
+    assert not loaded & {"pysat", "_hashlib", "secrets", "networkx", "cryptography"}
+    assert "observers" in loaded
