@@ -149,6 +149,9 @@ class AgentCore:
         monitor = self.monitor
         if monitor is None:
             return None
+        pump = getattr(self.session, "pump", None)
+        if callable(pump):  # the samples that arrived since the last step, with their arrival times
+            pump()
         changes = monitor.step(now)
         if not changes and now - self._last_sent < self.heartbeat:
             return None
@@ -195,8 +198,11 @@ class ObserverAgent:
         idle_after: float = DEFAULT_IDLE_AFTER,
         narrow: Callable[[Model], Model] | None = None,
         clock: Clock = time.monotonic,
+        pump: bool = True,
     ) -> None:
         self._model = model
+        #: Fetch the samples at each tick (:mod:`observers.pumped`) instead of a callback per sample.
+        self.pump = pump
         self.narrow = narrow
         self.prefix = prefix.rstrip("/")
         self.tick = tick
@@ -218,11 +224,18 @@ class ObserverAgent:
         if self._core is None:
             from observers.monitor import Monitor
 
+            from observers.pumped import PumpClock, PumpedSession
+
             model = self._model if isinstance(self._model, Model) else self._model()
             observed = self.narrow(model) if self.narrow is not None else model
-            tick, clock = self.tick, self.clock
-            self._core = AgentCore(lambda: Monitor(observed, tick=tick, clock=clock), self.session,
-                                   observers_fingerprint(model), clock=clock, heartbeat=self.heartbeat)
+            tick = self.tick
+            clock: Clock = self.clock
+            session = self.session
+            if self.pump:
+                clock = PumpClock(self.clock)
+                session = PumpedSession(self.session, clock)
+            self._core = AgentCore(lambda: Monitor(observed, tick=tick, clock=clock), session,
+                                   observers_fingerprint(model), clock=self.clock, heartbeat=self.heartbeat)
         return self._core
 
     def start(self) -> None:

@@ -148,18 +148,22 @@ class AgentSource:
 
     # -- talking to the agent ----------------------------------------------------
     def _ask_blocking(self) -> dict[str, Any]:
-        try:
-            replies = self.session.get(state_key(self.prefix), timeout=self.timeout)
-            for reply in replies:
-                ok = getattr(reply, "ok", None)
-                if ok is not None:
-                    answer: dict[str, Any] = json.loads(ok.payload.to_bytes())
-                    return answer
-        except AgentUnavailable:
-            raise
-        except Exception as problem:
-            raise AgentUnavailable(f"the observer agent did not answer: {problem}") from None
-        raise AgentUnavailable(f"no observer agent answers on {state_key(self.prefix)}")
+        """The agent's state, asked again until ``timeout`` (a new session may not know the
+        agent's queryable yet: it then gets no reply at once)."""
+        deadline = time.monotonic() + self.timeout
+        while True:
+            left = deadline - time.monotonic()
+            try:
+                for reply in self.session.get(state_key(self.prefix), timeout=max(0.1, min(1.0, left))):
+                    ok = getattr(reply, "ok", None)
+                    if ok is not None:
+                        answer: dict[str, Any] = json.loads(ok.payload.to_bytes())
+                        return answer
+            except Exception as problem:
+                raise AgentUnavailable(f"the observer agent did not answer: {problem}") from None
+            if time.monotonic() + 0.1 >= deadline:
+                raise AgentUnavailable(f"no observer agent answers on {state_key(self.prefix)}")
+            time.sleep(0.1)
 
     def _ask(self, now: float) -> None:
         """Ask for the state again without waiting (the answer comes through the inbox)."""
