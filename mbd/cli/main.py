@@ -21,7 +21,7 @@ import importlib
 import logging
 import os
 import sys
-from importlib.metadata import entry_points
+from mbd.entry_points import entry_points
 from typing import Callable, NoReturn, Sequence
 
 from mbd.errors import MbdError

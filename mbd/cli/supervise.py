@@ -193,6 +193,9 @@ def run(args: argparse.Namespace) -> int:
                 view = LiveView(model, log, *http)
                 view.start()
                 print(f"live view on {view.url}", file=sys.stderr, flush=True)
+            from mbd.supervision.memory import release_free_memory
+
+            release_free_memory()  # what starting up freed, back to the system before the long run
             run_supervisor(model, source, control, events=log,
                            history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
                            session=session, tick=args.tick, stop=stop, model_name=str(args.model))

@@ -13,7 +13,7 @@ the factory of one through the entry-point group ``mbd.observation_sources``
 
 from __future__ import annotations
 
-from importlib.metadata import entry_points
+from mbd.entry_points import entry_points
 from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
 
 from mbd.errors import UsageError
