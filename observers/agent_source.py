@@ -19,17 +19,34 @@ import collections
 import json
 import logging
 import time
-from typing import Any, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Sequence
 
 from mbd.models.model import Model
 
 from observers.agent import changes_key, observers_fingerprint, state_key
-from observers.monitor import Change
-from observers.observer import Clock
 
-__all__ = ["AgentView", "AgentSource", "AgentUnavailable", "attach_agent"]
+Clock = Callable[[], float]
+
+__all__ = ["AgentView", "AgentSource", "AgentUnavailable", "Change", "attach_agent"]
 
 _log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Change:
+    """An observation changed, as the agent reported it: ``at`` seconds after its monitor was set up.
+
+    The fields of :class:`observers.monitor.Change`; defined here so that a supervisor
+    attached to an agent never imports the observers themselves.
+    """
+
+    at: float
+    atom: str
+    value: bool | None
+
+    def as_json(self) -> dict[str, Any]:
+        return {"at": round(self.at, 3), "atom": self.atom, "value": self.value}
 
 
 class AgentUnavailable(Exception):

@@ -54,5 +54,5 @@ def test_a_supervisor_of_a_horn_model_with_an_observer_agent_loads_no_c_solver_a
         "sup = Supervisor(load_model('sam_models/msl.xml'), emit=lambda e: None)\n"
         "assert sup.diagnoser.diagnose({'correct(MotionDelta)': False}).diagnoses"
     )
-    assert not loaded & {"pysat", "_hashlib", "secrets", "networkx", "cryptography"}
+    assert not loaded & {"pysat", "_hashlib", "secrets", "networkx", "cryptography", "email"}
     assert "observers" in loaded

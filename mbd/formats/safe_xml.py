@@ -16,6 +16,7 @@ from lxml import etree
 
 from mbd.errors import ModelError
 from mbd.formats.files import read_bytes
+from mbd.formats.light_xml import local_name
 
 __all__ = ["parse_xml", "local_name"]
 
@@ -47,10 +48,3 @@ def parse_xml(path: str | os.PathLike[str], what: str = "model file", huge_tree:
     if tree.docinfo.doctype:
         raise ModelError(f"a DOCTYPE is not allowed in a {what} (no DTDs or entities)", source, 1)
     return tree
-
-
-def local_name(tag: object) -> str:
-    """The tag without its namespace; "" for comments and other non-elements."""
-    if not isinstance(tag, str):
-        return ""
-    return tag.rsplit("}", 1)[-1]

@@ -1,7 +1,7 @@
-"""The model file reader (docs/contracts.md section 1), on lxml.
+"""The model file reader (docs/contracts.md section 1), on the standard library's expat.
 
-Security: files are parsed by :func:`mbd.formats.safe_xml.parse_xml` (no
-DOCTYPE, no DTD, no entities, no network), and includes resolve relative to the
+Security: files are parsed by :func:`mbd.formats.light_xml.parse_xml_light` (the
+rules of :mod:`mbd.formats.safe_xml`: no DOCTYPE, no DTD, no entities, no network), and includes resolve relative to the
 including file and may not leave its folder.  The type libraries that ship with the package are included by
 name: ``<include library="hardware"/>``.
 
@@ -19,16 +19,14 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Iterable, Iterator
 
-from lxml import etree
-
 from mbd.errors import ModelError, quoted
 from mbd.models.attributes import Attributes
 from mbd.formats.files import plain_name, read_head
 from mbd.formats.input_file import is_regular_file
 from mbd.formats.numbers import whole_number
 from mbd.models.dependencies import check_acyclic
-from mbd.formats.safe_xml import local_name as _local
-from mbd.formats.safe_xml import parse_xml
+from mbd.formats.light_xml import Element, parse_xml_light
+from mbd.formats.light_xml import local_name as _local
 from mbd.logic.formula import Formula, substitute
 from mbd.logic.rules import NAME_PATTERN, parse_rule
 from mbd.models.model import (
@@ -63,11 +61,11 @@ def check_name(name: str | None, what: str, loc: Location) -> str:
     return name
 
 
-def _loc(element: etree._Element, source: str) -> Location:
+def _loc(element: Element, source: str) -> Location:
     return Location(source, element.sourceline)
 
 
-def _declaration(element: etree._Element, source: str) -> Declaration:
+def _declaration(element: Element, source: str) -> Declaration:
     children = tuple(_declaration(child, source) for child in element if isinstance(child.tag, str))
     return Declaration(
         tag=_local(element.tag),
@@ -111,7 +109,7 @@ class _Reader:
             loc = include_loc or Location(str(path))
             raise ModelError.at(f"include cycle: {path} includes itself", loc)
         source = str(path)
-        tree = parse_xml(path)
+        tree = parse_xml_light(path)
         root = tree.getroot()
         if _local(root.tag) != "model":
             raise ModelError(f"wrong root element <{_local(root.tag)}>: a model file has root <model>",
@@ -131,7 +129,7 @@ class _Reader:
         finally:
             self.stack.pop()
 
-    def include(self, element: etree._Element, path: Path) -> None:
+    def include(self, element: Element, path: Path) -> None:
         loc = _loc(element, str(path))
         href = element.get("href")
         library = element.get("library")
@@ -165,7 +163,7 @@ class _Reader:
         self.read(target, loc)
 
     # -- elements -----------------------------------------------------------------------
-    def element(self, element: etree._Element, path: Path) -> None:
+    def element(self, element: Element, path: Path) -> None:
         assert self.model is not None
         tag = _local(element.tag)
         source = str(path)
@@ -181,14 +179,14 @@ class _Reader:
         else:
             raise ModelError.at(f"unknown element <{tag}>", loc)
 
-    def _attrs(self, element: etree._Element, allowed: Iterable[str], loc: Location) -> Attributes:
+    def _attrs(self, element: Element, allowed: Iterable[str], loc: Location) -> Attributes:
         attributes = Attributes(_local(element.tag), dict(element.attrib), loc)
         attributes.check_known(allowed)
         return attributes
 
     def _children(
-        self, element: etree._Element, tag: str, allowed: Iterable[str], where: str, source: str
-    ) -> Iterator[tuple[etree._Element, Location]]:
+        self, element: Element, tag: str, allowed: Iterable[str], where: str, source: str
+    ) -> Iterator[tuple[Element, Location]]:
         """The child elements, each checked to be a ``<tag>`` with only ``allowed`` attributes."""
         for child in element:
             if not isinstance(child.tag, str):
@@ -199,7 +197,7 @@ class _Reader:
             self._attrs(child, allowed, cloc)
             yield child, cloc
 
-    def component(self, element: etree._Element, loc: Location) -> None:
+    def component(self, element: Element, loc: Location) -> None:
         assert self.model is not None
         attributes = self._attrs(element, _COMPONENT_ATTRS, loc)
         name = check_name(element.get("name"), "component", loc)
@@ -258,7 +256,7 @@ class _Reader:
             attributes=dict(element.attrib), location=loc,
         )
 
-    def connection(self, element: etree._Element, loc: Location) -> None:
+    def connection(self, element: Element, loc: Location) -> None:
         assert self.model is not None
         name = check_name(element.get("name"), "connection", loc)
         if name in self.model.connections:
@@ -268,7 +266,7 @@ class _Reader:
             name=name, kind=kind, key=element.get("key"), attributes=dict(element.attrib), location=loc
         )
 
-    def dependency(self, element: etree._Element, loc: Location) -> None:
+    def dependency(self, element: Element, loc: Location) -> None:
         assert self.model is not None
         self._attrs(element, {"component", "on", "strength"}, loc)
         component = check_name(element.get("component"), "dependency component", loc)
@@ -280,7 +278,7 @@ class _Reader:
             raise ModelError.at(f"dependency cycle: {component} depends on itself", loc)
         self.model.dependencies.append(Dependency(component, on, strength, loc))
 
-    def typedef(self, element: etree._Element, loc: Location) -> None:
+    def typedef(self, element: Element, loc: Location) -> None:
         assert self.model is not None
         self._attrs(element, {"name", "description"}, loc)
         name = check_name(element.get("name"), "type", loc)
@@ -295,7 +293,7 @@ class _Reader:
             rules.append((text, cloc))
         self.model.types[name] = TypeDef(name, tuple(rules), loc)
 
-    def rule(self, element: etree._Element, loc: Location) -> None:
+    def rule(self, element: Element, loc: Location) -> None:
         assert self.model is not None
         self._attrs(element, {"component"}, loc)
         text = element.text or ""
