@@ -199,3 +199,59 @@ def test_bench_supervisor_memory_on_the_idle_stack_over_time(tmp_path: Path, ben
 
     benchmark.pedantic(measure, rounds=1, iterations=1)
     benchmark.extra_info["samples"] = samples
+
+
+def spinner(seconds: float, nice: int) -> subprocess.Popen[bytes]:
+    """A bounded CPU load: one process spinning for ``seconds`` at niceness ``nice``."""
+    code = f"import os, time\nos.nice({nice})\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n"
+    return subprocess.Popen([sys.executable, "-c", code], start_new_session=True)
+
+
+@pytest.mark.timeout(7200)
+@pytest.mark.skipif(not LOAD, reason="MBD_COST_LOAD=1 runs the experiment under load")
+def test_bench_fault_to_healthy_under_a_bounded_cpu_load(tmp_path: Path, benchmark: Any) -> None:
+    from test_supervisor_bench import EXPERIMENTS, RUNS as FAULT_RUNS, Supervisor, health, one_fault, unbudgeted_model
+
+    model = unbudgeted_model(tmp_path)
+    results: dict[str, list[dict[str, Any]]] = {}
+    loads: list[float] = []
+    spinners = [spinner(LOAD_SECONDS, 19), spinner(LOAD_SECONDS, 0)]  # both cores kept busy
+    try:
+        stack = start_stack(model, log_dir=tmp_path)
+        session = open_client(stack.endpoint, role="operator")
+        sup = Supervisor(model, stack, tmp_path, "auto")
+        try:
+            def measure() -> None:
+                end = time.monotonic() + 120
+                while time.monotonic() < end and not health(session):
+                    time.sleep(0.2)
+                for _ in range(FAULT_RUNS):
+                    for kind, target, *_rest in EXPERIMENTS:
+                        outcome = one_fault(sup, session, kind, target)
+                        outcome["load"] = os.getloadavg()[0]
+                        loads.append(outcome["load"])
+                        results.setdefault(f"{kind} {target}", []).append(outcome)
+                        print(f"{kind} {target}: to healthy {outcome['fault_to_healthy']:.2f} s, to diagnosis "
+                              f"{outcome['fault_to_diagnosis']} s, load {outcome['load']:.1f}", flush=True)
+                        end = time.monotonic() + 30
+                        while time.monotonic() < end and not health(session):
+                            time.sleep(0.2)
+
+            benchmark.pedantic(measure, rounds=1, iterations=1)
+        finally:
+            sup.stop()
+            session.close()  # type: ignore[no-untyped-call]
+            stack.stop()
+    finally:
+        for process in spinners:
+            process.kill()
+            process.wait()
+    lines = [f"under two spinners (nice 19 and 0), {FAULT_RUNS} run(s) each, load {min(loads, default=0):.1f}-"
+             f"{max(loads, default=0):.1f}: fault to healthy / fault to diagnosis, median"]
+    for name, runs in results.items():
+        diagnosed = [r["fault_to_diagnosis"] for r in runs if r["fault_to_diagnosis"] is not None]
+        lines.append(f"{name:14s} {statistics.median(r['fault_to_healthy'] for r in runs):6.2f} s / "
+                     f"{statistics.median(diagnosed) if diagnosed else float('nan'):5.2f} s  "
+                     f"healthy {sum(1 for r in runs if r['healthy'])}/{len(runs)}")
+    benchmark.extra_info["table"] = lines
+    print("\n" + "\n".join(lines))
