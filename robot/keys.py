@@ -26,6 +26,7 @@ __all__ = [
     "SUPERVISOR_EVENTS",
     "FLEET_FINDINGS",
     "PLANNER_PLANS",
+    "OBSERVERS_PREFIX",
     "alive_key",
     "fault_key",
     "CAN_DRIVE_COMMAND",
@@ -96,12 +97,15 @@ PROCESSES_KEY = "robot/launcher/processes"
 #: repair action of the model (``<action kind="query">``: MO's encoder reset), the
 #: active test of the model (``<test kind="query">``: LASER's sweep), and
 #: publish and serve under ``robot/supervisor/`` (events, findings, health).
+#: Where the hub's observer agent answers (``/state``) and publishes (``/changes``): observers/agent.py.
+OBSERVERS_PREFIX = "robot/observers"
+
 ACCESS = AccessKeys(
     stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
     data=("robot/**", "sim/**", "robot/**/@trace"),
     liveliness=("robot/alive/**", "robot/supervisor/alive"),
     read_queries=("robot/launcher/components", "robot/launcher/status", "robot/launcher/identity",
-                  "robot/supervisor/health", "robot/supervisor/history/show"),
+                  "robot/supervisor/health", "robot/supervisor/history/show", "robot/observers/state"),
     control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders",  # and the repair action
              "robot/supervisor/history/reset", "robot/laser/sweep"),  # and the active test
     supervisor=("robot/supervisor/**",),

@@ -21,7 +21,13 @@ from mbd.models.model import Model
 from mbd.repair.stack import StackIdentity
 from robot.keys import PROCESSES_KEY
 
-__all__ = ["stopped_connections", "predicted_observations", "observers_for_stack", "open_stack_monitor"]
+__all__ = [
+    "stopped_connections",
+    "predicted_observations",
+    "observers_for_stack",
+    "open_stack_monitor",
+    "open_stack_monitor_here",
+]
 
 
 def stopped_connections(model: Model, component: str) -> set[str]:
@@ -76,9 +82,31 @@ def open_stack_monitor(
     model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05,
     stack: StackIdentity | None = None, launcher: str = "robot/launcher",
 ) -> Any:
-    """The model's observers narrowed to the stack on ``endpoint`` (the entry point
-    ``robot-stack`` of ``mbd.observation_sources``), set up on ``session``; with the
-    stack's ``stack`` identity, to that stack's processes too."""
+    """The model's observers on the stack on ``endpoint`` (the entry point ``robot-stack``
+    of ``mbd.observation_sources``).
+
+    When the stack's hub hosts an observer agent of the same observers
+    (robot/launcher/observing.py), its changes (:class:`observers.agent_source.AgentSource`);
+    otherwise, or when it observes other observers, the observers run here
+    (:func:`open_stack_monitor_here`), with the stack's ``stack`` identity narrowed to that
+    stack's processes.
+    """
+    from observers.agent_source import attach_agent
+    from robot.keys import OBSERVERS_PREFIX
+
+    agent = attach_agent(model, session, prefix=OBSERVERS_PREFIX, tick=tick)
+    if agent is not None:
+        return agent
+    return open_stack_monitor_here(model, session, endpoint=endpoint, tick=tick, stack=stack, launcher=launcher)
+
+
+def open_stack_monitor_here(
+    model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05,
+    stack: StackIdentity | None = None, launcher: str = "robot/launcher",
+) -> Any:
+    """The model's observers narrowed to the stack on ``endpoint``, set up on ``session`` in
+    this process (the entry point ``robot-stack-here``); with the stack's ``stack``
+    identity, to that stack's processes too."""
     from mbd.security import is_loopback, parse_endpoint
     from observers.monitor import Monitor
     from observers.processes import StackScope

@@ -137,6 +137,15 @@ class Notifier:
         self._last_ping = now
         return self.send("WATCHDOG=1")
 
+    def next_ping_in(self, now: float | None = None) -> float | None:
+        """Seconds until :meth:`keepalive` sends again (0: now); None without a watchdog."""
+        if self.watchdog_interval is None or self._address is None:
+            return None
+        if self._last_ping is None:
+            return 0.0
+        now = self.clock() if now is None else now
+        return max(0.0, self._last_ping + self.watchdog_interval / 2 - now)
+
     def close(self) -> None:
         with self._lock:
             if self._socket is not None:

@@ -108,10 +108,13 @@ class Stack:
         simulation: bool = True,
         namespace: str | None = None,
         link: Sequence[str] = (),
+        observer_agent: bool = True,
     ) -> None:
         self.model_path = Path(model_path)
         self.namespace = check_namespace(namespace) if namespace else None
         self.link = list(link)
+        #: The hub hosts the model's observers for supervisors (robot/launcher/observing.py).
+        self.observer_agent = observer_agent
         self.model = load_model(self.model_path)
         self.endpoint = stack_endpoint(endpoint)
         self.security = resolve_security(security)
@@ -213,7 +216,8 @@ class Stack:
     def _start_router(self, deadline: float) -> None:
         listen = [self.endpoint] if self.local_endpoint == self.endpoint else [self.endpoint, self.local_endpoint]
         env = {**os.environ, **self._env()}
-        self.router = RouterProcess(listen, env, self.log_dir, link=self.link)
+        observe = (self.model_path, self.local_endpoint) if self.observer_agent else None
+        self.router = RouterProcess(listen, env, self.log_dir, link=self.link, observe=observe)
         try:
             self.router.start(timeout=max(1.0, deadline - time.monotonic()))
         except RuntimeError as error:
