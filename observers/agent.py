@@ -183,7 +183,8 @@ class ObserverAgent:
     ``ObserverAgent(model, session, prefix=...)``, then :meth:`start` and :meth:`stop`.
     ``model`` may be a function that loads it: a host then pays for reading the model
     and importing the observers only when a supervisor first attaches.  ``narrow``
-    adapts the observers to the host (its own processes, for example); the fingerprint
+    adapts the observers to the host (its own processes, for example), ``scope`` names the
+    stack whose processes they count; the fingerprint
     is the model's as declared, what a supervisor of the same model file computes.
     """
 
@@ -199,8 +200,11 @@ class ObserverAgent:
         narrow: Callable[[Model], Model] | None = None,
         clock: Clock = time.monotonic,
         pump: bool = True,
+        scope: Any = None,
     ) -> None:
         self._model = model
+        #: The stack whose processes the process observers count (:class:`observers.processes.StackScope`).
+        self.scope = scope
         #: Fetch the samples at each tick (:mod:`observers.pumped`) instead of a callback per sample.
         self.pump = pump
         self.narrow = narrow
@@ -234,7 +238,8 @@ class ObserverAgent:
             if self.pump:
                 clock = PumpClock(self.clock)
                 session = PumpedSession(self.session, clock)
-            self._core = AgentCore(lambda: Monitor(observed, tick=tick, clock=clock), session,
+            scope = self.scope
+            self._core = AgentCore(lambda: Monitor(observed, tick=tick, clock=clock, scope=scope), session,
                                    observers_fingerprint(model), clock=self.clock, heartbeat=self.heartbeat)
         return self._core
 

@@ -34,6 +34,12 @@ def host_agent(session: Any, model_path: str | os.PathLike[str], endpoint: str) 
 
         return observers_for_stack(model, endpoint)
 
-    agent = ObserverAgent(load, session, prefix=OBSERVERS_PREFIX, narrow=narrow)
+    from mbd.repair.stack import STACK_ID_ENV
+    from observers.processes import StackScope
+
+    # the hub runs under the launcher, with the stack's id: count that stack's processes only
+    stack_id = os.environ.get(STACK_ID_ENV)
+    scope = StackScope(stack_id, frozenset({os.getppid()})) if stack_id else None
+    agent = ObserverAgent(load, session, prefix=OBSERVERS_PREFIX, narrow=narrow, scope=scope)
     agent.start()
     return agent
