@@ -234,7 +234,8 @@ class _Reader:
                 raise ModelError.at(f"component {name!r} declares output {out!r} twice", cloc)
             outputs.append(Output(out, tuple(dict.fromkeys(inputs))))
             self.referenced.setdefault(out, cloc)
-        ports = {k: element.get(k, "") for k in ("in1", "in2", "out", "inputs", "output") if element.get(k) is not None}
+        ports: dict[str, str] = {k: v for k in ("in1", "in2", "out", "inputs", "output")
+                                 if (v := element.get(k)) is not None}
         if ctype is not None:
             if outputs:
                 raise ModelError.at(f"component {name!r} has a type and SAM outputs; give it one or the other", loc)
@@ -272,7 +273,8 @@ class _Reader:
         name = check_name(element.get("name"), "connection", loc)
         if name in self.model.connections:
             raise ModelError.at(f"connection {name!r} is declared twice", loc)
-        kind = element.get("kind", "event")
+        declared = element.get("kind")
+        kind = "event" if declared is None else declared
         self.model.connections[name] = Connection(
             name=name, kind=kind, key=element.get("key"), attributes=dict(element.attrib), location=loc
         )
