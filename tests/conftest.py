@@ -1,10 +1,19 @@
-"""Every test run keeps its state (the stack's own credentials) in a folder of its own, never the home."""
+"""Every test run keeps its state (the stack's own credentials) in a folder of its own, never the home.
+
+The marker ``live`` is on every test that starts a process or opens a network session (a Zenoh
+session, a socket on an IP address). ``python -m pytest -m "not live"`` is the fast subset; in
+it a test that starts anything without the marker fails at once, naming the marker, so a new
+live test cannot slip into the fast loop unnoticed (``tests/test_fast_subset.py`` runs it).
+"""
 
 from __future__ import annotations
 
 import os
 import shutil
+import socket
+import subprocess
 import tempfile
+from typing import Any, Iterator
 
 import pytest
 
@@ -12,6 +21,7 @@ _STATE: list[str] = []
 
 
 def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "live: starts a process or opens a network session (not in the fast subset)")
     state = tempfile.mkdtemp(prefix="mbd-test-state-")
     _STATE.append(state)
     os.environ["XDG_STATE_HOME"] = state
@@ -22,3 +32,47 @@ def pytest_configure(config: pytest.Config) -> None:
 def pytest_unconfigure(config: pytest.Config) -> None:
     for state in _STATE:
         shutil.rmtree(state, ignore_errors=True)
+
+
+class LiveWithoutMarker(AssertionError):
+    """A test outside the ``live`` marker started a process or opened a network session."""
+
+
+def _refuse(what: str) -> Any:
+    def refuse(*args: Any, **kwargs: Any) -> Any:
+        raise LiveWithoutMarker(f"this test {what}: mark it @pytest.mark.live (or the module's pytestmark)")
+
+    return refuse
+
+
+def _guarded_socket_call(original: Any, what: str) -> Any:
+    def call(self: socket.socket, *args: Any, **kwargs: Any) -> Any:
+        if self.family in (socket.AF_INET, socket.AF_INET6):
+            raise LiveWithoutMarker(f"this test {what}: mark it @pytest.mark.live (or the module's pytestmark)")
+        return original(self, *args, **kwargs)
+
+    return call
+
+
+@pytest.fixture(autouse=True)
+def _fast_tests_start_nothing(request: pytest.FixtureRequest) -> Iterator[None]:
+    """In the fast subset, a test without the ``live`` marker may not start anything."""
+    if "not live" not in (request.config.getoption("markexpr", "") or "") or request.node.get_closest_marker("live"):
+        yield
+        return
+    patch = pytest.MonkeyPatch()
+    patch.setattr(subprocess.Popen, "__init__", _refuse("starts a process"))
+    patch.setattr(os, "fork", _refuse("forks a process"))
+    patch.setattr(os, "posix_spawn", _refuse("starts a process"))
+    patch.setattr(socket.socket, "connect", _guarded_socket_call(socket.socket.connect, "opens a network connection"))
+    patch.setattr(socket.socket, "bind", _guarded_socket_call(socket.socket.bind, "listens on a network address"))
+    try:
+        import zenoh
+
+        patch.setattr(zenoh, "open", _refuse("opens a Zenoh session"))
+    except ImportError:  # pragma: no cover - zenoh is a dependency
+        pass
+    try:
+        yield
+    finally:
+        patch.undo()

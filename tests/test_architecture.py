@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import importlib.util
 import subprocess
 import sys
 from collections import Counter
@@ -54,9 +55,11 @@ def test_every_engine_module_declares_all() -> None:
     assert missing == []
 
 
+@pytest.mark.live
 @pytest.mark.timeout(600)
 def test_the_three_packages_type_check_strictly() -> None:
-    pytest.importorskip("mypy")
+    if importlib.util.find_spec("mypy") is None:  # a dev dependency: missing is a failure, never a skip
+        pytest.fail("mypy is missing: pip install -e '.[dev]'")
     done = subprocess.run(
         [sys.executable, "-m", "mypy", "--no-incremental", "mbd", "observers", "robot"],
         cwd=ROOT, capture_output=True, text=True, timeout=580,

@@ -7,6 +7,8 @@ conflict a conflict on their own.
 
 from __future__ import annotations
 
+import pytest
+
 import json
 import random
 import subprocess
@@ -126,6 +128,7 @@ def run_mbd(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "mbd", *args], capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.live
 def test_mbd_diagnose_explain_prints_the_chain_in_text_and_json() -> None:
     model, obs = str(MODELS / "robot.xml"), str(MODELS / "obs" / "mo_deadlock.json")
     text = run_mbd("diagnose", model, obs, "--explain")
@@ -142,6 +145,7 @@ def test_mbd_diagnose_explain_prints_the_chain_in_text_and_json() -> None:
     assert data["explanation"]["components"] == {"MO": {"conflicts": [0], "diagnoses": [["MO"]]}}
 
 
+@pytest.mark.live
 def test_mbd_diagnose_explain_bad_observations_is_one_line(tmp_path: Path) -> None:
     obs = tmp_path / "obs.json"
     obs.write_text('{"observations": {"correct(Nope)": false}}')

@@ -27,6 +27,8 @@ from robot.campaign.cli import hardware_targets
 from robot.campaign.draw import draw_schedule
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 MODEL = load_model(DEFAULT_MODEL)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import os
 import signal
 import subprocess
@@ -10,6 +12,8 @@ import time
 
 from mbd.repair.launch import LaunchSpec
 from robot.campaign.table import ProcessTable, changed
+
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 SLEEP = "import time; time.sleep(60)"
 

@@ -20,6 +20,7 @@ def run_mbd(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "mbd", *args], capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.live
 def test_mbd_diagnose_a_dxc_catalog_and_scenario_prints_the_ambiguity_group() -> None:
     scn = DXC / "scenarios" / "c432" / "c432.010.scn"
     done = run_mbd("diagnose", str(system_file("c432")), str(scn), "--engine", "maxsat",
@@ -33,6 +34,7 @@ def test_mbd_diagnose_a_dxc_catalog_and_scenario_prints_the_ambiguity_group() ->
     assert answer["diagnoses"] == sorted(answer["diagnoses"], key=lambda d: (len(d), d))
 
 
+@pytest.mark.live
 def test_mbd_diagnose_a_bench_netlist_with_json_observations(tmp_path: Path) -> None:
     model = mbd.load_model(str(netlist_file("c432")))
     assert model.format == "bench"

@@ -108,6 +108,7 @@ def test_high_cardinality_groups_equal_the_plain_rc2_groups(name: str) -> None:
     assert {frozenset(d) for d in ours.diagnoses} == {frozenset(names[c] for c in d) for d in theirs.diagnoses}
 
 
+@pytest.mark.live
 def test_mbd_diagnose_json_carries_size_and_groups_and_max_diagnoses_caps_the_list() -> None:
     scn, group = high_scenario("c880.009")
     truth = json.loads(group.read_text())

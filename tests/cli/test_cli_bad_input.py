@@ -110,6 +110,7 @@ def test_bad_usage_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     assert "invalid choice" in run_bad(capsys, "diagnose", "m.xml", "o.json", "--engine", "magic")
 
 
+@pytest.mark.live
 def test_exit_statuses_through_the_installed_command(tmp_path: Path) -> None:
     model = write(tmp_path, "model.xml", GOOD_MODEL)
     fault = write(tmp_path, "fault.json", json.dumps(GOOD_OBS))

@@ -77,6 +77,7 @@ def test_output_wired_straight_to_an_input_is_an_atom_that_constrains_nothing() 
     assert model.outputs == ("a", "c")
 
 
+@pytest.mark.live
 def test_mbd_diagnose_exits_2_with_one_line_on_a_bad_bench_file(tmp_path: Path) -> None:
     bad = tmp_path / "bad.bench"
     bad.write_text("INPUT(a)\nOUTPUT(b)\nb = frob(a)\n")

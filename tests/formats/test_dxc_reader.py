@@ -137,6 +137,7 @@ def test_a_sensor_that_names_nothing_is_reported_with_its_line(tmp_path: Path) -
     assert caught.value.line == 3 and "'o9'" in str(caught.value)
 
 
+@pytest.mark.live
 def test_mbd_diagnose_exits_2_on_a_sensor_that_names_nothing(tmp_path: Path) -> None:
     system = write(tmp_path, catalog(INVERTER, conn("g1.o", "o1") + conn("g1.i1", "i1")))
     scn = write(tmp_path, SCN.replace("o1 = true }", "o9 = true }"), "s.scn")

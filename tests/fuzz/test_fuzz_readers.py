@@ -78,6 +78,7 @@ def _limits() -> None:
     resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))
 
 
+@pytest.mark.live
 @pytest.mark.parametrize("reader", sorted(CLI))
 def test_the_command_line_answers_a_sample_of_fuzzed_inputs_with_one_line_and_exit_2(tmp_path: Path, reader: str) -> None:
     rng = random.Random(f"cli-{reader}")

@@ -28,6 +28,7 @@ def mbd(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*MBD, *args], capture_output=True, text=True, timeout=60)
 
 
+@pytest.mark.live
 @pytest.mark.parametrize(
     "observers, fragment",
     [
@@ -49,6 +50,7 @@ def test_observe_with_a_bad_observer_prints_one_line_and_exits_2(
     assert lines[0].startswith(f"{model}{fragment}")
 
 
+@pytest.mark.live
 def test_observe_a_missing_model_or_a_non_loopback_endpoint_exits_2(tmp_path: Path) -> None:
     missing = mbd("observe", str(tmp_path / "none.xml"), "--duration", "0")
     assert missing.returncode == 2 and len(missing.stderr.splitlines()) == 1
@@ -92,6 +94,7 @@ def test_observer_modules_declare_all_and_never_import_the_robot(name: str) -> N
         assert not any(n == "robot" or n.startswith("robot.") for n in names), f"{name} imports robot"
 
 
+@pytest.mark.live
 def test_mbd_never_imports_observers() -> None:
     code = "import sys, mbd, mbd.cli.main, mbd.models.reader; print(any(m == 'observers' or m.startswith('observers.') for m in sys.modules))"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

@@ -100,6 +100,7 @@ def run_until(
     raise AssertionError(f"{atom} did not become {value} within {timeout} s: {monitor.values}")
 
 
+@pytest.mark.live
 def test_periodic_observer_reports_a_stopped_50_hz_publisher_within_two_periods(
     listening: tuple[str, object], children: Callable[..., Child]
 ) -> None:
@@ -127,6 +128,7 @@ def test_periodic_observer_reports_a_stopped_50_hz_publisher_within_two_periods(
         assert at - last <= 2 * period or late_tick, f"false {at - last:.3f} s after the last sample"
 
 
+@pytest.mark.live
 def test_processes_observer_reports_a_killed_process(children: Callable[..., Child]) -> None:
     marker = f"mbd-test-process-{uuid.uuid4().hex}"
     model = robot_model(
@@ -148,6 +150,7 @@ def test_processes_observer_reports_a_killed_process(children: Callable[..., Chi
         sleeper.wait(timeout=10)
 
 
+@pytest.mark.live
 def test_processes_observer_counts_processes_matched_by_name(children: Callable[..., Child]) -> None:
     marker = uuid.uuid4().hex[:12]
     model = robot_model(
@@ -166,6 +169,7 @@ def test_processes_observer_counts_processes_matched_by_name(children: Callable[
         run_until(monitor, "correct_processes(BE)", False, timeout=10, tick=0.02)
 
 
+@pytest.mark.live
 def test_liveliness_observer_follows_a_token_undeclared_and_a_session_killed(
     listening: tuple[str, object], children: Callable[..., Child]
 ) -> None:
@@ -186,6 +190,7 @@ def test_liveliness_observer_follows_a_token_undeclared_and_a_session_killed(
         run_until(monitor, "correct_processes(MO)", False, timeout=15, tick=0.01)
 
 
+@pytest.mark.live
 def test_calls_observer_reports_a_method_no_longer_called(
     listening: tuple[str, object], children: Callable[..., Child]
 ) -> None:
@@ -265,6 +270,7 @@ def test_can_observer_reports_a_sender_gone_silent() -> None:
     assert not BUSES._buses  # the last observer closed the shared bus
 
 
+@pytest.mark.live
 def test_value_observer_grounds_a_predicate_on_live_samples(
     listening: tuple[str, object], children: Callable[..., Child]
 ) -> None:
@@ -284,6 +290,7 @@ def test_value_observer_grounds_a_predicate_on_live_samples(
         run_until(monitor, "obs_move(v)", None, timeout=5, tick=0.01)  # stale: unknown
 
 
+@pytest.mark.live
 def test_mbd_observe_prints_json_changes_of_a_live_publisher(
     tmp_path: Path, children: Callable[..., Child]
 ) -> None:
@@ -312,6 +319,7 @@ def test_mbd_observe_prints_json_changes_of_a_live_publisher(
     assert result.returncode in (0, 1)
 
 
+@pytest.mark.live
 def test_can_observer_on_an_unreachable_socketcand_server_is_disabled_and_reported() -> None:
     port = int(free_endpoint().rsplit(":", 1)[1])  # nobody listens there
     model = robot_model(

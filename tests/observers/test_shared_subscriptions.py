@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import time
 
 from observers.session import free_endpoint, open_session
@@ -49,6 +51,7 @@ def test_two_observers_of_one_key_make_one_subscriber_and_both_get_each_sample()
     assert shared.liveliness() == "liveliness of the wrapped session"
 
 
+@pytest.mark.live
 def test_shared_subscribers_on_a_real_zenoh_session_each_receive_every_put():
     endpoint = free_endpoint()
     hub = open_session(listen=[endpoint], role="stack")

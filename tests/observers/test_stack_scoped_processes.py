@@ -22,6 +22,8 @@ from observers.processes import ProcessInfo, ProcessObserver, ProcessTable, Stac
 
 from .observer_helpers import declaration, robot_model
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 _SLEEPER = "import sys, time; time.sleep(120)"
 # a launcher of one worker that is not marked: the worker is the launcher's descendant only
 _LAUNCHER = (

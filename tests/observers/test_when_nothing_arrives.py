@@ -18,6 +18,8 @@ import pytest
 from mbd.security import default_credentials
 from observers.session import free_port
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 PLAIN_PEER = str(Path(__file__).with_name("plain_peer.py"))
 MBD = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())"]
 

@@ -25,6 +25,8 @@ import pytest
 
 from observers.session import free_endpoint
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 REPO = Path(__file__).resolve().parents[2]
 SOURCES = ("README.md", "pyproject.toml", "mbd", "observers", "robot", "sam_models")
 

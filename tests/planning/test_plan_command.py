@@ -40,6 +40,7 @@ def test_text_numbers_the_steps_between_their_kernels(capsys: pytest.CaptureFixt
     assert "  1. move(room_c, room_a)" in out and "K5: isat(letter,room_d)" in out
 
 
+@pytest.mark.live
 def test_the_command_is_an_entry_point_of_the_installed_mbd() -> None:
     done = subprocess.run([sys.executable, "-m", "mbd", "plan", DOMAIN, PROBLEM, "--format", "json"],
                           capture_output=True, text=True, timeout=60)

@@ -24,6 +24,8 @@ from mbd.testing import MockClock
 from . import children
 from .helpers import FIGURE_6_4, figure_6_4, make_model, script
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 
 
 @pytest.fixture

@@ -3,6 +3,8 @@ repair completed by the next executor, restart storms bounded by the default bud
 
 from __future__ import annotations
 
+import pytest
+
 import threading
 import time
 
@@ -128,6 +130,7 @@ def _launch(tmp_path, names, body=children.SLEEPER, alive=0.05):
     return LocalProcessControl(specs)
 
 
+@pytest.mark.live
 def test_a_restart_interrupted_half_way_is_completed_by_the_next_executor_and_never_repeated(tmp_path):
     path = tmp_path / "history.jsonl"
     with _launch(tmp_path, "ABC") as control:
@@ -157,6 +160,7 @@ def test_a_restart_interrupted_half_way_is_completed_by_the_next_executor_and_ne
         assert executor.untried(plan.candidates) == ()
 
 
+@pytest.mark.live
 def test_a_restart_storm_is_bounded_by_the_default_budget_and_escalated_once_while_the_rest_runs(tmp_path):
     model = make_model(["X", "Y", "Z"], [("Y", "X", "strong")])  # no <repair>: the default budget
     policy = parse_policy(model)
@@ -193,6 +197,7 @@ def test_a_restart_storm_is_bounded_by_the_default_budget_and_escalated_once_whi
         assert "Y" in escalations[0].components_acted and control.status("Y").state == "stopped"
 
 
+@pytest.mark.live
 def test_the_storms_restarts_stay_within_the_budget(tmp_path):
     model = make_model(["X"], [])
     specs = [LaunchSpec("X", script(tmp_path, "X", children.EXITS_AT_ONCE), stop_timeout=0.3,

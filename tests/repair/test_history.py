@@ -141,6 +141,7 @@ APPENDER = textwrap.dedent(
 )
 
 
+@pytest.mark.live
 def test_two_writers_of_one_history_never_lose_an_entry(tmp_path):
     path = tmp_path / "history.json"
     writers = [
@@ -152,6 +153,7 @@ def test_two_writers_of_one_history_never_lose_an_entry(tmp_path):
     assert sorted(ids) == sorted([f"A{i}" for i in range(150)] + [f"B{i}" for i in range(150)])
 
 
+@pytest.mark.live
 def test_two_writers_that_compact_never_lose_an_entry_the_bound_keeps(tmp_path):
     path = tmp_path / "history.json"
     writers = [
@@ -182,6 +184,7 @@ WRITER = textwrap.dedent(
 )
 
 
+@pytest.mark.live
 def test_history_file_parses_after_the_writer_is_killed_mid_write(tmp_path):
     path = tmp_path / "history.json"
     counts = []

@@ -15,6 +15,8 @@ from mbd.repair import LaunchSpec, LocalProcessControl, ProcessControl, Readines
 from . import children
 from .helpers import gone, script
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 
 def _dead(pid: int) -> bool:
     return gone(pid)

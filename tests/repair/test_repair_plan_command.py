@@ -71,6 +71,7 @@ def test_text_output_names_the_orders(capsys):
     assert "stop order:  BE GL LASER" in out and "start order: LASER GL BE" in out
 
 
+@pytest.mark.live
 def test_a_broken_history_file_is_one_line_on_stderr_and_exit_2(tmp_path):
     history = tmp_path / "history.json"
     history.write_text("{broken")

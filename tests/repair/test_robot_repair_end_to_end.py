@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import json
 from pathlib import Path
 
@@ -10,6 +12,8 @@ from mbd.repair import LocalProcessControl, RepairExecutor, RepairHistory, parse
 from mbd.testing import MockClock
 
 from .helpers import gone
+
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 SAM = Path(__file__).resolve().parents[2] / "sam_models"
 

@@ -31,6 +31,8 @@ from observers.session import free_endpoint, open_session
 from . import children
 from .helpers import figure_6_4, make_model, script
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 NAMES = ("CAN", "MO", "BE", "WM")
 
 

@@ -29,6 +29,8 @@ from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.services.base import MAX_SPAWN
 from robot.transport import open_router
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 
 @pytest.fixture(scope="module")
 def shared_stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:

@@ -18,6 +18,7 @@ def run_demo(*args: str, timeout: float = 150) -> subprocess.CompletedProcess[st
     return subprocess.run([sys.executable, "-m", "mbd", "demo", *args], capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.mark.live
 @pytest.mark.timeout(500)
 def test_demo_repairs_a_deadlocked_motion_service_and_reports_it(tmp_path: Path) -> None:
     report = tmp_path / "report.json"
@@ -47,12 +48,14 @@ def test_demo_repairs_a_deadlocked_motion_service_and_reports_it(tmp_path: Path)
     assert leftovers == []
 
 
+@pytest.mark.live
 def test_demo_rejects_an_unknown_fault_kind_with_one_line() -> None:
     done = run_demo("--fault", "explode:MO", timeout=60)
     assert done.returncode == 2 and done.stdout == ""
     assert len(done.stderr.strip().splitlines()) == 1 and "explode" in done.stderr
 
 
+@pytest.mark.live
 def test_demo_rejects_an_unknown_target_with_one_line() -> None:
     done = run_demo("--fault", "kill:NOPE", "--endpoint", free_endpoint(), timeout=60)
     assert done.returncode == 2 and done.stdout == ""
@@ -78,6 +81,7 @@ def test_timeline_of_a_run_is_drawn_from_what_it_recorded(tmp_path: Path) -> Non
     assert not list(tmp_path.glob(".*tmp*"))  # written atomically, nothing left behind
 
 
+@pytest.mark.live
 def test_demo_rejects_a_timeline_file_of_unknown_kind() -> None:
     done = run_demo("--fault", "kill:MO", "--timeline", "run.gif", timeout=60)
     assert done.returncode == 2 and done.stdout == "" and "png" in done.stderr
@@ -96,6 +100,7 @@ def finished_demo(monkeypatch: pytest.MonkeyPatch, verdict: dict[str, object], f
         demo.close()
 
 
+@pytest.mark.live
 def test_the_end_of_run_check_needs_every_fault_handled_and_the_stack_healthy(monkeypatch: pytest.MonkeyPatch) -> None:
     healthy = {"healthy": True}
     sick = {"healthy": False, "false": ["obs_obstacle(l)"], "unknown": [], "components": []}
@@ -105,6 +110,7 @@ def test_the_end_of_run_check_needs_every_fault_handled_and_the_stack_healthy(mo
     assert finished_demo(monkeypatch, sick, 1, [True]) is False  # the laser still sees the obstacle
 
 
+@pytest.mark.live
 def test_the_end_of_run_verdict_is_the_steady_picture_not_the_instant_after_it(monkeypatch: pytest.MonkeyPatch) -> None:
     from robot.demo import Demo
 

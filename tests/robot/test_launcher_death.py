@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import signal
 import subprocess
 import sys
@@ -10,6 +12,8 @@ import time
 import psutil
 
 from observers.session import free_endpoint
+
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 
 def test_every_stack_process_dies_with_a_sigkilled_launcher() -> None:

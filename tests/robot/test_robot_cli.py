@@ -11,6 +11,8 @@ from mbd.repair.process_control import ProcessControl
 from observers.session import free_endpoint, open_session
 from robot.launcher.remote import RemoteProcessControl
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 MBD = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())"]
 
 

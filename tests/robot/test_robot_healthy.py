@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import collections
 import json
 import time
@@ -17,6 +19,8 @@ from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.predictions import predicted_observations
 
 from .robot_watch import Watch
+
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 MODEL = load_model(DEFAULT_MODEL)
 SAM_ATOMS = set(predicted_observations(MODEL, "none", "MO"))

@@ -4,6 +4,8 @@ over Zenoh, and the encoder observation is healthy again."""
 
 from __future__ import annotations
 
+import pytest
+
 import mbd
 from mbd.models.reader import load_model
 from mbd.repair import RepairExecutor, RepairHistory, parse_policy, plan_repair
@@ -14,6 +16,8 @@ from robot.faults import inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
 from .robot_watch import Watch
+
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 MODEL = load_model(DEFAULT_MODEL)
 HARDWARE = ("drive_command(m)", "obs_wheels(w)", "obs_move(v)")

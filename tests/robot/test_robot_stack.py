@@ -21,6 +21,8 @@ from robot.predictions import predicted_observations
 
 from .robot_watch import Watch
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 MODEL = load_model(DEFAULT_MODEL)
 SAM_ATOMS = set(predicted_observations(MODEL, "none", "MO"))
 HARDWARE_ATOMS = ("drive_command(m)", "obs_wheels(w)", "obs_move(v)", "obs_obstacle(l)")

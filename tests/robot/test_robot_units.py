@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import math
 import time
 
@@ -43,6 +45,7 @@ def test_socketcand_frames_format_as_python_can_parses_them() -> None:
     assert parse_send("< send 100 3 1 a ff >") == (0x100, bytes([1, 10, 255]))
 
 
+@pytest.mark.live
 def test_python_can_socketcand_bus_talks_to_the_simulated_bus() -> None:
     received: list[tuple[int, bytes]] = []
     server = SocketcandServer(0, "vcan0", received.append)

@@ -17,6 +17,8 @@ from robot.faults import inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
 from robot.transport import open_client
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 ACTING = {"diagnosis", "plan", "repair-started", "repair", "escalation", "action", "finding"}
 
 

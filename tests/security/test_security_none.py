@@ -82,6 +82,7 @@ def test_the_none_config_presents_no_credentials_and_the_secured_one_does(tmp_pa
     assert secured["user"] == "observer" and secured["password"]
 
 
+@pytest.mark.live
 def test_use_security_file_none_reaches_the_children(monkeypatch: pytest.MonkeyPatch) -> None:
     for name in (SECURITY_ENV, PLAIN_REMOTE_ENV):  # recorded, so the test's own setting is undone after it
         monkeypatch.setenv(name, "")
@@ -92,6 +93,7 @@ def test_use_security_file_none_reaches_the_children(monkeypatch: pytest.MonkeyP
     assert child.stdout.split() == ["True", "True"]
 
 
+@pytest.mark.live
 def test_a_plain_zenoh_peer_is_reached_with_none_and_not_with_credentials(tmp_path: Path,
                                                                          monkeypatch: pytest.MonkeyPatch) -> None:
     import zenoh

@@ -24,6 +24,8 @@ from observers.session import free_endpoint, open_session
 from robot.keys import fault_key
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 STOP_WM = ("robot/launcher/stop", {"component": "WM"})
 EXIT_MO = (fault_key("MO"), {"kind": "exit", "code": 1})
 

@@ -31,6 +31,7 @@ def test_first_start_makes_private_credentials_and_the_next_reads_the_same(tmp_p
     assert first.generated and first.tls is None
 
 
+@pytest.mark.live
 def test_processes_making_the_credentials_at_once_agree(tmp_path: Path) -> None:
     code = (
         "import json, sys; from pathlib import Path; from mbd.security import default_credentials;"
@@ -203,6 +204,7 @@ def test_the_hub_log_gives_one_line_per_refused_request_and_none_for_evaluations
     assert filtering.feed(egress, 3.0) == [] and filtering.flush() == []
 
 
+@pytest.mark.live
 def test_security_init_command_refuses_to_overwrite_with_one_line(tmp_path: Path) -> None:
     first = subprocess.run([sys.executable, "-m", "mbd", "security", "init", str(tmp_path / "d")],
                            capture_output=True, text=True, timeout=60, env={**os.environ})

@@ -17,7 +17,7 @@ from mbd.security.pki import init_security
 from .deploy import Hosts, Robot, Supervisor, deadlock_mo, state_env, wait_healthy
 
 REASON = Hosts.cannot()
-pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")
+pytestmark = [pytest.mark.live, pytest.mark.skipif(REASON is not None, reason=REASON or "")]
 
 
 @pytest.fixture

@@ -11,6 +11,8 @@ import pytest
 
 from mbd.supervision import EventKind, read_events
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 ROOT = Path(__file__).resolve().parents[2]
 
 

@@ -13,6 +13,8 @@ import pytest
 from mbd.cli.supervise import default_history
 from observers.session import free_endpoint
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 MSL = Path(__file__).resolve().parents[2] / "sam_models" / "msl.xml"
 
 

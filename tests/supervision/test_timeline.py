@@ -91,6 +91,7 @@ def run_mbd(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "mbd", *args], capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.live
 def test_mbd_timeline_draws_any_recorded_event_log(tmp_path: Path) -> None:
     log_path = tmp_path / "events.jsonl"
     with EventLog(log_path) as log:
@@ -102,6 +103,7 @@ def test_mbd_timeline_draws_any_recorded_event_log(tmp_path: Path) -> None:
         assert "deadlock MO" in out.read_text()
 
 
+@pytest.mark.live
 @pytest.mark.parametrize("content, output, needle", [
     (None, "run.png", "events.jsonl"),                         # no such file
     ('{"kind": "diagnosis", "at": 1}\nnot json\n', "run.png", "events.jsonl:2"),
@@ -118,6 +120,7 @@ def test_mbd_timeline_bad_input_is_one_line_and_exit_2(tmp_path: Path, content: 
     assert len(done.stderr.strip().splitlines()) == 1 and needle in done.stderr, done.stderr
 
 
+@pytest.mark.live
 def test_mbd_timeline_rejects_a_bad_fault_mark(tmp_path: Path) -> None:
     events = tmp_path / "events.jsonl"
     events.write_text(json.dumps({"kind": "recovered", "at": 1.0}) + "\n")

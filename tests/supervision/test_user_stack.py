@@ -15,6 +15,8 @@ import pytest
 
 from mbd.supervision import EventKind, Repair, RepairStarted, read_events
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 PIPELINE = Path(__file__).resolve().parents[2] / "sam_models" / "user_stack" / "pipeline.xml"
 
 

@@ -22,7 +22,7 @@ from robot.launcher.stack import DEFAULT_MODEL, Stack
 
 from .web_browser import Daemon, chromium, free_port, needs_browser, wait_for
 
-pytestmark = needs_browser
+pytestmark = [pytest.mark.live, needs_browser]
 
 LATENCY = 2.0  # seconds between the supervisor's event and the page showing it
 

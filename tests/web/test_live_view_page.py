@@ -14,7 +14,7 @@ from mbd.web.server import LiveView
 
 from .web_browser import chromium, needs_browser, wait_for
 
-pytestmark = needs_browser
+pytestmark = [pytest.mark.live, needs_browser]
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
 
 

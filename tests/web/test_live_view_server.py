@@ -68,6 +68,7 @@ class Stream:
         self.connection.close()
 
 
+@pytest.mark.live
 def test_the_page_its_assets_and_the_graph_are_served_without_anything_external(view: LiveView) -> None:
     status, headers, body = get(view, "/")
     assert status == 200 and headers["Content-Type"].startswith("text/html")
@@ -80,11 +81,13 @@ def test_the_page_its_assets_and_the_graph_are_served_without_anything_external(
     assert status == 200 and headers["Content-Type"] == "image/svg+xml" and body.count(b'class="node"') == 10
 
 
+@pytest.mark.live
 def test_the_page_only_reads(view: LiveView) -> None:
     for method in ("POST", "PUT", "DELETE"):
         assert get(view, "/api/state", method)[0] == 405
 
 
+@pytest.mark.live
 def test_the_stream_starts_with_the_state_then_brings_each_event_at_once(view: LiveView) -> None:
     stream = Stream(view)
     try:
@@ -111,6 +114,7 @@ def test_the_stream_starts_with_the_state_then_brings_each_event_at_once(view: L
     assert status == 200 and json.loads(body)["components"]["MO"]["state"] == "diagnosed"
 
 
+@pytest.mark.live
 def test_closing_the_view_ends_every_stream(view: LiveView) -> None:
     stream = Stream(view)
     assert stream.next()[0] == "snapshot"
@@ -135,6 +139,7 @@ def test_other_addresses_are_refused(text: str) -> None:
         parse_http_address(text)
 
 
+@pytest.mark.live
 def test_mbd_supervise_refuses_a_non_loopback_address_with_one_line() -> None:
     done = subprocess.run([sys.executable, "-m", "mbd", "supervise", str(MODELS / "msl.xml"), "--http", "0.0.0.0:8080",
                            "--connect", "tcp/127.0.0.1:1"], capture_output=True, text=True, timeout=60)
@@ -142,6 +147,7 @@ def test_mbd_supervise_refuses_a_non_loopback_address_with_one_line() -> None:
     assert len(done.stderr.strip().splitlines()) == 1 and "loopback" in done.stderr
 
 
+@pytest.mark.live
 def test_the_state_of_a_past_moment_is_rebuilt_from_the_log(view: LiveView) -> None:
     at = time.time()
     view.log.append(Observation(at, atom="correct(MotionDelta)", value=False))
