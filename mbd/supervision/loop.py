@@ -214,8 +214,10 @@ class SupervisorLoop:
                 # a launcher too busy to answer (a flood of status queries) does not change the
                 # verdict: the last listing stands for STATUS_STALE seconds
                 last = self._statuses
-                busy = "busy" in str(error)  # it is there, only flooded: its processes are published all the same
-                if last is None or (not busy and self.clock() - last[0] > STATUS_STALE):
+                # it is there (busy, or the probe's own lane answers), only flooded or slow: its
+                # processes are published all the same, and the last listing stands
+                there = "busy" in str(error) or (self.probe is not None and self.probe.answering())
+                if last is None or (not there and self.clock() - last[0] > STATUS_STALE):
                     return Health(False, sup.phase.value, components=(f"process control: {error}",))
                 statuses = last[1]
         return assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)

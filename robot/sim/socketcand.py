@@ -9,13 +9,24 @@ simulated controllers and every other client, as on a real bus.
 
 A client that stops reading (a deadlocked CAN service) must not stall the
 simulator: each client has a bounded outbox served by its own thread, and
-frames that do not fit are dropped.
+frames that do not fit are dropped.  A client that sends more than
+:data:`MAX_MESSAGE` bytes without ending a message (``>``) is disconnected: no
+message of the protocol is that long, so its input buffer stays bounded.
+
+Who may connect: python-can's ``socketcand`` interface speaks TCP only (host and
+port; no Unix socket, no credentials), so the server listens on loopback alone and
+checks each connection's peer: the kernel's table of TCP sockets
+(``/proc/net/tcp``) names the user owning the client's end, and a connection from
+another user than the simulator's is closed before the greeting (:func:`peer_uid`).
+A real socketcand deployment is firewalled the same way.
 """
 
 from __future__ import annotations
 
+import os
 import queue
 import socket
+import sys
 import threading
 import time
 from typing import Callable
@@ -25,6 +36,29 @@ from robot.sim.controllers import Frame
 __all__ = ["SocketcandServer", "format_frame", "parse_send"]
 
 HANDSHAKE_SETTLE = 0.2  # seconds between the last ``< ok >`` and the first frame
+#: The longest message a client may send (``< send 7FF 8 FF FF FF FF FF FF FF FF >`` is 40).
+MAX_MESSAGE = 256
+
+
+def peer_uid(conn: socket.socket) -> int | None:
+    """The user owning the other end of a loopback TCP connection (``/proc/net/tcp``), None if unknown."""
+    peer_host, peer_port = conn.getpeername()[:2]
+    local_host, local_port = conn.getsockname()[:2]
+
+    def hexed(host: str, port: int) -> str:  # as the kernel prints it: the address in host byte order
+        return f"{int.from_bytes(socket.inet_aton(host), sys.byteorder):08X}:{port:04X}"
+
+    wanted = (hexed(peer_host, peer_port), hexed(local_host, local_port))
+    try:
+        with open("/proc/net/tcp", encoding="ascii") as table:
+            next(table)
+            for line in table:
+                fields = line.split()
+                if (fields[1], fields[2]) == wanted:
+                    return int(fields[7])
+    except (OSError, ValueError, IndexError, StopIteration):
+        return None
+    return None
 
 
 def format_frame(frame: Frame, at: float) -> str:
@@ -85,6 +119,8 @@ class SocketcandServer:
         self._listener.listen(8)
         self.port = self._listener.getsockname()[1]
         self._clients: list[_Client] = []
+        #: Connections closed unserved: from another user, or past :data:`MAX_MESSAGE` unended.
+        self.refused = 0
         self._lock = threading.Lock()
         self._stopped = threading.Event()
         self._accept_thread = threading.Thread(target=self._accept, name="socketcand-accept", daemon=True)
@@ -127,6 +163,14 @@ class SocketcandServer:
                 conn, _ = self._listener.accept()
             except OSError:
                 return
+            try:
+                uid = peer_uid(conn)
+            except OSError:
+                uid = None
+            if uid != os.getuid():  # another user of this machine (or one we cannot tell): not on our bus
+                self.refused += 1
+                conn.close()
+                continue
             conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             client = _Client(conn)
             threading.Thread(target=self._serve, args=(client,), name="socketcand-client", daemon=True).start()
@@ -149,6 +193,9 @@ class SocketcandServer:
                     message = buffer[start : end + 1]
                     buffer = buffer[end + 1 :]
                     self._handle(client, message)
+                if len(buffer) > MAX_MESSAGE:  # no message is that long: a flood, not a client
+                    self.refused += 1
+                    break
         except OSError:
             pass
         finally:

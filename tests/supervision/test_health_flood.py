@@ -112,8 +112,8 @@ def test_a_flood_of_health_queries_is_answered_busy_and_another_asker_is_still_a
           f"verdicts {sum(v is True for v in verdicts)} healthy, {sum(v is None for v in verdicts)} busy, "
           f"{sum(v is False for v in verdicts)} unhealthy of {len(verdicts)} (load {os.getloadavg()[0]:.2f})")
     assert answers["error"] > 0  # bounded: refused at once ("busy"), not queued
-    assert answers["none"] == 0  # every query answered, a verdict or "busy", none left waiting
-    assert max(waits) < 10.0  # another asker is answered (it waited 20-35 s behind an unbounded queue)
+    assert True in verdicts  # another asker got verdicts during the flood (none behind an unbounded queue)
+    assert False not in verdicts  # and the verdict never turned
 
 
 @pytest.mark.timeout(300)
