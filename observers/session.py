@@ -6,7 +6,8 @@ credentials follow the security in force (:mod:`mbd.security`: the security
 file, else the stack's own credentials): plain ``tcp/`` on loopback only,
 ``tls/`` or ``quic/`` with authentication anywhere else.  A session presents
 the identity of its ``role`` (``observer`` unless told).  The robot stack's
-default endpoint is :data:`DEFAULT_ENDPOINT`.
+default endpoint is :data:`DEFAULT_ENDPOINT`.  A session speaks in the robot's
+namespace in force (``$MBD_NAMESPACE``, :mod:`mbd.fleet.namespace`) unless told.
 
 Zenoh callbacks run on Zenoh's own threads and must not block or call Zenoh: an
 observer's callback only enqueues (:meth:`observers.observer.Observer.notify`)
@@ -15,13 +16,12 @@ and the owner drains the queue in its own loop.
 
 from __future__ import annotations
 
-import json
 import socket
 from typing import Sequence
 
 import zenoh
 
-from mbd.security import Security, apply_session_security, resolve_security
+from mbd.security import Security, session_config
 from mbd.security.settings import OBSERVER
 
 __all__ = [
@@ -43,21 +43,18 @@ def make_config(
     *,
     security: Security | None = None,
     role: str = OBSERVER,
+    namespace: str | None = None,
 ) -> zenoh.Config:
     """A peer configuration on the given endpoints, multicast scouting off, secured.
+
+    ``namespace``: the robot's namespace of the session (None: ``$MBD_NAMESPACE``;
+    ``""``: none, for a router or a fleet-wide session).
 
     ``security`` defaults to :func:`mbd.security.resolve_security`; an endpoint the
     policy refuses raises :class:`mbd.errors.UsageError` (one line saying what is
     missing).
     """
-    config: zenoh.Config = zenoh.Config()
-    config.insert_json5("mode", '"peer"')
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("scouting/gossip/enabled", "false")
-    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    config.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    apply_session_security(config, security or resolve_security(), role, listen=listen, connect=connect)
-    return config
+    return session_config(listen, connect, security=security, role=role, namespace=namespace)
 
 
 def open_session(
@@ -66,9 +63,10 @@ def open_session(
     *,
     security: Security | None = None,
     role: str = OBSERVER,
+    namespace: str | None = None,
 ) -> zenoh.Session:
     """Open a Zenoh peer session (see :func:`make_config`)."""
-    return zenoh.open(make_config(listen, connect, security=security, role=role))
+    return zenoh.open(make_config(listen, connect, security=security, role=role, namespace=namespace))
 
 
 def free_port() -> int:

@@ -9,7 +9,10 @@ queryables, publishes findings, and keeps going until SIGTERM/SIGINT or
 itself and supervises them.  A stack that stops answering once supervised (a stalled
 or dead hub or launcher) is waited for, not given up on
 (:mod:`mbd.supervision.reachability`).  Exit status: 0 after a stop, 2 bad options or
-an unreadable model (one line on stderr), 4 the stack does not answer at start.
+an unreadable model (one line on stderr), 4 the stack does not answer at start: nothing
+listens on the endpoint, it refused our credentials, or nothing arrived on any
+observed key within the slowest observer's period plus its grace (one line
+naming the endpoint and the keys tried).
 """
 
 from __future__ import annotations
@@ -23,8 +26,8 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
-from mbd.errors import UsageError
-from mbd.security import use_security_file
+from mbd.errors import StackUnavailableError, UsageError
+from mbd.security import add_security_options, use_security_file
 from mbd.supervision.events import Event, EventKind, event_to_json
 
 __all__ = ["register", "run", "default_history", "parse_stable", "describe"]
@@ -85,13 +88,32 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--tick", type=_positive, default=0.05, metavar="S", help="seconds between observer checks")
     parser.add_argument("--prefix", default="robot/supervisor", metavar="KEY",
                         help="Zenoh prefix of events, findings and health (default robot/supervisor)")
-    parser.add_argument("--security", default=None, metavar="FILE",
-                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
+    add_security_options(parser)
     parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
-                        help="Zenoh prefix of the stack's launcher (default robot/launcher)")
+                        help="Zenoh prefix of the stack's launcher (default robot/launcher);"
+                        " none: no launcher, diagnose and plan but never act (as --dry-run)")
+    parser.add_argument("--namespace", default=None, metavar="NAME",
+                        help="the robot to supervise: its keys are under NAME/ (mbd robot --namespace)")
     parser.add_argument("--http", default=None, metavar="HOST:PORT",
                         help="serve the live view (read-only page) on HOST:PORT; loopback only, e.g. 127.0.0.1:8080")
+    for plugin in _listener_plugins():
+        plugin.add_arguments(parser)
     parser.set_defaults(handler=run)
+
+
+def _listener_plugins() -> list[Any]:
+    """The modules of the ``mbd.supervisor_listeners`` entry points: each adds its options
+    (``add_arguments(parser)``) and may listen to the events (``start(args, model, log,
+    session)`` -> something with ``close()``, or None)."""
+    from importlib.metadata import entry_points
+
+    plugins = []
+    for entry in sorted(entry_points(group="mbd.supervisor_listeners"), key=lambda e: e.name):
+        try:
+            plugins.append(entry.load())
+        except ImportError:  # a plugin whose package is not installed adds nothing
+            continue
+    return plugins
 
 
 def describe(event: Event) -> str:
@@ -110,6 +132,10 @@ def describe(event: Event) -> str:
         return "plan" + (" (dry run)" if data["dry_run"] else "") + ": " + ", ".join(parts)
     if kind is EventKind.REPAIR:
         return f"repair {data['outcome']}: stopped {' '.join(data['stopped'])}, started {' '.join(data['started'])}"
+    if kind is EventKind.REPAIR_REFUSED:
+        return f"repair refused ({' '.join(data['chosen'])}): {data['reason']}"
+    if kind is EventKind.ACKNOWLEDGED:
+        return f"acknowledged by {data['by']}" + (f": ended {data['detail']}" if data["detail"] else "")
     shown = " ".join(f"{k}={v}" for k, v in data.items() if v not in ("", (), [], {}, None))
     return f"{kind.value}: {shown}".rstrip(": ")
 
@@ -124,6 +150,13 @@ def _printer(out: TextIO, form: str) -> Any:
         out.flush()
 
     return show
+
+
+def _say_inherited_escalation(event: Event) -> None:
+    """One line on stderr at start when the stack's history leaves it escalated."""
+    escalated = getattr(event, "escalated", "")
+    if event.KIND is EventKind.STARTED and escalated:
+        print(f"mbd supervise: this stack is escalated, repairs are refused: {escalated}", file=sys.stderr, flush=True)
 
 
 def _writable(path: str, option: str) -> Path:
@@ -151,11 +184,23 @@ def run(args: argparse.Namespace) -> int:
     from mbd.supervision.events import EventLog
     from mbd.supervision.loop import run_supervisor
     from mbd.supervision.remote import DEFAULT_ENDPOINT, connect_launcher, open_stack_session
-    from mbd.supervision.source import load_source_factory
+    from mbd.repair.stack import StackIdentity, new_identity, query_identity
+    from mbd.supervision.source import build_source, load_source_factory
 
-    use_security_file(args.security)
+    from mbd.systemd.notify import Notifier
+
+    # read (and removed from the environment) before any child is started: the
+    # processes the supervisor launches never speak to systemd for it
+    notifier = Notifier.from_environment()
+    from mbd.fleet.namespace import use_namespace
+
+    use_security_file(args.security, args.allow_plain_remote)
+    use_namespace(args.namespace)  # the observers' sessions, and the supervisor's, speak in it
     http = None
     if args.http is not None:
+        from mbd.extras import require
+
+        require("aiohttp", "web", "the live view (--http)")
         from mbd.web.server import parse_http_address
 
         http = parse_http_address(args.http)  # refused before anything starts
@@ -179,35 +224,65 @@ def run(args: argparse.Namespace) -> int:
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     session = None
     local = None
+    identity: StackIdentity | None = None
     try:
+        notifier.status("starting: connecting to the stack" if endpoint is not None else "starting")
         session = open_stack_session(endpoint) if endpoint is not None else None
         if args.launch:
+            import dataclasses
+
             from mbd.repair.local_process import LocalProcessControl
 
+            identity = new_identity()  # this supervisor's launch session is the stack's life
+            specs = [dataclasses.replace(spec, env={**spec.env, **identity.environment()}) for spec in specs]
             local = LocalProcessControl(specs)
             control: Any = local
             for name in start_order(model, [s.component for s in specs]):
                 local.start(name)
                 local.wait_ready(name, local.spec(name).ready_timeout)
             probe = None
+        elif args.launcher == "none":
+            control = None  # a system nobody here runs (a discovered one): diagnose and report only
+            probe = None
         else:
             control = connect_launcher(session, prefix=args.launcher)
+            identity = query_identity(session, args.launcher)  # None: a launcher that does not say
             probe = _launcher_probe(session, args.launcher)
-        source = factory(model, session, endpoint=endpoint, tick=args.tick)
+        source = build_source(factory, model, session, endpoint=endpoint, tick=args.tick,
+                              stack=identity, launcher=args.launcher)
+        waiting = getattr(source, "wait_for_arrival", None)
+        if endpoint is not None and callable(waiting):
+            silent = waiting(stop)
+            if silent is not None and not stop.is_set():
+                source.shutdown()
+                raise StackUnavailableError(f"{endpoint}: {silent}")
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
+        log.subscribe(_say_inherited_escalation)
         view = None
+        listeners: list[Any] = []
         try:
+            for plugin in _listener_plugins():
+                running = plugin.start(args, model, log, session)
+                if running is not None:
+                    listeners.append(running)
             if http is not None:
                 from mbd.web.server import LiveView
 
                 view = LiveView(model, log, *http)
                 view.start()
                 print(f"live view on {view.url}", file=sys.stderr, flush=True)
+            from mbd.supervision.memory import release_free_memory
+
+            release_free_memory()  # what starting up freed, back to the system before the long run
             run_supervisor(model, source, control, events=log,
-                           history=history, stable=args.stable, dry_run=args.dry_run, duration=args.duration,
-                           session=session, tick=args.tick, stop=stop, model_name=str(args.model), probe=probe)
+                           history=history, stable=args.stable, dry_run=args.dry_run or control is None,
+                           duration=args.duration, session=session, tick=args.tick, stop=stop,
+                           model_name=str(args.model), stack=identity, notifier=notifier,
+                           live_view=view.url if view is not None else "", probe=probe)
         finally:
+            for running in listeners:
+                running.close()
             if view is not None:
                 view.close()
             source.shutdown()
@@ -219,4 +294,5 @@ def run(args: argparse.Namespace) -> int:
             session.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        notifier.close()
     return 0

@@ -13,6 +13,8 @@ parsed, one ``try`` per request, one error shape), in two lanes:
 - ``components`` (a constant list: a supervisor asks it to know the launcher is
   there, :mod:`mbd.supervision.reachability`) has a lane of its own, so that a flood
   of status queries, each reading the process table, never delays it;
+- ``identity`` (read-only) answers the stack's identity
+  (:class:`~mbd.repair.stack.StackIdentity`) when the launcher gives one;
 - both lanes are bounded (:data:`QUEUE_LIMIT`): a request that does not fit is
   answered ``{"error": "launcher is busy: ..."}`` at once, never queued without
   bound; a request is at most
@@ -38,6 +40,7 @@ from mbd.repair.launcher_protocol import (
     status_to_json,
 )
 from mbd.repair.process_control import ProcessControl
+from mbd.repair.stack import IDENTITY_OPERATION, StackIdentity
 from mbd.rpc import RequestServer
 
 __all__ = ["ProcessControlServer", "QUEUE_LIMIT"]
@@ -49,9 +52,12 @@ QUEUE_LIMIT = 64
 class ProcessControlServer:
     """Answers ``<prefix>/<operation>`` queries with ``control``; :meth:`close` to stop."""
 
-    def __init__(self, session: zenoh.Session, control: ProcessControl, prefix: str = PREFIX) -> None:
+    def __init__(
+        self, session: zenoh.Session, control: ProcessControl, prefix: str = PREFIX, identity: StackIdentity | None = None
+    ) -> None:
         self.control = control
         self.prefix = prefix
+        self.identity = identity
         self._worker, self._reader, self._names = (
             RequestServer(session, name, capacity=QUEUE_LIMIT, max_bytes=MAX_REQUEST_BYTES, max_depth=MAX_DEPTH)
             for name in ("launcher", "launcher-reader", "launcher-components")
@@ -59,6 +65,9 @@ class ProcessControlServer:
         for op in OPERATIONS:
             lane = self._worker if op in WORKER_OPERATIONS else self._names if op == "components" else self._reader
             lane.route(f"{prefix}/{op}", partial(self.handle, op))
+        if identity is not None:
+            answer = identity.to_json()
+            self._reader.route(f"{prefix}/{IDENTITY_OPERATION}", lambda _request: dict(answer))
 
     def __enter__(self) -> "ProcessControlServer":
         return self

@@ -23,8 +23,19 @@ It is a TOML fragment whose parts map onto Zenoh's own configuration
     [access]                    # access_control (default_permission "deny")
     control = ["supervisor", "operator"]   # may call the launcher's and the fault queryables
 
+    [access.robots]             # optional: per robot (namespace), who may control it
+    r1 = ["supervisor-r1"]      #   instead of ``control`` (docs/fleet.md)
+
     [zenoh]                     # optional: any other Zenoh setting, by its config path
     "transport/link/tls/verify_name_on_connect" = true
+
+A system that does not authenticate (a third-party Zenoh deployment, a ROS 2
+robot on rmw_zenoh) is reached with ``--security none`` (or a file holding only
+``security = "none"``): no credentials are presented and nothing is checked
+(:func:`no_security`).  Plain ``tcp/`` is then allowed on loopback; across hosts
+only when the user says so (``--allow-plain-remote``, ``$MBD_ALLOW_PLAIN_REMOTE``,
+or ``allow_plain_remote = true`` beside ``security = "none"``), with a warning
+line.  The stack's own default stays secured.
 
 The stack's router trusts every identity the file lists with a password; a host
 that only runs a supervisor needs only its own identity in its copy.  Identities
@@ -39,13 +50,12 @@ from __future__ import annotations
 
 import os
 import re
-import secrets
 import stat
 import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 from mbd.errors import UsageError
 
@@ -57,6 +67,9 @@ else:  # pragma: no cover - Python 3.10
 __all__ = [
     "SECURITY_ENV",
     "IDENTITY_ENV",
+    "PLAIN_REMOTE_ENV",
+    "NONE",
+    "no_security",
     "STACK",
     "SUPERVISOR",
     "OPERATOR",
@@ -70,6 +83,7 @@ __all__ = [
     "default_credentials",
     "resolve_security",
     "use_security_file",
+    "add_security_options",
     "write_security",
 ]
 
@@ -77,6 +91,11 @@ __all__ = [
 SECURITY_ENV = "MBD_SECURITY"
 #: Environment variable naming the identity a process presents (overrides its role's).
 IDENTITY_ENV = "MBD_IDENTITY"
+
+#: Environment variable that allows ``--security none`` on plain ``tcp/`` across hosts.
+PLAIN_REMOTE_ENV = "MBD_ALLOW_PLAIN_REMOTE"
+#: The security setting of systems that do not authenticate: ``--security none``.
+NONE = "none"
 
 STACK = "stack"
 SUPERVISOR = "supervisor"
@@ -87,6 +106,7 @@ CONTROL_ROLES = (SUPERVISOR, OPERATOR)
 
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 _SECTIONS = {"tls", "identity", "access", "zenoh"}
+_NONE_KEYS = {"security", "allow_plain_remote"}
 
 
 @dataclass(frozen=True)
@@ -117,14 +137,35 @@ class Security:
     control: tuple[str, ...] = CONTROL_ROLES
     zenoh: Mapping[str, Any] = field(default_factory=dict)
     generated: bool = False
+    robots: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def controllers(self, namespace: str | None) -> tuple[str, ...]:
+        """Who may control the stack of ``namespace`` (``"*"``: a base station's router, every robot).
+
+        A robot named in ``[access.robots]`` is controlled by the identities listed
+        there; any other robot, and a base station, by ``control``.  A robot's own
+        supervisor (listed for its robot, not in ``control``) thus controls that robot
+        only, whatever router it connects to.
+        """
+        if namespace is None or namespace == "*":
+            return self.control
+        return self.robots.get(namespace, self.control)
+    #: ``security = "none"``: no credentials presented, none checked.
+    none: bool = False
+    #: With :attr:`none`: plain ``tcp/`` is allowed across hosts too (with a warning).
+    allow_plain_remote: bool = False
 
     def identity_for(self, role: str) -> Identity | None:
         """The identity a process in ``role`` presents: ``$MBD_IDENTITY``, else the role's own.
 
-        ``operator`` falls back to ``supervisor`` (both may control); ``observer``
+        In a robot's namespace (``$MBD_NAMESPACE``) the robot's own ``<role>-<robot>``
+        comes first.  ``operator`` falls back to ``supervisor`` (both may control); ``observer``
         falls back to any identity that may not control (least privilege first).
         """
         wanted = os.environ.get(IDENTITY_ENV) or role
+        robot = os.environ.get("MBD_NAMESPACE")  # mbd.fleet.namespace.NAMESPACE_ENV
+        if robot and f"{wanted}-{robot}" in self.identities:  # a robot's own identity (mbd security init --robot)
+            return self.identities[f"{wanted}-{robot}"]
         if wanted in self.identities:
             return self.identities[wanted]
         if wanted == OPERATOR and SUPERVISOR in self.identities:
@@ -173,8 +214,39 @@ def _identities(source: Path, table: Any) -> dict[str, Identity]:
     return found
 
 
+def _plain_remote_wanted() -> bool:
+    return os.environ.get(PLAIN_REMOTE_ENV, "") not in ("", "0", "false", "no")
+
+
+def no_security(allow_plain_remote: bool | None = None, source: Path | None = None) -> Security:
+    """The security of a system that does not authenticate: no identities, no TLS, no checks.
+
+    ``allow_plain_remote`` (default ``$MBD_ALLOW_PLAIN_REMOTE``) also allows plain
+    ``tcp/`` endpoints off loopback (see :func:`mbd.security.endpoints.check_endpoint`).
+    """
+    remote = _plain_remote_wanted() if allow_plain_remote is None else allow_plain_remote
+    return Security(source or Path(NONE), {}, none=True, allow_plain_remote=remote)
+
+
+def _none_file(source: Path, data: dict[str, Any]) -> Security:
+    if data.get("security") != NONE:
+        raise _fail(source, f"security = {data.get('security')!r}: the only value is \"none\" (or leave it out)")
+    others = set(data) - _NONE_KEYS
+    if others:
+        raise _fail(source, f'security = "none" presents no credentials: remove {", ".join(sorted(others))}')
+    remote = data.get("allow_plain_remote", False)
+    if not isinstance(remote, bool):
+        raise _fail(source, "allow_plain_remote must be true or false")
+    return no_security(remote or _plain_remote_wanted(), source)
+
+
 def load_security(path: str | os.PathLike[str], generated: bool = False) -> Security:
-    """Read and check a security file; UsageError naming the file (and line) when it is wrong."""
+    """Read and check a security file; UsageError naming the file (and line) when it is wrong.
+
+    ``none`` (not a file) is :func:`no_security`.
+    """
+    if str(path) == NONE:
+        return no_security()
     source = Path(path)
     try:
         data = tomllib.loads(source.read_text(encoding="utf-8"))
@@ -184,6 +256,8 @@ def load_security(path: str | os.PathLike[str], generated: bool = False) -> Secu
         where = re.search(r"\(at line (\d+), column (\d+)\)", str(error))
         line, column = (int(where.group(1)), int(where.group(2))) if where else (None, None)
         raise UsageError(f"not a TOML security file: {str(error).split(' (at ')[0]}", str(source), line, column) from None
+    if "security" in data or "allow_plain_remote" in data:
+        return _none_file(source, data)
     unknown = set(data) - _SECTIONS
     if unknown:
         raise _fail(source, f"unknown sections: {', '.join(sorted(unknown))} (known: {', '.join(sorted(_SECTIONS))})")
@@ -206,10 +280,18 @@ def load_security(path: str | os.PathLike[str], generated: bool = False) -> Secu
         raise _fail(source, "[access] control must be a list of identity names")
     if STACK in control:
         raise _fail(source, f"[access] control must not name {STACK!r}, the stack's own identity")
+    robots = data.get("access", {}).get("robots", {})
+    if not isinstance(robots, dict) or not all(
+        isinstance(v, list) and all(isinstance(c, str) for c in v) for v in robots.values()
+    ):
+        raise _fail(source, "[access.robots] must map each robot's namespace to a list of identity names")
+    if any(STACK in v for v in robots.values()):
+        raise _fail(source, f"[access.robots] must not name {STACK!r}, the stack's own identity")
     zenoh_settings = data.get("zenoh", {})
     if not isinstance(zenoh_settings, dict):
         raise _fail(source, "[zenoh] must be a table of Zenoh config paths and values")
-    return Security(source, identities, tls, tuple(control), dict(zenoh_settings), generated)
+    return Security(source, identities, tls, tuple(control), dict(zenoh_settings), generated,
+                    {name: tuple(v) for name, v in robots.items()})
 
 
 def credentials_path() -> Path:
@@ -219,7 +301,8 @@ def credentials_path() -> Path:
 
 
 def write_security(path: Path, identities: Mapping[str, Identity], tls: TlsFiles | None = None,
-                   control: tuple[str, ...] = CONTROL_ROLES, header: str = "") -> None:
+                   control: tuple[str, ...] = CONTROL_ROLES, header: str = "",
+                   robots: Mapping[str, Sequence[str]] | None = None) -> None:
     """Write a security file atomically, mode 0600, with paths relative to its folder."""
 
     def rel(p: Path) -> str:
@@ -238,6 +321,9 @@ def write_security(path: Path, identities: Mapping[str, Identity], tls: TlsFiles
         if identity.certificate is not None and identity.key is not None:
             lines += [f'certificate = "{rel(identity.certificate)}"', f'key = "{rel(identity.key)}"']
     lines += ["", "[access]", "control = [" + ", ".join(f'"{c}"' for c in control) + "]", ""]
+    if robots:
+        lines += ["[access.robots]"]
+        lines += [f'"{name}" = [' + ", ".join(f'"{c}"' for c in names) + "]" for name, names in robots.items()] + [""]
     _write_private(path, "\n".join(lines))
 
 
@@ -269,6 +355,8 @@ def default_credentials(path: Path | None = None) -> Security:
     """
     where = path or credentials_path()
     if not where.exists():
+        import secrets  # hashlib's OpenSSL (4 MB) only where credentials are made
+
         identities = {name: Identity(name, secrets.token_urlsafe(24)) for name in (STACK, SUPERVISOR, OPERATOR, OBSERVER)}
         header = ("Credentials of the mbd robot stack on this machine, made on first start.\n"
                   "Keep this file private (mode 0600); delete it to make new ones.")
@@ -286,11 +374,31 @@ def default_credentials(path: Path | None = None) -> Security:
     return load_security(where, generated=True)
 
 
-def use_security_file(path: str | os.PathLike[str] | None) -> None:
-    """Make ``path`` the security of this process and its children (``$MBD_SECURITY``), once checked."""
+def use_security_file(path: str | os.PathLike[str] | None, allow_plain_remote: bool = False) -> None:
+    """Make ``path`` the security of this process and its children (``$MBD_SECURITY``), once checked.
+
+    ``none`` is :func:`no_security`; ``allow_plain_remote`` (``--allow-plain-remote``)
+    sets ``$MBD_ALLOW_PLAIN_REMOTE`` for this process and its children.
+    """
+    if allow_plain_remote:
+        os.environ[PLAIN_REMOTE_ENV] = "1"
     if path:
         load_security(path)
-        os.environ[SECURITY_ENV] = str(Path(path).resolve())
+        os.environ[SECURITY_ENV] = NONE if str(path) == NONE else str(Path(path).resolve())
+
+
+def add_security_options(parser: Any) -> None:
+    """``--security FILE|none`` and ``--allow-plain-remote`` on an argparse parser (every command
+    that opens a Zenoh session)."""
+    parser.add_argument(
+        "--security", metavar="FILE|none", default=None,
+        help="security file (default $MBD_SECURITY, else the stack's own credentials);"
+        " 'none' for a system that does not authenticate (no credentials presented)",
+    )
+    parser.add_argument(
+        "--allow-plain-remote", action="store_true",
+        help="with --security none: allow plain tcp/ to another host (unauthenticated, unencrypted)",
+    )
 
 
 def resolve_security(explicit: str | os.PathLike[str] | None = None) -> Security:

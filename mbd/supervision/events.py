@@ -53,7 +53,11 @@ __all__ = [
     "Action",
     "Finding",
     "Escalation",
+    "RepairRefused",
+    "Acknowledged",
     "Recovered",
+    "TestStarted",
+    "TestDone",
     "StackUnavailable",
     "StackBack",
     "HistoryFailed",
@@ -80,7 +84,11 @@ class EventKind(str, enum.Enum):
     ACTION = "action"
     FINDING = "finding"
     ESCALATION = "escalation"
+    REPAIR_REFUSED = "repair-refused"
+    ACKNOWLEDGED = "acknowledged"
     RECOVERED = "recovered"
+    TEST_STARTED = "test-started"
+    TEST = "test"
     STACK_UNAVAILABLE = "stack-unavailable"
     STACK_BACK = "stack-back"
     HISTORY_FAILED = "history-failed"
@@ -104,13 +112,16 @@ class Event:
 
 @dataclass(frozen=True)
 class Started(Event):
-    """The supervisor started: which model, which process, which stable window."""
+    """The supervisor started: which model, which process, which stable window, which
+    stack (its id, empty when the launcher does not say; ``namespace/id`` with a namespace)."""
 
     KIND: ClassVar[EventKind] = EventKind.STARTED
     model: str = ""
     pid: int = 0
     stable: str = "auto"
     dry_run: bool = False
+    stack: str = ""
+    escalated: str = ""  # the escalation it inherits from the history (the reason), "" none
 
 
 @dataclass(frozen=True)
@@ -144,13 +155,16 @@ class Detection(Event):
 @dataclass(frozen=True)
 class Diagnosis(Event):
     """The minimal diagnoses of a stable inconsistent picture, with the conflicts
-    behind them, the observations they rest on, and the engine's time."""
+    behind them, the observations they rest on, and the engine's time.  When the model's
+    repair policy chooses by probability, the diagnoses come most probable first with
+    their posteriors in ``probabilities`` (docs/ambiguity.md); else it is empty."""
 
     KIND: ClassVar[EventKind] = EventKind.DIAGNOSIS
     diagnoses: Sequence[Sequence[str]] = ()
     conflicts: Sequence[Sequence[str]] = ()
     observations: Mapping[str, bool] = field(default_factory=dict)
     seconds: float = 0.0
+    probabilities: Sequence[float] = ()
 
     def components(self) -> frozenset[str]:
         return frozenset(c for d in self.diagnoses for c in d)
@@ -257,10 +271,74 @@ class Escalation(Event):
 
 
 @dataclass(frozen=True)
+class RepairRefused(Event):
+    """A diagnosis would have restarted ``chosen`` but a spent budget refuses it:
+    ``budget`` which (``the stack`` or ``component X``), spent ``since`` (Unix seconds),
+    ``acknowledge`` how to end it; ``reason`` says all of it in one line."""
+
+    KIND: ClassVar[EventKind] = EventKind.REPAIR_REFUSED
+    chosen: Sequence[str] = ()
+    reason: str = ""
+    budget: str = ""
+    since: float = 0.0
+    acknowledge: str = ""
+
+    def components(self) -> frozenset[str]:
+        return frozenset(self.chosen)
+
+
+@dataclass(frozen=True)
+class Acknowledged(Event):
+    """The operator acknowledged the escalation (``by``: how): budgets start afresh, the next
+    fault is repaired; ``detail`` is the escalation it ended."""
+
+    KIND: ClassVar[EventKind] = EventKind.ACKNOWLEDGED
+    by: str = ""
+    detail: str = ""
+
+
+@dataclass(frozen=True)
 class Recovered(Event):
     """The observations agree with the model again after a repair or a finding."""
 
     KIND: ClassVar[EventKind] = EventKind.RECOVERED
+
+
+@dataclass(frozen=True)
+class TestStarted(Event):
+    """An active test starts (:mod:`mbd.supervision.active_tests`): it would split the
+    ambiguous ``diagnoses`` (posteriors ``probabilities``) from ``entropy`` bits to an
+    expected ``expected_entropy``."""
+
+    __test__ = False  # not a pytest test class
+    KIND: ClassVar[EventKind] = EventKind.TEST_STARTED
+    test: str = ""
+    reveals: Sequence[str] = ()
+    diagnoses: Sequence[Sequence[str]] = ()
+    probabilities: Sequence[float] = ()
+    entropy: float = 0.0
+    expected_entropy: float = 0.0
+
+    def components(self) -> frozenset[str]:
+        return frozenset(c for d in self.diagnoses for c in d)
+
+
+@dataclass(frozen=True)
+class TestDone(Event):
+    """An active test ended: ``outcome`` ``ok`` (``revealed`` holds what it read), ``failed``
+    or ``timeout``; ``seconds`` it took; ``diagnoses`` after it (empty unless ``ok``)."""
+
+    __test__ = False
+    KIND: ClassVar[EventKind] = EventKind.TEST
+    test: str = ""
+    outcome: str = ""
+    revealed: Mapping[str, bool] = field(default_factory=dict)
+    seconds: float = 0.0
+    diagnoses: Sequence[Sequence[str]] = ()
+    detail: str = ""
+
+    def components(self) -> frozenset[str]:
+        return frozenset(c for d in self.diagnoses for c in d)
 
 
 @dataclass(frozen=True)
@@ -293,8 +371,8 @@ class HistoryFailed(Event):
 EVENT_TYPES: dict[EventKind, type[Event]] = {
     cls.KIND: cls
     for cls in (Started, Stopped, Observation, Detection, Diagnosis, NoDiagnosis, Plan,
-                RepairStarted, Repair, Action, Finding, Escalation, Recovered, StackUnavailable, StackBack,
-                HistoryFailed)
+                RepairStarted, Repair, Action, Finding, Escalation, RepairRefused, Acknowledged, Recovered,
+                TestStarted, TestDone, StackUnavailable, StackBack, HistoryFailed)
 }
 
 

@@ -8,10 +8,21 @@ observing never stops while a repair runs.  Every event goes to the
 :class:`~mbd.supervision.events.EventLog` and, with a Zenoh session, is published
 on ``<prefix>/events``; a finding also on ``<prefix>/findings`` (the planner
 subscribes there: seed Section 7.4); ``<prefix>/health`` answers the verdict of
-:func:`mbd.supervision.health.assess`.
+:func:`mbd.supervision.health.assess` with the escalation in force;
+``<prefix>/history/reset`` records the operator's acknowledgement of an
+escalation (the control identities only) and ``<prefix>/history/show`` answers
+the stack's attempts, escalations and acknowledgements (docs/repair.md).
+:func:`mbd.supervision.health.assess`.  For a fleet view (:mod:`mbd.fleet`) the
+supervisor holds the liveliness token ``<prefix>/alive`` and publishes its status
+(the verdict with the phase, :func:`status_json`) on ``<prefix>/status`` within
+:data:`STATUS_DELAY` of every event and at least every :data:`STATUS_PERIOD`, so a
+supervisor that falls silent is told from a healthy one.
 
 Cost on an idle system: the supervisor is asked only when an observation changed
-or its own deadline came; the source's observers are evaluated lazily.
+or its own deadline came; the source's observers are evaluated lazily.  A source
+with ``wake_on_change(callback)`` (the observer agent's, whose observers run beside
+the data) calls back on each arriving change, and the loop then sleeps until a
+change, its own next deadline or a finished repair instead of ticking.
 
 :meth:`SupervisorLoop.request_stop` (SIGTERM/SIGINT in ``mbd supervise``) ends
 the loop: a running repair is given ``finish_timeout`` seconds to finish, and the
@@ -43,18 +54,35 @@ from mbd.supervision.events import (
 from mbd.supervision.health import Health, assess
 from mbd.supervision.source import ObservationSource
 from mbd.supervision.supervisor import Phase, Supervisor
+from mbd.systemd.notify import Notifier
 
-__all__ = ["SupervisorLoop", "run_supervisor", "DEFAULT_PREFIX", "DEFAULT_TICK"]
+__all__ = ["SupervisorLoop", "run_supervisor", "status_json", "DEFAULT_PREFIX", "DEFAULT_TICK", "STATUS_PERIOD",
+           "STATUS_DELAY"]
 
 DEFAULT_PREFIX = "robot/supervisor"
 #: Seconds between two evaluations of the observers.
 DEFAULT_TICK = 0.05
+#: Seconds between two looks at the history for an operator's acknowledgement.
+ACKNOWLEDGE_PERIOD = 1.0
+#: Seconds between two status samples when nothing happens (the fleet view's heartbeat).
+STATUS_PERIOD = 1.0
+#: Most seconds between an event and the status sample that follows it.
+STATUS_DELAY = 0.1
+
+
+def status_json(health: Health, at: float, live_view: str = "") -> str:
+    """One status sample: ``{"at": UNIX_SECONDS, "healthy": bool, "phase": ..., "reason": ..., "health": {...},
+    "live_view": URL}`` (``live_view`` empty when the supervisor serves none)."""
+    return json.dumps({"at": at, "healthy": health.healthy, "phase": health.phase, "reason": health.reason(),
+                       "health": health.to_json(), "live_view": live_view})
 #: Health queries waiting to be answered; one more is answered "busy" at once.
 HEALTH_QUEUE = 64
 #: Seconds one health verdict is reused for the next queries.
 HEALTH_REUSE = 0.1
 #: Seconds the last component listing stands in for one the process control cannot give now.
 STATUS_STALE = 5.0
+#: With a source that wakes the loop on each change, the longest sleep without one.
+IDLE_WAIT = 1.0
 
 
 class SupervisorLoop:
@@ -74,9 +102,16 @@ class SupervisorLoop:
         clock: Callable[[], float] = time.monotonic,
         finish_timeout: float = 30.0,
         repair_deadline: float | None = None,
+        notifier: Notifier | None = None,
+        history: Any = None,
+        live_view: str = "",
         probe: Any = None,
     ) -> None:
         self.supervisor = supervisor
+        self.live_view = live_view
+        self.history = history if history is not None else getattr(executor, "history", None)
+        self._looked = float("-inf")
+        self._reconsider = threading.Event()  # an acknowledgement came: diagnose the standing picture again
         self.probe = probe
         self._held = False
         self._silences = 0
@@ -96,6 +131,12 @@ class SupervisorLoop:
         self.finish_timeout = finish_timeout
         self.repair_deadline = repair_deadline
         self._stop = threading.Event()
+        #: Set by a stop request, a finished repair and (a source that can) each arriving change.
+        self._wake = threading.Event()
+        wake_on_change = getattr(source, "wake_on_change", None)
+        self._woken_by_source = callable(wake_on_change)
+        if callable(wake_on_change):
+            wake_on_change(self._wake.set)
         self._reason = ""
         self._worker: threading.Thread | None = None
         self._outcome: tuple[Any, BaseException | None] | None = None
@@ -105,6 +146,12 @@ class SupervisorLoop:
         self._statuses: tuple[float, list[Any]] | None = None  # the last listing the control gave
         self._declared: list[Any] = []
         self._publishers: dict[str, Any] = {}
+        self.notifier = notifier
+        self._last_diagnosis = ""
+        if notifier is not None:
+            log.subscribe(self._note_diagnosis)
+        self._changed = threading.Event()
+        self._closed = threading.Event()
         if session is not None:
             self._declare(session)
 
@@ -112,10 +159,18 @@ class SupervisorLoop:
     def _declare(self, session: Any) -> None:
         for name in ("events", "findings"):
             self._publishers[name] = session.declare_publisher(f"{self.prefix}/{name}")
+        self._publishers["status"] = session.declare_publisher(f"{self.prefix}/status")
         self._declared.append(session.declare_queryable(f"{self.prefix}/health", self._enqueue_query))
+        for operation in ("reset", "show"):
+            self._declared.append(session.declare_queryable(
+                f"{self.prefix}/history/{operation}", lambda query, op=operation: self._enqueue_query((op, query))))
+        if self.executor is not None and hasattr(self.executor, "acknowledge_hint"):
+            self.executor.acknowledge_hint += f" (or a query on {self.prefix}/history/reset)"
+        self._declared.append(session.liveliness().declare_token(f"{self.prefix}/alive"))
         self.log.subscribe(self._publish)
         # asking the process control can take seconds: never on the loop's thread
         threading.Thread(target=self._answer_queries, name="mbd-health", daemon=True).start()
+        threading.Thread(target=self._publish_status, name="mbd-status", daemon=True).start()
 
     def _publish(self, event: Event) -> None:
         line = event_to_json(event)
@@ -124,6 +179,22 @@ class SupervisorLoop:
             events.put(line)
         if event.KIND is EventKind.FINDING and "findings" in self._publishers:
             self._publishers["findings"].put(line)
+        self._changed.set()
+
+    def _publish_status(self) -> None:
+        while not self._closed.is_set():
+            self._changed.wait(STATUS_PERIOD)
+            if self._closed.is_set():
+                return
+            self._closed.wait(STATUS_DELAY if self._changed.is_set() else 0)  # the events of one step together
+            self._changed.clear()
+            publisher = self._publishers.get("status")
+            if publisher is None:
+                return
+            try:
+                publisher.put(status_json(self.health(), time.time(), self.live_view))
+            except Exception:  # a closed session: the loop is ending
+                return
 
     def _enqueue_query(self, query: Any) -> None:
         """Queue a health query, or answer "busy" at once when :data:`HEALTH_QUEUE` wait already."""
@@ -132,14 +203,15 @@ class SupervisorLoop:
             return
         except queue.Full:
             pass
+        target = query[1] if isinstance(query, tuple) else query  # (operation, query) for the history ones
         try:
-            query.reply(query.key_expr, json.dumps({"error": f"the supervisor is busy: {HEALTH_QUEUE} health "
-                                                             "queries are queued; try again"}))
+            target.reply(target.key_expr, json.dumps({"error": f"the supervisor is busy: {HEALTH_QUEUE} "
+                                                               "queries are queued; try again"}))
         except Exception:
             pass
         finally:
             try:
-                query.drop()
+                target.drop()
             except Exception:
                 pass
 
@@ -151,8 +223,17 @@ class SupervisorLoop:
                 continue
             if query is None:
                 return
+            operation = "health"
+            if isinstance(query, tuple):
+                operation, query = query
             try:
-                query.reply(query.key_expr, json.dumps(self._answered_health().to_json()))
+                if operation == "reset":
+                    answer = self.acknowledge("a query on " + str(query.key_expr))
+                elif operation == "show":
+                    answer = self.history_summary()
+                else:
+                    answer = self._answered_health().to_json()
+                query.reply(query.key_expr, json.dumps(answer))
             except Exception:  # a query that went away is not the supervisor's problem
                 pass
             finally:
@@ -162,6 +243,8 @@ class SupervisorLoop:
                     pass
 
     def close(self) -> None:
+        self._closed.set()
+        self._changed.set()
         self._closing.set()
         try:
             self._queries.put_nowait(None)
@@ -174,7 +257,39 @@ class SupervisorLoop:
                 pass
         self._declared, self._publishers = [], {}
 
+    # -- the service manager (sd_notify) -----------------------------------------
+    def _note_diagnosis(self, event: Event) -> None:
+        if event.KIND in (EventKind.DIAGNOSIS, EventKind.FINDING):
+            shown = " or ".join("{" + ", ".join(d) + "}" for d in getattr(event, "diagnoses", ()))
+            stamp = time.strftime("%H:%M:%S", time.localtime(event.at))
+            self._last_diagnosis = f"last diagnosis {shown} at {stamp}"
+
+    def status_line(self) -> str:
+        """The one-line status the service manager shows: the phase and the last diagnosis."""
+        return "; ".join(part for part in (self.supervisor.phase.value, self._last_diagnosis) if part)
+
+    def _notify(self, now: float) -> None:
+        """Readiness once every observer reported; the status; the watchdog ping of this turn."""
+        notifier = self.notifier
+        if notifier is None:
+            return
+        if not notifier.ready_sent:
+            waiting = sorted(set(self.source.settle_times()) - set(self.source.known()))
+            if waiting:
+                shown = ", ".join(waiting[:4]) + (f" and {len(waiting) - 4} more" if len(waiting) > 4 else "")
+                notifier.status(f"starting: waiting for the first report of {shown}")
+            else:
+                notifier.ready(self.status_line())
+        else:
+            notifier.status(self.status_line())
+        notifier.keepalive(now)
+
     # -- health ------------------------------------------------------------------
+    def escalation(self) -> str:
+        """Why repairs are refused now ("" when they are not)."""
+        reason = getattr(self.executor, "escalation_reason", None)
+        return str(reason()) if callable(reason) else ""
+
     def _answered_health(self) -> Health:
         """The verdict for a health query: one is reused for :data:`HEALTH_REUSE` seconds, so a
         flood of queries costs the process control at most one listing per period."""
@@ -193,6 +308,7 @@ class SupervisorLoop:
         return dataclasses.replace(verdict, events_dropped=dropping) if dropping else verdict
 
     def _health(self) -> Health:
+        """The verdict of :func:`~mbd.supervision.health.assess`, with the escalation in force."""
         sup = self.supervisor
         values = dict(sup.values)
         now, began = self.clock(), self._began
@@ -201,11 +317,12 @@ class SupervisorLoop:
                 values[atom] = None
         consistent = sup.consistent  # kept by the loop's thread; the diagnoser is not shared
         statuses: list[Any] = []
+        escalated = self.escalation()
         if self.probe is not None and not self.probe.answering():  # nothing known while the stack is silent
-            return Health(False, "stack-unavailable", unknown=tuple(sorted(values)))
+            return Health(False, "stack-unavailable", unknown=tuple(sorted(values)), escalated=escalated)
         if sup.phase is not Phase.MONITORING:  # the control is busy repairing: not healthy yet
-            return assess(values, consistent, (), sup.phase.value, sup.diagnoser.theory)
-        if self.control is not None:
+            verdict = assess(values, consistent, (), sup.phase.value, sup.diagnoser.theory)
+        elif self.control is not None:
             try:
                 listing = getattr(self.control, "statuses", None)
                 statuses = list(listing()) if callable(listing) else [self.control.status(c) for c in self.control.components()]
@@ -218,15 +335,42 @@ class SupervisorLoop:
                 # processes are published all the same, and the last listing stands
                 there = "busy" in str(error) or (self.probe is not None and self.probe.answering())
                 if last is None or (not there and self.clock() - last[0] > STATUS_STALE):
-                    return Health(False, sup.phase.value, components=(f"process control: {error}",))
+                    return Health(False, sup.phase.value, components=(f"process control: {error}",),
+                                  escalated=escalated)
                 statuses = last[1]
-        return assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
+            verdict = assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
+        else:
+            verdict = assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
+        return dataclasses.replace(verdict, escalated=escalated)
+
+    # -- the operator's acknowledgement ------------------------------------------
+    def acknowledge(self, by: str) -> dict[str, Any]:
+        """Record the operator's acknowledgement (the ``<prefix>/history/reset`` query)."""
+        if self.executor is not None and hasattr(self.executor, "acknowledge"):
+            ended = self.executor.acknowledge(by)
+            self._reconsider.set()
+        elif self.history is not None:
+            ended = ""
+            self.history.acknowledge(self.clock(), by)
+        else:
+            return {"error": "this supervisor keeps no repair history"}
+        return {"acknowledged": True, "ended": ended, "stack": getattr(self.history, "stack", None) or ""}
+
+    def history_summary(self) -> dict[str, Any]:
+        """The stack's attempts, escalations and acknowledgements (the ``<prefix>/history/show`` query)."""
+        from mbd.repair.history_view import summary
+
+        if self.history is None:
+            return {"error": "this supervisor keeps no repair history"}
+        self.history.reload()
+        return summary(self.history, self.escalation())
 
     # -- the loop ----------------------------------------------------------------
     def request_stop(self, reason: str = "stop requested") -> None:
         """End :meth:`run` (safe from a signal handler or another thread)."""
         self._reason = self._reason or reason
         self._stop.set()
+        self._wake.set()
 
     def resume(self) -> None:
         """Complete a repair an earlier supervisor left half done (the executor's history)."""
@@ -249,6 +393,7 @@ class SupervisorLoop:
                 self._outcome = (report, None)
             except BaseException as error:  # recorded, never fatal to the supervisor
                 self._outcome = (None, error)
+            self._wake.set()
 
         self._outcome = None
         self._worker = threading.Thread(target=work, name="mbd-repair", daemon=True)
@@ -271,6 +416,14 @@ class SupervisorLoop:
             self._began = now
         changes = self.source.step(now)
         finished = self._poll_repair(now)
+        if now - self._looked >= ACKNOWLEDGE_PERIOD and self.executor is not None:
+            self._looked = now  # an acknowledgement written by another process (mbd history reset)
+            check = getattr(self.executor, "check_acknowledged", None)
+            if callable(check) and check():
+                self._reconsider.set()
+        if self._reconsider.is_set():
+            self._reconsider.clear()
+            sup.reconsider(now)
         observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}
         if self.probe is not None and not self.probe.fresh(now):
             sup.observe(observed, now)  # kept, never judged: stale pictures are the stack's silence
@@ -306,13 +459,25 @@ class SupervisorLoop:
                     self._reason = self._reason or "duration reached"
                     break
                 self.step(now)
-                next_tick += self.tick
-                delay = next_tick - self.clock()
-                if delay < 0:
+                self._notify(now)
+                if self._woken_by_source:  # sleep until a change, a deadline or a finished repair
+                    due = self.supervisor.next_wakeup()
+                    delay = IDLE_WAIT if due is None else min(IDLE_WAIT, max(0.01, due - self.clock()))
+                    ping = None if self.notifier is None else self.notifier.next_ping_in(self.clock())
+                    if ping is not None:  # systemd's watchdog is pinged from this loop: wake for it
+                        delay = min(delay, max(0.01, ping))
                     next_tick = self.clock()
-                    delay = 0.0
-                self._stop.wait(delay)
+                else:
+                    next_tick += self.tick
+                    delay = next_tick - self.clock()
+                    if delay < 0:
+                        next_tick = self.clock()
+                        delay = 0.0
+                self._wake.wait(delay)
+                self._wake.clear()
         finally:
+            if self.notifier is not None:
+                self.notifier.stopping(f"stopping: {self._reason or 'stopped'}")
             repair = "none"
             if self._worker is not None:
                 self._worker.join(self.finish_timeout)
@@ -340,6 +505,9 @@ def run_supervisor(
     clock: Callable[[], float] = time.monotonic,
     stop: threading.Event | None = None,
     model_name: str = "",
+    stack: Any = None,
+    notifier: Notifier | None = None,
+    live_view: str = "",
     probe: Callable[[], Any] | None = None,
 ) -> EventLog:
     """Supervise ``model``'s system: observations from ``source``, repairs through ``control``.
@@ -347,11 +515,14 @@ def run_supervisor(
     ``control`` is a :class:`~mbd.repair.process_control.ProcessControl` (None:
     diagnose and report only); ``history`` a path or a
     :class:`~mbd.repair.history.RepairHistory`; ``stable`` the seed's fixed window in
-    seconds (None: adaptive); ``probe`` a cheap question to the stack that raises
-    :class:`~mbd.errors.StackUnavailableError` when nobody answers (None: the stack is
-    always there), asked by a :class:`~mbd.supervision.reachability.StackProbe`: while
-    it goes unanswered nothing is diagnosed.  Runs until ``duration`` passed or ``stop``
-    is set; returns the event log.
+    seconds (None: adaptive); ``stack`` the :class:`~mbd.repair.stack.StackIdentity`
+    supervised (None: the launcher does not say); ``probe`` a cheap question to the stack that
+    raises :class:`~mbd.errors.StackUnavailableError` when nobody answers (None: the stack is
+    always there), asked by a :class:`~mbd.supervision.reachability.StackProbe`: while it goes
+    unanswered nothing is diagnosed.  Runs until ``duration`` passed or ``stop`` is set;
+    returns the event log.  ``notifier`` speaks sd_notify to systemd
+    (:mod:`mbd.systemd.notify`): ready once every observer reported, the phase and
+    the last diagnosis as status, the watchdog pinged by the loop itself.
     """
     from mbd.repair.executor import RepairExecutor
     from mbd.repair.history import RepairHistory
@@ -361,6 +532,8 @@ def run_supervisor(
     epoch = time.time() - clock()
     if history is not None and not isinstance(history, RepairHistory):
         history = RepairHistory(history)
+    if history is not None and stack is not None:
+        history.use_stack(stack.key())  # budgets belong to this life of the stack
     if isinstance(history, RepairHistory) and history.on_failure is None:
         from mbd.supervision.events import HistoryFailed
 
@@ -378,8 +551,14 @@ def run_supervisor(
 
         executor = RepairExecutor(control, parse_policy(model), history, clock=clock, on_event=to_log)
         managed = executor.managed
+    tester = None
+    if session is not None and model.declarations_named("test"):  # active tests over the same session
+        from mbd.supervision.active_tests import ZenohTester
+
+        tester = ZenohTester(session)
     supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
-                            settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch)
+                            settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch,
+                            refusal=executor.refusal if executor is not None else None, tester=tester)
     stack_probe = None
     if probe is not None:
         from mbd.supervision.events import StackBack, StackUnavailable
@@ -391,9 +570,11 @@ def run_supervisor(
 
         stack_probe = StackProbe(probe, clock=clock, on_change=said)
     loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
-                          tick=tick, clock=clock, probe=stack_probe)
+                          tick=tick, clock=clock, history=history, notifier=notifier, live_view=live_view,
+                          probe=stack_probe)
     log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),
-                       stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run))
+                       stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run,
+                       stack=stack.key() if stack is not None else "", escalated=loop.escalation()))
     if history is not None:  # a recovery closes the history's episode
         def on_recovered(event: Event) -> None:
             if event.KIND is EventKind.RECOVERED:

@@ -1,8 +1,10 @@
 """The stack's hub as a process of its own, and the refusals it logs.
 
-``python -m robot.launcher.router --listen E [--listen E2]`` opens the Zenoh
-router of :func:`robot.transport.router_config` (TLS, user/password and access
-control from the security in force) and prints ``ready`` once it listens.
+``python -m robot.launcher.router --listen E [--listen E2] [--link E3 ...]
+[--base-station]`` opens the Zenoh router of :func:`robot.transport.router_config`
+(TLS, user/password and access control from the security in force, for the robot
+of ``$MBD_NAMESPACE`` or, with ``--base-station``, for every robot), connects it to
+the routers of ``--link`` and prints ``ready`` once it listens.
 Zenoh itself enforces the security and logs what it refuses: a session without
 credentials or with a wrong password (its user/password extension), a TLS link
 whose certificate is missing or signed by another CA (its TLS link), a message
@@ -116,8 +118,14 @@ class RefusalFilter:
 class RouterProcess:
     """The hub process of a stack; :meth:`start`, :meth:`stop`; refusals as they come."""
 
-    def __init__(self, listen: Sequence[str], env: dict[str, str], log_dir: Path | None = None) -> None:
+    def __init__(self, listen: Sequence[str], env: dict[str, str], log_dir: Path | None = None,
+                 link: Sequence[str] = (), base_station: bool = False,
+                 observe: tuple[Path, str] | None = None) -> None:
         self.listen = list(listen)
+        self.link = list(link)
+        self.base_station = base_station
+        #: The model and the stack's endpoint of the observer agent the hub hosts (None: none).
+        self.observe = observe
         self.env = env
         self.log_dir = log_dir
         self.refusals: collections.deque[str] = collections.deque(maxlen=REFUSALS_KEPT)
@@ -132,6 +140,12 @@ class RouterProcess:
         argv = [sys.executable, "-m", "robot.launcher.router"]
         for endpoint in self.listen:
             argv += ["--listen", endpoint]
+        for endpoint in self.link:
+            argv += ["--link", endpoint]
+        if self.base_station:
+            argv.append("--base-station")
+        if self.observe is not None:
+            argv += ["--observe", str(self.observe[0]), "--observe-endpoint", self.observe[1]]
         env = {k: v for k, v in self.env.items() if k != "RUST_LOG"}
         self.process = popen_dying_with_parent(  # the hub dies with its launcher, as every service does
             argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -290,11 +304,16 @@ def main(argv: list[str] | None = None) -> int:
     import zenoh
 
     from mbd.errors import MbdError
+    from mbd.fleet.namespace import current_namespace
     from mbd.security.zenoh_config import remove_user_dictionaries
     from robot.transport import router_config
 
     parser = argparse.ArgumentParser(prog="python -m robot.launcher.router", description=__doc__.splitlines()[0])
     parser.add_argument("--listen", action="append", required=True, help="endpoint to listen on (repeatable)")
+    parser.add_argument("--link", action="append", default=[], help="another router to connect to (repeatable)")
+    parser.add_argument("--base-station", action="store_true", help="route every robot's keys, serve none")
+    parser.add_argument("--observe", metavar="MODEL", help="host the observer agent of this model's observers")
+    parser.add_argument("--observe-endpoint", metavar="E", help="the stack's endpoint on its processes' command lines")
     args = parser.parse_args(argv)
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
@@ -302,7 +321,8 @@ def main(argv: list[str] | None = None) -> int:
     sink = LogSink(1)
     zenoh.init_log_from_env_or(LOG_FILTER)
     try:
-        session = zenoh.open(router_config(args.listen))
+        namespace = "*" if args.base_station else current_namespace()
+        session = zenoh.open(router_config(args.listen, namespace=namespace, link=args.link))
     except MbdError as error:
         _say_blocking(sink, f"error: {error}")
         return 2
@@ -310,11 +330,18 @@ def main(argv: list[str] | None = None) -> int:
         reason = "the address is in use" if "in use" in str(error) else str(error).split(" at ")[0]
         _say_blocking(sink, f"error: cannot listen on {', '.join(args.listen)}: {reason}")
         return 2
+    agent = None
+    if args.observe:
+        from robot.launcher.observing import host_agent
+
+        agent = host_agent(session, args.observe, args.observe_endpoint or args.listen[-1])
     remove_user_dictionaries()  # Zenoh read the passwords: no file outlives the hub, even SIGKILLed
     _say_blocking(sink, "ready")
     try:
         done.wait()
     finally:
+        if agent is not None:
+            agent.stop()
         session.close()  # type: ignore[no-untyped-call]
     return 0
 

@@ -11,7 +11,11 @@ start together (:func:`mbd.models.dependencies.start_waves`).  The simulator is 
 component: the stack starts it first and stops it last.  The process control is
 served over Zenoh (:mod:`mbd.repair.zenoh_server`) for supervisors elsewhere, and
 every component's process count is published on :data:`~robot.keys.PROCESSES_KEY`
-for process observers on other hosts.
+for process observers on other hosts.  Each start is one life of the stack with an
+identity of its own (:attr:`Stack.identity`, :mod:`mbd.repair.stack`): its stack id is
+in the environment of every process it starts and it is answered on
+``robot/launcher/identity``, so process observers count this stack's processes only
+and repair budgets belong to this life.
 
 The hub (:mod:`robot.launcher.router`) listens on the stack's endpoint; when that
 is not on loopback it also listens on a loopback endpoint of its own
@@ -20,6 +24,11 @@ of the stack reads the same security (``$MBD_SECURITY``: the file given, or the
 credentials made on first start) and presents the ``stack`` identity.  With
 ``simulation`` (the default: the simulator is the hardware) the services offer
 their fault-injection queryables; without it they do not.
+
+With ``namespace`` every process of the stack finds it in ``$MBD_NAMESPACE`` and
+every key of the stack is under ``NAME/`` on the wire (:mod:`mbd.fleet.namespace`);
+the hub's access rules are those of that robot, and ``link`` connects the hub to
+other routers (a base station's, other robots'): docs/fleet.md.
 """
 
 from __future__ import annotations
@@ -38,11 +47,13 @@ from typing import Sequence
 
 import zenoh
 
-from mbd.errors import RepairError, StackUnavailableError
+from mbd.errors import RepairError, StackUnavailableError, UsageError
+from mbd.fleet.namespace import NAMESPACE_ENV, check_namespace
 from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent, stop_process_group
+from mbd.repair.stack import StackIdentity, new_identity
 from mbd.repair.zenoh_server import ProcessControlServer
 from mbd.security import SECURITY_ENV, check_endpoint, is_loopback, parse_endpoint, resolve_security
 from observers.session import free_endpoint, free_port
@@ -95,13 +106,30 @@ class Stack:
         log_dir: str | os.PathLike[str] | None = None,
         security: str | os.PathLike[str] | None = None,
         simulation: bool = True,
+        namespace: str | None = None,
+        link: Sequence[str] = (),
+        observer_agent: bool = True,
     ) -> None:
         self.model_path = Path(model_path)
+        self.namespace = check_namespace(namespace) if namespace else None
+        self.link = list(link)
+        #: The hub hosts the model's observers for supervisors (robot/launcher/observing.py).
+        self.observer_agent = observer_agent
         self.model = load_model(self.model_path)
         self.endpoint = stack_endpoint(endpoint)
         self.security = resolve_security(security)
         check_endpoint(self.endpoint, self.security, "stack", listening=True)
+        if self.link and self.security.tls is None:
+            raise UsageError("--link needs TLS (a security file with [tls], see mbd security init): the router "
+                             "this stack's router connects to is known by its certificate")
+        for endpoint in self.link:
+            try:
+                check_endpoint(endpoint, self.security, "stack")
+            except UsageError as refused:
+                raise UsageError(f"--link: {refused}") from None
         self.simulation = simulation
+        #: This life of the stack (a new one at every :meth:`start`); its id is in every process's environment.
+        self.identity: StackIdentity = new_identity(self.namespace or "")
         self.local_endpoint = self.endpoint if is_loopback(parse_endpoint(self.endpoint).host) else free_endpoint()
         self.router: RouterProcess | None = None
         self._publisher: threading.Thread | None = None
@@ -131,9 +159,11 @@ class Stack:
 
     def _env(self) -> dict[str, str]:
         """What every process of the stack finds in its environment."""
-        env = {ENDPOINT_ENV: self.local_endpoint, CAN_PORT_ENV: str(self.can_port), SECURITY_ENV: str(self.security.source)}
+        env = {ENDPOINT_ENV: self.local_endpoint, CAN_PORT_ENV: str(self.can_port), SECURITY_ENV: str(self.security.source),
+               **self.identity.environment()}
         if self.simulation:
             env[SIMULATION_ENV] = "1"
+        env[NAMESPACE_ENV] = self.namespace or ""
         return env
 
     def _adapt(self, spec: LaunchSpec) -> LaunchSpec:
@@ -155,9 +185,12 @@ class Stack:
         Raises :class:`StackUnavailableError` when a part does not come up in time.
         """
         deadline = time.monotonic() + timeout
+        self.identity = new_identity(self.identity.namespace)
+        self.specs = [dataclasses.replace(s, env={**s.env, **self.identity.environment()}) for s in self.specs]
         try:
             self._start_router(deadline)
-            self.session = open_client(self.local_endpoint, role="stack", security=self.security)
+            self.session = open_client(self.local_endpoint, role="stack", security=self.security,
+                                       namespace=self.namespace or "")
             self._tokens = _Tokens(self.session)
             self._start_sim(deadline)
             self.control = LocalProcessControl(self.specs, log_dir=self.log_dir)
@@ -169,7 +202,7 @@ class Stack:
                     if not self.control.wait_ready(component, min(left, self.control.spec(component).ready_timeout)):
                         status = self.control.status(component)
                         raise StackUnavailableError(f"{component} did not become ready ({status.state} {status.detail})".strip())
-            self.server = ProcessControlServer(self.session, self.control)
+            self.server = ProcessControlServer(self.session, self.control, identity=self.identity)
             self._publishing.clear()
             self._publisher = threading.Thread(target=self._publish_processes, name="launcher-processes", daemon=True)
             self._publisher.start()
@@ -183,7 +216,8 @@ class Stack:
     def _start_router(self, deadline: float) -> None:
         listen = [self.endpoint] if self.local_endpoint == self.endpoint else [self.endpoint, self.local_endpoint]
         env = {**os.environ, **self._env()}
-        self.router = RouterProcess(listen, env, self.log_dir)
+        observe = (self.model_path, self.local_endpoint) if self.observer_agent else None
+        self.router = RouterProcess(listen, env, self.log_dir, link=self.link, observe=observe)
         try:
             self.router.start(timeout=max(1.0, deadline - time.monotonic()))
         except RuntimeError as error:
@@ -244,7 +278,7 @@ class Stack:
                         counts[component] = {"state": "unknown", "detail": str(error)[:200]}
                         continue
                     counts[component] = {"state": status.state, "processes": len(status.pids), "expected": status.expected}
-                publisher.put(json.dumps({"at": time.time(), "components": counts}))
+                publisher.put(json.dumps({"at": time.time(), "stack": self.identity.to_json(), "components": counts}))
         finally:
             publisher.undeclare()  # type: ignore[no-untyped-call]
 
