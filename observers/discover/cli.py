@@ -156,6 +156,15 @@ def _close_soon(session: Any) -> None:
     closer.join(FINISH_RESERVE / 2)
 
 
+def _domain_of_environment() -> int | None:
+    from observers.ros2.session import domain_in_force
+
+    try:
+        return domain_in_force()
+    except UsageError:
+        return None
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``mbd discover``."""
     from observers.discover.infer import infer
@@ -210,6 +219,8 @@ def run(args: argparse.Namespace) -> int:
             f"mbd discover: connected to {endpoint} but saw {what} in {watched:.1f} s"
         )
     found = infer(seen, name=name, naming=naming, processes=scan.result())
+    if args.ros2 and args.domain is not None and domain != _domain_of_environment():
+        found.ros_domain_attribute = domain  # supervised later, the model keeps the domain it saw
     text = model_text(found)
     if output is None:
         sys.stdout.write(text)

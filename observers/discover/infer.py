@@ -74,6 +74,8 @@ class Discovered:
     dependencies: list[Dependency] = field(default_factory=list)
     cyclic: list[Dependency] = field(default_factory=list)
     unpublished: list[tuple[str, tuple[str, ...]]] = field(default_factory=list)
+    #: The ``domain`` to write on ROS 2 observers (None: they follow the domain in force).
+    ros_domain_attribute: int | None = None
 
 
 def _label_path(participant: Participant) -> tuple[str, ...]:

@@ -5,7 +5,7 @@ tokens, read with a liveliness get that may take the whole watch, beside it, and
 by a liveliness subscriber); the rates
 from a subscriber on the domain's data keys ``<domain>/**``.  Each node is a participant
 named by its fully qualified name, present while a node token of that name exists
-(``@ros2_lv/<domain>/*/*/*/NN/*/<namespace>/<name>``: any session, so a restarted node
+(:func:`observers.ros2.model.node_token_selector`: any session, so a restarted node
 counts); it publishes and subscribes its topics by their ROS 2 names, each topic observed on
 the data key of its publishers (the topic's name, DDS type and type hash,
 :func:`observers.ros2.names.data_key`).  Services are not connections: rmw_zenoh does not
@@ -20,18 +20,12 @@ from collections import deque
 from typing import Any, Callable
 
 from observers.ros2.graph import Graph, Ros2Graph
-from observers.ros2.names import LIVELINESS_PREFIX, NODE, mangle
+from observers.ros2.model import node_token_selector
 
 from observers.discover.system import Participant, Seen, Topic
 from observers.discover.watch import MAX_ARRIVALS, MAX_KEYS
 
-__all__ = ["node_token", "seen_of_graph", "watch_ros2"]
-
-
-def node_token(domain: int, namespace: str, node: str) -> str:
-    """The key expression of the node token of ``namespace``/``node`` in any session."""
-    ns = mangle("" if namespace in ("", "/") else namespace)
-    return f"{LIVELINESS_PREFIX}/{domain}/*/*/*/{NODE}/*/{ns}/{node}"
+__all__ = ["seen_of_graph", "watch_ros2"]
 
 
 def seen_of_graph(graph: Graph, arrivals: dict[str, deque[float]], endpoint: str, duration: float) -> Seen:
@@ -45,7 +39,7 @@ def seen_of_graph(graph: Graph, arrivals: dict[str, deque[float]], endpoint: str
                 topics[publisher.name] = Topic(id=publisher.name, kind="event", key=publisher.key,
                                                ros_topic=publisher.name, ros_type=publisher.type, arrivals=times)
         participants.append(Participant(
-            label=node.name, token=node_token(graph.domain, node.namespace, node.node), ros_node=node.name,
+            label=node.name, token=node_token_selector(graph.domain, node.name), ros_node=node.name,
             publishes=tuple(sorted({p.name for p in node.publishers})),
             subscribes=tuple(sorted({s.name for s in node.subscriptions})),
         ))

@@ -43,9 +43,11 @@ def _rate_note(c: Connection) -> str:
 
 def _connection(c: Connection) -> str:
     t = c.topic
-    attrs = _attrs(name=c.name, kind=t.kind, key=t.key)
-    ros = f"ROS 2 topic {t.ros_topic} ({t.ros_type}); " if t.ros_topic is not None else ""
-    return f"  <connection {attrs}/>  <!-- {ros}{_rate_note(c)} -->"
+    if t.ros_topic is not None:  # the key follows from the topic, its type and the domain in force
+        attrs = _attrs(name=c.name, ros_topic=t.ros_topic, ros_type=t.ros_type)
+    else:
+        attrs = _attrs(name=c.name, kind=t.kind, key=t.key)
+    return f"  <connection {attrs}/>  <!-- {_rate_note(c)} -->"
 
 
 def _component(c: Component) -> list[str]:
@@ -54,11 +56,10 @@ def _component(c: Component) -> list[str]:
     # correct_processes(x) too (docs/contracts.md, step 4): correct outputs alone (a topic
     # another publisher keeps alive) must not clear a component whose process is gone
     present = c.host.process is not None or c.participant.token is not None
-    attrs = _attrs(name=c.name, processes="1" if present else None)
-    ros = f"  <!-- ROS 2 node {p.ros_node} -->" if p.ros_node is not None else ""
+    attrs = _attrs(name=c.name, ros_node=p.ros_node, processes="1" if present else None)
     if not c.outputs:
-        return [f"  <component {attrs}/>{ros}"]
-    lines = [f"  <component {attrs}>{ros}"]
+        return [f"  <component {attrs}/>"]
+    lines = [f"  <component {attrs}>"]
     for output, inputs in c.outputs:
         if inputs:
             lines.append(f"    <output {_attrs(connection=output)}>")
@@ -110,14 +111,22 @@ def model_text(found: Discovered, *, now: float | None = None) -> str:
             out.append(_comment(f"left out, it would close a cycle: {d.component} on {d.on}"))
 
     out.append("")
+    domain = None if found.ros_domain_attribute is None else str(found.ros_domain_attribute)
     for connection in found.connections:
-        if connection.rate is None:
+        rate = connection.rate
+        if rate is None:
             continue
-        kind = "calls" if connection.topic.kind == "call" else "periodic"
-        out.append(f"  <observer {_attrs(kind=kind, connection=connection.name, period_ms=str(connection.rate.period_ms), grace_ms=str(connection.rate.grace_ms))}/>")
+        timing = {"period_ms": str(rate.period_ms), "grace_ms": str(rate.grace_ms)}
+        if connection.topic.ros_topic is not None:
+            out.append(f"  <observer {_attrs(kind='ros2-topic', connection=connection.name, **timing, domain=domain)}/>")
+        else:
+            kind = "calls" if connection.topic.kind == "call" else "periodic"
+            out.append(f"  <observer {_attrs(kind=kind, connection=connection.name, **timing)}/>")
     for component in found.components:
         token = component.participant.token
-        if token is not None:
+        if component.participant.ros_node is not None:  # its node token, in any session
+            out.append(f"  <observer {_attrs(kind='ros2-node', component=component.name, domain=domain)}/>")
+        elif token is not None:
             out.append(f"  <observer {_attrs(kind='liveliness', component=component.name, token=token)}/>")
         host = component.host
         if host.process is not None:

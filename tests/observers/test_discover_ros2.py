@@ -49,11 +49,13 @@ def test_discover_then_supervise_the_ros2_pipeline_and_a_killed_node_is_diagnose
     assert [(o.connection, o.inputs) for o in model.components["follower"].outputs] == [("cmd_vel", ("scan",))]
     kinds = sorted((d.attributes["kind"], d.attributes.get("component") or d.attributes["connection"])
                    for d in model.observers)
-    assert kinds == sorted([("periodic", "chatter"), ("periodic", "scan"), ("periodic", "cmd_vel"),
+    assert kinds == sorted([("ros2-topic", "chatter"), ("ros2-topic", "scan"), ("ros2-topic", "cmd_vel"),
                             *[(k, n) for n in ("talker", "listener", "laser", "follower")
-                              for k in ("liveliness", "processes")]])
+                              for k in ("ros2-node", "processes")]])
     text = model_path.read_text()
-    assert "GUESSED" in text and "ROS 2 node /laser" in text
+    assert "GUESSED" in text
+    assert '<component name="laser" ros-node="/laser" processes="1">' in text
+    assert '<connection name="scan" ros-topic="/scan" ros-type="sensor_msgs/msg/LaserScan"/>' in text
 
     out = tmp_path / "supervise.out"
     with out.open("w") as sink:
