@@ -12,6 +12,20 @@ The file is JSON lines, one entry a line, appended and never rewritten in place:
      "wall": 1765584000.1, "outcome": "repaired", "detail": "", "stopped": ["BE", "MO"],
      "started": ["MO", "BE"], "failed": []}
     {"kind": "recovered", "at": 20.0, "wall": 1765584007.6}
+    {"kind": "acknowledged", "at": 30.0, "wall": 1765584017.6, "stack": "7a883cc557e46b86",
+     "by": "mbd history reset", "detail": "restart budget of the stack spent: ..."}
+
+Every entry written for a known stack carries ``stack``: the
+:meth:`~mbd.repair.stack.StackIdentity.key` of the stack's life it was for
+(``namespace/id``, or the id alone).  A history read for a stack
+(``RepairHistory(path, stack=KEY)``) sees only that stack's entries: its
+episodes, tried sets, interrupted repair and the attempts that count against the
+budgets; a new stack starts with a fresh history, a supervisor restarted on the
+same stack finds its own.  Entries without ``stack`` (older files, or a stack
+that does not say who it is) are seen by a history read without a stack only.
+``acknowledged`` is the operator's acknowledgement (``mbd history reset``): it
+closes the stack's episode as ``recovered`` does, and the attempts before it no
+longer count against any budget nor keep the stack escalated; nothing is deleted.
 
 ``begin`` is written before the first component of a repair is stopped;
 ``attempt`` when the repair ended (``outcome``: ``repaired``, ``failed``,
@@ -41,11 +55,19 @@ Safety, in the manner of a write-ahead log:
   1 MiB) it is compacted under the lock: the newest entries are kept, at most
   :data:`KEEP_ENTRIES` and half of ``max_bytes`` (and an unended ``begin``),
   written to a temporary file, fsynced and renamed over the old one.  Other
-  writers notice the new file (its inode changed) and read it again.
+  writers notice the new file (its inode changed) and read it again;
+- private: created mode 0600, never through a symbolic link (``O_NOFOLLOW``; a
+  history path that is a link is refused);
+- a write that fails (a full disk, ``ulimit -f``) is cut off again (no torn line)
+  and the entry is kept in memory only: repairs go on without a durable history
+  rather than never, and :attr:`RepairHistory.failure` and ``on_failure`` say so
+  (the supervisor logs a ``history-failed`` event naming the risk: a successor
+  started after a crash may not know of a repair begun meanwhile).
 """
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import json
 import os
@@ -54,7 +76,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 from mbd.formats import strict_json
 from mbd.formats.input_file import is_regular_file
@@ -72,7 +94,7 @@ __all__ = [
 FORMAT = 1
 #: How an attempt can end.
 OUTCOMES = frozenset({"repaired", "failed", "escalated", "timeout", "error", "completed"})
-KINDS = frozenset({"begin", "attempt", "recovered"})
+KINDS = frozenset({"begin", "attempt", "recovered", "acknowledged"})
 #: The history file is compacted once it grows past this many bytes.
 DEFAULT_MAX_BYTES = 1024 * 1024
 #: How many entries a compaction keeps (the newest).
@@ -119,7 +141,7 @@ def _fsync_folder(folder: Path) -> None:
 class HistoryEntry:
     """One line of the history: the begin or the end of a repair attempt, or the end of an episode."""
 
-    kind: str  # "begin", "attempt" or "recovered"
+    kind: str  # "begin", "attempt", "recovered" or "acknowledged"
     at: float
     restart_set: tuple[str, ...] = ()
     outcome: str = ""
@@ -131,9 +153,15 @@ class HistoryEntry:
     stopped: tuple[str, ...] = ()
     started: tuple[str, ...] = ()
     failed: tuple[str, ...] = ()
+    stack: str = ""  # the stack's life it was for; "" unknown (an older file)
+    by: str = ""  # who acknowledged (kind "acknowledged")
 
     def to_json(self) -> dict[str, Any]:
         data: dict[str, Any] = {"kind": self.kind, "at": self.at, "wall": self.wall}
+        if self.stack:
+            data["stack"] = self.stack
+        if self.kind == "acknowledged":
+            data.update(by=self.by, detail=self.detail)
         if self.kind == "begin":
             data.update(attempt=self.attempt, restart_set=list(self.restart_set),
                         stop_order=list(self.stop_order), start_order=list(self.start_order))
@@ -165,13 +193,22 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
         raise RepairError(f"history {where} is not an object", source)
     kind = raw.get("kind", "attempt")
     if not isinstance(kind, str) or kind not in KINDS:
-        raise RepairError(f"history {where}: unknown kind {str(kind)[:40]!r} (begin, attempt or recovered)", source)
+        raise RepairError(
+            f"history {where}: unknown kind {str(kind)[:40]!r} (begin, attempt, recovered or acknowledged)", source)
     at = _number(raw, "at", where, source, 0.0)
     if at is None:  # "at": null
         raise RepairError(f"history {where}: 'at' must be a number, not null", source)
     wall = _number(raw, "wall", where, source, None)
+    stack = raw.get("stack", "")
+    if not isinstance(stack, str) or len(stack) > 200:
+        raise RepairError(f"history {where}: 'stack' must be a stack id (text)", source)
     if kind == "recovered":
-        return HistoryEntry("recovered", at, wall=wall)
+        return HistoryEntry("recovered", at, wall=wall, stack=stack)
+    if kind == "acknowledged":
+        by, detail = raw.get("by", ""), raw.get("detail", "")
+        if not isinstance(by, str) or not isinstance(detail, str):
+            raise RepairError(f"history {where}: 'by' and 'detail' must be text", source)
+        return HistoryEntry("acknowledged", at, detail=detail, wall=wall, stack=stack, by=by)
     if "restart_set" not in raw:
         raise RepairError(f"history {where}: 'restart_set' must be a list of component names", source)
     names = tuple(sorted(set(_names(raw, "restart_set", where, source))))
@@ -181,7 +218,7 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
     if kind == "begin":
         return HistoryEntry("begin", at, names, wall=wall, attempt=attempt,
                             stop_order=_names(raw, "stop_order", where, source),
-                            start_order=_names(raw, "start_order", where, source))
+                            start_order=_names(raw, "start_order", where, source), stack=stack)
     outcome = raw.get("outcome", "failed")
     if not isinstance(outcome, str) or outcome not in OUTCOMES:
         raise RepairError(
@@ -190,7 +227,7 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
     return HistoryEntry(
         "attempt", at, names, outcome, str(raw.get("detail", "")), wall, attempt,
         stopped=_names(raw, "stopped", where, source), started=_names(raw, "started", where, source),
-        failed=_names(raw, "failed", where, source),
+        failed=_names(raw, "failed", where, source), stack=stack,
     )
 
 
@@ -265,7 +302,8 @@ class RepairHistory:
     ``RepairHistory(path)`` reads the file if it exists (a missing file is an
     empty history).  A file that is not a history raises :class:`RepairError`
     naming it (and the line).  Thread-safe, and safe for several processes
-    sharing one file (see the module docstring).  ``fsync=False`` skips the
+    sharing one file (see the module docstring).  ``stack`` is the stack in force
+    (:attr:`stack`).  ``fsync=False`` skips the
     fsync of each append (for tests and benchmarks; a crash of the machine,
     not of the process, may then lose the newest entries).
     """
@@ -277,10 +315,14 @@ class RepairHistory:
         max_bytes: int = DEFAULT_MAX_BYTES,
         keep: int = KEEP_ENTRIES,
         fsync: bool = True,
+        stack: str | None = None,
     ) -> None:
         if keep < 1 or max_bytes < 1:
             raise ValueError("keep and max_bytes must be positive")
         self.path = Path(path) if path is not None else None
+        #: The stack in force (its identity's key): what is read is its entries, what is written is
+        #: stamped with it.  None: every entry, written without a stack.
+        self.stack = stack
         self.max_bytes = max_bytes
         self.keep = keep
         self.fsync = fsync
@@ -290,7 +332,14 @@ class RepairHistory:
         self._lines = 0
         self._inode: tuple[int, int] | None = None
         self._legacy = False
+        #: Why the newest entries are in memory only (empty while the file takes them).
+        self.failure = ""
+        #: Called with :attr:`failure` when writing starts failing, and with "" when it works again.
+        self.on_failure: Callable[[str], None] | None = None
         if self.path is not None:
+            if os.path.islink(self.path):
+                raise RepairError("history is a symbolic link: refused (the file is written, never a link's target)",
+                                  str(self.path))
             if os.path.lexists(self.path) and not is_regular_file(self.path):
                 try:
                     os.stat(self.path)
@@ -361,10 +410,46 @@ class RepairHistory:
         with self._lock:
             return tuple(self._entries)
 
+    def use_stack(self, stack: str | None) -> None:
+        """Read and write for the stack ``stack`` from now on (None: every entry)."""
+        with self._lock:
+            self.stack = stack
+
+    def _mine_locked(self) -> list[HistoryEntry]:
+        stack = self.stack
+        return self._entries if stack is None else [e for e in self._entries if e.stack == stack]
+
+    def own_entries(self) -> tuple[HistoryEntry, ...]:
+        """The entries of the stack in force (every entry without one), oldest first."""
+        with self._lock:
+            return tuple(self._mine_locked())
+
+    def since_acknowledged(self) -> tuple[HistoryEntry, ...]:
+        """The stack's entries after its newest acknowledgement (all of them without one)."""
+        with self._lock:
+            mine = self._mine_locked()
+        for index in range(len(mine) - 1, -1, -1):
+            if mine[index].kind == "acknowledged":
+                return tuple(mine[index + 1:])
+        return tuple(mine)
+
+    def acknowledgements(self) -> tuple[HistoryEntry, ...]:
+        """The stack's acknowledgements, oldest first."""
+        with self._lock:
+            return tuple(e for e in self._mine_locked() if e.kind == "acknowledged")
+
+    def stack_in_force(self) -> str | None:
+        """The stack of the newest entry that names one (for a reader that does not know it)."""
+        with self._lock:
+            for entry in reversed(self._entries):
+                if entry.stack:
+                    return entry.stack
+        return None
+
     def _episode_locked(self) -> list[HistoryEntry]:
         current: list[HistoryEntry] = []
-        for entry in self._entries:
-            if entry.kind == "recovered":
+        for entry in self._mine_locked():
+            if entry.kind in ("recovered", "acknowledged"):
                 current = []
             else:
                 current.append(entry)
@@ -381,8 +466,9 @@ class RepairHistory:
     def interrupted(self) -> HistoryEntry | None:
         """The newest ``begin`` whose attempt never ended (the supervisor died during it), if any."""
         with self._lock:
-            ended = {e.attempt for e in self._entries if e.kind == "attempt" and e.attempt}
-            for entry in reversed(self._entries):
+            mine = self._mine_locked()
+            ended = {e.attempt for e in mine if e.kind == "attempt" and e.attempt}
+            for entry in reversed(mine):
                 if entry.kind == "begin":
                     return None if entry.attempt in ended else entry
         return None
@@ -409,7 +495,7 @@ class RepairHistory:
         """Record that a repair begins (before its first stop)."""
         entry = HistoryEntry("begin", float(at), tuple(sorted(set(restart_set))),
                              wall=time.time() if wall is None else float(wall), attempt=attempt,
-                             stop_order=tuple(stop_order), start_order=tuple(start_order))
+                             stop_order=tuple(stop_order), start_order=tuple(start_order), stack=self.stack or "")
         self._append(entry)
         return entry
 
@@ -431,13 +517,22 @@ class RepairHistory:
             raise ValueError(f"unknown outcome {outcome!r}")
         stamp = time.time() if wall is None else float(wall)
         entry = HistoryEntry("attempt", float(at), tuple(sorted(set(restart_set))), outcome, detail, stamp,
-                             attempt, stopped=tuple(stopped), started=tuple(started), failed=tuple(failed))
+                             attempt, stopped=tuple(stopped), started=tuple(started), failed=tuple(failed),
+                             stack=self.stack or "")
         self._append(entry)
         return entry
 
     def mark_recovered(self, at: float) -> HistoryEntry:
         """Close the episode: the system is healthy again; earlier attempts stop counting as tried."""
-        entry = HistoryEntry("recovered", float(at), wall=time.time())
+        entry = HistoryEntry("recovered", float(at), wall=time.time(), stack=self.stack or "")
+        self._append(entry)
+        return entry
+
+    def acknowledge(self, at: float, by: str = "", detail: str = "", wall: float | None = None) -> HistoryEntry:
+        """Record the operator's acknowledgement for the stack in force: its escalation ends, its
+        budgets start afresh, its episode closes (nothing is deleted)."""
+        entry = HistoryEntry("acknowledged", float(at), detail=detail[:1000], wall=time.time() if wall is None else wall,
+                             stack=self.stack or "", by=by[:200])
         self._append(entry)
         return entry
 
@@ -447,7 +542,11 @@ class RepairHistory:
             if self.path is None:
                 self._entries.append(entry)
                 return
-            fd = self._open_locked_file()
+            try:
+                fd = self._open_locked_file()
+            except OSError as error:
+                self._unwritten(entry, error)
+                return
             try:
                 info = os.fstat(fd)
                 if (info.st_dev, info.st_ino) != self._inode or info.st_size != self._offset:
@@ -461,22 +560,47 @@ class RepairHistory:
                 if size > self._offset:  # a torn line at the end (a crash mid-write): start afresh
                     line = b"\n" + line
                     self._lines += 1
-                os.write(fd, line)
-                if self.fsync:
-                    os.fsync(fd)
+                try:
+                    written = os.write(fd, line)
+                    if written != len(line):
+                        raise OSError(errno.ENOSPC, f"only {written} of {len(line)} bytes written")
+                    if self.fsync:
+                        os.fsync(fd)
+                except OSError as error:
+                    try:
+                        os.ftruncate(fd, size)  # no torn line left behind
+                    except OSError:
+                        pass
+                    self._unwritten(entry, error)
+                    return
+                if self.failure:
+                    self.failure = ""
+                    if self.on_failure is not None:
+                        self.on_failure("")
                 self._entries.append(entry)
                 self._offset = size + len(line)
                 self._lines += 1
                 if self._offset > self.max_bytes:
-                    self._compact_locked()
+                    try:
+                        self._compact_locked()
+                    except OSError:  # no room to compact: the line is written; compacted at a later append
+                        pass
             finally:
                 os.close(fd)  # closing releases the lock
+
+    def _unwritten(self, entry: HistoryEntry, error: OSError) -> None:
+        """An entry the file could not take: kept in memory only, and said once (:attr:`failure`)."""
+        self._entries.append(entry)
+        if not self.failure:
+            self.failure = f"{self.path}: {error.strerror or error}"
+            if self.on_failure is not None:
+                self.on_failure(self.failure)
 
     def _open_locked_file(self) -> int:
         """Open the file for appending and lock it; the file that is at ``path`` once locked."""
         assert self.path is not None
         while True:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
             fcntl.flock(fd, fcntl.LOCK_EX)
             info = os.fstat(fd)
             if (info.st_dev, info.st_ino) == self._inode_of_path():

@@ -31,6 +31,8 @@ from __future__ import annotations
 import atexit
 import json
 import os
+import shutil
+import stat
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,8 +44,8 @@ from mbd.errors import UsageError
 from mbd.security.endpoints import check_endpoint
 from mbd.security.settings import OBSERVER, STACK, Security, no_security, resolve_security
 
-__all__ = ["AccessKeys", "acl_config", "apply_session_security", "router_security", "user_dictionary",
-           "session_config", "unauthenticated_config"]
+__all__ = ["AccessKeys", "acl_config", "apply_session_security", "remove_user_dictionaries", "router_security",
+           "user_dictionary", "session_config", "unauthenticated_config"]
 
 _ALL_MESSAGES = [
     "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
@@ -71,11 +73,39 @@ class AccessKeys:
     supervisor: tuple[str, ...] = ()
 
 
-def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
-    """Zenoh's ``access_control`` section for the hub (default deny)."""
+def _under(prefix: str | None, keys: Sequence[str]) -> list[str]:
+    return [f"{prefix}/{key}" for key in keys] if prefix else list(keys)
+
+
+def acl_config(security: Security, access: AccessKeys, namespace: str | None = None) -> dict[str, Any]:
+    """Zenoh's ``access_control`` section for the hub (default deny).
+
+    ``namespace``: the hub of a namespaced robot (its keys under ``NAME/``,
+    :mod:`mbd.fleet.namespace`), or ``"*"`` for a base station's router.  Linked
+    routers carry every robot's keys, so the stack identity may use any key; any
+    identity may read every robot's data; only the robot's own control identities
+    (:meth:`~mbd.security.settings.Security.controllers`) may control it or serve
+    its supervisor's keys (on a base station: those that no robot's list names).
+    """
     names = sorted(security.identities)
-    controllers = [n for n in names if n in security.control]
-    readers = [n for n in names if n not in security.control and n != STACK]
+    may_control = security.controllers(namespace)
+    controllers = [n for n in names if n in may_control]
+    readers = [n for n in names if n not in may_control and n != STACK]
+    own = namespace
+    every = "*" if namespace else None
+    # a subscriber anywhere in the fleet (``*/robot/supervisor/**``) must be known to the
+    # supervisor's publishers, a wider key than the robot's own
+    watched = sorted({*_under(every, access.supervisor), *_under(own, access.supervisor)})
+    access = AccessKeys(
+        # ``**`` matches no verbatim chunk (``@trace``, ``@fault``): those keys are named
+        stack=("**", *_under("*", [k for k in access.stack if "@" in k])) if namespace else access.stack,
+        data=tuple(_under(every, access.data)),
+        liveliness=tuple(_under(every, access.liveliness)),
+        read_queries=tuple(_under(every, access.read_queries)),
+        control=tuple(_under(own, access.control)),
+        supervisor=tuple(_under(own, access.supervisor)),
+    )
+
     rules: list[dict[str, Any]] = [
         {"id": "stack", "messages": _ALL_MESSAGES, "flows": ["ingress", "egress"], "permission": "allow",
          "key_exprs": list(access.stack)},
@@ -98,12 +128,13 @@ def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
     ]
     if access.supervisor:
         rules += [
-            {"id": "serve-in", "messages": ["put", "delete", "declare_queryable", "reply", "query"], "flows": ["ingress"],
+            {"id": "serve-in", "messages": ["put", "delete", "declare_queryable", "reply", "query", "liveliness_token"],
+             "flows": ["ingress"],
              "permission": "allow", "key_exprs": list(access.supervisor)},
             # the subscribers' declarations reach the publisher: a declared Zenoh publisher
             # sends only where it knows of a matching subscriber
             {"id": "serve-out", "messages": ["query", "declare_subscriber"], "flows": ["egress"], "permission": "allow",
-             "key_exprs": list(access.supervisor)},
+             "key_exprs": watched},
         ]
     serving = ["serve-in", "serve-out"] if access.supervisor else []
     reading = ["read-in", "read-out", "alive-in", "alive-out", "ask-in", "ask-out"]
@@ -117,6 +148,11 @@ def acl_config(security: Security, access: AccessKeys) -> dict[str, Any]:
         if members:
             subjects.append({"id": subject, "usernames": members})
             policies.append({"id": subject, "rules": allowed, "subjects": [subject]})
+    if namespace and security.tls is not None and STACK in names:
+        # a router this one links to (connects to) presents no user name on that link, only
+        # its certificate: the routers of the fleet are known by their certificate's name
+        subjects.append({"id": "routers", "cert_common_names": [STACK]})
+        policies.append({"id": "routers", "rules": ["stack"], "subjects": ["routers"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
 
 
@@ -174,7 +210,8 @@ def apply_session_security(
 _DICTIONARIES: dict[tuple[tuple[str, str], ...], Path] = {}
 
 
-def _remove_dictionaries() -> None:
+def remove_user_dictionaries() -> None:
+    """Remove the password files :func:`user_dictionary` wrote (a hub calls it once Zenoh read them)."""
     for path in _DICTIONARIES.values():
         path.unlink(missing_ok=True)
         try:
@@ -184,18 +221,44 @@ def _remove_dictionaries() -> None:
     _DICTIONARIES.clear()
 
 
+def _remove_orphan_dictionaries() -> None:
+    """Remove this user's password folders whose process is gone (``mbd-users-<pid>-*``)."""
+    for folder in Path(tempfile.gettempdir()).glob("mbd-users-*-*"):
+        try:
+            pid = int(folder.name.split("-")[2])
+            info = folder.lstat()
+        except (ValueError, IndexError, OSError):
+            continue
+        if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid() or pid == os.getpid() or _alive(pid):
+            continue
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process: alive
+        return True
+    return True
+
+
 def user_dictionary(security: Security) -> Path:
     """Every identity's ``user:password`` in a private file (Zenoh's ``dictionary_file``).
 
-    One file per set of passwords and process, in a private temporary folder,
-    removed when the process exits.
+    One file per set of passwords and process, in a private temporary folder
+    named after the process, removed when the process exits; the folders of
+    processes that died without removing theirs (SIGKILL) are removed by the next
+    process that writes one.
     """
     entries = tuple(sorted((i.name, i.password) for i in security.identities.values() if i.password))
     path = _DICTIONARIES.get(entries)
     if path is None or not path.exists():
         if not _DICTIONARIES:
-            atexit.register(_remove_dictionaries)
-        folder = Path(tempfile.mkdtemp(prefix="mbd-users-"))  # mode 0700
+            atexit.register(remove_user_dictionaries)
+        _remove_orphan_dictionaries()
+        folder = Path(tempfile.mkdtemp(prefix=f"mbd-users-{os.getpid()}-"))  # mode 0700
         path = folder / "users.txt"
         descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
         with os.fdopen(descriptor, "w", encoding="utf-8") as out:
@@ -204,11 +267,16 @@ def user_dictionary(security: Security) -> Path:
     return path
 
 
-def router_security(config: zenoh.Config, security: Security, access: AccessKeys, listen: Sequence[str]) -> None:
-    """Make ``config`` the secured hub: endpoints checked, TLS, the user dictionary, access control."""
-    apply_session_security(config, security, STACK, listen=listen)
+def router_security(config: zenoh.Config, security: Security, access: AccessKeys, listen: Sequence[str],
+                    namespace: str | None = None, link: Sequence[str] = ()) -> None:
+    """Make ``config`` the secured hub: endpoints checked, TLS, the user dictionary, access control.
+
+    ``link``: other routers this one connects to (checked against the policy as any
+    connecting session); ``namespace`` as in :func:`acl_config`.
+    """
+    apply_session_security(config, security, STACK, listen=listen, connect=link)
     if not security.none:
-        _insert(config, "access_control", acl_config(security, access))
+        _insert(config, "access_control", acl_config(security, access, namespace))
 
 
 def session_config(
@@ -218,9 +286,13 @@ def session_config(
     security: Security | None = None,
     role: str = OBSERVER,
     mode: str = "peer",
+    namespace: str | None = None,
 ) -> zenoh.Config:
     """A whole session configuration: ``mode`` (peer, client, router), multicast scouting and
     gossip off, the endpoints, and the security in force (default :func:`resolve_security`).
+
+    ``namespace``: the robot's namespace of the session (:mod:`mbd.fleet.namespace`; None:
+    ``$MBD_NAMESPACE``, ``""``: none); a router is never namespaced.
 
     An endpoint the policy refuses raises :class:`~mbd.errors.UsageError`.
     """
@@ -234,6 +306,10 @@ def session_config(
     config.insert_json5("listen/endpoints", json.dumps(list(listen)))
     config.insert_json5("connect/endpoints", json.dumps(list(connect)))
     apply_session_security(config, security, role, listen=listen, connect=connect)
+    if mode != "router":
+        from mbd.fleet.namespace import apply_namespace, current_namespace
+
+        apply_namespace(config, current_namespace() if namespace is None else namespace)
     return config
 
 
