@@ -50,6 +50,7 @@ nav:
       - Contracts: contracts.md
       - Observers: observers.md
       - Supervisor: supervisor.md
+      - Discover a model: discover.md
       - Repair: repair.md
       - Run it at boot: systemd.md
       - Robot stack: robot.md
