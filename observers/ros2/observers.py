@@ -26,6 +26,7 @@ import time
 from collections import deque
 from typing import Any, ClassVar, Mapping
 
+from mbd.errors import ModelError
 from mbd.models.model import Declaration, Model
 
 from observers.liveliness import LivelinessObserver
@@ -254,7 +255,13 @@ class FieldObserver(ValueObserver):
     kind: ClassVar[str] = "ros2-value"
     attributes: ClassVar[frozenset[str]] = ValueObserver.attributes | _ROS
 
+    def connection_key(self, connection: str, attribute: str = "key") -> str:
+        """The topic's key, derived from the ROS 2 names (:func:`ros_topic`)."""
+        return ros_topic(self, connection).key
+
     def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
+        if "connection" not in declaration.attributes:
+            raise ModelError.at("<observer kind='ros2-value'> needs connection=\"...\"", declaration.location)
         super().__init__(declaration, model)
         self.topic = ros_topic(self, self.connection)
         self.key = self.topic.key

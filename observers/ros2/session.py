@@ -1,10 +1,12 @@
 """Zenoh sessions that join a ROS 2 robot's router.
 
 A ROS 2 deployment on rmw_zenoh has no Zenoh authentication: every ROS context is a
-peer with multicast scouting off and gossip on, connected to the router.  The ROS 2
-commands default to ``--security none`` (:func:`mbd.security.no_security`, whose
-sessions run gossip as rmw_zenoh's do); a security file instead presents that
-file's credentials, for a router that authenticates.
+peer with multicast scouting off and gossip on, connected to the router.  mbd joins as a
+Zenoh *client* of that router (as the supervisor joins its own stack): everything it
+sends and receives goes through the router, so its tokens and queries reach every node
+whatever links the peers have among themselves.  The ROS 2 commands default to
+``--security none`` (:func:`mbd.security.no_security`); a security file instead
+presents that file's credentials, for a router that authenticates.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ def domain_in_force(explicit: int | None = None) -> int:
 
 
 def open_ros2_session(connect: Sequence[str], security: str | None = "none") -> Any:
-    """A session joined to the router at ``connect``; :class:`StackUnavailableError`
+    """A client session of the router at ``connect``; :class:`StackUnavailableError`
     (exit 4, one line with the likely cause) when it cannot link."""
     from mbd.security.endpoints import parse_endpoint
 
@@ -52,11 +54,13 @@ def open_ros2_session(connect: Sequence[str], security: str | None = "none") -> 
         except UsageError as bad:
             raise UsageError(f"--connect: {bad}") from None
     chosen = resolve_security(security)
-    config = session_config(connect=connect, security=chosen)
+    config = session_config(connect=connect, security=chosen, mode="client")
     try:
         session = zenoh.open(config)
-    except zenoh.ZError as error:
-        raise StackUnavailableError(f"cannot open a Zenoh session to {', '.join(connect)}: {error}") from None
+    except zenoh.ZError:
+        from mbd.security.reach import why_unlinked
+
+        raise StackUnavailableError("; ".join(why_unlinked(e, chosen) for e in connect)) from None
     try:
         check_linked(session, connect, chosen)
     except BaseException:
