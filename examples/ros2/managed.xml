@@ -31,5 +31,6 @@
     <action component="laser" name="lifecycle-restart" kind="command" command="mbd ros2 lifecycle /laser restart" timeout-s="10"/>
   </repair>
 
-  <launch component="follower" command="python nodes/ros2_node.py follower" cwd="." ready="alive:0.3"/>
+  <launch component="follower" command="python nodes/ros2_node.py follower" cwd="."
+          ready="command:mbd ros2 wait /follower" ready-timeout-s="20"/>
 </model>

@@ -44,8 +44,12 @@
     <start ready-timeout-s="15"/>
   </repair>
 
-  <launch component="talker" command="python nodes/ros2_node.py talker" cwd="." ready="alive:0.3"/>
-  <launch component="listener" command="python nodes/ros2_node.py listener" cwd="." ready="alive:0.3"/>
-  <launch component="laser" command="python nodes/ros2_node.py laser" cwd="." ready="alive:0.3"/>
-  <launch component="follower" command="python nodes/ros2_node.py follower" cwd="." ready="alive:0.3"/>
+  <launch component="talker" command="python nodes/ros2_node.py talker" cwd="."
+          ready="command:mbd ros2 wait /talker" ready-timeout-s="20"/>
+  <launch component="listener" command="python nodes/ros2_node.py listener" cwd="."
+          ready="command:mbd ros2 wait /listener" ready-timeout-s="20"/>
+  <launch component="laser" command="python nodes/ros2_node.py laser" cwd="."
+          ready="command:mbd ros2 wait /laser" ready-timeout-s="20"/>
+  <launch component="follower" command="python nodes/ros2_node.py follower" cwd="."
+          ready="command:mbd ros2 wait /follower" ready-timeout-s="20"/>
 </model>

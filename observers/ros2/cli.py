@@ -15,7 +15,7 @@ from typing import Any, TextIO
 
 from mbd.errors import StackUnavailableError
 
-__all__ = ["register", "run_graph", "run_lifecycle", "format_graph"]
+__all__ = ["register", "run_graph", "run_lifecycle", "run_wait", "format_graph"]
 
 #: The router when --connect is not given: ``$MBD_ROS2_ROUTER``, else rmw_zenoh's default.
 ROUTER_ENV = "MBD_ROS2_ROUTER"
@@ -51,6 +51,14 @@ def register(subparsers: Any) -> None:
     lifecycle.add_argument("--timeout", metavar="S", type=float, default=2.0,
                            help="seconds each service call may take (default 2)")
     lifecycle.set_defaults(handler=run_lifecycle)
+    wait = commands.add_parser(
+        "wait", help="wait until a node is in the graph (a launch's ready command)",
+        description="Exit 0 once NODE's token is in the ROS 2 graph, 1 when it is not within --timeout.",
+    )
+    wait.add_argument("node", metavar="NODE", help="the node's fully qualified name (/ns/name)")
+    add_connection_options(wait)
+    wait.add_argument("--timeout", metavar="S", type=float, default=4.0, help="seconds to wait (default 4)")
+    wait.set_defaults(handler=run_wait)
     parser.set_defaults(handler=lambda args: _usage(parser))
 
 
@@ -156,4 +164,34 @@ def run_lifecycle(args: argparse.Namespace, out: TextIO | None = None) -> int:
     finally:
         participant.close()
         session.close()
+    return 0
+
+def run_wait(args: argparse.Namespace) -> int:
+    """``mbd ros2 wait NODE``: 0 once the node is in the graph, 1 when not within the timeout."""
+    from mbd.errors import UsageError
+    from mbd.security import use_security_file
+    from observers.ros2.graph import Ros2Graph
+    from observers.ros2.names import check_ros_name
+    from observers.ros2.session import domain_in_force, open_ros2_session
+
+    try:
+        check_ros_name(args.node, "node")
+    except ValueError as bad:
+        raise UsageError(str(bad)) from None
+    if args.timeout <= 0:
+        raise UsageError(f"--timeout {args.timeout:g} must be greater than 0")
+    domain = domain_in_force(args.domain)
+    use_security_file(args.security, args.allow_plain_remote)
+    session = open_ros2_session(args.connect or [DEFAULT_ROUTER], security=args.security)
+    graph = Ros2Graph(session, domain)
+    try:
+        graph.start(min(1.0, args.timeout))
+        found = graph.wait_until(lambda g: g.node(args.node) is not None, args.timeout)
+    finally:
+        graph.close()
+        session.close()
+    if found is None:
+        print(f"mbd ros2 wait: {args.node} is not in the graph of domain {domain} after {args.timeout:g} s",
+              file=sys.stderr)
+        return 1
     return 0
