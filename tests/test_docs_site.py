@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PUBLIC = ("mbd", "mbd.supervision", "mbd.repair", "mbd.systemd")
 
 
+@pytest.mark.live
 @pytest.mark.timeout(600)
 def test_the_site_builds_strictly(tmp_path: Path) -> None:
     if importlib.util.find_spec("mkdocs") is None or importlib.util.find_spec("mkdocstrings") is None:

@@ -19,6 +19,8 @@ from tests.web.web_browser import free_port
 
 from .test_fleet_page_browser import FakeSupervisor
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 
 def _mbd(*args: str, env: dict[str, str] | None = None, timeout: float = 120) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "mbd", *args], capture_output=True, text=True, timeout=timeout,

@@ -79,6 +79,7 @@ def test_a_robots_supervisor_presents_the_robots_own_identity(fleet_security: Pa
     assert security.identity_for("stack").name == "stack"  # type: ignore[union-attr]
 
 
+@pytest.mark.live
 def test_a_robots_list_that_names_the_stack_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "security.toml"
     path.write_text('[identity.stack]\npassword = "x"\n\n[access]\ncontrol = ["supervisor"]\n\n'

@@ -38,6 +38,7 @@ def tree(element: object) -> tuple[object, ...]:
             tuple(tree(c) for c in children))
 
 
+@pytest.mark.live
 @settings(max_examples=150, deadline=None)
 @given(documents())
 def test_random_documents_give_the_tree_lxml_gives(tmp_path_factory: pytest.TempPathFactory, text: str) -> None:

@@ -19,6 +19,8 @@ from observers.session import free_endpoint, open_session
 from .observer_helpers import declaration, robot_model
 from .test_observers_integration import CHILDREN, Child, children  # noqa: F401 (fixture)
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 PERIOD = 0.1
 
 

@@ -17,6 +17,8 @@ from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
 from observers.session import free_endpoint
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 ROOT = Path(__file__).resolve().parents[2]
 NODE = ROOT / "examples" / "zenoh" / "node.py"
 MBD = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())"]

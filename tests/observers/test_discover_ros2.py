@@ -18,6 +18,8 @@ from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
 from .ros2.ros2_helpers import Robot
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 MBD = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())"]
 
 

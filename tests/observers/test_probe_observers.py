@@ -74,6 +74,7 @@ def http_observer(url: str, **extra: str) -> HttpObserver:
     return HttpObserver(declaration("http", connection="MotionDelta", url=url, timeout_ms="300", grace_ms="0", **extra))
 
 
+@pytest.mark.live
 def test_http_is_true_for_the_status_and_body_and_false_for_anything_else(web: str) -> None:
     assert probe_once(http_observer(f"{web}/health")) == (True, "")
     assert probe_once(http_observer(f"{web}/health", body="ok")) == (True, "")
@@ -87,6 +88,7 @@ def test_http_is_true_for_the_status_and_body_and_false_for_anything_else(web: s
     assert first_reading(http_observer(f"{web}/bad")) is False
 
 
+@pytest.mark.live
 def test_http_against_a_stopped_server_times_out_within_its_timeout() -> None:
     listener = socket.create_server(("127.0.0.1", 0))  # accepts (the kernel's backlog), never answers
     try:
@@ -102,6 +104,7 @@ def tcp_observer(address: str, **extra: str) -> TcpObserver:
     return TcpObserver(declaration("tcp", connection="MotionDelta", address=address, timeout_ms="300", grace_ms="0", **extra))
 
 
+@pytest.mark.live
 def test_tcp_connects_and_with_send_and_expect_needs_the_answer() -> None:
     listener = socket.create_server(("127.0.0.1", 0))
     port = listener.getsockname()[1]
@@ -134,6 +137,7 @@ def command_observer(command: str, timeout_ms: str = "2000") -> CommandObserver:
                                        timeout_ms=timeout_ms, grace_ms="0"))
 
 
+@pytest.mark.live
 def test_command_exit_status_zero_is_true_and_its_output_is_bounded() -> None:
     assert probe_once(command_observer("true")) == (True, "")
     assert probe_once(command_observer("sh -c 'exit 3'")) == (False, "sh -c 'exit 3': exit status 3")
@@ -149,6 +153,7 @@ def _children_named(marker: str) -> list[psutil.Process]:
     return [p for p in psutil.process_iter(["cmdline"]) if marker in " ".join(p.info["cmdline"] or [])]
 
 
+@pytest.mark.live
 def test_a_command_over_its_timeout_is_killed_with_its_whole_group() -> None:
     marker = f"probe-marker-{os.getpid()}-{time.monotonic_ns()}"
     slow = command_observer(f"sh -c 'sleep 30 & sleep 31; : {marker}'", timeout_ms="300")
@@ -162,6 +167,7 @@ def test_a_command_over_its_timeout_is_killed_with_its_whole_group() -> None:
     assert _children_named(marker) == []
 
 
+@pytest.mark.live
 def test_shutdown_joins_the_worker_and_kills_a_running_command() -> None:
     marker = f"probe-shutdown-{os.getpid()}-{time.monotonic_ns()}"
     observer = command_observer(f"sh -c 'sleep 30; : {marker}'", timeout_ms="20000")
@@ -180,6 +186,7 @@ def test_shutdown_joins_the_worker_and_kills_a_running_command() -> None:
     assert not [t for t in threading.enumerate() if t.name.startswith("mbd-probe-")]
 
 
+@pytest.mark.live
 def test_probes_run_off_the_monitor_loop_a_slow_probe_does_not_slow_a_step(web: str) -> None:
     slow = HttpObserver(declaration("http", connection="MotionDelta", url=f"{web}/slow", timeout_ms="2000",
                                     period_ms="100"))
@@ -290,6 +297,7 @@ def test_good_probe_declarations_validate(tmp_path: Path, capsys: pytest.Capture
         assert status == 0, err
 
 
+@pytest.mark.live
 def test_the_monitor_runs_probe_observers_without_any_session(web: str) -> None:
     observers = [http_observer(f"{web}/health"), tcp_observer(web.removeprefix("http://"))]
     with Monitor(robot_model(), observers=observers, tick=0.01) as monitor:

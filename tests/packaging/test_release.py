@@ -22,6 +22,8 @@ import mbd
 
 from .installs import Installed, make_venv
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 REPO = Path(__file__).resolve().parents[2]
 PACKAGES = {"mbd", "observers", "robot", "sam_models"}
 

@@ -4,6 +4,8 @@ laser service for a sweep (a Zenoh query), which sees the obstacle, and the diag
 
 from __future__ import annotations
 
+import pytest
+
 import shutil
 import time
 from pathlib import Path
@@ -18,6 +20,8 @@ from robot.faults import inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 
 from .robot_watch import Watch
+
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 LOOK = ('<test name="look" kind="query" key="robot/laser/sweep" reveals="obs_obstacle(l)" max-s="2" '
         'allowed="phase:idle"/>')

@@ -31,6 +31,8 @@ import robot.launcher.stack
 from robot.launcher.stack import Stack
 from robot.transport import open_client
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 #: Keys of three services that publish on their own (no launcher in their path).
 FLOWING = ("robot/sonar/scan", "robot/motion/delta", "robot/laser/scan")
 

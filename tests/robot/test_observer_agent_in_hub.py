@@ -6,6 +6,8 @@ to a monitor of the same observers in this process (``robot-stack-here``), and W
 
 from __future__ import annotations
 
+import pytest
+
 import os
 import signal
 import time
@@ -17,6 +19,8 @@ from observers.monitor import Monitor
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.predictions import open_stack_monitor, open_stack_monitor_here
 from robot.transport import open_client
+
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 
 def step_until(sources: list[Any], done: Any, timeout: float) -> bool:

@@ -15,6 +15,8 @@ import pytest
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 from observers.session import free_endpoint
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 
 @pytest.mark.timeout(1500)
 def test_three_demos_at_once_on_one_host_all_end_healthy(tmp_path: Path) -> None:

@@ -162,6 +162,7 @@ def test_a_test_revealing_one_atom_is_worth_what_next_says(seed: int) -> None:
         assert value == pytest.approx(candidate.expected_entropy, abs=1e-9)
 
 
+@pytest.mark.live
 def test_a_query_test_over_real_zenoh_on_loopback() -> None:
     """The Zenoh tester asks the test's key and reads the observations of the answer."""
     import json as _json

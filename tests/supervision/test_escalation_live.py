@@ -23,6 +23,8 @@ from mbd.repair.zenoh_server import ProcessControlServer
 from observers.session import free_endpoint
 from robot.transport import open_client, open_router
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 MODEL = """<model name="flaky-pair" format="1">
   <component name="steady" processes="1"/>
   <component name="flaky" processes="1"/>

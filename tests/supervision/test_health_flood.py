@@ -22,6 +22,8 @@ from observers.session import free_endpoint
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.transport import open_client
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 FLOOD = 3000
 
 

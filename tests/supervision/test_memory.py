@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import pytest
+
 import subprocess
 import sys
+
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 
 def test_freed_start_up_memory_goes_back_to_the_system() -> None:

@@ -20,6 +20,8 @@ from observers.session import free_endpoint
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.transport import open_client
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 
 @pytest.fixture
 def stack(tmp_path: Path) -> Iterator[Stack]:

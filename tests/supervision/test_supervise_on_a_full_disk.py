@@ -22,6 +22,8 @@ from robot.keys import SUPERVISOR_EVENTS
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.transport import open_client
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 
 @pytest.fixture
 def full_disk(tmp_path: Path) -> Iterator[Path]:

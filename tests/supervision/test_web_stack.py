@@ -19,6 +19,8 @@ from mbd.supervision import EventKind, Repair, RepairStarted
 
 from .web_stack_helpers import ZENOH_THREADS, SupervisedStack, programs, require_programs, thread_names, wait_for
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 
 def _nginx_port(folder: Path) -> int:
     text = (folder / "nginx.conf").read_text()

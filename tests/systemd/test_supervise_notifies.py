@@ -16,6 +16,8 @@ from observers.session import free_endpoint
 
 from .listener import NotifySocket
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 REPO = Path(__file__).resolve().parents[2]
 PIPELINE = REPO / "sam_models" / "user_stack" / "pipeline.xml"
 

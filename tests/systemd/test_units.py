@@ -44,6 +44,7 @@ def _verify(folder: Path, unit: str, *, user: bool) -> None:
     assert done.returncode == 0 and not lines, "\n".join(lines)
 
 
+@pytest.mark.live
 @pytest.mark.parametrize("user", [False, True], ids=["system", "user"])
 def test_systemd_analyze_verify_accepts_every_written_unit(tmp_path: Path, user: bool) -> None:
     done = _mbd("systemd-units", "-o", str(tmp_path), "--model", str(MSL), *(["--user"] if user else []))
@@ -76,6 +77,7 @@ def test_an_interpreter_under_a_home_folder_keeps_home_readable() -> None:
     assert "ProtectHome=read-only" in robot.text.splitlines()
 
 
+@pytest.mark.live
 def test_bad_options_are_one_line_and_exit_2(tmp_path: Path) -> None:
     for args, said in ((["-o", str(tmp_path / "missing")], "no such folder"),
                        (["-o", str(tmp_path), "--model", str(tmp_path / "none.xml")], "none.xml"),

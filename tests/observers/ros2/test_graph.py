@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import json
 import subprocess
 import sys
@@ -9,6 +11,8 @@ import sys
 from observers.ros2.graph import Ros2Graph, read_graph
 from observers.ros2.session import open_ros2_session
 from tests.observers.ros2.ros2_helpers import Robot, wait_for
+
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 STRING = "std_msgs/msg/String"
 

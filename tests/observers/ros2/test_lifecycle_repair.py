@@ -17,6 +17,8 @@ from observers.ros2.participant import Participant
 from observers.ros2.session import open_ros2_session
 from tests.observers.ros2.ros2_helpers import REPO, Robot, wait_for
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 
 def _mbd(*args: str, env: dict[str, str] | None = None) -> "subprocess.CompletedProcess[str]":
     return subprocess.run([sys.executable, "-m", "mbd", *args], capture_output=True, text=True, timeout=60, env=env)

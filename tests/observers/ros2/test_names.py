@@ -78,6 +78,7 @@ _ident = st.from_regex(r"[a-z][a-z0-9_]{0,6}", fullmatch=True)
 _ros_name = st.lists(_ident, min_size=1, max_size=3).map(lambda parts: "/" + "/".join(parts))
 
 
+@pytest.mark.live
 @given(
     domain=st.integers(0, 232),
     session=st.from_regex(r"[0-9a-f]{32}", fullmatch=True),

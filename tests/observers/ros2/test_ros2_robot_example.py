@@ -21,6 +21,8 @@ from observers.ros2.session import open_ros2_session
 from observers.ros2.wire import Attachment
 from tests.observers.ros2.ros2_helpers import REPO, Robot, wait_for
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 EXAMPLE = REPO / "examples" / "ros2"
 ROLES = ("talker", "listener", "laser", "follower")
 
