@@ -220,7 +220,8 @@ def session_config(
     mode: str = "peer",
 ) -> zenoh.Config:
     """A whole session configuration: ``mode`` (peer, client, router), multicast scouting and
-    gossip off, the endpoints, and the security in force (default :func:`resolve_security`).
+    gossip off (on under ``security = "none"``), the endpoints, and the security in force
+    (default :func:`resolve_security`).
 
     An endpoint the policy refuses raises :class:`~mbd.errors.UsageError`.
     """
