@@ -28,7 +28,7 @@
     <stop timeout-s="2"/>
     <start ready-timeout-s="15"/>
     <!-- the router: $MBD_ROS2_ROUTER, else tcp/127.0.0.1:7447 -->
-    <action component="laser" name="lifecycle-restart" kind="command" command="mbd ros2 lifecycle /laser restart" timeout-s="10"/>
+    <action component="laser" name="lifecycle-restart" kind="command" command="mbd ros2 lifecycle /laser restart" timeout-s="30"/>
   </repair>
 
   <launch component="follower" command="python nodes/ros2_node.py follower" cwd="."

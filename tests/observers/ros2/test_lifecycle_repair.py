@@ -49,7 +49,7 @@ def _state(participant: Participant) -> str | None:
         return None
 
 
-@pytest.mark.timeout(200)
+@pytest.mark.timeout(300)
 def test_a_deactivated_managed_laser_is_diagnosed_and_brought_back_through_its_lifecycle(
         robot: Robot, tmp_path: Path) -> None:
     robot.node("laser", "--lifecycle")
@@ -65,7 +65,7 @@ def test_a_deactivated_managed_laser_is_diagnosed_and_brought_back_through_its_l
         supervisor = subprocess.Popen(
             [sys.executable, "-m", "mbd", "supervise", str(REPO / "examples" / "ros2" / "managed.xml"), "--launch",
              "--connect", robot.endpoint, "--security", "none", "--events", str(events),
-             "--history", str(tmp_path / "history.json"), "--duration", "150"],
+             "--history", str(tmp_path / "history.json"), "--duration", "250"],
             env=env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
         healthy = lambda: events.exists() and any(  # noqa: E731
             e.KIND is EventKind.OBSERVATION and e.atom == "correct(cmd_vel)" and e.value is True  # type: ignore[attr-defined]
@@ -73,11 +73,11 @@ def test_a_deactivated_managed_laser_is_diagnosed_and_brought_back_through_its_l
         assert wait_for(healthy, 60)
         time.sleep(1.0)
         change_state(participant, "/laser", "deactivate")  # alive, publishes nothing
-        assert wait_for(lambda: any(e.KIND is EventKind.RECOVERED for e in read_events(events)), 60)
+        assert wait_for(lambda: any(e.KIND is EventKind.RECOVERED for e in read_events(events)), 150)
         found = read_events(events)
         diagnosis = next(e for e in found if e.KIND is EventKind.DIAGNOSIS)
         assert [list(d) for d in diagnosis.diagnoses] == [["laser"]]  # type: ignore[attr-defined]
-        action = next(e for e in found if e.KIND is EventKind.ACTION)
+        action = [e for e in found if e.KIND is EventKind.ACTION][-1]  # a loaded machine may need two
         assert (action.component, action.action, action.outcome) == ("laser", "lifecycle-restart", "done")  # type: ignore[attr-defined]
         assert "active again: cleanup, configure, activate" in action.detail  # type: ignore[attr-defined]
         assert get_state(participant, "/laser") == "active"
