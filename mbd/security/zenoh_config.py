@@ -289,7 +289,8 @@ def session_config(
     namespace: str | None = None,
 ) -> zenoh.Config:
     """A whole session configuration: ``mode`` (peer, client, router), multicast scouting and
-    gossip off, the endpoints, and the security in force (default :func:`resolve_security`).
+    gossip off (on under ``security = "none"``), the endpoints, and the security in force
+    (default :func:`resolve_security`).
 
     ``namespace``: the robot's namespace of the session (:mod:`mbd.fleet.namespace`; None:
     ``$MBD_NAMESPACE``, ``""``: none); a router is never namespaced.
