@@ -51,6 +51,10 @@ nav:
       - Observers: observers.md
       - Supervisor: supervisor.md
       - Discover a model: discover.md
+      - ROS 2 robots: ros2.md
+      - Ordinary programs (nginx, redis): web_stack.md
+      - Fleets: fleet.md
+      - Ambiguity: ambiguity.md
       - Repair: repair.md
       - Run it at boot: systemd.md
       - Robot stack: robot.md

@@ -6,6 +6,7 @@ extra         what needs it                               brings
 ============  ==========================================  ==================================
 ``plot``      ``mbd timeline -o run.png``, ``--timeline``  matplotlib
 ``web``       the live view (``mbd supervise --http``)     aiohttp
+``ros2``      ROS 2 observers, ``mbd ros2``, ``--ros2``    rosbags
 ``docs``      building the documentation site             MkDocs, Material, mkdocstrings
 ============  ==========================================  ==================================
 """

@@ -43,8 +43,17 @@ _store: Any = None
 
 
 def missing_rosbags() -> str:
-    """The line to print when rosbags cannot be imported."""
-    return "ROS 2 support needs the Python package rosbags (pip install 'rosbags>=0.10,<0.12')"
+    """The line to print when rosbags (the ``ros2`` extra) cannot be imported."""
+    from mbd.extras import missing_extra_message
+
+    return missing_extra_message("ROS 2 support", "ros2", "rosbags")
+
+
+def _need_rosbags() -> None:
+    """Raise :class:`mbd.extras.MissingExtra` (one line, exit 2) when rosbags is not installed."""
+    from mbd.extras import require
+
+    require("rosbags.typesys", "ros2", "ROS 2 support")
 
 
 def typestore() -> Any:
@@ -52,6 +61,7 @@ def typestore() -> Any:
     global _store
     with _lock:
         if _store is None:
+            _need_rosbags()
             from rosbags.typesys import Stores, get_typestore
 
             _store = get_typestore(Stores.ROS2_JAZZY)
@@ -60,6 +70,7 @@ def typestore() -> Any:
 
 def register_msg(name: str, text: str) -> None:
     """Register message type ``name`` (``pkg/msg/Name``) from its ``.msg`` definition."""
+    _need_rosbags()
     from rosbags.typesys import get_types_from_msg
 
     store = typestore()
@@ -77,6 +88,7 @@ def _srv_name(name: str) -> str:
 
 
 def _srv_desc(desc: Any) -> Any:
+    _need_rosbags()
     from rosbags.typesys.store import Nodetype  # type: ignore[attr-defined]
 
     node_type, detail = desc
@@ -159,6 +171,7 @@ def message(type_name: str, /, **fields: Any) -> Any:
 
 def _zero(store: Any, desc: Any) -> Any:
     import numpy as np
+    _need_rosbags()
     from rosbags.typesys.store import Nodetype  # type: ignore[attr-defined]
 
     node_type, detail = desc

@@ -84,7 +84,7 @@ def test_the_wheel_holds_only_the_projects_files(dist: Path) -> None:
     assert not [n for n in names if "__pycache__" in n or n.endswith((".pyc", ".egg-info"))]
     assert "mbd/systemd/units/mbd-supervise@.service" in names and "mbd/py.typed" in names
     metadata = zipfile.ZipFile(wheel).read(f"mbd-{mbd.__version__}.dist-info/METADATA").decode()
-    assert "Provides-Extra: plot" in metadata and "Provides-Extra: web" in metadata
+    assert {"Provides-Extra: plot", "Provides-Extra: web", "Provides-Extra: ros2"} <= set(metadata.splitlines())
     assert "License-Expression: MIT" in metadata
     sdist_names = tarfile.open(next(dist.glob("*.tar.gz"))).getnames()
     assert f"mbd-{mbd.__version__}/CHANGELOG.md" in sdist_names and f"mbd-{mbd.__version__}/LICENSE" in sdist_names
@@ -126,3 +126,13 @@ def test_a_command_whose_extra_is_missing_says_which_in_one_line(tmp_path: Path)
         assert done.returncode == 2, done.stderr
         assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
         assert f"pip install 'mbd[{extra}]'" in done.stderr
+
+
+def test_ros2_support_without_its_extra_names_it() -> None:
+    probe = ("import sys; sys.modules['rosbags'] = None\n"
+             "from mbd.extras import MissingExtra\n"
+             "from observers.ros2.wire import typestore\n"
+             "try:\n    typestore()\nexcept MissingExtra as error:\n    print(error)\n")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert done.returncode == 0, done.stderr
+    assert "pip install 'mbd[ros2]'" in done.stdout
