@@ -92,6 +92,9 @@ def run(args: argparse.Namespace) -> int:
     use_security_file(args.security)
     http = None
     if args.http is not None:
+        from mbd.extras import require
+
+        require("aiohttp", "web", "the fleet page (--http)")
         from mbd.web.server import parse_http_address
 
         http = parse_http_address(args.http)
