@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import os
 import re
-from typing import Iterator
+from typing import Iterator, overload
 from xml.parsers import expat
 
 from mbd.errors import ModelError
@@ -41,6 +41,12 @@ class Element:
         self.text: str | None = None
         self.sourceline = sourceline
         self.children: list[Element] = []
+
+    @overload
+    def get(self, key: str) -> str | None: ...
+
+    @overload
+    def get(self, key: str, default: str) -> str: ...
 
     def get(self, key: str, default: str | None = None) -> str | None:
         return self.attrib.get(key, default)

@@ -1,6 +1,6 @@
 """The observers placed beside the data (an agent) or in the supervisor: the same atoms, in the same order.
 
-The recorded traffic (``data/stack_traffic.jsonl.gz``) is 18 s of the idle robot stack on
+The recorded traffic (``stack_traffic.jsonl.gz`` beside this file) is 18 s of the idle robot stack on
 every key the model's Zenoh observers watch, with LASER killed at 12 s; the fields the
 value observers read are kept, the other payloads are left out.  Both placements run the
 model's observers on it with one fake clock: the supervisor's own monitor, and an agent's
@@ -24,7 +24,7 @@ from observers.agent_source import AgentUnavailable, AgentView
 from observers.monitor import Monitor
 from sam_models import model_path
 
-TRAFFIC = Path(__file__).parent / "data" / "stack_traffic.jsonl.gz"
+TRAFFIC = Path(__file__).parent / "stack_traffic.jsonl.gz"
 TICK = 0.05
 ZENOH_KINDS = {"periodic", "calls", "value", "conditional"}
 
