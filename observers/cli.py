@@ -10,10 +10,13 @@ import argparse
 import json
 import sys
 import threading
+import time
 from typing import Any, TextIO
 
-from mbd.errors import UsageError
-from mbd.security import use_security_file
+from mbd.errors import StackUnavailableError, UsageError
+from mbd.fleet.namespace import use_namespace
+from mbd.security import add_security_options, resolve_security, use_security_file
+from mbd.security.reach import check_linked
 
 from observers.monitor import DEFAULT_TICK, Change, Monitor
 from observers.session import DEFAULT_ENDPOINT, make_config, open_session
@@ -42,15 +45,14 @@ def register(subparsers: Any) -> None:
         "--duration", metavar="S", type=float, default=None, help="stop after S seconds"
     )
     parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument("--namespace", default=None, metavar="NAME",
+                        help="the robot to observe: its keys are under NAME/ (mbd robot --namespace)")
     parser.add_argument(
         "--process-status", metavar="KEY", default=None,
         help="read process counts from the status published on KEY (a stack on another host:"
         " robot/launcher/processes) instead of this host's process table",
     )
-    parser.add_argument(
-        "--security", metavar="FILE", default=None,
-        help="security file (default $MBD_SECURITY, else the stack's own credentials)",
-    )
+    add_security_options(parser)
     parser.add_argument(
         "--tick-ms",
         metavar="MS",
@@ -82,7 +84,9 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
 
     A false hardware predicate (``obs_obstacle(l)`` with nothing in front) is no fault;
     what counts is a false ``correct(...)``/``correct_processes(...)`` observation or
-    observations that contradict the model.
+    observations that contradict the model.  When the session links to no endpoint,
+    or nothing arrives on any observed key within the slowest observer's period plus
+    its grace, :class:`StackUnavailableError` (exit 4) says why in one line.
     """
     out = out if out is not None else sys.stdout
     err = err if err is not None else sys.stderr
@@ -91,7 +95,8 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     if args.tick_ms <= 0:
         raise UsageError(f"--tick-ms {args.tick_ms:g} must be greater than 0")
     endpoints = args.connect or [DEFAULT_ENDPOINT]
-    use_security_file(args.security)
+    use_security_file(args.security, args.allow_plain_remote)
+    use_namespace(args.namespace)
     try:
         make_config(connect=endpoints)
     except UsageError as refused:
@@ -114,10 +119,24 @@ def run(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None 
     session: Any = None
     stop = threading.Event()
     try:
-        session = open_session(connect=endpoints)
+        if any(o.needs_session() for o in monitor.observers):  # probes of HTTP, TCP, commands need none
+            session = open_session(connect=endpoints)
+            check_linked(session, endpoints, resolve_security())
         monitor.setup(session)
+        started = time.monotonic()
         try:
-            monitor.run(args.duration, on_change, on_problem, stop)
+            deadline = monitor.arrival_deadline()
+            if deadline is not None:
+                first = max(0.0, deadline - monitor.clock())
+                if args.duration is not None:
+                    first = min(first, args.duration)
+                monitor.run(first, on_change, on_problem, stop)
+                silent = monitor.silence()
+                if silent is not None and not stop.is_set():
+                    raise StackUnavailableError(f"{', '.join(endpoints)}: {silent}")
+            left = None if args.duration is None else max(0.0, args.duration - (time.monotonic() - started))
+            if left is None or left > 0:
+                monitor.run(left, on_change, on_problem, stop)
         except KeyboardInterrupt:
             stop.set()
     finally:

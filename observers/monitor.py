@@ -24,6 +24,7 @@ from mbd.errors import ModelError
 from mbd.models.model import Declaration, Model
 
 from observers.observer import Clock, Observer
+from observers.processes import MatchingProcesses, StackScope
 from observers.registry import Registry, load_registry
 from observers.shared import SharedSubscriptions
 
@@ -110,11 +111,19 @@ def validate_observers(model: Model) -> None:
 
     Registered in the entry-point group ``mbd.validators``.  Each observer is
     configured, never set up: a bad declaration raises :class:`ModelError` at its
-    file and line; a kind whose plugin is broken is logged as a warning.
+    file and line; a kind whose plugin is broken is logged as a warning, and so is a
+    process count that is ambiguous now (a component no ``<launch>`` starts whose
+    pattern matches processes of several stacks or sessions on this host).
     """
-    _observers, problems = build_observers(model)
+    observers, problems = build_observers(model)
     for problem in problems:
         _log.warning("%s", problem)
+    for observer in observers:  # a component no launcher starts is matched on the whole host: say when two could
+        matcher = getattr(observer, "matcher", None)
+        if isinstance(matcher, MatchingProcesses) and not matcher.launched:
+            matcher.pids()
+            if matcher.ambiguous is not None:
+                _log.warning("%s: %s", _where(observer.declaration), matcher.ambiguous)
 
 
 class Monitor:
@@ -122,7 +131,8 @@ class Monitor:
 
     ``with Monitor(model) as monitor: monitor.setup(session); monitor.run(5.0, print)``.
     ``clock`` is a monotonic clock (``time.monotonic``; tests pass a fake one and
-    call :meth:`step` themselves).
+    call :meth:`step` themselves).  ``scope`` is the stack watched: process observers
+    count its processes only (:class:`~observers.processes.StackScope`).
     """
 
     def __init__(
@@ -133,6 +143,7 @@ class Monitor:
         tick: float = DEFAULT_TICK,
         observers: Iterable[Observer] | None = None,
         lazy: bool = True,
+        scope: StackScope | None = None,
     ) -> None:
         self.model = model
         #: Skip observers with no events before their ``wake_at`` (the same
@@ -145,6 +156,13 @@ class Monitor:
         else:
             built, problems = list(observers), []
         self.observers: list[Observer] = built
+        #: The stack whose processes the process observers count (None: every process on the host).
+        self.scope = scope
+        if scope is not None:
+            for observer in built:
+                use_stack = getattr(observer, "use_stack", None)
+                if callable(use_stack):
+                    use_stack(scope)
         self.active: list[Observer] = []
         self.disabled: dict[str, str] = {}
         self.problems: list[str] = problems
@@ -159,6 +177,10 @@ class Monitor:
                 self._yielders.setdefault(atom, []).append(observer)
         self.disabled_set: set[Observer] = set()
         self._failed: list[tuple[Observer, BaseException]] = []
+        #: The session the observers were set up on (None: none) and the observers that
+        #: subscribed through it (what :meth:`silence` speaks of).
+        self.shared: SharedSubscriptions | None = None
+        self.subscribing: list[Observer] = []
 
     @property
     def atoms(self) -> list[str]:
@@ -212,13 +234,46 @@ class Monitor:
         self.started_at = self.clock()
         if session is not None and not isinstance(session, SharedSubscriptions):
             session = SharedSubscriptions(session)
+        self.shared = session
         for observer in self.observers:
+            before = len(session.tried) if session is not None else 0
             try:
                 observer.setup(session, self.clock)
             except Exception as problem:
                 self._disable(observer, "setup", problem)
             else:
                 self.active.append(observer)
+                if session is not None and len(session.tried) > before:
+                    self.subscribing.append(observer)
+
+    def arrival_deadline(self) -> float | None:
+        """When the slowest subscribing observer's period plus its grace has passed since
+        :meth:`setup` (None: no observer subscribes to anything)."""
+        if self.started_at is None or not self.subscribing:
+            return None
+        return self.started_at + max(o.latency() + o.grace_ms / 1000.0 for o in self.subscribing)
+
+    def silence(self) -> str | None:
+        """``connected but no key matched ...`` while nothing at all arrived on the keys the
+        observers subscribed to; None once anything arrived (or nothing is subscribed)."""
+        shared = self.shared
+        if shared is None or not self.subscribing or shared.arrivals > 0:
+            return None
+        return f"connected but no key matched: no sample arrived on {', '.join(shared.tried)}"
+
+    def wait_for_arrival(self, stop: threading.Event | None = None) -> str | None:
+        """Wait until something arrives or :meth:`arrival_deadline` passes (without evaluating);
+        :meth:`silence` then.  Returns at once when nothing is subscribed."""
+        deadline = self.arrival_deadline()
+        if deadline is None:
+            return None
+        stop = stop if stop is not None else threading.Event()
+        while self.silence() is not None and not stop.is_set():
+            left = deadline - self.clock()
+            if left <= 0:
+                break
+            stop.wait(min(left, 0.01))
+        return self.silence()
 
     def step(self, now: float | None = None) -> list[Change]:
         """Evaluate the active observers at ``now`` and return the changes.

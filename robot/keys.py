@@ -24,6 +24,7 @@ __all__ = [
     "SIM_LASER",
     "SUPERVISOR_FINDINGS",
     "SUPERVISOR_EVENTS",
+    "FLEET_FINDINGS",
     "PLANNER_PLANS",
     "OBSERVERS_PREFIX",
     "alive_key",
@@ -68,6 +69,7 @@ CALL_KEYS = {
     "Action": "robot/behaviour/execute",
     "Kick": "robot/kicker/kick",
     "ResetEncoders": "robot/motion/reset_encoders",
+    "LaserSweep": "robot/laser/sweep",
 }
 
 #: Raw hardware links of the simulator (the camera's Firewire, the laser's serial line).
@@ -78,6 +80,9 @@ SIM_LASER = "sim/laser"
 #: JSON line of :func:`mbd.supervision.events.event_to_json`.
 SUPERVISOR_FINDINGS = "robot/supervisor/findings"
 SUPERVISOR_EVENTS = "robot/supervisor/events"
+#: Every robot's findings on a fleet's network, seen from a session without a namespace
+#: (``NAME/robot/supervisor/findings``: ``NAME`` is the robot that found it, docs/fleet.md).
+FLEET_FINDINGS = "*/robot/supervisor/findings"
 #: The planner's plans as they start and end (JSON: problem, plan, outcome, reason, ...).
 PLANNER_PLANS = "robot/planner/plans"
 
@@ -89,7 +94,8 @@ PROCESSES_KEY = "robot/launcher/processes"
 #: the stack's processes everything they use; every identity reads the data, the
 #: liveliness tokens and the launcher's read-only queryables; only the control
 #: identities may query the launcher's operations, the fault queryables and the
-#: repair action of the model (``<action kind="query">``: MO's encoder reset), and
+#: repair action of the model (``<action kind="query">``: MO's encoder reset), the
+#: active test of the model (``<test kind="query">``: LASER's sweep), and
 #: publish and serve under ``robot/supervisor/`` (events, findings, health).
 #: Where the hub's observer agent answers (``/state``) and publishes (``/changes``): observers/agent.py.
 OBSERVERS_PREFIX = "robot/observers"
@@ -97,10 +103,11 @@ OBSERVERS_PREFIX = "robot/observers"
 ACCESS = AccessKeys(
     stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
     data=("robot/**", "sim/**", "robot/**/@trace"),
-    liveliness=("robot/alive/**",),
-    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/supervisor/health",
-                  "robot/observers/state"),
-    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders"),  # and the repair action
+    liveliness=("robot/alive/**", "robot/supervisor/alive"),
+    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/launcher/identity",
+                  "robot/supervisor/health", "robot/supervisor/history/show", "robot/observers/state"),
+    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders",  # and the repair action
+             "robot/supervisor/history/reset", "robot/laser/sweep"),  # and the active test
     supervisor=("robot/supervisor/**",),
 )
 

@@ -23,7 +23,7 @@ from mbd.errors import ModelError, quoted
 from mbd.models.attributes import Attributes
 from mbd.formats.files import plain_name, read_head
 from mbd.formats.input_file import is_regular_file
-from mbd.formats.numbers import whole_number
+from mbd.formats.numbers import decimal_number, whole_number
 from mbd.models.dependencies import check_acyclic
 from mbd.formats.light_xml import Element, parse_xml_light
 from mbd.formats.light_xml import local_name as _local
@@ -48,8 +48,18 @@ __all__ = ["load_model", "read_model_xml", "LIBRARY_DIR", "check_name", "instant
 #: The type libraries that ship with the package (``<include library="NAME"/>``).
 LIBRARY_DIR = Path(str(files("mbd").joinpath("library")))
 _NAME = re.compile(rf"^(?:{NAME_PATTERN})$")
-_KEPT = {"observer": "observers", "repair": "declarations", "launch": "declarations"}
-_COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", "output", "description"}
+_KEPT = {"observer": "observers", "repair": "declarations", "launch": "declarations", "test": "declarations"}
+_COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", "output", "description", "ros-node", "prior"}
+
+
+def check_prior(text: str | None, what: str, loc: Location) -> float | None:
+    """The ``prior="P"`` fault probability of a component or type (0 < P < 1), None when absent."""
+    if text is None:
+        return None
+    value = decimal_number(text)
+    if value is None or not 0.0 < value < 1.0:
+        raise ModelError.at(f"prior={quoted(text)} of {what} is not a probability strictly between 0 and 1", loc)
+    return value
 
 
 def check_name(name: str | None, what: str, loc: Location) -> str:
@@ -211,6 +221,7 @@ class _Reader:
             processes = whole_number(text)
             if processes is None:
                 raise ModelError.at(f"processes={quoted(text)} of component {name!r} is not a whole number", loc)
+        check_prior(element.get("prior"), f"component {name!r}", loc)
         ctype = element.get("type")
         outputs: list[Output] = []
         for child, cloc in self._children(element, "output", {"connection"}, f"component {name!r}", loc.source):
@@ -223,7 +234,8 @@ class _Reader:
                 raise ModelError.at(f"component {name!r} declares output {out!r} twice", cloc)
             outputs.append(Output(out, tuple(dict.fromkeys(inputs))))
             self.referenced.setdefault(out, cloc)
-        ports = {k: element.get(k, "") for k in ("in1", "in2", "out", "inputs", "output") if element.get(k) is not None}
+        ports: dict[str, str] = {k: v for k in ("in1", "in2", "out", "inputs", "output")
+                                 if (v := element.get(k)) is not None}
         if ctype is not None:
             if outputs:
                 raise ModelError.at(f"component {name!r} has a type and SAM outputs; give it one or the other", loc)
@@ -261,7 +273,8 @@ class _Reader:
         name = check_name(element.get("name"), "connection", loc)
         if name in self.model.connections:
             raise ModelError.at(f"connection {name!r} is declared twice", loc)
-        kind = element.get("kind", "event")
+        declared = element.get("kind")
+        kind = "event" if declared is None else declared
         self.model.connections[name] = Connection(
             name=name, kind=kind, key=element.get("key"), attributes=dict(element.attrib), location=loc
         )
@@ -280,8 +293,9 @@ class _Reader:
 
     def typedef(self, element: Element, loc: Location) -> None:
         assert self.model is not None
-        self._attrs(element, {"name", "description"}, loc)
+        self._attrs(element, {"name", "description", "prior"}, loc)
         name = check_name(element.get("name"), "type", loc)
+        prior = check_prior(element.get("prior"), f"type {name!r}", loc)
         if name in VALUE_TYPES or name in GATE_TYPES:
             raise ModelError.at(f"type {name!r} is built in and cannot be redefined", loc)
         if name in self.model.types:
@@ -291,7 +305,7 @@ class _Reader:
             text = child.text or ""
             parse_rule(text, cloc.source, cloc.line)  # syntax errors point at the type
             rules.append((text, cloc))
-        self.model.types[name] = TypeDef(name, tuple(rules), loc)
+        self.model.types[name] = TypeDef(name, tuple(rules), loc, prior)
 
     def rule(self, element: Element, loc: Location) -> None:
         assert self.model is not None

@@ -33,6 +33,14 @@ docs/contracts.md section 4 made explicit:
    is a *finding*, reported and not repaired; when such a diagnosis has a
    repairable part too, that part is still a candidate.
 
+6. With ``<choose by="probability"/>`` in the model's ``<repair>`` and the diagnoses'
+   posteriors given (:mod:`mbd.ranking`), the candidates are the restart sets of the
+   diagnoses themselves (no set is dropped for being inside another), in the order of
+   their diagnoses' posteriors, most probable first (ties: largest first, then names);
+   step 3 then picks the most probable diagnosis' untried restart set instead of the
+   largest one, and the union once every one was tried.  Without posteriors, or by
+   default, the seed's choice stands.
+
 The graph, the start order and the cycle check are
 :mod:`mbd.models.dependencies`; a dependency cycle makes every order impossible
 and is a :class:`~mbd.errors.ModelError` that names the cycle.
@@ -81,6 +89,7 @@ class RepairAction:
     key: str = ""
     payload: str = "{}"
     timeout: float = 5.0
+    command: str = ""
 
     def to_json(self) -> dict[str, str]:
         data = {"component": self.component, "action": self.action, "kind": self.kind}
@@ -184,6 +193,7 @@ def plan_repair(
     *,
     managed: Iterable[str] | None = None,
     policy: RepairPolicy | None = None,
+    probabilities: Sequence[float] | None = None,
 ) -> RepairPlan:
     """Plan the repair of ``diagnoses`` (the seed's ``repair``, Section 6.4; docs/contracts.md section 4).
 
@@ -192,7 +202,9 @@ def plan_repair(
     ``history``, restart sets it shows as tried are passed over.  ``managed``
     are the components the process control runs (default
     :func:`default_managed`); ``policy`` the model's (default: parsed from it),
-    whose ``<action>`` elements repair hardware components.
+    whose ``<action>`` elements repair hardware components.  ``probabilities``
+    are the diagnoses' posteriors (aligned with ``diagnoses``), used when the policy
+    chooses by probability (step 6 of the module docstring).
     Raises :class:`ModelError` on a dependency cycle and
     :class:`UsageError` when a diagnosis names an unknown component.
     """
@@ -216,15 +228,30 @@ def plan_repair(
     tried = history.tried_sets() if history is not None else frozenset()
     untried = [c for c in candidates if frozenset(c) not in tried]
     all_tried = bool(candidates) and not untried
+    by_probability = probabilities is not None and policy.choose == "probability" and any(parts)
+    if by_probability:
+        assert probabilities is not None
+        if len(probabilities) != len(diagnoses):
+            raise UsageError("probabilities must be aligned with the diagnoses")
+        # the restart set of each diagnosis, most probable diagnosis first (ties: the seed's order)
+        ranked = sorted(range(len(parts)), key=lambda i: (-probabilities[i], _size_then_names(tuple(parts[i]))))
+        seen: list[RestartSet] = []
+        for i in ranked:
+            own = tuple(sorted(parts[i]))
+            if own and own not in seen:
+                seen.append(own)
+        candidates = tuple(seen)
+        untried = [c for c in candidates if frozenset(c) not in tried]
+        all_tried = bool(candidates) and not untried
     if untried:
         chosen: RestartSet = untried[0]
     else:
         chosen = tuple(sorted({name for c in candidates for name in c}))
     order = start_order(model, [n for n in chosen if n in runs], graph)
-    actions = tuple(
+    actions = tuple(  # in dependency order: what others depend on is repaired first
         RepairAction(name, specs[name].name, specs[name].kind, specs[name].key, specs[name].payload,
-                     specs[name].timeout)
-        for name in chosen if name in specs
+                     specs[name].timeout, specs[name].command)
+        for name in start_order(model, [n for n in chosen if n in specs], graph)
     )
     return RepairPlan(
         diagnoses=tuple(tuple(sorted(d)) for d in diagnoses),

@@ -11,7 +11,11 @@ start together (:func:`mbd.models.dependencies.start_waves`).  The simulator is 
 component: the stack starts it first and stops it last.  The process control is
 served over Zenoh (:mod:`mbd.repair.zenoh_server`) for supervisors elsewhere, and
 every component's process count is published on :data:`~robot.keys.PROCESSES_KEY`
-for process observers on other hosts.
+for process observers on other hosts.  Each start is one life of the stack with an
+identity of its own (:attr:`Stack.identity`, :mod:`mbd.repair.stack`): its stack id is
+in the environment of every process it starts and it is answered on
+``robot/launcher/identity``, so process observers count this stack's processes only
+and repair budgets belong to this life.
 
 The hub (:mod:`robot.launcher.router`) listens on the stack's endpoint; when that
 is not on loopback it also listens on a loopback endpoint of its own
@@ -20,12 +24,18 @@ of the stack reads the same security (``$MBD_SECURITY``: the file given, or the
 credentials made on first start) and presents the ``stack`` identity.  With
 ``simulation`` (the default: the simulator is the hardware) the services offer
 their fault-injection queryables; without it they do not.
+
+With ``namespace`` every process of the stack finds it in ``$MBD_NAMESPACE`` and
+every key of the stack is under ``NAME/`` on the wire (:mod:`mbd.fleet.namespace`);
+the hub's access rules are those of that robot, and ``link`` connects the hub to
+other routers (a base station's, other robots'): docs/fleet.md.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import os
 import socket
 import subprocess
@@ -37,11 +47,13 @@ from typing import Sequence
 
 import zenoh
 
-from mbd.errors import RepairError, StackUnavailableError
+from mbd.errors import RepairError, StackUnavailableError, UsageError
+from mbd.fleet.namespace import NAMESPACE_ENV, check_namespace
 from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent, stop_process_group
+from mbd.repair.stack import StackIdentity, new_identity
 from mbd.repair.zenoh_server import ProcessControlServer
 from mbd.security import SECURITY_ENV, check_endpoint, is_loopback, parse_endpoint, resolve_security
 from observers.session import free_endpoint, free_port
@@ -54,6 +66,13 @@ __all__ = ["DEFAULT_MODEL", "Stack", "start_stack"]
 
 #: The live robot stack's model, shipped as package data.
 DEFAULT_MODEL = model_path("msl.xml")
+#: A dead hub is started again at most this many times within :data:`HUB_RESTART_WINDOW`
+#: seconds (as systemd's start limit); one more death stops the stack.
+HUB_RESTARTS = 3
+HUB_RESTART_WINDOW = 60.0
+#: Seconds between two looks at the hub process.
+HUB_WATCH_PERIOD = 0.2
+log = logging.getLogger("robot.launcher.stack")
 
 
 class _Tokens:
@@ -87,16 +106,30 @@ class Stack:
         log_dir: str | os.PathLike[str] | None = None,
         security: str | os.PathLike[str] | None = None,
         simulation: bool = True,
+        namespace: str | None = None,
+        link: Sequence[str] = (),
         observer_agent: bool = True,
     ) -> None:
         self.model_path = Path(model_path)
+        self.namespace = check_namespace(namespace) if namespace else None
+        self.link = list(link)
         #: The hub hosts the model's observers for supervisors (robot/launcher/observing.py).
         self.observer_agent = observer_agent
         self.model = load_model(self.model_path)
         self.endpoint = stack_endpoint(endpoint)
         self.security = resolve_security(security)
         check_endpoint(self.endpoint, self.security, "stack", listening=True)
+        if self.link and self.security.tls is None:
+            raise UsageError("--link needs TLS (a security file with [tls], see mbd security init): the router "
+                             "this stack's router connects to is known by its certificate")
+        for endpoint in self.link:
+            try:
+                check_endpoint(endpoint, self.security, "stack")
+            except UsageError as refused:
+                raise UsageError(f"--link: {refused}") from None
         self.simulation = simulation
+        #: This life of the stack (a new one at every :meth:`start`); its id is in every process's environment.
+        self.identity: StackIdentity = new_identity(self.namespace or "")
         self.local_endpoint = self.endpoint if is_loopback(parse_endpoint(self.endpoint).host) else free_endpoint()
         self.router: RouterProcess | None = None
         self._publisher: threading.Thread | None = None
@@ -109,6 +142,14 @@ class Stack:
         self.server: ProcessControlServer | None = None
         self.order: list[str] = []
         self._tokens: _Tokens | None = None
+        self._watcher: threading.Thread | None = None
+        self._stopping = threading.Event()
+        self._stop_lock = threading.Lock()
+        #: Set when the stack stopped by itself (its hub died too often); :attr:`failure` says why.
+        self.failed = threading.Event()
+        self.failure = ""
+        #: Monotonic times at which a dead hub was started again.
+        self.hub_restarts: list[float] = []
         specs = parse_launch_specs(self.model)
         if not specs:
             raise RepairError("the model has no <launch> elements", str(self.model_path))
@@ -118,9 +159,11 @@ class Stack:
 
     def _env(self) -> dict[str, str]:
         """What every process of the stack finds in its environment."""
-        env = {ENDPOINT_ENV: self.local_endpoint, CAN_PORT_ENV: str(self.can_port), SECURITY_ENV: str(self.security.source)}
+        env = {ENDPOINT_ENV: self.local_endpoint, CAN_PORT_ENV: str(self.can_port), SECURITY_ENV: str(self.security.source),
+               **self.identity.environment()}
         if self.simulation:
             env[SIMULATION_ENV] = "1"
+        env[NAMESPACE_ENV] = self.namespace or ""
         return env
 
     def _adapt(self, spec: LaunchSpec) -> LaunchSpec:
@@ -142,9 +185,12 @@ class Stack:
         Raises :class:`StackUnavailableError` when a part does not come up in time.
         """
         deadline = time.monotonic() + timeout
+        self.identity = new_identity(self.identity.namespace)
+        self.specs = [dataclasses.replace(s, env={**s.env, **self.identity.environment()}) for s in self.specs]
         try:
             self._start_router(deadline)
-            self.session = open_client(self.local_endpoint, role="stack", security=self.security)
+            self.session = open_client(self.local_endpoint, role="stack", security=self.security,
+                                       namespace=self.namespace or "")
             self._tokens = _Tokens(self.session)
             self._start_sim(deadline)
             self.control = LocalProcessControl(self.specs, log_dir=self.log_dir)
@@ -156,10 +202,13 @@ class Stack:
                     if not self.control.wait_ready(component, min(left, self.control.spec(component).ready_timeout)):
                         status = self.control.status(component)
                         raise StackUnavailableError(f"{component} did not become ready ({status.state} {status.detail})".strip())
-            self.server = ProcessControlServer(self.session, self.control)
+            self.server = ProcessControlServer(self.session, self.control, identity=self.identity)
             self._publishing.clear()
             self._publisher = threading.Thread(target=self._publish_processes, name="launcher-processes", daemon=True)
             self._publisher.start()
+            self._stopping.clear()
+            self._watcher = threading.Thread(target=self._watch_router, name="launcher-hub", daemon=True)
+            self._watcher.start()
         except BaseException:
             self.stop()
             raise
@@ -168,11 +217,46 @@ class Stack:
         listen = [self.endpoint] if self.local_endpoint == self.endpoint else [self.endpoint, self.local_endpoint]
         env = {**os.environ, **self._env()}
         observe = (self.model_path, self.local_endpoint) if self.observer_agent else None
-        self.router = RouterProcess(listen, env, self.log_dir, observe=observe)
+        self.router = RouterProcess(listen, env, self.log_dir, link=self.link, observe=observe)
         try:
             self.router.start(timeout=max(1.0, deadline - time.monotonic()))
         except RuntimeError as error:
             raise StackUnavailableError(str(error)) from None
+
+    def _watch_router(self) -> None:
+        """Notice a dead hub within :data:`HUB_WATCH_PERIOD` s and start it again on the same endpoints.
+
+        The services, the simulator and the launcher's own session are Zenoh clients
+        of the hub and reconnect to the new one by themselves.  Past
+        :data:`HUB_RESTARTS` restarts in :data:`HUB_RESTART_WINDOW` s the stack is
+        stopped (:attr:`failed`), as a supervisor gives up on a child that keeps dying.
+        """
+        while not self._stopping.wait(HUB_WATCH_PERIOD):
+            router = self.router
+            process = router.process if router is not None else None
+            if process is not None and process.poll() is None:
+                continue
+            now = time.monotonic()
+            recent = [t for t in self.hub_restarts if now - t < HUB_RESTART_WINDOW]
+            what = f"pid {process.pid}, status {process.returncode}" if process is not None else "it did not start"
+            if len(recent) >= HUB_RESTARTS:
+                self.failure = (f"the stack's hub died again ({what}) after {len(recent)} restarts "
+                                f"in {HUB_RESTART_WINDOW:g} s: stopping the stack")
+                log.error("%s", self.failure)
+                self.failed.set()
+                threading.Thread(target=self.stop, name="launcher-stop", daemon=True).start()
+                return
+            log.warning("the stack's hub died (%s): starting it again", what)
+            if router is not None:
+                router.stop()
+            self.hub_restarts.append(now)
+            try:
+                self._start_router(time.monotonic() + 20.0)
+            except StackUnavailableError as error:
+                log.warning("the stack's hub did not start again: %s", error)
+                continue
+            if self.router is not None and self.router.process is not None:
+                log.warning("the stack's hub runs again (pid %d)", self.router.process.pid)
 
     def refusals(self) -> list[str]:
         """What the hub refused so far (sessions, links, messages), one line each."""
@@ -194,7 +278,7 @@ class Stack:
                         counts[component] = {"state": "unknown", "detail": str(error)[:200]}
                         continue
                     counts[component] = {"state": status.state, "processes": len(status.pids), "expected": status.expected}
-                publisher.put(json.dumps({"at": time.time(), "components": counts}))
+                publisher.put(json.dumps({"at": time.time(), "stack": self.identity.to_json(), "components": counts}))
         finally:
             publisher.undeclare()  # type: ignore[no-untyped-call]
 
@@ -224,6 +308,14 @@ class Stack:
 
     def stop(self) -> None:
         """Stop every component (reverse start order), then the simulator and the hub."""
+        self._stopping.set()
+        with self._stop_lock:
+            self._stop()
+
+    def _stop(self) -> None:
+        if self._watcher is not None and self._watcher is not threading.current_thread():
+            self._watcher.join(timeout=30)
+        self._watcher = None
         self._publishing.set()
         if self._publisher is not None:
             self._publisher.join(timeout=5)
