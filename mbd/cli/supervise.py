@@ -105,7 +105,7 @@ def _listener_plugins() -> list[Any]:
     """The modules of the ``mbd.supervisor_listeners`` entry points: each adds its options
     (``add_arguments(parser)``) and may listen to the events (``start(args, model, log,
     session)`` -> something with ``close()``, or None)."""
-    from importlib.metadata import entry_points
+    from mbd.entry_points import entry_points  # not importlib.metadata: its email and zipfile stay out
 
     plugins = []
     for entry in sorted(entry_points(group="mbd.supervisor_listeners"), key=lambda e: e.name):

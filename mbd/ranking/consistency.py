@@ -13,13 +13,13 @@ theories with value components (adders, multipliers) through the engine's prover
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
-
-from pysat.solvers import Solver
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 from mbd.logic.theory import Theory
 from mbd.provers.select import make_prover
-from mbd.provers.sat import DEFAULT_SOLVER
+
+if TYPE_CHECKING:
+    from pysat.solvers import Solver
 
 __all__ = ["Checker", "TRUE", "FALSE", "BOTH"]
 
@@ -35,8 +35,12 @@ class Checker:
         self.theory = theory
         self.checks = 0
         self._observations: dict[str, Any] = {}
-        self._solver: Solver | None = None
-        if not theory.values:
+        self._solver: "Solver | None" = None
+        if not theory.values:  # python-sat only where a Boolean theory is checked (7 MB)
+            from pysat.solvers import Solver
+
+            from mbd.provers.sat import DEFAULT_SOLVER
+
             self._solver = Solver(name=DEFAULT_SOLVER, bootstrap_with=[list(c) for c in theory.clauses])
         self._base: list[int] = []
 
