@@ -1,6 +1,6 @@
 """The observers placed beside the data (an agent) or in the supervisor: the same atoms, in the same order.
 
-The recorded traffic (``stack_traffic.jsonl.gz``) is 18 s of the idle robot stack on
+The recorded traffic (``stack_traffic.jsonl.gz`` beside this file) is 18 s of the idle robot stack on
 every key the model's Zenoh observers watch, with LASER killed at 12 s; the fields the
 value observers read are kept, the other payloads are left out.  Both placements run the
 model's observers on it with one fake clock: the supervisor's own monitor, and an agent's
