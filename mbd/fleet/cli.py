@@ -23,7 +23,6 @@ import threading
 import time
 from typing import Any, TextIO
 
-from mbd.errors import UsageError
 from mbd.fleet.state import DEFAULT_STALE, RobotView
 
 __all__ = ["register", "run", "describe"]
