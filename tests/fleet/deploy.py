@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from mbd.repair.local_process import stop_process_group
+from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
 MODEL = Path(__file__).resolve().parents[2] / "sam_models" / "fleet_robot.xml"
 
@@ -101,9 +101,10 @@ class Process:
         self.records: list[dict[str, Any]] = []
         self._lock = threading.Lock()
         self.log = log
-        self.process = subprocess.Popen(self.argv, env={**env, "PYTHONUNBUFFERED": "1"}, stdin=subprocess.DEVNULL,
-                                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                        start_new_session=True)
+        # dies with the test even when the test itself is killed (a timeout)
+        self.process: subprocess.Popen[str] = popen_dying_with_parent(self.argv, env={**env, "PYTHONUNBUFFERED": "1"},
+                                               stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                               stderr=subprocess.STDOUT, text=True, start_new_session=True)
         threading.Thread(target=self._read, daemon=True).start()
 
     def _read(self) -> None:
