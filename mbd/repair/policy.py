@@ -15,6 +15,7 @@ escalates); systemd has ``StartLimitBurst``/``StartLimitIntervalSec`` and
       <safe-action kind="stop" components="BE MO"/>        <!-- when a budget is spent -->
       <action type="encoder" name="reset-encoders" kind="query" key="robot/motion/reset_encoders"/>
       <action type="motor" name="safe-stop" kind="safe-stop"/>
+      <choose by="probability"/>                           <!-- or by="seed", the default -->
     </repair>
 
 A stack budget counts repairs (one per plan carried out); a component budget
@@ -32,6 +33,11 @@ of a ``type`` (or one ``component``), ``kind="query"`` sends a Zenoh query to
 ``key`` with the JSON ``payload`` and succeeds when the answer is
 ``{"ok": true}``; ``kind="safe-stop"`` takes the safe actions (a dead motor
 brings the robot to a safe stop).
+
+``<choose by="probability"/>`` makes the planner prefer the restart set most likely to
+repair the fault, from the diagnoses' posteriors (:mod:`mbd.ranking`; see
+:func:`mbd.repair.planner.plan_repair`); ``by="seed"`` (the default) keeps the seed's
+choice, the largest untried restart set.
 
 A model without ``<repair>`` gets :data:`DEFAULT_POLICY`: every component has
 the budget :data:`DEFAULT_BUDGET` (3 restarts within 300 s), and a spent budget
@@ -60,11 +66,14 @@ __all__ = [
     "RepairPolicy",
     "parse_policy",
     "SAFE_ACTION_KINDS",
+    "CHOOSE_BY",
 ]
 
 SAFE_ACTION_KINDS = frozenset({"stop", "stop-restart-set"})
-#: What an ``<action>`` does: ask a Zenoh queryable, or take the safe actions.
-ACTION_KINDS = frozenset({"query", "safe-stop"})
+#: How the planner chooses among restart sets: the seed's order, or by probability.
+CHOOSE_BY = ("seed", "probability")
+#: What an ``<action>`` does: ask a Zenoh queryable, run a command, or take the safe actions.
+ACTION_KINDS = frozenset({"query", "command", "safe-stop"})
 #: Wait for an action's answer when ``timeout-s`` is not given.
 DEFAULT_ACTION_TIMEOUT = 5.0
 _KEY = re.compile(r"[A-Za-z0-9_@.\-]+(/[A-Za-z0-9_@.\-]+)*")
@@ -105,8 +114,10 @@ class ActionSpec:
     """A hardware repair action: for the components of ``type`` (or the one ``component``).
 
     ``kind`` ``query``: a Zenoh query to ``key`` with ``payload`` (JSON text),
-    answered ``{"ok": true}`` within ``timeout`` seconds; ``safe-stop``: the
-    policy's safe actions.  ``name`` is what the plan and the events call it.
+    answered ``{"ok": true}`` within ``timeout`` seconds; ``command``: run
+    ``command`` (split like a shell line, no shell), done when it exits 0 within
+    ``timeout``; ``safe-stop``: the policy's safe actions.  ``name`` is what the plan
+    and the events call it.
     """
 
     name: str
@@ -117,6 +128,7 @@ class ActionSpec:
     payload: str = "{}"
     timeout: float = DEFAULT_ACTION_TIMEOUT
     location: Location | None = None
+    command: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in ACTION_KINDS:
@@ -145,6 +157,8 @@ class RepairPolicy:
     location: Location | None = None
     actions: tuple[ActionSpec, ...] = ()
     default_budget: Budget | None = None
+    #: ``<choose by="...">``: ``seed`` (the largest untried restart set) or ``probability``.
+    choose: str = "seed"
 
     def budget(self, component: str) -> Budget | None:
         """The component's restart budget: its own, else the default (None: no budget)."""
@@ -233,6 +247,7 @@ def parse_policy(model: Model) -> RepairPolicy:
     readies: dict[str | None, float] = {}
     actions: list[SafeAction] = []
     hardware: list[ActionSpec] = []
+    choose: str | None = None
     for child in root.children:
         if child.location is None:
             child = Declaration(child.tag, child.attributes, child.children, child.text, root.location)
@@ -287,20 +302,30 @@ def parse_policy(model: Model) -> RepairPolicy:
             actions.append(SafeAction(kind, names, child.location))
         elif child.tag == "action":
             hardware.append(_action(child, model, hardware))
+        elif child.tag == "choose":
+            _check_attributes(child, {"by"}, model)
+            if choose is not None:
+                raise _error("a second <choose>; the choice may be given once", child.location, model)
+            choose = _attributes(child, model).required("by")
+            if choose not in CHOOSE_BY:
+                raise _error(f"<choose> by must be one of {', '.join(CHOOSE_BY)}, not {choose[:80]!r}",
+                             child.location, model)
         else:
             raise _error(
-                f"<repair> may hold <budget>, <stop>, <start>, <safe-action> and <action>, not <{child.tag}>",
+                f"<repair> may hold <budget>, <stop>, <start>, <safe-action>, <action> and <choose>,"
+                f" not <{child.tag}>",
                 child.location,
                 model,
             )
     for spec in hardware:
         if spec.kind == "safe-stop" and not actions:
             raise _error('<action kind="safe-stop"> needs a <safe-action> in <repair>', spec.location, model)
-    return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location, tuple(hardware))
+    return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location, tuple(hardware),
+                        choose=choose or "seed")
 
 
 def _action(decl: Declaration, model: Model, known: list[ActionSpec]) -> ActionSpec:
-    _check_attributes(decl, {"component", "type", "name", "kind", "key", "payload", "timeout-s"}, model)
+    _check_attributes(decl, {"component", "type", "name", "kind", "key", "payload", "timeout-s", "command"}, model)
     component = _component(decl, model)
     type_ = decl.attributes.get("type")
     if (component is None) == (type_ is None):
@@ -325,6 +350,18 @@ def _action(decl: Declaration, model: Model, known: list[ActionSpec]) -> ActionS
             raise _error(f"<action> payload must be a JSON object, not {payload[:80]!r}", decl.location, model)
     elif "key" in decl.attributes or "payload" in decl.attributes:
         raise _error(f'<action kind="{kind}"> takes no key or payload', decl.location, model)
+    command = decl.attributes.get("command", "")
+    if kind == "command":
+        import shlex
+
+        try:
+            words = shlex.split(command)
+        except ValueError as bad:
+            raise _error(f"<action> command cannot be split: {bad}", decl.location, model) from None
+        if not words or len(command) > 4096:
+            raise _error('<action kind="command"> needs command="program arguments..."', decl.location, model)
+    elif command:
+        raise _error(f'<action kind="{kind}"> takes no command', decl.location, model)
     timeout = _seconds(decl, "timeout-s", model) if "timeout-s" in decl.attributes else DEFAULT_ACTION_TIMEOUT
     name = decl.attributes.get("name", kind)
     if not name.strip() or len(name) > 80:
@@ -333,4 +370,4 @@ def _action(decl: Declaration, model: Model, known: list[ActionSpec]) -> ActionS
         if (other.component, other.type) == (component, type_):
             target = f"component {component}" if component else f"type {type_}"
             raise _error(f"a second <action> for {target}; an action may be given once", decl.location, model)
-    return ActionSpec(name, kind, type_, component, key, payload, timeout, decl.location)
+    return ActionSpec(name, kind, type_, component, key, payload, timeout, decl.location, command)

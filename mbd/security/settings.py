@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import os
 import re
-import secrets
 import stat
 import sys
 import tempfile
@@ -272,6 +271,10 @@ def load_security(path: str | os.PathLike[str], generated: bool = False) -> Secu
             raise _fail(source, "[tls] mutual must be true or false")
         tls = TlsFiles(_path(source, entry["root_ca"], "[tls] root_ca"), mutual)
     identities = _identities(source, data.get("identity", {}))
+    if any(i.password for i in identities.values()):
+        mode = source.stat().st_mode
+        if mode & (stat.S_IRWXG | stat.S_IRWXO):
+            raise _fail(source, f"others may read the passwords in it (mode {stat.S_IMODE(mode):o}): chmod 600 it")
     control = data.get("access", {}).get("control", list(CONTROL_ROLES))
     if not isinstance(control, list) or not all(isinstance(c, str) for c in control):
         raise _fail(source, "[access] control must be a list of identity names")
@@ -352,6 +355,8 @@ def default_credentials(path: Path | None = None) -> Security:
     """
     where = path or credentials_path()
     if not where.exists():
+        import secrets  # hashlib's OpenSSL (4 MB) only where credentials are made
+
         identities = {name: Identity(name, secrets.token_urlsafe(24)) for name in (STACK, SUPERVISOR, OPERATOR, OBSERVER)}
         header = ("Credentials of the mbd robot stack on this machine, made on first start.\n"
                   "Keep this file private (mode 0600); delete it to make new ones.")

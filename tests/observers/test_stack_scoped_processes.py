@@ -22,6 +22,8 @@ from observers.processes import ProcessInfo, ProcessObserver, ProcessTable, Stac
 
 from .observer_helpers import declaration, robot_model
 
+pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
+
 _SLEEPER = "import sys, time; time.sleep(120)"
 # a launcher of one worker that is not marked: the worker is the launcher's descendant only
 _LAUNCHER = (
@@ -167,3 +169,14 @@ def test_validate_says_the_count_of_a_component_no_launcher_starts_is_ambiguous_
     assert two.returncode == 0, two.stderr
     (line,) = [l for l in two.stderr.splitlines() if "ambiguous" in l]
     assert f"{model}:3" in line and "w" in line
+
+
+def test_a_stack_on_another_host_is_counted_from_its_launchers_published_table() -> None:
+    model = robot_model(declaration("processes", component="MO"))
+    observer = ProcessObserver(model.observers[0], model)
+    elsewhere = StackIdentity("abc123", pid=4711, host="another-host-" + uuid.uuid4().hex)
+    observer.use_stack(StackScope.of(elsewhere, "robot/launcher"))
+    assert observer.status_key == "robot/launcher/processes"
+    pinned = ProcessObserver(declaration("processes", component="MO", status_key="mine/processes"), model)
+    pinned.use_stack(StackScope.of(elsewhere))
+    assert pinned.status_key == "mine/processes"  # the model's own key wins

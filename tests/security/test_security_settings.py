@@ -31,6 +31,7 @@ def test_first_start_makes_private_credentials_and_the_next_reads_the_same(tmp_p
     assert first.generated and first.tls is None
 
 
+@pytest.mark.live
 def test_processes_making_the_credentials_at_once_agree(tmp_path: Path) -> None:
     code = (
         "import json, sys; from pathlib import Path; from mbd.security import default_credentials;"
@@ -42,6 +43,20 @@ def test_processes_making_the_credentials_at_once_agree(tmp_path: Path) -> None:
     seen = [json.loads(run.communicate(timeout=60)[0]) for run in runs]
     assert all(s == seen[0] for s in seen)
     assert [p.name for p in where.parent.iterdir()] == ["credentials.toml"]  # no temporary left
+
+
+def test_a_security_file_with_passwords_others_may_read_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "security.toml"
+    path.write_text("[identity.ops]\npassword = 'p1'\n")
+    for mode in (0o644, 0o640, 0o604):
+        path.chmod(mode)
+        with pytest.raises(UsageError, match="others may read the passwords"):
+            load_security(path)
+    path.chmod(0o600)
+    assert load_security(path).identities["ops"].password == "p1"
+    path.write_text("[access]\ncontrol = ['ops']\n")  # no password in it: any mode
+    path.chmod(0o644)
+    load_security(path)
 
 
 def test_credentials_others_may_read_are_refused(tmp_path: Path) -> None:
@@ -166,6 +181,7 @@ def test_only_the_control_identities_may_query_the_control_keys(made: Path) -> N
 def test_the_access_rules_follow_the_file(tmp_path: Path) -> None:
     path = tmp_path / "security.toml"
     path.write_text("[identity.ops]\npassword = 'p1'\n[identity.viewer]\npassword = 'p2'\n[access]\ncontrol = ['ops']\n")
+    path.chmod(0o600)
     keys = AccessKeys(stack=("a/**",), data=("a/**",), liveliness=("a/alive/**",), read_queries=("a/status",),
                       control=("a/stop",))
     acl = acl_config(load_security(path), keys)
@@ -203,6 +219,7 @@ def test_the_hub_log_gives_one_line_per_refused_request_and_none_for_evaluations
     assert filtering.feed(egress, 3.0) == [] and filtering.flush() == []
 
 
+@pytest.mark.live
 def test_security_init_command_refuses_to_overwrite_with_one_line(tmp_path: Path) -> None:
     first = subprocess.run([sys.executable, "-m", "mbd", "security", "init", str(tmp_path / "d")],
                            capture_output=True, text=True, timeout=60, env={**os.environ})
