@@ -80,6 +80,7 @@ def _cpu(process: psutil.Process, seconds: float) -> float:
     return 100.0 * (used - start) / (time.monotonic() - began)
 
 
+@pytest.mark.live
 @pytest.mark.timeout(2400)
 def test_robots_per_base_station(benchmark: Any, tmp_path: Path) -> None:
     security = init_security(tmp_path / "pki", robots=[f"r{k + 1}" for k in range(max(STEPS))])

@@ -24,7 +24,7 @@ from mbd.security.pki import init_security
 from .deploy import MODEL, Process, Star, cannot, fleet_records, last_health, mbd, state_env
 
 REASON = cannot()
-pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")
+pytestmark = [pytest.mark.live, pytest.mark.skipif(REASON is not None, reason=REASON or "")]
 PORT = 17850
 KINDS = ("detection", "diagnosis", "plan", "repair-started", "repair", "escalation")
 

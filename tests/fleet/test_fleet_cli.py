@@ -25,6 +25,9 @@ def _mbd(*args: str, env: dict[str, str] | None = None, timeout: float = 120) ->
                           env=env)
 
 
+pytestmark = pytest.mark.live
+
+
 @pytest.fixture
 def state(tmp_path: Path) -> dict[str, str]:
     return {**{k: v for k, v in os.environ.items() if not k.startswith("MBD_")}, "XDG_STATE_HOME": str(tmp_path)}

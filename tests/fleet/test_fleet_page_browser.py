@@ -14,7 +14,7 @@ from mbd.fleet.server import FleetPage
 from mbd.fleet.watch import FleetWatch
 from tests.web.web_browser import chromium, free_port, needs_browser, wait_for
 
-pytestmark = needs_browser
+pytestmark = [pytest.mark.live, needs_browser]
 
 
 def _config(mode: str, endpoint: str, namespace: str = "") -> zenoh.Config:

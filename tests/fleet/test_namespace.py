@@ -83,6 +83,7 @@ def test_a_robots_list_that_names_the_stack_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "security.toml"
     path.write_text('[identity.stack]\npassword = "x"\n\n[access]\ncontrol = ["supervisor"]\n\n'
                     '[access.robots]\nr1 = ["stack"]\n')
+    path.chmod(0o600)  # a file with passwords is read only when others may not
     with pytest.raises(UsageError, match="access.robots"):
         load_security(path)
     path.write_text('[access.robots]\nr1 = "supervisor"\n')
