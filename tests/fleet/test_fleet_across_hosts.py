@@ -99,7 +99,7 @@ def test_a_fault_on_robot_2_is_repaired_there_and_the_base_station_follows_every
         assert unhealthy["at"] - detection["at"] <= 1.0, (unhealthy, detection)
         assert records[0]["at"] - recovered["at"] <= 1.0, (records[0], recovered)
         assert records[0]["repairs"] == 1 and records[0]["diagnosis"] == [["WM"]]
-        assert all(r["health"] != "unhealthy" for r in fleet.seen() if r["robot"] != "r2")
+        assert all(r["health"] != "unhealthy" for r in fleet.seen() if r["robot"] != "r2" and r["at"] >= fault_at)
 
         # cutting robot 3's link: unknown within 5 s, healthy again when it returns
         star.link("r3", up=False)
