@@ -60,7 +60,6 @@ nav:
       - Robot stack: robot.md
       - Live view: live_view.md
       - Security: security.md
-      - Fleets: fleet.md
       - Reliability: reliability.md
       - Circuits: circuits.md
       - Planning: planning.md
