@@ -4,16 +4,33 @@ from __future__ import annotations
 
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rich.console import Console
+if TYPE_CHECKING:
+    from rich.console import Console
 
-__all__ = ["console", "print_json", "positive_float", "non_negative_int", "positive_int"]
+__all__ = ["console", "print_json", "positive_float", "positive_seconds", "non_negative_int", "positive_int"]
 
 
-def console() -> Console:
-    """A console on stdout: colour on a terminal, plain text elsewhere."""
+def console() -> "Console":
+    """A console on stdout: colour on a terminal, plain text elsewhere (rich, loaded here only:
+    a daemon's command never pays for it)."""
+    from rich.console import Console
+
     return Console(highlight=False, soft_wrap=True)
+
+
+def positive_seconds(text: str) -> float:
+    """A finite, positive number of seconds (an argparse type)."""
+    import argparse
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, not {text!r}")
+    return value
 
 
 def print_json(data: Any) -> None:

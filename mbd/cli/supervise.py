@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 from typing import Any, TextIO
 
+from mbd.cli.common import positive_seconds
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.security import add_security_options, use_security_file
 from mbd.supervision.events import Event, EventKind, event_to_json
@@ -55,16 +56,6 @@ def parse_stable(text: str) -> float | None:
     return value
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, not {text!r}")
-    return value
-
-
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "supervise", help="supervise a running stack: diagnose, repair, report findings",
@@ -79,13 +70,13 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--stable", type=parse_stable, default=None, metavar="S|auto",
                         help="seconds the observations must be stable before a diagnosis, or auto (default)")
     parser.add_argument("--dry-run", action="store_true", help="diagnose and plan, never act")
-    parser.add_argument("--duration", type=_positive, default=None, metavar="S", help="stop after S seconds")
+    parser.add_argument("--duration", type=positive_seconds, default=None, metavar="S", help="stop after S seconds")
     parser.add_argument("--format", choices=("text", "json"), default="text", help="what is printed")
     parser.add_argument("--launch", action="store_true",
                         help="start the model's <launch> processes and supervise them")
     parser.add_argument("--observers", default="monitor", metavar="NAME",
                         help="observation source (entry point of mbd.observation_sources; default monitor)")
-    parser.add_argument("--tick", type=_positive, default=0.05, metavar="S", help="seconds between observer checks")
+    parser.add_argument("--tick", type=positive_seconds, default=0.05, metavar="S", help="seconds between observer checks")
     parser.add_argument("--prefix", default="robot/supervisor", metavar="KEY",
                         help="Zenoh prefix of events, findings and health (default robot/supervisor)")
     add_security_options(parser)

@@ -23,19 +23,10 @@ import threading
 import time
 from typing import Any, TextIO
 
+from mbd.cli.common import positive_seconds
 from mbd.fleet.state import DEFAULT_STALE, RobotView
 
 __all__ = ["register", "run", "describe"]
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, not {text!r}")
-    return value
 
 
 def register(subparsers: Any) -> None:
@@ -43,10 +34,10 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser("fleet", help="watch every robot's supervisor on a Zenoh network",
                                    description="Every robot's health, phase, diagnoses, repairs and findings, live.")
     parser.add_argument("--connect", required=True, metavar="ENDPOINT", help="Zenoh endpoint of a router of the fleet")
-    parser.add_argument("--duration", type=_positive, default=None, metavar="S", help="stop after S seconds")
+    parser.add_argument("--duration", type=positive_seconds, default=None, metavar="S", help="stop after S seconds")
     parser.add_argument("--http", default=None, metavar="HOST:PORT", help="serve the fleet page (loopback only)")
     parser.add_argument("--format", choices=("text", "json"), default="text", help="what is printed")
-    parser.add_argument("--stale", type=_positive, default=DEFAULT_STALE, metavar="S",
+    parser.add_argument("--stale", type=positive_seconds, default=DEFAULT_STALE, metavar="S",
                         help=f"seconds without a status after which a robot is unknown (default {DEFAULT_STALE:g})")
     parser.add_argument("--security", default=None, metavar="FILE",
                         help="security file (default $MBD_SECURITY, else the stack's own credentials)")
