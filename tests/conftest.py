@@ -34,6 +34,21 @@ def pytest_unconfigure(config: pytest.Config) -> None:
         shutil.rmtree(state, ignore_errors=True)
 
 
+def _process_settings() -> dict[str, str]:
+    return {k: v for k, v in os.environ.items() if k.startswith(("MBD_", "ROS_", "ZENOH_")) or k == "XDG_STATE_HOME"}
+
+
+@pytest.fixture(autouse=True)
+def _settings_never_leak_into_the_next_test() -> Iterator[None]:
+    """What a test sets for "this process and its children" (``use_security_file``, ``use_namespace``:
+    ``MBD_*`` variables) is undone after it, so no later test runs another test's stack settings."""
+    before = _process_settings()
+    yield
+    for name in set(_process_settings()) - set(before):
+        del os.environ[name]
+    os.environ.update(before)
+
+
 class LiveWithoutMarker(AssertionError):
     """A test outside the ``live`` marker started a process or opened a network session."""
 

@@ -71,8 +71,9 @@ def test_without_a_namespace_the_rules_are_the_single_stacks(fleet_security: Pat
 def test_a_robots_supervisor_presents_the_robots_own_identity(fleet_security: Path,
                                                                monkeypatch: pytest.MonkeyPatch) -> None:
     security = load_security(fleet_security)
-    monkeypatch.delenv("MBD_IDENTITY", raising=False)
-    monkeypatch.delenv(NAMESPACE_ENV, raising=False)
+    for name in ("MBD_IDENTITY", NAMESPACE_ENV):  # set, then deleted: undone after the test either way
+        monkeypatch.setenv(name, "")
+        monkeypatch.delenv(name)
     assert security.identity_for("supervisor").name == "supervisor"  # type: ignore[union-attr]
     use_namespace("r2")
     assert security.identity_for("supervisor").name == "supervisor-r2"  # type: ignore[union-attr]
