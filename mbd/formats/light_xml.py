@@ -139,6 +139,10 @@ def parse_xml_light(path: str | os.PathLike[str], what: str = "model file") -> T
             return Tree(_from_lxml(parse_xml(path, what).getroot()))
         message = expat.ErrorString(error.code) or "malformed XML"
         raise ModelError(f"malformed XML: {message}", source, error.lineno or None) from None
+    except LookupError:  # an encoding Python has no codec for: lxml knows more, or says what is wrong
+        from mbd.formats.safe_xml import parse_xml
+
+        return Tree(_from_lxml(parse_xml(path, what).getroot()))
     except (ValueError, RecursionError) as error:
         raise ModelError(f"malformed XML: {error}", source) from None
     if not roots:

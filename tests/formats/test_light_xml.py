@@ -55,6 +55,7 @@ def test_random_documents_give_the_tree_lxml_gives(tmp_path_factory: pytest.Temp
         ("", 1, "malformed XML"),
         ("<model>\n" + "<a>" * (MAX_DEPTH + 5), None, "nested deeper"),
         ("<model>&undefined;</model>", 1, "malformed XML"),
+        ('<?xml version="1.0" encoding="NaN"?>\n<model/>\n', 1, "encoding"),  # no codec of that name
     ],
 )
 def test_bad_documents_are_one_model_error_with_the_line(tmp_path: Path, text: str, line: int | None, words: str) -> None:
