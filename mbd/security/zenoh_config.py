@@ -253,11 +253,11 @@ def user_dictionary(security: Security) -> Path:
     process that writes one.
     """
     entries = tuple(sorted((i.name, i.password) for i in security.identities.values() if i.password))
+    _remove_orphan_dictionaries()  # on every call: a process that reuses its own file still sweeps the dead's
     path = _DICTIONARIES.get(entries)
     if path is None or not path.exists():
         if not _DICTIONARIES:
             atexit.register(remove_user_dictionaries)
-        _remove_orphan_dictionaries()
         folder = Path(tempfile.mkdtemp(prefix=f"mbd-users-{os.getpid()}-"))  # mode 0700
         path = folder / "users.txt"
         descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)

@@ -118,6 +118,7 @@ def test_the_secured_router_refuses_wrong_credentials_and_observe_says_so(tmp_pa
     try:
         wrong = tmp_path / "wrong.toml"
         wrong.write_text('[identity.observer]\npassword = "not-the-password"\n\n[identity.supervisor]\npassword = "nope"\n')
+        wrong.chmod(0o600)  # a file with passwords is read only when others may not
         model = write_model(tmp_path, "robot/motion/delta")
         observed = mbd("observe", str(model), "--connect", endpoint, "--security", str(wrong), "--duration", "5",
                        env=private_state)

@@ -98,6 +98,7 @@ def test_a_flood_of_health_queries_is_answered_busy_and_another_asker_is_still_a
     supervised: tuple[Stack, zenoh.Session],
 ) -> None:
     stack, session = supervised
+    REASONS.clear()
     results: list[dict[str, int]] = []
     thread = threading.Thread(target=lambda: results.append(flood(stack.endpoint, "robot/supervisor/health", FLOOD)))
     thread.start()
@@ -115,7 +116,12 @@ def test_a_flood_of_health_queries_is_answered_busy_and_another_asker_is_still_a
           f"verdicts {sum(v is True for v in verdicts)} healthy, {sum(v is None for v in verdicts)} busy, "
           f"{sum(v is False for v in verdicts)} unhealthy of {len(verdicts)} (load {os.getloadavg()[0]:.2f})")
     assert answers["error"] > 0  # bounded: refused at once ("busy"), not queued behind the flood
-    assert False not in verdicts  # whatever another asker got (a verdict, or "busy"), never a wrong verdict
+    # whatever another asker got (a verdict, or "busy"), never a verdict the flood made: no observation
+    # made unknown, no process-control failure; the patrolling robot's own passing inconsistency (its
+    # drive command ahead of its wheels for a moment) may be what an unhealthy verdict says
+    assert True in verdicts
+    made_by_the_flood = [r for r in REASONS if r.get("unknown") or r.get("components") or r.get("false")]
+    assert made_by_the_flood == [], [json.dumps(r) for r in made_by_the_flood][:3]
 
 
 @pytest.mark.timeout(300)
