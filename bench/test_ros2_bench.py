@@ -106,3 +106,57 @@ def test_bench_fault_to_healthy_on_the_ros2_example(tmp_path: Path, benchmark: A
         print(f"\nROS 2 example, node {fault}: fault to healthy median {statistics.median(seconds):.2f} s"
               f" of {len(seconds)} ({', '.join(f'{s:.2f}' for s in seconds)}) ({_load()})")
     benchmark.extra_info["fault_to_healthy"] = figures
+
+
+@pytest.mark.timeout(600)
+def test_bench_supervisor_cpu_watching_a_ros2_graph_at_100_samples_per_second(tmp_path: Path, benchmark: Any) -> None:
+    """The supervisor's own CPU while the example robot publishes about 100 samples/s on the observed
+    topics (talker and laser at 33 Hz, the follower answering each scan), over 30 s once healthy."""
+    import re
+    import shutil
+
+    import psutil
+
+    example = tmp_path / "ros2"
+    shutil.copytree(REPO / "examples" / "ros2", example, ignore=shutil.ignore_patterns("__pycache__"))
+    model = example / "robot.xml"
+    text = model.read_text()
+    for role in ("talker", "laser"):
+        text = re.sub(rf'(command="python nodes/ros2_node.py {role})', rf'\1 --rate 33', text)
+    model.write_text(text)
+    robot = Robot()
+    events = tmp_path / "events.jsonl"
+    env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state"), "MBD_ROS2_ROUTER": robot.endpoint,
+           "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", "")}
+    supervisor = subprocess.Popen(
+        [sys.executable, "-m", "mbd", "supervise", str(model), "--launch", "--connect", robot.endpoint,
+         "--security", "none", "--events", str(events), "--history", str(tmp_path / "h.json"), "--duration", "300"],
+        cwd=example, env=env, text=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    figure: dict[str, float] = {}
+
+    def healthy() -> bool:
+        values: dict[str, Any] = {}
+        for e in read_events(events) if events.exists() else []:
+            if e.KIND is EventKind.OBSERVATION:
+                values[e.atom] = e.value  # type: ignore[attr-defined]
+        return len(values) >= 8 and all(v is True for v in values.values())
+
+    def measure() -> None:
+        process = psutil.Process(supervisor.pid)
+        before, began = process.cpu_times(), time.monotonic()
+        time.sleep(30.0)
+        after, wall = process.cpu_times(), time.monotonic() - began
+        figure["cpu_percent"] = 100.0 * ((after.user - before.user) + (after.system - before.system)) / wall
+        figure["rss_mb"] = process.memory_info().rss / 1e6
+
+    try:
+        assert wait_for(healthy, 120)
+        time.sleep(2.0)
+        benchmark.pedantic(measure, rounds=1, iterations=1)
+    finally:
+        supervisor.send_signal(signal.SIGTERM)
+        supervisor.communicate(timeout=60)
+        robot.close()
+    print(f"\nsupervisor of the ROS 2 example at ~100 samples/s: {figure['cpu_percent']:.2f} % of one core, "
+          f"{figure['rss_mb']:.1f} MB RSS over 30 s ({_load()})")
+    benchmark.extra_info.update(figure)
