@@ -12,7 +12,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
 import pytest
 import zenoh
@@ -21,6 +21,8 @@ from mbd.supervision import EventKind, read_events
 from observers.session import free_endpoint
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.transport import open_client
+
+from .waiting import wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -47,15 +49,6 @@ def supervised(tmp_path: Path) -> Iterator[tuple[Stack, zenoh.Session]]:
         session.close()  # type: ignore[no-untyped-call]
         stack.stop()
 
-
-def wait_for(check: Callable[[], Any], seconds: float, what: str) -> Any:
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        value = check()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 REASONS: list[dict[str, Any]] = []

@@ -11,7 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
 import pytest
 
@@ -19,6 +19,8 @@ from mbd.supervision import EventKind, read_events
 from observers.session import free_endpoint
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.transport import open_client
+
+from .waiting import wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -34,15 +36,6 @@ def stack(tmp_path: Path) -> Iterator[Stack]:
         os.kill(running.router.process.pid, signal.SIGCONT)
         running.stop()
 
-
-def wait_for(check: Callable[[], Any], seconds: float, what: str) -> Any:
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        value = check()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def health(session: Any, timeout: float = 5.0) -> dict[str, Any]:

@@ -11,7 +11,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
 import pytest
 import zenoh
@@ -21,6 +21,8 @@ from robot.faults import inject
 from robot.keys import SUPERVISOR_EVENTS
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.transport import open_client
+
+from .waiting import wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -54,15 +56,6 @@ def stack(tmp_path: Path) -> Iterator[Stack]:
     finally:
         running.stop()
 
-
-def wait_for(check: Callable[[], Any], seconds: float, what: str) -> Any:
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        value = check()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def health(session: Any) -> dict[str, Any]:

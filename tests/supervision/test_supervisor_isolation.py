@@ -9,9 +9,8 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
 import pytest
 
@@ -22,6 +21,8 @@ from observers.session import free_endpoint
 from robot.faults import inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.transport import open_client
+
+from .waiting import wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -35,15 +36,6 @@ def stack(tmp_path: Path) -> Iterator[Stack]:
     finally:
         running.stop()
 
-
-def wait_for(check: Callable[[], Any], seconds: float, what: str) -> Any:
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        value = check()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def start_supervisor(stack: Stack, tmp_path: Path) -> subprocess.Popen[str]:
