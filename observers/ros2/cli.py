@@ -100,22 +100,33 @@ def format_graph(graph: Any) -> str:
     return "\n".join(lines)
 
 
-def run_graph(args: argparse.Namespace, out: TextIO | None = None) -> int:
-    """``mbd ros2 graph``: 0 with the graph printed; 4 when nothing answers."""
-    from observers.ros2.graph import read_graph
+def _connect(args: argparse.Namespace, node: str | None = None) -> tuple[Any, int, list[str]]:
+    """Check the common options (the node's name, ``--timeout``), then join the robot's router:
+    its session, the domain in force and the endpoints tried."""
+    from mbd.errors import UsageError
+    from mbd.security import use_security_file
+    from observers.ros2.names import check_ros_name
     from observers.ros2.session import domain_in_force, open_ros2_session
 
-    out = out if out is not None else sys.stdout
+    if node is not None:
+        try:
+            check_ros_name(node, "node")
+        except ValueError as bad:
+            raise UsageError(str(bad)) from None
     if args.timeout <= 0:
-        from mbd.errors import UsageError
-
         raise UsageError(f"--timeout {args.timeout:g} must be greater than 0")
-    from mbd.security import use_security_file
-
     domain = domain_in_force(args.domain)
     endpoints = args.connect or [DEFAULT_ROUTER]
     use_security_file(args.security, args.allow_plain_remote)
-    session = open_ros2_session(endpoints, security=args.security)
+    return open_ros2_session(endpoints, security=args.security), domain, endpoints
+
+
+def run_graph(args: argparse.Namespace, out: TextIO | None = None) -> int:
+    """``mbd ros2 graph``: 0 with the graph printed; 4 when nothing answers."""
+    from observers.ros2.graph import read_graph
+
+    out = out if out is not None else sys.stdout
+    session, domain, endpoints = _connect(args)
     try:
         graph = read_graph(session, domain, timeout=args.timeout)
     finally:
@@ -133,24 +144,11 @@ def run_graph(args: argparse.Namespace, out: TextIO | None = None) -> int:
 
 def run_lifecycle(args: argparse.Namespace, out: TextIO | None = None) -> int:
     """``mbd ros2 lifecycle NODE [state|restart]``: 0 done, 1 refused, 4 nothing answers."""
-    from mbd.errors import UsageError
-    from mbd.security import use_security_file
     from observers.ros2.lifecycle import LifecycleError, get_state, restart_managed
-    from observers.ros2.names import check_ros_name
     from observers.ros2.participant import Participant
-    from observers.ros2.session import domain_in_force, open_ros2_session
 
     out = out if out is not None else sys.stdout
-    try:
-        check_ros_name(args.node, "node")
-    except ValueError as bad:
-        raise UsageError(str(bad)) from None
-    if args.timeout <= 0:
-        raise UsageError(f"--timeout {args.timeout:g} must be greater than 0")
-    domain = domain_in_force(args.domain)
-    endpoints = args.connect or [DEFAULT_ROUTER]
-    use_security_file(args.security, args.allow_plain_remote)
-    session = open_ros2_session(endpoints, security=args.security)
+    session, domain, endpoints = _connect(args, args.node)
     participant = Participant(session, "/mbd_lifecycle", domain=domain)
     try:
         if args.action == "state":
@@ -168,21 +166,9 @@ def run_lifecycle(args: argparse.Namespace, out: TextIO | None = None) -> int:
 
 def run_wait(args: argparse.Namespace) -> int:
     """``mbd ros2 wait NODE``: 0 once the node is in the graph, 1 when not within the timeout."""
-    from mbd.errors import UsageError
-    from mbd.security import use_security_file
     from observers.ros2.graph import Ros2Graph
-    from observers.ros2.names import check_ros_name
-    from observers.ros2.session import domain_in_force, open_ros2_session
 
-    try:
-        check_ros_name(args.node, "node")
-    except ValueError as bad:
-        raise UsageError(str(bad)) from None
-    if args.timeout <= 0:
-        raise UsageError(f"--timeout {args.timeout:g} must be greater than 0")
-    domain = domain_in_force(args.domain)
-    use_security_file(args.security, args.allow_plain_remote)
-    session = open_ros2_session(args.connect or [DEFAULT_ROUTER], security=args.security)
+    session, domain, _ = _connect(args, args.node)
     graph = Ros2Graph(session, domain)
     try:
         graph.start(min(1.0, args.timeout))
