@@ -8,9 +8,11 @@ callee's queryable key, announced on ``<key>/@trace`` for the ``calls`` observer
 from __future__ import annotations
 
 from mbd.security import AccessKeys
+from mbd.security.zenoh_config import ServiceKeys
 
 __all__ = [
     "ACCESS",
+    "SERVICES",
     "CAN_HOST_ENV",
     "PROCESSES_KEY",
     "ENDPOINT_ENV",
@@ -90,26 +92,8 @@ PLANNER_PLANS = "robot/planner/plans"
 #: The launcher publishes every component's process count here (for observers on other hosts).
 PROCESSES_KEY = "robot/launcher/processes"
 
-#: Who may do what on the stack's hub (Zenoh access control, :mod:`mbd.security.zenoh_config`):
-#: the stack's processes everything they use; every identity reads the data, the
-#: liveliness tokens and the launcher's read-only queryables; only the control
-#: identities may query the launcher's operations, the fault queryables and the
-#: repair action of the model (``<action kind="query">``: MO's encoder reset), the
-#: active test of the model (``<test kind="query">``: LASER's sweep), and
-#: publish and serve under ``robot/supervisor/`` (events, findings, health).
 #: Where the hub's observer agent answers (``/state``) and publishes (``/changes``): observers/agent.py.
 OBSERVERS_PREFIX = "robot/observers"
-
-ACCESS = AccessKeys(
-    stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
-    data=("robot/**", "sim/**", "robot/**/@trace"),
-    liveliness=("robot/alive/**", "robot/supervisor/alive"),
-    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/launcher/identity",
-                  "robot/supervisor/health", "robot/supervisor/history/show", "robot/observers/state"),
-    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders",  # and the repair action
-             "robot/supervisor/history/reset", "robot/laser/sweep"),  # and the active test
-    supervisor=("robot/supervisor/**",),
-)
 
 
 def alive_key(component: str) -> str:
@@ -120,6 +104,61 @@ def alive_key(component: str) -> str:
 def fault_key(target: str) -> str:
     """The fault-injection queryable of a service (``robot/MO/@fault``) or the simulator (``robot/sim/@fault``)."""
     return f"robot/{target}/@fault"
+
+
+def _service(component: str, publish: tuple[str, ...] = (), serve: tuple[str, ...] = (), call: tuple[str, ...] = (),
+             traced: tuple[str, ...] = ()) -> ServiceKeys:
+    """A service's keys: its events, its methods and fault hook, its token, its calls (those of
+    ``traced`` announced on ``<key>/@trace``)."""
+    return ServiceKeys(
+        publish=(*publish, *(f"{key}/@trace" for key in traced)),
+        serve=(*serve, fault_key(component)),
+        tokens=(alive_key(component),),
+        call=call,
+    )
+
+
+#: What each service's own identity (``service-<component>``) may do on the hub, beyond reading:
+#: put on its own event keys, serve its own methods and fault hook, hold its own token, call the
+#: methods it calls.  ``sim`` is the simulator (the hardware's links).  Another service's key is
+#: refused by the hub (docs/security.md).
+SERVICES = {
+    "CAN": _service("CAN", publish=(EVENT_KEYS["CAN_1"],), serve=(CALL_KEYS["MotorSpeeds"],)),
+    "MO": _service("MO", publish=(EVENT_KEYS["MotionDelta"],),
+                   serve=(CALL_KEYS["DriveCommand"], CALL_KEYS["ResetEncoders"]),
+                   call=(CALL_KEYS["MotorSpeeds"],), traced=(CALL_KEYS["MotorSpeeds"],)),
+    "SO": _service("SO", publish=(EVENT_KEYS["SonarScan"],)),
+    "KI": _service("KI", publish=(EVENT_KEYS["KickerStatus"],), serve=(CALL_KEYS["Kick"],),
+                   call=(CALL_KEYS["MotorSpeeds"],)),
+    "LASER": _service("LASER", publish=(EVENT_KEYS["LaserScan"],), serve=(CALL_KEYS["LaserSweep"],)),
+    "OT": _service("OT", publish=(EVENT_KEYS["ObjectMeasurement"],)),
+    "ME": _service("ME", publish=(EVENT_KEYS["VisualMotion"],)),
+    "GL": _service("GL", publish=(EVENT_KEYS["GoalMeasurement"],)),
+    "WM": _service("WM", publish=(EVENT_KEYS["WorldState"],)),
+    "BE": _service("BE", serve=(CALL_KEYS["Action"],), call=(CALL_KEYS["Kick"], CALL_KEYS["DriveCommand"]),
+                   traced=(CALL_KEYS["Kick"], CALL_KEYS["DriveCommand"])),
+    "PL": _service("PL", publish=(PLANNER_PLANS,), call=(CALL_KEYS["Action"],), traced=(CALL_KEYS["Action"],)),
+    "sim": ServiceKeys(publish=(SIM_CAMERA, SIM_LASER, "sim/truth"), serve=(fault_key("sim"),)),
+}
+
+#: Who may do what on the stack's hub (Zenoh access control, :mod:`mbd.security.zenoh_config`):
+#: the launcher (``stack``) everything it uses; each service what :data:`SERVICES` gives it; every identity reads the data, the
+#: liveliness tokens and the launcher's read-only queryables; only the control
+#: identities may query the launcher's operations, the fault queryables and the
+#: repair action of the model (``<action kind="query">``: MO's encoder reset), the
+#: active test of the model (``<test kind="query">``: LASER's sweep), and
+#: publish and serve under ``robot/supervisor/`` (events, findings, health).
+ACCESS = AccessKeys(
+    stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
+    data=("robot/**", "sim/**", "robot/**/@trace"),
+    liveliness=("robot/alive/**", "robot/supervisor/alive"),
+    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/launcher/identity",
+                  "robot/supervisor/health", "robot/supervisor/history/show", "robot/observers/state"),
+    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders",  # and the repair action
+             "robot/supervisor/history/reset", "robot/laser/sweep"),  # and the active test
+    supervisor=("robot/supervisor/**",),
+    services=SERVICES,
+)
 
 
 # CAN ids (11-bit) of the microcontrollers on the bus.

@@ -75,6 +75,10 @@ __all__ = [
     "OPERATOR",
     "OBSERVER",
     "CONTROL_ROLES",
+    "PASSWORD_ENV",
+    "SERVICE_PREFIX",
+    "service_identity_name",
+    "derive_password",
     "TlsFiles",
     "Identity",
     "Security",
@@ -92,6 +96,13 @@ SECURITY_ENV = "MBD_SECURITY"
 #: Environment variable naming the identity a process presents (overrides its role's).
 IDENTITY_ENV = "MBD_IDENTITY"
 
+#: Environment variable holding the password of the identity ``$MBD_IDENTITY`` names when the
+#: security file does not list it: the launcher gives each service its own identity this way
+#: (:meth:`Security.service_identities`), so that a service never presents ``stack``.
+PASSWORD_ENV = "MBD_IDENTITY_PASSWORD"
+#: A service's own identity is ``service-<component>`` (``service-CAN``, ``service-sim``).
+SERVICE_PREFIX = "service-"
+
 #: Environment variable that allows ``--security none`` on plain ``tcp/`` across hosts.
 PLAIN_REMOTE_ENV = "MBD_ALLOW_PLAIN_REMOTE"
 #: The security setting of systems that do not authenticate: ``--security none``.
@@ -107,6 +118,27 @@ CONTROL_ROLES = (SUPERVISOR, OPERATOR)
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 _SECTIONS = {"tls", "identity", "access", "zenoh"}
 _NONE_KEYS = {"security", "allow_plain_remote"}
+
+
+def service_identity_name(component: str) -> str:
+    """The identity of the service ``component`` on the stack's hub: ``service-<component>``."""
+    return f"{SERVICE_PREFIX}{component}"
+
+
+def derive_password(secret: str, name: str) -> str:
+    """The password of identity ``name`` derived from ``secret`` (the stack identity's password).
+
+    HMAC-SHA256 (RFC 2104) of the name, keyed by the secret, in URL-safe base64 (32
+    characters): whoever holds the stack's password (its launcher and hub) makes every
+    service's, a service holds only its own, and a credentials file with one ``stack``
+    identity, from before services had identities, gives them all.
+    """
+    import base64
+    import hashlib
+    import hmac
+
+    digest = hmac.new(secret.encode("utf-8"), b"mbd service identity\0" + name.encode("utf-8"), hashlib.sha256).digest()
+    return base64.urlsafe_b64encode(digest[:24]).decode("ascii")
 
 
 @dataclass(frozen=True)
@@ -168,6 +200,10 @@ class Security:
             return self.identities[f"{wanted}-{robot}"]
         if wanted in self.identities:
             return self.identities[wanted]
+        given = os.environ.get(PASSWORD_ENV)
+        if given and os.environ.get(IDENTITY_ENV):  # an identity its parent made for it (a service's own)
+            stack = self._stack_identity()
+            return Identity(wanted, given, stack.certificate if stack else None, stack.key if stack else None)
         if wanted == OPERATOR and SUPERVISOR in self.identities:
             return self.identities[SUPERVISOR]
         if wanted == OBSERVER:
@@ -175,6 +211,27 @@ class Security:
                 if name not in self.control and name != STACK:
                     return identity
         return None
+
+    def _stack_identity(self) -> Identity | None:
+        robot = os.environ.get("MBD_NAMESPACE")
+        if robot and f"{STACK}-{robot}" in self.identities:
+            return self.identities[f"{STACK}-{robot}"]
+        return self.identities.get(STACK)
+
+    def service_identities(self, components: Sequence[str]) -> dict[str, Identity]:
+        """Each service's own identity (``service-<component>``): the one the file lists, else
+        one whose password is derived from the stack identity's (:func:`derive_password`),
+        with the stack's certificate and key.  Empty without a stack password (no security, or
+        certificates only): the services then present ``stack`` as the launcher does."""
+        stack = self._stack_identity()
+        found: dict[str, Identity] = {}
+        for component in components:
+            name = service_identity_name(component)
+            if name in self.identities:
+                found[name] = self.identities[name]
+            elif stack is not None and stack.password:
+                found[name] = Identity(name, derive_password(stack.password, name), stack.certificate, stack.key)
+        return found
 
 
 def _fail(source: Path, message: str) -> UsageError:

@@ -34,23 +34,39 @@ import os
 import shutil
 import stat
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import zenoh
 
 from mbd.errors import UsageError
 from mbd.security.endpoints import check_endpoint
-from mbd.security.settings import OBSERVER, STACK, Security, no_security, resolve_security
+from mbd.security.settings import OBSERVER, SERVICE_PREFIX, STACK, Identity, Security, no_security, resolve_security
 
-__all__ = ["AccessKeys", "acl_config", "apply_session_security", "remove_user_dictionaries", "router_security",
+__all__ = ["AccessKeys", "ServiceKeys", "acl_config", "apply_session_security", "remove_user_dictionaries", "router_security",
            "user_dictionary", "session_config", "unauthenticated_config"]
 
 _ALL_MESSAGES = [
     "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
     "liveliness_token", "declare_liveliness_subscriber", "liveliness_query",
 ]
+
+
+@dataclass(frozen=True)
+class ServiceKeys:
+    """What one service of the stack may do under its own identity (``service-<component>``).
+
+    ``publish``: the keys it puts on (its event connections, the ``@trace`` of the calls it
+    announces); ``serve``: the queryables it declares and answers (its methods, its fault
+    hook); ``tokens``: the liveliness tokens it holds; ``call``: the queryables it queries
+    (the methods it calls).  Beyond these it reads what every identity reads.
+    """
+
+    publish: tuple[str, ...] = ()
+    serve: tuple[str, ...] = ()
+    tokens: tuple[str, ...] = ()
+    call: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -62,7 +78,8 @@ class AccessKeys:
     ``read_queries``: the queryables any identity may query; ``control``: the
     queryables only the control identities may query; ``supervisor``: where the
     control identities may publish and serve (the supervisor's events, findings
-    and health).
+    and health); ``services``: each service by component name, what its own identity
+    may do (:class:`ServiceKeys`; a component not named presents ``stack``).
     """
 
     stack: tuple[str, ...]
@@ -71,6 +88,7 @@ class AccessKeys:
     read_queries: tuple[str, ...]
     control: tuple[str, ...]
     supervisor: tuple[str, ...] = ()
+    services: Mapping[str, ServiceKeys] = field(default_factory=dict)
 
 
 def _under(prefix: str | None, keys: Sequence[str]) -> list[str]:
@@ -87,10 +105,12 @@ def acl_config(security: Security, access: AccessKeys, namespace: str | None = N
     (:meth:`~mbd.security.settings.Security.controllers`) may control it or serve
     its supervisor's keys (on a base station: those that no robot's list names).
     """
+    services = {name: access.services[name.removeprefix(SERVICE_PREFIX)]
+                for name in security.service_identities(sorted(access.services))}
     names = sorted(security.identities)
     may_control = security.controllers(namespace)
     controllers = [n for n in names if n in may_control]
-    readers = [n for n in names if n not in may_control and n != STACK]
+    readers = [n for n in names if n not in may_control and n != STACK and n not in services]
     own = namespace
     every = "*" if namespace else None
     # a subscriber anywhere in the fleet (``*/robot/supervisor/**``) must be known to the
@@ -104,6 +124,7 @@ def acl_config(security: Security, access: AccessKeys, namespace: str | None = N
         read_queries=tuple(_under(every, access.read_queries)),
         control=tuple(_under(own, access.control)),
         supervisor=tuple(_under(own, access.supervisor)),
+        services=access.services,
     )
 
     rules: list[dict[str, Any]] = [
@@ -148,12 +169,40 @@ def acl_config(security: Security, access: AccessKeys, namespace: str | None = N
         if members:
             subjects.append({"id": subject, "usernames": members})
             policies.append({"id": subject, "rules": allowed, "subjects": [subject]})
+    for name, keys in sorted(services.items()):
+        own_rules = _service_rules(name, keys, own, access.data)
+        rules += own_rules
+        subjects.append({"id": name, "usernames": [name]})
+        policies.append({"id": name, "rules": reading + [r["id"] for r in own_rules], "subjects": [name]})
     if namespace and security.tls is not None and STACK in names:
         # a router this one links to (connects to) presents no user name on that link, only
         # its certificate: the routers of the fleet are known by their certificate's name
         subjects.append({"id": "routers", "cert_common_names": [STACK]})
         policies.append({"id": "routers", "rules": ["stack"], "subjects": ["routers"]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+
+
+def _service_rules(name: str, keys: ServiceKeys, namespace: str | None, watched: Sequence[str]) -> list[dict[str, Any]]:
+    """The rules of one service's identity: put on its own keys, declare and answer its own
+    queryables, hold its own tokens, query what it calls (and nothing of any other service)."""
+    publish, serve, tokens, call = (_under(namespace, k) for k in (keys.publish, keys.serve, keys.tokens, keys.call))
+    found: list[dict[str, Any]] = []
+
+    def rule(suffix: str, messages: list[str], flow: str, key_exprs: list[str]) -> None:
+        if key_exprs:
+            found.append({"id": f"{name}-{suffix}", "messages": messages, "flows": [flow], "permission": "allow",
+                          "key_exprs": key_exprs})
+
+    rule("publish", ["put", "delete"], "ingress", publish)
+    # a declared publisher sends only where it knows of a subscriber: tell it of every reader's
+    # subscriptions (``robot/**`` included, which no one key of its own includes)
+    rule("publish-out", ["declare_subscriber"], "egress", [*watched, *publish])
+    rule("serve", ["declare_queryable", "reply"], "ingress", serve)
+    rule("serve-out", ["query"], "egress", serve)
+    rule("token", ["liveliness_token"], "ingress", tokens)
+    rule("call", ["query"], "ingress", call)
+    rule("call-out", ["reply", "declare_queryable"], "egress", call)
+    return found
 
 
 def _insert(config: zenoh.Config, path: str, value: Any) -> None:
@@ -181,11 +230,13 @@ def apply_session_security(
     role: str,
     listen: Sequence[str] = (),
     connect: Sequence[str] = (),
+    services: Sequence[str] = (),
 ) -> None:
     """Check the endpoints against the policy and add the identity's credentials and TLS files.
 
-    A session that listens also gets the dictionary of every identity's password,
-    so it accepts only sessions that present one of them.
+    A session that listens also gets the dictionary of every identity's password
+    (with the own identities of the components ``services``), so it accepts only
+    sessions that present one of them.
     """
     if security.none:
         for endpoint in [*listen, *connect]:
@@ -201,7 +252,8 @@ def apply_session_security(
         _insert(config, "transport/auth/usrpwd/user", identity.name)
         _insert(config, "transport/auth/usrpwd/password", identity.password)
     if listen:  # whoever listens checks who connects (Zenoh refuses peers it cannot check)
-        _insert(config, "transport/auth/usrpwd/dictionary_file", str(user_dictionary(security)))
+        extra = security.service_identities(services)
+        _insert(config, "transport/auth/usrpwd/dictionary_file", str(user_dictionary(security, extra)))
     _tls(config, security, role, listening=bool(listen))
     for path, value in security.zenoh.items():
         _insert(config, path, value)
@@ -244,15 +296,17 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def user_dictionary(security: Security) -> Path:
+def user_dictionary(security: Security, extra: Mapping[str, Identity] | None = None) -> Path:
     """Every identity's ``user:password`` in a private file (Zenoh's ``dictionary_file``).
 
     One file per set of passwords and process, in a private temporary folder
     named after the process, removed when the process exits; the folders of
     processes that died without removing theirs (SIGKILL) are removed by the next
-    process that writes one.
+    process that writes one.  ``extra``: identities the file does not list (the
+    services' own, :meth:`~mbd.security.settings.Security.service_identities`).
     """
-    entries = tuple(sorted((i.name, i.password) for i in security.identities.values() if i.password))
+    every = {**(extra or {}), **security.identities}
+    entries = tuple(sorted((i.name, i.password) for i in every.values() if i.password))
     _remove_orphan_dictionaries()  # on every call: a process that reuses its own file still sweeps the dead's
     path = _DICTIONARIES.get(entries)
     if path is None or not path.exists():
@@ -274,7 +328,7 @@ def router_security(config: zenoh.Config, security: Security, access: AccessKeys
     ``link``: other routers this one connects to (checked against the policy as any
     connecting session); ``namespace`` as in :func:`acl_config`.
     """
-    apply_session_security(config, security, STACK, listen=listen, connect=link)
+    apply_session_security(config, security, STACK, listen=listen, connect=link, services=sorted(access.services))
     if not security.none:
         _insert(config, "access_control", acl_config(security, access, namespace))
 

@@ -21,7 +21,10 @@ The hub (:mod:`robot.launcher.router`) listens on the stack's endpoint; when tha
 is not on loopback it also listens on a loopback endpoint of its own
 (:attr:`Stack.local_endpoint`) that the stack's processes use.  Every process
 of the stack reads the same security (``$MBD_SECURITY``: the file given, or the
-credentials made on first start) and presents the ``stack`` identity.  With
+credentials made on first start).  The launcher presents the ``stack`` identity; each
+service and the simulator its own (``service-<component>``, :data:`robot.keys.SERVICES`),
+whose password the launcher derives from the stack's and hands it in its environment,
+so that the hub lets it put only on its own keys and serve only its own queryables.  With
 ``simulation`` (the default: the simulator is the hardware) the services offer
 their fault-injection queryables; without it they do not.
 
@@ -56,8 +59,9 @@ from mbd.repair.local_process import LocalProcessControl, popen_dying_with_paren
 from mbd.repair.stack import StackIdentity, new_identity
 from mbd.repair.zenoh_server import ProcessControlServer
 from mbd.security import SECURITY_ENV, check_endpoint, is_loopback, parse_endpoint, resolve_security
+from mbd.security.settings import IDENTITY_ENV, PASSWORD_ENV
 from observers.session import free_endpoint, free_port
-from robot.keys import CAN_PORT_ENV, ENDPOINT_ENV, PROCESSES_KEY, SIMULATION_ENV
+from robot.keys import ACCESS, CAN_PORT_ENV, ENDPOINT_ENV, PROCESSES_KEY, SIMULATION_ENV
 from robot.launcher.router import RouterProcess
 from robot.transport import open_client, stack_endpoint
 from sam_models import model_path
@@ -166,8 +170,20 @@ class Stack:
         env[NAMESPACE_ENV] = self.namespace or ""
         return env
 
+    def _own_identity(self, component: str) -> dict[str, str]:
+        """The environment that gives ``component`` its own identity (``service-<component>``,
+        :data:`robot.keys.SERVICES`): its name and password, never the stack's.  Empty for a
+        component the access rules do not name, or without a stack password: it presents ``stack``."""
+        if component not in ACCESS.services or self.security.none:
+            return {}
+        found = self.security.service_identities([component])
+        identity = next(iter(found.values()), None)
+        if identity is None or not identity.password:
+            return {}
+        return {IDENTITY_ENV: identity.name, PASSWORD_ENV: identity.password}
+
     def _adapt(self, spec: LaunchSpec) -> LaunchSpec:
-        env = {**spec.env, **self._env()}
+        env = {**spec.env, **self._env(), **self._own_identity(spec.component)}
         if not self.simulation:
             env.pop(SIMULATION_ENV, None)
         token = f"robot/alive/{spec.component}"
@@ -283,7 +299,7 @@ class Stack:
             publisher.undeclare()  # type: ignore[no-untyped-call]
 
     def _start_sim(self, deadline: float) -> None:
-        env = {**os.environ, **self._env()}
+        env = {**os.environ, **self._env(), **self._own_identity("sim")}
         log = subprocess.DEVNULL
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
