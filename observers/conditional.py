@@ -17,7 +17,8 @@ from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
 
-from observers.observer import Clock, Observer, after
+from observers.observer import Clock, Observer, after, unreadable_reason
+from observers.periodic import sample_bytes
 
 __all__ = ["ConditionalObserver"]
 
@@ -27,7 +28,7 @@ class ConditionalObserver(Observer):
 
     kind: ClassVar[str] = "conditional"
     attributes: ClassVar[frozenset[str]] = frozenset(
-        {"connection", "after", "key", "after-key", "within-ms"}
+        {"connection", "after", "key", "after-key", "within-ms", "payload"}
     )
 
     def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
@@ -40,19 +41,26 @@ class ConditionalObserver(Observer):
         self.atoms = self.single_atom(f"correct({self.connection})")
         self.pending: deque[float] = deque()
         self.verdict: bool | None = None
+        #: ``payload="json"``: a sample that is not one JSON object makes ``correct(e1)`` unknown for a while.
+        self.json_payload = self.choice("payload", ("any", "json")) == "json"
 
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
             inbox = self.inbox
+            read = sample_bytes if self.json_payload else (lambda payload: None)
             self.own(session.declare_subscriber(
-                self.trigger_key, lambda sample: inbox.append((clock(), "trigger", None))
+                self.trigger_key, lambda sample: inbox.append((clock(), "trigger", read(sample.payload)))
             ))
             self.own(session.declare_subscriber(
-                self.key, lambda sample: inbox.append((clock(), "response", None))
+                self.key, lambda sample: inbox.append((clock(), "response", read(sample.payload)))
             ))
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
+        reason = unreadable_reason(payload) if self.json_payload else None
+        if reason is not None:
+            self.unreadable(at, self.trigger_key if kind == "trigger" else self.key, reason)
+            return
         if kind == "trigger":
             if not self.pending:  # only the oldest unanswered trigger counts: one is kept
                 self.pending.append(at)

@@ -237,6 +237,7 @@ class Monitor:
         self.shared = session
         for observer in self.observers:
             before = len(session.tried) if session is not None else 0
+            observer.on_problem = self.problems.append  # what it finds while observing is said here too
             try:
                 observer.setup(session, self.clock)
             except Exception as problem:

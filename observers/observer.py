@@ -18,6 +18,8 @@ owner's loop.
 
 from __future__ import annotations
 
+import json
+import logging
 import math
 import re
 from collections import deque
@@ -43,6 +45,11 @@ DEFAULT_GRACE_MS = 1000.0
 #: Events an observer's inbox holds; when the owner's loop falls this far behind, the
 #: oldest are dropped (an observer reads the latest behaviour, not the whole past).
 INBOX_LIMIT = 10_000
+#: Seconds an observation stays unknown after a sample of its connection that cannot be read.
+UNREADABLE_HOLD_S = 1.0
+#: Largest sample read (bytes); a larger one cannot be read.
+MAX_READ_BYTES = 1024 * 1024
+_log = logging.getLogger("observers")
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*$")
 
@@ -101,6 +108,24 @@ class ValueFilter:
         return self.reported
 
 
+def unreadable_reason(payload: bytes | None) -> str | None:
+    """Why a data sample cannot be read (not one JSON object within :data:`MAX_READ_BYTES`), or None.
+
+    Every event of the stack's connections is one JSON object; a sample that is not one
+    says nothing about the connection (neither produced nor correct)."""
+    if payload is None:
+        return None
+    if len(payload) > MAX_READ_BYTES:
+        return f"{len(payload)} bytes, over the limit of {MAX_READ_BYTES}"
+    try:
+        value = json.loads(payload)
+    except (ValueError, RecursionError) as problem:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        return f"not JSON: {str(problem)[:80]}"
+    if not isinstance(value, dict):
+        return f"a JSON {type(value).__name__}, not an object"
+    return None
+
+
 class Observer:
     """Base of every observer kind.
 
@@ -130,6 +155,10 @@ class Observer:
         self.debounce = self.integer("debounce", 1, minimum=1)
         self.atoms: tuple[str, ...] = ()
         self.problems: list[str] = []
+        #: Where a problem found while observing is also said (the monitor's problems).
+        self.on_problem: Callable[[str], None] | None = None
+        #: Every atom is unknown until this time: a sample that could not be read came (:meth:`unreadable`).
+        self.unreadable_until = float("-inf")
         self.inbox: deque[tuple[float, str, Any]] = deque(maxlen=INBOX_LIMIT)
         self._clock: Clock | None = None
         self._filters: dict[str, ValueFilter] = {}
@@ -253,6 +282,24 @@ class Observer:
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         """Take one queued event into the observer's state (owner's loop only)."""
 
+    def say(self, message: str) -> None:
+        """Report a problem found while observing (kept, logged, and passed to :attr:`on_problem`)."""
+        self.problems.append(message)
+        del self.problems[:-100]
+        _log.warning("%s", message)
+        if self.on_problem is not None:
+            self.on_problem(message)
+
+    def unreadable(self, at: float, key: str, reason: str) -> None:
+        """A sample on ``key`` could not be read: every atom is unknown for :data:`UNREADABLE_HOLD_S`
+        (neither the connection's production nor its value can be judged), said once per run of
+        such samples."""
+        if at >= self.unreadable_until:
+            atoms = ", ".join(self.atoms)
+            self.say(f"{self.name}: a sample on {key!r} cannot be read ({reason}): {atoms} unknown "
+                     f"until {UNREADABLE_HOLD_S:g} s after the last such sample")
+        self.unreadable_until = max(self.unreadable_until, at + UNREADABLE_HOLD_S)
+
     def reading(self, atom: str, value: bool | None, at: float) -> None:
         """Take one reading of ``atom`` now, from :meth:`on_event` (for kinds whose
         readings are events, such as ``value``: the debounce then counts samples)."""
@@ -288,6 +335,9 @@ class Observer:
                 wake = now  # the next reading counts: evaluate at the next tick
             elif now < value_filter.grace_until < wake:
                 wake = value_filter.grace_until
+        if now < self.unreadable_until:  # a sample that cannot be read: nothing known for a while
+            result = {atom: None for atom in result}
+            wake = min(wake, after(self.unreadable_until))
         self.wake_at = wake
         self.values = result
         return result

@@ -11,7 +11,7 @@ from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
 
-from observers.observer import Clock, Observer, after
+from observers.observer import MAX_READ_BYTES, Clock, Observer, after, unreadable_reason
 
 __all__ = ["PeriodicObserver", "EveryPeriod"]
 
@@ -66,14 +66,28 @@ class EveryPeriod(Observer):
         return after(deadline) if now <= deadline else float("inf")
 
 
+def sample_bytes(payload: Any) -> bytes:
+    """A sample's bytes, or a marker that cannot be read when it is over :data:`MAX_READ_BYTES`."""
+    if len(payload) > MAX_READ_BYTES:
+        return b"<over the sample limit>"
+    return bytes(payload.to_bytes())
+
+
 class PeriodicObserver(EveryPeriod):
-    """``<observer kind="periodic" connection="e" period-ms="n" [key=".."]/>``."""
+    """``<observer kind="periodic" connection="e" period-ms="n" [key=".."] [payload="json"]/>``.
+
+    With ``payload="json"`` (every event of a JSON stack: :func:`robot.predictions.observers_for_stack`
+    sets it) a sample that is not one JSON object is no production: ``correct(e)`` is unknown for
+    a while (:meth:`~observers.observer.Observer.unreadable`), neither kept true by garbage nor
+    turned false by it.
+    """
 
     kind: ClassVar[str] = "periodic"
-    attributes: ClassVar[frozenset[str]] = frozenset({"period-ms", "connection", "key"})
+    attributes: ClassVar[frozenset[str]] = frozenset({"period-ms", "connection", "key", "payload"})
 
     def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
         super().__init__(declaration, model)
+        self.json_payload = self.choice("payload", ("any", "json")) == "json"
         self.connection = self.connection_name()
         self.key = self.connection_key(self.connection)
         self.atoms = self.single_atom(f"correct({self.connection})")
@@ -86,6 +100,19 @@ class PeriodicObserver(EveryPeriod):
         super().setup(session, clock)
         if session is not None:
             inbox = self.inbox
-            self.own(session.declare_subscriber(
-                self.watched_key(), lambda sample: inbox.append((clock(), "sample", None))
-            ))
+            if self.json_payload:
+                self.own(session.declare_subscriber(
+                    self.watched_key(), lambda sample: inbox.append((clock(), "sample", sample_bytes(sample.payload)))
+                ))
+            else:
+                self.own(session.declare_subscriber(
+                    self.watched_key(), lambda sample: inbox.append((clock(), "sample", None))
+                ))
+
+    def on_event(self, at: float, kind: str, payload: Any) -> None:
+        if self.json_payload and payload is not None:
+            reason = unreadable_reason(payload)
+            if reason is not None:
+                self.unreadable(at, self.watched_key(), reason)
+                return
+        super().on_event(at, kind, payload)

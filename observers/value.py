@@ -19,7 +19,6 @@ from observers.observer import Clock, Observer, after
 
 __all__ = ["ValueObserver", "extract_number", "MAX_SAMPLE_BYTES"]
 
-_MAX_PROBLEMS = 20
 #: Largest sample a value observer parses (bytes); larger ones are skipped as problems.
 MAX_SAMPLE_BYTES = 1024 * 1024
 
@@ -119,8 +118,9 @@ class ValueObserver(Observer):
         try:
             number = extract_number(payload, self.path, self.magnitude)
         except (ValueError, TypeError, RecursionError) as problem:  # JSONDecodeError is a ValueError
-            if len(self.problems) < _MAX_PROBLEMS:
-                self.problems.append(f"sample on {self.key!r} skipped: {problem}")
+            # a sample that cannot be read tells nothing: the atom is unknown for a while, said once
+            reason = f"not JSON: {problem}" if isinstance(problem, json.JSONDecodeError) else str(problem)
+            self.unreadable(at, self.key, reason[:120])
             return
         self.last_value = number
         self.last_at = at

@@ -8,7 +8,9 @@ those inputs are fresh.  :func:`predicted_observations` returns that closure as
 the ``correct(e)`` and ``correct_processes(x)`` observations;
 :func:`observers_for_stack` narrows the model's ``processes`` observers to the
 processes of one stack (its endpoint is on their command lines), so stacks can
-run side by side.
+run side by side, and has its event observers read each sample as the JSON object
+every event of the stack is (``payload="json"``): a sample that is not one makes
+the observation unknown for a while, said once, rather than produced or stopped.
 """
 
 from __future__ import annotations
@@ -28,6 +30,10 @@ __all__ = [
     "open_stack_monitor",
     "open_stack_monitor_here",
 ]
+
+
+#: Observer kinds that count a connection's samples: on this stack they read each as JSON.
+_JSON_KINDS = ("periodic", "calls", "conditional")
 
 
 def stopped_connections(model: Model, component: str) -> set[str]:
@@ -70,6 +76,9 @@ def observers_for_stack(model: Model, endpoint: str, remote: bool = False) -> Mo
     for declaration in model.observers:
         if remote and declaration.attributes.get("kind") == "processes":
             declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "status-key": PROCESSES_KEY})
+        elif declaration.attributes.get("kind") in _JSON_KINDS and "payload" not in declaration.attributes:
+            # every event of this stack is one JSON object: one that is not says nothing (unknown)
+            declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "payload": "json"})
         elif declaration.attributes.get("kind") == "processes" and "pattern" not in declaration.attributes:
             module = declaration.attributes["component"].lower()
             pattern = rf"-m robot\.services\.{re.escape(module)} --endpoint {re.escape(endpoint)}( |$)"

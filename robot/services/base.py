@@ -155,6 +155,7 @@ class Service:
         self._keep: list[object] = []
         self._helpers: list[subprocess.Popen[bytes]] = []
         self._failures = 0
+        self._malformed: set[str] = set()
         self.cycles = 0
         self._faults: RequestServer | None = None
         if os.environ.get(SIMULATION_ENV) == "1":
@@ -186,6 +187,21 @@ class Service:
                 pass  # not an event of this stack: dropped
 
         self._keep.append(self.session.declare_subscriber(expression, on_sample))
+
+    def each(self, name: str, handle: Callable[[Any], None]) -> None:
+        """Take every queued sample of ``name`` (:meth:`Inbox.drain`), one at a time: a sample that
+        cannot be handled (a field missing or of the wrong type) is dropped, said once per run of
+        such samples on stderr, and the cycle goes on with the others."""
+        for value in self.inbox.drain(name):
+            try:
+                handle(value)
+            except Exception as error:  # noqa: BLE001 - a malformed sample must not stop the service's work
+                if name not in self._malformed:
+                    self._malformed.add(name)
+                    print(f"{self.component}: a {name} sample cannot be read ({type(error).__name__}: {error}):"
+                          " dropped", file=sys.stderr, flush=True)
+            else:
+                self._malformed.discard(name)
 
     def publish(self, name: str, value: dict[str, Any]) -> None:
         """Publish one event of an event connection of this service."""

@@ -35,12 +35,14 @@ class KickerService(Service):
 
     def step(self) -> None:
         now = time.monotonic()
-        for batch in self.inbox.drain("CAN_1"):
-            for can_id, data in batch.get("frames", []):
-                if can_id == CAN_KICKER_STATUS:
-                    charged, volts, kicks = struct.unpack("<BHH", bytes.fromhex(data))
-                    self.status = {"charged": bool(charged), "volts": volts, "kicks": kicks}
-                    self.status_at = now
+        def take(batch: Any) -> None:
+            found = [struct.unpack("<BHH", bytes.fromhex(data)) for can_id, data in batch.get("frames", [])
+                     if can_id == CAN_KICKER_STATUS]
+            for charged, volts, kicks in found:
+                self.status = {"charged": bool(charged), "volts": volts, "kicks": kicks}
+                self.status_at = now
+
+        self.each("CAN_1", take)
         if now - self.status_at <= FRESH:
             self.publish("KickerStatus", dict(self.status))
 

@@ -68,12 +68,16 @@ class MotionService(Service):
         self.last_step_at = now
         ticks = [0, 0, 0, 0]
         encoder_frames = 0
-        for batch in self.inbox.drain("CAN_1"):
-            for can_id, data in batch.get("frames", []):
-                if can_id == CAN_ENCODERS:
-                    for i, value in enumerate(struct.unpack("<4h", bytes.fromhex(data))):
-                        ticks[i] += value
-                    encoder_frames += 1
+        def take(batch: Any) -> None:
+            nonlocal encoder_frames
+            found = [struct.unpack("<4h", bytes.fromhex(data)) for can_id, data in batch.get("frames", [])
+                     if can_id == CAN_ENCODERS]  # the whole batch is read before any of it counts
+            for values in found:
+                for i, value in enumerate(values):
+                    ticks[i] += value
+                encoder_frames += 1
+
+        self.each("CAN_1", take)
         if encoder_frames:
             self.last_encoder_at = now
         if now - self.last_encoder_at > 0.35:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import struct
 import sys
 import time
+from typing import Any
 
 import zenoh
 
@@ -29,13 +30,14 @@ class SonarService(Service):
 
     def step(self) -> None:
         now = time.monotonic()
-        for batch in self.inbox.drain("CAN_1"):
-            for can_id, data in batch.get("frames", []):
-                k = can_id - CAN_SONAR_BASE
-                if 0 <= k < CAN_SONAR_FRAMES:
-                    values = struct.unpack("<4H", bytes.fromhex(data))
-                    self.ranges[4 * k : 4 * k + 4] = [v / 1000.0 for v in values]
-                    self.frame_at[k] = now
+        def take(batch: Any) -> None:
+            found = [(can_id - CAN_SONAR_BASE, struct.unpack("<4H", bytes.fromhex(data)))
+                     for can_id, data in batch.get("frames", []) if 0 <= can_id - CAN_SONAR_BASE < CAN_SONAR_FRAMES]
+            for k, values in found:
+                self.ranges[4 * k : 4 * k + 4] = [v / 1000.0 for v in values]
+                self.frame_at[k] = now
+
+        self.each("CAN_1", take)
         if all(now - at <= FRESH for at in self.frame_at):
             self.publish("SonarScan", {"ranges": self.ranges, "min": min(self.ranges)})
 

@@ -31,13 +31,17 @@ class WorldModel(Service):
         self.subscribe("GoalMeasurement")
         self.x, self.y, self.theta = START_POSE
 
+    def _integrate(self, delta: Any) -> None:
+        dx, dy, dtheta = (float(v) for v in delta["delta"])
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        x, y = self.x + c * dx - s * dy, self.y + s * dx + c * dy
+        if not all(math.isfinite(v) for v in (x, y, dtheta)):
+            raise ValueError("not a finite motion")
+        self.x, self.y = x, y
+        self.theta = (self.theta + dtheta + math.pi) % (2 * math.pi) - math.pi
+
     def step(self) -> None:
-        for delta in self.inbox.drain("MotionDelta"):
-            dx, dy, dtheta = delta["delta"]
-            c, s = math.cos(self.theta), math.sin(self.theta)
-            self.x += c * dx - s * dy
-            self.y += s * dx + c * dy
-            self.theta = (self.theta + dtheta + math.pi) % (2 * math.pi) - math.pi
+        self.each("MotionDelta", self._integrate)
         if self.inbox.fresh("MotionDelta") is None:
             return
         state: dict[str, Any] = {"pose": [round(self.x, 3), round(self.y, 3), round(self.theta, 4)]}

@@ -120,13 +120,13 @@ def test_value_observer_goes_unknown_when_samples_go_stale() -> None:
     assert observer.evaluate(clock.now) == {"obs_move(v)": True}
 
 
-def test_value_observer_skips_bad_samples_and_records_why() -> None:
+def test_value_observer_skips_bad_samples_and_records_why_once() -> None:
     clock = MockClock(100.0)
     observer = value_observer(clock, field="speed", threshold="1")
     for payload in (b"not json", b'{"speed": "fast"}', b'{"other": 1}', b'{"speed": true}'):
         observer.notify("sample", payload)
     assert observer.evaluate(clock.now) == {"obs_move(v)": None}
-    assert len(observer.problems) == 4
+    assert len(observer.problems) == 1 and "not JSON" in observer.problems[0]  # one run of them: said once
 
 
 def test_extract_number_reads_nested_fields_and_list_indices() -> None:
