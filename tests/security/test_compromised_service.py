@@ -121,3 +121,58 @@ def test_fake_samples_from_another_services_identity_never_reach_the_supervisor(
     assert diagnoses == [], [e.KIND.value for e in diagnoses]
     assert refused, "the hub logs the refused puts"
     assert True in verdicts
+
+
+MALFORMED = [b"\x00not json", b"[1, 2, 3]", b'{"delta": "north", "frames": 5, "command": null}',
+             b'{"frames": [[384, "zz"]], "delta": [1, 2]}', b"{" * 5000]
+GARBLER = """
+import sys, time
+from robot.transport import open_client
+endpoint, key, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3])
+payloads = [bytes.fromhex(p) for p in sys.argv[4:]]
+session = open_client(endpoint, role="stack")  # presents $MBD_IDENTITY: the key owner's own identity
+sent = 0
+end = time.monotonic() + seconds
+while time.monotonic() < end:
+    session.put(key, payloads[sent % len(payloads)])
+    sent += 1
+    time.sleep(0.005)
+print(sent)
+"""
+
+
+def agent_problems(session: Any) -> list[str]:
+    for reply in session.get("robot/observers/state", timeout=5.0):
+        if reply.ok is not None:
+            return [str(p) for p in json.loads(reply.ok.payload.to_bytes()).get("problems", [])]
+    return []
+
+
+@pytest.mark.timeout(400)
+def test_malformed_samples_from_the_keys_own_identity_make_the_observation_unknown_not_a_restart_storm(
+    supervised: tuple[Stack, zenoh.Session, Path],
+) -> None:
+    stack, session, events = supervised
+    before = len(read_events(events))
+    sent: dict[str, int] = {}
+    for component, connection in (("MO", "MotionDelta"), ("CAN", "CAN_1")):
+        identity = stack.security.service_identities([component])[service_identity_name(component)]
+        assert identity.password
+        env = {**os.environ, SECURITY_ENV: str(stack.security.source), IDENTITY_ENV: identity.name,
+               PASSWORD_ENV: identity.password}
+        garbler = subprocess.run([sys.executable, "-c", GARBLER, stack.endpoint, EVENT_KEYS[connection], "2",
+                                  *(p.hex() for p in MALFORMED)], env=env, capture_output=True, text=True, timeout=60)
+        assert garbler.returncode == 0, garbler.stderr[-2000:]
+        sent[connection] = int(garbler.stdout.split()[-1])
+    healthy_again = wait_for(lambda: verdict(session) is True and time.monotonic(), 60, "healthy after the garbage")
+    time.sleep(3.0)
+    during = read_events(events)[before:]
+    repairs = [e for e in during if e.KIND in (EventKind.REPAIR_STARTED, EventKind.REPAIR)]
+    problems = [p for p in agent_problems(session) if "cannot be read" in p]
+    print(f"\nmalformed samples: {sent} in 2 s each; repairs {len(repairs)}, events "
+          f"{sorted({e.KIND.value for e in during})}; the hub's observers said {len(problems)} lines "
+          f"({problems[:2]}); healthy again (load {os.getloadavg()[0]:.2f})")
+    assert healthy_again
+    assert repairs == [], [getattr(e, "components", e) for e in repairs]
+    assert problems, "the observers say the samples could not be read"
+    assert len(problems) <= 2 * 8  # once per observer of the two connections and run, not once per sample
