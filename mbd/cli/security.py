@@ -33,4 +33,18 @@ def run(args: argparse.Namespace) -> int:
     names = [*IDENTITIES, *(f"supervisor-{robot}" for robot in dict.fromkeys(args.robot))]
     print(f"wrote {path} with a CA and certificates for {', '.join(names)}")
     print(f"use it everywhere: --security {path}  (or MBD_SECURITY={path})")
+    for line in WHO_MAY_DO_WHAT:
+        print(line)
     return 0
+
+
+#: What each identity may do on the stack's hub (Zenoh access control, docs/security.md).
+WHO_MAY_DO_WHAT = (
+    "  stack              the launcher and its hub: every key of the stack",
+    "  service-COMPONENT  each service's own (service-CAN, service-MO, ..., service-sim), its password derived",
+    "                     from stack's by the launcher: puts only on its own keys, serves only its own queryables",
+    "                     and liveliness token, queries only the methods it calls; reads the data",
+    "  supervisor, operator  read the data, control the stack (launcher, fault hooks, repair actions),"
+    " serve robot/supervisor/",
+    "  observer           reads the data and the read-only queryables, nothing else",
+)

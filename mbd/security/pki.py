@@ -114,7 +114,8 @@ def init_security(folder: str | os.PathLike[str], hosts: Sequence[str] = (), day
         "mbd security file (mbd security init): TLS with mutual certificates, one password per identity,\n"
         "and who may control the stack.  Give it to every part: --security FILE or $MBD_SECURITY.\n"
         "A host that runs only a supervisor needs ca.pem, its own identity and this file with the\n"
-        "other identities removed; keep ca-key.pem off the robot."
+        "other identities removed; keep ca-key.pem off the robot.  Each service of the stack joins as\n"
+        "service-COMPONENT, with a password the launcher derives from stack's: it may use only its own keys."
     )
     write_security(target, identities, TlsFiles(where / "ca.pem", mutual=True), CONTROL_ROLES, header,
                    {robot: [f"supervisor-{robot}", OPERATOR] for robot in robots})

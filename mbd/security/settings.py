@@ -37,11 +37,13 @@ only when the user says so (``--allow-plain-remote``, ``$MBD_ALLOW_PLAIN_REMOTE`
 or ``allow_plain_remote = true`` beside ``security = "none"``), with a warning
 line.  The stack's own default stays secured.
 
-The stack's router trusts every identity the file lists with a password; a host
-that only runs a supervisor needs only its own identity in its copy.  Identities
-named in ``access.control`` may call the control queryables; ``stack`` is the
-stack's own processes; every other identity may read the data keys and nothing
-else.  Without a file (and without ``$MBD_SECURITY``) the stack and the
+The stack's router trusts every identity the file lists with a password, and each
+service's own (``service-<component>``, a password derived from ``stack``'s, or one
+the file lists); a host that only runs a supervisor needs only its own identity in
+its copy.  Identities named in ``access.control`` may call the control queryables;
+``stack`` is the launcher and its hub; a service may use only its own keys (the
+application's :class:`~mbd.security.zenoh_config.ServiceKeys`); every other
+identity may read the data keys and nothing else.  Without a file (and without ``$MBD_SECURITY``) the stack and the
 project's commands share credentials made on first use in
 ``$XDG_STATE_HOME/mbd/credentials.toml`` (mode 0600), as Jupyter keeps its token.
 """
@@ -406,7 +408,9 @@ def default_credentials(path: Path | None = None) -> Security:
     """The credentials made on first start: read them, or make them (0600) when there are none.
 
     Four identities with random passwords (``secrets.token_urlsafe``): ``stack``,
-    ``supervisor``, ``operator`` and ``observer``.  Two processes making them at
+    ``supervisor``, ``operator`` and ``observer``; each service's own
+    (:meth:`Security.service_identities`) is derived from ``stack``'s, so a file from
+    before services had identities gives them too.  Two processes making them at
     once agree: the first file linked in place wins and both read it.  A file that
     others than its owner may read is refused.
     """
@@ -416,7 +420,8 @@ def default_credentials(path: Path | None = None) -> Security:
 
         identities = {name: Identity(name, secrets.token_urlsafe(24)) for name in (STACK, SUPERVISOR, OPERATOR, OBSERVER)}
         header = ("Credentials of the mbd robot stack on this machine, made on first start.\n"
-                  "Keep this file private (mode 0600); delete it to make new ones.")
+                  "Keep this file private (mode 0600); delete it to make new ones.  Each service joins as\n"
+                  "service-COMPONENT, with a password derived from stack's: it may use only its own keys.")
         lines = [f"# {line}" for line in header.splitlines()]
         for name, identity in identities.items():
             lines += ["", f"[identity.{name}]", f'password = "{identity.password}"']
