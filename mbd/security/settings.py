@@ -215,9 +215,7 @@ class Security:
         return None
 
     def _stack_identity(self) -> Identity | None:
-        robot = os.environ.get("MBD_NAMESPACE")
-        if robot and f"{STACK}-{robot}" in self.identities:
-            return self.identities[f"{STACK}-{robot}"]
+        # always ``stack`` itself, whatever the namespace: the launcher and its hub must agree
         return self.identities.get(STACK)
 
     def service_identities(self, components: Sequence[str]) -> dict[str, Identity]:
