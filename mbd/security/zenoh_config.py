@@ -11,10 +11,12 @@ nothing here is a protocol of its own:
   gets a ``dictionary_file`` of every identity's password, so a session without
   them, or with a wrong one, is refused before it can send anything;
 * ``access_control`` on the hub: ``default_permission: deny``, and rules per message
-  kind and key expression for three kinds of subject (Zenoh ``usernames``): the
-  stack's own processes, the identities that may control (query the launcher's
-  and the fault queryables), and everyone else, who may subscribe to the data keys
-  and query the read-only keys, and nothing else.  Zenoh matches a query against a
+  kind and key expression for four kinds of subject (Zenoh ``usernames``): the
+  stack's launcher (``stack``), each service under its own identity (put, serve,
+  hold tokens on its own keys, query what it calls: :class:`ServiceKeys`), the
+  identities that may control (query the launcher's and the fault queryables), and
+  everyone else, who may subscribe to the data keys and query the read-only keys,
+  and nothing else.  Zenoh matches a query against a
   rule only when the rule's key expression includes the query's, so a wildcard
   query (``robot/**``) reaches no control queryable, and verbatim chunks (``@fault``)
   are matched by no wildcard at all.
