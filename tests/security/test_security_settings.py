@@ -167,6 +167,9 @@ def test_only_the_control_identities_may_query_the_control_keys(made: Path) -> N
             assert set(ACCESS.control) <= queried
         elif members[subject] == {"stack"}:
             assert members[subject] == {"stack"}
+        elif subject.startswith("service-"):  # a service: only the methods it calls
+            assert members[subject] == {subject}
+            assert queried - set(ACCESS.read_queries) == set(ACCESS.services[subject.removeprefix("service-")].call)
         else:
             assert not queried & set(ACCESS.control)
             assert members[subject] == {"observer"}
@@ -174,8 +177,12 @@ def test_only_the_control_identities_may_query_the_control_keys(made: Path) -> N
                      and "ingress" in rules[r]["flows"] for k in rules[r]["key_exprs"]}
         if members[subject] & {"supervisor", "operator"}:
             assert published == set(ACCESS.supervisor)  # the supervisor's events, findings and health only
+        elif subject.startswith("service-"):  # its own events, traces, methods and fault hook only
+            own = ACCESS.services[subject.removeprefix("service-")]
+            assert published == {*own.publish, *own.serve}
         elif members[subject] != {"stack"}:
             assert not published  # readers never publish nor serve
+    assert {s for s in members if s.startswith("service-")} == {f"service-{c}" for c in ACCESS.services}
 
 
 def test_the_access_rules_follow_the_file(tmp_path: Path) -> None:
