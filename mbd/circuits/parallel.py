@@ -33,6 +33,8 @@ import bisect
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
+import numpy as np
+
 from mbd.circuits.netlist import Circuit, Step
 from mbd.search.groups import Product
 
@@ -73,6 +75,28 @@ def _lanes_set(word: int) -> set[int]:
         out.add(position)
         position = text.find("1", position + 1)
     return out
+
+
+def _lane_masks(words: list[int], width: int) -> list[int]:
+    """Transpose: bit i of ``words[p]`` becomes bit p of the i-th result, for i < ``width``.
+
+    ``words`` are lane words, one per observed net (a mismatch per lane); the
+    result is, per lane, the mask of the nets that mismatch in it.  Done with
+    numpy's bit packing, in time linear in the bits, not per lane and net.
+    """
+    count = (width + 7) // 8
+    if not words:
+        return [0] * width
+    rows = np.frombuffer(b"".join(w.to_bytes(count, "little") for w in words), dtype=np.uint8)
+    bits = np.unpackbits(rows.reshape(len(words), count), axis=1, bitorder="little")[:, :width]
+    stride = -(-len(words) // 64) * 8  # bytes per lane, whole 64-bit words
+    packed = np.zeros((width, stride), dtype=np.uint8)
+    packed[:, :(len(words) + 7) // 8] = np.packbits(bits.T, axis=1, bitorder="little")
+    lanes = packed.view("<u8")
+    if lanes.shape[1] == 1:
+        return [int(v) for v in lanes[:, 0].tolist()]
+    columns = [lanes[:, k].tolist() for k in range(lanes.shape[1])]
+    return [sum(int(v) << (64 * k) for k, v in enumerate(vals)) for vals in zip(*columns)]
 
 
 @dataclass
@@ -214,21 +238,21 @@ class FaultSimulator:
                 if total > lane_budget:
                     return None
         # Cut grids into blocks of at most lane_limit lanes and pack blocks side by side.
-        blocks: list[tuple[list[int], list[int]]] = []
+        blocks: list[tuple[list[int], list[int], int]] = []
         for rows_all, cols in grids:
             rows_per_chunk = max(1, self.lane_limit // len(cols))
             for start in range(0, len(rows_all), rows_per_chunk):
-                blocks.append((rows_all[start:start + rows_per_chunk], cols))
+                blocks.append((rows_all[start:start + rows_per_chunk], cols, -1))
         found: set[frozenset[int]] = set()
-        batch: list[tuple[list[int], list[int]]] = []
+        batch: list[tuple[list[int], list[int], int]] = []
         width = 0
-        for rows, cols in blocks:
+        for rows, cols, _ in blocks:
             if batch and (width + len(rows) * len(cols) > self.lane_limit or len(batch) >= _BLOCKS_PER_PASS):
                 if expired is not None and expired():
                     return None
                 found.update(self._grids(ctx, batch))
                 batch, width = [], 0
-            batch.append((rows, cols))
+            batch.append((rows, cols, -1))
             width += len(rows) * len(cols)
         if batch:
             if expired is not None and expired():
@@ -255,19 +279,22 @@ class FaultSimulator:
                     bad[gates[lane]] |= 1 << position
         return bad
 
-    def _grids(self, ctx: _Context, blocks: list[tuple[list[int], list[int]]]) -> list[frozenset[int]]:
+    def _grids(self, ctx: _Context, blocks: list[tuple[list[int], list[int], int]]) -> list[frozenset[int]]:
         """One simulation of grid blocks side by side.
 
-        In a block of rows x cols at lane offset o, lane o + i * len(cols) + j
-        inverts rows[i] and cols[j].
+        In a block (rows, cols, base) of rows x cols at lane offset o, lane
+        o + i * len(cols) + j inverts rows[i] and cols[j], and every lane of the
+        block inverts ``base`` too (none when it is negative); a lane that
+        reproduces every observation gives {base, rows[i], cols[j]}.
         """
         layout = []  # (offset, rows, cols)
         width = 0
-        for rows, cols in blocks:
+        for rows, cols, _ in blocks:
             layout.append((width, rows, cols))
             width += len(rows) * len(cols)
         parts: dict[int, list[tuple[int, int]]] = {}  # component -> (offset, column) or (offset, -1 - row)
         periods = []
+        base_masks: dict[int, int] = {}
         for index, (offset, rows, cols) in enumerate(layout):
             size = len(rows) * len(cols)
             periods.append(_mask(list(range(0, size, len(cols))), size) << offset)
@@ -275,12 +302,15 @@ class FaultSimulator:
                 parts.setdefault(c, []).append((index, j))
             for i, a in enumerate(rows):
                 parts.setdefault(a, []).append((index, -1 - i))
+            base = blocks[index][2]
+            if base >= 0:
+                base_masks[base] = base_masks.get(base, 0) | ((1 << size) - 1) << offset
 
         def flip_of(component: int) -> int:
             entries = parts.get(component)
+            mask = base_masks.get(component, 0)
             if entries is None:
-                return 0
-            mask = 0
+                return mask
             for index, where in entries:
                 offset, rows, cols = layout[index]
                 if where >= 0:
@@ -298,8 +328,140 @@ class FaultSimulator:
             i, j = divmod(lane - offset, len(cols))
             a, b = rows[i], cols[j]
             if a != b:
-                out.append(frozenset((a, b)))
+                base = blocks[index][2]
+                out.append(frozenset((a, b)) if base < 0 else frozenset((base, a, b)))
         return out
+
+    # -- three-gate diagnoses, many first members at once --------------------------------
+    def triples(self, ctx: _Context, bases: Sequence[int], candidates: set[int],
+                expired: Callable[[], bool] | None = None) -> tuple[list[frozenset[int]], int]:
+        """Every diagnosis {x, a, b} with x in ``bases``, given minimum cardinality 3.
+
+        The bases are taken in order; the partners a, b of ``bases[i]`` are the
+        members of ``candidates`` that are not ``bases[0..i]``.  This is
+        ``pairs(with_base(ctx, {x}), ...)`` for each base in turn (at minimum
+        cardinality 3 every faulty gate inverts its output, so {x, a, b} is a
+        diagnosis iff {a, b} is a double fault of the circuit with x inverted),
+        with the passes of many bases packed side by side: one pass gives, for
+        each base x of a chunk, the wrong nets with x alone inverted and with x
+        and each partner inverted; the grids of every base of the chunk then
+        share passes, each block inverting its own base.  On a circuit with
+        little dominator structure (an array multiplier: hundreds of bases of a
+        few thousand lanes each) the cost is the lanes, not the passes.
+
+        Returns the diagnoses and how many leading bases were searched to the
+        end (all of them unless ``expired()`` turned true between two passes).
+        """
+        reach = ctx.reach
+        assert not ctx.base, "the bases are inverted block by block"
+        columns_all = sorted(c for c in candidates if reach.get(c))
+        found: set[frozenset[int]] = set()
+        done = 0
+        position = 0
+        excluded: set[int] = set()
+        while position < len(bases):
+            if expired is not None and expired():
+                break
+            chunk: list[tuple[int, list[int]]] = []
+            width = 0
+            while position < len(bases):
+                x = bases[position]
+                cols = [c for c in columns_all if c not in excluded and c != x]
+                if chunk and width + 1 + len(cols) > self.lane_limit:
+                    break
+                excluded.add(x)
+                chunk.append((x, cols))
+                width += 1 + len(cols)
+                position += 1
+            alone = self._wrong_alone_many(ctx, chunk, width)
+            blocks: list[tuple[list[int], list[int], int]] = []
+            for (x, cols), (wrong, bad) in zip(chunk, alone):
+                blocks.extend((rows, block_cols, x) for rows, block_cols in self._pair_grids(wrong, bad, cols, reach))
+            triples = self._run_blocks(ctx, blocks, expired)
+            if triples is None:
+                break
+            found.update(triples)
+            done = position
+        return list(found), done
+
+    def _wrong_alone_many(self, ctx: _Context, chunk: list[tuple[int, list[int]]],
+                          width: int) -> list[tuple[int, dict[int, int]]]:
+        """For each (x, cols): the wrong nets with x alone inverted, and with x and each of cols."""
+        positions: dict[int, list[int]] = {}
+        ranges: dict[int, int] = {}
+        offset = 0
+        for x, cols in chunk:
+            ranges[x] = ranges.get(x, 0) | ((1 << (1 + len(cols))) - 1) << offset
+            for j, c in enumerate(cols):
+                positions.setdefault(c, []).append(offset + 1 + j)
+            offset += 1 + len(cols)
+        flips = {c: _mask(lanes, width) for c, lanes in positions.items()}
+        for x, mask in ranges.items():
+            flips[x] = flips.get(x, 0) | mask
+        full = (1 << width) - 1
+        words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
+        self.simulations += 1
+        self.lanes += width
+        values = self.circuit.simulate(words, width, flips=flips)
+        masks = _lane_masks([values[atom] ^ (full if value else 0) for atom, value in ctx.checks], width)
+        out: list[tuple[int, dict[int, int]]] = []
+        offset = 0
+        for x, cols in chunk:
+            out.append((masks[offset], {c: masks[offset + 1 + j] for j, c in enumerate(cols)}))
+            offset += 1 + len(cols)
+        return out
+
+    @staticmethod
+    def _pair_grids(wrong: int, bad: dict[int, int], columns: list[int],
+                    reach: dict[int, int]) -> list[tuple[list[int], list[int]]]:
+        """The grids (rows, cols) that hold every two-gate diagnosis (the filter of :meth:`pairs`).
+
+        ``wrong`` is the mask of wrong nets with nothing (more) inverted and
+        ``bad[c]`` the wrong nets with c (also) inverted.  Columns with the
+        same (reach, bad) pass or fail the filter together, so they are
+        tested once per such class.
+        """
+        bits = [i for i in range(wrong.bit_length()) if wrong >> i & 1]
+        if not bits or not columns:
+            return []
+        star = min(bits, key=lambda i: sum(1 for c in columns if reach[c] >> i & 1))
+        classes: dict[tuple[int, int], list[int]] = {}
+        for c in columns:
+            classes.setdefault((bad[c], reach[c]), []).append(c)
+        grids = []
+        for (bad_a, reach_a), rows in classes.items():
+            if not reach_a >> star & 1:
+                continue
+            cols = [c for (bad_c, reach_c), members in classes.items()
+                    if reach_c & bad_a == bad_a and bad_c & ~reach_a == 0 for c in members]
+            if cols:
+                grids.append((rows, cols))
+        return grids
+
+    def _run_blocks(self, ctx: _Context, blocks: list[tuple[list[int], list[int], int]],
+                    expired: Callable[[], bool] | None) -> list[frozenset[int]] | None:
+        """Simulate grid blocks (rows, cols, base), packed into passes; None past ``expired()``."""
+        pieces: list[tuple[list[int], list[int], int]] = []
+        for rows_all, cols, base in blocks:
+            rows_per_chunk = max(1, self.lane_limit // len(cols))
+            for start in range(0, len(rows_all), rows_per_chunk):
+                pieces.append((rows_all[start:start + rows_per_chunk], cols, base))
+        found: list[frozenset[int]] = []
+        batch: list[tuple[list[int], list[int], int]] = []
+        width = 0
+        for rows, cols, base in pieces:
+            if batch and (width + len(rows) * len(cols) > self.lane_limit or len(batch) >= _BLOCKS_PER_PASS):
+                if expired is not None and expired():
+                    return None
+                found.extend(self._grids(ctx, batch))
+                batch, width = [], 0
+            batch.append((rows, cols, base))
+            width += len(rows) * len(cols)
+        if batch:
+            if expired is not None and expired():
+                return None
+            found.extend(self._grids(ctx, batch))
+        return found
 
     # -- swaps at minimum cardinality ---------------------------------------------------
     def swaps(self, ctx: _Context, tops: Sequence[frozenset[int]], candidates: Sequence[int],

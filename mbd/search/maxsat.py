@@ -35,7 +35,9 @@ Two engines behind the :class:`mbd.search.engine.Engine` protocol:
      expanded by simulation into every three-root diagnosis through it, and
      is then assumed normal: one assumption blocks all of them, and SAT
      calls are as many as the gates it takes to cover the group
-     (:meth:`MaxSatEngine._triples_through`).
+     (:meth:`MaxSatEngine._triples_through`); when the roots every diagnosis
+     must touch (the frontier) are few enough, they are all expanded, many
+     side by side, and SAT is not called at all.
 
 Every reduction keeps the answer exact; each is argued where it is applied.
 """
@@ -57,15 +59,16 @@ from mbd.logic.theory import Theory
 from mbd.search.engine import EngineResult, Observations
 from mbd.search.groups import Group, Product
 
-__all__ = ["MaxSatEngine", "PlainRc2Engine", "DEFAULT_SOLVER", "PREBUILT_BOUND", "FRONTIER"]
+__all__ = ["MaxSatEngine", "PlainRc2Engine", "DEFAULT_SOLVER", "PREBUILT_BOUND", "FRONTIER_LANES"]
 
 #: The incremental SAT solver (python-sat name).  Glucose 4, MiniSat 2.2, CaDiCaL 1.5.3 and
 #: MapleChrono measured within 30% of each other on the shared DXC scenarios (0.18-0.28 s).
 DEFAULT_SOLVER = "glucose4"
-#: At minimum cardinality 3, a frontier of at most this many roots is covered by simulation
-#: (one pair search each, tens of milliseconds on the largest ISCAS circuit) rather than
-#: left to SAT (whose last call, proving that no other diagnosis is left, takes seconds there).
-FRONTIER = 48
+#: At minimum cardinality 3, a frontier is covered by simulation (one pair search per root,
+#: run side by side: about 1,500 single-inversion lanes per root plus its grid on the largest
+#: ISCAS circuits) rather than left to SAT (whose last call, proving that no other diagnosis is
+#: left, takes seconds on a multiplier) when frontier roots x roots is at most this many lanes.
+FRONTIER_LANES = 1 << 21
 #: The cardinality bound the totalizer covers from the start (raising it later is one step
 #: that no deadline can interrupt; DXC scenarios rarely go past it).
 PREBUILT_BOUND = 7
@@ -293,7 +296,7 @@ class MaxSatEngine:
                 base = obs_lits + fixed + [act]
                 if by_member and level == 3:
                     frontier = self._frontier(expansion[0], relevant, expanded)  # type: ignore[index]
-                    if len(frontier) <= FRONTIER:
+                    if len(frontier) * len(relevant) <= FRONTIER_LANES:
                         # Covering the frontier settles level 3 without another SAT call.
                         batch = self._triples_through(frontier, expansion, relevant, expanded,  # type: ignore[arg-type]
                                                       stats, guard)
@@ -436,29 +439,24 @@ class MaxSatEngine:
 
         At minimum cardinality 3 every faulty gate inverts its output, so the
         diagnoses {x, a, b} are the double faults of the circuit with x
-        inverted (:meth:`FaultSimulator.with_base` and ``pairs``); one call per
-        member finds all of them at once, where SAT would need one call each.
-        A member joins ``expanded`` only when its call ran to the end, so
-        every three-root diagnosis through a member of ``expanded`` is found:
-        through an earlier one, or by this call, whose candidates are the
-        roots not yet expanded.
+        inverted (:meth:`FaultSimulator.with_base` and ``pairs``); one pair search
+        per member finds all of them at once, where SAT would need one call
+        each, and :meth:`FaultSimulator.triples` runs the pair searches of many
+        members side by side.  A member joins ``expanded`` only when its search
+        ran to the end, so every three-root diagnosis through a member of
+        ``expanded`` is found: through an earlier one, or by this call, whose
+        candidates are the roots not yet expanded.
         """
         simulator = self.simulator
         if simulator is None:
             return []
-        ctx = expansion[0]
-        out: list[frozenset[int]] = []
-        for x in sorted(diagnosis - expanded):
-            if guard.expired():  # SAT alone goes on; it sees the deadline too
-                break
-            pairs = simulator.pairs(simulator.with_base(ctx, frozenset({x})),  # type: ignore[arg-type]
-                                    candidates=set(relevant - expanded - {x}), expired=guard.expired)
-            if pairs is None:
-                continue
-            expanded.add(x)
-            stats["expanded"] = int(stats.get("expanded", 0)) + 1
-            out.extend(frozenset({x}) | pair for pair in pairs)
-        return out
+        bases = sorted(diagnosis - expanded)
+        # SAT alone goes on past the deadline; it sees the deadline too.
+        found, done = simulator.triples(expansion[0], bases, set(relevant - expanded),  # type: ignore[arg-type]
+                                        expired=guard.expired)
+        expanded.update(bases[:done])
+        stats["expanded"] = int(stats.get("expanded", 0)) + done
+        return found
 
     def _result(self, group: Group, complete: bool, start: float,
                 calls_before: int, stats: dict[str, float | int], level: int) -> EngineResult:

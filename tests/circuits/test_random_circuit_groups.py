@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import itertools
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from mbd.circuits.netlist import Circuit, circuit_of, compile_circuit
@@ -99,12 +99,12 @@ def test_minimum_cardinality_groups_of_random_circuits_equal_brute_force(
     assert result.group.size == len(expected)
     # At cardinality 3 the frontier is covered by simulation when small; without that
     # shortcut, SAT finds the roots to expand and proves that none is left.
-    saved = maxsat.FRONTIER
+    saved = maxsat.FRONTIER_LANES
     try:
-        maxsat.FRONTIER = 0
+        maxsat.FRONTIER_LANES = 0
         by_sat = engine.diagnose(obs)
     finally:
-        maxsat.FRONTIER = saved
+        maxsat.FRONTIER_LANES = saved
     assert by_sat.complete and by_sat.diagnoses == expected
 
 
@@ -125,3 +125,47 @@ def test_dominator_regions_match_their_definition_by_paths(drawn: tuple[str, lis
         # The root is the dominator that no other gate dominates: the last on every path.
         outermost = [d for d in doms if not dominators[d] & doms]
         assert root[component] == outermost[0] and len(outermost) == 1
+
+
+@given(circuits(), st.randoms(use_true_random=False), st.integers(1, 12))
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_three_gate_diagnoses_through_many_bases_side_by_side_equal_brute_force(
+        drawn: tuple[str, list[str], list[str]], rng: object, lane_limit: int) -> None:
+    """``FaultSimulator.triples`` finds, at minimum cardinality 3, every triple through a base.
+
+    The bases are taken in order, each with the candidates not yet taken as
+    partners, so the union is every three-gate diagnosis meeting the bases;
+    a small lane limit splits the bases into many chunks and the grids into
+    many passes.  A deadline that falls part way returns only diagnoses, and
+    says how many bases were searched to the end.
+    """
+    text, inputs, outputs = drawn
+    theory = compile_circuit(parse_bench(text, "r.bench"))
+    circuit = circuit_of(theory)
+    assert circuit is not None
+    n = len(theory.components)
+    if n < 3:
+        return
+    values_in = {theory.index[p]: rng.getrandbits(1) for p in inputs}  # type: ignore[attr-defined]
+    chosen = rng.sample(range(n), 3)  # type: ignore[attr-defined]
+    values = circuit.simulate(values_in, flips={c: 1 for c in chosen})
+    obs = {p: bool(values_in[theory.index[p]]) for p in inputs}
+    obs.update({p: bool(values[theory.index[p]]) for p in outputs})
+    expected = minimum_group(theory, circuit, obs)
+    event(f"minimum cardinality {len(expected[0])}")
+    if len(expected[0]) != 3:
+        return
+    simulator = FaultSimulator(circuit)
+    simulator.lane_limit = lane_limit
+    checks = [(theory.index[p], obs[p]) for p in outputs]
+    ctx = simulator.prepare({a: bool(values_in[a]) for a in circuit.primary_inputs}, checks)
+    assert ctx is not None
+    bases = rng.sample(range(n), rng.randint(1, n))  # type: ignore[attr-defined]
+    found, done = simulator.triples(ctx, bases, set(range(n)))
+    assert done == len(bases)
+    assert sorted(found, key=sorted) == sorted((d for d in expected if d & set(bases)), key=sorted)
+    calls = iter(range(1_000_000))
+    stop = rng.randint(0, 3)  # type: ignore[attr-defined]
+    cut, done = simulator.triples(ctx, bases, set(range(n)), expired=lambda: next(calls) >= stop)
+    assert set(cut) <= set(expected) and 0 <= done <= len(bases)
+    assert {d for d in expected if d & set(bases[:done])} <= set(cut)
