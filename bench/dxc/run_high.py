@@ -88,16 +88,16 @@ def main(argv: list[str] | None = None) -> int:
     for circuit, name, obs, truth in work:
         if circuit not in diagnosers:
             diagnosers[circuit] = mbd.Diagnoser(mbd.load_model(str(SYSTEMS / f"{circuit}.xml.xz")))
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         result = diagnosers[circuit].diagnose(obs, timeout=args.deadline)
-        wall = time.perf_counter() - started
-        row = {"scenario": name, "seconds": round(wall, 4), "over_ms": round(1000 * (wall - args.deadline), 1),
+        wall, cpu = time.perf_counter() - started, time.process_time() - cpu
+        row = {"scenario": name, "seconds": round(wall, 4), "cpu_seconds": round(cpu, 4), "over_ms": round(1000 * (wall - args.deadline), 1),
                "complete": result.complete, "size": result.size, "products": len(result.groups),
                "cardinality": result.stats.get("cardinality"),
                "truth_size": None if truth is None else truth["size"],
                "truth_complete": None if truth is None else truth["complete"]}
         rows.append(row)
-        print(f"{name:18} {wall:8.3f} s complete={result.complete!s:5} size={result.size:>10} "
+        print(f"{name:18} {wall:8.3f} s (cpu {cpu:6.3f} s, load {os.getloadavg()[0]:4.1f}) complete={result.complete!s:5} size={result.size:>10} "
               f"products={len(result.groups):>6} k={row['cardinality']} truth={row['truth_size']}", flush=True)
     done = [r for r in rows if r["complete"]]
     times = sorted(float(r["seconds"]) for r in rows)

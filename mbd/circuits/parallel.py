@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import bisect
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -250,14 +250,14 @@ class FaultSimulator:
             if batch and (width + len(rows) * len(cols) > self.lane_limit or len(batch) >= _BLOCKS_PER_PASS):
                 if expired is not None and expired():
                     return None
-                found.update(self._grids(ctx, batch))
+                found.update(d for _, d in self._grids(ctx, batch))
                 batch, width = [], 0
             batch.append((rows, cols, -1))
             width += len(rows) * len(cols)
         if batch:
             if expired is not None and expired():
                 return None
-            found.update(self._grids(ctx, batch))
+            found.update(d for _, d in self._grids(ctx, batch))
         return list(found)
 
     def _wrong_alone(self, ctx: _Context, gates: list[int]) -> dict[int, int]:
@@ -279,13 +279,15 @@ class FaultSimulator:
                     bad[gates[lane]] |= 1 << position
         return bad
 
-    def _grids(self, ctx: _Context, blocks: list[tuple[list[int], list[int], int]]) -> list[frozenset[int]]:
-        """One simulation of grid blocks side by side.
+    def _grids(self, ctx: _Context,
+               blocks: list[tuple[list[int], list[int], int]]) -> list[tuple[int, frozenset[int]]]:
+        """One simulation of grid blocks side by side: (base, diagnosis) pairs.
 
         In a block (rows, cols, base) of rows x cols at lane offset o, lane
         o + i * len(cols) + j inverts rows[i] and cols[j], and every lane of the
         block inverts ``base`` too (none when it is negative); a lane that
-        reproduces every observation gives {base, rows[i], cols[j]}.
+        reproduces every observation gives {rows[i], cols[j]}, with ``base``
+        when there is one.
         """
         layout = []  # (offset, rows, cols)
         width = 0
@@ -329,7 +331,7 @@ class FaultSimulator:
             a, b = rows[i], cols[j]
             if a != b:
                 base = blocks[index][2]
-                out.append(frozenset((a, b)) if base < 0 else frozenset((base, a, b)))
+                out.append((base, frozenset((a, b)) if base < 0 else frozenset((base, a, b))))
         return out
 
     # -- three-gate diagnoses, many first members at once --------------------------------
@@ -342,26 +344,37 @@ class FaultSimulator:
         ``pairs(with_base(ctx, {x}), ...)`` for each base in turn (at minimum
         cardinality 3 every faulty gate inverts its output, so {x, a, b} is a
         diagnosis iff {a, b} is a double fault of the circuit with x inverted),
-        with the passes of many bases packed side by side: one pass gives, for
-        each base x of a chunk, the wrong nets with x alone inverted and with x
-        and each partner inverted; the grids of every base of the chunk then
-        share passes, each block inverting its own base.  On a circuit with
-        little dominator structure (an array multiplier: hundreds of bases of a
-        few thousand lanes each) the cost is the lanes, not the passes.
+        with the passes of many bases packed side by side (see
+        :meth:`iter_triples`).  Returns the diagnoses, by base and then
+        sorted, and how many leading bases were searched to the end (all of
+        them unless ``expired()`` turned true between two passes).
+        """
+        found: list[frozenset[int]] = []
+        done = 0
+        for chunk, done in self.iter_triples(ctx, bases, candidates, expired):
+            found.extend(chunk)
+        return found, done
 
-        Returns the diagnoses and how many leading bases were searched to the
-        end (all of them unless ``expired()`` turned true between two passes).
+    def iter_triples(self, ctx: _Context, bases: Sequence[int], candidates: set[int],
+                     expired: Callable[[], bool] | None = None) -> Iterator[tuple[list[frozenset[int]], int]]:
+        """:meth:`triples` chunk by chunk: (the chunk's diagnoses, bases searched so far).
+
+        One pass gives, for each base x of a chunk (as many as fit in one pass
+        of ``lane_limit`` lanes), the wrong nets with x alone inverted and with
+        x and each partner inverted; the grids of every base of the chunk then
+        share passes, each block inverting its own base.  On a circuit with
+        little dominator structure (an array multiplier: hundreds of bases of
+        a few thousand lanes each) the cost is then the lanes, not the passes.
+        A chunk cut by ``expired()`` yields nothing and ends the iteration.
         """
         reach = ctx.reach
         assert not ctx.base, "the bases are inverted block by block"
         columns_all = sorted(c for c in candidates if reach.get(c))
-        found: set[frozenset[int]] = set()
-        done = 0
         position = 0
         excluded: set[int] = set()
         while position < len(bases):
             if expired is not None and expired():
-                break
+                return
             chunk: list[tuple[int, list[int]]] = []
             width = 0
             while position < len(bases):
@@ -377,12 +390,12 @@ class FaultSimulator:
             blocks: list[tuple[list[int], list[int], int]] = []
             for (x, cols), (wrong, bad) in zip(chunk, alone):
                 blocks.extend((rows, block_cols, x) for rows, block_cols in self._pair_grids(wrong, bad, cols, reach))
-            triples = self._run_blocks(ctx, blocks, expired)
-            if triples is None:
-                break
-            found.update(triples)
-            done = position
-        return list(found), done
+            found = self._run_blocks(ctx, blocks, expired)
+            if found is None:
+                return
+            order = {x: i for i, (x, _) in enumerate(chunk)}
+            keyed = {(order[base], *sorted(d - {base})): d for base, d in found}
+            yield [keyed[key] for key in sorted(keyed)], position
 
     def _wrong_alone_many(self, ctx: _Context, chunk: list[tuple[int, list[int]]],
                           width: int) -> list[tuple[int, dict[int, int]]]:
@@ -419,34 +432,44 @@ class FaultSimulator:
         ``wrong`` is the mask of wrong nets with nothing (more) inverted and
         ``bad[c]`` the wrong nets with c (also) inverted.  Columns with the
         same (reach, bad) pass or fail the filter together, so they are
-        tested once per such class.
+        tested once per such class.  Rows are the columns that reach the wrong
+        net whose cone holds the fewest of them (every two-gate diagnosis has a
+        gate there).
         """
         bits = [i for i in range(wrong.bit_length()) if wrong >> i & 1]
         if not bits or not columns:
             return []
-        star = min(bits, key=lambda i: sum(1 for c in columns if reach[c] >> i & 1))
         classes: dict[tuple[int, int], list[int]] = {}
         for c in columns:
             classes.setdefault((bad[c], reach[c]), []).append(c)
+        star = min(bits, key=lambda i: sum(len(m) for (_, r), m in classes.items() if r >> i & 1))
+        # The filter is symmetric in a and b, so a class that is a row class too is a
+        # column only of the row classes up to it: each pair of classes is tried once.
+        rank = {key: i for i, key in enumerate(classes) if key[1] >> star & 1}
         grids = []
         for (bad_a, reach_a), rows in classes.items():
-            if not reach_a >> star & 1:
+            mine = rank.get((bad_a, reach_a))
+            if mine is None:
                 continue
-            cols = [c for (bad_c, reach_c), members in classes.items()
-                    if reach_c & bad_a == bad_a and bad_c & ~reach_a == 0 for c in members]
+            cols = [c for key, members in classes.items()
+                    if key[1] & bad_a == bad_a and key[0] & ~reach_a == 0 and rank.get(key, mine) >= mine
+                    for c in members]
             if cols:
                 grids.append((rows, cols))
         return grids
 
     def _run_blocks(self, ctx: _Context, blocks: list[tuple[list[int], list[int], int]],
-                    expired: Callable[[], bool] | None) -> list[frozenset[int]] | None:
-        """Simulate grid blocks (rows, cols, base), packed into passes; None past ``expired()``."""
+                    expired: Callable[[], bool] | None) -> list[tuple[int, frozenset[int]]] | None:
+        """Simulate grid blocks (rows, cols, base), packed into passes: (base, diagnosis) pairs.
+
+        None when ``expired()`` turns true before a pass.
+        """
         pieces: list[tuple[list[int], list[int], int]] = []
         for rows_all, cols, base in blocks:
             rows_per_chunk = max(1, self.lane_limit // len(cols))
             for start in range(0, len(rows_all), rows_per_chunk):
                 pieces.append((rows_all[start:start + rows_per_chunk], cols, base))
-        found: list[frozenset[int]] = []
+        found: list[tuple[int, frozenset[int]]] = []
         batch: list[tuple[list[int], list[int], int]] = []
         width = 0
         for rows, cols, base in pieces:

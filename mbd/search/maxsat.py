@@ -298,9 +298,8 @@ class MaxSatEngine:
                     frontier = self._frontier(expansion[0], relevant, expanded)  # type: ignore[index]
                     if len(frontier) * len(relevant) <= FRONTIER_LANES:
                         # Covering the frontier settles level 3 without another SAT call.
-                        batch = self._triples_through(frontier, expansion, relevant, expanded,  # type: ignore[arg-type]
-                                                      stats, guard)
-                        self._record(batch, seen, found, act, block=False)
+                        self._triples_through(frontier, expansion, relevant, expanded,  # type: ignore[arg-type]
+                                              stats, guard, seen, found, act)
                         if not frontier <= expanded:
                             complete = False
                             break
@@ -335,10 +334,12 @@ class MaxSatEngine:
                 # rest normal is exactly this model) of cardinality `level`, and minimal.
                 batch = [diagnosis]
                 if by_member and level == 3:
-                    batch += self._triples_through(diagnosis, expansion, relevant, expanded, stats, guard)  # type: ignore[arg-type]
+                    self._triples_through(diagnosis, expansion, relevant, expanded, stats, guard,  # type: ignore[arg-type]
+                                          seen, found, act)
                     # Every diagnosis through an expanded root is found: the assumption
                     # "not AB(root)" blocks them all, so no clause per diagnosis is added,
-                    # except for this one when none of its roots could be expanded.
+                    # except for this one when none of its roots could be expanded (then
+                    # nothing was recorded above, and it is recorded and blocked here).
                     self._record(batch, seen, found, act, block=not diagnosis & expanded)
                     continue
                 fresh = self._record(batch, seen, found, act)
@@ -434,29 +435,33 @@ class MaxSatEngine:
 
     def _triples_through(self, diagnosis: frozenset[int], expansion: tuple[object, dict[int, int]],
                          relevant: frozenset[int], expanded: set[int],
-                         stats: dict[str, float | int], guard: _Deadline) -> list[frozenset[int]]:
-        """Every three-root diagnosis through a member of ``diagnosis``, by simulation.
+                         stats: dict[str, float | int], guard: _Deadline, seen: set[frozenset[int]],
+                         found: list[frozenset[int]], act: int) -> None:
+        """Record every three-root diagnosis through a member of ``diagnosis``, by simulation.
 
         At minimum cardinality 3 every faulty gate inverts its output, so the
         diagnoses {x, a, b} are the double faults of the circuit with x
         inverted (:meth:`FaultSimulator.with_base` and ``pairs``); one pair search
         per member finds all of them at once, where SAT would need one call
-        each, and :meth:`FaultSimulator.triples` runs the pair searches of many
-        members side by side.  A member joins ``expanded`` only when its search
-        ran to the end, so every three-root diagnosis through a member of
-        ``expanded`` is found: through an earlier one, or by this call, whose
-        candidates are the roots not yet expanded.
+        each, and :meth:`FaultSimulator.iter_triples` runs the pair searches of
+        many members side by side.  A member joins ``expanded`` only when its
+        search ran to the end, so every three-root diagnosis through a member
+        of ``expanded`` is found: through an earlier one, or by this call, whose
+        candidates are the roots not yet expanded.  What is found is recorded
+        chunk by chunk (not blocked: the members' assumptions block it), so
+        nothing is left to build once the deadline has passed.
         """
         simulator = self.simulator
         if simulator is None:
-            return []
+            return
         bases = sorted(diagnosis - expanded)
+        done = 0
         # SAT alone goes on past the deadline; it sees the deadline too.
-        found, done = simulator.triples(expansion[0], bases, set(relevant - expanded),  # type: ignore[arg-type]
-                                        expired=guard.expired)
+        for chunk, done in simulator.iter_triples(expansion[0], bases, set(relevant - expanded),  # type: ignore[arg-type]
+                                                  expired=guard.expired):
+            self._record(chunk, seen, found, act, block=False)
         expanded.update(bases[:done])
         stats["expanded"] = int(stats.get("expanded", 0)) + done
-        return found
 
     def _result(self, group: Group, complete: bool, start: float,
                 calls_before: int, stats: dict[str, float | int], level: int) -> EngineResult:
