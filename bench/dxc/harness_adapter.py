@@ -10,8 +10,8 @@ class parses the catalog) for the metric's component count.
 
 - :class:`MbdDiagnoser`: ``mbd.Diagnoser(mbd.load_model(catalog))`` once per
   system, then ``diagnose(sample, timeout=time_left)``; the answer is handed
-  over as the harness's set of frozensets, built from
-  ``DiagnosisResult.iter_diagnoses()`` up to the deadline.
+  over as the harness's set of frozensets, built from the compact
+  ``DiagnosisResult.groups`` (each product expanded in C) up to the deadline.
 - :class:`PlainRc2Diagnoser`: the peer baseline, a fresh RC2 per scenario over
   the same compiled theory, enumerating the minimum-cost models and blocking
   each diagnosis (:class:`mbd.search.maxsat.PlainRc2Engine`).
@@ -23,6 +23,7 @@ call overshoots its deadline.
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
@@ -70,6 +71,27 @@ def _log(entry: dict[str, Any]) -> None:
             stream.write(json.dumps(entry) + "\n")
 
 
+def _handed_over(result: mbd.DiagnosisResult, until: float) -> tuple[set[frozenset[str]], bool]:
+    """The answer as the harness's set of frozensets, built product by product from ``groups``.
+
+    Each product's diagnoses are made in C (``itertools.product`` and ``frozenset``),
+    4,096 at a time with a look at the clock in between, so a group of tens of thousands
+    of diagnoses is handed over in a few milliseconds of CPU time.  Past ``until`` the
+    set built so far is handed over and the second value is False.
+    """
+    isolation: set[frozenset[str]] = set()
+    for choices in result.groups:
+        picks = itertools.product(*choices)
+        while True:
+            if time.perf_counter() >= until:
+                return isolation, False
+            before = len(isolation)
+            isolation.update(map(frozenset, itertools.islice(picks, 4096)))
+            if len(isolation) - before < 4096:
+                break
+    return isolation, True
+
+
 class MbdDiagnoser(DiagnosisSystemClass):  # type: ignore[misc]
     """mbd's public API in the harness: one Diagnoser per system."""
 
@@ -89,13 +111,7 @@ class MbdDiagnoser(DiagnosisSystemClass):  # type: ignore[misc]
         deadline = started + left
         with _AlarmHeld():
             result = self.diagnoser.diagnose(sample, timeout=left)
-            isolation: set[frozenset[str]] = set()
-            handed_all = True
-            for count, diagnosis in enumerate(result.iter_diagnoses()):
-                if count & 1023 == 1023 and time.perf_counter() >= deadline + HANDOVER / 2:
-                    handed_all = False
-                    break
-                isolation.add(frozenset(diagnosis))
+            isolation, handed_all = _handed_over(result, deadline + HANDOVER / 2)
             seconds = time.perf_counter() - started
             _log({"diagnoser": self.label, "system": self.system, "seconds": seconds, "budget": left,
                   "cardinality": result.stats.get("cardinality"),

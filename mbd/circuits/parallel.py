@@ -365,7 +365,9 @@ class FaultSimulator:
         share passes, each block inverting its own base.  On a circuit with
         little dominator structure (an array multiplier: hundreds of bases of
         a few thousand lanes each) the cost is then the lanes, not the passes.
-        A chunk cut by ``expired()`` yields nothing and ends the iteration.
+        A chunk cut by ``expired()``, or whose last pass ends past it, yields
+        nothing and ends the iteration (recording its diagnoses would be work past
+        the deadline that grows with their number).
         """
         reach = ctx.reach
         assert not ctx.base, "the bases are inverted block by block"
@@ -391,8 +393,8 @@ class FaultSimulator:
             for (x, cols), (wrong, bad) in zip(chunk, alone):
                 blocks.extend((rows, block_cols, x) for rows, block_cols in self._pair_grids(wrong, bad, cols, reach))
             found = self._run_blocks(ctx, blocks, expired)
-            if found is None:
-                return
+            if found is None or (found and expired is not None and expired()):
+                return  # past the deadline: no work that grows with the chunk's diagnoses
             order = {x: i for i, (x, _) in enumerate(chunk)}
             keyed = {(order[base], *sorted(d - {base})): d for base, d in found}
             yield [keyed[key] for key in sorted(keyed)], position

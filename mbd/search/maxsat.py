@@ -371,10 +371,17 @@ class MaxSatEngine:
         return self._result(group, complete, start, calls_before, stats, level)
 
     def _record(self, batch: list[frozenset[int]], seen: set[frozenset[int]],
-                found: list[frozenset[int]], act: int, block: bool = True) -> list[frozenset[int]]:
-        """Add the new diagnoses of ``batch`` (and block them in the solver); the new ones."""
+                found: list[frozenset[int]], act: int, block: bool = True,
+                expired: Callable[[], bool] | None = None) -> list[frozenset[int]]:
+        """Add the new diagnoses of ``batch`` (and block them in the solver); the new ones.
+
+        With ``expired``, recording stops once it turns true (checked every 1,024
+        diagnoses): the rest of ``batch`` is dropped, and the answer is cut short anyway.
+        """
         fresh = []
-        for item in batch:
+        for count, item in enumerate(batch):
+            if expired is not None and count & 1023 == 1023 and expired():
+                break
             if item not in seen:
                 seen.add(item)
                 found.append(item)
@@ -459,7 +466,7 @@ class MaxSatEngine:
         # SAT alone goes on past the deadline; it sees the deadline too.
         for chunk, done in simulator.iter_triples(expansion[0], bases, set(relevant - expanded),  # type: ignore[arg-type]
                                                   expired=guard.expired):
-            self._record(chunk, seen, found, act, block=False)
+            self._record(chunk, seen, found, act, block=False, expired=guard.expired)
         expanded.update(bases[:done])
         stats["expanded"] = int(stats.get("expanded", 0)) + done
 
