@@ -215,7 +215,9 @@ def _stack_of(process: psutil.Process) -> str | None:
     """The stack id in a process's environment; None without one or when it cannot be read."""
     try:
         return process.environ().get(STACK_ID_ENV) or None
-    except (psutil.AccessDenied, psutil.ZombieProcess, OSError):
+    except (psutil.AccessDenied, psutil.ZombieProcess, psutil.NoSuchProcess, OSError):
+        # a kernel thread's environment cannot be read (ESRCH): it has none, and is no
+        # less worth remembering than any other process (else every scan reads it again)
         return None
 
 
@@ -310,6 +312,7 @@ class ProcessObserver(Observer):
         self.running: list[int] = []
         self.status_key = self.optional("status-key")
         self.reported: tuple[float, int] | None = None  # (received at, processes)
+        self._fresh = False  # a count arrived since the last reading
         self._said: str | None = None  # the ambiguity last said
 
     def needs_session(self) -> bool:
@@ -320,6 +323,7 @@ class ProcessObserver(Observer):
         super().setup(session, clock)
         self.last_scan = None
         self.reported = None
+        self._fresh = False
         if self.status_key is not None and session is not None:
             notify = self.notify
             self.own(session.declare_subscriber(self.status_key, lambda sample: notify("status", sample.payload.to_bytes())))
@@ -330,6 +334,7 @@ class ProcessObserver(Observer):
         try:
             entry = json.loads(payload)["components"][self.component]
             self.reported = (at, int(entry["processes"]))
+            self._fresh = True
         except (ValueError, KeyError, TypeError):
             pass  # a malformed status, or one without this component: no reading
 
@@ -349,7 +354,10 @@ class ProcessObserver(Observer):
         return pids
 
     def read(self, now: float) -> Mapping[str, bool | None]:
-        if self.last_scan is not None and now < self.last_scan + self.period:
+        # a published count is read when it arrives (the launcher already waited its period),
+        # the process table once a period
+        fresh, self._fresh = self._fresh, False
+        if self.last_scan is not None and now < self.last_scan + self.period and not fresh:
             return {}
         self.last_scan = now
         verdict: bool | None

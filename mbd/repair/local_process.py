@@ -145,30 +145,68 @@ def _spawner() -> _Spawner:
 _Table = tuple[dict[int, list[int]], dict[int, int]]
 
 
-def _process_table() -> _Table:
-    """Every process's parent and process group, read in one pass over ``/proc``
-    (``/proc/PID/stat``: fields 4 and 5, after the parenthesised command name)."""
-    children: dict[int, list[int]] = {}
-    groups: dict[int, int] = {}
-    try:
+class _StatCache:
+    """Each process's parent and process group, read from ``/proc/PID/stat`` once the
+    process is older than :attr:`young` seconds in our eyes, and reused while its pid is listed.
+
+    A scan lists ``/proc`` (cheap) and reads the stat file only of pids it has not
+    seen for :attr:`young` seconds: a child between ``fork`` and ``setsid``/``exec`` still
+    changes them; after that a parent changes only when the parent dies (its
+    children are remembered by then: :meth:`LocalProcessControl._members`).  Reading
+    every stat file each time cost about 20 ms a scan with two hundred processes on a
+    loaded machine, and the launcher scans twice a second while its counts are published.
+    """
+
+    young = 2.0
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._known: dict[int, tuple[float, int, int]] = {}  # pid -> (first seen, parent, group)
+
+    def table(self) -> _Table:
         names = os.listdir("/proc")
+        now = time.monotonic()
+        children: dict[int, list[int]] = {}
+        groups: dict[int, int] = {}
+        with self._lock:
+            known = self._known
+            listed: set[int] = set()
+            for name in names:
+                if not name.isdigit():
+                    continue
+                pid = int(name)
+                listed.add(pid)
+                entry = known.get(pid)
+                if entry is None or now - entry[0] < self.young:
+                    try:
+                        with open(f"/proc/{name}/stat", "rb") as handle:
+                            data = handle.read()
+                    except OSError:  # gone meanwhile
+                        known.pop(pid, None)
+                        continue
+                    fields = data[data.rfind(b")") + 2:].split()
+                    if len(fields) < 3:
+                        continue
+                    entry = (entry[0] if entry is not None else now, int(fields[1]), int(fields[2]))
+                    known[pid] = entry
+                children.setdefault(entry[1], []).append(pid)
+                groups[pid] = entry[2]
+            if len(known) > len(listed):
+                for pid in [p for p in known if p not in listed]:
+                    del known[pid]
+        return children, groups
+
+
+_STAT_CACHE = _StatCache()
+
+
+def _process_table() -> _Table:
+    """Every process's parent and process group, in one pass over ``/proc``
+    (``/proc/PID/stat``: fields 4 and 5, after the parenthesised command name; see :class:`_StatCache`)."""
+    try:
+        return _STAT_CACHE.table()
     except OSError:  # pragma: no cover - no /proc: ask psutil, one process at a time
         return _process_table_psutil()
-    for name in names:
-        if not name.isdigit():
-            continue
-        try:
-            with open(f"/proc/{name}/stat", "rb") as handle:
-                data = handle.read()
-        except OSError:  # gone meanwhile
-            continue
-        fields = data[data.rfind(b")") + 2:].split()
-        if len(fields) < 3:
-            continue
-        pid = int(name)
-        children.setdefault(int(fields[1]), []).append(pid)
-        groups[pid] = int(fields[2])
-    return children, groups
 
 
 def _process_table_psutil() -> _Table:  # pragma: no cover - platforms without /proc

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
 import socket
 import time
 from dataclasses import dataclass
@@ -86,7 +85,9 @@ class StackIdentity:
 
 def new_identity(namespace: str = "", pid: int | None = None) -> StackIdentity:
     """A fresh identity for a stack this process starts now (64 random bits of id)."""
-    return StackIdentity(secrets.token_hex(8), namespace, os.getpid() if pid is None else pid,
+    # os.urandom is what secrets.token_hex reads; the secrets module would load hashlib's
+    # OpenSSL (4 MB) into every supervisor that only reads an identity
+    return StackIdentity(os.urandom(8).hex(), namespace, os.getpid() if pid is None else pid,
                          socket.gethostname(), time.time())
 
 

@@ -8,17 +8,45 @@ gets only the changes of the observation atoms on ``robot/observers/changes``
 narrowed to the stack's own processes (:func:`robot.predictions.observers_for_stack`)
 exactly as a supervisor narrows them; the model is read and the observers imported
 only when a supervisor first attaches.
+
+The process counts of the components the launcher starts are the launcher's own
+(:func:`launcher_counted`): it publishes them on :data:`robot.keys.PROCESSES_KEY` while
+someone subscribes, from one pass over the process table, so the hub does not read
+the process table a second time.
 """
 
 from __future__ import annotations
 
 import os
-from typing import Any
+import dataclasses
+from typing import TYPE_CHECKING, Any
 
 from observers.agent import ObserverAgent
-from robot.keys import OBSERVERS_PREFIX
+from robot.keys import OBSERVERS_PREFIX, PROCESSES_KEY
 
-__all__ = ["host_agent"]
+if TYPE_CHECKING:
+    from mbd.models.model import Model
+
+__all__ = ["host_agent", "launcher_counted"]
+
+
+def launcher_counted(model: Model) -> Model:
+    """A copy of ``model`` whose ``processes`` observers of the components its ``<launch>``
+    starts read the launcher's counts (``status-key``) instead of the process table.
+
+    Only observers that count a launched component's processes as the launcher does: no
+    ``pattern``, ``match`` or ``status-key`` of their own."""
+    from mbd.repair.launch import parse_launch_specs
+
+    launched = {spec.component for spec in parse_launch_specs(model)}
+    declarations = []
+    for declaration in model.observers:
+        attributes = declaration.attributes
+        if (attributes.get("kind") == "processes" and attributes.get("component") in launched
+                and not {"pattern", "match", "status-key"} & set(attributes)):
+            declaration = dataclasses.replace(declaration, attributes={**attributes, "status-key": PROCESSES_KEY})
+        declarations.append(declaration)
+    return dataclasses.replace(model, observers=declarations)
 
 
 def host_agent(session: Any, model_path: str | os.PathLike[str], endpoint: str) -> ObserverAgent:
@@ -32,7 +60,7 @@ def host_agent(session: Any, model_path: str | os.PathLike[str], endpoint: str) 
     def narrow(model: Any) -> Any:
         from robot.predictions import observers_for_stack
 
-        return observers_for_stack(model, endpoint)
+        return observers_for_stack(launcher_counted(model), endpoint)
 
     from mbd.repair.stack import STACK_ID_ENV
     from observers.processes import StackScope

@@ -95,6 +95,32 @@ class _Tokens:
             return key in self._alive
 
 
+def _matched(publisher: object) -> bool:
+    """Someone subscribes to what ``publisher`` sends (True when the session cannot say)."""
+    status = getattr(publisher, "matching_status", None)
+    try:
+        return bool(status.matching) if status is not None else True
+    except Exception:
+        return True
+
+
+def _counts(control: LocalProcessControl) -> dict[str, dict[str, object]]:
+    """Every component's state and process count: ``{"x": {"state", "processes", "expected"}}``."""
+    counts: dict[str, dict[str, object]] = {}
+    try:
+        statuses = list(control.statuses())  # one pass over the process table for all
+    except Exception:  # one component's status never stops the others'
+        statuses = []
+        for component in control.components():
+            try:
+                statuses.append(control.status(component))
+            except Exception as error:
+                counts[component] = {"state": "unknown", "detail": str(error)[:200]}
+    for status in statuses:
+        counts[status.component] = {"state": status.state, "processes": len(status.pids), "expected": status.expected}
+    return counts
+
+
 class Stack:
     """The simulated robot, run from a model file; a context manager that leaves no process behind."""
 
@@ -263,23 +289,35 @@ class Stack:
         return self.router.refused() if self.router is not None else []
 
     def _publish_processes(self, period: float = 0.5) -> None:
-        """Publish every component's process count, for process observers on other hosts."""
+        """Publish every component's process count, for process observers elsewhere (another
+        host, the hub's observer agent), while a subscriber matches the key.
+
+        One pass over the process table serves every component (``statuses``); with no
+        subscriber (Zenoh's matching status) nothing is read or sent, and the first count
+        follows a new subscriber at once."""
         session, control = self.session, self.control
         if session is None or control is None:
             return
         publisher = session.declare_publisher(PROCESSES_KEY)
+        woken = threading.Event()
+        listener = None
         try:
-            while not self._publishing.wait(period):
-                counts: dict[str, dict[str, object]] = {}
-                for component in control.components():
-                    try:
-                        status = control.status(component)
-                    except Exception as error:  # one component's status never stops the others'
-                        counts[component] = {"state": "unknown", "detail": str(error)[:200]}
-                        continue
-                    counts[component] = {"state": status.state, "processes": len(status.pids), "expected": status.expected}
-                publisher.put(json.dumps({"at": time.time(), "stack": self.identity.to_json(), "components": counts}))
+            listener = publisher.declare_matching_listener(lambda status: woken.set() if status.matching else None)
+        except Exception:  # a session without matching listeners: the period alone
+            listener = None
+        try:
+            while not self._publishing.is_set():
+                if _matched(publisher):
+                    publisher.put(json.dumps({"at": time.time(), "stack": self.identity.to_json(),
+                                              "components": _counts(control)}))
+                woken.wait(period)
+                woken.clear()
         finally:
+            if listener is not None:
+                try:
+                    listener.undeclare()
+                except Exception:
+                    pass
             publisher.undeclare()  # type: ignore[no-untyped-call]
 
     def _start_sim(self, deadline: float) -> None:
