@@ -230,6 +230,34 @@ def _alive(proc: psutil.Process) -> bool:
         return False
 
 
+def _stat_fields(pid: int) -> list[bytes] | None:
+    """The fields of ``/proc/PID/stat`` after the command name (state first); None when gone."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as handle:
+            data = handle.read()
+    except OSError:
+        return None
+    fields = data[data.rfind(b")") + 2:].split()
+    return fields if len(fields) > 19 else None
+
+
+def _start_of(pid: int) -> bytes | None:
+    """The process's start time (clock ticks after boot, as ``/proc`` says it); None when gone."""
+    fields = _stat_fields(pid)
+    return fields[19] if fields is not None else None
+
+
+def _still_alive(pid: int, start: bytes, states: dict[int, bytes] | None = None) -> bool:
+    """The process that started at ``start`` still runs and is no zombie: one read of its stat
+    file (its state letter is kept in ``states``)."""
+    fields = _stat_fields(pid)
+    if fields is None or fields[19] != start:
+        return False
+    if states is not None:
+        states[pid] = fields[0]
+    return fields[0] not in (b"Z", b"X")
+
+
 def _signal(proc: psutil.Process, sig: int) -> None:
     try:
         proc.send_signal(sig)
@@ -249,6 +277,10 @@ class _Run:
     failed: str = ""
     detail: str = ""
     known: dict[int, psutil.Process] = field(default_factory=dict)
+    #: pid -> the start time field of its ``/proc/PID/stat`` when first seen (a reused pid differs)
+    starts: dict[int, bytes] = field(default_factory=dict)
+    #: pid -> its state letter at the last look (``T``: stopped)
+    states: dict[int, bytes] = field(default_factory=dict)
 
 
 class LocalProcessControl:
@@ -322,7 +354,7 @@ class LocalProcessControl:
                 if not run.ready and len(members) >= spec.processes and spec.ready.kind in ("alive", "probe"):
                     run.ready = self._rule_holds(spec, run, self._clock())  # started without wait_ready
                 state = "running" if run.ready else "starting"
-                detail = "suspended (SIGSTOP)" if self._suspended(members) else ""
+                detail = "suspended (SIGSTOP)" if self._suspended(members, run) else ""
                 if run.failed:
                     detail = "; ".join(d for d in (detail, f"marked failed ({run.failed}) but its processes run") if d)
             return ComponentStatus(component, state, pids, spec.processes, code, detail, run.started_at)
@@ -509,40 +541,73 @@ class LocalProcessControl:
 
         ``table`` is one pass over the process table (:func:`_process_table`); without it
         one is made.  One pass serves every component of :meth:`statuses`: a status no
-        longer reads the whole process table twice per component."""
+        longer reads the whole process table twice per component.  A process already
+        remembered is checked with one read of its ``/proc/PID/stat`` (:func:`_still_alive`),
+        not re-read through psutil."""
         children, groups = table if table is not None else _process_table()
+        known, starts = run.known, run.starts
+        states: dict[int, bytes] = {}
+        run.states = states
         found: dict[int, psutil.Process] = {}
-        if run.popen.poll() is None:
+        alive: dict[int, bool] = {}
+
+        def live(proc: psutil.Process) -> bool:
+            verdict = alive.get(proc.pid)
+            if verdict is None:
+                start = starts.get(proc.pid)
+                if start is not None:
+                    verdict = _still_alive(proc.pid, start, states)
+                else:
+                    states.pop(proc.pid, None)
+                    verdict = _alive(proc)
+                alive[proc.pid] = verdict
+            return verdict
+
+        def take(pid: int) -> None:
+            proc = known.get(pid)
+            if proc is not None and live(proc):
+                found[pid] = proc
+                return
+            alive.pop(pid, None)
+            start = _start_of(pid)  # before psutil's own read: a reused pid then fails the check
             try:
-                found[run.popen.pid] = psutil.Process(run.popen.pid)
+                proc = psutil.Process(pid)
             except psutil.NoSuchProcess:
-                pass
+                return
+            if start is not None:
+                starts[pid] = start
+            found[pid] = proc
+
+        if run.popen.poll() is None:
+            take(run.popen.pid)
         for pid, group in groups.items():
             if group == run.pgid and pid not in found:
-                try:
-                    found[pid] = psutil.Process(pid)
-                except psutil.NoSuchProcess:
-                    continue
-        for pid, proc in list(run.known.items()):
+                take(pid)
+        for pid, proc in list(known.items()):
             if pid not in found:
                 found[pid] = proc  # psutil checks the creation time, so a reused pid is not ours
-        todo = [p.pid for p in found.values() if _alive(p)]
+        todo = [p.pid for p in found.values() if live(p)]
         while todo:  # the descendants of the live ones
             for child in children.get(todo.pop(), ()):
                 if child in found:
                     continue
-                try:
-                    found[child] = psutil.Process(child)
-                except psutil.NoSuchProcess:
-                    continue
-                todo.append(child)
-        live = [p for p in found.values() if _alive(p)]
-        run.known = {p.pid: p for p in live}
-        return live
+                take(child)
+                if child in found:
+                    todo.append(child)
+        members = [p for p in found.values() if live(p)]
+        run.known = {p.pid: p for p in members}
+        run.starts = {pid: start for pid, start in starts.items() if pid in run.known}
+        return members
 
     @staticmethod
-    def _suspended(members: Iterable[psutil.Process]) -> bool:
+    def _suspended(members: Iterable[psutil.Process], run: _Run | None = None) -> bool:
+        states = run.states if run is not None else {}
         for proc in members:
+            state = states.get(proc.pid)
+            if state is not None:  # read by _members just now
+                if state in (b"T", b"t"):
+                    return True
+                continue
             try:
                 if proc.status() == psutil.STATUS_STOPPED:
                     return True
