@@ -290,6 +290,21 @@ class MatchingProcesses:
                 f" ({', '.join(sorted(groups))}): the count of its processes is ambiguous")
 
 
+_last_status: tuple[bytes, Any] = (b"", None)
+
+
+def _decoded_status(payload: bytes) -> Any:
+    """A launcher's status decoded; every process observer reads the same sample, so the
+    last one decoded is reused (the bytes compared, not decoded again per component)."""
+    global _last_status
+    last = _last_status
+    if payload == last[0]:
+        return last[1]
+    decoded = json.loads(payload)
+    _last_status = (payload, decoded)
+    return decoded
+
+
 class ProcessObserver(Observer):
     """``<observer kind="processes" component="x" [pattern=".."] [count="n"] [status-key="k"]/>``."""
 
@@ -332,7 +347,7 @@ class ProcessObserver(Observer):
         if kind != "status":
             return
         try:
-            entry = json.loads(payload)["components"][self.component]
+            entry = _decoded_status(payload)["components"][self.component]
             self.reported = (at, int(entry["processes"]))
             self._fresh = True
         except (ValueError, KeyError, TypeError):

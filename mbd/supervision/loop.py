@@ -68,6 +68,9 @@ ACKNOWLEDGE_PERIOD = 1.0
 STATUS_PERIOD = 1.0
 #: Most seconds between an event and the status sample that follows it.
 STATUS_DELAY = 0.1
+#: Seconds a status sample with nothing changed (the heartbeat) reuses the last component
+#: listing instead of asking the process control again; a sample after an event asks.
+STATUS_LISTING_REUSE = 5.0
 
 
 def status_json(health: Health, at: float, live_view: str = "") -> str:
@@ -186,13 +189,15 @@ class SupervisorLoop:
             self._changed.wait(STATUS_PERIOD)
             if self._closed.is_set():
                 return
-            self._closed.wait(STATUS_DELAY if self._changed.is_set() else 0)  # the events of one step together
+            changed = self._changed.is_set()
+            self._closed.wait(STATUS_DELAY if changed else 0)  # the events of one step together
             self._changed.clear()
             publisher = self._publishers.get("status")
             if publisher is None:
                 return
             try:
-                publisher.put(status_json(self.health(), time.time(), self.live_view))
+                health = self.health(reuse_listing=0.0 if changed else STATUS_LISTING_REUSE)
+                publisher.put(status_json(health, time.time(), self.live_view))
             except Exception:  # a closed session: the loop is ending
                 return
 
@@ -301,13 +306,14 @@ class SupervisorLoop:
         self._verdict = (now, verdict)
         return verdict
 
-    def health(self) -> Health:
-        """The system's health now (:func:`mbd.supervision.health.assess`), saying when events are dropped."""
-        verdict = self._health()
+    def health(self, reuse_listing: float = 0.0) -> Health:
+        """The system's health now (:func:`mbd.supervision.health.assess`), saying when events are dropped;
+        a component listing younger than ``reuse_listing`` seconds is reused (the heartbeat)."""
+        verdict = self._health(reuse_listing)
         dropping = getattr(self.log, "dropping", "")
         return dataclasses.replace(verdict, events_dropped=dropping) if dropping else verdict
 
-    def _health(self) -> Health:
+    def _health(self, reuse_listing: float = 0.0) -> Health:
         """The verdict of :func:`~mbd.supervision.health.assess`, with the escalation in force."""
         sup = self.supervisor
         values = dict(sup.values)
@@ -322,6 +328,9 @@ class SupervisorLoop:
             return Health(False, "stack-unavailable", unknown=tuple(sorted(values)), escalated=escalated)
         if sup.phase is not Phase.MONITORING:  # the control is busy repairing: not healthy yet
             verdict = assess(values, consistent, (), sup.phase.value, sup.diagnoser.theory)
+        elif self.control is not None and self._statuses is not None and self.clock() - self._statuses[0] < reuse_listing:
+            statuses = self._statuses[1]
+            verdict = assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
         elif self.control is not None:
             try:
                 listing = getattr(self.control, "statuses", None)
