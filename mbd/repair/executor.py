@@ -421,8 +421,8 @@ class RepairExecutor:
         self._emit(RepairStarted(wall_start, report.attempt, tuple(stop_order), tuple(start_order)))
         try:
             self._charge_repair(plan)
-            for name in stop_order:
-                self._stop(report, name, limit)
+            for wave in self._stop_waves(plan, stop_order):
+                self._stop_wave(report, wave, limit)
             for wave in self._waves(plan, start_order):
                 if report.outcome == "failed":
                     for name in wave:
@@ -575,6 +575,33 @@ class RepairExecutor:
         self._step(report, kind + "ped", name, status.detail)
         if record and name not in report.stopped:
             report.stopped.append(name)
+
+    def _stop_wave(self, report: RepairReport, wave: Sequence[str], limit: float) -> None:
+        """Stop the components of one wave together when the control can (``stop_many``)."""
+        together = getattr(self.control, "stop_many", None)
+        if len(wave) == 1 or not callable(together):
+            for name in wave:
+                self._stop(report, name, limit)
+            return
+        for name in wave:
+            self._step(report, "stop", name)
+        timeouts = [self.policy.stop_timeout(name) for name in wave]
+        statuses = self._call("stop " + " ".join(wave), limit, together, list(wave), timeouts)
+        for name, status in zip(wave, statuses):
+            self._step(report, "stopped", name, status.detail)
+            if name not in report.stopped:
+                report.stopped.append(name)
+
+    @staticmethod
+    def _stop_waves(plan: RepairPlan, stop_order: Sequence[str]) -> list[list[str]]:
+        """``stop_order`` cut into waves: the plan's start waves backwards (the components of
+        one depend on none of each other, so they may stop together); one a wave when the
+        plan has no waves or stops a component it does not start."""
+        waves = [wave for wave in reversed(plan.start_waves)]
+        if not waves or not set(stop_order) <= {name for wave in waves for name in wave}:
+            return [[name] for name in stop_order]
+        cut = [[name for name in stop_order if name in wave] for wave in waves]
+        return [wave for wave in cut if wave]
 
     def _ready_timeout(self, name: str) -> float:
         default = DEFAULT_READY_TIMEOUT

@@ -15,6 +15,10 @@ operation      request                                 answer
 ``mark_failed`` ``{"component": X, "detail": "..."}``  ``{"ok": true}``
 ============== ======================================= ==========================================
 
+A ``stop`` request may name several components, ``{"components": [X, ...], "timeouts":
+[S | null, ...]}`` (timeouts optional): they are stopped together (SIGTERM to all, then
+each waited for) and the answer is ``{"statuses": [...]}`` in the same order.
+
 A status is ``{"component", "state", "pids", "expected", "exit_code",
 "detail", "started_at"}`` (:class:`~mbd.repair.process_control.ComponentStatus`).
 A request that is not one of these (over :data:`MAX_REQUEST_BYTES`, nested deeper

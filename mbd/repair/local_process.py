@@ -430,37 +430,63 @@ class LocalProcessControl:
             time.sleep(max(0.0, min(spec.ready.interval, _POLL * 5, deadline - now)))
 
     def stop(self, component: str, timeout: float | None = None) -> ComponentStatus:
+        return self.stop_many([component], [timeout])[0]
+
+    def stop_many(self, components: Sequence[str], timeouts: Sequence[float | None] | None = None) -> list[ComponentStatus]:
+        """Stop several components together: SIGTERM (and SIGCONT) to all of them first, then
+        wait for each within its own stop timeout, SIGKILL what is left; the statuses in order.
+
+        The components of one stop wave depend on none of each other, so a wave costs
+        its slowest stop, not the sum (``stop`` is one component's batch)."""
+        specs = [self.spec(component) for component in components]
+        given = list(timeouts) if timeouts is not None else [None] * len(components)
+        if len(given) != len(components):
+            raise UsageError("stop_many: one timeout (or None) per component")
+        limits = [spec.stop_timeout if t is None else t for spec, t in zip(specs, given)]
+        locks = [self._locks[name] for name in sorted(set(components))]  # one order: no deadlock
+        for lock in locks:
+            lock.acquire()
+        try:
+            begun: list[tuple[str, _Run, list[psutil.Process], float, float]] = []
+            for component, limit in zip(components, limits):
+                run = self._runs.get(component)
+                if run is None or any(name == component for name, *_ in begun):
+                    continue
+                if run.stopped and not self._members(run):
+                    continue
+                targets = self._members(run)
+                if not targets and run.popen.poll() is not None:
+                    run.stopped, run.detail = True, f"had exited with status {run.popen.returncode}"
+                    continue
+                self._signal_all(run, targets, signal.SIGTERM)
+                self._signal_all(run, targets, signal.SIGCONT)
+                begun.append((component, run, targets, self._clock() + limit, limit))
+            for component, run, targets, deadline, limit in begun:
+                left = self._wait_gone(run, targets, deadline)
+                if left:
+                    self._signal_all(run, left, signal.SIGKILL)
+                    left = self._wait_gone(run, left, self._clock() + 5.0)
+                    detail = f"killed after {limit:g} s"
+                else:
+                    detail = "terminated"
+                try:
+                    run.popen.wait(timeout=5.0)
+                except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL cannot be ignored
+                    detail += "; main process did not die"
+                if left:  # pragma: no cover
+                    detail += f"; {len(left)} process(es) would not die"
+                run.stopped, run.ready, run.detail = True, False, detail
+                self._remove_pid_file(component)
+            return [self._stopped_status(component) for component in components]
+        finally:
+            for lock in reversed(locks):
+                lock.release()
+
+    def _stopped_status(self, component: str) -> ComponentStatus:
         spec = self.spec(component)
-        timeout = spec.stop_timeout if timeout is None else timeout
-        with self._locks[component]:
-            run = self._runs.get(component)
-            if run is None:
-                return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
-            if run.stopped and not self._members(run):
-                return self.status(component)
-            targets = self._members(run)
-            if not targets and run.popen.poll() is not None:
-                run.stopped, run.detail = True, f"had exited with status {run.popen.returncode}"
-                return self.status(component)
-            self._signal_all(run, targets, signal.SIGTERM)
-            self._signal_all(run, targets, signal.SIGCONT)
-            deadline = self._clock() + timeout
-            left = self._wait_gone(run, targets, deadline)
-            if left:
-                self._signal_all(run, left, signal.SIGKILL)
-                left = self._wait_gone(run, left, self._clock() + 5.0)
-                detail = f"killed after {timeout:g} s"
-            else:
-                detail = "terminated"
-            try:
-                run.popen.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL cannot be ignored
-                detail += "; main process did not die"
-            if left:  # pragma: no cover
-                detail += f"; {len(left)} process(es) would not die"
-            run.stopped, run.ready, run.detail = True, False, detail
-            self._remove_pid_file(component)
-            return self.status(component)
+        if component not in self._runs:
+            return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
+        return self.status(component)
 
     # -- beyond the interface ------------------------------------------------
 

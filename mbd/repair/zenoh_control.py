@@ -115,6 +115,27 @@ class ZenohProcessControl:
         wait = (self.timeout if timeout is None else timeout) + 5.0 + _MARGIN
         return status_from_json(self._ask("stop", request, wait))
 
+    def stop_many(self, components: Sequence[str], timeouts: Sequence[float | None] | None = None) -> list[ComponentStatus]:
+        """Stop several components together (one ``stop`` request with ``components``); a
+        launcher that knows only one component a request is asked for each in turn."""
+        given = list(timeouts) if timeouts is not None else [None] * len(components)
+        if len(given) != len(components):
+            raise RepairError("stop_many: one timeout (or None) per component")
+        checked = [None if t is None else check_timeout(t) for t in given]
+        request: dict[str, Any] = {"components": list(components), "timeouts": checked}
+        # the stops run together: the longest of their waits, then SIGKILL's
+        wait = max((self.timeout if t is None else t) for t in checked) + 5.0 + _MARGIN if checked else self.timeout
+        try:
+            answer = self._ask("stop", request, wait)
+        except RepairError as error:
+            if "unknown component" not in str(error):
+                raise
+            return [self.stop(name, t) for name, t in zip(components, checked)]  # an older launcher
+        found = answer.get("statuses")
+        if not isinstance(found, list) or len(found) != len(components):
+            raise RepairError(f"{self.prefix}/stop: the answer has no list of {len(components)} statuses")
+        return [status_from_json(item) for item in found]
+
     def mark_failed(self, component: str, detail: str) -> None:
         self._ask("mark_failed", {"component": component, "detail": detail[:1000]})
 

@@ -87,6 +87,24 @@ class ProcessControlServer:
             raise MbdError(f"unknown component {str(name)[:80]!r}")
         return name
 
+    def _stop_many(self, request: dict[str, Any]) -> Any:
+        """``{"components": [X, ...], "timeouts": [S | null, ...]}``: stopped together when the
+        control can (``stop_many``), else one after the other."""
+        names, timeouts = request.get("components"), request.get("timeouts")
+        known = self.control.components()
+        if not isinstance(names, list) or not names or len(names) > len(known) or not all(
+                isinstance(n, str) and n in known for n in names):
+            raise MbdError(f"unknown component in {str(names)[:80]!r}")
+        if timeouts is None:
+            timeouts = [None] * len(names)
+        if not isinstance(timeouts, list) or len(timeouts) != len(names):
+            raise MbdError("timeouts: one number (or null) per component")
+        limits = [None if t is None else check_timeout(t) for t in timeouts]
+        together = getattr(self.control, "stop_many", None)
+        if callable(together):
+            return together(names, limits)
+        return [self.control.stop(name, limit) for name, limit in zip(names, limits)]
+
     def handle(self, op: str, request: dict[str, Any]) -> dict[str, Any]:
         """The answer to one request (raises :class:`MbdError` for a bad one)."""
         control = self.control
@@ -96,6 +114,8 @@ class ProcessControlServer:
             if "component" not in request:
                 return {"statuses": [status_to_json(s) for s in control.statuses()]}
             return status_to_json(control.status(self._component(request)))
+        if op == "stop" and "components" in request:
+            return {"statuses": [status_to_json(s) for s in self._stop_many(request)]}
         component = self._component(request)
         if op == "ready_timeout":
             return {"ready_timeout": control.ready_timeout(component)}

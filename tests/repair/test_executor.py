@@ -75,7 +75,8 @@ def test_start_order_is_respected_checked_by_start_times(tmp_path, controls):
     report = RepairExecutor(control).execute(plan)
     events = report.steps
     assert report.outcome == "repaired"
-    assert report.stopped == ["D", "C", "B", "A"] and report.started == ["A", "B", "D", "C"]
+    # stopped in the start waves backwards: C, then D and B together, then A
+    assert report.stopped == ["C", "D", "B", "A"] and report.started == ["A", "B", "D", "C"]
     deadline = time.monotonic() + 10
     while len(starts.read_text().splitlines()) < 4 and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -92,7 +93,7 @@ def test_start_order_is_respected_checked_by_start_times(tmp_path, controls):
         assert times[second] > ready_at[first]
     started_at = {e.component: e.at for e in events if e.kind == "start"}
     assert started_at["D"] < ready_at["B"]  # B and D came up together
-    assert kinds(events, "stop") == ["D", "C", "B", "A"] and kinds(events, "ready") == ["A", "B", "D", "C"]
+    assert kinds(events, "stop") == ["C", "D", "B", "A"] and kinds(events, "ready") == ["A", "B", "D", "C"]
 
 
 def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once(tmp_path, controls):
@@ -202,8 +203,9 @@ def test_policy_stop_timeout_is_passed_to_the_process_control(tmp_path, controls
         (["LASER"], ["BE", "GL", "LASER"], ["LASER", "GL", "BE"]),
         (["WM"], ["WM"], ["WM"]),
         # the seed's order is CAN, KI, MO, BE, SO; KI, MO and SO depend only on CAN and
-        # start together, then BE, which depends on MO and KI
-        (["CAN"], ["SO", "BE", "MO", "KI", "CAN"], ["CAN", "KI", "MO", "SO", "BE"]),
+        # start together, then BE, which depends on MO and KI; they stop in the waves
+        # backwards: BE, then SO, MO and KI together, then CAN
+        (["CAN"], ["BE", "SO", "MO", "KI", "CAN"], ["CAN", "KI", "MO", "SO", "BE"]),
     ],
 )
 def test_seed_repair_examples_on_the_figure_6_4_robot_with_real_processes(tmp_path, controls, diagnosis, stopped, started):
