@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 
 import pytest
@@ -181,3 +182,56 @@ def test_processes_observer_of_a_remote_stack_reads_the_launchers_published_coun
     assert observer.evaluate(clock.advance(5.0)) == {atom: True}  # a late status is still a reading
     assert observer.evaluate(clock.advance(1.5)) == {atom: None}  # the launcher went quiet: stale
     assert observer.running == []  # the local process table was never read
+
+
+def test_a_published_count_is_read_when_it_arrives_not_a_period_later() -> None:
+    clock = MockClock()
+    observer = ProcessObserver(
+        declaration("processes", component="BE", period_ms="500", grace_ms="0", status_key="robot/launcher/processes"),
+        robot_model(),
+    )
+    atom = "correct_processes(BE)"
+
+    def status(processes: int) -> bytes:
+        return json.dumps({"at": 0, "components": {"BE": {"state": "running", "processes": processes}}}).encode()
+
+    observer.setup(None, clock)
+    observer.notify("status", status(2))
+    assert observer.evaluate(clock.now) == {atom: True}
+    observer.notify("status", status(1))  # 50 ms later, well within the observer's period
+    assert observer.evaluate(clock.advance(0.05)) == {atom: False}
+    assert observer.evaluate(clock.advance(0.05)) == {atom: False}  # no new count: the reading stands
+    other = ProcessObserver(
+        declaration("processes", component="MO", period_ms="500", grace_ms="0", status_key="robot/launcher/processes"),
+        robot_model(),
+    )
+    other.setup(None, clock)
+    both = json.dumps({"at": 0, "components": {"BE": {"processes": 2}, "MO": {"processes": 0}}}).encode()
+    observer.notify("status", both)
+    other.notify("status", both)  # one sample, decoded once, read by both
+    assert observer.evaluate(clock.advance(0.05)) == {atom: True}
+    assert other.evaluate(clock.now) == {"correct_processes(MO)": False}
+
+
+def test_a_process_whose_environment_cannot_be_read_is_remembered_not_read_again(monkeypatch) -> None:
+    import psutil
+
+    from observers.processes import ProcessTable
+
+    reads: list[int] = []
+    environ = psutil.Process.environ
+
+    def kernel_thread_like(self):  # type: ignore[no-untyped-def]
+        reads.append(self.pid)
+        if self.pid == pid:
+            raise psutil.NoSuchProcess(self.pid)  # what a kernel thread's /proc/PID/environ gives
+        return environ(self)
+
+    table = ProcessTable(max_age=0.0, young=0.0)
+    pid = next(p for p in psutil.pids() if p not in (1, os.getpid()) and p in {q.pid for q in psutil.process_iter()})
+    monkeypatch.setattr(psutil.Process, "environ", kernel_thread_like)
+    first = table.snapshot()
+    assert any(info.pid == pid and info.stack is None for info in first)
+    reads.clear()
+    table.snapshot()
+    assert pid not in reads  # remembered: not read again at the next scan

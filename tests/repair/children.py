@@ -46,3 +46,18 @@ time.sleep(float(sys.argv[2]))
 pathlib.Path(sys.argv[1]).write_text("up")
 time.sleep(600)
 """
+
+# On SIGTERM appends "term <name> <time>" to argv[1], waits argv[3] seconds, appends "exit <name> <time>", exits.
+LINGERS_AFTER_SIGTERM = """
+import signal, sys, time
+log, name, linger = sys.argv[1], sys.argv[2], float(sys.argv[3])
+def ended(*_):
+    with open(log, "a") as handle:
+        handle.write(f"term {name} {time.time()}\\n")
+    time.sleep(linger)
+    with open(log, "a") as handle:
+        handle.write(f"exit {name} {time.time()}\\n")
+    sys.exit(0)
+signal.signal(signal.SIGTERM, ended)
+time.sleep(600)
+"""

@@ -305,3 +305,56 @@ def test_a_running_component_marked_failed_runs_and_one_whose_processes_are_gone
     assert control.status("A").state == "failed"
     control.start("A")  # started again: the mark is gone
     assert control.wait_ready("A", 5.0) and control.status("A").state == "running"
+
+
+def test_components_stopped_together_all_get_sigterm_before_the_first_has_exited(tmp_path, control_factory):
+    log = tmp_path / "stops.log"
+    control = control_factory(*(spec(tmp_path, name, children.LINGERS_AFTER_SIGTERM, str(log), name, "3",
+                                     stop_timeout=30.0) for name in ("A", "B", "C")))
+    for name in "ABC":
+        control.start(name)
+        assert control.wait_ready(name, 5.0)
+    statuses = control.stop_many(["A", "B", "C"])
+    assert [s.component for s in statuses] == ["A", "B", "C"]
+    assert all(s.state == "stopped" and not s.pids and s.detail == "terminated" for s in statuses)
+    lines = [line.split() for line in log.read_text().splitlines()]
+    terms = {name: float(at) for kind, name, at in lines if kind == "term"}
+    exits = {name: float(at) for kind, name, at in lines if kind == "exit"}
+    assert set(terms) == set(exits) == {"A", "B", "C"}
+    assert max(terms.values()) < min(exits.values())  # each lingered 3 s: signalled together, not in turn
+
+
+def test_stop_many_kills_each_component_after_its_own_timeout_and_skips_what_never_started(tmp_path, control_factory):
+    ready = tmp_path / "ignoring"
+    control = control_factory(spec(tmp_path, "A", children.IGNORES_SIGTERM, str(ready), stop_timeout=0.3),
+                              spec(tmp_path, "B", children.SLEEPER), spec(tmp_path, "C", children.SLEEPER))
+    control.start("A")
+    control.start("B")
+    deadline = time.monotonic() + 10
+    while not ready.exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    a, b, c = control.stop_many(["A", "B", "C"], [None, 5.0, None])
+    assert a.state == "stopped" and a.detail.startswith("killed after 0.3 s")
+    assert b.state == "stopped" and b.detail == "terminated"
+    assert c.state == "stopped" and c.detail == "not started"
+    with pytest.raises(Exception):
+        control.stop_many(["A", "B"], [1.0])  # one timeout per component
+
+
+def test_the_incremental_process_table_agrees_with_a_full_read_of_proc(tmp_path, control_factory):
+    from mbd.repair import local_process
+
+    control = control_factory(spec(tmp_path, "A", children.WITH_CHILDREN, str(tmp_path / "pids")))
+    control.start("A")
+    time.sleep(2.5)  # older than the cache's young period: the second pass reuses what it read
+    local_process._process_table()
+    children_cached, groups_cached = local_process._process_table()
+    full = local_process._StatCache()
+    children_full, groups_full = full.table()
+    mine = {p.pid for p in psutil.Process().children(recursive=True)} | {os.getpid()}
+    for pid in mine:
+        if pid in groups_full and pid in groups_cached:  # listed by both passes
+            assert groups_cached[pid] == groups_full[pid]
+            assert sorted(c for c in children_cached.get(pid, []) if c in groups_full) == \
+                sorted(c for c in children_full.get(pid, []) if c in groups_cached)
+    assert control.status("A").state in ("running", "starting") and len(control.status("A").pids) >= 2

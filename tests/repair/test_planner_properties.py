@@ -89,3 +89,21 @@ def test_every_restart_set_is_closed_under_strong_dependents(case):
         for component, on, strength in deps:
             if strength == "strong" and on in candidate:
                 assert component in candidate
+
+
+@given(models_and_diagnoses())
+@settings(max_examples=150, deadline=None)
+def test_stop_waves_stop_every_dependent_before_what_it_depends_on_and_nothing_twice(case):
+    from mbd.repair.executor import RepairExecutor
+
+    names, deps, diagnoses, _ = case
+    plan = plan_repair(make_model(names, deps), diagnoses)
+    waves = RepairExecutor._stop_waves(plan, plan.stop_order)
+    flat = [name for wave in waves for name in wave]
+    assert sorted(flat) == sorted(plan.stop_order) and len(flat) == len(set(flat))
+    index = {name: i for i, wave in enumerate(waves) for name in wave}
+    for x, y, _strength in deps:  # x depends on y: x stops in an earlier wave than y (brute force over edges)
+        if x in index and y in index:
+            assert index[x] < index[y]
+    if not plan.start_waves:
+        assert waves == [[name] for name in plan.stop_order]

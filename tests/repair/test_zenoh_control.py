@@ -184,3 +184,19 @@ def test_a_hardware_action_is_a_zenoh_query_carried_out_by_the_executor(launcher
         assert [e.outcome for e in events if isinstance(e, Action)] == ["done", "failed"]
     finally:
         queryable.undeclare()  # type: ignore[no-untyped-call]
+
+
+def test_several_components_are_stopped_in_one_request_and_a_bad_list_is_refused(launcher, client):
+    local, _, _ = launcher
+    remote = ZenohProcessControl(client, prefix="test/launcher", timeout=5.0)
+    statuses = remote.stop_many(["BE", "WM"], [1.0, None])
+    assert [(s.component, s.state) for s in statuses] == [("BE", "stopped"), ("WM", "stopped")]
+    assert local.status("BE").state == local.status("WM").state == "stopped"
+    assert local.status("MO").state == "running"
+    for request, message in ((b'{"components": ["BE", "NOPE"]}', "unknown component"),
+                             (b'{"components": []}', "unknown component"),
+                             (b'{"components": ["BE"], "timeouts": [1, 2]}', "one number"),
+                             (b'{"components": ["BE"], "timeouts": [1e9]}', "between 0 and")):
+        replies = list(client.get("test/launcher/stop", payload=request, timeout=5.0))
+        answer = json.loads(replies[0].ok.payload.to_bytes())
+        assert message in answer["error"], (request, answer)
