@@ -52,6 +52,9 @@ def test_a_supervisor_of_a_horn_model_with_an_observer_agent_loads_no_c_solver_a
     loaded = modules_after(
         "from mbd.cli.main import build_parser\nbuild_parser(['supervise', '--help'])\n"
         "import mbd.supervision.loop, mbd.repair.executor, mbd.repair.zenoh_control, observers.agent_source\n"
+        # what run() imports once it supervises: the stack's identity, reachability, health
+        "import mbd.repair.stack, mbd.supervision.reachability, mbd.supervision.health\n"
+        "mbd.repair.stack.new_identity()\n"
         "from mbd.models.reader import load_model\nfrom mbd.supervision.supervisor import Supervisor\n"
         "sup = Supervisor(load_model('sam_models/msl.xml'), emit=lambda e: None)\n"
         "assert sup.diagnoser.diagnose({'correct(MotionDelta)': False}).diagnoses"

@@ -162,6 +162,8 @@ class _StatCache:
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._known: dict[int, tuple[float, int, int]] = {}  # pid -> (first seen, parent, group)
+        # the last listing of /proc, until when it had young entries, and its table
+        self._last: tuple[list[str], float, _Table] | None = None
 
     def table(self) -> _Table:
         names = os.listdir("/proc")
@@ -169,6 +171,9 @@ class _StatCache:
         children: dict[int, list[int]] = {}
         groups: dict[int, int] = {}
         with self._lock:
+            last = self._last
+            if last is not None and last[0] == names and now >= last[1]:
+                return last[2]  # the same processes, none young: the same table (never changed by callers)
             known = self._known
             listed: set[int] = set()
             for name in names:
@@ -194,6 +199,8 @@ class _StatCache:
             if len(known) > len(listed):
                 for pid in [p for p in known if p not in listed]:
                     del known[pid]
+            youngest = max((entry[0] for entry in known.values()), default=now - self.young)
+            self._last = (names, youngest + self.young, (children, groups))
         return children, groups
 
 
