@@ -315,7 +315,7 @@ class Stack:
         finally:
             if listener is not None:
                 try:
-                    listener.undeclare()
+                    listener.undeclare()  # type: ignore[no-untyped-call]
                 except Exception:
                     pass
             publisher.undeclare()  # type: ignore[no-untyped-call]
