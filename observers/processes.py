@@ -215,7 +215,9 @@ def _stack_of(process: psutil.Process) -> str | None:
     """The stack id in a process's environment; None without one or when it cannot be read."""
     try:
         return process.environ().get(STACK_ID_ENV) or None
-    except (psutil.AccessDenied, psutil.ZombieProcess, OSError):
+    except (psutil.AccessDenied, psutil.ZombieProcess, psutil.NoSuchProcess, OSError):
+        # a kernel thread's environment cannot be read (ESRCH): it has none, and is no
+        # less worth remembering than any other process (else every scan reads it again)
         return None
 
 
@@ -288,6 +290,21 @@ class MatchingProcesses:
                 f" ({', '.join(sorted(groups))}): the count of its processes is ambiguous")
 
 
+_last_status: tuple[bytes, Any] = (b"", None)
+
+
+def _decoded_status(payload: bytes) -> Any:
+    """A launcher's status decoded; every process observer reads the same sample, so the
+    last one decoded is reused (the bytes compared, not decoded again per component)."""
+    global _last_status
+    last = _last_status
+    if payload == last[0]:
+        return last[1]
+    decoded = json.loads(payload)
+    _last_status = (payload, decoded)
+    return decoded
+
+
 class ProcessObserver(Observer):
     """``<observer kind="processes" component="x" [pattern=".."] [count="n"] [status-key="k"]/>``."""
 
@@ -310,6 +327,7 @@ class ProcessObserver(Observer):
         self.running: list[int] = []
         self.status_key = self.optional("status-key")
         self.reported: tuple[float, int] | None = None  # (received at, processes)
+        self._fresh = False  # a count arrived since the last reading
         self._said: str | None = None  # the ambiguity last said
 
     def needs_session(self) -> bool:
@@ -320,6 +338,7 @@ class ProcessObserver(Observer):
         super().setup(session, clock)
         self.last_scan = None
         self.reported = None
+        self._fresh = False
         if self.status_key is not None and session is not None:
             notify = self.notify
             self.own(session.declare_subscriber(self.status_key, lambda sample: notify("status", sample.payload.to_bytes())))
@@ -328,8 +347,9 @@ class ProcessObserver(Observer):
         if kind != "status":
             return
         try:
-            entry = json.loads(payload)["components"][self.component]
+            entry = _decoded_status(payload)["components"][self.component]
             self.reported = (at, int(entry["processes"]))
+            self._fresh = True
         except (ValueError, KeyError, TypeError):
             pass  # a malformed status, or one without this component: no reading
 
@@ -349,7 +369,10 @@ class ProcessObserver(Observer):
         return pids
 
     def read(self, now: float) -> Mapping[str, bool | None]:
-        if self.last_scan is not None and now < self.last_scan + self.period:
+        # a published count is read when it arrives (the launcher already waited its period),
+        # the process table once a period
+        fresh, self._fresh = self._fresh, False
+        if self.last_scan is not None and now < self.last_scan + self.period and not fresh:
             return {}
         self.last_scan = now
         verdict: bool | None
