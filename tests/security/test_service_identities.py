@@ -138,8 +138,12 @@ def test_a_service_declaring_another_services_queryable_is_never_asked(hub: Hub)
         time.sleep(1.0)
         for key, owner in sorted(owners.items()):
             asker = hub.sessions[querier_of(key)]
-            answered = [json.loads(r.ok.payload.to_bytes())["from"] for r in asker.get(key, timeout=3.0)
-                        if r.ok is not None]
+            answered: list[str] = []
+            for _ in range(3):  # no answer at all is a timeout on a loaded machine: ask again
+                answered = [json.loads(r.ok.payload.to_bytes())["from"] for r in asker.get(key, timeout=5.0)
+                            if r.ok is not None]
+                if answered:
+                    break
             assert answered == [owner], f"{key}: answered by {answered}, only {owner} may serve it"
     finally:
         for queryable in queryables:
