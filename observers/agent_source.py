@@ -28,9 +28,13 @@ from observers.agent import changes_key, observers_fingerprint, state_key
 
 Clock = Callable[[], float]
 
-__all__ = ["AgentView", "AgentSource", "AgentUnavailable", "Change", "attach_agent"]
+__all__ = ["AgentView", "AgentSource", "AgentUnavailable", "Change", "attach_agent", "ASK_AGAIN"]
 
 _log = logging.getLogger(__name__)
+
+#: Seconds after which a state asked for and not answered is asked for again (the question
+#: may have been lost with the link: a hub stalled or restarted).
+ASK_AGAIN = 1.0
 
 
 @dataclass(frozen=True)
@@ -184,7 +188,7 @@ class AgentSource:
 
     def _ask(self, now: float) -> None:
         """Ask for the state again without waiting (the answer comes through the inbox)."""
-        if self._pending_state and now - self._asked_at < self.timeout:
+        if self._pending_state and now - self._asked_at < min(self.timeout, ASK_AGAIN):
             return
         self._pending_state, self._asked_at = True, now
         inbox = self._inbox
@@ -237,6 +241,8 @@ class AgentSource:
             if lost:
                 view.problems.append(f"observer agent silent for {self.silence:g} s: observations unknown")
             changes.extend(lost)
+            self._ask(now)
+        elif self._pending_state:  # no answer yet: the question may be lost, ask again in time
             self._ask(now)
         return changes
 
