@@ -429,6 +429,11 @@ class Supervisor:
         if self.phase in (Phase.MONITORING, Phase.SETTLING):
             self.phase = Phase.SETTLING
             self._settle_until = max(self._settle_until, now + self.window.longest())
+            # what was seen during the silence is no evidence: an output stale because the hub was
+            # stopped has not "settled" false, and the inconsistency it made is not one standing
+            self._inconsistent_since = None
+            for atom in self._changed_at:
+                self._changed_at[atom] = max(self._changed_at[atom], now)
 
     def _affected_atoms(self, components: set[str]) -> list[str]:
         """The software observations of the model about ``components``, seen yet or not: their

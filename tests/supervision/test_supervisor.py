@@ -189,3 +189,33 @@ def test_stable_window_against_a_brute_force_reading_of_its_rule() -> None:
         assert StableWindow(5.0, times).window(picture) == 5.0
 
     check()
+
+
+def test_outputs_gone_stale_while_the_stack_was_silent_are_no_settled_evidence_after_the_hold() -> None:
+    """The loop only records what it sees while the stack is silent (Supervisor.observe), then
+    holds when it answers again: what went false during the silence must be seen again for a whole
+    window after the hold, and outputs that come back meanwhile are diagnosed as nothing."""
+    settle = {a: 0.6 for a in hardware(True, True, True)}
+    sup = Supervisor(MSL, managed=MSL_SOFTWARE, settle_times=settle)
+    sup.update(hardware(False, False, False), 0.0)
+    stale = {"correct(WorldState)": False, "correct(Action)": False}
+    sup.update(stale, 1.0)  # the hub stopped, not yet noticed (the probe's grace): judged
+    sup.observe({"correct(LaserScan)": False}, 2.0)  # noticed: recorded, never judged
+    sup.hold(21.0)  # it answers again
+    window = sup.window.longest()
+    for t in (21.0 + window, 21.0 + window + 0.05):
+        assert sup.update({}, t) is None
+    assert EventKind.DIAGNOSIS not in [e.KIND for e in sup.events]
+    sup.update({"correct(WorldState)": True, "correct(Action)": True, "correct(LaserScan)": True}, 21.0 + window + 0.3)  # the services are back
+    sup.update({}, 30.0)
+    assert EventKind.DIAGNOSIS not in [e.KIND for e in sup.events]
+    # the same outputs still false a whole window after the hold: a fault, diagnosed as usual
+    other = Supervisor(MSL, managed=MSL_SOFTWARE, settle_times=settle)
+    other.update(hardware(False, False, False), 0.0)
+    other.update(stale, 1.0)
+    other.hold(21.0)
+    t = 21.0
+    while t < 26.0 and other.update({}, t) is None:
+        t = round(t + 0.05, 3)
+    assert [list(d) for d in next(e for e in other.events if e.KIND is EventKind.DIAGNOSIS).diagnoses] == [["WM"]]  # type: ignore[attr-defined]
+    assert t >= 21.0 + window + 0.6
