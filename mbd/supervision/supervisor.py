@@ -49,6 +49,10 @@ __all__ = ["Phase", "Supervisor", "SEED_SETTLE"]
 
 #: Seconds the seed's fixed-window mode waits after a repair before monitoring again.
 SEED_SETTLE = 3.0
+#: Seconds a hold after the stack's silence (:meth:`Supervisor.hold`) waits at most, beyond the
+#: longest settle time, for the stack's services to come back (their sessions reconnect at their
+#: own pace: Zenoh retries a lost link every 1 to 4 s); a picture whole and consistent ends it.
+RECONNECT_GRACE = 5.0
 
 
 def supervising_diagnoser(model: Model) -> Diagnoser:
@@ -154,6 +158,9 @@ class Supervisor:
         self._episode_diagnosed = False  # this inconsistency was diagnosed (settled or whole)
         self._acted = False  # a repair or finding since the last consistent picture
         self._settle_until = 0.0
+        self._holding = False  # a hold after the stack's silence (hold())
+        self._hold_min = 0.0  # ... that lasts at least until then
+        self._hold_waits = False  # ... and has passed that time: it waits for a change or its end
         self._settle_need: frozenset[str] = frozenset()
         self._must_see: frozenset[str] = frozenset()  # to be seen correct before a repair counts as recovered
         self._observed = frozenset(settle_times or ())  # what the observation source observes
@@ -206,7 +213,7 @@ class Supervisor:
     def next_wakeup(self) -> float | None:
         """The monotonic time at which :meth:`update` must be called even without a change."""
         if self.phase is Phase.SETTLING:
-            return self._settle_until
+            return self._hold_min if self._holding and not self._hold_waits else self._settle_until
         if self.phase is Phase.MONITORING and self._inconsistent and not self._diagnosed:
             base = self._picture_at if self._picture_at is not None else 0.0
             return base + self.window.window(self._snapshot)
@@ -222,7 +229,11 @@ class Supervisor:
         if self.phase is Phase.SETTLING:
             if self._acted and snapshot and self._seen_repaired(snapshot) and self.diagnoser.consistent(snapshot, validated=True):
                 self._resume(now)  # recovered before the settle time ran out
+            elif self._holding and now >= self._hold_min and self._back(snapshot):
+                self._resume(now)  # the stack's services are back: every observation known, consistent
             elif now < self._settle_until:
+                if self._holding and now >= self._hold_min:
+                    self._hold_waits = True  # for a change, or the grace to end
                 return None
             else:
                 self._resume(now)
@@ -233,7 +244,13 @@ class Supervisor:
             return None
         return self._maybe_diagnose(now)
 
+    def _back(self, snapshot: Mapping[str, bool]) -> bool:
+        """Every observation the source observes is known again and the picture is consistent."""
+        known = all(self._values.get(atom) is not None for atom in self._observed & self._atoms)
+        return known and bool(snapshot) and self.diagnoser.consistent(snapshot, validated=True)
+
     def _resume(self, now: float) -> None:
+        self._holding = False
         self.phase = Phase.MONITORING
         self._snapshot = {}
         self._picture_at = None
@@ -425,10 +442,14 @@ class Supervisor:
 
     def hold(self, now: float) -> None:
         """The observations were not to be trusted until ``now`` (the stack was silent): judge
-        nothing until every observer had time to report again (the longest settle time)."""
+        nothing until every observer had time to report again (the longest settle time), and then
+        until the picture is whole and consistent (the services are back), for at most
+        :data:`RECONNECT_GRACE` seconds more; a fault that stands then is diagnosed as usual."""
         if self.phase in (Phase.MONITORING, Phase.SETTLING):
             self.phase = Phase.SETTLING
-            self._settle_until = max(self._settle_until, now + self.window.longest())
+            self._holding, self._hold_waits = True, False
+            self._hold_min = max(self._hold_min, now + self.window.longest())
+            self._settle_until = max(self._settle_until, self._hold_min + RECONNECT_GRACE)
             # what was seen during the silence is no evidence: an output stale because the hub was
             # stopped has not "settled" false, and the inconsistency it made is not one standing
             self._inconsistent_since = None

@@ -15,7 +15,7 @@ from typing import Any, Iterator
 
 import pytest
 
-from mbd.supervision import EventKind, read_events
+from mbd.supervision import EventKind, event_to_json, read_events
 from observers.session import free_endpoint
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.transport import open_client
@@ -45,18 +45,15 @@ def health(session: Any, timeout: float = 5.0) -> dict[str, Any]:
     return {}
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "known gap: after a 20 s hub stall the supervisor attached to the hub's observer agent never hears "
-    "the launcher again (no stack-back), and with the observers in its own process the patrolling robot "
-    "keeps showing passing drive inconsistencies for more than 60 s; both are open work"))
 @pytest.mark.timeout(300)
+@pytest.mark.parametrize("observers", ["robot-stack", "robot-stack-here"])  # the hub's agent; in its own process
 def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_and_back_after_sigcont(
-    stack: Stack, tmp_path: Path,
+    stack: Stack, tmp_path: Path, observers: str,
 ) -> None:
     events = tmp_path / "events.jsonl"
     supervisor = subprocess.Popen(
         [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,
-         "--observers", "robot-stack", "--events", str(events), "--history", str(tmp_path / "history.json"),
+         "--observers", observers, "--events", str(events), "--history", str(tmp_path / "history.json"),
          "--duration", "240"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )
@@ -71,22 +68,24 @@ def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_a
         continued = time.monotonic()
         os.kill(hub, signal.SIGCONT)
         try:
+            resumed = wait_for(lambda: any(e.KIND is EventKind.STACK_BACK for e in read_events(events)[before:])
+                               and time.monotonic(), 30, "stack-back after SIGCONT")
             back = wait_for(lambda: health(session, 1.0).get("healthy") and time.monotonic(), 60, "healthy after SIGCONT")
         except AssertionError:
+            print(f"\nthe last health answer: {health(session, 5.0)}")
             supervisor.terminate()
-            raise AssertionError(f"{[e.KIND.value for e in read_events(events)[before:]]}; "
+            raise AssertionError(f"{[event_to_json(e)[:400] for e in read_events(events)[before:] if e.KIND is not EventKind.OBSERVATION]}; "
                                  f"{supervisor.communicate(timeout=60)[1][-3000:]}") from None
         seen = read_events(events)[before:]
         kinds = [e.KIND for e in seen]
-        print(f"\nhub SIGSTOP 20 s: the supervisor healthy again {back - continued:.2f} s after SIGCONT; "
+        print(f"\nhub SIGSTOP 20 s, --observers {observers}: stack-back {resumed - continued:.2f} s and the "
+              f"supervisor healthy again {back - continued:.2f} s after SIGCONT; "
               f"events {[k.value for k in kinds if k is not EventKind.OBSERVATION]} (load {os.getloadavg()[0]:.2f})")
         assert supervisor.poll() is None, supervisor.stderr.read() if supervisor.stderr else ""
         assert kinds.count(EventKind.STACK_UNAVAILABLE) == 1 and kinds.count(EventKind.STACK_BACK) == 1
-        silent = kinds[:kinds.index(EventKind.STACK_BACK)]  # the stall, and the silence said
-        assert not {EventKind.DIAGNOSIS, EventKind.PLAN, EventKind.REPAIR_STARTED} & set(silent), silent
-        after = [e for e in seen if e.KIND is EventKind.DIAGNOSIS]
-        if after:  # the stall may have broken a service for real (its session's lease ran out): then repaired
-            print(f"after the stall: diagnoses {[list(map(list, e.diagnoses)) for e in after]}")  # type: ignore[attr-defined]
+        # the services' sessions come back by themselves: nothing to diagnose, during the stall or after
+        wrong = [e for e in seen if e.KIND in (EventKind.DIAGNOSIS, EventKind.PLAN, EventKind.REPAIR_STARTED)]
+        assert not wrong, [event_to_json(e) for e in wrong]
     finally:
         if supervisor.poll() is None:
             supervisor.send_signal(signal.SIGTERM)

@@ -8,7 +8,7 @@ from typing import Any
 
 import mbd
 from mbd.supervision import EventKind, EventLog, event_to_json, read_events
-from mbd.supervision.supervisor import Phase, Supervisor
+from mbd.supervision.supervisor import RECONNECT_GRACE, Phase, Supervisor
 from mbd.supervision.window import StableWindow
 
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
@@ -193,8 +193,9 @@ def test_stable_window_against_a_brute_force_reading_of_its_rule() -> None:
 
 def test_outputs_gone_stale_while_the_stack_was_silent_are_no_settled_evidence_after_the_hold() -> None:
     """The loop only records what it sees while the stack is silent (Supervisor.observe), then
-    holds when it answers again: what went false during the silence must be seen again for a whole
-    window after the hold, and outputs that come back meanwhile are diagnosed as nothing."""
+    holds when it answers again: the outputs that went false must be seen false for a whole window
+    after the hold, which lasts until the picture is whole and consistent (the services
+    reconnected) or RECONNECT_GRACE ran out; outputs that come back meanwhile are no fault."""
     settle = {a: 0.6 for a in hardware(True, True, True)}
     sup = Supervisor(MSL, managed=MSL_SOFTWARE, settle_times=settle)
     sup.update(hardware(False, False, False), 0.0)
@@ -207,6 +208,7 @@ def test_outputs_gone_stale_while_the_stack_was_silent_are_no_settled_evidence_a
         assert sup.update({}, t) is None
     assert EventKind.DIAGNOSIS not in [e.KIND for e in sup.events]
     sup.update({"correct(WorldState)": True, "correct(Action)": True, "correct(LaserScan)": True}, 21.0 + window + 0.3)  # the services are back
+    assert sup.phase is Phase.MONITORING  # back at once: the picture is whole and consistent
     sup.update({}, 30.0)
     assert EventKind.DIAGNOSIS not in [e.KIND for e in sup.events]
     # the same outputs still false a whole window after the hold: a fault, diagnosed as usual
@@ -215,7 +217,7 @@ def test_outputs_gone_stale_while_the_stack_was_silent_are_no_settled_evidence_a
     other.update(stale, 1.0)
     other.hold(21.0)
     t = 21.0
-    while t < 26.0 and other.update({}, t) is None:
+    while t < 40.0 and other.update({}, t) is None:
         t = round(t + 0.05, 3)
     assert [list(d) for d in next(e for e in other.events if e.KIND is EventKind.DIAGNOSIS).diagnoses] == [["WM"]]  # type: ignore[attr-defined]
-    assert t >= 21.0 + window + 0.6
+    assert t >= 21.0 + window + RECONNECT_GRACE + 0.6  # the services had their time to come back
