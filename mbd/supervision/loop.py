@@ -427,13 +427,16 @@ class SupervisorLoop:
         observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}
         if self.probe is not None and not self.probe.fresh(now):
             sup.observe(observed, now)  # kept, never judged: stale pictures are the stack's silence
-            if not self._held:
-                self._held, self._silences = True, self.probe.silences
+            self._held = True
             return
-        if self._held:
-            self._held = False
-            if self.probe is not None and self.probe.silences != self._silences:
-                sup.hold(now)  # the stack was silent: every observer must report again first
+        # a silence counted since the last judged step, noticed by this thread or not (a loop that
+        # slept through the probe's verdict): every observer must report again first
+        if self.probe is not None and (self._held or self.probe.silences != self._silences):
+            silent = self.probe.silences != self._silences
+            self._held, self._silences = False, self.probe.silences
+            if silent:
+                sup.observe(observed, now)
+                sup.hold(now)
                 return
         due = sup.next_wakeup()
         if changes or finished or (due is not None and now >= due):

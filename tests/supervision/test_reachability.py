@@ -52,3 +52,47 @@ def test_any_failure_to_ask_is_silence() -> None:
     clock.now = 1.0
     probe.check()
     assert said == [False] and not probe.fresh()
+
+
+class Probe:
+    """A probe the test sets: ``fresh`` or not, and how many silences it counted."""
+
+    def __init__(self) -> None:
+        self.is_fresh = True
+        self.silences = 0
+
+    def fresh(self, now: float | None = None) -> bool:
+        return self.is_fresh
+
+    def answering(self) -> bool:
+        return self.is_fresh
+
+
+def test_a_loop_that_slept_through_the_silence_still_holds_before_judging_again() -> None:
+    """The loop may sleep (a source that wakes it on changes) from before the stack fell silent
+    until after it answered again: the probe's count of silences tells it, and it holds."""
+    from pathlib import Path
+
+    import mbd
+    from mbd.supervision import EventLog
+    from mbd.supervision.loop import SupervisorLoop
+    from mbd.supervision.supervisor import Phase, Supervisor
+
+    from .test_unseen_observations import ATOMS, Change, Source
+
+    robot = mbd.load_model(Path(__file__).resolve().parents[2] / "sam_models" / "robot.xml")
+    source, probe = Source(), Probe()
+    sup = Supervisor(robot, managed=frozenset(robot.components), settle_times=source.settle_times())
+    loop = SupervisorLoop(sup, source, EventLog(), clock=lambda: 0.0, probe=probe)
+    source.pending = [Change(a, True) for a in ATOMS]
+    loop.step(0.0)
+    assert sup.phase is Phase.MONITORING
+    probe.silences = 1  # silent and back again between two steps
+    source.pending = [Change("correct(WorldState)", False)]  # stale from the silence
+    loop.step(30.0)
+    assert sup.phase is Phase.SETTLING and sup.values["correct(WorldState)"] is False  # held, the change kept
+    source.pending = [Change("correct(WorldState)", True)]  # its service reconnected
+    loop.step(30.5)
+    loop.step(31.5)
+    assert sup.phase is Phase.MONITORING
+    assert not [e for e in loop.log.events() if e.KIND.value in ("diagnosis", "plan")]
