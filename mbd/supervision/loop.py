@@ -315,7 +315,7 @@ class SupervisorLoop:
         for atom in self._expected:  # never seen, or not yet for as long as its observer needs: unknown
             if atom not in values or began is None or now - began < sup.window.settle(atom):
                 values[atom] = None
-        consistent = sup.consistent  # kept by the loop's thread; the diagnoser is not shared
+        consistent = sup.standing(now)  # kept by the loop's thread; a passing inconsistency is no verdict
         statuses: list[Any] = []
         escalated = self.escalation()
         if self.probe is not None and not self.probe.answering():  # nothing known while the stack is silent

@@ -206,6 +206,23 @@ class Supervisor:
         while monitoring)."""
         return bool(self._snapshot) and not self._inconsistent
 
+    def standing(self, now: float) -> bool:
+        """Whether the picture is consistent, or its inconsistency has not yet stood for the stable
+        window a diagnosis waits for (:meth:`StableWindow.window`): the health verdict's notion.
+
+        A passing inconsistency (the patrolling robot's drive command ahead of its wheels for a
+        few samples) is no more a fault for the verdict than for the diagnosis; one that stands
+        that long, or was diagnosed, is."""
+        snapshot = self._snapshot
+        if not snapshot:
+            return False
+        if not self._inconsistent:
+            return True
+        since = self._inconsistent_since
+        if since is None or self._episode_diagnosed or self._diagnosed:
+            return False
+        return now - since < self.window.window(snapshot)
+
     def snapshot(self) -> dict[str, bool]:
         """The known observations the model has atoms for."""
         return {a: v for a, v in self._values.items() if v is not None and a in self._atoms}

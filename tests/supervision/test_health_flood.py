@@ -1,6 +1,6 @@
 """Floods never change the verdict: ``robot/supervisor/health`` is served from a bounded queue
 (one more is answered "busy" at once), and a flood of ``robot/launcher/status`` queries does not
-turn a healthy verdict false.  The figures are printed beside the load average."""
+turn a healthy verdict false: no verdict read during either flood is unhealthy.  The figures are printed beside the load average."""
 
 from __future__ import annotations
 
@@ -109,12 +109,11 @@ def test_a_flood_of_health_queries_is_answered_busy_and_another_asker_is_still_a
           f"verdicts {sum(v is True for v in verdicts)} healthy, {sum(v is None for v in verdicts)} busy, "
           f"{sum(v is False for v in verdicts)} unhealthy of {len(verdicts)} (load {os.getloadavg()[0]:.2f})")
     assert answers["error"] > 0  # bounded: refused at once ("busy"), not queued behind the flood
-    # whatever another asker got (a verdict, or "busy"), never a verdict the flood made: no observation
-    # made unknown, no process-control failure; the patrolling robot's own passing inconsistency (its
-    # drive command ahead of its wheels for a moment) may be what an unhealthy verdict says
+    # whatever another asker got (a verdict, or "busy"), never an unhealthy one: no observation made
+    # unknown, no process-control failure, and the patrolling robot's passing inconsistency (its drive
+    # command ahead of its wheels for a moment) is no verdict
     assert True in verdicts
-    made_by_the_flood = [r for r in REASONS if r.get("unknown") or r.get("components") or r.get("false")]
-    assert made_by_the_flood == [], [json.dumps(r) for r in made_by_the_flood][:3]
+    assert False not in verdicts, [json.dumps(r) for r in REASONS][:3]
 
 
 @pytest.mark.timeout(300)
@@ -124,15 +123,18 @@ def test_a_flood_of_launcher_status_queries_never_changes_the_verdict(supervised
     thread = threading.Thread(target=lambda: results.append(flood(stack.endpoint, "robot/launcher/status", FLOOD)))
     thread.start()
     verdicts: list[bool | None] = []
+    REASONS.clear()
     while thread.is_alive():
         verdicts.append(verdict(session, 10.0))
         time.sleep(0.1)
     thread.join()
     print(f"\nlauncher status flood of {FLOOD}: {results[0]}; verdicts {sum(v is True for v in verdicts)} healthy, "
-          f"{sum(v is False for v in verdicts)} unhealthy of {len(verdicts)} (load {os.getloadavg()[0]:.2f})")
-    # the flood never leads to a diagnosis nor a repair; a verdict read while the launcher is flooded
-    # may still say unhealthy on a saturated machine (printed above), never for long
+          f"{sum(v is False for v in verdicts)} unhealthy of {len(verdicts)} (load {os.getloadavg()[0]:.2f}); "
+          f"unhealthy: {[json.dumps(r) for r in REASONS][:5]}")
+    # the flood never leads to a diagnosis nor a repair, and never to an unhealthy verdict: the last
+    # listing stands while the launcher is busy, and a passing inconsistency is no verdict
     assert True in verdicts
+    assert False not in verdicts, [json.dumps(r) for r in REASONS][:3]
     diagnosed = [e.KIND.value for e in read_events(stack.log_dir.parent / "events.jsonl")  # type: ignore[union-attr]
                  if e.KIND in (EventKind.DIAGNOSIS, EventKind.PLAN, EventKind.REPAIR_STARTED)]
     assert diagnosed == [], (diagnosed, json.dumps(REASONS[-3:]))
