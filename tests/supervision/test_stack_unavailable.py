@@ -1,6 +1,7 @@
-"""A supervisor outlives its stack's worst moments: while the hub is stopped (SIGSTOP) the
-supervisor diagnoses nothing, answers its health as unknown, says so once in its events
-(``stack-unavailable``, then ``stack-back``) and supervises again when the hub returns."""
+"""A supervisor outlives its stack's worst moments: while the hub is stopped (SIGSTOP) or dead
+(SIGKILL, until the launcher started another) the supervisor diagnoses nothing, answers its health
+as unknown, says so once in its events (``stack-unavailable``, then ``stack-back``) and supervises
+again when the hub returns, with no diagnosis after it either."""
 
 from __future__ import annotations
 
@@ -32,8 +33,9 @@ def stack(tmp_path: Path) -> Iterator[Stack]:
     try:
         yield running
     finally:
-        assert running.router is not None and running.router.process is not None
-        os.kill(running.router.process.pid, signal.SIGCONT)
+        hub = running.router.process if running.router is not None else None
+        if hub is not None and hub.poll() is None:
+            os.kill(hub.pid, signal.SIGCONT)  # a test that failed during the stall
         running.stop()
 
 
@@ -46,9 +48,13 @@ def health(session: Any, timeout: float = 5.0) -> dict[str, Any]:
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize("observers", ["robot-stack", "robot-stack-here"])  # the hub's agent; in its own process
+@pytest.mark.parametrize(("observers", "fault"), [
+    ("robot-stack", "sigstop"),  # the observers in the hub's agent
+    ("robot-stack-here", "sigstop"),  # in the supervisor's own process
+    ("robot-stack", "sigkill"),  # the hub killed: the launcher starts another, with another agent
+])
 def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_and_back_after_sigcont(
-    stack: Stack, tmp_path: Path, observers: str,
+    stack: Stack, tmp_path: Path, observers: str, fault: str,
 ) -> None:
     events = tmp_path / "events.jsonl"
     supervisor = subprocess.Popen(
@@ -63,10 +69,14 @@ def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_a
         assert stack.router is not None and stack.router.process is not None
         hub = stack.router.process.pid
         before = len(read_events(events))
-        os.kill(hub, signal.SIGSTOP)
-        time.sleep(20.0)
-        continued = time.monotonic()
-        os.kill(hub, signal.SIGCONT)
+        if fault == "sigkill":
+            continued = time.monotonic()
+            os.kill(hub, signal.SIGKILL)
+        else:
+            os.kill(hub, signal.SIGSTOP)
+            time.sleep(20.0)
+            continued = time.monotonic()
+            os.kill(hub, signal.SIGCONT)
         try:
             resumed = wait_for(lambda: any(e.KIND is EventKind.STACK_BACK for e in read_events(events)[before:])
                                and time.monotonic(), 30, "stack-back after SIGCONT")
@@ -78,8 +88,8 @@ def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_a
                                  f"{supervisor.communicate(timeout=60)[1][-3000:]}") from None
         seen = read_events(events)[before:]
         kinds = [e.KIND for e in seen]
-        print(f"\nhub SIGSTOP 20 s, --observers {observers}: stack-back {resumed - continued:.2f} s and the "
-              f"supervisor healthy again {back - continued:.2f} s after SIGCONT; "
+        print(f"\nhub {'SIGKILL' if fault == 'sigkill' else 'SIGSTOP 20 s'}, --observers {observers}: stack-back {resumed - continued:.2f} s and the "
+              f"supervisor healthy again {back - continued:.2f} s after the signal's end; "
               f"events {[k.value for k in kinds if k is not EventKind.OBSERVATION]} (load {os.getloadavg()[0]:.2f})")
         assert supervisor.poll() is None, supervisor.stderr.read() if supervisor.stderr else ""
         assert kinds.count(EventKind.STACK_UNAVAILABLE) == 1 and kinds.count(EventKind.STACK_BACK) == 1
