@@ -145,30 +145,75 @@ def _spawner() -> _Spawner:
 _Table = tuple[dict[int, list[int]], dict[int, int]]
 
 
-def _process_table() -> _Table:
-    """Every process's parent and process group, read in one pass over ``/proc``
-    (``/proc/PID/stat``: fields 4 and 5, after the parenthesised command name)."""
-    children: dict[int, list[int]] = {}
-    groups: dict[int, int] = {}
-    try:
+class _StatCache:
+    """Each process's parent and process group, read from ``/proc/PID/stat`` once the
+    process is older than :attr:`young` seconds in our eyes, and reused while its pid is listed.
+
+    A scan lists ``/proc`` (cheap) and reads the stat file only of pids it has not
+    seen for :attr:`young` seconds: a child between ``fork`` and ``setsid``/``exec`` still
+    changes them; after that a parent changes only when the parent dies (its
+    children are remembered by then: :meth:`LocalProcessControl._members`).  Reading
+    every stat file each time cost about 20 ms a scan with two hundred processes on a
+    loaded machine, and the launcher scans twice a second while its counts are published.
+    """
+
+    young = 2.0
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._known: dict[int, tuple[float, int, int]] = {}  # pid -> (first seen, parent, group)
+        # the last listing of /proc, until when it had young entries, and its table
+        self._last: tuple[list[str], float, _Table] | None = None
+
+    def table(self) -> _Table:
         names = os.listdir("/proc")
+        now = time.monotonic()
+        children: dict[int, list[int]] = {}
+        groups: dict[int, int] = {}
+        with self._lock:
+            last = self._last
+            if last is not None and last[0] == names and now >= last[1]:
+                return last[2]  # the same processes, none young: the same table (never changed by callers)
+            known = self._known
+            listed: set[int] = set()
+            for name in names:
+                if not name.isdigit():
+                    continue
+                pid = int(name)
+                listed.add(pid)
+                entry = known.get(pid)
+                if entry is None or now - entry[0] < self.young:
+                    try:
+                        with open(f"/proc/{name}/stat", "rb") as handle:
+                            data = handle.read()
+                    except OSError:  # gone meanwhile
+                        known.pop(pid, None)
+                        continue
+                    fields = data[data.rfind(b")") + 2:].split()
+                    if len(fields) < 3:
+                        continue
+                    entry = (entry[0] if entry is not None else now, int(fields[1]), int(fields[2]))
+                    known[pid] = entry
+                children.setdefault(entry[1], []).append(pid)
+                groups[pid] = entry[2]
+            if len(known) > len(listed):
+                for pid in [p for p in known if p not in listed]:
+                    del known[pid]
+            youngest = max((entry[0] for entry in known.values()), default=now - self.young)
+            self._last = (names, youngest + self.young, (children, groups))
+        return children, groups
+
+
+_STAT_CACHE = _StatCache()
+
+
+def _process_table() -> _Table:
+    """Every process's parent and process group, in one pass over ``/proc``
+    (``/proc/PID/stat``: fields 4 and 5, after the parenthesised command name; see :class:`_StatCache`)."""
+    try:
+        return _STAT_CACHE.table()
     except OSError:  # pragma: no cover - no /proc: ask psutil, one process at a time
         return _process_table_psutil()
-    for name in names:
-        if not name.isdigit():
-            continue
-        try:
-            with open(f"/proc/{name}/stat", "rb") as handle:
-                data = handle.read()
-        except OSError:  # gone meanwhile
-            continue
-        fields = data[data.rfind(b")") + 2:].split()
-        if len(fields) < 3:
-            continue
-        pid = int(name)
-        children.setdefault(int(fields[1]), []).append(pid)
-        groups[pid] = int(fields[2])
-    return children, groups
 
 
 def _process_table_psutil() -> _Table:  # pragma: no cover - platforms without /proc
@@ -192,6 +237,34 @@ def _alive(proc: psutil.Process) -> bool:
         return False
 
 
+def _stat_fields(pid: int) -> list[bytes] | None:
+    """The fields of ``/proc/PID/stat`` after the command name (state first); None when gone."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as handle:
+            data = handle.read()
+    except OSError:
+        return None
+    fields = data[data.rfind(b")") + 2:].split()
+    return fields if len(fields) > 19 else None
+
+
+def _start_of(pid: int) -> bytes | None:
+    """The process's start time (clock ticks after boot, as ``/proc`` says it); None when gone."""
+    fields = _stat_fields(pid)
+    return fields[19] if fields is not None else None
+
+
+def _still_alive(pid: int, start: bytes, states: dict[int, bytes] | None = None) -> bool:
+    """The process that started at ``start`` still runs and is no zombie: one read of its stat
+    file (its state letter is kept in ``states``)."""
+    fields = _stat_fields(pid)
+    if fields is None or fields[19] != start:
+        return False
+    if states is not None:
+        states[pid] = fields[0]
+    return fields[0] not in (b"Z", b"X")
+
+
 def _signal(proc: psutil.Process, sig: int) -> None:
     try:
         proc.send_signal(sig)
@@ -211,6 +284,10 @@ class _Run:
     failed: str = ""
     detail: str = ""
     known: dict[int, psutil.Process] = field(default_factory=dict)
+    #: pid -> the start time field of its ``/proc/PID/stat`` when first seen (a reused pid differs)
+    starts: dict[int, bytes] = field(default_factory=dict)
+    #: pid -> its state letter at the last look (``T``: stopped)
+    states: dict[int, bytes] = field(default_factory=dict)
 
 
 class LocalProcessControl:
@@ -284,7 +361,7 @@ class LocalProcessControl:
                 if not run.ready and len(members) >= spec.processes and spec.ready.kind in ("alive", "probe"):
                     run.ready = self._rule_holds(spec, run, self._clock())  # started without wait_ready
                 state = "running" if run.ready else "starting"
-                detail = "suspended (SIGSTOP)" if self._suspended(members) else ""
+                detail = "suspended (SIGSTOP)" if self._suspended(members, run) else ""
                 if run.failed:
                     detail = "; ".join(d for d in (detail, f"marked failed ({run.failed}) but its processes run") if d)
             return ComponentStatus(component, state, pids, spec.processes, code, detail, run.started_at)
@@ -360,37 +437,63 @@ class LocalProcessControl:
             time.sleep(max(0.0, min(spec.ready.interval, _POLL * 5, deadline - now)))
 
     def stop(self, component: str, timeout: float | None = None) -> ComponentStatus:
+        return self.stop_many([component], [timeout])[0]
+
+    def stop_many(self, components: Sequence[str], timeouts: Sequence[float | None] | None = None) -> list[ComponentStatus]:
+        """Stop several components together: SIGTERM (and SIGCONT) to all of them first, then
+        wait for each within its own stop timeout, SIGKILL what is left; the statuses in order.
+
+        The components of one stop wave depend on none of each other, so a wave costs
+        its slowest stop, not the sum (``stop`` is one component's batch)."""
+        specs = [self.spec(component) for component in components]
+        given = list(timeouts) if timeouts is not None else [None] * len(components)
+        if len(given) != len(components):
+            raise UsageError("stop_many: one timeout (or None) per component")
+        limits = [spec.stop_timeout if t is None else t for spec, t in zip(specs, given)]
+        locks = [self._locks[name] for name in sorted(set(components))]  # one order: no deadlock
+        for lock in locks:
+            lock.acquire()
+        try:
+            begun: list[tuple[str, _Run, list[psutil.Process], float, float]] = []
+            for component, limit in zip(components, limits):
+                run = self._runs.get(component)
+                if run is None or any(name == component for name, *_ in begun):
+                    continue
+                if run.stopped and not self._members(run):
+                    continue
+                targets = self._members(run)
+                if not targets and run.popen.poll() is not None:
+                    run.stopped, run.detail = True, f"had exited with status {run.popen.returncode}"
+                    continue
+                self._signal_all(run, targets, signal.SIGTERM)
+                self._signal_all(run, targets, signal.SIGCONT)
+                begun.append((component, run, targets, self._clock() + limit, limit))
+            for component, run, targets, deadline, limit in begun:
+                left = self._wait_gone(run, targets, deadline)
+                if left:
+                    self._signal_all(run, left, signal.SIGKILL)
+                    left = self._wait_gone(run, left, self._clock() + 5.0)
+                    detail = f"killed after {limit:g} s"
+                else:
+                    detail = "terminated"
+                try:
+                    run.popen.wait(timeout=5.0)
+                except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL cannot be ignored
+                    detail += "; main process did not die"
+                if left:  # pragma: no cover
+                    detail += f"; {len(left)} process(es) would not die"
+                run.stopped, run.ready, run.detail = True, False, detail
+                self._remove_pid_file(component)
+            return [self._stopped_status(component) for component in components]
+        finally:
+            for lock in reversed(locks):
+                lock.release()
+
+    def _stopped_status(self, component: str) -> ComponentStatus:
         spec = self.spec(component)
-        timeout = spec.stop_timeout if timeout is None else timeout
-        with self._locks[component]:
-            run = self._runs.get(component)
-            if run is None:
-                return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
-            if run.stopped and not self._members(run):
-                return self.status(component)
-            targets = self._members(run)
-            if not targets and run.popen.poll() is not None:
-                run.stopped, run.detail = True, f"had exited with status {run.popen.returncode}"
-                return self.status(component)
-            self._signal_all(run, targets, signal.SIGTERM)
-            self._signal_all(run, targets, signal.SIGCONT)
-            deadline = self._clock() + timeout
-            left = self._wait_gone(run, targets, deadline)
-            if left:
-                self._signal_all(run, left, signal.SIGKILL)
-                left = self._wait_gone(run, left, self._clock() + 5.0)
-                detail = f"killed after {timeout:g} s"
-            else:
-                detail = "terminated"
-            try:
-                run.popen.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL cannot be ignored
-                detail += "; main process did not die"
-            if left:  # pragma: no cover
-                detail += f"; {len(left)} process(es) would not die"
-            run.stopped, run.ready, run.detail = True, False, detail
-            self._remove_pid_file(component)
-            return self.status(component)
+        if component not in self._runs:
+            return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
+        return self.status(component)
 
     # -- beyond the interface ------------------------------------------------
 
@@ -471,40 +574,73 @@ class LocalProcessControl:
 
         ``table`` is one pass over the process table (:func:`_process_table`); without it
         one is made.  One pass serves every component of :meth:`statuses`: a status no
-        longer reads the whole process table twice per component."""
+        longer reads the whole process table twice per component.  A process already
+        remembered is checked with one read of its ``/proc/PID/stat`` (:func:`_still_alive`),
+        not re-read through psutil."""
         children, groups = table if table is not None else _process_table()
+        known, starts = run.known, run.starts
+        states: dict[int, bytes] = {}
+        run.states = states
         found: dict[int, psutil.Process] = {}
-        if run.popen.poll() is None:
+        alive: dict[int, bool] = {}
+
+        def live(proc: psutil.Process) -> bool:
+            verdict = alive.get(proc.pid)
+            if verdict is None:
+                start = starts.get(proc.pid)
+                if start is not None:
+                    verdict = _still_alive(proc.pid, start, states)
+                else:
+                    states.pop(proc.pid, None)
+                    verdict = _alive(proc)
+                alive[proc.pid] = verdict
+            return verdict
+
+        def take(pid: int) -> None:
+            proc = known.get(pid)
+            if proc is not None and live(proc):
+                found[pid] = proc
+                return
+            alive.pop(pid, None)
+            start = _start_of(pid)  # before psutil's own read: a reused pid then fails the check
             try:
-                found[run.popen.pid] = psutil.Process(run.popen.pid)
+                proc = psutil.Process(pid)
             except psutil.NoSuchProcess:
-                pass
+                return
+            if start is not None:
+                starts[pid] = start
+            found[pid] = proc
+
+        if run.popen.poll() is None:
+            take(run.popen.pid)
         for pid, group in groups.items():
             if group == run.pgid and pid not in found:
-                try:
-                    found[pid] = psutil.Process(pid)
-                except psutil.NoSuchProcess:
-                    continue
-        for pid, proc in list(run.known.items()):
+                take(pid)
+        for pid, proc in list(known.items()):
             if pid not in found:
                 found[pid] = proc  # psutil checks the creation time, so a reused pid is not ours
-        todo = [p.pid for p in found.values() if _alive(p)]
+        todo = [p.pid for p in found.values() if live(p)]
         while todo:  # the descendants of the live ones
             for child in children.get(todo.pop(), ()):
                 if child in found:
                     continue
-                try:
-                    found[child] = psutil.Process(child)
-                except psutil.NoSuchProcess:
-                    continue
-                todo.append(child)
-        live = [p for p in found.values() if _alive(p)]
-        run.known = {p.pid: p for p in live}
-        return live
+                take(child)
+                if child in found:
+                    todo.append(child)
+        members = [p for p in found.values() if live(p)]
+        run.known = {p.pid: p for p in members}
+        run.starts = {pid: start for pid, start in starts.items() if pid in run.known}
+        return members
 
     @staticmethod
-    def _suspended(members: Iterable[psutil.Process]) -> bool:
+    def _suspended(members: Iterable[psutil.Process], run: _Run | None = None) -> bool:
+        states = run.states if run is not None else {}
         for proc in members:
+            state = states.get(proc.pid)
+            if state is not None:  # read by _members just now
+                if state in (b"T", b"t"):
+                    return True
+                continue
             try:
                 if proc.status() == psutil.STATUS_STOPPED:
                     return True
