@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from mbd.circuits.netlist import compile_circuit
-from mbd.formats.dxc import read_scenario_file, read_system
+from mbd.models.dxc import read_scenario_file, read_system
 from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -49,7 +49,7 @@ SECONDS = float(os.environ.get("MBD_SOAK_SECONDS", "120" if QUICK else "1800"))
 SAMPLE = float(os.environ.get("MBD_SOAK_SAMPLE", str(max(5.0, min(60.0, SECONDS / 30)))))
 #: How far the supervisor's resident memory may grow over the soak (docs/reliability.md).
 RSS_GROWTH_MIB = 16.0
-#: The event log's rotation bound and the history's compaction bound (mbd.supervision.events, mbd.repair.history).
+#: The event log's rotation bound and the history's compaction bound (mbd.events, mbd.repair.history).
 EVENT_LOG_BOUND = 64 * 1024 * 1024
 HISTORY_BOUND = 1024 * 1024
 

@@ -5,7 +5,8 @@ query whose payload is a JSON object and whose answer is a JSON object.  This mo
 is the only place that speaks that protocol: the launcher
 (:class:`mbd.repair.zenoh_server.ProcessControlServer`), the robot's services and its
 simulator serve with :class:`RequestServer`; every caller goes through
-:func:`mbd.repair.zenoh_control.ask`, which :func:`call` wraps.
+:func:`ask` (its limits given by the caller), which :func:`call` wraps with this module's
+limits and :func:`mbd.repair.zenoh_control.ask` with the launcher's.
 
 The error shape: a request that fails is answered ``{"error": "<one-line message>"}``,
 a request that succeeds with the handler's object.  On the calling side an error
@@ -53,7 +54,6 @@ import zenoh
 
 from mbd.errors import MbdError, StackUnavailableError
 from mbd.formats import strict_json
-from mbd.repair.zenoh_control import ask
 
 __all__ = [
     "MAX_REQUEST_BYTES",
@@ -67,6 +67,7 @@ __all__ = [
     "Answer",
     "Handler",
     "RequestServer",
+    "ask",
     "call",
     "call_nowait",
     "check_timeout",
@@ -341,6 +342,39 @@ def _decode_answer(key: str, payload: zenoh.ZBytes | None) -> dict[str, Any]:
         raise RequestError(f"{key} answered with something that is not an answer: {error}", key) from None
 
 
+def ask(session: zenoh.Session, key: str, request: Mapping[str, Any], timeout: float, *,
+        max_wait: float = MAX_TIMEOUT, max_answer: int = MAX_REPLY_BYTES) -> dict[str, Any]:
+    """Send one JSON query to ``key`` and return the first JSON-object answer.
+
+    Waits ``timeout`` seconds (a positive finite number, else :class:`BadRequest`) but never
+    more than ``max_wait``, and reads no answer over ``max_answer`` bytes.  Raises
+    :class:`RequestError`: ``answered`` False when nobody answered in time, True for an
+    error reply, an answer too big, not JSON, not an object, or ``{"error": ...}``."""
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) \
+            or timeout <= 0:
+        raise BadRequest(f"a query timeout must be a positive finite number, not {timeout!r}")
+    wait = min(timeout, max_wait)
+    for reply in session.get(key, payload=json.dumps(dict(request), allow_nan=False), timeout=wait):
+        if reply.ok is None:
+            error = reply.err.payload.to_string() if reply.err is not None else "error reply"
+            if error == "Timeout":  # Zenoh's own reply when the time ran out: nobody answered
+                break
+            raise RequestError(error[:200], key)
+        payload = reply.ok.payload.to_bytes()
+        if len(payload) > max_answer:
+            raise RequestError(f"answer of {len(payload)} bytes is too big", key)
+        try:
+            answer = json.loads(payload)
+        except (ValueError, RecursionError):
+            raise RequestError("the answer is not JSON", key) from None
+        if not isinstance(answer, dict):
+            raise RequestError("the answer is not a JSON object", key)
+        if "error" in answer:
+            raise RequestError(str(answer["error"])[:300], key)
+        return answer
+    raise RequestError(f"nobody answered {key} within {wait:g} s", key, answered=False)
+
+
 def call(session: zenoh.Session, key: str, request: Mapping[str, Any], timeout: float) -> dict[str, Any]:
     """Send ``request`` to ``key`` and wait at most ``timeout`` seconds for the answer.
 
@@ -350,12 +384,7 @@ def call(session: zenoh.Session, key: str, request: Mapping[str, Any], timeout: 
     """
     wait = check_timeout(timeout)
     _encode(key, request)
-    try:
-        return ask(session, key, dict(request), wait)
-    except StackUnavailableError as error:
-        raise RequestError(error.message, key, answered=False) from None
-    except MbdError as error:
-        raise RequestError(error.message.removeprefix(f"{key}: "), key) from None
+    return ask(session, key, request, wait)
 
 
 def call_nowait(

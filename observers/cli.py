@@ -14,7 +14,7 @@ import time
 from typing import Any, TextIO
 
 from mbd.errors import StackUnavailableError, UsageError
-from mbd.fleet.namespace import use_namespace
+from mbd.namespace import use_namespace
 from mbd.security import add_security_options, resolve_security, use_security_file
 from mbd.security.reach import check_linked
 

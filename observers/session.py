@@ -7,7 +7,7 @@ file, else the stack's own credentials): plain ``tcp/`` on loopback only,
 ``tls/`` or ``quic/`` with authentication anywhere else.  A session presents
 the identity of its ``role`` (``observer`` unless told).  The robot stack's
 default endpoint is :data:`DEFAULT_ENDPOINT`.  A session speaks in the robot's
-namespace in force (``$MBD_NAMESPACE``, :mod:`mbd.fleet.namespace`) unless told.
+namespace in force (``$MBD_NAMESPACE``, :mod:`mbd.namespace`) unless told.
 
 Zenoh callbacks run on Zenoh's own threads and must not block or call Zenoh: an
 observer's callback only enqueues (:meth:`observers.observer.Observer.notify`)

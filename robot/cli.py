@@ -28,7 +28,7 @@ import time
 from typing import Any
 
 from mbd.errors import UsageError
-from mbd.fleet.namespace import NAMESPACE_ENV, use_namespace
+from mbd.namespace import NAMESPACE_ENV, use_namespace
 from mbd.security import add_security_options, use_security_file
 from mbd.systemd.notify import Notifier
 from robot.faults import FAULT_KINDS, inject

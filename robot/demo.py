@@ -47,7 +47,7 @@ from mbd.models.compiler import compile_model
 from mbd.models.reader import load_model
 from mbd.repair.history import atomic_write_text
 from mbd.repair.local_process import popen_dying_with_parent
-from mbd.supervision.events import (
+from mbd.events import (
     Event,
     EventKind,
     Finding,

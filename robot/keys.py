@@ -77,7 +77,7 @@ SIM_CAMERA = "sim/camera"
 SIM_LASER = "sim/laser"
 
 #: The supervisor's findings (seed Section 7.4) and all its events: each sample is one
-#: JSON line of :func:`mbd.supervision.events.event_to_json`.
+#: JSON line of :func:`mbd.events.event_to_json`.
 SUPERVISOR_FINDINGS = "robot/supervisor/findings"
 SUPERVISOR_EVENTS = "robot/supervisor/events"
 #: Every robot's findings on a fleet's network, seen from a session without a namespace

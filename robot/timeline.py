@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mbd.supervision import timeline as _timeline
-from mbd.supervision.events import Diagnosis, Event, Finding, Observation, Repair, RepairStarted
+from mbd.events import Diagnosis, Event, Finding, Observation, Repair, RepairStarted
 
 __all__ = ["Timeline", "draw_timeline", "timeline_events"]
 

@@ -9,6 +9,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import networkx as nx
 import pytest
 
 import mbd
@@ -38,6 +39,73 @@ def test_the_engine_imports_neither_observers_nor_robot() -> None:
 def test_observers_never_import_the_robot() -> None:
     offenders = {f: n for f, n in imported_top_levels("observers").items() if "robot" in n}
     assert offenders == {}
+
+
+#: The engine's packages and top-level modules, lowest first: each imports only those before it
+#: (imports under ``TYPE_CHECKING`` and inside functions count too).  A new package takes its
+#: place here.
+ENGINE_LAYERS = (
+    "errors", "lazy", "entry_points", "extras", "systemd", "library",
+    "formats", "logic", "models", "provers", "circuits", "ranking", "search", "explain",
+    "namespace", "events", "rpc", "security", "repair", "health", "supervision", "web",
+    "cli", "fleet", "testing", "__main__",
+)
+
+
+def _module_name(path: Path) -> list[str]:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return parts[:-1] if parts[-1] == "__init__" else parts
+
+
+def package_imports(top: str) -> dict[tuple[str, str], set[str]]:
+    """Each import from one package (or top-level module) of ``top`` to another, with where it is:
+    ``{(importer, imported): {"file:line", ...}}``."""
+    found: dict[tuple[str, str], set[str]] = {}
+    for path in sorted((ROOT / top).rglob("*.py")):
+        module = _module_name(path)
+        if len(module) < 2:
+            continue  # the top package's own __init__ re-exports everything
+        package = module if path.name == "__init__.py" else module[:-1]
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            targets: list[str] = []
+            if isinstance(node, ast.Import):
+                targets = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    base = ".".join(package[: len(package) - node.level + 1] + ([node.module] if node.module else []))
+                targets = [base] + [f"{base}.{alias.name}" for alias in node.names]
+            for target in targets:
+                parts = target.split(".")
+                if parts[0] != top or len(parts) < 2 or parts[1] == module[1]:
+                    continue
+                if (ROOT / top / parts[1]).is_dir() or (ROOT / top / f"{parts[1]}.py").is_file():
+                    where = f"{path.relative_to(ROOT)}:{node.lineno}"
+                    found.setdefault((module[1], parts[1]), set()).add(where)
+    return found
+
+
+def test_every_engine_package_has_its_place_in_the_layers() -> None:
+    present = {p.stem for p in (ROOT / "mbd").iterdir()
+               if (p.is_dir() and (p / "__init__.py").is_file()) or (p.suffix == ".py" and p.stem != "__init__")}
+    present |= {p.name for p in (ROOT / "mbd").iterdir() if p.is_dir() and any(p.iterdir()) and p.name != "__pycache__"}
+    assert sorted(present - set(ENGINE_LAYERS)) == []
+    assert len(set(ENGINE_LAYERS)) == len(ENGINE_LAYERS)
+
+
+def test_no_engine_package_imports_one_above_it() -> None:
+    rank = {name: i for i, name in enumerate(ENGINE_LAYERS)}
+    upward = {f"{importer} -> {imported}": sorted(where)
+              for (importer, imported), where in package_imports("mbd").items()
+              if rank.get(imported, len(rank)) > rank.get(importer, -1)}
+    assert upward == {}
+
+
+@pytest.mark.parametrize("top", ["observers", "robot"])
+def test_no_import_cycle_between_the_packages_of(top: str) -> None:
+    graph = nx.DiGraph(list(package_imports(top)))
+    cycles = [" -> ".join(c) for c in nx.simple_cycles(graph)]
+    assert cycles == []
 
 
 def test_every_public_name_is_exported_once_and_exists() -> None:

@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 import mbd  # noqa: E402
-from mbd.formats.dxc import read_scenario_file  # noqa: E402
+from mbd.models.dxc import read_scenario_file  # noqa: E402
 from mbd.repair.history import atomic_write_text  # noqa: E402
 
 __all__ = ["scenario_files", "measure", "main"]

@@ -45,7 +45,7 @@ sys.path.insert(0, str(ROOT))
 import mbd  # noqa: E402
 from mbd.circuits.netlist import circuit_of  # noqa: E402
 from mbd.circuits.scenarios import GeneratedScenario, generate_scenarios, scenario_text  # noqa: E402
-from mbd.formats.dxc import read_system  # noqa: E402
+from mbd.models.dxc import read_system  # noqa: E402
 
 __all__ = ["GENERATED_CIRCUITS", "HIGH_CIRCUITS", "main"]
 

@@ -31,7 +31,7 @@ from typing import Any
 
 import mbd
 from mbd.circuits.netlist import compile_circuit
-from mbd.formats.dxc import read_system
+from mbd.models.dxc import read_system
 from mbd.search.maxsat import PlainRc2Engine
 
 from DiagnosisSystemClass import DiagnosisSystemClass  # type: ignore[import-not-found]  # the harness's

@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from mbd.circuits.netlist import circuit_of, compile_circuit  # noqa: E402
-from mbd.formats.dxc import read_system  # noqa: E402
+from mbd.models.dxc import read_system  # noqa: E402
 from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine  # noqa: E402
 
 __all__ = ["main"]

@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 
 import mbd  # noqa: E402
 from mbd.circuits.netlist import Circuit, circuit_of  # noqa: E402
-from mbd.formats.dxc import read_scenario_file  # noqa: E402
+from mbd.models.dxc import read_scenario_file  # noqa: E402
 from mbd.ranking.observable import is_internal  # noqa: E402
 
 __all__ = ["main", "MAX_PROBES"]

@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 
 from mbd.circuits.netlist import compile_circuit  # noqa: E402
 from mbd.circuits.scoring import normalised_m_utl  # noqa: E402
-from mbd.formats.dxc import read_scenario_file, read_system  # noqa: E402
+from mbd.models.dxc import read_scenario_file, read_system  # noqa: E402
 from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine  # noqa: E402
 from mbd.repair.history import atomic_write_text  # noqa: E402
 

@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 
 import mbd  # noqa: E402
 from mbd.circuits.netlist import circuit_of  # noqa: E402
-from mbd.formats.dxc import read_scenario_file, read_system  # noqa: E402
+from mbd.models.dxc import read_scenario_file, read_system  # noqa: E402
 
 __all__ = ["main"]
 

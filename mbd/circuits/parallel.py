@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
 from mbd.circuits.netlist import Circuit, Step
-from mbd.search.groups import Product
+from mbd.logic.groups import Product
 
 __all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET", "SWAP_LANE_BATCH"]
 

@@ -29,7 +29,7 @@ from typing import Any, TextIO
 from mbd.cli.common import positive_seconds
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.security import add_security_options, use_security_file
-from mbd.supervision.events import Event, EventKind, event_to_json
+from mbd.events import Event, EventKind, event_to_json
 
 __all__ = ["register", "run", "default_history", "parse_stable", "describe"]
 
@@ -172,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
     from mbd.repair.history import RepairHistory
     from mbd.repair.launch import parse_launch_specs
     from mbd.repair.planner import start_order
-    from mbd.supervision.events import EventLog
+    from mbd.events import EventLog
     from mbd.supervision.loop import run_supervisor
     from mbd.supervision.remote import DEFAULT_ENDPOINT, connect_launcher, open_stack_session
     from mbd.repair.stack import StackIdentity, new_identity, query_identity
@@ -183,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
     # read (and removed from the environment) before any child is started: the
     # processes the supervisor launches never speak to systemd for it
     notifier = Notifier.from_environment()
-    from mbd.fleet.namespace import use_namespace
+    from mbd.namespace import use_namespace
 
     use_security_file(args.security, args.allow_plain_remote)
     use_namespace(args.namespace)  # the observers' sessions, and the supervisor's, speak in it

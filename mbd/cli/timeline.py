@@ -1,6 +1,6 @@
 """``mbd timeline EVENTS.jsonl -o run.png|svg|pdf|html``: the timing diagram of a recorded run.
 
-Any supervisor event log (a daemon's, a demo's; :mod:`mbd.supervision.events`) is
+Any supervisor event log (a daemon's, a demo's; :mod:`mbd.events`) is
 drawn by :func:`mbd.supervision.timeline.draw_timeline`, in the manner of the seed's
 Figures 6.5 and 6.6.  Injected faults are not supervisor events; ``--fault
 SECONDS:LABEL`` marks one, in seconds since the first event.
@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 
 from mbd.errors import UsageError
-from mbd.supervision.events import read_events
+from mbd.events import read_events
 from mbd.supervision.timeline import SUFFIXES, draw_timeline
 
 __all__ = ["register", "run", "parse_mark"]

@@ -1,6 +1,6 @@
 """A fleet of robots on one Zenoh network (docs/fleet.md).
 
-Each robot's stack runs in its own namespace (:mod:`mbd.fleet.namespace`: every
+Each robot's stack runs in its own namespace (:mod:`mbd.namespace`: every
 key under ``NAME/``), behind its own router; routers of robots and base stations
 link to each other (Zenoh's own routing).  :mod:`mbd.fleet.state` is what the fleet
 view knows of each robot (pure), :mod:`mbd.fleet.watch` its Zenoh side,
@@ -9,7 +9,7 @@ The view reads only the supervisors' keys (:mod:`mbd.supervision.loop`): it impo
 nothing of ``robot`` or ``observers``.
 """
 
-from mbd.fleet.namespace import NAMESPACE_ENV, apply_namespace, check_namespace, current_namespace, use_namespace
+from mbd.namespace import NAMESPACE_ENV, apply_namespace, check_namespace, current_namespace, use_namespace
 from mbd.fleet.state import HEALTHY, UNHEALTHY, UNKNOWN, FleetState, RobotView
 
 __all__ = [

@@ -1,6 +1,6 @@
 """What the fleet view knows of each robot, from its supervisor's keys (pure: no Zenoh, no clock).
 
-Each robot (a namespace, :mod:`mbd.fleet.namespace`) is seen through three of its
+Each robot (a namespace, :mod:`mbd.namespace`) is seen through three of its
 supervisor's keys (:mod:`mbd.supervision.loop`): the liveliness token
 ``NAME/robot/supervisor/alive`` (the supervisor's session is up), the status samples
 on ``NAME/robot/supervisor/status`` (the verdict of
@@ -127,7 +127,7 @@ class FleetState:
         return self._settle(entry, view, now)
 
     def event(self, robot: str, payload: bytes | str, now: float) -> list[RobotView]:
-        """A supervisor event (:func:`mbd.supervision.events.event_to_json`); a garbled one is ignored."""
+        """A supervisor event (:func:`mbd.events.event_to_json`); a garbled one is ignored."""
         try:
             data = json.loads(payload)
         except (ValueError, UnicodeDecodeError):

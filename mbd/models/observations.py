@@ -90,7 +90,7 @@ def load_observations(path: str | os.PathLike[str], theory: Theory) -> Observati
     """Read and validate an observation file (JSON, or a DXC ``.scn``)."""
     source = str(path)
     if plain_name(source).lower().endswith(".scn"):
-        from mbd.formats.dxc import check_sensors, read_scenario_file
+        from mbd.models.dxc import check_sensors, read_scenario_file
 
         scenario = read_scenario_file(source)
         check_sensors(scenario, theory.index)  # an unknown sensor is named with its line

@@ -355,12 +355,12 @@ def load_model(path: str | os.PathLike[str]) -> Model:
     """Read any model file: model XML, ISCAS ``.bench`` netlist or DXC system catalog."""
     text_path = str(path)
     if plain_name(path).lower().endswith(".bench"):
-        from mbd.formats.bench import read_bench
+        from mbd.models.bench import read_bench
 
         return read_bench(text_path)
     tree_root = _peek_root(Path(path))
     if tree_root == "systemCatalog":
-        from mbd.formats.dxc import read_system
+        from mbd.models.dxc import read_system
 
         return read_system(text_path)
     return read_model_xml(path)

@@ -6,38 +6,65 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+import weakref
+from typing import Any, Mapping, Protocol, Sequence
 
+from mbd.logic.theory import Theory
+from mbd.models.model import Model
 from mbd.ranking.consistency import Checker
 from mbd.ranking.entropy import Candidate, rank_observations
 from mbd.ranking.observable import observable_atoms
-from mbd.ranking.posterior import rank_diagnoses
+from mbd.ranking.posterior import Ranking, rank_diagnoses
 
-if TYPE_CHECKING:
-    from mbd.search.diagnose import Diagnoser, DiagnosisResult
-
-__all__ = ["rank_result", "next_for_result", "MAX_RANKED"]
+__all__ = ["rank_result", "next_for_result", "MAX_RANKED", "Diagnosing", "Ranked"]
 
 #: Results with more diagnoses than this are not ranked (each one is weighed).
 MAX_RANKED = 20000
 
 
-def _checker(diagnoser: "Diagnoser", observations: Mapping[str, Any]) -> Checker:
-    checker: Checker | None = getattr(diagnoser, "_ranking_checker", None)
+class Diagnosing(Protocol):
+    """What ranking reads of a diagnoser (:class:`mbd.search.diagnose.Diagnoser` is one)."""
+
+    theory: Theory
+    model: Model | None
+    priors: dict[str, float]
+
+
+class Ranked(Protocol):
+    """What ranking reads and sets of a result (:class:`mbd.search.diagnose.DiagnosisResult` is one)."""
+
+    conflicts: list[list[str]]
+    probabilities: list[float] | None
+    ranking: Ranking | None
+
+    @property
+    def size(self) -> int: ...
+
+    @property
+    def diagnoses(self) -> list[list[str]]: ...
+
+    def set_ranked(self, diagnoses: list[list[str]], probabilities: list[float], ranking: Ranking) -> None: ...
+
+
+#: One consistency checker per diagnoser, made on its first ranking and dropped with it.
+_CHECKERS: "weakref.WeakKeyDictionary[Diagnosing, Checker]" = weakref.WeakKeyDictionary()
+
+
+def _checker(diagnoser: Diagnosing, observations: Mapping[str, Any]) -> Checker:
+    checker = _CHECKERS.get(diagnoser)
     if checker is None:
-        checker = Checker(diagnoser.theory)
-        diagnoser._ranking_checker = checker  # type: ignore[attr-defined]
+        checker = _CHECKERS[diagnoser] = Checker(diagnoser.theory)
     checker.set_observations(observations)
     return checker
 
 
-def _sets(diagnoser: "Diagnoser", lists: Sequence[Sequence[str]]) -> list[frozenset[int]]:
+def _sets(diagnoser: Diagnosing, lists: Sequence[Sequence[str]]) -> list[frozenset[int]]:
     index = diagnoser.theory.component_index
     return [frozenset(index[n] for n in names) for names in lists]
 
 
-def rank_result(diagnoser: "Diagnoser", result: "DiagnosisResult",
-                observations: Mapping[str, Any], coverage: bool = True) -> "DiagnosisResult":
+def rank_result(diagnoser: Diagnosing, result: Ranked,
+                observations: Mapping[str, Any], coverage: bool = True) -> Ranked:
     """Rank ``result`` in place (and return it); a result without diagnoses is left as it is.
 
     ``coverage`` False: posteriors renormalised over the reported diagnoses, without
@@ -54,7 +81,7 @@ def rank_result(diagnoser: "Diagnoser", result: "DiagnosisResult",
     return result
 
 
-def next_for_result(diagnoser: "Diagnoser", result: "DiagnosisResult", observations: Mapping[str, Any],
+def next_for_result(diagnoser: Diagnosing, result: Ranked, observations: Mapping[str, Any],
                     atoms: Sequence[str] | None = None) -> list[Candidate]:
     """The unobserved atoms (of ``atoms``, else the model's observable ones) by expected entropy.
 

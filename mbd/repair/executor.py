@@ -36,12 +36,12 @@ supervisors have (Erlang/OTP, systemd):
   (:meth:`~RepairExecutor.acknowledge`, ``mbd history reset``, also noticed when
   another process writes it: :meth:`~RepairExecutor.check_acknowledged`); while it
   lasts, each plan it refuses is told as a
-  :class:`~mbd.supervision.events.RepairRefused` with the reason;
-- what happens is told as :mod:`mbd.supervision.events` events to ``on_event``:
-  :class:`~mbd.supervision.events.RepairStarted`,
-  :class:`~mbd.supervision.events.Action`,
-  :class:`~mbd.supervision.events.Escalation` and
-  :class:`~mbd.supervision.events.Repair`; the finer steps are kept in the
+  :class:`~mbd.events.RepairRefused` with the reason;
+- what happens is told as :mod:`mbd.events` events to ``on_event``:
+  :class:`~mbd.events.RepairStarted`,
+  :class:`~mbd.events.Action`,
+  :class:`~mbd.events.Escalation` and
+  :class:`~mbd.events.Repair`; the finer steps are kept in the
   report (:attr:`RepairReport.steps`).
 """
 
@@ -59,7 +59,7 @@ from mbd.repair.history import HistoryEntry, RepairHistory
 from mbd.repair.planner import RepairAction, RepairPlan, RestartSet
 from mbd.repair.policy import DEFAULT_POLICY, Budget, RepairPolicy
 from mbd.repair.process_control import ActionControl, ProcessControl
-from mbd.supervision.events import Acknowledged, Action, Escalation, Event, Repair, RepairRefused, RepairStarted
+from mbd.events import Acknowledged, Action, Escalation, Event, Repair, RepairRefused, RepairStarted
 
 __all__ = [
     "DEFAULT_READY_TIMEOUT",

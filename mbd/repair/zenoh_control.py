@@ -21,6 +21,7 @@ from typing import Any, Sequence
 
 import zenoh
 
+from mbd import rpc
 from mbd.errors import RepairError, StackUnavailableError
 from mbd.repair.launcher_protocol import MAX_TIMEOUT, PREFIX, check_timeout, status_from_json
 from mbd.repair.planner import RepairAction
@@ -35,32 +36,20 @@ _MAX_ANSWER = 1 << 20
 
 
 def ask(session: zenoh.Session, key: str, request: dict[str, Any], timeout: float) -> dict[str, Any]:
-    """Send one JSON query to ``key`` and return the first JSON-object answer.
+    """Send one JSON query to ``key`` and return the first JSON-object answer (:func:`mbd.rpc.ask`
+    with the launcher's limits: a wait capped at :data:`MAX_TIMEOUT` plus the round trip).
 
-    Raises :class:`RepairError` when nobody answers within ``timeout`` seconds
-    (finite, capped), when the answer is not a JSON object or is ``{"error": ...}``."""
+    Raises :class:`RepairError` when ``timeout`` is not a positive finite number, when the
+    answer is not a JSON object or is ``{"error": ...}``; :class:`StackUnavailableError` when
+    nobody answers within ``timeout`` seconds."""
     if not math.isfinite(timeout) or timeout <= 0:
         raise RepairError(f"a query timeout must be a positive finite number, not {timeout!r}")
-    wait = min(timeout, MAX_TIMEOUT + _MARGIN)
-    for reply in session.get(key, payload=json.dumps(request, allow_nan=False), timeout=wait):
-        if reply.ok is None:
-            error = reply.err.payload.to_string() if reply.err is not None else "error reply"
-            if error == "Timeout":  # Zenoh's own reply when the time ran out: nobody answered
-                break
-            raise RepairError(f"{key}: {error[:200]}")
-        payload = reply.ok.payload.to_bytes()
-        if len(payload) > _MAX_ANSWER:
-            raise RepairError(f"{key}: answer of {len(payload)} bytes is too big")
-        try:
-            answer = json.loads(payload)
-        except (ValueError, RecursionError):
-            raise RepairError(f"{key}: the answer is not JSON") from None
-        if not isinstance(answer, dict):
-            raise RepairError(f"{key}: the answer is not a JSON object")
-        if "error" in answer:
-            raise RepairError(f"{key}: {str(answer['error'])[:300]}")
-        return answer
-    raise StackUnavailableError(f"nobody answered {key} within {wait:g} s")
+    try:
+        return rpc.ask(session, key, request, timeout, max_wait=MAX_TIMEOUT + _MARGIN, max_answer=_MAX_ANSWER)
+    except rpc.RequestError as error:
+        if not error.answered:
+            raise StackUnavailableError(error.message) from None
+        raise RepairError(f"{key}: {error.message}") from None
 
 
 class ZenohProcessControl:

@@ -26,8 +26,9 @@ from mbd.models.compiler import compile_model
 from mbd.models.model import Model
 from mbd.models.observations import Observations, validate_observations
 from mbd.search.engine import Engine, EngineResult
-from mbd.search.groups import Group
+from mbd.logic.groups import Group
 from mbd.search.hs_dag import HsDagEngine
+from mbd.ranking.posterior import Ranking
 from mbd.ranking.priors import SOFTWARE_PRIOR, priors_of
 
 __all__ = ["Diagnoser", "DiagnosisResult", "diagnose", "ENGINES", "MAXSAT_MIN_COMPONENTS"]
@@ -39,7 +40,7 @@ MAXSAT_MIN_COMPONENTS = 40
 class DiagnosisResult:
     """The answer of one diagnosis, in component names (docs/contracts.md section 4).
 
-    The diagnoses are held as a compact group (:class:`mbd.search.groups.Group`:
+    The diagnoses are held as a compact group (:class:`mbd.logic.groups.Group`:
     a disjoint union of products of interchangeable components) and expanded
     only on demand:
 
@@ -70,9 +71,9 @@ class DiagnosisResult:
         #: Posteriors aligned with ``diagnoses`` once ranked (:meth:`Diagnoser.rank`), else None.
         self.probabilities: list[float] | None = None
         #: The ranking's coverage (the posterior mass the diagnoses cover), once ranked.
-        self.ranking: Any = None
+        self.ranking: Ranking | None = None
 
-    def set_ranked(self, diagnoses: list[list[str]], probabilities: list[float], ranking: Any) -> None:
+    def set_ranked(self, diagnoses: list[list[str]], probabilities: list[float], ranking: Ranking) -> None:
         """Hold the diagnoses most probable first, with their posteriors (:mod:`mbd.ranking`)."""
         self._expanded = diagnoses
         self.probabilities = probabilities

@@ -12,7 +12,7 @@ from fractions import Fraction
 from typing import Iterable, Protocol
 
 from mbd.logic.theory import Theory
-from mbd.search.groups import Group
+from mbd.logic.groups import Group
 
 __all__ = ["Observations", "EngineResult", "Engine"]
 
@@ -25,7 +25,7 @@ class EngineResult:
     """Diagnoses and conflicts as sets of component indices of the theory.
 
     ``group`` holds the minimal diagnoses (Definition 8) in compact form
-    (:class:`mbd.search.groups.Group`), ``conflicts`` the minimal conflicts
+    (:class:`mbd.logic.groups.Group`), ``conflicts`` the minimal conflicts
     (Definition 9) the search found or used.  ``complete`` is False when a
     limit (time, cardinality, node count) stopped the search before it could
     prove it found every diagnosis it was asked for.  ``diagnoses`` expands the

@@ -55,7 +55,7 @@ from mbd.circuits.netlist import Circuit, circuit_of
 from mbd.circuits.parallel import FaultSimulator
 from mbd.logic.theory import Theory
 from mbd.search.engine import EngineResult, Observations
-from mbd.search.groups import Group, Product
+from mbd.logic.groups import Group, Product
 
 __all__ = ["MaxSatEngine", "PlainRc2Engine", "DEFAULT_SOLVER", "PREBUILT_BOUND", "FRONTIER"]
 

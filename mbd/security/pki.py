@@ -64,7 +64,7 @@ def init_security(folder: str | os.PathLike[str], hosts: Sequence[str] = (), day
     Each robot of ``robots`` (a namespace) gets an identity ``supervisor-<robot>`` of its
     own that may control that robot and no other (``[access.robots]``).
     """
-    from mbd.fleet.namespace import check_namespace
+    from mbd.namespace import check_namespace
 
     for robot in robots:
         check_namespace(robot)

@@ -163,7 +163,7 @@ class Security:
         falls back to any identity that may not control (least privilege first).
         """
         wanted = os.environ.get(IDENTITY_ENV) or role
-        robot = os.environ.get("MBD_NAMESPACE")  # mbd.fleet.namespace.NAMESPACE_ENV
+        robot = os.environ.get("MBD_NAMESPACE")  # mbd.namespace.NAMESPACE_ENV
         if robot and f"{wanted}-{robot}" in self.identities:  # a robot's own identity (mbd security init --robot)
             return self.identities[f"{wanted}-{robot}"]
         if wanted in self.identities:

@@ -81,7 +81,7 @@ def acl_config(security: Security, access: AccessKeys, namespace: str | None = N
     """Zenoh's ``access_control`` section for the hub (default deny).
 
     ``namespace``: the hub of a namespaced robot (its keys under ``NAME/``,
-    :mod:`mbd.fleet.namespace`), or ``"*"`` for a base station's router.  Linked
+    :mod:`mbd.namespace`), or ``"*"`` for a base station's router.  Linked
     routers carry every robot's keys, so the stack identity may use any key; any
     identity may read every robot's data; only the robot's own control identities
     (:meth:`~mbd.security.settings.Security.controllers`) may control it or serve
@@ -292,7 +292,7 @@ def session_config(
     gossip off (on under ``security = "none"``), the endpoints, and the security in force
     (default :func:`resolve_security`).
 
-    ``namespace``: the robot's namespace of the session (:mod:`mbd.fleet.namespace`; None:
+    ``namespace``: the robot's namespace of the session (:mod:`mbd.namespace`; None:
     ``$MBD_NAMESPACE``, ``""``: none); a router is never namespaced.
 
     An endpoint the policy refuses raises :class:`~mbd.errors.UsageError`.
@@ -308,7 +308,7 @@ def session_config(
     config.insert_json5("connect/endpoints", json.dumps(list(connect)))
     apply_session_security(config, security, role, listen=listen, connect=connect)
     if mode != "router":
-        from mbd.fleet.namespace import apply_namespace, current_namespace
+        from mbd.namespace import apply_namespace, current_namespace
 
         apply_namespace(config, current_namespace() if namespace is None else namespace)
     return config

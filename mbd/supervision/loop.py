@@ -5,7 +5,7 @@
 (seed Section 6.3: check every observer on a regular basis) and carries the plans
 it hands out with the repair executor on one worker thread (Section 6.4), so that
 observing never stops while a repair runs.  Every event goes to the
-:class:`~mbd.supervision.events.EventLog` and, with a Zenoh session, is published
+:class:`~mbd.events.EventLog` and, with a Zenoh session, is published
 on ``<prefix>/events``; a finding also on ``<prefix>/findings`` (the planner
 subscribes there: seed Section 7.4); ``<prefix>/health`` answers the verdict of
 :func:`mbd.supervision.health.assess` with the escalation in force;
@@ -26,7 +26,7 @@ change, its own next deadline or a finished repair instead of ticking.
 
 :meth:`SupervisorLoop.request_stop` (SIGTERM/SIGINT in ``mbd supervise``) ends
 the loop: a running repair is given ``finish_timeout`` seconds to finish, and the
-:class:`~mbd.supervision.events.Stopped` event says whether it ``finished`` or was
+:class:`~mbd.events.Stopped` event says whether it ``finished`` or was
 ``abandoned`` (a restarted supervisor completes it from the history).
 """
 
@@ -43,7 +43,7 @@ from typing import Any, Callable, Mapping
 from mbd.errors import RepairError, StackUnavailableError
 from mbd.models.model import Model
 from mbd.repair.planner import RepairPlan
-from mbd.supervision.events import (
+from mbd.events import (
     Event,
     EventKind,
     EventLog,
@@ -535,7 +535,7 @@ def run_supervisor(
     if history is not None and stack is not None:
         history.use_stack(stack.key())  # budgets belong to this life of the stack
     if isinstance(history, RepairHistory) and history.on_failure is None:
-        from mbd.supervision.events import HistoryFailed
+        from mbd.events import HistoryFailed
 
         def history_failed(detail: str) -> None:
             risk = ("repairs go on with the history in memory only: a supervisor started after this one dies "
@@ -561,7 +561,7 @@ def run_supervisor(
                             refusal=executor.refusal if executor is not None else None, tester=tester)
     stack_probe = None
     if probe is not None:
-        from mbd.supervision.events import StackBack, StackUnavailable
+        from mbd.events import StackBack, StackUnavailable
         from mbd.supervision.reachability import StackProbe
 
         def said(answering: bool, detail: str, silent: float) -> None:

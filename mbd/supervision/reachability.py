@@ -8,8 +8,8 @@ trusted supervisors do instead (Erlang/OTP's links, systemd's watchdog) is tell
 the stack a cheap read-only question every :attr:`StackProbe.period` seconds on a
 thread of its own; when no answer came for :attr:`StackProbe.grace` seconds the
 stack is *unavailable*: the loop diagnoses nothing, its health is unknown, and it
-says so once (:class:`~mbd.supervision.events.StackUnavailable`), then once more
-when the stack answers again (:class:`~mbd.supervision.events.StackBack`).
+says so once (:class:`~mbd.events.StackUnavailable`), then once more
+when the stack answers again (:class:`~mbd.events.StackBack`).
 
 An answer that is an error (a launcher that says it is busy) is an answer: the
 stack is there.  Only silence (:class:`mbd.errors.StackUnavailableError`, or any

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any, Iterable, Mapping, Sequence
 
-from mbd.supervision.events import (
+from mbd.events import (
     Detection,
     Diagnosis,
     Event,

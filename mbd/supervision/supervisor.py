@@ -13,7 +13,7 @@ A fault is detected when the observations contradict the model (the empty set is
 no diagnosis), not merely when an atom is false: hardware predicates such as
 ``obs_obstacle(l)`` are false in normal operation.  A diagnosis whose plan names
 nothing the process control runs (a blocked robot: seed Section 7.4) is a
-:class:`~mbd.supervision.events.Finding`.
+:class:`~mbd.events.Finding`.
 
 The state machine is pure: no threads, no I/O, the time passed in.
 :meth:`Supervisor.update` takes the observations and returns the plan to carry
@@ -32,7 +32,7 @@ from mbd.health import software_observations
 from mbd.models.model import Model
 from mbd.repair.planner import RepairPlan, plan_repair
 from mbd.search.diagnose import Diagnoser
-from mbd.supervision.events import (
+from mbd.events import (
     Detection,
     Diagnosis,
     Event,
@@ -331,7 +331,7 @@ class Supervisor:
 
         from mbd.ranking.ranked import _checker, _sets
         from mbd.supervision.active_tests import choose_test, test_observations
-        from mbd.supervision.events import TestDone, TestStarted
+        from mbd.events import TestDone, TestStarted
 
         self.diagnoser.rank(result, picture, coverage=False)
         probabilities = result.ranking.normalized()

@@ -1,8 +1,8 @@
 """The timing diagram of a supervised run, in the manner of the seed's Figures 6.5 and 6.6.
 
-Drawn from the supervisor's events (:mod:`mbd.supervision.events`) and nothing
+Drawn from the supervisor's events (:mod:`mbd.events`) and nothing
 else, so a daemon's log, a demo's log and the live view give the same picture.
-One row per observation atom, from its :class:`~mbd.supervision.events.Observation`
+One row per observation atom, from its :class:`~mbd.events.Observation`
 events: software observations (``correct(...)``) green while correct and red
 while not, hardware and environment predicates blue while true, grey while
 unknown.  On the time axis: the injected faults (dashed, passed in, since a
@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any, Collection, Sequence
 
 from mbd.errors import UsageError
-from mbd.supervision.events import (
+from mbd.events import (
     Detection,
     Diagnosis,
     Escalation,

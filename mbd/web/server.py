@@ -34,7 +34,7 @@ from aiohttp import web
 
 from mbd.errors import UsageError
 from mbd.models.model import Model
-from mbd.supervision.events import Event, EventLog
+from mbd.events import Event, EventLog
 from mbd.web.graph import graph_svg
 from mbd.web.page import KEEPALIVE, MAX_CLIENTS, SECURITY_HEADERS, PageServer, is_loopback
 from mbd.web.state import EVENT_LIMIT, ViewState

@@ -1,6 +1,6 @@
 """What the live view shows, derived from the supervisor's events and the model alone.
 
-:class:`ViewState` is fed :class:`~mbd.supervision.events.Event` objects one at a
+:class:`ViewState` is fed :class:`~mbd.events.Event` objects one at a
 time (pure: no threads, no I/O) and keeps
 
 - each component's :class:`ComponentState` and since when: *suspected* once a
@@ -34,7 +34,7 @@ from typing import Any, Iterable, Mapping
 from mbd.models.model import Model
 from mbd.models.observations import Observations
 from mbd.search.diagnose import Diagnoser
-from mbd.supervision.events import (
+from mbd.events import (
     Acknowledged,
     Action,
     Detection,

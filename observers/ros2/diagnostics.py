@@ -82,7 +82,7 @@ class DiagnosticsReporter:
     # -- events -----------------------------------------------------------------
 
     def __call__(self, event: Any) -> None:
-        """Take one supervisor event (the :class:`mbd.supervision.events.EventLog` listener)."""
+        """Take one supervisor event (the :class:`mbd.events.EventLog` listener)."""
         kind = event.KIND.value
         with self._lock:
             if kind == "observation":

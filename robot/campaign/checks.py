@@ -1,7 +1,7 @@
 """The campaign's figures, computed from what the supervisor wrote and what the processes did.
 
 Nothing here asks the supervisor: every figure is read from its event log file
-(:mod:`mbd.supervision.events`), its repair history file (:mod:`mbd.repair.history`)
+(:mod:`mbd.events`), its repair history file (:mod:`mbd.repair.history`)
 and snapshots of the process table (:mod:`robot.campaign.table`).
 
 - A *wrong restart* is a restart of a component that was not faulty and does not
@@ -30,7 +30,7 @@ from typing import Iterable, Mapping, Sequence
 from mbd.models.dependencies import dependency_graph
 from mbd.models.model import Model
 from mbd.repair.history import HistoryEntry
-from mbd.supervision.events import Event, Repair, RepairStarted, Started
+from mbd.events import Event, Repair, RepairStarted, Started
 
 __all__ = [
     "Interval",

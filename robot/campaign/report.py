@@ -27,7 +27,7 @@ from rich.console import Console
 from rich.table import Table
 
 from mbd.repair.history import HistoryEntry
-from mbd.supervision.events import Diagnosis, Escalation, Event, Started
+from mbd.events import Diagnosis, Escalation, Event, Started
 from robot.campaign.checks import (
     lost_history,
     overlapping_repairs,

@@ -35,7 +35,7 @@ from mbd.models.model import Model
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, parse_launch_specs
 from mbd.repair.local_process import popen_dying_with_parent
-from mbd.supervision.events import (
+from mbd.events import (
     Action,
     Event,
     Finding,

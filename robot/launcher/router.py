@@ -304,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     import zenoh
 
     from mbd.errors import MbdError
-    from mbd.fleet.namespace import current_namespace
+    from mbd.namespace import current_namespace
     from mbd.security.zenoh_config import remove_user_dictionaries
     from robot.transport import router_config
 

@@ -26,7 +26,7 @@ credentials made on first start) and presents the ``stack`` identity.  With
 their fault-injection queryables; without it they do not.
 
 With ``namespace`` every process of the stack finds it in ``$MBD_NAMESPACE`` and
-every key of the stack is under ``NAME/`` on the wire (:mod:`mbd.fleet.namespace`);
+every key of the stack is under ``NAME/`` on the wire (:mod:`mbd.namespace`);
 the hub's access rules are those of that robot, and ``link`` connects the hub to
 other routers (a base station's, other robots'): docs/fleet.md.
 """
@@ -48,7 +48,7 @@ from typing import Sequence
 import zenoh
 
 from mbd.errors import RepairError, StackUnavailableError, UsageError
-from mbd.fleet.namespace import NAMESPACE_ENV, check_namespace
+from mbd.namespace import NAMESPACE_ENV, check_namespace
 from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs

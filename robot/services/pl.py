@@ -10,7 +10,7 @@ action.
 
 The supervisor's side (seed Section 7.4): PL subscribes to
 :data:`~robot.keys.SUPERVISOR_FINDINGS` and :data:`~robot.keys.SUPERVISOR_EVENTS`
-(JSON lines of :mod:`mbd.supervision.events`).  A finding that names the
+(JSON lines of :mod:`mbd.events`).  A finding that names the
 environment makes ``blocked(env)`` true, which breaks the running plan's
 invariant: the plan is aborted and the loop replans.  Between a
 ``repair-started`` event and the next ``repair`` event a component is being
@@ -39,8 +39,8 @@ from typing import Any
 import zenoh
 
 from mbd.errors import ObservationError
-from mbd.supervision.events import Finding, Repair, RepairStarted, event_from_json
-from mbd.fleet.namespace import current_namespace
+from mbd.events import Finding, Repair, RepairStarted, event_from_json
+from mbd.namespace import current_namespace
 from robot.keys import FLEET_FINDINGS, PLANNER_PLANS, SUPERVISOR_EVENTS, SUPERVISOR_FINDINGS
 from robot.planning.executor import Agent, PlanRecord
 from robot.planning.msl import SPECS, MslGrounding, behaviour_for, knowledge_base, msl_task

@@ -20,7 +20,7 @@ import pytest
 from mbd.models.reader import load_model
 from mbd.repair.history import RepairHistory
 from mbd.repair.launch import parse_launch_specs
-from mbd.supervision.events import Repair, RepairStarted, Started, read_events
+from mbd.events import Repair, RepairStarted, Started, read_events
 from observers.session import free_endpoint
 from robot.campaign.checks import strong_closure
 from robot.campaign.cli import hardware_targets

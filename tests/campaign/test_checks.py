@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from mbd.models.reader import load_model
 from mbd.repair.history import HistoryEntry
-from mbd.supervision.events import Repair, RepairStarted, Started
+from mbd.events import Repair, RepairStarted, Started
 from robot.campaign.checks import (
     lost_history,
     overlapping_repairs,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from mbd.supervision.events import Action, Finding, Repair, Started
+from mbd.events import Action, Finding, Repair, Started
 from robot.campaign.draw import Fault
 from robot.campaign.run import Injection, handled_by
 
@@ -34,7 +34,7 @@ def test_the_supervisors_death_is_handled_by_a_new_supervisors_start() -> None:
 
 
 def test_a_recovered_event_counts_by_its_place_in_the_log_not_by_its_stamp() -> None:
-    from mbd.supervision.events import Recovered
+    from mbd.events import Recovered
     from robot.campaign.run import recovery_after
 
     killed = [Injection(Fault("kill", "CAN"), 10.0)]

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import mbd
-from mbd.formats.dxc import read_scenario_file
+from mbd.models.dxc import read_scenario_file
 
 from .helpers import DXC, netlist_file, system_file
 
@@ -93,7 +93,7 @@ def test_hs_dag_with_the_sat_prover_agrees_with_the_maxsat_engine(circuit: str) 
 
 def test_hs_dag_agrees_with_maxsat_on_random_faults_in_c17() -> None:
     from mbd.circuits.netlist import circuit_of
-    from mbd.formats.bench import parse_bench
+    from mbd.models.bench import parse_bench
 
     text = ("INPUT(1)\nINPUT(2)\nINPUT(3)\nINPUT(6)\nINPUT(7)\nOUTPUT(22)\nOUTPUT(23)\n"
             "10 = NAND(1, 3)\n11 = NAND(3, 6)\n16 = NAND(2, 11)\n19 = NAND(11, 7)\n"

@@ -17,7 +17,7 @@ import pytest
 
 import mbd
 from mbd.circuits.netlist import circuit_of, compile_circuit
-from mbd.formats.dxc import read_scenario_file, read_system
+from mbd.models.dxc import read_scenario_file, read_system
 from mbd.search.maxsat import PlainRc2Engine
 
 from .helpers import consistent_by_simulation, high_scenario, system_file

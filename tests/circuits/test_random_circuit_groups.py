@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from mbd.circuits.netlist import Circuit, circuit_of, compile_circuit
 from mbd.circuits.parallel import FaultSimulator
-from mbd.formats.bench import parse_bench
+from mbd.models.bench import parse_bench
 from mbd.logic.theory import Theory
 from mbd.search import maxsat
 from mbd.search.maxsat import MaxSatEngine

@@ -12,7 +12,7 @@ import pytest
 
 import mbd
 from mbd.cli.main import main
-from mbd.formats.dxc import read_scenario_file
+from mbd.models.dxc import read_scenario_file
 
 REPO = Path(__file__).resolve().parents[2]
 MODELS = REPO / "sam_models"

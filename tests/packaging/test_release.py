@@ -109,7 +109,7 @@ def test_the_sdist_installs_and_diagnoses_from_another_folder(dist: Path, tmp_pa
 
 
 def test_a_command_whose_extra_is_missing_says_which_in_one_line(tmp_path: Path) -> None:
-    from mbd.supervision.events import EventLog, Started, Stopped
+    from mbd.events import EventLog, Started, Stopped
 
     events = tmp_path / "events.jsonl"
     log = EventLog(events)

@@ -7,7 +7,7 @@ import time
 import psutil
 import pytest
 
-from mbd.supervision.events import Escalation, Repair
+from mbd.events import Escalation, Repair
 from mbd.repair import (
     Budget,
     LaunchSpec,
@@ -254,7 +254,7 @@ def test_a_sigstopped_component_is_stopped_and_restarted_by_the_repair(tmp_path,
 
 
 def test_budgets_belong_to_one_stacks_life_and_an_acknowledgement_ends_an_escalation(tmp_path, controls):
-    from mbd.supervision.events import Acknowledged, RepairRefused
+    from mbd.events import Acknowledged, RepairRefused
 
     model = make_model(["A"], [])
     control = launch(tmp_path, controls, {"A": (children.SLEEPER,)})

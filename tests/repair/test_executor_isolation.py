@@ -23,7 +23,7 @@ from mbd.repair import (
     parse_policy,
     plan_repair,
 )
-from mbd.supervision.events import Escalation, Repair, RepairStarted
+from mbd.events import Escalation, Repair, RepairStarted
 from mbd.testing import MockClock
 
 from . import children

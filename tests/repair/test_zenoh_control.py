@@ -25,7 +25,7 @@ from mbd.repair import (
 from mbd.repair.launcher_protocol import MAX_REQUEST_BYTES
 from mbd.repair.zenoh_control import ZenohProcessControl, ask
 from mbd.repair.zenoh_server import ProcessControlServer
-from mbd.supervision.events import Action, Repair, RepairStarted
+from mbd.events import Action, Repair, RepairStarted
 from observers.session import free_endpoint, open_session
 
 from . import children

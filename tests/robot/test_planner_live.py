@@ -2,7 +2,7 @@
 
 Real child processes, Zenoh on a free loopback port, the CAN bus over socketcand.
 The supervisor's side is played by the test: it publishes real
-:mod:`mbd.supervision.events` JSON lines on the keys the supervisor daemon uses.
+:mod:`mbd.events` JSON lines on the keys the supervisor daemon uses.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any, Callable, Iterator
 
 import pytest
 
-from mbd.supervision.events import Finding, Repair, RepairStarted, event_to_json
+from mbd.events import Finding, Repair, RepairStarted, event_to_json
 from observers.session import open_session
 from robot.keys import PLANNER_PLANS, SUPERVISOR_EVENTS, SUPERVISOR_FINDINGS
 from robot.launcher.stack import Stack

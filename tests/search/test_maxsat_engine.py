@@ -9,7 +9,7 @@ import time
 import pytest
 
 from mbd.circuits.netlist import circuit_of, compile_circuit
-from mbd.formats.bench import parse_bench
+from mbd.models.bench import parse_bench
 from mbd.logic.theory import Theory
 from mbd.models.gates import encode_gate
 from mbd.models.model import Component
@@ -126,7 +126,7 @@ def test_a_passed_deadline_returns_incomplete_without_error() -> None:
 
 def test_triple_fault_groups_in_c880_equal_the_plain_rc2_groups() -> None:
     """Cardinality 3 on a real circuit: SAT over region roots, member expansion, region expansion."""
-    from mbd.formats.dxc import read_system
+    from mbd.models.dxc import read_system
 
     from ..circuits.helpers import system_file
 

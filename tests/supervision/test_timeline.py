@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from mbd.errors import UsageError
-from mbd.supervision.events import (
+from mbd.events import (
     Detection, Diagnosis, EventLog, Finding, Observation, Plan, Recovered, Repair, RepairStarted, Started,
 )
 from mbd.supervision.timeline import draw_timeline, timeline_data

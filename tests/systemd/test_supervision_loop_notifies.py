@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from mbd.models.reader import load_model
-from mbd.supervision.events import EventLog
+from mbd.events import EventLog
 from mbd.supervision.loop import SupervisorLoop
 from mbd.supervision.supervisor import Supervisor
 from mbd.systemd.notify import Notifier

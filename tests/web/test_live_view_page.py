@@ -9,7 +9,7 @@ from typing import Any, Iterator
 import pytest
 
 import mbd
-from mbd.supervision.events import Detection, EventLog, Observation, Repair, RepairStarted, Started
+from mbd.events import Detection, EventLog, Observation, Repair, RepairStarted, Started
 from mbd.web.server import LiveView
 
 from .web_browser import chromium, needs_browser, wait_for

@@ -14,7 +14,7 @@ import pytest
 
 import mbd
 from mbd.errors import UsageError
-from mbd.supervision.events import Detection, Diagnosis, EventLog, Observation, Started
+from mbd.events import Detection, Diagnosis, EventLog, Observation, Started
 from mbd.web.server import LiveView, parse_http_address
 
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"

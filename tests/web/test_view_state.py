@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import mbd
-from mbd.supervision.events import (
+from mbd.events import (
     Detection, Diagnosis, Escalation, Observation, Plan, Recovered, Repair, RepairStarted, Started,
 )
 from mbd.web.state import ComponentState, ViewState
@@ -103,7 +103,7 @@ def test_a_passing_inconsistency_clears_the_suspects_without_a_diagnosis() -> No
 
 
 def test_the_view_says_escalated_with_the_reason_until_the_operator_acknowledges() -> None:
-    from mbd.supervision.events import Acknowledged, RepairRefused
+    from mbd.events import Acknowledged, RepairRefused
 
     view = ViewState(mbd.load_model(str(MODELS / "robot.xml")))
     view.apply(Started(T0, model="robot", escalated="restart budget of the stack spent: 10 restarts within 600 s"))

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from mbd.errors import ModelError
-from mbd.formats.bench import parse_bench, read_bench
+from mbd.models.bench import parse_bench, read_bench
 
 from ..circuits.helpers import netlist_file
 

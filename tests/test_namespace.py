@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from mbd.errors import UsageError
-from mbd.fleet.namespace import NAMESPACE_ENV, check_namespace, prefixed, use_namespace
+from mbd.namespace import NAMESPACE_ENV, check_namespace, prefixed, use_namespace
 from mbd.security import acl_config, load_security
 from mbd.security.pki import init_security
 from robot.keys import ACCESS

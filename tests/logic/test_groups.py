@@ -7,7 +7,7 @@ import itertools
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mbd.search.groups import Group, Product
+from mbd.logic.groups import Group, Product
 
 families = st.lists(st.frozensets(st.integers(0, 7), max_size=4), max_size=40)
 

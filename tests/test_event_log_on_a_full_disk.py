@@ -12,9 +12,9 @@ from typing import Iterator
 
 import pytest
 
-import mbd.supervision.events
+import mbd.events
 from mbd.errors import UsageError
-from mbd.supervision.events import EventLog, Recovered, Started, read_events
+from mbd.events import EventLog, Recovered, Started, read_events
 
 
 @pytest.fixture
@@ -30,7 +30,7 @@ def file_size_limit() -> Iterator[None]:
 def test_a_write_past_the_file_size_limit_is_dropped_said_once_and_written_again_later(
     tmp_path: Path, file_size_limit: None, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    monkeypatch.setattr(mbd.supervision.events, "RETRY_SECONDS", 0.0)
+    monkeypatch.setattr(mbd.events, "RETRY_SECONDS", 0.0)
     path = tmp_path / "events.jsonl"
     seen: list[object] = []
     log = EventLog(path)

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from mbd.errors import ModelError, ObservationError
-from mbd.formats.bench import read_bench
-from mbd.formats.dxc import check_sensors, read_ground_truth, read_scenario, read_scenario_file, read_system
+from mbd.models.bench import read_bench
+from mbd.models.dxc import check_sensors, read_ground_truth, read_scenario, read_scenario_file, read_system
 
 from ..circuits.helpers import DXC, netlist_file, system_file
 
