@@ -44,13 +44,8 @@ class ConditionalObserver(Observer):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self.inbox
-            self.own(session.declare_subscriber(
-                self.trigger_key, lambda sample: inbox.append((clock(), "trigger", None))
-            ))
-            self.own(session.declare_subscriber(
-                self.key, lambda sample: inbox.append((clock(), "response", None))
-            ))
+            self.subscribe(session, self.trigger_key, "trigger")
+            self.subscribe(session, self.key, "response")
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         if kind == "trigger":

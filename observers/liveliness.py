@@ -47,16 +47,9 @@ class LivelinessObserver(Observer):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self.inbox
             put = zenoh.SampleKind.PUT
-
-            def on_sample(sample: Any) -> None:
-                kind = "alive" if sample.kind == put else "gone"
-                inbox.append((clock(), kind, str(sample.key_expr)))
-
-            self.own(session.liveliness().declare_subscriber(
-                self.token, on_sample, history=True
-            ))
+            self.subscribe(session, self.token, lambda sample: "alive" if sample.kind == put else "gone",
+                           lambda sample: str(sample.key_expr), liveliness=True, history=True)
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         self.answered = True

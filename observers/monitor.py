@@ -164,7 +164,8 @@ class Monitor:
                 if callable(use_stack):
                     use_stack(scope)
         self.active: list[Observer] = []
-        self.disabled: dict[str, str] = {}
+        #: The observers disabled (they raised), each with why, in the order they were.
+        self.disabled: dict[Observer, str] = {}
         self.problems: list[str] = problems
         self._reported = 0
         self.values: dict[str, bool | None] = {
@@ -175,7 +176,6 @@ class Monitor:
         for observer in built:
             for atom in observer.atoms:
                 self._yielders.setdefault(atom, []).append(observer)
-        self.disabled_set: set[Observer] = set()
         self._failed: list[tuple[Observer, BaseException]] = []
         #: The session the observers were set up on (None: none) and the observers that
         #: subscribed through it (what :meth:`silence` speaks of).
@@ -198,7 +198,7 @@ class Monitor:
         (:mod:`mbd.supervision.window`) waits for the slowest atom that could still change."""
         times: dict[str, float] = {}
         for observer in self.observers:
-            if observer in self.disabled_set:
+            if observer in self.disabled:
                 continue
             need = observer.latency() + (observer.debounce + 1) * self.tick
             for atom in observer.atoms:
@@ -214,8 +214,7 @@ class Monitor:
 
     def _disable(self, observer: Observer, stage: str, problem: BaseException) -> None:
         reason = f"{type(problem).__name__}: {problem}"
-        self.disabled[observer.name] = reason
-        self.disabled_set.add(observer)
+        self.disabled[observer] = reason
         message = f"{_where(observer.declaration)}: observer {observer.name} raised during {stage}: {reason}: disabled"
         self.problems.append(message)
         _log.info("%s", message)
@@ -317,7 +316,7 @@ class Monitor:
             value: bool | None = None
             first = True
             for observer in self._yielders[atom]:
-                if observer in self.disabled_set:
+                if observer in self.disabled:
                     continue
                 mine = observer.values.get(atom)
                 value = mine if first else conjunction(value, mine)

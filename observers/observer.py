@@ -10,7 +10,8 @@ about most.
 
 Lifecycle (the py_trees habit): ``__init__(declaration, model)`` only configures
 and raises :class:`mbd.errors.ModelError` for a bad declaration;
-``setup(session, clock)`` subscribes; ``evaluate(now)`` drains what the callbacks
+``setup(session, clock)`` subscribes (:meth:`Observer.subscribe`: a Zenoh subscriber whose
+callback notifies); ``evaluate(now)`` drains what the callbacks
 enqueued (:meth:`Observer.notify`) and returns the current value of every atom;
 ``shutdown()`` releases.  Callbacks never evaluate: evaluation happens in the
 owner's loop.
@@ -107,7 +108,7 @@ class Observer:
     Subclasses set :attr:`kind`, list their own attributes in :attr:`attributes`
     (the common ones, :attr:`COMMON_ATTRIBUTES`, are always allowed), configure
     themselves in ``__init__`` (calling ``super().__init__`` first), subscribe in
-    :meth:`setup`, turn queued events into state in :meth:`on_event` and give the
+    :meth:`setup` (with :meth:`subscribe`), turn queued events into state in :meth:`on_event` and give the
     raw reading of every atom in :meth:`read`.
     """
 
@@ -249,6 +250,44 @@ class Observer:
             clock = self._clock
             at = clock() if clock is not None else 0.0
         self.inbox.append((at, kind, payload))
+
+    def subscribe(
+        self,
+        session: Any,
+        key: str,
+        kind: str | Callable[[Any], str] = "sample",
+        payload: Callable[[Any], Any] | None = None,
+        *,
+        liveliness: bool = False,
+        **options: Any,
+    ) -> Any:
+        """Declare a subscriber on ``key`` whose callback notifies, and own it (:meth:`own`).
+
+        Each sample becomes the event ``(clock(), kind, payload(sample))`` in the inbox, as
+        :meth:`notify` enqueues it: ``kind`` a string or a function of the sample (a
+        liveliness token's ``alive``/``gone``), ``payload`` None for no payload.
+        ``liveliness`` declares on ``session.liveliness()``; ``options`` go to Zenoh
+        (``history=True``).  The session may be the monitor's shared or pumped one
+        (:mod:`observers.shared`, :mod:`observers.pumped`): the callback is the only
+        per-sample work, one append.  Call it from :meth:`setup`, after ``super().setup``."""
+        clock = self._clock
+        if clock is None:
+            raise RuntimeError(f"observer {self.name}: subscribe() before setup()")
+        inbox = self.inbox
+        if callable(kind) or payload is not None:
+            kind_of = kind if callable(kind) else (lambda sample, fixed=kind: fixed)
+            content = payload if payload is not None else (lambda sample: None)
+
+            def callback(sample: Any) -> None:
+                inbox.append((clock(), kind_of(sample), content(sample)))
+        else:
+            event = kind
+
+            def callback(sample: Any) -> None:
+                inbox.append((clock(), event, None))
+
+        where = session.liveliness() if liveliness else session
+        return self.own(where.declare_subscriber(key, callback, **options))
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         """Take one queued event into the observer's state (owner's loop only)."""

@@ -85,7 +85,4 @@ class PeriodicObserver(EveryPeriod):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self.inbox
-            self.own(session.declare_subscriber(
-                self.watched_key(), lambda sample: inbox.append((clock(), "sample", None))
-            ))
+            self.subscribe(session, self.watched_key())

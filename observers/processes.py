@@ -321,8 +321,7 @@ class ProcessObserver(Observer):
         self.last_scan = None
         self.reported = None
         if self.status_key is not None and session is not None:
-            notify = self.notify
-            self.own(session.declare_subscriber(self.status_key, lambda sample: notify("status", sample.payload.to_bytes())))
+            self.subscribe(session, self.status_key, "status", lambda sample: sample.payload.to_bytes())
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         if kind != "status":

@@ -109,11 +109,7 @@ class ValueObserver(Observer):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self.inbox
-            self.own(session.declare_subscriber(
-                self.key,
-                lambda sample: inbox.append((clock(), "sample", _sample_bytes(sample.payload))),
-            ))
+            self.subscribe(session, self.key, "sample", lambda sample: _sample_bytes(sample.payload))
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         try:

@@ -7,7 +7,7 @@
 from __future__ import annotations
 
 import weakref
-from typing import Any, Mapping, Protocol, Sequence
+from typing import Any, Mapping, Protocol, Sequence, TypeVar
 
 from mbd.logic.theory import Theory
 from mbd.models.model import Model
@@ -46,6 +46,8 @@ class Ranked(Protocol):
     def set_ranked(self, diagnoses: list[list[str]], probabilities: list[float], ranking: Ranking) -> None: ...
 
 
+R = TypeVar("R", bound=Ranked)
+
 #: One consistency checker per diagnoser, made on its first ranking and dropped with it.
 _CHECKERS: "weakref.WeakKeyDictionary[Diagnosing, Checker]" = weakref.WeakKeyDictionary()
 
@@ -63,8 +65,8 @@ def _sets(diagnoser: Diagnosing, lists: Sequence[Sequence[str]]) -> list[frozens
     return [frozenset(index[n] for n in names) for names in lists]
 
 
-def rank_result(diagnoser: Diagnosing, result: Ranked,
-                observations: Mapping[str, Any], coverage: bool = True) -> Ranked:
+def rank_result(diagnoser: Diagnosing, result: R,
+                observations: Mapping[str, Any], coverage: bool = True) -> R:
     """Rank ``result`` in place (and return it); a result without diagnoses is left as it is.
 
     ``coverage`` False: posteriors renormalised over the reported diagnoses, without

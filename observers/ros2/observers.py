@@ -128,13 +128,12 @@ class _AttachmentObserver(Observer):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self.inbox
 
-            def on_sample(sample: Any) -> None:
+            def arrival(sample: Any) -> tuple[int, bytes]:
                 attachment = sample.attachment
-                inbox.append((clock(), "sample", (time.time_ns(), attachment.to_bytes() if attachment else b"")))
+                return time.time_ns(), attachment.to_bytes() if attachment else b""
 
-            self.own(session.declare_subscriber(self.topic.key, on_sample))
+            self.subscribe(session, self.topic.key, "sample", arrival)
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         from observers.ros2.wire import Attachment

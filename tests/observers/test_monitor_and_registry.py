@@ -119,7 +119,7 @@ def test_monitor_disables_an_observer_that_raises_and_goes_on(plugins: Path) -> 
     assert {c.atom: c.value for c in first} == {"correct(MotionDelta)": True, "correct(Heartbeat)": True}
     second = monitor.step(clock.advance(0.01))
     assert [(c.atom, c.value) for c in second] == [("correct(MotionDelta)", None)]
-    assert "flaky:correct(MotionDelta)" in monitor.disabled
+    assert "flaky:correct(MotionDelta)" in [o.name for o in monitor.disabled]
     assert any("ZeroDivisionError" in p and f"{MODEL_FILE}:3" in p for p in monitor.new_problems())
     assert monitor.step(clock.advance(0.01)) == []  # the host goes on
     assert monitor.values == {"correct(MotionDelta)": None, "correct(Heartbeat)": True}

@@ -333,7 +333,7 @@ def test_can_observer_on_an_unreachable_socketcand_server_is_disabled_and_report
     with Monitor(model) as monitor:
         monitor.setup(None)
         assert time.monotonic() - started < 5  # not python-can's 10 s of retries
-        assert list(monitor.disabled) == ["can:correct(CAN_1)"]
+        assert [o.name for o in monitor.disabled] == ["can:correct(CAN_1)"]
         problems = monitor.new_problems()
         assert len(problems) == 1
         assert problems[0].startswith("sam_models/test.xml:9: observer can:correct(CAN_1) raised during setup")
