@@ -36,7 +36,7 @@ from typing import Callable, Mapping, Sequence
 from mbd.circuits.netlist import Circuit, Step
 from mbd.logic.groups import Product
 
-__all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET", "SWAP_LANE_BATCH"]
+__all__ = ["FaultSimulator", "FaultContext", "Checks", "PAIR_LANE_BUDGET", "SWAP_LANE_BATCH"]
 
 #: The observed driven nets and their values: (atom, value) pairs.
 Checks = Sequence[tuple[int, bool]]
@@ -76,7 +76,10 @@ def _lanes_set(word: int) -> set[int]:
 
 
 @dataclass
-class _Context:
+class FaultContext:
+    """One scenario prepared for simulation (:meth:`FaultSimulator.prepare`): its checks,
+    inputs, what each component can reach and which checks are wrong."""
+
     checks: list[tuple[int, bool]]
     inputs: dict[int, int]
     reach: dict[int, int]  # component -> mask over the positions of checks
@@ -113,7 +116,7 @@ class FaultSimulator:
             self._reach_cache[atoms] = reach
         return reach
 
-    def prepare(self, inputs: Mapping[int, bool], checks: Checks) -> _Context | None:
+    def prepare(self, inputs: Mapping[int, bool], checks: Checks) -> FaultContext | None:
         """Simulate the prediction; None when every observation matches it."""
         checks = sorted(checks)
         ins = {atom: int(value) for atom, value in inputs.items()}
@@ -126,9 +129,9 @@ class FaultSimulator:
         if not wrong:
             return None
         reach = self._reach(tuple(atom for atom, _ in checks))
-        return _Context(checks, ins, reach, wrong)
+        return FaultContext(checks, ins, reach, wrong)
 
-    def with_base(self, ctx: _Context, extra: frozenset[int]) -> _Context:
+    def with_base(self, ctx: FaultContext, extra: frozenset[int]) -> FaultContext:
         """The context in which ``extra`` (and ctx's base) are inverted in every lane.
 
         Its wrong nets are those that differ from the observation with the base
@@ -142,9 +145,9 @@ class FaultSimulator:
         for i, (atom, value) in enumerate(ctx.checks):
             if values[atom] != int(value):
                 wrong |= 1 << i
-        return _Context(ctx.checks, ctx.inputs, ctx.reach, wrong, base)
+        return FaultContext(ctx.checks, ctx.inputs, ctx.reach, wrong, base)
 
-    def _run(self, ctx: _Context, width: int, flips: dict[int, int],
+    def _run(self, ctx: FaultContext, width: int, flips: dict[int, int],
              forced: dict[int, tuple[int, int]], flip_of: "Callable[[int], int] | None" = None) -> int:
         """Lanes (bit mask) in which every observation is reproduced."""
         full = (1 << width) - 1
@@ -163,7 +166,7 @@ class FaultSimulator:
                 break
         return ok
 
-    def singles(self, ctx: _Context) -> list[int]:
+    def singles(self, ctx: FaultContext) -> list[int]:
         """Every single-gate diagnosis (components), given that D = {} is not one."""
         wrong = ctx.wrong
         lanes = [c for c, mask in ctx.reach.items() if mask & wrong == wrong]
@@ -172,7 +175,7 @@ class FaultSimulator:
         ok = self._run(ctx, len(lanes), {c: 1 << i for i, c in enumerate(lanes)}, {})
         return sorted(c for i, c in enumerate(lanes) if ok >> i & 1)
 
-    def pairs(self, ctx: _Context, lane_budget: int = PAIR_LANE_BUDGET,
+    def pairs(self, ctx: FaultContext, lane_budget: int = PAIR_LANE_BUDGET,
               candidates: set[int] | None = None,
               expired: Callable[[], bool] | None = None) -> list[frozenset[int]] | None:
         """Every two-gate diagnosis, given that there is no single-gate one.
@@ -236,7 +239,7 @@ class FaultSimulator:
             found.update(self._grids(ctx, batch))
         return list(found)
 
-    def _wrong_alone(self, ctx: _Context, gates: list[int]) -> dict[int, int]:
+    def _wrong_alone(self, ctx: FaultContext, gates: list[int]) -> dict[int, int]:
         """Gate -> mask of the observed nets that are wrong with that gate alone inverted."""
         width = len(gates)
         full = (1 << width) - 1
@@ -255,7 +258,7 @@ class FaultSimulator:
                     bad[gates[lane]] |= 1 << position
         return bad
 
-    def _grids(self, ctx: _Context, blocks: list[tuple[list[int], list[int]]]) -> list[frozenset[int]]:
+    def _grids(self, ctx: FaultContext, blocks: list[tuple[list[int], list[int]]]) -> list[frozenset[int]]:
         """One simulation of grid blocks side by side.
 
         In a block of rows x cols at lane offset o, lane o + i * len(cols) + j
@@ -302,7 +305,7 @@ class FaultSimulator:
         return out
 
     # -- swaps at minimum cardinality ---------------------------------------------------
-    def swaps(self, ctx: _Context, tops: Sequence[frozenset[int]], candidates: Sequence[int],
+    def swaps(self, ctx: FaultContext, tops: Sequence[frozenset[int]], candidates: Sequence[int],
               lane_batch: int = SWAP_LANE_BATCH,
               expired: Callable[[], bool] | None = None) -> list[frozenset[int]]:
         """Every diagnosis T - {r} + {c} for T in ``tops``, r in T, c in ``candidates``.
@@ -415,7 +418,7 @@ class FaultSimulator:
             self._region_cache[key] = root
         return root
 
-    def expand(self, ctx: _Context, tops: list[frozenset[int]], root: dict[int, int],
+    def expand(self, ctx: FaultContext, tops: list[frozenset[int]], root: dict[int, int],
                expired: Callable[[], bool] | None = None,
                plain: list[Product] | None = None) -> tuple[list[Product], bool]:
         """Every minimum-cardinality diagnosis, from the ones made of region roots, as products.

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass, field
 from typing import Callable
 
 from pysat.card import ITotalizer
@@ -52,7 +53,7 @@ from pysat.formula import WCNF
 from pysat.solvers import Solver
 
 from mbd.circuits.netlist import Circuit, circuit_of
-from mbd.circuits.parallel import FaultSimulator
+from mbd.circuits.parallel import FaultContext, FaultSimulator
 from mbd.logic.theory import Theory
 from mbd.search.engine import EngineResult, Observations
 from mbd.logic.groups import Group, Product
@@ -69,6 +70,42 @@ FRONTIER = 48
 #: The cardinality bound the totalizer covers from the start (raising it later is one step
 #: that no deadline can interrupt; DXC scenarios rarely go past it).
 PREBUILT_BOUND = 7
+
+
+#: The simulation of a scenario and each component's dominator-region root.
+_Expansion = tuple[FaultContext, dict[int, int]]
+
+
+@dataclass
+class _Scenario:
+    """The state of one diagnosis's SAT search (:meth:`MaxSatEngine._search_levels`)."""
+
+    obs_lits: list[int]  # the observations as assumption literals
+    fixed: list[int]  # "not AB(c)" for every component that cannot explain them
+    relevant: frozenset[int]
+    act: int  # activation literal of this scenario's blocking clauses
+    limit: int
+    all_minimal: bool
+    expansion: _Expansion | None  # minimum cardinality over region roots only
+    stats: dict[str, float | int]
+    level: int
+    found: list[frozenset[int]] = field(default_factory=list)
+    seen: set[frozenset[int]] = field(default_factory=set)
+    expanded: set[int] = field(default_factory=set)  # roots every three-root diagnosis through which is found
+    complete: bool = True
+
+
+def _settled_by_simulation(quick: Group | None, lower: int, settled: bool, limit: int,
+                           all_minimal: bool) -> tuple[Group, bool] | None:
+    """The group and completeness when simulation's answer (``quick``, the proven ``lower``
+    bound) ends the diagnosis without SAT, else None."""
+    if quick is not None and lower == 0:  # nothing is wrong
+        return quick, True
+    if not all_minimal and lower > limit:  # the minimum cardinality exceeds the limit
+        return Group(), False
+    if quick is not None and (not all_minimal or limit <= 1):
+        return (quick if lower <= limit else Group()), settled
+    return None
 
 
 class _Deadline:
@@ -125,7 +162,9 @@ class MaxSatEngine:
         self.solver.set_phases([-a for a in self.ab])
         self.totalizer: ITotalizer | None = None
         self._at_most(PREBUILT_BOUND)  # built with the system: scenarios need bounds up to here
-        self._expansion: tuple[object, dict[int, int]] | None = None
+        self._expansion: _Expansion | None = None
+        #: The diagnoses of the current search as found, each as a product of singletons.
+        self._plain: list[Product] = []
         self._relevant_cache: dict[frozenset[int], frozenset[int]] = {}
         self.sat_calls = 0
 
@@ -239,8 +278,11 @@ class MaxSatEngine:
                  max_card: int | None = None, deadline: float | None = None) -> EngineResult:
         """Every minimum-cardinality diagnosis (or every minimal one with ``all_minimal``).
 
-        Every step checks ``deadline``: simulation between two wide passes, SAT
-        by an interrupt, the expansion between two regions; past it the
+        The steps: settle what parallel-fault simulation settles (cardinalities 0 to 2,
+        :meth:`_by_simulation`); else scope the SAT search (:meth:`_scenario`), raise the
+        cardinality one level at a time (:meth:`_search_levels`) and group what was found
+        (:meth:`_group_found`).  Every step checks ``deadline``: simulation between two wide
+        passes, SAT by an interrupt, the expansion between two regions; past it the
         diagnoses found so far are returned with ``complete=False``.
         """
         start = time.perf_counter()
@@ -250,121 +292,146 @@ class MaxSatEngine:
         def expired() -> bool:
             return deadline is not None and time.perf_counter() >= deadline
 
-        theory = self.theory
-        obs_lits = [theory.index[name] if value else -theory.index[name]
-                    for name, value in observations.items()]
         limit = len(self.ab) if max_card is None else max_card
         quick, lower, settled = self._by_simulation(
             observations, stats, pairs=not all_minimal and limit >= 2, expired=expired)
-        if quick is not None and lower == 0:  # nothing is wrong
-            return self._result(quick, True, start, calls_before, stats, lower)
-        if not all_minimal and lower > limit:  # the minimum cardinality exceeds the limit
-            return self._result(Group(), False, start, calls_before, stats, lower)
-        if quick is not None and (not all_minimal or limit <= 1):
-            return self._result(quick if lower <= limit else Group(), settled, start, calls_before,
-                                stats, lower)
-        found: list[frozenset[int]] = []
-        self._plain: list[Product] = []  # found, each as a product of singletons
-        complete = True
-        observed = frozenset(theory.index[name] for name in observations)
-        relevant = self._relevant(observed)
+        early = _settled_by_simulation(quick, lower, settled, limit, all_minimal)
+        if early is not None:
+            return self._result(early[0], early[1], start, calls_before, stats, lower)
+        scenario = self._scenario(observations, quick, lower, limit, all_minimal, stats)
+        with _Deadline(self.solver, deadline) as guard:
+            self._search_levels(scenario, guard)
+        self.solver.add_clause([-scenario.act])  # retire this scenario's blocking clauses
+        group = self._group_found(scenario, expired)
+        self._plain = []
+        return self._result(group, scenario.complete, start, calls_before, stats, scenario.level)
+
+    def _scenario(self, observations: Observations, quick: Group | None, lower: int, limit: int,
+                  all_minimal: bool, stats: dict[str, float | int]) -> "_Scenario":
+        """The SAT search of one diagnosis: the observations as assumptions, the components that
+        can explain them (only dominator-region roots at minimum cardinality: they are expanded
+        afterwards, as argued at :meth:`FaultSimulator.expand`), a fresh activation literal for
+        the blocking clauses, and the single faults simulation found already (``all_minimal``)."""
+        theory = self.theory
+        self._plain = []
+        relevant = self._relevant(frozenset(theory.index[name] for name in observations))
         stats["relevant"] = len(relevant)
         expansion = self._expansion if not all_minimal else None
         if expansion is not None:
-            # Minimum cardinality only: search diagnoses made of dominator-region roots
-            # and expand them afterwards (argued at FaultSimulator.expand).
             root = expansion[1]
             relevant = frozenset(c for c in relevant if root.get(c, c) == c)
             stats["roots"] = len(relevant)
-        fixed = [-self.ab[c] for c in range(len(self.ab)) if c not in relevant]
         self.top += 1
-        act = self.top  # activation literal of this scenario's blocking clauses
+        scenario = _Scenario(
+            obs_lits=[theory.index[name] if value else -theory.index[name] for name, value in observations.items()],
+            fixed=[-self.ab[c] for c in range(len(self.ab)) if c not in relevant],
+            relevant=relevant, act=self.top, limit=limit, all_minimal=all_minimal, expansion=expansion,
+            stats=stats, level=2 if quick is not None else lower,
+        )
         for diagnosis in (quick.sets() if quick is not None else ()):  # single faults (all_minimal)
-            found.append(diagnosis)
+            scenario.found.append(diagnosis)
             self._plain.append(Product(tuple((c,) for c in sorted(diagnosis))))
-            self.solver.add_clause([-act] + [-self.ab[c] for c in diagnosis])
-        level = 2 if quick is not None else lower
-        seen: set[frozenset[int]] = set(found)
-        expanded: set[int] = set()  # roots every three-root diagnosis through which is found
-        by_member = expansion is not None and not all_minimal
-        with _Deadline(self.solver, deadline) as guard:
-            while level <= limit:
-                bound = self._at_most(level)
-                base = obs_lits + fixed + [act]
-                if by_member and level == 3:
-                    frontier = self._frontier(expansion[0], relevant, expanded)  # type: ignore[index]
-                    if len(frontier) <= FRONTIER:
-                        # Covering the frontier settles level 3 without another SAT call.
-                        batch = self._triples_through(frontier, expansion, relevant, expanded,  # type: ignore[arg-type]
-                                                      stats, guard)
-                        self._record(batch, seen, found, act, block=False)
-                        if not frontier <= expanded:
-                            complete = False
-                            break
-                        stats["covered"] = len(frontier)
-                        if found:
-                            break
-                        level += 1
-                        continue
-                    base += [-self.ab[c] for c in sorted(expanded)]
-                assumptions = base + ([bound] if bound is not None else [])
-                answer = self._solve(assumptions, guard)
-                if answer is None:
-                    complete = False
-                    break
-                if not answer:
-                    if found and not all_minimal:
-                        break
-                    if all_minimal:
-                        # every minimal diagnosis is blocked once no model is left at any cardinality
-                        rest = self._solve(base, guard)
-                        if rest is None:
-                            complete = False
-                            break
-                        if not rest:
-                            break
-                    level += 1
+            self.solver.add_clause([-scenario.act] + [-self.ab[c] for c in diagnosis])
+        scenario.seen.update(scenario.found)
+        return scenario
+
+    def _search_levels(self, sc: "_Scenario", guard: _Deadline) -> None:
+        """Raise the cardinality bound from ``sc.level`` to ``sc.limit``, taking every model
+        at each level as a diagnosis and blocking it, until a level ends the search."""
+        expansion = sc.expansion
+        while sc.level <= sc.limit:
+            bound = self._at_most(sc.level)
+            base = sc.obs_lits + sc.fixed + [sc.act]
+            if expansion is not None and sc.level == 3:
+                frontier = self._frontier(expansion[0], sc.relevant, sc.expanded)
+                if len(frontier) <= FRONTIER:  # covering the frontier settles level 3 without SAT
+                    if not self._cover_frontier(sc, expansion, frontier, guard):
+                        return
+                    sc.level += 1
                     continue
-                model = self.solver.get_model()
-                diagnosis = frozenset(c for c in relevant if model[self.ab[c] - 1] > 0)
-                # With sum AB <= level and no diagnosis below `level` left unblocked, the
-                # true AB atoms are a diagnosis (weak fault model: these gates abnormal, the
-                # rest normal is exactly this model) of cardinality `level`, and minimal.
-                batch = [diagnosis]
-                if by_member and level == 3:
-                    batch += self._triples_through(diagnosis, expansion, relevant, expanded, stats, guard)  # type: ignore[arg-type]
-                    # Every diagnosis through an expanded root is found: the assumption
-                    # "not AB(root)" blocks them all, so no clause per diagnosis is added,
-                    # except for this one when none of its roots could be expanded.
-                    self._record(batch, seen, found, act, block=not diagnosis & expanded)
-                    continue
-                fresh = self._record(batch, seen, found, act)
-                if by_member:
-                    self._swap_closure(fresh, expansion, relevant, seen, found, act, stats, guard)  # type: ignore[arg-type]
-            else:
-                if level > limit and not all_minimal and not found:
-                    complete = False
-        self.solver.add_clause([-act])  # retire this scenario's blocking clauses
+                base += [-self.ab[c] for c in sorted(sc.expanded)]
+            answer = self._solve(base + ([bound] if bound is not None else []), guard)
+            if answer is None:
+                sc.complete = False
+                return
+            if not answer:
+                if not self._next_level(sc, base, guard):
+                    return
+                continue
+            self._take_model(sc, guard)
+        if not sc.all_minimal and not sc.found:
+            sc.complete = False
+
+    def _cover_frontier(self, sc: "_Scenario", expansion: "_Expansion", frontier: frozenset[int],
+                        guard: _Deadline) -> bool:
+        """Find every three-root diagnosis through the frontier by simulation; whether the
+        search goes on to level 4 (nothing found, and the whole frontier covered)."""
+        batch = self._triples_through(frontier, expansion, sc.relevant, sc.expanded, sc.stats, guard)
+        self._record(batch, sc.seen, sc.found, sc.act, block=False)
+        if not frontier <= sc.expanded:
+            sc.complete = False
+            return False
+        sc.stats["covered"] = len(frontier)
+        return not sc.found
+
+    def _next_level(self, sc: "_Scenario", base: list[int], guard: _Deadline) -> bool:
+        """No model is left at this level: whether the search goes on to the next one (at
+        minimum cardinality, not once something was found; for every minimal diagnosis, while
+        a model is left at any cardinality)."""
+        if sc.found and not sc.all_minimal:
+            return False
+        if sc.all_minimal:
+            rest = self._solve(base, guard)
+            if rest is None:
+                sc.complete = False
+                return False
+            if not rest:
+                return False
+        sc.level += 1
+        return True
+
+    def _take_model(self, sc: "_Scenario", guard: _Deadline) -> None:
+        """Record the solver's model as a diagnosis, with what simulation finds around it."""
+        model = self.solver.get_model()
+        diagnosis = frozenset(c for c in sc.relevant if model[self.ab[c] - 1] > 0)
+        # With sum AB <= level and no diagnosis below `level` left unblocked, the
+        # true AB atoms are a diagnosis (weak fault model: these gates abnormal, the
+        # rest normal is exactly this model) of cardinality `level`, and minimal.
+        batch = [diagnosis]
+        expansion = sc.expansion
+        if expansion is not None and sc.level == 3:
+            batch += self._triples_through(diagnosis, expansion, sc.relevant, sc.expanded, sc.stats, guard)
+            # Every diagnosis through an expanded root is found: the assumption
+            # "not AB(root)" blocks them all, so no clause per diagnosis is added,
+            # except for this one when none of its roots could be expanded.
+            self._record(batch, sc.seen, sc.found, sc.act, block=not diagnosis & sc.expanded)
+            return
+        fresh = self._record(batch, sc.seen, sc.found, sc.act)
+        if expansion is not None:
+            self._swap_closure(fresh, expansion, sc.relevant, sc.seen, sc.found, sc.act, sc.stats, guard)
+
+    def _group_found(self, sc: "_Scenario", expired: Callable[[], bool]) -> Group:
+        """The diagnoses found as a compact group: expanded from the roots at minimum
+        cardinality, as found when out of time."""
+        expansion = sc.expansion
         if expired():
             # Out of time: hand over the diagnoses as found, each already a product (built
             # by _record while there was time), so nothing here grows with their number.
-            group = Group(tuple(self._plain), len(self._plain))
-            complete = False
-            if found:
-                level = min(map(len, found))
-        elif expansion is not None and found and self.simulator is not None:
-            smallest = min(len(x) for x in found)
-            tops = [d for d in found if len(d) == smallest]
-            products, done = self.simulator.expand(expansion[0], tops, expansion[1], expired,  # type: ignore[arg-type]
+            sc.complete = False
+            if sc.found:
+                sc.level = min(map(len, sc.found))
+            return Group(tuple(self._plain), len(self._plain))
+        if expansion is not None and sc.found and self.simulator is not None:
+            smallest = min(len(x) for x in sc.found)
+            tops = [d for d in sc.found if len(d) == smallest]
+            products, done = self.simulator.expand(expansion[0], tops, expansion[1], expired,
                                                    plain=[p for p in self._plain if p.cardinality == smallest])
-            group = Group.merged(products, expired)
-            complete = complete and done
-            stats["top_level"] = len(tops)
-        else:
-            group = Group.of(found, expired)
-            complete = complete and not expired()
-        self._plain = []
-        return self._result(group, complete, start, calls_before, stats, level)
+            sc.complete = sc.complete and done
+            sc.stats["top_level"] = len(tops)
+            return Group.merged(products, expired)
+        group = Group.of(sc.found, expired)
+        sc.complete = sc.complete and not expired()
+        return group
 
     def _record(self, batch: list[frozenset[int]], seen: set[frozenset[int]],
                 found: list[frozenset[int]], act: int, block: bool = True) -> list[frozenset[int]]:
@@ -380,7 +447,7 @@ class MaxSatEngine:
                     self.solver.add_clause([-act] + [-self.ab[c] for c in item])
         return fresh
 
-    def _swap_closure(self, fresh: list[frozenset[int]], expansion: tuple[object, dict[int, int]],
+    def _swap_closure(self, fresh: list[frozenset[int]], expansion: _Expansion,
                       relevant: frozenset[int], seen: set[frozenset[int]], found: list[frozenset[int]],
                       act: int, stats: dict[str, float | int], guard: _Deadline) -> None:
         """Every root diagnosis reachable from ``fresh`` by swapping one root at a time.
@@ -400,13 +467,13 @@ class MaxSatEngine:
         while frontier and not guard.expired():
             step = frontier[:1024]
             frontier = frontier[1024:]
-            swapped = simulator.swaps(expansion[0], step, candidates,  # type: ignore[arg-type]
+            swapped = simulator.swaps(expansion[0], step, candidates,
                                       expired=guard.expired)
             new = self._record(swapped, seen, found, act)
             stats["swapped"] = int(stats.get("swapped", 0)) + len(new)
             frontier.extend(new)
 
-    def _frontier(self, ctx: object, relevant: frozenset[int], expanded: set[int]) -> frozenset[int]:
+    def _frontier(self, ctx: FaultContext, relevant: frozenset[int], expanded: set[int]) -> frozenset[int]:
         """The fewest roots not yet expanded that every remaining three-root diagnosis must touch.
 
         Every diagnosis holds an abnormal gate in the cone of each observed net
@@ -417,8 +484,7 @@ class MaxSatEngine:
         set is returned.  Once each of its roots is expanded, every three-root
         diagnosis is found.
         """
-        reach: dict[int, int] = ctx.reach  # type: ignore[attr-defined]
-        wrong: int = ctx.wrong  # type: ignore[attr-defined]
+        reach, wrong = ctx.reach, ctx.wrong
         best: frozenset[int] | None = None
         position = 0
         while wrong >> position:
@@ -429,7 +495,7 @@ class MaxSatEngine:
             position += 1
         return best if best is not None else frozenset()
 
-    def _triples_through(self, diagnosis: frozenset[int], expansion: tuple[object, dict[int, int]],
+    def _triples_through(self, diagnosis: frozenset[int], expansion: _Expansion,
                          relevant: frozenset[int], expanded: set[int],
                          stats: dict[str, float | int], guard: _Deadline) -> list[frozenset[int]]:
         """Every three-root diagnosis through a member of ``diagnosis``, by simulation.
@@ -451,7 +517,7 @@ class MaxSatEngine:
         for x in sorted(diagnosis - expanded):
             if guard.expired():  # SAT alone goes on; it sees the deadline too
                 break
-            pairs = simulator.pairs(simulator.with_base(ctx, frozenset({x})),  # type: ignore[arg-type]
+            pairs = simulator.pairs(simulator.with_base(ctx, frozenset({x})),
                                     candidates=set(relevant - expanded - {x}), expired=guard.expired)
             if pairs is None:
                 continue
