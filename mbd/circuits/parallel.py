@@ -465,39 +465,8 @@ class FaultSimulator:
         for start in range(0, len(tops), self.lane_limit):
             if not complete:
                 break
-            chunk = tops[start:start + self.lane_limit]
-            width = len(chunk)
-            full = (1 << width) - 1
-            in_top: dict[int, list[int]] = {}
-            for lane, top in enumerate(chunk):
-                for r in top:
-                    in_top.setdefault(r, []).append(lane)
-            flips = {c: _mask(lanes, width) for c, lanes in in_top.items()}
-            words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
-            self.simulations += 1
-            self.lanes += width
-            values = self.circuit.simulate(words, width, flips=flips)
-            for r, lanes_r in flips.items():
-                if r not in members:
-                    continue
-                if expired is not None and expired():
-                    complete = False
-                    break
-                steps = region_steps[r]
-                out = steps[-1].output
-                normal = values[out] ^ lanes_r  # r's own function in the lanes where r is flipped
-                # A member's flip changes nothing before its own step (topological order),
-                # and ``values`` holds the region's normal nets, so evaluation starts there.
-                at = {step.component: i for i, step in enumerate(steps)}
-                for count, a in enumerate(members[r]):
-                    if count & 7 == 7 and expired is not None and expired():
-                        complete = False
-                        break
-                    changed = (Circuit.evaluate(steps[at[a]:], values, full, a) ^ normal) & lanes_r
-                    for lane in _lanes_set(changed):
-                        substitutes.setdefault((start + lane, r), []).append(a)
-                if not complete:
-                    break
+            complete = self._substitutes(ctx, tops[start:start + self.lane_limit], start, members, region_steps,
+                                         substitutes, expired)
         if not complete:  # out of time: each top alone, already canonical
             if plain is not None:
                 return plain, False
@@ -508,6 +477,44 @@ class FaultSimulator:
                 return products, False  # the products built so far: diagnoses, not all of them
             products.append(Product.canonical([(r, *substitutes.get((t, r), ())) for r in top]))
         return products, complete
+
+    def _substitutes(self, ctx: FaultContext, chunk: list[frozenset[int]], start: int,
+                     members: dict[int, list[int]], region_steps: dict[int, list[Step]],
+                     substitutes: dict[tuple[int, int], list[int]],
+                     expired: Callable[[], bool] | None) -> bool:
+        """Add to ``substitutes[(top, root)]`` every member of the root's region that stands in
+        for it, for the tops of ``chunk`` (numbered from ``start``): one flip simulation with a
+        lane per top, then each region's members evaluated over all lanes at once.  Whether
+        every member was examined (False: ``expired()`` turned true)."""
+        width = len(chunk)
+        full = (1 << width) - 1
+        in_top: dict[int, list[int]] = {}
+        for lane, top in enumerate(chunk):
+            for r in top:
+                in_top.setdefault(r, []).append(lane)
+        flips = {c: _mask(lanes, width) for c, lanes in in_top.items()}
+        words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
+        self.simulations += 1
+        self.lanes += width
+        values = self.circuit.simulate(words, width, flips=flips)
+        for r, lanes_r in flips.items():
+            if r not in members:
+                continue
+            if expired is not None and expired():
+                return False
+            steps = region_steps[r]
+            out = steps[-1].output
+            normal = values[out] ^ lanes_r  # r's own function in the lanes where r is flipped
+            # A member's flip changes nothing before its own step (topological order),
+            # and ``values`` holds the region's normal nets, so evaluation starts there.
+            at = {step.component: i for i, step in enumerate(steps)}
+            for count, a in enumerate(members[r]):
+                if count & 7 == 7 and expired is not None and expired():
+                    return False
+                changed = (Circuit.evaluate(steps[at[a]:], values, full, a) ^ normal) & lanes_r
+                for lane in _lanes_set(changed):
+                    substitutes.setdefault((start + lane, r), []).append(a)
+        return True
 
     @staticmethod
     def _alone(tops: list[frozenset[int]], expired: Callable[[], bool] | None) -> list[Product]:

@@ -24,12 +24,22 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, Callable, Sequence, TextIO
 
 from mbd.cli.common import positive_seconds
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.security import add_security_options, use_security_file
 from mbd.events import Event, EventKind, event_to_json
+
+if TYPE_CHECKING:
+    from mbd.events import EventLog
+    from mbd.models.model import Model
+    from mbd.repair.history import RepairHistory
+    from mbd.repair.launch import LaunchSpec
+    from mbd.repair.local_process import LocalProcessControl
+    from mbd.repair.process_control import ProcessControl
+    from mbd.repair.stack import StackIdentity
+    from mbd.web.server import LiveView
 
 __all__ = ["register", "run", "default_history", "parse_stable", "describe"]
 
@@ -167,102 +177,131 @@ def _launcher_probe(session: Any, prefix: str) -> Any:
     return ZenohProcessControl(session, prefix=prefix, timeout=1.0).components
 
 
-def run(args: argparse.Namespace) -> int:
-    from mbd.models.reader import load_model
-    from mbd.repair.history import RepairHistory
-    from mbd.repair.launch import parse_launch_specs
-    from mbd.repair.planner import start_order
-    from mbd.events import EventLog
-    from mbd.supervision.loop import run_supervisor
-    from mbd.supervision.remote import DEFAULT_ENDPOINT, connect_launcher, open_stack_session
-    from mbd.repair.stack import StackIdentity, new_identity, query_identity
-    from mbd.supervision.source import build_source, load_source_factory
+def _http_address(args: argparse.Namespace) -> tuple[str, int] | None:
+    """The live view's address (``--http``), refused before anything starts; None without one."""
+    if args.http is None:
+        return None
+    from mbd.extras import require
 
+    require("aiohttp", "web", "the live view (--http)")
+    from mbd.web.server import parse_http_address
+
+    return parse_http_address(args.http)
+
+
+def _history(args: argparse.Namespace, model_name: str) -> "RepairHistory":
+    """The repair history (``--history``, else the model's default one, its folder made)."""
+    from mbd.repair.history import RepairHistory
+
+    if args.history:
+        return RepairHistory(_writable(args.history, "--history"))
+    history_path = default_history(model_name)
+    try:
+        history_path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UsageError(f"cannot create {history_path.parent}: {error.strerror}") from None
+    return RepairHistory(history_path)
+
+
+def _start_control(args: argparse.Namespace, model: "Model", specs: "list[LaunchSpec]", session: Any) -> tuple[
+        "ProcessControl | None", "LocalProcessControl | None", "StackIdentity | None", Callable[[], Sequence[str]] | None]:
+    """Who restarts: ``(control, local, identity, probe)``.  With ``--launch`` the components
+    started here in start order (``local`` owns them); with ``--launcher none`` nobody;
+    else the launcher over Zenoh, its stack identity and the question that tells it answers."""
+    from mbd.repair.planner import start_order
+    from mbd.repair.stack import new_identity, query_identity
+    from mbd.supervision.remote import connect_launcher
+
+    if args.launch:
+        import dataclasses
+
+        from mbd.repair.local_process import LocalProcessControl
+
+        ours = new_identity()  # this supervisor's launch session is the stack's life
+        specs = [dataclasses.replace(spec, env={**spec.env, **ours.environment()}) for spec in specs]
+        local = LocalProcessControl(specs)
+        for name in start_order(model, [s.component for s in specs]):
+            local.start(name)
+            local.wait_ready(name, local.spec(name).ready_timeout)
+        return local, local, ours, None
+    if args.launcher == "none":
+        return None, None, None, None  # a system nobody here runs (a discovered one): diagnose and report only
+    control = connect_launcher(session, prefix=args.launcher)
+    identity = query_identity(session, args.launcher)  # None: a launcher that does not say
+    return control, None, identity, _launcher_probe(session, args.launcher)
+
+
+def _await_stack(source: Any, endpoint: str | None, stop: threading.Event) -> None:
+    """Wait until the stack's first observation arrives; nothing at all is StackUnavailableError."""
+    waiting = getattr(source, "wait_for_arrival", None)
+    if endpoint is not None and callable(waiting):
+        silent = waiting(stop)
+        if silent is not None and not stop.is_set():
+            source.shutdown()
+            raise StackUnavailableError(f"{endpoint}: {silent}")
+
+
+def _start_listeners(args: argparse.Namespace, model: "Model", log: "EventLog", session: Any,
+                     http: tuple[str, int] | None, listeners: list[Any]) -> "LiveView | None":
+    """Start the listener plugins (into ``listeners``) and the live view (returned; None without ``--http``)."""
+    for plugin in _listener_plugins():
+        running = plugin.start(args, model, log, session)
+        if running is not None:
+            listeners.append(running)
+    if http is None:
+        return None
+    from mbd.web.server import LiveView
+
+    view = LiveView(model, log, *http)
+    view.start()
+    print(f"live view on {view.url}", file=sys.stderr, flush=True)
+    return view
+
+
+def run(args: argparse.Namespace) -> int:
+    from mbd.events import EventLog
+    from mbd.models.reader import load_model
+    from mbd.namespace import use_namespace
+    from mbd.repair.launch import parse_launch_specs
+    from mbd.supervision.loop import run_supervisor
+    from mbd.supervision.remote import DEFAULT_ENDPOINT, open_stack_session
+    from mbd.supervision.source import build_source, load_source_factory
     from mbd.systemd.notify import Notifier
 
     # read (and removed from the environment) before any child is started: the
     # processes the supervisor launches never speak to systemd for it
     notifier = Notifier.from_environment()
-    from mbd.namespace import use_namespace
-
     use_security_file(args.security, args.allow_plain_remote)
     use_namespace(args.namespace)  # the observers' sessions, and the supervisor's, speak in it
-    http = None
-    if args.http is not None:
-        from mbd.extras import require
-
-        require("aiohttp", "web", "the live view (--http)")
-        from mbd.web.server import parse_http_address
-
-        http = parse_http_address(args.http)  # refused before anything starts
+    http = _http_address(args)
     model = load_model(args.model)
-    history_path = _writable(args.history, "--history") if args.history else default_history(model.name)
     events_path = _writable(args.events, "--events") if args.events else None
     factory = load_source_factory(args.observers)
     specs = parse_launch_specs(model) if args.launch else []
     if args.launch and not specs:
         raise UsageError("--launch: the model has no <launch> elements", args.model)
-    if not args.history:
-        try:
-            history_path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as error:
-            raise UsageError(f"cannot create {history_path.parent}: {error.strerror}") from None
-    history = RepairHistory(history_path)
+    history = _history(args, model.name)
     endpoint = args.connect
     if endpoint is None and not args.launch:
         endpoint = os.environ.get("MBD_ROBOT_ENDPOINT") or DEFAULT_ENDPOINT
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     session = None
-    local = None
-    identity: StackIdentity | None = None
+    local: LocalProcessControl | None = None
     try:
         notifier.status("starting: connecting to the stack" if endpoint is not None else "starting")
         session = open_stack_session(endpoint) if endpoint is not None else None
-        if args.launch:
-            import dataclasses
-
-            from mbd.repair.local_process import LocalProcessControl
-
-            identity = new_identity()  # this supervisor's launch session is the stack's life
-            specs = [dataclasses.replace(spec, env={**spec.env, **identity.environment()}) for spec in specs]
-            local = LocalProcessControl(specs)
-            control: Any = local
-            for name in start_order(model, [s.component for s in specs]):
-                local.start(name)
-                local.wait_ready(name, local.spec(name).ready_timeout)
-            probe = None
-        elif args.launcher == "none":
-            control = None  # a system nobody here runs (a discovered one): diagnose and report only
-            probe = None
-        else:
-            control = connect_launcher(session, prefix=args.launcher)
-            identity = query_identity(session, args.launcher)  # None: a launcher that does not say
-            probe = _launcher_probe(session, args.launcher)
+        control, local, identity, probe = _start_control(args, model, specs, session)
         source = build_source(factory, model, session, endpoint=endpoint, tick=args.tick,
                               stack=identity, launcher=args.launcher)
-        waiting = getattr(source, "wait_for_arrival", None)
-        if endpoint is not None and callable(waiting):
-            silent = waiting(stop)
-            if silent is not None and not stop.is_set():
-                source.shutdown()
-                raise StackUnavailableError(f"{endpoint}: {silent}")
+        _await_stack(source, endpoint, stop)
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
         log.subscribe(_say_inherited_escalation)
         view = None
         listeners: list[Any] = []
         try:
-            for plugin in _listener_plugins():
-                running = plugin.start(args, model, log, session)
-                if running is not None:
-                    listeners.append(running)
-            if http is not None:
-                from mbd.web.server import LiveView
-
-                view = LiveView(model, log, *http)
-                view.start()
-                print(f"live view on {view.url}", file=sys.stderr, flush=True)
+            view = _start_listeners(args, model, log, session, http, listeners)
             from mbd.supervision.memory import release_free_memory
 
             release_free_memory()  # what starting up freed, back to the system before the long run

@@ -126,9 +126,91 @@ class _Blocks:
         return self.roots.get(self.find(atom))
 
 
+class _Signatures:
+    """What a fault set lets one observe: per independent block of the theory, the set of
+    observation patterns its SAT models give (one solver per block and fault restriction, cached)."""
+
+    def __init__(self, theory: Theory) -> None:
+        self.theory = theory
+        self.blocks = _Blocks(theory)
+        self.cache: dict[tuple[int, frozenset[int], tuple[int, ...]], frozenset[Pattern] | None] = {}
+
+    def block_atoms(self, atoms: Sequence[str]) -> dict[int, tuple[int, ...]]:
+        """The atoms by the block they belong to (atoms of no block left out)."""
+        index = self.theory.index
+        out: dict[int, list[int]] = {}
+        for name in atoms:
+            b = self.blocks.block_of_atom(index[name])
+            if b is not None:
+                out.setdefault(b, []).append(index[name])
+        return {b: tuple(sorted(v)) for b, v in out.items()}
+
+    def patterns(self, block: int, faulty: frozenset[int], atoms: tuple[int, ...]) -> frozenset[Pattern] | None:
+        """Every pattern of ``atoms`` a model of ``block`` has with exactly ``faulty`` abnormal
+        (None: no model)."""
+        key = (block, faulty, atoms)
+        if key in self.cache:
+            return self.cache[key]
+        ab = self.theory.ab
+        members = [c for c, b in enumerate(self.blocks.component_block) if b == block]
+        assumptions = [ab[c] if c in faulty else -ab[c] for c in members]
+        found: set[Pattern] = set()
+        with Solver(name=DEFAULT_SOLVER, bootstrap_with=self.blocks.clauses[block]) as solver:
+            while solver.solve(assumptions=assumptions):
+                model_ = solver.get_model() or []
+                pattern = tuple(model_[a - 1] > 0 for a in atoms)
+                found.add(pattern)
+                if len(found) > MAX_PATTERNS:
+                    raise UsageError(f"a fault produces more than {MAX_PATTERNS} observation patterns; "
+                                     "analyze handles small models")
+                if not atoms:
+                    break
+                solver.add_clause([-a if v else a for a, v in zip(atoms, pattern)])
+        result = frozenset(found) if found else None
+        self.cache[key] = result
+        return result
+
+    def key_of(self, faulty: frozenset[int], by_block: dict[int, tuple[int, ...]]) -> Key:
+        """The fault set's signature: its patterns in every block (None: inconsistent)."""
+        blocks = self.blocks
+        if blocks.empty_clause:
+            return None
+        parts: list[frozenset[Pattern]] = []
+        for b in range(len(blocks.clauses)):
+            restriction = frozenset(c for c in faulty if blocks.component_block[c] == b)
+            got = self.patterns(b, restriction, by_block.get(b, ()))
+            if got is None:
+                return None
+            parts.append(got)
+        return tuple(parts)
+
+
+def _suggestions(signatures: _Signatures, groups: dict[Key, list[frozenset[int]]],
+                 observed: list[str]) -> list[dict[str, Any]]:
+    """The unobserved atoms that would split indistinguishable fault sets, most splits first."""
+    theory = signatures.theory
+    classes = [members for members in groups.values() if len(members) > 1]
+    seen = set(observed)
+    candidates = [a for a in theory.atoms[1:] if not is_internal(a) and a not in seen
+                  and a not in theory.value_ports]
+    suggestions: list[dict[str, Any]] = []
+    for atom in candidates:
+        more = signatures.block_atoms([*observed, atom])
+        splits = 0
+        for members in classes:
+            splits += len({signatures.key_of(s, more) for s in members}) - 1
+        if splits > 0:
+            suggestions.append({"observe": atom, "splits": splits})
+    suggestions.sort(key=lambda s: (-int(s["splits"]), str(s["observe"])))
+    return suggestions
+
+
 def analyze(model: Model, theory: Theory, faults: int = 1, observable: Sequence[str] | None = None,
             suggest: bool = True) -> Analysis:
-    """Detectability and indistinguishability of every fault of up to ``faults`` components."""
+    """Detectability and indistinguishability of every fault of up to ``faults`` components.
+
+    Two fault sets are indistinguishable when their signatures (:class:`_Signatures`) agree;
+    one is detectable when its signature leaves a pattern the normal one has not."""
     import time
 
     started = time.perf_counter()
@@ -142,61 +224,15 @@ def analyze(model: Model, theory: Theory, faults: int = 1, observable: Sequence[
         ports = [*model.inputs, *model.outputs] if model.format in ("bench", "dxc") else []
         observable = ports or observable_atoms(model, theory)
     observed = [a for a in observable if a in theory.index]
-    blocks = _Blocks(theory)
-    index = theory.index
-    ab = theory.ab
-    cache: dict[tuple[int, frozenset[int], tuple[int, ...]], frozenset[Pattern] | None] = {}
-
-    def block_atoms(atoms: Sequence[str]) -> dict[int, tuple[int, ...]]:
-        out: dict[int, list[int]] = {}
-        for name in atoms:
-            b = blocks.block_of_atom(index[name])
-            if b is not None:
-                out.setdefault(b, []).append(index[name])
-        return {b: tuple(sorted(v)) for b, v in out.items()}
-
-    def patterns(block: int, faulty: frozenset[int], atoms: tuple[int, ...]) -> frozenset[Pattern] | None:
-        key = (block, faulty, atoms)
-        if key in cache:
-            return cache[key]
-        members = [c for c, b in enumerate(blocks.component_block) if b == block]
-        assumptions = [ab[c] if c in faulty else -ab[c] for c in members]
-        found: set[Pattern] = set()
-        with Solver(name=DEFAULT_SOLVER, bootstrap_with=blocks.clauses[block]) as solver:
-            while solver.solve(assumptions=assumptions):
-                model_ = solver.get_model() or []
-                pattern = tuple(model_[a - 1] > 0 for a in atoms)
-                found.add(pattern)
-                if len(found) > MAX_PATTERNS:
-                    raise UsageError(f"a fault produces more than {MAX_PATTERNS} observation patterns; "
-                                     "analyze handles small models")
-                if not atoms:
-                    break
-                solver.add_clause([-a if v else a for a, v in zip(atoms, pattern)])
-        result = frozenset(found) if found else None
-        cache[key] = result
-        return result
-
-    def key_of(faulty: frozenset[int], by_block: dict[int, tuple[int, ...]]) -> Key:
-        if blocks.empty_clause:
-            return None
-        parts: list[frozenset[Pattern]] = []
-        for b in range(len(blocks.clauses)):
-            restriction = frozenset(c for c in faulty if blocks.component_block[c] == b)
-            got = patterns(b, restriction, by_block.get(b, ()))
-            if got is None:
-                return None
-            parts.append(got)
-        return tuple(parts)
-
+    signatures = _Signatures(theory)
     n = len(theory.components)
     names = theory.components
     sets = [frozenset([c]) for c in range(n)]
     if faults == 2:
         sets += [frozenset(p) for p in itertools.combinations(range(n), 2)]
-    by_block = block_atoms(observed)
-    keys = {s: key_of(s, by_block) for s in sets}
-    normal = key_of(frozenset(), by_block)
+    by_block = signatures.block_atoms(observed)
+    keys = {s: signatures.key_of(s, by_block) for s in sets}
+    normal = signatures.key_of(frozenset(), by_block)
 
     def detectable(key: Key) -> bool:
         if key is None:
@@ -216,18 +252,5 @@ def analyze(model: Model, theory: Theory, faults: int = 1, observable: Sequence[
     for s in sets:
         others = [label(o) for o in groups[keys[s]] if o != s]
         reports.append(FaultReport(label(s), detectable(keys[s]), sorted(others, key=lambda f: (len(f), f))))
-    suggestions: list[dict[str, Any]] = []
-    if suggest:
-        classes = [members for members in groups.values() if len(members) > 1]
-        seen = set(observed)
-        candidates = [a for a in theory.atoms[1:] if not is_internal(a) and a not in seen
-                      and a not in theory.value_ports]
-        for atom in candidates:
-            more = block_atoms([*observed, atom])
-            splits = 0
-            for members in classes:
-                splits += len({key_of(s, more) for s in members}) - 1
-            if splits > 0:
-                suggestions.append({"observe": atom, "splits": splits})
-        suggestions.sort(key=lambda s: (-int(s["splits"]), str(s["observe"])))
+    suggestions = _suggestions(signatures, groups, observed) if suggest else []
     return Analysis(theory.name, observed, reports, suggestions, time.perf_counter() - started)

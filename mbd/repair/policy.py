@@ -279,37 +279,13 @@ def parse_policy(model: Model) -> RepairPolicy:
                 raise _duplicate("a ready timeout", name, child, model)
             readies[name] = _seconds(child, "ready-timeout-s", model)
         elif child.tag == "safe-action":
-            _check_attributes(child, {"kind", "components"}, model)
-            kind = child.attributes.get("kind", "")
-            if kind not in SAFE_ACTION_KINDS:
-                raise _error(
-                    f"<safe-action> kind must be one of {', '.join(sorted(SAFE_ACTION_KINDS))}, not {kind!r}",
-                    child.location,
-                    model,
-                )
-            names = tuple(child.attributes.get("components", "").split())
-            if kind == "stop" and not names:
-                raise _error('<safe-action kind="stop"> needs components="..."', child.location, model)
-            if kind != "stop" and names:
-                raise _error(f'<safe-action kind="{kind}"> takes no components', child.location, model)
-            for name in names:
-                if name not in model.components:
-                    raise _error(
-                        f"<safe-action> names component {name!r}, which the model does not declare",
-                        child.location,
-                        model,
-                    )
-            actions.append(SafeAction(kind, names, child.location))
+            actions.append(_safe_action(child, model))
         elif child.tag == "action":
             hardware.append(_action(child, model, hardware))
         elif child.tag == "choose":
-            _check_attributes(child, {"by"}, model)
             if choose is not None:
                 raise _error("a second <choose>; the choice may be given once", child.location, model)
-            choose = _attributes(child, model).required("by")
-            if choose not in CHOOSE_BY:
-                raise _error(f"<choose> by must be one of {', '.join(CHOOSE_BY)}, not {choose[:80]!r}",
-                             child.location, model)
+            choose = _choose(child, model)
         else:
             raise _error(
                 f"<repair> may hold <budget>, <stop>, <start>, <safe-action>, <action> and <choose>,"
@@ -322,6 +298,41 @@ def parse_policy(model: Model) -> RepairPolicy:
             raise _error('<action kind="safe-stop"> needs a <safe-action> in <repair>', spec.location, model)
     return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location, tuple(hardware),
                         choose=choose or "seed")
+
+
+def _safe_action(child: Declaration, model: Model) -> SafeAction:
+    """A ``<safe-action>``: its kind, and the components it stops (kind ``stop`` only)."""
+    _check_attributes(child, {"kind", "components"}, model)
+    kind = child.attributes.get("kind", "")
+    if kind not in SAFE_ACTION_KINDS:
+        raise _error(
+            f"<safe-action> kind must be one of {', '.join(sorted(SAFE_ACTION_KINDS))}, not {kind!r}",
+            child.location,
+            model,
+        )
+    names = tuple(child.attributes.get("components", "").split())
+    if kind == "stop" and not names:
+        raise _error('<safe-action kind="stop"> needs components="..."', child.location, model)
+    if kind != "stop" and names:
+        raise _error(f'<safe-action kind="{kind}"> takes no components', child.location, model)
+    for name in names:
+        if name not in model.components:
+            raise _error(
+                f"<safe-action> names component {name!r}, which the model does not declare",
+                child.location,
+                model,
+            )
+    return SafeAction(kind, names, child.location)
+
+
+def _choose(child: Declaration, model: Model) -> str:
+    """A ``<choose by="...">``: which diagnosis a repair follows (:data:`CHOOSE_BY`)."""
+    _check_attributes(child, {"by"}, model)
+    choose = _attributes(child, model).required("by")
+    if choose not in CHOOSE_BY:
+        raise _error(f"<choose> by must be one of {', '.join(CHOOSE_BY)}, not {choose[:80]!r}",
+                     child.location, model)
+    return choose
 
 
 def _action(decl: Declaration, model: Model, known: list[ActionSpec]) -> ActionSpec:
