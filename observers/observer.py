@@ -274,17 +274,23 @@ class Observer:
         if clock is None:
             raise RuntimeError(f"observer {self.name}: subscribe() before setup()")
         inbox = self.inbox
-        if callable(kind) or payload is not None:
-            kind_of = kind if callable(kind) else (lambda sample, fixed=kind: fixed)
+        callback: Callable[[Any], None]
+        if callable(kind):
+            kind_of = kind
             content = payload if payload is not None else (lambda sample: None)
 
             def callback(sample: Any) -> None:
                 inbox.append((clock(), kind_of(sample), content(sample)))
-        else:
-            event = kind
+        elif payload is not None:
+            event, read = kind, payload
 
             def callback(sample: Any) -> None:
-                inbox.append((clock(), event, None))
+                inbox.append((clock(), event, read(sample)))
+        else:
+            fixed = kind
+
+            def callback(sample: Any) -> None:
+                inbox.append((clock(), fixed, None))
 
         where = session.liveliness() if liveliness else session
         return self.own(where.declare_subscriber(key, callback, **options))
