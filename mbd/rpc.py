@@ -52,7 +52,7 @@ from typing import Any, Callable, Mapping
 
 import zenoh
 
-from mbd.errors import MbdError, StackUnavailableError
+from mbd.errors import MbdError
 from mbd.formats import strict_json
 
 __all__ = [
@@ -240,7 +240,7 @@ class RequestServer:
         except zenoh.ZError:
             pass
         finally:
-            query.drop()  # type: ignore[no-untyped-call]
+            query.drop()
 
     # -- answering ---------------------------------------------------------
     def poll(self, budget: int | None = None) -> int:
@@ -286,7 +286,7 @@ class RequestServer:
         except zenoh.ZError:
             pass  # the caller is gone; nothing to answer
         finally:
-            query.drop()  # type: ignore[no-untyped-call]
+            query.drop()
         if then is not None:
             then()
 

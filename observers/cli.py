@@ -20,11 +20,12 @@ from mbd.security.reach import check_linked
 
 from observers.monitor import DEFAULT_TICK, Change, Monitor
 from observers.session import DEFAULT_ENDPOINT, make_config, open_session
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "format_change"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     """Add ``observe`` to the ``mbd`` command's subparsers."""
     parser = subparsers.add_parser(
         "observe",

@@ -25,21 +25,20 @@ import signal
 import sys
 import threading
 import time
-from typing import Any
-
 from mbd.errors import UsageError
 from mbd.namespace import NAMESPACE_ENV, use_namespace
 from mbd.security import add_security_options, use_security_file
 from mbd.systemd.notify import Notifier
 from robot.faults import FAULT_KINDS, inject
 from robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "register_inject", "register_router", "run_robot", "run_inject", "run_router", "SECURITY_HELP"]
 
 SECURITY_HELP = "security file (default $MBD_SECURITY, else the stack's own credentials)"
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     """Add ``mbd robot``."""
     parser = subparsers.add_parser("robot", help="run the simulated robot stack in the foreground")
     parser.add_argument("--duration", type=float, default=None, help="stop after S seconds (default: until Ctrl-C)")
@@ -58,7 +57,7 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(handler=run_robot)
 
 
-def register_router(subparsers: Any) -> None:
+def register_router(subparsers: Subcommands) -> None:
     """Add ``mbd router`` (a base station's router)."""
     parser = subparsers.add_parser("router", help="run a base station's Zenoh router linking robots' routers")
     parser.add_argument("--listen", action="append", required=True, metavar="E", help="endpoint to listen on (repeatable)")
@@ -69,7 +68,7 @@ def register_router(subparsers: Any) -> None:
     parser.set_defaults(handler=run_router)
 
 
-def register_inject(subparsers: Any) -> None:
+def register_inject(subparsers: Subcommands) -> None:
     """Add ``mbd inject``."""
     parser = subparsers.add_parser("inject", help="inject a fault into the running robot stack")
     parser.add_argument("kind", choices=FAULT_KINDS, help="the fault")

@@ -63,6 +63,7 @@ from observers.session import free_port
 from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
 from robot.launcher.stack import DEFAULT_MODEL
 from robot.transport import open_client
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "Demo", "DEFAULT_SCRIPT", "parse_fault", "PERSON_CLEARS"]
 
@@ -398,7 +399,7 @@ class Demo:
                         end=end, software=software_observations(compile_model(self.model)))
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "demo", help="run the simulated robot, the supervisor daemon and a scripted run of faults",
         description="Start the robot stack and a separate supervisor, inject faults and watch them repaired.",

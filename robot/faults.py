@@ -88,4 +88,4 @@ def inject(
         return _ask(session, fault_key(target), request, timeout)
     finally:
         if own:
-            session.close()  # type: ignore[no-untyped-call]
+            session.close()

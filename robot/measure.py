@@ -122,7 +122,7 @@ def soak(seconds: float = 40.0, model: str = str(DEFAULT_MODEL)) -> dict[str, An
             stop.set()
             thread.join(timeout=5)
             monitor.shutdown()
-            session.close()  # type: ignore[no-untyped-call]
+            session.close()
     if current:
         runs.append(current)
     return {"samples": samples, "false_software_atoms": false_counts, "inconsistent_runs": runs}

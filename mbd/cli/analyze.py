@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from mbd.cli.common import console, print_json
+from mbd.cli.common import Subcommands, console, print_json
 from mbd.models.compiler import compile_model
 from mbd.models.reader import load_model
 from mbd.ranking.diagnosability import Analysis, analyze
@@ -12,7 +12,7 @@ from mbd.ranking.diagnosability import Analysis, analyze
 __all__ = ["register", "run", "render_text"]
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "analyze", help="diagnosability: detectable and indistinguishable faults",
         description="For every single fault (and pair with --faults 2): is it detectable with the declared "

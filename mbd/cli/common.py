@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 if TYPE_CHECKING:
     from rich.console import Console
 
-__all__ = ["console", "print_json", "positive_float", "positive_seconds", "non_negative_int", "positive_int"]
+__all__ = ["Subcommands", "console", "print_json", "positive_float", "positive_seconds", "non_negative_int", "positive_int"]
+
+
+#: What a command's ``register(subparsers)`` is given: ``parser.add_subparsers()``.
+Subcommands: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
 
 
 def console() -> "Console":

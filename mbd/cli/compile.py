@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from mbd.cli.common import console, print_json
+from mbd.cli.common import Subcommands, console, print_json
 from mbd.logic.theory import Theory
 from mbd.models.compiler import compile_model, sam_clauses_text
 from mbd.models.reader import load_model
@@ -12,7 +12,7 @@ from mbd.models.reader import load_model
 __all__ = ["register", "run", "dimacs", "theory_json"]
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser("compile", help="show the theory a model compiles to")
     parser.add_argument("model", metavar="MODEL")
     parser.add_argument("--format", choices=("text", "dimacs", "json"), default="text")

@@ -7,7 +7,7 @@ from typing import Any
 
 from rich.markup import escape
 
-from mbd.cli.common import console, non_negative_int, positive_float, positive_int, print_json
+from mbd.cli.common import Subcommands, console, non_negative_int, positive_float, positive_int, print_json
 from mbd.models.observations import load_observations
 from mbd.models.reader import load_model
 from mbd.provers.select import PROVERS
@@ -16,7 +16,7 @@ from mbd.search.diagnose import ENGINES, Diagnoser, DiagnosisResult
 __all__ = ["register", "run", "render_text"]
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "diagnose", help="find the faulty components",
         description="Diagnose a model (XML, .bench, DXC catalog) against observations (JSON or .scn).",

@@ -17,14 +17,13 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
-
 from mbd.errors import UsageError
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "history", help="show a repair history, or acknowledge an escalation",
         description="The repair history of a stack: its attempts, escalations and acknowledgements.",

@@ -25,6 +25,7 @@ from mbd.entry_points import entry_points
 from typing import Callable, NoReturn, Sequence
 
 from mbd.errors import MbdError
+from mbd.cli.common import Subcommands
 
 __all__ = ["main", "build_parser", "CommandParser"]
 
@@ -55,7 +56,7 @@ def _command_of(module_name: str) -> str:
     return module_name.rsplit(".", 1)[-1].replace("_", "-")
 
 
-def _load_commands(subparsers: argparse._SubParsersAction, only: str | None = None) -> list[str]:  # type: ignore[type-arg]
+def _load_commands(subparsers: Subcommands, only: str | None = None) -> list[str]:
     """Register every command (or only the command ``only``); those left out are logged and returned.
 
     ``mbd supervise`` runs for days: it should not hold the modules of every other
@@ -112,7 +113,7 @@ def build_parser(argv: Sequence[str] | None = None) -> tuple[CommandParser, list
         description="Model-based diagnosis and repair: find the faulty components, plan their restart.",
     )
     parser.add_argument("--version", action="version", version=_version())
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=CommandParser)
+    subparsers: Subcommands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=CommandParser)
     warnings = _load_commands(subparsers, None if argv is None else _named_command(argv))
     return parser, warnings
 

@@ -21,7 +21,7 @@ import argparse
 
 from rich.markup import escape
 
-from mbd.cli.common import console, print_json
+from mbd.cli.common import Subcommands, console, print_json
 from mbd.models.observations import load_observations
 from mbd.models.reader import load_model
 from mbd.repair.history import RepairHistory
@@ -33,7 +33,7 @@ from mbd.search.diagnose import Diagnoser, DiagnosisResult
 __all__ = ["register", "run", "render_text"]
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "repair-plan",
         help="plan the restart of the faulty components",

@@ -9,11 +9,12 @@ from __future__ import annotations
 import argparse
 
 from mbd.security.pki import IDENTITIES, init_security
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run"]
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser("security", help="set up the security of the Zenoh links",
                                    description="Make a CA, certificates for every identity and a matching security file.")
     actions = parser.add_subparsers(dest="action", required=True, metavar="ACTION")

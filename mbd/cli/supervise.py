@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence, TextIO
 
-from mbd.cli.common import positive_seconds
+from mbd.cli.common import Subcommands, positive_seconds
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.security import add_security_options, use_security_file
 from mbd.events import Event, EventKind, event_to_json
@@ -66,7 +66,7 @@ def parse_stable(text: str) -> float | None:
     return value
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "supervise", help="supervise a running stack: diagnose, repair, report findings",
         description="The supervisor daemon: observe a stack, diagnose stable inconsistencies, repair them.",

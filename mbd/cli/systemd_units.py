@@ -14,11 +14,12 @@ import sys
 from pathlib import Path
 
 from mbd.errors import UsageError
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run"]
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "systemd-units", help="write systemd unit files for mbd robot and mbd supervise",
         description="Write mbd-robot.service and mbd-supervise@.service (Type=notify, watchdog, sandboxed).",

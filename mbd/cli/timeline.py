@@ -14,6 +14,7 @@ from pathlib import Path
 from mbd.errors import UsageError
 from mbd.events import read_events
 from mbd.supervision.timeline import SUFFIXES, draw_timeline
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "parse_mark"]
 
@@ -30,7 +31,7 @@ def parse_mark(text: str) -> tuple[float, str]:
     return seconds, label
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "timeline", help="draw the timing diagram of a recorded run's event log",
         description="Draw the timing diagram of a supervisor event log (JSON lines) as PNG, SVG, PDF or HTML.",

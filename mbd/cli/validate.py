@@ -12,7 +12,7 @@ import logging
 import sys
 from importlib.metadata import entry_points
 
-from mbd.cli.common import console
+from mbd.cli.common import Subcommands, console
 from mbd.models.compiler import compile_model
 from mbd.models.reader import load_model
 from mbd.logic.theory import Theory
@@ -30,7 +30,7 @@ VALIDATORS = "mbd.validators"
 _log = logging.getLogger(__name__)
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser("validate", help="check a model file")
     parser.add_argument("model", metavar="MODEL")
     parser.set_defaults(handler=run)

@@ -23,13 +23,13 @@ import threading
 import time
 from typing import Any, TextIO
 
-from mbd.cli.common import positive_seconds
+from mbd.cli.common import Subcommands, positive_seconds
 from mbd.fleet.state import DEFAULT_STALE, RobotView
 
 __all__ = ["register", "run", "describe"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     """Add ``mbd fleet``."""
     parser = subparsers.add_parser("fleet", help="watch every robot's supervisor on a Zenoh network",
                                    description="Every robot's health, phase, diagnoses, repairs and findings, live.")

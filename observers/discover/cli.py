@@ -22,6 +22,7 @@ from mbd.errors import StackUnavailableError, UsageError
 from mbd.security import add_security_options, use_security_file
 
 from observers.session import DEFAULT_ENDPOINT, make_config
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "DEFAULT_DURATION"]
 
@@ -29,7 +30,7 @@ __all__ = ["register", "run", "DEFAULT_DURATION"]
 DEFAULT_DURATION = 10.0
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     """Add ``discover`` to the ``mbd`` command's subparsers."""
     parser = subparsers.add_parser(
         "discover",

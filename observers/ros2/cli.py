@@ -14,6 +14,7 @@ import sys
 from typing import Any, TextIO
 
 from mbd.errors import StackUnavailableError
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run_graph", "run_lifecycle", "run_wait", "format_graph"]
 
@@ -22,7 +23,7 @@ ROUTER_ENV = "MBD_ROS2_ROUTER"
 DEFAULT_ROUTER = os.environ.get(ROUTER_ENV) or "tcp/127.0.0.1:7447"
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     """Add ``ros2`` to the ``mbd`` command's subparsers."""
     parser = subparsers.add_parser(
         "ros2", help="look at a ROS 2 robot (rmw_zenoh) without ROS installed",

@@ -64,6 +64,6 @@ def open_ros2_session(connect: Sequence[str], security: str | None = "none") -> 
     try:
         check_linked(session, connect, chosen)
     except BaseException:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
         raise
     return session

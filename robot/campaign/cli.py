@@ -24,6 +24,7 @@ from robot.campaign.draw import ALL_KINDS, HARDWARE_KINDS, SOFTWARE_KINDS, draw_
 from robot.campaign.report import build_report, print_summary
 from robot.campaign.run import Campaign, lift_budgets
 from robot.launcher.stack import DEFAULT_MODEL
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "hardware_targets"]
 
@@ -41,7 +42,7 @@ def hardware_targets(model: Any) -> dict[str, str]:
     return found
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "campaign", help="inject a seeded campaign of faults into a stack and judge the supervisor",
         description="Start the robot stack and a separate supervisor (or attach to a running pair with "

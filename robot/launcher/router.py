@@ -342,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if agent is not None:
             agent.stop()
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     return 0
 
 

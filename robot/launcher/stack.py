@@ -280,7 +280,7 @@ class Stack:
                     counts[component] = {"state": status.state, "processes": len(status.pids), "expected": status.expected}
                 publisher.put(json.dumps({"at": time.time(), "stack": self.identity.to_json(), "components": counts}))
         finally:
-            publisher.undeclare()  # type: ignore[no-untyped-call]
+            publisher.undeclare()
 
     def _start_sim(self, deadline: float) -> None:
         env = {**os.environ, **self._env()}
@@ -332,7 +332,7 @@ class Stack:
             stop_process_group(self.sim, 3)
             self.sim = None
         if self.session is not None:
-            self.session.close()  # type: ignore[no-untyped-call]
+            self.session.close()
             self.session = None
         if self.router is not None:
             self.router.stop()

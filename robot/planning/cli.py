@@ -19,11 +19,12 @@ from robot.planning.errors import NoPlanError
 from robot.planning.kernels import compute_kernels
 from robot.planning.reader import load_task
 from robot.planning.search import find_plan
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     """Add ``mbd plan``."""
     parser = subparsers.add_parser("plan", help="plan for a PDDL domain and problem (and print the kernels)")
     parser.add_argument("domain", metavar="DOMAIN", help="PDDL domain file")

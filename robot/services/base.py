@@ -319,5 +319,5 @@ def run_service(factory: Callable[[zenoh.Session], Service], argv: list[str] | N
         signal.signal(signal.SIGINT, stop)
         service.run()
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     return 0

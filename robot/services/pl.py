@@ -131,7 +131,7 @@ class Planner(Service):
 
     def close(self) -> None:
         if self._fleet is not None:
-            self._fleet.close()  # type: ignore[no-untyped-call]
+            self._fleet.close()
             self._fleet = None
 
     def _supervisor(self, now: float) -> None:

@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         sim = Simulator(session, args.can_port, can_host=args.can_host)
     except UsageError as error:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
         print(f"python -m robot.sim: {error}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, lambda *_: sim.stopping.set())
@@ -188,5 +188,5 @@ def main(argv: list[str] | None = None) -> int:
     try:
         sim.run()
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     return 0
