@@ -80,7 +80,7 @@ def package_imports(top: str) -> dict[tuple[str, str], set[str]]:
                 if parts[0] != top or len(parts) < 2 or parts[1] == module[1]:
                     continue
                 if (ROOT / top / parts[1]).is_dir() or (ROOT / top / f"{parts[1]}.py").is_file():
-                    where = f"{path.relative_to(ROOT)}:{node.lineno}"
+                    where = f"{path.relative_to(ROOT)}:{getattr(node, 'lineno', 0)}"
                     found.setdefault((module[1], parts[1]), set()).add(where)
     return found
 

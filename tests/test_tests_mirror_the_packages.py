@@ -52,6 +52,6 @@ def test_no_test_imports_a_helper_by_its_bare_name() -> None:
                 names = [alias.name for alias in node.names]
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names = [node.module]
-            found += [f"{path.relative_to(ROOT)}:{node.lineno}: {name}" for name in names
+            found += [f"{path.relative_to(ROOT)}:{getattr(node, 'lineno', 0)}: {name}" for name in names
                       if name.split(".")[0] in helpers]
     assert found == []

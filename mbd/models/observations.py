@@ -21,7 +21,7 @@ from mbd.logic.theory import Theory
 
 __all__ = ["load_observations", "validate_observations", "Observations"]
 
-Observations = dict[str, "bool | Fraction"]
+Observations = Mapping[str, "bool | Fraction"]
 
 
 def _line_of(text: str, key: str) -> int | None:
@@ -49,7 +49,7 @@ def validate_observations(
     raw: Mapping[str, Any], theory: Theory, source: str | None = None, text: str | None = None
 ) -> Observations:
     """Canonical observations; ObservationError for unknown atoms or wrong value kinds."""
-    out: Observations = {}
+    out: dict[str, bool | Fraction] = {}
     abs_ = theory.ab_atoms()
     index = theory.index
     ports = theory.value_ports

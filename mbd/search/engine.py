@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Iterable, Protocol
+from typing import Iterable, Mapping, Protocol
 
 from mbd.logic.theory import Theory
 from mbd.logic.groups import Group
@@ -17,7 +17,7 @@ from mbd.logic.groups import Group
 __all__ = ["Observations", "EngineResult", "Engine"]
 
 #: Observations by atom name: booleans for propositional atoms, numbers for value ports.
-Observations = dict[str, "bool | Fraction"]
+Observations = Mapping[str, "bool | Fraction"]
 
 
 @dataclass

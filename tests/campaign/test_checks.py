@@ -24,17 +24,17 @@ MODEL = load_model(DEFAULT_MODEL)
 CLOSURE = strong_closure(MODEL)
 
 
-def repair(attempt: str, start: float, end: float, started=("MO",)):  # type: ignore[no-untyped-def]
+def repair(attempt: str, start: float, end: float, started=("MO",)):
     return [RepairStarted(start, attempt, tuple(started), tuple(started)),
             Repair(end, attempt, "repaired", tuple(started), tuple(started), (), start, end)]
 
 
-def begin(attempt: str, wall: float, restart=("MO",)) -> HistoryEntry:  # type: ignore[no-untyped-def]
+def begin(attempt: str, wall: float, restart=("MO",)) -> HistoryEntry:
     return HistoryEntry("begin", wall, tuple(restart), wall=wall, attempt=attempt, stop_order=tuple(restart),
                         start_order=tuple(restart))
 
 
-def ended(attempt: str, wall: float, restart=("MO",)) -> HistoryEntry:  # type: ignore[no-untyped-def]
+def ended(attempt: str, wall: float, restart=("MO",)) -> HistoryEntry:
     return HistoryEntry("attempt", wall, tuple(restart), "repaired", wall=wall, attempt=attempt,
                         stopped=tuple(restart), started=tuple(restart))
 

@@ -17,7 +17,7 @@ COMPONENTS = ["CAN", "MO", "SO", "KI", "LASER", "OT", "ME", "GL", "WM", "BE", "P
 HARDWARE = {"encoder-hang": "w", "blocked": "env"}
 
 
-def draw(faults: int, seed: int, kinds=ALL_KINDS):  # type: ignore[no-untyped-def]
+def draw(faults: int, seed: int, kinds=ALL_KINDS):
     return draw_schedule(faults, seed, kinds, COMPONENTS, HARDWARE, CLOSURE)
 
 

@@ -41,7 +41,7 @@ TRUTH_INCOMPLETE: dict[str, frozenset[str]] = {
 }
 
 
-def _names(theory, diagnoses):  # type: ignore[no-untyped-def]
+def _names(theory, diagnoses):
     return {frozenset(theory.components[c] for c in d) for d in diagnoses}
 
 

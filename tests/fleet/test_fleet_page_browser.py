@@ -44,7 +44,7 @@ class FakeSupervisor:
                                     "reason": "" if healthy else "false: correct(WorldState)", "live_view": live_view}))
 
     def close(self) -> None:
-        self.session.close()  # type: ignore[no-untyped-call]
+        self.session.close()
 
 
 @pytest.fixture
@@ -61,8 +61,8 @@ def fleet() -> Iterator[tuple[str, FleetPage]]:
     finally:
         watch.close()
         page.close()
-        session.close()  # type: ignore[no-untyped-call]
-        router.close()  # type: ignore[no-untyped-call]
+        session.close()
+        router.close()
 
 
 @pytest.fixture

@@ -9,7 +9,7 @@ __all__ = ["declaration", "robot_model", "MODEL_FILE"]
 MODEL_FILE = "sam_models/test.xml"
 
 
-def declaration(kind: str, line: int = 7, **attributes: str) -> Declaration:
+def declaration(kind: str, line: int = 7, /, **attributes: str) -> Declaration:
     """An ``<observer kind=...>`` declaration; ``period_ms`` is written ``period-ms``."""
     attrs = {"kind": kind}
     attrs.update({name.replace("_", "-"): value for name, value in attributes.items()})

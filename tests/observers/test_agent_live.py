@@ -39,7 +39,7 @@ def hub() -> Iterator[tuple[str, Any, Any]]:
 def model_of(key: str, token: str) -> Any:
     return robot_model(
         declaration("periodic", connection="MotionDelta", key=key, period_ms=f"{PERIOD * 1000:g}", grace_ms="300"),
-        declaration("liveliness", component="MO", token=token, line=8),
+        declaration("liveliness", 8, component="MO", token=token),
     )
 
 

@@ -96,9 +96,9 @@ def test_registry_disables_and_reports_plugins_that_fail_to_load(plugins: Path) 
 
 def test_monitor_leaves_out_observers_of_a_broken_plugin_and_reports_them(plugins: Path) -> None:
     model = robot_model(
-        declaration("heartbeat", line=3),
-        declaration("missing", line=4),
-        declaration("exploding", line=5),
+        declaration("heartbeat", 3),
+        declaration("missing", 4),
+        declaration("exploding", 5),
     )
     monitor = Monitor(model, clock=MockClock(100.0))
     assert [o.kind for o in monitor.observers] == ["heartbeat"]
@@ -110,8 +110,8 @@ def test_monitor_leaves_out_observers_of_a_broken_plugin_and_reports_them(plugin
 def test_monitor_disables_an_observer_that_raises_and_goes_on(plugins: Path) -> None:
     clock = MockClock(100.0)
     model = robot_model(
-        declaration("flaky", line=3),
-        declaration("heartbeat", line=4),
+        declaration("flaky", 3),
+        declaration("heartbeat", 4),
     )
     monitor = Monitor(model, clock=clock)
     monitor.setup(None)
@@ -185,14 +185,14 @@ def test_bad_observer_declarations_are_model_errors_at_their_line(
 
 def _mixed_model() -> Model:
     return robot_model(
-        declaration("periodic", line=1, connection="MotionDelta", period_ms="40", grace_ms="100"),
-        declaration("periodic", line=2, connection="Odometry", period_ms="30", debounce="3", grace_ms="0"),
-        declaration("calls", line=3, connection="SetVelocity", period_ms="50", grace_ms="70"),
-        declaration("conditional", line=4, connection="MotionDelta", after="Odometry", within_ms="25",
+        declaration("periodic", 1, connection="MotionDelta", period_ms="40", grace_ms="100"),
+        declaration("periodic", 2, connection="Odometry", period_ms="30", debounce="3", grace_ms="0"),
+        declaration("calls", 3, connection="SetVelocity", period_ms="50", grace_ms="70"),
+        declaration("conditional", 4, connection="MotionDelta", after="Odometry", within_ms="25",
                     debounce="2", grace_ms="0", atom="correct(cond)"),
-        declaration("value", line=5, connection="Odometry", atom="obs_move(v)", field="speed",
+        declaration("value", 5, connection="Odometry", atom="obs_move(v)", field="speed",
                     threshold="0.5", hysteresis="0.1", stale_ms="60", debounce="2", grace_ms="0"),
-        declaration("liveliness", line=6, component="MO", token="t/alive/MO", grace_ms="0"),
+        declaration("liveliness", 6, component="MO", token="t/alive/MO", grace_ms="0"),
     )
 
 

@@ -104,7 +104,7 @@ def test_periodic_observer_uses_arrival_time_not_evaluation_time() -> None:
 
 def test_periodic_observer_without_period_is_a_model_error_naming_file_and_line() -> None:
     with pytest.raises(ModelError) as caught:
-        PeriodicObserver(declaration("periodic", line=12, connection="MotionDelta"), robot_model())
+        PeriodicObserver(declaration("periodic", 12, connection="MotionDelta"), robot_model())
     assert str(caught.value).startswith(f"{MODEL_FILE}:12: ")
     assert "period-ms" in str(caught.value)
 
@@ -122,7 +122,7 @@ def test_periodic_observer_without_period_is_a_model_error_naming_file_and_line(
 )
 def test_periodic_observer_rejects_bad_declarations(attributes: dict[str, str], fragment: str) -> None:
     with pytest.raises(ModelError, match=fragment) as caught:
-        PeriodicObserver(declaration("periodic", line=3, **attributes), robot_model())
+        PeriodicObserver(declaration("periodic", 3, **attributes), robot_model())
     assert str(caught.value).startswith(f"{MODEL_FILE}:3: ")
 
 

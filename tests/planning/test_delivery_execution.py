@@ -15,7 +15,7 @@ def _execution(world: DeliveryWorld, kernels: bool = True) -> PlanExecution:
                          {a: True for a in task.init}, use_kernels=kernels)
 
 
-def _run(execution: PlanExecution, world: DeliveryWorld, clock: Clock, events=None, limit: int = 200) -> Outcome:  # type: ignore[no-untyped-def]
+def _run(execution: PlanExecution, world: DeliveryWorld, clock: Clock, events=None, limit: int = 200) -> Outcome:
     events = events or {}
     outcome = Outcome.RUNNING
     for tick in range(limit):

@@ -44,7 +44,7 @@ class Loop:
             seen = [ball.x + self.rng.gauss(0, 0.01 * distance), ball.y + self.rng.gauss(0, 0.01 * distance)]
         return {"pose": [pose.x, pose.y, pose.theta], "ball": seen}
 
-    def run(self, seconds: float, until=None) -> None:  # type: ignore[no-untyped-def]
+    def run(self, seconds: float, until=None) -> None:
         steps = int(seconds / DT)
         for k in range(steps):
             self.now += DT

@@ -37,7 +37,7 @@ NAMES = ("CAN", "MO", "BE", "WM")
 
 
 @pytest.fixture
-def launcher(tmp_path) -> Iterator[tuple[LocalProcessControl, zenoh.Session, str]]:  # type: ignore[no-untyped-def]
+def launcher(tmp_path) -> Iterator[tuple[LocalProcessControl, zenoh.Session, str]]:
     endpoint = free_endpoint()
     router = open_session(listen=[endpoint])
     specs = [LaunchSpec(n, script(tmp_path, n, children.SLEEPER), stop_timeout=0.5, ready=Readiness.alive(0.05),
@@ -52,17 +52,17 @@ def launcher(tmp_path) -> Iterator[tuple[LocalProcessControl, zenoh.Session, str
     finally:
         server.close()
         control.close(timeout=0.3)
-        router.close()  # type: ignore[no-untyped-call]
+        router.close()
 
 
 @pytest.fixture
-def client(launcher) -> Iterator[zenoh.Session]:  # type: ignore[no-untyped-def]
+def client(launcher) -> Iterator[zenoh.Session]:
     session = open_session(connect=[launcher[2]])
     time.sleep(0.3)  # the queryables are discovered
     try:
         yield session
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
 
 
 def _model():
@@ -153,7 +153,7 @@ def test_a_hardware_action_is_a_zenoh_query_carried_out_by_the_executor(launcher
     def on_query(query: zenoh.Query) -> None:
         asked.append(json.loads(query.payload.to_bytes()) if query.payload is not None else {})
         query.reply(query.key_expr, json.dumps({"ok": True}))
-        query.drop()  # type: ignore[no-untyped-call]
+        query.drop()
 
     queryable = router.declare_queryable("test/motion/reset_encoders", on_query)
     try:
@@ -183,4 +183,4 @@ def test_a_hardware_action_is_a_zenoh_query_carried_out_by_the_executor(launcher
         assert failing.outcome == "failed" and failing.failed == ["m"]
         assert [e.outcome for e in events if isinstance(e, Action)] == ["done", "failed"]
     finally:
-        queryable.undeclare()  # type: ignore[no-untyped-call]
+        queryable.undeclare()

@@ -14,7 +14,7 @@ from .robot_watch import Watch
 
 
 @pytest.fixture
-def stack(tmp_path) -> Iterator[Stack]:  # type: ignore[no-untyped-def]
+def stack(tmp_path) -> Iterator[Stack]:
     running = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=tmp_path / "logs")
     running.start()
     try:
@@ -24,7 +24,7 @@ def stack(tmp_path) -> Iterator[Stack]:  # type: ignore[no-untyped-def]
 
 
 @pytest.fixture(scope="module")
-def shared_stack(tmp_path_factory) -> Iterator[Stack]:  # type: ignore[no-untyped-def]
+def shared_stack(tmp_path_factory) -> Iterator[Stack]:
     """One stack for the tests that inject no fault."""
     running = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=tmp_path_factory.mktemp("logs"))
     running.start()

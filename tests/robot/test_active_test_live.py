@@ -53,7 +53,7 @@ def test_a_laser_sweep_tells_the_blocked_robot_from_a_vision_fault(stack: Stack,
         sup.update(picture, 0.0)
         sup.update({}, 1.0)
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     started = next(e for e in sup.events if e.KIND is EventKind.TEST_STARTED)
     assert [list(d) for d in started.diagnoses] == [["env"], ["v"]]  # type: ignore[attr-defined]
     done = next(e for e in sup.events if e.KIND is EventKind.TEST)

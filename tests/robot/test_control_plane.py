@@ -50,7 +50,7 @@ def stack_session(shared_stack: Stack) -> Iterator[zenoh.Session]:
     try:
         yield opened
     finally:
-        opened.close()  # type: ignore[no-untyped-call]
+        opened.close()
 
 
 @pytest.fixture
@@ -59,7 +59,7 @@ def session(shared_stack: Stack) -> Iterator[zenoh.Session]:
     try:
         yield opened
     finally:
-        opened.close()  # type: ignore[no-untyped-call]
+        opened.close()
 
 
 def raw(session: zenoh.Session, key: str, payload: bytes, timeout: float = 5.0) -> list[tuple[str, dict[str, object]]]:
@@ -234,8 +234,8 @@ def test_a_handler_that_raises_anything_answers_an_error_and_the_worker_serves_t
         assert (server.failed, server.answered) == (3, 1)
         server.close()
     finally:
-        client.close()  # type: ignore[no-untyped-call]
-        server_session.close()  # type: ignore[no-untyped-call]
+        client.close()
+        server_session.close()
 
 
 @pytest.mark.parametrize("simulation", [False, True])
@@ -268,4 +268,4 @@ def test_a_services_fault_hook_exists_only_when_the_stack_runs_in_simulation(sim
     finally:
         service.terminate()
         service.wait(timeout=10)
-        hub.close()  # type: ignore[no-untyped-call]
+        hub.close()

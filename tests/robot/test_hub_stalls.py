@@ -60,7 +60,7 @@ class Arrivals:
 
 
 @pytest.fixture
-def launcher(tmp_path) -> Iterator[tuple[subprocess.Popen[bytes], str]]:  # type: ignore[no-untyped-def]
+def launcher(tmp_path) -> Iterator[tuple[subprocess.Popen[bytes], str]]:
     endpoint = free_endpoint()
     process = popen_dying_with_parent(
         [sys.executable, "-m", "mbd", "robot", "--endpoint", endpoint, "--duration", "600", "--log-dir", str(tmp_path / "logs")],
@@ -107,7 +107,7 @@ def test_a_launcher_stopped_for_ten_seconds_never_stops_the_keys_and_answers_aga
         assert answered is not None, "the launcher never answered again after SIGCONT"
         assert process.poll() is None
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
 
 
 def hub_pid(stack: Stack) -> int:
@@ -158,7 +158,7 @@ def test_a_sigkilled_hub_is_noticed_started_again_and_the_stack_is_healthy_again
         assert not glob.glob(f"/tmp/mbd-users-{hub_pid(stack)}-*")
         assert not stack.failed.is_set()
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
 
 
 def test_a_hub_that_keeps_dying_stops_the_whole_stack_cleanly(stack: Stack, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -178,7 +178,7 @@ def test_a_hub_that_keeps_dying_stops_the_whole_stack_cleanly(stack: Stack, monk
     assert left == []
 
 
-def test_a_password_folder_of_a_dead_process_is_removed_by_the_next_one(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_a_password_folder_of_a_dead_process_is_removed_by_the_next_one(tmp_path) -> None:
     from mbd.security import resolve_security
     from mbd.security.zenoh_config import remove_user_dictionaries, user_dictionary
 

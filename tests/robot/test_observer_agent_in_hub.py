@@ -65,7 +65,7 @@ def test_the_hub_s_agent_and_a_monitor_here_see_the_same_picture_of_a_killed_ser
     finally:
         agent.shutdown()
         here.shutdown()
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
 
 
 def test_a_stack_without_the_agent_is_observed_in_the_supervisor_s_process(tmp_path: Any) -> None:
@@ -80,6 +80,6 @@ def test_a_stack_without_the_agent_is_observed_in_the_supervisor_s_process(tmp_p
             assert isinstance(source, Monitor)
         finally:
             source.shutdown()
-            session.close()  # type: ignore[no-untyped-call]
+            session.close()
     finally:
         bare.stop()

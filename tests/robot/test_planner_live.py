@@ -63,7 +63,7 @@ class Listener:
     def close(self) -> None:
         for sub in self._subs:
             sub.undeclare()
-        self.session.close()  # type: ignore[no-untyped-call]
+        self.session.close()
 
 
 @pytest.fixture(scope="module")

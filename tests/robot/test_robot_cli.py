@@ -47,4 +47,4 @@ def test_remote_process_control_is_a_process_control() -> None:
     try:
         assert isinstance(RemoteProcessControl(session), ProcessControl)
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()

@@ -78,5 +78,5 @@ def test_a_kick_call_reaches_the_kicker_controller_over_can(shared_stack: Stack)
             time.sleep(0.5)
         assert kicks and kicks[-1] >= 1
     finally:
-        subscriber.undeclare()  # type: ignore[no-untyped-call]
-        session.close()  # type: ignore[no-untyped-call]
+        subscriber.undeclare()
+        session.close()

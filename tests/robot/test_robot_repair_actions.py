@@ -25,7 +25,7 @@ HARDWARE = ("drive_command(m)", "obs_wheels(w)", "obs_move(v)")
 
 def test_a_hung_encoder_is_diagnosed_planned_as_an_encoder_reset_and_healthy_after_it(
     stack: Stack, watch: Watch, tmp_path
-) -> None:  # type: ignore[no-untyped-def]
+) -> None:
     watch.wait_for(lambda v: v.get("drive_command(m)") is True and v.get("obs_move(v)") is True, timeout=15.0)
     inject("encoder-hang", "w", endpoint=stack.endpoint)
     values = watch.wait_for(lambda v: v.get("obs_wheels(w)") is False and v.get("obs_move(v)") is True, timeout=8.0)
@@ -48,7 +48,7 @@ def test_a_hung_encoder_is_diagnosed_planned_as_an_encoder_reset_and_healthy_aft
         assert (events[1].component, events[1].action, events[1].outcome) == ("w", "reset-encoders", "done")
         assert {s.component: s.pids for s in control.statuses()} == pids  # no process was restarted
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     values = watch.wait_for(lambda v: v.get("obs_wheels(w)") is True, timeout=8.0)
     assert values.get("obs_wheels(w)") is True
     assert mbd.Diagnoser(MODEL).diagnose({a: values[a] for a in HARDWARE if values.get(a) is not None}).consistent

@@ -113,7 +113,7 @@ def _stack_processes(root: psutil.Process) -> list[psutil.Process]:
 
 
 @pytest.mark.parametrize("how", ["duration", "sigint", "sigterm"])
-def test_no_process_survives_the_stacks_exit(tmp_path, how: str) -> None:  # type: ignore[no-untyped-def]
+def test_no_process_survives_the_stacks_exit(tmp_path, how: str) -> None:
     endpoint = free_endpoint()
     duration = "6" if how == "duration" else "60"
     command = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())", "robot", "--endpoint", endpoint, "--duration", duration]
@@ -177,7 +177,7 @@ def test_resetting_the_encoder_circuit_over_can_repairs_a_hung_encoder(stack: St
         replies = list(session.get(CALL_KEYS["ResetEncoders"], payload=b"{}", timeout=3.0))
         assert replies and replies[0].ok is not None
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     # with odometry hung the world model never sees the robot arrive, so it is still driving
     values = watch.wait_for(lambda v: v.get("obs_wheels(w)") is True, timeout=8.0)
     assert values.get("obs_wheels(w)") is True and values.get("drive_command(m)") is True

@@ -103,7 +103,7 @@ def test_the_models_connection_keys_are_the_keys_the_services_use() -> None:
         assert keys[name] == connection.key, name
 
 
-def test_a_service_run_with_python_m_spawns_helpers_of_its_own_module(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+def test_a_service_run_with_python_m_spawns_helpers_of_its_own_module(monkeypatch) -> None:
     import importlib.util
     import sys
     import types

@@ -44,7 +44,7 @@ def names(f: Formula) -> list[str]:
         return names(f.arg)
     if isinstance(f, (And, Or)):
         return [n for a in f.args for n in names(a)]
-    return names(f.left) + names(f.right)  # type: ignore[union-attr]
+    return names(f.left) + names(f.right)
 
 
 class BruteForce:

@@ -88,7 +88,7 @@ def test_with_no_security_file_a_plain_session_cannot_stop_wm_nor_make_mo_exit(d
     try:
         attempt_control(default_stack, session)
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     wait_refusal(default_stack, "presented no credentials")
     assert default_stack.security.generated
     assert stat_mode(default_stack.security.source) == 0o600
@@ -105,7 +105,7 @@ def test_a_session_with_a_wrong_password_is_refused_and_logged(default_stack: St
     try:
         attempt_control(default_stack, session)
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     wait_refusal(default_stack, "wrong user or password")
 
 
@@ -119,10 +119,10 @@ def test_an_authenticated_observer_reads_data_but_cannot_control(default_stack: 
         assert answers(session, "robot/launcher/restart", {"stop": ["WM"], "start": ["WM"]}) == []
         assert answers(session, "robot/motion/drive", {"speeds": [1, 1, 1, 1]}) == []  # no drive commands either
         assert answers(session, "robot/**", {}) == []  # a wildcard reaches no control queryable
-        subscriber.undeclare()  # type: ignore[no-untyped-call]
+        subscriber.undeclare()
         assert seen, "the observer identity reads the data keys"
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     wait_refusal(default_stack, "access control refused observer: query on robot/launcher/stop")
     wait_refusal(default_stack, "access control refused observer: query on robot/MO/@fault")
 
@@ -135,7 +135,7 @@ def test_the_supervisor_identity_controls_the_stack(default_stack: Stack) -> Non
         (spawned,) = answers(session, fault_key("PL"), {"kind": "spawn", "count": 1}, timeout=5.0)
         assert json.loads(spawned)["ok"] is True
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
 
 
 @pytest.fixture(scope="module")
@@ -178,7 +178,7 @@ def test_a_certificate_from_another_ca_is_refused_even_with_the_right_password(
     try:
         attempt_control(tls_stack, session)
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     wait_refusal(tls_stack, "TLS refused a link")
     assert theirs.tls is not None and ours.tls is not None
 
@@ -189,7 +189,7 @@ def test_over_tls_the_supervisor_identity_controls_the_stack(tls_stack: Stack, p
         (ready,) = answers(session, "robot/launcher/wait_ready", {"component": "WM", "timeout": 1.0}, timeout=10.0)
         assert json.loads(ready) == {"ready": True}
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
 
 
 COMMANDS = [

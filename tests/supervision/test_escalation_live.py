@@ -60,7 +60,7 @@ class Launcher:
     def close(self) -> None:
         self.server.close()
         self.control.close(timeout=1.0)
-        self.router.close()  # type: ignore[no-untyped-call]
+        self.router.close()
 
 
 class Supervisor:
@@ -132,7 +132,7 @@ def _health(endpoint: str) -> dict[str, Any]:
                     return dict(json.loads(reply.ok.payload.to_bytes()))
             time.sleep(0.5)
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     raise AssertionError("no health answer")
 
 
@@ -229,7 +229,7 @@ def _query(endpoint: str, role: str, key: str) -> dict[str, Any] | None:
             if reply.ok is not None:
                 return dict(json.loads(reply.ok.payload.to_bytes()))
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     return None
 
 

@@ -46,7 +46,7 @@ def supervised(tmp_path: Path) -> Iterator[tuple[Stack, zenoh.Session]]:
     finally:
         supervisor.send_signal(signal.SIGTERM)
         supervisor.wait(timeout=60)
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
         stack.stop()
 
 
@@ -82,7 +82,7 @@ def flood(endpoint: str, key: str, count: int) -> dict[str, int]:
             session.get(key, on_reply, timeout=10.0)
         time.sleep(10.5)
     finally:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
     return answers
 
 

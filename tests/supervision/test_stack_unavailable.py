@@ -91,4 +91,4 @@ def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_a
         if supervisor.poll() is None:
             supervisor.send_signal(signal.SIGTERM)
             supervisor.wait(timeout=60)
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()

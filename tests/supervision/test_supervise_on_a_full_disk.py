@@ -105,7 +105,7 @@ def test_a_full_disk_under_events_and_history_still_repairs_a_deadlock(stack: St
     finally:
         supervisor.send_signal(signal.SIGTERM)
         _, err = supervisor.communicate(timeout=60)
-        subscriber.undeclare()  # type: ignore[no-untyped-call]
-        session.close()  # type: ignore[no-untyped-call]
+        subscriber.undeclare()
+        session.close()
     assert err.count("events are not written") == 1, err
     assert supervisor.returncode == 0, err

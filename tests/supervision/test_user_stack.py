@@ -34,7 +34,7 @@ def children(pid: int) -> dict[str, int]:
     return found
 
 
-def wait_for(check, seconds: float):  # type: ignore[no-untyped-def]
+def wait_for(check, seconds: float):
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         value = check()

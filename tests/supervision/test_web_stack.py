@@ -44,7 +44,7 @@ def _fault(stack: SupervisedStack, fault: str, before: dict[str, int]) -> tuple[
     started = [e for e in events if isinstance(e, RepairStarted)][-1]
     diagnosis = [e for e in events if e.KIND is EventKind.DIAGNOSIS][-1]
     after = wait_for(lambda: (lambda p: p if len(p) == 3 else None)(programs(stack.process.pid)), 30, "the programs")
-    return [sorted(d) for d in diagnosis.diagnoses], started, after  # type: ignore[attr-defined]
+    return [sorted(d) for d in diagnosis.diagnoses], started, after
 
 
 @pytest.mark.timeout(400)
