@@ -22,11 +22,14 @@ from __future__ import annotations
 import math
 import re
 from collections import deque
-from typing import Any, Callable, ClassVar, Mapping
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping
 
 from mbd.errors import MbdError
 from mbd.models.attributes import Attributes
 from mbd.models.model import Declaration, Model
+
+if TYPE_CHECKING:
+    import zenoh
 
 __all__ = [
     "INBOX_LIMIT",
@@ -255,8 +258,8 @@ class Observer:
         self,
         session: Any,
         key: str,
-        kind: str | Callable[[Any], str] = "sample",
-        payload: Callable[[Any], Any] | None = None,
+        kind: str | Callable[[zenoh.Sample], str] = "sample",
+        payload: Callable[[zenoh.Sample], Any] | None = None,
         *,
         liveliness: bool = False,
         **options: Any,
@@ -274,22 +277,22 @@ class Observer:
         if clock is None:
             raise RuntimeError(f"observer {self.name}: subscribe() before setup()")
         inbox = self.inbox
-        callback: Callable[[Any], None]
+        callback: Callable[[zenoh.Sample], None]
         if callable(kind):
             kind_of = kind
             content = payload if payload is not None else (lambda sample: None)
 
-            def callback(sample: Any) -> None:
+            def callback(sample: zenoh.Sample) -> None:
                 inbox.append((clock(), kind_of(sample), content(sample)))
         elif payload is not None:
             event, read = kind, payload
 
-            def callback(sample: Any) -> None:
+            def callback(sample: zenoh.Sample) -> None:
                 inbox.append((clock(), event, read(sample)))
         else:
             fixed = kind
 
-            def callback(sample: Any) -> None:
+            def callback(sample: zenoh.Sample) -> None:
                 inbox.append((clock(), fixed, None))
 
         where = session.liveliness() if liveliness else session

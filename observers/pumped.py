@@ -19,7 +19,10 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
+
+if TYPE_CHECKING:
+    import zenoh
 
 __all__ = ["PumpClock", "PumpedSession", "RING_SIZE"]
 
@@ -44,7 +47,7 @@ class PumpClock:
 
 
 class _Pumped:
-    def __init__(self, subscriber: Any, callback: Callable[[Any], None]) -> None:
+    def __init__(self, subscriber: Any, callback: Callable[[zenoh.Sample], None]) -> None:
         self.subscriber, self.callback = subscriber, callback
 
 
@@ -77,7 +80,7 @@ class PumpedSession:
         self._lock = threading.Lock()
         self.dropped_timestamps = 0
 
-    def declare_subscriber(self, key: str, callback: Callable[[Any], None]) -> _Handle:
+    def declare_subscriber(self, key: str, callback: Callable[[zenoh.Sample], None]) -> _Handle:
         subscriber = self._session.declare_subscriber(key, self._ring(RING_SIZE))
         pumped = _Pumped(subscriber, callback)
         with self._lock:
@@ -94,7 +97,7 @@ class PumpedSession:
         except Exception:  # the session may be closed already
             pass
 
-    def _arrival(self, sample: Any, now: float, offset: float) -> float:
+    def _arrival(self, sample: zenoh.Sample, now: float, offset: float) -> float:
         stamp = getattr(sample, "timestamp", None)
         if stamp is None:
             return now
@@ -110,7 +113,7 @@ class PumpedSession:
         clock = self.clock
         now = clock.clock()
         offset = time.time() - now  # wall clock minus monotonic, for the router's stamps
-        arrived: list[tuple[float, int, Callable[[Any], None], Any]] = []
+        arrived: list[tuple[float, int, Callable[[zenoh.Sample], None], zenoh.Sample]] = []
         for pumped in self._pumped:
             receive = pumped.subscriber.try_recv
             while True:

@@ -14,7 +14,10 @@ arrived on these keys".
 from __future__ import annotations
 
 import threading
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
+
+if TYPE_CHECKING:
+    import zenoh
 
 __all__ = ["SharedSubscriptions"]
 
@@ -32,11 +35,11 @@ class _Share:
     """One Zenoh subscriber and the callbacks that share it."""
 
     def __init__(self, counter: _Counter) -> None:
-        self.callbacks: tuple[Callable[[Any], None], ...] = ()
+        self.callbacks: tuple[Callable[[zenoh.Sample], None], ...] = ()
         self.subscriber: Any = None
         self.counter = counter
 
-    def __call__(self, sample: Any) -> None:
+    def __call__(self, sample: zenoh.Sample) -> None:
         self.counter.count += 1
         for callback in self.callbacks:  # a tuple: replaced whole, read without a lock
             callback(sample)
@@ -45,7 +48,7 @@ class _Share:
 class _ShareHandle:
     """What :meth:`SharedSubscriptions.declare_subscriber` returns: ``undeclare()`` leaves the share."""
 
-    def __init__(self, owner: "SharedSubscriptions", key: str, callback: Callable[[Any], None]) -> None:
+    def __init__(self, owner: "SharedSubscriptions", key: str, callback: Callable[[zenoh.Sample], None]) -> None:
         self._owner, self._key, self._callback = owner, key, callback
 
     def undeclare(self) -> None:
@@ -59,12 +62,12 @@ class _Liveliness:
         self._owner = owner
         self._liveliness = owner._session.liveliness()
 
-    def declare_subscriber(self, key: str, callback: Callable[[Any], None], **options: Any) -> Any:
+    def declare_subscriber(self, key: str, callback: Callable[[zenoh.Sample], None], **options: Any) -> Any:
         owner = self._owner
         owner._tried(f"{key} (liveliness)")
         counter = owner._counter
 
-        def counted(sample: Any) -> None:
+        def counted(sample: zenoh.Sample) -> None:
             counter.count += 1
             callback(sample)
 
@@ -105,7 +108,7 @@ class SharedSubscriptions:
     def liveliness(self) -> _Liveliness:
         return _Liveliness(self)
 
-    def declare_subscriber(self, key: str, callback: Callable[[Any], None]) -> _ShareHandle:
+    def declare_subscriber(self, key: str, callback: Callable[[zenoh.Sample], None]) -> _ShareHandle:
         self._tried(key)
         with self._lock:
             share = self._shares.get(key)
@@ -118,7 +121,7 @@ class SharedSubscriptions:
                 share.callbacks = (*share.callbacks, callback)
         return _ShareHandle(self, key, callback)
 
-    def _leave(self, key: str, callback: Callable[[Any], None]) -> None:
+    def _leave(self, key: str, callback: Callable[[zenoh.Sample], None]) -> None:
         with self._lock:
             share = self._shares.get(key)
             if share is None or callback not in share.callbacks:

@@ -36,7 +36,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, cast
+from typing import TYPE_CHECKING, Any, Callable, cast
 
 import psutil
 from rich.console import Console
@@ -64,6 +64,9 @@ from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
 from robot.launcher.stack import DEFAULT_MODEL
 from robot.transport import open_client
 from mbd.cli.common import Subcommands
+
+if TYPE_CHECKING:
+    import zenoh
 
 __all__ = ["register", "run", "Demo", "DEFAULT_SCRIPT", "parse_fault", "PERSON_CLEARS"]
 
@@ -240,7 +243,7 @@ class Demo:
         self._stop.set()
 
     # -- the supervisor's events -------------------------------------------------------
-    def _on_sample(self, sample: Any) -> None:
+    def _on_sample(self, sample: zenoh.Sample) -> None:
         try:
             self._live.put(event_from_json(sample.payload.to_bytes().decode()))
         except Exception:  # not an event: not ours to judge

@@ -17,12 +17,15 @@ import json
 import queue
 import threading
 import time
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.fleet.state import DEFAULT_STALE, FleetState, RobotView, robot_of
 from mbd.security import apply_session_security, resolve_security
 from mbd.security.settings import OBSERVER
+
+if TYPE_CHECKING:
+    import zenoh
 
 __all__ = ["FleetWatch", "open_fleet_session", "EXPIRY_TICK", "SUPERVISOR_PREFIX"]
 
@@ -88,13 +91,13 @@ class FleetWatch:
     def start(self) -> None:
         import zenoh
 
-        def status(sample: Any) -> None:
+        def status(sample: zenoh.Sample) -> None:
             self._inbox.put(("status", str(sample.key_expr), sample.payload.to_bytes()))
 
-        def event(sample: Any) -> None:
+        def event(sample: zenoh.Sample) -> None:
             self._inbox.put(("event", str(sample.key_expr), sample.payload.to_bytes()))
 
-        def alive(sample: Any) -> None:
+        def alive(sample: zenoh.Sample) -> None:
             self._inbox.put(("alive", str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
 
         self._thread = threading.Thread(target=self._run, name="mbd-fleet", daemon=True)

@@ -17,13 +17,16 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from observers.ros2.graph import Graph, Ros2Graph
 from observers.ros2.model import node_token_selector
 
 from observers.discover.system import Participant, Seen, Topic
 from observers.discover.watch import MAX_ARRIVALS, MAX_KEYS
+
+if TYPE_CHECKING:
+    import zenoh
 
 __all__ = ["seen_of_graph", "watch_ros2"]
 
@@ -55,7 +58,7 @@ def watch_ros2(session: Any, endpoint: str, duration: float, domain: int, *,
     arrivals: dict[str, deque[float]] = {}
     lock = threading.Lock()
 
-    def on_data(sample: Any) -> None:
+    def on_data(sample: zenoh.Sample) -> None:
         key, at = str(sample.key_expr), clock()
         with lock:
             times = arrivals.get(key)

@@ -66,16 +66,16 @@ def watch(session: Any, duration: float, *, clock: Callable[[], float] = time.mo
                 times = table[key] = deque(maxlen=MAX_ARRIVALS)
             times.append(at)
 
-    def on_data(sample: Any) -> None:
+    def on_data(sample: zenoh.Sample) -> None:
         record(seen.arrivals, str(sample.key_expr), clock())
 
-    def on_trace(sample: Any) -> None:
+    def on_trace(sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
         record(seen.calls, key[: -len(suffix)] if key.endswith(suffix) else key, clock())
 
     put = zenoh.SampleKind.PUT
 
-    def on_token(sample: Any) -> None:
+    def on_token(sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
         with lock:
             if sample.kind == put:
@@ -84,7 +84,7 @@ def watch(session: Any, duration: float, *, clock: Callable[[], float] = time.mo
                 seen.alive.discard(key)
                 seen.vanished.add(key)
 
-    def on_ros2(sample: Any) -> None:
+    def on_ros2(sample: zenoh.Sample) -> None:
         with lock:
             seen.ros2_tokens += 1
 

@@ -231,7 +231,7 @@ class Ros2Graph:
             self._lock.notify_all()
         return self.snapshot()
 
-    def _on_sample(self, sample: Any) -> None:
+    def _on_sample(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
         if sample.kind == zenoh.SampleKind.PUT:
             with self._lock:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import re
 import time
 from collections import deque
-from typing import Any, ClassVar, Mapping
+from typing import TYPE_CHECKING, Any, ClassVar, Mapping
 
 from mbd.errors import ModelError
 from mbd.models.model import Declaration, Model
@@ -42,6 +42,9 @@ from observers.ros2.model import (
 )
 from observers.ros2.names import PUBLISHER
 from observers.value import ValueObserver
+
+if TYPE_CHECKING:
+    import zenoh
 
 __all__ = [
     "TopicObserver",
@@ -129,7 +132,7 @@ class _AttachmentObserver(Observer):
         super().setup(session, clock)
         if session is not None:
 
-            def arrival(sample: Any) -> tuple[int, bytes]:
+            def arrival(sample: zenoh.Sample) -> tuple[int, bytes]:
                 attachment = sample.attachment
                 return time.time_ns(), attachment.to_bytes() if attachment else b""
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import itertools
 import threading
 import time
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from observers.ros2.names import (
     CLIENT,
@@ -30,6 +30,9 @@ from observers.ros2.names import (
     token_key,
 )
 from observers.ros2.wire import Attachment, deserialize, new_gid, serialize, type_hash
+
+if TYPE_CHECKING:
+    import zenoh
 
 __all__ = ["Participant", "Publisher", "Client", "split_node_name", "ServiceError"]
 
@@ -153,7 +156,7 @@ class Participant:
         topic = qualified_name(self.namespace, topic)
         hash_ = type_hash(type_name)
 
-        def on_sample(sample: Any) -> None:
+        def on_sample(sample: zenoh.Sample) -> None:
             attachment = None
             if sample.attachment is not None:
                 try:
