@@ -123,13 +123,23 @@ def test_every_engine_module_declares_all() -> None:
     assert missing == []
 
 
+#: Errors mypy still finds in the tests' bodies (checked strictly, pyproject.toml's
+#: ``tests.*`` section): a ceiling that only falls.
+MAX_TEST_TYPE_ERRORS = 69
+
+
 @pytest.mark.live
-@pytest.mark.timeout(600)
-def test_the_three_packages_type_check_strictly() -> None:
+@pytest.mark.timeout(900)
+def test_the_three_packages_and_the_tests_type_check_strictly() -> None:
     if importlib.util.find_spec("mypy") is None:  # a dev dependency: missing is a failure, never a skip
         pytest.fail("mypy is missing: pip install -e '.[dev]'")
     done = subprocess.run(
-        [sys.executable, "-m", "mypy", "--no-incremental", "mbd", "observers", "robot"],
-        cwd=ROOT, capture_output=True, text=True, timeout=580,
+        [sys.executable, "-m", "mypy", "--no-incremental", "mbd", "observers", "robot", "tests"],
+        cwd=ROOT, capture_output=True, text=True, timeout=880,
     )
-    assert done.returncode == 0, done.stdout[-4000:]
+    errors = [line for line in done.stdout.splitlines() if ": error:" in line]
+    in_code = [line for line in errors if not line.startswith("tests")]
+    in_tests = [line for line in errors if line.startswith("tests")]
+    assert in_code == [], done.stdout[-4000:]
+    assert len(in_tests) <= MAX_TEST_TYPE_ERRORS, "\n".join(in_tests[-60:])
+    assert errors or done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]

@@ -4,6 +4,7 @@ and the identity a robot's supervisor presents."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -27,7 +28,7 @@ def test_a_namespace_that_is_not_one_plain_chunk_is_refused_in_one_line(name: st
     assert "\n" not in str(refused.value) and "namespace" in str(refused.value)
 
 
-def _rules_of(acl: dict, subject: str) -> dict[str, list[str]]:
+def _rules_of(acl: dict[str, Any], subject: str) -> dict[str, list[str]]:
     [policy] = [p for p in acl["policies"] if p["id"] == subject]
     rules = {r["id"]: r for r in acl["rules"]}
     return {name: rules[name]["key_exprs"] for name in policy["rules"]}

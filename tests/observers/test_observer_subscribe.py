@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import pytest
+import zenoh
 
 from observers.conditional import ConditionalObserver
 from observers.liveliness import LivelinessObserver
@@ -59,7 +60,7 @@ class FakeSession:
 
 
 class Sample:
-    def __init__(self, payload: bytes = b"", kind: str = "put", key: str = "k") -> None:
+    def __init__(self, payload: bytes = b"", kind: zenoh.SampleKind = zenoh.SampleKind.PUT, key: str = "k") -> None:
         self.payload, self.kind, self.key_expr = payload, kind, key
 
 
@@ -75,7 +76,7 @@ class Counting(Observer):
         super().setup(session, clock)
         self.subscribe(session, "a/plain", "plain")
         self.subscribe(session, "a/bytes", "bytes", lambda sample: sample.payload)
-        self.subscribe(session, "a/token", lambda sample: "alive" if sample.kind == "put" else "gone",
+        self.subscribe(session, "a/token", lambda sample: "alive" if sample.kind == zenoh.SampleKind.PUT else "gone",
                        lambda sample: sample.key_expr, liveliness=True, history=True)
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
@@ -96,7 +97,7 @@ def test_each_sample_becomes_one_event_stamped_by_the_clock_and_shutdown_undecla
     callbacks["a/plain"](Sample(b"ignored"))
     now[0] = 6.0
     callbacks["a/bytes"](Sample(b"\x01\x02"))
-    callbacks["a/token"](Sample(kind="delete", key="tok/1"))
+    callbacks["a/token"](Sample(kind=zenoh.SampleKind.DELETE, key="tok/1"))
     assert observer.evaluate(7.0) == {"seen(x)": True}
     assert observer.events == [(5.0, "plain", None), (6.0, "bytes", b"\x01\x02"), (6.0, "gone", "tok/1")]
     observer.shutdown()
