@@ -1,7 +1,7 @@
-"""Readers of the benchmark file formats, and the file and XML helpers every reader uses.
+"""The file, number, JSON and XML helpers every reader uses (below the models: they know
+nothing of a model; the benchmark formats' readers are :mod:`mbd.models.bench` and
+:mod:`mbd.models.dxc`).
 
-:mod:`~mbd.models.bench` reads ISCAS-85 ``.bench`` netlists, :mod:`~mbd.models.dxc`
-DX Competition system catalogs and ``.scn`` scenarios; :mod:`~mbd.formats.files`
-opens plain, ``.gz`` and ``.xz`` files, :mod:`~mbd.formats.safe_xml` parses XML
-without DTDs, entities or network access.
+:mod:`~mbd.formats.files` opens plain, ``.gz`` and ``.xz`` files,
+:mod:`~mbd.formats.safe_xml` parses XML without DTDs, entities or network access.
 """
