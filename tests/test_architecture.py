@@ -125,7 +125,7 @@ def test_every_engine_module_declares_all() -> None:
 
 #: Errors mypy still finds in the tests' bodies (checked strictly, pyproject.toml's
 #: ``tests.*`` section): a ceiling that only falls.
-MAX_TEST_TYPE_ERRORS = 69
+MAX_TEST_TYPE_ERRORS = 63
 
 
 @pytest.mark.live

@@ -324,7 +324,7 @@ def test_can_observer_on_an_unreachable_socketcand_server_is_disabled_and_report
     port = int(free_endpoint().rsplit(":", 1)[1])  # nobody listens there
     model = robot_model(
         declaration(
-            "can", line=9, connection="CAN_1", interface="socketcand", host="127.0.0.1",
+            "can", 9, connection="CAN_1", interface="socketcand", host="127.0.0.1",
             port=str(port), channel="vcan0", can_id="0x180", period_ms="100", grace_ms="0",
         ),
         declaration("periodic", 10, connection="MotionDelta", period_ms="100", grace_ms="0"),

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import pytest
-
 import time
+from typing import Any, Callable
+
+import pytest
 
 from observers.session import free_endpoint, open_session
 from observers.shared import SharedSubscriptions
@@ -14,7 +15,7 @@ class FakeSession:
     """Records declarations (pure logic: the fan-out, not Zenoh)."""
 
     def __init__(self) -> None:
-        self.declared: list[tuple[str, object]] = []
+        self.declared: list[tuple[str, Callable[[Any], None]]] = []
         self.undeclared: list[str] = []
 
     def declare_subscriber(self, key, callback):
@@ -34,7 +35,9 @@ class FakeSession:
 def test_two_observers_of_one_key_make_one_subscriber_and_both_get_each_sample():
     fake = FakeSession()
     shared = SharedSubscriptions(fake)
-    got_a, got_b, got_c = [], [], []
+    got_a: list[Any] = []
+    got_b: list[Any] = []
+    got_c: list[Any] = []
     a = shared.declare_subscriber("robot/motion/delta", got_a.append)
     b = shared.declare_subscriber("robot/motion/delta", got_b.append)
     shared.declare_subscriber("robot/laser/scan", got_c.append)
