@@ -14,17 +14,18 @@ import time
 from typing import Any, TextIO
 
 from mbd.errors import StackUnavailableError, UsageError
-from mbd.fleet.namespace import use_namespace
+from mbd.namespace import use_namespace
 from mbd.security import add_security_options, resolve_security, use_security_file
 from mbd.security.reach import check_linked
 
 from observers.monitor import DEFAULT_TICK, Change, Monitor
 from observers.session import DEFAULT_ENDPOINT, make_config, open_session
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "format_change"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     """Add ``observe`` to the ``mbd`` command's subparsers."""
     parser = subparsers.add_parser(
         "observe",

@@ -47,14 +47,9 @@ class ConditionalObserver(Observer):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self.inbox
-            read = sample_bytes if self.json_payload else (lambda payload: None)
-            self.own(session.declare_subscriber(
-                self.trigger_key, lambda sample: inbox.append((clock(), "trigger", read(sample.payload)))
-            ))
-            self.own(session.declare_subscriber(
-                self.key, lambda sample: inbox.append((clock(), "response", read(sample.payload)))
-            ))
+            read = (lambda sample: sample_bytes(sample.payload)) if self.json_payload else None
+            self.subscribe(session, self.trigger_key, "trigger", read)
+            self.subscribe(session, self.key, "response", read)
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         reason = unreadable_reason(payload) if self.json_payload else None

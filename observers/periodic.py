@@ -99,15 +99,8 @@ class PeriodicObserver(EveryPeriod):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self.inbox
-            if self.json_payload:
-                self.own(session.declare_subscriber(
-                    self.watched_key(), lambda sample: inbox.append((clock(), "sample", sample_bytes(sample.payload)))
-                ))
-            else:
-                self.own(session.declare_subscriber(
-                    self.watched_key(), lambda sample: inbox.append((clock(), "sample", None))
-                ))
+            read = (lambda sample: sample_bytes(sample.payload)) if self.json_payload else None
+            self.subscribe(session, self.watched_key(), "sample", read)
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         if self.json_payload and payload is not None:

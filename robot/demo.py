@@ -36,7 +36,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, cast
+from typing import TYPE_CHECKING, Any, Callable, cast
 
 import psutil
 from rich.console import Console
@@ -47,7 +47,7 @@ from mbd.models.compiler import compile_model
 from mbd.models.reader import load_model
 from mbd.repair.history import atomic_write_text
 from mbd.repair.local_process import popen_dying_with_parent
-from mbd.supervision.events import (
+from mbd.events import (
     Event,
     EventKind,
     Finding,
@@ -63,6 +63,10 @@ from observers.session import free_port
 from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
 from robot.launcher.stack import DEFAULT_MODEL
 from robot.transport import open_client
+from mbd.cli.common import Subcommands
+
+if TYPE_CHECKING:
+    import zenoh
 
 __all__ = ["register", "run", "Demo", "DEFAULT_SCRIPT", "parse_fault", "PERSON_CLEARS"]
 
@@ -239,7 +243,7 @@ class Demo:
         self._stop.set()
 
     # -- the supervisor's events -------------------------------------------------------
-    def _on_sample(self, sample: Any) -> None:
+    def _on_sample(self, sample: zenoh.Sample) -> None:
         try:
             self._live.put(event_from_json(sample.payload.to_bytes().decode()))
         except Exception:  # not an event: not ours to judge
@@ -398,7 +402,7 @@ class Demo:
                         end=end, software=software_observations(compile_model(self.model)))
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "demo", help="run the simulated robot, the supervisor daemon and a scripted run of faults",
         description="Start the robot stack and a separate supervisor, inject faults and watch them repaired.",

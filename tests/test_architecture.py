@@ -9,6 +9,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import networkx as nx
 import pytest
 
 import mbd
@@ -40,6 +41,73 @@ def test_observers_never_import_the_robot() -> None:
     assert offenders == {}
 
 
+#: The engine's packages and top-level modules, lowest first: each imports only those before it
+#: (imports under ``TYPE_CHECKING`` and inside functions count too).  A new package takes its
+#: place here.
+ENGINE_LAYERS = (
+    "errors", "lazy", "entry_points", "extras", "systemd", "library",
+    "formats", "logic", "models", "provers", "circuits", "ranking", "search", "explain",
+    "namespace", "events", "rpc", "security", "repair", "health", "supervision", "web",
+    "cli", "fleet", "testing", "__main__",
+)
+
+
+def _module_name(path: Path) -> list[str]:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return parts[:-1] if parts[-1] == "__init__" else parts
+
+
+def package_imports(top: str) -> dict[tuple[str, str], set[str]]:
+    """Each import from one package (or top-level module) of ``top`` to another, with where it is:
+    ``{(importer, imported): {"file:line", ...}}``."""
+    found: dict[tuple[str, str], set[str]] = {}
+    for path in sorted((ROOT / top).rglob("*.py")):
+        module = _module_name(path)
+        if len(module) < 2:
+            continue  # the top package's own __init__ re-exports everything
+        package = module if path.name == "__init__.py" else module[:-1]
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            targets: list[str] = []
+            if isinstance(node, ast.Import):
+                targets = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    base = ".".join(package[: len(package) - node.level + 1] + ([node.module] if node.module else []))
+                targets = [base] + [f"{base}.{alias.name}" for alias in node.names]
+            for target in targets:
+                parts = target.split(".")
+                if parts[0] != top or len(parts) < 2 or parts[1] == module[1]:
+                    continue
+                if (ROOT / top / parts[1]).is_dir() or (ROOT / top / f"{parts[1]}.py").is_file():
+                    where = f"{path.relative_to(ROOT)}:{getattr(node, 'lineno', 0)}"
+                    found.setdefault((module[1], parts[1]), set()).add(where)
+    return found
+
+
+def test_every_engine_package_has_its_place_in_the_layers() -> None:
+    present = {p.stem for p in (ROOT / "mbd").iterdir()
+               if (p.is_dir() and (p / "__init__.py").is_file()) or (p.suffix == ".py" and p.stem != "__init__")}
+    present |= {p.name for p in (ROOT / "mbd").iterdir() if p.is_dir() and any(p.iterdir()) and p.name != "__pycache__"}
+    assert sorted(present - set(ENGINE_LAYERS)) == []
+    assert len(set(ENGINE_LAYERS)) == len(ENGINE_LAYERS)
+
+
+def test_no_engine_package_imports_one_above_it() -> None:
+    rank = {name: i for i, name in enumerate(ENGINE_LAYERS)}
+    upward = {f"{importer} -> {imported}": sorted(where)
+              for (importer, imported), where in package_imports("mbd").items()
+              if rank.get(imported, len(rank)) > rank.get(importer, -1)}
+    assert upward == {}
+
+
+@pytest.mark.parametrize("top", ["observers", "robot"])
+def test_no_import_cycle_between_the_packages_of(top: str) -> None:
+    graph = nx.DiGraph(list(package_imports(top)))
+    cycles = [" -> ".join(c) for c in nx.simple_cycles(graph)]
+    assert cycles == []
+
+
 def test_every_public_name_is_exported_once_and_exists() -> None:
     counts = Counter(mbd.__all__)
     assert [name for name, n in counts.items() if n > 1] == []
@@ -55,13 +123,23 @@ def test_every_engine_module_declares_all() -> None:
     assert missing == []
 
 
+#: Errors mypy still finds in the tests' bodies (checked strictly, pyproject.toml's
+#: ``tests.*`` section): a ceiling that only falls.
+MAX_TEST_TYPE_ERRORS = 63
+
+
 @pytest.mark.live
-@pytest.mark.timeout(600)
-def test_the_three_packages_type_check_strictly() -> None:
+@pytest.mark.timeout(900)
+def test_the_three_packages_and_the_tests_type_check_strictly() -> None:
     if importlib.util.find_spec("mypy") is None:  # a dev dependency: missing is a failure, never a skip
         pytest.fail("mypy is missing: pip install -e '.[dev]'")
     done = subprocess.run(
-        [sys.executable, "-m", "mypy", "--no-incremental", "mbd", "observers", "robot"],
-        cwd=ROOT, capture_output=True, text=True, timeout=580,
+        [sys.executable, "-m", "mypy", "--no-incremental", "mbd", "observers", "robot", "tests"],
+        cwd=ROOT, capture_output=True, text=True, timeout=880,
     )
-    assert done.returncode == 0, done.stdout[-4000:]
+    errors = [line for line in done.stdout.splitlines() if ": error:" in line]
+    in_code = [line for line in errors if not line.startswith("tests")]
+    in_tests = [line for line in errors if line.startswith("tests")]
+    assert in_code == [], done.stdout[-4000:]
+    assert len(in_tests) <= MAX_TEST_TYPE_ERRORS, "\n".join(in_tests[-60:])
+    assert errors or done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]

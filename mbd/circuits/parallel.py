@@ -36,9 +36,9 @@ from typing import Callable, Iterator, Mapping, Sequence
 import numpy as np
 
 from mbd.circuits.netlist import Circuit, Step
-from mbd.search.groups import Product
+from mbd.logic.groups import Product
 
-__all__ = ["FaultSimulator", "Checks", "PAIR_LANE_BUDGET", "SWAP_LANE_BATCH"]
+__all__ = ["FaultSimulator", "FaultContext", "Checks", "PAIR_LANE_BUDGET", "SWAP_LANE_BATCH"]
 
 #: The observed driven nets and their values: (atom, value) pairs.
 Checks = Sequence[tuple[int, bool]]
@@ -100,7 +100,10 @@ def _lane_masks(words: list[int], width: int) -> list[int]:
 
 
 @dataclass
-class _Context:
+class FaultContext:
+    """One scenario prepared for simulation (:meth:`FaultSimulator.prepare`): its checks,
+    inputs, what each component can reach and which checks are wrong."""
+
     checks: list[tuple[int, bool]]
     inputs: dict[int, int]
     reach: dict[int, int]  # component -> mask over the positions of checks
@@ -137,7 +140,7 @@ class FaultSimulator:
             self._reach_cache[atoms] = reach
         return reach
 
-    def prepare(self, inputs: Mapping[int, bool], checks: Checks) -> _Context | None:
+    def prepare(self, inputs: Mapping[int, bool], checks: Checks) -> FaultContext | None:
         """Simulate the prediction; None when every observation matches it."""
         checks = sorted(checks)
         ins = {atom: int(value) for atom, value in inputs.items()}
@@ -150,9 +153,9 @@ class FaultSimulator:
         if not wrong:
             return None
         reach = self._reach(tuple(atom for atom, _ in checks))
-        return _Context(checks, ins, reach, wrong)
+        return FaultContext(checks, ins, reach, wrong)
 
-    def with_base(self, ctx: _Context, extra: frozenset[int]) -> _Context:
+    def with_base(self, ctx: FaultContext, extra: frozenset[int]) -> FaultContext:
         """The context in which ``extra`` (and ctx's base) are inverted in every lane.
 
         Its wrong nets are those that differ from the observation with the base
@@ -166,9 +169,9 @@ class FaultSimulator:
         for i, (atom, value) in enumerate(ctx.checks):
             if values[atom] != int(value):
                 wrong |= 1 << i
-        return _Context(ctx.checks, ctx.inputs, ctx.reach, wrong, base)
+        return FaultContext(ctx.checks, ctx.inputs, ctx.reach, wrong, base)
 
-    def _run(self, ctx: _Context, width: int, flips: dict[int, int],
+    def _run(self, ctx: FaultContext, width: int, flips: dict[int, int],
              forced: dict[int, tuple[int, int]], flip_of: "Callable[[int], int] | None" = None) -> int:
         """Lanes (bit mask) in which every observation is reproduced."""
         full = (1 << width) - 1
@@ -187,7 +190,7 @@ class FaultSimulator:
                 break
         return ok
 
-    def singles(self, ctx: _Context) -> list[int]:
+    def singles(self, ctx: FaultContext) -> list[int]:
         """Every single-gate diagnosis (components), given that D = {} is not one."""
         wrong = ctx.wrong
         lanes = [c for c, mask in ctx.reach.items() if mask & wrong == wrong]
@@ -196,7 +199,7 @@ class FaultSimulator:
         ok = self._run(ctx, len(lanes), {c: 1 << i for i, c in enumerate(lanes)}, {})
         return sorted(c for i, c in enumerate(lanes) if ok >> i & 1)
 
-    def pairs(self, ctx: _Context, lane_budget: int = PAIR_LANE_BUDGET,
+    def pairs(self, ctx: FaultContext, lane_budget: int = PAIR_LANE_BUDGET,
               candidates: set[int] | None = None,
               expired: Callable[[], bool] | None = None) -> list[frozenset[int]] | None:
         """Every two-gate diagnosis, given that there is no single-gate one.
@@ -260,7 +263,7 @@ class FaultSimulator:
             found.update(d for _, d in self._grids(ctx, batch))
         return list(found)
 
-    def _wrong_alone(self, ctx: _Context, gates: list[int]) -> dict[int, int]:
+    def _wrong_alone(self, ctx: FaultContext, gates: list[int]) -> dict[int, int]:
         """Gate -> mask of the observed nets that are wrong with that gate alone inverted."""
         width = len(gates)
         full = (1 << width) - 1
@@ -279,7 +282,7 @@ class FaultSimulator:
                     bad[gates[lane]] |= 1 << position
         return bad
 
-    def _grids(self, ctx: _Context,
+    def _grids(self, ctx: FaultContext,
                blocks: list[tuple[list[int], list[int], int]]) -> list[tuple[int, frozenset[int]]]:
         """One simulation of grid blocks side by side: (base, diagnosis) pairs.
 
@@ -335,7 +338,7 @@ class FaultSimulator:
         return out
 
     # -- three-gate diagnoses, many first members at once --------------------------------
-    def triples(self, ctx: _Context, bases: Sequence[int], candidates: set[int],
+    def triples(self, ctx: FaultContext, bases: Sequence[int], candidates: set[int],
                 expired: Callable[[], bool] | None = None) -> tuple[list[frozenset[int]], int]:
         """Every diagnosis {x, a, b} with x in ``bases``, given minimum cardinality 3.
 
@@ -355,7 +358,7 @@ class FaultSimulator:
             found.extend(chunk)
         return found, done
 
-    def iter_triples(self, ctx: _Context, bases: Sequence[int], candidates: set[int],
+    def iter_triples(self, ctx: FaultContext, bases: Sequence[int], candidates: set[int],
                      expired: Callable[[], bool] | None = None) -> Iterator[tuple[list[frozenset[int]], int]]:
         """:meth:`triples` chunk by chunk: (the chunk's diagnoses, bases searched so far).
 
@@ -399,7 +402,7 @@ class FaultSimulator:
             keyed = {(order[base], *sorted(d - {base})): d for base, d in found}
             yield [keyed[key] for key in sorted(keyed)], position
 
-    def _wrong_alone_many(self, ctx: _Context, chunk: list[tuple[int, list[int]]],
+    def _wrong_alone_many(self, ctx: FaultContext, chunk: list[tuple[int, list[int]]],
                           width: int) -> list[tuple[int, dict[int, int]]]:
         """For each (x, cols): the wrong nets with x alone inverted, and with x and each of cols."""
         positions: dict[int, list[int]] = {}
@@ -460,7 +463,7 @@ class FaultSimulator:
                 grids.append((rows, cols))
         return grids
 
-    def _run_blocks(self, ctx: _Context, blocks: list[tuple[list[int], list[int], int]],
+    def _run_blocks(self, ctx: FaultContext, blocks: list[tuple[list[int], list[int], int]],
                     expired: Callable[[], bool] | None) -> list[tuple[int, frozenset[int]]] | None:
         """Simulate grid blocks (rows, cols, base), packed into passes: (base, diagnosis) pairs.
 
@@ -489,7 +492,7 @@ class FaultSimulator:
         return found
 
     # -- swaps at minimum cardinality ---------------------------------------------------
-    def swaps(self, ctx: _Context, tops: Sequence[frozenset[int]], candidates: Sequence[int],
+    def swaps(self, ctx: FaultContext, tops: Sequence[frozenset[int]], candidates: Sequence[int],
               lane_batch: int = SWAP_LANE_BATCH,
               expired: Callable[[], bool] | None = None) -> list[frozenset[int]]:
         """Every diagnosis T - {r} + {c} for T in ``tops``, r in T, c in ``candidates``.
@@ -602,7 +605,7 @@ class FaultSimulator:
             self._region_cache[key] = root
         return root
 
-    def expand(self, ctx: _Context, tops: list[frozenset[int]], root: dict[int, int],
+    def expand(self, ctx: FaultContext, tops: list[frozenset[int]], root: dict[int, int],
                expired: Callable[[], bool] | None = None,
                plain: list[Product] | None = None) -> tuple[list[Product], bool]:
         """Every minimum-cardinality diagnosis, from the ones made of region roots, as products.
@@ -649,39 +652,8 @@ class FaultSimulator:
         for start in range(0, len(tops), self.lane_limit):
             if not complete:
                 break
-            chunk = tops[start:start + self.lane_limit]
-            width = len(chunk)
-            full = (1 << width) - 1
-            in_top: dict[int, list[int]] = {}
-            for lane, top in enumerate(chunk):
-                for r in top:
-                    in_top.setdefault(r, []).append(lane)
-            flips = {c: _mask(lanes, width) for c, lanes in in_top.items()}
-            words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
-            self.simulations += 1
-            self.lanes += width
-            values = self.circuit.simulate(words, width, flips=flips)
-            for r, lanes_r in flips.items():
-                if r not in members:
-                    continue
-                if expired is not None and expired():
-                    complete = False
-                    break
-                steps = region_steps[r]
-                out = steps[-1].output
-                normal = values[out] ^ lanes_r  # r's own function in the lanes where r is flipped
-                # A member's flip changes nothing before its own step (topological order),
-                # and ``values`` holds the region's normal nets, so evaluation starts there.
-                at = {step.component: i for i, step in enumerate(steps)}
-                for count, a in enumerate(members[r]):
-                    if count & 7 == 7 and expired is not None and expired():
-                        complete = False
-                        break
-                    changed = (Circuit.evaluate(steps[at[a]:], values, full, a) ^ normal) & lanes_r
-                    for lane in _lanes_set(changed):
-                        substitutes.setdefault((start + lane, r), []).append(a)
-                if not complete:
-                    break
+            complete = self._substitutes(ctx, tops[start:start + self.lane_limit], start, members, region_steps,
+                                         substitutes, expired)
         if not complete:  # out of time: each top alone, already canonical
             if plain is not None:
                 return plain, False
@@ -692,6 +664,44 @@ class FaultSimulator:
                 return products, False  # the products built so far: diagnoses, not all of them
             products.append(Product.canonical([(r, *substitutes.get((t, r), ())) for r in top]))
         return products, complete
+
+    def _substitutes(self, ctx: FaultContext, chunk: list[frozenset[int]], start: int,
+                     members: dict[int, list[int]], region_steps: dict[int, list[Step]],
+                     substitutes: dict[tuple[int, int], list[int]],
+                     expired: Callable[[], bool] | None) -> bool:
+        """Add to ``substitutes[(top, root)]`` every member of the root's region that stands in
+        for it, for the tops of ``chunk`` (numbered from ``start``): one flip simulation with a
+        lane per top, then each region's members evaluated over all lanes at once.  Whether
+        every member was examined (False: ``expired()`` turned true)."""
+        width = len(chunk)
+        full = (1 << width) - 1
+        in_top: dict[int, list[int]] = {}
+        for lane, top in enumerate(chunk):
+            for r in top:
+                in_top.setdefault(r, []).append(lane)
+        flips = {c: _mask(lanes, width) for c, lanes in in_top.items()}
+        words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
+        self.simulations += 1
+        self.lanes += width
+        values = self.circuit.simulate(words, width, flips=flips)
+        for r, lanes_r in flips.items():
+            if r not in members:
+                continue
+            if expired is not None and expired():
+                return False
+            steps = region_steps[r]
+            out = steps[-1].output
+            normal = values[out] ^ lanes_r  # r's own function in the lanes where r is flipped
+            # A member's flip changes nothing before its own step (topological order),
+            # and ``values`` holds the region's normal nets, so evaluation starts there.
+            at = {step.component: i for i, step in enumerate(steps)}
+            for count, a in enumerate(members[r]):
+                if count & 7 == 7 and expired is not None and expired():
+                    return False
+                changed = (Circuit.evaluate(steps[at[a]:], values, full, a) ^ normal) & lanes_r
+                for lane in _lanes_set(changed):
+                    substitutes.setdefault((start + lane, r), []).append(a)
+        return True
 
     @staticmethod
     def _alone(tops: list[frozenset[int]], expired: Callable[[], bool] | None) -> list[Product]:

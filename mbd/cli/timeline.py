@@ -1,6 +1,6 @@
 """``mbd timeline EVENTS.jsonl -o run.png|svg|pdf|html``: the timing diagram of a recorded run.
 
-Any supervisor event log (a daemon's, a demo's; :mod:`mbd.supervision.events`) is
+Any supervisor event log (a daemon's, a demo's; :mod:`mbd.events`) is
 drawn by :func:`mbd.supervision.timeline.draw_timeline`, in the manner of the seed's
 Figures 6.5 and 6.6.  Injected faults are not supervisor events; ``--fault
 SECONDS:LABEL`` marks one, in seconds since the first event.
@@ -12,8 +12,9 @@ import argparse
 from pathlib import Path
 
 from mbd.errors import UsageError
-from mbd.supervision.events import read_events
+from mbd.events import read_events
 from mbd.supervision.timeline import SUFFIXES, draw_timeline
+from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "parse_mark"]
 
@@ -30,7 +31,7 @@ def parse_mark(text: str) -> tuple[float, str]:
     return seconds, label
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
         "timeline", help="draw the timing diagram of a recorded run's event log",
         description="Draw the timing diagram of a supervisor event log (JSON lines) as PNG, SVG, PDF or HTML.",

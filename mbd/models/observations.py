@@ -21,7 +21,7 @@ from mbd.logic.theory import Theory
 
 __all__ = ["load_observations", "validate_observations", "Observations"]
 
-Observations = dict[str, "bool | Fraction"]
+Observations = Mapping[str, "bool | Fraction"]
 
 
 def _line_of(text: str, key: str) -> int | None:
@@ -49,7 +49,7 @@ def validate_observations(
     raw: Mapping[str, Any], theory: Theory, source: str | None = None, text: str | None = None
 ) -> Observations:
     """Canonical observations; ObservationError for unknown atoms or wrong value kinds."""
-    out: Observations = {}
+    out: dict[str, bool | Fraction] = {}
     abs_ = theory.ab_atoms()
     index = theory.index
     ports = theory.value_ports
@@ -90,7 +90,7 @@ def load_observations(path: str | os.PathLike[str], theory: Theory) -> Observati
     """Read and validate an observation file (JSON, or a DXC ``.scn``)."""
     source = str(path)
     if plain_name(source).lower().endswith(".scn"):
-        from mbd.formats.dxc import check_sensors, read_scenario_file
+        from mbd.models.dxc import check_sensors, read_scenario_file
 
         scenario = read_scenario_file(source)
         check_sensors(scenario, theory.index)  # an unknown sensor is named with its line

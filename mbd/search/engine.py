@@ -9,15 +9,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Iterable, Protocol
+from typing import Iterable, Mapping, Protocol
 
 from mbd.logic.theory import Theory
-from mbd.search.groups import Group
+from mbd.logic.groups import Group
 
 __all__ = ["Observations", "EngineResult", "Engine"]
 
 #: Observations by atom name: booleans for propositional atoms, numbers for value ports.
-Observations = dict[str, "bool | Fraction"]
+Observations = Mapping[str, "bool | Fraction"]
 
 
 @dataclass
@@ -25,7 +25,7 @@ class EngineResult:
     """Diagnoses and conflicts as sets of component indices of the theory.
 
     ``group`` holds the minimal diagnoses (Definition 8) in compact form
-    (:class:`mbd.search.groups.Group`), ``conflicts`` the minimal conflicts
+    (:class:`mbd.logic.groups.Group`), ``conflicts`` the minimal conflicts
     (Definition 9) the search found or used.  ``complete`` is False when a
     limit (time, cardinality, node count) stopped the search before it could
     prove it found every diagnosis it was asked for.  ``diagnoses`` expands the

@@ -24,7 +24,7 @@ from __future__ import annotations
 import re
 import time
 from collections import deque
-from typing import Any, ClassVar, Mapping
+from typing import TYPE_CHECKING, Any, ClassVar, Mapping
 
 from mbd.errors import ModelError
 from mbd.models.model import Declaration, Model
@@ -42,6 +42,9 @@ from observers.ros2.model import (
 )
 from observers.ros2.names import PUBLISHER
 from observers.value import ValueObserver
+
+if TYPE_CHECKING:
+    import zenoh
 
 __all__ = [
     "TopicObserver",
@@ -128,13 +131,12 @@ class _AttachmentObserver(Observer):
     def setup(self, session: Any, clock: Clock) -> None:
         super().setup(session, clock)
         if session is not None:
-            inbox = self.inbox
 
-            def on_sample(sample: Any) -> None:
+            def arrival(sample: zenoh.Sample) -> tuple[int, bytes]:
                 attachment = sample.attachment
-                inbox.append((clock(), "sample", (time.time_ns(), attachment.to_bytes() if attachment else b"")))
+                return time.time_ns(), attachment.to_bytes() if attachment else b""
 
-            self.own(session.declare_subscriber(self.topic.key, on_sample))
+            self.subscribe(session, self.topic.key, "sample", arrival)
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         from observers.ros2.wire import Attachment

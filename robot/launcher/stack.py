@@ -29,7 +29,7 @@ so that the hub lets it put only on its own keys and serve only its own queryabl
 their fault-injection queryables; without it they do not.
 
 With ``namespace`` every process of the stack finds it in ``$MBD_NAMESPACE`` and
-every key of the stack is under ``NAME/`` on the wire (:mod:`mbd.fleet.namespace`);
+every key of the stack is under ``NAME/`` on the wire (:mod:`mbd.namespace`);
 the hub's access rules are those of that robot, and ``link`` connects the hub to
 other routers (a base station's, other robots'): docs/fleet.md.
 """
@@ -51,7 +51,7 @@ from typing import Sequence
 import zenoh
 
 from mbd.errors import RepairError, StackUnavailableError, UsageError
-from mbd.fleet.namespace import NAMESPACE_ENV, check_namespace
+from mbd.namespace import NAMESPACE_ENV, check_namespace
 from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
@@ -331,10 +331,10 @@ class Stack:
         finally:
             if listener is not None:
                 try:
-                    listener.undeclare()  # type: ignore[no-untyped-call]
+                    listener.undeclare()
                 except Exception:
                     pass
-            publisher.undeclare()  # type: ignore[no-untyped-call]
+            publisher.undeclare()
 
     def _start_sim(self, deadline: float) -> None:
         env = {**os.environ, **self._env(), **self._own_identity("sim")}
@@ -386,7 +386,7 @@ class Stack:
             stop_process_group(self.sim, 3)
             self.sim = None
         if self.session is not None:
-            self.session.close()  # type: ignore[no-untyped-call]
+            self.session.close()
             self.session = None
         if self.router is not None:
             self.router.stop()

@@ -221,7 +221,7 @@ def test_a_process_whose_environment_cannot_be_read_is_remembered_not_read_again
     reads: list[int] = []
     environ = psutil.Process.environ
 
-    def kernel_thread_like(self):  # type: ignore[no-untyped-def]
+    def kernel_thread_like(self):
         reads.append(self.pid)
         if self.pid == pid:
             raise psutil.NoSuchProcess(self.pid)  # what a kernel thread's /proc/PID/environ gives

@@ -11,6 +11,7 @@ import json
 import sys
 import threading
 import time
+from typing import Any
 
 import pytest
 
@@ -30,7 +31,7 @@ def test_counts_are_read_and_sent_only_while_a_subscriber_matches(monkeypatch):
     passes: list[float] = []
     counts = stack_module._counts
 
-    def counted(control):  # type: ignore[no-untyped-def]
+    def counted(control):
         passes.append(time.monotonic())
         return counts(control)
 
@@ -48,7 +49,7 @@ def test_counts_are_read_and_sent_only_while_a_subscriber_matches(monkeypatch):
         thread.start()
         time.sleep(1.5)
         assert passes == []  # nobody listens: the process table is not even read
-        received: list[dict] = []
+        received: list[dict[str, Any]] = []
         subscriber = other.declare_subscriber(PROCESSES_KEY, lambda s: received.append(json.loads(s.payload.to_bytes())))
         deadline = time.monotonic() + 10
         while len(received) < 2 and time.monotonic() < deadline:
