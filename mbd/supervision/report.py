@@ -1,7 +1,8 @@
 """A run's report, read from the supervisor's event log (docs/contracts.md section 5).
 
 The report of ``mbd demo`` is built from the events the supervisor wrote and from
-nothing else: the detections, diagnoses, repairs, findings and the recovery, with
+nothing else: the detections, diagnoses, repairs (the processes stopped and started
+and the hardware actions taken, seed Section 7.2), findings and the recovery, with
 times in seconds since the run started (``start``, Unix seconds).  The faults a
 script injected are the one thing the supervisor cannot know; they are passed in.
 """
@@ -11,6 +12,7 @@ from __future__ import annotations
 from typing import Any, Iterable, Mapping, Sequence
 
 from mbd.supervision.events import (
+    Action,
     Detection,
     Diagnosis,
     Event,
@@ -47,7 +49,9 @@ def build_report(
     supervisor: Mapping[str, float] | None = None,
 ) -> dict[str, Any]:
     """The report: ``faults`` carry ``kind``, ``target`` and ``at`` (Unix seconds); detections
-    are those from the first fault on, every other kind is the whole run's."""
+    are those from the first fault on, every other kind is the whole run's.  Each repair
+    lists the hardware actions taken within it (``actions``: component, action, outcome);
+    ``findings`` are the diagnoses with nothing to repair."""
     kept = [e for e in events if e.at >= start]
     first_fault = min((float(f["at"]) for f in faults), default=start)
     # the detections of the faults: passing inconsistencies before the first (a drive command
@@ -58,28 +62,33 @@ def build_report(
                  for e in kept if isinstance(e, Diagnosis)]
     repairs: list[dict[str, Any]] = []
     began: float | None = None
+    actions: list[dict[str, Any]] = []  # the hardware actions of the repair under way
     for e in kept:
         if isinstance(e, RepairStarted):
             began = e.at
+            actions = []
+        elif isinstance(e, Action):
+            actions.append({"at": _rel(e.at, start), "component": e.component, "action": e.action,
+                            "outcome": e.outcome})
         elif isinstance(e, Repair):
             at = e.started_at if e.started_at else (began if began is not None else e.at)
             repairs.append({"at": _rel(at, start), "stopped": list(e.stopped), "started": list(e.started),
-                            "done_at": _rel(e.done_at or e.at, start), "outcome": e.outcome})
+                            "actions": actions, "done_at": _rel(e.done_at or e.at, start), "outcome": e.outcome})
             began = None
+            actions = []
     findings = [{"at": _rel(e.at, start), "diagnoses": [list(d) for d in e.diagnoses],
                  "observations": dict(e.observations)} for e in kept if isinstance(e, Finding)]
     recovered = [e.at for e in kept if isinstance(e, Recovered)]
     shown = [{"kind": f["kind"], "target": f["target"], "at": _rel(float(f["at"]), start)} for f in faults]
     data: dict[str, Any] = {
         "fault": shown[0] if shown else None,
+        "faults": shown,
         "detections": detections,
         "diagnoses": diagnoses,
         "repairs": repairs,
+        "findings": findings,
         "recovered_at": _rel(recovered[-1], start) if recovered else None,
         "healthy": healthy,
         "supervisor": dict(supervisor or {}),
     }
-    if len(shown) > 1 or findings:
-        data["faults"] = shown
-        data["findings"] = findings
     return data

@@ -164,6 +164,33 @@ def test_the_report_is_read_from_the_event_log_in_seconds_since_the_start() -> N
     assert data["fault"] == {"kind": "deadlock", "target": "MO", "at": 8.0}
     assert data["detections"] == [{"at": 8.3, "observations": {"correct(MotionDelta)": False}}]
     assert data["diagnoses"] == [{"at": 9.0, "diagnoses": [["MO"]], "seconds": 0.0002}]
-    assert data["repairs"] == [{"at": 9.1, "stopped": ["BE", "MO"], "started": ["MO", "BE"], "done_at": 11.0,
-                                "outcome": "repaired"}]
-    assert data["recovered_at"] == 11.2 and data["healthy"] is True and "faults" not in data
+    assert data["repairs"] == [{"at": 9.1, "stopped": ["BE", "MO"], "started": ["MO", "BE"], "actions": [],
+                                "done_at": 11.0, "outcome": "repaired"}]
+    assert data["recovered_at"] == 11.2 and data["healthy"] is True
+    assert data["faults"] == [data["fault"]] and data["findings"] == []
+
+
+def test_the_report_lists_the_hardware_actions_of_a_repair_and_the_findings() -> None:
+    from mbd.supervision import Detection, Diagnosis, Finding, Recovered, Repair, RepairStarted
+    from mbd.supervision.events import Action
+    from mbd.supervision.report import build_report
+
+    start = 1_000.0
+    events = [
+        Detection(1_002.5, observations={"obs_wheels(w)": False}),
+        Diagnosis(1_003.0, diagnoses=(("w",),)),
+        RepairStarted(1_003.1, "a1", (), ()),
+        Action(1_003.2, "w", "reset-encoders", "done", "robot/motion/reset_encoders answered ok"),
+        Repair(1_003.3, "a1", "repaired", (), (), (), 1_003.1, 1_003.3),
+        Recovered(1_003.5),
+        Diagnosis(1_010.0, diagnoses=(("env",),)),
+        Finding(1_010.0, diagnoses=(("env",),), observations={"obs_move(v)": False}),
+        Recovered(1_012.0),
+    ]
+    faults = [{"kind": "encoder-hang", "target": "w", "at": 1_002.0}, {"kind": "blocked", "target": "env", "at": 1_009.0}]
+    data = build_report(events, start, faults, healthy=True)
+    assert data["repairs"] == [{"at": 3.1, "stopped": [], "started": [], "done_at": 3.3, "outcome": "repaired",
+                                "actions": [{"at": 3.2, "component": "w", "action": "reset-encoders",
+                                             "outcome": "done"}]}]
+    assert data["findings"] == [{"at": 10.0, "diagnoses": [["env"]], "observations": {"obs_move(v)": False}}]
+    assert [f["target"] for f in data["faults"]] == ["w", "env"] and data["fault"]["target"] == "w"

@@ -105,6 +105,7 @@ def test_a_field_path_reads_indices_and_nested_fields() -> None:
             field_path(bad)
 
 
+@pytest.mark.live
 def test_topic_rate_node_and_publisher_presence_follow_a_live_node(robot: Robot, session: Any) -> None:
     node_session = open_ros2_session([robot.endpoint])
     try:
@@ -128,6 +129,7 @@ def test_topic_rate_node_and_publisher_presence_follow_a_live_node(robot: Robot,
         node_session.close()
 
 
+@pytest.mark.live
 def test_loss_and_latency_come_from_the_attachment(robot: Robot, session: Any) -> None:
     loss = watch(LossObserver(declaration("ros2-loss", connection="scan", **{"max-loss": "0.2", "window-ms": "2000", "grace-ms": "0"}), model()), session)
     latency = watch(LatencyObserver(declaration("ros2-latency", connection="scan", **{"max-latency-ms": "500", "window-ms": "800", "grace-ms": "0"}), model()), session)
@@ -154,6 +156,7 @@ def test_loss_and_latency_come_from_the_attachment(robot: Robot, session: Any) -
         node_session.close()
 
 
+@pytest.mark.live
 def test_a_decoded_field_against_a_threshold_with_hysteresis(robot: Robot, session: Any) -> None:
     near = watch(FieldObserver(declaration(
         "ros2-value", connection="scan", field="ranges[0]", atom="obs_obstacle(laser)", threshold="0.5",
@@ -193,6 +196,7 @@ def test_a_decoded_field_against_a_threshold_with_hysteresis(robot: Robot, sessi
         node_session.close()
 
 
+@pytest.mark.live
 def test_a_service_answering_and_not(robot: Robot, session: Any) -> None:
     calls = watch(ServiceObserver(declaration("ros2-service", connection="count", **{
         "period-ms": "100", "timeout-ms": "300", "grace-ms": "0"}), model()), session)
