@@ -101,7 +101,8 @@ def run_robot(args: argparse.Namespace) -> int:
         print(
             f"robot stack{' ' + stack.namespace if stack.namespace else ''} up in {time.monotonic() - started:.1f} s"
             f" on {stack.endpoint}{''.join(' linked to ' + e for e in stack.link)} "
-            f"(CAN socketcand port {stack.can_port}, stack {stack.identity.stack_id}): {', '.join(stack.order)}",
+            f"(CAN socketcand port {stack.can_port}, stack {stack.identity.stack_id}); started in dependency order: "
+            f"{' '.join(stack.order)}",
             flush=True,
         )
         notifier.ready(f"running {len(stack.order)} services on {stack.endpoint}")

@@ -40,7 +40,10 @@ from typing import Any, Callable, cast
 
 import psutil
 from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
 
+from mbd.cli.event_lines import EventLines
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.health import software_observations
 from mbd.models.compiler import compile_model
@@ -125,14 +128,19 @@ class Demo:
         self._subscriber: Any = None
         self._stop = threading.Event()
         self._stack_lines: queue.SimpleQueue[str | None] = queue.SimpleQueue()
+        self._lines = EventLines()
 
     # -- time and output -------------------------------------------------------------
     def now(self) -> float:
         return round(time.monotonic() - self.t0, 3)
 
     def say(self, text: str, style: str = "") -> None:
-        stamp = f"[dim]{self.now():7.2f}[/] "
-        self.console.print(stamp + (f"[{style}]{text}[/]" if style else text))
+        """One line, stamped; a long one is wrapped by rich under its text, not under the stamp."""
+        line = Table.grid(padding=(0, 1))
+        line.add_column(justify="right", style="dim", no_wrap=True)
+        line.add_column(overflow="fold")
+        line.add_row(f"{self.now():7.2f}", f"[{style}]{escape(text)}[/]" if style else escape(text))
+        self.console.print(line)
 
     # -- life cycle ------------------------------------------------------------------
     def start(self, timeout: float = 150.0, attempts: int = 3) -> None:
@@ -217,12 +225,40 @@ class Demo:
             except Exception:
                 pass
             self._subscriber = None
+        started = self.stack is not None
         for name, process in (("supervisor", self.supervisor), ("robot stack", self.stack)):
             self._stop_process(name, process)
         if self.session is not None:
             self.session.close()
             self.session = None
         self._tmp.cleanup()
+        if started:
+            self._say_stopped()
+
+    def _leftovers(self) -> list[int]:
+        """The pids of processes still running for this run's stack (their command line names its endpoint)."""
+        mine = {os.getpid()}
+        found = []
+        for process in psutil.process_iter(["pid", "cmdline"]):
+            try:
+                if process.info["pid"] not in mine and self.endpoint in " ".join(process.info["cmdline"] or ()):
+                    found.append(int(process.info["pid"]))
+            except (psutil.Error, TypeError):
+                continue
+        return found
+
+    def _say_stopped(self, wait: float = 10.0) -> None:
+        """The last line: the stack and the supervisor are gone, every process of them."""
+        end = time.monotonic() + wait
+        left = self._leftovers()
+        while left and time.monotonic() < end:
+            time.sleep(0.2)
+            left = self._leftovers()
+        if left:
+            self.say(f"the stack did not stop: {len(left)} of its processes still run (pids "
+                     f"{' '.join(map(str, sorted(left)))})", "bold red")
+        else:
+            self.say("stack stopped: the supervisor and every service of the stack exited", "green")
 
     def __enter__(self) -> "Demo":
         try:
@@ -249,17 +285,12 @@ class Demo:
         return [e for e in self._seen if e.KIND in kinds]
 
     def _show(self, event: Event) -> None:
-        from mbd.cli.supervise import describe
-
         kind = event.KIND
         if kind is EventKind.OBSERVATION:
             return
         style = {EventKind.DETECTION: "yellow", EventKind.DIAGNOSIS: "bold red", EventKind.REPAIR: "cyan",
                  EventKind.FINDING: "magenta", EventKind.RECOVERED: "bold green"}.get(kind, "")
-        text = describe(event)
-        if kind is EventKind.RECOVERED:
-            text = "recovered: the observations agree with the model again"
-        self.say(text, style)
+        self.say(self._lines.line(event), style)
 
     def pump(self, seconds: float, until: Callable[[], bool] | None = None) -> bool:
         """Show the supervisor's events for up to ``seconds``; True once ``until`` holds."""

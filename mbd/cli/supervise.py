@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from mbd.cli.common import positive_seconds
+from mbd.cli.event_lines import EventLines, describe
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.security import add_security_options, use_security_file
 from mbd.supervision.events import Event, EventKind, event_to_json
@@ -107,37 +108,15 @@ def _listener_plugins() -> list[Any]:
     return plugins
 
 
-def describe(event: Event) -> str:
-    """One line of text for an event."""
-    data: dict[str, Any] = {k: v for k, v in event.__dict__.items() if k != "at"}
-    kind = event.KIND
-    if kind is EventKind.DETECTION:
-        body = ", ".join(f"{a}={str(v).lower()}" for a, v in dict(data["observations"]).items())
-        return f"detected: {body or 'observations contradict the model'}"
-    if kind in (EventKind.DIAGNOSIS, EventKind.FINDING):
-        shown = " or ".join("{" + ", ".join(d) + "}" for d in data["diagnoses"])
-        return ("diagnosis: " if kind is EventKind.DIAGNOSIS else "finding: ") + shown
-    if kind is EventKind.PLAN:
-        parts = [f"stop {' '.join(data['stop_order'])}", f"start {' '.join(data['start_order'])}"]
-        parts += [f"{a['action']} {a['component']}" for a in data["actions"]]
-        return "plan" + (" (dry run)" if data["dry_run"] else "") + ": " + ", ".join(parts)
-    if kind is EventKind.REPAIR:
-        return f"repair {data['outcome']}: stopped {' '.join(data['stopped'])}, started {' '.join(data['started'])}"
-    if kind is EventKind.REPAIR_REFUSED:
-        return f"repair refused ({' '.join(data['chosen'])}): {data['reason']}"
-    if kind is EventKind.ACKNOWLEDGED:
-        return f"acknowledged by {data['by']}" + (f": ended {data['detail']}" if data["detail"] else "")
-    shown = " ".join(f"{k}={v}" for k, v in data.items() if v not in ("", (), [], {}, None))
-    return f"{kind.value}: {shown}".rstrip(": ")
-
-
 def _printer(out: TextIO, form: str) -> Any:
+    lines = EventLines()
+
     def show(event: Event) -> None:
         if form == "json":
             out.write(event_to_json(event) + "\n")
         elif event.KIND not in _TEXT_SKIP:
             stamp = time.strftime("%H:%M:%S", time.localtime(event.at)) + f".{int(event.at * 1000) % 1000:03d}"
-            out.write(f"{stamp} {describe(event)}\n")
+            out.write(f"{stamp} {lines.line(event)}\n")
         out.flush()
 
     return show
