@@ -7,7 +7,11 @@ This module says, for each conflict, *which* observations and *which* parts of
 the model make it one, as a chain a robot engineer can check by hand:
 
     correct(CAN_1) is true; correct(MotionDelta) is false; MotionDelta is an
-    output of MO with input CAN_1; so MO or an observer is wrong
+    output of MO with input CAN_1; so MO is faulty
+
+The observations are taken as true: the model says ``correct(e)`` exactly when ``e`` is ok
+(step 3 of "What a SAM compiles to", docs/contracts.md section 1), and observers are no
+components, so no diagnosis can blame one; a chain ends in the components it can blame.
 
 How the chain is found:
 
@@ -392,8 +396,8 @@ def _value_chain(theory: Theory, conflict: Sequence[str], observations: Observat
 
 def _conclusion(conflict: Sequence[str]) -> str:
     if len(conflict) == 1:
-        return f"so {conflict[0]} or an observer is wrong"
-    return f"so one of {_join(conflict).replace(' and ', ' or ')} is faulty, or an observer is wrong"
+        return f"so {conflict[0]} is faulty"
+    return f"so one of {_join(conflict).replace(' and ', ' or ')} is faulty"
 
 
 def explain_conflict(

@@ -40,8 +40,7 @@ from typing import Any, Callable, cast
 
 import psutil
 from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
+from rich.text import Text
 
 from mbd.cli.event_lines import EventLines
 from mbd.errors import StackUnavailableError, UsageError
@@ -136,11 +135,11 @@ class Demo:
 
     def say(self, text: str, style: str = "") -> None:
         """One line, stamped; a long one is wrapped by rich under its text, not under the stamp."""
-        line = Table.grid(padding=(0, 1))
-        line.add_column(justify="right", style="dim", no_wrap=True)
-        line.add_column(overflow="fold")
-        line.add_row(f"{self.now():7.2f}", f"[{style}]{escape(text)}[/]" if style else escape(text))
-        self.console.print(line)
+        stamp = f"{self.now():7.2f} "
+        body = Text(text, style=style)
+        for number, line in enumerate(body.wrap(self.console, max(20, self.console.width - len(stamp)))):
+            line.rstrip()
+            self.console.print(Text(stamp if number == 0 else " " * len(stamp), style="dim") + line)
 
     # -- life cycle ------------------------------------------------------------------
     def start(self, timeout: float = 150.0, attempts: int = 3) -> None:

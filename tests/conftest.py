@@ -4,6 +4,11 @@ The marker ``live`` is on every test that starts a process or opens a network se
 session, a socket on an IP address). ``python -m pytest -m "not live"`` is the fast subset; in
 it a test that starts anything without the marker fails at once, naming the marker, so a new
 live test cannot slip into the fast loop unnoticed (``tests/test_fast_subset.py`` runs it).
+
+The fast subset is also the fast loop (``tests/budget.py``): hypothesis runs its ``fast``
+profile (few examples), scenario catalogs are sampled, and the tests marked ``slow``
+(exhaustive checks over whole catalogs, large inputs) are deselected unless the ``-m`` expression names
+``slow``.  ``MBD_TESTS=full`` keeps the fast subset at the full suite's thoroughness.
 """
 
 from __future__ import annotations
@@ -20,13 +25,35 @@ import pytest
 _STATE: list[str] = []
 
 
+def _fast_loop(config: pytest.Config) -> bool:
+    return "not live" in (config.getoption("markexpr", "") or "")
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "live: starts a process or opens a network session (not in the fast subset)")
+    config.addinivalue_line("markers", "slow: heavy, an exhaustive check or a large input (not in the fast loop)")
+    if _fast_loop(config):
+        os.environ.setdefault("MBD_TESTS", "fast")
+    from hypothesis import settings
+
+    settings.register_profile("fast", max_examples=10)
+    if os.environ.get("MBD_TESTS") == "fast" and not config.getoption("hypothesis_profile", None):
+        settings.load_profile("fast")
     state = tempfile.mkdtemp(prefix="mbd-test-state-")
     _STATE.append(state)
     os.environ["XDG_STATE_HOME"] = state
     os.environ.pop("MBD_SECURITY", None)
     os.environ.pop("MBD_IDENTITY", None)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The fast loop leaves out the ``slow`` tests (unless the ``-m`` expression names them)."""
+    if os.environ.get("MBD_TESTS") != "fast" or "slow" in (config.getoption("markexpr", "") or ""):
+        return
+    slow = [item for item in items if item.get_closest_marker("slow")]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [item for item in items if not item.get_closest_marker("slow")]
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:

@@ -42,7 +42,7 @@ def test_deadlocked_mo_is_suspected_because_its_output_is_wrong_while_its_input_
     [conflict] = explanation.conflicts
     assert dict(conflict.observations) == {"correct(CAN_1)": True, "correct(MotionDelta)": False}
     for words in ("correct(MotionDelta) is false", "MotionDelta is an output of MO with input CAN_1",
-                  "correct(CAN_1) is true", "so MO or an observer is wrong"):
+                  "correct(CAN_1) is true", "so MO is faulty"):
         assert words in conflict.summary
     assert conflict.steps[-1].concludes == "contradiction"
     assert "AB(" not in conflict.summary and "ok(" not in conflict.summary  # the model's words, not clauses

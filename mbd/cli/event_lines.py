@@ -64,7 +64,7 @@ def _detection(event: Detection) -> str:
     if not wrong:
         if not holding:
             return "detected: the observations contradict the model"
-        return f"inconsistent for now: {_atoms(holding)} (a diagnosis waits until the picture is stable)"
+        return f"inconsistent for now: {_atoms(holding)} (waiting for a stable picture)"
     return f"detected: {_atoms(wrong)}" + (f", while {_atoms(holding)}" if holding else "")
 
 

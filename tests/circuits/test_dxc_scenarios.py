@@ -12,6 +12,9 @@ consistent, (b) our group contains a diagnosis the truth lacks, of cardinality
 at most the truth's, that is consistent and subset-minimal by brute-force
 simulation, and (c) the plain RC2 baseline, an independent encoding and
 algorithm, returns exactly our group.
+
+The fast loop (``tests/budget.py``) checks a sample of each catalog, spread over it; the
+full suite checks every scenario.
 """
 
 from __future__ import annotations
@@ -25,7 +28,12 @@ from mbd.circuits.scoring import m_utl
 from mbd.formats.dxc import read_scenario_file, read_system
 from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine
 
+from tests.budget import sample
+
 from .helpers import DXC, GENERATED, consistent_by_simulation, system_file
+
+#: Scenarios of each catalog the fast loop checks.
+FAST_SAMPLE = 8
 
 SHARED_CIRCUITS = ("74182", "74283", "74L85", "74181", "c432")
 
@@ -53,7 +61,8 @@ def test_shared_scenarios_get_the_exact_minimum_cardinality_group(circuit: str) 
     assert circuit_net is not None
     engine = MaxSatEngine(theory)
     checked = 0
-    for path in sorted((DXC / "scenarios" / circuit).glob("*.scn")):
+    paths = sample(sorted((DXC / "scenarios" / circuit).glob("*.scn")), FAST_SAMPLE)
+    for path in paths:
         scenario = read_scenario_file(str(path))
         truth = scenario.truth
         assert truth is not None
@@ -78,7 +87,7 @@ def test_shared_scenarios_get_the_exact_minimum_cardinality_group(circuit: str) 
                 assert not consistent_by_simulation(theory, circuit_net, obs, witness - {gate})
             assert _names(theory, PlainRc2Engine(theory).diagnose(obs).diagnoses) == ours, path.name
         checked += 1
-    assert checked >= 28
+    assert checked >= min(28, len(paths) // 2)
 
 
 def test_the_scenario_normalization_factor_is_the_truth_scored_against_itself() -> None:
@@ -100,7 +109,7 @@ def test_generated_scenarios_get_their_exhaustive_ground_truth(circuit: str) -> 
     model = read_system(str(system_file(circuit)))
     theory = compile_circuit(model)
     engine = MaxSatEngine(theory)
-    files = sorted((GENERATED / circuit).glob("*.scn"))
+    files = sample(sorted((GENERATED / circuit).glob("*.scn")), 2)
     assert files
     for path in files:
         scenario = read_scenario_file(str(path))

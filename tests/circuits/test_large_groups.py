@@ -29,6 +29,7 @@ def _scenario(name: str) -> tuple[mbd.Diagnoser, dict[str, bool], dict[str, obje
     return diagnoser, read_scenario_file(str(scn)).observations, json.loads(group.read_text())
 
 
+@pytest.mark.slow
 def test_a_million_diagnosis_group_is_answered_at_once_in_compact_form() -> None:
     diagnoser, obs, truth = _scenario("c880.005")
     result = diagnoser.diagnose(obs, timeout=60)
@@ -76,6 +77,7 @@ def _c6288_triple() -> tuple[mbd.Diagnoser, dict[str, bool]]:
             return diagnoser, obs
 
 
+@pytest.mark.slow
 def test_a_timed_out_call_on_a_large_group_returns_what_it_has_marked_incomplete() -> None:
     diagnoser, obs = _c6288_triple()
     truth = {"min_cardinality": 3}

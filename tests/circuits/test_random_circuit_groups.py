@@ -22,6 +22,8 @@ from mbd.logic.theory import Theory
 from mbd.search import maxsat
 from mbd.search.maxsat import MaxSatEngine
 
+from tests.budget import examples
+
 from .helpers import consistent_by_simulation
 
 KINDS = ("AND", "NAND", "OR", "NOR", "XOR", "XNOR", "NOT", "BUFF")
@@ -79,7 +81,7 @@ def dominators_by_paths(circuit: Circuit, observed: set[int]) -> dict[int, set[i
 
 
 @given(circuits(), st.randoms(use_true_random=False), st.integers(1, 4))
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(120), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 def test_minimum_cardinality_groups_of_random_circuits_equal_brute_force(
         drawn: tuple[str, list[str], list[str]], rng: object, faults: int) -> None:
     text, inputs, outputs = drawn
@@ -109,7 +111,7 @@ def test_minimum_cardinality_groups_of_random_circuits_equal_brute_force(
 
 
 @given(circuits())
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=examples(120), deadline=None)
 def test_dominator_regions_match_their_definition_by_paths(drawn: tuple[str, list[str], list[str]]) -> None:
     text, _, outputs = drawn
     theory = compile_circuit(parse_bench(text, "r.bench"))

@@ -148,6 +148,7 @@ def test_mbd_diagnose_exits_2_on_a_sensor_that_names_nothing(tmp_path: Path) -> 
     assert len(lines) == 1 and scn in lines[0] and "o9" in lines[0]
 
 
+@pytest.mark.slow
 def test_every_dxc_catalog_matches_its_iscas_netlist_gate_for_gate() -> None:
     """DXC gate gateX drives net GX/GXgat; sensor iK/oK is the K-th INPUT/OUTPUT line."""
     for name in ("c17", "c432", "c499", "c880", "c1355", "c1908", "c2670", "c3540", "c5315",

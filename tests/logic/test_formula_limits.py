@@ -79,6 +79,7 @@ def test_a_chain_of_iff_converts_to_clauses_linear_in_its_length(atoms: int) -> 
     assert len(extra) <= atoms
 
 
+@pytest.mark.slow
 def test_a_rule_past_the_clause_limit_is_a_model_error() -> None:
     big = And(tuple(Or((Atom(f"x{i}"), Atom(f"y{i}"))) for i in range(MAX_CLAUSES + 1)))
     with pytest.raises(ModelError, match="more than"):

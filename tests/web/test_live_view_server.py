@@ -107,7 +107,7 @@ def test_the_stream_starts_with_the_state_then_brings_each_event_at_once(view: L
                                   observations={"correct(MotionDelta)": False, "correct(CAN_1)": True}))
         kind, update = stream.next()
         assert update["components"] == {"MO": {"state": "diagnosed", "since": update["event"]["at"]}}
-        assert "so MO or an observer is wrong" in update["event"]["explanation"][0]["summary"]
+        assert "so MO is faulty" in update["event"]["explanation"][0]["summary"]
     finally:
         stream.close()
     status, _, body = get(view, "/api/state")
