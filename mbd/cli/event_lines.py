@@ -3,10 +3,13 @@
 A line says what happened in words: lists of components joined by spaces, never an empty
 list (a hardware-only repair stops and starts nothing, so its line names its actions),
 never a Python tuple, never an attempt id (the event log and ``--format json`` keep those).
-A detection names what went wrong, the false observations (a ``correct(..)`` atom, a
-hardware predicate that stopped holding, seed Sections 6.3 and 7.3); the true
-observations beside them (the drive command, the motion the camera sees) are what holds in
-normal operation, so they are said as the circumstances, never as what was detected.
+A detection names what went wrong and says the rest as its circumstances.  What went wrong
+is what differs from normal operation: given the picture of normal operation (the values
+when the stack was last healthy, :meth:`EventLines.take_normal`), the observations that
+differ from it; without one, the false observations (a ``correct(..)`` atom, a hardware
+predicate that stopped holding, seed Sections 6.3 and 7.3).  The drive command and the
+motion the camera sees are true in normal operation: they are said as the circumstances
+("while ..."), never as what was detected.
 Components restarted are in the plan's start order; when readiness made them come up in
 another order the line says so.
 """
@@ -28,6 +31,7 @@ from mbd.supervision.events import (
     Finding,
     HistoryFailed,
     NoDiagnosis,
+    Observation,
     Plan,
     Recovered,
     Repair,
@@ -58,9 +62,14 @@ def _sets(diagnoses: Sequence[Sequence[str]]) -> str:
     return " or ".join("{" + ", ".join(d) + "}" for d in diagnoses)
 
 
-def _detection(event: Detection) -> str:
-    wrong = {a: v for a, v in event.observations.items() if v is False}
-    holding = {a: v for a, v in event.observations.items() if v is not False}
+def _detection(event: Detection, normal: Mapping[str, bool | None] | None = None) -> str:
+    def wrong_now(atom: str, value: bool) -> bool:
+        if normal is not None and normal.get(atom) is not None:
+            return value != normal[atom]
+        return value is False
+
+    wrong = {a: v for a, v in event.observations.items() if wrong_now(a, v)}
+    holding = {a: v for a, v in event.observations.items() if a not in wrong}
     if not wrong:
         if not holding:
             return "detected: the observations contradict the model"
@@ -98,9 +107,10 @@ def _repair(event: Repair, plan: Plan | None) -> str:
     return f"repair {_text(event.outcome)}" + (": " + ", ".join(parts) if parts else "")
 
 
-def describe(event: Event, plan: Plan | None = None) -> str:
+def describe(event: Event, plan: Plan | None = None, normal: Mapping[str, bool | None] | None = None) -> str:
     """One line of text for ``event``; ``plan`` is the plan of the repair under way, if known
-    (it names a hardware-only repair's actions and the start order restarts are compared with)."""
+    (it names a hardware-only repair's actions and the start order restarts are compared with);
+    ``normal`` the observations in normal operation, if known (what a detection is told from)."""
     if isinstance(event, Started):
         parts = [f"model {os.path.basename(event.model)}", f"stable window {event.stable}"]
         parts += [f"stack {event.stack}"] if event.stack else []
@@ -112,7 +122,9 @@ def describe(event: Event, plan: Plan | None = None) -> str:
         return "supervisor stopped" + (f": {event.reason}" if event.reason else "") + (
             f" (repair under way: {repair})" if repair not in ("", "none") else "")
     if isinstance(event, Detection):
-        return _detection(event)
+        return _detection(event, normal)
+    if isinstance(event, Observation):
+        return f"observation: {event.atom}=" + ("unknown" if event.value is None else str(event.value).lower())
     if isinstance(event, Diagnosis):
         return "diagnosis: " + _sets(event.diagnoses)
     if isinstance(event, Finding):
@@ -170,15 +182,25 @@ def _generic(event: Event) -> str:
 
 
 class EventLines:
-    """Lines for a stream of events: remembers the plan of the repair under way."""
+    """Lines for a stream of events: remembers the plan of the repair under way and the
+    observations (the ``observation`` events), whose values :meth:`take_normal` keeps as
+    the picture of normal operation."""
 
     def __init__(self) -> None:
         self.plan: Plan | None = None
+        self.values: dict[str, bool | None] = {}
+        self.normal: dict[str, bool | None] | None = None
+
+    def take_normal(self) -> None:
+        """The observations now are normal operation (the stack was just called healthy)."""
+        self.normal = dict(self.values)
 
     def line(self, event: Event) -> str:
         if isinstance(event, Plan):
             self.plan = event
-        text = describe(event, self.plan)
+        elif isinstance(event, Observation):
+            self.values[event.atom] = event.value
+        text = describe(event, self.plan, self.normal)
         if isinstance(event, Repair):
             self.plan = None
         return text
