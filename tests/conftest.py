@@ -18,7 +18,7 @@ import shutil
 import socket
 import subprocess
 import tempfile
-from typing import Any, Iterator
+from typing import Any, Generator, Iterator
 
 import pytest
 
@@ -96,12 +96,8 @@ def _guarded_socket_call(original: Any, what: str) -> Any:
     return call
 
 
-@pytest.fixture(autouse=True)
-def _fast_tests_start_nothing(request: pytest.FixtureRequest) -> Iterator[None]:
-    """In the fast subset, a test without the ``live`` marker may not start anything."""
-    if "not live" not in (request.config.getoption("markexpr", "") or "") or request.node.get_closest_marker("live"):
-        yield
-        return
+def _start_nothing() -> pytest.MonkeyPatch:
+    """Starting a process, a network connection or a Zenoh session raises, until undone."""
     patch = pytest.MonkeyPatch()
     patch.setattr(subprocess.Popen, "__init__", _refuse("starts a process"))
     patch.setattr(os, "fork", _refuse("forks a process"))
@@ -114,7 +110,33 @@ def _fast_tests_start_nothing(request: pytest.FixtureRequest) -> Iterator[None]:
         patch.setattr(zenoh, "open", _refuse("opens a Zenoh session"))
     except ImportError:  # pragma: no cover - zenoh is a dependency
         pass
+    return patch
+
+
+def _guarded(item: pytest.Item) -> bool:
+    return _fast_loop(item.config) and item.get_closest_marker("live") is None
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_setup(item: pytest.Item) -> Generator[None, object, object]:
+    """In the fast subset, a test without the ``live`` marker may not start anything, in its
+    own body or in any fixture it uses (a module's or a session's fixture included: they are
+    set up within the first test that needs them)."""
+    if not _guarded(item):
+        return (yield)
+    patch = _start_nothing()
     try:
-        yield
+        return (yield)
+    finally:
+        patch.undo()
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item: pytest.Item) -> Generator[None, object, object]:
+    if not _guarded(item):
+        return (yield)
+    patch = _start_nothing()
+    try:
+        return (yield)
     finally:
         patch.undo()

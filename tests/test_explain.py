@@ -18,6 +18,8 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 import mbd
 from mbd.explain import explain
 
@@ -94,7 +96,7 @@ def test_consistent_observations_explain_nothing() -> None:
     assert mbd.explain.render_explanation(explanation)[0].startswith("nothing is suspected")
 
 
-SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def check_explanations(model: mbd.Model, observations: dict[str, bool], horn: bool) -> None:

@@ -6,6 +6,8 @@ import networkx as nx
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from mbd.models.reader import load_model
 from mbd.repair.history import HistoryEntry
 from mbd.supervision.events import Repair, RepairStarted, Started
@@ -70,7 +72,7 @@ def test_an_attempt_never_ended_runs_to_the_next_supervisor_and_overlaps_what_be
     assert repair_intervals(events)[0].end == 13.0
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(st.lists(st.tuples(st.integers(0, 100), st.integers(1, 10)), min_size=0, max_size=8))
 def test_overlaps_agree_with_a_pairwise_brute_force(spans: list[tuple[int, int]]) -> None:
     events = []

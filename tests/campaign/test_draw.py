@@ -6,6 +6,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from mbd.models.reader import load_model
 from robot.campaign.checks import strong_closure
 from robot.campaign.draw import ALL_KINDS, HARDWARE_KINDS, MODES, SOFTWARE_KINDS, SUPERVISOR, draw_schedule, fault_count, parse_kinds
@@ -26,7 +28,7 @@ def test_the_same_seed_draws_the_same_schedule_and_another_seed_another() -> Non
     assert draw(50, 1) != draw(50, 2)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(faults=st.integers(1, 80), seed=st.integers(0, 2**32))
 def test_a_schedule_holds_exactly_the_faults_asked_for(faults: int, seed: int) -> None:
     schedule = draw(faults, seed)
@@ -52,7 +54,7 @@ def test_a_small_campaign_still_kills_the_supervisor_in_the_middle_of_a_repair()
         assert mid.faults[0].kind in SOFTWARE_KINDS and mid.faults[1].kind == SUPERVISOR
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(seed=st.integers(0, 2**32))
 def test_pairs_and_faults_during_a_repair_are_software_faults_on_separate_components(seed: int) -> None:
     for episode in draw(60, seed):

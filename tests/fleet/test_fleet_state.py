@@ -8,6 +8,8 @@ from typing import Any
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from mbd.fleet.state import HEALTHY, UNHEALTHY, UNKNOWN, FleetState, robot_of
 
 STALE = 3.0
@@ -52,7 +54,7 @@ def brute(history: list[tuple[float, str, str]], robot: str, now: float) -> str:
     return HEALTHY if status[1] else UNHEALTHY
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.lists(step, max_size=40))
 def test_the_shown_health_is_the_brute_force_rule_after_every_input(steps: list[tuple[float, str, str]]) -> None:
     state = FleetState(stale=STALE)

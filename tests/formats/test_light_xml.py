@@ -9,6 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from mbd.errors import ModelError
 from mbd.formats.light_xml import MAX_DEPTH, parse_xml_light
 from mbd.formats.safe_xml import parse_xml
@@ -39,7 +41,7 @@ def tree(element: object) -> tuple[object, ...]:
 
 
 @pytest.mark.live
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(documents())
 def test_random_documents_give_the_tree_lxml_gives(tmp_path_factory: pytest.TempPathFactory, text: str) -> None:
     path = tmp_path_factory.mktemp("xml") / "m.xml"

@@ -17,6 +17,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from .inputs import CORPUS, HOSTILE_PATHS, READERS, hostile_path, mutate, run_reader, write_case
 
 EXAMPLES = 60
@@ -24,7 +26,7 @@ EXAMPLES = 60
 
 @pytest.mark.parametrize("reader", sorted(READERS))
 def test_a_fuzzed_input_is_read_or_refused_with_one_line_naming_the_file(reader: str) -> None:
-    @settings(max_examples=EXAMPLES, deadline=None, database=None,
+    @settings(max_examples=examples(EXAMPLES), deadline=None, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
     @given(st.sampled_from(CORPUS[reader]), st.randoms(use_true_random=False))
     def case(good: tuple[str, bytes], rng: random.Random) -> None:

@@ -8,6 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from mbd.errors import ModelError, RuleSyntaxError
 from mbd.logic.formula import MAX_CLAUSES, And, Atom, Formula, Iff, Implies, Not, Or, to_clauses
 from mbd.logic.rules import MAX_FORMULA_DEPTH, parse_rule
@@ -55,7 +57,7 @@ def convert(formula: Formula) -> tuple[list[tuple[int, ...]], dict[str, int], li
     return clauses, atoms, extra
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(formulas)
 def test_every_assignment_satisfies_the_rule_exactly_when_some_extension_satisfies_its_clauses(formula: Formula) -> None:
     clauses, atoms, extra = convert(formula)

@@ -7,6 +7,8 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from mbd.search.diagnose import Diagnoser
 
 from observers.discover.infer import infer
@@ -86,7 +88,7 @@ topic = st.sampled_from(["/a", "/b", "/c", "/d", "/ns/e"])
 node = st.tuples(st.lists(topic, max_size=3, unique=True), st.lists(topic, max_size=3, unique=True))
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(st.dictionaries(st.sampled_from(["/n1", "/n2", "/n3", "/x/n1", "/n4"]), node, min_size=1, max_size=5))
 def test_any_graph_gives_a_valid_acyclic_model_with_every_wanted_dependency_kept_or_reported(
     nodes: dict[str, tuple[list[str], list[str]]]
@@ -100,7 +102,7 @@ def test_any_graph_gives_a_valid_acyclic_model_with_every_wanted_dependency_kept
     assert got == wanted
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(st.dictionaries(st.sampled_from(["/n1", "/n2", "/n3", "/n4", "/n5"]), node, min_size=1, max_size=5),
        st.data())
 def test_a_killed_node_of_any_graph_is_the_one_diagnosis_when_what_it_feeds_stops(

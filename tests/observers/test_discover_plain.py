@@ -5,6 +5,8 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from observers.discover.infer import infer
 from observers.discover.plain import common_prefix, plain_participants, seen_of
 from observers.discover.system import Seen, Topic
@@ -68,7 +70,7 @@ chunk = st.sampled_from(["demo", "robot", "a", "b", "x", "y", "scan", "alive", "
 path = st.lists(chunk, min_size=1, max_size=4).map("/".join)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(st.lists(path, max_size=5, unique=True), st.lists(path, max_size=8, unique=True))
 def test_every_key_has_one_owner_every_token_one_component_and_the_model_validates(
     tokens: list[str], keys: list[str]

@@ -9,6 +9,8 @@ import random
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from observers.discover.rates import (
     DEFAULT_GRACE_MS, MARGIN, MIN_PERIOD_MS, MIN_SAMPLES, gaps, measure_rate, percentile, round_up_ms,
 )
@@ -35,7 +37,7 @@ def test_round_up_gives_a_round_number_not_below_the_value(ms: float) -> None:
     assert ms - 1e-6 <= rounded < ms + step
 
 
-@settings(max_examples=200)
+@settings(max_examples=examples(200))
 @given(st.lists(st.floats(min_value=0.0, max_value=5.0, allow_nan=False), min_size=0, max_size=80))
 def test_period_covers_three_times_the_p99_gap_and_grace_two_periods(steps: list[float]) -> None:
     arrivals = [sum(steps[:i]) for i in range(len(steps) + 1)]

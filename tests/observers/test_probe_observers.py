@@ -16,6 +16,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from mbd.cli.main import main
 from observers.command import MAX_OUTPUT_BYTES, CommandObserver
 from observers.http import HttpObserver
@@ -236,7 +238,7 @@ def test_unknown_before_the_first_probe_then_grace_then_false_and_stale_is_unkno
     assert step(100.7 + stale + 0.01, None) is None
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(st.integers(min_value=1, max_value=4), st.lists(st.booleans(), min_size=1, max_size=40))
 def test_debounce_reports_a_value_after_k_equal_probes_in_a_row(debounce: int, outcomes: list[bool]) -> None:
     clock = [0.0]

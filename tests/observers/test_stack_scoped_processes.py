@@ -14,6 +14,8 @@ from typing import Iterator
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from tests.budget import examples
+
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 from mbd.repair.stack import STACK_ID_ENV, StackIdentity, new_identity
 from mbd.testing import MockClock
@@ -135,7 +137,7 @@ def _trees(draw: st.DrawFn) -> tuple[list[ProcessInfo], frozenset[int], str]:
 
 
 @given(_trees())
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 def test_ownership_is_the_marker_or_without_one_a_launcher_among_the_ancestors(tree: tuple[list[ProcessInfo], frozenset[int], str]) -> None:
     infos, roots, stack = tree
     parents = ProcessTable().parents(infos)

@@ -7,6 +7,8 @@ import itertools
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from mbd.logic.formula import And, Atom, Formula, Iff, Implies, Not, Or
 from robot.planning.conditions import Condition
 from robot.planning.kernels import compute_kernels
@@ -46,7 +48,7 @@ def shortest_by_enumeration(task: Task, limit: int = 5) -> int | None:
     return None
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(tasks)
 def test_the_search_finds_a_shortest_feasible_plan_or_proves_there_is_none(task: Task) -> None:
     plan = plan_or_none(task)
@@ -62,7 +64,7 @@ def test_the_search_finds_a_shortest_feasible_plan_or_proves_there_is_none(task:
         assert len(plan) == expected
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(tasks)
 def test_every_kernel_holds_in_the_state_before_its_action(task: Task) -> None:
     plan = plan_or_none(task)
@@ -122,7 +124,7 @@ def evaluate(f: Formula, values: dict[str, bool]) -> bool:
     return evaluate(f.left, values) == evaluate(f.right, values)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(formulas(), st.dictionaries(st.sampled_from(ATOMS), st.booleans()))
 def test_conditions_agree_with_the_truth_table_under_the_closed_world(formula: Formula, belief: dict[str, bool]) -> None:
     condition = Condition(text(formula))

@@ -12,6 +12,8 @@ import random
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from tests.budget import examples
 from pysat.solvers import Minisat22
 
 from mbd.logic.theory import Theory
@@ -44,7 +46,7 @@ def sat(theory: Theory, units: list[int]) -> bool:
         return bool(solver.solve(assumptions=units))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.integers(0, 2**32 - 1))
 def test_incremental_ltur_agrees_with_sat_on_random_walks(seed: int) -> None:
     rng = random.Random(seed)
@@ -77,7 +79,7 @@ def test_incremental_ltur_agrees_with_sat_on_random_walks(seed: int) -> None:
             assert not sat(theory, obs + [-theory.ab[c] for c in found])
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.integers(0, 2**32 - 1))
 def test_ltur_follows_changing_observations_exactly_like_a_fresh_reset(seed: int) -> None:
     """Observation sets that change a little at a time (a supervisor's snapshots): the

@@ -16,6 +16,8 @@ import random
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 import mbd
 from mbd.models.model import Model
 from mbd.ranking.diagnosability import analyze
@@ -24,7 +26,7 @@ from mbd.ranking.observable import is_internal
 from ..search.bruteforce import BruteForce
 from ..search.test_diagnosis_against_bruteforce import random_sam, random_typed
 
-SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def brute_patterns(model: Model, observable: list[str], fault: frozenset[str]) -> frozenset[tuple[bool, ...]]:

@@ -16,6 +16,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 import mbd
 from mbd.models.model import Model
 from mbd.ranking.observable import is_internal
@@ -29,7 +31,7 @@ from .brute_ranking import expected_entropy, posteriors
 def want_coverage(posteriors_: list[float]) -> float:
     return min(1.0, sum(posteriors_))
 
-SETTINGS = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=examples(80), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def with_priors(model: Model, rng: random.Random) -> dict[str, float]:

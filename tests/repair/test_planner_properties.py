@@ -7,6 +7,8 @@ from itertools import permutations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from mbd.repair import RepairHistory, plan_repair
 
 from .helpers import make_model
@@ -62,7 +64,7 @@ def brute_order(deps, chosen):
     return min(p for p in permutations(sorted(chosen)) if valid(p))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(models_and_diagnoses())
 def test_planner_matches_a_brute_force_reading_of_the_rules(case):
     names, deps, diagnoses, tried_count = case
@@ -80,7 +82,7 @@ def test_planner_matches_a_brute_force_reading_of_the_rules(case):
     assert plan.stop_order == tuple(reversed(plan.start_order))
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(models_and_diagnoses())
 def test_every_restart_set_is_closed_under_strong_dependents(case):
     names, deps, diagnoses, _ = case

@@ -21,6 +21,8 @@ from robot.keys import PLANNER_PLANS, SUPERVISOR_EVENTS, SUPERVISOR_FINDINGS
 from robot.launcher.stack import Stack
 from robot.planning.msl import OPPONENT_GOAL
 
+pytestmark = pytest.mark.live
+
 
 class Listener:
     """The simulator's ground truth and the planner's plans, as they come."""

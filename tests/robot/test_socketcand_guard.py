@@ -14,6 +14,8 @@ import pytest
 from robot.sim.controllers import Frame
 from robot.sim.socketcand import MAX_MESSAGE, SocketcandServer, peer_uid
 
+pytestmark = pytest.mark.live
+
 
 @pytest.fixture
 def server() -> Iterator[SocketcandServer]:

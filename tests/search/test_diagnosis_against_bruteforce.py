@@ -13,13 +13,15 @@ import random
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 import mbd
 from mbd.logic.formula import And, Atom, Const, Formula, Iff, Implies, Not, Or
 from mbd.models.model import Component, Connection, Location, Model, Output, Rule
 
 from .bruteforce import BruteForce
 
-SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=examples(150), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def random_sam(rng: random.Random) -> tuple[Model, dict[str, bool]]:

@@ -7,13 +7,15 @@ import itertools
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 from mbd.search.groups import Group, Product
 
 families = st.lists(st.frozensets(st.integers(0, 7), max_size=4), max_size=40)
 
 
 @given(families)
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 def test_the_compact_form_of_any_family_expands_to_exactly_that_family(sets: list[frozenset[int]]) -> None:
     group = Group.of(sets)
     expanded = group.sets()
@@ -25,7 +27,7 @@ def test_the_compact_form_of_any_family_expands_to_exactly_that_family(sets: lis
 
 
 @given(st.lists(st.lists(st.integers(0, 30), min_size=1, max_size=4, unique=True), min_size=1, max_size=5))
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 def test_the_expansion_of_a_product_of_disjoint_choices_merges_back_into_few_products(choices: list[list[int]]) -> None:
     used: set[int] = set()
     disjoint = []

@@ -17,6 +17,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 import mbd
 from mbd.errors import ModelError
 from mbd.supervision import EventKind
@@ -138,7 +140,7 @@ def test_bad_test_declarations_are_model_errors(tmp_path: Path, bad: str, what: 
         parse_tests(model, mbd.Diagnoser(model).theory.index)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 2**32 - 1))
 def test_a_test_revealing_one_atom_is_worth_what_next_says(seed: int) -> None:
     """With one revealed atom and nothing set, a test's expected entropy is the atom's

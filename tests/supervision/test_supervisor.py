@@ -11,6 +11,8 @@ from mbd.supervision import EventKind, EventLog, event_to_json, read_events
 from mbd.supervision.supervisor import Phase, Supervisor
 from mbd.supervision.window import StableWindow
 
+from tests.budget import examples
+
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
 ROBOT = mbd.load_model(MODELS / "robot.xml")
 MSL = mbd.load_model(MODELS / "msl.xml")
@@ -176,7 +178,7 @@ def test_stable_window_against_a_brute_force_reading_of_its_rule() -> None:
 
     atoms = ["a", "b", "c", "d"]
 
-    @settings(deadline=None, max_examples=200)
+    @settings(deadline=None, max_examples=examples(200))
     @given(st.dictionaries(st.sampled_from(atoms), st.floats(0.0, 10.0), min_size=1),
            st.dictionaries(st.sampled_from(atoms), st.sampled_from([True, False, None]), min_size=1))
     def check(times: dict[str, float], picture: dict[str, bool | None]) -> None:

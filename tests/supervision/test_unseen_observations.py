@@ -10,6 +10,8 @@ from typing import Any, Mapping, Sequence
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.budget import examples
+
 import mbd
 from mbd.supervision import EventKind, EventLog
 from mbd.supervision.loop import SupervisorLoop
@@ -56,7 +58,7 @@ class Report:
     outcome: str = "completed"
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(seen=st.sets(st.sampled_from(ATOMS)), at=st.floats(0.0, 3.0))
 def test_health_is_never_true_while_an_observation_is_unseen_or_younger_than_its_settle_time(
     seen: set[str], at: float,

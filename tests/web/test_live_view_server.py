@@ -179,6 +179,7 @@ def ask_with_host(view: LiveView, host: str | None) -> int:
         connection.close()
 
 
+@pytest.mark.live
 def test_a_request_for_another_host_name_is_refused_as_a_dns_rebinding_page_would_send(view: LiveView) -> None:
     assert ask_with_host(view, f"{view.host}:{view.port}") == 200
     assert ask_with_host(view, f"localhost:{view.port}") == 200
