@@ -40,6 +40,16 @@ def test_text_numbers_the_steps_between_their_kernels(capsys: pytest.CaptureFixt
     assert "  1. move(room_c, room_a)" in out and "K5: isat(letter,room_d)" in out
 
 
+EXAMPLES = Path(DOMAIN).parent
+
+
+@pytest.mark.parametrize("name", sorted(p.name[: -len("-problem.pddl")] for p in EXAMPLES.glob("*-problem.pddl")))
+def test_every_shipped_example_problem_has_a_plan(name: str, capsys: pytest.CaptureFixture[str]) -> None:
+    domain, problem = EXAMPLES / f"{name}-domain.pddl", EXAMPLES / f"{name}-problem.pddl"
+    assert main(["plan", str(domain), str(problem)]) == 0, capsys.readouterr().err
+    assert "a plan of" in capsys.readouterr().out
+
+
 @pytest.mark.live
 def test_the_command_is_an_entry_point_of_the_installed_mbd() -> None:
     done = subprocess.run([sys.executable, "-m", "mbd", "plan", DOMAIN, PROBLEM, "--format", "json"],
