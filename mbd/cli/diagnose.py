@@ -124,7 +124,7 @@ def render_text(result: DiagnosisResult, all_minimal: bool = False, max_diagnose
     else:
         out.print(f"[bold yellow]{escape(result.model)}: no diagnosis[/] - {result.why_none}.")
     if result.conflicts:
-        out.print("conflicts: " + escape(", ".join(_set(c) for c in result.conflicts)))
+        out.print("minimal conflicts the search met: " + escape(", ".join(_set(c) for c in result.conflicts)))
     if not result.complete:
         out.print("[yellow]incomplete[/]: a limit stopped the search; more diagnoses may exist.")
     stats = result.stats
