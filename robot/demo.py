@@ -286,7 +286,6 @@ class Demo:
     def _show(self, event: Event) -> None:
         kind = event.KIND
         if kind is EventKind.OBSERVATION:
-            self._lines.line(event)  # what normal operation looks like, for the detections
             return
         style = {EventKind.DETECTION: "yellow", EventKind.DIAGNOSIS: "bold red", EventKind.REPAIR: "cyan",
                  EventKind.FINDING: "magenta", EventKind.RECOVERED: "bold green"}.get(kind, "")
@@ -341,10 +340,6 @@ class Demo:
 
         return self.pump(seconds, steady)
 
-    def normal_operation(self) -> None:
-        """The observations now are normal operation: a detection is told from them."""
-        self._lines.take_normal()
-
     def settle_hold(self) -> float:
         return 1.0 if self.stable is None else min(self.stable, 5.0)
 
@@ -375,8 +370,6 @@ class Demo:
             self.pump(max(0.0, deadline - time.monotonic()),
                       lambda: any(isinstance(e, Recovered) and e.at >= since for e in self._seen))
         ok = self.wait_healthy(max(0.0, deadline - time.monotonic()))
-        if ok:
-            self._lines.take_normal()
         self.outcomes.append(ok)
         return ok
 
@@ -486,7 +479,6 @@ def run(args: argparse.Namespace) -> int:
                 demo.say("the stack did not become healthy in time: " + json.dumps(demo.health()), "red")
             else:
                 demo.say("stack healthy: every observation correct, every component running", "green")
-                demo.normal_operation()
                 for kind, target in script:
                     if time.monotonic() >= deadline or demo._stop.is_set():
                         break

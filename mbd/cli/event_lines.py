@@ -3,13 +3,12 @@
 A line says what happened in words: lists of components joined by spaces, never an empty
 list (a hardware-only repair stops and starts nothing, so its line names its actions),
 never a Python tuple, never an attempt id (the event log and ``--format json`` keep those).
-A detection names what went wrong and says the rest as its circumstances.  What went wrong
-is what differs from normal operation: given the picture of normal operation (the values
-when the stack was last healthy, :meth:`EventLines.take_normal`), the observations that
-differ from it; without one, the false observations (a ``correct(..)`` atom, a hardware
-predicate that stopped holding, seed Sections 6.3 and 7.3).  The drive command and the
-motion the camera sees are true in normal operation: they are said as the circumstances
-("while ..."), never as what was detected.
+A detection names what went wrong, the false observations (a ``correct(..)`` atom, a
+hardware predicate that stopped holding, seed Sections 6.3 and 7.3), and says the true ones
+as its circumstances ("while ..."): the drive command, the turning wheels and the motion the
+camera sees are true in normal operation, never what was detected.  A detection of true
+predicates alone (the drive command seen before the wheels turn) is said as an
+inconsistency the supervisor waits on, not as a detection.
 Components restarted are in the plan's start order; when readiness made them come up in
 another order the line says so.
 """
@@ -62,18 +61,13 @@ def _sets(diagnoses: Sequence[Sequence[str]]) -> str:
     return " or ".join("{" + ", ".join(d) + "}" for d in diagnoses)
 
 
-def _detection(event: Detection, normal: Mapping[str, bool | None] | None = None) -> str:
-    def wrong_now(atom: str, value: bool) -> bool:
-        if normal is not None and normal.get(atom) is not None:
-            return value != normal[atom]
-        return value is False
-
-    wrong = {a: v for a, v in event.observations.items() if wrong_now(a, v)}
-    holding = {a: v for a, v in event.observations.items() if a not in wrong}
+def _detection(event: Detection) -> str:
+    wrong = {a: v for a, v in event.observations.items() if v is False}
+    holding = {a: v for a, v in event.observations.items() if v is not False}
     if not wrong:
         if not holding:
             return "detected: the observations contradict the model"
-        return f"inconsistent for now: {_atoms(holding)} (waiting for a stable picture)"
+        return f"inconsistent: {_atoms(holding)} (a diagnosis waits for a stable picture)"
     return f"detected: {_atoms(wrong)}" + (f", while {_atoms(holding)}" if holding else "")
 
 
@@ -107,10 +101,9 @@ def _repair(event: Repair, plan: Plan | None) -> str:
     return f"repair {_text(event.outcome)}" + (": " + ", ".join(parts) if parts else "")
 
 
-def describe(event: Event, plan: Plan | None = None, normal: Mapping[str, bool | None] | None = None) -> str:
+def describe(event: Event, plan: Plan | None = None) -> str:
     """One line of text for ``event``; ``plan`` is the plan of the repair under way, if known
-    (it names a hardware-only repair's actions and the start order restarts are compared with);
-    ``normal`` the observations in normal operation, if known (what a detection is told from)."""
+    (it names a hardware-only repair's actions and the start order restarts are compared with)."""
     if isinstance(event, Started):
         parts = [f"model {os.path.basename(event.model)}", f"stable window {event.stable}"]
         parts += [f"stack {event.stack}"] if event.stack else []
@@ -122,7 +115,7 @@ def describe(event: Event, plan: Plan | None = None, normal: Mapping[str, bool |
         return "supervisor stopped" + (f": {event.reason}" if event.reason else "") + (
             f" (repair under way: {repair})" if repair not in ("", "none") else "")
     if isinstance(event, Detection):
-        return _detection(event, normal)
+        return _detection(event)
     if isinstance(event, Observation):
         return f"observation: {event.atom}=" + ("unknown" if event.value is None else str(event.value).lower())
     if isinstance(event, Diagnosis):
@@ -182,25 +175,15 @@ def _generic(event: Event) -> str:
 
 
 class EventLines:
-    """Lines for a stream of events: remembers the plan of the repair under way and the
-    observations (the ``observation`` events), whose values :meth:`take_normal` keeps as
-    the picture of normal operation."""
+    """Lines for a stream of events: remembers the plan of the repair under way."""
 
     def __init__(self) -> None:
         self.plan: Plan | None = None
-        self.values: dict[str, bool | None] = {}
-        self.normal: dict[str, bool | None] | None = None
-
-    def take_normal(self) -> None:
-        """The observations now are normal operation (the stack was just called healthy)."""
-        self.normal = dict(self.values)
 
     def line(self, event: Event) -> str:
         if isinstance(event, Plan):
             self.plan = event
-        elif isinstance(event, Observation):
-            self.values[event.atom] = event.value
-        text = describe(event, self.plan, self.normal)
+        text = describe(event, self.plan)
         if isinstance(event, Repair):
             self.plan = None
         return text

@@ -10,7 +10,6 @@ from mbd.supervision.events import (
     Detection,
     Diagnosis,
     Finding,
-    Observation,
     Plan,
     Recovered,
     Repair,
@@ -73,7 +72,7 @@ def test_true_hardware_predicates_are_circumstances_not_detections() -> None:
                                                  "obs_obstacle(l)": True}))
     assert line == "detected: obs_move(v)=false, while drive_command(m)=true, obs_obstacle(l)=true"
     passing = describe(Detection(1.0, observations={"drive_command(m)": True, "obs_move(v)": True}))
-    assert not passing.startswith("detected") and "drive_command(m)=true" in passing
+    assert passing == "inconsistent: drive_command(m)=true, obs_move(v)=true (a diagnosis waits for a stable picture)"
 
 
 def test_every_kind_has_a_line_without_python_reprs() -> None:
@@ -84,15 +83,3 @@ def test_every_kind_has_a_line_without_python_reprs() -> None:
     tested = describe(TestStarted(1.0, test="kick", reveals=("kicked(ball)",), diagnoses=(("KI",), ("CAN",)),
                                   probabilities=(0.5, 0.5), entropy=1.0))
     assert "('" not in tested and "{KI} or {CAN}" in tested
-
-
-def test_against_normal_operation_an_obstacle_seen_is_detected_and_the_turning_wheels_are_not() -> None:
-    lines = EventLines()
-    for atom, value in (("drive_command(m)", True), ("obs_wheels(w)", True), ("obs_move(v)", True),
-                        ("obs_obstacle(l)", False), ("correct(CAN_1)", True)):
-        lines.line(Observation(0.5, atom, value))
-    lines.take_normal()
-    line = lines.line(Detection(1.0, observations={"drive_command(m)": True, "obs_obstacle(l)": True,
-                                                   "obs_wheels(w)": True}))
-    assert line == "detected: obs_obstacle(l)=true, while drive_command(m)=true, obs_wheels(w)=true"
-    assert lines.line(Detection(2.0, observations={"correct(CAN_1)": False})) == "detected: correct(CAN_1)=false"
