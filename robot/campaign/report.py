@@ -6,7 +6,9 @@
 recovered rows) and ``rows``: ``kind``, ``target``, ``mode``, ``episode``,
 ``injected_at`` (seconds since the campaign began), ``diagnosis`` (the first
 diagnosis after the injection that names the target), ``restarted`` (the episode's
-restarts: the process table's new processes and the log's repairs), ``recovered``,
+restarts: the process table's new processes and the log's repairs), ``actions`` (the
+hardware actions the supervisor took in the episode, ``reset-encoders w: done``),
+``findings`` (the diagnoses it reported with nothing to repair), ``recovered``,
 ``seconds``, ``notes``.
 
 A fault is *recovered* when the event log shows it handled (:func:`robot.campaign.run.handled_by`),
@@ -27,7 +29,7 @@ from rich.console import Console
 from rich.table import Table
 
 from mbd.repair.history import HistoryEntry
-from mbd.supervision.events import Diagnosis, Escalation, Event, Started
+from mbd.supervision.events import Action, Diagnosis, Escalation, Event, Finding, Started
 from robot.campaign.checks import (
     lost_history,
     overlapping_repairs,
@@ -40,7 +42,18 @@ from robot.campaign.draw import SOFTWARE_KINDS, SUPERVISOR
 from robot.campaign.run import EpisodeRecord, Injection, handled_by, recovery_after
 from robot.campaign.table import ProcessTable, changed
 
-__all__ = ["build_report", "print_summary"]
+__all__ = ["build_report", "episode_actions", "episode_findings", "print_summary"]
+
+
+def episode_actions(events: Sequence[Event], since: float, until: float) -> list[str]:
+    """The hardware actions taken from ``since`` to ``until``, as ``action component: outcome``."""
+    return [f"{e.action} {e.component}: {e.outcome}" for e in events
+            if isinstance(e, Action) and since <= e.at <= until]
+
+
+def episode_findings(events: Sequence[Event], since: float, until: float) -> list[list[list[str]]]:
+    """The findings reported from ``since`` to ``until``: each its diagnoses."""
+    return [[list(d) for d in e.diagnoses] for e in events if isinstance(e, Finding) and since <= e.at <= until]
 
 
 def _diagnosis(injection: Injection, events: Sequence[Event], until: float) -> list[list[str]]:
@@ -84,6 +97,8 @@ def build_report(
         problems = table.problems(record.after)
         recovered_at = _recovered_at(record, events)
         escalations = [e for e in events if isinstance(e, Escalation) and first <= e.at <= record.ended_at]
+        actions = episode_actions(events, first, record.ended_at)
+        findings = episode_findings(events, first, record.ended_at)
         for injection in record.injections:
             fault = injection.fault
             notes = list(injection.notes) + list(record.notes) + problems
@@ -114,6 +129,8 @@ def build_report(
                 "injected_at": round(injection.at - start, 3),
                 "diagnosis": _diagnosis(injection, events, record.ended_at) if fault.kind != SUPERVISOR else [],
                 "restarted": restarted,
+                "actions": actions,
+                "findings": findings,
                 "recovered": ok,
                 "seconds": None if took is None else round(took, 3),
                 "notes": notes,
@@ -138,12 +155,14 @@ def build_report(
 def print_summary(report: Mapping[str, Any], console: Console) -> None:
     """The rows as a table, then the figures."""
     table = Table(title="mbd campaign", show_lines=False)
-    for name in ("#", "mode", "fault", "diagnosis", "restarted", "ok", "s"):
+    for name in ("#", "mode", "fault", "diagnosis", "restarted or acted", "ok", "s"):
         table.add_column(name)
     for row in report["rows"]:
         table.add_row(str(row["episode"]), row["mode"], f"{row['kind']} {row['target']}",
                       " | ".join("{" + ", ".join(d) + "}" for d in row["diagnosis"]),
-                      ", ".join(row["restarted"]), "yes" if row["recovered"] else "[red]NO[/]",
+                      ", ".join(row["restarted"] + [a.split(":")[0] for a in row.get("actions", [])]
+                                + ["finding" for _ in row.get("findings", [])]),
+                      "yes" if row["recovered"] else "[red]NO[/]",
                       "" if row["seconds"] is None else f"{row['seconds']:.1f}")
     console.print(table)
     median, p95 = report["median_seconds"], report["p95_seconds"]
