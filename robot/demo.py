@@ -49,17 +49,15 @@ from mbd.models.compiler import compile_model
 from mbd.models.reader import load_model
 from mbd.repair.history import atomic_write_text
 from mbd.repair.local_process import popen_dying_with_parent
+from mbd.security import add_security_options, check_endpoint, resolve_security, use_security_file
 from mbd.supervision.events import (
     Event,
     EventKind,
-    Finding,
     Observation,
     Recovered,
-    Repair,
     event_from_json,
     read_events,
 )
-from mbd.security import add_security_options, check_endpoint, resolve_security, use_security_file
 from mbd.supervision.report import build_report, handled
 from observers.session import free_port
 from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject

@@ -7,21 +7,19 @@ conflict a conflict on their own.
 
 from __future__ import annotations
 
-import pytest
-
 import json
 import random
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 import mbd
 from mbd.explain import explain
+from tests.budget import examples
 
 from .search.bruteforce import BruteForce
 from .search.test_diagnosis_against_bruteforce import random_sam, random_typed

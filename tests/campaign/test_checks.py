@@ -6,8 +6,6 @@ import networkx as nx
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from mbd.models.reader import load_model
 from mbd.repair.history import HistoryEntry
 from mbd.supervision.events import Repair, RepairStarted, Started
@@ -21,6 +19,7 @@ from robot.campaign.checks import (
     wrong_restarts,
 )
 from robot.launcher.stack import DEFAULT_MODEL
+from tests.budget import examples
 
 MODEL = load_model(DEFAULT_MODEL)
 CLOSURE = strong_closure(MODEL)

@@ -6,12 +6,20 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from mbd.models.reader import load_model
 from robot.campaign.checks import strong_closure
-from robot.campaign.draw import ALL_KINDS, HARDWARE_KINDS, MODES, SOFTWARE_KINDS, SUPERVISOR, draw_schedule, fault_count, parse_kinds
+from robot.campaign.draw import (
+    ALL_KINDS,
+    HARDWARE_KINDS,
+    MODES,
+    SOFTWARE_KINDS,
+    SUPERVISOR,
+    draw_schedule,
+    fault_count,
+    parse_kinds,
+)
 from robot.launcher.stack import DEFAULT_MODEL
+from tests.budget import examples
 
 MODEL = load_model(DEFAULT_MODEL)
 CLOSURE = strong_closure(MODEL)

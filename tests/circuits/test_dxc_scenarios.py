@@ -27,7 +27,6 @@ from mbd.circuits.netlist import circuit_of, compile_circuit
 from mbd.circuits.scoring import m_utl
 from mbd.formats.dxc import read_scenario_file, read_system
 from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine
-
 from tests.budget import sample
 
 from .helpers import DXC, GENERATED, consistent_by_simulation, system_file

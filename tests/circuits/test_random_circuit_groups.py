@@ -21,7 +21,6 @@ from mbd.formats.bench import parse_bench
 from mbd.logic.theory import Theory
 from mbd.search import maxsat
 from mbd.search.maxsat import MaxSatEngine
-
 from tests.budget import examples
 
 from .helpers import consistent_by_simulation

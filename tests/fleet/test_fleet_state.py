@@ -8,9 +8,8 @@ from typing import Any
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from mbd.fleet.state import HEALTHY, UNHEALTHY, UNKNOWN, FleetState, robot_of
+from tests.budget import examples
 
 STALE = 3.0
 

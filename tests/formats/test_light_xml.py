@@ -9,11 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from mbd.errors import ModelError
 from mbd.formats.light_xml import MAX_DEPTH, parse_xml_light
 from mbd.formats.safe_xml import parse_xml
+from tests.budget import examples
 
 NAMES = st.sampled_from(["model", "component", "output", "input", "a", "b-c", "x_1"])
 TEXT = st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs", "Cc")) | st.sampled_from(["\n", "\t", " "]),

@@ -8,11 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from mbd.errors import ModelError, RuleSyntaxError
 from mbd.logic.formula import MAX_CLAUSES, And, Atom, Formula, Iff, Implies, Not, Or, to_clauses
 from mbd.logic.rules import MAX_FORMULA_DEPTH, parse_rule
+from tests.budget import examples
 
 NAMES = ("a", "b", "c", "d")
 

@@ -7,13 +7,11 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from mbd.search.diagnose import Diagnoser
-
 from observers.discover.infer import infer
 from observers.discover.system import Participant, Seen, Topic
 from observers.discover.writer import model_text
+from tests.budget import examples
 
 from .discover_helpers import load_text
 

@@ -9,11 +9,17 @@ import random
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from observers.discover.rates import (
-    DEFAULT_GRACE_MS, MARGIN, MIN_PERIOD_MS, MIN_SAMPLES, gaps, measure_rate, percentile, round_up_ms,
+    DEFAULT_GRACE_MS,
+    MARGIN,
+    MIN_PERIOD_MS,
+    MIN_SAMPLES,
+    gaps,
+    measure_rate,
+    percentile,
+    round_up_ms,
 )
+from tests.budget import examples
 
 values = st.lists(st.floats(min_value=0, max_value=1e4, allow_nan=False), min_size=1, max_size=60)
 

@@ -16,15 +16,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from mbd.cli.main import main
 from observers.command import MAX_OUTPUT_BYTES, CommandObserver
 from observers.http import HttpObserver
 from observers.monitor import Monitor
 from observers.probe import STALE_PERIODS, ProbeObserver
-from observers.tcp import TcpObserver, parse_address
 from observers.session import free_port
+from observers.tcp import TcpObserver, parse_address
+from tests.budget import examples
 
 from .observer_helpers import declaration, robot_model
 

@@ -12,15 +12,15 @@ from pathlib import Path
 from typing import Iterator
 
 import pytest
-from hypothesis import given, settings, strategies as st
-
-from tests.budget import examples
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 from mbd.repair.stack import STACK_ID_ENV, StackIdentity, new_identity
 from mbd.testing import MockClock
 from observers.monitor import Monitor
 from observers.processes import ProcessInfo, ProcessObserver, ProcessTable, StackScope
+from tests.budget import examples
 
 from .observer_helpers import declaration, robot_model
 

@@ -7,14 +7,13 @@ import itertools
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from mbd.logic.formula import And, Atom, Formula, Iff, Implies, Not, Or
 from robot.planning.conditions import Condition
 from robot.planning.kernels import compute_kernels
 from robot.planning.plans import simple_execution
 from robot.planning.search import plan_or_none
 from robot.planning.strips import GroundAction, Literal, Task, literals_hold
+from tests.budget import examples
 
 ATOMS = ("p", "q", "r", "s")
 

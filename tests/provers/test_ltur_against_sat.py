@@ -12,12 +12,11 @@ import random
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from tests.budget import examples
 from pysat.solvers import Minisat22
 
 from mbd.logic.theory import Theory
 from mbd.provers.ltur import LturProver
+from tests.budget import examples
 
 
 def random_horn(rng: random.Random) -> tuple[Theory, dict[str, bool]]:

@@ -16,12 +16,11 @@ import random
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 import mbd
 from mbd.models.model import Model
 from mbd.ranking.diagnosability import analyze
 from mbd.ranking.observable import is_internal
+from tests.budget import examples
 
 from ..search.bruteforce import BruteForce
 from ..search.test_diagnosis_against_bruteforce import random_sam, random_typed

@@ -16,15 +16,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 import mbd
 from mbd.models.model import Model
 from mbd.ranking.observable import is_internal
+from mbd.ranking.posterior import TOLERANCE
+from tests.budget import examples
 
 from ..search.test_diagnosis_against_bruteforce import random_sam, random_typed
-from mbd.ranking.posterior import TOLERANCE
-
 from .brute_ranking import expected_entropy, posteriors
 
 

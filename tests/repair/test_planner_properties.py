@@ -7,9 +7,8 @@ from itertools import permutations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from mbd.repair import RepairHistory, plan_repair
+from tests.budget import examples
 
 from .helpers import make_model
 

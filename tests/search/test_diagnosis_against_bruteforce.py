@@ -13,11 +13,10 @@ import random
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 import mbd
 from mbd.logic.formula import And, Atom, Const, Formula, Iff, Implies, Not, Or
 from mbd.models.model import Component, Connection, Location, Model, Output, Rule
+from tests.budget import examples
 
 from .bruteforce import BruteForce
 

@@ -7,9 +7,8 @@ import itertools
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 from mbd.search.groups import Group, Product
+from tests.budget import examples
 
 families = st.lists(st.frozensets(st.integers(0, 7), max_size=4), max_size=40)
 

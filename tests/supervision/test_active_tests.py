@@ -17,16 +17,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 import mbd
 from mbd.errors import ModelError
-from mbd.supervision import EventKind
-from mbd.supervision.active_tests import TestSpec, parse_tests
 from mbd.ranking.consistency import Checker
 from mbd.ranking.observable import is_internal
-from mbd.supervision.active_tests import expected_entropy_of_test
+from mbd.supervision import EventKind
+from mbd.supervision.active_tests import TestSpec, expected_entropy_of_test, parse_tests
 from mbd.supervision.supervisor import Supervisor
+from tests.budget import examples
 
 from ..search.test_diagnosis_against_bruteforce import random_sam
 

@@ -10,7 +10,6 @@ import mbd
 from mbd.supervision import EventKind, EventLog, event_to_json, read_events
 from mbd.supervision.supervisor import Phase, Supervisor
 from mbd.supervision.window import StableWindow
-
 from tests.budget import examples
 
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
@@ -174,7 +173,8 @@ def test_events_go_to_the_log_and_read_back_the_same(tmp_path: Path) -> None:
 
 
 def test_stable_window_against_a_brute_force_reading_of_its_rule() -> None:
-    from hypothesis import given, settings, strategies as st
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
 
     atoms = ["a", "b", "c", "d"]
 

@@ -10,12 +10,11 @@ from typing import Any, Mapping, Sequence
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.budget import examples
-
 import mbd
 from mbd.supervision import EventKind, EventLog
 from mbd.supervision.loop import SupervisorLoop
 from mbd.supervision.supervisor import Supervisor
+from tests.budget import examples
 
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
 ROBOT = mbd.load_model(MODELS / "robot.xml")
