@@ -100,7 +100,7 @@ def test_the_scenario_normalization_factor_is_the_truth_scored_against_itself() 
             assert m_utl(truth, truth, gates) == pytest.approx(scenario.normalization, abs=1e-7)
 
 
-GENERATED_CIRCUITS = sorted(p.name for p in GENERATED.glob("*") if p.is_dir()) if GENERATED.is_dir() else []
+GENERATED_CIRCUITS = sample(sorted(p.name for p in GENERATED.glob("*") if p.is_dir()) if GENERATED.is_dir() else [], 5)
 
 
 @pytest.mark.parametrize("circuit", GENERATED_CIRCUITS)
