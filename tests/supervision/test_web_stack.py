@@ -110,7 +110,7 @@ def test_supervise_launch_with_only_probe_observers_opens_no_zenoh_session(tmp_p
                            "--history", str(tmp_path / "h.json")], capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode == 0, done.stderr
     assert "a Zenoh session was opened" not in done.stderr
-    assert "started: model=" in done.stdout
+    assert "supervisor started: model " in done.stdout
 
 
 @pytest.mark.timeout(300)
@@ -146,4 +146,4 @@ def test_the_readme_commands_run_the_web_stack(tmp_path: Path) -> None:
         supervisor.send_signal(signal.SIGTERM)
         out, err = supervisor.communicate(timeout=60)
     assert supervisor.returncode == 0, err
-    assert "started: model=" in out and "diagnosis" not in out
+    assert "supervisor started: model " in out and "diagnosis" not in out
