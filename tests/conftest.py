@@ -4,6 +4,11 @@ The marker ``live`` is on every test that starts a process or opens a network se
 session, a socket on an IP address). ``python -m pytest -m "not live"`` is the fast subset; in
 it a test that starts anything without the marker fails at once, naming the marker, so a new
 live test cannot slip into the fast loop unnoticed (``tests/test_fast_subset.py`` runs it).
+
+The fast subset is also the fast loop (``tests/budget.py``): hypothesis runs its ``fast``
+profile (few examples), scenario catalogs are sampled, and the tests marked ``slow``
+(exhaustive checks over whole catalogs, large inputs) are deselected unless the ``-m`` expression names
+``slow``.  ``MBD_TESTS=full`` keeps the fast subset at the full suite's thoroughness.
 """
 
 from __future__ import annotations
@@ -13,20 +18,42 @@ import shutil
 import socket
 import subprocess
 import tempfile
-from typing import Any, Iterator
+from typing import Any, Generator, Iterator
 
 import pytest
 
 _STATE: list[str] = []
 
 
+def _fast_loop(config: pytest.Config) -> bool:
+    return "not live" in (config.getoption("markexpr", "") or "")
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "live: starts a process or opens a network session (not in the fast subset)")
+    config.addinivalue_line("markers", "slow: heavy, an exhaustive check or a large input (not in the fast loop)")
+    if _fast_loop(config):
+        os.environ.setdefault("MBD_TESTS", "fast")
+    from hypothesis import settings
+
+    settings.register_profile("fast", max_examples=10)
+    if os.environ.get("MBD_TESTS") == "fast" and not config.getoption("hypothesis_profile", None):
+        settings.load_profile("fast")
     state = tempfile.mkdtemp(prefix="mbd-test-state-")
     _STATE.append(state)
     os.environ["XDG_STATE_HOME"] = state
     os.environ.pop("MBD_SECURITY", None)
     os.environ.pop("MBD_IDENTITY", None)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The fast loop leaves out the ``slow`` tests (unless the ``-m`` expression names them)."""
+    if os.environ.get("MBD_TESTS") != "fast" or "slow" in (config.getoption("markexpr", "") or ""):
+        return
+    slow = [item for item in items if item.get_closest_marker("slow")]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [item for item in items if not item.get_closest_marker("slow")]
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
@@ -69,12 +96,8 @@ def _guarded_socket_call(original: Any, what: str) -> Any:
     return call
 
 
-@pytest.fixture(autouse=True)
-def _fast_tests_start_nothing(request: pytest.FixtureRequest) -> Iterator[None]:
-    """In the fast subset, a test without the ``live`` marker may not start anything."""
-    if "not live" not in (request.config.getoption("markexpr", "") or "") or request.node.get_closest_marker("live"):
-        yield
-        return
+def _start_nothing() -> pytest.MonkeyPatch:
+    """Starting a process, a network connection or a Zenoh session raises, until undone."""
     patch = pytest.MonkeyPatch()
     patch.setattr(subprocess.Popen, "__init__", _refuse("starts a process"))
     patch.setattr(os, "fork", _refuse("forks a process"))
@@ -87,7 +110,33 @@ def _fast_tests_start_nothing(request: pytest.FixtureRequest) -> Iterator[None]:
         patch.setattr(zenoh, "open", _refuse("opens a Zenoh session"))
     except ImportError:  # pragma: no cover - zenoh is a dependency
         pass
+    return patch
+
+
+def _guarded(item: pytest.Item) -> bool:
+    return _fast_loop(item.config) and item.get_closest_marker("live") is None
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_setup(item: pytest.Item) -> Generator[None, object, object]:
+    """In the fast subset, a test without the ``live`` marker may not start anything, in its
+    own body or in any fixture it uses (a module's or a session's fixture included: they are
+    set up within the first test that needs them)."""
+    if not _guarded(item):
+        return (yield)
+    patch = _start_nothing()
     try:
-        yield
+        return (yield)
+    finally:
+        patch.undo()
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item: pytest.Item) -> Generator[None, object, object]:
+    if not _guarded(item):
+        return (yield)
+    patch = _start_nothing()
+    try:
+        return (yield)
     finally:
         patch.undo()

@@ -7,19 +7,19 @@ conflict a conflict on their own.
 
 from __future__ import annotations
 
-import pytest
-
 import json
 import random
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import mbd
 from mbd.explain import explain
+from tests.budget import examples
 
 from .search.bruteforce import BruteForce
 from .search.test_diagnosis_against_bruteforce import random_sam, random_typed
@@ -42,7 +42,7 @@ def test_deadlocked_mo_is_suspected_because_its_output_is_wrong_while_its_input_
     [conflict] = explanation.conflicts
     assert dict(conflict.observations) == {"correct(CAN_1)": True, "correct(MotionDelta)": False}
     for words in ("correct(MotionDelta) is false", "MotionDelta is an output of MO with input CAN_1",
-                  "correct(CAN_1) is true", "so MO or an observer is wrong"):
+                  "correct(CAN_1) is true", "so MO is faulty"):
         assert words in conflict.summary
     assert conflict.steps[-1].concludes == "contradiction"
     assert "AB(" not in conflict.summary and "ok(" not in conflict.summary  # the model's words, not clauses
@@ -94,7 +94,7 @@ def test_consistent_observations_explain_nothing() -> None:
     assert mbd.explain.render_explanation(explanation)[0].startswith("nothing is suspected")
 
 
-SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def check_explanations(model: mbd.Model, observations: dict[str, bool], horn: bool) -> None:

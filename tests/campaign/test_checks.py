@@ -19,6 +19,7 @@ from robot.campaign.checks import (
     wrong_restarts,
 )
 from robot.launcher.stack import DEFAULT_MODEL
+from tests.budget import examples
 
 MODEL = load_model(DEFAULT_MODEL)
 CLOSURE = strong_closure(MODEL)
@@ -70,7 +71,7 @@ def test_an_attempt_never_ended_runs_to_the_next_supervisor_and_overlaps_what_be
     assert repair_intervals(events)[0].end == 13.0
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(st.lists(st.tuples(st.integers(0, 100), st.integers(1, 10)), min_size=0, max_size=8))
 def test_overlaps_agree_with_a_pairwise_brute_force(spans: list[tuple[int, int]]) -> None:
     events = []

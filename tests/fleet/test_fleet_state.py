@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mbd.fleet.state import HEALTHY, UNHEALTHY, UNKNOWN, FleetState, robot_of
+from tests.budget import examples
 
 STALE = 3.0
 
@@ -52,7 +53,7 @@ def brute(history: list[tuple[float, str, str]], robot: str, now: float) -> str:
     return HEALTHY if status[1] else UNHEALTHY
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.lists(step, max_size=40))
 def test_the_shown_health_is_the_brute_force_rule_after_every_input(steps: list[tuple[float, str, str]]) -> None:
     state = FleetState(stale=STALE)

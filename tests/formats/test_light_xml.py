@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from mbd.errors import ModelError
 from mbd.formats.light_xml import MAX_DEPTH, parse_xml_light
 from mbd.formats.safe_xml import parse_xml
+from tests.budget import examples
 
 NAMES = st.sampled_from(["model", "component", "output", "input", "a", "b-c", "x_1"])
 TEXT = st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs", "Cc")) | st.sampled_from(["\n", "\t", " "]),
@@ -39,7 +40,7 @@ def tree(element: object) -> tuple[object, ...]:
 
 
 @pytest.mark.live
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(documents())
 def test_random_documents_give_the_tree_lxml_gives(tmp_path_factory: pytest.TempPathFactory, text: str) -> None:
     path = tmp_path_factory.mktemp("xml") / "m.xml"

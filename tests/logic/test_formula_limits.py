@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from mbd.errors import ModelError, RuleSyntaxError
 from mbd.logic.formula import MAX_CLAUSES, And, Atom, Formula, Iff, Implies, Not, Or, to_clauses
 from mbd.logic.rules import MAX_FORMULA_DEPTH, parse_rule
+from tests.budget import examples
 
 NAMES = ("a", "b", "c", "d")
 
@@ -55,7 +56,7 @@ def convert(formula: Formula) -> tuple[list[tuple[int, ...]], dict[str, int], li
     return clauses, atoms, extra
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(formulas)
 def test_every_assignment_satisfies_the_rule_exactly_when_some_extension_satisfies_its_clauses(formula: Formula) -> None:
     clauses, atoms, extra = convert(formula)
@@ -79,6 +80,7 @@ def test_a_chain_of_iff_converts_to_clauses_linear_in_its_length(atoms: int) -> 
     assert len(extra) <= atoms
 
 
+@pytest.mark.slow
 def test_a_rule_past_the_clause_limit_is_a_model_error() -> None:
     big = And(tuple(Or((Atom(f"x{i}"), Atom(f"y{i}"))) for i in range(MAX_CLAUSES + 1)))
     with pytest.raises(ModelError, match="more than"):

@@ -13,6 +13,7 @@ from robot.planning.kernels import compute_kernels
 from robot.planning.plans import simple_execution
 from robot.planning.search import plan_or_none
 from robot.planning.strips import GroundAction, Literal, Task, literals_hold
+from tests.budget import examples
 
 ATOMS = ("p", "q", "r", "s")
 
@@ -46,7 +47,7 @@ def shortest_by_enumeration(task: Task, limit: int = 5) -> int | None:
     return None
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(tasks)
 def test_the_search_finds_a_shortest_feasible_plan_or_proves_there_is_none(task: Task) -> None:
     plan = plan_or_none(task)
@@ -62,7 +63,7 @@ def test_the_search_finds_a_shortest_feasible_plan_or_proves_there_is_none(task:
         assert len(plan) == expected
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(tasks)
 def test_every_kernel_holds_in_the_state_before_its_action(task: Task) -> None:
     plan = plan_or_none(task)
@@ -122,7 +123,7 @@ def evaluate(f: Formula, values: dict[str, bool]) -> bool:
     return evaluate(f.left, values) == evaluate(f.right, values)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(formulas(), st.dictionaries(st.sampled_from(ATOMS), st.booleans()))
 def test_conditions_agree_with_the_truth_table_under_the_closed_world(formula: Formula, belief: dict[str, bool]) -> None:
     condition = Condition(text(formula))

@@ -19,17 +19,17 @@ from hypothesis import strategies as st
 import mbd
 from mbd.models.model import Model
 from mbd.ranking.observable import is_internal
+from mbd.ranking.posterior import TOLERANCE
+from tests.budget import examples
 
 from ..search.test_diagnosis_against_bruteforce import random_sam, random_typed
-from mbd.ranking.posterior import TOLERANCE
-
 from .brute_ranking import expected_entropy, posteriors
 
 
 def want_coverage(posteriors_: list[float]) -> float:
     return min(1.0, sum(posteriors_))
 
-SETTINGS = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=examples(80), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def with_priors(model: Model, rng: random.Random) -> dict[str, float]:

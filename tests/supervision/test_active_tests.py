@@ -19,12 +19,12 @@ from hypothesis import strategies as st
 
 import mbd
 from mbd.errors import ModelError
-from mbd.supervision import EventKind
-from mbd.supervision.active_tests import TestSpec, parse_tests
 from mbd.ranking.consistency import Checker
 from mbd.ranking.observable import is_internal
-from mbd.supervision.active_tests import expected_entropy_of_test
+from mbd.supervision import EventKind
+from mbd.supervision.active_tests import TestSpec, expected_entropy_of_test, parse_tests
 from mbd.supervision.supervisor import Supervisor
+from tests.budget import examples
 
 from ..search.test_diagnosis_against_bruteforce import random_sam
 
@@ -138,7 +138,7 @@ def test_bad_test_declarations_are_model_errors(tmp_path: Path, bad: str, what: 
         parse_tests(model, mbd.Diagnoser(model).theory.index)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 2**32 - 1))
 def test_a_test_revealing_one_atom_is_worth_what_next_says(seed: int) -> None:
     """With one revealed atom and nothing set, a test's expected entropy is the atom's

@@ -10,6 +10,7 @@ import mbd
 from mbd.supervision import EventKind, EventLog, event_to_json, read_events
 from mbd.supervision.supervisor import RECONNECT_GRACE, Phase, Supervisor
 from mbd.supervision.window import StableWindow
+from tests.budget import examples
 
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
 ROBOT = mbd.load_model(MODELS / "robot.xml")
@@ -172,11 +173,12 @@ def test_events_go_to_the_log_and_read_back_the_same(tmp_path: Path) -> None:
 
 
 def test_stable_window_against_a_brute_force_reading_of_its_rule() -> None:
-    from hypothesis import given, settings, strategies as st
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
 
     atoms = ["a", "b", "c", "d"]
 
-    @settings(deadline=None, max_examples=200)
+    @settings(deadline=None, max_examples=examples(200))
     @given(st.dictionaries(st.sampled_from(atoms), st.floats(0.0, 10.0), min_size=1),
            st.dictionaries(st.sampled_from(atoms), st.sampled_from([True, False, None]), min_size=1))
     def check(times: dict[str, float], picture: dict[str, bool | None]) -> None:

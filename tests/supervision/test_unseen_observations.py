@@ -14,6 +14,7 @@ import mbd
 from mbd.supervision import EventKind, EventLog
 from mbd.supervision.loop import SupervisorLoop
 from mbd.supervision.supervisor import Supervisor
+from tests.budget import examples
 
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
 ROBOT = mbd.load_model(MODELS / "robot.xml")
@@ -56,7 +57,7 @@ class Report:
     outcome: str = "completed"
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(seen=st.sets(st.sampled_from(ATOMS)), at=st.floats(0.0, 3.0))
 def test_health_is_never_true_while_an_observation_is_unseen_or_younger_than_its_settle_time(
     seen: set[str], at: float,
