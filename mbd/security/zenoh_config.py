@@ -114,11 +114,41 @@ def acl_config(security: Security, access: AccessKeys, namespace: str | None = N
     controllers = [n for n in names if n in may_control]
     readers = [n for n in names if n not in may_control and n != STACK and n not in services]
     own = namespace
+    access, watched = _hub_keys(access, namespace)
+    rules = _shared_rules(access, watched)
+    serving = ["serve-in", "serve-out"] if access.supervisor else []
+    reading = ["read-in", "read-out", "alive-in", "alive-out", "ask-in", "ask-out"]
+    subjects: list[dict[str, Any]] = []
+    policies: list[dict[str, Any]] = []
+    for subject, members, allowed in (
+        ("stack", [STACK] if STACK in names else [], ["stack"]),
+        ("control", controllers, reading + ["control-in", "control-out"] + serving),
+        ("read", readers, reading),
+    ):
+        if members:
+            subjects.append({"id": subject, "usernames": members})
+            policies.append({"id": subject, "rules": allowed, "subjects": [subject]})
+    for name, keys in sorted(services.items()):
+        own_rules = _service_rules(name, keys, own, access.data)
+        rules += own_rules
+        subjects.append({"id": name, "usernames": [name]})
+        policies.append({"id": name, "rules": reading + [r["id"] for r in own_rules], "subjects": [name]})
+    if namespace and security.tls is not None and STACK in names:
+        # a router this one links to (connects to) presents no user name on that link, only
+        # its certificate: the routers of the fleet are known by their certificate's name
+        subjects.append({"id": "routers", "cert_common_names": [STACK]})
+        policies.append({"id": "routers", "rules": ["stack"], "subjects": ["routers"]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+
+
+def _hub_keys(access: AccessKeys, namespace: str | None) -> tuple[AccessKeys, list[str]]:
+    """The hub's keys for ``namespace`` (see :func:`acl_config`), and the supervisor's watched keys."""
     every = "*" if namespace else None
+    own = namespace
     # a subscriber anywhere in the fleet (``*/robot/supervisor/**``) must be known to the
     # supervisor's publishers, a wider key than the robot's own
     watched = sorted({*_under(every, access.supervisor), *_under(own, access.supervisor)})
-    access = AccessKeys(
+    return AccessKeys(
         # ``**`` matches no verbatim chunk (``@trace``, ``@fault``): those keys are named
         stack=("**", *_under("*", [k for k in access.stack if "@" in k])) if namespace else access.stack,
         data=tuple(_under(every, access.data)),
@@ -127,8 +157,11 @@ def acl_config(security: Security, access: AccessKeys, namespace: str | None = N
         control=tuple(_under(own, access.control)),
         supervisor=tuple(_under(own, access.supervisor)),
         services=access.services,
-    )
+    ), watched
 
+
+def _shared_rules(access: AccessKeys, watched: list[str]) -> list[dict[str, Any]]:
+    """The rules every subject's policy picks from: the stack's, reading, asking, control, serving."""
     rules: list[dict[str, Any]] = [
         {"id": "stack", "messages": _ALL_MESSAGES, "flows": ["ingress", "egress"], "permission": "allow",
          "key_exprs": list(access.stack)},
@@ -159,29 +192,7 @@ def acl_config(security: Security, access: AccessKeys, namespace: str | None = N
             {"id": "serve-out", "messages": ["query", "declare_subscriber"], "flows": ["egress"], "permission": "allow",
              "key_exprs": watched},
         ]
-    serving = ["serve-in", "serve-out"] if access.supervisor else []
-    reading = ["read-in", "read-out", "alive-in", "alive-out", "ask-in", "ask-out"]
-    subjects: list[dict[str, Any]] = []
-    policies: list[dict[str, Any]] = []
-    for subject, members, allowed in (
-        ("stack", [STACK] if STACK in names else [], ["stack"]),
-        ("control", controllers, reading + ["control-in", "control-out"] + serving),
-        ("read", readers, reading),
-    ):
-        if members:
-            subjects.append({"id": subject, "usernames": members})
-            policies.append({"id": subject, "rules": allowed, "subjects": [subject]})
-    for name, keys in sorted(services.items()):
-        own_rules = _service_rules(name, keys, own, access.data)
-        rules += own_rules
-        subjects.append({"id": name, "usernames": [name]})
-        policies.append({"id": name, "rules": reading + [r["id"] for r in own_rules], "subjects": [name]})
-    if namespace and security.tls is not None and STACK in names:
-        # a router this one links to (connects to) presents no user name on that link, only
-        # its certificate: the routers of the fleet are known by their certificate's name
-        subjects.append({"id": "routers", "cert_common_names": [STACK]})
-        policies.append({"id": "routers", "rules": ["stack"], "subjects": ["routers"]})
-    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+    return rules
 
 
 def _service_rules(name: str, keys: ServiceKeys, namespace: str | None, watched: Sequence[str]) -> list[dict[str, Any]]:
