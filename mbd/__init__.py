@@ -12,11 +12,13 @@ The library in four calls::
 from typing import TYPE_CHECKING
 
 from mbd.errors import (
+    LauncherError,
     MbdError,
     ModelError,
     ObservationError,
     RepairError,
     RuleSyntaxError,
+    StackError,
     StackUnavailableError,
     UsageError,
 )
@@ -53,7 +55,9 @@ __all__ = [
     "ObservationError",
     "RepairError",
     "RuleSyntaxError",
+    "StackError",
     "StackUnavailableError",
+    "LauncherError",
     "UsageError",
     "Theory",
     "Model",

@@ -1,9 +1,17 @@
 """The exception hierarchy of mbd.
 
-Every error a user can cause is an :class:`MbdError`.  The command line turns one
-into a single line on stderr (``file:line: message``) and exits with the error's
-:attr:`~MbdError.exit_status`: 2 for bad input or usage, 4 for a running system
-that does not answer (:class:`StackUnavailableError`).
+Every error mbd raises on purpose is an :class:`MbdError`, by meaning:
+
+- bad input or bad usage (exit status 2): :class:`ModelError`,
+  :class:`RuleSyntaxError`, :class:`ObservationError`, :class:`UsageError`,
+  :class:`RepairError` (a repair policy, launch description or history file);
+- the running system failing (exit status 4; the command was right):
+  :class:`StackError`, either :class:`StackUnavailableError` (nobody answers in
+  time) or :class:`LauncherError` (a launcher or a service answers an error, or an
+  answer that is not its protocol's).
+
+The command line turns one into a single line on stderr (``file:line: message``)
+and exits with the error's :attr:`~MbdError.exit_status`.
 """
 
 from __future__ import annotations
@@ -17,7 +25,9 @@ __all__ = [
     "ObservationError",
     "UsageError",
     "RepairError",
+    "StackError",
     "StackUnavailableError",
+    "LauncherError",
     "Located",
     "format_location",
     "quoted",
@@ -123,12 +133,18 @@ class RepairError(MbdError):
     """A repair policy or launch description is invalid."""
 
 
-class StackUnavailableError(MbdError):
-    """The running system does not answer: no robot stack listens on the endpoint, a
-    launcher or service does not reply in time, a component does not become ready.
-
-    Not bad input: the command was right and may succeed once the system runs.
-    Exit status 4.
-    """
+class StackError(MbdError):
+    """The running system failed a request: not bad input, the command was right and
+    may succeed once the system runs.  Exit status 4."""
 
     exit_status = 4
+
+
+class StackUnavailableError(StackError):
+    """The running system does not answer: no robot stack listens on the endpoint, a
+    launcher or service does not reply in time, a component does not become ready."""
+
+
+class LauncherError(StackError):
+    """A launcher (or a service a repair action queries) answered an error (``{"error": ...}``,
+    "busy") or an answer that is not its protocol's."""

@@ -284,7 +284,7 @@ class Demo:
 
     # -- health ----------------------------------------------------------------------
     def health(self) -> dict[str, Any]:
-        """The supervisor's verdict (:mod:`mbd.supervision.health`); unhealthy when it does not answer."""
+        """The supervisor's verdict (:func:`mbd.health.assess`); unhealthy when it does not answer."""
         assert self.session is not None
         try:
             for reply in self.session.get(f"{SUPERVISOR_PREFIX}/health", timeout=5.0):

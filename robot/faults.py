@@ -25,7 +25,7 @@ import zenoh
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.rpc import BadRequest, RequestError, call
 from robot.keys import fault_key
-from robot.launcher.remote import RemoteProcessControl
+from mbd.repair.zenoh_control import ZenohProcessControl
 from robot.sim.server import HARDWARE_FAULTS
 from robot.transport import open_client
 
@@ -69,11 +69,11 @@ def inject(
             return _ask(session, fault_key("sim"), {"kind": kind, "target": target, "on": on}, timeout)
         if not target:
             raise UsageError(f"fault {kind} needs a target component")
-        known = RemoteProcessControl(session, timeout=timeout).components()
+        known = ZenohProcessControl(session, timeout=timeout).components()
         if target not in known:
             raise UsageError(f"{target!r} is not a component of the running stack (known: {', '.join(known)})")
         if kind in _SIGNALS:
-            status = RemoteProcessControl(session, timeout=timeout).status(target)
+            status = ZenohProcessControl(session, timeout=timeout).status(target)
             if not status.pids:
                 raise UsageError(f"{target} runs no process ({status.state})")
             for pid in status.pids:

@@ -41,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.add_argument("--fault", action="append", type=parse_mark, default=[], metavar="SECONDS:LABEL",
                         help="mark an injected fault, in seconds since the first event (repeatable)")
     parser.add_argument("--model", default=None, metavar="MODEL",
-                        help="the run's model: its software observations are drawn as such (default: correct(...) atoms)")
+                        help="the run's model: its software observations are drawn as such (default: those the log's started event names)")
     parser.add_argument("--title", default="", help="the diagram's title (default: the event file's name)")
     parser.set_defaults(handler=run)
 

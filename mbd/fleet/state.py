@@ -4,7 +4,7 @@ Each robot (a namespace, :mod:`mbd.fleet.namespace`) is seen through three of it
 supervisor's keys (:mod:`mbd.supervision.loop`): the liveliness token
 ``NAME/robot/supervisor/alive`` (the supervisor's session is up), the status samples
 on ``NAME/robot/supervisor/status`` (the verdict of
-:func:`mbd.supervision.health.assess` with the phase, at least every second) and
+:func:`mbd.health.assess` with the phase, at least every second) and
 the events on ``NAME/robot/supervisor/events`` (diagnoses, repairs, findings).
 
 A robot is ``healthy`` or ``unhealthy`` as its last status says, and ``unknown``

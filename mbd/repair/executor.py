@@ -47,6 +47,7 @@ supervisors have (Erlang/OTP, systemd):
 
 from __future__ import annotations
 
+import enum
 import threading
 import time
 import uuid
@@ -54,64 +55,81 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Sequence, TypeVar
 
+from mbd.errors import StackUnavailableError
 from mbd.repair.budget import RestartWindow
 from mbd.repair.history import HistoryEntry, RepairHistory
+from mbd.repair.outcome import Outcome
 from mbd.repair.planner import RepairAction, RepairPlan, RestartSet
 from mbd.repair.policy import DEFAULT_POLICY, Budget, RepairPolicy
-from mbd.repair.process_control import ActionControl, ProcessControl
+from mbd.repair.process_control import ActionControl, ProcessControl, ProcessState
 from mbd.supervision.events import Acknowledged, Action, Escalation, Event, Repair, RepairRefused, RepairStarted
 
 __all__ = [
     "DEFAULT_READY_TIMEOUT",
-    "OUTCOMES",
-    "RepairEvent",
+    "MANAGED_REFRESH",
     "RepairExecutor",
     "RepairReport",
     "RepairStep",
+    "StepKind",
 ]
 
 #: Ready timeout for a component when neither the policy nor the control gives one.
 DEFAULT_READY_TIMEOUT = 10.0
 #: Stop timeout assumed for the default deadline when the policy gives none.
 _STOP_GUESS = 10.0
-#: How a repair can end.
-OUTCOMES = ("repaired", "failed", "timeout", "error", "escalated", "completed", "refused")
+#: Seconds between two refreshes of the managed components (:meth:`RepairExecutor.refresh_managed`).
+MANAGED_REFRESH = 2.0
+#: Seconds :meth:`RepairExecutor.close` waits for each of the executor's threads.
+JOIN_TIMEOUT = 5.0
 
 T = TypeVar("T")
 
 
+class StepKind(str, enum.Enum):
+    """What one step of a repair was (:attr:`RepairReport.steps`)."""
+
+    STOP = "stop"
+    STOPPED = "stopped"
+    START = "start"
+    READY = "ready"
+    NOT_READY = "not-ready"
+    RETRY = "retry"
+    SKIPPED = "skipped"
+    ACTION = "action"
+    BUDGET_SPENT = "budget-spent"
+    SAFE_STOP = "safe-stop"
+    SAFE_STOPPED = "safe-stopped"
+    FAILED = "failed"
+    TIMEOUT = "timeout"
+    ERROR = "error"
+    RECOVER = "recover"
+    REFUSED = "refused"
+
+    def __str__(self) -> str:
+        return self.value
+
+
 @dataclass(frozen=True)
 class RepairStep:
-    """One step of a repair, kept in its report: ``kind`` (``stop``, ``stopped``, ``start``,
-    ``ready``, ``not-ready``, ``retry``, ``skipped``, ``action``, ``budget-spent``,
-    ``safe-stop``, ``safe-stopped``, ``failed``, ``timeout``, ``error``, ``recover``), to
-    which ``component`` (None: the repair), when (``at``, the executor's clock)."""
+    """One step of a repair, kept in its report: its ``kind``, to which ``component`` (None: the
+    repair), when (``at``, the executor's clock)."""
 
-    kind: str
+    kind: StepKind
     component: str | None
     at: float
     detail: str = ""
 
 
-#: The former name of :class:`RepairStep`.
-RepairEvent = RepairStep
-
-
 @dataclass
 class RepairReport:
-    """What a repair did.
-
-    ``outcome``: ``repaired`` (every component of the set is up, every action
-    done), ``failed`` (one did not come up, or an action failed), ``timeout``
-    (the deadline passed), ``error`` (the process control raised),
-    ``escalated`` (a budget was spent and the safe action taken), ``completed``
-    (an interrupted repair finished by :meth:`RepairExecutor.resume`) or
-    ``refused`` (nothing done: the components were given up on, or nothing to do).
+    """What a repair did: its :class:`~mbd.repair.outcome.Outcome` (``refused``: nothing done,
+    the components were given up on, or nothing to do; ``completed``: an interrupted repair
+    finished by :meth:`RepairExecutor.resume`), what it stopped and started, its steps.
     Times are the executor's clock.
     """
 
     restart_set: tuple[str, ...]
-    outcome: str
+    outcome: Outcome
     started_at: float
     done_at: float
     stopped: list[str] = field(default_factory=list)
@@ -121,11 +139,6 @@ class RepairReport:
     attempt: str = ""
     detail: str = ""
     actions: list[tuple[str, str, str]] = field(default_factory=list)  # (component, action, outcome)
-
-    @property
-    def events(self) -> list[RepairStep]:
-        """The former name of :attr:`steps`."""
-        return self.steps
 
     def to_json(self) -> dict[str, object]:
         """The repair as the demo report writes it (docs/contracts.md section 5)."""
@@ -209,6 +222,14 @@ class RepairExecutor:
         self._stack: RestartWindow | None = None
         self._windows: dict[str, RestartWindow] = {}
         self._lock = threading.Lock()  # one repair at a time
+        #: The components the control runs, as last asked (None: not yet); :meth:`managed` reads it.
+        self._components: frozenset[str] | None = None
+        self._components_problem = ""
+        self._refresher: threading.Thread | None = None
+        self._closing = threading.Event()
+        #: The threads of control calls still running (a hung one outlives its repair): joined on close.
+        self._calls: set[threading.Thread] = set()
+        self._calls_lock = threading.Lock()
         self._acknowledged = 0
         self._fresh_budgets()
         if history is not None:
@@ -237,7 +258,7 @@ class RepairExecutor:
         its clock and wall times agree with ours, i.e. it was stamped by the same monotonic clock."""
         entries = history.since_acknowledged()
         for entry in entries:
-            if entry.kind == "attempt" and entry.outcome == "escalated":
+            if entry.kind == "attempt" and entry.outcome == Outcome.ESCALATED:
                 names = list(entry.failed) or [n for n in entry.detail.split(", ") if n]
                 since = entry.wall if entry.wall is not None else self.wall()
                 if "of the stack" in entry.detail:
@@ -268,8 +289,60 @@ class RepairExecutor:
 
     def managed(self) -> frozenset[str]:
         """The components the executor may restart: the control's, less those given up on or held
-        stopped by a safe action (the planner makes a finding of those)."""
-        return frozenset(self.control.components()) - set(self.failed) - set(self.held)
+        stopped by a safe action (the planner makes a finding of those).
+
+        The control's components are a cached set: once :meth:`refresh_managed` runs, this never
+        waits for the control (a launcher's answer can take seconds), and raises
+        :class:`~mbd.errors.StackUnavailableError` while the control has not yet answered.
+        Without it, the first call asks the control."""
+        known = self._components
+        if known is None:
+            if self._refresher is not None:
+                problem = f": {self._components_problem}" if self._components_problem else ""
+                raise StackUnavailableError(f"the process control has not yet said its components{problem}")
+            known = self._learn_components()
+        return known - set(self.failed) - set(self.held)
+
+    def _learn_components(self) -> frozenset[str]:
+        """Ask the control for its components, and keep the answer for :meth:`managed`."""
+        known = frozenset(self.control.components())
+        self._components, self._components_problem = known, ""
+        return known
+
+    def refresh_managed(self, period: float = MANAGED_REFRESH) -> None:
+        """Keep the components of :meth:`managed` fresh on a thread of the executor's own, asking
+        the control every ``period`` seconds (a failed question keeps the last answer);
+        :meth:`close` ends it.  Calling it again does nothing."""
+        if self._refresher is not None:
+            return
+
+        def refresh() -> None:
+            while not self._closing.is_set():
+                try:
+                    self._learn_components()
+                except Exception as error:  # the control is away or busy: the last answer stands
+                    self._components_problem = f"{type(error).__name__}: {error}"
+                self._closing.wait(period)
+
+        self._refresher = threading.Thread(target=refresh, name="mbd-managed", daemon=True)
+        self._refresher.start()
+
+    def close(self) -> None:
+        """End the executor's threads: the refresher, and wait (at most :data:`JOIN_TIMEOUT` s each)
+        for a repair running now and the control calls still running."""
+        self._closing.set()
+        refresher, self._refresher = self._refresher, None
+        if refresher is not None:
+            refresher.join(JOIN_TIMEOUT)
+        idle = self._lock.acquire(timeout=JOIN_TIMEOUT)  # a repair abandoned by its supervisor may run on
+        try:
+            with self._calls_lock:
+                calls = list(self._calls)
+            for thread in calls:
+                thread.join(JOIN_TIMEOUT)
+        finally:
+            if idle:
+                self._lock.release()
 
     def untried(self, candidates: Iterable[RestartSet]) -> tuple[RestartSet, ...]:
         """The candidates the history does not show as tried in the current episode, in order."""
@@ -401,14 +474,14 @@ class RepairExecutor:
         if acknowledged is not None:
             self._emit(Acknowledged(self.wall(), acknowledged.by, acknowledged.detail))
         now = self.clock()
-        report = RepairReport(tuple(plan.chosen), "repaired", now, now, attempt=uuid.uuid4().hex[:12])
-        managed = set(self.control.components())
+        report = RepairReport(tuple(plan.chosen), Outcome.REPAIRED, now, now, attempt=uuid.uuid4().hex[:12])
+        managed = set(self._learn_components())
         given_up = sorted((set(plan.chosen) & set(self.failed)) | (set(plan.chosen) & set(self.held)))
         if self.escalated or given_up or plan.empty:
-            report.outcome = "refused"
+            report.outcome = Outcome.REFUSED
             report.detail = ("the stack's restart budget was spent" if self.escalated else
                              "given up on: " + ", ".join(given_up) if given_up else "nothing to repair")
-            self._step(report, "refused", None, report.detail)
+            self._step(report, StepKind.REFUSED, None, report.detail)
             if self.escalated or given_up:
                 self._refused(plan, given_up)
             return report
@@ -424,9 +497,9 @@ class RepairExecutor:
             for name in stop_order:
                 self._stop(report, name, limit)
             for wave in self._waves(plan, start_order):
-                if report.outcome == "failed":
+                if report.outcome is Outcome.FAILED:
                     for name in wave:
-                        self._step(report, "skipped", name, "not started: " + ", ".join(report.failed) + " did not come up")
+                        self._step(report, StepKind.SKIPPED, name, "not started: " + ", ".join(report.failed) + " did not come up")
                     continue
                 self._start_wave(report, wave, limit)
             for action in plan.actions:
@@ -434,12 +507,12 @@ class RepairExecutor:
         except _Escalation as spent:
             self._escalate(report, plan, spent, limit)
         except _Timeout as late:
-            report.outcome, report.detail = "timeout", str(late)
-            self._step(report, "timeout", None, report.detail)
+            report.outcome, report.detail = Outcome.TIMEOUT, str(late)
+            self._step(report, StepKind.TIMEOUT, None, report.detail)
             self._recover(report)
         except _ControlError as broken:
-            report.outcome, report.detail = "error", str(broken)
-            self._step(report, "error", None, report.detail)
+            report.outcome, report.detail = Outcome.ERROR, str(broken)
+            self._step(report, StepKind.ERROR, None, report.detail)
             self._recover(report)
         return self._finish(report, wall_start)
 
@@ -468,31 +541,31 @@ class RepairExecutor:
 
     def _resume(self, entry: HistoryEntry) -> RepairReport:
         now = self.clock()
-        report = RepairReport(entry.restart_set, "completed", now, now, attempt=entry.attempt,
+        report = RepairReport(entry.restart_set, Outcome.COMPLETED, now, now, attempt=entry.attempt,
                               detail="an interrupted repair completed")
         wall_start = self.wall()
         limit = now + sum(self._ready_timeout(n) + 5.0 for n in entry.start_order) + 10.0
-        managed = set(self.control.components())
+        managed = set(self._learn_components())
         self._emit(RepairStarted(wall_start, entry.attempt, (), entry.start_order))
         try:
             for name in entry.start_order:
                 if name not in managed or name in self.failed or name in self.held:
                     continue
                 status = self._call(f"status {name}", limit, self.control.status, name)
-                if status.state == "running":
+                if status.state is ProcessState.RUNNING:
                     continue
                 if report.failed:
-                    self._step(report, "skipped", name, "not started: " + ", ".join(report.failed) + " did not come up")
+                    self._step(report, StepKind.SKIPPED, name, "not started: " + ", ".join(report.failed) + " did not come up")
                     continue
                 if not self._start_once(report, name, limit):
-                    report.outcome = "failed"
+                    report.outcome = Outcome.FAILED
                     report.failed.append(name)
         except _Timeout as late:
-            report.outcome, report.detail = "timeout", str(late)
-            self._step(report, "timeout", None, report.detail)
+            report.outcome, report.detail = Outcome.TIMEOUT, str(late)
+            self._step(report, StepKind.TIMEOUT, None, report.detail)
         except _ControlError as broken:
-            report.outcome, report.detail = "error", str(broken)
-            self._step(report, "error", None, report.detail)
+            report.outcome, report.detail = Outcome.ERROR, str(broken)
+            self._step(report, StepKind.ERROR, None, report.detail)
         return self._finish(report, wall_start)
 
     def _finish(self, report: RepairReport, wall_start: float) -> RepairReport:
@@ -522,8 +595,13 @@ class RepairExecutor:
                 errors.append(error)
             finally:
                 done.set()
+                with self._calls_lock:
+                    self._calls.discard(threading.current_thread())
 
-        threading.Thread(target=run, name=f"mbd-repair-{what}", daemon=True).start()
+        thread = threading.Thread(target=run, name=f"mbd-repair-{what}", daemon=True)
+        with self._calls_lock:
+            self._calls.add(thread)
+        thread.start()
         while not done.wait(self.poll):
             if self.clock() >= limit:
                 raise _Timeout(f"{what} did not return before the repair's deadline")
@@ -540,7 +618,7 @@ class RepairExecutor:
             except Exception as error:  # the log's problem, not the repair's
                 self.event_errors.append(error)
 
-    def _step(self, report: RepairReport, kind: str, component: str | None, detail: str = "") -> None:
+    def _step(self, report: RepairReport, kind: StepKind, component: str | None, detail: str = "") -> None:
         report.steps.append(RepairStep(kind, component, self.clock(), detail))
 
     def _charge_repair(self, plan: RepairPlan) -> None:
@@ -569,21 +647,20 @@ class RepairExecutor:
         window.charge(now)
         return True
 
-    def _stop(self, report: RepairReport, name: str, limit: float, kind: str = "stop", record: bool = True) -> None:
-        self._step(report, kind, name)
+    def _stop(self, report: RepairReport, name: str, limit: float, safe: bool = False, record: bool = True) -> None:
+        """Stop ``name`` (``safe``: a safe action's stop), its two steps in the report."""
+        asked, done = (StepKind.SAFE_STOP, StepKind.SAFE_STOPPED) if safe else (StepKind.STOP, StepKind.STOPPED)
+        self._step(report, asked, name)
         status = self._call(f"stop {name}", limit, self.control.stop, name, self.policy.stop_timeout(name))
-        self._step(report, kind + "ped", name, status.detail)
+        self._step(report, done, name, status.detail)
         if record and name not in report.stopped:
             report.stopped.append(name)
 
     def _ready_timeout(self, name: str) -> float:
-        default = DEFAULT_READY_TIMEOUT
-        own = getattr(self.control, "ready_timeout", None)
-        if callable(own):
-            try:
-                default = float(own(name))
-            except Exception:
-                default = DEFAULT_READY_TIMEOUT
+        try:
+            default = float(self.control.ready_timeout(name))
+        except Exception:  # a control that cannot say: the executor's default
+            default = DEFAULT_READY_TIMEOUT
         return self.policy.ready_timeout(name, default)
 
     def _start_once(self, report: RepairReport, name: str, limit: float) -> bool:
@@ -591,10 +668,10 @@ class RepairExecutor:
 
     def _begin_start(self, report: RepairReport, name: str, limit: float) -> bool:
         """Ask the control to start ``name``; False when it could not even be started."""
-        self._step(report, "start", name)
+        self._step(report, StepKind.START, name)
         status = self._call(f"start {name}", limit, self.control.start, name)
-        if status.state == "failed":
-            self._step(report, "not-ready", name, status.detail)
+        if status.state is ProcessState.FAILED:
+            self._step(report, StepKind.NOT_READY, name, status.detail)
             return False
         return True
 
@@ -603,14 +680,14 @@ class RepairExecutor:
         timeout = self._ready_timeout(name)
         wait = max(0.0, min(timeout, limit - self.clock()))
         if self._call(f"wait_ready {name}", limit + 1.0, self.control.wait_ready, name, wait):
-            self._step(report, "ready", name)
+            self._step(report, StepKind.READY, name)
             if name not in report.started:
                 report.started.append(name)
             return True
         if self.clock() >= limit:
             raise _Timeout(f"{name} was not ready before the repair's deadline")
         now_status = self._call(f"status {name}", limit, self.control.status, name)
-        self._step(report, "not-ready", name, now_status.detail or f"not ready within {timeout:g} s")
+        self._step(report, StepKind.NOT_READY, name, now_status.detail or f"not ready within {timeout:g} s")
         return False
 
     @staticmethod
@@ -644,15 +721,15 @@ class RepairExecutor:
         while tried or not self._start_once(report, name, limit):
             tried = False
             if not self._charge_retry(name):
-                report.outcome = "failed"
+                report.outcome = Outcome.FAILED
                 report.failed.append(name)
-                self._step(report, "failed", name, "did not become ready; no restart budget to retry it")
+                self._step(report, StepKind.FAILED, name, "did not become ready; no restart budget to retry it")
                 return
-            self._step(report, "retry", name)
+            self._step(report, StepKind.RETRY, name)
             self._stop(report, name, limit, record=False)
 
     def _act(self, report: RepairReport, action: RepairAction, plan: RepairPlan, limit: float) -> None:
-        self._step(report, "action", action.component, action.action)
+        self._step(report, StepKind.ACTION, action.component, action.action)
         if action.kind == "safe-stop":
             acted = self._safe_stop(report, plan, limit)
             outcome, detail = "done", "stopped " + " ".join(acted) if acted else "nothing to stop"
@@ -671,23 +748,23 @@ class RepairExecutor:
                 outcome, detail = "failed", str(broken.error)
         report.actions.append((action.component, action.action, outcome))
         if outcome != "done":
-            report.outcome = "failed"
+            report.outcome = Outcome.FAILED
             report.failed.append(action.component)
         self._emit(Action(self.wall(), action.component, action.action, outcome, detail))
 
     def _safe_stop(self, report: RepairReport, plan: RepairPlan, limit: float) -> list[str]:
         """Take every safe action of the policy; the components stopped (held stopped until reset)."""
-        managed = set(self.control.components())
+        managed = set(self._learn_components())
         acted: list[str] = []
         for safe in self.policy.safe_actions:
             names: Sequence[str] = safe.components if safe.kind == "stop" else plan.stop_order
             for name in names:
                 if name in managed and name not in acted:
                     try:
-                        self._stop(report, name, max(limit, self.clock() + self.recovery_timeout), "safe-stop",
+                        self._stop(report, name, max(limit, self.clock() + self.recovery_timeout), safe=True,
                                    record=False)
                     except (_Timeout, _ControlError) as error:
-                        self._step(report, "error", name, str(error))
+                        self._step(report, StepKind.ERROR, name, str(error))
                         continue
                     acted.append(name)
                     if name not in self.held and name not in self.failed:
@@ -698,8 +775,8 @@ class RepairExecutor:
         budget = spent.budget
         what = f"component {spent.component}" if spent.component else "the stack"
         detail = f"restart budget of {what} spent: {budget.restarts} restarts within {budget.within:g} s"
-        self._step(report, "budget-spent", spent.component, detail)
-        report.outcome = "escalated"
+        self._step(report, StepKind.BUDGET_SPENT, spent.component, detail)
+        report.outcome = Outcome.ESCALATED
         since = self.wall()
         if spent.component is None:
             self.escalated = True
@@ -718,8 +795,8 @@ class RepairExecutor:
                 self._call(f"mark_failed {name}", self.clock() + self.recovery_timeout, self.control.mark_failed,
                            name, f"restart budget spent ({budget.restarts} within {budget.within:g} s)")
             except (_Timeout, _ControlError) as error:
-                self._step(report, "error", name, str(error))
-            self._step(report, "failed", name, f"restart budget of {what} spent")
+                self._step(report, StepKind.ERROR, name, str(error))
+            self._step(report, StepKind.FAILED, name, f"restart budget of {what} spent")
         report.detail = detail
         kinds = ", ".join(a.kind for a in self.policy.safe_actions) or "none"
         self._emit(Escalation(self.wall(), spent.component or "", kinds, tuple(acted), detail))
@@ -731,12 +808,12 @@ class RepairExecutor:
         for name in reversed(report.stopped):
             if name in report.started:
                 continue
-            self._step(report, "recover", name)
+            self._step(report, StepKind.RECOVER, name)
             try:
                 if self._start_once(report, name, limit):
                     continue
             except (_Timeout, _ControlError) as error:
-                self._step(report, "error", name, str(error))
+                self._step(report, StepKind.ERROR, name, str(error))
             if name not in report.failed:
                 report.failed.append(name)
 

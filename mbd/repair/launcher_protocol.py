@@ -30,8 +30,8 @@ import math
 from dataclasses import asdict
 from typing import Any, Mapping
 
-from mbd.errors import RepairError
-from mbd.repair.process_control import STATES, ComponentStatus
+from mbd.errors import LauncherError, UsageError
+from mbd.repair.process_control import ComponentStatus, ProcessState
 
 __all__ = [
     "MAX_DEPTH",
@@ -61,29 +61,31 @@ _MAX_DETAIL = 1000
 
 def status_to_json(status: ComponentStatus) -> dict[str, Any]:
     data = asdict(status)
+    data["state"] = status.state.value
     data["pids"] = list(status.pids)
     return data
 
 
 def _int(value: Any, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise RepairError(f"launcher answer: {what} is not a whole number")
+        raise LauncherError(f"launcher answer: {what} is not a whole number")
     return value
 
 
 def status_from_json(data: Mapping[str, Any]) -> ComponentStatus:
-    """A status from its JSON object; :class:`RepairError` when it is not one."""
+    """A status from its JSON object; :class:`~mbd.errors.LauncherError` when it is not one."""
     try:
-        state = data["state"]
-        if state not in STATES:
-            raise RepairError(f"launcher answer: unknown state {str(state)[:40]!r}")
+        try:
+            state = ProcessState(data["state"])
+        except ValueError:
+            raise LauncherError(f"launcher answer: unknown state {str(data['state'])[:40]!r}") from None
         started = data.get("started_at")
         if started is not None and (isinstance(started, bool) or not isinstance(started, (int, float))):
-            raise RepairError("launcher answer: started_at is not a number")
+            raise LauncherError("launcher answer: started_at is not a number")
         code = data.get("exit_code")
         return ComponentStatus(
             component=str(data["component"]),
-            state=str(state),
+            state=state,
             pids=tuple(_int(p, "a pid") for p in data.get("pids", ())),
             expected=_int(data.get("expected", 1), "expected"),
             exit_code=None if code is None else _int(code, "exit_code"),
@@ -91,13 +93,13 @@ def status_from_json(data: Mapping[str, Any]) -> ComponentStatus:
             started_at=None if started is None else float(started),
         )
     except (KeyError, TypeError) as error:
-        raise RepairError(f"launcher answer is not a status: {error}") from None
+        raise LauncherError(f"launcher answer is not a status: {error}") from None
 
 
 def check_timeout(value: Any, what: str = "timeout") -> float:
-    """A finite number of seconds in ``[0, MAX_TIMEOUT]``; :class:`RepairError` otherwise."""
+    """A finite number of seconds in ``[0, MAX_TIMEOUT]``; :class:`~mbd.errors.UsageError` otherwise."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise RepairError(f"{what} must be a finite number of seconds, not {str(value)[:40]!r}")
+        raise UsageError(f"{what} must be a finite number of seconds, not {str(value)[:40]!r}")
     if not 0 <= value <= MAX_TIMEOUT:
-        raise RepairError(f"{what} must be between 0 and {MAX_TIMEOUT:g} s, not {value:g}")
+        raise UsageError(f"{what} must be between 0 and {MAX_TIMEOUT:g} s, not {value:g}")
     return float(value)

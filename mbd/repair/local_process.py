@@ -46,7 +46,7 @@ import psutil
 
 from mbd.errors import UsageError
 from mbd.repair.launch import LaunchSpec
-from mbd.repair.process_control import ComponentStatus
+from mbd.repair.process_control import ComponentStatus, ProcessState
 
 __all__ = ["LocalProcessControl", "popen_dying_with_parent", "stop_process_group"]
 
@@ -270,20 +270,20 @@ class LocalProcessControl:
         with self._locks[component]:
             run = self._runs.get(component)
             if run is None:
-                return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
+                return ComponentStatus(component, ProcessState.STOPPED, (), spec.processes, detail="not started")
             members = self._members(run, table)
             pids = tuple(sorted(p.pid for p in members))
             code = run.popen.poll()
             if run.failed and (run.stopped or code is not None or len(members) < spec.processes):
-                state, detail = "failed", run.failed
+                state, detail = ProcessState.FAILED, run.failed
             elif run.stopped:
-                state, detail = "stopped", run.detail
+                state, detail = ProcessState.STOPPED, run.detail
             elif code is not None:
-                state, detail = "exited", f"exited with status {code}"
+                state, detail = ProcessState.EXITED, f"exited with status {code}"
             else:  # the state follows the processes: a component marked failed whose processes run, runs
                 if not run.ready and len(members) >= spec.processes and spec.ready.kind in ("alive", "probe"):
                     run.ready = self._rule_holds(spec, run, self._clock())  # started without wait_ready
-                state = "running" if run.ready else "starting"
+                state = ProcessState.RUNNING if run.ready else ProcessState.STARTING
                 detail = "suspended (SIGSTOP)" if self._suspended(members) else ""
                 if run.failed:
                     detail = "; ".join(d for d in (detail, f"marked failed ({run.failed}) but its processes run") if d)
@@ -331,7 +331,7 @@ class LocalProcessControl:
                 self._runs.pop(component, None)
                 where = f" ({spec.location.source}:{spec.location.line})" if spec.location else ""
                 return ComponentStatus(
-                    component, "failed", (), spec.processes, None, f"cannot start {spec.argv[0]}: {error}{where}"
+                    component, ProcessState.FAILED, (), spec.processes, None, f"cannot start {spec.argv[0]}: {error}{where}"
                 )
             finally:
                 if handle is not None:
@@ -365,7 +365,7 @@ class LocalProcessControl:
         with self._locks[component]:
             run = self._runs.get(component)
             if run is None:
-                return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
+                return ComponentStatus(component, ProcessState.STOPPED, (), spec.processes, detail="not started")
             if run.stopped and not self._members(run):
                 return self.status(component)
             targets = self._members(run)

@@ -18,41 +18,58 @@ out by an :class:`ActionControl`.
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, Sequence, runtime_checkable
 
 if TYPE_CHECKING:  # pragma: no cover
     from mbd.repair.planner import RepairAction
 
-__all__ = ["ActionControl", "ComponentStatus", "ProcessControl", "STATES"]
+__all__ = ["ActionControl", "ComponentStatus", "ProcessControl", "ProcessState"]
 
-#: The states of a component's processes.
-STATES = frozenset({"running", "stopped", "starting", "exited", "failed"})
+
+class ProcessState(str, enum.Enum):
+    """The state of a component's processes; the value is the ``state`` the launcher protocol
+    carries (:mod:`mbd.repair.launcher_protocol`)."""
+
+    #: Started and ready (its readiness rule held).
+    RUNNING = "running"
+    #: Not started, or stopped.
+    STOPPED = "stopped"
+    #: Started, not yet ready.
+    STARTING = "starting"
+    #: Died by itself.
+    EXITED = "exited"
+    #: Given up on (:meth:`ProcessControl.mark_failed`) until started again.
+    FAILED = "failed"
+
+    def __str__(self) -> str:
+        return self.value
 
 
 @dataclass(frozen=True)
 class ComponentStatus:
     """What is known of one component's processes right now.
 
-    ``state`` is one of ``"running"`` (ready), ``"stopped"`` (not started or
-    stopped), ``"starting"`` (started, not yet ready), ``"exited"`` (died by
-    itself) and ``"failed"`` (given up on: :meth:`ProcessControl.mark_failed`).
-    ``pids`` are the live processes of its group, ``expected`` the number it
-    should run (its process count).
+    ``state`` is a :class:`ProcessState`; ``pids`` are the live processes of its
+    group, ``expected`` the number it should run (its process count).
     """
 
     component: str
-    state: str
+    state: ProcessState
     pids: tuple[int, ...] = ()
     expected: int = 1
     exit_code: int | None = None
     detail: str = ""
     started_at: float | None = None
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "state", ProcessState(self.state))  # its value ("running") is taken too
+
     @property
     def healthy(self) -> bool:
-        """Running and with exactly its expected number of processes."""
-        return self.state == "running" and len(self.pids) == self.expected
+        """Running and with exactly its expected number of processes (the one place this is decided)."""
+        return self.state is ProcessState.RUNNING and len(self.pids) == self.expected
 
 
 @runtime_checkable
@@ -99,5 +116,5 @@ class ActionControl(Protocol):
     """Carries out hardware repair actions (``<action kind="query">`` of the model's ``<repair>``)."""
 
     def act(self, action: "RepairAction", timeout: float) -> str:
-        """Carry the action out; returns what was done.  Raises :class:`~mbd.errors.RepairError` on failure."""
+        """Carry the action out; returns what was done.  Raises :class:`~mbd.errors.LauncherError` when it failed."""
         ...

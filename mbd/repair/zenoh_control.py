@@ -8,8 +8,10 @@ the launcher serves the same protocol (:mod:`mbd.repair.launcher_protocol`,
 ``query`` is a Zenoh query to the action's key over the same session.
 
 A launcher that does not answer within the call's time raises
-:class:`mbd.errors.StackUnavailableError`; one that answers an error raises
-:class:`mbd.errors.RepairError`.  Every wait is finite and capped
+:class:`mbd.errors.StackUnavailableError`; one that answers an error (or an answer
+that is not the protocol's) raises :class:`mbd.errors.LauncherError`: both are the
+running system's failures (exit status 4), never bad input; a timeout given that is
+not a finite positive number is a :class:`mbd.errors.UsageError`.  Every wait is finite and capped
 (:data:`~mbd.repair.launcher_protocol.MAX_TIMEOUT`).
 """
 
@@ -21,7 +23,7 @@ from typing import Any, Sequence
 
 import zenoh
 
-from mbd.errors import RepairError, StackUnavailableError
+from mbd.errors import LauncherError, RepairError, StackUnavailableError, UsageError
 from mbd.repair.launcher_protocol import MAX_TIMEOUT, PREFIX, check_timeout, status_from_json
 from mbd.repair.planner import RepairAction
 from mbd.repair.process_control import ComponentStatus
@@ -37,28 +39,29 @@ _MAX_ANSWER = 1 << 20
 def ask(session: zenoh.Session, key: str, request: dict[str, Any], timeout: float) -> dict[str, Any]:
     """Send one JSON query to ``key`` and return the first JSON-object answer.
 
-    Raises :class:`RepairError` when nobody answers within ``timeout`` seconds
-    (finite, capped), when the answer is not a JSON object or is ``{"error": ...}``."""
+    Raises :class:`~mbd.errors.StackUnavailableError` when nobody answers within
+    ``timeout`` seconds (finite, capped), :class:`~mbd.errors.LauncherError` when the
+    answer is an error, is not a JSON object or is ``{"error": ...}``."""
     if not math.isfinite(timeout) or timeout <= 0:
-        raise RepairError(f"a query timeout must be a positive finite number, not {timeout!r}")
+        raise UsageError(f"a query timeout must be a positive finite number, not {timeout!r}")
     wait = min(timeout, MAX_TIMEOUT + _MARGIN)
     for reply in session.get(key, payload=json.dumps(request, allow_nan=False), timeout=wait):
         if reply.ok is None:
             error = reply.err.payload.to_string() if reply.err is not None else "error reply"
             if error == "Timeout":  # Zenoh's own reply when the time ran out: nobody answered
                 break
-            raise RepairError(f"{key}: {error[:200]}")
+            raise LauncherError(f"{key}: {error[:200]}")
         payload = reply.ok.payload.to_bytes()
         if len(payload) > _MAX_ANSWER:
-            raise RepairError(f"{key}: answer of {len(payload)} bytes is too big")
+            raise LauncherError(f"{key}: answer of {len(payload)} bytes is too big")
         try:
             answer = json.loads(payload)
         except (ValueError, RecursionError):
-            raise RepairError(f"{key}: the answer is not JSON") from None
+            raise LauncherError(f"{key}: the answer is not JSON") from None
         if not isinstance(answer, dict):
-            raise RepairError(f"{key}: the answer is not a JSON object")
+            raise LauncherError(f"{key}: the answer is not a JSON object")
         if "error" in answer:
-            raise RepairError(f"{key}: {str(answer['error'])[:300]}")
+            raise LauncherError(f"{key}: {str(answer['error'])[:300]}")
         return answer
     raise StackUnavailableError(f"nobody answered {key} within {wait:g} s")
 
@@ -84,7 +87,7 @@ class ZenohProcessControl:
     def components(self) -> Sequence[str]:
         names = self._ask("components", {}).get("components")
         if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-            raise RepairError(f"{self.prefix}/components: the answer has no list of component names")
+            raise LauncherError(f"{self.prefix}/components: the answer has no list of component names")
         return tuple(names)
 
     def status(self, component: str) -> ComponentStatus:
@@ -93,12 +96,15 @@ class ZenohProcessControl:
     def statuses(self) -> Sequence[ComponentStatus]:
         found = self._ask("status", {}).get("statuses")
         if not isinstance(found, list):
-            raise RepairError(f"{self.prefix}/status: the answer has no list of statuses")
+            raise LauncherError(f"{self.prefix}/status: the answer has no list of statuses")
         return [status_from_json(s) for s in found if isinstance(s, dict)]
 
     def ready_timeout(self, component: str) -> float:
-        return check_timeout(self._ask("ready_timeout", {"component": component}).get("ready_timeout"),
-                             "ready_timeout")
+        answer = self._ask("ready_timeout", {"component": component}).get("ready_timeout")
+        try:
+            return check_timeout(answer, "ready_timeout")
+        except UsageError as wrong:
+            raise LauncherError(f"{self.prefix}/ready_timeout: {wrong.message}") from None
 
     def start(self, component: str) -> ComponentStatus:
         return status_from_json(self._ask("start", {"component": component}))
@@ -132,5 +138,5 @@ class ZenohProcessControl:
             raise RepairError(f"action {action.action}: its payload is not a JSON object")
         answer = ask(self.session, action.key, request, timeout)
         if answer.get("ok") is not True:
-            raise RepairError(f"{action.key} answered {json.dumps(answer)[:200]}, not ok")
+            raise LauncherError(f"{action.key} answered {json.dumps(answer)[:200]}, not ok")
         return f"{action.key} answered ok"

@@ -5,8 +5,8 @@
 (:class:`~mbd.supervision.supervisor.Supervisor`, one :class:`Phase`), the loop that
 drives it (:class:`~mbd.supervision.loop.SupervisorLoop`, :func:`run_supervisor`),
 the :class:`~mbd.supervision.source.ObservationSource` protocol, the adaptive
-:class:`~mbd.supervision.window.StableWindow` and the one health verdict
-(:func:`~mbd.supervision.health.assess`).  docs/supervisor.md has an example.
+:class:`~mbd.supervision.window.StableWindow`; the one health verdict is
+:func:`mbd.health.assess`.  docs/supervisor.md has an example.
 """
 
 from typing import TYPE_CHECKING
@@ -36,7 +36,6 @@ if TYPE_CHECKING:
         event_to_json,
         read_events,
     )
-    from mbd.supervision.health import Health, assess
     from mbd.supervision.loop import SupervisorLoop, run_supervisor
     from mbd.supervision.source import ObservationSource
     from mbd.supervision.supervisor import Phase, Supervisor
@@ -63,8 +62,6 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "event_from_json": "mbd.supervision.events",
     "event_to_json": "mbd.supervision.events",
     "read_events": "mbd.supervision.events",
-    "Health": "mbd.supervision.health",
-    "assess": "mbd.supervision.health",
     "SupervisorLoop": "mbd.supervision.loop",
     "run_supervisor": "mbd.supervision.loop",
     "ObservationSource": "mbd.supervision.source",
@@ -74,7 +71,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
 })
 
 __all__ = [
-    "Health", "ObservationSource", "Phase", "StableWindow", "Supervisor", "SupervisorLoop", "assess",
+    "ObservationSource", "Phase", "StableWindow", "Supervisor", "SupervisorLoop",
     "run_supervisor",
     "EVENT_TYPES", "Action", "Detection", "Diagnosis", "Escalation", "Event", "EventKind",
     "EventLog", "Finding", "NoDiagnosis", "Observation", "Plan", "Recovered", "Repair",

@@ -176,14 +176,14 @@ class ZenohTester:
         self.session = session
 
     def __call__(self, spec: TestSpec) -> dict[str, bool] | None:
-        from mbd.errors import RepairError, StackUnavailableError
+        from mbd.errors import LauncherError, StackUnavailableError
         from mbd.repair.zenoh_control import ask
 
         try:
             answer = ask(self.session, spec.key, json.loads(spec.payload), spec.max_s)
         except StackUnavailableError as problem:
             raise TimeoutError(str(problem)) from None
-        except RepairError:
+        except LauncherError:
             return None
         found = answer.get("observations")
         if answer.get("ok") is not True or not isinstance(found, dict):

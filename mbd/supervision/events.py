@@ -113,7 +113,8 @@ class Event:
 @dataclass(frozen=True)
 class Started(Event):
     """The supervisor started: which model, which process, which stable window, which
-    stack (its id, empty when the launcher does not say; ``namespace/id`` with a namespace)."""
+    stack (its id, empty when the launcher does not say; ``namespace/id`` with a namespace),
+    which atoms are software observations."""
 
     KIND: ClassVar[EventKind] = EventKind.STARTED
     model: str = ""
@@ -122,6 +123,9 @@ class Started(Event):
     dry_run: bool = False
     stack: str = ""
     escalated: str = ""  # the escalation it inherits from the history (the reason), "" none
+    #: The model's software observations (its theory's, :func:`mbd.health.software_observations`),
+    #: so a drawing of the log tells them without the model; empty in logs written before.
+    software: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -8,21 +8,27 @@ observing never stops while a repair runs.  Every event goes to the
 :class:`~mbd.supervision.events.EventLog` and, with a Zenoh session, is published
 on ``<prefix>/events``; a finding also on ``<prefix>/findings`` (the planner
 subscribes there: seed Section 7.4); ``<prefix>/health`` answers the verdict of
-:func:`mbd.supervision.health.assess` with the escalation in force;
+:func:`mbd.health.assess` with the escalation in force;
 ``<prefix>/history/reset`` records the operator's acknowledgement of an
 escalation (the control identities only) and ``<prefix>/history/show`` answers
 the stack's attempts, escalations and acknowledgements (docs/repair.md).
-:func:`mbd.supervision.health.assess`.  For a fleet view (:mod:`mbd.fleet`) the
+:func:`mbd.health.assess`.  For a fleet view (:mod:`mbd.fleet`) the
 supervisor holds the liveliness token ``<prefix>/alive`` and publishes its status
 (the verdict with the phase, :func:`status_json`) on ``<prefix>/status`` within
 :data:`STATUS_DELAY` of every event and at least every :data:`STATUS_PERIOD`, so a
 supervisor that falls silent is told from a healthy one.
 
 Cost on an idle system: the supervisor is asked only when an observation changed
-or its own deadline came; the source's observers are evaluated lazily.  A source
-with ``wake_on_change(callback)`` (the observer agent's, whose observers run beside
-the data) calls back on each arriving change, and the loop then sleeps until a
-change, its own next deadline or a finished repair instead of ticking.
+or its own deadline came; the source's observers are evaluated lazily.  A
+:class:`~mbd.supervision.source.WakingSource` (the observer agent's, whose observers
+run beside the data) calls back on each arriving change, and the loop then sleeps
+until a change, its own next deadline or a finished repair instead of ticking.
+
+The loop's thread never waits for the network: the components the executor may
+restart are its cached set (:meth:`~mbd.supervision.repairer.Repairer.managed`,
+refreshed on the executor's own thread), the process control's listing is asked on
+the health thread.  Every thread the loop starts (health answers, status samples,
+the repair worker, the stop watcher) is joined by :meth:`SupervisorLoop.close`.
 
 :meth:`SupervisorLoop.request_stop` (SIGTERM/SIGINT in ``mbd supervise``) ends
 the loop: a running repair is given ``finish_timeout`` seconds to finish, and the
@@ -38,23 +44,33 @@ import os
 import queue
 import threading
 import time
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
-from mbd.errors import RepairError, StackUnavailableError
+from mbd.errors import StackError
+from mbd.health import Health, assess, software_observations
 from mbd.models.model import Model
 from mbd.repair.planner import RepairPlan
+from mbd.repair.process_control import ComponentStatus, ProcessControl
 from mbd.supervision.events import (
+    Diagnosis,
     Event,
     EventKind,
     EventLog,
+    Finding,
     Started,
     Stopped,
     event_to_json,
 )
-from mbd.supervision.health import Health, assess
-from mbd.supervision.source import ObservationSource
+from mbd.supervision.repairer import Repairer
+from mbd.supervision.source import ObservationSource, WakingSource
 from mbd.supervision.supervisor import Phase, Supervisor
 from mbd.systemd.notify import Notifier
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mbd.repair.executor import RepairReport
+    from mbd.repair.history import RepairHistory
+    from mbd.repair.stack import StackIdentity
+    from mbd.supervision.reachability import StackProbe
 
 __all__ = ["SupervisorLoop", "run_supervisor", "status_json", "DEFAULT_PREFIX", "DEFAULT_TICK", "STATUS_PERIOD",
            "STATUS_DELAY"]
@@ -83,6 +99,8 @@ HEALTH_REUSE = 0.1
 STATUS_STALE = 5.0
 #: With a source that wakes the loop on each change, the longest sleep without one.
 IDLE_WAIT = 1.0
+#: Seconds :meth:`SupervisorLoop.close` waits for each of the loop's threads to end.
+JOIN_TIMEOUT = 5.0
 
 
 class SupervisorLoop:
@@ -94,8 +112,8 @@ class SupervisorLoop:
         source: ObservationSource,
         log: EventLog,
         *,
-        executor: Any = None,
-        control: Any = None,
+        executor: Repairer | None = None,
+        control: ProcessControl | None = None,
         session: Any = None,
         prefix: str = DEFAULT_PREFIX,
         tick: float = DEFAULT_TICK,
@@ -103,13 +121,13 @@ class SupervisorLoop:
         finish_timeout: float = 30.0,
         repair_deadline: float | None = None,
         notifier: Notifier | None = None,
-        history: Any = None,
+        history: RepairHistory | None = None,
         live_view: str = "",
-        probe: Any = None,
+        probe: StackProbe | None = None,
     ) -> None:
         self.supervisor = supervisor
         self.live_view = live_view
-        self.history = history if history is not None else getattr(executor, "history", None)
+        self.history = history if history is not None or executor is None else executor.history
         self._looked = float("-inf")
         self._reconsider = threading.Event()  # an acknowledgement came: diagnose the standing picture again
         self.probe = probe
@@ -133,17 +151,18 @@ class SupervisorLoop:
         self._stop = threading.Event()
         #: Set by a stop request, a finished repair and (a source that can) each arriving change.
         self._wake = threading.Event()
-        wake_on_change = getattr(source, "wake_on_change", None)
-        self._woken_by_source = callable(wake_on_change)
-        if callable(wake_on_change):
-            wake_on_change(self._wake.set)
+        self._woken_by_source = isinstance(source, WakingSource)
+        if isinstance(source, WakingSource):
+            source.wake_on_change(self._wake.set)
         self._reason = ""
         self._worker: threading.Thread | None = None
-        self._outcome: tuple[Any, BaseException | None] | None = None
+        #: The loop's own threads (health answers, status samples, stop watcher): joined on close.
+        self._threads: list[threading.Thread] = []
+        self._outcome: tuple[RepairReport | None, BaseException | None] | None = None
         self._queries: queue.Queue[Any] = queue.Queue(maxsize=HEALTH_QUEUE)
         self._closing = threading.Event()
         self._verdict: tuple[float, Health] | None = None
-        self._statuses: tuple[float, list[Any]] | None = None  # the last listing the control gave
+        self._statuses: tuple[float, list[ComponentStatus]] | None = None  # the last listing the control gave
         self._declared: list[Any] = []
         self._publishers: dict[str, Any] = {}
         self.notifier = notifier
@@ -164,13 +183,30 @@ class SupervisorLoop:
         for operation in ("reset", "show"):
             self._declared.append(session.declare_queryable(
                 f"{self.prefix}/history/{operation}", lambda query, op=operation: self._enqueue_query((op, query))))
-        if self.executor is not None and hasattr(self.executor, "acknowledge_hint"):
+        if self.executor is not None:
             self.executor.acknowledge_hint += f" (or a query on {self.prefix}/history/reset)"
         self._declared.append(session.liveliness().declare_token(f"{self.prefix}/alive"))
         self.log.subscribe(self._publish)
         # asking the process control can take seconds: never on the loop's thread
-        threading.Thread(target=self._answer_queries, name="mbd-health", daemon=True).start()
-        threading.Thread(target=self._publish_status, name="mbd-status", daemon=True).start()
+        self._own(self._answer_queries, "mbd-health")
+        self._own(self._publish_status, "mbd-status")
+
+    def _own(self, target: Callable[[], None], name: str) -> threading.Thread:
+        """Start ``target`` on a thread of the loop's, joined by :meth:`close`."""
+        thread = threading.Thread(target=target, name=name, daemon=True)
+        self._threads.append(thread)
+        thread.start()
+        return thread
+
+    def watch(self, stop: threading.Event) -> None:
+        """End :meth:`run` when ``stop`` is set (a thread of the loop's, ended by :meth:`close`)."""
+        def wait() -> None:
+            while not self._closed.is_set():
+                if stop.wait(0.1):
+                    self.request_stop("stop requested")
+                    return
+
+        self._own(wait, "mbd-stop-watch")
 
     def _publish(self, event: Event) -> None:
         line = event_to_json(event)
@@ -243,6 +279,9 @@ class SupervisorLoop:
                     pass
 
     def close(self) -> None:
+        """Undeclare the Zenoh side and join every thread the loop started (each for at most
+        :data:`JOIN_TIMEOUT` seconds; a repair still running was given ``finish_timeout`` by
+        :meth:`run`)."""
         self._closed.set()
         self._changed.set()
         self._closing.set()
@@ -256,11 +295,19 @@ class SupervisorLoop:
             except Exception:
                 pass
         self._declared, self._publishers = [], {}
+        current = threading.current_thread()
+        for thread in self._threads:
+            if thread is not current:
+                thread.join(JOIN_TIMEOUT)
+        self._threads = [t for t in self._threads if t.is_alive()]
+        if self._worker is not None and self._worker is not current:
+            self._worker.join(JOIN_TIMEOUT)
 
     # -- the service manager (sd_notify) -----------------------------------------
     def _note_diagnosis(self, event: Event) -> None:
         if event.KIND in (EventKind.DIAGNOSIS, EventKind.FINDING):
-            shown = " or ".join("{" + ", ".join(d) + "}" for d in getattr(event, "diagnoses", ()))
+            diagnoses = event.diagnoses if isinstance(event, (Diagnosis, Finding)) else ()
+            shown = " or ".join("{" + ", ".join(d) + "}" for d in diagnoses)
             stamp = time.strftime("%H:%M:%S", time.localtime(event.at))
             self._last_diagnosis = f"last diagnosis {shown} at {stamp}"
 
@@ -287,8 +334,7 @@ class SupervisorLoop:
     # -- health ------------------------------------------------------------------
     def escalation(self) -> str:
         """Why repairs are refused now ("" when they are not)."""
-        reason = getattr(self.executor, "escalation_reason", None)
-        return str(reason()) if callable(reason) else ""
+        return self.executor.escalation_reason() if self.executor is not None else ""
 
     def _answered_health(self) -> Health:
         """The verdict for a health query: one is reused for :data:`HEALTH_REUSE` seconds, so a
@@ -302,13 +348,13 @@ class SupervisorLoop:
         return verdict
 
     def health(self) -> Health:
-        """The system's health now (:func:`mbd.supervision.health.assess`), saying when events are dropped."""
+        """The system's health now (:func:`mbd.health.assess`), saying when events are dropped."""
         verdict = self._health()
-        dropping = getattr(self.log, "dropping", "")
+        dropping = self.log.dropping
         return dataclasses.replace(verdict, events_dropped=dropping) if dropping else verdict
 
     def _health(self) -> Health:
-        """The verdict of :func:`~mbd.supervision.health.assess`, with the escalation in force."""
+        """The verdict of :func:`~mbd.health.assess`, with the escalation in force."""
         sup = self.supervisor
         values = dict(sup.values)
         now, began = self.clock(), self._began
@@ -316,16 +362,15 @@ class SupervisorLoop:
             if atom not in values or began is None or now - began < sup.window.settle(atom):
                 values[atom] = None
         consistent = sup.consistent  # kept by the loop's thread; the diagnoser is not shared
-        statuses: list[Any] = []
+        statuses: list[ComponentStatus] = []
         escalated = self.escalation()
         if self.probe is not None and not self.probe.answering():  # nothing known while the stack is silent
             return Health(False, "stack-unavailable", unknown=tuple(sorted(values)), escalated=escalated)
         if sup.phase is not Phase.MONITORING:  # the control is busy repairing: not healthy yet
-            verdict = assess(values, consistent, (), sup.phase.value, sup.diagnoser.theory)
+            verdict = assess(values, consistent, (), sup.phase.value, theory=sup.diagnoser.theory)
         elif self.control is not None:
             try:
-                listing = getattr(self.control, "statuses", None)
-                statuses = list(listing()) if callable(listing) else [self.control.status(c) for c in self.control.components()]
+                statuses = list(self.control.statuses())
                 self._statuses = (self.clock(), statuses)
             except Exception as error:
                 # a launcher too busy to answer (a flood of status queries) does not change the
@@ -338,15 +383,15 @@ class SupervisorLoop:
                     return Health(False, sup.phase.value, components=(f"process control: {error}",),
                                   escalated=escalated)
                 statuses = last[1]
-            verdict = assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
+            verdict = assess(values, consistent, statuses, sup.phase.value, theory=sup.diagnoser.theory)
         else:
-            verdict = assess(values, consistent, statuses, sup.phase.value, sup.diagnoser.theory)
+            verdict = assess(values, consistent, statuses, sup.phase.value, theory=sup.diagnoser.theory)
         return dataclasses.replace(verdict, escalated=escalated)
 
     # -- the operator's acknowledgement ------------------------------------------
     def acknowledge(self, by: str) -> dict[str, Any]:
         """Record the operator's acknowledgement (the ``<prefix>/history/reset`` query)."""
-        if self.executor is not None and hasattr(self.executor, "acknowledge"):
+        if self.executor is not None:
             ended = self.executor.acknowledge(by)
             self._reconsider.set()
         elif self.history is not None:
@@ -354,7 +399,7 @@ class SupervisorLoop:
             self.history.acknowledge(self.clock(), by)
         else:
             return {"error": "this supervisor keeps no repair history"}
-        return {"acknowledged": True, "ended": ended, "stack": getattr(self.history, "stack", None) or ""}
+        return {"acknowledged": True, "ended": ended, "stack": self.history.stack if self.history is not None else ""}
 
     def history_summary(self) -> dict[str, Any]:
         """The stack's attempts, escalations and acknowledgements (the ``<prefix>/history/show`` query)."""
@@ -374,23 +419,18 @@ class SupervisorLoop:
 
     def resume(self) -> None:
         """Complete a repair an earlier supervisor left half done (the executor's history)."""
-        resume = getattr(self.executor, "resume", None)
-        if callable(resume):
-            report = resume()
+        if self.executor is not None:
+            report = self.executor.resume()
             if report is not None:
                 self.supervisor.phase = Phase.REPAIRING
                 self.supervisor.repair_done(self.clock(), report)
 
-    def _start_repair(self, plan: RepairPlan) -> None:
+    def _start_repair(self, executor: Repairer, plan: RepairPlan) -> None:
         deadline = None if self.repair_deadline is None else self.clock() + self.repair_deadline
 
         def work() -> None:
             try:
-                try:
-                    report = self.executor.execute(plan, deadline=deadline)
-                except TypeError:  # an executor without deadlines
-                    report = self.executor.execute(plan)
-                self._outcome = (report, None)
+                self._outcome = (executor.execute(plan, deadline=deadline), None)
             except BaseException as error:  # recorded, never fatal to the supervisor
                 self._outcome = (None, error)
             self._wake.set()
@@ -418,8 +458,7 @@ class SupervisorLoop:
         finished = self._poll_repair(now)
         if now - self._looked >= ACKNOWLEDGE_PERIOD and self.executor is not None:
             self._looked = now  # an acknowledgement written by another process (mbd history reset)
-            check = getattr(self.executor, "check_acknowledged", None)
-            if callable(check) and check():
+            if self.executor.check_acknowledged():
                 self._reconsider.set()
         if self._reconsider.is_set():
             self._reconsider.clear()
@@ -439,14 +478,14 @@ class SupervisorLoop:
         if changes or finished or (due is not None and now >= due):
             try:
                 plan = sup.update(observed, now)
-            except (StackUnavailableError, RepairError):  # the stack fell silent or busy while a plan was made
+            except StackError:  # the stack fell silent or busy while a plan was made
                 self._held, self._silences = True, -1  # judged again once its observers reported again
                 return
             if plan is not None:
                 if self.executor is None:
                     sup.repair_done(now, error=RuntimeError("no repair executor"))
                 else:
-                    self._start_repair(plan)
+                    self._start_repair(self.executor, plan)
 
     def run(self, duration: float | None = None) -> str:
         """Run until stopped or ``duration`` seconds passed; returns why it ended."""
@@ -493,10 +532,10 @@ class SupervisorLoop:
 def run_supervisor(
     model: Model,
     source: ObservationSource,
-    control: Any = None,
+    control: ProcessControl | None = None,
     *,
     events: EventLog | str | os.PathLike[str] | None = None,
-    history: Any = None,
+    history: RepairHistory | str | os.PathLike[str] | None = None,
     stable: float | None = None,
     dry_run: bool = False,
     duration: float | None = None,
@@ -505,7 +544,7 @@ def run_supervisor(
     clock: Callable[[], float] = time.monotonic,
     stop: threading.Event | None = None,
     model_name: str = "",
-    stack: Any = None,
+    stack: StackIdentity | None = None,
     notifier: Notifier | None = None,
     live_view: str = "",
     probe: Callable[[], Any] | None = None,
@@ -532,9 +571,10 @@ def run_supervisor(
     epoch = time.time() - clock()
     if history is not None and not isinstance(history, RepairHistory):
         history = RepairHistory(history)
+    assert history is None or isinstance(history, RepairHistory)
     if history is not None and stack is not None:
         history.use_stack(stack.key())  # budgets belong to this life of the stack
-    if isinstance(history, RepairHistory) and history.on_failure is None:
+    if history is not None and history.on_failure is None:
         from mbd.supervision.events import HistoryFailed
 
         def history_failed(detail: str) -> None:
@@ -550,6 +590,7 @@ def run_supervisor(
             log.append(event)
 
         executor = RepairExecutor(control, parse_policy(model), history, clock=clock, on_event=to_log)
+        executor.refresh_managed()  # the loop reads the cached set, never the control
         managed = executor.managed
     tester = None
     if session is not None and model.declarations_named("test"):  # active tests over the same session
@@ -574,7 +615,8 @@ def run_supervisor(
                           probe=stack_probe)
     log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),
                        stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run,
-                       stack=stack.key() if stack is not None else "", escalated=loop.escalation()))
+                       stack=stack.key() if stack is not None else "", escalated=loop.escalation(),
+                       software=tuple(sorted(software_observations(supervisor.diagnoser.theory)))))
     if history is not None:  # a recovery closes the history's episode
         def on_recovered(event: Event) -> None:
             if event.KIND is EventKind.RECOVERED:
@@ -584,14 +626,8 @@ def run_supervisor(
                     history.mark_recovered(clock())
 
         log.subscribe(on_recovered)
-    watcher = None
     if stop is not None:
-        def watch(event: threading.Event) -> None:
-            event.wait()
-            loop.request_stop("stop requested")
-
-        watcher = threading.Thread(target=watch, args=(stop,), daemon=True)
-        watcher.start()
+        loop.watch(stop)
     try:
         if stack_probe is not None:
             stack_probe.start()
@@ -601,4 +637,6 @@ def run_supervisor(
         if stack_probe is not None:
             stack_probe.close()
         loop.close()
+        if executor is not None:
+            executor.close()
     return log

@@ -22,7 +22,7 @@ import threading
 import time
 from typing import Any, Callable
 
-from mbd.errors import RepairError, StackUnavailableError
+from mbd.errors import LauncherError, StackUnavailableError
 
 __all__ = ["StackProbe", "PROBE_PERIOD", "PROBE_GRACE"]
 
@@ -66,8 +66,15 @@ class StackProbe:
         self._thread.start()
         return self
 
+    #: Seconds :meth:`close` waits for the probe's thread (a question in flight has its own timeout).
+    join_timeout = 10.0
+
     def close(self) -> None:
+        """Stop asking and wait for the probe's thread to end."""
         self._stop.set()
+        thread, self._thread = self._thread, None
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(self.join_timeout)
 
     def answering(self) -> bool:
         """True while the stack answered within the last ``grace`` seconds (as last judged)."""
@@ -87,7 +94,7 @@ class StackProbe:
             answered, detail = True, ""
         except StackUnavailableError as error:  # silence
             answered, detail = False, error.message
-        except RepairError:  # an answer, even an error one ("busy"): the stack is there
+        except LauncherError:  # an answer, even an error one ("busy"): the stack is there
             answered, detail = True, ""
         except Exception as error:  # a closed session, anything else: no answer
             answered, detail = False, f"{type(error).__name__}: {error}"

@@ -8,8 +8,8 @@ loopback only, TLS with authentication elsewhere) and present the
 ``supervisor`` identity (a robot's own ``supervisor-<robot>`` where the security
 file has one), in the robot's namespace (``$MBD_NAMESPACE``); multicast scouting off.  The launcher is driven with
 :class:`~mbd.repair.zenoh_control.ZenohProcessControl` (docs/repair.md); one that
-does not answer is a :class:`~mbd.errors.StackUnavailableError` when first asked,
-a :class:`~mbd.errors.RepairError` during a repair.
+does not answer is a :class:`~mbd.errors.StackUnavailableError`, one that answers an
+error a :class:`~mbd.errors.LauncherError` (both the running system's failures).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 from typing import Any, Sequence
 
-from mbd.errors import RepairError, StackUnavailableError, UsageError
+from mbd.errors import LauncherError, StackUnavailableError, UsageError
 from mbd.security import session_config
 from mbd.security.settings import SUPERVISOR
 
@@ -56,7 +56,7 @@ def connect_launcher(session: Any, prefix: str = LAUNCHER_PREFIX, timeout: float
     probe = ZenohProcessControl(session, prefix=prefix, timeout=timeout)
     try:
         probe.components()
-    except RepairError as error:
+    except LauncherError as error:
         raise StackUnavailableError(f"the stack's launcher does not answer: {error.message}") from None
     return control
 

@@ -22,7 +22,7 @@ from mbd.errors import UsageError
 from mbd.models.model import Model
 
 __all__ = [
-    "ObservationSource", "SourceFactory", "SOURCE_GROUP", "source_names", "load_source_factory", "open_source", "build_source",
+    "ObservationSource", "WakingSource", "SourceFactory", "SOURCE_GROUP", "source_names", "load_source_factory", "open_source", "build_source",
 ]
 
 #: The entry-point group of observation-source factories.
@@ -47,6 +47,16 @@ class ObservationSource(Protocol):
 
     def shutdown(self) -> None:
         """Release what the observers hold."""
+        ...
+
+
+@runtime_checkable
+class WakingSource(ObservationSource, Protocol):
+    """A source that says when a change arrives (the observer agent's, whose observers run beside the
+    data): the loop then sleeps until a change instead of ticking."""
+
+    def wake_on_change(self, callback: Callable[[], None]) -> None:
+        """Call ``callback`` (from any thread) each time a change arrives."""
         ...
 
 

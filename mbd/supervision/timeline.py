@@ -3,9 +3,10 @@
 Drawn from the supervisor's events (:mod:`mbd.supervision.events`) and nothing
 else, so a daemon's log, a demo's log and the live view give the same picture.
 One row per observation atom, from its :class:`~mbd.supervision.events.Observation`
-events: software observations (``correct(...)``) green while correct and red
-while not, hardware and environment predicates blue while true, grey while
-unknown.  On the time axis: the injected faults (dashed, passed in, since a
+events: software observations (the theory's, :func:`mbd.health.software_observations`,
+as the :class:`~mbd.supervision.events.Started` event or the caller says) green while
+correct and red while not, hardware and environment predicates (and every atom of a
+log that does not say) blue while true, grey while unknown.  On the time axis: the injected faults (dashed, passed in, since a
 fault is not something the supervisor sees), detections, diagnoses (purple,
 with the diagnoses), the repairs (shaded from the start of the restart to its
 end), findings for the planner, escalations and recoveries.
@@ -40,6 +41,7 @@ from mbd.supervision.events import (
     Recovered,
     Repair,
     RepairStarted,
+    Started,
 )
 
 __all__ = ["Segment", "Row", "Mark", "Span", "TimelineData", "timeline_data", "draw_timeline", "timeline_html",
@@ -73,7 +75,7 @@ class Segment:
 
 @dataclass(frozen=True)
 class Row:
-    """One observation atom: ``hardware`` unless it is a ``correct...`` atom."""
+    """One observation atom: ``hardware`` unless it is a software observation of the theory."""
 
     atom: str
     hardware: bool
@@ -141,7 +143,8 @@ def timeline_data(
     ``start`` is time zero (default: the earliest event or fault); ``end`` the right
     edge (default: the latest).  Events before ``start`` still set the value an
     atom has at ``start``.  ``software`` names the software observations (from
-    :func:`mbd.health.software_observations`); without it, the ``correct...`` atoms.
+    :func:`mbd.health.software_observations`); without it, those the last
+    :class:`~mbd.supervision.events.Started` event names (none in a log that does not say).
     """
     times = [e.at for e in events] + [at for at, _ in faults]
     if not times:
@@ -192,9 +195,10 @@ def timeline_data(
     width = rel(right)
     for first, label in list(open_repairs.values()) + ([planned] if planned is not None else []):
         spans.append(Span(first, max(width, first), label, ""))
-    is_software = (lambda a: a in software) if software is not None else (lambda a: a.startswith("correct"))
-    software_rows = sorted(a for a in by_atom if is_software(a))
-    hardware = sorted(a for a in by_atom if not is_software(a))
+    if software is None:
+        software = next((e.software for e in sorted(events, key=lambda e: -e.at) if isinstance(e, Started)), ())
+    software_rows = sorted(a for a in by_atom if a in software)
+    hardware = sorted(a for a in by_atom if a not in software)
     rows = []
     for atom in software_rows + hardware:
         changes = sorted(by_atom[atom], key=lambda c: c[0])
@@ -218,7 +222,7 @@ def draw_timeline(
     The kind is the suffix: ``.png``, ``.svg``, ``.pdf`` (matplotlib) or ``.html``
     (a self-contained page).  ``faults`` are ``(Unix seconds, label)`` pairs,
     ``start`` is time zero (default: the first event), ``end`` the right edge,
-    ``software`` the software observations (default: the ``correct...`` atoms).
+    ``software`` the software observations (default: those the log's ``started`` event names).
     """
     target = Path(path)
     suffix = target.suffix.lower()

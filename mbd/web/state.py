@@ -31,6 +31,7 @@ import json
 from collections import deque
 from typing import Any, Iterable, Mapping
 
+from mbd.health import software_observations
 from mbd.models.model import Model
 from mbd.models.observations import Observations
 from mbd.search.diagnose import Diagnoser
@@ -237,6 +238,7 @@ class ViewState:
         return {
             "seq": self.seq,
             "model": self.model.name,
+            "software": sorted(software_observations(self.diagnoser.theory)),
             "components": {n: self._component_json(n) for n in self.components},
             "observations": {
                 a: {"value": v, "since": since, "history": [list(h) for h in self.history.get(a, ())],

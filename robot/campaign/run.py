@@ -49,7 +49,7 @@ from mbd.supervision.events import (
 from robot.campaign.draw import HARDWARE_KINDS, SUPERVISOR, Episode, Fault
 from robot.campaign.table import ProcessTable, Snapshot
 from robot.faults import inject
-from robot.launcher.remote import RemoteProcessControl
+from mbd.repair.zenoh_control import ZenohProcessControl
 from robot.transport import open_client
 
 __all__ = ["Campaign", "EpisodeRecord", "EventTail", "Injection", "MOTION_WAIT", "PERSON_CLEARS", "handled_by",
@@ -256,7 +256,7 @@ class Campaign:
 
     def _find_launcher(self) -> int:
         """The launcher's process: the parent of the components' processes (asked once, then psutil)."""
-        control = RemoteProcessControl(self.session, timeout=10.0)
+        control = ZenohProcessControl(self.session, timeout=10.0)
         for status in control.statuses():
             for pid in status.pids:
                 try:

@@ -351,14 +351,10 @@ class Stack:
         return found
 
     def healthy(self) -> bool:
-        """Every component runs its expected number of processes."""
+        """Every component runs its expected number of processes (:attr:`mbd.repair.process_control.ComponentStatus.healthy`)."""
         if self.control is None:
             return False
-        for component in self.control.components():
-            status = self.control.status(component)
-            if status.state != "running" or len(status.pids) != status.expected:
-                return False
-        return True
+        return all(status.healthy for status in self.control.statuses())
 
     def __enter__(self) -> "Stack":
         self.start()

@@ -24,7 +24,7 @@ from mbd.rpc import MAX_REQUEST_BYTES, BadRequest, RequestError, RequestServer, 
 from observers.session import free_endpoint, open_session
 from robot.faults import inject
 from robot.keys import CALL_KEYS, SIMULATION_ENV, alive_key, fault_key
-from robot.launcher.remote import RemoteProcessControl
+from mbd.repair.zenoh_control import ZenohProcessControl
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.services.base import MAX_SPAWN
 from robot.transport import open_router
@@ -94,7 +94,7 @@ def test_a_hundred_thousand_brackets_to_launcher_status_are_refused_and_the_laun
     assert_refused(raw(session, "robot/launcher/status", b"[]"), "JSON object")
     assert_refused(raw(session, "robot/launcher/status", b'{"component": 5}'), "unknown component")
     assert_refused(raw(session, "robot/launcher/status", b'{"component": "NOPE"}'), "NOPE")
-    remote = RemoteProcessControl(session, timeout=5.0)
+    remote = ZenohProcessControl(session, timeout=5.0)
     assert remote.status("MO").state == "running"
     assert_refused(raw(session, "robot/launcher/wait_ready", b'{"component": "MO", "timeout": NaN}'), "")
     assert_refused(raw(session, "robot/launcher/wait_ready", b'{"component": "MO", "timeout": 1e9}'), "")
@@ -161,7 +161,7 @@ def test_client_timeouts_that_are_not_finite_and_bounded_are_refused(session: ze
             call(session, "robot/launcher/components", {}, bad)
         if bad != 0.0:
             with pytest.raises(RepairError):
-                RemoteProcessControl(session, timeout=bad)
+                ZenohProcessControl(session, timeout=bad)
     with pytest.raises(RequestError) as error:
         call(session, "robot/nobody/here", {}, 0.3)
     assert error.value.answered is False
@@ -187,7 +187,7 @@ def test_a_flood_of_queued_status_requests_does_not_starve_a_supervisors_call(
 
     for _ in range(250):
         session.get("robot/launcher/status", handler=on_reply, payload=b"{}", timeout=60.0)
-    remote = RemoteProcessControl(session, timeout=15.0)
+    remote = ZenohProcessControl(session, timeout=15.0)
     started = time.monotonic()
     assert remote.wait_ready("MO", 1.0) is True  # a call of the control lane: never behind the reads
     took = time.monotonic() - started

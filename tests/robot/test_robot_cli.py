@@ -9,7 +9,7 @@ import pytest
 
 from mbd.repair.process_control import ProcessControl
 from observers.session import free_endpoint, open_session
-from robot.launcher.remote import RemoteProcessControl
+from mbd.repair.zenoh_control import ZenohProcessControl
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -45,6 +45,6 @@ def test_inject_with_no_stack_listening_is_one_line_and_exit_4() -> None:
 def test_remote_process_control_is_a_process_control() -> None:
     session = open_session()
     try:
-        assert isinstance(RemoteProcessControl(session), ProcessControl)
+        assert isinstance(ZenohProcessControl(session), ProcessControl)
     finally:
         session.close()  # type: ignore[no-untyped-call]

@@ -15,7 +15,7 @@ from mbd.models.reader import load_model
 from observers.session import free_endpoint, open_session
 from robot.faults import inject
 from robot.keys import CALL_KEYS
-from robot.launcher.remote import RemoteProcessControl
+from mbd.repair.zenoh_control import ZenohProcessControl
 from robot.launcher.stack import DEFAULT_MODEL, Stack
 from robot.predictions import predicted_observations
 
@@ -89,7 +89,7 @@ def test_remote_process_control_restarts_motion_and_behaviour_in_order(stack: St
     watch.wait_for(lambda v: v.get("correct(MotionDelta)") is False, timeout=5.0)
     session = open_session(connect=[stack.endpoint], role="supervisor")
     try:
-        remote = RemoteProcessControl(session)
+        remote = ZenohProcessControl(session)
         assert set(remote.components()) == {c for c in stack.order}
         before = remote.status("MO").pids
         for name in ("BE", "MO"):
@@ -159,7 +159,7 @@ def test_supervised_repair_through_the_launchers_zenoh_process_control_recovers_
     assert list(plan.start_order) == restarted
     session = open_session(connect=[stack.endpoint], role="supervisor")
     try:
-        report = RepairExecutor(RemoteProcessControl(session), parse_policy(MODEL)).execute(plan)
+        report = RepairExecutor(ZenohProcessControl(session), parse_policy(MODEL)).execute(plan)
     finally:
         session.close()
     assert report.outcome == "repaired"

@@ -6,7 +6,9 @@
   "use strict";
   var WINDOW = 300;  // seconds of history in the strips and the timing diagram
   var asOf = parseFloat(new URLSearchParams(window.location.search).get("at"));  // ?at=UNIX: a past moment
-  var state = {components: {}, observations: {}, events: [], limits: {events: 500, history: 120}};
+  var state = {components: {}, observations: {}, events: [], software: [], limits: {events: 500, history: 120}};
+  /* software observations are the model's (the snapshot's "software"), never told by their names */
+  function isSoftware(atom) { return state.software.indexOf(atom) >= 0; }
   var filter = document.getElementById("filter");
   var showObservations = document.getElementById("show-observations");
   var dirty = {events: true, observations: false};
@@ -84,10 +86,10 @@
     var body = document.querySelector("#observations tbody");
     var rows = document.createDocumentFragment();
     Object.keys(state.observations).sort(function (a, b) {
-      var ha = a.indexOf("correct") !== 0, hb = b.indexOf("correct") !== 0;
+      var ha = !isSoftware(a), hb = !isSoftware(b);
       return ha === hb ? (a < b ? -1 : 1) : (ha ? 1 : -1);
     }).forEach(function (atom) {
-      var o = state.observations[atom], hardware = atom.indexOf("correct") !== 0;
+      var o = state.observations[atom], hardware = !isSoftware(atom);
       var tr = node("tr", hardware ? "hardware" : "software");
       tr.setAttribute("data-atom", atom);
       tr.appendChild(node("td", "atom", atom));
@@ -164,7 +166,7 @@
     });
     var t0 = Math.max(t1 - WINDOW, Math.min(first, t1 - 30));  // a young run is shown from its start
     state.events.forEach(function (e) { if (e.kind !== "observation" && e.at >= t0) { events.push(e); } });
-    var data = MbdTimeline.fromEvents(events, t0, t1);
+    var data = MbdTimeline.fromEvents(events, t0, t1, [], state.software);
     MbdTimeline.draw(document.getElementById("timeline"), data, {axis: "seconds, from " + clock(t0) + " to " + clock(t1)});
   }
 
@@ -175,6 +177,7 @@
     state.observations = snap.observations;
     state.events = snap.events;
     state.limits = snap.limits;
+    state.software = snap.software || [];
     window.mbdSeq = snap.seq;
     document.getElementById("model").textContent = snap.model;
     showEscalated(snap.escalated || "");

@@ -1,6 +1,6 @@
 /* The timing diagram of a supervised run (the seed's Figures 6.5 and 6.6), drawn as SVG.
    MbdTimeline.draw(container, data, options) draws the rows, marks and spans that
-   mbd.supervision.timeline.timeline_data computes; MbdTimeline.fromEvents(events, origin, end)
+   mbd.supervision.timeline.timeline_data computes; MbdTimeline.fromEvents(events, origin, end, faults, software)
    computes the same data in the browser from the supervisor's events (the live view).
    Plain DOM, no library, no network. */
 (function (global) {
@@ -29,7 +29,7 @@
   }
 
   /* The port of timeline_data: events are {kind, at, ...} objects as the event log writes them. */
-  function fromEvents(events, origin, end, faults) {
+  function fromEvents(events, origin, end, faults, software) {
     var byAtom = {}, marks = [], spans = [], open = {}, planned = null;
     (faults || []).forEach(function (f) { marks.push({at: f[0] - origin, kind: "fault", label: f[1]}); });
     events.slice().sort(function (a, b) { return a.at - b.at; }).forEach(function (e) {
@@ -57,8 +57,10 @@
     Object.keys(open).forEach(function (k) { spans.push({start: open[k][0], end: width, label: open[k][1], outcome: ""}); });
     if (planned) { spans.push({start: planned[0], end: width, label: planned[1], outcome: ""}); }
     var atoms = Object.keys(byAtom);
-    var software = atoms.filter(function (a) { return a.indexOf("correct") === 0; }).sort();
-    var hardware = atoms.filter(function (a) { return a.indexOf("correct") !== 0; }).sort();
+    var known = software || [];
+    events.forEach(function (e) { if (!software && e.kind === "started" && e.software) { known = e.software; } });
+    software = atoms.filter(function (a) { return known.indexOf(a) >= 0; }).sort();
+    var hardware = atoms.filter(function (a) { return known.indexOf(a) < 0; }).sort();
     var rows = software.concat(hardware).map(function (atom) {
       var changes = byAtom[atom].sort(function (a, b) { return a[0] - b[0]; }), segments = [];
       for (var i = 0; i < changes.length; i++) {
