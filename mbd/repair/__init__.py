@@ -10,7 +10,8 @@ from mbd.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from mbd.repair.budget import RestartWindow
-    from mbd.repair.executor import RepairEvent, RepairExecutor, RepairReport, RepairStep
+    from mbd.repair.executor import RepairExecutor, RepairReport, RepairStep, StepKind
+    from mbd.repair.outcome import Outcome
     from mbd.repair.history import HistoryEntry, RepairHistory
     from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
     from mbd.repair.local_process import LocalProcessControl
@@ -24,14 +25,15 @@ if TYPE_CHECKING:
         SafeAction,
         parse_policy,
     )
-    from mbd.repair.process_control import ActionControl, ComponentStatus, ProcessControl
+    from mbd.repair.process_control import ActionControl, ComponentStatus, ProcessControl, ProcessState
 
 __getattr__, __dir__ = lazy_exports(__name__, {
     "RestartWindow": "mbd.repair.budget",
-    "RepairEvent": "mbd.repair.executor",
     "RepairExecutor": "mbd.repair.executor",
     "RepairReport": "mbd.repair.executor",
     "RepairStep": "mbd.repair.executor",
+    "StepKind": "mbd.repair.executor",
+    "Outcome": "mbd.repair.outcome",
     "HistoryEntry": "mbd.repair.history",
     "RepairHistory": "mbd.repair.history",
     "LaunchSpec": "mbd.repair.launch",
@@ -52,6 +54,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "parse_policy": "mbd.repair.policy",
     "ActionControl": "mbd.repair.process_control",
     "ComponentStatus": "mbd.repair.process_control",
+    "ProcessState": "mbd.repair.process_control",
     "ProcessControl": "mbd.repair.process_control",
 })
 
@@ -68,7 +71,9 @@ __all__ = [
     "ProcessControl",
     "Readiness",
     "RepairAction",
-    "RepairEvent",
+    "StepKind",
+    "Outcome",
+    "ProcessState",
     "RepairExecutor",
     "RepairHistory",
     "RepairPlan",

@@ -471,8 +471,10 @@ class SupervisorLoop:
             return
         if self._held:
             self._held = False
-            if self.probe is not None and self.probe.silences != self._silences:
-                sup.hold(now)  # the stack was silent: every observer must report again first
+            # the stack was silent (or, without a probe, failed while a plan was made): every
+            # observer must report again first, then the standing picture is judged again
+            if self.probe is None or self.probe.silences != self._silences:
+                sup.hold(now)
                 return
         due = sup.next_wakeup()
         if changes or finished or (due is not None and now >= due):

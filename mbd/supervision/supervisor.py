@@ -26,7 +26,7 @@ reports its end with :meth:`Supervisor.repair_done`.  Everything is an event han
 from __future__ import annotations
 
 import enum
-from typing import Any, Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, Sequence
 
 from mbd.health import software_observations
 from mbd.models.model import Model
@@ -75,6 +75,19 @@ class Phase(enum.Enum):
 
 Planner = Callable[..., RepairPlan]
 
+if TYPE_CHECKING:  # pragma: no cover
+    from mbd.repair.history import RepairHistory
+
+
+class FinishedRepair(Protocol):
+    """What the supervisor reads of a repair's report (:class:`mbd.repair.executor.RepairReport`)."""
+
+    @property
+    def started(self) -> Sequence[str]: ...
+
+    @property
+    def restart_set(self) -> Sequence[str]: ...
+
 
 def _choose_by(model: Model) -> str:
     """The repair policy's ``<choose by>`` (``seed`` when the model has no valid one)."""
@@ -103,7 +116,7 @@ class Supervisor:
         *,
         emit: Callable[[Event], Any] | None = None,
         diagnoser: Diagnoser | None = None,
-        history: Any = None,
+        history: RepairHistory | None = None,
         managed: frozenset[str] | Callable[[], frozenset[str]] | None = None,
         stable: float | None = None,
         settle_times: Mapping[str, float] | None = None,
@@ -383,7 +396,7 @@ class Supervisor:
 
         if self._base_priors is None:
             self._base_priors = dict(self.diagnoser.priors)
-        entries = self.history.entries if self.history is not None and hasattr(self.history, "entries") else ()
+        entries = self.history.entries if self.history is not None else ()
         self.diagnoser.priors = learnt_priors(self._base_priors, entries)
         self.diagnoser.rank(result, picture)
         probabilities: list[float] | None = result.probabilities
@@ -403,7 +416,7 @@ class Supervisor:
             self._episode_diagnosed = False
             self._picture_at = now
 
-    def repair_done(self, now: float, report: Any = None, error: BaseException | None = None) -> None:
+    def repair_done(self, now: float, report: FinishedRepair | None = None, error: BaseException | None = None) -> None:
         """The repair handed out by :meth:`update` ended (``report`` or ``error``); settle."""
         if self.phase is not Phase.REPAIRING:
             return
@@ -412,7 +425,7 @@ class Supervisor:
             self.emit(Repair(self._at(now), outcome="error", detail=str(error or "no report"), done_at=self._at(now)))
         else:
             restarted = tuple(report.started)
-            repaired = set(restarted) | set(getattr(report, "restart_set", ()))
+            repaired = set(restarted) | set(report.restart_set)
             self._must_see = frozenset(self._affected_atoms(repaired))
         self.plan = None
         self._acted = True

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mbd.errors import RepairError, StackUnavailableError
+from mbd.errors import LauncherError, StackUnavailableError
 from mbd.supervision.reachability import StackProbe
 
 
@@ -35,7 +35,7 @@ def test_silence_past_the_grace_is_said_once_and_an_answer_ends_it() -> None:
         assert probe.fresh() == (at - 0.25 <= 1.0)
     assert [s[0] for s in said] == [False] and not probe.answering()
     clock.now = 3.5
-    answers.append(RepairError("launcher is busy"))  # an answer, though an error one
+    answers.append(LauncherError("launcher is busy"))  # an answer, though an error one
     probe.check()
     assert [s[0] for s in said] == [False, True] and probe.answering() and probe.fresh()
     assert said[1][2] == 3.25  # silent from the last answer (0.25 s) to this one

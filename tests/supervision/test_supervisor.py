@@ -30,6 +30,7 @@ class Report:
 
     started: tuple[str, ...]
     outcome: str = "repaired"
+    restart_set: tuple[str, ...] = ()
 
 
 def kinds(sup: Supervisor) -> list[str]:
