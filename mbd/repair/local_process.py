@@ -76,12 +76,16 @@ def _die_with_parent(parent: int) -> None:
 
 class _Spawner:
     """One long-lived thread that forks every child, so PR_SET_PDEATHSIG fires only when the
-    process ends (it fires when the forking thread ends)."""
+    process ends (it fires when the forking thread ends).
+
+    The one thread of mbd that is never joined, by design: it must live as long as the
+    process, or every child started through it would be killed with it."""
 
     def __init__(self) -> None:
         self._jobs: "queue.SimpleQueue[tuple[Callable[[], subprocess.Popen[bytes]], list[object], threading.Event]]"
         self._jobs = queue.SimpleQueue()
-        threading.Thread(target=self._run, name="mbd-spawner", daemon=True).start()
+        self.thread = threading.Thread(target=self._run, name="mbd-spawner", daemon=True)
+        self.thread.start()
 
     def _run(self) -> None:
         while True:

@@ -549,7 +549,7 @@ def run_supervisor(
     stack: StackIdentity | None = None,
     notifier: Notifier | None = None,
     live_view: str = "",
-    probe: Callable[[], Any] | None = None,
+    probe: Callable[[], object] | None = None,
 ) -> EventLog:
     """Supervise ``model``'s system: observations from ``source``, repairs through ``control``.
 

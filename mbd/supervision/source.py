@@ -16,10 +16,13 @@ from __future__ import annotations
 import inspect
 
 from mbd.entry_points import entry_points
-from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
 
 from mbd.errors import UsageError
 from mbd.models.model import Model
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mbd.repair.stack import StackIdentity
 
 __all__ = [
     "ObservationSource", "WakingSource", "SourceFactory", "SOURCE_GROUP", "source_names", "load_source_factory", "open_source", "build_source",
@@ -86,7 +89,7 @@ def load_source_factory(name: str) -> SourceFactory:
 
 def build_source(
     factory: SourceFactory, model: Model, session: Any, *, endpoint: str | None, tick: float,
-    stack: Any = None, launcher: str = "robot/launcher",
+    stack: StackIdentity | None = None, launcher: str = "robot/launcher",
 ) -> ObservationSource:
     """``factory``'s source, told the stack watched when it takes ``stack`` and ``launcher``."""
     extra: dict[str, Any] = {}
@@ -103,7 +106,7 @@ def build_source(
 
 
 def open_source(
-    name: str, model: Model, session: Any, *, endpoint: str | None, tick: float, stack: Any = None
+    name: str, model: Model, session: Any, *, endpoint: str | None, tick: float, stack: StackIdentity | None = None
 ) -> ObservationSource:
     """Build and set up the source ``name`` for ``model`` on ``session`` (watching ``stack``)."""
     return build_source(load_source_factory(name), model, session, endpoint=endpoint, tick=tick, stack=stack)

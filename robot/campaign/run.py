@@ -308,13 +308,10 @@ class Campaign:
 
     # -- the supervisor's verdict (only to pace the run) -----------------------------
     def healthy(self) -> bool:
-        try:
-            for reply in self.session.get(f"{self.prefix}/health", timeout=3.0):
-                if reply.ok is not None:
-                    return bool(json.loads(reply.ok.payload.to_bytes()).get("healthy"))
-        except Exception:
-            return False
-        return False
+        """The running supervisor's verdict (:func:`mbd.supervision.remote.supervisor_healthy`)."""
+        from mbd.supervision.remote import supervisor_healthy
+
+        return supervisor_healthy(self.session, self.prefix)
 
     def wait_healthy(self, deadline: float, until: Callable[[], bool] = lambda: True) -> float | None:
         """Wait until ``until()`` holds and the supervisor calls the stack healthy for ``hold``
