@@ -81,6 +81,7 @@ from typing import Any, Callable, Iterable
 from mbd.formats import strict_json
 from mbd.formats.input_file import is_regular_file
 from mbd.errors import RepairError
+from mbd.repair.outcome import RECORDED_OUTCOMES, Outcome
 
 __all__ = [
     "DEFAULT_MAX_BYTES",
@@ -92,8 +93,8 @@ __all__ = [
 ]
 
 FORMAT = 1
-#: How an attempt can end.
-OUTCOMES = frozenset({"repaired", "failed", "escalated", "timeout", "error", "completed"})
+#: How an attempt can end (the executor's outcomes but ``refused``, which is no attempt).
+OUTCOMES = RECORDED_OUTCOMES
 KINDS = frozenset({"begin", "attempt", "recovered", "acknowledged"})
 #: The history file is compacted once it grows past this many bytes.
 DEFAULT_MAX_BYTES = 1024 * 1024
@@ -144,7 +145,7 @@ class HistoryEntry:
     kind: str  # "begin", "attempt", "recovered" or "acknowledged"
     at: float
     restart_set: tuple[str, ...] = ()
-    outcome: str = ""
+    outcome: Outcome | str = ""  # an Outcome for an attempt, "" for the other kinds
     detail: str = ""
     wall: float | None = None
     attempt: str = ""
@@ -225,7 +226,7 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
             f"history {where}: unknown outcome {str(outcome)[:40]!r} (one of {', '.join(sorted(OUTCOMES))})", source
         )
     return HistoryEntry(
-        "attempt", at, names, outcome, str(raw.get("detail", "")), wall, attempt,
+        "attempt", at, names, Outcome(outcome), str(raw.get("detail", "")), wall, attempt,
         stopped=_names(raw, "stopped", where, source), started=_names(raw, "started", where, source),
         failed=_names(raw, "failed", where, source), stack=stack,
     )
@@ -516,7 +517,7 @@ class RepairHistory:
         if outcome not in OUTCOMES:
             raise ValueError(f"unknown outcome {outcome!r}")
         stamp = time.time() if wall is None else float(wall)
-        entry = HistoryEntry("attempt", float(at), tuple(sorted(set(restart_set))), outcome, detail, stamp,
+        entry = HistoryEntry("attempt", float(at), tuple(sorted(set(restart_set))), Outcome(outcome), detail, stamp,
                              attempt, stopped=tuple(stopped), started=tuple(started), failed=tuple(failed),
                              stack=self.stack or "")
         self._append(entry)

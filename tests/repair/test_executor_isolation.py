@@ -10,7 +10,7 @@ import time
 
 import psutil
 
-from mbd.errors import RepairError
+from mbd.errors import LauncherError
 from mbd.repair import (
     DEFAULT_BUDGET,
     ComponentStatus,
@@ -57,7 +57,7 @@ class ScriptedControl:
         self.calls.append(("start", name))
         if self.fail_start.get(name, 0) > 0:
             self.fail_start[name] -= 1
-            raise RepairError(f"launcher: cannot start {name}")
+            raise LauncherError(f"launcher: cannot start {name}")
         self.state[name] = "starting"
         return self.status(name)
 

@@ -11,7 +11,7 @@ from typing import Iterator
 import pytest
 import zenoh
 
-from mbd.errors import RepairError, StackUnavailableError
+from mbd.errors import LauncherError, RepairError, StackError, StackUnavailableError, UsageError
 from mbd.repair import (
     LaunchSpec,
     LocalProcessControl,
@@ -136,14 +136,22 @@ def test_status_is_answered_while_the_worker_waits_and_a_full_queue_is_refused(l
     assert any("busy" in a.get("error", "") for a in answers) and any(a.get("ready") is True for a in answers)
 
 
-def test_a_launcher_that_does_not_answer_is_a_repair_error_within_the_call_time(client):
+def test_a_launcher_that_does_not_answer_is_unavailable_within_the_call_time(client):
     remote = ZenohProcessControl(client, prefix="nobody/here", timeout=0.5)
     started = time.monotonic()
     with pytest.raises(StackUnavailableError, match="nobody answered"):
         remote.components()
     assert time.monotonic() - started < 3.0
-    with pytest.raises(RepairError):
+    with pytest.raises(UsageError):  # the caller's mistake, not the system's
         ask(client, "nobody/here/x", {}, float("nan"))
+
+
+def test_a_launchers_error_answer_is_the_running_systems_failure_not_bad_input(launcher, client):
+    remote = ZenohProcessControl(client, prefix="test/launcher", timeout=5.0)
+    with pytest.raises(LauncherError, match="unknown component") as refused:
+        remote.status("nobody")
+    assert isinstance(refused.value, StackError) and not isinstance(refused.value, RepairError)
+    assert refused.value.exit_status == 4  # docs/contracts.md: the running system fails
 
 
 def test_a_hardware_action_is_a_zenoh_query_carried_out_by_the_executor(launcher, client):

@@ -19,7 +19,7 @@ from typing import Iterator
 import pytest
 import zenoh
 
-from mbd.errors import RepairError, UsageError
+from mbd.errors import UsageError
 from mbd.rpc import MAX_REQUEST_BYTES, BadRequest, RequestError, RequestServer, call
 from observers.session import free_endpoint, open_session
 from robot.faults import inject
@@ -160,7 +160,7 @@ def test_client_timeouts_that_are_not_finite_and_bounded_are_refused(session: ze
         with pytest.raises(BadRequest):
             call(session, "robot/launcher/components", {}, bad)
         if bad != 0.0:
-            with pytest.raises(RepairError):
+            with pytest.raises(UsageError):
                 ZenohProcessControl(session, timeout=bad)
     with pytest.raises(RequestError) as error:
         call(session, "robot/nobody/here", {}, 0.3)
