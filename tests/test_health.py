@@ -54,3 +54,30 @@ def test_a_consistent_hardware_observation_set_is_healthy_and_a_contradiction_is
     assert not healthy(diagnoser, blocked)
     assert healthy(diagnoser, {})
 
+
+
+def test_the_supervisors_verdict_and_the_observation_verdict_are_one_function(tmp_path: Path) -> None:
+    """:func:`mbd.health.assess` decides; :func:`healthy` is it over the known observations; an atom
+    spelled like a software observation that the theory does not declare never fails a system."""
+    from mbd.health import assess
+    from mbd.repair.process_control import ComponentStatus, ProcessState
+
+    model = tmp_path / "m.xml"
+    model.write_text('<model name="m"><component name="A"><output connection="out"/></component>'
+                     '<rule>correctly</rule></model>')
+    diagnoser = mbd.Diagnoser(mbd.load_model(model))
+    theory = diagnoser.theory
+    picture = {"correct(out)": True, "correctly": False}
+    verdict = assess(picture, True, theory=theory)
+    assert verdict.healthy and verdict.false == ()  # "correctly" is no software observation
+    assert not assess({"correct(out)": False}, True, theory=theory).healthy
+    assert assess({"correct(out)": False}, True, theory=theory).false == ("correct(out)",)
+    assert not assess({"correct(out)": None}, True, theory=theory).healthy  # unknown: not yet healthy
+    down = ComponentStatus("A", ProcessState.RUNNING, (1, 2), expected=1)  # one process too many
+    assert assess(picture, True, [down], theory=theory).components == ("A",)
+    assert not assess(picture, True, phase="repairing", theory=theory).healthy
+    for observations in ({"correct(out)": True}, {"correct(out)": False}, {"correct(out)": None}, {}):
+        known = {a: v for a, v in observations.items() if v is not None}
+        expected = assess(known, diagnoser.consistent(known, validated=True), theory=theory,
+                          nothing_known_is_healthy=True).healthy
+        assert healthy(diagnoser, observations) == expected

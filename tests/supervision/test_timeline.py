@@ -126,3 +126,16 @@ def test_mbd_timeline_rejects_a_bad_fault_mark(tmp_path: Path) -> None:
     events.write_text(json.dumps({"kind": "recovered", "at": 1.0}) + "\n")
     done = run_mbd("timeline", str(events), "-o", str(tmp_path / "x.svg"), "--fault", "soon:MO")
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_the_software_rows_are_the_ones_the_started_event_names_never_told_by_their_names() -> None:
+    events = deadlocked_mo()
+    events[0] = Started(T0, model="msl-robot", pid=1, software=("correct(MotionDelta)",))
+    events.insert(1, Observation(T0 + 0.5, atom="correctly_parked(v)", value=True))  # a name, not a kind
+    rows = {r.atom: r.hardware for r in timeline_data(events).rows}
+    assert rows == {"correct(MotionDelta)": False, "correctly_parked(v)": True, "obs_move(v)": True}
+    assert [r.atom for r in timeline_data(events).rows][0] == "correct(MotionDelta)"  # software first
+    said = {r.atom: r.hardware for r in timeline_data(events, software={"obs_move(v)"}).rows}
+    assert said == {"correct(MotionDelta)": True, "correctly_parked(v)": True, "obs_move(v)": False}
+    old = {r.atom: r.hardware for r in timeline_data(deadlocked_mo()).rows}  # a log that does not say
+    assert old == {"correct(MotionDelta)": True, "obs_move(v)": True}
