@@ -53,7 +53,7 @@ import time
 import uuid
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Sequence, TypeVar
+from typing import Callable, Iterable, Sequence, TypeVar
 
 from mbd.errors import StackUnavailableError
 from mbd.repair.budget import RestartWindow
@@ -192,7 +192,7 @@ class RepairExecutor:
         policy: RepairPolicy | None = None,
         history: RepairHistory | None = None,
         clock: Callable[[], float] = time.monotonic,
-        on_event: Callable[[Any], None] | None = None,  # takes Event; Any until robot/demo.py moves to events
+        on_event: Callable[[Event], None] | None = None,
         *,
         actions: ActionControl | None = None,
         wall: Callable[[], float] = time.time,

@@ -16,7 +16,6 @@ history file and the snapshots; the supervisor's health answer only paces the ru
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import signal
