@@ -399,7 +399,7 @@ class SupervisorLoop:
             self.history.acknowledge(self.clock(), by)
         else:
             return {"error": "this supervisor keeps no repair history"}
-        return {"acknowledged": True, "ended": ended, "stack": self.history.stack if self.history is not None else ""}
+        return {"acknowledged": True, "ended": ended, "stack": (self.history.stack if self.history is not None else None) or ""}
 
     def history_summary(self) -> dict[str, Any]:
         """The stack's attempts, escalations and acknowledgements (the ``<prefix>/history/show`` query)."""
