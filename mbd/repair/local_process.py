@@ -46,7 +46,7 @@ import psutil
 
 from mbd.errors import UsageError
 from mbd.repair.launch import LaunchSpec
-from mbd.repair.process_control import ComponentStatus
+from mbd.repair.process_control import ComponentStatus, ProcessState
 
 __all__ = ["LocalProcessControl", "popen_dying_with_parent", "stop_process_group"]
 
@@ -76,12 +76,16 @@ def _die_with_parent(parent: int) -> None:
 
 class _Spawner:
     """One long-lived thread that forks every child, so PR_SET_PDEATHSIG fires only when the
-    process ends (it fires when the forking thread ends)."""
+    process ends (it fires when the forking thread ends).
+
+    The one thread of mbd that is never joined, by design: it must live as long as the
+    process, or every child started through it would be killed with it."""
 
     def __init__(self) -> None:
         self._jobs: "queue.SimpleQueue[tuple[Callable[[], subprocess.Popen[bytes]], list[object], threading.Event]]"
         self._jobs = queue.SimpleQueue()
-        threading.Thread(target=self._run, name="mbd-spawner", daemon=True).start()
+        self.thread = threading.Thread(target=self._run, name="mbd-spawner", daemon=True)
+        self.thread.start()
 
     def _run(self) -> None:
         while True:
@@ -347,20 +351,20 @@ class LocalProcessControl:
         with self._locks[component]:
             run = self._runs.get(component)
             if run is None:
-                return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
+                return ComponentStatus(component, ProcessState.STOPPED, (), spec.processes, detail="not started")
             members = self._members(run, table)
             pids = tuple(sorted(p.pid for p in members))
             code = run.popen.poll()
             if run.failed and (run.stopped or code is not None or len(members) < spec.processes):
-                state, detail = "failed", run.failed
+                state, detail = ProcessState.FAILED, run.failed
             elif run.stopped:
-                state, detail = "stopped", run.detail
+                state, detail = ProcessState.STOPPED, run.detail
             elif code is not None:
-                state, detail = "exited", f"exited with status {code}"
+                state, detail = ProcessState.EXITED, f"exited with status {code}"
             else:  # the state follows the processes: a component marked failed whose processes run, runs
                 if not run.ready and len(members) >= spec.processes and spec.ready.kind in ("alive", "probe"):
                     run.ready = self._rule_holds(spec, run, self._clock())  # started without wait_ready
-                state = "running" if run.ready else "starting"
+                state = ProcessState.RUNNING if run.ready else ProcessState.STARTING
                 detail = "suspended (SIGSTOP)" if self._suspended(members, run) else ""
                 if run.failed:
                     detail = "; ".join(d for d in (detail, f"marked failed ({run.failed}) but its processes run") if d)
@@ -408,7 +412,7 @@ class LocalProcessControl:
                 self._runs.pop(component, None)
                 where = f" ({spec.location.source}:{spec.location.line})" if spec.location else ""
                 return ComponentStatus(
-                    component, "failed", (), spec.processes, None, f"cannot start {spec.argv[0]}: {error}{where}"
+                    component, ProcessState.FAILED, (), spec.processes, None, f"cannot start {spec.argv[0]}: {error}{where}"
                 )
             finally:
                 if handle is not None:
@@ -492,7 +496,7 @@ class LocalProcessControl:
     def _stopped_status(self, component: str) -> ComponentStatus:
         spec = self.spec(component)
         if component not in self._runs:
-            return ComponentStatus(component, "stopped", (), spec.processes, detail="not started")
+            return ComponentStatus(component, ProcessState.STOPPED, (), spec.processes, detail="not started")
         return self.status(component)
 
     # -- beyond the interface ------------------------------------------------

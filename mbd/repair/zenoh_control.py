@@ -8,8 +8,10 @@ the launcher serves the same protocol (:mod:`mbd.repair.launcher_protocol`,
 ``query`` is a Zenoh query to the action's key over the same session.
 
 A launcher that does not answer within the call's time raises
-:class:`mbd.errors.StackUnavailableError`; one that answers an error raises
-:class:`mbd.errors.RepairError`.  Every wait is finite and capped
+:class:`mbd.errors.StackUnavailableError`; one that answers an error (or an answer
+that is not the protocol's) raises :class:`mbd.errors.LauncherError`: both are the
+running system's failures (exit status 4), never bad input; a timeout given that is
+not a finite positive number is a :class:`mbd.errors.UsageError`.  Every wait is finite and capped
 (:data:`~mbd.repair.launcher_protocol.MAX_TIMEOUT`).
 """
 
@@ -22,7 +24,7 @@ from typing import Any, Sequence
 import zenoh
 
 from mbd import rpc
-from mbd.errors import RepairError, StackUnavailableError
+from mbd.errors import LauncherError, RepairError, StackUnavailableError, UsageError
 from mbd.repair.launcher_protocol import MAX_TIMEOUT, PREFIX, check_timeout, status_from_json
 from mbd.repair.planner import RepairAction
 from mbd.repair.process_control import ComponentStatus
@@ -39,17 +41,18 @@ def ask(session: zenoh.Session, key: str, request: dict[str, Any], timeout: floa
     """Send one JSON query to ``key`` and return the first JSON-object answer (:func:`mbd.rpc.ask`
     with the launcher's limits: a wait capped at :data:`MAX_TIMEOUT` plus the round trip).
 
-    Raises :class:`RepairError` when ``timeout`` is not a positive finite number, when the
-    answer is not a JSON object or is ``{"error": ...}``; :class:`StackUnavailableError` when
-    nobody answers within ``timeout`` seconds."""
+    Raises :class:`~mbd.errors.UsageError` when ``timeout`` is not a positive finite number,
+    :class:`~mbd.errors.StackUnavailableError` when nobody answers within ``timeout`` seconds
+    (capped), :class:`~mbd.errors.LauncherError` when the answer is an error, is not a JSON
+    object or is ``{"error": ...}``."""
     if not math.isfinite(timeout) or timeout <= 0:
-        raise RepairError(f"a query timeout must be a positive finite number, not {timeout!r}")
+        raise UsageError(f"a query timeout must be a positive finite number, not {timeout!r}")
     try:
         return rpc.ask(session, key, request, timeout, max_wait=MAX_TIMEOUT + _MARGIN, max_answer=_MAX_ANSWER)
     except rpc.RequestError as error:
         if not error.answered:
             raise StackUnavailableError(error.message) from None
-        raise RepairError(f"{key}: {error.message}") from None
+        raise LauncherError(f"{key}: {error.message}") from None
 
 
 class ZenohProcessControl:
@@ -73,7 +76,7 @@ class ZenohProcessControl:
     def components(self) -> Sequence[str]:
         names = self._ask("components", {}).get("components")
         if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-            raise RepairError(f"{self.prefix}/components: the answer has no list of component names")
+            raise LauncherError(f"{self.prefix}/components: the answer has no list of component names")
         return tuple(names)
 
     def status(self, component: str) -> ComponentStatus:
@@ -82,12 +85,15 @@ class ZenohProcessControl:
     def statuses(self) -> Sequence[ComponentStatus]:
         found = self._ask("status", {}).get("statuses")
         if not isinstance(found, list):
-            raise RepairError(f"{self.prefix}/status: the answer has no list of statuses")
+            raise LauncherError(f"{self.prefix}/status: the answer has no list of statuses")
         return [status_from_json(s) for s in found if isinstance(s, dict)]
 
     def ready_timeout(self, component: str) -> float:
-        return check_timeout(self._ask("ready_timeout", {"component": component}).get("ready_timeout"),
-                             "ready_timeout")
+        answer = self._ask("ready_timeout", {"component": component}).get("ready_timeout")
+        try:
+            return check_timeout(answer, "ready_timeout")
+        except UsageError as wrong:
+            raise LauncherError(f"{self.prefix}/ready_timeout: {wrong.message}") from None
 
     def start(self, component: str) -> ComponentStatus:
         return status_from_json(self._ask("start", {"component": component}))
@@ -109,20 +115,20 @@ class ZenohProcessControl:
         launcher that knows only one component a request is asked for each in turn."""
         given = list(timeouts) if timeouts is not None else [None] * len(components)
         if len(given) != len(components):
-            raise RepairError("stop_many: one timeout (or None) per component")
+            raise UsageError("stop_many: one timeout (or None) per component")
         checked = [None if t is None else check_timeout(t) for t in given]
         request: dict[str, Any] = {"components": list(components), "timeouts": checked}
         # the stops run together: the longest of their waits, then SIGKILL's
         wait = max((self.timeout if t is None else t) for t in checked) + 5.0 + _MARGIN if checked else self.timeout
         try:
             answer = self._ask("stop", request, wait)
-        except RepairError as error:
+        except LauncherError as error:
             if "unknown component" not in str(error):
                 raise
             return [self.stop(name, t) for name, t in zip(components, checked)]  # an older launcher
         found = answer.get("statuses")
         if not isinstance(found, list) or len(found) != len(components):
-            raise RepairError(f"{self.prefix}/stop: the answer has no list of {len(components)} statuses")
+            raise LauncherError(f"{self.prefix}/stop: the answer has no list of {len(components)} statuses")
         return [status_from_json(item) for item in found]
 
     def mark_failed(self, component: str, detail: str) -> None:
@@ -142,5 +148,5 @@ class ZenohProcessControl:
             raise RepairError(f"action {action.action}: its payload is not a JSON object")
         answer = ask(self.session, action.key, request, timeout)
         if answer.get("ok") is not True:
-            raise RepairError(f"{action.key} answered {json.dumps(answer)[:200]}, not ok")
+            raise LauncherError(f"{action.key} answered {json.dumps(answer)[:200]}, not ok")
         return f"{action.key} answered ok"

@@ -16,13 +16,16 @@ from __future__ import annotations
 import inspect
 
 from mbd.entry_points import entry_points
-from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
 
 from mbd.errors import UsageError
 from mbd.models.model import Model
 
+if TYPE_CHECKING:  # pragma: no cover
+    from mbd.repair.stack import StackIdentity
+
 __all__ = [
-    "ObservationSource", "SourceFactory", "SOURCE_GROUP", "source_names", "load_source_factory", "open_source", "build_source",
+    "ObservationSource", "WakingSource", "SourceFactory", "SOURCE_GROUP", "source_names", "load_source_factory", "open_source", "build_source",
 ]
 
 #: The entry-point group of observation-source factories.
@@ -47,6 +50,16 @@ class ObservationSource(Protocol):
 
     def shutdown(self) -> None:
         """Release what the observers hold."""
+        ...
+
+
+@runtime_checkable
+class WakingSource(ObservationSource, Protocol):
+    """A source that says when a change arrives (the observer agent's, whose observers run beside the
+    data): the loop then sleeps until a change instead of ticking."""
+
+    def wake_on_change(self, callback: Callable[[], None]) -> None:
+        """Call ``callback`` (from any thread) each time a change arrives."""
         ...
 
 
@@ -76,7 +89,7 @@ def load_source_factory(name: str) -> SourceFactory:
 
 def build_source(
     factory: SourceFactory, model: Model, session: Any, *, endpoint: str | None, tick: float,
-    stack: Any = None, launcher: str = "robot/launcher",
+    stack: StackIdentity | None = None, launcher: str = "robot/launcher",
 ) -> ObservationSource:
     """``factory``'s source, told the stack watched when it takes ``stack`` and ``launcher``."""
     extra: dict[str, Any] = {}
@@ -93,7 +106,7 @@ def build_source(
 
 
 def open_source(
-    name: str, model: Model, session: Any, *, endpoint: str | None, tick: float, stack: Any = None
+    name: str, model: Model, session: Any, *, endpoint: str | None, tick: float, stack: StackIdentity | None = None
 ) -> ObservationSource:
     """Build and set up the source ``name`` for ``model`` on ``session`` (watching ``stack``)."""
     return build_source(load_source_factory(name), model, session, endpoint=endpoint, tick=tick, stack=stack)

@@ -16,7 +16,6 @@ history file and the snapshots; the supervisor's health answer only paces the ru
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import signal
@@ -49,7 +48,7 @@ from mbd.events import (
 from robot.campaign.draw import HARDWARE_KINDS, SUPERVISOR, Episode, Fault
 from robot.campaign.table import ProcessTable, Snapshot
 from robot.faults import inject
-from robot.launcher.remote import RemoteProcessControl
+from mbd.repair.zenoh_control import ZenohProcessControl
 from robot.transport import open_client
 
 __all__ = ["Campaign", "EpisodeRecord", "EventTail", "Injection", "MOTION_WAIT", "PERSON_CLEARS", "handled_by",
@@ -256,7 +255,7 @@ class Campaign:
 
     def _find_launcher(self) -> int:
         """The launcher's process: the parent of the components' processes (asked once, then psutil)."""
-        control = RemoteProcessControl(self.session, timeout=10.0)
+        control = ZenohProcessControl(self.session, timeout=10.0)
         for status in control.statuses():
             for pid in status.pids:
                 try:
@@ -308,13 +307,10 @@ class Campaign:
 
     # -- the supervisor's verdict (only to pace the run) -----------------------------
     def healthy(self) -> bool:
-        try:
-            for reply in self.session.get(f"{self.prefix}/health", timeout=3.0):
-                if reply.ok is not None:
-                    return bool(json.loads(reply.ok.payload.to_bytes()).get("healthy"))
-        except Exception:
-            return False
-        return False
+        """The running supervisor's verdict (:func:`mbd.supervision.remote.supervisor_healthy`)."""
+        from mbd.supervision.remote import supervisor_healthy
+
+        return supervisor_healthy(self.session, self.prefix)
 
     def wait_healthy(self, deadline: float, until: Callable[[], bool] = lambda: True) -> float | None:
         """Wait until ``until()`` holds and the supervisor calls the stack healthy for ``hold``
