@@ -39,7 +39,7 @@ from mbd.repair.launcher_protocol import (
     check_timeout,
     status_to_json,
 )
-from mbd.repair.process_control import ProcessControl
+from mbd.repair.process_control import BatchStop, ProcessControl
 from mbd.repair.stack import IDENTITY_OPERATION, StackIdentity
 from mbd.rpc import RequestServer
 
@@ -100,9 +100,8 @@ class ProcessControlServer:
         if not isinstance(timeouts, list) or len(timeouts) != len(names):
             raise MbdError("timeouts: one number (or null) per component")
         limits = [None if t is None else check_timeout(t) for t in timeouts]
-        together = getattr(self.control, "stop_many", None)
-        if callable(together):
-            return together(names, limits)
+        if isinstance(self.control, BatchStop):
+            return self.control.stop_many(names, limits)
         return [self.control.stop(name, limit) for name, limit in zip(names, limits)]
 
     def handle(self, op: str, request: dict[str, Any]) -> dict[str, Any]:

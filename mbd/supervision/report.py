@@ -62,20 +62,20 @@ def build_report(
                  for e in kept if isinstance(e, Diagnosis)]
     repairs: list[dict[str, Any]] = []
     began: float | None = None
-    actions: list[dict[str, Any]] = []  # the hardware actions of the repair under way
+    hardware: list[dict[str, Any]] = []  # the hardware actions of the repair under way
     for e in kept:
         if isinstance(e, RepairStarted):
             began = e.at
-            actions = []
+            hardware = []
         elif isinstance(e, Action):
-            actions.append({"at": _rel(e.at, start), "component": e.component, "action": e.action,
+            hardware.append({"at": _rel(e.at, start), "component": e.component, "action": e.action,
                             "outcome": e.outcome})
         elif isinstance(e, Repair):
             at = e.started_at if e.started_at else (began if began is not None else e.at)
             repairs.append({"at": _rel(at, start), "stopped": list(e.stopped), "started": list(e.started),
-                            "actions": actions, "done_at": _rel(e.done_at or e.at, start), "outcome": e.outcome})
+                            "actions": hardware, "done_at": _rel(e.done_at or e.at, start), "outcome": e.outcome})
             began = None
-            actions = []
+            hardware = []
     findings = [{"at": _rel(e.at, start), "diagnoses": [list(d) for d in e.diagnoses],
                  "observations": dict(e.observations)} for e in kept if isinstance(e, Finding)]
     recovered = [e.at for e in kept if isinstance(e, Recovered)]
