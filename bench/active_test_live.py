@@ -5,7 +5,7 @@ Usage (from the repository root)::
 
     python bench/active_test_live.py [--rounds 5]
 
-Starts the simulated robot stack (robot.launcher.stack, every service its own process, Zenoh on a
+Starts the simulated robot stack (mbd.robot.launcher.stack, every service its own process, Zenoh on a
 free loopback endpoint) and, each round: waits until the robot drives, blocks it (``blocked env``),
 waits for the Section 7.3 picture (drive command and wheels on, no movement seen), hands that
 picture without the laser's reading to a supervisor whose model declares the ``look`` test
@@ -32,9 +32,9 @@ from mbd.models.reader import load_model  # noqa: E402
 from mbd.supervision import EventKind  # noqa: E402
 from mbd.supervision.active_tests import ZenohTester  # noqa: E402
 from mbd.supervision.supervisor import Supervisor  # noqa: E402
-from observers.session import free_endpoint, open_session  # noqa: E402
-from robot.faults import inject  # noqa: E402
-from robot.launcher.stack import DEFAULT_MODEL, Stack  # noqa: E402
+from mbd.observers.session import free_endpoint, open_session  # noqa: E402
+from mbd.robot.faults import inject  # noqa: E402
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack  # noqa: E402
 from tests.robot.robot_watch import Watch  # noqa: E402
 
 LOOK = ('<test name="look" kind="query" key="robot/laser/sweep" reveals="obs_obstacle(l)" max-s="2" '

@@ -25,10 +25,10 @@ import pytest
 
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
-from observers.discover.infer import infer
-from observers.discover.system import Participant, Seen, Topic
-from observers.discover.writer import model_text
-from observers.session import free_endpoint
+from mbd.observers.discover.infer import infer
+from mbd.observers.discover.system import Participant, Seen, Topic
+from mbd.observers.discover.writer import model_text
+from mbd.observers.session import free_endpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 NODE = ROOT / "examples" / "zenoh" / "node.py"

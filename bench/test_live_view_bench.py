@@ -22,8 +22,8 @@ from typing import Any, Iterator
 import psutil
 import pytest
 
-from observers.session import free_endpoint
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.observers.session import free_endpoint
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 
 SECONDS = 30.0
 GROUP = "live view: supervisor CPU, idle stack"

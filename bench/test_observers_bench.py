@@ -34,9 +34,9 @@ import pytest
 
 from mbd.models.model import Connection, Declaration, Location, Model
 from mbd.testing import MockClock
-from observers.monitor import Monitor
-from observers.observer import Observer
-from observers.session import free_endpoint, open_session
+from mbd.observers.monitor import Monitor
+from mbd.observers.observer import Observer
+from mbd.observers.session import free_endpoint, open_session
 
 __all__: list[str] = []
 

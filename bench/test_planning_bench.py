@@ -3,7 +3,7 @@
 Each group compares the planner with a plain baseline measured in the same run
 (``pytest bench/test_planning_bench.py --benchmark-group-by=group``):
 
-- ``plan-delivery`` / ``plan-msl``: :func:`robot.planning.search.find_plan`
+- ``plan-delivery`` / ``plan-msl``: :func:`mbd.robot.planning.search.find_plan`
   (breadth-first over bit-set states) against the same breadth-first search over
   sets of atom names, on the seed's delivery robot and on the soccer robot
   (from nothing known to the ball kicked: search, approach, line up, kick).
@@ -21,12 +21,12 @@ from pathlib import Path
 
 import pytest
 
-from robot.planning.executor import Agent
-from robot.planning.msl import SPECS, MslGrounding, knowledge_base, msl_task
-from robot.planning.reader import load_task
-from robot.planning.search import find_plan
-from robot.planning.strips import GroundAction, Task
-from robot.services.pl import BehaviourActuator
+from mbd.robot.planning.executor import Agent
+from mbd.robot.planning.msl import SPECS, MslGrounding, knowledge_base, msl_task
+from mbd.robot.planning.reader import load_task
+from mbd.robot.planning.search import find_plan
+from mbd.robot.planning.strips import GroundAction, Task
+from mbd.robot.services.pl import BehaviourActuator
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "robot" / "planning" / "examples"
 

@@ -9,9 +9,9 @@ from typing import Any
 
 import pytest
 
-import observers.processes as processes
+import mbd.observers.processes as processes
 from mbd.repair.stack import new_identity
-from observers.processes import ProcessObserver, ProcessTable, StackScope
+from mbd.observers.processes import ProcessObserver, ProcessTable, StackScope
 from tests.observers.observer_helpers import declaration, robot_model
 
 COLD = "process table: one cold scan of every process"

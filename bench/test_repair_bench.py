@@ -158,7 +158,7 @@ def test_history_append_1000_rewrite_whole_file_before(benchmark, tmp_path):
 def zenoh_launcher():  # type: ignore[no-untyped-def]
     from mbd.repair.zenoh_control import ZenohProcessControl
     from mbd.repair.zenoh_server import ProcessControlServer
-    from observers.session import free_endpoint, open_session
+    from mbd.observers.session import free_endpoint, open_session
 
     endpoint = free_endpoint()
     router = open_session(listen=[endpoint])

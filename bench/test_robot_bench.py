@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import random
 
-from robot.kinematics import wheel_speeds
-from robot.sim.controllers import DriveController, KickerController, SonarController
-from robot.sim.sensors import Camera, Laser, SonarRing
-from robot.sim.world import World
+from mbd.robot.kinematics import wheel_speeds
+from mbd.robot.sim.controllers import DriveController, KickerController, SonarController
+from mbd.robot.sim.sensors import Camera, Laser, SonarRing
+from mbd.robot.sim.world import World
 
 
 def _world() -> World:

@@ -18,8 +18,8 @@ from typing import Any
 import pytest
 
 from mbd.supervision import EventKind, read_events
-from observers.ros2.graph import Ros2Graph, read_graph
-from observers.ros2.session import open_ros2_session
+from mbd.observers.ros2.graph import Ros2Graph, read_graph
+from mbd.observers.ros2.session import open_ros2_session
 from tests.observers.ros2.ros2_helpers import REPO, Robot, wait_for
 from tests.observers.ros2.test_ros2_robot_example import nodes_of
 

@@ -1,7 +1,7 @@
 """Soak: the idle robot stack and a separate ``mbd supervise`` for half an hour.
 
 A supervisor left running on a robot must not grow.  This benchmark starts the stack
-(``robot.launcher.stack.Stack``: hub, simulator, every service) and ``mbd supervise``
+(``mbd.robot.launcher.stack.Stack``: hub, simulator, every service) and ``mbd supervise``
 on it, in its own process with its own event log and history, waits until the
 supervisor calls the stack healthy and then leaves both alone, sampling the
 supervisor process (psutil) at the start, every ``MBD_SOAK_SAMPLE`` seconds and at the
@@ -41,8 +41,8 @@ import pytest
 from mbd.repair.local_process import popen_dying_with_parent
 from mbd.supervision import EventKind, read_events
 from mbd.supervision.remote import supervisor_healthy
-from robot.launcher.stack import DEFAULT_MODEL, start_stack
-from robot.transport import open_client
+from mbd.robot.launcher.stack import DEFAULT_MODEL, start_stack
+from mbd.robot.transport import open_client
 
 QUICK = os.environ.get("MBD_BENCH_QUICK") == "1"
 SECONDS = float(os.environ.get("MBD_SOAK_SECONDS", "120" if QUICK else "1800"))

@@ -39,8 +39,8 @@ import psutil
 import pytest
 
 from mbd.supervision.remote import supervisor_healthy
-from robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
-from robot.transport import open_client
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
+from mbd.robot.transport import open_client
 
 SECONDS = float(os.environ.get("MBD_COST_SECONDS", "60"))
 RUNS = int(os.environ.get("MBD_COST_RUNS", "5"))

@@ -36,10 +36,10 @@ import pytest
 
 from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.supervision import Diagnosis, EventKind, Recovered, Repair, RepairStarted, read_events
-from robot.faults import inject
+from mbd.robot.faults import inject
 from mbd.supervision.remote import supervisor_healthy
-from robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
-from robot.transport import open_client
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
+from mbd.robot.transport import open_client
 
 QUICK = os.environ.get("MBD_BENCH_QUICK") == "1"
 RUNS = int(os.environ.get("MBD_BENCH_RUNS", "1" if QUICK else "5"))

@@ -4,10 +4,10 @@ The seed's monitoring loop (Section 6.3) checks every observer on a regular basi
 does not say where the observers run.  Run in the supervisor's process, every sample
 the observers watch crosses the network to it (about 90 a second on the idle robot
 stack), and receiving them costs more than everything else the supervisor does.  An
-:class:`ObserverAgent` runs the same :class:`~observers.monitor.Monitor` inside the
+:class:`ObserverAgent` runs the same :class:`~mbd.observers.monitor.Monitor` inside the
 process that already has the data (the stack's Zenoh router), and publishes only the
 changes of the observation atoms, each with the time it was observed, in the order the
-monitor emits them; :class:`observers.agent_source.AgentSource` is the supervisor's side.
+monitor emits them; :class:`mbd.observers.agent_source.AgentSource` is the supervisor's side.
 
 Wire format (JSON, key expressions under ``prefix``):
 
@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any, Callable, Union
 from mbd.models.model import Model
 
 if TYPE_CHECKING:
-    from observers.monitor import Monitor
+    from mbd.observers.monitor import Monitor
 
 Clock = Callable[[], float]
 
@@ -203,9 +203,9 @@ class ObserverAgent:
         scope: Any = None,
     ) -> None:
         self._model = model
-        #: The stack whose processes the process observers count (:class:`observers.processes.StackScope`).
+        #: The stack whose processes the process observers count (:class:`mbd.observers.processes.StackScope`).
         self.scope = scope
-        #: Fetch the samples at each tick (:mod:`observers.pumped`) instead of a callback per sample.
+        #: Fetch the samples at each tick (:mod:`mbd.observers.pumped`) instead of a callback per sample.
         self.pump = pump
         self.narrow = narrow
         self.prefix = prefix.rstrip("/")
@@ -226,9 +226,9 @@ class ObserverAgent:
     def core(self) -> AgentCore:
         """The agent's core, built (the model read) on first use."""
         if self._core is None:
-            from observers.monitor import Monitor
+            from mbd.observers.monitor import Monitor
 
-            from observers.pumped import PumpClock, PumpedSession
+            from mbd.observers.pumped import PumpClock, PumpedSession
 
             model = self._model if isinstance(self._model, Model) else self._model()
             observed = self.narrow(model) if self.narrow is not None else model

@@ -1,7 +1,7 @@
 """The supervisor's side of an observer agent: the changes it publishes as an observation source.
 
 :class:`AgentSource` satisfies :class:`mbd.supervision.source.ObservationSource`: it
-attaches to an :class:`~observers.agent.ObserverAgent` (asks ``<prefix>/state``),
+attaches to an :class:`~mbd.observers.agent.ObserverAgent` (asks ``<prefix>/state``),
 subscribes to ``<prefix>/changes`` and, at each :meth:`AgentSource.step`, returns
 the changes that arrived, in the agent's order.  Only changes and a heartbeat a
 second reach the supervisor, instead of every sample its observers watch.
@@ -24,7 +24,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 from mbd.models.model import Model
 
-from observers.agent import changes_key, observers_fingerprint, state_key
+from mbd.observers.agent import changes_key, observers_fingerprint, state_key
 
 Clock = Callable[[], float]
 
@@ -41,7 +41,7 @@ ASK_AGAIN = 1.0
 class Change:
     """An observation changed, as the agent reported it: ``at`` seconds after its monitor was set up.
 
-    The fields of :class:`observers.monitor.Change`; defined here so that a supervisor
+    The fields of :class:`mbd.observers.monitor.Change`; defined here so that a supervisor
     attached to an agent never imports the observers themselves.
     """
 
@@ -122,7 +122,7 @@ class AgentSource:
 
     Raises :class:`AgentUnavailable` when no agent answers within ``timeout`` seconds
     or it runs other observers than ``model`` declares (compared by
-    :func:`~observers.agent.observers_fingerprint`).
+    :func:`~mbd.observers.agent.observers_fingerprint`).
     """
 
     def __init__(

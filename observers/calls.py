@@ -3,15 +3,15 @@
 Seed Section 6.3, rule "calls m every n ms".  The seed intercepted CORBA calls;
 a Zenoh query is seen only by its queryable, so a service announces each call it
 handles with a ``put`` on the trace key ``<key>/@trace``
-(:func:`observers.session.trace_key`), and this observer subscribes to it.  Yields ``correct(m)``.
+(:func:`mbd.observers.session.trace_key`), and this observer subscribes to it.  Yields ``correct(m)``.
 """
 
 from __future__ import annotations
 
 from typing import ClassVar
 
-from observers.periodic import PeriodicObserver
-from observers.session import trace_key
+from mbd.observers.periodic import PeriodicObserver
+from mbd.observers.session import trace_key
 
 __all__ = ["CallsObserver"]
 

@@ -6,7 +6,7 @@ frames is a hardware fault (Chapter 7).  The bus is python-can's, opened from
 the declaration (``virtual`` in tests, ``socketcand`` in the simulator,
 ``socketcan`` on a robot).  Observers of one bus share it and one reader thread,
 which only enqueues.  Yields ``correct(e)`` for the declared connection, with the
-timing rule of the periodic observer (:class:`observers.periodic.EveryPeriod`).
+timing rule of the periodic observer (:class:`mbd.observers.periodic.EveryPeriod`).
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ if TYPE_CHECKING:  # imported when a bus is opened: python-can costs memory a st
 
 from mbd.models.model import Declaration, Model
 
-from observers.observer import Clock
-from observers.periodic import EveryPeriod
+from mbd.observers.observer import Clock
+from mbd.observers.periodic import EveryPeriod
 
 __all__ = ["CanObserver", "SharedBus", "BUSES"]
 

@@ -1,6 +1,6 @@
 """``mbd observe``: run a model's observers against a live system, print each change.
 
-Registered as an ``mbd.commands`` entry point (``observe = "observers.cli:register"``),
+Registered as an ``mbd.commands`` entry point (``observe = "mbd.observers.cli:register"``),
 so the ``mbd`` command finds it without importing this package.
 """
 
@@ -18,8 +18,8 @@ from mbd.namespace import use_namespace
 from mbd.security import add_security_options, resolve_security, use_security_file
 from mbd.security.reach import check_linked
 
-from observers.monitor import DEFAULT_TICK, Change, Monitor
-from observers.session import DEFAULT_ENDPOINT, make_config, open_session
+from mbd.observers.monitor import DEFAULT_TICK, Change, Monitor
+from mbd.observers.session import DEFAULT_ENDPOINT, make_config, open_session
 from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "format_change"]

@@ -3,7 +3,7 @@
 Beyond the seed (Section 6.3): any check a user already has as a program
 (``pg_isready``, ``redis-cli ping``, a script) becomes an observer, as Nagios
 plugins and Kubernetes' ``exec`` probes are.  Every ``period-ms`` the command runs
-on the observer's worker thread (:mod:`observers.probe`): split like a shell
+on the observer's worker thread (:mod:`mbd.observers.probe`): split like a shell
 would split it, but run without a shell (``python`` is the interpreter running
 mbd, as in ``<launch>``), in its own process group, with no standard input; its
 output is read up to :data:`MAX_OUTPUT_BYTES` and the rest discarded; when it has
@@ -27,7 +27,7 @@ from mbd.models.model import Declaration, Model
 from mbd.repair.launch import resolve_command
 from mbd.repair.local_process import popen_dying_with_parent
 
-from observers.probe import Outcome, ProbeObserver
+from mbd.observers.probe import Outcome, ProbeObserver
 
 __all__ = ["CommandObserver", "MAX_OUTPUT_BYTES"]
 

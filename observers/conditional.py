@@ -17,8 +17,8 @@ from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
 
-from observers.observer import Clock, Observer, after, unreadable_reason
-from observers.periodic import sample_bytes
+from mbd.observers.observer import Clock, Observer, after, unreadable_reason
+from mbd.observers.periodic import sample_bytes
 
 __all__ = ["ConditionalObserver"]
 

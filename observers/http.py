@@ -3,7 +3,7 @@
 Beyond the seed (Section 6.3 observed CORBA events and processes): a program that
 speaks HTTP is observed as a load balancer's health check observes it (nginx's
 ``health_check``, HAProxy's ``option httpchk``).  Every ``period-ms`` one ``GET``
-(``http.client``, on the observer's worker thread, :mod:`observers.probe`), bounded
+(``http.client``, on the observer's worker thread, :mod:`mbd.observers.probe`), bounded
 by ``timeout-ms`` for the connection and for each read; true when the status is the
 expected one and, with ``body``, the first :data:`MAX_BODY_BYTES` of the answer hold
 that text.  A refused connection, a timeout, another status or a missing text is
@@ -21,7 +21,7 @@ from typing import ClassVar
 
 from mbd.models.model import Declaration, Model
 
-from observers.probe import Outcome, ProbeObserver
+from mbd.observers.probe import Outcome, ProbeObserver
 
 __all__ = ["HttpObserver", "MAX_BODY_BYTES"]
 

@@ -14,7 +14,7 @@ import zenoh
 
 from mbd.models.model import Declaration, Model
 
-from observers.observer import Clock, Observer
+from mbd.observers.observer import Clock, Observer
 
 __all__ = ["LivelinessObserver", "HISTORY_WAIT"]
 

@@ -23,10 +23,10 @@ from typing import Any, Callable, Iterable
 from mbd.errors import ModelError
 from mbd.models.model import Declaration, Model
 
-from observers.observer import Clock, Observer
-from observers.processes import MatchingProcesses, StackScope
-from observers.registry import Registry, load_registry
-from observers.shared import SharedSubscriptions
+from mbd.observers.observer import Clock, Observer
+from mbd.observers.processes import MatchingProcesses, StackScope
+from mbd.observers.registry import Registry, load_registry
+from mbd.observers.shared import SharedSubscriptions
 
 __all__ = ["Change", "Monitor", "build_observers", "validate_observers", "conjunction", "DEFAULT_TICK"]
 
@@ -132,7 +132,7 @@ class Monitor:
     ``with Monitor(model) as monitor: monitor.setup(session); monitor.run(5.0, print)``.
     ``clock`` is a monotonic clock (``time.monotonic``; tests pass a fake one and
     call :meth:`step` themselves).  ``scope`` is the stack watched: process observers
-    count its processes only (:class:`~observers.processes.StackScope`).
+    count its processes only (:class:`~mbd.observers.processes.StackScope`).
     """
 
     def __init__(
@@ -228,7 +228,7 @@ class Monitor:
     def setup(self, session: Any = None) -> None:
         """Set every observer up on ``session`` (None: observers that need none).
 
-        Observers of one key share one Zenoh subscriber (:class:`~observers.session.SharedSubscriptions`).
+        Observers of one key share one Zenoh subscriber (:class:`~mbd.observers.session.SharedSubscriptions`).
         """
         self.started_at = self.clock()
         if session is not None and not isinstance(session, SharedSubscriptions):
@@ -279,7 +279,7 @@ class Monitor:
         """Evaluate the active observers at ``now`` and return the changes.
 
         With :attr:`lazy`, an observer with an empty inbox, or whose queued events
-        cannot change what it reports (:meth:`~observers.observer.Observer.events_matter`),
+        cannot change what it reports (:meth:`~mbd.observers.observer.Observer.events_matter`),
         is evaluated only once the clock reaches its ``wake_at`` (what it reported
         cannot have changed before), and only the atoms of observers whose values changed are merged
         again.

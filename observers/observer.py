@@ -300,7 +300,7 @@ class Observer:
         liveliness token's ``alive``/``gone``), ``payload`` None for no payload.
         ``liveliness`` declares on ``session.liveliness()``; ``options`` go to Zenoh
         (``history=True``).  The session may be the monitor's shared or pumped one
-        (:mod:`observers.shared`, :mod:`observers.pumped`): the callback is the only
+        (:mod:`mbd.observers.shared`, :mod:`mbd.observers.pumped`): the callback is the only
         per-sample work, one append.  Call it from :meth:`setup`, after ``super().setup``."""
         clock = self._clock
         if clock is None:

@@ -11,7 +11,7 @@ from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
 
-from observers.observer import MAX_READ_BYTES, Clock, Observer, after, unreadable_reason
+from mbd.observers.observer import MAX_READ_BYTES, Clock, Observer, after, unreadable_reason
 
 __all__ = ["PeriodicObserver", "EveryPeriod"]
 
@@ -76,9 +76,9 @@ def sample_bytes(payload: Any) -> bytes:
 class PeriodicObserver(EveryPeriod):
     """``<observer kind="periodic" connection="e" period-ms="n" [key=".."] [payload="json"]/>``.
 
-    With ``payload="json"`` (every event of a JSON stack: :func:`robot.predictions.observers_for_stack`
+    With ``payload="json"`` (every event of a JSON stack: :func:`mbd.robot.predictions.observers_for_stack`
     sets it) a sample that is not one JSON object is no production: ``correct(e)`` is unknown for
-    a while (:meth:`~observers.observer.Observer.unreadable`), neither kept true by garbage nor
+    a while (:meth:`~mbd.observers.observer.Observer.unreadable`), neither kept true by garbage nor
     turned false by it.
     """
 

@@ -5,7 +5,7 @@ the process table: a stack of programs that speak no Zenoh (a reverse proxy, a w
 backend, a key-value store) is observed by asking it, as a load balancer's health
 check does.  Every ``period-ms`` a probe runs, bounded by ``timeout-ms``; its
 outcome (true: the program answered as expected) is one reading, filtered by the
-start-up grace and the debounce of every observer (:class:`observers.observer.ValueFilter`).
+start-up grace and the debounce of every observer (:class:`mbd.observers.observer.ValueFilter`).
 
 A probe never runs on the monitor's loop: each observer owns one worker thread
 (:class:`ProbeWorker`) that runs its probe and only enqueues the outcome
@@ -24,7 +24,7 @@ from typing import Any, Callable, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
 
-from observers.observer import Clock, Observer, after
+from mbd.observers.observer import Clock, Observer, after
 
 __all__ = ["ProbeObserver", "ProbeWorker", "Outcome", "STALE_PERIODS", "JOIN_MARGIN"]
 

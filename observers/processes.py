@@ -43,7 +43,7 @@ from mbd.models.model import Declaration, Model
 from mbd.repair.launch import command_pattern, parse_launch_specs
 from mbd.repair.stack import STACK_ID_ENV, StackIdentity
 
-from observers.observer import Clock, Observer
+from mbd.observers.observer import Clock, Observer
 
 __all__ = [
     "ProcessObserver",

@@ -2,7 +2,7 @@
 
 A Zenoh subscriber with a Python callback costs a hand-over to Python per sample (the
 interpreter lock taken from Zenoh's thread, a sample object, the call).  In the hub
-(:mod:`observers.agent`) the observers' subscribers are instead declared with a bounded
+(:mod:`mbd.observers.agent`) the observers' subscribers are instead declared with a bounded
 ring channel (:class:`zenoh.handlers.RingChannel`: Zenoh's thread never waits, the
 oldest sample is dropped when the loop falls that far behind, as an observer's inbox
 does) and :meth:`PumpedSession.pump` hands what arrived to the observers' callbacks, in

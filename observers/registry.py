@@ -3,7 +3,7 @@
 The stock kinds are registered in that group by this distribution's own
 ``pyproject.toml``, and also known here directly, so they work from a source tree
 that was never installed.  Another package adds a kind by registering an
-:class:`observers.observer.Observer` subclass under its kind name.  A plugin that
+:class:`mbd.observers.observer.Observer` subclass under its kind name.  A plugin that
 fails to load, or is not an observer class, is skipped and reported, never fatal
 (the habit of networkx's backends and trio's instruments).
 """
@@ -14,7 +14,7 @@ import importlib
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 
-from observers.observer import Observer
+from mbd.observers.observer import Observer
 
 __all__ = ["ENTRY_POINT_GROUP", "STOCK_KINDS", "Registry", "load_registry"]
 
@@ -22,17 +22,17 @@ ENTRY_POINT_GROUP = "mbd.observers"
 
 #: The stock kinds: kind name -> ``module:Class``.
 STOCK_KINDS: dict[str, str] = {
-    "periodic": "observers.periodic:PeriodicObserver",
-    "conditional": "observers.conditional:ConditionalObserver",
-    "processes": "observers.processes:ProcessObserver",
-    "calls": "observers.calls:CallsObserver",
-    "liveliness": "observers.liveliness:LivelinessObserver",
-    "value": "observers.value:ValueObserver",
-    "can": "observers.can:CanObserver",
-    "resources": "observers.resources:ResourcesObserver",
-    "http": "observers.http:HttpObserver",
-    "tcp": "observers.tcp:TcpObserver",
-    "command": "observers.command:CommandObserver",
+    "periodic": "mbd.observers.periodic:PeriodicObserver",
+    "conditional": "mbd.observers.conditional:ConditionalObserver",
+    "processes": "mbd.observers.processes:ProcessObserver",
+    "calls": "mbd.observers.calls:CallsObserver",
+    "liveliness": "mbd.observers.liveliness:LivelinessObserver",
+    "value": "mbd.observers.value:ValueObserver",
+    "can": "mbd.observers.can:CanObserver",
+    "resources": "mbd.observers.resources:ResourcesObserver",
+    "http": "mbd.observers.http:HttpObserver",
+    "tcp": "mbd.observers.tcp:TcpObserver",
+    "command": "mbd.observers.command:CommandObserver",
 }
 
 

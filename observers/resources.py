@@ -15,8 +15,8 @@ import psutil
 
 from mbd.models.model import Declaration, Model
 
-from observers.observer import Clock, Observer
-from observers.processes import MatchingProcesses, StackScope
+from mbd.observers.observer import Clock, Observer
+from mbd.observers.processes import MatchingProcesses, StackScope
 
 __all__ = ["ResourcesObserver", "ResourceSample"]
 

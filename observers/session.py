@@ -10,7 +10,7 @@ default endpoint is :data:`DEFAULT_ENDPOINT`.  A session speaks in the robot's
 namespace in force (``$MBD_NAMESPACE``, :mod:`mbd.namespace`) unless told.
 
 Zenoh callbacks run on Zenoh's own threads and must not block or call Zenoh: an
-observer's callback only enqueues (:meth:`observers.observer.Observer.notify`)
+observer's callback only enqueues (:meth:`mbd.observers.observer.Observer.notify`)
 and the owner drains the queue in its own loop.
 """
 

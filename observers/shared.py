@@ -3,7 +3,7 @@
 Several observers often watch one key (``MotionDelta`` is watched for its period and
 for two values).  Each Zenoh subscriber with a Python callback costs a sample object
 and a hand-over to a Python thread per sample, so the monitor
-(:meth:`observers.monitor.Monitor.setup`) gives its observers a
+(:meth:`mbd.observers.monitor.Monitor.setup`) gives its observers a
 :class:`SharedSubscriptions` session: one subscriber a key, each sample handed to
 every observer of it.  It also counts what arrives (:attr:`SharedSubscriptions.arrivals`,
 samples and liveliness tokens) and remembers every key expression it was asked for

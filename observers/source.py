@@ -3,7 +3,7 @@
 ``mbd supervise`` finds its observations through the entry-point group
 ``mbd.observation_sources`` (mbd imports nothing from this package): the entry
 ``monitor`` names :func:`open_monitor`, which builds a
-:class:`~observers.monitor.Monitor` from the model's ``<observer>`` elements and
+:class:`~mbd.observers.monitor.Monitor` from the model's ``<observer>`` elements and
 sets it up on the supervisor's Zenoh session.  A monitor satisfies
 :class:`mbd.supervision.source.ObservationSource`: ``step(now)`` evaluates,
 ``known()`` gives the known observations, ``settle_times()`` each atom's
@@ -18,8 +18,8 @@ from typing import Any
 from mbd.models.model import Model
 from mbd.repair.stack import StackIdentity
 
-from observers.monitor import DEFAULT_TICK, Monitor
-from observers.processes import StackScope
+from mbd.observers.monitor import DEFAULT_TICK, Monitor
+from mbd.observers.processes import StackScope
 
 __all__ = ["open_monitor"]
 

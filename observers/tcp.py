@@ -3,7 +3,7 @@
 Beyond the seed (Section 6.3): the simplest health check of a program that
 listens, as a load balancer's ``check port`` does.  Every ``period-ms`` one
 ``socket.create_connection`` on the observer's worker thread
-(:mod:`observers.probe`), bounded by ``timeout-ms``; true when it connects.  A
+(:mod:`mbd.observers.probe`), bounded by ``timeout-ms``; true when it connects.  A
 process that is stopped (``SIGSTOP``) still has its socket accepted by the kernel,
 so ``send`` and ``expect`` make the check an exchange: the bytes of ``send``
 (``\\r``, ``\\n`` and ``\\t`` escapes allowed) are written and the answer, read
@@ -19,7 +19,7 @@ from typing import ClassVar
 
 from mbd.models.model import Declaration, Model
 
-from observers.probe import Outcome, ProbeObserver
+from mbd.observers.probe import Outcome, ProbeObserver
 
 __all__ = ["TcpObserver", "parse_address", "MAX_ANSWER_BYTES"]
 

@@ -3,7 +3,7 @@
 Beyond the seed's Section 6.3: Chapter 7's hardware and environment models
 observe predicates such as ``obs_move(v)`` or ``obs_wheels(w)``; this observer
 grounds one on a number carried by a Zenoh sample, with the predicate hysteresis
-of Chapter 5 (:mod:`observers.hysteresis`), absolute or relative size.
+of Chapter 5 (:mod:`mbd.observers.hysteresis`), absolute or relative size.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
 
-from observers.hysteresis import Hysteresis
-from observers.observer import Clock, Observer, after
+from mbd.observers.hysteresis import Hysteresis
+from mbd.observers.observer import Clock, Observer, after
 
 __all__ = ["ValueObserver", "extract_number", "MAX_SAMPLE_BYTES"]
 

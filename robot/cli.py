@@ -29,8 +29,8 @@ from mbd.errors import UsageError
 from mbd.namespace import NAMESPACE_ENV, use_namespace
 from mbd.security import add_security_options, use_security_file
 from mbd.systemd.notify import Notifier
-from robot.faults import FAULT_KINDS, inject
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.faults import FAULT_KINDS, inject
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.cli.common import Subcommands
 
 __all__ = ["register", "register_inject", "register_router", "run_robot", "run_inject", "run_router", "SECURITY_HELP"]
@@ -139,7 +139,7 @@ def run_router(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from mbd.security import check_endpoint, resolve_security
-    from robot.launcher.router import RouterProcess
+    from mbd.robot.launcher.router import RouterProcess
 
     if args.duration is not None and args.duration <= 0:
         raise UsageError(f"--duration must be positive, not {args.duration}")

@@ -59,10 +59,10 @@ from mbd.events import (
     read_events,
 )
 from mbd.supervision.report import build_report, handled
-from observers.session import free_port
-from robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
-from robot.launcher.stack import DEFAULT_MODEL
-from robot.transport import open_client
+from mbd.observers.session import free_port
+from mbd.robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
+from mbd.robot.launcher.stack import DEFAULT_MODEL
+from mbd.robot.transport import open_client
 from mbd.cli.common import Subcommands
 
 if TYPE_CHECKING:
@@ -418,7 +418,7 @@ class Demo:
 
     def timeline(self) -> Any:
         """The run's timing diagram data, read from the event log."""
-        from robot.timeline import Timeline
+        from mbd.robot.timeline import Timeline
 
         events = self.events()
         start = self.start_wall
@@ -494,7 +494,7 @@ def run(args: argparse.Namespace) -> int:
             if args.report is not None:
                 atomic_write_text(Path(args.report), json.dumps(demo.report(), indent=2) + "\n")
             if args.timeline is not None:
-                from robot.timeline import draw_timeline
+                from mbd.robot.timeline import draw_timeline
 
                 draw_timeline(demo.timeline(), args.timeline, "mbd demo: " + ", ".join(f"{k} {t}" for k, t in script))
                 demo.say(f"timing diagram written to {args.timeline}")

@@ -24,10 +24,10 @@ import zenoh
 
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.rpc import BadRequest, RequestError, call
-from robot.keys import fault_key
+from mbd.robot.keys import fault_key
 from mbd.repair.zenoh_control import ZenohProcessControl
-from robot.sim.server import HARDWARE_FAULTS
-from robot.transport import open_client
+from mbd.robot.sim.server import HARDWARE_FAULTS
+from mbd.robot.transport import open_client
 
 __all__ = ["SOFTWARE_FAULTS", "HARDWARE_FAULTS", "FAULT_KINDS", "inject"]
 

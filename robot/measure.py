@@ -1,13 +1,13 @@
 """Resource figures of the idle robot stack: CPU and memory of every process, measured with psutil.
 
-``python -m robot.measure [--seconds S] [--warmup S] [--format text|json]`` starts
+``python -m mbd.robot.measure [--seconds S] [--warmup S] [--format text|json]`` starts
 the stack on a free loopback endpoint, lets it run ``warmup`` seconds, then
 measures each process's CPU time over ``seconds`` seconds (percent of one
 core) and its resident memory (RSS, and USS where the platform has it) at the
 end, and stops the stack.  "Idle" means running as usual (the robot plays: its planner goes for the ball)
 with nobody watching it; the launcher process (the hub) is counted too.
 
-``python -m robot.measure --soak --seconds 40`` instead watches a healthy stack
+``python -m mbd.robot.measure --soak --seconds 40`` instead watches a healthy stack
 with the model's own observers and diagnoses every 0.1 s: no software
 observation should ever be false, and the observations should be inconsistent
 only in short runs while the robot starts or stops moving.
@@ -25,8 +25,8 @@ from typing import Any
 import psutil
 
 from mbd.health import failed_software_observations
-from observers.session import free_endpoint
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.observers.session import free_endpoint
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 
 __all__ = ["measure", "soak", "main"]
 
@@ -87,9 +87,9 @@ def soak(seconds: float = 40.0, model: str = str(DEFAULT_MODEL)) -> dict[str, An
 
     import mbd
     from mbd.models.reader import load_model
-    from observers.monitor import Monitor
-    from observers.session import open_session
-    from robot.predictions import observers_for_stack
+    from mbd.observers.monitor import Monitor
+    from mbd.observers.session import open_session
+    from mbd.robot.predictions import observers_for_stack
 
     loaded = load_model(model)
     diagnoser = mbd.Diagnoser(loaded)
@@ -129,7 +129,7 @@ def soak(seconds: float = 40.0, model: str = str(DEFAULT_MODEL)) -> dict[str, An
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m robot.measure", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m mbd.robot.measure", description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--warmup", type=float, default=3.0)
     parser.add_argument("--format", choices=("text", "json"), default="text")

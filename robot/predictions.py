@@ -21,7 +21,7 @@ from typing import Any
 
 from mbd.models.model import Model
 from mbd.repair.stack import StackIdentity
-from robot.keys import PROCESSES_KEY
+from mbd.robot.keys import PROCESSES_KEY
 
 __all__ = [
     "stopped_connections",
@@ -70,7 +70,7 @@ def observers_for_stack(model: Model, endpoint: str, remote: bool = False) -> Mo
     """A copy of ``model`` whose ``processes`` observers count only the processes of this stack.
 
     With ``remote`` (the stack runs on another host) they read the counts the
-    stack's launcher publishes on :data:`robot.keys.PROCESSES_KEY` instead.
+    stack's launcher publishes on :data:`mbd.robot.keys.PROCESSES_KEY` instead.
     """
     declarations = []
     for declaration in model.observers:
@@ -81,7 +81,7 @@ def observers_for_stack(model: Model, endpoint: str, remote: bool = False) -> Mo
             declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "payload": "json"})
         elif declaration.attributes.get("kind") == "processes" and "pattern" not in declaration.attributes:
             module = declaration.attributes["component"].lower()
-            pattern = rf"-m robot\.services\.{re.escape(module)} --endpoint {re.escape(endpoint)}( |$)"
+            pattern = rf"-m mbd\.robot\.services\.{re.escape(module)} --endpoint {re.escape(endpoint)}( |$)"
             declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "pattern": pattern})
         declarations.append(declaration)
     return dataclasses.replace(model, observers=declarations)
@@ -95,13 +95,13 @@ def open_stack_monitor(
     of ``mbd.observation_sources``).
 
     When the stack's hub hosts an observer agent of the same observers
-    (robot/launcher/observing.py), its changes (:class:`observers.agent_source.AgentSource`);
+    (robot/launcher/observing.py), its changes (:class:`mbd.observers.agent_source.AgentSource`);
     otherwise, or when it observes other observers, the observers run here
     (:func:`open_stack_monitor_here`), with the stack's ``stack`` identity narrowed to that
     stack's processes.
     """
-    from observers.agent_source import attach_agent
-    from robot.keys import OBSERVERS_PREFIX
+    from mbd.observers.agent_source import attach_agent
+    from mbd.robot.keys import OBSERVERS_PREFIX
 
     agent = attach_agent(model, session, prefix=OBSERVERS_PREFIX, tick=tick)
     if agent is not None:
@@ -117,9 +117,9 @@ def open_stack_monitor_here(
     this process (the entry point ``robot-stack-here``); with the stack's ``stack``
     identity, to that stack's processes too."""
     from mbd.security import is_loopback, parse_endpoint
-    from observers.monitor import Monitor
-    from observers.processes import StackScope
-    from robot.transport import stack_endpoint
+    from mbd.observers.monitor import Monitor
+    from mbd.observers.processes import StackScope
+    from mbd.robot.transport import stack_endpoint
 
     where = stack_endpoint(endpoint)
     remote = not is_loopback(parse_endpoint(where).host)  # another host: the launcher's counts

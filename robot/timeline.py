@@ -1,6 +1,6 @@
 """The demo's timing diagram: a shim over :mod:`mbd.supervision.timeline`.
 
-:class:`Timeline` is what :class:`robot.demo.Demo` records (seconds since the run
+:class:`Timeline` is what :class:`mbd.robot.demo.Demo` records (seconds since the run
 started); :func:`draw_timeline` turns it into supervisor events and draws them
 with :func:`mbd.supervision.timeline.draw_timeline`, so the demo's diagram and
 ``mbd timeline`` of any event log are one drawing.

@@ -1,16 +1,16 @@
-"""Zenoh sessions of the robot stack, built on :mod:`observers.session` and :mod:`mbd.security`.
+"""Zenoh sessions of the robot stack, built on :mod:`mbd.observers.session` and :mod:`mbd.security`.
 
-The stack's hub is a Zenoh *router* (:mod:`robot.launcher.router`) listening on
+The stack's hub is a Zenoh *router* (:mod:`mbd.robot.launcher.router`) listening on
 the stack's endpoint (default ``tcp/127.0.0.1:7447``).  Every service opens a
 *client* session that connects to it.  Peers that only connect to a common hub
 do not see each other while gossip scouting is off (as
-:func:`observers.session.make_config` sets it), so the services are clients and
+:func:`mbd.observers.session.make_config` sets it), so the services are clients and
 the hub routes; observers and supervisors may connect as peers or clients
 alike.  Multicast scouting stays off everywhere.
 
 Every session presents an identity of the security in force (``role``:
 ``stack`` for the stack's own processes, ``supervisor``, ``operator``,
-``observer``); the hub enforces who may do what (:data:`robot.keys.ACCESS`).
+``observer``); the hub enforces who may do what (:data:`mbd.robot.keys.ACCESS`).
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ import zenoh
 from mbd.errors import StackUnavailableError
 from mbd.security import Security, resolve_security, router_security
 from mbd.security.settings import OBSERVER
-from observers.session import DEFAULT_ENDPOINT, make_config
-from robot.keys import ACCESS, ENDPOINT_ENV
+from mbd.observers.session import DEFAULT_ENDPOINT, make_config
+from mbd.robot.keys import ACCESS, ENDPOINT_ENV
 
 __all__ = ["stack_endpoint", "open_client", "open_router", "router_config"]
 

@@ -31,7 +31,7 @@
     <start ready-timeout-s="30"/>
   </repair>
 
-  <launch component="CAN" command="python -m robot.services.can" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="MO" command="python -m robot.services.mo" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="WM" command="python -m robot.services.wm" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="CAN" command="python -m mbd.robot.services.can" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="MO" command="python -m mbd.robot.services.mo" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="WM" command="python -m mbd.robot.services.wm" stop-timeout-s="2" ready-timeout-s="30"/>
 </model>

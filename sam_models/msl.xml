@@ -142,15 +142,15 @@
   </repair>
 
   <!-- ============ how the launcher runs each service (mbd/repair/launch.py) ============ -->
-  <launch component="CAN" command="python -m robot.services.can" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="MO" command="python -m robot.services.mo" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="SO" command="python -m robot.services.so" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="KI" command="python -m robot.services.ki" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="LASER" command="python -m robot.services.laser" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="OT" command="python -m robot.services.ot" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="ME" command="python -m robot.services.me" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="GL" command="python -m robot.services.gl" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="WM" command="python -m robot.services.wm" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="BE" command="python -m robot.services.be" stop-timeout-s="2" ready-timeout-s="30"/>
-  <launch component="PL" command="python -m robot.services.pl" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="CAN" command="python -m mbd.robot.services.can" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="MO" command="python -m mbd.robot.services.mo" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="SO" command="python -m mbd.robot.services.so" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="KI" command="python -m mbd.robot.services.ki" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="LASER" command="python -m mbd.robot.services.laser" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="OT" command="python -m mbd.robot.services.ot" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="ME" command="python -m mbd.robot.services.me" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="GL" command="python -m mbd.robot.services.gl" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="WM" command="python -m mbd.robot.services.wm" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="BE" command="python -m mbd.robot.services.be" stop-timeout-s="2" ready-timeout-s="30"/>
+  <launch component="PL" command="python -m mbd.robot.services.pl" stop-timeout-s="2" ready-timeout-s="30"/>
 </model>

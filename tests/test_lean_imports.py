@@ -44,14 +44,14 @@ def test_a_command_loads_only_its_own_module(command, never):
 
 
 def test_a_robot_service_does_not_load_the_diagnosis_engine():
-    loaded = modules_after("import robot.services.base, robot.services.mo")
+    loaded = modules_after("import mbd.robot.services.base, mbd.robot.services.mo")
     assert not loaded & {"networkx", "pysat", "lxml", "cryptography"}
 
 
 def test_a_supervisor_of_a_horn_model_with_an_observer_agent_loads_no_c_solver_and_no_openssl():
     loaded = modules_after(
         "from mbd.cli.main import build_parser\nbuild_parser(['supervise', '--help'])\n"
-        "import mbd.supervision.loop, mbd.repair.executor, mbd.repair.zenoh_control, observers.agent_source\n"
+        "import mbd.supervision.loop, mbd.repair.executor, mbd.repair.zenoh_control, mbd.observers.agent_source\n"
         # what run() imports once it supervises: the stack's identity, reachability, health
         "import mbd.repair.stack, mbd.supervision.reachability, mbd.health\n"
         "mbd.repair.stack.new_identity()\n"

@@ -12,7 +12,7 @@ from mbd.errors import UsageError
 from mbd.namespace import NAMESPACE_ENV, check_namespace, prefixed, use_namespace
 from mbd.security import acl_config, load_security
 from mbd.security.pki import init_security
-from robot.keys import ACCESS
+from mbd.robot.keys import ACCESS
 
 
 @pytest.mark.parametrize("name", ["r1", "robot_2", "base.station-3", "A" * 63])

@@ -2,7 +2,7 @@
 
 A model file may say how each component is run, next to its SAM::
 
-    <launch component="MO" command="python -m robot.services.motion" processes="1"
+    <launch component="MO" command="python -m mbd.robot.services.motion" processes="1"
             stop-timeout-s="2" ready="alive:0.5" ready-timeout-s="10" cwd=".">
       <arg>--port</arg> <arg>7447</arg>
       <env name="MBD_LOG" value="info"/>
@@ -125,7 +125,7 @@ def command_pattern(argv: Sequence[str]) -> str:
     """A regular expression finding the processes of ``argv`` by their command line.
 
     It searches the words after the program, as written and between spaces
-    (``(^| )-m robot\\.services\\.mo( |$)`` for ``python -m robot.services.mo``), so
+    (``(^| )-m mbd\\.robot\\.services\\.mo( |$)`` for ``python -m mbd.robot.services.mo``), so
     any interpreter or path to the program matches; a command of one word is
     found by the program's file name.
     """

@@ -6,7 +6,7 @@ An observation source is that set of observers: ``step(now)`` evaluates them
 observations that are not unknown, ``settle_times()`` how long each atom's
 observers take at most to report a change (period, debounce, tick; the adaptive
 stable window of :mod:`mbd.supervision.window` is built from them).
-:class:`observers.monitor.Monitor` satisfies the protocol; ``mbd supervise`` finds
+:class:`mbd.observers.monitor.Monitor` satisfies the protocol; ``mbd supervise`` finds
 the factory of one through the entry-point group ``mbd.observation_sources``
 (:func:`load_source_factory`), so mbd imports no observer.
 """

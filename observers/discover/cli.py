@@ -1,7 +1,7 @@
 """``mbd discover``: watch a live system and write a model of it.
 
 Registered as an ``mbd.commands`` entry point (``discover =
-"observers.discover.cli:register"``); the ``mbd`` command imports nothing of it.
+"mbd.observers.discover.cli:register"``); the ``mbd`` command imports nothing of it.
 Exit status: 0 a model was written; 2 bad usage (a bad endpoint, an unwritable
 ``-o``), one line; 4 nothing answers (nothing listens on the endpoint, our credentials
 are refused, or the watch saw nothing), one line naming the endpoint.
@@ -21,7 +21,7 @@ from typing import Any
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.security import add_security_options, use_security_file
 
-from observers.session import DEFAULT_ENDPOINT, make_config
+from mbd.observers.session import DEFAULT_ENDPOINT, make_config
 from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "DEFAULT_DURATION"]
@@ -131,7 +131,7 @@ class _HostScan(threading.Thread):
         self._found: list[Any] = []
 
     def run(self) -> None:
-        from observers.discover.hosts import host_processes
+        from mbd.observers.discover.hosts import host_processes
 
         try:
             self._found = list(host_processes())
@@ -158,7 +158,7 @@ def _close_soon(session: Any) -> None:
 
 
 def _domain_of_environment() -> int | None:
-    from observers.ros2.session import domain_in_force
+    from mbd.observers.ros2.session import domain_in_force
 
     try:
         return domain_in_force()
@@ -168,8 +168,8 @@ def _domain_of_environment() -> int | None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``mbd discover``."""
-    from observers.discover.infer import infer
-    from observers.discover.writer import model_text
+    from mbd.observers.discover.infer import infer
+    from mbd.observers.discover.writer import model_text
     from mbd.repair.history import atomic_write_text
 
     if not args.duration > 0 or args.duration != args.duration:
@@ -178,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--domain is for ROS 2 systems: give --ros2 too")
     domain: int | None = None
     if args.ros2:
-        from observers.ros2.session import domain_in_force
+        from mbd.observers.ros2.session import domain_in_force
 
         domain = domain_in_force(args.domain)
     output = _output(args.output)
@@ -190,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
 
     endpoint = str(args.connect)
     if args.ros2:
-        from observers.ros2.session import open_ros2_session
+        from mbd.observers.ros2.session import open_ros2_session
 
         session = open_ros2_session([endpoint], security=security)  # a peer, as rmw_zenoh's
     else:
@@ -200,12 +200,12 @@ def run(args: argparse.Namespace) -> int:
     watched = watch_time(float(args.duration))
     try:
         if args.ros2:
-            from observers.discover.ros import watch_ros2
+            from mbd.observers.discover.ros import watch_ros2
 
             seen, naming = watch_ros2(session, endpoint, watched, int(domain or 0))
         else:
-            from observers.discover.plain import seen_of
-            from observers.discover.watch import watch
+            from mbd.observers.discover.plain import seen_of
+            from mbd.observers.discover.watch import watch
 
             recorded = watch(session, watched)
             if recorded.ros2_tokens:

@@ -30,7 +30,7 @@ from typing import Sequence
 
 from mbd.repair.launch import command_pattern
 
-from observers.discover.system import Participant
+from mbd.observers.discover.system import Participant
 
 __all__ = ["HostProcess", "Identified", "host_processes", "identify"]
 

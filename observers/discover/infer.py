@@ -1,12 +1,12 @@
-"""From what a watch saw (:class:`~observers.discover.system.Seen`) to a discovered model.
+"""From what a watch saw (:class:`~mbd.observers.discover.system.Seen`) to a discovered model.
 
 - Each participant is a component, each topic with at least one publisher a
   connection, an output of every participant that publishes it.
-- A topic's measured rate (:func:`observers.discover.rates.measure_rate`) gives its
+- A topic's measured rate (:func:`mbd.observers.discover.rates.measure_rate`) gives its
   ``periodic`` observer (``calls`` for a call); a topic with too few samples gets no
   observer (its connection stays, unobserved).
 - A participant with a liveliness token gets a ``liveliness`` observer; one whose
-  process is identified on this host (:mod:`observers.discover.hosts`) a ``processes``
+  process is identified on this host (:mod:`mbd.observers.discover.hosts`) a ``processes``
   observer.
 - Data flow (known for ROS 2, where subscriptions are visible): the outputs of a
   participant that subscribes to a published topic are taken to be computed from it
@@ -25,11 +25,11 @@ from typing import Mapping, Sequence
 
 import networkx as nx
 
-from observers.discover.hosts import HostProcess, Identified, identify
-from observers.discover.names import NameBook, model_name, shortest_unique_suffixes
-from observers.discover.plain import chunks
-from observers.discover.rates import Rate, measure_rate
-from observers.discover.system import Participant, Seen, Topic
+from mbd.observers.discover.hosts import HostProcess, Identified, identify
+from mbd.observers.discover.names import NameBook, model_name, shortest_unique_suffixes
+from mbd.observers.discover.plain import chunks
+from mbd.observers.discover.rates import Rate, measure_rate
+from mbd.observers.discover.system import Participant, Seen, Topic
 
 __all__ = ["Component", "Connection", "Dependency", "Discovered", "infer"]
 
@@ -65,7 +65,7 @@ class Dependency:
 
 @dataclass
 class Discovered:
-    """The discovered model, ready to be written (:mod:`observers.discover.writer`)."""
+    """The discovered model, ready to be written (:mod:`mbd.observers.discover.writer`)."""
 
     name: str
     seen: Seen

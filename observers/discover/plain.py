@@ -22,11 +22,11 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Mapping, Sequence
 
-from observers.discover.names import shortest_unique_suffixes
-from observers.discover.system import Participant, Seen, Topic
+from mbd.observers.discover.names import shortest_unique_suffixes
+from mbd.observers.discover.system import Participant, Seen, Topic
 
 if TYPE_CHECKING:  # pragma: no cover
-    from observers.discover.watch import Watched
+    from mbd.observers.discover.watch import Watched
 
 __all__ = ["chunks", "common_prefix", "plain_participants", "seen_of"]
 
@@ -88,7 +88,7 @@ def plain_participants(
 
 
 def seen_of(watched: "Watched", endpoint: str, duration: float) -> tuple[Seen, dict[str, tuple[str, ...]]]:
-    """What a plain watch (:func:`observers.discover.watch.watch`) saw, as participants
+    """What a plain watch (:func:`mbd.observers.discover.watch.watch`) saw, as participants
     and topics, with each topic's chunks to name its connection after."""
     topics: dict[str, Topic] = {}
     for key, times in watched.arrivals.items():

@@ -1,14 +1,14 @@
 """ROS 2 over rmw_zenoh: components from the graph's nodes, connections from its topics.
 
-The graph comes from :class:`observers.ros2.graph.Ros2Graph` (rmw_zenoh's liveliness
+The graph comes from :class:`mbd.observers.ros2.graph.Ros2Graph` (rmw_zenoh's liveliness
 tokens, read with a liveliness get that may take the whole watch, beside it, and followed
 by a liveliness subscriber); the rates
 from a subscriber on the domain's data keys ``<domain>/**``.  Each node is a participant
 named by its fully qualified name, present while a node token of that name exists
-(:func:`observers.ros2.model.node_token_selector`: any session, so a restarted node
+(:func:`mbd.observers.ros2.model.node_token_selector`: any session, so a restarted node
 counts); it publishes and subscribes its topics by their ROS 2 names, each topic observed on
 the data key of its publishers (the topic's name, DDS type and type hash,
-:func:`observers.ros2.names.data_key`).  Services are not connections: rmw_zenoh does not
+:func:`mbd.observers.ros2.names.data_key`).  Services are not connections: rmw_zenoh does not
 announce calls, so there is nothing to measure.
 """
 
@@ -19,11 +19,11 @@ import time
 from collections import deque
 from typing import TYPE_CHECKING, Any, Callable
 
-from observers.ros2.graph import Graph, Ros2Graph
-from observers.ros2.model import node_token_selector
+from mbd.observers.ros2.graph import Graph, Ros2Graph
+from mbd.observers.ros2.model import node_token_selector
 
-from observers.discover.system import Participant, Seen, Topic
-from observers.discover.watch import MAX_ARRIVALS, MAX_KEYS
+from mbd.observers.discover.system import Participant, Seen, Topic
+from mbd.observers.discover.watch import MAX_ARRIVALS, MAX_KEYS
 
 if TYPE_CHECKING:
     import zenoh

@@ -21,7 +21,7 @@ from typing import Any, Callable
 
 import zenoh
 
-from observers.session import TRACE_CHUNK
+from mbd.observers.session import TRACE_CHUNK
 
 __all__ = ["MAX_KEYS", "MAX_ARRIVALS", "Watched", "watch"]
 

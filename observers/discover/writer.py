@@ -14,8 +14,8 @@ from xml.sax.saxutils import quoteattr
 
 from mbd.repair.history import atomic_write_text
 
-from observers.discover.infer import Component, Connection, Discovered
-from observers.discover.rates import MARGIN, MIN_SAMPLES
+from mbd.observers.discover.infer import Component, Connection, Discovered
+from mbd.observers.discover.rates import MARGIN, MIN_SAMPLES
 
 __all__ = ["model_text", "write_model"]
 

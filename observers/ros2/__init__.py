@@ -2,5 +2,5 @@
 
 Nothing of ``mbd`` imports this package; it plugs in through entry points
 (``mbd.commands``, ``mbd.observers``).  The wire facts are rmw_zenoh's
-(:mod:`observers.ros2.names`, :mod:`observers.ros2.wire`).
+(:mod:`mbd.observers.ros2.names`, :mod:`mbd.observers.ros2.wire`).
 """

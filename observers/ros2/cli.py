@@ -106,8 +106,8 @@ def _connect(args: argparse.Namespace, node: str | None = None) -> tuple[Any, in
     its session, the domain in force and the endpoints tried."""
     from mbd.errors import UsageError
     from mbd.security import use_security_file
-    from observers.ros2.names import check_ros_name
-    from observers.ros2.session import domain_in_force, open_ros2_session
+    from mbd.observers.ros2.names import check_ros_name
+    from mbd.observers.ros2.session import domain_in_force, open_ros2_session
 
     if node is not None:
         try:
@@ -124,7 +124,7 @@ def _connect(args: argparse.Namespace, node: str | None = None) -> tuple[Any, in
 
 def run_graph(args: argparse.Namespace, out: TextIO | None = None) -> int:
     """``mbd ros2 graph``: 0 with the graph printed; 4 when nothing answers."""
-    from observers.ros2.graph import read_graph
+    from mbd.observers.ros2.graph import read_graph
 
     out = out if out is not None else sys.stdout
     session, domain, endpoints = _connect(args)
@@ -145,8 +145,8 @@ def run_graph(args: argparse.Namespace, out: TextIO | None = None) -> int:
 
 def run_lifecycle(args: argparse.Namespace, out: TextIO | None = None) -> int:
     """``mbd ros2 lifecycle NODE [state|restart]``: 0 done, 1 refused, 4 nothing answers."""
-    from observers.ros2.lifecycle import LifecycleError, get_state, restart_managed
-    from observers.ros2.participant import Participant
+    from mbd.observers.ros2.lifecycle import LifecycleError, get_state, restart_managed
+    from mbd.observers.ros2.participant import Participant
 
     out = out if out is not None else sys.stdout
     session, domain, endpoints = _connect(args, args.node)
@@ -167,7 +167,7 @@ def run_lifecycle(args: argparse.Namespace, out: TextIO | None = None) -> int:
 
 def run_wait(args: argparse.Namespace) -> int:
     """``mbd ros2 wait NODE``: 0 once the node is in the graph, 1 when not within the timeout."""
-    from observers.ros2.graph import Ros2Graph
+    from mbd.observers.ros2.graph import Ros2Graph
 
     session, domain, _ = _connect(args, args.node)
     graph = Ros2Graph(session, domain)

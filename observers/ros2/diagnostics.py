@@ -3,7 +3,7 @@
 :class:`DiagnosticsReporter` listens to the supervisor's events (like the live view) and
 publishes a ``diagnostic_msgs/msg/DiagnosticArray`` on ``/diagnostics`` of the robot's
 domain, as a ROS 2 node (``/mbd_supervisor`` by default) with its node and publisher
-liveliness tokens and the rmw_zenoh attachment (:class:`observers.ros2.participant.Participant`),
+liveliness tokens and the rmw_zenoh attachment (:class:`mbd.observers.ros2.participant.Participant`),
 so rqt_robot_monitor, the diagnostic aggregator and Foxglove show one status per component:
 
 * ``OK`` while its observations are known and none of them says a fault;
@@ -47,7 +47,7 @@ class DiagnosticsReporter:
 
     def __init__(self, model: Any, session: Any, domain: int = 0, node: str = "/mbd_supervisor",
                  period: float = 1.0, clock: Callable[[], int] = time.time_ns) -> None:
-        from observers.ros2.participant import Participant
+        from mbd.observers.ros2.participant import Participant
 
         self.model = model
         self.period = period
@@ -138,7 +138,7 @@ class DiagnosticsReporter:
 
     def array(self) -> Any:
         """The DiagnosticArray of the current verdict."""
-        from observers.ros2.wire import message
+        from mbd.observers.ros2.wire import message
 
         now = self.clock()
         stamp = message("builtin_interfaces/msg/Time", sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)

@@ -1,7 +1,7 @@
 """The ROS 2 graph as rmw_zenoh announces it: nodes and their topics and services.
 
 Every ROS 2 entity declares a liveliness token while it exists
-(:mod:`observers.ros2.names`).  :class:`Ros2Graph` reads the graph of one domain the
+(:mod:`mbd.observers.ros2.names`).  :class:`Ros2Graph` reads the graph of one domain the
 way a ROS tool that joins late does: it declares a liveliness subscriber on
 ``@ros2_lv/<domain>/**`` (put = appeared, delete = gone), then asks once with a
 liveliness get for the tokens that already exist, and from then on follows the
@@ -27,7 +27,7 @@ from typing import Any, Callable, Iterable
 
 import zenoh
 
-from observers.ros2.names import (
+from mbd.observers.ros2.names import (
     CLIENT,
     NODE,
     PUBLISHER,

@@ -5,14 +5,14 @@ A managed node serves ``<node>/get_state`` (``lifecycle_msgs/srv/GetState``) and
 cleanup 2, activate 3, deactivate 4).  :func:`restart_managed` takes it from whatever
 primary state it is in back to active the way nav2's lifecycle manager restarts a node:
 deactivate (if active), cleanup (if inactive), configure, activate.  The service types
-are registered from their definitions (:data:`observers.ros2.wire.SERVICES`).
+are registered from their definitions (:data:`mbd.observers.ros2.wire.SERVICES`).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from observers.ros2.participant import Participant, ServiceError
+from mbd.observers.ros2.participant import Participant, ServiceError
 
 __all__ = ["TRANSITIONS", "STATES", "LifecycleError", "get_state", "change_state", "restart_managed"]
 
@@ -32,7 +32,7 @@ def _client(participant: Participant, node: str, service: str, type_name: str) -
 
 def get_state(participant: Participant, node: str, timeout: float = 2.0) -> str:
     """The primary state of ``node`` (``active``, ``inactive``, ...)."""
-    from observers.ros2.wire import message
+    from mbd.observers.ros2.wire import message
 
     client = _client(participant, node, "get_state", "lifecycle_msgs/srv/GetState")
     try:
@@ -46,7 +46,7 @@ def get_state(participant: Participant, node: str, timeout: float = 2.0) -> str:
 
 def change_state(participant: Participant, node: str, transition: str, timeout: float = 2.0) -> None:
     """Ask ``node`` for ``transition``; :class:`LifecycleError` when it refuses."""
-    from observers.ros2.wire import message
+    from mbd.observers.ros2.wire import message
 
     client = _client(participant, node, "change_state", "lifecycle_msgs/srv/ChangeState")
     request = message("lifecycle_msgs/srv/ChangeState_Request", transition=message(

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from observers.ros2.names import (
+from mbd.observers.ros2.names import (
     LIVELINESS_PREFIX,
     check_ros_name,
     check_ros_type,
@@ -22,7 +22,7 @@ from observers.ros2.names import (
 )
 
 if TYPE_CHECKING:
-    from observers.observer import Observer
+    from mbd.observers.observer import Observer
 
 __all__ = ["RosTopic", "ros_domain", "ros_topic", "ros_node", "node_token_selector", "entity_token_selector"]
 
@@ -31,7 +31,7 @@ class RosTopic:
     """A topic or service of the robot: name, type, hash and Zenoh key in one domain."""
 
     def __init__(self, domain: int, name: str, type_name: str) -> None:
-        from observers.ros2.wire import type_hash
+        from mbd.observers.ros2.wire import type_hash
 
         self.domain = domain
         self.name = check_ros_name(name, "topic or service")
@@ -42,7 +42,7 @@ class RosTopic:
 
 def ros_domain(observer: "Observer") -> int:
     """The observer's ``domain``, else the domain in force."""
-    from observers.ros2.session import MAX_DOMAIN, domain_in_force
+    from mbd.observers.ros2.session import MAX_DOMAIN, domain_in_force
 
     if observer.optional("domain") is not None:
         domain = observer.integer("domain", minimum=0)

@@ -1,5 +1,5 @@
 """Observers on the entities of a ROS 2 robot (rmw_zenoh), with the grace, debounce and
-unknown handling of every observer (:class:`observers.observer.Observer`).
+unknown handling of every observer (:class:`mbd.observers.observer.Observer`).
 
 * ``ros2-topic``: the topic is published at least every ``period-ms`` (the seed's
   periodic rule, Section 6.3, on the topic's Zenoh key);
@@ -16,7 +16,7 @@ unknown handling of every observer (:class:`observers.observer.Observer`).
   within ``timeout-ms``, every ``period-ms`` (``correct(<connection>)``).
 
 Topic and node come from the observer (``topic``, ``type``, ``node``) or from the model
-(:mod:`observers.ros2.model`).
+(:mod:`mbd.observers.ros2.model`).
 """
 
 from __future__ import annotations
@@ -29,19 +29,19 @@ from typing import TYPE_CHECKING, Any, ClassVar, Mapping
 from mbd.errors import ModelError
 from mbd.models.model import Declaration, Model
 
-from observers.liveliness import LivelinessObserver
-from observers.observer import Clock, Observer, after
-from observers.periodic import PeriodicObserver
-from observers.probe import Outcome, ProbeObserver
-from observers.ros2.model import (
+from mbd.observers.liveliness import LivelinessObserver
+from mbd.observers.observer import Clock, Observer, after
+from mbd.observers.periodic import PeriodicObserver
+from mbd.observers.probe import Outcome, ProbeObserver
+from mbd.observers.ros2.model import (
     entity_token_selector,
     node_token_selector,
     ros_domain,
     ros_node,
     ros_topic,
 )
-from observers.ros2.names import PUBLISHER
-from observers.value import ValueObserver
+from mbd.observers.ros2.names import PUBLISHER
+from mbd.observers.value import ValueObserver
 
 if TYPE_CHECKING:
     import zenoh
@@ -139,7 +139,7 @@ class _AttachmentObserver(Observer):
             self.subscribe(session, self.topic.key, "sample", arrival)
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
-        from observers.ros2.wire import Attachment
+        from mbd.observers.ros2.wire import Attachment
 
         arrived_ns, raw = payload
         try:
@@ -275,7 +275,7 @@ class FieldObserver(ValueObserver):
             raise self.error("magnitude is for JSON vectors; name one field of the message")
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
-        from observers.ros2.wire import deserialize
+        from mbd.observers.ros2.wire import deserialize
 
         try:
             number = field_value(deserialize(payload, self.topic.type), self.field_steps)
@@ -300,7 +300,7 @@ class ServiceObserver(ProbeObserver):
         super().__init__(declaration, model)
         connection = self.optional("connection")
         self.service = ros_topic(self, connection, service=True)
-        from observers.ros2.wire import message, serialize
+        from mbd.observers.ros2.wire import message, serialize
 
         try:
             self.request = serialize(message(f"{self.service.type}_Request"), f"{self.service.type}_Request")
@@ -316,7 +316,7 @@ class ServiceObserver(ProbeObserver):
         super().setup(session, clock)
 
     def probe(self) -> Outcome:
-        from observers.ros2.wire import deserialize
+        from mbd.observers.ros2.wire import deserialize
 
         replies = self.session.get(self.service.key, payload=self.request, timeout=self.timeout)
         for reply in replies:

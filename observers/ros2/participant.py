@@ -1,7 +1,7 @@
 """A ROS 2 node as rmw_zenoh puts it on Zenoh, written without ROS.
 
 :class:`Participant` declares the node's liveliness token, and for each publisher,
-subscription, service server and client its entity token (:mod:`observers.ros2.names`);
+subscription, service server and client its entity token (:mod:`mbd.observers.ros2.names`);
 it publishes CDR payloads with the rmw_zenoh attachment, answers service requests
 (a Zenoh queryable on the service's key; the request is a Zenoh get whose payload is
 the CDR request) and calls services.  The supervisor uses it to publish on
@@ -16,7 +16,7 @@ import threading
 import time
 from typing import TYPE_CHECKING, Any, Callable
 
-from observers.ros2.names import (
+from mbd.observers.ros2.names import (
     CLIENT,
     NODE,
     PUBLISHER,
@@ -29,7 +29,7 @@ from observers.ros2.names import (
     qualified_name,
     token_key,
 )
-from observers.ros2.wire import Attachment, deserialize, new_gid, serialize, type_hash
+from mbd.observers.ros2.wire import Attachment, deserialize, new_gid, serialize, type_hash
 
 if TYPE_CHECKING:
     import zenoh

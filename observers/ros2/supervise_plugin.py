@@ -32,8 +32,8 @@ def start(args: argparse.Namespace, model: Any, log: Any, session: Any) -> Any:
 
     if session is None:
         raise UsageError("--ros2-diagnostics needs --connect (the ROS 2 robot's Zenoh router)")
-    from observers.ros2.diagnostics import DiagnosticsReporter
-    from observers.ros2.session import domain_in_force
+    from mbd.observers.ros2.diagnostics import DiagnosticsReporter
+    from mbd.observers.ros2.session import domain_in_force
 
     reporter = DiagnosticsReporter(model, session, domain=domain_in_force(args.ros2_domain))
     unsubscribe = log.subscribe(reporter)

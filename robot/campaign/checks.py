@@ -2,7 +2,7 @@
 
 Nothing here asks the supervisor: every figure is read from its event log file
 (:mod:`mbd.events`), its repair history file (:mod:`mbd.repair.history`)
-and snapshots of the process table (:mod:`robot.campaign.table`).
+and snapshots of the process table (:mod:`mbd.robot.campaign.table`).
 
 - A *wrong restart* is a restart of a component that was not faulty and does not
   depend, strongly and through any chain, on a faulty one (seed Section 6.4,

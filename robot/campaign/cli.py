@@ -19,11 +19,11 @@ from rich.console import Console
 from mbd.errors import UsageError
 from mbd.repair.history import RepairHistory, atomic_write_text
 from mbd.security import add_security_options, use_security_file
-from robot.campaign.checks import strong_closure
-from robot.campaign.draw import ALL_KINDS, HARDWARE_KINDS, SOFTWARE_KINDS, draw_schedule, fault_count, parse_kinds
-from robot.campaign.report import build_report, print_summary
-from robot.campaign.run import Campaign, lift_budgets
-from robot.launcher.stack import DEFAULT_MODEL
+from mbd.robot.campaign.checks import strong_closure
+from mbd.robot.campaign.draw import ALL_KINDS, HARDWARE_KINDS, SOFTWARE_KINDS, draw_schedule, fault_count, parse_kinds
+from mbd.robot.campaign.report import build_report, print_summary
+from mbd.robot.campaign.run import Campaign, lift_budgets
+from mbd.robot.launcher.stack import DEFAULT_MODEL
 from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "hardware_targets"]

@@ -11,7 +11,7 @@ hardware actions the supervisor took in the episode, ``reset-encoders w: done``)
 ``findings`` (the diagnoses it reported with nothing to repair), ``recovered``,
 ``seconds``, ``notes``.
 
-A fault is *recovered* when the event log shows it handled (:func:`robot.campaign.run.handled_by`),
+A fault is *recovered* when the event log shows it handled (:func:`mbd.robot.campaign.run.handled_by`),
 then the observations agreeing with the model again (a ``recovered`` event after the
 last repair, action or clearing of its episode, or a new supervisor's ``started``
 after it), the process table after the episode shows every component with its
@@ -30,7 +30,7 @@ from rich.table import Table
 
 from mbd.repair.history import HistoryEntry
 from mbd.events import Action, Diagnosis, Escalation, Event, Finding, Started
-from robot.campaign.checks import (
+from mbd.robot.campaign.checks import (
     lost_history,
     overlapping_repairs,
     restarts_in_log,
@@ -38,9 +38,9 @@ from robot.campaign.checks import (
     summary_seconds,
     wrong_restarts,
 )
-from robot.campaign.draw import SOFTWARE_KINDS, SUPERVISOR
-from robot.campaign.run import EpisodeRecord, Injection, handled_by, recovery_after
-from robot.campaign.table import ProcessTable, changed
+from mbd.robot.campaign.draw import SOFTWARE_KINDS, SUPERVISOR
+from mbd.robot.campaign.run import EpisodeRecord, Injection, handled_by, recovery_after
+from mbd.robot.campaign.table import ProcessTable, changed
 
 __all__ = ["build_report", "episode_actions", "episode_findings", "print_summary"]
 
@@ -64,7 +64,7 @@ def _diagnosis(injection: Injection, events: Sequence[Event], until: float) -> l
 
 
 def _recovered_at(record: EpisodeRecord, events: Sequence[Event]) -> float | None:
-    """When the episode recovered: its ``recovered`` event (:func:`robot.campaign.run.recovery_after`);
+    """When the episode recovered: its ``recovered`` event (:func:`mbd.robot.campaign.run.recovery_after`);
     an episode of supervisor deaths alone needs none (its rows are timed by the new ``started``)."""
     if all(i.fault.kind == SUPERVISOR for i in record.injections):
         return record.injections[-1].at

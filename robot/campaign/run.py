@@ -3,14 +3,14 @@
 The campaign runs on its own stack (the robot stack of ``mbd demo``: ``mbd robot``
 and a separate ``mbd supervise`` sharing its state folder, so its credentials, both
 dying with the campaign) or, with ``connect``, on a stack and supervisor a user
-already runs.  For each episode (:mod:`robot.campaign.draw`) it takes a snapshot of
-the process table, injects the faults (:func:`robot.faults.inject`; the supervisor's
+already runs.  For each episode (:mod:`mbd.robot.campaign.draw`) it takes a snapshot of
+the process table, injects the faults (:func:`mbd.robot.faults.inject`; the supervisor's
 death is a SIGKILL followed by a new supervisor started with the same command line),
 then waits, up to the per-fault timeout, until every fault is handled in the event
 log (repaired, acted on, or reported as a finding, which it then clears as a person
 would: the obstacle taken away) and the supervisor calls the stack healthy, steadily,
 for ``hold`` seconds.  Then it takes a second snapshot.  The verdict of each fault is
-computed afterwards (:mod:`robot.campaign.report`) from the event log file, the
+computed afterwards (:mod:`mbd.robot.campaign.report`) from the event log file, the
 history file and the snapshots; the supervisor's health answer only paces the run.
 """
 
@@ -45,11 +45,11 @@ from mbd.events import (
     Started,
     event_from_json,
 )
-from robot.campaign.draw import HARDWARE_KINDS, SUPERVISOR, Episode, Fault
-from robot.campaign.table import ProcessTable, Snapshot
-from robot.faults import inject
+from mbd.robot.campaign.draw import HARDWARE_KINDS, SUPERVISOR, Episode, Fault
+from mbd.robot.campaign.table import ProcessTable, Snapshot
+from mbd.robot.faults import inject
 from mbd.repair.zenoh_control import ZenohProcessControl
-from robot.transport import open_client
+from mbd.robot.transport import open_client
 
 __all__ = ["Campaign", "EpisodeRecord", "EventTail", "Injection", "MOTION_WAIT", "PERSON_CLEARS", "handled_by",
            "motion_atoms", "recovery_after"]
@@ -233,7 +233,7 @@ class Campaign:
     # -- life cycle ------------------------------------------------------------------
     def start(self) -> None:
         if self.connect is None:
-            from robot.demo import Demo
+            from mbd.robot.demo import Demo
 
             self.demo = Demo(self.model_path, console=self.console, workdir=self.dir)
             self.demo.events_path, self.demo.history_path = self.events_path, self.history_path

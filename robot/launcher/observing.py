@@ -1,16 +1,16 @@
 """The stack's observer agent, hosted in its hub: the model's observers beside the data.
 
-The hub (:mod:`robot.launcher.router`) routes every sample of the stack, so an
-:class:`observers.agent.ObserverAgent` in its process receives them without another
+The hub (:mod:`mbd.robot.launcher.router`) routes every sample of the stack, so an
+:class:`mbd.observers.agent.ObserverAgent` in its process receives them without another
 network hop, and a supervisor of the stack (``mbd supervise --observers robot-stack``)
 gets only the changes of the observation atoms on ``robot/observers/changes``
-(:data:`robot.keys.OBSERVERS_PREFIX`).  The observers are the stack's model's,
-narrowed to the stack's own processes (:func:`robot.predictions.observers_for_stack`)
+(:data:`mbd.robot.keys.OBSERVERS_PREFIX`).  The observers are the stack's model's,
+narrowed to the stack's own processes (:func:`mbd.robot.predictions.observers_for_stack`)
 exactly as a supervisor narrows them; the model is read and the observers imported
 only when a supervisor first attaches.
 
 The process counts of the components the launcher starts are the launcher's own
-(:func:`launcher_counted`): it publishes them on :data:`robot.keys.PROCESSES_KEY` while
+(:func:`launcher_counted`): it publishes them on :data:`mbd.robot.keys.PROCESSES_KEY` while
 someone subscribes, from one pass over the process table, so the hub does not read
 the process table a second time.
 """
@@ -21,8 +21,8 @@ import os
 import dataclasses
 from typing import TYPE_CHECKING, Any
 
-from observers.agent import ObserverAgent
-from robot.keys import OBSERVERS_PREFIX, PROCESSES_KEY
+from mbd.observers.agent import ObserverAgent
+from mbd.robot.keys import OBSERVERS_PREFIX, PROCESSES_KEY
 
 if TYPE_CHECKING:
     from mbd.models.model import Model
@@ -58,12 +58,12 @@ def host_agent(session: Any, model_path: str | os.PathLike[str], endpoint: str) 
         return load_model(model_path)
 
     def narrow(model: Any) -> Any:
-        from robot.predictions import observers_for_stack
+        from mbd.robot.predictions import observers_for_stack
 
         return observers_for_stack(launcher_counted(model), endpoint)
 
     from mbd.repair.stack import STACK_ID_ENV
-    from observers.processes import StackScope
+    from mbd.observers.processes import StackScope
 
     # the hub runs under the launcher, with the stack's id: count that stack's processes only
     stack_id = os.environ.get(STACK_ID_ENV)

@@ -1,7 +1,7 @@
 """The stack's hub as a process of its own, and the refusals it logs.
 
-``python -m robot.launcher.router --listen E [--listen E2] [--link E3 ...]
-[--base-station]`` opens the Zenoh router of :func:`robot.transport.router_config`
+``python -m mbd.robot.launcher.router --listen E [--listen E2] [--link E3 ...]
+[--base-station]`` opens the Zenoh router of :func:`mbd.robot.transport.router_config`
 (TLS, user/password and access control from the security in force, for the robot
 of ``$MBD_NAMESPACE`` or, with ``--base-station``, for every robot), connects it to
 the routers of ``--link`` and prints ``ready`` once it listens.
@@ -46,7 +46,7 @@ LOG_FILTER = (
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 _WHO = re.compile(r"Username\((?P<user>[^)]*)\)")
 _DENIED = re.compile(r"is unauthorized to (?P<what>\w+) \((?P<flow>\w+)\) on (?P<key>\S+)")
-log = logging.getLogger("robot.launcher.router")
+log = logging.getLogger("mbd.robot.launcher.router")
 
 
 def refusal(line: str) -> tuple[str, str] | None:
@@ -137,7 +137,7 @@ class RouterProcess:
 
     def start(self, timeout: float = 20.0) -> None:
         """Start the hub and wait until it listens; RuntimeError with Zenoh's reason when it cannot."""
-        argv = [sys.executable, "-m", "robot.launcher.router"]
+        argv = [sys.executable, "-m", "mbd.robot.launcher.router"]
         for endpoint in self.listen:
             argv += ["--listen", endpoint]
         for endpoint in self.link:
@@ -306,9 +306,9 @@ def main(argv: list[str] | None = None) -> int:
     from mbd.errors import MbdError
     from mbd.namespace import current_namespace
     from mbd.security.zenoh_config import remove_user_dictionaries
-    from robot.transport import router_config
+    from mbd.robot.transport import router_config
 
-    parser = argparse.ArgumentParser(prog="python -m robot.launcher.router", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m mbd.robot.launcher.router", description=__doc__.splitlines()[0])
     parser.add_argument("--listen", action="append", required=True, help="endpoint to listen on (repeatable)")
     parser.add_argument("--link", action="append", default=[], help="another router to connect to (repeatable)")
     parser.add_argument("--base-station", action="store_true", help="route every robot's keys, serve none")
@@ -332,7 +332,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     agent = None
     if args.observe:
-        from robot.launcher.observing import host_agent
+        from mbd.robot.launcher.observing import host_agent
 
         agent = host_agent(session, args.observe, args.observe_endpoint or args.listen[-1])
     remove_user_dictionaries()  # Zenoh read the passwords: no file outlives the hub, even SIGKILLed

@@ -10,19 +10,19 @@ lexicographically smallest such order; components with nothing between them
 start together (:func:`mbd.models.dependencies.start_waves`).  The simulator is hardware, not a SAM
 component: the stack starts it first and stops it last.  The process control is
 served over Zenoh (:mod:`mbd.repair.zenoh_server`) for supervisors elsewhere, and
-every component's process count is published on :data:`~robot.keys.PROCESSES_KEY`
+every component's process count is published on :data:`~mbd.robot.keys.PROCESSES_KEY`
 for process observers on other hosts.  Each start is one life of the stack with an
 identity of its own (:attr:`Stack.identity`, :mod:`mbd.repair.stack`): its stack id is
 in the environment of every process it starts and it is answered on
 ``robot/launcher/identity``, so process observers count this stack's processes only
 and repair budgets belong to this life.
 
-The hub (:mod:`robot.launcher.router`) listens on the stack's endpoint; when that
+The hub (:mod:`mbd.robot.launcher.router`) listens on the stack's endpoint; when that
 is not on loopback it also listens on a loopback endpoint of its own
 (:attr:`Stack.local_endpoint`) that the stack's processes use.  Every process
 of the stack reads the same security (``$MBD_SECURITY``: the file given, or the
 credentials made on first start).  The launcher presents the ``stack`` identity; each
-service and the simulator its own (``service-<component>``, :data:`robot.keys.SERVICES`),
+service and the simulator its own (``service-<component>``, :data:`mbd.robot.keys.SERVICES`),
 whose password the launcher derives from the stack's and hands it in its environment,
 so that the hub lets it put only on its own keys and serve only its own queryables.  With
 ``simulation`` (the default: the simulator is the hardware) the services offer
@@ -60,11 +60,11 @@ from mbd.repair.stack import StackIdentity, new_identity
 from mbd.repair.zenoh_server import ProcessControlServer
 from mbd.security import SECURITY_ENV, check_endpoint, is_loopback, parse_endpoint, resolve_security
 from mbd.security.settings import IDENTITY_ENV, PASSWORD_ENV
-from observers.session import free_endpoint, free_port
-from robot.keys import ACCESS, CAN_PORT_ENV, ENDPOINT_ENV, PROCESSES_KEY, SIMULATION_ENV
-from robot.launcher.router import RouterProcess
-from robot.transport import open_client, stack_endpoint
-from sam_models import model_path
+from mbd.observers.session import free_endpoint, free_port
+from mbd.robot.keys import ACCESS, CAN_PORT_ENV, ENDPOINT_ENV, PROCESSES_KEY, SIMULATION_ENV
+from mbd.robot.launcher.router import RouterProcess
+from mbd.robot.transport import open_client, stack_endpoint
+from mbd.sam_models import model_path
 
 __all__ = ["DEFAULT_MODEL", "Stack", "start_stack"]
 
@@ -76,7 +76,7 @@ HUB_RESTARTS = 3
 HUB_RESTART_WINDOW = 60.0
 #: Seconds between two looks at the hub process.
 HUB_WATCH_PERIOD = 0.2
-log = logging.getLogger("robot.launcher.stack")
+log = logging.getLogger("mbd.robot.launcher.stack")
 
 
 class _Tokens:
@@ -198,7 +198,7 @@ class Stack:
 
     def _own_identity(self, component: str) -> dict[str, str]:
         """The environment that gives ``component`` its own identity (``service-<component>``,
-        :data:`robot.keys.SERVICES`): its name and password, never the stack's.  Empty for a
+        :data:`mbd.robot.keys.SERVICES`): its name and password, never the stack's.  Empty for a
         component the access rules do not name, or without a stack password: it presents ``stack``."""
         if component not in ACCESS.services or self.security.none:
             return {}
@@ -343,7 +343,7 @@ class Stack:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             log = open(self.log_dir / "sim.log", "ab")  # type: ignore[assignment]
         self.sim = popen_dying_with_parent(  # the simulator dies with the launcher, as every service does
-            [sys.executable, "-m", "robot.sim", "--endpoint", self.local_endpoint, "--can-port", str(self.can_port)],
+            [sys.executable, "-m", "mbd.robot.sim", "--endpoint", self.local_endpoint, "--can-port", str(self.can_port)],
             env=env,
             stdin=subprocess.DEVNULL,
             stdout=log,

@@ -1,22 +1,22 @@
 """The planner of the seed's Chapters 4 and 5: PDDL in, plans, kernels, plan invariants, execution.
 
-* :mod:`robot.planning.reader`: PDDL domains and problems (the ``pddl`` package), checked and grounded
-  (``robot.planning.reader.load_task``; not imported here, so that what only executes plans
+* :mod:`mbd.robot.planning.reader`: PDDL domains and problems (the ``pddl`` package), checked and grounded
+  (``mbd.robot.planning.reader.load_task``; not imported here, so that what only executes plans
   does not load the parser);
-* :mod:`robot.planning.strips`: ground literals, actions and states;
-* :mod:`robot.planning.search`: breadth-first plan search;
-* :mod:`robot.planning.kernels`: computeKernel (Section 4.4);
-* :mod:`robot.planning.plans`: Definitions 1, 3, 4 and 5 as checks;
-* :mod:`robot.planning.conditions`: invariants and preconditions in the rule language, decided by mbd's SAT prover;
-* :mod:`robot.planning.executor`: the extended-plan executor and the loop of the knowledge base Π;
-* :mod:`robot.planning.grounding`: predicates over measured quantities with hysteresis (Section 5.2).
+* :mod:`mbd.robot.planning.strips`: ground literals, actions and states;
+* :mod:`mbd.robot.planning.search`: breadth-first plan search;
+* :mod:`mbd.robot.planning.kernels`: computeKernel (Section 4.4);
+* :mod:`mbd.robot.planning.plans`: Definitions 1, 3, 4 and 5 as checks;
+* :mod:`mbd.robot.planning.conditions`: invariants and preconditions in the rule language, decided by mbd's SAT prover;
+* :mod:`mbd.robot.planning.executor`: the extended-plan executor and the loop of the knowledge base Π;
+* :mod:`mbd.robot.planning.grounding`: predicates over measured quantities with hysteresis (Section 5.2).
 """
 
 from __future__ import annotations
 
-from robot.planning.conditions import Condition
-from robot.planning.errors import NoPlanError, PddlError
-from robot.planning.executor import (
+from mbd.robot.planning.conditions import Condition
+from mbd.robot.planning.errors import NoPlanError, PddlError
+from mbd.robot.planning.executor import (
     ActionKind,
     ActionSpec,
     Agent,
@@ -26,10 +26,10 @@ from robot.planning.executor import (
     PlanRecord,
     update_belief,
 )
-from robot.planning.kernels import compute_kernels
-from robot.planning.plans import ExtendedPlan, ExtendedProblem, is_feasible, is_feasible_extended
-from robot.planning.search import find_plan, plan_or_none
-from robot.planning.strips import GroundAction, Literal, Task
+from mbd.robot.planning.kernels import compute_kernels
+from mbd.robot.planning.plans import ExtendedPlan, ExtendedProblem, is_feasible, is_feasible_extended
+from mbd.robot.planning.search import find_plan, plan_or_none
+from mbd.robot.planning.strips import GroundAction, Literal, Task
 
 __all__ = [
     "ActionKind",

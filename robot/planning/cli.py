@@ -15,10 +15,10 @@ import json
 import sys
 from typing import Any
 
-from robot.planning.errors import NoPlanError
-from robot.planning.kernels import compute_kernels
-from robot.planning.reader import load_task
-from robot.planning.search import find_plan
+from mbd.robot.planning.errors import NoPlanError
+from mbd.robot.planning.kernels import compute_kernels
+from mbd.robot.planning.reader import load_task
+from mbd.robot.planning.search import find_plan
 from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run"]

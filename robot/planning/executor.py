@@ -7,7 +7,7 @@ are passed in, so it is tested with a fake clock and no robot):
   every tick;
 * the invariant checked in parallel with the plan (eqs. 4.6, 4.7): the plan is
   aborted the moment ``inv ∪ S`` is inconsistent (decided by mbd's SAT prover,
-  :mod:`robot.planning.conditions`), whatever action is running;
+  :mod:`mbd.robot.planning.conditions`), whatever action is running;
 * before each action ``a_i`` the kernels (Section 4.4): the executor moves to the
   latest ``j >= i`` whose kernel ``K_j`` holds, skipping ``a_i .. a_{j-1}``
   (Fikes, Hart and Nilsson 1981); when ``K_{n+1} = G`` holds the plan has
@@ -26,7 +26,7 @@ are passed in, so it is tested with a fake clock and no robot):
 :class:`Agent` is the do-forever loop of the knowledge base Π (eq. 4.8): select a
 planning problem whose precondition ``C_i`` the belief entails (the first in
 order whose goal does not hold yet: a heuristic ``select``), generate a plan
-from the belief (:func:`robot.planning.search.plan_or_none`, or the problem's
+from the belief (:func:`mbd.robot.planning.search.plan_or_none`, or the problem's
 pre-coded plan), execute it, and start over, whatever the outcome.
 """
 
@@ -41,10 +41,10 @@ from mbd.errors import UsageError
 from mbd.logic.formula import And, Atom, Const, Not
 from mbd.logic.rules import parse_rule
 
-from robot.planning.conditions import Condition
-from robot.planning.kernels import compute_kernels, latest_kernel
-from robot.planning.search import plan_or_none
-from robot.planning.strips import GroundAction, Literal, Task
+from mbd.robot.planning.conditions import Condition
+from mbd.robot.planning.kernels import compute_kernels, latest_kernel
+from mbd.robot.planning.search import plan_or_none
+from mbd.robot.planning.strips import GroundAction, Literal, Task
 
 __all__ = [
     "ActionKind",

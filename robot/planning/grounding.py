@@ -8,7 +8,7 @@ to a plan the seed asks for.  Every predicate is false at the start and false
 while its quantity is not measured (the closed world of Section 4.2: "any
 predicate remains false until it is observed as true").
 
-The hysteresis itself is :class:`observers.hysteresis.Hysteresis`, the one the
+The hysteresis itself is :class:`mbd.observers.hysteresis.Hysteresis`, the one the
 ``value`` observers ground hardware predicates with: one implementation for
 the supervisor's observations and the planner's beliefs.
 """
@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Iterable, Mapping
 
-from observers.hysteresis import Hysteresis
+from mbd.observers.hysteresis import Hysteresis
 
 __all__ = ["GroundedPredicate", "Grounding"]
 

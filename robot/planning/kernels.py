@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import AbstractSet, Iterable, Sequence
 
-from robot.planning.strips import GroundAction, Literal, literals_hold
+from mbd.robot.planning.strips import GroundAction, Literal, literals_hold
 
 __all__ = ["compute_kernels", "latest_kernel"]
 

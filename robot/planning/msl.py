@@ -1,6 +1,6 @@
 """The soccer robot's knowledge base Π, its predicates grounded from WM's world state, its behaviours.
 
-The planner service (:mod:`robot.services.pl`) runs :class:`~robot.planning.executor.Agent`
+The planner service (:mod:`mbd.robot.services.pl`) runs :class:`~mbd.robot.planning.executor.Agent`
 with what this module defines, so that all of it is tested without a robot:
 
 * the task: ``examples/msl-domain.pddl`` and ``examples/msl-problem.pddl``;
@@ -26,7 +26,7 @@ with what this module defines, so that all of it is tested without a robot:
   the distance to a place; ``visible(ball)`` is whether WM has the ball;
 * the behaviours: each ground action as a request to BE's ``Action`` call
   (``watch`` stands still while the kicked ball rolls), driving round the field's
-  known obstacles (:mod:`robot.field`) with a clearance the laser's obstacle
+  known obstacles (:mod:`mbd.robot.field`) with a clearance the laser's obstacle
   predicate never sees while the robot moves.
 """
 
@@ -37,10 +37,10 @@ from collections import deque
 from importlib.resources import files
 from typing import Any, Mapping
 
-from robot.field import FIELD_HALF_LENGTH, FIELD_HALF_WIDTH, GOAL_POSTS, OBSTACLES
-from robot.planning.executor import ActionKind, ActionSpec, PlanningProblem
-from robot.planning.grounding import GroundedPredicate, Grounding
-from robot.planning.strips import GroundAction, Task
+from mbd.robot.field import FIELD_HALF_LENGTH, FIELD_HALF_WIDTH, GOAL_POSTS, OBSTACLES
+from mbd.robot.planning.executor import ActionKind, ActionSpec, PlanningProblem
+from mbd.robot.planning.grounding import GroundedPredicate, Grounding
+from mbd.robot.planning.strips import GroundAction, Task
 
 __all__ = [
     "msl_task",
@@ -57,7 +57,7 @@ __all__ = [
     "safe_waypoint",
 ]
 
-EXAMPLES = files("robot.planning") / "examples"
+EXAMPLES = files("mbd.robot.planning") / "examples"
 OPPONENT_GOAL = (6.0, 0.0)
 PLACES = {"west": (-3.0, -1.0), "east": (3.0, -1.0)}
 FIELD_CENTRE = (0.0, 0.0)
@@ -77,7 +77,7 @@ SPECS: dict[str, ActionSpec] = {
 
 def msl_task() -> Task:
     """The soccer robot's ground task (the PDDL parser is imported here, on first use)."""
-    from robot.planning.reader import load_task
+    from mbd.robot.planning.reader import load_task
 
     return load_task(str(EXAMPLES / "msl-domain.pddl"), str(EXAMPLES / "msl-problem.pddl"))
 

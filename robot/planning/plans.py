@@ -9,7 +9,7 @@
 * Definition 4: :func:`is_feasible_extended`, Definition 1 and the invariant
   consistent with every state the plan passes, ``∀ i: [[a_1..a_i]]I ∪ inv ⊭ ⊥``;
 * Definition 5: :func:`successfully_executed`, the belief an execution in the
-  environment ends with holds the goal (the executor, :mod:`robot.planning.executor`,
+  environment ends with holds the goal (the executor, :mod:`mbd.robot.planning.executor`,
   gives that belief).
 """
 
@@ -18,8 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import AbstractSet, Iterable, Mapping, Sequence
 
-from robot.planning.conditions import Condition, belief_of
-from robot.planning.strips import GroundAction, Literal, Task, literals_hold
+from mbd.robot.planning.conditions import Condition, belief_of
+from mbd.robot.planning.strips import GroundAction, Literal, Task, literals_hold
 
 __all__ = [
     "simple_execution",

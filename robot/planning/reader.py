@@ -5,9 +5,9 @@ pyproject.toml; this module adds what a planner needs on top: the fragment of
 the seed's Section 4.2 (STRIPS with typed objects, negative preconditions and
 universally quantified preconditions over finite types), checks that every
 predicate, type and object is declared with the right arity and types, and
-grounding to :class:`~robot.planning.strips.Task`.
+grounding to :class:`~mbd.robot.planning.strips.Task`.
 
-Every error is a :class:`~robot.planning.errors.PddlError` that names the file and
+Every error is a :class:`~mbd.robot.planning.errors.PddlError` that names the file and
 the line.  The parser reports lines of syntax errors itself; its objects carry
 no positions, so a semantic error is located at the first line of the file's
 section (``:init``, ``:goal``, the action) that holds the offending name.
@@ -38,8 +38,8 @@ from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
 from pddl.requirements import Requirements
 
-from robot.planning.errors import PddlError
-from robot.planning.strips import GroundAction, Literal, Task, atom_name
+from mbd.robot.planning.errors import PddlError
+from mbd.robot.planning.strips import GroundAction, Literal, Task, atom_name
 
 __all__ = ["read_domain", "read_problem", "load_task", "ground", "DomainFile", "ProblemFile", "SUPPORTED_REQUIREMENTS"]
 

@@ -23,8 +23,8 @@ from __future__ import annotations
 from collections import deque
 from typing import AbstractSet, Iterable
 
-from robot.planning.errors import NoPlanError
-from robot.planning.strips import GroundAction, Literal, Task
+from mbd.robot.planning.errors import NoPlanError
+from mbd.robot.planning.strips import GroundAction, Literal, Task
 
 __all__ = ["find_plan", "plan_or_none", "MAX_STATES"]
 

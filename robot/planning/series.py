@@ -11,7 +11,7 @@ range over its standard deviation is Δ/σ as in the table, then scaled to the
 mean and σ.  The threshold is the series' mean, where a predicate without
 hysteresis flips most.
 
-``python -m robot.planning.series [--phi P] [--seeds N]`` prints the table.
+``python -m mbd.robot.planning.series [--phi P] [--seeds N]`` prints the table.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import statistics
 import sys
 from dataclasses import dataclass
 
-from observers.hysteresis import count_changes
+from mbd.observers.hysteresis import count_changes
 
 __all__ = ["static_series", "TableRow", "table_row", "SEED_TABLE_5_1", "main"]
 
@@ -91,7 +91,7 @@ def table_row(series: list[float], threshold: float | None = None) -> TableRow:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m robot.planning.series", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m mbd.robot.planning.series", description=__doc__.splitlines()[0])
     parser.add_argument("--phi", type=float, default=0.95, help="autoregressive coefficient (0: independent noise)")
     parser.add_argument("--seeds", type=int, default=20, help="how many series")
     args = parser.parse_args(argv)

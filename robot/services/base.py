@@ -18,7 +18,7 @@ the same limits, and a cycle that raises is reported on stderr and the loop goes
 Fault injection (``robot/<component>/@fault``, JSON ``{"kind": ...}``) exists only
 when the stack runs in simulation (``MBD_ROBOT_SIMULATION=1``, which the simulated
 stack sets), and only the control identities may query it (Zenoh access control,
-:data:`robot.keys.ACCESS`); it is served by a thread of its own (queue of
+:data:`mbd.robot.keys.ACCESS`); it is served by a thread of its own (queue of
 :data:`FAULT_QUEUE`) so that it answers while the work is stuck:
 
 * ``deadlock``: a thread takes the work lock and never gives it back; the process
@@ -48,12 +48,12 @@ from typing import Any, Callable, Mapping
 import zenoh
 
 from mbd.rpc import MAX_REPLY_BYTES, Answer, BadRequest, RequestServer, call_nowait, get_int, parse_request
-from robot.keys import CALL_KEYS, EVENT_KEYS, SIMULATION_ENV, alive_key, fault_key
-from robot.pacing import Pacer
-from robot.transport import open_client
+from mbd.robot.keys import CALL_KEYS, EVENT_KEYS, SIMULATION_ENV, alive_key, fault_key
+from mbd.robot.pacing import Pacer
+from mbd.robot.transport import open_client
 
 try:  # the observers package defines the trace convention
-    from observers.session import trace_key
+    from mbd.observers.session import trace_key
 except ImportError:  # pragma: no cover - only before the observers package lands
 
     def trace_key(key: str) -> str:

@@ -16,8 +16,8 @@ from typing import Any
 import can
 import zenoh
 
-from robot.keys import CAN_CHANNEL, CAN_HOST_ENV, CAN_PORT_ENV, DEFAULT_CAN_PORT
-from robot.services.base import Service, run_service
+from mbd.robot.keys import CAN_CHANNEL, CAN_HOST_ENV, CAN_PORT_ENV, DEFAULT_CAN_PORT
+from mbd.robot.services.base import Service, run_service
 
 __all__ = ["CanService", "open_bus", "main"]
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import zenoh
 
-from robot.services.base import Service, run_service
+from mbd.robot.services.base import Service, run_service
 
 __all__ = ["GoalLocator", "clusters", "main"]
 

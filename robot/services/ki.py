@@ -12,8 +12,8 @@ from typing import Any
 
 import zenoh
 
-from robot.keys import CAN_KICK, CAN_KICKER_STATUS
-from robot.services.base import FRESH, Service, run_service
+from mbd.robot.keys import CAN_KICK, CAN_KICKER_STATUS
+from mbd.robot.services.base import FRESH, Service, run_service
 
 __all__ = ["KickerService", "main"]
 

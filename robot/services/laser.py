@@ -1,6 +1,6 @@
 """LASER, the laser range finder service: 180 degree scans at 0.5 degree steps.
 
-It reads the scanner's raw link (:data:`~robot.keys.SIM_LASER`) and publishes
+It reads the scanner's raw link (:data:`~mbd.robot.keys.SIM_LASER`) and publishes
 ``LaserScan`` with ``min_front``, the nearest range within 30 degrees of the
 heading (the ``obs_obstacle(l)`` predicate of seed Section 7.3 reads it).
 
@@ -17,8 +17,8 @@ from typing import Any
 
 import zenoh
 
-from robot.keys import SIM_LASER
-from robot.services.base import Service, run_service
+from mbd.robot.keys import SIM_LASER
+from mbd.robot.services.base import Service, run_service
 
 __all__ = ["LaserService", "FRONT_HALF_ANGLE", "OBSTACLE_M", "main"]
 

@@ -24,9 +24,9 @@ from typing import Any
 import zenoh
 
 from mbd.rpc import get_float
-from robot.keys import CAN_DRIVE_COMMAND, CAN_ENCODER_RESET, CAN_ENCODERS
-from robot.kinematics import TICKS_PER_METRE, body_velocity, wheel_speeds
-from robot.services.base import Service, run_service
+from mbd.robot.keys import CAN_DRIVE_COMMAND, CAN_ENCODER_RESET, CAN_ENCODERS
+from mbd.robot.kinematics import TICKS_PER_METRE, body_velocity, wheel_speeds
+from mbd.robot.services.base import Service, run_service
 
 __all__ = ["MotionService", "main"]
 

@@ -13,8 +13,8 @@ import sys
 
 import zenoh
 
-from robot.keys import SIM_CAMERA
-from robot.services.base import Service, run_service
+from mbd.robot.keys import SIM_CAMERA
+from mbd.robot.services.base import Service, run_service
 
 __all__ = ["ObjectTracker", "main"]
 

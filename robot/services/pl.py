@@ -2,14 +2,14 @@
 
 Every cycle, while the world state is fresh (``in(PL, Action) = {WorldState}``),
 PL grounds its predicates from WM's ``WorldState`` (with hysteresis,
-:mod:`robot.planning.msl`), ticks the do-forever loop of Π
-(:class:`robot.planning.executor.Agent`: select a problem whose precondition
+:mod:`mbd.robot.planning.msl`), ticks the do-forever loop of Π
+(:class:`mbd.robot.planning.executor.Agent`: select a problem whose precondition
 holds, plan, execute with the invariant checked in parallel and the kernels
 before each action) and calls BE's ``Action`` with the behaviour of the running
 action.
 
 The supervisor's side (seed Section 7.4): PL subscribes to
-:data:`~robot.keys.SUPERVISOR_FINDINGS` and :data:`~robot.keys.SUPERVISOR_EVENTS`
+:data:`~mbd.robot.keys.SUPERVISOR_FINDINGS` and :data:`~mbd.robot.keys.SUPERVISOR_EVENTS`
 (JSON lines of :mod:`mbd.events`).  A finding that names the
 environment makes ``blocked(env)`` true, which breaks the running plan's
 invariant: the plan is aborted and the loop replans.  Between a
@@ -18,12 +18,12 @@ restarted: PL aborts its plan and holds the robot still (BE's ``stop``) instead
 of acting on stale data, for at most :data:`HOLD_LIMIT` seconds.  At the start
 PL stands still until the world state has been fresh for :data:`SETTLE` seconds.
 
-Each plan PL starts or ends is published on :data:`~robot.keys.PLANNER_PLANS`.
+Each plan PL starts or ends is published on :data:`~mbd.robot.keys.PLANNER_PLANS`.
 
 In a fleet (the stack in a namespace, docs/fleet.md) PL also reads the other robots'
-findings (:data:`~robot.keys.FLEET_FINDINGS`, through a session of its own without
+findings (:data:`~mbd.robot.keys.FLEET_FINDINGS`, through a session of its own without
 a namespace) as information: a robot blocked where it stands is noted
-(:meth:`~robot.planning.msl.MslGrounding.note_peer_finding`), never taken as
+(:meth:`~mbd.robot.planning.msl.MslGrounding.note_peer_finding`), never taken as
 ``blocked(env)`` of this robot.
 """
 
@@ -41,12 +41,12 @@ import zenoh
 from mbd.errors import ObservationError
 from mbd.events import Finding, Repair, RepairStarted, event_from_json
 from mbd.namespace import current_namespace
-from robot.keys import FLEET_FINDINGS, PLANNER_PLANS, SUPERVISOR_EVENTS, SUPERVISOR_FINDINGS
-from robot.planning.executor import Agent, PlanRecord
-from robot.planning.msl import SPECS, MslGrounding, behaviour_for, knowledge_base, msl_task
-from robot.planning.strips import GroundAction
-from robot.services.base import Service, run_service
-from robot.transport import open_client, stack_endpoint
+from mbd.robot.keys import FLEET_FINDINGS, PLANNER_PLANS, SUPERVISOR_EVENTS, SUPERVISOR_FINDINGS
+from mbd.robot.planning.executor import Agent, PlanRecord
+from mbd.robot.planning.msl import SPECS, MslGrounding, behaviour_for, knowledge_base, msl_task
+from mbd.robot.planning.strips import GroundAction
+from mbd.robot.services.base import Service, run_service
+from mbd.robot.transport import open_client, stack_endpoint
 
 __all__ = ["Planner", "BehaviourActuator", "HOLD_LIMIT", "SETTLE", "main"]
 

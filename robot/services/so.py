@@ -13,8 +13,8 @@ from typing import Any
 
 import zenoh
 
-from robot.keys import CAN_SONAR_BASE, CAN_SONAR_FRAMES
-from robot.services.base import FRESH, Service, run_service
+from mbd.robot.keys import CAN_SONAR_BASE, CAN_SONAR_FRAMES
+from mbd.robot.services.base import FRESH, Service, run_service
 
 __all__ = ["SonarService", "main"]
 

@@ -1,8 +1,8 @@
-"""``python -m robot.sim``: run the simulator process."""
+"""``python -m mbd.robot.sim``: run the simulator process."""
 
 import sys
 
-from robot.sim.server import main
+from mbd.robot.sim.server import main
 
 __all__: list[str] = []
 

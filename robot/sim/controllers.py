@@ -1,19 +1,19 @@
 """The microcontrollers on the robot's CAN bus (seed Section 7.2).
 
-* the drive controller takes four wheel speeds (:data:`~robot.keys.CAN_DRIVE_COMMAND`,
-  int16 mm/s) and reports encoder ticks (:data:`~robot.keys.CAN_ENCODERS`, int16
-  ticks since its last frame) every step; :data:`~robot.keys.CAN_ENCODER_RESET`
+* the drive controller takes four wheel speeds (:data:`~mbd.robot.keys.CAN_DRIVE_COMMAND`,
+  int16 mm/s) and reports encoder ticks (:data:`~mbd.robot.keys.CAN_ENCODERS`, int16
+  ticks since its last frame) every step; :data:`~mbd.robot.keys.CAN_ENCODER_RESET`
   resets its encoder circuit, which clears a hung encoder (the seed's repair);
 * the sonar controller reports the ring in six frames of four uint16 mm ranges;
-* the kicker charges its capacitor and fires on :data:`~robot.keys.CAN_KICK`.
+* the kicker charges its capacitor and fires on :data:`~mbd.robot.keys.CAN_KICK`.
 """
 
 from __future__ import annotations
 
 import struct
 
-from robot.kinematics import TICKS_PER_METRE
-from robot.keys import (
+from mbd.robot.kinematics import TICKS_PER_METRE
+from mbd.robot.keys import (
     CAN_DRIVE_COMMAND,
     CAN_ENCODER_RESET,
     CAN_ENCODERS,
@@ -22,8 +22,8 @@ from robot.keys import (
     CAN_SONAR_BASE,
     CAN_SONAR_FRAMES,
 )
-from robot.sim.sensors import SonarRing
-from robot.sim.world import World
+from mbd.robot.sim.sensors import SonarRing
+from mbd.robot.sim.world import World
 
 __all__ = ["Frame", "DriveController", "SonarController", "KickerController"]
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import random
 
-from robot.sim.world import World
+from mbd.robot.sim.world import World
 
 __all__ = ["Camera", "Laser", "SonarRing", "LASER_BEAMS", "SONAR_COUNT"]
 

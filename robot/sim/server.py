@@ -1,10 +1,10 @@
 """The simulator process: world, sensors and CAN controllers in one fixed-step loop.
 
-Run as ``python -m robot.sim``.  It serves the CAN bus in the socketcand
+Run as ``python -m mbd.robot.sim``.  It serves the CAN bus in the socketcand
 protocol on ``$MBD_ROBOT_CAN_HOST:$MBD_ROBOT_CAN_PORT`` (a loopback address:
 socketcand has no authentication), publishes the camera's and the
-laser's raw data on the hardware links :data:`~robot.keys.SIM_CAMERA` and
-:data:`~robot.keys.SIM_LASER` (and the ground truth on ``sim/truth``, for tests),
+laser's raw data on the hardware links :data:`~mbd.robot.keys.SIM_CAMERA` and
+:data:`~mbd.robot.keys.SIM_LASER` (and the ground truth on ``sim/truth``, for tests),
 and takes hardware and environment faults on ``robot/sim/@fault`` (through
 :mod:`mbd.rpc`, answered from the loop; at most :data:`FAULT_QUEUE` queued).
 CAN frames from the bus wait for the loop in a queue of :data:`FRAME_QUEUE`; when a
@@ -29,13 +29,13 @@ import zenoh
 from mbd.errors import UsageError
 from mbd.rpc import BadRequest, RequestServer, get_bool, get_str
 from mbd.security import is_loopback
-from robot.keys import CAN_CHANNEL, CAN_HOST_ENV, CAN_PORT_ENV, DEFAULT_CAN_PORT, SIM_CAMERA, SIM_LASER, fault_key
-from robot.pacing import Pacer
-from robot.sim.controllers import DriveController, Frame, KickerController, SonarController
-from robot.sim.sensors import Camera, Laser, SonarRing
-from robot.sim.socketcand import SocketcandServer
-from robot.sim.world import World
-from robot.transport import open_client
+from mbd.robot.keys import CAN_CHANNEL, CAN_HOST_ENV, CAN_PORT_ENV, DEFAULT_CAN_PORT, SIM_CAMERA, SIM_LASER, fault_key
+from mbd.robot.pacing import Pacer
+from mbd.robot.sim.controllers import DriveController, Frame, KickerController, SonarController
+from mbd.robot.sim.sensors import Camera, Laser, SonarRing
+from mbd.robot.sim.socketcand import SocketcandServer
+from mbd.robot.sim.world import World
+from mbd.robot.transport import open_client
 
 __all__ = ["HARDWARE_FAULTS", "FAULT_QUEUE", "FRAME_QUEUE", "Simulator", "apply_fault", "main"]
 
@@ -171,7 +171,7 @@ class Simulator:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m robot.sim", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m mbd.robot.sim", description=__doc__.splitlines()[0])
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack's hub")
     parser.add_argument("--can-port", type=int, default=int(os.environ.get(CAN_PORT_ENV, DEFAULT_CAN_PORT)))
     parser.add_argument("--can-host", default=os.environ.get(CAN_HOST_ENV, "127.0.0.1"), help="loopback address to serve socketcand on")
@@ -181,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         sim = Simulator(session, args.can_port, can_host=args.can_host)
     except UsageError as error:
         session.close()
-        print(f"python -m robot.sim: {error}", file=sys.stderr)
+        print(f"python -m mbd.robot.sim: {error}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, lambda *_: sim.stopping.set())
     signal.signal(signal.SIGINT, lambda *_: sim.stopping.set())

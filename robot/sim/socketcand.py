@@ -31,7 +31,7 @@ import threading
 import time
 from typing import Callable
 
-from robot.sim.controllers import Frame
+from mbd.robot.sim.controllers import Frame
 
 __all__ = ["SocketcandServer", "format_frame", "parse_send"]
 

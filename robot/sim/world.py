@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from robot.field import (
+from mbd.robot.field import (
     BALL_START,
     FIELD_HALF_LENGTH,
     FIELD_HALF_WIDTH,
@@ -22,7 +22,7 @@ from robot.field import (
     POST_RADIUS,
     WALL_MARGIN,
 )
-from robot.kinematics import body_velocity
+from mbd.robot.kinematics import body_velocity
 
 __all__ = [
     "Circle", "Pose", "Faults", "World", "FIELD_HALF_LENGTH", "FIELD_HALF_WIDTH", "ROBOT_RADIUS",

@@ -21,11 +21,11 @@ from mbd.models.reader import load_model
 from mbd.repair.history import RepairHistory
 from mbd.repair.launch import parse_launch_specs
 from mbd.events import Repair, RepairStarted, Started, read_events
-from observers.session import free_endpoint
-from robot.campaign.checks import strong_closure
-from robot.campaign.cli import hardware_targets
-from robot.campaign.draw import draw_schedule
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.observers.session import free_endpoint
+from mbd.robot.campaign.checks import strong_closure
+from mbd.robot.campaign.cli import hardware_targets
+from mbd.robot.campaign.draw import draw_schedule
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 

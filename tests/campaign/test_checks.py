@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from mbd.models.reader import load_model
 from mbd.repair.history import HistoryEntry
 from mbd.events import Repair, RepairStarted, Started
-from robot.campaign.checks import (
+from mbd.robot.campaign.checks import (
     lost_history,
     overlapping_repairs,
     percentile,
@@ -18,7 +18,7 @@ from robot.campaign.checks import (
     summary_seconds,
     wrong_restarts,
 )
-from robot.launcher.stack import DEFAULT_MODEL
+from mbd.robot.launcher.stack import DEFAULT_MODEL
 from tests.budget import examples
 
 MODEL = load_model(DEFAULT_MODEL)

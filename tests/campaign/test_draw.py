@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mbd.models.reader import load_model
-from robot.campaign.checks import strong_closure
-from robot.campaign.draw import (
+from mbd.robot.campaign.checks import strong_closure
+from mbd.robot.campaign.draw import (
     ALL_KINDS,
     HARDWARE_KINDS,
     MODES,
@@ -18,7 +18,7 @@ from robot.campaign.draw import (
     fault_count,
     parse_kinds,
 )
-from robot.launcher.stack import DEFAULT_MODEL
+from mbd.robot.launcher.stack import DEFAULT_MODEL
 from tests.budget import examples
 
 MODEL = load_model(DEFAULT_MODEL)

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from mbd.events import Action, Finding, Repair, Started
-from robot.campaign.draw import Fault
-from robot.campaign.run import Injection, handled_by
+from mbd.robot.campaign.draw import Fault
+from mbd.robot.campaign.run import Injection, handled_by
 
 
 def test_a_software_fault_is_handled_by_a_later_repair_that_started_its_component() -> None:
@@ -35,7 +35,7 @@ def test_the_supervisors_death_is_handled_by_a_new_supervisors_start() -> None:
 
 def test_a_recovered_event_counts_by_its_place_in_the_log_not_by_its_stamp() -> None:
     from mbd.events import Recovered
-    from robot.campaign.run import recovery_after
+    from mbd.robot.campaign.run import recovery_after
 
     killed = [Injection(Fault("kill", "CAN"), 10.0)]
     repair = Repair(20.0, "a", "repaired", ("CAN",), ("CAN",), (), 11.0, 20.0)

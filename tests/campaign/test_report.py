@@ -5,7 +5,7 @@ from __future__ import annotations
 from rich.console import Console
 
 from mbd.events import Action, Finding, Repair
-from robot.campaign.report import episode_actions, episode_findings, print_summary
+from mbd.robot.campaign.report import episode_actions, episode_findings, print_summary
 
 
 def test_an_episode_lists_its_encoder_reset_and_its_finding_and_nothing_outside_it() -> None:

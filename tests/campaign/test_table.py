@@ -11,7 +11,7 @@ import sys
 import time
 
 from mbd.repair.launch import LaunchSpec
-from robot.campaign.table import ProcessTable, changed
+from mbd.robot.campaign.table import ProcessTable, changed
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from observers.session import make_config
-from robot.launcher.router import RouterProcess
+from mbd.observers.session import make_config
+from mbd.robot.launcher.router import RouterProcess
 
 from tests.web.web_browser import free_port
 

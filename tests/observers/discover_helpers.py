@@ -8,7 +8,7 @@ from pathlib import Path
 from mbd.models.model import Model
 from mbd.models.reader import load_model
 
-from observers.monitor import validate_observers
+from mbd.observers.monitor import validate_observers
 
 
 def load_text(text: str) -> Model:

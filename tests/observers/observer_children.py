@@ -16,7 +16,7 @@ import sys
 import threading
 import time
 
-from observers.session import open_session, trace_key
+from mbd.observers.session import open_session, trace_key
 
 
 def publish(endpoint: str, key: str, hz: float, listen: bool) -> None:

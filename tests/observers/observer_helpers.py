@@ -36,7 +36,7 @@ def robot_model(*observers: Declaration) -> Model:
         },
         observers=list(observers),
         declarations=[
-            Declaration("launch", {"component": "MO", "command": "python -m robot.services.mo"}),
-            Declaration("launch", {"component": "BE", "command": "python -m robot.services.be", "processes": "2"}),
+            Declaration("launch", {"component": "MO", "command": "python -m mbd.robot.services.mo"}),
+            Declaration("launch", {"component": "BE", "command": "python -m mbd.robot.services.be", "processes": "2"}),
         ],
     )

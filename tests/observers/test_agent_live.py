@@ -12,9 +12,9 @@ from typing import Any, Callable, Iterator
 
 import pytest
 
-from observers.agent import ObserverAgent
-from observers.agent_source import AgentSource, attach_agent
-from observers.session import free_endpoint, open_session
+from mbd.observers.agent import ObserverAgent
+from mbd.observers.agent_source import AgentSource, attach_agent
+from mbd.observers.session import free_endpoint, open_session
 
 from .observer_helpers import declaration, robot_model
 from .test_observers_integration import CHILDREN, Child, children  # noqa: F401 (fixture)

@@ -19,10 +19,10 @@ from typing import Any, Callable
 import pytest
 
 from mbd.models.reader import load_model
-from observers.agent import AgentCore, observers_fingerprint
-from observers.agent_source import AgentUnavailable, AgentView
-from observers.monitor import Monitor
-from sam_models import model_path
+from mbd.observers.agent import AgentCore, observers_fingerprint
+from mbd.observers.agent_source import AgentUnavailable, AgentView
+from mbd.observers.monitor import Monitor
+from mbd.sam_models import model_path
 
 TRAFFIC = Path(__file__).parent / "stack_traffic.jsonl.gz"
 TICK = 0.05

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import re
 
-from observers.discover.hosts import HostProcess, host_processes, identify
-from observers.discover.system import Participant
+from mbd.observers.discover.hosts import HostProcess, host_processes, identify
+from mbd.observers.discover.system import Participant
 
 SENSOR = HostProcess(10, ("python3", "/opt/demo/node.py", "--name", "sensor", "--token", "demo/alive/sensor"), "/opt")
 TALKER = HostProcess(11, ("/opt/ros/lib/demo/talker", "--ros-args", "-r", "__node:=talker"), "/")

@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mbd.search.diagnose import Diagnoser
-from observers.discover.infer import infer
-from observers.discover.system import Participant, Seen, Topic
-from observers.discover.writer import model_text
+from mbd.observers.discover.infer import infer
+from mbd.observers.discover.system import Participant, Seen, Topic
+from mbd.observers.discover.writer import model_text
 from tests.budget import examples
 
 from .discover_helpers import load_text

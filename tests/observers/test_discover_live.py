@@ -15,7 +15,7 @@ import pytest
 
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
-from observers.session import free_endpoint
+from mbd.observers.session import free_endpoint
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 

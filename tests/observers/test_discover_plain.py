@@ -5,11 +5,11 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from observers.discover.infer import infer
-from observers.discover.plain import common_prefix, plain_participants, seen_of
-from observers.discover.system import Seen, Topic
-from observers.discover.watch import Watched
-from observers.discover.writer import model_text
+from mbd.observers.discover.infer import infer
+from mbd.observers.discover.plain import common_prefix, plain_participants, seen_of
+from mbd.observers.discover.system import Seen, Topic
+from mbd.observers.discover.watch import Watched
+from mbd.observers.discover.writer import model_text
 from tests.budget import examples
 
 from .discover_helpers import load_text

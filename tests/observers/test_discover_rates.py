@@ -9,7 +9,7 @@ import random
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from observers.discover.rates import (
+from mbd.observers.discover.rates import (
     DEFAULT_GRACE_MS,
     MARGIN,
     MIN_PERIOD_MS,

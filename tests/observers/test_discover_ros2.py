@@ -101,7 +101,7 @@ def test_a_plain_watch_of_a_ros2_system_says_to_give_ros2(
 
 
 def test_nothing_listening_for_ros2_is_one_line_and_exit_4() -> None:
-    from observers.session import free_endpoint
+    from mbd.observers.session import free_endpoint
 
     endpoint = free_endpoint()
     found = subprocess.run([*MBD, "discover", "--ros2", "--connect", endpoint, "--duration", "1"],

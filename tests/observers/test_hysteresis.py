@@ -9,8 +9,8 @@ import pytest
 
 from mbd.errors import ModelError
 from mbd.testing import MockClock
-from observers.hysteresis import Hysteresis, count_changes
-from observers.value import ValueObserver, extract_number
+from mbd.observers.hysteresis import Hysteresis, count_changes
+from mbd.observers.value import ValueObserver, extract_number
 
 from .observer_helpers import declaration, robot_model
 

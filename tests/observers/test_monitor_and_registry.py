@@ -10,13 +10,13 @@ import pytest
 from mbd.errors import ModelError
 from mbd.models.model import Model
 from mbd.testing import MockClock
-from observers.monitor import Change, Monitor, build_observers, conjunction
-from observers.registry import STOCK_KINDS, load_registry
+from mbd.observers.monitor import Change, Monitor, build_observers, conjunction
+from mbd.observers.registry import STOCK_KINDS, load_registry
 
 from .observer_helpers import MODEL_FILE, declaration, robot_model
 
 PLUGIN_SOURCE = '''
-from observers.observer import Observer
+from mbd.observers.observer import Observer
 
 
 class HeartbeatObserver(Observer):

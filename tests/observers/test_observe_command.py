@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from observers.cli import format_change
-from observers.monitor import Change
+from mbd.observers.cli import format_change
+from mbd.observers.monitor import Change
 
 PACKAGE = Path(__file__).resolve().parents[2] / "observers"
 MBD = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())"]

@@ -14,13 +14,13 @@ from typing import Any, Callable
 import pytest
 import zenoh
 
-from observers.conditional import ConditionalObserver
-from observers.liveliness import LivelinessObserver
-from observers.observer import Observer
-from observers.periodic import PeriodicObserver
-from observers.session import free_endpoint, open_session
-from observers.shared import SharedSubscriptions
-from observers.value import ValueObserver
+from mbd.observers.conditional import ConditionalObserver
+from mbd.observers.liveliness import LivelinessObserver
+from mbd.observers.observer import Observer
+from mbd.observers.periodic import PeriodicObserver
+from mbd.observers.session import free_endpoint, open_session
+from mbd.observers.shared import SharedSubscriptions
+from mbd.observers.value import ValueObserver
 
 from .observer_helpers import declaration, robot_model
 

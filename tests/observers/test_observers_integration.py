@@ -14,8 +14,8 @@ from typing import Callable, Iterator
 import can
 import pytest
 
-from observers.monitor import Monitor
-from observers.session import free_endpoint, open_session
+from mbd.observers.monitor import Monitor
+from mbd.observers.session import free_endpoint, open_session
 
 from .observer_helpers import declaration, robot_model
 
@@ -265,7 +265,7 @@ def test_can_observer_reports_a_sender_gone_silent() -> None:
         finally:
             stop_all.set()
             thread.join(timeout=5)
-    from observers.can import BUSES
+    from mbd.observers.can import BUSES
 
     assert not BUSES._buses  # the last observer closed the shared bus
 

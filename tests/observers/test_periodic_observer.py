@@ -6,10 +6,10 @@ import pytest
 
 from mbd.errors import ModelError
 from mbd.testing import MockClock
-from observers.calls import CallsObserver
-from observers.conditional import ConditionalObserver
-from observers.periodic import PeriodicObserver
-from observers.session import trace_key
+from mbd.observers.calls import CallsObserver
+from mbd.observers.conditional import ConditionalObserver
+from mbd.observers.periodic import PeriodicObserver
+from mbd.observers.session import trace_key
 
 from .observer_helpers import MODEL_FILE, declaration, robot_model
 

@@ -17,12 +17,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mbd.cli.main import main
-from observers.command import MAX_OUTPUT_BYTES, CommandObserver
-from observers.http import HttpObserver
-from observers.monitor import Monitor
-from observers.probe import STALE_PERIODS, ProbeObserver
-from observers.session import free_port
-from observers.tcp import TcpObserver, parse_address
+from mbd.observers.command import MAX_OUTPUT_BYTES, CommandObserver
+from mbd.observers.http import HttpObserver
+from mbd.observers.monitor import Monitor
+from mbd.observers.probe import STALE_PERIODS, ProbeObserver
+from mbd.observers.session import free_port
+from mbd.observers.tcp import TcpObserver, parse_address
 from tests.budget import examples
 
 from .observer_helpers import declaration, robot_model

@@ -10,10 +10,10 @@ import pytest
 
 from mbd.errors import ModelError
 from mbd.repair.launch import command_pattern
-from observers.liveliness import HISTORY_WAIT, LivelinessObserver
+from mbd.observers.liveliness import HISTORY_WAIT, LivelinessObserver
 from mbd.testing import MockClock
-from observers.processes import ProcessObserver, launch_pattern
-from observers.resources import ResourceSample, ResourcesObserver
+from mbd.observers.processes import ProcessObserver, launch_pattern
+from mbd.observers.resources import ResourceSample, ResourcesObserver
 
 from .observer_helpers import declaration, robot_model
 
@@ -29,16 +29,16 @@ class ScriptedProcesses(ProcessObserver):
 
 
 def test_the_launch_command_gives_the_pattern_of_a_components_processes() -> None:
-    assert launch_pattern(robot_model(), "MO") == command_pattern(("python", "-m", "robot.services.mo"))
+    assert launch_pattern(robot_model(), "MO") == command_pattern(("python", "-m", "mbd.robot.services.mo"))
     assert launch_pattern(robot_model(), "CAN") is None
     assert re.search(command_pattern(("/bin/sleep", "30")), "sleep 30")
     assert not re.search(command_pattern(("/bin/sleep", "30")), "sleep 300")
     assert re.search(command_pattern(("/opt/bin/worker",)), "/usr/local/bin/worker --fast")
-    pattern = re.compile(command_pattern(("python", "-m", "robot.services.mo")))
-    assert pattern.search("/usr/bin/python3 -m robot.services.mo --connect tcp/127.0.0.1:7447")
-    assert pattern.search("python -m robot.services.mo")
-    assert not pattern.search("python -m robot.services.motion")
-    assert not pattern.search("python -m robot.services.be")
+    pattern = re.compile(command_pattern(("python", "-m", "mbd.robot.services.mo")))
+    assert pattern.search("/usr/bin/python3 -m mbd.robot.services.mo --connect tcp/127.0.0.1:7447")
+    assert pattern.search("python -m mbd.robot.services.mo")
+    assert not pattern.search("python -m mbd.robot.services.motion")
+    assert not pattern.search("python -m mbd.robot.services.be")
 
 
 def test_processes_observer_reports_incorrect_when_a_process_is_missing() -> None:
@@ -216,7 +216,7 @@ def test_a_published_count_is_read_when_it_arrives_not_a_period_later() -> None:
 def test_a_process_whose_environment_cannot_be_read_is_remembered_not_read_again(monkeypatch) -> None:
     import psutil
 
-    from observers.processes import ProcessTable
+    from mbd.observers.processes import ProcessTable
 
     reads: list[int] = []
     environ = psutil.Process.environ

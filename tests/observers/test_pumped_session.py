@@ -7,8 +7,8 @@ import time
 from collections import deque
 from typing import Any
 
-from observers.monitor import Monitor
-from observers.pumped import PumpClock, PumpedSession
+from mbd.observers.monitor import Monitor
+from mbd.observers.pumped import PumpClock, PumpedSession
 
 from .observer_helpers import declaration, robot_model
 

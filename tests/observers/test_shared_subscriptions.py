@@ -7,8 +7,8 @@ from typing import Any, Callable
 
 import pytest
 
-from observers.session import free_endpoint, open_session
-from observers.shared import SharedSubscriptions
+from mbd.observers.session import free_endpoint, open_session
+from mbd.observers.shared import SharedSubscriptions
 
 
 class FakeSession:

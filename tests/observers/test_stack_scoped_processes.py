@@ -18,8 +18,8 @@ from hypothesis import strategies as st
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 from mbd.repair.stack import STACK_ID_ENV, StackIdentity, new_identity
 from mbd.testing import MockClock
-from observers.monitor import Monitor
-from observers.processes import ProcessInfo, ProcessObserver, ProcessTable, StackScope
+from mbd.observers.monitor import Monitor
+from mbd.observers.processes import ProcessInfo, ProcessObserver, ProcessTable, StackScope
 from tests.budget import examples
 
 from .observer_helpers import declaration, robot_model
@@ -114,7 +114,7 @@ def test_a_component_no_launcher_starts_is_matched_by_command_line_and_two_match
     monitor = Monitor(model, clock=MockClock(0.0), scope=StackScope(ours.stack_id, frozenset({os.getpid()})))
     observer = monitor.observers[0]
     assert isinstance(observer, ProcessObserver)
-    with caplog.at_level(logging.WARNING, logger="observers.processes"):
+    with caplog.at_level(logging.WARNING, logger="mbd.observers.processes"):
         assert len(_counted(observer, 2)) == 2  # the other stack's process left out
         observer.scan()
     assert observer.matcher.ambiguous is not None

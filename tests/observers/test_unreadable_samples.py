@@ -12,10 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mbd.testing import MockClock
-from observers.conditional import ConditionalObserver
-from observers.observer import UNREADABLE_HOLD_S, unreadable_reason
-from observers.periodic import PeriodicObserver
-from observers.value import ValueObserver
+from mbd.observers.conditional import ConditionalObserver
+from mbd.observers.observer import UNREADABLE_HOLD_S, unreadable_reason
+from mbd.observers.periodic import PeriodicObserver
+from mbd.observers.value import ValueObserver
 
 from .observer_helpers import declaration, robot_model
 

@@ -16,7 +16,7 @@ from typing import Iterator
 import pytest
 
 from mbd.security import default_credentials
-from observers.session import free_port
+from mbd.observers.session import free_port
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -110,7 +110,7 @@ def test_observe_nothing_listening_says_so(tmp_path: Path, private_state: dict[s
 
 def test_the_secured_router_refuses_wrong_credentials_and_observe_says_so(tmp_path: Path,
                                                                          private_state: dict[str, str]) -> None:
-    from robot.transport import open_router
+    from mbd.robot.transport import open_router
 
     security = default_credentials(tmp_path / "stack" / "credentials.toml")
     endpoint = f"tcp/127.0.0.1:{free_port()}"

@@ -34,7 +34,7 @@ class Installed:
                               text=True, timeout=timeout)
 
     def shipped(self, name: str) -> Path:
-        done = self.run(self.python, "-c", f"import sam_models; print(sam_models.model_path({name!r}))")
+        done = self.run(self.python, "-c", f"import sam_models; print(mbd.sam_models.model_path({name!r}))")
         assert done.returncode == 0, done.stderr
         return Path(done.stdout.strip())
 

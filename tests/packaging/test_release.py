@@ -131,7 +131,7 @@ def test_a_command_whose_extra_is_missing_says_which_in_one_line(tmp_path: Path)
 def test_ros2_support_without_its_extra_names_it() -> None:
     probe = ("import sys; sys.modules['rosbags'] = None\n"
              "from mbd.extras import MissingExtra\n"
-             "from observers.ros2.wire import typestore\n"
+             "from mbd.observers.ros2.wire import typestore\n"
              "try:\n    typestore()\nexcept MissingExtra as error:\n    print(error)\n")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, cwd=REPO)
     assert done.returncode == 0, done.stderr

@@ -21,7 +21,7 @@ from typing import Iterator
 import psutil
 import pytest
 
-from observers.session import free_endpoint
+from mbd.observers.session import free_endpoint
 
 from .installs import Installed, make_venv
 

@@ -6,11 +6,11 @@ from dataclasses import dataclass, field
 from importlib.resources import files
 from typing import Mapping
 
-from robot.planning.executor import ActionKind, ActionSpec
-from robot.planning.reader import load_task
-from robot.planning.strips import GroundAction, Task
+from mbd.robot.planning.executor import ActionKind, ActionSpec
+from mbd.robot.planning.reader import load_task
+from mbd.robot.planning.strips import GroundAction, Task
 
-EXAMPLES = files("robot.planning") / "examples"
+EXAMPLES = files("mbd.robot.planning") / "examples"
 DOMAIN = str(EXAMPLES / "delivery-domain.pddl")
 PROBLEM = str(EXAMPLES / "delivery-problem.pddl")
 INVARIANT = "accessible(room_d) and (accessible(room_a) or hold(letter))"

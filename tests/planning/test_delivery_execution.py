@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from robot.planning.conditions import Condition
-from robot.planning.executor import Agent, Outcome, PlanExecution, PlanningProblem
-from robot.planning.search import find_plan
+from mbd.robot.planning.conditions import Condition
+from mbd.robot.planning.executor import Agent, Outcome, PlanExecution, PlanningProblem
+from mbd.robot.planning.search import find_plan
 
 from .delivery_world import INVARIANT, SPECS, Clock, DeliveryWorld, delivery_task
 

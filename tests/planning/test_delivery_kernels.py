@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from robot.planning.conditions import Condition
-from robot.planning.kernels import compute_kernels
-from robot.planning.plans import (
+from mbd.robot.planning.conditions import Condition
+from mbd.robot.planning.kernels import compute_kernels
+from mbd.robot.planning.plans import (
     ExtendedPlan,
     ExtendedProblem,
     is_feasible,
     is_feasible_extended,
     simple_execution,
 )
-from robot.planning.search import find_plan
-from robot.planning.strips import Literal
+from mbd.robot.planning.search import find_plan
+from mbd.robot.planning.strips import Literal
 
 from .delivery_world import INVARIANT, delivery_task
 

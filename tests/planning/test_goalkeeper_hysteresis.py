@@ -14,12 +14,12 @@ import random
 from importlib.resources import files
 from typing import Mapping
 
-from robot.planning.executor import ActionKind, ActionSpec, Agent, Outcome, PlanningProblem
-from robot.planning.grounding import GroundedPredicate, Grounding
-from robot.planning.reader import load_task
-from robot.planning.strips import GroundAction
+from mbd.robot.planning.executor import ActionKind, ActionSpec, Agent, Outcome, PlanningProblem
+from mbd.robot.planning.grounding import GroundedPredicate, Grounding
+from mbd.robot.planning.reader import load_task
+from mbd.robot.planning.strips import GroundAction
 
-EXAMPLES = files("robot.planning") / "examples"
+EXAMPLES = files("mbd.robot.planning") / "examples"
 THRESHOLD = 1200.0  # mm, the seed's inReach threshold
 NOISE = 100.0  # mm, standard deviation of the ball distance measurement
 HYSTERESIS = 200.0  # mm

@@ -1,7 +1,7 @@
 """The soccer robot's Π in a closed loop with the simulator's world, without processes.
 
-The world (:class:`robot.sim.world.World`), its kicker model and BE's motion law
-(:func:`robot.services.be.move_to`) stand in for the stack; the grounding, Π and
+The world (:class:`mbd.robot.sim.world.World`), its kicker model and BE's motion law
+(:func:`mbd.robot.services.be.move_to`) stand in for the stack; the grounding, Π and
 the executor are the ones the PL service runs.
 """
 
@@ -10,14 +10,14 @@ from __future__ import annotations
 import math
 import random
 
-from robot.kinematics import wheel_speeds
-from robot.planning.executor import Agent, Outcome
-from robot.planning.msl import OPPONENT_GOAL, SPECS, MslGrounding, behaviour_for, knowledge_base, msl_task
-from robot.services.be import move_to
-from robot.services.pl import BehaviourActuator
-from robot.sim.controllers import KickerController
-from robot.sim.world import World
-from robot.keys import CAN_KICK
+from mbd.robot.kinematics import wheel_speeds
+from mbd.robot.planning.executor import Agent, Outcome
+from mbd.robot.planning.msl import OPPONENT_GOAL, SPECS, MslGrounding, behaviour_for, knowledge_base, msl_task
+from mbd.robot.services.be import move_to
+from mbd.robot.services.pl import BehaviourActuator
+from mbd.robot.sim.controllers import KickerController
+from mbd.robot.sim.world import World
+from mbd.robot.keys import CAN_KICK
 
 DT = 0.05
 
@@ -135,8 +135,8 @@ def test_the_robot_never_moves_with_an_obstacle_in_the_lasers_reach() -> None:
 
 
 def test_a_path_through_an_obstacle_goes_round_it() -> None:
-    from robot.field import OBSTACLES
-    from robot.planning.msl import OBSTACLE_CLEARANCE, safe_waypoint
+    from mbd.robot.field import OBSTACLES
+    from mbd.robot.planning.msl import OBSTACLE_CLEARANCE, safe_waypoint
 
     ox, oy = OBSTACLES[0]
     via = safe_waypoint((ox - 3.0, oy), (ox + 3.0, oy))

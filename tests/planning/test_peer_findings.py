@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from robot.planning.msl import BLOCKED_HOLD, MslGrounding
+from mbd.robot.planning.msl import BLOCKED_HOLD, MslGrounding
 
 
 def test_a_peers_blocked_env_finding_is_noted_but_does_not_block_this_robot() -> None:

@@ -8,11 +8,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mbd.logic.formula import And, Atom, Formula, Iff, Implies, Not, Or
-from robot.planning.conditions import Condition
-from robot.planning.kernels import compute_kernels
-from robot.planning.plans import simple_execution
-from robot.planning.search import plan_or_none
-from robot.planning.strips import GroundAction, Literal, Task, literals_hold
+from mbd.robot.planning.conditions import Condition
+from mbd.robot.planning.kernels import compute_kernels
+from mbd.robot.planning.plans import simple_execution
+from mbd.robot.planning.search import plan_or_none
+from mbd.robot.planning.strips import GroundAction, Literal, Task, literals_hold
 from tests.budget import examples
 
 ATOMS = ("p", "q", "r", "s")

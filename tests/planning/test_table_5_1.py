@@ -6,8 +6,8 @@ import statistics
 
 import pytest
 
-from robot.planning.grounding import GroundedPredicate
-from robot.planning.series import SEED_TABLE_5_1, static_series, table_row
+from mbd.robot.planning.grounding import GroundedPredicate
+from mbd.robot.planning.series import SEED_TABLE_5_1, static_series, table_row
 
 
 def _changes_by_definition(series: list[float], th: float, h: float) -> int:

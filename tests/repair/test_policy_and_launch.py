@@ -106,12 +106,12 @@ def test_launch_element_is_read_with_args_env_and_cwd():
     model = with_declarations(
         decl("launch", 70, [decl("arg", 71, text="--port"), decl("arg", 72, text="7447"),
                             decl("env", 73, name="MBD_LOG", value="info")],
-             component="MO", command="python -m robot.services.motion", processes="2",
+             component="MO", command="python -m mbd.robot.services.motion", processes="2",
              stop_timeout_s="0.5", ready="alive:0.25", ready_timeout_s="4", cwd="run")
     )
     (spec,) = parse_launch_specs(model)
     assert spec.component == "MO"
-    assert spec.argv == (sys.executable, "-m", "robot.services.motion", "--port", "7447")
+    assert spec.argv == (sys.executable, "-m", "mbd.robot.services.motion", "--port", "7447")
     assert spec.env == {"MBD_LOG": "info"} and spec.environment()["MBD_LOG"] == "info"
     assert spec.processes == 2 and spec.stop_timeout == 0.5 and spec.ready_timeout == 4.0
     assert spec.ready == Readiness.alive(0.25)

@@ -26,7 +26,7 @@ from mbd.repair.launcher_protocol import MAX_REQUEST_BYTES
 from mbd.repair.zenoh_control import ZenohProcessControl, ask
 from mbd.repair.zenoh_server import ProcessControlServer
 from mbd.events import Action, Repair, RepairStarted
-from observers.session import free_endpoint, open_session
+from mbd.observers.session import free_endpoint, open_session
 
 from . import children
 from .helpers import figure_6_4, make_model, script

@@ -7,8 +7,8 @@ from typing import Iterator
 import pytest
 
 from mbd.models.reader import load_model
-from observers.session import free_endpoint
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.observers.session import free_endpoint
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 
 from .robot_watch import Watch
 

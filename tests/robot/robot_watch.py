@@ -1,4 +1,4 @@
-"""Test helper: the model's own observers (observers.monitor.Monitor) watching one running stack."""
+"""Test helper: the model's own observers (mbd.observers.monitor.Monitor) watching one running stack."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import time
 from typing import Callable
 
 from mbd.models.model import Model
-from observers.monitor import Monitor
-from observers.session import open_session
-from robot.predictions import observers_for_stack
+from mbd.observers.monitor import Monitor
+from mbd.observers.session import open_session
+from mbd.robot.predictions import observers_for_stack
 
 __all__ = ["Watch"]
 

@@ -15,9 +15,9 @@ from mbd.models.reader import load_model
 from mbd.supervision import EventKind
 from mbd.supervision.active_tests import ZenohTester
 from mbd.supervision.supervisor import Supervisor
-from observers.session import open_session
-from robot.faults import inject
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.observers.session import open_session
+from mbd.robot.faults import inject
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 
 from .robot_watch import Watch
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from observers.session import free_endpoint
+from mbd.observers.session import free_endpoint
 
 
 def run_demo(*args: str, timeout: float = 150) -> subprocess.CompletedProcess[str]:
@@ -63,7 +63,7 @@ def test_demo_rejects_an_unknown_target_with_one_line() -> None:
 
 
 def test_timeline_of_a_run_is_drawn_from_what_it_recorded(tmp_path: Path) -> None:
-    from robot.timeline import Timeline, draw_timeline
+    from mbd.robot.timeline import Timeline, draw_timeline
 
     timeline = Timeline(
         changes=[(0.5, "correct(MotionDelta)", True), (8.3, "correct(MotionDelta)", False),
@@ -88,7 +88,7 @@ def test_demo_rejects_a_timeline_file_of_unknown_kind() -> None:
 
 
 def finished_demo(monkeypatch: pytest.MonkeyPatch, verdict: dict[str, object], faults: int, outcomes: list[bool]) -> bool:
-    from robot.demo import Demo
+    from mbd.robot.demo import Demo
 
     demo = Demo()
     monkeypatch.setattr(demo, "health", lambda: verdict)
@@ -112,7 +112,7 @@ def test_the_end_of_run_check_needs_every_fault_handled_and_the_stack_healthy(mo
 
 @pytest.mark.live
 def test_the_end_of_run_verdict_is_the_steady_picture_not_the_instant_after_it(monkeypatch: pytest.MonkeyPatch) -> None:
-    from robot.demo import Demo
+    from mbd.robot.demo import Demo
 
     calls: list[int] = []
 

@@ -1,6 +1,6 @@
 """A stalled or dead launcher never freezes the bus: the hub's log never blocks it.
 
-The hub (``robot.launcher.router``) logs into a pipe its launcher reads; a launcher
+The hub (``mbd.robot.launcher.router``) logs into a pipe its launcher reads; a launcher
 under SIGSTOP reads nothing, and a hub that waited on that pipe would stop routing
 every key of the stack.  The figures are printed beside the load average.
 """
@@ -26,10 +26,10 @@ import pytest
 import zenoh
 
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
-from observers.session import free_endpoint
-import robot.launcher.stack
-from robot.launcher.stack import Stack
-from robot.transport import open_client
+from mbd.observers.session import free_endpoint
+import mbd.robot.launcher.stack
+from mbd.robot.launcher.stack import Stack
+from mbd.robot.transport import open_client
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -137,7 +137,7 @@ def healthy_from_outside(session: zenoh.Session, stack: Stack, since: float, tim
 def test_a_sigkilled_hub_is_noticed_started_again_and_the_stack_is_healthy_again(
     stack: Stack, caplog: pytest.LogCaptureFixture,
 ) -> None:
-    caplog.set_level(logging.WARNING, logger="robot.launcher.stack")
+    caplog.set_level(logging.WARNING, logger="mbd.robot.launcher.stack")
     first = hub_pid(stack)
     assert not glob.glob(f"/tmp/mbd-users-{first}-*")  # the hub read its passwords and removed the file
     session = open_client(stack.endpoint, role="observer")
@@ -162,7 +162,7 @@ def test_a_sigkilled_hub_is_noticed_started_again_and_the_stack_is_healthy_again
 
 
 def test_a_hub_that_keeps_dying_stops_the_whole_stack_cleanly(stack: Stack, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(robot.launcher.stack, "HUB_RESTARTS", 0)
+    monkeypatch.setattr(mbd.robot.launcher.stack, "HUB_RESTARTS", 0)
     processes = [psutil.Process(pid) for pid in stack.pids()]
     killed = time.monotonic()
     os.kill(hub_pid(stack), signal.SIGKILL)

@@ -14,11 +14,11 @@ import time
 from typing import Any
 
 from mbd.models.reader import load_model
-from observers.agent_source import AgentSource
-from observers.monitor import Monitor
-from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.predictions import open_stack_monitor, open_stack_monitor_here
-from robot.transport import open_client
+from mbd.observers.agent_source import AgentSource
+from mbd.observers.monitor import Monitor
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.predictions import open_stack_monitor, open_stack_monitor_here
+from mbd.robot.transport import open_client
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -69,7 +69,7 @@ def test_the_hub_s_agent_and_a_monitor_here_see_the_same_picture_of_a_killed_ser
 
 
 def test_a_stack_without_the_agent_is_observed_in_the_supervisor_s_process(tmp_path: Any) -> None:
-    from observers.session import free_endpoint
+    from mbd.observers.session import free_endpoint
 
     bare = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=tmp_path / "logs", observer_agent=False)
     bare.start()

@@ -7,7 +7,7 @@ import threading
 import pytest
 
 from mbd.testing import MockClock
-from robot.pacing import Pacer
+from mbd.robot.pacing import Pacer
 
 
 class SleepingEvent(threading.Event):

@@ -16,10 +16,10 @@ from typing import Any, Callable, Iterator
 import pytest
 
 from mbd.events import Finding, Repair, RepairStarted, event_to_json
-from observers.session import open_session
-from robot.keys import PLANNER_PLANS, SUPERVISOR_EVENTS, SUPERVISOR_FINDINGS
-from robot.launcher.stack import Stack
-from robot.planning.msl import OPPONENT_GOAL
+from mbd.observers.session import open_session
+from mbd.robot.keys import PLANNER_PLANS, SUPERVISOR_EVENTS, SUPERVISOR_FINDINGS
+from mbd.robot.launcher.stack import Stack
+from mbd.robot.planning.msl import OPPONENT_GOAL
 
 pytestmark = pytest.mark.live
 

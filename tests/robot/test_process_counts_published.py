@@ -1,8 +1,8 @@
 """The launcher's process counts: published only while someone subscribes, and read by the hub's observers.
 
-The publishing thread of :class:`robot.launcher.stack.Stack` on a real Zenoh session with
+The publishing thread of :class:`mbd.robot.launcher.stack.Stack` on a real Zenoh session with
 a real child process; and which process observers the hub's agent lets read those counts
-(:func:`robot.launcher.observing.launcher_counted`).
+(:func:`mbd.robot.launcher.observing.launcher_counted`).
 """
 
 from __future__ import annotations
@@ -15,15 +15,15 @@ from typing import Any
 
 import pytest
 
-import robot.launcher.stack as stack_module
+import mbd.robot.launcher.stack as stack_module
 from mbd.models.reader import load_model
 from mbd.repair.launch import LaunchSpec
 from mbd.repair.local_process import LocalProcessControl
 from mbd.repair.stack import new_identity
-from observers.session import free_endpoint, open_session
-from robot.keys import PROCESSES_KEY
-from robot.launcher.observing import launcher_counted
-from robot.launcher.stack import Stack
+from mbd.observers.session import free_endpoint, open_session
+from mbd.robot.keys import PROCESSES_KEY
+from mbd.robot.launcher.observing import launcher_counted
+from mbd.robot.launcher.stack import Stack
 
 
 @pytest.mark.live

@@ -13,10 +13,10 @@ import zenoh
 
 import mbd
 from mbd.models.reader import load_model
-from observers.session import open_session, trace_key
-from robot.keys import CALL_KEYS, EVENT_KEYS
-from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.predictions import predicted_observations
+from mbd.observers.session import open_session, trace_key
+from mbd.robot.keys import CALL_KEYS, EVENT_KEYS
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.predictions import predicted_observations
 
 from .robot_watch import Watch
 

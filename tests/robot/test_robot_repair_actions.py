@@ -11,9 +11,9 @@ from mbd.models.reader import load_model
 from mbd.repair import RepairExecutor, RepairHistory, parse_policy, plan_repair
 from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.events import Action, Repair, RepairStarted
-from observers.session import open_session
-from robot.faults import inject
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.observers.session import open_session
+from mbd.robot.faults import inject
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 
 from .robot_watch import Watch
 

@@ -12,12 +12,12 @@ import pytest
 
 import mbd
 from mbd.models.reader import load_model
-from observers.session import free_endpoint, open_session
-from robot.faults import inject
-from robot.keys import CALL_KEYS
+from mbd.observers.session import free_endpoint, open_session
+from mbd.robot.faults import inject
+from mbd.robot.keys import CALL_KEYS
 from mbd.repair.zenoh_control import ZenohProcessControl
-from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.predictions import predicted_observations
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.predictions import predicted_observations
 
 from .robot_watch import Watch
 

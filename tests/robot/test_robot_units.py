@@ -11,11 +11,11 @@ import can
 
 from mbd.models.dependencies import start_order, start_waves
 from mbd.models.reader import load_model
-from robot.kinematics import body_velocity, wheel_speeds
-from robot.launcher.stack import DEFAULT_MODEL
-from robot.predictions import predicted_observations, stopped_connections
-from robot.sim.socketcand import SocketcandServer, format_frame, parse_send
-from robot.sim.world import World
+from mbd.robot.kinematics import body_velocity, wheel_speeds
+from mbd.robot.launcher.stack import DEFAULT_MODEL
+from mbd.robot.predictions import predicted_observations, stopped_connections
+from mbd.robot.sim.socketcand import SocketcandServer, format_frame, parse_send
+from mbd.robot.sim.world import World
 
 
 def test_wheel_speeds_and_body_velocity_are_inverse() -> None:
@@ -95,7 +95,7 @@ def test_start_waves_start_a_component_only_after_the_waves_it_depends_on() -> N
 
 
 def test_the_models_connection_keys_are_the_keys_the_services_use() -> None:
-    from robot.keys import CALL_KEYS, EVENT_KEYS
+    from mbd.robot.keys import CALL_KEYS, EVENT_KEYS
 
     model = load_model(DEFAULT_MODEL)
     for name, connection in model.connections.items():
@@ -108,13 +108,13 @@ def test_a_service_run_with_python_m_spawns_helpers_of_its_own_module(monkeypatc
     import sys
     import types
 
-    from robot.services.ki import KickerService
+    from mbd.robot.services.ki import KickerService
 
     imported = object.__new__(KickerService)
-    assert imported.module == "robot.services.ki"
-    # under ``python -m robot.services.ki`` the class lives in ``__main__``, whose spec names the module
+    assert imported.module == "mbd.robot.services.ki"
+    # under ``python -m mbd.robot.services.ki`` the class lives in ``__main__``, whose spec names the module
     main = types.ModuleType("__main__")
-    main.__spec__ = importlib.util.find_spec("robot.services.ki")
+    main.__spec__ = importlib.util.find_spec("mbd.robot.services.ki")
     monkeypatch.setitem(sys.modules, "__main__", main)
     as_main = type("KickerService", (KickerService,), {"__module__": "__main__"})
-    assert object.__new__(as_main).module == "robot.services.ki"
+    assert object.__new__(as_main).module == "mbd.robot.services.ki"

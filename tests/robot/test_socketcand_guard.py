@@ -11,8 +11,8 @@ from typing import Iterator
 
 import pytest
 
-from robot.sim.controllers import Frame
-from robot.sim.socketcand import MAX_MESSAGE, SocketcandServer, peer_uid
+from mbd.robot.sim.controllers import Frame
+from mbd.robot.sim.socketcand import MAX_MESSAGE, SocketcandServer, peer_uid
 
 pytestmark = pytest.mark.live
 

@@ -13,9 +13,9 @@ import pytest
 
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 from mbd.repair.stack import query_identity
-from robot.faults import inject
-from robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
-from robot.transport import open_client
+from mbd.robot.faults import inject
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
+from mbd.robot.transport import open_client
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 

@@ -21,10 +21,10 @@ import zenoh
 
 from mbd.security.settings import IDENTITY_ENV, PASSWORD_ENV, SECURITY_ENV, service_identity_name
 from mbd.supervision import EventKind, read_events
-from observers.session import free_endpoint
-from robot.keys import EVENT_KEYS
-from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.transport import open_client
+from mbd.observers.session import free_endpoint
+from mbd.robot.keys import EVENT_KEYS
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.transport import open_client
 
 from tests.supervision.waiting import wait_for
 
@@ -40,7 +40,7 @@ FAKES = {
 }
 ATTACKER = """
 import json, sys, time
-from robot.transport import open_client
+from mbd.robot.transport import open_client
 fakes = json.loads(sys.argv[1]); seconds = float(sys.argv[2]); endpoint = sys.argv[3]
 session = open_client(endpoint, role="stack")  # presents $MBD_IDENTITY: a service's own identity
 sent = 0
@@ -127,7 +127,7 @@ MALFORMED = [b"\x00not json", b"[1, 2, 3]", b'{"delta": "north", "frames": 5, "c
              b'{"frames": [[384, "zz"]], "delta": [1, 2]}', b"{" * 5000]
 GARBLER = """
 import sys, time
-from robot.transport import open_client
+from mbd.robot.transport import open_client
 endpoint, key, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3])
 payloads = [bytes.fromhex(p) for p in sys.argv[4:]]
 session = open_client(endpoint, role="stack")  # presents $MBD_IDENTITY: the key owner's own identity

@@ -23,7 +23,7 @@ from mbd.security import (
     unauthenticated_config,
     use_security_file,
 )
-from observers.session import free_port
+from mbd.observers.session import free_port
 
 PLAIN_PEER = str(Path(__file__).resolve().parents[1] / "observers" / "plain_peer.py")
 

@@ -20,9 +20,9 @@ import zenoh
 
 from mbd.security import apply_session_security, load_security
 from mbd.security.pki import init_security
-from observers.session import free_endpoint, open_session
-from robot.keys import fault_key
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.observers.session import free_endpoint, open_session
+from mbd.robot.keys import fault_key
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 

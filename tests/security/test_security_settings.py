@@ -15,8 +15,8 @@ from cryptography import x509
 from mbd.errors import UsageError
 from mbd.security import AccessKeys, acl_config, check_endpoint, default_credentials, load_security
 from mbd.security.pki import IDENTITIES, init_security
-from robot.keys import ACCESS
-from robot.launcher.router import RefusalFilter
+from mbd.robot.keys import ACCESS
+from mbd.robot.launcher.router import RefusalFilter
 
 
 def test_first_start_makes_private_credentials_and_the_next_reads_the_same(tmp_path: Path) -> None:

@@ -21,9 +21,9 @@ import zenoh
 
 from mbd.security import Security, default_credentials
 from mbd.security.settings import SUPERVISOR, derive_password, service_identity_name
-from observers.session import free_endpoint
-from robot.keys import ACCESS, SERVICES, alive_key
-from robot.transport import open_router
+from mbd.observers.session import free_endpoint
+from mbd.robot.keys import ACCESS, SERVICES, alive_key
+from mbd.robot.transport import open_router
 
 pytestmark = pytest.mark.live  # every test here opens network sessions
 
@@ -195,7 +195,7 @@ def test_a_service_declaring_another_services_liveliness_token_is_not_seen(hub: 
 
 
 def test_the_access_rules_name_every_service_of_the_stack() -> None:
-    from robot.launcher.stack import DEFAULT_MODEL
+    from mbd.robot.launcher.stack import DEFAULT_MODEL
     from mbd.models.reader import load_model
 
     model = load_model(DEFAULT_MODEL)

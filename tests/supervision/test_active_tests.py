@@ -169,7 +169,7 @@ def test_a_query_test_over_real_zenoh_on_loopback() -> None:
     import time
 
     from mbd.supervision.active_tests import ZenohTester
-    from observers.session import free_endpoint, open_session
+    from mbd.observers.session import free_endpoint, open_session
 
     endpoint = free_endpoint()
     robot = open_session(listen=[endpoint])

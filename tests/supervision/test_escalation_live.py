@@ -20,8 +20,8 @@ from mbd.repair.launch import parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent, stop_process_group
 from mbd.repair.stack import StackIdentity, new_identity
 from mbd.repair.zenoh_server import ProcessControlServer
-from observers.session import free_endpoint
-from robot.transport import open_client, open_router
+from mbd.observers.session import free_endpoint
+from mbd.robot.transport import open_client, open_router
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 

@@ -18,9 +18,9 @@ import pytest
 import zenoh
 
 from mbd.supervision import EventKind, read_events
-from observers.session import free_endpoint
-from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.transport import open_client
+from mbd.observers.session import free_endpoint
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.transport import open_client
 
 from .waiting import wait_for
 

@@ -203,7 +203,7 @@ def test_a_supervisor_leaves_no_thread_behind_when_it_closes(tmp_path: Path) -> 
 
 @pytest.mark.live
 def test_a_supervisor_on_zenoh_leaves_no_thread_behind_when_it_closes(tmp_path: Path) -> None:
-    from observers.session import open_session
+    from mbd.observers.session import open_session
 
     session = open_session()
     try:

@@ -17,9 +17,9 @@ from typing import Any, Iterator
 import pytest
 
 from mbd.supervision import EventKind, event_to_json, read_events
-from observers.session import free_endpoint
-from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.transport import open_client
+from mbd.observers.session import free_endpoint
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.transport import open_client
 
 from .waiting import wait_for
 

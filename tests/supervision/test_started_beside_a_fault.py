@@ -16,10 +16,10 @@ from typing import Any, Iterator
 import pytest
 
 from mbd.supervision import EventKind, read_events
-from observers.session import free_endpoint
-from robot.faults import inject
-from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.transport import open_client
+from mbd.observers.session import free_endpoint
+from mbd.robot.faults import inject
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.transport import open_client
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 

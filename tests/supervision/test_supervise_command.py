@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from mbd.cli.supervise import default_history
-from observers.session import free_endpoint
+from mbd.observers.session import free_endpoint
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 

@@ -16,11 +16,11 @@ from typing import Any, Iterator
 import pytest
 import zenoh
 
-from observers.session import free_endpoint
-from robot.faults import inject
-from robot.keys import SUPERVISOR_EVENTS
-from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.transport import open_client
+from mbd.observers.session import free_endpoint
+from mbd.robot.faults import inject
+from mbd.robot.keys import SUPERVISOR_EVENTS
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.transport import open_client
 
 from .waiting import wait_for
 

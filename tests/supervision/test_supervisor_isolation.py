@@ -17,10 +17,10 @@ import pytest
 from mbd.repair.history import RepairHistory
 from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.supervision import EventKind, RepairStarted, read_events
-from observers.session import free_endpoint
-from robot.faults import inject
-from robot.launcher.stack import DEFAULT_MODEL, Stack
-from robot.transport import open_client
+from mbd.observers.session import free_endpoint
+from mbd.robot.faults import inject
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.transport import open_client
 
 from .waiting import wait_for
 

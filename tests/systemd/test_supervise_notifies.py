@@ -12,7 +12,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from observers.session import free_endpoint
+from mbd.observers.session import free_endpoint
 
 from .listener import NotifySocket
 

@@ -17,8 +17,8 @@ from typing import Any, Iterator
 
 import pytest
 
-from observers.session import free_endpoint
-from robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.observers.session import free_endpoint
+from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 
 from .web_browser import Daemon, chromium, free_port, needs_browser, wait_for
 

@@ -31,8 +31,8 @@ from typing import Any
 
 import zenoh
 
-from observers.ros2.participant import Participant
-from observers.ros2.wire import message
+from mbd.observers.ros2.participant import Participant
+from mbd.observers.ros2.wire import message
 
 ROLES = ("talker", "listener", "laser", "follower", "bench")
 #: lifecycle_msgs/msg/State ids.

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any, Iterator, Sequence
 
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
-from observers.session import free_endpoint
+from mbd.observers.session import free_endpoint
 
 REPO = Path(__file__).resolve().parents[3]
 NODES = REPO / "examples" / "ros2" / "nodes"

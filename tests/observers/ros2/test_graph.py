@@ -8,8 +8,8 @@ import json
 import subprocess
 import sys
 
-from observers.ros2.graph import Ros2Graph, read_graph
-from observers.ros2.session import open_ros2_session
+from mbd.observers.ros2.graph import Ros2Graph, read_graph
+from mbd.observers.ros2.session import open_ros2_session
 from tests.observers.ros2.ros2_helpers import Robot, wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
@@ -84,7 +84,7 @@ def test_mbd_ros2_graph_prints_the_graph_as_text_and_json(robot: Robot) -> None:
 
 
 def test_mbd_ros2_graph_exits_4_with_one_line_when_nothing_answers(robot: Robot) -> None:
-    from observers.session import free_endpoint
+    from mbd.observers.session import free_endpoint
 
     nobody = _mbd("ros2", "graph", "--connect", free_endpoint())
     assert nobody.returncode == 4 and nobody.stdout == ""

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from mbd.supervision import EventKind, read_events
-from observers.ros2.lifecycle import change_state, get_state, restart_managed
-from observers.ros2.participant import Participant
-from observers.ros2.session import open_ros2_session
+from mbd.observers.ros2.lifecycle import change_state, get_state, restart_managed
+from mbd.observers.ros2.participant import Participant
+from mbd.observers.ros2.session import open_ros2_session
 from tests.observers.ros2.ros2_helpers import REPO, Robot, wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session

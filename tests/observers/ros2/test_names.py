@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from observers.ros2.names import (
+from mbd.observers.ros2.names import (
     Token,
     TokenError,
     data_key,
@@ -15,7 +15,7 @@ from observers.ros2.names import (
     ros_type,
     token_key,
 )
-from observers.ros2.wire import Attachment, type_hash
+from mbd.observers.ros2.wire import Attachment, type_hash
 
 STRING_HASH = "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
 # rmw_zenoh's own examples of tokens (its design notes), domain 2

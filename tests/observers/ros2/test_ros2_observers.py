@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 
 from mbd.errors import ModelError
 from mbd.models.model import Component, Connection, Model
-from observers.observer import Observer
-from observers.ros2.observers import (
+from mbd.observers.observer import Observer
+from mbd.observers.ros2.observers import (
     FieldObserver,
     LatencyObserver,
     LossObserver,
@@ -26,9 +26,9 @@ from observers.ros2.observers import (
     TopicObserver,
     field_path,
 )
-from observers.ros2.participant import Participant
-from observers.ros2.session import open_ros2_session
-from observers.ros2.wire import Attachment, message
+from mbd.observers.ros2.participant import Participant
+from mbd.observers.ros2.session import open_ros2_session
+from mbd.observers.ros2.wire import Attachment, message
 from tests.observers.observer_helpers import declaration
 from tests.observers.ros2.ros2_helpers import Robot, wait_for
 

@@ -16,9 +16,9 @@ import psutil
 import pytest
 
 from mbd.supervision import EventKind, read_events
-from observers.ros2.participant import Participant
-from observers.ros2.session import open_ros2_session
-from observers.ros2.wire import Attachment
+from mbd.observers.ros2.participant import Participant
+from mbd.observers.ros2.session import open_ros2_session
+from mbd.observers.ros2.wire import Attachment
 from tests.observers.ros2.ros2_helpers import REPO, Robot, wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
@@ -110,7 +110,7 @@ def test_the_readme_commands_supervise_the_ros2_example_kill_and_hang(tmp_path: 
                 ("component", component), ("level", "OK"), ("ros_node", f"/{component}")]
         assert len(attachment.gid) == 16 and attachment.sequence >= 1
         assert abs(attachment.timestamp_ns / 1e9 - arrived) < 5
-        from observers.ros2.graph import read_graph
+        from mbd.observers.ros2.graph import read_graph
 
         graph = read_graph(session, 0)
         supervisor_node = graph.node("/mbd_supervisor")
