@@ -73,7 +73,7 @@ def test_observe_text_lines_name_time_atom_and_value() -> None:
 
 
 def _modules() -> list[str]:
-    return sorted(f"observers.{path.stem}" for path in PACKAGE.glob("*.py") if path.stem != "__init__")
+    return sorted(f"mbd.observers.{path.stem}" for path in PACKAGE.glob("*.py") if path.stem != "__init__")
 
 
 @pytest.mark.parametrize("name", _modules())
@@ -91,11 +91,11 @@ def test_observer_modules_declare_all_and_never_import_the_robot(name: str) -> N
             names = [node.module or ""]
         else:
             continue
-        assert not any(n == "robot" or n.startswith("robot.") for n in names), f"{name} imports robot"
+        assert not any(n == "mbd.robot" or n.startswith("mbd.robot.") for n in names), f"{name} imports robot"
 
 
 @pytest.mark.live
 def test_mbd_never_imports_observers() -> None:
-    code = "import sys, mbd, mbd.cli.main, mbd.models.reader; print(any(m == 'observers' or m.startswith('observers.') for m in sys.modules))"
+    code = "import sys, mbd, mbd.cli.main, mbd.models.reader; print(any(m == 'mbd.observers' or m.startswith('mbd.observers.') for m in sys.modules))"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert result.stdout.strip() == "False"
