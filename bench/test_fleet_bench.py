@@ -46,7 +46,7 @@ SAMPLE = json.dumps({"at": 1.0, "healthy": True, "phase": "monitoring", "reason"
 
 
 def load() -> str:
-    return "load %.2f %.2f %.2f" % os.getloadavg()
+    return "load {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
 
 
 @pytest.mark.benchmark(group="fleet status sample")

@@ -128,8 +128,8 @@ def move_events_one_second() -> float:
     per_tick = EVENTS_PER_SECOND // TICKS_PER_SECOND
     drained = 0
     start = time.process_time()
-    for tick in range(TICKS_PER_SECOND):
-        for n in range(per_tick):
+    for _tick in range(TICKS_PER_SECOND):
+        for _n in range(per_tick):
             events.append((0.0, "sample", b""))
         while events:
             events.popleft()

@@ -25,7 +25,7 @@ from tests.observers.ros2.test_ros2_robot_example import nodes_of
 
 
 def _load() -> str:
-    return "load average %.2f %.2f %.2f" % os.getloadavg()
+    return "load average {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
 
 
 def test_bench_read_a_graph_of_50_nodes_and_200_topics(benchmark: Any, record_result: Any) -> None:
@@ -83,7 +83,7 @@ def test_bench_fault_to_healthy_on_the_ros2_example(tmp_path: Path, benchmark: A
         return len(values) if values and all(v is True for v in values.values()) else 0
 
     def measure() -> None:
-        for round_ in range(5):
+        for _round in range(5):
             for fault, sig, role in (("killed", signal.SIGKILL, "talker"), ("hung", signal.SIGUSR1, "laser")):
                 nodes = wait_for(lambda: (lambda n: n if len(n) == 4 else None)(nodes_of(supervisor.pid)), 60)
                 assert nodes and wait_for(healthy_count, 60)

@@ -19,7 +19,7 @@ exceed :data:`MAX_CLAUSES` clauses stops with :class:`~mbd.errors.ModelError`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Iterator, Union
+from typing import Callable, Iterator
 
 from mbd.errors import ModelError
 
@@ -78,7 +78,7 @@ class Iff:
     right: "Formula"
 
 
-Formula = Union[Atom, Const, Not, And, Or, Implies, Iff]
+Formula = Atom | Const | Not | And | Or | Implies | Iff
 
 DISTRIBUTION_LIMIT = 64
 #: Most clauses one formula may convert to.

@@ -222,7 +222,7 @@ def _check_domain(df: DomainFile) -> None:
             source, _line_of(text, ":requirements"),
         )
     types = _Types(domain.types)
-    for name, parent in domain.types.items():
+    for _name, parent in domain.types.items():
         if parent is not None and not types.known(str(parent)):
             raise PddlError(f"type {str(parent)!r} is not declared", source, _line_of(text, str(parent), ":types"))
     predicates = {str(p.name): p for p in domain.predicates}

@@ -67,7 +67,7 @@ def test_every_assignment_satisfies_the_rule_exactly_when_some_extension_satisfi
         satisfiable = False
         for aux in itertools.product((False, True), repeat=len(extra)):
             assignment = {**literal_value, **dict(zip(extra, aux))}
-            if all(any(assignment[abs(l)] == (l > 0) for l in clause) for clause in clauses):
+            if all(any(assignment[abs(lit)] == (lit > 0) for lit in clause) for clause in clauses):
                 satisfiable = True
                 break
         assert satisfiable == evaluate(formula, {**{n: False for n in NAMES}, **world})

@@ -17,7 +17,10 @@ from mbd.observers.agent_source import AgentSource, attach_agent
 from mbd.observers.session import free_endpoint, open_session
 
 from .observer_helpers import declaration, robot_model
-from .test_observers_integration import CHILDREN, Child, children  # noqa: F401 (fixture)
+from . import test_observers_integration as integration
+from .test_observers_integration import CHILDREN, Child
+
+children = integration.children  # the fixture of child publishers, shared
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 

@@ -100,7 +100,7 @@ def test_discovered_model_validates_with_the_measured_rates_and_supervision_name
     assert checked.returncode == 0, checked.stderr
 
     for key, hz in (("demo/sensor/scan", 20), ("demo/sensor/status", 2), ("demo/filter/cloud", 10)):
-        line = next(l for l in text.splitlines() if f'key="{key}"' in l)
+        line = next(row for row in text.splitlines() if f'key="{key}"' in row)
         measured = float(re.search(r"([0-9.]+) Hz measured", line).group(1))  # type: ignore[union-attr]
         assert abs(measured - hz) <= 0.25 * hz, line
         name = re.search(r'name="([^"]+)"', line).group(1)  # type: ignore[union-attr]

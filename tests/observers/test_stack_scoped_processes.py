@@ -169,7 +169,7 @@ def test_validate_says_the_count_of_a_component_no_launcher_starts_is_ambiguous_
     time.sleep(0.5)
     two = subprocess.run(validate, capture_output=True, text=True, timeout=120)
     assert two.returncode == 0, two.stderr
-    (line,) = [l for l in two.stderr.splitlines() if "ambiguous" in l]
+    (line,) = [row for row in two.stderr.splitlines() if "ambiguous" in row]
     assert f"{model}:3" in line and "w" in line
 
 

@@ -128,7 +128,7 @@ def test_durative_precondition_is_checked_once_at_the_start_only() -> None:
 
 
 def test_a_discrete_action_lasts_its_duration_then_its_effect_is_believed() -> None:
-    world, clock = DeliveryWorld(robot="room_a"), Clock()
+    world = DeliveryWorld(robot="room_a")
     task = delivery_task()
     pickup = task.action("pickup(room_a, letter)")
     execution = PlanExecution([pickup], [*pickup.eff], None, SPECS, world, {"at(room_a)": True,

@@ -141,7 +141,7 @@ def test_loss_and_latency_come_from_the_attachment(robot: Robot, session: Any) -
             pub.publish(scan(1.0))
             time.sleep(0.02)
         assert value_of(loss, True) and value_of(latency, True)
-        for n in range(10):  # every other message lost: the sequence jumps by two
+        for _ in range(10):  # every other message lost: the sequence jumps by two
             pub.sequence += 1
             pub.publish(scan(1.0))
             time.sleep(0.02)
