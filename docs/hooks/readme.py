@@ -12,13 +12,17 @@ docstring.
 
 from __future__ import annotations
 
+import atexit
 import importlib
 import pkgutil
 import re
+import shutil
+import tempfile
 from pathlib import Path
 from types import FunctionType, ModuleType
 from typing import Any
 
+from mkdocs.plugins import event_priority
 from mkdocs.structure.files import File, Files
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -38,6 +42,31 @@ REFERENCE = (
      "`mbd.systemd`: sd_notify and the unit files of [Run it at boot](../systemd.md).",
      ("mbd.systemd", "mbd.systemd.units")),
 )
+
+
+def installed_layout() -> Path:
+    """A folder where ``mbd/`` holds the engine's modules and the folders as installed.
+
+    setup.py installs ``observers/`` and ``robot/`` as ``mbd.observers`` and ``mbd.robot``;
+    mkdocstrings reads the source statically and knows no ``package_dir``, so it reads this
+    tree of symbolic links (removed when the build ends).
+    """
+    tree = Path(tempfile.mkdtemp(prefix="mbd-docs-"))
+    atexit.register(shutil.rmtree, tree, ignore_errors=True)
+    (tree / "mbd").mkdir()
+    for entry in (ROOT / "mbd").iterdir():
+        if entry.name != "__pycache__":
+            (tree / "mbd" / entry.name).symlink_to(entry)
+    for folder in ("observers", "robot", "sam_models"):
+        (tree / "mbd" / folder).symlink_to(ROOT / folder)
+    return tree
+
+
+@event_priority(100)  # before mkdocstrings reads its handler's paths
+def on_config(config: Any) -> Any:
+    handlers = config["plugins"]["mkdocstrings"].config["handlers"]
+    handlers.setdefault("python", {})["paths"] = [str(installed_layout())]
+    return config
 
 
 def _for_the_site(text: str) -> str:
