@@ -29,16 +29,17 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mbd.models.reader import load_model  # noqa: E402
-from mbd.supervision import EventKind  # noqa: E402
-from mbd.supervision.active_tests import ZenohTester  # noqa: E402
-from mbd.supervision.supervisor import Supervisor  # noqa: E402
 from mbd.observers.session import free_endpoint, open_session  # noqa: E402
 from mbd.robot.faults import inject  # noqa: E402
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack  # noqa: E402
+from mbd.supervision import EventKind  # noqa: E402
+from mbd.supervision.active_tests import ZenohTester  # noqa: E402
+from mbd.supervision.supervisor import Supervisor  # noqa: E402
 from tests.robot.robot_watch import Watch  # noqa: E402
 
-LOOK = ('<test name="look" kind="query" key="robot/laser/sweep" reveals="obs_obstacle(l)" max-s="2" '
-        'allowed="phase:idle"/>')
+LOOK = (
+    '<test name="look" kind="query" key="robot/laser/sweep" reveals="obs_obstacle(l)" max-s="2" allowed="phase:idle"/>'
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,7 +52,8 @@ def main(argv: list[str] | None = None) -> int:
         if item.suffix == ".xml":
             shutil.copy(item, folder / item.name)
     (folder / "with_test.xml").write_text(
-        f'<model name="msl-test" format="1"><include href="{source.name}"/>{LOOK}</model>')
+        f'<model name="msl-test" format="1"><include href="{source.name}"/>{LOOK}</model>'
+    )
     model = load_model(folder / "with_test.xml")
     software = frozenset(n for n, c in model.components.items() if c.type is None)
     stack = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=folder / "logs")
@@ -64,16 +66,21 @@ def main(argv: list[str] | None = None) -> int:
             session = open_session(connect=[stack.endpoint], role="supervisor")
             try:
                 for k in range(args.rounds):
-                    watch.wait_for(lambda v: v.get("drive_command(m)") is True and v.get("obs_move(v)") is True,
-                                   timeout=30.0)
+                    watch.wait_for(
+                        lambda v: v.get("drive_command(m)") is True and v.get("obs_move(v)") is True, timeout=30.0
+                    )
                     injected = time.monotonic()
                     inject("blocked", "env", endpoint=stack.endpoint)
-                    values = watch.wait_for(lambda v: v.get("drive_command(m)") is True
-                                            and v.get("obs_wheels(w)") is True and v.get("obs_move(v)") is False,
-                                            timeout=15.0)
+                    values = watch.wait_for(
+                        lambda v: (
+                            v.get("drive_command(m)") is True
+                            and v.get("obs_wheels(w)") is True
+                            and v.get("obs_move(v)") is False
+                        ),
+                        timeout=15.0,
+                    )
                     picture = {a: v for a, v in values.items() if v is not None and a != "obs_obstacle(l)"}
-                    sup = Supervisor(model, managed=software, stable=0.5, settle_for=1.0,
-                                     tester=ZenohTester(session))
+                    sup = Supervisor(model, managed=software, stable=0.5, settle_for=1.0, tester=ZenohTester(session))
                     sup.update(picture, 0.0)
                     sup.update({}, 1.0)
                     total = time.monotonic() - injected
@@ -85,18 +92,22 @@ def main(argv: list[str] | None = None) -> int:
                     if done is not None:
                         costs.append(done.seconds)  # type: ignore[attr-defined]
                     totals.append(total)
-                    print(f"round {k + 1}: before {before} test {getattr(done, 'outcome', None)} "
-                          f"{getattr(done, 'seconds', 0) * 1000:.1f} ms, after {after}, "
-                          f"injection to diagnosis {total:.2f} s")
+                    print(
+                        f"round {k + 1}: before {before} test {getattr(done, 'outcome', None)} "
+                        f"{getattr(done, 'seconds', 0) * 1000:.1f} ms, after {after}, "
+                        f"injection to diagnosis {total:.2f} s"
+                    )
                     inject("blocked", "env", endpoint=stack.endpoint, on=False)
             finally:
                 session.close()  # type: ignore[no-untyped-call]
     finally:
         stack.stop()
         shutil.rmtree(folder, ignore_errors=True)
-    print(f"right single diagnosis {right}/{args.rounds}; test median "
-          f"{statistics.median(costs) * 1000 if costs else float('nan'):.1f} ms; injection to diagnosis median "
-          f"{statistics.median(totals):.2f} s; load average {os.getloadavg()[0]:.2f}")
+    print(
+        f"right single diagnosis {right}/{args.rounds}; test median "
+        f"{statistics.median(costs) * 1000 if costs else float('nan'):.1f} ms; injection to diagnosis median "
+        f"{statistics.median(totals):.2f} s; load average {os.getloadavg()[0]:.2f}"
+    )
     return 0 if right == args.rounds else 1
 
 

@@ -23,12 +23,11 @@ from typing import Any, Iterator
 
 import pytest
 
-from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
-
 from mbd.observers.discover.infer import infer
 from mbd.observers.discover.system import Participant, Seen, Topic
 from mbd.observers.discover.writer import model_text
 from mbd.observers.session import free_endpoint
+from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
 ROOT = Path(__file__).resolve().parents[1]
 NODE = ROOT / "examples" / "zenoh" / "node.py"
@@ -48,8 +47,15 @@ def endpoint(tmp_path_factory: Any) -> Iterator[str]:
     started = []
 
     def start(*args: str) -> None:
-        started.append(popen_dying_with_parent([sys.executable, str(NODE), *args], start_new_session=True,
-                                               cwd=folder, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        started.append(
+            popen_dying_with_parent(
+                [sys.executable, str(NODE), *args],
+                start_new_session=True,
+                cwd=folder,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
 
     start("--router", where, "--name", "hub")
     port = int(where.rsplit(":", 1)[1])
@@ -59,8 +65,18 @@ def endpoint(tmp_path_factory: Any) -> Iterator[str]:
             if probe.connect_ex(("127.0.0.1", port)) == 0:
                 break
         time.sleep(0.1)
-    start("--connect", where, "--name", "sensor", "--token", "demo/alive/sensor",
-          "--publish", "demo/sensor/scan@20", "--publish", "demo/sensor/status@2")
+    start(
+        "--connect",
+        where,
+        "--name",
+        "sensor",
+        "--token",
+        "demo/alive/sensor",
+        "--publish",
+        "demo/sensor/scan@20",
+        "--publish",
+        "demo/sensor/status@2",
+    )
     start("--connect", where, "--name", "filter", "--token", "demo/alive/filter", "--publish", "demo/filter/cloud@10")
     start("--connect", where, "--name", "logger", "--token", "demo/alive/logger")
     time.sleep(2.0)
@@ -72,21 +88,39 @@ def endpoint(tmp_path_factory: Any) -> Iterator[str]:
 
 
 @pytest.mark.benchmark(group="discover-wall-3s")
-def test_discover_of_the_example_whole_command(benchmark: Any, endpoint: str, tmp_path: Path, record_result: Any) -> None:
+def test_discover_of_the_example_whole_command(
+    benchmark: Any, endpoint: str, tmp_path: Path, record_result: Any
+) -> None:
     out = tmp_path / "m.xml"
 
     def run() -> float:
         started = time.monotonic()
-        done = subprocess.run([*MBD, "discover", "--connect", endpoint, "--security", "none",
-                               "--duration", f"{DURATION:g}", "-o", str(out)], capture_output=True, text=True)
+        done = subprocess.run(
+            [
+                *MBD,
+                "discover",
+                "--connect",
+                endpoint,
+                "--security",
+                "none",
+                "--duration",
+                f"{DURATION:g}",
+                "-o",
+                str(out),
+            ],
+            capture_output=True,
+            text=True,
+        )
         assert done.returncode == 0, done.stderr
         return time.monotonic() - started
 
     wall = benchmark.pedantic(run, rounds=3, iterations=1)
     assert "3 components" in subprocess.run([*MBD, "validate", str(out)], capture_output=True, text=True).stdout
     median = benchmark.stats.stats.median
-    print(f"\nmbd discover --duration {DURATION:g}: wall {median:.2f} s median of 3 (last {wall:.2f} s),"
-          f" {median - DURATION:+.2f} s beyond --duration; {_load()}")
+    print(
+        f"\nmbd discover --duration {DURATION:g}: wall {median:.2f} s median of 3 (last {wall:.2f} s),"
+        f" {median - DURATION:+.2f} s beyond --duration; {_load()}"
+    )
     record_result("discover-wall-3s", "ours", benchmark)
 
 
@@ -99,8 +133,9 @@ def ros2_endpoint() -> Iterator[str]:
     started = []
 
     def start(*argv: str) -> None:
-        process = popen_dying_with_parent([sys.executable, *argv], start_new_session=True, env=env,
-                                          stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+        process = popen_dying_with_parent(
+            [sys.executable, *argv], start_new_session=True, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL
+        )
         assert process.stdout is not None and process.stdout.readline().startswith(b"ready")
         started.append(process)
 
@@ -116,27 +151,46 @@ def ros2_endpoint() -> Iterator[str]:
 
 
 @pytest.mark.benchmark(group="discover-ros2-wall-3s")
-def test_discover_of_the_ros2_example_whole_command(benchmark: Any, ros2_endpoint: str, tmp_path: Path,
-                                                    record_result: Any) -> None:
+def test_discover_of_the_ros2_example_whole_command(
+    benchmark: Any, ros2_endpoint: str, tmp_path: Path, record_result: Any
+) -> None:
     out = tmp_path / "robot.xml"
 
     def run() -> None:
-        done = subprocess.run([*MBD, "discover", "--ros2", "--connect", ros2_endpoint, "--security", "none",
-                               "--duration", f"{DURATION:g}", "-o", str(out)], capture_output=True, text=True)
+        done = subprocess.run(
+            [
+                *MBD,
+                "discover",
+                "--ros2",
+                "--connect",
+                ros2_endpoint,
+                "--security",
+                "none",
+                "--duration",
+                f"{DURATION:g}",
+                "-o",
+                str(out),
+            ],
+            capture_output=True,
+            text=True,
+        )
         assert done.returncode == 0, done.stderr
 
     benchmark.pedantic(run, rounds=3, iterations=1)
     assert "4 components" in subprocess.run([*MBD, "validate", str(out)], capture_output=True, text=True).stdout
     median = benchmark.stats.stats.median
-    print(f"\nmbd discover --ros2 --duration {DURATION:g}: wall {median:.2f} s median of 3,"
-          f" {median - DURATION:+.2f} s beyond --duration; {_load()}")
+    print(
+        f"\nmbd discover --ros2 --duration {DURATION:g}: wall {median:.2f} s median of 3,"
+        f" {median - DURATION:+.2f} s beyond --duration; {_load()}"
+    )
     record_result("discover-ros2-wall-3s", "ours", benchmark)
 
 
 @pytest.mark.benchmark(group="discover-wall-3s")
 def test_discover_of_the_example_sleep_baseline(benchmark: Any, record_result: Any) -> None:
-    benchmark.pedantic(subprocess.run, args=([sys.executable, "-c", f"import time; time.sleep({DURATION})"],),
-                       rounds=3, iterations=1)
+    benchmark.pedantic(
+        subprocess.run, args=([sys.executable, "-c", f"import time; time.sleep({DURATION})"],), rounds=3, iterations=1
+    )
     print(f"\nbaseline: a process sleeping {DURATION:g} s: {benchmark.stats.stats.median:.2f} s; {_load()}")
     record_result("discover-wall-3s", "baseline", benchmark)
     record_result("discover-ros2-wall-3s", "baseline", benchmark)
@@ -146,9 +200,12 @@ def _graph(nodes: int = 50, topics: int = 200) -> Seen:
     arrivals = tuple(i * 0.1 for i in range(100))
     table = {f"/t{j}": Topic(id=f"/t{j}", key=f"demo/t{j}", arrivals=arrivals) for j in range(topics)}
     participants = tuple(
-        Participant(label=f"n{i}", token=f"demo/alive/n{i}",
-                    publishes=tuple(f"/t{j}" for j in range(topics) if j % nodes == i),
-                    subscribes=tuple(f"/t{(i * 7 + k) % topics}" for k in range(3)))
+        Participant(
+            label=f"n{i}",
+            token=f"demo/alive/n{i}",
+            publishes=tuple(f"/t{j}" for j in range(topics) if j % nodes == i),
+            subscribes=tuple(f"/t{(i * 7 + k) % topics}" for k in range(3)),
+        )
         for i in range(nodes)
     )
     return Seen(participants, table, "tcp/127.0.0.1:7447", 10.0)

@@ -32,17 +32,30 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tests.fleet.deploy import MODEL, Process, fleet_records, last_health, mbd, state_env  # noqa: E402
-
 from mbd.fleet.state import FleetState  # noqa: E402
 from mbd.security.pki import init_security  # noqa: E402
+from tests.fleet.deploy import MODEL, Process, fleet_records, last_health, mbd, state_env  # noqa: E402
 
 MAX_ROBOTS = int(os.environ.get("MBD_FLEET_BENCH_ROBOTS", "4"))
 STEPS = [n for n in (1, 2, 4, 6, 8, 12, 16) if n <= MAX_ROBOTS] or [1]
 IDLE = 10.0
-SAMPLE = json.dumps({"at": 1.0, "healthy": True, "phase": "monitoring", "reason": "", "live_view": "",
-                     "health": {"healthy": True, "phase": "monitoring", "unknown": [], "false": [],
-                                "inconsistent": False, "components": []}})
+SAMPLE = json.dumps(
+    {
+        "at": 1.0,
+        "healthy": True,
+        "phase": "monitoring",
+        "reason": "",
+        "live_view": "",
+        "health": {
+            "healthy": True,
+            "phase": "monitoring",
+            "unknown": [],
+            "false": [],
+            "inconsistent": False,
+            "components": [],
+        },
+    }
+)
 
 
 def load() -> str:
@@ -105,15 +118,38 @@ def test_robots_per_base_station(benchmark: Any, tmp_path: Path) -> None:
                 name = f"r{len(robots) + 1}"
                 port = 17931 + len(robots)
                 local = f"tls/127.0.0.1:{port}"
-                stack = run(f"robot-{name}", "robot", "--model", str(MODEL), "--namespace", name, "--listen", local,
-                            "--link", base_endpoint, "--start-timeout", "150")
+                stack = run(
+                    f"robot-{name}",
+                    "robot",
+                    "--model",
+                    str(MODEL),
+                    "--namespace",
+                    name,
+                    "--listen",
+                    local,
+                    "--link",
+                    base_endpoint,
+                    "--start-timeout",
+                    "150",
+                )
                 try:
                     stack.wait_line("robot stack", 200)
                 except AssertionError:
                     print(f"\n{name} did not start ({load()}): the machine holds {len(robots)} robots")
                     break
-                run(f"supervise-{name}", "supervise", str(MODEL), "--namespace", name, "--connect", local,
-                    "--format", "json", "--history", str(tmp_path / f"{name}-history.json"))
+                run(
+                    f"supervise-{name}",
+                    "supervise",
+                    str(MODEL),
+                    "--namespace",
+                    name,
+                    "--connect",
+                    local,
+                    "--format",
+                    "json",
+                    "--history",
+                    str(tmp_path / f"{name}-history.json"),
+                )
                 robots.append(name)
             if len(robots) < size:
                 break
@@ -124,19 +160,41 @@ def test_robots_per_base_station(benchmark: Any, tmp_path: Path) -> None:
             newest = robots[-1]
             supervisor = next(p for p in started if p.log.name == f"supervise-{newest}.log")
             fault_at = time.time()
-            done = Process(mbd("inject", "deadlock", "WM", "--endpoint", f"tls/127.0.0.1:{17930 + len(robots)}",
-                               "--namespace", newest), env, tmp_path / f"inject-{newest}.log")
+            done = Process(
+                mbd(
+                    "inject",
+                    "deadlock",
+                    "WM",
+                    "--endpoint",
+                    f"tls/127.0.0.1:{17930 + len(robots)}",
+                    "--namespace",
+                    newest,
+                ),
+                env,
+                tmp_path / f"inject-{newest}.log",
+            )
             done.process.wait(60)
             detection = supervisor.wait_for(
                 lambda e: next((r for r in e if r.get("kind") == "detection" and r["at"] >= fault_at), None),
-                120, f"detection on {newest}")
+                120,
+                f"detection on {newest}",
+            )
             line = fleet.wait_for(
-                lambda _: next((r for r in fleet_records(fleet, newest)
-                                if r["health"] == "unhealthy" and r["at"] >= fault_at), None), 60, "unhealthy")
+                lambda _: next(
+                    (r for r in fleet_records(fleet, newest) if r["health"] == "unhealthy" and r["at"] >= fault_at),
+                    None,
+                ),
+                60,
+                "unhealthy",
+            )
             fleet.wait_for(lambda _: last_health(fleet, newest) == "healthy", 180, f"{newest} healthy again")
-            row = {"robots": len(robots), "fleet_cpu_percent": round(cpu, 2),
-                   "latency_s": round(line["seen_at"] - detection["at"], 3),
-                   "rss_mb": round(psutil.Process(fleet.process.pid).memory_info().rss / 2**20, 1), "load": load()}
+            row = {
+                "robots": len(robots),
+                "fleet_cpu_percent": round(cpu, 2),
+                "latency_s": round(line["seen_at"] - detection["at"], 3),
+                "rss_mb": round(psutil.Process(fleet.process.pid).memory_info().rss / 2**20, 1),
+                "load": load(),
+            }
             rows.append(row)
             print(f"\n{row}", flush=True)
     finally:
@@ -146,6 +204,8 @@ def test_robots_per_base_station(benchmark: Any, tmp_path: Path) -> None:
     benchmark.pedantic(lambda: None, rounds=1, iterations=1)
     print("\nrobots  fleet view CPU %  detection-to-fleet-line s  RSS MiB  load")
     for row in rows:
-        print(f"{row['robots']:6d}  {row['fleet_cpu_percent']:16.2f}  {row['latency_s']:25.3f}  {row['rss_mb']:7.1f}"
-              f"  {row['load']}")
+        print(
+            f"{row['robots']:6d}  {row['fleet_cpu_percent']:16.2f}  {row['latency_s']:25.3f}  {row['rss_mb']:7.1f}"
+            f"  {row['load']}"
+        )
     assert rows, "not even one robot started"

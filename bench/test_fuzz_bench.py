@@ -24,9 +24,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.fuzz.inputs import CORPUS, HOSTILE_PATHS, READERS, hostile_path, mutate, run_reader, write_case  # noqa: E402
-
 from mbd.rpc import BadRequest, parse_request  # noqa: E402
+from tests.fuzz.inputs import CORPUS, HOSTILE_PATHS, READERS, hostile_path, mutate, run_reader, write_case  # noqa: E402
 
 CASES = int(os.environ.get("MBD_FUZZ_CASES", "500"))
 CLI_CASES = int(os.environ.get("MBD_FUZZ_CLI", "20"))
@@ -40,8 +39,14 @@ CLI = {
     "observations": ["diagnose", str(MODELS / "robot.xml"), "{}"],
     "history": ["repair-plan", str(MODELS / "robot.xml"), str(MODELS / "obs" / "can_deadlock.json"), "--history", "{}"],
 }
-REQUESTS = [b"{}", b'{"component": "MO"}', b'{"kind": "spawn", "count": 2}', b'{"stop": ["BE", "MO"], "start": ["MO", "BE"], "timeout": 10}',
-            b'{"kind": "blocked", "target": "env", "on": true}', b'{"vx": 0.5, "vy": 0.0, "omega": 0.1}']
+REQUESTS = [
+    b"{}",
+    b'{"component": "MO"}',
+    b'{"kind": "spawn", "count": 2}',
+    b'{"stop": ["BE", "MO"], "start": ["MO", "BE"], "timeout": 10}',
+    b'{"kind": "blocked", "target": "env", "on": true}',
+    b'{"vx": 0.5, "vy": 0.0, "omega": 0.1}',
+]
 
 
 def _limits() -> None:
@@ -74,7 +79,9 @@ def test_fuzz_every_reader() -> None:
             for kind in HOSTILE_PATHS:
                 folder = Path(tmp) / f"{reader}-path-{kind}"
                 folder.mkdir()
-                outcome = run_reader("model" if reader == "include" else reader, hostile_path(folder, kind, READERS[reader][0]))
+                outcome = run_reader(
+                    "model" if reader == "include" else reader, hostile_path(folder, kind, READERS[reader][0])
+                )
                 counts[outcome.kind] += 1
                 if outcome.kind == "crash":
                     crashes.append(f"{reader} path {kind}: {outcome.message}")
@@ -86,12 +93,20 @@ def test_fuzz_every_reader() -> None:
                     folder.mkdir()
                     path, written = write_case(folder, reader, bad)
                     argv = [a.replace("{}", str(path)) for a in CLI[reader]]
-                    done = subprocess.run([sys.executable, "-m", "mbd", *argv], capture_output=True, text=True,
-                                          timeout=120, preexec_fn=_limits)
+                    done = subprocess.run(
+                        [sys.executable, "-m", "mbd", *argv],
+                        capture_output=True,
+                        text=True,
+                        timeout=120,
+                        preexec_fn=_limits,
+                    )
                     counts["cli"] += 1
                     lines = done.stderr.strip().splitlines()
-                    bad_exit = done.returncode not in (0, 1, 2, 3) or "Traceback" in done.stderr or (
-                        done.returncode == 2 and (len(lines) != 1 or not lines[0].startswith(str(folder))))
+                    bad_exit = (
+                        done.returncode not in (0, 1, 2, 3)
+                        or "Traceback" in done.stderr
+                        or (done.returncode == 2 and (len(lines) != 1 or not lines[0].startswith(str(folder))))
+                    )
                     if bad_exit:
                         crashes.append(f"{reader} cli {how}: exit {done.returncode}: {done.stderr[-300:]}")
                         counts["cli crash"] += 1
@@ -108,13 +123,19 @@ def test_fuzz_every_reader() -> None:
                 counts["crash"] += 1
                 crashes.append(f"request {how}: {type(error).__name__}: {error}")
             slowest["zenoh request"] = max(slowest.get("zenoh request", 0.0), time.perf_counter() - started)
-    print(f"\nfuzzing, seed {SEED}, {CASES} mutated inputs per reader, {len(HOSTILE_PATHS)} hostile paths, "
-          f"{CLI_CASES} through the command line")
-    print(f"{'reader':16s} {'inputs':>7s} {'read':>6s} {'refused':>8s} {'no line':>8s} {'crashes':>8s} {'cli':>5s} {'slowest s':>10s}")
+    print(
+        f"\nfuzzing, seed {SEED}, {CASES} mutated inputs per reader, {len(HOSTILE_PATHS)} hostile paths, "
+        f"{CLI_CASES} through the command line"
+    )
+    print(
+        f"{'reader':16s} {'inputs':>7s} {'read':>6s} {'refused':>8s} {'no line':>8s} {'crashes':>8s} {'cli':>5s} {'slowest s':>10s}"
+    )
     for reader, counts in table.items():
         tried = counts["ok"] + counts["error"] + counts["crash"]
-        print(f"{reader:16s} {tried:7d} {counts['ok']:6d} {counts['error']:8d} {counts['error without line']:8d} "
-              f"{counts['crash'] + counts['cli crash']:8d} {counts['cli']:5d} {slowest.get(reader, 0.0):10.3f}")
+        print(
+            f"{reader:16s} {tried:7d} {counts['ok']:6d} {counts['error']:8d} {counts['error without line']:8d} "
+            f"{counts['crash'] + counts['cli crash']:8d} {counts['cli']:5d} {slowest.get(reader, 0.0):10.3f}"
+        )
     for crash in crashes[:20]:
         print("CRASH", crash[:400])
     assert not crashes

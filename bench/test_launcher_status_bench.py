@@ -20,8 +20,12 @@ import pytest
 
 from mbd.repair import LaunchSpec, LocalProcessControl
 
-PARENT = (sys.executable, "-c", "import subprocess, sys, signal; "
-          "subprocess.Popen([sys.executable, '-c', 'import signal; signal.pause()']); signal.pause()")
+PARENT = (
+    sys.executable,
+    "-c",
+    "import subprocess, sys, signal; "
+    "subprocess.Popen([sys.executable, '-c', 'import signal; signal.pause()']); signal.pause()",
+)
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +65,9 @@ def former_scan(mains: list[int]) -> list[list[int]]:
 
 
 @pytest.mark.benchmark(group="launcher-statuses-11")
-def test_statuses_of_eleven_components_one_pass(benchmark: Any, control: LocalProcessControl, record_result: Any) -> None:
+def test_statuses_of_eleven_components_one_pass(
+    benchmark: Any, control: LocalProcessControl, record_result: Any
+) -> None:
     statuses = benchmark(control.statuses)
     assert [len(s.pids) for s in statuses] == [2] * 11
     record_result("launcher-statuses-11", "ours", benchmark)

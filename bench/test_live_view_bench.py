@@ -16,7 +16,6 @@ import socket
 import subprocess
 import sys
 import time
-from pathlib import Path
 from typing import Any, Iterator
 
 import psutil
@@ -47,9 +46,26 @@ def daemon(tmp_path_factory: Any) -> Iterator[tuple[psutil.Process, str]]:
     port = _port()
     env = dict(os.environ)  # the same state folder as the stack: its credentials
     process = subprocess.Popen(
-        [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--observers", "robot-stack",
-         "--connect", stack.endpoint, "--events", str(folder / "events.jsonl"), "--http", f"127.0.0.1:{port}"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, start_new_session=True)
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(DEFAULT_MODEL),
+            "--observers",
+            "robot-stack",
+            "--connect",
+            stack.endpoint,
+            "--events",
+            str(folder / "events.jsonl"),
+            "--http",
+            f"127.0.0.1:{port}",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+        start_new_session=True,
+    )
     try:
         url = f"http://127.0.0.1:{port}/"
         end = time.monotonic() + 60
@@ -97,13 +113,22 @@ def test_bench_supervisor_cpu_with_one_page_open(benchmark: Any, daemon: tuple[p
     process, url = daemon
     options = Options()
     options.binary_location = str(CHROMIUM)
-    for argument in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1400,1300"):
+    for argument in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        "--window-size=1400,1300",
+    ):
         options.add_argument(argument)
     driver = webdriver.Chrome(service=Service(str(CHROMEDRIVER)), options=options)
     try:
         driver.get(url)
         end = time.monotonic() + 30
-        while time.monotonic() < end and driver.execute_script("return document.getElementById('status').textContent") != "live":
+        while (
+            time.monotonic() < end
+            and driver.execute_script("return document.getElementById('status').textContent") != "live"
+        ):
             time.sleep(0.2)
         time.sleep(2)
         figures: list[float] = []
@@ -116,5 +141,7 @@ def test_bench_supervisor_cpu_with_one_page_open(benchmark: Any, daemon: tuple[p
     baseline = _FIGURES.get("baseline")
     if baseline is not None:
         benchmark.extra_info["page_increment_percent"] = round(figures[0] - baseline, 2)
-    print(f"\nsupervisor, one page open: {figures[0]:.2f} % of one core over {SECONDS:g} s"
-          + (f" (no page: {baseline:.2f} %, the page adds {figures[0] - baseline:+.2f})" if baseline is not None else ""))
+    print(
+        f"\nsupervisor, one page open: {figures[0]:.2f} % of one core over {SECONDS:g} s"
+        + (f" (no page: {baseline:.2f} %, the page adds {figures[0] - baseline:+.2f})" if baseline is not None else "")
+    )

@@ -33,10 +33,10 @@ from typing import Any, Callable
 import pytest
 
 from mbd.models.model import Connection, Declaration, Location, Model
-from mbd.testing import MockClock
 from mbd.observers.monitor import Monitor
 from mbd.observers.observer import Observer
 from mbd.observers.session import free_endpoint, open_session
+from mbd.testing import MockClock
 
 __all__: list[str] = []
 
@@ -45,7 +45,6 @@ LIVE_GROUP = "observers live: 100 keys, 1000 samples/s"
 TICKS_PER_SECOND = 100
 EVENTS_PER_SECOND = 1000
 OBSERVERS = 100
-
 
 
 def _model() -> Model:
@@ -66,8 +65,7 @@ def _model() -> Model:
     for i in range(40, 60):
         add("calls", connection=f"e{i}", period_ms="100")
     for i in range(20):
-        add("value", connection=f"e{i}", atom=f"obs_move(v{i})", field="speed",
-            threshold="0.5", hysteresis="0.1")
+        add("value", connection=f"e{i}", atom=f"obs_move(v{i})", field="speed", threshold="0.5", hysteresis="0.1")
     for i in range(10):
         add("conditional", connection=f"e{i}", after=f"e{i + 10}", within_ms="100")
     for i in range(10):
@@ -81,14 +79,13 @@ def _feeders(observers: list[Observer]) -> list[Callable[[float, int], None]]:
     for observer in observers:
         notify = observer.notify
         if observer.kind == "value":
-            feeders.append(lambda at, n, notify=notify: notify(
-                "sample", b'{"speed": %.2f}' % (0.45 + 0.1 * (n % 3)), at))
+            feeders.append(
+                lambda at, n, notify=notify: notify("sample", b'{"speed": %.2f}' % (0.45 + 0.1 * (n % 3)), at)
+            )
         elif observer.kind == "conditional":
-            feeders.append(lambda at, n, notify=notify: notify(
-                "trigger" if n % 2 == 0 else "response", None, at))
+            feeders.append(lambda at, n, notify=notify: notify("trigger" if n % 2 == 0 else "response", None, at))
         elif observer.kind == "liveliness":
-            feeders.append(lambda at, n, notify=notify: notify(
-                "alive" if n % 4 else "gone", "bench/alive/x", at))
+            feeders.append(lambda at, n, notify=notify: notify("alive" if n % 4 else "gone", "bench/alive/x", at))
         else:
             feeders.append(lambda at, n, notify=notify: notify("sample", None, at))
     return feeders
@@ -103,9 +100,7 @@ def prepared_monitor() -> tuple[tuple[Monitor, MockClock, list[Callable[[float, 
     return (monitor, clock, _feeders(monitor.observers)), {}
 
 
-def observe_one_second(
-    monitor: Monitor, clock: MockClock, feeders: list[Callable[[float, int], None]]
-) -> float:
+def observe_one_second(monitor: Monitor, clock: MockClock, feeders: list[Callable[[float, int], None]]) -> float:
     """CPU seconds to enqueue 1,000 events and evaluate 100 observers at 100 ticks."""
     per_tick = EVENTS_PER_SECOND // TICKS_PER_SECOND
     sent = 0
@@ -139,16 +134,12 @@ def move_events_one_second() -> float:
     return used
 
 
-def _report(
-    benchmark: Any, name: str, measure: Callable[..., float], setup: Callable[[], Any] | None = None
-) -> None:
+def _report(benchmark: Any, name: str, measure: Callable[..., float], setup: Callable[[], Any] | None = None) -> None:
     samples: list[float] = []
     if setup is None:
         benchmark.pedantic(lambda: samples.append(measure()), rounds=20, iterations=1, warmup_rounds=2)
     else:
-        benchmark.pedantic(
-            lambda *args: samples.append(measure(*args)), setup=setup, rounds=20, warmup_rounds=2
-        )
+        benchmark.pedantic(lambda *args: samples.append(measure(*args)), setup=setup, rounds=20, warmup_rounds=2)
     samples.sort()
     median = samples[len(samples) // 2]
     benchmark.extra_info["cpu_seconds_per_second_median"] = median
@@ -182,20 +173,34 @@ def _live(with_monitor: bool) -> tuple[float, float]:
     prefix = f"bench/{uuid.uuid4().hex}"
     child = subprocess.Popen(
         [sys.executable, str(CHILDREN), "flood", endpoint, prefix, "100", str(EVENTS_PER_SECOND)],
-        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        text=True,
     )
     try:
         assert child.stdout is not None and child.stdout.readline().strip() == "ready"
         counts = [0]
         if with_monitor:
             declarations = [
-                Declaration("observer", {"kind": "periodic", "connection": f"e{i}", "key": f"{prefix}/{i}",
-                                         "period-ms": "500", "grace-ms": "0"}, location=Location("bench.xml", i + 1))
+                Declaration(
+                    "observer",
+                    {
+                        "kind": "periodic",
+                        "connection": f"e{i}",
+                        "key": f"{prefix}/{i}",
+                        "period-ms": "500",
+                        "grace-ms": "0",
+                    },
+                    location=Location("bench.xml", i + 1),
+                )
                 for i in range(OBSERVERS)
             ]
-            model = Model(name="live", source="bench.xml",
-                          connections={f"e{i}": Connection(f"e{i}") for i in range(OBSERVERS)},
-                          observers=declarations)
+            model = Model(
+                name="live",
+                source="bench.xml",
+                connections={f"e{i}": Connection(f"e{i}") for i in range(OBSERVERS)},
+                observers=declarations,
+            )
             monitor = Monitor(model)
             monitor.setup(session)
             monitor.run(1.0)  # warm up: the link is up and samples flow
@@ -205,8 +210,10 @@ def _live(with_monitor: bool) -> tuple[float, float]:
             received = sum(o.count for o in monitor.observers)  # type: ignore[attr-defined]
             monitor.shutdown()
         else:
+
             def count(sample: object) -> None:
                 counts[0] += 1
+
             subscribers = [session.declare_subscriber(f"{prefix}/{i}", count) for i in range(OBSERVERS)]
             time.sleep(1.0)
             start = time.process_time()
@@ -232,8 +239,10 @@ def test_bench_live_monitor_over_zenoh(benchmark: Any, record_result: Any) -> No
     process, loop = used[0]
     benchmark.extra_info["cpu_percent_of_one_core"] = round(100 * process, 3)
     benchmark.extra_info["loop_thread_cpu_percent_of_one_core"] = round(100 * loop, 3)
-    print(f"\nlive monitor, 100 periodic observers: {100 * process:.2f} % of one core"
-          f" (process), {100 * loop:.2f} % (the monitor's loop thread)")
+    print(
+        f"\nlive monitor, 100 periodic observers: {100 * process:.2f} % of one core"
+        f" (process), {100 * loop:.2f} % (the monitor's loop thread)"
+    )
     record_result(LIVE_GROUP, "ours", benchmark)
 
 

@@ -10,8 +10,8 @@ from typing import Any
 import pytest
 
 import mbd.observers.processes as processes
-from mbd.repair.stack import new_identity
 from mbd.observers.processes import ProcessObserver, ProcessTable, StackScope
+from mbd.repair.stack import new_identity
 from tests.observers.observer_helpers import declaration, robot_model
 
 COLD = "process table: one cold scan of every process"

@@ -54,10 +54,7 @@ def naive_plan(model: Model, diagnoses: list[list[str]]) -> tuple[list[str], lis
     chosen = set(kept[0]) if kept else set()
     order: list[str] = []
     while len(order) < len(chosen):
-        ready = min(
-            n for n in chosen - set(order)
-            if all(on in order for c, on, _ in deps if c == n and on in chosen)
-        )
+        ready = min(n for n in chosen - set(order) if all(on in order for c, on, _ in deps if c == n and on in chosen))
         order.append(ready)
     return order, list(reversed(order))
 
@@ -156,9 +153,9 @@ def test_history_append_1000_rewrite_whole_file_before(benchmark, tmp_path):
 
 @pytest.fixture
 def zenoh_launcher():  # type: ignore[no-untyped-def]
+    from mbd.observers.session import free_endpoint, open_session
     from mbd.repair.zenoh_control import ZenohProcessControl
     from mbd.repair.zenoh_server import ProcessControlServer
-    from mbd.observers.session import free_endpoint, open_session
 
     endpoint = free_endpoint()
     router = open_session(listen=[endpoint])

@@ -17,9 +17,9 @@ from typing import Any
 
 import pytest
 
-from mbd.supervision import EventKind, read_events
 from mbd.observers.ros2.graph import Ros2Graph, read_graph
 from mbd.observers.ros2.session import open_ros2_session
+from mbd.supervision import EventKind, read_events
 from tests.observers.ros2.ros2_helpers import REPO, Robot, wait_for
 from tests.observers.ros2.test_ros2_robot_example import nodes_of
 
@@ -47,12 +47,16 @@ def test_bench_read_a_graph_of_50_nodes_and_200_topics(benchmark: Any, record_re
             assert nodes == 50
             record_result("ros2 graph read (50 nodes, 200 topics, 250 subscriptions+)", "ours", benchmark)
             stats = benchmark.stats.stats
-            print(f"\nros2 graph of 50 nodes / 200 topics: median {stats.median * 1000:.1f} ms,"
-                  f" max {stats.max * 1000:.1f} ms ({_load()})")
+            print(
+                f"\nros2 graph of 50 nodes / 200 topics: median {stats.median * 1000:.1f} ms,"
+                f" max {stats.max * 1000:.1f} ms ({_load()})"
+            )
             started = time.monotonic()
             full = read_graph(session, 0)
-            print(f"read_graph (get, then quiet 0.2 s): {time.monotonic() - started:.3f} s,"
-                  f" {len(full.nodes)} nodes, {len(full.topics())} topics ({_load()})")
+            print(
+                f"read_graph (get, then quiet 0.2 s): {time.monotonic() - started:.3f} s,"
+                f" {len(full.nodes)} nodes, {len(full.topics())} topics ({_load()})"
+            )
         finally:
             session.close()
     finally:
@@ -63,12 +67,38 @@ def test_bench_read_a_graph_of_50_nodes_and_200_topics(benchmark: Any, record_re
 def test_bench_fault_to_healthy_on_the_ros2_example(tmp_path: Path, benchmark: Any) -> None:
     robot = Robot()
     events = tmp_path / "events.jsonl"
-    env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state"), "MBD_ROS2_ROUTER": robot.endpoint,
-           "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", "")}
+    env = {
+        **os.environ,
+        "XDG_STATE_HOME": str(tmp_path / "state"),
+        "MBD_ROS2_ROUTER": robot.endpoint,
+        "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", ""),
+    }
     supervisor = subprocess.Popen(
-        [sys.executable, "-m", "mbd", "supervise", "examples/ros2/robot.xml", "--launch", "--connect", robot.endpoint,
-         "--security", "none", "--events", str(events), "--history", str(tmp_path / "h.json"), "--duration", "800"],
-        cwd=REPO, env=env, text=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            "examples/ros2/robot.xml",
+            "--launch",
+            "--connect",
+            robot.endpoint,
+            "--security",
+            "none",
+            "--events",
+            str(events),
+            "--history",
+            str(tmp_path / "h.json"),
+            "--duration",
+            "800",
+        ],
+        cwd=REPO,
+        env=env,
+        text=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
     figures: dict[str, list[float]] = {"killed": [], "hung": []}
 
     def recovered() -> int:
@@ -103,8 +133,10 @@ def test_bench_fault_to_healthy_on_the_ros2_example(tmp_path: Path, benchmark: A
         supervisor.communicate(timeout=60)
         robot.close()
     for fault, seconds in figures.items():
-        print(f"\nROS 2 example, node {fault}: fault to healthy median {statistics.median(seconds):.2f} s"
-              f" of {len(seconds)} ({', '.join(f'{s:.2f}' for s in seconds)}) ({_load()})")
+        print(
+            f"\nROS 2 example, node {fault}: fault to healthy median {statistics.median(seconds):.2f} s"
+            f" of {len(seconds)} ({', '.join(f'{s:.2f}' for s in seconds)}) ({_load()})"
+        )
     benchmark.extra_info["fault_to_healthy"] = figures
 
 
@@ -122,16 +154,42 @@ def test_bench_supervisor_cpu_watching_a_ros2_graph_at_100_samples_per_second(tm
     model = example / "robot.xml"
     text = model.read_text()
     for role in ("talker", "laser"):
-        text = re.sub(rf'(command="python nodes/ros2_node.py {role})', rf'\1 --rate 33', text)
+        text = re.sub(rf'(command="python nodes/ros2_node.py {role})', r"\1 --rate 33", text)
     model.write_text(text)
     robot = Robot()
     events = tmp_path / "events.jsonl"
-    env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state"), "MBD_ROS2_ROUTER": robot.endpoint,
-           "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", "")}
+    env = {
+        **os.environ,
+        "XDG_STATE_HOME": str(tmp_path / "state"),
+        "MBD_ROS2_ROUTER": robot.endpoint,
+        "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", ""),
+    }
     supervisor = subprocess.Popen(
-        [sys.executable, "-m", "mbd", "supervise", str(model), "--launch", "--connect", robot.endpoint,
-         "--security", "none", "--events", str(events), "--history", str(tmp_path / "h.json"), "--duration", "300"],
-        cwd=example, env=env, text=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(model),
+            "--launch",
+            "--connect",
+            robot.endpoint,
+            "--security",
+            "none",
+            "--events",
+            str(events),
+            "--history",
+            str(tmp_path / "h.json"),
+            "--duration",
+            "300",
+        ],
+        cwd=example,
+        env=env,
+        text=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
     figure: dict[str, float] = {}
 
     def healthy() -> bool:
@@ -157,6 +215,8 @@ def test_bench_supervisor_cpu_watching_a_ros2_graph_at_100_samples_per_second(tm
         supervisor.send_signal(signal.SIGTERM)
         supervisor.communicate(timeout=60)
         robot.close()
-    print(f"\nsupervisor of the ROS 2 example at ~100 samples/s: {figure['cpu_percent']:.2f} % of one core, "
-          f"{figure['rss_mb']:.1f} MB RSS over 30 s ({_load()})")
+    print(
+        f"\nsupervisor of the ROS 2 example at ~100 samples/s: {figure['cpu_percent']:.2f} % of one core, "
+        f"{figure['rss_mb']:.1f} MB RSS over 30 s ({_load()})"
+    )
     benchmark.extra_info.update(figure)

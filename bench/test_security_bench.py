@@ -26,19 +26,27 @@ from typing import Any, Sequence
 
 import pytest
 
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tests.security.deploy import Cycle, Hosts, Robot, Supervisor, deadlock_mo, state_env, supervisor_usage, wait_healthy  # noqa: E402
-
 from mbd.security.pki import init_security  # noqa: E402
+from tests.security.deploy import (  # noqa: E402
+    Cycle,
+    Hosts,
+    Robot,
+    Supervisor,
+    deadlock_mo,
+    state_env,
+    supervisor_usage,
+    wait_healthy,
+)
 
 IDLE = 15.0
 CYCLES = 2
 
 
-def run_case(stack_on: Sequence[str], supervisor_on: Sequence[str], endpoint: str, security: Path | None,
-             folder: Path) -> dict[str, Any]:
+def run_case(
+    stack_on: Sequence[str], supervisor_on: Sequence[str], endpoint: str, security: Path | None, folder: Path
+) -> dict[str, Any]:
     robot = Robot(stack_on, endpoint, state_env(folder / "a"), folder / "logs", security)
     supervisor = None
     try:
@@ -75,7 +83,9 @@ def test_security_cost_side_by_side(benchmark: Any, tmp_path: Path) -> None:
                 a, b = hosts.on("a"), hosts.on("b")
                 results["one host, tcp"] = run_case(a, a, "tcp/127.0.0.1:17791", None, tmp_path / "tcp")
                 results["one host, tls"] = run_case(a, a, "tls/127.0.0.1:17792", security, tmp_path / "tls")
-                results["two hosts, tls"] = run_case(a, b, f"tls/{hosts.address['a']}:17793", security, tmp_path / "two")
+                results["two hosts, tls"] = run_case(
+                    a, b, f"tls/{hosts.address['a']}:17793", security, tmp_path / "two"
+                )
         else:
             security = init_security(tmp_path / "pki")
             results["one host, tcp"] = run_case([], [], "tcp/127.0.0.1:17791", None, tmp_path / "tcp")
@@ -85,9 +95,11 @@ def test_security_cost_side_by_side(benchmark: Any, tmp_path: Path) -> None:
     benchmark.extra_info.update(results)
     print(f"\n{'deployment':16} {'CPU %':>6} {'RSS MiB':>8} {'fault-to-healthy s':>20} {'diagnosis-to-repaired s':>24}")
     for name, row in results.items():
-        print(f"{name:16} {row['cpu_percent']:6.2f} {row['rss_mb']:8.1f} "
-              f"{statistics.median(row['fault_to_healthy']):8.2f} {str(row['fault_to_healthy']):>11} "
-              f"{statistics.median(row['diagnosis_to_repaired']):8.2f} {str(row['diagnosis_to_repaired']):>15}")
+        print(
+            f"{name:16} {row['cpu_percent']:6.2f} {row['rss_mb']:8.1f} "
+            f"{statistics.median(row['fault_to_healthy']):8.2f} {str(row['fault_to_healthy']):>11} "
+            f"{statistics.median(row['diagnosis_to_repaired']):8.2f} {str(row['diagnosis_to_repaired']):>15}"
+        )
     base = statistics.median(results["one host, tcp"]["fault_to_healthy"])
     for name, row in results.items():
         print(f"{name}: fault-to-healthy {statistics.median(row['fault_to_healthy']) / base:.2f} x one host, tcp")

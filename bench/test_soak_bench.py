@@ -25,7 +25,6 @@ Duration: ``MBD_SOAK_SECONDS`` (1800; 120 with ``MBD_BENCH_QUICK=1``).  Run:
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import statistics
@@ -39,10 +38,10 @@ import psutil
 import pytest
 
 from mbd.repair.local_process import popen_dying_with_parent
-from mbd.supervision import EventKind, read_events
-from mbd.supervision.remote import supervisor_healthy
 from mbd.robot.launcher.stack import DEFAULT_MODEL, start_stack
 from mbd.robot.transport import open_client
+from mbd.supervision import EventKind, read_events
+from mbd.supervision.remote import supervisor_healthy
 
 QUICK = os.environ.get("MBD_BENCH_QUICK") == "1"
 SECONDS = float(os.environ.get("MBD_SOAK_SECONDS", "120" if QUICK else "1800"))
@@ -99,9 +98,27 @@ def test_bench_soak_idle_stack_and_supervisor(tmp_path: Path, benchmark: Any, mo
     stack = start_stack(DEFAULT_MODEL, log_dir=tmp_path)  # started again if a service exits while starting
     events, history = tmp_path / "events.jsonl", tmp_path / "history.jsonl"
     supervisor = popen_dying_with_parent(
-        [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,
-         "--observers", "robot-stack", "--events", str(events), "--history", str(history), "--format", "json"],
-        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(DEFAULT_MODEL),
+            "--connect",
+            stack.endpoint,
+            "--observers",
+            "robot-stack",
+            "--events",
+            str(events),
+            "--history",
+            str(history),
+            "--format",
+            "json",
+        ],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
     )
     session = open_client(stack.endpoint, role="operator")
     result: dict[str, Any] = {}

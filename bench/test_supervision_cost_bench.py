@@ -38,9 +38,9 @@ from typing import Any
 import psutil
 import pytest
 
-from mbd.supervision.remote import supervisor_healthy
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
 from mbd.robot.transport import open_client
+from mbd.supervision.remote import supervisor_healthy
 
 SECONDS = float(os.environ.get("MBD_COST_SECONDS", "60"))
 RUNS = int(os.environ.get("MBD_COST_RUNS", "5"))
@@ -75,10 +75,27 @@ def _machine_busy() -> float:
 
 def start_supervisor(stack: Stack, folder: Path, source: str, model: Path = DEFAULT_MODEL) -> subprocess.Popen[bytes]:
     return subprocess.Popen(
-        [sys.executable, "-m", "mbd", "supervise", str(model), "--connect", stack.endpoint, "--observers", source,
-         "--events", str(folder / f"events-{source}.jsonl"), "--history", str(folder / f"history-{source}.json"),
-         "--format", "json"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=dict(os.environ), start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(model),
+            "--connect",
+            stack.endpoint,
+            "--observers",
+            source,
+            "--events",
+            str(folder / f"events-{source}.jsonl"),
+            "--history",
+            str(folder / f"history-{source}.json"),
+            "--format",
+            "json",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=dict(os.environ),
+        start_new_session=True,
     )
 
 
@@ -108,8 +125,7 @@ def one_run(mode: str, folder: Path) -> dict[str, float]:
                 session.close()  # type: ignore[no-untyped-call]
         time.sleep(SETTLE)
         me = psutil.Process(os.getpid())
-        stack_procs = [me] + [p for p in me.children(recursive=True)
-                              if supervisor is None or p.pid != supervisor.pid]
+        stack_procs = [me] + [p for p in me.children(recursive=True) if supervisor is None or p.pid != supervisor.pid]
         sup_proc = psutil.Process(supervisor.pid) if supervisor is not None else None
         before = {p.pid: _own_cpu(p) for p in stack_procs}
         sup_before = _own_cpu(sup_proc) if sup_proc is not None else 0.0
@@ -129,7 +145,11 @@ def one_run(mode: str, folder: Path) -> dict[str, float]:
         }
         row["total"] = row["stack"] + row["supervisor"]
         if stack.router is not None and stack.router.process is not None:
-            row["hub"] = 100.0 * (_own_cpu(psutil.Process(stack.router.process.pid)) - before.get(stack.router.process.pid, 0.0)) / wall
+            row["hub"] = (
+                100.0
+                * (_own_cpu(psutil.Process(stack.router.process.pid)) - before.get(stack.router.process.pid, 0.0))
+                / wall
+            )
         return row
     finally:
         if supervisor is not None:
@@ -147,12 +167,16 @@ def test_bench_supervision_overhead_with_against_without(tmp_path: Path, benchma
                 folder = tmp_path / f"{mode}{index}"
                 folder.mkdir()
                 rows[mode].append(one_run(mode, folder))
-                print(f"round {index} {mode:5s} " + " ".join(f"{k} {v:.2f}" for k, v in rows[mode][-1].items()),
-                      flush=True)
+                print(
+                    f"round {index} {mode:5s} " + " ".join(f"{k} {v:.2f}" for k, v in rows[mode][-1].items()),
+                    flush=True,
+                )
 
     benchmark.pedantic(measure, rounds=1, iterations=1)
-    lines = [f"supervision overhead on the idle stack, {RUNS} alternating rounds of {SECONDS:g} s "
-             f"(% of one core; median over rounds)"]
+    lines = [
+        f"supervision overhead on the idle stack, {RUNS} alternating rounds of {SECONDS:g} s "
+        f"(% of one core; median over rounds)"
+    ]
     for mode in ("agent", "here"):
         if not rows[mode] or not rows["none"]:
             continue
@@ -163,11 +187,15 @@ def test_bench_supervision_overhead_with_against_without(tmp_path: Path, benchma
         hub = statistics.median(a.get("hub", 0.0) - b.get("hub", 0.0) for a, b in pairs)
         rss = statistics.median(a["rss"] for a in rows[mode])
         loads = [r["load"] for r in rows[mode] + rows["none"]]
-        lines.append(f"{mode:5s}: overhead {overhead:.2f} % (stack processes + supervisor, minus the stack alone); "
-                     f"supervisor alone {alone:.2f} %; hub's extra {hub:+.2f} %; whole machine's difference "
-                     f"{machine:+.2f} %; supervisor RSS {rss:.1f} MB; load {min(loads):.1f}-{max(loads):.1f}")
-    lines.append(f"stack alone: {statistics.median(r['total'] for r in rows['none']):.2f} % "
-                 f"(hub {statistics.median(r.get('hub', 0.0) for r in rows['none']):.2f} %)")
+        lines.append(
+            f"{mode:5s}: overhead {overhead:.2f} % (stack processes + supervisor, minus the stack alone); "
+            f"supervisor alone {alone:.2f} %; hub's extra {hub:+.2f} %; whole machine's difference "
+            f"{machine:+.2f} %; supervisor RSS {rss:.1f} MB; load {min(loads):.1f}-{max(loads):.1f}"
+        )
+    lines.append(
+        f"stack alone: {statistics.median(r['total'] for r in rows['none']):.2f} % "
+        f"(hub {statistics.median(r.get('hub', 0.0) for r in rows['none']):.2f} %)"
+    )
     benchmark.extra_info["table"] = lines
     benchmark.extra_info["rows"] = rows
     print("\n" + "\n".join(lines))
@@ -188,11 +216,19 @@ def test_bench_supervisor_memory_on_the_idle_stack_over_time(tmp_path: Path, ben
             while time.monotonic() - began < SOAK:
                 time.sleep(min(60.0, SOAK / 10))
                 now_cpu = _own_cpu(process)
-                samples.append((time.monotonic() - began, process.memory_info().rss / 2**20,
-                                100.0 * (now_cpu - cpu) / min(60.0, SOAK / 10)))
+                samples.append(
+                    (
+                        time.monotonic() - began,
+                        process.memory_info().rss / 2**20,
+                        100.0 * (now_cpu - cpu) / min(60.0, SOAK / 10),
+                    )
+                )
                 cpu = now_cpu
-                print(f"soak {samples[-1][0]:7.0f} s  RSS {samples[-1][1]:.1f} MB  CPU {samples[-1][2]:.2f} %  "
-                      f"load {os.getloadavg()[0]:.1f}", flush=True)
+                print(
+                    f"soak {samples[-1][0]:7.0f} s  RSS {samples[-1][1]:.1f} MB  CPU {samples[-1][2]:.2f} %  "
+                    f"load {os.getloadavg()[0]:.1f}",
+                    flush=True,
+                )
         finally:
             stop_supervisor(supervisor)
             stack.stop()
@@ -210,7 +246,8 @@ def spinner(seconds: float, nice: int) -> subprocess.Popen[bytes]:
 @pytest.mark.timeout(7200)
 @pytest.mark.skipif(not LOAD, reason="MBD_COST_LOAD=1 runs the experiment under load")
 def test_bench_fault_to_healthy_under_a_bounded_cpu_load(tmp_path: Path, benchmark: Any) -> None:
-    from test_supervisor_bench import EXPERIMENTS, RUNS as FAULT_RUNS, Supervisor, health, one_fault, unbudgeted_model
+    from test_supervisor_bench import EXPERIMENTS, Supervisor, health, one_fault, unbudgeted_model
+    from test_supervisor_bench import RUNS as FAULT_RUNS
 
     model = unbudgeted_model(tmp_path)
     results: dict[str, list[dict[str, Any]]] = {}
@@ -221,6 +258,7 @@ def test_bench_fault_to_healthy_under_a_bounded_cpu_load(tmp_path: Path, benchma
         session = open_client(stack.endpoint, role="operator")
         sup = Supervisor(model, stack, tmp_path, "auto")
         try:
+
             def measure() -> None:
                 end = time.monotonic() + 120
                 while time.monotonic() < end and not health(session):
@@ -231,8 +269,11 @@ def test_bench_fault_to_healthy_under_a_bounded_cpu_load(tmp_path: Path, benchma
                         outcome["load"] = os.getloadavg()[0]
                         loads.append(outcome["load"])
                         results.setdefault(f"{kind} {target}", []).append(outcome)
-                        print(f"{kind} {target}: to healthy {outcome['fault_to_healthy']:.2f} s, to diagnosis "
-                              f"{outcome['fault_to_diagnosis']} s, load {outcome['load']:.1f}", flush=True)
+                        print(
+                            f"{kind} {target}: to healthy {outcome['fault_to_healthy']:.2f} s, to diagnosis "
+                            f"{outcome['fault_to_diagnosis']} s, load {outcome['load']:.1f}",
+                            flush=True,
+                        )
                         end = time.monotonic() + 30
                         while time.monotonic() < end and not health(session):
                             time.sleep(0.2)
@@ -246,12 +287,16 @@ def test_bench_fault_to_healthy_under_a_bounded_cpu_load(tmp_path: Path, benchma
         for process in spinners:
             process.kill()
             process.wait()
-    lines = [f"under two spinners (nice 19 and 0), {FAULT_RUNS} run(s) each, load {min(loads, default=0):.1f}-"
-             f"{max(loads, default=0):.1f}: fault to healthy / fault to diagnosis, median"]
+    lines = [
+        f"under two spinners (nice 19 and 0), {FAULT_RUNS} run(s) each, load {min(loads, default=0):.1f}-"
+        f"{max(loads, default=0):.1f}: fault to healthy / fault to diagnosis, median"
+    ]
     for name, runs in results.items():
         diagnosed = [r["fault_to_diagnosis"] for r in runs if r["fault_to_diagnosis"] is not None]
-        lines.append(f"{name:14s} {statistics.median(r['fault_to_healthy'] for r in runs):6.2f} s / "
-                     f"{statistics.median(diagnosed) if diagnosed else float('nan'):5.2f} s  "
-                     f"healthy {sum(1 for r in runs if r['healthy'])}/{len(runs)}")
+        lines.append(
+            f"{name:14s} {statistics.median(r['fault_to_healthy'] for r in runs):6.2f} s / "
+            f"{statistics.median(diagnosed) if diagnosed else float('nan'):5.2f} s  "
+            f"healthy {sum(1 for r in runs if r['healthy'])}/{len(runs)}"
+        )
     benchmark.extra_info["table"] = lines
     print("\n" + "\n".join(lines))

@@ -20,7 +20,6 @@ rightly escalate.  Run: ``pytest bench/test_supervisor_bench.py -s`` (quick:
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import signal
@@ -35,11 +34,11 @@ import psutil
 import pytest
 
 from mbd.repair.zenoh_control import ZenohProcessControl
-from mbd.supervision import Diagnosis, EventKind, Recovered, Repair, RepairStarted, read_events
 from mbd.robot.faults import inject
-from mbd.supervision.remote import supervisor_healthy
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack, start_stack
 from mbd.robot.transport import open_client
+from mbd.supervision import Diagnosis, EventKind, Recovered, Repair, RepairStarted, read_events
+from mbd.supervision.remote import supervisor_healthy
 
 QUICK = os.environ.get("MBD_BENCH_QUICK") == "1"
 RUNS = int(os.environ.get("MBD_BENCH_RUNS", "1" if QUICK else "5"))
@@ -84,10 +83,29 @@ class Supervisor:
         self.events = folder / f"events-{stable}.jsonl"
         env = dict(os.environ)  # the same state folder as the stack: its credentials
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "mbd", "supervise", str(model), "--connect", stack.endpoint,
-             "--observers", "robot-stack", "--events", str(self.events), "--history",
-             str(folder / f"history-{stable}.json"), "--stable", stable, "--format", "json"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, start_new_session=True,
+            [
+                sys.executable,
+                "-m",
+                "mbd",
+                "supervise",
+                str(model),
+                "--connect",
+                stack.endpoint,
+                "--observers",
+                "robot-stack",
+                "--events",
+                str(self.events),
+                "--history",
+                str(folder / f"history-{stable}.json"),
+                "--stable",
+                stable,
+                "--format",
+                "json",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            env=env,
+            start_new_session=True,
         )
 
     def read(self) -> list[Any]:
@@ -121,10 +139,14 @@ def one_fault(sup: Supervisor, session: Any, kind: str, target: str) -> dict[str
     started = [set(e.start_order) for e in fresh if isinstance(e, RepairStarted)]
     detected = min((e.at for e in fresh if e.KIND is EventKind.DETECTION), default=None)
     diagnosed = min((e.at for e in fresh if isinstance(e, Diagnosis)), default=None)
-    return {"diagnoses": diagnoses, "restart_sets": started, "healthy": healthy,
-            "fault_to_healthy": done - injected,
-            "fault_to_diagnosis": None if diagnosed is None else diagnosed - injected,
-            "detection_to_diagnosis": None if detected is None or diagnosed is None else diagnosed - detected}
+    return {
+        "diagnoses": diagnoses,
+        "restart_sets": started,
+        "healthy": healthy,
+        "fault_to_healthy": done - injected,
+        "fault_to_diagnosis": None if diagnosed is None else diagnosed - injected,
+        "detection_to_diagnosis": None if detected is None or diagnosed is None else diagnosed - detected,
+    }
 
 
 def idle_cost(pid: int, seconds: float) -> tuple[float, float]:
@@ -147,6 +169,7 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
     stack = start_stack(model, log_dir=tmp_path)  # started again if a service exits while starting
     session = open_client(stack.endpoint, role="operator")
     try:
+
         def measure() -> None:
             for window in WINDOWS:
                 sup = Supervisor(model, stack, tmp_path, window)
@@ -162,9 +185,15 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
                             try:
                                 outcome = one_fault(sup, session, kind, target)
                             except Exception as error:  # a loaded machine: an injection that timed out
-                                outcome = {"diagnoses": [], "restart_sets": [], "healthy": False,
-                                           "fault_to_healthy": float("nan"), "fault_to_diagnosis": None,
-                                           "detection_to_diagnosis": None, "error": str(error)}
+                                outcome = {
+                                    "diagnoses": [],
+                                    "restart_sets": [],
+                                    "healthy": False,
+                                    "fault_to_healthy": float("nan"),
+                                    "fault_to_diagnosis": None,
+                                    "detection_to_diagnosis": None,
+                                    "error": str(error),
+                                }
                             results[window].setdefault(f"{kind} {target}", []).append(outcome)
                             wait_for(lambda: health(session), 30)
                 finally:
@@ -176,9 +205,11 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
         stack.stop()
     assert ZenohProcessControl  # the control the supervisor drives the launcher with
 
-    lines = [f"seed Section 6.5 through `mbd supervise` ({RUNS} run(s) each; seconds, median)",
-             f"{'experiment':16s} {'window':6s} {'fault->healthy':>15s} {'fault->diagnosis':>17s} "
-             f"{'wrong':>6s} {'seed':>6s}"]
+    lines = [
+        f"seed Section 6.5 through `mbd supervise` ({RUNS} run(s) each; seconds, median)",
+        f"{'experiment':16s} {'window':6s} {'fault->healthy':>15s} {'fault->diagnosis':>17s} "
+        f"{'wrong':>6s} {'seed':>6s}",
+    ]
     wrong_total = 0
     for kind, target, expected, restart, seed in EXPERIMENTS:
         name = f"{kind} {target}"
@@ -186,18 +217,29 @@ def test_bench_supervise_seed_experiments_auto_and_seed_window(tmp_path: Path, b
             runs = results[window].get(name, [])
             if not runs:
                 continue
-            wrong = sum(1 for r in runs if r["diagnoses"][:1] != [expected] or r["restart_sets"][:1] != [restart]
-                        or not r["healthy"])
+            wrong = sum(
+                1
+                for r in runs
+                if r["diagnoses"][:1] != [expected] or r["restart_sets"][:1] != [restart] or not r["healthy"]
+            )
             wrong_total += wrong if window == "auto" else 0
             to_diag = [r["fault_to_diagnosis"] for r in runs if r["fault_to_diagnosis"] is not None]
-            lines.append(f"{name:16s} {window:6s} {statistics.median(r['fault_to_healthy'] for r in runs):15.2f} "
-                         f"{statistics.median(to_diag) if to_diag else float('nan'):17.2f} {wrong:6d} "
-                         f"{seed if seed is not None else float('nan'):6.0f}")
+            lines.append(
+                f"{name:16s} {window:6s} {statistics.median(r['fault_to_healthy'] for r in runs):15.2f} "
+                f"{statistics.median(to_diag) if to_diag else float('nan'):17.2f} {wrong:6d} "
+                f"{seed if seed is not None else float('nan'):6.0f}"
+            )
     if "idle" in cost:
-        lines.append(f"supervisor on the idle stack over {IDLE:g} s: {cost['idle'][0]:.2f} % of one core, "
-                     f"{cost['idle'][1]:.1f} MB RSS")
+        lines.append(
+            f"supervisor on the idle stack over {IDLE:g} s: {cost['idle'][0]:.2f} % of one core, "
+            f"{cost['idle'][1]:.1f} MB RSS"
+        )
     benchmark.extra_info["table"] = lines
-    benchmark.extra_info["results"] = {w: {k: [{**r, "restart_sets": [sorted(s) for s in r["restart_sets"]]}
-                                               for r in v] for k, v in results[w].items()} for w in WINDOWS}
+    benchmark.extra_info["results"] = {
+        w: {
+            k: [{**r, "restart_sets": [sorted(s) for s in r["restart_sets"]]} for r in v] for k, v in results[w].items()
+        }
+        for w in WINDOWS
+    }
     print("\n" + "\n".join(lines))
     assert any(results[w] for w in WINDOWS), "no experiment could be run"

@@ -26,9 +26,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tests.supervision.web_stack_helpers import SupervisedStack, programs, require_programs, wait_for  # noqa: E402
-
 from mbd.supervision import Diagnosis, EventKind, Repair  # noqa: E402
+from tests.supervision.web_stack_helpers import SupervisedStack, programs, require_programs, wait_for  # noqa: E402
 
 RUNS = int(os.environ.get("MBD_BENCH_RUNS", "5"))
 FAULTS = ("stop backend", "kill redis", "kill nginx")
@@ -45,8 +44,11 @@ def ports(folder: Path) -> tuple[int, int, int]:
 def answering(folder: Path) -> bool:
     nginx, backend, redis = ports(folder)
     try:
-        for url in (f"http://127.0.0.1:{nginx}/health", f"http://127.0.0.1:{nginx}/nginx-health",
-                    f"http://127.0.0.1:{backend}/health"):
+        for url in (
+            f"http://127.0.0.1:{nginx}/health",
+            f"http://127.0.0.1:{nginx}/nginx-health",
+            f"http://127.0.0.1:{backend}/health",
+        ):
             with urllib.request.urlopen(url, timeout=1) as answer:
                 if answer.status != 200:
                     return False
@@ -82,8 +84,12 @@ def one_fault(stack: SupervisedStack, fault: str) -> dict[str, Any]:
     done = time.time()
     diagnoses = [[sorted(d) for d in e.diagnoses] for e in fresh if isinstance(e, Diagnosis)]
     detected = min(e.at for e in fresh if e.KIND is EventKind.DETECTION)
-    return {"fault_to_healthy": done - began, "fault_to_detection": detected - began, "diagnoses": diagnoses,
-            "load": os.getloadavg()[0]}
+    return {
+        "fault_to_healthy": done - began,
+        "fault_to_detection": detected - began,
+        "diagnoses": diagnoses,
+        "load": os.getloadavg()[0],
+    }
 
 
 @pytest.mark.timeout(1800)
@@ -116,8 +122,10 @@ def test_bench_web_stack_fault_to_healthy(tmp_path: Path, benchmark: Any) -> Non
         detection = [r["fault_to_detection"] for r in runs]
         loads = [r["load"] for r in runs]
         right = sum(1 for r in runs if r["diagnoses"] and r["diagnoses"][0] == expected[fault])
-        print(f"{fault:13s} fault to healthy median {statistics.median(times):.2f} s"
-              f" (min {min(times):.2f}, max {max(times):.2f}, n={len(times)}),"
-              f" fault to detection median {statistics.median(detection):.2f} s,"
-              f" diagnosis {expected[fault][0]} in {right}/{len(runs)}, load average {statistics.median(loads):.2f}")
+        print(
+            f"{fault:13s} fault to healthy median {statistics.median(times):.2f} s"
+            f" (min {min(times):.2f}, max {max(times):.2f}, n={len(times)}),"
+            f" fault to detection median {statistics.median(detection):.2f} s,"
+            f" diagnosis {expected[fault][0]} in {right}/{len(runs)}, load average {statistics.median(loads):.2f}"
+        )
         assert right == len(runs), runs

@@ -35,19 +35,22 @@ if TYPE_CHECKING:
 # The engine is imported on first use (mbd.lazy): a process that needs one corner of mbd
 # (a robot service reading its security settings) does not pay for the reader, the
 # provers and the search.
-__getattr__, __dir__ = lazy_exports(__name__, {
-    "Theory": "mbd.logic.theory",
-    "compile_model": "mbd.models.compiler",
-    "Component": "mbd.models.model",
-    "Connection": "mbd.models.model",
-    "Dependency": "mbd.models.model",
-    "Model": "mbd.models.model",
-    "load_observations": "mbd.models.observations",
-    "load_model": "mbd.models.reader",
-    "Diagnoser": "mbd.search.diagnose",
-    "DiagnosisResult": "mbd.search.diagnose",
-    "diagnose": "mbd.search.diagnose",
-})
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "Theory": "mbd.logic.theory",
+        "compile_model": "mbd.models.compiler",
+        "Component": "mbd.models.model",
+        "Connection": "mbd.models.model",
+        "Dependency": "mbd.models.model",
+        "Model": "mbd.models.model",
+        "load_observations": "mbd.models.observations",
+        "load_model": "mbd.models.reader",
+        "Diagnoser": "mbd.search.diagnose",
+        "DiagnosisResult": "mbd.search.diagnose",
+        "diagnose": "mbd.search.diagnose",
+    },
+)
 
 __all__ = [
     "MbdError",

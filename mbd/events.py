@@ -32,7 +32,7 @@ import sys
 import threading
 import time
 from collections import deque
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, ClassVar, Iterable, Iterator, Mapping, Sequence
 
@@ -374,9 +374,28 @@ class HistoryFailed(Event):
 
 EVENT_TYPES: dict[EventKind, type[Event]] = {
     cls.KIND: cls
-    for cls in (Started, Stopped, Observation, Detection, Diagnosis, NoDiagnosis, Plan,
-                RepairStarted, Repair, Action, Finding, Escalation, RepairRefused, Acknowledged, Recovered,
-                TestStarted, TestDone, StackUnavailable, StackBack, HistoryFailed)
+    for cls in (
+        Started,
+        Stopped,
+        Observation,
+        Detection,
+        Diagnosis,
+        NoDiagnosis,
+        Plan,
+        RepairStarted,
+        Repair,
+        Action,
+        Finding,
+        Escalation,
+        RepairRefused,
+        Acknowledged,
+        Recovered,
+        TestStarted,
+        TestDone,
+        StackUnavailable,
+        StackBack,
+        HistoryFailed,
+    )
 }
 
 
@@ -449,10 +468,11 @@ def open_private_append(path: Path) -> int:
     """``path`` opened for appending, created 0600, never through a symbolic link; UsageError when it is one."""
     try:
         return os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
-    except OSError as error:
+    except OSError:
         if os.path.islink(path):
-            raise UsageError("is a symbolic link: refused (the file is written, never its link's target)",
-                             str(path)) from None
+            raise UsageError(
+                "is a symbolic link: refused (the file is written, never its link's target)", str(path)
+            ) from None
         raise
 
 
@@ -493,7 +513,7 @@ class EventLog:
             except OSError as error:
                 self._failed(error)
 
-    def __enter__(self) -> "EventLog":
+    def __enter__(self) -> EventLog:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -517,8 +537,12 @@ class EventLog:
         if not self.dropping:
             reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
             self.dropping = f"{self.path}: {reason}"
-            print(f"mbd: events are not written to {self.dropping} (kept in memory and published; "
-                  f"tried again every {RETRY_SECONDS:g} s)", file=sys.stderr, flush=True)
+            print(
+                f"mbd: events are not written to {self.dropping} (kept in memory and published; "
+                f"tried again every {RETRY_SECONDS:g} s)",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def _write(self, data: bytes) -> None:
         """Append ``data`` whole or not at all (a failed write is cut off again)."""

@@ -123,7 +123,7 @@ def _number(value: Fraction) -> str:
 
 def _inner(atom: str, prefix: str) -> str | None:
     if atom.startswith(prefix + "(") and atom.endswith(")"):
-        return atom[len(prefix) + 1:-1]
+        return atom[len(prefix) + 1 : -1]
     return None
 
 
@@ -164,7 +164,10 @@ def _model_words(model: Model | None, theory: Theory, origin: tuple[str, ...], c
         if inputs:
             s = "s" if len(inputs) > 1 else ""
             short = f"{connection} is an output of {name} with input{s} {_join(inputs)}"
-            return f"{short}: while {name} works and {_join(inputs)} {'are' if s else 'is'} ok, {connection} is ok", short
+            return (
+                f"{short}: while {name} works and {_join(inputs)} {'are' if s else 'is'} ok, {connection} is ok",
+                short,
+            )
         short = f"{connection} is an output of {name}"
         return f"{short}: while {name} works, {connection} is ok", short
     if kind == "observer":
@@ -172,18 +175,28 @@ def _model_words(model: Model | None, theory: Theory, origin: tuple[str, ...], c
         return f"the observer of {e} says whether {e} is ok: correct({e}) exactly when {e} is ok", ""
     if kind == "process-observer":
         x = origin[1]
-        return (f"the process observer of {x} says whether {x} runs its expected processes: "
-                f"correct_processes({x}) exactly when it does", "")
+        return (
+            f"the process observer of {x} says whether {x} runs its expected processes: "
+            f"correct_processes({x}) exactly when it does",
+            "",
+        )
     if kind == "processes":
         x = origin[1]
         return f"while {x} works it runs its expected processes", f"{x} runs its expected processes while it works"
     if kind == "exonerate":
         x = origin[1]
-        return f"when everything observed of {x} is correct, {x} works", f"{x} works when everything observed of it is correct"
+        return (
+            f"when everything observed of {x} is correct, {x} works",
+            f"{x} works when everything observed of it is correct",
+        )
     if kind == "rule" and model is not None:
         rule = model.rules[int(origin[1])]
         text = re.sub(r"\bself\b", rule.guard, rule.text) if rule.guard else rule.text
-        where = f" ({rule.location.source.rsplit('/', 1)[-1]}:{rule.location.line})" if rule.location and rule.location.line else ""
+        where = (
+            f" ({rule.location.source.rsplit('/', 1)[-1]}:{rule.location.line})"
+            if rule.location and rule.location.line
+            else ""
+        )
         guard = f", which holds while {rule.guard} works" if rule.guard else ""
         return f"the rule {text!r}{where}{guard}", f"the rule {text!r}{guard}"
     if kind == "gate" and model is not None:
@@ -218,7 +231,7 @@ def _mus(theory: Theory, observed: list[int], normals: list[int]) -> tuple[list[
         kept = [s for s in selectors if s in core]
         index = 0
         while index < len(kept):  # deletion: drop what the contradiction does not need
-            trial = kept[:index] + kept[index + 1:]
+            trial = kept[:index] + kept[index + 1 :]
             if solver.solve(assumptions=normals + trial):
                 index += 1
             else:
@@ -232,8 +245,11 @@ def _clause_chain(
     model: Model | None, theory: Theory, conflict: Sequence[str], observations: Observations
 ) -> tuple[list[Step], list[str], dict[str, Any]]:
     normals = [theory.normal(theory.component_index[c]) for c in conflict]
-    observed = [theory.index[a] if v else -theory.index[a] for a, v in observations.items()
-                if isinstance(v, bool) and a in theory.index]
+    observed = [
+        theory.index[a] if v else -theory.index[a]
+        for a, v in observations.items()
+        if isinstance(v, bool) and a in theory.index
+    ]
     clauses, obs_lits = _mus(theory, observed, normals)
     # unit propagation over the subset, remembering what derived each literal
     reason: dict[int, tuple[str, int | None, list[int]]] = {}
@@ -312,19 +328,30 @@ def _clause_chain(
 _SYMBOL = {"add": "+", "sub": "-", "mul": "×", "div": "/"}
 
 
-def _value_chain(theory: Theory, conflict: Sequence[str], observations: Observations) -> tuple[list[Step], list[str], dict[str, Any]] | None:
+def _value_chain(
+    theory: Theory, conflict: Sequence[str], observations: Observations
+) -> tuple[list[Step], list[str], dict[str, Any]] | None:
     normals = {theory.component_index[c] for c in conflict}
     observed = {p: Fraction(v) for p, v in observations.items() if p in theory.value_ports and not isinstance(v, bool)}
     derived: dict[str, tuple[Fraction, ValueConstraint | None, str, tuple[str, str]]] = {
-        p: (v, None, "", ("", "")) for p, v in observed.items()}
+        p: (v, None, "", ("", "")) for p, v in observed.items()
+    }
     rules: list[tuple[ValueConstraint, str, tuple[str, str], str]] = []
     for c in theory.values:
         if c.component not in normals:
             continue
         if c.kind == "adder":
-            rules += [(c, "add", (c.in1, c.in2), c.out), (c, "sub", (c.out, c.in1), c.in2), (c, "sub", (c.out, c.in2), c.in1)]
+            rules += [
+                (c, "add", (c.in1, c.in2), c.out),
+                (c, "sub", (c.out, c.in1), c.in2),
+                (c, "sub", (c.out, c.in2), c.in1),
+            ]
         else:
-            rules += [(c, "mul", (c.in1, c.in2), c.out), (c, "div", (c.out, c.in1), c.in2), (c, "div", (c.out, c.in2), c.in1)]
+            rules += [
+                (c, "mul", (c.in1, c.in2), c.out),
+                (c, "div", (c.out, c.in1), c.in2),
+                (c, "div", (c.out, c.in2), c.in1),
+            ]
     clash: tuple[str, Fraction, ValueConstraint, str, tuple[str, str]] | None = None
     progress = True
     while progress and clash is None:
@@ -359,9 +386,11 @@ def _value_chain(theory: Theory, conflict: Sequence[str], observations: Observat
     def line(c: ValueConstraint, op: str, args: tuple[str, str], target: str, value: Fraction) -> tuple[str, str]:
         name = theory.components[c.component]
         x, y = (derived[p][0] for p in args)
-        sentence = (f"{name} is {'an' if c.kind == 'adder' else 'a'} {c.kind} ({c.out} = {c.in1} "
-                    f"{'+' if c.kind == 'adder' else '×'} {c.in2}): {target} = {args[0]} {_SYMBOL[op]} {args[1]} = "
-                    f"{_number(x)} {_SYMBOL[op]} {_number(y)} = {_number(value)}")
+        sentence = (
+            f"{name} is {'an' if c.kind == 'adder' else 'a'} {c.kind} ({c.out} = {c.in1} "
+            f"{'+' if c.kind == 'adder' else '×'} {c.in2}): {target} = {args[0]} {_SYMBOL[op]} {args[1]} = "
+            f"{_number(x)} {_SYMBOL[op]} {_number(y)} = {_number(value)}"
+        )
         return sentence, f"{name} gives {target} = {_number(value)}"
 
     def show(port: str) -> None:
@@ -385,8 +414,14 @@ def _value_chain(theory: Theory, conflict: Sequence[str], observations: Observat
     for p in args:
         show(p)
     sentence, brief = line(c, op, args, target, value)
-    steps.append(Step("values", sentence + f", but {target} = {_number(derived[target][0])}", "contradiction",
-                      ("value", theory.components[c.component])))
+    steps.append(
+        Step(
+            "values",
+            sentence + f", but {target} = {_number(derived[target][0])}",
+            "contradiction",
+            ("value", theory.components[c.component]),
+        )
+    )
     short.append(brief)
     return steps, short, used
 

@@ -123,9 +123,13 @@ def healthy(diagnoser: Diagnoser, observations: Mapping[str, bool | None]) -> bo
     """
     theory = diagnoser.theory
     diagnosis_atoms = {theory.atoms[a] for a in theory.ab_atoms()}
-    known = {atom: value for atom, value in observations.items()
-             if value is not None and atom in theory.index and atom not in diagnosis_atoms}
+    known = {
+        atom: value
+        for atom, value in observations.items()
+        if value is not None and atom in theory.index and atom not in diagnosis_atoms
+    }
     if failed_software_observations(theory, known):
         return False  # no need to ask the prover
-    return assess(known, diagnoser.consistent(known, validated=True), theory=theory,
-                  nothing_known_is_healthy=True).healthy
+    return assess(
+        known, diagnoser.consistent(known, validated=True), theory=theory, nothing_known_is_healthy=True
+    ).healthy

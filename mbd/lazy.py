@@ -19,9 +19,7 @@ from typing import Any, Callable, Mapping
 __all__ = ["lazy_exports"]
 
 
-def lazy_exports(
-    package: str, names: Mapping[str, str]
-) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
+def lazy_exports(package: str, names: Mapping[str, str]) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
     """The ``__getattr__`` and ``__dir__`` of ``package`` for ``names`` (name -> module)."""
 
     def __getattr__(name: str) -> Any:

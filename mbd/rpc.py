@@ -120,6 +120,7 @@ class Answer:
 #: A request handler: the parsed request object in, the answer object out; raising answers with an error.
 Handler = Callable[[dict[str, Any]], "Mapping[str, Any] | Answer"]
 
+
 def _one_line(text: str, limit: int = MAX_ERROR_CHARS) -> str:
     text = " ".join(text.split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
@@ -201,7 +202,7 @@ class RequestServer:
             self._worker = threading.Thread(target=self._work, name=name, daemon=True)
             self._worker.start()
 
-    def __enter__(self) -> "RequestServer":
+    def __enter__(self) -> RequestServer:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -342,16 +343,22 @@ def _decode_answer(key: str, payload: zenoh.ZBytes | None) -> dict[str, Any]:
         raise RequestError(f"{key} answered with something that is not an answer: {error}", key) from None
 
 
-def ask(session: zenoh.Session, key: str, request: Mapping[str, Any], timeout: float, *,
-        max_wait: float = MAX_TIMEOUT, max_answer: int = MAX_REPLY_BYTES) -> dict[str, Any]:
+def ask(
+    session: zenoh.Session,
+    key: str,
+    request: Mapping[str, Any],
+    timeout: float,
+    *,
+    max_wait: float = MAX_TIMEOUT,
+    max_answer: int = MAX_REPLY_BYTES,
+) -> dict[str, Any]:
     """Send one JSON query to ``key`` and return the first JSON-object answer.
 
     Waits ``timeout`` seconds (a positive finite number, else :class:`BadRequest`) but never
     more than ``max_wait``, and reads no answer over ``max_answer`` bytes.  Raises
     :class:`RequestError`: ``answered`` False when nobody answered in time, True for an
     error reply, an answer too big, not JSON, not an object, or ``{"error": ...}``."""
-    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) \
-            or timeout <= 0:
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) or timeout <= 0:
         raise BadRequest(f"a query timeout must be a positive finite number, not {timeout!r}")
     wait = min(timeout, max_wait)
     for reply in session.get(key, payload=json.dumps(dict(request), allow_nan=False), timeout=wait):
@@ -454,7 +461,9 @@ def get_names(request: Mapping[str, Any], name: str, max_items: int = 100, max_l
     return names
 
 
-def get_float(request: Mapping[str, Any], name: str, default: Any = _MISSING, low: float = 0.0, high: float = 1e6) -> Any:
+def get_float(
+    request: Mapping[str, Any], name: str, default: Any = _MISSING, low: float = 0.0, high: float = 1e6
+) -> Any:
     """Field ``name`` as a finite number in ``[low, high]`` (or ``default`` when absent)."""
     value = _field(request, name, default)
     if value is default and name not in request:

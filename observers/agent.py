@@ -36,7 +36,7 @@ import os
 import queue
 import threading
 import time
-from typing import TYPE_CHECKING, Any, Callable, Union
+from typing import TYPE_CHECKING, Any, Callable
 
 from mbd.models.model import Model
 
@@ -96,7 +96,7 @@ class AgentCore:
 
     def __init__(
         self,
-        make_monitor: Callable[[], "Monitor"],
+        make_monitor: Callable[[], Monitor],
         session: Any,
         fingerprint: str,
         *,
@@ -110,7 +110,7 @@ class AgentCore:
         self.heartbeat = heartbeat
         #: Tells receivers apart a restarted agent from the one they attached to.
         self.agent_id = os.urandom(6).hex()
-        self.monitor: "Monitor | None" = None
+        self.monitor: Monitor | None = None
         self.seq = 0
         self._last_sent = float("-inf")
         self._reported_problems = 0
@@ -163,7 +163,7 @@ class AgentCore:
             "at": self._at(now),
             "changes": [[round(c.at, 6), c.atom, c.value] for c in changes],
         }
-        problems = monitor.problems[self._reported_problems:]
+        problems = monitor.problems[self._reported_problems :]
         if problems:
             self._reported_problems = len(monitor.problems)
             message["problems"] = problems
@@ -190,7 +190,7 @@ class ObserverAgent:
 
     def __init__(
         self,
-        model: Union[Model, Callable[[], Model]],
+        model: Model | Callable[[], Model],
         session: Any,
         *,
         prefix: str,
@@ -227,7 +227,6 @@ class ObserverAgent:
         """The agent's core, built (the model read) on first use."""
         if self._core is None:
             from mbd.observers.monitor import Monitor
-
             from mbd.observers.pumped import PumpClock, PumpedSession
 
             model = self._model if isinstance(self._model, Model) else self._model()
@@ -239,8 +238,13 @@ class ObserverAgent:
                 clock = PumpClock(self.clock)
                 session = PumpedSession(self.session, clock)
             scope = self.scope
-            self._core = AgentCore(lambda: Monitor(observed, tick=tick, clock=clock, scope=scope), session,
-                                   observers_fingerprint(model), clock=self.clock, heartbeat=self.heartbeat)
+            self._core = AgentCore(
+                lambda: Monitor(observed, tick=tick, clock=clock, scope=scope),
+                session,
+                observers_fingerprint(model),
+                clock=self.clock,
+                heartbeat=self.heartbeat,
+            )
         return self._core
 
     def start(self) -> None:
@@ -276,7 +280,7 @@ class ObserverAgent:
 
     def _run(self) -> None:
         try:
-            self.core  # read the model and import the observers now, not while a supervisor waits
+            _ = self.core  # read the model and import the observers now, not while a supervisor waits
         except Exception as problem:
             _log.warning("observer agent: %s: %s", type(problem).__name__, problem)
         next_tick = self.clock()

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 from mbd.models.model import Model
-
 from mbd.observers.agent import changes_key, observers_fingerprint, state_key
 
 Clock = Callable[[], float]
@@ -269,7 +268,7 @@ class AgentSource:
         return {atom: seconds + self.tick for atom, seconds in self.view.settle.items()}
 
     def new_problems(self) -> list[str]:
-        fresh = self.view.problems[self._reported:]
+        fresh = self.view.problems[self._reported :]
         self._reported = len(self.view.problems)
         return fresh
 

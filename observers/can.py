@@ -17,10 +17,9 @@ import threading
 from typing import TYPE_CHECKING, Any, ClassVar
 
 if TYPE_CHECKING:  # imported when a bus is opened: python-can costs memory a stack without CAN observers need not pay
-    import can
+    pass
 
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.observer import Clock
 from mbd.observers.periodic import EveryPeriod
 
@@ -64,13 +63,11 @@ class SharedBus:
             self.bus = can.Bus(**options)
         finally:
             quiet.setLevel(level)
-        self.listeners: dict[int, list["CanObserver"]] = {}
+        self.listeners: dict[int, list[CanObserver]] = {}
         self.users = 0
         self.error: str | None = None
         self._stop = threading.Event()
-        self._thread = threading.Thread(
-            target=self._read, name=f"mbd-can-{interface}-{channel}", daemon=True
-        )
+        self._thread = threading.Thread(target=self._read, name=f"mbd-can-{interface}-{channel}", daemon=True)
         self._thread.start()
 
     def _read(self) -> None:
@@ -101,7 +98,7 @@ class _BusPool:
         self._lock = threading.Lock()
         self._buses: dict[BusKey, SharedBus] = {}
 
-    def attach(self, key: BusKey, observer: "CanObserver") -> SharedBus:
+    def attach(self, key: BusKey, observer: CanObserver) -> SharedBus:
         with self._lock:
             shared = self._buses.get(key)
             if shared is None:
@@ -112,7 +109,7 @@ class _BusPool:
             shared.users += 1
             return shared
 
-    def detach(self, shared: SharedBus, observer: "CanObserver") -> None:
+    def detach(self, shared: SharedBus, observer: CanObserver) -> None:
         with self._lock:
             listeners = dict(shared.listeners)
             remaining = [o for o in listeners.get(observer.can_id, ()) if o is not observer]

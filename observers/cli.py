@@ -13,14 +13,13 @@ import threading
 import time
 from typing import Any, TextIO
 
+from mbd.cli.common import Subcommands
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.namespace import use_namespace
-from mbd.security import add_security_options, resolve_security, use_security_file
-from mbd.security.reach import check_linked
-
 from mbd.observers.monitor import DEFAULT_TICK, Change, Monitor
 from mbd.observers.session import DEFAULT_ENDPOINT, make_config, open_session
-from mbd.cli.common import Subcommands
+from mbd.security import add_security_options, resolve_security, use_security_file
+from mbd.security.reach import check_linked
 
 __all__ = ["register", "run", "format_change"]
 
@@ -42,14 +41,18 @@ def register(subparsers: Subcommands) -> None:
         action="append",
         help=f"Zenoh endpoint to connect to (repeatable; default {DEFAULT_ENDPOINT})",
     )
-    parser.add_argument(
-        "--duration", metavar="S", type=float, default=None, help="stop after S seconds"
-    )
+    parser.add_argument("--duration", metavar="S", type=float, default=None, help="stop after S seconds")
     parser.add_argument("--format", choices=("text", "json"), default="text")
-    parser.add_argument("--namespace", default=None, metavar="NAME",
-                        help="the robot to observe: its keys are under NAME/ (mbd robot --namespace)")
     parser.add_argument(
-        "--process-status", metavar="KEY", default=None,
+        "--namespace",
+        default=None,
+        metavar="NAME",
+        help="the robot to observe: its keys are under NAME/ (mbd robot --namespace)",
+    )
+    parser.add_argument(
+        "--process-status",
+        metavar="KEY",
+        default=None,
         help="read process counts from the status published on KEY (a stack on another host:"
         " robot/launcher/processes) instead of this host's process table",
     )
@@ -158,7 +161,8 @@ def _with_process_status(model: Any, key: str) -> Any:
 
     observers = [
         dataclasses.replace(d, attributes={**d.attributes, "status-key": key})
-        if d.attributes.get("kind") == "processes" else d
+        if d.attributes.get("kind") == "processes"
+        else d
         for d in model.observers
     ]
     return dataclasses.replace(model, observers=observers)

@@ -24,10 +24,9 @@ from pathlib import Path
 from typing import ClassVar
 
 from mbd.models.model import Declaration, Model
+from mbd.observers.probe import Outcome, ProbeObserver
 from mbd.repair.launch import resolve_command
 from mbd.repair.local_process import popen_dying_with_parent
-
-from mbd.observers.probe import Outcome, ProbeObserver
 
 __all__ = ["CommandObserver", "MAX_OUTPUT_BYTES"]
 
@@ -35,7 +34,7 @@ __all__ = ["CommandObserver", "MAX_OUTPUT_BYTES"]
 MAX_OUTPUT_BYTES = 64 * 1024
 
 
-def _kill_group(process: "subprocess.Popen[bytes]") -> None:
+def _kill_group(process: subprocess.Popen[bytes]) -> None:
     try:
         os.killpg(process.pid, signal.SIGKILL)
     except (ProcessLookupError, PermissionError):
@@ -59,7 +58,7 @@ class CommandObserver(ProbeObserver):
         except ValueError as problem:
             raise self.error(f"command={text!r} does not split into words: {problem}") from None
         if not words:
-            raise self.error("command=\"\" is empty")
+            raise self.error('command="" is empty')
         self.argv = resolve_command(words)
         cwd = self.optional("cwd")
         if cwd is not None and not os.path.isabs(cwd) and model is not None and model.source:
@@ -80,8 +79,12 @@ class CommandObserver(ProbeObserver):
                 return False, "shutting down"
             try:
                 process = popen_dying_with_parent(
-                    self.argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                    start_new_session=True, cwd=self.cwd,
+                    self.argv,
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                    cwd=self.cwd,
                 )
             except OSError as problem:
                 return False, f"{self.argv[0]}: {problem.strerror or problem}"

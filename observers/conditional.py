@@ -16,7 +16,6 @@ from collections import deque
 from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.observer import Clock, Observer, after, unreadable_reason
 from mbd.observers.periodic import sample_bytes
 

@@ -13,14 +13,12 @@ false.  Yields ``correct(<connection>)``.
 from __future__ import annotations
 
 import http.client
-import socket
 import ssl
 import time
 import urllib.parse
 from typing import ClassVar
 
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.probe import Outcome, ProbeObserver
 
 __all__ = ["HttpObserver", "MAX_BODY_BYTES"]
@@ -59,8 +57,9 @@ class HttpObserver(ProbeObserver):
     def probe(self) -> Outcome:
         connection: http.client.HTTPConnection
         if self.https:
-            connection = http.client.HTTPSConnection(self.host, self.port, timeout=self.timeout,
-                                                     context=ssl.create_default_context())
+            connection = http.client.HTTPSConnection(
+                self.host, self.port, timeout=self.timeout, context=ssl.create_default_context()
+            )
         else:
             connection = http.client.HTTPConnection(self.host, self.port, timeout=self.timeout)
         deadline = time.monotonic() + self.timeout
@@ -82,7 +81,7 @@ class HttpObserver(ProbeObserver):
                         return True, ""
                 return False, f"{self.url}: the answer does not hold {self.body.decode('utf-8')!r}"
             return True, ""
-        except (socket.timeout, TimeoutError):
+        except TimeoutError:
             return False, f"{self.url}: no answer within {self.timeout * 1000:g} ms"
         except ConnectionRefusedError:
             return False, f"{self.url}: connection refused"

@@ -13,7 +13,6 @@ from typing import Any, ClassVar, Mapping
 import zenoh
 
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.observer import Clock, Observer
 
 __all__ = ["LivelinessObserver", "HISTORY_WAIT"]
@@ -34,9 +33,7 @@ class LivelinessObserver(Observer):
         has_component = self.optional("component") is not None
         has_connection = self.optional("connection") is not None
         if has_component == has_connection:
-            raise self.error(
-                "<observer kind='liveliness'> needs exactly one of component or connection"
-            )
+            raise self.error("<observer kind='liveliness'> needs exactly one of component or connection")
         if has_component:
             self.atoms = self.single_atom(f"correct_processes({self.component_name()})")
         else:
@@ -48,8 +45,14 @@ class LivelinessObserver(Observer):
         super().setup(session, clock)
         if session is not None:
             put = zenoh.SampleKind.PUT
-            self.subscribe(session, self.token, lambda sample: "alive" if sample.kind == put else "gone",
-                           lambda sample: str(sample.key_expr), liveliness=True, history=True)
+            self.subscribe(
+                session,
+                self.token,
+                lambda sample: "alive" if sample.kind == put else "gone",
+                lambda sample: str(sample.key_expr),
+                liveliness=True,
+                history=True,
+            )
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         self.answered = True

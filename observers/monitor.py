@@ -22,7 +22,6 @@ from typing import Any, Callable, Iterable
 
 from mbd.errors import ModelError
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.observer import Clock, Observer
 from mbd.observers.processes import MatchingProcesses, StackScope
 from mbd.observers.registry import Registry, load_registry
@@ -64,9 +63,7 @@ def _where(declaration: Declaration) -> str:
     return f"{location.source}:{location.line}" if location.line else location.source
 
 
-def build_observers(
-    model: Model, registry: Registry | None = None
-) -> tuple[list[Observer], list[str]]:
+def build_observers(model: Model, registry: Registry | None = None) -> tuple[list[Observer], list[str]]:
     """The observers a model declares, and the problems of the ones left out.
 
     A declaration without ``kind`` or with a kind nobody registered is a
@@ -168,9 +165,7 @@ class Monitor:
         self.disabled: dict[Observer, str] = {}
         self.problems: list[str] = problems
         self._reported = 0
-        self.values: dict[str, bool | None] = {
-            atom: None for observer in built for atom in observer.atoms
-        }
+        self.values: dict[str, bool | None] = {atom: None for observer in built for atom in observer.atoms}
         self.started_at: float | None = None
         self._yielders: dict[str, list[Observer]] = {}
         for observer in built:
@@ -372,7 +367,7 @@ class Monitor:
                 pass
         self.active = []
 
-    def __enter__(self) -> "Monitor":
+    def __enter__(self) -> Monitor:
         return self
 
     def __exit__(self, *exc: object) -> None:

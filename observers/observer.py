@@ -143,9 +143,7 @@ class Observer:
     kind: ClassVar[str] = ""
     #: Attributes this kind accepts beyond :attr:`COMMON_ATTRIBUTES`.
     attributes: ClassVar[frozenset[str]] = frozenset()
-    COMMON_ATTRIBUTES: ClassVar[frozenset[str]] = frozenset(
-        {"kind", "name", "atom", "grace-ms", "debounce"}
-    )
+    COMMON_ATTRIBUTES: ClassVar[frozenset[str]] = frozenset({"kind", "name", "atom", "grace-ms", "debounce"})
 
     def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
         self.declaration = declaration
@@ -260,7 +258,7 @@ class Observer:
                 return declared.key
         raise self.error(
             f"connection {connection!r} has no Zenoh key: declare"
-            f" <connection name={connection!r} key=\"...\"/> or give {attribute}=\"...\""
+            f' <connection name={connection!r} key="..."/> or give {attribute}="..."'
         )
 
     def single_atom(self, default: str) -> tuple[str, ...]:
@@ -344,8 +342,10 @@ class Observer:
         such samples."""
         if at >= self.unreadable_until:
             atoms = ", ".join(self.atoms)
-            self.say(f"{self.name}: a sample on {key!r} cannot be read ({reason}): {atoms} unknown "
-                     f"until {UNREADABLE_HOLD_S:g} s after the last such sample")
+            self.say(
+                f"{self.name}: a sample on {key!r} cannot be read ({reason}): {atoms} unknown "
+                f"until {UNREADABLE_HOLD_S:g} s after the last such sample"
+            )
         self.unreadable_until = max(self.unreadable_until, at + UNREADABLE_HOLD_S)
 
     def reading(self, atom: str, value: bool | None, at: float) -> None:

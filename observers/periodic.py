@@ -10,7 +10,6 @@ from __future__ import annotations
 from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.observer import MAX_READ_BYTES, Clock, Observer, after, unreadable_reason
 
 __all__ = ["PeriodicObserver", "EveryPeriod"]

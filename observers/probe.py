@@ -23,7 +23,6 @@ import time
 from typing import Any, Callable, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.observer import Clock, Observer, after
 
 __all__ = ["ProbeObserver", "ProbeWorker", "Outcome", "STALE_PERIODS", "JOIN_MARGIN"]
@@ -40,8 +39,9 @@ Outcome = tuple[bool, str]
 class ProbeWorker:
     """One thread that runs ``probe()`` every ``period`` seconds and hands each outcome to ``deliver``."""
 
-    def __init__(self, name: str, probe: Callable[[], Outcome], deliver: Callable[[Outcome], None],
-                 period: float, timeout: float) -> None:
+    def __init__(
+        self, name: str, probe: Callable[[], Outcome], deliver: Callable[[Outcome], None], period: float, timeout: float
+    ) -> None:
         self.probe = probe
         self.deliver = deliver
         self.period = period
@@ -118,8 +118,9 @@ class ProbeObserver(Observer):
         self.last_at = None
         self.fresh = None
         notify = self.notify
-        self.worker = ProbeWorker(self.name, self.probe, lambda outcome: notify("probe", outcome),
-                                  self.period, self.timeout)
+        self.worker = ProbeWorker(
+            self.name, self.probe, lambda outcome: notify("probe", outcome), self.period, self.timeout
+        )
         self.worker.start()
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:

@@ -40,10 +40,9 @@ import psutil
 
 from mbd.errors import MbdError, ModelError
 from mbd.models.model import Declaration, Model
+from mbd.observers.observer import Clock, Observer
 from mbd.repair.launch import command_pattern, parse_launch_specs
 from mbd.repair.stack import STACK_ID_ENV, StackIdentity
-
-from mbd.observers.observer import Clock, Observer
 
 __all__ = [
     "ProcessObserver",
@@ -103,7 +102,7 @@ class StackScope:
     status_key: str | None = None
 
     @classmethod
-    def of(cls, identity: StackIdentity, launcher: str = "robot/launcher") -> "StackScope":
+    def of(cls, identity: StackIdentity, launcher: str = "robot/launcher") -> StackScope:
         """The scope of the stack ``identity`` names; on another host, its launcher's
         published process table (``<launcher>/processes``)."""
         if not identity.on_this_host():
@@ -183,7 +182,13 @@ class ProcessTable:
                 stack = _stack_of(process)
                 session = os.getsid(pid)
                 info = ProcessInfo(pid, name, cmdline, ppid, session, stack)
-            except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess, ProcessLookupError, PermissionError):
+            except (
+                psutil.NoSuchProcess,
+                psutil.AccessDenied,
+                psutil.ZombieProcess,
+                ProcessLookupError,
+                PermissionError,
+            ):
                 continue
             if wall - created >= self.young:
                 known[pid] = (created, info)
@@ -234,7 +239,7 @@ class MatchingProcesses:
         source = observer.optional("pattern") or launched
         if source is None:
             raise observer.error(
-                f"<observer kind={observer.kind!r}> needs pattern=\"...\": the model has no <launch> for {component}"
+                f'<observer kind={observer.kind!r}> needs pattern="...": the model has no <launch> for {component}'
             )
         try:
             self.pattern = re.compile(source)
@@ -286,8 +291,10 @@ class MatchingProcesses:
         groups = {f"stack {info.stack}" if info.stack else f"session {info.session}" for info in found}
         if len(groups) < 2:
             return None
-        return (f"processes of {len(groups)} stacks or sessions match the pattern of {self.component}"
-                f" ({', '.join(sorted(groups))}): the count of its processes is ambiguous")
+        return (
+            f"processes of {len(groups)} stacks or sessions match the pattern of {self.component}"
+            f" ({', '.join(sorted(groups))}): the count of its processes is ambiguous"
+        )
 
 
 _last_status: tuple[bytes, Any] = (b"", None)
@@ -376,7 +383,9 @@ class ProcessObserver(Observer):
         self.last_scan = now
         verdict: bool | None
         if self.status_key is not None:
-            fresh = self.reported is not None and now - self.reported[0] <= max(STALE_SECONDS, STALE_PERIODS * self.period)
+            fresh = self.reported is not None and now - self.reported[0] <= max(
+                STALE_SECONDS, STALE_PERIODS * self.period
+            )
             verdict = self.reported[1] == self.count if fresh and self.reported is not None else None
             return {atom: verdict for atom in self.atoms}
         self.running = self.scan()

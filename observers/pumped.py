@@ -52,7 +52,7 @@ class _Pumped:
 
 
 class _Handle:
-    def __init__(self, owner: "PumpedSession", pumped: _Pumped) -> None:
+    def __init__(self, owner: PumpedSession, pumped: _Pumped) -> None:
         self._owner, self._pumped = owner, pumped
 
     def undeclare(self) -> None:

@@ -59,9 +59,7 @@ class Registry:
     def add(self, kind: str, loaded: object, origin: str) -> None:
         """Register ``loaded`` under ``kind`` if it is an observer class, else report it."""
         if not (isinstance(loaded, type) and issubclass(loaded, Observer)):
-            self.problems.append(
-                f"observer plugin {kind!r} ({origin}) is not an Observer subclass: disabled"
-            )
+            self.problems.append(f"observer plugin {kind!r} ({origin}) is not an Observer subclass: disabled")
             self.broken.add(kind)
             return
         self.kinds[kind] = loaded

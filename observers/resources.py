@@ -14,7 +14,6 @@ from typing import Any, ClassVar, Mapping
 import psutil
 
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.observer import Clock, Observer
 from mbd.observers.processes import MatchingProcesses, StackScope
 
@@ -46,9 +45,7 @@ class ResourcesObserver(Observer):
         self.cpu_limit = self.optional_number("cpu-percent", positive=True)
         self.memory_limit = self.optional_number("memory-mb", positive=True)
         if self.cpu_limit is None and self.memory_limit is None:
-            raise self.error(
-                "<observer kind='resources'> needs cpu-percent or memory-mb (or both)"
-            )
+            raise self.error("<observer kind='resources'> needs cpu-percent or memory-mb (or both)")
         self.period = self.number("period-ms", 1000.0, positive=True) / 1000.0
         self.atoms = self.single_atom(f"correct_processes({self.component})")
         self.last_sample_at: float | None = None
@@ -83,9 +80,7 @@ class ResourcesObserver(Observer):
         cpu_percent: float | None = None
         if self._cpu_at is not None and now > self._cpu_at:
             used = sum(
-                seconds - self._cpu_seconds[pid]
-                for pid, seconds in cpu_seconds.items()
-                if pid in self._cpu_seconds
+                seconds - self._cpu_seconds[pid] for pid, seconds in cpu_seconds.items() if pid in self._cpu_seconds
             )
             cpu_percent = 100.0 * max(used, 0.0) / (now - self._cpu_at)
         self._cpu_seconds, self._cpu_at = cpu_seconds, now

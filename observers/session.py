@@ -89,4 +89,3 @@ TRACE_CHUNK = "@trace"
 def trace_key(key: str) -> str:
     """The key on which a service announces each call of the queryable ``key``."""
     return f"{key.rstrip('/')}/{TRACE_CHUNK}"
-

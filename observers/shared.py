@@ -48,7 +48,7 @@ class _Share:
 class _ShareHandle:
     """What :meth:`SharedSubscriptions.declare_subscriber` returns: ``undeclare()`` leaves the share."""
 
-    def __init__(self, owner: "SharedSubscriptions", key: str, callback: Callable[[zenoh.Sample], None]) -> None:
+    def __init__(self, owner: SharedSubscriptions, key: str, callback: Callable[[zenoh.Sample], None]) -> None:
         self._owner, self._key, self._callback = owner, key, callback
 
     def undeclare(self) -> None:
@@ -58,7 +58,7 @@ class _ShareHandle:
 class _Liveliness:
     """``session.liveliness()`` whose subscribers count the tokens they see."""
 
-    def __init__(self, owner: "SharedSubscriptions") -> None:
+    def __init__(self, owner: SharedSubscriptions) -> None:
         self._owner = owner
         self._liveliness = owner._session.liveliness()
 

@@ -16,17 +16,21 @@ from __future__ import annotations
 from typing import Any
 
 from mbd.models.model import Model
-from mbd.repair.stack import StackIdentity
-
 from mbd.observers.monitor import DEFAULT_TICK, Monitor
 from mbd.observers.processes import StackScope
+from mbd.repair.stack import StackIdentity
 
 __all__ = ["open_monitor"]
 
 
 def open_monitor(
-    model: Model, session: Any, *, endpoint: str | None = None, tick: float = DEFAULT_TICK,
-    stack: StackIdentity | None = None, launcher: str = "robot/launcher",
+    model: Model,
+    session: Any,
+    *,
+    endpoint: str | None = None,
+    tick: float = DEFAULT_TICK,
+    stack: StackIdentity | None = None,
+    launcher: str = "robot/launcher",
 ) -> Monitor:
     """A monitor of ``model``'s observers, set up on ``session`` (None: observers that need none).
 

@@ -18,7 +18,6 @@ import time
 from typing import ClassVar
 
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.probe import Outcome, ProbeObserver
 
 __all__ = ["TcpObserver", "parse_address", "MAX_ANSWER_BYTES"]
@@ -42,7 +41,7 @@ def parse_address(text: str) -> tuple[str, int]:
 def _unescape(text: str) -> str:
     out, i = [], 0
     while i < len(text):
-        pair = text[i:i + 2]
+        pair = text[i : i + 2]
         if pair in _ESCAPES:
             out.append(_ESCAPES[pair])
             i += 2
@@ -93,7 +92,7 @@ class TcpObserver(ProbeObserver):
                     if self.expect in answer:
                         return True, ""
                 return False, f"{self.address}: the answer does not hold {self.expect.decode('utf-8')!r}"
-        except (socket.timeout, TimeoutError):
+        except TimeoutError:
             return False, f"{self.address}: no answer within {self.timeout * 1000:g} ms"
         except ConnectionRefusedError:
             return False, f"{self.address}: connection refused"

@@ -13,7 +13,6 @@ import math
 from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.hysteresis import Hysteresis
 from mbd.observers.observer import Clock, Observer, after
 
@@ -44,11 +43,13 @@ def extract_number(payload: bytes, path: tuple[str, ...], magnitude: bool) -> fl
     if isinstance(value, (int, float)):
         number = float(value)
         return abs(number) if magnitude else number
-    if isinstance(value, list) and value and all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
     ):
         if not magnitude:
-            raise ValueError("the field is a vector: declare magnitude=\"true\" to use its norm")
+            raise ValueError('the field is a vector: declare magnitude="true" to use its norm')
         return math.sqrt(sum(float(v) * float(v) for v in value))
     raise ValueError(f"field {'.'.join(path) or 'payload'!r} is not a number")
 

@@ -25,13 +25,14 @@ import signal
 import sys
 import threading
 import time
+
+from mbd.cli.common import Subcommands
 from mbd.errors import UsageError
 from mbd.namespace import NAMESPACE_ENV, use_namespace
-from mbd.security import add_security_options, use_security_file
-from mbd.systemd.notify import Notifier
 from mbd.robot.faults import FAULT_KINDS, inject
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
-from mbd.cli.common import Subcommands
+from mbd.security import add_security_options, use_security_file
+from mbd.systemd.notify import Notifier
 
 __all__ = ["register", "register_inject", "register_router", "run_robot", "run_inject", "run_router", "SECURITY_HELP"]
 
@@ -42,26 +43,46 @@ def register(subparsers: Subcommands) -> None:
     """Add ``mbd robot``."""
     parser = subparsers.add_parser("robot", help="run the simulated robot stack in the foreground")
     parser.add_argument("--duration", type=float, default=None, help="stop after S seconds (default: until Ctrl-C)")
-    parser.add_argument("--endpoint", "--listen", dest="endpoint", default=None,
-                        help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7447; off loopback tls/ only)")
+    parser.add_argument(
+        "--endpoint",
+        "--listen",
+        dest="endpoint",
+        default=None,
+        help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7447; off loopback tls/ only)",
+    )
     parser.add_argument("--model", default=str(DEFAULT_MODEL), help="model file with <launch> elements")
     parser.add_argument("--log-dir", default=None, help="write each process's output to DIR/COMPONENT.log")
-    parser.add_argument("--start-timeout", type=float, default=40.0, metavar="S",
-                        help="seconds the whole stack may take to come up (default 40)")
+    parser.add_argument(
+        "--start-timeout",
+        type=float,
+        default=40.0,
+        metavar="S",
+        help="seconds the whole stack may take to come up (default 40)",
+    )
     add_security_options(parser)
-    parser.add_argument("--no-simulation", dest="simulation", action="store_false",
-                        help="run without the fault-injection queryables")
+    parser.add_argument(
+        "--no-simulation", dest="simulation", action="store_false", help="run without the fault-injection queryables"
+    )
     parser.add_argument("--namespace", default=None, metavar="NAME", help="the robot's name: every key under NAME/")
-    parser.add_argument("--link", action="append", default=[], metavar="E2",
-                        help="another router to connect this stack's router to (repeatable; off loopback tls/)")
+    parser.add_argument(
+        "--link",
+        action="append",
+        default=[],
+        metavar="E2",
+        help="another router to connect this stack's router to (repeatable; off loopback tls/)",
+    )
     parser.set_defaults(handler=run_robot)
 
 
 def register_router(subparsers: Subcommands) -> None:
     """Add ``mbd router`` (a base station's router)."""
     parser = subparsers.add_parser("router", help="run a base station's Zenoh router linking robots' routers")
-    parser.add_argument("--listen", action="append", required=True, metavar="E", help="endpoint to listen on (repeatable)")
-    parser.add_argument("--link", action="append", default=[], metavar="E2", help="another router to connect to (repeatable)")
+    parser.add_argument(
+        "--listen", action="append", required=True, metavar="E", help="endpoint to listen on (repeatable)"
+    )
+    parser.add_argument(
+        "--link", action="append", default=[], metavar="E2", help="another router to connect to (repeatable)"
+    )
     parser.add_argument("--duration", type=float, default=None, help="stop after S seconds (default: until Ctrl-C)")
     parser.add_argument("--log-dir", default=None, help="write the refusals to DIR/refusals.log")
     parser.add_argument("--security", metavar="FILE", default=None, help=SECURITY_HELP)
@@ -91,8 +112,14 @@ def run_robot(args: argparse.Namespace) -> int:
     # read (and removed from the environment) before any service starts: no service speaks for the stack
     notifier = Notifier.from_environment()
     use_security_file(args.security, args.allow_plain_remote)
-    stack = Stack(args.model, endpoint=args.endpoint, log_dir=args.log_dir, simulation=args.simulation,
-                  namespace=args.namespace, link=args.link)
+    stack = Stack(
+        args.model,
+        endpoint=args.endpoint,
+        log_dir=args.log_dir,
+        simulation=args.simulation,
+        namespace=args.namespace,
+        link=args.link,
+    )
     try:
         started = time.monotonic()
         notifier.status("starting the robot stack")
@@ -138,8 +165,8 @@ def _wait(stack: Stack, done: threading.Event, duration: float | None, notifier:
 def run_router(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from mbd.security import check_endpoint, resolve_security
     from mbd.robot.launcher.router import RouterProcess
+    from mbd.security import check_endpoint, resolve_security
 
     if args.duration is not None and args.duration <= 0:
         raise UsageError(f"--duration must be positive, not {args.duration}")
@@ -148,14 +175,18 @@ def run_router(args: argparse.Namespace) -> int:
     for endpoint in args.listen:
         check_endpoint(endpoint, security, "stack", listening=True)
     if args.link and security.tls is None:
-        raise UsageError("--link needs TLS (a security file with [tls], see mbd security init): the router "
-                         "this router connects to is known by its certificate")
+        raise UsageError(
+            "--link needs TLS (a security file with [tls], see mbd security init): the router "
+            "this router connects to is known by its certificate"
+        )
     for endpoint in args.link:
         check_endpoint(endpoint, security, "stack")
     done = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: done.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     env = {k: v for k, v in os.environ.items() if k != NAMESPACE_ENV}
-    router = RouterProcess(args.listen, env, Path(args.log_dir) if args.log_dir else None, link=args.link, base_station=True)
+    router = RouterProcess(
+        args.listen, env, Path(args.log_dir) if args.log_dir else None, link=args.link, base_station=True
+    )
     try:
         try:
             router.start()

@@ -42,14 +42,9 @@ import psutil
 from rich.console import Console
 from rich.text import Text
 
+from mbd.cli.common import Subcommands
 from mbd.cli.event_lines import EventLines
 from mbd.errors import StackUnavailableError, UsageError
-from mbd.health import software_observations
-from mbd.models.compiler import compile_model
-from mbd.models.reader import load_model
-from mbd.repair.history import atomic_write_text
-from mbd.repair.local_process import popen_dying_with_parent
-from mbd.security import add_security_options, check_endpoint, resolve_security, use_security_file
 from mbd.events import (
     Event,
     EventKind,
@@ -58,12 +53,17 @@ from mbd.events import (
     event_from_json,
     read_events,
 )
-from mbd.supervision.report import build_report, handled
+from mbd.health import software_observations
+from mbd.models.compiler import compile_model
+from mbd.models.reader import load_model
 from mbd.observers.session import free_port
+from mbd.repair.history import atomic_write_text
+from mbd.repair.local_process import popen_dying_with_parent
 from mbd.robot.faults import FAULT_KINDS, HARDWARE_FAULTS, inject
 from mbd.robot.launcher.stack import DEFAULT_MODEL
 from mbd.robot.transport import open_client
-from mbd.cli.common import Subcommands
+from mbd.security import add_security_options, check_endpoint, resolve_security, use_security_file
+from mbd.supervision.report import build_report, handled
 
 if TYPE_CHECKING:
     import zenoh
@@ -84,7 +84,9 @@ def parse_fault(text: str) -> tuple[str, str]:
     """``KIND:TARGET`` (``kill:MO``, ``deadlock:CAN``, ``blocked:env``) checked against the fault kinds."""
     kind, _, target = text.partition(":")
     if kind not in FAULT_KINDS or kind in ("clear", "sigcont"):
-        raise argparse.ArgumentTypeError(f"unknown fault kind {kind!r} (known: {', '.join(k for k in FAULT_KINDS if k not in ('clear', 'sigcont'))})")
+        raise argparse.ArgumentTypeError(
+            f"unknown fault kind {kind!r} (known: {', '.join(k for k in FAULT_KINDS if k not in ('clear', 'sigcont'))})"
+        )
     if not target:
         raise argparse.ArgumentTypeError(f"fault {text!r} needs a target: KIND:TARGET")
     return kind, target
@@ -165,12 +167,25 @@ class Demo:
         self.say(f"starting the robot stack from {self.model_path.name} on {self.endpoint}")
         self._stack_lines = queue.SimpleQueue()
         # the demo owns the stack and the supervisor: they die with it, even when it is SIGKILLed
-        self.stack = cast("subprocess.Popen[str]", popen_dying_with_parent(
-            _mbd("robot", "--endpoint", self.endpoint, "--model", str(self.model_path),
-                 "--start-timeout", f"{max(10.0, timeout - 5.0):g}"),
-            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-            start_new_session=True,
-        ))
+        self.stack = cast(
+            "subprocess.Popen[str]",
+            popen_dying_with_parent(
+                _mbd(
+                    "robot",
+                    "--endpoint",
+                    self.endpoint,
+                    "--model",
+                    str(self.model_path),
+                    "--start-timeout",
+                    f"{max(10.0, timeout - 5.0):g}",
+                ),
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+                start_new_session=True,
+            ),
+        )
         threading.Thread(target=self._read_stack, args=(self.stack, self._stack_lines), daemon=True).start()
         deadline = time.monotonic() + timeout
         while True:
@@ -188,13 +203,33 @@ class Demo:
     def _start_supervisor(self, deadline: float) -> None:
         self.session = open_client(self.endpoint, role="operator")  # it injects the faults
         self._subscriber = self.session.declare_subscriber(f"{SUPERVISOR_PREFIX}/events", self._on_sample)
-        command = ["supervise", str(self.model_path), "--connect", self.endpoint, "--observers", "robot-stack",
-                   "--events", str(self.events_path), "--history", str(self.history_path), "--format", "json",
-                   "--stable", "auto" if self.stable is None else f"{self.stable:g}"]
+        command = [
+            "supervise",
+            str(self.model_path),
+            "--connect",
+            self.endpoint,
+            "--observers",
+            "robot-stack",
+            "--events",
+            str(self.events_path),
+            "--history",
+            str(self.history_path),
+            "--format",
+            "json",
+            "--stable",
+            "auto" if self.stable is None else f"{self.stable:g}",
+        ]
         self.say("starting the supervisor: mbd " + " ".join(command[:2]) + " ...")
-        self.supervisor = popen_dying_with_parent(_mbd(*command), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                                  stderr=subprocess.PIPE, start_new_session=True)
-        if not self.pump(min(30.0, max(1.0, deadline - time.monotonic())), lambda: bool(self._kinds(EventKind.STARTED))):
+        self.supervisor = popen_dying_with_parent(
+            _mbd(*command),
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            start_new_session=True,
+        )
+        if not self.pump(
+            min(30.0, max(1.0, deadline - time.monotonic())), lambda: bool(self._kinds(EventKind.STARTED))
+        ):
             detail = ""
             if self.supervisor.poll() is not None and self.supervisor.stderr is not None:
                 detail = ": " + self.supervisor.stderr.read().decode(errors="replace").strip()[-300:]
@@ -202,7 +237,7 @@ class Demo:
         self.say(f"supervisor up (pid {self.supervisor.pid}), a client of the stack's router", "green")
 
     @staticmethod
-    def _read_stack(process: "subprocess.Popen[str]", lines: "queue.SimpleQueue[str | None]") -> None:
+    def _read_stack(process: subprocess.Popen[str], lines: queue.SimpleQueue[str | None]) -> None:
         assert process.stdout is not None
         for line in process.stdout:
             lines.put(line)
@@ -256,12 +291,15 @@ class Demo:
             time.sleep(0.2)
             left = self._leftovers()
         if left:
-            self.say(f"the stack did not stop: {len(left)} of its processes still run (pids "
-                     f"{' '.join(map(str, sorted(left)))})", "bold red")
+            self.say(
+                f"the stack did not stop: {len(left)} of its processes still run (pids "
+                f"{' '.join(map(str, sorted(left)))})",
+                "bold red",
+            )
         else:
             self.say("stack stopped: the supervisor and every service of the stack exited", "green")
 
-    def __enter__(self) -> "Demo":
+    def __enter__(self) -> Demo:
         try:
             self.start()
         except BaseException:
@@ -289,8 +327,13 @@ class Demo:
         kind = event.KIND
         if kind is EventKind.OBSERVATION:
             return
-        style = {EventKind.DETECTION: "yellow", EventKind.DIAGNOSIS: "bold red", EventKind.REPAIR: "cyan",
-                 EventKind.FINDING: "magenta", EventKind.RECOVERED: "bold green"}.get(kind, "")
+        style = {
+            EventKind.DETECTION: "yellow",
+            EventKind.DIAGNOSIS: "bold red",
+            EventKind.REPAIR: "cyan",
+            EventKind.FINDING: "magenta",
+            EventKind.RECOVERED: "bold green",
+        }.get(kind, "")
         self.say(self._lines.line(event), style)
 
     def pump(self, seconds: float, until: Callable[[], bool] | None = None) -> bool:
@@ -369,8 +412,10 @@ class Demo:
         if kind in PERSON_CLEARS:
             self.inject(kind, target, on=False)
         else:  # a repair: wait for the supervisor to see the observations agree again
-            self.pump(max(0.0, deadline - time.monotonic()),
-                      lambda: any(isinstance(e, Recovered) and e.at >= since for e in self._seen))
+            self.pump(
+                max(0.0, deadline - time.monotonic()),
+                lambda: any(isinstance(e, Recovered) and e.at >= since for e in self._seen),
+            )
         ok = self.wait_healthy(max(0.0, deadline - time.monotonic()))
         self.outcomes.append(ok)
         return ok
@@ -383,8 +428,10 @@ class Demo:
             process = psutil.Process(self.supervisor.pid)
             times = process.cpu_times()
             wall = max(1e-9, time.time() - process.create_time())
-            self.cost = {"cpu_percent": round(100.0 * (times.user + times.system) / wall, 2),
-                         "rss_mb": round(process.memory_info().rss / 2**20, 1)}
+            self.cost = {
+                "cpu_percent": round(100.0 * (times.user + times.system) / wall, 2),
+                "rss_mb": round(process.memory_info().rss / 2**20, 1),
+            }
         except psutil.Error:
             pass
 
@@ -403,8 +450,11 @@ class Demo:
         if not self.healthy:
             reasons = [k for k in ("unknown", "false", "components") if verdict.get(k)]
             why = " (" + "; ".join(f"{k}: {', '.join(verdict[k])}" for k in reasons) + ")" if reasons else ""
-        self.say(f"end of run: {state}{why}; supervisor {self.cost.get('cpu_percent', '?')} % CPU, "
-                 f"{self.cost.get('rss_mb', '?')} MB", "bold green" if self.healthy else "bold red")
+        self.say(
+            f"end of run: {state}{why}; supervisor {self.cost.get('cpu_percent', '?')} % CPU, "
+            f"{self.cost.get('rss_mb', '?')} MB",
+            "bold green" if self.healthy else "bold red",
+        )
         return self.healthy
 
     def events(self) -> list[Event]:
@@ -425,28 +475,48 @@ class Demo:
         data = self.report()
         changes = [(round(e.at - start, 3), e.atom, e.value) for e in events if isinstance(e, Observation)]
         end = max([e.at - start for e in events], default=self.now())
-        return Timeline(changes=changes, faults=data.get("faults") or ([data["fault"]] if data["fault"] else []),
-                        diagnoses=data["diagnoses"], repairs=data["repairs"], findings=data.get("findings", []),
-                        end=end, software=software_observations(compile_model(self.model)))
+        return Timeline(
+            changes=changes,
+            faults=data.get("faults") or ([data["fault"]] if data["fault"] else []),
+            diagnoses=data["diagnoses"],
+            repairs=data["repairs"],
+            findings=data.get("findings", []),
+            end=end,
+            software=software_observations(compile_model(self.model)),
+        )
 
 
 def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
-        "demo", help="run the simulated robot, the supervisor daemon and a scripted run of faults",
+        "demo",
+        help="run the simulated robot, the supervisor daemon and a scripted run of faults",
         description="Start the robot stack and a separate supervisor, inject faults and watch them repaired.",
     )
-    parser.add_argument("--fault", type=parse_fault, default=None, metavar="KIND:TARGET",
-                        help="inject this one fault once the stack is healthy, wait for recovery, end")
+    parser.add_argument(
+        "--fault",
+        type=parse_fault,
+        default=None,
+        metavar="KIND:TARGET",
+        help="inject this one fault once the stack is healthy, wait for recovery, end",
+    )
     parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds at most")
     parser.add_argument("--report", default=None, metavar="FILE", help="write the run's report as JSON")
-    parser.add_argument("--timeline", default=None, metavar="FILE",
-                        help="draw the timing diagram of the run (.png, .svg or .pdf; needs matplotlib)")
+    parser.add_argument(
+        "--timeline",
+        default=None,
+        metavar="FILE",
+        help="draw the timing diagram of the run (.png, .svg or .pdf; needs matplotlib)",
+    )
     parser.add_argument("--events", default=None, metavar="FILE", help="keep the supervisor's event log here")
     parser.add_argument("--model", default=str(DEFAULT_MODEL), help=argparse.SUPPRESS)
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack (default: a free port)")
     add_security_options(parser)
-    parser.add_argument("--stable", default="auto", metavar="S|auto",
-                        help="the supervisor's stable window: seconds, or auto (default; the seed used 5)")
+    parser.add_argument(
+        "--stable",
+        default="auto",
+        metavar="S|auto",
+        help="the supervisor's stable window: seconds, or auto (default; the seed used 5)",
+    )
     parser.set_defaults(handler=run)
 
 

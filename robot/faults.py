@@ -23,11 +23,11 @@ from typing import Any
 import zenoh
 
 from mbd.errors import StackUnavailableError, UsageError
-from mbd.rpc import BadRequest, RequestError, call
-from mbd.robot.keys import fault_key
 from mbd.repair.zenoh_control import ZenohProcessControl
+from mbd.robot.keys import fault_key
 from mbd.robot.sim.server import HARDWARE_FAULTS
 from mbd.robot.transport import open_client
+from mbd.rpc import BadRequest, RequestError, call
 
 __all__ = ["SOFTWARE_FAULTS", "HARDWARE_FAULTS", "FAULT_KINDS", "inject"]
 

@@ -106,8 +106,13 @@ def fault_key(target: str) -> str:
     return f"robot/{target}/@fault"
 
 
-def _service(component: str, publish: tuple[str, ...] = (), serve: tuple[str, ...] = (), call: tuple[str, ...] = (),
-             traced: tuple[str, ...] = ()) -> ServiceKeys:
+def _service(
+    component: str,
+    publish: tuple[str, ...] = (),
+    serve: tuple[str, ...] = (),
+    call: tuple[str, ...] = (),
+    traced: tuple[str, ...] = (),
+) -> ServiceKeys:
     """A service's keys: its events, its methods and fault hook, its token, its calls (those of
     ``traced`` announced on ``<key>/@trace``)."""
     return ServiceKeys(
@@ -124,19 +129,28 @@ def _service(component: str, publish: tuple[str, ...] = (), serve: tuple[str, ..
 #: refused by the hub (docs/security.md).
 SERVICES = {
     "CAN": _service("CAN", publish=(EVENT_KEYS["CAN_1"],), serve=(CALL_KEYS["MotorSpeeds"],)),
-    "MO": _service("MO", publish=(EVENT_KEYS["MotionDelta"],),
-                   serve=(CALL_KEYS["DriveCommand"], CALL_KEYS["ResetEncoders"]),
-                   call=(CALL_KEYS["MotorSpeeds"],), traced=(CALL_KEYS["MotorSpeeds"],)),
+    "MO": _service(
+        "MO",
+        publish=(EVENT_KEYS["MotionDelta"],),
+        serve=(CALL_KEYS["DriveCommand"], CALL_KEYS["ResetEncoders"]),
+        call=(CALL_KEYS["MotorSpeeds"],),
+        traced=(CALL_KEYS["MotorSpeeds"],),
+    ),
     "SO": _service("SO", publish=(EVENT_KEYS["SonarScan"],)),
-    "KI": _service("KI", publish=(EVENT_KEYS["KickerStatus"],), serve=(CALL_KEYS["Kick"],),
-                   call=(CALL_KEYS["MotorSpeeds"],)),
+    "KI": _service(
+        "KI", publish=(EVENT_KEYS["KickerStatus"],), serve=(CALL_KEYS["Kick"],), call=(CALL_KEYS["MotorSpeeds"],)
+    ),
     "LASER": _service("LASER", publish=(EVENT_KEYS["LaserScan"],), serve=(CALL_KEYS["LaserSweep"],)),
     "OT": _service("OT", publish=(EVENT_KEYS["ObjectMeasurement"],)),
     "ME": _service("ME", publish=(EVENT_KEYS["VisualMotion"],)),
     "GL": _service("GL", publish=(EVENT_KEYS["GoalMeasurement"],)),
     "WM": _service("WM", publish=(EVENT_KEYS["WorldState"],)),
-    "BE": _service("BE", serve=(CALL_KEYS["Action"],), call=(CALL_KEYS["Kick"], CALL_KEYS["DriveCommand"]),
-                   traced=(CALL_KEYS["Kick"], CALL_KEYS["DriveCommand"])),
+    "BE": _service(
+        "BE",
+        serve=(CALL_KEYS["Action"],),
+        call=(CALL_KEYS["Kick"], CALL_KEYS["DriveCommand"]),
+        traced=(CALL_KEYS["Kick"], CALL_KEYS["DriveCommand"]),
+    ),
     "PL": _service("PL", publish=(PLANNER_PLANS,), call=(CALL_KEYS["Action"],), traced=(CALL_KEYS["Action"],)),
     "sim": ServiceKeys(publish=(SIM_CAMERA, SIM_LASER, "sim/truth"), serve=(fault_key("sim"),)),
 }
@@ -152,10 +166,21 @@ ACCESS = AccessKeys(
     stack=("robot/**", "sim/**", "robot/**/@trace", "robot/*/@fault"),
     data=("robot/**", "sim/**", "robot/**/@trace"),
     liveliness=("robot/alive/**", "robot/supervisor/alive"),
-    read_queries=("robot/launcher/components", "robot/launcher/status", "robot/launcher/identity",
-                  "robot/supervisor/health", "robot/supervisor/history/show", "robot/observers/state"),
-    control=("robot/launcher/*", "robot/*/@fault", "robot/motion/reset_encoders",  # and the repair action
-             "robot/supervisor/history/reset", "robot/laser/sweep"),  # and the active test
+    read_queries=(
+        "robot/launcher/components",
+        "robot/launcher/status",
+        "robot/launcher/identity",
+        "robot/supervisor/health",
+        "robot/supervisor/history/show",
+        "robot/observers/state",
+    ),
+    control=(
+        "robot/launcher/*",
+        "robot/*/@fault",
+        "robot/motion/reset_encoders",  # and the repair action
+        "robot/supervisor/history/reset",
+        "robot/laser/sweep",
+    ),  # and the active test
     supervisor=("robot/supervisor/**",),
     services=SERVICES,
 )

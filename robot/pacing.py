@@ -20,9 +20,7 @@ __all__ = ["Pacer"]
 class Pacer:
     """Waits, between two cycles of a loop at ``rate_hz``, until the next cycle is due."""
 
-    def __init__(
-        self, rate_hz: float, stopping: threading.Event, clock: Callable[[], float] = time.monotonic
-    ) -> None:
+    def __init__(self, rate_hz: float, stopping: threading.Event, clock: Callable[[], float] = time.monotonic) -> None:
         if not rate_hz > 0:
             raise ValueError(f"a loop's rate must be positive, not {rate_hz!r}")
         self.period = 1.0 / rate_hz

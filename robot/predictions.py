@@ -75,7 +75,9 @@ def observers_for_stack(model: Model, endpoint: str, remote: bool = False) -> Mo
     declarations = []
     for declaration in model.observers:
         if remote and declaration.attributes.get("kind") == "processes":
-            declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "status-key": PROCESSES_KEY})
+            declaration = dataclasses.replace(
+                declaration, attributes={**declaration.attributes, "status-key": PROCESSES_KEY}
+            )
         elif declaration.attributes.get("kind") in _JSON_KINDS and "payload" not in declaration.attributes:
             # every event of this stack is one JSON object: one that is not says nothing (unknown)
             declaration = dataclasses.replace(declaration, attributes={**declaration.attributes, "payload": "json"})
@@ -88,8 +90,13 @@ def observers_for_stack(model: Model, endpoint: str, remote: bool = False) -> Mo
 
 
 def open_stack_monitor(
-    model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05,
-    stack: StackIdentity | None = None, launcher: str = "robot/launcher",
+    model: Model,
+    session: Any,
+    *,
+    endpoint: str | None = None,
+    tick: float = 0.05,
+    stack: StackIdentity | None = None,
+    launcher: str = "robot/launcher",
 ) -> Any:
     """The model's observers on the stack on ``endpoint`` (the entry point ``robot-stack``
     of ``mbd.observation_sources``).
@@ -110,16 +117,21 @@ def open_stack_monitor(
 
 
 def open_stack_monitor_here(
-    model: Model, session: Any, *, endpoint: str | None = None, tick: float = 0.05,
-    stack: StackIdentity | None = None, launcher: str = "robot/launcher",
+    model: Model,
+    session: Any,
+    *,
+    endpoint: str | None = None,
+    tick: float = 0.05,
+    stack: StackIdentity | None = None,
+    launcher: str = "robot/launcher",
 ) -> Any:
     """The model's observers narrowed to the stack on ``endpoint``, set up on ``session`` in
     this process (the entry point ``robot-stack-here``); with the stack's ``stack``
     identity, to that stack's processes too."""
-    from mbd.security import is_loopback, parse_endpoint
     from mbd.observers.monitor import Monitor
     from mbd.observers.processes import StackScope
     from mbd.robot.transport import stack_endpoint
+    from mbd.security import is_loopback, parse_endpoint
 
     where = stack_endpoint(endpoint)
     remote = not is_loopback(parse_endpoint(where).host)  # another host: the launcher's counts

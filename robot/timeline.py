@@ -12,8 +12,8 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
-from mbd.supervision import timeline as _timeline
 from mbd.events import Diagnosis, Event, Finding, Observation, Repair, RepairStarted
+from mbd.supervision import timeline as _timeline
 
 __all__ = ["Timeline", "draw_timeline", "timeline_events"]
 
@@ -39,10 +39,23 @@ def timeline_events(timeline: Timeline) -> list[Event]:
     events += [Diagnosis(d["at"], diagnoses=d["diagnoses"], seconds=d.get("seconds", 0.0)) for d in timeline.diagnoses]
     for n, r in enumerate(timeline.repairs):
         attempt = f"demo-{n}"
-        events.append(RepairStarted(r["at"], attempt=attempt, stop_order=tuple(r.get("stopped", ())),
-                                    start_order=tuple(r.get("started", ()))))
-        events.append(Repair(r["done_at"], attempt=attempt, outcome=str(r.get("outcome") or "repaired"),
-                             stopped=tuple(r.get("stopped", ())), started=tuple(r.get("started", ()))))
+        events.append(
+            RepairStarted(
+                r["at"],
+                attempt=attempt,
+                stop_order=tuple(r.get("stopped", ())),
+                start_order=tuple(r.get("started", ())),
+            )
+        )
+        events.append(
+            Repair(
+                r["done_at"],
+                attempt=attempt,
+                outcome=str(r.get("outcome") or "repaired"),
+                stopped=tuple(r.get("stopped", ())),
+                started=tuple(r.get("started", ())),
+            )
+        )
     events += [Finding(f["at"], diagnoses=f["diagnoses"]) for f in timeline.findings]
     return sorted(events, key=lambda e: e.at)
 
@@ -50,5 +63,12 @@ def timeline_events(timeline: Timeline) -> list[Event]:
 def draw_timeline(timeline: Timeline, path: str | os.PathLike[str], title: str = "") -> None:
     """Write the diagram to ``path`` (PNG, SVG, PDF or HTML by its suffix), atomically."""
     faults = [(float(f["at"]), f"{f['kind']} {f['target']}") for f in timeline.faults]
-    _timeline.draw_timeline(timeline_events(timeline), path, faults=faults, start=0.0,
-                            end=max(timeline.end, 1.0), title=title, software=timeline.software or None)
+    _timeline.draw_timeline(
+        timeline_events(timeline),
+        path,
+        faults=faults,
+        start=0.0,
+        end=max(timeline.end, 1.0),
+        title=title,
+        software=timeline.software or None,
+    )

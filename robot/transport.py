@@ -22,10 +22,10 @@ from typing import Sequence
 import zenoh
 
 from mbd.errors import StackUnavailableError
-from mbd.security import Security, resolve_security, router_security
-from mbd.security.settings import OBSERVER
 from mbd.observers.session import DEFAULT_ENDPOINT, make_config
 from mbd.robot.keys import ACCESS, ENDPOINT_ENV
+from mbd.security import Security, resolve_security, router_security
+from mbd.security.settings import OBSERVER
 
 __all__ = ["stack_endpoint", "open_client", "open_router", "router_config"]
 
@@ -35,8 +35,9 @@ def stack_endpoint(explicit: str | None = None) -> str:
     return explicit or os.environ.get(ENDPOINT_ENV) or DEFAULT_ENDPOINT
 
 
-def open_client(endpoint: str | None = None, role: str = OBSERVER, security: Security | None = None,
-                namespace: str | None = None) -> zenoh.Session:
+def open_client(
+    endpoint: str | None = None, role: str = OBSERVER, security: Security | None = None, namespace: str | None = None
+) -> zenoh.Session:
     """A client session connected to the stack's hub as ``role``; StackUnavailableError when it cannot.
 
     ``namespace``: the robot's (None: ``$MBD_NAMESPACE``; ``""``: none, fleet-wide).
@@ -52,8 +53,9 @@ def open_client(endpoint: str | None = None, role: str = OBSERVER, security: Sec
         ) from None
 
 
-def router_config(listen: list[str], security: Security | None = None, namespace: str | None = None,
-                  link: Sequence[str] = ()) -> zenoh.Config:
+def router_config(
+    listen: list[str], security: Security | None = None, namespace: str | None = None, link: Sequence[str] = ()
+) -> zenoh.Config:
     """The hub's configuration: a router on ``listen``, secured with the stack's access rules.
 
     ``namespace``: the robot whose hub this is (its access rules name its keys under
@@ -65,8 +67,9 @@ def router_config(listen: list[str], security: Security | None = None, namespace
     config.insert_json5("mode", json.dumps("router"))
     if link:  # a linked router that goes away is connected to again, within a second of its return
         config.insert_json5("connect/exit_on_failure", "false")
-        config.insert_json5("connect/retry", json.dumps({"period_init_ms": 250, "period_max_ms": 1000,
-                                                         "period_increase_factor": 2}))
+        config.insert_json5(
+            "connect/retry", json.dumps({"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2})
+        )
     router_security(config, security, ACCESS, listen, namespace=namespace, link=link)
     return config
 

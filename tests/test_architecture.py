@@ -32,7 +32,9 @@ def imported_top_levels(package: str) -> dict[str, set[str]]:
 
 
 def test_the_engine_imports_neither_observers_nor_robot() -> None:
-    offenders = {f: n & {"observers", "robot"} for f, n in imported_top_levels("mbd").items() if n & {"observers", "robot"}}
+    offenders = {
+        f: n & {"observers", "robot"} for f, n in imported_top_levels("mbd").items() if n & {"observers", "robot"}
+    }
     assert offenders == {}
 
 
@@ -45,10 +47,32 @@ def test_observers_never_import_the_robot() -> None:
 #: (imports under ``TYPE_CHECKING`` and inside functions count too).  A new package takes its
 #: place here.
 ENGINE_LAYERS = (
-    "errors", "lazy", "entry_points", "extras", "systemd", "library",
-    "formats", "logic", "models", "provers", "circuits", "ranking", "search", "explain",
-    "namespace", "events", "rpc", "security", "repair", "health", "supervision", "web",
-    "cli", "fleet", "testing", "__main__",
+    "errors",
+    "lazy",
+    "entry_points",
+    "extras",
+    "systemd",
+    "library",
+    "formats",
+    "logic",
+    "models",
+    "provers",
+    "circuits",
+    "ranking",
+    "search",
+    "explain",
+    "namespace",
+    "events",
+    "rpc",
+    "security",
+    "repair",
+    "health",
+    "supervision",
+    "web",
+    "cli",
+    "fleet",
+    "testing",
+    "__main__",
 )
 
 
@@ -86,8 +110,11 @@ def package_imports(top: str) -> dict[tuple[str, str], set[str]]:
 
 
 def test_every_engine_package_has_its_place_in_the_layers() -> None:
-    present = {p.stem for p in (ROOT / "mbd").iterdir()
-               if (p.is_dir() and (p / "__init__.py").is_file()) or (p.suffix == ".py" and p.stem != "__init__")}
+    present = {
+        p.stem
+        for p in (ROOT / "mbd").iterdir()
+        if (p.is_dir() and (p / "__init__.py").is_file()) or (p.suffix == ".py" and p.stem != "__init__")
+    }
     present |= {p.name for p in (ROOT / "mbd").iterdir() if p.is_dir() and any(p.iterdir()) and p.name != "__pycache__"}
     assert sorted(present - set(ENGINE_LAYERS)) == []
     assert len(set(ENGINE_LAYERS)) == len(ENGINE_LAYERS)
@@ -95,9 +122,11 @@ def test_every_engine_package_has_its_place_in_the_layers() -> None:
 
 def test_no_engine_package_imports_one_above_it() -> None:
     rank = {name: i for i, name in enumerate(ENGINE_LAYERS)}
-    upward = {f"{importer} -> {imported}": sorted(where)
-              for (importer, imported), where in package_imports("mbd").items()
-              if rank.get(imported, len(rank)) > rank.get(importer, -1)}
+    upward = {
+        f"{importer} -> {imported}": sorted(where)
+        for (importer, imported), where in package_imports("mbd").items()
+        if rank.get(imported, len(rank)) > rank.get(importer, -1)
+    }
     assert upward == {}
 
 
@@ -117,7 +146,8 @@ def test_every_public_name_is_exported_once_and_exists() -> None:
 
 def test_every_engine_module_declares_all() -> None:
     missing = [
-        str(p.relative_to(ROOT)) for p in (ROOT / "mbd").rglob("*.py")
+        str(p.relative_to(ROOT))
+        for p in (ROOT / "mbd").rglob("*.py")
         if p.name not in ("__init__.py", "__main__.py") and "__all__" not in p.read_text()
     ]
     assert missing == []
@@ -135,7 +165,10 @@ def test_the_three_packages_and_the_tests_type_check_strictly() -> None:
         pytest.fail("mypy is missing: pip install -e '.[dev]'")
     done = subprocess.run(
         [sys.executable, "-m", "mypy", "--no-incremental", "mbd", "observers", "robot", "tests"],
-        cwd=ROOT, capture_output=True, text=True, timeout=880,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=880,
     )
     errors = [line for line in done.stdout.splitlines() if ": error:" in line]
     in_code = [line for line in errors if not line.startswith("tests")]

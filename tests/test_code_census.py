@@ -39,7 +39,7 @@ def _sources() -> list[Path]:
     return sorted(p for package in PACKAGES for p in (ROOT / package).rglob("*.py"))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _parsed() -> tuple[tuple[Path, str, ast.Module], ...]:
     """Every module once: its path, text and tree."""
     found = []
@@ -66,16 +66,23 @@ def any_in(source: str | ast.Module) -> int:
     for node in ast.walk(ast.parse(source) if isinstance(source, str) else source):
         if isinstance(node, ast.Name) and node.id == "Any":
             total += 1
-        elif isinstance(node, ast.Attribute) and node.attr == "Any" and isinstance(node.value, ast.Name) \
-                and node.value.id == "typing":
+        elif (
+            isinstance(node, ast.Attribute)
+            and node.attr == "Any"
+            and isinstance(node.value, ast.Name)
+            and node.value.id == "typing"
+        ):
             total += 1
     return total
 
 
 def type_ignores_in(source: str) -> int:
     """Comments holding ``type: ignore`` in one module (a string that says it is no comment)."""
-    return sum(1 for token in tokenize.generate_tokens(io.StringIO(source).readline)
-               if token.type == tokenize.COMMENT and "type: ignore" in token.string)
+    return sum(
+        1
+        for token in tokenize.generate_tokens(io.StringIO(source).readline)
+        if token.type == tokenize.COMMENT and "type: ignore" in token.string
+    )
 
 
 def count_any() -> int:
@@ -88,8 +95,7 @@ def count_type_ignores() -> int:
 
 def test_no_function_is_longer_than_the_ceiling() -> None:
     lengths = function_lengths()
-    too_long = {where: n for where, n in lengths.items()
-                if n > LONG_FUNCTIONS.get(where, MAX_FUNCTION_LINES)}
+    too_long = {where: n for where, n in lengths.items() if n > LONG_FUNCTIONS.get(where, MAX_FUNCTION_LINES)}
     assert too_long == {}, f"split these where a step has a name (at most {MAX_FUNCTION_LINES} lines)"
 
 

@@ -33,6 +33,9 @@ def test_no_source_file_names_a_tracker_entry_a_brief_or_people() -> None:
 
 
 def test_every_package_docstring_says_what_the_package_holds() -> None:
-    placeholders = [str(path.relative_to(ROOT)) for path in _sources() if path.name == "__init__.py"
-                    and re.match(r'\s*"""\w+ subpackage\."""', path.read_text(encoding="utf-8"))]
+    placeholders = [
+        str(path.relative_to(ROOT))
+        for path in _sources()
+        if path.name == "__init__.py" and re.match(r'\s*"""\w+ subpackage\."""', path.read_text(encoding="utf-8"))
+    ]
     assert placeholders == []

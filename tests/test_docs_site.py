@@ -26,12 +26,18 @@ def test_the_site_builds_strictly(tmp_path: Path) -> None:
     if importlib.util.find_spec("mkdocs") is None or importlib.util.find_spec("mkdocstrings") is None:
         pytest.fail("mkdocs is missing: pip install -e '.[dev]' (mkdocs, mkdocs-material, mkdocstrings[python])")
     env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
-    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],
-                          cwd=ROOT, capture_output=True, text=True, timeout=540, env=env)
+    done = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=540,
+        env=env,
+    )
     assert done.returncode == 0, done.stderr[-4000:]
     engine = (tmp_path / "site" / "reference" / "engine" / "index.html").read_text(encoding="utf-8")
     for name in ("Diagnoser", "load_model", "MbdError"):
-        assert f'id="mbd.' in engine and name in engine
+        assert 'id="mbd.' in engine and name in engine
     home = (tmp_path / "site" / "index.html").read_text(encoding="utf-8")
     assert 'href="contracts/' in home  # the README's docs/ links, rewritten for the site
 

@@ -26,7 +26,9 @@ def test_an_entry_point_loads_its_object_and_a_shadowed_distribution_counts_once
     for folder, value in (("first", "json:dumps"), ("second", "json:loads")):
         info = tmp_path / folder / "demo_plugin-1.0.dist-info"
         info.mkdir(parents=True)
-        (info / "entry_points.txt").write_text(f"# a comment\n[other]\nx = os:sep\n\n[mbd.test]\n fmt = {value} [extra]\n")
+        (info / "entry_points.txt").write_text(
+            f"# a comment\n[other]\nx = os:sep\n\n[mbd.test]\n fmt = {value} [extra]\n"
+        )
     monkeypatch.setattr(sys, "path", [str(tmp_path / "first"), str(tmp_path / "second"), *sys.path])
     found = entry_points("mbd.test")
     assert [(e.name, e.value) for e in found] == [("fmt", "json:dumps [extra]")]

@@ -28,7 +28,10 @@ def file_size_limit() -> Iterator[None]:
 
 
 def test_a_write_past_the_file_size_limit_is_dropped_said_once_and_written_again_later(
-    tmp_path: Path, file_size_limit: None, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+    file_size_limit: None,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     monkeypatch.setattr(mbd.events, "RETRY_SECONDS", 0.0)
     path = tmp_path / "events.jsonl"

@@ -41,8 +41,12 @@ def test_deadlocked_mo_is_suspected_because_its_output_is_wrong_while_its_input_
     assert conflicts(explanation) == [["MO"]] and dict(explanation.suspects) == {"MO": (0,)}
     [conflict] = explanation.conflicts
     assert dict(conflict.observations) == {"correct(CAN_1)": True, "correct(MotionDelta)": False}
-    for words in ("correct(MotionDelta) is false", "MotionDelta is an output of MO with input CAN_1",
-                  "correct(CAN_1) is true", "so MO is faulty"):
+    for words in (
+        "correct(MotionDelta) is false",
+        "MotionDelta is an output of MO with input CAN_1",
+        "correct(CAN_1) is true",
+        "so MO is faulty",
+    ):
         assert words in conflict.summary
     assert conflict.steps[-1].concludes == "contradiction"
     assert "AB(" not in conflict.summary and "ok(" not in conflict.summary  # the model's words, not clauses
@@ -141,7 +145,9 @@ def test_mbd_diagnose_explain_prints_the_chain_in_text_and_json() -> None:
     assert data["diagnoses"] == [["MO"]]  # the contract's object, with the explanation added
     [conflict] = data["explanation"]["conflicts"]
     assert conflict["components"] == ["MO"] and conflict["observations"] == {
-        "correct(CAN_1)": True, "correct(MotionDelta)": False}
+        "correct(CAN_1)": True,
+        "correct(MotionDelta)": False,
+    }
     assert data["explanation"]["components"] == {"MO": {"conflicts": [0], "diagnoses": [["MO"]]}}
 
 

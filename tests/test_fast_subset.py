@@ -18,7 +18,8 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.timeout(300)
 def test_an_unmarked_test_that_starts_a_process_fails_in_the_fast_subset(tmp_path: Path) -> None:
     (tmp_path / "conftest.py").write_text((ROOT / "tests" / "conftest.py").read_text())
-    (tmp_path / "test_sample.py").write_text(textwrap.dedent('''
+    (tmp_path / "test_sample.py").write_text(
+        textwrap.dedent("""
         import socket
         import subprocess
         import sys
@@ -63,14 +64,25 @@ def test_an_unmarked_test_that_starts_a_process_fails_in_the_fast_subset(tmp_pat
         @pytest.mark.slow
         def test_heavy():
             pass
-    '''))
-    fast = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-m", "not live",
-                           "-rfE", str(tmp_path)], capture_output=True, text=True, timeout=240, cwd=tmp_path)
+    """)
+    )
+    fast = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-m", "not live", "-rfE", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        cwd=tmp_path,
+    )
     assert "2 failed, 2 passed, 2 deselected, 1 error" in fast.stdout, fast.stdout[-3000:]
     assert "test_unmarked_process - " in fast.stdout and "mark it @pytest.mark.live" in fast.stdout
     assert "ERROR test_sample.py::test_unmarked_module_fixture" in fast.stdout  # a module's fixture too
-    full = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(tmp_path)],
-                          capture_output=True, text=True, timeout=240, cwd=tmp_path)
+    full = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        cwd=tmp_path,
+    )
     assert "7 passed" in full.stdout, full.stdout[-3000:]  # the whole suite enforces nothing, runs the slow
 
 

@@ -32,8 +32,10 @@ def test_hardware_predicates_and_circuit_nets_are_not_software_observations() ->
 
 def test_a_connection_named_like_a_predicate_is_classified_by_the_model_not_by_its_spelling(tmp_path: Path) -> None:
     model = tmp_path / "m.xml"
-    model.write_text('<model name="m"><component name="A"><output connection="correctness"/></component>'
-                     '<rule>correctly</rule></model>')
+    model.write_text(
+        '<model name="m"><component name="A"><output connection="correctness"/></component>'
+        "<rule>correctly</rule></model>"
+    )
     theory = mbd.compile_model(mbd.load_model(model))
     assert is_software_observation(theory, "correct(correctness)")
     assert not is_software_observation(theory, "correctly")
@@ -55,7 +57,6 @@ def test_a_consistent_hardware_observation_set_is_healthy_and_a_contradiction_is
     assert healthy(diagnoser, {})
 
 
-
 def test_the_supervisors_verdict_and_the_observation_verdict_are_one_function(tmp_path: Path) -> None:
     """:func:`mbd.health.assess` decides; :func:`healthy` is it over the known observations; an atom
     spelled like a software observation that the theory does not declare never fails a system."""
@@ -63,8 +64,9 @@ def test_the_supervisors_verdict_and_the_observation_verdict_are_one_function(tm
     from mbd.repair.process_control import ComponentStatus, ProcessState
 
     model = tmp_path / "m.xml"
-    model.write_text('<model name="m"><component name="A"><output connection="out"/></component>'
-                     '<rule>correctly</rule></model>')
+    model.write_text(
+        '<model name="m"><component name="A"><output connection="out"/></component><rule>correctly</rule></model>'
+    )
     diagnoser = mbd.Diagnoser(mbd.load_model(model))
     theory = diagnoser.theory
     picture = {"correct(out)": True, "correctly": False}
@@ -78,6 +80,7 @@ def test_the_supervisors_verdict_and_the_observation_verdict_are_one_function(tm
     assert not assess(picture, True, phase="repairing", theory=theory).healthy
     for observations in ({"correct(out)": True}, {"correct(out)": False}, {"correct(out)": None}, {}):
         known = {a: v for a, v in observations.items() if v is not None}
-        expected = assess(known, diagnoser.consistent(known, validated=True), theory=theory,
-                          nothing_known_is_healthy=True).healthy
+        expected = assess(
+            known, diagnoser.consistent(known, validated=True), theory=theory, nothing_known_is_healthy=True
+        ).healthy
         assert healthy(diagnoser, observations) == expected

@@ -26,8 +26,10 @@ def test_importing_mbd_does_not_load_the_engine():
 
 
 def test_the_engine_names_still_resolve_on_first_use():
-    loaded = modules_after("import mbd\nassert mbd.Diagnoser.__name__ == 'Diagnoser' and callable(mbd.load_model)\n"
-                           "mbd.Diagnoser(mbd.load_model('sam_models/msl.xml')).diagnose({})")
+    loaded = modules_after(
+        "import mbd\nassert mbd.Diagnoser.__name__ == 'Diagnoser' and callable(mbd.load_model)\n"
+        "mbd.Diagnoser(mbd.load_model('sam_models/msl.xml')).diagnose({})"
+    )
     assert "pysat" in loaded  # a small Horn model goes to python-sat by default
 
 

@@ -10,9 +10,9 @@ import pytest
 
 from mbd.errors import UsageError
 from mbd.namespace import NAMESPACE_ENV, check_namespace, prefixed, use_namespace
+from mbd.robot.keys import ACCESS
 from mbd.security import acl_config, load_security
 from mbd.security.pki import init_security
-from mbd.robot.keys import ACCESS
 
 
 @pytest.mark.parametrize("name", ["r1", "robot_2", "base.station-3", "A" * 63])
@@ -69,8 +69,9 @@ def test_without_a_namespace_the_rules_are_the_single_stacks(fleet_security: Pat
     assert "routers" not in {s["id"] for s in acl["subjects"]}
 
 
-def test_a_robots_supervisor_presents_the_robots_own_identity(fleet_security: Path,
-                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_robots_supervisor_presents_the_robots_own_identity(
+    fleet_security: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     security = load_security(fleet_security)
     for name in ("MBD_IDENTITY", NAMESPACE_ENV):  # set, then deleted: undone after the test either way
         monkeypatch.setenv(name, "")
@@ -84,8 +85,9 @@ def test_a_robots_supervisor_presents_the_robots_own_identity(fleet_security: Pa
 @pytest.mark.live
 def test_a_robots_list_that_names_the_stack_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "security.toml"
-    path.write_text('[identity.stack]\npassword = "x"\n\n[access]\ncontrol = ["supervisor"]\n\n'
-                    '[access.robots]\nr1 = ["stack"]\n')
+    path.write_text(
+        '[identity.stack]\npassword = "x"\n\n[access]\ncontrol = ["supervisor"]\n\n[access.robots]\nr1 = ["stack"]\n'
+    )
     path.chmod(0o600)  # a file with passwords is read only when others may not
     with pytest.raises(UsageError, match="access.robots"):
         load_security(path)

@@ -18,10 +18,12 @@ REFLECTION = {("mbd/events.py", "f.name")}
 PROCESS_LONG = {("mbd/repair/local_process.py", "_Spawner")}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _parsed(folder: str) -> tuple[tuple[str, ast.Module], ...]:
-    return tuple((str(path.relative_to(ROOT)), ast.parse(path.read_text(encoding="utf-8"), str(path)))
-                 for path in sorted((ROOT / folder).rglob("*.py")))
+    return tuple(
+        (str(path.relative_to(ROOT)), ast.parse(path.read_text(encoding="utf-8"), str(path)))
+        for path in sorted((ROOT / folder).rglob("*.py"))
+    )
 
 
 def _modules(*folders: str) -> dict[str, ast.Module]:
@@ -39,7 +41,11 @@ def test_no_collaborator_of_the_runtime_is_probed_with_getattr_or_hasattr() -> N
     probes = []
     for name, tree in _modules(*RUNTIME).items():
         for node in ast.walk(tree):
-            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("getattr", "hasattr"):
+            if (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Name)
+                and node.func.id in ("getattr", "hasattr")
+            ):
                 what = ast.unparse(node.args[1]) if len(node.args) > 1 else ""
                 if (name, what) not in REFLECTION:
                     probes.append(f"{name}:{node.lineno}: {ast.unparse(node)}")
@@ -52,11 +58,20 @@ def test_no_collaborator_of_the_runtime_is_typed_any() -> None:
         for node in ast.walk(tree):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 arguments = [*node.args.posonlyargs, *node.args.args, *node.args.kwonlyargs]
-                untyped += [f"{name}:{node.lineno}: {node.name}({a.arg})" for a in arguments
-                            if a.arg in COLLABORATORS and _mentions_any(a.annotation)]
+                untyped += [
+                    f"{name}:{node.lineno}: {node.name}({a.arg})"
+                    for a in arguments
+                    if a.arg in COLLABORATORS and _mentions_any(a.annotation)
+                ]
             elif isinstance(node, ast.AnnAssign):
                 target = node.target
-                attr = target.attr if isinstance(target, ast.Attribute) else target.id if isinstance(target, ast.Name) else ""
+                attr = (
+                    target.attr
+                    if isinstance(target, ast.Attribute)
+                    else target.id
+                    if isinstance(target, ast.Name)
+                    else ""
+                )
                 if attr in COLLABORATORS and _mentions_any(node.annotation):
                     untyped.append(f"{name}:{node.lineno}: {attr}")
     assert untyped == []
@@ -90,8 +105,13 @@ def test_every_thread_of_the_runtime_is_kept_to_be_joined() -> None:
     anonymous = []
     for name, tree in _modules(*RUNTIME).items():
         for node in ast.walk(tree):
-            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "start"
-                    and isinstance(node.func.value, ast.Call) and ast.unparse(node.func.value.func).endswith("Thread")):
+            if (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Attribute)
+                and node.func.attr == "start"
+                and isinstance(node.func.value, ast.Call)
+                and ast.unparse(node.func.value.func).endswith("Thread")
+            ):
                 anonymous.append(f"{name}:{node.lineno}")
     assert anonymous == []
     for name, cls in PROCESS_LONG:  # the exception says why it is one
@@ -159,6 +179,10 @@ def test_the_launcher_client_and_protocol_have_one_name_each() -> None:
     found = []
     for folder in ("mbd", "observers", "robot", "tests", "docs", "bench"):
         for path in sorted((ROOT / folder).rglob("*")):
-            if path.suffix in (".py", ".md") and path != Path(__file__) and aliases.search(path.read_text(encoding="utf-8")):
+            if (
+                path.suffix in (".py", ".md")
+                and path != Path(__file__)
+                and aliases.search(path.read_text(encoding="utf-8"))
+            ):
                 found.append(str(path.relative_to(ROOT)))
     assert found == []

@@ -22,8 +22,7 @@ WHOLE_PROJECT = {
 
 
 def _folders() -> list[Path]:
-    return sorted(p for p in TESTS.rglob("*") if p.is_dir() and p.name != "__pycache__"
-                  and not p.name.startswith("."))
+    return sorted(p for p in TESTS.rglob("*") if p.is_dir() and p.name != "__pycache__" and not p.name.startswith("."))
 
 
 def _is_package(path: Path) -> bool:
@@ -37,8 +36,15 @@ def test_every_test_folder_is_a_package() -> None:
 def test_every_test_folder_is_named_after_the_package_it_tests() -> None:
     packages = {"observers", "robot"}
     packages |= {p.name for top in ("mbd", "robot") for p in (ROOT / top).iterdir() if _is_package(p)}
-    strays = [p.name for p in TESTS.iterdir() if p.is_dir() and p.name != "__pycache__"
-              and not p.name.startswith(".") and p.name not in packages and p.name not in WHOLE_PROJECT]
+    strays = [
+        p.name
+        for p in TESTS.iterdir()
+        if p.is_dir()
+        and p.name != "__pycache__"
+        and not p.name.startswith(".")
+        and p.name not in packages
+        and p.name not in WHOLE_PROJECT
+    ]
     assert strays == []
 
 
@@ -52,6 +58,9 @@ def test_no_test_imports_a_helper_by_its_bare_name() -> None:
                 names = [alias.name for alias in node.names]
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names = [node.module]
-            found += [f"{path.relative_to(ROOT)}:{getattr(node, 'lineno', 0)}: {name}" for name in names
-                      if name.split(".")[0] in helpers]
+            found += [
+                f"{path.relative_to(ROOT)}:{getattr(node, 'lineno', 0)}: {name}"
+                for name in names
+                if name.split(".")[0] in helpers
+            ]
     assert found == []

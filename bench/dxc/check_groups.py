@@ -55,6 +55,7 @@ __all__ = ["Encoding", "main"]
 def _harness_parser() -> Any:
     sys.path.insert(0, str(SHARED / "dxc-harness"))
     from DiagnosisSystemClass import DiagnosisSystemClass  # type: ignore[import-not-found]
+
     return DiagnosisSystemClass
 
 
@@ -63,7 +64,7 @@ def _read_scn_sensors(path: Path) -> dict[str, bool]:
     for line in path.read_text(encoding="utf-8").splitlines():
         line = line.strip()
         if line.startswith("sensors"):
-            body = line[line.index("{") + 1:line.index("}")]
+            body = line[line.index("{") + 1 : line.index("}")]
             last = {}
             for pair in body.split(","):
                 key, _, value = pair.partition("=")
@@ -169,8 +170,9 @@ def _member_index(groups: list[list[list[str]]]) -> dict[str, list[tuple[int, in
     return where
 
 
-def _in_group(diagnosis: frozenset[str], groups: list[list[list[str]]],
-              where: dict[str, list[tuple[int, int]]]) -> bool:
+def _in_group(
+    diagnosis: frozenset[str], groups: list[list[list[str]]], where: dict[str, list[tuple[int, int]]]
+) -> bool:
     """True when some product holds exactly one member of the diagnosis per choice."""
     counts: dict[int, set[int]] = {}
     for name in diagnosis:
@@ -188,9 +190,14 @@ def check(scenario: Path, enumerate_seconds: float, simulate_limit: int, sat_sam
     k = int(record["min_cardinality"])
     groups: list[list[list[str]]] = record["groups"]
     size = int(record["size"])
-    out: dict[str, Any] = {"scenario": scenario.name, "min_cardinality": k, "size": size,
-                           "products": len(groups), "mbd_seconds": record["seconds"],
-                           "mbd_complete": record["complete"]}
+    out: dict[str, Any] = {
+        "scenario": scenario.name,
+        "min_cardinality": k,
+        "size": size,
+        "products": len(groups),
+        "mbd_seconds": record["seconds"],
+        "mbd_complete": record["complete"],
+    }
     abs_ = [enc.ab[g] for g, _, _, _ in enc.gates]
     top = len(enc.var)
     t0 = time.perf_counter()
@@ -208,7 +215,7 @@ def check(scenario: Path, enumerate_seconds: float, simulate_limit: int, sat_sam
         out["simulated"] = f"sample of {simulate_limit}"
     ok_all = True
     for start in range(0, len(lanes), 1 << 16):
-        chunk = lanes[start:start + (1 << 16)]
+        chunk = lanes[start : start + (1 << 16)]
         ok_all &= enc.simulate_flips(sensors, chunk) == (1 << len(chunk)) - 1
         ok_all &= all(len(set(d)) == k for d in chunk)
     out["consistent_by_simulation"] = ok_all
@@ -243,8 +250,7 @@ def check(scenario: Path, enumerate_seconds: float, simulate_limit: int, sat_sam
     out["enumerated_outside_group"] = outside
     out["count_confirmed"] = finished and found == size
     out["check_seconds"] = round(time.perf_counter() - t0, 2)
-    out["ok"] = (out["minimum_proved"] and ok_all and sat_ok and outside == 0
-                 and (not finished or found == size))
+    out["ok"] = out["minimum_proved"] and ok_all and sat_ok and outside == 0 and (not finished or found == size)
     return out
 
 
@@ -263,19 +269,23 @@ def main(argv: list[str] | None = None) -> int:
     for scenario in scenarios:
         row = check(scenario, args.enumerate_seconds, args.simulate_limit, args.sat_sample)
         results.append(row)
-        print(f"{row['scenario']}: k={row['min_cardinality']} size={row['size']} ok={row['ok']} "
-              f"min={row['minimum_proved']} sim={row['consistent_by_simulation']} ({row['simulated']}) "
-              f"sat={row['consistent_by_sat_sample']} enumerated={row['enumerated']}"
-              f"{' (all)' if row['enumeration_finished'] else ''} outside={row['enumerated_outside_group']}",
-              flush=True)
+        print(
+            f"{row['scenario']}: k={row['min_cardinality']} size={row['size']} ok={row['ok']} "
+            f"min={row['minimum_proved']} sim={row['consistent_by_simulation']} ({row['simulated']}) "
+            f"sat={row['consistent_by_sat_sample']} enumerated={row['enumerated']}"
+            f"{' (all)' if row['enumeration_finished'] else ''} outside={row['enumerated_outside_group']}",
+            flush=True,
+        )
     out = Path(args.out)
     handle, temp = tempfile.mkstemp(dir=out.parent, prefix=out.name, suffix=".tmp")
     with os.fdopen(handle, "w", encoding="utf-8") as stream:
         json.dump(results, stream, indent=1)
     os.replace(temp, out)
     bad = [r["scenario"] for r in results if not r["ok"]]
-    print(f"{len(results) - len(bad)}/{len(results)} scenarios pass every check"
-          + (f"; failing: {', '.join(bad)}" if bad else ""))
+    print(
+        f"{len(results) - len(bad)}/{len(results)} scenarios pass every check"
+        + (f"; failing: {', '.join(bad)}" if bad else "")
+    )
     return 1 if bad else 0
 
 

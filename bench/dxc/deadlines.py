@@ -43,8 +43,11 @@ from mbd.repair.history import atomic_write_text  # noqa: E402
 __all__ = ["scenario_files", "measure", "main"]
 
 SYSTEMS = ROOT / "benchmarks" / "dxc" / "systems"
-FOLDERS = (ROOT / "benchmarks" / "dxc" / "scenarios", ROOT / "bench" / "dxc" / "scenarios",
-           ROOT / "bench" / "dxc" / "high")
+FOLDERS = (
+    ROOT / "benchmarks" / "dxc" / "scenarios",
+    ROOT / "bench" / "dxc" / "scenarios",
+    ROOT / "bench" / "dxc" / "high",
+)
 #: The target: no call goes further past its deadline than this.
 TARGET_MS = 50.0
 
@@ -76,8 +79,14 @@ def measure(diagnoser: mbd.Diagnoser, observations: dict[str, bool], timeout: fl
     watch.cancel()
     watch.join()
     past = cpu_end - at_deadline[0] if at_deadline else 0.0
-    return {"seconds": wall, "over_ms": 1000 * (wall - timeout), "cpu_over_ms": 1000 * past,
-            "complete": result.complete, "size": size, "products": products}
+    return {
+        "seconds": wall,
+        "over_ms": 1000 * (wall - timeout),
+        "cpu_over_ms": 1000 * past,
+        "complete": result.complete,
+        "size": size,
+        "products": products,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,32 +107,57 @@ def main(argv: list[str] | None = None) -> int:
         cut = 0
         for timeout in args.deadlines:
             for name, obs in samples:
-                row = {"circuit": circuit, "scenario": name, "timeout": timeout,
-                       **measure(diagnoser, obs, timeout)}
+                row = {"circuit": circuit, "scenario": name, "timeout": timeout, **measure(diagnoser, obs, timeout)}
                 rows.append(row)
                 worst = max(worst, float(row["over_ms"]))  # type: ignore[arg-type]
                 worst_cpu = max(worst_cpu, float(row["cpu_over_ms"]))  # type: ignore[arg-type]
                 cut += 0 if row["complete"] else 1
-        entry = {"circuit": circuit, "scenarios": len(samples), "calls": len(samples) * len(args.deadlines),
-                 "cut": cut, "worst_over_ms": round(worst, 1), "worst_cpu_over_ms": round(worst_cpu, 1)}
+        entry = {
+            "circuit": circuit,
+            "scenarios": len(samples),
+            "calls": len(samples) * len(args.deadlines),
+            "cut": cut,
+            "worst_over_ms": round(worst, 1),
+            "worst_cpu_over_ms": round(worst_cpu, 1),
+        }
         table.append(entry)
-        print(f"{circuit:6} {entry['calls']:5} calls, {cut:4} cut by the deadline, "
-              f"worst overshoot {worst:8.1f} ms (CPU past it {worst_cpu:6.1f} ms)", flush=True)
+        print(
+            f"{circuit:6} {entry['calls']:5} calls, {cut:4} cut by the deadline, "
+            f"worst overshoot {worst:8.1f} ms (CPU past it {worst_cpu:6.1f} ms)",
+            flush=True,
+        )
     rows.sort(key=lambda r: -float(r["over_ms"]))  # type: ignore[arg-type]
-    print("\n| circuit | scenarios | calls | cut by the deadline | worst overshoot ms | worst CPU ms past the deadline |")
+    print(
+        "\n| circuit | scenarios | calls | cut by the deadline | worst overshoot ms | worst CPU ms past the deadline |"
+    )
     print("|---|---:|---:|---:|---:|---:|")
     for entry in table:
-        print(f"| {entry['circuit']} | {entry['scenarios']} | {entry['calls']} | {entry['cut']} "
-              f"| {entry['worst_over_ms']} | {entry['worst_cpu_over_ms']} |")
-    for row in rows[:args.worst]:
-        print(f"worst: {row['scenario']} at {row['timeout']} s: {float(row['seconds']):.3f} s "  # type: ignore[arg-type]
-              f"({float(row['over_ms']):+.1f} ms, CPU past it {float(row['cpu_over_ms']):.1f} ms), complete={row['complete']}")  # type: ignore[arg-type]
+        print(
+            f"| {entry['circuit']} | {entry['scenarios']} | {entry['calls']} | {entry['cut']} "
+            f"| {entry['worst_over_ms']} | {entry['worst_cpu_over_ms']} |"
+        )
+    for row in rows[: args.worst]:
+        print(
+            f"worst: {row['scenario']} at {row['timeout']} s: {float(row['seconds']):.3f} s "  # type: ignore[arg-type]
+            f"({float(row['over_ms']):+.1f} ms, CPU past it {float(row['cpu_over_ms']):.1f} ms), complete={row['complete']}"
+        )  # type: ignore[arg-type]
     load = os.getloadavg()
     print(f"load average at end: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     over = [e for e in table if float(e["worst_over_ms"]) > TARGET_MS]  # type: ignore[arg-type]
     print(f"{len(over)} circuit(s) over the {TARGET_MS:.0f} ms target")
-    atomic_write_text(Path(args.out), json.dumps({"deadlines": args.deadlines, "load_start": start_load, "load_end": load,
-                                                  "circuits": table, "worst": rows[:20]}, indent=1))
+    atomic_write_text(
+        Path(args.out),
+        json.dumps(
+            {
+                "deadlines": args.deadlines,
+                "load_start": start_load,
+                "load_end": load,
+                "circuits": table,
+                "worst": rows[:20],
+            },
+            indent=1,
+        ),
+    )
     return 0
 
 

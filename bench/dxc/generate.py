@@ -56,8 +56,16 @@ HIGH_CIRCUITS = ("c499", "c880", "c1355", "c1908")
 HIGH_FAULTS = tuple(range(8, 18))
 #: circuit -> injected cardinalities to cycle through
 GENERATED_CIRCUITS: dict[str, tuple[int, ...]] = {
-    "c17": (1, 2), "c499": (1, 2, 3), "c880": (1, 2, 3), "c1355": (1, 2, 3), "c1908": (1, 2, 3),
-    "c2670": (1, 2, 3), "c3540": (1, 2, 3), "c5315": (1, 2, 3), "c6288": (1, 2), "c7552": (1, 2, 3),
+    "c17": (1, 2),
+    "c499": (1, 2, 3),
+    "c880": (1, 2, 3),
+    "c1355": (1, 2, 3),
+    "c1908": (1, 2, 3),
+    "c2670": (1, 2, 3),
+    "c3540": (1, 2, 3),
+    "c5315": (1, 2, 3),
+    "c6288": (1, 2),
+    "c7552": (1, 2, 3),
 }
 
 
@@ -73,11 +81,13 @@ def _port_order(ports: list[str]) -> list[str]:
     def key(name: str) -> tuple[int, int]:
         digits = "".join(ch for ch in name if ch.isdigit())
         return (0 if name.startswith("i") else 1, int(digits) if digits else 0)
+
     return sorted(ports, key=key)
 
 
-def generate_high(circuit: str, count: int, seed: int, truth_seconds: float, explicit: int,
-                  min_card: int, max_draws: int = 2000) -> None:
+def generate_high(
+    circuit: str, count: int, seed: int, truth_seconds: float, explicit: int, min_card: int, max_draws: int = 2000
+) -> None:
     """``count`` scenarios with 8-17 injected faults, mbd's group as truth (see the module doc)."""
     path = str(SYSTEMS / f"{circuit}.xml.xz")
     model = read_system(path)
@@ -94,8 +104,11 @@ def generate_high(circuit: str, count: int, seed: int, truth_seconds: float, exp
     while made < count:
         draws += 1
         if draws > max_draws:
-            print(f"{circuit}: stopped after {max_draws} draws, {made} kept ({masked} masked, {low} with "
-                  f"a minimum cardinality below {min_card})", flush=True)
+            print(
+                f"{circuit}: stopped after {max_draws} draws, {made} kept ({masked} masked, {low} with "
+                f"a minimum cardinality below {min_card})",
+                flush=True,
+            )
             return
         k = HIGH_FAULTS[made % len(HIGH_FAULTS)]
         inputs = {theory.index[p]: rng.getrandbits(1) for p in model.inputs}
@@ -124,24 +137,46 @@ def generate_high(circuit: str, count: int, seed: int, truth_seconds: float, exp
             continue
         listed = result.complete and result.size <= explicit
         truth = [frozenset(d) for d in result.diagnoses] if listed else []
-        scenario = GeneratedScenario(name=name, nominal={p: reading(nominal, p) for p in ports},
-                                     faults=faults, observed=observed, truth=truth, min_card=card,
-                                     gates=len(gates))
+        scenario = GeneratedScenario(
+            name=name,
+            nominal={p: reading(nominal, p) for p in ports},
+            faults=faults,
+            observed=observed,
+            truth=truth,
+            min_card=card,
+            gates=len(gates),
+        )
         text = scenario_text(scenario) if listed else _timeout_text(scenario, result.size)
         folder = HIGH_OUT / circuit
         _write(folder / f"{name}.scn", text)
-        _write(folder / f"{name}.group.json", json.dumps({
-            "scenario": f"{name}.scn", "faults": faults, "min_cardinality": card, "size": result.size,
-            "complete": result.complete, "seconds": round(seconds, 4), "listed": listed,
-            "groups": result.groups}, indent=None) + "\n")
-        print(f"{name}: {k} faults, minimum cardinality {card}, {result.size} diagnoses in "
-              f"{len(result.groups)} products, {seconds:.2f} s{'' if result.complete else ' INCOMPLETE'}",
-              flush=True)
+        _write(
+            folder / f"{name}.group.json",
+            json.dumps(
+                {
+                    "scenario": f"{name}.scn",
+                    "faults": faults,
+                    "min_cardinality": card,
+                    "size": result.size,
+                    "complete": result.complete,
+                    "seconds": round(seconds, 4),
+                    "listed": listed,
+                    "groups": result.groups,
+                },
+                indent=None,
+            )
+            + "\n",
+        )
+        print(
+            f"{name}: {k} faults, minimum cardinality {card}, {result.size} diagnoses in "
+            f"{len(result.groups)} products, {seconds:.2f} s{'' if result.complete else ' INCOMPLETE'}",
+            flush=True,
+        )
         made += 1
 
 
 def _timeout_text(s: GeneratedScenario, size: int) -> str:
     """A scenario whose group is too large to list (or not complete): ``{ TIMEOUT }``."""
+
     def sensors(values: dict[str, bool]) -> str:
         return ", ".join(f"{k} = {'true' if v else 'false'}" for k, v in values.items())
 
@@ -161,18 +196,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=None, help="default 26; --high 31")
     parser.add_argument("--budget", type=float, default=2e7, help="gate evaluations per ground truth")
     parser.add_argument("--cards", type=int, nargs="*", help="injected fault counts (default per circuit)")
-    parser.add_argument("--min-card", type=int, default=0,
-                        help="keep only this minimum cardinality or more (--high: default 5)")
+    parser.add_argument(
+        "--min-card", type=int, default=0, help="keep only this minimum cardinality or more (--high: default 5)"
+    )
     parser.add_argument("--first", type=int, default=0, help="number of the first file written")
     parser.add_argument("--high", action="store_true", help="the 8-17-fault set into bench/dxc/high/")
     parser.add_argument("--truth-seconds", type=float, default=60.0, help="limit for a --high group")
-    parser.add_argument("--explicit", type=int, default=2000,
-                        help="list a --high group in the .scn up to this many diagnoses")
+    parser.add_argument(
+        "--explicit", type=int, default=2000, help="list a --high group in the .scn up to this many diagnoses"
+    )
     args = parser.parse_args(argv)
     if args.high:
         for circuit in args.circuits or HIGH_CIRCUITS:
-            generate_high(circuit, args.count or 10, 31 if args.seed is None else args.seed,
-                          args.truth_seconds, args.explicit, args.min_card or 5)
+            generate_high(
+                circuit,
+                args.count or 10,
+                31 if args.seed is None else args.seed,
+                args.truth_seconds,
+                args.explicit,
+                args.min_card or 5,
+            )
         return 0
     args.circuits = args.circuits or list(GENERATED_CIRCUITS)
     args.count = args.count or 20
@@ -181,13 +224,16 @@ def main(argv: list[str] | None = None) -> int:
         started = time.perf_counter()
         model = read_system(str(SYSTEMS / f"{circuit}.xml.xz"))
         cards = tuple(args.cards) if args.cards else GENERATED_CIRCUITS.get(circuit, (1, 2))
-        scenarios = generate_scenarios(model, args.count, seed=args.seed, cards=cards,
-                                       budget=int(args.budget), min_card=args.min_card)
+        scenarios = generate_scenarios(
+            model, args.count, seed=args.seed, cards=cards, budget=int(args.budget), min_card=args.min_card
+        )
         for number, scenario in enumerate(scenarios, start=args.first):
             _write(OUT / circuit / f"{circuit}.{number:03d}.scn", scenario_text(scenario))
         sizes = [s.min_card for s in scenarios]
-        print(f"{circuit}: {len(scenarios)} scenarios, min cardinalities {sizes}, "
-              f"{time.perf_counter() - started:.1f} s", flush=True)
+        print(
+            f"{circuit}: {len(scenarios)} scenarios, min cardinalities {sizes}, {time.perf_counter() - started:.1f} s",
+            flush=True,
+        )
     return 0
 
 

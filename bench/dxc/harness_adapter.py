@@ -30,12 +30,12 @@ import signal
 import time
 from typing import Any
 
+from DiagnosisSystemClass import DiagnosisSystemClass  # type: ignore[import-not-found]  # the harness's
+
 import mbd
 from mbd.circuits.netlist import compile_circuit
 from mbd.models.dxc import read_system
 from mbd.search.maxsat import PlainRc2Engine
-
-from DiagnosisSystemClass import DiagnosisSystemClass  # type: ignore[import-not-found]  # the harness's
 
 __all__ = ["MbdDiagnoser", "PlainRc2Diagnoser", "DIAGNOSERS"]
 
@@ -56,7 +56,7 @@ class _AlarmHeld:
     over the limit, and the process survives.
     """
 
-    def __enter__(self) -> "_AlarmHeld":
+    def __enter__(self) -> _AlarmHeld:
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
         return self
 
@@ -102,8 +102,12 @@ class MbdDiagnoser(DiagnosisSystemClass):  # type: ignore[misc]
         self.system = os.path.basename(modelFile)
         self.diagnoser = mbd.Diagnoser(mbd.load_model(modelFile))
 
-    def Input(self, sample: dict[str, bool], timeout: float | None = None,  # noqa: N802
-              start_time: float | None = None) -> tuple[bool, set[frozenset[str]]]:
+    def Input(
+        self,
+        sample: dict[str, bool],
+        timeout: float | None = None,  # noqa: N802
+        start_time: float | None = None,
+    ) -> tuple[bool, set[frozenset[str]]]:
         started = time.perf_counter()
         limit = 1.0 if timeout is None else timeout
         spent = 0.0 if start_time is None else time.time() - start_time
@@ -113,10 +117,18 @@ class MbdDiagnoser(DiagnosisSystemClass):  # type: ignore[misc]
             result = self.diagnoser.diagnose(sample, timeout=left)
             isolation, handed_all = _handed_over(result, deadline + HANDOVER / 2)
             seconds = time.perf_counter() - started
-            _log({"diagnoser": self.label, "system": self.system, "seconds": seconds, "budget": left,
-                  "cardinality": result.stats.get("cardinality"),
-                  "call_seconds": result.stats["seconds"], "size": result.size,
-                  "complete": result.complete and handed_all})
+            _log(
+                {
+                    "diagnoser": self.label,
+                    "system": self.system,
+                    "seconds": seconds,
+                    "budget": left,
+                    "cardinality": result.stats.get("cardinality"),
+                    "call_seconds": result.stats["seconds"],
+                    "size": result.size,
+                    "complete": result.complete and handed_all,
+                }
+            )
         return (not result.consistent, isolation)
 
 
@@ -131,8 +143,12 @@ class PlainRc2Diagnoser(DiagnosisSystemClass):  # type: ignore[misc]
         self.theory = compile_circuit(read_system(modelFile))
         self.engine = PlainRc2Engine(self.theory)
 
-    def Input(self, sample: dict[str, bool], timeout: float | None = None,  # noqa: N802
-              start_time: float | None = None) -> tuple[bool, set[frozenset[str]]]:
+    def Input(
+        self,
+        sample: dict[str, bool],
+        timeout: float | None = None,  # noqa: N802
+        start_time: float | None = None,
+    ) -> tuple[bool, set[frozenset[str]]]:
         started = time.perf_counter()
         limit = 1.0 if timeout is None else timeout
         spent = 0.0 if start_time is None else time.time() - start_time
@@ -142,8 +158,16 @@ class PlainRc2Diagnoser(DiagnosisSystemClass):  # type: ignore[misc]
             names = self.theory.components
             isolation = {frozenset(names[c] for c in d) for d in result.group}
             consistent = result.group.size == 1 and not next(iter(result.group))
-            _log({"diagnoser": self.label, "system": self.system, "seconds": time.perf_counter() - started,
-                  "budget": left, "size": result.group.size, "complete": result.complete})
+            _log(
+                {
+                    "diagnoser": self.label,
+                    "system": self.system,
+                    "seconds": time.perf_counter() - started,
+                    "budget": left,
+                    "size": result.group.size,
+                    "complete": result.complete,
+                }
+            )
         return (not consistent, isolation)
 
 

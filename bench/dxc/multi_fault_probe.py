@@ -66,10 +66,13 @@ def main(argv: list[str] | None = None) -> int:
         baseline = base.diagnose(obs, deadline=t0 + args.baseline_seconds)
         base_seconds = time.perf_counter() - t0
         same = set(result.diagnoses) == set(baseline.diagnoses)
-        print(f"{args.circuit} cardinality {result.stats['cardinality']} group {len(result.diagnoses)} "
-              f"ours {seconds:.3f} s complete={result.complete} sat_calls={result.stats.get('sat_calls')} | "
-              f"rc2 {len(baseline.diagnoses)} {base_seconds:.2f} s complete={baseline.complete} "
-              f"agree={same if baseline.complete else '-'}", flush=True)
+        print(
+            f"{args.circuit} cardinality {result.stats['cardinality']} group {len(result.diagnoses)} "
+            f"ours {seconds:.3f} s complete={result.complete} sat_calls={result.stats.get('sat_calls')} | "
+            f"rc2 {len(baseline.diagnoses)} {base_seconds:.2f} s complete={baseline.complete} "
+            f"agree={same if baseline.complete else '-'}",
+            flush=True,
+        )
         done += 1
     return 0
 

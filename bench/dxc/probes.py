@@ -47,12 +47,12 @@ SCENARIOS = ROOT / "benchmarks" / "dxc" / "scenarios"
 MAX_PROBES = 40
 
 
-def behaviour(circuit: Circuit, theory: mbd.Theory, observations: dict[str, bool],
-              faulty: list[int]) -> dict[str, bool] | None:
+def behaviour(
+    circuit: Circuit, theory: mbd.Theory, observations: dict[str, bool], faulty: list[int]
+) -> dict[str, bool] | None:
     """Every net's value under one behaviour of the faulty gates that reproduces the observations."""
     index = theory.index
-    inputs = {a: int(observations[theory.atoms[a]]) for a in circuit.primary_inputs
-              if theory.atoms[a] in observations}
+    inputs = {a: int(observations[theory.atoms[a]]) for a in circuit.primary_inputs if theory.atoms[a] in observations}
     choices = [("flip",)] + [("stuck", v) for v in itertools.product((0, 1), repeat=len(faulty))]
     for choice in choices:
         if choice[0] == "flip":
@@ -64,8 +64,14 @@ def behaviour(circuit: Circuit, theory: mbd.Theory, observations: dict[str, bool
     return None
 
 
-def probe_run(diagnoser: mbd.Diagnoser, truth: dict[str, bool], observations: dict[str, bool], wires: list[str],
-              choose: str, rng: random.Random) -> tuple[int, frozenset[str]]:
+def probe_run(
+    diagnoser: mbd.Diagnoser,
+    truth: dict[str, bool],
+    observations: dict[str, bool],
+    wires: list[str],
+    choose: str,
+    rng: random.Random,
+) -> tuple[int, frozenset[str]]:
     known = dict(observations)
     probes = 0
     while True:
@@ -91,8 +97,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--limit", type=int, default=None, help="at most N scenarios per circuit")
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args(argv)
-    print(f"{'circuit':8s} {'scen':>4s} {'entropy mean':>12s} {'max':>4s} {'random mean':>11s} {'max':>4s}"
-          f" {'isolated (e/r)':>14s} {'s/scenario':>10s}  load")
+    print(
+        f"{'circuit':8s} {'scen':>4s} {'entropy mean':>12s} {'max':>4s} {'random mean':>11s} {'max':>4s}"
+        f" {'isolated (e/r)':>14s} {'s/scenario':>10s}  load"
+    )
     for name in args.circuits:
         model = mbd.load_model(SYSTEMS / f"{name}.xml.xz")
         diagnoser = mbd.Diagnoser(model)
@@ -125,8 +133,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:8s} no usable scenario")
             continue
         e, r = counts["entropy"], counts["random"]
-        print(f"{name:8s} {used:4d} {statistics.mean(e):12.2f} {max(e):4d} {statistics.mean(r):11.2f} {max(r):4d}"
-              f" {exact['entropy']:>6d}/{exact['random']:<7d} {seconds:10.2f}  {load:.1f}")
+        print(
+            f"{name:8s} {used:4d} {statistics.mean(e):12.2f} {max(e):4d} {statistics.mean(r):11.2f} {max(r):4d}"
+            f" {exact['entropy']:>6d}/{exact['random']:<7d} {seconds:10.2f}  {load:.1f}"
+        )
     return 0
 
 

@@ -32,15 +32,29 @@ sys.path.insert(0, str(ROOT))
 from mbd.circuits.netlist import compile_circuit  # noqa: E402
 from mbd.circuits.scoring import normalised_m_utl  # noqa: E402
 from mbd.models.dxc import read_scenario_file, read_system  # noqa: E402
-from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine  # noqa: E402
 from mbd.repair.history import atomic_write_text  # noqa: E402
+from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine  # noqa: E402
 
 __all__ = ["CIRCUITS", "scenario_files", "run_circuit", "main"]
 
 VENDORED = ROOT / "benchmarks" / "dxc"
 GENERATED = ROOT / "bench" / "dxc" / "scenarios"
-CIRCUITS = ("74182", "74L85", "74283", "74181", "c432", "c499", "c880", "c1355", "c1908",
-            "c2670", "c3540", "c5315", "c6288", "c7552")
+CIRCUITS = (
+    "74182",
+    "74L85",
+    "74283",
+    "74181",
+    "c432",
+    "c499",
+    "c880",
+    "c1355",
+    "c1908",
+    "c2670",
+    "c3540",
+    "c5315",
+    "c6288",
+    "c7552",
+)
 
 
 def scenario_files(circuit: str) -> tuple[str, list[Path]]:
@@ -95,9 +109,14 @@ def run_circuit(circuit: str, timeout: float, baseline: bool = True) -> dict[str
     ours_total = sum(float(r["maxsat_seconds"]) for r in rows)  # type: ignore[arg-type]
     base_total = sum(float(r.get("rc2_seconds", 0.0)) for r in rows)  # type: ignore[arg-type]
     return {
-        "circuit": circuit, "gates": gates, "origin": origin, "scenarios": len(rows),
-        "scored": len(scored), "compile_seconds": compile_seconds,
-        "maxsat_m_utl": mean("maxsat_score"), "rc2_m_utl": mean("rc2_score"),
+        "circuit": circuit,
+        "gates": gates,
+        "origin": origin,
+        "scenarios": len(rows),
+        "scored": len(scored),
+        "compile_seconds": compile_seconds,
+        "maxsat_m_utl": mean("maxsat_score"),
+        "rc2_m_utl": mean("rc2_score"),
         "maxsat_exact": sum(1 for r in scored if r["maxsat_exact"]),
         "agrees_with_rc2": sum(1 for r in rows if r.get("agrees_with_rc2")),
         "both_complete": sum(1 for r in rows if "agrees_with_rc2" in r),
@@ -127,19 +146,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-baseline", action="store_true", help="skip the plain RC2 baseline")
     args = parser.parse_args(argv)
     table = []
-    header = (f"{'circuit':8} {'gates':>5} {'from':9} {'scn':>4} {'scored':>6} {'m_utl':>7} "
-              f"{'exact':>5} {'mean s':>8} {'max s':>7} {'late':>4} {'rc2 m_utl':>9} {'rc2 s':>8} "
-              f"{'rc2 late':>8} {'ours/rc2':>8} {'=rc2':>7}")
+    header = (
+        f"{'circuit':8} {'gates':>5} {'from':9} {'scn':>4} {'scored':>6} {'m_utl':>7} "
+        f"{'exact':>5} {'mean s':>8} {'max s':>7} {'late':>4} {'rc2 m_utl':>9} {'rc2 s':>8} "
+        f"{'rc2 late':>8} {'ours/rc2':>8} {'=rc2':>7}"
+    )
     print(header)
     for circuit in args.circuits:
         row = run_circuit(circuit, args.timeout, baseline=not args.no_baseline)
         table.append(row)
-        print(f"{circuit:8} {row['gates']:>5} {row['origin']:9} {row['scenarios']:>4} {row['scored']:>6} "
-              f"{_fmt(row['maxsat_m_utl']):>7} {row['maxsat_exact']:>5} "
-              f"{_fmt(row['maxsat_mean_seconds']):>8} {_fmt(row['maxsat_max_seconds'], 3):>7} "
-              f"{row['maxsat_over_time']:>4} {_fmt(row['rc2_m_utl']):>9} {_fmt(row['rc2_mean_seconds']):>8} "
-              f"{row['rc2_over_time']:>8} {_fmt(row['time_ratio'], 3):>8} "
-              f"{row['agrees_with_rc2']:>3}/{row['both_complete']:<3}", flush=True)
+        print(
+            f"{circuit:8} {row['gates']:>5} {row['origin']:9} {row['scenarios']:>4} {row['scored']:>6} "
+            f"{_fmt(row['maxsat_m_utl']):>7} {row['maxsat_exact']:>5} "
+            f"{_fmt(row['maxsat_mean_seconds']):>8} {_fmt(row['maxsat_max_seconds'], 3):>7} "
+            f"{row['maxsat_over_time']:>4} {_fmt(row['rc2_m_utl']):>9} {_fmt(row['rc2_mean_seconds']):>8} "
+            f"{row['rc2_over_time']:>8} {_fmt(row['time_ratio'], 3):>8} "
+            f"{row['agrees_with_rc2']:>3}/{row['both_complete']:<3}",
+            flush=True,
+        )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     payload = {"timeout": args.timeout, "circuits": table}

@@ -41,8 +41,22 @@ ROOT = Path(__file__).resolve().parents[2]
 
 __all__ = ["CIRCUITS", "shared_dir", "main"]
 
-CIRCUITS = ("74182", "74L85", "74283", "74181", "c432", "c499", "c880", "c1355", "c1908",
-            "c2670", "c3540", "c5315", "c6288", "c7552")
+CIRCUITS = (
+    "74182",
+    "74L85",
+    "74283",
+    "74181",
+    "c432",
+    "c499",
+    "c880",
+    "c1355",
+    "c1908",
+    "c2670",
+    "c3540",
+    "c5315",
+    "c6288",
+    "c7552",
+)
 HIGH_CIRCUITS = ("c499", "c880", "c1355", "c1908")
 
 
@@ -138,8 +152,15 @@ def main(argv: list[str] | None = None) -> int:
         log = scratch / "calls.jsonl"
         results = scratch / "results.csv"
         env = dict(os.environ, MBD_HARNESS_LOG=str(log))
-        command = [sys.executable, "start.py", "--ag", "--scenarios", str(scratch / "scenarios"),
-                   "--results", str(results)]
+        command = [
+            sys.executable,
+            "start.py",
+            "--ag",
+            "--scenarios",
+            str(scratch / "scenarios"),
+            "--results",
+            str(results),
+        ]
         status = subprocess.call(command, cwd=scratch, env=env)
         if status != 0 or not results.is_file():
             print(f"error: the harness exited with status {status}", file=sys.stderr)
@@ -151,8 +172,10 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     table = []
-    print("\n| circuit | gates | scored | skipped | mbd | mbd T/O | plain RC2 | RC2 T/O | mbd max call s "
-          "| mbd max overshoot ms | RC2 max call s |")
+    print(
+        "\n| circuit | gates | scored | skipped | mbd | mbd T/O | plain RC2 | RC2 T/O | mbd max call s "
+        "| mbd max overshoot ms | RC2 max call s |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for circuit in circuits:
         ours = rows.get("mbd", {}).get(circuit)
@@ -162,18 +185,24 @@ def main(argv: list[str] | None = None) -> int:
         mine = calls.get(("mbd", circuit), {})
         theirs = calls.get(("plain RC2", circuit), {})
         entry = {
-            "circuit": circuit, "gates": int(ours["Gates"]), "scored": int(ours["Evaluated"]),
-            "skipped": int(ours["Skipped"]), "mbd": float(ours["Avg_m_utl"]),
+            "circuit": circuit,
+            "gates": int(ours["Gates"]),
+            "scored": int(ours["Evaluated"]),
+            "skipped": int(ours["Skipped"]),
+            "mbd": float(ours["Avg_m_utl"]),
             "mbd_timeouts": int(ours["DA_Timeouts"]),
             "rc2": float(base["Avg_m_utl"]) if base else None,
             "rc2_timeouts": int(base["DA_Timeouts"]) if base else None,
-            "mbd_calls": mine, "rc2_calls": theirs,
+            "mbd_calls": mine,
+            "rc2_calls": theirs,
         }
         table.append(entry)
-        print(f"| {circuit} | {entry['gates']} | {entry['scored']} | {entry['skipped']} | {entry['mbd']:.4f} "
-              f"| {entry['mbd_timeouts']} | {entry['rc2'] if entry['rc2'] is None else format(entry['rc2'], '.4f')} "
-              f"| {entry['rc2_timeouts']} | {mine.get('max_seconds', 0):.3f} "
-              f"| {1000 * mine.get('max_over', 0):.1f} | {theirs.get('max_seconds', 0):.3f} |")
+        print(
+            f"| {circuit} | {entry['gates']} | {entry['scored']} | {entry['skipped']} | {entry['mbd']:.4f} "
+            f"| {entry['mbd_timeouts']} | {entry['rc2'] if entry['rc2'] is None else format(entry['rc2'], '.4f')} "
+            f"| {entry['rc2_timeouts']} | {mine.get('max_seconds', 0):.3f} "
+            f"| {1000 * mine.get('max_over', 0):.1f} | {theirs.get('max_seconds', 0):.3f} |"
+        )
     print(f"\nweighted: mbd {finals.get('mbd', 0):.4f}, plain RC2 {finals.get('plain RC2', 0):.4f}")
     out = Path(args.out) if args.out else ROOT / "bench" / "dxc" / f"harness_{args.set}.json"
     payload = {"set": args.set, "circuits": table, "weighted": finals}

@@ -91,22 +91,35 @@ def main(argv: list[str] | None = None) -> int:
         started, cpu = time.perf_counter(), time.process_time()
         result = diagnosers[circuit].diagnose(obs, timeout=args.deadline)
         wall, cpu = time.perf_counter() - started, time.process_time() - cpu
-        row = {"scenario": name, "seconds": round(wall, 4), "cpu_seconds": round(cpu, 4), "over_ms": round(1000 * (wall - args.deadline), 1),
-               "complete": result.complete, "size": result.size, "products": len(result.groups),
-               "cardinality": result.stats.get("cardinality"),
-               "truth_size": None if truth is None else truth["size"],
-               "truth_complete": None if truth is None else truth["complete"]}
+        row = {
+            "scenario": name,
+            "seconds": round(wall, 4),
+            "cpu_seconds": round(cpu, 4),
+            "over_ms": round(1000 * (wall - args.deadline), 1),
+            "complete": result.complete,
+            "size": result.size,
+            "products": len(result.groups),
+            "cardinality": result.stats.get("cardinality"),
+            "truth_size": None if truth is None else truth["size"],
+            "truth_complete": None if truth is None else truth["complete"],
+        }
         rows.append(row)
-        print(f"{name:18} {wall:8.3f} s (cpu {cpu:6.3f} s, load {os.getloadavg()[0]:4.1f}) complete={result.complete!s:5} size={result.size:>10} "
-              f"products={len(result.groups):>6} k={row['cardinality']} truth={row['truth_size']}", flush=True)
+        print(
+            f"{name:18} {wall:8.3f} s (cpu {cpu:6.3f} s, load {os.getloadavg()[0]:4.1f}) complete={result.complete!s:5} size={result.size:>10} "
+            f"products={len(result.groups):>6} k={row['cardinality']} truth={row['truth_size']}",
+            flush=True,
+        )
     done = [r for r in rows if r["complete"]]
     times = sorted(float(r["seconds"]) for r in rows)
     summary = {
-        "deadline": args.deadline, "scenarios": len(rows), "complete": len(done),
+        "deadline": args.deadline,
+        "scenarios": len(rows),
+        "complete": len(done),
         "median_seconds": statistics.median(times) if times else None,
         "max_over_ms": max((float(r["over_ms"]) for r in rows if not r["complete"]), default=None),
-        "size_mismatch": [r["scenario"] for r in rows
-                          if r["complete"] and r["truth_complete"] and r["size"] != r["truth_size"]],
+        "size_mismatch": [
+            r["scenario"] for r in rows if r["complete"] and r["truth_complete"] and r["size"] != r["truth_size"]
+        ],
     }
     print(json.dumps(summary))
     out = Path(args.out)

@@ -29,18 +29,30 @@ ROOT = Path(__file__).resolve().parents[2]
 
 #: The generated reference pages: file, title, introduction, packages.
 REFERENCE = (
-    ("reference/engine.md", "The engine",
-     "`import mbd`: read a model, compile it, diagnose (docs/contracts.md sections 1-4).",
-     ("mbd",)),
-    ("reference/supervision.md", "Supervision",
-     "`mbd.supervision`: the supervisor's state machine, its loop, its events and the health verdict.",
-     ("mbd.supervision",)),
-    ("reference/repair.md", "Repair",
-     "`mbd.repair`: restart planning, the repair executor, its history and the process controls.",
-     ("mbd.repair",)),
-    ("reference/systemd.md", "systemd",
-     "`mbd.systemd`: sd_notify and the unit files of [Run it at boot](../systemd.md).",
-     ("mbd.systemd", "mbd.systemd.units")),
+    (
+        "reference/engine.md",
+        "The engine",
+        "`import mbd`: read a model, compile it, diagnose (docs/contracts.md sections 1-4).",
+        ("mbd",),
+    ),
+    (
+        "reference/supervision.md",
+        "Supervision",
+        "`mbd.supervision`: the supervisor's state machine, its loop, its events and the health verdict.",
+        ("mbd.supervision",),
+    ),
+    (
+        "reference/repair.md",
+        "Repair",
+        "`mbd.repair`: restart planning, the repair executor, its history and the process controls.",
+        ("mbd.repair",),
+    ),
+    (
+        "reference/systemd.md",
+        "systemd",
+        "`mbd.systemd`: sd_notify and the unit files of [Run it at boot](../systemd.md).",
+        ("mbd.systemd", "mbd.systemd.units"),
+    ),
 )
 
 

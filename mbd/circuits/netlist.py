@@ -18,8 +18,16 @@ from mbd.models.gates import GateInfo, gate_structure
 __all__ = ["Circuit", "Step", "circuit_of", "compile_circuit"]
 
 _AND, _OR, _XOR, _BUF = 0, 1, 2, 3
-_CODES = {"and": (_AND, False), "nand": (_AND, True), "or": (_OR, False), "nor": (_OR, True),
-          "xor": (_XOR, False), "xnor": (_XOR, True), "buf": (_BUF, False), "not": (_BUF, True)}
+_CODES = {
+    "and": (_AND, False),
+    "nand": (_AND, True),
+    "or": (_OR, False),
+    "nor": (_OR, True),
+    "xor": (_XOR, False),
+    "xnor": (_XOR, True),
+    "buf": (_BUF, False),
+    "not": (_BUF, True),
+}
 
 
 @dataclass(frozen=True)
@@ -70,10 +78,7 @@ class Circuit:
                     state[comp] = 2
                     order.append(comp)
         self.order = order
-        self.steps = [
-            Step(c, *_CODES[self.gates[c].kind], self.gates[c].inputs, self.gates[c].output)
-            for c in order
-        ]
+        self.steps = [Step(c, *_CODES[self.gates[c].kind], self.gates[c].inputs, self.gates[c].output) for c in order]
         self._fanout_cache: dict[int, frozenset[int]] = {}
 
     # -- structure -------------------------------------------------------------------------
@@ -93,10 +98,14 @@ class Circuit:
         return seen
 
     # -- simulation ------------------------------------------------------------------------
-    def simulate(self, inputs: Mapping[int, int], width: int = 1,
-                 flips: Mapping[int, int] | None = None,
-                 forced: Mapping[int, tuple[int, int]] | None = None,
-                 flip_of: "Callable[[int], int] | None" = None) -> dict[int, int]:
+    def simulate(
+        self,
+        inputs: Mapping[int, int],
+        width: int = 1,
+        flips: Mapping[int, int] | None = None,
+        forced: Mapping[int, tuple[int, int]] | None = None,
+        flip_of: Callable[[int], int] | None = None,
+    ) -> dict[int, int]:
         """Bit-parallel simulation over ``width`` lanes.
 
         ``inputs`` maps primary input atoms to lane words (missing ones are 0).
@@ -186,7 +195,7 @@ def circuit_of(theory: Theory) -> Circuit | None:
         return None
 
 
-def compile_circuit(model: "object") -> Theory:
+def compile_circuit(model: object) -> Theory:
     """A theory of a gate-level model (``.bench`` or DXC): gates, plus every port as an atom.
 
     :func:`mbd.compile_model` does the same for gate models; this one

@@ -91,7 +91,7 @@ def _lane_masks(words: list[int], width: int) -> list[int]:
     bits = np.unpackbits(rows.reshape(len(words), count), axis=1, bitorder="little")[:, :width]
     stride = -(-len(words) // 64) * 8  # bytes per lane, whole 64-bit words
     packed = np.zeros((width, stride), dtype=np.uint8)
-    packed[:, :(len(words) + 7) // 8] = np.packbits(bits.T, axis=1, bitorder="little")
+    packed[:, : (len(words) + 7) // 8] = np.packbits(bits.T, axis=1, bitorder="little")
     lanes = packed.view("<u8")
     if lanes.shape[1] == 1:
         return [int(v) for v in lanes[:, 0].tolist()]
@@ -171,8 +171,14 @@ class FaultSimulator:
                 wrong |= 1 << i
         return FaultContext(ctx.checks, ctx.inputs, ctx.reach, wrong, base)
 
-    def _run(self, ctx: FaultContext, width: int, flips: dict[int, int],
-             forced: dict[int, tuple[int, int]], flip_of: "Callable[[int], int] | None" = None) -> int:
+    def _run(
+        self,
+        ctx: FaultContext,
+        width: int,
+        flips: dict[int, int],
+        forced: dict[int, tuple[int, int]],
+        flip_of: Callable[[int], int] | None = None,
+    ) -> int:
         """Lanes (bit mask) in which every observation is reproduced."""
         full = (1 << width) - 1
         words = {atom: (full if v else 0) for atom, v in ctx.inputs.items()}
@@ -199,9 +205,13 @@ class FaultSimulator:
         ok = self._run(ctx, len(lanes), {c: 1 << i for i, c in enumerate(lanes)}, {})
         return sorted(c for i, c in enumerate(lanes) if ok >> i & 1)
 
-    def pairs(self, ctx: FaultContext, lane_budget: int = PAIR_LANE_BUDGET,
-              candidates: set[int] | None = None,
-              expired: Callable[[], bool] | None = None) -> list[frozenset[int]] | None:
+    def pairs(
+        self,
+        ctx: FaultContext,
+        lane_budget: int = PAIR_LANE_BUDGET,
+        candidates: set[int] | None = None,
+        expired: Callable[[], bool] | None = None,
+    ) -> list[frozenset[int]] | None:
         """Every two-gate diagnosis, given that there is no single-gate one.
 
         Lanes form grids: a row inverts a gate a of the cone of w*, a column a
@@ -212,8 +222,9 @@ class FaultSimulator:
         ``expired()`` turns true between two simulations.
         """
         wrong, reach = ctx.wrong, ctx.reach
-        columns = sorted(c for c, mask in reach.items() if mask and (candidates is None or c in candidates)
-                         and c not in ctx.base)
+        columns = sorted(
+            c for c, mask in reach.items() if mask and (candidates is None or c in candidates) and c not in ctx.base
+        )
         bits = [i for i in range(len(ctx.checks)) if wrong >> i & 1]
         if not bits:
             return []
@@ -245,7 +256,7 @@ class FaultSimulator:
         for rows_all, cols in grids:
             rows_per_chunk = max(1, self.lane_limit // len(cols))
             for start in range(0, len(rows_all), rows_per_chunk):
-                blocks.append((rows_all[start:start + rows_per_chunk], cols, -1))
+                blocks.append((rows_all[start : start + rows_per_chunk], cols, -1))
         found: set[frozenset[int]] = set()
         batch: list[tuple[list[int], list[int], int]] = []
         width = 0
@@ -282,8 +293,9 @@ class FaultSimulator:
                     bad[gates[lane]] |= 1 << position
         return bad
 
-    def _grids(self, ctx: FaultContext,
-               blocks: list[tuple[list[int], list[int], int]]) -> list[tuple[int, frozenset[int]]]:
+    def _grids(
+        self, ctx: FaultContext, blocks: list[tuple[list[int], list[int], int]]
+    ) -> list[tuple[int, frozenset[int]]]:
         """One simulation of grid blocks side by side: (base, diagnosis) pairs.
 
         In a block (rows, cols, base) of rows x cols at lane offset o, lane
@@ -338,8 +350,9 @@ class FaultSimulator:
         return out
 
     # -- three-gate diagnoses, many first members at once --------------------------------
-    def triples(self, ctx: FaultContext, bases: Sequence[int], candidates: set[int],
-                expired: Callable[[], bool] | None = None) -> tuple[list[frozenset[int]], int]:
+    def triples(
+        self, ctx: FaultContext, bases: Sequence[int], candidates: set[int], expired: Callable[[], bool] | None = None
+    ) -> tuple[list[frozenset[int]], int]:
         """Every diagnosis {x, a, b} with x in ``bases``, given minimum cardinality 3.
 
         The bases are taken in order; the partners a, b of ``bases[i]`` are the
@@ -354,12 +367,14 @@ class FaultSimulator:
         """
         found: list[frozenset[int]] = []
         done = 0
-        for chunk, done in self.iter_triples(ctx, bases, candidates, expired):
+        for chunk, through in self.iter_triples(ctx, bases, candidates, expired):
             found.extend(chunk)
+            done = through
         return found, done
 
-    def iter_triples(self, ctx: FaultContext, bases: Sequence[int], candidates: set[int],
-                     expired: Callable[[], bool] | None = None) -> Iterator[tuple[list[frozenset[int]], int]]:
+    def iter_triples(
+        self, ctx: FaultContext, bases: Sequence[int], candidates: set[int], expired: Callable[[], bool] | None = None
+    ) -> Iterator[tuple[list[frozenset[int]], int]]:
         """:meth:`triples` chunk by chunk: (the chunk's diagnoses, bases searched so far).
 
         One pass gives, for each base x of a chunk (as many as fit in one pass
@@ -402,8 +417,9 @@ class FaultSimulator:
             keyed = {(order[base], *sorted(d - {base})): d for base, d in found}
             yield [keyed[key] for key in sorted(keyed)], position
 
-    def _wrong_alone_many(self, ctx: FaultContext, chunk: list[tuple[int, list[int]]],
-                          width: int) -> list[tuple[int, dict[int, int]]]:
+    def _wrong_alone_many(
+        self, ctx: FaultContext, chunk: list[tuple[int, list[int]]], width: int
+    ) -> list[tuple[int, dict[int, int]]]:
         """For each (x, cols): the wrong nets with x alone inverted, and with x and each of cols."""
         positions: dict[int, list[int]] = {}
         ranges: dict[int, int] = {}
@@ -424,14 +440,15 @@ class FaultSimulator:
         masks = _lane_masks([values[atom] ^ (full if value else 0) for atom, value in ctx.checks], width)
         out: list[tuple[int, dict[int, int]]] = []
         offset = 0
-        for x, cols in chunk:
+        for _x, cols in chunk:
             out.append((masks[offset], {c: masks[offset + 1 + j] for j, c in enumerate(cols)}))
             offset += 1 + len(cols)
         return out
 
     @staticmethod
-    def _pair_grids(wrong: int, bad: dict[int, int], columns: list[int],
-                    reach: dict[int, int]) -> list[tuple[list[int], list[int]]]:
+    def _pair_grids(
+        wrong: int, bad: dict[int, int], columns: list[int], reach: dict[int, int]
+    ) -> list[tuple[list[int], list[int]]]:
         """The grids (rows, cols) that hold every two-gate diagnosis (the filter of :meth:`pairs`).
 
         ``wrong`` is the mask of wrong nets with nothing (more) inverted and
@@ -456,15 +473,19 @@ class FaultSimulator:
             mine = rank.get((bad_a, reach_a))
             if mine is None:
                 continue
-            cols = [c for key, members in classes.items()
-                    if key[1] & bad_a == bad_a and key[0] & ~reach_a == 0 and rank.get(key, mine) >= mine
-                    for c in members]
+            cols = [
+                c
+                for key, members in classes.items()
+                if key[1] & bad_a == bad_a and key[0] & ~reach_a == 0 and rank.get(key, mine) >= mine
+                for c in members
+            ]
             if cols:
                 grids.append((rows, cols))
         return grids
 
-    def _run_blocks(self, ctx: FaultContext, blocks: list[tuple[list[int], list[int], int]],
-                    expired: Callable[[], bool] | None) -> list[tuple[int, frozenset[int]]] | None:
+    def _run_blocks(
+        self, ctx: FaultContext, blocks: list[tuple[list[int], list[int], int]], expired: Callable[[], bool] | None
+    ) -> list[tuple[int, frozenset[int]]] | None:
         """Simulate grid blocks (rows, cols, base), packed into passes: (base, diagnosis) pairs.
 
         None when ``expired()`` turns true before a pass.
@@ -473,7 +494,7 @@ class FaultSimulator:
         for rows_all, cols, base in blocks:
             rows_per_chunk = max(1, self.lane_limit // len(cols))
             for start in range(0, len(rows_all), rows_per_chunk):
-                pieces.append((rows_all[start:start + rows_per_chunk], cols, base))
+                pieces.append((rows_all[start : start + rows_per_chunk], cols, base))
         found: list[tuple[int, frozenset[int]]] = []
         batch: list[tuple[list[int], list[int], int]] = []
         width = 0
@@ -492,9 +513,14 @@ class FaultSimulator:
         return found
 
     # -- swaps at minimum cardinality ---------------------------------------------------
-    def swaps(self, ctx: FaultContext, tops: Sequence[frozenset[int]], candidates: Sequence[int],
-              lane_batch: int = SWAP_LANE_BATCH,
-              expired: Callable[[], bool] | None = None) -> list[frozenset[int]]:
+    def swaps(
+        self,
+        ctx: FaultContext,
+        tops: Sequence[frozenset[int]],
+        candidates: Sequence[int],
+        lane_batch: int = SWAP_LANE_BATCH,
+        expired: Callable[[], bool] | None = None,
+    ) -> list[frozenset[int]]:
         """Every diagnosis T - {r} + {c} for T in ``tops``, r in T, c in ``candidates``.
 
         Valid when every T is a minimum-cardinality diagnosis (cardinality k):
@@ -518,7 +544,7 @@ class FaultSimulator:
         for start in range(0, len(tops), per_batch):
             if expired is not None and expired():
                 break
-            chunk = [sorted(t) for t in tops[start:start + per_batch]]
+            chunk = [sorted(t) for t in tops[start : start + per_batch]]
             width = block * len(chunk)
             # Candidate j is flipped in the lanes (t, i, j) of every top t (one shift of the
             # column replicated over the tops: the bit patterns do not overlap), except in
@@ -537,7 +563,7 @@ class FaultSimulator:
                     row = ((1 << m) - 1) << (base + i * m)
                     flips[r] = mask | (whole & ~row)
             ok = self._run(ctx, width, flips, {})
-            rests = [[(*members[:i], *members[i + 1:]) for i in range(k)] for members in chunk]
+            rests = [[(*members[:i], *members[i + 1 :]) for i in range(k)] for members in chunk]
             for lane in _lanes_set(ok):
                 t, where = divmod(lane, block)
                 i, j = divmod(where, m)
@@ -605,9 +631,14 @@ class FaultSimulator:
             self._region_cache[key] = root
         return root
 
-    def expand(self, ctx: FaultContext, tops: list[frozenset[int]], root: dict[int, int],
-               expired: Callable[[], bool] | None = None,
-               plain: list[Product] | None = None) -> tuple[list[Product], bool]:
+    def expand(
+        self,
+        ctx: FaultContext,
+        tops: list[frozenset[int]],
+        root: dict[int, int],
+        expired: Callable[[], bool] | None = None,
+        plain: list[Product] | None = None,
+    ) -> tuple[list[Product], bool]:
         """Every minimum-cardinality diagnosis, from the ones made of region roots, as products.
 
         Given that the minimum cardinality is k = |T| for every T in ``tops``,
@@ -652,8 +683,9 @@ class FaultSimulator:
         for start in range(0, len(tops), self.lane_limit):
             if not complete:
                 break
-            complete = self._substitutes(ctx, tops[start:start + self.lane_limit], start, members, region_steps,
-                                         substitutes, expired)
+            complete = self._substitutes(
+                ctx, tops[start : start + self.lane_limit], start, members, region_steps, substitutes, expired
+            )
         if not complete:  # out of time: each top alone, already canonical
             if plain is not None:
                 return plain, False
@@ -665,10 +697,16 @@ class FaultSimulator:
             products.append(Product.canonical([(r, *substitutes.get((t, r), ())) for r in top]))
         return products, complete
 
-    def _substitutes(self, ctx: FaultContext, chunk: list[frozenset[int]], start: int,
-                     members: dict[int, list[int]], region_steps: dict[int, list[Step]],
-                     substitutes: dict[tuple[int, int], list[int]],
-                     expired: Callable[[], bool] | None) -> bool:
+    def _substitutes(
+        self,
+        ctx: FaultContext,
+        chunk: list[frozenset[int]],
+        start: int,
+        members: dict[int, list[int]],
+        region_steps: dict[int, list[Step]],
+        substitutes: dict[tuple[int, int], list[int]],
+        expired: Callable[[], bool] | None,
+    ) -> bool:
         """Add to ``substitutes[(top, root)]`` every member of the root's region that stands in
         for it, for the tops of ``chunk`` (numbered from ``start``): one flip simulation with a
         lane per top, then each region's members evaluated over all lanes at once.  Whether
@@ -698,7 +736,7 @@ class FaultSimulator:
             for count, a in enumerate(members[r]):
                 if count & 7 == 7 and expired is not None and expired():
                     return False
-                changed = (Circuit.evaluate(steps[at[a]:], values, full, a) ^ normal) & lanes_r
+                changed = (Circuit.evaluate(steps[at[a] :], values, full, a) ^ normal) & lanes_r
                 for lane in _lanes_set(changed):
                     substitutes.setdefault((start + lane, r), []).append(a)
         return True
@@ -712,4 +750,3 @@ class FaultSimulator:
                 break
             out.append(Product(tuple((r,) for r in sorted(top))))
         return out
-

@@ -31,8 +31,7 @@ from mbd.circuits.scoring import m_utl
 from mbd.logic.theory import Theory
 from mbd.models.model import Model
 
-__all__ = ["exhaustive_group", "BudgetExceeded", "GeneratedScenario", "generate_scenarios",
-           "scenario_text"]
+__all__ = ["exhaustive_group", "BudgetExceeded", "GeneratedScenario", "generate_scenarios", "scenario_text"]
 
 
 class BudgetExceeded(Exception):
@@ -52,8 +51,9 @@ def _reach(circuit: Circuit, observed: Sequence[int]) -> dict[int, int]:
     return reach
 
 
-def exhaustive_group(circuit: Circuit, inputs: dict[int, int], observed: dict[int, int],
-                     max_card: int, budget: int = 50_000_000) -> tuple[list[frozenset[int]], int] | None:
+def exhaustive_group(
+    circuit: Circuit, inputs: dict[int, int], observed: dict[int, int], max_card: int, budget: int = 50_000_000
+) -> tuple[list[frozenset[int]], int] | None:
     """Every minimum-cardinality diagnosis up to ``max_card`` (None if there is none).
 
     ``inputs`` are the primary input values, ``observed`` the observed values
@@ -110,8 +110,7 @@ def exhaustive_group(circuit: Circuit, inputs: dict[int, int], observed: dict[in
                 pool = [c for c in relevant if c not in chosen]
             if len(chosen) == k - 1:
                 # The last gate must cover everything still uncovered.
-                lanes = [c for c in pool if reach[c] & uncovered == uncovered
-                         and frozenset((*chosen, c)) not in found]
+                lanes = [c for c in pool if reach[c] & uncovered == uncovered and frozenset((*chosen, c)) not in found]
                 if not lanes:
                     return
                 ok = lanes_ok(chosen, lanes)
@@ -143,6 +142,7 @@ class GeneratedScenario:
 
 def scenario_text(s: GeneratedScenario) -> str:
     """The ``.scn`` text of a generated scenario (the DXC'26 statement layout)."""
+
     def sensors(values: dict[str, bool]) -> str:
         return ", ".join(f"{k} = {'true' if v else 'false'}" for k, v in values.items())
 
@@ -163,12 +163,19 @@ def _port_order(model: Model) -> list[str]:
     def key(name: str) -> tuple[int, int]:
         digits = "".join(ch for ch in name if ch.isdigit())
         return (0 if name.startswith("i") else 1, int(digits) if digits else 0)
+
     return sorted((*model.inputs, *model.outputs), key=key)
 
 
-def generate_scenarios(model: Model, count: int, seed: int, cards: Iterable[int] = (1, 2),
-                       budget: int = 20_000_000, attempts: int = 2000,
-                       min_card: int = 0) -> list[GeneratedScenario]:
+def generate_scenarios(
+    model: Model,
+    count: int,
+    seed: int,
+    cards: Iterable[int] = (1, 2),
+    budget: int = 20_000_000,
+    attempts: int = 2000,
+    min_card: int = 0,
+) -> list[GeneratedScenario]:
     """``count`` scenarios with 1, 2, ... injected faults (cycling through ``cards``).
 
     Deterministic for a given seed: a draw whose fault does not show at the
@@ -209,15 +216,20 @@ def generate_scenarios(model: Model, count: int, seed: int, cards: Iterable[int]
             atom = theory.index[port]
             return bool(values.get(atom, inputs.get(atom, 0)))
 
-        unread_value = {p: bool(rng.getrandbits(1)) for p in ports if theory.index[p] not in circuit.driver
-                        and theory.index[p] not in inputs}
-        out.append(GeneratedScenario(
-            name=f"{model.name}.{len(out):03d}",
-            nominal={p: unread_value.get(p, reading(nominal, p)) for p in ports},
-            faults=faults,
-            observed={p: unread_value.get(p, reading(faulty, p)) for p in ports},
-            truth=[frozenset(theory.components[c] for c in d) for d in group[0]],
-            min_card=group[1],
-            gates=len(gate_names),
-        ))
+        unread_value = {
+            p: bool(rng.getrandbits(1))
+            for p in ports
+            if theory.index[p] not in circuit.driver and theory.index[p] not in inputs
+        }
+        out.append(
+            GeneratedScenario(
+                name=f"{model.name}.{len(out):03d}",
+                nominal={p: unread_value.get(p, reading(nominal, p)) for p in ports},
+                faults=faults,
+                observed={p: unread_value.get(p, reading(faulty, p)) for p in ports},
+                truth=[frozenset(theory.components[c] for c in d) for d in group[0]],
+                min_card=group[1],
+                gates=len(gate_names),
+            )
+        )
     return out

@@ -83,7 +83,6 @@ def m_utl(answer: Sequence[Collection[str]], truth: Sequence[Collection[str]], g
     return total / (len(left) * len(right))
 
 
-def normalised_m_utl(answer: Sequence[Collection[str]], truth: Sequence[Collection[str]],
-                     gates: int) -> float:
+def normalised_m_utl(answer: Sequence[Collection[str]], truth: Sequence[Collection[str]], gates: int) -> float:
     """m_utl of the answer divided by m_utl of the truth against itself (1.0 = exact)."""
     return m_utl(answer, truth, gates) / m_utl(truth, truth, gates)

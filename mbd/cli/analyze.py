@@ -14,14 +14,16 @@ __all__ = ["register", "run", "render_text"]
 
 def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
-        "analyze", help="diagnosability: detectable and indistinguishable faults",
+        "analyze",
+        help="diagnosability: detectable and indistinguishable faults",
         description="For every single fault (and pair with --faults 2): is it detectable with the declared "
-                    "observers, which faults produce the same observations, and which observations would "
-                    "tell them apart (docs/ambiguity.md).",
+        "observers, which faults produce the same observations, and which observations would "
+        "tell them apart (docs/ambiguity.md).",
     )
     parser.add_argument("model", metavar="MODEL")
-    parser.add_argument("--faults", type=int, choices=(1, 2), default=1,
-                        help="analyse single faults (1) or single faults and pairs (2)")
+    parser.add_argument(
+        "--faults", type=int, choices=(1, 2), default=1, help="analyse single faults (1) or single faults and pairs (2)"
+    )
     parser.add_argument("--format", choices=("text", "json"), default="text")
     parser.set_defaults(handler=run)
 
@@ -46,9 +48,11 @@ def render_text(analysis: Analysis) -> None:
     faults = analysis.faults
     hidden = [f for f in faults if not f.detectable]
     classes = analysis.classes()
-    out.print(f"{analysis.model}: {len(faults)} faults, {len(analysis.observable)} observable atoms; "
-              f"{len(faults) - len(hidden)} detectable, {len(classes)} classes of faults that cannot be told apart",
-              markup=False)
+    out.print(
+        f"{analysis.model}: {len(faults)} faults, {len(analysis.observable)} observable atoms; "
+        f"{len(faults) - len(hidden)} detectable, {len(classes)} classes of faults that cannot be told apart",
+        markup=False,
+    )
     if hidden:
         out.print("not detectable: " + ", ".join(_set(f.fault) for f in hidden), markup=False)
     for members in classes:

@@ -10,14 +10,22 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 if TYPE_CHECKING:
     from rich.console import Console
 
-__all__ = ["Subcommands", "console", "print_json", "positive_float", "positive_seconds", "non_negative_int", "positive_int"]
+__all__ = [
+    "Subcommands",
+    "console",
+    "print_json",
+    "positive_float",
+    "positive_seconds",
+    "non_negative_int",
+    "positive_int",
+]
 
 
 #: What a command's ``register(subparsers)`` is given: ``parser.add_subparsers()``.
 Subcommands: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
 
 
-def console() -> "Console":
+def console() -> Console:
     """A console on stdout: colour on a terminal, plain text elsewhere (rich, loaded here only:
     a daemon's command never pays for it)."""
     from rich.console import Console

@@ -54,8 +54,11 @@ def run(args: argparse.Namespace) -> int:
         print_json(theory_json(theory))
     else:
         out = console()
-        out.print(f"# model {theory.name}: {len(theory.components)} components, {theory.num_atoms} atoms, "
-                  f"{len(theory.clauses)} clauses, {'Horn' if theory.is_horn() else 'not Horn'}", markup=False)
+        out.print(
+            f"# model {theory.name}: {len(theory.components)} components, {theory.num_atoms} atoms, "
+            f"{len(theory.clauses)} clauses, {'Horn' if theory.is_horn() else 'not Horn'}",
+            markup=False,
+        )
         for line in sam_clauses_text(theory):
             out.print(line, markup=False)
         for v in theory.values:

@@ -112,8 +112,11 @@ def describe(event: Event, plan: Plan | None = None) -> str:
         return "supervisor started: " + ", ".join(parts)
     if isinstance(event, Stopped):
         repair = _text(event.repair)
-        return "supervisor stopped" + (f": {event.reason}" if event.reason else "") + (
-            f" (repair under way: {repair})" if repair not in ("", "none") else "")
+        return (
+            "supervisor stopped"
+            + (f": {event.reason}" if event.reason else "")
+            + (f" (repair under way: {repair})" if repair not in ("", "none") else "")
+        )
     if isinstance(event, Detection):
         return _detection(event)
     if isinstance(event, Observation):
@@ -129,8 +132,9 @@ def describe(event: Event, plan: Plan | None = None) -> str:
     if isinstance(event, RepairStarted):
         return _repair_started(event, plan)
     if isinstance(event, Action):
-        return (f"{_text(event.action)} {event.component}: {_text(event.outcome)}"
-                + (f" ({event.detail})" if event.detail else ""))
+        return f"{_text(event.action)} {event.component}: {_text(event.outcome)}" + (
+            f" ({event.detail})" if event.detail else ""
+        )
     if isinstance(event, Repair):
         return _repair(event, plan)
     if isinstance(event, RepairRefused):
@@ -139,8 +143,9 @@ def describe(event: Event, plan: Plan | None = None) -> str:
         return f"acknowledged by {event.by}" + (f": ended {event.detail}" if event.detail else "")
     if isinstance(event, Escalation):
         acted = f" on {_names(event.components_acted)}" if event.components_acted else ""
-        return (f"escalation: {event.component}'s restart budget is spent; safe action {event.safe_action}{acted}"
-                + (f" ({event.detail})" if event.detail else ""))
+        return f"escalation: {event.component}'s restart budget is spent; safe action {event.safe_action}{acted}" + (
+            f" ({event.detail})" if event.detail else ""
+        )
     if isinstance(event, Recovered):
         return "recovered: the observations agree with the model again"
     if isinstance(event, StackUnavailable):
@@ -161,11 +166,17 @@ def _generic(event: Event) -> str:
         if name == "at" or value in ("", (), [], {}, None):
             continue
         if isinstance(value, Mapping):
-            text = _atoms(value) if all(isinstance(v, bool) for v in value.values()) else ", ".join(
-                f"{k}={_text(v)}" for k, v in value.items())
+            text = (
+                _atoms(value)
+                if all(isinstance(v, bool) for v in value.values())
+                else ", ".join(f"{k}={_text(v)}" for k, v in value.items())
+            )
         elif isinstance(value, (list, tuple)):
-            text = " or ".join("{" + ", ".join(map(str, v)) + "}" for v in value) if value and isinstance(
-                value[0], (list, tuple)) else " ".join(_text(v) for v in value)
+            text = (
+                " or ".join("{" + ", ".join(map(str, v)) + "}" for v in value)
+                if value and isinstance(value[0], (list, tuple))
+                else " ".join(_text(v) for v in value)
+            )
         elif isinstance(value, float):
             text = f"{value:.4g}"
         else:

@@ -17,28 +17,41 @@ import json
 import sys
 import time
 from pathlib import Path
-from mbd.errors import UsageError
+
 from mbd.cli.common import Subcommands
+from mbd.errors import UsageError
 
 __all__ = ["register", "run"]
 
 
 def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
-        "history", help="show a repair history, or acknowledge an escalation",
+        "history",
+        help="show a repair history, or acknowledge an escalation",
         description="The repair history of a stack: its attempts, escalations and acknowledgements.",
     )
-    parser.add_argument("action", choices=("show", "reset"),
-                        help="show: print the stack's record; reset: acknowledge its escalation")
-    parser.add_argument("model", nargs="?", default=None, metavar="MODEL",
-                        help="model file (its name gives the default history)")
-    parser.add_argument("--history", default=None, metavar="FILE",
-                        help="repair history (default $XDG_STATE_HOME/mbd/<model>-history.json)")
-    parser.add_argument("--stack", default=None, metavar="KEY",
-                        help="the stack (id, or namespace/id) whose record it is (default: the newest one named)")
+    parser.add_argument(
+        "action", choices=("show", "reset"), help="show: print the stack's record; reset: acknowledge its escalation"
+    )
+    parser.add_argument(
+        "model", nargs="?", default=None, metavar="MODEL", help="model file (its name gives the default history)"
+    )
+    parser.add_argument(
+        "--history",
+        default=None,
+        metavar="FILE",
+        help="repair history (default $XDG_STATE_HOME/mbd/<model>-history.json)",
+    )
+    parser.add_argument(
+        "--stack",
+        default=None,
+        metavar="KEY",
+        help="the stack (id, or namespace/id) whose record it is (default: the newest one named)",
+    )
     parser.add_argument("--format", choices=("text", "json"), default="text", help="what show prints")
-    parser.add_argument("--by", default="mbd history reset", metavar="TEXT",
-                        help="who acknowledges, recorded with the acknowledgement")
+    parser.add_argument(
+        "--by", default="mbd history reset", metavar="TEXT", help="who acknowledges, recorded with the acknowledgement"
+    )
     parser.set_defaults(handler=run)
 
 

@@ -21,19 +21,27 @@ import importlib
 import logging
 import os
 import sys
-from mbd.entry_points import entry_points
 from typing import Callable, NoReturn, Sequence
 
-from mbd.errors import MbdError
 from mbd.cli.common import Subcommands
+from mbd.entry_points import entry_points
+from mbd.errors import MbdError
 
 __all__ = ["main", "build_parser", "CommandParser"]
 
 _log = logging.getLogger("mbd.cli")
 
 BUILTIN = (
-    "mbd.cli.diagnose", "mbd.cli.compile", "mbd.cli.validate", "mbd.cli.repair_plan", "mbd.cli.security",
-    "mbd.cli.supervise", "mbd.cli.timeline", "mbd.cli.systemd_units", "mbd.cli.history", "mbd.cli.analyze",
+    "mbd.cli.diagnose",
+    "mbd.cli.compile",
+    "mbd.cli.validate",
+    "mbd.cli.repair_plan",
+    "mbd.cli.security",
+    "mbd.cli.supervise",
+    "mbd.cli.timeline",
+    "mbd.cli.systemd_units",
+    "mbd.cli.history",
+    "mbd.cli.analyze",
 )
 
 

@@ -24,8 +24,8 @@ from rich.markup import escape
 from mbd.cli.common import Subcommands, console, print_json
 from mbd.models.observations import load_observations
 from mbd.models.reader import load_model
-from mbd.repair.history import RepairHistory
 from mbd.ranking.learning import learnt_priors
+from mbd.repair.history import RepairHistory
 from mbd.repair.planner import RepairPlan, plan_repair
 from mbd.repair.policy import parse_policy
 from mbd.search.diagnose import Diagnoser, DiagnosisResult
@@ -41,8 +41,12 @@ def register(subparsers: Subcommands) -> None:
     )
     parser.add_argument("model", metavar="MODEL")
     parser.add_argument("observations", metavar="OBS")
-    parser.add_argument("--history", metavar="FILE", default=None,
-                        help="JSON history of repairs tried; tried restart sets are passed over")
+    parser.add_argument(
+        "--history",
+        metavar="FILE",
+        default=None,
+        help="JSON history of repairs tried; tried restart sets are passed over",
+    )
     parser.add_argument("--format", choices=("text", "json"), default="text")
     parser.set_defaults(handler=run)
 

@@ -8,23 +8,36 @@ from __future__ import annotations
 
 import argparse
 
-from mbd.security.pki import IDENTITIES, init_security
 from mbd.cli.common import Subcommands
+from mbd.security.pki import IDENTITIES, init_security
 
 __all__ = ["register", "run"]
 
 
 def register(subparsers: Subcommands) -> None:
-    parser = subparsers.add_parser("security", help="set up the security of the Zenoh links",
-                                   description="Make a CA, certificates for every identity and a matching security file.")
+    parser = subparsers.add_parser(
+        "security",
+        help="set up the security of the Zenoh links",
+        description="Make a CA, certificates for every identity and a matching security file.",
+    )
     actions = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
     init = actions.add_parser("init", help="make a CA, certificates and security.toml in DIR")
     init.add_argument("folder", metavar="DIR")
-    init.add_argument("--host", action="append", default=[], metavar="H",
-                      help="a name or address the stack is reached at (repeatable; localhost is always in)")
+    init.add_argument(
+        "--host",
+        action="append",
+        default=[],
+        metavar="H",
+        help="a name or address the stack is reached at (repeatable; localhost is always in)",
+    )
     init.add_argument("--days", type=int, default=825, help="validity of the certificates (default 825)")
-    init.add_argument("--robot", action="append", default=[], metavar="NAME",
-                      help="a robot (namespace) of the fleet: its own identity supervisor-NAME controls it only (repeatable)")
+    init.add_argument(
+        "--robot",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a robot (namespace) of the fleet: its own identity supervisor-NAME controls it only (repeatable)",
+    )
     init.add_argument("--force", action="store_true", help="replace an existing security.toml")
     parser.set_defaults(handler=run)
 

@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence, TextIO
 from mbd.cli.common import Subcommands, positive_seconds
 from mbd.cli.event_lines import EventLines, describe
 from mbd.errors import StackUnavailableError, UsageError
-from mbd.security import add_security_options, use_security_file
 from mbd.events import Event, EventKind, event_to_json
+from mbd.security import add_security_options, use_security_file
 
 if TYPE_CHECKING:
     from mbd.events import EventLog
@@ -69,35 +69,70 @@ def parse_stable(text: str) -> float | None:
 
 def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
-        "supervise", help="supervise a running stack: diagnose, repair, report findings",
+        "supervise",
+        help="supervise a running stack: diagnose, repair, report findings",
         description="The supervisor daemon: observe a stack, diagnose stable inconsistencies, repair them.",
     )
     parser.add_argument("model", help="model file (its observers, dependencies, <repair> and <launch>)")
-    parser.add_argument("--connect", default=None, metavar="ENDPOINT",
-                        help="Zenoh endpoint of the stack's router (default $MBD_ROBOT_ENDPOINT or tcp/127.0.0.1:7447)")
-    parser.add_argument("--history", default=None, metavar="FILE",
-                        help="repair history (default $XDG_STATE_HOME/mbd/<model>-history.json)")
+    parser.add_argument(
+        "--connect",
+        default=None,
+        metavar="ENDPOINT",
+        help="Zenoh endpoint of the stack's router (default $MBD_ROBOT_ENDPOINT or tcp/127.0.0.1:7447)",
+    )
+    parser.add_argument(
+        "--history",
+        default=None,
+        metavar="FILE",
+        help="repair history (default $XDG_STATE_HOME/mbd/<model>-history.json)",
+    )
     parser.add_argument("--events", default=None, metavar="FILE", help="append every event as a JSON line")
-    parser.add_argument("--stable", type=parse_stable, default=None, metavar="S|auto",
-                        help="seconds the observations must be stable before a diagnosis, or auto (default)")
+    parser.add_argument(
+        "--stable",
+        type=parse_stable,
+        default=None,
+        metavar="S|auto",
+        help="seconds the observations must be stable before a diagnosis, or auto (default)",
+    )
     parser.add_argument("--dry-run", action="store_true", help="diagnose and plan, never act")
     parser.add_argument("--duration", type=positive_seconds, default=None, metavar="S", help="stop after S seconds")
     parser.add_argument("--format", choices=("text", "json"), default="text", help="what is printed")
-    parser.add_argument("--launch", action="store_true",
-                        help="start the model's <launch> processes and supervise them")
-    parser.add_argument("--observers", default="monitor", metavar="NAME",
-                        help="observation source (entry point of mbd.observation_sources; default monitor)")
-    parser.add_argument("--tick", type=positive_seconds, default=0.05, metavar="S", help="seconds between observer checks")
-    parser.add_argument("--prefix", default="robot/supervisor", metavar="KEY",
-                        help="Zenoh prefix of events, findings and health (default robot/supervisor)")
+    parser.add_argument("--launch", action="store_true", help="start the model's <launch> processes and supervise them")
+    parser.add_argument(
+        "--observers",
+        default="monitor",
+        metavar="NAME",
+        help="observation source (entry point of mbd.observation_sources; default monitor)",
+    )
+    parser.add_argument(
+        "--tick", type=positive_seconds, default=0.05, metavar="S", help="seconds between observer checks"
+    )
+    parser.add_argument(
+        "--prefix",
+        default="robot/supervisor",
+        metavar="KEY",
+        help="Zenoh prefix of events, findings and health (default robot/supervisor)",
+    )
     add_security_options(parser)
-    parser.add_argument("--launcher", default="robot/launcher", metavar="KEY",
-                        help="Zenoh prefix of the stack's launcher (default robot/launcher);"
-                        " none: no launcher, diagnose and plan but never act (as --dry-run)")
-    parser.add_argument("--namespace", default=None, metavar="NAME",
-                        help="the robot to supervise: its keys are under NAME/ (mbd robot --namespace)")
-    parser.add_argument("--http", default=None, metavar="HOST:PORT",
-                        help="serve the live view (read-only page) on HOST:PORT; loopback only, e.g. 127.0.0.1:8080")
+    parser.add_argument(
+        "--launcher",
+        default="robot/launcher",
+        metavar="KEY",
+        help="Zenoh prefix of the stack's launcher (default robot/launcher);"
+        " none: no launcher, diagnose and plan but never act (as --dry-run)",
+    )
+    parser.add_argument(
+        "--namespace",
+        default=None,
+        metavar="NAME",
+        help="the robot to supervise: its keys are under NAME/ (mbd robot --namespace)",
+    )
+    parser.add_argument(
+        "--http",
+        default=None,
+        metavar="HOST:PORT",
+        help="serve the live view (read-only page) on HOST:PORT; loopback only, e.g. 127.0.0.1:8080",
+    )
     for plugin in _listener_plugins():
         plugin.add_arguments(parser)
     parser.set_defaults(handler=run)
@@ -168,7 +203,7 @@ def _http_address(args: argparse.Namespace) -> tuple[str, int] | None:
     return parse_http_address(args.http)
 
 
-def _history(args: argparse.Namespace, model_name: str) -> "RepairHistory":
+def _history(args: argparse.Namespace, model_name: str) -> RepairHistory:
     """The repair history (``--history``, else the model's default one, its folder made)."""
     from mbd.repair.history import RepairHistory
 
@@ -182,8 +217,9 @@ def _history(args: argparse.Namespace, model_name: str) -> "RepairHistory":
     return RepairHistory(history_path)
 
 
-def _start_control(args: argparse.Namespace, model: "Model", specs: "list[LaunchSpec]", session: Any) -> tuple[
-        "ProcessControl | None", "LocalProcessControl | None", "StackIdentity | None", Callable[[], Sequence[str]] | None]:
+def _start_control(
+    args: argparse.Namespace, model: Model, specs: list[LaunchSpec], session: Any
+) -> tuple[ProcessControl | None, LocalProcessControl | None, StackIdentity | None, Callable[[], Sequence[str]] | None]:
     """Who restarts: ``(control, local, identity, probe)``.  With ``--launch`` the components
     started here in start order (``local`` owns them); with ``--launcher none`` nobody;
     else the launcher over Zenoh, its stack identity and the question that tells it answers."""
@@ -220,8 +256,14 @@ def _await_stack(source: Any, endpoint: str | None, stop: threading.Event) -> No
             raise StackUnavailableError(f"{endpoint}: {silent}")
 
 
-def _start_listeners(args: argparse.Namespace, model: "Model", log: "EventLog", session: Any,
-                     http: tuple[str, int] | None, listeners: list[Any]) -> "LiveView | None":
+def _start_listeners(
+    args: argparse.Namespace,
+    model: Model,
+    log: EventLog,
+    session: Any,
+    http: tuple[str, int] | None,
+    listeners: list[Any],
+) -> LiveView | None:
     """Start the listener plugins (into ``listeners``) and the live view (returned; None without ``--http``)."""
     for plugin in _listener_plugins():
         running = plugin.start(args, model, log, session)
@@ -271,8 +313,9 @@ def run(args: argparse.Namespace) -> int:
         notifier.status("starting: connecting to the stack" if endpoint is not None else "starting")
         session = open_stack_session(endpoint) if endpoint is not None else None
         control, local, identity, probe = _start_control(args, model, specs, session)
-        source = build_source(factory, model, session, endpoint=endpoint, tick=args.tick,
-                              stack=identity, launcher=args.launcher)
+        source = build_source(
+            factory, model, session, endpoint=endpoint, tick=args.tick, stack=identity, launcher=args.launcher
+        )
         _await_stack(source, endpoint, stop)
         log = EventLog(events_path)
         log.subscribe(_printer(sys.stdout, args.format))
@@ -284,11 +327,24 @@ def run(args: argparse.Namespace) -> int:
             from mbd.supervision.memory import release_free_memory
 
             release_free_memory()  # what starting up freed, back to the system before the long run
-            run_supervisor(model, source, control, events=log,
-                           history=history, stable=args.stable, dry_run=args.dry_run or control is None,
-                           duration=args.duration, session=session, tick=args.tick, stop=stop,
-                           model_name=str(args.model), stack=identity, notifier=notifier,
-                           live_view=view.url if view is not None else "", probe=probe)
+            run_supervisor(
+                model,
+                source,
+                control,
+                events=log,
+                history=history,
+                stable=args.stable,
+                dry_run=args.dry_run or control is None,
+                duration=args.duration,
+                session=session,
+                tick=args.tick,
+                stop=stop,
+                model_name=str(args.model),
+                stack=identity,
+                notifier=notifier,
+                live_view=view.url if view is not None else "",
+                probe=probe,
+            )
         finally:
             for running in listeners:
                 running.close()

@@ -13,25 +13,35 @@ import os
 import sys
 from pathlib import Path
 
-from mbd.errors import UsageError
 from mbd.cli.common import Subcommands
+from mbd.errors import UsageError
 
 __all__ = ["register", "run"]
 
 
 def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
-        "systemd-units", help="write systemd unit files for mbd robot and mbd supervise",
+        "systemd-units",
+        help="write systemd unit files for mbd robot and mbd supervise",
         description="Write mbd-robot.service and mbd-supervise@.service (Type=notify, watchdog, sandboxed).",
     )
     parser.add_argument("-o", "--output", required=True, metavar="DIR", help="folder to write the units into")
     parser.add_argument("--user", action="store_true", help="units for a user's service manager (systemctl --user)")
-    parser.add_argument("--model", default=None, metavar="MODEL",
-                        help="also write the drop-in that makes mbd-supervise@<model name> supervise MODEL")
-    parser.add_argument("--run-as", default="mbd", metavar="USER",
-                        help="account of the system units (default mbd; '' for root)")
-    parser.add_argument("--python", default=None, metavar="PATH",
-                        help="interpreter of ExecStart= (default: the one running this command)")
+    parser.add_argument(
+        "--model",
+        default=None,
+        metavar="MODEL",
+        help="also write the drop-in that makes mbd-supervise@<model name> supervise MODEL",
+    )
+    parser.add_argument(
+        "--run-as", default="mbd", metavar="USER", help="account of the system units (default mbd; '' for root)"
+    )
+    parser.add_argument(
+        "--python",
+        default=None,
+        metavar="PATH",
+        help="interpreter of ExecStart= (default: the one running this command)",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -49,8 +59,9 @@ def run(args: argparse.Namespace) -> int:
         from mbd.models.reader import load_model
 
         name = instance_name(load_model(args.model).name)
-    units = render_units(user=args.user, run_as=args.run_as or None, python=args.python,
-                         model=args.model, model_name=name)
+    units = render_units(
+        user=args.user, run_as=args.run_as or None, python=args.python, model=args.model, model_name=name
+    )
     for unit in units:
         target = folder / unit.path
         try:

@@ -11,10 +11,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from mbd.cli.common import Subcommands
 from mbd.errors import UsageError
 from mbd.events import read_events
 from mbd.supervision.timeline import SUFFIXES, draw_timeline
-from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run", "parse_mark"]
 
@@ -33,16 +33,32 @@ def parse_mark(text: str) -> tuple[float, str]:
 
 def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
-        "timeline", help="draw the timing diagram of a recorded run's event log",
+        "timeline",
+        help="draw the timing diagram of a recorded run's event log",
         description="Draw the timing diagram of a supervisor event log (JSON lines) as PNG, SVG, PDF or HTML.",
     )
     parser.add_argument("events", metavar="EVENTS.jsonl")
-    parser.add_argument("-o", "--output", required=True, metavar="FILE",
-                        help="the diagram: .png, .svg, .pdf (matplotlib) or .html (self-contained)")
-    parser.add_argument("--fault", action="append", type=parse_mark, default=[], metavar="SECONDS:LABEL",
-                        help="mark an injected fault, in seconds since the first event (repeatable)")
-    parser.add_argument("--model", default=None, metavar="MODEL",
-                        help="the run's model: its software observations are drawn as such (default: those the log's started event names)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="FILE",
+        help="the diagram: .png, .svg, .pdf (matplotlib) or .html (self-contained)",
+    )
+    parser.add_argument(
+        "--fault",
+        action="append",
+        type=parse_mark,
+        default=[],
+        metavar="SECONDS:LABEL",
+        help="mark an injected fault, in seconds since the first event (repeatable)",
+    )
+    parser.add_argument(
+        "--model",
+        default=None,
+        metavar="MODEL",
+        help="the run's model: its software observations are drawn as such (default: those the log's started event names)",
+    )
     parser.add_argument("--title", default="", help="the diagram's title (default: the event file's name)")
     parser.set_defaults(handler=run)
 
@@ -65,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
         from mbd.models.reader import load_model
 
         software = software_observations(compile_model(load_model(args.model)))
-    draw_timeline(events, output, faults=faults, start=start, title=args.title or Path(args.events).name,
-                  software=software)
+    draw_timeline(
+        events, output, faults=faults, start=start, title=args.title or Path(args.events).name, software=software
+    )
     return 0

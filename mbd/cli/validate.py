@@ -13,10 +13,10 @@ import sys
 from importlib.metadata import entry_points
 
 from mbd.cli.common import Subcommands, console
-from mbd.models.compiler import compile_model
-from mbd.models.reader import load_model
 from mbd.logic.theory import Theory
+from mbd.models.compiler import compile_model
 from mbd.models.model import Model
+from mbd.models.reader import load_model
 from mbd.repair.policy import parse_policy
 
 __all__ = ["register", "run", "VALIDATORS", "diagnosability_warnings", "MAX_ANALYZED"]
@@ -74,10 +74,13 @@ def diagnosability_warnings(model: Model, theory: Theory) -> list[str]:
     for report in analyze(model, theory, 1, suggest=False).faults:
         name = report.fault[0]
         if not report.detectable:
-            lines.append(f"component {name} can never be diagnosed alone: "
-                         "no observation the observers can make shows its fault")
+            lines.append(
+                f"component {name} can never be diagnosed alone: no observation the observers can make shows its fault"
+            )
         elif report.indistinguishable_from:
             others = ", ".join(o[0] for o in report.indistinguishable_from)
-            lines.append(f"component {name} can never be diagnosed alone: "
-                         f"its fault looks exactly like a fault of {others} to the observers")
+            lines.append(
+                f"component {name} can never be diagnosed alone: "
+                f"its fault looks exactly like a fault of {others} to the observers"
+            )
     return lines

@@ -9,8 +9,8 @@ The view reads only the supervisors' keys (:mod:`mbd.supervision.loop`): it impo
 nothing of ``robot`` or ``observers``.
 """
 
-from mbd.namespace import NAMESPACE_ENV, apply_namespace, check_namespace, current_namespace, use_namespace
 from mbd.fleet.state import HEALTHY, UNHEALTHY, UNKNOWN, FleetState, RobotView
+from mbd.namespace import NAMESPACE_ENV, apply_namespace, check_namespace, current_namespace, use_namespace
 
 __all__ = [
     "NAMESPACE_ENV",

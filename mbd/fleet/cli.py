@@ -31,16 +31,28 @@ __all__ = ["register", "run", "describe"]
 
 def register(subparsers: Subcommands) -> None:
     """Add ``mbd fleet``."""
-    parser = subparsers.add_parser("fleet", help="watch every robot's supervisor on a Zenoh network",
-                                   description="Every robot's health, phase, diagnoses, repairs and findings, live.")
+    parser = subparsers.add_parser(
+        "fleet",
+        help="watch every robot's supervisor on a Zenoh network",
+        description="Every robot's health, phase, diagnoses, repairs and findings, live.",
+    )
     parser.add_argument("--connect", required=True, metavar="ENDPOINT", help="Zenoh endpoint of a router of the fleet")
     parser.add_argument("--duration", type=positive_seconds, default=None, metavar="S", help="stop after S seconds")
     parser.add_argument("--http", default=None, metavar="HOST:PORT", help="serve the fleet page (loopback only)")
     parser.add_argument("--format", choices=("text", "json"), default="text", help="what is printed")
-    parser.add_argument("--stale", type=positive_seconds, default=DEFAULT_STALE, metavar="S",
-                        help=f"seconds without a status after which a robot is unknown (default {DEFAULT_STALE:g})")
-    parser.add_argument("--security", default=None, metavar="FILE",
-                        help="security file (default $MBD_SECURITY, else the stack's own credentials)")
+    parser.add_argument(
+        "--stale",
+        type=positive_seconds,
+        default=DEFAULT_STALE,
+        metavar="S",
+        help=f"seconds without a status after which a robot is unknown (default {DEFAULT_STALE:g})",
+    )
+    parser.add_argument(
+        "--security",
+        default=None,
+        metavar="FILE",
+        help="security file (default $MBD_SECURITY, else the stack's own credentials)",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -111,5 +123,3 @@ def run(args: argparse.Namespace) -> int:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return 0
-
-

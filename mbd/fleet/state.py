@@ -60,9 +60,17 @@ class RobotView:
     def to_json(self, at: float) -> dict[str, Any]:
         """The record as one JSON object, with ``at`` (Unix seconds of the change)."""
         return {
-            "robot": self.robot, "health": self.health, "phase": self.phase, "at": at, "reason": self.reason,
-            "diagnosis": [list(d) for d in self.diagnosis], "repairs": self.repairs, "last_repair": self.last_repair,
-            "findings": [[list(d) for d in f] for f in self.findings], "live": self.live, "live_view": self.live_view,
+            "robot": self.robot,
+            "health": self.health,
+            "phase": self.phase,
+            "at": at,
+            "reason": self.reason,
+            "diagnosis": [list(d) for d in self.diagnosis],
+            "repairs": self.repairs,
+            "last_repair": self.last_repair,
+            "findings": [[list(d) for d in f] for f in self.findings],
+            "live": self.live,
+            "live_view": self.live_view,
         }
 
 

@@ -61,8 +61,14 @@ def open_fleet_session(endpoint: str) -> Any:
 class FleetWatch:
     """Every robot's supervisor, watched on ``session``; :meth:`start`, :meth:`close`, listeners."""
 
-    def __init__(self, session: Any, *, prefix: str = SUPERVISOR_PREFIX, stale: float = DEFAULT_STALE,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        session: Any,
+        *,
+        prefix: str = SUPERVISOR_PREFIX,
+        stale: float = DEFAULT_STALE,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.session = session
         self.prefix = prefix.strip("/")
         self.state = FleetState(stale)
@@ -121,7 +127,11 @@ class FleetWatch:
             self._thread = None
 
     def _run(self) -> None:
-        suffixes = {"status": f"{self.prefix}/status", "event": f"{self.prefix}/events", "alive": f"{self.prefix}/alive"}
+        suffixes = {
+            "status": f"{self.prefix}/status",
+            "event": f"{self.prefix}/events",
+            "alive": f"{self.prefix}/alive",
+        }
         next_expiry = self.clock() + EXPIRY_TICK
         while True:
             try:

@@ -51,7 +51,7 @@ class Element:
     def get(self, key: str, default: str | None = None) -> str | None:
         return self.attrib.get(key, default)
 
-    def __iter__(self) -> Iterator["Element"]:
+    def __iter__(self) -> Iterator[Element]:
         return iter(self.children)
 
     def __len__(self) -> int:

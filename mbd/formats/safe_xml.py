@@ -36,8 +36,13 @@ def parse_xml(path: str | os.PathLike[str], what: str = "model file", huge_tree:
         line = data[: doctype.start()].count(b"\n") + 1
         raise ModelError(f"a DOCTYPE is not allowed in a {what} (no DTDs or entities)", source, line)
     parser = etree.XMLParser(
-        resolve_entities=False, no_network=True, load_dtd=False, dtd_validation=False,
-        huge_tree=huge_tree, remove_comments=True, remove_pis=True,
+        resolve_entities=False,
+        no_network=True,
+        load_dtd=False,
+        dtd_validation=False,
+        huge_tree=huge_tree,
+        remove_comments=True,
+        remove_pis=True,
     )
     try:
         tree = etree.ElementTree(etree.fromstring(data, parser, base_url=source))

@@ -29,8 +29,8 @@ MAX_INT_DIGITS = 100
 
 _STRING = r'"(?:[^"\\]|\\.)*"'
 _STRINGS = re.compile(_STRING, re.DOTALL)
-_TOKENS = re.compile(rf'{_STRING}|[\[\]{{}}]', re.DOTALL)
-_TOKENS_B = re.compile(rf'{_STRING}|[\[\]{{}}]'.encode(), re.DOTALL)
+_TOKENS = re.compile(rf"{_STRING}|[\[\]{{}}]", re.DOTALL)
+_TOKENS_B = re.compile(rf"{_STRING}|[\[\]{{}}]".encode(), re.DOTALL)
 
 ErrorClass = Callable[..., MbdError]
 

@@ -53,29 +53,29 @@ class Const:
 
 @dataclass(frozen=True)
 class Not:
-    arg: "Formula"
+    arg: Formula
 
 
 @dataclass(frozen=True)
 class And:
-    args: tuple["Formula", ...]
+    args: tuple[Formula, ...]
 
 
 @dataclass(frozen=True)
 class Or:
-    args: tuple["Formula", ...]
+    args: tuple[Formula, ...]
 
 
 @dataclass(frozen=True)
 class Implies:
-    left: "Formula"
-    right: "Formula"
+    left: Formula
+    right: Formula
 
 
 @dataclass(frozen=True)
 class Iff:
-    left: "Formula"
-    right: "Formula"
+    left: Formula
+    right: Formula
 
 
 Formula = Atom | Const | Not | And | Or | Implies | Iff
@@ -200,14 +200,22 @@ class _Conversion:
                 return [frozenset((-left, right)), frozenset((left, -right))]
             return [frozenset((left, right)), frozenset((-left, -right))]
         if positive:
-            return self.check(_conj([
-                _disj([self.cnf(f.left, False), self.cnf(f.right, True)], fresh),
-                _disj([self.cnf(f.left, True), self.cnf(f.right, False)], fresh),
-            ]))
-        return self.check(_conj([
-            _disj([self.cnf(f.left, True), self.cnf(f.right, True)], fresh),
-            _disj([self.cnf(f.left, False), self.cnf(f.right, False)], fresh),
-        ]))
+            return self.check(
+                _conj(
+                    [
+                        _disj([self.cnf(f.left, False), self.cnf(f.right, True)], fresh),
+                        _disj([self.cnf(f.left, True), self.cnf(f.right, False)], fresh),
+                    ]
+                )
+            )
+        return self.check(
+            _conj(
+                [
+                    _disj([self.cnf(f.left, True), self.cnf(f.right, True)], fresh),
+                    _disj([self.cnf(f.left, False), self.cnf(f.right, False)], fresh),
+                ]
+            )
+        )
 
 
 def _holds_iff(formula: Formula) -> bool:

@@ -56,7 +56,7 @@ class Product:
         return itertools.product(*self.choices)
 
     @staticmethod
-    def canonical(choices: Iterable[Iterable[int]]) -> "Product":
+    def canonical(choices: Iterable[Iterable[int]]) -> Product:
         """The product with each choice sorted and the choices in order of their members."""
         return Product(tuple(sorted([tuple(sorted(c)) for c in choices])))
 
@@ -99,13 +99,13 @@ class Group:
         return [frozenset(r) for r in rows]
 
     @staticmethod
-    def of(diagnoses: Iterable[Iterable[int]], expired: Callable[[], bool] | None = None) -> "Group":
+    def of(diagnoses: Iterable[Iterable[int]], expired: Callable[[], bool] | None = None) -> Group:
         """The compact form of explicit diagnoses (duplicates dropped; see :meth:`merged`)."""
         unique = {frozenset(d) for d in diagnoses}
         return Group.merged([Product(tuple((c,) for c in sorted(d))) for d in unique], expired)
 
     @staticmethod
-    def merged(products: Iterable[Product], expired: Callable[[], bool] | None = None) -> "Group":
+    def merged(products: Iterable[Product], expired: Callable[[], bool] | None = None) -> Group:
         """Merge products that agree on every choice but one (they must share no diagnosis).
 
         Each product is put in canonical form first; then, per length and per
@@ -124,7 +124,7 @@ class Group:
             out.extend(_merge_same_length(by_length[length], length, expired))
         return Group(tuple(out))
 
-    def restricted(self, limit: int) -> "Group":
+    def restricted(self, limit: int) -> Group:
         """At most ``limit`` diagnoses of this group, as a group (whole products first)."""
         kept: list[Product] = []
         left = limit
@@ -141,8 +141,7 @@ class Group:
         return Group(tuple(kept))
 
 
-def _merge_same_length(products: Sequence[Product], length: int,
-                       expired: Callable[[], bool] | None) -> list[Product]:
+def _merge_same_length(products: Sequence[Product], length: int, expired: Callable[[], bool] | None) -> list[Product]:
     current = list(products)
     changed = True
     while changed and len(current) > 1:
@@ -153,7 +152,7 @@ def _merge_same_length(products: Sequence[Product], length: int,
         buckets: dict[tuple[tuple[int, ...], ...], list[tuple[int, int]]] = {}
         for index, product in enumerate(current):
             for i in range(length):
-                buckets.setdefault(product.choices[:i] + product.choices[i + 1:], []).append((index, i))
+                buckets.setdefault(product.choices[:i] + product.choices[i + 1 :], []).append((index, i))
         used: set[int] = set()
         merged: list[Product] = []
         for key, members in sorted(buckets.items(), key=lambda item: -len(item[1])):  # largest first

@@ -89,7 +89,9 @@ class _Parser:
         self.source = source
         self.line = line
         if len(text) > MAX_RULE_CHARS:
-            raise RuleSyntaxError(f"a rule of {len(text)} characters is over the limit of {MAX_RULE_CHARS}", source, line)
+            raise RuleSyntaxError(
+                f"a rule of {len(text)} characters is over the limit of {MAX_RULE_CHARS}", source, line
+            )
         self.tokens = _tokenize(text, source, line)
         self.pos = 0
         self.parentheses = 0
@@ -126,7 +128,9 @@ class _Parser:
             raise self.error(f"unexpected {quoted(token.text)}", token)
         depth = depth_of(formula)
         if depth > MAX_FORMULA_DEPTH:
-            raise self.error(f"the rule nests {depth} operators deep, over the limit of {MAX_FORMULA_DEPTH}", self.tokens[0])
+            raise self.error(
+                f"the rule nests {depth} operators deep, over the limit of {MAX_FORMULA_DEPTH}", self.tokens[0]
+            )
         return formula
 
     def iff(self) -> Formula:

@@ -127,7 +127,11 @@ class Attributes:
         value: int | None = None
         if body.isascii() and body.isdigit() and len(body) <= 18:
             value = int(raw)
-        elif body[:2].lower() == "0x" and 0 < len(body) - 2 <= 16 and all(c in "0123456789abcdefABCDEF" for c in body[2:]):
+        elif (
+            body[:2].lower() == "0x"
+            and 0 < len(body) - 2 <= 16
+            and all(c in "0123456789abcdefABCDEF" for c in body[2:])
+        ):
             value = int(raw, 16)
         if value is None or (minimum is not None and value < minimum):
             least = f" of at least {minimum}" if minimum is not None else ""

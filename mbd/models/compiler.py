@@ -101,8 +101,11 @@ def compile_model(model: Model) -> Theory:
                 encode_gate(theory, component)
         elif component.type in VALUE_TYPES:
             ports = component.ports
-            theory.values.append(ValueConstraint(
-                theory.component_index[component.name], component.type, ports["in1"], ports["in2"], ports["out"]))
+            theory.values.append(
+                ValueConstraint(
+                    theory.component_index[component.name], component.type, ports["in1"], ports["in2"], ports["out"]
+                )
+            )
             theory.value_ports.update((ports["in1"], ports["in2"], ports["out"]))
     return theory
 

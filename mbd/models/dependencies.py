@@ -73,7 +73,7 @@ class DependencyGraph:
                 todo.extend(self.successors.get(current, ()))
         return seen
 
-    def only(self, strength: str) -> "DependencyGraph":
+    def only(self, strength: str) -> DependencyGraph:
         """The same components with only the ``strength`` edges."""
         kept = DependencyGraph({name: {} for name in self.successors})
         for on, component, dependency in self.edges():

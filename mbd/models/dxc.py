@@ -112,8 +112,7 @@ def read_system(path: str) -> Model:
     """Read a DXC system catalog (plain, ``.gz`` or ``.xz``) into a gate-level :class:`Model` (``format="dxc"``)."""
     root = parse_xml(path, "system catalog", huge_tree=True).getroot()
     if etree.QName(root).localname != "systemCatalog" or etree.QName(root).namespace != DXC_NAMESPACE:
-        raise ModelError(f"root element must be <systemCatalog> in namespace {DXC_NAMESPACE}",
-                         path, root.sourceline)
+        raise ModelError(f"root element must be <systemCatalog> in namespace {DXC_NAMESPACE}", path, root.sourceline)
     system = root.find(f"{_NS}systems/{_NS}system")
     if system is None:
         raise ModelError("system catalog declares no <system>", path, root.sourceline)
@@ -138,8 +137,9 @@ def _read_components(system: etree._Element, path: str) -> _Catalog:
         cname = _text(element, "name", path)
         ctype = _text(element, "componentType", path)
         if cname in catalog.lines:
-            raise ModelError(f"component {cname!r} declared twice (first on line {catalog.lines[cname]})",
-                             path, element.sourceline)
+            raise ModelError(
+                f"component {cname!r} declared twice (first on line {catalog.lines[cname]})", path, element.sourceline
+            )
         catalog.lines[cname] = element.sourceline
         if ctype in _NET_TYPES:
             catalog.kinds[cname] = ctype
@@ -171,8 +171,9 @@ def _read_nets(system: etree._Element, catalog: _Catalog) -> Callable[[str], str
     for root_name, nodes in members.items():
         ports = [n for n in nodes if kinds[n] == "port"]
         if len(ports) > 1:
-            raise ModelError(f"ports {ports[0]!r} and {ports[1]!r} are connected to each other",
-                             path, catalog.lines[ports[1]])
+            raise ModelError(
+                f"ports {ports[0]!r} and {ports[1]!r} are connected to each other", path, catalog.lines[ports[1]]
+            )
         probes = [n for n in nodes if kinds[n] == "probe"]
         net_name[root_name] = (ports or probes or nodes)[0]
     return lambda node: net_name[nets.find(node)]
@@ -199,17 +200,24 @@ def _gates(catalog: _Catalog, net_of: Callable[[str], str]) -> tuple[dict[str, C
             inputs.append(net_of(wire))
         extra = f"{gname}.i{width + 1}"
         if extra in kinds:
-            raise ModelError(f"gate {gname!r} of type {ctype} has more than {width} input wires",
-                             path, catalog.lines[extra])
+            raise ModelError(
+                f"gate {gname!r} of type {ctype} has more than {width} input wires", path, catalog.lines[extra]
+            )
         components[gname] = Component(
-            name=gname, type=kind, ports={"inputs": " ".join(inputs), "output": out},
-            attributes={"dxc_type": ctype}, location=Location(path, line),
+            name=gname,
+            type=kind,
+            ports={"inputs": " ".join(inputs), "output": out},
+            attributes={"dxc_type": ctype},
+            location=Location(path, line),
         )
     for component in components.values():
         for net in component.gate_inputs:
             if net not in driver and kinds[net] != "port":
-                raise ModelError(f"input {net!r} of gate {component.name!r} is driven by nothing",
-                                 path, component.location.line if component.location else None)
+                raise ModelError(
+                    f"input {net!r} of gate {component.name!r} is driven by nothing",
+                    path,
+                    component.location.line if component.location else None,
+                )
     return components, driver
 
 
@@ -270,8 +278,11 @@ class Scenario:
         return dict(self.sensors[-1][2])
 
 
-_STATEMENT = re.compile(r"^(sensors|faultInjection|ambiguityGroup|normalizationFactor|commands|"
-                        r"command)\b(.*?);?\s*$", re.DOTALL)
+_STATEMENT = re.compile(
+    r"^(sensors|faultInjection|ambiguityGroup|normalizationFactor|commands|"
+    r"command)\b(.*?);?\s*$",
+    re.DOTALL,
+)
 _ASSIGN = re.compile(r"^([A-Za-z_][A-Za-z0-9_.\-]*)\s*=\s*(true|false)$")
 _BRACED_SETS = re.compile(r"\{([^{}]*)\}")
 
@@ -279,8 +290,7 @@ _BRACED_SETS = re.compile(r"\{([^{}]*)\}")
 def _parse_sensors(body: str, source: str, line: int) -> dict[str, bool]:
     match = re.match(r"^\s*@\s*\d+\s*\{(.*)\}\s*$", body, re.DOTALL)
     if not match:
-        raise ObservationError("malformed sensors statement: expected 'sensors @T { name = true, ... };'",
-                               source, line)
+        raise ObservationError("malformed sensors statement: expected 'sensors @T { name = true, ... };'", source, line)
     values: dict[str, bool] = {}
     for part in match.group(1).split(","):
         part = part.strip()
@@ -288,8 +298,7 @@ def _parse_sensors(body: str, source: str, line: int) -> dict[str, bool]:
             continue
         assign = _ASSIGN.match(part)
         if not assign:
-            raise ObservationError(f"malformed sensor reading {part!r}: expected name = true|false",
-                                   source, line)
+            raise ObservationError(f"malformed sensor reading {part!r}: expected name = true|false", source, line)
         values[assign.group(1)] = assign.group(2) == "true"
     return values
 

@@ -76,9 +76,12 @@ def encode_gate(theory: Theory, component: Component) -> None:
     gates, clause_count = theory.gate_record or ({}, 0)
     index = theory.component_index[component.name]
     if clause_count == before and index not in gates:
-        gates[index] = GateInfo(index, component.type or "",
-                                tuple(theory.index[n] for n in component.gate_inputs),
-                                theory.index[component.gate_output])
+        gates[index] = GateInfo(
+            index,
+            component.type or "",
+            tuple(theory.index[n] for n in component.gate_inputs),
+            theory.index[component.gate_output],
+        )
         theory.gate_record = (gates, len(theory.clauses))
     else:  # something else added clauses in between: structure no longer describes the theory
         theory.gate_record = ({}, -1)
@@ -90,13 +93,17 @@ def _encode(theory: Theory, component: Component) -> None:
     output = theory.atom(component.gate_output)
     ab = theory.ab[theory.add_component(component.name)]
     if kind in ("not", "buf") and len(inputs) != 1:
-        raise ModelError(f"gate {component.name!r} of type {kind} needs exactly one input",
-                         component.location.source if component.location else None,
-                         component.location.line if component.location else None)
+        raise ModelError(
+            f"gate {component.name!r} of type {kind} needs exactly one input",
+            component.location.source if component.location else None,
+            component.location.line if component.location else None,
+        )
     if not inputs:
-        raise ModelError(f"gate {component.name!r} has no inputs",
-                         component.location.source if component.location else None,
-                         component.location.line if component.location else None)
+        raise ModelError(
+            f"gate {component.name!r} has no inputs",
+            component.location.source if component.location else None,
+            component.location.line if component.location else None,
+        )
     negated = kind in ("nand", "nor", "xnor", "not")
     o = -output if negated else output
     if kind in ("and", "nand"):
@@ -122,11 +129,17 @@ def _encode(theory: Theory, component: Component) -> None:
             theory.add_clause((ab, o, -acc))
         else:
             last = inputs[-1]
-            theory.add_clauses([
-                (ab, -o, acc, last), (ab, -o, -acc, -last),
-                (ab, o, -acc, last), (ab, o, acc, -last),
-            ])
+            theory.add_clauses(
+                [
+                    (ab, -o, acc, last),
+                    (ab, -o, -acc, -last),
+                    (ab, o, -acc, last),
+                    (ab, o, acc, -last),
+                ]
+            )
     else:
-        raise ModelError(f"unknown gate type {kind!r} of gate {component.name!r}",
-                         component.location.source if component.location else None,
-                         component.location.line if component.location else None)
+        raise ModelError(
+            f"unknown gate type {kind!r} of gate {component.name!r}",
+            component.location.source if component.location else None,
+            component.location.line if component.location else None,
+        )

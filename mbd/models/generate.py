@@ -29,9 +29,7 @@ def layered_sam(n: int, seed: int = 0, fan_in: int = 3, window: int = 40) -> Mod
     return model
 
 
-def simulate_faults(
-    model: Model, faulty: set[str], observe: float = 1.0, seed: int = 0
-) -> dict[str, bool]:
+def simulate_faults(model: Model, faulty: set[str], observe: float = 1.0, seed: int = 0) -> dict[str, bool]:
     """Observations of ``model`` with the components in ``faulty`` failing.
 
     Each connection is observed with probability ``observe`` (the faulty

@@ -143,7 +143,7 @@ class Declaration:
 
     tag: str
     attributes: Mapping[str, str] = field(default_factory=dict)
-    children: tuple["Declaration", ...] = ()
+    children: tuple[Declaration, ...] = ()
     text: str = ""
     location: Location | None = None
 

@@ -58,8 +58,11 @@ def validate_observations(
             atom = index.get(key) if isinstance(key, str) else None
             if atom is not None and atom not in abs_ and key[0] != "_" and key not in ports:
                 if out.get(key, value) != value:
-                    raise ObservationError(f"observation {quoted(key)} is given twice with different values", source,
-                                           _line_of(text, key) if text is not None else None)
+                    raise ObservationError(
+                        f"observation {quoted(key)} is given twice with different values",
+                        source,
+                        _line_of(text, key) if text is not None else None,
+                    )
                 out[key] = value
                 continue
         line = _line_of(text, key) if text is not None else None
@@ -68,18 +71,24 @@ def validate_observations(
         name = canonical_atom(key)
         if name in theory.value_ports:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ObservationError(f"value port {quoted(key)} needs a number, not {quoted(json.dumps(value))}", source, line)
+                raise ObservationError(
+                    f"value port {quoted(key)} needs a number, not {quoted(json.dumps(value))}", source, line
+                )
             if isinstance(value, float) and (value != value or value in (float("inf"), float("-inf"))):
                 raise ObservationError(f"value port {quoted(key)} has no finite value", source, line)
             out[name] = _number(value)
             continue
         atom = theory.index.get(name)
         if atom is None or name.startswith("_"):
-            raise ObservationError(f"unknown atom {quoted(key)}: the model {quoted(theory.name)} has no such atom", source, line)
+            raise ObservationError(
+                f"unknown atom {quoted(key)}: the model {quoted(theory.name)} has no such atom", source, line
+            )
         if atom in abs_:
             raise ObservationError(f"{quoted(key)} is a diagnosis atom, not an observation", source, line)
         if not isinstance(value, bool):
-            raise ObservationError(f"observation {quoted(key)} needs true or false, not {quoted(json.dumps(value))}", source, line)
+            raise ObservationError(
+                f"observation {quoted(key)} needs true or false, not {quoted(json.dumps(value))}", source, line
+            )
         if name in out and out[name] != value:
             raise ObservationError(f"observation {quoted(key)} is given twice with different values", source, line)
         out[name] = value
@@ -99,7 +108,9 @@ def load_observations(path: str | os.PathLike[str], theory: Theory) -> Observati
     try:
         data = strict_json.loads(text, source, ObservationError, object_pairs_hook=_no_duplicates)
     except _DuplicateKey as exc:
-        raise ObservationError(f"observation {quoted(exc.key)} is given twice", source, _line_of(text, exc.key)) from None
+        raise ObservationError(
+            f"observation {quoted(exc.key)} is given twice", source, _line_of(text, exc.key)
+        ) from None
     if not isinstance(data, dict) or "observations" not in data:
         raise ObservationError('expected a JSON object {"observations": {...}}', source, _first_line(text))
     unknown = [k for k in data if k != "observations"]

@@ -20,15 +20,15 @@ from pathlib import Path
 from typing import Iterable, Iterator
 
 from mbd.errors import ModelError, quoted
-from mbd.models.attributes import Attributes
 from mbd.formats.files import plain_name, read_head
 from mbd.formats.input_file import is_regular_file
-from mbd.formats.numbers import decimal_number, whole_number
-from mbd.models.dependencies import check_acyclic
 from mbd.formats.light_xml import Element, parse_xml_light
 from mbd.formats.light_xml import local_name as _local
+from mbd.formats.numbers import decimal_number, whole_number
 from mbd.logic.formula import Formula, substitute
 from mbd.logic.rules import NAME_PATTERN, parse_rule
+from mbd.models.attributes import Attributes
+from mbd.models.dependencies import check_acyclic
 from mbd.models.model import (
     GATE_TYPES,
     VALUE_TYPES,
@@ -49,7 +49,19 @@ __all__ = ["load_model", "read_model_xml", "LIBRARY_DIR", "check_name", "instant
 LIBRARY_DIR = Path(str(files("mbd").joinpath("library")))
 _NAME = re.compile(rf"^(?:{NAME_PATTERN})$")
 _KEPT = {"observer": "observers", "repair": "declarations", "launch": "declarations", "test": "declarations"}
-_COMPONENT_ATTRS = {"name", "type", "processes", "in1", "in2", "out", "inputs", "output", "description", "ros-node", "prior"}
+_COMPONENT_ATTRS = {
+    "name",
+    "type",
+    "processes",
+    "in1",
+    "in2",
+    "out",
+    "inputs",
+    "output",
+    "description",
+    "ros-node",
+    "prior",
+}
 
 
 def check_prior(text: str | None, what: str, loc: Location) -> float | None:
@@ -122,8 +134,9 @@ class _Reader:
         tree = parse_xml_light(path)
         root = tree.getroot()
         if _local(root.tag) != "model":
-            raise ModelError(f"wrong root element <{_local(root.tag)}>: a model file has root <model>",
-                             source, root.sourceline)
+            raise ModelError(
+                f"wrong root element <{_local(root.tag)}>: a model file has root <model>", source, root.sourceline
+            )
         fmt = root.get("format")
         if fmt is not None and fmt != "1":
             raise ModelError(f"unsupported model format {fmt!r} (this version reads format 1)", source, root.sourceline)
@@ -178,8 +191,13 @@ class _Reader:
         tag = _local(element.tag)
         source = str(path)
         loc = _loc(element, source)
-        readers = {"component": self.component, "connection": self.connection, "dependency": self.dependency,
-                   "type": self.typedef, "rule": self.rule}
+        readers = {
+            "component": self.component,
+            "connection": self.connection,
+            "dependency": self.dependency,
+            "type": self.typedef,
+            "rule": self.rule,
+        }
         if tag == "include":
             self.include(element, path)
         elif tag in readers:
@@ -209,7 +227,7 @@ class _Reader:
 
     def component(self, element: Element, loc: Location) -> None:
         assert self.model is not None
-        attributes = self._attrs(element, _COMPONENT_ATTRS, loc)
+        self._attrs(element, _COMPONENT_ATTRS, loc)  # unknown attributes are an error
         name = check_name(element.get("name"), "component", loc)
         if name in self.model.components:
             first = self.model.components[name].location
@@ -234,8 +252,9 @@ class _Reader:
                 raise ModelError.at(f"component {name!r} declares output {out!r} twice", cloc)
             outputs.append(Output(out, tuple(dict.fromkeys(inputs))))
             self.referenced.setdefault(out, cloc)
-        ports: dict[str, str] = {k: v for k in ("in1", "in2", "out", "inputs", "output")
-                                 if (v := element.get(k)) is not None}
+        ports: dict[str, str] = {
+            k: v for k in ("in1", "in2", "out", "inputs", "output") if (v := element.get(k)) is not None
+        }
         if ctype is not None:
             if outputs:
                 raise ModelError.at(f"component {name!r} has a type and SAM outputs; give it one or the other", loc)
@@ -264,8 +283,13 @@ class _Reader:
         elif ports:
             raise ModelError.at(f"component {name!r} binds ports but has no type", loc)
         self.model.components[name] = Component(
-            name=name, type=ctype, processes=processes, outputs=tuple(outputs), ports=ports,
-            attributes=dict(element.attrib), location=loc,
+            name=name,
+            type=ctype,
+            processes=processes,
+            outputs=tuple(outputs),
+            ports=ports,
+            attributes=dict(element.attrib),
+            location=loc,
         )
 
     def connection(self, element: Element, loc: Location) -> None:
@@ -328,9 +352,11 @@ class _Reader:
         for guard, loc in self.guards:
             if guard not in model.components:
                 raise ModelError.at(f"rule names unknown component {guard!r}", loc)
-        for name, ctype, _loc_ in self.deferred_rules:
+        for name, ctype, _loc in self.deferred_rules:
             for text, rloc in model.types[ctype].rules:
-                formula = instantiate(parse_rule(text, rloc.source if rloc else None, rloc.line if rloc else None), name)
+                formula = instantiate(
+                    parse_rule(text, rloc.source if rloc else None, rloc.line if rloc else None), name
+                )
                 model.rules.append(Rule(" ".join(text.split()), formula, guard=name, location=rloc))
         for dep in model.dependencies:
             for end in (dep.component, dep.on):

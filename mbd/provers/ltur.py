@@ -98,8 +98,17 @@ class LturState:
     """
 
     __slots__ = (
-        "program", "true", "reason", "count", "violated", "forbidden", "bad_atoms", "assumed", "fact",
-        "_mark", "_stamp",
+        "program",
+        "true",
+        "reason",
+        "count",
+        "violated",
+        "forbidden",
+        "bad_atoms",
+        "assumed",
+        "fact",
+        "_mark",
+        "_stamp",
     )
 
     def __init__(
@@ -130,7 +139,7 @@ class LturState:
         self.derive_all(program.facts, FACT, trail)
         self.derive_all(facts, FACT, trail)
 
-    def copy_from(self, other: "LturState") -> None:
+    def copy_from(self, other: LturState) -> None:
         """Become a copy of ``other`` (same program)."""
         self.true = bytearray(other.true)
         self.reason = list(other.reason)
@@ -384,7 +393,9 @@ class LturProver:
                 continue  # value ports are the value prover's
             (facts if value else forbidden).append(atom)
         if self.ready:
-            changes = len(self.facts.symmetric_difference(facts)) + len(self.forbidden_set.symmetric_difference(forbidden))
+            changes = len(self.facts.symmetric_difference(facts)) + len(
+                self.forbidden_set.symmetric_difference(forbidden)
+            )
             if changes <= (len(facts) + len(forbidden)) // 2:
                 self._update(set(facts), set(forbidden))
                 return

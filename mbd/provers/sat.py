@@ -34,7 +34,7 @@ class SatProver:
     def close(self) -> None:
         self.solver.delete()
 
-    def __enter__(self) -> "SatProver":
+    def __enter__(self) -> SatProver:
         return self
 
     def __exit__(self, *exc: object) -> None:

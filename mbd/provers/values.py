@@ -96,7 +96,8 @@ class ValueProver:
     def reset(self, observations: Observations) -> None:
         ports = self.theory.value_ports
         self.observed = {
-            name: Fraction(value) for name, value in observations.items()
+            name: Fraction(value)
+            for name, value in observations.items()
             if name in ports and not isinstance(value, bool)
         }
         self._cache = {}

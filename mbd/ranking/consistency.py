@@ -35,7 +35,7 @@ class Checker:
         self.theory = theory
         self.checks = 0
         self._observations: dict[str, Any] = {}
-        self._solver: "Solver | None" = None
+        self._solver: Solver | None = None
         if not theory.values:  # python-sat only where a Boolean theory is checked (7 MB)
             from pysat.solvers import Solver
 
@@ -49,7 +49,7 @@ class Checker:
             self._solver.delete()
             self._solver = None
 
-    def __enter__(self) -> "Checker":
+    def __enter__(self) -> Checker:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -59,8 +59,9 @@ class Checker:
         """The observations every later check assumes (names already validated)."""
         self._observations = dict(observations)
         index = self.theory.index
-        self._base = [index[n] if v else -index[n] for n, v in observations.items()
-                      if isinstance(v, bool) and n in index]
+        self._base = [
+            index[n] if v else -index[n] for n, v in observations.items() if isinstance(v, bool) and n in index
+        ]
 
     def _ab(self, faulty: frozenset[int]) -> list[int]:
         return [a if c in faulty else -a for c, a in enumerate(self.theory.ab)]
@@ -81,8 +82,11 @@ class Checker:
         is inconsistent)."""
         solver = self._solver
         if solver is None:
-            return [(TRUE if self.consistent(faulty, {a: True}) else 0)
-                    | (FALSE if self.consistent(faulty, {a: False}) else 0) for a in atoms]
+            return [
+                (TRUE if self.consistent(faulty, {a: True}) else 0)
+                | (FALSE if self.consistent(faulty, {a: False}) else 0)
+                for a in atoms
+            ]
         self.checks += 1
         assumptions = self._base + self._ab(faulty)
         if not solver.solve(assumptions=assumptions):

@@ -57,8 +57,11 @@ class FaultReport:
     indistinguishable_from: list[list[str]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
-        return {"fault": self.fault, "detectable": self.detectable,
-                "indistinguishable_from": self.indistinguishable_from}
+        return {
+            "fault": self.fault,
+            "detectable": self.detectable,
+            "indistinguishable_from": self.indistinguishable_from,
+        }
 
 
 @dataclass
@@ -72,9 +75,13 @@ class Analysis:
     seconds: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
-        return {"model": self.model, "observable": self.observable,
-                "faults": [f.to_json() for f in self.faults], "suggestions": self.suggestions,
-                "stats": {"seconds": round(self.seconds, 6)}}
+        return {
+            "model": self.model,
+            "observable": self.observable,
+            "faults": [f.to_json() for f in self.faults],
+            "suggestions": self.suggestions,
+            "stats": {"seconds": round(self.seconds, 6)},
+        }
 
     def classes(self) -> list[list[list[str]]]:
         """The indistinguishable classes of two or more faults, largest first."""
@@ -161,8 +168,9 @@ class _Signatures:
                 pattern = tuple(model_[a - 1] > 0 for a in atoms)
                 found.add(pattern)
                 if len(found) > MAX_PATTERNS:
-                    raise UsageError(f"a fault produces more than {MAX_PATTERNS} observation patterns; "
-                                     "analyze handles small models")
+                    raise UsageError(
+                        f"a fault produces more than {MAX_PATTERNS} observation patterns; analyze handles small models"
+                    )
                 if not atoms:
                     break
                 solver.add_clause([-a if v else a for a, v in zip(atoms, pattern)])
@@ -185,14 +193,14 @@ class _Signatures:
         return tuple(parts)
 
 
-def _suggestions(signatures: _Signatures, groups: dict[Key, list[frozenset[int]]],
-                 observed: list[str]) -> list[dict[str, Any]]:
+def _suggestions(
+    signatures: _Signatures, groups: dict[Key, list[frozenset[int]]], observed: list[str]
+) -> list[dict[str, Any]]:
     """The unobserved atoms that would split indistinguishable fault sets, most splits first."""
     theory = signatures.theory
     classes = [members for members in groups.values() if len(members) > 1]
     seen = set(observed)
-    candidates = [a for a in theory.atoms[1:] if not is_internal(a) and a not in seen
-                  and a not in theory.value_ports]
+    candidates = [a for a in theory.atoms[1:] if not is_internal(a) and a not in seen and a not in theory.value_ports]
     suggestions: list[dict[str, Any]] = []
     for atom in candidates:
         more = signatures.block_atoms([*observed, atom])
@@ -205,8 +213,9 @@ def _suggestions(signatures: _Signatures, groups: dict[Key, list[frozenset[int]]
     return suggestions
 
 
-def analyze(model: Model, theory: Theory, faults: int = 1, observable: Sequence[str] | None = None,
-            suggest: bool = True) -> Analysis:
+def analyze(
+    model: Model, theory: Theory, faults: int = 1, observable: Sequence[str] | None = None, suggest: bool = True
+) -> Analysis:
     """Detectability and indistinguishability of every fault of up to ``faults`` components.
 
     Two fault sets are indistinguishable when their signatures (:class:`_Signatures`) agree;
@@ -217,8 +226,9 @@ def analyze(model: Model, theory: Theory, faults: int = 1, observable: Sequence[
     if faults not in (1, 2):
         raise UsageError("--faults takes 1 or 2")
     if theory.values:
-        raise UsageError(f"{model.source}: analyze handles Boolean models; this one has value components"
-                         " (adders, multipliers)")
+        raise UsageError(
+            f"{model.source}: analyze handles Boolean models; this one has value components (adders, multipliers)"
+        )
     if observable is None:
         # a circuit is observed at its ports (the DXC sensors); probes are for --next
         ports = [*model.inputs, *model.outputs] if model.format in ("bench", "dxc") else []

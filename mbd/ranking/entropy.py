@@ -73,8 +73,9 @@ def expected_entropy(probabilities: Sequence[float], predictions: Sequence[int])
     return out, p_true
 
 
-def rank_observations(checker: Checker, diagnoses: Sequence[frozenset[int]], probabilities: Sequence[float],
-                      atoms: Sequence[str]) -> list[Candidate]:
+def rank_observations(
+    checker: Checker, diagnoses: Sequence[frozenset[int]], probabilities: Sequence[float], atoms: Sequence[str]
+) -> list[Candidate]:
     """Every atom of ``atoms`` with its expected entropy, best (lowest) first, ties by name.
 
     ``probabilities`` sum to 1 over ``diagnoses``; the checker holds the observations.

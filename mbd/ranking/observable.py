@@ -38,8 +38,11 @@ def observer_atoms(model: Model) -> list[str]:
 
 def is_internal(name: str) -> bool:
     """An atom no observation names: an assumption, a compilation link, a helper."""
-    return (name == "" or name.startswith(("AB(", "ok(", "ok_num_processes(", "_"))
-            or not (name[0].isalnum() or name[0] == "_"))
+    return (
+        name == ""
+        or name.startswith(("AB(", "ok(", "ok_num_processes(", "_"))
+        or not (name[0].isalnum() or name[0] == "_")
+    )
 
 
 def observable_atoms(model: Model, theory: Theory) -> list[str]:

@@ -96,9 +96,16 @@ def _size_distribution(priors: Sequence[float]) -> list[float]:
     return dist
 
 
-def rank_diagnoses(checker: Checker, diagnoses: Sequence[frozenset[int]], conflicts: Sequence[frozenset[int]],
-                   priors: Sequence[float], *, max_candidates: int = MAX_CANDIDATES,
-                   tolerance: float = TOLERANCE, coverage: bool = True) -> Ranking:
+def rank_diagnoses(
+    checker: Checker,
+    diagnoses: Sequence[frozenset[int]],
+    conflicts: Sequence[frozenset[int]],
+    priors: Sequence[float],
+    *,
+    max_candidates: int = MAX_CANDIDATES,
+    tolerance: float = TOLERANCE,
+    coverage: bool = True,
+) -> Ranking:
     """Posteriors of ``diagnoses`` (component index sets) under the checker's observations.
 
     ``coverage`` False skips the consistent mass: the posteriors are then renormalised
@@ -109,10 +116,11 @@ def rank_diagnoses(checker: Checker, diagnoses: Sequence[frozenset[int]], confli
     if not coverage:
         total = math.fsum(weights) or 1.0
         order = sorted(range(len(diagnoses)), key=lambda i: -weights[i])
-        return Ranking(order, [weights[i] / total for i in order], [weights[i] for i in order], 1.0,
-                       float("nan"), False, 0)
+        return Ranking(
+            order, [weights[i] / total for i in order], [weights[i] for i in order], 1.0, float("nan"), False, 0
+        )
     dist = _size_distribution(priors)
-    tails = [sum(dist[k + 1:]) for k in range(n + 1)]
+    tails = [sum(dist[k + 1 :]) for k in range(n + 1)]
     known = {d: w for d, w in zip(diagnoses, weights)}
     found = 0.0
     looked = 0

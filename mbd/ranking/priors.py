@@ -21,8 +21,15 @@ from typing import Mapping, Sequence
 
 from mbd.models.model import GATE_TYPES, VALUE_TYPES, Model
 
-__all__ = ["SOFTWARE_PRIOR", "GATE_PRIOR", "VALUE_PRIOR", "TYPED_PRIOR", "priors_of", "prior_of_set",
-           "log_prior_weights"]
+__all__ = [
+    "SOFTWARE_PRIOR",
+    "GATE_PRIOR",
+    "VALUE_PRIOR",
+    "TYPED_PRIOR",
+    "priors_of",
+    "prior_of_set",
+    "log_prior_weights",
+]
 
 #: A software component (a SAM component: a process that can crash or hang).
 SOFTWARE_PRIOR = 0.01

@@ -49,7 +49,7 @@ class Ranked(Protocol):
 R = TypeVar("R", bound=Ranked)
 
 #: One consistency checker per diagnoser, made on its first ranking and dropped with it.
-_CHECKERS: "weakref.WeakKeyDictionary[Diagnosing, Checker]" = weakref.WeakKeyDictionary()
+_CHECKERS: weakref.WeakKeyDictionary[Diagnosing, Checker] = weakref.WeakKeyDictionary()
 
 
 def _checker(diagnoser: Diagnosing, observations: Mapping[str, Any]) -> Checker:
@@ -65,8 +65,7 @@ def _sets(diagnoser: Diagnosing, lists: Sequence[Sequence[str]]) -> list[frozens
     return [frozenset(index[n] for n in names) for names in lists]
 
 
-def rank_result(diagnoser: Diagnosing, result: R,
-                observations: Mapping[str, Any], coverage: bool = True) -> R:
+def rank_result(diagnoser: Diagnosing, result: R, observations: Mapping[str, Any], coverage: bool = True) -> R:
     """Rank ``result`` in place (and return it); a result without diagnoses is left as it is.
 
     ``coverage`` False: posteriors renormalised over the reported diagnoses, without
@@ -83,8 +82,9 @@ def rank_result(diagnoser: Diagnosing, result: R,
     return result
 
 
-def next_for_result(diagnoser: Diagnosing, result: Ranked, observations: Mapping[str, Any],
-                    atoms: Sequence[str] | None = None) -> list[Candidate]:
+def next_for_result(
+    diagnoser: Diagnosing, result: Ranked, observations: Mapping[str, Any], atoms: Sequence[str] | None = None
+) -> list[Candidate]:
     """The unobserved atoms (of ``atoms``, else the model's observable ones) by expected entropy.
 
     An unranked ``result`` is ranked first, without its coverage (the entropy needs

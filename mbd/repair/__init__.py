@@ -11,10 +11,10 @@ from mbd.lazy import lazy_exports
 if TYPE_CHECKING:
     from mbd.repair.budget import RestartWindow
     from mbd.repair.executor import RepairExecutor, RepairReport, RepairStep, StepKind
-    from mbd.repair.outcome import Outcome
     from mbd.repair.history import HistoryEntry, RepairHistory
     from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
     from mbd.repair.local_process import LocalProcessControl
+    from mbd.repair.outcome import Outcome
     from mbd.repair.planner import RepairAction, RepairPlan, RestartSet, default_managed, plan_repair
     from mbd.repair.policy import (
         DEFAULT_BUDGET,
@@ -27,36 +27,39 @@ if TYPE_CHECKING:
     )
     from mbd.repair.process_control import ActionControl, ComponentStatus, ProcessControl, ProcessState
 
-__getattr__, __dir__ = lazy_exports(__name__, {
-    "RestartWindow": "mbd.repair.budget",
-    "RepairExecutor": "mbd.repair.executor",
-    "RepairReport": "mbd.repair.executor",
-    "RepairStep": "mbd.repair.executor",
-    "StepKind": "mbd.repair.executor",
-    "Outcome": "mbd.repair.outcome",
-    "HistoryEntry": "mbd.repair.history",
-    "RepairHistory": "mbd.repair.history",
-    "LaunchSpec": "mbd.repair.launch",
-    "Readiness": "mbd.repair.launch",
-    "parse_launch_specs": "mbd.repair.launch",
-    "LocalProcessControl": "mbd.repair.local_process",
-    "RepairAction": "mbd.repair.planner",
-    "RepairPlan": "mbd.repair.planner",
-    "RestartSet": "mbd.repair.planner",
-    "default_managed": "mbd.repair.planner",
-    "plan_repair": "mbd.repair.planner",
-    "DEFAULT_BUDGET": "mbd.repair.policy",
-    "DEFAULT_POLICY": "mbd.repair.policy",
-    "ActionSpec": "mbd.repair.policy",
-    "Budget": "mbd.repair.policy",
-    "RepairPolicy": "mbd.repair.policy",
-    "SafeAction": "mbd.repair.policy",
-    "parse_policy": "mbd.repair.policy",
-    "ActionControl": "mbd.repair.process_control",
-    "ComponentStatus": "mbd.repair.process_control",
-    "ProcessState": "mbd.repair.process_control",
-    "ProcessControl": "mbd.repair.process_control",
-})
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "RestartWindow": "mbd.repair.budget",
+        "RepairExecutor": "mbd.repair.executor",
+        "RepairReport": "mbd.repair.executor",
+        "RepairStep": "mbd.repair.executor",
+        "StepKind": "mbd.repair.executor",
+        "Outcome": "mbd.repair.outcome",
+        "HistoryEntry": "mbd.repair.history",
+        "RepairHistory": "mbd.repair.history",
+        "LaunchSpec": "mbd.repair.launch",
+        "Readiness": "mbd.repair.launch",
+        "parse_launch_specs": "mbd.repair.launch",
+        "LocalProcessControl": "mbd.repair.local_process",
+        "RepairAction": "mbd.repair.planner",
+        "RepairPlan": "mbd.repair.planner",
+        "RestartSet": "mbd.repair.planner",
+        "default_managed": "mbd.repair.planner",
+        "plan_repair": "mbd.repair.planner",
+        "DEFAULT_BUDGET": "mbd.repair.policy",
+        "DEFAULT_POLICY": "mbd.repair.policy",
+        "ActionSpec": "mbd.repair.policy",
+        "Budget": "mbd.repair.policy",
+        "RepairPolicy": "mbd.repair.policy",
+        "SafeAction": "mbd.repair.policy",
+        "parse_policy": "mbd.repair.policy",
+        "ActionControl": "mbd.repair.process_control",
+        "ComponentStatus": "mbd.repair.process_control",
+        "ProcessState": "mbd.repair.process_control",
+        "ProcessControl": "mbd.repair.process_control",
+    },
+)
 
 __all__ = [
     "DEFAULT_BUDGET",

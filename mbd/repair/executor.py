@@ -56,13 +56,13 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable, Sequence, TypeVar
 
 from mbd.errors import StackUnavailableError
+from mbd.events import Acknowledged, Action, Escalation, Event, Repair, RepairRefused, RepairStarted
 from mbd.repair.budget import RestartWindow
 from mbd.repair.history import HistoryEntry, RepairHistory
 from mbd.repair.outcome import Outcome
 from mbd.repair.planner import RepairAction, RepairPlan, RestartSet
 from mbd.repair.policy import DEFAULT_POLICY, Budget, RepairPolicy
 from mbd.repair.process_control import ActionControl, BatchStop, ProcessControl, ProcessState
-from mbd.events import Acknowledged, Action, Escalation, Event, Repair, RepairRefused, RepairStarted
 
 __all__ = [
     "DEFAULT_READY_TIMEOUT",
@@ -217,8 +217,11 @@ class RepairExecutor:
         self.stack_spent: tuple[str, float] | None = None
         self.spent: dict[str, tuple[str, float]] = {}
         #: How an operator ends an escalation (said with every refusal).
-        self.acknowledge_hint = (f"mbd history reset --history {history.path}"
-                                 if history is not None and history.path is not None else "RepairExecutor.acknowledge()")
+        self.acknowledge_hint = (
+            f"mbd history reset --history {history.path}"
+            if history is not None and history.path is not None
+            else "RepairExecutor.acknowledge()"
+        )
         self._stack: RestartWindow | None = None
         self._windows: dict[str, RestartWindow] = {}
         self._lock = threading.Lock()  # one repair at a time
@@ -479,8 +482,13 @@ class RepairExecutor:
         given_up = sorted((set(plan.chosen) & set(self.failed)) | (set(plan.chosen) & set(self.held)))
         if self.escalated or given_up or plan.empty:
             report.outcome = Outcome.REFUSED
-            report.detail = ("the stack's restart budget was spent" if self.escalated else
-                             "given up on: " + ", ".join(given_up) if given_up else "nothing to repair")
+            report.detail = (
+                "the stack's restart budget was spent"
+                if self.escalated
+                else "given up on: " + ", ".join(given_up)
+                if given_up
+                else "nothing to repair"
+            )
             self._step(report, StepKind.REFUSED, None, report.detail)
             if self.escalated or given_up:
                 self._refused(plan, given_up)
@@ -499,7 +507,12 @@ class RepairExecutor:
             for wave in self._waves(plan, start_order):
                 if report.outcome is Outcome.FAILED:
                     for name in wave:
-                        self._step(report, StepKind.SKIPPED, name, "not started: " + ", ".join(report.failed) + " did not come up")
+                        self._step(
+                            report,
+                            StepKind.SKIPPED,
+                            name,
+                            "not started: " + ", ".join(report.failed) + " did not come up",
+                        )
                     continue
                 self._start_wave(report, wave, limit)
             for action in plan.actions:
@@ -541,8 +554,14 @@ class RepairExecutor:
 
     def _resume(self, entry: HistoryEntry) -> RepairReport:
         now = self.clock()
-        report = RepairReport(entry.restart_set, Outcome.COMPLETED, now, now, attempt=entry.attempt,
-                              detail="an interrupted repair completed")
+        report = RepairReport(
+            entry.restart_set,
+            Outcome.COMPLETED,
+            now,
+            now,
+            attempt=entry.attempt,
+            detail="an interrupted repair completed",
+        )
         wall_start = self.wall()
         limit = now + sum(self._ready_timeout(n) + 5.0 for n in entry.start_order) + 10.0
         managed = set(self._learn_components())
@@ -555,7 +574,9 @@ class RepairExecutor:
                 if status.state is ProcessState.RUNNING:
                     continue
                 if report.failed:
-                    self._step(report, StepKind.SKIPPED, name, "not started: " + ", ".join(report.failed) + " did not come up")
+                    self._step(
+                        report, StepKind.SKIPPED, name, "not started: " + ", ".join(report.failed) + " did not come up"
+                    )
                     continue
                 if not self._start_once(report, name, limit):
                     report.outcome = Outcome.FAILED
@@ -573,11 +594,30 @@ class RepairExecutor:
         if not report.detail and report.failed:
             report.detail = "did not come up: " + ", ".join(report.failed)
         if self.history is not None:
-            self.history.record(report.restart_set, report.started_at, report.outcome, report.detail, wall_start,
-                                attempt=report.attempt, stopped=report.stopped, started=report.started,
-                                failed=report.failed)
-        self._emit(Repair(self.wall(), report.attempt, report.outcome, tuple(report.stopped), tuple(report.started),
-                          tuple(report.failed), wall_start, self.wall(), report.detail))
+            self.history.record(
+                report.restart_set,
+                report.started_at,
+                report.outcome,
+                report.detail,
+                wall_start,
+                attempt=report.attempt,
+                stopped=report.stopped,
+                started=report.started,
+                failed=report.failed,
+            )
+        self._emit(
+            Repair(
+                self.wall(),
+                report.attempt,
+                report.outcome,
+                tuple(report.stopped),
+                tuple(report.started),
+                tuple(report.failed),
+                wall_start,
+                self.wall(),
+                report.detail,
+            )
+        )
         return report
 
     # -- control calls, bounded by the deadline ----------------------------------
@@ -765,8 +805,13 @@ class RepairExecutor:
             outcome, detail = "failed", "no action control to carry it out"
         else:
             try:
-                detail = self._call(f"{action.action} {action.component}", min(limit, self.clock() + action.timeout),
-                                    self.actions.act, action, action.timeout)
+                detail = self._call(
+                    f"{action.action} {action.component}",
+                    min(limit, self.clock() + action.timeout),
+                    self.actions.act,
+                    action,
+                    action.timeout,
+                )
                 outcome = "done"
             except _Timeout:
                 outcome, detail = "failed", f"no answer within {action.timeout:g} s"
@@ -787,8 +832,9 @@ class RepairExecutor:
             for name in names:
                 if name in managed and name not in acted:
                     try:
-                        self._stop(report, name, max(limit, self.clock() + self.recovery_timeout), safe=True,
-                                   record=False)
+                        self._stop(
+                            report, name, max(limit, self.clock() + self.recovery_timeout), safe=True, record=False
+                        )
                     except (_Timeout, _ControlError) as error:
                         self._step(report, StepKind.ERROR, name, str(error))
                         continue
@@ -818,8 +864,13 @@ class RepairExecutor:
         acted = self._safe_stop(report, plan, limit)
         for name in failed:
             try:
-                self._call(f"mark_failed {name}", self.clock() + self.recovery_timeout, self.control.mark_failed,
-                           name, f"restart budget spent ({budget.restarts} within {budget.within:g} s)")
+                self._call(
+                    f"mark_failed {name}",
+                    self.clock() + self.recovery_timeout,
+                    self.control.mark_failed,
+                    name,
+                    f"restart budget spent ({budget.restarts} within {budget.within:g} s)",
+                )
             except (_Timeout, _ControlError) as error:
                 self._step(report, StepKind.ERROR, name, str(error))
             self._step(report, StepKind.FAILED, name, f"restart budget of {what} spent")

@@ -78,9 +78,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from mbd.errors import RepairError
 from mbd.formats import strict_json
 from mbd.formats.input_file import is_regular_file
-from mbd.errors import RepairError
 from mbd.repair.outcome import RECORDED_OUTCOMES, Outcome
 
 __all__ = [
@@ -164,12 +164,22 @@ class HistoryEntry:
         if self.kind == "acknowledged":
             data.update(by=self.by, detail=self.detail)
         if self.kind == "begin":
-            data.update(attempt=self.attempt, restart_set=list(self.restart_set),
-                        stop_order=list(self.stop_order), start_order=list(self.start_order))
+            data.update(
+                attempt=self.attempt,
+                restart_set=list(self.restart_set),
+                stop_order=list(self.stop_order),
+                start_order=list(self.start_order),
+            )
         elif self.kind == "attempt":
-            data.update(attempt=self.attempt, restart_set=list(self.restart_set), outcome=self.outcome,
-                        detail=self.detail, stopped=list(self.stopped), started=list(self.started),
-                        failed=list(self.failed))
+            data.update(
+                attempt=self.attempt,
+                restart_set=list(self.restart_set),
+                outcome=self.outcome,
+                detail=self.detail,
+                stopped=list(self.stopped),
+                started=list(self.started),
+                failed=list(self.failed),
+            )
         return data
 
 
@@ -195,7 +205,8 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
     kind = raw.get("kind", "attempt")
     if not isinstance(kind, str) or kind not in KINDS:
         raise RepairError(
-            f"history {where}: unknown kind {str(kind)[:40]!r} (begin, attempt, recovered or acknowledged)", source)
+            f"history {where}: unknown kind {str(kind)[:40]!r} (begin, attempt, recovered or acknowledged)", source
+        )
     at = _number(raw, "at", where, source, 0.0)
     if at is None:  # "at": null
         raise RepairError(f"history {where}: 'at' must be a number, not null", source)
@@ -217,18 +228,33 @@ def _entry_from_json(raw: Any, source: str, where: str) -> HistoryEntry:
     if not isinstance(attempt, str):
         raise RepairError(f"history {where}: 'attempt' must be a string", source)
     if kind == "begin":
-        return HistoryEntry("begin", at, names, wall=wall, attempt=attempt,
-                            stop_order=_names(raw, "stop_order", where, source),
-                            start_order=_names(raw, "start_order", where, source), stack=stack)
+        return HistoryEntry(
+            "begin",
+            at,
+            names,
+            wall=wall,
+            attempt=attempt,
+            stop_order=_names(raw, "stop_order", where, source),
+            start_order=_names(raw, "start_order", where, source),
+            stack=stack,
+        )
     outcome = raw.get("outcome", "failed")
     if not isinstance(outcome, str) or outcome not in OUTCOMES:
         raise RepairError(
             f"history {where}: unknown outcome {str(outcome)[:40]!r} (one of {', '.join(sorted(OUTCOMES))})", source
         )
     return HistoryEntry(
-        "attempt", at, names, Outcome(outcome), str(raw.get("detail", "")), wall, attempt,
-        stopped=_names(raw, "stopped", where, source), started=_names(raw, "started", where, source),
-        failed=_names(raw, "failed", where, source), stack=stack,
+        "attempt",
+        at,
+        names,
+        Outcome(outcome),
+        str(raw.get("detail", "")),
+        wall,
+        attempt,
+        stopped=_names(raw, "stopped", where, source),
+        started=_names(raw, "started", where, source),
+        failed=_names(raw, "failed", where, source),
+        stack=stack,
     )
 
 
@@ -248,11 +274,13 @@ def _parse_legacy(text: str, source: str) -> list[HistoryEntry] | None:
         data = strict_json.loads(text, source, RepairError)
         data = {"entries": [{"restart_set": item} if isinstance(item, list) else item for item in data]}
     if not isinstance(data.get("entries"), list):
-        raise RepairError("history must be JSON lines, an object with a list 'entries', or a list of restart sets",
-                          source)
+        raise RepairError(
+            "history must be JSON lines, an object with a list 'entries', or a list of restart sets", source
+        )
     if data.get("format", FORMAT) != FORMAT:
-        raise RepairError(f"history format {repr(data.get('format'))[:20]} is not supported (expected {FORMAT})",
-                          source)
+        raise RepairError(
+            f"history format {repr(data.get('format'))[:20]} is not supported (expected {FORMAT})", source
+        )
     return [_entry_from_json(raw, source, f"entry {i + 1}") for i, raw in enumerate(data["entries"])]
 
 
@@ -339,8 +367,9 @@ class RepairHistory:
         self.on_failure: Callable[[str], None] | None = None
         if self.path is not None:
             if os.path.islink(self.path):
-                raise RepairError("history is a symbolic link: refused (the file is written, never a link's target)",
-                                  str(self.path))
+                raise RepairError(
+                    "history is a symbolic link: refused (the file is written, never a link's target)", str(self.path)
+                )
             if os.path.lexists(self.path) and not is_regular_file(self.path):
                 try:
                     os.stat(self.path)
@@ -431,7 +460,7 @@ class RepairHistory:
             mine = self._mine_locked()
         for index in range(len(mine) - 1, -1, -1):
             if mine[index].kind == "acknowledged":
-                return tuple(mine[index + 1:])
+                return tuple(mine[index + 1 :])
         return tuple(mine)
 
     def acknowledgements(self) -> tuple[HistoryEntry, ...]:
@@ -494,9 +523,16 @@ class RepairHistory:
         wall: float | None = None,
     ) -> HistoryEntry:
         """Record that a repair begins (before its first stop)."""
-        entry = HistoryEntry("begin", float(at), tuple(sorted(set(restart_set))),
-                             wall=time.time() if wall is None else float(wall), attempt=attempt,
-                             stop_order=tuple(stop_order), start_order=tuple(start_order), stack=self.stack or "")
+        entry = HistoryEntry(
+            "begin",
+            float(at),
+            tuple(sorted(set(restart_set))),
+            wall=time.time() if wall is None else float(wall),
+            attempt=attempt,
+            stop_order=tuple(stop_order),
+            start_order=tuple(start_order),
+            stack=self.stack or "",
+        )
         self._append(entry)
         return entry
 
@@ -517,9 +553,19 @@ class RepairHistory:
         if outcome not in OUTCOMES:
             raise ValueError(f"unknown outcome {outcome!r}")
         stamp = time.time() if wall is None else float(wall)
-        entry = HistoryEntry("attempt", float(at), tuple(sorted(set(restart_set))), Outcome(outcome), detail, stamp,
-                             attempt, stopped=tuple(stopped), started=tuple(started), failed=tuple(failed),
-                             stack=self.stack or "")
+        entry = HistoryEntry(
+            "attempt",
+            float(at),
+            tuple(sorted(set(restart_set))),
+            Outcome(outcome),
+            detail,
+            stamp,
+            attempt,
+            stopped=tuple(stopped),
+            started=tuple(started),
+            failed=tuple(failed),
+            stack=self.stack or "",
+        )
         self._append(entry)
         return entry
 
@@ -532,8 +578,14 @@ class RepairHistory:
     def acknowledge(self, at: float, by: str = "", detail: str = "", wall: float | None = None) -> HistoryEntry:
         """Record the operator's acknowledgement for the stack in force: its escalation ends, its
         budgets start afresh, its episode closes (nothing is deleted)."""
-        entry = HistoryEntry("acknowledged", float(at), detail=detail[:1000], wall=time.time() if wall is None else wall,
-                             stack=self.stack or "", by=by[:200])
+        entry = HistoryEntry(
+            "acknowledged",
+            float(at),
+            detail=detail[:1000],
+            wall=time.time() if wall is None else wall,
+            stack=self.stack or "",
+            by=by[:200],
+        )
         self._append(entry)
         return entry
 

@@ -64,16 +64,16 @@ class Readiness:
             raise ValueError("readiness 'probe' needs a callable")
 
     @classmethod
-    def alive(cls, seconds: float) -> "Readiness":
+    def alive(cls, seconds: float) -> Readiness:
         return cls("alive", seconds=seconds)
 
     @classmethod
-    def by_command(cls, command: Sequence[str] | str, interval: float = 0.1) -> "Readiness":
+    def by_command(cls, command: Sequence[str] | str, interval: float = 0.1) -> Readiness:
         words = tuple(shlex.split(command)) if isinstance(command, str) else tuple(command)
         return cls("command", seconds=0.0, command=resolve_command(words), interval=interval)
 
     @classmethod
-    def by_probe(cls, probe: Callable[[], bool], interval: float = 0.05) -> "Readiness":
+    def by_probe(cls, probe: Callable[[], bool], interval: float = 0.05) -> Readiness:
         return cls("probe", seconds=0.0, probe=probe, interval=interval)
 
 

@@ -54,7 +54,7 @@ _POLL = 0.02
 _PR_SET_PDEATHSIG = 1
 
 
-def _load_prctl() -> "ctypes._NamedFuncPointer | None":
+def _load_prctl() -> ctypes._NamedFuncPointer | None:
     if not sys.platform.startswith("linux"):
         return None  # pragma: no cover
     try:
@@ -82,7 +82,7 @@ class _Spawner:
     process, or every child started through it would be killed with it."""
 
     def __init__(self) -> None:
-        self._jobs: "queue.SimpleQueue[tuple[Callable[[], subprocess.Popen[bytes]], list[object], threading.Event]]"
+        self._jobs: queue.SimpleQueue[tuple[Callable[[], subprocess.Popen[bytes]], list[object], threading.Event]]
         self._jobs = queue.SimpleQueue()
         self.thread = threading.Thread(target=self._run, name="mbd-spawner", daemon=True)
         self.thread.start()
@@ -96,7 +96,7 @@ class _Spawner:
                 box.append(error)
             done.set()
 
-    def spawn(self, make: "Callable[[], subprocess.Popen[bytes]]") -> "subprocess.Popen[bytes]":
+    def spawn(self, make: Callable[[], subprocess.Popen[bytes]]) -> subprocess.Popen[bytes]:
         box: list[object] = []
         done = threading.Event()
         self._jobs.put((make, box, done))
@@ -106,17 +106,17 @@ class _Spawner:
         return box[0]  # type: ignore[return-value]
 
 
-def popen_dying_with_parent(argv: Sequence[str], **options: object) -> "subprocess.Popen[bytes]":
+def popen_dying_with_parent(argv: Sequence[str], **options: object) -> subprocess.Popen[bytes]:
     """``subprocess.Popen(argv, **options)`` for a child that is SIGKILLed when this process ends."""
     parent = os.getpid()
 
-    def make() -> "subprocess.Popen[bytes]":
+    def make() -> subprocess.Popen[bytes]:
         return subprocess.Popen(list(argv), preexec_fn=lambda: _die_with_parent(parent), **options)  # type: ignore[call-overload, no-any-return]
 
     return _spawner().spawn(make)
 
 
-def stop_process_group(process: "subprocess.Popen[Any]", timeout: float) -> None:
+def stop_process_group(process: subprocess.Popen[Any], timeout: float) -> None:
     """End the process group that ``process`` leads (started with ``start_new_session``) and reap it.
 
     SIGTERM to the group, then SIGKILL to what is left after ``timeout`` seconds, as
@@ -193,7 +193,7 @@ class _StatCache:
                     except OSError:  # gone meanwhile
                         known.pop(pid, None)
                         continue
-                    fields = data[data.rfind(b")") + 2:].split()
+                    fields = data[data.rfind(b")") + 2 :].split()
                     if len(fields) < 3:
                         continue
                     entry = (entry[0] if entry is not None else now, int(fields[1]), int(fields[2]))
@@ -248,7 +248,7 @@ def _stat_fields(pid: int) -> list[bytes] | None:
             data = handle.read()
     except OSError:
         return None
-    fields = data[data.rfind(b")") + 2:].split()
+    fields = data[data.rfind(b")") + 2 :].split()
     return fields if len(fields) > 19 else None
 
 
@@ -346,7 +346,7 @@ class LocalProcessControl:
     def status(self, component: str) -> ComponentStatus:
         return self._status(component, None)
 
-    def _status(self, component: str, table: "_Table | None") -> ComponentStatus:
+    def _status(self, component: str, table: _Table | None) -> ComponentStatus:
         spec = self.spec(component)
         with self._locks[component]:
             run = self._runs.get(component)
@@ -394,7 +394,7 @@ class LocalProcessControl:
             try:
                 parent = os.getpid()
 
-                def make() -> "subprocess.Popen[bytes]":
+                def make() -> subprocess.Popen[bytes]:
                     return subprocess.Popen(
                         list(spec.argv),
                         cwd=spec.cwd,
@@ -412,7 +412,12 @@ class LocalProcessControl:
                 self._runs.pop(component, None)
                 where = f" ({spec.location.source}:{spec.location.line})" if spec.location else ""
                 return ComponentStatus(
-                    component, ProcessState.FAILED, (), spec.processes, None, f"cannot start {spec.argv[0]}: {error}{where}"
+                    component,
+                    ProcessState.FAILED,
+                    (),
+                    spec.processes,
+                    None,
+                    f"cannot start {spec.argv[0]}: {error}{where}",
                 )
             finally:
                 if handle is not None:
@@ -443,7 +448,9 @@ class LocalProcessControl:
     def stop(self, component: str, timeout: float | None = None) -> ComponentStatus:
         return self.stop_many([component], [timeout])[0]
 
-    def stop_many(self, components: Sequence[str], timeouts: Sequence[float | None] | None = None) -> list[ComponentStatus]:
+    def stop_many(
+        self, components: Sequence[str], timeouts: Sequence[float | None] | None = None
+    ) -> list[ComponentStatus]:
         """Stop several components together: SIGTERM (and SIGCONT) to all of them first, then
         wait for each within its own stop timeout, SIGKILL what is left; the statuses in order.
 
@@ -516,7 +523,7 @@ class LocalProcessControl:
         for name in sorted(self._runs, key=lambda n: self._runs[n].started_at, reverse=True):
             self.stop(name, timeout)
 
-    def __enter__(self) -> "LocalProcessControl":
+    def __enter__(self) -> LocalProcessControl:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -573,7 +580,7 @@ class LocalProcessControl:
 
     # -- helpers -------------------------------------------------------------
 
-    def _members(self, run: _Run, table: "_Table | None" = None) -> list[psutil.Process]:
+    def _members(self, run: _Run, table: _Table | None = None) -> list[psutil.Process]:
         """Live processes of the run: the child, its group, remembered ones, and their descendants.
 
         ``table`` is one pass over the process table (:func:`_process_table`); without it

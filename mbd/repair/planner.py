@@ -178,7 +178,8 @@ def default_managed(model: Model) -> frozenset[str]:
     """The components a launcher runs by default: those with a ``<launch>``; with none at all,
     every component without a ``type`` (the SAM's software components)."""
     launched = frozenset(
-        d.attributes["component"] for d in model.declarations_named("launch")
+        d.attributes["component"]
+        for d in model.declarations_named("launch")
         if d.attributes.get("component") in model.components
     )
     if launched:
@@ -189,7 +190,7 @@ def default_managed(model: Model) -> frozenset[str]:
 def plan_repair(
     model: Model,
     diagnoses: Sequence[Sequence[str]],
-    history: "RepairHistory | None" = None,
+    history: RepairHistory | None = None,
     *,
     managed: Iterable[str] | None = None,
     policy: RepairPolicy | None = None,
@@ -215,8 +216,11 @@ def plan_repair(
     policy = parse_policy(model) if policy is None else policy
     runs = default_managed(model) if managed is None else frozenset(managed)
     specs = {
-        name: spec for name, c in model.components.items() if name not in runs
-        for spec in [policy.action_for(name, c.type)] if spec is not None
+        name: spec
+        for name, c in model.components.items()
+        if name not in runs
+        for spec in [policy.action_for(name, c.type)]
+        if spec is not None
     }
     repairable = runs | frozenset(specs)
     strong = graph.only("strong")
@@ -249,8 +253,15 @@ def plan_repair(
         chosen = tuple(sorted({name for c in candidates for name in c}))
     order = start_order(model, [n for n in chosen if n in runs], graph)
     actions = tuple(  # in dependency order: what others depend on is repaired first
-        RepairAction(name, specs[name].name, specs[name].kind, specs[name].key, specs[name].payload,
-                     specs[name].timeout, specs[name].command)
+        RepairAction(
+            name,
+            specs[name].name,
+            specs[name].kind,
+            specs[name].key,
+            specs[name].payload,
+            specs[name].timeout,
+            specs[name].command,
+        )
         for name in start_order(model, [n for n in chosen if n in specs], graph)
     )
     return RepairPlan(

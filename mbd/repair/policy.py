@@ -288,16 +288,16 @@ def parse_policy(model: Model) -> RepairPolicy:
             choose = _choose(child, model)
         else:
             raise _error(
-                f"<repair> may hold <budget>, <stop>, <start>, <safe-action>, <action> and <choose>,"
-                f" not <{child.tag}>",
+                f"<repair> may hold <budget>, <stop>, <start>, <safe-action>, <action> and <choose>, not <{child.tag}>",
                 child.location,
                 model,
             )
     for spec in hardware:
         if spec.kind == "safe-stop" and not actions:
             raise _error('<action kind="safe-stop"> needs a <safe-action> in <repair>', spec.location, model)
-    return RepairPolicy(stack, budgets, stops, readies, tuple(actions), root.location, tuple(hardware),
-                        choose=choose or "seed")
+    return RepairPolicy(
+        stack, budgets, stops, readies, tuple(actions), root.location, tuple(hardware), choose=choose or "seed"
+    )
 
 
 def _safe_action(child: Declaration, model: Model) -> SafeAction:
@@ -330,8 +330,7 @@ def _choose(child: Declaration, model: Model) -> str:
     _check_attributes(child, {"by"}, model)
     choose = _attributes(child, model).required("by")
     if choose not in CHOOSE_BY:
-        raise _error(f"<choose> by must be one of {', '.join(CHOOSE_BY)}, not {choose[:80]!r}",
-                     child.location, model)
+        raise _error(f"<choose> by must be one of {', '.join(CHOOSE_BY)}, not {choose[:80]!r}", child.location, model)
     return choose
 
 
@@ -345,14 +344,14 @@ def _action(decl: Declaration, model: Model, known: list[ActionSpec]) -> ActionS
         raise _error(f"<action> names type {type_[:80]!r}, which no component of the model has", decl.location, model)
     kind = decl.attributes.get("kind", "")
     if kind not in ACTION_KINDS:
-        raise _error(f"<action> kind must be one of {', '.join(sorted(ACTION_KINDS))}, not {kind[:80]!r}",
-                     decl.location, model)
+        raise _error(
+            f"<action> kind must be one of {', '.join(sorted(ACTION_KINDS))}, not {kind[:80]!r}", decl.location, model
+        )
     key = decl.attributes.get("key", "")
     payload = decl.attributes.get("payload", "{}")
     if kind == "query":
         if not _KEY.fullmatch(key) or len(key) > 200:
-            raise _error(f'<action kind="query"> needs a Zenoh key (key="a/b"), not {key[:80]!r}', decl.location,
-                         model)
+            raise _error(f'<action kind="query"> needs a Zenoh key (key="a/b"), not {key[:80]!r}', decl.location, model)
         try:
             parsed = json.loads(payload)
         except (ValueError, RecursionError):

@@ -115,7 +115,9 @@ class ProcessControl(Protocol):
 class BatchStop(Protocol):
     """A process control that stops several components together (one stop wave of a repair)."""
 
-    def stop_many(self, components: Sequence[str], timeouts: Sequence[float | None] | None = None) -> list[ComponentStatus]:
+    def stop_many(
+        self, components: Sequence[str], timeouts: Sequence[float | None] | None = None
+    ) -> list[ComponentStatus]:
         """Stop them together, each within its own timeout (its stop timeout if None); the statuses in order."""
         ...
 
@@ -124,6 +126,6 @@ class BatchStop(Protocol):
 class ActionControl(Protocol):
     """Carries out hardware repair actions (``<action kind="query">`` of the model's ``<repair>``)."""
 
-    def act(self, action: "RepairAction", timeout: float) -> str:
+    def act(self, action: RepairAction, timeout: float) -> str:
         """Carry the action out; returns what was done.  Raises :class:`~mbd.errors.LauncherError` when it failed."""
         ...

@@ -22,7 +22,14 @@ from typing import Any, Mapping
 
 from mbd.errors import RepairError
 
-__all__ = ["STACK_ID_ENV", "STACK_NAMESPACE_ENV", "IDENTITY_OPERATION", "StackIdentity", "new_identity", "query_identity"]
+__all__ = [
+    "STACK_ID_ENV",
+    "STACK_NAMESPACE_ENV",
+    "IDENTITY_OPERATION",
+    "StackIdentity",
+    "new_identity",
+    "query_identity",
+]
 
 #: The environment variable naming the stack id in every process a launcher starts.
 STACK_ID_ENV = "MBD_STACK_ID"
@@ -59,11 +66,16 @@ class StackIdentity:
         return env
 
     def to_json(self) -> dict[str, Any]:
-        return {"stack": self.stack_id, "namespace": self.namespace, "pid": self.pid, "host": self.host,
-                "started_at": self.started_at}
+        return {
+            "stack": self.stack_id,
+            "namespace": self.namespace,
+            "pid": self.pid,
+            "host": self.host,
+            "started_at": self.started_at,
+        }
 
     @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> "StackIdentity":
+    def from_json(cls, data: Mapping[str, Any]) -> StackIdentity:
         """The identity of its JSON object; :class:`RepairError` when it is not one."""
         if not isinstance(data, Mapping):
             raise RepairError("a stack identity is a JSON object")
@@ -74,7 +86,12 @@ class StackIdentity:
         host = data.get("host", "") or ""
         pid = data.get("pid", 0)
         started = data.get("started_at", 0.0)
-        if not isinstance(namespace, str) or not isinstance(host, str) or len(namespace) > _MAX_TEXT or len(host) > _MAX_TEXT:
+        if (
+            not isinstance(namespace, str)
+            or not isinstance(host, str)
+            or len(namespace) > _MAX_TEXT
+            or len(host) > _MAX_TEXT
+        ):
             raise RepairError("a stack identity's namespace and host are text")
         if isinstance(pid, bool) or not isinstance(pid, int) or pid < 0:
             raise RepairError("a stack identity's pid is a whole number")
@@ -87,8 +104,9 @@ def new_identity(namespace: str = "", pid: int | None = None) -> StackIdentity:
     """A fresh identity for a stack this process starts now (64 random bits of id)."""
     # os.urandom is what secrets.token_hex reads; the secrets module would load hashlib's
     # OpenSSL (4 MB) into every supervisor that only reads an identity
-    return StackIdentity(os.urandom(8).hex(), namespace, os.getpid() if pid is None else pid,
-                         socket.gethostname(), time.time())
+    return StackIdentity(
+        os.urandom(8).hex(), namespace, os.getpid() if pid is None else pid, socket.gethostname(), time.time()
+    )
 
 
 def query_identity(session: Any, prefix: str = "robot/launcher", timeout: float = 5.0) -> StackIdentity | None:

@@ -110,7 +110,9 @@ class ZenohProcessControl:
         wait = (self.timeout if timeout is None else timeout) + 5.0 + _MARGIN
         return status_from_json(self._ask("stop", request, wait))
 
-    def stop_many(self, components: Sequence[str], timeouts: Sequence[float | None] | None = None) -> list[ComponentStatus]:
+    def stop_many(
+        self, components: Sequence[str], timeouts: Sequence[float | None] | None = None
+    ) -> list[ComponentStatus]:
         """Stop several components together (one ``stop`` request with ``components``); a
         launcher that knows only one component a request is asked for each in turn."""
         given = list(timeouts) if timeouts is not None else [None] * len(components)

@@ -53,7 +53,11 @@ class ProcessControlServer:
     """Answers ``<prefix>/<operation>`` queries with ``control``; :meth:`close` to stop."""
 
     def __init__(
-        self, session: zenoh.Session, control: ProcessControl, prefix: str = PREFIX, identity: StackIdentity | None = None
+        self,
+        session: zenoh.Session,
+        control: ProcessControl,
+        prefix: str = PREFIX,
+        identity: StackIdentity | None = None,
     ) -> None:
         self.control = control
         self.prefix = prefix
@@ -69,7 +73,7 @@ class ProcessControlServer:
             answer = identity.to_json()
             self._reader.route(f"{prefix}/{IDENTITY_OPERATION}", lambda _request: dict(answer))
 
-    def __enter__(self) -> "ProcessControlServer":
+    def __enter__(self) -> ProcessControlServer:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -92,8 +96,12 @@ class ProcessControlServer:
         control can (``stop_many``), else one after the other."""
         names, timeouts = request.get("components"), request.get("timeouts")
         known = self.control.components()
-        if not isinstance(names, list) or not names or len(names) > len(known) or not all(
-                isinstance(n, str) and n in known for n in names):
+        if (
+            not isinstance(names, list)
+            or not names
+            or len(names) > len(known)
+            or not all(isinstance(n, str) and n in known for n in names)
+        ):
             raise MbdError(f"unknown component in {str(names)[:80]!r}")
         if timeouts is None:
             timeouts = [None] * len(names)

@@ -21,15 +21,15 @@ from typing import Any, Iterator, Mapping, Sequence
 
 from mbd.circuits.netlist import circuit_of
 from mbd.errors import UsageError
+from mbd.logic.groups import Group
 from mbd.logic.theory import Theory
 from mbd.models.compiler import compile_model
 from mbd.models.model import Model
 from mbd.models.observations import Observations, validate_observations
-from mbd.search.engine import Engine, EngineResult
-from mbd.logic.groups import Group
-from mbd.search.hs_dag import HsDagEngine
 from mbd.ranking.posterior import Ranking
 from mbd.ranking.priors import SOFTWARE_PRIOR, priors_of
+from mbd.search.engine import Engine, EngineResult
+from mbd.search.hs_dag import HsDagEngine
 
 __all__ = ["Diagnoser", "DiagnosisResult", "diagnose", "ENGINES", "MAXSAT_MIN_COMPONENTS"]
 
@@ -55,9 +55,18 @@ class DiagnosisResult:
       when they are all of them, else the first ``limit`` in the groups' order.
     """
 
-    def __init__(self, model: str, consistent: bool, group: Group, names: Sequence[str],
-                 rank: Sequence[int], conflicts: list[list[str]], complete: bool, engine: str,
-                 stats: dict[str, float | int]) -> None:
+    def __init__(
+        self,
+        model: str,
+        consistent: bool,
+        group: Group,
+        names: Sequence[str],
+        rank: Sequence[int],
+        conflicts: list[list[str]],
+        complete: bool,
+        engine: str,
+        stats: dict[str, float | int],
+    ) -> None:
         self.model = model
         self.consistent = consistent
         self.conflicts = conflicts
@@ -88,8 +97,10 @@ class DiagnosisResult:
     def groups(self) -> list[list[list[str]]]:
         """The diagnoses as products: each a list of choices, each a sorted list of names."""
         names, rank = self._names, self._rank
-        return [[[names[c] for c in sorted(choice, key=rank.__getitem__)] for choice in product.choices]
-                for product in self._group.products]
+        return [
+            [[names[c] for c in sorted(choice, key=rank.__getitem__)] for choice in product.choices]
+            for product in self._group.products
+        ]
 
     @property
     def diagnoses(self) -> list[list[str]]:
@@ -156,7 +167,7 @@ class DiagnosisResult:
         shown = self.expand(max_diagnoses)
         ranked: dict[str, Any] = {}
         if self.probabilities is not None:
-            ranked["probabilities"] = [float(f"{p:.6g}") for p in self.probabilities[:len(shown)]]
+            ranked["probabilities"] = [float(f"{p:.6g}") for p in self.probabilities[: len(shown)]]
             if self.ranking is not None:
                 ranked["coverage"] = self.ranking.to_json()
         return {
@@ -165,8 +176,10 @@ class DiagnosisResult:
             "diagnoses": shown,
             **ranked,
             "size": self.size,
-            "groups": [{"size": product.size, "choices": choices}
-                       for product, choices in zip(self._group.products, self.groups)],
+            "groups": [
+                {"size": product.size, "choices": choices}
+                for product, choices in zip(self._group.products, self.groups)
+            ],
             "conflicts": self.conflicts,
             "complete": self.complete,
             "engine": self.engine,
@@ -197,8 +210,11 @@ class Diagnoser:
         self.theory = model if isinstance(model, Theory) else compile_model(model)
         #: Each component's prior fault probability by name (:mod:`mbd.ranking.priors`); a
         #: supervisor may replace it (priors learnt from the repair history).
-        self.priors: dict[str, float] = priors_of(self.model) if self.model is not None else {
-            name: SOFTWARE_PRIOR for name in self.theory.components}
+        self.priors: dict[str, float] = (
+            priors_of(self.model)
+            if self.model is not None
+            else {name: SOFTWARE_PRIOR for name in self.theory.components}
+        )
         self.model_name = self.theory.name
         self.engine_name = self._choose(engine)
         self.engine: Engine = self._build(self.engine_name, prover)
@@ -286,8 +302,7 @@ class Diagnoser:
         stats["seconds"] = round(time.perf_counter() - started, 6)  # the whole call
         return answer
 
-    def rank(self, result: DiagnosisResult, observations: Mapping[str, Any],
-             coverage: bool = True) -> DiagnosisResult:
+    def rank(self, result: DiagnosisResult, observations: Mapping[str, Any], coverage: bool = True) -> DiagnosisResult:
         """Order ``result``'s diagnoses most probable first and give their posteriors
         (GDE's Bayes rule, :mod:`mbd.ranking.posterior`); ``observations`` validated.
         ``coverage`` False renormalises over the reported diagnoses only (faster)."""
@@ -295,8 +310,9 @@ class Diagnoser:
 
         return rank_result(self, result, observations, coverage)
 
-    def next_observations(self, result: DiagnosisResult, observations: Mapping[str, Any],
-                          atoms: Sequence[str] | None = None) -> list[Any]:
+    def next_observations(
+        self, result: DiagnosisResult, observations: Mapping[str, Any], atoms: Sequence[str] | None = None
+    ) -> list[Any]:
         """The unobserved observable atoms by expected entropy, best first
         (:mod:`mbd.ranking.entropy`); ranks ``result`` first if it is not ranked."""
         from mbd.ranking.ranked import next_for_result

@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Iterable, Mapping, Protocol
 
-from mbd.logic.theory import Theory
 from mbd.logic.groups import Group
+from mbd.logic.theory import Theory
 
 __all__ = ["Observations", "EngineResult", "Engine"]
 
@@ -40,7 +40,7 @@ class EngineResult:
     _expanded: list[frozenset[int]] | None = field(default=None, init=False, repr=False, compare=False)
 
     @staticmethod
-    def of(diagnoses: Iterable[Iterable[int]], **fields: object) -> "EngineResult":
+    def of(diagnoses: Iterable[Iterable[int]], **fields: object) -> EngineResult:
         """A result from explicit diagnoses (put in compact form)."""
         return EngineResult(Group.of(diagnoses), **fields)  # type: ignore[arg-type]
 

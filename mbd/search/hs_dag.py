@@ -68,7 +68,10 @@ class HsDag:
         self.stats = {"nodes": 0, "label_reuse": 0, "closed": 0, "pruned": 0}
 
     def run(
-        self, all_minimal: bool = False, max_card: int | None = None, deadline: float | None = None,
+        self,
+        all_minimal: bool = False,
+        max_card: int | None = None,
+        deadline: float | None = None,
         max_nodes: int | None = None,
     ) -> tuple[list[frozenset[int]], bool]:
         """Search; returns the diagnoses and whether the search was complete."""
@@ -200,6 +203,9 @@ class HsDagEngine:
         stats: dict[str, float | int] = dict(search.stats)
         stats["checks"] = getattr(self.prover, "checks", 0) - before
         return EngineResult.of(
-            diagnoses, conflicts=list(search.conflicts), complete=complete,
-            engine=self.name, stats=stats,
+            diagnoses,
+            conflicts=list(search.conflicts),
+            complete=complete,
+            engine=self.name,
+            stats=stats,
         )

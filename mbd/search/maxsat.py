@@ -56,9 +56,9 @@ from pysat.solvers import Solver
 
 from mbd.circuits.netlist import Circuit, circuit_of
 from mbd.circuits.parallel import FaultContext, FaultSimulator
+from mbd.logic.groups import Group, Product
 from mbd.logic.theory import Theory
 from mbd.search.engine import EngineResult, Observations
-from mbd.logic.groups import Group, Product
 
 __all__ = ["MaxSatEngine", "PlainRc2Engine", "DEFAULT_SOLVER", "PREBUILT_BOUND", "FRONTIER_LANES"]
 
@@ -98,8 +98,9 @@ class _Scenario:
     complete: bool = True
 
 
-def _settled_by_simulation(quick: Group | None, lower: int, settled: bool, limit: int,
-                           all_minimal: bool) -> tuple[Group, bool] | None:
+def _settled_by_simulation(
+    quick: Group | None, lower: int, settled: bool, limit: int, all_minimal: bool
+) -> tuple[Group, bool] | None:
     """The group and completeness when simulation's answer (``quick``, the proven ``lower``
     bound) ends the diagnosis without SAT, else None."""
     if quick is not None and lower == 0:  # nothing is wrong
@@ -119,7 +120,7 @@ class _Deadline:
         self.deadline = deadline
         self.timer: threading.Timer | None = None
 
-    def __enter__(self) -> "_Deadline":
+    def __enter__(self) -> _Deadline:
         if self.deadline is not None:
             delay = max(0.0, self.deadline - time.perf_counter())
             self.timer = threading.Timer(delay, self._interrupt)
@@ -184,7 +185,7 @@ class MaxSatEngine:
         elif self.totalizer.ubound < k + 1:
             self.totalizer.increase(ubound=min(n, max(k + 1, 2 * self.totalizer.ubound)), top_id=self.top)
             if self.totalizer.nof_new:
-                self.solver.append_formula(self.totalizer.cnf.clauses[-self.totalizer.nof_new:])
+                self.solver.append_formula(self.totalizer.cnf.clauses[-self.totalizer.nof_new :])
             self.top = max(self.top, self.totalizer.top_id)
         return -int(self.totalizer.rhs[k])
 
@@ -226,8 +227,9 @@ class MaxSatEngine:
                 self._relevant_cache[observed] = cached
         return cached
 
-    def _by_simulation(self, observations: Observations, stats: dict[str, float | int],
-                       pairs: bool, expired: Callable[[], bool]) -> tuple[Group | None, int, bool]:
+    def _by_simulation(
+        self, observations: Observations, stats: dict[str, float | int], pairs: bool, expired: Callable[[], bool]
+    ) -> tuple[Group | None, int, bool]:
         """Settle cardinalities 0, 1 (and 2) by parallel-fault simulation, if it applies.
 
         Applies to a gates-only, acyclic theory whose primary inputs are all
@@ -251,8 +253,7 @@ class MaxSatEngine:
             if not isinstance(value, bool):
                 return None, 0, True
             inputs[atom] = value
-        checks = [(index[name], bool(value)) for name, value in observations.items()
-                  if index[name] in circuit.driver]
+        checks = [(index[name], bool(value)) for name, value in observations.items() if index[name] in circuit.driver]
         before = simulator.simulations
         try:
             ctx = simulator.prepare(inputs, checks)
@@ -277,8 +278,14 @@ class MaxSatEngine:
             stats["simulations"] = simulator.simulations - before
 
     # -- the search ------------------------------------------------------------------------
-    def diagnose(self, observations: Observations, *, all_minimal: bool = False,
-                 max_card: int | None = None, deadline: float | None = None) -> EngineResult:
+    def diagnose(
+        self,
+        observations: Observations,
+        *,
+        all_minimal: bool = False,
+        max_card: int | None = None,
+        deadline: float | None = None,
+    ) -> EngineResult:
         """Every minimum-cardinality diagnosis (or every minimal one with ``all_minimal``).
 
         The steps: settle what parallel-fault simulation settles (cardinalities 0 to 2,
@@ -297,7 +304,8 @@ class MaxSatEngine:
 
         limit = len(self.ab) if max_card is None else max_card
         quick, lower, settled = self._by_simulation(
-            observations, stats, pairs=not all_minimal and limit >= 2, expired=expired)
+            observations, stats, pairs=not all_minimal and limit >= 2, expired=expired
+        )
         early = _settled_by_simulation(quick, lower, settled, limit, all_minimal)
         if early is not None:
             return self._result(early[0], early[1], start, calls_before, stats, lower)
@@ -309,8 +317,15 @@ class MaxSatEngine:
         self._plain = []
         return self._result(group, scenario.complete, start, calls_before, stats, scenario.level)
 
-    def _scenario(self, observations: Observations, quick: Group | None, lower: int, limit: int,
-                  all_minimal: bool, stats: dict[str, float | int]) -> "_Scenario":
+    def _scenario(
+        self,
+        observations: Observations,
+        quick: Group | None,
+        lower: int,
+        limit: int,
+        all_minimal: bool,
+        stats: dict[str, float | int],
+    ) -> _Scenario:
         """The SAT search of one diagnosis: the observations as assumptions, the components that
         can explain them (only dominator-region roots at minimum cardinality: they are expanded
         afterwards, as argued at :meth:`FaultSimulator.expand`), a fresh activation literal for
@@ -328,17 +343,22 @@ class MaxSatEngine:
         scenario = _Scenario(
             obs_lits=[theory.index[name] if value else -theory.index[name] for name, value in observations.items()],
             fixed=[-self.ab[c] for c in range(len(self.ab)) if c not in relevant],
-            relevant=relevant, act=self.top, limit=limit, all_minimal=all_minimal, expansion=expansion,
-            stats=stats, level=2 if quick is not None else lower,
+            relevant=relevant,
+            act=self.top,
+            limit=limit,
+            all_minimal=all_minimal,
+            expansion=expansion,
+            stats=stats,
+            level=2 if quick is not None else lower,
         )
-        for diagnosis in (quick.sets() if quick is not None else ()):  # single faults (all_minimal)
+        for diagnosis in quick.sets() if quick is not None else ():  # single faults (all_minimal)
             scenario.found.append(diagnosis)
             self._plain.append(Product(tuple((c,) for c in sorted(diagnosis))))
             self.solver.add_clause([-scenario.act] + [-self.ab[c] for c in diagnosis])
         scenario.seen.update(scenario.found)
         return scenario
 
-    def _search_levels(self, sc: "_Scenario", guard: _Deadline) -> None:
+    def _search_levels(self, sc: _Scenario, guard: _Deadline) -> None:
         """Raise the cardinality bound from ``sc.level`` to ``sc.limit``, taking every model
         at each level as a diagnosis and blocking it, until a level ends the search."""
         expansion = sc.expansion
@@ -365,8 +385,7 @@ class MaxSatEngine:
         if not sc.all_minimal and not sc.found:
             sc.complete = False
 
-    def _cover_frontier(self, sc: "_Scenario", expansion: "_Expansion", frontier: frozenset[int],
-                        guard: _Deadline) -> bool:
+    def _cover_frontier(self, sc: _Scenario, expansion: _Expansion, frontier: frozenset[int], guard: _Deadline) -> bool:
         """Find every three-root diagnosis through the frontier by simulation; whether the
         search goes on to level 4 (nothing found, and the whole frontier covered)."""
         self._triples_through(frontier, expansion, sc.relevant, sc.expanded, sc.stats, guard, sc.seen, sc.found, sc.act)
@@ -376,7 +395,7 @@ class MaxSatEngine:
         sc.stats["covered"] = len(frontier)
         return not sc.found
 
-    def _next_level(self, sc: "_Scenario", base: list[int], guard: _Deadline) -> bool:
+    def _next_level(self, sc: _Scenario, base: list[int], guard: _Deadline) -> bool:
         """No model is left at this level: whether the search goes on to the next one (at
         minimum cardinality, not once something was found; for every minimal diagnosis, while
         a model is left at any cardinality)."""
@@ -392,7 +411,7 @@ class MaxSatEngine:
         sc.level += 1
         return True
 
-    def _take_model(self, sc: "_Scenario", guard: _Deadline) -> None:
+    def _take_model(self, sc: _Scenario, guard: _Deadline) -> None:
         """Record the solver's model as a diagnosis, with what simulation finds around it."""
         model = self.solver.get_model()
         diagnosis = frozenset(c for c in sc.relevant if model[self.ab[c] - 1] > 0)
@@ -402,8 +421,9 @@ class MaxSatEngine:
         batch = [diagnosis]
         expansion = sc.expansion
         if expansion is not None and sc.level == 3:
-            self._triples_through(diagnosis, expansion, sc.relevant, sc.expanded, sc.stats, guard,
-                                  sc.seen, sc.found, sc.act)
+            self._triples_through(
+                diagnosis, expansion, sc.relevant, sc.expanded, sc.stats, guard, sc.seen, sc.found, sc.act
+            )
             # Every diagnosis through an expanded root is found: the assumption
             # "not AB(root)" blocks them all, so no clause per diagnosis is added,
             # except for this one when none of its roots could be expanded (then
@@ -414,7 +434,7 @@ class MaxSatEngine:
         if expansion is not None:
             self._swap_closure(fresh, expansion, sc.relevant, sc.seen, sc.found, sc.act, sc.stats, guard)
 
-    def _group_found(self, sc: "_Scenario", expired: Callable[[], bool]) -> Group:
+    def _group_found(self, sc: _Scenario, expired: Callable[[], bool]) -> Group:
         """The diagnoses found as a compact group: expanded from the roots at minimum
         cardinality, as found when out of time."""
         expansion = sc.expansion
@@ -428,8 +448,9 @@ class MaxSatEngine:
         if expansion is not None and sc.found and self.simulator is not None:
             smallest = min(len(x) for x in sc.found)
             tops = [d for d in sc.found if len(d) == smallest]
-            products, done = self.simulator.expand(expansion[0], tops, expansion[1], expired,
-                                                   plain=[p for p in self._plain if p.cardinality == smallest])
+            products, done = self.simulator.expand(
+                expansion[0], tops, expansion[1], expired, plain=[p for p in self._plain if p.cardinality == smallest]
+            )
             sc.complete = sc.complete and done
             sc.stats["top_level"] = len(tops)
             return Group.merged(products, expired)
@@ -437,9 +458,15 @@ class MaxSatEngine:
         sc.complete = sc.complete and not expired()
         return group
 
-    def _record(self, batch: list[frozenset[int]], seen: set[frozenset[int]],
-                found: list[frozenset[int]], act: int, block: bool = True,
-                expired: Callable[[], bool] | None = None) -> list[frozenset[int]]:
+    def _record(
+        self,
+        batch: list[frozenset[int]],
+        seen: set[frozenset[int]],
+        found: list[frozenset[int]],
+        act: int,
+        block: bool = True,
+        expired: Callable[[], bool] | None = None,
+    ) -> list[frozenset[int]]:
         """Add the new diagnoses of ``batch`` (and block them in the solver); the new ones.
 
         With ``expired``, recording stops once it turns true (checked every 1,024
@@ -458,9 +485,17 @@ class MaxSatEngine:
                     self.solver.add_clause([-act] + [-self.ab[c] for c in item])
         return fresh
 
-    def _swap_closure(self, fresh: list[frozenset[int]], expansion: _Expansion,
-                      relevant: frozenset[int], seen: set[frozenset[int]], found: list[frozenset[int]],
-                      act: int, stats: dict[str, float | int], guard: _Deadline) -> None:
+    def _swap_closure(
+        self,
+        fresh: list[frozenset[int]],
+        expansion: _Expansion,
+        relevant: frozenset[int],
+        seen: set[frozenset[int]],
+        found: list[frozenset[int]],
+        act: int,
+        stats: dict[str, float | int],
+        guard: _Deadline,
+    ) -> None:
         """Every root diagnosis reachable from ``fresh`` by swapping one root at a time.
 
         Each swap is checked by simulation (:meth:`FaultSimulator.swaps`, exact
@@ -478,8 +513,7 @@ class MaxSatEngine:
         while frontier and not guard.expired():
             step = frontier[:1024]
             frontier = frontier[1024:]
-            swapped = simulator.swaps(expansion[0], step, candidates,
-                                      expired=guard.expired)
+            swapped = simulator.swaps(expansion[0], step, candidates, expired=guard.expired)
             new = self._record(swapped, seen, found, act)
             stats["swapped"] = int(stats.get("swapped", 0)) + len(new)
             frontier.extend(new)
@@ -506,10 +540,18 @@ class MaxSatEngine:
             position += 1
         return best if best is not None else frozenset()
 
-    def _triples_through(self, diagnosis: frozenset[int], expansion: _Expansion,
-                         relevant: frozenset[int], expanded: set[int],
-                         stats: dict[str, float | int], guard: _Deadline, seen: set[frozenset[int]],
-                         found: list[frozenset[int]], act: int) -> None:
+    def _triples_through(
+        self,
+        diagnosis: frozenset[int],
+        expansion: _Expansion,
+        relevant: frozenset[int],
+        expanded: set[int],
+        stats: dict[str, float | int],
+        guard: _Deadline,
+        seen: set[frozenset[int]],
+        found: list[frozenset[int]],
+        act: int,
+    ) -> None:
         """Record every three-root diagnosis through a member of ``diagnosis``, by simulation.
 
         At minimum cardinality 3 every faulty gate inverts its output, so the
@@ -530,14 +572,17 @@ class MaxSatEngine:
         bases = sorted(diagnosis - expanded)
         done = 0
         # SAT alone goes on past the deadline; it sees the deadline too.
-        for chunk, done in simulator.iter_triples(expansion[0], bases, set(relevant - expanded),
-                                                  expired=guard.expired):
+        for chunk, through in simulator.iter_triples(
+            expansion[0], bases, set(relevant - expanded), expired=guard.expired
+        ):
             self._record(chunk, seen, found, act, block=False, expired=guard.expired)
+            done = through
         expanded.update(bases[:done])
         stats["expanded"] = int(stats.get("expanded", 0)) + done
 
-    def _result(self, group: Group, complete: bool, start: float,
-                calls_before: int, stats: dict[str, float | int], level: int) -> EngineResult:
+    def _result(
+        self, group: Group, complete: bool, start: float, calls_before: int, stats: dict[str, float | int], level: int
+    ) -> EngineResult:
         stats["sat_calls"] = self.sat_calls - calls_before
         if complete or len(group.products) < 1024:
             stats["cardinality"] = min((p.cardinality for p in group.products), default=level)
@@ -556,8 +601,14 @@ class PlainRc2Engine:
     def __init__(self, theory: Theory) -> None:
         self.theory = theory
 
-    def diagnose(self, observations: Observations, *, all_minimal: bool = False,
-                 max_card: int | None = None, deadline: float | None = None) -> EngineResult:
+    def diagnose(
+        self,
+        observations: Observations,
+        *,
+        all_minimal: bool = False,
+        max_card: int | None = None,
+        deadline: float | None = None,
+    ) -> EngineResult:
         start = time.perf_counter()
         theory = self.theory
         wcnf = WCNF()
@@ -592,5 +643,9 @@ class PlainRc2Engine:
                 rc2.add_clause([-theory.ab[c] for c in diagnosis])
                 if not diagnosis:
                     break
-        return EngineResult.of(found, complete=complete, engine=self.name,
-                            stats={"seconds": time.perf_counter() - start, "maxsat_calls": calls})
+        return EngineResult.of(
+            found,
+            complete=complete,
+            engine=self.name,
+            stats={"seconds": time.perf_counter() - start, "maxsat_calls": calls},
+        )

@@ -72,13 +72,15 @@ def is_loopback(host: str) -> bool:
 
 
 #: The warning printed once per endpoint reached without security across hosts.
-PLAIN_WARNING = ("mbd: warning: {endpoint} is reached with --security none across hosts:"
-                 " no authentication, no encryption; anyone on the network can read and send")
+PLAIN_WARNING = (
+    "mbd: warning: {endpoint} is reached with --security none across hosts:"
+    " no authentication, no encryption; anyone on the network can read and send"
+)
 
 _WARNED: set[str] = set()
 
 
-def _check_without_security(text: str, endpoint: Endpoint, security: "Security") -> Endpoint:
+def _check_without_security(text: str, endpoint: Endpoint, security: Security) -> Endpoint:
     if endpoint.protocol != "tcp":
         raise UsageError(f"endpoint {text}: --security none speaks plain tcp/ only (TLS needs a security file)")
     if is_loopback(endpoint.host):
@@ -94,7 +96,7 @@ def _check_without_security(text: str, endpoint: Endpoint, security: "Security")
     return endpoint
 
 
-def check_endpoint(text: str, security: "Security | None", identity: str, listening: bool = False) -> Endpoint:
+def check_endpoint(text: str, security: Security | None, identity: str, listening: bool = False) -> Endpoint:
     """The endpoint, if the policy allows it for ``identity`` under ``security``; UsageError if not.
 
     ``listening`` is true for the stack's own endpoint, which needs the identity's
@@ -105,7 +107,9 @@ def check_endpoint(text: str, security: "Security | None", identity: str, listen
         return _check_without_security(text, endpoint, security)
     if is_loopback(endpoint.host):
         if endpoint.protocol in ENCRYPTED and (security is None or security.tls is None):
-            raise UsageError(f"endpoint {text} needs TLS certificates: give a security file with [tls] (mbd security init DIR)")
+            raise UsageError(
+                f"endpoint {text} needs TLS certificates: give a security file with [tls] (mbd security init DIR)"
+            )
         return endpoint
     if endpoint.protocol not in ENCRYPTED:
         raise UsageError(

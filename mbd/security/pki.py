@@ -26,7 +26,16 @@ from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
 from mbd.errors import UsageError
-from mbd.security.settings import CONTROL_ROLES, OBSERVER, OPERATOR, STACK, SUPERVISOR, Identity, TlsFiles, write_security
+from mbd.security.settings import (
+    CONTROL_ROLES,
+    OBSERVER,
+    OPERATOR,
+    STACK,
+    SUPERVISOR,
+    Identity,
+    TlsFiles,
+    write_security,
+)
 
 __all__ = ["init_security", "IDENTITIES", "SECURITY_FILE"]
 
@@ -44,7 +53,9 @@ def _write(path: Path, data: bytes, private: bool) -> None:
 
 
 def _key_pem(key: ec.EllipticCurvePrivateKey) -> bytes:
-    return key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption())
+    return key.private_bytes(
+        serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()
+    )
 
 
 def _names(hosts: Sequence[str]) -> list[x509.GeneralName]:
@@ -57,8 +68,13 @@ def _names(hosts: Sequence[str]) -> list[x509.GeneralName]:
     return names
 
 
-def init_security(folder: str | os.PathLike[str], hosts: Sequence[str] = (), days: int = 825, force: bool = False,
-                  robots: Sequence[str] = ()) -> Path:
+def init_security(
+    folder: str | os.PathLike[str],
+    hosts: Sequence[str] = (),
+    days: int = 825,
+    force: bool = False,
+    robots: Sequence[str] = (),
+) -> Path:
     """Make the CA, the identities' certificates and passwords, and ``security.toml``; its path.
 
     Each robot of ``robots`` (a namespace) gets an identity ``supervisor-<robot>`` of its
@@ -81,12 +97,28 @@ def init_security(folder: str | os.PathLike[str], hosts: Sequence[str] = (), day
     ca_key = ec.generate_private_key(ec.SECP256R1())
     ca_name = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, f"mbd CA {secrets.token_hex(4)}")])
     ca = (
-        x509.CertificateBuilder().subject_name(ca_name).issuer_name(ca_name).public_key(ca_key.public_key())
-        .serial_number(x509.random_serial_number()).not_valid_before(start).not_valid_after(end)
+        x509.CertificateBuilder()
+        .subject_name(ca_name)
+        .issuer_name(ca_name)
+        .public_key(ca_key.public_key())
+        .serial_number(x509.random_serial_number())
+        .not_valid_before(start)
+        .not_valid_after(end)
         .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
-        .add_extension(x509.KeyUsage(digital_signature=True, key_cert_sign=True, crl_sign=True, content_commitment=False,
-                                     key_encipherment=False, data_encipherment=False, key_agreement=False,
-                                     encipher_only=False, decipher_only=False), critical=True)
+        .add_extension(
+            x509.KeyUsage(
+                digital_signature=True,
+                key_cert_sign=True,
+                crl_sign=True,
+                content_commitment=False,
+                key_encipherment=False,
+                data_encipherment=False,
+                key_agreement=False,
+                encipher_only=False,
+                decipher_only=False,
+            ),
+            critical=True,
+        )
         .add_extension(x509.SubjectKeyIdentifier.from_public_key(ca_key.public_key()), critical=False)
         .sign(ca_key, hashes.SHA256())
     )
@@ -99,11 +131,17 @@ def init_security(folder: str | os.PathLike[str], hosts: Sequence[str] = (), day
         certificate = (
             x509.CertificateBuilder()
             .subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, name)]))
-            .issuer_name(ca.subject).public_key(key.public_key())
-            .serial_number(x509.random_serial_number()).not_valid_before(start).not_valid_after(end)
+            .issuer_name(ca.subject)
+            .public_key(key.public_key())
+            .serial_number(x509.random_serial_number())
+            .not_valid_before(start)
+            .not_valid_after(end)
             .add_extension(x509.SubjectAlternativeName(alt), critical=False)
             .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
-            .add_extension(x509.ExtendedKeyUsage([ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]), critical=False)
+            .add_extension(
+                x509.ExtendedKeyUsage([ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]),
+                critical=False,
+            )
             .add_extension(x509.AuthorityKeyIdentifier.from_issuer_public_key(ca_key.public_key()), critical=False)
             .sign(ca_key, hashes.SHA256())
         )
@@ -117,6 +155,12 @@ def init_security(folder: str | os.PathLike[str], hosts: Sequence[str] = (), day
         "other identities removed; keep ca-key.pem off the robot.  Each service of the stack joins as\n"
         "service-COMPONENT, with a password the launcher derives from stack's: it may use only its own keys."
     )
-    write_security(target, identities, TlsFiles(where / "ca.pem", mutual=True), CONTROL_ROLES, header,
-                   {robot: [f"supervisor-{robot}", OPERATOR] for robot in robots})
+    write_security(
+        target,
+        identities,
+        TlsFiles(where / "ca.pem", mutual=True),
+        CONTROL_ROLES,
+        header,
+        {robot: [f"supervisor-{robot}", OPERATOR] for robot in robots},
+    )
     return target

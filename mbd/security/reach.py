@@ -57,19 +57,24 @@ def listening(endpoint: str, timeout: float = 1.0) -> bool:
         return False
 
 
-def why_unlinked(endpoint: str, security: "Security | None" = None) -> str:
+def why_unlinked(endpoint: str, security: Security | None = None) -> str:
     """One line: ``ENDPOINT: CAUSE`` for a session that could not link to ``endpoint``."""
     if not listening(endpoint):
         return f"{endpoint}: nothing listening (no Zenoh router or peer accepts connections there)"
     if security is not None and security.none:
-        return (f"{endpoint}: authentication refused (something listens there and refused a session without"
-                " credentials: give its security file instead of --security none)")
-    return (f"{endpoint}: authentication refused (something listens there and refused our credentials;"
-            " a system that does not authenticate needs --security none)")
+        return (
+            f"{endpoint}: authentication refused (something listens there and refused a session without"
+            " credentials: give its security file instead of --security none)"
+        )
+    return (
+        f"{endpoint}: authentication refused (something listens there and refused our credentials;"
+        " a system that does not authenticate needs --security none)"
+    )
 
 
-def check_linked(session: Any, endpoints: Sequence[str], security: "Security | None" = None,
-                 timeout: float = LINK_WAIT) -> None:
+def check_linked(
+    session: Any, endpoints: Sequence[str], security: Security | None = None, timeout: float = LINK_WAIT
+) -> None:
     """Return once ``session`` is linked; StackUnavailableError naming the first endpoint's cause otherwise."""
     if not endpoints or wait_linked(session, timeout):
         return

@@ -184,6 +184,7 @@ class Security:
         if namespace is None or namespace == "*":
             return self.control
         return self.robots.get(namespace, self.control)
+
     #: ``security = "none"``: no credentials presented, none checked.
     none: bool = False
     #: With :attr:`none`: plain ``tcp/`` is allowed across hosts too (with a warning).
@@ -261,9 +262,13 @@ def _identities(source: Path, table: Any) -> dict[str, Identity]:
         if unknown:
             raise _fail(source, f"[identity.{name}] has unknown keys: {', '.join(sorted(unknown))}")
         password = entry.get("password")
-        if password is not None and (not isinstance(password, str) or not password or ":" in password or "\n" in password):
+        if password is not None and (
+            not isinstance(password, str) or not password or ":" in password or "\n" in password
+        ):
             raise _fail(source, f"[identity.{name}] password must be a non-empty string without ':' or newlines")
-        certificate = _path(source, entry["certificate"], f"[identity.{name}] certificate") if "certificate" in entry else None
+        certificate = (
+            _path(source, entry["certificate"], f"[identity.{name}] certificate") if "certificate" in entry else None
+        )
         key = _path(source, entry["key"], f"[identity.{name}] key") if "key" in entry else None
         if (certificate is None) != (key is None):
             raise _fail(source, f"[identity.{name}] needs both certificate and key, or neither")
@@ -287,7 +292,7 @@ def no_security(allow_plain_remote: bool | None = None, source: Path | None = No
 
 def _none_file(source: Path, data: dict[str, Any]) -> Security:
     if data.get("security") != NONE:
-        raise _fail(source, f"security = {data.get('security')!r}: the only value is \"none\" (or leave it out)")
+        raise _fail(source, f'security = {data.get("security")!r}: the only value is "none" (or leave it out)')
     others = set(data) - _NONE_KEYS
     if others:
         raise _fail(source, f'security = "none" presents no credentials: remove {", ".join(sorted(others))}')
@@ -312,7 +317,9 @@ def load_security(path: str | os.PathLike[str], generated: bool = False) -> Secu
     except tomllib.TOMLDecodeError as error:
         where = re.search(r"\(at line (\d+), column (\d+)\)", str(error))
         line, column = (int(where.group(1)), int(where.group(2))) if where else (None, None)
-        raise UsageError(f"not a TOML security file: {str(error).split(' (at ')[0]}", str(source), line, column) from None
+        raise UsageError(
+            f"not a TOML security file: {str(error).split(' (at ')[0]}", str(source), line, column
+        ) from None
     if "security" in data or "allow_plain_remote" in data:
         return _none_file(source, data)
     unknown = set(data) - _SECTIONS
@@ -347,8 +354,15 @@ def load_security(path: str | os.PathLike[str], generated: bool = False) -> Secu
     zenoh_settings = data.get("zenoh", {})
     if not isinstance(zenoh_settings, dict):
         raise _fail(source, "[zenoh] must be a table of Zenoh config paths and values")
-    return Security(source, identities, tls, tuple(control), dict(zenoh_settings), generated,
-                    {name: tuple(v) for name, v in robots.items()})
+    return Security(
+        source,
+        identities,
+        tls,
+        tuple(control),
+        dict(zenoh_settings),
+        generated,
+        {name: tuple(v) for name, v in robots.items()},
+    )
 
 
 def credentials_path() -> Path:
@@ -357,9 +371,14 @@ def credentials_path() -> Path:
     return Path(state) / "mbd" / "credentials.toml"
 
 
-def write_security(path: Path, identities: Mapping[str, Identity], tls: TlsFiles | None = None,
-                   control: tuple[str, ...] = CONTROL_ROLES, header: str = "",
-                   robots: Mapping[str, Sequence[str]] | None = None) -> None:
+def write_security(
+    path: Path,
+    identities: Mapping[str, Identity],
+    tls: TlsFiles | None = None,
+    control: tuple[str, ...] = CONTROL_ROLES,
+    header: str = "",
+    robots: Mapping[str, Sequence[str]] | None = None,
+) -> None:
     """Write a security file atomically, mode 0600, with paths relative to its folder."""
 
     def rel(p: Path) -> str:
@@ -416,10 +435,14 @@ def default_credentials(path: Path | None = None) -> Security:
     if not where.exists():
         import secrets  # hashlib's OpenSSL (4 MB) only where credentials are made
 
-        identities = {name: Identity(name, secrets.token_urlsafe(24)) for name in (STACK, SUPERVISOR, OPERATOR, OBSERVER)}
-        header = ("Credentials of the mbd robot stack on this machine, made on first start.\n"
-                  "Keep this file private (mode 0600); delete it to make new ones.  Each service joins as\n"
-                  "service-COMPONENT, with a password derived from stack's: it may use only its own keys.")
+        identities = {
+            name: Identity(name, secrets.token_urlsafe(24)) for name in (STACK, SUPERVISOR, OPERATOR, OBSERVER)
+        }
+        header = (
+            "Credentials of the mbd robot stack on this machine, made on first start.\n"
+            "Keep this file private (mode 0600); delete it to make new ones.  Each service joins as\n"
+            "service-COMPONENT, with a password derived from stack's: it may use only its own keys."
+        )
         lines = [f"# {line}" for line in header.splitlines()]
         for name, identity in identities.items():
             lines += ["", f"[identity.{name}]", f'password = "{identity.password}"']
@@ -451,12 +474,15 @@ def add_security_options(parser: Any) -> None:
     """``--security FILE|none`` and ``--allow-plain-remote`` on an argparse parser (every command
     that opens a Zenoh session)."""
     parser.add_argument(
-        "--security", metavar="FILE|none", default=None,
+        "--security",
+        metavar="FILE|none",
+        default=None,
         help="security file (default $MBD_SECURITY, else the stack's own credentials);"
         " 'none' for a system that does not authenticate (no credentials presented)",
     )
     parser.add_argument(
-        "--allow-plain-remote", action="store_true",
+        "--allow-plain-remote",
+        action="store_true",
         help="with --security none: allow plain tcp/ to another host (unauthenticated, unencrypted)",
     )
 

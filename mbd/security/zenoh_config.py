@@ -46,12 +46,28 @@ from mbd.errors import UsageError
 from mbd.security.endpoints import check_endpoint
 from mbd.security.settings import OBSERVER, SERVICE_PREFIX, STACK, Identity, Security, no_security, resolve_security
 
-__all__ = ["AccessKeys", "ServiceKeys", "acl_config", "apply_session_security", "remove_user_dictionaries", "router_security",
-           "user_dictionary", "session_config", "unauthenticated_config"]
+__all__ = [
+    "AccessKeys",
+    "ServiceKeys",
+    "acl_config",
+    "apply_session_security",
+    "remove_user_dictionaries",
+    "router_security",
+    "user_dictionary",
+    "session_config",
+    "unauthenticated_config",
+]
 
 _ALL_MESSAGES = [
-    "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
-    "liveliness_token", "declare_liveliness_subscriber", "liveliness_query",
+    "put",
+    "delete",
+    "declare_subscriber",
+    "query",
+    "reply",
+    "declare_queryable",
+    "liveliness_token",
+    "declare_liveliness_subscriber",
+    "liveliness_query",
 ]
 
 
@@ -107,8 +123,10 @@ def acl_config(security: Security, access: AccessKeys, namespace: str | None = N
     (:meth:`~mbd.security.settings.Security.controllers`) may control it or serve
     its supervisor's keys (on a base station: those that no robot's list names).
     """
-    services = {name: access.services[name.removeprefix(SERVICE_PREFIX)]
-                for name in security.service_identities(sorted(access.services))}
+    services = {
+        name: access.services[name.removeprefix(SERVICE_PREFIX)]
+        for name in security.service_identities(sorted(access.services))
+    }
     names = sorted(security.identities)
     may_control = security.controllers(namespace)
     controllers = [n for n in names if n in may_control]
@@ -163,34 +181,88 @@ def _hub_keys(access: AccessKeys, namespace: str | None) -> tuple[AccessKeys, li
 def _shared_rules(access: AccessKeys, watched: list[str]) -> list[dict[str, Any]]:
     """The rules every subject's policy picks from: the stack's, reading, asking, control, serving."""
     rules: list[dict[str, Any]] = [
-        {"id": "stack", "messages": _ALL_MESSAGES, "flows": ["ingress", "egress"], "permission": "allow",
-         "key_exprs": list(access.stack)},
-        {"id": "read-in", "messages": ["declare_subscriber"], "flows": ["ingress"], "permission": "allow",
-         "key_exprs": list(access.data)},
-        {"id": "read-out", "messages": ["put", "delete"], "flows": ["egress"], "permission": "allow",
-         "key_exprs": list(access.data)},
-        {"id": "alive-in", "messages": ["declare_liveliness_subscriber", "liveliness_query"], "flows": ["ingress"],
-         "permission": "allow", "key_exprs": list(access.liveliness)},
-        {"id": "alive-out", "messages": ["liveliness_token", "reply"], "flows": ["egress"], "permission": "allow",
-         "key_exprs": list(access.liveliness)},
-        {"id": "ask-in", "messages": ["query"], "flows": ["ingress"], "permission": "allow",
-         "key_exprs": list(access.read_queries)},
-        {"id": "ask-out", "messages": ["reply"], "flows": ["egress"], "permission": "allow",
-         "key_exprs": list(access.read_queries)},
-        {"id": "control-in", "messages": ["query"], "flows": ["ingress"], "permission": "allow",
-         "key_exprs": list(access.control)},
-        {"id": "control-out", "messages": ["reply"], "flows": ["egress"], "permission": "allow",
-         "key_exprs": list(access.control)},
+        {
+            "id": "stack",
+            "messages": _ALL_MESSAGES,
+            "flows": ["ingress", "egress"],
+            "permission": "allow",
+            "key_exprs": list(access.stack),
+        },
+        {
+            "id": "read-in",
+            "messages": ["declare_subscriber"],
+            "flows": ["ingress"],
+            "permission": "allow",
+            "key_exprs": list(access.data),
+        },
+        {
+            "id": "read-out",
+            "messages": ["put", "delete"],
+            "flows": ["egress"],
+            "permission": "allow",
+            "key_exprs": list(access.data),
+        },
+        {
+            "id": "alive-in",
+            "messages": ["declare_liveliness_subscriber", "liveliness_query"],
+            "flows": ["ingress"],
+            "permission": "allow",
+            "key_exprs": list(access.liveliness),
+        },
+        {
+            "id": "alive-out",
+            "messages": ["liveliness_token", "reply"],
+            "flows": ["egress"],
+            "permission": "allow",
+            "key_exprs": list(access.liveliness),
+        },
+        {
+            "id": "ask-in",
+            "messages": ["query"],
+            "flows": ["ingress"],
+            "permission": "allow",
+            "key_exprs": list(access.read_queries),
+        },
+        {
+            "id": "ask-out",
+            "messages": ["reply"],
+            "flows": ["egress"],
+            "permission": "allow",
+            "key_exprs": list(access.read_queries),
+        },
+        {
+            "id": "control-in",
+            "messages": ["query"],
+            "flows": ["ingress"],
+            "permission": "allow",
+            "key_exprs": list(access.control),
+        },
+        {
+            "id": "control-out",
+            "messages": ["reply"],
+            "flows": ["egress"],
+            "permission": "allow",
+            "key_exprs": list(access.control),
+        },
     ]
     if access.supervisor:
         rules += [
-            {"id": "serve-in", "messages": ["put", "delete", "declare_queryable", "reply", "query", "liveliness_token"],
-             "flows": ["ingress"],
-             "permission": "allow", "key_exprs": list(access.supervisor)},
+            {
+                "id": "serve-in",
+                "messages": ["put", "delete", "declare_queryable", "reply", "query", "liveliness_token"],
+                "flows": ["ingress"],
+                "permission": "allow",
+                "key_exprs": list(access.supervisor),
+            },
             # the subscribers' declarations reach the publisher: a declared Zenoh publisher
             # sends only where it knows of a matching subscriber
-            {"id": "serve-out", "messages": ["query", "declare_subscriber"], "flows": ["egress"], "permission": "allow",
-             "key_exprs": watched},
+            {
+                "id": "serve-out",
+                "messages": ["query", "declare_subscriber"],
+                "flows": ["egress"],
+                "permission": "allow",
+                "key_exprs": watched,
+            },
         ]
     return rules
 
@@ -203,8 +275,15 @@ def _service_rules(name: str, keys: ServiceKeys, namespace: str | None, watched:
 
     def rule(suffix: str, messages: list[str], flow: str, key_exprs: list[str]) -> None:
         if key_exprs:
-            found.append({"id": f"{name}-{suffix}", "messages": messages, "flows": [flow], "permission": "allow",
-                          "key_exprs": key_exprs})
+            found.append(
+                {
+                    "id": f"{name}-{suffix}",
+                    "messages": messages,
+                    "flows": [flow],
+                    "permission": "allow",
+                    "key_exprs": key_exprs,
+                }
+            )
 
     rule("publish", ["put", "delete"], "ingress", publish)
     # a declared publisher sends only where it knows of a subscriber: tell it of every reader's
@@ -334,8 +413,14 @@ def user_dictionary(security: Security, extra: Mapping[str, Identity] | None = N
     return path
 
 
-def router_security(config: zenoh.Config, security: Security, access: AccessKeys, listen: Sequence[str],
-                    namespace: str | None = None, link: Sequence[str] = ()) -> None:
+def router_security(
+    config: zenoh.Config,
+    security: Security,
+    access: AccessKeys,
+    listen: Sequence[str],
+    namespace: str | None = None,
+    link: Sequence[str] = (),
+) -> None:
     """Make ``config`` the secured hub: endpoints checked, TLS, the user dictionary, access control.
 
     ``link``: other routers this one connects to (checked against the policy as any

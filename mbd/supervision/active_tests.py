@@ -42,8 +42,15 @@ from mbd.models.model import Model
 from mbd.ranking.consistency import Checker
 from mbd.ranking.entropy import entropy
 
-__all__ = ["TestSpec", "parse_tests", "test_observations", "expected_entropy_of_test", "choose_test",
-           "MAX_REVEALED", "ZenohTester"]
+__all__ = [
+    "TestSpec",
+    "parse_tests",
+    "test_observations",
+    "expected_entropy_of_test",
+    "choose_test",
+    "MAX_REVEALED",
+    "ZenohTester",
+]
 
 #: A test may reveal and set at most this many atoms (its outcomes are enumerated).
 MAX_REVEALED = 8
@@ -86,7 +93,7 @@ def parse_tests(model: Model, atoms: Mapping[str, int] | None = None) -> tuple[T
             raise attrs.error(f"<test> kind must be 'query', not {kind[:80]!r}")
         key = attrs.required("key")
         if not _KEY.fullmatch(key) or len(key) > 200:
-            raise attrs.error(f"<test> needs a Zenoh key (key=\"a/b\"), not {key[:80]!r}")
+            raise attrs.error(f'<test> needs a Zenoh key (key="a/b"), not {key[:80]!r}')
         payload = attrs.text("payload", "{}")
         try:
             parsed = json.loads(payload)
@@ -110,13 +117,25 @@ def parse_tests(model: Model, atoms: Mapping[str, int] | None = None) -> tuple[T
         for token in allowed:
             if not _PHASE.fullmatch(token):
                 raise attrs.error(f"<test> allowed takes phase:NAME or always, not {token[:80]!r}")
-        out.append(TestSpec(name, kind, key, reveals, attrs.seconds("max-s"), allowed, payload, tuple(sets),
-                            attrs.integer("per-episode", minimum=1) if attrs.optional("per-episode") else 1))
+        out.append(
+            TestSpec(
+                name,
+                kind,
+                key,
+                reveals,
+                attrs.seconds("max-s"),
+                allowed,
+                payload,
+                tuple(sets),
+                attrs.integer("per-episode", minimum=1) if attrs.optional("per-episode") else 1,
+            )
+        )
     return tuple(out)
 
 
-def test_observations(observations: Mapping[str, Any], spec: TestSpec,
-                      revealed: Mapping[str, bool] | None = None) -> dict[str, Any]:
+def test_observations(
+    observations: Mapping[str, Any], spec: TestSpec, revealed: Mapping[str, bool] | None = None
+) -> dict[str, Any]:
     """The observations after the test: its revealed and set atoms replace earlier values."""
     changed = set(spec.reveals) | {a for a, _ in spec.sets}
     out = {k: v for k, v in observations.items() if k not in changed}
@@ -126,8 +145,13 @@ def test_observations(observations: Mapping[str, Any], spec: TestSpec,
     return out
 
 
-def expected_entropy_of_test(checker: Checker, diagnoses: Sequence[frozenset[int]], probabilities: Sequence[float],
-                             observations: Mapping[str, Any], spec: TestSpec) -> float:
+def expected_entropy_of_test(
+    checker: Checker,
+    diagnoses: Sequence[frozenset[int]],
+    probabilities: Sequence[float],
+    observations: Mapping[str, Any],
+    spec: TestSpec,
+) -> float:
     """The expected entropy of the diagnoses after the test (module docstring)."""
     checker.set_observations(test_observations(observations, spec))
     outcomes = list(itertools.product((False, True), repeat=len(spec.reveals)))
@@ -146,9 +170,15 @@ def expected_entropy_of_test(checker: Checker, diagnoses: Sequence[frozenset[int
     return out
 
 
-def choose_test(checker: Checker, diagnoses: Sequence[frozenset[int]], probabilities: Sequence[float],
-                observations: Mapping[str, Any], specs: Sequence[TestSpec], phase: str,
-                runs: Mapping[str, int]) -> tuple[TestSpec, float] | None:
+def choose_test(
+    checker: Checker,
+    diagnoses: Sequence[frozenset[int]],
+    probabilities: Sequence[float],
+    observations: Mapping[str, Any],
+    specs: Sequence[TestSpec],
+    phase: str,
+    runs: Mapping[str, int],
+) -> tuple[TestSpec, float] | None:
     """The allowed test of least expected entropy below the entropy now, or None.
 
     ``runs`` counts the runs of each test in this fault episode; a test that has had its

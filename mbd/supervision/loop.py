@@ -47,10 +47,6 @@ import time
 from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 from mbd.errors import StackError
-from mbd.health import Health, assess, software_observations
-from mbd.models.model import Model
-from mbd.repair.planner import RepairPlan
-from mbd.repair.process_control import ComponentStatus, ProcessControl
 from mbd.events import (
     Diagnosis,
     Event,
@@ -61,6 +57,10 @@ from mbd.events import (
     Stopped,
     event_to_json,
 )
+from mbd.health import Health, assess, software_observations
+from mbd.models.model import Model
+from mbd.repair.planner import RepairPlan
+from mbd.repair.process_control import ComponentStatus, ProcessControl
 from mbd.supervision.repairer import Repairer
 from mbd.supervision.source import ObservationSource, WakingSource
 from mbd.supervision.supervisor import Phase, Supervisor
@@ -72,8 +72,15 @@ if TYPE_CHECKING:  # pragma: no cover
     from mbd.repair.stack import StackIdentity
     from mbd.supervision.reachability import StackProbe
 
-__all__ = ["SupervisorLoop", "run_supervisor", "status_json", "DEFAULT_PREFIX", "DEFAULT_TICK", "STATUS_PERIOD",
-           "STATUS_DELAY"]
+__all__ = [
+    "SupervisorLoop",
+    "run_supervisor",
+    "status_json",
+    "DEFAULT_PREFIX",
+    "DEFAULT_TICK",
+    "STATUS_PERIOD",
+    "STATUS_DELAY",
+]
 
 DEFAULT_PREFIX = "robot/supervisor"
 #: Seconds between two evaluations of the observers.
@@ -92,8 +99,18 @@ STATUS_LISTING_REUSE = 5.0
 def status_json(health: Health, at: float, live_view: str = "") -> str:
     """One status sample: ``{"at": UNIX_SECONDS, "healthy": bool, "phase": ..., "reason": ..., "health": {...},
     "live_view": URL}`` (``live_view`` empty when the supervisor serves none)."""
-    return json.dumps({"at": at, "healthy": health.healthy, "phase": health.phase, "reason": health.reason(),
-                       "health": health.to_json(), "live_view": live_view})
+    return json.dumps(
+        {
+            "at": at,
+            "healthy": health.healthy,
+            "phase": health.phase,
+            "reason": health.reason(),
+            "health": health.to_json(),
+            "live_view": live_view,
+        }
+    )
+
+
 #: Health queries waiting to be answered; one more is answered "busy" at once.
 HEALTH_QUEUE = 64
 #: Seconds one health verdict is reused for the next queries.
@@ -184,8 +201,11 @@ class SupervisorLoop:
         self._publishers["status"] = session.declare_publisher(f"{self.prefix}/status")
         self._declared.append(session.declare_queryable(f"{self.prefix}/health", self._enqueue_query))
         for operation in ("reset", "show"):
-            self._declared.append(session.declare_queryable(
-                f"{self.prefix}/history/{operation}", lambda query, op=operation: self._enqueue_query((op, query))))
+            self._declared.append(
+                session.declare_queryable(
+                    f"{self.prefix}/history/{operation}", lambda query, op=operation: self._enqueue_query((op, query))
+                )
+            )
         if self.executor is not None:
             self.executor.acknowledge_hint += f" (or a query on {self.prefix}/history/reset)"
         self._declared.append(session.liveliness().declare_token(f"{self.prefix}/alive"))
@@ -203,6 +223,7 @@ class SupervisorLoop:
 
     def watch(self, stop: threading.Event) -> None:
         """End :meth:`run` when ``stop`` is set (a thread of the loop's, ended by :meth:`close`)."""
+
         def wait() -> None:
             while not self._closed.is_set():
                 if stop.wait(0.1):
@@ -246,8 +267,10 @@ class SupervisorLoop:
             pass
         target = query[1] if isinstance(query, tuple) else query  # (operation, query) for the history ones
         try:
-            target.reply(target.key_expr, json.dumps({"error": f"the supervisor is busy: {HEALTH_QUEUE} "
-                                                               "queries are queued; try again"}))
+            target.reply(
+                target.key_expr,
+                json.dumps({"error": f"the supervisor is busy: {HEALTH_QUEUE} queries are queued; try again"}),
+            )
         except Exception:
             pass
         finally:
@@ -374,7 +397,9 @@ class SupervisorLoop:
             return Health(False, "stack-unavailable", unknown=tuple(sorted(values)), escalated=escalated)
         if sup.phase is not Phase.MONITORING:  # the control is busy repairing: not healthy yet
             verdict = assess(values, consistent, (), sup.phase.value, theory=sup.diagnoser.theory)
-        elif self.control is not None and self._statuses is not None and self.clock() - self._statuses[0] < reuse_listing:
+        elif (
+            self.control is not None and self._statuses is not None and self.clock() - self._statuses[0] < reuse_listing
+        ):
             statuses = self._statuses[1]
             verdict = assess(values, consistent, statuses, sup.phase.value, theory=sup.diagnoser.theory)
         elif self.control is not None:
@@ -389,8 +414,9 @@ class SupervisorLoop:
                 # processes are published all the same, and the last listing stands
                 there = "busy" in str(error) or (self.probe is not None and self.probe.answering())
                 if last is None or (not there and self.clock() - last[0] > STATUS_STALE):
-                    return Health(False, sup.phase.value, components=(f"process control: {error}",),
-                                  escalated=escalated)
+                    return Health(
+                        False, sup.phase.value, components=(f"process control: {error}",), escalated=escalated
+                    )
                 statuses = last[1]
             verdict = assess(values, consistent, statuses, sup.phase.value, theory=sup.diagnoser.theory)
         else:
@@ -408,7 +434,11 @@ class SupervisorLoop:
             self.history.acknowledge(self.clock(), by)
         else:
             return {"error": "this supervisor keeps no repair history"}
-        return {"acknowledged": True, "ended": ended, "stack": (self.history.stack if self.history is not None else None) or ""}
+        return {
+            "acknowledged": True,
+            "ended": ended,
+            "stack": (self.history.stack if self.history is not None else None) or "",
+        }
 
     def history_summary(self) -> dict[str, Any]:
         """The stack's attempts, escalations and acknowledgements (the ``<prefix>/history/show`` query)."""
@@ -540,8 +570,9 @@ class SupervisorLoop:
                 if repair == "finished":
                     self._poll_repair(self.clock())
             self.supervisor.stop()
-            self.log.append(Stopped(round(self.supervisor.epoch + self.clock(), 6),
-                                    reason=self._reason or "stopped", repair=repair))
+            self.log.append(
+                Stopped(round(self.supervisor.epoch + self.clock(), 6), reason=self._reason or "stopped", repair=repair)
+            )
         return self._reason
 
 
@@ -594,14 +625,21 @@ def run_supervisor(
         from mbd.events import HistoryFailed
 
         def history_failed(detail: str) -> None:
-            risk = ("repairs go on with the history in memory only: a supervisor started after this one dies "
-                    "may not know of a repair begun meanwhile, nor of the budgets spent") if detail else ""
+            risk = (
+                (
+                    "repairs go on with the history in memory only: a supervisor started after this one dies "
+                    "may not know of a repair begun meanwhile, nor of the budgets spent"
+                )
+                if detail
+                else ""
+            )
             log.append(HistoryFailed(round(epoch + clock(), 6), detail=detail, risk=risk))
 
         history.on_failure = history_failed
     executor = None
     managed: Callable[[], frozenset[str]] | None = None
     if control is not None:
+
         def to_log(event: Event) -> None:
             log.append(event)
 
@@ -613,9 +651,18 @@ def run_supervisor(
         from mbd.supervision.active_tests import ZenohTester
 
         tester = ZenohTester(session)
-    supervisor = Supervisor(model, emit=log.append, history=history, managed=managed, stable=stable,
-                            settle_times=source.settle_times(), dry_run=dry_run, epoch=epoch,
-                            refusal=executor.refusal if executor is not None else None, tester=tester)
+    supervisor = Supervisor(
+        model,
+        emit=log.append,
+        history=history,
+        managed=managed,
+        stable=stable,
+        settle_times=source.settle_times(),
+        dry_run=dry_run,
+        epoch=epoch,
+        refusal=executor.refusal if executor is not None else None,
+        tester=tester,
+    )
     stack_probe = None
     if probe is not None:
         from mbd.events import StackBack, StackUnavailable
@@ -626,14 +673,34 @@ def run_supervisor(
             log.append(StackBack(at, seconds=round(silent, 3)) if answering else StackUnavailable(at, detail=detail))
 
         stack_probe = StackProbe(probe, clock=clock, on_change=said)
-    loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, session=session,
-                          tick=tick, clock=clock, history=history, notifier=notifier, live_view=live_view,
-                          probe=stack_probe)
-    log.append(Started(round(epoch + clock(), 6), model=model_name or model.name, pid=os.getpid(),
-                       stable="auto" if stable is None else f"{stable:g}", dry_run=dry_run,
-                       stack=stack.key() if stack is not None else "", escalated=loop.escalation(),
-                       software=tuple(sorted(software_observations(supervisor.diagnoser.theory)))))
+    loop = SupervisorLoop(
+        supervisor,
+        source,
+        log,
+        executor=executor,
+        control=control,
+        session=session,
+        tick=tick,
+        clock=clock,
+        history=history,
+        notifier=notifier,
+        live_view=live_view,
+        probe=stack_probe,
+    )
+    log.append(
+        Started(
+            round(epoch + clock(), 6),
+            model=model_name or model.name,
+            pid=os.getpid(),
+            stable="auto" if stable is None else f"{stable:g}",
+            dry_run=dry_run,
+            stack=stack.key() if stack is not None else "",
+            escalated=loop.escalation(),
+            software=tuple(sorted(software_observations(supervisor.diagnoser.theory))),
+        )
+    )
     if history is not None:  # a recovery closes the history's episode
+
         def on_recovered(event: Event) -> None:
             if event.KIND is EventKind.RECOVERED:
                 if executor is not None:

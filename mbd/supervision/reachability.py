@@ -61,7 +61,7 @@ class StackProbe:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
-    def start(self) -> "StackProbe":
+    def start(self) -> StackProbe:
         self._thread = threading.Thread(target=self._run, name="mbd-stack-probe", daemon=True)
         self._thread.start()
         return self

@@ -15,7 +15,7 @@ error a :class:`~mbd.errors.LauncherError` (both the running system's failures).
 from __future__ import annotations
 
 import json
-from typing import Any, Sequence
+from typing import Any
 
 from mbd.errors import LauncherError, StackUnavailableError, UsageError
 from mbd.security import session_config

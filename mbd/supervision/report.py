@@ -35,7 +35,8 @@ def handled(events: Sequence[Event], since: float) -> bool:
     diagnosed = any(isinstance(e, Diagnosis) and e.at >= since for e in events)
     acted = any(
         (isinstance(e, Repair) and e.outcome in ("repaired", "completed")) or isinstance(e, Finding)
-        for e in events if e.at >= since
+        for e in events
+        if e.at >= since
     )
     return diagnosed and acted
 
@@ -56,10 +57,16 @@ def build_report(
     first_fault = min((float(f["at"]) for f in faults), default=start)
     # the detections of the faults: passing inconsistencies before the first (a drive command
     # ahead of its wheels) led to no diagnosis and are not the run's
-    detections = [{"at": _rel(e.at, start), "observations": dict(e.observations)}
-                  for e in kept if isinstance(e, Detection) and e.at >= first_fault]
-    diagnoses = [{"at": _rel(e.at, start), "diagnoses": [list(d) for d in e.diagnoses], "seconds": e.seconds}
-                 for e in kept if isinstance(e, Diagnosis)]
+    detections = [
+        {"at": _rel(e.at, start), "observations": dict(e.observations)}
+        for e in kept
+        if isinstance(e, Detection) and e.at >= first_fault
+    ]
+    diagnoses = [
+        {"at": _rel(e.at, start), "diagnoses": [list(d) for d in e.diagnoses], "seconds": e.seconds}
+        for e in kept
+        if isinstance(e, Diagnosis)
+    ]
     repairs: list[dict[str, Any]] = []
     began: float | None = None
     hardware: list[dict[str, Any]] = []  # the hardware actions of the repair under way
@@ -68,16 +75,28 @@ def build_report(
             began = e.at
             hardware = []
         elif isinstance(e, Action):
-            hardware.append({"at": _rel(e.at, start), "component": e.component, "action": e.action,
-                            "outcome": e.outcome})
+            hardware.append(
+                {"at": _rel(e.at, start), "component": e.component, "action": e.action, "outcome": e.outcome}
+            )
         elif isinstance(e, Repair):
             at = e.started_at if e.started_at else (began if began is not None else e.at)
-            repairs.append({"at": _rel(at, start), "stopped": list(e.stopped), "started": list(e.started),
-                            "actions": hardware, "done_at": _rel(e.done_at or e.at, start), "outcome": e.outcome})
+            repairs.append(
+                {
+                    "at": _rel(at, start),
+                    "stopped": list(e.stopped),
+                    "started": list(e.started),
+                    "actions": hardware,
+                    "done_at": _rel(e.done_at or e.at, start),
+                    "outcome": e.outcome,
+                }
+            )
             began = None
             hardware = []
-    findings = [{"at": _rel(e.at, start), "diagnoses": [list(d) for d in e.diagnoses],
-                 "observations": dict(e.observations)} for e in kept if isinstance(e, Finding)]
+    findings = [
+        {"at": _rel(e.at, start), "diagnoses": [list(d) for d in e.diagnoses], "observations": dict(e.observations)}
+        for e in kept
+        if isinstance(e, Finding)
+    ]
     recovered = [e.at for e in kept if isinstance(e, Recovered)]
     shown = [{"kind": f["kind"], "target": f["target"], "at": _rel(float(f["at"]), start)} for f in faults]
     data: dict[str, Any] = {

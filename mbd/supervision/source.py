@@ -14,10 +14,9 @@ the factory of one through the entry-point group ``mbd.observation_sources``
 from __future__ import annotations
 
 import inspect
-
-from mbd.entry_points import entry_points
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
 
+from mbd.entry_points import entry_points
 from mbd.errors import UsageError
 from mbd.models.model import Model
 
@@ -25,7 +24,14 @@ if TYPE_CHECKING:  # pragma: no cover
     from mbd.repair.stack import StackIdentity
 
 __all__ = [
-    "ObservationSource", "WakingSource", "SourceFactory", "SOURCE_GROUP", "source_names", "load_source_factory", "open_source", "build_source",
+    "ObservationSource",
+    "WakingSource",
+    "SourceFactory",
+    "SOURCE_GROUP",
+    "source_names",
+    "load_source_factory",
+    "open_source",
+    "build_source",
 ]
 
 #: The entry-point group of observation-source factories.
@@ -88,8 +94,14 @@ def load_source_factory(name: str) -> SourceFactory:
 
 
 def build_source(
-    factory: SourceFactory, model: Model, session: Any, *, endpoint: str | None, tick: float,
-    stack: StackIdentity | None = None, launcher: str = "robot/launcher",
+    factory: SourceFactory,
+    model: Model,
+    session: Any,
+    *,
+    endpoint: str | None,
+    tick: float,
+    stack: StackIdentity | None = None,
+    launcher: str = "robot/launcher",
 ) -> ObservationSource:
     """``factory``'s source, told the stack watched when it takes ``stack`` and ``launcher``."""
     extra: dict[str, Any] = {}

@@ -28,10 +28,6 @@ from __future__ import annotations
 import enum
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, Sequence
 
-from mbd.health import software_observations
-from mbd.models.model import Model
-from mbd.repair.planner import RepairPlan, plan_repair
-from mbd.search.diagnose import Diagnoser
 from mbd.events import (
     Detection,
     Diagnosis,
@@ -43,6 +39,10 @@ from mbd.events import (
     Recovered,
     Repair,
 )
+from mbd.health import software_observations
+from mbd.models.model import Model
+from mbd.repair.planner import RepairPlan, plan_repair
+from mbd.search.diagnose import Diagnoser
 from mbd.supervision.window import StableWindow
 
 __all__ = ["Phase", "Supervisor", "SEED_SETTLE"]
@@ -257,7 +257,12 @@ class Supervisor:
             return None
         snapshot = self.snapshot()
         if self.phase is Phase.SETTLING:
-            if self._acted and snapshot and self._seen_repaired(snapshot) and self.diagnoser.consistent(snapshot, validated=True):
+            if (
+                self._acted
+                and snapshot
+                and self._seen_repaired(snapshot)
+                and self.diagnoser.consistent(snapshot, validated=True)
+            ):
                 self._resume(now)  # recovered before the settle time ran out
             elif self._holding and now >= self._hold_min and self._back(snapshot):
                 self._resume(now)  # the stack's services are back: every observation known, consistent
@@ -306,7 +311,8 @@ class Supervisor:
         if self._inconsistent_since is None:
             self._inconsistent_since = now
         failing = frozenset(
-            (a, v) for a, v in snapshot.items()
+            (a, v)
+            for a, v in snapshot.items()
             if (v is False and a in self._software) or (a in self._last_good and self._last_good[a] != v)
         )
         if failing != self._failing:
@@ -346,9 +352,16 @@ class Supervisor:
             return None
         probabilities = self._rank(result, picture)
         diagnoses = [list(d) for d in result.diagnoses]
-        self.emit(Diagnosis(at, diagnoses=diagnoses, conflicts=[list(c) for c in result.conflicts],
-                            observations=observations, seconds=float(result.stats.get("seconds", 0.0)),
-                            probabilities=probabilities or ()))
+        self.emit(
+            Diagnosis(
+                at,
+                diagnoses=diagnoses,
+                conflicts=[list(c) for c in result.conflicts],
+                observations=observations,
+                seconds=float(result.stats.get("seconds", 0.0)),
+                probabilities=probabilities or (),
+            )
+        )
         plan = self._plan(diagnoses, probabilities)
         actions = [{"component": a.component, "action": a.action} for a in plan.actions]
         if plan.empty:  # the planner found nothing to restart or act on: a finding
@@ -356,14 +369,35 @@ class Supervisor:
             refused = self.refusal(sorted({c for d in diagnoses for c in d})) if self.refusal is not None else None
             if refused is not None:  # it would have repaired, but a spent budget gave the components up
                 self.emit(refused)
-            self.emit(Finding(at, diagnoses=[list(f) for f in plan.findings] or diagnoses,
-                              observations=observations, detail="nothing to repair: a finding for the planner"))
+            self.emit(
+                Finding(
+                    at,
+                    diagnoses=[list(f) for f in plan.findings] or diagnoses,
+                    observations=observations,
+                    detail="nothing to repair: a finding for the planner",
+                )
+            )
             return None
         if plan.findings:
-            self.emit(Finding(at, diagnoses=[list(f) for f in plan.findings], observations=observations,
-                              detail="diagnoses naming nothing repairable, beside the repair"))
-        self.emit(Plan(at, diagnoses=diagnoses, chosen=list(plan.chosen), stop_order=list(plan.stop_order),
-                       start_order=list(plan.start_order), actions=actions, dry_run=self.dry_run))
+            self.emit(
+                Finding(
+                    at,
+                    diagnoses=[list(f) for f in plan.findings],
+                    observations=observations,
+                    detail="diagnoses naming nothing repairable, beside the repair",
+                )
+            )
+        self.emit(
+            Plan(
+                at,
+                diagnoses=diagnoses,
+                chosen=list(plan.chosen),
+                stop_order=list(plan.stop_order),
+                start_order=list(plan.start_order),
+                actions=actions,
+                dry_run=self.dry_run,
+            )
+        )
         if self.dry_run:
             self._acted = True
             return None
@@ -376,26 +410,34 @@ class Supervisor:
         allowed in the robot's phase and has runs left in this episode; diagnose again."""
         import time
 
+        from mbd.events import TestDone, TestStarted
         from mbd.ranking.ranked import _checker, _sets
         from mbd.supervision.active_tests import choose_test, test_observations
-        from mbd.events import TestDone, TestStarted
 
         self.diagnoser.rank(result, picture, coverage=False)
         probabilities = result.ranking.normalized()
         checker = _checker(self.diagnoser, picture)
         diagnoses = _sets(self.diagnoser, result.diagnoses)
-        chosen = choose_test(checker, diagnoses, probabilities, picture, self._tests, self.robot_phase(),
-                             self._test_runs)
+        chosen = choose_test(
+            checker, diagnoses, probabilities, picture, self._tests, self.robot_phase(), self._test_runs
+        )
         if chosen is None or self.tester is None:
             return picture, result
         spec, expected = chosen
         from mbd.ranking.entropy import entropy
 
         self._test_runs[spec.name] = self._test_runs.get(spec.name, 0) + 1
-        self.emit(TestStarted(self._at(now), test=spec.name, reveals=list(spec.reveals),
-                              diagnoses=[list(d) for d in result.diagnoses],
-                              probabilities=[round(p, 6) for p in probabilities],
-                              entropy=round(entropy(probabilities), 6), expected_entropy=round(expected, 6)))
+        self.emit(
+            TestStarted(
+                self._at(now),
+                test=spec.name,
+                reveals=list(spec.reveals),
+                diagnoses=[list(d) for d in result.diagnoses],
+                probabilities=[round(p, 6) for p in probabilities],
+                entropy=round(entropy(probabilities), 6),
+                expected_entropy=round(expected, 6),
+            )
+        )
         started = time.perf_counter()
         revealed: Mapping[str, bool] | None = None
         outcome, detail = "ok", ""
@@ -409,14 +451,23 @@ class Supervisor:
             outcome, detail = "failed", f"{type(problem).__name__}: {problem}"
         seconds = time.perf_counter() - started
         if outcome != "ok" or revealed is None:
-            self.emit(TestDone(self._at(now), test=spec.name, outcome=outcome, seconds=round(seconds, 6),
-                               detail=detail))
+            self.emit(
+                TestDone(self._at(now), test=spec.name, outcome=outcome, seconds=round(seconds, 6), detail=detail)
+            )
             return picture, result
         known = {k: bool(v) for k, v in revealed.items() if k in spec.reveals and isinstance(v, bool)}
         after = test_observations(picture, spec, known)
         new_result = self.diagnoser.diagnose(after, validated=True)
-        self.emit(TestDone(self._at(now), test=spec.name, outcome="ok", revealed=known, seconds=round(seconds, 6),
-                           diagnoses=[list(d) for d in new_result.diagnoses]))
+        self.emit(
+            TestDone(
+                self._at(now),
+                test=spec.name,
+                outcome="ok",
+                revealed=known,
+                seconds=round(seconds, 6),
+                diagnoses=[list(d) for d in new_result.diagnoses],
+            )
+        )
         if new_result.consistent or not new_result.diagnoses:
             return picture, result  # the test explains nothing: keep the diagnosis it was to split
         return after, new_result

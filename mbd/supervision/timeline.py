@@ -44,8 +44,19 @@ from mbd.events import (
     Started,
 )
 
-__all__ = ["Segment", "Row", "Mark", "Span", "TimelineData", "timeline_data", "draw_timeline", "timeline_html",
-           "static_text", "SUFFIXES", "MARK_COLOURS"]
+__all__ = [
+    "Segment",
+    "Row",
+    "Mark",
+    "Span",
+    "TimelineData",
+    "timeline_data",
+    "draw_timeline",
+    "timeline_html",
+    "static_text",
+    "SUFFIXES",
+    "MARK_COLOURS",
+]
 
 #: The kinds of file :func:`draw_timeline` writes, by suffix.
 SUFFIXES = (".png", ".svg", ".pdf", ".html")
@@ -298,9 +309,9 @@ def timeline_html(data: TimelineData) -> str:
     payload = json.dumps(data.to_json(), allow_nan=False).replace("</", "<\\/")
     title = html.escape(data.title or "diagnosis and repair")
     return (
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f"<title>{title}</title>\n<style>\n{static_text('timeline.css')}\n</style></head>\n"
-        f"<body><h1>{title}</h1>\n<div id=\"timeline\" class=\"timeline\"></div>\n"
+        f'<body><h1>{title}</h1>\n<div id="timeline" class="timeline"></div>\n'
         f"<script>\n{static_text('timeline.js')}\n</script>\n"
         f"<script>\nMbdTimeline.draw(document.getElementById('timeline'), {payload});\n</script>\n"
         "</body></html>\n"

@@ -28,8 +28,12 @@ DEFAULT_SETTLE = 1.0
 class StableWindow:
     """``fixed`` seconds (the seed), or ``None`` for the adaptive window over ``settle_times``."""
 
-    def __init__(self, fixed: float | None = None, settle_times: Mapping[str, float] | None = None,
-                 default: float = DEFAULT_SETTLE) -> None:
+    def __init__(
+        self,
+        fixed: float | None = None,
+        settle_times: Mapping[str, float] | None = None,
+        default: float = DEFAULT_SETTLE,
+    ) -> None:
         if fixed is not None and fixed < 0:
             raise ValueError("a stable window must not be negative")
         self.fixed = fixed

@@ -72,9 +72,12 @@ class Notifier:
 
     @classmethod
     def from_environment(
-        cls, environ: MutableMapping[str, str] | None = None, *, unset: bool = True,
+        cls,
+        environ: MutableMapping[str, str] | None = None,
+        *,
+        unset: bool = True,
         clock: Callable[[], float] = time.monotonic,
-    ) -> "Notifier":
+    ) -> Notifier:
         """The notifier systemd's environment describes (a silent one outside systemd)."""
         env: MutableMapping[str, str] = os.environ if environ is None else environ
         path = env.get("NOTIFY_SOCKET") or None

@@ -101,7 +101,8 @@ def render_units(
     else:
         account = f"User={run_as}\nGroup={run_as}\n" if run_as else ""
         hardening = _SYSTEM_HARDENING.replace("@USER@", account).replace(
-            "@PROTECT_HOME@", "read-only" if _under_home(interpreter) else "yes")
+            "@PROTECT_HOME@", "read-only" if _under_home(interpreter) else "yes"
+        )
     fills = {
         "@PYTHON@": _quote(interpreter),
         "@CONFIG@": "%E/mbd",
@@ -118,9 +119,11 @@ def render_units(
     if model is not None:
         path = Path(model).resolve()
         instance = instance_name(model_name or path.stem)
-        units.append(UnitFile(
-            f"mbd-supervise@{instance}.service.d/model.conf",
-            f"# The model of the instance {instance} (written by `mbd systemd-units --model`).\n"
-            f"[Service]\nEnvironment={_quote('MBD_MODEL=' + str(path))}\n",
-        ))
+        units.append(
+            UnitFile(
+                f"mbd-supervise@{instance}.service.d/model.conf",
+                f"# The model of the instance {instance} (written by `mbd systemd-units --model`).\n"
+                f"[Service]\nEnvironment={_quote('MBD_MODEL=' + str(path))}\n",
+            )
+        )
     return units

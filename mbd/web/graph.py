@@ -69,8 +69,11 @@ def graph_svg(model: Model, width: int = 900) -> str:
     nx.set_node_attributes(graph, layers, "layer")
     count = max(layers.values(), default=0) + 1
     height = max(160, 92 * count)
-    positions = nx.multipartite_layout(graph, subset_key="layer", align="horizontal") if len(graph) > 1 else {
-        n: (0.0, 0.0) for n in graph}
+    positions = (
+        nx.multipartite_layout(graph, subset_key="layer", align="horizontal")
+        if len(graph) > 1
+        else {n: (0.0, 0.0) for n in graph}
+    )
     xs = [float(p[0]) for p in positions.values()] or [0.0]
     ys = [float(p[1]) for p in positions.values()] or [0.0]
     span_x, span_y = (max(xs) - min(xs)) or 1.0, (max(ys) - min(ys)) or 1.0
@@ -97,9 +100,11 @@ def graph_svg(model: Model, width: int = 900) -> str:
     for (u, v), names in sorted(labels.items()):
         (x1, y1), (x2, y2) = _clip(place[u], place[v]), _clip(place[v], place[u])
         title = escape(", ".join(sorted(set(names))))
-        parts.append(f'<g class="edge connection" data-from="{escape(u)}" data-to="{escape(v)}"><title>{u} produces {title} for {v}</title>'
-                     f'<line x1="{x1}" y1="{y1}" x2="{x2}" y2="{y2}" marker-end="url(#arrow)"/>'
-                     f'<text x="{round((x1 + x2) / 2, 1)}" y="{round((y1 + y2) / 2 - 3, 1)}">{title}</text></g>')
+        parts.append(
+            f'<g class="edge connection" data-from="{escape(u)}" data-to="{escape(v)}"><title>{u} produces {title} for {v}</title>'
+            f'<line x1="{x1}" y1="{y1}" x2="{x2}" y2="{y2}" marker-end="url(#arrow)"/>'
+            f'<text x="{round((x1 + x2) / 2, 1)}" y="{round((y1 + y2) / 2 - 3, 1)}">{title}</text></g>'
+        )
     for u, v, data in graph.edges(data=True):
         if data["kind"] != "dependency":
             continue
@@ -107,18 +112,22 @@ def graph_svg(model: Model, width: int = 900) -> str:
         # bend dependencies aside so they do not hide the connections
         mx, my = (x1 + x2) / 2 + (y2 - y1) * 0.25, (y1 + y2) / 2 - (x2 - x1) * 0.25
         strength = escape(str(data["label"]))
-        parts.append(f'<g class="edge dependency {strength}" data-from="{escape(u)}" data-to="{escape(v)}">'
-                     f'<title>{escape(u)} depends on {escape(v)} ({strength})</title>'
-                     f'<path d="M {x1} {y1} Q {round(mx, 1)} {round(my, 1)} {x2} {y2}" marker-end="url(#arrow-dep)"/></g>')
+        parts.append(
+            f'<g class="edge dependency {strength}" data-from="{escape(u)}" data-to="{escape(v)}">'
+            f"<title>{escape(u)} depends on {escape(v)} ({strength})</title>"
+            f'<path d="M {x1} {y1} Q {round(mx, 1)} {round(my, 1)} {x2} {y2}" marker-end="url(#arrow-dep)"/></g>'
+        )
     for name in graph.nodes:
         x, y = place[name]
         kind = graph.nodes[name]["type"]
         label = escape(name)
         tip = f"{label} ({escape(kind)})" if kind else label
-        parts.append(f'<g class="node" id="node-{label}" data-component="{label}" data-state="running">'
-                     f'<title>{tip}: running</title>'
-                     f'<rect x="{x - NODE_WIDTH / 2}" y="{y - NODE_HEIGHT / 2}" width="{NODE_WIDTH}" height="{NODE_HEIGHT}" rx="6"/>'
-                     f'<text x="{x}" y="{y + 4}">{label}</text></g>')
+        parts.append(
+            f'<g class="node" id="node-{label}" data-component="{label}" data-state="running">'
+            f"<title>{tip}: running</title>"
+            f'<rect x="{x - NODE_WIDTH / 2}" y="{y - NODE_HEIGHT / 2}" width="{NODE_WIDTH}" height="{NODE_HEIGHT}" rx="6"/>'
+            f'<text x="{x}" y="{y + 4}">{label}</text></g>'
+        )
     parts.append("</svg>")
     return "\n".join(parts)
 

@@ -100,7 +100,7 @@ class PageServer:
         raise NotImplementedError
 
     # -- life cycle ----------------------------------------------------------------------
-    def __enter__(self) -> "PageServer":
+    def __enter__(self) -> PageServer:
         self.start()
         return self
 
@@ -177,8 +177,9 @@ class PageServer:
         """Refuse a request whose ``Host`` is another name (DNS rebinding: a page of another site
         whose name was pointed at this address must not read what this page shows)."""
         if (request.headers.get("Host") or "").lower() not in self.allowed_hosts():
-            raise web.HTTPMisdirectedRequest(text=f"this {self.title} answers only its own address or localhost "
-                                                  "on its port\n")
+            raise web.HTTPMisdirectedRequest(
+                text=f"this {self.title} answers only its own address or localhost on its port\n"
+            )
         response: web.StreamResponse = await handler(request)
         return response
 
@@ -186,8 +187,9 @@ class PageServer:
         return resources.files(self._package).joinpath("static").joinpath(name).read_bytes()
 
     def json_response(self, data: Any) -> web.Response:
-        return web.Response(text=json.dumps(data, allow_nan=False), content_type="application/json",
-                            headers=SECURITY_HEADERS)
+        return web.Response(
+            text=json.dumps(data, allow_nan=False), content_type="application/json", headers=SECURITY_HEADERS
+        )
 
     def broadcast(self, kind: str, data: Any) -> None:
         """Send one message to every open page (on the page's loop)."""
@@ -212,8 +214,9 @@ class PageServer:
     async def _events(self, request: web.Request) -> web.StreamResponse:
         if len(self._clients) >= MAX_CLIENTS:
             raise web.HTTPServiceUnavailable(text="too many pages open")
-        response = web.StreamResponse(headers={**SECURITY_HEADERS, "Content-Type": "text/event-stream",
-                                               "X-Accel-Buffering": "no"})
+        response = web.StreamResponse(
+            headers={**SECURITY_HEADERS, "Content-Type": "text/event-stream", "X-Accel-Buffering": "no"}
+        )
         await response.prepare(request)
         queue: asyncio.Queue[bytes | None] = asyncio.Queue(maxsize=self._queue_limit)
         self._clients.add(queue)
@@ -239,7 +242,7 @@ def sse(kind: str, data: Any) -> bytes:
     return f"event: {kind}\ndata: {json.dumps(data, allow_nan=False, separators=(',', ':'))}\n\n".encode()
 
 
-def _offer(queue: "asyncio.Queue[bytes | None]", payload: bytes | None, force: bool = False) -> bool:
+def _offer(queue: asyncio.Queue[bytes | None], payload: bytes | None, force: bool = False) -> bool:
     try:
         queue.put_nowait(payload)
         return True

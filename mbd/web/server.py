@@ -33,8 +33,8 @@ from typing import Callable
 from aiohttp import web
 
 from mbd.errors import UsageError
-from mbd.models.model import Model
 from mbd.events import Event, EventLog
+from mbd.models.model import Model
 from mbd.web.graph import graph_svg
 from mbd.web.page import KEEPALIVE, MAX_CLIENTS, SECURITY_HEADERS, PageServer, is_loopback
 from mbd.web.state import EVENT_LIMIT, ViewState
@@ -56,8 +56,10 @@ def parse_http_address(text: str) -> tuple[str, int]:
     if not port_text.isdigit() or not 0 <= int(port_text) <= 65535:
         raise UsageError(f"--http {text!r}: expected HOST:PORT with a port from 0 to 65535")
     if not is_loopback(host):
-        raise UsageError(f"--http {text!r}: the live view is served on loopback only (127.0.0.1, ::1, localhost), "
-                         "since it has no authentication")
+        raise UsageError(
+            f"--http {text!r}: the live view is served on loopback only (127.0.0.1, ::1, localhost), "
+            "since it has no authentication"
+        )
     return host, int(port_text)
 
 
@@ -71,12 +73,21 @@ class LiveView(PageServer):
 
     title = "live view"
     assets = {
-        "app.js": "text/javascript", "timeline.js": "text/javascript",
-        "style.css": "text/css", "timeline.css": "text/css",
+        "app.js": "text/javascript",
+        "timeline.js": "text/javascript",
+        "style.css": "text/css",
+        "timeline.css": "text/css",
     }
 
-    def __init__(self, model: Model, log: EventLog, host: str = "127.0.0.1", port: int = DEFAULT_PORT,
-                 *, event_limit: int = EVENT_LIMIT) -> None:
+    def __init__(
+        self,
+        model: Model,
+        log: EventLog,
+        host: str = "127.0.0.1",
+        port: int = DEFAULT_PORT,
+        *,
+        event_limit: int = EVENT_LIMIT,
+    ) -> None:
         super().__init__("mbd.web", host, port, queue_limit=event_limit)
         self.model = model
         self.log = log

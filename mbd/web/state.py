@@ -31,10 +31,6 @@ import json
 from collections import deque
 from typing import Any, Iterable, Mapping
 
-from mbd.health import software_observations
-from mbd.models.model import Model
-from mbd.models.observations import Observations
-from mbd.search.diagnose import Diagnoser
 from mbd.events import (
     Acknowledged,
     Action,
@@ -50,6 +46,10 @@ from mbd.events import (
     Started,
     event_to_json,
 )
+from mbd.health import software_observations
+from mbd.models.model import Model
+from mbd.models.observations import Observations
+from mbd.search.diagnose import Diagnoser
 
 __all__ = ["ComponentState", "ViewState", "EVENT_LIMIT", "HISTORY_LIMIT", "atom_components"]
 
@@ -97,7 +97,8 @@ class ViewState:
         self.model = model
         self.diagnoser = Diagnoser(model)
         self.components: dict[str, tuple[ComponentState, float]] = {
-            name: (ComponentState.RUNNING, 0.0) for name in model.components}
+            name: (ComponentState.RUNNING, 0.0) for name in model.components
+        }
         self.observations: dict[str, tuple[bool | None, float]] = {}
         self.history: dict[str, deque[tuple[float, bool | None]]] = {}
         self.events: deque[dict[str, Any]] = deque(maxlen=event_limit)
@@ -136,7 +137,7 @@ class ViewState:
 
     def _argument_components(self, atom: str) -> set[str]:
         if "(" in atom and atom.endswith(")"):
-            inner = atom[atom.index("(") + 1:-1]
+            inner = atom[atom.index("(") + 1 : -1]
             return {a.strip() for a in inner.split(",") if a.strip() in self.model.components}
         return set()
 
@@ -241,8 +242,12 @@ class ViewState:
             "software": sorted(software_observations(self.diagnoser.theory)),
             "components": {n: self._component_json(n) for n in self.components},
             "observations": {
-                a: {"value": v, "since": since, "history": [list(h) for h in self.history.get(a, ())],
-                    "components": sorted(self._about.get(a, frozenset(self._argument_components(a))))}
+                a: {
+                    "value": v,
+                    "since": since,
+                    "history": [list(h) for h in self.history.get(a, ())],
+                    "components": sorted(self._about.get(a, frozenset(self._argument_components(a)))),
+                }
                 for a, (v, since) in sorted(self.observations.items())
             },
             "events": list(self.events),

@@ -18,11 +18,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from mbd.errors import StackUnavailableError, UsageError
-from mbd.security import add_security_options, use_security_file
-
-from mbd.observers.session import DEFAULT_ENDPOINT, make_config
 from mbd.cli.common import Subcommands
+from mbd.errors import StackUnavailableError, UsageError
+from mbd.observers.session import DEFAULT_ENDPOINT, make_config
+from mbd.security import add_security_options, use_security_file
 
 __all__ = ["register", "run", "DEFAULT_DURATION"]
 
@@ -40,18 +39,43 @@ def register(subparsers: Subcommands) -> None:
             " components, connections with their measured rates, observers, guessed dependencies."
         ),
     )
-    parser.add_argument("--connect", metavar="ENDPOINT", default=DEFAULT_ENDPOINT,
-                        help=f"Zenoh endpoint of the system's router or a peer (default {DEFAULT_ENDPOINT})")
-    parser.add_argument("--ros2", action="store_true", help="the system is ROS 2 over rmw_zenoh: components are its nodes")
-    parser.add_argument("--domain", metavar="N", type=int, default=None,
-                        help="ROS 2 domain id (with --ros2; default $ROS_DOMAIN_ID, else 0)")
+    parser.add_argument(
+        "--connect",
+        metavar="ENDPOINT",
+        default=DEFAULT_ENDPOINT,
+        help=f"Zenoh endpoint of the system's router or a peer (default {DEFAULT_ENDPOINT})",
+    )
+    parser.add_argument(
+        "--ros2", action="store_true", help="the system is ROS 2 over rmw_zenoh: components are its nodes"
+    )
+    parser.add_argument(
+        "--domain",
+        metavar="N",
+        type=int,
+        default=None,
+        help="ROS 2 domain id (with --ros2; default $ROS_DOMAIN_ID, else 0)",
+    )
     add_security_options(parser)
-    parser.add_argument("--duration", metavar="S", type=float, default=DEFAULT_DURATION,
-                        help=f"seconds the whole command takes, the watch included (default {DEFAULT_DURATION:g})")
-    parser.add_argument("-o", "--output", metavar="FILE", default=None,
-                        help="write the model to FILE (atomically; default: standard output)")
-    parser.add_argument("--name", metavar="NAME", default=None,
-                        help="the model's name (default: the output file's name, else 'discovered')")
+    parser.add_argument(
+        "--duration",
+        metavar="S",
+        type=float,
+        default=DEFAULT_DURATION,
+        help=f"seconds the whole command takes, the watch included (default {DEFAULT_DURATION:g})",
+    )
+    parser.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE",
+        default=None,
+        help="write the model to FILE (atomically; default: standard output)",
+    )
+    parser.add_argument(
+        "--name",
+        metavar="NAME",
+        default=None,
+        help="the model's name (default: the output file's name, else 'discovered')",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -146,6 +170,7 @@ class _HostScan(threading.Thread):
 def _close_soon(session: Any) -> None:
     """Close the session without waiting for it beyond a moment (a close can wait for
     the peer; the watch's results are already taken)."""
+
     def close() -> None:
         try:
             session.close()
@@ -209,16 +234,17 @@ def run(args: argparse.Namespace) -> int:
 
             recorded = watch(session, watched)
             if recorded.ros2_tokens:
-                print(f"mbd discover: {endpoint} carries a ROS 2 graph ({recorded.ros2_tokens} rmw_zenoh tokens):"
-                      " give --ros2 for a model of its nodes and topics", file=sys.stderr)
+                print(
+                    f"mbd discover: {endpoint} carries a ROS 2 graph ({recorded.ros2_tokens} rmw_zenoh tokens):"
+                    " give --ros2 for a model of its nodes and topics",
+                    file=sys.stderr,
+                )
             seen, naming = seen_of(recorded, endpoint, watched)
     finally:
         _close_soon(session)
     if not seen.participants:
         what = f"no ROS 2 node in domain {domain}" if args.ros2 else "no key and no liveliness token"
-        raise StackUnavailableError(
-            f"mbd discover: connected to {endpoint} but saw {what} in {watched:.1f} s"
-        )
+        raise StackUnavailableError(f"mbd discover: connected to {endpoint} but saw {what} in {watched:.1f} s")
     found = infer(seen, name=name, naming=naming, processes=scan.result())
     if args.ros2 and args.domain is not None and domain != _domain_of_environment():
         found.ros_domain_attribute = domain  # supervised later, the model keeps the domain it saw
@@ -232,7 +258,10 @@ def run(args: argparse.Namespace) -> int:
         except OSError as error:
             raise UsageError(f"-o {output}: {error.strerror}") from None
     observed = sum(1 for c in found.connections if c.rate is not None)
-    print(f"mbd discover: {len(found.components)} components, {len(found.connections)} connections"
-          f" ({observed} with a measured rate), {len(found.dependencies)} guessed dependencies"
-          + (f" -> {output}" if output is not None else ""), file=sys.stderr)
+    print(
+        f"mbd discover: {len(found.components)} components, {len(found.connections)} connections"
+        f" ({observed} with a measured rate), {len(found.dependencies)} guessed dependencies"
+        + (f" -> {output}" if output is not None else ""),
+        file=sys.stderr,
+    )
     return 0

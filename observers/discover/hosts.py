@@ -28,9 +28,8 @@ from dataclasses import dataclass
 from pathlib import PurePosixPath
 from typing import Sequence
 
-from mbd.repair.launch import command_pattern
-
 from mbd.observers.discover.system import Participant
+from mbd.repair.launch import command_pattern
 
 __all__ = ["HostProcess", "Identified", "host_processes", "identify"]
 
@@ -121,8 +120,9 @@ def _plain_fits(name: str, token: str | None, argv: Sequence[str]) -> bool:
     return False
 
 
-def identify(participant: Participant, name: str, processes: Sequence[HostProcess],
-             endpoint: str | None = None) -> Identified:
+def identify(
+    participant: Participant, name: str, processes: Sequence[HostProcess], endpoint: str | None = None
+) -> Identified:
     """The process of ``participant`` (model name ``name``) among ``processes``; of
     several that fit, the one that names ``endpoint``'s address."""
     if participant.ros_node is not None:

@@ -93,7 +93,7 @@ def infer(
     after (default: its ROS 2 name's, else its key's); ``processes`` are this host's."""
     found = Discovered(name=name, seen=seen)
     book = NameBook()
-    participants = sorted(seen.participants, key=lambda p: (p.ros_node or p.label))
+    participants = sorted(seen.participants, key=lambda p: p.ros_node or p.label)
     paths = shortest_unique_suffixes([_label_path(p) for p in participants])
     component_names = {id(p): book.give(model_name(path)) for p, path in zip(participants, paths)}
 
@@ -127,20 +127,28 @@ def infer(
 
     for p in participants:
         cname = component_names[id(p)]
-        inputs = tuple(sorted(
-            connection_names[t] for t in set(p.subscribes)
-            if t in connection_names and cname not in publishers.get(t, ())
-        ))
+        inputs = tuple(
+            sorted(
+                connection_names[t]
+                for t in set(p.subscribes)
+                if t in connection_names and cname not in publishers.get(t, ())
+            )
+        )
         outputs = tuple((connection_names[t], inputs) for t in sorted(set(p.publishes)) if t in connection_names)
         found.components.append(Component(cname, p, outputs, identify(p, cname, processes, seen.endpoint)))
 
     graph: nx.DiGraph = nx.DiGraph()
     graph.add_nodes_from(component_names.values())
-    wanted = sorted({
-        (sub, pub)
-        for topic_id, subs in subscribers.items() if topic_id in connection_names
-        for sub in subs for pub in publishers.get(topic_id, ()) if sub != pub
-    })
+    wanted = sorted(
+        {
+            (sub, pub)
+            for topic_id, subs in subscribers.items()
+            if topic_id in connection_names
+            for sub in subs
+            for pub in publishers.get(topic_id, ())
+            if sub != pub
+        }
+    )
     for sub, pub in wanted:
         if nx.has_path(graph, pub, sub):
             found.cyclic.append(Dependency(sub, pub))

@@ -75,19 +75,18 @@ def plain_participants(
     for topic_id, path in sorted(key_paths.items()):
         owner = next((single[c] for c in path if c in single), None)
         if owner is None:
-            owner = (path[len(prefix):] or path[-1:])[0]
+            owner = (path[len(prefix) :] or path[-1:])[0]
             owned.setdefault(owner, [])
         owned[owner].append(topic_id)
 
     participants = [
-        Participant(label=label, token=by_name.get(label), publishes=tuple(ids))
-        for label, ids in sorted(owned.items())
+        Participant(label=label, token=by_name.get(label), publishes=tuple(ids)) for label, ids in sorted(owned.items())
     ]
-    naming = {topic_id: path[len(prefix):] or path[-1:] for topic_id, path in key_paths.items()}
+    naming = {topic_id: path[len(prefix) :] or path[-1:] for topic_id, path in key_paths.items()}
     return participants, naming
 
 
-def seen_of(watched: "Watched", endpoint: str, duration: float) -> tuple[Seen, dict[str, tuple[str, ...]]]:
+def seen_of(watched: Watched, endpoint: str, duration: float) -> tuple[Seen, dict[str, tuple[str, ...]]]:
     """What a plain watch (:func:`mbd.observers.discover.watch.watch`) saw, as participants
     and topics, with each topic's chunks to name its connection after."""
     topics: dict[str, Topic] = {}

@@ -19,11 +19,10 @@ import time
 from collections import deque
 from typing import TYPE_CHECKING, Any, Callable
 
-from mbd.observers.ros2.graph import Graph, Ros2Graph
-from mbd.observers.ros2.model import node_token_selector
-
 from mbd.observers.discover.system import Participant, Seen, Topic
 from mbd.observers.discover.watch import MAX_ARRIVALS, MAX_KEYS
+from mbd.observers.ros2.graph import Graph, Ros2Graph
+from mbd.observers.ros2.model import node_token_selector
 
 if TYPE_CHECKING:
     import zenoh
@@ -39,20 +38,36 @@ def seen_of_graph(graph: Graph, arrivals: dict[str, deque[float]], endpoint: str
         for publisher in node.publishers:
             if publisher.name not in topics:
                 times = tuple(sorted(arrivals.get(publisher.key, ())))
-                topics[publisher.name] = Topic(id=publisher.name, kind="event", key=publisher.key,
-                                               ros_topic=publisher.name, ros_type=publisher.type, arrivals=times)
-        participants.append(Participant(
-            label=node.name, token=node_token_selector(graph.domain, node.name), ros_node=node.name,
-            publishes=tuple(sorted({p.name for p in node.publishers})),
-            subscribes=tuple(sorted({s.name for s in node.subscriptions})),
-        ))
+                topics[publisher.name] = Topic(
+                    id=publisher.name,
+                    kind="event",
+                    key=publisher.key,
+                    ros_topic=publisher.name,
+                    ros_type=publisher.type,
+                    arrivals=times,
+                )
+        participants.append(
+            Participant(
+                label=node.name,
+                token=node_token_selector(graph.domain, node.name),
+                ros_node=node.name,
+                publishes=tuple(sorted({p.name for p in node.publishers})),
+                subscribes=tuple(sorted({s.name for s in node.subscriptions})),
+            )
+        )
     notes = tuple(f"not a ROS 2 token: {m}" for m in graph.malformed)
     return Seen(tuple(participants), topics, endpoint, duration, graph.domain, notes)
 
 
-def watch_ros2(session: Any, endpoint: str, duration: float, domain: int, *,
-               clock: Callable[[], float] = time.monotonic,
-               stop: threading.Event | None = None) -> tuple[Seen, None]:
+def watch_ros2(
+    session: Any,
+    endpoint: str,
+    duration: float,
+    domain: int,
+    *,
+    clock: Callable[[], float] = time.monotonic,
+    stop: threading.Event | None = None,
+) -> tuple[Seen, None]:
     """Watch domain ``domain`` for ``duration`` seconds: its graph and its data keys' rates."""
     started = clock()
     arrivals: dict[str, deque[float]] = {}

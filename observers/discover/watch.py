@@ -49,8 +49,9 @@ class Watched:
         return not self.arrivals and not self.calls and not self.alive and not self.vanished
 
 
-def watch(session: Any, duration: float, *, clock: Callable[[], float] = time.monotonic,
-          stop: threading.Event | None = None) -> Watched:
+def watch(
+    session: Any, duration: float, *, clock: Callable[[], float] = time.monotonic, stop: threading.Event | None = None
+) -> Watched:
     """Record what ``session`` sees for ``duration`` seconds (or until ``stop`` is set)."""
     seen = Watched()
     lock = threading.Lock()
@@ -104,5 +105,11 @@ def watch(session: Any, duration: float, *, clock: Callable[[], float] = time.mo
                 pass
     with lock:
         seen.vanished -= seen.alive
-        return Watched({k: deque(v) for k, v in seen.arrivals.items()}, {k: deque(v) for k, v in seen.calls.items()},
-                       set(seen.alive), set(seen.vanished), seen.dropped_keys, seen.ros2_tokens)
+        return Watched(
+            {k: deque(v) for k, v in seen.arrivals.items()},
+            {k: deque(v) for k, v in seen.calls.items()},
+            set(seen.alive),
+            set(seen.vanished),
+            seen.dropped_keys,
+            seen.ros2_tokens,
+        )

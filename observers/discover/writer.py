@@ -12,10 +12,9 @@ import time
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from mbd.repair.history import atomic_write_text
-
 from mbd.observers.discover.infer import Component, Connection, Discovered
 from mbd.observers.discover.rates import MARGIN, MIN_SAMPLES
+from mbd.repair.history import atomic_write_text
 
 __all__ = ["model_text", "write_model"]
 
@@ -23,9 +22,7 @@ __all__ = ["model_text", "write_model"]
 def _comment(text: str, indent: str = "  ") -> str:
     body = text.replace("--", "- -").rstrip("-")
     lines = body.split("\n")
-    return "\n".join(
-        [f"{indent}<!-- {lines[0]}", *[f"{indent}     {line}" for line in lines[1:]]]
-    ) + " -->"
+    return "\n".join([f"{indent}<!-- {lines[0]}", *[f"{indent}     {line}" for line in lines[1:]]]) + " -->"
 
 
 def _attrs(**values: str | None) -> str:
@@ -37,8 +34,10 @@ def _rate_note(c: Connection) -> str:
     seen = len(c.topic.arrivals)
     if r is None:
         return f"{seen} sample(s) seen: too few (under {MIN_SAMPLES}) to measure a rate, so no observer"
-    return (f"{r.hz:.3g} Hz measured ({r.samples} samples; gaps median {r.median_gap_ms:.0f} ms,"
-            f" 99th percentile {r.p99_gap_ms:.0f} ms)")
+    return (
+        f"{r.hz:.3g} Hz measured ({r.samples} samples; gaps median {r.median_gap_ms:.0f} ms,"
+        f" 99th percentile {r.p99_gap_ms:.0f} ms)"
+    )
 
 
 def _connection(c: Connection) -> str:
@@ -76,17 +75,26 @@ def model_text(found: Discovered, *, now: float | None = None) -> str:
     seen = found.seen
     stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(time.time() if now is None else now))
     system = f"ROS 2 domain {seen.ros_domain}" if seen.ros_domain is not None else "plain Zenoh"
-    out = ['<?xml version="1.0" encoding="UTF-8"?>', _comment(
-        f"Discovered by `mbd discover` on {seen.endpoint} ({system}), {stamp}, watching {seen.duration:g} s.\n"
-        f"Periods: {MARGIN:g} x the 99th-percentile gap between samples, rounded up; grace: two periods, at\n"
-        "least 1 s.  Review the whole file: what ran during the watch is all it knows.", indent=""),
-        f"<model {_attrs(name=found.name, format='1')}>"]
+    out = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        _comment(
+            f"Discovered by `mbd discover` on {seen.endpoint} ({system}), {stamp}, watching {seen.duration:g} s.\n"
+            f"Periods: {MARGIN:g} x the 99th-percentile gap between samples, rounded up; grace: two periods, at\n"
+            "least 1 s.  Review the whole file: what ran during the watch is all it knows.",
+            indent="",
+        ),
+        f"<model {_attrs(name=found.name, format='1')}>",
+    ]
 
     for note in seen.notes:
         out.append(_comment(note))
     out.append("")
-    out.append(_comment("components: " + (
-        "one per ROS 2 node" if seen.ros_domain is not None else "one per liveliness token and key prefix")))
+    out.append(
+        _comment(
+            "components: "
+            + ("one per ROS 2 node" if seen.ros_domain is not None else "one per liveliness token and key prefix")
+        )
+    )
     inputs_guessed = any(inputs for c in found.components for _, inputs in c.outputs)
     if inputs_guessed:
         out.append(_comment("guess: each output is computed from every topic its node subscribes (the <input>s)"))
@@ -97,14 +105,22 @@ def model_text(found: Discovered, *, now: float | None = None) -> str:
     for connection in found.connections:
         out.append(_connection(connection))
     for topic, subs in found.unpublished:
-        out.append(_comment(f"{topic}: subscribed by {', '.join(subs)} but published by nobody during the watch:\n"
-                            "not a connection (an input nobody produces would explain any fault downstream)"))
+        out.append(
+            _comment(
+                f"{topic}: subscribed by {', '.join(subs)} but published by nobody during the watch:\n"
+                "not a connection (an input nobody produces would explain any fault downstream)"
+            )
+        )
 
     if found.dependencies or found.cyclic:
         out.append("")
-        out.append(_comment("dependencies GUESSED from the data flow (a subscriber depends weakly on the publishers\n"
-                            "of what it subscribes): review them; strength=\"strong\" makes a restart of the\n"
-                            "publisher restart the subscriber too"))
+        out.append(
+            _comment(
+                "dependencies GUESSED from the data flow (a subscriber depends weakly on the publishers\n"
+                'of what it subscribes): review them; strength="strong" makes a restart of the\n'
+                "publisher restart the subscriber too"
+            )
+        )
         for d in found.dependencies:
             out.append(f"  <dependency {_attrs(component=d.component, on=d.on, strength=d.strength)}/>")
         for d in found.cyclic:
@@ -118,7 +134,9 @@ def model_text(found: Discovered, *, now: float | None = None) -> str:
             continue
         timing = {"period_ms": str(rate.period_ms), "grace_ms": str(rate.grace_ms)}
         if connection.topic.ros_topic is not None:
-            out.append(f"  <observer {_attrs(kind='ros2-topic', connection=connection.name, **timing, domain=domain)}/>")
+            out.append(
+                f"  <observer {_attrs(kind='ros2-topic', connection=connection.name, **timing, domain=domain)}/>"
+            )
         else:
             kind = "calls" if connection.topic.kind == "call" else "periodic"
             out.append(f"  <observer {_attrs(kind=kind, connection=connection.name, **timing)}/>")
@@ -130,15 +148,20 @@ def model_text(found: Discovered, *, now: float | None = None) -> str:
             out.append(f"  <observer {_attrs(kind='liveliness', component=component.name, token=token)}/>")
         host = component.host
         if host.process is not None:
-            out.append(f"  <observer {_attrs(kind='processes', component=component.name, pattern=host.pattern, count='1')}/>")
+            out.append(
+                f"  <observer {_attrs(kind='processes', component=component.name, pattern=host.pattern, count='1')}/>"
+            )
         elif host.matches > 1:
             out.append(_comment(f"{component.name}: {host.matches} processes on this host fit; none observed"))
 
     out.append("")
-    out.append(_comment(
-        "<launch>: how to start each component is left to you.  With a <launch> per component,\n"
-        "`mbd supervise MODEL --launch` starts them and restarts what the diagnosis names.\n"
-        "The commands of the processes identified on this host, to start from:"))
+    out.append(
+        _comment(
+            "<launch>: how to start each component is left to you.  With a <launch> per component,\n"
+            "`mbd supervise MODEL --launch` starts them and restarts what the diagnosis names.\n"
+            "The commands of the processes identified on this host, to start from:"
+        )
+    )
     suggestions = [c for c in found.components if c.host.process is not None]
     for c in suggestions:
         assert c.host.process is not None

@@ -45,8 +45,15 @@ class _State:
 class DiagnosticsReporter:
     """Publish the supervisor's verdict per component on ``/diagnostics``."""
 
-    def __init__(self, model: Any, session: Any, domain: int = 0, node: str = "/mbd_supervisor",
-                 period: float = 1.0, clock: Callable[[], int] = time.time_ns) -> None:
+    def __init__(
+        self,
+        model: Any,
+        session: Any,
+        domain: int = 0,
+        node: str = "/mbd_supervisor",
+        period: float = 1.0,
+        clock: Callable[[], int] = time.time_ns,
+    ) -> None:
         from mbd.observers.ros2.participant import Participant
 
         self.model = model
@@ -153,10 +160,16 @@ class DiagnosticsReporter:
                 ]
                 if node:
                     values.append(message("diagnostic_msgs/msg/KeyValue", key="ros_node", value=node))
-                statuses.append(message(
-                    "diagnostic_msgs/msg/DiagnosticStatus", level=state.level, name=f"{STATUS_PREFIX}{name}",
-                    message=state.message, hardware_id=node or name, values=values,
-                ))
+                statuses.append(
+                    message(
+                        "diagnostic_msgs/msg/DiagnosticStatus",
+                        level=state.level,
+                        name=f"{STATUS_PREFIX}{name}",
+                        message=state.message,
+                        hardware_id=node or name,
+                        values=values,
+                    )
+                )
         header = message("std_msgs/msg/Header", stamp=stamp, frame_id="")
         return message(DIAGNOSTICS_TYPE, header=header, status=statuses)
 

@@ -80,8 +80,12 @@ class Node:
 
     def as_json(self) -> dict[str, Any]:
         return {
-            "name": self.name, "namespace": self.namespace, "enclave": self.enclave,
-            "session": self.session, "node_id": self.node_id, "announced": self.announced,
+            "name": self.name,
+            "namespace": self.namespace,
+            "enclave": self.enclave,
+            "session": self.session,
+            "node_id": self.node_id,
+            "announced": self.announced,
             "publishers": [e.as_json() for e in self.publishers],
             "subscriptions": [e.as_json() for e in self.subscriptions],
             "services": [e.as_json() for e in self.services],
@@ -161,19 +165,34 @@ def graph_from_tokens(domain: int, tokens: Iterable[Token], malformed: Iterable[
             own[node_key] = token
             continue
         endpoint = Endpoint(
-            kind=token.kind, name=token.name, type=token.type, type_hash=token.type_hash,
-            qos=token.qos, entity_id=token.entity_id, key=token.data_key(),
+            kind=token.kind,
+            name=token.name,
+            type=token.type,
+            type_hash=token.type_hash,
+            qos=token.qos,
+            entity_id=token.entity_id,
+            key=token.data_key(),
         )
         entities.setdefault(node_key, {}).setdefault(_FIELDS[token.kind], []).append(endpoint)
     nodes: list[Node] = []
     for node_key, seen in first.items():
         source = own.get(node_key, seen)
         lists = entities.get(node_key, {})
-        nodes.append(Node(
-            name=source.node_name, namespace=source.namespace, node=source.node, enclave=source.enclave,
-            session=source.session, node_id=source.node_id, announced=node_key in own,
-            **{f: tuple(sorted(lists.get(f, []), key=lambda e: (e.name, e.type, e.entity_id))) for f in _FIELDS.values()},
-        ))
+        nodes.append(
+            Node(
+                name=source.node_name,
+                namespace=source.namespace,
+                node=source.node,
+                enclave=source.enclave,
+                session=source.session,
+                node_id=source.node_id,
+                announced=node_key in own,
+                **{
+                    f: tuple(sorted(lists.get(f, []), key=lambda e: (e.name, e.type, e.entity_id)))
+                    for f in _FIELDS.values()
+                },
+            )
+        )
     nodes.sort(key=lambda n: (n.name, n.session, n.node_id))
     return Graph(domain=domain, nodes=tuple(nodes), malformed=tuple(sorted(malformed)))
 
@@ -319,7 +338,7 @@ class Ros2Graph:
             except Exception:  # the session may already be closed
                 pass
 
-    def __enter__(self) -> "Ros2Graph":
+    def __enter__(self) -> Ros2Graph:
         return self
 
     def __exit__(self, *exc: object) -> None:

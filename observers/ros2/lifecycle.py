@@ -49,8 +49,10 @@ def change_state(participant: Participant, node: str, transition: str, timeout: 
     from mbd.observers.ros2.wire import message
 
     client = _client(participant, node, "change_state", "lifecycle_msgs/srv/ChangeState")
-    request = message("lifecycle_msgs/srv/ChangeState_Request", transition=message(
-        "lifecycle_msgs/msg/Transition", id=TRANSITIONS[transition], label=transition))
+    request = message(
+        "lifecycle_msgs/srv/ChangeState_Request",
+        transition=message("lifecycle_msgs/msg/Transition", id=TRANSITIONS[transition], label=transition),
+    )
     try:
         response = client.call(request, timeout)
     except ServiceError as error:
@@ -64,9 +66,11 @@ def change_state(participant: Participant, node: str, transition: str, timeout: 
 def restart_managed(participant: Participant, node: str, timeout: float = 2.0) -> list[str]:
     """Bring ``node`` back to active through its lifecycle; the transitions taken."""
     state = get_state(participant, node, timeout)
-    steps = {"active": ["deactivate", "cleanup", "configure", "activate"],
-             "inactive": ["cleanup", "configure", "activate"],
-             "unconfigured": ["configure", "activate"]}.get(state)
+    steps = {
+        "active": ["deactivate", "cleanup", "configure", "activate"],
+        "inactive": ["cleanup", "configure", "activate"],
+        "unconfigured": ["configure", "activate"],
+    }.get(state)
     if steps is None:
         raise LifecycleError(f"{node} is {state}: no transition leads back to active")
     for step in steps:

@@ -40,7 +40,7 @@ class RosTopic:
         self.key = data_key(domain, name, type_name, self.type_hash)
 
 
-def ros_domain(observer: "Observer") -> int:
+def ros_domain(observer: Observer) -> int:
     """The observer's ``domain``, else the domain in force."""
     from mbd.observers.ros2.session import MAX_DOMAIN, domain_in_force
 
@@ -55,7 +55,7 @@ def ros_domain(observer: "Observer") -> int:
         raise observer.error(str(bad)) from None
 
 
-def ros_topic(observer: "Observer", connection: str | None, service: bool = False) -> RosTopic:
+def ros_topic(observer: Observer, connection: str | None, service: bool = False) -> RosTopic:
     """The topic (or service) an observer watches: its own ``topic``/``service`` and ``type``,
     else those its connection declares (``ros-topic``/``ros-service``, ``ros-type``)."""
     word = "service" if service else "topic"
@@ -68,7 +68,7 @@ def ros_topic(observer: "Observer", connection: str | None, service: bool = Fals
             type_name = type_name or declared.attributes.get("ros-type")
     if not name or not type_name:
         raise observer.error(
-            f"no ROS 2 {word}: give {word}=\"/name\" and type=\"pkg/{'srv' if service else 'msg'}/Type\","
+            f'no ROS 2 {word}: give {word}="/name" and type="pkg/{"srv" if service else "msg"}/Type",'
             f" or declare ros-{word} and ros-type on connection {connection!r}"
         )
     try:
@@ -77,7 +77,7 @@ def ros_topic(observer: "Observer", connection: str | None, service: bool = Fals
         raise observer.error(str(bad)) from None
 
 
-def ros_node(observer: "Observer", component: str | None) -> str:
+def ros_node(observer: Observer, component: str | None) -> str:
     """The node an observer watches: its ``node``, else its component's ``ros-node``."""
     name = observer.optional("node")
     if name is None and component is not None and observer.model is not None:
@@ -85,7 +85,7 @@ def ros_node(observer: "Observer", component: str | None) -> str:
         if declared is not None:
             name = declared.attributes.get("ros-node")
     if not name:
-        raise observer.error(f"no ROS 2 node: give node=\"/ns/name\" or ros-node on component {component!r}")
+        raise observer.error(f'no ROS 2 node: give node="/ns/name" or ros-node on component {component!r}')
     try:
         return check_ros_name(name, "node")
     except ValueError as bad:

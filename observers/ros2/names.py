@@ -188,8 +188,14 @@ def parse_token(key: str) -> Token:
     if kind not in KINDS:
         raise TokenError(f"{key!r}: kind {kind!r} is none of {', '.join(KINDS)}")
     base = dict(
-        domain=int(domain_text), session=session, node_id=node_id, entity_id=entity_id, kind=kind,
-        enclave="" if enclave == "%" else unmangle(enclave), namespace=_namespace(namespace), node=node,
+        domain=int(domain_text),
+        session=session,
+        node_id=node_id,
+        entity_id=entity_id,
+        kind=kind,
+        enclave="" if enclave == "%" else unmangle(enclave),
+        namespace=_namespace(namespace),
+        node=node,
     )
     if kind == NODE:
         if len(chunks) != 9:
@@ -211,8 +217,15 @@ def token_key(token: Token) -> str:
     """The liveliness key of ``token`` (the inverse of :func:`parse_token`)."""
     namespace = "%" if token.namespace in ("", "/") else mangle(token.namespace)
     chunks = [
-        LIVELINESS_PREFIX, str(token.domain), token.session, token.node_id, token.entity_id, token.kind,
-        mangle(token.enclave), namespace, token.node,
+        LIVELINESS_PREFIX,
+        str(token.domain),
+        token.session,
+        token.node_id,
+        token.entity_id,
+        token.kind,
+        mangle(token.enclave),
+        namespace,
+        token.node,
     ]
     if token.kind != NODE:
         chunks += [mangle(token.name), dds_type(token.type), token.type_hash, token.qos or default_qos()]

@@ -28,7 +28,6 @@ from typing import TYPE_CHECKING, Any, ClassVar, Mapping
 
 from mbd.errors import ModelError
 from mbd.models.model import Declaration, Model
-
 from mbd.observers.liveliness import LivelinessObserver
 from mbd.observers.observer import Clock, Observer, after
 from mbd.observers.periodic import PeriodicObserver
@@ -242,7 +241,11 @@ def field_value(msg: Any, path: tuple[str | int, ...]) -> float:
             except (IndexError, TypeError, KeyError):
                 raise ValueError(f"no element [{step}]") from None
         else:
-            if step.startswith("_") or not hasattr(value, "__dataclass_fields__") or step not in value.__dataclass_fields__:
+            if (
+                step.startswith("_")
+                or not hasattr(value, "__dataclass_fields__")
+                or step not in value.__dataclass_fields__
+            ):
                 raise ValueError(f"no field {step!r}")
             value = getattr(value, step)
     if isinstance(value, bool) or not hasattr(value, "__float__") or isinstance(value, (str, bytes)):

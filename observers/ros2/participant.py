@@ -51,7 +51,7 @@ def split_node_name(name: str) -> tuple[str, str]:
 class Publisher:
     """A publisher of one topic: :meth:`publish` sends a message with its attachment."""
 
-    def __init__(self, participant: "Participant", topic: str, type_name: str, depth: int) -> None:
+    def __init__(self, participant: Participant, topic: str, type_name: str, depth: int) -> None:
         self.topic = qualified_name(participant.namespace, topic)
         self.type = type_name
         self.type_hash = type_hash(type_name)
@@ -83,7 +83,7 @@ class Publisher:
 class Client:
     """A client of one service: :meth:`call` sends a request and waits for the response."""
 
-    def __init__(self, participant: "Participant", service: str, type_name: str) -> None:
+    def __init__(self, participant: Participant, service: str, type_name: str) -> None:
         self.participant = participant
         self.service = qualified_name(participant.namespace, service)
         self.type = type_name
@@ -98,7 +98,10 @@ class Client:
         self.sequence += 1
         attachment = Attachment(self.sequence, time.time_ns(), self.gid).encode()
         replies = self.participant.session.get(
-            self.key, payload=serialize(request, f"{self.type}_Request"), attachment=attachment, timeout=timeout,
+            self.key,
+            payload=serialize(request, f"{self.type}_Request"),
+            attachment=attachment,
+            timeout=timeout,
         )
         for reply in replies:
             sample = getattr(reply, "ok", None)
@@ -136,9 +139,18 @@ class Participant:
         """The token of an entity of this node."""
         entity = self.node_id if kind == NODE else str(next(self._entity_ids))
         return Token(
-            domain=self.domain, session=self.session_id, node_id=self.node_id, entity_id=entity, kind=kind,
-            enclave=self.enclave, namespace=self.namespace, node=self.node, name=name, type=type_name,
-            type_hash=hash_, qos="" if kind == NODE else default_qos(depth),
+            domain=self.domain,
+            session=self.session_id,
+            node_id=self.node_id,
+            entity_id=entity,
+            kind=kind,
+            enclave=self.enclave,
+            namespace=self.namespace,
+            node=self.node,
+            name=name,
+            type=type_name,
+            type_hash=hash_,
+            qos="" if kind == NODE else default_qos(depth),
         )
 
     def _declare_token(self, kind: str, name: str = "", type_name: str = "", hash_: str = "", depth: int = 10) -> Any:
@@ -150,8 +162,9 @@ class Participant:
         self._closables.append(publisher)
         return publisher
 
-    def subscription(self, topic: str, type_name: str, callback: Callable[[Any, Attachment | None], None],
-                     depth: int = 10) -> None:
+    def subscription(
+        self, topic: str, type_name: str, callback: Callable[[Any, Attachment | None], None], depth: int = 10
+    ) -> None:
         """Call ``callback(message, attachment)`` for every sample of ``topic`` (on a Zenoh thread)."""
         topic = qualified_name(self.namespace, topic)
         hash_ = type_hash(type_name)
@@ -165,7 +178,9 @@ class Participant:
                     attachment = None
             callback(deserialize(sample.payload.to_bytes(), type_name), attachment)
 
-        self._declared.append(self.session.declare_subscriber(data_key(self.domain, topic, type_name, hash_), on_sample))
+        self._declared.append(
+            self.session.declare_subscriber(data_key(self.domain, topic, type_name, hash_), on_sample)
+        )
         self._declared.append(self._declare_token(SUBSCRIPTION, topic, type_name, hash_, depth))
 
     def service(self, service: str, type_name: str, handler: Callable[[Any], Any]) -> str:

@@ -15,11 +15,15 @@ __all__ = ["add_arguments", "start"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--ros2-diagnostics", action="store_true",
+        "--ros2-diagnostics",
+        action="store_true",
         help="publish each component's status on the ROS 2 topic /diagnostics (rmw_zenoh) through --connect",
     )
     parser.add_argument(
-        "--ros2-domain", type=int, default=None, metavar="N",
+        "--ros2-domain",
+        type=int,
+        default=None,
+        metavar="N",
         help="ROS domain of /diagnostics (default $ROS_DOMAIN_ID, else 0)",
     )
 

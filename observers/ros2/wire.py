@@ -78,8 +78,12 @@ def register_msg(name: str, text: str) -> None:
         return
     types = get_types_from_msg(text, name)
     with _lock:
-        store.register({_srv_name(key): (consts, [(f, _srv_desc(d)) for f, d in fields])
-                        for key, (consts, fields) in types.items()})
+        store.register(
+            {
+                _srv_name(key): (consts, [(f, _srv_desc(d)) for f, d in fields])
+                for key, (consts, fields) in types.items()
+            }
+        )
 
 
 def _srv_name(name: str) -> str:
@@ -171,6 +175,7 @@ def message(type_name: str, /, **fields: Any) -> Any:
 
 def _zero(store: Any, desc: Any) -> Any:
     import numpy as np
+
     _need_rosbags()
     from rosbags.typesys.store import Nodetype  # type: ignore[attr-defined]
 
@@ -199,9 +204,19 @@ def _zero(store: Any, desc: Any) -> Any:
 
 def _dtype(base: str) -> str:
     return {
-        "bool": "bool", "byte": "uint8", "char": "uint8", "int8": "int8", "uint8": "uint8",
-        "int16": "int16", "uint16": "uint16", "int32": "int32", "uint32": "uint32",
-        "int64": "int64", "uint64": "uint64", "float32": "float32", "float64": "float64",
+        "bool": "bool",
+        "byte": "uint8",
+        "char": "uint8",
+        "int8": "int8",
+        "uint8": "uint8",
+        "int16": "int16",
+        "uint16": "uint16",
+        "int32": "int32",
+        "uint32": "uint32",
+        "int64": "int64",
+        "uint64": "uint64",
+        "float32": "float32",
+        "float64": "float64",
     }[base]
 
 
@@ -236,12 +251,12 @@ class Attachment:
         return _ATTACHMENT.pack(self.sequence, self.timestamp_ns, GID_SIZE) + self.gid
 
     @classmethod
-    def decode(cls, data: bytes) -> "Attachment":
+    def decode(cls, data: bytes) -> Attachment:
         """The attachment in ``data``; ValueError when it is not one."""
         if len(data) < _ATTACHMENT.size:
             raise ValueError(f"an attachment has {_ATTACHMENT.size + GID_SIZE} bytes, not {len(data)}")
         sequence, stamp, size = _ATTACHMENT.unpack_from(data)
-        gid = bytes(data[_ATTACHMENT.size:_ATTACHMENT.size + size])
+        gid = bytes(data[_ATTACHMENT.size : _ATTACHMENT.size + size])
         if size != GID_SIZE or len(gid) != size:
             raise ValueError(f"an attachment's GID has {GID_SIZE} bytes, not {size}")
         return cls(sequence, stamp, gid)

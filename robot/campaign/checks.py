@@ -27,10 +27,10 @@ import statistics
 from dataclasses import dataclass
 from typing import Iterable, Mapping, Sequence
 
+from mbd.events import Event, Repair, RepairStarted, Started
 from mbd.models.dependencies import dependency_graph
 from mbd.models.model import Model
 from mbd.repair.history import HistoryEntry
-from mbd.events import Event, Repair, RepairStarted, Started
 
 __all__ = [
     "Interval",
@@ -108,7 +108,7 @@ def overlapping_repairs(events: Sequence[Event]) -> list[tuple[str, str]]:
     intervals = repair_intervals(events)
     pairs: list[tuple[str, str]] = []
     for i, first in enumerate(intervals):
-        for second in intervals[i + 1:]:
+        for second in intervals[i + 1 :]:
             if second.start >= first.end:
                 break
             pairs.append((first.attempt, second.attempt))
@@ -125,7 +125,13 @@ def restarts_in_log(events: Sequence[Event], since: float, until: float) -> set[
 
 
 def _restarts(entry: HistoryEntry) -> set[str]:
-    return set(entry.restart_set) | set(entry.start_order) | set(entry.stop_order) | set(entry.started) | set(entry.stopped)
+    return (
+        set(entry.restart_set)
+        | set(entry.start_order)
+        | set(entry.stop_order)
+        | set(entry.started)
+        | set(entry.stopped)
+    )
 
 
 def lost_history(
@@ -142,14 +148,23 @@ def lost_history(
     ended = {e.attempt: e for e in entries if e.kind == "attempt"}
     lost: list[str] = []
     for event in events:
-        if isinstance(event, RepairStarted) and event.attempt and event.attempt not in begun and event.attempt not in ended:
+        if (
+            isinstance(event, RepairStarted)
+            and event.attempt
+            and event.attempt not in begun
+            and event.attempt not in ended
+        ):
             lost.append(f"repair {event.attempt} started at {event.at:.3f}: no begin in the history")
         elif isinstance(event, Repair) and event.attempt and event.attempt not in ended:
             lost.append(f"repair {event.attempt} ended {event.outcome} at {event.at:.3f}: no attempt in the history")
     for since, until, components in seen_restarts:
         covering: set[str] = set()
         for entry in entries:
-            if entry.kind in ("begin", "attempt") and entry.wall is not None and since - slack <= entry.wall <= until + slack:
+            if (
+                entry.kind in ("begin", "attempt")
+                and entry.wall is not None
+                and since - slack <= entry.wall <= until + slack
+            ):
                 covering |= _restarts(entry)
         for name in sorted(components - covering):
             lost.append(f"{name} restarted between {since:.3f} and {until:.3f}: no attempt in the history restarts it")

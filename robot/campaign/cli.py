@@ -16,15 +16,15 @@ from typing import Any
 
 from rich.console import Console
 
+from mbd.cli.common import Subcommands
 from mbd.errors import UsageError
 from mbd.repair.history import RepairHistory, atomic_write_text
-from mbd.security import add_security_options, use_security_file
 from mbd.robot.campaign.checks import strong_closure
 from mbd.robot.campaign.draw import ALL_KINDS, HARDWARE_KINDS, SOFTWARE_KINDS, draw_schedule, fault_count, parse_kinds
 from mbd.robot.campaign.report import build_report, print_summary
 from mbd.robot.campaign.run import Campaign, lift_budgets
 from mbd.robot.launcher.stack import DEFAULT_MODEL
-from mbd.cli.common import Subcommands
+from mbd.security import add_security_options, use_security_file
 
 __all__ = ["register", "run", "hardware_targets"]
 
@@ -44,29 +44,59 @@ def hardware_targets(model: Any) -> dict[str, str]:
 
 def register(subparsers: Subcommands) -> None:
     parser = subparsers.add_parser(
-        "campaign", help="inject a seeded campaign of faults into a stack and judge the supervisor",
+        "campaign",
+        help="inject a seeded campaign of faults into a stack and judge the supervisor",
         description="Start the robot stack and a separate supervisor (or attach to a running pair with "
-                    "--connect), inject N seeded faults (alone, two at once, during a repair, and SIGKILLs "
-                    "of the supervisor) and report what the event log, the history and the process table show.",
+        "--connect), inject N seeded faults (alone, two at once, during a repair, and SIGKILLs "
+        "of the supervisor) and report what the event log, the history and the process table show.",
     )
     parser.add_argument("--faults", type=int, default=10, metavar="N", help="how many faults to inject (10)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="the schedule's seed (0)")
     parser.add_argument("--report", required=True, metavar="FILE", help="write the report as JSON here")
-    parser.add_argument("--kinds", default=",".join(ALL_KINDS), metavar="K,K",
-                        help="fault kinds to draw from (default: " + ",".join(ALL_KINDS) + ")")
-    parser.add_argument("--model", default=None, metavar="FILE",
-                        help="the model (default: the robot stack's); with --connect, the one the running supervisor uses")
-    parser.add_argument("--connect", default=None, metavar="ENDPOINT",
-                        help="attach to a running stack and supervisor instead of starting them")
-    parser.add_argument("--events", default=None, metavar="FILE",
-                        help="the supervisor's event log (required with --connect; else kept here)")
-    parser.add_argument("--history", default=None, metavar="FILE",
-                        help="the supervisor's repair history (required with --connect; else kept here)")
+    parser.add_argument(
+        "--kinds",
+        default=",".join(ALL_KINDS),
+        metavar="K,K",
+        help="fault kinds to draw from (default: " + ",".join(ALL_KINDS) + ")",
+    )
+    parser.add_argument(
+        "--model",
+        default=None,
+        metavar="FILE",
+        help="the model (default: the robot stack's); with --connect, the one the running supervisor uses",
+    )
+    parser.add_argument(
+        "--connect",
+        default=None,
+        metavar="ENDPOINT",
+        help="attach to a running stack and supervisor instead of starting them",
+    )
+    parser.add_argument(
+        "--events",
+        default=None,
+        metavar="FILE",
+        help="the supervisor's event log (required with --connect; else kept here)",
+    )
+    parser.add_argument(
+        "--history",
+        default=None,
+        metavar="FILE",
+        help="the supervisor's repair history (required with --connect; else kept here)",
+    )
     parser.add_argument("--prefix", default="robot/supervisor", metavar="KEY", help="the supervisor's key prefix")
-    parser.add_argument("--fault-timeout", type=float, default=120.0, metavar="S",
-                        help="seconds each fault may take to be handled and healthy again (120)")
-    parser.add_argument("--budgets", choices=("lift", "keep"), default="lift",
-                        help="lift the model's restart budgets in a copy (default) or keep them")
+    parser.add_argument(
+        "--fault-timeout",
+        type=float,
+        default=120.0,
+        metavar="S",
+        help="seconds each fault may take to be handled and healthy again (120)",
+    )
+    parser.add_argument(
+        "--budgets",
+        choices=("lift", "keep"),
+        default="lift",
+        help="lift the model's restart budgets in a copy (default) or keep them",
+    )
     add_security_options(parser)
     parser.set_defaults(handler=run)
 
@@ -109,10 +139,15 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        campaign = Campaign(model_path, connect=args.connect,
-                            events=Path(args.events) if args.events else None,
-                            history=Path(args.history) if args.history else None,
-                            fault_timeout=args.fault_timeout, prefix=args.prefix, console=console)
+        campaign = Campaign(
+            model_path,
+            connect=args.connect,
+            events=Path(args.events) if args.events else None,
+            history=Path(args.history) if args.history else None,
+            fault_timeout=args.fault_timeout,
+            prefix=args.prefix,
+            console=console,
+        )
         if args.connect is None and args.budgets == "lift":
             campaign.model_path = lift_budgets(model_path, campaign.dir)
         components = [s.component for s in campaign.specs]
@@ -128,11 +163,20 @@ def run(args: argparse.Namespace) -> int:
         with campaign:
             records = campaign.run(schedule, stop.is_set)
             events = [e for e in campaign.tail.events if e.at >= start - 1.0]
-            history = [h for h in RepairHistory(campaign.history_path).entries if h.wall is None or h.wall >= start - 1.0]
+            history = [
+                h for h in RepairHistory(campaign.history_path).entries if h.wall is None or h.wall >= start - 1.0
+            ]
             assert campaign.table is not None
-            settings = {"seed": args.seed, "kinds": list(kinds), "budgets": args.budgets if args.connect is None else "the running supervisor's",
-                        "fault_timeout": args.fault_timeout, "model": str(model_path),
-                        "stack": args.connect or "own", "episodes": len(records), "scheduled": args.faults}
+            settings = {
+                "seed": args.seed,
+                "kinds": list(kinds),
+                "budgets": args.budgets if args.connect is None else "the running supervisor's",
+                "fault_timeout": args.fault_timeout,
+                "model": str(model_path),
+                "stack": args.connect or "own",
+                "episodes": len(records),
+                "scheduled": args.faults,
+            }
             report = build_report(records, events, history, campaign.table, closure, start, settings)
         atomic_write_text(Path(args.report), json.dumps(report, indent=2) + "\n")
         print_summary(report, console)

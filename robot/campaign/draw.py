@@ -27,8 +27,18 @@ import random
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-__all__ = ["ALL_KINDS", "HARDWARE_KINDS", "MODES", "SOFTWARE_KINDS", "SUPERVISOR", "Episode", "Fault",
-           "draw_schedule", "fault_count", "parse_kinds"]
+__all__ = [
+    "ALL_KINDS",
+    "HARDWARE_KINDS",
+    "MODES",
+    "SOFTWARE_KINDS",
+    "SUPERVISOR",
+    "Episode",
+    "Fault",
+    "draw_schedule",
+    "fault_count",
+    "parse_kinds",
+]
 
 #: Faults of a component's processes (robot/faults.py).
 SOFTWARE_KINDS = ("kill", "deadlock", "sigstop", "spawn")

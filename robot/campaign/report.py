@@ -28,13 +28,12 @@ from typing import Any, Mapping, Sequence
 from rich.console import Console
 from rich.table import Table
 
-from mbd.repair.history import HistoryEntry
 from mbd.events import Action, Diagnosis, Escalation, Event, Finding, Started
+from mbd.repair.history import HistoryEntry
 from mbd.robot.campaign.checks import (
     lost_history,
     overlapping_repairs,
     restarts_in_log,
-    strong_closure,
     summary_seconds,
     wrong_restarts,
 )
@@ -47,8 +46,9 @@ __all__ = ["build_report", "episode_actions", "episode_findings", "print_summary
 
 def episode_actions(events: Sequence[Event], since: float, until: float) -> list[str]:
     """The hardware actions taken from ``since`` to ``until``, as ``action component: outcome``."""
-    return [f"{e.action} {e.component}: {e.outcome}" for e in events
-            if isinstance(e, Action) and since <= e.at <= until]
+    return [
+        f"{e.action} {e.component}: {e.outcome}" for e in events if isinstance(e, Action) and since <= e.at <= until
+    ]
 
 
 def episode_findings(events: Sequence[Event], since: float, until: float) -> list[list[list[str]]]:
@@ -106,14 +106,24 @@ def build_report(
                 notes.append("restarted without a fault: " + ", ".join(wrong_here))
             for escalation in escalations:
                 notes.append(f"budget escalation: {escalation.component} ({escalation.safe_action})")
-            ok = (not record.timed_out and handled_by(injection, events) is not None and recovered_at is not None
-                  and not problems)
+            ok = (
+                not record.timed_out
+                and handled_by(injection, events) is not None
+                and recovered_at is not None
+                and not problems
+            )
             if fault.kind in SOFTWARE_KINDS and fault.target not in new_processes:
                 ok = False
                 notes.append(f"{fault.target} runs no new process")
             if fault.kind == SUPERVISOR:
-                at = next((e.at for e in events if isinstance(e, Started) and e.at >= injection.at
-                           and e.pid != injection.old_pid), None)
+                at = next(
+                    (
+                        e.at
+                        for e in events
+                        if isinstance(e, Started) and e.at >= injection.at and e.pid != injection.old_pid
+                    ),
+                    None,
+                )
                 took = None if at is None else at - injection.at
                 if any(n.startswith("the new supervisor") for n in injection.notes):
                     ok = False
@@ -121,20 +131,22 @@ def build_report(
                 took = None if recovered_at is None else recovered_at - injection.at
             if ok and took is not None:
                 seconds.append(took)
-            rows.append({
-                "episode": record.index + 1,
-                "mode": record.episode.mode,
-                "kind": fault.kind,
-                "target": fault.target,
-                "injected_at": round(injection.at - start, 3),
-                "diagnosis": _diagnosis(injection, events, record.ended_at) if fault.kind != SUPERVISOR else [],
-                "restarted": restarted,
-                "actions": actions,
-                "findings": findings,
-                "recovered": ok,
-                "seconds": None if took is None else round(took, 3),
-                "notes": notes,
-            })
+            rows.append(
+                {
+                    "episode": record.index + 1,
+                    "mode": record.episode.mode,
+                    "kind": fault.kind,
+                    "target": fault.target,
+                    "injected_at": round(injection.at - start, 3),
+                    "diagnosis": _diagnosis(injection, events, record.ended_at) if fault.kind != SUPERVISOR else [],
+                    "restarted": restarted,
+                    "actions": actions,
+                    "findings": findings,
+                    "recovered": ok,
+                    "seconds": None if took is None else round(took, 3),
+                    "notes": notes,
+                }
+            )
     overlaps = overlapping_repairs(events)
     lost = lost_history(events, history, seen)
     median, p95 = summary_seconds(seconds)
@@ -158,12 +170,19 @@ def print_summary(report: Mapping[str, Any], console: Console) -> None:
     for name in ("#", "mode", "fault", "diagnosis", "restarted or acted", "ok", "s"):
         table.add_column(name)
     for row in report["rows"]:
-        table.add_row(str(row["episode"]), row["mode"], f"{row['kind']} {row['target']}",
-                      " | ".join("{" + ", ".join(d) + "}" for d in row["diagnosis"]),
-                      ", ".join(row["restarted"] + [a.split(":")[0] for a in row.get("actions", [])]
-                                + ["finding" for _ in row.get("findings", [])]),
-                      "yes" if row["recovered"] else "[red]NO[/]",
-                      "" if row["seconds"] is None else f"{row['seconds']:.1f}")
+        table.add_row(
+            str(row["episode"]),
+            row["mode"],
+            f"{row['kind']} {row['target']}",
+            " | ".join("{" + ", ".join(d) + "}" for d in row["diagnosis"]),
+            ", ".join(
+                row["restarted"]
+                + [a.split(":")[0] for a in row.get("actions", [])]
+                + ["finding" for _ in row.get("findings", [])]
+            ),
+            "yes" if row["recovered"] else "[red]NO[/]",
+            "" if row["seconds"] is None else f"{row['seconds']:.1f}",
+        )
     console.print(table)
     median, p95 = report["median_seconds"], report["p95_seconds"]
     console.print(

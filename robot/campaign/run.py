@@ -30,10 +30,6 @@ import psutil
 from rich.console import Console
 
 from mbd.errors import StackUnavailableError, UsageError
-from mbd.models.model import Model
-from mbd.models.reader import load_model
-from mbd.repair.launch import LaunchSpec, parse_launch_specs
-from mbd.repair.local_process import popen_dying_with_parent
 from mbd.events import (
     Action,
     Event,
@@ -45,14 +41,27 @@ from mbd.events import (
     Started,
     event_from_json,
 )
+from mbd.models.model import Model
+from mbd.models.reader import load_model
+from mbd.repair.launch import LaunchSpec, parse_launch_specs
+from mbd.repair.local_process import popen_dying_with_parent
+from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.robot.campaign.draw import HARDWARE_KINDS, SUPERVISOR, Episode, Fault
 from mbd.robot.campaign.table import ProcessTable, Snapshot
 from mbd.robot.faults import inject
-from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.robot.transport import open_client
 
-__all__ = ["Campaign", "EpisodeRecord", "EventTail", "Injection", "MOTION_WAIT", "PERSON_CLEARS", "handled_by",
-           "motion_atoms", "recovery_after"]
+__all__ = [
+    "Campaign",
+    "EpisodeRecord",
+    "EventTail",
+    "Injection",
+    "MOTION_WAIT",
+    "PERSON_CLEARS",
+    "handled_by",
+    "motion_atoms",
+    "recovery_after",
+]
 
 #: Faults a person ends once the supervisor reported them (the obstacle taken away).
 PERSON_CLEARS = frozenset({"blocked", "dead-motor", "carried"})
@@ -167,7 +176,7 @@ def recovery_after(injections: Sequence[Injection], events: Sequence[Event]) -> 
         return None
     position = max(next(n for n, e in enumerate(events) if e is a) for a in acts)
     cleared = max((i.cleared_at or 0.0 for i in injections), default=0.0)
-    for event in events[position + 1:]:
+    for event in events[position + 1 :]:
         if isinstance(event, (Recovered, Started)) and event.at >= cleared:
             return event
     return None
@@ -182,8 +191,9 @@ def lift_budgets(model_path: Path, folder: Path) -> Path:
     try:
         load_model(target)
     except Exception as error:
-        raise UsageError(f"cannot lift the restart budgets of {model_path} in a copy ({error}); "
-                         "use --budgets keep") from None
+        raise UsageError(
+            f"cannot lift the restart budgets of {model_path} in a copy ({error}); use --budgets keep"
+        ) from None
     return target
 
 
@@ -250,7 +260,9 @@ class Campaign:
             process = psutil.Process(self.supervisor_pid)
             self._supervisor_command = (process.cmdline(), process.cwd(), dict(process.environ()))
         except psutil.Error as error:
-            raise StackUnavailableError(f"cannot read the supervisor's command line (pid {self.supervisor_pid}): {error}") from None
+            raise StackUnavailableError(
+                f"cannot read the supervisor's command line (pid {self.supervisor_pid}): {error}"
+            ) from None
         self.tail.poll()
 
     def _find_launcher(self) -> int:
@@ -264,8 +276,10 @@ class Campaign:
                     continue
                 if parent is not None:
                     return int(parent.pid)
-        raise StackUnavailableError("no component of the stack runs a process on this host: "
-                                    "the campaign needs the stack's processes on its own host")
+        raise StackUnavailableError(
+            "no component of the stack runs a process on this host: "
+            "the campaign needs the stack's processes on its own host"
+        )
 
     def _find_supervisor(self) -> int:
         """The running supervisor: the newest ``started`` event of its log whose process lives."""
@@ -277,8 +291,9 @@ class Campaign:
                         return event.pid
                 except psutil.Error:
                     continue
-        raise StackUnavailableError(f"no running supervisor wrote {self.events_path} "
-                                    "(give --events the event log of the supervisor that runs)")
+        raise StackUnavailableError(
+            f"no running supervisor wrote {self.events_path} (give --events the event log of the supervisor that runs)"
+        )
 
     def close(self) -> None:
         if self.demo is not None:
@@ -294,7 +309,7 @@ class Campaign:
                 process.wait()
         self._tmp.cleanup()
 
-    def __enter__(self) -> "Campaign":
+    def __enter__(self) -> Campaign:
         try:
             self.start()
         except BaseException:
@@ -335,8 +350,10 @@ class Campaign:
         at = time.time()
         injection = Injection(fault, at)
         if waited is False:
-            injection.notes.append(f"the robot did not drive within {MOTION_WAIT:g} s before the injection "
-                                   f"({', '.join(self.motion)} not true): the fault cannot show")
+            injection.notes.append(
+                f"the robot did not drive within {MOTION_WAIT:g} s before the injection "
+                f"({', '.join(self.motion)} not true): the fault cannot show"
+            )
         try:
             inject(fault.kind, fault.target, session=self.session)
         except (UsageError, StackUnavailableError) as error:
@@ -394,12 +411,25 @@ class Campaign:
         try:
             if self.connect is None:  # the campaign's own supervisor dies with it
                 popen = popen_dying_with_parent(
-                    argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log,
-                    start_new_session=True)
+                    argv,
+                    cwd=cwd,
+                    env=env,
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL,
+                    stderr=log,
+                    start_new_session=True,
+                )
                 self.demo.supervisor = popen
             else:  # the user's supervisor, replaced: it keeps running after the campaign
-                popen = subprocess.Popen(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                         stderr=log, start_new_session=True)
+                popen = subprocess.Popen(
+                    argv,
+                    cwd=cwd,
+                    env=env,
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL,
+                    stderr=log,
+                    start_new_session=True,
+                )
         finally:
             log.close()
         self._restarted.append(popen)
@@ -444,8 +474,9 @@ class Campaign:
             if began is None:
                 notes.append("the first fault's repair never began")
             else:
-                ended = any(isinstance(e, Repair) and e.attempt == cast(RepairStarted, began).attempt
-                            for e in self.tail.events)
+                ended = any(
+                    isinstance(e, Repair) and e.attempt == cast(RepairStarted, began).attempt for e in self.tail.events
+                )
                 if ended:
                     notes.append("the first repair had ended when the second fault came")
             injections.append(self._inject(episode.faults[1]))
@@ -486,8 +517,9 @@ class Campaign:
             self.say(f"episode {index + 1}: healthy again", "green")
         self.tail.poll()
         after = self.table.snapshot()
-        return EpisodeRecord(index, episode, injections, before, after, snapshot_at, time.time(), healthy_at,
-                             timed_out, notes)
+        return EpisodeRecord(
+            index, episode, injections, before, after, snapshot_at, time.time(), healthy_at, timed_out, notes
+        )
 
     def run(self, schedule: Sequence[Episode], stop: Callable[[], bool] = lambda: False) -> list[EpisodeRecord]:
         """Every episode in turn, the stack healthy before each."""

@@ -17,8 +17,8 @@ the process table a second time.
 
 from __future__ import annotations
 
-import os
 import dataclasses
+import os
 from typing import TYPE_CHECKING, Any
 
 from mbd.observers.agent import ObserverAgent
@@ -42,8 +42,11 @@ def launcher_counted(model: Model) -> Model:
     declarations = []
     for declaration in model.observers:
         attributes = declaration.attributes
-        if (attributes.get("kind") == "processes" and attributes.get("component") in launched
-                and not {"pattern", "match", "status-key"} & set(attributes)):
+        if (
+            attributes.get("kind") == "processes"
+            and attributes.get("component") in launched
+            and not {"pattern", "match", "status-key"} & set(attributes)
+        ):
             declaration = dataclasses.replace(declaration, attributes={**attributes, "status-key": PROCESSES_KEY})
         declarations.append(declaration)
     return dataclasses.replace(model, observers=declarations)
@@ -62,8 +65,8 @@ def host_agent(session: Any, model_path: str | os.PathLike[str], endpoint: str) 
 
         return observers_for_stack(launcher_counted(model), endpoint)
 
-    from mbd.repair.stack import STACK_ID_ENV
     from mbd.observers.processes import StackScope
+    from mbd.repair.stack import STACK_ID_ENV
 
     # the hub runs under the launcher, with the stack's id: count that stack's processes only
     stack_id = os.environ.get(STACK_ID_ENV)

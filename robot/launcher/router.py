@@ -40,8 +40,7 @@ __all__ = ["RouterProcess", "RefusalFilter", "LogSink", "refusal", "REFUSALS_KEP
 REFUSALS_KEPT = 200
 #: Zenoh's log filter in the hub: warnings, plus the decisions of authentication and access control.
 LOG_FILTER = (
-    "warn,zenoh::net::routing::interceptor::access_control=trace,"
-    "zenoh_transport::unicast::establishment::accept=debug"
+    "warn,zenoh::net::routing::interceptor::access_control=trace,zenoh_transport::unicast::establishment::accept=debug"
 )
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 _WHO = re.compile(r"Username\((?P<user>[^)]*)\)")
@@ -72,7 +71,9 @@ def refusal(line: str) -> tuple[str, str] | None:
         return "", "authentication refused a session that presented no credentials"
     if "UsrPwd extension" in text and "nvalid" in text:
         return "", "authentication refused a session with a wrong user or password"
-    if ("zenoh_link_tls" in text or "quic" in text) and ("certificate" in text or "alert" in text or "acceptor failed" in text):
+    if ("zenoh_link_tls" in text or "quic" in text) and (
+        "certificate" in text or "alert" in text or "acceptor failed" in text
+    ):
         reason = text.split(": ", 1)[-1].split(" Hint:")[0].split(" at /")[0].strip()
         return "", f"TLS refused a link: {reason}"
     return None
@@ -118,9 +119,15 @@ class RefusalFilter:
 class RouterProcess:
     """The hub process of a stack; :meth:`start`, :meth:`stop`; refusals as they come."""
 
-    def __init__(self, listen: Sequence[str], env: dict[str, str], log_dir: Path | None = None,
-                 link: Sequence[str] = (), base_station: bool = False,
-                 observe: tuple[Path, str] | None = None) -> None:
+    def __init__(
+        self,
+        listen: Sequence[str],
+        env: dict[str, str],
+        log_dir: Path | None = None,
+        link: Sequence[str] = (),
+        base_station: bool = False,
+        observe: tuple[Path, str] | None = None,
+    ) -> None:
         self.listen = list(listen)
         self.link = list(link)
         self.base_station = base_station
@@ -148,7 +155,11 @@ class RouterProcess:
             argv += ["--observe", str(self.observe[0]), "--observe-endpoint", self.observe[1]]
         env = {k: v for k, v in self.env.items() if k != "RUST_LOG"}
         self.process = popen_dying_with_parent(  # the hub dies with its launcher, as every service does
-            argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            argv,
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
             start_new_session=True,
         )
         self._reader = threading.Thread(target=self._read, args=(self.process.stdout,), name="router-log", daemon=True)
@@ -188,7 +199,7 @@ class RouterProcess:
                             self._ready.set()
                             continue
                         if line.startswith("error:"):
-                            self._failure = line[len("error:"):].strip()
+                            self._failure = line[len("error:") :].strip()
                             continue
                     if line.startswith("dropped ") and line.endswith(" log lines"):
                         self._record([f"the hub {line} (its log had no room)"], out)
@@ -305,8 +316,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from mbd.errors import MbdError
     from mbd.namespace import current_namespace
-    from mbd.security.zenoh_config import remove_user_dictionaries
     from mbd.robot.transport import router_config
+    from mbd.security.zenoh_config import remove_user_dictionaries
 
     parser = argparse.ArgumentParser(prog="python -m mbd.robot.launcher.router", description=__doc__.splitlines()[0])
     parser.add_argument("--listen", action="append", required=True, help="endpoint to listen on (repeatable)")

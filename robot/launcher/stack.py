@@ -51,20 +51,20 @@ from typing import Sequence
 import zenoh
 
 from mbd.errors import RepairError, StackUnavailableError, UsageError
-from mbd.namespace import NAMESPACE_ENV, check_namespace
 from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
+from mbd.namespace import NAMESPACE_ENV, check_namespace
+from mbd.observers.session import free_endpoint, free_port
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent, stop_process_group
 from mbd.repair.stack import StackIdentity, new_identity
 from mbd.repair.zenoh_server import ProcessControlServer
-from mbd.security import SECURITY_ENV, check_endpoint, is_loopback, parse_endpoint, resolve_security
-from mbd.security.settings import IDENTITY_ENV, PASSWORD_ENV
-from mbd.observers.session import free_endpoint, free_port
 from mbd.robot.keys import ACCESS, CAN_PORT_ENV, ENDPOINT_ENV, PROCESSES_KEY, SIMULATION_ENV
 from mbd.robot.launcher.router import RouterProcess
 from mbd.robot.transport import open_client, stack_endpoint
 from mbd.sam_models import model_path
+from mbd.security import SECURITY_ENV, check_endpoint, is_loopback, parse_endpoint, resolve_security
+from mbd.security.settings import IDENTITY_ENV, PASSWORD_ENV
 
 __all__ = ["DEFAULT_MODEL", "Stack", "start_stack"]
 
@@ -150,8 +150,10 @@ class Stack:
         self.security = resolve_security(security)
         check_endpoint(self.endpoint, self.security, "stack", listening=True)
         if self.link and self.security.tls is None:
-            raise UsageError("--link needs TLS (a security file with [tls], see mbd security init): the router "
-                             "this stack's router connects to is known by its certificate")
+            raise UsageError(
+                "--link needs TLS (a security file with [tls], see mbd security init): the router "
+                "this stack's router connects to is known by its certificate"
+            )
         for endpoint in self.link:
             try:
                 check_endpoint(endpoint, self.security, "stack")
@@ -189,8 +191,12 @@ class Stack:
 
     def _env(self) -> dict[str, str]:
         """What every process of the stack finds in its environment."""
-        env = {ENDPOINT_ENV: self.local_endpoint, CAN_PORT_ENV: str(self.can_port), SECURITY_ENV: str(self.security.source),
-               **self.identity.environment()}
+        env = {
+            ENDPOINT_ENV: self.local_endpoint,
+            CAN_PORT_ENV: str(self.can_port),
+            SECURITY_ENV: str(self.security.source),
+            **self.identity.environment(),
+        }
         if self.simulation:
             env[SIMULATION_ENV] = "1"
         env[NAMESPACE_ENV] = self.namespace or ""
@@ -231,8 +237,9 @@ class Stack:
         self.specs = [dataclasses.replace(s, env={**s.env, **self.identity.environment()}) for s in self.specs]
         try:
             self._start_router(deadline)
-            self.session = open_client(self.local_endpoint, role="stack", security=self.security,
-                                       namespace=self.namespace or "")
+            self.session = open_client(
+                self.local_endpoint, role="stack", security=self.security, namespace=self.namespace or ""
+            )
             self._tokens = _Tokens(self.session)
             self._start_sim(deadline)
             self.control = LocalProcessControl(self.specs, log_dir=self.log_dir)
@@ -243,7 +250,9 @@ class Stack:
                     left = max(0.5, deadline - time.monotonic())
                     if not self.control.wait_ready(component, min(left, self.control.spec(component).ready_timeout)):
                         status = self.control.status(component)
-                        raise StackUnavailableError(f"{component} did not become ready ({status.state} {status.detail})".strip())
+                        raise StackUnavailableError(
+                            f"{component} did not become ready ({status.state} {status.detail})".strip()
+                        )
             self.server = ProcessControlServer(self.session, self.control, identity=self.identity)
             self._publishing.clear()
             self._publisher = threading.Thread(target=self._publish_processes, name="launcher-processes", daemon=True)
@@ -282,8 +291,10 @@ class Stack:
             recent = [t for t in self.hub_restarts if now - t < HUB_RESTART_WINDOW]
             what = f"pid {process.pid}, status {process.returncode}" if process is not None else "it did not start"
             if len(recent) >= HUB_RESTARTS:
-                self.failure = (f"the stack's hub died again ({what}) after {len(recent)} restarts "
-                                f"in {HUB_RESTART_WINDOW:g} s: stopping the stack")
+                self.failure = (
+                    f"the stack's hub died again ({what}) after {len(recent)} restarts "
+                    f"in {HUB_RESTART_WINDOW:g} s: stopping the stack"
+                )
                 log.error("%s", self.failure)
                 self.failed.set()
                 threading.Thread(target=self.stop, name="launcher-stop", daemon=True).start()
@@ -324,8 +335,11 @@ class Stack:
         try:
             while not self._publishing.is_set():
                 if _matched(publisher):
-                    publisher.put(json.dumps({"at": time.time(), "stack": self.identity.to_json(),
-                                              "components": _counts(control)}))
+                    publisher.put(
+                        json.dumps(
+                            {"at": time.time(), "stack": self.identity.to_json(), "components": _counts(control)}
+                        )
+                    )
                 woken.wait(period)
                 woken.clear()
         finally:
@@ -343,7 +357,15 @@ class Stack:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             log = open(self.log_dir / "sim.log", "ab")  # type: ignore[assignment]
         self.sim = popen_dying_with_parent(  # the simulator dies with the launcher, as every service does
-            [sys.executable, "-m", "mbd.robot.sim", "--endpoint", self.local_endpoint, "--can-port", str(self.can_port)],
+            [
+                sys.executable,
+                "-m",
+                "mbd.robot.sim",
+                "--endpoint",
+                self.local_endpoint,
+                "--can-port",
+                str(self.can_port),
+            ],
             env=env,
             stdin=subprocess.DEVNULL,
             stdout=log,
@@ -410,7 +432,7 @@ class Stack:
             return False
         return all(status.healthy for status in self.control.statuses())
 
-    def __enter__(self) -> "Stack":
+    def __enter__(self) -> Stack:
         self.start()
         return self
 

@@ -15,11 +15,11 @@ import json
 import sys
 from typing import Any
 
+from mbd.cli.common import Subcommands
 from mbd.robot.planning.errors import NoPlanError
 from mbd.robot.planning.kernels import compute_kernels
 from mbd.robot.planning.reader import load_task
 from mbd.robot.planning.search import find_plan
-from mbd.cli.common import Subcommands
 
 __all__ = ["register", "run"]
 

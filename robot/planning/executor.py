@@ -40,7 +40,6 @@ from typing import Callable, Iterable, Mapping, Protocol, Sequence
 from mbd.errors import UsageError
 from mbd.logic.formula import And, Atom, Const, Not
 from mbd.logic.rules import parse_rule
-
 from mbd.robot.planning.conditions import Condition
 from mbd.robot.planning.kernels import compute_kernels, latest_kernel
 from mbd.robot.planning.search import plan_or_none
@@ -90,8 +89,7 @@ class Actuator(Protocol):
 class ObservationSource(Protocol):
     """``obs(t)``: the ground literals observed at time ``t`` (atom -> truth value)."""
 
-    def observe(self, now: float) -> Mapping[str, bool]:
-        ...
+    def observe(self, now: float) -> Mapping[str, bool]: ...
 
 
 class Outcome(enum.Enum):
@@ -355,18 +353,30 @@ class Agent:
             self.current_problem = problem
             self.current_started = now
             self.current = PlanExecution(
-                plan, problem.goal_literals, problem.invariant_condition, self.specs, self.actuator,
-                self.belief, self.use_kernels,
+                plan,
+                problem.goal_literals,
+                problem.invariant_condition,
+                self.specs,
+                self.actuator,
+                self.belief,
+                self.use_kernels,
             )
             self._record(PlanRecord(problem.name, tuple(a.name for a in plan), now))
         outcome = self.current.tick(now, observation)
         self.belief = self.current.belief
         if outcome is not Outcome.RUNNING:
             assert self.current_problem is not None
-            self._record(PlanRecord(
-                self.current_problem.name, tuple(a.name for a in self.current.plan), self.current_started,
-                now, outcome, self.current.reason, tuple(self.current.skipped),
-            ))
+            self._record(
+                PlanRecord(
+                    self.current_problem.name,
+                    tuple(a.name for a in self.current.plan),
+                    self.current_started,
+                    now,
+                    outcome,
+                    self.current.reason,
+                    tuple(self.current.skipped),
+                )
+            )
             self.current = None
             self.current_problem = None
         return outcome
@@ -377,10 +387,17 @@ class Agent:
             return
         now = self.clock()
         self.actuator.halt(now)
-        self._record(PlanRecord(
-            self.current_problem.name, tuple(a.name for a in self.current.plan), self.current_started,
-            now, Outcome.ABORTED, reason, tuple(self.current.skipped),
-        ))
+        self._record(
+            PlanRecord(
+                self.current_problem.name,
+                tuple(a.name for a in self.current.plan),
+                self.current_started,
+                now,
+                Outcome.ABORTED,
+                reason,
+                tuple(self.current.skipped),
+            )
+        )
         self.current = None
         self.current_problem = None
 

@@ -86,12 +86,19 @@ def knowledge_base() -> list[PlanningProblem]:
     """Π of the soccer robot, most preferred first."""
     free = "not blocked(env)"
     return [
-        PlanningProblem("kick", goal="kicked(ball)",
-                        precondition=f"visible(ball) and in_reach(ball) and aligned(ball) and {free}",
-                        invariant=free),
+        PlanningProblem(
+            "kick",
+            goal="kicked(ball)",
+            precondition=f"visible(ball) and in_reach(ball) and aligned(ball) and {free}",
+            invariant=free,
+        ),
         PlanningProblem("watch", goal="not kicked(ball)", precondition=f"kicked(ball) and {free}", invariant=free),
-        PlanningProblem("get", goal="in_reach(ball) and aligned(ball)",
-                        precondition=f"visible(ball) and {free}", invariant=f"visible(ball) and {free}"),
+        PlanningProblem(
+            "get",
+            goal="in_reach(ball) and aligned(ball)",
+            precondition=f"visible(ball) and {free}",
+            invariant=f"visible(ball) and {free}",
+        ),
         PlanningProblem("find", goal="visible(ball)", precondition=f"not visible(ball) and {free}", invariant=free),
         PlanningProblem("patrol-east", goal="at(east)", invariant="blocked(env) or not visible(ball)"),
         PlanningProblem("patrol-west", goal="at(west)", invariant="blocked(env) or not visible(ball)"),
@@ -113,20 +120,21 @@ def alignment_error(pose: tuple[float, float, float], ball: tuple[float, float])
     or the ball 0.3 rad off the robot's axis (the largest of the three)."""
     x, y, heading = kick_spot(ball)
     bearing = _wrap(math.atan2(ball[1] - pose[1], ball[0] - pose[0]) - pose[2])
-    return max(math.hypot(x - pose[0], y - pose[1]) / 0.15, abs(_wrap(heading - pose[2])) / 0.15,
-               abs(bearing) / 0.3)
+    return max(math.hypot(x - pose[0], y - pose[1]) / 0.15, abs(_wrap(heading - pose[2])) / 0.15, abs(bearing) / 0.3)
 
 
 class MslGrounding:
     """``obs(t)`` for the soccer robot from WM's ``WorldState`` and the supervisor's findings."""
 
     def __init__(self, reach: float = 1.0, reach_hysteresis: float = 0.2) -> None:
-        self.grounding = Grounding([
-            GroundedPredicate("in_reach(ball)", reach, reach_hysteresis),
-            GroundedPredicate("aligned(ball)", 1.0, 0.4),
-            GroundedPredicate("kicked(ball)", 0.6, 0.2, when="above"),
-            *(GroundedPredicate(f"at({name})", 0.4, 0.15) for name in PLACES),
-        ])
+        self.grounding = Grounding(
+            [
+                GroundedPredicate("in_reach(ball)", reach, reach_hysteresis),
+                GroundedPredicate("aligned(ball)", 1.0, 0.4),
+                GroundedPredicate("kicked(ball)", 0.6, 0.2, when="above"),
+                *(GroundedPredicate(f"at({name})", 0.4, 0.15) for name in PLACES),
+            ]
+        )
         self.state: Mapping[str, Any] | None = None
         self.blocked_until = -math.inf
         self.peer_blocked_until: dict[str, float] = {}

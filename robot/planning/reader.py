@@ -33,7 +33,7 @@ from pddl.core import Domain, Problem
 from pddl.exceptions import PDDLError
 from pddl.logic.base import And, ForallCondition, Not
 from pddl.logic.predicates import Predicate
-from pddl.logic.terms import Constant, Variable
+from pddl.logic.terms import Variable
 from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
 from pddl.requirements import Requirements
@@ -86,8 +86,9 @@ def _parse(parser: Any, text: str, source: str, what: str) -> Any:
     except lark.exceptions.UnexpectedInput as exc:
         token = getattr(exc, "token", None)
         found = f" at {str(token)!r}" if token is not None and str(token) else ""
-        raise PddlError(f"{what} does not parse{found}", source, getattr(exc, "line", None),
-                        getattr(exc, "column", None)) from None
+        raise PddlError(
+            f"{what} does not parse{found}", source, getattr(exc, "line", None), getattr(exc, "column", None)
+        ) from None
     except lark.exceptions.VisitError as exc:
         original = exc.orig_exc
         meta = getattr(exc.obj, "meta", None)
@@ -132,19 +133,23 @@ def _line_of(text: str, name: str | None, section: str | None = None, call: bool
         found = re.search(re.escape(section) + r"(?![A-Za-z0-9_\-])", text, re.IGNORECASE)
         if found is not None:
             start = found.start()
-    word = rf"\(\s*{re.escape(name)}(?![A-Za-z0-9_\-])" if call else rf"(?<![A-Za-z0-9_\-?]){re.escape(name)}(?![A-Za-z0-9_\-])"
+    word = (
+        rf"\(\s*{re.escape(name)}(?![A-Za-z0-9_\-])"
+        if call
+        else rf"(?<![A-Za-z0-9_\-?]){re.escape(name)}(?![A-Za-z0-9_\-])"
+    )
     match = re.compile(word, re.IGNORECASE).search(text, start)
     if match is None and start:
         match = re.compile(word, re.IGNORECASE).search(text)
     return text.count("\n", 0, match.start()) + 1 if match is not None else None
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _domain_parser() -> DomainParser:
     return DomainParser()  # builds the lark grammar: once per process
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _problem_parser() -> ProblemParser:
     return ProblemParser()
 
@@ -191,7 +196,9 @@ class _Types:
     def __init__(self, raw: Mapping[Any, Any]) -> None:
         self.parent: dict[str, str | None] = {"object": None}
         for name, parent in raw.items():
-            self.parent[str(name)] = str(parent) if parent is not None else ("object" if str(name) != "object" else None)
+            self.parent[str(name)] = (
+                str(parent) if parent is not None else ("object" if str(name) != "object" else None)
+            )
 
     def known(self, name: str) -> bool:
         return name in self.parent
@@ -219,7 +226,8 @@ def _check_domain(df: DomainFile) -> None:
         names = ", ".join(sorted(str(r) for r in unsupported))
         raise PddlError(
             f"requirement {names} is not supported (STRIPS with typing, negative and universal preconditions)",
-            source, _line_of(text, ":requirements"),
+            source,
+            _line_of(text, ":requirements"),
         )
     types = _Types(domain.types)
     for _name, parent in domain.types.items():
@@ -230,8 +238,11 @@ def _check_domain(df: DomainFile) -> None:
         for term in p.terms:
             for tag in _tags(term):
                 if not types.known(tag):
-                    raise PddlError(f"type {tag!r} of predicate {p.name} is not declared", source,
-                                    _line_of(text, tag, ":predicates"))
+                    raise PddlError(
+                        f"type {tag!r} of predicate {p.name} is not declared",
+                        source,
+                        _line_of(text, tag, ":predicates"),
+                    )
     constants = {str(c.name): c for c in domain.constants}
     for action in domain.actions:
         section = f"(:action {action.name}"
@@ -239,8 +250,9 @@ def _check_domain(df: DomainFile) -> None:
         for parameter in action.parameters:
             for tag in _tags(parameter):
                 if not types.known(tag):
-                    raise PddlError(f"type {tag!r} of action {action.name} is not declared", source,
-                                    _line_of(text, tag, section))
+                    raise PddlError(
+                        f"type {tag!r} of action {action.name} is not declared", source, _line_of(text, tag, section)
+                    )
             variables[str(parameter.name)] = _tags(parameter)
         if action.precondition is not None:
             _check_formula(action.precondition, variables, predicates, constants, types, df, section, effect=False)
@@ -266,8 +278,11 @@ def _check_formula(
         return
     if isinstance(formula, Not):
         if not isinstance(formula.argument, Predicate):
-            raise PddlError(f"only a predicate may be negated in a {what}, not {formula.argument}", source,
-                            _line_of(text, "not", section, call=True))
+            raise PddlError(
+                f"only a predicate may be negated in a {what}, not {formula.argument}",
+                source,
+                _line_of(text, "not", section, call=True),
+            )
         _check_formula(formula.argument, variables, predicates, objects, types, where, section, effect)
         return
     if isinstance(formula, ForallCondition) and not effect:
@@ -283,36 +298,42 @@ def _check_formula(
         name = str(formula.name)
         declared = predicates.get(name)
         if declared is None:
-            raise PddlError(f"predicate {name!r} is not declared in the domain", source,
-                            _line_of(text, name, section, call=True))
+            raise PddlError(
+                f"predicate {name!r} is not declared in the domain", source, _line_of(text, name, section, call=True)
+            )
         if len(formula.terms) != len(declared.terms):
             raise PddlError(
                 f"predicate {name!r} takes {len(declared.terms)} arguments, not {len(formula.terms)}",
-                source, _line_of(text, name, section, call=True),
+                source,
+                _line_of(text, name, section, call=True),
             )
         for term, parameter in zip(formula.terms, declared.terms):
             if isinstance(term, Variable):
                 if str(term.name) not in variables:
-                    raise PddlError(f"variable ?{term.name} is not a parameter", source,
-                                    _line_of(text, f"?{term.name}", section))
+                    raise PddlError(
+                        f"variable ?{term.name} is not a parameter", source, _line_of(text, f"?{term.name}", section)
+                    )
                 term_types = variables[str(term.name)]
             else:
                 obj = objects.get(str(term.name))
                 if obj is None:
-                    raise PddlError(f"object {str(term.name)!r} is not declared", source,
-                                    _line_of(text, str(term.name), section))
+                    raise PddlError(
+                        f"object {str(term.name)!r} is not declared", source, _line_of(text, str(term.name), section)
+                    )
                 term_types = _tags(obj)
             wanted = _tags(parameter)
             if not all(any(types.is_a(t, w) for w in wanted) for t in term_types):
                 raise PddlError(
                     f"argument {term.name} of {name} is of type {'/'.join(term_types)}, not {'/'.join(wanted)}",
-                    source, _line_of(text, name, section, call=True),
+                    source,
+                    _line_of(text, name, section, call=True),
                 )
         return
     kind = type(formula).__name__
     raise PddlError(
         f"{kind} in a {what} is not supported (STRIPS with negative and universal preconditions)",
-        source, _line_of(text, section.split()[-1], section) if section.startswith("(:action") else _line_of(text, section),
+        source,
+        _line_of(text, section.split()[-1], section) if section.startswith("(:action") else _line_of(text, section),
     )
 
 
@@ -363,7 +384,6 @@ def _unique(literals: Iterable[Literal]) -> tuple[Literal, ...]:
     return tuple(dict.fromkeys(literals))
 
 
-
 def ground(df: DomainFile, pf: ProblemFile) -> Task:
     """The ground task (I, G, A) of a checked domain and a problem of it."""
     domain, problem = df.domain, pf.problem
@@ -371,7 +391,8 @@ def ground(df: DomainFile, pf: ProblemFile) -> Task:
     if problem.domain_name is not None and str(problem.domain_name) != str(domain.name):
         raise PddlError(
             f"the problem is for domain {str(problem.domain_name)!r}, not {str(domain.name)!r}",
-            source, _line_of(text, ":domain"),
+            source,
+            _line_of(text, ":domain"),
         )
     unsupported = set(problem.requirements) - SUPPORTED_REQUIREMENTS
     if unsupported:
@@ -382,8 +403,11 @@ def ground(df: DomainFile, pf: ProblemFile) -> Task:
     for obj in problem.objects:
         for tag in _tags(obj):
             if not types.known(tag):
-                raise PddlError(f"type {tag!r} of object {obj.name} is not declared in the domain", source,
-                                _line_of(text, tag, ":objects"))
+                raise PddlError(
+                    f"type {tag!r} of object {obj.name} is not declared in the domain",
+                    source,
+                    _line_of(text, tag, ":objects"),
+                )
         objects[str(obj.name)] = obj
     predicates = {str(p.name): p for p in domain.predicates}
     init: set[str] = set()

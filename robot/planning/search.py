@@ -93,7 +93,9 @@ def plan_or_none(
     return None
 
 
-def find_plan(task: Task, init: AbstractSet[str] | None = None, goal: Iterable[Literal] | None = None) -> list[GroundAction]:
+def find_plan(
+    task: Task, init: AbstractSet[str] | None = None, goal: Iterable[Literal] | None = None
+) -> list[GroundAction]:
     """As :func:`plan_or_none`, raising :class:`NoPlanError` (naming the problem file) when there is no plan."""
     plan = plan_or_none(task, init, goal)
     if plan is None:

@@ -97,12 +97,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     seed_row = SEED_TABLE_5_1
     print("series           #     mean   sigma   delta    n(h=0) n(h=sigma) n(h=delta/3) n(h=delta/2)")
-    print(f"seed Table 5.1  {seed_row['count']}  {seed_row['mean']:.0f}  {seed_row['sigma']:.0f}  "
-          f"{seed_row['delta']:.0f}    " + "  ".join(f"{n:>9d}" for n in seed_row["changes"]))  # type: ignore[attr-defined]
+    print(
+        f"seed Table 5.1  {seed_row['count']}  {seed_row['mean']:.0f}  {seed_row['sigma']:.0f}  "
+        f"{seed_row['delta']:.0f}    " + "  ".join(f"{n:>9d}" for n in seed_row["changes"])
+    )  # type: ignore[attr-defined]
     rows = [table_row(static_series(phi=args.phi, seed=s)) for s in range(args.seeds)]
     for s, row in enumerate(rows):
-        print(f"phi={args.phi} seed={s:<3d} {row.count}  {row.mean:.0f}  {row.sigma:.0f}  {row.delta:.0f}    "
-              + "  ".join(f"{n:>9d}" for n in row.changes))
+        print(
+            f"phi={args.phi} seed={s:<3d} {row.count}  {row.mean:.0f}  {row.sigma:.0f}  {row.delta:.0f}    "
+            + "  ".join(f"{n:>9d}" for n in row.changes)
+        )
     means = [statistics.fmean(r.changes[i] for r in rows) for i in range(4)]
     print(f"mean of {args.seeds} series                  " + "  ".join(f"{m:>9.1f}" for m in means))
     return 0

@@ -36,7 +36,7 @@ class Literal:
     atom: str
     positive: bool = True
 
-    def __neg__(self) -> "Literal":
+    def __neg__(self) -> Literal:
         return Literal(self.atom, not self.positive)
 
     def __str__(self) -> str:
@@ -95,11 +95,17 @@ class Task:
         except KeyError:
             raise KeyError(f"no action {name!r} in {self.domain}") from None
 
-    def with_goal(self, goal: Iterable[Literal], init: Iterable[str] | None = None) -> "Task":
+    def with_goal(self, goal: Iterable[Literal], init: Iterable[str] | None = None) -> Task:
         """The same actions with another goal (and initial state)."""
         return Task(
-            self.name, self.domain, self.objects, self.predicates,
-            self.init if init is None else frozenset(init), tuple(goal), self.actions, self.source,
+            self.name,
+            self.domain,
+            self.objects,
+            self.predicates,
+            self.init if init is None else frozenset(init),
+            tuple(goal),
+            self.actions,
+            self.source,
             self.action_index,
         )
 

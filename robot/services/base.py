@@ -47,10 +47,10 @@ from typing import Any, Callable, Mapping
 
 import zenoh
 
-from mbd.rpc import MAX_REPLY_BYTES, Answer, BadRequest, RequestServer, call_nowait, get_int, parse_request
 from mbd.robot.keys import CALL_KEYS, EVENT_KEYS, SIMULATION_ENV, alive_key, fault_key
 from mbd.robot.pacing import Pacer
 from mbd.robot.transport import open_client
+from mbd.rpc import MAX_REPLY_BYTES, Answer, BadRequest, RequestServer, call_nowait, get_int, parse_request
 
 try:  # the observers package defines the trace convention
     from mbd.observers.session import trace_key
@@ -60,7 +60,17 @@ except ImportError:  # pragma: no cover - only before the observers package land
         return f"{key.rstrip('/')}/@trace"
 
 
-__all__ = ["Service", "Inbox", "Received", "run_service", "FRESH", "CALL_QUEUE", "FAULT_QUEUE", "MAX_SPAWN", "INBOX_QUEUE"]
+__all__ = [
+    "Service",
+    "Inbox",
+    "Received",
+    "run_service",
+    "FRESH",
+    "CALL_QUEUE",
+    "FAULT_QUEUE",
+    "MAX_SPAWN",
+    "INBOX_QUEUE",
+]
 
 #: An input is fresh when its last sample is at most this old (seconds).
 FRESH = 0.35
@@ -198,8 +208,11 @@ class Service:
             except Exception as error:  # noqa: BLE001 - a malformed sample must not stop the service's work
                 if name not in self._malformed:
                     self._malformed.add(name)
-                    print(f"{self.component}: a {name} sample cannot be read ({type(error).__name__}: {error}):"
-                          " dropped", file=sys.stderr, flush=True)
+                    print(
+                        f"{self.component}: a {name} sample cannot be read ({type(error).__name__}: {error}): dropped",
+                        file=sys.stderr,
+                        flush=True,
+                    )
             else:
                 self._malformed.discard(name)
 
@@ -263,7 +276,11 @@ class Service:
     def _report_failure(self, error: Exception) -> None:
         self._failures += 1
         if self._failures <= MAX_REPORTED_FAILURES:
-            print(f"{self.component}: cycle {self.cycles} failed: {type(error).__name__}: {error}", file=sys.stderr, flush=True)
+            print(
+                f"{self.component}: cycle {self.cycles} failed: {type(error).__name__}: {error}",
+                file=sys.stderr,
+                flush=True,
+            )
 
     # -- faults ------------------------------------------------------------
     def _fault(self, request: dict[str, Any]) -> Mapping[str, Any] | Answer:

@@ -99,7 +99,9 @@ class BehaviourEngine(Service):
         elif self.action.get("action") == "move":
             heading = self.action.get("heading")
             vx, vy, omega, arrived = move_to(
-                state["pose"], float(self.action["x"]), float(self.action["y"]),
+                state["pose"],
+                float(self.action["x"]),
+                float(self.action["y"]),
                 None if heading is None else float(heading),
             )
             self.done = arrived

@@ -35,9 +35,13 @@ class KickerService(Service):
 
     def step(self) -> None:
         now = time.monotonic()
+
         def take(batch: Any) -> None:
-            found = [struct.unpack("<BHH", bytes.fromhex(data)) for can_id, data in batch.get("frames", [])
-                     if can_id == CAN_KICKER_STATUS]
+            found = [
+                struct.unpack("<BHH", bytes.fromhex(data))
+                for can_id, data in batch.get("frames", [])
+                if can_id == CAN_KICKER_STATUS
+            ]
             for charged, volts, kicks in found:
                 self.status = {"charged": bool(charged), "volts": volts, "kicks": kicks}
                 self.status_at = now

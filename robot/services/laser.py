@@ -56,8 +56,12 @@ class LaserService(Service):
             return
         self.publish(
             "LaserScan",
-            {"angle_min": float(raw.get("angle_min", -90.0)), "step": float(raw.get("step", 0.5)),
-             "ranges": raw["ranges"], "min_front": self._front(raw)},
+            {
+                "angle_min": float(raw.get("angle_min", -90.0)),
+                "step": float(raw.get("step", 0.5)),
+                "ranges": raw["ranges"],
+                "min_front": self._front(raw),
+            },
         )
 
 

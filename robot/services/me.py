@@ -39,9 +39,7 @@ class MovementEstimator(Service):
         self.flow = [f + SMOOTHING * (s - f) for f, s in zip(self.flow, seen)]
         vx, vy, omega = self.flow
         speed = math.hypot(vx, vy) + ROTATION_LEVER * abs(omega)
-        self.publish(
-            "VisualMotion", {"v": [round(vx, 4), round(vy, 4), round(omega, 4)], "speed": round(speed, 4)}
-        )
+        self.publish("VisualMotion", {"v": [round(vx, 4), round(vy, 4), round(omega, 4)], "speed": round(speed, 4)})
 
 
 def main() -> int:

@@ -23,10 +23,10 @@ from typing import Any
 
 import zenoh
 
-from mbd.rpc import get_float
 from mbd.robot.keys import CAN_DRIVE_COMMAND, CAN_ENCODER_RESET, CAN_ENCODERS
 from mbd.robot.kinematics import TICKS_PER_METRE, body_velocity, wheel_speeds
 from mbd.robot.services.base import Service, run_service
+from mbd.rpc import get_float
 
 __all__ = ["MotionService", "main"]
 
@@ -68,10 +68,14 @@ class MotionService(Service):
         self.last_step_at = now
         ticks = [0, 0, 0, 0]
         encoder_frames = 0
+
         def take(batch: Any) -> None:
             nonlocal encoder_frames
-            found = [struct.unpack("<4h", bytes.fromhex(data)) for can_id, data in batch.get("frames", [])
-                     if can_id == CAN_ENCODERS]  # the whole batch is read before any of it counts
+            found = [
+                struct.unpack("<4h", bytes.fromhex(data))
+                for can_id, data in batch.get("frames", [])
+                if can_id == CAN_ENCODERS
+            ]  # the whole batch is read before any of it counts
             for values in found:
                 for i, value in enumerate(values):
                     ticks[i] += value

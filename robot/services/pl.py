@@ -101,15 +101,27 @@ class Planner(Service):
         self._loader.start()
 
     def _load(self) -> None:
-        agent = Agent(msl_task(), knowledge_base(), SPECS, self.actuator, self.grounding,
-                      clock=time.monotonic, on_record=self._announce)
+        agent = Agent(
+            msl_task(),
+            knowledge_base(),
+            SPECS,
+            self.actuator,
+            self.grounding,
+            clock=time.monotonic,
+            on_record=self._announce,
+        )
         self.agent = agent  # one assignment: the loop sees None or the whole agent
 
     def _announce(self, record: PlanRecord) -> None:
         data = {
-            "problem": record.problem, "plan": list(record.plan), "outcome": record.outcome.value,
-            "reason": record.reason, "skipped": list(record.skipped), "at": round(time.time(), 3),
-            "started": round(record.started, 3), "ended": None if record.ended is None else round(record.ended, 3),
+            "problem": record.problem,
+            "plan": list(record.plan),
+            "outcome": record.outcome.value,
+            "reason": record.reason,
+            "skipped": list(record.skipped),
+            "at": round(time.time(), 3),
+            "started": round(record.started, 3),
+            "ended": None if record.ended is None else round(record.ended, 3),
         }
         print(f"PL: {data['problem']} {data['outcome']} {' '.join(record.plan)} {record.reason}".rstrip(), flush=True)
         self._plans.put(json.dumps(data))
@@ -127,7 +139,9 @@ class Planner(Service):
             except ObservationError:
                 continue
             if isinstance(event, Finding) and self.grounding.note_peer_finding(robot, event.diagnoses, now):
-                print(f"PL: {robot} reports {[list(d) for d in event.diagnoses]}: noted, not a fault of ours", flush=True)
+                print(
+                    f"PL: {robot} reports {[list(d) for d in event.diagnoses]}: noted, not a fault of ours", flush=True
+                )
 
     def close(self) -> None:
         if self._fleet is not None:

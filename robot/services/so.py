@@ -30,9 +30,13 @@ class SonarService(Service):
 
     def step(self) -> None:
         now = time.monotonic()
+
         def take(batch: Any) -> None:
-            found = [(can_id - CAN_SONAR_BASE, struct.unpack("<4H", bytes.fromhex(data)))
-                     for can_id, data in batch.get("frames", []) if 0 <= can_id - CAN_SONAR_BASE < CAN_SONAR_FRAMES]
+            found = [
+                (can_id - CAN_SONAR_BASE, struct.unpack("<4H", bytes.fromhex(data)))
+                for can_id, data in batch.get("frames", [])
+                if 0 <= can_id - CAN_SONAR_BASE < CAN_SONAR_FRAMES
+            ]
             for k, values in found:
                 self.ranges[4 * k : 4 * k + 4] = [v / 1000.0 for v in values]
                 self.frame_at[k] = now

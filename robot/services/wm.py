@@ -49,8 +49,10 @@ class WorldModel(Service):
         ball = objects.get("ball") if objects else None
         if ball:
             angle = self.theta + ball["bearing"]
-            state["ball"] = [round(self.x + ball["range"] * math.cos(angle), 3),
-                             round(self.y + ball["range"] * math.sin(angle), 3)]
+            state["ball"] = [
+                round(self.x + ball["range"] * math.cos(angle), 3),
+                round(self.y + ball["range"] * math.sin(angle), 3),
+            ]
         else:
             state["ball"] = None
         goals = self.inbox.fresh("GoalMeasurement")

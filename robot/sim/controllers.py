@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import struct
 
-from mbd.robot.kinematics import TICKS_PER_METRE
 from mbd.robot.keys import (
     CAN_DRIVE_COMMAND,
     CAN_ENCODER_RESET,
@@ -22,6 +21,7 @@ from mbd.robot.keys import (
     CAN_SONAR_BASE,
     CAN_SONAR_FRAMES,
 )
+from mbd.robot.kinematics import TICKS_PER_METRE
 from mbd.robot.sim.sensors import SonarRing
 from mbd.robot.sim.world import World
 
@@ -69,9 +69,7 @@ class SonarController:
 
     def frames(self) -> list[Frame]:
         ranges = [min(65535, int(r * 1000)) for r in self.ring.ranges(self.world)]
-        return [
-            (CAN_SONAR_BASE + k, struct.pack("<4H", *ranges[4 * k : 4 * k + 4])) for k in range(CAN_SONAR_FRAMES)
-        ]
+        return [(CAN_SONAR_BASE + k, struct.pack("<4H", *ranges[4 * k : 4 * k + 4])) for k in range(CAN_SONAR_FRAMES)]
 
 
 class KickerController:

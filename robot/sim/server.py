@@ -27,8 +27,6 @@ from typing import Any
 import zenoh
 
 from mbd.errors import UsageError
-from mbd.rpc import BadRequest, RequestServer, get_bool, get_str
-from mbd.security import is_loopback
 from mbd.robot.keys import CAN_CHANNEL, CAN_HOST_ENV, CAN_PORT_ENV, DEFAULT_CAN_PORT, SIM_CAMERA, SIM_LASER, fault_key
 from mbd.robot.pacing import Pacer
 from mbd.robot.sim.controllers import DriveController, Frame, KickerController, SonarController
@@ -36,6 +34,8 @@ from mbd.robot.sim.sensors import Camera, Laser, SonarRing
 from mbd.robot.sim.socketcand import SocketcandServer
 from mbd.robot.sim.world import World
 from mbd.robot.transport import open_client
+from mbd.rpc import BadRequest, RequestServer, get_bool, get_str
+from mbd.security import is_loopback
 
 __all__ = ["HARDWARE_FAULTS", "FAULT_QUEUE", "FRAME_QUEUE", "Simulator", "apply_fault", "main"]
 
@@ -91,7 +91,9 @@ class Simulator:
 
     def __init__(self, session: zenoh.Session, can_port: int, seed: int = 7, can_host: str = "127.0.0.1") -> None:
         if not is_loopback(can_host):
-            raise UsageError(f"--can-host {can_host}: socketcand has no authentication, so it is served on loopback only")
+            raise UsageError(
+                f"--can-host {can_host}: socketcand has no authentication, so it is served on loopback only"
+            )
         rng = random.Random(seed)
         self.world = World()
         self.camera = Camera(rng)
@@ -174,7 +176,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mbd.robot.sim", description=__doc__.splitlines()[0])
     parser.add_argument("--endpoint", default=None, help="Zenoh endpoint of the stack's hub")
     parser.add_argument("--can-port", type=int, default=int(os.environ.get(CAN_PORT_ENV, DEFAULT_CAN_PORT)))
-    parser.add_argument("--can-host", default=os.environ.get(CAN_HOST_ENV, "127.0.0.1"), help="loopback address to serve socketcand on")
+    parser.add_argument(
+        "--can-host", default=os.environ.get(CAN_HOST_ENV, "127.0.0.1"), help="loopback address to serve socketcand on"
+    )
     args = parser.parse_args(argv)
     session = open_client(args.endpoint, role="stack")
     try:

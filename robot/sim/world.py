@@ -25,8 +25,18 @@ from mbd.robot.field import (
 from mbd.robot.kinematics import body_velocity
 
 __all__ = [
-    "Circle", "Pose", "Faults", "World", "FIELD_HALF_LENGTH", "FIELD_HALF_WIDTH", "ROBOT_RADIUS",
-    "GOAL_HALF_WIDTH", "BALL_START", "KICK_REACH", "KICK_ANGLE", "KICK_SPEED",
+    "Circle",
+    "Pose",
+    "Faults",
+    "World",
+    "FIELD_HALF_LENGTH",
+    "FIELD_HALF_WIDTH",
+    "ROBOT_RADIUS",
+    "GOAL_HALF_WIDTH",
+    "BALL_START",
+    "KICK_REACH",
+    "KICK_ANGLE",
+    "KICK_SPEED",
 ]
 
 ROBOT_RADIUS = 0.25
@@ -106,7 +116,9 @@ class World:
         """The kicker fires: the ball, if it lies in front of the robot within reach, is shot forward."""
         ball = self.ball
         dx, dy = ball.x - self.pose.x, ball.y - self.pose.y
-        bearing = math.atan2(math.sin(math.atan2(dy, dx) - self.pose.theta), math.cos(math.atan2(dy, dx) - self.pose.theta))
+        bearing = math.atan2(
+            math.sin(math.atan2(dy, dx) - self.pose.theta), math.cos(math.atan2(dy, dx) - self.pose.theta)
+        )
         if math.hypot(dx, dy) > KICK_REACH or abs(bearing) > KICK_ANGLE:
             return False
         speed = KICK_SPEED * max(0, min(255, power)) / 255.0

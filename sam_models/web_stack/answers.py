@@ -1,7 +1,7 @@
 """Exit 0 when a program of the web stack answers, 1 when not (the ``<launch>`` readiness check).
 
-    python answers.py http://127.0.0.1:PORT/PATH     a 200 answer within a second
-    python answers.py redis 127.0.0.1:PORT           +PONG to a PING within a second
+python answers.py http://127.0.0.1:PORT/PATH     a 200 answer within a second
+python answers.py redis 127.0.0.1:PORT           +PONG to a PING within a second
 """
 
 from __future__ import annotations

@@ -39,9 +39,7 @@ class Resp:
         self.reader = self.link.makefile("rb")
 
     def call(self, *words: str) -> Any:
-        command = b"*%d\r\n" % len(words) + b"".join(
-            b"$%d\r\n%s\r\n" % (len(w.encode()), w.encode()) for w in words
-        )
+        command = b"*%d\r\n" % len(words) + b"".join(b"$%d\r\n%s\r\n" % (len(w.encode()), w.encode()) for w in words)
         self.link.sendall(command)
         return self._reply()
 

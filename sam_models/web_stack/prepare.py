@@ -31,8 +31,10 @@ def find_program(name: str) -> str:
     """The absolute path of ``name`` (``/usr/sbin`` searched too); SystemExit naming its package."""
     found = shutil.which(name, path=_SEARCH)
     if found is None:
-        raise SystemExit(f"prepare.py: {name} is not installed: install the Debian package {PROGRAMS[name]!r}"
-                         f" (apt-get install {PROGRAMS[name]})")
+        raise SystemExit(
+            f"prepare.py: {name} is not installed: install the Debian package {PROGRAMS[name]!r}"
+            f" (apt-get install {PROGRAMS[name]})"
+        )
     return found
 
 
@@ -62,23 +64,37 @@ def prepare(folder: Path) -> Path:
     (folder / "nginx-temp").mkdir(parents=True, exist_ok=True)
     nginx_port, backend_port, redis_port = free_ports(3)
     values = {
-        "folder": str(folder), "nginx_port": nginx_port, "backend_port": backend_port, "redis_port": redis_port,
-        "nginx": find_program("nginx"), "redis_server": find_program("redis-server"),
-        "backend": str(HERE / "backend.py"), "answers": str(HERE / "answers.py"), "python": sys.executable,
+        "folder": str(folder),
+        "nginx_port": nginx_port,
+        "backend_port": backend_port,
+        "redis_port": redis_port,
+        "nginx": find_program("nginx"),
+        "redis_server": find_program("redis-server"),
+        "backend": str(HERE / "backend.py"),
+        "answers": str(HERE / "answers.py"),
+        "python": sys.executable,
     }
     for name in ("nginx.conf", "redis.conf", "web_stack.xml"):
         template = (HERE / f"{name}.template").read_text(encoding="utf-8")
         _write(folder / name, template.format(**values))
-    print(f"site: http://127.0.0.1:{nginx_port}/api/visits  backend: 127.0.0.1:{backend_port}"
-          f"  redis: 127.0.0.1:{redis_port}", file=sys.stderr)
+    print(
+        f"site: http://127.0.0.1:{nginx_port}/api/visits  backend: 127.0.0.1:{backend_port}"
+        f"  redis: 127.0.0.1:{redis_port}",
+        file=sys.stderr,
+    )
     return folder / "web_stack.xml"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="write a runnable copy of the web stack example")
     parser.add_argument("folder", nargs="?", default=None, help="where to write it (default: a new temporary folder)")
-    parser.add_argument("--run", nargs=argparse.REMAINDER, default=None, metavar="OPTIONS",
-                        help="then run mbd supervise MODEL --launch with these options")
+    parser.add_argument(
+        "--run",
+        nargs=argparse.REMAINDER,
+        default=None,
+        metavar="OPTIONS",
+        help="then run mbd supervise MODEL --launch with these options",
+    )
     args = parser.parse_args(argv)
     folder = Path(args.folder) if args.folder else Path(tempfile.mkdtemp(prefix="mbd-web-stack-"))
     model = prepare(folder)

@@ -6,9 +6,9 @@ import networkx as nx
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mbd.events import Repair, RepairStarted, Started
 from mbd.models.reader import load_model
 from mbd.repair.history import HistoryEntry
-from mbd.events import Repair, RepairStarted, Started
 from mbd.robot.campaign.checks import (
     lost_history,
     overlapping_repairs,
@@ -26,21 +26,33 @@ CLOSURE = strong_closure(MODEL)
 
 
 def repair(attempt: str, start: float, end: float, started=("MO",)):
-    return [RepairStarted(start, attempt, tuple(started), tuple(started)),
-            Repair(end, attempt, "repaired", tuple(started), tuple(started), (), start, end)]
+    return [
+        RepairStarted(start, attempt, tuple(started), tuple(started)),
+        Repair(end, attempt, "repaired", tuple(started), tuple(started), (), start, end),
+    ]
 
 
 def begin(attempt: str, wall: float, restart=("MO",)) -> HistoryEntry:
-    return HistoryEntry("begin", wall, tuple(restart), wall=wall, attempt=attempt, stop_order=tuple(restart),
-                        start_order=tuple(restart))
+    return HistoryEntry(
+        "begin", wall, tuple(restart), wall=wall, attempt=attempt, stop_order=tuple(restart), start_order=tuple(restart)
+    )
 
 
 def ended(attempt: str, wall: float, restart=("MO",)) -> HistoryEntry:
-    return HistoryEntry("attempt", wall, tuple(restart), "repaired", wall=wall, attempt=attempt,
-                        stopped=tuple(restart), started=tuple(restart))
+    return HistoryEntry(
+        "attempt",
+        wall,
+        tuple(restart),
+        "repaired",
+        wall=wall,
+        attempt=attempt,
+        stopped=tuple(restart),
+        started=tuple(restart),
+    )
 
 
 # -- overlapping repairs ------------------------------------------------------------------
+
 
 def test_repairs_one_after_another_do_not_overlap() -> None:
     events = repair("a", 10, 12) + repair("b", 12, 15) + repair("c", 20, 21)
@@ -61,12 +73,20 @@ def test_an_interrupted_repair_completed_by_the_next_supervisor_is_one_interval(
         *repair("b", 20, 22),
     ]
     intervals = repair_intervals(events)
-    assert [(i.attempt, i.start, i.end, i.ended) for i in intervals] == [("a", 10.0, 14.0, True), ("b", 20.0, 22.0, True)]
+    assert [(i.attempt, i.start, i.end, i.ended) for i in intervals] == [
+        ("a", 10.0, 14.0, True),
+        ("b", 20.0, 22.0, True),
+    ]
     assert overlapping_repairs(events) == []
 
 
 def test_an_attempt_never_ended_runs_to_the_next_supervisor_and_overlaps_what_begins_before_it() -> None:
-    events = [RepairStarted(10.0, "a", ("MO",), ("MO",)), *repair("b", 11, 12), Started(13.0, pid=2), *repair("c", 14, 15)]
+    events = [
+        RepairStarted(10.0, "a", ("MO",), ("MO",)),
+        *repair("b", 11, 12),
+        Started(13.0, pid=2),
+        *repair("c", 14, 15),
+    ]
     assert overlapping_repairs(events) == [("a", "b")]
     assert repair_intervals(events)[0].end == 13.0
 
@@ -78,12 +98,17 @@ def test_overlaps_agree_with_a_pairwise_brute_force(spans: list[tuple[int, int]]
     for n, (start, length) in enumerate(spans):
         events += repair(f"r{n}", float(start), float(start + length))
     events.sort(key=lambda e: e.at)
-    expected = {frozenset((f"r{i}", f"r{j}")) for i, (a, la) in enumerate(spans) for j, (b, lb) in enumerate(spans)
-                if i < j and a < b + lb and b < a + la}
+    expected = {
+        frozenset((f"r{i}", f"r{j}"))
+        for i, (a, la) in enumerate(spans)
+        for j, (b, lb) in enumerate(spans)
+        if i < j and a < b + lb and b < a + la
+    }
     assert {frozenset(p) for p in overlapping_repairs(events)} == expected
 
 
 # -- wrong restarts ----------------------------------------------------------------------
+
 
 def test_the_strong_closure_agrees_with_a_breadth_first_search_of_the_strong_dependencies() -> None:
     strong = {(d.on, d.component) for d in MODEL.dependencies if d.strength == "strong"}
@@ -114,6 +139,7 @@ def test_restarting_a_weak_dependent_or_a_bystander_is_wrong() -> None:
 
 
 # -- lost history --------------------------------------------------------------------------
+
 
 def test_repairs_in_the_log_and_in_the_history_lose_nothing() -> None:
     events = repair("a", 10, 12) + repair("b", 20, 22)

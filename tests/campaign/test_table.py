@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import pytest
-
 import os
 import signal
 import subprocess
 import sys
 import time
+
+import pytest
 
 from mbd.repair.launch import LaunchSpec
 from mbd.robot.campaign.table import ProcessTable, changed
@@ -18,13 +18,15 @@ pytestmark = pytest.mark.live  # every test here starts a process or opens a net
 SLEEP = "import time; time.sleep(60)"
 
 
-def spawn(tag: str) -> "subprocess.Popen[bytes]":
+def spawn(tag: str) -> subprocess.Popen[bytes]:
     return subprocess.Popen([sys.executable, "-c", SLEEP, tag], start_new_session=True)
 
 
 def test_the_table_sees_a_restarted_child_a_stopped_one_and_one_too_many() -> None:
-    specs = [LaunchSpec("A", (sys.executable, "-c", SLEEP, "campaign-a")),
-             LaunchSpec("B", (sys.executable, "-c", SLEEP, "campaign-b"))]
+    specs = [
+        LaunchSpec("A", (sys.executable, "-c", SLEEP, "campaign-a")),
+        LaunchSpec("B", (sys.executable, "-c", SLEEP, "campaign-b")),
+    ]
     table = ProcessTable(os.getpid(), specs)
     running = [spawn("campaign-a"), spawn("campaign-b")]
     try:

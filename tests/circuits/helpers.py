@@ -9,8 +9,17 @@ from typing import Iterable
 from mbd.circuits.netlist import Circuit
 from mbd.logic.theory import Theory
 
-__all__ = ["BENCHMARKS", "DXC", "ISCAS", "GENERATED", "HIGH", "system_file", "netlist_file", "high_scenario",
-           "consistent_by_simulation"]
+__all__ = [
+    "BENCHMARKS",
+    "DXC",
+    "ISCAS",
+    "GENERATED",
+    "HIGH",
+    "system_file",
+    "netlist_file",
+    "high_scenario",
+    "consistent_by_simulation",
+]
 
 REPO = Path(__file__).resolve().parents[2]
 #: The benchmark data that ships with the repository (benchmarks/README.md).
@@ -38,13 +47,13 @@ def high_scenario(name: str) -> tuple[Path, Path]:
     return scn, scn.with_suffix(".group.json")
 
 
-def consistent_by_simulation(theory: Theory, circuit: Circuit, observations: dict[str, bool],
-                             gates: Iterable[str]) -> bool:
+def consistent_by_simulation(
+    theory: Theory, circuit: Circuit, observations: dict[str, bool], gates: Iterable[str]
+) -> bool:
     """Weak fault model, by brute force: some output values of ``gates`` reproduce every reading."""
     chosen = [theory.component_index[g] for g in gates]
     inputs = {a: int(observations[theory.atoms[a]]) for a in circuit.primary_inputs}
-    checks = [(theory.index[n], int(v)) for n, v in observations.items()
-              if theory.index.get(n) in circuit.driver]
+    checks = [(theory.index[n], int(v)) for n, v in observations.items() if theory.index.get(n) in circuit.driver]
     for values in itertools.product((0, 1), repeat=len(chosen)):
         result = circuit.simulate(inputs, 1, forced={c: (1, v) for c, v in zip(chosen, values)})
         if all(result[a] == v for a, v in checks):

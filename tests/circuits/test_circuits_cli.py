@@ -23,8 +23,7 @@ def run_mbd(*args: str) -> subprocess.CompletedProcess[str]:
 @pytest.mark.live
 def test_mbd_diagnose_a_dxc_catalog_and_scenario_prints_the_ambiguity_group() -> None:
     scn = DXC / "scenarios" / "c432" / "c432.010.scn"
-    done = run_mbd("diagnose", str(system_file("c432")), str(scn), "--engine", "maxsat",
-                   "--format", "json")
+    done = run_mbd("diagnose", str(system_file("c432")), str(scn), "--engine", "maxsat", "--format", "json")
     assert done.returncode == 1, done.stderr
     answer = json.loads(done.stdout)
     truth = read_scenario_file(str(scn)).truth
@@ -95,9 +94,11 @@ def test_hs_dag_agrees_with_maxsat_on_random_faults_in_c17() -> None:
     from mbd.circuits.netlist import circuit_of
     from mbd.models.bench import parse_bench
 
-    text = ("INPUT(1)\nINPUT(2)\nINPUT(3)\nINPUT(6)\nINPUT(7)\nOUTPUT(22)\nOUTPUT(23)\n"
-            "10 = NAND(1, 3)\n11 = NAND(3, 6)\n16 = NAND(2, 11)\n19 = NAND(11, 7)\n"
-            "22 = NAND(10, 16)\n23 = NAND(16, 19)\n")
+    text = (
+        "INPUT(1)\nINPUT(2)\nINPUT(3)\nINPUT(6)\nINPUT(7)\nOUTPUT(22)\nOUTPUT(23)\n"
+        "10 = NAND(1, 3)\n11 = NAND(3, 6)\n16 = NAND(2, 11)\n19 = NAND(11, 7)\n"
+        "22 = NAND(10, 16)\n23 = NAND(16, 19)\n"
+    )
     model = parse_bench(text, "c17.bench")
     hs_dag = mbd.Diagnoser(model, engine="hs-dag")
     maxsat = mbd.Diagnoser(model, engine="maxsat")
@@ -112,5 +113,4 @@ def test_hs_dag_agrees_with_maxsat_on_random_faults_in_c17() -> None:
         obs = {p: bool(inputs[theory.index[p]]) for p in model.inputs}
         obs.update({o: bool(values[theory.index[o]]) for o in model.outputs})
         assert hs_dag.diagnose(obs).diagnoses == maxsat.diagnose(obs).diagnoses
-        assert (hs_dag.diagnose(obs, all_minimal=True).diagnoses
-                == maxsat.diagnose(obs, all_minimal=True).diagnoses)
+        assert hs_dag.diagnose(obs, all_minimal=True).diagnoses == maxsat.diagnose(obs, all_minimal=True).diagnoses

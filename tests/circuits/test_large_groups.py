@@ -39,8 +39,10 @@ def test_a_million_diagnosis_group_is_answered_at_once_in_compact_form() -> None
     assert {n for p in result.groups for c in p for n in c} == {n for p in theirs for c in p for n in c}
     page = [d for _, d in zip(range(200), result.iter_diagnoses())]
     for diagnosis in page:  # each in the recorded group: one member in each choice of some product
-        assert any(all(sum(1 for n in diagnosis if n in choice) == 1 for choice in p) and
-                   len(p) == len(diagnosis) for p in theirs)
+        assert any(
+            all(sum(1 for n in diagnosis if n in choice) == 1 for choice in p) and len(p) == len(diagnosis)
+            for p in theirs
+        )
     theory = diagnoser.theory
     circuit = circuit_of(theory)
     assert circuit is not None
@@ -114,16 +116,35 @@ def test_high_cardinality_groups_equal_the_plain_rc2_groups(name: str) -> None:
 def test_mbd_diagnose_json_carries_size_and_groups_and_max_diagnoses_caps_the_list() -> None:
     scn, group = high_scenario("c880.009")
     truth = json.loads(group.read_text())
-    done = subprocess.run([sys.executable, "-m", "mbd", "diagnose", str(system_file("c880")), str(scn),
-                           "--format", "json", "--max-diagnoses", "5"],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "diagnose",
+            str(system_file("c880")),
+            str(scn),
+            "--format",
+            "json",
+            "--max-diagnoses",
+            "5",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 1, done.stderr
     answer = json.loads(done.stdout)
     assert answer["size"] == truth["size"] and len(answer["diagnoses"]) == 5
-    assert {n for g in answer["groups"] for c in g["choices"] for n in c} == \
-        {n for p in truth["groups"] for c in p for n in c}
+    assert {n for g in answer["groups"] for c in g["choices"] for n in c} == {
+        n for p in truth["groups"] for c in p for n in c
+    }
     assert sum(g["size"] for g in answer["groups"]) == answer["size"]
-    text = subprocess.run([sys.executable, "-m", "mbd", "diagnose", str(system_file("c880")), str(scn),
-                           "--max-diagnoses", "3"], capture_output=True, text=True, timeout=120)
+    text = subprocess.run(
+        [sys.executable, "-m", "mbd", "diagnose", str(system_file("c880")), str(scn), "--max-diagnoses", "3"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert text.returncode == 1 and f"{truth['size']} minimum-cardinality diagnoses" in text.stdout
     assert f"{truth['size'] - 3} more" in text.stdout

@@ -17,8 +17,8 @@ from hypothesis import strategies as st
 
 from mbd.circuits.netlist import Circuit, circuit_of, compile_circuit
 from mbd.circuits.parallel import FaultSimulator
-from mbd.models.bench import parse_bench
 from mbd.logic.theory import Theory
+from mbd.models.bench import parse_bench
 from mbd.search import maxsat
 from mbd.search.maxsat import MaxSatEngine
 from tests.budget import examples
@@ -38,8 +38,11 @@ def circuits(draw: st.DrawFn) -> tuple[str, list[str], list[str]]:
     for number in range(draw(st.integers(3, 13))):
         kind = draw(st.sampled_from(KINDS))
         arity = 1 if kind in ("NOT", "BUFF") else draw(st.integers(2, 3))
-        ins = draw(st.lists(st.sampled_from(nets), min_size=arity, max_size=arity, unique=True)
-                   if len(nets) >= arity else st.just(nets[:1] * arity))
+        ins = draw(
+            st.lists(st.sampled_from(nets), min_size=arity, max_size=arity, unique=True)
+            if len(nets) >= arity
+            else st.just(nets[:1] * arity)
+        )
         name = f"g{number}"
         lines.append(f"{name} = {kind}({', '.join(ins)})")
         nets.append(name)
@@ -54,8 +57,11 @@ def circuits(draw: st.DrawFn) -> tuple[str, list[str], list[str]]:
 def minimum_group(theory: Theory, circuit: Circuit, obs: dict[str, bool]) -> list[frozenset[int]]:
     names = theory.components
     for size in range(len(names) + 1):
-        found = [frozenset(s) for s in itertools.combinations(range(len(names)), size)
-                 if consistent_by_simulation(theory, circuit, obs, [names[i] for i in s])]
+        found = [
+            frozenset(s)
+            for s in itertools.combinations(range(len(names)), size)
+            if consistent_by_simulation(theory, circuit, obs, [names[i] for i in s])
+        ]
         if found:
             return sorted(found, key=lambda d: (len(d), sorted(d)))
     raise AssertionError("every gate abnormal explains anything")
@@ -82,7 +88,8 @@ def dominators_by_paths(circuit: Circuit, observed: set[int]) -> dict[int, set[i
 @given(circuits(), st.randoms(use_true_random=False), st.integers(1, 4))
 @settings(max_examples=examples(120), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 def test_minimum_cardinality_groups_of_random_circuits_equal_brute_force(
-        drawn: tuple[str, list[str], list[str]], rng: object, faults: int) -> None:
+    drawn: tuple[str, list[str], list[str]], rng: object, faults: int
+) -> None:
     text, inputs, outputs = drawn
     theory = compile_circuit(parse_bench(text, "r.bench"))
     circuit = circuit_of(theory)
@@ -131,7 +138,8 @@ def test_dominator_regions_match_their_definition_by_paths(drawn: tuple[str, lis
 @given(circuits(), st.randoms(use_true_random=False), st.integers(1, 12))
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 def test_three_gate_diagnoses_through_many_bases_side_by_side_equal_brute_force(
-        drawn: tuple[str, list[str], list[str]], rng: object, lane_limit: int) -> None:
+    drawn: tuple[str, list[str], list[str]], rng: object, lane_limit: int
+) -> None:
     """``FaultSimulator.triples`` finds, at minimum cardinality 3, every triple through a base.
 
     The bases are taken in order, each with the candidates not yet taken as

@@ -19,21 +19,36 @@ def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
 
 
 def test_rank_orders_the_blocked_robot_diagnoses_most_probable_first(capsys: pytest.CaptureFixture[str]) -> None:
-    status, out, _ = run(capsys, "diagnose", str(MODELS / "msl.xml"), str(MODELS / "obs" / "blocked_vision.json"),
-                         "--rank", "--format", "json")
+    status, out, _ = run(
+        capsys,
+        "diagnose",
+        str(MODELS / "msl.xml"),
+        str(MODELS / "obs" / "blocked_vision.json"),
+        "--rank",
+        "--format",
+        "json",
+    )
     data = json.loads(out)
     assert status == 1
     # the environment's prior (0.02, hardware.xml) is four times the vision system's (0.005)
     assert data["diagnoses"] == [["env"], ["v"]]
     assert len(data["probabilities"]) == 2 and data["probabilities"][0] > data["probabilities"][1]
     assert data["probabilities"][0] / data["probabilities"][1] == pytest.approx(
-        (0.02 / 0.98) / (0.005 / 0.995), rel=1e-3)
+        (0.02 / 0.98) / (0.005 / 0.995), rel=1e-3
+    )
     assert data["coverage"]["coverage"] == pytest.approx(sum(data["probabilities"]), rel=1e-4)
 
 
 def test_next_names_the_observation_that_separates_can_from_mo(capsys: pytest.CaptureFixture[str]) -> None:
-    status, out, _ = run(capsys, "diagnose", str(MODELS / "robot.xml"), str(MODELS / "obs" / "motion_only.json"),
-                         "--next", "--format", "json")
+    status, out, _ = run(
+        capsys,
+        "diagnose",
+        str(MODELS / "robot.xml"),
+        str(MODELS / "obs" / "motion_only.json"),
+        "--next",
+        "--format",
+        "json",
+    )
     data = json.loads(out)
     observed = json.loads((MODELS / "obs" / "motion_only.json").read_text())["observations"]
     assert status == 1 and data["diagnoses"] == [["CAN"], ["MO"]]
@@ -44,8 +59,9 @@ def test_next_names_the_observation_that_separates_can_from_mo(capsys: pytest.Ca
 
 
 def test_next_in_text_prints_the_expected_entropies(capsys: pytest.CaptureFixture[str]) -> None:
-    status, out, _ = run(capsys, "diagnose", str(MODELS / "robot.xml"), str(MODELS / "obs" / "motion_only.json"),
-                         "--next")
+    status, out, _ = run(
+        capsys, "diagnose", str(MODELS / "robot.xml"), str(MODELS / "obs" / "motion_only.json"), "--next"
+    )
     assert status == 1 and "{CAN}  p = 0.4" in out and "correct(CAN_1)  0.0000" in out
 
 
@@ -83,7 +99,8 @@ def test_validate_warns_about_a_component_that_is_never_diagnosed_alone(
         '<component name="H" processes="1"><output connection="h"/></component>'
         '<connection name="b" key="t/b"/>'
         '<observer kind="periodic" connection="b" period-ms="100"/>'
-        '</model>')
+        "</model>"
+    )
     status, out, err = run(capsys, "validate", str(model))
     assert status == 0 and "valid" in out
     lines = err.splitlines()

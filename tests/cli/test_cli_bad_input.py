@@ -41,17 +41,25 @@ MODEL_CASES = {
     "malformed_xml": ("<model name='m'>\n  <component name='A'>\n</model>\n", ":3:", "malformed XML"),
     "doctype_with_entities": (
         '<?xml version="1.0"?>\n<!DOCTYPE model [<!ENTITY x "boom">]>\n<model name="m">&x;</model>\n',
-        ":2:", "DOCTYPE",
+        ":2:",
+        "DOCTYPE",
     ),
     "dependency_cycle": (
-        GOOD_MODEL.replace("</model>", '<dependency component="A" on="B"/>\n<dependency component="B" on="A"/>\n</model>'),
-        ":4:", "cycle",
+        GOOD_MODEL.replace(
+            "</model>", '<dependency component="A" on="B"/>\n<dependency component="B" on="A"/>\n</model>'
+        ),
+        ":4:",
+        "cycle",
     ),
     "unknown_component": (GOOD_MODEL.replace("</model>", '<dependency component="A" on="Z"/>\n</model>'), ":4:", "'Z'"),
     "unknown_type": (GOOD_MODEL.replace("</model>", '<component name="m1" type="motr"/>\n</model>'), ":4:", "'motr'"),
     "rule_syntax_error": (GOOD_MODEL.replace("</model>", "<rule>a and (b or</rule>\n</model>"), ":4:", "rule"),
     "include_outside_folder": (GOOD_MODEL.replace("</model>", '<include href="../x.xml"/>\n</model>'), ":4:", "leaves"),
-    "include_url": (GOOD_MODEL.replace("</model>", '<include href="http://example.org/x.xml"/>\n</model>'), ":4:", "URL"),
+    "include_url": (
+        GOOD_MODEL.replace("</model>", '<include href="http://example.org/x.xml"/>\n</model>'),
+        ":4:",
+        "URL",
+    ),
     "wrong_root": ("<models/>\n", ":1:", "root"),
     "unknown_element": (GOOD_MODEL.replace("</model>", "<componnet name='x'/>\n</model>"), ":4:", "componnet"),
     "duplicate_component": (GOOD_MODEL.replace("</model>", "<component name='A'/>\n</model>"), ":4:", "twice"),
@@ -100,7 +108,9 @@ def test_missing_files_are_named(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
 
 def test_value_port_needs_a_number(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    model = write(tmp_path, "m.xml", '<model name="p"><component name="A1" type="adder" in1="a" in2="b" out="c"/></model>')
+    model = write(
+        tmp_path, "m.xml", '<model name="p"><component name="A1" type="adder" in1="a" in2="b" out="c"/></model>'
+    )
     obs = write(tmp_path, "o.json", '{"observations": {"a": true}}')
     assert "needs a number" in run_bad(capsys, "diagnose", str(model), str(obs))
 
@@ -121,13 +131,18 @@ def test_exit_statuses_through_the_installed_command(tmp_path: Path) -> None:
     assert done.returncode == 1
     assert json.loads(done.stdout)["diagnoses"] == [["A"], ["B"]]
     assert subprocess.run([*command, str(fine)], capture_output=True, timeout=60).returncode == 0
-    bad = subprocess.run([sys.executable, "-m", "mbd", "diagnose", str(broken), str(fine)],
-                         capture_output=True, text=True, timeout=60)
+    bad = subprocess.run(
+        [sys.executable, "-m", "mbd", "diagnose", str(broken), str(fine)], capture_output=True, text=True, timeout=60
+    )
     assert bad.returncode == 2 and bad.stdout == "" and len(bad.stderr.strip().splitlines()) == 1
 
 
 def test_inconsistent_observations_without_diagnosis_exit_3(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    model = write(tmp_path, "m.xml", '<model name="c"><rule>a implies b</rule><component name="X" type="buf" inputs="i" output="o"/></model>')
+    model = write(
+        tmp_path,
+        "m.xml",
+        '<model name="c"><rule>a implies b</rule><component name="X" type="buf" inputs="i" output="o"/></model>',
+    )
     obs = write(tmp_path, "o.json", '{"observations": {"a": true, "b": false}}')
     assert main(["diagnose", str(model), str(obs)]) == 3
     assert "no diagnosis" in capsys.readouterr().out

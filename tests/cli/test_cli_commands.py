@@ -22,8 +22,9 @@ def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str]:
 
 
 def test_consistent_observations_give_the_empty_diagnosis(capsys: pytest.CaptureFixture[str]) -> None:
-    status, out = run(capsys, "diagnose", str(MODELS / "robot.xml"), str(MODELS / "obs" / "healthy.json"),
-                      "--format", "json")
+    status, out = run(
+        capsys, "diagnose", str(MODELS / "robot.xml"), str(MODELS / "obs" / "healthy.json"), "--format", "json"
+    )
     data = json.loads(out)
     assert status == 0 and data["consistent"] is True and data["diagnoses"] == [[]] and data["conflicts"] == []
 
@@ -35,8 +36,17 @@ def test_text_output_names_the_diagnoses(capsys: pytest.CaptureFixture[str]) -> 
 
 
 def test_max_card_bounds_the_all_minimal_search(capsys: pytest.CaptureFixture[str]) -> None:
-    status, out = run(capsys, "diagnose", str(MODELS / "polybox.xml"), str(MODELS / "obs" / "polybox.json"),
-                      "--all", "--max-card", "1", "--format", "json")
+    status, out = run(
+        capsys,
+        "diagnose",
+        str(MODELS / "polybox.xml"),
+        str(MODELS / "obs" / "polybox.json"),
+        "--all",
+        "--max-card",
+        "1",
+        "--format",
+        "json",
+    )
     data = json.loads(out)
     assert data["diagnoses"] == [["A1"], ["M1"]]
     assert data["complete"] is False  # the double faults lie beyond the bound
@@ -72,7 +82,11 @@ def test_validate_reports_the_model_summary(capsys: pytest.CaptureFixture[str]) 
 
 def test_includes_resolve_relative_to_the_including_file(tmp_path: Path) -> None:
     (tmp_path / "lib").mkdir()
-    (tmp_path / "lib" / "parts.xml").write_text('<model name="parts"><type name="lamp"><rule>on(self) iff lit(self)</rule></type></model>')
-    (tmp_path / "m.xml").write_text('<model name="m"><include href="lib/parts.xml"/><component name="L1" type="lamp"/></model>')
+    (tmp_path / "lib" / "parts.xml").write_text(
+        '<model name="parts"><type name="lamp"><rule>on(self) iff lit(self)</rule></type></model>'
+    )
+    (tmp_path / "m.xml").write_text(
+        '<model name="m"><include href="lib/parts.xml"/><component name="L1" type="lamp"/></model>'
+    )
     result = mbd.diagnose(mbd.load_model(tmp_path / "m.xml"), {"on(L1)": True, "lit(L1)": False})
     assert result.diagnoses == [["L1"]]

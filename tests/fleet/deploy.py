@@ -55,7 +55,7 @@ class Star:
         self.device = {r: f"mbf{tag}{r}" for r in self.robots}  # the robot's end of its link
         self._made: list[str] = []
 
-    def __enter__(self) -> "Star":
+    def __enter__(self) -> Star:
         try:
             for ns in self.names.values():
                 _check(_ip("netns", "add", ns))
@@ -64,8 +64,10 @@ class Star:
             for robot in self.robots:
                 near, far = f"{self.device[robot]}b", self.device[robot]
                 _check(_ip("link", "add", near, "type", "veth", "peer", "name", far))
-                for dev, ns, address in ((near, self.names["base"], self.base_address[robot]),
-                                         (far, self.names[robot], self.address[robot])):
+                for dev, ns, address in (
+                    (near, self.names["base"], self.base_address[robot]),
+                    (far, self.names[robot], self.address[robot]),
+                ):
                     _check(_ip("link", "set", dev, "netns", ns))
                     _check(_ip("-n", ns, "addr", "add", f"{address}/30", "dev", dev))
                     _check(_ip("-n", ns, "link", "set", dev, "up"))
@@ -102,9 +104,15 @@ class Process:
         self._lock = threading.Lock()
         self.log = log
         # dies with the test even when the test itself is killed (a timeout)
-        self.process: subprocess.Popen[str] = popen_dying_with_parent(self.argv, env={**env, "PYTHONUNBUFFERED": "1"},
-                                               stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                               stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        self.process: subprocess.Popen[str] = popen_dying_with_parent(
+            self.argv,
+            env={**env, "PYTHONUNBUFFERED": "1"},
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
         threading.Thread(target=self._read, daemon=True).start()
 
     def _read(self) -> None:

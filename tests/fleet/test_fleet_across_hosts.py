@@ -53,17 +53,46 @@ def test_a_fault_on_robot_2_is_repaired_there_and_the_base_station_follows_every
         return process
 
     try:
-        base = run("base", "base", "router", "--listen", local,
-                   *[f"--listen=tls/{a}:{PORT}" for a in star.base_address.values()], "--log-dir", str(tmp_path / "base"))
+        base = run(
+            "base",
+            "base",
+            "router",
+            "--listen",
+            local,
+            *[f"--listen=tls/{a}:{PORT}" for a in star.base_address.values()],
+            "--log-dir",
+            str(tmp_path / "base"),
+        )
         base.wait_line("router on", 60)
-        robots = {r: run(r, f"robot-{r}", "robot", "--model", str(MODEL), "--namespace", r, "--listen", local,
-                         "--link", f"tls/{star.base_address[r]}:{PORT}", "--log-dir", str(tmp_path / r),
-                         "--start-timeout", "150") for r in star.robots}
+        robots = {
+            r: run(
+                r,
+                f"robot-{r}",
+                "robot",
+                "--model",
+                str(MODEL),
+                "--namespace",
+                r,
+                "--listen",
+                local,
+                "--link",
+                f"tls/{star.base_address[r]}:{PORT}",
+                "--log-dir",
+                str(tmp_path / r),
+                "--start-timeout",
+                "150",
+            )
+            for r in star.robots
+        }
         for robot in robots.values():
             robot.wait_line("robot stack", 180)
         fleet = run("base", "fleet", "fleet", "--connect", local, "--format", "json")
-        supervisors = {r: run(r, f"supervise-{r}", "supervise", str(MODEL), "--namespace", r, "--connect", local,
-                              "--format", "json") for r in star.robots}
+        supervisors = {
+            r: run(
+                r, f"supervise-{r}", "supervise", str(MODEL), "--namespace", r, "--connect", local, "--format", "json"
+            )
+            for r in star.robots
+        }
         for r in star.robots:
             fleet.wait_for(lambda _: last_health(fleet, r) == "healthy", 120, f"{r} healthy in the fleet view")
         time.sleep(2.0)
@@ -72,14 +101,21 @@ def test_a_fault_on_robot_2_is_repaired_there_and_the_base_station_follows_every
         refused = subprocess.run(
             [*star.on("r1"), *mbd("inject", "deadlock", "WM", "--endpoint", local, "--namespace", "r2")],
             env={**state_env(tmp_path / "r1", security), "MBD_IDENTITY": "supervisor-r1"},
-            capture_output=True, text=True, timeout=60)
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert refused.returncode != 0, refused.stdout
 
         # a fault on robot 2: diagnosed and repaired there only
         fault_at = time.time()
         injected = subprocess.run(
             [*star.on("r2"), *mbd("inject", "deadlock", "WM", "--endpoint", local, "--namespace", "r2")],
-            env=state_env(tmp_path / "r2", security), capture_output=True, text=True, timeout=60)
+            env=state_env(tmp_path / "r2", security),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert injected.returncode == 0, injected.stderr
         two = supervisors["r2"]
         detection = two.wait_for(lambda e: _after(e, "detection", fault_at), 120, "detection on r2")
@@ -93,8 +129,12 @@ def test_a_fault_on_robot_2_is_repaired_there_and_the_base_station_follows_every
 
         # the fleet view: robot 2 unhealthy, then healthy, each within 1 s of its supervisor's event
         records = fleet.wait_for(
-            lambda _: [r for r in fleet_records(fleet, "r2") if r["at"] >= recovered["at"] and r["health"] == "healthy"],
-            30, "r2 healthy again in the fleet view")
+            lambda _: [
+                r for r in fleet_records(fleet, "r2") if r["at"] >= recovered["at"] and r["health"] == "healthy"
+            ],
+            30,
+            "r2 healthy again in the fleet view",
+        )
         unhealthy = next(r for r in fleet_records(fleet, "r2") if r["health"] == "unhealthy" and r["at"] >= fault_at)
         assert unhealthy["at"] - detection["at"] <= 1.0, (unhealthy, detection)
         assert records[0]["at"] - recovered["at"] <= 1.0, (records[0], recovered)
@@ -105,15 +145,23 @@ def test_a_fault_on_robot_2_is_repaired_there_and_the_base_station_follows_every
         star.link("r3", up=False)
         cut_at = time.time()
         unknown = fleet.wait_for(
-            lambda _: next((r for r in fleet_records(fleet, "r3") if r["at"] >= cut_at and r["health"] == "unknown"),
-                           None), 10, "r3 unknown after its link is cut")
+            lambda _: next(
+                (r for r in fleet_records(fleet, "r3") if r["at"] >= cut_at and r["health"] == "unknown"), None
+            ),
+            10,
+            "r3 unknown after its link is cut",
+        )
         assert unknown["at"] - cut_at <= 5.0, unknown
         time.sleep(2.0)
         star.link("r3", up=True)
         back_at = time.time()
-        fleet.wait_for(lambda _: next((r for r in fleet_records(fleet, "r3")
-                                       if r["at"] >= back_at and r["health"] == "healthy"), None),
-                       60, "r3 healthy again once its link is back")
+        fleet.wait_for(
+            lambda _: next(
+                (r for r in fleet_records(fleet, "r3") if r["at"] >= back_at and r["health"] == "healthy"), None
+            ),
+            60,
+            "r3 healthy again once its link is back",
+        )
         assert last_health(fleet, "r1") == "healthy" and last_health(fleet, "r2") == "healthy"
     finally:
         for process in reversed(started):

@@ -40,8 +40,17 @@ class FakeSupervisor:
         self.events = self.session.declare_publisher("robot/supervisor/events")
 
     def say(self, healthy: bool, phase: str = "monitoring", live_view: str = "") -> None:
-        self.status.put(json.dumps({"at": time.time(), "healthy": healthy, "phase": phase,
-                                    "reason": "" if healthy else "false: correct(WorldState)", "live_view": live_view}))
+        self.status.put(
+            json.dumps(
+                {
+                    "at": time.time(),
+                    "healthy": healthy,
+                    "phase": phase,
+                    "reason": "" if healthy else "false: correct(WorldState)",
+                    "live_view": live_view,
+                }
+            )
+        )
 
     def close(self) -> None:
         self.session.close()
@@ -84,15 +93,24 @@ def test_robots_appear_change_and_disappear_live_on_the_fleet_page(fleet: tuple[
     two = FakeSupervisor(endpoint, "r2")
     try:
         browser.get(page.url)
-        wait_for(lambda: browser.execute_script("return document.getElementById('status').textContent") == "live",
-                 30, "the page's event stream")
+        wait_for(
+            lambda: browser.execute_script("return document.getElementById('status').textContent") == "live",
+            30,
+            "the page's event stream",
+        )
         one.say(True, live_view="http://127.0.0.1:8080/")
         two.say(False, phase="repairing")
-        wait_for(lambda: browser.execute_script(ROWS) == [["r1", "healthy"], ["r2", "unhealthy"]], 30,
-                 "two robots on the page")
+        wait_for(
+            lambda: browser.execute_script(ROWS) == [["r1", "healthy"], ["r2", "unhealthy"]],
+            30,
+            "two robots on the page",
+        )
         link = browser.execute_script("return document.querySelector('tr[data-robot=r1] td.live-view a').href")
         assert link == "http://127.0.0.1:8080/"
-        assert browser.execute_script("return document.querySelector('tr[data-robot=r2] td.phase').textContent") == "repairing"
+        assert (
+            browser.execute_script("return document.querySelector('tr[data-robot=r2] td.phase').textContent")
+            == "repairing"
+        )
         assert browser.execute_script("return document.querySelector('tr[data-robot=r2] td.live-view a')") is None
         two.say(True)
         wait_for(lambda: browser.execute_script(ROWS) == [["r1", "healthy"], ["r2", "healthy"]], 30, "r2 healthy")

@@ -89,8 +89,18 @@ def test_a_supervisor_silent_for_longer_than_stale_is_unknown_not_healthy() -> N
 def test_diagnoses_repairs_and_findings_are_kept_with_the_live_view_link() -> None:
     state = FleetState()
     state.alive("r2", True, 0.0)
-    state.status("r2", json.dumps({"healthy": False, "phase": "repairing", "reason": "supervisor repairing",
-                                   "live_view": "http://127.0.0.1:8080/"}), 0.1)
+    state.status(
+        "r2",
+        json.dumps(
+            {
+                "healthy": False,
+                "phase": "repairing",
+                "reason": "supervisor repairing",
+                "live_view": "http://127.0.0.1:8080/",
+            }
+        ),
+        0.1,
+    )
     state.event("r2", json.dumps({"kind": "diagnosis", "diagnoses": [["WM"], ["MO", "CAN"]]}), 0.2)
     state.event("r2", json.dumps({"kind": "repair", "outcome": "repaired"}), 0.3)
     state.event("r2", json.dumps({"kind": "finding", "diagnoses": [["env"]]}), 0.4)

@@ -15,8 +15,10 @@ from mbd.formats.safe_xml import parse_xml
 from tests.budget import examples
 
 NAMES = st.sampled_from(["model", "component", "output", "input", "a", "b-c", "x_1"])
-TEXT = st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs", "Cc")) | st.sampled_from(["\n", "\t", " "]),
-               max_size=8)
+TEXT = st.text(
+    alphabet=st.characters(codec="utf-8", exclude_categories=("Cs", "Cc")) | st.sampled_from(["\n", "\t", " "]),
+    max_size=8,
+)
 
 
 @st.composite
@@ -35,8 +37,13 @@ def documents(draw: st.DrawFn, depth: int = 0) -> str:
 
 def tree(element: object) -> tuple[object, ...]:
     children = [c for c in element if isinstance(c.tag, str)]  # type: ignore[attr-defined]
-    return (element.tag, dict(element.attrib), element.text or None, element.sourceline,  # type: ignore[attr-defined]
-            tuple(tree(c) for c in children))
+    return (
+        element.tag,
+        dict(element.attrib),
+        element.text or None,
+        element.sourceline,  # type: ignore[attr-defined]
+        tuple(tree(c) for c in children),
+    )
 
 
 @pytest.mark.live
@@ -59,7 +66,9 @@ def test_random_documents_give_the_tree_lxml_gives(tmp_path_factory: pytest.Temp
         ('<?xml version="1.0" encoding="NaN"?>\n<model/>\n', 1, "encoding"),  # no codec of that name
     ],
 )
-def test_bad_documents_are_one_model_error_with_the_line(tmp_path: Path, text: str, line: int | None, words: str) -> None:
+def test_bad_documents_are_one_model_error_with_the_line(
+    tmp_path: Path, text: str, line: int | None, words: str
+) -> None:
     path = tmp_path / "bad.xml"
     path.write_text(text, encoding="utf-8")
     with pytest.raises(ModelError) as refused:

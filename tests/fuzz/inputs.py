@@ -64,8 +64,10 @@ OUTPUT(23)
 23 = NAND(16, 19)
 """
 
-_DXC_HEADER = ('<?xml version="1.0"?>\n<systemCatalog xmlns="urn:org:dx-competition:system">\n'
-               "<systems><system><systemName>t</systemName><components>\n")
+_DXC_HEADER = (
+    '<?xml version="1.0"?>\n<systemCatalog xmlns="urn:org:dx-competition:system">\n'
+    "<systems><system><systemName>t</systemName><components>\n"
+)
 
 
 def _comp(name: str, kind: str) -> str:
@@ -78,10 +80,17 @@ def _conn(a: str, b: str) -> str:
 
 DXC_CATALOG = (
     _DXC_HEADER
-    + _comp("i1", "port") + _comp("i2", "port") + _comp("o1", "port")
-    + _comp("g1", "nand2") + _comp("g1.i1", "wire") + _comp("g1.i2", "wire") + _comp("g1.o", "wire")
+    + _comp("i1", "port")
+    + _comp("i2", "port")
+    + _comp("o1", "port")
+    + _comp("g1", "nand2")
+    + _comp("g1.i1", "wire")
+    + _comp("g1.i2", "wire")
+    + _comp("g1.o", "wire")
     + "</components><connections>\n"
-    + _conn("g1.o", "o1") + _conn("g1.i1", "i1") + _conn("g1.i2", "i2")
+    + _conn("g1.o", "o1")
+    + _conn("g1.i1", "i1")
+    + _conn("g1.i2", "i2")
     + "</connections></system></systems></systemCatalog>\n"
 )
 
@@ -117,7 +126,9 @@ def _shipped(pattern: str) -> list[tuple[str, bytes]]:
 CORPUS: dict[str, list[tuple[str, bytes]]] = {
     "model": _shipped("*.xml") + [("hardware.xml", (REPO / "mbd" / "library" / "hardware.xml").read_bytes())],
     "include": [("parts.xml", (REPO / "mbd" / "library" / "hardware.xml").read_bytes())],
-    "observations": [f for n in ("can_deadlock", "healthy", "laser_dead", "mo_deadlock") for f in _shipped(f"obs/{n}.json")],
+    "observations": [
+        f for n in ("can_deadlock", "healthy", "laser_dead", "mo_deadlock") for f in _shipped(f"obs/{n}.json")
+    ],
     "bench": [("c17.bench", C17_BENCH.encode())],
     "dxc-catalog": [("t.xml", DXC_CATALOG.encode())],
     "dxc-scenario": [("t.scn", DXC_SCENARIO.encode())],
@@ -127,24 +138,112 @@ CORPUS: dict[str, list[tuple[str, bytes]]] = {
 # -- hostile pieces ----------------------------------------------------------------------------
 
 HOSTILE_VALUES: tuple[str, ...] = (
-    "", " ", "-1", "0", "²", "١٢", "1_0", "0x10", "9" * 4301, "9" * 30, "1e999", "-1e999", "NaN", "nan", "inf",
-    "1.5", "1e-400", "x" * 300, "x" * 100_000, "a b", "not " * 1000 + "a", "(" * 2000 + "a" + ")" * 2000,
-    " iff ".join(f"a{i}" for i in range(24)), " implies ".join(["a"] * 2000), "a and", "a(b", "self",
-    "AB(x)", "correct(", "&lt;", "&amp;amp;", "\u202e", "\u00e9t\u00e9", "\U0001f600", "..", "../../etc/passwd",
-    "/etc/passwd", "http://example.invalid/x.xml", "//host/x", "lib/../../x.xml", "hardware", "nonexistent",
+    "",
+    " ",
+    "-1",
+    "0",
+    "²",
+    "١٢",
+    "1_0",
+    "0x10",
+    "9" * 4301,
+    "9" * 30,
+    "1e999",
+    "-1e999",
+    "NaN",
+    "nan",
+    "inf",
+    "1.5",
+    "1e-400",
+    "x" * 300,
+    "x" * 100_000,
+    "a b",
+    "not " * 1000 + "a",
+    "(" * 2000 + "a" + ")" * 2000,
+    " iff ".join(f"a{i}" for i in range(24)),
+    " implies ".join(["a"] * 2000),
+    "a and",
+    "a(b",
+    "self",
+    "AB(x)",
+    "correct(",
+    "&lt;",
+    "&amp;amp;",
+    "\u202e",
+    "\u00e9t\u00e9",
+    "\U0001f600",
+    "..",
+    "../../etc/passwd",
+    "/etc/passwd",
+    "http://example.invalid/x.xml",
+    "//host/x",
+    "lib/../../x.xml",
+    "hardware",
+    "nonexistent",
 )
 
 HOSTILE_JSON: tuple[str, ...] = (
-    "[" * 2000 + "]" * 2000, '{"a":' * 2000 + "1" + "}" * 2000, "9" * 4301, "-" + "9" * 5000, "1e999", "NaN",
-    "Infinity", "-Infinity", "null", "true", "[]", "{}", '""', '"' + "x" * 100_000 + '"', "1.5", "-0",
-    '{"observations": {}}', '[["MO"], 5]', '"\\ud800"', "[" * 50 + "]" * 50,
+    "[" * 2000 + "]" * 2000,
+    '{"a":' * 2000 + "1" + "}" * 2000,
+    "9" * 4301,
+    "-" + "9" * 5000,
+    "1e999",
+    "NaN",
+    "Infinity",
+    "-Infinity",
+    "null",
+    "true",
+    "[]",
+    "{}",
+    '""',
+    '"' + "x" * 100_000 + '"',
+    "1.5",
+    "-0",
+    '{"observations": {}}',
+    '[["MO"], 5]',
+    '"\\ud800"',
+    "[" * 50 + "]" * 50,
 )
 
 HOSTILE_TOKENS: tuple[bytes, ...] = (
-    b"<", b">", b"&", b'"', b"'", b"]]>", b"<!--", b"-->", b"<?xml version='1.0'?>", b"&x;", b"&#0;", b"&#xD800;",
-    b"\x00", b"\xff\xfe", b"\xc3\x28", b"\xed\xa0\x80", b"\r", b"\t" * 100, b"{", b"}", b"[", b"]", b",", b":",
-    b";", b"=", b"@", b"(", b")", b"#", b"\n" * 50, b"INPUT(", b"= NAND(", b"sensors @1 {", b"</model>",
-    b"<model>", b"<include href='x'/>", b"<include library='nope'/>",
+    b"<",
+    b">",
+    b"&",
+    b'"',
+    b"'",
+    b"]]>",
+    b"<!--",
+    b"-->",
+    b"<?xml version='1.0'?>",
+    b"&x;",
+    b"&#0;",
+    b"&#xD800;",
+    b"\x00",
+    b"\xff\xfe",
+    b"\xc3\x28",
+    b"\xed\xa0\x80",
+    b"\r",
+    b"\t" * 100,
+    b"{",
+    b"}",
+    b"[",
+    b"]",
+    b",",
+    b":",
+    b";",
+    b"=",
+    b"@",
+    b"(",
+    b")",
+    b"#",
+    b"\n" * 50,
+    b"INPUT(",
+    b"= NAND(",
+    b"sensors @1 {",
+    b"</model>",
+    b"<model>",
+    b"<include href='x'/>",
+    b"<include library='nope'/>",
 )
 
 BILLION_LAUGHS = (

@@ -26,8 +26,12 @@ EXAMPLES = 60
 
 @pytest.mark.parametrize("reader", sorted(READERS))
 def test_a_fuzzed_input_is_read_or_refused_with_one_line_naming_the_file(reader: str) -> None:
-    @settings(max_examples=examples(EXAMPLES), deadline=None, database=None,
-              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @settings(
+        max_examples=examples(EXAMPLES),
+        deadline=None,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    )
     @given(st.sampled_from(CORPUS[reader]), st.randoms(use_true_random=False))
     def case(good: tuple[str, bytes], rng: random.Random) -> None:
         bad, how = mutate(good[1], rng)
@@ -69,8 +73,13 @@ CLI = {
     "bench": ("validate", "{}"),
     "dxc-catalog": ("validate", "{}"),
     "observations": ("diagnose", str(Path(__file__).resolve().parents[2] / "sam_models" / "robot.xml"), "{}"),
-    "history": ("repair-plan", str(Path(__file__).resolve().parents[2] / "sam_models" / "robot.xml"),
-                str(Path(__file__).resolve().parents[2] / "sam_models" / "obs" / "can_deadlock.json"), "--history", "{}"),
+    "history": (
+        "repair-plan",
+        str(Path(__file__).resolve().parents[2] / "sam_models" / "robot.xml"),
+        str(Path(__file__).resolve().parents[2] / "sam_models" / "obs" / "can_deadlock.json"),
+        "--history",
+        "{}",
+    ),
 }
 
 
@@ -82,7 +91,9 @@ def _limits() -> None:
 
 @pytest.mark.live
 @pytest.mark.parametrize("reader", sorted(CLI))
-def test_the_command_line_answers_a_sample_of_fuzzed_inputs_with_one_line_and_exit_2(tmp_path: Path, reader: str) -> None:
+def test_the_command_line_answers_a_sample_of_fuzzed_inputs_with_one_line_and_exit_2(
+    tmp_path: Path, reader: str
+) -> None:
     rng = random.Random(f"cli-{reader}")
     for number in range(4):
         good = rng.choice(CORPUS[reader])
@@ -91,8 +102,9 @@ def test_the_command_line_answers_a_sample_of_fuzzed_inputs_with_one_line_and_ex
         folder.mkdir()
         path, written = write_case(folder, reader, bad)
         argv = [a.replace("{}", str(path)) for a in CLI[reader]]
-        done = subprocess.run([sys.executable, "-m", "mbd", *argv], capture_output=True, text=True, timeout=60,
-                              preexec_fn=_limits)
+        done = subprocess.run(
+            [sys.executable, "-m", "mbd", *argv], capture_output=True, text=True, timeout=60, preexec_fn=_limits
+        )
         assert done.returncode in (0, 1, 2, 3), (how, done.returncode, done.stderr[-500:])
         assert "Traceback" not in done.stderr
         if done.returncode == 2:

@@ -58,7 +58,9 @@ def convert(formula: Formula) -> tuple[list[tuple[int, ...]], dict[str, int], li
 
 @settings(max_examples=examples(150), deadline=None)
 @given(formulas)
-def test_every_assignment_satisfies_the_rule_exactly_when_some_extension_satisfies_its_clauses(formula: Formula) -> None:
+def test_every_assignment_satisfies_the_rule_exactly_when_some_extension_satisfies_its_clauses(
+    formula: Formula,
+) -> None:
     clauses, atoms, extra = convert(formula)
     names = sorted(atoms)
     for values in itertools.product((False, True), repeat=len(names)):

@@ -83,8 +83,9 @@ def test_mbd_diagnose_exits_2_with_one_line_on_a_bad_bench_file(tmp_path: Path) 
     bad.write_text("INPUT(a)\nOUTPUT(b)\nb = frob(a)\n")
     obs = tmp_path / "obs.json"
     obs.write_text('{"observations": {"a": true}}')
-    done = subprocess.run([sys.executable, "-m", "mbd", "diagnose", str(bad), str(obs)],
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-m", "mbd", "diagnose", str(bad), str(obs)], capture_output=True, text=True, timeout=60
+    )
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and f"{bad}:3:" in lines[0] and "frob" in lines[0]
@@ -92,8 +93,19 @@ def test_mbd_diagnose_exits_2_with_one_line_on_a_bad_bench_file(tmp_path: Path) 
 
 
 def test_every_iscas_netlist_reads_with_its_gate_count() -> None:
-    counts = {"c17": 6, "c432": 160, "c499": 202, "c880": 383, "c1355": 546, "c1908": 880,
-              "c2670": 1193, "c3540": 1669, "c5315": 2307, "c6288": 2416, "c7552": 3512}
+    counts = {
+        "c17": 6,
+        "c432": 160,
+        "c499": 202,
+        "c880": 383,
+        "c1355": 546,
+        "c1908": 880,
+        "c2670": 1193,
+        "c3540": 1669,
+        "c5315": 2307,
+        "c6288": 2416,
+        "c7552": 3512,
+    }
     for name, gates in counts.items():
         model = read_bench(str(netlist_file(name)))
         assert len(model.components) == gates, name

@@ -12,15 +12,22 @@ from mbd.errors import ModelError, ObservationError
 from mbd.models.bench import read_bench
 from mbd.models.dxc import check_sensors, read_ground_truth, read_scenario, read_scenario_file, read_system
 
-from ..circuits.helpers import DXC, netlist_file, system_file
+from ..circuits.helpers import netlist_file, system_file
 
-HEADER = ('<?xml version="1.0"?>\n<systemCatalog xmlns="urn:org:dx-competition:system">\n'
-          "<systems><system><systemName>t</systemName><components>\n")
+HEADER = (
+    '<?xml version="1.0"?>\n<systemCatalog xmlns="urn:org:dx-competition:system">\n'
+    "<systems><system><systemName>t</systemName><components>\n"
+)
 
 
 def catalog(components: str, connections: str) -> str:
-    return HEADER + components + "</components><connections>\n" + connections + \
-        "</connections></system></systems></systemCatalog>\n"
+    return (
+        HEADER
+        + components
+        + "</components><connections>\n"
+        + connections
+        + "</connections></system></systems></systemCatalog>\n"
+    )
 
 
 def comp(name: str, kind: str) -> str:
@@ -31,8 +38,9 @@ def conn(a: str, b: str) -> str:
     return f"<connection><c1>{a}</c1><c2>{b}</c2></connection>\n"
 
 
-INVERTER = (comp("i1", "port") + comp("o1", "port") + comp("g1", "inverter") + comp("g1.o", "wire")
-            + comp("g1.i1", "wire"))
+INVERTER = (
+    comp("i1", "port") + comp("o1", "port") + comp("g1", "inverter") + comp("g1.o", "wire") + comp("g1.i1", "wire")
+)
 
 
 def write(tmp_path: Path, text: str, name: str = "sys.xml") -> str:
@@ -60,14 +68,18 @@ def test_a_catalog_with_a_doctype_is_rejected(tmp_path: Path) -> None:
     ("components", "connections", "words"),
     [
         (INVERTER.replace("inverter", "mux2"), conn("g1.o", "o1") + conn("g1.i1", "i1"), "unknown gate type 'mux2'"),
-        (INVERTER + comp("g2", "buffer") + comp("g2.o", "wire") + comp("g2.i1", "wire"),
-         conn("g1.o", "o1") + conn("g1.i1", "i1") + conn("g2.o", "o1") + conn("g2.i1", "i1"), "driven by two gates"),
+        (
+            INVERTER + comp("g2", "buffer") + comp("g2.o", "wire") + comp("g2.i1", "wire"),
+            conn("g1.o", "o1") + conn("g1.i1", "i1") + conn("g2.o", "o1") + conn("g2.i1", "i1"),
+            "driven by two gates",
+        ),
         (INVERTER + comp("z1", "probe"), conn("g1.o", "o1") + conn("g1.i1", "z1"), "driven by nothing"),
         (INVERTER, conn("g1.o", "o1") + conn("g1.i1", "nowhere"), "names nothing in the system"),
     ],
 )
-def test_bad_catalog_is_a_model_error_naming_file_and_line(tmp_path: Path, components: str,
-                                                         connections: str, words: str) -> None:
+def test_bad_catalog_is_a_model_error_naming_file_and_line(
+    tmp_path: Path, components: str, connections: str, words: str
+) -> None:
     path = write(tmp_path, catalog(components, connections))
     with pytest.raises(ModelError) as caught:
         read_system(path)
@@ -107,8 +119,10 @@ def test_the_last_sensors_line_of_a_scenario_is_the_observation(tmp_path: Path) 
 
 
 def test_a_timeout_ground_truth_is_reported_as_such(tmp_path: Path) -> None:
-    text = SCN.replace("size = 1, minCardinality = 1, diagnoses = { { g1 } }",
-                       "size = -1, minCardinality = -1, diagnoses = { TIMEOUT }")
+    text = SCN.replace(
+        "size = 1, minCardinality = 1, diagnoses = { { g1 } }",
+        "size = -1, minCardinality = -1, diagnoses = { TIMEOUT }",
+    )
     truth = read_ground_truth(write(tmp_path, text, "t.scn"))
     assert truth is not None and truth.timeout
 
@@ -121,8 +135,7 @@ def test_a_timeout_ground_truth_is_reported_as_such(tmp_path: Path) -> None:
         ("bogus line;", 3),
     ],
 )
-def test_a_malformed_scenario_line_is_an_observation_error_naming_the_line(tmp_path: Path, bad: str,
-                                                                          line: int) -> None:
+def test_a_malformed_scenario_line_is_an_observation_error_naming_the_line(tmp_path: Path, bad: str, line: int) -> None:
     text = SCN.replace("sensors @6000 { i1 = true, o1 = true };", bad)
     path = write(tmp_path, text, "m.scn")
     with pytest.raises(ObservationError) as caught:
@@ -141,8 +154,9 @@ def test_a_sensor_that_names_nothing_is_reported_with_its_line(tmp_path: Path) -
 def test_mbd_diagnose_exits_2_on_a_sensor_that_names_nothing(tmp_path: Path) -> None:
     system = write(tmp_path, catalog(INVERTER, conn("g1.o", "o1") + conn("g1.i1", "i1")))
     scn = write(tmp_path, SCN.replace("o1 = true }", "o9 = true }"), "s.scn")
-    done = subprocess.run([sys.executable, "-m", "mbd", "diagnose", system, scn],
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-m", "mbd", "diagnose", system, scn], capture_output=True, text=True, timeout=60
+    )
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and scn in lines[0] and "o9" in lines[0]
@@ -151,14 +165,13 @@ def test_mbd_diagnose_exits_2_on_a_sensor_that_names_nothing(tmp_path: Path) -> 
 @pytest.mark.slow
 def test_every_dxc_catalog_matches_its_iscas_netlist_gate_for_gate() -> None:
     """DXC gate gateX drives net GX/GXgat; sensor iK/oK is the K-th INPUT/OUTPUT line."""
-    for name in ("c17", "c432", "c499", "c880", "c1355", "c1908", "c2670", "c3540", "c5315",
-                 "c6288", "c7552"):
+    for name in ("c17", "c432", "c499", "c880", "c1355", "c1908", "c2670", "c3540", "c5315", "c6288", "c7552"):
         dxc = read_system(str(system_file(name)))
         bench = read_bench(str(netlist_file(name)))
         assert len(dxc.components) == len(bench.components), name
 
         def bench_gate(gate: str) -> str:
-            number = gate[len("gate"):]
+            number = gate[len("gate") :]
             for candidate in (f"G{number}gat", f"G{number}", number):
                 if candidate in bench.components:
                     return candidate

@@ -7,7 +7,6 @@ from pathlib import Path
 
 from mbd.models.model import Model
 from mbd.models.reader import load_model
-
 from mbd.observers.monitor import validate_observers
 
 

@@ -23,9 +23,7 @@ def robot_model(*observers: Declaration) -> Model:
         source=MODEL_FILE,
         components={
             "CAN": Component("CAN", processes=1, outputs=(Output("CAN_1"),)),
-            "MO": Component(
-                "MO", processes=1, outputs=(Output("MotionDelta", ("CAN_1",)), Output("Odometry"))
-            ),
+            "MO": Component("MO", processes=1, outputs=(Output("MotionDelta", ("CAN_1",)), Output("Odometry"))),
             "BE": Component("BE", processes=2, outputs=(Output("SetVelocity"),)),
         },
         connections={

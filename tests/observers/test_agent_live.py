@@ -16,8 +16,8 @@ from mbd.observers.agent import ObserverAgent
 from mbd.observers.agent_source import AgentSource, attach_agent
 from mbd.observers.session import free_endpoint, open_session
 
-from .observer_helpers import declaration, robot_model
 from . import test_observers_integration as integration
+from .observer_helpers import declaration, robot_model
 from .test_observers_integration import CHILDREN, Child
 
 children = integration.children  # the fixture of child publishers, shared
@@ -92,8 +92,9 @@ def test_a_supervisor_attached_to_an_agent_sees_a_stopped_publisher_within_one_a
         agent.stop()
 
 
-def test_a_supervisor_gets_the_current_picture_when_it_attaches_later(hub: tuple[str, Any, Any],
-                                                                      children: Callable[..., Child]) -> None:
+def test_a_supervisor_gets_the_current_picture_when_it_attaches_later(
+    hub: tuple[str, Any, Any], children: Callable[..., Child]
+) -> None:
     endpoint, listening, client = hub
     key, token = f"test/{uuid.uuid4().hex}/tick", f"test/{uuid.uuid4().hex}/alive"
     model = model_of(key, token)

@@ -55,7 +55,7 @@ class _Payload:
 
 
 class _Handle:
-    def __init__(self, owner: "ReplaySession", key: str, callback: Callable[[Any], None]) -> None:
+    def __init__(self, owner: ReplaySession, key: str, callback: Callable[[Any], None]) -> None:
         self.owner, self.key, self.callback = owner, key, callback
 
     def undeclare(self) -> None:
@@ -91,8 +91,13 @@ def zenoh_model() -> Any:
 
 
 def replay(
-    rows: list[tuple[float, str, Any]], start: float, end: float, on_tick: Callable[[float], None], clock: Clock,
-    session: ReplaySession, tick: float = TICK,
+    rows: list[tuple[float, str, Any]],
+    start: float,
+    end: float,
+    on_tick: Callable[[float], None],
+    clock: Clock,
+    session: ReplaySession,
+    tick: float = TICK,
 ) -> None:
     index = 0
     now = start
@@ -119,14 +124,17 @@ def here(rows: list[tuple[float, str, Any]], model: Any, start: float, end: floa
 
 
 def beside(
-    rows: list[tuple[float, str, Any]], model: Any, start: float, end: float, supervisor_model: Any = None,
+    rows: list[tuple[float, str, Any]],
+    model: Any,
+    start: float,
+    end: float,
+    supervisor_model: Any = None,
     drop: Callable[[int], bool] = lambda seq: False,
 ) -> tuple[list[tuple[float, str, Any]], AgentView]:
     """The agent's monitor, its messages through JSON into the supervisor's view: the view's changes."""
     clock, session = Clock(), ReplaySession()
     clock.now = start
-    core = AgentCore(lambda: Monitor(model, clock=clock, tick=TICK), session, observers_fingerprint(model),
-                     clock=clock)
+    core = AgentCore(lambda: Monitor(model, clock=clock, tick=TICK), session, observers_fingerprint(model), clock=clock)
     view = AgentView(observers_fingerprint(supervisor_model or model))
     seen: list[tuple[float, str, Any]] = []
     seen.extend((start, c.atom, c.value) for c in view.apply_state(json.loads(json.dumps(core.attach(start)))))
@@ -192,8 +200,11 @@ def test_through_the_agent_a_periodic_loss_is_reported_within_one_period_and_a_t
     model = zenoh_model()
     last = max(at for at, key, _ in rows if key == "robot/laser/scan")
     remote, _ = beside(rows, model, rows[0][0], rows[-1][0])
-    period = next(float(d.attributes["period-ms"]) / 1000 for d in model.observers
-                  if d.attributes.get("connection") == "LaserScan" and d.attributes["kind"] == "periodic")
+    period = next(
+        float(d.attributes["period-ms"]) / 1000
+        for d in model.observers
+        if d.attributes.get("connection") == "LaserScan" and d.attributes["kind"] == "periodic"
+    )
     falls = [t for t, a, v in remote if a == "correct(LaserScan)" and v is False and t > last]
     assert falls and falls[0] - last <= period + TICK + 1e-9
 

@@ -61,6 +61,9 @@ def test_a_ros_node_without_remapping_is_its_binary_or_its_full_name_as_an_optio
     wrapper = HostProcess(41, ("/usr/bin/python3", "/opt/ros/jazzy/bin/ros2", "run", "demo_nodes_cpp", "listener"))
     named = HostProcess(42, ("python3", "ros2_node.py", "laser", "--name", "/r1/laser"))
     remapped = HostProcess(43, ("/opt/ros/jazzy/lib/demo_nodes_cpp/listener", "--ros-args", "-r", "__node:=other"))
-    assert identify(Participant("/listener", ros_node="/listener"), "listener", [binary, wrapper, remapped]).process == binary
+    assert (
+        identify(Participant("/listener", ros_node="/listener"), "listener", [binary, wrapper, remapped]).process
+        == binary
+    )
     assert identify(Participant("/r1/laser", ros_node="/r1/laser"), "r1.laser", [named, binary]).process == named
     assert identify(Participant("/laser", ros_node="/laser"), "laser", [named]).process is None

@@ -13,9 +13,8 @@ from typing import Iterator
 
 import pytest
 
-from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
-
 from mbd.observers.session import free_endpoint
+from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -39,8 +38,12 @@ class System:
 
     def start(self, name: str, *args: str) -> None:
         self.processes[name] = popen_dying_with_parent(
-            [sys.executable, str(NODE), *args], start_new_session=True, cwd=self.folder,
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            [sys.executable, str(NODE), *args],
+            start_new_session=True,
+            cwd=self.folder,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
 
     def start_router(self) -> None:
         self.start("hub", "--router", self.endpoint, "--name", "hub")
@@ -57,10 +60,30 @@ class System:
 
     def start_nodes(self) -> None:
         e = self.endpoint
-        self.start("sensor", "--connect", e, "--name", "sensor", "--token", "demo/alive/sensor",
-                   "--publish", "demo/sensor/scan@20", "--publish", "demo/sensor/status@2")
-        self.start("filter", "--connect", e, "--name", "filter", "--token", "demo/alive/filter",
-                   "--publish", "demo/filter/cloud@10")
+        self.start(
+            "sensor",
+            "--connect",
+            e,
+            "--name",
+            "sensor",
+            "--token",
+            "demo/alive/sensor",
+            "--publish",
+            "demo/sensor/scan@20",
+            "--publish",
+            "demo/sensor/status@2",
+        )
+        self.start(
+            "filter",
+            "--connect",
+            e,
+            "--name",
+            "filter",
+            "--token",
+            "demo/alive/filter",
+            "--publish",
+            "demo/filter/cloud@10",
+        )
         self.start("logger", "--connect", e, "--name", "logger", "--token", "demo/alive/logger")
 
     def kill(self, name: str) -> None:
@@ -82,8 +105,9 @@ def system(tmp_path: Path) -> Iterator[System]:
 
 
 def discover(system: System, *extra: str, duration: float = 4.0) -> subprocess.CompletedProcess[str]:
-    return mbd("discover", "--connect", system.endpoint, "--security", system.security,
-               "--duration", f"{duration:g}", *extra)
+    return mbd(
+        "discover", "--connect", system.endpoint, "--security", system.security, "--duration", f"{duration:g}", *extra
+    )
 
 
 def test_discovered_model_validates_with_the_measured_rates_and_supervision_names_a_killed_program(
@@ -113,9 +137,25 @@ def test_discovered_model_validates_with_the_measured_rates_and_supervision_name
     events = tmp_path / "supervise.out"
     with events.open("w") as out:
         supervisor = popen_dying_with_parent(
-            [*MBD, "supervise", str(model), "--connect", system.endpoint, "--security", system.security,
-             "--launcher", "none", "--history", str(tmp_path / "history.json"), "--duration", "40"],
-            stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+            [
+                *MBD,
+                "supervise",
+                str(model),
+                "--connect",
+                system.endpoint,
+                "--security",
+                system.security,
+                "--launcher",
+                "none",
+                "--history",
+                str(tmp_path / "history.json"),
+                "--duration",
+                "40",
+            ],
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
     try:
         deadline = time.monotonic() + 20
         while "started:" not in events.read_text() and time.monotonic() < deadline:
@@ -136,8 +176,10 @@ def test_discover_without_o_prints_the_model_on_standard_output(system: System) 
     time.sleep(1.5)
     found = discover(system, duration=2.0)
     assert found.returncode == 0, found.stderr
-    assert '<connection name="beat" kind="event" key="solo/beat"/>' in found.stdout.replace("solo.beat", "beat") or \
-        'key="solo/beat"' in found.stdout
+    assert (
+        '<connection name="beat" kind="event" key="solo/beat"/>' in found.stdout.replace("solo.beat", "beat")
+        or 'key="solo/beat"' in found.stdout
+    )
     assert found.stdout.startswith("<?xml")
 
 
@@ -155,14 +197,20 @@ def test_nothing_listening_is_one_line_and_exit_4(tmp_path: Path) -> None:
     assert len(found.stderr.splitlines()) == 1 and endpoint in found.stderr
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (["--connect", "not an endpoint"], "--connect"),
-    (["--connect", "tcp/127.0.0.1:7447", "-o", "/nonexistent-folder/m.xml"], "-o /nonexistent-folder/m.xml: no folder"),
-    (["--duration", "0"], "--duration 0 must be greater than 0"),
-    (["--domain", "3"], "--domain is for ROS 2 systems"),
-    (["--ros2", "--domain", "999"], "--domain 999 is not a ROS 2 domain (0 to 232)"),
-    (["--name", "1 bad"], "is not a model name"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--connect", "not an endpoint"], "--connect"),
+        (
+            ["--connect", "tcp/127.0.0.1:7447", "-o", "/nonexistent-folder/m.xml"],
+            "-o /nonexistent-folder/m.xml: no folder",
+        ),
+        (["--duration", "0"], "--duration 0 must be greater than 0"),
+        (["--domain", "3"], "--domain is for ROS 2 systems"),
+        (["--ros2", "--domain", "999"], "--domain 999 is not a ROS 2 domain (0 to 232)"),
+        (["--name", "1 bad"], "is not a model name"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, args: list[str], fragment: str) -> None:
     found = mbd("discover", "--security", "none", *args)
     assert found.returncode == 2, found

@@ -25,8 +25,10 @@ def owners(tokens: list[str], keys: list[str]) -> dict[str, tuple[str | None, tu
 
 
 def test_a_key_belongs_to_the_token_named_in_one_of_its_chunks() -> None:
-    found = owners(["demo/alive/sensor", "demo/alive/filter", "demo/alive/logger"],
-                   ["demo/sensor/scan", "demo/sensor/status", "demo/filter/cloud"])
+    found = owners(
+        ["demo/alive/sensor", "demo/alive/filter", "demo/alive/logger"],
+        ["demo/sensor/scan", "demo/sensor/status", "demo/filter/cloud"],
+    )
     assert found == {
         "sensor": ("demo/alive/sensor", ("demo/sensor/scan", "demo/sensor/status")),
         "filter": ("demo/alive/filter", ("demo/filter/cloud",)),
@@ -36,8 +38,10 @@ def test_a_key_belongs_to_the_token_named_in_one_of_its_chunks() -> None:
 
 def test_without_tokens_the_first_chunk_below_the_common_prefix_names_the_component() -> None:
     found = owners([], ["robot/motion/delta", "robot/motion/odometry", "robot/vision/objects"])
-    assert found == {"motion": (None, ("robot/motion/delta", "robot/motion/odometry")),
-                     "vision": (None, ("robot/vision/objects",))}
+    assert found == {
+        "motion": (None, ("robot/motion/delta", "robot/motion/odometry")),
+        "vision": (None, ("robot/vision/objects",)),
+    }
 
 
 def test_a_single_key_keeps_a_chunk_for_its_owner_and_one_for_itself() -> None:
@@ -58,10 +62,15 @@ def test_a_token_keyed_model_validates_with_one_liveliness_observer_per_token() 
     seen, naming = seen_of(watched, "tcp/127.0.0.1:7447", 2.0)
     model = load_text(model_text(infer(seen, naming=naming)))
     assert set(model.components) == {"sensor", "quiet"}
-    kinds = sorted((d.attributes["kind"], d.attributes.get("component") or d.attributes.get("connection"))
-                   for d in model.observers)
-    assert kinds == [("calls", "sensor.reset"), ("liveliness", "quiet"), ("liveliness", "sensor"),
-                     ("periodic", "sensor.scan")]
+    kinds = sorted(
+        (d.attributes["kind"], d.attributes.get("component") or d.attributes.get("connection")) for d in model.observers
+    )
+    assert kinds == [
+        ("calls", "sensor.reset"),
+        ("liveliness", "quiet"),
+        ("liveliness", "sensor"),
+        ("periodic", "sensor.scan"),
+    ]
     assert model.connections["sensor.reset"].kind == "call"
 
 
@@ -79,7 +88,7 @@ def test_every_key_has_one_owner_every_token_one_component_and_the_model_validat
     assert sorted(owned) == sorted(keys)
     assert sorted(p.token for p in participants if p.token is not None) == sorted(set(tokens))
     for key in keys:
-        assert below[key] and tuple(key.split("/"))[-len(below[key]):] == below[key]
+        assert below[key] and tuple(key.split("/"))[-len(below[key]) :] == below[key]
     if participants:
         seen = Seen(tuple(participants), topics(*keys), "tcp/127.0.0.1:7447", 1.0)
         model = load_text(model_text(infer(seen, naming=below)))

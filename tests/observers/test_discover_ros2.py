@@ -24,7 +24,7 @@ MBD = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exi
 
 
 @pytest.fixture
-def pipeline() -> Iterator[tuple[Robot, dict[str, "subprocess.Popen[bytes]"]]]:
+def pipeline() -> Iterator[tuple[Robot, dict[str, subprocess.Popen[bytes]]]]:
     robot = Robot()
     try:
         nodes = {role: robot.node(role, "--name", f"/{role}") for role in ("talker", "listener", "laser", "follower")}
@@ -34,26 +34,48 @@ def pipeline() -> Iterator[tuple[Robot, dict[str, "subprocess.Popen[bytes]"]]]:
 
 
 def test_discover_then_supervise_the_ros2_pipeline_and_a_killed_node_is_diagnosed(
-    pipeline: tuple[Robot, dict[str, "subprocess.Popen[bytes]"]], tmp_path: Path
+    pipeline: tuple[Robot, dict[str, subprocess.Popen[bytes]]], tmp_path: Path
 ) -> None:
     robot, nodes = pipeline
     model_path = tmp_path / "robot.xml"
     time.sleep(1.0)
-    found = subprocess.run([*MBD, "discover", "--ros2", "--connect", robot.endpoint,  # --security none by default
-                            "--duration", "6", "-o", str(model_path)], capture_output=True, text=True, timeout=60)
+    found = subprocess.run(
+        [
+            *MBD,
+            "discover",
+            "--ros2",
+            "--connect",
+            robot.endpoint,  # --security none by default
+            "--duration",
+            "6",
+            "-o",
+            str(model_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert found.returncode == 0, found.stderr
     checked = subprocess.run([*MBD, "validate", str(model_path)], capture_output=True, text=True, timeout=60)
     assert checked.returncode == 0, checked.stderr
     model = load_model(model_path)
     assert set(model.components) == {"talker", "listener", "laser", "follower"}
     assert sorted((d.component, d.on, d.strength) for d in model.dependencies) == [
-        ("follower", "laser", "weak"), ("listener", "talker", "weak")]
+        ("follower", "laser", "weak"),
+        ("listener", "talker", "weak"),
+    ]
     assert [(o.connection, o.inputs) for o in model.components["follower"].outputs] == [("cmd_vel", ("scan",))]
-    kinds = sorted((d.attributes["kind"], d.attributes.get("component") or d.attributes["connection"])
-                   for d in model.observers)
-    assert kinds == sorted([("ros2-topic", "chatter"), ("ros2-topic", "scan"), ("ros2-topic", "cmd_vel"),
-                            *[(k, n) for n in ("talker", "listener", "laser", "follower")
-                              for k in ("ros2-node", "processes")]])
+    kinds = sorted(
+        (d.attributes["kind"], d.attributes.get("component") or d.attributes["connection"]) for d in model.observers
+    )
+    assert kinds == sorted(
+        [
+            ("ros2-topic", "chatter"),
+            ("ros2-topic", "scan"),
+            ("ros2-topic", "cmd_vel"),
+            *[(k, n) for n in ("talker", "listener", "laser", "follower") for k in ("ros2-node", "processes")],
+        ]
+    )
     text = model_path.read_text()
     assert "GUESSED" in text
     assert '<component name="laser" ros-node="/laser" processes="1">' in text
@@ -62,9 +84,25 @@ def test_discover_then_supervise_the_ros2_pipeline_and_a_killed_node_is_diagnose
     out = tmp_path / "supervise.out"
     with out.open("w") as sink:
         supervisor = popen_dying_with_parent(
-            [*MBD, "supervise", str(model_path), "--connect", robot.endpoint, "--security", "none",
-             "--launcher", "none", "--history", str(tmp_path / "history.json"), "--duration", "45"],
-            stdout=sink, stderr=subprocess.STDOUT, start_new_session=True)
+            [
+                *MBD,
+                "supervise",
+                str(model_path),
+                "--connect",
+                robot.endpoint,
+                "--security",
+                "none",
+                "--launcher",
+                "none",
+                "--history",
+                str(tmp_path / "history.json"),
+                "--duration",
+                "45",
+            ],
+            stdout=sink,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
     try:
         deadline = time.monotonic() + 20
         while "started:" not in out.read_text() and time.monotonic() < deadline:
@@ -83,8 +121,24 @@ def test_discover_then_supervise_the_ros2_pipeline_and_a_killed_node_is_diagnose
 def test_a_domain_without_nodes_is_one_line_and_exit_4(tmp_path: Path) -> None:
     robot = Robot()
     try:
-        found = subprocess.run([*MBD, "discover", "--ros2", "--domain", "7", "--connect", robot.endpoint,
-                                "--security", "none", "--duration", "1.5"], capture_output=True, text=True, timeout=60)
+        found = subprocess.run(
+            [
+                *MBD,
+                "discover",
+                "--ros2",
+                "--domain",
+                "7",
+                "--connect",
+                robot.endpoint,
+                "--security",
+                "none",
+                "--duration",
+                "1.5",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     finally:
         robot.close()
     assert found.returncode == 4, found
@@ -92,11 +146,15 @@ def test_a_domain_without_nodes_is_one_line_and_exit_4(tmp_path: Path) -> None:
 
 
 def test_a_plain_watch_of_a_ros2_system_says_to_give_ros2(
-    pipeline: tuple[Robot, dict[str, "subprocess.Popen[bytes]"]]
+    pipeline: tuple[Robot, dict[str, subprocess.Popen[bytes]]],
 ) -> None:
     robot, _ = pipeline
-    found = subprocess.run([*MBD, "discover", "--connect", robot.endpoint, "--security", "none", "--duration", "3"],
-                           capture_output=True, text=True, timeout=60)
+    found = subprocess.run(
+        [*MBD, "discover", "--connect", robot.endpoint, "--security", "none", "--duration", "3"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert "give --ros2" in found.stderr
 
 
@@ -104,7 +162,11 @@ def test_nothing_listening_for_ros2_is_one_line_and_exit_4() -> None:
     from mbd.observers.session import free_endpoint
 
     endpoint = free_endpoint()
-    found = subprocess.run([*MBD, "discover", "--ros2", "--connect", endpoint, "--duration", "1"],
-                           capture_output=True, text=True, timeout=60)
+    found = subprocess.run(
+        [*MBD, "discover", "--ros2", "--connect", endpoint, "--duration", "1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert found.returncode == 4, found
     assert len(found.stderr.splitlines()) == 1 and endpoint in found.stderr

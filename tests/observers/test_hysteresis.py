@@ -8,9 +8,9 @@ import statistics
 import pytest
 
 from mbd.errors import ModelError
-from mbd.testing import MockClock
 from mbd.observers.hysteresis import Hysteresis, count_changes
 from mbd.observers.value import ValueObserver, extract_number
+from mbd.testing import MockClock
 
 from .observer_helpers import declaration, robot_model
 

@@ -9,9 +9,9 @@ import pytest
 
 from mbd.errors import ModelError
 from mbd.models.model import Model
-from mbd.testing import MockClock
 from mbd.observers.monitor import Change, Monitor, build_observers, conjunction
 from mbd.observers.registry import STOCK_KINDS, load_registry
+from mbd.testing import MockClock
 
 from .observer_helpers import MODEL_FILE, declaration, robot_model
 
@@ -172,9 +172,7 @@ def test_monitor_emits_each_change_once_with_time_since_setup() -> None:
         ({"kind": "periodic", "connection": "MotionDelta"}, "'period-ms'"),
     ],
 )
-def test_bad_observer_declarations_are_model_errors_at_their_line(
-    attributes: dict[str, str], fragment: str
-) -> None:
+def test_bad_observer_declarations_are_model_errors_at_their_line(attributes: dict[str, str], fragment: str) -> None:
     from mbd.models.model import Declaration, Location
 
     model = robot_model(Declaration("observer", attributes, location=Location(MODEL_FILE, 21)))
@@ -188,10 +186,28 @@ def _mixed_model() -> Model:
         declaration("periodic", 1, connection="MotionDelta", period_ms="40", grace_ms="100"),
         declaration("periodic", 2, connection="Odometry", period_ms="30", debounce="3", grace_ms="0"),
         declaration("calls", 3, connection="SetVelocity", period_ms="50", grace_ms="70"),
-        declaration("conditional", 4, connection="MotionDelta", after="Odometry", within_ms="25",
-                    debounce="2", grace_ms="0", atom="correct(cond)"),
-        declaration("value", 5, connection="Odometry", atom="obs_move(v)", field="speed",
-                    threshold="0.5", hysteresis="0.1", stale_ms="60", debounce="2", grace_ms="0"),
+        declaration(
+            "conditional",
+            4,
+            connection="MotionDelta",
+            after="Odometry",
+            within_ms="25",
+            debounce="2",
+            grace_ms="0",
+            atom="correct(cond)",
+        ),
+        declaration(
+            "value",
+            5,
+            connection="Odometry",
+            atom="obs_move(v)",
+            field="speed",
+            threshold="0.5",
+            hysteresis="0.1",
+            stale_ms="60",
+            debounce="2",
+            grace_ms="0",
+        ),
         declaration("liveliness", 6, component="MO", token="t/alive/MO", grace_ms="0"),
     )
 

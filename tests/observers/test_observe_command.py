@@ -32,14 +32,18 @@ def mbd(*args: str) -> subprocess.CompletedProcess[str]:
 @pytest.mark.parametrize(
     "observers, fragment",
     [
-        ('  <observer kind="periodic" connection="MotionDelta"/>', ":4: <observer kind='periodic'> needs the attribute 'period-ms'"),
+        (
+            '  <observer kind="periodic" connection="MotionDelta"/>',
+            ":4: <observer kind='periodic'> needs the attribute 'period-ms'",
+        ),
         ('  <observer kind="telepathy"/>', ":4: no observer kind 'telepathy'"),
-        ('  <observer kind="value" connection="MotionDelta" atom="obs_move(v)" threshold="x"/>', ":4: threshold='x' is not a number"),
+        (
+            '  <observer kind="value" connection="MotionDelta" atom="obs_move(v)" threshold="x"/>',
+            ":4: threshold='x' is not a number",
+        ),
     ],
 )
-def test_observe_with_a_bad_observer_prints_one_line_and_exits_2(
-    tmp_path: Path, observers: str, fragment: str
-) -> None:
+def test_observe_with_a_bad_observer_prints_one_line_and_exits_2(tmp_path: Path, observers: str, fragment: str) -> None:
     model = tmp_path / "bad.xml"
     model.write_text(MODEL.format(observers=observers))
     result = mbd("observe", str(model), "--duration", "0")

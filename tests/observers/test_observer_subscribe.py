@@ -36,7 +36,7 @@ class Handle:
 
 
 class FakeLiveliness:
-    def __init__(self, session: "FakeSession") -> None:
+    def __init__(self, session: FakeSession) -> None:
         self.session = session
 
     def declare_subscriber(self, key: str, callback: Callable[[Any], None], **options: Any) -> Handle:
@@ -76,8 +76,14 @@ class Counting(Observer):
         super().setup(session, clock)
         self.subscribe(session, "a/plain", "plain")
         self.subscribe(session, "a/bytes", "bytes", lambda sample: sample.payload)
-        self.subscribe(session, "a/token", lambda sample: "alive" if sample.kind == zenoh.SampleKind.PUT else "gone",
-                       lambda sample: sample.key_expr, liveliness=True, history=True)
+        self.subscribe(
+            session,
+            "a/token",
+            lambda sample: "alive" if sample.kind == zenoh.SampleKind.PUT else "gone",
+            lambda sample: sample.key_expr,
+            liveliness=True,
+            history=True,
+        )
 
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         self.events.append((at, kind, payload))
@@ -92,7 +98,10 @@ def test_each_sample_becomes_one_event_stamped_by_the_clock_and_shutdown_undecla
     observer = Counting()
     observer.setup(session, lambda: now[0])
     assert [(where, key, options) for where, key, _, options in session.declared] == [
-        ("subscriber", "a/plain", {}), ("subscriber", "a/bytes", {}), ("liveliness", "a/token", {"history": True})]
+        ("subscriber", "a/plain", {}),
+        ("subscriber", "a/bytes", {}),
+        ("liveliness", "a/token", {"history": True}),
+    ]
     callbacks = {key: callback for _, key, callback, _ in session.declared}
     callbacks["a/plain"](Sample(b"ignored"))
     now[0] = 6.0
@@ -114,10 +123,12 @@ def test_every_stock_zenoh_kind_subscribes_through_the_shared_session() -> None:
     model = robot_model()
     kinds: list[Observer] = [
         PeriodicObserver(declaration("periodic", connection="MotionDelta", period_ms="100"), model),
-        ConditionalObserver(declaration("conditional", connection="Odometry", after="MotionDelta",
-                                        within_ms="100"), model),
-        ValueObserver(declaration("value", connection="MotionDelta", field="x", threshold="1",
-                                  atom="obs_move(v)"), model),
+        ConditionalObserver(
+            declaration("conditional", connection="Odometry", after="MotionDelta", within_ms="100"), model
+        ),
+        ValueObserver(
+            declaration("value", connection="MotionDelta", field="x", threshold="1", atom="obs_move(v)"), model
+        ),
         LivelinessObserver(declaration("liveliness", connection="MotionDelta", token="test/alive/*"), model),
     ]
     fake = FakeSession()
@@ -127,7 +138,9 @@ def test_every_stock_zenoh_kind_subscribes_through_the_shared_session() -> None:
     assert shared.tried == ["test/motion/delta", "test/motion/odometry", "test/alive/* (liveliness)"]
     # one Zenoh subscriber a key: periodic, conditional's trigger and value share test/motion/delta
     assert sorted(key for where, key, _, _ in fake.declared if where == "subscriber") == [
-        "test/motion/delta", "test/motion/odometry"]
+        "test/motion/delta",
+        "test/motion/odometry",
+    ]
     for observer in kinds:
         observer.shutdown()
     assert sorted(fake.undeclared) == ["test/alive/*", "test/motion/delta", "test/motion/odometry"]

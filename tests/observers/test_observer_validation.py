@@ -68,8 +68,10 @@ def test_a_processes_observer_without_pattern_or_launch_says_what_it_needs(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
     path = tmp_path / "m.xml"
-    path.write_text('<model name="m">\n  <component name="A" processes="1"/>\n'
-                    '  <observer kind="processes" component="A"/>\n</model>\n')
+    path.write_text(
+        '<model name="m">\n  <component name="A" processes="1"/>\n'
+        '  <observer kind="processes" component="A"/>\n</model>\n'
+    )
     status, out, err = _validate(capsys, path)
     assert status == 2 and out == "" and err.startswith(f"{path}:3: ")
     assert "needs pattern=" in err and "no <launch> for A" in err

@@ -106,9 +106,7 @@ def test_periodic_observer_reports_a_stopped_50_hz_publisher_within_two_periods(
 ) -> None:
     endpoint, session = listening
     key = f"test/{uuid.uuid4().hex}/tick"
-    model = robot_model(
-        declaration("periodic", connection="MotionDelta", key=key, period_ms="20", grace_ms="0")
-    )
+    model = robot_model(declaration("periodic", connection="MotionDelta", key=key, period_ms="20", grace_ms="0"))
     with Monitor(model) as monitor:
         monitor.setup(session)
         publisher = children(CHILDREN, "publish", endpoint, key, "50")
@@ -134,9 +132,7 @@ def test_processes_observer_reports_a_killed_process(children: Callable[..., Chi
     model = robot_model(
         declaration("processes", component="MO", pattern=marker, count="1", period_ms="50", grace_ms="0")
     )
-    sleeper = subprocess.Popen(
-        [sys.executable, "-c", "import time; time.sleep(120)", marker], stdin=subprocess.DEVNULL
-    )
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)", marker], stdin=subprocess.DEVNULL)
     try:
         with Monitor(model) as monitor:
             monitor.setup(None)
@@ -154,9 +150,7 @@ def test_processes_observer_reports_a_killed_process(children: Callable[..., Chi
 def test_processes_observer_counts_processes_matched_by_name(children: Callable[..., Child]) -> None:
     marker = uuid.uuid4().hex[:12]
     model = robot_model(
-        declaration(
-            "processes", component="BE", pattern=f"^{marker}$", match="name", period_ms="50", grace_ms="0"
-        )
+        declaration("processes", component="BE", pattern=f"^{marker}$", match="name", period_ms="50", grace_ms="0")
     )
     script = f"import ctypes, time; ctypes.CDLL(None).prctl(15, b'{marker}', 0, 0, 0); print('ready', flush=True); time.sleep(120)"
     first = children("-c", script)
@@ -196,9 +190,7 @@ def test_calls_observer_reports_a_method_no_longer_called(
 ) -> None:
     endpoint, session = listening
     key = f"test/{uuid.uuid4().hex}/set_velocity"
-    model = robot_model(
-        declaration("calls", connection="SetVelocity", key=key, period_ms="200", grace_ms="0")
-    )
+    model = robot_model(declaration("calls", connection="SetVelocity", key=key, period_ms="200", grace_ms="0"))
     children(CHILDREN, "service", endpoint, key)
     stop = threading.Event()
 
@@ -234,8 +226,13 @@ def test_can_observer_reports_a_sender_gone_silent() -> None:
             grace_ms="0",
         ),
         declaration(
-            "can", atom="obs_encoder(e)", interface="virtual", channel=channel, can_id="0x102",
-            period_ms="50", grace_ms="0",
+            "can",
+            atom="obs_encoder(e)",
+            interface="virtual",
+            channel=channel,
+            can_id="0x102",
+            period_ms="50",
+            grace_ms="0",
         ),
     )
     stop_101 = threading.Event()
@@ -278,8 +275,14 @@ def test_value_observer_grounds_a_predicate_on_live_samples(
     key = f"test/{uuid.uuid4().hex}/odometry"
     model = robot_model(
         declaration(
-            "value", atom="obs_move(v)", key=key, field="speed", threshold="0.1",
-            hysteresis="0.05", stale_ms="300", grace_ms="0",
+            "value",
+            atom="obs_move(v)",
+            key=key,
+            field="speed",
+            threshold="0.1",
+            hysteresis="0.05",
+            stale_ms="300",
+            grace_ms="0",
         )
     )
     with Monitor(model) as monitor:
@@ -291,9 +294,7 @@ def test_value_observer_grounds_a_predicate_on_live_samples(
 
 
 @pytest.mark.live
-def test_mbd_observe_prints_json_changes_of_a_live_publisher(
-    tmp_path: Path, children: Callable[..., Child]
-) -> None:
+def test_mbd_observe_prints_json_changes_of_a_live_publisher(tmp_path: Path, children: Callable[..., Child]) -> None:
     endpoint = free_endpoint()
     key = f"test/{uuid.uuid4().hex}/tick"
     model = tmp_path / "tick.xml"
@@ -307,9 +308,22 @@ def test_mbd_observe_prints_json_changes_of_a_live_publisher(
     )
     children(CHILDREN, "publish", endpoint, key, "50", "listen")
     result = subprocess.run(
-        [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())", "observe", str(model), "--connect", endpoint,
-         "--duration", "3", "--format", "json"],
-        capture_output=True, text=True, timeout=60,
+        [
+            sys.executable,
+            "-c",
+            "import sys; from mbd.cli.main import main; sys.exit(main())",
+            "observe",
+            str(model),
+            "--connect",
+            endpoint,
+            "--duration",
+            "3",
+            "--format",
+            "json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     import json
 
@@ -324,8 +338,16 @@ def test_can_observer_on_an_unreachable_socketcand_server_is_disabled_and_report
     port = int(free_endpoint().rsplit(":", 1)[1])  # nobody listens there
     model = robot_model(
         declaration(
-            "can", 9, connection="CAN_1", interface="socketcand", host="127.0.0.1",
-            port=str(port), channel="vcan0", can_id="0x180", period_ms="100", grace_ms="0",
+            "can",
+            9,
+            connection="CAN_1",
+            interface="socketcand",
+            host="127.0.0.1",
+            port=str(port),
+            channel="vcan0",
+            can_id="0x180",
+            period_ms="100",
+            grace_ms="0",
         ),
         declaration("periodic", 10, connection="MotionDelta", period_ms="100", grace_ms="0"),
     )

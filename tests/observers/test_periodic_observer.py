@@ -5,11 +5,11 @@ from __future__ import annotations
 import pytest
 
 from mbd.errors import ModelError
-from mbd.testing import MockClock
 from mbd.observers.calls import CallsObserver
 from mbd.observers.conditional import ConditionalObserver
 from mbd.observers.periodic import PeriodicObserver
 from mbd.observers.session import trace_key
+from mbd.testing import MockClock
 
 from .observer_helpers import MODEL_FILE, declaration, robot_model
 
@@ -151,9 +151,7 @@ def test_calls_observer_watches_the_trace_key_of_the_queryable() -> None:
 
 def conditional(clock: MockClock) -> ConditionalObserver:
     observer = ConditionalObserver(
-        declaration(
-            "conditional", connection="MotionDelta", after="Odometry", within_ms="200", grace_ms="0"
-        ),
+        declaration("conditional", connection="MotionDelta", after="Odometry", within_ms="200", grace_ms="0"),
         robot_model(),
     )
     observer.setup(None, clock)

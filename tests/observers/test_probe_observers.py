@@ -79,7 +79,10 @@ def http_observer(url: str, **extra: str) -> HttpObserver:
 def test_http_is_true_for_the_status_and_body_and_false_for_anything_else(web: str) -> None:
     assert probe_once(http_observer(f"{web}/health")) == (True, "")
     assert probe_once(http_observer(f"{web}/health", body="ok")) == (True, "")
-    assert probe_once(http_observer(f"{web}/health", body="nope")) == (False, f"{web}/health: the answer does not hold 'nope'")
+    assert probe_once(http_observer(f"{web}/health", body="nope")) == (
+        False,
+        f"{web}/health: the answer does not hold 'nope'",
+    )
     assert probe_once(http_observer(f"{web}/bad")) == (False, f"{web}/bad: status 502, not 200")
     assert probe_once(http_observer(f"{web}/bad", status="502")) == (True, "")
     assert probe_once(http_observer(f"{web}/slow")) == (False, f"{web}/slow: no answer within 300 ms")
@@ -102,7 +105,9 @@ def test_http_against_a_stopped_server_times_out_within_its_timeout() -> None:
 
 
 def tcp_observer(address: str, **extra: str) -> TcpObserver:
-    return TcpObserver(declaration("tcp", connection="MotionDelta", address=address, timeout_ms="300", grace_ms="0", **extra))
+    return TcpObserver(
+        declaration("tcp", connection="MotionDelta", address=address, timeout_ms="300", grace_ms="0", **extra)
+    )
 
 
 @pytest.mark.live
@@ -134,8 +139,9 @@ def test_tcp_connects_and_with_send_and_expect_needs_the_answer() -> None:
 
 
 def command_observer(command: str, timeout_ms: str = "2000") -> CommandObserver:
-    return CommandObserver(declaration("command", connection="MotionDelta", command=command,
-                                       timeout_ms=timeout_ms, grace_ms="0"))
+    return CommandObserver(
+        declaration("command", connection="MotionDelta", command=command, timeout_ms=timeout_ms, grace_ms="0")
+    )
 
 
 @pytest.mark.live
@@ -189,8 +195,9 @@ def test_shutdown_joins_the_worker_and_kills_a_running_command() -> None:
 
 @pytest.mark.live
 def test_probes_run_off_the_monitor_loop_a_slow_probe_does_not_slow_a_step(web: str) -> None:
-    slow = HttpObserver(declaration("http", connection="MotionDelta", url=f"{web}/slow", timeout_ms="2000",
-                                    period_ms="100"))
+    slow = HttpObserver(
+        declaration("http", connection="MotionDelta", url=f"{web}/slow", timeout_ms="2000", period_ms="100")
+    )
     with Monitor(robot_model(), observers=[slow]) as monitor:
         monitor.setup(None)
         began = time.monotonic()
@@ -206,8 +213,17 @@ def test_probes_run_off_the_monitor_loop_a_slow_probe_does_not_slow_a_step(web: 
 
 
 def outcomes_observer(debounce: int = 1, grace_ms: str = "0", period_ms: str = "100") -> ProbeObserver:
-    return TcpObserver(declaration("tcp", connection="MotionDelta", address="127.0.0.1:1", timeout_ms="50",
-                                   period_ms=period_ms, grace_ms=grace_ms, debounce=str(debounce)))
+    return TcpObserver(
+        declaration(
+            "tcp",
+            connection="MotionDelta",
+            address="127.0.0.1:1",
+            timeout_ms="50",
+            period_ms=period_ms,
+            grace_ms=grace_ms,
+            debounce=str(debounce),
+        )
+    )
 
 
 def feed(observer: ProbeObserver, clock: list[float]) -> Callable[[float, bool | None], bool | None]:
@@ -246,7 +262,7 @@ def test_debounce_reports_a_value_after_k_equal_probes_in_a_row(debounce: int, o
     for index, ok in enumerate(outcomes):
         got = step(0.1 * (index + 1), ok)
         # brute force: the last `debounce` outcomes agree and differ from what is reported
-        window = outcomes[max(0, index - debounce + 1): index + 1]
+        window = outcomes[max(0, index - debounce + 1) : index + 1]
         if len(window) == debounce and len(set(window)) == 1:
             reported = window[0]
         assert got is reported
@@ -268,21 +284,31 @@ def _validate(tmp_path: Path, observer: str, capsys: pytest.CaptureFixture[str])
     return status, capsys.readouterr().err.replace(str(path), "m.xml")
 
 
-@pytest.mark.parametrize(("observer", "said"), [
-    ('<observer kind="http" connection="web" url="ftp://x/"/>', "url='ftp://x/' is not an http:// or https:// URL with a host"),
-    ('<observer kind="http" connection="web" url="http://127.0.0.1:99999/"/>', "has a port that is not a number"),
-    ('<observer kind="http" connection="web" url="http://h/" status="700"/>', "status=700 is not an HTTP status"),
-    ('<observer kind="http" connection="web" url="http://h/" timeout-ms="0"/>', "timeout-ms"),
-    ('<observer kind="http" connection="nope" url="http://h/"/>', "connection='nope' names no connection of the model"),
-    ('<observer kind="http" url="http://h/"/>', "needs exactly one of connection or component"),
-    ('<observer kind="tcp" connection="web" address="localhost"/>', "address='localhost' is not HOST:PORT"),
-    ('<observer kind="tcp" connection="web" address="h:1" send="PING"/>', "send=... needs expect=..."),
-    ('<observer kind="command" connection="web" command=""/>', "command"),
-    ('<observer kind="command" connection="web" command="true" timeout-ms="90000"/>', "over the limit of 60000"),
-    ('<observer kind="command" connection="web" command="true" cwd="no/such"/>', "is not a folder"),
-])
-def test_a_bad_probe_declaration_is_one_line_naming_file_and_line(tmp_path: Path, observer: str, said: str,
-                                                                 capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(
+    ("observer", "said"),
+    [
+        (
+            '<observer kind="http" connection="web" url="ftp://x/"/>',
+            "url='ftp://x/' is not an http:// or https:// URL with a host",
+        ),
+        ('<observer kind="http" connection="web" url="http://127.0.0.1:99999/"/>', "has a port that is not a number"),
+        ('<observer kind="http" connection="web" url="http://h/" status="700"/>', "status=700 is not an HTTP status"),
+        ('<observer kind="http" connection="web" url="http://h/" timeout-ms="0"/>', "timeout-ms"),
+        (
+            '<observer kind="http" connection="nope" url="http://h/"/>',
+            "connection='nope' names no connection of the model",
+        ),
+        ('<observer kind="http" url="http://h/"/>', "needs exactly one of connection or component"),
+        ('<observer kind="tcp" connection="web" address="localhost"/>', "address='localhost' is not HOST:PORT"),
+        ('<observer kind="tcp" connection="web" address="h:1" send="PING"/>', "send=... needs expect=..."),
+        ('<observer kind="command" connection="web" command=""/>', "command"),
+        ('<observer kind="command" connection="web" command="true" timeout-ms="90000"/>', "over the limit of 60000"),
+        ('<observer kind="command" connection="web" command="true" cwd="no/such"/>', "is not a folder"),
+    ],
+)
+def test_a_bad_probe_declaration_is_one_line_naming_file_and_line(
+    tmp_path: Path, observer: str, said: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     status, err = _validate(tmp_path, observer, capsys)
     assert status == 2
     assert len(err.splitlines()) == 1 and err.startswith("m.xml:4: ") and said in err, err

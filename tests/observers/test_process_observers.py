@@ -9,11 +9,11 @@ import re
 import pytest
 
 from mbd.errors import ModelError
-from mbd.repair.launch import command_pattern
 from mbd.observers.liveliness import HISTORY_WAIT, LivelinessObserver
-from mbd.testing import MockClock
 from mbd.observers.processes import ProcessObserver, launch_pattern
 from mbd.observers.resources import ResourceSample, ResourcesObserver
+from mbd.repair.launch import command_pattern
+from mbd.testing import MockClock
 
 from .observer_helpers import declaration, robot_model
 
@@ -43,9 +43,7 @@ def test_the_launch_command_gives_the_pattern_of_a_components_processes() -> Non
 
 def test_processes_observer_reports_incorrect_when_a_process_is_missing() -> None:
     clock = MockClock(100.0)
-    observer = ScriptedProcesses(
-        declaration("processes", component="BE", period_ms="500", grace_ms="0"), robot_model()
-    )
+    observer = ScriptedProcesses(declaration("processes", component="BE", period_ms="500", grace_ms="0"), robot_model())
     assert observer.count == 2  # from the component's processes attribute
     assert observer.atoms == ("correct_processes(BE)",)
     observer.script = [[10, 11], [10], [10, 12]]

@@ -15,11 +15,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mbd.observers.monitor import Monitor
+from mbd.observers.processes import ProcessInfo, ProcessObserver, ProcessTable, StackScope
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 from mbd.repair.stack import STACK_ID_ENV, StackIdentity, new_identity
 from mbd.testing import MockClock
-from mbd.observers.monitor import Monitor
-from mbd.observers.processes import ProcessInfo, ProcessObserver, ProcessTable, StackScope
 from tests.budget import examples
 
 from .observer_helpers import declaration, robot_model
@@ -85,7 +85,9 @@ def test_two_stacks_on_one_host_each_count_only_their_own_processes(processes: l
     assert _counted(observer_b, 1) == [theirs.pid]
 
 
-def test_descendants_of_the_launcher_are_the_stacks_own_without_a_marker(processes: list[subprocess.Popen[bytes]]) -> None:
+def test_descendants_of_the_launcher_are_the_stacks_own_without_a_marker(
+    processes: list[subprocess.Popen[bytes]],
+) -> None:
     token = f"stack-tree-{uuid.uuid4().hex}"
     launcher = _start(processes, [sys.executable, "-c", _LAUNCHER, _SLEEPER, token], None)
     _start(processes, [sys.executable, "-c", _SLEEPER, token], None)  # the same command line, started by nobody
@@ -109,7 +111,9 @@ def test_a_component_no_launcher_starts_is_matched_by_command_line_and_two_match
     for _ in range(2):
         _start(processes, [sys.executable, "-c", _SLEEPER, token], None)
     _start(processes, [sys.executable, "-c", _SLEEPER, token], other.stack_id)
-    model = robot_model(declaration("processes", component="CAN", pattern=token, count="1", period_ms="10", grace_ms="0"))
+    model = robot_model(
+        declaration("processes", component="CAN", pattern=token, count="1", period_ms="10", grace_ms="0")
+    )
     ours = new_identity()
     monitor = Monitor(model, clock=MockClock(0.0), scope=StackScope(ours.stack_id, frozenset({os.getpid()})))
     observer = monitor.observers[0]
@@ -123,6 +127,7 @@ def test_a_component_no_launcher_starts_is_matched_by_command_line_and_two_match
 
 
 # -- ownership against a brute force on random process trees -------------------------------
+
 
 @st.composite
 def _trees(draw: st.DrawFn) -> tuple[list[ProcessInfo], frozenset[int], str]:
@@ -138,7 +143,9 @@ def _trees(draw: st.DrawFn) -> tuple[list[ProcessInfo], frozenset[int], str]:
 
 @given(_trees())
 @settings(max_examples=examples(200), deadline=None)
-def test_ownership_is_the_marker_or_without_one_a_launcher_among_the_ancestors(tree: tuple[list[ProcessInfo], frozenset[int], str]) -> None:
+def test_ownership_is_the_marker_or_without_one_a_launcher_among_the_ancestors(
+    tree: tuple[list[ProcessInfo], frozenset[int], str],
+) -> None:
     infos, roots, stack = tree
     parents = ProcessTable().parents(infos)
     scope = StackScope(stack, roots)
@@ -159,7 +166,8 @@ def test_validate_says_the_count_of_a_component_no_launcher_starts_is_ambiguous_
     model = tmp_path / "model.xml"
     model.write_text(
         '<model name="one" format="1">\n  <component name="w" processes="1"/>\n'
-        f'  <observer kind="processes" component="w" pattern="{token}"/>\n</model>\n')
+        f'  <observer kind="processes" component="w" pattern="{token}"/>\n</model>\n'
+    )
     validate = [sys.executable, "-m", "mbd", "validate", str(model)]
     _start(processes, [sys.executable, "-c", _SLEEPER, token], None)
     time.sleep(0.5)

@@ -11,11 +11,11 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mbd.testing import MockClock
 from mbd.observers.conditional import ConditionalObserver
 from mbd.observers.observer import UNREADABLE_HOLD_S, unreadable_reason
 from mbd.observers.periodic import PeriodicObserver
 from mbd.observers.value import ValueObserver
+from mbd.testing import MockClock
 
 from .observer_helpers import declaration, robot_model
 
@@ -97,8 +97,10 @@ def test_the_periodic_rule_with_unreadable_samples_matches_a_brute_force(steps: 
 
 def test_a_value_sample_without_its_field_makes_the_atom_unknown_for_a_while() -> None:
     clock = MockClock(100.0)
-    observer = ValueObserver(declaration("value", connection="Odometry", atom="obs_move(v)", field="speed",
-                                         threshold="1", grace_ms="0"), robot_model())
+    observer = ValueObserver(
+        declaration("value", connection="Odometry", atom="obs_move(v)", field="speed", threshold="1", grace_ms="0"),
+        robot_model(),
+    )
     observer.setup(None, clock)
     observer.notify("sample", b'{"speed": 2}')
     assert observer.evaluate(clock.advance(0.01)) == {"obs_move(v)": True}
@@ -113,8 +115,12 @@ def test_a_value_sample_without_its_field_makes_the_atom_unknown_for_a_while() -
 
 def test_an_unreadable_response_makes_the_conditional_observation_unknown() -> None:
     clock = MockClock(100.0)
-    observer = ConditionalObserver(declaration("conditional", connection="MotionDelta", after="Odometry",
-                                               within_ms="200", grace_ms="0", payload="json"), robot_model())
+    observer = ConditionalObserver(
+        declaration(
+            "conditional", connection="MotionDelta", after="Odometry", within_ms="200", grace_ms="0", payload="json"
+        ),
+        robot_model(),
+    )
     observer.setup(None, clock)
     observer.notify("trigger", GOOD)
     observer.notify("response", GOOD)

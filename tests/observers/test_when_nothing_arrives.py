@@ -15,8 +15,8 @@ from typing import Iterator
 
 import pytest
 
-from mbd.security import default_credentials
 from mbd.observers.session import free_port
+from mbd.security import default_credentials
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -46,8 +46,12 @@ def mbd(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedPr
 def plain_peer() -> Iterator[str]:
     """A third-party Zenoh peer publishing ``plain/tick`` every 20 ms, no authentication."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    peer = subprocess.Popen([sys.executable, PLAIN_PEER, endpoint, "plain/tick", "20"],
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    peer = subprocess.Popen(
+        [sys.executable, PLAIN_PEER, endpoint, "plain/tick", "20"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert peer.stdout is not None and peer.stdout.readline().strip() == "ready"
         yield endpoint
@@ -64,18 +68,21 @@ def private_state(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> dict[str, 
     return dict(os.environ)
 
 
-def test_observe_a_plain_peer_with_security_none_sees_it_alive(tmp_path: Path, plain_peer: str,
-                                                                private_state: dict[str, str]) -> None:
+def test_observe_a_plain_peer_with_security_none_sees_it_alive(
+    tmp_path: Path, plain_peer: str, private_state: dict[str, str]
+) -> None:
     model = write_model(tmp_path, "plain/tick")
-    result = mbd("observe", str(model), "--connect", plain_peer, "--security", "none", "--duration", "2",
-                 env=private_state)
+    result = mbd(
+        "observe", str(model), "--connect", plain_peer, "--security", "none", "--duration", "2", env=private_state
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.split()[1:] == ["correct(tick)", "true"]
     assert result.stderr == ""
 
 
-def test_observe_a_plain_peer_with_credentials_says_authentication_refused(tmp_path: Path, plain_peer: str,
-                                                                          private_state: dict[str, str]) -> None:
+def test_observe_a_plain_peer_with_credentials_says_authentication_refused(
+    tmp_path: Path, plain_peer: str, private_state: dict[str, str]
+) -> None:
     model = write_model(tmp_path, "plain/tick")
     result = mbd("observe", str(model), "--connect", plain_peer, "--duration", "5", env=private_state)
     assert result.returncode == 4
@@ -86,11 +93,13 @@ def test_observe_a_plain_peer_with_credentials_says_authentication_refused(tmp_p
     ]
 
 
-def test_observe_keys_nobody_publishes_names_the_keys_tried(tmp_path: Path, plain_peer: str,
-                                                             private_state: dict[str, str]) -> None:
+def test_observe_keys_nobody_publishes_names_the_keys_tried(
+    tmp_path: Path, plain_peer: str, private_state: dict[str, str]
+) -> None:
     model = write_model(tmp_path, "plain/tock")
-    result = mbd("observe", str(model), "--connect", plain_peer, "--security", "none", "--duration", "10",
-                 env=private_state)
+    result = mbd(
+        "observe", str(model), "--connect", plain_peer, "--security", "none", "--duration", "10", env=private_state
+    )
     assert result.returncode == 4
     assert result.stderr.splitlines() == [
         f"{plain_peer}: connected but no key matched: no sample arrived on plain/tock"
@@ -108,8 +117,9 @@ def test_observe_nothing_listening_says_so(tmp_path: Path, private_state: dict[s
         ]
 
 
-def test_the_secured_router_refuses_wrong_credentials_and_observe_says_so(tmp_path: Path,
-                                                                         private_state: dict[str, str]) -> None:
+def test_the_secured_router_refuses_wrong_credentials_and_observe_says_so(
+    tmp_path: Path, private_state: dict[str, str]
+) -> None:
     from mbd.robot.transport import open_router
 
     security = default_credentials(tmp_path / "stack" / "credentials.toml")
@@ -117,25 +127,40 @@ def test_the_secured_router_refuses_wrong_credentials_and_observe_says_so(tmp_pa
     router = open_router(endpoint, security)
     try:
         wrong = tmp_path / "wrong.toml"
-        wrong.write_text('[identity.observer]\npassword = "not-the-password"\n\n[identity.supervisor]\npassword = "nope"\n')
+        wrong.write_text(
+            '[identity.observer]\npassword = "not-the-password"\n\n[identity.supervisor]\npassword = "nope"\n'
+        )
         wrong.chmod(0o600)  # a file with passwords is read only when others may not
         model = write_model(tmp_path, "robot/motion/delta")
-        observed = mbd("observe", str(model), "--connect", endpoint, "--security", str(wrong), "--duration", "5",
-                       env=private_state)
+        observed = mbd(
+            "observe", str(model), "--connect", endpoint, "--security", str(wrong), "--duration", "5", env=private_state
+        )
         assert observed.returncode == 4
         assert observed.stderr.splitlines() == [
             f"{endpoint}: authentication refused (something listens there and refused our credentials;"
             " a system that does not authenticate needs --security none)"
         ]
-        supervised = mbd("supervise", str(model), "--connect", endpoint, "--security", str(wrong), "--duration", "5",
-                         "--history", str(tmp_path / "h.json"), env=private_state)
+        supervised = mbd(
+            "supervise",
+            str(model),
+            "--connect",
+            endpoint,
+            "--security",
+            str(wrong),
+            "--duration",
+            "5",
+            "--history",
+            str(tmp_path / "h.json"),
+            env=private_state,
+        )
         assert supervised.returncode == 4
         assert supervised.stderr.splitlines() == [
             f"no stack answers on {endpoint}: authentication refused (something listens there and refused our"
             " credentials; a system that does not authenticate needs --security none)"
         ]
-        none = mbd("observe", str(model), "--connect", endpoint, "--security", "none", "--duration", "5",
-                   env=private_state)
+        none = mbd(
+            "observe", str(model), "--connect", endpoint, "--security", "none", "--duration", "5", env=private_state
+        )
         assert none.returncode == 4
         assert none.stderr.splitlines() == [
             f"{endpoint}: authentication refused (something listens there and refused a session without"
@@ -145,19 +170,43 @@ def test_the_secured_router_refuses_wrong_credentials_and_observe_says_so(tmp_pa
         router.close()
 
 
-def test_supervise_at_start_says_nothing_arrived_on_the_keys_it_watches(tmp_path: Path, plain_peer: str,
-                                                                        private_state: dict[str, str]) -> None:
+def test_supervise_at_start_says_nothing_arrived_on_the_keys_it_watches(
+    tmp_path: Path, plain_peer: str, private_state: dict[str, str]
+) -> None:
     launch = """<launch component="ticker" command="python -c 'import signal; signal.pause()'" ready="alive:0.1"/>"""
     model = write_model(tmp_path, "plain/tock", launch)
-    result = mbd("supervise", str(model), "--launch", "--connect", plain_peer, "--security", "none",
-                 "--duration", "10", "--history", str(tmp_path / "h.json"), env=private_state)
+    result = mbd(
+        "supervise",
+        str(model),
+        "--launch",
+        "--connect",
+        plain_peer,
+        "--security",
+        "none",
+        "--duration",
+        "10",
+        "--history",
+        str(tmp_path / "h.json"),
+        env=private_state,
+    )
     assert result.returncode == 4, result.stderr
     assert result.stderr.splitlines() == [
         f"{plain_peer}: connected but no key matched: no sample arrived on plain/tock"
     ]
     nothing = f"tcp/127.0.0.1:{free_port()}"
-    result = mbd("supervise", str(model), "--connect", nothing, "--security", "none",
-                 "--duration", "10", "--history", str(tmp_path / "h.json"), env=private_state)
+    result = mbd(
+        "supervise",
+        str(model),
+        "--connect",
+        nothing,
+        "--security",
+        "none",
+        "--duration",
+        "10",
+        "--history",
+        str(tmp_path / "h.json"),
+        env=private_state,
+    )
     assert result.returncode == 4
     assert result.stderr.splitlines() == [
         f"no stack answers on {nothing}: nothing listening (no Zenoh router or peer accepts connections there)"

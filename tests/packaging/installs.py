@@ -30,8 +30,9 @@ class Installed:
         self.env["XDG_STATE_HOME"] = str(root / "state")
 
     def run(self, *argv: str | os.PathLike[str], timeout: float = 60) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([str(a) for a in argv], cwd=self.elsewhere, env=self.env, capture_output=True,
-                              text=True, timeout=timeout)
+        return subprocess.run(
+            [str(a) for a in argv], cwd=self.elsewhere, env=self.env, capture_output=True, text=True, timeout=timeout
+        )
 
     def shipped(self, name: str) -> Path:
         done = self.run(self.python, "-c", f"import sam_models; print(mbd.sam_models.model_path({name!r}))")
@@ -41,15 +42,21 @@ class Installed:
 
 def make_venv(root: Path) -> Path:
     venv = root / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", "--system-site-packages", str(venv)],
-                   check=True, timeout=120)
+    subprocess.run(
+        [sys.executable, "-m", "venv", "--without-pip", "--system-site-packages", str(venv)], check=True, timeout=120
+    )
     if sys.prefix != sys.base_prefix:
         # The dependencies live in this (virtual) environment: make them visible as
         # plain path entries.  Its .pth files are not run, so an editable mbd here
         # stays invisible; the new environment's own site-packages come first.
-        purelib = Path(subprocess.run(
-            [str(venv / "bin" / "python"), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-            check=True, capture_output=True, text=True).stdout.strip())
+        purelib = Path(
+            subprocess.run(
+                [str(venv / "bin" / "python"), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                check=True,
+                capture_output=True,
+                text=True,
+            ).stdout.strip()
+        )
         outer = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *site.getsitepackages()}
         (purelib / "_mbd_test_dependencies.pth").write_text("\n".join(sorted(outer)) + "\n")
     return venv

@@ -50,8 +50,12 @@ def dist(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     root = tmp_path_factory.mktemp("release")
     source = _sources(root / "src")
     out = root / "dist"
-    done = subprocess.run([sys.executable, "-m", "build", "--no-isolation", "--outdir", str(out), str(source)],
-                          capture_output=True, text=True, timeout=600)
+    done = subprocess.run(
+        [sys.executable, "-m", "build", "--no-isolation", "--outdir", str(out), str(source)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "Package would be ignored" not in done.stdout + done.stderr
     yield out
@@ -70,8 +74,12 @@ def test_the_version_has_one_source_and_a_changelog_entry() -> None:
 def test_twine_accepts_the_sdist_and_the_wheel(dist: Path) -> None:
     files = sorted(dist.iterdir())
     assert [f.name for f in files] == [f"mbd-{mbd.__version__}-py3-none-any.whl", f"mbd-{mbd.__version__}.tar.gz"]
-    done = subprocess.run([sys.executable, "-m", "twine", "check", "--strict", *map(str, files)],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "twine", "check", "--strict", *map(str, files)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stdout + done.stderr
 
 
@@ -94,14 +102,29 @@ def test_the_wheel_holds_only_the_projects_files(dist: Path) -> None:
 def test_the_sdist_installs_and_diagnoses_from_another_folder(dist: Path, tmp_path: Path) -> None:
     (sdist,) = dist.glob("*.tar.gz")
     venv = make_venv(tmp_path)
-    done = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--no-deps", "--no-index",
-                           "--no-build-isolation", str(sdist)], capture_output=True, text=True, timeout=600)
+    done = subprocess.run(
+        [
+            str(venv / "bin" / "python"),
+            "-m",
+            "pip",
+            "install",
+            "-q",
+            "--no-deps",
+            "--no-index",
+            "--no-build-isolation",
+            str(sdist),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     installed = Installed(tmp_path, venv)
     robot = installed.shipped("robot.xml")
     assert robot.resolve().is_relative_to(venv.resolve())
-    done = installed.run(installed.bin / "mbd", "diagnose", robot, installed.shipped("obs/mo_deadlock.json"),
-                         "--format", "json")
+    done = installed.run(
+        installed.bin / "mbd", "diagnose", robot, installed.shipped("obs/mo_deadlock.json"), "--format", "json"
+    )
     assert done.returncode == 1, done.stderr
     assert json.loads(done.stdout)["diagnoses"] == [["MO"]]
     done = installed.run(installed.bin / "mbd", "validate", installed.shipped("msl.xml"))
@@ -119,20 +142,25 @@ def test_a_command_whose_extra_is_missing_says_which_in_one_line(tmp_path: Path)
     hide = "import sys; sys.modules['aiohttp'] = None; sys.modules['matplotlib'] = None; "
     run = "from mbd.cli.main import main; sys.exit(main(sys.argv[1:]))"
     model = str(REPO / "sam_models" / "user_stack" / "pipeline.xml")
-    for argv, extra in ((["supervise", model, "--launch", "--http", "127.0.0.1:0"], "web"),
-                        (["timeline", str(events), "-o", str(tmp_path / "run.png")], "plot")):
-        done = subprocess.run([sys.executable, "-c", hide + run, *argv], capture_output=True, text=True, timeout=60,
-                              cwd=REPO)
+    for argv, extra in (
+        (["supervise", model, "--launch", "--http", "127.0.0.1:0"], "web"),
+        (["timeline", str(events), "-o", str(tmp_path / "run.png")], "plot"),
+    ):
+        done = subprocess.run(
+            [sys.executable, "-c", hide + run, *argv], capture_output=True, text=True, timeout=60, cwd=REPO
+        )
         assert done.returncode == 2, done.stderr
         assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
         assert f"pip install 'mbd[{extra}]'" in done.stderr
 
 
 def test_ros2_support_without_its_extra_names_it() -> None:
-    probe = ("import sys; sys.modules['rosbags'] = None\n"
-             "from mbd.extras import MissingExtra\n"
-             "from mbd.observers.ros2.wire import typestore\n"
-             "try:\n    typestore()\nexcept MissingExtra as error:\n    print(error)\n")
+    probe = (
+        "import sys; sys.modules['rosbags'] = None\n"
+        "from mbd.extras import MissingExtra\n"
+        "from mbd.observers.ros2.wire import typestore\n"
+        "try:\n    typestore()\nexcept MissingExtra as error:\n    print(error)\n"
+    )
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, cwd=REPO)
     assert done.returncode == 0, done.stderr
     assert "pip install 'mbd[ros2]'" in done.stdout

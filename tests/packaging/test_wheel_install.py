@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -56,42 +55,67 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Installed]:
     root = tmp_path_factory.mktemp("wheel")
     wheel = _build_wheel(root)
     venv = make_venv(root)
-    done = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--no-deps", "--no-index",
-                           str(wheel)], capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--no-deps", "--no-index", str(wheel)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     yield Installed(root, venv)
 
 
 @pytest.mark.timeout(600)
 def test_mbd_comes_from_the_wheel_and_its_models_from_the_package(installed: Installed) -> None:
-    done = installed.run(installed.python, "-c",
-                         "import mbd, observers, robot, sam_models; "
-                         "print(mbd.__file__, observers.__file__, robot.__file__, sam_models.__file__)")
+    done = installed.run(
+        installed.python,
+        "-c",
+        "import mbd, observers, robot, sam_models; "
+        "print(mbd.__file__, observers.__file__, robot.__file__, sam_models.__file__)",
+    )
     assert done.returncode == 0, done.stderr
     for module in done.stdout.split():
         assert Path(module).resolve().is_relative_to(installed.venv.resolve()), module
     for name in ("msl.xml", "robot.xml", "obs/wm_dead.json"):
         assert installed.shipped(name).resolve().is_relative_to(installed.venv.resolve())
     for package in ("mbd", "observers", "robot"):
-        done = installed.run(installed.python, "-c", f"import {package}, pathlib; "
-                             f"print((pathlib.Path({package}.__file__).parent / 'py.typed').is_file())")
+        done = installed.run(
+            installed.python,
+            "-c",
+            f"import {package}, pathlib; print((pathlib.Path({package}.__file__).parent / 'py.typed').is_file())",
+        )
         assert done.stdout.strip() == "True", package
 
 
 @pytest.mark.timeout(600)
 def test_diagnose_and_validate_run_outside_the_clone(installed: Installed) -> None:
-    done = installed.run(installed.bin / "mbd", "diagnose", installed.shipped("robot.xml"),
-                         installed.shipped("obs/wm_spawned.json"), "--prover", "ltur", "--format", "json")
+    done = installed.run(
+        installed.bin / "mbd",
+        "diagnose",
+        installed.shipped("robot.xml"),
+        installed.shipped("obs/wm_spawned.json"),
+        "--prover",
+        "ltur",
+        "--format",
+        "json",
+    )
     assert done.returncode == 1, done.stderr
     assert json.loads(done.stdout)["diagnoses"] == [["WM"]]
-    done = installed.run(installed.bin / "mbd", "diagnose", installed.shipped("drive_laser.xml"),
-                         installed.shipped("obs/blocked_laser.json"))
+    done = installed.run(
+        installed.bin / "mbd",
+        "diagnose",
+        installed.shipped("drive_laser.xml"),
+        installed.shipped("obs/blocked_laser.json"),
+    )
     assert done.returncode == 1 and "{env}" in done.stdout, done.stderr  # includes the shipped type library
     done = installed.run(installed.bin / "mbd", "validate", installed.shipped("msl.xml"))
     assert done.returncode == 0 and "27 observers" in done.stdout, done.stderr
     bad = installed.elsewhere / "bad.xml"
-    bad.write_text(installed.shipped("msl.xml").read_text().replace(
-        '<observer kind="processes" component="WM"/>', '<observer kind="processes" componnet="WM"/>'))
+    bad.write_text(
+        installed.shipped("msl.xml")
+        .read_text()
+        .replace('<observer kind="processes" component="WM"/>', '<observer kind="processes" componnet="WM"/>')
+    )
     done = installed.run(installed.bin / "mbd", "validate", bad)
     assert done.returncode == 2 and done.stdout == ""
     assert len(done.stderr.splitlines()) == 1 and done.stderr.startswith(f"{bad}:"), done.stderr
@@ -101,8 +125,21 @@ def test_diagnose_and_validate_run_outside_the_clone(installed: Installed) -> No
 def test_demo_repairs_a_killed_world_model_outside_the_clone(installed: Installed) -> None:
     endpoint = free_endpoint()
     report = installed.elsewhere / "report.json"
-    done = installed.run(installed.bin / "mbd", "demo", "--fault", "kill:WM", "--endpoint", endpoint,
-                         "--stable", "1", "--duration", "150", "--report", report, timeout=240)
+    done = installed.run(
+        installed.bin / "mbd",
+        "demo",
+        "--fault",
+        "kill:WM",
+        "--endpoint",
+        endpoint,
+        "--stable",
+        "1",
+        "--duration",
+        "150",
+        "--report",
+        report,
+        timeout=240,
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     data = json.loads(report.read_text())
     assert data["diagnoses"][0]["diagnoses"] == [["WM"]]

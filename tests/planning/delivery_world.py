@@ -14,8 +14,11 @@ EXAMPLES = files("mbd.robot.planning") / "examples"
 DOMAIN = str(EXAMPLES / "delivery-domain.pddl")
 PROBLEM = str(EXAMPLES / "delivery-problem.pddl")
 INVARIANT = "accessible(room_d) and (accessible(room_a) or hold(letter))"
-SPECS = {"move": ActionSpec(ActionKind.DURATIVE), "pickup": ActionSpec(ActionKind.DISCRETE, 1.0),
-         "release": ActionSpec(ActionKind.DISCRETE, 1.0)}
+SPECS = {
+    "move": ActionSpec(ActionKind.DURATIVE),
+    "pickup": ActionSpec(ActionKind.DISCRETE, 1.0),
+    "release": ActionSpec(ActionKind.DISCRETE, 1.0),
+}
 ROOMS = ("room_a", "room_c", "room_d")
 
 

@@ -11,8 +11,15 @@ from .delivery_world import INVARIANT, SPECS, Clock, DeliveryWorld, delivery_tas
 
 def _execution(world: DeliveryWorld, kernels: bool = True) -> PlanExecution:
     task = delivery_task()
-    return PlanExecution(find_plan(task), task.goal, Condition(INVARIANT), SPECS, world,
-                         {a: True for a in task.init}, use_kernels=kernels)
+    return PlanExecution(
+        find_plan(task),
+        task.goal,
+        Condition(INVARIANT),
+        SPECS,
+        world,
+        {a: True for a in task.init},
+        use_kernels=kernels,
+    )
 
 
 def _run(execution: PlanExecution, world: DeliveryWorld, clock: Clock, events=None, limit: int = 200) -> Outcome:
@@ -32,8 +39,12 @@ def test_the_plan_succeeds_when_nothing_happens() -> None:
     execution = _execution(world)
     assert _run(execution, world, clock) is Outcome.SUCCEEDED
     assert world.letter == "room_d"
-    assert world.started == ["move(room_c, room_a)", "pickup(room_a, letter)", "move(room_a, room_d)",
-                             "release(room_d, letter)"]
+    assert world.started == [
+        "move(room_c, room_a)",
+        "pickup(room_a, letter)",
+        "move(room_a, room_d)",
+        "release(room_d, letter)",
+    ]
     assert execution.belief["isat(letter,room_d)"]
 
 
@@ -69,8 +80,9 @@ def test_door_to_d_closes_aborts_early_while_precondition_checking_alone_waits()
     assert world.started == ["move(room_c, room_a)"]
     task = delivery_task()
     world2, clock2 = DeliveryWorld(), Clock()
-    plain = PlanExecution(find_plan(task), task.goal, None, SPECS, world2, {a: True for a in task.init},
-                          use_kernels=False)
+    plain = PlanExecution(
+        find_plan(task), task.goal, None, SPECS, world2, {a: True for a in task.init}, use_kernels=False
+    )
     assert _run(plain, world2, clock2, {1: lambda w: w.open_doors.discard("room_d")}) is Outcome.FAILED
     assert world2.started == ["move(room_c, room_a)", "pickup(room_a, letter)"]
     assert "accessible(room_d)" in plain.reason
@@ -115,8 +127,12 @@ def test_a_kernel_that_fails_stops_for_replanning_and_the_loop_replans() -> None
     assert records[0].outcome is Outcome.REPLAN
     assert "K4" in records[0].reason  # at(room_d) and hold(letter), checked before release
     assert records[1].outcome is Outcome.SUCCEEDED
-    assert records[1].plan == ("move(room_d, room_a)", "pickup(room_a, letter)", "move(room_a, room_d)",
-                               "release(room_d, letter)")
+    assert records[1].plan == (
+        "move(room_d, room_a)",
+        "pickup(room_a, letter)",
+        "move(room_a, room_d)",
+        "release(room_d, letter)",
+    )
     assert world.letter == "room_d"
 
 
@@ -131,8 +147,15 @@ def test_a_discrete_action_lasts_its_duration_then_its_effect_is_believed() -> N
     world = DeliveryWorld(robot="room_a")
     task = delivery_task()
     pickup = task.action("pickup(room_a, letter)")
-    execution = PlanExecution([pickup], [*pickup.eff], None, SPECS, world, {"at(room_a)": True,
-                              "isat(letter,room_a)": True}, use_kernels=False)
+    execution = PlanExecution(
+        [pickup],
+        [*pickup.eff],
+        None,
+        SPECS,
+        world,
+        {"at(room_a)": True, "isat(letter,room_a)": True},
+        use_kernels=False,
+    )
     blind = {"at(room_a)": True}  # no observation of the letter at all
     assert execution.tick(0.0, blind) is Outcome.RUNNING
     assert execution.tick(0.5, blind) is Outcome.RUNNING

@@ -20,8 +20,15 @@ from .delivery_world import INVARIANT, delivery_task
 # quantifier "for all x: object(x), not hold(x)" expanded over the objects (the letter).
 FORALL_NOT_HOLD = ["not hold(letter)"]
 TABLE_4_1 = [
-    ["accessible(room_d)", "not at(room_d)", "not at(room_a)", "isat(letter,room_a)", *FORALL_NOT_HOLD,
-     "accessible(room_a)", "at(room_c)"],
+    [
+        "accessible(room_d)",
+        "not at(room_d)",
+        "not at(room_a)",
+        "isat(letter,room_a)",
+        *FORALL_NOT_HOLD,
+        "accessible(room_a)",
+        "at(room_c)",
+    ],
     ["accessible(room_d)", "not at(room_d)", "at(room_a)", "isat(letter,room_a)", *FORALL_NOT_HOLD],
     ["hold(letter)", "accessible(room_d)", "not at(room_d)", "at(room_a)"],
     ["at(room_d)", "hold(letter)"],
@@ -33,7 +40,10 @@ def test_the_planner_finds_the_seeds_plan_move_pickup_move_release() -> None:
     task = delivery_task()
     plan = find_plan(task)
     assert [a.name for a in plan] == [
-        "move(room_c, room_a)", "pickup(room_a, letter)", "move(room_a, room_d)", "release(room_d, letter)",
+        "move(room_c, room_a)",
+        "pickup(room_a, letter)",
+        "move(room_a, room_d)",
+        "release(room_d, letter)",
     ]
     assert is_feasible(task, plan)  # Definition 1
 

@@ -61,8 +61,14 @@ def _run(hysteresis: float, seed: int) -> tuple[Agent, Keeper]:
     ]
     keeper = Keeper(hysteresis, seed)
     ticks = iter(range(TICKS + 1))
-    agent = Agent(task, kb, {"grab": ActionSpec(ActionKind.DURATIVE), "stay_in_goal": ActionSpec(ActionKind.DURATIVE)},
-                  keeper, keeper, clock=lambda: next(ticks) / 10.0)
+    agent = Agent(
+        task,
+        kb,
+        {"grab": ActionSpec(ActionKind.DURATIVE), "stay_in_goal": ActionSpec(ActionKind.DURATIVE)},
+        keeper,
+        keeper,
+        clock=lambda: next(ticks) / 10.0,
+    )
     for _ in range(TICKS):
         agent.tick()
     return agent, keeper

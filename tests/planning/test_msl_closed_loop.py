@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import random
 
+from mbd.robot.keys import CAN_KICK
 from mbd.robot.kinematics import wheel_speeds
 from mbd.robot.planning.executor import Agent, Outcome
 from mbd.robot.planning.msl import OPPONENT_GOAL, SPECS, MslGrounding, behaviour_for, knowledge_base, msl_task
@@ -17,7 +18,6 @@ from mbd.robot.services.be import move_to
 from mbd.robot.services.pl import BehaviourActuator
 from mbd.robot.sim.controllers import KickerController
 from mbd.robot.sim.world import World
-from mbd.robot.keys import CAN_KICK
 
 DT = 0.05
 

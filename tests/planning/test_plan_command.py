@@ -22,8 +22,12 @@ def test_json_is_the_plan_and_the_kernels_k1_to_k5(capsys: pytest.CaptureFixture
     out, err = capsys.readouterr()
     data = json.loads(out)
     assert set(data) == {"plan", "kernels"} and err == ""
-    assert data["plan"] == ["move(room_c, room_a)", "pickup(room_a, letter)", "move(room_a, room_d)",
-                            "release(room_d, letter)"]
+    assert data["plan"] == [
+        "move(room_c, room_a)",
+        "pickup(room_a, letter)",
+        "move(room_a, room_d)",
+        "release(room_d, letter)",
+    ]
     assert len(data["kernels"]) == 5
     assert data["kernels"][0][:2] == ["accessible(room_d)", "not at(room_d)"]
     assert data["kernels"][-1] == ["isat(letter,room_d)"]
@@ -52,21 +56,31 @@ def test_every_shipped_example_problem_has_a_plan(name: str, capsys: pytest.Capt
 
 @pytest.mark.live
 def test_the_command_is_an_entry_point_of_the_installed_mbd() -> None:
-    done = subprocess.run([sys.executable, "-m", "mbd", "plan", DOMAIN, PROBLEM, "--format", "json"],
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-m", "mbd", "plan", DOMAIN, PROBLEM, "--format", "json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["plan"][0] == "move(room_c, room_a)"
 
 
 BAD_PROBLEMS = {
-    "unknown object": (PROBLEM_TEXT.replace("(:goal (isat letter room_d))", "(:goal (isat letter room_x))"),
-                       "room_x", "(:goal"),
+    "unknown object": (
+        PROBLEM_TEXT.replace("(:goal (isat letter room_d))", "(:goal (isat letter room_x))"),
+        "room_x",
+        "(:goal",
+    ),
     "unknown predicate": (PROBLEM_TEXT.replace("(at room_c)", "(att room_c)"), "att", "(att room_c)"),
     "wrong arity": (PROBLEM_TEXT.replace("(at room_c)", "(at room_c room_a)"), "arguments", "(at room_c room_a)"),
     "wrong type": (PROBLEM_TEXT.replace("(at room_c)", "(at letter)"), "type", "(at letter)"),
     "syntax": (PROBLEM_TEXT.replace("(:init", "(:init ((", 1), "parse", "(:init (("),
-    "other domain": (PROBLEM_TEXT.replace("(:domain delivery)", "(:domain logistics)"), "logistics",
-                     "(:domain logistics)"),
+    "other domain": (
+        PROBLEM_TEXT.replace("(:domain delivery)", "(:domain logistics)"),
+        "logistics",
+        "(:domain logistics)",
+    ),
 }
 
 
@@ -86,15 +100,26 @@ def test_a_bad_problem_is_one_line_naming_file_and_line(
 
 
 BAD_DOMAINS = {
-    "unknown predicate in an effect": (DOMAIN_TEXT.replace(":effect (hold ?item))", ":effect (holds ?item))"),
-                                       "holds", ":effect (holds ?item))"),
-    "unknown variable": (DOMAIN_TEXT.replace("(at ?origin) (not (at ?dest))", "(at ?from) (not (at ?dest))"),
-                         "?from", "(at ?from)"),
-    "unsupported disjunction": (DOMAIN_TEXT.replace("(and (at ?position) (hold ?item))",
-                                                    "(or (at ?position) (hold ?item))"), "disjunctive",
-                                "(or (at ?position)"),
-    "unsupported requirement": (DOMAIN_TEXT.replace(":universal-preconditions", ":universal-preconditions :fluents"),
-                                "not supported", ":requirements"),
+    "unknown predicate in an effect": (
+        DOMAIN_TEXT.replace(":effect (hold ?item))", ":effect (holds ?item))"),
+        "holds",
+        ":effect (holds ?item))",
+    ),
+    "unknown variable": (
+        DOMAIN_TEXT.replace("(at ?origin) (not (at ?dest))", "(at ?from) (not (at ?dest))"),
+        "?from",
+        "(at ?from)",
+    ),
+    "unsupported disjunction": (
+        DOMAIN_TEXT.replace("(and (at ?position) (hold ?item))", "(or (at ?position) (hold ?item))"),
+        "disjunctive",
+        "(or (at ?position)",
+    ),
+    "unsupported requirement": (
+        DOMAIN_TEXT.replace(":universal-preconditions", ":universal-preconditions :fluents"),
+        "not supported",
+        ":requirements",
+    ),
 }
 
 

@@ -25,13 +25,15 @@ def literal() -> st.SearchStrategy[Literal]:
 def action(name: str) -> st.SearchStrategy[GroundAction]:
     return st.builds(
         lambda pre, eff: GroundAction(name, (), tuple(dict.fromkeys(pre)), tuple(dict.fromkeys(eff))),
-        st.lists(literal(), max_size=2), st.lists(literal(), min_size=1, max_size=2),
+        st.lists(literal(), max_size=2),
+        st.lists(literal(), min_size=1, max_size=2),
     )
 
 
 tasks = st.builds(
-    lambda acts, init, goal: Task("t", "d", {}, {a: 0 for a in ATOMS}, frozenset(init), tuple(dict.fromkeys(goal)),
-                                  tuple(acts)),
+    lambda acts, init, goal: Task(
+        "t", "d", {}, {a: 0 for a in ATOMS}, frozenset(init), tuple(dict.fromkeys(goal)), tuple(acts)
+    ),
     st.tuples(*(action(f"a{i}") for i in range(4))),
     st.sets(st.sampled_from(ATOMS)),
     st.lists(literal(), min_size=1, max_size=3),
@@ -84,13 +86,17 @@ def test_every_kernel_holds_in_the_state_before_its_action(task: Task) -> None:
 
 def formulas() -> st.SearchStrategy[Formula]:
     leaves = st.sampled_from([Atom(a) for a in ATOMS])
-    return st.recursive(leaves, lambda inner: st.one_of(
-        st.builds(Not, inner),
-        st.builds(lambda a, b: And((a, b)), inner, inner),
-        st.builds(lambda a, b: Or((a, b)), inner, inner),
-        st.builds(Implies, inner, inner),
-        st.builds(Iff, inner, inner),
-    ), max_leaves=6)
+    return st.recursive(
+        leaves,
+        lambda inner: st.one_of(
+            st.builds(Not, inner),
+            st.builds(lambda a, b: And((a, b)), inner, inner),
+            st.builds(lambda a, b: Or((a, b)), inner, inner),
+            st.builds(Implies, inner, inner),
+            st.builds(Iff, inner, inner),
+        ),
+        max_leaves=6,
+    )
 
 
 def text(f: Formula) -> str:
@@ -125,7 +131,9 @@ def evaluate(f: Formula, values: dict[str, bool]) -> bool:
 
 @settings(max_examples=examples(60), deadline=None)
 @given(formulas(), st.dictionaries(st.sampled_from(ATOMS), st.booleans()))
-def test_conditions_agree_with_the_truth_table_under_the_closed_world(formula: Formula, belief: dict[str, bool]) -> None:
+def test_conditions_agree_with_the_truth_table_under_the_closed_world(
+    formula: Formula, belief: dict[str, bool]
+) -> None:
     condition = Condition(text(formula))
     truth = evaluate(formula, belief)
     try:

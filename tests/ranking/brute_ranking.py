@@ -32,15 +32,17 @@ def consistent_mass(brute: BruteForce, priors: dict[str, float]) -> float:
     return total
 
 
-def posteriors(model: Model, observations: dict[str, bool], diagnoses: list[list[str]],
-               priors: dict[str, float]) -> list[float]:
+def posteriors(
+    model: Model, observations: dict[str, bool], diagnoses: list[list[str]], priors: dict[str, float]
+) -> list[float]:
     brute = BruteForce(model, observations)
     z = consistent_mass(brute, priors)
     return [prior(frozenset(d), priors) / z for d in diagnoses]
 
 
-def expected_entropy(model: Model, observations: dict[str, bool], diagnoses: list[list[str]],
-                     weights: list[float], atom: str) -> float:
+def expected_entropy(
+    model: Model, observations: dict[str, bool], diagnoses: list[list[str]], weights: list[float], atom: str
+) -> float:
     """GDE's expected entropy of observing ``atom``, straight from the definitions."""
     total = sum(weights)
     p = [w / total for w in weights]

@@ -63,8 +63,11 @@ def check(model: Model, rng: random.Random, faults: int) -> None:
         classes.setdefault(patterns[s], []).append(s)
     for suggestion in analysis.suggestions[:3]:
         more = sorted(observable + [suggestion["observe"]])
-        splits = sum(len({brute_patterns(model, more, s) for s in members}) - 1
-                     for members in classes.values() if len(members) > 1)
+        splits = sum(
+            len({brute_patterns(model, more, s) for s in members}) - 1
+            for members in classes.values()
+            if len(members) > 1
+        )
         assert suggestion["splits"] == splits
 
 

@@ -21,13 +21,15 @@ def test_the_msl_robot_takes_software_defaults_and_the_hardware_library_priors()
 
 def test_a_component_attribute_beats_its_type_and_a_user_type_may_declare_one(tmp_path: Path) -> None:
     path = tmp_path / "m.xml"
-    path.write_text('<model name="m"><include library="hardware"/>'
-                    '<type name="pump" prior="0.07"><rule>on(self) implies flow</rule></type>'
-                    '<type name="valve"><rule>open(self) implies flow</rule></type>'
-                    '<component name="p" type="pump"/><component name="q" type="valve"/>'
-                    '<component name="m" type="motor" prior="0.3"/>'
-                    '<component name="S" processes="1" prior="0.25"/>'
-                    '<component name="g" type="and" inputs="x y" output="z"/></model>')
+    path.write_text(
+        '<model name="m"><include library="hardware"/>'
+        '<type name="pump" prior="0.07"><rule>on(self) implies flow</rule></type>'
+        '<type name="valve"><rule>open(self) implies flow</rule></type>'
+        '<component name="p" type="pump"/><component name="q" type="valve"/>'
+        '<component name="m" type="motor" prior="0.3"/>'
+        '<component name="S" processes="1" prior="0.25"/>'
+        '<component name="g" type="and" inputs="x y" output="z"/></model>'
+    )
     priors = priors_of(load_model(path))
     assert priors == {"p": 0.07, "q": TYPED_PRIOR, "m": 0.3, "S": 0.25, "g": GATE_PRIOR}
 

@@ -29,6 +29,7 @@ from .brute_ranking import expected_entropy, posteriors
 def want_coverage(posteriors_: list[float]) -> float:
     return min(1.0, sum(posteriors_))
 
+
 SETTINGS = settings(max_examples=examples(80), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 

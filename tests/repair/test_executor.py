@@ -27,7 +27,6 @@ from .helpers import FIGURE_6_4, figure_6_4, make_model, script
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 
-
 @pytest.fixture
 def controls():
     made = []
@@ -38,8 +37,13 @@ def controls():
 
 def launch(tmp_path, controls, bodies, **kw):
     specs = [
-        LaunchSpec(name, script(tmp_path, name, body) + tuple(args), stop_timeout=kw.get("stop_timeout", 0.3),
-                   ready=kw.get("ready", Readiness.alive(kw.get("alive", 0.1))), ready_timeout=kw.get("ready_timeout", 3.0))
+        LaunchSpec(
+            name,
+            script(tmp_path, name, body) + tuple(args),
+            stop_timeout=kw.get("stop_timeout", 0.3),
+            ready=kw.get("ready", Readiness.alive(kw.get("alive", 0.1))),
+            ready_timeout=kw.get("ready_timeout", 3.0),
+        )
         for name, (body, *args) in bodies.items()
     ]
     control = LocalProcessControl(specs)
@@ -99,7 +103,8 @@ def test_start_order_is_respected_checked_by_start_times(tmp_path, controls):
 def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once(tmp_path, controls):
     model = make_model(["X", "Y", "DRIVE"], [("Y", "X", "strong")])
     control = launch(
-        tmp_path, controls,
+        tmp_path,
+        controls,
         {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,), "DRIVE": (children.SLEEPER,)},
         ready=Readiness.by_probe(lambda: False),  # never ready: X exits at once, every time
     )
@@ -164,7 +169,12 @@ def test_stack_budget_counts_repairs_over_a_sliding_window(tmp_path, controls):
 
 def test_a_start_that_never_becomes_ready_without_a_budget_fails_once_and_skips_dependents(tmp_path, controls):
     model = make_model(["X", "Y"], [("Y", "X", "weak")])
-    control = launch(tmp_path, controls, {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,)}, ready=Readiness.by_probe(lambda: False))
+    control = launch(
+        tmp_path,
+        controls,
+        {"X": (children.EXITS_AT_ONCE,), "Y": (children.SLEEPER,)},
+        ready=Readiness.by_probe(lambda: False),
+    )
     history = RepairHistory()
     history.record(["X"], 0, "failed")
     history.record(["Y"], 0, "failed")
@@ -186,8 +196,13 @@ def test_an_event_handler_that_raises_does_not_stop_the_repair(tmp_path, control
 
 def test_policy_stop_timeout_is_passed_to_the_process_control(tmp_path, controls):
     flag = tmp_path / "flag"
-    control = launch(tmp_path, controls, {"A": (children.IGNORES_SIGTERM, str(flag))}, stop_timeout=30,
-                     ready=Readiness.by_probe(flag.exists))
+    control = launch(
+        tmp_path,
+        controls,
+        {"A": (children.IGNORES_SIGTERM, str(flag))},
+        stop_timeout=30,
+        ready=Readiness.by_probe(flag.exists),
+    )
     control.start("A")
     assert control.wait_ready("A", 5)
     flag.unlink()  # the restart becomes ready once the new process ignores SIGTERM too
@@ -208,7 +223,9 @@ def test_policy_stop_timeout_is_passed_to_the_process_control(tmp_path, controls
         (["CAN"], ["BE", "SO", "MO", "KI", "CAN"], ["CAN", "KI", "MO", "SO", "BE"]),
     ],
 )
-def test_seed_repair_examples_on_the_figure_6_4_robot_with_real_processes(tmp_path, controls, diagnosis, stopped, started):
+def test_seed_repair_examples_on_the_figure_6_4_robot_with_real_processes(
+    tmp_path, controls, diagnosis, stopped, started
+):
     model = figure_6_4()
     control = launch(tmp_path, controls, {n: (children.SLEEPER,) for n in FIGURE_6_4}, alive=0.05)
     pids = {}

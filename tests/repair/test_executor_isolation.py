@@ -3,14 +3,14 @@ repair completed by the next executor, restart storms bounded by the default bud
 
 from __future__ import annotations
 
-import pytest
-
 import threading
 import time
 
 import psutil
+import pytest
 
 from mbd.errors import LauncherError
+from mbd.events import Escalation, Repair, RepairStarted
 from mbd.repair import (
     DEFAULT_BUDGET,
     ComponentStatus,
@@ -23,7 +23,6 @@ from mbd.repair import (
     parse_policy,
     plan_repair,
 )
-from mbd.events import Escalation, Repair, RepairStarted
 from mbd.testing import MockClock
 
 from . import children
@@ -125,8 +124,10 @@ def test_a_repair_is_in_the_history_before_its_first_stop(tmp_path):
 
 
 def _launch(tmp_path, names, body=children.SLEEPER, alive=0.05):
-    specs = [LaunchSpec(n, script(tmp_path, n, body), stop_timeout=0.3, ready=Readiness.alive(alive),
-                        ready_timeout=3.0) for n in names]
+    specs = [
+        LaunchSpec(n, script(tmp_path, n, body), stop_timeout=0.3, ready=Readiness.alive(alive), ready_timeout=3.0)
+        for n in names
+    ]
     return LocalProcessControl(specs)
 
 
@@ -155,7 +156,9 @@ def test_a_restart_interrupted_half_way_is_completed_by_the_next_executor_and_ne
         assert [type(e) for e in events] == [RepairStarted, Repair] and events[1].outcome == "completed"
         history = RepairHistory(path)
         assert [(e.kind, e.attempt, e.outcome) for e in history.entries] == [
-            ("begin", "k1", ""), ("attempt", "k1", "completed")]
+            ("begin", "k1", ""),
+            ("attempt", "k1", "completed"),
+        ]
         assert history.was_tried(plan.chosen)  # the next plan passes over it
         assert executor.untried(plan.candidates) == ()
 
@@ -166,10 +169,23 @@ def test_a_restart_storm_is_bounded_by_the_default_budget_and_escalated_once_whi
     policy = parse_policy(model)
     assert policy.budget("X").restarts == DEFAULT_BUDGET.restarts
     specs = [
-        LaunchSpec("X", script(tmp_path, "X", children.EXITS_AT_ONCE), stop_timeout=0.3,
-                   ready=Readiness.by_probe(lambda: False), ready_timeout=1.0),  # crashes at start, every time
-        *[LaunchSpec(n, script(tmp_path, n, children.SLEEPER), stop_timeout=0.3, ready=Readiness.alive(0.05),
-                     ready_timeout=3.0) for n in "YZ"],
+        LaunchSpec(
+            "X",
+            script(tmp_path, "X", children.EXITS_AT_ONCE),
+            stop_timeout=0.3,
+            ready=Readiness.by_probe(lambda: False),
+            ready_timeout=1.0,
+        ),  # crashes at start, every time
+        *[
+            LaunchSpec(
+                n,
+                script(tmp_path, n, children.SLEEPER),
+                stop_timeout=0.3,
+                ready=Readiness.alive(0.05),
+                ready_timeout=3.0,
+            )
+            for n in "YZ"
+        ],
     ]
     events = []
     with LocalProcessControl(specs) as control:
@@ -200,8 +216,15 @@ def test_a_restart_storm_is_bounded_by_the_default_budget_and_escalated_once_whi
 @pytest.mark.live
 def test_the_storms_restarts_stay_within_the_budget(tmp_path):
     model = make_model(["X"], [])
-    specs = [LaunchSpec("X", script(tmp_path, "X", children.EXITS_AT_ONCE), stop_timeout=0.3,
-                        ready=Readiness.by_probe(lambda: False), ready_timeout=1.0)]
+    specs = [
+        LaunchSpec(
+            "X",
+            script(tmp_path, "X", children.EXITS_AT_ONCE),
+            stop_timeout=0.3,
+            ready=Readiness.by_probe(lambda: False),
+            ready_timeout=1.0,
+        )
+    ]
     with LocalProcessControl(specs) as control:
         pids: set[int] = set()
         original = control.start

@@ -82,8 +82,12 @@ def test_a_partial_temp_file_left_by_a_crash_is_ignored(tmp_path):
 
 def test_an_older_whole_file_history_is_read_and_converted_to_lines_on_the_next_append(tmp_path):
     path = tmp_path / "history.json"
-    path.write_text(json.dumps({"format": 1, "entries": [
-        {"kind": "attempt", "restart_set": ["MO"], "at": 1.0, "outcome": "failed"}]}, indent=1))
+    path.write_text(
+        json.dumps(
+            {"format": 1, "entries": [{"kind": "attempt", "restart_set": ["MO"], "at": 1.0, "outcome": "failed"}]},
+            indent=1,
+        )
+    )
     history = RepairHistory(path)
     assert history.was_tried(["MO"])
     history.record(["WM"], 2.0, "repaired")
@@ -205,8 +209,9 @@ def test_history_file_parses_after_the_writer_is_killed_mid_write(tmp_path):
 
 def test_a_history_read_for_one_stack_sees_its_entries_only_and_an_acknowledgement_closes_its_episode(tmp_path):
     path = tmp_path / "history.json"
-    path.write_text(json.dumps({"kind": "attempt", "restart_set": ["OLD"], "at": 1.0, "wall": 1.0,
-                                "outcome": "failed"}) + "\n")  # an entry of an older file: no stack
+    path.write_text(
+        json.dumps({"kind": "attempt", "restart_set": ["OLD"], "at": 1.0, "wall": 1.0, "outcome": "failed"}) + "\n"
+    )  # an entry of an older file: no stack
     first, second = RepairHistory(path, stack="aaaa"), RepairHistory(path, stack="ns/bbbb")
     first.record(["MO"], at=2.0, outcome="failed")
     second.begin("x1", ["WM"], ["WM"], ["WM"], at=3.0)
@@ -226,5 +231,11 @@ def test_a_history_read_for_one_stack_sees_its_entries_only_and_an_acknowledgeme
     assert (ack.by, ack.detail, ack.stack) == ("operator", "budget spent", "aaaa")
     assert len(RepairHistory(path).entries) == 5  # nothing deleted
     line = json.loads(path.read_text().splitlines()[-2])
-    assert line == {"kind": "acknowledged", "at": 4.0, "wall": line["wall"], "stack": "aaaa", "by": "operator",
-                    "detail": "budget spent"}
+    assert line == {
+        "kind": "acknowledged",
+        "at": 4.0,
+        "wall": line["wall"],
+        "stack": "aaaa",
+        "by": "operator",
+        "detail": "budget spent",
+    }

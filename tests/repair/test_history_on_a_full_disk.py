@@ -23,7 +23,9 @@ def file_size_limit() -> Iterator[None]:
         resource.setrlimit(resource.RLIMIT_FSIZE, before)
 
 
-def test_entries_past_the_file_size_limit_live_in_memory_and_are_said_once(tmp_path: Path, file_size_limit: None) -> None:
+def test_entries_past_the_file_size_limit_live_in_memory_and_are_said_once(
+    tmp_path: Path, file_size_limit: None
+) -> None:
     path = tmp_path / "history.json"
     said: list[str] = []
     history = RepairHistory(path, fsync=False)

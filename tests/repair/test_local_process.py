@@ -10,6 +10,7 @@ import time
 import psutil
 import pytest
 
+from mbd.errors import UsageError
 from mbd.repair import LaunchSpec, LocalProcessControl, ProcessControl, Readiness
 
 from . import children
@@ -73,8 +74,16 @@ def test_well_behaved_process_stops_on_sigterm_and_is_reaped(tmp_path, control_f
 
 
 def test_process_ignoring_sigterm_is_killed_after_its_stop_timeout(tmp_path, control_factory):
-    control = control_factory(spec(tmp_path, "A", children.IGNORES_SIGTERM, str(tmp_path / "flag"), stop_timeout=0.3,
-                                    ready=Readiness.by_probe((tmp_path / "flag").exists)))
+    control = control_factory(
+        spec(
+            tmp_path,
+            "A",
+            children.IGNORES_SIGTERM,
+            str(tmp_path / "flag"),
+            stop_timeout=0.3,
+            ready=Readiness.by_probe((tmp_path / "flag").exists),
+        )
+    )
     pid = control.start("A").pids[0]
     assert control.wait_ready("A", 5.0)
     t0 = time.monotonic()
@@ -87,8 +96,16 @@ def test_process_ignoring_sigterm_is_killed_after_its_stop_timeout(tmp_path, con
 
 
 def test_stop_timeout_argument_overrides_the_launch_description(tmp_path, control_factory):
-    control = control_factory(spec(tmp_path, "A", children.IGNORES_SIGTERM, str(tmp_path / "flag"), stop_timeout=30,
-                                    ready=Readiness.by_probe((tmp_path / "flag").exists)))
+    control = control_factory(
+        spec(
+            tmp_path,
+            "A",
+            children.IGNORES_SIGTERM,
+            str(tmp_path / "flag"),
+            stop_timeout=30,
+            ready=Readiness.by_probe((tmp_path / "flag").exists),
+        )
+    )
     control.start("A")
     assert control.wait_ready("A", 5.0)
     t0 = time.monotonic()
@@ -117,8 +134,15 @@ def test_sigstopped_process_is_continued_stopped_and_restarted(tmp_path, control
 def test_process_with_children_of_its_own_leaves_none_behind(tmp_path, control_factory):
     pidfile = tmp_path / "kids"
     control = control_factory(
-        spec(tmp_path, "A", children.WITH_CHILDREN, str(pidfile), processes=3, stop_timeout=0.3,
-             ready=Readiness.by_probe(pidfile.exists))
+        spec(
+            tmp_path,
+            "A",
+            children.WITH_CHILDREN,
+            str(pidfile),
+            processes=3,
+            stop_timeout=0.3,
+            ready=Readiness.by_probe(pidfile.exists),
+        )
     )
     main = control.start("A").pids[0]
     assert control.wait_ready("A", 10.0)
@@ -135,8 +159,15 @@ def test_process_with_children_of_its_own_leaves_none_behind(tmp_path, control_f
 def test_descendant_that_left_the_group_is_stopped_even_after_its_parent_died(tmp_path, control_factory):
     pidfile = tmp_path / "kids"
     control = control_factory(
-        spec(tmp_path, "A", children.WITH_CHILDREN, str(pidfile), processes=3, stop_timeout=0.3,
-             ready=Readiness.by_probe(pidfile.exists))
+        spec(
+            tmp_path,
+            "A",
+            children.WITH_CHILDREN,
+            str(pidfile),
+            processes=3,
+            stop_timeout=0.3,
+            ready=Readiness.by_probe(pidfile.exists),
+        )
     )
     main = control.start("A").pids[0]
     assert control.wait_ready("A", 10.0)
@@ -166,8 +197,16 @@ def test_process_that_exits_at_once_is_never_ready(tmp_path, control_factory):
 def test_readiness_by_command_waits_for_the_probe_to_succeed(tmp_path, control_factory):
     flag = tmp_path / "up"
     control = control_factory(
-        spec(tmp_path, "A", children.READY_LATER, str(flag), "0.3",
-             ready=Readiness.by_command([sys.executable, "-c", f"import os,sys; sys.exit(0 if os.path.exists({str(flag)!r}) else 1)"]))
+        spec(
+            tmp_path,
+            "A",
+            children.READY_LATER,
+            str(flag),
+            "0.3",
+            ready=Readiness.by_command(
+                [sys.executable, "-c", f"import os,sys; sys.exit(0 if os.path.exists({str(flag)!r}) else 1)"]
+            ),
+        )
     )
     control.start("A")
     assert control.wait_ready("A", 10.0)
@@ -192,10 +231,18 @@ def test_a_command_that_cannot_run_is_reported_failed(tmp_path, control_factory)
 
 def test_environment_and_working_folder_come_from_the_launch_description(tmp_path, control_factory):
     out = tmp_path / "env.txt"
-    body = "import os, pathlib, time\npathlib.Path('env.txt').write_text(os.environ['MBD_TEST_VALUE'])\ntime.sleep(600)\n"
+    body = (
+        "import os, pathlib, time\npathlib.Path('env.txt').write_text(os.environ['MBD_TEST_VALUE'])\ntime.sleep(600)\n"
+    )
     control = control_factory(
-        spec(tmp_path, "A", body, env={"MBD_TEST_VALUE": "hello"}, cwd=str(tmp_path),
-             ready=Readiness.by_probe(out.exists))
+        spec(
+            tmp_path,
+            "A",
+            body,
+            env={"MBD_TEST_VALUE": "hello"},
+            cwd=str(tmp_path),
+            ready=Readiness.by_probe(out.exists),
+        )
     )
     control.start("A")
     assert control.wait_ready("A", 10.0)
@@ -226,12 +273,13 @@ time.sleep(600)
 
 
 def _launch_and_kill(tmp_path, mode):
-    import subprocess
     import signal
+    import subprocess
     import sys
 
-    launcher = subprocess.Popen([sys.executable, "-c", LAUNCHER, str(tmp_path / "state"), mode],
-                                stdout=subprocess.PIPE, text=True)
+    launcher = subprocess.Popen(
+        [sys.executable, "-c", LAUNCHER, str(tmp_path / "state"), mode], stdout=subprocess.PIPE, text=True
+    )
     try:
         assert launcher.stdout is not None
         pids = [int(p) for p in launcher.stdout.readline().split()]
@@ -266,11 +314,13 @@ def test_stopping_a_process_group_ends_a_leader_that_ignores_sigterm_and_its_chi
 
     from mbd.repair.local_process import stop_process_group
 
-    body = ("import signal, subprocess, sys, time\n"
-            "signal.signal(signal.SIGTERM, signal.SIG_IGN)\n"
-            "child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])\n"
-            "print(child.pid, flush=True)\n"
-            "time.sleep(60)\n")
+    body = (
+        "import signal, subprocess, sys, time\n"
+        "signal.signal(signal.SIGTERM, signal.SIG_IGN)\n"
+        "child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])\n"
+        "print(child.pid, flush=True)\n"
+        "time.sleep(60)\n"
+    )
     leader = subprocess.Popen([sys.executable, "-c", body], stdout=subprocess.PIPE, text=True, start_new_session=True)
     assert leader.stdout is not None
     child = int(leader.stdout.readline())
@@ -309,8 +359,12 @@ def test_a_running_component_marked_failed_runs_and_one_whose_processes_are_gone
 
 def test_components_stopped_together_all_get_sigterm_before_the_first_has_exited(tmp_path, control_factory):
     log = tmp_path / "stops.log"
-    control = control_factory(*(spec(tmp_path, name, children.LINGERS_AFTER_SIGTERM, str(log), name, "3",
-                                     stop_timeout=30.0) for name in ("A", "B", "C")))
+    control = control_factory(
+        *(
+            spec(tmp_path, name, children.LINGERS_AFTER_SIGTERM, str(log), name, "3", stop_timeout=30.0)
+            for name in ("A", "B", "C")
+        )
+    )
     for name in "ABC":
         control.start(name)
         assert control.wait_ready(name, 5.0)
@@ -326,8 +380,11 @@ def test_components_stopped_together_all_get_sigterm_before_the_first_has_exited
 
 def test_stop_many_kills_each_component_after_its_own_timeout_and_skips_what_never_started(tmp_path, control_factory):
     ready = tmp_path / "ignoring"
-    control = control_factory(spec(tmp_path, "A", children.IGNORES_SIGTERM, str(ready), stop_timeout=0.3),
-                              spec(tmp_path, "B", children.SLEEPER), spec(tmp_path, "C", children.SLEEPER))
+    control = control_factory(
+        spec(tmp_path, "A", children.IGNORES_SIGTERM, str(ready), stop_timeout=0.3),
+        spec(tmp_path, "B", children.SLEEPER),
+        spec(tmp_path, "C", children.SLEEPER),
+    )
     control.start("A")
     control.start("B")
     deadline = time.monotonic() + 10
@@ -337,7 +394,7 @@ def test_stop_many_kills_each_component_after_its_own_timeout_and_skips_what_nev
     assert a.state == "stopped" and a.detail.startswith("killed after 0.3 s")
     assert b.state == "stopped" and b.detail == "terminated"
     assert c.state == "stopped" and c.detail == "not started"
-    with pytest.raises(Exception):
+    with pytest.raises(UsageError):
         control.stop_many(["A", "B"], [1.0])  # one timeout per component
 
 
@@ -355,6 +412,7 @@ def test_the_incremental_process_table_agrees_with_a_full_read_of_proc(tmp_path,
     for pid in mine:
         if pid in groups_full and pid in groups_cached:  # listed by both passes
             assert groups_cached[pid] == groups_full[pid]
-            assert sorted(c for c in children_cached.get(pid, []) if c in groups_full) == \
-                sorted(c for c in children_full.get(pid, []) if c in groups_cached)
+            assert sorted(c for c in children_cached.get(pid, []) if c in groups_full) == sorted(
+                c for c in children_full.get(pid, []) if c in groups_cached
+            )
     assert control.status("A").state in ("running", "starting") and len(control.status("A").pids) >= 2

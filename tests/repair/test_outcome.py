@@ -7,33 +7,45 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from mbd.events import EventLog, Repair, event_to_json, read_events
 from mbd.repair import ComponentStatus, RepairExecutor, RepairHistory, RepairPolicy, plan_repair
 from mbd.repair.executor import StepKind
 from mbd.repair.launcher_protocol import status_from_json, status_to_json
 from mbd.repair.outcome import RECORDED_OUTCOMES, Outcome
 from mbd.repair.process_control import ProcessState
-from mbd.events import EventLog, Repair, event_to_json, read_events
 
 from .helpers import make_model
 
 #: A history as the supervisor wrote it before the enums (one of each kind, every outcome).
-OLD_HISTORY = "\n".join([
-    '{"kind": "begin", "attempt": "3f2a", "restart_set": ["BE", "MO"], "stop_order": ["BE", "MO"], '
-    '"start_order": ["MO", "BE"], "at": 12.5, "wall": 1765584000.1}',
-    *(f'{{"kind": "attempt", "attempt": "a{n}", "restart_set": ["BE", "MO"], "at": {12.5 + n}, '
-      f'"wall": {1765584000.1 + n}, "outcome": "{outcome}", "detail": "", "stopped": ["BE", "MO"], '
-      '"started": ["MO", "BE"], "failed": []}'
-      for n, outcome in enumerate(["repaired", "failed", "escalated", "timeout", "error", "completed"])),
-    '{"kind": "recovered", "at": 20.0, "wall": 1765584007.6}',
-]) + "\n"
+OLD_HISTORY = (
+    "\n".join(
+        [
+            '{"kind": "begin", "attempt": "3f2a", "restart_set": ["BE", "MO"], "stop_order": ["BE", "MO"], '
+            '"start_order": ["MO", "BE"], "at": 12.5, "wall": 1765584000.1}',
+            *(
+                f'{{"kind": "attempt", "attempt": "a{n}", "restart_set": ["BE", "MO"], "at": {12.5 + n}, '
+                f'"wall": {1765584000.1 + n}, "outcome": "{outcome}", "detail": "", "stopped": ["BE", "MO"], '
+                '"started": ["MO", "BE"], "failed": []}'
+                for n, outcome in enumerate(["repaired", "failed", "escalated", "timeout", "error", "completed"])
+            ),
+            '{"kind": "recovered", "at": 20.0, "wall": 1765584007.6}',
+        ]
+    )
+    + "\n"
+)
 
 #: Events as the supervisor wrote them before the enums.
-OLD_EVENTS = "\n".join([
-    '{"kind": "repair-started", "at": 1765584000.0, "attempt": "a0", "stop_order": ["BE", "MO"], '
-    '"start_order": ["MO", "BE"]}',
-    '{"kind": "repair", "at": 1765584001.0, "attempt": "a0", "outcome": "repaired", "stopped": ["BE", "MO"], '
-    '"started": ["MO", "BE"], "failed": [], "started_at": 1765584000.0, "done_at": 1765584001.0, "detail": ""}',
-]) + "\n"
+OLD_EVENTS = (
+    "\n".join(
+        [
+            '{"kind": "repair-started", "at": 1765584000.0, "attempt": "a0", "stop_order": ["BE", "MO"], '
+            '"start_order": ["MO", "BE"]}',
+            '{"kind": "repair", "at": 1765584001.0, "attempt": "a0", "outcome": "repaired", "stopped": ["BE", "MO"], '
+            '"started": ["MO", "BE"], "failed": [], "started_at": 1765584000.0, "done_at": 1765584001.0, "detail": ""}',
+        ]
+    )
+    + "\n"
+)
 
 
 class Bookkeeping:
@@ -110,8 +122,15 @@ def test_an_old_event_log_reads_the_same(tmp_path: Path) -> None:
 
 
 def test_a_launcher_status_carries_the_state_as_it_did() -> None:
-    old = {"component": "MO", "state": "running", "pids": [7], "expected": 1, "exit_code": None, "detail": "",
-           "started_at": 3.0}
+    old = {
+        "component": "MO",
+        "state": "running",
+        "pids": [7],
+        "expected": 1,
+        "exit_code": None,
+        "detail": "",
+        "started_at": 3.0,
+    }
     status = status_from_json(old)
     assert status.state is ProcessState.RUNNING and status.healthy
     assert status_to_json(status) == old and json.dumps(status_to_json(status)) == json.dumps(old)
@@ -121,6 +140,21 @@ def test_a_launcher_status_carries_the_state_as_it_did() -> None:
 
 def test_the_step_kinds_are_the_ones_reports_always_had() -> None:
     assert {k.value for k in StepKind} == {
-        "stop", "stopped", "start", "ready", "not-ready", "retry", "skipped", "action", "budget-spent",
-        "safe-stop", "safe-stopped", "failed", "timeout", "error", "recover", "refused"}
+        "stop",
+        "stopped",
+        "start",
+        "ready",
+        "not-ready",
+        "retry",
+        "skipped",
+        "action",
+        "budget-spent",
+        "safe-stop",
+        "safe-stopped",
+        "failed",
+        "timeout",
+        "error",
+        "recover",
+        "refused",
+    }
     assert f"{StepKind.SAFE_STOPPED}" == "safe-stopped" and str(Outcome.ESCALATED) == "escalated"

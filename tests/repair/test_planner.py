@@ -150,8 +150,13 @@ def _hardware_model():
         model.components[name] = Component(name=name, type=type_)
     where = Location("test.xml", 50)
     actions = (
-        Declaration("action", {"type": "encoder", "name": "reset-encoders", "kind": "query",
-                               "key": "robot/motion/reset_encoders"}, (), "", where),
+        Declaration(
+            "action",
+            {"type": "encoder", "name": "reset-encoders", "kind": "query", "key": "robot/motion/reset_encoders"},
+            (),
+            "",
+            where,
+        ),
         Declaration("action", {"type": "motor", "name": "safe-stop", "kind": "safe-stop"}, (), "", where),
         Declaration("safe-action", {"kind": "stop", "components": "BE MO"}, (), "", where),
     )

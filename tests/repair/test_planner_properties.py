@@ -54,11 +54,10 @@ def brute_candidates(deps, diagnoses):
 
 def brute_order(deps, chosen):
     """The smallest permutation (as a sequence of names) where every dependency inside the set is met."""
+
     def valid(order):
         pos = {name: i for i, name in enumerate(order)}
-        return all(
-            pos[on] < pos[component] for component, on, _ in deps if component in pos and on in pos
-        )
+        return all(pos[on] < pos[component] for component, on, _ in deps if component in pos and on in pos)
 
     return min(p for p in permutations(sorted(chosen)) if valid(p))
 

@@ -14,8 +14,9 @@ from .helpers import figure_6_4
 
 
 def decl(tag, line, children=(), text="", **attributes):
-    return Declaration(tag, {k.replace("_", "-"): v for k, v in attributes.items()}, tuple(children), text,
-                       Location("robot.xml", line))
+    return Declaration(
+        tag, {k.replace("_", "-"): v for k, v in attributes.items()}, tuple(children), text, Location("robot.xml", line)
+    )
 
 
 def with_declarations(*decls):
@@ -36,15 +37,19 @@ def test_model_without_repair_element_has_the_default_restart_budget():
 
 def test_full_repair_element_is_read():
     model = with_declarations(
-        decl("repair", 40, [
-            decl("budget", 41, restarts="3", within_s="60"),
-            decl("budget", 42, component="MO", restarts="2", within_s="30"),
-            decl("stop", 43, component="MO", timeout_s="2"),
-            decl("stop", 44, timeout_s="1"),
-            decl("start", 45, component="LASER", ready_timeout_s="20"),
-            decl("safe-action", 46, kind="stop", components="BE MO"),
-            decl("safe-action", 47, kind="stop-restart-set"),
-        ])
+        decl(
+            "repair",
+            40,
+            [
+                decl("budget", 41, restarts="3", within_s="60"),
+                decl("budget", 42, component="MO", restarts="2", within_s="30"),
+                decl("stop", 43, component="MO", timeout_s="2"),
+                decl("stop", 44, timeout_s="1"),
+                decl("start", 45, component="LASER", ready_timeout_s="20"),
+                decl("safe-action", 46, kind="stop", components="BE MO"),
+                decl("safe-action", 47, kind="stop-restart-set"),
+            ],
+        )
     )
     policy = parse_policy(model)
     assert policy.stack_budget == Budget(3, 60.0, None, Location("robot.xml", 41))
@@ -89,10 +94,16 @@ def test_bad_repair_children_are_errors_naming_file_and_line(child, message):
 
 
 def test_a_second_budget_for_the_same_component_is_an_error():
-    model = with_declarations(decl("repair", 50, [
-        decl("budget", 51, component="MO", restarts="1", within_s="5"),
-        decl("budget", 52, component="MO", restarts="2", within_s="5"),
-    ]))
+    model = with_declarations(
+        decl(
+            "repair",
+            50,
+            [
+                decl("budget", 51, component="MO", restarts="1", within_s="5"),
+                decl("budget", 52, component="MO", restarts="2", within_s="5"),
+            ],
+        )
+    )
     with pytest.raises(RepairError, match=r"robot.xml:52: a second <budget> for component MO"):
         parse_policy(model)
 
@@ -104,10 +115,22 @@ def test_two_repair_elements_are_an_error():
 
 def test_launch_element_is_read_with_args_env_and_cwd():
     model = with_declarations(
-        decl("launch", 70, [decl("arg", 71, text="--port"), decl("arg", 72, text="7447"),
-                            decl("env", 73, name="MBD_LOG", value="info")],
-             component="MO", command="python -m mbd.robot.services.motion", processes="2",
-             stop_timeout_s="0.5", ready="alive:0.25", ready_timeout_s="4", cwd="run")
+        decl(
+            "launch",
+            70,
+            [
+                decl("arg", 71, text="--port"),
+                decl("arg", 72, text="7447"),
+                decl("env", 73, name="MBD_LOG", value="info"),
+            ],
+            component="MO",
+            command="python -m mbd.robot.services.motion",
+            processes="2",
+            stop_timeout_s="0.5",
+            ready="alive:0.25",
+            ready_timeout_s="4",
+            cwd="run",
+        )
     )
     (spec,) = parse_launch_specs(model)
     assert spec.component == "MO"
@@ -148,7 +171,9 @@ def test_bad_launch_elements_are_errors_naming_file_and_line(attributes, message
 
 
 def test_two_launch_elements_for_one_component_are_an_error():
-    model = with_declarations(decl("launch", 80, component="MO", command="a"), decl("launch", 81, component="MO", command="b"))
+    model = with_declarations(
+        decl("launch", 80, component="MO", command="a"), decl("launch", 81, component="MO", command="b")
+    )
     with pytest.raises(RepairError, match=r"robot.xml:81: component MO has a second <launch> \(first at line 80\)"):
         parse_launch_specs(model)
 

@@ -29,8 +29,13 @@ def plan_json(capsys, *args):
         ("mo_deadlock.json", [["MO"]], ["BE", "MO"], ["BE", "MO"], ["MO", "BE"]),
         ("laser_dead.json", [["LASER"]], ["BE", "GL", "LASER"], ["BE", "GL", "LASER"], ["LASER", "GL", "BE"]),
         ("wm_dead.json", [["WM"]], ["WM"], ["WM"], ["WM"]),
-        ("can_deadlock.json", [["CAN"]], ["BE", "CAN", "KI", "MO", "SO"],
-         ["SO", "BE", "MO", "KI", "CAN"], ["CAN", "KI", "MO", "BE", "SO"]),
+        (
+            "can_deadlock.json",
+            [["CAN"]],
+            ["BE", "CAN", "KI", "MO", "SO"],
+            ["SO", "BE", "MO", "KI", "CAN"],
+            ["CAN", "KI", "MO", "BE", "SO"],
+        ),
     ],
 )
 def test_seed_repair_examples_from_the_command_line(capsys, observations, diagnoses, chosen, stop_order, start_order):
@@ -76,8 +81,19 @@ def test_a_broken_history_file_is_one_line_on_stderr_and_exit_2(tmp_path):
     history = tmp_path / "history.json"
     history.write_text("{broken")
     done = subprocess.run(
-        [sys.executable, "-m", "mbd", "repair-plan", str(ROBOT), str(OBS / "mo_deadlock.json"), "--history", str(history)],
-        capture_output=True, text=True, timeout=60,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "repair-plan",
+            str(ROBOT),
+            str(OBS / "mo_deadlock.json"),
+            "--history",
+            str(history),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert done.returncode == 2 and done.stdout == ""
     lines = done.stderr.splitlines()
@@ -111,8 +127,11 @@ MSL = SAM / "msl.xml"
 @pytest.mark.parametrize(
     "observations, actions, findings",
     [
-        ("encoder_hang.json", [{"component": "w", "action": "reset-encoders", "kind": "query",
-                                "key": "robot/motion/reset_encoders"}], []),
+        (
+            "encoder_hang.json",
+            [{"component": "w", "action": "reset-encoders", "kind": "query", "key": "robot/motion/reset_encoders"}],
+            [],
+        ),
         ("motor_dead.json", [{"component": "m", "action": "safe-stop", "kind": "safe-stop"}], []),
         ("blocked_laser.json", [], [{"diagnosis": ["env"]}]),
     ],

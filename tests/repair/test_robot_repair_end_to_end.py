@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import pytest
-
 import json
 from pathlib import Path
+
+import pytest
 
 import mbd
 from mbd.repair import LocalProcessControl, RepairExecutor, RepairHistory, parse_launch_specs, parse_policy, plan_repair
@@ -16,7 +16,6 @@ from .helpers import gone
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 SAM = Path(__file__).resolve().parents[2] / "sam_models"
-
 
 
 def test_deadlocked_mo_is_repaired_end_to_end_and_the_history_remembers_it(tmp_path):
@@ -39,8 +38,14 @@ def test_deadlocked_mo_is_repaired_end_to_end_and_the_history_remembers_it(tmp_p
         assert [e.kind.value for e in events] == ["repair-started", "repair"]
         steps = [(e.kind, e.component) for e in report.steps if e.component is not None]
         assert steps == [
-            ("stop", "BE"), ("stopped", "BE"), ("stop", "MO"), ("stopped", "MO"),
-            ("start", "MO"), ("ready", "MO"), ("start", "BE"), ("ready", "BE"),
+            ("stop", "BE"),
+            ("stopped", "BE"),
+            ("stop", "MO"),
+            ("stopped", "MO"),
+            ("start", "MO"),
+            ("ready", "MO"),
+            ("start", "BE"),
+            ("ready", "BE"),
         ]
         for name in model.components:
             now = set(control.status(name).pids)

@@ -12,6 +12,8 @@ import pytest
 import zenoh
 
 from mbd.errors import LauncherError, RepairError, StackError, StackUnavailableError, UsageError
+from mbd.events import Action, Repair, RepairStarted
+from mbd.observers.session import free_endpoint, open_session
 from mbd.repair import (
     LaunchSpec,
     LocalProcessControl,
@@ -25,8 +27,6 @@ from mbd.repair import (
 from mbd.repair.launcher_protocol import MAX_REQUEST_BYTES
 from mbd.repair.zenoh_control import ZenohProcessControl, ask
 from mbd.repair.zenoh_server import ProcessControlServer
-from mbd.events import Action, Repair, RepairStarted
-from mbd.observers.session import free_endpoint, open_session
 
 from . import children
 from .helpers import figure_6_4, make_model, script
@@ -40,8 +40,12 @@ NAMES = ("CAN", "MO", "BE", "WM")
 def launcher(tmp_path) -> Iterator[tuple[LocalProcessControl, zenoh.Session, str]]:
     endpoint = free_endpoint()
     router = open_session(listen=[endpoint])
-    specs = [LaunchSpec(n, script(tmp_path, n, children.SLEEPER), stop_timeout=0.5, ready=Readiness.alive(0.05),
-                        ready_timeout=3.0) for n in NAMES]
+    specs = [
+        LaunchSpec(
+            n, script(tmp_path, n, children.SLEEPER), stop_timeout=0.5, ready=Readiness.alive(0.05), ready_timeout=3.0
+        )
+        for n in NAMES
+    ]
     control = LocalProcessControl(specs)
     for name in NAMES:
         control.start(name)
@@ -129,8 +133,10 @@ def test_status_is_answered_while_the_worker_waits_and_a_full_queue_is_refused(l
     assert remote.status("CAN").state == "running"
     assert time.monotonic() - started < 2.0
     waiting.join()
-    replies = [client.get("test/launcher/wait_ready", payload=json.dumps({"component": "MO", "timeout": 0.2}),
-                          timeout=30.0) for _ in range(120)]
+    replies = [
+        client.get("test/launcher/wait_ready", payload=json.dumps({"component": "MO", "timeout": 0.2}), timeout=30.0)
+        for _ in range(120)
+    ]
     answers = [json.loads(r.ok.payload.to_bytes()) for handler in replies for r in handler if r.ok is not None]
     assert len(answers) == 120
     assert any("busy" in a.get("error", "") for a in answers) and any(a.get("ready") is True for a in answers)
@@ -171,12 +177,36 @@ def test_a_hardware_action_is_a_zenoh_query_carried_out_by_the_executor(launcher
         model.components["w"] = Component(name="w", type="encoder")
         model.components["m"] = Component(name="m", type="motor")
         where = Location("test.xml", 9)
-        model.declarations.append(Declaration("repair", {}, (
-            Declaration("action", {"type": "encoder", "name": "reset-encoders", "kind": "query",
-                                   "key": "test/motion/reset_encoders", "payload": '{"why": "hung"}'}, (), "", where),
-            Declaration("action", {"type": "motor", "kind": "query", "key": "test/motion/none", "timeout-s": "0.5"},
-                        (), "", where),
-        ), "", where))
+        model.declarations.append(
+            Declaration(
+                "repair",
+                {},
+                (
+                    Declaration(
+                        "action",
+                        {
+                            "type": "encoder",
+                            "name": "reset-encoders",
+                            "kind": "query",
+                            "key": "test/motion/reset_encoders",
+                            "payload": '{"why": "hung"}',
+                        },
+                        (),
+                        "",
+                        where,
+                    ),
+                    Declaration(
+                        "action",
+                        {"type": "motor", "kind": "query", "key": "test/motion/none", "timeout-s": "0.5"},
+                        (),
+                        "",
+                        where,
+                    ),
+                ),
+                "",
+                where,
+            )
+        )
         remote = ZenohProcessControl(client, prefix="test/launcher", timeout=5.0)
         events = []
         history = RepairHistory()
@@ -185,7 +215,10 @@ def test_a_hardware_action_is_a_zenoh_query_carried_out_by_the_executor(launcher
         report = executor.execute(plan)
         assert report.outcome == "repaired" and report.stopped == [] and asked == [{"why": "hung"}]
         assert [(type(e), getattr(e, "outcome", "")) for e in events] == [
-            (RepairStarted, ""), (Action, "done"), (Repair, "repaired")]
+            (RepairStarted, ""),
+            (Action, "done"),
+            (Repair, "repaired"),
+        ]
         assert events[1].component == "w" and events[1].action == "reset-encoders"
         failing = executor.execute(plan_repair(model, [["m"]], managed=executor.managed()))
         assert failing.outcome == "failed" and failing.failed == ["m"]
@@ -201,10 +234,12 @@ def test_several_components_are_stopped_in_one_request_and_a_bad_list_is_refused
     assert [(s.component, s.state) for s in statuses] == [("BE", "stopped"), ("WM", "stopped")]
     assert local.status("BE").state == local.status("WM").state == "stopped"
     assert local.status("MO").state == "running"
-    for request, message in ((b'{"components": ["BE", "NOPE"]}', "unknown component"),
-                             (b'{"components": []}', "unknown component"),
-                             (b'{"components": ["BE"], "timeouts": [1, 2]}', "one number"),
-                             (b'{"components": ["BE"], "timeouts": [1e9]}', "between 0 and")):
+    for request, message in (
+        (b'{"components": ["BE", "NOPE"]}', "unknown component"),
+        (b'{"components": []}', "unknown component"),
+        (b'{"components": ["BE"], "timeouts": [1, 2]}', "one number"),
+        (b'{"components": ["BE"], "timeouts": [1e9]}', "between 0 and"),
+    ):
         replies = list(client.get("test/launcher/stop", payload=request, timeout=5.0))
         answer = json.loads(replies[0].ok.payload.to_bytes())
         assert message in answer["error"], (request, answer)

@@ -45,7 +45,7 @@ class Watch:
         self.monitor.shutdown()
         self.session.close()
 
-    def __enter__(self) -> "Watch":
+    def __enter__(self) -> Watch:
         return self
 
     def __exit__(self, *exc: object) -> None:

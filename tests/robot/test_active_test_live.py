@@ -4,27 +4,28 @@ laser service for a sweep (a Zenoh query), which sees the obstacle, and the diag
 
 from __future__ import annotations
 
-import pytest
-
 import shutil
 import time
 from pathlib import Path
 
+import pytest
+
 import mbd
 from mbd.models.reader import load_model
-from mbd.supervision import EventKind
-from mbd.supervision.active_tests import ZenohTester
-from mbd.supervision.supervisor import Supervisor
 from mbd.observers.session import open_session
 from mbd.robot.faults import inject
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.supervision import EventKind
+from mbd.supervision.active_tests import ZenohTester
+from mbd.supervision.supervisor import Supervisor
 
 from .robot_watch import Watch
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
-LOOK = ('<test name="look" kind="query" key="robot/laser/sweep" reveals="obs_obstacle(l)" max-s="2" '
-        'allowed="phase:idle"/>')
+LOOK = (
+    '<test name="look" kind="query" key="robot/laser/sweep" reveals="obs_obstacle(l)" max-s="2" allowed="phase:idle"/>'
+)
 
 
 def model_with_test(tmp_path: Path) -> mbd.Model:
@@ -37,13 +38,16 @@ def model_with_test(tmp_path: Path) -> mbd.Model:
     return load_model(path)
 
 
-def test_a_laser_sweep_tells_the_blocked_robot_from_a_vision_fault(stack: Stack, watch: Watch,
-                                                                    tmp_path: Path) -> None:
+def test_a_laser_sweep_tells_the_blocked_robot_from_a_vision_fault(stack: Stack, watch: Watch, tmp_path: Path) -> None:
     model = model_with_test(tmp_path)
     watch.wait_for(lambda v: v.get("drive_command(m)") is True and v.get("obs_move(v)") is True, timeout=20.0)
     inject("blocked", "env", endpoint=stack.endpoint)
-    values = watch.wait_for(lambda v: v.get("drive_command(m)") is True and v.get("obs_wheels(w)") is True
-                            and v.get("obs_move(v)") is False, timeout=10.0)
+    values = watch.wait_for(
+        lambda v: (
+            v.get("drive_command(m)") is True and v.get("obs_wheels(w)") is True and v.get("obs_move(v)") is False
+        ),
+        timeout=10.0,
+    )
     picture = {a: v for a, v in values.items() if v is not None and a != "obs_obstacle(l)"}
     session = open_session(connect=[stack.endpoint], role="supervisor")
     try:

@@ -20,14 +20,14 @@ import pytest
 import zenoh
 
 from mbd.errors import UsageError
-from mbd.rpc import MAX_REQUEST_BYTES, BadRequest, RequestError, RequestServer, call
 from mbd.observers.session import free_endpoint, open_session
+from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.robot.faults import inject
 from mbd.robot.keys import CALL_KEYS, SIMULATION_ENV, alive_key, fault_key
-from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.robot.services.base import MAX_SPAWN
 from mbd.robot.transport import open_router
+from mbd.rpc import MAX_REQUEST_BYTES, BadRequest, RequestError, RequestServer, call
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -247,7 +247,10 @@ def test_a_services_fault_hook_exists_only_when_the_stack_runs_in_simulation(sim
         env[SIMULATION_ENV] = "1"
     service = subprocess.Popen(
         [sys.executable, "-m", "mbd.robot.services.so", "--endpoint", endpoint],
-        env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     try:
         deadline = time.monotonic() + 20.0

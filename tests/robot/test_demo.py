@@ -24,8 +24,19 @@ def test_demo_repairs_a_deadlocked_motion_service_and_reports_it(tmp_path: Path)
     report = tmp_path / "report.json"
     diagram = tmp_path / "timeline.png"
     endpoint = free_endpoint()
-    done = run_demo("--fault", "deadlock:MO", "--report", str(report), "--timeline", str(diagram),
-                    "--endpoint", endpoint, "--duration", "300", timeout=450)
+    done = run_demo(
+        "--fault",
+        "deadlock:MO",
+        "--report",
+        str(report),
+        "--timeline",
+        str(diagram),
+        "--endpoint",
+        endpoint,
+        "--duration",
+        "300",
+        timeout=450,
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     data = json.loads(report.read_text())
     assert data["fault"]["kind"] == "deadlock" and data["fault"]["target"] == "MO"
@@ -66,8 +77,13 @@ def test_timeline_of_a_run_is_drawn_from_what_it_recorded(tmp_path: Path) -> Non
     from mbd.robot.timeline import Timeline, draw_timeline
 
     timeline = Timeline(
-        changes=[(0.5, "correct(MotionDelta)", True), (8.3, "correct(MotionDelta)", False),
-                 (14.9, "correct(MotionDelta)", True), (0.5, "obs_move(v)", None), (1.0, "obs_move(v)", True)],
+        changes=[
+            (0.5, "correct(MotionDelta)", True),
+            (8.3, "correct(MotionDelta)", False),
+            (14.9, "correct(MotionDelta)", True),
+            (0.5, "obs_move(v)", None),
+            (1.0, "obs_move(v)", True),
+        ],
         faults=[{"kind": "deadlock", "target": "MO", "at": 8.0}],
         diagnoses=[{"at": 13.3, "diagnoses": [["MO"]], "seconds": 0.0003}],
         repairs=[{"at": 13.3, "done_at": 14.9, "stopped": ["BE", "MO"], "started": ["MO", "BE"]}],
@@ -87,7 +103,9 @@ def test_demo_rejects_a_timeline_file_of_unknown_kind() -> None:
     assert done.returncode == 2 and done.stdout == "" and "png" in done.stderr
 
 
-def finished_demo(monkeypatch: pytest.MonkeyPatch, verdict: dict[str, object], faults: int, outcomes: list[bool]) -> bool:
+def finished_demo(
+    monkeypatch: pytest.MonkeyPatch, verdict: dict[str, object], faults: int, outcomes: list[bool]
+) -> bool:
     from mbd.robot.demo import Demo
 
     demo = Demo()
@@ -159,20 +177,33 @@ def test_the_report_is_read_from_the_event_log_in_seconds_since_the_start() -> N
         Repair(1_011.0, "a1", "repaired", ("BE", "MO"), ("MO", "BE"), (), 1_009.1, 1_011.0),
         Recovered(1_011.2),
     ]
-    data = build_report(events, start, [{"kind": "deadlock", "target": "MO", "at": 1_008.0}], healthy=True,
-                        supervisor={"cpu_percent": 0.5, "rss_mb": 60.0})
+    data = build_report(
+        events,
+        start,
+        [{"kind": "deadlock", "target": "MO", "at": 1_008.0}],
+        healthy=True,
+        supervisor={"cpu_percent": 0.5, "rss_mb": 60.0},
+    )
     assert data["fault"] == {"kind": "deadlock", "target": "MO", "at": 8.0}
     assert data["detections"] == [{"at": 8.3, "observations": {"correct(MotionDelta)": False}}]
     assert data["diagnoses"] == [{"at": 9.0, "diagnoses": [["MO"]], "seconds": 0.0002}]
-    assert data["repairs"] == [{"at": 9.1, "stopped": ["BE", "MO"], "started": ["MO", "BE"], "actions": [],
-                                "done_at": 11.0, "outcome": "repaired"}]
+    assert data["repairs"] == [
+        {
+            "at": 9.1,
+            "stopped": ["BE", "MO"],
+            "started": ["MO", "BE"],
+            "actions": [],
+            "done_at": 11.0,
+            "outcome": "repaired",
+        }
+    ]
     assert data["recovered_at"] == 11.2 and data["healthy"] is True
     assert data["faults"] == [data["fault"]] and data["findings"] == []
 
 
 def test_the_report_lists_the_hardware_actions_of_a_repair_and_the_findings() -> None:
-    from mbd.supervision import Detection, Diagnosis, Finding, Recovered, Repair, RepairStarted
     from mbd.events import Action
+    from mbd.supervision import Detection, Diagnosis, Finding, Recovered, Repair, RepairStarted
     from mbd.supervision.report import build_report
 
     start = 1_000.0
@@ -187,10 +218,20 @@ def test_the_report_lists_the_hardware_actions_of_a_repair_and_the_findings() ->
         Finding(1_010.0, diagnoses=(("env",),), observations={"obs_move(v)": False}),
         Recovered(1_012.0),
     ]
-    faults = [{"kind": "encoder-hang", "target": "w", "at": 1_002.0}, {"kind": "blocked", "target": "env", "at": 1_009.0}]
+    faults = [
+        {"kind": "encoder-hang", "target": "w", "at": 1_002.0},
+        {"kind": "blocked", "target": "env", "at": 1_009.0},
+    ]
     data = build_report(events, start, faults, healthy=True)
-    assert data["repairs"] == [{"at": 3.1, "stopped": [], "started": [], "done_at": 3.3, "outcome": "repaired",
-                                "actions": [{"at": 3.2, "component": "w", "action": "reset-encoders",
-                                             "outcome": "done"}]}]
+    assert data["repairs"] == [
+        {
+            "at": 3.1,
+            "stopped": [],
+            "started": [],
+            "done_at": 3.3,
+            "outcome": "repaired",
+            "actions": [{"at": 3.2, "component": "w", "action": "reset-encoders", "outcome": "done"}],
+        }
+    ]
     assert data["findings"] == [{"at": 10.0, "diagnoses": [["env"]], "observations": {"obs_move(v)": False}}]
     assert [f["target"] for f in data["faults"]] == ["w", "env"] and data["fault"]["target"] == "w"

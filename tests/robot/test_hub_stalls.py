@@ -14,20 +14,19 @@ import shutil
 import signal
 import subprocess
 import sys
-import threading
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Iterator
 
 import psutil
-
 import pytest
 import zenoh
 
-from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
-from mbd.observers.session import free_endpoint
 import mbd.robot.launcher.stack
+from mbd.observers.session import free_endpoint
+from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 from mbd.robot.launcher.stack import Stack
 from mbd.robot.transport import open_client
 
@@ -63,8 +62,21 @@ class Arrivals:
 def launcher(tmp_path) -> Iterator[tuple[subprocess.Popen[bytes], str]]:
     endpoint = free_endpoint()
     process = popen_dying_with_parent(
-        [sys.executable, "-m", "mbd", "robot", "--endpoint", endpoint, "--duration", "600", "--log-dir", str(tmp_path / "logs")],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "robot",
+            "--endpoint",
+            endpoint,
+            "--duration",
+            "600",
+            "--log-dir",
+            str(tmp_path / "logs"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
     )
     try:
         assert process.stdout is not None
@@ -100,9 +112,11 @@ def test_a_launcher_stopped_for_ten_seconds_never_stops_the_keys_and_answers_aga
             if ask_status(session, 1.0):
                 answered = time.monotonic() - continued
                 break
-        print(f"\nlauncher SIGSTOP 10 s: largest gap per key {', '.join(f'{k} {v:.2f} s' for k, v in gaps.items())}; "
-              f"launcher answers {answered if answered is None else round(answered, 2)} s after SIGCONT "
-              f"(load {os.getloadavg()[0]:.2f})")
+        print(
+            f"\nlauncher SIGSTOP 10 s: largest gap per key {', '.join(f'{k} {v:.2f} s' for k, v in gaps.items())}; "
+            f"launcher answers {answered if answered is None else round(answered, 2)} s after SIGCONT "
+            f"(load {os.getloadavg()[0]:.2f})"
+        )
         assert all(gap < 5.0 for gap in gaps.values()), gaps  # the bus went on (a blocked hub: ~10 s on every key)
         assert answered is not None, "the launcher never answered again after SIGCONT"
         assert process.poll() is None
@@ -135,7 +149,8 @@ def healthy_from_outside(session: zenoh.Session, stack: Stack, since: float, tim
 
 
 def test_a_sigkilled_hub_is_noticed_started_again_and_the_stack_is_healthy_again(
-    stack: Stack, caplog: pytest.LogCaptureFixture,
+    stack: Stack,
+    caplog: pytest.LogCaptureFixture,
 ) -> None:
     caplog.set_level(logging.WARNING, logger="mbd.robot.launcher.stack")
     first = hub_pid(stack)
@@ -149,9 +164,11 @@ def test_a_sigkilled_hub_is_noticed_started_again_and_the_stack_is_healthy_again
         assert stack.hub_restarts, "the launcher never noticed its hub died"
         noticed = stack.hub_restarts[0] - killed
         healthy = healthy_from_outside(session, stack, killed, 60.0)
-        print(f"\nhub SIGKILL: noticed after {noticed:.2f} s, the stack healthy again "
-              f"{healthy if healthy is None else round(healthy, 2)} s after the kill "
-              f"(load {os.getloadavg()[0]:.2f})")
+        print(
+            f"\nhub SIGKILL: noticed after {noticed:.2f} s, the stack healthy again "
+            f"{healthy if healthy is None else round(healthy, 2)} s after the kill "
+            f"(load {os.getloadavg()[0]:.2f})"
+        )
         assert healthy is not None, "the stack did not become healthy again with a new hub"
         assert hub_pid(stack) != first
         assert any("died" in r.getMessage() for r in caplog.records)  # and it said so
@@ -173,8 +190,10 @@ def test_a_hub_that_keeps_dying_stops_the_whole_stack_cleanly(stack: Stack, monk
     while any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in processes) and time.monotonic() < deadline:
         time.sleep(0.1)
     left = [p.pid for p in processes if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
-    print(f"\nhub dead past its restart budget: noticed after {noticed:.2f} s, stack stopped after "
-          f"{time.monotonic() - killed:.1f} s (load {os.getloadavg()[0]:.2f})")
+    print(
+        f"\nhub dead past its restart budget: noticed after {noticed:.2f} s, stack stopped after "
+        f"{time.monotonic() - killed:.1f} s (load {os.getloadavg()[0]:.2f})"
+    )
     assert left == []
 
 

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import pytest
-
 import signal
 import subprocess
 import sys
 import time
 
 import psutil
+import pytest
 
 from mbd.observers.session import free_endpoint
 

@@ -6,12 +6,12 @@ to a monitor of the same observers in this process (``robot-stack-here``), and W
 
 from __future__ import annotations
 
-import pytest
-
 import os
 import signal
 import time
 from typing import Any
+
+import pytest
 
 from mbd.models.reader import load_model
 from mbd.observers.agent_source import AgentSource
@@ -54,8 +54,10 @@ def test_the_hub_s_agent_and_a_monitor_here_see_the_same_picture_of_a_killed_ser
             os.kill(pid, signal.SIGKILL)
 
         def both_see_it() -> bool:
-            return all(s.values["correct_processes(WM)"] is False and s.values["correct(WorldState)"] is False
-                       for s in (agent, here))
+            return all(
+                s.values["correct_processes(WM)"] is False and s.values["correct(WorldState)"] is False
+                for s in (agent, here)
+            )
 
         assert step_until([agent, here], both_see_it, 30), (agent.values, here.values)
         time.sleep(1.5)  # every observer had its settle time: the pictures agree

@@ -6,8 +6,8 @@ import threading
 
 import pytest
 
-from mbd.testing import MockClock
 from mbd.robot.pacing import Pacer
+from mbd.testing import MockClock
 
 
 class SleepingEvent(threading.Event):

@@ -97,18 +97,25 @@ def test_the_robot_gets_the_ball_and_kicks_it_towards_the_goal(listener: Listene
 
 
 def _running(listener: Listener, names: tuple[str, ...], since: float) -> dict[str, Any] | None:
-    return next((p for p in reversed(listener.plans_since(since)) if p["outcome"] == "running"
-                 and p["problem"] in names), None)
+    return next(
+        (p for p in reversed(listener.plans_since(since)) if p["outcome"] == "running" and p["problem"] in names), None
+    )
 
 
 def test_a_finding_naming_the_environment_aborts_the_plan_and_a_new_plan_follows(listener: Listener) -> None:
     start = time.monotonic()
     assert listener.wait(lambda: _running(listener, ("get", "kick", "watch"), start - 30.0), 60.0)
-    finding = Finding(at=time.time(), diagnoses=(("env",),), observations={"obs_move(v)": False,
-                      "obs_obstacle(l)": True}, detail="nothing to restart")
+    finding = Finding(
+        at=time.time(),
+        diagnoses=(("env",),),
+        observations={"obs_move(v)": False, "obs_obstacle(l)": True},
+        detail="nothing to restart",
+    )
     sent = time.monotonic()
     listener.publish(SUPERVISOR_FINDINGS, event_to_json(finding))
-    aborted = listener.wait(lambda: next((p for p in listener.plans_since(sent) if p["outcome"] == "aborted"), None), 5.0)
+    aborted = listener.wait(
+        lambda: next((p for p in listener.plans_since(sent) if p["outcome"] == "aborted"), None), 5.0
+    )
     assert aborted, listener.plans_since(sent)
     assert "blocked(env)" in aborted["reason"]
     replanned = listener.wait(lambda: _running(listener, ("patrol-east", "patrol-west"), sent), 5.0)
@@ -121,8 +128,10 @@ def test_a_finding_naming_the_environment_aborts_the_plan_and_a_new_plan_follows
 def test_a_repair_in_progress_holds_the_robot_still_then_planning_goes_on(listener: Listener) -> None:
     start = time.monotonic()
     assert listener.wait(lambda: _running(listener, ("get", "patrol-east", "patrol-west"), start - 30.0), 60.0)
-    listener.publish(SUPERVISOR_EVENTS, event_to_json(RepairStarted(at=time.time(), attempt="t1",
-                                                                    stop_order=("BE", "MO"), start_order=("MO", "BE"))))
+    listener.publish(
+        SUPERVISOR_EVENTS,
+        event_to_json(RepairStarted(at=time.time(), attempt="t1", stop_order=("BE", "MO"), start_order=("MO", "BE"))),
+    )
     sent = time.monotonic()
     held = listener.wait(lambda: next((p for p in listener.plans_since(sent) if p["outcome"] == "aborted"), None), 5.0)
     assert held and "repair" in held["reason"]
@@ -133,7 +142,13 @@ def test_a_repair_in_progress_holds_the_robot_still_then_planning_goes_on(listen
     assert max(abs(w) for w in truth["wheels"]) < 0.02
     assert math.hypot(truth["pose"][0] - pose_then[0], truth["pose"][1] - pose_then[1]) < 0.02
     assert not [p for p in listener.plans_since(sent) if p["outcome"] == "running"]
-    listener.publish(SUPERVISOR_EVENTS, event_to_json(Repair(at=time.time(), attempt="t1", outcome="repaired",
-                                                             stopped=("BE", "MO"), started=("MO", "BE"))))
+    listener.publish(
+        SUPERVISOR_EVENTS,
+        event_to_json(
+            Repair(at=time.time(), attempt="t1", outcome="repaired", stopped=("BE", "MO"), started=("MO", "BE"))
+        ),
+    )
     resumed = time.monotonic()
-    assert listener.wait(lambda: next((p for p in listener.plans_since(resumed) if p["outcome"] == "running"), None), 5.0)
+    assert listener.wait(
+        lambda: next((p for p in listener.plans_since(resumed) if p["outcome"] == "running"), None), 5.0
+    )

@@ -17,10 +17,10 @@ import pytest
 
 import mbd.robot.launcher.stack as stack_module
 from mbd.models.reader import load_model
+from mbd.observers.session import free_endpoint, open_session
 from mbd.repair.launch import LaunchSpec
 from mbd.repair.local_process import LocalProcessControl
 from mbd.repair.stack import new_identity
-from mbd.observers.session import free_endpoint, open_session
 from mbd.robot.keys import PROCESSES_KEY
 from mbd.robot.launcher.observing import launcher_counted
 from mbd.robot.launcher.stack import Stack
@@ -50,7 +50,9 @@ def test_counts_are_read_and_sent_only_while_a_subscriber_matches(monkeypatch):
         time.sleep(1.5)
         assert passes == []  # nobody listens: the process table is not even read
         received: list[dict[str, Any]] = []
-        subscriber = other.declare_subscriber(PROCESSES_KEY, lambda s: received.append(json.loads(s.payload.to_bytes())))
+        subscriber = other.declare_subscriber(
+            PROCESSES_KEY, lambda s: received.append(json.loads(s.payload.to_bytes()))
+        )
         deadline = time.monotonic() + 10
         while len(received) < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -89,8 +91,10 @@ def test_only_process_observers_that_count_as_the_launcher_does_read_its_counts(
     path.write_text(MODEL)
     model = load_model(path)
     counted = launcher_counted(model)
-    keys = {(d.attributes.get("kind"), d.attributes.get("component")): d.attributes.get("status-key")
-            for d in counted.observers}
+    keys = {
+        (d.attributes.get("kind"), d.attributes.get("component")): d.attributes.get("status-key")
+        for d in counted.observers
+    }
     assert keys[("processes", "A")] == PROCESSES_KEY  # launched, counted as the launcher counts
     assert keys[("processes", "B")] is None  # a pattern of its own: the process table
     assert keys[("processes", "C")] is None  # not launched: the launcher has no count

@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-from mbd.repair.process_control import ProcessControl
 from mbd.observers.session import free_endpoint, open_session
+from mbd.repair.process_control import ProcessControl
 from mbd.repair.zenoh_control import ZenohProcessControl
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session

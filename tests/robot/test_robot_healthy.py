@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import pytest
-
 import collections
 import json
 import time
 from typing import Callable
 
+import pytest
 import zenoh
 
 import mbd
@@ -69,7 +68,9 @@ def test_healthy_stack_shows_every_observation_correct_and_no_diagnosis(shared_w
 def test_a_kick_call_reaches_the_kicker_controller_over_can(shared_stack: Stack) -> None:
     session = open_session(connect=[shared_stack.endpoint], role="stack")  # a method call, as BE makes it
     kicks: list[int] = []
-    subscriber = session.declare_subscriber("sim/truth", lambda s: kicks.append(json.loads(s.payload.to_bytes())["kicks"]))
+    subscriber = session.declare_subscriber(
+        "sim/truth", lambda s: kicks.append(json.loads(s.payload.to_bytes())["kicks"])
+    )
     try:
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline and not (kicks and kicks[-1] >= 1):

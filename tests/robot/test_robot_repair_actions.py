@@ -7,11 +7,11 @@ from __future__ import annotations
 import pytest
 
 import mbd
+from mbd.events import Action, Repair, RepairStarted
 from mbd.models.reader import load_model
+from mbd.observers.session import open_session
 from mbd.repair import RepairExecutor, RepairHistory, parse_policy, plan_repair
 from mbd.repair.zenoh_control import ZenohProcessControl
-from mbd.events import Action, Repair, RepairStarted
-from mbd.observers.session import open_session
 from mbd.robot.faults import inject
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 
@@ -36,8 +36,9 @@ def test_a_hung_encoder_is_diagnosed_planned_as_an_encoder_reset_and_healthy_aft
     try:
         control = ZenohProcessControl(session)
         events = []
-        executor = RepairExecutor(control, parse_policy(MODEL), RepairHistory(tmp_path / "h.jsonl"),
-                                  on_event=events.append)
+        executor = RepairExecutor(
+            control, parse_policy(MODEL), RepairHistory(tmp_path / "h.jsonl"), on_event=events.append
+        )
         plan = plan_repair(MODEL, result.diagnoses, managed=executor.managed())
         assert plan.stop_order == () and plan.start_order == () and plan.findings == ()
         assert [(a.component, a.action) for a in plan.actions] == [("w", "reset-encoders")]

@@ -13,9 +13,9 @@ import pytest
 import mbd
 from mbd.models.reader import load_model
 from mbd.observers.session import free_endpoint, open_session
+from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.robot.faults import inject
 from mbd.robot.keys import CALL_KEYS
-from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.robot.predictions import predicted_observations
 
@@ -36,7 +36,9 @@ def sam(values: dict[str, bool | None]) -> dict[str, bool | None]:
     ("kind", "target"),
     [("deadlock", "MO"), ("deadlock", "CAN"), ("kill", "LASER"), ("kill", "WM"), ("spawn", "WM"), ("sigstop", "OT")],
 )
-def test_software_fault_turns_exactly_the_predicted_observations(stack: Stack, watch: Watch, kind: str, target: str) -> None:
+def test_software_fault_turns_exactly_the_predicted_observations(
+    stack: Stack, watch: Watch, kind: str, target: str
+) -> None:
     watch.wait_for(lambda v: all(v.get(a) is True for a in SAM_ATOMS), timeout=8.0)
     inject(kind, target, endpoint=stack.endpoint, count=3)
     predicted = predicted_observations(MODEL, kind, target)
@@ -58,16 +60,32 @@ def _hardware(values: dict[str, bool | None]) -> dict[str, bool | None]:
     ("kind", "target", "expected", "diagnoses"),
     [
         # seed Section 7.3: drive command given, wheels turning, no motion seen, obstacle seen
-        ("blocked", "env", {"drive_command(m)": True, "obs_wheels(w)": True, "obs_move(v)": False,
-                            "obs_obstacle(l)": True}, [["env"]]),
+        (
+            "blocked",
+            "env",
+            {"drive_command(m)": True, "obs_wheels(w)": True, "obs_move(v)": False, "obs_obstacle(l)": True},
+            [["env"]],
+        ),
         # seed Section 7.2: the encoder reports no motion while the robot moves
-        ("encoder-hang", "w", {"drive_command(m)": True, "obs_wheels(w)": False, "obs_move(v)": True,
-                               "obs_obstacle(l)": False}, [["w"]]),
-        ("dead-motor", "m", {"drive_command(m)": True, "obs_wheels(w)": False, "obs_move(v)": False,
-                             "obs_obstacle(l)": False}, [["m"]]),
+        (
+            "encoder-hang",
+            "w",
+            {"drive_command(m)": True, "obs_wheels(w)": False, "obs_move(v)": True, "obs_obstacle(l)": False},
+            [["w"]],
+        ),
+        (
+            "dead-motor",
+            "m",
+            {"drive_command(m)": True, "obs_wheels(w)": False, "obs_move(v)": False, "obs_obstacle(l)": False},
+            [["m"]],
+        ),
         # carried while the robot waits: motion seen without drive command or turning wheels
-        ("carried", "env", {"drive_command(m)": False, "obs_wheels(w)": False, "obs_move(v)": True,
-                            "obs_obstacle(l)": False}, [["env"], ["v"], ["w"]]),
+        (
+            "carried",
+            "env",
+            {"drive_command(m)": False, "obs_wheels(w)": False, "obs_move(v)": True, "obs_obstacle(l)": False},
+            [["env"], ["v"], ["w"]],
+        ),
     ],
 )
 def test_hardware_fault_produces_the_seeds_observations(
@@ -116,7 +134,16 @@ def _stack_processes(root: psutil.Process) -> list[psutil.Process]:
 def test_no_process_survives_the_stacks_exit(tmp_path, how: str) -> None:
     endpoint = free_endpoint()
     duration = "6" if how == "duration" else "60"
-    command = [sys.executable, "-c", "import sys; from mbd.cli.main import main; sys.exit(main())", "robot", "--endpoint", endpoint, "--duration", duration]
+    command = [
+        sys.executable,
+        "-c",
+        "import sys; from mbd.cli.main import main; sys.exit(main())",
+        "robot",
+        "--endpoint",
+        endpoint,
+        "--duration",
+        duration,
+    ]
     launcher = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     seen: dict[int, psutil.Process] = {}
     try:
@@ -181,4 +208,3 @@ def test_resetting_the_encoder_circuit_over_can_repairs_a_hung_encoder(stack: St
     # with odometry hung the world model never sees the robot arrive, so it is still driving
     values = watch.wait_for(lambda v: v.get("obs_wheels(w)") is True, timeout=8.0)
     assert values.get("obs_wheels(w)") is True and values.get("drive_command(m)") is True
-

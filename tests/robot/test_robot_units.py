@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import pytest
-
 import math
 import time
 
 import can
+import pytest
 
 from mbd.models.dependencies import start_order, start_waves
 from mbd.models.reader import load_model
@@ -70,7 +69,14 @@ def test_python_can_socketcand_bus_talks_to_the_simulated_bus() -> None:
 def test_model_predicts_a_can_deadlock_stops_motion_sonar_kicker_and_what_follows() -> None:
     model = load_model(DEFAULT_MODEL)
     assert stopped_connections(model, "CAN") == {
-        "CAN_1", "MotionDelta", "MotorSpeeds", "SonarScan", "KickerStatus", "WorldState", "DriveCommand", "Action"
+        "CAN_1",
+        "MotionDelta",
+        "MotorSpeeds",
+        "SonarScan",
+        "KickerStatus",
+        "WorldState",
+        "DriveCommand",
+        "Action",
     }
     spawned = predicted_observations(model, "spawn", "WM")
     assert [atom for atom, value in spawned.items() if not value] == ["correct_processes(WM)"]

@@ -44,8 +44,10 @@ def test_megabytes_without_a_message_end_drop_the_connection(server: SocketcandS
         except ConnectionResetError:
             rest = b""
         assert rest == b""
-    print(f"\nsocketcand: dropped after {sent} bytes sent without '>' (bound {MAX_MESSAGE} bytes; "
-          f"load {os.getloadavg()[0]:.2f})")
+    print(
+        f"\nsocketcand: dropped after {sent} bytes sent without '>' (bound {MAX_MESSAGE} bytes; "
+        f"load {os.getloadavg()[0]:.2f})"
+    )
     assert server.refused == 1
 
 

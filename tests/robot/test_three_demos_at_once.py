@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 from mbd.observers.session import free_endpoint
+from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -25,10 +25,32 @@ def test_three_demos_at_once_on_one_host_all_end_healthy(tmp_path: Path) -> None
         report = tmp_path / f"report{index}.json"
         events = tmp_path / f"events{index}.jsonl"
         out = open(tmp_path / f"demo{index}.txt", "wb")
-        argv = [sys.executable, "-m", "mbd", "demo", "--fault", "kill:WM", "--endpoint", free_endpoint(),
-                "--report", str(report), "--events", str(events), "--duration", "600"]
-        runs.append((popen_dying_with_parent(argv, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
-                                             start_new_session=True), report, events, tmp_path / f"demo{index}.txt"))
+        argv = [
+            sys.executable,
+            "-m",
+            "mbd",
+            "demo",
+            "--fault",
+            "kill:WM",
+            "--endpoint",
+            free_endpoint(),
+            "--report",
+            str(report),
+            "--events",
+            str(events),
+            "--duration",
+            "600",
+        ]
+        runs.append(
+            (
+                popen_dying_with_parent(
+                    argv, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT, start_new_session=True
+                ),
+                report,
+                events,
+                tmp_path / f"demo{index}.txt",
+            )
+        )
         time.sleep(2.0)  # three stacks need not start in the same instant
     started = time.monotonic()
     try:

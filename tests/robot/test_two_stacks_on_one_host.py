@@ -27,8 +27,12 @@ def _acted(events: list[dict[str, Any]]) -> list[dict[str, Any]]:
     process count (what another stack's processes confused).  A detection of the drive's timing
     alone (a commanded drive whose wheels lag by a period on a loaded machine) passes without a
     diagnosis on a lone stack too."""
-    return [e for e in events if e["kind"] in ACTING or (
-        e["kind"] == "detection" and any(a.startswith("correct_processes") for a in e["observations"]))]
+    return [
+        e
+        for e in events
+        if e["kind"] in ACTING
+        or (e["kind"] == "detection" and any(a.startswith("correct_processes") for a in e["observations"]))
+    ]
 
 
 def _events(path: Path) -> list[dict[str, Any]]:
@@ -61,10 +65,28 @@ def two_stacks(tmp_path: Path) -> Iterator[tuple[Stack, Stack]]:
 
 def _supervise(stack: Stack, folder: Path) -> subprocess.Popen[bytes]:
     folder.mkdir(parents=True, exist_ok=True)
-    argv = [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,
-            "--events", str(folder / "events.jsonl"), "--history", str(folder / "history.json"), "--format", "json"]
-    return popen_dying_with_parent(argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                   stderr=open(folder / "stderr.txt", "wb"), start_new_session=True)
+    argv = [
+        sys.executable,
+        "-m",
+        "mbd",
+        "supervise",
+        str(DEFAULT_MODEL),
+        "--connect",
+        stack.endpoint,
+        "--events",
+        str(folder / "events.jsonl"),
+        "--history",
+        str(folder / "history.json"),
+        "--format",
+        "json",
+    ]
+    return popen_dying_with_parent(
+        argv,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=open(folder / "stderr.txt", "wb"),
+        start_new_session=True,
+    )
 
 
 @pytest.mark.timeout(900)
@@ -78,12 +100,16 @@ def test_a_fault_in_one_of_two_stacks_is_diagnosed_and_repaired_there_and_the_ot
     try:
         answered = query_identity(session)
         assert answered is not None and answered.stack_id == faulty.identity.stack_id and answered.pid > 0
-        supervisors = {"faulty": _supervise(faulty, tmp_path / "faulty"), "quiet": _supervise(quiet, tmp_path / "quiet")}
+        supervisors = {
+            "faulty": _supervise(faulty, tmp_path / "faulty"),
+            "quiet": _supervise(quiet, tmp_path / "quiet"),
+        }
         try:
             logs = {name: tmp_path / name / "events.jsonl" for name in supervisors}
             for name, path in logs.items():
                 assert _wait(lambda: any(e["kind"] == "started" for e in _events(path)), 120), (
-                    (tmp_path / name / "stderr.txt").read_text()[-2000:])
+                    tmp_path / name / "stderr.txt"
+                ).read_text()[-2000:]
             started = {name: next(e for e in _events(path) if e["kind"] == "started") for name, path in logs.items()}
             assert started["faulty"]["stack"] == faulty.identity.stack_id
             assert started["quiet"]["stack"] == quiet.identity.stack_id
@@ -92,8 +118,9 @@ def test_a_fault_in_one_of_two_stacks_is_diagnosed_and_repaired_there_and_the_ot
                 acted = _acted(_events(path))
                 assert acted == [], f"{name}: {acted[:3]}"
             inject("kill", "WM", session=session)
-            assert _wait(lambda: any(e["kind"] == "recovered" for e in _events(logs["faulty"])), 180), (
-                [e["kind"] for e in _events(logs["faulty"])])
+            assert _wait(lambda: any(e["kind"] == "recovered" for e in _events(logs["faulty"])), 180), [
+                e["kind"] for e in _events(logs["faulty"])
+            ]
             time.sleep(5.0)
         finally:
             for process in supervisors.values():

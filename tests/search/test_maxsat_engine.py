@@ -9,8 +9,8 @@ import time
 import pytest
 
 from mbd.circuits.netlist import circuit_of, compile_circuit
-from mbd.models.bench import parse_bench
 from mbd.logic.theory import Theory
+from mbd.models.bench import parse_bench
 from mbd.models.gates import encode_gate
 from mbd.models.model import Component
 from mbd.search.maxsat import MaxSatEngine, PlainRc2Engine

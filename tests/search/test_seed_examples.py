@@ -80,8 +80,17 @@ def test_robot_architecture_model_of_figure_6_4(obs: str, expected: list[list[st
 def test_contract_json_shape_for_the_unobserved_can_case() -> None:
     result = run("robot", "motion_only")
     data = result.to_json()
-    assert list(data) == ["model", "consistent", "diagnoses", "size", "groups", "conflicts", "complete",
-                          "engine", "stats"]
+    assert list(data) == [
+        "model",
+        "consistent",
+        "diagnoses",
+        "size",
+        "groups",
+        "conflicts",
+        "complete",
+        "engine",
+        "stats",
+    ]
     assert data["diagnoses"] == [["CAN"], ["MO"]]
     assert data["size"] == 2 and data["groups"] == [{"size": 2, "choices": [["CAN", "MO"]]}]
     assert data["conflicts"] == [["CAN", "MO"]]

@@ -52,7 +52,7 @@ class Hosts:
         _ip("netns", "del", probe)
         return None
 
-    def __enter__(self) -> "Hosts":
+    def __enter__(self) -> Hosts:
         try:
             for host in ("a", "b"):
                 self._check(_ip("netns", "add", self.names[host]))
@@ -100,8 +100,9 @@ class Robot:
     then stops everything and exits, and :meth:`wait_up` starts it once more.
     """
 
-    def __init__(self, prefix: Sequence[str], endpoint: str, env: dict[str, str], log_dir: Path,
-                 security: Path | None = None) -> None:
+    def __init__(
+        self, prefix: Sequence[str], endpoint: str, env: dict[str, str], log_dir: Path, security: Path | None = None
+    ) -> None:
         self.argv = [*prefix, *mbd("robot", "--listen", endpoint, "--log-dir", str(log_dir), "--start-timeout", "150")]
         if security is not None:
             self.argv += ["--security", str(security)]
@@ -112,8 +113,15 @@ class Robot:
         self.process = self._launch()
 
     def _launch(self) -> subprocess.Popen[str]:
-        return subprocess.Popen(self.argv, env=self.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        return subprocess.Popen(
+            self.argv,
+            env=self.env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
 
     def wait_up(self, timeout: float = 180.0, attempts: int = 2) -> None:
         for attempt in range(attempts):
@@ -151,13 +159,22 @@ class Supervisor:
     events: list[dict[str, Any]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        argv = [*self.prefix, *mbd("supervise", str(MODEL), "--connect", self.endpoint, "--observers", "robot-stack",
-                                   "--format", "json")]
+        argv = [
+            *self.prefix,
+            *mbd("supervise", str(MODEL), "--connect", self.endpoint, "--observers", "robot-stack", "--format", "json"),
+        ]
         if self.security is not None:
             argv += ["--security", str(self.security)]
         self._lock = threading.Lock()
-        self.process = subprocess.Popen(argv, env=self.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                        stderr=subprocess.PIPE, text=True, start_new_session=True)
+        self.process = subprocess.Popen(
+            argv,
+            env=self.env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
         threading.Thread(target=self._read, daemon=True).start()
 
     def _read(self) -> None:
@@ -205,8 +222,10 @@ def all_correct(events: list[dict[str, Any]]) -> bool:
     """Every software observation known and correct (the processes' too)."""
     values = latest_values(events)
     software = {a: v for a, v in values.items() if a.startswith("correct")}
-    return len(software) >= 10 and all(v is True for v in software.values()) and any(
-        a.startswith("correct_processes(") for a in software
+    return (
+        len(software) >= 10
+        and all(v is True for v in software.values())
+        and any(a.startswith("correct_processes(") for a in software)
     )
 
 
@@ -246,8 +265,14 @@ class Cycle:
         return self.repaired_at - self.diagnosis_at
 
 
-def deadlock_mo(supervisor: Supervisor, inject_prefix: Sequence[str], endpoint: str, env: dict[str, str],
-                security: Path | None = None, timeout: float = 120.0) -> Cycle:
+def deadlock_mo(
+    supervisor: Supervisor,
+    inject_prefix: Sequence[str],
+    endpoint: str,
+    env: dict[str, str],
+    security: Path | None = None,
+    timeout: float = 120.0,
+) -> Cycle:
     """Deadlock MO through ``mbd inject`` and wait for the supervisor's diagnosis, repair and recovery."""
     argv = [*inject_prefix, *mbd("inject", "deadlock", "MO", "--endpoint", endpoint)]
     if security is not None:
@@ -260,13 +285,21 @@ def deadlock_mo(supervisor: Supervisor, inject_prefix: Sequence[str], endpoint: 
     def after(kind: str) -> Callable[[list[dict[str, Any]]], dict[str, Any] | None]:
         def find(events: list[dict[str, Any]]) -> dict[str, Any] | None:
             return next((e for e in events[before:] if e["kind"] == kind), None)
+
         return find
 
     diagnosis = supervisor.wait_for(after("diagnosis"), timeout, "diagnosis")
     repair = supervisor.wait_for(after("repair"), timeout, "repair")
     recovered = supervisor.wait_for(after("recovered"), timeout, "recovery")
-    return Cycle(fault_at, diagnosis["at"], repair.get("done_at") or repair["at"], recovered["at"],
-                 diagnosis["diagnoses"], repair["stopped"], repair["started"])
+    return Cycle(
+        fault_at,
+        diagnosis["at"],
+        repair.get("done_at") or repair["at"],
+        recovered["at"],
+        diagnosis["diagnoses"],
+        repair["stopped"],
+        repair["started"],
+    )
 
 
 def supervisor_usage(supervisor: Supervisor, seconds: float) -> dict[str, float]:
@@ -276,8 +309,10 @@ def supervisor_usage(supervisor: Supervisor, seconds: float) -> dict[str, float]
     start = time.monotonic()
     time.sleep(seconds)
     cpu = sum(process.cpu_times()[:2]) - start_cpu
-    return {"cpu_percent": round(100.0 * cpu / (time.monotonic() - start), 2),
-            "rss_mb": round(process.memory_info().rss / 2**20, 1)}
+    return {
+        "cpu_percent": round(100.0 * cpu / (time.monotonic() - start), 2),
+        "rss_mb": round(process.memory_info().rss / 2**20, 1),
+    }
 
 
 def state_env(folder: Path) -> dict[str, str]:
@@ -286,4 +321,3 @@ def state_env(folder: Path) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in ("MBD_SECURITY", "MBD_IDENTITY", "MBD_ROBOT_ENDPOINT")}
     env["XDG_STATE_HOME"] = str(folder)
     return env
-

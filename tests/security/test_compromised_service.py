@@ -19,13 +19,12 @@ from typing import Any, Iterator
 import pytest
 import zenoh
 
-from mbd.security.settings import IDENTITY_ENV, PASSWORD_ENV, SECURITY_ENV, service_identity_name
-from mbd.supervision import EventKind, read_events
 from mbd.observers.session import free_endpoint
 from mbd.robot.keys import EVENT_KEYS
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.robot.transport import open_client
-
+from mbd.security.settings import IDENTITY_ENV, PASSWORD_ENV, SECURITY_ENV, service_identity_name
+from mbd.supervision import EventKind, read_events
 from tests.supervision.waiting import wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
@@ -68,10 +67,26 @@ def supervised(tmp_path: Path) -> Iterator[tuple[Stack, zenoh.Session, Path]]:
     stack.start(timeout=90)
     events = tmp_path / "events.jsonl"
     supervisor = subprocess.Popen(
-        [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,
-         "--observers", "robot-stack", "--events", str(events),
-         "--history", str(tmp_path / "history.json"), "--duration", "240"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(DEFAULT_MODEL),
+            "--connect",
+            stack.endpoint,
+            "--observers",
+            "robot-stack",
+            "--events",
+            str(events),
+            "--history",
+            str(tmp_path / "history.json"),
+            "--duration",
+            "240",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
     )
     session = open_client(stack.endpoint, role="operator")
     try:
@@ -92,13 +107,26 @@ def test_fake_samples_from_another_services_identity_never_reach_the_supervisor(
     identity = stack.security.service_identities(["CAN"])[service_identity_name("CAN")]
     assert identity.password
     received: list[str] = []
-    subscribers = [session.declare_subscriber(key, lambda s: received.append(str(s.key_expr))
-                                              if b'"fake"' in s.payload.to_bytes() else None) for key in FAKES]
+    subscribers = [
+        session.declare_subscriber(
+            key, lambda s: received.append(str(s.key_expr)) if b'"fake"' in s.payload.to_bytes() else None
+        )
+        for key in FAKES
+    ]
     before = len(read_events(events))
-    env = {**os.environ, SECURITY_ENV: str(stack.security.source), IDENTITY_ENV: identity.name,
-           PASSWORD_ENV: identity.password}
-    attacker = subprocess.run([sys.executable, "-c", ATTACKER, json.dumps(FAKES), str(SECONDS), stack.endpoint],
-                              env=env, capture_output=True, text=True, timeout=SECONDS + 60)
+    env = {
+        **os.environ,
+        SECURITY_ENV: str(stack.security.source),
+        IDENTITY_ENV: identity.name,
+        PASSWORD_ENV: identity.password,
+    }
+    attacker = subprocess.run(
+        [sys.executable, "-c", ATTACKER, json.dumps(FAKES), str(SECONDS), stack.endpoint],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=SECONDS + 60,
+    )
     assert attacker.returncode == 0, attacker.stderr[-2000:]
     sent = int(attacker.stdout.split()[-1])
     verdicts: list[bool | None] = []
@@ -112,10 +140,12 @@ def test_fake_samples_from_another_services_identity_never_reach_the_supervisor(
     during = read_events(events)[before:]
     diagnoses = [e for e in during if e.KIND in (EventKind.DIAGNOSIS, EventKind.PLAN, EventKind.REPAIR_STARTED)]
     refused = [line for line in stack.refusals() if identity.name in line]
-    print(f"\n{sent} fake samples from {identity.name} on {len(FAKES)} keys in {SECONDS:.0f} s: "
-          f"{len(received)} reached a subscriber, {len(diagnoses)} wrong diagnoses or repairs, "
-          f"verdicts after {sum(v is True for v in verdicts)} healthy of {len(verdicts)}; "
-          f"hub refusal lines naming it: {len(refused)} (load {os.getloadavg()[0]:.2f})")
+    print(
+        f"\n{sent} fake samples from {identity.name} on {len(FAKES)} keys in {SECONDS:.0f} s: "
+        f"{len(received)} reached a subscriber, {len(diagnoses)} wrong diagnoses or repairs, "
+        f"verdicts after {sum(v is True for v in verdicts)} healthy of {len(verdicts)}; "
+        f"hub refusal lines naming it: {len(refused)} (load {os.getloadavg()[0]:.2f})"
+    )
     assert sent > 100
     assert received == []
     assert diagnoses == [], [e.KIND.value for e in diagnoses]
@@ -123,8 +153,13 @@ def test_fake_samples_from_another_services_identity_never_reach_the_supervisor(
     assert True in verdicts
 
 
-MALFORMED = [b"\x00not json", b"[1, 2, 3]", b'{"delta": "north", "frames": 5, "command": null}',
-             b'{"frames": [[384, "zz"]], "delta": [1, 2]}', b"{" * 5000]
+MALFORMED = [
+    b"\x00not json",
+    b"[1, 2, 3]",
+    b'{"delta": "north", "frames": 5, "command": null}',
+    b'{"frames": [[384, "zz"]], "delta": [1, 2]}',
+    b"{" * 5000,
+]
 GARBLER = """
 import sys, time
 from mbd.robot.transport import open_client
@@ -158,10 +193,19 @@ def test_malformed_samples_from_the_keys_own_identity_make_the_observation_unkno
     for component, connection in (("MO", "MotionDelta"), ("CAN", "CAN_1")):
         identity = stack.security.service_identities([component])[service_identity_name(component)]
         assert identity.password
-        env = {**os.environ, SECURITY_ENV: str(stack.security.source), IDENTITY_ENV: identity.name,
-               PASSWORD_ENV: identity.password}
-        garbler = subprocess.run([sys.executable, "-c", GARBLER, stack.endpoint, EVENT_KEYS[connection], "2",
-                                  *(p.hex() for p in MALFORMED)], env=env, capture_output=True, text=True, timeout=60)
+        env = {
+            **os.environ,
+            SECURITY_ENV: str(stack.security.source),
+            IDENTITY_ENV: identity.name,
+            PASSWORD_ENV: identity.password,
+        }
+        garbler = subprocess.run(
+            [sys.executable, "-c", GARBLER, stack.endpoint, EVENT_KEYS[connection], "2", *(p.hex() for p in MALFORMED)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert garbler.returncode == 0, garbler.stderr[-2000:]
         sent[connection] = int(garbler.stdout.split()[-1])
     healthy_again = wait_for(lambda: verdict(session) is True and time.monotonic(), 60, "healthy after the garbage")
@@ -169,9 +213,11 @@ def test_malformed_samples_from_the_keys_own_identity_make_the_observation_unkno
     during = read_events(events)[before:]
     repairs = [e for e in during if e.KIND in (EventKind.REPAIR_STARTED, EventKind.REPAIR)]
     problems = [p for p in agent_problems(session) if "cannot be read" in p]
-    print(f"\nmalformed samples: {sent} in 2 s each; repairs {len(repairs)}, events "
-          f"{sorted({e.KIND.value for e in during})}; the hub's observers said {len(problems)} lines "
-          f"({problems[:2]}); healthy again (load {os.getloadavg()[0]:.2f})")
+    print(
+        f"\nmalformed samples: {sent} in 2 s each; repairs {len(repairs)}, events "
+        f"{sorted({e.KIND.value for e in during})}; the hub's observers said {len(problems)} lines "
+        f"({problems[:2]}); healthy again (load {os.getloadavg()[0]:.2f})"
+    )
     assert healthy_again
     assert repairs == [], [getattr(e, "components", e) for e in repairs]
     assert problems, "the observers say the samples could not be read"

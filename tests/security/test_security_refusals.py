@@ -18,11 +18,11 @@ from typing import Iterator
 import pytest
 import zenoh
 
-from mbd.security import apply_session_security, load_security
-from mbd.security.pki import init_security
 from mbd.observers.session import free_endpoint, open_session
 from mbd.robot.keys import fault_key
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.security import apply_session_security, load_security
+from mbd.security.pki import init_security
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -42,7 +42,11 @@ def plain_config(endpoint: str) -> zenoh.Config:
 
 def answers(session: zenoh.Session, key: str, request: dict[str, object], timeout: float = 2.0) -> list[bytes]:
     """The success answers to one query."""
-    return [r.ok.payload.to_bytes() for r in session.get(key, payload=json.dumps(request), timeout=timeout) if r.ok is not None]
+    return [
+        r.ok.payload.to_bytes()
+        for r in session.get(key, payload=json.dumps(request), timeout=timeout)
+        if r.ok is not None
+    ]
 
 
 def pids(stack: Stack, component: str) -> tuple[int, ...]:
@@ -149,8 +153,9 @@ def pki(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
 @pytest.fixture(scope="module")
 def tls_stack(pki: tuple[Path, Path], tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
     port = free_endpoint().rsplit(":", 1)[1]
-    running = Stack(DEFAULT_MODEL, endpoint=f"tls/127.0.0.1:{port}", log_dir=tmp_path_factory.mktemp("logs"),
-                    security=pki[0])
+    running = Stack(
+        DEFAULT_MODEL, endpoint=f"tls/127.0.0.1:{port}", log_dir=tmp_path_factory.mktemp("logs"), security=pki[0]
+    )
     running.start(timeout=150)
     try:
         yield running
@@ -202,7 +207,9 @@ COMMANDS = [
 ]
 
 
-@pytest.mark.parametrize("command", COMMANDS, ids=lambda c: c[0] + " " + c[2 if c[0] in ("observe", "supervise") else 1])
+@pytest.mark.parametrize(
+    "command", COMMANDS, ids=lambda c: c[0] + " " + c[2 if c[0] in ("observe", "supervise") else 1]
+)
 def test_a_plain_tcp_endpoint_off_loopback_is_refused_by_every_command(command: list[str]) -> None:
     done = subprocess.run([sys.executable, "-m", "mbd", *command], capture_output=True, text=True, timeout=120)
     assert done.returncode == 2, done
@@ -213,9 +220,24 @@ def test_a_plain_tcp_endpoint_off_loopback_is_refused_by_every_command(command: 
 
 def test_mbd_observe_reads_process_counts_from_the_launcher_with_the_observer_identity(default_stack: Stack) -> None:
     done = subprocess.run(
-        [sys.executable, "-m", "mbd", "observe", str(DEFAULT_MODEL), "--connect", default_stack.endpoint,
-         "--process-status", "robot/launcher/processes", "--duration", "6", "--format", "json"],
-        capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "observe",
+            str(DEFAULT_MODEL),
+            "--connect",
+            default_stack.endpoint,
+            "--process-status",
+            "robot/launcher/processes",
+            "--duration",
+            "6",
+            "--format",
+            "json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     changes = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
     processes = {c["atom"]: c["value"] for c in changes if c["atom"].startswith("correct_processes(")}

@@ -13,10 +13,10 @@ import pytest
 from cryptography import x509
 
 from mbd.errors import UsageError
-from mbd.security import AccessKeys, acl_config, check_endpoint, default_credentials, load_security
-from mbd.security.pki import IDENTITIES, init_security
 from mbd.robot.keys import ACCESS
 from mbd.robot.launcher.router import RefusalFilter
+from mbd.security import AccessKeys, acl_config, check_endpoint, default_credentials, load_security
+from mbd.security.pki import IDENTITIES, init_security
 
 
 def test_first_start_makes_private_credentials_and_the_next_reads_the_same(tmp_path: Path) -> None:
@@ -80,7 +80,9 @@ def test_credentials_others_may_read_are_refused(tmp_path: Path) -> None:
         ("[identity.'a b']\npassword = 'x'\n", "may hold only", None),
     ],
 )
-def test_a_bad_security_file_is_one_line_naming_the_file(tmp_path: Path, text: str, words: str, line: int | None) -> None:
+def test_a_bad_security_file_is_one_line_naming_the_file(
+    tmp_path: Path, text: str, words: str, line: int | None
+) -> None:
     path = tmp_path / "security.toml"
     path.write_text(text)
     with pytest.raises(UsageError) as caught:
@@ -134,7 +136,9 @@ def test_security_init_does_not_replace_a_file_without_force(made: Path) -> None
         ("tcp/127.0.0.1", False, "has no HOST:PORT"),
     ],
 )
-def test_the_endpoint_policy_without_certificates(tmp_path: Path, endpoint: str, listening: bool, words: str | None) -> None:
+def test_the_endpoint_policy_without_certificates(
+    tmp_path: Path, endpoint: str, listening: bool, words: str | None
+) -> None:
     security = default_credentials(tmp_path / "credentials.toml")
     if words is None:
         check_endpoint(endpoint, security, "supervisor", listening)
@@ -161,8 +165,12 @@ def test_only_the_control_identities_may_query_the_control_keys(made: Path) -> N
     members = {s["id"]: set(s["usernames"]) for s in acl["subjects"]}
     for policy in acl["policies"]:
         (subject,) = policy["subjects"]
-        queried = {k for r in policy["rules"] if "query" in rules[r]["messages"] and "ingress" in rules[r]["flows"]
-                   for k in rules[r]["key_exprs"]}
+        queried = {
+            k
+            for r in policy["rules"]
+            if "query" in rules[r]["messages"] and "ingress" in rules[r]["flows"]
+            for k in rules[r]["key_exprs"]
+        }
         if members[subject] & {"supervisor", "operator"}:
             assert set(ACCESS.control) <= queried
         elif members[subject] == {"stack"}:
@@ -173,8 +181,12 @@ def test_only_the_control_identities_may_query_the_control_keys(made: Path) -> N
         else:
             assert not queried & set(ACCESS.control)
             assert members[subject] == {"observer"}
-        published = {k for r in policy["rules"] if {"put", "declare_queryable"} & set(rules[r]["messages"])
-                     and "ingress" in rules[r]["flows"] for k in rules[r]["key_exprs"]}
+        published = {
+            k
+            for r in policy["rules"]
+            if {"put", "declare_queryable"} & set(rules[r]["messages"]) and "ingress" in rules[r]["flows"]
+            for k in rules[r]["key_exprs"]
+        }
         if members[subject] & {"supervisor", "operator"}:
             assert published == set(ACCESS.supervisor)  # the supervisor's events, findings and health only
         elif subject.startswith("service-"):  # its own events, traces, methods and fault hook only
@@ -187,10 +199,13 @@ def test_only_the_control_identities_may_query_the_control_keys(made: Path) -> N
 
 def test_the_access_rules_follow_the_file(tmp_path: Path) -> None:
     path = tmp_path / "security.toml"
-    path.write_text("[identity.ops]\npassword = 'p1'\n[identity.viewer]\npassword = 'p2'\n[access]\ncontrol = ['ops']\n")
+    path.write_text(
+        "[identity.ops]\npassword = 'p1'\n[identity.viewer]\npassword = 'p2'\n[access]\ncontrol = ['ops']\n"
+    )
     path.chmod(0o600)
-    keys = AccessKeys(stack=("a/**",), data=("a/**",), liveliness=("a/alive/**",), read_queries=("a/status",),
-                      control=("a/stop",))
+    keys = AccessKeys(
+        stack=("a/**",), data=("a/**",), liveliness=("a/alive/**",), read_queries=("a/status",), control=("a/stop",)
+    )
     acl = acl_config(load_security(path), keys)
     assert {s["id"]: s["usernames"] for s in acl["subjects"]} == {"control": ["ops"], "read": ["viewer"]}
 
@@ -228,9 +243,18 @@ def test_the_hub_log_gives_one_line_per_refused_request_and_none_for_evaluations
 
 @pytest.mark.live
 def test_security_init_command_refuses_to_overwrite_with_one_line(tmp_path: Path) -> None:
-    first = subprocess.run([sys.executable, "-m", "mbd", "security", "init", str(tmp_path / "d")],
-                           capture_output=True, text=True, timeout=60, env={**os.environ})
+    first = subprocess.run(
+        [sys.executable, "-m", "mbd", "security", "init", str(tmp_path / "d")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ},
+    )
     assert first.returncode == 0, first.stderr
-    again = subprocess.run([sys.executable, "-m", "mbd", "security", "init", str(tmp_path / "d")],
-                           capture_output=True, text=True, timeout=60)
+    again = subprocess.run(
+        [sys.executable, "-m", "mbd", "security", "init", str(tmp_path / "d")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert again.returncode == 2 and again.stderr.count("\n") == 1 and "exists already" in again.stderr

@@ -19,11 +19,11 @@ from typing import Any, Iterator
 import pytest
 import zenoh
 
-from mbd.security import Security, default_credentials
-from mbd.security.settings import SUPERVISOR, derive_password, service_identity_name
 from mbd.observers.session import free_endpoint
 from mbd.robot.keys import ACCESS, SERVICES, alive_key
 from mbd.robot.transport import open_router
+from mbd.security import Security, default_credentials
+from mbd.security.settings import SUPERVISOR, derive_password, service_identity_name
 
 pytestmark = pytest.mark.live  # every test here opens network sessions
 
@@ -130,6 +130,7 @@ def test_a_service_declaring_another_services_queryable_is_never_asked(hub: Hub)
     queryables = []
     for component in SERVICES:
         for key in owners:
+
             def answer(query: zenoh.Query, who: str = component) -> None:
                 query.reply(query.key_expr, json.dumps({"from": who}))
 
@@ -140,8 +141,9 @@ def test_a_service_declaring_another_services_queryable_is_never_asked(hub: Hub)
             asker = hub.sessions[querier_of(key)]
             answered: list[str] = []
             for _ in range(3):  # no answer at all is a timeout on a loaded machine: ask again
-                answered = [json.loads(r.ok.payload.to_bytes())["from"] for r in asker.get(key, timeout=5.0)
-                            if r.ok is not None]
+                answered = [
+                    json.loads(r.ok.payload.to_bytes())["from"] for r in asker.get(key, timeout=5.0) if r.ok is not None
+                ]
                 if answered:
                     break
             assert answered == [owner], f"{key}: answered by {answered}, only {owner} may serve it"
@@ -152,10 +154,13 @@ def test_a_service_declaring_another_services_queryable_is_never_asked(hub: Hub)
 
 def test_a_service_querying_a_method_it_does_not_call_gets_no_answer(hub: Hub) -> None:
     owners = {key: component for component, own in SERVICES.items() for key in own.serve}
-    queryables = [hub.sessions[owner].declare_queryable(key, lambda q: q.reply(q.key_expr, "{}"))
-                  for key, owner in owners.items()]
-    launcher = [hub.sessions["stack"].declare_queryable(key, lambda q: q.reply(q.key_expr, "{}"))
-                for key in ("robot/launcher/stop", "robot/launcher/restart")]
+    queryables = [
+        hub.sessions[owner].declare_queryable(key, lambda q: q.reply(q.key_expr, "{}")) for key, owner in owners.items()
+    ]
+    launcher = [
+        hub.sessions["stack"].declare_queryable(key, lambda q: q.reply(q.key_expr, "{}"))
+        for key in ("robot/launcher/stop", "robot/launcher/restart")
+    ]
     try:
         time.sleep(1.0)
         refused: list[str] = []
@@ -177,15 +182,23 @@ def test_a_service_querying_a_method_it_does_not_call_gets_no_answer(hub: Hub) -
 def test_a_service_declaring_another_services_liveliness_token_is_not_seen(hub: Hub) -> None:
     tokens = {key: component for component, own in SERVICES.items() for key in own.tokens}
     watcher = hub.sessions["observer"]
-    impostors = [hub.sessions[component].liveliness().declare_token(key)
-                 for component in SERVICES for key in tokens if tokens[key] != component]
+    impostors = [
+        hub.sessions[component].liveliness().declare_token(key)
+        for component in SERVICES
+        for key in tokens
+        if tokens[key] != component
+    ]
     try:
         time.sleep(1.0)
-        alive = {str(r.ok.key_expr) for r in watcher.liveliness().get("robot/alive/**", timeout=2.0) if r.ok is not None}
+        alive = {
+            str(r.ok.key_expr) for r in watcher.liveliness().get("robot/alive/**", timeout=2.0) if r.ok is not None
+        }
         assert alive == set(), f"tokens of other services seen: {sorted(alive)}"
         owners = [hub.sessions[component].liveliness().declare_token(key) for key, component in tokens.items()]
         time.sleep(1.0)
-        alive = {str(r.ok.key_expr) for r in watcher.liveliness().get("robot/alive/**", timeout=2.0) if r.ok is not None}
+        alive = {
+            str(r.ok.key_expr) for r in watcher.liveliness().get("robot/alive/**", timeout=2.0) if r.ok is not None
+        }
         assert alive == set(tokens) == {alive_key(c) for c in SERVICES if c != "sim"}
         for token in owners:
             token.undeclare()  # type: ignore[no-untyped-call]
@@ -195,8 +208,8 @@ def test_a_service_declaring_another_services_liveliness_token_is_not_seen(hub: 
 
 
 def test_the_access_rules_name_every_service_of_the_stack() -> None:
-    from mbd.robot.launcher.stack import DEFAULT_MODEL
     from mbd.models.reader import load_model
+    from mbd.robot.launcher.stack import DEFAULT_MODEL
 
     model = load_model(DEFAULT_MODEL)
     launched = {c.name for c in model.components.values() if c.type is None}
@@ -205,8 +218,10 @@ def test_the_access_rules_name_every_service_of_the_stack() -> None:
 
 def test_an_older_credentials_file_with_one_stack_identity_still_gives_every_service_its_own(tmp_path: Path) -> None:
     older = tmp_path / "credentials.toml"
-    older.write_text('[identity.stack]\npassword = "an-older-stack-password"\n\n'
-                     '[identity.supervisor]\npassword = "s"\n\n[access]\ncontrol = ["supervisor"]\n')
+    older.write_text(
+        '[identity.stack]\npassword = "an-older-stack-password"\n\n'
+        '[identity.supervisor]\npassword = "s"\n\n[access]\ncontrol = ["supervisor"]\n'
+    )
     older.chmod(0o600)
     from mbd.security import load_security
 

@@ -52,5 +52,5 @@ def test_mo_deadlocked_on_host_a_is_diagnosed_and_repaired_by_the_supervisor_on_
         if supervisor is not None:
             supervisor.stop()
         robot.stop()
-    refused = (tmp_path / "logs" / "refusals.log")
+    refused = tmp_path / "logs" / "refusals.log"
     assert not refused.exists() or "access control refused supervisor" not in refused.read_text()

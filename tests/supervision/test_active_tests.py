@@ -29,8 +29,9 @@ from tests.budget import examples
 from ..search.test_diagnosis_against_bruteforce import random_sam
 
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
-LOOK = ('<test name="look" kind="query" key="robot/laser/sweep" reveals="obs_obstacle(l)" max-s="2" '
-        'allowed="phase:idle"/>')
+LOOK = (
+    '<test name="look" kind="query" key="robot/laser/sweep" reveals="obs_obstacle(l)" max-s="2" allowed="phase:idle"/>'
+)
 
 
 def model_with(tmp_path: Path, tests: str) -> mbd.Model:
@@ -49,7 +50,7 @@ def picture(model: mbd.Model) -> dict[str, bool | None]:
 
 class MockTester:
     def __init__(self, answer: Mapping[str, bool] | None = None, error: BaseException | None = None) -> None:
-        self.answer, self.error, self.calls = answer, error, [] 
+        self.answer, self.error, self.calls = answer, error, []
 
     def __call__(self, spec: TestSpec) -> Mapping[str, bool] | None:
         self.calls.append(spec.name)
@@ -103,8 +104,7 @@ def test_no_test_in_a_phase_the_model_does_not_allow(tmp_path: Path) -> None:
 
 
 def test_a_test_that_would_split_nothing_is_not_run(tmp_path: Path) -> None:
-    useless = ('<test name="ping" kind="query" key="robot/ping" reveals="correct(CAN_1)" max-s="1" '
-               'allowed="always"/>')
+    useless = '<test name="ping" kind="query" key="robot/ping" reveals="correct(CAN_1)" max-s="1" allowed="always"/>'
     tester = MockTester({"correct(CAN_1)": True})
     run(model_with(tmp_path, useless), tester)
     assert tester.calls == []
@@ -126,12 +126,15 @@ def test_at_most_one_run_per_episode(tmp_path: Path) -> None:
     assert tester.calls == ["look"]
 
 
-@pytest.mark.parametrize("bad, what", [
-    ('<test name="t" kind="shell" key="a/b" reveals="obs_move(v)" max-s="1" allowed="always"/>', "kind"),
-    ('<test name="t" kind="query" key="a/b" reveals="nothing(x)" max-s="1" allowed="always"/>', "atom"),
-    ('<test name="t" kind="query" key="a/b" reveals="obs_move(v)" max-s="1" allowed="when:idle"/>', "allowed"),
-    ('<test name="t" kind="query" key="a/b" reveals="obs_move(v)" max-s="0" allowed="always"/>', "max-s"),
-])
+@pytest.mark.parametrize(
+    "bad, what",
+    [
+        ('<test name="t" kind="shell" key="a/b" reveals="obs_move(v)" max-s="1" allowed="always"/>', "kind"),
+        ('<test name="t" kind="query" key="a/b" reveals="nothing(x)" max-s="1" allowed="always"/>', "atom"),
+        ('<test name="t" kind="query" key="a/b" reveals="obs_move(v)" max-s="1" allowed="when:idle"/>', "allowed"),
+        ('<test name="t" kind="query" key="a/b" reveals="obs_move(v)" max-s="0" allowed="always"/>', "max-s"),
+    ],
+)
 def test_bad_test_declarations_are_model_errors(tmp_path: Path, bad: str, what: str) -> None:
     model = model_with(tmp_path, bad)
     with pytest.raises(ModelError, match=what):
@@ -168,8 +171,8 @@ def test_a_query_test_over_real_zenoh_on_loopback() -> None:
     import json as _json
     import time
 
-    from mbd.supervision.active_tests import ZenohTester
     from mbd.observers.session import free_endpoint, open_session
+    from mbd.supervision.active_tests import ZenohTester
 
     endpoint = free_endpoint()
     robot = open_session(listen=[endpoint])
@@ -184,8 +187,9 @@ def test_a_query_test_over_real_zenoh_on_loopback() -> None:
     try:
         time.sleep(0.3)
         tester = ZenohTester(supervisor_side)
-        spec = TestSpec("look", "query", "robot/laser/sweep", ("obs_obstacle(l)",), 2.0, ("always",),
-                        payload='{"sweep": 1}')
+        spec = TestSpec(
+            "look", "query", "robot/laser/sweep", ("obs_obstacle(l)",), 2.0, ("always",), payload='{"sweep": 1}'
+        )
         assert tester(spec) == {"obs_obstacle(l)": True}
         assert asked == [{"sweep": 1}]
         silent = TestSpec("quiet", "query", "robot/nobody/here", ("obs_obstacle(l)",), 0.5, ("always",))

@@ -26,9 +26,9 @@ def test_the_docs_example_attaches_to_a_custom_stack(tmp_path: Path) -> None:
     program = code.group(1).replace("duration=20.0", "duration=4.0")
     program = program.replace('"sam_models/', f'"{ROOT}/sam_models/')
     program = program.replace('"events.jsonl"', f'"{tmp_path}/events.jsonl"').replace(
-        '"history.json"', f'"{tmp_path}/history.json"')
-    done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, timeout=100,
-                          cwd=tmp_path)
+        '"history.json"', f'"{tmp_path}/history.json"'
+    )
+    done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, timeout=100, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-2000:]
     kinds = [e.KIND for e in read_events(tmp_path / "events.jsonl")]
     assert kinds[0] is EventKind.STARTED and kinds[-1] is EventKind.STOPPED

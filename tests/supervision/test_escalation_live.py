@@ -16,11 +16,11 @@ from typing import Any, Callable, Iterator
 import pytest
 
 from mbd.models.reader import load_model
+from mbd.observers.session import free_endpoint
 from mbd.repair.launch import parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent, stop_process_group
 from mbd.repair.stack import StackIdentity, new_identity
 from mbd.repair.zenoh_server import ProcessControlServer
-from mbd.observers.session import free_endpoint
 from mbd.robot.transport import open_client, open_router
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
@@ -49,8 +49,10 @@ class Launcher:
     def __init__(self, folder: Path, model: Path) -> None:
         self.identity: StackIdentity = new_identity()
         self.endpoint = free_endpoint()
-        specs = [dataclasses.replace(s, env={**s.env, **self.identity.environment()})
-                 for s in parse_launch_specs(load_model(model))]
+        specs = [
+            dataclasses.replace(s, env={**s.env, **self.identity.environment()})
+            for s in parse_launch_specs(load_model(model))
+        ]
         self.router = open_router(self.endpoint)
         self.control = LocalProcessControl(specs, log_dir=folder)
         for name in ("steady", "flaky"):
@@ -71,10 +73,28 @@ class Supervisor:
         self.events_path = folder / "events.jsonl"
         self.stderr_path = folder / "stderr.txt"
         self.process = popen_dying_with_parent(
-            [sys.executable, "-m", "mbd", "supervise", str(model), "--connect", launcher.endpoint,
-             "--history", str(history), "--events", str(self.events_path), "--format", "json", "--stable", "0.5"],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=open(self.stderr_path, "wb"),
-            start_new_session=True)
+            [
+                sys.executable,
+                "-m",
+                "mbd",
+                "supervise",
+                str(model),
+                "--connect",
+                launcher.endpoint,
+                "--history",
+                str(history),
+                "--events",
+                str(self.events_path),
+                "--format",
+                "json",
+                "--stable",
+                "0.5",
+            ],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=open(self.stderr_path, "wb"),
+            start_new_session=True,
+        )
 
     def events(self) -> list[dict[str, Any]]:
         if not self.events_path.exists():
@@ -187,8 +207,13 @@ def test_a_spent_stack_budget_is_refused_visibly_survives_a_supervisor_restart_a
     assert done.returncode == 0 and "acknowledged" in done.stdout, done.stderr
     assert history.stat().st_size > size
     second.wait(lambda: bool(second.kinds("acknowledged")), 60)
-    second.wait(lambda: any(r["outcome"] == "repaired" and r["at"] > second.kinds("acknowledged")[0]["at"]
-                            for r in second.kinds("repair")), 180)
+    second.wait(
+        lambda: any(
+            r["outcome"] == "repaired" and r["at"] > second.kinds("acknowledged")[0]["at"]
+            for r in second.kinds("repair")
+        ),
+        180,
+    )
     assert launcher.control.status("steady").pids and launcher.control.status("steady").pids[0] != steady_pid
     shown = json.loads(_history("show", "--history", str(history), "--format", "json").stdout)
     assert len(shown["acknowledgements"]) == 1 and shown["acknowledgements"][0]["by"] == "mbd history reset"
@@ -235,9 +260,24 @@ def _query(endpoint: str, role: str, key: str) -> dict[str, Any] | None:
 
 def test_history_show_and_reset_of_an_older_file_without_stacks(tmp_path: Path) -> None:
     history = tmp_path / "old.json"
-    history.write_text(json.dumps({"format": 1, "entries": [
-        {"kind": "attempt", "restart_set": ["CAN"], "at": 1.0, "wall": 1.0, "outcome": "escalated",
-         "detail": "restart budget of the stack spent: 10 restarts within 600 s", "failed": ["CAN"]}]}))
+    history.write_text(
+        json.dumps(
+            {
+                "format": 1,
+                "entries": [
+                    {
+                        "kind": "attempt",
+                        "restart_set": ["CAN"],
+                        "at": 1.0,
+                        "wall": 1.0,
+                        "outcome": "escalated",
+                        "detail": "restart budget of the stack spent: 10 restarts within 600 s",
+                        "failed": ["CAN"],
+                    }
+                ],
+            }
+        )
+    )
     shown = _history("show", "--history", str(history))
     assert shown.returncode == 0 and "escalated: restart budget of the stack spent" in shown.stdout, shown.stderr
     done = _history("reset", "--history", str(history), "--by", "night shift")

@@ -17,10 +17,10 @@ from typing import Any, Iterator
 import pytest
 import zenoh
 
-from mbd.supervision import EventKind, read_events
 from mbd.observers.session import free_endpoint
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.robot.transport import open_client
+from mbd.supervision import EventKind, read_events
 
 from .waiting import wait_for
 
@@ -34,10 +34,26 @@ def supervised(tmp_path: Path) -> Iterator[tuple[Stack, zenoh.Session]]:
     stack = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=tmp_path / "logs")
     stack.start(timeout=90)
     supervisor = subprocess.Popen(
-        [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,
-         "--observers", "robot-stack", "--events", str(tmp_path / "events.jsonl"),
-         "--history", str(tmp_path / "history.json"), "--duration", "240"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(DEFAULT_MODEL),
+            "--connect",
+            stack.endpoint,
+            "--observers",
+            "robot-stack",
+            "--events",
+            str(tmp_path / "events.jsonl"),
+            "--history",
+            str(tmp_path / "history.json"),
+            "--duration",
+            "240",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
     )
     session = open_client(stack.endpoint, role="operator")
     try:
@@ -48,7 +64,6 @@ def supervised(tmp_path: Path) -> Iterator[tuple[Stack, zenoh.Session]]:
         supervisor.wait(timeout=60)
         session.close()
         stack.stop()
-
 
 
 REASONS: list[dict[str, Any]] = []
@@ -71,6 +86,7 @@ def flood(endpoint: str, key: str, count: int) -> dict[str, int]:
     lock = threading.Lock()
     session = open_client(endpoint, role="observer")
     try:
+
         def on_reply(reply: zenoh.Reply) -> None:
             with lock:
                 if reply.ok is not None:
@@ -105,9 +121,11 @@ def test_a_flood_of_health_queries_is_answered_busy_and_another_asker_is_still_a
         time.sleep(0.1)
     thread.join()
     answers = results[0]
-    print(f"\nhealth flood of {FLOOD}: {answers}; another asker answered in at most {max(waits):.2f} s, "
-          f"verdicts {sum(v is True for v in verdicts)} healthy, {sum(v is None for v in verdicts)} busy, "
-          f"{sum(v is False for v in verdicts)} unhealthy of {len(verdicts)} (load {os.getloadavg()[0]:.2f})")
+    print(
+        f"\nhealth flood of {FLOOD}: {answers}; another asker answered in at most {max(waits):.2f} s, "
+        f"verdicts {sum(v is True for v in verdicts)} healthy, {sum(v is None for v in verdicts)} busy, "
+        f"{sum(v is False for v in verdicts)} unhealthy of {len(verdicts)} (load {os.getloadavg()[0]:.2f})"
+    )
     assert answers["error"] > 0  # bounded: refused at once ("busy"), not queued behind the flood
     # whatever another asker got (a verdict, or "busy"), never an unhealthy one: no observation made
     # unknown, no process-control failure, and the patrolling robot's passing inconsistency (its drive
@@ -128,13 +146,18 @@ def test_a_flood_of_launcher_status_queries_never_changes_the_verdict(supervised
         verdicts.append(verdict(session, 10.0))
         time.sleep(0.1)
     thread.join()
-    print(f"\nlauncher status flood of {FLOOD}: {results[0]}; verdicts {sum(v is True for v in verdicts)} healthy, "
-          f"{sum(v is False for v in verdicts)} unhealthy of {len(verdicts)} (load {os.getloadavg()[0]:.2f}); "
-          f"unhealthy: {[json.dumps(r) for r in REASONS][:5]}")
+    print(
+        f"\nlauncher status flood of {FLOOD}: {results[0]}; verdicts {sum(v is True for v in verdicts)} healthy, "
+        f"{sum(v is False for v in verdicts)} unhealthy of {len(verdicts)} (load {os.getloadavg()[0]:.2f}); "
+        f"unhealthy: {[json.dumps(r) for r in REASONS][:5]}"
+    )
     # the flood never leads to a diagnosis nor a repair, and never to an unhealthy verdict: the last
     # listing stands while the launcher is busy, and a passing inconsistency is no verdict
     assert True in verdicts
     assert False not in verdicts, [json.dumps(r) for r in REASONS][:3]
-    diagnosed = [e.KIND.value for e in read_events(stack.log_dir.parent / "events.jsonl")  # type: ignore[union-attr]
-                 if e.KIND in (EventKind.DIAGNOSIS, EventKind.PLAN, EventKind.REPAIR_STARTED)]
+    diagnosed = [
+        e.KIND.value
+        for e in read_events(stack.log_dir.parent / "events.jsonl")  # type: ignore[union-attr]
+        if e.KIND in (EventKind.DIAGNOSIS, EventKind.PLAN, EventKind.REPAIR_STARTED)
+    ]
     assert diagnosed == [], (diagnosed, json.dumps(REASONS[-3:]))

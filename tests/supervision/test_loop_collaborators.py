@@ -20,8 +20,21 @@ from mbd.supervision.supervisor import Phase, Supervisor
 
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
 ROBOT = mbd.load_model(MODELS / "robot.xml")
-CONNECTIONS = ["CAN_1", "CAN_2", "CAN_3", "LaserScan", "MotionDelta", "SonarData", "KickerStatus",
-               "ObjectMeasurement", "GoalPosition", "WorldState", "DriveCall", "KickCall", "ActionCall"]
+CONNECTIONS = [
+    "CAN_1",
+    "CAN_2",
+    "CAN_3",
+    "LaserScan",
+    "MotionDelta",
+    "SonarData",
+    "KickerStatus",
+    "ObjectMeasurement",
+    "GoalPosition",
+    "WorldState",
+    "DriveCall",
+    "KickCall",
+    "ActionCall",
+]
 ATOMS = [f"correct({c})" for c in CONNECTIONS]
 #: Most turns of the loop a test takes (each a fake second's tenth): a bound, never a timing.
 TURNS = 2000
@@ -113,16 +126,23 @@ class Clock:
         return self.now
 
 
-def _loop(control: Control, tmp_path: Path, clock: Clock) -> tuple[SupervisorLoop, EventLog, RepairHistory,
-                                                                   RepairExecutor]:
+def _loop(
+    control: Control, tmp_path: Path, clock: Clock
+) -> tuple[SupervisorLoop, EventLog, RepairHistory, RepairExecutor]:
     log = EventLog()
     history = RepairHistory(tmp_path / "history.jsonl")
     executor = RepairExecutor(control, RepairPolicy(), history, on_event=log.append, recovery_timeout=5.0)
-    supervisor = Supervisor(ROBOT, emit=log.append, history=history, managed=executor.managed, stable=2.0,
-                            settle_for=1.0, refusal=executor.refusal)
+    supervisor = Supervisor(
+        ROBOT,
+        emit=log.append,
+        history=history,
+        managed=executor.managed,
+        stable=2.0,
+        settle_for=1.0,
+        refusal=executor.refusal,
+    )
     source = Source()
-    loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, clock=clock,
-                          history=history)
+    loop = SupervisorLoop(supervisor, source, log, executor=executor, control=control, clock=clock, history=history)
     return loop, log, history, executor
 
 
@@ -142,8 +162,13 @@ def test_a_type_error_raised_inside_a_repair_after_its_stops_runs_the_repair_onc
     clock = Clock()
     loop, log, history, executor = _loop(control, tmp_path, clock)
     try:
-        _turn_until(loop, clock, lambda: any(e.KIND is EventKind.REPAIR for e in log.events())
-                    and loop.supervisor.phase is not Phase.REPAIRING)
+        _turn_until(
+            loop,
+            clock,
+            lambda: (
+                any(e.KIND is EventKind.REPAIR for e in log.events()) and loop.supervisor.phase is not Phase.REPAIRING
+            ),
+        )
     finally:
         loop.close()
         executor.close()
@@ -194,8 +219,16 @@ def test_a_supervisor_leaves_no_thread_behind_when_it_closes(tmp_path: Path) -> 
     control = Control()
     before = _python_threads()
     stop = threading.Event()
-    log = run_supervisor(ROBOT, Source(fault_at=0.5), control, events=tmp_path / "events.jsonl",
-                         history=tmp_path / "history.jsonl", stable=0.5, duration=4.0, stop=stop)
+    log = run_supervisor(
+        ROBOT,
+        Source(fault_at=0.5),
+        control,
+        events=tmp_path / "events.jsonl",
+        history=tmp_path / "history.jsonl",
+        stable=0.5,
+        duration=4.0,
+        stop=stop,
+    )
     assert log.events(EventKind.REPAIR), "the run repaired nothing: no repair thread was tried"
     left = {t for t in _python_threads() - before if t.is_alive()}
     assert left == set(), f"threads still running: {sorted(t.name for t in left)}"
@@ -209,9 +242,17 @@ def test_a_supervisor_on_zenoh_leaves_no_thread_behind_when_it_closes(tmp_path: 
     try:
         control = Control()
         before = _python_threads()
-        log = run_supervisor(ROBOT, Source(fault_at=0.5), control, events=tmp_path / "events.jsonl",
-                             history=tmp_path / "history.jsonl", stable=0.5, duration=4.0, session=session,
-                             stop=threading.Event())
+        log = run_supervisor(
+            ROBOT,
+            Source(fault_at=0.5),
+            control,
+            events=tmp_path / "events.jsonl",
+            history=tmp_path / "history.jsonl",
+            stable=0.5,
+            duration=4.0,
+            session=session,
+            stop=threading.Event(),
+        )
         assert log.events(EventKind.REPAIR)
         left = {t for t in _python_threads() - before if t.is_alive()}
         assert left == set(), f"threads still running: {sorted(t.name for t in left)}"

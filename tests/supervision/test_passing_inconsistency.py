@@ -56,8 +56,12 @@ class Source:
 
 def picture(drive: bool, wheels: bool) -> dict[str, bool]:
     software = {a: True for a in Supervisor(MSL).diagnoser.theory.index if a.startswith("correct")}
-    return software | {"drive_command(m)": drive, "obs_wheels(w)": wheels, "obs_move(v)": wheels,
-                       "obs_obstacle(l)": False}
+    return software | {
+        "drive_command(m)": drive,
+        "obs_wheels(w)": wheels,
+        "obs_move(v)": wheels,
+        "obs_obstacle(l)": False,
+    }
 
 
 @settings(max_examples=40, deadline=None)

@@ -16,10 +16,10 @@ from typing import Any, Iterator
 
 import pytest
 
-from mbd.supervision import EventKind, event_to_json, read_events
 from mbd.observers.session import free_endpoint
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.robot.transport import open_client
+from mbd.supervision import EventKind, event_to_json, read_events
 
 from .waiting import wait_for
 
@@ -39,7 +39,6 @@ def stack(tmp_path: Path) -> Iterator[Stack]:
         running.stop()
 
 
-
 def health(session: Any, timeout: float = 5.0) -> dict[str, Any]:
     for reply in session.get("robot/supervisor/health", timeout=timeout):
         if reply.ok is not None:
@@ -48,20 +47,43 @@ def health(session: Any, timeout: float = 5.0) -> dict[str, Any]:
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize(("observers", "fault"), [
-    ("robot-stack", "sigstop"),  # the observers in the hub's agent
-    ("robot-stack-here", "sigstop"),  # in the supervisor's own process
-    ("robot-stack", "sigkill"),  # the hub killed: the launcher starts another, with another agent
-])
+@pytest.mark.parametrize(
+    ("observers", "fault"),
+    [
+        ("robot-stack", "sigstop"),  # the observers in the hub's agent
+        ("robot-stack-here", "sigstop"),  # in the supervisor's own process
+        ("robot-stack", "sigkill"),  # the hub killed: the launcher starts another, with another agent
+    ],
+)
 def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_and_back_after_sigcont(
-    stack: Stack, tmp_path: Path, observers: str, fault: str,
+    stack: Stack,
+    tmp_path: Path,
+    observers: str,
+    fault: str,
 ) -> None:
     events = tmp_path / "events.jsonl"
     supervisor = subprocess.Popen(
-        [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,
-         "--observers", observers, "--events", str(events), "--history", str(tmp_path / "history.json"),
-         "--duration", "240"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(DEFAULT_MODEL),
+            "--connect",
+            stack.endpoint,
+            "--observers",
+            observers,
+            "--events",
+            str(events),
+            "--history",
+            str(tmp_path / "history.json"),
+            "--duration",
+            "240",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
     )
     session = open_client(stack.endpoint, role="operator")
     try:
@@ -78,19 +100,28 @@ def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_a
             continued = time.monotonic()
             os.kill(hub, signal.SIGCONT)
         try:
-            resumed = wait_for(lambda: any(e.KIND is EventKind.STACK_BACK for e in read_events(events)[before:])
-                               and time.monotonic(), 30, "stack-back after SIGCONT")
-            back = wait_for(lambda: health(session, 1.0).get("healthy") and time.monotonic(), 60, "healthy after SIGCONT")
+            resumed = wait_for(
+                lambda: any(e.KIND is EventKind.STACK_BACK for e in read_events(events)[before:]) and time.monotonic(),
+                30,
+                "stack-back after SIGCONT",
+            )
+            back = wait_for(
+                lambda: health(session, 1.0).get("healthy") and time.monotonic(), 60, "healthy after SIGCONT"
+            )
         except AssertionError:
             print(f"\nthe last health answer: {health(session, 5.0)}")
             supervisor.terminate()
-            raise AssertionError(f"{[event_to_json(e)[:400] for e in read_events(events)[before:] if e.KIND is not EventKind.OBSERVATION]}; "
-                                 f"{supervisor.communicate(timeout=60)[1][-3000:]}") from None
+            raise AssertionError(
+                f"{[event_to_json(e)[:400] for e in read_events(events)[before:] if e.KIND is not EventKind.OBSERVATION]}; "
+                f"{supervisor.communicate(timeout=60)[1][-3000:]}"
+            ) from None
         seen = read_events(events)[before:]
         kinds = [e.KIND for e in seen]
-        print(f"\nhub {'SIGKILL' if fault == 'sigkill' else 'SIGSTOP 20 s'}, --observers {observers}: stack-back {resumed - continued:.2f} s and the "
-              f"supervisor healthy again {back - continued:.2f} s after the signal's end; "
-              f"events {[k.value for k in kinds if k is not EventKind.OBSERVATION]} (load {os.getloadavg()[0]:.2f})")
+        print(
+            f"\nhub {'SIGKILL' if fault == 'sigkill' else 'SIGSTOP 20 s'}, --observers {observers}: stack-back {resumed - continued:.2f} s and the "
+            f"supervisor healthy again {back - continued:.2f} s after the signal's end; "
+            f"events {[k.value for k in kinds if k is not EventKind.OBSERVATION]} (load {os.getloadavg()[0]:.2f})"
+        )
         assert supervisor.poll() is None, supervisor.stderr.read() if supervisor.stderr else ""
         assert kinds.count(EventKind.STACK_UNAVAILABLE) == 1 and kinds.count(EventKind.STACK_BACK) == 1
         # the services' sessions come back by themselves: nothing to diagnose, during the stall or after

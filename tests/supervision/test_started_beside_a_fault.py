@@ -15,11 +15,11 @@ from typing import Any, Iterator
 
 import pytest
 
-from mbd.supervision import EventKind, read_events
 from mbd.observers.session import free_endpoint
 from mbd.robot.faults import inject
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.robot.transport import open_client
+from mbd.supervision import EventKind, read_events
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -45,7 +45,9 @@ def health(session: Any) -> dict[str, Any] | None:
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize("observers", ["robot-stack", "robot-stack-here"])
 def test_a_supervisor_started_beside_a_deadlocked_can_never_says_healthy_before_its_diagnosis(
-    stack: Stack, tmp_path: Path, observers: str,
+    stack: Stack,
+    tmp_path: Path,
+    observers: str,
 ) -> None:
     events = tmp_path / "events.jsonl"
     session = open_client(stack.endpoint, role="operator")
@@ -54,10 +56,27 @@ def test_a_supervisor_started_beside_a_deadlocked_can_never_says_healthy_before_
         inject("deadlock", "CAN", session=session)
         time.sleep(2.0)  # the fault stands before the supervisor starts
         supervisor = subprocess.Popen(
-            [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,
-             "--observers", observers, "--events", str(events), "--history", str(tmp_path / "history.json"),
-             "--duration", "240"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
+            [
+                sys.executable,
+                "-m",
+                "mbd",
+                "supervise",
+                str(DEFAULT_MODEL),
+                "--connect",
+                stack.endpoint,
+                "--observers",
+                observers,
+                "--events",
+                str(events),
+                "--history",
+                str(tmp_path / "history.json"),
+                "--duration",
+                "240",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
         )
         answers: list[dict[str, Any]] = []
         end = time.monotonic() + 120
@@ -74,9 +93,11 @@ def test_a_supervisor_started_beside_a_deadlocked_can_never_says_healthy_before_
         assert diagnosed, (supervisor.poll(), answers[-1:])
         diagnosis = next(e for e in read_events(events) if e.KIND is EventKind.DIAGNOSIS)
         healthy = [a for a in answers if a.get("healthy")]
-        print(f"\nstarted beside a deadlocked CAN (--observers {observers}): {len(answers)} health answers before "
-              f"the diagnosis {[list(d) for d in diagnosis.diagnoses]}, {len(healthy)} healthy "  # type: ignore[attr-defined]
-              f"(load {os.getloadavg()[0]:.2f})")
+        print(
+            f"\nstarted beside a deadlocked CAN (--observers {observers}): {len(answers)} health answers before "
+            f"the diagnosis {[list(d) for d in diagnosis.diagnoses]}, {len(healthy)} healthy "  # type: ignore[attr-defined]
+            f"(load {os.getloadavg()[0]:.2f})"
+        )
         assert answers, "the supervisor never answered its health before its diagnosis"
         assert healthy == [], healthy[:2]
         assert ["CAN"] in [list(d) for d in diagnosis.diagnoses]  # type: ignore[attr-defined]

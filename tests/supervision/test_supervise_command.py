@@ -19,19 +19,23 @@ MSL = Path(__file__).resolve().parents[2] / "sam_models" / "msl.xml"
 
 
 def supervise(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "mbd", "supervise", *args], capture_output=True, text=True,
-                          timeout=120, env=env)
+    return subprocess.run(
+        [sys.executable, "-m", "mbd", "supervise", *args], capture_output=True, text=True, timeout=120, env=env
+    )
 
 
-@pytest.mark.parametrize("args, word", [
-    (["--stable", "soon"], "--stable"),
-    (["--stable", "-1"], "--stable"),
-    (["--duration", "0"], "--duration"),
-    (["--format", "xml"], "--format"),
-    (["--observers", "nothing-like-it"], "nothing-like-it"),
-    (["--events", "/no/such/folder/e.jsonl"], "/no/such/folder"),
-    (["--connect", "tcp/10.1.2.3:7447"], "loopback"),
-])
+@pytest.mark.parametrize(
+    "args, word",
+    [
+        (["--stable", "soon"], "--stable"),
+        (["--stable", "-1"], "--stable"),
+        (["--duration", "0"], "--duration"),
+        (["--format", "xml"], "--format"),
+        (["--observers", "nothing-like-it"], "nothing-like-it"),
+        (["--events", "/no/such/folder/e.jsonl"], "/no/such/folder"),
+        (["--connect", "tcp/10.1.2.3:7447"], "loopback"),
+    ],
+)
 def test_bad_options_are_one_line_and_exit_2(args: list[str], word: str) -> None:
     done = supervise(str(MSL), *args)
     assert done.returncode == 2, done.stderr

@@ -31,7 +31,9 @@ pytestmark = pytest.mark.live  # every test here starts a process or opens a net
 def full_disk(tmp_path: Path) -> Iterator[Path]:
     folder = tmp_path / "full"
     folder.mkdir()
-    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(folder)], capture_output=True, text=True)
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(folder)], capture_output=True, text=True
+    )
     assert mounted.returncode == 0, f"cannot mount a tmpfs (util-linux mount, as root): {mounted.stderr}"
     try:
         fd = os.open(folder / "filler", os.O_WRONLY | os.O_CREAT, 0o600)
@@ -57,7 +59,6 @@ def stack(tmp_path: Path) -> Iterator[Stack]:
         running.stop()
 
 
-
 def health(session: Any) -> dict[str, Any]:
     for reply in session.get("robot/supervisor/health", timeout=5.0):
         if reply.ok is not None:
@@ -77,10 +78,27 @@ def test_a_full_disk_under_events_and_history_still_repairs_a_deadlock(stack: St
 
     subscriber = session.declare_subscriber(SUPERVISOR_EVENTS, on_event)
     supervisor = subprocess.Popen(
-        [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,
-         "--observers", "robot-stack", "--events", str(full_disk / "events.jsonl"),
-         "--history", str(full_disk / "history.json"), "--duration", "240"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(DEFAULT_MODEL),
+            "--connect",
+            stack.endpoint,
+            "--observers",
+            "robot-stack",
+            "--events",
+            str(full_disk / "events.jsonl"),
+            "--history",
+            str(full_disk / "history.json"),
+            "--duration",
+            "240",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
     )
     try:
         answer = wait_for(lambda: (lambda h: h if h.get("healthy") else None)(health(session)), 120, "a healthy stack")
@@ -97,8 +115,10 @@ def test_a_full_disk_under_events_and_history_still_repairs_a_deadlock(stack: St
         with lock:
             repairs = [e for e in seen if e["kind"] == "repair"]
             failed = [e for e in seen if e["kind"] == "history-failed"]
-        print(f"\nfull disk: deadlocked MO repaired and recovered {took:.1f} s after injection; repairs "
-              f"{[r['outcome'] for r in repairs]} (load {os.getloadavg()[0]:.2f})")
+        print(
+            f"\nfull disk: deadlocked MO repaired and recovered {took:.1f} s after injection; repairs "
+            f"{[r['outcome'] for r in repairs]} (load {os.getloadavg()[0]:.2f})"
+        )
         assert [r["outcome"] for r in repairs] == ["repaired"]
         assert len(failed) == 1 and "memory only" in failed[0]["risk"]
         assert supervisor.poll() is None

@@ -17,8 +17,21 @@ ROBOT = mbd.load_model(MODELS / "robot.xml")
 MSL = mbd.load_model(MODELS / "msl.xml")
 SOFTWARE = frozenset(c for c in ROBOT.components)
 MSL_SOFTWARE = frozenset(n for n, c in MSL.components.items() if c.type is None)
-CONNECTIONS = ["CAN_1", "CAN_2", "CAN_3", "LaserScan", "MotionDelta", "SonarData", "KickerStatus",
-               "ObjectMeasurement", "GoalPosition", "WorldState", "DriveCall", "KickCall", "ActionCall"]
+CONNECTIONS = [
+    "CAN_1",
+    "CAN_2",
+    "CAN_3",
+    "LaserScan",
+    "MotionDelta",
+    "SonarData",
+    "KickerStatus",
+    "ObjectMeasurement",
+    "GoalPosition",
+    "WorldState",
+    "DriveCall",
+    "KickCall",
+    "ActionCall",
+]
 
 
 def healthy() -> dict[str, bool | None]:
@@ -97,8 +110,12 @@ def test_a_changing_picture_restarts_the_stable_window() -> None:
 
 def hardware(drive: bool, wheels: bool, move: bool, obstacle: bool = False) -> dict[str, bool | None]:
     software = {a: True for a in Supervisor(MSL).diagnoser.theory.index if a.startswith("correct")}
-    return software | {"drive_command(m)": drive, "obs_wheels(w)": wheels, "obs_move(v)": move,
-                       "obs_obstacle(l)": obstacle}
+    return software | {
+        "drive_command(m)": drive,
+        "obs_wheels(w)": wheels,
+        "obs_move(v)": move,
+        "obs_obstacle(l)": obstacle,
+    }
 
 
 def carried_run(sup: Supervisor, seconds: float) -> None:
@@ -169,7 +186,10 @@ def test_events_go_to_the_log_and_read_back_the_same(tmp_path: Path) -> None:
         kept = log.events()
     assert [event_to_json(e) for e in read_events(path)] == [event_to_json(e) for e in kept]
     assert [e.KIND for e in kept if e.KIND is not EventKind.OBSERVATION] == [
-        EventKind.DETECTION, EventKind.DIAGNOSIS, EventKind.PLAN]
+        EventKind.DETECTION,
+        EventKind.DIAGNOSIS,
+        EventKind.PLAN,
+    ]
     assert all(e.at >= 1_700_000_000.0 for e in kept)
 
 
@@ -180,8 +200,10 @@ def test_stable_window_against_a_brute_force_reading_of_its_rule() -> None:
     atoms = ["a", "b", "c", "d"]
 
     @settings(deadline=None, max_examples=examples(200))
-    @given(st.dictionaries(st.sampled_from(atoms), st.floats(0.0, 10.0), min_size=1),
-           st.dictionaries(st.sampled_from(atoms), st.sampled_from([True, False, None]), min_size=1))
+    @given(
+        st.dictionaries(st.sampled_from(atoms), st.floats(0.0, 10.0), min_size=1),
+        st.dictionaries(st.sampled_from(atoms), st.sampled_from([True, False, None]), min_size=1),
+    )
     def check(times: dict[str, float], picture: dict[str, bool | None]) -> None:
         window = StableWindow(None, times, default=1.0)
         expected = 1.0
@@ -210,7 +232,9 @@ def test_outputs_gone_stale_while_the_stack_was_silent_are_no_settled_evidence_a
     for t in (21.0 + window, 21.0 + window + 0.05):
         assert sup.update({}, t) is None
     assert EventKind.DIAGNOSIS not in [e.KIND for e in sup.events]
-    sup.update({"correct(WorldState)": True, "correct(Action)": True, "correct(LaserScan)": True}, 21.0 + window + 0.3)  # the services are back
+    sup.update(
+        {"correct(WorldState)": True, "correct(Action)": True, "correct(LaserScan)": True}, 21.0 + window + 0.3
+    )  # the services are back
     assert sup.phase is Phase.MONITORING  # back at once: the picture is whole and consistent
     sup.update({}, 30.0)
     assert EventKind.DIAGNOSIS not in [e.KIND for e in sup.events]

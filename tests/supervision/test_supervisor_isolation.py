@@ -14,13 +14,13 @@ from typing import Any, Iterator
 
 import pytest
 
+from mbd.observers.session import free_endpoint
 from mbd.repair.history import RepairHistory
 from mbd.repair.zenoh_control import ZenohProcessControl
-from mbd.supervision import EventKind, RepairStarted, read_events
-from mbd.observers.session import free_endpoint
 from mbd.robot.faults import inject
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.robot.transport import open_client
+from mbd.supervision import EventKind, RepairStarted, read_events
 
 from .waiting import wait_for
 
@@ -37,14 +37,31 @@ def stack(tmp_path: Path) -> Iterator[Stack]:
         running.stop()
 
 
-
 def start_supervisor(stack: Stack, tmp_path: Path) -> subprocess.Popen[str]:
     env = dict(os.environ)  # the same state folder as the stack: its credentials
     return subprocess.Popen(
-        [sys.executable, "-m", "mbd", "supervise", str(DEFAULT_MODEL), "--connect", stack.endpoint,
-         "--observers", "robot-stack", "--events", str(tmp_path / "events.jsonl"),
-         "--history", str(tmp_path / "history.json"), "--duration", "240"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(DEFAULT_MODEL),
+            "--connect",
+            stack.endpoint,
+            "--observers",
+            "robot-stack",
+            "--events",
+            str(tmp_path / "events.jsonl"),
+            "--history",
+            str(tmp_path / "history.json"),
+            "--duration",
+            "240",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
     )
 
 
@@ -65,8 +82,11 @@ def test_sigkill_mid_repair_then_a_new_supervisor_completes_it_once(stack: Stack
     try:
         wait_for(lambda: health(session).get("healthy"), 90, "a healthy stack")
         inject("deadlock", "MO", session=session)
-        wait_for(lambda: events.exists() and any(isinstance(e, RepairStarted) for e in read_events(events)),
-                 60, "the repair to start")
+        wait_for(
+            lambda: events.exists() and any(isinstance(e, RepairStarted) for e in read_events(events)),
+            60,
+            "the repair to start",
+        )
         # both stopped (stop order BE, MO), nothing started again yet: the worst moment to die
         wait_for(lambda: control.status("MO").state == "stopped", 30, "MO stopped")
         first.send_signal(signal.SIGKILL)

@@ -11,7 +11,16 @@ import pytest
 
 from mbd.errors import UsageError
 from mbd.events import (
-    Detection, Diagnosis, EventLog, Finding, Observation, Plan, Recovered, Repair, RepairStarted, Started,
+    Detection,
+    Diagnosis,
+    EventLog,
+    Finding,
+    Observation,
+    Plan,
+    Recovered,
+    Repair,
+    RepairStarted,
+    Started,
 )
 from mbd.supervision.timeline import draw_timeline, timeline_data
 
@@ -40,10 +49,18 @@ def test_rows_come_from_observations_and_marks_from_what_the_supervisor_conclude
     assert data.origin == T0 and data.end == 18.0
     assert [r.atom for r in data.rows] == ["correct(MotionDelta)", "obs_move(v)"]  # software first
     motion = data.rows[0]
-    assert [(s.start, s.width, s.value) for s in motion.segments] == [(0.5, 7.8, True), (8.3, 7.2, False), (15.5, 2.5, True)]
+    assert [(s.start, s.width, s.value) for s in motion.segments] == [
+        (0.5, 7.8, True),
+        (8.3, 7.2, False),
+        (15.5, 2.5, True),
+    ]
     assert data.rows[1].hardware and data.rows[1].segments[0].value is None
     assert [(m.kind, m.at) for m in data.marks] == [
-        ("fault", 8.0), ("detection", 8.3), ("diagnosis", 13.3), ("recovered", 18.0)]
+        ("fault", 8.0),
+        ("detection", 8.3),
+        ("diagnosis", 13.3),
+        ("recovered", 18.0),
+    ]
     assert data.marks[2].label == "AB: {MO}"
     [span] = data.spans
     assert (span.start, span.end, span.outcome, span.label) == (13.4, 14.9, "repaired", "restart BE MO")
@@ -104,14 +121,18 @@ def test_mbd_timeline_draws_any_recorded_event_log(tmp_path: Path) -> None:
 
 
 @pytest.mark.live
-@pytest.mark.parametrize("content, output, needle", [
-    (None, "run.png", "events.jsonl"),                         # no such file
-    ('{"kind": "diagnosis", "at": 1}\nnot json\n', "run.png", "events.jsonl:2"),
-    ("", "run.png", "no events"),
-    ('{"kind": "recovered", "at": 1}\n', "run.gif", "must end in"),
-])
-def test_mbd_timeline_bad_input_is_one_line_and_exit_2(tmp_path: Path, content: str | None, output: str,
-                                                        needle: str) -> None:
+@pytest.mark.parametrize(
+    "content, output, needle",
+    [
+        (None, "run.png", "events.jsonl"),  # no such file
+        ('{"kind": "diagnosis", "at": 1}\nnot json\n', "run.png", "events.jsonl:2"),
+        ("", "run.png", "no events"),
+        ('{"kind": "recovered", "at": 1}\n', "run.gif", "must end in"),
+    ],
+)
+def test_mbd_timeline_bad_input_is_one_line_and_exit_2(
+    tmp_path: Path, content: str | None, output: str, needle: str
+) -> None:
     events = tmp_path / "events.jsonl"
     if content is not None:
         events.write_text(content)

@@ -19,8 +19,21 @@ from tests.budget import examples
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
 ROBOT = mbd.load_model(MODELS / "robot.xml")
 SOFTWARE = frozenset(ROBOT.components)
-CONNECTIONS = ["CAN_1", "CAN_2", "CAN_3", "LaserScan", "MotionDelta", "SonarData", "KickerStatus",
-               "ObjectMeasurement", "GoalPosition", "WorldState", "DriveCall", "KickCall", "ActionCall"]
+CONNECTIONS = [
+    "CAN_1",
+    "CAN_2",
+    "CAN_3",
+    "LaserScan",
+    "MotionDelta",
+    "SonarData",
+    "KickerStatus",
+    "ObjectMeasurement",
+    "GoalPosition",
+    "WorldState",
+    "DriveCall",
+    "KickCall",
+    "ActionCall",
+]
 ATOMS = [f"correct({c})" for c in CONNECTIONS]
 
 
@@ -60,7 +73,8 @@ class Report:
 @settings(max_examples=examples(60), deadline=None)
 @given(seen=st.sets(st.sampled_from(ATOMS)), at=st.floats(0.0, 3.0))
 def test_health_is_never_true_while_an_observation_is_unseen_or_younger_than_its_settle_time(
-    seen: set[str], at: float,
+    seen: set[str],
+    at: float,
 ) -> None:
     source = Source()
     sup = Supervisor(ROBOT, managed=SOFTWARE, settle_times=source.settle_times())

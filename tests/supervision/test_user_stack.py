@@ -49,9 +49,23 @@ def test_killing_the_sensor_restarts_sensor_and_filter_not_the_logger(tmp_path: 
     events = tmp_path / "events.jsonl"
     env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state")}
     supervisor = subprocess.Popen(
-        [sys.executable, "-m", "mbd", "supervise", str(PIPELINE), "--launch", "--events", str(events),
-         "--duration", "120"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(PIPELINE),
+            "--launch",
+            "--events",
+            str(events),
+            "--duration",
+            "120",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
     )
     try:
         wait_for(lambda: events.exists() and any(e.KIND is EventKind.STARTED for e in read_events(events)), 60)

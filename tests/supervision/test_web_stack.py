@@ -27,7 +27,9 @@ def _nginx_port(folder: Path) -> int:
     return int(text.split("listen 127.0.0.1:")[1].split(";")[0])
 
 
-def _fault(stack: SupervisedStack, fault: str, before: dict[str, int]) -> tuple[list[list[str]], RepairStarted, dict[str, int]]:
+def _fault(
+    stack: SupervisedStack, fault: str, before: dict[str, int]
+) -> tuple[list[list[str]], RepairStarted, dict[str, int]]:
     repairs = stack.count(EventKind.REPAIR)
     recovered = stack.count(EventKind.RECOVERED)
     if fault == "stop backend":
@@ -63,7 +65,10 @@ def test_stopped_backend_dead_redis_and_dead_nginx_are_each_diagnosed_and_restar
         assert (tuple(started.stop_order), tuple(started.start_order)) == (("backend",), ("backend",))
         assert after["nginx"] == before["nginx"] and after["redis"] == before["redis"]
         assert after["backend"] != before["backend"]
-        assert not psutil.pid_exists(before["backend"]) or psutil.Process(before["backend"]).status() == psutil.STATUS_ZOMBIE
+        assert (
+            not psutil.pid_exists(before["backend"])
+            or psutil.Process(before["backend"]).status() == psutil.STATUS_ZOMBIE
+        )
 
         before = after
         diagnoses, started, after = _fault(stack, "kill redis", before)
@@ -94,7 +99,7 @@ def test_supervise_launch_with_only_probe_observers_opens_no_zenoh_session(tmp_p
         '  <connection name="work"/>\n'
         '  <observer kind="command" connection="work" command="true" period-ms="100"/>\n'
         '  <observer kind="tcp" connection="work" address="127.0.0.1:1" period-ms="100" grace-ms="60000"/>\n'
-        "  <launch component=\"job\" command=\"python -c 'import signal; signal.pause()'\" ready=\"alive:0.1\"/>\n"
+        '  <launch component="job" command="python -c \'import signal; signal.pause()\'" ready="alive:0.1"/>\n'
         "</model>\n"
     )
     code = (
@@ -106,8 +111,24 @@ def test_supervise_launch_with_only_probe_observers_opens_no_zenoh_session(tmp_p
         "sys.exit(main(sys.argv[1:]))\n"
     )
     env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state")}
-    done = subprocess.run([sys.executable, "-c", code, "supervise", str(model), "--launch", "--duration", "3",
-                           "--history", str(tmp_path / "h.json")], capture_output=True, text=True, timeout=120, env=env)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            code,
+            "supervise",
+            str(model),
+            "--launch",
+            "--duration",
+            "3",
+            "--history",
+            str(tmp_path / "h.json"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
     assert done.returncode == 0, done.stderr
     assert "a Zenoh session was opened" not in done.stderr
     assert "supervisor started: model " in done.stdout
@@ -123,14 +144,21 @@ def test_the_readme_commands_run_the_web_stack(tmp_path: Path) -> None:
     assert [c.split()[:2] for c in commands] == [["python", "sam_models/web_stack/prepare.py"], ["mbd", "supervise"]]
     root = Path(__file__).resolve().parents[2]
     env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state")}
-    prepared = subprocess.run([sys.executable, *commands[0].split()[1:]], cwd=root, capture_output=True, text=True,
-                              timeout=60, env=env)
+    prepared = subprocess.run(
+        [sys.executable, *commands[0].split()[1:]], cwd=root, capture_output=True, text=True, timeout=60, env=env
+    )
     assert prepared.returncode == 0, prepared.stderr
     assert prepared.stdout.strip() == str(tmp_path / "web-stack" / "web_stack.xml")
     site = prepared.stderr.split("site: ", 1)[1].split()[0]
-    supervisor = subprocess.Popen([sys.executable, "-m", "mbd", *commands[1].split()[1:], "--duration", "60"],
-                                  cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                                  start_new_session=True)
+    supervisor = subprocess.Popen(
+        [sys.executable, "-m", "mbd", *commands[1].split()[1:], "--duration", "60"],
+        cwd=root,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
     try:
         wait_for(lambda: (lambda p: p if len(p) == 3 else None)(programs(supervisor.pid)), 90, "the programs")
 

@@ -33,12 +33,18 @@ def require_programs() -> None:
     if missing and os.geteuid() == 0 and shutil.which("apt-get"):
         env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
         subprocess.run(["apt-get", "update", "-qq"], env=env, capture_output=True, timeout=600)
-        subprocess.run(["apt-get", "install", "-y", "-qq", "--no-install-recommends",
-                        *[PROGRAMS[p] for p in missing]], env=env, capture_output=True, timeout=900)
+        subprocess.run(
+            ["apt-get", "install", "-y", "-qq", "--no-install-recommends", *[PROGRAMS[p] for p in missing]],
+            env=env,
+            capture_output=True,
+            timeout=900,
+        )
         missing = [p for p in PROGRAMS if shutil.which(p, path=_SEARCH) is None]
     if missing:
-        raise AssertionError(f"the web stack needs the Debian packages {', '.join(PROGRAMS[p] for p in missing)}"
-                             f" (apt-get install {' '.join(PROGRAMS[p] for p in missing)})")
+        raise AssertionError(
+            f"the web stack needs the Debian packages {', '.join(PROGRAMS[p] for p in missing)}"
+            f" (apt-get install {' '.join(PROGRAMS[p] for p in missing)})"
+        )
 
 
 def prepare(folder: Path) -> Path:
@@ -100,13 +106,31 @@ class SupervisedStack:
         self.model = prepare(folder)
         if budget is not None:  # benchmarks inject more faults than the example's budget allows
             text = self.model.read_text(encoding="utf-8")
-            self.model.write_text(text.replace('<budget restarts="10"', f'<budget restarts="{budget}"'), encoding="utf-8")
+            self.model.write_text(
+                text.replace('<budget restarts="10"', f'<budget restarts="{budget}"'), encoding="utf-8"
+            )
         self.events = folder / "events.jsonl"
         env = {**os.environ, "XDG_STATE_HOME": str(folder / "state")}
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "mbd", "supervise", str(self.model), "--launch", "--events", str(self.events),
-             "--history", str(folder / "history.json"), "--duration", str(duration)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
+            [
+                sys.executable,
+                "-m",
+                "mbd",
+                "supervise",
+                str(self.model),
+                "--launch",
+                "--events",
+                str(self.events),
+                "--history",
+                str(folder / "history.json"),
+                "--duration",
+                str(duration),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+            start_new_session=True,
         )
 
     def read(self) -> list[Any]:
@@ -118,8 +142,11 @@ class SupervisedStack:
     def running(self, seconds: float = 90.0) -> dict[str, int]:
         """The three programs once all run and the stack is healthy (the last event is not a detection)."""
         wait_for(lambda: self.count(EventKind.STARTED), seconds, "the supervisor to start")
-        return wait_for(lambda: (lambda p: p if len(p) == 3 else None)(programs(self.process.pid)), seconds,
-                        "nginx, the backend and redis")
+        return wait_for(
+            lambda: (lambda p: p if len(p) == 3 else None)(programs(self.process.pid)),
+            seconds,
+            "nginx, the backend and redis",
+        )
 
     def stop(self) -> tuple[str, str]:
         if self.process.poll() is None:

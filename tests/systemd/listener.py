@@ -21,7 +21,7 @@ class NotifySocket:
         while True:
             try:
                 data = self.socket.recv(4096)
-            except (socket.timeout, BlockingIOError):
+            except (TimeoutError, BlockingIOError):
                 return
             fields = dict(line.split("=", 1) for line in data.decode().splitlines() if "=" in line)
             self.received.append((time.monotonic(), fields))

@@ -59,8 +59,12 @@ def test_outside_systemd_every_message_is_a_silent_no_op() -> None:
 
 
 def test_the_environment_is_read_once_and_removed_so_children_never_speak_for_the_service(tmp_path: Path) -> None:
-    env = {"NOTIFY_SOCKET": str(tmp_path / "n.sock"), "WATCHDOG_USEC": "4000000", "WATCHDOG_PID": str(os.getpid()),
-           "OTHER": "kept"}
+    env = {
+        "NOTIFY_SOCKET": str(tmp_path / "n.sock"),
+        "WATCHDOG_USEC": "4000000",
+        "WATCHDOG_PID": str(os.getpid()),
+        "OTHER": "kept",
+    }
     notifier = Notifier.from_environment(env)
     assert notifier.enabled and notifier.watchdog_interval == 4.0
     assert env == {"OTHER": "kept"}

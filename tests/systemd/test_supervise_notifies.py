@@ -23,8 +23,12 @@ PIPELINE = REPO / "sam_models" / "user_stack" / "pipeline.xml"
 
 
 def _service_env(listener: NotifySocket, tmp_path: Path, watchdog_s: float) -> dict[str, str]:
-    env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state"), "NOTIFY_SOCKET": listener.path,
-           "WATCHDOG_USEC": str(int(watchdog_s * 1e6))}
+    env = {
+        **os.environ,
+        "XDG_STATE_HOME": str(tmp_path / "state"),
+        "NOTIFY_SOCKET": listener.path,
+        "WATCHDOG_USEC": str(int(watchdog_s * 1e6)),
+    }
     env.pop("WATCHDOG_PID", None)
     return env
 
@@ -44,7 +48,10 @@ def test_supervise_is_ready_once_every_observer_reported_and_pings_from_its_loop
     listener = NotifySocket(tmp_path)
     supervisor = subprocess.Popen(
         [sys.executable, "-m", "mbd", "supervise", str(PIPELINE), "--launch", "--duration", "120"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
         env=_service_env(listener, tmp_path, 2.0),
     )
     try:
@@ -71,9 +78,22 @@ def test_supervise_is_ready_once_every_observer_reported_and_pings_from_its_loop
 def test_robot_is_ready_once_every_service_is_up_and_says_it_stops(tmp_path: Path) -> None:
     listener = NotifySocket(tmp_path)
     robot = subprocess.Popen(
-        [sys.executable, "-m", "mbd", "robot", "--endpoint", free_endpoint(), "--duration", "150",
-         "--start-timeout", "120"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "robot",
+            "--endpoint",
+            free_endpoint(),
+            "--duration",
+            "150",
+            "--start-timeout",
+            "120",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
         env=_service_env(listener, tmp_path, 4.0),
     )
     try:

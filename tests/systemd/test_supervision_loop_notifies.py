@@ -8,8 +8,8 @@ import time
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from mbd.models.reader import load_model
 from mbd.events import EventLog
+from mbd.models.reader import load_model
 from mbd.supervision.loop import SupervisorLoop
 from mbd.supervision.supervisor import Supervisor
 from mbd.systemd.notify import Notifier

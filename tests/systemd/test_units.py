@@ -39,8 +39,11 @@ def _verify(folder: Path, unit: str, *, user: bool) -> None:
         runtime.mkdir(mode=0o700, exist_ok=True)
         env["XDG_RUNTIME_DIR"] = str(runtime)
     done = subprocess.run(command, capture_output=True, text=True, timeout=120, cwd=folder, env=env)
-    lines = [line for line in (done.stdout + done.stderr).splitlines()
-             if line.strip() and "Failed to connect to bus" not in line]
+    lines = [
+        line
+        for line in (done.stdout + done.stderr).splitlines()
+        if line.strip() and "Failed to connect to bus" not in line
+    ]
     assert done.returncode == 0 and not lines, "\n".join(lines)
 
 
@@ -50,8 +53,7 @@ def test_systemd_analyze_verify_accepts_every_written_unit(tmp_path: Path, user:
     done = _mbd("systemd-units", "-o", str(tmp_path), "--model", str(MSL), *(["--user"] if user else []))
     assert done.returncode == 0, done.stderr
     written = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file())
-    assert written == ["mbd-robot.service", "mbd-supervise@.service",
-                       "mbd-supervise@msl-robot.service.d/model.conf"]
+    assert written == ["mbd-robot.service", "mbd-supervise@.service", "mbd-supervise@msl-robot.service.d/model.conf"]
     assert "systemctl" in done.stdout and "enable" in done.stdout
     _verify(tmp_path, "mbd-robot.service", user=user)
     # a template is verified through an instance of it, with the instance's drop-in beside it
@@ -64,9 +66,18 @@ def test_systemd_analyze_verify_accepts_every_written_unit(tmp_path: Path, user:
 def test_the_units_are_notify_services_with_a_watchdog_a_restart_policy_and_a_sandbox() -> None:
     for unit in render_units(python="/opt/mbd/bin/python"):
         lines = set(unit.text.splitlines())
-        assert {"Type=notify", "NotifyAccess=main", "Restart=on-failure", "StateDirectory=mbd",
-                "NoNewPrivileges=yes", "ProtectSystem=strict", "ProtectHome=yes", "PrivateTmp=yes",
-                "User=mbd", "CapabilityBoundingSet="} <= lines, unit.path
+        assert {
+            "Type=notify",
+            "NotifyAccess=main",
+            "Restart=on-failure",
+            "StateDirectory=mbd",
+            "NoNewPrivileges=yes",
+            "ProtectSystem=strict",
+            "ProtectHome=yes",
+            "PrivateTmp=yes",
+            "User=mbd",
+            "CapabilityBoundingSet=",
+        } <= lines, unit.path
         assert any(line.startswith("WatchdogSec=") for line in lines)
         assert any(line.startswith("ExecStart=/opt/mbd/bin/python -m mbd ") for line in lines)
         assert not any(line.startswith("ReadWritePaths=") for line in lines)  # the state directory is enough
@@ -79,9 +90,11 @@ def test_an_interpreter_under_a_home_folder_keeps_home_readable() -> None:
 
 @pytest.mark.live
 def test_bad_options_are_one_line_and_exit_2(tmp_path: Path) -> None:
-    for args, said in ((["-o", str(tmp_path / "missing")], "no such folder"),
-                       (["-o", str(tmp_path), "--model", str(tmp_path / "none.xml")], "none.xml"),
-                       (["-o", str(tmp_path), "--python", "python3"], "absolute path")):
+    for args, said in (
+        (["-o", str(tmp_path / "missing")], "no such folder"),
+        (["-o", str(tmp_path), "--model", str(tmp_path / "none.xml")], "none.xml"),
+        (["-o", str(tmp_path), "--python", "python3"], "absolute path"),
+    ):
         done = _mbd("systemd-units", *args)
         assert done.returncode == 2, done.stderr
         assert said in done.stderr and len(done.stderr.strip().splitlines()) == 1

@@ -35,7 +35,8 @@ def test_the_svg_has_one_node_per_component_inside_the_picture() -> None:
         assert 0 <= float(rect.get("x")) and float(rect.get("x")) + float(rect.get("width")) <= width
         assert 0 <= float(rect.get("y")) and float(rect.get("y")) + float(rect.get("height")) <= height
     assert len(root.findall(f"{SVG}g[@class='edge dependency strong']")) == sum(
-        d.strength == "strong" for d in model.dependencies)
+        d.strength == "strong" for d in model.dependencies
+    )
     assert b"<script" not in graph_svg(model).encode()
 
 

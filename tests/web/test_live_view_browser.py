@@ -76,25 +76,37 @@ def test_a_deadlocked_mo_is_followed_live_on_the_page(live: tuple[Stack, Daemon]
     screens = tmp_path / "screens"
     screens.mkdir()
     browser.get(daemon.url)
-    nodes = wait_for(lambda: browser.execute_script(
-        "return Array.from(document.querySelectorAll('#graph .node')).map(n => n.dataset.component)"), 30,
-        "the component graph")
+    nodes = wait_for(
+        lambda: browser.execute_script(
+            "return Array.from(document.querySelectorAll('#graph .node')).map(n => n.dataset.component)"
+        ),
+        30,
+        "the component graph",
+    )
     import mbd
 
     model = mbd.load_model(str(DEFAULT_MODEL))
     assert sorted(nodes) == sorted(model.components)  # one node per component
     # the stack healthy as the page shows it: MotionDelta observed correct, MO running
-    wait_for(lambda: browser.execute_script(
-        "var r = document.querySelector('#observations tr[data-atom=\"correct(MotionDelta)\"] td.value');"
-        "return r && r.textContent === 'true' &&"
-        " document.querySelector('#graph .node[data-component=\"MO\"]').dataset.state === 'running';"), 60,
-        "the page to show MO running with correct(MotionDelta) true")
+    wait_for(
+        lambda: browser.execute_script(
+            "var r = document.querySelector('#observations tr[data-atom=\"correct(MotionDelta)\"] td.value');"
+            "return r && r.textContent === 'true' &&"
+            " document.querySelector('#graph .node[data-component=\"MO\"]').dataset.state === 'running';"
+        ),
+        60,
+        "the page to show MO running with correct(MotionDelta) true",
+    )
     assert browser.execute_script("return document.getElementById('status').textContent") == "live"
     browser.save_screenshot(str(screens / "0-healthy.png"))
 
     injected = time.time()
-    done = subprocess.run([sys.executable, "-m", "mbd", "inject", "deadlock", "MO", "--endpoint", stack.endpoint],
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-m", "mbd", "inject", "deadlock", "MO", "--endpoint", stack.endpoint],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 0, done.stderr
 
     shots: list[str] = []
@@ -122,22 +134,36 @@ def test_a_deadlocked_mo_is_followed_live_on_the_page(live: tuple[Stack, Daemon]
     # suspected, diagnosed, restarting, running in this order
     order = [s for s in states if s in ("suspected", "diagnosed", "restarting", "running")]
     first = {s: order.index(s) for s in ("suspected", "diagnosed", "restarting")}
-    assert first["suspected"] < first["diagnosed"] < first["restarting"] < len(order) - 1 and order[-1] == "running", order
+    assert first["suspected"] < first["diagnosed"] < first["restarting"] < len(order) - 1 and order[-1] == "running", (
+        order
+    )
 
     events = [e for e in read_events(daemon.events) if e["at"] >= injected - 1]
-    shown = {s: next(e["at"] for e in mo_log if e["state"] == s and e["at"] >= injected - 1)
-             for s in ("suspected", "diagnosed", "restarting")}
-    detection = next(e for e in events if e["kind"] == "detection"
-                     and any(a in e["observations"] for a in ("correct(MotionDelta)", "correct(MotorSpeeds)")))
+    shown = {
+        s: next(e["at"] for e in mo_log if e["state"] == s and e["at"] >= injected - 1)
+        for s in ("suspected", "diagnosed", "restarting")
+    }
+    detection = next(
+        e
+        for e in events
+        if e["kind"] == "detection"
+        and any(a in e["observations"] for a in ("correct(MotionDelta)", "correct(MotorSpeeds)"))
+    )
     diagnosis = next(e for e in events if e["kind"] == "diagnosis" and ["MO"] in e["diagnoses"])
     started = next(e for e in events if e["kind"] == "repair-started" and "MO" in e["stop_order"])
-    ended = next(e for e in events if e["at"] >= started["at"] and (
-        (e["kind"] == "repair" and e["outcome"] in ("repaired", "completed")) or e["kind"] == "recovered"))
+    ended = next(
+        e
+        for e in events
+        if e["at"] >= started["at"]
+        and ((e["kind"] == "repair" and e["outcome"] in ("repaired", "completed")) or e["kind"] == "recovered")
+    )
     running_again = next(e["at"] for e in mo_log if e["state"] == "running" and e["at"] >= shown["restarting"])
-    for what, supervisor_at, page_at in (("suspected", detection["at"], shown["suspected"]),
-                                         ("diagnosed", diagnosis["at"], shown["diagnosed"]),
-                                         ("restarting", started["at"], shown["restarting"]),
-                                         ("running", ended["at"], running_again)):
+    for what, supervisor_at, page_at in (
+        ("suspected", detection["at"], shown["suspected"]),
+        ("diagnosed", diagnosis["at"], shown["diagnosed"]),
+        ("restarting", started["at"], shown["restarting"]),
+        ("running", ended["at"], running_again),
+    ):
         assert -0.5 <= page_at - supervisor_at <= LATENCY, (what, page_at - supervisor_at)
 
     # the event list shows the diagnosis and the repair, each within 2 s of the supervisor's event
@@ -146,29 +172,43 @@ def test_a_deadlocked_mo_is_followed_live_on_the_page(live: tuple[Stack, Daemon]
         arrival = next(s["seen"] for s in seen if s["kind"] == event["kind"] and abs(s["at"] - event["at"]) < 1e-3)
         assert arrival - event["at"] <= LATENCY, (event["kind"], arrival - event["at"])
     listed = browser.execute_script(
-        "return Array.from(document.querySelectorAll('#events li')).map(li => li.dataset.kind + ' ' + li.textContent)")
+        "return Array.from(document.querySelectorAll('#events li')).map(li => li.dataset.kind + ' ' + li.textContent)"
+    )
     assert any(item.startswith("diagnosis") and "{MO}" in item for item in listed), listed[:10]
     assert any(item.startswith("repair ") for item in listed), listed[:10]
     explanation = browser.execute_script(
-        "var li = document.querySelector('#events li[data-kind=\"diagnosis\"] .why li'); return li && li.textContent")
+        "var li = document.querySelector('#events li[data-kind=\"diagnosis\"] .why li'); return li && li.textContent"
+    )
     assert explanation and "MO" in explanation
     snap(browser, screens / f"{len(shots) + 1}-after.jpg")
     # each state as the page showed it at the supervisor's own moment (/?at=T, rebuilt from its
     # log): a diagnosis followed within milliseconds by its restart is photographed this way too
-    for number, (state, event) in enumerate((("suspected", detection), ("diagnosed", diagnosis),
-                                             ("restarting", started), ("running", ended)), 1):
+    for number, (state, event) in enumerate(
+        (("suspected", detection), ("diagnosed", diagnosis), ("restarting", started), ("running", ended)), 1
+    ):
         browser.get(f"{daemon.url}?at={event['at']!r}")
-        wait_for(lambda: browser.execute_script(
-            "var n = document.querySelector('#graph .node[data-component=\"MO\"]');"
-            "return document.getElementById('status').textContent.indexOf('as of') === 0 && n && n.dataset.state === arguments[0];",
-            state), 20, f"the page as of the {event['kind']} to show MO {state}")
+        wait_for(
+            lambda: browser.execute_script(
+                "var n = document.querySelector('#graph .node[data-component=\"MO\"]');"
+                "return document.getElementById('status').textContent.indexOf('as of') === 0 && n && n.dataset.state === arguments[0];",
+                state,
+            ),
+            20,
+            f"the page as of the {event['kind']} to show MO {state}",
+        )
         browser.save_screenshot(str(screens / f"as-of-{number}-{state}.png"))
     # the picture of the documentation: midway through the repair
     browser.get(f"{daemon.url}?at={(started['at'] + ended['at']) / 2!r}")
-    wait_for(lambda: browser.execute_script(
-        "return document.querySelector('#graph .node[data-component=\"MO\"]').dataset.state === 'restarting'"), 20,
-        "the page midway through the repair")
+    wait_for(
+        lambda: browser.execute_script(
+            "return document.querySelector('#graph .node[data-component=\"MO\"]').dataset.state === 'restarting'"
+        ),
+        20,
+        "the page midway through the repair",
+    )
     time.sleep(0.5)
     browser.save_screenshot(str(screens / "during-repair.png"))
     kept = sorted(p.name for p in screens.iterdir())
-    assert all(f"as-of-{n}-{s}.png" in kept for n, s in enumerate(("suspected", "diagnosed", "restarting", "running"), 1))
+    assert all(
+        f"as-of-{n}-{s}.png" in kept for n, s in enumerate(("suspected", "diagnosed", "restarting", "running"), 1)
+    )

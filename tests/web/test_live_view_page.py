@@ -32,8 +32,11 @@ def test_the_page_holds_a_bounded_number_of_events_and_filters_by_component(brow
     log.append(Started(time.time(), model="robot"))
     with LiveView(mbd.load_model(str(MODELS / "robot.xml")), log, port=0, event_limit=40) as view:
         browser.get(view.url)
-        wait_for(lambda: browser.execute_script("return document.getElementById('status').textContent") == "live",
-                 30, "the page to go live")
+        wait_for(
+            lambda: browser.execute_script("return document.getElementById('status').textContent") == "live",
+            30,
+            "the page to go live",
+        )
         for n in range(150):  # far more than the page may hold
             log.append(Observation(time.time(), atom="correct(MotionDelta)", value=n % 2 == 1))
         log.append(Detection(time.time(), observations={"correct(MotionDelta)": False}))
@@ -45,13 +48,22 @@ def test_the_page_holds_a_bounded_number_of_events_and_filters_by_component(brow
         assert browser.execute_script("return window.mbdEventsSeen.length") <= 40
         held = browser.execute_script("return document.getElementById('event-count').textContent")
         assert "of 40 held (at most 40)" in held
-        kinds = browser.execute_script("return Array.from(document.querySelectorAll('#events li')).map(li => li.dataset.kind)")
+        kinds = browser.execute_script(
+            "return Array.from(document.querySelectorAll('#events li')).map(li => li.dataset.kind)"
+        )
         assert kinds[:3] == ["repair-started", "repair", "repair-started"]  # newest first, observations hidden
         assert "observation" not in kinds
         browser.find_element("css selector", "#filter option[value='LASER']").click()
-        wait_for(lambda: browser.execute_script(
-            "return Array.from(document.querySelectorAll('#events li')).map(li => li.dataset.kind).join()") == "repair-started",
-            10, "only LASER's events")
+        wait_for(
+            lambda: (
+                browser.execute_script(
+                    "return Array.from(document.querySelectorAll('#events li')).map(li => li.dataset.kind).join()"
+                )
+                == "repair-started"
+            ),
+            10,
+            "only LASER's events",
+        )
         rows = browser.execute_script("return document.querySelectorAll('#observations tbody tr').length")
         assert rows == 1
         browser.save_screenshot(str(tmp_path / "bounded.png"))

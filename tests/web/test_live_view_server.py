@@ -103,8 +103,14 @@ def test_the_stream_starts_with_the_state_then_brings_each_event_at_once(view: L
         kind, update = stream.next()
         assert update["event"]["kind"] == "detection" and update["components"]["MO"]["state"] == "suspected"
         assert time.time() - sent < 2.0
-        view.log.append(Diagnosis(time.time(), diagnoses=(("MO",),), conflicts=(("MO",),),
-                                  observations={"correct(MotionDelta)": False, "correct(CAN_1)": True}))
+        view.log.append(
+            Diagnosis(
+                time.time(),
+                diagnoses=(("MO",),),
+                conflicts=(("MO",),),
+                observations={"correct(MotionDelta)": False, "correct(CAN_1)": True},
+            )
+        )
         kind, update = stream.next()
         assert update["components"] == {"MO": {"state": "diagnosed", "since": update["event"]["at"]}}
         assert "so MO is faulty" in update["event"]["explanation"][0]["summary"]
@@ -124,16 +130,24 @@ def test_closing_the_view_ends_every_stream(view: LiveView) -> None:
     stream.close()
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("127.0.0.1:8080", ("127.0.0.1", 8080)), (":0", ("127.0.0.1", 0)), ("8081", ("127.0.0.1", 8081)),
-    ("localhost:9000", ("localhost", 9000)), ("[::1]:8080", ("::1", 8080)), ("127.0.0.2:80", ("127.0.0.2", 80)),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("127.0.0.1:8080", ("127.0.0.1", 8080)),
+        (":0", ("127.0.0.1", 0)),
+        ("8081", ("127.0.0.1", 8081)),
+        ("localhost:9000", ("localhost", 9000)),
+        ("[::1]:8080", ("::1", 8080)),
+        ("127.0.0.2:80", ("127.0.0.2", 80)),
+    ],
+)
 def test_loopback_addresses_are_accepted(text: str, expected: tuple[str, int]) -> None:
     assert parse_http_address(text) == expected
 
 
-@pytest.mark.parametrize("text", ["0.0.0.0:8080", "192.168.1.5:8080", "[::]:8080", "example.org:80", "127.0.0.1:99999",
-                                  "127.0.0.1:http"])
+@pytest.mark.parametrize(
+    "text", ["0.0.0.0:8080", "192.168.1.5:8080", "[::]:8080", "example.org:80", "127.0.0.1:99999", "127.0.0.1:http"]
+)
 def test_other_addresses_are_refused(text: str) -> None:
     with pytest.raises(UsageError):
         parse_http_address(text)
@@ -141,8 +155,22 @@ def test_other_addresses_are_refused(text: str) -> None:
 
 @pytest.mark.live
 def test_mbd_supervise_refuses_a_non_loopback_address_with_one_line() -> None:
-    done = subprocess.run([sys.executable, "-m", "mbd", "supervise", str(MODELS / "msl.xml"), "--http", "0.0.0.0:8080",
-                           "--connect", "tcp/127.0.0.1:1"], capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(MODELS / "msl.xml"),
+            "--http",
+            "0.0.0.0:8080",
+            "--connect",
+            "tcp/127.0.0.1:1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 2 and done.stdout == ""
     assert len(done.stderr.strip().splitlines()) == 1 and "loopback" in done.stderr
 
@@ -184,8 +212,13 @@ def test_a_request_for_another_host_name_is_refused_as_a_dns_rebinding_page_woul
     assert ask_with_host(view, f"{view.host}:{view.port}") == 200
     assert ask_with_host(view, f"localhost:{view.port}") == 200
     assert ask_with_host(view, f"LOCALHOST:{view.port}") == 200
-    for host in (f"attacker.example:{view.port}", "attacker.example", f"localhost:{view.port + 1}",
-                 f"{view.host}", f"{view.host}.nip.io:{view.port}"):
+    for host in (
+        f"attacker.example:{view.port}",
+        "attacker.example",
+        f"localhost:{view.port + 1}",
+        f"{view.host}",
+        f"{view.host}.nip.io:{view.port}",
+    ):
         assert ask_with_host(view, host) == 421, host
     for host in ("", None):  # none, or empty: refused too (aiohttp itself answers 400 to a missing one)
         assert ask_with_host(view, host) in (400, 421), host

@@ -6,7 +6,15 @@ from pathlib import Path
 
 import mbd
 from mbd.events import (
-    Detection, Diagnosis, Escalation, Observation, Plan, Recovered, Repair, RepairStarted, Started,
+    Detection,
+    Diagnosis,
+    Escalation,
+    Observation,
+    Plan,
+    Recovered,
+    Repair,
+    RepairStarted,
+    Started,
 )
 from mbd.web.state import ComponentState, ViewState
 
@@ -29,18 +37,31 @@ def test_a_deadlocked_mo_goes_suspected_diagnosed_restarting_running() -> None:
     message = view.apply(Detection(T0 + 8.0, observations={"correct(MotionDelta)": False}))
     assert message["components"] == {"MO": {"state": "suspected", "since": T0 + 8.0}}  # the only conflict: {MO}
     seen.append(view.state_of("MO"))
-    message = view.apply(Diagnosis(T0 + 13.0, diagnoses=(("MO",),), conflicts=(("MO",),),
-                                   observations={"correct(MotionDelta)": False, "correct(CAN_1)": True}))
+    message = view.apply(
+        Diagnosis(
+            T0 + 13.0,
+            diagnoses=(("MO",),),
+            conflicts=(("MO",),),
+            observations={"correct(MotionDelta)": False, "correct(CAN_1)": True},
+        )
+    )
     seen.append(view.state_of("MO"))
     [why] = message["event"]["explanation"]
     assert why["components"] == ["MO"] and "MotionDelta is an output of MO with input CAN_1" in why["summary"]
-    view.apply(Plan(T0 + 13.0, diagnoses=(("MO",),), chosen=("BE", "MO"), stop_order=("BE", "MO"), start_order=("MO", "BE")))
+    view.apply(
+        Plan(T0 + 13.0, diagnoses=(("MO",),), chosen=("BE", "MO"), stop_order=("BE", "MO"), start_order=("MO", "BE"))
+    )
     view.apply(RepairStarted(T0 + 13.1, attempt="a", stop_order=("BE", "MO"), start_order=("MO", "BE")))
     seen.append(view.state_of("MO"))
     assert view.state_of("BE") is ComponentState.RESTARTING
     view.apply(Repair(T0 + 14.5, attempt="a", outcome="repaired", stopped=("BE", "MO"), started=("MO", "BE")))
     seen.append(view.state_of("MO"))
-    assert seen == [ComponentState.SUSPECTED, ComponentState.DIAGNOSED, ComponentState.RESTARTING, ComponentState.RUNNING]
+    assert seen == [
+        ComponentState.SUSPECTED,
+        ComponentState.DIAGNOSED,
+        ComponentState.RESTARTING,
+        ComponentState.RUNNING,
+    ]
     assert {view.state_of(n) for n in view.components} == {ComponentState.RUNNING}
 
 

@@ -15,7 +15,9 @@ from typing import Any, Callable
 import pytest
 
 CHROMIUM = next((p for p in (shutil.which("chromium"), "/usr/bin/chromium") if p and os.path.exists(p)), None)
-CHROMEDRIVER = next((p for p in (shutil.which("chromedriver"), "/usr/bin/chromedriver") if p and os.path.exists(p)), None)
+CHROMEDRIVER = next(
+    (p for p in (shutil.which("chromedriver"), "/usr/bin/chromedriver") if p and os.path.exists(p)), None
+)
 
 needs_browser = pytest.mark.skipif(
     CHROMIUM is None or CHROMEDRIVER is None,
@@ -37,9 +39,18 @@ def chromium(width: int = 1400, height: int = 1300) -> Any:
 
     options = Options()
     options.binary_location = str(CHROMIUM)
-    for argument in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                     f"--window-size={width},{height}", "--no-first-run", "--disable-extensions",
-                     "--disable-background-networking", "--disable-component-update", "--disable-sync"):
+    for argument in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        f"--window-size={width},{height}",
+        "--no-first-run",
+        "--disable-extensions",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+    ):
         options.add_argument(argument)
     return webdriver.Chrome(service=Service(str(CHROMEDRIVER)), options=options)
 
@@ -61,12 +72,28 @@ class Daemon:
         self.events = folder / "events.jsonl"
         self.port = port
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}  # the same state folder as the stack: its credentials
-        command = [sys.executable, "-m", "mbd", "supervise", str(model), "--observers", "robot-stack",
-                   "--connect", endpoint, "--events", str(self.events), "--history", str(folder / "history.json"),
-                   "--http", f"127.0.0.1:{port}", *extra]
+        command = [
+            sys.executable,
+            "-m",
+            "mbd",
+            "supervise",
+            str(model),
+            "--observers",
+            "robot-stack",
+            "--connect",
+            endpoint,
+            "--events",
+            str(self.events),
+            "--history",
+            str(folder / "history.json"),
+            "--http",
+            f"127.0.0.1:{port}",
+            *extra,
+        ]
         self.stdout = open(folder / "supervise.out", "w")
-        self.process = subprocess.Popen(command, stdout=self.stdout, stderr=subprocess.PIPE, text=True, env=env,
-                                        start_new_session=True)
+        self.process = subprocess.Popen(
+            command, stdout=self.stdout, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True
+        )
         self.stderr: list[str] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()

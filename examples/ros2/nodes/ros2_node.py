@@ -114,9 +114,15 @@ class Node:
 
     def stamp(self) -> Any:
         now = time.time_ns()
-        return message("std_msgs/msg/Header", stamp=message(
-            "builtin_interfaces/msg/Time", sec=now // 1_000_000_000, nanosec=now % 1_000_000_000,
-        ), frame_id=self.participant.node)
+        return message(
+            "std_msgs/msg/Header",
+            stamp=message(
+                "builtin_interfaces/msg/Time",
+                sec=now // 1_000_000_000,
+                nanosec=now % 1_000_000_000,
+            ),
+            frame_id=self.participant.node,
+        )
 
     def chatter(self) -> Any:
         return message("std_msgs/msg/String", data=f"Hello World: {self.count}")
@@ -134,8 +140,14 @@ class Node:
         ranges = np.full(8, 3.0, dtype=np.float32)
         ranges[0] = first
         return message(
-            "sensor_msgs/msg/LaserScan", header=self.stamp(), angle_min=-1.57, angle_max=1.57,
-            angle_increment=3.14 / 8, range_min=0.1, range_max=10.0, ranges=ranges,
+            "sensor_msgs/msg/LaserScan",
+            header=self.stamp(),
+            angle_min=-1.57,
+            angle_max=1.57,
+            angle_increment=3.14 / 8,
+            range_min=0.1,
+            range_max=10.0,
+            ranges=ranges,
         )
 
     def twist(self) -> Any:
@@ -168,8 +180,11 @@ def bench(args: argparse.Namespace, session: Any) -> list[Participant]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("role", choices=ROLES)
-    parser.add_argument("--router", default=os.environ.get("MBD_ROS2_ROUTER", "tcp/127.0.0.1:7447"),
-                        help="the Zenoh router (default $MBD_ROS2_ROUTER, else tcp/127.0.0.1:7447)")
+    parser.add_argument(
+        "--router",
+        default=os.environ.get("MBD_ROS2_ROUTER", "tcp/127.0.0.1:7447"),
+        help="the Zenoh router (default $MBD_ROS2_ROUTER, else tcp/127.0.0.1:7447)",
+    )
     parser.add_argument("--name", default=None, help="fully qualified node name (default /ROLE)")
     parser.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0))
     parser.add_argument("--rate", type=float, default=10.0, help="messages per second (default 10)")

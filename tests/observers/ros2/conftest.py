@@ -4,7 +4,8 @@ from typing import Iterator
 
 import pytest
 
-from tests.observers.ros2.ros2_helpers import Robot, robot as _robot
+from tests.observers.ros2.ros2_helpers import Robot
+from tests.observers.ros2.ros2_helpers import robot as _robot
 
 
 @pytest.fixture

@@ -9,8 +9,8 @@ import time
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 
-from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 from mbd.observers.session import free_endpoint
+from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
 REPO = Path(__file__).resolve().parents[3]
 NODES = REPO / "examples" / "ros2" / "nodes"
@@ -18,10 +18,14 @@ ROUTER = NODES / "router.py"
 NODE = NODES / "ros2_node.py"
 
 
-def _start(argv: Sequence[str], timeout: float = 20.0) -> "subprocess.Popen[bytes]":
+def _start(argv: Sequence[str], timeout: float = 20.0) -> subprocess.Popen[bytes]:
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     process = popen_dying_with_parent(
-        [sys.executable, *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, env=env,
+        [sys.executable, *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        env=env,
     )
     assert process.stdout is not None
     line = process.stdout.readline().decode()
@@ -38,14 +42,14 @@ class Robot:
     def __init__(self) -> None:
         self.endpoint = free_endpoint()
         self.router = _start([str(ROUTER), "--listen", self.endpoint])
-        self.nodes: list["subprocess.Popen[bytes]"] = []
+        self.nodes: list[subprocess.Popen[bytes]] = []
 
-    def node(self, role: str, *options: str) -> "subprocess.Popen[bytes]":
+    def node(self, role: str, *options: str) -> subprocess.Popen[bytes]:
         process = _start([str(NODE), role, "--router", self.endpoint, *options])
         self.nodes.append(process)
         return process
 
-    def stop(self, process: "subprocess.Popen[bytes]") -> None:
+    def stop(self, process: subprocess.Popen[bytes]) -> None:
         stop_process_group(process, 2.0)
 
     def close(self) -> None:

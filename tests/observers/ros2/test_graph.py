@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import pytest
-
 import json
 import subprocess
 import sys
+
+import pytest
 
 from mbd.observers.ros2.graph import Ros2Graph, read_graph
 from mbd.observers.ros2.session import open_ros2_session
@@ -17,7 +17,7 @@ pytestmark = pytest.mark.live  # every test here starts a process or opens a net
 STRING = "std_msgs/msg/String"
 
 
-def _mbd(*args: str) -> "subprocess.CompletedProcess[str]":
+def _mbd(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "mbd", *args], capture_output=True, text=True, timeout=60)
 
 
@@ -42,7 +42,9 @@ def test_the_graph_lists_nodes_with_their_topics_and_services(robot: Robot) -> N
         assert laser is not None
         assert {s.name for s in laser.services} == {"/laser/get_state", "/laser/change_state"}
         assert graph.topics() == {"/chatter": (STRING,), "/scan": ("sensor_msgs/msg/LaserScan",)}
-        assert graph.publishers_of("/chatter") == ("/talker",) and graph.subscribers_of("/chatter") == ("/robot1/listener",)
+        assert graph.publishers_of("/chatter") == ("/talker",) and graph.subscribers_of("/chatter") == (
+            "/robot1/listener",
+        )
         assert read_graph(session, 1).nodes == ()  # another domain sees nothing
     finally:
         session.close()

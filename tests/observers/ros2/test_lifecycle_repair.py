@@ -11,16 +11,16 @@ from pathlib import Path
 
 import pytest
 
-from mbd.supervision import EventKind, read_events
 from mbd.observers.ros2.lifecycle import change_state, get_state, restart_managed
 from mbd.observers.ros2.participant import Participant
 from mbd.observers.ros2.session import open_ros2_session
+from mbd.supervision import EventKind, read_events
 from tests.observers.ros2.ros2_helpers import REPO, Robot, wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 
-def _mbd(*args: str, env: dict[str, str] | None = None) -> "subprocess.CompletedProcess[str]":
+def _mbd(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "mbd", *args], capture_output=True, text=True, timeout=60, env=env)
 
 
@@ -53,25 +53,54 @@ def _state(participant: Participant) -> str | None:
 
 @pytest.mark.timeout(300)
 def test_a_deactivated_managed_laser_is_diagnosed_and_brought_back_through_its_lifecycle(
-        robot: Robot, tmp_path: Path) -> None:
+    robot: Robot, tmp_path: Path
+) -> None:
     robot.node("laser", "--lifecycle")
     session = open_ros2_session([robot.endpoint])
     participant = Participant(session, "/tester")
     events = tmp_path / "events.jsonl"
-    env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state"), "MBD_ROS2_ROUTER": robot.endpoint,
-           "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", "")}
+    env = {
+        **os.environ,
+        "XDG_STATE_HOME": str(tmp_path / "state"),
+        "MBD_ROS2_ROUTER": robot.endpoint,
+        "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", ""),
+    }
     supervisor = None
     try:
         assert wait_for(lambda: _state(participant) == "unconfigured", 10)
         restart_managed(participant, "/laser")
         supervisor = subprocess.Popen(
-            [sys.executable, "-m", "mbd", "supervise", str(REPO / "examples" / "ros2" / "managed.xml"), "--launch",
-             "--connect", robot.endpoint, "--security", "none", "--events", str(events),
-             "--history", str(tmp_path / "history.json"), "--duration", "250"],
-            env=env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-        healthy = lambda: events.exists() and any(  # noqa: E731
-            e.KIND is EventKind.OBSERVATION and e.atom == "correct(cmd_vel)" and e.value is True  # type: ignore[attr-defined]
-            for e in read_events(events))
+            [
+                sys.executable,
+                "-m",
+                "mbd",
+                "supervise",
+                str(REPO / "examples" / "ros2" / "managed.xml"),
+                "--launch",
+                "--connect",
+                robot.endpoint,
+                "--security",
+                "none",
+                "--events",
+                str(events),
+                "--history",
+                str(tmp_path / "history.json"),
+                "--duration",
+                "250",
+            ],
+            env=env,
+            text=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            start_new_session=True,
+        )
+
+        def healthy() -> bool:
+            return events.exists() and any(
+                e.KIND is EventKind.OBSERVATION and e.atom == "correct(cmd_vel)" and e.value is True  # type: ignore[attr-defined]
+                for e in read_events(events)
+            )
+
         assert wait_for(healthy, 60)
         time.sleep(1.0)
         change_state(participant, "/laser", "deactivate")  # alive, publishes nothing

@@ -44,7 +44,12 @@ def test_rmw_zenohs_example_tokens_parse_to_their_nodes_and_topics() -> None:
     assert node.session == "aac3178e146ba6f1fc6e6a4085e77f21" and node.node_id == node.entity_id == "0"
     pub = parse_token(TALKER_PUB)
     assert (pub.kind, pub.node_name, pub.name, pub.type, pub.type_hash, pub.qos) == (
-        "MP", "/talker", "/chatter", "std_msgs/msg/String", STRING_HASH, "::,7:,:,:,,"
+        "MP",
+        "/talker",
+        "/chatter",
+        "std_msgs/msg/String",
+        STRING_HASH,
+        "::,7:,:,:,,",
     )
     assert pub.data_key() == f"2/chatter/std_msgs::msg::dds_::String_/{STRING_HASH}"
     sub = parse_token(LISTENER_SUB)
@@ -54,21 +59,36 @@ def test_rmw_zenohs_example_tokens_parse_to_their_nodes_and_topics() -> None:
 
 
 def test_a_namespaced_node_mangles_its_slashes() -> None:
-    token = Token(2, "ab", "1", "5", "MP", "", "/robot1/arm", "talker", "/robot1/arm/chatter",
-                  "std_msgs/msg/String", STRING_HASH, "::,10:,:,:,,")
+    token = Token(
+        2,
+        "ab",
+        "1",
+        "5",
+        "MP",
+        "",
+        "/robot1/arm",
+        "talker",
+        "/robot1/arm/chatter",
+        "std_msgs/msg/String",
+        STRING_HASH,
+        "::,10:,:,:,,",
+    )
     key = token_key(token)
     assert "/%robot1%arm/talker/%robot1%arm%chatter/" in key
     assert parse_token(key) == token and parse_token(key).node_name == "/robot1/arm/talker"
 
 
-@pytest.mark.parametrize("key, why", [
-    ("robot/alive/x", "does not start"),
-    ("@ros2_lv/x/ab/0/0/NN/%/%/n", "domain"),
-    ("@ros2_lv/0/ab/0/0/XX/%/%/n", "kind"),
-    ("@ros2_lv/0/ab/0/0/NN/%/%", "chunks"),
-    ("@ros2_lv/0/ab/0/1/MP/%/%/n/%chatter/std_msgs::msg::dds_::String_/RIHS01_x", "chunks"),
-    ("@ros2_lv/0/ab/0/1/MP/%/%/n/%chatter/String/RIHS01_x/q", "DDS type"),
-])
+@pytest.mark.parametrize(
+    "key, why",
+    [
+        ("robot/alive/x", "does not start"),
+        ("@ros2_lv/x/ab/0/0/NN/%/%/n", "domain"),
+        ("@ros2_lv/0/ab/0/0/XX/%/%/n", "kind"),
+        ("@ros2_lv/0/ab/0/0/NN/%/%", "chunks"),
+        ("@ros2_lv/0/ab/0/1/MP/%/%/n/%chatter/std_msgs::msg::dds_::String_/RIHS01_x", "chunks"),
+        ("@ros2_lv/0/ab/0/1/MP/%/%/n/%chatter/String/RIHS01_x/q", "DDS type"),
+    ],
+)
 def test_a_malformed_token_says_what_is_wrong(key: str, why: str) -> None:
     with pytest.raises(TokenError, match=why):
         parse_token(key)
@@ -92,14 +112,36 @@ _ros_name = st.lists(_ident, min_size=1, max_size=3).map(lambda parts: "/" + "/"
     type_short=st.from_regex(r"[A-Z][A-Za-z0-9]{0,6}", fullmatch=True),
     depth=st.integers(1, 100),
 )
-def test_parse_token_inverts_token_key(domain: int, session: str, node_id: int, entity: int, kind: str,
-                                      namespace: str, node: str, name: str, package: str, type_short: str,
-                                      depth: int) -> None:
+def test_parse_token_inverts_token_key(
+    domain: int,
+    session: str,
+    node_id: int,
+    entity: int,
+    kind: str,
+    namespace: str,
+    node: str,
+    name: str,
+    package: str,
+    type_short: str,
+    depth: int,
+) -> None:
     if kind == "NN":
         token = Token(domain, session, str(node_id), str(node_id), kind, "", namespace, node)
     else:
-        token = Token(domain, session, str(node_id), str(entity), kind, "", namespace, node, name,
-                      f"{package}/msg/{type_short}", "RIHS01_" + "0" * 64, f"::,{depth}:,:,:,,")
+        token = Token(
+            domain,
+            session,
+            str(node_id),
+            str(entity),
+            kind,
+            "",
+            namespace,
+            node,
+            name,
+            f"{package}/msg/{type_short}",
+            "RIHS01_" + "0" * 64,
+            f"::,{depth}:,:,:,,",
+        )
     key = token_key(token)
     assert parse_token(key) == token
     # independent check of the layout: the chunks rmw_zenoh's notes list, in their order
@@ -119,8 +161,11 @@ def test_type_names_convert_both_ways_and_refuse_others() -> None:
             dds_type(bad)
 
 
-@given(sequence=st.integers(-2**63, 2**63 - 1), stamp=st.integers(-2**63, 2**63 - 1),
-       gid=st.binary(min_size=16, max_size=16))
+@given(
+    sequence=st.integers(-(2**63), 2**63 - 1),
+    stamp=st.integers(-(2**63), 2**63 - 1),
+    gid=st.binary(min_size=16, max_size=16),
+)
 def test_an_attachment_is_sequence_timestamp_length_and_gid(sequence: int, stamp: int, gid: bytes) -> None:
     encoded = Attachment(sequence, stamp, gid).encode()
     assert len(encoded) == 33

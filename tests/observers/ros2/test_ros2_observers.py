@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import random
 import time
 from typing import Any, Iterator
 
 import numpy as np
 import pytest
-import zenoh
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -37,13 +34,20 @@ LASER = "sensor_msgs/msg/LaserScan"
 
 def model() -> Model:
     return Model(
-        name="ros2", source="ros2.xml",
-        components={"laser": Component("laser", attributes={"ros-node": "/laser"}),
-                     "base": Component("base", attributes={"ros-node": "/robot1/base"})},
+        name="ros2",
+        source="ros2.xml",
+        components={
+            "laser": Component("laser", attributes={"ros-node": "/laser"}),
+            "base": Component("base", attributes={"ros-node": "/robot1/base"}),
+        },
         connections={
             "scan": Connection("scan", attributes={"ros-topic": "/scan", "ros-type": LASER}),
-            "cmd_vel": Connection("cmd_vel", attributes={"ros-topic": "/cmd_vel", "ros-type": "geometry_msgs/msg/Twist"}),
-            "count": Connection("count", attributes={"ros-service": "/laser/get_count", "ros-type": "std_srvs/srv/Trigger"}),
+            "cmd_vel": Connection(
+                "cmd_vel", attributes={"ros-topic": "/cmd_vel", "ros-type": "geometry_msgs/msg/Twist"}
+            ),
+            "count": Connection(
+                "count", attributes={"ros-service": "/laser/get_count", "ros-type": "std_srvs/srv/Trigger"}
+            ),
         },
     )
 
@@ -75,22 +79,34 @@ def test_the_keys_come_from_the_model_for_the_domain_in_force(monkeypatch: pytes
     topic = TopicObserver(declaration("ros2-topic", connection="scan", **{"period-ms": "200"}), model())
     assert topic.key.startswith("5/scan/sensor_msgs::msg::dds_::LaserScan_/RIHS01_")
     assert topic.atoms == ("correct(scan)",)
-    explicit = TopicObserver(declaration("ros2-topic", connection="scan", topic="/robot1/scan", type=LASER,
-                                         domain="2", **{"period-ms": "200"}), model())
+    explicit = TopicObserver(
+        declaration(
+            "ros2-topic", connection="scan", topic="/robot1/scan", type=LASER, domain="2", **{"period-ms": "200"}
+        ),
+        model(),
+    )
     assert explicit.key.startswith("2/robot1/scan/")
     node = NodeObserver(declaration("ros2-node", component="base"), model())
     assert node.token == "@ros2_lv/5/*/*/*/NN/*/%robot1/base" and node.atoms == ("correct_processes(base)",)
 
 
-@pytest.mark.parametrize("attributes, why", [
-    ({"connection": "cmd_vel", "topic": "/cmd_vel", "type": "Twist", "period-ms": "100"}, "not a ROS 2 type"),
-    ({"connection": "cmd_vel", "topic": "chatter", "type": "std_msgs/msg/String", "period-ms": "100"}, "not a fully qualified"),
-    ({"connection": "cmd_vel", "period-ms": "100"}, "no ROS 2 topic"),
-    ({"connection": "cmd_vel", "topic": "/x", "type": "std_msgs/msg/Nope", "period-ms": "100"}, "type store"),
-    ({"connection": "scan", "domain": "300", "period-ms": "100"}, "not a ROS 2 domain"),
-])
+@pytest.mark.parametrize(
+    "attributes, why",
+    [
+        ({"connection": "cmd_vel", "topic": "/cmd_vel", "type": "Twist", "period-ms": "100"}, "not a ROS 2 type"),
+        (
+            {"connection": "cmd_vel", "topic": "chatter", "type": "std_msgs/msg/String", "period-ms": "100"},
+            "not a fully qualified",
+        ),
+        ({"connection": "cmd_vel", "period-ms": "100"}, "no ROS 2 topic"),
+        ({"connection": "cmd_vel", "topic": "/x", "type": "std_msgs/msg/Nope", "period-ms": "100"}, "type store"),
+        ({"connection": "scan", "domain": "300", "period-ms": "100"}, "not a ROS 2 domain"),
+    ],
+)
 def test_a_bad_ros2_declaration_is_one_line_at_its_line(attributes: dict[str, str], why: str) -> None:
-    bare = Model(name="m", source="m.xml", connections={"cmd_vel": Connection("cmd_vel"), "scan": model().connections["scan"]})
+    bare = Model(
+        name="m", source="m.xml", connections={"cmd_vel": Connection("cmd_vel"), "scan": model().connections["scan"]}
+    )
     with pytest.raises(ModelError, match=why) as raised:
         TopicObserver(declaration("ros2-topic", **attributes), bare)
     assert ":7:" in str(raised.value) and "\n" not in str(raised.value)
@@ -109,9 +125,16 @@ def test_a_field_path_reads_indices_and_nested_fields() -> None:
 def test_topic_rate_node_and_publisher_presence_follow_a_live_node(robot: Robot, session: Any) -> None:
     node_session = open_ros2_session([robot.endpoint])
     try:
-        topic = watch(TopicObserver(declaration("ros2-topic", connection="scan", **{"period-ms": "300", "grace-ms": "0"}), model()), session)
+        topic = watch(
+            TopicObserver(
+                declaration("ros2-topic", connection="scan", **{"period-ms": "300", "grace-ms": "0"}), model()
+            ),
+            session,
+        )
         node = watch(NodeObserver(declaration("ros2-node", component="laser", **{"grace-ms": "0"}), model()), session)
-        publisher = watch(PublisherObserver(declaration("ros2-publisher", connection="scan", **{"grace-ms": "0"}), model()), session)
+        publisher = watch(
+            PublisherObserver(declaration("ros2-publisher", connection="scan", **{"grace-ms": "0"}), model()), session
+        )
         assert value_of(node, False) and value_of(publisher, False)
         laser = Participant(node_session, "/laser")
         pub = laser.publisher("/scan", LASER)
@@ -131,8 +154,22 @@ def test_topic_rate_node_and_publisher_presence_follow_a_live_node(robot: Robot,
 
 @pytest.mark.live
 def test_loss_and_latency_come_from_the_attachment(robot: Robot, session: Any) -> None:
-    loss = watch(LossObserver(declaration("ros2-loss", connection="scan", **{"max-loss": "0.2", "window-ms": "2000", "grace-ms": "0"}), model()), session)
-    latency = watch(LatencyObserver(declaration("ros2-latency", connection="scan", **{"max-latency-ms": "500", "window-ms": "800", "grace-ms": "0"}), model()), session)
+    loss = watch(
+        LossObserver(
+            declaration("ros2-loss", connection="scan", **{"max-loss": "0.2", "window-ms": "2000", "grace-ms": "0"}),
+            model(),
+        ),
+        session,
+    )
+    latency = watch(
+        LatencyObserver(
+            declaration(
+                "ros2-latency", connection="scan", **{"max-latency-ms": "500", "window-ms": "800", "grace-ms": "0"}
+            ),
+            model(),
+        ),
+        session,
+    )
     node_session = open_ros2_session([robot.endpoint])
     try:
         pub = Participant(node_session, "/laser").publisher("/scan", LASER)
@@ -158,12 +195,37 @@ def test_loss_and_latency_come_from_the_attachment(robot: Robot, session: Any) -
 
 @pytest.mark.live
 def test_a_decoded_field_against_a_threshold_with_hysteresis(robot: Robot, session: Any) -> None:
-    near = watch(FieldObserver(declaration(
-        "ros2-value", connection="scan", field="ranges[0]", atom="obs_obstacle(laser)", threshold="0.5",
-        when="below", hysteresis="0.1", **{"grace-ms": "0"}), model()), session)
-    moving = watch(FieldObserver(declaration(
-        "ros2-value", connection="cmd_vel", field="linear.x", atom="obs_move(base)", threshold="0.05",
-        when="above", **{"grace-ms": "0"}), model()), session)
+    near = watch(
+        FieldObserver(
+            declaration(
+                "ros2-value",
+                connection="scan",
+                field="ranges[0]",
+                atom="obs_obstacle(laser)",
+                threshold="0.5",
+                when="below",
+                hysteresis="0.1",
+                **{"grace-ms": "0"},
+            ),
+            model(),
+        ),
+        session,
+    )
+    moving = watch(
+        FieldObserver(
+            declaration(
+                "ros2-value",
+                connection="cmd_vel",
+                field="linear.x",
+                atom="obs_move(base)",
+                threshold="0.05",
+                when="above",
+                **{"grace-ms": "0"},
+            ),
+            model(),
+        ),
+        session,
+    )
     node_session = open_ros2_session([robot.endpoint])
     try:
         laser = Participant(node_session, "/laser")
@@ -198,14 +260,24 @@ def test_a_decoded_field_against_a_threshold_with_hysteresis(robot: Robot, sessi
 
 @pytest.mark.live
 def test_a_service_answering_and_not(robot: Robot, session: Any) -> None:
-    calls = watch(ServiceObserver(declaration("ros2-service", connection="count", **{
-        "period-ms": "100", "timeout-ms": "300", "grace-ms": "0"}), model()), session)
+    calls = watch(
+        ServiceObserver(
+            declaration(
+                "ros2-service", connection="count", **{"period-ms": "100", "timeout-ms": "300", "grace-ms": "0"}
+            ),
+            model(),
+        ),
+        session,
+    )
     node_session = open_ros2_session([robot.endpoint])
     try:
         assert value_of(calls, False)
         laser = Participant(node_session, "/laser")
-        laser.service("/laser/get_count", "std_srvs/srv/Trigger",
-                      lambda request: message("std_srvs/srv/Trigger_Response", success=True, message="3"))
+        laser.service(
+            "/laser/get_count",
+            "std_srvs/srv/Trigger",
+            lambda request: message("std_srvs/srv/Trigger_Response", success=True, message="3"),
+        )
         assert value_of(calls, True)
         laser.close()
         assert value_of(calls, False)

@@ -15,10 +15,10 @@ from typing import Any
 import psutil
 import pytest
 
-from mbd.supervision import EventKind, read_events
 from mbd.observers.ros2.participant import Participant
 from mbd.observers.ros2.session import open_ros2_session
 from mbd.observers.ros2.wire import Attachment
+from mbd.supervision import EventKind, read_events
 from tests.observers.ros2.ros2_helpers import REPO, Robot, wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
@@ -67,8 +67,12 @@ class DiagnosticsLog:
     def statuses(self, component: str, since: int = 0) -> list[tuple[int, str]]:
         """(level, message) of ``component`` in every message from the ``since``-th on."""
         with self._lock:
-            return [(s.level, s.message) for m, _, _ in self.received[since:]
-                    for s in m.status if s.name == f"mbd/{component}"]
+            return [
+                (s.level, s.message)
+                for m, _, _ in self.received[since:]
+                for s in m.status
+                if s.name == f"mbd/{component}"
+            ]
 
     def last(self) -> tuple[Any, Attachment, float]:
         with self._lock:
@@ -85,17 +89,29 @@ def test_the_readme_commands_supervise_the_ros2_example_kill_and_hang(tmp_path: 
     argv = commands[1].split()[1:]
     argv = [a.replace("tcp/127.0.0.1:7447", robot.endpoint) for a in argv]
     argv += ["--events", str(events), "--history", str(tmp_path / "history.json"), "--duration", "240"]
-    env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state"), "MBD_ROS2_ROUTER": robot.endpoint,
-           "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", "")}
-    supervisor = subprocess.Popen([sys.executable, "-m", "mbd", *argv], cwd=REPO, env=env, text=True,
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    env = {
+        **os.environ,
+        "XDG_STATE_HOME": str(tmp_path / "state"),
+        "MBD_ROS2_ROUTER": robot.endpoint,
+        "PATH": str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", ""),
+    }
+    supervisor = subprocess.Popen(
+        [sys.executable, "-m", "mbd", *argv],
+        cwd=REPO,
+        env=env,
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
     session = open_ros2_session([robot.endpoint])
     try:
         diagnostics = DiagnosticsLog(session)
         before = wait_for(lambda: (lambda n: n if len(n) == 4 else None)(nodes_of(supervisor.pid)), 60)
         assert before, "the four nodes did not start"
-        assert wait_for(lambda: all((0, "healthy") in diagnostics.statuses(c) for c in ROLES), 60), \
+        assert wait_for(lambda: all((0, "healthy") in diagnostics.statuses(c) for c in ROLES), 60), (
             diagnostics.statuses("talker")[-3:]
+        )
 
         # every field of what is published, decoded with rosbags
         msg, attachment, arrived = diagnostics.last()
@@ -107,7 +123,10 @@ def test_the_readme_commands_supervise_the_ros2_example_kill_and_hang(tmp_path: 
             assert status.level == 0 and status.message == "healthy"
             assert status.hardware_id == f"/{component}"
             assert [(v.key, v.value) for v in status.values] == [
-                ("component", component), ("level", "OK"), ("ros_node", f"/{component}")]
+                ("component", component),
+                ("level", "OK"),
+                ("ros_node", f"/{component}"),
+            ]
         assert len(attachment.gid) == 16 and attachment.sequence >= 1
         assert abs(attachment.timestamp_ns / 1e9 - arrived) < 5
         from mbd.observers.ros2.graph import read_graph
@@ -116,7 +135,8 @@ def test_the_readme_commands_supervise_the_ros2_example_kill_and_hang(tmp_path: 
         supervisor_node = graph.node("/mbd_supervisor")
         assert supervisor_node is not None and supervisor_node.announced
         assert [(p.name, p.type) for p in supervisor_node.publishers] == [
-            ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")]
+            ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
+        ]
         sequences = [a.sequence for _, a, _ in diagnostics.received]
         assert sequences == sorted(sequences) and len(set(a.gid for _, a, _ in diagnostics.received)) == 1
 
