@@ -6,13 +6,15 @@ takes no generic top-level name (Robot Framework's distribution installs a packa
 Everything else is declared in pyproject.toml.
 """
 
-from setuptools import find_packages, setup
+from setuptools import find_namespace_packages, setup
 
 FOLDERS = {"mbd": "mbd", "mbd.observers": "observers", "mbd.robot": "robot", "mbd.sam_models": "sam_models"}
 
 packages: list[str] = []
 for name, folder in FOLDERS.items():
     packages.append(name)
-    packages.extend(f"{name}.{sub}" for sub in find_packages(folder))
+    packages.extend(
+        f"{name}.{sub}" for sub in find_namespace_packages(folder, exclude=["__pycache__", "*.__pycache__"])
+    )
 
 setup(packages=packages, package_dir=FOLDERS)

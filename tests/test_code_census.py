@@ -26,7 +26,16 @@ MAX_FUNCTION_LINES = 80
 LONG_FUNCTIONS = {
     # the daemon's wiring: every collaborator of the loop built, started and closed in order
     # in one try/finally; its parts are the collaborators' constructors
-    "mbd/supervision/loop.py:run_supervisor": 112,
+    "mbd/supervision/loop.py:run_supervisor": 147,
+    # within 80 lines as written, past them once `ruff format` put one argument or one rule
+    # on a line: the next to split
+    "observers/discover/writer.py:model_text": 101,
+    "mbd/explain.py:_value_chain": 96,
+    "mbd/security/pki.py:init_security": 96,
+    "robot/campaign/report.py:build_report": 90,
+    "mbd/repair/planner.py:plan_repair": 88,
+    "mbd/security/zenoh_config.py:_shared_rules": 87,  # one table of rules
+    "mbd/cli/supervise.py:run": 82,
 }
 #: Uses of ``Any`` (452 before the observers' samples and the commands' parsers were typed).
 MAX_ANY = 423

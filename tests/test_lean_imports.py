@@ -15,7 +15,11 @@ pytestmark = pytest.mark.live  # every test here starts a process or opens a net
 
 
 def modules_after(code: str) -> set[str]:
-    probe = f"{code}\nimport sys\nprint(' '.join(sorted({{m.split('.')[0] for m in sys.modules}})))"
+    # top-level names, and ``mbd.observers``/``mbd.robot`` for the folders installed under mbd
+    probe = (
+        f"{code}\nimport sys\nprint(' '.join(sorted({{'.'.join(m.split('.')[:2]) if m.split('.')[:2] in "
+        f"(['mbd', 'observers'], ['mbd', 'robot']) else m.split('.')[0] for m in sys.modules}})))"
+    )
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
     return set(done.stdout.split())
 
@@ -62,4 +66,4 @@ def test_a_supervisor_of_a_horn_model_with_an_observer_agent_loads_no_c_solver_a
         "assert sup.diagnoser.diagnose({'correct(MotionDelta)': False}).diagnoses"
     )
     assert not loaded & {"pysat", "_hashlib", "secrets", "networkx", "cryptography", "email"}
-    assert "observers" in loaded
+    assert "mbd.observers" in loaded

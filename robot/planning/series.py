@@ -99,8 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     print("series           #     mean   sigma   delta    n(h=0) n(h=sigma) n(h=delta/3) n(h=delta/2)")
     print(
         f"seed Table 5.1  {seed_row['count']}  {seed_row['mean']:.0f}  {seed_row['sigma']:.0f}  "
-        f"{seed_row['delta']:.0f}    " + "  ".join(f"{n:>9d}" for n in seed_row["changes"])
-    )  # type: ignore[attr-defined]
+        f"{seed_row['delta']:.0f}    " + "  ".join(f"{n:>9d}" for n in seed_row["changes"])  # type: ignore[attr-defined]
+    )
     rows = [table_row(static_series(phi=args.phi, seed=s)) for s in range(args.seeds)]
     for s, row in enumerate(rows):
         print(

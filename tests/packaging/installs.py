@@ -35,7 +35,7 @@ class Installed:
         )
 
     def shipped(self, name: str) -> Path:
-        done = self.run(self.python, "-c", f"import sam_models; print(mbd.sam_models.model_path({name!r}))")
+        done = self.run(self.python, "-c", f"import mbd.sam_models as m; print(m.model_path({name!r}))")
         assert done.returncode == 0, done.stderr
         return Path(done.stdout.strip())
 

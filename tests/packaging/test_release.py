@@ -25,7 +25,7 @@ from .installs import Installed, make_venv
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 REPO = Path(__file__).resolve().parents[2]
-PACKAGES = {"mbd", "observers", "robot", "sam_models"}
+PACKAGES = {"mbd"}  # the folders observers/, robot/, sam_models/ install as mbd.observers, ...
 
 
 def _sources(target: Path) -> Path:

@@ -27,7 +27,8 @@ from .installs import Installed, make_venv
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 REPO = Path(__file__).resolve().parents[2]
-SOURCES = ("README.md", "pyproject.toml", "mbd", "observers", "robot", "sam_models")
+ROBOT_FRAMEWORK = "robotframework>=7,<8"
+SOURCES = ("README.md", "pyproject.toml", "setup.py", "mbd", "observers", "robot", "sam_models")
 
 
 def _build_wheel(root: Path) -> Path:
@@ -62,6 +63,14 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Installed]:
         timeout=300,
     )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    # Robot Framework installs a top-level package named ``robot``: mbd must live beside it
+    done = subprocess.run(
+        [str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--no-deps", ROBOT_FRAMEWORK],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, f"cannot install {ROBOT_FRAMEWORK} from the package index: {done.stderr[-2000:]}"
     yield Installed(root, venv)
 
 
@@ -70,21 +79,35 @@ def test_mbd_comes_from_the_wheel_and_its_models_from_the_package(installed: Ins
     done = installed.run(
         installed.python,
         "-c",
-        "import mbd, observers, robot, sam_models; "
-        "print(mbd.__file__, observers.__file__, robot.__file__, sam_models.__file__)",
+        "import mbd, mbd.observers, mbd.robot, mbd.sam_models; "
+        "print(mbd.__file__, mbd.observers.__file__, mbd.robot.__file__, mbd.sam_models.__file__)",
     )
     assert done.returncode == 0, done.stderr
     for module in done.stdout.split():
         assert Path(module).resolve().is_relative_to(installed.venv.resolve()), module
     for name in ("msl.xml", "robot.xml", "obs/wm_dead.json"):
         assert installed.shipped(name).resolve().is_relative_to(installed.venv.resolve())
-    for package in ("mbd", "observers", "robot"):
+    for package in ("mbd", "mbd.observers", "mbd.robot"):
         done = installed.run(
             installed.python,
             "-c",
             f"import {package}, pathlib; print((pathlib.Path({package}.__file__).parent / 'py.typed').is_file())",
         )
         assert done.stdout.strip() == "True", package
+
+
+@pytest.mark.timeout(600)
+def test_robot_framework_keeps_its_robot_package_beside_mbd(installed: Installed) -> None:
+    done = installed.run(
+        installed.python,
+        "-c",
+        "import robot, robot.version, mbd.robot.keys; "
+        "print(robot.version.VERSION, robot.__file__, mbd.robot.keys.__file__)",
+    )
+    assert done.returncode == 0, done.stderr
+    version, framework, ours = done.stdout.split()
+    assert version.startswith("7.") and "site-packages/robot/" in framework, framework
+    assert "site-packages/mbd/robot/" in ours, ours
 
 
 @pytest.mark.timeout(600)
