@@ -75,4 +75,4 @@ __all__ = [
     "diagnose",
 ]
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
