@@ -201,7 +201,7 @@ def test_every_engine_module_declares_all() -> None:
 
 #: Errors mypy still finds in the tests' bodies (checked strictly, pyproject.toml's
 #: ``tests.*`` section): a ceiling that only falls.
-MAX_TEST_TYPE_ERRORS = 83  # 63, then the tests of the stack stalls, the identities and the fast loop
+MAX_TEST_TYPE_ERRORS = 0  # none left: the tests type check as strictly as the code
 
 
 @pytest.mark.live

@@ -12,6 +12,7 @@ import random
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -27,7 +28,7 @@ from .search.test_diagnosis_against_bruteforce import random_sam, random_typed
 MODELS = Path(__file__).resolve().parents[1] / "sam_models"
 
 
-def run(model: str, obs: str, **options: object) -> mbd.explain.Explanation:
+def run(model: str, obs: str, **options: Any) -> mbd.explain.Explanation:
     observations = json.loads((MODELS / "obs" / f"{obs}.json").read_text())["observations"]
     return explain(mbd.load_model(str(MODELS / f"{model}.xml")), observations, **options)
 

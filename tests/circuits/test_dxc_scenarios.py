@@ -93,6 +93,7 @@ def test_shared_scenarios_get_the_exact_minimum_cardinality_group(circuit: str) 
         assert truth is not None
         if truth.timeout:
             continue
+        assert truth.diagnoses is not None
         number = path.stem.split(".")[-1]
         obs = scenario.observations
         result = engine.diagnose(obs)
@@ -122,6 +123,7 @@ def test_the_scenario_normalization_factor_is_the_truth_scored_against_itself() 
             scenario = read_scenario_file(str(path))
             if scenario.truth is None or scenario.truth.timeout:
                 continue
+            assert scenario.truth.diagnoses is not None
             truth = list(scenario.truth.diagnoses)
             assert m_utl(truth, truth, gates) == pytest.approx(scenario.normalization, abs=1e-7)
 

@@ -12,6 +12,7 @@ import random
 import subprocess
 import sys
 import time
+from typing import Any
 
 import pytest
 
@@ -23,7 +24,7 @@ from mbd.search.maxsat import PlainRc2Engine
 from .helpers import consistent_by_simulation, high_scenario, system_file
 
 
-def _scenario(name: str) -> tuple[mbd.Diagnoser, dict[str, bool], dict[str, object]]:
+def _scenario(name: str) -> tuple[mbd.Diagnoser, dict[str, bool], dict[str, Any]]:
     scn, group = high_scenario(name)
     diagnoser = mbd.Diagnoser(mbd.load_model(str(system_file(name.split(".")[0]))))
     return diagnoser, read_scenario_file(str(scn)).observations, json.loads(group.read_text())

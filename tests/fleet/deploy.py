@@ -17,7 +17,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Sequence, cast
 
 from mbd.repair.local_process import popen_dying_with_parent, stop_process_group
 
@@ -104,14 +104,17 @@ class Process:
         self._lock = threading.Lock()
         self.log = log
         # dies with the test even when the test itself is killed (a timeout)
-        self.process: subprocess.Popen[str] = popen_dying_with_parent(
-            self.argv,
-            env={**env, "PYTHONUNBUFFERED": "1"},
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            start_new_session=True,
+        self.process = cast(
+            "subprocess.Popen[str]",
+            popen_dying_with_parent(
+                self.argv,
+                env={**env, "PYTHONUNBUFFERED": "1"},
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+                start_new_session=True,
+            ),
         )
         threading.Thread(target=self._read, daemon=True).start()
 

@@ -18,7 +18,7 @@ pytestmark = [pytest.mark.live, needs_browser]
 
 
 def _config(mode: str, endpoint: str, namespace: str = "") -> zenoh.Config:
-    config = zenoh.Config()
+    config: zenoh.Config = zenoh.Config()
     config.insert_json5("mode", json.dumps(mode))
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("scouting/gossip/enabled", "false")

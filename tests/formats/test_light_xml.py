@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 from xml.sax.saxutils import escape, quoteattr
 
 import pytest
@@ -35,13 +36,13 @@ def documents(draw: st.DrawFn, depth: int = 0) -> str:
     return f"<{tag}{head}>{inner}</{tag}>"
 
 
-def tree(element: object) -> tuple[object, ...]:
-    children = [c for c in element if isinstance(c.tag, str)]  # type: ignore[attr-defined]
+def tree(element: Any) -> tuple[object, ...]:
+    children = [c for c in element if isinstance(c.tag, str)]
     return (
         element.tag,
         dict(element.attrib),
         element.text or None,
-        element.sourceline,  # type: ignore[attr-defined]
+        element.sourceline,
         tuple(tree(c) for c in children),
     )
 

@@ -16,6 +16,8 @@ import sys
 import threading
 import time
 
+import zenoh
+
 from mbd.observers.session import open_session, trace_key
 
 
@@ -37,7 +39,7 @@ def publish(endpoint: str, key: str, hz: float, listen: bool) -> None:
 
 def token(endpoint: str, key: str) -> None:
     session = open_session(connect=[endpoint])
-    alive = session.liveliness().declare_token(key)
+    alive: zenoh.LivelinessToken | None = session.liveliness().declare_token(key)
     print("ready", flush=True)
     for line in sys.stdin:
         command = line.strip()

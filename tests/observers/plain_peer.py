@@ -25,7 +25,12 @@ def main(endpoint: str, key: str, period_ms: float) -> None:
     session = zenoh.open(config)
     publisher = session.declare_publisher(key)
     stop = threading.Event()
-    threading.Thread(target=lambda: (sys.stdin.read(), stop.set()), daemon=True).start()
+
+    def stop_at_end_of_input() -> None:
+        sys.stdin.read()
+        stop.set()
+
+    threading.Thread(target=stop_at_end_of_input, daemon=True).start()
     print("ready", flush=True)
     count = 0
     next_at = time.monotonic()

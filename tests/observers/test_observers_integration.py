@@ -15,6 +15,7 @@ import can
 import pytest
 
 from mbd.observers.monitor import Monitor
+from mbd.observers.periodic import EveryPeriod
 from mbd.observers.session import free_endpoint, open_session
 
 from .observer_helpers import declaration, robot_model
@@ -46,9 +47,10 @@ class Child:
         self.expect("ready")
 
     def expect(self, word: str, timeout: float = 15.0) -> None:
-        assert self.process.stdout is not None
+        stdout = self.process.stdout
+        assert stdout is not None
         result: list[str] = []
-        reader = threading.Thread(target=lambda: result.append(self.process.stdout.readline()))
+        reader = threading.Thread(target=lambda: result.append(stdout.readline()))
         reader.start()
         reader.join(timeout)
         assert result and result[0].strip() == word, f"child did not say {word!r}"
@@ -115,6 +117,7 @@ def test_periodic_observer_reports_a_stopped_50_hz_publisher_within_two_periods(
         publisher.kill()
         steps = run_until(monitor, "correct(MotionDelta)", False, timeout=5)
         observer = monitor.observers[0]
+        assert isinstance(observer, EveryPeriod)
         last = observer.last_at
         assert last is not None
         period = 0.020
@@ -210,7 +213,8 @@ def test_calls_observer_reports_a_method_no_longer_called(
             stop.set()
             thread.join(timeout=5)
         run_until(monitor, "correct(SetVelocity)", False, timeout=5, tick=0.01)
-        assert monitor.observers[0].count >= 1
+        observer = monitor.observers[0]
+        assert isinstance(observer, EveryPeriod) and observer.count >= 1
 
 
 def test_can_observer_reports_a_sender_gone_silent() -> None:

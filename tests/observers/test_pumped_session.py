@@ -8,6 +8,7 @@ from collections import deque
 from typing import Any
 
 from mbd.observers.monitor import Monitor
+from mbd.observers.periodic import EveryPeriod
 from mbd.observers.pumped import PumpClock, PumpedSession
 
 from .observer_helpers import declaration, robot_model
@@ -93,6 +94,7 @@ def test_a_periodic_observer_on_a_pumped_session_sees_a_stop_at_the_same_time_as
     monitor.step(time.monotonic())
     assert monitor.values["correct(MotionDelta)"] is True
     observer = monitor.observers[0]
+    assert isinstance(observer, EveryPeriod) and observer.last_at is not None
     assert abs(observer.last_at - last) < 0.01  # the arrival time, not the pump's
     assert observer.next_change(time.monotonic()) <= last + 0.1 + 1e-6  # false 100 ms after the sample
     handle = list(session.rings.values())[0]

@@ -41,7 +41,9 @@ def _build_wheel(root: Path) -> Path:
             source.mkdir(parents=True, exist_ok=True)
             shutil.copy2(origin, source / name)
     dist = root / "dist"
-    isolation = [] if importlib.util.find_spec("setuptools") and importlib.util.find_spec("wheel") else None
+    isolation: list[str] | None = (
+        [] if importlib.util.find_spec("setuptools") and importlib.util.find_spec("wheel") else None
+    )
     command = [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(source)]
     if isolation is not None:
         command.insert(4, "--no-build-isolation")  # the dev extra brings setuptools and wheel

@@ -50,7 +50,7 @@ def check(model: Model, observations: dict[str, bool], priors: dict[str, float],
     if result.size == 0:
         return
     diagnoser.rank(result, known)
-    assert result.probabilities is not None
+    assert result.probabilities is not None and result.ranking is not None
     expected = posteriors(model, known, result.diagnoses, priors)
     # each posterior is an upper bound within the stated relative error (exact when all was weighed)
     error = result.ranking.error

@@ -43,7 +43,8 @@ def test_a_restarted_supervisor_counts_the_repairs_its_history_shows(tmp_path):
     history.record(["MO"], now - 100.0, "repaired", wall=wall - 100.0)  # outside the window
     policy = RepairPolicy(stack_budget=Budget(3, 60.0), budgets={"MO": Budget(2, 60.0, "MO")})
     executor = RepairExecutor(_NoProcesses(), policy, RepairHistory(path))  # type: ignore[arg-type]
-    assert not executor._window("MO").allows(time.monotonic())
+    window = executor._window("MO")
+    assert window is not None and not window.allows(time.monotonic())
     assert executor._stack is not None and executor._stack.count(time.monotonic()) == 2
 
 
@@ -52,4 +53,5 @@ def test_history_stamped_by_another_clock_does_not_count(tmp_path):
     RepairHistory(path).record(["MO"], 3.0, "repaired")  # a fake clock's time
     policy = RepairPolicy(budgets={"MO": Budget(1, 60.0, "MO")})
     executor = RepairExecutor(_NoProcesses(), policy, RepairHistory(path), clock=lambda: 10.0)  # type: ignore[arg-type]
-    assert executor._window("MO").allows(10.0)
+    window = executor._window("MO")
+    assert window is not None and window.allows(10.0)

@@ -7,7 +7,7 @@ import time
 import psutil
 import pytest
 
-from mbd.events import Escalation, Repair
+from mbd.events import Escalation, Event, Repair
 from mbd.repair import (
     Budget,
     LaunchSpec,
@@ -29,7 +29,7 @@ pytestmark = pytest.mark.live  # every test here starts a process or opens a net
 
 @pytest.fixture
 def controls():
-    made = []
+    made: list[LocalProcessControl] = []
     yield made
     for control in made:
         control.close(timeout=0.3)
@@ -84,12 +84,12 @@ def test_start_order_is_respected_checked_by_start_times(tmp_path, controls):
     deadline = time.monotonic() + 10
     while len(starts.read_text().splitlines()) < 4 and time.monotonic() < deadline:
         time.sleep(0.02)
-    times = {}
+    times: dict[str, float] = {}
     for line in starts.read_text().split("\n"):
         if line:
             name, at = line.split()
             times[name] = float(at)
-    assert min(times, key=times.get) == "A" and max(times, key=times.get) == "C"
+    assert min(times, key=times.__getitem__) == "A" and max(times, key=times.__getitem__) == "C"
     # each started only once what it depends on was ready (events and children share
     # CLOCK_MONOTONIC), and D, which depends on A only, with B, not after C
     ready_at = {e.component: e.at for e in events if e.kind == "ready"}
@@ -114,7 +114,7 @@ def test_process_that_exits_at_once_spends_its_budget_and_escalates_exactly_once
         safe_actions=(SafeAction("stop", ("DRIVE",)),),
     )
     clock = MockClock(100.0)
-    events = []
+    events: list[Event] = []
     history = RepairHistory(tmp_path / "history.json")
     executor = RepairExecutor(control, policy, history, clock, events.append)
     plan = plan_repair(model, [["X"]])
@@ -151,7 +151,7 @@ def test_stack_budget_counts_repairs_over_a_sliding_window(tmp_path, controls):
     model = make_model(["A"], [])
     control = launch(tmp_path, controls, {"A": (children.SLEEPER,)}, alive=0.05)
     clock = MockClock(100.0)
-    events = []
+    events: list[Event] = []
     executor = RepairExecutor(control, RepairPolicy(stack_budget=Budget(2, 10.0)), None, clock, events.append)
     plan = plan_repair(model, [["A"]])
     assert executor.execute(plan).outcome == "repaired"
@@ -288,7 +288,7 @@ def test_budgets_belong_to_one_stacks_life_and_an_acknowledgement_ends_an_escala
         return RepairExecutor(control, policy, history, clock, events.append, wall=lambda: 5000.0 + clock.now)
 
     plan = plan_repair(model, [["A"]])
-    events = []
+    events: list[Event] = []
     first = executor("stack-one", events)
     assert first.execute(plan).outcome == "repaired"
     clock.now += 1.0
@@ -300,7 +300,7 @@ def test_budgets_belong_to_one_stacks_life_and_an_acknowledgement_ends_an_escala
     assert "restart budget of the stack spent: 1 restarts within 600 s" in refused.reason
     assert f"mbd history reset --history {path}" in refused.reason and refused.since == 5000.0 + 101.0
     # a supervisor restarted on the same stack stays escalated and refuses with the reason
-    again_events = []
+    again_events: list[Event] = []
     again = executor("stack-one", again_events)
     assert again.escalated and "restart budget of the stack spent" in again.escalation_reason()
     assert again.execute(plan).outcome == "refused"

@@ -10,7 +10,7 @@ import psutil
 import pytest
 
 from mbd.errors import LauncherError
-from mbd.events import Escalation, Repair, RepairStarted
+from mbd.events import Escalation, Event, Repair, RepairStarted
 from mbd.repair import (
     DEFAULT_BUDGET,
     ComponentStatus,
@@ -23,6 +23,8 @@ from mbd.repair import (
     parse_policy,
     plan_repair,
 )
+from mbd.repair.executor import StepKind
+from mbd.repair.process_control import ProcessState
 from mbd.testing import MockClock
 
 from . import children
@@ -44,7 +46,7 @@ class ScriptedControl:
         return self.names
 
     def status(self, name):
-        return ComponentStatus(name, self.state[name])
+        return ComponentStatus(name, ProcessState(self.state[name]))
 
     def statuses(self):
         return [self.status(n) for n in self.names]
@@ -82,7 +84,7 @@ def test_a_hung_control_call_ends_the_repair_at_its_deadline_and_the_stopped_are
     control = ScriptedControl("ABC", hang_stop={"A"})
     clock = MockClock(step=1.0)  # one second passes at every reading
     history = RepairHistory(tmp_path / "history.jsonl")
-    events = []
+    events: list[Event] = []
     executor = RepairExecutor(control, RepairPolicy(), history, clock, events.append, recovery_timeout=20)
     plan = plan_repair(MODEL, [["A"]])
     assert plan.stop_order == ("C", "B", "A")
@@ -95,7 +97,8 @@ def test_a_hung_control_call_ends_the_repair_at_its_deadline_and_the_stopped_are
     assert control.state["B"] == control.state["C"] == "running"
     (entry,) = RepairHistory(tmp_path / "history.jsonl").attempts()
     assert entry.outcome == "timeout" and entry.started == ("B", "C")
-    assert [type(e) for e in events] == [RepairStarted, Repair] and events[1].outcome == "timeout"
+    assert [type(e) for e in events] == [RepairStarted, Repair]
+    assert isinstance(events[1], Repair) and events[1].outcome == "timeout"
 
 
 def test_an_error_of_the_process_control_is_recorded_and_the_stopped_are_started_again(tmp_path):
@@ -144,7 +147,7 @@ def test_a_restart_interrupted_half_way_is_completed_by_the_next_executor_and_ne
         control.stop("C")
         control.stop("B")
         untouched = control.status("A").pids
-        events = []
+        events: list[Event] = []
         executor = RepairExecutor(control, parse_policy(MODEL), RepairHistory(path), on_event=events.append)
         report = executor.resume()
         assert report is not None and report.outcome == "completed" and report.attempt == "k1"
@@ -153,7 +156,8 @@ def test_a_restart_interrupted_half_way_is_completed_by_the_next_executor_and_ne
         assert control.status("A").pids == untouched  # never stopped by the resume
         assert executor.resume() is None  # done once: never repeated
         assert RepairExecutor(control, history=RepairHistory(path)).resume() is None
-        assert [type(e) for e in events] == [RepairStarted, Repair] and events[1].outcome == "completed"
+        assert [type(e) for e in events] == [RepairStarted, Repair]
+        assert isinstance(events[1], Repair) and events[1].outcome == "completed"
         history = RepairHistory(path)
         assert [(e.kind, e.attempt, e.outcome) for e in history.entries] == [
             ("begin", "k1", ""),
@@ -167,7 +171,8 @@ def test_a_restart_interrupted_half_way_is_completed_by_the_next_executor_and_ne
 def test_a_restart_storm_is_bounded_by_the_default_budget_and_escalated_once_while_the_rest_runs(tmp_path):
     model = make_model(["X", "Y", "Z"], [("Y", "X", "strong")])  # no <repair>: the default budget
     policy = parse_policy(model)
-    assert policy.budget("X").restarts == DEFAULT_BUDGET.restarts
+    budget = policy.budget("X")
+    assert budget is not None and budget.restarts == DEFAULT_BUDGET.restarts
     specs = [
         LaunchSpec(
             "X",
@@ -187,7 +192,7 @@ def test_a_restart_storm_is_bounded_by_the_default_budget_and_escalated_once_whi
             for n in "YZ"
         ],
     ]
-    events = []
+    events: list[Event] = []
     with LocalProcessControl(specs) as control:
         for name in "YZ":
             control.start(name)
@@ -238,7 +243,7 @@ def test_the_storms_restarts_stay_within_the_budget(tmp_path):
         executor = RepairExecutor(control, parse_policy(model))
         report = executor.execute(plan_repair(model, [["X"]], managed=executor.managed()))
         assert report.outcome == "escalated"
-        assert [s.kind for s in report.steps].count("start") == DEFAULT_BUDGET.restarts
+        assert [s.kind for s in report.steps].count(StepKind.START) == DEFAULT_BUDGET.restarts
         assert len(pids) <= DEFAULT_BUDGET.restarts
         assert not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in pids)
 

@@ -218,7 +218,8 @@ def test_a_history_read_for_one_stack_sees_its_entries_only_and_an_acknowledgeme
     for history in (first, second):
         history.reload()
     assert first.tried_sets() == {frozenset({"MO"})} and first.interrupted() is None
-    assert second.tried_sets() == {frozenset({"WM"})} and second.interrupted().attempt == "x1"
+    interrupted = second.interrupted()
+    assert second.tried_sets() == {frozenset({"WM"})} and interrupted is not None and interrupted.attempt == "x1"
     everything = RepairHistory(path)
     assert everything.tried_sets() == {frozenset({"OLD"}), frozenset({"MO"}), frozenset({"WM"})}
     assert everything.stack_in_force() == "ns/bbbb"

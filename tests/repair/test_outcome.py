@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import cast
 
-from mbd.events import EventLog, Repair, event_to_json, read_events
+from mbd.events import Event, EventLog, Repair, event_to_json, read_events
 from mbd.repair import ComponentStatus, RepairExecutor, RepairHistory, RepairPolicy, plan_repair
 from mbd.repair.executor import StepKind
 from mbd.repair.launcher_protocol import status_from_json, status_to_json
@@ -99,7 +100,11 @@ def test_a_repair_writes_the_history_and_the_events_it_wrote_before(tmp_path: Pa
     model = make_model(names, [("MO", "CAN", "strong"), ("BE", "MO", "strong")])
     history = RepairHistory(tmp_path / "history.jsonl")
     log = EventLog(tmp_path / "events.jsonl")
-    executor = RepairExecutor(Bookkeeping(names), RepairPolicy(), history, on_event=log.append)
+
+    def record(event: Event) -> None:
+        log.append(event)
+
+    executor = RepairExecutor(Bookkeeping(names), RepairPolicy(), history, on_event=record)
     report = executor.execute(plan_repair(model, [["MO"]], managed=executor.managed()))
     assert report.outcome is Outcome.REPAIRED
     assert [s.kind for s in report.steps][:2] == [StepKind.STOP, StepKind.STOPPED]
@@ -135,7 +140,9 @@ def test_a_launcher_status_carries_the_state_as_it_did() -> None:
     assert status.state is ProcessState.RUNNING and status.healthy
     assert status_to_json(status) == old and json.dumps(status_to_json(status)) == json.dumps(old)
     assert {s.value for s in ProcessState} == {"running", "stopped", "starting", "exited", "failed"}
-    assert ComponentStatus("MO", "exited").state is ProcessState.EXITED  # the value is taken for the state
+    assert (
+        ComponentStatus("MO", cast(ProcessState, "exited")).state is ProcessState.EXITED
+    )  # the value is taken for the state
 
 
 def test_the_step_kinds_are_the_ones_reports_always_had() -> None:

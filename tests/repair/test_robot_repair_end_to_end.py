@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 import mbd
+from mbd.events import Escalation, Event
 from mbd.repair import LocalProcessControl, RepairExecutor, RepairHistory, parse_launch_specs, parse_policy, plan_repair
 from mbd.testing import MockClock
 
@@ -25,7 +26,7 @@ def test_deadlocked_mo_is_repaired_end_to_end_and_the_history_remembers_it(tmp_p
     result = mbd.Diagnoser(model).diagnose(observations)
     history = RepairHistory(tmp_path / "history.json")
     plan = plan_repair(model, result.diagnoses, history)
-    events = []
+    events: list[Event] = []
     with LocalProcessControl(parse_launch_specs(model)) as control:
         for name in model.components:
             control.start(name)
@@ -65,7 +66,7 @@ def test_the_model_files_budget_for_mo_escalates_once_and_stops_the_drive_side(t
     policy = parse_policy(model)  # MO: 3 restarts within 60 s; safe action stops BE and MO
     specs = [s for s in parse_launch_specs(model) if s.component in ("MO", "BE", "CAN")]
     clock = MockClock(0.0)
-    events = []
+    events: list[Event] = []
     plan = plan_repair(model, [["MO"]])
     with LocalProcessControl(specs) as control:
         executor = RepairExecutor(control, policy, None, clock, events.append)
@@ -74,7 +75,8 @@ def test_the_model_files_budget_for_mo_escalates_once_and_stops_the_drive_side(t
             outcomes.append(executor.execute(plan).outcome)
             clock.now += 5.0
         assert outcomes == ["repaired", "repaired", "repaired", "escalated", "refused"]
-        assert [e.component for e in events if e.kind.value == "escalation"] == ["MO"]
+        assert [e.component for e in events if isinstance(e, Escalation)] == ["MO"]
         (escalation,) = [e for e in events if e.kind.value == "escalation"]
+        assert isinstance(escalation, Escalation)
         assert list(escalation.components_acted) == ["BE", "MO"]
         assert control.status("MO").state == "failed" and control.status("BE").state == "stopped"

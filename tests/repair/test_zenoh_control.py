@@ -12,7 +12,7 @@ import pytest
 import zenoh
 
 from mbd.errors import LauncherError, RepairError, StackError, StackUnavailableError, UsageError
-from mbd.events import Action, Repair, RepairStarted
+from mbd.events import Action, Event, Repair, RepairStarted
 from mbd.observers.session import free_endpoint, open_session
 from mbd.repair import (
     LaunchSpec,
@@ -208,7 +208,7 @@ def test_a_hardware_action_is_a_zenoh_query_carried_out_by_the_executor(launcher
             )
         )
         remote = ZenohProcessControl(client, prefix="test/launcher", timeout=5.0)
-        events = []
+        events: list[Event] = []
         history = RepairHistory()
         executor = RepairExecutor(remote, RepairPolicy(), history, on_event=events.append)
         plan = plan_repair(model, [["w"]], managed=executor.managed())
@@ -219,7 +219,7 @@ def test_a_hardware_action_is_a_zenoh_query_carried_out_by_the_executor(launcher
             (Action, "done"),
             (Repair, "repaired"),
         ]
-        assert events[1].component == "w" and events[1].action == "reset-encoders"
+        assert isinstance(events[1], Action) and events[1].component == "w" and events[1].action == "reset-encoders"
         failing = executor.execute(plan_repair(model, [["m"]], managed=executor.managed()))
         assert failing.outcome == "failed" and failing.failed == ["m"]
         assert [e.outcome for e in events if isinstance(e, Action)] == ["done", "failed"]

@@ -120,8 +120,8 @@ def finished_demo(
 
 @pytest.mark.live
 def test_the_end_of_run_check_needs_every_fault_handled_and_the_stack_healthy(monkeypatch: pytest.MonkeyPatch) -> None:
-    healthy = {"healthy": True}
-    sick = {"healthy": False, "false": ["obs_obstacle(l)"], "unknown": [], "components": []}
+    healthy: dict[str, object] = {"healthy": True}
+    sick: dict[str, object] = {"healthy": False, "false": ["obs_obstacle(l)"], "unknown": [], "components": []}
     assert finished_demo(monkeypatch, healthy, 2, [True, True]) is True
     assert finished_demo(monkeypatch, healthy, 2, [True]) is False  # the second fault never handled
     assert finished_demo(monkeypatch, healthy, 1, [False]) is False

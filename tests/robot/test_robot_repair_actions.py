@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 import mbd
-from mbd.events import Action, Repair, RepairStarted
+from mbd.events import Action, Event, Repair, RepairStarted
 from mbd.models.reader import load_model
 from mbd.observers.session import open_session
 from mbd.repair import RepairExecutor, RepairHistory, parse_policy, plan_repair
@@ -35,7 +35,7 @@ def test_a_hung_encoder_is_diagnosed_planned_as_an_encoder_reset_and_healthy_aft
     session = open_session(connect=[stack.endpoint], role="supervisor")
     try:
         control = ZenohProcessControl(session)
-        events = []
+        events: list[Event] = []
         executor = RepairExecutor(
             control, parse_policy(MODEL), RepairHistory(tmp_path / "h.jsonl"), on_event=events.append
         )
@@ -46,7 +46,9 @@ def test_a_hung_encoder_is_diagnosed_planned_as_an_encoder_reset_and_healthy_aft
         report = executor.execute(plan)
         assert report.outcome == "repaired" and report.stopped == [] and report.started == []
         assert [type(e) for e in events] == [RepairStarted, Action, Repair]
-        assert (events[1].component, events[1].action, events[1].outcome) == ("w", "reset-encoders", "done")
+        action = events[1]
+        assert isinstance(action, Action)
+        assert (action.component, action.action, action.outcome) == ("w", "reset-encoders", "done")
         assert {s.component: s.pids for s in control.statuses()} == pids  # no process was restarted
     finally:
         session.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -12,7 +13,7 @@ import mbd
 MODELS = Path(__file__).resolve().parents[2] / "sam_models"
 
 
-def run(model: str, obs: str, prover: str = "auto", **options: object) -> mbd.DiagnosisResult:
+def run(model: str, obs: str, prover: str = "auto", **options: Any) -> mbd.DiagnosisResult:
     observations = json.loads((MODELS / "obs" / f"{obs}.json").read_text())["observations"]
     diagnoser = mbd.Diagnoser(mbd.load_model(MODELS / f"{model}.xml"), prover=prover)
     return diagnoser.diagnose(observations, **options)

@@ -95,7 +95,7 @@ def supervised(tmp_path: Path) -> Iterator[tuple[Stack, zenoh.Session, Path]]:
     finally:
         supervisor.send_signal(signal.SIGTERM)
         supervisor.wait(timeout=60)
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
         stack.stop()
 
 
@@ -136,7 +136,7 @@ def test_fake_samples_from_another_services_identity_never_reach_the_supervisor(
         verdicts.append(verdict(session, 5.0))
         time.sleep(0.2)
     for subscriber in subscribers:
-        subscriber.undeclare()  # type: ignore[no-untyped-call]
+        subscriber.undeclare()
     during = read_events(events)[before:]
     diagnoses = [e for e in during if e.KIND in (EventKind.DIAGNOSIS, EventKind.PLAN, EventKind.REPAIR_STARTED)]
     refused = [line for line in stack.refusals() if identity.name in line]

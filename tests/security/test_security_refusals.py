@@ -26,13 +26,13 @@ from mbd.security.pki import init_security
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
-STOP_WM = ("robot/launcher/stop", {"component": "WM"})
-EXIT_MO = (fault_key("MO"), {"kind": "exit", "code": 1})
+STOP_WM: tuple[str, dict[str, object]] = ("robot/launcher/stop", {"component": "WM"})
+EXIT_MO: tuple[str, dict[str, object]] = (fault_key("MO"), {"kind": "exit", "code": 1})
 
 
 def plain_config(endpoint: str) -> zenoh.Config:
     """A Zenoh peer configured by hand, as anyone on the machine could: no project code involved."""
-    config = zenoh.Config()
+    config: zenoh.Config = zenoh.Config()
     config.insert_json5("mode", '"peer"')
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("scouting/gossip/enabled", "false")

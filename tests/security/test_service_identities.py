@@ -59,8 +59,8 @@ class Hub:
 
     def close(self) -> None:
         for session in self.sessions.values():
-            session.close()  # type: ignore[no-untyped-call]
-        self.router.close()  # type: ignore[no-untyped-call]
+            session.close()
+        self.router.close()
 
 
 @pytest.fixture(scope="module")
@@ -114,7 +114,7 @@ def test_a_service_putting_on_another_services_key_never_reaches_a_subscriber(hu
         assert reached == set(keys)  # every owner's own sample arrives
     finally:
         for subscriber in subscribers:
-            subscriber.undeclare()  # type: ignore[no-untyped-call]
+            subscriber.undeclare()
 
 
 def querier_of(key: str) -> str:
@@ -149,7 +149,7 @@ def test_a_service_declaring_another_services_queryable_is_never_asked(hub: Hub)
             assert answered == [owner], f"{key}: answered by {answered}, only {owner} may serve it"
     finally:
         for queryable in queryables:
-            queryable.undeclare()  # type: ignore[no-untyped-call]
+            queryable.undeclare()
 
 
 def test_a_service_querying_a_method_it_does_not_call_gets_no_answer(hub: Hub) -> None:
@@ -176,7 +176,7 @@ def test_a_service_querying_a_method_it_does_not_call_gets_no_answer(hub: Hub) -
         assert allowed
     finally:
         for queryable in [*queryables, *launcher]:
-            queryable.undeclare()  # type: ignore[no-untyped-call]
+            queryable.undeclare()
 
 
 def test_a_service_declaring_another_services_liveliness_token_is_not_seen(hub: Hub) -> None:
@@ -201,10 +201,10 @@ def test_a_service_declaring_another_services_liveliness_token_is_not_seen(hub: 
         }
         assert alive == set(tokens) == {alive_key(c) for c in SERVICES if c != "sim"}
         for token in owners:
-            token.undeclare()  # type: ignore[no-untyped-call]
+            token.undeclare()
     finally:
         for token in impostors:
-            token.undeclare()  # type: ignore[no-untyped-call]
+            token.undeclare()
 
 
 def test_the_access_rules_name_every_service_of_the_stack() -> None:

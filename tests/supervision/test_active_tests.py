@@ -50,7 +50,8 @@ def picture(model: mbd.Model) -> dict[str, bool | None]:
 
 class MockTester:
     def __init__(self, answer: Mapping[str, bool] | None = None, error: BaseException | None = None) -> None:
-        self.answer, self.error, self.calls = answer, error, []
+        self.answer, self.error = answer, error
+        self.calls: list[str] = []
 
     def __call__(self, spec: TestSpec) -> Mapping[str, bool] | None:
         self.calls.append(spec.name)
@@ -158,6 +159,7 @@ def test_a_test_revealing_one_atom_is_worth_what_next_says(seed: int) -> None:
     checker.set_observations(known)
     index = diagnoser.theory.component_index
     sets = [frozenset(index[n] for n in d) for d in result.diagnoses]
+    assert result.ranking is not None
     probabilities = result.ranking.normalized()
     for candidate in upcoming:
         spec = TestSpec(candidate.atom, "query", "a/b", (candidate.atom,), 1.0, ("always",))

@@ -12,6 +12,7 @@ from typing import Any, Mapping, Sequence
 import pytest
 
 import mbd
+from mbd.events import Event
 from mbd.repair import ComponentStatus, RepairExecutor, RepairHistory, RepairPolicy
 from mbd.repair.process_control import ProcessState
 from mbd.supervision import EventKind, EventLog, run_supervisor
@@ -131,7 +132,11 @@ def _loop(
 ) -> tuple[SupervisorLoop, EventLog, RepairHistory, RepairExecutor]:
     log = EventLog()
     history = RepairHistory(tmp_path / "history.jsonl")
-    executor = RepairExecutor(control, RepairPolicy(), history, on_event=log.append, recovery_timeout=5.0)
+
+    def record(event: Event) -> None:
+        log.append(event)
+
+    executor = RepairExecutor(control, RepairPolicy(), history, on_event=record, recovery_timeout=5.0)
     supervisor = Supervisor(
         ROBOT,
         emit=log.append,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 from mbd.errors import LauncherError, StackUnavailableError
 from mbd.supervision.reachability import StackProbe
@@ -83,14 +83,18 @@ def test_a_loop_that_slept_through_the_silence_still_holds_before_judging_again(
     robot = mbd.load_model(Path(__file__).resolve().parents[2] / "sam_models" / "robot.xml")
     source, probe = Source(), Probe()
     sup = Supervisor(robot, managed=frozenset(robot.components), settle_times=source.settle_times())
-    loop = SupervisorLoop(sup, source, EventLog(), clock=lambda: 0.0, probe=probe)
+    loop = SupervisorLoop(sup, source, EventLog(), clock=lambda: 0.0, probe=cast(StackProbe, probe))
+
+    def phase() -> Phase:  # read afresh: a step may have changed it
+        return sup.phase
+
     source.pending = [Change(a, True) for a in ATOMS]
     loop.step(0.0)
     assert sup.phase is Phase.MONITORING
     probe.silences = 1  # silent and back again between two steps
     source.pending = [Change("correct(WorldState)", False)]  # stale from the silence
     loop.step(30.0)
-    assert sup.phase is Phase.SETTLING and sup.values["correct(WorldState)"] is False  # held, the change kept
+    assert phase() is Phase.SETTLING and sup.values["correct(WorldState)"] is False  # held, the change kept
     source.pending = [Change("correct(WorldState)", True)]  # its service reconnected
     loop.step(30.5)
     loop.step(31.5)

@@ -105,4 +105,4 @@ def test_a_supervisor_started_beside_a_deadlocked_can_never_says_healthy_before_
         if supervisor is not None and supervisor.poll() is None:
             supervisor.send_signal(signal.SIGTERM)
             supervisor.wait(timeout=60)
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()

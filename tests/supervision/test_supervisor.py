@@ -51,6 +51,11 @@ def kinds(sup: Supervisor) -> list[str]:
     return [e.KIND.value for e in sup.events if e.KIND is not EventKind.OBSERVATION]
 
 
+def phase(sup: Supervisor) -> Phase:
+    """The supervisor's phase, read afresh (a call may have changed it)."""
+    return sup.phase
+
+
 def seed(**options: Any) -> Supervisor:
     return Supervisor(ROBOT, managed=SOFTWARE, stable=5.0, settle_for=2.0, **options)
 
@@ -81,7 +86,7 @@ def test_repair_then_settle_then_recovered() -> None:
     sup.repair_done(6.5, Report(("MO", "BE")))
     assert sup.phase is Phase.SETTLING and sup.next_wakeup() == 8.5
     sup.update(healthy(), 7.0)  # consistent again: monitoring at once, recovery reported
-    assert sup.phase is Phase.MONITORING
+    assert phase(sup) is Phase.MONITORING
     assert kinds(sup)[-1] == "recovered"
 
 
@@ -109,7 +114,9 @@ def test_a_changing_picture_restarts_the_stable_window() -> None:
 
 
 def hardware(drive: bool, wheels: bool, move: bool, obstacle: bool = False) -> dict[str, bool | None]:
-    software = {a: True for a in Supervisor(MSL).diagnoser.theory.index if a.startswith("correct")}
+    software: dict[str, bool | None] = {
+        a: True for a in Supervisor(MSL).diagnoser.theory.index if a.startswith("correct")
+    }
     return software | {
         "drive_command(m)": drive,
         "obs_wheels(w)": wheels,

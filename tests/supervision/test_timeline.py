@@ -13,6 +13,7 @@ from mbd.errors import UsageError
 from mbd.events import (
     Detection,
     Diagnosis,
+    Event,
     EventLog,
     Finding,
     Observation,
@@ -27,7 +28,7 @@ from mbd.supervision.timeline import draw_timeline, timeline_data
 T0 = 1_800_000_000.0
 
 
-def deadlocked_mo() -> list:
+def deadlocked_mo() -> list[Event]:
     return [
         Started(T0, model="msl-robot", pid=1),
         Observation(T0 + 0.5, atom="correct(MotionDelta)", value=True),

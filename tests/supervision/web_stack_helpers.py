@@ -54,7 +54,7 @@ def prepare(folder: Path) -> Path:
     return Path(done.stdout.strip())
 
 
-def wait_for(check: Callable[[], T], seconds: float, what: str = "") -> T:
+def wait_for(check: Callable[[], T | None], seconds: float, what: str = "") -> T:
     end = time.monotonic() + seconds
     while True:
         value = check()

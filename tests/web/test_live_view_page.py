@@ -30,7 +30,8 @@ def browser() -> Iterator[Any]:
 def test_the_page_holds_a_bounded_number_of_events_and_filters_by_component(browser: Any, tmp_path: Path) -> None:
     log = EventLog()
     log.append(Started(time.time(), model="robot"))
-    with LiveView(mbd.load_model(str(MODELS / "robot.xml")), log, port=0, event_limit=40) as view:
+    view = LiveView(mbd.load_model(str(MODELS / "robot.xml")), log, port=0, event_limit=40)
+    with view:
         browser.get(view.url)
         wait_for(
             lambda: browser.execute_script("return document.getElementById('status').textContent") == "live",

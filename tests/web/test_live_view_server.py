@@ -25,7 +25,8 @@ def view() -> Iterator[LiveView]:
     log = EventLog()
     log.append(Started(time.time(), model="robot"))
     log.append(Observation(time.time(), atom="correct(CAN_1)", value=True))
-    with LiveView(mbd.load_model(str(MODELS / "robot.xml")), log, port=0) as live:
+    live = LiveView(mbd.load_model(str(MODELS / "robot.xml")), log, port=0)
+    with live:
         yield live
 
 
@@ -220,5 +221,5 @@ def test_a_request_for_another_host_name_is_refused_as_a_dns_rebinding_page_woul
         f"{view.host}.nip.io:{view.port}",
     ):
         assert ask_with_host(view, host) == 421, host
-    for host in ("", None):  # none, or empty: refused too (aiohttp itself answers 400 to a missing one)
-        assert ask_with_host(view, host) in (400, 421), host
+    for absent in ("", None):  # none, or empty: refused too (aiohttp itself answers 400 to a missing one)
+        assert ask_with_host(view, absent) in (400, 421), absent
