@@ -572,6 +572,9 @@ class RepairExecutor:
                     continue
                 status = self._call(f"status {name}", limit, self.control.status, name)
                 if status.state is ProcessState.RUNNING:
+                    # started by this attempt before it was interrupted (one host's monotonic clock)
+                    if status.started_at is not None and status.started_at >= entry.at:
+                        report.started.append(name)
                     continue
                 if report.failed:
                     self._step(

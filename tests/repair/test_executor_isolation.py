@@ -168,6 +168,27 @@ def test_a_restart_interrupted_half_way_is_completed_by_the_next_executor_and_ne
 
 
 @pytest.mark.live
+def test_a_component_the_interrupted_attempt_already_restarted_is_reported_started_not_started_again(tmp_path):
+    path = tmp_path / "history.jsonl"
+    with _launch(tmp_path, "ABC") as control:
+        for name in "ABC":
+            control.start(name)
+            assert control.wait_ready(name, 5)
+        plan = plan_repair(MODEL, [["B"]])
+        # a supervisor killed after it had stopped and started C again, with B still stopped
+        RepairHistory(path).begin("k2", plan.chosen, plan.stop_order, plan.start_order, time.monotonic())
+        control.stop("C")
+        control.stop("B")
+        control.start("C")
+        assert control.wait_ready("C", 5)
+        restarted = control.status("C").pids
+        report = RepairExecutor(control, parse_policy(MODEL), RepairHistory(path)).resume()
+        assert report is not None and report.outcome == "completed"
+        assert sorted(report.started) == ["B", "C"]  # C was started within this attempt
+        assert control.status("C").pids == restarted  # and not a second time
+
+
+@pytest.mark.live
 def test_a_restart_storm_is_bounded_by_the_default_budget_and_escalated_once_while_the_rest_runs(tmp_path):
     model = make_model(["X", "Y", "Z"], [("Y", "X", "strong")])  # no <repair>: the default budget
     policy = parse_policy(model)
