@@ -69,6 +69,7 @@ class TopicObserver(PeriodicObserver):
 
     def __init__(self, declaration: Declaration, model: Model | None = None) -> None:
         Observer.__init__(self, declaration, model)
+        self.json_payload = False  # a ROS 2 message is CDR: every sample counts as a production
         self.period = self.number("period-ms", positive=True) / 1000.0
         self.last_at = None
         self.count = 0
