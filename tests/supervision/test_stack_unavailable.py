@@ -100,10 +100,19 @@ def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_a
             continued = time.monotonic()
             os.kill(hub, signal.SIGCONT)
         try:
-            resumed = wait_for(
-                lambda: any(e.KIND is EventKind.STACK_BACK for e in read_events(events)[before:]) and time.monotonic(),
-                30,
-                "stack-back after SIGCONT",
+            # a hub restarted faster than the probe's silence (SIGKILL on a quiet machine) is never
+            # unavailable: then there is no stack-back to wait for
+            said = any(e.KIND is EventKind.STACK_UNAVAILABLE for e in read_events(events)[before:])
+            resumed = (
+                wait_for(
+                    lambda: (
+                        any(e.KIND is EventKind.STACK_BACK for e in read_events(events)[before:]) and time.monotonic()
+                    ),
+                    30,
+                    "stack-back after SIGCONT",
+                )
+                if said or fault != "sigkill"
+                else continued
             )
             back = wait_for(
                 lambda: health(session, 1.0).get("healthy") and time.monotonic(), 60, "healthy after SIGCONT"
@@ -123,7 +132,9 @@ def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_a
             f"events {[k.value for k in kinds if k is not EventKind.OBSERVATION]} (load {os.getloadavg()[0]:.2f})"
         )
         assert supervisor.poll() is None, supervisor.stderr.read() if supervisor.stderr else ""
-        assert kinds.count(EventKind.STACK_UNAVAILABLE) == 1 and kinds.count(EventKind.STACK_BACK) == 1
+        silences = 1 if fault != "sigkill" else kinds.count(EventKind.STACK_UNAVAILABLE)
+        assert silences <= 1
+        assert kinds.count(EventKind.STACK_UNAVAILABLE) == silences and kinds.count(EventKind.STACK_BACK) == silences
         # the services' sessions come back by themselves: nothing to diagnose, during the stall or after
         wrong = [e for e in seen if e.KIND in (EventKind.DIAGNOSIS, EventKind.PLAN, EventKind.REPAIR_STARTED)]
         assert not wrong, [event_to_json(e) for e in wrong]
