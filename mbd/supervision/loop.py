@@ -503,7 +503,7 @@ class SupervisorLoop:
             self._reconsider.clear()
             sup.reconsider(now)
         observed: Mapping[str, bool | None] = {c.atom: c.value for c in changes}
-        if self.probe is not None and not self.probe.fresh(now):
+        if self.probe is not None and not self.probe.fresh(now, within=self.probe.judge_within):
             sup.observe(observed, now)  # kept, never judged: stale pictures are the stack's silence
             self._held = True
             return

@@ -24,12 +24,16 @@ from typing import Any, Callable
 
 from mbd.errors import LauncherError, StackUnavailableError
 
-__all__ = ["StackProbe", "PROBE_PERIOD", "PROBE_GRACE"]
+__all__ = ["StackProbe", "PROBE_PERIOD", "PROBE_GRACE", "JUDGE_WITHIN"]
 
 #: Seconds between two questions to the stack.
 PROBE_PERIOD = 0.25
 #: Seconds without an answer after which the stack is unavailable.
 PROBE_GRACE = 1.0
+#: Seconds since the stack's last answer past which the supervisor judges nothing (three questions):
+#: the observers in its own process see a stalled hub's silence as lost data within a period or
+#: two, and a diagnosis must not be made of it before the probe calls the stack unavailable.
+JUDGE_WITHIN = 0.75
 
 
 class StackProbe:
@@ -49,6 +53,8 @@ class StackProbe:
         self.ask = ask
         self.period = period
         self.grace = grace
+        #: How old the last answer may be for the supervisor to judge (:data:`JUDGE_WITHIN`).
+        self.judge_within = min(JUDGE_WITHIN, grace)
         self.clock = clock
         self.on_change = on_change
         self._last_answer = clock()
@@ -81,11 +87,13 @@ class StackProbe:
         with self._lock:
             return self._answering
 
-    def fresh(self, now: float | None = None) -> bool:
-        """True when the last answer is at most ``grace`` seconds old: observations may be trusted."""
+    def fresh(self, now: float | None = None, within: float | None = None) -> bool:
+        """True when the last answer is at most ``within`` (default ``grace``) seconds old:
+        observations may be trusted."""
         now = self.clock() if now is None else now
+        limit = self.grace if within is None else within
         with self._lock:
-            return self._answering and now - self._last_answer <= self.grace
+            return self._answering and now - self._last_answer <= limit
 
     def check(self) -> None:
         """Ask once and update the verdict (what the thread does every period)."""

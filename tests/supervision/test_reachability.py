@@ -60,8 +60,9 @@ class Probe:
     def __init__(self) -> None:
         self.is_fresh = True
         self.silences = 0
+        self.judge_within = 0.75
 
-    def fresh(self, now: float | None = None) -> bool:
+    def fresh(self, now: float | None = None, within: float | None = None) -> bool:
         return self.is_fresh
 
     def answering(self) -> bool:
@@ -100,3 +101,14 @@ def test_a_loop_that_slept_through_the_silence_still_holds_before_judging_again(
     loop.step(31.5)
     assert sup.phase is Phase.MONITORING
     assert not [e for e in loop.log.events() if e.KIND.value in ("diagnosis", "plan")]
+
+
+def test_the_supervisor_stops_judging_before_the_probe_calls_the_stack_unavailable() -> None:
+    now = [0.0]
+    probe = StackProbe(lambda: None, grace=1.0, clock=lambda: now[0])
+    probe.check()  # answered at 0
+    now[0] = 0.8
+    assert probe.answering() and probe.fresh()  # not yet unavailable: no event said
+    assert not probe.fresh(within=probe.judge_within)  # but too old to judge a picture by
+    probe.check()
+    assert probe.fresh(within=probe.judge_within)
