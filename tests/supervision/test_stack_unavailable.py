@@ -8,8 +8,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Any, Iterator
@@ -21,6 +19,7 @@ from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.robot.transport import open_client
 from mbd.supervision import EventKind, event_to_json, read_events
 
+from .supervise_process import start_supervise
 from .waiting import wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
@@ -62,29 +61,7 @@ def test_a_hub_stopped_for_twenty_seconds_leaves_the_supervisor_running_silent_a
     fault: str,
 ) -> None:
     events = tmp_path / "events.jsonl"
-    supervisor = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "mbd",
-            "supervise",
-            str(DEFAULT_MODEL),
-            "--connect",
-            stack.endpoint,
-            "--observers",
-            observers,
-            "--events",
-            str(events),
-            "--history",
-            str(tmp_path / "history.json"),
-            "--duration",
-            "240",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
+    supervisor = start_supervise(stack.endpoint, events, tmp_path / "history.json", observers)
     session = open_client(stack.endpoint, role="operator")
     try:
         wait_for(lambda: health(session).get("healthy"), 120, "a healthy stack")

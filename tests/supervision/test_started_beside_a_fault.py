@@ -7,8 +7,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Any, Iterator
@@ -20,6 +18,8 @@ from mbd.robot.faults import inject
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.robot.transport import open_client
 from mbd.supervision import EventKind, read_events
+
+from .supervise_process import start_supervise
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
@@ -55,29 +55,7 @@ def test_a_supervisor_started_beside_a_deadlocked_can_never_says_healthy_before_
     try:
         inject("deadlock", "CAN", session=session)
         time.sleep(2.0)  # the fault stands before the supervisor starts
-        supervisor = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "mbd",
-                "supervise",
-                str(DEFAULT_MODEL),
-                "--connect",
-                stack.endpoint,
-                "--observers",
-                observers,
-                "--events",
-                str(events),
-                "--history",
-                str(tmp_path / "history.json"),
-                "--duration",
-                "240",
-            ],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-            start_new_session=True,
-        )
+        supervisor = start_supervise(stack.endpoint, events, tmp_path / "history.json", observers)
         answers: list[dict[str, Any]] = []
         end = time.monotonic() + 120
         diagnosed = False

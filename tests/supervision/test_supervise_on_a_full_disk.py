@@ -7,7 +7,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -22,6 +21,7 @@ from mbd.robot.keys import SUPERVISOR_EVENTS
 from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
 from mbd.robot.transport import open_client
 
+from .supervise_process import start_supervise
 from .waiting import wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
@@ -77,29 +77,7 @@ def test_a_full_disk_under_events_and_history_still_repairs_a_deadlock(stack: St
             seen.append(json.loads(sample.payload.to_bytes()))
 
     subscriber = session.declare_subscriber(SUPERVISOR_EVENTS, on_event)
-    supervisor = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "mbd",
-            "supervise",
-            str(DEFAULT_MODEL),
-            "--connect",
-            stack.endpoint,
-            "--observers",
-            "robot-stack",
-            "--events",
-            str(full_disk / "events.jsonl"),
-            "--history",
-            str(full_disk / "history.json"),
-            "--duration",
-            "240",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
+    supervisor = start_supervise(stack.endpoint, full_disk / "events.jsonl", full_disk / "history.json")
     try:
         answer = wait_for(lambda: (lambda h: h if h.get("healthy") else None)(health(session)), 120, "a healthy stack")
         assert "events.jsonl" in answer["events_dropped"]  # said in the health answer
