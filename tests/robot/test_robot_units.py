@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import can
@@ -13,6 +14,7 @@ from mbd.models.reader import load_model
 from mbd.robot.kinematics import body_velocity, wheel_speeds
 from mbd.robot.launcher.stack import DEFAULT_MODEL
 from mbd.robot.predictions import predicted_observations, stopped_connections
+from mbd.robot.services.can import collect_frames
 from mbd.robot.sim.socketcand import SocketcandServer, format_frame, parse_send
 from mbd.robot.sim.world import World
 
@@ -64,6 +66,29 @@ def test_python_can_socketcand_bus_talks_to_the_simulated_bus() -> None:
     finally:
         bus.shutdown()
         server.close()
+
+
+def test_the_can_bridge_takes_a_frame_that_comes_just_after_its_cycle_began() -> None:
+    # The controller and the bridge both run at 20 Hz: a frame a few ms late must
+    # still make this cycle's CAN_1, or the event runs at half its rate.
+    sender = can.Bus(interface="virtual", channel="bridge-phase", receive_own_messages=False)
+    bridge = can.Bus(interface="virtual", channel="bridge-phase", receive_own_messages=False)
+    try:
+        late = threading.Timer(
+            0.01, lambda: [sender.send(can.Message(arbitration_id=0x100 + k, data=[k])) for k in range(3)]
+        )
+        late.start()
+        frames = collect_frames(bridge, wait=0.5)
+        late.join()
+        time.sleep(0.02)
+        frames += collect_frames(bridge, wait=0.0)
+        assert frames == [[0x100, "00"], [0x101, "01"], [0x102, "02"]]
+        began = time.monotonic()
+        assert collect_frames(bridge, wait=0.05) == []
+        assert time.monotonic() - began >= 0.04  # nothing came: it waited, it did not spin
+    finally:
+        sender.shutdown()
+        bridge.shutdown()
 
 
 def test_model_predicts_a_can_deadlock_stops_motion_sonar_kicker_and_what_follows() -> None:
