@@ -42,6 +42,8 @@ REFUSALS_KEPT = 200
 LOG_FILTER = (
     "warn,zenoh::net::routing::interceptor::access_control=trace,zenoh_transport::unicast::establishment::accept=debug"
 )
+#: What occurs in every line :func:`refusal` recognises (a batch without any is skipped whole).
+REFUSAL_MARKERS = (b"is unauthorized to", b"UsrPwd extension", b"zenoh_link_tls", b"quic")
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 _WHO = re.compile(r"Username\((?P<user>[^)]*)\)")
 _DENIED = re.compile(r"is unauthorized to (?P<what>\w+) \((?P<flow>\w+)\) on (?P<key>\S+)")
@@ -248,6 +250,8 @@ class LogSink:
 
     #: The private pipe's capacity (bytes): about a second of trace log at its busiest.
     PIPE_SIZE = 1 << 20
+    #: Seconds between two reads of the pipe (a fraction of what it holds at the busiest).
+    READ_PAUSE = 0.1
 
     def __init__(self, out: int) -> None:
         import fcntl
@@ -294,21 +298,29 @@ class LogSink:
         return True
 
     def _pump(self) -> None:
+        # Zenoh traces every access-control decision (about 450 lines a second on the idle
+        # robot stack, nearly all "is authorized"): the sink reads them in batches, a pause of
+        # READ_PAUSE between two reads (the pipe holds seconds of log), and looks at the
+        # lines of a batch only when one of the refusal markers occurs in it.
         pending = b""
         while True:
             try:
-                chunk = os.read(self._read_end, 65536)
+                chunk = os.read(self._read_end, self.PIPE_SIZE)
             except OSError:
                 return
             if not chunk:
                 return
-            *lines, pending = (pending + chunk).split(b"\n")
+            data = pending + chunk
+            cut = data.rfind(b"\n") + 1
+            complete, pending = data[:cut], data[cut:]
             if len(pending) > 65536:  # a line that never ends is no refusal
                 pending = b""
-            for raw in lines:
-                line = raw.decode("utf-8", "replace")
-                if refusal(line) is not None:
-                    self.say(_ANSI.sub("", line))
+            if any(marker in complete for marker in REFUSAL_MARKERS):
+                for raw in complete.split(b"\n"):
+                    line = raw.decode("utf-8", "replace")
+                    if refusal(line) is not None:
+                        self.say(_ANSI.sub("", line))
+            time.sleep(self.READ_PAUSE)
 
 
 def main(argv: list[str] | None = None) -> int:
