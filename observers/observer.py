@@ -19,7 +19,6 @@ owner's loop.
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import re
@@ -29,6 +28,7 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping
 from mbd.errors import MbdError
 from mbd.models.attributes import Attributes
 from mbd.models.model import Declaration, Model
+from mbd.observers.json_payload import load_json
 
 if TYPE_CHECKING:
     import zenoh
@@ -122,7 +122,7 @@ def unreadable_reason(payload: bytes | None) -> str | None:
     if len(payload) > MAX_READ_BYTES:
         return f"{len(payload)} bytes, over the limit of {MAX_READ_BYTES}"
     try:
-        value = json.loads(payload)
+        value = load_json(payload)
     except (ValueError, RecursionError) as problem:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
         return f"not JSON: {str(problem)[:80]}"
     if not isinstance(value, dict):

@@ -14,6 +14,7 @@ from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
 from mbd.observers.hysteresis import Hysteresis
+from mbd.observers.json_payload import load_json
 from mbd.observers.observer import Clock, Observer, after
 
 __all__ = ["ValueObserver", "extract_number", "MAX_SAMPLE_BYTES"]
@@ -30,7 +31,7 @@ def extract_number(payload: bytes, path: tuple[str, ...], magnitude: bool) -> fl
     """
     if len(payload) > MAX_SAMPLE_BYTES:
         raise ValueError(f"a sample of {len(payload)} bytes is over the limit of {MAX_SAMPLE_BYTES}")
-    value: Any = json.loads(payload)
+    value: Any = load_json(payload)
     for part in path:
         if isinstance(value, dict) and part in value:
             value = value[part]

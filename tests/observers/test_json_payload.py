@@ -1,0 +1,62 @@
+"""load_json means exactly json.loads: the same value, or the same error, on any input."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+from hypothesis import given
+from hypothesis import strategies as st
+
+from mbd.observers.json_payload import load_json
+
+values = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats() | st.text(),
+    lambda children: st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=5), children, max_size=4),
+    max_leaves=20,
+)
+
+
+def same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    return type(a) is type(b) and a == b
+
+
+def outcome(parse: Any, payload: bytes) -> tuple[str, Any]:
+    try:
+        return "value", parse(payload)
+    except (ValueError, RecursionError) as problem:
+        return type(problem).__name__, str(problem)
+
+
+@given(values)
+def test_every_document_python_writes_parses_to_the_same_value(value: Any) -> None:
+    payload = json.dumps(value).encode()  # NaN, Infinity and big integers included
+    assert same(load_json(payload), json.loads(payload))
+
+
+#: Bytes, text, and text made of JSON's own characters (the near misses).
+payloads = (
+    st.binary(max_size=40)
+    | st.text(max_size=40).map(str.encode)
+    | st.from_regex(rb"[\[\]{}\" 0-9eE.+\-:,a-z\\]{0,40}", fullmatch=True)
+)
+
+
+@given(payloads)
+def test_any_bytes_give_json_loads_value_or_its_very_error(payload: bytes) -> None:
+    mine, theirs = outcome(load_json, payload), outcome(json.loads, payload)
+    assert mine[0] == theirs[0]
+    assert same(mine[1], theirs[1]) if mine[0] == "value" else mine == theirs
+
+
+def test_a_lone_surrogate_and_a_deep_document_behave_as_in_json_loads() -> None:
+    assert load_json(b'"\\ud800"') == json.loads(b'"\\ud800"')
+    deep = b"[" * 5000 + b"]" * 5000
+    assert outcome(load_json, deep) == outcome(json.loads, deep)
