@@ -54,16 +54,38 @@ def test_a_robot_service_does_not_load_the_diagnosis_engine():
     assert not loaded & {"networkx", "pysat", "lxml", "cryptography"}
 
 
+#: What a supervisor of msl.xml with the hub's observer agent imports to start and to diagnose.
+SUPERVISOR_RUN = (
+    "from mbd.cli.main import build_parser\nbuild_parser(['supervise', '--help'])\n"
+    "import mbd.supervision.loop, mbd.repair.executor, mbd.repair.zenoh_control, mbd.observers.agent_source\n"
+    # what run() imports once it supervises: the stack's identity, reachability, health
+    "import mbd.repair.stack, mbd.supervision.reachability, mbd.health\n"
+    "mbd.repair.stack.new_identity()\n"
+    "from mbd.models.reader import load_model\nfrom mbd.supervision.supervisor import Supervisor\n"
+    "sup = Supervisor(load_model('sam_models/msl.xml'), emit=lambda e: None)\n"
+    "assert sup.diagnoser.diagnose({'correct(MotionDelta)': False}).diagnoses"
+)
+
+
 def test_a_supervisor_of_a_horn_model_with_an_observer_agent_loads_no_c_solver_and_no_openssl():
-    loaded = modules_after(
-        "from mbd.cli.main import build_parser\nbuild_parser(['supervise', '--help'])\n"
-        "import mbd.supervision.loop, mbd.repair.executor, mbd.repair.zenoh_control, mbd.observers.agent_source\n"
-        # what run() imports once it supervises: the stack's identity, reachability, health
-        "import mbd.repair.stack, mbd.supervision.reachability, mbd.health\n"
-        "mbd.repair.stack.new_identity()\n"
-        "from mbd.models.reader import load_model\nfrom mbd.supervision.supervisor import Supervisor\n"
-        "sup = Supervisor(load_model('sam_models/msl.xml'), emit=lambda e: None)\n"
-        "assert sup.diagnoser.diagnose({'correct(MotionDelta)': False}).diagnoses"
-    )
+    loaded = modules_after(SUPERVISOR_RUN)
     assert not loaded & {"pysat", "_hashlib", "secrets", "networkx", "cryptography", "email"}
     assert "mbd.observers" in loaded
+
+
+def test_a_supervisor_loads_what_it_uses_now_and_then_only_on_first_use() -> None:
+    # temporary files (history, settings), compressed inputs, package resources, the socket
+    # module (systemd's notify socket) and active tests for a model without any: about 3 MB
+    # of the supervisor's resident memory (docs/supervisor.md)
+    probe = f"{SUPERVISOR_RUN}\nimport sys\nprint(' '.join(sorted(sys.modules)))"
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
+    loaded = set(done.stdout.split())
+    assert not loaded & {
+        "tempfile",
+        "gzip",
+        "lzma",
+        "zipfile",
+        "socket",
+        "importlib.resources",
+        "mbd.supervision.active_tests",
+    }

@@ -8,9 +8,7 @@ without the compression suffix (:func:`plain_name`).
 
 from __future__ import annotations
 
-import gzip
 import io
-import lzma
 import os
 from pathlib import Path
 from typing import Callable
@@ -20,8 +18,21 @@ from mbd.formats.input_file import is_regular_file, max_input_bytes, read_input
 
 __all__ = ["COMPRESSIONS", "plain_name", "read_bytes", "read_text", "read_head"]
 
+
+def _gunzip(data: bytes) -> bytes:
+    import gzip
+
+    return gzip.decompress(data)
+
+
+def _unxz(data: bytes) -> bytes:
+    import lzma
+
+    return lzma.decompress(data)
+
+
 #: Compression suffix -> decompressor of a whole file's bytes.
-COMPRESSIONS: dict[str, Callable[[bytes], bytes]] = {".gz": gzip.decompress, ".xz": lzma.decompress}
+COMPRESSIONS: dict[str, Callable[[bytes], bytes]] = {".gz": _gunzip, ".xz": _unxz}
 
 ErrorClass = Callable[..., MbdError]
 
@@ -41,11 +52,17 @@ def _compression(path: str | os.PathLike[str]) -> str | None:
 
 
 def _decompress(compression: str, data: bytes, limit: int) -> bytes:
-    """The decompressed bytes, at most ``limit`` of them read (a bomb stops there)."""
-    if compression == ".gz":
-        with gzip.GzipFile(fileobj=io.BytesIO(data)) as zipped:
-            return zipped.read(limit + 1)
-    return lzma.LZMADecompressor().decompress(data, max_length=limit + 1)
+    """The decompressed bytes, at most ``limit`` of them read (a bomb stops there); OSError when corrupt."""
+    import gzip  # here, not at the top: a long-lived process reading plain files never holds them
+    import lzma
+
+    try:
+        if compression == ".gz":
+            with gzip.GzipFile(fileobj=io.BytesIO(data)) as zipped:
+                return zipped.read(limit + 1)
+        return lzma.LZMADecompressor().decompress(data, max_length=limit + 1)
+    except (EOFError, lzma.LZMAError) as exc:
+        raise OSError(str(exc)) from None
 
 
 def read_bytes(path: str | os.PathLike[str], what: str = "file", error: ErrorClass = ModelError) -> bytes:
@@ -63,7 +80,7 @@ def read_bytes(path: str | os.PathLike[str], what: str = "file", error: ErrorCla
     limit = max_input_bytes()
     try:
         plain = _decompress(compression, data, limit)
-    except (OSError, EOFError, lzma.LZMAError) as exc:
+    except OSError as exc:
         raise error(f"cannot decompress {compression[1:]} file: {exc}", source) from None
     if len(plain) > limit:
         raise error(f"decompresses to more than the input limit of {limit} bytes", source)
@@ -84,14 +101,18 @@ def read_head(path: str | os.PathLike[str], size: int = 8192) -> bytes:
     if not is_regular_file(path):
         return b""  # a FIFO or a device: the reader that follows refuses it
     compression = _compression(path)
+    if compression is None:
+        try:
+            with open(path, "rb") as handle:
+                return handle.read(size)
+        except OSError:
+            return b""
+    import gzip
+    import lzma
+
+    opener = gzip.open if compression == ".gz" else lzma.open
     try:
-        if compression == ".gz":
-            with gzip.open(path, "rb") as zipped:
-                return zipped.read(size)
-        if compression == ".xz":
-            with lzma.open(path, "rb") as packed:
-                return packed.read(size)
-        with open(path, "rb") as handle:
-            return handle.read(size)
+        with opener(path, "rb") as packed:
+            return packed.read(size)
     except (OSError, EOFError, lzma.LZMAError):
         return b""

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import os
 import re
-from importlib.resources import files
 from pathlib import Path
 from typing import Iterable, Iterator
 
@@ -46,7 +45,7 @@ from mbd.models.model import (
 __all__ = ["load_model", "read_model_xml", "LIBRARY_DIR", "check_name", "instantiate"]
 
 #: The type libraries that ship with the package (``<include library="NAME"/>``).
-LIBRARY_DIR = Path(str(files("mbd").joinpath("library")))
+LIBRARY_DIR = Path(__file__).resolve().parent.parent / "library"  # no importlib.resources: 1.7 MB a supervisor keeps
 _NAME = re.compile(rf"^(?:{NAME_PATTERN})$")
 _KEPT = {"observer": "observers", "repair": "declarations", "launch": "declarations", "test": "declarations"}
 _COMPONENT_ATTRS = {

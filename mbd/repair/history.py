@@ -71,7 +71,6 @@ import errno
 import fcntl
 import json
 import os
-import tempfile
 import threading
 import time
 from dataclasses import dataclass
@@ -108,6 +107,8 @@ STALE_SECONDS = 60.0
 
 def atomic_write_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically: temp file, flush, fsync, rename, fsync the folder."""
+    import tempfile  # on the first write, not in every process that reads histories
+
     folder = path.parent
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     try:

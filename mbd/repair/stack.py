@@ -15,12 +15,17 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import time
 from dataclasses import dataclass
 from typing import Any, Mapping
 
 from mbd.errors import RepairError
+
+
+def _hostname() -> str:
+    """This host's name, as ``socket.gethostname()`` gives it (without the socket module: 0.4 MB)."""
+    return os.uname().nodename
+
 
 __all__ = [
     "STACK_ID_ENV",
@@ -56,7 +61,7 @@ class StackIdentity:
 
     def on_this_host(self) -> bool:
         """The launcher runs on this machine (its processes are in this process table)."""
-        return self.host == socket.gethostname()
+        return self.host == _hostname()
 
     def environment(self) -> dict[str, str]:
         """What the launcher adds to the environment of every process it starts."""
@@ -104,9 +109,7 @@ def new_identity(namespace: str = "", pid: int | None = None) -> StackIdentity:
     """A fresh identity for a stack this process starts now (64 random bits of id)."""
     # os.urandom is what secrets.token_hex reads; the secrets module would load hashlib's
     # OpenSSL (4 MB) into every supervisor that only reads an identity
-    return StackIdentity(
-        os.urandom(8).hex(), namespace, os.getpid() if pid is None else pid, socket.gethostname(), time.time()
-    )
+    return StackIdentity(os.urandom(8).hex(), namespace, os.getpid() if pid is None else pid, _hostname(), time.time())
 
 
 def query_identity(session: Any, prefix: str = "robot/launcher", timeout: float = 5.0) -> StackIdentity | None:

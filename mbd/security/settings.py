@@ -54,7 +54,6 @@ import os
 import re
 import stat
 import sys
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -405,6 +404,8 @@ def write_security(
 
 def _write_private(path: Path, text: str, exclusive: bool = False) -> None:
     """Write ``text`` to ``path`` with mode 0600 through a temporary file; ``exclusive``: never replace."""
+    import tempfile  # here: a supervisor that never writes settings does not hold it
+
     path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")  # mode 0600
     try:

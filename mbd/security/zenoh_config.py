@@ -33,9 +33,7 @@ from __future__ import annotations
 import atexit
 import json
 import os
-import shutil
 import stat
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -367,6 +365,9 @@ def remove_user_dictionaries() -> None:
 
 def _remove_orphan_dictionaries() -> None:
     """Remove this user's password folders whose process is gone (``mbd-users-<pid>-*``)."""
+    import shutil
+    import tempfile
+
     for folder in Path(tempfile.gettempdir()).glob("mbd-users-*-*"):
         try:
             pid = int(folder.name.split("-")[2])
@@ -404,6 +405,8 @@ def user_dictionary(security: Security, extra: Mapping[str, Identity] | None = N
     if path is None or not path.exists():
         if not _DICTIONARIES:
             atexit.register(remove_user_dictionaries)
+        import tempfile
+
         folder = Path(tempfile.mkdtemp(prefix=f"mbd-users-{os.getpid()}-"))  # mode 0700
         path = folder / "users.txt"
         descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)

@@ -242,6 +242,9 @@ class SupervisorLoop:
         self._changed.set()
 
     def _publish_status(self) -> None:
+        from mbd.supervision.memory import HEAP_TRIM_PERIOD, trim_heap
+
+        next_trim = time.monotonic() + HEAP_TRIM_PERIOD
         while not self._closed.is_set():
             self._changed.wait(STATUS_PERIOD)
             if self._closed.is_set():
@@ -257,6 +260,9 @@ class SupervisorLoop:
                 publisher.put(status_json(health, time.time(), self.live_view))
             except Exception:  # a closed session: the loop is ending
                 return
+            if time.monotonic() >= next_trim:  # what the run freed, back to the system
+                trim_heap()
+                next_trim = time.monotonic() + HEAP_TRIM_PERIOD
 
     def _enqueue_query(self, query: Any) -> None:
         """Queue a health query, or answer "busy" at once when :data:`HEALTH_QUEUE` wait already."""

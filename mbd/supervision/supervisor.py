@@ -81,6 +81,7 @@ Planner = Callable[..., RepairPlan]
 
 if TYPE_CHECKING:  # pragma: no cover
     from mbd.repair.history import RepairHistory
+    from mbd.supervision.active_tests import TestSpec
 
 
 class FinishedRepair(Protocol):
@@ -141,9 +142,11 @@ class Supervisor:
         #: what it revealed, None when it failed; raises TimeoutError past its max-s.
         self.tester = tester
         self.robot_phase = robot_phase or (lambda: "idle")
-        from mbd.supervision.active_tests import parse_tests
+        self._tests: tuple[TestSpec, ...] = ()
+        if tester is not None:  # the module only for a model with tests (1.7 MB a supervisor keeps)
+            from mbd.supervision.active_tests import parse_tests
 
-        self._tests = parse_tests(model, self.diagnoser.theory.index) if tester is not None else ()
+            self._tests = parse_tests(model, self.diagnoser.theory.index)
         self._test_runs: dict[str, int] = {}
         self.history = history
         self._choose_by = _choose_by(model)

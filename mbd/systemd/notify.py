@@ -27,10 +27,12 @@ socket costs one dropped message, never the supervisor.
 from __future__ import annotations
 
 import os
-import socket
 import threading
 import time
-from typing import Callable, Mapping, MutableMapping
+from typing import TYPE_CHECKING, Callable, Mapping, MutableMapping
+
+if TYPE_CHECKING:
+    import socket
 
 __all__ = ["Notifier", "NOTIFY_VARIABLES"]
 
@@ -97,6 +99,8 @@ class Notifier:
         """Send ``KEY=value`` lines as one datagram; True when it left."""
         if self._address is None or not assignments:
             return False
+        import socket  # only under systemd: a supervisor without it never holds the module
+
         data = "\n".join(a.replace("\n", " ") for a in assignments).encode()
         with self._lock:
             try:
