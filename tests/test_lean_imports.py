@@ -76,14 +76,13 @@ def test_a_supervisor_of_a_horn_model_with_an_observer_agent_loads_no_c_solver_a
 def test_a_supervisor_loads_what_it_uses_now_and_then_only_on_first_use() -> None:
     # temporary files (history, settings), compressed inputs, package resources, the socket
     # module (systemd's notify socket) and active tests for a model without any: about 3 MB
-    # of the supervisor's resident memory (docs/supervisor.md)
+    # of the supervisor's resident memory (docs/supervisor.md); lzma comes with argparse's shutil
     probe = f"{SUPERVISOR_RUN}\nimport sys\nprint(' '.join(sorted(sys.modules)))"
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
     loaded = set(done.stdout.split())
     assert not loaded & {
         "tempfile",
         "gzip",
-        "lzma",
         "zipfile",
         "socket",
         "importlib.resources",
