@@ -144,6 +144,7 @@ def one_run(mode: str, folder: Path) -> dict[str, float]:
             "load": os.getloadavg()[0],
         }
         row["total"] = row["stack"] + row["supervisor"]
+        row["launcher"] = 100.0 * (_own_cpu(me) - before[me.pid]) / wall  # this process holds the launcher
         if stack.router is not None and stack.router.process is not None:
             row["hub"] = (
                 100.0
@@ -185,12 +186,24 @@ def test_bench_supervision_overhead_with_against_without(tmp_path: Path, benchma
         machine = statistics.median(a["machine"] - b["machine"] for a, b in pairs)
         alone = statistics.median(a["supervisor"] for a in rows[mode])
         hub = statistics.median(a.get("hub", 0.0) - b.get("hub", 0.0) for a, b in pairs)
+        launcher = statistics.median(a.get("launcher", 0.0) - b.get("launcher", 0.0) for a, b in pairs)
+        services = statistics.median(
+            (a["stack"] - a.get("hub", 0.0) - a.get("launcher", 0.0))
+            - (b["stack"] - b.get("hub", 0.0) - b.get("launcher", 0.0))
+            for a, b in pairs
+        )
         rss = statistics.median(a["rss"] for a in rows[mode])
         loads = [r["load"] for r in rows[mode] + rows["none"]]
         lines.append(
             f"{mode:5s}: overhead {overhead:.2f} % (stack processes + supervisor, minus the stack alone); "
             f"supervisor alone {alone:.2f} %; hub's extra {hub:+.2f} %; whole machine's difference "
             f"{machine:+.2f} %; supervisor RSS {rss:.1f} MB; load {min(loads):.1f}-{max(loads):.1f}"
+        )
+        # the processes supervision adds work to, one by one: the services do the same work either
+        # way, and their run-to-run spread (a few % of a core) would otherwise swamp a 1 % figure
+        lines.append(
+            f"{mode:5s}: by process: supervisor {alone:.2f} % + hub {hub:+.2f} % + launcher {launcher:+.2f} % "
+            f"= {alone + hub + launcher:.2f} % (the services' own difference, noise: {services:+.2f} %)"
         )
     lines.append(
         f"stack alone: {statistics.median(r['total'] for r in rows['none']):.2f} % "

@@ -51,8 +51,10 @@ __all__ = [
     "observers_fingerprint",
     "state_key",
     "changes_key",
+    "paced_tick",
     "DEFAULT_HEARTBEAT",
     "DEFAULT_IDLE_AFTER",
+    "DEFAULT_TICK",
 ]
 
 _log = logging.getLogger(__name__)
@@ -61,8 +63,36 @@ _log = logging.getLogger(__name__)
 DEFAULT_HEARTBEAT = 1.0
 #: Seconds without a subscriber after which the agent stops observing.
 DEFAULT_IDLE_AFTER = 30.0
-#: The monitor's tick when the host does not choose (the supervisor's own default).
-DEFAULT_TICK = 0.05
+#: The monitor's tick when the host does not choose and the model declares no period.
+DEFAULT_TICK = 0.1
+#: The finest tick a model's periods pace the agent at.
+MIN_TICK = 0.02
+#: A periodic check's loss is reported within its period plus one tick: a tick of
+#: ``period / TICKS_PER_PERIOD`` reports it within 1.4 periods (docs/observers.md).
+TICKS_PER_PERIOD = 2.5
+
+
+def paced_tick(model: Model) -> float:
+    """The agent's tick for ``model``: its shortest ``period-ms`` over :data:`TICKS_PER_PERIOD`,
+    within :data:`MIN_TICK` and :data:`DEFAULT_TICK` (the latter when no observer declares a period).
+
+    Each tick wakes the agent's thread and drains every subscription, the larger part of what
+    the agent costs the hub beside the samples themselves: a model whose shortest period is
+    250 ms needs no 20 Hz tick to report a loss within 1.5 periods, and one of 50 ms gets a
+    finer tick than 20 Hz.
+    """
+    periods = []
+    for declaration in model.observers:
+        text = declaration.attributes.get("period-ms")
+        try:
+            period = float(text) / 1000.0 if text is not None else 0.0
+        except ValueError:
+            continue  # the monitor says what is wrong with it when it sets the observer up
+        if period > 0:
+            periods.append(period)
+    if not periods:
+        return DEFAULT_TICK
+    return min(DEFAULT_TICK, max(MIN_TICK, min(periods) / TICKS_PER_PERIOD))
 
 
 def state_key(prefix: str) -> str:
@@ -186,6 +216,7 @@ class ObserverAgent:
     adapts the observers to the host (its own processes, for example), ``scope`` names the
     stack whose processes they count; the fingerprint
     is the model's as declared, what a supervisor of the same model file computes.
+    ``tick`` left out, the model's periods pace the monitor (:func:`paced_tick`).
     """
 
     def __init__(
@@ -194,7 +225,7 @@ class ObserverAgent:
         session: Any,
         *,
         prefix: str,
-        tick: float = DEFAULT_TICK,
+        tick: float | None = None,
         heartbeat: float = DEFAULT_HEARTBEAT,
         idle_after: float = DEFAULT_IDLE_AFTER,
         narrow: Callable[[Model], Model] | None = None,
@@ -231,6 +262,8 @@ class ObserverAgent:
 
             model = self._model if isinstance(self._model, Model) else self._model()
             observed = self.narrow(model) if self.narrow is not None else model
+            if self.tick is None:
+                self.tick = paced_tick(observed)
             tick = self.tick
             clock: Clock = self.clock
             session = self.session
@@ -318,7 +351,7 @@ class ObserverAgent:
                 elif now - self._unmatched_since >= self.idle_after:
                     core.detach_all()
                     self._unmatched_since = None
-            next_tick += self.tick
+            next_tick += self.tick if self.tick is not None else DEFAULT_TICK
             if next_tick < now:
                 next_tick = now
 

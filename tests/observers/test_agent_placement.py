@@ -19,7 +19,7 @@ from typing import Any, Callable
 import pytest
 
 from mbd.models.reader import load_model
-from mbd.observers.agent import AgentCore, observers_fingerprint
+from mbd.observers.agent import DEFAULT_TICK, MIN_TICK, AgentCore, observers_fingerprint, paced_tick
 from mbd.observers.agent_source import AgentUnavailable, AgentView
 from mbd.observers.monitor import Monitor
 from mbd.sam_models import model_path
@@ -241,3 +241,49 @@ def test_an_agent_that_goes_silent_leaves_every_atom_unknown() -> None:
     assert all(v is None for v in view.values.values())
     assert {c.atom for c in changes} and all(c.value is None for c in changes)
     assert view.apply({"agent": "x", "seq": 1, "changes": []}) is None  # the next message asks for the state
+
+
+def declared(*observers: dict[str, str]) -> Any:
+    model = load_model(model_path("msl.xml"))
+    keep = [d for d in model.observers if d.attributes.get("kind") == "processes"][:1]
+    return dataclasses.replace(
+        model, observers=keep + [dataclasses.replace(keep[0], attributes=attrs) for attrs in observers]
+    )
+
+
+def test_the_agent_ticks_at_the_pace_of_the_models_shortest_period() -> None:
+    assert paced_tick(zenoh_model()) == pytest.approx(0.1)  # msl.xml: 250 ms at the shortest
+    fast = declared({"kind": "periodic", "connection": "CAN_1", "period-ms": "50"})
+    assert paced_tick(fast) == pytest.approx(0.02)
+    assert paced_tick(declared({"kind": "periodic", "connection": "CAN_1", "period-ms": "100"})) == pytest.approx(0.04)
+    assert paced_tick(declared()) == DEFAULT_TICK  # no period declared: processes only
+    assert paced_tick(declared({"kind": "periodic", "connection": "CAN_1", "period-ms": "1"})) == MIN_TICK
+
+
+@pytest.mark.parametrize("period", [0.05, 0.1, 0.25, 0.4])
+def test_a_loss_is_reported_within_one_and_a_half_periods_at_the_paced_tick(period: float) -> None:
+    # samples at a quarter period for 3 s (past the start-up grace), then none; the agent steps
+    # at its paced tick, each phase of the last sample against the ticks tried
+    model = declared({"kind": "periodic", "connection": "CAN_1", "period-ms": f"{period * 1000:g}"})
+    tick = paced_tick(model)
+    key = str(model.connections["CAN_1"].key)
+    for phase in (0.0, 0.3, 0.7, 0.99):
+        clock, session = Clock(), ReplaySession()
+        core = AgentCore(
+            lambda: Monitor(model, clock=clock, tick=tick), session, observers_fingerprint(model), clock=clock
+        )
+        core.attach(0.0)
+        samples = [round(k * period / 4 + phase * tick, 6) for k in range(int(3.0 / (period / 4)))]
+        steps = [round(k * tick, 6) for k in range(int(6.0 / tick))]
+        reported = None
+        for at in sorted([(t, 0) for t in samples] + [(t, 1) for t in steps]):
+            clock.now = at[0]
+            if at[1] == 0:
+                session.deliver(key, {})
+                continue
+            changes = (core.step(at[0]) or {}).get("changes", [])
+            if any(atom == "correct(CAN_1)" and value is False for _, atom, value in changes):
+                reported = at[0]
+                break
+        assert reported is not None
+        assert reported - samples[-1] <= 1.5 * period, (period, tick, phase, reported - samples[-1])
