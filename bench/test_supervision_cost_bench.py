@@ -48,6 +48,8 @@ SETTLE = float(os.environ.get("MBD_COST_SETTLE", "8"))
 LOAD = os.environ.get("MBD_COST_LOAD") == "1"
 LOAD_SECONDS = float(os.environ.get("MBD_COST_LOAD_SECONDS", "900"))
 SOAK = float(os.environ.get("MBD_COST_SOAK", "0"))
+#: The spinners' niceness under load: one low-priority and one normal by default, ``0,0`` both normal.
+LOAD_NICE = tuple(int(n) for n in os.environ.get("MBD_COST_LOAD_NICE", "19,0").split(","))
 MODES = ("none", "agent", "here")
 SOURCES = {"agent": "robot-stack", "here": "robot-stack-here"}
 
@@ -265,7 +267,7 @@ def test_bench_fault_to_healthy_under_a_bounded_cpu_load(tmp_path: Path, benchma
     model = unbudgeted_model(tmp_path)
     results: dict[str, list[dict[str, Any]]] = {}
     loads: list[float] = []
-    spinners = [spinner(LOAD_SECONDS, 19), spinner(LOAD_SECONDS, 0)]  # both cores kept busy
+    spinners = [spinner(LOAD_SECONDS, nice) for nice in LOAD_NICE]  # both cores kept busy
     try:
         stack = start_stack(model, log_dir=tmp_path)
         session = open_client(stack.endpoint, role="operator")
@@ -301,7 +303,7 @@ def test_bench_fault_to_healthy_under_a_bounded_cpu_load(tmp_path: Path, benchma
             process.kill()
             process.wait()
     lines = [
-        f"under two spinners (nice 19 and 0), {FAULT_RUNS} run(s) each, load {min(loads, default=0):.1f}-"
+        f"under {len(LOAD_NICE)} spinners (nice {' and '.join(map(str, LOAD_NICE))}), {FAULT_RUNS} run(s) each, load {min(loads, default=0):.1f}-"
         f"{max(loads, default=0):.1f}: fault to healthy / fault to diagnosis, median"
     ]
     for name, runs in results.items():
