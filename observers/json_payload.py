@@ -8,26 +8,35 @@ when orjson refuses.  orjson accepts only strict JSON (RFC 8259), a subset of wh
 error, when there is one, is :func:`json.loads`'s own.  One place where orjson reads
 differently: an integer beyond 64 bits becomes a float, so a payload with a run of 19
 digits is left to :func:`json.loads` (the property tests check both against each other).
+That run is looked for with :meth:`bytes.translate` (every digit to ``0``, everything else to a
+space) and a substring search, two passes in C: on the laser's 2.6 kB scan 3 us, where the
+regular expression ``[0-9]{19}`` took 36 us, more than the parse itself (10 us).
 """
 
 from __future__ import annotations
 
 import json
-import re
 from typing import Any
 
 import orjson
 
 __all__ = ["load_json"]
 
-#: 19 digits in a row: perhaps an integer orjson would read as a float.
-_LONG_NUMBER = re.compile(rb"[0-9]{19}")
+#: Every ASCII digit to ``0``, every other byte to a space (:meth:`bytes.translate`).
+_DIGITS_AS_ZERO = bytes(48 if 48 <= byte <= 57 else 32 for byte in range(256))
+#: 19 digits in a row once translated: perhaps an integer orjson would read as a float.
+_LONG_NUMBER = b"0" * 19
+
+
+def _has_long_number(data: bytes) -> bool:
+    """``data`` holds a run of at least 19 ASCII digits."""
+    return len(data) >= 19 and _LONG_NUMBER in data.translate(_DIGITS_AS_ZERO)
 
 
 def load_json(payload: bytes | str) -> Any:
     """``json.loads(payload)``, computed by orjson where orjson can."""
     data = payload.encode("utf-8", "surrogatepass") if isinstance(payload, str) else payload
-    if _LONG_NUMBER.search(data) is not None:
+    if _has_long_number(data):
         return json.loads(payload)
     try:
         return orjson.loads(payload)

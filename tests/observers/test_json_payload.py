@@ -60,3 +60,12 @@ def test_a_lone_surrogate_and_a_deep_document_behave_as_in_json_loads() -> None:
     assert load_json(b'"\\ud800"') == json.loads(b'"\\ud800"')
     deep = b"[" * 5000 + b"]" * 5000
     assert outcome(load_json, deep) == outcome(json.loads, deep)
+
+
+@given(st.binary(max_size=80) | st.from_regex(rb"[0-9a.]{0,60}", fullmatch=True))
+def test_the_long_number_check_finds_a_run_of_19_digits_exactly_when_a_regex_does(payload: bytes) -> None:
+    import re
+
+    from mbd.observers.json_payload import _has_long_number
+
+    assert _has_long_number(payload) == (re.search(rb"[0-9]{19}", payload) is not None)
