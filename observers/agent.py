@@ -31,13 +31,13 @@ shut down, and the agent costs nothing until the next attach.
 from __future__ import annotations
 
 import json
-import logging
 import os
 import queue
 import threading
 import time
 from typing import TYPE_CHECKING, Any, Callable
 
+from mbd.lazy import lazy_logger
 from mbd.models.model import Model
 
 if TYPE_CHECKING:
@@ -57,7 +57,7 @@ __all__ = [
     "DEFAULT_TICK",
 ]
 
-_log = logging.getLogger(__name__)
+_log = lazy_logger(__name__)  # logging is imported on the first message
 
 #: Seconds between two messages on ``<prefix>/changes`` when nothing changes.
 DEFAULT_HEARTBEAT = 1.0

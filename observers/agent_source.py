@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import collections
 import json
-import logging
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
+from mbd.lazy import lazy_logger
 from mbd.models.model import Model
 from mbd.observers.agent import changes_key, observers_fingerprint, state_key
 
@@ -29,7 +29,7 @@ Clock = Callable[[], float]
 
 __all__ = ["AgentView", "AgentSource", "AgentUnavailable", "Change", "attach_agent", "ASK_AGAIN"]
 
-_log = logging.getLogger(__name__)
+_log = lazy_logger(__name__)  # logging is imported on the first message
 
 #: Seconds after which a state asked for and not answered is asked for again (the question
 #: may have been lost with the link: a hub stalled or restarted).

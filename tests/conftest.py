@@ -29,11 +29,22 @@ def _fast_loop(config: pytest.Config) -> bool:
     return "not live" in (config.getoption("markexpr", "") or "")
 
 
+def _warm_font_cache() -> None:
+    """matplotlib lists the system's fonts with ``fc-list`` (a process) the first time it is
+    imported on a machine; the fast subset refuses processes in a test, so the timeline
+    tests would fail on a new machine with fontconfig.  Built here, before any test, once."""
+    try:
+        import matplotlib.font_manager  # noqa: F401  (the cache is read, or written once)
+    except ImportError:  # the extra is not installed: the timeline tests say so themselves
+        pass
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "live: starts a process or opens a network session (not in the fast subset)")
     config.addinivalue_line("markers", "slow: heavy, an exhaustive check or a large input (not in the fast loop)")
     if _fast_loop(config):
         os.environ.setdefault("MBD_TESTS", "fast")
+        _warm_font_cache()
     from hypothesis import settings
 
     settings.register_profile("fast", max_examples=10)

@@ -87,4 +87,11 @@ def test_a_supervisor_loads_what_it_uses_now_and_then_only_on_first_use() -> Non
         "socket",
         "importlib.resources",
         "mbd.supervision.active_tests",
+        # logged only on a failure, used only by value models, a repair's attempt number:
+        # 1.3 MB of the supervisor's resident memory together (docs/supervisor.md)
+        "logging",
+        "fractions",
+        "decimal",
+        "mbd.provers.values",
+        "uuid",
     }

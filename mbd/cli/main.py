@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import logging
 import os
 import sys
 from typing import Callable, NoReturn, Sequence
@@ -26,10 +25,11 @@ from typing import Callable, NoReturn, Sequence
 from mbd.cli.common import Subcommands
 from mbd.entry_points import entry_points
 from mbd.errors import MbdError
+from mbd.lazy import lazy_logger
 
 __all__ = ["main", "build_parser", "CommandParser"]
 
-_log = logging.getLogger("mbd.cli")
+_log = lazy_logger("mbd.cli")  # logging is imported on the first message
 
 BUILTIN = (
     "mbd.cli.diagnose",

@@ -15,8 +15,10 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from fractions import Fraction
-from typing import Any, Iterable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Iterator, Sequence
+
+if TYPE_CHECKING:
+    from fractions import Fraction  # value observations; a Horn model never imports fractions
 
 __all__ = ["Theory", "ValueConstraint", "Clause"]
 
@@ -161,4 +163,4 @@ class Theory:
         return [self.index[name] if value else -self.index[name] for name, value in observations.items()]
 
 
-ValueMap = dict[str, Fraction]
+ValueMap = dict[str, "Fraction"]

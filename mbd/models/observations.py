@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import json
 import os
-from fractions import Fraction
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 from mbd.errors import ObservationError, quoted
 from mbd.formats import strict_json
 from mbd.formats.files import plain_name, read_text
 from mbd.logic.rules import canonical_atom
 from mbd.logic.theory import Theory
+
+if TYPE_CHECKING:
+    from fractions import Fraction  # imported by _number: only a model with value ports reads numbers
 
 __all__ = ["load_observations", "validate_observations", "Observations"]
 
@@ -40,6 +42,8 @@ def _first_line(text: str) -> int:
 
 
 def _number(value: Any) -> Fraction:
+    from fractions import Fraction
+
     if isinstance(value, int):
         return Fraction(value)
     return Fraction(str(value))  # exact decimal reading of a JSON float

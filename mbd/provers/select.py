@@ -19,7 +19,6 @@ from mbd.logic.theory import Theory
 from mbd.models.observations import Observations
 from mbd.provers.ltur import LturProver
 from mbd.provers.prover import Prover
-from mbd.provers.values import ValueProver
 
 __all__ = ["make_prover", "CompositeProver", "PROVERS", "LTUR_MIN_COMPONENTS"]
 
@@ -79,6 +78,8 @@ def make_prover(theory: Theory, prover: str = "auto") -> Prover:
         else:
             parts.append(LturProver(theory))
     if theory.values:
+        from mbd.provers.values import ValueProver  # exact rational arithmetic only for value models
+
         parts.append(ValueProver(theory))
     if len(parts) == 1:
         return parts[0]

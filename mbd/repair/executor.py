@@ -48,9 +48,9 @@ supervisors have (Erlang/OTP, systemd):
 from __future__ import annotations
 
 import enum
+import os
 import threading
 import time
-import uuid
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Sequence, TypeVar
@@ -477,7 +477,9 @@ class RepairExecutor:
         if acknowledged is not None:
             self._emit(Acknowledged(self.wall(), acknowledged.by, acknowledged.detail))
         now = self.clock()
-        report = RepairReport(tuple(plan.chosen), Outcome.REPAIRED, now, now, attempt=uuid.uuid4().hex[:12])
+        report = RepairReport(
+            tuple(plan.chosen), Outcome.REPAIRED, now, now, attempt=os.urandom(6).hex()
+        )  # 48 random bits, as uuid4().hex[:12]
         managed = set(self._learn_components())
         given_up = sorted((set(plan.chosen) & set(self.failed)) | (set(plan.chosen) & set(self.held)))
         if self.escalated or given_up or plan.empty:

@@ -8,11 +8,13 @@ registered by name in :mod:`mbd.search.diagnose` (``hs-dag``, ``maxsat``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from fractions import Fraction
-from typing import Iterable, Mapping, Protocol
+from typing import TYPE_CHECKING, Iterable, Mapping, Protocol
 
 from mbd.logic.groups import Group
 from mbd.logic.theory import Theory
+
+if TYPE_CHECKING:
+    from fractions import Fraction
 
 __all__ = ["Observations", "EngineResult", "Engine"]
 
