@@ -285,6 +285,7 @@ def run(args: argparse.Namespace) -> int:
     from mbd.namespace import use_namespace
     from mbd.repair.launch import parse_launch_specs
     from mbd.supervision.loop import run_supervisor
+    from mbd.supervision.memory import release_free_memory
     from mbd.supervision.remote import DEFAULT_ENDPOINT, open_stack_session
     from mbd.supervision.source import build_source, load_source_factory
     from mbd.systemd.notify import Notifier
@@ -324,8 +325,6 @@ def run(args: argparse.Namespace) -> int:
         listeners: list[Any] = []
         try:
             view = _start_listeners(args, model, log, session, http, listeners)
-            from mbd.supervision.memory import release_free_memory
-
             release_free_memory()  # what starting up freed, back to the system before the long run
             run_supervisor(
                 model,
@@ -344,6 +343,7 @@ def run(args: argparse.Namespace) -> int:
                 notifier=notifier,
                 live_view=view.url if view is not None else "",
                 probe=probe,
+                probe_heard_on=f"{args.launcher}/processes" if probe is not None else None,
             )
         finally:
             for running in listeners:

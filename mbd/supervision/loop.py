@@ -44,7 +44,7 @@ import os
 import queue
 import threading
 import time
-from typing import TYPE_CHECKING, Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol
 
 from mbd.errors import StackError
 from mbd.events import (
@@ -582,6 +582,49 @@ class SupervisorLoop:
         return self._reason
 
 
+def _stack_probe(
+    probe: Callable[[], object] | None, log: EventLog, epoch: float, clock: Callable[[], float]
+) -> StackProbe | None:
+    """The probe asking ``probe()`` (None without a question), its verdicts said in ``log``."""
+    if probe is None:
+        return None
+    from mbd.events import StackBack, StackUnavailable
+    from mbd.supervision.reachability import StackProbe
+
+    def said(answering: bool, detail: str, silent: float) -> None:
+        at = round(epoch + clock(), 6)
+        log.append(StackBack(at, seconds=round(silent, 3)) if answering else StackUnavailable(at, detail=detail))
+
+    return StackProbe(probe, clock=clock, on_change=said)
+
+
+class _Declared(Protocol):
+    """A Zenoh declaration (a subscriber) that can be undone."""
+
+    def undeclare(self) -> None: ...
+
+
+def _hear_the_stack(session: Any, key: str | None, probe: StackProbe) -> _Declared | None:
+    """A subscriber whose every sample on ``key`` is an answer of the stack to ``probe`` (None
+    without a key or a session)."""
+    if key is None or session is None:
+        return None
+
+    def on_sample(sample: object) -> None:
+        probe.heard()
+
+    subscriber: _Declared = session.declare_subscriber(key, on_sample)
+    return subscriber
+
+
+def _undeclare(subscriber: _Declared | None) -> None:
+    if subscriber is not None:
+        try:
+            subscriber.undeclare()
+        except Exception:  # a session the stack's end already closed
+            pass
+
+
 def run_supervisor(
     model: Model,
     source: ObservationSource,
@@ -601,6 +644,7 @@ def run_supervisor(
     notifier: Notifier | None = None,
     live_view: str = "",
     probe: Callable[[], object] | None = None,
+    probe_heard_on: str | None = None,
 ) -> EventLog:
     """Supervise ``model``'s system: observations from ``source``, repairs through ``control``.
 
@@ -611,7 +655,9 @@ def run_supervisor(
     supervised (None: the launcher does not say); ``probe`` a cheap question to the stack that
     raises :class:`~mbd.errors.StackUnavailableError` when nobody answers (None: the stack is
     always there), asked by a :class:`~mbd.supervision.reachability.StackProbe`: while it goes
-    unanswered nothing is diagnosed.  Runs until ``duration`` passed or ``stop`` is set;
+    unanswered nothing is diagnosed; ``probe_heard_on`` a key the stack publishes on by itself
+    through the same hub (the launcher's process counts): each of its samples on ``session``
+    is an answer, and the probe asks only when they stop.  Runs until ``duration`` passed or ``stop`` is set;
     returns the event log.  ``notifier`` speaks sd_notify to systemd
     (:mod:`mbd.systemd.notify`): ready once every observer reported, the phase and
     the last diagnosis as status, the watchdog pinged by the loop itself.
@@ -669,16 +715,7 @@ def run_supervisor(
         refusal=executor.refusal if executor is not None else None,
         tester=tester,
     )
-    stack_probe = None
-    if probe is not None:
-        from mbd.events import StackBack, StackUnavailable
-        from mbd.supervision.reachability import StackProbe
-
-        def said(answering: bool, detail: str, silent: float) -> None:
-            at = round(epoch + clock(), 6)
-            log.append(StackBack(at, seconds=round(silent, 3)) if answering else StackUnavailable(at, detail=detail))
-
-        stack_probe = StackProbe(probe, clock=clock, on_change=said)
+    stack_probe = _stack_probe(probe, log, epoch, clock)
     loop = SupervisorLoop(
         supervisor,
         source,
@@ -717,12 +754,15 @@ def run_supervisor(
         log.subscribe(on_recovered)
     if stop is not None:
         loop.watch(stop)
+    heard = None
     try:
         if stack_probe is not None:
+            heard = _hear_the_stack(session, probe_heard_on, stack_probe)
             stack_probe.start()
         loop.resume()
         loop.run(duration)
     finally:
+        _undeclare(heard)
         if stack_probe is not None:
             stack_probe.close()
         loop.close()

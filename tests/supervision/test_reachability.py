@@ -112,3 +112,53 @@ def test_the_supervisor_stops_judging_before_the_probe_calls_the_stack_unavailab
     assert not probe.fresh(within=probe.judge_within)  # but too old to judge a picture by
     probe.check()
     assert probe.fresh(within=probe.judge_within)
+
+
+def test_a_stack_heard_from_on_its_own_is_not_asked_and_is_asked_again_once_quiet() -> None:
+    clock = Clock()
+    said: list[bool] = []
+    asked: list[float] = []
+
+    def ask() -> None:
+        asked.append(clock.now)
+        raise StackUnavailableError("nobody answered robot/launcher/components within 1 s")
+
+    probe = StackProbe(ask, grace=1.0, quiet=0.6, clock=clock, on_change=lambda answering, *_: said.append(answering))
+    assert probe.due()  # never heard from: ask
+    for at in (0.5, 1.0, 1.5, 2.0):  # the launcher's counts every 0.5 s
+        clock.now = at
+        probe.heard()
+        clock.now = at + 0.25
+        assert not probe.due()
+        assert probe.fresh(within=0.75)
+    assert asked == [] and said == [] and probe.answering()
+    clock.now = 2.6  # the counts stopped (a stalled hub): a question is due, and goes unanswered
+    assert probe.due()
+    probe.check()
+    assert probe.answering() and said == []  # silent 0.6 s only
+    clock.now = 3.1
+    probe.check()
+    assert not probe.answering() and said == [False] and probe.silences == 1
+    clock.now = 3.3  # the hub resumes: its first sample is the stack back
+    probe.heard()
+    assert said == [False, True] and probe.answering() and probe.fresh() and not probe.due()
+    assert probe.asked == 2
+
+
+def test_the_probe_thread_asks_nothing_while_the_stack_speaks_and_asks_when_it_stops() -> None:
+    import threading
+    import time
+
+    asked = threading.Event()
+    probe = StackProbe(lambda: asked.set(), period=0.02, grace=1.0, quiet=0.2)
+    probe.heard()
+    probe.start()
+    try:
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            probe.heard()
+            time.sleep(0.02)
+        assert probe.asked == 0 and not asked.is_set()
+        assert asked.wait(5.0)  # quiet for 0.2 s: asked
+    finally:
+        probe.close()
