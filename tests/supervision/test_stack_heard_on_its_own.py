@@ -13,13 +13,13 @@ from typing import Iterator
 
 import pytest
 
-from mbd.observers.session import free_endpoint
 from mbd.repair.zenoh_control import ZenohProcessControl
 from mbd.robot.keys import PROCESSES_KEY
-from mbd.robot.launcher.stack import DEFAULT_MODEL, Stack
+from mbd.robot.launcher.stack import Stack
 from mbd.robot.transport import open_client
 from mbd.supervision.reachability import StackProbe
 
+from .running_stack import running_stack
 from .waiting import wait_for
 
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
@@ -27,15 +27,8 @@ pytestmark = pytest.mark.live  # every test here starts a process or opens a net
 
 @pytest.fixture
 def stack(tmp_path: Path) -> Iterator[Stack]:
-    running = Stack(DEFAULT_MODEL, endpoint=free_endpoint(), log_dir=tmp_path / "logs")
-    running.start(timeout=90)
-    try:
+    with running_stack(tmp_path) as running:
         yield running
-    finally:
-        hub = running.router.process if running.router is not None else None
-        if hub is not None and hub.poll() is None:
-            os.kill(hub.pid, signal.SIGCONT)  # a test that failed during the stall
-        running.stop()
 
 
 @pytest.mark.timeout(240)
