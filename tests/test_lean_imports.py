@@ -14,14 +14,29 @@ import pytest
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 
-def modules_after(code: str) -> set[str]:
-    # top-level names, and ``mbd.observers``/``mbd.robot`` for the folders installed under mbd
-    probe = (
-        f"{code}\nimport sys\nprint(' '.join(sorted({{'.'.join(m.split('.')[:2]) if m.split('.')[:2] in "
-        f"(['mbd', 'observers'], ['mbd', 'robot']) else m.split('.')[0] for m in sys.modules}})))"
-    )
+def _modules(code: str, names: str) -> set[str]:
+    probe = f"{code}\nimport sys\nprint(' '.join(sorted({names})))"
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
     return set(done.stdout.split())
+
+
+def loaded_by(code: str, names: str = "sys.modules") -> set[str]:
+    """What ``code`` loads beyond what this interpreter holds before running any code.
+
+    A site's start-up hooks (``.pth`` files in an interpreter shared with other tools, such
+    as one that imports ``certifi`` and with it ``importlib.resources``) load modules in
+    every process: they are the machine's, not ours, and are left out.
+    """
+    return _modules(code, names) - _modules("pass", names)
+
+
+def modules_after(code: str) -> set[str]:
+    # top-level names, and ``mbd.observers``/``mbd.robot`` for the folders installed under mbd
+    return loaded_by(
+        code,
+        "{'.'.join(m.split('.')[:2]) if m.split('.')[:2] in (['mbd', 'observers'], ['mbd', 'robot']) "
+        "else m.split('.')[0] for m in sys.modules}",
+    )
 
 
 def test_importing_mbd_does_not_load_the_engine():
@@ -77,9 +92,7 @@ def test_a_supervisor_loads_what_it_uses_now_and_then_only_on_first_use() -> Non
     # temporary files (history, settings), compressed inputs, package resources, the socket
     # module (systemd's notify socket) and active tests for a model without any: about 3 MB
     # of the supervisor's resident memory (docs/supervisor.md); lzma comes with argparse's shutil
-    probe = f"{SUPERVISOR_RUN}\nimport sys\nprint(' '.join(sorted(sys.modules)))"
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
-    loaded = set(done.stdout.split())
+    loaded = loaded_by(SUPERVISOR_RUN)
     assert not loaded & {
         "tempfile",
         "gzip",
