@@ -374,6 +374,27 @@ class LocalProcessControl:
         table = _process_table()
         return [self._status(name, table) for name in self._specs]
 
+    def marks(self) -> tuple[tuple[str, int, bool, bool, str], ...]:
+        """What this control did to its components, in a form that compares equal until it
+        starts, stops, readies or fails one (:class:`mbd.repair.count_watch.CountWatch`)."""
+        return tuple((name, id(run), run.ready, run.stopped, run.failed) for name, run in list(self._runs.items()))
+
+    def counted_starts(self) -> dict[int, bytes]:
+        """Every process the last status counted: pid -> the start field of its ``/proc/PID/stat``
+        (``b""`` where none was read: it cannot be told apart from a later process of its pid)."""
+        starts: dict[int, bytes] = {}
+        for name in self._specs:
+            with self._locks[name]:
+                run = self._runs.get(name)
+                if run is not None:
+                    starts.update((pid, run.starts.get(pid, b"")) for pid in run.known)
+        return starts
+
+    @staticmethod
+    def start_of(pid: int) -> bytes | None:
+        """The start field of ``/proc/PID/stat`` (None: gone); as :meth:`counted_starts` gives it."""
+        return _start_of(pid)
+
     def ready_timeout(self, component: str) -> float:
         return float(self.spec(component).ready_timeout)
 

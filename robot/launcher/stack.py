@@ -55,6 +55,7 @@ from mbd.models.dependencies import check_acyclic, start_order, start_waves
 from mbd.models.reader import load_model
 from mbd.namespace import NAMESPACE_ENV, check_namespace
 from mbd.observers.session import free_endpoint, free_port
+from mbd.repair.count_watch import CountWatch
 from mbd.repair.launch import LaunchSpec, Readiness, parse_launch_specs
 from mbd.repair.local_process import LocalProcessControl, popen_dying_with_parent, stop_process_group
 from mbd.repair.stack import StackIdentity, new_identity
@@ -108,11 +109,13 @@ def _matched(publisher: object) -> bool:
         return True
 
 
-def _counts(control: LocalProcessControl) -> dict[str, dict[str, object]]:
-    """Every component's state and process count: ``{"x": {"state", "processes", "expected"}}``."""
+def _counts(control: LocalProcessControl, watch: CountWatch | None = None) -> dict[str, dict[str, object]]:
+    """Every component's state and process count: ``{"x": {"state", "processes", "expected"}}``
+    (read through ``watch``, :class:`~mbd.repair.count_watch.CountWatch`, when given)."""
     counts: dict[str, dict[str, object]] = {}
     try:
-        statuses = list(control.statuses())  # one pass over the process table for all
+        # one pass over the process table for all, and none while nothing can have changed
+        statuses = list(watch.statuses() if watch is not None else control.statuses())
     except Exception:  # one component's status never stops the others'
         statuses = []
         for component in control.components():
@@ -166,6 +169,7 @@ class Stack:
         self.router: RouterProcess | None = None
         self._publisher: threading.Thread | None = None
         self._publishing = threading.Event()
+        self._count_watch: CountWatch | None = None
         self.can_port = can_port or free_port()
         self.log_dir = Path(log_dir) if log_dir is not None else None
         self.session: zenoh.Session | None = None
@@ -319,29 +323,29 @@ class Stack:
         """Publish every component's process count, for process observers elsewhere (another
         host, the hub's observer agent), while a subscriber matches the key.
 
-        One pass over the process table serves every component (``statuses``); with no
+        One pass over the process table serves every component (``statuses``), and is made
+        only when the counts can have changed (:class:`~mbd.repair.count_watch.CountWatch`);
+        a counted process's end is published at once, not at the next period.  With no
         subscriber (Zenoh's matching status) nothing is read or sent, and the first count
         follows a new subscriber at once."""
         session, control = self.session, self.control
         if session is None or control is None:
             return
         publisher = session.declare_publisher(PROCESSES_KEY)
-        woken = threading.Event()
+        self._count_watch = watch = CountWatch(control)
         listener = None
         try:
-            listener = publisher.declare_matching_listener(lambda status: woken.set() if status.matching else None)
+            listener = publisher.declare_matching_listener(lambda status: watch.wake() if status.matching else None)
         except Exception:  # a session without matching listeners: the period alone
             listener = None
         try:
             while not self._publishing.is_set():
                 if _matched(publisher):
+                    counts = _counts(control, watch)
                     publisher.put(
-                        json.dumps(
-                            {"at": time.time(), "stack": self.identity.to_json(), "components": _counts(control)}
-                        )
+                        json.dumps({"at": time.time(), "stack": self.identity.to_json(), "components": counts})
                     )
-                woken.wait(period)
-                woken.clear()
+                watch.wait(period)
         finally:
             if listener is not None:
                 try:
@@ -349,6 +353,8 @@ class Stack:
                 except Exception:
                     pass
             publisher.undeclare()
+            self._count_watch = None
+            watch.close()
 
     def _start_sim(self, deadline: float) -> None:
         env = {**os.environ, **self._env(), **self._own_identity("sim")}
@@ -393,6 +399,9 @@ class Stack:
             self._watcher.join(timeout=30)
         self._watcher = None
         self._publishing.set()
+        watch = self._count_watch
+        if watch is not None:
+            watch.wake()
         if self._publisher is not None:
             self._publisher.join(timeout=5)
             self._publisher = None

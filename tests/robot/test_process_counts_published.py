@@ -31,9 +31,9 @@ def test_counts_are_read_and_sent_only_while_a_subscriber_matches(monkeypatch):
     passes: list[float] = []
     counts = stack_module._counts
 
-    def counted(control):
+    def counted(control, watch=None):
         passes.append(time.monotonic())
-        return counts(control)
+        return counts(control, watch)
 
     monkeypatch.setattr(stack_module, "_counts", counted)
     endpoint = free_endpoint()
@@ -41,7 +41,7 @@ def test_counts_are_read_and_sent_only_while_a_subscriber_matches(monkeypatch):
     control = LocalProcessControl([LaunchSpec("A", (sys.executable, "-c", "import time; time.sleep(600)"))])
     stack = Stack.__new__(Stack)  # the publishing thread alone, on a session of its own
     stack.session, stack.control, stack.identity = hub, control, new_identity()
-    stack._publishing = threading.Event()
+    stack._publishing, stack._count_watch = threading.Event(), None
     thread = threading.Thread(target=stack._publish_processes, daemon=True)
     other = open_session(connect=[endpoint])
     try:
