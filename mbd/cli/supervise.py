@@ -31,6 +31,7 @@ from mbd.cli.event_lines import EventLines, describe
 from mbd.errors import StackUnavailableError, UsageError
 from mbd.events import Event, EventKind, event_to_json
 from mbd.security import add_security_options, use_security_file
+from mbd.supervision.stop import StopRequest
 
 if TYPE_CHECKING:
     from mbd.events import EventLog
@@ -306,7 +307,7 @@ def run(args: argparse.Namespace) -> int:
     endpoint = args.connect
     if endpoint is None and not args.launch:
         endpoint = os.environ.get("MBD_ROBOT_ENDPOINT") or DEFAULT_ENDPOINT
-    stop = threading.Event()
+    stop = StopRequest()  # set by SIGTERM and SIGINT: safe from a signal handler, tells the loop at once
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     session = None
     local: LocalProcessControl | None = None

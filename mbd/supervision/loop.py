@@ -63,6 +63,7 @@ from mbd.repair.planner import RepairPlan
 from mbd.repair.process_control import ComponentStatus, ProcessControl
 from mbd.supervision.repairer import Repairer
 from mbd.supervision.source import ObservationSource, WakingSource
+from mbd.supervision.stop import SignalSafeEvent, StopRequest
 from mbd.supervision.supervisor import Phase, Supervisor
 from mbd.systemd.notify import Notifier
 
@@ -168,9 +169,10 @@ class SupervisorLoop:
         self.clock = clock
         self.finish_timeout = finish_timeout
         self.repair_deadline = repair_deadline
-        self._stop = threading.Event()
+        self._stop = SignalSafeEvent()
         #: Set by a stop request, a finished repair and (a source that can) each arriving change.
-        self._wake = threading.Event()
+        self._wake = SignalSafeEvent()
+        self._unlisten: Callable[[], None] | None = None
         self._woken_by_source = isinstance(source, WakingSource)
         if isinstance(source, WakingSource):
             source.wake_on_change(self._wake.set)
@@ -222,7 +224,11 @@ class SupervisorLoop:
         return thread
 
     def watch(self, stop: threading.Event) -> None:
-        """End :meth:`run` when ``stop`` is set (a thread of the loop's, ended by :meth:`close`)."""
+        """End :meth:`run` when ``stop`` is set: at once for a :class:`~mbd.supervision.stop.StopRequest`
+        (it tells the loop), else within 0.1 s (a thread of the loop's polls it, ended by :meth:`close`)."""
+        if isinstance(stop, StopRequest):
+            self._unlisten = stop.listen(lambda: self.request_stop("stop requested"))
+            return
 
         def wait() -> None:
             while not self._closed.is_set():
@@ -319,6 +325,9 @@ class SupervisorLoop:
         self._closed.set()
         self._changed.set()
         self._closing.set()
+        if self._unlisten is not None:
+            self._unlisten()
+            self._unlisten = None
         try:
             self._queries.put_nowait(None)
         except queue.Full:
@@ -457,7 +466,7 @@ class SupervisorLoop:
 
     # -- the loop ----------------------------------------------------------------
     def request_stop(self, reason: str = "stop requested") -> None:
-        """End :meth:`run` (safe from a signal handler or another thread)."""
+        """End :meth:`run` (safe from a signal handler or another thread: mbd.supervision.stop)."""
         self._reason = self._reason or reason
         self._stop.set()
         self._wake.set()
