@@ -11,6 +11,10 @@ digits is left to :func:`json.loads` (the property tests check both against each
 That run is looked for with :meth:`bytes.translate` (every digit to ``0``, everything else to a
 space) and a substring search, two passes in C: on the laser's 2.6 kB scan 3 us, where the
 regular expression ``[0-9]{19}`` took 36 us, more than the parse itself (10 us).
+
+A sample watched by several observers (``MotionDelta``: its period and two values) is
+parsed once: :func:`load_json` remembers the last payload it parsed and its value, and
+answers the same bytes again with the same value, so its callers only read what it returns.
 """
 
 from __future__ import annotations
@@ -33,8 +37,23 @@ def _has_long_number(data: bytes) -> bool:
     return len(data) >= 19 and _LONG_NUMBER in data.translate(_DIGITS_AS_ZERO)
 
 
+#: The last payload :func:`load_json` parsed and its value (one tuple: replaced whole, read without a lock).
+_last: tuple[bytes | str, object] = (b"", None)
+
+
 def load_json(payload: bytes | str) -> Any:
-    """``json.loads(payload)``, computed by orjson where orjson can."""
+    """``json.loads(payload)``, computed by orjson where orjson can; the value is shared with
+    the next caller of the same payload, so it is read, never changed."""
+    global _last
+    last_payload, last_value = _last
+    if type(payload) is type(last_payload) and payload == last_payload:
+        return last_value
+    value = _parse(payload)
+    _last = (payload, value)
+    return value
+
+
+def _parse(payload: bytes | str) -> Any:
     data = payload.encode("utf-8", "surrogatepass") if isinstance(payload, str) else payload
     if _has_long_number(data):
         return json.loads(payload)

@@ -28,7 +28,7 @@ def same(a: Any, b: Any) -> bool:
     return type(a) is type(b) and a == b
 
 
-def outcome(parse: Any, payload: bytes) -> tuple[str, Any]:
+def outcome(parse: Any, payload: bytes | str) -> tuple[str, Any]:
     try:
         return "value", parse(payload)
     except (ValueError, RecursionError) as problem:
@@ -69,3 +69,19 @@ def test_the_long_number_check_finds_a_run_of_19_digits_exactly_when_a_regex_doe
     from mbd.observers.json_payload import _has_long_number
 
     assert _has_long_number(payload) == (re.search(rb"[0-9]{19}", payload) is not None)
+
+
+@given(st.lists(payloads, min_size=1, max_size=6))
+def test_a_payload_parsed_again_gives_json_loads_value_every_time(sequence: list[bytes]) -> None:
+    # the last payload and its value are remembered: repeats, and a str after the same bytes
+    for payload in [p for p in sequence for _ in range(2)] + [p.decode("latin-1") for p in sequence]:
+        mine, theirs = outcome(load_json, payload), outcome(json.loads, payload)
+        assert mine[0] == theirs[0]
+        assert same(mine[1], theirs[1]) if mine[0] == "value" else mine == theirs
+
+
+def test_the_same_sample_seen_by_two_observers_is_parsed_once() -> None:
+    payload = b'{"x": 1, "seq": 41}'
+    first = load_json(payload)
+    assert load_json(bytes(payload)) is first  # equal bytes of another sample object
+    assert load_json(b'{"x": 1, "seq": 42}') == {"x": 1, "seq": 42}
