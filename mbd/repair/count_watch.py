@@ -76,7 +76,9 @@ class ExitWatch:
     def track(self, starts: dict[int, bytes], start_of: Callable[[int], bytes | None]) -> None:
         """Watch exactly the processes of ``starts`` from now on."""
         with self._lock:
-            for pid in [p for p in self._fds if p not in starts]:
+            ended = {fd for fd, _ in self._poll.poll(0) if fd != self._wake_read}
+            # no longer counted, or ended (its pid, counted again, is another process now)
+            for pid in [p for p, fd in self._fds.items() if p not in starts or fd in ended]:
                 fd = self._fds.pop(pid)
                 self._poll.unregister(fd)
                 os.close(fd)
@@ -189,7 +191,10 @@ class CountWatch:
         self._told = False
         self.passes += 1
         self._last_pass = time.monotonic()
-        self.exits.track(self.control.counted_starts(), self.control.start_of)
+        # the processes this pass counted (another thread's pass may have counted others since)
+        starts = self.control.counted_starts()
+        counted = {pid: starts.get(pid, b"") for status in statuses for pid in status.pids}
+        self.exits.track(counted, self.control.start_of)
         # the listing and marks from before the pass: a change during it shows at the next call
         self._last = (marks, listing, statuses)
         return statuses

@@ -381,7 +381,8 @@ class LocalProcessControl:
 
     def counted_starts(self) -> dict[int, bytes]:
         """Every process the last status counted: pid -> the start field of its ``/proc/PID/stat``
-        (``b""`` where none was read: it cannot be told apart from a later process of its pid)."""
+        (``b""`` where none was read: it cannot be told apart from a later process of its pid;
+        a caller that asks for a pid the last status did not count gets none either)."""
         starts: dict[int, bytes] = {}
         for name in self._specs:
             with self._locks[name]:
