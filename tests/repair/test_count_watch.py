@@ -7,7 +7,7 @@ import random
 import signal
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import pytest
 
@@ -20,16 +20,34 @@ from .helpers import script
 
 pytestmark = pytest.mark.live  # every test here starts processes
 
-# Forks one more sleeper each time the file argv[1] + ".N" appears (N = 1, 2, ...).
+# Forks one more sleeper for each file argv[1] + ".N" that appears, then renames it to ".N.done"
+# (a restarted forker does not fork again for the requests already served).
 FORKS_ON_REQUEST = """
-import os, subprocess, sys, time
-base, n = sys.argv[1], 1
+import glob, os, subprocess, sys, time
+base = sys.argv[1]
 while True:
-    if os.path.exists(f"{base}.{n}"):
+    for request in sorted(p for p in glob.glob(glob.escape(base) + ".*") if not p.endswith(".done")):
         subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
-        n += 1
+        os.replace(request, request + ".done")
     time.sleep(0.02)
 """
+
+
+def ended(pid: int) -> bool:
+    """The process is gone or a zombie (a SIGKILL has taken effect)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as handle:
+            return handle.read().rsplit(b")", 1)[1].split()[0] in (b"Z", b"X")
+    except OSError:
+        return True
+
+
+def until(done: Callable[[], bool], seconds: float = 30.0) -> None:
+    """Wait until ``done()`` holds (a bound, never a timing the test asserts)."""
+    deadline = time.monotonic() + seconds
+    while not done() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert done()
 
 
 def sleeper(tmp_path: Path, name: str) -> LaunchSpec:
@@ -184,16 +202,18 @@ def test_the_watch_counts_as_a_full_pass_does_through_random_kills_forks_stops_a
             step = rng.choice(["kill", "stop", "start", "fork", "nothing"])
             name = rng.choice(["A", "B", "F"])
             if step == "kill" and statuses[name].pids:
-                os.kill(rng.choice(statuses[name].pids), signal.SIGKILL)
+                victim = rng.choice(statuses[name].pids)
+                os.kill(victim, signal.SIGKILL)
+                until(lambda: ended(victim))
             elif step == "stop":
                 control.stop(name)
             elif step == "start":
                 control.start(name)
                 control.wait_ready(name, 10.0)
-            elif step == "fork" and statuses["F"].pids:
+            elif step == "fork" and statuses["F"].pids and str(statuses["F"].state) == "running":
                 forks += 1
                 Path(f"{trigger}.{forks}").write_text("")
-            time.sleep(0.3)  # a fork or an end has happened by now on any machine this runs on
+                until(Path(f"{trigger}.{forks}.done").exists)
             watch.wait(0.0)
             assert counts(watch.statuses()) == counts(control.statuses()), step
     finally:
