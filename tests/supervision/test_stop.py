@@ -53,6 +53,20 @@ def test_a_signal_handler_stops_a_waiting_main_thread() -> None:
         signal.signal(signal.SIGUSR1, previous)
 
 
+def stopped_by(stop: threading.Event, tmp_path: Path) -> list[str]:
+    """Run a supervisor of a healthy robot for up to 10 minutes; why it stopped."""
+    log = run_supervisor(
+        ROBOT,
+        Source(fault_at=1000.0),
+        Control(),
+        events=tmp_path / "events.jsonl",
+        stable=0.5,
+        duration=600.0,  # the request, not the duration, ends it
+        stop=stop,
+    )
+    return [e.reason for e in log.events(EventKind.STOPPED)]  # type: ignore[attr-defined]
+
+
 @pytest.mark.timeout(120)
 def test_a_stop_request_ends_the_supervisor_without_a_thread_that_polls_it(tmp_path: Path) -> None:
     stop = StopRequest()
@@ -63,17 +77,7 @@ def test_a_stop_request_ends_the_supervisor_without_a_thread_that_polls_it(tmp_p
         stop.set()
 
     threading.Timer(1.0, stop_soon).start()
-    log = run_supervisor(
-        ROBOT,
-        Source(fault_at=1000.0),
-        Control(),
-        events=tmp_path / "events.jsonl",
-        stable=0.5,
-        duration=600.0,  # the request, not the duration, ends it
-        stop=stop,
-    )
-    stopped = log.events(EventKind.STOPPED)
-    assert [e.reason for e in stopped] == ["stop requested"]  # type: ignore[attr-defined]
+    assert stopped_by(stop, tmp_path) == ["stop requested"]
     assert "mbd-stop-watch" not in seen
 
 
@@ -81,13 +85,4 @@ def test_a_stop_request_ends_the_supervisor_without_a_thread_that_polls_it(tmp_p
 def test_a_plain_event_still_ends_the_supervisor(tmp_path: Path) -> None:
     stop = threading.Event()
     threading.Timer(1.0, stop.set).start()
-    log = run_supervisor(
-        ROBOT,
-        Source(fault_at=1000.0),
-        Control(),
-        events=tmp_path / "events.jsonl",
-        stable=0.5,
-        duration=600.0,
-        stop=stop,
-    )
-    assert [e.reason for e in log.events(EventKind.STOPPED)] == ["stop requested"]  # type: ignore[attr-defined]
+    assert stopped_by(stop, tmp_path) == ["stop requested"]
