@@ -87,8 +87,10 @@ def test_sigkill_mid_repair_then_a_new_supervisor_completes_it_once(stack: Stack
             60,
             "the repair to start",
         )
-        # both stopped (stop order BE, MO), nothing started again yet: the worst moment to die
-        wait_for(lambda: control.status("MO").state == "stopped", 30, "MO stopped")
+        # both stopped (stop order BE, MO), BE not started again yet: the worst moment to die.
+        # MO is "stopped" only for the few milliseconds between its stop and its start (the
+        # history's writes), so "starting" (MO started again, not yet ready) counts too
+        wait_for(lambda: control.status("MO").state in ("stopped", "starting"), 30, "MO stopped")
         first.send_signal(signal.SIGKILL)
         first.wait(timeout=10)
         assert {s.component for s in control.statuses() if s.state == "running"} >= {"CAN", "LASER", "WM", "PL"}
