@@ -6,6 +6,7 @@ it (a restart waits for the service's imports).  Each check runs in a fresh inte
 
 from __future__ import annotations
 
+import functools
 import subprocess
 import sys
 
@@ -14,10 +15,11 @@ import pytest
 pytestmark = pytest.mark.live  # every test here starts a process or opens a network session
 
 
-def _modules(code: str, names: str) -> set[str]:
+@functools.cache  # the bare interpreter's modules: one probe for all the tests
+def _modules(code: str, names: str) -> frozenset[str]:
     probe = f"{code}\nimport sys\nprint(' '.join(sorted({names})))"
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
-    return set(done.stdout.split())
+    return frozenset(done.stdout.split())
 
 
 def loaded_by(code: str, names: str = "sys.modules") -> set[str]:
@@ -27,7 +29,7 @@ def loaded_by(code: str, names: str = "sys.modules") -> set[str]:
     as one that imports ``certifi`` and with it ``importlib.resources``) load modules in
     every process: they are the machine's, not ours, and are left out.
     """
-    return _modules(code, names) - _modules("pass", names)
+    return set(_modules(code, names) - _modules("pass", names))
 
 
 def modules_after(code: str) -> set[str]:

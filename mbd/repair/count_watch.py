@@ -117,11 +117,7 @@ class ExitWatch:
         except RuntimeError:  # pragma: no cover - a poll of another thread's at the same time
             time.sleep(timeout)
             return False
-        woken = False
-        for fd, _ in ready:
-            if fd == self._wake_read:
-                woken = True
-        if woken:
+        if any(fd == self._wake_read for fd, _ in ready):
             try:
                 while os.read(self._wake_read, 64):
                     pass

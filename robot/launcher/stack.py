@@ -109,13 +109,13 @@ def _matched(publisher: object) -> bool:
         return True
 
 
-def _counts(control: LocalProcessControl, watch: CountWatch | None = None) -> dict[str, dict[str, object]]:
-    """Every component's state and process count: ``{"x": {"state", "processes", "expected"}}``
-    (read through ``watch``, :class:`~mbd.repair.count_watch.CountWatch`, when given)."""
+def _counts(watch: CountWatch) -> dict[str, dict[str, object]]:
+    """Every component's state and process count: ``{"x": {"state", "processes", "expected"}}``."""
+    control = watch.control
     counts: dict[str, dict[str, object]] = {}
     try:
         # one pass over the process table for all, and none while nothing can have changed
-        statuses = list(watch.statuses() if watch is not None else control.statuses())
+        statuses = list(watch.statuses())
     except Exception:  # one component's status never stops the others'
         statuses = []
         for component in control.components():
@@ -341,7 +341,7 @@ class Stack:
         try:
             while not self._publishing.is_set():
                 if _matched(publisher):
-                    counts = _counts(control, watch)
+                    counts = _counts(watch)
                     publisher.put(
                         json.dumps({"at": time.time(), "stack": self.identity.to_json(), "components": counts})
                     )

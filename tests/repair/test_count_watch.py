@@ -7,13 +7,14 @@ import random
 import signal
 import time
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
 import pytest
 
 from mbd.repair import LaunchSpec, LocalProcessControl, Readiness
 from mbd.repair.count_watch import CountWatch
 from mbd.repair.process_control import ComponentStatus
+from tests.supervision.waiting import wait_for
 
 from . import children
 from .helpers import script
@@ -40,14 +41,6 @@ def ended(pid: int) -> bool:
             return handle.read().rsplit(b")", 1)[1].split()[0] in (b"Z", b"X")
     except OSError:
         return True
-
-
-def until(done: Callable[[], bool], seconds: float = 30.0) -> None:
-    """Wait until ``done()`` holds (a bound, never a timing the test asserts)."""
-    deadline = time.monotonic() + seconds
-    while not done() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    assert done()
 
 
 def sleeper(tmp_path: Path, name: str) -> LaunchSpec:
@@ -204,7 +197,7 @@ def test_the_watch_counts_as_a_full_pass_does_through_random_kills_forks_stops_a
             if step == "kill" and statuses[name].pids:
                 victim = rng.choice(statuses[name].pids)
                 os.kill(victim, signal.SIGKILL)
-                until(lambda: ended(victim))
+                wait_for(lambda: ended(victim), 30, f"process {victim} ended by SIGKILL", step=0.01)
             elif step == "stop":
                 control.stop(name)
             elif step == "start":
@@ -213,7 +206,7 @@ def test_the_watch_counts_as_a_full_pass_does_through_random_kills_forks_stops_a
             elif step == "fork" and statuses["F"].pids and str(statuses["F"].state) == "running":
                 forks += 1
                 Path(f"{trigger}.{forks}").write_text("")
-                until(Path(f"{trigger}.{forks}.done").exists)
+                wait_for(Path(f"{trigger}.{forks}.done").exists, 30, f"fork {forks} served", step=0.01)
             watch.wait(0.0)
             assert counts(watch.statuses()) == counts(control.statuses()), step
     finally:

@@ -31,9 +31,9 @@ def test_counts_are_read_and_sent_only_while_a_subscriber_matches(monkeypatch):
     passes: list[float] = []
     counts = stack_module._counts
 
-    def counted(control, watch=None):
+    def counted(watch):
         passes.append(time.monotonic())
-        return counts(control, watch)
+        return counts(watch)
 
     monkeypatch.setattr(stack_module, "_counts", counted)
     endpoint = free_endpoint()
