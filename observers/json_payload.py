@@ -15,6 +15,10 @@ regular expression ``[0-9]{19}`` took 36 us, more than the parse itself (10 us).
 A sample watched by several observers (``MotionDelta``: its period and two values) is
 parsed once: :func:`load_json` remembers the last payload it parsed and its value, and
 answers the same bytes again with the same value, so its callers only read what it returns.
+
+A periodic observer needs no value, only whether its sample is one JSON object:
+:func:`is_json_object` asks orjson alone (one call in C, none of the checks above) and
+:func:`json.loads` only when orjson refuses.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from typing import Any
 
 import orjson
 
-__all__ = ["load_json"]
+__all__ = ["is_json_object", "load_json"]
 
 #: Every ASCII digit to ``0``, every other byte to a space (:meth:`bytes.translate`).
 _DIGITS_AS_ZERO = bytes(48 if 48 <= byte <= 57 else 32 for byte in range(256))
@@ -61,3 +65,19 @@ def _parse(payload: bytes | str) -> Any:
         return orjson.loads(payload)
     except (orjson.JSONDecodeError, RecursionError):
         return json.loads(payload)
+
+
+def is_json_object(data: bytes) -> bool:
+    """Whether ``json.loads(data)`` is a dict (and raises nothing).
+
+    orjson accepts a subset of what :func:`json.loads` accepts, and where it accepts it
+    reads the same top-level type (an integer beyond 64 bits changes nothing there), so
+    orjson decides alone unless it refuses."""
+    try:
+        return type(orjson.loads(data)) is dict
+    except (orjson.JSONDecodeError, RecursionError):
+        pass
+    try:
+        return isinstance(json.loads(data), dict)
+    except (ValueError, RecursionError):  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        return False

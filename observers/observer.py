@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping
 from mbd.errors import MbdError
 from mbd.models.attributes import Attributes
 from mbd.models.model import Declaration, Model
-from mbd.observers.json_payload import load_json
+from mbd.observers.json_payload import is_json_object, load_json
 
 if TYPE_CHECKING:
     import zenoh
@@ -121,6 +121,8 @@ def unreadable_reason(payload: bytes | None) -> str | None:
         return None
     if len(payload) > MAX_READ_BYTES:
         return f"{len(payload)} bytes, over the limit of {MAX_READ_BYTES}"
+    if is_json_object(payload):  # the common case, one call in C
+        return None
     try:
         value = load_json(payload)
     except (ValueError, RecursionError) as problem:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
@@ -328,6 +330,14 @@ class Observer:
     def on_event(self, at: float, kind: str, payload: Any) -> None:
         """Take one queued event into the observer's state (owner's loop only)."""
 
+    def take_events(self) -> None:
+        """Take every queued event, oldest first, into the observer's state (:meth:`on_event`
+        each; a kind whose events are many and simple takes them in one loop of its own)."""
+        inbox = self.inbox
+        while inbox:
+            at, kind, payload = inbox.popleft()
+            self.on_event(at, kind, payload)
+
     def say(self, message: str) -> None:
         """Report a problem found while observing (kept, logged, and passed to :attr:`on_problem`)."""
         self.problems.append(message)
@@ -367,10 +377,8 @@ class Observer:
         filters = self._filters
         if not filters:  # evaluated without setup (pure tests): no grace
             self._filters = filters = {atom: ValueFilter(self.debounce) for atom in self.atoms}
-        inbox = self.inbox
-        while inbox:
-            at, kind, payload = inbox.popleft()
-            self.on_event(at, kind, payload)
+        if self.inbox:
+            self.take_events()
         raw = self.read(now)
         result: dict[str, bool | None] = {}
         wake = self.next_change(now)

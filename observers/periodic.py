@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
+from mbd.observers.json_payload import is_json_object
 from mbd.observers.observer import MAX_READ_BYTES, Clock, Observer, after, unreadable_reason
 
 __all__ = ["PeriodicObserver", "EveryPeriod"]
@@ -51,7 +52,10 @@ class EveryPeriod(Observer):
         """While every atom is true, another event keeps it true: it can wait until the
         period's deadline (``wake_at``), when the queue is drained with its timestamps."""
         values = self.values
-        return not values or not all(v is True for v in values.values())
+        for value in values.values():
+            if value is not True:
+                return True
+        return not values
 
     def latency(self) -> float:
         """A stop shows once a whole period passed without an event."""
@@ -108,3 +112,24 @@ class PeriodicObserver(EveryPeriod):
                 self.unreadable(at, self.watched_key(), reason)
                 return
         super().on_event(at, kind, payload)
+
+    def take_events(self) -> None:
+        """:meth:`on_event` for each queued sample, in one loop: the samples of a periodic key
+        are most of what the observers receive (about 110 of the idle stack's 130 a second)."""
+        if type(self).on_event is not PeriodicObserver.on_event:  # a kind that reads its events itself
+            super().take_events()
+            return
+        inbox = self.inbox
+        check = self.json_payload
+        last, count = self.last_at, 0
+        while inbox:
+            at, _, payload = inbox.popleft()
+            if check and payload is not None and not (len(payload) <= MAX_READ_BYTES and is_json_object(payload)):
+                reason = unreadable_reason(payload)
+                if reason is not None:
+                    self.unreadable(at, self.watched_key(), reason)
+                    continue
+            count += 1
+            if last is None or at > last:
+                last = at
+        self.last_at, self.count = last, self.count + count

@@ -102,7 +102,7 @@ class PumpedSession:
         if stamp is None:
             return now
         try:
-            at = stamp.get_time().timestamp() - offset
+            at = stamp.get_time_as_ntp64().as_secs_f64() - offset  # Unix seconds, without a datetime
         except Exception:
             self.dropped_timestamps += 1
             return now

@@ -14,7 +14,7 @@ import pytest
 
 from mbd.observers.agent import ObserverAgent
 from mbd.observers.agent_source import AgentSource, attach_agent
-from mbd.observers.session import free_endpoint, open_session
+from mbd.observers.session import free_endpoint, make_config, open_session
 
 from . import test_observers_integration as integration
 from .observer_helpers import declaration, robot_model
@@ -153,3 +153,34 @@ def test_an_agent_that_stops_leaves_the_observations_unknown_and_a_new_one_is_at
             again.stop()
     finally:
         source.shutdown()
+
+
+def test_a_pumped_sample_keeps_the_time_the_router_stamped_on_it() -> None:
+    import json
+
+    import zenoh
+
+    from mbd.observers.pumped import PumpClock, PumpedSession
+
+    endpoint, key = free_endpoint(), f"test/{uuid.uuid4().hex}/stamped"
+    config = make_config([endpoint], [])
+    config.insert_json5("mode", json.dumps("router"))  # a router stamps what it receives, as the stack's hub does
+    router = zenoh.open(config)
+    client = open_session(connect=[endpoint])
+    try:
+        clock = PumpClock()
+        pumped = PumpedSession(router, clock)
+        arrivals: list[float] = []
+        pumped.declare_subscriber(key, lambda sample: arrivals.append(clock()))
+        deadline = time.monotonic() + 10
+        while not arrivals and time.monotonic() < deadline:  # until the subscription reached the client
+            sent = time.monotonic()
+            client.put(key, b"{}")
+            time.sleep(0.3)
+            pumped.pump()
+        assert arrivals, "no sample arrived"
+        assert sent - 0.05 <= arrivals[-1] <= sent + 0.2  # when it arrived, not when it was pumped (0.3 s later)
+        assert pumped.dropped_timestamps == 0
+    finally:
+        client.close()
+        router.close()

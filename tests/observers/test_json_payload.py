@@ -1,4 +1,5 @@
-"""load_json means exactly json.loads: the same value, or the same error, on any input."""
+"""load_json means exactly json.loads: the same value, or the same error, on any input; is_json_object
+says exactly whether json.loads gives a dict."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from typing import Any
 from hypothesis import given
 from hypothesis import strategies as st
 
-from mbd.observers.json_payload import load_json
+from mbd.observers.json_payload import is_json_object, load_json
 
 values = st.recursive(
     st.none() | st.booleans() | st.integers() | st.floats() | st.text(),
@@ -85,3 +86,21 @@ def test_the_same_sample_seen_by_two_observers_is_parsed_once() -> None:
     first = load_json(payload)
     assert load_json(bytes(payload)) is first  # equal bytes of another sample object
     assert load_json(b'{"x": 1, "seq": 42}') == {"x": 1, "seq": 42}
+
+
+#: Objects among the payloads: a document Python writes, inside braces or as it is.
+objects = values.map(lambda v: json.dumps({"v": v}).encode()) | values.map(lambda v: json.dumps(v).encode())
+
+
+@given(payloads | objects)
+def test_is_json_object_is_true_exactly_when_json_loads_gives_a_dict(payload: bytes) -> None:
+    kind, value = outcome(json.loads, payload)
+    assert is_json_object(payload) is (kind == "value" and isinstance(value, dict))
+
+
+def test_is_json_object_on_what_orjson_refuses_but_json_loads_reads() -> None:
+    assert is_json_object(b'{"x": NaN}')  # not strict JSON: json.loads decides
+    assert is_json_object('{"x": 1}'.encode("utf-16"))
+    assert is_json_object(b'{"big": 123456789012345678901234567890}')
+    assert not is_json_object(b"[" * 5000 + b"]" * 5000)
+    assert not is_json_object(b'{"x": 1')

@@ -21,6 +21,19 @@ class Stamp:
     def get_time(self) -> datetime.datetime:
         return datetime.datetime.fromtimestamp(self.wall, tz=datetime.timezone.utc)
 
+    def get_time_as_ntp64(self) -> Ntp64:
+        return Ntp64(self.wall)
+
+
+class Ntp64:
+    """Zenoh's NTP64 time: seconds since the Unix epoch (uhlc's), as a float by ``as_secs_f64``."""
+
+    def __init__(self, wall: float) -> None:
+        self.wall = wall
+
+    def as_secs_f64(self) -> float:
+        return self.wall
+
 
 class Sample:
     def __init__(self, payload: bytes, wall: float | None) -> None:
