@@ -1,8 +1,14 @@
 """What supervising the idle robot stack costs: with supervision against without, alternating.
 
-Numbers, not timed tests.  Each run starts a fresh stack (the launcher here, its hub,
-the simulator, the services), lets it settle and measures over ``MBD_COST_SECONDS``
-(60) seconds, in turns of three modes, ``MBD_COST_RUNS`` (5) rounds:
+Numbers, not timed tests.  Each round starts a fresh stack (the launcher here, its hub,
+the simulator, the services) and measures it over ``MBD_COST_SECONDS`` (60) seconds at
+a time, after ``MBD_COST_SETTLE`` (8) seconds, in turns of three modes on that same stack
+(alone, supervised one way, alone again, supervised the other way, alone again), over
+``MBD_COST_RUNS`` (5) rounds.  A stack's hub costs up to a percent of a core more or less
+from one start to the next (what its links happened to settle on), so two different stacks
+compared would measure that; a supervised run is compared with the runs alone just before
+and after it on its own stack.  ``MBD_COST_PROTOCOL=fresh`` starts a new stack for every run
+instead (the protocol of the first rounds).  The modes:
 
 - ``none``: the stack alone (its hub hosts the observer agent, which stays dormant
   until a supervisor attaches);
@@ -33,7 +39,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import psutil
 import pytest
@@ -51,6 +57,11 @@ SOAK = float(os.environ.get("MBD_COST_SOAK", "0"))
 #: The spinners' niceness under load: one low-priority and one normal by default, ``0,0`` both normal.
 LOAD_NICE = tuple(int(n) for n in os.environ.get("MBD_COST_LOAD_NICE", "19,0").split(","))
 MODES = ("none", "agent", "here")
+#: ``same``: the modes in turns on one stack a round (the default); ``fresh``: a new stack for every run.
+PROTOCOL = os.environ.get("MBD_COST_PROTOCOL", "same")
+#: Seconds after a supervisor stops before the stack counts as alone again: the hub's agent
+#: stops observing once nothing has listened for its idle time (30 s).
+DORMANT = float(os.environ.get("MBD_COST_DORMANT", "35"))
 SOURCES = {"agent": "robot-stack", "here": "robot-stack-here"}
 
 
@@ -73,6 +84,27 @@ def _own_cpu(process: psutil.Process) -> float:
 def _machine_busy() -> float:
     times = psutil.cpu_times()
     return float(times.user + times.nice + times.system + times.irq + times.softirq + getattr(times, "steal", 0.0))
+
+
+def _thread_seconds(pid: int) -> tuple[float, float]:
+    """CPU seconds of ``pid``'s Python threads and of its other (Zenoh's) threads, to the
+    nanosecond (``/proc/<pid>/task/<tid>/schedstat``; psutil's figures count whole clock ticks)."""
+    python = other = 0.0
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return 0.0, 0.0
+    for tid in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/comm") as comm, open(f"/proc/{pid}/task/{tid}/schedstat") as stat:
+                name, ran = comm.read().strip(), int(stat.read().split()[0]) / 1e9
+        except (OSError, ValueError, IndexError):
+            continue  # a thread that ended, or a kernel without schedstat
+        if name.startswith("python"):  # Python names its threads only to itself: the OS sees the program's name
+            python += ran
+        else:
+            other += ran
+    return python, other
 
 
 def start_supervisor(stack: Stack, folder: Path, source: str, model: Path = DEFAULT_MODEL) -> subprocess.Popen[bytes]:
@@ -111,79 +143,146 @@ def stop_supervisor(process: subprocess.Popen[bytes]) -> None:
             process.wait()
 
 
-def one_run(mode: str, folder: Path) -> dict[str, float]:
-    """One fresh stack, with the mode's supervision, measured over SECONDS."""
-    stack = start_stack(DEFAULT_MODEL, log_dir=folder)
-    supervisor = None
+def wait_healthy(stack: Stack) -> None:
+    session = open_client(stack.endpoint, role="operator")
     try:
-        if mode != "none":
-            supervisor = start_supervisor(stack, folder, SOURCES[mode])
-            session = open_client(stack.endpoint, role="operator")
-            try:
-                end = time.monotonic() + 120
-                while time.monotonic() < end and not supervisor_healthy(session):
-                    time.sleep(0.2)
-            finally:
-                session.close()  # type: ignore[no-untyped-call]
-        time.sleep(SETTLE)
-        me = psutil.Process(os.getpid())
-        stack_procs = [me] + [p for p in me.children(recursive=True) if supervisor is None or p.pid != supervisor.pid]
-        sup_proc = psutil.Process(supervisor.pid) if supervisor is not None else None
-        before = {p.pid: _own_cpu(p) for p in stack_procs}
-        sup_before = _own_cpu(sup_proc) if sup_proc is not None else 0.0
-        machine_before = _machine_busy()
-        began = time.monotonic()
-        time.sleep(SECONDS)
-        wall = time.monotonic() - began
-        stack_cpu = sum(_own_cpu(p) - before[p.pid] for p in stack_procs)
-        sup_cpu = (_own_cpu(sup_proc) - sup_before) if sup_proc is not None else 0.0
-        machine = _machine_busy() - machine_before
-        row = {
+        end = time.monotonic() + 120
+        while time.monotonic() < end and not supervisor_healthy(session):
+            time.sleep(0.2)
+    finally:
+        session.close()  # type: ignore[no-untyped-call]
+
+
+def measure_phase(stack: Stack, supervisor: subprocess.Popen[bytes] | None) -> dict[str, float]:
+    """The CPU of the stack's processes (and of ``supervisor``) over SECONDS, after SETTLE."""
+    time.sleep(SETTLE)
+    me = psutil.Process(os.getpid())
+    stack_procs = [me] + [p for p in me.children(recursive=True) if supervisor is None or p.pid != supervisor.pid]
+    sup_proc = psutil.Process(supervisor.pid) if supervisor is not None else None
+    before = {p.pid: _own_cpu(p) for p in stack_procs}
+    sup_before = _own_cpu(sup_proc) if sup_proc is not None else 0.0
+    hub = stack.router.process.pid if stack.router is not None and stack.router.process is not None else None
+    split = {"hub": hub, "launcher": me.pid, "supervisor": supervisor.pid if supervisor is not None else None}
+    threads_before = {name: _thread_seconds(pid) for name, pid in split.items() if pid is not None}
+    machine_before = _machine_busy()
+    row: dict[str, float] = {}
+    began = time.monotonic()
+    time.sleep(SECONDS)
+    wall = time.monotonic() - began
+    for name, (python, other) in threads_before.items():
+        pid = split[name]
+        assert pid is not None
+        python_after, other_after = _thread_seconds(pid)
+        row[f"{name} python"] = 100.0 * (python_after - python) / wall
+        row[f"{name} zenoh"] = 100.0 * (other_after - other) / wall
+    stack_cpu = sum(_own_cpu(p) - before[p.pid] for p in stack_procs)
+    sup_cpu = (_own_cpu(sup_proc) - sup_before) if sup_proc is not None else 0.0
+    machine = _machine_busy() - machine_before
+    row.update(
+        {
             "stack": 100.0 * stack_cpu / wall,
             "supervisor": 100.0 * sup_cpu / wall,
             "machine": 100.0 * machine / wall,
             "rss": (sup_proc.memory_info().rss / 2**20) if sup_proc is not None else 0.0,
             "load": os.getloadavg()[0],
         }
-        row["total"] = row["stack"] + row["supervisor"]
-        row["launcher"] = 100.0 * (_own_cpu(me) - before[me.pid]) / wall  # this process holds the launcher
-        if stack.router is not None and stack.router.process is not None:
-            row["hub"] = (
-                100.0
-                * (_own_cpu(psutil.Process(stack.router.process.pid)) - before.get(stack.router.process.pid, 0.0))
-                / wall
-            )
-        return row
+    )
+    row["total"] = row["stack"] + row["supervisor"]
+    row["launcher"] = 100.0 * (_own_cpu(me) - before[me.pid]) / wall  # this process holds the launcher
+    if hub is not None:
+        row["hub"] = 100.0 * (_own_cpu(psutil.Process(hub)) - before.get(hub, 0.0)) / wall
+    return row
+
+
+def supervised_phase(stack: Stack, folder: Path, mode: str) -> dict[str, float]:
+    """``mode``'s supervisor started on ``stack``, measured, stopped."""
+    supervisor = start_supervisor(stack, folder, SOURCES[mode])
+    try:
+        wait_healthy(stack)
+        return measure_phase(stack, supervisor)
     finally:
-        if supervisor is not None:
-            stop_supervisor(supervisor)
+        stop_supervisor(supervisor)
+
+
+def one_run(mode: str, folder: Path) -> dict[str, float]:
+    """One fresh stack, with the mode's supervision, measured over SECONDS (``MBD_COST_PROTOCOL=fresh``)."""
+    stack = start_stack(DEFAULT_MODEL, log_dir=folder)
+    try:
+        return measure_phase(stack, None) if mode == "none" else supervised_phase(stack, folder, mode)
+    finally:
+        stack.stop()
+
+
+def one_round(
+    index: int, folder: Path, show: Callable[[int, str, dict[str, float]], None]
+) -> list[tuple[str, dict[str, float]]]:
+    """One fresh stack, measured in turns on that same stack: alone, supervised with the agent,
+    alone again once the agent is dormant, supervised from here (the order reversed every other
+    round).  Each supervised phase is compared with the two phases alone around it (see
+    :func:`overheads`): a stack's hub costs up to a percent more or less from one start to the
+    next, and comparing two stacks would measure that instead of the supervision."""
+    stack = start_stack(DEFAULT_MODEL, log_dir=folder)
+    phases: list[tuple[str, dict[str, float]]] = []
+    try:
+        for mode in ("agent", "here") if index % 2 == 0 else ("here", "agent"):
+            if not phases or phases[-1][0] != "none":
+                if phases:
+                    time.sleep(DORMANT)  # the hub's agent stops observing once nobody listens
+                phases.append(("none", measure_phase(stack, None)))
+                show(index, *phases[-1])
+            phases.append((mode, supervised_phase(stack, folder, mode)))
+            show(index, *phases[-1])
+            time.sleep(DORMANT)
+            phases.append(("none", measure_phase(stack, None)))
+            show(index, *phases[-1])
+        return phases
+    finally:
         stack.stop()
 
 
 @pytest.mark.timeout(7200)
 def test_bench_supervision_overhead_with_against_without(tmp_path: Path, benchmark: Any) -> None:
     rows: dict[str, list[dict[str, float]]] = {m: [] for m in MODES}
+    #: Each supervised run and the run alone it is compared with (the mean of the two around it on the same stack).
+    compared: dict[str, list[tuple[dict[str, float], dict[str, float]]]] = {"agent": [], "here": []}
+
+    def show(index: int, mode: str, row: dict[str, float]) -> None:
+        print(f"round {index} {mode:5s} " + " ".join(f"{k} {v:.2f}" for k, v in row.items()), flush=True)
 
     def measure() -> None:
         for index in range(RUNS):
-            for mode in MODES if index % 2 == 0 else tuple(reversed(MODES)):
-                folder = tmp_path / f"{mode}{index}"
-                folder.mkdir()
-                rows[mode].append(one_run(mode, folder))
-                print(
-                    f"round {index} {mode:5s} " + " ".join(f"{k} {v:.2f}" for k, v in rows[mode][-1].items()),
-                    flush=True,
-                )
+            if PROTOCOL == "fresh":
+                for mode in MODES if index % 2 == 0 else tuple(reversed(MODES)):
+                    folder = tmp_path / f"{mode}{index}"
+                    folder.mkdir()
+                    rows[mode].append(one_run(mode, folder))
+                    show(index, mode, rows[mode][-1])
+                for mode in compared:
+                    compared[mode].append((rows[mode][-1], rows["none"][-1]))
+                continue
+            folder = tmp_path / f"round{index}"
+            folder.mkdir()
+            phases = one_round(index, folder, show)
+            for at, (mode, row) in enumerate(phases):
+                rows[mode].append(row)
+                if mode != "none":
+                    around = (phases[at - 1][1], phases[at + 1][1])
+                    compared[mode].append((row, {k: (around[0].get(k, 0.0) + around[1].get(k, 0.0)) / 2 for k in row}))
 
     benchmark.pedantic(measure, rounds=1, iterations=1)
+    protocol = (
+        "a fresh stack for every run"
+        if PROTOCOL == "fresh"
+        else "on one stack a round, each supervised run against the runs alone before and after it"
+    )
     lines = [
-        f"supervision overhead on the idle stack, {RUNS} alternating rounds of {SECONDS:g} s "
+        f"supervision overhead on the idle stack, {RUNS} alternating rounds of {SECONDS:g} s, {protocol} "
         f"(% of one core; median over rounds)"
     ]
     for mode in ("agent", "here"):
-        if not rows[mode] or not rows["none"]:
+        if not compared[mode]:
             continue
-        pairs = list(zip(rows[mode], rows["none"]))
+        pairs = compared[mode]
         overhead = statistics.median(a["total"] - b["total"] for a, b in pairs)
         machine = statistics.median(a["machine"] - b["machine"] for a, b in pairs)
         alone = statistics.median(a["supervisor"] for a in rows[mode])
@@ -207,6 +306,18 @@ def test_bench_supervision_overhead_with_against_without(tmp_path: Path, benchma
             f"{mode:5s}: by process: supervisor {alone:.2f} % + hub {hub:+.2f} % + launcher {launcher:+.2f} % "
             f"= {alone + hub + launcher:.2f} % (the services' own difference, noise: {services:+.2f} %)"
         )
+        # the same, thread by thread to the nanosecond: the hub's Python threads are its observer agent
+        # (its log thread does the same either way), its other threads Zenoh's
+        parts = {
+            key: statistics.median(a.get(key, 0.0) - b.get(key, 0.0) for a, b in pairs)
+            for key in [f"{p} {k}" for p in ("hub", "launcher", "supervisor") for k in ("python", "zenoh")]
+        }
+        if any(parts.values()):
+            lines.append(
+                f"{mode:5s}: by thread: "
+                + ", ".join(f"{key} {value:+.2f} %" for key, value in parts.items())
+                + f" = {sum(parts.values()):.2f} %"
+            )
     lines.append(
         f"stack alone: {statistics.median(r['total'] for r in rows['none']):.2f} % "
         f"(hub {statistics.median(r.get('hub', 0.0) for r in rows['none']):.2f} %)"
