@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from mbd.errors import ModelError
 from mbd.observers.calls import CallsObserver
@@ -190,3 +192,32 @@ def test_conditional_observer_oldest_pending_trigger_decides() -> None:
     observer.notify("trigger", at=start + 0.15)
     observer.notify("response", at=start + 0.25)  # in time for the second, late for the first
     assert observer.evaluate(start + 0.25) == {ATOM: False}
+
+
+#: What a periodic key carries: readable objects, samples that are no object, garbage, no payload.
+_PAYLOADS = [b'{"seq": 1}', b"[1, 2]", b"\xff\x00", b'{"x": NaN}', None, b'"text"', b"{" * 3]
+
+
+@given(
+    st.lists(
+        st.tuples(st.floats(min_value=0.0, max_value=5.0), st.sampled_from(_PAYLOADS)),
+        max_size=30,
+    ),
+    st.integers(min_value=0, max_value=30),
+)
+def test_a_periodic_observer_taking_its_samples_in_one_loop_ends_as_one_event_at_a_time(
+    events: list[tuple[float, bytes | None]], split: int
+) -> None:
+    from mbd.observers.observer import Observer
+
+    clock = MockClock(100.0)
+    fast, slow = periodic(clock, payload="json"), periodic(clock, payload="json")
+    # two drains (the monitor may evaluate between two pumps), arrival times in any order
+    for part in (events[:split], events[split:]):
+        for at, payload in part:
+            fast.inbox.append((100.0 + at, "sample", payload))
+            slow.inbox.append((100.0 + at, "sample", payload))
+        fast.take_events()
+        Observer.take_events(slow)  # one on_event per sample: the definition
+        assert (fast.last_at, fast.count, fast.unreadable_until) == (slow.last_at, slow.count, slow.unreadable_until)
+        assert fast.problems == slow.problems
