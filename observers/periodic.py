@@ -10,7 +10,6 @@ from __future__ import annotations
 from typing import Any, ClassVar, Mapping
 
 from mbd.models.model import Declaration, Model
-from mbd.observers.json_payload import is_json_object
 from mbd.observers.observer import MAX_READ_BYTES, Clock, Observer, after, unreadable_reason
 
 __all__ = ["PeriodicObserver", "EveryPeriod"]
@@ -124,8 +123,8 @@ class PeriodicObserver(EveryPeriod):
         last, count = self.last_at, 0
         while inbox:
             at, _, payload = inbox.popleft()
-            if check and payload is not None and not (len(payload) <= MAX_READ_BYTES and is_json_object(payload)):
-                reason = unreadable_reason(payload)
+            if check and payload is not None:
+                reason = unreadable_reason(payload)  # orjson alone for a readable sample (is_json_object)
                 if reason is not None:
                     self.unreadable(at, self.watched_key(), reason)
                     continue
