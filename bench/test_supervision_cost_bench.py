@@ -162,17 +162,16 @@ def measure_phase(stack: Stack, supervisor: subprocess.Popen[bytes] | None) -> d
     before = {p.pid: _own_cpu(p) for p in stack_procs}
     sup_before = _own_cpu(sup_proc) if sup_proc is not None else 0.0
     hub = stack.router.process.pid if stack.router is not None and stack.router.process is not None else None
-    split = {"hub": hub, "launcher": me.pid, "supervisor": supervisor.pid if supervisor is not None else None}
-    threads_before = {name: _thread_seconds(pid) for name, pid in split.items() if pid is not None}
+    named = {"hub": hub, "launcher": me.pid, "supervisor": supervisor.pid if supervisor is not None else None}
+    split = {name: pid for name, pid in named.items() if pid is not None}
+    threads_before = {name: _thread_seconds(pid) for name, pid in split.items()}
     machine_before = _machine_busy()
     row: dict[str, float] = {}
     began = time.monotonic()
     time.sleep(SECONDS)
     wall = time.monotonic() - began
     for name, (python, other) in threads_before.items():
-        pid = split[name]
-        assert pid is not None
-        python_after, other_after = _thread_seconds(pid)
+        python_after, other_after = _thread_seconds(split[name])
         row[f"{name} python"] = 100.0 * (python_after - python) / wall
         row[f"{name} zenoh"] = 100.0 * (other_after - other) / wall
     stack_cpu = sum(_own_cpu(p) - before[p.pid] for p in stack_procs)
